@@ -1,0 +1,28 @@
+"""Errors raised by the control, simulation and reporting package."""
+
+from __future__ import annotations
+
+from robots.exceptions import HybridControlError
+
+__all__ = [
+    "InvalidParameterError",
+    "ScenarioError",
+    "SimulationDiverged",
+]
+
+
+class InvalidParameterError(HybridControlError, ValueError):
+    """A gain or parameter is non-finite, of the wrong shape, or out of its allowed range."""
+
+
+class SimulationDiverged(HybridControlError, RuntimeError):
+    """A simulation produced a non-finite or runaway state; the message says where and why."""
+
+    def __init__(self, message: str, *, time: float, step: int) -> None:
+        self.time = time
+        self.step = step
+        super().__init__(message)
+
+
+class ScenarioError(HybridControlError, ValueError):
+    """A scenario description is invalid: a misspelt key, an unknown value, an unreachable goal."""

@@ -1,0 +1,324 @@
+"""The robot: the library's one boundary with Pinocchio.
+
+Every other module sees the robot only through :class:`Robot`, which owns a ``pinocchio.Model``
+and its ``pinocchio.Data`` and returns plain numpy arrays in one convention: Jacobians and
+accelerations of points are expressed in the world frame at the point (Pinocchio's
+``LOCAL_WORLD_ALIGNED``), and accelerations are *classical* (the second time derivative of the
+point's position), not spatial.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from robots.exceptions import FrameNotFound, InvalidStateError, JointNotFound
+
+__all__ = ["PointDynamics", "Robot"]
+
+_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class PointDynamics(NamedTuple):
+    """Dynamics and point kinematics evaluated together at one state (q, v).
+
+    One call to :meth:`Robot.point_dynamics` fills all fields with a minimum of Pinocchio passes;
+    it is what simulation loops use.
+    """
+
+    M: np.ndarray
+    """Joint-space inertia matrix (nv, nv) [kg·m², kg·m, kg]."""
+    bias: np.ndarray
+    """C(q, v) v + G(q), shape (nv,) [N·m or N]."""
+    position: np.ndarray
+    """World position of the point, shape (3,) [m]."""
+    jacobian: np.ndarray
+    """Linear Jacobian of the point, world-aligned, shape (3, nv)."""
+    acceleration_bias: np.ndarray
+    """Classical acceleration of the point at zero joint acceleration, J̇ v, shape (3,) [m/s²]."""
+
+
+def _skew(r: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+
+
+class Robot:
+    """A rigid-body arm with numpy in, numpy out.
+
+    Build it with :func:`robots.load`. All methods validate the shape and finiteness of ``q``
+    (nq,), ``v`` (nv,) and ``a`` (nv,) and raise :class:`~robots.exceptions.InvalidStateError`
+    otherwise. ``frame`` arguments default to the end-effector frame :attr:`ee_frame`; an
+    ``offset`` is a point fixed in that frame, in the frame's own coordinates [m].
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        *,
+        name: str,
+        ee_frame: str,
+        source: str,
+        visual_model_factory: Callable[[], pin.GeometryModel] | None = None,
+    ) -> None:
+        self._model = model
+        self._data = model.createData()
+        self._name = name
+        self._source = source
+        self._frame_ids = {frame.name: index for index, frame in enumerate(model.frames)}
+        self._ee_frame = ee_frame
+        self._ee_frame_id = self.frame_id(ee_frame)
+        self._visual_model_factory = visual_model_factory
+        self._visual_model: pin.GeometryModel | None = None
+        self._zero_v = np.zeros(model.nv)
+        self.joint_names: tuple[str, ...] = tuple(model.names[1:])
+        """Names of the joints, in the order of q and v."""
+
+    # ----------------------------------------------------------------------------- description
+    @property
+    def name(self) -> str:
+        """Name of the model (shipped name, example-robot-data name or URDF file stem)."""
+        return self._name
+
+    @property
+    def source(self) -> str:
+        """Where the model came from: the URDF path it was built from."""
+        return self._source
+
+    @property
+    def model(self) -> pin.Model:
+        """The Pinocchio model (read it; do not modify it)."""
+        return self._model
+
+    @property
+    def nq(self) -> int:
+        """Dimension of the configuration vector q."""
+        return int(self._model.nq)
+
+    @property
+    def nv(self) -> int:
+        """Dimension of the velocity vector v (number of degrees of freedom)."""
+        return int(self._model.nv)
+
+    @property
+    def ee_frame(self) -> str:
+        """Name of the end-effector frame, the default ``frame`` of every method."""
+        return self._ee_frame
+
+    @property
+    def frame_names(self) -> tuple[str, ...]:
+        """Names of all frames of the model (joints, links, fixed frames)."""
+        return tuple(self._frame_ids)
+
+    @property
+    def gravity(self) -> np.ndarray:
+        """Gravity vector in the world frame (3,) [m/s²]."""
+        return np.array(self._model.gravity.linear)
+
+    @property
+    def visual_model(self) -> pin.GeometryModel:
+        """Visual geometry of the model, loaded on first use (meshes are not needed for dynamics)."""
+        if self._visual_model is None:
+            if self._visual_model_factory is None:
+                self._visual_model = pin.GeometryModel()
+            else:
+                self._visual_model = self._visual_model_factory()
+        return self._visual_model
+
+    def frame_id(self, frame: str | None = None) -> int:
+        """Index of a frame in the model; raises FrameNotFound listing the frames if unknown."""
+        if frame is None:
+            return self._ee_frame_id
+        try:
+            return self._frame_ids[frame]
+        except KeyError:
+            raise FrameNotFound(frame, self._frame_ids) from None
+
+    def __repr__(self) -> str:
+        return f"Robot({self._name!r}, nq={self.nq}, nv={self.nv}, ee_frame={self._ee_frame!r})"
+
+    # ------------------------------------------------------------------------------ validation
+    def check_configuration(self, q: np.ndarray) -> np.ndarray:
+        """Return q as a float array of shape (nq,), or raise InvalidStateError."""
+        return self._check(q, self.nq, "q (configuration)")
+
+    def check_velocity(self, v: np.ndarray, what: str = "v (velocity)") -> np.ndarray:
+        """Return v as a float array of shape (nv,), or raise InvalidStateError."""
+        return self._check(v, self.nv, what)
+
+    @staticmethod
+    def _check(x: np.ndarray, n: int, what: str) -> np.ndarray:
+        array = np.asarray(x, dtype=float)
+        if array.shape != (n,):
+            raise InvalidStateError(f"{what} must have shape ({n},); got shape {array.shape}")
+        if not np.isfinite(array).all():
+            bad = np.flatnonzero(~np.isfinite(array)).tolist()
+            raise InvalidStateError(f"{what} has non-finite entries at indices {bad}: {array}")
+        return array
+
+    # -------------------------------------------------------------------------------- dynamics
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """Joint-space inertia matrix M(q) (nv, nv), symmetric, by CRBA."""
+        q = self.check_configuration(q)
+        upper = pin.crba(self._model, self._data, q)
+        return np.triu(upper) + np.triu(upper, 1).T
+
+    def bias_forces(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """C(q, v) v + G(q) (nv,) [N·m], by RNEA with zero acceleration."""
+        q, v = self.check_configuration(q), self.check_velocity(v)
+        return pin.nonLinearEffects(self._model, self._data, q, v).copy()
+
+    def gravity_torques(self, q: np.ndarray) -> np.ndarray:
+        """Gravity term G(q) (nv,) [N·m]."""
+        q = self.check_configuration(q)
+        return pin.computeGeneralizedGravity(self._model, self._data, q).copy()
+
+    def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """τ = M(q) a + C(q, v) v + G(q) (nv,) [N·m], by RNEA."""
+        q, v = self.check_configuration(q), self.check_velocity(v)
+        a = self.check_velocity(a, "a (acceleration)")
+        return pin.rnea(self._model, self._data, q, v, a).copy()
+
+    def kinetic_energy(self, q: np.ndarray, v: np.ndarray) -> float:
+        """½ vᵀ M(q) v [J]."""
+        q, v = self.check_configuration(q), self.check_velocity(v)
+        return float(pin.computeKineticEnergy(self._model, self._data, q, v))
+
+    def potential_energy(self, q: np.ndarray) -> float:
+        """Gravitational potential energy −Σ mᵢ gᵀ cᵢ [J] (zero at the world origin)."""
+        q = self.check_configuration(q)
+        return float(pin.computePotentialEnergy(self._model, self._data, q))
+
+    # ------------------------------------------------------------------------------ kinematics
+    def frame_position(
+        self, q: np.ndarray, frame: str | None = None, offset: np.ndarray | None = None
+    ) -> np.ndarray:
+        """World position (3,) [m] of the frame's origin, or of ``offset`` fixed in the frame."""
+        q = self.check_configuration(q)
+        frame_id = self.frame_id(frame)
+        pin.forwardKinematics(self._model, self._data, q)
+        placement = pin.updateFramePlacement(self._model, self._data, frame_id)
+        if offset is None:
+            return placement.translation.copy()
+        return placement.translation + placement.rotation @ np.asarray(offset, dtype=float)
+
+    def frame_placement(self, q: np.ndarray, frame: str | None = None) -> np.ndarray:
+        """Homogeneous transform (4, 4) of the frame in the world."""
+        q = self.check_configuration(q)
+        frame_id = self.frame_id(frame)
+        pin.forwardKinematics(self._model, self._data, q)
+        return pin.updateFramePlacement(self._model, self._data, frame_id).homogeneous.copy()
+
+    def frame_jacobian(
+        self, q: np.ndarray, frame: str | None = None, offset: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Linear Jacobian (3, nv) of the point, world-aligned: ẋ = J(q) v."""
+        return self._point_jacobian(self.frame_jacobian6(q, frame), q, frame, offset)
+
+    def frame_jacobian6(self, q: np.ndarray, frame: str | None = None) -> np.ndarray:
+        """Spatial Jacobian (6, nv) of the frame, world-aligned: rows (linear; angular)."""
+        q = self.check_configuration(q)
+        return pin.computeFrameJacobian(
+            self._model, self._data, q, self.frame_id(frame), _WORLD_ALIGNED
+        )
+
+    def _point_jacobian(
+        self, J6: np.ndarray, q: np.ndarray, frame: str | None, offset: np.ndarray | None
+    ) -> np.ndarray:
+        if offset is None:
+            return J6[:3].copy()
+        rotation = self.frame_placement(q, frame)[:3, :3]
+        arm = rotation @ np.asarray(offset, dtype=float)
+        return J6[:3] - _skew(arm) @ J6[3:]
+
+    def frame_acceleration_bias(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        frame: str | None = None,
+        offset: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Classical acceleration of the point at zero joint acceleration, J̇(q, v) v (3,) [m/s²]."""
+        q, v = self.check_configuration(q), self.check_velocity(v)
+        return self.point_dynamics(q, v, frame, offset).acceleration_bias
+
+    def point_dynamics(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        frame: str | None = None,
+        offset: np.ndarray | None = None,
+    ) -> PointDynamics:
+        """M, C v + G and the point's position, Jacobian and J̇ v at (q, v), in few passes.
+
+        Meant for inner loops: q and v are not validated here (the caller validates the state
+        once per step); use the single-purpose methods elsewhere.
+        """
+        model, data = self._model, self._data
+        frame_id = self.frame_id(frame)
+        upper = pin.crba(model, data, q, pin.Convention.WORLD)
+        M = np.triu(upper) + np.triu(upper, 1).T
+        bias = pin.nonLinearEffects(model, data, q, v).copy()
+        pin.forwardKinematics(model, data, q, v, self._zero_v)
+        placement = pin.updateFramePlacement(model, data, frame_id)
+        J6 = pin.getFrameJacobian(model, data, frame_id, _WORLD_ALIGNED)
+        acceleration = pin.getFrameClassicalAcceleration(model, data, frame_id, _WORLD_ALIGNED)
+        if offset is None:
+            return PointDynamics(
+                M, bias, placement.translation.copy(), J6[:3].copy(), acceleration.linear.copy()
+            )
+        arm = placement.rotation @ offset
+        omega = pin.getFrameVelocity(model, data, frame_id, _WORLD_ALIGNED).angular
+        alpha = acceleration.angular
+        position = placement.translation + arm
+        jacobian = J6[:3] - _skew(arm) @ J6[3:]
+        acceleration_bias = (
+            acceleration.linear + np.cross(alpha, arm) + np.cross(omega, np.cross(omega, arm))
+        )
+        return PointDynamics(M, bias, position, jacobian, acceleration_bias)
+
+    # ----------------------------------------------------------------------- configuration space
+    def neutral(self) -> np.ndarray:
+        """The model's neutral configuration (nq,)."""
+        return pin.neutral(self._model)
+
+    def integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """q ⊕ dq: the configuration reached from q along the tangent vector dq (nv,)."""
+        q, dq = self.check_configuration(q), self.check_velocity(dq, "dq (tangent vector)")
+        return pin.integrate(self._model, q, dq)
+
+    def difference(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+        """q1 ⊖ q0: the tangent vector (nv,) that takes q0 to q1."""
+        q0, q1 = self.check_configuration(q0), self.check_configuration(q1)
+        return pin.difference(self._model, q0, q1)
+
+    def random_configuration(self, rng: np.random.Generator | None = None) -> np.ndarray:
+        """A configuration drawn uniformly within the joint limits (nq,).
+
+        Args:
+            rng: generator that makes the draw reproducible; a fresh default one if None.
+        """
+        rng = np.random.default_rng() if rng is None else rng
+        lower = np.where(np.isfinite(self._model.lowerPositionLimit),
+                         self._model.lowerPositionLimit, -np.pi)
+        upper = np.where(np.isfinite(self._model.upperPositionLimit),
+                         self._model.upperPositionLimit, np.pi)
+        pin.seed(int(rng.integers(2**31 - 1)))
+        return pin.randomConfiguration(self._model, lower, upper)
+
+    def joint_indices(self, names: Sequence[str]) -> list[int]:
+        """Velocity indices of the named one-degree-of-freedom joints."""
+        indices = []
+        for name in names:
+            if name not in self.joint_names:
+                raise JointNotFound(name, self.joint_names)
+            joint = self._model.joints[self._model.getJointId(name)]
+            if joint.nv != 1:
+                raise InvalidStateError(
+                    f"joint '{name}' has {joint.nv} degrees of freedom; only 1-DoF joints "
+                    "can be named as coordinates"
+                )
+            indices.append(int(joint.idx_v))
+        return indices
