@@ -170,6 +170,11 @@ class Robot:
         q, v = self.check_configuration(q), self.check_velocity(v)
         return pin.nonLinearEffects(self._model, self._data, q, v).copy()
 
+    def coriolis_matrix(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Coriolis matrix C(q, v) (nv, nv) with C v the velocity terms and Ṁ − 2C skew."""
+        q, v = self.check_configuration(q), self.check_velocity(v)
+        return pin.computeCoriolisMatrix(self._model, self._data, q, v).copy()
+
     def gravity_torques(self, q: np.ndarray) -> np.ndarray:
         """Gravity term G(q) (nv,) [N·m]."""
         q = self.check_configuration(q)
@@ -232,6 +237,28 @@ class Robot:
         rotation = self.frame_placement(q, frame)[:3, :3]
         arm = rotation @ np.asarray(offset, dtype=float)
         return J6[:3] - _skew(arm) @ J6[3:]
+
+    def frame_jacobian_time_variation(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        frame: str | None = None,
+        offset: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """dJ/dt (3, nv) of the point's linear Jacobian along the motion (q, v)."""
+        q, v = self.check_configuration(q), self.check_velocity(v)
+        model, data, frame_id = self._model, self._data, self.frame_id(frame)
+        pin.computeJointJacobiansTimeVariation(model, data, q, v)
+        pin.updateFramePlacements(model, data)
+        dJ6 = pin.getFrameJacobianTimeVariation(model, data, frame_id, _WORLD_ALIGNED)
+        J6 = pin.getFrameJacobian(model, data, frame_id, _WORLD_ALIGNED)
+        linear = dJ6[:3].copy()
+        if offset is None:
+            return linear
+        omega = J6[3:] @ v
+        arm = data.oMf[frame_id].rotation @ np.asarray(offset, dtype=float)
+        arm_rate = np.cross(omega, arm)
+        return linear - _skew(arm_rate) @ J6[3:] - _skew(arm) @ dJ6[3:]
 
     def frame_acceleration_bias(
         self,

@@ -1,0 +1,255 @@
+r"""The constraint interface: Φ(q), J_Φ, J̇_Φ v, and everything built on them.
+
+Concrete constraints implement four primitives (:meth:`Constraint.phi`,
+:meth:`Constraint.jacobian`, :meth:`Constraint.jacobian_dot_times_v`,
+:meth:`Constraint.jacobian_time_derivative`); this base class builds the tangent basis L, its
+time derivative, the projection onto Φ = 0 and the reduced-order model on them.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from constraints.exceptions import SurfaceUnreachable
+from constraints.nullspace import NullSpaceInfo, TangentBasis
+from robots import Robot
+
+__all__ = ["Constraint", "ConstrainedTerms", "ReducedModel"]
+
+
+class ConstrainedTerms(NamedTuple):
+    """Dynamics and constraint terms at one state (q, v), as the plant and controllers need them."""
+
+    M: np.ndarray
+    """Inertia matrix (nv, nv)."""
+    bias: np.ndarray
+    """C(q, v) v + G(q) (nv,) [N·m]."""
+    phi: np.ndarray
+    """Φ(q) (m,)."""
+    J: np.ndarray
+    """J_Φ(q) (m, nv)."""
+    Jdot_v: np.ndarray
+    """J̇_Φ(q, v) v (m,), the constraint's velocity-product acceleration."""
+
+
+class ReducedModel(NamedTuple):
+    r"""The reduced-order model of eq. (8): :math:`M_L \ddot q_a + C_L \dot q_a + G_L = L^T(τ − f − d)`."""
+
+    M_L: np.ndarray
+    """Lᵀ M L (k, k)."""
+    C_L: np.ndarray
+    """Lᵀ (M L̇ + C L) (k, k); Ṁ_L − 2 C_L is skew-symmetric."""
+    G_L: np.ndarray
+    """Lᵀ G (k,) (the paper's Lᵀ J_Φᵀ λ term is identically zero)."""
+    L: np.ndarray
+    """Tangent basis (nv, k)."""
+    L_dot: np.ndarray
+    """dL/dt along the motion (nv, k)."""
+
+
+class Constraint(ABC):
+    """m holonomic constraints Φ(q) = 0 on a robot, with branch-continuous tangent basis.
+
+    Args:
+        robot: the arm.
+        m: number of scalar constraints.
+        independent_joints: names of the nv − m joints used as independent coordinates
+            (the paper uses ``["joint1"]``); chosen automatically (best-conditioned split at the
+            first regular configuration) when None.
+        branch_hint: tangent direction(s) at a rank-loss configuration with no history (the
+            paper's start needs ``[1, -2]``); see :mod:`constraints.nullspace`.
+        rank_tolerance: σ_min(J_b) below which J_Φ counts as rank deficient.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        m: int,
+        *,
+        independent_joints: Sequence[str] | None = None,
+        branch_hint: Any = None,
+        rank_tolerance: float = 1e-6,
+    ) -> None:
+        self.robot = robot
+        self.m = int(m)
+        independent = None if independent_joints is None else robot.joint_indices(independent_joints)
+        self.tangent = TangentBasis(robot.nv, self.m, independent, branch_hint, rank_tolerance)
+        self._cache_key: tuple[bytes, bytes] | None = None
+        self._cache_terms: ConstrainedTerms | None = None
+
+    # --------------------------------------------------------------------------- primitives
+    @abstractmethod
+    def phi(self, q: np.ndarray) -> np.ndarray:
+        """Φ(q) (m,)."""
+
+    @abstractmethod
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """J_Φ(q) = ∂Φ/∂q (m, nv), with Φ̇ = J_Φ v."""
+
+    @abstractmethod
+    def jacobian_dot_times_v(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """J̇_Φ(q, v) v (m,): Φ̈ = J_Φ v̇ + J̇_Φ v."""
+
+    @abstractmethod
+    def jacobian_time_derivative(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """dJ_Φ/dt (m, nv) along the motion (q, v)."""
+
+    @abstractmethod
+    def describe(self) -> dict[str, Any]:
+        """A JSON-serialisable description of the constraint, for metadata."""
+
+    def _compute_terms(self, q: np.ndarray, v: np.ndarray) -> ConstrainedTerms:
+        robot = self.robot
+        return ConstrainedTerms(
+            robot.mass_matrix(q),
+            robot.bias_forces(q, v),
+            self.phi(q),
+            self.jacobian(q),
+            self.jacobian_dot_times_v(q, v),
+        )
+
+    def terms(self, q: np.ndarray, v: np.ndarray) -> ConstrainedTerms:
+        """M, C v + G, Φ, J_Φ and J̇_Φ v at (q, v); the last evaluation is cached.
+
+        The plant and a controller built on the same constraint evaluate the same state once.
+        q and v are not validated here (inner loops validate the state once per step).
+        """
+        key = (q.tobytes(), v.tobytes())
+        if key != self._cache_key:
+            self._cache_terms = self._compute_terms(q, v)
+            self._cache_key = key
+        return self._cache_terms  # type: ignore[return-value]
+
+    # ----------------------------------------------------------------------- tangent basis
+    @property
+    def independent_indices(self) -> np.ndarray:
+        """Velocity indices of the independent coordinates (k,)."""
+        return self.tangent.independent
+
+    @property
+    def independent_joints(self) -> tuple[str, ...]:
+        """Names of the independent joints."""
+        return tuple(self.robot.joint_names[i] for i in self.independent_indices)
+
+    @property
+    def n_independent(self) -> int:
+        """k = nv − m, the number of reduced coordinates."""
+        return self.tangent.k
+
+    def nullspace_info(self, q: np.ndarray, J: np.ndarray | None = None) -> NullSpaceInfo:
+        """The tangent basis at q with its conditioning and rank-loss flag."""
+        return self.tangent.basis(self.jacobian(q) if J is None else J)
+
+    def nullspace(self, q: np.ndarray) -> np.ndarray:
+        """L(q) (nv, nv − m) with J_Φ(q) L = 0 and L_a = I (branch-continuous)."""
+        return self.nullspace_info(q).L
+
+    def nullspace_dot_times_v(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        r"""L̇ v_a (nv,) for a tangent velocity v = L v_a: :math:`L̇ v_a = [0; −J_b^{-1} J̇_Φ v]`.
+
+        Zero where J_Φ is rank deficient (the held basis does not change there).
+        """
+        J = self.jacobian(q)
+        info = self.tangent.basis(J)
+        return self.tangent.particular_solution(
+            J, -self.jacobian_dot_times_v(q, v), info.rank_deficient
+        )
+
+    def nullspace_time_derivative(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        r"""L̇ (nv, nv − m) along (q, v): :math:`L̇ = [0; −J_b^{-1} J̇_Φ L]` (zero at rank loss)."""
+        J = self.jacobian(q)
+        info = self.tangent.basis(J)
+        if info.rank_deficient:
+            return np.zeros_like(info.L)
+        rhs = -self.jacobian_time_derivative(q, v) @ info.L
+        L_dot = np.zeros_like(info.L)
+        b = self.tangent.dependent
+        L_dot[b] = np.linalg.solve(J[:, b], rhs)
+        return L_dot
+
+    def tangent_velocity(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The velocity L v_a (nv,) keeping the independent components of v."""
+        return self.nullspace(q) @ v[self.independent_indices]
+
+    # ---------------------------------------------------------------------------- projection
+    def project(
+        self,
+        q: np.ndarray,
+        *,
+        hold_independent: bool = False,
+        tolerance: float = 1e-12,
+        max_iterations: int = 100,
+    ) -> np.ndarray:
+        """Newton projection of a nearby configuration onto Φ(q) = 0.
+
+        Args:
+            q: starting configuration (nq,).
+            hold_independent: move only the dependent coordinates (q_b = ψ(q_a)); otherwise a
+                minimum-norm (Gauss–Newton) step in all coordinates.
+            tolerance: max |Φ| accepted.
+            max_iterations: Newton iterations before giving up.
+
+        Raises:
+            SurfaceUnreachable: Φ could not be brought below the tolerance; the message gives the
+                residual and the closest |Φ| reached.
+        """
+        robot = self.robot
+        q = robot.check_configuration(q).copy()
+        phi = self.phi(q)
+        residual = float(np.abs(phi).max())
+        closest = residual
+        for iteration in range(max_iterations):
+            if residual <= tolerance:
+                return q
+            J = self.jacobian(q)
+            if hold_independent:
+                self.tangent.ensure_partition(J)
+                b = self.tangent.dependent
+                step = np.zeros(robot.nv)
+                step[b] = -_damped_solve(J[:, b], phi)
+            else:
+                step = -_damped_solve(J, phi)
+            accepted = False
+            for _ in range(40):
+                candidate = robot.integrate(q, step)
+                candidate_phi = self.phi(candidate)
+                candidate_residual = float(np.abs(candidate_phi).max())
+                if candidate_residual < residual:
+                    accepted = True
+                    break
+                step *= 0.5
+            if not accepted:
+                raise SurfaceUnreachable(
+                    residual,
+                    closest,
+                    iteration,
+                    "Newton made no further progress (the surface is out of reach, or the "
+                    "arm is at a singular configuration). ",
+                )
+            q, phi, residual = candidate, candidate_phi, candidate_residual
+            closest = min(closest, residual)
+        if residual <= tolerance:
+            return q
+        raise SurfaceUnreachable(residual, closest, max_iterations)
+
+    # --------------------------------------------------------------------------- reduced model
+    def reduced_model(self, q: np.ndarray, v: np.ndarray) -> ReducedModel:
+        """M_L, C_L, G_L of eq. (8) at (q, v), v a tangent velocity."""
+        robot = self.robot
+        L = self.nullspace(q)
+        L_dot = self.nullspace_time_derivative(q, v)
+        M = robot.mass_matrix(q)
+        C = robot.coriolis_matrix(q, v)
+        G = robot.gravity_torques(q)
+        return ReducedModel(L.T @ M @ L, L.T @ (M @ L_dot + C @ L), L.T @ G, L, L_dot)
+
+
+def _damped_solve(A: np.ndarray, rhs: np.ndarray, damping: float = 1e-14) -> np.ndarray:
+    """Minimum-norm x with A x ≈ rhs: Aᵀ (A Aᵀ + μ² I)⁻¹ rhs, finite at rank loss."""
+    gram = A @ A.T
+    scale = max(float(np.trace(gram)), 1.0)
+    return A.T @ np.linalg.solve(gram + damping * scale * np.eye(gram.shape[0]), rhs)

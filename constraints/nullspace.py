@@ -1,0 +1,228 @@
+r"""Independent coordinates and the tangent basis L of a constraint, kept continuous through rank loss.
+
+Coordinate partitioning (McClamroch–Wang, and the paper's eq. 5): the velocity indices are split
+into independent ones a (nv − m of them) and dependent ones b (m), so that on the manifold
+Φ(q) = 0
+
+.. math::
+
+    J_a v_a + J_b v_b = 0 \;\Rightarrow\; v = L v_a, \qquad
+    L = P \begin{bmatrix} I \\ -J_b^{-1} J_a \end{bmatrix},
+
+with P the permutation back to joint order. The independent rows of L are the identity, so the
+reduced coordinates are the independent joints themselves, and for the paper's arm on its wall
+L = [1, −2]ᵀ exactly.
+
+Rank loss. Where J_b is singular (σ_min(J_b) below ``rank_tolerance``) the formula is 0/0: at the
+paper's start q = (0, π) floating point turns it into [1, −1], a wrong tangent. There the basis is
+*held*: the last regular basis computed on this constraint is returned (the motion is continuous,
+so the branch it was on continues), flagged ``rank_deficient`` with a logged warning on entry.
+With no history, a user ``branch_hint`` (tangent directions at the bifurcation) selects the
+branch; with neither, :class:`~constraints.exceptions.BranchAmbiguous` is raised, because two
+branches cross there and nothing says which one is meant.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from constraints.exceptions import BranchAmbiguous, TooManyConstraints
+
+__all__ = ["NullSpaceInfo", "TangentBasis"]
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class NullSpaceInfo:
+    """The tangent basis at one configuration and how it was obtained."""
+
+    L: np.ndarray
+    """Tangent basis (nv, nv − m), J_Φ L = 0, identity on the independent rows."""
+    sigma_min: float
+    """Smallest singular value of J_b, the measure of rank loss [units of J_Φ]."""
+    rank_deficient: bool
+    """True where σ_min < rank_tolerance: L is then the held basis or the hint."""
+    source: str
+    """``"partition"`` (computed here), ``"held"`` (last regular basis) or ``"hint"``."""
+
+
+class TangentBasis:
+    """Partition into independent/dependent coordinates and the branch-continuous basis L.
+
+    Args:
+        nv: number of velocity coordinates.
+        m: number of constraints.
+        independent: velocity indices of the independent coordinates (nv − m of them); chosen
+            automatically at the first regular configuration when None.
+        branch_hint: tangent direction(s) (nv,) or (nv, nv − m) selecting the branch at a
+            configuration of rank loss that has no history.
+        rank_tolerance: σ_min(J_b) below which the Jacobian counts as rank deficient.
+    """
+
+    def __init__(
+        self,
+        nv: int,
+        m: int,
+        independent: Sequence[int] | None = None,
+        branch_hint: np.ndarray | None = None,
+        rank_tolerance: float = 1e-6,
+    ) -> None:
+        if m > nv:
+            raise TooManyConstraints(
+                f"{m} constraints on an arm with {nv} degrees of freedom: at most {nv} "
+                "(and at most nv - 1 leave any motion)"
+            )
+        if not (np.isfinite(rank_tolerance) and rank_tolerance > 0):
+            raise ValueError(f"rank_tolerance must be a positive number; got {rank_tolerance}")
+        self.nv, self.m, self.k = nv, m, nv - m
+        self.rank_tolerance = float(rank_tolerance)
+        self._independent: np.ndarray | None = None
+        self._dependent: np.ndarray | None = None
+        if independent is not None:
+            self._set_partition(np.asarray(independent, dtype=int))
+        self._hint = None if branch_hint is None else self._check_hint(branch_hint)
+        self._held: np.ndarray | None = None
+        self._in_rank_loss = False
+
+    # -------------------------------------------------------------------------------- partition
+    def _set_partition(self, independent: np.ndarray) -> None:
+        if (
+            independent.shape != (self.k,)
+            or len(set(independent.tolist())) != self.k
+            or independent.min(initial=0) < 0
+            or independent.max(initial=0) >= self.nv
+        ):
+            raise TooManyConstraints(
+                f"the independent coordinates must be {self.k} distinct indices in [0, {self.nv}); "
+                f"got {independent.tolist()} (nv = {self.nv}, m = {self.m})"
+            )
+        self._independent = np.sort(independent)
+        self._dependent = np.setdiff1d(np.arange(self.nv), self._independent)
+
+    @property
+    def independent(self) -> np.ndarray:
+        """Velocity indices of the independent coordinates (k,)."""
+        if self._independent is None:
+            raise BranchAmbiguous(
+                "the independent coordinates are not chosen yet: evaluate the constraint once at "
+                "a regular configuration or name them (independent_joints=...)"
+            )
+        return self._independent
+
+    @property
+    def dependent(self) -> np.ndarray:
+        """Velocity indices of the dependent coordinates (m,)."""
+        self.independent  # noqa: B018 - raises if the partition is not chosen yet
+        return self._dependent  # type: ignore[return-value]
+
+    def choose_partition(self, J: np.ndarray) -> None:
+        """Pick the best-conditioned dependent set: the first m pivots of a pivoted QR of J."""
+        _, _, pivots = scipy.linalg.qr(J, mode="economic", pivoting=True)
+        dependent = np.sort(pivots[: self.m])
+        self._set_partition(np.setdiff1d(np.arange(self.nv), dependent))
+        logger.debug("independent coordinates chosen: %s", self._independent)
+
+    def ensure_partition(self, J: np.ndarray) -> None:
+        """Choose the partition from J if none is chosen yet."""
+        if self._independent is None:
+            self.choose_partition(J)
+
+    def _check_hint(self, hint: np.ndarray) -> np.ndarray:
+        array = np.asarray(hint, dtype=float).reshape(self.nv, -1)
+        if array.shape != (self.nv, self.k) or not np.isfinite(array).all():
+            raise ValueError(
+                f"branch_hint must be {self.k} finite tangent direction(s) of length {self.nv}; "
+                f"got shape {np.shape(hint)}"
+            )
+        return array
+
+    # ------------------------------------------------------------------------------------ basis
+    def sigma_min(self, J: np.ndarray) -> float:
+        """Smallest singular value of J_b."""
+        Jb = J[:, self.dependent]
+        if self.m == 1:
+            return float(abs(Jb[0, 0]))
+        return float(np.linalg.svd(Jb, compute_uv=False)[-1])
+
+    def basis(self, J: np.ndarray) -> NullSpaceInfo:
+        """The tangent basis at a configuration with constraint Jacobian J (m, nv)."""
+        if self._independent is None:
+            if np.linalg.norm(J) < self.rank_tolerance and self._hint is not None:
+                return self._from_hint()
+            self.choose_partition(J)
+        a, b = self._independent, self._dependent
+        sigma = self.sigma_min(J)
+        if sigma >= self.rank_tolerance:
+            L = np.zeros((self.nv, self.k))
+            L[a] = np.eye(self.k)
+            Jb = J[:, b]
+            if self.m == 1:
+                L[b] = -J[:, a] / Jb[0, 0]
+            else:
+                L[b] = -np.linalg.solve(Jb, J[:, a])
+            self._held = L
+            if self._in_rank_loss:
+                logger.info("constraint Jacobian regular again (σ_min(J_b) = %.2e)", sigma)
+                self._in_rank_loss = False
+            return NullSpaceInfo(L, sigma, False, "partition")
+        if not self._in_rank_loss:
+            logger.warning(
+                "constraint Jacobian rank loss: σ_min(J_b) = %.2e < %.1e; holding the %s tangent "
+                "basis until it is regular again",
+                sigma,
+                self.rank_tolerance,
+                "last regular" if self._held is not None else "hinted",
+            )
+            self._in_rank_loss = True
+        if self._held is not None:
+            return NullSpaceInfo(self._held, sigma, True, "held")
+        if self._hint is not None:
+            return self._from_hint(sigma)
+        raise BranchAmbiguous(
+            f"the constraint Jacobian has lost rank here (σ_min(J_b) = {sigma:.2e} < "
+            f"{self.rank_tolerance:.1e}) and this constraint has no history: two branches of "
+            "Φ(q) = 0 may cross here. Give branch_hint=<tangent direction(s)> (for the paper's "
+            "arm on its wall, [1, -2]) or start from a regular configuration."
+        )
+
+    def _from_hint(self, sigma: float = 0.0) -> NullSpaceInfo:
+        hint = self._hint
+        if hint is None:
+            raise BranchAmbiguous("no branch_hint was given to this constraint")
+        if self._independent is None:
+            _, _, pivots = scipy.linalg.qr(hint.T, mode="economic", pivoting=True)
+            self._set_partition(np.sort(pivots[: self.k]))
+        block = hint[self._independent]
+        if abs(np.linalg.det(block)) < 1e-12:
+            raise BranchAmbiguous(
+                "branch_hint does not move the independent coordinates "
+                f"{self._independent.tolist()}: give a hint with an invertible independent block"
+            )
+        L = hint @ np.linalg.inv(block)
+        return NullSpaceInfo(L, sigma, True, "hint")
+
+    def reset(self) -> None:
+        """Forget the branch history (the partition is kept)."""
+        self._held = None
+        self._in_rank_loss = False
+
+    def particular_solution(self, J: np.ndarray, rhs: np.ndarray, rank_deficient: bool) -> np.ndarray:
+        """The vector p (nv,) with p_a = 0 and J p = rhs: p_b = J_b⁻¹ rhs (damped at rank loss).
+
+        At rank loss the held basis has zero time derivative, so p = 0 there.
+        """
+        p = np.zeros(self.nv)
+        if rank_deficient:
+            return p
+        Jb = J[:, self._dependent]
+        if self.m == 1:
+            p[self._dependent] = rhs / Jb[0, 0]
+        else:
+            p[self._dependent] = np.linalg.solve(Jb, rhs)
+        return p

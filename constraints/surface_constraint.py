@@ -1,0 +1,126 @@
+r"""A point of the arm held on one or several surfaces: Φ_i(q) = φ_i(x(q)).
+
+With x(q) the world position of the constrained point, J_x its linear Jacobian and H_i the
+Hessian of φ_i,
+
+.. math::
+
+    J_{Φ,i} = ∇φ_i(x)^T J_x, \qquad
+    \dot J_{Φ,i} v = ∇φ_i(x)^T \dot J_x v + \dot x^T H_i \dot x .
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from constraints.constraint import ConstrainedTerms, Constraint
+from constraints.surfaces import Surface
+from robots import Robot
+
+__all__ = ["SurfaceConstraint"]
+
+
+class SurfaceConstraint(Constraint):
+    """The constrained point of ``frame`` (plus ``offset``) stays on every surface given.
+
+    Args:
+        robot: the arm.
+        surfaces: one :class:`~constraints.surfaces.Surface` or several (m = their number; two
+            planes make a line).
+        frame: frame of the constrained point; the robot's end effector by default.
+        offset: the point in the frame's coordinates (3,) [m]; the frame origin by default.
+        independent_joints, branch_hint, rank_tolerance: see :class:`Constraint`.
+
+    Raises:
+        FrameNotFound: unknown frame (the message lists the frames).
+        TooManyConstraints: more surfaces than degrees of freedom.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        surfaces: Surface | Sequence[Surface],
+        frame: str | None = None,
+        offset: Any = None,
+        *,
+        independent_joints: Sequence[str] | None = None,
+        branch_hint: Any = None,
+        rank_tolerance: float = 1e-6,
+    ) -> None:
+        self.surfaces: tuple[Surface, ...] = (
+            (surfaces,) if isinstance(surfaces, Surface) else tuple(surfaces)
+        )
+        if not self.surfaces or not all(isinstance(s, Surface) for s in self.surfaces):
+            raise TypeError(f"surfaces must be Surface objects; got {surfaces!r}")
+        self.frame = robot.ee_frame if frame is None else frame
+        robot.frame_id(self.frame)
+        self.offset = None if offset is None else np.asarray(offset, dtype=float).reshape(3)
+        super().__init__(
+            robot,
+            len(self.surfaces),
+            independent_joints=independent_joints,
+            branch_hint=branch_hint,
+            rank_tolerance=rank_tolerance,
+        )
+
+    def point(self, q: np.ndarray) -> np.ndarray:
+        """World position of the constrained point (3,) [m]."""
+        return self.robot.frame_position(q, self.frame, self.offset)
+
+    def phi(self, q: np.ndarray) -> np.ndarray:
+        x = self.point(q)
+        return np.array([surface.value(x) for surface in self.surfaces])
+
+    def _gradients(self, x: np.ndarray) -> np.ndarray:
+        return np.array([surface.gradient(x) for surface in self.surfaces])
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        x = self.point(q)
+        return self._gradients(x) @ self.robot.frame_jacobian(q, self.frame, self.offset)
+
+    def jacobian_dot_times_v(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return self._compute_terms(q, v).Jdot_v
+
+    def jacobian_time_derivative(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        robot = self.robot
+        x = self.point(q)
+        Jx = robot.frame_jacobian(q, self.frame, self.offset)
+        Jx_dot = robot.frame_jacobian_time_variation(q, v, self.frame, self.offset)
+        xdot = Jx @ v
+        curvature = np.array([xdot @ s.hessian(x) for s in self.surfaces]) @ Jx
+        return self._gradients(x) @ Jx_dot + curvature
+
+    def _compute_terms(self, q: np.ndarray, v: np.ndarray) -> ConstrainedTerms:
+        point = self.robot.point_dynamics(q, v, self.frame, self.offset)
+        x, Jx = point.position, point.jacobian
+        xdot = Jx @ v
+        if len(self.surfaces) == 1:
+            surface = self.surfaces[0]
+            gradient = surface.gradient(x)
+            phi = np.array([surface.value(x)])
+            J = (gradient @ Jx)[None, :]
+            Jdot_v = np.array(
+                [gradient @ point.acceleration_bias + xdot @ surface.hessian(x) @ xdot]
+            )
+        else:
+            gradients = self._gradients(x)
+            phi = np.array([s.value(x) for s in self.surfaces])
+            J = gradients @ Jx
+            curvature = np.array([xdot @ s.hessian(x) @ xdot for s in self.surfaces])
+            Jdot_v = gradients @ point.acceleration_bias + curvature
+        return ConstrainedTerms(point.M, point.bias, phi, J, Jdot_v)
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "kind": "surface",
+            "robot": self.robot.name,
+            "frame": self.frame,
+            "offset": None if self.offset is None else self.offset.tolist(),
+            "surfaces": [surface.describe() for surface in self.surfaces],
+            "independent_joints": list(self.independent_joints)
+            if self.tangent._independent is not None
+            else None,
+        }
