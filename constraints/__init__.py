@@ -19,7 +19,14 @@ from constraints.exceptions import (
 from constraints.joint_space import JointSpaceConstraint
 from constraints.nullspace import NullSpaceInfo, TangentBasis
 from constraints.surface_constraint import SurfaceConstraint
-from constraints.surfaces import Cylinder, ImplicitSurface, Plane, Sphere, Surface
+from constraints.surfaces import (
+    Cylinder,
+    ImplicitSurface,
+    Plane,
+    Sphere,
+    Surface,
+    surface_from_description,
+)
 
 __all__ = [
     "BranchAmbiguous",
@@ -39,4 +46,5 @@ __all__ = [
     "SurfaceUnreachable",
     "TangentBasis",
     "TooManyConstraints",
+    "surface_from_description",
 ]

@@ -15,6 +15,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from constraints.exceptions import SurfaceUnreachable
+from constraints.linalg import damped_minimum_norm, damped_square_solve
 from constraints.nullspace import NullSpaceInfo, TangentBasis
 from robots import Robot
 
@@ -26,6 +27,8 @@ class ConstrainedTerms(NamedTuple):
 
     M: np.ndarray
     """Inertia matrix (nv, nv)."""
+    M_inv: np.ndarray
+    """Its inverse (nv, nv)."""
     bias: np.ndarray
     """C(q, v) v + G(q) (nv,) [N·m]."""
     phi: np.ndarray
@@ -104,8 +107,10 @@ class Constraint(ABC):
 
     def _compute_terms(self, q: np.ndarray, v: np.ndarray) -> ConstrainedTerms:
         robot = self.robot
+        M = robot.mass_matrix(q)
         return ConstrainedTerms(
-            robot.mass_matrix(q),
+            M,
+            np.linalg.inv(M),
             robot.bias_forces(q, v),
             self.phi(q),
             self.jacobian(q),
@@ -210,9 +215,9 @@ class Constraint(ABC):
                 self.tangent.ensure_partition(J)
                 b = self.tangent.dependent
                 step = np.zeros(robot.nv)
-                step[b] = -_damped_solve(J[:, b], phi)
+                step[b] = -damped_minimum_norm(J[:, b], phi)
             else:
-                step = -_damped_solve(J, phi)
+                step = -damped_minimum_norm(J, phi)
             accepted = False
             for _ in range(40):
                 candidate = robot.integrate(q, step)
@@ -236,6 +241,58 @@ class Constraint(ABC):
             return q
         raise SurfaceUnreachable(residual, closest, max_iterations)
 
+    def phi_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Φ(q) and J_Φ(q) together (constraints on a point share one kinematics pass)."""
+        return self.phi(q), self.jacobian(q)
+
+    def correct_state(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        M_inv: np.ndarray,
+        *,
+        hold_independent: bool = False,
+        tolerance: float = 1e-11,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        r"""Put a state that has drifted back on the constraint, as a constraint impulse would.
+
+        q: Newton steps onto Φ = 0 (minimum-norm, or in the dependent coordinates only with
+        ``hold_independent``); the fallback is :meth:`project`. v: the kinetic-energy-metric
+        projection onto J_Φ v = 0,
+
+        .. math:: v^+ = v − M^{-1} J_Φ^T Λ, \qquad Λ = (J_Φ M^{-1} J_Φ^T)^{-1} J_Φ v,
+
+        i.e. the velocity change an impulse Λ along the constraint normals makes (damped where
+        J_Φ loses rank).
+
+        Args:
+            q, v: the drifted state.
+            M_inv: inverse inertia (nv, nv) at (or next to) q.
+
+        Returns:
+            The corrected q and v, and the impulse Λ (m,) [N·s] in the sign of λ.
+        """
+        phi, J = self.phi_and_jacobian(q)
+        for _ in range(3):
+            if np.abs(phi).max() <= tolerance:
+                break
+            if hold_independent:
+                self.tangent.ensure_partition(J)
+                b = self.tangent.dependent
+                step = np.zeros(self.robot.nv)
+                step[b] = -damped_minimum_norm(J[:, b], phi)
+            else:
+                step = -damped_minimum_norm(J, phi)
+            q = self.robot.integrate(q, step)
+            phi, J = self.phi_and_jacobian(q)
+        else:
+            if np.abs(phi).max() > tolerance:
+                q = self.project(q, hold_independent=hold_independent, tolerance=tolerance)
+                J = self.jacobian(q)
+        B = M_inv @ J.T
+        impulse = damped_square_solve(J @ B, J @ v, 1e-12)
+        return q, v - B @ impulse, impulse
+
     # --------------------------------------------------------------------------- reduced model
     def reduced_model(self, q: np.ndarray, v: np.ndarray) -> ReducedModel:
         """M_L, C_L, G_L of eq. (8) at (q, v), v a tangent velocity."""
@@ -246,10 +303,3 @@ class Constraint(ABC):
         C = robot.coriolis_matrix(q, v)
         G = robot.gravity_torques(q)
         return ReducedModel(L.T @ M @ L, L.T @ (M @ L_dot + C @ L), L.T @ G, L, L_dot)
-
-
-def _damped_solve(A: np.ndarray, rhs: np.ndarray, damping: float = 1e-14) -> np.ndarray:
-    """Minimum-norm x with A x ≈ rhs: Aᵀ (A Aᵀ + μ² I)⁻¹ rhs, finite at rank loss."""
-    gram = A @ A.T
-    scale = max(float(np.trace(gram)), 1.0)
-    return A.T @ np.linalg.solve(gram + damping * scale * np.eye(gram.shape[0]), rhs)

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from constraints.constraint import ConstrainedTerms, Constraint
-from constraints.surfaces import Surface
+from constraints.surfaces import Surface, surface_from_description
 from robots import Robot
 
 __all__ = ["SurfaceConstraint"]
@@ -81,6 +81,14 @@ class SurfaceConstraint(Constraint):
         x = self.point(q)
         return self._gradients(x) @ self.robot.frame_jacobian(q, self.frame, self.offset)
 
+    def phi_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        x, Jx = self.robot.point_position_and_jacobian(q, self.frame, self.offset)
+        if len(self.surfaces) == 1:
+            surface = self.surfaces[0]
+            return np.array([surface.value(x)]), (surface.gradient(x) @ Jx)[None, :]
+        phi = np.array([s.value(x) for s in self.surfaces])
+        return phi, self._gradients(x) @ Jx
+
     def jacobian_dot_times_v(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         return self._compute_terms(q, v).Jdot_v
 
@@ -111,7 +119,7 @@ class SurfaceConstraint(Constraint):
             J = gradients @ Jx
             curvature = np.array([xdot @ s.hessian(x) @ xdot for s in self.surfaces])
             Jdot_v = gradients @ point.acceleration_bias + curvature
-        return ConstrainedTerms(point.M, point.bias, phi, J, Jdot_v)
+        return ConstrainedTerms(point.M, point.M_inv, point.bias, phi, J, Jdot_v)
 
     def describe(self) -> dict[str, Any]:
         return {
@@ -124,3 +132,14 @@ class SurfaceConstraint(Constraint):
             if self.tangent._independent is not None
             else None,
         }
+
+    @classmethod
+    def from_description(cls, robot: Robot, description: dict[str, Any]) -> SurfaceConstraint:
+        """Rebuild a constraint from :meth:`describe`'s output (analytic surfaces only)."""
+        return cls(
+            robot,
+            [surface_from_description(s) for s in description["surfaces"]],
+            description["frame"],
+            description.get("offset"),
+            independent_joints=description.get("independent_joints"),
+        )

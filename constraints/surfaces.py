@@ -14,7 +14,7 @@ import numpy as np
 
 from constraints.exceptions import InvalidSurface
 
-__all__ = ["Cylinder", "ImplicitSurface", "Plane", "Sphere", "Surface"]
+__all__ = ["Cylinder", "ImplicitSurface", "Plane", "Sphere", "Surface", "surface_from_description"]
 
 
 def _vector3(value: Any, what: str) -> np.ndarray:
@@ -222,3 +222,25 @@ class ImplicitSurface(Surface):
         if self.bounds is not None:
             description["bounds"] = [self.bounds[0].tolist(), self.bounds[1].tolist()]
         return description
+
+
+def surface_from_description(description: dict[str, Any]) -> Surface:
+    """Rebuild an analytic surface from :meth:`Surface.describe`'s output.
+
+    Raises:
+        InvalidSurface: for a user ``ImplicitSurface`` (its function is Python code, not data) or
+            an unknown kind.
+    """
+    kind = description.get("kind")
+    if kind == "plane":
+        return Plane(description["point"], description["normal"])
+    if kind == "sphere":
+        return Sphere(description["center"], description["radius"])
+    if kind == "cylinder":
+        return Cylinder(description["point"], description["axis"], description["radius"])
+    if kind == "implicit":
+        raise InvalidSurface(
+            f"the implicit surface '{description.get('name')}' is Python code and cannot be "
+            "rebuilt from saved metadata: pass the constraint explicitly"
+        )
+    raise InvalidSurface(f"unknown surface kind {kind!r}; known: plane, sphere, cylinder")

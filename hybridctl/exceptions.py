@@ -5,6 +5,7 @@ from __future__ import annotations
 from robots.exceptions import HybridControlError
 
 __all__ = [
+    "InitialStateError",
     "InvalidParameterError",
     "ScenarioError",
     "SimulationDiverged",
@@ -26,3 +27,7 @@ class SimulationDiverged(HybridControlError, RuntimeError):
 
 class ScenarioError(HybridControlError, ValueError):
     """A scenario description is invalid: a misspelt key, an unknown value, an unreachable goal."""
+
+
+class InitialStateError(HybridControlError, ValueError):
+    """The initial state is off the constraint or has a velocity across it."""

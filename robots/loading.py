@@ -178,6 +178,7 @@ def load(
         ee_frame=ee_frame or entry.ee_frame or _default_ee_frame(model),
         source=str(entry.urdf),
         visual_model_factory=visual_model_factory,
+        locked_joints=tuple(locked_joints),
     )
 
 

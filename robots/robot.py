@@ -31,6 +31,8 @@ class PointDynamics(NamedTuple):
 
     M: np.ndarray
     """Joint-space inertia matrix (nv, nv) [kg·m², kg·m, kg]."""
+    M_inv: np.ndarray
+    """Its inverse (nv, nv), from Pinocchio's sparse Cholesky factorisation."""
     bias: np.ndarray
     """C(q, v) v + G(q), shape (nv,) [N·m or N]."""
     position: np.ndarray
@@ -62,6 +64,7 @@ class Robot:
         ee_frame: str,
         source: str,
         visual_model_factory: Callable[[], pin.GeometryModel] | None = None,
+        locked_joints: Sequence[str] = (),
     ) -> None:
         self._model = model
         self._data = model.createData()
@@ -71,8 +74,11 @@ class Robot:
         self._ee_frame = ee_frame
         self._ee_frame_id = self.frame_id(ee_frame)
         self._visual_model_factory = visual_model_factory
+        self.locked_joints: tuple[str, ...] = tuple(locked_joints)
+        """Joints fixed at their neutral value when the model was loaded."""
         self._visual_model: pin.GeometryModel | None = None
         self._zero_v = np.zeros(model.nv)
+        self._strict_lower = np.tril_indices(model.nv, -1)
         self.joint_names: tuple[str, ...] = tuple(model.names[1:])
         """Names of the joints, in the order of q and v."""
 
@@ -136,6 +142,18 @@ class Robot:
         except KeyError:
             raise FrameNotFound(frame, self._frame_ids) from None
 
+    def describe(self) -> dict[str, object]:
+        """What :func:`robots.load` needs to rebuild this robot (JSON-serialisable)."""
+        return {
+            "name": self._name,
+            "source": self._source,
+            "ee_frame": self._ee_frame,
+            "gravity": self.gravity.tolist(),
+            "locked_joints": list(self.locked_joints),
+            "nq": self.nq,
+            "nv": self.nv,
+        }
+
     def __repr__(self) -> str:
         return f"Robot({self._name!r}, nq={self.nq}, nv={self.nv}, ee_frame={self._ee_frame!r})"
 
@@ -159,11 +177,16 @@ class Robot:
         return array
 
     # -------------------------------------------------------------------------------- dynamics
+    def _symmetric(self, upper: np.ndarray) -> np.ndarray:
+        """The full M from CRBA's output, whose strictly lower triangle is not filled."""
+        full = upper.copy()
+        full[self._strict_lower] = full.T[self._strict_lower]
+        return full
+
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia matrix M(q) (nv, nv), symmetric, by CRBA."""
         q = self.check_configuration(q)
-        upper = pin.crba(self._model, self._data, q)
-        return np.triu(upper) + np.triu(upper, 1).T
+        return self._symmetric(pin.crba(self._model, self._data, q))
 
     def bias_forces(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """C(q, v) v + G(q) (nv,) [N·m], by RNEA with zero acceleration."""
@@ -221,6 +244,21 @@ class Robot:
     ) -> np.ndarray:
         """Linear Jacobian (3, nv) of the point, world-aligned: ẋ = J(q) v."""
         return self._point_jacobian(self.frame_jacobian6(q, frame), q, frame, offset)
+
+    def point_position_and_jacobian(
+        self, q: np.ndarray, frame: str | None = None, offset: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Position (3,) [m] and linear world-aligned Jacobian (3, nv) of the point, in one pass.
+
+        Like :meth:`point_dynamics`, meant for inner loops: q is not validated.
+        """
+        model, data, frame_id = self._model, self._data, self.frame_id(frame)
+        J6 = pin.computeFrameJacobian(model, data, q, frame_id, _WORLD_ALIGNED)
+        placement = pin.updateFramePlacement(model, data, frame_id)
+        if offset is None:
+            return placement.translation.copy(), J6[:3].copy()
+        arm = placement.rotation @ offset
+        return placement.translation + arm, J6[:3] - _skew(arm) @ J6[3:]
 
     def frame_jacobian6(self, q: np.ndarray, frame: str | None = None) -> np.ndarray:
         """Spatial Jacobian (6, nv) of the frame, world-aligned: rows (linear; angular)."""
@@ -285,8 +323,9 @@ class Robot:
         """
         model, data = self._model, self._data
         frame_id = self.frame_id(frame)
-        upper = pin.crba(model, data, q, pin.Convention.WORLD)
-        M = np.triu(upper) + np.triu(upper, 1).T
+        M = self._symmetric(pin.crba(model, data, q, pin.Convention.WORLD))
+        pin.cholesky.decompose(model, data)
+        M_inv = pin.cholesky.computeMinv(model, data).copy()
         bias = pin.nonLinearEffects(model, data, q, v).copy()
         pin.forwardKinematics(model, data, q, v, self._zero_v)
         placement = pin.updateFramePlacement(model, data, frame_id)
@@ -294,7 +333,12 @@ class Robot:
         acceleration = pin.getFrameClassicalAcceleration(model, data, frame_id, _WORLD_ALIGNED)
         if offset is None:
             return PointDynamics(
-                M, bias, placement.translation.copy(), J6[:3].copy(), acceleration.linear.copy()
+                M,
+                M_inv,
+                bias,
+                placement.translation.copy(),
+                J6[:3].copy(),
+                acceleration.linear.copy(),
             )
         arm = placement.rotation @ offset
         omega = pin.getFrameVelocity(model, data, frame_id, _WORLD_ALIGNED).angular
@@ -304,7 +348,7 @@ class Robot:
         acceleration_bias = (
             acceleration.linear + np.cross(alpha, arm) + np.cross(omega, np.cross(omega, arm))
         )
-        return PointDynamics(M, bias, position, jacobian, acceleration_bias)
+        return PointDynamics(M, M_inv, bias, position, jacobian, acceleration_bias)
 
     # ----------------------------------------------------------------------- configuration space
     def neutral(self) -> np.ndarray:

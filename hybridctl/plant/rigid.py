@@ -1,0 +1,152 @@
+r"""The rigid constraint: the arm stays on Φ(q) = 0 and λ is the Lagrange multiplier.
+
+With the command τ = τ₀ + T λ_meas and W = J_Φᵀ − T (W = J_Φᵀ when λ_meas is a known number),
+
+.. math::
+
+    M \ddot q + W λ = τ_0 − C\dot q − G − f − d =: r, \qquad J_Φ \ddot q = −γ,
+
+so, with a_free = M⁻¹ r and S = J_Φ M⁻¹ W (m × m),
+
+.. math:: S λ = J_Φ a_{free} + γ .
+
+S is solved as a damped least-squares problem, min ‖Sλ − (J a_free + γ)‖² + ε²‖λ‖²: exact to
+(ε/σ)² where J_Φ has full rank, and finite where it loses rank (the paper's q1 = 0, where the wall
+force makes no joint torque and rigid-body dynamics do not determine λ). There, λ is the
+minimum-norm force consistent with the motion, and every such step is flagged.
+
+Two formulations:
+
+- ``"kkt"``: q̈ = a_free − M⁻¹ W λ, with γ = J̇_Φ q̇ + 2α Φ̇ + β² Φ (Baumgarte), and after each step
+  a Newton projection of q onto Φ = 0 (minimum-norm) and of v onto J_Φ v = 0 in the kinetic-energy
+  metric (the velocity change of a constraint impulse, which the log adds to λ). Works for any
+  constraint; at a bifurcation the projection picks the nearest branch.
+- ``"reduced"``: the independent coordinates are integrated: q̈ = L q̈_a + L̇ q̇_a with
+  M_L q̈_a = Lᵀ (r − M L̇ q̇_a − W λ), and after each step the dependent coordinates are solved
+  by Newton with the independent ones held (q_b = ψ(q_a)). This keeps the motion
+  on the branch the tangent basis tracks through rank loss (the paper's start at q = (0, π)).
+  The velocity is corrected by the same constraint impulse as in ``"kkt"``.
+
+Away from rank loss both give the same q̈ and λ as Pinocchio's KKT routine (tested).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from constraints import Constraint
+from constraints.linalg import damped_square_solve
+from hybridctl.controllers.base import Command
+from hybridctl.exceptions import InvalidParameterError
+from hybridctl.plant.base import Plant, PlantEvaluation
+from hybridctl.plant.friction import JointFriction
+
+__all__ = ["RigidPlant"]
+
+
+class RigidPlant(Plant):
+    """Rigid bilateral constraint, λ the exact multiplier (see the module docstring).
+
+    Args:
+        constraint: the constraint.
+        friction, disturbance: see :class:`~hybridctl.plant.base.Plant`.
+        formulation: ``"kkt"`` or ``"reduced"``.
+        baumgarte: (α [1/s], β [1/s]) of the drift correction γ += 2αΦ̇ + β²Φ (``"kkt"`` only).
+        projection: project the state onto the constraint after each step.
+        force_damping: ε of the damped solve for λ [units of S, 1/kg for a surface].
+    """
+
+    kind = "rigid"
+
+    def __init__(
+        self,
+        constraint: Constraint,
+        friction: JointFriction | None = None,
+        disturbance: Any = None,
+        *,
+        formulation: str = "kkt",
+        baumgarte: tuple[float, float] = (20.0, 20.0),
+        projection: bool = True,
+        force_damping: float = 1e-12,
+    ) -> None:
+        super().__init__(constraint, friction, disturbance)
+        if formulation not in ("kkt", "reduced"):
+            raise InvalidParameterError(
+                f"formulation must be 'kkt' or 'reduced'; got {formulation!r}"
+            )
+        alpha, beta = (float(x) for x in baumgarte)
+        if not (np.isfinite(alpha) and np.isfinite(beta) and alpha >= 0 and beta >= 0):
+            raise InvalidParameterError(f"baumgarte gains must be finite and ≥ 0; got {baumgarte}")
+        if not (np.isfinite(force_damping) and force_damping > 0):
+            raise InvalidParameterError(f"force_damping must be > 0; got {force_damping}")
+        self.formulation = formulation
+        self.baumgarte = (alpha, beta)
+        self.projection = bool(projection)
+        self.force_damping = float(force_damping)
+        self._last_M_inv = np.eye(self.robot.nv)
+
+    def evaluate(
+        self,
+        t: float,
+        q: np.ndarray,
+        v: np.ndarray,
+        command: Command,
+        lam_measured: np.ndarray | None,
+    ) -> PlantEvaluation:
+        constraint = self.constraint
+        terms = constraint.terms(q, v)
+        J, M_inv = terms.J, terms.M_inv
+        self._last_M_inv = M_inv
+        friction = self._friction(v)
+        disturbance = self.disturbance(t)
+        joint_solve = lam_measured is None and command.force_feedback is not None
+        if joint_solve:
+            tau0 = command.tau
+            W = J.T - command.force_feedback
+        else:
+            tau0 = command.tau if lam_measured is None else command.applied_torque(lam_measured)
+            W = J.T
+        rhs = tau0 - terms.bias - friction - disturbance
+        a_free = M_inv @ rhs
+        B = M_inv @ W
+        gamma = terms.Jdot_v
+        reduced = self.formulation == "reduced"
+        if not reduced:
+            alpha, beta = self.baumgarte
+            gamma = gamma + (2.0 * alpha) * (J @ v) + (beta * beta) * terms.phi
+        lam = damped_square_solve(J @ B, J @ a_free + gamma, self.force_damping)
+        info = constraint.nullspace_info(q, J)
+        if reduced:
+            L = info.L
+            p = constraint.tangent.particular_solution(J, -terms.Jdot_v, info.rank_deficient)
+            ML = terms.M @ L
+            M_L = L.T @ ML
+            force = L.T @ (rhs - terms.M @ p - W @ lam)
+            a_independent = force / M_L[0, 0] if M_L.shape[0] == 1 else np.linalg.solve(M_L, force)
+            a = L @ a_independent + p
+        else:
+            a = a_free - B @ lam
+        tau = tau0 + command.force_feedback @ lam if joint_solve else tau0
+        return PlantEvaluation(
+            a, lam, tau, friction, disturbance, terms.phi, info.sigma_min, info.rank_deficient
+        )
+
+    def correct(
+        self, q: np.ndarray, v: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        if not self.projection and self.formulation == "kkt":
+            return q, v, None
+        return self.constraint.correct_state(
+            q, v, self._last_M_inv, hold_independent=self.formulation == "reduced"
+        )
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            **super().describe(),
+            "formulation": self.formulation,
+            "baumgarte": list(self.baumgarte),
+            "projection": self.projection,
+            "force_damping": self.force_damping,
+        }

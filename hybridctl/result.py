@@ -1,0 +1,188 @@
+"""The simulation result: logged signals, parameters, self-checks, save and load."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+
+import robots
+from constraints import Constraint, SurfaceConstraint
+
+__all__ = ["DynamicsResidual", "SimulationResult"]
+
+ARRAYS = (
+    "t",
+    "q",
+    "v",
+    "tau",
+    "lam",
+    "lam_d",
+    "q_d",
+    "v_d",
+    "friction",
+    "disturbance",
+    "phi",
+    "sigma_min",
+    "rank_deficient",
+)
+"""Names of the arrays in ``result.npz`` (one row per step)."""
+
+
+class DynamicsResidual(NamedTuple):
+    """The equation of motion re-evaluated on the logged signals."""
+
+    max_abs: float
+    """max_k ‖M a_k + C v_k + G + f_k + d_k + J_Φᵀ λ_k − τ_k‖_∞ over the checked steps [N·m]."""
+    relative: float
+    """max_abs divided by max(1 N·m, max ‖τ‖_∞)."""
+    checked_steps: int
+    """Steps checked (all but the last, and but those flagged rank-deficient)."""
+    skipped_rank_deficient: int
+    """Steps left out because J_Φ had lost rank there (λ is not determined by the dynamics)."""
+
+    def passes(self, tolerance: float = 1e-6) -> bool:
+        """True when the relative residual is at most ``tolerance``."""
+        return bool(np.isfinite(self.relative) and self.relative <= tolerance)
+
+
+@dataclass
+class SimulationResult:
+    """One run: arrays of shape (N, …) sampled at t_k = k dt, and the run's parameters.
+
+    Attributes:
+        t: time (N,) [s]. q, q_d: configuration and its reference (N, nq) [rad].
+        v, v_d: velocity and its reference (N, nv) [rad/s]. tau: applied torque (N, nv) [N·m].
+        lam, lam_d: constraint force and its reference (N, m) [N]. friction, disturbance: (N, nv)
+        [N·m]. phi: Φ(q) (N, m). sigma_min: σ_min(J_b) (N,). rank_deficient: (N,) bool.
+        metadata: robot, constraint, plant, sensor, integrator, dt, controller and gains.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    tau: np.ndarray
+    lam: np.ndarray
+    lam_d: np.ndarray
+    q_d: np.ndarray
+    v_d: np.ndarray
+    friction: np.ndarray
+    disturbance: np.ndarray
+    phi: np.ndarray
+    sigma_min: np.ndarray
+    rank_deficient: np.ndarray
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    # ------------------------------------------------------------------------------- storage
+    def save(self, directory: str | Path) -> Path:
+        """Write ``result.npz`` (the arrays of :data:`ARRAYS`) and ``metadata.json`` into directory."""
+        directory = Path(directory)
+        directory.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(directory / "result.npz", **{n: getattr(self, n) for n in ARRAYS})
+        (directory / "metadata.json").write_text(json.dumps(self.metadata, indent=2, default=str))
+        return directory
+
+    @classmethod
+    def load(cls, directory: str | Path) -> SimulationResult:
+        """Read a result written by :meth:`save`."""
+        directory = Path(directory)
+        with np.load(directory / "result.npz") as arrays:
+            data = {name: arrays[name] for name in ARRAYS}
+        metadata = json.loads((directory / "metadata.json").read_text())
+        return cls(**data, metadata=metadata)
+
+    @property
+    def dt(self) -> float:
+        """Step [s]."""
+        return float(self.metadata["dt"])
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    # ------------------------------------------------------------------------ rebuilding
+    def rebuild_robot(self) -> robots.Robot:
+        """Load the robot of this run again from the metadata."""
+        spec = self.metadata["robot"]
+        return robots.load(
+            spec["source"],
+            ee_frame=spec["ee_frame"],
+            gravity=spec["gravity"],
+            locked_joints=spec.get("locked_joints", ()),
+        )
+
+    def rebuild_constraint(self, robot: robots.Robot | None = None) -> Constraint:
+        """Rebuild the constraint of this run (analytic surfaces only)."""
+        robot = self.rebuild_robot() if robot is None else robot
+        return SurfaceConstraint.from_description(robot, self.metadata["constraint"])
+
+    # ------------------------------------------------------------------------- self-checks
+    def max_constraint_violation(self, t_from: float = 0.0) -> float:
+        """max |Φ(q_k)| over t ≥ t_from [units of Φ, m for a surface]."""
+        mask = self.t >= t_from
+        return float(np.abs(self.phi[mask]).max()) if mask.any() else 0.0
+
+    def dynamics_residual(self, constraint: Constraint | None = None) -> DynamicsResidual:
+        r"""Re-evaluate M a + C v + G + f + d + J_Φᵀ λ − τ on the logged signals.
+
+        The acceleration is the forward difference a_k = (v_{k+1} − v_k)/dt, which is what a
+        semi-implicit Euler step applies (RK4 runs show an O(dt) residual). The model comes only
+        from the metadata (a fresh robot from its URDF, and the constraint), not from the plant.
+
+        Args:
+            constraint: the constraint to use; rebuilt from the metadata when None (needed for
+                user implicit surfaces, which are code).
+        """
+        constraint = self.rebuild_constraint() if constraint is None else constraint
+        robot = constraint.robot
+        dt = self.dt
+        worst = 0.0
+        checked = skipped = 0
+        for k in range(len(self.t) - 1):
+            if self.rank_deficient[k]:
+                skipped += 1
+                continue
+            q, v = self.q[k], self.v[k]
+            a = (self.v[k + 1] - v) / dt
+            residual = (
+                robot.inverse_dynamics(q, v, a)
+                + self.friction[k]
+                + self.disturbance[k]
+                + constraint.jacobian(q).T @ self.lam[k]
+                - self.tau[k]
+            )
+            worst = max(worst, float(np.abs(residual).max()))
+            checked += 1
+        scale = max(1.0, float(np.abs(self.tau).max()))
+        return DynamicsResidual(worst, worst / scale, checked, skipped)
+
+    # ------------------------------------------------------------------------------ metrics
+    def window(self, t_from: float = 0.0, sigma_at_least: float = 0.0) -> np.ndarray:
+        """Mask of the samples with t ≥ t_from and σ_min(J_b) ≥ sigma_at_least."""
+        return (self.t >= t_from) & (self.sigma_min >= sigma_at_least)
+
+    def joint_tracking_error(self, t_from: float = 0.0) -> np.ndarray:
+        """max_k |q − q_d| per joint over t ≥ t_from (nv,) [rad] (revolute joints)."""
+        mask = self.t >= t_from
+        return np.abs(self.q[mask] - self.q_d[mask]).max(axis=0)
+
+    def joint_velocity_error(self, t_from: float = 0.0) -> np.ndarray:
+        """max_k |v − v_d| per joint over t ≥ t_from (nv,) [rad/s]."""
+        mask = self.t >= t_from
+        return np.abs(self.v[mask] - self.v_d[mask]).max(axis=0)
+
+    def force_tracking_error(self, t_from: float = 0.0, sigma_at_least: float = 0.0) -> float:
+        """max_k ‖λ − λ_d‖_∞ over t ≥ t_from and σ_min ≥ sigma_at_least [N]."""
+        mask = self.window(t_from, sigma_at_least)
+        return float(np.abs(self.lam[mask] - self.lam_d[mask]).max()) if mask.any() else 0.0
+
+    def force_rms_error(self, t_from: float = 0.0, sigma_at_least: float = 0.0) -> float:
+        """RMS of λ − λ_d over the same window [N]."""
+        mask = self.window(t_from, sigma_at_least)
+        return float(np.sqrt(np.mean((self.lam[mask] - self.lam_d[mask]) ** 2))) if mask.any() else 0.0
+
+    def is_finite(self) -> bool:
+        """True when every logged signal is finite."""
+        return all(np.isfinite(getattr(self, n)).all() for n in ARRAYS if n != "rank_deficient")
