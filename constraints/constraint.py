@@ -81,6 +81,7 @@ class Constraint(ABC):
         self.m = int(m)
         independent = None if independent_joints is None else robot.joint_indices(independent_joints)
         self.tangent = TangentBasis(robot.nv, self.m, independent, branch_hint, rank_tolerance)
+        self._q_indices: tuple[np.ndarray, np.ndarray] | None = None
         self._cache_key: tuple[bytes, bytes] | None = None
         self._cache_terms: ConstrainedTerms | None = None
 
@@ -134,6 +135,16 @@ class Constraint(ABC):
     def independent_indices(self) -> np.ndarray:
         """Velocity indices of the independent coordinates (k,)."""
         return self.tangent.independent
+
+    @property
+    def independent_q_indices(self) -> np.ndarray:
+        """Configuration indices of the independent coordinates (k,) (1-DoF joints, nq = nv)."""
+        independent = self.independent_indices
+        cached = self._q_indices
+        if cached is None or cached[0] is not independent:
+            cached = (independent, self.robot.configuration_indices(independent))
+            self._q_indices = cached
+        return cached[1]
 
     @property
     def independent_joints(self) -> tuple[str, ...]:
@@ -250,6 +261,7 @@ class Constraint(ABC):
         q: np.ndarray,
         v: np.ndarray,
         M_inv: np.ndarray,
+        J_impulse: np.ndarray | None = None,
         *,
         hold_independent: bool = False,
         tolerance: float = 1e-11,
@@ -289,7 +301,7 @@ class Constraint(ABC):
             if np.abs(phi).max() > tolerance:
                 q = self.project(q, hold_independent=hold_independent, tolerance=tolerance)
                 J = self.jacobian(q)
-        B = M_inv @ J.T
+        B = M_inv @ (J if J_impulse is None else J_impulse).T
         impulse = damped_square_solve(J @ B, J @ v, 1e-12)
         return q, v - B @ impulse, impulse
 

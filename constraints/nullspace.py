@@ -89,6 +89,7 @@ class TangentBasis:
         self._hint = None if branch_hint is None else self._check_hint(branch_hint)
         self._held: np.ndarray | None = None
         self._in_rank_loss = False
+        self._memo: tuple[np.ndarray, NullSpaceInfo] | None = None
 
     # -------------------------------------------------------------------------------- partition
     def _set_partition(self, independent: np.ndarray) -> None:
@@ -104,6 +105,9 @@ class TangentBasis:
             )
         self._independent = np.sort(independent)
         self._dependent = np.setdiff1d(np.arange(self.nv), self._independent)
+        self._template = np.zeros((self.nv, self.k))
+        self._template[self._independent] = np.eye(self.k)
+        self._single_dependent = int(self._dependent[0]) if self.m == 1 else -1
 
     @property
     def independent(self) -> np.ndarray:
@@ -145,13 +149,24 @@ class TangentBasis:
     # ------------------------------------------------------------------------------------ basis
     def sigma_min(self, J: np.ndarray) -> float:
         """Smallest singular value of J_b."""
-        Jb = J[:, self.dependent]
         if self.m == 1:
-            return float(abs(Jb[0, 0]))
-        return float(np.linalg.svd(Jb, compute_uv=False)[-1])
+            return abs(float(J[0, self.dependent[0]]))
+        return float(np.linalg.svd(J[:, self.dependent], compute_uv=False)[-1])
 
     def basis(self, J: np.ndarray) -> NullSpaceInfo:
-        """The tangent basis at a configuration with constraint Jacobian J (m, nv)."""
+        """The tangent basis at a configuration with constraint Jacobian J (m, nv).
+
+        The result for the last J object is memoised: callers that share one evaluation of
+        the constraint (the plant and a controller at the same state) compute it once.
+        """
+        memo = self._memo
+        if memo is not None and memo[0] is J:
+            return memo[1]
+        info = self._basis(J)
+        self._memo = (J, info)
+        return info
+
+    def _basis(self, J: np.ndarray) -> NullSpaceInfo:
         if self._independent is None:
             if np.linalg.norm(J) < self.rank_tolerance and self._hint is not None:
                 return self._from_hint()
@@ -159,13 +174,12 @@ class TangentBasis:
         a, b = self._independent, self._dependent
         sigma = self.sigma_min(J)
         if sigma >= self.rank_tolerance:
-            L = np.zeros((self.nv, self.k))
-            L[a] = np.eye(self.k)
-            Jb = J[:, b]
+            L = self._template.copy()
             if self.m == 1:
-                L[b] = -J[:, a] / Jb[0, 0]
+                row = J[0]
+                L[self._single_dependent] = row[a] * (-1.0 / row[self._single_dependent])
             else:
-                L[b] = -np.linalg.solve(Jb, J[:, a])
+                L[b] = -np.linalg.solve(J[:, b], J[:, a])
             self._held = L
             if self._in_rank_loss:
                 logger.info("constraint Jacobian regular again (σ_min(J_b) = %.2e)", sigma)
@@ -211,6 +225,7 @@ class TangentBasis:
         """Forget the branch history (the partition is kept)."""
         self._held = None
         self._in_rank_loss = False
+        self._memo = None
 
     def particular_solution(self, J: np.ndarray, rhs: np.ndarray, rank_deficient: bool) -> np.ndarray:
         """The vector p (nv,) with p_a = 0 and J p = rhs: p_b = J_b⁻¹ rhs (damped at rank loss).
@@ -220,9 +235,8 @@ class TangentBasis:
         p = np.zeros(self.nv)
         if rank_deficient:
             return p
-        Jb = J[:, self._dependent]
         if self.m == 1:
-            p[self._dependent] = rhs / Jb[0, 0]
+            p[self._single_dependent] = rhs[0] / J[0, self._single_dependent]
         else:
-            p[self._dependent] = np.linalg.solve(Jb, rhs)
+            p[self._dependent] = np.linalg.solve(J[:, self._dependent], rhs)
         return p

@@ -110,14 +110,12 @@ class SurfaceConstraint(Constraint):
             gradient = surface.gradient(x)
             phi = np.array([surface.value(x)])
             J = (gradient @ Jx)[None, :]
-            Jdot_v = np.array(
-                [gradient @ point.acceleration_bias + xdot @ surface.hessian(x) @ xdot]
-            )
+            Jdot_v = np.array([gradient @ point.acceleration_bias + surface.curvature(x, xdot)])
         else:
             gradients = self._gradients(x)
             phi = np.array([s.value(x) for s in self.surfaces])
             J = gradients @ Jx
-            curvature = np.array([xdot @ s.hessian(x) @ xdot for s in self.surfaces])
+            curvature = np.array([s.curvature(x, xdot) for s in self.surfaces])
             Jdot_v = gradients @ point.acceleration_bias + curvature
         return ConstrainedTerms(point.M, point.M_inv, point.bias, phi, J, Jdot_v)
 

@@ -58,6 +58,10 @@ class Surface(ABC):
     def describe(self) -> dict[str, Any]:
         """A JSON-serialisable description (kind and parameters), for metadata and viewers."""
 
+    def curvature(self, x: np.ndarray, xdot: np.ndarray) -> float:
+        """ẋᵀ ∇²φ(x) ẋ, the surface's contribution to Φ̈ [1/s² times the units of φ]."""
+        return float(xdot @ self.hessian(x) @ xdot)
+
 
 class Plane(Surface):
     r"""Plane through ``point`` with ``normal``: :math:`φ(x) = n̂ᵀ (x − p)`, the signed distance."""
@@ -75,6 +79,9 @@ class Plane(Surface):
 
     def hessian(self, x: np.ndarray) -> np.ndarray:
         return self._zero_hessian
+
+    def curvature(self, x: np.ndarray, xdot: np.ndarray) -> float:
+        return 0.0
 
     def describe(self) -> dict[str, Any]:
         return {"kind": "plane", "point": self.point.tolist(), "normal": self.normal.tolist()}
@@ -97,6 +104,9 @@ class Sphere(Surface):
 
     def hessian(self, x: np.ndarray) -> np.ndarray:
         return self._hessian
+
+    def curvature(self, x: np.ndarray, xdot: np.ndarray) -> float:
+        return float(xdot @ xdot) / self.radius
 
     def describe(self) -> dict[str, Any]:
         return {"kind": "sphere", "center": self.center.tolist(), "radius": self.radius}

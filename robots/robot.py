@@ -79,6 +79,7 @@ class Robot:
         self._visual_model: pin.GeometryModel | None = None
         self._zero_v = np.zeros(model.nv)
         self._strict_lower = np.tril_indices(model.nv, -1)
+        self._joint_v_starts = np.array([joint.idx_v for joint in model.joints[1:]])
         self.joint_names: tuple[str, ...] = tuple(model.names[1:])
         """Names of the joints, in the order of q and v."""
 
@@ -378,6 +379,21 @@ class Robot:
                          self._model.upperPositionLimit, np.pi)
         pin.seed(int(rng.integers(2**31 - 1)))
         return pin.randomConfiguration(self._model, lower, upper)
+
+    def configuration_indices(self, velocity_indices: Sequence[int]) -> np.ndarray:
+        """Indices in q of the given velocity indices, for joints whose nq = nv = 1."""
+        indices = []
+        for index in velocity_indices:
+            joint_id = int(np.searchsorted(self._joint_v_starts, index, side="right"))
+            joint = self._model.joints[joint_id]
+            if joint.nq != 1 or joint.nv != 1:
+                raise InvalidStateError(
+                    f"velocity index {index} belongs to joint '{self._model.names[joint_id]}' "
+                    f"with nq = {joint.nq}, nv = {joint.nv}; only 1-DoF joints with nq = 1 "
+                    "map to one configuration coordinate"
+                )
+            indices.append(joint.idx_q + index - joint.idx_v)
+        return np.array(indices, dtype=int)
 
     def joint_indices(self, names: Sequence[str]) -> list[int]:
         """Velocity indices of the named one-degree-of-freedom joints."""

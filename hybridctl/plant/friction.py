@@ -30,6 +30,8 @@ class JointFriction:
     smoothing_velocity: float = 0.01
     _b: np.ndarray = field(init=False, repr=False, compare=False)
     _fc: np.ndarray = field(init=False, repr=False, compare=False)
+    _zero: bool = field(init=False, repr=False, compare=False)
+    _inverse_smoothing: float = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         b = np.atleast_1d(np.asarray(self.viscous, dtype=float))
@@ -45,15 +47,17 @@ class JointFriction:
             )
         object.__setattr__(self, "_b", b)
         object.__setattr__(self, "_fc", fc)
+        object.__setattr__(self, "_zero", not (b.any() or fc.any()))
+        object.__setattr__(self, "_inverse_smoothing", 1.0 / self.smoothing_velocity)
 
     @property
     def is_zero(self) -> bool:
         """True when both coefficients vanish."""
-        return not (self._b.any() or self._fc.any())
+        return self._zero
 
     def __call__(self, v: np.ndarray) -> np.ndarray:
         """f(v) (nv,) [N·m]."""
-        return self._b * v + self._fc * np.tanh(v / self.smoothing_velocity)
+        return self._b * v + self._fc * np.tanh(v * self._inverse_smoothing)
 
     def describe(self) -> dict[str, Any]:
         return {

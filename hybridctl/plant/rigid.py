@@ -10,10 +10,11 @@ so, with a_free = M⁻¹ r and S = J_Φ M⁻¹ W (m × m),
 
 .. math:: S λ = J_Φ a_{free} + γ .
 
-S is solved as a damped least-squares problem, min ‖Sλ − (J a_free + γ)‖² + ε²‖λ‖²: exact to
-(ε/σ)² where J_Φ has full rank, and finite where it loses rank (the paper's q1 = 0, where the wall
-force makes no joint torque and rigid-body dynamics do not determine λ). There, λ is the
-minimum-norm force consistent with the motion, and every such step is flagged.
+S is solved exactly where J_Φ has full rank. Where it loses rank (σ_min(J_b) below the
+constraint's rank tolerance; the paper's q1 = 0, where the wall force makes no joint torque and
+rigid-body dynamics do not determine λ) it is solved as the damped least-squares problem
+min ‖Sλ − (J a_free + γ)‖² + ε²‖λ‖², which stays finite; such steps are flagged
+(``rank_deficient``) and λ there is the regularised multiplier, not a physical force.
 
 Two formulations:
 
@@ -55,7 +56,7 @@ class RigidPlant(Plant):
         formulation: ``"kkt"`` or ``"reduced"``.
         baumgarte: (α [1/s], β [1/s]) of the drift correction γ += 2αΦ̇ + β²Φ (``"kkt"`` only).
         projection: project the state onto the constraint after each step.
-        force_damping: ε of the damped solve for λ [units of S, 1/kg for a surface].
+        force_damping: ε of the damped solve for λ at rank loss [units of S, 1/kg for a surface].
     """
 
     kind = "rigid"
@@ -86,6 +87,7 @@ class RigidPlant(Plant):
         self.projection = bool(projection)
         self.force_damping = float(force_damping)
         self._last_M_inv = np.eye(self.robot.nv)
+        self._last_J: np.ndarray | None = None
 
     def evaluate(
         self,
@@ -98,7 +100,7 @@ class RigidPlant(Plant):
         constraint = self.constraint
         terms = constraint.terms(q, v)
         J, M_inv = terms.J, terms.M_inv
-        self._last_M_inv = M_inv
+        self._last_M_inv, self._last_J = M_inv, J
         friction = self._friction(v)
         disturbance = self.disturbance(t)
         joint_solve = lam_measured is None and command.force_feedback is not None
@@ -116,8 +118,14 @@ class RigidPlant(Plant):
         if not reduced:
             alpha, beta = self.baumgarte
             gamma = gamma + (2.0 * alpha) * (J @ v) + (beta * beta) * terms.phi
-        lam = damped_square_solve(J @ B, J @ a_free + gamma, self.force_damping)
         info = constraint.nullspace_info(q, J)
+        S, r = J @ B, J @ a_free + gamma
+        if info.rank_deficient:
+            lam = damped_square_solve(S, r, self.force_damping)
+        elif S.shape[0] == 1:
+            lam = r / S[0, 0]
+        else:
+            lam = np.linalg.solve(S, r)
         if reduced:
             L = info.L
             p = constraint.tangent.particular_solution(J, -terms.Jdot_v, info.rank_deficient)
@@ -139,7 +147,7 @@ class RigidPlant(Plant):
         if not self.projection and self.formulation == "kkt":
             return q, v, None
         return self.constraint.correct_state(
-            q, v, self._last_M_inv, hold_independent=self.formulation == "reduced"
+            q, v, self._last_M_inv, self._last_J, hold_independent=self.formulation == "reduced"
         )
 
     def describe(self) -> dict[str, Any]:

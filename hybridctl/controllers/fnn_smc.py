@@ -1,0 +1,136 @@
+r"""The paper's fuzzy-neural-network sliding-mode hybrid force/position law, for any constraint.
+
+With e = q_a − q_a,d the error of the independent coordinates (NOTES item 1: actual minus
+desired), the reduced sliding variable and reference velocity (eqs. 10–11) are
+
+.. math:: s = \dot e + k_1 e, \qquad \dot q_{a,r} = \dot q_{a,d} − k_1 e,
+
+and the joint-space sliding variable on which the 2 × 2 gains act (NOTES item 5) is
+σ = q̇ − L q̇_{a,r} = L s. The torque (eq. 19) is
+
+.. math::
+
+    τ = \hat W^T \hat h(x) − k_d σ − k_r \operatorname{sw}(σ) + J_Φ^T λ_r, \qquad
+    λ_r = λ_d − A_λ (λ − λ_d),
+
+with sw = sign (as printed) or a boundary layer, and the FNN (eqs. 13–15) adapted by the
+laws of :meth:`hybridctl.fnn.FuzzyNeuralNetwork.adaptation_rates`, whose signs follow from the
+Lyapunov function of eq. (23) with these conventions (NOTES item 6).
+
+The FNN input. The paper calls it S_L; eq. (10) writes S_L with ė_λ, which the algebraic force
+loop does not define (λ jumps with τ), and eq. (23) uses S_L as the reduced sliding variable. The
+default input is therefore σ = L s, two numbers for the paper's arm as its 2-input FNN needs;
+``fnn_input="sigma-force"`` appends the previous step's force error.
+
+The force term enters as the command's force feedback T = −J_Φᵀ A_λ, so that the plant solves
+it with λ (ideal sensor) or applies it to the sampled λ.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from constraints import Constraint
+from hybridctl.controllers.base import Command, Controller, ControllerInput
+from hybridctl.controllers.gains import FNNSMCGains, as_vector
+from hybridctl.fnn import FNNState, FuzzyNeuralNetwork
+from hybridctl.references import Reference
+
+__all__ = ["FNNSlidingModeController", "SlidingModeController"]
+
+
+class FNNSlidingModeController(Controller):
+    """The paper's law (eqs. 10, 11, 19, 20) on the reduced coordinates of any constraint.
+
+    Args:
+        constraint: the controller's model of the constraint (its robot, Φ, J_Φ, L).
+        reference: desired independent coordinates and force.
+        gains: gains; the paper's by default.
+        use_fnn: False gives the same law without model compensation (:class:`SlidingModeController`).
+    """
+
+    name = "fnn-smc"
+
+    def __init__(
+        self,
+        constraint: Constraint,
+        reference: Reference,
+        gains: FNNSMCGains | None = None,
+        *,
+        use_fnn: bool = True,
+    ) -> None:
+        self.constraint = constraint
+        self.reference = reference
+        self.gains = FNNSMCGains() if gains is None else gains
+        nv, m, k = constraint.robot.nv, constraint.m, constraint.n_independent
+        g = self.gains
+        self._k1 = as_vector(g.k1, k, "k1", "1/s")
+        self._k_d = as_vector(g.k_d, nv, "k_d", "N·m·s/rad")
+        self._k_r = as_vector(g.k_r, nv, "k_r", "N·m")
+        self._A = as_vector(g.A_lambda, m, "A_lambda", "-")
+        self._one_plus_A = 1.0 + self._A
+        self.use_fnn = use_fnn
+        n_inputs = nv + (m if g.fnn_input == "sigma-force" else 0)
+        self._initial_state = FNNState.uniform_grid(n_inputs, nv, np.asarray(g.centres), g.width)
+        self.fnn = FuzzyNeuralNetwork(self._initial_state.copy())
+        self._pending: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._t_last: float | None = None
+        self._zero_tau = np.zeros(nv)
+
+    def reset(self) -> None:
+        self.fnn = FuzzyNeuralNetwork(self._initial_state.copy())
+        self._pending = None
+        self._t_last = None
+
+    @property
+    def state(self) -> FNNState:
+        """The FNN's adaptive state (W, c, b)."""
+        return self.fnn.state
+
+    def compute(self, t: float, state: ControllerInput) -> Command:
+        constraint = self.constraint
+        if self._pending is not None and self._t_last is not None and t > self._t_last:
+            self.fnn.apply_rates(self._pending, t - self._t_last)
+        q, v = state.q, state.v
+        terms = constraint.terms(q, v)
+        L = constraint.nullspace_info(q, terms.J).L
+        reference = self.reference.at(t)
+        e = q[constraint.independent_q_indices] - reference.q_a
+        e_dot = v[constraint.independent_indices] - reference.v_a
+        s = e_dot + self._k1 * e
+        sigma = L @ s
+        g = self.gains
+        if g.switching == "sign":
+            switching = np.sign(sigma)
+        else:
+            switching = np.clip(sigma / g.boundary_layer, -1.0, 1.0)
+        lam_d = reference.lam
+        tau = (
+            -self._k_d * sigma
+            - self._k_r * switching
+            + terms.J.T @ (self._one_plus_A * lam_d)
+        )
+        if self.use_fnn:
+            x = sigma if g.fnn_input == "sigma" else np.concatenate([sigma, state.lam - lam_d])
+            tau = tau + self.fnn.output(x)
+            self._pending = self.fnn.adaptation_rates(x, sigma, g.gamma_w, g.gamma_c, g.gamma_b)
+        self._t_last = t
+        force_feedback = -(terms.J.T * self._A)
+        return Command(tau, force_feedback, reference.q, reference.v, lam_d)
+
+    def describe(self) -> dict[str, Any]:
+        return {"name": self.name, "gains": self.gains.as_dict(), "use_fnn": self.use_fnn,
+                "reference": self.reference.describe()}
+
+
+class SlidingModeController(FNNSlidingModeController):
+    """Baseline: the same sliding-mode law without the FNN compensation (Ŵᵀĥ ≡ 0)."""
+
+    name = "smc"
+
+    def __init__(
+        self, constraint: Constraint, reference: Reference, gains: FNNSMCGains | None = None
+    ) -> None:
+        super().__init__(constraint, reference, gains, use_fnn=False)

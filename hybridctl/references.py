@@ -1,0 +1,136 @@
+r"""References for the hybrid law: a trajectory of the independent coordinates and a force.
+
+A reference gives, at time t, the desired independent coordinates q_a,d with their first two
+derivatives, the desired constraint force λ_d, and, for logging and metrics, the full desired
+configuration q_d = (q_a,d, ψ(q_a,d)) on the constraint and its velocity v_d = L q̇_a,d.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from constraints import Constraint
+
+__all__ = [
+    "IndependentTrajectory",
+    "PaperReference",
+    "Reference",
+    "ReferenceSample",
+]
+
+
+class ReferenceSample(NamedTuple):
+    """The reference at one instant."""
+
+    q_a: np.ndarray
+    """Desired independent coordinates (k,) [rad]."""
+    v_a: np.ndarray
+    """Their velocity (k,) [rad/s]."""
+    a_a: np.ndarray
+    """Their acceleration (k,) [rad/s²]."""
+    lam: np.ndarray
+    """Desired constraint force λ_d (m,) [N]."""
+    q: np.ndarray | None
+    """Full desired configuration on the constraint (nq,), if known."""
+    v: np.ndarray | None
+    """Full desired velocity (nv,), if known."""
+
+
+class Reference(ABC):
+    """A desired motion in the independent coordinates and a desired constraint force."""
+
+    @abstractmethod
+    def at(self, t: float) -> ReferenceSample:
+        """The reference at time t [s]."""
+
+    def describe(self) -> dict[str, Any]:
+        """A JSON-serialisable description."""
+        return {"kind": type(self).__name__}
+
+
+class IndependentTrajectory(Reference):
+    r"""Any trajectory of the independent coordinates and any force profile.
+
+    Args:
+        position: q_a,d(t) (k,) [rad].
+        velocity: q̇_a,d(t) (k,) [rad/s].
+        acceleration: q̈_a,d(t) (k,) [rad/s²].
+        force: λ_d(t) (m,) [N]; a constant array or a function of t.
+        constraint: when given, q_d is completed on the constraint by Newton with the
+            independent coordinates held (warm-started from the previous sample), and
+            v_d = L(q_d) q̇_a,d.
+        start: configuration (nq,) near q_d(0) to start the completion from.
+    """
+
+    def __init__(
+        self,
+        position: Callable[[float], Any],
+        velocity: Callable[[float], Any],
+        acceleration: Callable[[float], Any],
+        force: Any,
+        *,
+        constraint: Constraint | None = None,
+        start: np.ndarray | None = None,
+    ) -> None:
+        self._position, self._velocity, self._acceleration = position, velocity, acceleration
+        self._force = force if callable(force) else (lambda t, f=np.atleast_1d(force): f)
+        self._constraint = constraint
+        self._guess = None if start is None else np.asarray(start, dtype=float).copy()
+
+    def at(self, t: float) -> ReferenceSample:
+        q_a = np.atleast_1d(np.asarray(self._position(t), dtype=float))
+        v_a = np.atleast_1d(np.asarray(self._velocity(t), dtype=float))
+        a_a = np.atleast_1d(np.asarray(self._acceleration(t), dtype=float))
+        lam = np.atleast_1d(np.asarray(self._force(t), dtype=float))
+        q = v = None
+        if self._constraint is not None:
+            constraint = self._constraint
+            guess = constraint.robot.neutral() if self._guess is None else self._guess.copy()
+            guess[constraint.independent_q_indices] = q_a
+            q = constraint.project(guess, hold_independent=True)
+            v = constraint.nullspace(q) @ v_a
+            self._guess = q
+        return ReferenceSample(q_a, v_a, a_a, lam, q, v)
+
+
+class PaperReference(Reference):
+    r"""The paper's reference: q_d1 = sin t, λ_d = 10 sin t, on the branch q2 = π − 2 q1.
+
+    q_d = (sin t, π − 2 sin t) and v_d = (cos t, −2 cos t) follow from ψ(q1) = π − 2 q1
+    (section 4.1, eq. 27).
+
+    Args:
+        amplitude: of q_d1 [rad] (1 in the paper).
+        force_amplitude: of λ_d [N] (10 in the paper).
+        frequency: angular frequency ω of both [rad/s] (1 in the paper).
+    """
+
+    def __init__(
+        self, amplitude: float = 1.0, force_amplitude: float = 10.0, frequency: float = 1.0
+    ) -> None:
+        self.amplitude, self.force_amplitude, self.frequency = amplitude, force_amplitude, frequency
+
+    def at(self, t: float) -> ReferenceSample:
+        w = self.frequency
+        s, c = np.sin(w * t), np.cos(w * t)
+        q1, v1, a1 = self.amplitude * s, self.amplitude * w * c, -self.amplitude * w * w * s
+        return ReferenceSample(
+            np.array([q1]),
+            np.array([v1]),
+            np.array([a1]),
+            np.array([self.force_amplitude * s]),
+            np.array([q1, np.pi - 2.0 * q1]),
+            np.array([v1, -2.0 * v1]),
+        )
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "kind": "paper",
+            "q_d1": f"{self.amplitude} sin({self.frequency} t)",
+            "lambda_d": f"{self.force_amplitude} sin({self.frequency} t)",
+            "branch": "q2 = pi - 2 q1",
+        }
