@@ -1,9 +1,26 @@
 """Hybrid force/position control of constrained arms: controllers, plant, scenarios, reports.
 
-The Meshcat viewer lives in :mod:`hybridctl.viewer` and is not imported here, so that the core
-never needs a browser.
+Sub-packages: :mod:`hybridctl.controllers`, :mod:`hybridctl.plant`; modules
+:mod:`hybridctl.references`, :mod:`hybridctl.simulation`, :mod:`hybridctl.result`. The Meshcat
+viewer lives in :mod:`hybridctl.viewer` and is not imported here, so that the core never needs a
+browser.
 """
 
-from hybridctl.exceptions import InvalidParameterError, ScenarioError, SimulationDiverged
+from hybridctl.exceptions import (
+    InitialStateError,
+    InvalidParameterError,
+    ScenarioError,
+    SimulationDiverged,
+)
+from hybridctl.result import DynamicsResidual, SimulationResult
+from hybridctl.simulation import simulate
 
-__all__ = ["InvalidParameterError", "ScenarioError", "SimulationDiverged"]
+__all__ = [
+    "DynamicsResidual",
+    "InitialStateError",
+    "InvalidParameterError",
+    "ScenarioError",
+    "SimulationDiverged",
+    "SimulationResult",
+    "simulate",
+]

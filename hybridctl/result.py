@@ -184,5 +184,6 @@ class SimulationResult:
         return float(np.sqrt(np.mean((self.lam[mask] - self.lam_d[mask]) ** 2))) if mask.any() else 0.0
 
     def is_finite(self) -> bool:
-        """True when every logged signal is finite."""
-        return all(np.isfinite(getattr(self, n)).all() for n in ARRAYS if n != "rank_deficient")
+        """True when every simulated signal is finite (references are NaN when there is none)."""
+        simulated = ("t", "q", "v", "tau", "lam", "friction", "disturbance", "phi", "sigma_min")
+        return all(np.isfinite(getattr(self, name)).all() for name in simulated)

@@ -42,7 +42,7 @@ def simulate(
     sensor: ForceSensor | None = None,
     progress: bool | None = None,
     velocity_limit: float = 1e3,
-    force_limit: float = 1e8,
+    force_limit: float = 1e10,
     constraint_tolerance: float = 1e-8,
     metadata: dict[str, Any] | None = None,
 ) -> SimulationResult:
