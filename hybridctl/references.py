@@ -61,9 +61,11 @@ class IndependentTrajectory(Reference):
         acceleration: q̈_a,d(t) (k,) [rad/s²].
         force: λ_d(t) (m,) [N]; a constant array or a function of t.
         constraint: when given, q_d is completed on the constraint by Newton with the
-            independent coordinates held (warm-started from the previous sample), and
+            independent coordinates held, started from the previous sample moved along the
+            tangent basis (so that it stays on the branch it started on), and
             v_d = L(q_d) q̇_a,d.
-        start: configuration (nq,) near q_d(0) to start the completion from.
+        start: configuration (nq,) on the wanted branch near q_d(0) (the robot's neutral
+            configuration when None, which may lie near another branch).
     """
 
     def __init__(
@@ -89,8 +91,15 @@ class IndependentTrajectory(Reference):
         q = v = None
         if self._constraint is not None:
             constraint = self._constraint
-            guess = constraint.robot.neutral() if self._guess is None else self._guess.copy()
-            guess[constraint.independent_q_indices] = q_a
+            indices = constraint.independent_q_indices
+            if self._guess is None:
+                guess = constraint.robot.neutral()
+                guess[indices] = q_a
+            else:
+                previous = self._guess
+                step = constraint.nullspace(previous) @ (q_a - previous[indices])
+                guess = constraint.robot.integrate(previous, step)
+                guess[indices] = q_a
             q = constraint.project(guess, hold_independent=True)
             v = constraint.nullspace(q) @ v_a
             self._guess = q
