@@ -1,15 +1,20 @@
-"""The ``hybridctl`` command line."""
+"""The ``hybridctl`` command line: ``robots``, ``paper``, ``replay``."""
 
 from __future__ import annotations
 
 import argparse
 import logging
 import sys
+import time
 from collections.abc import Sequence
+from pathlib import Path
 
 import robots
+from hybridctl.exceptions import SimulationDiverged
 
-__all__ = ["main"]
+__all__ = ["build_parser", "main"]
+
+logger = logging.getLogger("hybridctl")
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
@@ -23,16 +28,137 @@ def _cmd_robots(args: argparse.Namespace) -> int:
     return 0
 
 
+def _write_outputs(scenario, result, out: Path, *, replay: bool) -> list[Path]:
+    from hybridctl import report
+    from hybridctl.scenarios.paper import RANK_LOSS_WINDOW
+
+    out.mkdir(parents=True, exist_ok=True)
+    result.save(out)
+    claims = scenario.claims(result)
+    written = [out / "result.npz", out / "metadata.json"]
+    written.append(report.write_metrics(result, claims, out / "metrics.json"))
+    window = RANK_LOSS_WINDOW if scenario.name == "paper" else None
+    written.append(report.plot_joint_tracking(result, out / "fig2_joint1_tracking.png",
+                                              rank_loss_window=window))
+    written.append(report.plot_force_tracking(result, out / "fig3_force_tracking.png",
+                                              rank_loss_window=window))
+    if replay:
+        from hybridctl.viewer import write_replay
+
+        written.append(write_replay(result, scenario.constraint, out / "replay.html"))
+    return written
+
+
+def _run_and_report(scenario, args: argparse.Namespace) -> int:
+    from hybridctl import report
+
+    started = time.perf_counter()
+    try:
+        result = scenario.run(progress=None if not args.quiet else False)
+    except SimulationDiverged as error:
+        print(f"hybridctl: the run stopped: {error}", file=sys.stderr)
+        return 3
+    out = Path(args.out)
+    written = _write_outputs(scenario, result, out, replay=not args.no_replay)
+    claims = scenario.claims(result)
+    print(f"{scenario.description}")
+    print(f"controller {result.metadata['controller']['name']}, plant "
+          f"{result.metadata['plant']['kind']}, sensor {result.metadata['sensor']['kind']}, "
+          f"dt = {result.dt:g} s, {result.t[-1]:g} s simulated in "
+          f"{result.metadata['wall_time_s']:.2f} s\n")
+    print(report.claims_table(claims))
+    print(f"\nwritten to {out}/: " + ", ".join(p.name for p in written)
+          + f"  (total {time.perf_counter() - started:.2f} s)")
+    if args.view:
+        from hybridctl.viewer import LiveViewer
+
+        with LiveViewer() as viewer:
+            viewer.show(scenario.constraint)
+            print(f"live viewer at {viewer.url} (Ctrl-C to stop)")
+            viewer.open_browser()
+            try:
+                while True:
+                    viewer.play(result, realtime_factor=1.0)
+            except KeyboardInterrupt:
+                pass
+    return 0
+
+
+def _cmd_paper(args: argparse.Namespace) -> int:
+    from hybridctl import report
+    from hybridctl.scenarios.paper import PAPER_CONTROLLERS, paper_scenario
+
+    options = {"plant": args.plant, "sensor": args.sensor, "t_end": args.t_end, "dt": args.dt}
+    if not args.compare:
+        return _run_and_report(paper_scenario(controller=args.controller, **options), args)
+    claims = {}
+    for name in PAPER_CONTROLLERS:
+        scenario = paper_scenario(controller=name, **options)
+        try:
+            result = scenario.run(progress=False)
+        except SimulationDiverged as error:
+            print(f"{name}: the run stopped: {error}", file=sys.stderr)
+            continue
+        _write_outputs(scenario, result, Path(args.out) / name, replay=False)
+        claims[name] = scenario.claims(result)
+    if not claims:
+        return 3
+    print(report.comparison_table(claims))
+    print(f"\nper-controller results in {args.out}/<controller>/")
+    return 0
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from hybridctl.viewer import replay_directory
+
+    path = replay_directory(Path(args.directory), Path(args.output) if args.output else None)
+    print(f"replay written to {path} ({path.stat().st_size / 1e6:.1f} MB)")
+    if args.open:
+        import webbrowser
+
+        webbrowser.open(path.resolve().as_uri())
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every sub-command."""
+    from hybridctl.scenarios.paper import PAPER_CONTROLLERS
+
     parser = argparse.ArgumentParser(
         prog="hybridctl",
         description="Hybrid force/position control of constrained robot arms.",
     )
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
     listing = commands.add_parser("robots", help="list the loadable robot models")
     listing.set_defaults(handler=_cmd_robots)
+
+    paper = commands.add_parser(
+        "paper", help="run the paper's case: metrics, figures, replay",
+        description="Run the canonical case of Wang & Sun (planar 2-link arm on the wall x = 0) "
+        "and write result files, metrics.json, the paper's figures and an HTML replay.",
+    )
+    paper.add_argument("--t-end", type=float, default=10.0, help="duration [s] (10)")
+    paper.add_argument("--dt", type=float, default=1e-4, help="step [s] (1e-4)")
+    paper.add_argument("--controller", choices=list(PAPER_CONTROLLERS), default="fnn-smc",
+                       help="controller (fnn-smc: the paper's law)")
+    paper.add_argument("--plant", choices=["rigid", "compliant"], default="rigid")
+    paper.add_argument("--sensor", choices=["ideal", "sampled"], default="ideal",
+                       help="ideal: force loop solved jointly; sampled: previous step's force")
+    paper.add_argument("--out", default="runs/paper", help="output folder (runs/paper)")
+    paper.add_argument("--view", action="store_true", help="open the live Meshcat viewer")
+    paper.add_argument("--compare", action="store_true",
+                       help="run every named controller and print one table")
+    paper.add_argument("--no-replay", action="store_true", help="skip the HTML replay")
+    paper.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    paper.set_defaults(handler=_cmd_paper)
+
+    replay = commands.add_parser("replay", help="write (and open) the HTML replay of a saved run")
+    replay.add_argument("directory", help="folder with result.npz and metadata.json")
+    replay.add_argument("--output", help="HTML file (DIR/replay.html)")
+    replay.add_argument("--open", action="store_true", help="open it in the browser")
+    replay.set_defaults(handler=_cmd_replay)
     return parser
 
 
@@ -41,7 +167,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     logging.basicConfig(
-        level=logging.DEBUG if args.verbose else logging.INFO,
+        level=logging.DEBUG if args.verbose else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
         stream=sys.stderr,
     )

@@ -1,0 +1,92 @@
+"""A scenario: everything one run needs (plant, controller, initial state, timing), and its claims."""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from constraints import SurfaceConstraint
+from hybridctl.controllers.base import Controller
+from hybridctl.plant.base import Plant
+from hybridctl.plant.sensors import ForceSensor
+from hybridctl.result import SimulationResult
+from hybridctl.simulation import simulate
+
+__all__ = ["Claim", "Scenario"]
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One line of a claims table: what is claimed, what the run measured, whether it holds."""
+
+    name: str
+    """Short label."""
+    claimed: str
+    """The claim as stated (by the paper or the scenario)."""
+    measured: float
+    """What this run measured."""
+    unit: str
+    """Unit of ``measured``."""
+    holds: bool | None
+    """True/False against the claim; None for a figure reported without a claim."""
+    note: str = ""
+    """How it was measured (window, exclusions)."""
+
+
+@dataclass
+class Scenario:
+    """A runnable case.
+
+    Attributes:
+        name: scenario name (``paper``, ``ur5-plane`` …).
+        description: one sentence.
+        constraint: the plant's constraint (the controller holds its own model).
+        plant: the plant.
+        controller: the feedback law.
+        q0, v0: initial state.
+        t_end, dt: duration and step [s].
+        sensor: force sensor.
+        integrator: integrator name.
+        claims: function of the result returning the claims table.
+        settings: JSON-serialisable choices (friction, plant kind …) for the metadata.
+    """
+
+    name: str
+    description: str
+    constraint: SurfaceConstraint
+    plant: Plant
+    controller: Controller
+    q0: np.ndarray
+    v0: np.ndarray | None
+    t_end: float
+    dt: float
+    sensor: ForceSensor
+    integrator: str = "semi-implicit-euler"
+    claims: Callable[[SimulationResult], list[Claim]] = field(default=lambda result: [])
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    def run(self, progress: bool | None = None) -> SimulationResult:
+        """Simulate the scenario; the wall-clock time goes into the metadata."""
+        start = time.perf_counter()
+        result = simulate(
+            self.plant,
+            self.controller,
+            self.q0,
+            self.v0,
+            t_end=self.t_end,
+            dt=self.dt,
+            integrator=self.integrator,
+            sensor=self.sensor,
+            progress=progress,
+            metadata={"scenario": self.name, "settings": self.settings},
+        )
+        result.metadata["wall_time_s"] = time.perf_counter() - start
+        logger.info("%s: %d steps in %.2f s", self.name, len(result), result.metadata["wall_time_s"])
+        return result

@@ -1,0 +1,165 @@
+r"""The paper's canonical case (section 4): planar 2-link arm, tip on the wall x = 0.
+
+- arm ``paper_2link`` (point masses, l = 1 m, m = 1 kg, g = 9.8 m/s² along −y);
+- constraint Φ(q) = l1 cos q1 + l2 cos(q1 + q2) = 0, independent joint q1, branch
+  q2 = π − 2 q1 (``branch_hint = [1, −2]``: the start q = (0, π) is where the branches cross);
+- reference q_d1 = sin t, λ_d = 10 sin t; initial state (q1, q̇1) = (0, 0);
+- disturbance d = [3 sin 4πt, 2 sin 5πt] N·m;
+- friction (not given by the paper; our choice): viscous 0.5 N·m·s/rad plus Coulomb 0.3 N·m
+  smoothed over 0.01 rad/s, on both joints;
+- gains: the paper's (:class:`~hybridctl.controllers.gains.FNNSMCGains` defaults).
+
+The plant is rigid in the ``"reduced"`` formulation by default, which keeps the motion on the
+paper's branch through every crossing of q1 = 0 (see :mod:`hybridctl.plant.rigid`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+import robots
+from constraints import Plane, SurfaceConstraint
+from hybridctl.controllers import (
+    ComputedTorqueController,
+    Controller,
+    FNNSlidingModeController,
+    SlidingModeController,
+)
+from hybridctl.exceptions import ScenarioError
+from hybridctl.plant import (
+    CompliantPlant,
+    IdealForceSensor,
+    JointFriction,
+    PaperDisturbance,
+    RigidPlant,
+    SampledForceSensor,
+)
+from hybridctl.references import PaperReference
+from hybridctl.result import SimulationResult
+from hybridctl.scenarios.base import Claim, Scenario
+
+__all__ = [
+    "PAPER_CONTROLLERS",
+    "PAPER_FRICTION",
+    "RANK_LOSS_WINDOW",
+    "paper_claims",
+    "paper_constraint",
+    "paper_scenario",
+]
+
+PAPER_FRICTION = JointFriction(viscous=0.5, coulomb=0.3, smoothing_velocity=0.01)
+"""Friction of the canonical case (the paper gives none): 0.5 N·m·s/rad + 0.3 N·m tanh(q̇/0.01)."""
+
+RANK_LOSS_WINDOW = 0.1
+"""Force metrics leave out samples with σ_min(J_b) = |sin q1| below this [m/rad] (|q1| < 0.1 rad
+around each crossing, where λ grows like 1/|sin q1|; NOTES item 3), and also give the full figure."""
+
+PAPER_CONTROLLERS = {
+    "fnn-smc": lambda wall, reference: FNNSlidingModeController(wall, reference),
+    "smc": lambda wall, reference: SlidingModeController(wall, reference),
+    "computed-torque": lambda wall, reference: ComputedTorqueController(wall, reference),
+}
+"""Named controllers that run on the paper's case (the first is the paper's law)."""
+
+
+def paper_constraint() -> SurfaceConstraint:
+    """The wall x = 0 on the tip of ``paper_2link``, independent joint q1, on the paper's branch."""
+    arm = robots.load("paper_2link")
+    return SurfaceConstraint(
+        arm, Plane([0.0, 0.0, 0.0], [1.0, 0.0, 0.0]), independent_joints=["joint1"],
+        branch_hint=[1.0, -2.0],
+    )
+
+
+def paper_scenario(
+    *,
+    controller: str = "fnn-smc",
+    plant: str = "rigid",
+    sensor: str = "ideal",
+    t_end: float = 10.0,
+    dt: float = 1e-4,
+    stiffness: float = 1e6,
+) -> Scenario:
+    """Build the canonical case.
+
+    Args:
+        controller: a name of :data:`PAPER_CONTROLLERS`.
+        plant: ``"rigid"`` or ``"compliant"`` (a spring-damper wall of ``stiffness`` [N/m],
+            critically damped for a 1 kg tip).
+        sensor: ``"ideal"`` (force loop solved jointly) or ``"sampled"`` (previous step's λ).
+        t_end, dt: duration and step [s].
+    """
+    if controller not in PAPER_CONTROLLERS:
+        raise ScenarioError(
+            f"unknown controller {controller!r}; known: {', '.join(PAPER_CONTROLLERS)}"
+        )
+    if plant not in ("rigid", "compliant"):
+        raise ScenarioError(f"plant must be 'rigid' or 'compliant'; got {plant!r}")
+    if sensor not in ("ideal", "sampled"):
+        raise ScenarioError(f"sensor must be 'ideal' or 'sampled'; got {sensor!r}")
+    wall = paper_constraint()
+    controller_model = paper_constraint()
+    reference = PaperReference()
+    if plant == "rigid":
+        plant_object = RigidPlant(wall, PAPER_FRICTION, PaperDisturbance(), formulation="reduced")
+    else:
+        damping = 2.0 * np.sqrt(stiffness)
+        plant_object = CompliantPlant(wall, stiffness, damping, PAPER_FRICTION, PaperDisturbance())
+    controller_object: Controller = PAPER_CONTROLLERS[controller](controller_model, reference)
+    return Scenario(
+        name="paper",
+        description="Wang & Sun's planar 2-link arm with its tip on the wall x = 0 (section 4)",
+        constraint=wall,
+        plant=plant_object,
+        controller=controller_object,
+        q0=np.array([0.0, np.pi]),
+        v0=None,
+        t_end=t_end,
+        dt=dt,
+        sensor=IdealForceSensor() if sensor == "ideal" else SampledForceSensor(),
+        claims=paper_claims,
+        settings={"controller": controller, "plant": plant, "sensor": sensor,
+                  "friction": PAPER_FRICTION.describe(), "rank_loss_window": RANK_LOSS_WINDOW},
+    )
+
+
+def _crossings(result: SimulationResult) -> int:
+    q1 = result.q[:, 0]
+    return int(np.count_nonzero(np.diff(np.sign(q1[q1 != 0.0]))))
+
+
+def paper_claims(result: SimulationResult) -> list[Claim]:
+    """The paper's claims against this run (section 4.2 and the abstract)."""
+    t_from = 0.2
+    position = result.joint_tracking_error(t_from)
+    velocity = result.joint_velocity_error(t_from)
+    window = result.window(t_from, RANK_LOSS_WINDOW)
+    excluded = 100.0 * (1.0 - window.sum() / max(1, (result.t >= t_from).sum()))
+    force_windowed = result.force_tracking_error(t_from, RANK_LOSS_WINDOW)
+    force_all = result.force_tracking_error(t_from)
+    residual = result.dynamics_residual()
+    window_note = (
+        f"t ≥ {t_from} s, leaving out σ_min(J_b) < {RANK_LOSS_WINDOW} m/rad "
+        f"(|q1| < {np.arcsin(RANK_LOSS_WINDOW):.3f} rad at each crossing, {excluded:.1f} % of samples)"
+    )
+    return [
+        Claim("joint 1 angle error", "≤ 0.003 rad after 0.2 s", float(position[0]), "rad",
+              bool(position[0] <= 3e-3), "max |q1 − q_d1|, t ≥ 0.2 s"),
+        Claim("joint 2 angle error", "≤ 0.003 rad (each joint)", float(position[1]), "rad",
+              bool(position[1] <= 3e-3), "max |q2 − q_d2|, t ≥ 0.2 s (q2 = π − 2 q1)"),
+        Claim("joint 1 velocity error", "tracked well (no figure given)", float(velocity[0]),
+              "rad/s", None, "max |q̇1 − q̇_d1|, t ≥ 0.2 s"),
+        Claim("force error (windowed)", "≤ 0.001 N after 0.2 s", force_windowed, "N",
+              bool(force_windowed <= 1e-3), "max |λ − λ_d|, " + window_note),
+        Claim("force error (all samples)", "≤ 0.001 N after 0.2 s", force_all, "N",
+              bool(force_all <= 1e-3), "max |λ − λ_d|, t ≥ 0.2 s, nothing left out"),
+        Claim("force RMS error (windowed)", "—", result.force_rms_error(t_from, RANK_LOSS_WINDOW),
+              "N", None, window_note),
+        Claim("finite through q1 = 0", "stable (Lyapunov)", float(_crossings(result)),
+              "crossings", bool(result.is_finite()), "every logged signal finite"),
+        Claim("constraint violation", "Φ = 0", result.max_constraint_violation(), "m",
+              bool(result.max_constraint_violation() <= 1e-8), "max |Φ(q)|"),
+        Claim("dynamics residual", "eq. (1) holds", residual.relative, "relative",
+              residual.passes(1e-6), f"{residual.skipped_rank_deficient} rank-loss steps left out"),
+    ]
+
