@@ -260,31 +260,43 @@ class Constraint(ABC):
         self,
         q: np.ndarray,
         v: np.ndarray,
-        M_inv: np.ndarray,
         J_impulse: np.ndarray | None = None,
         *,
         hold_independent: bool = False,
         tolerance: float = 1e-11,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        velocity_tolerance: float = 1e-10,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         r"""Put a state that has drifted back on the constraint, as a constraint impulse would.
 
         q: Newton steps onto Φ = 0 (minimum-norm, or in the dependent coordinates only with
-        ``hold_independent``); the fallback is :meth:`project`. v: the kinetic-energy-metric
+        ``hold_independent``; :meth:`project` as the fallback). v: the kinetic-energy-metric
         projection onto J_Φ v = 0,
 
-        .. math:: v^+ = v − M^{-1} J_Φ^T Λ, \qquad Λ = (J_Φ M^{-1} J_Φ^T)^{-1} J_Φ v,
+        .. math:: v^+ = v − M^{-1} J_0^T Λ, \qquad Λ = (J_Φ M^{-1} J_0^T)^{-1} J_Φ v,
 
-        i.e. the velocity change an impulse Λ along the constraint normals makes (damped where
-        J_Φ loses rank).
+        the velocity change of an impulse Λ along the normals J_0 (J_0 = J_Φ at the start of
+        the step when given, so that the impulse acts along the same normals as the step's
+        constraint force; damped where J_Φ loses rank). The state is evaluated with
+        :meth:`terms`, whose cache the next step reuses when nothing needs correcting.
 
         Args:
             q, v: the drifted state.
-            M_inv: inverse inertia (nv, nv) at (or next to) q.
+            J_impulse: J_0 (m, nv); J_Φ(q) when None.
+            tolerance: |Φ| accepted without Newton steps.
+            velocity_tolerance: |J_Φ v| accepted without an impulse.
 
         Returns:
-            The corrected q and v, and the impulse Λ (m,) [N·s] in the sign of λ.
+            The corrected q and v, and the impulse Λ (m,) [N·s] in the sign of λ (None when
+            the state was left as it was).
         """
-        phi, J = self.phi_and_jacobian(q)
+        terms = self.terms(q, v)
+        phi, J = terms.phi, terms.J
+        normal_velocity = J @ v
+        if (
+            phi @ phi <= tolerance * tolerance
+            and normal_velocity @ normal_velocity <= velocity_tolerance * velocity_tolerance
+        ):
+            return q, v, None
         for _ in range(3):
             if np.abs(phi).max() <= tolerance:
                 break
@@ -301,7 +313,7 @@ class Constraint(ABC):
             if np.abs(phi).max() > tolerance:
                 q = self.project(q, hold_independent=hold_independent, tolerance=tolerance)
                 J = self.jacobian(q)
-        B = M_inv @ (J if J_impulse is None else J_impulse).T
+        B = terms.M_inv @ (J if J_impulse is None else J_impulse).T
         impulse = damped_square_solve(J @ B, J @ v, 1e-12)
         return q, v - B @ impulse, impulse
 

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg
@@ -38,8 +38,7 @@ __all__ = ["NullSpaceInfo", "TangentBasis"]
 logger = logging.getLogger(__name__)
 
 
-@dataclass(frozen=True)
-class NullSpaceInfo:
+class NullSpaceInfo(NamedTuple):
     """The tangent basis at one configuration and how it was obtained."""
 
     L: np.ndarray

@@ -28,13 +28,12 @@ def _cmd_robots(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_outputs(scenario, result, out: Path, *, replay: bool) -> list[Path]:
+def _write_outputs(scenario, result, claims, out: Path, *, replay: bool) -> list[Path]:
     from hybridctl import report
     from hybridctl.scenarios.paper import RANK_LOSS_WINDOW
 
     out.mkdir(parents=True, exist_ok=True)
     result.save(out)
-    claims = scenario.claims(result)
     written = [out / "result.npz", out / "metadata.json"]
     written.append(report.write_metrics(result, claims, out / "metrics.json"))
     window = RANK_LOSS_WINDOW if scenario.name == "paper" else None
@@ -59,8 +58,8 @@ def _run_and_report(scenario, args: argparse.Namespace) -> int:
         print(f"hybridctl: the run stopped: {error}", file=sys.stderr)
         return 3
     out = Path(args.out)
-    written = _write_outputs(scenario, result, out, replay=not args.no_replay)
     claims = scenario.claims(result)
+    written = _write_outputs(scenario, result, claims, out, replay=not args.no_replay)
     print(f"{scenario.description}")
     print(f"controller {result.metadata['controller']['name']}, plant "
           f"{result.metadata['plant']['kind']}, sensor {result.metadata['sensor']['kind']}, "
@@ -99,8 +98,8 @@ def _cmd_paper(args: argparse.Namespace) -> int:
         except SimulationDiverged as error:
             print(f"{name}: the run stopped: {error}", file=sys.stderr)
             continue
-        _write_outputs(scenario, result, Path(args.out) / name, replay=False)
         claims[name] = scenario.claims(result)
+        _write_outputs(scenario, result, claims[name], Path(args.out) / name, replay=False)
     if not claims:
         return 3
     print(report.comparison_table(claims))

@@ -44,6 +44,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from hybridctl.exceptions import InvalidParameterError
+from hybridctl.kernels import fnn_euler_update, fnn_output_and_rates
 
 __all__ = ["FNNState", "FNNStructure", "FuzzyNeuralNetwork"]
 
@@ -557,11 +558,35 @@ class FuzzyNeuralNetwork:
         b_dot = (gr * r) * k_b
         return W_dot, c_dot, b_dot
 
+    def output_and_rates(
+        self,
+        x: np.ndarray,
+        sigma: np.ndarray,
+        gamma_w: float,
+        gamma_c: float,
+        gamma_b: float,
+    ) -> tuple[_FloatArray, tuple[_FloatArray, _FloatArray, _FloatArray]]:
+        """:meth:`output` and :meth:`adaptation_rates` at once, in one compiled pass.
+
+        The inner loop's form: x and sigma must be float arrays of shapes (n_inputs,) and
+        (n_outputs,) and the gains ≥ 0 (the controller validates them once).
+
+        Returns:
+            ``y`` (n_outputs,) and the rates ``(W_dot, c_dot, b_dot)``.
+        """
+        state = self._state
+        y, W_dot, c_dot, b_dot = fnn_output_and_rates(
+            x, sigma, state.W, state.c, state.b, gamma_w, gamma_c, gamma_b
+        )
+        return y, (W_dot, c_dot, b_dot)
+
     def apply_rates(
         self,
         rates: tuple[ArrayLike, ArrayLike, ArrayLike],
         dt: float,
         min_width: float = 1e-6,
+        *,
+        check: bool = True,
     ) -> None:
         r"""Advance the state by one explicit Euler step of the adaptive laws.
 
@@ -581,10 +606,21 @@ class FuzzyNeuralNetwork:
             dt: Time step :math:`\Delta t > 0`, same time unit as the rates.
             min_width: Lower bound :math:`b_{min} > 0` of the widths, squared input units.
 
+            check: validate ``dt`` and the rates' shapes (``False``: the inner loop's form,
+                for rates from :meth:`output_and_rates`, updating the arrays in place; a
+                non-finite update still raises).
+
         Raises:
             InvalidParameterError: If ``dt`` or ``min_width`` is not finite and > 0, if
                 ``rates`` do not have the state's shapes, or if the update is not finite.
         """
+        if not check:
+            state = self._state
+            if not fnn_euler_update(state.W, state.c, state.b, *rates, dt, min_width):
+                raise InvalidParameterError(
+                    f"the adaptive update over dt = {dt} made the FNN state non-finite"
+                )
+            return
         step = _finite_float("dt", dt, low=0.0, strict=True)
         b_min = _finite_float("min_width", min_width, low=0.0, strict=True)
         try:
@@ -596,7 +632,7 @@ class FuzzyNeuralNetwork:
                 f"rates must be a tuple (W_dot, c_dot, b_dot) of 3 arrays; got {rates!r}"
             )
         state = self._state
-        new: list[_FloatArray] = []
+        arrays = []
         for name, rate, current in zip(
             ("W_dot", "c_dot", "b_dot"), rates, (state.W, state.c, state.b), strict=True
         ):
@@ -610,11 +646,9 @@ class FuzzyNeuralNetwork:
                 raise InvalidParameterError(
                     f"rates {name} must have shape {current.shape}; got {rate_arr.shape}"
                 )
-            updated = current + step * rate_arr
-            # Cheap test first: the sum is non-finite iff an entry is (or the sum overflows);
-            # Python's sum over .tolist() beats numpy's reduction on small arrays.
-            if not math.isfinite(sum(updated.ravel().tolist())):
+            arrays.append(rate_arr)
+        W, c, b = state.W.copy(), state.c.copy(), state.b.copy()
+        if not fnn_euler_update(W, c, b, arrays[0], arrays[1], arrays[2], step, b_min):
+            for name, updated in (("W_dot", W), ("c_dot", c), ("b_dot", b)):
                 _check_finite(f"the Euler update from {name}", updated)
-            new.append(updated)
-        np.maximum(new[2], b_min, out=new[2])
-        state.W, state.c, state.b = new
+        state.W, state.c, state.b = W, c, b

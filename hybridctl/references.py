@@ -7,6 +7,7 @@ configuration q_d = (q_a,d, ψ(q_a,d)) on the constraint and its velocity v_d = 
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from typing import Any, NamedTuple
@@ -125,15 +126,12 @@ class PaperReference(Reference):
 
     def at(self, t: float) -> ReferenceSample:
         w = self.frequency
-        s, c = np.sin(w * t), np.cos(w * t)
+        s, c = math.sin(w * t), math.cos(w * t)
         q1, v1, a1 = self.amplitude * s, self.amplitude * w * c, -self.amplitude * w * w * s
+        values = np.array([q1, v1, a1, self.force_amplitude * s, q1, math.pi - 2.0 * q1, v1,
+                           -2.0 * v1])
         return ReferenceSample(
-            np.array([q1]),
-            np.array([v1]),
-            np.array([a1]),
-            np.array([self.force_amplitude * s]),
-            np.array([q1, np.pi - 2.0 * q1]),
-            np.array([v1, -2.0 * v1]),
+            values[0:1], values[1:2], values[2:3], values[3:4], values[4:6], values[6:8]
         )
 
     def describe(self) -> dict[str, Any]:

@@ -25,6 +25,24 @@ __all__ = [
 ]
 
 
+def _envelope(t: np.ndarray, y: np.ndarray, bins: int = 3000) -> tuple[np.ndarray, np.ndarray]:
+    """Min/max envelope of y over ``bins`` time bins: what a plot of every sample shows
+    (chattering bands included) with 2·bins points instead of len(t)."""
+    if len(t) <= 2 * bins:
+        return t, y
+    edges = np.linspace(0, len(t), bins + 1).astype(int)
+    low = np.minimum.reduceat(y, edges[:-1])
+    high = np.maximum.reduceat(y, edges[:-1])
+    times = np.repeat(t[edges[:-1]], 2)
+    values = np.empty(2 * bins)
+    values[0::2], values[1::2] = low, high
+    return times, values
+
+
+def _plot(axis: plt.Axes, t: np.ndarray, y: np.ndarray, style: str, **kwargs: object) -> None:
+    axis.plot(*_envelope(t, y), style, **kwargs)
+
+
 def _shade_rank_loss(axis: plt.Axes, result: SimulationResult, threshold: float | None) -> None:
     if threshold is None:
         return
@@ -42,12 +60,12 @@ def plot_joint_tracking(
     """Fig. 2 of the paper: joint angle and angular velocity against their references."""
     figure, (angle, rate) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, constrained_layout=True)
     t = result.t
-    angle.plot(t, result.q_d[:, joint], "r--", lw=1.5, label=f"$q_{{d{joint + 1}}}$")
-    angle.plot(t, result.q[:, joint], "b", lw=1.0, label=f"$q_{joint + 1}$")
+    _plot(angle, t, result.q_d[:, joint], "r--", lw=1.5, label=f"$q_{{d{joint + 1}}}$")
+    _plot(angle, t, result.q[:, joint], "b", lw=1.0, label=f"$q_{joint + 1}$")
     angle.set_ylabel("angle [rad]")
     angle.set_title(f"Joint {joint + 1}: angle tracking")
-    rate.plot(t, result.v_d[:, joint], "r--", lw=1.5, label=rf"$\dot q_{{d{joint + 1}}}$")
-    rate.plot(t, result.v[:, joint], "b", lw=1.0, label=rf"$\dot q_{joint + 1}$")
+    _plot(rate, t, result.v_d[:, joint], "r--", lw=1.5, label=rf"$\dot q_{{d{joint + 1}}}$")
+    _plot(rate, t, result.v[:, joint], "b", lw=1.0, label=rf"$\dot q_{joint + 1}$")
     rate.set_ylabel("angular velocity [rad/s]")
     rate.set_xlabel("t [s]")
     rate.set_title(f"Joint {joint + 1}: angular-velocity tracking")
@@ -71,12 +89,12 @@ def plot_force_tracking(
     """
     figure, (force, error) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, constrained_layout=True)
     t = result.t
-    force.plot(t, result.lam_d[:, 0], "r--", lw=1.5, label=r"$\lambda_d$")
-    force.plot(t, result.lam[:, 0], "b", lw=0.8, label=r"$\lambda$")
+    _plot(force, t, result.lam_d[:, 0], "r--", lw=1.5, label=r"$\lambda_d$")
+    _plot(force, t, result.lam[:, 0], "b", lw=0.8, label=r"$\lambda$")
     force.set_ylabel("contact force [N]")
     force.set_title("Contact force tracking")
     e = result.lam[:, 0] - result.lam_d[:, 0]
-    error.plot(t, e, "k", lw=0.8, label=r"$e_\lambda = \lambda - \lambda_d$")
+    _plot(error, t, e, "k", lw=0.8, label=r"$e_\lambda = \lambda - \lambda_d$")
     error.set_ylabel("force error [N]")
     error.set_xlabel("t [s]")
     error.set_title("Contact force tracking error")

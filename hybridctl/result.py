@@ -81,7 +81,7 @@ class SimulationResult:
         """Write ``result.npz`` (the arrays of :data:`ARRAYS`) and ``metadata.json`` into directory."""
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(directory / "result.npz", **{n: getattr(self, n) for n in ARRAYS})
+        np.savez(directory / "result.npz", **{n: getattr(self, n) for n in ARRAYS})
         (directory / "metadata.json").write_text(json.dumps(self.metadata, indent=2, default=str))
         return directory
 
@@ -137,24 +137,29 @@ class SimulationResult:
         """
         constraint = self.rebuild_constraint() if constraint is None else constraint
         robot = constraint.robot
-        dt = self.dt
+        if self.q.shape[1:] != (robot.nq,) or self.v.shape[1:] != (robot.nv,):
+            raise ValueError(
+                f"the log has nq = {self.q.shape[1]}, nv = {self.v.shape[1]} but the model "
+                f"'{robot.name}' has nq = {robot.nq}, nv = {robot.nv}"
+            )
+        accelerations = np.diff(self.v, axis=0) / self.dt
+        known = self.friction + self.disturbance - self.tau
         worst = 0.0
         checked = skipped = 0
         for k in range(len(self.t) - 1):
             if self.rank_deficient[k]:
                 skipped += 1
                 continue
-            q, v = self.q[k], self.v[k]
-            a = (self.v[k + 1] - v) / dt
+            q = self.q[k]
             residual = (
-                robot.inverse_dynamics(q, v, a)
-                + self.friction[k]
-                + self.disturbance[k]
-                + constraint.jacobian(q).T @ self.lam[k]
-                - self.tau[k]
+                robot.inverse_dynamics(q, self.v[k], accelerations[k], check=False)
+                + known[k]
+                + constraint.phi_and_jacobian(q)[1].T @ self.lam[k]
             )
             worst = max(worst, float(np.abs(residual).max()))
             checked += 1
+        if not np.isfinite(worst):
+            worst = float("inf")
         scale = max(1.0, float(np.abs(self.tau).max()))
         return DynamicsResidual(worst, worst / scale, checked, skipped)
 

@@ -106,34 +106,44 @@ def simulate(
     bar = tqdm(total=n, unit="step", disable=not show, leave=False, desc="simulating")
     lam_previous = np.zeros(m)
     times = log["t"]
+    log_q, log_v, log_tau, log_lam = log["q"], log["v"], log["tau"], log["lam"]
+    log_friction, log_disturbance, log_phi = log["friction"], log["disturbance"], log["phi"]
+    log_sigma, log_rank = log["sigma_min"], log["rank_deficient"]
+    log_q_d, log_v_d, log_lam_d = log["q_d"], log["v_d"], log["lam_d"]
+    speed_limit2, force_limit2 = velocity_limit**2, force_limit**2
+    last = n - 1
     for k in range(n):
         t = float(times[k])
         command = controller(t, ControllerInput(q, v, lam_previous))
         lam_measured = sensor.measure()
-        if k < n - 1:
+        if k < last:
             q_next, v_next, evaluation = step(plant, t, q, v, command, lam_measured, dt)
         else:
             evaluation = plant.evaluate(t, q, v, command, lam_measured)
-        log["q"][k] = q
-        log["v"][k] = v
-        log["tau"][k] = evaluation.tau
-        log["lam"][k] = evaluation.lam
-        log["friction"][k] = evaluation.friction
-        log["disturbance"][k] = evaluation.disturbance
-        log["phi"][k] = evaluation.phi
-        log["sigma_min"][k] = evaluation.sigma_min
-        log["rank_deficient"][k] = evaluation.rank_deficient
+        log_q[k] = q
+        log_v[k] = v
+        log_tau[k] = evaluation.tau
+        log_friction[k] = evaluation.friction
+        log_disturbance[k] = evaluation.disturbance
+        log_phi[k] = evaluation.phi
+        log_sigma[k] = evaluation.sigma_min
+        log_rank[k] = evaluation.rank_deficient
         if command.q_desired is not None:
-            log["q_d"][k] = command.q_desired
+            log_q_d[k] = command.q_desired
         if command.v_desired is not None:
-            log["v_d"][k] = command.v_desired
+            log_v_d[k] = command.v_desired
         if command.lam_desired is not None:
-            log["lam_d"][k] = command.lam_desired
-        if k == n - 1:
+            log_lam_d[k] = command.lam_desired
+        if k == last:
+            log_lam[k] = evaluation.lam
             break
-        if not (np.abs(v_next).max() < velocity_limit) or not (
-            evaluation.rank_deficient or np.abs(evaluation.lam).max() < force_limit
-        ) or not np.isfinite(q_next).all():
+        lam = evaluation.lam
+        # squared norms propagate NaN and inf, so one comparison each catches them too
+        if (
+            not (v_next @ v_next < speed_limit2)
+            or not (evaluation.rank_deficient or lam @ lam < force_limit2)
+            or not (q_next @ q_next < np.inf)
+        ):
             bar.close()
             raise SimulationDiverged(
                 _divergence_message(t, k, v_next, evaluation, sensor, command, velocity_limit,
@@ -142,8 +152,9 @@ def simulate(
                 step=k,
             )
         q, v, impulse = plant.correct(q_next, v_next)
-        lam = evaluation.lam if impulse is None else evaluation.lam + impulse / dt
-        log["lam"][k] = lam
+        if impulse is not None:
+            lam = lam + impulse / dt
+        log_lam[k] = lam
         sensor.update(lam)
         lam_previous = lam
         if k % _PROGRESS_CHUNK == 0 and k:

@@ -204,10 +204,13 @@ class Robot:
         q = self.check_configuration(q)
         return pin.computeGeneralizedGravity(self._model, self._data, q).copy()
 
-    def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
-        """τ = M(q) a + C(q, v) v + G(q) (nv,) [N·m], by RNEA."""
-        q, v = self.check_configuration(q), self.check_velocity(v)
-        a = self.check_velocity(a, "a (acceleration)")
+    def inverse_dynamics(
+        self, q: np.ndarray, v: np.ndarray, a: np.ndarray, *, check: bool = True
+    ) -> np.ndarray:
+        """τ = M(q) a + C(q, v) v + G(q) (nv,) [N·m], by RNEA (``check=False``: no validation)."""
+        if check:
+            q, v = self.check_configuration(q), self.check_velocity(v)
+            a = self.check_velocity(a, "a (acceleration)")
         return pin.rnea(self._model, self._data, q, v, a).copy()
 
     def kinetic_energy(self, q: np.ndarray, v: np.ndarray) -> float:
@@ -356,9 +359,13 @@ class Robot:
         """The model's neutral configuration (nq,)."""
         return pin.neutral(self._model)
 
-    def integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """q ⊕ dq: the configuration reached from q along the tangent vector dq (nv,)."""
-        q, dq = self.check_configuration(q), self.check_velocity(dq, "dq (tangent vector)")
+    def integrate(self, q: np.ndarray, dq: np.ndarray, *, check: bool = True) -> np.ndarray:
+        """q ⊕ dq: the configuration reached from q along the tangent vector dq (nv,).
+
+        ``check=False`` skips the validation, for inner loops that validate the state once.
+        """
+        if check:
+            q, dq = self.check_configuration(q), self.check_velocity(dq, "dq (tangent vector)")
         return pin.integrate(self._model, q, dq)
 
     def difference(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:

@@ -36,6 +36,7 @@ from constraints import Constraint
 from hybridctl.controllers.base import Command, Controller, ControllerInput
 from hybridctl.controllers.gains import FNNSMCGains, as_vector
 from hybridctl.fnn import FNNState, FuzzyNeuralNetwork
+from hybridctl.kernels import sliding_mode_torque
 from hybridctl.references import Reference
 
 __all__ = ["FNNSlidingModeController", "SlidingModeController"]
@@ -70,7 +71,7 @@ class FNNSlidingModeController(Controller):
         self._k_d = as_vector(g.k_d, nv, "k_d", "N·m·s/rad")
         self._k_r = as_vector(g.k_r, nv, "k_r", "N·m")
         self._A = as_vector(g.A_lambda, m, "A_lambda", "-")
-        self._one_plus_A = 1.0 + self._A
+        self._boundary_layer = 0.0 if g.switching == "sign" else float(g.boundary_layer)
         self.use_fnn = use_fnn
         n_inputs = nv + (m if g.fnn_input == "sigma-force" else 0)
         self._initial_state = FNNState.uniform_grid(n_inputs, nv, np.asarray(g.centres), g.width)
@@ -92,33 +93,25 @@ class FNNSlidingModeController(Controller):
     def compute(self, t: float, state: ControllerInput) -> Command:
         constraint = self.constraint
         if self._pending is not None and self._t_last is not None and t > self._t_last:
-            self.fnn.apply_rates(self._pending, t - self._t_last)
+            self.fnn.apply_rates(self._pending, t - self._t_last, check=False)
         q, v = state.q, state.v
         terms = constraint.terms(q, v)
         L = constraint.nullspace_info(q, terms.J).L
         reference = self.reference.at(t)
-        e = q[constraint.independent_q_indices] - reference.q_a
-        e_dot = v[constraint.independent_indices] - reference.v_a
-        s = e_dot + self._k1 * e
-        sigma = L @ s
         g = self.gains
-        if g.switching == "sign":
-            switching = np.sign(sigma)
-        else:
-            switching = np.clip(sigma / g.boundary_layer, -1.0, 1.0)
-        lam_d = reference.lam
-        tau = (
-            -self._k_d * sigma
-            - self._k_r * switching
-            + terms.J.T @ (self._one_plus_A * lam_d)
+        tau, sigma, force_feedback = sliding_mode_torque(
+            q[constraint.independent_q_indices], v[constraint.independent_indices],
+            reference.q_a, reference.v_a, L, terms.J, reference.lam,
+            self._k1, self._k_d, self._k_r, self._A, self._boundary_layer,
         )
         if self.use_fnn:
-            x = sigma if g.fnn_input == "sigma" else np.concatenate([sigma, state.lam - lam_d])
-            tau = tau + self.fnn.output(x)
-            self._pending = self.fnn.adaptation_rates(x, sigma, g.gamma_w, g.gamma_c, g.gamma_b)
+            x = sigma if g.fnn_input == "sigma" else np.concatenate([sigma, state.lam - reference.lam])
+            output, self._pending = self.fnn.output_and_rates(
+                x, sigma, g.gamma_w, g.gamma_c, g.gamma_b
+            )
+            tau = tau + output
         self._t_last = t
-        force_feedback = -(terms.J.T * self._A)
-        return Command(tau, force_feedback, reference.q, reference.v, lam_d)
+        return Command(tau, force_feedback, reference.q, reference.v, reference.lam)
 
     def describe(self) -> dict[str, Any]:
         return {"name": self.name, "gains": self.gains.as_dict(), "use_fnn": self.use_fnn,

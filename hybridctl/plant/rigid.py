@@ -38,9 +38,9 @@ from typing import Any
 import numpy as np
 
 from constraints import Constraint
-from constraints.linalg import damped_square_solve
 from hybridctl.controllers.base import Command
 from hybridctl.exceptions import InvalidParameterError
+from hybridctl.kernels import constrained_dynamics
 from hybridctl.plant.base import Plant, PlantEvaluation
 from hybridctl.plant.friction import JointFriction
 
@@ -86,8 +86,8 @@ class RigidPlant(Plant):
         self.baumgarte = (alpha, beta)
         self.projection = bool(projection)
         self.force_damping = float(force_damping)
-        self._last_M_inv = np.eye(self.robot.nv)
         self._last_J: np.ndarray | None = None
+        self._no_feedback = np.zeros((self.robot.nv, constraint.m))
 
     def evaluate(
         self,
@@ -99,44 +99,23 @@ class RigidPlant(Plant):
     ) -> PlantEvaluation:
         constraint = self.constraint
         terms = constraint.terms(q, v)
-        J, M_inv = terms.J, terms.M_inv
-        self._last_M_inv, self._last_J = M_inv, J
+        J = terms.J
+        self._last_J = J
         friction = self._friction(v)
         disturbance = self.disturbance(t)
         joint_solve = lam_measured is None and command.force_feedback is not None
-        if joint_solve:
+        if lam_measured is None:
             tau0 = command.tau
-            W = J.T - command.force_feedback
         else:
-            tau0 = command.tau if lam_measured is None else command.applied_torque(lam_measured)
-            W = J.T
-        rhs = tau0 - terms.bias - friction - disturbance
-        a_free = M_inv @ rhs
-        B = M_inv @ W
-        gamma = terms.Jdot_v
-        reduced = self.formulation == "reduced"
-        if not reduced:
-            alpha, beta = self.baumgarte
-            gamma = gamma + (2.0 * alpha) * (J @ v) + (beta * beta) * terms.phi
+            tau0 = command.applied_torque(lam_measured)
         info = constraint.nullspace_info(q, J)
-        S, r = J @ B, J @ a_free + gamma
-        if info.rank_deficient:
-            lam = damped_square_solve(S, r, self.force_damping)
-        elif S.shape[0] == 1:
-            lam = r / S[0, 0]
-        else:
-            lam = np.linalg.solve(S, r)
-        if reduced:
-            L = info.L
-            p = constraint.tangent.particular_solution(J, -terms.Jdot_v, info.rank_deficient)
-            ML = terms.M @ L
-            M_L = L.T @ ML
-            force = L.T @ (rhs - terms.M @ p - W @ lam)
-            a_independent = force / M_L[0, 0] if M_L.shape[0] == 1 else np.linalg.solve(M_L, force)
-            a = L @ a_independent + p
-        else:
-            a = a_free - B @ lam
-        tau = tau0 + command.force_feedback @ lam if joint_solve else tau0
+        alpha, beta = self.baumgarte
+        a, lam, tau = constrained_dynamics(
+            terms.M, terms.M_inv, terms.bias, J, terms.Jdot_v, terms.phi, v, tau0,
+            command.force_feedback if joint_solve else self._no_feedback, joint_solve,
+            friction, disturbance, info.L, constraint.tangent.dependent,
+            self.formulation == "reduced", info.rank_deficient, alpha, beta, self.force_damping,
+        )
         return PlantEvaluation(
             a, lam, tau, friction, disturbance, terms.phi, info.sigma_min, info.rank_deficient
         )
@@ -147,7 +126,7 @@ class RigidPlant(Plant):
         if not self.projection and self.formulation == "kkt":
             return q, v, None
         return self.constraint.correct_state(
-            q, v, self._last_M_inv, self._last_J, hold_independent=self.formulation == "reduced"
+            q, v, self._last_J, hold_independent=self.formulation == "reduced"
         )
 
     def describe(self) -> dict[str, Any]:

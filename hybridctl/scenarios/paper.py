@@ -98,14 +98,13 @@ def paper_scenario(
     if sensor not in ("ideal", "sampled"):
         raise ScenarioError(f"sensor must be 'ideal' or 'sampled'; got {sensor!r}")
     wall = paper_constraint()
-    controller_model = paper_constraint()
     reference = PaperReference()
     if plant == "rigid":
         plant_object = RigidPlant(wall, PAPER_FRICTION, PaperDisturbance(), formulation="reduced")
     else:
         damping = 2.0 * np.sqrt(stiffness)
         plant_object = CompliantPlant(wall, stiffness, damping, PAPER_FRICTION, PaperDisturbance())
-    controller_object: Controller = PAPER_CONTROLLERS[controller](controller_model, reference)
+    controller_object: Controller = PAPER_CONTROLLERS[controller](wall, reference)
     return Scenario(
         name="paper",
         description="Wang & Sun's planar 2-link arm with its tip on the wall x = 0 (section 4)",
