@@ -1,4 +1,4 @@
-"""The ``hybridctl`` command line: ``robots``, ``paper``, ``replay``."""
+"""The ``hybridctl`` command line: ``robots``, ``paper``, ``scenarios``, ``run``, ``replay``."""
 
 from __future__ import annotations
 
@@ -37,8 +37,9 @@ def _write_outputs(scenario, result, claims, out: Path, *, replay: bool) -> list
     written = [out / "result.npz", out / "metadata.json"]
     written.append(report.write_metrics(result, claims, out / "metrics.json"))
     window = RANK_LOSS_WINDOW if scenario.name == "paper" else None
-    written.append(report.plot_joint_tracking(result, out / "fig2_joint1_tracking.png",
-                                              rank_loss_window=window))
+    joint = int(scenario.constraint.independent_indices[0])
+    written.append(report.plot_joint_tracking(result, out / f"fig2_joint{joint + 1}_tracking.png",
+                                              joint=joint, rank_loss_window=window))
     written.append(report.plot_force_tracking(result, out / "fig3_force_tracking.png",
                                               rank_loss_window=window))
     if replay:
@@ -107,6 +108,28 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_scenarios(args: argparse.Namespace) -> int:
+    from hybridctl.scenarios import SCENARIO_FILES, SCENARIOS
+
+    for name in SCENARIOS:
+        where = f"{SCENARIO_FILES[name]}" if name in SCENARIO_FILES else "Python"
+        print(f"{name:<16} {where}")
+    print("\nRun one with `hybridctl run NAME`, or a file of your own with `hybridctl run FILE.toml`.")
+    return 0
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from hybridctl.scenarios import get_scenario
+
+    scenario = get_scenario(
+        args.scenario, t_end=args.t_end, dt=args.dt, controller=args.controller,
+        plant=args.plant, sensor=args.sensor,
+    )
+    if args.out is None:
+        args.out = f"runs/{scenario.name}"
+    return _run_and_report(scenario, args)
+
+
 def _cmd_replay(args: argparse.Namespace) -> int:
     from hybridctl.viewer import replay_directory
 
@@ -152,6 +175,26 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument("--no-replay", action="store_true", help="skip the HTML replay")
     paper.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     paper.set_defaults(handler=_cmd_paper)
+
+    listing = commands.add_parser("scenarios", help="list the shipped scenarios")
+    listing.set_defaults(handler=_cmd_scenarios)
+
+    run = commands.add_parser(
+        "run", help="run a shipped scenario or a scenario TOML file",
+        description="Run a scenario by name (see `hybridctl scenarios`) or from a TOML file; "
+        "options override the scenario's own settings.",
+    )
+    run.add_argument("scenario", help="scenario name or path of a .toml file")
+    run.add_argument("--t-end", type=float, help="duration [s]")
+    run.add_argument("--dt", type=float, help="step [s]")
+    run.add_argument("--controller", help="fnn-smc, smc or computed-torque")
+    run.add_argument("--plant", choices=["rigid", "compliant"])
+    run.add_argument("--sensor", choices=["ideal", "sampled"])
+    run.add_argument("--out", help="output folder (runs/NAME)")
+    run.add_argument("--view", action="store_true", help="open the live Meshcat viewer")
+    run.add_argument("--no-replay", action="store_true", help="skip the HTML replay")
+    run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(handler=_cmd_run)
 
     replay = commands.add_parser("replay", help="write (and open) the HTML replay of a saved run")
     replay.add_argument("directory", help="folder with result.npz and metadata.json")

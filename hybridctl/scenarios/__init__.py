@@ -1,6 +1,61 @@
-"""Shipped scenarios: the paper's case first."""
+"""Shipped scenarios: the paper's case and arms on surfaces, by name or from a TOML file."""
 
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from hybridctl.exceptions import ScenarioError
 from hybridctl.scenarios.base import Claim, Scenario
 from hybridctl.scenarios.paper import PAPER_CONTROLLERS, paper_claims, paper_scenario
+from hybridctl.scenarios.spec import build_scenario, load_spec
 
-__all__ = ["PAPER_CONTROLLERS", "Claim", "Scenario", "paper_claims", "paper_scenario"]
+__all__ = [
+    "PAPER_CONTROLLERS",
+    "SCENARIOS",
+    "SCENARIO_FILES",
+    "Claim",
+    "Scenario",
+    "build_scenario",
+    "get_scenario",
+    "load_spec",
+    "paper_claims",
+    "paper_scenario",
+]
+
+_HERE = Path(__file__).resolve().parent
+
+SCENARIO_FILES = {path.stem: path for path in sorted(_HERE.glob("*.toml"))}
+"""Shipped scenarios described as TOML files, by name."""
+
+
+def _from_file(name: str) -> Callable[..., Scenario]:
+    return lambda **overrides: build_scenario(load_spec(SCENARIO_FILES[name]), **overrides)
+
+
+def _custom_surface(**overrides: Any) -> Scenario:
+    from hybridctl.scenarios.custom_surface import custom_surface_scenario
+
+    return custom_surface_scenario(**overrides)
+
+
+SCENARIOS: dict[str, Callable[..., Scenario]] = {
+    "paper": paper_scenario,
+    **{name: _from_file(name) for name in SCENARIO_FILES},
+    "custom-surface": _custom_surface,
+}
+"""Every shipped scenario: name → builder accepting t_end, dt, controller, plant, sensor."""
+
+
+def get_scenario(name_or_path: str, **overrides: Any) -> Scenario:
+    """A shipped scenario by name, or a scenario TOML file by path (options override it)."""
+    overrides = {k: v for k, v in overrides.items() if v is not None}
+    if name_or_path in SCENARIOS:
+        return SCENARIOS[name_or_path](**overrides)
+    if name_or_path.endswith(".toml") or Path(name_or_path).is_file():
+        return build_scenario(load_spec(name_or_path), **overrides)
+    raise ScenarioError(
+        f"unknown scenario '{name_or_path}'; shipped: {', '.join(SCENARIOS)} "
+        "(or give the path of a scenario .toml file)"
+    )

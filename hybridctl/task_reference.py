@@ -1,0 +1,203 @@
+r"""Task-space references: a path of the constrained point on the surface → independent coordinates.
+
+The user gives x_d(t) (3,) [m] for the constrained point and a desired contact force λ_d(t).
+The path is first put on the surface (each point moved along the surface normal by Newton on
+φ), then turned into joint space by inverse kinematics on the constraint manifold, sample by
+sample (warm-started, so the solution is continuous):
+
+.. math::
+
+    Δq = J_x^+ (x_d − x(q)) + (I − J_x^+ J_x)\, k_p (q_{posture} − q),
+
+a damped least-squares step on the point's position whose null-space term resolves the
+redundancy of a 6–7-joint arm by staying near a posture (the documented secondary objective).
+Each solution is finally projected onto Φ(q) = 0 with the independent coordinates held. The
+independent coordinates of the samples are interpolated by cubic splines, which give the
+reference position, velocity and acceleration at any t (the arm's joints are taken to be
+revolute or prismatic, nq = nv). The force reference rises from 0 with a smooth ramp.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from constraints import SurfaceConstraint
+from constraints.linalg import damped_minimum_norm
+from hybridctl.exceptions import ScenarioError
+from hybridctl.references import Reference, ReferenceSample
+
+__all__ = ["TaskSpaceReference", "circle_path", "line_path", "smooth_ramp"]
+
+logger = logging.getLogger(__name__)
+
+
+def smooth_ramp(t: float, duration: float) -> float:
+    """0 → 1 over [0, duration] with zero first and second derivatives at both ends (quintic)."""
+    if duration <= 0.0 or t >= duration:
+        return 1.0
+    if t <= 0.0:
+        return 0.0
+    s = t / duration
+    return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+
+
+def circle_path(
+    center: Any, radius: float, normal: Any, period: float, ramp: float = 1.0, phase: float = 0.0
+) -> Callable[[float], np.ndarray]:
+    """A circle of ``radius`` [m] about ``center`` in the plane normal to ``normal``, one turn
+    per ``period`` [s]; the angular speed ramps up smoothly over ``ramp`` [s] from rest."""
+    center = np.asarray(center, dtype=float)
+    n = np.asarray(normal, dtype=float)
+    n = n / np.linalg.norm(n)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = np.cross(n, helper)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(n, e1)
+    omega = 2.0 * np.pi / period
+
+    def angle(t: float) -> float:
+        # ω ∫₀ᵗ ramp: the quintic ramp integrates to R (2.5 s⁴ − 3 s⁵ + s⁶), s = t/R, R/2 at s = 1
+        if t <= 0.0:
+            return phase
+        if ramp <= 0.0:
+            return phase + omega * t
+        if t >= ramp:
+            return phase + omega * (t - 0.5 * ramp)
+        s = t / ramp
+        return phase + omega * ramp * s**4 * (2.5 - 3.0 * s + s * s)
+
+    def path(t: float) -> np.ndarray:
+        a = angle(t)
+        return center + radius * (np.cos(a) * e1 + np.sin(a) * e2)
+
+    return path
+
+
+def line_path(start: Any, end: Any, period: float) -> Callable[[float], np.ndarray]:
+    """Back and forth between ``start`` and ``end`` [m], one return trip per ``period`` [s],
+    with a cosine profile (at rest at both ends)."""
+    start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+
+    def path(t: float) -> np.ndarray:
+        s = 0.5 * (1.0 - np.cos(2.0 * np.pi * t / period))
+        return start + s * (end - start)
+
+    return path
+
+
+class TaskSpaceReference(Reference):
+    """A reference built from a path of the constrained point (see the module docstring).
+
+    Args:
+        constraint: the surface constraint (single surface or several).
+        path: x_d(t) (3,) [m]; points off the surface are moved onto it.
+        force: λ_d, a constant (m,) [N] or a function of t.
+        t_end: the path is sampled on [0, t_end] [s].
+        posture: configuration (nq,) the redundancy is resolved towards; also the IK start.
+        sample_dt: spacing of the IK samples [s].
+        posture_gain: k_p of the null-space posture term [-].
+        force_ramp: λ_d rises smoothly from 0 over this time [s].
+
+    Raises:
+        ScenarioError: a path point the arm cannot reach (the message gives the time, the
+            point and the distance left).
+    """
+
+    def __init__(
+        self,
+        constraint: SurfaceConstraint,
+        path: Callable[[float], np.ndarray],
+        force: Any,
+        *,
+        t_end: float,
+        posture: np.ndarray,
+        sample_dt: float = 2e-3,
+        posture_gain: float = 0.2,
+        force_ramp: float = 0.5,
+    ) -> None:
+        self.constraint = constraint
+        self._path = path
+        self._force = force if callable(force) else (lambda t, f=np.atleast_1d(force): f)
+        self.force_ramp = float(force_ramp)
+        robot = constraint.robot
+        times = np.arange(0.0, t_end + 2 * sample_dt, sample_dt)
+        q = robot.check_configuration(posture).copy()
+        posture = q.copy()
+        configurations = []
+        points = []
+        for t in times:
+            target = self._on_surface(np.asarray(path(t), dtype=float))
+            q = self._solve_ik(q, target, posture, posture_gain, float(t))
+            configurations.append(q)
+            points.append(target)
+        self.times = times
+        self.points = np.array(points)
+        self.configurations = np.array(configurations)
+        self.q0 = self.configurations[0].copy()
+        qa = self.configurations[:, constraint.independent_q_indices]
+        self._spline = CubicSpline(times, qa, axis=0, bc_type="clamped")
+        self._velocity = self._spline.derivative(1)
+        self._acceleration = self._spline.derivative(2)
+        self._position_spline = CubicSpline(times, self.points, axis=0)
+        self._configuration_spline = CubicSpline(
+            times, self.configurations, axis=0, bc_type="clamped"
+        )
+        self._configuration_rate = self._configuration_spline.derivative(1)
+
+    def _on_surface(self, x: np.ndarray) -> np.ndarray:
+        for _ in range(50):
+            values = np.array([s.value(x) for s in self.constraint.surfaces])
+            if np.abs(values).max() < 1e-13:
+                break
+            gradients = np.array([s.gradient(x) for s in self.constraint.surfaces])
+            x = x - damped_minimum_norm(gradients, values)
+        return x
+
+    def _solve_ik(
+        self, q: np.ndarray, target: np.ndarray, posture: np.ndarray, gain: float, t: float
+    ) -> np.ndarray:
+        robot, constraint = self.constraint.robot, self.constraint
+        error = np.inf
+        for _ in range(200):
+            x, Jx = robot.point_position_and_jacobian(q, constraint.frame, constraint.offset)
+            residual = target - x
+            error = float(np.linalg.norm(residual))
+            if error < 1e-11:
+                break
+            step = damped_minimum_norm(Jx, residual, 1e-6)
+            pinv_J = Jx.T @ np.linalg.pinv(Jx @ Jx.T + 1e-12 * np.eye(3))
+            null = np.eye(robot.nv) - pinv_J @ Jx
+            step = step + null @ (gain * robot.difference(q, posture))
+            q = robot.integrate(q, step)
+        if error > 1e-6:
+            raise ScenarioError(
+                f"the path point {np.round(target, 4).tolist()} m at t = {t:.3f} s is out of the "
+                f"arm's reach: inverse kinematics stopped {error * 1e3:.2f} mm away; move the "
+                "path or the surface closer to the arm"
+            )
+        return constraint.project(q, hold_independent=True)
+
+    def at(self, t: float) -> ReferenceSample:
+        t_clamped = min(max(t, 0.0), float(self.times[-1]))
+        q_a = self._spline(t_clamped)
+        v_a = self._velocity(t_clamped)
+        a_a = self._acceleration(t_clamped)
+        force = np.atleast_1d(np.asarray(self._force(t), dtype=float))
+        lam = force * smooth_ramp(t, self.force_ramp)
+        q = self._configuration_spline(t_clamped)
+        v = self._configuration_rate(t_clamped)
+        return ReferenceSample(q_a, v_a, a_a, lam, q, v)
+
+    def point(self, t: float | np.ndarray) -> np.ndarray:
+        """x_d(t) on the surface (3,) or (N, 3) [m]."""
+        return self._position_spline(np.clip(t, 0.0, self.times[-1]))
+
+    def describe(self) -> dict[str, Any]:
+        return {"kind": "task-space", "samples": len(self.times),
+                "sample_dt": float(self.times[1] - self.times[0])}
+
