@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
-import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -28,59 +27,19 @@ def _cmd_robots(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_outputs(scenario, result, claims, out: Path, *, replay: bool) -> list[Path]:
-    from hybridctl import report
-    from hybridctl.scenarios.paper import RANK_LOSS_WINDOW
-
-    out.mkdir(parents=True, exist_ok=True)
-    result.save(out)
-    written = [out / "result.npz", out / "metadata.json"]
-    written.append(report.write_metrics(result, claims, out / "metrics.json"))
-    window = RANK_LOSS_WINDOW if scenario.name == "paper" else None
-    joint = int(scenario.constraint.independent_indices[0])
-    written.append(report.plot_joint_tracking(result, out / f"fig2_joint{joint + 1}_tracking.png",
-                                              joint=joint, rank_loss_window=window))
-    written.append(report.plot_force_tracking(result, out / "fig3_force_tracking.png",
-                                              rank_loss_window=window))
-    if replay:
-        from hybridctl.viewer import write_replay
-
-        written.append(write_replay(result, scenario.constraint, out / "replay.html"))
-    return written
-
-
 def _run_and_report(scenario, args: argparse.Namespace) -> int:
-    from hybridctl import report
+    from hybridctl.outputs import run_scenario, show_live, summary
 
-    started = time.perf_counter()
     try:
-        result = scenario.run(progress=None if not args.quiet else False)
+        outcome = run_scenario(scenario, args.out, replay=not args.no_replay,
+                               progress=False if args.quiet else None)
     except SimulationDiverged as error:
         print(f"hybridctl: the run stopped: {error}", file=sys.stderr)
         return 3
-    out = Path(args.out)
-    claims = scenario.claims(result)
-    written = _write_outputs(scenario, result, claims, out, replay=not args.no_replay)
-    print(f"{scenario.description}")
-    print(f"controller {result.metadata['controller']['name']}, plant "
-          f"{result.metadata['plant']['kind']}, sensor {result.metadata['sensor']['kind']}, "
-          f"dt = {result.dt:g} s, {result.t[-1]:g} s simulated in "
-          f"{result.metadata['wall_time_s']:.2f} s\n")
-    print(report.claims_table(claims))
-    print(f"\nwritten to {out}/: " + ", ".join(p.name for p in written)
-          + f"  (total {time.perf_counter() - started:.2f} s)")
+    print(summary(scenario, outcome))
     if args.view:
-        from hybridctl.viewer import LiveViewer
-
-        with LiveViewer() as viewer:
-            viewer.show(scenario.constraint)
-            print(f"live viewer at {viewer.url} (Ctrl-C to stop)")
-            viewer.open_browser()
-            try:
-                while True:
-                    viewer.play(result, realtime_factor=1.0)
-            except KeyboardInterrupt:
-                pass
+        print("opening the live viewer (Ctrl-C to stop)")
+        show_live(scenario, outcome.result)
     return 0
 
 
@@ -91,16 +50,17 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     options = {"plant": args.plant, "sensor": args.sensor, "t_end": args.t_end, "dt": args.dt}
     if not args.compare:
         return _run_and_report(paper_scenario(controller=args.controller, **options), args)
+    from hybridctl.outputs import run_scenario
+
     claims = {}
     for name in PAPER_CONTROLLERS:
         scenario = paper_scenario(controller=name, **options)
         try:
-            result = scenario.run(progress=False)
+            outcome = run_scenario(scenario, Path(args.out) / name, replay=False, progress=False)
         except SimulationDiverged as error:
             print(f"{name}: the run stopped: {error}", file=sys.stderr)
             continue
-        claims[name] = scenario.claims(result)
-        _write_outputs(scenario, result, claims[name], Path(args.out) / name, replay=False)
+        claims[name] = outcome.claims
     if not claims:
         return 3
     print(report.comparison_table(claims))

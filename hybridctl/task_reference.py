@@ -177,7 +177,7 @@ class TaskSpaceReference(Reference):
         if error > 1e-6:
             raise ScenarioError(
                 f"the path point {np.round(target, 4).tolist()} m at t = {t:.3f} s is out of the "
-                f"arm's reach: inverse kinematics stopped {error * 1e3:.2f} mm away; move the "
+                f"arm's reach: inverse kinematics stopped {error * 1e3:.3g} mm away; move the "
                 "path or the surface closer to the arm"
             )
         return constraint.project(q, hold_independent=True)

@@ -189,6 +189,9 @@ def _resolve(spec: str | os.PathLike[str]) -> ModelEntry:
         path = Path(text).expanduser()
         if not path.is_file():
             raise URDFNotFound(text)
+        for entry in _shipped_models().values():  # a shipped model's file keeps its settings
+            if entry.urdf.resolve() == path.resolve():
+                return entry
         return ModelEntry(
             name=path.stem,
             source="file",

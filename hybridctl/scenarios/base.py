@@ -56,6 +56,8 @@ class Scenario:
         integrator: integrator name.
         claims: function of the result returning the claims table.
         settings: JSON-serialisable choices (friction, plant kind …) for the metadata.
+        rank_loss_window: σ_min(J_b) below which figures shade (and force metrics leave out)
+            samples near rank loss; None when the scenario has none.
     """
 
     name: str
@@ -71,6 +73,7 @@ class Scenario:
     integrator: str = "semi-implicit-euler"
     claims: Callable[[SimulationResult], list[Claim]] = field(default=lambda result: [])
     settings: dict[str, Any] = field(default_factory=dict)
+    rank_loss_window: float | None = None
 
     def run(self, progress: bool | None = None) -> SimulationResult:
         """Simulate the scenario; the wall-clock time goes into the metadata."""

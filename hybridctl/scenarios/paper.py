@@ -119,6 +119,7 @@ def paper_scenario(
         claims=paper_claims,
         settings={"controller": controller, "plant": plant, "sensor": sensor,
                   "friction": PAPER_FRICTION.describe(), "rank_loss_window": RANK_LOSS_WINDOW},
+        rank_loss_window=RANK_LOSS_WINDOW,
     )
 
 

@@ -1,0 +1,56 @@
+"""Load any URDF arm from a file path and slide its end effector along a line on a plane at 5 N."""
+
+from __future__ import annotations
+
+import numpy as np
+from _common import finish, parser
+
+import robots
+from hybridctl.scenarios import build_scenario
+
+
+def main() -> None:
+    options = parser(__doc__, duration=5.0)
+    options.add_argument("urdf", help="path of a .urdf file")
+    options.add_argument("--frame", default=None, help="end-effector frame (default: the last)")
+    args = options.parse_args()
+    arm = robots.load(args.urdf, ee_frame=args.frame)
+    posture = arm.neutral() + 0.5  # rad: away from the straight, singular configuration
+    x0 = arm.frame_position(posture)
+    up = -arm.gravity / np.linalg.norm(arm.gravity)  # a horizontal plane through x0 …
+    J = arm.frame_jacobian(posture)
+    if np.linalg.norm(up @ J) < 1e-3:  # … unless the point cannot move vertically (planar arm)
+        up = np.linalg.svd(J)[0][:, 0]
+    along = np.eye(3)[int(np.argmin(np.abs(up)))]
+    along = along - (along @ up) * up
+    along /= np.linalg.norm(along)
+    inertia = np.diag(arm.mass_matrix(posture))  # gains scaled by each joint's inertia
+    spec = {
+        "name": f"{arm.name}-plane",
+        "description": f"{arm.name} ({arm.nv} joints): the point of '{arm.ee_frame}' slides on a plane",
+        "robot": {"model": args.urdf, "ee_frame": arm.ee_frame},
+        "constraint": {"surfaces": [{"kind": "plane", "point": x0.tolist(), "normal": up.tolist()}]},
+        "reference": {
+            "kind": "line", "start": (x0 - 0.03 * along).tolist(),  # m
+            "end": (x0 + 0.03 * along).tolist(), "period": 4.0,  # m, s
+            "force": 5.0, "posture": posture.tolist(),  # N, rad
+        },
+        "controller": {
+            "name": "fnn-smc",
+            "k1": 20.0,  # 1/s
+            "k_d": (40.0 * inertia + 0.5).tolist(),  # N·m·s/rad
+            "k_r": (1.0 * inertia + 0.01).tolist(),  # N·m
+            "A_lambda": 100.0,  # -
+            "gamma_w": 100.0, "gamma_c": 0.0, "gamma_b": 0.0,
+            "centres": [-1.0, -0.5, 0.0, 0.5, 1.0], "width": 0.2,  # rad/s, (rad/s)²
+            "switching": "boundary-layer", "boundary_layer": 0.02,  # rad/s
+        },
+        "plant": {"kind": "rigid", "formulation": "reduced"},
+        "simulation": {"dt": 5e-4},  # s
+        "claims": {"t_from": min(1.0, args.duration / 2)},
+    }
+    finish(build_scenario(spec, t_end=args.duration), args)
+
+
+if __name__ == "__main__":
+    main()

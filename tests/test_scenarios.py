@@ -1,0 +1,109 @@
+"""Shipped scenarios run briefly and meet looser bounds; scenario files fail early and clearly."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from hybridctl import ScenarioError
+from hybridctl.scenarios import SCENARIO_FILES, SCENARIOS, build_scenario, get_scenario, load_spec
+
+# looser versions of the 10 s bounds: (position mm, force N) after 1 s of a 1.6 s run
+LOOSE = {"ur5-plane": (2.0, 1.0), "panda-sphere": (3.0, 2.0), "z1-cylinder": (3.0, 2.0),
+         "custom-surface": (3.0, 2.0)}
+
+
+@pytest.mark.parametrize("name", sorted(LOOSE))
+def test_task_space_scenarios_run_briefly_within_looser_bounds(name):
+    scenario = get_scenario(name, t_end=1.6)
+    result = scenario.run(progress=False)
+    claims = {claim.name: claim for claim in scenario.claims(result)}
+    position, force = LOOSE[name]
+    assert claims["tool-point error on the surface"].measured <= position
+    assert claims["normal force error"].measured <= force
+    assert claims["constraint violation"].measured <= 1e-6
+    assert claims["finite"].holds and claims["dynamics residual"].holds
+
+
+def test_paper_scenario_is_listed_and_runs():
+    assert set(SCENARIOS) >= {"paper", "ur5-plane", "panda-sphere", "z1-cylinder", "custom-surface"}
+    scenario = get_scenario("paper", t_end=0.5)
+    result = scenario.run(progress=False)
+    claims = {claim.name: claim for claim in scenario.claims(result)}
+    assert claims["joint 1 angle error"].holds
+
+
+def _spec(**changes):
+    spec = load_spec(SCENARIO_FILES["ur5-plane"])
+    for path, value in changes.items():
+        table = spec
+        *parents, key = path.split(".")
+        for parent in parents:
+            table = table[parent]
+        table[key] = value
+    return spec
+
+
+def test_misspelt_key_is_named_with_the_allowed_keys():
+    spec = _spec()
+    spec["plant"]["stifness"] = 1e5
+    with pytest.raises(ScenarioError, match=r"unknown key 'stifness' in \[plant\].*stiffness"):
+        build_scenario(spec)
+
+
+def test_unknown_value_lists_the_allowed_values():
+    with pytest.raises(ScenarioError, match="'spring'.*compliant, rigid"):
+        build_scenario(_spec(**{"plant.kind": "spring"}))
+    with pytest.raises(ScenarioError, match="'cone'.*cylinder, plane, sphere"):
+        build_scenario(_spec(**{"constraint.surfaces": [{"kind": "cone"}]}))
+
+
+def test_frame_that_does_not_exist_is_named():
+    with pytest.raises(ScenarioError, match="'tool9'.*tool0"):
+        build_scenario(_spec(**{"constraint.frame": "tool9"}))
+
+
+def test_unreachable_surface_fails_before_simulating():
+    far = [{"kind": "plane", "point": [0.0, 0.0, 3.0], "normal": [0.0, 0.0, 1.0]}]
+    with pytest.raises(ScenarioError, match="cannot be brought onto the surface|out of the arm's reach"):
+        build_scenario(_spec(**{"constraint.surfaces": far, "reference.center": [0.35, 0.1, 3.0]}))
+
+
+def test_unreachable_path_names_the_point_and_the_time():
+    with pytest.raises(ScenarioError, match=r"path point \[.*\] m at t = .* out of the arm's reach"):
+        build_scenario(_spec(**{"reference.radius": 2.5}))
+
+
+def test_bad_gain_is_reported_with_its_section():
+    with pytest.raises(ScenarioError, match=r"\[controller\].*k_d"):
+        build_scenario(_spec(**{"controller.k_d": [1.0, 2.0]}))
+
+
+def test_scenario_file_runs_from_the_command_line(tmp_path):
+    source = SCENARIO_FILES["z1-cylinder"].read_text()
+    path = tmp_path / "mine.toml"
+    path.write_text(source.replace('name = "z1-cylinder"', 'name = "mine"'))
+    out = tmp_path / "out"
+    completed = subprocess.run(
+        [sys.executable, "-m", "hybridctl", "run", str(path), "--t-end", "1.2", "--no-replay",
+         "-q", "--out", str(out)],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert completed.returncode == 0, completed.stderr
+    assert "tool-point error on the surface" in completed.stdout
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["scenario"] == "mine" and metrics["steps"] == 2401
+    assert np.isfinite([c["measured"] for c in metrics["claims"]]).all()
+
+
+def test_bad_scenario_file_exits_with_a_message(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text('name = "bad"\n[robot]\nmodel = "ur5"\n[constraint]\nfrmae = "tool0"\n')
+    completed = subprocess.run([sys.executable, "-m", "hybridctl", "run", str(path)],
+                               capture_output=True, text=True, timeout=120)
+    assert completed.returncode == 2
+    assert "unknown key 'frmae' in [constraint]" in completed.stderr
