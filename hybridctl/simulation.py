@@ -146,8 +146,8 @@ def simulate(
         ):
             bar.close()
             raise SimulationDiverged(
-                _divergence_message(t, k, v_next, evaluation, sensor, command, velocity_limit,
-                                    force_limit),
+                _divergence_message(t, k, v_next, evaluation, plant, sensor, command,
+                                    velocity_limit, force_limit),
                 time=t,
                 step=k,
             )
@@ -201,6 +201,7 @@ def _divergence_message(
     k: int,
     v_next: np.ndarray,
     evaluation: Any,
+    plant: Plant,
     sensor: ForceSensor,
     command: Any,
     velocity_limit: float,
@@ -214,6 +215,13 @@ def _divergence_message(
     if np.isfinite(evaluation.lam).all() and np.abs(evaluation.lam).max() >= force_limit:
         what = f"‖λ‖ = {np.abs(evaluation.lam).max():.3e} N (limit {force_limit:.0e})"
     message = f"the simulation diverged at t = {t:.4f} s (step {k}): {what}."
+    if plant.kind == "compliant":
+        message += (
+            " The contact is a stiff spring-damper: with force feedback through the ideal "
+            "sensor its effective stiffness and damping grow by (1 + A_λ), and an explicit step "
+            "is stable only while dt·√(k_eff/m) and dt·c_eff/m stay small: reduce dt, the "
+            "contact stiffness or A_λ."
+        )
     if sensor.kind == "sampled" and command.force_feedback is not None:
         alpha = getattr(sensor, "alpha", 1.0)
         message += (
