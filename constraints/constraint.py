@@ -19,7 +19,7 @@ from constraints.linalg import damped_minimum_norm, damped_square_solve
 from constraints.nullspace import NullSpaceInfo, TangentBasis
 from robots import Robot
 
-__all__ = ["Constraint", "ConstrainedTerms", "ReducedModel"]
+__all__ = ["ConstrainedTerms", "Constraint", "ReducedModel"]
 
 
 class ConstrainedTerms(NamedTuple):
@@ -40,7 +40,10 @@ class ConstrainedTerms(NamedTuple):
 
 
 class ReducedModel(NamedTuple):
-    r"""The reduced-order model of eq. (8): :math:`M_L \ddot q_a + C_L \dot q_a + G_L = L^T(τ − f − d)`."""
+    r"""The reduced-order model of eq. (8).
+
+    .. math:: M_L \ddot q_a + C_L \dot q_a + G_L = L^T (τ − f − d)
+    """
 
     M_L: np.ndarray
     """Lᵀ M L (k, k)."""
@@ -79,7 +82,9 @@ class Constraint(ABC):
     ) -> None:
         self.robot = robot
         self.m = int(m)
-        independent = None if independent_joints is None else robot.joint_indices(independent_joints)
+        independent = (
+            None if independent_joints is None else robot.joint_indices(independent_joints)
+        )
         self.tangent = TangentBasis(robot.nv, self.m, independent, branch_hint, rank_tolerance)
         self._q_indices: tuple[np.ndarray, np.ndarray] | None = None
         self._cache_key: tuple[bytes, bytes] | None = None

@@ -1,4 +1,4 @@
-r"""Independent coordinates and the tangent basis L of a constraint, kept continuous through rank loss.
+r"""Independent coordinates and the tangent basis L of a constraint, continuous through rank loss.
 
 Coordinate partitioning (McClamroch–Wang, and the paper's eq. 5): the velocity indices are split
 into independent ones a (nv − m of them) and dependent ones b (m), so that on the manifold
@@ -211,11 +211,12 @@ class TangentBasis:
         if self._independent is None:
             _, _, pivots = scipy.linalg.qr(hint.T, mode="economic", pivoting=True)
             self._set_partition(np.sort(pivots[: self.k]))
-        block = hint[self._independent]
+        independent = self.independent
+        block = hint[independent]
         if abs(np.linalg.det(block)) < 1e-12:
             raise BranchAmbiguous(
                 "branch_hint does not move the independent coordinates "
-                f"{self._independent.tolist()}: give a hint with an invertible independent block"
+                f"{independent.tolist()}: give a hint with an invertible independent block"
             )
         L = hint @ np.linalg.inv(block)
         return NullSpaceInfo(L, sigma, True, "hint")
@@ -226,7 +227,9 @@ class TangentBasis:
         self._in_rank_loss = False
         self._memo = None
 
-    def particular_solution(self, J: np.ndarray, rhs: np.ndarray, rank_deficient: bool) -> np.ndarray:
+    def particular_solution(
+        self, J: np.ndarray, rhs: np.ndarray, rank_deficient: bool
+    ) -> np.ndarray:
         """The vector p (nv,) with p_a = 0 and J p = rhs: p_b = J_b⁻¹ rhs (damped at rank loss).
 
         At rank loss the held basis has zero time derivative, so p = 0 there.

@@ -29,8 +29,15 @@ def main() -> None:
     spec["name"] = "custom-saddle"
     spec["description"] = __doc__
     spec["constraint"]["surfaces"] = [
-        ImplicitSurface(saddle, saddle_gradient, name="saddle",
-                        bounds=(CENTER - [0.15, 0.15, 0.05], CENTER + [0.15, 0.15, 0.05]))
+        ImplicitSurface(
+            saddle,
+            saddle_gradient,
+            name="saddle",
+            bounds=(
+                CENTER - 0.15 * np.array([1.0, 1.0, 1 / 3]),
+                CENTER + 0.15 * np.array([1.0, 1.0, 1 / 3]),
+            ),
+        )
     ]
     spec["reference"]["center"] = CENTER.tolist()
     spec["reference"]["normal"] = [0.0, 0.0, 1.0]

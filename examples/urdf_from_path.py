@@ -27,13 +27,18 @@ def main() -> None:
     inertia = np.diag(arm.mass_matrix(posture))  # gains scaled by each joint's inertia
     spec = {
         "name": f"{arm.name}-plane",
-        "description": f"{arm.name} ({arm.nv} joints): the point of '{arm.ee_frame}' slides on a plane",
+        "description": f"{arm.name} ({arm.nv} joints): '{arm.ee_frame}' slides on a plane",
         "robot": {"model": args.urdf, "ee_frame": arm.ee_frame},
-        "constraint": {"surfaces": [{"kind": "plane", "point": x0.tolist(), "normal": up.tolist()}]},
+        "constraint": {
+            "surfaces": [{"kind": "plane", "point": x0.tolist(), "normal": up.tolist()}]
+        },
         "reference": {
-            "kind": "line", "start": (x0 - 0.03 * along).tolist(),  # m
-            "end": (x0 + 0.03 * along).tolist(), "period": 4.0,  # m, s
-            "force": 5.0, "posture": posture.tolist(),  # N, rad
+            "kind": "line",
+            "start": (x0 - 0.03 * along).tolist(),  # m
+            "end": (x0 + 0.03 * along).tolist(),
+            "period": 4.0,  # m, s
+            "force": 5.0,
+            "posture": posture.tolist(),  # N, rad
         },
         "controller": {
             "name": "fnn-smc",
@@ -41,9 +46,13 @@ def main() -> None:
             "k_d": (40.0 * inertia + 0.5).tolist(),  # N·m·s/rad
             "k_r": (1.0 * inertia + 0.01).tolist(),  # N·m
             "A_lambda": 100.0,  # -
-            "gamma_w": 100.0, "gamma_c": 0.0, "gamma_b": 0.0,
-            "centres": [-1.0, -0.5, 0.0, 0.5, 1.0], "width": 0.2,  # rad/s, (rad/s)²
-            "switching": "boundary-layer", "boundary_layer": 0.02,  # rad/s
+            "gamma_w": 100.0,
+            "gamma_c": 0.0,
+            "gamma_b": 0.0,
+            "centres": [-1.0, -0.5, 0.0, 0.5, 1.0],
+            "width": 0.2,  # rad/s, (rad/s)²
+            "switching": "boundary-layer",
+            "boundary_layer": 0.02,  # rad/s
         },
         "plant": {"kind": "rigid", "formulation": "reduced"},
         "simulation": {"dt": 5e-4},  # s

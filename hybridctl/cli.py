@@ -31,8 +31,9 @@ def _run_and_report(scenario, args: argparse.Namespace) -> int:
     from hybridctl.outputs import run_scenario, show_live, summary
 
     try:
-        outcome = run_scenario(scenario, args.out, replay=not args.no_replay,
-                               progress=False if args.quiet else None)
+        outcome = run_scenario(
+            scenario, args.out, replay=not args.no_replay, progress=False if args.quiet else None
+        )
     except SimulationDiverged as error:
         print(f"hybridctl: the run stopped: {error}", file=sys.stderr)
         return 3
@@ -74,7 +75,9 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
     for name in SCENARIOS:
         where = f"{SCENARIO_FILES[name]}" if name in SCENARIO_FILES else "Python"
         print(f"{name:<16} {where}")
-    print("\nRun one with `hybridctl run NAME`, or a file of your own with `hybridctl run FILE.toml`.")
+    print(
+        "\nRun one with `hybridctl run NAME`, or a file of your own with `hybridctl run FILE.toml`."
+    )
     return 0
 
 
@@ -82,8 +85,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from hybridctl.scenarios import get_scenario
 
     scenario = get_scenario(
-        args.scenario, t_end=args.t_end, dt=args.dt, controller=args.controller,
-        plant=args.plant, sensor=args.sensor,
+        args.scenario,
+        t_end=args.t_end,
+        dt=args.dt,
+        controller=args.controller,
+        plant=args.plant,
+        sensor=args.sensor,
     )
     if args.out is None:
         args.out = f"runs/{scenario.name}"
@@ -117,21 +124,31 @@ def build_parser() -> argparse.ArgumentParser:
     listing.set_defaults(handler=_cmd_robots)
 
     paper = commands.add_parser(
-        "paper", help="run the paper's case: metrics, figures, replay",
+        "paper",
+        help="run the paper's case: metrics, figures, replay",
         description="Run the canonical case of Wang & Sun (planar 2-link arm on the wall x = 0) "
         "and write result files, metrics.json, the paper's figures and an HTML replay.",
     )
     paper.add_argument("--t-end", type=float, default=10.0, help="duration [s] (10)")
     paper.add_argument("--dt", type=float, default=1e-4, help="step [s] (1e-4)")
-    paper.add_argument("--controller", choices=list(PAPER_CONTROLLERS), default="fnn-smc",
-                       help="controller (fnn-smc: the paper's law)")
+    paper.add_argument(
+        "--controller",
+        choices=list(PAPER_CONTROLLERS),
+        default="fnn-smc",
+        help="controller (fnn-smc: the paper's law)",
+    )
     paper.add_argument("--plant", choices=["rigid", "compliant"], default="rigid")
-    paper.add_argument("--sensor", choices=["ideal", "sampled"], default="ideal",
-                       help="ideal: force loop solved jointly; sampled: previous step's force")
+    paper.add_argument(
+        "--sensor",
+        choices=["ideal", "sampled"],
+        default="ideal",
+        help="ideal: force loop solved jointly; sampled: previous step's force",
+    )
     paper.add_argument("--out", default="runs/paper", help="output folder (runs/paper)")
     paper.add_argument("--view", action="store_true", help="open the live Meshcat viewer")
-    paper.add_argument("--compare", action="store_true",
-                       help="run every named controller and print one table")
+    paper.add_argument(
+        "--compare", action="store_true", help="run every named controller and print one table"
+    )
     paper.add_argument("--no-replay", action="store_true", help="skip the HTML replay")
     paper.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     paper.set_defaults(handler=_cmd_paper)
@@ -140,7 +157,8 @@ def build_parser() -> argparse.ArgumentParser:
     listing.set_defaults(handler=_cmd_scenarios)
 
     run = commands.add_parser(
-        "run", help="run a shipped scenario or a scenario TOML file",
+        "run",
+        help="run a shipped scenario or a scenario TOML file",
         description="Run a scenario by name (see `hybridctl scenarios`) or from a TOML file; "
         "options override the scenario's own settings.",
     )

@@ -616,7 +616,8 @@ class FuzzyNeuralNetwork:
         """
         if not check:
             state = self._state
-            if not fnn_euler_update(state.W, state.c, state.b, *rates, dt, min_width):
+            W_dot, c_dot, b_dot = (np.asarray(rate, dtype=np.float64) for rate in rates)
+            if not fnn_euler_update(state.W, state.c, state.b, W_dot, c_dot, b_dot, dt, min_width):
                 raise InvalidParameterError(
                     f"the adaptive update over dt = {dt} made the FNN state non-finite"
                 )

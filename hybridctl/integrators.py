@@ -51,9 +51,13 @@ def rk4_step(
     half = 0.5 * dt
     e1 = plant.evaluate(t, q, v, command, lam_measured)
     v2 = v + half * e1.a
-    e2 = plant.evaluate(t + half, robot.integrate(q, half * v, check=False), v2, command, lam_measured)
+    e2 = plant.evaluate(
+        t + half, robot.integrate(q, half * v, check=False), v2, command, lam_measured
+    )
     v3 = v + half * e2.a
-    e3 = plant.evaluate(t + half, robot.integrate(q, half * v2, check=False), v3, command, lam_measured)
+    e3 = plant.evaluate(
+        t + half, robot.integrate(q, half * v2, check=False), v3, command, lam_measured
+    )
     v4 = v + dt * e3.a
     e4 = plant.evaluate(t + dt, robot.integrate(q, dt * v3, check=False), v4, command, lam_measured)
     q_next = robot.integrate(q, (dt / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4), check=False)

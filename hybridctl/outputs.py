@@ -27,20 +27,31 @@ class RunOutcome(NamedTuple):
 
 
 def write_outputs(
-    scenario: Scenario, result: SimulationResult, claims: list[Claim], out: Path, *,
+    scenario: Scenario,
+    result: SimulationResult,
+    claims: list[Claim],
+    out: Path,
+    *,
     replay: bool = True,
 ) -> list[Path]:
-    """Write result.npz, metadata.json, metrics.json, the two figures and (optionally) the replay."""
+    """Write result.npz, metadata.json, metrics.json, the two figures and optionally the replay."""
     out.mkdir(parents=True, exist_ok=True)
     result.save(out)
     written = [out / "result.npz", out / "metadata.json"]
     written.append(report.write_metrics(result, claims, out / "metrics.json"))
     window = scenario.rank_loss_window
     joint = int(scenario.constraint.independent_indices[0])
-    written.append(report.plot_joint_tracking(result, out / f"fig2_joint{joint + 1}_tracking.png",
-                                              joint=joint, rank_loss_window=window))
-    written.append(report.plot_force_tracking(result, out / "fig3_force_tracking.png",
-                                              rank_loss_window=window))
+    written.append(
+        report.plot_joint_tracking(
+            result,
+            out / f"fig2_joint{joint + 1}_tracking.png",
+            joint=joint,
+            rank_loss_window=window,
+        )
+    )
+    written.append(
+        report.plot_force_tracking(result, out / "fig3_force_tracking.png", rank_loss_window=window)
+    )
     if replay:
         from hybridctl.viewer import write_replay
 
@@ -68,17 +79,20 @@ def summary(scenario: Scenario, outcome: RunOutcome) -> str:
     result = outcome.result
     meta = result.metadata
     out = outcome.files[0].parent
-    return "\n".join([
-        scenario.description,
-        f"controller {meta['controller']['name']}, plant {meta['plant']['kind']}, sensor "
-        f"{meta['sensor']['kind']}, dt = {result.dt:g} s, {result.t[-1]:g} s simulated in "
-        f"{meta['wall_time_s']:.2f} s",
-        "",
-        report.claims_table(outcome.claims),
-        "",
-        f"written to {out}/: " + ", ".join(p.name for p in outcome.files)
-        + f"  (total {outcome.seconds:.2f} s)",
-    ])
+    return "\n".join(
+        [
+            scenario.description,
+            f"controller {meta['controller']['name']}, plant {meta['plant']['kind']}, sensor "
+            f"{meta['sensor']['kind']}, dt = {result.dt:g} s, {result.t[-1]:g} s simulated in "
+            f"{meta['wall_time_s']:.2f} s",
+            "",
+            report.claims_table(outcome.claims),
+            "",
+            f"written to {out}/: "
+            + ", ".join(p.name for p in outcome.files)
+            + f"  (total {outcome.seconds:.2f} s)",
+        ]
+    )
 
 
 def show_live(scenario: Scenario, result: SimulationResult, realtime_factor: float = 1.0) -> None:

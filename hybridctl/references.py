@@ -80,7 +80,8 @@ class IndependentTrajectory(Reference):
         start: np.ndarray | None = None,
     ) -> None:
         self._position, self._velocity, self._acceleration = position, velocity, acceleration
-        self._force = force if callable(force) else (lambda t, f=np.atleast_1d(force): f)
+        constant = np.atleast_1d(np.asarray(force, dtype=float)) if not callable(force) else None
+        self._force = force if constant is None else (lambda t: constant)
         self._constraint = constraint
         self._guess = None if start is None else np.asarray(start, dtype=float).copy()
 
@@ -128,8 +129,9 @@ class PaperReference(Reference):
         w = self.frequency
         s, c = math.sin(w * t), math.cos(w * t)
         q1, v1, a1 = self.amplitude * s, self.amplitude * w * c, -self.amplitude * w * w * s
-        values = np.array([q1, v1, a1, self.force_amplitude * s, q1, math.pi - 2.0 * q1, v1,
-                           -2.0 * v1])
+        values = np.array(
+            [q1, v1, a1, self.force_amplitude * s, q1, math.pi - 2.0 * q1, v1, -2.0 * v1]
+        )
         return ReferenceSample(
             values[0:1], values[1:2], values[2:3], values[3:4], values[4:6], values[6:8]
         )

@@ -3,18 +3,19 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from hybridctl.result import SimulationResult  # noqa: E402
-from hybridctl.scenarios.base import Claim  # noqa: E402
+from hybridctl.result import SimulationResult
+from hybridctl.scenarios.base import Claim
 
 __all__ = [
     "claims_table",
@@ -39,7 +40,7 @@ def _envelope(t: np.ndarray, y: np.ndarray, bins: int = 3000) -> tuple[np.ndarra
     return times, values
 
 
-def _plot(axis: plt.Axes, t: np.ndarray, y: np.ndarray, style: str, **kwargs: object) -> None:
+def _plot(axis: plt.Axes, t: np.ndarray, y: np.ndarray, style: str, **kwargs: Any) -> None:
     axis.plot(*_envelope(t, y), style, **kwargs)
 
 
@@ -50,12 +51,16 @@ def _shade_rank_loss(axis: plt.Axes, result: SimulationResult, threshold: float 
     if not low.any():
         return
     edges = np.flatnonzero(np.diff(np.concatenate([[0], low.astype(int), [0]])))
-    for start, stop in zip(edges[::2], edges[1::2]):
+    for start, stop in zip(edges[::2], edges[1::2], strict=False):
         axis.axvspan(result.t[start], result.t[stop - 1], color="0.85", lw=0, zorder=0)
 
 
 def plot_joint_tracking(
-    result: SimulationResult, path: str | Path, *, joint: int = 0, rank_loss_window: float | None = None
+    result: SimulationResult,
+    path: str | Path,
+    *,
+    joint: int = 0,
+    rank_loss_window: float | None = None,
 ) -> Path:
     """Fig. 2 of the paper: joint angle and angular velocity against their references."""
     figure, (angle, rate) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, constrained_layout=True)
@@ -87,7 +92,9 @@ def plot_force_tracking(
     The force axis is limited to the range the force takes outside the shaded rank-loss windows
     (where λ grows like 1/σ_min); the full range is in the result files.
     """
-    figure, (force, error) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, constrained_layout=True)
+    figure, (force, error) = plt.subplots(
+        2, 1, figsize=(8, 6), sharex=True, constrained_layout=True
+    )
     t = result.t
     _plot(force, t, result.lam_d[:, 0], "r--", lw=1.5, label=r"$\lambda_d$")
     _plot(force, t, result.lam[:, 0], "b", lw=0.8, label=r"$\lambda$")
@@ -128,18 +135,26 @@ def claims_table(claims: Sequence[Claim]) -> str:
     rows = [("quantity", "claimed", "measured", "holds", "how")]
     for claim in claims:
         verdict = "—" if claim.holds is None else ("yes" if claim.holds else "NO")
-        rows.append((claim.name, claim.claimed, f"{_format(claim.measured)} {claim.unit}",
-                     verdict, claim.note))
+        rows.append(
+            (
+                claim.name,
+                claim.claimed,
+                f"{_format(claim.measured)} {claim.unit}",
+                verdict,
+                claim.note,
+            )
+        )
     widths = [max(len(row[i]) for row in rows) for i in range(4)]
     lines = []
     for index, row in enumerate(rows):
-        lines.append("  ".join(cell.ljust(w) for cell, w in zip(row[:4], widths)) + "  " + row[4])
+        cells = "  ".join(cell.ljust(w) for cell, w in zip(row[:4], widths, strict=True))
+        lines.append(cells + "  " + row[4])
         if index == 0:
             lines.append("  ".join("-" * w for w in widths) + "  " + "-" * 3)
     return "\n".join(lines)
 
 
-def comparison_table(claims_by_controller: dict[str, Sequence[Claim]]) -> str:
+def comparison_table(claims_by_controller: Mapping[str, Sequence[Claim]]) -> str:
     """One row per claim, one column per controller (measured values, ✗ where a claim fails)."""
     names = list(claims_by_controller)
     first = next(iter(claims_by_controller.values()))
@@ -152,7 +167,7 @@ def comparison_table(claims_by_controller: dict[str, Sequence[Claim]]) -> str:
             cells.append(f"{_format(other.measured)} {other.unit}{mark}")
         rows.append((claim.name, claim.claimed, *cells))
     widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
-    lines = ["  ".join(cell.ljust(w) for cell, w in zip(row, widths)) for row in rows]
+    lines = ["  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)) for row in rows]
     lines.insert(1, "  ".join("-" * w for w in widths))
     return "\n".join(lines)
 
@@ -169,8 +184,11 @@ def write_metrics(result: SimulationResult, claims: Sequence[Claim], path: str |
         "rank_loss_steps": int(result.rank_deficient.sum()),
         "wall_time_s": result.metadata.get("wall_time_s"),
         "claims": [
-            {**asdict(c), "measured": float(c.measured),
-             "holds": None if c.holds is None else bool(c.holds)}
+            {
+                **asdict(c),
+                "measured": float(c.measured),
+                "holds": None if c.holds is None else bool(c.holds),
+            }
             for c in claims
         ],
     }

@@ -78,7 +78,7 @@ class SimulationResult:
 
     # ------------------------------------------------------------------------------- storage
     def save(self, directory: str | Path) -> Path:
-        """Write ``result.npz`` (the arrays of :data:`ARRAYS`) and ``metadata.json`` into directory."""
+        """Write ``result.npz`` (the arrays of :data:`ARRAYS`) and ``metadata.json``."""
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
         np.savez(directory / "result.npz", **{n: getattr(self, n) for n in ARRAYS})
@@ -186,7 +186,9 @@ class SimulationResult:
     def force_rms_error(self, t_from: float = 0.0, sigma_at_least: float = 0.0) -> float:
         """RMS of λ − λ_d over the same window [N]."""
         mask = self.window(t_from, sigma_at_least)
-        return float(np.sqrt(np.mean((self.lam[mask] - self.lam_d[mask]) ** 2))) if mask.any() else 0.0
+        return (
+            float(np.sqrt(np.mean((self.lam[mask] - self.lam_d[mask]) ** 2))) if mask.any() else 0.0
+        )
 
     def is_finite(self) -> bool:
         """True when every simulated signal is finite (references are NaN when there is none)."""

@@ -26,7 +26,9 @@ _PROGRESS_CHUNK = 2000
 def _check_positive(value: float, name: str, unit: str) -> float:
     number = float(value)
     if not (np.isfinite(number) and number > 0):
-        raise InvalidParameterError(f"{name} must be a finite positive number [{unit}]; got {value}")
+        raise InvalidParameterError(
+            f"{name} must be a finite positive number [{unit}]; got {value}"
+        )
     return number
 
 
@@ -85,7 +87,7 @@ def simulate(
     sensor.reset(constraint.m, dt)
     controller.reset()
 
-    n = int(round(t_end / dt)) + 1
+    n = round(t_end / dt) + 1
     nq, nv, m = robot.nq, robot.nv, constraint.m
     log = {
         "t": np.arange(n) * dt,
@@ -146,8 +148,9 @@ def simulate(
         ):
             bar.close()
             raise SimulationDiverged(
-                _divergence_message(t, k, v_next, evaluation, plant, sensor, command,
-                                    velocity_limit, force_limit),
+                _divergence_message(
+                    t, k, v_next, evaluation, plant, sensor, command, velocity_limit, force_limit
+                ),
                 time=t,
                 step=k,
             )
@@ -173,9 +176,7 @@ def simulate(
     }
     rank_loss_steps = int(log["rank_deficient"].sum())
     if rank_loss_steps:
-        logger.info(
-            "%d of %d steps at rank loss of J_Φ (λ regularised there)", rank_loss_steps, n
-        )
+        logger.info("%d of %d steps at rank loss of J_Φ (λ regularised there)", rank_loss_steps, n)
     return SimulationResult(**log, metadata=info)
 
 

@@ -122,7 +122,10 @@ class TaskSpaceReference(Reference):
     ) -> None:
         self.constraint = constraint
         self._path = path
-        self._force = force if callable(force) else (lambda t, f=np.atleast_1d(force): f)
+        self._force = force
+        self._constant_force = (
+            None if callable(force) else np.atleast_1d(np.asarray(force, dtype=float))
+        )
         self.force_ramp = float(force_ramp)
         robot = constraint.robot
         times = np.arange(0.0, t_end + 2 * sample_dt, sample_dt)
@@ -139,15 +142,15 @@ class TaskSpaceReference(Reference):
         self.points = np.array(points)
         self.configurations = np.array(configurations)
         self.q0 = self.configurations[0].copy()
-        qa = self.configurations[:, constraint.independent_q_indices]
-        self._spline = CubicSpline(times, qa, axis=0, bc_type="clamped")
-        self._velocity = self._spline.derivative(1)
-        self._acceleration = self._spline.derivative(2)
-        self._position_spline = CubicSpline(times, self.points, axis=0)
-        self._configuration_spline = CubicSpline(
-            times, self.configurations, axis=0, bc_type="clamped"
+        self._k = len(constraint.independent_q_indices)
+        table = np.hstack(
+            [self.configurations[:, constraint.independent_q_indices], self.configurations]
         )
-        self._configuration_rate = self._configuration_spline.derivative(1)
+        spline = CubicSpline(times, table, axis=0, bc_type="clamped")
+        # piecewise cubic coefficients on the uniform grid: row i holds c3 … c0 of [t_i, t_i+1)
+        self._coefficients = np.ascontiguousarray(np.transpose(spline.c, (1, 0, 2)))
+        self._step = float(times[1] - times[0])
+        self._position_spline = CubicSpline(times, self.points, axis=0)
 
     def _on_surface(self, x: np.ndarray) -> np.ndarray:
         for _ in range(50):
@@ -184,20 +187,29 @@ class TaskSpaceReference(Reference):
 
     def at(self, t: float) -> ReferenceSample:
         t_clamped = min(max(t, 0.0), float(self.times[-1]))
-        q_a = self._spline(t_clamped)
-        v_a = self._velocity(t_clamped)
-        a_a = self._acceleration(t_clamped)
-        force = np.atleast_1d(np.asarray(self._force(t), dtype=float))
+        index = min(int(t_clamped / self._step), len(self._coefficients) - 1)
+        h = t_clamped - index * self._step
+        h2 = h * h
+        powers = np.array(
+            [[h2 * h, h2, h, 1.0], [3.0 * h2, 2.0 * h, 1.0, 0.0], [6.0 * h, 2.0, 0.0, 0.0]]
+        )
+        value, rate, curvature = powers @ self._coefficients[index]
+        k = self._k
+        force = (
+            self._constant_force
+            if self._constant_force is not None
+            else np.atleast_1d(np.asarray(self._force(t), dtype=float))
+        )
         lam = force * smooth_ramp(t, self.force_ramp)
-        q = self._configuration_spline(t_clamped)
-        v = self._configuration_rate(t_clamped)
-        return ReferenceSample(q_a, v_a, a_a, lam, q, v)
+        return ReferenceSample(value[:k], rate[:k], curvature[:k], lam, value[k:], rate[k:])
 
     def point(self, t: float | np.ndarray) -> np.ndarray:
         """x_d(t) on the surface (3,) or (N, 3) [m]."""
         return self._position_spline(np.clip(t, 0.0, self.times[-1]))
 
     def describe(self) -> dict[str, Any]:
-        return {"kind": "task-space", "samples": len(self.times),
-                "sample_dt": float(self.times[1] - self.times[0])}
-
+        return {
+            "kind": "task-space",
+            "samples": len(self.times),
+            "sample_dt": float(self.times[1] - self.times[0]),
+        }

@@ -69,7 +69,9 @@ def _shipped_models() -> dict[str, ModelEntry]:
             urdf=folder / spec["urdf"],
             package_dirs=(folder,),
             ee_frame=spec.get("ee_frame"),
-            gravity=None if gravity is None else tuple(float(g) for g in gravity),
+            gravity=None
+            if gravity is None
+            else (float(gravity[0]), float(gravity[1]), float(gravity[2])),
             description=spec.get("description", ""),
         )
     return entries

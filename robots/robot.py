@@ -126,7 +126,7 @@ class Robot:
 
     @property
     def visual_model(self) -> pin.GeometryModel:
-        """Visual geometry of the model, loaded on first use (meshes are not needed for dynamics)."""
+        """Visual geometry of the model, loaded on first use (dynamics never need the meshes)."""
         if self._visual_model is None:
             if self._visual_model_factory is None:
                 self._visual_model = pin.GeometryModel()
@@ -380,14 +380,16 @@ class Robot:
             rng: generator that makes the draw reproducible; a fresh default one if None.
         """
         rng = np.random.default_rng() if rng is None else rng
-        lower = np.where(np.isfinite(self._model.lowerPositionLimit),
-                         self._model.lowerPositionLimit, -np.pi)
-        upper = np.where(np.isfinite(self._model.upperPositionLimit),
-                         self._model.upperPositionLimit, np.pi)
+        lower = np.where(
+            np.isfinite(self._model.lowerPositionLimit), self._model.lowerPositionLimit, -np.pi
+        )
+        upper = np.where(
+            np.isfinite(self._model.upperPositionLimit), self._model.upperPositionLimit, np.pi
+        )
         pin.seed(int(rng.integers(2**31 - 1)))
         return pin.randomConfiguration(self._model, lower, upper)
 
-    def configuration_indices(self, velocity_indices: Sequence[int]) -> np.ndarray:
+    def configuration_indices(self, velocity_indices: Sequence[int] | np.ndarray) -> np.ndarray:
         """Indices in q of the given velocity indices, for joints whose nq = nv = 1."""
         indices = []
         for index in velocity_indices:

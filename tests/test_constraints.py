@@ -27,7 +27,9 @@ EPS = 1e-6
 
 def paper_wall(**kwargs):
     arm = load_arm("paper_2link")
-    return SurfaceConstraint(arm, Plane([0, 0, 0], [1, 0, 0]), independent_joints=["joint1"], **kwargs)
+    return SurfaceConstraint(
+        arm, Plane([0, 0, 0], [1, 0, 0]), independent_joints=["joint1"], **kwargs
+    )
 
 
 # ------------------------------------------------------------------------------- paper's wall
@@ -197,11 +199,13 @@ def test_projection_nullspace_and_its_derivative(case):
     L_dot = constraint.nullspace_time_derivative(q, v)
     np.testing.assert_allclose(L_dot, _fd(constraint.nullspace, robot, q, v), atol=1e-6)
     np.testing.assert_allclose(
-        constraint.nullspace_dot_times_v(q, v), L_dot @ v[constraint.independent_indices],
+        constraint.nullspace_dot_times_v(q, v),
+        L_dot @ v[constraint.independent_indices],
         atol=1e-8,
     )
-    held = constraint.project(robot.integrate(q, 0.01 * rng.normal(size=robot.nv)),
-                              hold_independent=True)
+    held = constraint.project(
+        robot.integrate(q, 0.01 * rng.normal(size=robot.nv)), hold_independent=True
+    )
     assert np.abs(constraint.phi(held)).max() <= 1e-10
 
 

@@ -24,8 +24,10 @@ PAPER_START = np.array([0.0, np.pi])
 
 def paper_wall():
     return SurfaceConstraint(
-        load_arm("paper_2link"), Plane([0, 0, 0], [1, 0, 0]),
-        independent_joints=["joint1"], branch_hint=[1, -2],
+        load_arm("paper_2link"),
+        Plane([0, 0, 0], [1, 0, 0]),
+        independent_joints=["joint1"],
+        branch_hint=[1, -2],
     )
 
 
@@ -35,8 +37,13 @@ def paper_plant(wall):
 
 def test_short_paper_run_meets_the_position_claim_and_the_dynamics():
     wall = paper_wall()
-    result = simulate(paper_plant(wall), FNNSlidingModeController(wall, PaperReference()),
-                      PAPER_START, t_end=1.0, dt=1e-4)
+    result = simulate(
+        paper_plant(wall),
+        FNNSlidingModeController(wall, PaperReference()),
+        PAPER_START,
+        t_end=1.0,
+        dt=1e-4,
+    )
     assert result.is_finite()
     assert result.joint_tracking_error(t_from=0.2)[0] <= 3e-3
     assert result.dynamics_residual(wall).passes(1e-6)
@@ -47,8 +54,13 @@ def test_fnn_adapts_and_improves_on_the_plain_sliding_mode_law():
     wall = paper_wall()
     fnn = FNNSlidingModeController(wall, PaperReference())
     with_fnn = simulate(paper_plant(wall), fnn, PAPER_START, t_end=1.0, dt=1e-4)
-    without = simulate(paper_plant(wall), SlidingModeController(wall, PaperReference()),
-                       PAPER_START, t_end=1.0, dt=1e-4)
+    without = simulate(
+        paper_plant(wall),
+        SlidingModeController(wall, PaperReference()),
+        PAPER_START,
+        t_end=1.0,
+        dt=1e-4,
+    )
     assert np.abs(fnn.state.W).max() > 0  # the weights moved
     assert with_fnn.joint_tracking_error(0.2)[0] < without.joint_tracking_error(0.2)[0]
 
@@ -77,20 +89,37 @@ def test_force_feedback_is_minus_a_lambda_through_the_constraint():
 def test_computed_torque_with_an_exact_model_tracks_force_exactly():
     wall = paper_wall()
     reference = IndependentTrajectory(
-        lambda t: 0.5 + 0.2 * np.sin(t), lambda t: 0.2 * np.cos(t), lambda t: -0.2 * np.sin(t),
-        lambda t: np.array([5.0 + np.cos(t)]), constraint=wall, start=np.array([0.5, 2.0]),
+        lambda t: 0.5 + 0.2 * np.sin(t),
+        lambda t: 0.2 * np.cos(t),
+        lambda t: -0.2 * np.sin(t),
+        lambda t: np.array([5.0 + np.cos(t)]),
+        constraint=wall,
+        start=np.array([0.5, 2.0]),
     )
     q0 = np.array([0.5, np.pi - 1.0])
-    result = simulate(RigidPlant(wall, formulation="reduced"),
-                      ComputedTorqueController(wall, reference), q0, t_end=1.0, dt=1e-4)
+    result = simulate(
+        RigidPlant(wall, formulation="reduced"),
+        ComputedTorqueController(wall, reference),
+        q0,
+        t_end=1.0,
+        dt=1e-4,
+    )
     assert result.joint_tracking_error(0.5)[0] < 1e-4  # after the start-up transient
     np.testing.assert_allclose(result.lam[:, 0], result.lam_d[:, 0], atol=1e-6)
     np.testing.assert_allclose(result.q_d[:, 1], np.pi - 2 * result.q_d[:, 0], atol=1e-10)
 
 
 @pytest.mark.parametrize(
-    "field, value", [("k1", np.nan), ("k_d", -1.0), ("A_lambda", np.inf), ("gamma_w", -5.0),
-                     ("width", 0.0), ("switching", "tanh"), ("fnn_input", "S_L")],
+    "field, value",
+    [
+        ("k1", np.nan),
+        ("k_d", -1.0),
+        ("A_lambda", np.inf),
+        ("gamma_w", -5.0),
+        ("width", 0.0),
+        ("switching", "tanh"),
+        ("fnn_input", "S_L"),
+    ],
 )
 def test_invalid_gains_are_refused(field, value):
     with pytest.raises(InvalidParameterError, match=field.split("_")[0]):

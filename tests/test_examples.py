@@ -24,14 +24,23 @@ def test_every_example_has_a_docstring_and_the_common_options():
 
 @pytest.mark.parametrize("script", SCRIPTS, ids=[s.stem for s in SCRIPTS])
 def test_example_runs_briefly(script, tmp_path):
-    arguments = [sys.executable, str(script), "--duration", "1.2", "--no-viewer",
-                 "--out", str(tmp_path)]
+    arguments = [
+        sys.executable,
+        str(script),
+        "--duration",
+        "1.2",
+        "--no-viewer",
+        "--out",
+        str(tmp_path),
+    ]
     if script.stem == "urdf_from_path":
         arguments.insert(2, robots.load("ur5").source)
-    completed = subprocess.run(arguments, capture_output=True, text=True, timeout=300,
-                               cwd=EXAMPLES)
+    completed = subprocess.run(arguments, capture_output=True, text=True, timeout=300, cwd=EXAMPLES)
     assert completed.returncode == 0, completed.stderr[-3000:]
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["steps"] > 100
-    assert all(claim["holds"] is not False for claim in metrics["claims"]
-               if claim["name"] in ("finite", "dynamics residual", "finite through q1 = 0"))
+    assert all(
+        claim["holds"] is not False
+        for claim in metrics["claims"]
+        if claim["name"] in ("finite", "dynamics residual", "finite through q1 = 0")
+    )

@@ -48,7 +48,11 @@ def test_lambda_and_acceleration_match_pinocchio_kkt(kind, rng):
     data = arm.model.createData()
     for trial in range(20):
         # arbitrary states for the KKT form; on-manifold tangent states for both
-        q = arm.random_configuration(rng) if trial % 2 else arm.integrate(q_on, 0.01 * rng.normal(size=6))
+        q = (
+            arm.random_configuration(rng)
+            if trial % 2
+            else arm.integrate(q_on, 0.01 * rng.normal(size=6))
+        )
         q = q if trial % 2 else constraint.project(q)
         v = rng.normal(size=6) if trial % 2 else constraint.tangent_velocity(q, rng.normal(size=6))
         tau = 10 * rng.normal(size=6)
@@ -63,7 +67,7 @@ def test_lambda_and_acceleration_match_pinocchio_kkt(kind, rng):
 
 
 def test_ideal_sensor_solves_the_force_loop_jointly(rng):
-    arm, constraint, q = ur5_on("plane", rng)
+    _, constraint, q = ur5_on("plane", rng)
     v = constraint.tangent_velocity(q, rng.normal(size=6))
     plant = RigidPlant(constraint)
     J = constraint.jacobian(q)
@@ -81,7 +85,10 @@ def test_ideal_sensor_solves_the_force_loop_jointly(rng):
 
 def energy(arm, result):
     return np.array(
-        [arm.kinetic_energy(q, v) + arm.potential_energy(q) for q, v in zip(result.q, result.v)]
+        [
+            arm.kinetic_energy(q, v) + arm.potential_energy(q)
+            for q, v in zip(result.q, result.v, strict=True)
+        ]
     )
 
 
@@ -89,13 +96,20 @@ def test_passive_motion_conserves_energy_and_drift_correction_matters(rng):
     arm, constraint, q = ur5_on("sphere", rng)
     v = constraint.tangent_velocity(q, rng.normal(size=6))
     passive = OpenLoopController(6)
-    corrected = simulate(RigidPlant(constraint), passive, q, v, t_end=5.0, dt=1e-3, integrator="rk4")
+    corrected = simulate(
+        RigidPlant(constraint), passive, q, v, t_end=5.0, dt=1e-3, integrator="rk4"
+    )
     E = energy(arm, corrected)
     assert np.abs(E - E[0]).max() <= 1e-5 * max(1.0, abs(E[0]))  # stated tolerance: 1e-5 J
     assert corrected.max_constraint_violation() <= 1e-8
     uncorrected = simulate(
         RigidPlant(constraint, baumgarte=(0.0, 0.0), projection=False),
-        passive, q, v, t_end=5.0, dt=1e-3, integrator="rk4",
+        passive,
+        q,
+        v,
+        t_end=5.0,
+        dt=1e-3,
+        integrator="rk4",
     )
     assert uncorrected.max_constraint_violation() > 1e-8
     assert uncorrected.max_constraint_violation() > 100 * corrected.max_constraint_violation()
@@ -126,11 +140,15 @@ def test_paper_arm_matches_the_reduced_coordinate_model(formulation):
     result = simulate(
         RigidPlant(wall, formulation=formulation),
         OpenLoopController(2, lambda t: tau),
-        q0, t_end=0.4, dt=1e-3, integrator="rk4",
+        q0,
+        t_end=0.4,
+        dt=1e-3,
+        integrator="rk4",
     )
     assert np.abs(result.q[:, 0]).min() > 0.1  # away from the singular crossing
-    ode = solve_ivp(paper_reduced_ode(tau), (0, 0.4), [0.8, 0.0], t_eval=result.t,
-                    rtol=1e-11, atol=1e-12)
+    ode = solve_ivp(
+        paper_reduced_ode(tau), (0, 0.4), [0.8, 0.0], t_eval=result.t, rtol=1e-11, atol=1e-12
+    )
     np.testing.assert_allclose(result.q[:, 0], ode.y[0], atol=1e-8)
     np.testing.assert_allclose(result.q[:, 1], np.pi - 2 * ode.y[0], atol=1e-8)
     np.testing.assert_allclose(result.v[:, 0], ode.y[1], atol=1e-6)
@@ -141,8 +159,12 @@ def test_paper_arm_crosses_the_singular_point_finitely_and_stays_on_its_branch()
     q0 = np.array([0.05, np.pi - 0.1])
     v0 = np.array([-1.0, 2.0])
     result = simulate(
-        RigidPlant(wall, formulation="reduced"), OpenLoopController(2, lambda t: np.zeros(2)),
-        q0, v0, t_end=0.2, dt=1e-4,
+        RigidPlant(wall, formulation="reduced"),
+        OpenLoopController(2, lambda t: np.zeros(2)),
+        q0,
+        v0,
+        t_end=0.2,
+        dt=1e-4,
     )
     assert result.is_finite()
     assert result.q[:, 0].min() < -0.05 < 0.05 <= result.q[:, 0].max()  # crossed q1 = 0
@@ -161,15 +183,16 @@ def test_paper_start_at_the_bifurcation_follows_the_hinted_branch():
 
 
 def test_compliant_contact_tends_to_the_rigid_force(rng):
-    arm, constraint, q = ur5_on("sphere", rng)
+    _, constraint, q = ur5_on("sphere", rng)
     v = constraint.tangent_velocity(q, rng.normal(size=6))
     torque = OpenLoopController(6, lambda t: np.array([10, 5, 3, 1, 0.5, 0.2]) * np.sin(3 * t))
     rigid = simulate(RigidPlant(constraint), torque, q, v, t_end=0.3, dt=1e-4)
     errors = []
     for stiffness in (1e3, 1e4, 1e5, 1e6):
         damping = 2 * 0.7 * np.sqrt(stiffness)
-        soft = simulate(CompliantPlant(constraint, stiffness, damping), torque, q, v,
-                        t_end=0.3, dt=1e-4)
+        soft = simulate(
+            CompliantPlant(constraint, stiffness, damping), torque, q, v, t_end=0.3, dt=1e-4
+        )
         late = rigid.t > 0.1
         errors.append(np.abs(soft.lam[late, 0] - rigid.lam[late, 0]).max())
         assert soft.max_constraint_violation() > 0  # the contact is only approximately held
@@ -178,11 +201,12 @@ def test_compliant_contact_tends_to_the_rigid_force(rng):
 
 
 def test_dynamics_residual_is_small_on_logs_and_large_on_a_corrupted_log(tmp_path, rng):
-    arm, constraint, q = ur5_on("sphere", rng)
+    _, constraint, q = ur5_on("sphere", rng)
     v = constraint.tangent_velocity(q, rng.normal(size=6))
     plant = RigidPlant(constraint, JointFriction(0.4, 0.2))
-    result = simulate(plant, OpenLoopController(6, lambda t: 5 * np.sin(t) * np.ones(6)), q, v,
-                      t_end=0.2, dt=1e-4)
+    result = simulate(
+        plant, OpenLoopController(6, lambda t: 5 * np.sin(t) * np.ones(6)), q, v, t_end=0.2, dt=1e-4
+    )
     assert result.dynamics_residual().passes(1e-6)  # model rebuilt from the metadata only
     result.save(tmp_path / "run")
     loaded = SimulationResult.load(tmp_path / "run")
@@ -198,14 +222,19 @@ def test_dynamics_residual_is_small_on_logs_and_large_on_a_corrupted_log(tmp_pat
 def test_initial_state_off_the_constraint_is_refused(rng):
     arm, constraint, q = ur5_on("plane", rng)
     with pytest.raises(InitialStateError, match="off the constraint"):
-        simulate(RigidPlant(constraint), OpenLoopController(6), arm.integrate(q, 0.1 * np.ones(6)),
-                 t_end=0.01, dt=1e-3)
+        simulate(
+            RigidPlant(constraint),
+            OpenLoopController(6),
+            arm.integrate(q, 0.1 * np.ones(6)),
+            t_end=0.01,
+            dt=1e-3,
+        )
     with pytest.raises(InitialStateError, match="crosses the constraint"):
         simulate(RigidPlant(constraint), OpenLoopController(6), q, np.ones(6), t_end=0.01, dt=1e-3)
 
 
 def test_runaway_simulation_stops_with_a_message(rng):
-    arm, constraint, q = ur5_on("plane", rng)
+    _, constraint, q = ur5_on("plane", rng)
     huge = OpenLoopController(6, lambda t: 1e7 * np.ones(6))
     with pytest.raises(SimulationDiverged, match="diverged at t ="):
         simulate(RigidPlant(constraint), huge, q, t_end=1.0, dt=1e-3)
@@ -216,6 +245,12 @@ def test_sampled_sensor_with_the_papers_force_gain_stops_with_an_explanation():
     plant = RigidPlant(wall, JointFriction(0.5, 0.3), PaperDisturbance(), formulation="reduced")
     controller = FNNSlidingModeController(wall, PaperReference())
     with pytest.raises(SimulationDiverged, match="A_λ > 1") as info:
-        simulate(plant, controller, np.array([0.0, np.pi]), t_end=1.0, dt=1e-4,
-                 sensor=SampledForceSensor())
+        simulate(
+            plant,
+            controller,
+            np.array([0.0, np.pi]),
+            t_end=1.0,
+            dt=1e-4,
+            sensor=SampledForceSensor(),
+        )
     assert "NOTES item 4" in str(info.value)

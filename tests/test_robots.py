@@ -17,7 +17,10 @@ def paper_closed_form(q, v, l1=1.0, l2=1.0, m1=1.0, m2=1.0, g=9.8):
     c1, c2, c12, s2 = np.cos(q[0]), np.cos(q[1]), np.cos(q[0] + q[1]), np.sin(q[1])
     M = np.array(
         [
-            [l2**2 * m2 + 2 * l1 * l2 * m2 * c2 + l1**2 * (m1 + m2), l2**2 * m2 + l1 * l2 * m2 * c2],
+            [
+                l2**2 * m2 + 2 * l1 * l2 * m2 * c2 + l1**2 * (m1 + m2),
+                l2**2 * m2 + l1 * l2 * m2 * c2,
+            ],
             [l2**2 * m2 + l1 * l2 * m2 * c2, l2**2 * m2],
         ]
     )
@@ -80,7 +83,10 @@ def test_inverse_dynamics_is_mass_matrix_times_a_plus_bias(name, rng):
 def test_forward_kinematics_agrees_with_yourdfpy(name, rng):
     arm = robots.load(name)
     urdf = yourdfpy.URDF.load(
-        arm.source, load_meshes=False, build_collision_scene_graph=False, load_collision_meshes=False
+        arm.source,
+        load_meshes=False,
+        build_collision_scene_graph=False,
+        load_collision_meshes=False,
     )
     links = [f for f in arm.frame_names if f in urdf.link_map]
     assert len(links) >= 3
@@ -121,9 +127,7 @@ def test_frame_jacobian_and_acceleration_bias_by_finite_differences(name, offset
         np.testing.assert_allclose(J @ v, dx, atol=1e-7)
         # d/dt (J(q) v) along q(t) = q ⊕ t v, at constant v, is J̇ v
         djv = _central_difference(lambda qq: arm.frame_jacobian(qq, offset=offset) @ v, arm, q, v)
-        np.testing.assert_allclose(
-            arm.frame_acceleration_bias(q, v, offset=offset), djv, atol=1e-6
-        )
+        np.testing.assert_allclose(arm.frame_acceleration_bias(q, v, offset=offset), djv, atol=1e-6)
         pd = arm.point_dynamics(q, v, offset=offset)
         np.testing.assert_allclose(pd.jacobian, J, atol=1e-12)
         np.testing.assert_allclose(pd.M, arm.mass_matrix(q), atol=1e-12)
@@ -208,8 +212,11 @@ def test_unknown_locked_joint_lists_joints():
 
 @pytest.mark.parametrize(
     "q, message",
-    [(np.zeros(3), r"shape \(2,\)"), (np.array([0.0, np.nan]), "non-finite"),
-     (np.array([np.inf, 0.0]), "non-finite")],
+    [
+        (np.zeros(3), r"shape \(2,\)"),
+        (np.array([0.0, np.nan]), "non-finite"),
+        (np.array([np.inf, 0.0]), "non-finite"),
+    ],
 )
 def test_bad_state_raises(q, message):
     arm = load_arm("paper_2link")

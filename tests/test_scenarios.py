@@ -13,8 +13,12 @@ from hybridctl import ScenarioError
 from hybridctl.scenarios import SCENARIO_FILES, SCENARIOS, build_scenario, get_scenario, load_spec
 
 # looser versions of the 10 s bounds: (position mm, force N) after 1 s of a 1.6 s run
-LOOSE = {"ur5-plane": (2.0, 1.0), "panda-sphere": (3.0, 2.0), "z1-cylinder": (3.0, 2.0),
-         "custom-surface": (3.0, 2.0)}
+LOOSE = {
+    "ur5-plane": (2.0, 1.0),
+    "panda-sphere": (3.0, 2.0),
+    "z1-cylinder": (3.0, 2.0),
+    "custom-surface": (3.0, 2.0),
+}
 
 
 @pytest.mark.parametrize("name", sorted(LOOSE))
@@ -56,25 +60,29 @@ def test_misspelt_key_is_named_with_the_allowed_keys():
 
 
 def test_unknown_value_lists_the_allowed_values():
-    with pytest.raises(ScenarioError, match="'spring'.*compliant, rigid"):
+    with pytest.raises(ScenarioError, match=r"'spring'.*compliant, rigid"):
         build_scenario(_spec(**{"plant.kind": "spring"}))
-    with pytest.raises(ScenarioError, match="'cone'.*cylinder, plane, sphere"):
+    with pytest.raises(ScenarioError, match=r"'cone'.*cylinder, plane, sphere"):
         build_scenario(_spec(**{"constraint.surfaces": [{"kind": "cone"}]}))
 
 
 def test_frame_that_does_not_exist_is_named():
-    with pytest.raises(ScenarioError, match="'tool9'.*tool0"):
+    with pytest.raises(ScenarioError, match=r"'tool9'.*tool0"):
         build_scenario(_spec(**{"constraint.frame": "tool9"}))
 
 
 def test_unreachable_surface_fails_before_simulating():
     far = [{"kind": "plane", "point": [0.0, 0.0, 3.0], "normal": [0.0, 0.0, 1.0]}]
-    with pytest.raises(ScenarioError, match="cannot be brought onto the surface|out of the arm's reach"):
+    with pytest.raises(
+        ScenarioError, match=r"cannot be brought onto the surface|out of the arm's reach"
+    ):
         build_scenario(_spec(**{"constraint.surfaces": far, "reference.center": [0.35, 0.1, 3.0]}))
 
 
 def test_unreachable_path_names_the_point_and_the_time():
-    with pytest.raises(ScenarioError, match=r"path point \[.*\] m at t = .* out of the arm's reach"):
+    with pytest.raises(
+        ScenarioError, match=r"path point \[.*\] m at t = .* out of the arm's reach"
+    ):
         build_scenario(_spec(**{"reference.radius": 2.5}))
 
 
@@ -89,9 +97,22 @@ def test_scenario_file_runs_from_the_command_line(tmp_path):
     path.write_text(source.replace('name = "z1-cylinder"', 'name = "mine"'))
     out = tmp_path / "out"
     completed = subprocess.run(
-        [sys.executable, "-m", "hybridctl", "run", str(path), "--t-end", "1.2", "--no-replay",
-         "-q", "--out", str(out)],
-        capture_output=True, text=True, timeout=300,
+        [
+            sys.executable,
+            "-m",
+            "hybridctl",
+            "run",
+            str(path),
+            "--t-end",
+            "1.2",
+            "--no-replay",
+            "-q",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert completed.returncode == 0, completed.stderr
     assert "tool-point error on the surface" in completed.stdout
@@ -103,7 +124,11 @@ def test_scenario_file_runs_from_the_command_line(tmp_path):
 def test_bad_scenario_file_exits_with_a_message(tmp_path):
     path = tmp_path / "bad.toml"
     path.write_text('name = "bad"\n[robot]\nmodel = "ur5"\n[constraint]\nfrmae = "tool0"\n')
-    completed = subprocess.run([sys.executable, "-m", "hybridctl", "run", str(path)],
-                               capture_output=True, text=True, timeout=120)
+    completed = subprocess.run(
+        [sys.executable, "-m", "hybridctl", "run", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert completed.returncode == 2
     assert "unknown key 'frmae' in [constraint]" in completed.stderr

@@ -15,8 +15,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
 from constraints import Constraint
 from hybridctl.controllers.base import Command, Controller, ControllerInput
 from hybridctl.controllers.gains import ComputedTorqueGains, as_vector
@@ -68,5 +66,8 @@ class ComputedTorqueController(Controller):
         return Command(tau, -(terms.J.T * self._k_f), reference.q, reference.v, reference.lam)
 
     def describe(self) -> dict[str, Any]:
-        return {"name": self.name, "gains": self.gains.as_dict(),
-                "reference": self.reference.describe()}
+        return {
+            "name": self.name,
+            "gains": self.gains.as_dict(),
+            "reference": self.reference.describe(),
+        }

@@ -49,7 +49,8 @@ class FNNSlidingModeController(Controller):
         constraint: the controller's model of the constraint (its robot, Φ, J_Φ, L).
         reference: desired independent coordinates and force.
         gains: gains; the paper's by default.
-        use_fnn: False gives the same law without model compensation (:class:`SlidingModeController`).
+        use_fnn: False gives the same law without model compensation
+            (:class:`SlidingModeController`).
     """
 
     name = "fnn-smc"
@@ -100,12 +101,25 @@ class FNNSlidingModeController(Controller):
         reference = self.reference.at(t)
         g = self.gains
         tau, sigma, force_feedback = sliding_mode_torque(
-            q[constraint.independent_q_indices], v[constraint.independent_indices],
-            reference.q_a, reference.v_a, L, terms.J, reference.lam,
-            self._k1, self._k_d, self._k_r, self._A, self._boundary_layer,
+            q[constraint.independent_q_indices],
+            v[constraint.independent_indices],
+            reference.q_a,
+            reference.v_a,
+            L,
+            terms.J,
+            reference.lam,
+            self._k1,
+            self._k_d,
+            self._k_r,
+            self._A,
+            self._boundary_layer,
         )
         if self.use_fnn:
-            x = sigma if g.fnn_input == "sigma" else np.concatenate([sigma, state.lam - reference.lam])
+            x = (
+                sigma
+                if g.fnn_input == "sigma"
+                else np.concatenate([sigma, state.lam - reference.lam])
+            )
             output, self._pending = self.fnn.output_and_rates(
                 x, sigma, g.gamma_w, g.gamma_c, g.gamma_b
             )
@@ -114,8 +128,12 @@ class FNNSlidingModeController(Controller):
         return Command(tau, force_feedback, reference.q, reference.v, reference.lam)
 
     def describe(self) -> dict[str, Any]:
-        return {"name": self.name, "gains": self.gains.as_dict(), "use_fnn": self.use_fnn,
-                "reference": self.reference.describe()}
+        return {
+            "name": self.name,
+            "gains": self.gains.as_dict(),
+            "use_fnn": self.use_fnn,
+            "reference": self.reference.describe(),
+        }
 
 
 class SlidingModeController(FNNSlidingModeController):

@@ -90,7 +90,9 @@ class FNNSMCGains:
             )
         centres = np.asarray(self.centres, dtype=float)
         if centres.ndim != 1 or centres.size < 1 or not np.isfinite(centres).all():
-            raise InvalidParameterError(f"centres must be a non-empty finite list; got {self.centres!r}")
+            raise InvalidParameterError(
+                f"centres must be a non-empty finite list; got {self.centres!r}"
+            )
         if self.switching not in ("sign", "boundary-layer"):
             raise InvalidParameterError(
                 f"switching must be 'sign' or 'boundary-layer'; got {self.switching!r}"
@@ -106,9 +108,11 @@ class FNNSMCGains:
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-serialisable gains."""
-        return {f.name: np.asarray(getattr(self, f.name)).tolist() for f in fields(self)
-                if f.name not in ("switching", "fnn_input")} | {
-            "switching": self.switching, "fnn_input": self.fnn_input}
+        return {
+            f.name: np.asarray(getattr(self, f.name)).tolist()
+            for f in fields(self)
+            if f.name not in ("switching", "fnn_input")
+        } | {"switching": self.switching, "fnn_input": self.fnn_input}
 
 
 @dataclass(frozen=True)

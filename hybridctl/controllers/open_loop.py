@@ -1,4 +1,4 @@
-"""Open-loop torque: τ(t) from a function of time (zero by default), for passive motion and tests."""
+"""Open-loop torque τ(t) from a function of time (zero by default), for passive motion and tests."""
 
 from __future__ import annotations
 

@@ -50,7 +50,9 @@ class CompliantPlant(Plant):
             if not np.isfinite(value).all() or (value < 0).any():
                 raise InvalidParameterError(f"contact {name} must be finite and ≥ 0; got {value}")
         if not (self.stiffness > 0).all():
-            raise InvalidParameterError(f"contact stiffness must be > 0 [N/m]; got {self.stiffness}")
+            raise InvalidParameterError(
+                f"contact stiffness must be > 0 [N/m]; got {self.stiffness}"
+            )
 
     def evaluate(
         self,

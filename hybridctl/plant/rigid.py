@@ -103,7 +103,8 @@ class RigidPlant(Plant):
         self._last_J = J
         friction = self._friction(v)
         disturbance = self.disturbance(t)
-        joint_solve = lam_measured is None and command.force_feedback is not None
+        feedback = command.force_feedback
+        joint_solve = lam_measured is None and feedback is not None
         if lam_measured is None:
             tau0 = command.tau
         else:
@@ -111,10 +112,25 @@ class RigidPlant(Plant):
         info = constraint.nullspace_info(q, J)
         alpha, beta = self.baumgarte
         a, lam, tau = constrained_dynamics(
-            terms.M, terms.M_inv, terms.bias, J, terms.Jdot_v, terms.phi, v, tau0,
-            command.force_feedback if joint_solve else self._no_feedback, joint_solve,
-            friction, disturbance, info.L, constraint.tangent.dependent,
-            self.formulation == "reduced", info.rank_deficient, alpha, beta, self.force_damping,
+            terms.M,
+            terms.M_inv,
+            terms.bias,
+            J,
+            terms.Jdot_v,
+            terms.phi,
+            v,
+            tau0,
+            feedback if joint_solve and feedback is not None else self._no_feedback,
+            joint_solve,
+            friction,
+            disturbance,
+            info.L,
+            constraint.tangent.dependent,
+            self.formulation == "reduced",
+            info.rank_deficient,
+            alpha,
+            beta,
+            self.force_damping,
         )
         return PlantEvaluation(
             a, lam, tau, friction, disturbance, terms.phi, info.sigma_min, info.rank_deficient

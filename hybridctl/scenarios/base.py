@@ -1,4 +1,4 @@
-"""A scenario: everything one run needs (plant, controller, initial state, timing), and its claims."""
+"""A scenario: what one run needs (plant, controller, initial state, timing), and its claims."""
 
 from __future__ import annotations
 
@@ -91,5 +91,7 @@ class Scenario:
             metadata={"scenario": self.name, "settings": self.settings},
         )
         result.metadata["wall_time_s"] = time.perf_counter() - start
-        logger.info("%s: %d steps in %.2f s", self.name, len(result), result.metadata["wall_time_s"])
+        logger.info(
+            "%s: %d steps in %.2f s", self.name, len(result), result.metadata["wall_time_s"]
+        )
         return result

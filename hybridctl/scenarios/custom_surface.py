@@ -28,7 +28,9 @@ ORIGIN_X = 0.35
 
 
 def wavy_sheet(
-    height: float = SHEET_HEIGHT, amplitude: float = AMPLITUDE, wavenumber: float = WAVENUMBER,
+    height: float = SHEET_HEIGHT,
+    amplitude: float = AMPLITUDE,
+    wavenumber: float = WAVENUMBER,
     origin_x: float = ORIGIN_X,
 ) -> ImplicitSurface:
     """φ(x) = z − height − amplitude · sin(wavenumber (x − origin_x)), with its gradient."""

@@ -31,6 +31,7 @@ from hybridctl.plant import (
     IdealForceSensor,
     JointFriction,
     PaperDisturbance,
+    Plant,
     RigidPlant,
     SampledForceSensor,
 )
@@ -52,7 +53,8 @@ PAPER_FRICTION = JointFriction(viscous=0.5, coulomb=0.3, smoothing_velocity=0.01
 
 RANK_LOSS_WINDOW = 0.1
 """Force metrics leave out samples with σ_min(J_b) = |sin q1| below this [m/rad] (|q1| < 0.1 rad
-around each crossing, where λ grows like 1/|sin q1|; NOTES item 3), and also give the full figure."""
+around each crossing, where λ grows like 1/|sin q1|: docs/paper-notes.md item 3), and also give
+the full figure."""
 
 PAPER_CONTROLLERS = {
     "fnn-smc": lambda wall, reference: FNNSlidingModeController(wall, reference),
@@ -66,7 +68,9 @@ def paper_constraint() -> SurfaceConstraint:
     """The wall x = 0 on the tip of ``paper_2link``, independent joint q1, on the paper's branch."""
     arm = robots.load("paper_2link")
     return SurfaceConstraint(
-        arm, Plane([0.0, 0.0, 0.0], [1.0, 0.0, 0.0]), independent_joints=["joint1"],
+        arm,
+        Plane([0.0, 0.0, 0.0], [1.0, 0.0, 0.0]),
+        independent_joints=["joint1"],
         branch_hint=[1.0, -2.0],
     )
 
@@ -99,6 +103,7 @@ def paper_scenario(
         raise ScenarioError(f"sensor must be 'ideal' or 'sampled'; got {sensor!r}")
     wall = paper_constraint()
     reference = PaperReference()
+    plant_object: Plant
     if plant == "rigid":
         plant_object = RigidPlant(wall, PAPER_FRICTION, PaperDisturbance(), formulation="reduced")
     else:
@@ -117,8 +122,13 @@ def paper_scenario(
         dt=dt,
         sensor=IdealForceSensor() if sensor == "ideal" else SampledForceSensor(),
         claims=paper_claims,
-        settings={"controller": controller, "plant": plant, "sensor": sensor,
-                  "friction": PAPER_FRICTION.describe(), "rank_loss_window": RANK_LOSS_WINDOW},
+        settings={
+            "controller": controller,
+            "plant": plant,
+            "sensor": sensor,
+            "friction": PAPER_FRICTION.describe(),
+            "rank_loss_window": RANK_LOSS_WINDOW,
+        },
         rank_loss_window=RANK_LOSS_WINDOW,
     )
 
@@ -140,26 +150,80 @@ def paper_claims(result: SimulationResult) -> list[Claim]:
     residual = result.dynamics_residual()
     window_note = (
         f"t ≥ {t_from} s, leaving out σ_min(J_b) < {RANK_LOSS_WINDOW} m/rad "
-        f"(|q1| < {np.arcsin(RANK_LOSS_WINDOW):.3f} rad at each crossing, {excluded:.1f} % of samples)"
+        f"(|q1| < {np.arcsin(RANK_LOSS_WINDOW):.3f} rad at each crossing, "
+        f"{excluded:.1f} % of samples)"
     )
     return [
-        Claim("joint 1 angle error", "≤ 0.003 rad after 0.2 s", float(position[0]), "rad",
-              bool(position[0] <= 3e-3), "max |q1 − q_d1|, t ≥ 0.2 s"),
-        Claim("joint 2 angle error", "≤ 0.003 rad (each joint)", float(position[1]), "rad",
-              bool(position[1] <= 3e-3), "max |q2 − q_d2|, t ≥ 0.2 s (q2 = π − 2 q1)"),
-        Claim("joint 1 velocity error", "tracked well (no figure given)", float(velocity[0]),
-              "rad/s", None, "max |q̇1 − q̇_d1|, t ≥ 0.2 s"),
-        Claim("force error (windowed)", "≤ 0.001 N after 0.2 s", force_windowed, "N",
-              bool(force_windowed <= 1e-3), "max |λ − λ_d|, " + window_note),
-        Claim("force error (all samples)", "≤ 0.001 N after 0.2 s", force_all, "N",
-              bool(force_all <= 1e-3), "max |λ − λ_d|, t ≥ 0.2 s, nothing left out"),
-        Claim("force RMS error (windowed)", "—", result.force_rms_error(t_from, RANK_LOSS_WINDOW),
-              "N", None, window_note),
-        Claim("finite through q1 = 0", "stable (Lyapunov)", float(_crossings(result)),
-              "crossings", bool(result.is_finite()), "every logged signal finite"),
-        Claim("constraint violation", "Φ = 0", result.max_constraint_violation(), "m",
-              bool(result.max_constraint_violation() <= 1e-8), "max |Φ(q)|"),
-        Claim("dynamics residual", "eq. (1) holds", residual.relative, "relative",
-              residual.passes(1e-6), f"{residual.skipped_rank_deficient} rank-loss steps left out"),
+        Claim(
+            "joint 1 angle error",
+            "≤ 0.003 rad after 0.2 s",
+            float(position[0]),
+            "rad",
+            bool(position[0] <= 3e-3),
+            "max |q1 − q_d1|, t ≥ 0.2 s",
+        ),
+        Claim(
+            "joint 2 angle error",
+            "≤ 0.003 rad (each joint)",
+            float(position[1]),
+            "rad",
+            bool(position[1] <= 3e-3),
+            "max |q2 − q_d2|, t ≥ 0.2 s (q2 = π − 2 q1)",
+        ),
+        Claim(
+            "joint 1 velocity error",
+            "tracked well (no figure given)",
+            float(velocity[0]),
+            "rad/s",
+            None,
+            "max |q̇1 − q̇_d1|, t ≥ 0.2 s",
+        ),
+        Claim(
+            "force error (windowed)",
+            "≤ 0.001 N after 0.2 s",
+            force_windowed,
+            "N",
+            bool(force_windowed <= 1e-3),
+            "max |λ − λ_d|, " + window_note,
+        ),
+        Claim(
+            "force error (all samples)",
+            "≤ 0.001 N after 0.2 s",
+            force_all,
+            "N",
+            bool(force_all <= 1e-3),
+            "max |λ − λ_d|, t ≥ 0.2 s, nothing left out",
+        ),
+        Claim(
+            "force RMS error (windowed)",
+            "—",
+            result.force_rms_error(t_from, RANK_LOSS_WINDOW),
+            "N",
+            None,
+            window_note,
+        ),
+        Claim(
+            "finite through q1 = 0",
+            "stable (Lyapunov)",
+            float(_crossings(result)),
+            "crossings",
+            bool(result.is_finite()),
+            "every logged signal finite",
+        ),
+        Claim(
+            "constraint violation",
+            "Φ = 0",
+            result.max_constraint_violation(),
+            "m",
+            bool(result.max_constraint_violation() <= 1e-8),
+            "max |Φ(q)|",
+        ),
+        Claim(
+            "dynamics residual",
+            "eq. (1) holds",
+            residual.relative,
+            "relative",
+            residual.passes(1e-6),
+            f"{residual.skipped_rank_deficient} rank-loss steps left out",
+        ),
     ]
-

@@ -45,6 +45,7 @@ from constraints import (
 from hybridctl.controllers import (
     ComputedTorqueController,
     ComputedTorqueGains,
+    Controller,
     FNNSlidingModeController,
     FNNSMCGains,
     SlidingModeController,
@@ -55,6 +56,7 @@ from hybridctl.plant import (
     CompliantPlant,
     IdealForceSensor,
     JointFriction,
+    Plant,
     RigidPlant,
     SampledForceSensor,
 )
@@ -70,19 +72,43 @@ else:  # pragma: no cover - Python 3.10
 __all__ = ["build_scenario", "load_spec", "task_space_claims"]
 
 _SECTIONS = {
-    "": {"name", "description", "robot", "constraint", "reference", "controller", "plant",
-         "simulation", "claims"},
+    "": {
+        "name",
+        "description",
+        "robot",
+        "constraint",
+        "reference",
+        "controller",
+        "plant",
+        "simulation",
+        "claims",
+    },
     "robot": {"model", "ee_frame", "locked_joints", "gravity"},
     "constraint": {"frame", "offset", "independent_joints", "branch_hint", "surfaces"},
-    "reference": {"kind", "center", "radius", "normal", "period", "ramp", "start", "end",
-                  "force", "force_ramp", "posture", "sample_dt"},
+    "reference": {
+        "kind",
+        "center",
+        "radius",
+        "normal",
+        "period",
+        "ramp",
+        "start",
+        "end",
+        "force",
+        "force_ramp",
+        "posture",
+        "sample_dt",
+    },
     "plant": {"kind", "formulation", "baumgarte", "stiffness", "damping", "friction"},
     "friction": {"viscous", "coulomb", "smoothing_velocity"},
     "simulation": {"t_end", "dt", "integrator", "sensor", "sensor_filter", "sensor_noise"},
     "claims": {"t_from", "position_mm", "force_N", "phi_m"},
 }
-_SURFACES = {"plane": {"point", "normal"}, "sphere": {"center", "radius"},
-             "cylinder": {"point", "axis", "radius"}}
+_SURFACES = {
+    "plane": {"point", "normal"},
+    "sphere": {"center", "radius"},
+    "cylinder": {"point", "axis", "radius"},
+}
 _CONTROLLERS = {
     "fnn-smc": {f.name for f in fields(FNNSMCGains)},
     "smc": {f.name for f in fields(FNNSMCGains)},
@@ -124,7 +150,9 @@ def _section(spec: Mapping[str, Any], name: str, required: bool = False) -> dict
 
 def _choice(value: Any, allowed: Mapping[str, Any] | set[str], key: str) -> str:
     if value not in allowed:
-        raise ScenarioError(f"{key} = {value!r} is not known; allowed: {', '.join(sorted(allowed))}")
+        raise ScenarioError(
+            f"{key} = {value!r} is not known; allowed: {', '.join(sorted(allowed))}"
+        )
     return str(value)
 
 
@@ -206,6 +234,7 @@ def build_scenario(
     dt = float(dt if dt is not None else simulation.get("dt", 5e-4))
     reference = _reference(reference_spec, constraint, t_end)
     gains_error = f"[controller] ({name})"
+    control: Controller
     try:
         if name == "computed-torque":
             control = ComputedTorqueController(
@@ -218,10 +247,12 @@ def build_scenario(
     except (InvalidParameterError, TypeError) as error:
         raise ScenarioError(f"{gains_error}: {error}") from None
 
-    plant_kind = _choice(plant or plant_spec.get("kind", "rigid"), {"rigid", "compliant"},
-                         "[plant] kind")
+    plant_kind = _choice(
+        plant or plant_spec.get("kind", "rigid"), {"rigid", "compliant"}, "[plant] kind"
+    )
     friction_spec = dict(plant_spec.get("friction") or {})
     _check_keys(friction_spec, _SECTIONS["friction"], "[plant.friction]")
+    plant_object: Plant
     try:
         friction = JointFriction(**friction_spec)
         if plant_kind == "rigid":
@@ -229,30 +260,37 @@ def build_scenario(
                 if key in plant_spec:
                     raise ScenarioError(f"[plant] {key} applies to kind = 'compliant' only")
             plant_object = RigidPlant(
-                constraint, friction,
-                formulation=_choice(plant_spec.get("formulation", "kkt"), {"kkt", "reduced"},
-                                    "[plant] formulation"),
+                constraint,
+                friction,
+                formulation=_choice(
+                    plant_spec.get("formulation", "kkt"), {"kkt", "reduced"}, "[plant] formulation"
+                ),
                 baumgarte=tuple(plant_spec.get("baumgarte", (20.0, 20.0))),
             )
         else:
             stiffness = float(plant_spec.get("stiffness", 1e5))
             plant_object = CompliantPlant(
-                constraint, stiffness, float(plant_spec.get("damping", 2.0 * np.sqrt(stiffness))),
+                constraint,
+                stiffness,
+                float(plant_spec.get("damping", 2.0 * np.sqrt(stiffness))),
                 friction,
             )
     except InvalidParameterError as error:
         raise ScenarioError(f"[plant]: {error}") from None
 
-    sensor_kind = _choice(sensor or simulation.get("sensor", "ideal"), {"ideal", "sampled"},
-                          "[simulation] sensor")
+    sensor_kind = _choice(
+        sensor or simulation.get("sensor", "ideal"), {"ideal", "sampled"}, "[simulation] sensor"
+    )
     sensor_object = (
         IdealForceSensor()
         if sensor_kind == "ideal"
-        else SampledForceSensor(float(simulation.get("sensor_noise", 0.0)),
-                                float(simulation.get("sensor_filter", 0.0)))
+        else SampledForceSensor(
+            float(simulation.get("sensor_noise", 0.0)), float(simulation.get("sensor_filter", 0.0))
+        )
     )
-    integrator = _choice(simulation.get("integrator", "semi-implicit-euler"), INTEGRATORS,
-                         "[simulation] integrator")
+    integrator = _choice(
+        simulation.get("integrator", "semi-implicit-euler"), INTEGRATORS, "[simulation] integrator"
+    )
     bounds = {"t_from": 1.0, "position_mm": None, "force_N": None, "phi_m": None, **claims_spec}
     return Scenario(
         name=str(spec["name"]),
@@ -267,8 +305,12 @@ def build_scenario(
         sensor=sensor_object,
         integrator=integrator,
         claims=lambda result: task_space_claims(result, reference, constraint, bounds),
-        settings={"spec": _jsonable(spec), "controller": name, "plant": plant_kind,
-                  "sensor": sensor_kind},
+        settings={
+            "spec": _jsonable(spec),
+            "controller": name,
+            "plant": plant_kind,
+            "sensor": sensor_kind,
+        },
     )
 
 
@@ -286,7 +328,9 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
-def _reference(spec: dict[str, Any], constraint: SurfaceConstraint, t_end: float) -> TaskSpaceReference:
+def _reference(
+    spec: dict[str, Any], constraint: SurfaceConstraint, t_end: float
+) -> TaskSpaceReference:
     kind = _choice(spec.get("kind"), {"circle", "line"}, "[reference] kind")
     needed = {"circle": {"center", "radius", "period"}, "line": {"start", "end", "period"}}[kind]
     missing = needed - set(spec)
@@ -302,8 +346,13 @@ def _reference(spec: dict[str, Any], constraint: SurfaceConstraint, t_end: float
     if kind == "circle":
         center = np.asarray(spec["center"], dtype=float)
         normal = spec.get("normal") or constraint.surfaces[0].gradient(center).tolist()
-        path = circle_path(center, float(spec["radius"]), normal, float(spec["period"]),
-                           float(spec.get("ramp", 1.0)))
+        path = circle_path(
+            center,
+            float(spec["radius"]),
+            normal,
+            float(spec["period"]),
+            float(spec.get("ramp", 1.0)),
+        )
     else:
         path = line_path(spec["start"], spec["end"], float(spec["period"]))
     try:
@@ -311,8 +360,13 @@ def _reference(spec: dict[str, Any], constraint: SurfaceConstraint, t_end: float
     except ConstraintError as error:
         raise ScenarioError(f"[reference] posture: {error}") from None
     return TaskSpaceReference(
-        constraint, path, spec.get("force", 10.0), t_end=t_end, posture=posture,
-        sample_dt=float(spec.get("sample_dt", 2e-3)), force_ramp=float(spec.get("force_ramp", 0.5)),
+        constraint,
+        path,
+        spec.get("force", 10.0),
+        t_end=t_end,
+        posture=posture,
+        sample_dt=float(spec.get("sample_dt", 2e-3)),
+        force_ramp=float(spec.get("force_ramp", 0.5)),
     )
 
 
@@ -326,7 +380,9 @@ def task_space_claims(
     t_from = float(bounds.get("t_from", 1.0))
     late = result.t >= t_from
     points = np.array([constraint.point(q) for q in result.q[late]])
-    position_mm = float(np.linalg.norm(points - reference.point(result.t[late]), axis=1).max() * 1e3)
+    position_mm = float(
+        np.linalg.norm(points - reference.point(result.t[late]), axis=1).max() * 1e3
+    )
     force = result.force_tracking_error(t_from)
     phi = result.max_constraint_violation(t_from)
     residual = result.dynamics_residual(constraint)
@@ -336,19 +392,54 @@ def task_space_claims(
 
     note = f"t ≥ {t_from} s"
     return [
-        Claim("tool-point error on the surface", _bound(bounds.get("position_mm"), "mm"),
-              position_mm, "mm", verdict(position_mm, bounds.get("position_mm")),
-              "max ‖x(q) − x_d‖, " + note),
-        Claim("normal force error", _bound(bounds.get("force_N"), "N"), force, "N",
-              verdict(force, bounds.get("force_N")), "max |λ − λ_d|, " + note),
-        Claim("constraint violation", _bound(bounds.get("phi_m"), "m"), phi, "m",
-              verdict(phi, bounds.get("phi_m")), "max |Φ(q)|, " + note),
-        Claim("joint tracking error", "—", float(result.joint_tracking_error(t_from).max()),
-              "rad", None, "max over joints of max |q − q_d|, " + note),
-        Claim("finite", "no NaN", float(result.rank_deficient.sum()), "rank-loss steps",
-              bool(result.is_finite()), "every logged signal finite"),
-        Claim("dynamics residual", "eq. (1) holds", residual.relative, "relative",
-              residual.passes(1e-6), f"{residual.skipped_rank_deficient} rank-loss steps left out"),
+        Claim(
+            "tool-point error on the surface",
+            _bound(bounds.get("position_mm"), "mm"),
+            position_mm,
+            "mm",
+            verdict(position_mm, bounds.get("position_mm")),
+            "max ‖x(q) − x_d‖, " + note,
+        ),
+        Claim(
+            "normal force error",
+            _bound(bounds.get("force_N"), "N"),
+            force,
+            "N",
+            verdict(force, bounds.get("force_N")),
+            "max |λ − λ_d|, " + note,
+        ),
+        Claim(
+            "constraint violation",
+            _bound(bounds.get("phi_m"), "m"),
+            phi,
+            "m",
+            verdict(phi, bounds.get("phi_m")),
+            "max |Φ(q)|, " + note,
+        ),
+        Claim(
+            "joint tracking error",
+            "—",
+            float(result.joint_tracking_error(t_from).max()),
+            "rad",
+            None,
+            "max over joints of max |q − q_d|, " + note,
+        ),
+        Claim(
+            "finite",
+            "no NaN",
+            float(result.rank_deficient.sum()),
+            "rank-loss steps",
+            bool(result.is_finite()),
+            "every logged signal finite",
+        ),
+        Claim(
+            "dynamics residual",
+            "eq. (1) holds",
+            residual.relative,
+            "relative",
+            residual.passes(1e-6),
+            f"{residual.skipped_rank_deficient} rank-loss steps left out",
+        ),
     ]
 
 
