@@ -1,0 +1,245 @@
+"""A live Meshcat view that owns its server process.
+
+>>> with LiveViewer() as viewer:                          # doctest: +SKIP
+...     viewer.show(constraint)
+...     viewer.open_browser()
+...     viewer.play(result, realtime_factor=0.5)          # half speed
+
+The viewer prints nothing (it logs to ``hybridctl.viewer``); :attr:`LiveViewer.url` is the page to
+open. :meth:`LiveViewer.close` (also run by ``with`` and at interpreter exit) ends the server.
+"""
+
+from __future__ import annotations
+
+import atexit
+import logging
+import time
+import webbrowser
+from types import TracebackType
+
+import numpy as np
+
+from constraints import Constraint
+from hybridctl.exceptions import InvalidParameterError
+from hybridctl.result import SimulationResult
+from hybridctl.viewer.errors import ViewerError, ViewerStateError
+from hybridctl.viewer.framing import WorkingArea, working_area
+from hybridctl.viewer.replay import DEFAULT_FPS, frame_schedule, trail_samples
+from hybridctl.viewer.scene import ConstraintScene
+from hybridctl.viewer.server import MeshcatServer, translate_timeouts
+from hybridctl.viewer.style import SceneStyle
+from robots import Robot
+
+__all__ = ["LiveViewer"]
+
+logger = logging.getLogger(__name__)
+
+
+def _same_area(a: WorkingArea | None, b: WorkingArea) -> bool:
+    return (
+        a is not None
+        and bool(np.allclose(a.center, b.center, atol=1e-6))
+        and abs(a.radius - b.radius) < 1e-6
+    )
+
+
+class LiveViewer:
+    """A browser view of a robot and its constraint, served by a meshcat server it owns.
+
+    Args:
+        style: colours and sizes of the scene.
+        loopback_only: serve the page on 127.0.0.1 only (see :class:`MeshcatServer`).
+        start_timeout: how long to wait for the server to start [s].
+        response_timeout: how long to wait for any answer of the server [s].
+
+    Raises:
+        ServerStartError: the server did not start.
+    """
+
+    def __init__(
+        self,
+        *,
+        style: SceneStyle | None = None,
+        loopback_only: bool = True,
+        start_timeout: float = 10.0,
+        response_timeout: float = 60.0,
+    ) -> None:
+        self._style = style
+        self._server = MeshcatServer(
+            loopback_only=loopback_only,
+            start_timeout=start_timeout,
+            response_timeout=response_timeout,
+        )
+        try:
+            self._vis = self._server.connect()
+        except BaseException:
+            self._server.close()
+            raise
+        self._scene: ConstraintScene | None = None
+        self._closed = False
+        atexit.register(self.close)
+
+    # ------------------------------------------------------------------------------ properties
+    @property
+    def url(self) -> str:
+        """Address of the viewer page (``http://127.0.0.1:<port>/static/``)."""
+        return self._server.web_url
+
+    @property
+    def pid(self) -> int:
+        """Process id of the meshcat server."""
+        return self._server.pid
+
+    @property
+    def closed(self) -> bool:
+        """True once :meth:`close` has run."""
+        return self._closed
+
+    @property
+    def scene(self) -> ConstraintScene | None:
+        """The scene shown, once :meth:`show` has been called."""
+        return self._scene
+
+    def open_browser(self) -> bool:
+        """Open :attr:`url` in the user's web browser; False if no browser could be started."""
+        self._check_open()
+        return bool(webbrowser.open(self.url, new=2))
+
+    # -------------------------------------------------------------------------------- drawing
+    def show(self, target: Robot | Constraint, q: np.ndarray | None = None) -> None:
+        """Draw a robot (and its constraint's surfaces), replacing what was shown.
+
+        Args:
+            target: the robot, or a constraint on it.
+            q: configuration(s) (nq,) or (K, nq) [rad] the camera frames and the arm is shown
+                at (the first); the neutral configuration if None.
+        """
+        self._check_open()
+        timeout = self._server.response_timeout
+        with translate_timeouts("drawing the scene", timeout):
+            self._vis.delete()
+            scene = ConstraintScene(self._vis, target, self._style)
+            qs = None if q is None else np.atleast_2d(np.asarray(q, dtype=float))
+            scene.frame(working_area(target, qs))
+            scene.update(scene.robot.neutral() if qs is None else qs[0])
+        self._scene = scene
+
+    def display(
+        self, q: np.ndarray, lam: np.ndarray | None = None, q_d: np.ndarray | None = None
+    ) -> None:
+        """Move the arm to q; with λ (m,) [N] show the contact force, with q_d the target.
+
+        Raises:
+            ViewerStateError: nothing shown yet (call :meth:`show` first) or viewer closed.
+        """
+        scene = self._require_scene()
+        with translate_timeouts("moving the robot", self._server.response_timeout):
+            scene.update(np.asarray(q, dtype=float), lam, q_d)
+
+    def play(
+        self,
+        result: SimulationResult,
+        constraint: Constraint | None = None,
+        *,
+        realtime_factor: float = 1.0,
+        fps: float = DEFAULT_FPS,
+    ) -> int:
+        """Play a run in the browser at ``realtime_factor`` × real time; returns the frames shown.
+
+        Frames are the run decimated to at most ``fps`` per simulated second; when sending falls
+        behind the clock, frames are dropped rather than slowing down. The trail is revealed as
+        the arm passes; the camera is reframed only if the run's working area differs from the
+        one shown (so that a view the user has turned stays turned while a run loops).
+
+        Args:
+            result: the run.
+            constraint: its constraint; the one shown by :meth:`show` by default, or the one
+                rebuilt from the result's metadata if nothing is shown.
+            realtime_factor: simulated seconds per wall-clock second (0.5 is half speed).
+            fps: largest frame rate [1/s of simulated time].
+
+        Raises:
+            InvalidParameterError: realtime_factor or fps not positive.
+            ViewerError: the result does not belong to the robot shown.
+        """
+        self._check_open()
+        if not np.isfinite(realtime_factor) or realtime_factor <= 0.0:
+            raise InvalidParameterError(
+                f"realtime_factor must be a finite positive number; got {realtime_factor!r}"
+            )
+        schedule = frame_schedule(result.t, fps, max_frames=max(2, len(result.t)))
+        if constraint is not None and (
+            self._scene is None or self._scene.constraint is not constraint
+        ):
+            self.show(constraint, result.q[schedule.indices])
+        elif self._scene is None:
+            self.show(result.rebuild_constraint(), result.q[schedule.indices])
+        scene = self._require_scene()
+        if result.q.ndim != 2 or result.q.shape[1] != scene.robot.nq:
+            raise ViewerError(
+                f"the result's q has shape {result.q.shape} but the robot shown, "
+                f"'{scene.robot.name}', has nq = {scene.robot.nq}"
+            )
+        target = scene.robot if scene.constraint is None else scene.constraint
+        t0 = float(result.t[0])
+        shown = 0
+        with translate_timeouts("playing the run", self._server.response_timeout):
+            area = working_area(target, result.q[schedule.indices])
+            if not _same_area(scene.area, area):
+                scene.frame(area)
+            trail = trail_samples(len(result.t), len(schedule.indices))
+            scene.set_trail_through(result.q[trail], result.t[trail] - t0)
+            start = time.perf_counter()
+            last = len(schedule.indices) - 1
+            for frame, k in enumerate(schedule.indices):
+                elapsed = time.perf_counter() - start
+                if frame < last and elapsed > (frame + 1) / schedule.fps / realtime_factor:
+                    continue  # behind the clock: drop this frame
+                due = frame / schedule.fps / realtime_factor
+                if elapsed < due:
+                    time.sleep(due - elapsed)
+                scene.update(result.q[k], result.lam[k], result.q_d[k])
+                scene.show_trail(float(result.t[k]) - t0)
+                shown += 1
+        if shown < len(schedule.indices):
+            logger.info(
+                "played %d of %d frames (the others were dropped to keep up with the clock)",
+                shown,
+                len(schedule.indices),
+            )
+        return shown
+
+    # -------------------------------------------------------------------------------- closing
+    def close(self) -> None:
+        """End the meshcat server (SIGTERM, then SIGKILL); idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        atexit.unregister(self.close)
+        self._scene = None
+        self._server.close()
+
+    def __enter__(self) -> LiveViewer:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        traceback: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return f"LiveViewer(url={self.url!r}, pid={self.pid}, closed={self._closed})"
+
+    # -------------------------------------------------------------------------------- helpers
+    def _check_open(self) -> None:
+        if self._closed:
+            raise ViewerStateError("this LiveViewer is closed; start a new one")
+
+    def _require_scene(self) -> ConstraintScene:
+        self._check_open()
+        if self._scene is None:
+            raise ViewerStateError("nothing is shown yet: call show(robot or constraint) first")
+        return self._scene

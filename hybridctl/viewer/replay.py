@@ -1,0 +1,221 @@
+"""An offline HTML replay of a simulation: one self-contained file, no server needed to open it.
+
+:func:`write_replay` starts a private meshcat server, draws the scene (:class:`ConstraintScene`),
+records the run into a meshcat animation at a reduced frame rate, asks the server for
+``static_html()`` (the page, its JavaScript and every command, about 850 KB plus the meshes) and
+ends the server. The file opens from disk and makes no network request.
+
+Animation time is simulated time: frame i shows sample ``indices[i]`` at i / fps seconds after
+the first sample, where ``fps`` = 1 / (stride · dt) ≤ the requested rate (see
+:func:`frame_schedule`). Between frames meshcat interpolates positions linearly.
+
+Trap (meshcat 0.3.2): the static page replays the animation command *before* the scene's
+objects and transforms (the server stores it at the root of its scene tree), and three.js only
+writes an animated property when its value changes. A property that the animation holds constant
+(the position of a UR5's shoulder, which only turns) would thus keep whatever static transform
+follows. The scene is therefore first put, statically, in the state of frame 0.
+"""
+
+from __future__ import annotations
+
+import html
+import logging
+import math
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+from meshcat.animation import Animation
+
+from constraints import Constraint
+from hybridctl.exceptions import InvalidParameterError
+from hybridctl.result import SimulationResult
+from hybridctl.viewer.errors import ViewerError
+from hybridctl.viewer.framing import working_area
+from hybridctl.viewer.scene import ConstraintScene
+from hybridctl.viewer.server import MeshcatServer, translate_timeouts
+from hybridctl.viewer.style import SceneStyle
+
+__all__ = ["FrameSchedule", "frame_schedule", "replay_directory", "trail_samples", "write_replay"]
+
+logger = logging.getLogger(__name__)
+
+DEFAULT_FPS = 30.0
+"""Default frame rate of replays [frames per second of simulated time]."""
+
+DEFAULT_MAX_FRAMES = 1800
+"""Default cap on the frames of a replay (60 s of simulated time at 30 fps)."""
+
+
+class FrameSchedule(NamedTuple):
+    """Which logged samples a replay shows."""
+
+    indices: np.ndarray
+    """Sample index shown by each frame (F,), every ``stride``-th sample from the first."""
+    fps: float
+    """Frames per second of simulated time, 1 / (stride · dt)."""
+    stride: int
+    """Samples per frame."""
+
+    def sample_at(self, time: float) -> int:
+        """Index of the sample shown at animation time ``time`` [s] (the nearest frame)."""
+        frame = min(max(round(time * self.fps), 0), len(self.indices) - 1)
+        return int(self.indices[frame])
+
+
+def frame_schedule(
+    t: np.ndarray, fps: float = DEFAULT_FPS, max_frames: int = DEFAULT_MAX_FRAMES
+) -> FrameSchedule:
+    """Decimate uniformly sampled times to at most ``fps`` frames per simulated second.
+
+    Args:
+        t: sample times (N,) [s], uniformly spaced (as :func:`~hybridctl.simulation.simulate`
+            logs them).
+        fps: largest frame rate [1/s of simulated time].
+        max_frames: largest number of frames; long runs get a lower frame rate.
+
+    Raises:
+        InvalidParameterError: fps not positive, max_frames < 2, or t empty or not increasing.
+    """
+    if not np.isfinite(fps) or fps <= 0.0:
+        raise InvalidParameterError(f"fps must be a finite positive number [1/s]; got {fps!r}")
+    if int(max_frames) != max_frames or max_frames < 2:
+        raise InvalidParameterError(f"max_frames must be an integer ≥ 2; got {max_frames!r}")
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or len(t) == 0 or not np.isfinite(t).all():
+        raise InvalidParameterError(f"t must be a non-empty finite array (N,); got shape {t.shape}")
+    if len(t) == 1:
+        return FrameSchedule(np.zeros(1, dtype=int), float(fps), 1)
+    dt = float(t[-1] - t[0]) / (len(t) - 1)
+    if dt <= 0.0:
+        raise InvalidParameterError("t must be increasing")
+    stride = max(1, math.ceil(1.0 / (fps * dt) - 1e-9))
+    if (len(t) - 1) // stride + 1 > max_frames:
+        stride = math.ceil((len(t) - 1) / (max_frames - 1))
+    indices = np.arange(0, len(t), stride)
+    return FrameSchedule(indices, 1.0 / (stride * dt), stride)
+
+
+def trail_samples(n_samples: int, n_frames: int, density: int = 4) -> np.ndarray:
+    """Sample indices (P,) the trail is drawn through: ``density`` points per frame, at most N."""
+    count = min(n_samples, density * max(n_frames - 1, 1) + 1)
+    return np.unique(np.linspace(0, n_samples - 1, count).round().astype(int))
+
+
+def _compact(animation: Animation) -> int:
+    """Drop the keys inside runs of equal values (they change nothing); return how many."""
+    dropped = 0
+    for clip in animation.clips.values():
+        for track in clip.tracks.values():
+            values = track.values
+            keep = [
+                i
+                for i in range(len(values))
+                if i in (0, len(values) - 1)
+                or values[i] != values[i - 1]
+                or values[i] != values[i + 1]
+            ]
+            dropped += len(values) - len(keep)
+            track.frames = [track.frames[i] for i in keep]
+            track.values = [values[i] for i in keep]
+    return dropped
+
+
+def write_replay(
+    result: SimulationResult,
+    constraint: Constraint,
+    path: str | Path,
+    *,
+    fps: float = DEFAULT_FPS,
+    max_frames: int = DEFAULT_MAX_FRAMES,
+    style: SceneStyle | None = None,
+    title: str | None = None,
+) -> Path:
+    """Write a self-contained HTML replay of a run.
+
+    The page shows the robot, the constraint's surfaces, the trail of the constrained point
+    (revealed as the arm passes), the desired point x(q_d) and the contact force −λ ∇φ as an
+    arrow, animated at ``fps`` frames per second of simulated time (see :func:`frame_schedule`).
+    It plays once on opening; meshcat's "Animations" panel has play, pause and a time scrubber.
+
+    Args:
+        result: the run (t, q, q_d, lam are used).
+        constraint: its constraint (for a saved run, ``result.rebuild_constraint()``).
+        path: HTML file to write (its folder is created).
+        fps: largest frame rate [1/s of simulated time].
+        max_frames: largest number of frames (bounds the file size of long runs).
+        style: colours and sizes of the scene.
+        title: page title; the robot's name and the run's duration by default.
+
+    Returns:
+        The path written.
+
+    Raises:
+        ViewerError: the result does not belong to the constraint's robot (nq differs).
+        InvalidParameterError: bad fps or max_frames.
+        ServerStartError, ServerNotResponding: the private meshcat server failed.
+    """
+    robot = constraint.robot
+    if result.q.ndim != 2 or result.q.shape[1] != robot.nq:
+        raise ViewerError(
+            f"the result's q has shape {result.q.shape} but the constraint's robot "
+            f"'{robot.name}' has nq = {robot.nq}: pass the constraint of this run"
+        )
+    schedule = frame_schedule(result.t, fps, max_frames)
+    t0 = float(result.t[0])
+    scene_q = result.q[schedule.indices]
+    area = working_area(constraint, scene_q)
+    trail = trail_samples(len(result.t), len(schedule.indices))
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with MeshcatServer() as server:
+        vis = server.connect()
+        with translate_timeouts("drawing the replay", server.response_timeout):
+            scene = ConstraintScene(vis, constraint, style)
+            scene.frame(area)
+            scene.set_trail_through(result.q[trail], result.t[trail] - t0)
+            # The static scene must already be frame 0: see the module docstring.
+            first = int(schedule.indices[0])
+            scene.update(result.q[first], result.lam[first], result.q_d[first])
+            scene.show_trail(0.0)
+            animation = Animation(default_framerate=schedule.fps)
+            scene.restart_trail()
+            for frame, k in enumerate(schedule.indices):
+                sink = animation.at_frame(vis, frame)
+                scene.update(result.q[k], result.lam[k], result.q_d[k], sink)
+                scene.show_trail(float(result.t[k]) - t0, sink)
+            dropped = _compact(animation)
+            vis.set_animation(animation, play=True, repetitions=1)
+            page = vis.static_html()
+    name = title or f"{robot.name}: {result.t[-1] - t0:g} s replay"
+    page = page.replace("<title>MeshCat</title>", f"<title>{html.escape(name)}</title>", 1)
+    path.write_text(page, encoding="utf-8")
+    logger.info(
+        "replay of %d frames at %.3g fps (%d redundant keys dropped) written to %s (%.2f MB)",
+        len(schedule.indices),
+        schedule.fps,
+        dropped,
+        path,
+        path.stat().st_size / 1e6,
+    )
+    return path
+
+
+def replay_directory(directory: str | Path, output: str | Path | None = None) -> Path:
+    """Write the replay of a saved run in its folder (what ``hybridctl replay DIR`` does).
+
+    That is ``write_replay(SimulationResult.load(DIR), result.rebuild_constraint(),
+    DIR / "replay.html")``.
+
+    Args:
+        directory: folder with ``result.npz`` and ``metadata.json`` (:meth:`SimulationResult.save`).
+        output: HTML file; ``directory/replay.html`` by default.
+
+    Raises:
+        InvalidSurface: the run's constraint is a user implicit surface, which cannot be rebuilt
+            from metadata (call :func:`write_replay` with the constraint instead).
+    """
+    directory = Path(directory)
+    result = SimulationResult.load(directory)
+    constraint = result.rebuild_constraint()
+    return write_replay(result, constraint, directory / "replay.html" if output is None else output)

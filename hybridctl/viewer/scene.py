@@ -1,0 +1,277 @@
+"""Drawing a constrained arm into a Meshcat scene: robot, surfaces, trail, target, contact force.
+
+Everything is drawn under the visualizer's root (``/meshcat``), in world coordinates [m]:
+
+=================================  ==============================================================
+``/meshcat/robot/visuals/<geom>``  the robot, by Pinocchio's ``MeshcatVisualizer``
+``/meshcat/surfaces/<i>``          surface i of the constraint, semi-transparent
+``/meshcat/trail/<k>``             piece k of the path of the constrained point (a line)
+``/meshcat/target``                the desired constrained point x(q_d), a small sphere
+``/meshcat/force/<i>/shaft|head``  the contact force of surface i, an arrow (cylinder + cone)
+=================================  ==============================================================
+
+The shapes come from :mod:`hybridctl.viewer.geometry`, the camera from
+:mod:`hybridctl.viewer.framing`, colours and sizes from :class:`~hybridctl.viewer.style.SceneStyle`.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+from typing import Any
+
+import meshcat
+import meshcat.geometry as mg
+import numpy as np
+from meshcat.animation import AnimationFrameVisualizer
+from pinocchio.visualize import MeshcatVisualizer
+
+from constraints import Constraint, Surface, SurfaceConstraint
+from hybridctl.viewer.errors import ViewerStateError
+from hybridctl.viewer.framing import WorkingArea, set_camera, unit_vector, view_direction
+from hybridctl.viewer.geometry import (
+    Placement,
+    arrow_placements,
+    contact_forces,
+    surface_geometry,
+)
+from hybridctl.viewer.style import SceneStyle
+from robots import Robot
+
+__all__ = ["ConstraintScene"]
+
+logger = logging.getLogger(__name__)
+
+ROBOT_NODE = "robot"
+SURFACES_NODE = "surfaces"
+TRAIL_NODE = "trail"
+TARGET_NODE = "target"
+FORCE_NODE = "force"
+
+Sink = Any
+"""Where commands go: the live ``meshcat.Visualizer``, or an ``AnimationFrameVisualizer`` (a
+frame of an animation being recorded); meshcat has no type annotations."""
+
+
+class _RigidRecorder:
+    """An animation frame that records Pinocchio's transforms without their mesh scale.
+
+    Animations hold positions and quaternions only; the scale set when the model was loaded
+    stays on the node. Normalising the rotation's columns keeps the quaternion right for
+    scaled meshes.
+    """
+
+    def __init__(self, frame: AnimationFrameVisualizer) -> None:
+        self._frame = frame
+
+    def __getitem__(self, path: str) -> _RigidRecorder:
+        return _RigidRecorder(self._frame[path])
+
+    def set_transform(self, matrix: np.ndarray) -> None:
+        rigid = np.array(matrix, dtype=float)
+        rigid[:3, :3] /= np.linalg.norm(rigid[:3, :3], axis=0)
+        self._frame.set_transform(rigid)
+
+
+def _place(node: Sink, placement: Placement) -> None:
+    if isinstance(node, AnimationFrameVisualizer):
+        rigid = Placement(placement.position, placement.rotation, np.ones(3)).matrix()
+        node.set_transform(rigid)
+        node.set_property("scale", "vector3", [float(s) for s in placement.scale])
+    else:
+        node.set_transform(placement.matrix())
+
+
+def _set_visible(node: Sink, visible: bool) -> None:
+    if isinstance(node, AnimationFrameVisualizer):
+        node.set_property("visible", "boolean", bool(visible))
+    else:
+        node.set_property("visible", bool(visible))
+
+
+def _material(color: int, opacity: float = 1.0) -> mg.MeshPhongMaterial:
+    if opacity < 1.0:
+        return mg.MeshPhongMaterial(color=color, transparent=True, opacity=opacity)
+    return mg.MeshPhongMaterial(color=color)
+
+
+# ---------------------------------------------------------------------------------- scene
+class ConstraintScene:
+    """A robot, and optionally its constraint, drawn into a meshcat visualizer.
+
+    Construction draws the robot (Pinocchio's ``MeshcatVisualizer`` with the robot's visual
+    model, no collision model: a hidden collision group would be a second copy of every mesh in
+    a replay file). :meth:`frame` draws the surfaces, target and arrows around a working area
+    and aims the camera; :meth:`set_trail` draws the path; :meth:`update` moves everything to a
+    state, live or into an animation frame.
+
+    Args:
+        vis: the root visualizer (path ``/meshcat``), typically freshly cleared.
+        target: a robot, or a constraint on a robot (a :class:`SurfaceConstraint` brings its
+            surfaces, constrained point and contact forces).
+        style: colours and sizes.
+    """
+
+    def __init__(
+        self, vis: meshcat.Visualizer, target: Robot | Constraint, style: SceneStyle | None = None
+    ) -> None:
+        self.vis = vis
+        self.style = SceneStyle() if style is None else style
+        self.constraint: Constraint | None = None if isinstance(target, Robot) else target
+        self.robot: Robot = target if isinstance(target, Robot) else target.robot
+        self.surfaces: tuple[Surface, ...] = (
+            target.surfaces if isinstance(target, SurfaceConstraint) else ()
+        )
+        self.area: WorkingArea | None = None
+        self._viz = MeshcatVisualizer(self.robot.model, None, self.robot.visual_model)
+        self._viz.initViewer(viewer=vis)
+        self._viz.loadViewerModel(rootNodeName=ROBOT_NODE)
+        self._trail_release: np.ndarray = np.zeros(0)
+        self._trail_shown: np.ndarray | None = None
+
+    # ---------------------------------------------------------------------------- drawing
+    def frame(self, area: WorkingArea) -> None:
+        """Draw surfaces, target and force arrows sized for ``area``, and aim the camera at it."""
+        self.area = area
+        style = self.style
+        self.vis[SURFACES_NODE].delete()
+        for index, surface in enumerate(self.surfaces):
+            drawn = surface_geometry(surface, area, style)
+            node = self.vis[f"{SURFACES_NODE}/{index}"]
+            node.set_object(drawn.geometry, _material(style.surface_color, style.surface_opacity))
+            _place(node, drawn.placement)
+        _, _, target_radius = style.sizes(area.radius)
+        self.vis[TARGET_NODE].set_object(mg.Sphere(target_radius), _material(style.target_color))
+        self.vis[FORCE_NODE].delete()
+        if isinstance(self.constraint, SurfaceConstraint):
+            for index in range(len(self.surfaces)):
+                arrow = self.vis[f"{FORCE_NODE}/{index}"]
+                arrow["shaft"].set_object(mg.Cylinder(1.0, 1.0), _material(style.force_color))
+                arrow["head"].set_object(
+                    mg.Cylinder(1.0, radiusTop=0.0, radiusBottom=1.0), _material(style.force_color)
+                )
+        direction = (
+            unit_vector(np.asarray(style.view_direction, dtype=float))
+            if style.view_direction is not None
+            else view_direction(area, self.robot.gravity, self.surfaces)
+        )
+        set_camera(self.vis, area, direction)
+        top, bottom = style.background
+        self.vis["/Background"].set_property("top_color", [float(c) for c in top])
+        self.vis["/Background"].set_property("bottom_color", [float(c) for c in bottom])
+
+    def set_trail(self, points: np.ndarray, times: np.ndarray) -> None:
+        """Draw the path of the constrained point, cut into pieces that :meth:`show_trail` reveals.
+
+        Args:
+            points: positions (P, 3) [m] along the path (non-finite rows are dropped).
+            times: their times (P,) [s]; a piece is released at the time of its last point.
+        """
+        points, times = np.asarray(points, dtype=float), np.asarray(times, dtype=float)
+        keep = np.isfinite(points).all(axis=1) & np.isfinite(times)
+        points, times = points[keep], times[keep]
+        self.vis[TRAIL_NODE].delete()
+        self._trail_shown = None
+        if len(points) < 2:
+            self._trail_release = np.zeros(0)
+            return
+        bounds = np.unique(
+            np.linspace(0, len(points) - 1, self.style.trail_pieces + 1).round().astype(int)
+        )
+        material = mg.LineBasicMaterial(color=self.style.trail_color, linewidth=2)
+        for index, (start, stop) in enumerate(itertools.pairwise(bounds)):
+            piece = points[start : stop + 1].T.astype(np.float32)
+            self.vis[f"{TRAIL_NODE}/{index:03d}"].set_object(
+                mg.Line(mg.PointsGeometry(piece), material)
+            )
+        self._trail_release = times[bounds[1:]]
+
+    def set_trail_through(self, configurations: np.ndarray, times: np.ndarray) -> None:
+        """:meth:`set_trail` through the constrained point x(q) of configurations (P, nq) [rad]."""
+        points = np.array(
+            [self.point(q) if np.isfinite(q).all() else np.full(3, np.nan) for q in configurations]
+        )
+        self.set_trail(points.reshape(-1, 3), times)
+
+    def restart_trail(self) -> None:
+        """Forget which trail pieces are shown: the next :meth:`show_trail` sets them all."""
+        self._trail_shown = None
+
+    def show_trail(self, time: float, sink: AnimationFrameVisualizer | None = None) -> None:
+        """Show the trail pieces the arm has passed by ``time`` [s], hide the others.
+
+        Only the pieces whose visibility changes since the last call are sent (all of them after
+        :meth:`set_trail` or :meth:`restart_trail`), live or into the animation frame ``sink``.
+        """
+        target: Sink = self.vis if sink is None else sink
+        shown = self._trail_release <= time + 1e-9
+        changed = (
+            np.ones(len(shown), dtype=bool)
+            if self._trail_shown is None
+            else shown != self._trail_shown
+        )
+        for index in np.flatnonzero(changed):
+            _set_visible(target[f"{TRAIL_NODE}/{index:03d}"], bool(shown[index]))
+        self._trail_shown = shown
+
+    # ---------------------------------------------------------------------------- updates
+    def point(self, q: np.ndarray) -> np.ndarray:
+        """The constrained point x(q) (3,) [m]; the end effector when there is no surface."""
+        if isinstance(self.constraint, SurfaceConstraint):
+            return self.constraint.point(q)
+        return self.robot.frame_position(q)
+
+    def update(
+        self,
+        q: np.ndarray,
+        lam: np.ndarray | None = None,
+        q_d: np.ndarray | None = None,
+        sink: AnimationFrameVisualizer | None = None,
+    ) -> None:
+        """Move the robot to q, the target to x(q_d), and the force arrows to f = −λ ∇φ.
+
+        Args:
+            q: configuration (nq,) [rad]; a non-finite q is skipped (logged at debug level).
+            lam: constraint force (m,) [N]; arrows are hidden when None or non-finite.
+            q_d: desired configuration (nq,) [rad]; the target is hidden when None or NaN.
+            sink: an ``AnimationFrameVisualizer`` to record into; the live visualizer if None.
+
+        Raises:
+            ViewerStateError: :meth:`frame` was not called first (arrows need a size).
+        """
+        if self.area is None:
+            raise ViewerStateError("call frame(area) before update(): the scene has no size yet")
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.robot.nq,) or not np.isfinite(q).all():
+            logger.debug("skipping a non-finite or misshapen configuration %s", q)
+            return
+        target_sink: Sink = self.vis if sink is None else sink
+        if sink is not None:
+            self._viz.viewer = _RigidRecorder(sink)
+            try:
+                self._viz.display(q)
+            finally:
+                self._viz.viewer = self.vis
+        else:
+            self._viz.display(q)
+        target = target_sink[TARGET_NODE]
+        if q_d is not None and np.shape(q_d) == (self.robot.nq,) and np.isfinite(q_d).all():
+            _place(
+                target, Placement(self.point(np.asarray(q_d, dtype=float)), np.eye(3), np.ones(3))
+            )
+            _set_visible(target, True)
+        else:
+            _set_visible(target, False)
+        if isinstance(self.constraint, SurfaceConstraint):
+            m = len(self.surfaces)
+            lam_vector = (
+                np.full(m, np.nan) if lam is None else np.asarray(lam, dtype=float).reshape(-1)
+            )
+            if lam_vector.shape != (m,):
+                lam_vector = np.full(m, np.nan)
+            for index, contact in enumerate(
+                contact_forces(self.constraint, q, np.nan_to_num(lam_vector, nan=0.0))
+            ):
+                shaft, head = arrow_placements(contact, self.style, self.area)
+                _place(target_sink[f"{FORCE_NODE}/{index}/shaft"], shaft)
+                _place(target_sink[f"{FORCE_NODE}/{index}/head"], head)

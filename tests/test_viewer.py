@@ -1,0 +1,482 @@
+"""Meshcat viewer: replays opened offline in Chromium, a live session, the server, the geometry.
+
+Browser tests (marked ``browser``) need Debian's ``/usr/bin/chromium`` and Playwright for Python;
+without them they are skipped, unless ``HYBRIDCTL_REQUIRE_BROWSER=1``, which makes them fail.
+They wait on conditions evaluated in the page (never on sleeps), with a timeout on everything, and
+save screenshots to ``test-artifacts/`` at the root of the repository.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+import robots
+from constraints import ImplicitSurface, Plane, SurfaceConstraint
+from hybridctl.exceptions import InvalidParameterError
+from hybridctl.result import SimulationResult
+from hybridctl.viewer import (
+    LiveViewer,
+    MeshcatServer,
+    SceneStyle,
+    ViewerStateError,
+    frame_schedule,
+    replay_directory,
+    working_area,
+    write_replay,
+)
+from hybridctl.viewer.geometry import (
+    ContactForce,
+    arrow_placements,
+    contact_forces,
+    implicit_surface_mesh,
+    surface_geometry,
+)
+from robots.exceptions import HybridControlError
+
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--enable-unsafe-swiftshader",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--no-first-run",
+    "--disable-sync",
+]
+TIMEOUT_MS = 20_000
+"""Timeout of every browser operation [ms]."""
+ARTIFACTS = Path(__file__).resolve().parents[1] / "test-artifacts"
+
+LINK1_BLUE = (0.20, 0.45, 0.80)
+LINK2_ORANGE = (0.90, 0.50, 0.15)
+"""Colours of the paper arm's links in its URDF (what a screenshot of the arm must contain)."""
+
+
+# ---------------------------------------------------------------------------------- fixtures
+def _browser_unavailable(reason: str) -> None:
+    if os.environ.get("HYBRIDCTL_REQUIRE_BROWSER") == "1":
+        pytest.fail(f"{reason}, and HYBRIDCTL_REQUIRE_BROWSER=1 requires the browser tests to run")
+    pytest.skip(reason)
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    """Headless Chromium driven by Playwright (a fresh temporary profile)."""
+    if not CHROMIUM.exists():
+        _browser_unavailable(f"{CHROMIUM} is missing (apt-get install chromium)")
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        _browser_unavailable("Playwright for Python is not installed (pip install playwright)")
+    with sync_playwright() as playwright:
+        chromium = playwright.chromium.launch(
+            executable_path=str(CHROMIUM), args=CHROMIUM_ARGS, timeout=TIMEOUT_MS
+        )
+        yield chromium
+        chromium.close()
+
+
+@pytest.fixture
+def page(browser: Any) -> Iterator[Any]:
+    page = browser.new_page(viewport={"width": 800, "height": 600})
+    page.set_default_timeout(TIMEOUT_MS)
+    yield page
+    page.close()
+
+
+@pytest.fixture(scope="module")
+def paper_arm() -> robots.Robot:
+    return robots.load("paper_2link")
+
+
+@pytest.fixture(scope="module")
+def paper_wall(paper_arm: robots.Robot) -> SurfaceConstraint:
+    return SurfaceConstraint(
+        paper_arm, Plane([0, 0, 0], [1, 0, 0]), independent_joints=["joint1"], branch_hint=[1, -2]
+    )
+
+
+@pytest.fixture(scope="module")
+def paper_run(
+    paper_wall: SurfaceConstraint, tmp_path_factory: pytest.TempPathFactory
+) -> tuple[SimulationResult, Path]:
+    """0.3 s of the paper's case, saved to a folder (as `hybridctl paper` would)."""
+    from hybridctl.controllers import FNNSlidingModeController
+    from hybridctl.plant import JointFriction, PaperDisturbance, RigidPlant
+    from hybridctl.references import PaperReference
+    from hybridctl.simulation import simulate
+
+    plant = RigidPlant(
+        paper_wall, JointFriction(0.5, 0.3), PaperDisturbance(), formulation="reduced"
+    )
+    result = simulate(
+        plant,
+        FNNSlidingModeController(paper_wall, PaperReference()),
+        np.array([0.0, np.pi]),
+        t_end=0.3,
+        dt=1e-4,
+    )
+    directory = tmp_path_factory.mktemp("paper_run")
+    result.save(directory)
+    return result, directory
+
+
+def _synthetic_result(q: np.ndarray, lam: np.ndarray, dt: float) -> SimulationResult:
+    """A result with the given q and λ and zeros elsewhere (for drawing only)."""
+    n = len(q)
+    zeros = np.zeros_like(q)
+    return SimulationResult(
+        t=dt * np.arange(n),
+        q=q,
+        v=zeros,
+        tau=zeros,
+        lam=lam,
+        lam_d=lam,
+        q_d=np.full_like(q, np.nan),
+        v_d=zeros,
+        friction=zeros,
+        disturbance=zeros,
+        phi=np.zeros_like(lam),
+        sigma_min=np.ones(n),
+        rank_deficient=np.zeros(n, dtype=bool),
+        metadata={"dt": dt},
+    )
+
+
+# ------------------------------------------------------------------------------ page helpers
+READ_POSE = """
+([path]) => {
+    let node = viewer.scene_tree;
+    for (const name of path) {
+        node = node.children[name];
+        if (node === undefined) return null;
+    }
+    const root = viewer.scene_tree.children.meshcat.object;
+    root.updateMatrixWorld(true);
+    const p = node.object.getWorldPosition(new node.object.position.constructor());
+    root.worldToLocal(p);
+    return {position: [p.x, p.y, p.z], scale: node.object.scale.toArray()};
+}
+"""
+"""Position of a meshcat node in the frame of the /meshcat root (the robot's world frame [m])."""
+
+SCENE_CONTENTS = """
+() => {
+    if (typeof viewer === 'undefined') return null;
+    if (viewer.scene_tree.children.meshcat === undefined) return null;
+    const child = (path) => {
+        let node = viewer.scene_tree.children.meshcat;
+        for (const name of path) {
+            if (node === undefined) return undefined;
+            node = node.children[name];
+        }
+        return node;
+    };
+    const count = (path, type) => {
+        const node = child(path);
+        let n = 0;
+        if (node !== undefined) node.object.traverse((o) => { if (o.type === type) n += 1; });
+        return n;
+    };
+    return {
+        robot_meshes: count(['robot', 'visuals'], 'Mesh'),
+        surface_meshes: count(['surfaces'], 'Mesh'),
+        arrow_meshes: count(['force'], 'Mesh'),
+        target_meshes: count(['target'], 'Mesh'),
+        trail_lines: count(['trail'], 'Line'),
+        duration: viewer.animator.duration,
+        connected: viewer.connection !== undefined && viewer.connection !== null
+            && viewer.connection.readyState === 1,
+    };
+}
+"""
+
+
+def _wait_for_scene(page: Any, n_meshes: int, *, animated: bool) -> dict[str, Any]:
+    condition = f"""() => {{
+        const s = ({SCENE_CONTENTS})();
+        return s !== null && s.robot_meshes >= {n_meshes} && s.surface_meshes >= 1
+            && s.arrow_meshes >= 2 && {"s.duration > 0" if animated else "s.connected"};
+    }}"""
+    page.wait_for_function(condition, timeout=TIMEOUT_MS)
+    return page.evaluate(SCENE_CONTENTS)
+
+
+def _pose(page: Any, *path: str) -> dict[str, np.ndarray]:
+    pose = page.evaluate(READ_POSE, [["meshcat", *path]])
+    assert pose is not None, f"no node /meshcat/{'/'.join(path)} in the page"
+    return {key: np.array(value) for key, value in pose.items()}
+
+
+def _save_and_check_screenshot(page: Any, name: str) -> Path:
+    """Screenshot once the scene is rendered; check that both links of the arm are in it."""
+    from PIL import Image
+
+    page.wait_for_function("() => !viewer.needs_render", timeout=TIMEOUT_MS)
+    ARTIFACTS.mkdir(exist_ok=True)
+    path = ARTIFACTS / name
+    page.screenshot(path=str(path), timeout=TIMEOUT_MS)
+    pixels = np.asarray(Image.open(path).convert("RGB"), dtype=float) / 255.0
+    assert pixels.std() > 0.02, f"{path} is blank (uniform)"
+    for color in (LINK1_BLUE, LINK2_ORANGE):
+        # Shading scales a colour: compare chromaticities (colour / its largest channel).
+        chroma = pixels / np.maximum(pixels.max(axis=2, keepdims=True), 1e-3)
+        target = np.array(color) / max(color)
+        close = (np.abs(chroma - target).max(axis=2) < 0.12) & (pixels.max(axis=2) > 0.25)
+        assert close.sum() > 200, f"{path} shows no pixels of the arm's colour {color}"
+    return path
+
+
+# ------------------------------------------------------------------------- browser tests
+@pytest.mark.browser
+def test_replay_opens_offline_and_shows_the_logged_motion(
+    page: Any,
+    paper_run: tuple[SimulationResult, Path],
+    paper_arm: robots.Robot,
+    paper_wall: SurfaceConstraint,
+) -> None:
+    result, directory = paper_run
+    path = replay_directory(directory)
+    assert path == directory / "replay.html"
+    requests: list[str] = []
+    page.on("request", lambda request: requests.append(request.url))
+    page.goto(path.as_uri(), timeout=TIMEOUT_MS)
+    contents = _wait_for_scene(page, len(paper_arm.visual_model.geometryObjects), animated=True)
+    assert contents["robot_meshes"] == len(paper_arm.visual_model.geometryObjects)
+    assert contents["surface_meshes"] == 1 and contents["arrow_meshes"] == 2
+    assert contents["target_meshes"] == 1 and contents["trail_lines"] > 1
+
+    # The frames the animation shows, as write_replay chose them.
+    schedule = frame_schedule(result.t)
+    area = working_area(paper_wall, result.q[schedule.indices])
+    frames = (len(schedule.indices) // 3, 2 * len(schedule.indices) // 3)
+    tips = []
+    for frame in frames:
+        time_shown = frame / schedule.fps
+        page.evaluate(
+            "(t) => { viewer.animator.play(); viewer.animator.pause(); viewer.animator.seek(t); }",
+            time_shown,
+        )
+        k = schedule.sample_at(time_shown)
+        q = result.q[k]
+        tip = _pose(page, "robot", "visuals", "tip_0")["position"]
+        elbow = _pose(page, "robot", "visuals", "link1_1")["position"]  # the mass at joint 2
+        np.testing.assert_allclose(tip, paper_arm.frame_position(q, "tip"), atol=1e-4)
+        np.testing.assert_allclose(elbow, paper_arm.frame_position(q, "link2"), atol=1e-4)
+        contact = contact_forces(paper_wall, q, result.lam[k])[0]
+        shaft, head = arrow_placements(contact, SceneStyle(), area)
+        drawn_shaft, drawn_head = (
+            _pose(page, "force", "0", "shaft"),
+            _pose(page, "force", "0", "head"),
+        )
+        np.testing.assert_allclose(drawn_shaft["position"], shaft.position, atol=1e-4)
+        np.testing.assert_allclose(drawn_shaft["scale"], shaft.scale, rtol=1e-4, atol=1e-6)
+        np.testing.assert_allclose(drawn_head["position"], head.position, atol=1e-4)
+        tips.append(tip)
+    assert np.linalg.norm(tips[1] - tips[0]) > 0.05, "the two seeks show the same configuration"
+
+    _save_and_check_screenshot(page, "viewer-replay.png")
+    assert requests, "no request was recorded at all"
+    remote = [url for url in requests if url.split(":", 1)[0] not in ("file", "data", "blob")]
+    assert not remote, f"the replay made network requests: {remote}"
+
+
+@pytest.mark.browser
+def test_live_session_follows_display_and_leaves_no_process(
+    page: Any, paper_arm: robots.Robot, paper_wall: SurfaceConstraint
+) -> None:
+    psutil = pytest.importorskip("psutil")
+    q1, q2 = np.array([0.3, np.pi - 0.6]), np.array([-0.4, np.pi + 0.8])
+    with LiveViewer() as live:
+        pid = live.pid
+        server = psutil.Process(pid)
+        owned = [server, *server.children(recursive=True)]
+        assert live.url.startswith("http://127.0.0.1:")
+        live.show(paper_wall, q=np.array([q1, q2]))
+        page.goto(live.url, timeout=TIMEOUT_MS)
+        _wait_for_scene(page, len(paper_arm.visual_model.geometryObjects), animated=False)
+        for q in (q1, q2):
+            live.display(q, lam=np.array([8.0]), q_d=q)
+            expected = paper_arm.frame_position(q, "tip")
+            page.wait_for_function(
+                f"""(e) => {{
+                    const p = ({READ_POSE})([['meshcat', 'robot', 'visuals', 'tip_0']]).position;
+                    return Math.hypot(p[0] - e[0], p[1] - e[1], p[2] - e[2]) < 1e-6;
+                }}""",
+                arg=expected.tolist(),
+                timeout=TIMEOUT_MS,
+            )
+            np.testing.assert_allclose(
+                _pose(page, "robot", "visuals", "tip_0")["position"], expected, atol=1e-9
+            )
+            np.testing.assert_allclose(
+                _pose(page, "robot", "visuals", "link1_1")["position"],
+                paper_arm.frame_position(q, "link2"),
+                atol=1e-9,
+            )
+        _save_and_check_screenshot(page, "viewer-live.png")
+    assert live.closed
+    with pytest.raises(ProcessLookupError):
+        os.kill(pid, 0)
+    assert not [p.pid for p in owned if p.is_running()], "a process of the viewer survived close()"
+
+    def runs_meshcat(process: Any) -> bool:
+        try:
+            return any("meshcat" in part for part in process.cmdline())
+        except psutil.Error:  # ended meanwhile, or a zombie
+            return False
+
+    leftovers = [p for p in psutil.Process().children(recursive=True) if runs_meshcat(p)]
+    assert not leftovers, f"meshcat processes left: {leftovers}"
+
+
+# ------------------------------------------------------------------- server and live, no browser
+def test_server_serves_on_loopback_only_by_default() -> None:
+    psutil = pytest.importorskip("psutil")
+
+    def listening(server: MeshcatServer) -> set[str]:
+        connections = psutil.Process(server.pid).net_connections(kind="inet")
+        return {c.laddr.ip for c in connections if c.status == psutil.CONN_LISTEN}
+
+    with MeshcatServer() as server:
+        assert listening(server) == {"127.0.0.1"}
+    with MeshcatServer(loopback_only=False) as server:
+        # meshcat's own module: its web server listens on every interface.
+        assert listening(server) - {"127.0.0.1"}
+    assert not server.running
+
+
+def test_server_ends_itself_when_its_client_is_killed(tmp_path: Path) -> None:
+    script = textwrap.dedent(
+        """
+        import os, signal, sys
+        from hybridctl.viewer import MeshcatServer
+        server = MeshcatServer()
+        sys.stdout.write(f"{server.pid}\\n")
+        sys.stdout.flush()
+        os.kill(os.getpid(), signal.SIGKILL)
+        """
+    )
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+    child = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=30, env=env
+    )
+    pid = int(child.stdout.split()[0])
+    psutil = pytest.importorskip("psutil")
+    deadline = time.monotonic() + 5.0
+    while time.monotonic() < deadline:
+        try:
+            if psutil.Process(pid).status() == psutil.STATUS_ZOMBIE:
+                return  # ended, waiting to be reaped by whoever adopted it
+        except psutil.NoSuchProcess:
+            return
+        time.sleep(0.05)
+    os.kill(pid, 9)
+    pytest.fail(f"the orphaned meshcat server {pid} was still running 5 s after its client died")
+
+
+def test_live_viewer_states_and_play(
+    paper_run: tuple[SimulationResult, Path], paper_wall: SurfaceConstraint
+) -> None:
+    result, _ = paper_run
+    with LiveViewer() as live:
+        with pytest.raises(ViewerStateError, match="show"):
+            live.display(np.zeros(2))
+        live.show(paper_wall)
+        with pytest.raises(InvalidParameterError):
+            live.play(result, realtime_factor=0.0)
+        started = time.perf_counter()
+        shown = live.play(result, realtime_factor=3.0)
+        elapsed = time.perf_counter() - started
+        assert 1 <= shown <= len(frame_schedule(result.t).indices)
+        assert elapsed >= 0.8 * (len(frame_schedule(result.t).indices) - 1) / 30 / 3.0
+    with pytest.raises(ViewerStateError, match="closed"):
+        live.show(paper_wall)
+
+
+def test_replay_of_an_implicit_surface_is_small(paper_arm: robots.Robot, tmp_path: Path) -> None:
+    wavy = ImplicitSurface(
+        lambda x: float(x[0] - 0.1 * np.sin(3.0 * x[1])),
+        name="wavy wall",
+        bounds=((-0.3, -1.0, -0.3), (0.3, 1.0, 0.3)),
+    )
+    constraint = SurfaceConstraint(paper_arm, wavy)
+    q1 = np.linspace(-0.5, 0.5, 201)
+    result = _synthetic_result(
+        np.column_stack([q1, np.pi - 2 * q1]), 10 * np.sin(q1)[:, None], 0.01
+    )
+    path = write_replay(result, constraint, tmp_path / "wavy.html", fps=10)
+    assert 0.5e6 < path.stat().st_size < 3e6
+
+
+# ------------------------------------------------------------------------------- geometry
+def test_frame_schedule_respects_fps_and_max_frames() -> None:
+    t = 1e-3 * np.arange(10_001)
+    schedule = frame_schedule(t, fps=30)
+    assert schedule.fps <= 30 and schedule.stride == 34
+    np.testing.assert_array_equal(np.diff(schedule.indices), 34)
+    assert schedule.sample_at(2.0) == round(2.0 * schedule.fps) * 34
+    assert len(frame_schedule(t, fps=30, max_frames=100).indices) <= 100
+    with pytest.raises(InvalidParameterError):
+        frame_schedule(t, fps=0.0)
+
+
+def test_implicit_mesh_lies_on_the_surface_and_faces_outwards() -> None:
+    radius = 0.5
+    ball = ImplicitSurface(lambda x: float(x @ x - radius**2))
+    vertices, faces = implicit_surface_mesh(ball, (np.full(3, -0.7), np.full(3, 0.7)), 20)
+    assert len(faces) > 500
+    np.testing.assert_allclose(np.linalg.norm(vertices, axis=1), radius, atol=0.01)
+    a, b, c = (vertices[faces[:, i]] for i in range(3))
+    normals = np.cross(b - a, c - a)
+    assert (np.einsum("ij,ij->i", normals, (a + b + c) / 3) > 0).all()
+
+
+def test_surface_shapes_are_oriented_and_laid_away_from_the_arm(
+    paper_wall: SurfaceConstraint,
+) -> None:
+    from constraints import Cylinder
+
+    area = working_area(paper_wall, np.array([[0.3, np.pi - 0.6]]))
+    assert area.approach[0] > 0  # the elbow is on the +x side of the wall
+    style = SceneStyle()
+    wall = surface_geometry(paper_wall.surfaces[0], area, style).placement
+    np.testing.assert_allclose(wall.rotation[:, 2], [1.0, 0.0, 0.0], atol=1e-12)
+    assert wall.position[0] == pytest.approx(-0.5 * style.plane_thickness)
+    axis = np.array([1.0, 1.0, 0.0]) / np.sqrt(2.0)
+    tube = surface_geometry(Cylinder([0, 0, 0], axis, 0.1), area, style).placement
+    np.testing.assert_allclose(tube.rotation[:, 1], axis, atol=1e-12)  # meshcat's y is the axis
+
+
+def test_force_arrow_shows_minus_lambda_gradient_clipped(paper_wall: SurfaceConstraint) -> None:
+    q = np.array([0.3, np.pi - 0.6])
+    area = working_area(paper_wall, q)
+    style = SceneStyle(force_scale=25.0, force_max_length=0.3)
+    (contact,) = contact_forces(paper_wall, q, np.array([5.0]))
+    np.testing.assert_allclose(contact.force, [-5.0, 0.0, 0.0])  # −λ ∇φ with ∇φ = +x
+    shaft, head = arrow_placements(contact, style, area)
+    assert head.position[0] < shaft.position[0] < contact.point[0]
+    tip = head.position[0] - 0.5 * head.scale[1]
+    assert contact.point[0] - tip == pytest.approx(5.0 / 25.0)
+    spike = ContactForce(contact.point, np.array([4e6, 0.0, 0.0]))
+    shaft, head = arrow_placements(spike, style, area)
+    assert head.position[0] + 0.5 * head.scale[1] - contact.point[0] == pytest.approx(0.3)
+
+
+def test_style_validation_raises_library_errors() -> None:
+    with pytest.raises(InvalidParameterError):
+        SceneStyle(force_scale=0.0)
+    with pytest.raises(HybridControlError):
+        SceneStyle(surface_opacity=1.5)
+    with pytest.raises(InvalidParameterError):
+        SceneStyle(view_direction=(0.0, 0.0, 0.0))
