@@ -268,8 +268,8 @@ class Constraint(ABC):
         J_impulse: np.ndarray | None = None,
         *,
         hold_independent: bool = False,
-        tolerance: float = 1e-11,
-        velocity_tolerance: float = 1e-10,
+        tolerance: float = 1e-9,
+        velocity_tolerance: float = 1e-6,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         r"""Put a state that has drifted back on the constraint, as a constraint impulse would.
 

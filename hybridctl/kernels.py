@@ -15,6 +15,7 @@ __all__ = [
     "constrained_dynamics",
     "fnn_euler_update",
     "fnn_output_and_rates",
+    "fnn_smc_rigid_step",
     "sliding_mode_torque",
 ]
 
@@ -205,3 +206,94 @@ def sliding_mode_torque(
         for j in range(J.shape[0]):
             T[i, j] = -J[j, i] * A[j]
     return tau, sigma, T
+
+
+@njit(cache=True)
+def fnn_smc_rigid_step(
+    v: np.ndarray,
+    q_a: np.ndarray,
+    v_a: np.ndarray,
+    M: np.ndarray,
+    M_inv: np.ndarray,
+    bias: np.ndarray,
+    J: np.ndarray,
+    Jdot_v: np.ndarray,
+    phi: np.ndarray,
+    L: np.ndarray,
+    dependent: np.ndarray,
+    rank_deficient: bool,
+    q_a_desired: np.ndarray,
+    v_a_desired: np.ndarray,
+    lam_desired: np.ndarray,
+    k1: np.ndarray,
+    k_d: np.ndarray,
+    k_r: np.ndarray,
+    A: np.ndarray,
+    boundary_layer: float,
+    use_fnn: bool,
+    W: np.ndarray,
+    c: np.ndarray,
+    b: np.ndarray,
+    gammas: np.ndarray,
+    W_rate: np.ndarray,
+    c_rate: np.ndarray,
+    b_rate: np.ndarray,
+    elapsed: float,
+    friction_viscous: np.ndarray,
+    friction_coulomb: np.ndarray,
+    friction_inverse_smoothing: float,
+    disturbance: np.ndarray,
+    plant_flags: np.ndarray,
+    dt: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
+    """One closed-loop step of the FNN sliding-mode law on the rigid plant, ideal force sensor.
+
+    The composition of :func:`fnn_euler_update` (the adaptive state over the elapsed time, with
+    the rates of the previous call), :func:`sliding_mode_torque`, :func:`fnn_output_and_rates`
+    (the new rates go into W_rate, c_rate, b_rate), the friction of
+    :class:`~hybridctl.plant.friction.JointFriction` and :func:`constrained_dynamics`, followed by
+    the semi-implicit Euler velocity update: exactly what the controller and plant objects do
+    step by step (``tests/test_simulation.py`` compares the two).
+
+    ``gammas`` = (γ_w, γ_c, γ_b, min_width); ``plant_flags`` = (reduced, α, β, damping).
+
+    Returns:
+        v⁺ = v + dt q̈, λ, τ applied, friction, and whether the FNN update stayed finite.
+    """
+    finite = True
+    if use_fnn and elapsed > 0.0:
+        finite = fnn_euler_update(W, c, b, W_rate, c_rate, b_rate, elapsed, gammas[3])
+    tau0, sigma, T = sliding_mode_torque(
+        q_a, v_a, q_a_desired, v_a_desired, L, J, lam_desired, k1, k_d, k_r, A, boundary_layer
+    )
+    if use_fnn:
+        y, W_dot, c_dot, b_dot = fnn_output_and_rates(
+            sigma, sigma, W, c, b, gammas[0], gammas[1], gammas[2]
+        )
+        tau0 = tau0 + y
+        W_rate[:, :] = W_dot
+        c_rate[:, :] = c_dot
+        b_rate[:, :] = b_dot
+    friction = friction_viscous * v + friction_coulomb * np.tanh(v * friction_inverse_smoothing)
+    a, lam, tau = constrained_dynamics(
+        M,
+        M_inv,
+        bias,
+        J,
+        Jdot_v,
+        phi,
+        v,
+        tau0,
+        T,
+        True,
+        friction,
+        disturbance,
+        L,
+        dependent,
+        plant_flags[0] > 0.5,
+        rank_deficient,
+        plant_flags[1],
+        plant_flags[2],
+        plant_flags[3],
+    )
+    return v + dt * a, lam, tau, friction, finite

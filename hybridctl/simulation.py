@@ -9,10 +9,13 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from hybridctl.controllers.base import Controller, ControllerInput
+from hybridctl.controllers.base import Command, Controller, ControllerInput
+from hybridctl.controllers.fnn_smc import FNNSlidingModeController, SlidingModeKernel
 from hybridctl.exceptions import InitialStateError, InvalidParameterError, SimulationDiverged
-from hybridctl.integrators import INTEGRATORS
-from hybridctl.plant.base import Plant
+from hybridctl.integrators import INTEGRATORS, StepFunction
+from hybridctl.kernels import fnn_smc_rigid_step
+from hybridctl.plant.base import Plant, PlantEvaluation
+from hybridctl.plant.rigid import RigidPlant
 from hybridctl.plant.sensors import ForceSensor, IdealForceSensor
 from hybridctl.result import SimulationResult
 
@@ -47,6 +50,7 @@ def simulate(
     force_limit: float = 1e10,
     constraint_tolerance: float = 1e-8,
     metadata: dict[str, Any] | None = None,
+    compiled: bool = True,
 ) -> SimulationResult:
     """Run the closed loop from (q0, v0) for t ∈ [0, t_end] with a fixed step.
 
@@ -66,6 +70,10 @@ def simulate(
             rank loss, where λ is the regularised multiplier).
         constraint_tolerance: max |Φ(q0)| and |J_Φ v0| accepted for a rigid plant.
         metadata: extra entries for the result's metadata (e.g. the scenario name).
+        compiled: take each step in one compiled call where the combination allows it (the
+            FNN sliding-mode law or its plain variant with σ as FNN input, on a rigid plant
+            sharing the controller's constraint, ideal sensor, semi-implicit Euler); the same
+            arithmetic as the object-by-object loop (tested), about twice as fast.
 
     Raises:
         InitialStateError: q0 off the constraint or v0 across it (rigid plant).
@@ -106,15 +114,54 @@ def simulate(
     }
     show = progress if progress is not None else (n >= 20_000 and sys.stderr.isatty())
     bar = tqdm(total=n, unit="step", disable=not show, leave=False, desc="simulating")
+    limits = (velocity_limit, force_limit)
+    kernel = _compiled_step_inputs(plant, controller, sensor, integrator) if compiled else None
+    try:
+        if kernel is None:
+            _generic_loop(plant, controller, sensor, step, q, v, log, dt, limits, bar)
+        else:
+            _compiled_loop(plant, controller, kernel, q, v, log, dt, limits, bar)
+    finally:
+        bar.close()
+    info = {
+        "robot": robot.describe(),
+        "constraint": constraint.describe(),
+        "plant": plant.describe(),
+        "sensor": sensor.describe(),
+        "integrator": integrator,
+        "dt": dt,
+        "t_end": t_end,
+        "controller": controller.describe(),
+        **(metadata or {}),
+    }
+    rank_loss_steps = int(log["rank_deficient"].sum())
+    if rank_loss_steps:
+        logger.info("%d of %d steps at rank loss of J_Φ (λ regularised there)", rank_loss_steps, n)
+    return SimulationResult(**log, metadata=info)
+
+
+def _generic_loop(
+    plant: Plant,
+    controller: Controller,
+    sensor: ForceSensor,
+    step: StepFunction,
+    q: np.ndarray,
+    v: np.ndarray,
+    log: dict[str, np.ndarray],
+    dt: float,
+    limits: tuple[float, float],
+    bar: tqdm,
+) -> None:
+    """Object by object: controller, sensor, integrator step, correction, log."""
+    m = plant.constraint.m
     lam_previous = np.zeros(m)
     times = log["t"]
     log_q, log_v, log_tau, log_lam = log["q"], log["v"], log["tau"], log["lam"]
     log_friction, log_disturbance, log_phi = log["friction"], log["disturbance"], log["phi"]
     log_sigma, log_rank = log["sigma_min"], log["rank_deficient"]
     log_q_d, log_v_d, log_lam_d = log["q_d"], log["v_d"], log["lam_d"]
-    speed_limit2, force_limit2 = velocity_limit**2, force_limit**2
-    last = n - 1
-    for k in range(n):
+    last = len(times) - 1
+    for k in range(len(times)):
         t = float(times[k])
         command = controller(t, ControllerInput(q, v, lam_previous))
         lam_measured = sensor.measure()
@@ -139,45 +186,169 @@ def simulate(
         if k == last:
             log_lam[k] = evaluation.lam
             break
-        lam = evaluation.lam
-        # squared norms propagate NaN and inf, so one comparison each catches them too
-        if (
-            not (v_next @ v_next < speed_limit2)
-            or not (evaluation.rank_deficient or lam @ lam < force_limit2)
-            or not (q_next @ q_next < np.inf)
-        ):
-            bar.close()
-            raise SimulationDiverged(
-                _divergence_message(
-                    t, k, v_next, evaluation, plant, sensor, command, velocity_limit, force_limit
-                ),
-                time=t,
-                step=k,
-            )
+        _check_divergence(t, k, q_next, v_next, evaluation, plant, sensor, command, limits)
         q, v, impulse = plant.correct(q_next, v_next)
-        if impulse is not None:
-            lam = lam + impulse / dt
+        lam = evaluation.lam if impulse is None else evaluation.lam + impulse / dt
         log_lam[k] = lam
         sensor.update(lam)
         lam_previous = lam
         if k % _PROGRESS_CHUNK == 0 and k:
             bar.update(_PROGRESS_CHUNK)
-    bar.close()
-    info = {
-        "robot": robot.describe(),
-        "constraint": constraint.describe(),
-        "plant": plant.describe(),
-        "sensor": sensor.describe(),
-        "integrator": integrator,
-        "dt": dt,
-        "t_end": t_end,
-        "controller": controller.describe(),
-        **(metadata or {}),
-    }
-    rank_loss_steps = int(log["rank_deficient"].sum())
-    if rank_loss_steps:
-        logger.info("%d of %d steps at rank loss of J_Φ (λ regularised there)", rank_loss_steps, n)
-    return SimulationResult(**log, metadata=info)
+
+
+def _compiled_step_inputs(
+    plant: Plant, controller: Controller, sensor: ForceSensor, integrator: str
+) -> SlidingModeKernel | None:
+    """The controller's kernel data where the compiled step applies to this combination."""
+    if not (
+        isinstance(controller, FNNSlidingModeController)
+        and isinstance(plant, RigidPlant)
+        and isinstance(sensor, IdealForceSensor)
+        and integrator == "semi-implicit-euler"
+        and controller.constraint is plant.constraint
+    ):
+        return None
+    return controller.kernel()
+
+
+def _compiled_loop(
+    plant: RigidPlant,
+    controller: FNNSlidingModeController,
+    law: SlidingModeKernel,
+    q: np.ndarray,
+    v: np.ndarray,
+    log: dict[str, np.ndarray],
+    dt: float,
+    limits: tuple[float, float],
+    bar: tqdm,
+) -> None:
+    """One compiled call per step (:func:`hybridctl.kernels.fnn_smc_rigid_step`) between the
+    Pinocchio evaluation of the state and the correction: the same arithmetic as
+    :func:`_generic_loop` with the same objects."""
+    constraint, robot = plant.constraint, plant.robot
+    reference, disturbance_of = controller.reference, plant.disturbance
+    flags, viscous, coulomb, inverse_smoothing = plant.kernel_parameters()
+    q_indices, v_indices = constraint.independent_q_indices, constraint.independent_indices
+    dependent = constraint.tangent.dependent
+    times = log["t"]
+    log_q, log_v, log_tau, log_lam = log["q"], log["v"], log["tau"], log["lam"]
+    log_friction, log_disturbance, log_phi = log["friction"], log["disturbance"], log["phi"]
+    log_sigma, log_rank = log["sigma_min"], log["rank_deficient"]
+    log_q_d, log_v_d, log_lam_d = log["q_d"], log["v_d"], log["lam_d"]
+    last = len(times) - 1
+    sensor = IdealForceSensor()
+    for k in range(len(times)):
+        t = float(times[k])
+        terms = constraint.terms(q, v)
+        info = constraint.nullspace_info(q, terms.J)
+        target = reference.at(t)
+        disturbance = disturbance_of(t)
+        plant.remember_jacobian(terms.J)
+        v_next, lam, tau, friction, finite = fnn_smc_rigid_step(
+            v,
+            q[q_indices],
+            v[v_indices],
+            terms.M,
+            terms.M_inv,
+            terms.bias,
+            terms.J,
+            terms.Jdot_v,
+            terms.phi,
+            info.L,
+            dependent,
+            info.rank_deficient,
+            target.q_a,
+            target.v_a,
+            target.lam,
+            law.k1,
+            law.k_d,
+            law.k_r,
+            law.A,
+            law.boundary_layer,
+            law.use_fnn,
+            law.W,
+            law.c,
+            law.b,
+            law.gammas,
+            law.W_rate,
+            law.c_rate,
+            law.b_rate,
+            controller.elapsed_since_last_call(t),
+            viscous,
+            coulomb,
+            inverse_smoothing,
+            disturbance,
+            flags,
+            dt,
+        )
+        controller.record_call(t)
+        if not finite:
+            raise SimulationDiverged(
+                f"the FNN's adaptive update made its state non-finite at t = {t:.4f} s",
+                time=t,
+                step=k,
+            )
+        log_q[k] = q
+        log_v[k] = v
+        log_tau[k] = tau
+        log_friction[k] = friction
+        log_disturbance[k] = disturbance
+        log_phi[k] = terms.phi
+        log_sigma[k] = info.sigma_min
+        log_rank[k] = info.rank_deficient
+        if target.q is not None:
+            log_q_d[k] = target.q
+        if target.v is not None:
+            log_v_d[k] = target.v
+        log_lam_d[k] = target.lam
+        if k == last:
+            log_lam[k] = lam
+            break
+        q_next = robot.integrate(q, dt * v_next, check=False)
+        speed_ok = v_next @ v_next < limits[0] ** 2
+        if not (speed_ok and (info.rank_deficient or lam @ lam < limits[1] ** 2)):
+            evaluation = PlantEvaluation(
+                (v_next - v) / dt,
+                lam,
+                tau,
+                friction,
+                disturbance,
+                terms.phi,
+                info.sigma_min,
+                info.rank_deficient,
+            )
+            command = Command(tau, -(terms.J.T * law.A))
+            _check_divergence(t, k, q_next, v_next, evaluation, plant, sensor, command, limits)
+        q, v, impulse = plant.correct(q_next, v_next)
+        log_lam[k] = lam if impulse is None else lam + impulse / dt
+        if k % _PROGRESS_CHUNK == 0 and k:
+            bar.update(_PROGRESS_CHUNK)
+
+
+def _check_divergence(
+    t: float,
+    k: int,
+    q_next: np.ndarray,
+    v_next: np.ndarray,
+    evaluation: PlantEvaluation,
+    plant: Plant,
+    sensor: ForceSensor,
+    command: Command,
+    limits: tuple[float, float],
+) -> None:
+    """Raise SimulationDiverged on a non-finite or runaway step (squared norms propagate NaN)."""
+    lam = evaluation.lam
+    if (
+        v_next @ v_next < limits[0] ** 2
+        and (evaluation.rank_deficient or lam @ lam < limits[1] ** 2)
+        and q_next @ q_next < np.inf
+    ):
+        return
+    raise SimulationDiverged(
+        _divergence_message(t, k, v_next, evaluation, plant, sensor, command, *limits),
+        time=t,
+        step=k,
+    )
 
 
 def _check_initial_state(constraint: Any, q: np.ndarray, v: np.ndarray, tolerance: float) -> None:

@@ -28,7 +28,7 @@ it with λ (ideal sensor) or applies it to the sampled λ.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -39,7 +39,30 @@ from hybridctl.fnn import FNNState, FuzzyNeuralNetwork
 from hybridctl.kernels import sliding_mode_torque
 from hybridctl.references import Reference
 
-__all__ = ["FNNSlidingModeController", "SlidingModeController"]
+_MIN_WIDTH = 1e-6
+"""Lower bound of the FNN widths b [(rad/s)²] (the projection of the adaptive law on b > 0)."""
+
+__all__ = ["FNNSlidingModeController", "SlidingModeKernel", "SlidingModeController"]
+
+
+class SlidingModeKernel(NamedTuple):
+    """What :func:`hybridctl.kernels.fnn_smc_rigid_step` reads and updates: the gains, and the
+    FNN's state and pending rates (shared with the controller, updated in place)."""
+
+    k1: np.ndarray
+    k_d: np.ndarray
+    k_r: np.ndarray
+    A: np.ndarray
+    boundary_layer: float
+    use_fnn: bool
+    W: np.ndarray
+    c: np.ndarray
+    b: np.ndarray
+    gammas: np.ndarray
+    """(γ_w, γ_c, γ_b, min_width)."""
+    W_rate: np.ndarray
+    c_rate: np.ndarray
+    b_rate: np.ndarray
 
 
 class FNNSlidingModeController(Controller):
@@ -94,7 +117,7 @@ class FNNSlidingModeController(Controller):
     def compute(self, t: float, state: ControllerInput) -> Command:
         constraint = self.constraint
         if self._pending is not None and self._t_last is not None and t > self._t_last:
-            self.fnn.apply_rates(self._pending, t - self._t_last, check=False)
+            self.fnn.apply_rates(self._pending, t - self._t_last, _MIN_WIDTH, check=False)
         q, v = state.q, state.v
         terms = constraint.terms(q, v)
         L = constraint.nullspace_info(q, terms.J).L
@@ -126,6 +149,41 @@ class FNNSlidingModeController(Controller):
             tau = tau + output
         self._t_last = t
         return Command(tau, force_feedback, reference.q, reference.v, reference.lam)
+
+    def kernel(self) -> SlidingModeKernel | None:
+        """The law's data for the compiled closed-loop step, or None where it has none (an
+        FNN input other than σ). The FNN's adaptive state and pending rates are shared."""
+        if self.gains.fnn_input != "sigma":
+            return None
+        state, g = self.fnn.state, self.gains
+        if self._pending is None:
+            self._pending = (np.zeros_like(state.W), np.zeros_like(state.c), np.zeros_like(state.b))
+        W_rate, c_rate, b_rate = self._pending
+        return SlidingModeKernel(
+            self._k1,
+            self._k_d,
+            self._k_r,
+            self._A,
+            self._boundary_layer,
+            self.use_fnn,
+            state.W,
+            state.c,
+            state.b,
+            np.array([g.gamma_w, g.gamma_c, g.gamma_b, _MIN_WIDTH]),
+            W_rate,
+            c_rate,
+            b_rate,
+        )
+
+    def elapsed_since_last_call(self, t: float) -> float:
+        """Time over which the pending adaptive rates are integrated at a call at t [s]."""
+        if self._t_last is None or t <= self._t_last:
+            return 0.0
+        return t - self._t_last
+
+    def record_call(self, t: float) -> None:
+        """Bookkeeping of a compiled step taken at t [s] (what :meth:`compute` does itself)."""
+        self._t_last = t
 
     def describe(self) -> dict[str, Any]:
         return {

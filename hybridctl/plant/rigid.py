@@ -136,6 +136,21 @@ class RigidPlant(Plant):
             a, lam, tau, friction, disturbance, terms.phi, info.sigma_min, info.rank_deficient
         )
 
+    def kernel_parameters(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """(reduced, α, β, damping) and the friction's viscous and Coulomb coefficients (nv,) and
+        1/v_s, for the compiled closed-loop step."""
+        alpha, beta = self.baumgarte
+        flags = np.array([float(self.formulation == "reduced"), alpha, beta, self.force_damping])
+        nv = self.robot.nv
+        friction = self.friction
+        viscous = np.broadcast_to(np.asarray(friction.viscous, dtype=float), (nv,)).copy()
+        coulomb = np.broadcast_to(np.asarray(friction.coulomb, dtype=float), (nv,)).copy()
+        return flags, viscous, coulomb, 1.0 / friction.smoothing_velocity
+
+    def remember_jacobian(self, J: np.ndarray) -> None:
+        """The J_Φ of the step being taken, for the post-step impulse (see :meth:`correct`)."""
+        self._last_J = J
+
     def correct(
         self, q: np.ndarray, v: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
