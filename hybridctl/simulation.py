@@ -115,12 +115,12 @@ def simulate(
     show = progress if progress is not None else (n >= 20_000 and sys.stderr.isatty())
     bar = tqdm(total=n, unit="step", disable=not show, leave=False, desc="simulating")
     limits = (velocity_limit, force_limit)
-    kernel = _compiled_step_inputs(plant, controller, sensor, integrator) if compiled else None
+    fast = _compiled_step_inputs(plant, controller, sensor, integrator) if compiled else None
     try:
-        if kernel is None:
+        if fast is None:
             _generic_loop(plant, controller, sensor, step, q, v, log, dt, limits, bar)
         else:
-            _compiled_loop(plant, controller, kernel, q, v, log, dt, limits, bar)
+            _compiled_loop(*fast, q, v, log, dt, limits, bar)
     finally:
         bar.close()
     info = {
@@ -198,8 +198,8 @@ def _generic_loop(
 
 def _compiled_step_inputs(
     plant: Plant, controller: Controller, sensor: ForceSensor, integrator: str
-) -> SlidingModeKernel | None:
-    """The controller's kernel data where the compiled step applies to this combination."""
+) -> tuple[RigidPlant, FNNSlidingModeController, SlidingModeKernel] | None:
+    """The plant, controller and kernel data where the compiled step applies, else None."""
     if not (
         isinstance(controller, FNNSlidingModeController)
         and isinstance(plant, RigidPlant)
@@ -208,7 +208,8 @@ def _compiled_step_inputs(
         and controller.constraint is plant.constraint
     ):
         return None
-    return controller.kernel()
+    law = controller.kernel()
+    return None if law is None else (plant, controller, law)
 
 
 def _compiled_loop(

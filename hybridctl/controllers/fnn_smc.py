@@ -42,7 +42,7 @@ from hybridctl.references import Reference
 _MIN_WIDTH = 1e-6
 """Lower bound of the FNN widths b [(rad/s)²] (the projection of the adaptive law on b > 0)."""
 
-__all__ = ["FNNSlidingModeController", "SlidingModeKernel", "SlidingModeController"]
+__all__ = ["FNNSlidingModeController", "SlidingModeController", "SlidingModeKernel"]
 
 
 class SlidingModeKernel(NamedTuple):
