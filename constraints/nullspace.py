@@ -29,7 +29,6 @@ from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
-import scipy.linalg
 
 from constraints.exceptions import BranchAmbiguous, TooManyConstraints
 
@@ -126,6 +125,8 @@ class TangentBasis:
 
     def choose_partition(self, J: np.ndarray) -> None:
         """Pick the best-conditioned dependent set: the first m pivots of a pivoted QR of J."""
+        import scipy.linalg  # only needed once per constraint: keeps imports light
+
         _, _, pivots = scipy.linalg.qr(J, mode="economic", pivoting=True)
         dependent = np.sort(pivots[: self.m])
         self._set_partition(np.setdiff1d(np.arange(self.nv), dependent))
@@ -209,6 +210,8 @@ class TangentBasis:
         if hint is None:
             raise BranchAmbiguous("no branch_hint was given to this constraint")
         if self._independent is None:
+            import scipy.linalg  # only needed once per constraint: keeps imports light
+
             _, _, pivots = scipy.linalg.qr(hint.T, mode="economic", pivoting=True)
             self._set_partition(np.sort(pivots[: self.k]))
         independent = self.independent

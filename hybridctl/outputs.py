@@ -3,15 +3,25 @@
 from __future__ import annotations
 
 import logging
+import multiprocessing
+import threading
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 from hybridctl import report
 from hybridctl.result import SimulationResult
 from hybridctl.scenarios.base import Claim, Scenario
 
-__all__ = ["RunOutcome", "run_scenario", "show_live", "summary", "write_outputs"]
+__all__ = [
+    "RunOutcome",
+    "run_scenario",
+    "show_live",
+    "summary",
+    "write_figures",
+    "write_outputs",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -24,6 +34,23 @@ class RunOutcome(NamedTuple):
     files: list[Path]
     seconds: float
     """Wall time of the whole run, outputs included [s]."""
+
+
+def write_figures(scenario: Scenario, result: SimulationResult, out: Path) -> list[Path]:
+    """The paper's two figures for a run: joint tracking (Fig. 2) and force tracking (Fig. 3)."""
+    window = scenario.rank_loss_window
+    joint = int(scenario.constraint.independent_indices[0])
+    return [
+        report.plot_joint_tracking(
+            result,
+            out / f"fig2_joint{joint + 1}_tracking.png",
+            joint=joint,
+            rank_loss_window=window,
+        ),
+        report.plot_force_tracking(
+            result, out / "fig3_force_tracking.png", rank_loss_window=window
+        ),
+    ]
 
 
 def write_outputs(
@@ -39,19 +66,7 @@ def write_outputs(
     result.save(out)
     written = [out / "result.npz", out / "metadata.json"]
     written.append(report.write_metrics(result, claims, out / "metrics.json"))
-    window = scenario.rank_loss_window
-    joint = int(scenario.constraint.independent_indices[0])
-    written.append(
-        report.plot_joint_tracking(
-            result,
-            out / f"fig2_joint{joint + 1}_tracking.png",
-            joint=joint,
-            rank_loss_window=window,
-        )
-    )
-    written.append(
-        report.plot_force_tracking(result, out / "fig3_force_tracking.png", rank_loss_window=window)
-    )
+    written += write_figures(scenario, result, out)
     if replay:
         from hybridctl.viewer import write_replay
 
@@ -59,18 +74,78 @@ def write_outputs(
     return written
 
 
+_JOB: tuple[Scenario, SimulationResult, Path] | None = None
+"""What the forked output workers of :func:`run_scenario` draw (inherited, not pickled)."""
+
+
+def _figures_job() -> list[Path]:
+    scenario, result, out = _JOB  # type: ignore[misc]
+    return write_figures(scenario, result, out)
+
+
+def _claims_job() -> list[Claim]:
+    scenario, result, _ = _JOB  # type: ignore[misc]
+    return scenario.claims(result)
+
+
+def _start_server() -> tuple[threading.Thread, list[Any]]:
+    """Start the replay's meshcat server in the background (its start takes about a second)."""
+    from hybridctl.viewer import MeshcatServer
+
+    box: list[Any] = []
+    thread = threading.Thread(target=lambda: box.append(MeshcatServer()), daemon=True)
+    thread.start()
+    return thread, box
+
+
 def run_scenario(
     scenario: Scenario, out: str | Path, *, replay: bool = True, progress: bool | None = None
 ) -> RunOutcome:
     """Simulate a scenario, check its claims and write every output into ``out``.
 
+    Where processes can be forked (Linux), two worker processes draw the figures and check the
+    claims while this one saves the result and draws the replay, whose meshcat server starts
+    while the simulation runs; elsewhere the same steps run one after another.
+
     Raises:
         SimulationDiverged: the run blew up (nothing is written then).
     """
+    global _JOB
     started = time.perf_counter()
-    result = scenario.run(progress=progress)
-    claims = scenario.claims(result)
-    files = write_outputs(scenario, result, claims, Path(out), replay=replay)
+    out = Path(out)
+    if "fork" not in multiprocessing.get_all_start_methods():
+        result = scenario.run(progress=progress)
+        claims = scenario.claims(result)
+        files = write_outputs(scenario, result, claims, out, replay=replay)
+        return RunOutcome(result, claims, files, time.perf_counter() - started)
+    server_thread, server_box = _start_server() if replay else (None, [])
+    try:
+        result = scenario.run(progress=progress)
+        if server_thread is not None:
+            server_thread.join()
+        out.mkdir(parents=True, exist_ok=True)
+        _JOB = (scenario, result, out)
+        context = multiprocessing.get_context("fork")
+        with ProcessPoolExecutor(max_workers=2, mp_context=context) as pool:
+            figures = pool.submit(_figures_job)
+            checked = pool.submit(_claims_job)
+            result.save(out)
+            files = [out / "result.npz", out / "metadata.json"]
+            if replay:
+                from hybridctl.viewer import write_replay
+
+                replay_file = write_replay(
+                    result, scenario.constraint, out / "replay.html", server=server_box[0]
+                )
+            claims = checked.result()
+            files.append(report.write_metrics(result, claims, out / "metrics.json"))
+            files += figures.result()
+            if replay:
+                files.append(replay_file)
+    finally:
+        _JOB = None
+        for server in server_box:
+            server.close()
     return RunOutcome(result, claims, files, time.perf_counter() - started)
 
 

@@ -24,7 +24,6 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from constraints import SurfaceConstraint
 from constraints.linalg import damped_minimum_norm
@@ -141,6 +140,8 @@ class TaskSpaceReference(Reference):
         self.times = times
         self.points = np.array(points)
         self.configurations = np.array(configurations)
+        from scipy.interpolate import CubicSpline  # imported here: keeps the start fast
+
         self.q0 = self.configurations[0].copy()
         self._k = len(constraint.independent_q_indices)
         table = np.hstack(

@@ -98,6 +98,7 @@ def rotation_taking(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 _EY = np.array([0.0, 1.0, 0.0])
 _EZ = np.array([0.0, 0.0, 1.0])
 
+
 def implicit_surface_mesh(
     surface: Surface, bounds: tuple[np.ndarray, np.ndarray], resolution: int = 28
 ) -> tuple[np.ndarray, np.ndarray]:

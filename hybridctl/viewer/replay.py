@@ -18,6 +18,7 @@ follows. The scene is therefore first put, statically, in the state of frame 0.
 
 from __future__ import annotations
 
+import contextlib
 import html
 import logging
 import math
@@ -130,6 +131,7 @@ def write_replay(
     max_frames: int = DEFAULT_MAX_FRAMES,
     style: SceneStyle | None = None,
     title: str | None = None,
+    server: MeshcatServer | None = None,
 ) -> Path:
     """Write a self-contained HTML replay of a run.
 
@@ -146,6 +148,8 @@ def write_replay(
         max_frames: largest number of frames (bounds the file size of long runs).
         style: colours and sizes of the scene.
         title: page title; the robot's name and the run's duration by default.
+        server: a running server to draw in (left running; a fresh one must be used for each
+            replay); a private one is started and ended when None.
 
     Returns:
         The path written.
@@ -168,7 +172,7 @@ def write_replay(
     trail = trail_samples(len(result.t), len(schedule.indices))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with MeshcatServer() as server:
+    with contextlib.nullcontext(server) if server is not None else MeshcatServer() as server:
         vis = server.connect()
         with translate_timeouts("drawing the replay", server.response_timeout):
             scene = ConstraintScene(vis, constraint, style)
