@@ -108,6 +108,11 @@ class TangentBasis:
         self._single_dependent = int(self._dependent[0]) if self.m == 1 else -1
 
     @property
+    def is_partitioned(self) -> bool:
+        """Whether the independent coordinates are chosen (given, or found at a regular q)."""
+        return self._independent is not None
+
+    @property
     def independent(self) -> np.ndarray:
         """Velocity indices of the independent coordinates (k,)."""
         if self._independent is None:

@@ -126,9 +126,9 @@ class SurfaceConstraint(Constraint):
             "frame": self.frame,
             "offset": None if self.offset is None else self.offset.tolist(),
             "surfaces": [surface.describe() for surface in self.surfaces],
-            "independent_joints": list(self.independent_joints)
-            if self.tangent._independent is not None
-            else None,
+            "independent_joints": (
+                list(self.independent_joints) if self.tangent.is_partitioned else None
+            ),
         }
 
     @classmethod
