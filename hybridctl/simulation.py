@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import logging
 import sys
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from tqdm import tqdm
@@ -97,21 +97,21 @@ def simulate(
 
     n = round(t_end / dt) + 1
     nq, nv, m = robot.nq, robot.nv, constraint.m
-    log = {
-        "t": np.arange(n) * dt,
-        "q": np.empty((n, nq)),
-        "v": np.empty((n, nv)),
-        "tau": np.empty((n, nv)),
-        "lam": np.empty((n, m)),
-        "lam_d": np.full((n, m), np.nan),
-        "q_d": np.full((n, nq), np.nan),
-        "v_d": np.full((n, nv), np.nan),
-        "friction": np.empty((n, nv)),
-        "disturbance": np.empty((n, nv)),
-        "phi": np.empty((n, m)),
-        "sigma_min": np.empty(n),
-        "rank_deficient": np.zeros(n, dtype=bool),
-    }
+    log = _Log(
+        t=np.arange(n) * dt,
+        q=np.empty((n, nq)),
+        v=np.empty((n, nv)),
+        tau=np.empty((n, nv)),
+        lam=np.empty((n, m)),
+        friction=np.empty((n, nv)),
+        disturbance=np.empty((n, nv)),
+        phi=np.empty((n, m)),
+        sigma_min=np.empty(n),
+        rank_deficient=np.zeros(n, dtype=bool),
+        q_d=np.full((n, nq), np.nan),
+        v_d=np.full((n, nv), np.nan),
+        lam_d=np.full((n, m), np.nan),
+    )
     show = progress if progress is not None else (n >= 20_000 and sys.stderr.isatty())
     bar = tqdm(total=n, unit="step", disable=not show, leave=False, desc="simulating")
     limits = (velocity_limit, force_limit)
@@ -134,10 +134,28 @@ def simulate(
         "controller": controller.describe(),
         **(metadata or {}),
     }
-    rank_loss_steps = int(log["rank_deficient"].sum())
+    rank_loss_steps = int(log.rank_deficient.sum())
     if rank_loss_steps:
         logger.info("%d of %d steps at rank loss of J_Φ (λ regularised there)", rank_loss_steps, n)
-    return SimulationResult(**log, metadata=info)
+    return SimulationResult(**log._asdict(), metadata=info)
+
+
+class _Log(NamedTuple):
+    """The per-step arrays of a run, filled in place (see :class:`SimulationResult`)."""
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    tau: np.ndarray
+    lam: np.ndarray
+    friction: np.ndarray
+    disturbance: np.ndarray
+    phi: np.ndarray
+    sigma_min: np.ndarray
+    rank_deficient: np.ndarray
+    q_d: np.ndarray
+    v_d: np.ndarray
+    lam_d: np.ndarray
 
 
 def _generic_loop(
@@ -147,7 +165,7 @@ def _generic_loop(
     step: StepFunction,
     q: np.ndarray,
     v: np.ndarray,
-    log: dict[str, np.ndarray],
+    log: _Log,
     dt: float,
     limits: tuple[float, float],
     bar: tqdm,
@@ -155,11 +173,11 @@ def _generic_loop(
     """Object by object: controller, sensor, integrator step, correction, log."""
     m = plant.constraint.m
     lam_previous = np.zeros(m)
-    times = log["t"]
-    log_q, log_v, log_tau, log_lam = log["q"], log["v"], log["tau"], log["lam"]
-    log_friction, log_disturbance, log_phi = log["friction"], log["disturbance"], log["phi"]
-    log_sigma, log_rank = log["sigma_min"], log["rank_deficient"]
-    log_q_d, log_v_d, log_lam_d = log["q_d"], log["v_d"], log["lam_d"]
+    times = log.t
+    log_q, log_v, log_tau, log_lam = log.q, log.v, log.tau, log.lam
+    log_friction, log_disturbance, log_phi = log.friction, log.disturbance, log.phi
+    log_sigma, log_rank = log.sigma_min, log.rank_deficient
+    log_q_d, log_v_d, log_lam_d = log.q_d, log.v_d, log.lam_d
     last = len(times) - 1
     for k in range(len(times)):
         t = float(times[k])
@@ -218,7 +236,7 @@ def _compiled_loop(
     law: SlidingModeKernel,
     q: np.ndarray,
     v: np.ndarray,
-    log: dict[str, np.ndarray],
+    log: _Log,
     dt: float,
     limits: tuple[float, float],
     bar: tqdm,
@@ -231,11 +249,11 @@ def _compiled_loop(
     flags, viscous, coulomb, inverse_smoothing = plant.kernel_parameters()
     q_indices, v_indices = constraint.independent_q_indices, constraint.independent_indices
     dependent = constraint.tangent.dependent
-    times = log["t"]
-    log_q, log_v, log_tau, log_lam = log["q"], log["v"], log["tau"], log["lam"]
-    log_friction, log_disturbance, log_phi = log["friction"], log["disturbance"], log["phi"]
-    log_sigma, log_rank = log["sigma_min"], log["rank_deficient"]
-    log_q_d, log_v_d, log_lam_d = log["q_d"], log["v_d"], log["lam_d"]
+    times = log.t
+    log_q, log_v, log_tau, log_lam = log.q, log.v, log.tau, log.lam
+    log_friction, log_disturbance, log_phi = log.friction, log.disturbance, log.phi
+    log_sigma, log_rank = log.sigma_min, log.rank_deficient
+    log_q_d, log_v_d, log_lam_d = log.q_d, log.v_d, log.lam_d
     last = len(times) - 1
     sensor = IdealForceSensor()
     for k in range(len(times)):
