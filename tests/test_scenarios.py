@@ -132,3 +132,61 @@ def test_bad_scenario_file_exits_with_a_message(tmp_path):
     )
     assert completed.returncode == 2
     assert "unknown key 'frmae' in [constraint]" in completed.stderr
+
+
+def test_paper_command_writes_every_output(tmp_path):
+    completed = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hybridctl",
+            "paper",
+            "--t-end",
+            "0.3",
+            "-q",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert completed.returncode == 0, completed.stderr
+    for name in (
+        "result.npz",
+        "metadata.json",
+        "metrics.json",
+        "fig2_joint1_tracking.png",
+        "fig3_force_tracking.png",
+        "replay.html",
+    ):
+        assert (tmp_path / name).stat().st_size > 0, name
+    assert (
+        "joint 1 angle error" in completed.stdout and "force error (windowed)" in completed.stdout
+    )
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["claims"][0]["name"] == "joint 1 angle error"
+
+
+def test_paper_compare_prints_every_named_controller(tmp_path):
+    completed = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hybridctl",
+            "paper",
+            "--compare",
+            "--t-end",
+            "0.3",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert completed.returncode == 0, completed.stderr
+    header = completed.stdout.splitlines()[0]
+    for name in ("fnn-smc", "fnn-smc-bl", "smc", "computed-torque"):
+        assert name in header
+        assert (tmp_path / name / "metrics.json").is_file()

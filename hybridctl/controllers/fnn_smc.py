@@ -74,6 +74,7 @@ class FNNSlidingModeController(Controller):
         gains: gains; the paper's by default.
         use_fnn: False gives the same law without model compensation
             (:class:`SlidingModeController`).
+        name: the name results and tables use for this configuration (``fnn-smc`` by default).
     """
 
     name = "fnn-smc"
@@ -85,7 +86,10 @@ class FNNSlidingModeController(Controller):
         gains: FNNSMCGains | None = None,
         *,
         use_fnn: bool = True,
+        name: str | None = None,
     ) -> None:
+        if name is not None:
+            self.name = name
         self.constraint = constraint
         self.reference = reference
         self.gains = FNNSMCGains() if gains is None else gains

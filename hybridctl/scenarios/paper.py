@@ -23,6 +23,7 @@ from hybridctl.controllers import (
     ComputedTorqueController,
     Controller,
     FNNSlidingModeController,
+    FNNSMCGains,
     SlidingModeController,
 )
 from hybridctl.exceptions import ScenarioError
@@ -58,10 +59,18 @@ the full figure."""
 
 PAPER_CONTROLLERS = {
     "fnn-smc": lambda wall, reference: FNNSlidingModeController(wall, reference),
+    "fnn-smc-bl": lambda wall, reference: FNNSlidingModeController(
+        wall, reference, FNNSMCGains(switching="boundary-layer", boundary_layer=0.05),
+        name="fnn-smc-bl",
+    ),
     "smc": lambda wall, reference: SlidingModeController(wall, reference),
     "computed-torque": lambda wall, reference: ComputedTorqueController(wall, reference),
 }
-"""Named controllers that run on the paper's case (the first is the paper's law)."""
+"""Named controllers that run on the paper's case: the paper's law as printed (``fnn-smc``);
+the same law with a boundary layer of 0.05 rad/s instead of sign(σ), which removes most of the
+chattering the sign term puts into the contact force (``fnn-smc-bl``, an improved variant);
+the law without the FNN (``smc``); and a model-based reduced-order computed-torque law with force
+feedforward and feedback (``computed-torque``)."""
 
 
 def paper_constraint() -> SurfaceConstraint:
