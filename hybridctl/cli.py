@@ -196,3 +196,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except robots.HybridControlError as error:
         print(f"hybridctl: error: {error}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the output was piped into a reader that stopped (`| head`)
+        sys.stderr.close()
+        return 0
