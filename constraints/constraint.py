@@ -287,8 +287,9 @@ class Constraint(ABC):
         Args:
             q, v: the drifted state.
             J_impulse: J_0 (m, nv); J_Φ(q) when None.
-            tolerance: |Φ| accepted without Newton steps.
-            velocity_tolerance: |J_Φ v| accepted without an impulse.
+            tolerance: |Φ| accepted without Newton steps [units of Φ, m for a surface]; the
+                drift below it is held by the next steps (and by Baumgarte terms, if any).
+            velocity_tolerance: |J_Φ v| accepted without an impulse [m/s for a surface].
 
         Returns:
             The corrected q and v, and the impulse Λ (m,) [N·s] in the sign of λ (None when

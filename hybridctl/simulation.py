@@ -73,7 +73,8 @@ def simulate(
         compiled: take each step in one compiled call where the combination allows it (the
             FNN sliding-mode law or its plain variant with σ as FNN input, on a rigid plant
             sharing the controller's constraint, ideal sensor, semi-implicit Euler); the same
-            arithmetic as the object-by-object loop (tested), about twice as fast.
+            arithmetic as the object-by-object loop (tested), 1.7 times as fast on the paper's
+            arm.
 
     Raises:
         InitialStateError: q0 off the constraint or v0 across it (rigid plant).
