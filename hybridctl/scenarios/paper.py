@@ -60,7 +60,9 @@ the full figure."""
 PAPER_CONTROLLERS = {
     "fnn-smc": lambda wall, reference: FNNSlidingModeController(wall, reference),
     "fnn-smc-bl": lambda wall, reference: FNNSlidingModeController(
-        wall, reference, FNNSMCGains(switching="boundary-layer", boundary_layer=0.05),
+        wall,
+        reference,
+        FNNSMCGains(switching="boundary-layer", boundary_layer=0.05),
         name="fnn-smc-bl",
     ),
     "smc": lambda wall, reference: SlidingModeController(wall, reference),
