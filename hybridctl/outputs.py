@@ -74,23 +74,29 @@ def write_outputs(
     return written
 
 
-_JOB: tuple[Scenario, SimulationResult, Path] | None = None
+_JOB: tuple[Scenario, SimulationResult, Path, Any] | None = None
 """What the forked output workers of :func:`run_scenario` draw (inherited, not pickled)."""
 
 
 def _figures_job() -> list[Path]:
-    scenario, result, out = _JOB  # type: ignore[misc]
+    scenario, result, out, _ = _JOB  # type: ignore[misc]
     return write_figures(scenario, result, out)
 
 
-def _claims_job() -> list[Claim]:
-    scenario, result, _ = _JOB  # type: ignore[misc]
-    return scenario.claims(result)
+def _replay_job() -> list[Path]:
+    from hybridctl.viewer import write_replay
+
+    scenario, result, out, server = _JOB  # type: ignore[misc]
+    return [write_replay(result, scenario.constraint, out / "replay.html", server=server)]
 
 
 def _start_server() -> tuple[threading.Thread, list[Any]]:
-    """Start the replay's meshcat server in the background (its start takes about a second)."""
-    from hybridctl.viewer import MeshcatServer
+    """Start the replay's meshcat server in the background (its start takes about a second).
+
+    The client module is imported here, before the simulation, so that the thread does nothing
+    but wait for the server process while the simulation holds the interpreter.
+    """
+    from hybridctl.viewer.server import MeshcatServer
 
     box: list[Any] = []
     thread = threading.Thread(target=lambda: box.append(MeshcatServer()), daemon=True)
@@ -103,9 +109,9 @@ def run_scenario(
 ) -> RunOutcome:
     """Simulate a scenario, check its claims and write every output into ``out``.
 
-    Where processes can be forked (Linux), two worker processes draw the figures and check the
-    claims while this one saves the result and draws the replay, whose meshcat server starts
-    while the simulation runs; elsewhere the same steps run one after another.
+    Where processes can be forked (Linux), worker processes draw the figures and the replay
+    (whose meshcat server starts while the simulation runs) while this one checks the claims and
+    saves the result; elsewhere the same steps run one after another.
 
     Raises:
         SimulationDiverged: the run blew up (nothing is written then).
@@ -124,24 +130,21 @@ def run_scenario(
         if server_thread is not None:
             server_thread.join()
         out.mkdir(parents=True, exist_ok=True)
-        _JOB = (scenario, result, out)
+        _JOB = (scenario, result, out, server_box[0] if server_box else None)
         context = multiprocessing.get_context("fork")
         with ProcessPoolExecutor(max_workers=2, mp_context=context) as pool:
-            figures = pool.submit(_figures_job)
-            checked = pool.submit(_claims_job)
+            jobs = [pool.submit(_figures_job)]
+            if replay:
+                jobs.append(pool.submit(_replay_job))
+            claims = scenario.claims(result)
             result.save(out)
-            files = [out / "result.npz", out / "metadata.json"]
-            if replay:
-                from hybridctl.viewer import write_replay
-
-                replay_file = write_replay(
-                    result, scenario.constraint, out / "replay.html", server=server_box[0]
-                )
-            claims = checked.result()
-            files.append(report.write_metrics(result, claims, out / "metrics.json"))
-            files += figures.result()
-            if replay:
-                files.append(replay_file)
+            files = [
+                out / "result.npz",
+                out / "metadata.json",
+                report.write_metrics(result, claims, out / "metrics.json"),
+            ]
+            for job in jobs:
+                files += job.result()
     finally:
         _JOB = None
         for server in server_box:

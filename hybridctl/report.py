@@ -6,16 +6,15 @@ import json
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
 from hybridctl.result import SimulationResult
 from hybridctl.scenarios.base import Claim
+
+if TYPE_CHECKING:
+    import matplotlib.pyplot as plt
 
 __all__ = [
     "claims_table",
@@ -55,6 +54,17 @@ def _shade_rank_loss(axis: plt.Axes, result: SimulationResult, threshold: float 
         axis.axvspan(result.t[start], result.t[stop - 1], color="0.85", lw=0, zorder=0)
 
 
+def _pyplot() -> Any:
+    """matplotlib's pyplot on the file-only Agg backend, imported on first use (it is slow to
+    import, and only figure-drawing code needs it)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as pyplot
+
+    return pyplot
+
+
 def plot_joint_tracking(
     result: SimulationResult,
     path: str | Path,
@@ -63,6 +73,7 @@ def plot_joint_tracking(
     rank_loss_window: float | None = None,
 ) -> Path:
     """Fig. 2 of the paper: joint angle and angular velocity against their references."""
+    plt = _pyplot()
     figure, (angle, rate) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, constrained_layout=True)
     t = result.t
     _plot(angle, t, result.q_d[:, joint], "r--", lw=1.5, label=f"$q_{{d{joint + 1}}}$")
@@ -92,6 +103,7 @@ def plot_force_tracking(
     The force axis is limited to the range the force takes outside the shaded rank-loss windows
     (where λ grows like 1/σ_min); the full range is in the result files.
     """
+    plt = _pyplot()
     figure, (force, error) = plt.subplots(
         2, 1, figsize=(8, 6), sharex=True, constrained_layout=True
     )

@@ -8,51 +8,46 @@ Not imported by :mod:`hybridctl`: the core never needs meshcat's server or a bro
   (robot, surfaces, trail, target, contact-force arrow) and how it looks; the shapes are in
   :mod:`~hybridctl.viewer.geometry`, the camera in :mod:`~hybridctl.viewer.framing`.
 * :class:`MeshcatServer` (:mod:`~hybridctl.viewer.server`): the server process.
+
+The names are loaded on first use (PEP 562): drawing needs ``pinocchio.visualize``, whose import
+takes most of a second, while starting a server does not.
 """
 
+from __future__ import annotations
+
+import importlib
 import warnings
+from typing import Any
 
-with warnings.catch_warnings():
-    # meshcat 0.3.2 imports zmq.eventloop.ioloop, deprecated since pyzmq 17 (harmless).
-    warnings.filterwarnings(
-        "ignore", message="zmq.eventloop.ioloop is deprecated", category=DeprecationWarning
-    )
-    import meshcat.servers.zmqserver  # noqa: F401
+_EXPORTS = {
+    "ConstraintScene": "scene",
+    "ContactForce": "geometry",
+    "FrameSchedule": "replay",
+    "LiveViewer": "live",
+    "MeshcatServer": "server",
+    "SceneStyle": "style",
+    "ServerNotResponding": "errors",
+    "ServerStartError": "errors",
+    "ViewerError": "errors",
+    "ViewerStateError": "errors",
+    "WorkingArea": "framing",
+    "contact_forces": "geometry",
+    "frame_schedule": "replay",
+    "replay_directory": "replay",
+    "working_area": "framing",
+    "write_replay": "replay",
+}
 
-from hybridctl.viewer.errors import (
-    ServerNotResponding,
-    ServerStartError,
-    ViewerError,
-    ViewerStateError,
-)
-from hybridctl.viewer.framing import WorkingArea, working_area
-from hybridctl.viewer.geometry import ContactForce, contact_forces
-from hybridctl.viewer.live import LiveViewer
-from hybridctl.viewer.replay import (
-    FrameSchedule,
-    frame_schedule,
-    replay_directory,
-    write_replay,
-)
-from hybridctl.viewer.scene import ConstraintScene
-from hybridctl.viewer.server import MeshcatServer
-from hybridctl.viewer.style import SceneStyle
+__all__ = sorted(_EXPORTS)
 
-__all__ = [
-    "ConstraintScene",
-    "ContactForce",
-    "FrameSchedule",
-    "LiveViewer",
-    "MeshcatServer",
-    "SceneStyle",
-    "ServerNotResponding",
-    "ServerStartError",
-    "ViewerError",
-    "ViewerStateError",
-    "WorkingArea",
-    "contact_forces",
-    "frame_schedule",
-    "replay_directory",
-    "working_area",
-    "write_replay",
-]
+
+def __getattr__(name: str) -> Any:
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'hybridctl.viewer' has no attribute {name!r}")
+    with warnings.catch_warnings():
+        # meshcat 0.3.2 imports zmq.eventloop.ioloop, deprecated since pyzmq 17 (harmless).
+        warnings.filterwarnings(
+            "ignore", message="zmq.eventloop.ioloop is deprecated", category=DeprecationWarning
+        )
+        module = importlib.import_module(f"hybridctl.viewer.{_EXPORTS[name]}")
+    return getattr(module, name)

@@ -112,6 +112,7 @@ class MeshcatServer:
         )
         self._clients: list[meshcat.Visualizer] = []
         self._closed = False
+        self._owner_pid = os.getpid()
         self._process = subprocess.Popen(
             self._command,
             stdin=subprocess.DEVNULL,
@@ -192,8 +193,16 @@ class MeshcatServer:
 
     @property
     def running(self) -> bool:
-        """True while the server process is alive."""
-        return not self._closed and self._process.poll() is None
+        """True while the server process is alive (also asked from a forked child process)."""
+        if self._closed:
+            return False
+        if os.getpid() == self._owner_pid:
+            return self._process.poll() is None
+        try:  # a forked child shares the server but is not its parent: ask by pid
+            os.kill(self._process.pid, 0)
+        except ProcessLookupError:
+            return False
+        return True
 
     # -------------------------------------------------------------------------------- clients
     def connect(self) -> meshcat.Visualizer:
