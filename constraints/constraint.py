@@ -261,6 +261,10 @@ class Constraint(ABC):
         """Φ(q) and J_Φ(q) together (constraints on a point share one kinematics pass)."""
         return self.phi(q), self.jacobian(q)
 
+    def jacobians(self, configurations: np.ndarray) -> np.ndarray:
+        """J_Φ at every configuration of a trajectory: (N, m, nv) for configurations (N, nq)."""
+        return np.array([self.phi_and_jacobian(q)[1] for q in configurations])
+
     def correct_state(
         self,
         q: np.ndarray,

@@ -78,8 +78,7 @@ class SurfaceConstraint(Constraint):
         return np.array([surface.gradient(x) for surface in self.surfaces])
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
-        x = self.point(q)
-        return self._gradients(x) @ self.robot.frame_jacobian(q, self.frame, self.offset)
+        return self.phi_and_jacobian(self.robot.check_configuration(q))[1]
 
     def phi_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         x, Jx = self.robot.point_position_and_jacobian(q, self.frame, self.offset)
@@ -88,6 +87,18 @@ class SurfaceConstraint(Constraint):
             return np.array([surface.value(x)]), (surface.gradient(x) @ Jx)[None, :]
         phi = np.array([s.value(x) for s in self.surfaces])
         return phi, self._gradients(x) @ Jx
+
+    def jacobians(self, configurations: np.ndarray) -> np.ndarray:
+        robot, frame, offset = self.robot, self.frame, self.offset
+        points = [robot.point_position_and_jacobian(q, frame, offset) for q in configurations]
+        if len(points) == 0:
+            return np.zeros((0, self.m, robot.nv))
+        Jx = np.array([jacobian for _, jacobian in points])
+        if len(self.surfaces) == 1 and self.surfaces[0].flat:
+            gradient = self.surfaces[0].gradient(points[0][0])
+            return np.einsum("i,kin->kn", gradient, Jx)[:, None, :]
+        gradients = np.array([self._gradients(x) for x, _ in points])
+        return np.einsum("kmi,kin->kmn", gradients, Jx)
 
     def jacobian_dot_times_v(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         return self._compute_terms(q, v).Jdot_v
@@ -103,21 +114,31 @@ class SurfaceConstraint(Constraint):
 
     def _compute_terms(self, q: np.ndarray, v: np.ndarray) -> ConstrainedTerms:
         point = self.robot.point_dynamics(q, v, self.frame, self.offset)
-        x, Jx = point.position, point.jacobian
-        xdot = Jx @ v
+        x, Jx, acceleration = point.position, point.jacobian, point.acceleration_bias
         if len(self.surfaces) == 1:
             surface = self.surfaces[0]
             gradient = surface.gradient(x)
-            phi = np.array([surface.value(x)])
-            J = (gradient @ Jx)[None, :]
-            Jdot_v = np.array([gradient @ point.acceleration_bias + surface.curvature(x, xdot)])
-        else:
-            gradients = self._gradients(x)
-            phi = np.array([s.value(x) for s in self.surfaces])
-            J = gradients @ Jx
-            curvature = np.array([s.curvature(x, xdot) for s in self.surfaces])
-            Jdot_v = gradients @ point.acceleration_bias + curvature
-        return ConstrainedTerms(point.M, point.M_inv, point.bias, phi, J, Jdot_v)
+            curvature = 0.0 if surface.flat else surface.curvature(x, Jx @ v)
+            return ConstrainedTerms(
+                point.M,
+                point.M_inv,
+                point.bias,
+                np.array([surface.value(x)]),
+                (gradient @ Jx).reshape(1, -1),
+                np.array([gradient @ acceleration + curvature]),
+            )
+        xdot = Jx @ v
+        gradients = self._gradients(x)
+        phi = np.array([s.value(x) for s in self.surfaces])
+        curvatures = np.array([0.0 if s.flat else s.curvature(x, xdot) for s in self.surfaces])
+        return ConstrainedTerms(
+            point.M,
+            point.M_inv,
+            point.bias,
+            phi,
+            gradients @ Jx,
+            gradients @ acceleration + curvatures,
+        )
 
     def describe(self) -> dict[str, Any]:
         return {

@@ -42,6 +42,9 @@ def _positive(value: float, what: str) -> float:
 class Surface(ABC):
     """An implicit surface φ(x) = 0 in the world frame; x in [m]."""
 
+    flat: bool = False
+    """True when ∇²φ ≡ 0 (a plane): the curvature term of Φ̈ vanishes."""
+
     @abstractmethod
     def value(self, x: np.ndarray) -> float:
         """φ(x), zero on the surface."""
@@ -66,13 +69,16 @@ class Surface(ABC):
 class Plane(Surface):
     r"""Plane through ``point`` with ``normal``: :math:`φ(x) = n̂ᵀ (x − p)`, the signed distance."""
 
+    flat = True
+
     def __init__(self, point: Any, normal: Any) -> None:
         self.point = _vector3(point, "Plane point")
         self.normal = _unit(normal, "Plane normal")
+        self._offset = float(self.normal @ self.point)
         self._zero_hessian = np.zeros((3, 3))
 
     def value(self, x: np.ndarray) -> float:
-        return float(self.normal @ (x - self.point))
+        return float(self.normal @ x) - self._offset
 
     def gradient(self, x: np.ndarray) -> np.ndarray:
         return self.normal

@@ -7,6 +7,7 @@ from robots.exceptions import HybridControlError
 __all__ = [
     "InitialStateError",
     "InvalidParameterError",
+    "OutputError",
     "ScenarioError",
     "SimulationDiverged",
 ]
@@ -31,3 +32,7 @@ class ScenarioError(HybridControlError, ValueError):
 
 class InitialStateError(HybridControlError, ValueError):
     """The initial state is off the constraint or has a velocity across it."""
+
+
+class OutputError(HybridControlError, RuntimeError):
+    """A figure or the replay of a finished run could not be written."""

@@ -210,9 +210,11 @@ def sliding_mode_torque(
 
 @njit(cache=True)
 def fnn_smc_rigid_step(
+    k: int,
+    q: np.ndarray,
     v: np.ndarray,
-    q_a: np.ndarray,
-    v_a: np.ndarray,
+    q_indices: np.ndarray,
+    v_indices: np.ndarray,
     M: np.ndarray,
     M_inv: np.ndarray,
     bias: np.ndarray,
@@ -245,7 +247,8 @@ def fnn_smc_rigid_step(
     disturbance: np.ndarray,
     plant_flags: np.ndarray,
     dt: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
+    logs: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
     """One closed-loop step of the FNN sliding-mode law on the rigid plant, ideal force sensor.
 
     The composition of :func:`fnn_euler_update` (the adaptive state over the elapsed time, with
@@ -255,11 +258,17 @@ def fnn_smc_rigid_step(
     the semi-implicit Euler velocity update: exactly what the controller and plant objects do
     step by step (``tests/test_simulation.py`` compares the two).
 
-    ``gammas`` = (γ_w, γ_c, γ_b, min_width); ``plant_flags`` = (reduced, α, β, damping).
+    ``gammas`` = (γ_w, γ_c, γ_b, min_width); ``plant_flags`` = (reduced, α, β, damping). Row k
+    of the logs (q, v, τ, λ, friction, disturbance, Φ) is written here.
 
     Returns:
-        v⁺ = v + dt q̈, λ, τ applied, friction, and whether the FNN update stayed finite.
+        v⁺ = v + dt q̈, λ, ‖v⁺‖², and whether the FNN update stayed finite.
     """
+    q_a = np.empty(q_indices.shape[0])
+    v_a = np.empty(v_indices.shape[0])
+    for i in range(q_indices.shape[0]):
+        q_a[i] = q[q_indices[i]]
+        v_a[i] = v[v_indices[i]]
     finite = True
     if use_fnn and elapsed > 0.0:
         finite = fnn_euler_update(W, c, b, W_rate, c_rate, b_rate, elapsed, gammas[3])
@@ -296,4 +305,13 @@ def fnn_smc_rigid_step(
         plant_flags[2],
         plant_flags[3],
     )
-    return v + dt * a, lam, tau, friction, finite
+    log_q, log_v, log_tau, log_lam, log_friction, log_disturbance, log_phi = logs
+    log_q[k] = q
+    log_v[k] = v
+    log_tau[k] = tau
+    log_lam[k] = lam
+    log_friction[k] = friction
+    log_disturbance[k] = disturbance
+    log_phi[k] = phi
+    v_next = v + dt * a
+    return v_next, lam, v_next @ v_next, finite

@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import logging
 import multiprocessing
-import threading
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any, NamedTuple
 
 from hybridctl import report
+from hybridctl.exceptions import OutputError
 from hybridctl.result import SimulationResult
 from hybridctl.scenarios.base import Claim, Scenario
 
@@ -74,34 +73,29 @@ def write_outputs(
     return written
 
 
-_JOB: tuple[Scenario, SimulationResult, Path, Any] | None = None
-"""What the forked output workers of :func:`run_scenario` draw (inherited, not pickled)."""
+def _output_worker(kind: str, scenario: Scenario, out: Path, go: Any, results: Any) -> None:
+    """A forked process started with the simulation: it does its slow imports (and, for the
+    replay, starts its meshcat server) while the simulation runs, then waits for the saved
+    result and draws the figures or the replay from it."""
+    try:
+        if kind == "replay":
+            from hybridctl.viewer import MeshcatServer, write_replay
 
-
-def _figures_job() -> list[Path]:
-    scenario, result, out, _ = _JOB  # type: ignore[misc]
-    return write_figures(scenario, result, out)
-
-
-def _replay_job() -> list[Path]:
-    from hybridctl.viewer import write_replay
-
-    scenario, result, out, server = _JOB  # type: ignore[misc]
-    return [write_replay(result, scenario.constraint, out / "replay.html", server=server)]
-
-
-def _start_server() -> tuple[threading.Thread, list[Any]]:
-    """Start the replay's meshcat server in the background (its start takes about a second).
-
-    The client module is imported here, before the simulation, so that the thread does nothing
-    but wait for the server process while the simulation holds the interpreter.
-    """
-    from hybridctl.viewer.server import MeshcatServer
-
-    box: list[Any] = []
-    thread = threading.Thread(target=lambda: box.append(MeshcatServer()), daemon=True)
-    thread.start()
-    return thread, box
+            server = MeshcatServer()
+        else:
+            report.load_pyplot()
+        go.wait()
+        result = SimulationResult.load(out)
+        if kind == "replay":
+            with server:
+                paths = [
+                    write_replay(result, scenario.constraint, out / "replay.html", server=server)
+                ]
+        else:
+            paths = write_figures(scenario, result, out)
+        results.put((kind, [str(path) for path in paths], None))
+    except Exception as error:  # reported by the parent, which raises OutputError
+        results.put((kind, None, f"{type(error).__name__}: {error}"))
 
 
 def run_scenario(
@@ -109,14 +103,15 @@ def run_scenario(
 ) -> RunOutcome:
     """Simulate a scenario, check its claims and write every output into ``out``.
 
-    Where processes can be forked (Linux), worker processes draw the figures and the replay
-    (whose meshcat server starts while the simulation runs) while this one checks the claims and
-    saves the result; elsewhere the same steps run one after another.
+    Where processes can be forked (Linux), two worker processes start with the simulation, do
+    their slow imports and start the replay's meshcat server while it runs, then draw the
+    figures and the replay from the saved result while this process checks the claims;
+    elsewhere the same steps run one after another.
 
     Raises:
         SimulationDiverged: the run blew up (nothing is written then).
+        OutputError: a figure or the replay could not be drawn (the message says why).
     """
-    global _JOB
     started = time.perf_counter()
     out = Path(out)
     if "fork" not in multiprocessing.get_all_start_methods():
@@ -124,32 +119,48 @@ def run_scenario(
         claims = scenario.claims(result)
         files = write_outputs(scenario, result, claims, out, replay=replay)
         return RunOutcome(result, claims, files, time.perf_counter() - started)
-    server_thread, server_box = _start_server() if replay else (None, [])
+    context = multiprocessing.get_context("fork")
+    go, results = context.Event(), context.Queue()
+    kinds = ["figures", "replay"] if replay else ["figures"]
+    workers = [
+        context.Process(
+            target=_output_worker,
+            args=(kind, scenario, out, go, results),
+            daemon=True,
+            name=f"hybridctl-{kind}",
+        )
+        for kind in kinds
+    ]
+    for worker in workers:
+        worker.start()
     try:
         result = scenario.run(progress=progress)
-        if server_thread is not None:
-            server_thread.join()
         out.mkdir(parents=True, exist_ok=True)
-        _JOB = (scenario, result, out, server_box[0] if server_box else None)
-        context = multiprocessing.get_context("fork")
-        with ProcessPoolExecutor(max_workers=2, mp_context=context) as pool:
-            jobs = [pool.submit(_figures_job)]
-            if replay:
-                jobs.append(pool.submit(_replay_job))
-            claims = scenario.claims(result)
-            result.save(out)
-            files = [
-                out / "result.npz",
-                out / "metadata.json",
-                report.write_metrics(result, claims, out / "metrics.json"),
-            ]
-            for job in jobs:
-                files += job.result()
+        result.save(out)
+        go.set()
+        claims = scenario.claims(result)
+        files = [
+            out / "result.npz",
+            out / "metadata.json",
+            report.write_metrics(result, claims, out / "metrics.json"),
+        ]
+        drawn: dict[str, list[Path]] = {}
+        for _ in workers:
+            kind, paths, error = results.get(timeout=_OUTPUT_TIMEOUT)
+            if error is not None:
+                raise OutputError(f"drawing the {kind} of the run failed: {error}")
+            drawn[kind] = [Path(path) for path in paths]
+        files += [path for kind in kinds for path in drawn[kind]]
     finally:
-        _JOB = None
-        for server in server_box:
-            server.close()
+        for worker in workers:
+            if not go.is_set():
+                worker.terminate()
+            worker.join(timeout=5.0)
     return RunOutcome(result, claims, files, time.perf_counter() - started)
+
+
+_OUTPUT_TIMEOUT = 600.0
+"""Longest wait for a figure or replay worker [s] (a UR5 replay takes a few seconds)."""
 
 
 def summary(scenario: Scenario, outcome: RunOutcome) -> str:

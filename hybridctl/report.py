@@ -19,6 +19,7 @@ if TYPE_CHECKING:
 __all__ = [
     "claims_table",
     "comparison_table",
+    "load_pyplot",
     "plot_force_tracking",
     "plot_joint_tracking",
     "write_metrics",
@@ -54,7 +55,7 @@ def _shade_rank_loss(axis: plt.Axes, result: SimulationResult, threshold: float 
         axis.axvspan(result.t[start], result.t[stop - 1], color="0.85", lw=0, zorder=0)
 
 
-def _pyplot() -> Any:
+def load_pyplot() -> Any:
     """matplotlib's pyplot on the file-only Agg backend, imported on first use (it is slow to
     import, and only figure-drawing code needs it)."""
     import matplotlib
@@ -73,7 +74,7 @@ def plot_joint_tracking(
     rank_loss_window: float | None = None,
 ) -> Path:
     """Fig. 2 of the paper: joint angle and angular velocity against their references."""
-    plt = _pyplot()
+    plt = load_pyplot()
     figure, (angle, rate) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, constrained_layout=True)
     t = result.t
     _plot(angle, t, result.q_d[:, joint], "r--", lw=1.5, label=f"$q_{{d{joint + 1}}}$")
@@ -103,7 +104,7 @@ def plot_force_tracking(
     The force axis is limited to the range the force takes outside the shaded rank-loss windows
     (where λ grows like 1/σ_min); the full range is in the result files.
     """
-    plt = _pyplot()
+    plt = load_pyplot()
     figure, (force, error) = plt.subplots(
         2, 1, figsize=(8, 6), sharex=True, constrained_layout=True
     )

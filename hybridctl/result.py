@@ -143,23 +143,25 @@ class SimulationResult:
                 f"'{robot.name}' has nq = {robot.nq}, nv = {robot.nv}"
             )
         accelerations = np.diff(self.v, axis=0) / self.dt
-        known = self.friction + self.disturbance - self.tau
-        worst = 0.0
-        checked = skipped = 0
-        for k in range(len(self.t) - 1):
-            if self.rank_deficient[k]:
-                skipped += 1
-                continue
-            q = self.q[k]
-            residual = (
-                robot.inverse_dynamics(q, self.v[k], accelerations[k], check=False)
-                + known[k]
-                + constraint.phi_and_jacobian(q)[1].T @ self.lam[k]
+        checked_steps = np.flatnonzero(~self.rank_deficient[:-1])
+        n, m = len(checked_steps), self.lam.shape[1]
+        inverse_dynamics = np.empty((n, robot.nv))
+        jacobians = np.empty((n, m, robot.nv))
+        q, v = self.q, self.v
+        for row, k in enumerate(checked_steps):  # the model evaluated afresh at every sample
+            inverse_dynamics[row] = robot.inverse_dynamics(
+                q[k], v[k], accelerations[k], check=False
             )
-            worst = max(worst, float(np.abs(residual).max()))
-            checked += 1
+            jacobians[row] = constraint.phi_and_jacobian(q[k])[1]
+        residual = (
+            inverse_dynamics
+            + (self.friction + self.disturbance - self.tau)[checked_steps]
+            + np.einsum("kmn,km->kn", jacobians, self.lam[checked_steps])
+        )
+        worst = float(np.abs(residual).max()) if n else 0.0
         if not np.isfinite(worst):
             worst = float("inf")
+        checked, skipped = n, len(self.t) - 1 - n
         scale = max(1.0, float(np.abs(self.tau).max()))
         return DynamicsResidual(worst, worst / scale, checked, skipped)
 

@@ -257,6 +257,8 @@ def _compiled_loop(
     log_q_d, log_v_d, log_lam_d = log.q_d, log.v_d, log.lam_d
     last = len(times) - 1
     sensor = IdealForceSensor()
+    logs = (log_q, log_v, log_tau, log_lam, log_friction, log_disturbance, log_phi)
+    speed_limit2, force_limit2 = limits[0] ** 2, limits[1] ** 2
     for k in range(len(times)):
         t = float(times[k])
         terms = constraint.terms(q, v)
@@ -264,43 +266,14 @@ def _compiled_loop(
         target = reference.at(t)
         disturbance = disturbance_of(t)
         plant.remember_jacobian(terms.J)
-        v_next, lam, tau, friction, finite = fnn_smc_rigid_step(
-            v,
-            q[q_indices],
-            v[v_indices],
-            terms.M,
-            terms.M_inv,
-            terms.bias,
-            terms.J,
-            terms.Jdot_v,
-            terms.phi,
-            info.L,
-            dependent,
-            info.rank_deficient,
-            target.q_a,
-            target.v_a,
-            target.lam,
-            law.k1,
-            law.k_d,
-            law.k_r,
-            law.A,
-            law.boundary_layer,
-            law.use_fnn,
-            law.W,
-            law.c,
-            law.b,
-            law.gammas,
-            law.W_rate,
-            law.c_rate,
-            law.b_rate,
-            controller.elapsed_since_last_call(t),
-            viscous,
-            coulomb,
-            inverse_smoothing,
-            disturbance,
-            flags,
-            dt,
-        )
+        v_next, lam, speed2, finite = fnn_smc_rigid_step(
+            k, q, v, q_indices, v_indices, terms.M, terms.M_inv, terms.bias, terms.J,
+            terms.Jdot_v, terms.phi, info.L, dependent, info.rank_deficient,
+            target.q_a, target.v_a, target.lam, law.k1, law.k_d, law.k_r, law.A,
+            law.boundary_layer, law.use_fnn, law.W, law.c, law.b, law.gammas,
+            law.W_rate, law.c_rate, law.b_rate, controller.elapsed_since_last_call(t),
+            viscous, coulomb, inverse_smoothing, disturbance, flags, dt, logs,
+        )  # fmt: skip
         controller.record_call(t)
         if not finite:
             raise SimulationDiverged(
@@ -308,12 +281,6 @@ def _compiled_loop(
                 time=t,
                 step=k,
             )
-        log_q[k] = q
-        log_v[k] = v
-        log_tau[k] = tau
-        log_friction[k] = friction
-        log_disturbance[k] = disturbance
-        log_phi[k] = terms.phi
         log_sigma[k] = info.sigma_min
         log_rank[k] = info.rank_deficient
         if target.q is not None:
@@ -322,25 +289,18 @@ def _compiled_loop(
             log_v_d[k] = target.v
         log_lam_d[k] = target.lam
         if k == last:
-            log_lam[k] = lam
             break
         q_next = robot.integrate(q, dt * v_next, check=False)
-        speed_ok = v_next @ v_next < limits[0] ** 2
-        if not (speed_ok and (info.rank_deficient or lam @ lam < limits[1] ** 2)):
+        if not (speed2 < speed_limit2 and (info.rank_deficient or lam @ lam < force_limit2)):
             evaluation = PlantEvaluation(
-                (v_next - v) / dt,
-                lam,
-                tau,
-                friction,
-                disturbance,
-                terms.phi,
-                info.sigma_min,
-                info.rank_deficient,
+                (v_next - v) / dt, lam, log_tau[k], log_friction[k], disturbance, terms.phi,
+                info.sigma_min, info.rank_deficient,
             )
-            command = Command(tau, -(terms.J.T * law.A))
+            command = Command(log_tau[k], -(terms.J.T * law.A))
             _check_divergence(t, k, q_next, v_next, evaluation, plant, sensor, command, limits)
         q, v, impulse = plant.correct(q_next, v_next)
-        log_lam[k] = lam if impulse is None else lam + impulse / dt
+        if impulse is not None:
+            log_lam[k] = lam + impulse / dt
         if k % _PROGRESS_CHUNK == 0 and k:
             bar.update(_PROGRESS_CHUNK)
 

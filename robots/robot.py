@@ -14,6 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 
 from robots.exceptions import FrameNotFound, InvalidStateError, JointNotFound
 
@@ -41,6 +42,18 @@ class PointDynamics(NamedTuple):
     """Linear Jacobian of the point, world-aligned, shape (3, nv)."""
     acceleration_bias: np.ndarray
     """Classical acceleration of the point at zero joint acceleration, J̇ v, shape (3,) [m/s²]."""
+
+
+@njit(cache=True)
+def _symmetric_from_upper(upper: np.ndarray) -> np.ndarray:
+    """A symmetric copy of a matrix whose upper triangle is the one to keep (compiled: this runs
+    every simulation step, where numpy's indexing costs several times more)."""
+    n = upper.shape[0]
+    full = upper.copy()
+    for i in range(n):
+        for j in range(i):
+            full[i, j] = upper[j, i]
+    return full
 
 
 def _skew(r: np.ndarray) -> np.ndarray:
@@ -78,7 +91,6 @@ class Robot:
         """Joints fixed at their neutral value when the model was loaded."""
         self._visual_model: pin.GeometryModel | None = None
         self._zero_v = np.zeros(model.nv)
-        self._strict_lower = np.tril_indices(model.nv, -1)
         self._joint_v_starts = np.array([joint.idx_v for joint in model.joints[1:]])
         self.joint_names: tuple[str, ...] = tuple(model.names[1:])
         """Names of the joints, in the order of q and v."""
@@ -178,11 +190,10 @@ class Robot:
         return array
 
     # -------------------------------------------------------------------------------- dynamics
-    def _symmetric(self, upper: np.ndarray) -> np.ndarray:
+    @staticmethod
+    def _symmetric(upper: np.ndarray) -> np.ndarray:
         """The full M from CRBA's output, whose strictly lower triangle is not filled."""
-        full = upper.copy()
-        full[self._strict_lower] = full.T[self._strict_lower]
-        return full
+        return _symmetric_from_upper(upper)
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia matrix M(q) (nv, nv), symmetric, by CRBA."""

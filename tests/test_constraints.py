@@ -184,6 +184,14 @@ def test_jacobian_and_jdot_v_by_finite_differences(case):
         np.testing.assert_allclose(terms.phi, constraint.phi(q), atol=1e-12)
 
 
+def test_jacobians_along_a_trajectory_equal_the_pointwise_jacobian(case):
+    constraint, q0, rng = case
+    robot = constraint.robot
+    trajectory = np.array([robot.integrate(q0, 0.05 * rng.normal(size=robot.nv)) for _ in range(4)])
+    expected = np.array([constraint.jacobian(q) for q in trajectory])
+    np.testing.assert_allclose(constraint.jacobians(trajectory), expected, atol=1e-12)
+
+
 def test_projection_nullspace_and_its_derivative(case):
     constraint, q0, rng = case
     robot, k = constraint.robot, constraint.n_independent
