@@ -106,6 +106,7 @@ class TangentBasis:
         self._template = np.zeros((self.nv, self.k))
         self._template[self._independent] = np.eye(self.k)
         self._single_dependent = int(self._dependent[0]) if self.m == 1 else -1
+        self._single_independent = int(self._independent[0]) if self.k == 1 else -1
 
     @property
     def is_partitioned(self) -> bool:
@@ -155,7 +156,8 @@ class TangentBasis:
     def sigma_min(self, J: np.ndarray) -> float:
         """Smallest singular value of J_b."""
         if self.m == 1:
-            return abs(float(J[0, self.dependent[0]]))
+            self.independent  # noqa: B018 - raises if the partition is not chosen yet
+            return abs(float(J[0, self._single_dependent]))
         return float(np.linalg.svd(J[:, self.dependent], compute_uv=False)[-1])
 
     def basis(self, J: np.ndarray) -> NullSpaceInfo:
@@ -181,8 +183,11 @@ class TangentBasis:
         if sigma >= self.rank_tolerance:
             L = self._template.copy()
             if self.m == 1:
-                row = J[0]
-                L[self._single_dependent] = row[a] * (-1.0 / row[self._single_dependent])
+                row, d = J[0], self._single_dependent
+                if self.k == 1:  # one scalar: cheaper than an indexed row operation
+                    L[d, 0] = -row[self._single_independent] / row[d]
+                else:
+                    L[d] = row[a] * (-1.0 / row[d])
             else:
                 L[b] = -np.linalg.solve(J[:, b], J[:, a])
             self._held = L

@@ -259,22 +259,24 @@ def _compiled_loop(
     sensor = IdealForceSensor()
     logs = (log_q, log_v, log_tau, log_lam, log_friction, log_disturbance, log_phi)
     speed_limit2, force_limit2 = limits[0] ** 2, limits[1] ** 2
+    k1, k_d, k_r, A, boundary_layer, use_fnn, W, c, b, gammas, W_rate, c_rate, b_rate = law
+    terms_of, basis_of, reference_at = constraint.terms, constraint.nullspace_info, reference.at
+    elapsed_at, record_call = controller.elapsed_since_last_call, controller.record_call
     for k in range(len(times)):
         t = float(times[k])
-        terms = constraint.terms(q, v)
-        info = constraint.nullspace_info(q, terms.J)
-        target = reference.at(t)
+        terms = terms_of(q, v)
+        M, M_inv, bias, phi, J, Jdot_v = terms
+        info = basis_of(q, J)
+        target = reference_at(t)
         disturbance = disturbance_of(t)
-        plant.remember_jacobian(terms.J)
+        plant.remember_jacobian(J)
         v_next, lam, speed2, finite = fnn_smc_rigid_step(
-            k, q, v, q_indices, v_indices, terms.M, terms.M_inv, terms.bias, terms.J,
-            terms.Jdot_v, terms.phi, info.L, dependent, info.rank_deficient,
-            target.q_a, target.v_a, target.lam, law.k1, law.k_d, law.k_r, law.A,
-            law.boundary_layer, law.use_fnn, law.W, law.c, law.b, law.gammas,
-            law.W_rate, law.c_rate, law.b_rate, controller.elapsed_since_last_call(t),
+            k, q, v, q_indices, v_indices, M, M_inv, bias, J, Jdot_v, phi, info.L, dependent,
+            info.rank_deficient, target.q_a, target.v_a, target.lam, k1, k_d, k_r, A,
+            boundary_layer, use_fnn, W, c, b, gammas, W_rate, c_rate, b_rate, elapsed_at(t),
             viscous, coulomb, inverse_smoothing, disturbance, flags, dt, logs,
         )  # fmt: skip
-        controller.record_call(t)
+        record_call(t)
         if not finite:
             raise SimulationDiverged(
                 f"the FNN's adaptive update made its state non-finite at t = {t:.4f} s",
@@ -293,10 +295,16 @@ def _compiled_loop(
         q_next = robot.integrate(q, dt * v_next, check=False)
         if not (speed2 < speed_limit2 and (info.rank_deficient or lam @ lam < force_limit2)):
             evaluation = PlantEvaluation(
-                (v_next - v) / dt, lam, log_tau[k], log_friction[k], disturbance, terms.phi,
-                info.sigma_min, info.rank_deficient,
+                (v_next - v) / dt,
+                lam,
+                log_tau[k],
+                log_friction[k],
+                disturbance,
+                phi,
+                info.sigma_min,
+                info.rank_deficient,
             )
-            command = Command(log_tau[k], -(terms.J.T * law.A))
+            command = Command(log_tau[k], -(J.T * A))
             _check_divergence(t, k, q_next, v_next, evaluation, plant, sensor, command, limits)
         q, v, impulse = plant.correct(q_next, v_next)
         if impulse is not None:
