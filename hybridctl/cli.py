@@ -28,19 +28,28 @@ def _cmd_robots(args: argparse.Namespace) -> int:
 
 
 def _run_and_report(scenario, args: argparse.Namespace) -> int:
-    from hybridctl.outputs import run_scenario, show_live, summary
+    from hybridctl.outputs import replay_until_interrupted, run_scenario, summary
 
+    replay, progress = not args.no_replay, (False if args.quiet else None)
     try:
-        outcome = run_scenario(
-            scenario, args.out, replay=not args.no_replay, progress=False if args.quiet else None
-        )
+        if not args.view:
+            outcome = run_scenario(scenario, args.out, replay=replay, progress=progress)
+            print(summary(scenario, outcome))
+            return 0
+        from hybridctl.viewer import LiveViewer
+
+        with LiveViewer() as viewer:
+            viewer.show(scenario.constraint)
+            print(f"live viewer at {viewer.url}: the run is shown as it happens (Ctrl-C to stop)")
+            viewer.open_browser()
+            outcome = run_scenario(
+                scenario, args.out, replay=replay, progress=progress, observer=viewer.follow()
+            )
+            print(summary(scenario, outcome))
+            replay_until_interrupted(viewer, outcome.result, realtime_factor=1.0)
     except SimulationDiverged as error:
         print(f"hybridctl: the run stopped: {error}", file=sys.stderr)
         return 3
-    print(summary(scenario, outcome))
-    if args.view:
-        print("opening the live viewer (Ctrl-C to stop)")
-        show_live(scenario, outcome.result)
     return 0
 
 
@@ -145,7 +154,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="ideal: force loop solved jointly; sampled: previous step's force",
     )
     paper.add_argument("--out", default="runs/paper", help="output folder (runs/paper)")
-    paper.add_argument("--view", action="store_true", help="open the live Meshcat viewer")
+    paper.add_argument(
+        "--view",
+        action="store_true",
+        help="follow the run in the live Meshcat viewer, then replay it",
+    )
     paper.add_argument(
         "--compare", action="store_true", help="run every named controller and print one table"
     )
@@ -169,7 +182,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--plant", choices=["rigid", "compliant"])
     run.add_argument("--sensor", choices=["ideal", "sampled"])
     run.add_argument("--out", help="output folder (runs/NAME)")
-    run.add_argument("--view", action="store_true", help="open the live Meshcat viewer")
+    run.add_argument(
+        "--view",
+        action="store_true",
+        help="follow the run in the live Meshcat viewer, then replay it",
+    )
     run.add_argument("--no-replay", action="store_true", help="skip the HTML replay")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     run.set_defaults(handler=_cmd_run)

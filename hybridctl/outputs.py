@@ -15,6 +15,7 @@ from hybridctl.scenarios.base import Claim, Scenario
 
 __all__ = [
     "RunOutcome",
+    "replay_until_interrupted",
     "run_scenario",
     "show_live",
     "summary",
@@ -99,7 +100,12 @@ def _output_worker(kind: str, scenario: Scenario, out: Path, go: Any, results: A
 
 
 def run_scenario(
-    scenario: Scenario, out: str | Path, *, replay: bool = True, progress: bool | None = None
+    scenario: Scenario,
+    out: str | Path,
+    *,
+    replay: bool = True,
+    progress: bool | None = None,
+    observer: Any = None,
 ) -> RunOutcome:
     """Simulate a scenario, check its claims and write every output into ``out``.
 
@@ -108,6 +114,13 @@ def run_scenario(
     figures and the replay from the saved result while this process checks the claims;
     elsewhere the same steps run one after another.
 
+    Args:
+        scenario: what to run.
+        out: output folder.
+        replay: write ``replay.html``.
+        progress: progress bar (see :func:`hybridctl.simulate`).
+        observer: ``observer(t, q, v, λ)`` after every step, e.g. a live viewer's ``follow()``.
+
     Raises:
         SimulationDiverged: the run blew up (nothing is written then).
         OutputError: a figure or the replay could not be drawn (the message says why).
@@ -115,7 +128,7 @@ def run_scenario(
     started = time.perf_counter()
     out = Path(out)
     if "fork" not in multiprocessing.get_all_start_methods():
-        result = scenario.run(progress=progress)
+        result = scenario.run(progress=progress, observer=observer)
         claims = scenario.claims(result)
         files = write_outputs(scenario, result, claims, out, replay=replay)
         return RunOutcome(result, claims, files, time.perf_counter() - started)
@@ -134,7 +147,7 @@ def run_scenario(
     for worker in workers:
         worker.start()
     try:
-        result = scenario.run(progress=progress)
+        result = scenario.run(progress=progress, observer=observer)
         out.mkdir(parents=True, exist_ok=True)
         result.save(out)
         go.set()
@@ -192,8 +205,13 @@ def show_live(scenario: Scenario, result: SimulationResult, realtime_factor: flo
         viewer.show(scenario.constraint)
         logger.warning("live viewer at %s (Ctrl-C to stop)", viewer.url)
         viewer.open_browser()
-        try:
-            while True:
-                viewer.play(result, realtime_factor=realtime_factor)
-        except KeyboardInterrupt:
-            pass
+        replay_until_interrupted(viewer, result, realtime_factor)
+
+
+def replay_until_interrupted(viewer: Any, result: SimulationResult, realtime_factor: float) -> None:
+    """Play a run in a live viewer over and over until Ctrl-C."""
+    try:
+        while True:
+            viewer.play(result, realtime_factor=realtime_factor)
+    except KeyboardInterrupt:
+        pass

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import sys
+from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -24,6 +25,9 @@ __all__ = ["simulate"]
 logger = logging.getLogger(__name__)
 
 _PROGRESS_CHUNK = 2000
+
+Observer = Callable[[float, np.ndarray, np.ndarray, np.ndarray], None]
+"""``observer(t, q, v, λ)``: told of every state the simulation reaches."""
 
 
 def _check_positive(value: float, name: str, unit: str) -> float:
@@ -51,6 +55,7 @@ def simulate(
     constraint_tolerance: float = 1e-8,
     metadata: dict[str, Any] | None = None,
     compiled: bool = True,
+    observer: Observer | None = None,
 ) -> SimulationResult:
     """Run the closed loop from (q0, v0) for t ∈ [0, t_end] with a fixed step.
 
@@ -70,6 +75,8 @@ def simulate(
             rank loss, where λ is the regularised multiplier).
         constraint_tolerance: max |Φ(q0)| and |J_Φ v0| accepted for a rigid plant.
         metadata: extra entries for the result's metadata (e.g. the scenario name).
+        observer: called as ``observer(t, q, v, λ)`` after every step (e.g.
+            :meth:`hybridctl.viewer.LiveViewer.follow`, which shows the run while it happens).
         compiled: take each step in one compiled call where the combination allows it (the
             FNN sliding-mode law or its plain variant with σ as FNN input, on a rigid plant
             sharing the controller's constraint, ideal sensor, semi-implicit Euler); the same
@@ -119,9 +126,9 @@ def simulate(
     fast = _compiled_step_inputs(plant, controller, sensor, integrator) if compiled else None
     try:
         if fast is None:
-            _generic_loop(plant, controller, sensor, step, q, v, log, dt, limits, bar)
+            _generic_loop(plant, controller, sensor, step, q, v, log, dt, limits, bar, observer)
         else:
-            _compiled_loop(*fast, q, v, log, dt, limits, bar)
+            _compiled_loop(*fast, q, v, log, dt, limits, bar, observer)
     finally:
         bar.close()
     info = {
@@ -170,6 +177,7 @@ def _generic_loop(
     dt: float,
     limits: tuple[float, float],
     bar: tqdm,
+    observer: Observer | None,
 ) -> None:
     """Object by object: controller, sensor, integrator step, correction, log."""
     m = plant.constraint.m
@@ -211,6 +219,8 @@ def _generic_loop(
         log_lam[k] = lam
         sensor.update(lam)
         lam_previous = lam
+        if observer is not None:
+            observer(t + dt, q, v, lam)
         if k % _PROGRESS_CHUNK == 0 and k:
             bar.update(_PROGRESS_CHUNK)
 
@@ -241,6 +251,7 @@ def _compiled_loop(
     dt: float,
     limits: tuple[float, float],
     bar: tqdm,
+    observer: Observer | None,
 ) -> None:
     """One compiled call per step (:func:`hybridctl.kernels.fnn_smc_rigid_step`) between the
     Pinocchio evaluation of the state and the correction: the same arithmetic as
@@ -309,6 +320,8 @@ def _compiled_loop(
         q, v, impulse = plant.correct(q_next, v_next)
         if impulse is not None:
             log_lam[k] = lam + impulse / dt
+        if observer is not None:
+            observer(t + dt, q, v, log_lam[k])
         if k % _PROGRESS_CHUNK == 0 and k:
             bar.update(_PROGRESS_CHUNK)
 

@@ -404,6 +404,40 @@ def test_live_viewer_states_and_play(
         live.show(paper_wall)
 
 
+def test_follow_shows_a_running_simulation_at_the_chosen_pace(
+    paper_wall: SurfaceConstraint,
+) -> None:
+    from hybridctl.controllers import FNNSlidingModeController
+    from hybridctl.plant import JointFriction, PaperDisturbance, RigidPlant
+    from hybridctl.references import PaperReference
+    from hybridctl.simulation import simulate
+
+    plant = RigidPlant(
+        paper_wall, JointFriction(0.5, 0.3), PaperDisturbance(), formulation="reduced"
+    )
+    shown: list[np.ndarray] = []
+    with LiveViewer() as live:
+        live.show(paper_wall)
+        with pytest.raises(InvalidParameterError, match="fps"):
+            live.follow(fps=0.0)
+        display = live.display
+        live.display = lambda q, lam=None, q_d=None: (shown.append(q.copy()), display(q, lam, q_d))
+        started = time.perf_counter()
+        result = simulate(
+            plant,
+            FNNSlidingModeController(paper_wall, PaperReference()),
+            np.array([0.0, np.pi]),
+            t_end=0.2,
+            dt=1e-4,
+            observer=live.follow(realtime_factor=1.0, fps=50.0),
+        )
+        elapsed = time.perf_counter() - started
+    assert 8 <= len(shown) <= 11  # 50 frames per simulated second over 0.2 s
+    assert elapsed >= 0.18  # held back to real time
+    logged = {tuple(q) for q in result.q}
+    assert all(tuple(q) in logged for q in shown)  # the states the simulation reached
+
+
 def test_replay_of_an_implicit_surface_is_small(paper_arm: robots.Robot, tmp_path: Path) -> None:
     wavy = ImplicitSurface(
         lambda x: float(x[0] - 0.1 * np.sin(3.0 * x[1])),

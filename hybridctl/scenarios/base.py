@@ -75,8 +75,13 @@ class Scenario:
     settings: dict[str, Any] = field(default_factory=dict)
     rank_loss_window: float | None = None
 
-    def run(self, progress: bool | None = None) -> SimulationResult:
-        """Simulate the scenario; the wall-clock time goes into the metadata."""
+    def run(self, progress: bool | None = None, observer: Any = None) -> SimulationResult:
+        """Simulate the scenario; the wall-clock time goes into the metadata.
+
+        Args:
+            progress: progress bar (see :func:`hybridctl.simulate`).
+            observer: ``observer(t, q, v, λ)`` after every step (see :func:`hybridctl.simulate`).
+        """
         start = time.perf_counter()
         result = simulate(
             self.plant,
@@ -89,6 +94,7 @@ class Scenario:
             sensor=self.sensor,
             progress=progress,
             metadata={"scenario": self.name, "settings": self.settings},
+            observer=observer,
         )
         result.metadata["wall_time_s"] = time.perf_counter() - start
         logger.info(

@@ -15,6 +15,7 @@ import atexit
 import logging
 import time
 import webbrowser
+from collections.abc import Callable
 from types import TracebackType
 
 import numpy as np
@@ -208,6 +209,42 @@ class LiveViewer:
                 len(schedule.indices),
             )
         return shown
+
+    def follow(
+        self, *, realtime_factor: float = 1.0, fps: float = DEFAULT_FPS
+    ) -> Callable[[float, np.ndarray, np.ndarray, np.ndarray], None]:
+        """An observer for :func:`hybridctl.simulate` that shows the run while it happens.
+
+        It displays the arm, the contact force and the target at most ``fps`` times per
+        simulated second and holds the simulation back to ``realtime_factor`` × real time
+        (a faster simulation waits; a slower one is shown as it comes). Call :meth:`show`
+        first.
+
+        Raises:
+            InvalidParameterError: realtime_factor or fps not positive.
+            ViewerStateError: nothing shown yet, or the viewer is closed.
+        """
+        for name, value in (("realtime_factor", realtime_factor), ("fps", fps)):
+            if not np.isfinite(value) or value <= 0.0:
+                raise InvalidParameterError(
+                    f"{name} must be a finite positive number; got {value!r}"
+                )
+        self._require_scene()
+        period = 1.0 / fps
+        clock: dict[str, float] = {}
+
+        def observe(t: float, q: np.ndarray, v: np.ndarray, lam: np.ndarray) -> None:
+            if "start" not in clock:
+                clock["start"], clock["t0"], clock["next"] = time.perf_counter(), t, t
+            if t < clock["next"]:
+                return
+            clock["next"] = t + period
+            due = (t - clock["t0"]) / realtime_factor - (time.perf_counter() - clock["start"])
+            if due > 0.0:
+                time.sleep(due)
+            self.display(q, lam)
+
+        return observe
 
     # -------------------------------------------------------------------------------- closing
     def close(self) -> None:
