@@ -99,6 +99,33 @@ def fnn_euler_update(
 
 
 @njit(cache=True)
+def _mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """A x by loops: on the few-by-few matrices of an arm, cheaper than a BLAS call."""
+    rows, columns = A.shape
+    out = np.zeros(rows)
+    for i in range(rows):
+        acc = 0.0
+        for j in range(columns):
+            acc += A[i, j] * x[j]
+        out[i] = acc
+    return out
+
+
+@njit(cache=True)
+def _mm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """A B by loops (small matrices, see :func:`_mv`)."""
+    rows, inner = A.shape
+    columns = B.shape[1]
+    out = np.zeros((rows, columns))
+    for i in range(rows):
+        for k in range(inner):
+            a = A[i, k]
+            for j in range(columns):
+                out[i, j] += a * B[k, j]
+    return out
+
+
+@njit(cache=True)
 def _solve_small(S: np.ndarray, r: np.ndarray, damped: bool, damping: float) -> np.ndarray:
     """S x = r for a small square S; damped least squares (SᵀS + μ²I) x = Sᵀ r when asked."""
     if S.shape[0] == 1:
@@ -143,12 +170,12 @@ def constrained_dynamics(
     """
     rhs = tau0 - bias - friction - disturbance
     W = J.T - T if joint_solve else J.T.copy()
-    a_free = M_inv @ rhs
-    B = M_inv @ W
+    a_free = _mv(M_inv, rhs)
+    B = _mm(M_inv, W)
     gamma = Jdot_v.copy()
     if not reduced:
-        gamma += 2.0 * alpha * (J @ v) + beta * beta * phi
-    lam = _solve_small(J @ B, J @ a_free + gamma, rank_deficient, damping)
+        gamma += 2.0 * alpha * _mv(J, v) + beta * beta * phi
+    lam = _solve_small(_mm(J, B), _mv(J, a_free) + gamma, rank_deficient, damping)
     if reduced:
         p = np.zeros(M.shape[0])
         if not rank_deficient:
@@ -158,12 +185,13 @@ def constrained_dynamics(
             p_b = _solve_small(Jb, -Jdot_v, False, 0.0)
             for column in range(dependent.shape[0]):
                 p[dependent[column]] = p_b[column]
-        force = L.T @ (rhs - M @ p - W @ lam)
-        M_L = L.T @ (M @ L)
-        a = L @ _solve_small(M_L, force, False, 0.0) + p
+        Lt = L.T.copy()
+        force = _mv(Lt, rhs - _mv(M, p) - _mv(W, lam))
+        M_L = _mm(Lt, _mm(M, L))
+        a = _mv(L, _solve_small(M_L, force, False, 0.0)) + p
     else:
-        a = a_free - B @ lam
-    tau = tau0 + T @ lam if joint_solve else tau0.copy()
+        a = a_free - _mv(B, lam)
+    tau = tau0 + _mv(T, lam) if joint_solve else tau0.copy()
     return a, lam, tau
 
 
@@ -189,7 +217,7 @@ def sliding_mode_torque(
     else sat(σ / boundary_layer).
     """
     s = (v_a - v_a_desired) + k1 * (q_a - q_a_desired)
-    sigma = L @ s
+    sigma = _mv(L, s)
     nv = sigma.shape[0]
     tau = np.empty(nv)
     feedforward = (1.0 + A) * lam_desired
