@@ -402,7 +402,8 @@ def _divergence_message(
             "λ_k = δ_k + G λ_meas,k-1 where G is the force-feedback gain through the constraint "
             "(−A_λ for the paper's law), so the force error follows "
             f"e_k = (1 − α + α G) e_(k−1) with α = {alpha:.3g}; it grows whenever |1 − α(1 + A_λ)| "
-            "> 1, i.e. for A_λ > 1 without filtering (the paper uses A_λ = 10; NOTES item 4). "
+            "> 1, i.e. for A_λ > 1 without filtering (the paper uses A_λ = 10; "
+            "docs/paper-notes.md item 4). "
             "Use the ideal sensor (the loop solved jointly, as the paper's analysis assumes), "
             "A_λ < 1, or a filter with α < 2 / (1 + A_λ)."
         )

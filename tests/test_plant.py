@@ -253,4 +253,4 @@ def test_sampled_sensor_with_the_papers_force_gain_stops_with_an_explanation():
             dt=1e-4,
             sensor=SampledForceSensor(),
         )
-    assert "NOTES item 4" in str(info.value)
+    assert "docs/paper-notes.md item 4" in str(info.value)

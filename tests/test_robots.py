@@ -13,7 +13,7 @@ ERD_ARMS = ["ur5", "panda", "z1", "xarm7", "so101"]
 
 
 def paper_closed_form(q, v, l1=1.0, l2=1.0, m1=1.0, m2=1.0, g=9.8):
-    """M0, G0 of the paper and the corrected C(q, v) v of NOTES item 2."""
+    """M0, G0 of the paper and the corrected C(q, v) v of docs/paper-notes.md item 2."""
     c1, c2, c12, s2 = np.cos(q[0]), np.cos(q[1]), np.cos(q[0] + q[1]), np.sin(q[1])
     M = np.array(
         [

@@ -25,8 +25,8 @@ class Command(NamedTuple):
     r"""A torque command that may depend affinely on the measured constraint force.
 
     The torque applied is :math:`τ = τ_0 + T\,λ_{meas}`. With the ideal sensor the plant solves
-    λ and this τ together (the algebraic force loop of the paper, NOTES item 4); with the sampled
-    sensor λ_meas is the last step's (filtered, noisy) force.
+    λ and this τ together (the algebraic force loop of the paper, docs/paper-notes.md item 4);
+    with the sampled sensor λ_meas is the last step's (filtered, noisy) force.
     """
 
     tau: np.ndarray

@@ -1,11 +1,11 @@
 r"""The paper's fuzzy-neural-network sliding-mode hybrid force/position law, for any constraint.
 
-With e = q_a − q_a,d the error of the independent coordinates (NOTES item 1: actual minus
-desired), the reduced sliding variable and reference velocity (eqs. 10–11) are
+With e = q_a − q_a,d the error of the independent coordinates (actual minus desired:
+docs/paper-notes.md item 1), the reduced sliding variable and reference velocity (eqs. 10–11) are
 
 .. math:: s = \dot e + k_1 e, \qquad \dot q_{a,r} = \dot q_{a,d} − k_1 e,
 
-and the joint-space sliding variable on which the 2 × 2 gains act (NOTES item 5) is
+and the joint-space sliding variable on which the 2 × 2 gains act (docs/paper-notes.md item 5) is
 σ = q̇ − L q̇_{a,r} = L s. The torque (eq. 19) is
 
 .. math::
@@ -15,7 +15,7 @@ and the joint-space sliding variable on which the 2 × 2 gains act (NOTES item 5
 
 with sw = sign (as printed) or a boundary layer, and the FNN (eqs. 13–15) adapted by the
 laws of :meth:`hybridctl.fnn.FuzzyNeuralNetwork.adaptation_rates`, whose signs follow from the
-Lyapunov function of eq. (23) with these conventions (NOTES item 6).
+Lyapunov function of eq. (23) with these conventions (docs/paper-notes.md item 6).
 
 The FNN input. The paper calls it S_L; eq. (10) writes S_L with ė_λ, which the algebraic force
 loop does not define (λ jumps with τ), and eq. (23) uses S_L as the reduced sliding variable. The

@@ -5,7 +5,7 @@ the joint acceleration and the constraint force λ of
 
 .. math:: M \ddot q + C \dot q + G + f(\dot q) + d(t) + J_Φ^T λ = τ,
 
-λ in the paper's sign (``shared/DESIGN.md``): λ > 0 pushes Φ towards negative values.
+λ in the paper's sign (``docs/design.md``): λ > 0 pushes Φ towards negative values.
 """
 
 from __future__ import annotations

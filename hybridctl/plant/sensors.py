@@ -2,7 +2,7 @@ r"""Force sensing: what λ the controller's force feedback sees.
 
 - :class:`IdealForceSensor`: the measurement is the current λ, solved *together* with the torque
   that depends on it. This is what the paper's algebraic law λ_r = λ_d − A_λ(λ − λ_d) needs; the
-  loop then gives e_λ = δ / (1 + A_λ) (NOTES item 4).
+  loop then gives e_λ = δ / (1 + A_λ) (docs/paper-notes.md item 4).
 - :class:`SampledForceSensor`: the measurement is the previous step's λ, optionally with white
   noise and a first-order low-pass filter
   :math:`y_k = y_{k-1} + α (λ_{k-1} + n_k − y_{k-1})`, α = dt / (τ_f + dt).
