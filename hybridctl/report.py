@@ -66,6 +66,32 @@ def load_pyplot() -> Any:
     return pyplot
 
 
+def _two_panels() -> tuple[Any, Any, Any]:
+    """A figure with two stacked panels sharing the time axis."""
+    figure, (top, bottom) = load_pyplot().subplots(
+        2, 1, figsize=(8, 6), sharex=True, constrained_layout=True
+    )
+    return figure, top, bottom
+
+
+def _finish(
+    figure: Any,
+    axes: Sequence[Any],
+    result: SimulationResult,
+    window: float | None,
+    path: str | Path,
+) -> Path:
+    """Shade the rank-loss windows, add grids and legends, save as PNG and close the figure."""
+    for axis in axes:
+        _shade_rank_loss(axis, result, window)
+        axis.grid(alpha=0.3)
+        axis.legend(loc="upper right")
+    path = Path(path)
+    figure.savefig(path, dpi=120)
+    load_pyplot().close(figure)
+    return path
+
+
 def plot_joint_tracking(
     result: SimulationResult,
     path: str | Path,
@@ -74,8 +100,7 @@ def plot_joint_tracking(
     rank_loss_window: float | None = None,
 ) -> Path:
     """Fig. 2 of the paper: joint angle and angular velocity against their references."""
-    plt = load_pyplot()
-    figure, (angle, rate) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, constrained_layout=True)
+    figure, angle, rate = _two_panels()
     t = result.t
     _plot(angle, t, result.q_d[:, joint], "r--", lw=1.5, label=f"$q_{{d{joint + 1}}}$")
     _plot(angle, t, result.q[:, joint], "b", lw=1.0, label=f"$q_{joint + 1}$")
@@ -86,14 +111,7 @@ def plot_joint_tracking(
     rate.set_ylabel("angular velocity [rad/s]")
     rate.set_xlabel("t [s]")
     rate.set_title(f"Joint {joint + 1}: angular-velocity tracking")
-    for axis in (angle, rate):
-        _shade_rank_loss(axis, result, rank_loss_window)
-        axis.grid(alpha=0.3)
-        axis.legend(loc="upper right")
-    path = Path(path)
-    figure.savefig(path, dpi=120)
-    plt.close(figure)
-    return path
+    return _finish(figure, (angle, rate), result, rank_loss_window, path)
 
 
 def plot_force_tracking(
@@ -104,10 +122,7 @@ def plot_force_tracking(
     The force axis is limited to the range the force takes outside the shaded rank-loss windows
     (where λ grows like 1/σ_min); the full range is in the result files.
     """
-    plt = load_pyplot()
-    figure, (force, error) = plt.subplots(
-        2, 1, figsize=(8, 6), sharex=True, constrained_layout=True
-    )
+    figure, force, error = _two_panels()
     t = result.t
     _plot(force, t, result.lam_d[:, 0], "r--", lw=1.5, label=r"$\lambda_d$")
     _plot(force, t, result.lam[:, 0], "b", lw=0.8, label=r"$\lambda$")
@@ -125,14 +140,7 @@ def plot_force_tracking(
             force.set_ylim(-span, span)
             limit = np.abs(e[regular]).max() * 1.2 + 1e-3
             error.set_ylim(-limit, limit)
-    for axis in (force, error):
-        _shade_rank_loss(axis, result, rank_loss_window)
-        axis.grid(alpha=0.3)
-        axis.legend(loc="upper right")
-    path = Path(path)
-    figure.savefig(path, dpi=120)
-    plt.close(figure)
-    return path
+    return _finish(figure, (force, error), result, rank_loss_window, path)
 
 
 def _format(value: float) -> str:
