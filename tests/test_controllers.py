@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import load_arm
 
-from constraints import Plane, SurfaceConstraint
 from hybridctl import InvalidParameterError
 from hybridctl.controllers import (
     ComputedTorqueController,
@@ -15,24 +13,17 @@ from hybridctl.controllers import (
     FNNSMCGains,
     SlidingModeController,
 )
-from hybridctl.plant import JointFriction, PaperDisturbance, RigidPlant
+from hybridctl.plant import PaperDisturbance, RigidPlant
 from hybridctl.references import IndependentTrajectory, PaperReference
+from hybridctl.scenarios.paper import PAPER_FRICTION
+from hybridctl.scenarios.paper import paper_constraint as paper_wall
 from hybridctl.simulation import simulate
 
 PAPER_START = np.array([0.0, np.pi])
 
 
-def paper_wall():
-    return SurfaceConstraint(
-        load_arm("paper_2link"),
-        Plane([0, 0, 0], [1, 0, 0]),
-        independent_joints=["joint1"],
-        branch_hint=[1, -2],
-    )
-
-
 def paper_plant(wall):
-    return RigidPlant(wall, JointFriction(0.5, 0.3), PaperDisturbance(), formulation="reduced")
+    return RigidPlant(wall, PAPER_FRICTION, PaperDisturbance(), formulation="reduced")
 
 
 def test_short_paper_run_meets_the_position_claim_and_the_dynamics():

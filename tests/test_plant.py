@@ -10,16 +10,16 @@ from scipy.integrate import solve_ivp
 
 from constraints import Plane, Sphere, SurfaceConstraint
 from hybridctl import InitialStateError, SimulationDiverged
-from hybridctl.controllers import Command, FNNSlidingModeController, OpenLoopController
+from hybridctl.controllers import Command, OpenLoopController
 from hybridctl.plant import (
     CompliantPlant,
     JointFriction,
-    PaperDisturbance,
     RigidPlant,
     SampledForceSensor,
 )
-from hybridctl.references import PaperReference
 from hybridctl.result import SimulationResult
+from hybridctl.scenarios.paper import paper_constraint as paper_wall
+from hybridctl.scenarios.paper import paper_scenario
 from hybridctl.simulation import simulate
 
 
@@ -30,13 +30,6 @@ def ur5_on(kind: str, rng):
     surface = Plane(x0, [0.2, 0.3, 1.0]) if kind == "plane" else Sphere(x0 - [0, 0, 0.3], 0.3)
     constraint = SurfaceConstraint(arm, surface)
     return arm, constraint, constraint.project(q0)
-
-
-def paper_wall():
-    arm = load_arm("paper_2link")
-    return SurfaceConstraint(
-        arm, Plane([0, 0, 0], [1, 0, 0]), independent_joints=["joint1"], branch_hint=[1, -2]
-    )
 
 
 @pytest.mark.parametrize("kind", ["plane", "sphere"])
@@ -174,10 +167,7 @@ def test_paper_arm_crosses_the_singular_point_finitely_and_stays_on_its_branch()
 
 
 def test_paper_start_at_the_bifurcation_follows_the_hinted_branch():
-    wall = paper_wall()
-    controller = FNNSlidingModeController(wall, PaperReference())
-    plant = RigidPlant(wall, JointFriction(0.5, 0.3), PaperDisturbance(), formulation="reduced")
-    result = simulate(plant, controller, np.array([0.0, np.pi]), t_end=0.1, dt=1e-4)
+    result = paper_scenario(t_end=0.1).run(progress=False)
     assert result.rank_deficient[0] and result.is_finite()
     np.testing.assert_allclose(result.q[:, 1], np.pi - 2 * result.q[:, 0], atol=1e-9)
 
@@ -241,16 +231,15 @@ def test_runaway_simulation_stops_with_a_message(rng):
 
 
 def test_sampled_sensor_with_the_papers_force_gain_stops_with_an_explanation():
-    wall = paper_wall()
-    plant = RigidPlant(wall, JointFriction(0.5, 0.3), PaperDisturbance(), formulation="reduced")
-    controller = FNNSlidingModeController(wall, PaperReference())
+    scenario = paper_scenario(t_end=1.0, sensor="sampled")
+    assert isinstance(scenario.sensor, SampledForceSensor)
     with pytest.raises(SimulationDiverged, match="A_λ > 1") as info:
         simulate(
-            plant,
-            controller,
-            np.array([0.0, np.pi]),
+            scenario.plant,
+            scenario.controller,
+            scenario.q0,
             t_end=1.0,
             dt=1e-4,
-            sensor=SampledForceSensor(),
+            sensor=scenario.sensor,
         )
     assert "docs/paper-notes.md item 4" in str(info.value)

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 import robots
-from constraints import ImplicitSurface, Plane, SurfaceConstraint
+from constraints import ImplicitSurface, SurfaceConstraint
 from hybridctl.exceptions import InvalidParameterError
 from hybridctl.result import SimulationResult
 from hybridctl.viewer import (
@@ -100,10 +100,10 @@ def paper_arm() -> robots.Robot:
 
 
 @pytest.fixture(scope="module")
-def paper_wall(paper_arm: robots.Robot) -> SurfaceConstraint:
-    return SurfaceConstraint(
-        paper_arm, Plane([0, 0, 0], [1, 0, 0]), independent_joints=["joint1"], branch_hint=[1, -2]
-    )
+def paper_wall() -> SurfaceConstraint:
+    from hybridctl.scenarios.paper import paper_constraint
+
+    return paper_constraint()
 
 
 @pytest.fixture(scope="module")
@@ -111,21 +111,9 @@ def paper_run(
     paper_wall: SurfaceConstraint, tmp_path_factory: pytest.TempPathFactory
 ) -> tuple[SimulationResult, Path]:
     """0.3 s of the paper's case, saved to a folder (as `hybridctl paper` would)."""
-    from hybridctl.controllers import FNNSlidingModeController
-    from hybridctl.plant import JointFriction, PaperDisturbance, RigidPlant
-    from hybridctl.references import PaperReference
-    from hybridctl.simulation import simulate
+    from hybridctl.scenarios.paper import paper_scenario
 
-    plant = RigidPlant(
-        paper_wall, JointFriction(0.5, 0.3), PaperDisturbance(), formulation="reduced"
-    )
-    result = simulate(
-        plant,
-        FNNSlidingModeController(paper_wall, PaperReference()),
-        np.array([0.0, np.pi]),
-        t_end=0.3,
-        dt=1e-4,
-    )
+    result = paper_scenario(t_end=0.3).run(progress=False)
     directory = tmp_path_factory.mktemp("paper_run")
     result.save(directory)
     return result, directory
@@ -407,14 +395,10 @@ def test_live_viewer_states_and_play(
 def test_follow_shows_a_running_simulation_at_the_chosen_pace(
     paper_wall: SurfaceConstraint,
 ) -> None:
-    from hybridctl.controllers import FNNSlidingModeController
-    from hybridctl.plant import JointFriction, PaperDisturbance, RigidPlant
-    from hybridctl.references import PaperReference
+    from hybridctl.scenarios.paper import paper_scenario
     from hybridctl.simulation import simulate
 
-    plant = RigidPlant(
-        paper_wall, JointFriction(0.5, 0.3), PaperDisturbance(), formulation="reduced"
-    )
+    scenario = paper_scenario(t_end=0.2)
     shown: list[np.ndarray] = []
     with LiveViewer() as live:
         live.show(paper_wall)
@@ -424,9 +408,9 @@ def test_follow_shows_a_running_simulation_at_the_chosen_pace(
         live.display = lambda q, lam=None, q_d=None: (shown.append(q.copy()), display(q, lam, q_d))
         started = time.perf_counter()
         result = simulate(
-            plant,
-            FNNSlidingModeController(paper_wall, PaperReference()),
-            np.array([0.0, np.pi]),
+            scenario.plant,
+            scenario.controller,
+            scenario.q0,
             t_end=0.2,
             dt=1e-4,
             observer=live.follow(realtime_factor=1.0, fps=50.0),
