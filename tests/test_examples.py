@@ -15,11 +15,30 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 SCRIPTS = sorted(p for p in EXAMPLES.glob("*.py") if not p.name.startswith("_"))
 
 
-def test_every_example_has_a_docstring_and_the_common_options():
-    assert len(SCRIPTS) >= 6
-    for script in SCRIPTS:
-        text = script.read_text()
-        assert text.startswith('"""') and "\n" not in text.split('"""')[1].strip(), script.name
+@pytest.mark.parametrize("script", SCRIPTS, ids=[s.stem for s in SCRIPTS])
+def test_every_example_has_a_one_line_docstring_and_the_common_options(script):
+    text = script.read_text()
+    assert text.startswith('"""') and "\n" not in text.split('"""')[1].strip(), script.name
+    usage = subprocess.run(
+        [sys.executable, str(script), "--help"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=EXAMPLES,
+    )
+    assert usage.returncode == 0, usage.stderr
+    assert "--duration" in usage.stdout and "--no-viewer" in usage.stdout
+
+
+def test_there_is_an_example_per_scenario_and_one_from_a_urdf_path():
+    assert {s.stem for s in SCRIPTS} >= {
+        "paper_wall",
+        "ur5_wipe_plane",
+        "panda_sphere",
+        "z1_cylinder",
+        "custom_surface",
+        "urdf_from_path",
+    }
 
 
 @pytest.mark.parametrize("script", SCRIPTS, ids=[s.stem for s in SCRIPTS])
