@@ -1,0 +1,749 @@
+r"""A MuJoCo model of a constrained arm: the MJCF of an independent plant (issue 15).
+
+:func:`build_mjcf` turns a :class:`~robots.Robot`, its constrained point and the surfaces into
+MJCF text. The arm comes from MuJoCo's own URDF import (``mujoco.MjSpec.from_string``) of the
+robot's URDF file (:attr:`robots.Robot.source`), not from Pinocchio's model, so that the two
+engines only share the file:
+
+- visual and collision geometry, transmissions and Gazebo tags are stripped before the import;
+  the inertias are the URDF's ``<inertial>`` elements (``inertiafromgeom="false"``,
+  ``balanceinertia="false"``, ``boundmass = boundinertia = 0``); static links are not fused
+  (``fusestatic="false"``), so every URDF link is a MuJoCo body;
+- one exception: MuJoCo refuses a moving body whose principal inertia is below 1e-15 kg·m²
+  (the paper's arm has point masses), so an inertia tensor with a principal moment below
+  ``inertia_floor`` (1e-12 kg·m² by default) is raised by ``inertia_floor · I``; the change of
+  M is at most ``inertia_floor`` per entry, and the tests check M against Pinocchio's to 1e-8;
+- the base is fixed; revolute joints become limited hinges, continuous joints unlimited hinges,
+  prismatic joints slides; the robot's locked joints are removed (their bodies are welded at
+  the joint's zero, Pinocchio's neutral); URDF ``<dynamics>`` damping and friction and
+  ``<mimic>`` couplings are dropped, as Pinocchio's model drops them;
+- joint damping and ``frictionloss`` are zero unless a
+  :class:`~hybridctl.plant.friction.JointFriction` is given (see :func:`build_mjcf`);
+- one ``motor`` actuator per joint, gear 1, no control or force limits, in the order of
+  Pinocchio's v: ``data.ctrl[:] = tau`` applies τ [N·m or N]. Actuators rather than
+  ``qfrc_applied``: the torque is then part of the model file (``plant.xml`` runs in MuJoCo's
+  own viewer with the same inputs), it is reported separately as ``qfrc_actuator``, and
+  ``qfrc_applied`` stays free for disturbances;
+- gravity is the robot's, the time step the simulation's.
+
+The MJCF is written by this module from the compiled import, with every number in full
+precision (``repr`` of the double): ``MjSpec.to_xml`` prints 6 significant digits, which would
+change M by about 1e-6.
+
+The tool is a sphere of radius ``tool_radius`` centred on the constrained point, a geom of the
+body that carries the frame's parent joint. Each surface is a geom of the world body: ``Plane``
+a plane, ``Sphere`` a sphere, ``Cylinder`` a finite cylinder of half-length
+``cylinder_half_length``; :class:`~constraints.surfaces.ImplicitSurface` and other surfaces are
+refused with :class:`UnsupportedSurface`. The solid side of a surface is φ < 0 by default (a
+table under its upward normal, a ball or a pipe touched from outside); a plane may be solid on
+φ > 0 instead. Collisions happen only in explicit ``<contact><pair>`` elements between the tool
+and each surface (every geom has ``contype = conaffinity = 0``), so the links never collide.
+
+Names in the MJCF: the tool geom is :data:`TOOL_GEOM`, surface i is ``surface_geom_name(i)``,
+actuators are named after their joints.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal, NamedTuple
+
+import mujoco
+import numpy as np
+
+from constraints.surfaces import Cylinder, Plane, Sphere, Surface
+from robots import HybridControlError, Robot
+
+if TYPE_CHECKING:
+    from hybridctl.plant.friction import JointFriction
+
+__all__ = [
+    "TOOL_GEOM",
+    "ContactGeoms",
+    "ContactParameters",
+    "MujocoModelError",
+    "StateMap",
+    "ToolContactForce",
+    "UnsupportedSurface",
+    "build_mjcf",
+    "compile_mjcf",
+    "contact_geoms",
+    "mass_matrix",
+    "state_map",
+    "surface_geom_name",
+    "tool_contact_force",
+]
+
+logger = logging.getLogger(__name__)
+
+TOOL_GEOM = "hybridctl_tool"
+"""Name of the tool sphere's geom in the MJCF."""
+
+SUPPORTED_SURFACES = ("Plane", "Sphere", "Cylinder")
+"""Surface classes that have a MuJoCo geom."""
+
+_MJ_MINVAL = 1e-15
+
+
+class MujocoModelError(HybridControlError):
+    """The MuJoCo model of an arm could not be built or does not match the robot."""
+
+
+class UnsupportedSurface(MujocoModelError, TypeError):
+    """A surface has no MuJoCo geometry (an implicit surface), or not on the side asked for."""
+
+    def __init__(self, surface: Surface, reason: str = "") -> None:
+        self.surface = surface
+        detail = reason or (
+            f"{type(surface).__name__} has no MuJoCo geometry; supported surfaces: "
+            f"{', '.join(SUPPORTED_SURFACES)} (an ImplicitSurface would need a mesh or an SDF)"
+        )
+        super().__init__(detail)
+
+
+def surface_geom_name(index: int) -> str:
+    """Name of the geom of surface ``index`` in the MJCF."""
+    return f"hybridctl_surface_{index}"
+
+
+# ------------------------------------------------------------------------------- parameters
+@dataclass(frozen=True)
+class ContactParameters:
+    """Contact between the tool sphere and the surfaces, as MuJoCo's soft-constraint model.
+
+    Attributes:
+        solref: (timeconst [s], dampratio): the constraint's reference dynamics. 2 ms and
+            critical damping by default, stiff; MuJoCo raises timeconst to 2 dt if it is smaller.
+        solimp: (d_min, d_max, width [m]) of the impedance, optionally (…, midpoint, power);
+            (0.99, 0.999, 1e-4) by default: the constraint is 99 % to 99.9 % "hard" within
+            0.1 mm of penetration.
+        friction: Coulomb coefficient μ of sliding friction; 0 (frictionless) by default, as
+            the rigid plant's constraint, which has no tangential force. μ > 0 uses condim 3.
+        margin: distance [m] at which contacts become active; 0 by default.
+        cone: ``"elliptic"`` (the default, the exact Coulomb cone) or ``"pyramidal"``.
+    """
+
+    solref: tuple[float, float] = (0.002, 1.0)
+    solimp: tuple[float, ...] = (0.99, 0.999, 1e-4)
+    friction: float = 0.0
+    margin: float = 0.0
+    cone: Literal["elliptic", "pyramidal"] = "elliptic"
+
+    def __post_init__(self) -> None:
+        solref = tuple(float(x) for x in self.solref)
+        solimp = tuple(float(x) for x in self.solimp)
+        object.__setattr__(self, "solref", solref)
+        object.__setattr__(self, "solimp", solimp)
+        if len(solref) != 2 or not all(math.isfinite(x) for x in solref) or solref[0] <= 0:
+            raise MujocoModelError(
+                f"solref must be (timeconst > 0 [s], dampratio); got {self.solref!r}"
+            )
+        if len(solimp) not in (3, 5) or not all(math.isfinite(x) for x in solimp):
+            raise MujocoModelError(
+                "solimp must be 3 or 5 finite numbers (d_min, d_max, width[, midpoint, power]); "
+                f"got {self.solimp!r}"
+            )
+        if not (0.0 < solimp[0] <= solimp[1] < 1.0) or solimp[2] <= 0.0:
+            raise MujocoModelError(
+                f"solimp needs 0 < d_min ≤ d_max < 1 and width > 0 [m]; got {self.solimp!r}"
+            )
+        if not (math.isfinite(self.friction) and self.friction >= 0.0):
+            raise MujocoModelError(f"friction μ must be finite and ≥ 0; got {self.friction!r}")
+        if not (math.isfinite(self.margin) and self.margin >= 0.0):
+            raise MujocoModelError(f"margin must be finite and ≥ 0 [m]; got {self.margin!r}")
+        if self.cone not in ("elliptic", "pyramidal"):
+            raise MujocoModelError(f"cone must be 'elliptic' or 'pyramidal'; got {self.cone!r}")
+
+    @property
+    def condim(self) -> int:
+        """MuJoCo's contact dimension: 1 (normal only) when μ = 0, 3 (sliding friction) else."""
+        return 1 if self.friction == 0.0 else 3
+
+    def describe(self) -> dict[str, Any]:
+        """The parameters (JSON-serialisable), with the condim they imply."""
+        return {
+            "solref": list(self.solref),
+            "solimp": list(self.solimp),
+            "friction": self.friction,
+            "margin": self.margin,
+            "cone": self.cone,
+            "condim": self.condim,
+        }
+
+
+# ----------------------------------------------------------------------------- the MJCF text
+def _num(x: float) -> str:
+    value = float(x)
+    return "0" if value == 0.0 else repr(value)
+
+
+def _vec(values: Any) -> str:
+    return " ".join(_num(x) for x in np.asarray(values, dtype=float).reshape(-1))
+
+
+def _strip_urdf(path: Path, inertia_floor: float) -> str:
+    """The URDF without geometry or simulator tags, with MuJoCo's import options."""
+    try:
+        root = ET.parse(path).getroot()
+    except (OSError, ET.ParseError) as error:
+        raise MujocoModelError(f"cannot read the URDF '{path}': {error}") from None
+    for tag in ("transmission", "gazebo", "material", "mujoco"):
+        for element in root.findall(tag):
+            root.remove(element)
+    for link in root.iter("link"):
+        for tag in ("visual", "collision"):
+            for element in link.findall(tag):
+                link.remove(element)
+        inertia = link.find("inertial/inertia")
+        if inertia is not None and inertia_floor > 0.0:
+            keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+            v = {k: float(inertia.get(k, "0")) for k in keys}
+            tensor = np.array(
+                [
+                    [v["ixx"], v["ixy"], v["ixz"]],
+                    [v["ixy"], v["iyy"], v["iyz"]],
+                    [v["ixz"], v["iyz"], v["izz"]],
+                ]
+            )
+            if np.linalg.eigvalsh(tensor).min() < inertia_floor:
+                for k in ("ixx", "iyy", "izz"):
+                    inertia.set(k, repr(v[k] + inertia_floor))
+    for joint in root.iter("joint"):
+        for tag in ("dynamics", "mimic", "safety_controller", "calibration"):
+            for element in joint.findall(tag):
+                joint.remove(element)
+    mujoco_tag = ET.SubElement(root, "mujoco")
+    ET.SubElement(
+        mujoco_tag,
+        "compiler",
+        {
+            "fusestatic": "false",
+            "inertiafromgeom": "false",
+            "balanceinertia": "false",
+            "discardvisual": "false",
+            "boundmass": "0",
+            "boundinertia": "0",
+        },
+    )
+    return ET.tostring(root, encoding="unicode")
+
+
+def _import_urdf(robot: Robot, inertia_floor: float) -> mujoco.MjModel:
+    path = Path(robot.source)
+    if path.suffix.lower() != ".urdf" or not path.is_file():
+        raise MujocoModelError(
+            f"robot '{robot.name}' has source '{robot.source}', not a URDF file; the MuJoCo "
+            "model is built from the robot's URDF"
+        )
+    text = _strip_urdf(path, inertia_floor)
+    try:
+        return mujoco.MjSpec.from_string(text).compile()
+    except ValueError as error:
+        raise MujocoModelError(
+            f"MuJoCo's URDF import of '{path}' failed: {error}".strip()
+        ) from None
+
+
+def _tool_placement(robot: Robot, frame: str, offset: np.ndarray | None) -> tuple[str, np.ndarray]:
+    """Parent joint of the frame ('' for the world) and the point in that joint's frame [m]."""
+    model = robot.model  # read only: the frame's parent joint and placement
+    pin_frame = model.frames[robot.frame_id(frame)]
+    point = np.zeros(3) if offset is None else np.asarray(offset, dtype=float).reshape(3)
+    placement = pin_frame.placement
+    position = placement.translation + placement.rotation @ point
+    joint_id = int(pin_frame.parentJoint)
+    return ("" if joint_id == 0 else str(model.names[joint_id])), position
+
+
+def _surface_geom(
+    surface: Surface,
+    index: int,
+    side: str,
+    cylinder_half_length: float,
+) -> dict[str, str]:
+    attributes = {
+        "name": surface_geom_name(index),
+        "contype": "0",
+        "conaffinity": "0",
+        "rgba": "0.6 0.6 0.65 0.5",
+    }
+    if side not in ("negative", "positive"):
+        raise MujocoModelError(f"a solid side is 'negative' (φ < 0) or 'positive'; got {side!r}")
+    if isinstance(surface, Plane):
+        normal = surface.normal if side == "negative" else -surface.normal
+        attributes |= {
+            "type": "plane",
+            "size": "0 0 0.05",
+            "pos": _vec(surface.point),
+            "zaxis": _vec(normal),
+        }
+        return attributes
+    if side != "negative":
+        raise UnsupportedSurface(
+            surface,
+            f"a {type(surface).__name__} is solid inside (φ < 0) in MuJoCo; a solid outside "
+            "(the tool inside a hollow) would need a mesh",
+        )
+    if isinstance(surface, Sphere):
+        return attributes | {
+            "type": "sphere",
+            "size": _num(surface.radius),
+            "pos": _vec(surface.center),
+        }
+    if isinstance(surface, Cylinder):
+        return attributes | {
+            "type": "cylinder",
+            "size": f"{_num(surface.radius)} {_num(cylinder_half_length)}",
+            "pos": _vec(surface.point),
+            "zaxis": _vec(surface.axis),
+        }
+    raise UnsupportedSurface(surface)
+
+
+def _friction_vectors(friction: JointFriction | None, nv: int) -> tuple[np.ndarray, np.ndarray]:
+    if friction is None:
+        return np.zeros(nv), np.zeros(nv)
+    description = friction.describe()
+    vectors = []
+    for key in ("viscous", "coulomb"):
+        value = np.asarray(description[key], dtype=float).reshape(-1)
+        if value.size not in (1, nv):
+            raise MujocoModelError(f"friction {key} has {value.size} entries; expected 1 or {nv}")
+        vectors.append(np.broadcast_to(value, (nv,)).copy())
+    return vectors[0], vectors[1]
+
+
+def build_mjcf(
+    robot: Robot,
+    surfaces: Surface | Sequence[Surface] = (),
+    *,
+    dt: float,
+    frame: str | None = None,
+    offset: Any = None,
+    contact: ContactParameters | None = None,
+    friction: JointFriction | None = None,
+    tool_radius: float = 0.005,
+    solid_sides: Sequence[Literal["negative", "positive"]] | None = None,
+    cylinder_half_length: float = 5.0,
+    integrator: Literal["Euler", "implicitfast", "implicit", "RK4"] = "Euler",
+    inertia_floor: float = 1e-12,
+) -> str:
+    r"""The MJCF text of the arm, its tool sphere and the surfaces (see the module docstring).
+
+    Args:
+        robot: the arm; its URDF file (:attr:`~robots.Robot.source`), gravity and locked joints
+            are used.
+        surfaces: the surfaces the constrained point touches (none: the arm alone).
+        dt: MuJoCo's time step [s], the simulation's.
+        frame, offset: the constrained point, as in
+            :class:`~constraints.surface_constraint.SurfaceConstraint` (the end effector's origin
+            by default; offset (3,) [m] in the frame's coordinates).
+        contact: contact parameters; :class:`ContactParameters`'s defaults if None.
+        friction: joint friction mapped to MuJoCo per joint (in Pinocchio's v order): the viscous
+            b becomes ``damping`` [N·m·s/rad], exact; the Coulomb f_c becomes ``frictionloss``
+            [N·m], an approximation: MuJoCo's frictionloss is a dry-friction constraint (the
+            joint sticks below f_c, and the force is solved with the other constraints), not
+            the project's smooth f_c tanh(q̇ / v_s), which always lets the joint creep.
+        tool_radius: radius of the tool sphere [m].
+        solid_sides: per surface, ``"negative"`` (the solid is φ < 0, the default) or
+            ``"positive"`` (planes only).
+        cylinder_half_length: half-length of a cylinder's geom along its axis [m].
+        integrator: MuJoCo's integrator (``"Euler"`` is semi-implicit, as the project's).
+        inertia_floor: lower bound of the principal inertias [kg·m²] (see the module docstring).
+
+    Returns:
+        The MJCF document, every number written to full double precision.
+
+    Raises:
+        UnsupportedSurface: an implicit surface, or a sphere or cylinder solid outside.
+        MujocoModelError: the URDF cannot be imported, a joint is of a type MuJoCo's import or
+            this mapping does not support, or a parameter is out of range.
+    """
+    surfaces = (surfaces,) if isinstance(surfaces, Surface) else tuple(surfaces)
+    contact = ContactParameters() if contact is None else contact
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise MujocoModelError(f"dt must be a finite positive time step [s]; got {dt!r}")
+    if not (math.isfinite(tool_radius) and tool_radius > 0.0):
+        raise MujocoModelError(f"tool_radius must be > 0 [m]; got {tool_radius!r}")
+    if not (math.isfinite(cylinder_half_length) and cylinder_half_length > 0.0):
+        raise MujocoModelError(f"cylinder_half_length must be > 0 [m]; got {cylinder_half_length}")
+    if integrator not in ("Euler", "implicitfast", "implicit", "RK4"):
+        raise MujocoModelError(f"unknown MuJoCo integrator {integrator!r}")
+    if not (math.isfinite(inertia_floor) and inertia_floor >= _MJ_MINVAL):
+        raise MujocoModelError(f"inertia_floor must be ≥ {_MJ_MINVAL} [kg·m²]; got {inertia_floor}")
+    sides = ("negative",) * len(surfaces) if solid_sides is None else tuple(solid_sides)
+    if len(sides) != len(surfaces):
+        raise MujocoModelError(f"{len(sides)} solid sides given for {len(surfaces)} surfaces")
+    surface_geoms = [
+        _surface_geom(s, i, side, cylinder_half_length)
+        for i, (s, side) in enumerate(zip(surfaces, sides, strict=True))
+    ]
+    frame = robot.ee_frame if frame is None else frame
+    tool_joint, tool_position = _tool_placement(robot, frame, offset)
+    damping, frictionloss = _friction_vectors(friction, robot.nv)
+
+    imported = _import_urdf(robot, inertia_floor)
+    locked = set(robot.locked_joints)
+    mj_joints = {imported.joint(j).name: j for j in range(imported.njnt)}
+    missing = [name for name in robot.joint_names if name not in mj_joints]
+    if missing:
+        raise MujocoModelError(
+            f"joints {missing} of the Pinocchio model are not in MuJoCo's import of "
+            f"'{robot.source}' (its joints: {sorted(mj_joints)})"
+        )
+    extra = sorted(set(mj_joints) - set(robot.joint_names) - locked)
+    if extra:
+        raise MujocoModelError(f"MuJoCo's import has joints {extra} that the robot does not have")
+    per_joint = {
+        name: (float(damping[i]), float(frictionloss[i]))
+        for i, name in enumerate(robot.joint_names)
+    }
+    tool_body = 0 if tool_joint == "" else int(imported.jnt_bodyid[mj_joints[tool_joint]])
+
+    root = ET.Element("mujoco", {"model": robot.name})
+    ET.SubElement(
+        root,
+        "compiler",
+        {
+            "angle": "radian",
+            "autolimits": "true",
+            "inertiafromgeom": "false",
+            "balanceinertia": "false",
+            "boundmass": "0",
+            "boundinertia": "0",
+            "fusestatic": "false",
+            "discardvisual": "false",
+        },
+    )
+    ET.SubElement(
+        root,
+        "option",
+        {
+            "timestep": _num(dt),
+            "gravity": _vec(robot.gravity),
+            "integrator": integrator,
+            "cone": contact.cone,
+        },
+    )
+    world = ET.SubElement(root, "worldbody")
+    children: dict[int, list[int]] = {}
+    for body in range(1, imported.nbody):
+        children.setdefault(int(imported.body_parentid[body]), []).append(body)
+
+    def write_body(parent: ET.Element, body: int) -> None:
+        if body == 0:
+            element = parent
+        else:
+            element = ET.SubElement(
+                parent,
+                "body",
+                {
+                    "name": imported.body(body).name,
+                    "pos": _vec(imported.body_pos[body]),
+                    "quat": _vec(imported.body_quat[body]),
+                },
+            )
+            mass, inertia = float(imported.body_mass[body]), imported.body_inertia[body]
+            if mass > 0.0 or inertia.any():
+                ET.SubElement(
+                    element,
+                    "inertial",
+                    {
+                        "pos": _vec(imported.body_ipos[body]),
+                        "quat": _vec(imported.body_iquat[body]),
+                        "mass": _num(mass),
+                        "diaginertia": _vec(inertia),
+                    },
+                )
+            start = int(imported.body_jntadr[body])
+            for j in range(start, start + int(imported.body_jntnum[body])):
+                _write_joint(element, imported, j, locked, per_joint)
+        if body == tool_body:
+            ET.SubElement(
+                element,
+                "geom",
+                {
+                    "name": TOOL_GEOM,
+                    "type": "sphere",
+                    "size": _num(tool_radius),
+                    "pos": _vec(tool_position),
+                    "contype": "0",
+                    "conaffinity": "0",
+                    "rgba": "0.9 0.2 0.2 1",
+                },
+            )
+        for child in children.get(body, []):
+            write_body(element, child)
+
+    write_body(world, 0)
+    for attributes in surface_geoms:
+        ET.SubElement(world, "geom", attributes)
+    if surfaces:
+        pairs = ET.SubElement(root, "contact")
+        mu = contact.friction
+        for i in range(len(surfaces)):
+            ET.SubElement(
+                pairs,
+                "pair",
+                {
+                    "name": f"tool_on_surface_{i}",
+                    "geom1": surface_geom_name(i),
+                    "geom2": TOOL_GEOM,
+                    "condim": str(contact.condim),
+                    "friction": f"{_num(mu)} {_num(mu)} 0 0 0",
+                    "solref": _vec(contact.solref),
+                    "solimp": _vec(contact.solimp),
+                    "margin": _num(contact.margin),
+                },
+            )
+    actuators = ET.SubElement(root, "actuator")
+    for name in robot.joint_names:
+        ET.SubElement(actuators, "motor", {"name": name, "joint": name, "gear": "1"})
+    ET.indent(root)
+    return ET.tostring(root, encoding="unicode") + "\n"
+
+
+def _write_joint(
+    body: ET.Element,
+    imported: mujoco.MjModel,
+    j: int,
+    locked: set[str],
+    per_joint: dict[str, tuple[float, float]],
+) -> None:
+    name = imported.joint(j).name
+    if name in locked:
+        return  # welded at its zero, Pinocchio's neutral
+    kind = int(imported.jnt_type[j])
+    if kind not in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
+        raise MujocoModelError(
+            f"joint '{name}' has MuJoCo type {mujoco.mjtJoint(kind).name}; only hinge and "
+            "slide joints (URDF revolute, continuous, prismatic) are mapped"
+        )
+    damping, frictionloss = per_joint[name]
+    attributes = {
+        "name": name,
+        "type": "hinge" if kind == mujoco.mjtJoint.mjJNT_HINGE else "slide",
+        "pos": _vec(imported.jnt_pos[j]),
+        "axis": _vec(imported.jnt_axis[j]),
+        "damping": _num(damping),
+        "frictionloss": _num(frictionloss),
+        "armature": "0",
+    }
+    if imported.jnt_limited[j]:
+        attributes["range"] = _vec(imported.jnt_range[j])
+    else:
+        attributes["limited"] = "false"
+    ET.SubElement(body, "joint", attributes)
+
+
+def compile_mjcf(xml: str) -> mujoco.MjModel:
+    """Compile MJCF text (from :func:`build_mjcf` or a run folder's ``plant.xml``).
+
+    Raises:
+        MujocoModelError: MuJoCo's compiler refused the text (its message is kept).
+    """
+    try:
+        return mujoco.MjModel.from_xml_string(xml)
+    except ValueError as error:
+        raise MujocoModelError(f"MuJoCo could not compile the MJCF: {error}") from None
+
+
+# ---------------------------------------------------------------------------- state mapping
+@dataclass(frozen=True)
+class StateMap:
+    r"""Pinocchio's (q, v) ↔ MuJoCo's (qpos, qvel), joint by name.
+
+    A continuous joint has two coordinates in Pinocchio's q, (cos θ, sin θ), and one in
+    MuJoCo's qpos, θ = atan2(sin, cos) ∈ (−π, π]; every other joint one in each. Velocities
+    map one to one. Actuator i of :func:`build_mjcf` drives Pinocchio's velocity index i.
+
+    Attributes:
+        joint_names: joints in Pinocchio's order.
+        q_index: start of each joint in q (k,).
+        v_index: index of each joint in v (k,).
+        qpos_index: index of each joint in qpos (k,).
+        qvel_index: index of each joint in qvel (k,).
+        continuous: True for the joints stored as (cos θ, sin θ) in q (k,).
+        nq, nv: sizes of Pinocchio's q and v.
+        nqpos, nqvel: sizes of MuJoCo's qpos and qvel.
+    """
+
+    joint_names: tuple[str, ...]
+    q_index: np.ndarray
+    v_index: np.ndarray
+    qpos_index: np.ndarray
+    qvel_index: np.ndarray
+    continuous: np.ndarray
+    nq: int
+    nv: int
+    nqpos: int
+    nqvel: int
+
+    def to_mujoco(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(qpos (nqpos,), qvel (nqvel,)) of Pinocchio's (q (nq,), v (nv,))."""
+        q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
+        if q.shape != (self.nq,) or v.shape != (self.nv,):
+            raise MujocoModelError(
+                f"q and v must have shapes ({self.nq},), ({self.nv},); got {q.shape}, {v.shape}"
+            )
+        qpos, qvel = np.zeros(self.nqpos), np.zeros(self.nqvel)
+        angle = np.arctan2(q[np.minimum(self.q_index + 1, self.nq - 1)], q[self.q_index])
+        qpos[self.qpos_index] = np.where(self.continuous, angle, q[self.q_index])
+        qvel[self.qvel_index] = v[self.v_index]
+        return qpos, qvel
+
+    def from_mujoco(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(q (nq,), v (nv,)) of MuJoCo's (qpos (nqpos,), qvel (nqvel,))."""
+        qpos, qvel = np.asarray(qpos, dtype=float), np.asarray(qvel, dtype=float)
+        if qpos.shape != (self.nqpos,) or qvel.shape != (self.nqvel,):
+            raise MujocoModelError(
+                f"qpos and qvel must have shapes ({self.nqpos},), ({self.nqvel},); "
+                f"got {qpos.shape}, {qvel.shape}"
+            )
+        q, v = np.zeros(self.nq), np.zeros(self.nv)
+        theta = qpos[self.qpos_index]
+        plain = ~self.continuous
+        q[self.q_index[plain]] = theta[plain]
+        q[self.q_index[self.continuous]] = np.cos(theta[self.continuous])
+        q[self.q_index[self.continuous] + 1] = np.sin(theta[self.continuous])
+        v[self.v_index] = qvel[self.qvel_index]
+        return q, v
+
+
+def state_map(robot: Robot, model: mujoco.MjModel) -> StateMap:
+    """The mapping between the robot's (q, v) and a compiled model's (qpos, qvel).
+
+    Raises:
+        MujocoModelError: a joint of the robot is missing in the model, or of another kind
+            (a revolute joint that is not a hinge, a joint with more than one degree of freedom).
+    """
+    pin_model = robot.model  # read only: where each joint sits in q and v
+    rows = []
+    for name in robot.joint_names:
+        joint = pin_model.joints[pin_model.getJointId(name)]
+        j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if j < 0:
+            raise MujocoModelError(f"joint '{name}' is not in the MuJoCo model")
+        kind = int(model.jnt_type[j])
+        if joint.nv != 1 or joint.nq not in (1, 2):
+            raise MujocoModelError(
+                f"joint '{name}' has nq = {joint.nq}, nv = {joint.nv}; only one-degree-of-"
+                "freedom joints map to MuJoCo hinges and slides"
+            )
+        continuous = joint.nq == 2
+        if continuous and kind != mujoco.mjtJoint.mjJNT_HINGE:
+            raise MujocoModelError(f"continuous joint '{name}' is not a hinge in MuJoCo")
+        rows.append(
+            (
+                int(joint.idx_q),
+                int(joint.idx_v),
+                int(model.jnt_qposadr[j]),
+                int(model.jnt_dofadr[j]),
+                continuous,
+            )
+        )
+    columns = list(zip(*rows, strict=True))
+    return StateMap(
+        joint_names=robot.joint_names,
+        q_index=np.array(columns[0], dtype=int),
+        v_index=np.array(columns[1], dtype=int),
+        qpos_index=np.array(columns[2], dtype=int),
+        qvel_index=np.array(columns[3], dtype=int),
+        continuous=np.array(columns[4], dtype=bool),
+        nq=robot.nq,
+        nv=robot.nv,
+        nqpos=int(model.nq),
+        nqvel=int(model.nv),
+    )
+
+
+def mass_matrix(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """MuJoCo's joint-space inertia matrix (nv, nv), dense, in qvel's order.
+
+    Call after ``mj_forward`` (or ``mj_crb``). MuJoCo 3 stores the sparse matrix in
+    ``data.qM`` and takes it as ``mj_fullM``'s last argument; MuJoCo 4 takes ``data``.
+    """
+    dense = np.zeros((model.nv, model.nv))
+    if hasattr(data, "qM"):
+        mujoco.mj_fullM(model, dense, data.qM)
+    else:
+        mujoco.mj_fullM(model, data, dense)
+    return dense
+
+
+# --------------------------------------------------------------------------- contact forces
+class ContactGeoms(NamedTuple):
+    """Geom ids of the tool and the surfaces in a compiled model."""
+
+    tool: int
+    """Id of the tool sphere."""
+    surfaces: tuple[int, ...]
+    """Id of the geom of each surface, in the surfaces' order."""
+
+
+def contact_geoms(model: mujoco.MjModel) -> ContactGeoms:
+    """The tool's and the surfaces' geom ids of a model built by :func:`build_mjcf`."""
+    tool = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, TOOL_GEOM)
+    if tool < 0:
+        raise MujocoModelError(f"the model has no geom '{TOOL_GEOM}': not built by build_mjcf")
+    surfaces: list[int] = []
+    while (
+        g := mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, surface_geom_name(len(surfaces)))
+    ) >= 0:
+        surfaces.append(g)
+    return ContactGeoms(tool, tuple(surfaces))
+
+
+class ToolContactForce(NamedTuple):
+    """The force the surfaces exert on the tool sphere, from MuJoCo's contacts."""
+
+    normal: float
+    """Sum of the normal components [N]: ≥ 0, pushing the tool out of the surfaces."""
+    per_surface: np.ndarray
+    """Normal component summed per surface (m,) [N], in the surfaces' order."""
+    force: np.ndarray
+    """Total force on the tool in the world frame (3,) [N], normal and friction."""
+    contacts: int
+    """Number of active contacts of the tool."""
+
+
+def tool_contact_force(
+    model: mujoco.MjModel, data: mujoco.MjData, geoms: ContactGeoms | None = None
+) -> ToolContactForce:
+    r"""The contact force of the surfaces on the tool at the state of ``data``.
+
+    Reads ``mj_contactForce`` (in the contact frame: normal first, then the two tangents) for
+    every contact that involves the tool; the contact frame's first axis points from geom1 to
+    geom2 and the force is the one on geom2, so it is negated where the tool is geom1. The
+    normal component is the repulsion along the outward normal of the surface: for a surface
+    with ‖∇φ‖ = 1 solid on φ < 0, eq. (1)'s multiplier is λ = −``per_surface`` (the surface
+    acts on the tool with −λ∇φ). Call after ``mj_forward`` or ``mj_step`` (which leaves the
+    forces of the state before the step).
+
+    Args:
+        geoms: ids from :func:`contact_geoms` (looked up if None).
+    """
+    geoms = contact_geoms(model) if geoms is None else geoms
+    per_surface = np.zeros(len(geoms.surfaces))
+    force = np.zeros(3)
+    wrench = np.zeros(6)
+    count = 0
+    for i in range(data.ncon):
+        contact = data.contact[i]
+        g1, g2 = int(contact.geom[0]), int(contact.geom[1])
+        if geoms.tool not in (g1, g2):
+            continue
+        mujoco.mj_contactForce(model, data, i, wrench)
+        sign = 1.0 if g2 == geoms.tool else -1.0
+        frame = contact.frame.reshape(3, 3)
+        force += sign * (frame.T @ wrench[:3])
+        other = g1 if g2 == geoms.tool else g2
+        if other in geoms.surfaces:
+            per_surface[geoms.surfaces.index(other)] += wrench[0]
+        count += 1
+    return ToolContactForce(float(per_surface.sum()), per_surface, force, count)
