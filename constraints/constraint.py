@@ -15,11 +15,14 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from constraints.exceptions import SurfaceUnreachable
-from constraints.linalg import damped_minimum_norm, damped_square_solve
+from constraints.linalg import damped_minimum_norm, impulse_projection
 from constraints.nullspace import NullSpaceInfo, TangentBasis
 from robots import Robot
 
-__all__ = ["ConstrainedTerms", "Constraint", "ReducedModel"]
+__all__ = ["IMPULSE_DAMPING", "ConstrainedTerms", "Constraint", "ReducedModel"]
+
+IMPULSE_DAMPING = 1e-12
+"""Damping of the impulse solve of :meth:`Constraint.correct_state` [units of J M⁻¹ Jᵀ]."""
 
 
 class ConstrainedTerms(NamedTuple):
@@ -134,6 +137,11 @@ class Constraint(ABC):
             self._cache_terms = self._compute_terms(q, v)
             self._cache_key = key
         return self._cache_terms  # type: ignore[return-value]
+
+    def forget_terms(self) -> None:
+        """Drop the cached evaluation of :meth:`terms` (a new run starts from nothing cached)."""
+        self._cache_key = None
+        self._cache_terms = None
 
     # ----------------------------------------------------------------------- tangent basis
     @property
@@ -323,9 +331,10 @@ class Constraint(ABC):
             if np.abs(phi).max() > tolerance:
                 q = self.project(q, hold_independent=hold_independent, tolerance=tolerance)
                 J = self.jacobian(q)
-        B = terms.M_inv @ (J if J_impulse is None else J_impulse).T
-        impulse = damped_square_solve(J @ B, J @ v, 1e-12)
-        return q, v - B @ impulse, impulse
+        v, impulse = impulse_projection(
+            terms.M_inv, J, J if J_impulse is None else J_impulse, v, IMPULSE_DAMPING
+        )
+        return q, v, impulse
 
     # --------------------------------------------------------------------------- reduced model
     def reduced_model(self, q: np.ndarray, v: np.ndarray) -> ReducedModel:

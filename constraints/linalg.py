@@ -1,10 +1,19 @@
-"""Small damped linear solves, with a scalar fast path for one constraint."""
+"""Small linear algebra for the few-by-few matrices of an arm: products, damped solves, and the
+velocity projection of a constraint impulse, compiled (numba) where inner loops call them."""
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
-__all__ = ["damped_minimum_norm", "damped_square_solve"]
+__all__ = [
+    "damped_minimum_norm",
+    "damped_square_solve",
+    "impulse_projection",
+    "mm",
+    "mv",
+    "solve_small",
+]
 
 
 def damped_minimum_norm(A: np.ndarray, rhs: np.ndarray, damping: float = 1e-7) -> np.ndarray:
@@ -21,10 +30,71 @@ def damped_minimum_norm(A: np.ndarray, rhs: np.ndarray, damping: float = 1e-7) -
     return A.T @ np.linalg.solve(gram + mu2 * np.eye(gram.shape[0]), rhs)
 
 
+@njit(cache=True)
 def damped_square_solve(S: np.ndarray, rhs: np.ndarray, damping: float) -> np.ndarray:
     """argmin ‖S x − rhs‖² + damping² ‖x‖² for a small square S (m, m)."""
     if S.shape[0] == 1:
         s = S[0, 0]
         return rhs * (s / (s * s + damping * damping))
-    St = S.T
-    return np.linalg.solve(St @ S + damping * damping * np.eye(S.shape[0]), St @ rhs)
+    St = S.T.copy()
+    return np.linalg.solve(mm(St, S) + damping * damping * np.eye(S.shape[0]), mv(St, rhs))
+
+
+@njit(cache=True)
+def impulse_projection(
+    M_inv: np.ndarray, J: np.ndarray, J_impulse: np.ndarray, v: np.ndarray, damping: float
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""The velocity after a constraint impulse along the normals J_0 that cancels J_Φ v.
+
+    .. math:: Λ = (J_Φ M^{-1} J_0^T)^{-1} J_Φ v, \qquad v^+ = v − M^{-1} J_0^T Λ
+
+    (damped least squares with ``damping`` where J_Φ M⁻¹ J_0ᵀ is singular). Λ [N·s] has the sign
+    of λ: the impulse adds Λ/dt to the constraint force of the step.
+
+    Returns:
+        v⁺ (nv,) and Λ (m,).
+    """
+    B = M_inv @ J_impulse.T
+    impulse = damped_square_solve(J @ B, J @ v, damping)
+    return v - B @ impulse, impulse
+
+
+@njit(cache=True)
+def mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """A x by loops: on the few-by-few matrices of an arm, cheaper than a BLAS call."""
+    rows, columns = A.shape
+    out = np.zeros(rows)
+    for i in range(rows):
+        acc = 0.0
+        for j in range(columns):
+            acc += A[i, j] * x[j]
+        out[i] = acc
+    return out
+
+
+@njit(cache=True)
+def mm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """A B by loops (small matrices, see :func:`mv`)."""
+    rows, inner = A.shape
+    columns = B.shape[1]
+    out = np.zeros((rows, columns))
+    for i in range(rows):
+        for k in range(inner):
+            a = A[i, k]
+            for j in range(columns):
+                out[i, j] += a * B[k, j]
+    return out
+
+
+@njit(cache=True)
+def solve_small(S: np.ndarray, r: np.ndarray, damped: bool, damping: float) -> np.ndarray:
+    """S x = r for a small square S; damped least squares (SᵀS + μ²I) x = Sᵀ r when asked."""
+    if S.shape[0] == 1:
+        s = S[0, 0]
+        out = np.empty(1)
+        out[0] = r[0] * s / (s * s + damping * damping) if damped else r[0] / s
+        return out
+    if damped:
+        St = S.T.copy()
+        return np.linalg.solve(St @ S + damping * damping * np.eye(S.shape[0]), St @ r)
+    return np.linalg.solve(S, r)

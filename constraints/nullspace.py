@@ -31,6 +31,15 @@ from typing import NamedTuple
 import numpy as np
 
 from constraints.exceptions import BranchAmbiguous, TooManyConstraints
+from constraints.kernels import (
+    TANGENT_AMBIGUOUS,
+    TANGENT_ENTERED_RANK_LOSS,
+    TANGENT_LEFT_RANK_LOSS,
+    TangentLayout,
+    TangentMemory,
+    particular_solution,
+    tangent_basis,
+)
 
 __all__ = ["NullSpaceInfo", "TangentBasis"]
 
@@ -85,9 +94,9 @@ class TangentBasis:
         if independent is not None:
             self._set_partition(np.asarray(independent, dtype=int))
         self._hint = None if branch_hint is None else self._check_hint(branch_hint)
-        self._held: np.ndarray | None = None
-        self._in_rank_loss = False
+        self._layout: TangentLayout | None = None
         self._memo: tuple[np.ndarray, NullSpaceInfo] | None = None
+        self.reset()
 
     # -------------------------------------------------------------------------------- partition
     def _set_partition(self, independent: np.ndarray) -> None:
@@ -101,12 +110,11 @@ class TangentBasis:
                 f"the independent coordinates must be {self.k} distinct indices in [0, {self.nv}); "
                 f"got {independent.tolist()} (nv = {self.nv}, m = {self.m})"
             )
+        self._layout = None
         self._independent = np.sort(independent)
         self._dependent = np.setdiff1d(np.arange(self.nv), self._independent)
         self._template = np.zeros((self.nv, self.k))
         self._template[self._independent] = np.eye(self.k)
-        self._single_dependent = int(self._dependent[0]) if self.m == 1 else -1
-        self._single_independent = int(self._independent[0]) if self.k == 1 else -1
 
     @property
     def is_partitioned(self) -> bool:
@@ -153,12 +161,48 @@ class TangentBasis:
         return array
 
     # ------------------------------------------------------------------------------------ basis
-    def sigma_min(self, J: np.ndarray) -> float:
-        """Smallest singular value of J_b."""
-        if self.m == 1:
-            self.independent  # noqa: B018 - raises if the partition is not chosen yet
-            return abs(float(J[0, self._single_dependent]))
-        return float(np.linalg.svd(J[:, self.dependent], compute_uv=False)[-1])
+    def prepare(self, J: np.ndarray) -> None:
+        """Choose the partition if none is chosen yet: from the branch hint where J vanishes
+        (a configuration of rank loss with no history), otherwise from J (pivoted QR)."""
+        if self._independent is not None:
+            return
+        if np.linalg.norm(J) < self.rank_tolerance and self._hint is not None:
+            import scipy.linalg  # only needed once per constraint: keeps imports light
+
+            _, _, pivots = scipy.linalg.qr(self._hint.T, mode="economic", pivoting=True)
+            self._set_partition(np.sort(pivots[: self.k]))
+        else:
+            self.choose_partition(J)
+
+    def layout(self) -> TangentLayout:
+        """The partition and the hinted basis as a record for compiled code (see
+        :func:`constraints.kernels.tangent_basis`); the branch history is :attr:`memory`."""
+        if self._layout is None:
+            hint = np.zeros((self.nv, self.k))
+            if self._hint is not None:
+                block = self._hint[self.independent]
+                if abs(np.linalg.det(block)) < 1e-12:
+                    raise BranchAmbiguous(
+                        "branch_hint does not move the independent coordinates "
+                        f"{self.independent.tolist()}: give a hint with an invertible "
+                        "independent block"
+                    )
+                hint = self._hint @ np.linalg.inv(block)
+            self._layout = TangentLayout(
+                self.independent.astype(np.int64),
+                self.dependent.astype(np.int64),
+                self._template,
+                self.rank_tolerance,
+                hint,
+                self._hint is not None,
+            )
+        return self._layout
+
+    @property
+    def memory(self) -> TangentMemory:
+        """The branch history (last regular basis, rank-loss flag), updated by every
+        evaluation; :meth:`reset` starts it afresh."""
+        return self._memory
 
     def basis(self, J: np.ndarray) -> NullSpaceInfo:
         """The tangent basis at a configuration with constraint Jacobian J (m, nv).
@@ -169,89 +213,47 @@ class TangentBasis:
         memo = self._memo
         if memo is not None and memo[0] is J:
             return memo[1]
-        info = self._basis(J)
+        self.prepare(J)
+        L, sigma, rank_deficient, event = tangent_basis(self.layout(), self._memory, J)
+        if event:
+            self.report(event, sigma)
+        if rank_deficient:
+            source = "held" if self._memory.flags[0] else "hint"
+        else:
+            source = "partition"
+        info = NullSpaceInfo(L, sigma, rank_deficient, source)
         self._memo = (J, info)
         return info
 
-    def _basis(self, J: np.ndarray) -> NullSpaceInfo:
-        if self._independent is None:
-            if np.linalg.norm(J) < self.rank_tolerance and self._hint is not None:
-                return self._from_hint()
-            self.choose_partition(J)
-        a, b = self._independent, self._dependent
-        sigma = self.sigma_min(J)
-        if sigma >= self.rank_tolerance:
-            L = self._template.copy()
-            if self.m == 1:
-                row, d = J[0], self._single_dependent
-                if self.k == 1:  # one scalar: cheaper than an indexed row operation
-                    L[d, 0] = -row[self._single_independent] / row[d]
-                else:
-                    L[d] = row[a] * (-1.0 / row[d])
-            else:
-                L[b] = -np.linalg.solve(J[:, b], J[:, a])
-            self._held = L
-            if self._in_rank_loss:
-                logger.info("constraint Jacobian regular again (σ_min(J_b) = %.2e)", sigma)
-                self._in_rank_loss = False
-            return NullSpaceInfo(L, sigma, False, "partition")
-        if not self._in_rank_loss:
+    def report(self, event: int, sigma: float) -> None:
+        """Log a change of regime returned by :func:`~constraints.kernels.tangent_basis`, or
+        raise :class:`BranchAmbiguous` when the branch cannot be determined."""
+        if event == TANGENT_ENTERED_RANK_LOSS:
             logger.warning(
                 "constraint Jacobian rank loss: σ_min(J_b) = %.2e < %.1e; holding the %s tangent "
                 "basis until it is regular again",
                 sigma,
                 self.rank_tolerance,
-                "last regular" if self._held is not None else "hinted",
+                "last regular" if self._memory.flags[0] else "hinted",
             )
-            self._in_rank_loss = True
-        if self._held is not None:
-            return NullSpaceInfo(self._held, sigma, True, "held")
-        if self._hint is not None:
-            return self._from_hint(sigma)
-        raise BranchAmbiguous(
-            f"the constraint Jacobian has lost rank here (σ_min(J_b) = {sigma:.2e} < "
-            f"{self.rank_tolerance:.1e}) and this constraint has no history: two branches of "
-            "Φ(q) = 0 may cross here. Give branch_hint=<tangent direction(s)> (for the paper's "
-            "arm on its wall, [1, -2]) or start from a regular configuration."
-        )
-
-    def _from_hint(self, sigma: float = 0.0) -> NullSpaceInfo:
-        hint = self._hint
-        if hint is None:
-            raise BranchAmbiguous("no branch_hint was given to this constraint")
-        if self._independent is None:
-            import scipy.linalg  # only needed once per constraint: keeps imports light
-
-            _, _, pivots = scipy.linalg.qr(hint.T, mode="economic", pivoting=True)
-            self._set_partition(np.sort(pivots[: self.k]))
-        independent = self.independent
-        block = hint[independent]
-        if abs(np.linalg.det(block)) < 1e-12:
+        elif event == TANGENT_LEFT_RANK_LOSS:
+            logger.info("constraint Jacobian regular again (σ_min(J_b) = %.2e)", sigma)
+        elif event == TANGENT_AMBIGUOUS:
             raise BranchAmbiguous(
-                "branch_hint does not move the independent coordinates "
-                f"{independent.tolist()}: give a hint with an invertible independent block"
+                f"the constraint Jacobian has lost rank here (σ_min(J_b) = {sigma:.2e} < "
+                f"{self.rank_tolerance:.1e}) and this constraint has no history: two branches "
+                "of Φ(q) = 0 may cross here. Give branch_hint=<tangent direction(s)> (for the "
+                "paper's arm on its wall, [1, -2]) or start from a regular configuration."
             )
-        L = hint @ np.linalg.inv(block)
-        return NullSpaceInfo(L, sigma, True, "hint")
 
     def reset(self) -> None:
-        """Forget the branch history (the partition is kept)."""
-        self._held = None
-        self._in_rank_loss = False
+        """Forget the branch history (the partition is kept): every run starts from here."""
+        self._memory = TangentMemory(np.zeros((self.nv, self.k)), np.zeros(2, dtype=np.int64))
         self._memo = None
 
     def particular_solution(
         self, J: np.ndarray, rhs: np.ndarray, rank_deficient: bool
     ) -> np.ndarray:
-        """The vector p (nv,) with p_a = 0 and J p = rhs: p_b = J_b⁻¹ rhs (damped at rank loss).
-
-        At rank loss the held basis has zero time derivative, so p = 0 there.
-        """
-        p = np.zeros(self.nv)
-        if rank_deficient:
-            return p
-        if self.m == 1:
-            p[self._single_dependent] = rhs[0] / J[0, self._single_dependent]
-        else:
-            p[self._dependent] = np.linalg.solve(J[:, self._dependent], rhs)
-        return p
+        """The vector p (nv,) with p_a = 0 and J p = rhs: p_b = J_b⁻¹ rhs (zero at rank loss,
+        where the held basis has zero time derivative)."""
+        return particular_solution(J, rhs, self.dependent.astype(np.int64), rank_deficient)

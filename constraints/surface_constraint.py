@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from constraints.constraint import ConstrainedTerms, Constraint
+from constraints.kernels import PointSurfaces, surface_terms
 from constraints.surfaces import Surface, surface_from_description
 from robots import Robot
 
@@ -65,6 +66,7 @@ class SurfaceConstraint(Constraint):
             branch_hint=branch_hint,
             rank_tolerance=rank_tolerance,
         )
+        self._geometry = self.compiled_geometry()
 
     def point(self, q: np.ndarray) -> np.ndarray:
         """World position of the constrained point (3,) [m]."""
@@ -112,21 +114,27 @@ class SurfaceConstraint(Constraint):
         curvature = np.array([xdot @ s.hessian(x) for s in self.surfaces]) @ Jx
         return self._gradients(x) @ Jx_dot + curvature
 
+    def compiled_geometry(self) -> PointSurfaces | None:
+        """The point and its surfaces as a record for compiled code, or None where a surface
+        has no compiled form (an :class:`~constraints.surfaces.ImplicitSurface`)."""
+        forms = [surface.compiled_form() for surface in self.surfaces]
+        if any(form is None for form in forms):
+            return None
+        return PointSurfaces(
+            self.robot.frame_id(self.frame),
+            np.zeros(3) if self.offset is None else self.offset.copy(),
+            self.offset is not None,
+            np.array([form[0] for form in forms], dtype=np.int64),  # type: ignore[index]
+            np.array([form[1] for form in forms]),  # type: ignore[index]
+        )
+
     def _compute_terms(self, q: np.ndarray, v: np.ndarray) -> ConstrainedTerms:
         point = self.robot.point_dynamics(q, v, self.frame, self.offset)
         x, Jx, acceleration = point.position, point.jacobian, point.acceleration_bias
-        if len(self.surfaces) == 1:
-            surface = self.surfaces[0]
-            gradient = surface.gradient(x)
-            curvature = 0.0 if surface.flat else surface.curvature(x, Jx @ v)
-            return ConstrainedTerms(
-                point.M,
-                point.M_inv,
-                point.bias,
-                np.array([surface.value(x)]),
-                (gradient @ Jx).reshape(1, -1),
-                np.array([gradient @ acceleration + curvature]),
-            )
+        geometry = self._geometry
+        if geometry is not None:
+            phi, J, Jdot_v = surface_terms(geometry.kinds, geometry.params, x, Jx, acceleration, v)
+            return ConstrainedTerms(point.M, point.M_inv, point.bias, phi, J, Jdot_v)
         xdot = Jx @ v
         gradients = self._gradients(x)
         phi = np.array([s.value(x) for s in self.surfaces])

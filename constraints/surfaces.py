@@ -13,6 +13,15 @@ from typing import Any
 import numpy as np
 
 from constraints.exceptions import InvalidSurface
+from constraints.kernels import (
+    CYLINDER,
+    PLANE,
+    SPHERE,
+    SURFACE_PARAMETERS,
+    surface_curvature,
+    surface_gradient,
+    surface_value,
+)
 
 __all__ = ["Cylinder", "ImplicitSurface", "Plane", "Sphere", "Surface", "surface_from_description"]
 
@@ -30,6 +39,14 @@ def _unit(value: Any, what: str) -> np.ndarray:
     if norm < 1e-12:
         raise InvalidSurface(f"{what} must be a non-zero vector; got {value!r}")
     return array / norm
+
+
+def _row(*parts: Any) -> np.ndarray:
+    """A surface's parameter row for :mod:`constraints.kernels`, zero-padded."""
+    row = np.zeros(SURFACE_PARAMETERS)
+    values = np.concatenate([np.asarray(part, dtype=float).reshape(-1) for part in parts])
+    row[: values.size] = values
+    return row
 
 
 def _positive(value: float, what: str) -> float:
@@ -65,8 +82,37 @@ class Surface(ABC):
         """ẋᵀ ∇²φ(x) ẋ, the surface's contribution to Φ̈ [1/s² times the units of φ]."""
         return float(xdot @ self.hessian(x) @ xdot)
 
+    def compiled_form(self) -> tuple[int, np.ndarray] | None:
+        """(kind, parameter row) of :mod:`constraints.kernels` for a surface with a compiled
+        form, None for one evaluated in Python only."""
+        return None
 
-class Plane(Surface):
+
+class _CompiledSurface(Surface):
+    """A surface whose φ, ∇φ and curvature are the compiled kernels of
+    :mod:`constraints.kernels` (the simulation step evaluates the same functions)."""
+
+    _kind: int
+    _row: np.ndarray
+
+    def value(self, x: np.ndarray) -> float:
+        return float(surface_value(self._kind, self._row, np.asarray(x, dtype=float)))
+
+    def gradient(self, x: np.ndarray) -> np.ndarray:
+        return surface_gradient(self._kind, self._row, np.asarray(x, dtype=float))
+
+    def curvature(self, x: np.ndarray, xdot: np.ndarray) -> float:
+        return float(
+            surface_curvature(
+                self._kind, self._row, np.asarray(x, dtype=float), np.asarray(xdot, dtype=float)
+            )
+        )
+
+    def compiled_form(self) -> tuple[int, np.ndarray]:
+        return self._kind, self._row
+
+
+class Plane(_CompiledSurface):
     r"""Plane through ``point`` with ``normal``: :math:`φ(x) = n̂ᵀ (x − p)`, the signed distance."""
 
     flat = True
@@ -74,51 +120,35 @@ class Plane(Surface):
     def __init__(self, point: Any, normal: Any) -> None:
         self.point = _vector3(point, "Plane point")
         self.normal = _unit(normal, "Plane normal")
-        self._offset = float(self.normal @ self.point)
+        self._kind = PLANE
+        self._row = _row(self.normal, [float(self.normal @ self.point)])
         self._zero_hessian = np.zeros((3, 3))
-
-    def value(self, x: np.ndarray) -> float:
-        return float(self.normal @ x) - self._offset
-
-    def gradient(self, x: np.ndarray) -> np.ndarray:
-        return self.normal
 
     def hessian(self, x: np.ndarray) -> np.ndarray:
         return self._zero_hessian
-
-    def curvature(self, x: np.ndarray, xdot: np.ndarray) -> float:
-        return 0.0
 
     def describe(self) -> dict[str, Any]:
         return {"kind": "plane", "point": self.point.tolist(), "normal": self.normal.tolist()}
 
 
-class Sphere(Surface):
+class Sphere(_CompiledSurface):
     r"""Sphere: :math:`φ(x) = (‖x − c‖² − r²) / (2r)`, smooth everywhere, ‖∇φ‖ = 1 on it."""
 
     def __init__(self, center: Any, radius: float) -> None:
         self.center = _vector3(center, "Sphere center")
         self.radius = _positive(radius, "Sphere radius")
+        self._kind = SPHERE
+        self._row = _row(self.center, [self.radius])
         self._hessian = np.eye(3) / self.radius
-
-    def value(self, x: np.ndarray) -> float:
-        d = x - self.center
-        return float((d @ d - self.radius**2) / (2.0 * self.radius))
-
-    def gradient(self, x: np.ndarray) -> np.ndarray:
-        return (x - self.center) / self.radius
 
     def hessian(self, x: np.ndarray) -> np.ndarray:
         return self._hessian
-
-    def curvature(self, x: np.ndarray, xdot: np.ndarray) -> float:
-        return float(xdot @ xdot) / self.radius
 
     def describe(self) -> dict[str, Any]:
         return {"kind": "sphere", "center": self.center.tolist(), "radius": self.radius}
 
 
-class Cylinder(Surface):
+class Cylinder(_CompiledSurface):
     r"""Infinite circular cylinder about the line through ``point`` along ``axis``.
 
     :math:`φ(x) = (‖P (x − p)‖² − r²) / (2r)` with :math:`P = I − â âᵀ`.
@@ -128,15 +158,10 @@ class Cylinder(Surface):
         self.point = _vector3(point, "Cylinder point")
         self.axis = _unit(axis, "Cylinder axis")
         self.radius = _positive(radius, "Cylinder radius")
-        self._projector = np.eye(3) - np.outer(self.axis, self.axis)
-        self._hessian = self._projector / self.radius
-
-    def value(self, x: np.ndarray) -> float:
-        d = self._projector @ (x - self.point)
-        return float((d @ d - self.radius**2) / (2.0 * self.radius))
-
-    def gradient(self, x: np.ndarray) -> np.ndarray:
-        return self._projector @ (x - self.point) / self.radius
+        projector = np.eye(3) - np.outer(self.axis, self.axis)
+        self._kind = CYLINDER
+        self._row = _row(self.point, [self.radius], projector.reshape(-1))
+        self._hessian = projector / self.radius
 
     def hessian(self, x: np.ndarray) -> np.ndarray:
         return self._hessian

@@ -1,23 +1,158 @@
-"""Compiled inner-loop kernels (numba): the per-step arithmetic on small arrays.
+"""Compiled inner-loop kernels (numba): the per-step arithmetic on small arrays, and the hooks
+through which the compiled simulation step composes controllers and plants.
 
 On arrays of a few entries numpy spends most of its time in call overhead; these kernels do the
-same arithmetic in one compiled call. Each has a readable numpy counterpart that the tests
-compare it with (:mod:`hybridctl.fnn`). Compiled code is cached on disk (``cache=True``), so only
-the first run after installation pays the compilation (a few seconds).
+arithmetic in one compiled call, and the object API (``controller(t, state)``,
+``plant.evaluate(...)``) calls the same kernels. The tests compare them with independent numpy
+references (``tests/reference_numpy.py``). Compiled code is cached on disk (``cache=True``), so
+only the first run after installation pays the compilation.
+
+Composition. A controller or a plant that has a compiled form describes itself by a *record*, a
+``NamedTuple`` of arrays and scalars, and registers the compiled function that implements it for
+that record type (:func:`register_law`, :func:`register_plant`). The generic hooks
+:func:`law_command` and :func:`plant_response`, called from compiled code, are resolved at
+compile time by the record's type, so one compiled step serves every registered combination and
+is cached like any other kernel. A component without a record runs through the object API.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
+from numba.extending import overload
+
+from constraints.linalg import mm, mv, solve_small
 
 __all__ = [
+    "LawInputs",
+    "PlantInputs",
     "constrained_dynamics",
     "fnn_euler_update",
     "fnn_output_and_rates",
-    "fnn_smc_rigid_step",
+    "law_command",
+    "plant_response",
+    "register_law",
+    "register_plant",
     "sliding_mode_torque",
 ]
+
+
+class LawInputs(NamedTuple):
+    """What a compiled control law reads at one control instant (its own model evaluated at the
+    measured state, and the reference)."""
+
+    t: float
+    """Time [s]."""
+    q: np.ndarray
+    """Measured configuration (nq,)."""
+    v: np.ndarray
+    """Measured velocity (nv,) [rad/s]."""
+    lam: np.ndarray
+    """Constraint force of the previous step (m,) [N]."""
+    M: np.ndarray
+    """The controller's M(q) (nv, nv)."""
+    bias: np.ndarray
+    """Its C v + G (nv,) [N·m]."""
+    J: np.ndarray
+    """Its J_Φ(q) (m, nv)."""
+    Jdot_v: np.ndarray
+    """Its J̇_Φ v (m,)."""
+    L: np.ndarray
+    """Its tangent basis (nv, k)."""
+    dependent: np.ndarray
+    """Velocity indices of the dependent coordinates (m,)."""
+    rank_deficient: bool
+    """Whether its J_Φ has lost rank (L is then the held basis)."""
+    q_a_desired: np.ndarray
+    """q_a,d (k,) [rad]."""
+    v_a_desired: np.ndarray
+    """q̇_a,d (k,) [rad/s]."""
+    a_a_desired: np.ndarray
+    """q̈_a,d (k,) [rad/s²]."""
+    lam_desired: np.ndarray
+    """λ_d (m,) [N]."""
+
+
+class PlantInputs(NamedTuple):
+    """What a compiled plant reads at one state: the terms of its own model and the torque."""
+
+    M: np.ndarray
+    """M(q) (nv, nv)."""
+    M_inv: np.ndarray
+    """M(q)⁻¹ (nv, nv)."""
+    bias: np.ndarray
+    """C v + G (nv,) [N·m]."""
+    phi: np.ndarray
+    """Φ(q) (m,)."""
+    J: np.ndarray
+    """J_Φ(q) (m, nv)."""
+    Jdot_v: np.ndarray
+    """J̇_Φ v (m,)."""
+    L: np.ndarray
+    """Tangent basis (nv, k)."""
+    dependent: np.ndarray
+    """Velocity indices of the dependent coordinates (m,)."""
+    rank_deficient: bool
+    """Whether J_Φ has lost rank."""
+    v: np.ndarray
+    """Velocity (nv,) [rad/s]."""
+    tau0: np.ndarray
+    """τ₀ of the command (nv,) [N·m]."""
+    T: np.ndarray
+    """Force feedback T of the command (nv, m): τ = τ₀ + T λ_meas."""
+    lam_measured: np.ndarray
+    """λ_meas (m,) [N]; unused where ``ideal``."""
+    ideal: bool
+    """Ideal sensor: the force feedback sees the λ being solved (the algebraic loop)."""
+    friction: np.ndarray
+    """f(q̇) (nv,) [N·m]."""
+    disturbance: np.ndarray
+    """d(t) (nv,) [N·m]."""
+
+
+_LAWS: dict[type, object] = {}
+_PLANTS: dict[type, object] = {}
+
+
+def register_law(record: type, implementation: object) -> None:
+    """Make ``implementation(law, memory, inputs) -> (τ₀ (nv,), T (nv, m), finite)`` the compiled
+    form of controllers described by ``record`` (a NamedTuple class); ``memory`` is the law's
+    mutable state record and ``inputs`` a :class:`LawInputs`."""
+    _LAWS[record] = implementation
+
+
+def register_plant(record: type, implementation: object) -> None:
+    """Make ``implementation(plant, inputs) -> (q̈ (nv,), λ (m,), τ (nv,))`` the compiled form of
+    plants described by ``record``; ``inputs`` is a :class:`PlantInputs`."""
+    _PLANTS[record] = implementation
+
+
+def law_command(law, memory, inputs):  # type: ignore[no-untyped-def]
+    """Compiled hook: the command of the law described by ``law`` (see :func:`register_law`)."""
+    raise NotImplementedError("law_command is called from compiled code only")
+
+
+def plant_response(plant, inputs):  # type: ignore[no-untyped-def]
+    """Compiled hook: q̈, λ, τ of the plant described by ``plant`` (see :func:`register_plant`)."""
+    raise NotImplementedError("plant_response is called from compiled code only")
+
+
+@overload(law_command, jit_options={"cache": True})  # type: ignore[typeddict-unknown-key]
+def _law_command(law, memory, inputs):  # type: ignore[no-untyped-def]
+    implementation = _LAWS.get(getattr(law, "instance_class", None))
+    if implementation is None:
+        return None
+    return lambda law, memory, inputs: implementation(law, memory, inputs)
+
+
+@overload(plant_response, jit_options={"cache": True})  # type: ignore[typeddict-unknown-key]
+def _plant_response(plant, inputs):  # type: ignore[no-untyped-def]
+    implementation = _PLANTS.get(getattr(plant, "instance_class", None))
+    if implementation is None:
+        return None
+    return lambda plant, inputs: implementation(plant, inputs)
 
 
 @njit(cache=True)
@@ -99,99 +234,51 @@ def fnn_euler_update(
 
 
 @njit(cache=True)
-def _mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """A x by loops: on the few-by-few matrices of an arm, cheaper than a BLAS call."""
-    rows, columns = A.shape
-    out = np.zeros(rows)
-    for i in range(rows):
-        acc = 0.0
-        for j in range(columns):
-            acc += A[i, j] * x[j]
-        out[i] = acc
-    return out
-
-
-@njit(cache=True)
-def _mm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """A B by loops (small matrices, see :func:`_mv`)."""
-    rows, inner = A.shape
-    columns = B.shape[1]
-    out = np.zeros((rows, columns))
-    for i in range(rows):
-        for k in range(inner):
-            a = A[i, k]
-            for j in range(columns):
-                out[i, j] += a * B[k, j]
-    return out
-
-
-@njit(cache=True)
-def _solve_small(S: np.ndarray, r: np.ndarray, damped: bool, damping: float) -> np.ndarray:
-    """S x = r for a small square S; damped least squares (SᵀS + μ²I) x = Sᵀ r when asked."""
-    if S.shape[0] == 1:
-        s = S[0, 0]
-        out = np.empty(1)
-        out[0] = r[0] * s / (s * s + damping * damping) if damped else r[0] / s
-        return out
-    if damped:
-        St = S.T.copy()
-        return np.linalg.solve(St @ S + damping * damping * np.eye(S.shape[0]), St @ r)
-    return np.linalg.solve(S, r)
-
-
-@njit(cache=True)
 def constrained_dynamics(
-    M: np.ndarray,
-    M_inv: np.ndarray,
-    bias: np.ndarray,
-    J: np.ndarray,
-    Jdot_v: np.ndarray,
-    phi: np.ndarray,
-    v: np.ndarray,
+    inputs: PlantInputs,
     tau0: np.ndarray,
-    T: np.ndarray,
     joint_solve: bool,
-    friction: np.ndarray,
-    disturbance: np.ndarray,
-    L: np.ndarray,
-    dependent: np.ndarray,
     reduced: bool,
-    rank_deficient: bool,
-    alpha: float,
-    beta: float,
+    baumgarte: tuple[float, float],
     damping: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """q̈, λ and the applied τ of the rigid plant (formulas of :mod:`hybridctl.plant.rigid`).
 
     W = Jᵀ − T when the force feedback T is solved jointly (ideal sensor), else Jᵀ;
     S λ = J M⁻¹ r + γ with r = τ₀ − b − f − d; "kkt": q̈ = M⁻¹(r − Wλ) with Baumgarte
-    γ = J̇v + 2αJv + β²Φ; "reduced": q̈ = L q̈_a + p with M_L q̈_a = Lᵀ(r − M p − Wλ),
-    p the particular solution (p_b = −J_b⁻¹ J̇v, zero at rank loss).
+    γ = J̇v + 2αJv + β²Φ (``baumgarte`` = (α, β)); "reduced": q̈ = L q̈_a + p with
+    M_L q̈_a = Lᵀ(r − M p − Wλ), p the particular solution (p_b = −J_b⁻¹ J̇v, zero at rank
+    loss). ``damping`` regularises S at rank loss.
     """
-    rhs = tau0 - bias - friction - disturbance
+    M, M_inv, J, T = inputs.M, inputs.M_inv, inputs.J, inputs.T
+    rank_deficient = inputs.rank_deficient
+    rhs = tau0 - inputs.bias - inputs.friction - inputs.disturbance
     W = J.T - T if joint_solve else J.T.copy()
-    a_free = _mv(M_inv, rhs)
-    B = _mm(M_inv, W)
-    gamma = Jdot_v.copy()
+    a_free = mv(M_inv, rhs)
+    B = mm(M_inv, W)
+    gamma = inputs.Jdot_v.copy()
     if not reduced:
-        gamma += 2.0 * alpha * _mv(J, v) + beta * beta * phi
-    lam = _solve_small(_mm(J, B), _mv(J, a_free) + gamma, rank_deficient, damping)
+        alpha, beta = baumgarte
+        gamma += 2.0 * alpha * mv(J, inputs.v) + beta * beta * inputs.phi
+    lam = solve_small(mm(J, B), mv(J, a_free) + gamma, rank_deficient, damping)
     if reduced:
+        dependent = inputs.dependent
         p = np.zeros(M.shape[0])
         if not rank_deficient:
             Jb = np.empty((J.shape[0], dependent.shape[0]))
             for column in range(dependent.shape[0]):
                 Jb[:, column] = J[:, dependent[column]]
-            p_b = _solve_small(Jb, -Jdot_v, False, 0.0)
+            p_b = solve_small(Jb, -inputs.Jdot_v, False, 0.0)
             for column in range(dependent.shape[0]):
                 p[dependent[column]] = p_b[column]
+        L = inputs.L
         Lt = L.T.copy()
-        force = _mv(Lt, rhs - _mv(M, p) - _mv(W, lam))
-        M_L = _mm(Lt, _mm(M, L))
-        a = _mv(L, _solve_small(M_L, force, False, 0.0)) + p
+        force = mv(Lt, rhs - mv(M, p) - mv(W, lam))
+        M_L = mm(Lt, mm(M, L))
+        a = mv(L, solve_small(M_L, force, False, 0.0)) + p
     else:
-        a = a_free - _mv(B, lam)
-    tau = tau0 + _mv(T, lam) if joint_solve else tau0.copy()
+        a = a_free - mv(B, lam)
+    tau = tau0 + mv(T, lam) if joint_solve else tau0.copy()
     return a, lam, tau
 
 
@@ -217,7 +304,7 @@ def sliding_mode_torque(
     else sat(σ / boundary_layer).
     """
     s = (v_a - v_a_desired) + k1 * (q_a - q_a_desired)
-    sigma = _mv(L, s)
+    sigma = mv(L, s)
     nv = sigma.shape[0]
     tau = np.empty(nv)
     feedforward = (1.0 + A) * lam_desired
@@ -234,112 +321,3 @@ def sliding_mode_torque(
         for j in range(J.shape[0]):
             T[i, j] = -J[j, i] * A[j]
     return tau, sigma, T
-
-
-@njit(cache=True)
-def fnn_smc_rigid_step(
-    k: int,
-    q: np.ndarray,
-    v: np.ndarray,
-    q_indices: np.ndarray,
-    v_indices: np.ndarray,
-    M: np.ndarray,
-    M_inv: np.ndarray,
-    bias: np.ndarray,
-    J: np.ndarray,
-    Jdot_v: np.ndarray,
-    phi: np.ndarray,
-    L: np.ndarray,
-    dependent: np.ndarray,
-    rank_deficient: bool,
-    q_a_desired: np.ndarray,
-    v_a_desired: np.ndarray,
-    lam_desired: np.ndarray,
-    k1: np.ndarray,
-    k_d: np.ndarray,
-    k_r: np.ndarray,
-    A: np.ndarray,
-    boundary_layer: float,
-    use_fnn: bool,
-    W: np.ndarray,
-    c: np.ndarray,
-    b: np.ndarray,
-    gammas: np.ndarray,
-    W_rate: np.ndarray,
-    c_rate: np.ndarray,
-    b_rate: np.ndarray,
-    elapsed: float,
-    friction_viscous: np.ndarray,
-    friction_coulomb: np.ndarray,
-    friction_inverse_smoothing: float,
-    disturbance: np.ndarray,
-    plant_flags: np.ndarray,
-    dt: float,
-    logs: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
-    """One closed-loop step of the FNN sliding-mode law on the rigid plant, ideal force sensor.
-
-    The composition of :func:`fnn_euler_update` (the adaptive state over the elapsed time, with
-    the rates of the previous call), :func:`sliding_mode_torque`, :func:`fnn_output_and_rates`
-    (the new rates go into W_rate, c_rate, b_rate), the friction of
-    :class:`~hybridctl.plant.friction.JointFriction` and :func:`constrained_dynamics`, followed by
-    the semi-implicit Euler velocity update: exactly what the controller and plant objects do
-    step by step (``tests/test_simulation.py`` compares the two).
-
-    ``gammas`` = (γ_w, γ_c, γ_b, min_width); ``plant_flags`` = (reduced, α, β, damping). Row k
-    of the logs (q, v, τ, λ, friction, disturbance, Φ) is written here.
-
-    Returns:
-        v⁺ = v + dt q̈, λ, ‖v⁺‖², and whether the FNN update stayed finite.
-    """
-    q_a = np.empty(q_indices.shape[0])
-    v_a = np.empty(v_indices.shape[0])
-    for i in range(q_indices.shape[0]):
-        q_a[i] = q[q_indices[i]]
-        v_a[i] = v[v_indices[i]]
-    finite = True
-    if use_fnn and elapsed > 0.0:
-        finite = fnn_euler_update(W, c, b, W_rate, c_rate, b_rate, elapsed, gammas[3])
-    tau0, sigma, T = sliding_mode_torque(
-        q_a, v_a, q_a_desired, v_a_desired, L, J, lam_desired, k1, k_d, k_r, A, boundary_layer
-    )
-    if use_fnn:
-        y, W_dot, c_dot, b_dot = fnn_output_and_rates(
-            sigma, sigma, W, c, b, gammas[0], gammas[1], gammas[2]
-        )
-        tau0 = tau0 + y
-        W_rate[:, :] = W_dot
-        c_rate[:, :] = c_dot
-        b_rate[:, :] = b_dot
-    friction = friction_viscous * v + friction_coulomb * np.tanh(v * friction_inverse_smoothing)
-    a, lam, tau = constrained_dynamics(
-        M,
-        M_inv,
-        bias,
-        J,
-        Jdot_v,
-        phi,
-        v,
-        tau0,
-        T,
-        True,
-        friction,
-        disturbance,
-        L,
-        dependent,
-        plant_flags[0] > 0.5,
-        rank_deficient,
-        plant_flags[1],
-        plant_flags[2],
-        plant_flags[3],
-    )
-    log_q, log_v, log_tau, log_lam, log_friction, log_disturbance, log_phi = logs
-    log_q[k] = q
-    log_v[k] = v
-    log_tau[k] = tau
-    log_lam[k] = lam
-    log_friction[k] = friction
-    log_disturbance[k] = disturbance
-    log_phi[k] = phi
-    v_next = v + dt * a
-    return v_next, lam, v_next @ v_next, finite

@@ -21,6 +21,7 @@ __all__ = [
     "PaperReference",
     "Reference",
     "ReferenceSample",
+    "ReferenceTable",
 ]
 
 
@@ -41,12 +42,43 @@ class ReferenceSample(NamedTuple):
     """Full desired velocity (nv,), if known."""
 
 
+class ReferenceTable(NamedTuple):
+    """A reference sampled on a run's time grid: row k holds :meth:`Reference.at` (t_k)."""
+
+    q_a: np.ndarray
+    """(N, k) [rad]."""
+    v_a: np.ndarray
+    """(N, k) [rad/s]."""
+    a_a: np.ndarray
+    """(N, k) [rad/s²]."""
+    lam: np.ndarray
+    """(N, m) [N]."""
+    q: np.ndarray
+    """(N, nq); NaN where the reference gives no full configuration."""
+    v: np.ndarray
+    """(N, nv); NaN where it gives no full velocity."""
+
+
 class Reference(ABC):
     """A desired motion in the independent coordinates and a desired constraint force."""
 
     @abstractmethod
     def at(self, t: float) -> ReferenceSample:
         """The reference at time t [s]."""
+
+    def sample(self, times: np.ndarray, nq: int, nv: int) -> ReferenceTable:
+        """The reference at every time of ``times`` (N,) [s], in time order (references that
+        warm-start from their last sample stay on their branch); one :meth:`at` per time, unless
+        a subclass evaluates the grid at once."""
+        samples = [self.at(float(t)) for t in times]
+        return ReferenceTable(
+            np.array([s.q_a for s in samples], dtype=float),
+            np.array([s.v_a for s in samples], dtype=float),
+            np.array([s.a_a for s in samples], dtype=float),
+            np.array([s.lam for s in samples], dtype=float),
+            np.array([np.full(nq, np.nan) if s.q is None else s.q for s in samples], dtype=float),
+            np.array([np.full(nv, np.nan) if s.v is None else s.v for s in samples], dtype=float),
+        )
 
     def describe(self) -> dict[str, Any]:
         """A JSON-serialisable description."""
@@ -134,6 +166,20 @@ class PaperReference(Reference):
         )
         return ReferenceSample(
             values[0:1], values[1:2], values[2:3], values[3:4], values[4:6], values[6:8]
+        )
+
+    def sample(self, times: np.ndarray, nq: int, nv: int) -> ReferenceTable:
+        """The grid at once: the same formulas as :meth:`at`, on arrays."""
+        w = self.frequency
+        s, c = np.sin(w * times), np.cos(w * times)
+        q1, v1, a1 = self.amplitude * s, self.amplitude * w * c, -self.amplitude * w * w * s
+        return ReferenceTable(
+            q1[:, None],
+            v1[:, None],
+            a1[:, None],
+            (self.force_amplitude * s)[:, None],
+            np.stack([q1, math.pi - 2.0 * q1], axis=1),
+            np.stack([v1, -2.0 * v1], axis=1),
         )
 
     def describe(self) -> dict[str, Any]:

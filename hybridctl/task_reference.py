@@ -28,7 +28,7 @@ import numpy as np
 from constraints import SurfaceConstraint
 from constraints.linalg import damped_minimum_norm
 from hybridctl.exceptions import ScenarioError
-from hybridctl.references import Reference, ReferenceSample
+from hybridctl.references import Reference, ReferenceSample, ReferenceTable
 
 __all__ = ["TaskSpaceReference", "circle_path", "line_path", "smooth_ramp"]
 
@@ -203,6 +203,30 @@ class TaskSpaceReference(Reference):
         )
         lam = force * smooth_ramp(t, self.force_ramp)
         return ReferenceSample(value[:k], rate[:k], curvature[:k], lam, value[k:], rate[k:])
+
+    def sample(self, times: np.ndarray, nq: int, nv: int) -> ReferenceTable:
+        """The grid at once: the same piecewise cubics as :meth:`at`, on arrays."""
+        t_clamped = np.clip(times, 0.0, float(self.times[-1]))
+        index = np.minimum((t_clamped / self._step).astype(int), len(self._coefficients) - 1)
+        h = (t_clamped - index * self._step)[:, None]
+        c3, c2, c1, c0 = (self._coefficients[index, i] for i in range(4))
+        value = ((c3 * h + c2) * h + c1) * h + c0
+        rate = (3.0 * c3 * h + 2.0 * c2) * h + c1
+        curvature = 6.0 * c3 * h + 2.0 * c2
+        if self._constant_force is not None:
+            force = np.broadcast_to(self._constant_force, (len(times), self._constant_force.size))
+        else:
+            force = np.array([np.atleast_1d(self._force(float(t))) for t in times], dtype=float)
+        ramp = np.array([smooth_ramp(float(t), self.force_ramp) for t in times])
+        k = self._k
+        return ReferenceTable(
+            value[:, :k],
+            rate[:, :k],
+            curvature[:, :k],
+            force * ramp[:, None],
+            value[:, k:],
+            rate[:, k:],
+        )
 
     def point(self, t: float | np.ndarray) -> np.ndarray:
         """x_d(t) on the surface (3,) or (N, 3) [m]."""

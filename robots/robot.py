@@ -18,7 +18,14 @@ from numba import njit
 
 from robots.exceptions import FrameNotFound, InvalidStateError, JointNotFound
 
-__all__ = ["PointDynamics", "Robot"]
+__all__ = [
+    "JointLayout",
+    "PinocchioPoint",
+    "PointDynamics",
+    "Robot",
+    "integrate_configuration",
+    "point_kinematics",
+]
 
 _WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -60,6 +67,99 @@ def _skew(r: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
 
 
+class PinocchioPoint(NamedTuple):
+    """Pinocchio's outputs at one state (q, v) for a point of a frame, before any arithmetic:
+    what :meth:`Robot.evaluate_point` returns and :func:`point_kinematics` consumes."""
+
+    M_upper: np.ndarray
+    """CRBA's M (nv, nv), its upper triangle filled."""
+    M_inv: np.ndarray
+    """M⁻¹ (nv, nv) from Pinocchio's Cholesky factorisation."""
+    bias: np.ndarray
+    """C v + G (nv,) [N·m]."""
+    placement: np.ndarray
+    """World placement of the frame (4, 4)."""
+    J6: np.ndarray
+    """World-aligned spatial Jacobian of the frame (6, nv): linear rows, then angular."""
+    acceleration: np.ndarray
+    """Classical acceleration of the frame at zero q̈, world-aligned (6,): linear, angular."""
+    velocity: np.ndarray
+    """Velocity of the frame, world-aligned (6,); zeros unless asked for (an offset point)."""
+
+
+@njit(cache=True)
+def point_kinematics(
+    placement: np.ndarray,
+    J6: np.ndarray,
+    acceleration: np.ndarray,
+    velocity: np.ndarray,
+    offset: np.ndarray,
+    has_offset: bool,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    r"""Position x (3,), linear Jacobian J_x (3, nv) and J̇_x v (3,) of a point fixed in a frame.
+
+    With R, p the frame's placement, r = R o the offset o in world axes, ω and α the frame's
+    angular velocity and acceleration bias:
+
+    .. math:: x = p + r, \qquad J_x = J_{lin} − [r]_× J_{ang}, \qquad
+              \dot J_x v = a_{lin} + α × r + ω × (ω × r).
+    """
+    nv = J6.shape[1]
+    x = placement[:3, 3].copy()
+    Jx = J6[:3].copy()
+    bias = acceleration[:3].copy()
+    if not has_offset:
+        return x, Jx, bias
+    r = np.empty(3)
+    for i in range(3):
+        r[i] = (
+            placement[i, 0] * offset[0] + placement[i, 1] * offset[1] + placement[i, 2] * offset[2]
+        )
+        x[i] += r[i]
+    for j in range(nv):
+        wx, wy, wz = J6[3, j], J6[4, j], J6[5, j]
+        Jx[0, j] -= r[1] * wz - r[2] * wy
+        Jx[1, j] -= r[2] * wx - r[0] * wz
+        Jx[2, j] -= r[0] * wy - r[1] * wx
+    ax, ay, az = acceleration[3], acceleration[4], acceleration[5]
+    wx, wy, wz = velocity[3], velocity[4], velocity[5]
+    cx, cy, cz = wy * r[2] - wz * r[1], wz * r[0] - wx * r[2], wx * r[1] - wy * r[0]
+    bias[0] += ay * r[2] - az * r[1] + wy * cz - wz * cy
+    bias[1] += az * r[0] - ax * r[2] + wz * cx - wx * cz
+    bias[2] += ax * r[1] - ay * r[0] + wx * cy - wy * cx
+    return x, Jx, bias
+
+
+class JointLayout(NamedTuple):
+    """Where each joint sits in q and v, for compiled integration on the configuration space."""
+
+    kinds: np.ndarray
+    """Per joint (int64): 0 for one coordinate (revolute, prismatic: q ⊕ dq = q + dq), 1 for a
+    continuous joint ((cos θ, sin θ) rotated by dq)."""
+    q_start: np.ndarray
+    """Index of each joint's first coordinate in q (int64)."""
+    v_start: np.ndarray
+    """Index of each joint's velocity in v (int64)."""
+
+
+@njit(cache=True)
+def integrate_configuration(layout: JointLayout, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    """q ⊕ dq for arms of revolute, prismatic and continuous joints (Pinocchio's formulas,
+    with its first-order renormalisation of the (cos, sin) pair)."""
+    out = q.copy()
+    for joint in range(layout.kinds.shape[0]):
+        i, j = layout.q_start[joint], layout.v_start[joint]
+        if layout.kinds[joint] == 0:
+            out[i] = q[i] + dq[j]
+        else:
+            c, s = np.cos(dq[j]), np.sin(dq[j])
+            ca, sa = q[i], q[i + 1]
+            x, y = c * ca - s * sa, s * ca + c * sa
+            scale = (3.0 - (x * x + y * y)) / 2.0
+            out[i], out[i + 1] = x * scale, y * scale
+    return out
+
+
 class Robot:
     """A rigid-body arm with numpy in, numpy out.
 
@@ -91,6 +191,8 @@ class Robot:
         """Joints fixed at their neutral value when the model was loaded."""
         self._visual_model: pin.GeometryModel | None = None
         self._zero_v = np.zeros(model.nv)
+        self._zero_3 = np.zeros(3)
+        self._zero_6 = np.zeros(6)
         self._joint_v_starts = np.array([joint.idx_v for joint in model.joints[1:]])
         self.joint_names: tuple[str, ...] = tuple(model.names[1:])
         """Names of the joints, in the order of q and v."""
@@ -324,6 +426,34 @@ class Robot:
         q, v = self.check_configuration(q), self.check_velocity(v)
         return self.point_dynamics(q, v, frame, offset).acceleration_bias
 
+    def evaluate_point(
+        self, q: np.ndarray, v: np.ndarray, frame_id: int, with_velocity: bool = False
+    ) -> PinocchioPoint:
+        """Pinocchio's passes at (q, v) for a point of the frame ``frame_id``: CRBA, Cholesky and
+        M⁻¹, RNEA at zero acceleration, forward kinematics with v, the frame's placement,
+        Jacobian and classical acceleration (and velocity with ``with_velocity``).
+
+        Meant for inner loops: nothing is validated. :meth:`point_dynamics` turns the result
+        into the point's quantities; the compiled simulation step does the same arithmetic.
+        """
+        model, data = self._model, self._data
+        M = pin.crba(model, data, q, pin.Convention.WORLD)
+        pin.cholesky.decompose(model, data)
+        M_inv = pin.cholesky.computeMinv(model, data)
+        bias = pin.nonLinearEffects(model, data, q, v)
+        pin.forwardKinematics(model, data, q, v, self._zero_v)
+        placement = pin.updateFramePlacement(model, data, frame_id).homogeneous
+        J6 = pin.getFrameJacobian(model, data, frame_id, _WORLD_ALIGNED)
+        acceleration = pin.getFrameClassicalAcceleration(
+            model, data, frame_id, _WORLD_ALIGNED
+        ).vector
+        velocity = (
+            pin.getFrameVelocity(model, data, frame_id, _WORLD_ALIGNED).vector
+            if with_velocity
+            else self._zero_6
+        )
+        return PinocchioPoint(M, M_inv, bias, placement, J6, acceleration, velocity)
+
     def point_dynamics(
         self,
         q: np.ndarray,
@@ -336,34 +466,36 @@ class Robot:
         Meant for inner loops: q and v are not validated here (the caller validates the state
         once per step); use the single-purpose methods elsewhere.
         """
-        model, data = self._model, self._data
-        frame_id = self.frame_id(frame)
-        M = self._symmetric(pin.crba(model, data, q, pin.Convention.WORLD))
-        pin.cholesky.decompose(model, data)
-        M_inv = pin.cholesky.computeMinv(model, data).copy()
-        bias = pin.nonLinearEffects(model, data, q, v).copy()
-        pin.forwardKinematics(model, data, q, v, self._zero_v)
-        placement = pin.updateFramePlacement(model, data, frame_id)
-        J6 = pin.getFrameJacobian(model, data, frame_id, _WORLD_ALIGNED)
-        acceleration = pin.getFrameClassicalAcceleration(model, data, frame_id, _WORLD_ALIGNED)
-        if offset is None:
-            return PointDynamics(
-                M,
-                M_inv,
-                bias,
-                placement.translation.copy(),
-                J6[:3].copy(),
-                acceleration.linear.copy(),
-            )
-        arm = placement.rotation @ offset
-        omega = pin.getFrameVelocity(model, data, frame_id, _WORLD_ALIGNED).angular
-        alpha = acceleration.angular
-        position = placement.translation + arm
-        jacobian = J6[:3] - _skew(arm) @ J6[3:]
-        acceleration_bias = (
-            acceleration.linear + np.cross(alpha, arm) + np.cross(omega, np.cross(omega, arm))
+        raw = self.evaluate_point(q, v, self.frame_id(frame), offset is not None)
+        has_offset = offset is not None
+        x, Jx, bias = point_kinematics(
+            raw.placement,
+            raw.J6,
+            raw.acceleration,
+            raw.velocity,
+            self._zero_3 if offset is None else np.asarray(offset, dtype=float),
+            has_offset,
         )
-        return PointDynamics(M, M_inv, bias, position, jacobian, acceleration_bias)
+        return PointDynamics(_symmetric_from_upper(raw.M_upper), raw.M_inv, raw.bias, x, Jx, bias)
+
+    def joint_layout(self) -> JointLayout | None:
+        """The joints' places in q and v for compiled integration, or None where a joint is
+        neither one-coordinate (revolute, prismatic) nor continuous."""
+        kinds, q_start, v_start = [], [], []
+        for joint in self._model.joints[1:]:
+            if joint.nq == 1 and joint.nv == 1:
+                kinds.append(0)
+            elif joint.nq == 2 and joint.nv == 1:
+                kinds.append(1)
+            else:
+                return None
+            q_start.append(joint.idx_q)
+            v_start.append(joint.idx_v)
+        return JointLayout(
+            np.array(kinds, dtype=np.int64),
+            np.array(q_start, dtype=np.int64),
+            np.array(v_start, dtype=np.int64),
+        )
 
     # ----------------------------------------------------------------------- configuration space
     def neutral(self) -> np.ndarray:

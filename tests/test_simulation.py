@@ -1,51 +1,110 @@
-"""The compiled closed-loop step does the same arithmetic as the object-by-object loop."""
+"""One loop, two steppers: the compiled step and the object API run the same arithmetic; a
+user's own Python components run through the same loop; every run owns its state."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from hybridctl import InvalidParameterError, SimulationDiverged, simulate
+from hybridctl.controllers import Command, Controller, FNNSlidingModeController, FNNSMCGains
+from hybridctl.plant import JointFriction, RigidPlant
 from hybridctl.scenarios import get_scenario
-from hybridctl.simulation import simulate
+from hybridctl.scenarios.paper import paper_constraint
+
+SIGNALS = ("q", "v", "tau", "lam", "friction", "disturbance", "phi", "q_d", "lam_d")
 
 
-@pytest.mark.parametrize("name, t_end", [("paper", 0.8), ("ur5-plane", 0.6)])
-def test_compiled_loop_matches_the_generic_loop(name, t_end):
-    runs = {}
-    for compiled in (False, True):
-        scenario = get_scenario(name, t_end=t_end)
-        result = simulate(
-            scenario.plant,
-            scenario.controller,
-            scenario.q0,
-            scenario.v0,
-            t_end=scenario.t_end,
-            dt=scenario.dt,
-            sensor=scenario.sensor,
-            compiled=compiled,
-        )
-        runs[compiled] = (result, scenario.controller.state.W.copy())
-    (generic, W_generic), (fast, W_fast) = runs[False], runs[True]
-    for signal in ("q", "v", "tau", "lam", "friction", "disturbance", "phi", "q_d", "lam_d"):
+def _run(scenario, **options):
+    return simulate(
+        scenario.plant, scenario.controller, scenario.q0, scenario.v0,
+        t_end=scenario.t_end, dt=scenario.dt, sensor=scenario.sensor, **options,
+    )  # fmt: skip
+
+
+def _assert_same(a, b, tolerance=0.0):
+    for signal in SIGNALS:
         np.testing.assert_allclose(
-            getattr(fast, signal), getattr(generic, signal), rtol=1e-9, atol=1e-9, err_msg=signal
+            getattr(a, signal), getattr(b, signal), rtol=tolerance, atol=tolerance, err_msg=signal
         )
-    np.testing.assert_array_equal(fast.rank_deficient, generic.rank_deficient)
-    np.testing.assert_allclose(W_fast, W_generic, atol=1e-9)
-    assert np.abs(W_fast).max() > 0  # the adaptive state moved in both
+    np.testing.assert_array_equal(a.rank_deficient, b.rank_deficient)
 
 
-def test_sampled_sensor_takes_the_object_loop_and_still_stops_with_its_explanation():
-    from hybridctl import SimulationDiverged
-    from hybridctl.plant import SampledForceSensor
+@pytest.mark.parametrize("name, t_end", [("paper", 0.4), ("ur5-plane", 0.3)])
+def test_compiled_and_object_steppers_agree(name, t_end):
+    compiled = _run(get_scenario(name, t_end=t_end), stepper="compiled")
+    objects = _run(get_scenario(name, t_end=t_end), stepper="object")
+    assert (compiled.metadata["stepper"], objects.metadata["stepper"]) == ("compiled", "object")
+    _assert_same(compiled, objects, 1e-12)
 
-    scenario = get_scenario("paper", t_end=0.5)
-    with pytest.raises(SimulationDiverged, match="sampled sensor"):
-        simulate(
-            scenario.plant,
-            scenario.controller,
-            scenario.q0,
-            t_end=0.5,
-            dt=1e-4,
-            sensor=SampledForceSensor(),
+
+def test_running_the_same_objects_twice_gives_identical_logs():
+    scenario = get_scenario("paper", t_end=0.3)
+    first, second = _run(scenario), _run(scenario)
+    _assert_same(first, second)
+
+
+class _ScaledLaw(FNNSlidingModeController):
+    """A subclass that overrides the arithmetic: its compiled form would not describe it."""
+
+    def compute(self, t, state):
+        command = super().compute(t, state)
+        return command._replace(tau=0.5 * command.tau)
+
+
+def test_a_subclass_that_overrides_compute_runs_through_its_own_code():
+    scenario = get_scenario("paper", t_end=0.05)
+    law = _ScaledLaw(scenario.constraint, scenario.controller.reference)
+    result = simulate(scenario.plant, law, scenario.q0, t_end=0.05, dt=1e-4)
+    assert result.metadata["stepper"] == "object"
+    plain = _run(get_scenario("paper", t_end=0.05))
+    assert np.abs(result.tau[1:] - plain.tau[1:]).max() > 1e-3
+
+
+class _PythonPD(Controller):
+    """A plain-Python law: joint PD towards the start plus the wall-normal force feedforward."""
+
+    def __init__(self, constraint):
+        self.constraint = constraint
+
+    def compute(self, t, state):
+        J = self.constraint.jacobian(state.q)
+        tau = -20.0 * state.v + J.T @ np.array([5.0])
+        return Command(tau)
+
+
+def test_a_plain_python_controller_runs_in_the_same_loop():
+    wall = paper_constraint()
+    plant = RigidPlant(wall, JointFriction(0.5), formulation="reduced")
+    q0 = wall.project(np.array([0.4, np.pi - 0.8]), hold_independent=True)
+    result = simulate(plant, _PythonPD(wall), q0, t_end=0.05, dt=1e-4)
+    assert result.metadata["stepper"] == "object"
+    assert result.is_finite() and result.max_constraint_violation() < 1e-8
+    with pytest.raises(InvalidParameterError, match="controller _PythonPD"):
+        simulate(plant, _PythonPD(wall), q0, t_end=0.05, dt=1e-4, stepper="compiled")
+
+
+def test_plant_and_controller_may_hold_different_models_of_the_same_arm():
+    shared = get_scenario("paper", t_end=0.2)
+    separate = get_scenario("paper", t_end=0.2)
+    own_model = paper_constraint()
+    separate.controller.constraint = own_model
+    assert own_model is not separate.plant.constraint
+    a, b = _run(shared), _run(separate)
+    assert b.metadata["stepper"] == "compiled"
+    _assert_same(a, b, 1e-12)
+
+
+def test_an_fnn_blow_up_is_the_same_error_on_both_steppers():
+    errors = []
+    for stepper in ("compiled", "object"):
+        scenario = get_scenario("paper", t_end=0.2)
+        reference = scenario.controller.reference
+        controller = FNNSlidingModeController(
+            scenario.constraint, reference, FNNSMCGains(gamma_w=1e308)
         )
+        with pytest.raises(SimulationDiverged) as caught:
+            simulate(scenario.plant, controller, scenario.q0, t_end=0.2, dt=1e-4, stepper=stepper)
+        errors.append(caught.value)
+    assert type(errors[0]) is type(errors[1])
+    assert (errors[0].step, str(errors[0])) == (errors[1].step, str(errors[1]))

@@ -1,6 +1,6 @@
 """Controllers: the paper's FNN sliding-mode law and named baselines on one interface."""
 
-from hybridctl.controllers.base import Command, Controller, ControllerInput
+from hybridctl.controllers.base import Command, CompiledLaw, Controller, ControllerInput
 from hybridctl.controllers.computed_torque import ComputedTorqueController
 from hybridctl.controllers.fnn_smc import FNNSlidingModeController, SlidingModeController
 from hybridctl.controllers.gains import ComputedTorqueGains, FNNSMCGains
@@ -8,6 +8,7 @@ from hybridctl.controllers.open_loop import OpenLoopController
 
 __all__ = [
     "Command",
+    "CompiledLaw",
     "ComputedTorqueController",
     "ComputedTorqueGains",
     "Controller",

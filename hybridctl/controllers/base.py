@@ -3,11 +3,27 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
-__all__ = ["Command", "Controller", "ControllerInput"]
+from hybridctl.exceptions import SimulationDiverged
+from hybridctl.kernels import LawInputs
+
+if TYPE_CHECKING:
+    from hybridctl.references import ReferenceSample
+
+__all__ = ["Command", "CompiledLaw", "Controller", "ControllerInput"]
+
+
+class CompiledLaw(NamedTuple):
+    """A controller's compiled form: its record and its mutable state record (see
+    :func:`hybridctl.kernels.register_law`)."""
+
+    law: Any
+    """The fixed part (gains, indices), a registered NamedTuple."""
+    memory: Any
+    """The adaptive state, a NamedTuple of arrays updated in place."""
 
 
 class ControllerInput(NamedTuple):
@@ -50,11 +66,22 @@ class Command(NamedTuple):
 class Controller(ABC):
     """A feedback law. Subclasses implement :meth:`compute`; adaptive state lives in the object.
 
-    The controller is called once per simulation step at increasing times; adaptive laws
+    The controller is called once per control instant at increasing times; adaptive laws
     integrate their rates from one call to the next (explicit Euler over the elapsed time).
+
+    A law with a compiled form returns it from :meth:`compiled_law`; the simulation then takes
+    each step in compiled code, with the same arithmetic :meth:`compute` runs. A law without one
+    (a user's own, or a subclass that overrides :meth:`compute`) runs through :meth:`compute`.
     """
 
     name: str = "controller"
+    constraint: Any = None
+    """The controller's model of the constraint (None for a law that has none)."""
+    reference: Any = None
+    """The controller's reference (None for a law that has none)."""
+    closes_force_loop: bool = False
+    """Whether the law feeds the measured constraint force back (then a sampled sensor closes
+    a loop whose stability depends on its delay)."""
 
     @abstractmethod
     def compute(self, t: float, state: ControllerInput) -> Command:
@@ -64,7 +91,50 @@ class Controller(ABC):
         return self.compute(t, state)
 
     def reset(self) -> None:  # noqa: B027 - stateless controllers have nothing to reset
-        """Return to the initial adaptive state."""
+        """Return to the initial adaptive state (every run starts here)."""
+
+    def compiled_law(self) -> CompiledLaw | None:
+        """The law's compiled form, or None where it has none (the default)."""
+        return None
+
+    def _overrides_compute(self, owner: type) -> bool:
+        """Whether a subclass replaced ``owner``'s arithmetic (then its compiled form, which
+        is ``owner``'s, does not describe it)."""
+        return type(self).compute is not owner.compute  # type: ignore[attr-defined]
+
+    def law_inputs(self, t: float, state: ControllerInput, reference: ReferenceSample) -> LawInputs:
+        """The :class:`~hybridctl.kernels.LawInputs` of the compiled law at (t, state): this
+        controller's own constraint model evaluated at the measured state, and the reference."""
+        constraint = self.constraint
+        terms = constraint.terms(state.q, state.v)
+        info = constraint.nullspace_info(state.q, terms.J)
+        return LawInputs(
+            float(t),
+            state.q,
+            state.v,
+            np.asarray(state.lam, dtype=float),
+            terms.M,
+            terms.bias,
+            terms.J,
+            terms.Jdot_v,
+            info.L,
+            constraint.tangent.dependent.astype(np.int64),
+            bool(info.rank_deficient),
+            reference.q_a,
+            reference.v_a,
+            reference.a_a,
+            reference.lam,
+        )
+
+    @staticmethod
+    def diverged(t: float, step: int = -1) -> SimulationDiverged:
+        """The error of a law whose adaptive state became non-finite at t [s]."""
+        return SimulationDiverged(
+            f"the controller's adaptive state became non-finite at t = {t:.4f} s: its "
+            "adaptation gains are too high for the step (reduce γ_w, γ_c, γ_b or dt)",
+            time=t,
+            step=step,
+        )
 
     def describe(self) -> dict[str, Any]:
         """A JSON-serialisable description (name, gains) for result metadata."""

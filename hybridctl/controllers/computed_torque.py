@@ -13,14 +13,64 @@ With an exact model and no friction or disturbance the reduced closed loop is
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
+
+import numpy as np
+from numba import njit
 
 from constraints import Constraint
-from hybridctl.controllers.base import Command, Controller, ControllerInput
+from constraints.kernels import particular_solution
+from constraints.linalg import mv
+from hybridctl.controllers.base import Command, CompiledLaw, Controller, ControllerInput
 from hybridctl.controllers.gains import ComputedTorqueGains, as_vector
+from hybridctl.kernels import LawInputs, register_law
 from hybridctl.references import Reference
 
-__all__ = ["ComputedTorqueController"]
+__all__ = ["ComputedTorqueController", "ComputedTorqueLaw", "computed_torque_command"]
+
+
+class ComputedTorqueLaw(NamedTuple):
+    """The law's gains and indices, as its compiled form reads them."""
+
+    q_index: np.ndarray
+    """Configuration indices of the independent coordinates (k,) int64."""
+    v_index: np.ndarray
+    """Their velocity indices (k,) int64."""
+    k_p: np.ndarray
+    """(k,) [1/s²]."""
+    k_v: np.ndarray
+    """(k,) [1/s]."""
+    k_f: np.ndarray
+    """(m,) [-]."""
+
+
+@njit(cache=True)
+def computed_torque_command(
+    law: ComputedTorqueLaw, memory: np.ndarray, inputs: LawInputs
+) -> tuple[np.ndarray, np.ndarray, bool]:
+    """τ₀ = M (L a*_a + L̇ q̇_a) + C q̇ + G + J_Φᵀ(1 + k_f) λ_d and T = −J_Φᵀ k_f (the module
+    docstring); the law has no state (``memory`` is empty)."""
+    k = law.q_index.shape[0]
+    a_star = np.empty(k)
+    for i in range(k):
+        e = inputs.q[law.q_index[i]] - inputs.q_a_desired[i]
+        e_dot = inputs.v[law.v_index[i]] - inputs.v_a_desired[i]
+        a_star[i] = inputs.a_a_desired[i] - law.k_v[i] * e_dot - law.k_p[i] * e
+    J = inputs.J
+    drift = particular_solution(J, -inputs.Jdot_v, inputs.dependent, inputs.rank_deficient)
+    tau = mv(inputs.M, mv(inputs.L, a_star) + drift) + inputs.bias
+    m, nv = J.shape
+    T = np.empty((nv, m))
+    for i in range(nv):
+        for j in range(m):
+            tau[i] += J[j, i] * ((1.0 + law.k_f[j]) * inputs.lam_desired[j])
+            T[i, j] = -(J[j, i] * law.k_f[j])
+    return tau, T, True
+
+
+register_law(ComputedTorqueLaw, computed_torque_command)
+
+_NO_MEMORY = np.zeros(0)
 
 
 class ComputedTorqueController(Controller):
@@ -33,6 +83,7 @@ class ComputedTorqueController(Controller):
     """
 
     name = "computed-torque"
+    closes_force_loop = True
 
     def __init__(
         self,
@@ -48,22 +99,26 @@ class ComputedTorqueController(Controller):
         self._k_v = as_vector(self.gains.k_v, k, "k_v", "1/s")
         self._k_f = as_vector(self.gains.k_f, m, "k_f", "-")
 
-    def compute(self, t: float, state: ControllerInput) -> Command:
+    def _law(self) -> ComputedTorqueLaw:
         constraint = self.constraint
-        q, v = state.q, state.v
-        terms = constraint.terms(q, v)
-        info = constraint.nullspace_info(q, terms.J)
-        reference = self.reference.at(t)
-        e = q[constraint.independent_q_indices] - reference.q_a
-        e_dot = v[constraint.independent_indices] - reference.v_a
-        a_star = reference.a_a - self._k_v * e_dot - self._k_p * e
-        drift = constraint.tangent.particular_solution(terms.J, -terms.Jdot_v, info.rank_deficient)
-        tau = (
-            terms.M @ (info.L @ a_star + drift)
-            + terms.bias
-            + terms.J.T @ ((1.0 + self._k_f) * reference.lam)
+        return ComputedTorqueLaw(
+            constraint.independent_q_indices.astype(np.int64),
+            constraint.independent_indices.astype(np.int64),
+            self._k_p,
+            self._k_v,
+            self._k_f,
         )
-        return Command(tau, -(terms.J.T * self._k_f), reference.q, reference.v, reference.lam)
+
+    def compiled_law(self) -> CompiledLaw | None:
+        if self._overrides_compute(ComputedTorqueController):
+            return None
+        return CompiledLaw(self._law(), _NO_MEMORY)
+
+    def compute(self, t: float, state: ControllerInput) -> Command:
+        reference = self.reference.at(t)
+        inputs = self.law_inputs(t, state, reference)
+        tau, force_feedback, _ = computed_torque_command(self._law(), _NO_MEMORY, inputs)
+        return Command(tau, force_feedback, reference.q, reference.v, reference.lam)
 
     def describe(self) -> dict[str, Any]:
         return {

@@ -31,38 +31,136 @@ from __future__ import annotations
 from typing import Any, NamedTuple
 
 import numpy as np
+from numba import njit
 
 from constraints import Constraint
-from hybridctl.controllers.base import Command, Controller, ControllerInput
+from hybridctl.controllers.base import Command, CompiledLaw, Controller, ControllerInput
 from hybridctl.controllers.gains import FNNSMCGains, as_vector
-from hybridctl.fnn import FNNState, FuzzyNeuralNetwork
-from hybridctl.kernels import sliding_mode_torque
+from hybridctl.fnn import FNNState
+from hybridctl.kernels import (
+    LawInputs,
+    fnn_euler_update,
+    fnn_output_and_rates,
+    register_law,
+    sliding_mode_torque,
+)
 from hybridctl.references import Reference
 
-_MIN_WIDTH = 1e-6
+MIN_WIDTH = 1e-6
 """Lower bound of the FNN widths b [(rad/s)²] (the projection of the adaptive law on b > 0)."""
 
-__all__ = ["FNNSlidingModeController", "SlidingModeController", "SlidingModeKernel"]
+__all__ = [
+    "MIN_WIDTH",
+    "FNNMemory",
+    "FNNSlidingModeController",
+    "SlidingModeController",
+    "SlidingModeLaw",
+    "sliding_mode_command",
+]
 
 
-class SlidingModeKernel(NamedTuple):
-    """What :func:`hybridctl.kernels.fnn_smc_rigid_step` reads and updates: the gains, and the
-    FNN's state and pending rates (shared with the controller, updated in place)."""
+class SlidingModeLaw(NamedTuple):
+    """The fixed part of the law, as its compiled form reads it."""
 
+    q_index: np.ndarray
+    """Configuration indices of the independent coordinates (k,) int64."""
+    v_index: np.ndarray
+    """Their velocity indices (k,) int64."""
     k1: np.ndarray
+    """Sliding-surface slope (k,) [1/s]."""
     k_d: np.ndarray
+    """Damping on σ (nv,) [N·m·s/rad]."""
     k_r: np.ndarray
+    """Switching gain (nv,) [N·m]."""
     A: np.ndarray
+    """Force-error feedback A_λ (m,) [-]."""
     boundary_layer: float
+    """0 for sign(σ), else the boundary layer [rad/s]."""
     use_fnn: bool
+    """Whether the FNN compensation Ŵᵀĥ is added."""
+    force_input: bool
+    """FNN input (σ, λ − λ_d) instead of σ."""
+    gammas: np.ndarray
+    """(γ_w, γ_c, γ_b, minimum width)."""
+
+
+class FNNMemory(NamedTuple):
+    """The law's state, updated in place: the FNN's (W, c, b), the adaptive rates of the last call
+    (integrated over the time to the next call, explicit Euler), and the time of that call."""
+
     W: np.ndarray
     c: np.ndarray
     b: np.ndarray
-    gammas: np.ndarray
-    """(γ_w, γ_c, γ_b, min_width)."""
     W_rate: np.ndarray
     c_rate: np.ndarray
     b_rate: np.ndarray
+    clock: np.ndarray
+    """(time of the last call [s], whether there was one) (2,)."""
+
+
+@njit(cache=True)
+def sliding_mode_command(
+    law: SlidingModeLaw, memory: FNNMemory, inputs: LawInputs
+) -> tuple[np.ndarray, np.ndarray, bool]:
+    """τ₀, the force feedback T and whether the FNN stayed finite (eqs. 10, 11, 19, 20).
+
+    First the adaptive state is advanced over the time since the last call with that call's
+    rates (:func:`~hybridctl.kernels.fnn_euler_update`); then
+    τ₀ = −k_d σ − k_r sw(σ) + J_Φᵀ(1 + A_λ)λ_d + Ŵᵀĥ(x), T = −J_Φᵀ A_λ, and the new rates are
+    stored.
+    """
+    q, v = inputs.q, inputs.v
+    k = law.q_index.shape[0]
+    q_a = np.empty(k)
+    v_a = np.empty(k)
+    for i in range(k):
+        q_a[i] = q[law.q_index[i]]
+        v_a[i] = v[law.v_index[i]]
+    clock, t = memory.clock, inputs.t
+    finite = True
+    if law.use_fnn and clock[1] > 0.0 and t > clock[0]:
+        finite = fnn_euler_update(
+            memory.W,
+            memory.c,
+            memory.b,
+            memory.W_rate,
+            memory.c_rate,
+            memory.b_rate,
+            t - clock[0],
+            law.gammas[3],
+        )
+    tau, sigma, T = sliding_mode_torque(
+        q_a,
+        v_a,
+        inputs.q_a_desired,
+        inputs.v_a_desired,
+        inputs.L,
+        inputs.J,
+        inputs.lam_desired,
+        law.k1,
+        law.k_d,
+        law.k_r,
+        law.A,
+        law.boundary_layer,
+    )
+    if law.use_fnn:
+        if law.force_input:
+            x = np.concatenate((sigma, inputs.lam - inputs.lam_desired))
+        else:
+            x = sigma
+        y, W_dot, c_dot, b_dot = fnn_output_and_rates(
+            x, sigma, memory.W, memory.c, memory.b, law.gammas[0], law.gammas[1], law.gammas[2]
+        )
+        tau = tau + y
+        memory.W_rate[:, :] = W_dot
+        memory.c_rate[:, :] = c_dot
+        memory.b_rate[:, :] = b_dot
+    clock[0] = t
+    clock[1] = 1.0
+    return tau, T, finite
+
+
+register_law(SlidingModeLaw, sliding_mode_command)
 
 
 class FNNSlidingModeController(Controller):
@@ -78,6 +176,7 @@ class FNNSlidingModeController(Controller):
     """
 
     name = "fnn-smc"
+    closes_force_loop = True
 
     def __init__(
         self,
@@ -99,95 +198,56 @@ class FNNSlidingModeController(Controller):
         self._k_d = as_vector(g.k_d, nv, "k_d", "N·m·s/rad")
         self._k_r = as_vector(g.k_r, nv, "k_r", "N·m")
         self._A = as_vector(g.A_lambda, m, "A_lambda", "-")
-        self._boundary_layer = 0.0 if g.switching == "sign" else float(g.boundary_layer)
         self.use_fnn = use_fnn
         n_inputs = nv + (m if g.fnn_input == "sigma-force" else 0)
         self._initial_state = FNNState.uniform_grid(n_inputs, nv, np.asarray(g.centres), g.width)
-        self.fnn = FuzzyNeuralNetwork(self._initial_state.copy())
-        self._pending: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-        self._t_last: float | None = None
-        self._zero_tau = np.zeros(nv)
+        self.reset()
 
     def reset(self) -> None:
-        self.fnn = FuzzyNeuralNetwork(self._initial_state.copy())
-        self._pending = None
-        self._t_last = None
-
-    @property
-    def state(self) -> FNNState:
-        """The FNN's adaptive state (W, c, b)."""
-        return self.fnn.state
-
-    def compute(self, t: float, state: ControllerInput) -> Command:
-        constraint = self.constraint
-        if self._pending is not None and self._t_last is not None and t > self._t_last:
-            self.fnn.apply_rates(self._pending, t - self._t_last, _MIN_WIDTH, check=False)
-        q, v = state.q, state.v
-        terms = constraint.terms(q, v)
-        L = constraint.nullspace_info(q, terms.J).L
-        reference = self.reference.at(t)
-        g = self.gains
-        tau, sigma, force_feedback = sliding_mode_torque(
-            q[constraint.independent_q_indices],
-            v[constraint.independent_indices],
-            reference.q_a,
-            reference.v_a,
-            L,
-            terms.J,
-            reference.lam,
-            self._k1,
-            self._k_d,
-            self._k_r,
-            self._A,
-            self._boundary_layer,
-        )
-        if self.use_fnn:
-            x = (
-                sigma
-                if g.fnn_input == "sigma"
-                else np.concatenate([sigma, state.lam - reference.lam])
-            )
-            output, self._pending = self.fnn.output_and_rates(
-                x, sigma, g.gamma_w, g.gamma_c, g.gamma_b
-            )
-            tau = tau + output
-        self._t_last = t
-        return Command(tau, force_feedback, reference.q, reference.v, reference.lam)
-
-    def kernel(self) -> SlidingModeKernel | None:
-        """The law's data for the compiled closed-loop step, or None where it has none (an
-        FNN input other than σ). The FNN's adaptive state and pending rates are shared."""
-        if self.gains.fnn_input != "sigma":
-            return None
-        state, g = self.fnn.state, self.gains
-        if self._pending is None:
-            self._pending = (np.zeros_like(state.W), np.zeros_like(state.c), np.zeros_like(state.b))
-        W_rate, c_rate, b_rate = self._pending
-        return SlidingModeKernel(
-            self._k1,
-            self._k_d,
-            self._k_r,
-            self._A,
-            self._boundary_layer,
-            self.use_fnn,
+        state = self._initial_state.copy()
+        self._memory = FNNMemory(
             state.W,
             state.c,
             state.b,
-            np.array([g.gamma_w, g.gamma_c, g.gamma_b, _MIN_WIDTH]),
-            W_rate,
-            c_rate,
-            b_rate,
+            np.zeros_like(state.W),
+            np.zeros_like(state.c),
+            np.zeros_like(state.b),
+            np.zeros(2),
         )
 
-    def elapsed_since_last_call(self, t: float) -> float:
-        """Time over which the pending adaptive rates are integrated at a call at t [s]."""
-        if self._t_last is None or t <= self._t_last:
-            return 0.0
-        return t - self._t_last
+    @property
+    def state(self) -> FNNState:
+        """The FNN's adaptive state (W, c, b) (the arrays the law updates)."""
+        memory = self._memory
+        return FNNState(memory.W, memory.c, memory.b)
 
-    def record_call(self, t: float) -> None:
-        """Bookkeeping of a compiled step taken at t [s] (what :meth:`compute` does itself)."""
-        self._t_last = t
+    def _law(self) -> SlidingModeLaw:
+        g, constraint = self.gains, self.constraint
+        return SlidingModeLaw(
+            constraint.independent_q_indices.astype(np.int64),
+            constraint.independent_indices.astype(np.int64),
+            self._k1,
+            self._k_d,
+            self._k_r,
+            self._A,
+            0.0 if g.switching == "sign" else float(g.boundary_layer),
+            self.use_fnn,
+            g.fnn_input == "sigma-force",
+            np.array([g.gamma_w, g.gamma_c, g.gamma_b, MIN_WIDTH]),
+        )
+
+    def compiled_law(self) -> CompiledLaw | None:
+        if self._overrides_compute(FNNSlidingModeController):
+            return None
+        return CompiledLaw(self._law(), self._memory)
+
+    def compute(self, t: float, state: ControllerInput) -> Command:
+        reference = self.reference.at(t)
+        inputs = self.law_inputs(t, state, reference)
+        tau, force_feedback, finite = sliding_mode_command(self._law(), self._memory, inputs)
+        if not finite:
+            raise self.diverged(t)
+        return Command(tau, force_feedback, reference.q, reference.v, reference.lam)
 
     def describe(self) -> dict[str, Any]:
         return {

@@ -17,10 +17,24 @@ import numpy as np
 
 from constraints import Constraint
 from hybridctl.controllers.base import Command
+from hybridctl.kernels import PlantInputs
 from hybridctl.plant.disturbance import NoDisturbance
-from hybridctl.plant.friction import JointFriction
+from hybridctl.plant.friction import FrictionParameters, JointFriction
 
-__all__ = ["Plant", "PlantEvaluation"]
+__all__ = ["CompiledPlant", "Plant", "PlantEvaluation"]
+
+
+class CompiledPlant(NamedTuple):
+    """A plant's compiled form (see :func:`hybridctl.kernels.register_plant`)."""
+
+    dynamics: Any
+    """The registered record of its dynamics."""
+    friction: FrictionParameters
+    """Its joint friction."""
+    correction: bool
+    """Whether the state is put back on the constraint after each step (:meth:`Plant.correct`)."""
+    hold_independent: bool
+    """Whether that correction moves only the dependent coordinates."""
 
 
 class PlantEvaluation(NamedTuple):
@@ -65,10 +79,56 @@ class Plant(ABC):
         self.robot = constraint.robot
         self.friction = JointFriction() if friction is None else friction
         self.disturbance = NoDisturbance(self.robot.nv) if disturbance is None else disturbance
-        self._zero_friction = np.zeros(self.robot.nv)
 
-    def _friction(self, v: np.ndarray) -> np.ndarray:
-        return self._zero_friction if self.friction.is_zero else self.friction(v)
+    def compiled_plant(self) -> CompiledPlant | None:
+        """The plant's compiled form, or None where it has none (a friction that is not a
+        :class:`~hybridctl.plant.friction.JointFriction`, or a subclass that overrides
+        :meth:`evaluate`); the default has none."""
+        return None
+
+    def _compiled_friction(self, owner: type) -> FrictionParameters | None:
+        """The friction's compiled form where this plant is ``owner``'s arithmetic."""
+        if type(self).evaluate is not owner.evaluate or type(self.friction) is not JointFriction:  # type: ignore[attr-defined]
+            return None
+        return self.friction.parameters(self.robot.nv)
+
+    def plant_inputs(
+        self,
+        t: float,
+        q: np.ndarray,
+        v: np.ndarray,
+        command: Command,
+        lam_measured: np.ndarray | None,
+    ) -> tuple[PlantInputs, float, bool]:
+        """The :class:`~hybridctl.kernels.PlantInputs` of the compiled dynamics at (t, q, v),
+        with σ_min(J_b) and the rank-loss flag."""
+        constraint = self.constraint
+        terms = constraint.terms(q, v)
+        info = constraint.nullspace_info(q, terms.J)
+        m, nv = constraint.m, self.robot.nv
+        T = command.force_feedback
+        return (
+            PlantInputs(
+                terms.M,
+                terms.M_inv,
+                terms.bias,
+                terms.phi,
+                terms.J,
+                terms.Jdot_v,
+                info.L,
+                constraint.tangent.dependent.astype(np.int64),
+                bool(info.rank_deficient),
+                v,
+                command.tau,
+                np.zeros((nv, m)) if T is None else T,
+                np.zeros(m) if lam_measured is None else lam_measured,
+                lam_measured is None,
+                self.friction(v),
+                np.asarray(self.disturbance(t), dtype=float),
+            ),
+            info.sigma_min,
+            bool(info.rank_deficient),
+        )
 
     @abstractmethod
     def evaluate(
@@ -87,9 +147,14 @@ class Plant(ABC):
         """
 
     def correct(
-        self, q: np.ndarray, v: np.ndarray
+        self, q: np.ndarray, v: np.ndarray, J_step: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """Post-step correction of the state; none by default.
+
+        Args:
+            q, v: the state the step reached.
+            J_step: J_Φ at the start of the step (m, nv): the normals the step's constraint
+                force acted along, and so those of a correcting impulse.
 
         Returns:
             q, v and the constraint impulse Λ (m,) [N·s] the correction applied (None if none):

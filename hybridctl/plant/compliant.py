@@ -9,17 +9,45 @@ r"""A compliant surface: a stiff spring-damper along the constraint direction.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
+from numba import njit
 
 from constraints import Constraint
+from constraints.linalg import mv
 from hybridctl.controllers.base import Command
 from hybridctl.exceptions import InvalidParameterError
-from hybridctl.plant.base import Plant, PlantEvaluation
+from hybridctl.kernels import PlantInputs, register_plant
+from hybridctl.plant.base import CompiledPlant, Plant, PlantEvaluation
 from hybridctl.plant.friction import JointFriction
 
-__all__ = ["CompliantPlant"]
+__all__ = ["CompliantDynamics", "CompliantPlant", "compliant_response"]
+
+
+class CompliantDynamics(NamedTuple):
+    """The contact's spring and damper, as the compiled form reads them."""
+
+    stiffness: np.ndarray
+    """k (m,) [N/m]."""
+    damping: np.ndarray
+    """c (m,) [N·s/m]."""
+
+
+@njit(cache=True)
+def compliant_response(
+    plant: CompliantDynamics, inputs: PlantInputs
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """λ = k Φ + c J_Φ v, τ = τ₀ + T λ_meas (λ_meas = λ with the ideal sensor) and
+    q̈ = M⁻¹(τ − C v − G − f − d − J_Φᵀ λ)."""
+    J = inputs.J
+    lam = plant.stiffness * inputs.phi + plant.damping * mv(J, inputs.v)
+    tau = inputs.tau0 + mv(inputs.T, lam if inputs.ideal else inputs.lam_measured)
+    rhs = tau - inputs.bias - inputs.friction - inputs.disturbance - mv(J.T.copy(), lam)
+    return mv(inputs.M_inv, rhs), lam, tau
+
+
+register_plant(CompliantDynamics, compliant_response)
 
 
 class CompliantPlant(Plant):
@@ -54,6 +82,14 @@ class CompliantPlant(Plant):
                 f"contact stiffness must be > 0 [N/m]; got {self.stiffness}"
             )
 
+    def compiled_plant(self) -> CompiledPlant | None:
+        friction = self._compiled_friction(CompliantPlant)
+        if friction is None:
+            return None
+        return CompiledPlant(
+            CompliantDynamics(self.stiffness, self.damping), friction, False, False
+        )
+
     def evaluate(
         self,
         t: float,
@@ -62,16 +98,10 @@ class CompliantPlant(Plant):
         command: Command,
         lam_measured: np.ndarray | None,
     ) -> PlantEvaluation:
-        terms = self.constraint.terms(q, v)
-        J = terms.J
-        lam = self.stiffness * terms.phi + self.damping * (J @ v)
-        tau = command.applied_torque(lam if lam_measured is None else lam_measured)
-        friction = self._friction(v)
-        disturbance = self.disturbance(t)
-        a = terms.M_inv @ (tau - terms.bias - friction - disturbance - J.T @ lam)
-        info = self.constraint.nullspace_info(q, J)
+        inputs, sigma_min, rank_deficient = self.plant_inputs(t, q, v, command, lam_measured)
+        a, lam, tau = compliant_response(CompliantDynamics(self.stiffness, self.damping), inputs)
         return PlantEvaluation(
-            a, lam, tau, friction, disturbance, terms.phi, info.sigma_min, info.rank_deficient
+            a, lam, tau, inputs.friction, inputs.disturbance, inputs.phi, sigma_min, rank_deficient
         )
 
     def describe(self) -> dict[str, Any]:

@@ -6,7 +6,22 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["NoDisturbance", "PaperDisturbance", "SinusoidalDisturbance"]
+from hybridctl.exceptions import InvalidParameterError
+
+__all__ = ["NoDisturbance", "PaperDisturbance", "SinusoidalDisturbance", "sample_disturbance"]
+
+
+def sample_disturbance(disturbance: Any, times: np.ndarray, nv: int) -> np.ndarray:
+    """d(t) of any disturbance at every time of ``times``: (N, nv) [N·m], by its ``sample``
+    method where it has one, else one call per time."""
+    sample = getattr(disturbance, "sample", None)
+    table = sample(times) if sample is not None else [disturbance(float(t)) for t in times]
+    table = np.asarray(table, dtype=float).reshape(len(times), -1)
+    if table.shape[1] != nv:
+        raise InvalidParameterError(
+            f"the disturbance returns {table.shape[1]} torques; the arm has {nv} joints"
+        )
+    return table
 
 
 class SinusoidalDisturbance:
@@ -24,6 +39,10 @@ class SinusoidalDisturbance:
 
     def __call__(self, t: float) -> np.ndarray:
         return self.amplitudes * np.sin(self._omega * t)
+
+    def sample(self, times: np.ndarray) -> np.ndarray:
+        """d at every time of ``times`` (N,) [s]: (N, nv) [N·m]."""
+        return self.amplitudes * np.sin(np.asarray(times)[:, None] * self._omega)
 
     def describe(self) -> dict[str, Any]:
         return {
@@ -51,6 +70,10 @@ class NoDisturbance:
 
     def __call__(self, t: float) -> np.ndarray:
         return self._zero
+
+    def sample(self, times: np.ndarray) -> np.ndarray:
+        """Zeros (N, nv)."""
+        return np.zeros((len(times), self._zero.shape[0]))
 
     def describe(self) -> dict[str, Any]:
         return {"kind": "none"}

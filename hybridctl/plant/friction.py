@@ -6,13 +6,31 @@ r"""Joint friction: viscous plus smoothed Coulomb, per joint.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
+from numba import njit
 
 from hybridctl.exceptions import InvalidParameterError
 
-__all__ = ["JointFriction"]
+__all__ = ["FrictionParameters", "JointFriction", "joint_friction"]
+
+
+class FrictionParameters(NamedTuple):
+    """Per-joint friction coefficients, as the compiled form reads them."""
+
+    viscous: np.ndarray
+    """b (nv,) [N·m·s/rad]."""
+    coulomb: np.ndarray
+    """f_c (nv,) [N·m]."""
+    inverse_smoothing: float
+    """1/v_s [s/rad]."""
+
+
+@njit(cache=True)
+def joint_friction(parameters: FrictionParameters, v: np.ndarray) -> np.ndarray:
+    """f(q̇) = b q̇ + f_c tanh(q̇ / v_s) (nv,) [N·m]."""
+    return parameters.viscous * v + parameters.coulomb * np.tanh(v * parameters.inverse_smoothing)
 
 
 @dataclass(frozen=True)
@@ -55,9 +73,22 @@ class JointFriction:
         """True when both coefficients vanish."""
         return self._zero
 
+    def parameters(self, nv: int) -> FrictionParameters:
+        """The coefficients for an arm of nv joints (scalars broadcast), for compiled code."""
+        try:
+            viscous = np.broadcast_to(self._b, (nv,)).astype(float)
+            coulomb = np.broadcast_to(self._fc, (nv,)).astype(float)
+        except ValueError:
+            raise InvalidParameterError(
+                f"friction coefficients must be scalars or have {nv} entries (one per joint); "
+                f"got viscous {self._b.tolist()}, coulomb {self._fc.tolist()}"
+            ) from None
+        return FrictionParameters(viscous, coulomb, self._inverse_smoothing)
+
     def __call__(self, v: np.ndarray) -> np.ndarray:
         """f(v) (nv,) [N·m]."""
-        return self._b * v + self._fc * np.tanh(v * self._inverse_smoothing)
+        v = np.asarray(v, dtype=float)
+        return joint_friction(self.parameters(v.shape[0]), v)
 
     def describe(self) -> dict[str, Any]:
         return {

@@ -33,18 +33,49 @@ Away from rank loss both give the same q̈ and λ as Pinocchio's KKT routine (te
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
+from numba import njit
 
 from constraints import Constraint
+from constraints.linalg import mv
 from hybridctl.controllers.base import Command
 from hybridctl.exceptions import InvalidParameterError
-from hybridctl.kernels import constrained_dynamics
-from hybridctl.plant.base import Plant, PlantEvaluation
+from hybridctl.kernels import PlantInputs, constrained_dynamics, register_plant
+from hybridctl.plant.base import CompiledPlant, Plant, PlantEvaluation
 from hybridctl.plant.friction import JointFriction
 
-__all__ = ["RigidPlant"]
+__all__ = ["RigidDynamics", "RigidPlant", "rigid_response"]
+
+
+class RigidDynamics(NamedTuple):
+    """The rigid plant's settings, as its compiled form reads them."""
+
+    reduced: bool
+    """The ``"reduced"`` formulation (else ``"kkt"``)."""
+    baumgarte: tuple[float, float]
+    """(α, β) [1/s] of the drift correction (``"kkt"``)."""
+    force_damping: float
+    """ε of the damped solve for λ at rank loss."""
+
+
+@njit(cache=True)
+def rigid_response(
+    plant: RigidDynamics, inputs: PlantInputs
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """q̈, λ, τ (the module docstring): with the ideal sensor the force feedback is solved with
+    λ; otherwise τ₀ + T λ_meas is a known torque."""
+    if inputs.ideal:
+        tau0 = inputs.tau0
+    else:
+        tau0 = inputs.tau0 + mv(inputs.T, inputs.lam_measured)
+    return constrained_dynamics(
+        inputs, tau0, inputs.ideal, plant.reduced, plant.baumgarte, plant.force_damping
+    )
+
+
+register_plant(RigidDynamics, rigid_response)
 
 
 class RigidPlant(Plant):
@@ -86,8 +117,20 @@ class RigidPlant(Plant):
         self.baumgarte = (alpha, beta)
         self.projection = bool(projection)
         self.force_damping = float(force_damping)
-        self._last_J: np.ndarray | None = None
-        self._no_feedback = np.zeros((self.robot.nv, constraint.m))
+
+    def _dynamics(self) -> RigidDynamics:
+        return RigidDynamics(self.formulation == "reduced", self.baumgarte, self.force_damping)
+
+    def compiled_plant(self) -> CompiledPlant | None:
+        friction = self._compiled_friction(RigidPlant)
+        if friction is None:
+            return None
+        return CompiledPlant(
+            self._dynamics(),
+            friction,
+            self.projection or self.formulation == "reduced",
+            self.formulation == "reduced",
+        )
 
     def evaluate(
         self,
@@ -97,67 +140,19 @@ class RigidPlant(Plant):
         command: Command,
         lam_measured: np.ndarray | None,
     ) -> PlantEvaluation:
-        constraint = self.constraint
-        terms = constraint.terms(q, v)
-        J = terms.J
-        self._last_J = J
-        friction = self._friction(v)
-        disturbance = self.disturbance(t)
-        feedback = command.force_feedback
-        joint_solve = lam_measured is None and feedback is not None
-        if lam_measured is None:
-            tau0 = command.tau
-        else:
-            tau0 = command.applied_torque(lam_measured)
-        info = constraint.nullspace_info(q, J)
-        alpha, beta = self.baumgarte
-        a, lam, tau = constrained_dynamics(
-            terms.M,
-            terms.M_inv,
-            terms.bias,
-            J,
-            terms.Jdot_v,
-            terms.phi,
-            v,
-            tau0,
-            feedback if joint_solve and feedback is not None else self._no_feedback,
-            joint_solve,
-            friction,
-            disturbance,
-            info.L,
-            constraint.tangent.dependent,
-            self.formulation == "reduced",
-            info.rank_deficient,
-            alpha,
-            beta,
-            self.force_damping,
-        )
+        inputs, sigma_min, rank_deficient = self.plant_inputs(t, q, v, command, lam_measured)
+        a, lam, tau = rigid_response(self._dynamics(), inputs)
         return PlantEvaluation(
-            a, lam, tau, friction, disturbance, terms.phi, info.sigma_min, info.rank_deficient
+            a, lam, tau, inputs.friction, inputs.disturbance, inputs.phi, sigma_min, rank_deficient
         )
-
-    def kernel_parameters(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-        """(reduced, α, β, damping) and the friction's viscous and Coulomb coefficients (nv,) and
-        1/v_s, for the compiled closed-loop step."""
-        alpha, beta = self.baumgarte
-        flags = np.array([float(self.formulation == "reduced"), alpha, beta, self.force_damping])
-        nv = self.robot.nv
-        friction = self.friction
-        viscous = np.broadcast_to(np.asarray(friction.viscous, dtype=float), (nv,)).copy()
-        coulomb = np.broadcast_to(np.asarray(friction.coulomb, dtype=float), (nv,)).copy()
-        return flags, viscous, coulomb, 1.0 / friction.smoothing_velocity
-
-    def remember_jacobian(self, J: np.ndarray) -> None:
-        """The J_Φ of the step being taken, for the post-step impulse (see :meth:`correct`)."""
-        self._last_J = J
 
     def correct(
-        self, q: np.ndarray, v: np.ndarray
+        self, q: np.ndarray, v: np.ndarray, J_step: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         if not self.projection and self.formulation == "kkt":
             return q, v, None
         return self.constraint.correct_state(
-            q, v, self._last_J, hold_independent=self.formulation == "reduced"
+            q, v, J_step, hold_independent=self.formulation == "reduced"
         )
 
     def describe(self) -> dict[str, Any]:

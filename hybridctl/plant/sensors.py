@@ -12,13 +12,40 @@ r"""Force sensing: what λ the controller's force feedback sees.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
+from numba import njit
 
 from hybridctl.exceptions import InvalidParameterError
 
-__all__ = ["ForceSensor", "IdealForceSensor", "SampledForceSensor"]
+__all__ = [
+    "CompiledSensor",
+    "ForceSensor",
+    "IdealForceSensor",
+    "SampledForceSensor",
+    "filter_update",
+]
+
+
+class CompiledSensor(NamedTuple):
+    """A force sensor as the compiled step runs it, for one run of n steps."""
+
+    ideal: bool
+    """The force feedback sees the λ being solved (the algebraic loop)."""
+    alpha: float
+    """Filter coefficient α = dt / (τ_f + dt) (1: no filter)."""
+    value: np.ndarray
+    """The measurement (m,) [N], updated in place."""
+    noise: np.ndarray
+    """The noise added to the k-th sample (n, m) [N], drawn before the run from the seed."""
+
+
+@njit(cache=True)
+def filter_update(value: np.ndarray, alpha: float, sample: np.ndarray) -> None:
+    """In place: y ← y + α (sample − y)."""
+    for i in range(value.shape[0]):
+        value[i] = value[i] + alpha * (sample[i] - value[i])
 
 
 class ForceSensor:
@@ -36,6 +63,11 @@ class ForceSensor:
     def update(self, lam: np.ndarray) -> None:
         """Record the constraint force of the step just taken."""
 
+    def compiled_sensor(self, n: int, m: int) -> CompiledSensor | None:
+        """The sensor's compiled form for a run of n steps with m forces, after :meth:`reset`;
+        None where it has none (the default: a user's own sensor runs in Python)."""
+        return None
+
     def describe(self) -> dict[str, Any]:
         return {"kind": self.kind}
 
@@ -44,6 +76,11 @@ class IdealForceSensor(ForceSensor):
     """λ_meas = λ at the same instant, solved jointly with the torque."""
 
     kind = "ideal"
+
+    def compiled_sensor(self, n: int, m: int) -> CompiledSensor | None:
+        if type(self) is not IdealForceSensor:
+            return None
+        return CompiledSensor(True, 1.0, np.zeros(m), np.zeros((0, m)))
 
 
 class SampledForceSensor(ForceSensor):
@@ -85,7 +122,19 @@ class SampledForceSensor(ForceSensor):
         sample = lam
         if self.noise_std > 0:
             sample = lam + self._rng.normal(0.0, self.noise_std, lam.shape)
-        self._value = self._value + self.alpha * (sample - self._value)
+        value = self._value.copy()
+        filter_update(value, self.alpha, sample)
+        self._value = value
+
+    def compiled_sensor(self, n: int, m: int) -> CompiledSensor | None:
+        if type(self) is not SampledForceSensor:
+            return None
+        noise = (
+            self._rng.normal(0.0, self.noise_std, (n, m))
+            if self.noise_std > 0
+            else np.zeros((n, m))
+        )
+        return CompiledSensor(False, self.alpha, self._value.copy(), noise)
 
     def describe(self) -> dict[str, Any]:
         return {

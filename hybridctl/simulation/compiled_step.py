@@ -1,0 +1,372 @@
+r"""The compiled step: every shipped controller, plant, friction and sensor in one compiled call.
+
+A run is a :class:`Run` (a numba ``StructRef``: one handle that compiled code reads and updates
+in place, cheap to pass on every step). Between two compiled calls Python only asks Pinocchio for
+the dynamics of the new state (:meth:`robots.Robot.evaluate_point`). Per step:
+
+1. :func:`advance`: the sensor takes the last step's force; the controller's law
+   (:func:`hybridctl.kernels.law_command`, resolved by its record's type), the friction, the
+   disturbance and the plant's dynamics (:func:`hybridctl.kernels.plant_response`); the log's
+   row k; the semi-implicit Euler step v⁺ = v + dt q̈, q⁺ = q ⊕ dt v⁺; the divergence check.
+2. Pinocchio at (q⁺, v⁺), then :func:`settle`: the constraint's terms (Φ, J_Φ, J̇_Φ v) and the
+   post-step correction: an impulse along the step's normals where only the velocity has left
+   the constraint (compiled, :func:`constraints.linalg.impulse_projection`), a Newton projection
+   in Python (:meth:`hybridctl.plant.Plant.correct`) where the position has; then the tangent
+   basis of the state the next step starts from.
+3. Where the controller's model is not the plant's (another constraint object, another robot of
+   the same joint structure), its own terms and basis at the measured state:
+   :func:`settle_controller_model`.
+
+The arithmetic is the object API's: the same kernels, called from here.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+from numba import njit, types
+from numba.experimental import structref
+
+from constraints.kernels import PointSurfaces, TangentLayout, TangentMemory, surface_terms
+from constraints.kernels import tangent_basis as basis_kernel
+from constraints.linalg import impulse_projection
+from hybridctl.kernels import LawInputs, PlantInputs, law_command, plant_response
+from hybridctl.plant.friction import joint_friction
+from hybridctl.plant.sensors import filter_update
+from hybridctl.references import ReferenceTable
+from hybridctl.simulation.divergence import is_runaway
+from hybridctl.simulation.log import SimulationLog
+from robots.robot import (
+    JointLayout,
+    _symmetric_from_upper,
+    integrate_configuration,
+    point_kinematics,
+)
+
+__all__ = [
+    "DIVERGED",
+    "LAW_NOT_FINITE",
+    "NEEDS_POSITION_CORRECTION",
+    "NEEDS_REFRESH",
+    "ModelState",
+    "Run",
+    "advance",
+    "settle",
+    "settle_controller_model",
+]
+
+DIVERGED = 1
+"""Status of :func:`advance`: the step ran away (see
+:func:`~hybridctl.simulation.divergence.is_runaway`)."""
+LAW_NOT_FINITE = 2
+"""Status of :func:`advance`: the law's adaptive state became non-finite."""
+NEEDS_REFRESH = 4
+"""Status of :func:`settle`: an impulse changed v; evaluate the state again."""
+NEEDS_POSITION_CORRECTION = 8
+"""Status of :func:`settle`: q has left the constraint; correct it in Python."""
+EVENT_MASK = 3
+"""The low bits of :func:`settle`'s status: the tangent basis's event."""
+
+
+class ModelState(NamedTuple):
+    """A constraint model as the compiled step evaluates it, with its terms at the last state
+    (arrays overwritten in place)."""
+
+    geometry: PointSurfaces
+    layout: TangentLayout
+    memory: TangentMemory
+    M: np.ndarray
+    M_inv: np.ndarray
+    bias: np.ndarray
+    phi: np.ndarray
+    J: np.ndarray
+    Jdot_v: np.ndarray
+    L: np.ndarray
+    status: np.ndarray
+    """(σ_min(J_b), rank deficient 0/1) (2,)."""
+
+
+@structref.register
+class RunType(types.StructRef):
+    def preprocess_fields(self, fields):  # type: ignore[no-untyped-def]
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class Run(structref.StructRefProxy):
+    """One run's components, tables, log and state, as compiled code holds them."""
+
+
+_RUN_FIELDS = (
+    "law",
+    "memory",
+    "dynamics",
+    "friction",
+    "plant_model",
+    "controller_model",
+    "shared_model",
+    "joints",
+    "ideal",
+    "alpha",
+    "measured",
+    "noise",
+    "reference",
+    "disturbance",
+    "log",
+    "q",
+    "v",
+    "J_step",
+    "lam",
+    "v_next",
+    "settings",
+)
+"""Fields of :class:`Run`; ``settings`` = (dt [s], velocity limit, force limit, |Φ| tolerance,
+|J_Φ v| tolerance, correct (0/1)). ``lam`` and ``v_next`` hold the last step's λ and v⁺ (for the
+divergence message); ``J_step`` its J_Φ (the normals of a correcting impulse)."""
+
+structref.define_proxy(Run, RunType, list(_RUN_FIELDS))
+
+
+@njit(cache=True)
+def _evaluate_model(
+    model: ModelState,
+    v: np.ndarray,
+    M_upper: np.ndarray,
+    M_inv: np.ndarray,
+    bias: np.ndarray,
+    placement: np.ndarray,
+    J6: np.ndarray,
+    acceleration: np.ndarray,
+    velocity: np.ndarray,
+) -> None:
+    """The model's M, M⁻¹, C v + G, Φ, J_Φ and J̇_Φ v from Pinocchio's outputs, in place."""
+    geometry = model.geometry
+    x, Jx, acceleration_bias = point_kinematics(
+        placement, J6, acceleration, velocity, geometry.offset, geometry.has_offset
+    )
+    phi, J, Jdot_v = surface_terms(geometry.kinds, geometry.params, x, Jx, acceleration_bias, v)
+    model.M[:, :] = _symmetric_from_upper(M_upper)
+    model.M_inv[:, :] = M_inv
+    model.bias[:] = bias
+    model.phi[:] = phi
+    model.J[:, :] = J
+    model.Jdot_v[:] = Jdot_v
+
+
+@njit(cache=True)
+def _update_basis(model: ModelState) -> int:
+    """The tangent basis at the model's current J_Φ; returns the basis's event."""
+    L, sigma, rank_deficient, event = basis_kernel(model.layout, model.memory, model.J)
+    model.L[:, :] = L
+    model.status[0] = sigma
+    model.status[1] = 1.0 if rank_deficient else 0.0
+    return event
+
+
+@njit(cache=True)
+def settle(
+    run: Any,
+    k: int,
+    M_upper: np.ndarray,
+    M_inv: np.ndarray,
+    bias: np.ndarray,
+    placement: np.ndarray,
+    J6: np.ndarray,
+    acceleration: np.ndarray,
+    velocity: np.ndarray,
+    check: bool,
+) -> int:
+    """Take Pinocchio's outputs at the state the last step reached (step k − 1; k = 0 for the
+    initial state) and make it the state step k starts from (see the module docstring)."""
+    model = run.plant_model
+    _evaluate_model(model, run.v, M_upper, M_inv, bias, placement, J6, acceleration, velocity)
+    settings = run.settings
+    if check and settings[5] > 0.0:
+        phi, J, v = model.phi, model.J, run.v
+        phi2 = 0.0
+        for i in range(phi.shape[0]):
+            phi2 += phi[i] * phi[i]
+        normal = J @ v
+        normal2 = 0.0
+        for i in range(normal.shape[0]):
+            normal2 += normal[i] * normal[i]
+        if phi2 > settings[3] * settings[3]:
+            return NEEDS_POSITION_CORRECTION
+        if normal2 > settings[4] * settings[4]:
+            v_new, impulse = impulse_projection(model.M_inv, J, run.J_step, v, 1e-12)
+            v[:] = v_new
+            dt = settings[0]
+            for i in range(impulse.shape[0]):
+                run.log.lam[k - 1, i] += impulse[i] / dt
+            return NEEDS_REFRESH
+    return _update_basis(model)
+
+
+@njit(cache=True)
+def settle_controller_model(
+    run: Any,
+    M_upper: np.ndarray,
+    M_inv: np.ndarray,
+    bias: np.ndarray,
+    placement: np.ndarray,
+    J6: np.ndarray,
+    acceleration: np.ndarray,
+    velocity: np.ndarray,
+) -> int:
+    """The controller's own model at the measured state (where it is not the plant's)."""
+    model = run.controller_model
+    _evaluate_model(model, run.v, M_upper, M_inv, bias, placement, J6, acceleration, velocity)
+    return _update_basis(model)
+
+
+@njit(cache=True)
+def advance(run: Any, k: int, last: bool) -> int:
+    """Step k from the settled state (see the module docstring); returns 0, :data:`DIVERGED`
+    or :data:`LAW_NOT_FINITE`. With ``last`` the step is only evaluated and logged."""
+    settings = run.settings
+    dt = settings[0]
+    log, reference, plant_model = run.log, run.reference, run.plant_model
+    m = plant_model.phi.shape[0]
+    previous = np.zeros(m) if k == 0 else log.lam[k - 1].copy()
+    if not run.ideal and k > 0:
+        sample = previous + run.noise[k - 1]
+        filter_update(run.measured, run.alpha, sample)
+    control = plant_model if run.shared_model else run.controller_model
+    q, v = run.q, run.v
+    t = k * dt
+    inputs = LawInputs(
+        t,
+        q,
+        v,
+        previous,
+        control.M,
+        control.bias,
+        control.J,
+        control.Jdot_v,
+        control.L,
+        control.layout.dependent,
+        control.status[1] > 0.5,
+        reference.q_a[k],
+        reference.v_a[k],
+        reference.a_a[k],
+        reference.lam[k],
+    )
+    tau0, T, finite = law_command(run.law, run.memory, inputs)
+    if not finite:
+        return LAW_NOT_FINITE
+    friction = joint_friction(run.friction, v)
+    disturbance = run.disturbance[k]
+    rank_deficient = plant_model.status[1] > 0.5
+    a, lam, tau = plant_response(
+        run.dynamics,
+        PlantInputs(
+            plant_model.M,
+            plant_model.M_inv,
+            plant_model.bias,
+            plant_model.phi,
+            plant_model.J,
+            plant_model.Jdot_v,
+            plant_model.L,
+            plant_model.layout.dependent,
+            rank_deficient,
+            v,
+            tau0,
+            T,
+            run.measured,
+            run.ideal,
+            friction,
+            disturbance,
+        ),
+    )
+    log.q[k] = q
+    log.v[k] = v
+    log.tau[k] = tau
+    log.lam[k] = lam
+    log.friction[k] = friction
+    log.disturbance[k] = disturbance
+    log.phi[k] = plant_model.phi
+    log.sigma_min[k] = plant_model.status[0]
+    log.rank_deficient[k] = rank_deficient
+    log.q_d[k] = reference.q[k]
+    log.v_d[k] = reference.v[k]
+    log.lam_d[k] = reference.lam[k]
+    if last:
+        return 0
+    v_next = v + dt * a
+    q_next = integrate_configuration(run.joints, q, dt * v_next)
+    run.lam[:] = lam
+    run.v_next[:] = v_next
+    if is_runaway(q_next, v_next, lam, rank_deficient, settings[1], settings[2]):
+        return DIVERGED
+    run.J_step[:, :] = plant_model.J
+    q[:] = q_next
+    v[:] = v_next
+    return 0
+
+
+def model_state(
+    geometry: PointSurfaces, layout: TangentLayout, memory: TangentMemory, nv: int
+) -> ModelState:
+    """An empty :class:`ModelState` for a constraint of m = len(geometry.kinds) surfaces."""
+    m, k = geometry.kinds.shape[0], layout.independent.shape[0]
+    return ModelState(
+        geometry,
+        layout,
+        memory,
+        np.zeros((nv, nv)),
+        np.zeros((nv, nv)),
+        np.zeros(nv),
+        np.zeros(m),
+        np.zeros((m, nv)),
+        np.zeros(m),
+        np.zeros((nv, k)),
+        np.zeros(2),
+    )
+
+
+def new_run(
+    *,
+    law: NamedTuple,
+    memory: NamedTuple,
+    dynamics: NamedTuple,
+    friction: NamedTuple,
+    plant_model: ModelState,
+    controller_model: ModelState | None,
+    joints: JointLayout,
+    sensor: NamedTuple,
+    reference: ReferenceTable,
+    disturbance: np.ndarray,
+    log: SimulationLog,
+    q: np.ndarray,
+    v: np.ndarray,
+    settings: np.ndarray,
+    J_step: np.ndarray,
+    lam: np.ndarray,
+    v_next: np.ndarray,
+) -> Run:
+    """A :class:`Run` of these components. The arrays are shared, not copied: q, v, ``J_step``
+    (the last step's J_Φ), ``lam`` and ``v_next`` (its λ and v⁺) are updated in place."""
+    m = plant_model.phi.shape[0]
+    return Run(
+        law,
+        memory,
+        dynamics,
+        friction,
+        plant_model,
+        plant_model if controller_model is None else controller_model,
+        controller_model is None,
+        joints,
+        sensor.ideal,  # type: ignore[attr-defined]
+        sensor.alpha,  # type: ignore[attr-defined]
+        sensor.value,  # type: ignore[attr-defined]
+        sensor.noise if sensor.noise.shape[0] else np.zeros((1, m)),  # type: ignore[attr-defined]
+        reference,
+        disturbance,
+        log,
+        q,
+        v,
+        J_step,
+        lam,
+        v_next,
+        settings,
+    )

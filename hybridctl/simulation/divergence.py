@@ -1,0 +1,96 @@
+"""Divergence: the one check every stepper applies, and the explanation of what went wrong."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from hybridctl.exceptions import SimulationDiverged
+
+__all__ = ["divergence_error", "is_runaway"]
+
+
+@njit(cache=True)
+def is_runaway(
+    q_next: np.ndarray,
+    v_next: np.ndarray,
+    lam: np.ndarray,
+    rank_deficient: bool,
+    velocity_limit: float,
+    force_limit: float,
+) -> bool:
+    """True when the step reached a non-finite state, ‖v⁺‖₂ ≥ the velocity limit, or
+    ‖λ‖₂ ≥ the force limit away from rank loss (where λ is the regularised multiplier)."""
+    q2 = 0.0
+    for i in range(q_next.shape[0]):
+        q2 += q_next[i] * q_next[i]
+    if not q2 < np.inf:
+        return True
+    v2 = 0.0
+    for i in range(v_next.shape[0]):
+        v2 += v_next[i] * v_next[i]
+    if not v2 < velocity_limit * velocity_limit:
+        return True
+    lam2 = 0.0
+    for i in range(lam.shape[0]):
+        lam2 += lam[i] * lam[i]
+    return not (lam2 < np.inf and (rank_deficient or lam2 < force_limit * force_limit))
+
+
+def divergence_error(
+    t: float,
+    k: int,
+    v_next: np.ndarray,
+    lam: np.ndarray,
+    *,
+    plant_kind: str,
+    sensor: Any,
+    force_feedback: bool,
+    limits: tuple[float, float],
+) -> SimulationDiverged:
+    """The error of a runaway step at t [s] (step k), with its likely cause."""
+    with np.errstate(over="ignore"):
+        return _explained(t, k, v_next, lam, plant_kind, sensor, force_feedback, limits)
+
+
+def _explained(
+    t: float,
+    k: int,
+    v_next: np.ndarray,
+    lam: np.ndarray,
+    plant_kind: str,
+    sensor: Any,
+    force_feedback: bool,
+    limits: tuple[float, float],
+) -> SimulationDiverged:
+    velocity_limit, force_limit = limits
+    what = (
+        f"‖v‖₂ = {np.linalg.norm(v_next):.3e} rad/s (limit {velocity_limit:.0e})"
+        if np.isfinite(v_next).all()
+        else "a non-finite velocity"
+    )
+    if np.isfinite(lam).all() and np.linalg.norm(lam) >= force_limit:
+        what = f"‖λ‖₂ = {np.linalg.norm(lam):.3e} N (limit {force_limit:.0e})"
+    message = f"the simulation diverged at t = {t:.4f} s (step {k}): {what}."
+    if plant_kind == "compliant":
+        message += (
+            " The contact is a stiff spring-damper: with force feedback through the ideal "
+            "sensor its effective stiffness and damping grow by (1 + A_λ), and an explicit step "
+            "is stable only while dt·√(k_eff/m) and dt·c_eff/m stay small: reduce dt, the "
+            "contact stiffness or A_λ."
+        )
+    if sensor.kind == "sampled" and force_feedback:
+        alpha = getattr(sensor, "alpha", 1.0)
+        message += (
+            " The force loop is closed through a sampled sensor: with λ_meas one sample old, "
+            "λ_k = δ_k + G λ_meas,k-1 where G is the force-feedback gain through the constraint "
+            "(−A_λ for the paper's law), so the force error follows "
+            f"e_k = (1 − α + α G) e_(k−1) with α = {alpha:.3g}; it grows whenever |1 − α(1 + A_λ)| "
+            "> 1, i.e. for A_λ > 1 without filtering (the paper uses A_λ = 10; "
+            "docs/paper-notes.md item 4). "
+            "Use the ideal sensor (the loop solved jointly, as the paper's analysis assumes), "
+            "A_λ < 1, or a filter with α < 2 / (1 + A_λ)."
+        )
+    return SimulationDiverged(message, time=t, step=k)

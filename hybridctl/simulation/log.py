@@ -1,0 +1,78 @@
+"""What a run records: one row per step, written in place."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+__all__ = ["SimulationLog", "StepRecord"]
+
+
+class StepRecord(NamedTuple):
+    """The signals of one step k, at t_k = k dt (what a stepper writes into row k)."""
+
+    q: np.ndarray
+    """Configuration (nq,)."""
+    v: np.ndarray
+    """Velocity (nv,) [rad/s]."""
+    tau: np.ndarray
+    """Applied torque (nv,) [N·m]."""
+    lam: np.ndarray
+    """Constraint force (m,) [N], including the impulse of the step's correction (Λ/dt)."""
+    friction: np.ndarray
+    """f(q̇) (nv,) [N·m]."""
+    disturbance: np.ndarray
+    """d(t) (nv,) [N·m]."""
+    phi: np.ndarray
+    """Φ(q) (m,)."""
+    sigma_min: float
+    """σ_min(J_b)."""
+    rank_deficient: bool
+    """Whether J_Φ had lost rank."""
+    q_d: np.ndarray
+    """Desired configuration (nq,); NaN where the reference gives none."""
+    v_d: np.ndarray
+    """Desired velocity (nv,); NaN where the reference gives none."""
+    lam_d: np.ndarray
+    """Desired constraint force (m,) [N]."""
+
+
+class SimulationLog(NamedTuple):
+    """The arrays of a run, one row per step (the fields of :class:`StepRecord`, stacked)."""
+
+    q: np.ndarray
+    v: np.ndarray
+    tau: np.ndarray
+    lam: np.ndarray
+    friction: np.ndarray
+    disturbance: np.ndarray
+    phi: np.ndarray
+    sigma_min: np.ndarray
+    rank_deficient: np.ndarray
+    q_d: np.ndarray
+    v_d: np.ndarray
+    lam_d: np.ndarray
+
+    @classmethod
+    def allocate(cls, n: int, nq: int, nv: int, m: int) -> SimulationLog:
+        """Room for n steps."""
+        return cls(
+            np.empty((n, nq)),
+            np.empty((n, nv)),
+            np.empty((n, nv)),
+            np.empty((n, m)),
+            np.empty((n, nv)),
+            np.empty((n, nv)),
+            np.empty((n, m)),
+            np.empty(n),
+            np.zeros(n, dtype=bool),
+            np.full((n, nq), np.nan),
+            np.full((n, nv), np.nan),
+            np.full((n, m), np.nan),
+        )
+
+    def write(self, k: int, record: StepRecord) -> None:
+        """Row k from a step's record."""
+        for column, value in zip(self, record, strict=True):
+            column[k] = value

@@ -1,0 +1,302 @@
+"""The simulation loop: one loop for every controller, plant and sensor (see the step protocol,
+:mod:`hybridctl.simulation.steppers`)."""
+
+from __future__ import annotations
+
+import logging
+import sys
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import numpy as np
+from tqdm import tqdm
+
+from constraints import SurfaceConstraint
+from constraints.constraint import Constraint
+from hybridctl.controllers.base import Controller
+from hybridctl.exceptions import InitialStateError, InvalidParameterError
+from hybridctl.integrators import INTEGRATORS
+from hybridctl.plant.base import Plant
+from hybridctl.plant.sensors import ForceSensor, IdealForceSensor
+from hybridctl.references import ReferenceTable
+from hybridctl.result import SimulationResult
+from hybridctl.simulation.divergence import divergence_error
+from hybridctl.simulation.log import SimulationLog
+from hybridctl.simulation.steppers import (
+    DIVERGED,
+    LAW_NOT_FINITE,
+    CompiledStepper,
+    ObjectStepper,
+    Stepper,
+)
+
+__all__ = ["Observer", "RunSetup", "simulate"]
+
+logger = logging.getLogger(__name__)
+
+_PROGRESS_CHUNK = 2000
+
+Observer = Callable[[float, np.ndarray, np.ndarray, np.ndarray], None]
+"""``observer(t, q, v, λ)``: told of every state the simulation reaches."""
+
+
+class RunSetup(NamedTuple):
+    """Everything a stepper needs to know about the run it takes the steps of."""
+
+    plant: Plant
+    controller: Controller
+    sensor: ForceSensor
+    integrator: str
+    dt: float
+    steps: int
+    """N, the number of logged steps (t_k = k dt, k < N)."""
+    times: np.ndarray
+    """(N,) [s]."""
+    q0: np.ndarray
+    v0: np.ndarray
+    limits: tuple[float, float]
+    """(velocity limit [rad/s], force limit [N])."""
+    correction_tolerances: tuple[float, float]
+    """(|Φ| [m], |J_Φ v| [m/s]) accepted without a post-step correction."""
+    reference_table: ReferenceTable | None
+    """The controller's reference on the time grid (compiled stepper only)."""
+
+
+def _check_positive(value: float, name: str, unit: str) -> float:
+    number = float(value)
+    if not (np.isfinite(number) and number > 0):
+        raise InvalidParameterError(
+            f"{name} must be a finite positive number [{unit}]; got {value}"
+        )
+    return number
+
+
+def simulate(
+    plant: Plant,
+    controller: Controller,
+    q0: np.ndarray,
+    v0: np.ndarray | None = None,
+    *,
+    t_end: float,
+    dt: float,
+    integrator: str = "semi-implicit-euler",
+    sensor: ForceSensor | None = None,
+    progress: bool | None = None,
+    velocity_limit: float = 1e3,
+    force_limit: float = 1e10,
+    constraint_tolerance: float = 1e-8,
+    metadata: dict[str, Any] | None = None,
+    observer: Observer | None = None,
+    stepper: str = "auto",
+) -> SimulationResult:
+    """Run the closed loop from (q0, v0) for t ∈ [0, t_end] with a fixed step.
+
+    Every run starts from the same state: the controller is reset, the sensor too, and the
+    branch history of the plant's and the controller's tangent bases is forgotten, so that
+    running the same objects twice gives the same log. The steps are taken in compiled code
+    where every component has a compiled form (see :mod:`hybridctl.simulation.steppers`), object
+    by object otherwise; both run the same arithmetic.
+
+    Args:
+        plant: the constrained arm.
+        controller: the feedback law (called once per step), with its own constraint model.
+        q0: initial configuration (nq,), on the constraint.
+        v0: initial velocity (nv,), tangent to the constraint; zero by default.
+        t_end: duration [s].
+        dt: step [s].
+        integrator: ``"semi-implicit-euler"`` or ``"rk4"`` (object by object).
+        sensor: force sensor; :class:`~hybridctl.plant.sensors.IdealForceSensor` by default.
+        progress: show a progress bar; by default when stderr is a terminal and the run has
+            ≥ 20 000 steps.
+        velocity_limit: ‖v‖₂ beyond which the run counts as diverged [rad/s].
+        force_limit: ‖λ‖₂ beyond which the run counts as diverged [N] (not applied at steps of
+            rank loss, where λ is the regularised multiplier).
+        constraint_tolerance: max |Φ(q0)| and |J_Φ v0| accepted for a rigid plant.
+        metadata: extra entries for the result's metadata (e.g. the scenario name).
+        observer: called as ``observer(t, q, v, λ)`` after every step (e.g.
+            :meth:`hybridctl.viewer.LiveViewer.follow`, which shows the run while it happens).
+        stepper: ``"auto"`` (compiled where every component has a compiled form), ``"object"``
+            (object by object, always possible) or ``"compiled"`` (raises naming the component
+            that has no compiled form).
+
+    Raises:
+        InitialStateError: q0 off the constraint or v0 across it (rigid plant).
+        SimulationDiverged: a non-finite or runaway state; the message says when and why.
+    """
+    robot, constraint = plant.robot, plant.constraint
+    dt = _check_positive(dt, "dt", "s")
+    t_end = _check_positive(t_end, "t_end", "s")
+    if integrator not in INTEGRATORS:
+        raise InvalidParameterError(
+            f"unknown integrator {integrator!r}; known: {', '.join(INTEGRATORS)}"
+        )
+    if stepper not in ("auto", "object", "compiled"):
+        raise InvalidParameterError(
+            f"stepper must be 'auto', 'object' or 'compiled'; got {stepper!r}"
+        )
+    q = robot.check_configuration(q0).copy()
+    v = np.zeros(robot.nv) if v0 is None else robot.check_velocity(v0).copy()
+    sensor = IdealForceSensor() if sensor is None else sensor
+    _start_run(plant, controller, sensor, dt)
+    if plant.kind == "rigid":
+        _check_initial_state(constraint, q, v, constraint_tolerance)
+
+    n = round(t_end / dt) + 1
+    times = np.arange(n) * dt
+    log = SimulationLog.allocate(n, robot.nq, robot.nv, constraint.m)
+    setup = RunSetup(
+        plant,
+        controller,
+        sensor,
+        integrator,
+        dt,
+        n,
+        times,
+        q,
+        v,
+        (velocity_limit, force_limit),
+        (1e-9, 1e-6),
+        None,
+    )
+    chosen = _stepper(setup, log, n, stepper)
+    show = progress if progress is not None else (n >= 20_000 and sys.stderr.isatty())
+    bar = tqdm(total=n, unit="step", disable=not show, leave=False, desc="simulating")
+    try:
+        _loop(chosen, setup, log, bar, observer)
+    finally:
+        bar.close()
+    info = {
+        "robot": robot.describe(),
+        "constraint": constraint.describe(),
+        "plant": plant.describe(),
+        "sensor": sensor.describe(),
+        "integrator": integrator,
+        "dt": dt,
+        "t_end": t_end,
+        "controller": controller.describe(),
+        "stepper": "compiled" if isinstance(chosen, CompiledStepper) else "object",
+        **(metadata or {}),
+    }
+    rank_loss_steps = int(log.rank_deficient.sum())
+    if rank_loss_steps:
+        logger.info("%d of %d steps at rank loss of J_Φ (λ regularised there)", rank_loss_steps, n)
+    return SimulationResult(t=times, **log._asdict(), metadata=info)
+
+
+def _start_run(plant: Plant, controller: Controller, sensor: ForceSensor, dt: float) -> None:
+    """Every component back to its initial state: the run owns its state."""
+    controller.reset()
+    sensor.reset(plant.constraint.m, dt)
+    models: list[Constraint] = [plant.constraint]
+    if controller.constraint is not None and controller.constraint is not plant.constraint:
+        models.append(controller.constraint)
+    for model in models:
+        model.tangent.reset()
+        model.forget_terms()
+
+
+def _stepper(setup: RunSetup, log: SimulationLog, n: int, choice: str) -> Stepper:
+    """The compiled stepper where every component has a compiled form (and ``choice`` allows
+    it), else the object one."""
+    if choice == "object":
+        return ObjectStepper(setup, log)
+    forms, missing = _compiled_forms(setup, n)
+    if forms is None:
+        if choice == "compiled":
+            raise InvalidParameterError(
+                f"stepper='compiled' is not possible: {missing} has no compiled form "
+                "(use stepper='auto' or 'object')"
+            )
+        logger.debug("object-by-object steps: %s has no compiled form", missing)
+        return ObjectStepper(setup, log)
+    controller = setup.controller
+    table = controller.reference.sample(setup.times, setup.plant.robot.nq, setup.plant.robot.nv)
+    return CompiledStepper(setup._replace(reference_table=table), log, forms)
+
+
+def _compiled_forms(setup: RunSetup, n: int) -> tuple[tuple[Any, ...] | None, str]:
+    """The components' compiled forms, or None and the name of the one that has none."""
+    plant, controller = setup.plant, setup.controller
+    if setup.integrator != "semi-implicit-euler":
+        return None, f"the integrator {setup.integrator!r}"
+    law = controller.compiled_law()
+    if law is None:
+        return None, f"the controller {type(controller).__name__}"
+    plant_form = plant.compiled_plant()
+    if plant_form is None:
+        return None, f"the plant {type(plant).__name__} (or its friction)"
+    sensor_form = setup.sensor.compiled_sensor(n, plant.constraint.m)
+    if sensor_form is None:
+        return None, f"the sensor {type(setup.sensor).__name__}"
+    models = (plant.constraint, controller.constraint)
+    geometries = [
+        model.compiled_geometry() if isinstance(model, SurfaceConstraint) else None
+        for model in models
+    ]
+    if geometries[0] is None or geometries[1] is None:
+        return None, "a constraint (joint-space, or a surface evaluated in Python)"
+    if plant.robot.joint_layout() is None:
+        return None, "a joint of the arm (neither revolute, prismatic nor continuous)"
+    if (
+        controller.constraint.robot.nv != plant.robot.nv
+        or controller.constraint.m != plant.constraint.m
+    ):
+        return None, "the controller's model (another joint structure than the plant's)"
+    for model in models:
+        model.tangent.prepare(model.jacobian(setup.q0))
+    return (law, plant_form, sensor_form, geometries[0], geometries[1]), ""
+
+
+def _loop(
+    stepper: Stepper,
+    setup: RunSetup,
+    log: SimulationLog,
+    bar: tqdm,
+    observer: Observer | None,
+) -> None:
+    """The one loop: a step, its status, the observer, the progress bar."""
+    dt, n = setup.dt, setup.steps
+    for k in range(n):
+        status = stepper.step(k)
+        if status:
+            _raise(status, stepper, setup, k)
+        if observer is not None and k < n - 1:
+            q, v = stepper.state
+            observer((k + 1) * dt, q, v, log.lam[k])
+        if k % _PROGRESS_CHUNK == 0 and k:
+            bar.update(_PROGRESS_CHUNK)
+
+
+def _raise(status: int, stepper: Stepper, setup: RunSetup, k: int) -> None:
+    t = k * setup.dt
+    if status == LAW_NOT_FINITE:
+        raise setup.controller.diverged(t, k)
+    if status == DIVERGED:
+        v_next, lam = stepper.runaway()
+        raise divergence_error(
+            t,
+            k,
+            v_next,
+            lam,
+            plant_kind=setup.plant.kind,
+            sensor=setup.sensor,
+            force_feedback=setup.controller.closes_force_loop,
+            limits=setup.limits,
+        )
+
+
+def _check_initial_state(constraint: Any, q: np.ndarray, v: np.ndarray, tolerance: float) -> None:
+    phi = constraint.phi(q)
+    if np.abs(phi).max() > tolerance:
+        raise InitialStateError(
+            f"the initial configuration is off the constraint: |Φ(q0)| = {np.abs(phi).max():.3e} "
+            f"> {tolerance:.1e}; start from constraint.project(q0) = "
+            f"{np.round(constraint.project(q), 6).tolist()}"
+        )
+    normal_velocity = constraint.jacobian(q) @ v
+    if np.abs(normal_velocity).max() > tolerance:
+        raise InitialStateError(
+            f"the initial velocity crosses the constraint: |J_Φ v0| = "
+            f"{np.abs(normal_velocity).max():.3e} > {tolerance:.1e}; use a tangent velocity "
+            "such as constraint.tangent_velocity(q0, v0)"
+        )

@@ -1,0 +1,248 @@
+"""The step protocol: what happens inside one step, object by object or compiled.
+
+A stepper is built for one run (after every component was reset) and takes step k from the
+state it holds: it computes the command and the plant's response, writes row k of the log
+(:class:`~hybridctl.simulation.log.StepRecord`), integrates, puts the state back on the
+constraint (the impulse of that correction is added to row k's λ), and hands the measured force
+to the sensor. It returns 0 or a status that :func:`hybridctl.simulate` turns into an error.
+
+- :class:`CompiledStepper`: every component has a compiled form (shipped controllers, plants,
+  joint friction and sensors on surfaces with compiled geometry, semi-implicit Euler): one or two
+  compiled calls and one Pinocchio evaluation per step (:mod:`hybridctl.simulation.compiled_step`).
+- :class:`ObjectStepper`: any controller, plant, sensor and integrator through their object API
+  (``controller(t, state)``, ``plant.evaluate(...)``), which runs the same kernels where the
+  component has them.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Any
+
+import numpy as np
+
+from hybridctl.controllers.base import ControllerInput
+from hybridctl.exceptions import SimulationDiverged
+from hybridctl.integrators import INTEGRATORS
+from hybridctl.plant.disturbance import sample_disturbance
+from hybridctl.simulation import compiled_step
+from hybridctl.simulation.divergence import is_runaway
+from hybridctl.simulation.log import SimulationLog, StepRecord
+
+__all__ = ["DIVERGED", "LAW_NOT_FINITE", "CompiledStepper", "ObjectStepper", "Stepper"]
+
+DIVERGED = compiled_step.DIVERGED
+LAW_NOT_FINITE = compiled_step.LAW_NOT_FINITE
+
+_settle: Any = compiled_step.settle
+_settle_controller_model: Any = compiled_step.settle_controller_model
+
+
+class Stepper(ABC):
+    """Takes the steps of one run (see the module docstring)."""
+
+    def __init__(self, setup: Any, log: SimulationLog) -> None:
+        self.setup = setup
+        self.log = log
+
+    @abstractmethod
+    def step(self, k: int) -> int:
+        """Step k; returns 0, :data:`DIVERGED` or :data:`LAW_NOT_FINITE`."""
+
+    @property
+    @abstractmethod
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q, v) the next step starts from (or of the step that failed)."""
+
+    @abstractmethod
+    def runaway(self) -> tuple[np.ndarray, np.ndarray]:
+        """(v⁺, λ) of the step that ran away, for the divergence message."""
+
+
+class ObjectStepper(Stepper):
+    """Object by object: ``controller(t, state)``, the sensor, the integrator's plant
+    evaluations, the plant's correction."""
+
+    def __init__(self, setup: Any, log: SimulationLog) -> None:
+        super().__init__(setup, log)
+        self._q, self._v = setup.q0.copy(), setup.v0.copy()
+        self._lam_previous = np.zeros(setup.plant.constraint.m)
+        self._integrate = INTEGRATORS[setup.integrator]
+        self._runaway: tuple[np.ndarray, np.ndarray] | None = None
+        nq, nv, m = setup.plant.robot.nq, setup.plant.robot.nv, setup.plant.constraint.m
+        self._no_q, self._no_v, self._no_lam = (
+            np.full(nq, np.nan),
+            np.full(nv, np.nan),
+            np.full(m, np.nan),
+        )
+
+    @property
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._q, self._v
+
+    def runaway(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._runaway  # type: ignore[return-value]
+
+    def step(self, k: int) -> int:
+        setup = self.setup
+        plant, sensor, dt = setup.plant, setup.sensor, setup.dt
+        t = k * dt
+        q, v = self._q, self._v
+        try:
+            command = setup.controller(t, ControllerInput(q, v, self._lam_previous))
+        except SimulationDiverged:
+            return LAW_NOT_FINITE
+        lam_measured = sensor.measure()
+        last = k == setup.steps - 1
+        if last:
+            evaluation = plant.evaluate(t, q, v, command, lam_measured)
+        else:
+            J_step = plant.constraint.terms(q, v).J
+            q_next, v_next, evaluation = self._integrate(plant, t, q, v, command, lam_measured, dt)
+        self.log.write(
+            k,
+            StepRecord(
+                q,
+                v,
+                evaluation.tau,
+                evaluation.lam,
+                evaluation.friction,
+                evaluation.disturbance,
+                evaluation.phi,
+                evaluation.sigma_min,
+                evaluation.rank_deficient,
+                self._no_q if command.q_desired is None else command.q_desired,
+                self._no_v if command.v_desired is None else command.v_desired,
+                self._no_lam if command.lam_desired is None else command.lam_desired,
+            ),
+        )
+        if last:
+            return 0
+        limits = setup.limits
+        if is_runaway(q_next, v_next, evaluation.lam, evaluation.rank_deficient, *limits):
+            self._runaway = (v_next, evaluation.lam)
+            return DIVERGED
+        self._q, self._v, impulse = plant.correct(q_next, v_next, J_step)
+        if impulse is not None:
+            self.log.lam[k] += impulse / dt
+        lam = self.log.lam[k].copy()
+        sensor.update(lam)
+        self._lam_previous = lam
+        return 0
+
+
+class CompiledStepper(Stepper):
+    """Every component compiled (see :mod:`hybridctl.simulation.compiled_step`)."""
+
+    def __init__(self, setup: Any, log: SimulationLog, forms: Any) -> None:
+        super().__init__(setup, log)
+        plant, controller = setup.plant, setup.controller
+        law, plant_form, sensor_form, plant_geometry, controller_geometry = forms
+        self._q, self._v = setup.q0.copy(), setup.v0.copy()
+        robot = plant.robot
+        self._plant_robot, self._plant_frame = robot, plant_geometry.frame_id
+        self._plant_offset = bool(plant_geometry.has_offset)
+        plant_model = compiled_step.model_state(
+            plant_geometry,
+            plant.constraint.tangent.layout(),
+            plant.constraint.tangent.memory,
+            robot.nv,
+        )
+        shared = controller.constraint is plant.constraint
+        controller_model = None
+        if not shared:
+            controller_model = compiled_step.model_state(
+                controller_geometry,
+                controller.constraint.tangent.layout(),
+                controller.constraint.tangent.memory,
+                robot.nv,
+            )
+            self._controller_robot = controller.constraint.robot
+            self._controller_frame = controller_geometry.frame_id
+            self._controller_offset = bool(controller_geometry.has_offset)
+        self._shared = shared
+        self._plant_model = plant_model
+        self._controller_model = controller_model
+        velocity_limit, force_limit = setup.limits
+        settings = np.array(
+            [
+                setup.dt,
+                velocity_limit,
+                force_limit,
+                setup.correction_tolerances[0],
+                setup.correction_tolerances[1],
+                1.0 if plant_form.correction else 0.0,
+            ]
+        )
+        m = plant.constraint.m
+        self._J_step, self._lam, self._v_next = (
+            np.zeros((m, robot.nv)),
+            np.zeros(m),
+            np.zeros(robot.nv),
+        )
+        self._run = compiled_step.new_run(
+            law=law.law,
+            memory=law.memory,
+            dynamics=plant_form.dynamics,
+            friction=plant_form.friction,
+            plant_model=plant_model,
+            controller_model=controller_model,
+            joints=robot.joint_layout(),
+            sensor=sensor_form,
+            reference=setup.reference_table,
+            disturbance=sample_disturbance(plant.disturbance, setup.times, robot.nv),
+            log=log,
+            q=self._q,
+            v=self._v,
+            settings=settings,
+            J_step=self._J_step,
+            lam=self._lam,
+            v_next=self._v_next,
+        )
+        self._last = setup.steps - 1
+        self._settle(0, check=False)
+
+    @property
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._q, self._v
+
+    def runaway(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._v_next.copy(), self._lam.copy()
+
+    def _settle(self, k: int, check: bool) -> None:
+        """Make the state the step reached the state step k starts from."""
+        q, v, run = self._q, self._v, self._run
+        raw = self._plant_robot.evaluate_point(q, v, self._plant_frame, self._plant_offset)
+        status = _settle(run, k, *raw, check)
+        if status & compiled_step.NEEDS_REFRESH:
+            raw = self._plant_robot.evaluate_point(q, v, self._plant_frame, self._plant_offset)
+            status = _settle(run, k, *raw, False)
+        elif status & compiled_step.NEEDS_POSITION_CORRECTION:
+            plant = self.setup.plant
+            q_new, v_new, impulse = plant.correct(q.copy(), v.copy(), self._J_step.copy())
+            q[:], v[:] = q_new, v_new
+            if impulse is not None:
+                self.log.lam[k - 1] += impulse / self.setup.dt
+            raw = self._plant_robot.evaluate_point(q, v, self._plant_frame, self._plant_offset)
+            status = _settle(run, k, *raw, False)
+        if status & compiled_step.EVENT_MASK:
+            self._report(self.setup.plant.constraint, self._plant_model, status)
+        if not self._shared:
+            raw = self._controller_robot.evaluate_point(
+                q, v, self._controller_frame, self._controller_offset
+            )
+            event = _settle_controller_model(run, *raw)
+            if event:
+                self._report(self.setup.controller.constraint, self._controller_model, event)
+
+    @staticmethod
+    def _report(constraint: Any, model: Any, status: int) -> None:
+        constraint.tangent.report(status & compiled_step.EVENT_MASK, float(model.status[0]))
+
+    def step(self, k: int) -> int:
+        last = k == self._last
+        status = compiled_step.advance(self._run, k, last)
+        if status or last:
+            return status
+        self._settle(k + 1, check=True)
+        return 0
