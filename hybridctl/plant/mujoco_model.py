@@ -6,9 +6,9 @@ robot's URDF file (:attr:`robots.Robot.source`), not from Pinocchio's model, so 
 engines only share the file:
 
 - visual and collision geometry, transmissions and Gazebo tags are stripped before the import;
-  the inertias are the URDF's ``<inertial>`` elements (``inertiafromgeom="false"``,
-  ``balanceinertia="false"``, ``boundmass = boundinertia = 0``); static links are not fused
-  (``fusestatic="false"``), so every URDF link is a MuJoCo body;
+  the inertias are the URDF's ``<inertial>`` elements, never the geoms'
+  (``inertiafromgeom="false"``, ``balanceinertia="false"``, ``boundmass = boundinertia = 0``);
+  static links are not fused (``fusestatic="false"``), so every URDF link is a MuJoCo body;
 - one exception: MuJoCo refuses a moving body whose principal inertia is below 1e-15 kg·m²
   (the paper's arm has point masses), so an inertia tensor with a principal moment below
   ``inertia_floor`` (1e-12 kg·m² by default) is raised by ``inertia_floor · I``; the change of
@@ -26,9 +26,11 @@ engines only share the file:
   ``qfrc_applied`` stays free for disturbances;
 - gravity is the robot's, the time step the simulation's.
 
-The MJCF is written by this module from the compiled import, with every number in full
-precision (``repr`` of the double): ``MjSpec.to_xml`` prints 6 significant digits, which would
-change M by about 1e-6.
+The MJCF is written by this module, every number in full precision (``repr`` of the double;
+``MjSpec.to_xml`` prints 6 significant digits, which would change M by about 1e-6): the bodies,
+joint axes and ranges of the compiled import, and the inertials read from the URDF and put on
+principal axes with numpy (MuJoCo 3.3 diagonalises a full tensor with relative errors up to
+1e-7).
 
 The tool is a sphere of radius ``tool_radius`` centred on the constrained point, a geom of the
 body that carries the frame's parent joint. Each surface is a geom of the world body: ``Plane``
@@ -38,6 +40,9 @@ refused with :class:`UnsupportedSurface`. The solid side of a surface is φ < 0 
 table under its upward normal, a ball or a pipe touched from outside); a plane may be solid on
 φ > 0 instead. Collisions happen only in explicit ``<contact><pair>`` elements between the tool
 and each surface (every geom has ``contype = conaffinity = 0``), so the links never collide.
+MuJoCo's contacts are unilateral: a reference force that changes sign (the paper's
+λ_d = 10 sin t on its wall) needs a bilateral constraint instead (an equality, as in
+``benchmarks/mujoco_peer.py``).
 
 Names in the MJCF: the tool geom is :data:`TOOL_GEOM`, surface i is ``surface_geom_name(i)``,
 actuators are named after their joints.
@@ -45,7 +50,6 @@ actuators are named after their joints.
 
 from __future__ import annotations
 
-import logging
 import math
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
@@ -78,8 +82,6 @@ __all__ = [
     "surface_geom_name",
     "tool_contact_force",
 ]
-
-logger = logging.getLogger(__name__)
 
 TOOL_GEOM = "hybridctl_tool"
 """Name of the tool sphere's geom in the MJCF."""
@@ -186,8 +188,82 @@ def _vec(values: Any) -> str:
     return " ".join(_num(x) for x in np.asarray(values, dtype=float).reshape(-1))
 
 
-def _strip_urdf(path: Path, inertia_floor: float) -> str:
-    """The URDF without geometry or simulator tags, with MuJoCo's import options."""
+class _Inertial(NamedTuple):
+    """A link's inertia in its own frame, on principal axes (MJCF's ``<inertial>``)."""
+
+    mass: float
+    pos: np.ndarray
+    quat: np.ndarray
+    diaginertia: np.ndarray
+
+
+class _ImportedURDF(NamedTuple):
+    model: mujoco.MjModel
+    """MuJoCo's compiled import: the kinematic tree, joint axes and ranges."""
+    inertials: dict[str, _Inertial]
+    """The URDF's inertials by link, diagonalised here (MuJoCo 3.3's eigensolver has errors
+    of 1e-7 relative on full tensors)."""
+    continuous: frozenset[str]
+    """Names of the URDF's continuous joints (MuJoCo 3.3 imports them as limited)."""
+
+
+def _floats(text: str | None, default: str) -> np.ndarray:
+    return np.array([float(x) for x in (text or default).split()])
+
+
+def _rpy_matrix(rpy: np.ndarray) -> np.ndarray:
+    """URDF's fixed-axis roll, pitch, yaw: R = R_z(y) R_y(p) R_x(r)."""
+    (cr, cp, cy), (sr, sp, sy) = np.cos(rpy), np.sin(rpy)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def _inertial(element: ET.Element, inertia_floor: float) -> _Inertial:
+    """Mass, centre of mass and principal axes of a URDF ``<inertial>`` in the link's frame.
+
+    A tensor whose smallest principal moment is below ``inertia_floor`` is raised by
+    ``inertia_floor · I`` (MuJoCo refuses moving bodies without inertia).
+    """
+    origin = element.find("origin")
+    xyz = _floats(None if origin is None else origin.get("xyz"), "0 0 0")
+    rpy = _floats(None if origin is None else origin.get("rpy"), "0 0 0")
+    mass_element = element.find("mass")
+    mass = 0.0 if mass_element is None else float(mass_element.get("value", "0"))
+    inertia = element.find("inertia")
+    keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+    v = {k: 0.0 if inertia is None else float(inertia.get(k, "0")) for k in keys}
+    local = np.array(
+        [
+            [v["ixx"], v["ixy"], v["ixz"]],
+            [v["ixy"], v["iyy"], v["iyz"]],
+            [v["ixz"], v["iyz"], v["izz"]],
+        ]
+    )
+    rotation = _rpy_matrix(rpy)
+    tensor = rotation @ local @ rotation.T
+    moments, axes = np.linalg.eigh(tensor)
+    if moments.min() < inertia_floor:
+        moments = moments + inertia_floor
+    if np.linalg.det(axes) < 0.0:
+        axes[:, 2] = -axes[:, 2]
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, axes.reshape(-1))
+    return _Inertial(mass, xyz, quat, moments)
+
+
+def _import_urdf(robot: Robot, inertia_floor: float) -> _ImportedURDF:
+    """MuJoCo's import of the robot's URDF without geometry, simulator tags and dynamics."""
+    path = Path(robot.source)
+    if path.suffix.lower() != ".urdf" or not path.is_file():
+        raise MujocoModelError(
+            f"robot '{robot.name}' has source '{robot.source}', not a URDF file; the MuJoCo "
+            "model is built from the robot's URDF"
+        )
     try:
         root = ET.parse(path).getroot()
     except (OSError, ET.ParseError) as error:
@@ -195,24 +271,27 @@ def _strip_urdf(path: Path, inertia_floor: float) -> str:
     for tag in ("transmission", "gazebo", "material", "mujoco"):
         for element in root.findall(tag):
             root.remove(element)
+    inertials = {}
     for link in root.iter("link"):
         for tag in ("visual", "collision"):
             for element in link.findall(tag):
                 link.remove(element)
-        inertia = link.find("inertial/inertia")
-        if inertia is not None and inertia_floor > 0.0:
-            keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-            v = {k: float(inertia.get(k, "0")) for k in keys}
-            tensor = np.array(
-                [
-                    [v["ixx"], v["ixy"], v["ixz"]],
-                    [v["ixy"], v["iyy"], v["iyz"]],
-                    [v["ixz"], v["iyz"], v["izz"]],
-                ]
+        inertial = link.find("inertial")
+        if inertial is not None:
+            inertials[link.get("name", "")] = value = _inertial(inertial, inertia_floor)
+            link.remove(inertial)  # the import only needs valid principal moments
+            placed = ET.SubElement(link, "inertial")
+            ET.SubElement(placed, "origin", {"xyz": _vec(value.pos)})
+            ET.SubElement(placed, "mass", {"value": _num(value.mass)})
+            diagonal = dict(zip(("ixx", "iyy", "izz"), value.diaginertia, strict=True))
+            ET.SubElement(
+                placed,
+                "inertia",
+                {k: _num(diagonal.get(k, 0.0)) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")},
             )
-            if np.linalg.eigvalsh(tensor).min() < inertia_floor:
-                for k in ("ixx", "iyy", "izz"):
-                    inertia.set(k, repr(v[k] + inertia_floor))
+    continuous = frozenset(
+        joint.get("name", "") for joint in root.iter("joint") if joint.get("type") == "continuous"
+    )
     for joint in root.iter("joint"):
         for tag in ("dynamics", "mimic", "safety_controller", "calibration"):
             for element in joint.findall(tag):
@@ -230,23 +309,11 @@ def _strip_urdf(path: Path, inertia_floor: float) -> str:
             "boundinertia": "0",
         },
     )
-    return ET.tostring(root, encoding="unicode")
-
-
-def _import_urdf(robot: Robot, inertia_floor: float) -> mujoco.MjModel:
-    path = Path(robot.source)
-    if path.suffix.lower() != ".urdf" or not path.is_file():
-        raise MujocoModelError(
-            f"robot '{robot.name}' has source '{robot.source}', not a URDF file; the MuJoCo "
-            "model is built from the robot's URDF"
-        )
-    text = _strip_urdf(path, inertia_floor)
     try:
-        return mujoco.MjSpec.from_string(text).compile()
+        model = mujoco.MjSpec.from_string(ET.tostring(root, encoding="unicode")).compile()
     except ValueError as error:
-        raise MujocoModelError(
-            f"MuJoCo's URDF import of '{path}' failed: {error}".strip()
-        ) from None
+        raise MujocoModelError(f"MuJoCo's URDF import of '{path}' failed: {error}") from None
+    return _ImportedURDF(model, inertials, continuous)
 
 
 def _tool_placement(robot: Robot, frame: str, offset: np.ndarray | None) -> tuple[str, np.ndarray]:
@@ -387,7 +454,8 @@ def build_mjcf(
     tool_joint, tool_position = _tool_placement(robot, frame, offset)
     damping, frictionloss = _friction_vectors(friction, robot.nv)
 
-    imported = _import_urdf(robot, inertia_floor)
+    urdf = _import_urdf(robot, inertia_floor)
+    imported = urdf.model
     locked = set(robot.locked_joints)
     mj_joints = {imported.joint(j).name: j for j in range(imported.njnt)}
     missing = [name for name in robot.joint_names if name not in mj_joints]
@@ -448,21 +516,21 @@ def build_mjcf(
                     "quat": _vec(imported.body_quat[body]),
                 },
             )
-            mass, inertia = float(imported.body_mass[body]), imported.body_inertia[body]
-            if mass > 0.0 or inertia.any():
+            inertial = urdf.inertials.get(imported.body(body).name)
+            if inertial is not None and (inertial.mass > 0.0 or inertial.diaginertia.any()):
                 ET.SubElement(
                     element,
                     "inertial",
                     {
-                        "pos": _vec(imported.body_ipos[body]),
-                        "quat": _vec(imported.body_iquat[body]),
-                        "mass": _num(mass),
-                        "diaginertia": _vec(inertia),
+                        "pos": _vec(inertial.pos),
+                        "quat": _vec(inertial.quat),
+                        "mass": _num(inertial.mass),
+                        "diaginertia": _vec(inertial.diaginertia),
                     },
                 )
             start = int(imported.body_jntadr[body])
             for j in range(start, start + int(imported.body_jntnum[body])):
-                _write_joint(element, imported, j, locked, per_joint)
+                _write_joint(element, urdf, j, locked, per_joint)
         if body == tool_body:
             ET.SubElement(
                 element,
@@ -510,11 +578,12 @@ def build_mjcf(
 
 def _write_joint(
     body: ET.Element,
-    imported: mujoco.MjModel,
+    urdf: _ImportedURDF,
     j: int,
     locked: set[str],
     per_joint: dict[str, tuple[float, float]],
 ) -> None:
+    imported = urdf.model
     name = imported.joint(j).name
     if name in locked:
         return  # welded at its zero, Pinocchio's neutral
@@ -534,7 +603,7 @@ def _write_joint(
         "frictionloss": _num(frictionloss),
         "armature": "0",
     }
-    if imported.jnt_limited[j]:
+    if imported.jnt_limited[j] and name not in urdf.continuous:
         attributes["range"] = _vec(imported.jnt_range[j])
     else:
         attributes["limited"] = "false"
