@@ -180,8 +180,9 @@ class ContactParameters:
 
 # ----------------------------------------------------------------------------- the MJCF text
 def _num(x: float) -> str:
+    """The shortest text that reads back as the same double ("1", "0.0001", "1e-12")."""
     value = float(x)
-    return "0" if value == 0.0 else repr(value)
+    return "0" if value == 0.0 else repr(value).removesuffix(".0")
 
 
 def _vec(values: Any) -> str:
