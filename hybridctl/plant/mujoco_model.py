@@ -16,7 +16,7 @@ engines only share the file:
 - the base is fixed; revolute joints become limited hinges, continuous joints unlimited hinges,
   prismatic joints slides; the robot's locked joints are removed (their bodies are welded at
   the joint's zero, Pinocchio's neutral); URDF ``<dynamics>`` damping and friction and
-  ``<mimic>`` couplings are dropped, as Pinocchio's model drops them;
+  ``<mimic>`` couplings are dropped, as the robot's Pinocchio model has neither;
 - joint damping and ``frictionloss`` are zero unless a
   :class:`~hybridctl.plant.friction.JointFriction` is given (see :func:`build_mjcf`);
 - one ``motor`` actuator per joint, gear 1, no control or force limits, in the order of
