@@ -143,13 +143,46 @@ class Constraint(ABC):
 
     @property
     def independent_q_indices(self) -> np.ndarray:
-        """Configuration indices of the independent coordinates (k,) (1-DoF joints, nq = nv)."""
+        """Configuration indices of the independent coordinates (k,), when each is one entry of
+        q (revolute and prismatic joints): then q_a = q[independent_q_indices].
+
+        Raises:
+            ContinuousJointIndex: an independent joint is continuous; its coordinate, the angle
+                atan2(sin θ, cos θ), is no single entry of q: use :meth:`independent_coordinates`.
+        """
         independent = self.independent_indices
         cached = self._q_indices
         if cached is None or cached[0] is not independent:
             cached = (independent, self.robot.configuration_indices(independent))
             self._q_indices = cached
         return cached[1]
+
+    def independent_coordinates(self, q: np.ndarray, near: np.ndarray | None = None) -> np.ndarray:
+        r"""The independent coordinates q_a (k,) of a configuration q (nq,) [rad or m].
+
+        A revolute or prismatic joint's coordinate is its entry of q (exactly
+        ``q[independent_q_indices]``); a continuous joint's is its angle θ = atan2(sin θ, cos θ).
+        With ``near`` (k,), typically the reference q_a,d, each angle is taken on the turn
+        within π of it, so that ``independent_coordinates(q, q_a_d) − q_a_d`` is the error on
+        the manifold, q_a ⊖ q_a,d ∈ [−π, π) (what :meth:`Robot.difference` gives, but for the
+        end point ±π):
+
+        .. math:: q_{a,i} = q_{a,d,i} + \operatorname{wrap}_{[−π, π)}(θ_i − q_{a,d,i}).
+
+        q is not validated (inner loops validate the state once per step).
+        """
+        robot = self.robot
+        if not robot.continuous_joints:
+            return q[self.independent_q_indices]
+        independent = self.independent_indices
+        theta = robot.coordinates(q)[independent]
+        if near is not None:
+            continuous = robot.continuous_mask[independent]
+            centre = np.asarray(near, dtype=float)[continuous]
+            theta[continuous] = centre + (
+                np.remainder(theta[continuous] - centre + np.pi, 2.0 * np.pi) - np.pi
+            )
+        return theta
 
     @property
     def independent_joints(self) -> tuple[str, ...]:

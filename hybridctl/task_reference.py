@@ -11,10 +11,21 @@ sample (warm-started, so the solution is continuous):
 
 a damped least-squares step on the point's position whose null-space term resolves the
 redundancy of a 6–7-joint arm by staying near a posture (the documented secondary objective).
+
+Joint limits. A solution outside the joint limits (:attr:`robots.Robot.joint_limits`) is solved
+again from the previous sample by Pink's task-based inverse kinematics, which keeps every joint
+within its limits (:class:`robots.inverse_kinematics.LimitedPointIK`: the same point and posture
+objectives in a quadratic program with the linearised limits). Where no limit is in the way the
+damped least-squares solution is kept as it is: Pink's weighted objective converges to another
+point of the redundant solution set, so using it everywhere would change every shipped
+reference, for no gain where no limit is active. A path that cannot be followed within the
+limits raises :class:`~hybridctl.exceptions.ScenarioError` naming the joints at their limits.
+
 Each solution is finally projected onto Φ(q) = 0 with the independent coordinates held. The
-independent coordinates of the samples are interpolated by cubic splines, which give the
-reference position, velocity and acceleration at any t (the arm's joints are taken to be
-revolute or prismatic, nq = nv). The force reference rises from 0 with a smooth ramp.
+joint coordinates of the samples (:meth:`robots.Robot.coordinates`: the angle of a continuous
+joint, unwrapped along the path, in place of its (cos θ, sin θ)) are interpolated by cubic
+splines, which give the reference q_a, q̇_a, q̈_a per independent velocity coordinate, and q_d, v_d,
+at any t. The force reference rises from 0 with a smooth ramp.
 """
 
 from __future__ import annotations
@@ -33,6 +44,16 @@ from hybridctl.references import Reference, ReferenceSample
 __all__ = ["TaskSpaceReference", "circle_path", "line_path", "smooth_ramp"]
 
 logger = logging.getLogger(__name__)
+
+
+def _describe_limits(joints: dict[str, tuple[float, float, float]]) -> str:
+    """'quill' = 0.45 (limits [0, 0.4]), … for an error message."""
+    if not joints:
+        return "no joint at a limit"
+    return ", ".join(
+        f"'{name}' = {value:.4g} (limits [{lower:.4g}, {upper:.4g}])"
+        for name, (value, lower, upper) in joints.items()
+    )
 
 
 def smooth_ramp(t: float, duration: float) -> float:
@@ -97,14 +118,16 @@ class TaskSpaceReference(Reference):
         path: x_d(t) (3,) [m]; points off the surface are moved onto it.
         force: λ_d, a constant (m,) [N] or a function of t.
         t_end: the path is sampled on [0, t_end] [s].
-        posture: configuration (nq,) the redundancy is resolved towards; also the IK start.
+        posture: configuration (nq,) the redundancy is resolved towards; also the IK start;
+            within the joint limits.
         sample_dt: spacing of the IK samples [s].
         posture_gain: k_p of the null-space posture term [-].
         force_ramp: λ_d rises smoothly from 0 over this time [s].
 
     Raises:
-        ScenarioError: a path point the arm cannot reach (the message gives the time, the
-            point and the distance left).
+        ScenarioError: a posture outside the joint limits, or a path point the arm cannot
+            reach (within its limits): the message gives the time, the point, the distance left
+            and the joints at their limits.
     """
 
     def __init__(
@@ -130,6 +153,13 @@ class TaskSpaceReference(Reference):
         times = np.arange(0.0, t_end + 2 * sample_dt, sample_dt)
         q = robot.check_configuration(posture).copy()
         posture = q.copy()
+        outside = robot.limit_violations(posture)
+        if outside:
+            raise ScenarioError(
+                f"the posture is outside the joint limits ({_describe_limits(outside)}): give a "
+                "posture within them"
+            )
+        self._limited_ik: Any = None
         configurations = []
         points = []
         for t in times:
@@ -143,10 +173,10 @@ class TaskSpaceReference(Reference):
         from scipy.interpolate import CubicSpline  # imported here: keeps the start fast
 
         self.q0 = self.configurations[0].copy()
-        self._k = len(constraint.independent_q_indices)
-        table = np.hstack(
-            [self.configurations[:, constraint.independent_q_indices], self.configurations]
-        )
+        self._k = constraint.n_independent
+        self._continuous = bool(robot.continuous_joints)
+        coordinates = robot.unwrapped_coordinates(self.configurations)  # = q when nq = nv
+        table = np.hstack([coordinates[:, constraint.independent_indices], coordinates])
         spline = CubicSpline(times, table, axis=0, bc_type="clamped")
         # piecewise cubic coefficients on the uniform grid: row i holds c3 … c0 of [t_i, t_i+1)
         self._coefficients = np.ascontiguousarray(np.transpose(spline.c, (1, 0, 2)))
@@ -167,6 +197,7 @@ class TaskSpaceReference(Reference):
     ) -> np.ndarray:
         robot, constraint = self.constraint.robot, self.constraint
         error = np.inf
+        start = q
         for _ in range(200):
             x, Jx = robot.point_position_and_jacobian(q, constraint.frame, constraint.offset)
             residual = target - x
@@ -178,13 +209,41 @@ class TaskSpaceReference(Reference):
             null = np.eye(robot.nv) - pinv_J @ Jx
             step = step + null @ (gain * robot.difference(q, posture))
             q = robot.integrate(q, step)
+        outside = robot.limit_violations(q)
+        if outside:
+            q, error, at_limit = self._solve_within_limits(start, target, posture)
+            if error > 1e-6:
+                raise ScenarioError(
+                    f"the path point {np.round(target, 4).tolist()} m at t = {t:.3f} s is out "
+                    f"of the arm's reach within its joint limits: inverse kinematics stopped "
+                    f"{error * 1e3:.3g} mm away with {_describe_limits(at_limit)} (without the "
+                    f"limits it would need {_describe_limits(outside)}); move the path or the "
+                    "surface, or choose another posture"
+                )
         if error > 1e-6:
             raise ScenarioError(
                 f"the path point {np.round(target, 4).tolist()} m at t = {t:.3f} s is out of the "
                 f"arm's reach: inverse kinematics stopped {error * 1e3:.3g} mm away; move the "
                 "path or the surface closer to the arm"
             )
-        return constraint.project(q, hold_independent=True)
+        projected = constraint.project(q, hold_independent=True)
+        outside = robot.limit_violations(projected)
+        if outside:
+            raise ScenarioError(
+                f"at t = {t:.3f} s the configuration on the surface is outside the joint limits "
+                f"({_describe_limits(outside)}); move the path or the surface"
+            )
+        return projected
+
+    def _solve_within_limits(
+        self, q: np.ndarray, target: np.ndarray, posture: np.ndarray
+    ) -> tuple[np.ndarray, float, dict[str, tuple[float, float, float]]]:
+        if self._limited_ik is None:
+            from robots.inverse_kinematics import LimitedPointIK  # imports Pink: only if needed
+
+            constraint = self.constraint
+            self._limited_ik = LimitedPointIK(constraint.robot, constraint.frame, constraint.offset)
+        return tuple(self._limited_ik.solve(q, target, posture))  # type: ignore[return-value]
 
     def at(self, t: float) -> ReferenceSample:
         t_clamped = min(max(t, 0.0), float(self.times[-1]))
@@ -202,7 +261,10 @@ class TaskSpaceReference(Reference):
             else np.atleast_1d(np.asarray(self._force(t), dtype=float))
         )
         lam = force * smooth_ramp(t, self.force_ramp)
-        return ReferenceSample(value[:k], rate[:k], curvature[:k], lam, value[k:], rate[k:])
+        q = value[k:]
+        if self._continuous:
+            q = self.constraint.robot.configuration_from_coordinates(q)
+        return ReferenceSample(value[:k], rate[:k], curvature[:k], lam, q, rate[k:])
 
     def point(self, t: float | np.ndarray) -> np.ndarray:
         """x_d(t) on the surface (3,) or (N, 3) [m]."""

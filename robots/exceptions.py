@@ -9,14 +9,18 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 __all__ = [
+    "ContinuousJointIndex",
     "FrameNotFound",
     "HybridControlError",
+    "InvalidRobotParameter",
     "InvalidStateError",
     "JointNotFound",
     "MalformedURDF",
+    "NotOnUnitCircle",
     "RobotError",
     "RobotModelNotFound",
     "URDFNotFound",
+    "UnsupportedJoint",
 ]
 
 
@@ -40,7 +44,11 @@ class URDFNotFound(RobotError, FileNotFoundError):
 
 
 class MalformedURDF(RobotError, ValueError):
-    """A URDF file exists but cannot be parsed into a kinematic tree."""
+    """A URDF file exists but cannot be parsed into a kinematic tree.
+
+    ``reason`` is the parser's own message (lxml's, or urdfdom's, which urdfdom writes to the
+    process's standard error and which is captured here).
+    """
 
     def __init__(self, path: str, reason: str) -> None:
         self.path = path
@@ -79,6 +87,50 @@ class FrameNotFound(RobotError, KeyError):
 
 class InvalidStateError(RobotError, ValueError):
     """A configuration, velocity or acceleration has the wrong shape or non-finite entries."""
+
+
+class NotOnUnitCircle(InvalidStateError):
+    """The (cos θ, sin θ) pair of a continuous joint in a configuration is not a unit vector."""
+
+    def __init__(self, joint: str, pair: tuple[float, float], tolerance: float) -> None:
+        self.joint = joint
+        self.pair = pair
+        self.tolerance = tolerance
+        norm = float((pair[0] ** 2 + pair[1] ** 2) ** 0.5)
+        super().__init__(
+            f"the continuous joint '{joint}' is stored in q as (cos θ, sin θ), a unit vector; "
+            f"got ({pair[0]!r}, {pair[1]!r}) of norm {norm:.9g} (tolerance |norm − 1| ≤ "
+            f"{tolerance:g}). Build configurations with robot.integrate(robot.neutral(), dq) or "
+            "robot.configuration_from_coordinates(angles) instead of writing q by hand"
+        )
+
+
+class ContinuousJointIndex(InvalidStateError):
+    """A continuous joint's coordinate was asked for as one entry of q, which it is not."""
+
+    def __init__(self, joint: str, velocity_index: int) -> None:
+        self.joint = joint
+        self.velocity_index = velocity_index
+        super().__init__(
+            f"velocity index {velocity_index} belongs to the continuous joint '{joint}', stored "
+            "in q as the pair (cos θ, sin θ): its coordinate θ = atan2(sin θ, cos θ) is no single "
+            "entry of q. Use robot.coordinates(q) (or constraint.independent_coordinates(q)) "
+            "for the angles and robot.coordinate_differences(q_from, q_to) for their differences"
+        )
+
+
+class UnsupportedJoint(RobotError, ValueError):
+    """A joint of a kind the library does not control (floating base, planar, mimic…)."""
+
+    def __init__(self, joint: str, kind: str, advice: str) -> None:
+        self.joint = joint
+        self.kind = kind
+        self.advice = advice
+        super().__init__(f"joint '{joint}' is {kind}, which hybridctl does not support: {advice}")
+
+
+class InvalidRobotParameter(RobotError, ValueError):
+    """An argument of :func:`robots.load` (gravity, a base folder…) is malformed."""
 
 
 class JointNotFound(RobotError, KeyError):

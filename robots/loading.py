@@ -5,17 +5,28 @@ from __future__ import annotations
 import json
 import logging
 import os
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from robots.exceptions import JointNotFound, MalformedURDF, RobotModelNotFound, URDFNotFound
+from robots.end_effector import TIP_SUFFIX, add_tip_frame, choose_end_effector, tip_point
+from robots.exceptions import (
+    InvalidRobotParameter,
+    JointNotFound,
+    MalformedURDF,
+    RobotModelNotFound,
+    UnsupportedJoint,
+    URDFNotFound,
+)
 from robots.robot import Robot
+from robots.urdf import URDFInfo, build_model, read_urdf, resolve_mesh
 
-__all__ = ["ModelEntry", "available_models", "load"]
+__all__ = ["ModelEntry", "available_models", "load", "resolve_model"]
 
 logger = logging.getLogger(__name__)
 
@@ -37,6 +48,10 @@ _ERD_EE_FRAMES = {
     "so101": "gripper_frame_link",
 }
 
+# example-robot-data names whose URDF file name does not contain the name, and why the file is
+# still the one the name means (every other name must be found in its file or package name).
+_ERD_ALIASES = {"solo8": "solo.urdf is the 8-joint Solo; its file name carries no number"}
+
 
 @dataclass(frozen=True)
 class ModelEntry:
@@ -45,16 +60,20 @@ class ModelEntry:
     name: str
     """Name accepted by :func:`load`."""
     source: str
-    """``"shipped"`` (a folder of this package) or ``"example-robot-data"``."""
+    """``"shipped"`` (a folder of this package), ``"example-robot-data"`` or ``"file"``."""
     urdf: Path
     """Path of the URDF file."""
     package_dirs: tuple[Path, ...]
     """Folders in which ``package://`` mesh URIs are resolved."""
     ee_frame: str | None
-    """Default end-effector frame, None for the model's last body frame."""
+    """Default end-effector frame; None: chosen on loading, the tip of the chain moved by the
+    most joints (see :mod:`robots.end_effector`)."""
     gravity: tuple[float, float, float] | None
     """Gravity of the model [m/s²], None for Pinocchio's default (0, 0, −9.81)."""
     description: str = ""
+    floating_base: bool = False
+    """example-robot-data gives the model a free-flyer root joint; :func:`load` fixes its root
+    link to the world instead (hybridctl controls fixed-base arms)."""
 
 
 def _shipped_models() -> dict[str, ModelEntry]:
@@ -77,7 +96,25 @@ def _shipped_models() -> dict[str, ModelEntry]:
     return entries
 
 
+def _tokens(text: str) -> set[str]:
+    """Lower-case words of a name, plurals made singular (``hands`` → ``hand``)."""
+    words = (word for word in re.split(r"[^a-z0-9]+", text.lower()) if word)
+    return {word[:-1] if len(word) > 3 and word.endswith("s") else word for word in words}
+
+
+def names_file(name: str, urdf: Path) -> bool:
+    """Whether every word of a model name is in the URDF's file name or its package's name."""
+    return _tokens(name) <= _tokens(urdf.stem) | _tokens(urdf.parent.parent.name)
+
+
 def _erd_models() -> dict[str, ModelEntry]:
+    """example-robot-data's loaders, each resolved to the URDF its name names.
+
+    A loader whose URDF does not carry its name is redirected to ``<name>_robot.urdf`` or
+    ``<name>.urdf`` beside it when such a file exists (example-robot-data maps ``ur3`` to its UR5
+    loader although ``ur3_robot.urdf`` ships) and is left out otherwise (``talos_legs``, which
+    example-robot-data builds in code by cutting ``talos_reduced.urdf``; ``cassie``, an SDF model).
+    """
     try:
         from example_robot_data.robots_loader import ROBOTS, getModelPath
     except ImportError:  # pragma: no cover - a dependency of the package
@@ -85,12 +122,30 @@ def _erd_models() -> dict[str, ModelEntry]:
         return {}
     entries = {}
     for name, loader in sorted(ROBOTS.items()):
+        filename = getattr(loader, "urdf_filename", "")
+        if not filename:
+            logger.debug("example-robot-data model '%s' has no URDF file: left out", name)
+            continue
         subpath = os.path.join(loader.path, loader.urdf_subpath)
         try:
             model_path = Path(getModelPath(subpath))
         except OSError:
             continue
-        urdf = model_path / subpath / loader.urdf_filename
+        urdf = model_path / subpath / filename
+        if not names_file(name, urdf) and name not in _ERD_ALIASES:
+            named = [urdf.with_name(f"{name}_robot.urdf"), urdf.with_name(f"{name}.urdf")]
+            found = [path for path in named if path.is_file()]
+            if not found:
+                logger.debug(
+                    "example-robot-data maps '%s' to %s, which is another model: left out",
+                    name,
+                    urdf.name,
+                )
+                continue
+            urdf = found[0]
+        if not urdf.is_file():
+            continue
+        floating = bool(getattr(loader, "free_flyer", False))
         entries[name] = ModelEntry(
             name=name,
             source="example-robot-data",
@@ -98,20 +153,111 @@ def _erd_models() -> dict[str, ModelEntry]:
             package_dirs=(model_path, model_path.parent.parent),
             ee_frame=_ERD_EE_FRAMES.get(name),
             gravity=None,
-            description=f"example-robot-data: {loader.path}/{loader.urdf_filename}",
+            description=f"example-robot-data: {loader.path}/{urdf.name}"
+            + ("; floating base there, loaded here with its root link fixed" if floating else ""),
+            floating_base=floating,
         )
     return entries
 
 
+def _details(entry: ModelEntry) -> str:
+    """The end-effector choice (ties listed) and the mimic joints to lock, for a description."""
+    try:
+        info = read_urdf(entry.urdf)
+        model = pin.buildModelFromUrdf(str(entry.urdf))
+    except (MalformedURDF, RuntimeError, ValueError):
+        return "; does not load"
+    details = ""
+    if entry.ee_frame is None and model.nv > 0:
+        choice = choose_end_effector(model, info.links)
+        details += f"; end effector {choice.frame} ({choice.joints} joints)"
+        if len(choice.candidates) > 1:
+            details += f", tied with {', '.join(choice.candidates[1:])} (pass ee_frame)"
+    if info.mimics:
+        details += f"; mimic joints {', '.join(m.joint for m in info.mimics)} (lock them)"
+    return details
+
+
 def available_models() -> dict[str, ModelEntry]:
-    """All names :func:`load` accepts, shipped models first, then example-robot-data's."""
-    return {**_shipped_models(), **_erd_models()}
+    """All names :func:`load` accepts, shipped models first, then example-robot-data's.
+
+    Each name loads the URDF it names (``ur3`` the UR3). The descriptions give, for models
+    without a known tool frame, the end effector :func:`load` would choose, with the candidates
+    it ties with, and the mimic joints to lock. This builds every model once (≈ 0.2 s).
+    """
+    entries = {**_shipped_models(), **_erd_models()}
+    return {
+        name: ModelEntry(**{**entry.__dict__, "description": entry.description + _details(entry)})
+        for name, entry in entries.items()
+    }
 
 
-def _default_ee_frame(model: pin.Model) -> str:
-    """The last body frame of the model: the distal link of a serial arm."""
-    bodies = [frame.name for frame in model.frames if frame.type == pin.FrameType.BODY]
-    return bodies[-1] if bodies else model.frames[-1].name
+def _looks_like_path(text: str) -> bool:
+    return text.endswith((".urdf", ".xml")) or os.sep in text or "/" in text
+
+
+def resolve_model(model: Any, base_dir: str | os.PathLike[str] | None) -> Any:
+    """A model given as a relative URDF path, made absolute against ``base_dir``.
+
+    Names (``"ur5"``), absolute paths, and anything that is not a string or path are returned
+    unchanged, so that a scenario loader can apply it to whatever ``[robot] model`` holds::
+
+        spec["robot"]["model"] = robots.resolve_model(spec["robot"]["model"], toml_path.parent)
+    """
+    if base_dir is None or not isinstance(model, str | os.PathLike):
+        return model
+    text = os.fspath(model)
+    if not _looks_like_path(text) or os.path.isabs(os.path.expanduser(text)):
+        return model
+    folder = Path(base_dir).expanduser()
+    if not folder.is_dir():
+        raise InvalidRobotParameter(
+            f"base_dir must be an existing folder (the scenario file's); got '{base_dir}'"
+        )
+    return str((folder / text).resolve())
+
+
+def _gravity(value: Any) -> np.ndarray:
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        array = np.full(0, np.nan)
+    if array.shape != (3,) or not np.isfinite(array).all():
+        raise InvalidRobotParameter(
+            f"gravity must be 3 finite numbers, the gravity vector in the world frame [m/s²] "
+            f"(e.g. [0, 0, -9.81]); got {value!r}"
+        )
+    return array
+
+
+def _check_joints(model: pin.Model, info: URDFInfo, locked: Sequence[str]) -> None:
+    """Refuse floating/planar joints and unlocked mimic joints, saying what to do instead."""
+    for index in range(1, model.njoints):
+        joint, name = model.joints[index], model.names[index]
+        if joint.nv == 1 and joint.nq in (1, 2):
+            continue
+        kind = info.joint_types.get(name, joint.shortname())
+        described = f"a {kind} joint ({joint.shortname()}, nq = {joint.nq}, nv = {joint.nv})"
+        if kind == "floating":
+            described += ", a floating base"
+        raise UnsupportedJoint(
+            name,
+            described,
+            "hybridctl controls fixed-base arms. Fix the base: make this joint "
+            'type="fixed" in the URDF (or delete it and make its child the root link), or '
+            f"lock it at its neutral value with locked_joints=['{name}']",
+        )
+    unlocked = [m for m in info.mimics if m.joint not in locked and model.existJointName(m.joint)]
+    if unlocked:
+        coupled = sorted({m.joint for m in unlocked} | {m.leader for m in unlocked})
+        mimic = unlocked[0]
+        raise UnsupportedJoint(
+            mimic.joint,
+            f"a mimic joint (q = {mimic.multiplier:g} · q['{mimic.leader}'] + {mimic.offset:g})",
+            "hybridctl does not model mimic couplings (Pinocchio would move it independently). "
+            f"Lock the coupled joints, locked_joints={coupled!r} (a gripper's fingers), or "
+            "delete the <mimic> element to control it as a joint of its own",
+        )
 
 
 def load(
@@ -120,31 +266,51 @@ def load(
     ee_frame: str | None = None,
     gravity: Sequence[float] | None = None,
     locked_joints: Sequence[str] = (),
+    base_dir: str | os.PathLike[str] | None = None,
 ) -> Robot:
     """Load a fixed-base arm as a :class:`~robots.robot.Robot`.
 
     Args:
         spec: a shipped model name (``"paper_2link"``), an example-robot-data name (``"ur5"``,
-            ``"panda"``, ``"z1"``…), or the path of a URDF file. Meshes are resolved relative
-            to the URDF's folder and through ``package://`` URIs in that folder, its parents
-            and ``ROS_PACKAGE_PATH``.
+            ``"panda"``, ``"z1"``…; see :func:`available_models`), or the path of a URDF file.
+            Meshes are resolved relative to the URDF's folder and through ``package://`` URIs
+            in that folder, its parents and ``ROS_PACKAGE_PATH``.
         ee_frame: end-effector frame; defaults to the model's tool frame (``tool0`` on a UR,
-            ``panda_hand_tcp`` on a Panda, ``tip`` on the paper's arm) or its last body frame.
+            ``panda_hand_tcp`` on a Panda, ``tip`` on the paper's arm), otherwise to the tip of
+            the chain moved by the most joints (:mod:`robots.end_effector`; the choice, and any
+            tie, is logged). ``"<link>_tip"`` names the far end of a physical link.
         gravity: gravity vector in the world frame (3,) [m/s²]; defaults to the model's
             (−9.8 along y for the paper's arm, −9.81 along z otherwise).
         locked_joints: joints fixed at their neutral value with Pinocchio's reduced model
             (e.g. ``("panda_finger_joint1", "panda_finger_joint2")``).
+        base_dir: folder against which a relative URDF path is resolved (a scenario file's
+            folder); the current directory when None.
+
+    Joints: revolute, prismatic and continuous (q holds (cos θ, sin θ), see
+    :meth:`Robot.coordinates`). A floating or planar joint and an unlocked mimic joint raise
+    :class:`~robots.exceptions.UnsupportedJoint` saying how to fix the model. A model that
+    example-robot-data loads with a floating base is loaded with its root link fixed.
 
     Raises:
-        URDFNotFound, MalformedURDF, RobotModelNotFound, FrameNotFound, JointNotFound.
+        URDFNotFound, MalformedURDF, RobotModelNotFound, FrameNotFound, JointNotFound,
+        UnsupportedJoint, InvalidRobotParameter.
     """
-    entry = _resolve(spec)
-    try:
-        model = pin.buildModelFromUrdf(str(entry.urdf))
-    except (RuntimeError, ValueError) as error:
-        raise MalformedURDF(str(entry.urdf), str(error).strip()) from None
+    entry = _resolve(resolve_model(spec, base_dir))
+    gravity_vector = None if gravity is None else _gravity(gravity)
+    if isinstance(locked_joints, str):
+        raise InvalidRobotParameter(
+            f"locked_joints must be a list of joint names; got the string {locked_joints!r} "
+            f"(write [{locked_joints!r}])"
+        )
+    info = read_urdf(entry.urdf)
+    model = build_model(entry.urdf)
     if model.nv == 0:
         raise MalformedURDF(str(entry.urdf), "the model has no movable joint")
+    if entry.floating_base:
+        logger.info(
+            "%s: example-robot-data gives it a floating base; loaded with its root link fixed",
+            entry.name,
+        )
     full_model = model
     lock_ids = []
     for joint in locked_joints:
@@ -154,14 +320,47 @@ def load(
     reference = pin.neutral(full_model)
     if lock_ids:
         model = pin.buildReducedModel(full_model, lock_ids, reference)
-    if gravity is not None:
-        model.gravity = pin.Motion(np.concatenate([np.asarray(gravity, float), np.zeros(3)]))
+    _check_joints(model, info, tuple(locked_joints))
+    if gravity_vector is not None:
+        model.gravity = pin.Motion(np.concatenate([gravity_vector, np.zeros(3)]))
     elif entry.gravity is not None:
         model.gravity = pin.Motion(np.concatenate([np.asarray(entry.gravity), np.zeros(3)]))
 
     package_dirs = [str(d) for d in entry.package_dirs]
     package_dirs += [str(p) for p in entry.urdf.resolve().parents[:5]]
     package_dirs += [p for p in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if p]
+
+    def add_tip(link: str) -> str:
+        point = tip_point(info.links[link], lambda uri: resolve_mesh(uri, entry.urdf, package_dirs))
+        return add_tip_frame(model, link, point)
+
+    frame = ee_frame or entry.ee_frame
+    if frame is None:
+        choice = choose_end_effector(model, info.links)
+        frame = add_tip(choice.tip_link) if choice.tip_link is not None else choice.frame
+        if len(choice.candidates) > 1:
+            logger.warning(
+                "%s: no single end effector: the tips %s are each moved by %d joints; taking "
+                "'%s' (pass ee_frame=... to choose)",
+                entry.name,
+                ", ".join(choice.candidates),
+                choice.joints,
+                frame,
+            )
+        else:
+            logger.info(
+                "%s: end effector '%s', the tip of the chain moved by the most joints (%d)",
+                entry.name,
+                frame,
+                choice.joints,
+            )
+    elif (
+        not model.existFrame(frame)
+        and frame.endswith(TIP_SUFFIX)
+        and model.existFrame(frame[: -len(TIP_SUFFIX)])
+        and frame[: -len(TIP_SUFFIX)] in info.links
+    ):
+        add_tip(frame[: -len(TIP_SUFFIX)])
 
     def visual_model_factory() -> pin.GeometryModel:
         try:
@@ -177,7 +376,7 @@ def load(
     return Robot(
         model,
         name=entry.name,
-        ee_frame=ee_frame or entry.ee_frame or _default_ee_frame(model),
+        ee_frame=frame,
         source=str(entry.urdf),
         visual_model_factory=visual_model_factory,
         locked_joints=tuple(locked_joints),
@@ -186,8 +385,7 @@ def load(
 
 def _resolve(spec: str | os.PathLike[str]) -> ModelEntry:
     text = os.fspath(spec)
-    looks_like_path = text.endswith((".urdf", ".xml")) or os.sep in text or "/" in text
-    if looks_like_path:
+    if _looks_like_path(text):
         path = Path(text).expanduser()
         if not path.is_file():
             raise URDFNotFound(text)
@@ -202,7 +400,7 @@ def _resolve(spec: str | os.PathLike[str]) -> ModelEntry:
             ee_frame=None,
             gravity=None,
         )
-    models = available_models()
+    models = {**_shipped_models(), **_erd_models()}
     if text not in models:
         raise RobotModelNotFound(text, models)
     return models[text]

@@ -5,6 +5,14 @@ and its ``pinocchio.Data`` and returns plain numpy arrays in one convention: Jac
 accelerations of points are expressed in the world frame at the point (Pinocchio's
 ``LOCAL_WORLD_ALIGNED``), and accelerations are *classical* (the second time derivative of the
 point's position), not spatial.
+
+Joints are revolute or prismatic (one entry of q each) or continuous (unbounded revolute: two
+entries of q, the unit vector (cos θ, sin θ), and one of v). The *joint coordinates* θ (nv,) give
+every joint one number: its position for a revolute or prismatic joint, its angle
+atan2(sin θ, cos θ) ∈ (−π, π] for a continuous one (:meth:`Robot.coordinates`); differences of
+configurations are taken on the manifold, the angle of a continuous joint wrapped into (−π, π]
+(:meth:`Robot.coordinate_differences`, equal to :meth:`Robot.difference`). For a model without
+continuous joints θ is q itself.
 """
 
 from __future__ import annotations
@@ -16,11 +24,22 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
-from robots.exceptions import FrameNotFound, InvalidStateError, JointNotFound
+from robots.exceptions import (
+    ContinuousJointIndex,
+    FrameNotFound,
+    InvalidStateError,
+    JointNotFound,
+    NotOnUnitCircle,
+    UnsupportedJoint,
+)
 
-__all__ = ["PointDynamics", "Robot"]
+__all__ = ["UNIT_TOLERANCE", "PointDynamics", "Robot"]
 
 _WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+UNIT_TOLERANCE = 1e-6
+"""|‖(cos θ, sin θ)‖ − 1| accepted for a continuous joint by :meth:`Robot.check_configuration`
+(a pair written with six decimals passes; Pinocchio's integrate keeps it near 1e-16)."""
 
 
 class PointDynamics(NamedTuple):
@@ -65,8 +84,14 @@ class Robot:
 
     Build it with :func:`robots.load`. All methods validate the shape and finiteness of ``q``
     (nq,), ``v`` (nv,) and ``a`` (nv,) and raise :class:`~robots.exceptions.InvalidStateError`
-    otherwise. ``frame`` arguments default to the end-effector frame :attr:`ee_frame`; an
-    ``offset`` is a point fixed in that frame, in the frame's own coordinates [m].
+    otherwise (and :class:`~robots.exceptions.NotOnUnitCircle` for a continuous joint whose
+    (cos θ, sin θ) is not a unit vector). ``frame`` arguments default to the end-effector frame
+    :attr:`ee_frame`; an ``offset`` is a point fixed in that frame, in the frame's own
+    coordinates [m].
+
+    Raises:
+        UnsupportedJoint: a joint that is neither one-degree-of-freedom with nq = 1 nor
+            continuous (a free flyer, a planar or spherical joint).
     """
 
     def __init__(
@@ -94,6 +119,38 @@ class Robot:
         self._joint_v_starts = np.array([joint.idx_v for joint in model.joints[1:]])
         self.joint_names: tuple[str, ...] = tuple(model.names[1:])
         """Names of the joints, in the order of q and v."""
+        scalar_v, scalar_q, continuous_v, continuous_q = [], [], [], []
+        for index in range(1, model.njoints):
+            joint = model.joints[index]
+            if joint.nq == 1 and joint.nv == 1:
+                scalar_v.append(joint.idx_v)
+                scalar_q.append(joint.idx_q)
+            elif joint.nq == 2 and joint.nv == 1:
+                continuous_v.append(joint.idx_v)
+                continuous_q.append(joint.idx_q)
+            else:
+                raise UnsupportedJoint(
+                    model.names[index],
+                    f"a {joint.shortname()} joint (nq = {joint.nq}, nv = {joint.nv})",
+                    "only revolute, prismatic and continuous joints are controlled; lock it "
+                    f"(robots.load(..., locked_joints=['{model.names[index]}'])) or make it "
+                    "fixed in the URDF",
+                )
+        self._scalar_v, self._scalar_q = np.array(scalar_v, int), np.array(scalar_q, int)
+        self._continuous_v = np.array(continuous_v, int)
+        self._continuous_q = np.array(continuous_q, int)
+        self._q_of_v = np.zeros(model.nv, int)
+        self._q_of_v[self._scalar_v] = self._scalar_q
+        self._q_of_v[self._continuous_v] = self._continuous_q
+        self._continuous_of_v = np.zeros(model.nv, bool)
+        self._continuous_of_v[self._continuous_v] = True
+        self._velocity_joint_names = [""] * model.nv
+        for index in range(1, model.njoints):
+            self._velocity_joint_names[model.joints[index].idx_v] = model.names[index]
+        self.continuous_joints: tuple[str, ...] = tuple(
+            model.names[i] for i in range(1, model.njoints) if model.joints[i].nq == 2
+        )
+        """Names of the continuous joints (q holds their (cos θ, sin θ))."""
 
     # ----------------------------------------------------------------------------- description
     @property
@@ -172,8 +229,21 @@ class Robot:
 
     # ------------------------------------------------------------------------------ validation
     def check_configuration(self, q: np.ndarray) -> np.ndarray:
-        """Return q as a float array of shape (nq,), or raise InvalidStateError."""
-        return self._check(q, self.nq, "q (configuration)")
+        """Return q as a float array of shape (nq,), or raise InvalidStateError.
+
+        The (cos θ, sin θ) pair of each continuous joint must be a unit vector within
+        :data:`UNIT_TOLERANCE` (NotOnUnitCircle names the joint otherwise).
+        """
+        q = self._check(q, self.nq, "q (configuration)")
+        if self._continuous_q.size:
+            c, s = q[self._continuous_q], q[self._continuous_q + 1]
+            off = np.abs(np.hypot(c, s) - 1.0) > UNIT_TOLERANCE
+            if off.any():
+                i = int(np.flatnonzero(off)[0])
+                raise NotOnUnitCircle(
+                    self.continuous_joints[i], (float(c[i]), float(s[i])), UNIT_TOLERANCE
+                )
+        return q
 
     def check_velocity(self, v: np.ndarray, what: str = "v (velocity)") -> np.ndarray:
         """Return v as a float array of shape (nv,), or raise InvalidStateError."""
@@ -387,33 +457,150 @@ class Robot:
     def random_configuration(self, rng: np.random.Generator | None = None) -> np.ndarray:
         """A configuration drawn uniformly within the joint limits (nq,).
 
+        Joints without limits, or with an empty range (lower = upper, what a URDF that omits
+        them gives), are drawn in [−π, π] [rad or m]; continuous joints over the whole circle.
+
         Args:
             rng: generator that makes the draw reproducible; a fresh default one if None.
         """
         rng = np.random.default_rng() if rng is None else rng
-        lower = np.where(
-            np.isfinite(self._model.lowerPositionLimit), self._model.lowerPositionLimit, -np.pi
-        )
-        upper = np.where(
-            np.isfinite(self._model.upperPositionLimit), self._model.upperPositionLimit, np.pi
-        )
+        model_lower, model_upper = self._model.lowerPositionLimit, self._model.upperPositionLimit
+        unset = ~(model_upper > model_lower)  # lower = upper = 0: a URDF without limits
+        lower = np.where(np.isfinite(model_lower) & ~unset, model_lower, -np.pi)
+        upper = np.where(np.isfinite(model_upper) & ~unset, model_upper, np.pi)
         pin.seed(int(rng.integers(2**31 - 1)))
         return pin.randomConfiguration(self._model, lower, upper)
 
     def configuration_indices(self, velocity_indices: Sequence[int] | np.ndarray) -> np.ndarray:
-        """Indices in q of the given velocity indices, for joints whose nq = nv = 1."""
+        """Indices in q of the given velocity indices, for joints whose nq = nv = 1.
+
+        Raises:
+            ContinuousJointIndex: an index of a continuous joint, whose coordinate is no single
+                entry of q (use :meth:`coordinates`).
+            InvalidStateError: an index outside [0, nv).
+        """
         indices = []
         for index in velocity_indices:
+            if not 0 <= int(index) < self.nv:
+                raise InvalidStateError(
+                    f"velocity index {index} is outside [0, {self.nv}) (nv = {self.nv})"
+                )
             joint_id = int(np.searchsorted(self._joint_v_starts, index, side="right"))
             joint = self._model.joints[joint_id]
-            if joint.nq != 1 or joint.nv != 1:
-                raise InvalidStateError(
-                    f"velocity index {index} belongs to joint '{self._model.names[joint_id]}' "
-                    f"with nq = {joint.nq}, nv = {joint.nv}; only 1-DoF joints with nq = 1 "
-                    "map to one configuration coordinate"
-                )
+            if joint.nq != 1:
+                raise ContinuousJointIndex(self._model.names[joint_id], int(index))
             indices.append(joint.idx_q + index - joint.idx_v)
         return np.array(indices, dtype=int)
+
+    # ---------------------------------------------------------------------- joint coordinates
+    @property
+    def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper limits of the joint coordinates θ, each (nv,) [rad or m].
+
+        −inf/+inf for continuous joints and for joints whose URDF range is empty (lower =
+        upper, what a URDF without limits gives: example-robot-data's double pendulum).
+        """
+        lower, upper = np.full(self.nv, -np.inf), np.full(self.nv, np.inf)
+        model_lower = self._model.lowerPositionLimit[self._scalar_q]
+        model_upper = self._model.upperPositionLimit[self._scalar_q]
+        ranged = model_upper > model_lower
+        lower[self._scalar_v[ranged]] = model_lower[ranged]
+        upper[self._scalar_v[ranged]] = model_upper[ranged]
+        return lower, upper
+
+    def limit_violations(
+        self, q: np.ndarray, tolerance: float = 1e-9
+    ) -> dict[str, tuple[float, float, float]]:
+        """Joints of q (nq,) outside :attr:`joint_limits` by more than ``tolerance`` [rad or m]:
+        name → (coordinate, lower, upper). Empty when q is within its limits."""
+        theta = self.coordinates(q)
+        lower, upper = self.joint_limits
+        outside = np.flatnonzero((theta < lower - tolerance) | (theta > upper + tolerance))
+        names = self._velocity_joint_names
+        return {
+            names[i]: (float(theta[i]), float(lower[i]), float(upper[i])) for i in outside.tolist()
+        }
+
+    @property
+    def velocity_joint_names(self) -> tuple[str, ...]:
+        """Name of the joint of each velocity coordinate (nv,)."""
+        return tuple(self._velocity_joint_names)
+
+    @property
+    def continuous_mask(self) -> np.ndarray:
+        """(nv,) bool: which velocity coordinates belong to continuous joints."""
+        return self._continuous_of_v.copy()
+
+    def coordinates(self, q: np.ndarray) -> np.ndarray:
+        """Joint coordinates θ (…, nv) of configurations q (…, nq): positions, and the angles
+        atan2(sin θ, cos θ) ∈ (−π, π] of continuous joints [rad or m]. θ = q without them."""
+        q = np.asarray(q, dtype=float)
+        if not self._continuous_v.size:
+            return q.copy()
+        theta = np.empty((*q.shape[:-1], self.nv))
+        theta[..., self._scalar_v] = q[..., self._scalar_q]
+        theta[..., self._continuous_v] = np.arctan2(
+            q[..., self._continuous_q + 1], q[..., self._continuous_q]
+        )
+        return theta
+
+    def configuration_from_coordinates(self, theta: np.ndarray) -> np.ndarray:
+        """The configurations q (…, nq) of joint coordinates θ (…, nv) (inverse of
+        :meth:`coordinates`; any angle, not only (−π, π], for continuous joints)."""
+        theta = np.asarray(theta, dtype=float)
+        if not self._continuous_v.size:
+            return theta.copy()
+        q = np.empty((*theta.shape[:-1], self.nq))
+        q[..., self._scalar_q] = theta[..., self._scalar_v]
+        angles = theta[..., self._continuous_v]
+        q[..., self._continuous_q] = np.cos(angles)
+        q[..., self._continuous_q + 1] = np.sin(angles)
+        return q
+
+    def with_coordinates(
+        self, q: np.ndarray, velocity_indices: Sequence[int] | np.ndarray, values: np.ndarray
+    ) -> np.ndarray:
+        """A copy of q (nq,) whose joint coordinates at ``velocity_indices`` are ``values``
+        (an angle becomes (cos θ, sin θ) for a continuous joint; the other entries are kept)."""
+        result = np.array(q, dtype=float)
+        indices = np.asarray(velocity_indices, dtype=int)
+        values = np.asarray(values, dtype=float)
+        if not self._continuous_v.size:
+            result[indices] = values
+            return result
+        for v_index, value in zip(indices.tolist(), values.tolist(), strict=True):
+            q_index = int(self._q_of_v[v_index])
+            if self._continuous_of_v[v_index]:
+                result[q_index], result[q_index + 1] = np.cos(value), np.sin(value)
+            else:
+                result[q_index] = value
+        return result
+
+    def coordinate_differences(self, q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
+        """q_to ⊖ q_from (…, nv) for configurations (…, nq), joint by joint in closed form.
+
+        The same as :meth:`difference` row by row: q_to − q_from for revolute and prismatic
+        joints, and for a continuous joint the angle atan2(s₀c₁ − c₀s₁ … ) of the rotation
+        from q_from to q_to, in (−π, π]. Rows with NaN (a missing reference) give NaN rows.
+        """
+        q_from, q_to = np.asarray(q_from, dtype=float), np.asarray(q_to, dtype=float)
+        if not self._continuous_v.size:
+            return q_to - q_from
+        shape = np.broadcast_shapes(q_from.shape, q_to.shape)
+        difference = np.empty((*shape[:-1], self.nv))
+        difference[..., self._scalar_v] = q_to[..., self._scalar_q] - q_from[..., self._scalar_q]
+        c0, s0 = q_from[..., self._continuous_q], q_from[..., self._continuous_q + 1]
+        c1, s1 = q_to[..., self._continuous_q], q_to[..., self._continuous_q + 1]
+        difference[..., self._continuous_v] = np.arctan2(c0 * s1 - s0 * c1, c0 * c1 + s0 * s1)
+        return difference
+
+    def unwrapped_coordinates(self, configurations: np.ndarray) -> np.ndarray:
+        """Joint coordinates (N, nv) of a sampled motion (N, nq), the angles of continuous
+        joints made continuous from row to row (no 2π jumps; the first row in (−π, π])."""
+        theta = self.coordinates(configurations)
+        if self._continuous_v.size and len(theta) > 1:
+            theta[:, self._continuous_v] = np.unwrap(theta[:, self._continuous_v], axis=0)
+        return theta
 
     def joint_indices(self, names: Sequence[str]) -> list[int]:
         """Velocity indices of the named one-degree-of-freedom joints."""

@@ -79,9 +79,9 @@ def test_inverse_dynamics_is_mass_matrix_times_a_plus_bias(name, rng):
         )
 
 
-@pytest.mark.parametrize("name", ["paper_2link", "ur5", "panda", "z1", "xarm7"])
+@pytest.mark.parametrize("name", ["paper_2link", "ur5", "panda", "z1", "xarm7", "kinova"])
 def test_forward_kinematics_agrees_with_yourdfpy(name, rng):
-    arm = robots.load(name)
+    arm = load_arm(name) if name == "panda" else robots.load(name)  # panda: fingers locked
     urdf = yourdfpy.URDF.load(
         arm.source,
         load_meshes=False,
@@ -97,8 +97,9 @@ def test_forward_kinematics_agrees_with_yourdfpy(name, rng):
                 leader = q[arm.model.joints[arm.model.getJointId(joint.mimic.joint)].idx_q]
                 follower = arm.model.joints[arm.model.getJointId(joint.name)].idx_q
                 q[follower] = joint.mimic.multiplier * leader + joint.mimic.offset
+        theta = arm.coordinates(q)  # one number per joint: the angle of a continuous one
         configuration = {
-            joint: q[arm.model.joints[arm.model.getJointId(joint)].idx_q]
+            joint: theta[arm.model.joints[arm.model.getJointId(joint)].idx_v]
             for joint in urdf.actuated_joint_names
             if joint in arm.joint_names
         }
