@@ -7,7 +7,11 @@ from robots.exceptions import HybridControlError
 __all__ = [
     "BranchAmbiguous",
     "ConstraintError",
+    "DegenerateSurface",
+    "InvalidConstraint",
+    "InvalidExpression",
     "InvalidSurface",
+    "RedundantConstraints",
     "SurfaceUnreachable",
     "TooManyConstraints",
 ]
@@ -18,7 +22,30 @@ class ConstraintError(HybridControlError):
 
 
 class InvalidSurface(ConstraintError, ValueError):
-    """A surface parameter is invalid: a zero normal or axis, a non-positive radius, NaN."""
+    """A surface parameter is invalid: a zero normal or axis, a non-positive radius, NaN, or a
+    user function that returns the wrong shape or a non-finite value."""
+
+
+class InvalidExpression(InvalidSurface):
+    """The text of :meth:`ImplicitSurface.from_expression` is not an allowed expression."""
+
+    def __init__(self, expression: str, reason: str) -> None:
+        self.expression = expression
+        self.reason = reason
+        super().__init__(f"the surface expression {expression!r} is not accepted: {reason}")
+
+
+class DegenerateSurface(InvalidSurface):
+    """∇φ vanishes on φ = 0 (φ = g² instead of g): J_Φ would have lost rank at every step."""
+
+
+class InvalidConstraint(ConstraintError, ValueError):
+    """A constraint argument is invalid: an offset that is not 3 finite numbers, no surfaces."""
+
+
+class RedundantConstraints(InvalidConstraint):
+    """Surfaces that repeat one another (two identical planes), or that have no common point:
+    J_Φ has lower rank than the number of surfaces everywhere, so no branch hint can help."""
 
 
 class TooManyConstraints(ConstraintError, ValueError):

@@ -17,10 +17,88 @@ from typing import Any
 import numpy as np
 
 from constraints.constraint import ConstrainedTerms, Constraint
-from constraints.surfaces import Surface, surface_from_description
+from constraints.exceptions import InvalidConstraint, RedundantConstraints
+from constraints.surfaces import Cylinder, Plane, Sphere, Surface, surface_from_description
 from robots import Robot
 
 __all__ = ["SurfaceConstraint"]
+
+
+def _offset(value: Any) -> np.ndarray:
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        array = np.full(0, np.nan)
+    if array.shape not in ((3,), (3, 1), (1, 3)) or not np.isfinite(array).all():
+        raise InvalidConstraint(
+            "offset must be 3 finite numbers, the constrained point in the frame's coordinates "
+            f"[m] (e.g. [0, 0, 0.05]); got {value!r}"
+        )
+    return array.reshape(3)
+
+
+def _same(a: Surface, b: Surface, tolerance: float = 1e-9) -> bool:
+    """Whether two analytic surfaces are the same set of points."""
+    if isinstance(a, Sphere) and isinstance(b, Sphere):
+        return bool(
+            np.allclose(a.center, b.center, atol=tolerance)
+            and abs(a.radius - b.radius) <= tolerance
+        )
+    if isinstance(a, Cylinder) and isinstance(b, Cylinder):
+        parallel = abs(abs(float(a.axis @ b.axis)) - 1.0) <= tolerance
+        d = b.point - a.point
+        gap = d - float(d @ a.axis) * a.axis
+        return bool(
+            parallel
+            and float(np.linalg.norm(gap)) <= tolerance
+            and abs(a.radius - b.radius) <= tolerance
+        )
+    return False
+
+
+def _check_distinct(surfaces: Sequence[Surface], tolerance: float = 1e-9) -> None:
+    """Refuse surfaces that repeat one another or have no common point (see the class)."""
+    for i, a in enumerate(surfaces):
+        for j in range(i + 1, len(surfaces)):
+            if _same(a, surfaces[j], tolerance):
+                raise RedundantConstraints(
+                    f"surfaces #{i + 1} and #{j + 1} are the same {type(a).__name__.lower()} "
+                    f"({a.describe()}): the constraints are redundant (J_Φ has rank "
+                    f"{len(surfaces) - 1} < m = {len(surfaces)} everywhere); give it once"
+                )
+    planes = [(i, s) for i, s in enumerate(surfaces) if isinstance(s, Plane)]
+    if len(planes) < 2:
+        return
+    normals = np.array([plane.normal for _, plane in planes])
+    offsets = np.array([float(plane.normal @ plane.point) for _, plane in planes])
+    rank = int(np.linalg.matrix_rank(normals, tol=tolerance))
+    if rank == len(planes):
+        return
+    labels = ", ".join(f"#{i + 1}" for i, _ in planes)
+    solution, *_ = np.linalg.lstsq(normals, offsets, rcond=None)
+    if float(np.abs(normals @ solution - offsets).max()) > 1e-9:
+        raise RedundantConstraints(
+            f"the planes {labels} have no common point (their normals span only {rank} "
+            "dimension(s), and the planes are parallel but apart): no configuration satisfies "
+            "them all; move or drop one"
+        )
+    for left in range(len(planes)):  # name the pair when two of them coincide
+        for right in range(left + 1, len(planes)):
+            (i, first), (j, second) = planes[left], planes[right]
+            if abs(abs(float(first.normal @ second.normal)) - 1.0) <= tolerance:
+                raise RedundantConstraints(
+                    f"surfaces #{i + 1} and #{j + 1} are the same plane (normals "
+                    f"{np.round(first.normal, 6).tolist()} and "
+                    f"{np.round(second.normal, 6).tolist()}, both through "
+                    f"{np.round(first.point, 6).tolist()}): the constraints are redundant "
+                    f"(J_Φ has rank {len(surfaces) - 1} < m = {len(surfaces)} everywhere); "
+                    "give the plane once"
+                )
+    raise RedundantConstraints(
+        f"the planes {labels} are redundant: their normals span only {rank} dimension(s) and "
+        f"they meet in a common {'line' if rank == 2 else 'plane'}, so J_Φ has rank below "
+        f"m = {len(surfaces)} everywhere; keep {rank} of them"
+    )
 
 
 class SurfaceConstraint(Constraint):
@@ -37,6 +115,10 @@ class SurfaceConstraint(Constraint):
     Raises:
         FrameNotFound: unknown frame (the message lists the frames).
         TooManyConstraints: more surfaces than degrees of freedom.
+        InvalidConstraint: an offset that is not 3 finite numbers, or no surfaces.
+        RedundantConstraints: surfaces that repeat one another (two identical or coincident
+            planes, planes through one line) or have no common point (parallel planes): J_Φ
+            would have rank below m everywhere, which no branch hint can mend.
     """
 
     def __init__(
@@ -54,10 +136,13 @@ class SurfaceConstraint(Constraint):
             (surfaces,) if isinstance(surfaces, Surface) else tuple(surfaces)
         )
         if not self.surfaces or not all(isinstance(s, Surface) for s in self.surfaces):
-            raise TypeError(f"surfaces must be Surface objects; got {surfaces!r}")
+            raise InvalidConstraint(
+                f"surfaces must be one Surface or a non-empty list of Surface objects (Plane, "
+                f"Sphere, Cylinder, ImplicitSurface); got {surfaces!r}"
+            )
         self.frame = robot.ee_frame if frame is None else frame
         robot.frame_id(self.frame)
-        self.offset = None if offset is None else np.asarray(offset, dtype=float).reshape(3)
+        self.offset = None if offset is None else _offset(offset)
         super().__init__(
             robot,
             len(self.surfaces),
@@ -65,6 +150,7 @@ class SurfaceConstraint(Constraint):
             branch_hint=branch_hint,
             rank_tolerance=rank_tolerance,
         )
+        _check_distinct(self.surfaces)  # after the count: too many surfaces is said first
 
     def point(self, q: np.ndarray) -> np.ndarray:
         """World position of the constrained point (3,) [m]."""

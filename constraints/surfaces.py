@@ -12,15 +12,18 @@ from typing import Any
 
 import numpy as np
 
-from constraints.exceptions import InvalidSurface
+from constraints.exceptions import DegenerateSurface, InvalidSurface
 
 __all__ = ["Cylinder", "ImplicitSurface", "Plane", "Sphere", "Surface", "surface_from_description"]
 
 
 def _vector3(value: Any, what: str) -> np.ndarray:
-    array = np.asarray(value, dtype=float).reshape(-1)
+    try:
+        array = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        array = np.full(0, np.nan)
     if array.shape != (3,) or not np.isfinite(array).all():
-        raise InvalidSurface(f"{what} must be 3 finite numbers; got {value!r}")
+        raise InvalidSurface(f"{what} must be 3 finite numbers [m]; got {value!r}")
     return array
 
 
@@ -33,7 +36,10 @@ def _unit(value: Any, what: str) -> np.ndarray:
 
 
 def _positive(value: float, what: str) -> float:
-    number = float(value)
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        number = float("nan")
     if not np.isfinite(number) or number <= 0.0:
         raise InvalidSurface(f"{what} must be a finite positive number [m]; got {value!r}")
     return number
@@ -154,15 +160,27 @@ class ImplicitSurface(Surface):
     """Any user surface φ(x) = 0, with its derivatives given or by finite differences.
 
     Args:
-        fn: φ, a function of x (3,) [m] returning a float.
-        gradient: ∇φ, optional; central differences of ``fn`` otherwise (step 1e-6·max(1, ‖x‖)).
-        hessian: ∇²φ, optional; central differences of the gradient otherwise (step 1e-5 when
-            the gradient is analytic, 1e-4 on function values: both keep truncation and
-            round-off errors near 1e-8).
+        fn: φ, a function of x (3,) [m] returning one number.
+        gradient: ∇φ, optional, returning (3,); central differences of ``fn`` otherwise (step
+            1e-6·max(1, ‖x‖)).
+        hessian: ∇²φ, optional, returning (3, 3); central differences of the gradient otherwise
+            (step 1e-5 when the gradient is analytic, 1e-4 on function values: both keep
+            truncation and round-off errors near 1e-8).
         name: a label for metadata and viewers.
         bounds: ((xmin, ymin, zmin), (xmax, ymax, zmax)) [m], the region in which a viewer samples
             the surface; optional.
+
+    Every evaluation is checked: φ must be one finite number, ∇φ three, ∇²φ a finite (3, 3)
+    matrix (:class:`~constraints.exceptions.InvalidSurface` names the function and the point
+    otherwise). On the first evaluation of the gradient the surface itself is checked:
+    Newton steps along ∇φ from that point reach φ = 0, and if ∇φ has vanished there (below
+    1e-6 of its norm at the start; φ = g² instead of g) the surface is degenerate — J_Φ would
+    lose rank at every step — and :class:`~constraints.exceptions.DegenerateSurface` is raised.
+    ``ImplicitSurface.from_expression`` builds one from text with exact derivatives.
     """
+
+    expression: str | None = None
+    """The text the surface was built from (:meth:`from_expression`), None for Python code."""
 
     def __init__(
         self,
@@ -173,8 +191,11 @@ class ImplicitSurface(Surface):
         name: str = "implicit",
         bounds: tuple[Any, Any] | None = None,
     ) -> None:
-        if not callable(fn):
-            raise InvalidSurface(f"ImplicitSurface needs a callable φ(x); got {fn!r}")
+        for what, function in (("φ(x)", fn), ("gradient", gradient), ("hessian", hessian)):
+            if function is not None and not callable(function):
+                raise InvalidSurface(f"ImplicitSurface needs a callable {what}; got {function!r}")
+        if fn is None:
+            raise InvalidSurface("ImplicitSurface needs a callable φ(x); got None")
         self._fn = fn
         self._gradient = gradient
         self._hessian = hessian
@@ -184,27 +205,129 @@ class ImplicitSurface(Surface):
             if bounds is None
             else (_vector3(bounds[0], "bounds min"), _vector3(bounds[1], "bounds max"))
         )
+        self._regularity_checked = False
+
+    @classmethod
+    def from_expression(
+        cls, expression: str, *, name: str | None = None, bounds: tuple[Any, Any] | None = None
+    ) -> ImplicitSurface:
+        """φ written as text in x, y, z [m], e.g. ``"z - 0.3 - 0.5*x**2 - 0.2*y**2"``.
+
+        Parsed safely (never evaluated as Python; see :mod:`constraints.expression` for what is
+        allowed), differentiated exactly by sympy, compiled; :meth:`describe` keeps the text so
+        that :func:`surface_from_description` rebuilds the surface.
+
+        Raises:
+            InvalidExpression: the text is not an allowed expression (the message says why).
+        """
+        from constraints.expression import compile_expression
+
+        compiled = compile_expression(expression)
+        surface = cls(
+            compiled.value,
+            compiled.gradient,
+            compiled.hessian,
+            name=expression if name is None else name,
+            bounds=bounds,
+        )
+        surface.expression = expression
+        surface.flat = compiled.flat
+        return surface
+
+    def _fail(self, what: str, x: np.ndarray, detail: str) -> InvalidSurface:
+        return InvalidSurface(
+            f"ImplicitSurface '{self.name}': {what} at x = {np.asarray(x).tolist()} {detail}"
+        )
 
     def value(self, x: np.ndarray) -> float:
-        result = float(self._fn(x))
+        raw = self._fn(x)
+        if np.ndim(raw) != 0:
+            raise self._fail(
+                "φ(x) must return one number",
+                x,
+                f"but returned shape {np.shape(raw)}: "
+                "give several surfaces as several ImplicitSurface objects",
+            )
+        try:
+            result = float(raw)
+        except (TypeError, ValueError):
+            raise self._fail("φ(x) must return one number", x, f"but returned {raw!r}") from None
         if not np.isfinite(result):
-            raise InvalidSurface(f"ImplicitSurface '{self.name}' returned {result} at x = {x}")
+            raise self._fail("φ(x) must be finite", x, f"but is {result}")
         return result
 
     def gradient(self, x: np.ndarray) -> np.ndarray:
         if self._gradient is not None:
-            return np.asarray(self._gradient(x), dtype=float)
-        step = 1e-6 * max(1.0, float(np.linalg.norm(x)))
-        grad = np.empty(3)
-        for i in range(3):
-            e = np.zeros(3)
-            e[i] = step
-            grad[i] = (self.value(x + e) - self.value(x - e)) / (2.0 * step)
+            try:
+                grad = np.asarray(self._gradient(x), dtype=float)
+            except (TypeError, ValueError):
+                raise self._fail("the gradient must return 3 numbers", x, "") from None
+            if grad.shape != (3,):
+                raise self._fail(
+                    "the gradient must return 3 numbers (∂φ/∂x, ∂φ/∂y, ∂φ/∂z)",
+                    x,
+                    f"but returned shape {grad.shape}",
+                )
+            if not np.isfinite(grad).all():
+                raise self._fail("the gradient must be finite", x, f"but is {grad.tolist()}")
+        else:
+            step = 1e-6 * max(1.0, float(np.linalg.norm(x)))
+            grad = np.empty(3)
+            for i in range(3):
+                e = np.zeros(3)
+                e[i] = step
+                grad[i] = (self.value(x + e) - self.value(x - e)) / (2.0 * step)
+        if not self._regularity_checked:
+            self._check_regular(np.asarray(x, dtype=float), grad)
         return grad
+
+    def _check_regular(self, x: np.ndarray, grad: np.ndarray) -> None:
+        """Newton along ∇φ from x onto φ = 0; raise DegenerateSurface if ∇φ vanishes there."""
+        self._regularity_checked = True  # before the evaluations below, which call gradient()
+        start = float(np.linalg.norm(grad))
+        phi = self.value(x)
+        if start == 0.0:
+            if phi == 0.0:
+                raise self._degenerate(x, 0.0, 0.0)
+            self._regularity_checked = False  # a critical point off the surface: check later
+            return
+        point, g, norm = x.copy(), grad, start
+        try:
+            for _ in range(200):
+                step = (phi / (norm * norm)) * g
+                point = point - step
+                phi, g = self.value(point), self.gradient(point)
+                norm = float(np.linalg.norm(g))
+                moved = float(np.linalg.norm(step))
+                if norm == 0.0 or moved <= 1e-15 * (1.0 + float(np.linalg.norm(point))):
+                    break
+            start_phi = abs(self.value(x))
+        except InvalidSurface:  # Newton left φ's domain: nothing can be said from here
+            return
+        if norm <= 1e-6 * start and abs(phi) <= 1e-9 * max(1.0, start_phi):
+            raise self._degenerate(point, norm, start)
+
+    def _degenerate(self, point: np.ndarray, norm: float, start: float) -> DegenerateSurface:
+        return DegenerateSurface(
+            f"the gradient of ImplicitSurface '{self.name}' vanishes on its surface φ = 0: "
+            f"‖∇φ‖ = {norm:.3g} at x = {np.round(point, 6).tolist()} on it (against {start:.3g} "
+            "where it was first evaluated), so J_Φ = ∇φᵀ J_x would lose rank at every step. "
+            "Write φ so that ∇φ ≠ 0 where φ = 0 (g(x), not g(x)**2 or |g(x)|**3)"
+        )
 
     def hessian(self, x: np.ndarray) -> np.ndarray:
         if self._hessian is not None:
-            return np.asarray(self._hessian(x), dtype=float)
+            try:
+                H = np.asarray(self._hessian(x), dtype=float)
+            except (TypeError, ValueError):
+                raise self._fail("the Hessian must return a (3, 3) matrix", x, "") from None
+            if H.shape != (3, 3) or not np.isfinite(H).all():
+                raise self._fail(
+                    "the Hessian must return a finite (3, 3) matrix",
+                    x,
+                    f"but returned shape {H.shape}" if H.shape != (3, 3) else f"but {H.tolist()}",
+                )
+            return H
         scale = max(1.0, float(np.linalg.norm(x)))
         if self._gradient is not None:
             step = 1e-5 * scale
@@ -235,16 +358,19 @@ class ImplicitSurface(Surface):
 
     def describe(self) -> dict[str, Any]:
         description: dict[str, Any] = {"kind": "implicit", "name": self.name}
+        if self.expression is not None:
+            description["expression"] = self.expression
         if self.bounds is not None:
             description["bounds"] = [self.bounds[0].tolist(), self.bounds[1].tolist()]
         return description
 
 
 def surface_from_description(description: dict[str, Any]) -> Surface:
-    """Rebuild an analytic surface from :meth:`Surface.describe`'s output.
+    """Rebuild a surface from :meth:`Surface.describe`'s output: the analytic ones, and an
+    ``ImplicitSurface`` built from an expression.
 
     Raises:
-        InvalidSurface: for a user ``ImplicitSurface`` (its function is Python code, not data) or
+        InvalidSurface: for a user ``ImplicitSurface`` of Python functions (code, not data) or
             an unknown kind.
     """
     kind = description.get("kind")
@@ -255,8 +381,15 @@ def surface_from_description(description: dict[str, Any]) -> Surface:
     if kind == "cylinder":
         return Cylinder(description["point"], description["axis"], description["radius"])
     if kind == "implicit":
+        if description.get("expression") is not None:
+            return ImplicitSurface.from_expression(
+                description["expression"],
+                name=description.get("name"),
+                bounds=description.get("bounds"),
+            )
         raise InvalidSurface(
             f"the implicit surface '{description.get('name')}' is Python code and cannot be "
-            "rebuilt from saved metadata: pass the constraint explicitly"
+            "rebuilt from saved metadata: pass the constraint explicitly (or build it with "
+            "ImplicitSurface.from_expression, which is saved as text)"
         )
-    raise InvalidSurface(f"unknown surface kind {kind!r}; known: plane, sphere, cylinder")
+    raise InvalidSurface(f"unknown surface kind {kind!r}; known: plane, sphere, cylinder, implicit")

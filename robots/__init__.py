@@ -7,30 +7,40 @@
 """
 
 from robots.exceptions import (
+    ContinuousJointIndex,
     FrameNotFound,
     HybridControlError,
+    InvalidRobotParameter,
     InvalidStateError,
     JointNotFound,
     MalformedURDF,
+    NotOnUnitCircle,
     RobotError,
     RobotModelNotFound,
+    UnsupportedJoint,
     URDFNotFound,
 )
-from robots.loading import ModelEntry, available_models, load
-from robots.robot import PointDynamics, Robot
+from robots.loading import ModelEntry, available_models, load, resolve_model
+from robots.robot import UNIT_TOLERANCE, PointDynamics, Robot
 
 __all__ = [
+    "UNIT_TOLERANCE",
+    "ContinuousJointIndex",
     "FrameNotFound",
     "HybridControlError",
+    "InvalidRobotParameter",
     "InvalidStateError",
     "JointNotFound",
     "MalformedURDF",
     "ModelEntry",
+    "NotOnUnitCircle",
     "PointDynamics",
     "Robot",
     "RobotError",
     "RobotModelNotFound",
     "URDFNotFound",
+    "UnsupportedJoint",
     "available_models",
     "load",
+    "resolve_model",
 ]
