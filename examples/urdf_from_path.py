@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from _common import finish, parser
+from _common import finish, parser, posture
 
 import robots
 from hybridctl.scenarios import build_scenario
@@ -12,19 +12,25 @@ from hybridctl.scenarios import build_scenario
 def main() -> None:
     options = parser(__doc__, duration=5.0)
     options.add_argument("urdf", help="path of a .urdf file")
-    options.add_argument("--frame", default=None, help="end-effector frame (default: the last)")
+    options.add_argument(
+        "--frame", default=None, help="end-effector frame (default: the tip of the longest chain)"
+    )
     args = options.parse_args()
     arm = robots.load(args.urdf, ee_frame=args.frame)
-    posture = arm.neutral() + 0.5  # rad: away from the straight, singular configuration
-    x0 = arm.frame_position(posture)
+    start = posture(arm, 0.5)  # rad or m: away from the straight, singular configuration
+    x0 = arm.frame_position(start)
     up = -arm.gravity / np.linalg.norm(arm.gravity)  # a horizontal plane through x0 …
-    J = arm.frame_jacobian(posture)
+    J = arm.frame_jacobian(start)
     if np.linalg.norm(up @ J) < 1e-3:  # … unless the point cannot move vertically (planar arm)
         up = np.linalg.svd(J)[0][:, 0]
-    along = np.eye(3)[int(np.argmin(np.abs(up)))]
+    along = np.eye(3)[int(np.argmin(np.abs(up)))]  # a direction on the plane …
     along = along - (along @ up) * up
     along /= np.linalg.norm(along)
-    inertia = np.diag(arm.mass_matrix(posture))  # gains scaled by each joint's inertia
+    if np.linalg.norm(along @ J) < 1e-3:  # … in which the point can move (not across a planar arm)
+        along = np.linalg.svd((np.eye(3) - np.outer(up, up)) @ J)[0][:, 0]
+    inertia = np.diag(arm.mass_matrix(start))  # gains scaled by each joint's inertia
+    if along @ (x0 - arm.frame_position(start, arm.joint_names[0])) > 0:
+        along = -along  # the stroke goes from x0 towards the base: it stays within reach
     spec = {
         "name": f"{arm.name}-plane",
         "description": f"{arm.name} ({arm.nv} joints): '{arm.ee_frame}' slides on a plane",
@@ -34,11 +40,11 @@ def main() -> None:
         },
         "reference": {
             "kind": "line",
-            "start": (x0 - 0.03 * along).tolist(),  # m
-            "end": (x0 + 0.03 * along).tolist(),
+            "start": x0.tolist(),  # m
+            "end": (x0 + 0.06 * along).tolist(),
             "period": 4.0,  # m, s
             "force": 5.0,
-            "posture": posture.tolist(),  # N, rad
+            "posture": start.tolist(),  # N, rad
         },
         "controller": {
             "name": "fnn-smc",

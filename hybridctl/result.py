@@ -171,12 +171,24 @@ class SimulationResult:
         return (self.t >= t_from) & (self.sigma_min >= sigma_at_least)
 
     def joint_tracking_error(self, t_from: float = 0.0) -> np.ndarray:
-        """max_k |q − q_d| per joint over t ≥ t_from (nv,) [rad] (revolute joints)."""
+        """max_k |q ⊖ q_d| per velocity coordinate over t ≥ t_from (nv,) [rad or m].
+
+        The difference is taken on the manifold, joint by joint
+        (:meth:`robots.Robot.coordinate_differences`, which equals :meth:`robots.Robot.difference`):
+        a continuous joint's angle error is wrapped into (−π, π], whatever turn q and q_d are on.
+        For an arm of revolute and prismatic joints (nq = nv) that is q − q_d, computed without
+        loading the model; with continuous joints the model is rebuilt (:meth:`rebuild_robot`).
+        NaN for a joint where the run logged no reference.
+        """
         mask = self.t >= t_from
-        return np.abs(self.q[mask] - self.q_d[mask]).max(axis=0)
+        q, q_d = self.q[mask], self.q_d[mask]
+        if q.shape[1] == self.v.shape[1]:  # nq = nv: every joint is one entry of q
+            return np.abs(q - q_d).max(axis=0)
+        return np.abs(self.rebuild_robot().coordinate_differences(q_d, q)).max(axis=0)
 
     def joint_velocity_error(self, t_from: float = 0.0) -> np.ndarray:
-        """max_k |v − v_d| per joint over t ≥ t_from (nv,) [rad/s]."""
+        """max_k |v − v_d| per velocity coordinate over t ≥ t_from (nv,) [rad/s or m/s]
+        (v is a tangent vector: a continuous joint has one entry, its angular velocity)."""
         mask = self.t >= t_from
         return np.abs(self.v[mask] - self.v_d[mask]).max(axis=0)
 
