@@ -1,81 +1,96 @@
-"""Cost of one plant step and one closed-loop step, next to Pinocchio's forwardDynamics.
+"""Cost of one closed-loop step, beside Pinocchio's share of it and a MuJoCo + Python peer.
 
-Run: ``python benchmarks/bench_steps.py``. Prints µs per call (best of 5 repeats) for the
-paper's arm, the UR5 of ``ur5-plane`` and the Panda of ``panda-sphere``:
+Run: ``python benchmarks/bench_steps.py``. Prints µs per step for the paper's arm, the UR5 of
+``ur5-plane`` and the Panda of ``panda-sphere``:
 
-- ``pin.forwardDynamics``: Pinocchio's own constrained forward dynamics on the same state;
-- ``rigid kkt`` / ``rigid reduced``: one semi-implicit Euler step of the rigid plant plus its
-  post-step correction, with a fresh state each call (no cached evaluation);
-- ``closed loop``: the wall time of a real ``simulate()`` run of the scenario (controller,
-  plant step, correction, logging) divided by its number of steps (best of 3 runs).
+- ``closed loop``: the wall time of a real ``simulate()`` run of the scenario (1 s; controller,
+  plant step, correction, logging; compiled stepper) divided by its number of steps, best of 3;
+- ``object``: the same run object by object (``stepper="object"``, the path of a user's own
+  Python components), best of 2 on 0.2 s;
+- ``python law``: a plain-Python controller (a joint PD plus the force feedforward, written with
+  numpy in ``compute``) on the same plant, which takes the object path;
+- ``pinocchio``: Pinocchio's passes for one evaluation of the state (CRBA, Cholesky and M⁻¹,
+  RNEA, forward kinematics with v, the frame's placement, Jacobian and classical acceleration:
+  :meth:`robots.Robot.evaluate_point`) on the same state;
+- ``mujoco peer`` (paper arm only): MuJoCo + a Python sliding-mode law at dt = 1e-4
+  (``benchmarks/mujoco_peer.py``), skipped with a message when mujoco is not installed.
 """
 
 from __future__ import annotations
 
 import logging
+import sys
 import time
 import timeit
+from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
-from hybridctl.controllers import Command
-from hybridctl.integrators import semi_implicit_euler_step
-from hybridctl.plant import RigidPlant
+from hybridctl import simulate
+from hybridctl.controllers import Command, Controller
 from hybridctl.scenarios import get_scenario
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from mujoco_peer import mujoco_peer_us_per_step  # noqa: E402
 
 CASES = {"paper_2link": "paper", "ur5": "ur5-plane", "panda": "panda-sphere"}
 
 
-def best_us(function, number: int) -> float:
-    """Best of 5 repeats, in µs per call."""
-    return min(timeit.repeat(function, number=number, repeat=5)) / number * 1e6
+class PythonLaw(Controller):
+    """A plain-Python law: joint damping and the desired normal force through J_Φᵀ."""
+
+    def __init__(self, constraint, force: float) -> None:
+        self.constraint = constraint
+        self._force = np.full(constraint.m, force)
+
+    def compute(self, t, state):
+        J = self.constraint.jacobian(state.q)
+        return Command(-2.0 * state.v + J.T @ self._force)
+
+
+def per_step(scenario, runs: int, **options) -> float:
+    """Best wall time of ``runs`` simulations, per step [µs]."""
+    steps = round(scenario.t_end / scenario.dt) + 1
+    best = np.inf
+    for _ in range(runs):
+        start = time.perf_counter()
+        simulate(
+            scenario.plant, options.pop("controller", scenario.controller), scenario.q0,
+            scenario.v0, t_end=scenario.t_end, dt=scenario.dt, sensor=scenario.sensor, **options,
+        )  # fmt: skip
+        best = min(best, time.perf_counter() - start)
+    return best / steps * 1e6
 
 
 def main() -> None:
     logging.disable(logging.WARNING)  # the paper's start logs its rank loss on every run
     print(
-        f"{'arm':<12} {'pin.forwardDynamics':>20} {'rigid kkt':>10} {'rigid reduced':>14} "
-        f"{'closed loop':>12}   [µs per step]"
+        f"{'arm':<12} {'closed loop':>12} {'object':>8} {'python law':>11} {'pinocchio':>10} "
+        f"{'mujoco peer':>12}   [µs per step]"
     )
     for arm_name, scenario_name in CASES.items():
         scenario = get_scenario(scenario_name, t_end=1.0)
+        per_step(scenario, 1)  # compile and warm up
+        compiled = per_step(scenario, 3)
+        short = get_scenario(scenario_name, t_end=0.2)
+        objects = per_step(short, 2, stepper="object")
+        law = PythonLaw(short.constraint, 5.0)
+        python_law = per_step(short, 2, controller=law)
         constraint = scenario.constraint
-        arm = constraint.robot
+        robot = constraint.robot
         q = scenario.q0 if arm_name != "paper_2link" else np.array([0.4, np.pi - 0.8])
-        v = constraint.tangent_velocity(q, np.random.default_rng(1).normal(size=arm.nv))
-        model, data = arm.model, arm.model.createData()
-        tau = np.ones(arm.nv)
-        J = constraint.jacobian(q)
-        gamma = constraint.jacobian_dot_times_v(q, v)
-        n = 20000
-        figures = [best_us(lambda: pin.forwardDynamics(model, data, q, v, tau, J, gamma, 0.0), n)]
-        command = Command(tau)
-        for formulation in ("kkt", "reduced"):
-            plant = RigidPlant(
-                constraint,
-                scenario.plant.friction,
-                scenario.plant.disturbance,
-                formulation=formulation,
-            )
-            velocity = v.copy()
-
-            def plant_step(plant=plant, velocity=velocity):
-                velocity[0] += 1e-12  # a new state every call: no cached evaluation
-                q1, v1, _ = semi_implicit_euler_step(plant, 0.0, q, velocity, command, None, 1e-4)
-                plant.correct(q1, v1)
-
-            figures.append(best_us(plant_step, n // 4))
-        steps = round(scenario.t_end / scenario.dt) + 1
-        runs = []
-        for _ in range(3):
-            start = time.perf_counter()
-            scenario.run(progress=False)
-            runs.append((time.perf_counter() - start) / steps * 1e6)
-        figures.append(min(runs))
+        v = constraint.tangent_velocity(q, np.random.default_rng(1).normal(size=robot.nv))
+        frame = robot.frame_id(constraint.frame)
+        pinocchio = (
+            min(timeit.repeat(lambda: robot.evaluate_point(q, v, frame), number=20000, repeat=5))
+            / 20000
+            * 1e6
+        )
+        peer = mujoco_peer_us_per_step() if arm_name == "paper_2link" else None
+        peer_text = "—" if peer is None else f"{peer:.1f}"
         print(
-            f"{arm_name:<12} {figures[0]:>20.1f} {figures[1]:>10.1f} {figures[2]:>14.1f} "
-            f"{figures[3]:>12.1f}"
+            f"{arm_name:<12} {compiled:>12.1f} {objects:>8.1f} {python_law:>11.1f} "
+            f"{pinocchio:>10.1f} {peer_text:>12}"
         )
 
 

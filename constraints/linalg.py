@@ -16,12 +16,14 @@ __all__ = [
 ]
 
 
+@njit(cache=True)
 def damped_minimum_norm(A: np.ndarray, rhs: np.ndarray, damping: float = 1e-7) -> np.ndarray:
     r"""x = Aᵀ (A Aᵀ + μ² I)⁻¹ rhs for A (m, n): the minimum-norm solution of A x = rhs.
 
     μ = damping · max(1, ‖A‖_F) keeps x finite where A loses rank.
     """
-    scale = max(1.0, float(np.sum(A * A)))
+    A = np.ascontiguousarray(A)
+    scale = max(1.0, np.sum(A * A))
     mu2 = damping * damping * scale
     if A.shape[0] == 1:
         row = A[0]

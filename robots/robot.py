@@ -525,6 +525,13 @@ class Robot:
         )
         return PinocchioPoint(M, M_inv, bias, placement, J6, acceleration, velocity)
 
+    def evaluate_placement(self, q: np.ndarray, frame_id: int) -> tuple[np.ndarray, np.ndarray]:
+        """The frame's world placement (4, 4) and world-aligned spatial Jacobian (6, nv) at q:
+        the kinematics passes of :meth:`point_position_and_jacobian`, for compiled callers."""
+        model, data = self._model, self._data
+        J6 = pin.computeFrameJacobian(model, data, q, frame_id, _WORLD_ALIGNED)
+        return pin.updateFramePlacement(model, data, frame_id).homogeneous, J6
+
     def point_dynamics(
         self,
         q: np.ndarray,

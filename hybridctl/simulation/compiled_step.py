@@ -30,7 +30,7 @@ from numba.experimental import structref
 
 from constraints.kernels import PointSurfaces, TangentLayout, TangentMemory, surface_terms
 from constraints.kernels import tangent_basis as basis_kernel
-from constraints.linalg import impulse_projection
+from constraints.linalg import damped_minimum_norm, impulse_projection
 from hybridctl.kernels import LawInputs, PlantInputs, law_command, plant_response
 from hybridctl.plant.friction import joint_friction
 from hybridctl.plant.sensors import filter_update
@@ -116,6 +116,7 @@ _RUN_FIELDS = (
     "q",
     "v",
     "J_step",
+    "hold_independent",
     "lam",
     "v_next",
     "settings",
@@ -200,6 +201,61 @@ def settle(
                 run.log.lam[k - 1, i] += impulse[i] / dt
             return NEEDS_REFRESH
     return _update_basis(model)
+
+
+CORRECTED = 0
+"""Status of :func:`correction_step`: the state is back on the constraint, its velocity too."""
+STEPPED = 1
+"""Status of :func:`correction_step`: a Newton step moved q; evaluate the kinematics again."""
+OUT_OF_STEPS = 2
+"""Status of :func:`correction_step`: |Φ| is still above the tolerance and no step is left."""
+
+
+@njit(cache=True)
+def correction_step(
+    run: Any, k: int, placement: np.ndarray, J6: np.ndarray, start: bool, may_step: bool
+) -> int:
+    r"""One iteration of the post-step correction of :meth:`Constraint.correct_state`.
+
+    With Φ, J_Φ at the current q (those of :func:`settle` at ``start``, else from Pinocchio's
+    ``placement`` and ``J6``): where max |Φ| is within the tolerance, the velocity is projected
+    by the impulse along the step's normals (with the M⁻¹ of the state the step reached) and
+    Λ/dt is added to row k − 1's λ; otherwise a Newton step
+    q ← q ⊕ (−J⁺Φ) (minimum-norm, or in the dependent coordinates only) where ``may_step``.
+    """
+    model, settings = run.plant_model, run.settings
+    geometry = model.geometry
+    q, v = run.q, run.v
+    nv = v.shape[0]
+    if start:
+        phi, J = model.phi.copy(), model.J.copy()
+    else:
+        zeros = np.zeros(6)
+        x, Jx, _ = point_kinematics(
+            placement, J6, zeros, zeros, geometry.offset, geometry.has_offset
+        )
+        phi, J, _ = surface_terms(geometry.kinds, geometry.params, x, Jx, zeros[:3], np.zeros(nv))
+    if np.abs(phi).max() <= settings[3]:
+        v_new, impulse = impulse_projection(model.M_inv, J, run.J_step, v, 1e-12)
+        v[:] = v_new
+        for i in range(impulse.shape[0]):
+            run.log.lam[k - 1, i] += impulse[i] / settings[0]
+        return CORRECTED
+    if not may_step:
+        return OUT_OF_STEPS
+    step = np.zeros(nv)
+    if run.hold_independent:
+        b = model.layout.dependent
+        Jb = np.empty((J.shape[0], b.shape[0]))
+        for column in range(b.shape[0]):
+            Jb[:, column] = J[:, b[column]]
+        dependent_step = damped_minimum_norm(Jb, phi)
+        for column in range(b.shape[0]):
+            step[b[column]] = -dependent_step[column]
+    else:
+        step = -damped_minimum_norm(J, phi)
+    q[:] = integrate_configuration(run.joints, q, step)
+    return STEPPED
 
 
 @njit(cache=True)
@@ -341,6 +397,7 @@ def new_run(
     v: np.ndarray,
     settings: np.ndarray,
     J_step: np.ndarray,
+    hold_independent: bool,
     lam: np.ndarray,
     v_next: np.ndarray,
 ) -> Run:
@@ -366,6 +423,7 @@ def new_run(
         q,
         v,
         J_step,
+        hold_independent,
         lam,
         v_next,
         settings,

@@ -36,6 +36,11 @@ LAW_NOT_FINITE = compiled_step.LAW_NOT_FINITE
 
 _settle: Any = compiled_step.settle
 _settle_controller_model: Any = compiled_step.settle_controller_model
+_correction_step: Any = compiled_step.correction_step
+
+_NEWTON_STEPS = 3
+"""Newton steps of the position correction before the projection takes over (as in
+:meth:`constraints.constraint.Constraint.correct_state`)."""
 
 
 class Stepper(ABC):
@@ -161,6 +166,7 @@ class CompiledStepper(Stepper):
             self._controller_frame = controller_geometry.frame_id
             self._controller_offset = bool(controller_geometry.has_offset)
         self._shared = shared
+        self._hold_independent = plant_form.hold_independent
         self._plant_model = plant_model
         self._controller_model = controller_model
         velocity_limit, force_limit = setup.limits
@@ -196,6 +202,7 @@ class CompiledStepper(Stepper):
             v=self._v,
             settings=settings,
             J_step=self._J_step,
+            hold_independent=plant_form.hold_independent,
             lam=self._lam,
             v_next=self._v_next,
         )
@@ -218,11 +225,7 @@ class CompiledStepper(Stepper):
             raw = self._plant_robot.evaluate_point(q, v, self._plant_frame, self._plant_offset)
             status = _settle(run, k, *raw, False)
         elif status & compiled_step.NEEDS_POSITION_CORRECTION:
-            plant = self.setup.plant
-            q_new, v_new, impulse = plant.correct(q.copy(), v.copy(), self._J_step.copy())
-            q[:], v[:] = q_new, v_new
-            if impulse is not None:
-                self.log.lam[k - 1] += impulse / self.setup.dt
+            self._correct_position(k, raw.placement, raw.J6)
             raw = self._plant_robot.evaluate_point(q, v, self._plant_frame, self._plant_offset)
             status = _settle(run, k, *raw, False)
         if status & compiled_step.EVENT_MASK:
@@ -234,6 +237,23 @@ class CompiledStepper(Stepper):
             event = _settle_controller_model(run, *raw)
             if event:
                 self._report(self.setup.controller.constraint, self._controller_model, event)
+
+    def _correct_position(self, k: int, placement: np.ndarray, J6: np.ndarray) -> None:
+        """Newton steps back onto Φ = 0 (compiled), the projection of
+        :meth:`~constraints.constraint.Constraint.project` if they do not get there, then the
+        velocity's impulse."""
+        run, q, robot, frame = self._run, self._q, self._plant_robot, self._plant_frame
+        status = _correction_step(run, k, placement, J6, True, True)
+        steps = 1
+        while status == compiled_step.STEPPED:
+            placement, J6 = robot.evaluate_placement(q, frame)
+            status = _correction_step(run, k, placement, J6, False, steps < _NEWTON_STEPS)
+            steps += 1
+        if status == compiled_step.OUT_OF_STEPS:
+            constraint = self.setup.plant.constraint
+            q[:] = constraint.project(q, hold_independent=self._hold_independent, tolerance=1e-9)
+            placement, J6 = robot.evaluate_placement(q, frame)
+            _correction_step(run, k, placement, J6, False, False)
 
     @staticmethod
     def _report(constraint: Any, model: Any, status: int) -> None:
