@@ -31,7 +31,7 @@ from hybridctl.controllers import Command, Controller
 from hybridctl.scenarios import get_scenario
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from mujoco_peer import mujoco_peer_us_per_step  # noqa: E402
+from mujoco_peer import mujoco_peer_us_per_step
 
 CASES = {"paper_2link": "paper", "ur5": "ur5-plane", "panda": "panda-sphere"}
 
