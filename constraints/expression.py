@@ -86,12 +86,14 @@ def _translate(expression: str) -> Any:
         raise InvalidExpression(repr(expression), "give φ(x, y, z) as a string")
     if len(expression) > MAX_LENGTH:
         raise InvalidExpression(expression[:40] + "…", f"longer than {MAX_LENGTH} characters")
-    try:
-        tree = ast.parse(expression.strip(), mode="eval")
+    try:  # ^ is a power, with the power's precedence: replaced before Python parses the text
+        tree = ast.parse(expression.strip().replace("^", "**"), mode="eval")
     except SyntaxError as error:
         raise InvalidExpression(
             expression, f"not a formula ({error.msg}); use {_ALLOWED}"
         ) from None
+    except (RecursionError, MemoryError):
+        raise InvalidExpression(expression[:40] + "…", "nested too deeply") from None
     symbols = {name: sp.Symbol(name, real=True) for name in ("x", "y", "z")}
     constants = {"pi": sp.pi, "e": sp.E}
     functions = _sympy_functions()
@@ -101,7 +103,6 @@ def _translate(expression: str) -> Any:
         ast.Mult: lambda a, b: a * b,
         ast.Div: lambda a, b: a / b,
         ast.Pow: lambda a, b: a**b,
-        ast.BitXor: lambda a, b: a**b,
     }
 
     def visit(node: ast.AST) -> Any:
@@ -144,12 +145,12 @@ def _translate(expression: str) -> Any:
         result = visit(tree)
     except RecursionError:
         raise InvalidExpression(expression[:40] + "…", "nested too deeply") from None
+    if result.has(sp.I) or result.has(sp.zoo, sp.nan, sp.oo):
+        raise InvalidExpression(expression, "φ is not a finite real function")
     if not result.free_symbols & set(symbols.values()):
         raise InvalidExpression(
             expression, "φ does not depend on x, y or z: its zero set is empty or all of space"
         )
-    if result.has(sp.I) or result.has(sp.zoo, sp.nan, sp.oo):
-        raise InvalidExpression(expression, "φ is not a finite real function")
     return result, [symbols["x"], symbols["y"], symbols["z"]]
 
 

@@ -175,6 +175,8 @@ class TaskSpaceReference(Reference):
         self.q0 = self.configurations[0].copy()
         self._k = constraint.n_independent
         self._continuous = bool(robot.continuous_joints)
+        if not constraint.tangent.is_partitioned:  # choose the independent joints at q0
+            constraint.tangent.ensure_partition(constraint.jacobian(self.q0))
         coordinates = robot.unwrapped_coordinates(self.configurations)  # = q when nq = nv
         table = np.hstack([coordinates[:, constraint.independent_indices], coordinates])
         spline = CubicSpline(times, table, axis=0, bc_type="clamped")

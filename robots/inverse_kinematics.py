@@ -7,7 +7,8 @@ Each iteration solves Pink's quadratic program (Caron et al., ``pin-pink``)
     \min_{Δq} \; \| J_x Δq + (x(q) − x_d) \|^2 + w_p \| Δq − (q_{posture} ⊖ q) \|^2
     + μ \|Δq\|^2 \quad \text{s.t.} \quad θ_{min} ≤ θ(q ⊕ Δq) ≤ θ_{max}
 
-(the limits linearised with a gain, Pink's ``ConfigurationLimit``), then q ← q ⊕ Δq. A first
+(the limits linearised with a gain, Pink's ``ConfigurationLimit``), then q ← q ⊕ Δq, clipped into
+the limits (the QP solver's feasibility tolerance, ≈ 1e-9, would otherwise remain). A first
 phase with the posture term (weight w_p) settles the redundant joints near the posture; a second
 one without it puts the point on its target to the tolerance. Joints whose URDF range is empty
 and continuous joints have no limit. Imported only when a limit is in the way (Pink and its QP
@@ -115,12 +116,19 @@ class LimitedPointIK:
         self._data = model.createData()
         self._limits = [ConfigurationLimit(model, config_limit_gain=0.5)]
         self._posture_weight = float(posture_weight)
+        self._lower, self._upper = robot.joint_limits
 
     def _step(self, configuration: pink.Configuration, tasks: list[Task]) -> np.ndarray:
         velocity = pink.solve_ik(
             configuration, tasks, 1.0, solver=self.solver, damping=1e-12, limits=self._limits
         )
         configuration.integrate_inplace(velocity, 1.0)
+        theta = self.robot.coordinates(configuration.q)
+        clipped = np.clip(theta, self._lower, self._upper)
+        if (clipped != theta).any():  # the QP solver's feasibility tolerance (≈ 1e-9)
+            outside = np.flatnonzero(clipped != theta)
+            q = self.robot.with_coordinates(configuration.q, outside, clipped[outside])
+            configuration.update(q)
         return np.asarray(velocity)
 
     def solve(

@@ -81,12 +81,13 @@ class URDFInfo(NamedTuple):
 def _floats(text: str | None, count: int, default: float, where: str, path: str) -> np.ndarray:
     if text is None:
         return np.full(count, default)
+    expected = "a finite number" if count == 1 else f"{count} finite numbers"
     try:
         values = np.array([float(token) for token in text.split()])
     except ValueError:
-        raise MalformedURDF(path, f"{where} must be {count} numbers; got '{text}'") from None
+        raise MalformedURDF(path, f"{where} must be {expected}; got '{text}'") from None
     if values.shape != (count,) or not np.isfinite(values).all():
-        raise MalformedURDF(path, f"{where} must be {count} finite numbers; got '{text}'")
+        raise MalformedURDF(path, f"{where} must be {expected}; got '{text}'")
     return values
 
 
