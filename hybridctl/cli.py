@@ -5,8 +5,9 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import robots
 from hybridctl.exceptions import SimulationDiverged
@@ -54,19 +55,23 @@ def _run_and_report(scenario, args: argparse.Namespace) -> int:
 
 
 def _cmd_paper(args: argparse.Namespace) -> int:
-    from hybridctl import report
-    from hybridctl.scenarios.paper import PAPER_CONTROLLERS, paper_scenario
+    from hybridctl.scenarios.paper import paper_scenario
 
     options = {"plant": args.plant, "sensor": args.sensor, "t_end": args.t_end, "dt": args.dt}
     if not args.compare:
         return _run_and_report(paper_scenario(controller=args.controller, **options), args)
+    return _compare(lambda name: paper_scenario(controller=name, **options), Path(args.out))
+
+
+def _compare(build: Callable[[str], Any], out: Path) -> int:
+    """Run every named controller on the case ``build(name)`` makes; print one table."""
+    from hybridctl import registry, report
     from hybridctl.outputs import run_scenario
 
     claims = {}
-    for name in PAPER_CONTROLLERS:
-        scenario = paper_scenario(controller=name, **options)
+    for name in registry.CONTROLLERS:
         try:
-            outcome = run_scenario(scenario, Path(args.out) / name, replay=False, progress=False)
+            outcome = run_scenario(build(name), out / name, replay=False, progress=False)
         except SimulationDiverged as error:
             print(f"{name}: the run stopped: {error}", file=sys.stderr)
             continue
@@ -74,7 +79,7 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     if not claims:
         return 3
     print(report.comparison_table(claims))
-    print(f"\nper-controller results in {args.out}/<controller>/")
+    print(f"\nper-controller results in {out}/<controller>/")
     return 0
 
 
@@ -93,16 +98,14 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 def _cmd_run(args: argparse.Namespace) -> int:
     from hybridctl.scenarios import get_scenario
 
-    scenario = get_scenario(
-        args.scenario,
-        t_end=args.t_end,
-        dt=args.dt,
-        controller=args.controller,
-        plant=args.plant,
-        sensor=args.sensor,
-    )
+    options = {"t_end": args.t_end, "dt": args.dt, "plant": args.plant, "sensor": args.sensor}
+    scenario = get_scenario(args.scenario, controller=args.controller, **options)
     if args.out is None:
         args.out = f"runs/{scenario.name}"
+    if args.compare:
+        return _compare(
+            lambda name: get_scenario(args.scenario, controller=name, **options), Path(args.out)
+        )
     return _run_and_report(scenario, args)
 
 
@@ -120,7 +123,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every sub-command."""
-    from hybridctl.scenarios.paper import PAPER_CONTROLLERS
+    from hybridctl import registry
 
     parser = argparse.ArgumentParser(
         prog="hybridctl",
@@ -142,14 +145,14 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument("--dt", type=float, default=1e-4, help="step [s] (1e-4)")
     paper.add_argument(
         "--controller",
-        choices=list(PAPER_CONTROLLERS),
+        choices=list(registry.CONTROLLERS),
         default="fnn-smc",
         help="controller (fnn-smc: the paper's law)",
     )
-    paper.add_argument("--plant", choices=["rigid", "compliant"], default="rigid")
+    paper.add_argument("--plant", choices=list(registry.PLANTS), default="rigid")
     paper.add_argument(
         "--sensor",
-        choices=["ideal", "sampled"],
+        choices=list(registry.SENSORS),
         default="ideal",
         help="ideal: force loop solved jointly; sampled: previous step's force",
     )
@@ -178,14 +181,17 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("scenario", help="scenario name or path of a .toml file")
     run.add_argument("--t-end", type=float, help="duration [s]")
     run.add_argument("--dt", type=float, help="step [s]")
-    run.add_argument("--controller", help="fnn-smc, smc or computed-torque")
-    run.add_argument("--plant", choices=["rigid", "compliant"])
-    run.add_argument("--sensor", choices=["ideal", "sampled"])
+    run.add_argument("--controller", choices=list(registry.CONTROLLERS))
+    run.add_argument("--plant", choices=list(registry.PLANTS))
+    run.add_argument("--sensor", choices=list(registry.SENSORS))
     run.add_argument("--out", help="output folder (runs/NAME)")
     run.add_argument(
         "--view",
         action="store_true",
         help="follow the run in the live Meshcat viewer, then replay it",
+    )
+    run.add_argument(
+        "--compare", action="store_true", help="run every named controller and print one table"
     )
     run.add_argument("--no-replay", action="store_true", help="skip the HTML replay")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")

@@ -8,11 +8,10 @@ from typing import Any
 
 from hybridctl.exceptions import ScenarioError
 from hybridctl.scenarios.base import Claim, Scenario
-from hybridctl.scenarios.paper import PAPER_CONTROLLERS, paper_claims, paper_scenario
+from hybridctl.scenarios.paper import paper_claims, paper_scenario
 from hybridctl.scenarios.spec import build_scenario, load_spec
 
 __all__ = [
-    "PAPER_CONTROLLERS",
     "SCENARIOS",
     "SCENARIO_FILES",
     "Claim",

@@ -19,29 +19,14 @@ import numpy as np
 
 import robots
 from constraints import Plane, SurfaceConstraint
-from hybridctl.controllers import (
-    ComputedTorqueController,
-    Controller,
-    FNNSlidingModeController,
-    FNNSMCGains,
-    SlidingModeController,
-)
-from hybridctl.exceptions import ScenarioError
-from hybridctl.plant import (
-    CompliantPlant,
-    IdealForceSensor,
-    JointFriction,
-    PaperDisturbance,
-    Plant,
-    RigidPlant,
-    SampledForceSensor,
-)
+from hybridctl import registry
+from hybridctl.exceptions import InvalidParameterError, ScenarioError
+from hybridctl.plant import JointFriction, PaperDisturbance
 from hybridctl.references import PaperReference
 from hybridctl.result import SimulationResult
 from hybridctl.scenarios.base import Claim, Scenario
 
 __all__ = [
-    "PAPER_CONTROLLERS",
     "PAPER_FRICTION",
     "RANK_LOSS_WINDOW",
     "paper_claims",
@@ -56,23 +41,6 @@ RANK_LOSS_WINDOW = 0.1
 """Force metrics leave out samples with σ_min(J_b) = |sin q1| below this [m/rad] (|q1| < 0.1 rad
 around each crossing, where λ grows like 1/|sin q1|: docs/paper-notes.md item 3), and also give
 the full figure."""
-
-PAPER_CONTROLLERS = {
-    "fnn-smc": lambda wall, reference: FNNSlidingModeController(wall, reference),
-    "fnn-smc-bl": lambda wall, reference: FNNSlidingModeController(
-        wall,
-        reference,
-        FNNSMCGains(switching="boundary-layer", boundary_layer=0.05),
-        name="fnn-smc-bl",
-    ),
-    "smc": lambda wall, reference: SlidingModeController(wall, reference),
-    "computed-torque": lambda wall, reference: ComputedTorqueController(wall, reference),
-}
-"""Named controllers that run on the paper's case: the paper's law as printed (``fnn-smc``);
-the same law with a boundary layer of 0.05 rad/s instead of sign(σ), which removes most of the
-chattering the sign term puts into the contact force (``fnn-smc-bl``, an improved variant);
-the law without the FNN (``smc``); and a model-based reduced-order computed-torque law with force
-feedforward and feedback (``computed-torque``)."""
 
 
 def paper_constraint() -> SurfaceConstraint:
@@ -98,29 +66,25 @@ def paper_scenario(
     """Build the canonical case.
 
     Args:
-        controller: a name of :data:`PAPER_CONTROLLERS`.
+        controller: a name of :data:`hybridctl.registry.CONTROLLERS`, with the paper's gains.
         plant: ``"rigid"`` or ``"compliant"`` (a spring-damper wall of ``stiffness`` [N/m],
             critically damped for a 1 kg tip).
         sensor: ``"ideal"`` (force loop solved jointly) or ``"sampled"`` (previous step's λ).
         t_end, dt: duration and step [s].
     """
-    if controller not in PAPER_CONTROLLERS:
-        raise ScenarioError(
-            f"unknown controller {controller!r}; known: {', '.join(PAPER_CONTROLLERS)}"
-        )
-    if plant not in ("rigid", "compliant"):
-        raise ScenarioError(f"plant must be 'rigid' or 'compliant'; got {plant!r}")
-    if sensor not in ("ideal", "sampled"):
-        raise ScenarioError(f"sensor must be 'ideal' or 'sampled'; got {sensor!r}")
     wall = paper_constraint()
     reference = PaperReference()
-    plant_object: Plant
-    if plant == "rigid":
-        plant_object = RigidPlant(wall, PAPER_FRICTION, PaperDisturbance(), formulation="reduced")
-    else:
-        damping = 2.0 * np.sqrt(stiffness)
-        plant_object = CompliantPlant(wall, stiffness, damping, PAPER_FRICTION, PaperDisturbance())
-    controller_object: Controller = PAPER_CONTROLLERS[controller](wall, reference)
+    settings = (
+        {"formulation": "reduced"}
+        if plant == "rigid"
+        else {"stiffness": stiffness, "damping": 2.0 * np.sqrt(stiffness)}
+    )
+    try:
+        plant_object = registry.plant(plant, wall, PAPER_FRICTION, PaperDisturbance(), settings)
+        controller_object = registry.controller(controller, wall, reference)
+        sensor_object = registry.sensor(sensor)
+    except InvalidParameterError as error:
+        raise ScenarioError(f"paper scenario: {error}") from None
     return Scenario(
         name="paper",
         description="Wang & Sun's planar 2-link arm with its tip on the wall x = 0 (section 4)",
@@ -131,7 +95,7 @@ def paper_scenario(
         v0=None,
         t_end=t_end,
         dt=dt,
-        sensor=IdealForceSensor() if sensor == "ideal" else SampledForceSensor(),
+        sensor=sensor_object,
         claims=paper_claims,
         settings={
             "controller": controller,

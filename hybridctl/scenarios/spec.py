@@ -13,7 +13,7 @@ naming the key and what would be allowed. The file format, section by section::
     [reference]    kind = "circle" (center, radius, normal, period, ramp)
                    | "line" (start, end, period); and force [N], force_ramp [s],
                    posture [rad] (the redundancy target and IK start), sample_dt [s]
-    [controller]   name = "fnn-smc" | "smc" | "computed-torque", and that law's gains
+    [controller]   name (a key of hybridctl.registry.CONTROLLERS), and that law's gains
     [plant]        kind = "rigid" (formulation, baumgarte) | "compliant" (stiffness, damping);
                    friction = {viscous, coulomb, smoothing_velocity}
     [simulation]   t_end [s], dt [s], integrator, sensor = "ideal" | "sampled",
@@ -25,9 +25,9 @@ Lengths in m, angles in rad, forces in N, times in s.
 
 from __future__ import annotations
 
+import logging
 import sys
 from collections.abc import Mapping
-from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
@@ -42,24 +42,10 @@ from constraints import (
     Surface,
     SurfaceConstraint,
 )
-from hybridctl.controllers import (
-    ComputedTorqueController,
-    ComputedTorqueGains,
-    Controller,
-    FNNSlidingModeController,
-    FNNSMCGains,
-    SlidingModeController,
-)
+from hybridctl import registry
 from hybridctl.exceptions import InvalidParameterError, ScenarioError
 from hybridctl.integrators import INTEGRATORS
-from hybridctl.plant import (
-    CompliantPlant,
-    IdealForceSensor,
-    JointFriction,
-    Plant,
-    RigidPlant,
-    SampledForceSensor,
-)
+from hybridctl.plant import JointFriction
 from hybridctl.result import SimulationResult
 from hybridctl.scenarios.base import Claim, Scenario
 from hybridctl.task_reference import TaskSpaceReference, circle_path, line_path
@@ -70,6 +56,8 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 __all__ = ["build_scenario", "load_spec", "task_space_claims"]
+
+logger = logging.getLogger(__name__)
 
 _SECTIONS = {
     "": {
@@ -108,11 +96,6 @@ _SURFACES = {
     "plane": {"point", "normal"},
     "sphere": {"center", "radius"},
     "cylinder": {"point", "axis", "radius"},
-}
-_CONTROLLERS = {
-    "fnn-smc": {f.name for f in fields(FNNSMCGains)},
-    "smc": {f.name for f in fields(FNNSMCGains)},
-    "computed-torque": {f.name for f in fields(ComputedTorqueGains)},
 }
 
 
@@ -200,10 +183,11 @@ def build_scenario(
     simulation = _section(spec, "simulation")
     claims_spec = _section(spec, "claims")
     controller_spec = dict(spec.get("controller") or {})
-    described = _choice(controller_spec.pop("name", "fnn-smc"), _CONTROLLERS, "[controller] name")
-    _check_keys(controller_spec, _CONTROLLERS[described], f"[controller] ({described})")
-    name = described if controller is None else _choice(controller, _CONTROLLERS, "controller")
-    if _CONTROLLERS[name] != _CONTROLLERS[described]:
+    controllers = registry.CONTROLLERS
+    described = _choice(controller_spec.pop("name", "fnn-smc"), controllers, "[controller] name")
+    _check_keys(controller_spec, controllers[described].keys, f"[controller] ({described})")
+    name = described if controller is None else _choice(controller, controllers, "controller")
+    if controllers[name].gains is not controllers[described].gains:
         controller_spec = {}  # the described gains belong to another law: use name's defaults
 
     if "model" not in robot_spec:
@@ -233,65 +217,49 @@ def build_scenario(
     t_end = float(t_end if t_end is not None else simulation.get("t_end", 10.0))
     dt = float(dt if dt is not None else simulation.get("dt", 5e-4))
     reference = _reference(reference_spec, constraint, t_end)
-    gains_error = f"[controller] ({name})"
-    control: Controller
     try:
-        if name == "computed-torque":
-            control = ComputedTorqueController(
-                constraint, reference, ComputedTorqueGains(**controller_spec)
-            )
-        else:
-            gains = FNNSMCGains(**_tuples(controller_spec))
-            law = FNNSlidingModeController if name == "fnn-smc" else SlidingModeController
-            control = law(constraint, reference, gains)
+        control = registry.controller(name, constraint, reference, controller_spec)
     except (InvalidParameterError, TypeError) as error:
-        raise ScenarioError(f"{gains_error}: {error}") from None
+        raise ScenarioError(f"[controller] ({name}): {error}") from None
 
-    plant_kind = _choice(
-        plant or plant_spec.get("kind", "rigid"), {"rigid", "compliant"}, "[plant] kind"
-    )
+    plant_kind = _choice(plant or plant_spec.get("kind", "rigid"), registry.PLANTS, "[plant] kind")
     friction_spec = dict(plant_spec.get("friction") or {})
     _check_keys(friction_spec, _SECTIONS["friction"], "[plant.friction]")
-    plant_object: Plant
+    plant_settings = {k: v for k, v in plant_spec.items() if k not in ("kind", "friction")}
+    if plant_kind == "rigid" and "formulation" in plant_settings:
+        _choice(plant_settings["formulation"], {"kkt", "reduced"}, "[plant] formulation")
     try:
         friction = JointFriction(**friction_spec)
-        if plant_kind == "rigid":
-            for key in ("stiffness", "damping"):
-                if key in plant_spec:
-                    raise ScenarioError(f"[plant] {key} applies to kind = 'compliant' only")
-            plant_object = RigidPlant(
-                constraint,
-                friction,
-                formulation=_choice(
-                    plant_spec.get("formulation", "kkt"), {"kkt", "reduced"}, "[plant] formulation"
-                ),
-                baumgarte=tuple(plant_spec.get("baumgarte", (20.0, 20.0))),
-            )
-        else:
-            stiffness = float(plant_spec.get("stiffness", 1e5))
-            plant_object = CompliantPlant(
-                constraint,
-                stiffness,
-                float(plant_spec.get("damping", 2.0 * np.sqrt(stiffness))),
-                friction,
-            )
+        plant_object = registry.plant(plant_kind, constraint, friction, None, plant_settings)
     except InvalidParameterError as error:
         raise ScenarioError(f"[plant]: {error}") from None
 
     sensor_kind = _choice(
-        sensor or simulation.get("sensor", "ideal"), {"ideal", "sampled"}, "[simulation] sensor"
+        sensor or simulation.get("sensor", "ideal"), registry.SENSORS, "[simulation] sensor"
     )
-    sensor_object = (
-        IdealForceSensor()
-        if sensor_kind == "ideal"
-        else SampledForceSensor(
-            float(simulation.get("sensor_noise", 0.0)), float(simulation.get("sensor_filter", 0.0))
-        )
+    sensor_object = registry.sensor(
+        sensor_kind,
+        float(simulation.get("sensor_noise", 0.0)),
+        float(simulation.get("sensor_filter", 0.0)),
     )
     integrator = _choice(
         simulation.get("integrator", "semi-implicit-euler"), INTEGRATORS, "[simulation] integrator"
     )
     bounds = {"t_from": 1.0, "position_mm": None, "force_N": None, "phi_m": None, **claims_spec}
+    t_from, own_t_end = bounds["t_from"], float(simulation.get("t_end", 10.0))
+    if not (isinstance(t_from, int | float) and 0.0 <= t_from < own_t_end):
+        raise ScenarioError(
+            f"[claims] t_from = {t_from!r} s must lie in [0, t_end = {own_t_end:g} s): the claims "
+            "are measured from t_from on; run longer ([simulation] t_end) or set [claims] t_from"
+        )
+    if t_from >= t_end:
+        logger.warning(
+            "the run is shortened to %g s, before the claims window (t ≥ %g s): its claims are "
+            "measured over the whole run",
+            t_end,
+            t_from,
+        )
+        bounds["t_from"] = 0.0
     return Scenario(
         name=str(spec["name"]),
         description=str(spec.get("description", spec["name"])),
