@@ -44,8 +44,7 @@ _ERD_EE_FRAMES = {
     "ur10_limited": "tool0",
     "z1": "gripperStator",
     "xarm7": "link_eef",
-    "so100": "gripper_frame_link",
-    "so101": "gripper_frame_link",
+    "so101": "gripper_frame_link",  # (so100.urdf has no such frame: it takes the default)
 }
 
 # example-robot-data names whose URDF file name does not contain the name, and why the file is
@@ -167,8 +166,10 @@ def _details(entry: ModelEntry) -> str:
         model = pin.buildModelFromUrdf(str(entry.urdf))
     except (MalformedURDF, RuntimeError, ValueError):
         return "; does not load"
+    if model.nv == 0:
+        return "; no movable joint: nothing to control"
     details = ""
-    if entry.ee_frame is None and model.nv > 0:
+    if entry.ee_frame is None:
         choice = choose_end_effector(model, info.links)
         details += f"; end effector {choice.frame} ({choice.joints} joints)"
         if len(choice.candidates) > 1:
@@ -305,7 +306,15 @@ def load(
     info = read_urdf(entry.urdf)
     model = build_model(entry.urdf)
     if model.nv == 0:
-        raise MalformedURDF(str(entry.urdf), "the model has no movable joint")
+        raise MalformedURDF(
+            str(entry.urdf),
+            "the model has no movable joint"
+            + (
+                " (only the floating base example-robot-data gives it)"
+                if entry.floating_base
+                else ""
+            ),
+        )
     if entry.floating_base:
         logger.info(
             "%s: example-robot-data gives it a floating base; loaded with its root link fixed",

@@ -11,10 +11,13 @@ from conftest import load_arm
 from constraints import (
     BranchAmbiguous,
     Cylinder,
+    DegenerateSurface,
     ImplicitSurface,
+    InvalidConstraint,
     InvalidSurface,
     JointSpaceConstraint,
     Plane,
+    RedundantConstraints,
     Sphere,
     SurfaceConstraint,
     SurfaceUnreachable,
@@ -129,13 +132,22 @@ def _surfaces_through(arm, x0, kind, rng):
             return g
 
         return [ImplicitSurface(fn, gradient, name="wavy sheet")]
+    if kind == "expression":  # a saddle written as text: exact gradient and Hessian
+        c = [float(value) for value in x0]
+        up, u, w = ("y", "x", "z") if planar else ("z", "x", "y")
+        origin = dict(zip("xyz", c, strict=True))
+        text = (
+            f"{up} - {origin[up]!r} - 0.8*({u} - {origin[u]!r})**2"
+            f" + 0.5*({w} - {origin[w]!r})**2 + 0.1*sin(4*({u} - {origin[u]!r}))"
+        )
+        return [ImplicitSurface.from_expression(text)]
     raise ValueError(kind)
 
 
 CASES = [
     (arm, kind)
-    for arm in ("paper_2link", "ur5", "panda", "z1")
-    for kind in ("plane", "sphere", "cylinder", "line", "implicit")
+    for arm in ("paper_2link", "ur5", "panda", "z1", "kinova")
+    for kind in ("plane", "sphere", "cylinder", "line", "implicit", "expression")
     if not (arm == "paper_2link" and kind == "line")  # a line leaves the planar 2-link no motion
 ]
 
@@ -252,12 +264,139 @@ def test_implicit_surface_finite_differences_match_analytic_derivatives(rng):
         (lambda: Sphere([0, 0, 0], 0.0), "positive"),
         (lambda: Sphere([0, 0, 0], -1.0), "positive"),
         (lambda: Cylinder([0, 0, 0], [0, 0, 1], np.nan), "positive"),
+        (lambda: Cylinder([0, 0, 0], [0, 0, 1], -0.2), "positive"),
         (lambda: Plane([0, np.nan, 0], [1, 0, 0]), "finite"),
+        (lambda: Sphere([0, 0, 0], "wide"), "positive number \\[m\\]; got 'wide'"),
+        (lambda: Sphere([0, 0, 0], None), "positive number"),
+        (lambda: Plane("origin", [0, 0, 1]), "3 finite numbers"),
+        (lambda: Plane([0, 0, 0], [0, 0, 1, 0]), "3 finite numbers"),
+        (lambda: ImplicitSurface("z - 1"), "callable"),
+        (lambda: ImplicitSurface(lambda x: x[2], gradient=[0, 0, 1]), "callable gradient"),
     ],
 )
 def test_invalid_surfaces_raise(make, message):
     with pytest.raises(InvalidSurface, match=message):
         make()
+
+
+X = np.array([0.1, -0.2, 0.4])
+INFINITE = np.full((3, 3), np.inf)
+
+
+@pytest.mark.parametrize(
+    "surface, evaluate, message",
+    [
+        (ImplicitSurface(lambda x: x - 1.0), "value", "must return one number.*shape \\(3,\\)"),
+        (ImplicitSurface(lambda x: "high"), "value", "must return one number"),
+        (ImplicitSurface(lambda x: np.nan), "value", "must be finite"),
+        (
+            ImplicitSurface(lambda x: x[2], gradient=lambda x: np.array([0.0, 1.0])),
+            "gradient",
+            "must return 3 numbers.*shape \\(2,\\)",
+        ),
+        (
+            ImplicitSurface(lambda x: x[2], gradient=lambda x: np.array([0.0, np.nan, 1.0])),
+            "gradient",
+            "gradient must be finite",
+        ),
+        (
+            ImplicitSurface(lambda x: x[2], gradient=lambda x: np.zeros((3, 3))),
+            "gradient",
+            "must return 3 numbers",
+        ),
+        (
+            ImplicitSurface(lambda x: x[2], lambda x: np.eye(3)[2], lambda x: np.zeros(3)),
+            "hessian",
+            "finite \\(3, 3\\) matrix.*shape \\(3,\\)",
+        ),
+        (
+            ImplicitSurface(lambda x: x[2], lambda x: np.eye(3)[2], lambda x: INFINITE),
+            "hessian",
+            "finite \\(3, 3\\) matrix",
+        ),
+    ],
+    ids=["vector-phi", "text-phi", "nan-phi", "short-gradient", "nan-gradient",
+         "matrix-gradient", "vector-hessian", "inf-hessian"],
+)  # fmt: skip
+def test_bad_user_functions_raise_a_typed_error_naming_the_point(surface, evaluate, message):
+    with pytest.raises(InvalidSurface, match=message) as info:
+        getattr(surface, evaluate)(X)
+    assert "[0.1, -0.2, 0.4]" in str(info.value) and "implicit" in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "surface",
+    [
+        ImplicitSurface(lambda x: (x[2] - 0.3) ** 2, name="squared plane"),
+        ImplicitSurface(
+            lambda x: (x[2] - 0.3) ** 2, lambda x: np.array([0.0, 0.0, 2.0 * (x[2] - 0.3)])
+        ),
+        ImplicitSurface(lambda x: abs(x @ x - 0.25) ** 3),
+        ImplicitSurface.from_expression("(z - 0.3)**2"),
+    ],
+    ids=["squared-fd", "squared-analytic", "cubed-sphere", "expression"],
+)
+def test_a_gradient_that_vanishes_on_the_surface_is_refused(surface):
+    with pytest.raises(DegenerateSurface, match="vanishes on its surface") as info:
+        surface.gradient(X)
+    assert "lose rank at every step" in str(info.value)
+    arm = load_arm("ur5")
+    with pytest.raises(DegenerateSurface):  # the first evaluation by a constraint says it too
+        SurfaceConstraint(arm, type(surface)(surface._fn)).jacobian(arm.neutral())
+
+
+def test_regular_surfaces_pass_the_first_evaluation_check(rng):
+    for surface in (
+        ImplicitSurface(lambda x: 1e-3 * (x[2] - 0.3)),  # a small but regular gradient
+        ImplicitSurface(lambda x: x @ x - 0.25),  # first evaluated at its centre, later elsewhere
+        ImplicitSurface.from_expression("z - 0.3 - 0.5*x**2 - 0.2*y**2"),
+    ):
+        surface.gradient(np.zeros(3))
+        surface.gradient(rng.normal(size=3))
+
+
+@pytest.mark.parametrize(
+    "offset",
+    [[0.0, 0.1], [0.0, 0.0, 0.1, 0.0], [0.0, np.nan, 0.1], "tool", np.zeros((2, 3))],
+    ids=["short", "long", "nan", "text", "matrix"],
+)
+def test_a_bad_offset_raises(offset):
+    with pytest.raises(InvalidConstraint, match="offset must be 3 finite numbers"):
+        SurfaceConstraint(load_arm("ur5"), Plane([0, 0, 0.4], [0, 0, 1]), offset=offset)
+
+
+@pytest.mark.parametrize(
+    "surfaces, message",
+    [
+        ([Plane([0, 0, 0.4], [0, 0, 1]), Plane([0, 0, 0.4], [0, 0, 1])], "same plane"),
+        ([Plane([0, 0, 0.4], [0, 0, 1]), Plane([1, 2, 0.4], [0, 0, -3])], "same plane"),
+        ([Plane([0, 0, 0.4], [0, 0, 1]), Plane([0, 0, 0.5], [0, 0, 1])], "no common point"),
+        (
+            [Plane([0.3, 0, 0], [1, 0, 0]), Plane([0.3, 0, 0], [0, 1, 0]),
+             Plane([0.3, 0, 0], [1, 1, 0])],
+            "meet in a common line",
+        ),
+        ([Sphere([0.3, 0, 0.3], 0.2), Sphere([0.3, 0, 0.3], 0.2)], "same sphere"),
+        (
+            [Cylinder([0, 0, 0], [0, 0, 1], 0.4), Cylinder([0, 0, 2], [0, 0, -1], 0.4)],
+            "same cylinder",
+        ),
+    ],
+    ids=["identical-planes", "coincident-planes", "parallel-planes", "three-planes-one-line",
+         "identical-spheres", "coincident-cylinders"],
+)  # fmt: skip
+def test_redundant_surfaces_say_so_rather_than_asking_for_a_branch_hint(surfaces, message):
+    with pytest.raises(RedundantConstraints, match=message) as info:
+        SurfaceConstraint(load_arm("ur5"), surfaces)
+    assert not isinstance(info.value, BranchAmbiguous) and "branch" not in str(info.value)
+    assert isinstance(info.value, InvalidConstraint)
+
+
+def test_surfaces_that_are_not_surfaces_raise():
+    with pytest.raises(InvalidConstraint, match="Surface objects"):
+        SurfaceConstraint(load_arm("ur5"), [Plane([0, 0, 0.4], [0, 0, 1]), "table"])
+    with pytest.raises(InvalidConstraint, match="non-empty"):
+        SurfaceConstraint(load_arm("ur5"), [])
 
 
 def test_too_many_constraints():

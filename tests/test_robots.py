@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
+
 import numpy as np
 import pytest
 import yourdfpy
@@ -10,6 +13,7 @@ from conftest import load_arm
 import robots
 
 ERD_ARMS = ["ur5", "panda", "z1", "xarm7", "so101"]
+MODELS = robots.available_models()  # every name load() accepts
 
 
 def paper_closed_form(q, v, l1=1.0, l2=1.0, m1=1.0, m2=1.0, g=9.8):
@@ -225,3 +229,242 @@ def test_bad_state_raises(q, message):
         arm.mass_matrix(q)
     with pytest.raises(robots.InvalidStateError, match=message):
         arm.bias_forces(np.zeros(2), q)
+
+
+# ------------------------------------------------------------------------- loading any URDF
+_LINK = (
+    "<link name='{name}'><inertial><mass value='1'/><inertia ixx='0.01' iyy='0.01' izz='0.01' "
+    "ixy='0' ixz='0' iyz='0'/></inertial></link>"
+)
+_REVOLUTE = (
+    "<joint name='{name}' type='revolute'><parent link='{parent}'/><child link='{child}'/>"
+    "<origin xyz='0 0 0.3'/><axis xyz='0 1 0'/>"
+    "<limit lower='-2' upper='2' effort='10' velocity='2'/></joint>"
+)
+
+
+def _urdf(tmp_path, body: str, name: str = "arm") -> str:
+    path = tmp_path / f"{name}.urdf"
+    path.write_text(f"<robot name='{name}'>{body}</robot>")
+    return str(path)
+
+
+@pytest.mark.parametrize(
+    "gravity, message",
+    [
+        ([0.0, -9.81], "3 finite numbers"),
+        ([0.0, 0.0, 0.0, -9.81], "3 finite numbers"),
+        ([0.0, np.nan, -9.81], "3 finite numbers"),
+        ([0.0, 0.0, np.inf], "3 finite numbers"),
+        ("down", "got 'down'"),
+        (-9.81, "e.g. \\[0, 0, -9.81\\]"),
+    ],
+)
+def test_bad_gravity_raises_a_typed_error(gravity, message):
+    with pytest.raises(robots.InvalidRobotParameter, match=message) as info:
+        robots.load("paper_2link", gravity=gravity)
+    assert isinstance(info.value, robots.RobotError) and "[m/s²]" in str(info.value)
+
+
+def test_locked_joints_given_as_one_string_raise():
+    with pytest.raises(robots.InvalidRobotParameter, match=r"write \['joint1'\]"):
+        robots.load("paper_2link", locked_joints="joint1")
+
+
+@pytest.mark.parametrize(
+    "body, message",
+    [
+        # lxml's own checks, naming the element at fault
+        ("<link name='a'/><joint name='j' type='revolute'>", "not well-formed XML.*line 1"),
+        (
+            _LINK.format(name="a") + _REVOLUTE.format(name="j", parent="a", child="b"),
+            "the child link 'b' of joint 'j' is not defined; the links are: a",
+        ),
+        (
+            _LINK.format(name="a") + _LINK.format(name="b")
+            + _REVOLUTE.format(name="j", parent="c", child="b"),
+            "the parent link 'c' of joint 'j' is not defined",
+        ),
+        (
+            _LINK.format(name="a") + _LINK.format(name="b")
+            + "<joint name='j' type='hinge'><parent link='a'/><child link='b'/></joint>",
+            "joint 'j' has type 'hinge'",
+        ),
+        (
+            _LINK.format(name="a") + _LINK.format(name="b") + _LINK.format(name="c")
+            + _REVOLUTE.format(name="j", parent="a", child="b"),
+            "one root link; this one has 2: a, c",
+        ),
+        (
+            _LINK.format(name="a") + "<link name='b'><inertial><mass value='heavy'/></inertial>"
+            "</link>" + _REVOLUTE.format(name="j", parent="a", child="b"),
+            "link 'b' mass must be a finite number; got 'heavy'",
+        ),
+        # urdfdom's own message, which it writes to the C-level stderr: captured
+        (
+            _LINK.format(name="a") + _LINK.format(name="b")
+            + "<joint name='j' type='revolute'><parent link='a'/><child link='b'/></joint>",
+            r"Joint \[j\] is of type REVOLUTE but it does not specify limits",
+        ),
+        (
+            _LINK.format(name="a") + _LINK.format(name="b")
+            + _REVOLUTE.format(name="j", parent="a", child="b").replace("0 1 0", "0 one 0"),
+            r"Malformed axis element for joint \[j\]",
+        ),
+    ],
+    ids=["not-xml", "missing-child", "missing-parent", "bad-type", "two-roots", "bad-mass",
+         "urdfdom-no-limits", "urdfdom-bad-axis"],
+)  # fmt: skip
+def test_urdf_errors_say_what_is_wrong(tmp_path, capfd, body, message):
+    path = _urdf(tmp_path, body)
+    with pytest.raises(robots.MalformedURDF, match=message) as info:
+        robots.load(path)
+    assert path in str(info.value)
+    assert "Error" not in capfd.readouterr().err  # urdfdom's report is in the error, not stderr
+
+
+def test_a_floating_base_is_refused_with_the_fix(tmp_path):
+    body = (
+        "<link name='world'/>" + _LINK.format(name="a") + _LINK.format(name="b")
+        + "<joint name='base' type='floating'><parent link='world'/><child link='a'/></joint>"
+        + _REVOLUTE.format(name="j", parent="a", child="b")
+    )  # fmt: skip
+    path = _urdf(tmp_path, body)
+    with pytest.raises(robots.UnsupportedJoint, match="floating base") as info:
+        robots.load(path)
+    message = str(info.value)
+    assert "'base'" in message and 'type="fixed"' in message and "locked_joints=['base']" in message
+    fixed = robots.load(path, locked_joints=["base"])  # the fix the message gives
+    assert fixed.nv == 1 and fixed.joint_names == ("j",)
+
+
+def test_a_planar_joint_is_refused(tmp_path):
+    body = (
+        _LINK.format(name="a") + _LINK.format(name="b")
+        + "<joint name='slide' type='planar'><parent link='a'/><child link='b'/>"
+        "<axis xyz='0 0 1'/></joint>"
+    )  # fmt: skip
+    with pytest.raises(robots.UnsupportedJoint, match="'slide' is a planar joint"):
+        robots.load(_urdf(tmp_path, body))
+
+
+def test_mimic_joints_are_refused_until_locked():
+    with pytest.raises(robots.UnsupportedJoint, match="mimic") as info:
+        robots.load("panda")
+    message = str(info.value)
+    assert "panda_finger_joint2" in message and "'panda_finger_joint1'" in message
+    assert "locked_joints=['panda_finger_joint1', 'panda_finger_joint2']" in message
+    assert load_arm("panda").nv == 7  # with the fingers locked, as the message says
+
+
+def test_example_robot_data_floating_bases_are_loaded_fixed(caplog):
+    entry = MODELS["so101"]
+    assert entry.floating_base and "loaded here with its root link fixed" in entry.description
+    with caplog.at_level("INFO", logger="robots.loading"):
+        arm = robots.load("so101")
+    assert arm.nq == arm.nv == 6 and "root link fixed" in caplog.text
+
+
+# ----------------------------------------------------------------------------- end effector
+@pytest.mark.parametrize(
+    "name, kwargs, frame, ties",
+    [
+        ("kinova", {}, "j2s6s200_end_effector", ()),  # not a finger tip
+        ("double_pendulum", {}, "link2_tip", ()),  # not the elbow
+        ("tiago", {}, "hand_grasping_frame", ("hand_tool_link",)),  # not the base laser
+        (
+            "baxter",
+            {"locked_joints": [f"{s}_gripper_{f}_finger_joint" for s in "lr" for f in "lr"]},
+            "left_gripper",
+            ("right_gripper",),  # two arms: no single answer
+        ),
+        ("paper_2link", {}, "tip", ()),  # the shipped and known tool frames stay
+        ("ur5", {}, "tool0", ()),
+        ("z1", {"locked_joints": ["jointGripper"]}, "gripperStator", ()),
+    ],
+)
+def test_default_end_effector_is_the_tip_of_the_longest_chain(name, kwargs, frame, ties, caplog):
+    with caplog.at_level("INFO", logger="robots.loading"):
+        arm = robots.load(name, **kwargs)
+    assert arm.ee_frame == frame
+    for tie in ties:
+        assert tie in caplog.text and "no single end effector" in caplog.text
+    if ties or name in ("kinova", "double_pendulum"):
+        assert f"'{frame}'" in caplog.text  # the choice is logged
+
+
+def test_a_bare_last_link_gives_the_far_end_of_its_geometry():
+    arm = robots.load("double_pendulum")
+    q = arm.integrate(arm.neutral(), np.array([0.4, -0.7]))
+    elbow, tip = arm.frame_position(q, "link2"), arm.frame_position(q)
+    assert np.linalg.norm(tip - elbow) == pytest.approx(0.22, abs=2e-3)  # the STL's length
+    again = robots.load(arm.source, ee_frame="link2_tip")  # what a saved run rebuilds
+    np.testing.assert_allclose(again.frame_position(q), tip, atol=1e-15)
+
+
+def test_available_models_describe_the_choice_and_its_ties():
+    models = MODELS
+    assert "hand_grasping_frame" in models["tiago"].description
+    assert "tied with hand_tool_link" in models["tiago"].description
+    assert "mimic joints panda_finger_joint2 (lock them)" in models["panda"].description
+
+
+# -------------------------------------------------------------------- names and their files
+def _words(text: str) -> set[str]:
+    words = {w for w in re.split(r"[^a-z0-9]+", text.lower()) if w}
+    return {w[:-1] if len(w) > 3 and w.endswith("s") else w for w in words}
+
+
+# names whose file does not spell them, each checked another way
+_SPELLED_ELSEWHERE = {"solo8": lambda arm: arm.nv == 8}
+
+
+@pytest.mark.parametrize("name", sorted(MODELS))
+def test_every_listed_name_loads_the_urdf_it_names(name):
+    entry = MODELS[name]
+    assert entry.urdf.is_file()
+    robot_name = (yourdfpy.URDF.load(str(entry.urdf), load_meshes=False,
+                                     build_scene_graph=False, load_collision_meshes=False,
+                                     build_collision_scene_graph=False).robot.name)  # fmt: skip
+    spelled = _words(entry.urdf.stem) | _words(robot_name) | _words(entry.urdf.parent.parent.name)
+    try:
+        arm = robots.load(name)
+    except robots.UnsupportedJoint:  # mimic joints: the URDF is still the named one
+        arm = None
+    except robots.MalformedURDF as error:  # a bare floating body (a quadrotor): no joint
+        assert "no movable joint" in str(error) and "no movable joint" in entry.description
+        arm = None
+    if name in _SPELLED_ELSEWHERE:
+        assert arm is not None and _SPELLED_ELSEWHERE[name](arm)
+    else:
+        assert _words(name) <= spelled, (name, entry.urdf.name, robot_name)
+    if arm is not None:
+        assert arm.source == str(entry.urdf)
+
+
+def test_ur3_is_the_ur3():
+    ur3, ur5 = robots.load("ur3"), load_arm("ur5")
+    assert ur3.source.endswith("ur3_robot.urdf") and ur3.ee_frame == "tool0"
+    q = ur5.integrate(ur5.neutral(), np.full(6, 0.4))
+    reach = np.linalg.norm(ur3.frame_position(q)), np.linalg.norm(ur5.frame_position(q))
+    assert reach[0] < 0.8 * reach[1]  # the UR3 is the smaller arm
+    assert "talos_legs" not in MODELS  # built in code, from another file
+
+
+# ------------------------------------------------------------------------ relative paths
+def test_relative_urdf_paths_resolve_against_base_dir(tmp_path, monkeypatch):
+    folder = tmp_path / "scenarios" / "models"
+    folder.mkdir(parents=True)
+    (folder / "arm.urdf").write_text(Path(load_arm("paper_2link").source).read_text())
+    monkeypatch.chdir(tmp_path.parent)  # somewhere else
+    arm = robots.load("models/arm.urdf", base_dir=tmp_path / "scenarios")
+    assert arm.nv == 2 and arm.source == str((folder / "arm.urdf").resolve())
+    with pytest.raises(robots.URDFNotFound):
+        robots.load("models/arm.urdf")  # relative to the current folder: not there
+    base = tmp_path / "scenarios"
+    assert robots.resolve_model("models/arm.urdf", base) == str((folder / "arm.urdf").resolve())
+    assert robots.resolve_model("ur5", base) == "ur5"  # names stay names
+    assert robots.resolve_model(str(folder / "arm.urdf"), tmp_path) == str(folder / "arm.urdf")
+    assert robots.resolve_model({"not": "a path"}, base) == {"not": "a path"}
+    with pytest.raises(robots.InvalidRobotParameter, match="existing folder"):
+        robots.resolve_model("models/arm.urdf", tmp_path / "nowhere")
