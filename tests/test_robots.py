@@ -6,6 +6,7 @@ import re
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 import yourdfpy
 from conftest import load_arm
@@ -468,3 +469,24 @@ def test_relative_urdf_paths_resolve_against_base_dir(tmp_path, monkeypatch):
     assert robots.resolve_model({"not": "a path"}, base) == {"not": "a path"}
     with pytest.raises(robots.InvalidRobotParameter, match="existing folder"):
         robots.resolve_model("models/arm.urdf", tmp_path / "nowhere")
+
+
+def test_a_robot_refuses_a_model_with_a_free_flyer():
+    model = pin.Model()
+    model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "base")
+    with pytest.raises(robots.UnsupportedJoint, match="'base' is a JointModelFreeFlyer joint"):
+        robots.Robot(model, name="floating", ee_frame="universe", source="(built)")
+
+
+def test_joint_limits_treat_an_empty_urdf_range_as_no_limit(rng):
+    pendulum = robots.load("double_pendulum")  # its URDF gives lower = upper = 0
+    lower, upper = pendulum.joint_limits
+    assert np.isneginf(lower).all() and np.isposinf(upper).all()
+    draws = np.array([pendulum.random_configuration(rng) for _ in range(20)])
+    assert draws.std(axis=0).min() > 0.5  # drawn over [-π, π], not pinned at 0
+    assert not pendulum.limit_violations(draws[0])
+    ur5 = load_arm("ur5")
+    q = ur5.neutral()
+    q[2] = 3.5  # the elbow's limits are ±π
+    assert list(ur5.limit_violations(q)) == ["elbow_joint"]
+    np.testing.assert_allclose(ur5.limit_violations(q)["elbow_joint"], (3.5, -np.pi, np.pi))
