@@ -10,6 +10,7 @@ captures urdfdom's message for the rest (:func:`build_model`).
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 import sys
 import tempfile
@@ -22,7 +23,17 @@ import pinocchio as pin
 
 from robots.exceptions import MalformedURDF
 
-__all__ = ["Geometry", "LinkInfo", "MimicInfo", "URDFInfo", "build_model", "read_urdf"]
+__all__ = [
+    "Geometry",
+    "LinkInfo",
+    "MimicInfo",
+    "URDFInfo",
+    "build_model",
+    "read_urdf",
+    "resolve_mesh",
+]
+
+logger = logging.getLogger(__name__)
 
 _JOINT_TYPES = {"revolute", "continuous", "prismatic", "fixed", "floating", "planar"}
 
@@ -244,17 +255,27 @@ def _captured_stderr() -> Iterator[list[str]]:
 def build_model(path: str | os.PathLike[str]) -> pin.Model:
     """``pinocchio.buildModelFromUrdf`` with urdfdom's message put into the raised error.
 
+    urdfdom writes to the process's file descriptor 2; it is redirected for the duration of the
+    call. What it wrote on a successful parse (warnings) is logged at WARNING level rather than
+    lost.
+
     Raises:
         MalformedURDF: the reason is urdfdom's own report (e.g. "Failed to build tree: child link
             [b] of joint [j] not found") when it gave one, Pinocchio's otherwise.
     """
     text = os.fspath(path)
+    model: pin.Model | None = None
+    failure: Exception | None = None
     with _captured_stderr() as output:
         try:
-            return pin.buildModelFromUrdf(text)
+            model = pin.buildModelFromUrdf(text)
         except (RuntimeError, ValueError) as error:
             failure = error
     report = " ".join(" ".join(output).split())
+    if model is not None:
+        if report:
+            logger.warning("urdfdom, reading %s: %s", text, report)
+        return model
     reason = str(failure).strip()
     if report:
         reason = f"{report} ({reason})" if reason else report
