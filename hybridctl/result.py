@@ -128,7 +128,8 @@ class SimulationResult:
         r"""Re-evaluate M a + C v + G + f + d + J_Φᵀ λ − τ on the logged signals.
 
         The acceleration is the forward difference a_k = (v_{k+1} − v_k)/dt, which is what a
-        semi-implicit Euler step applies (RK4 runs show an O(dt) residual). The model comes only
+        semi-implicit Euler step applies (RK4 runs show an O(dt) residual); a decimated log
+        (:meth:`decimated`) keeps the consecutive pairs this needs, and only those are checked. The model comes only
         from the metadata (a fresh robot from its URDF, and the constraint), not from the plant.
 
         Args:
@@ -142,8 +143,10 @@ class SimulationResult:
                 f"the log has nq = {self.q.shape[1]}, nv = {self.v.shape[1]} but the model "
                 f"'{robot.name}' has nq = {robot.nq}, nv = {robot.nv}"
             )
-        accelerations = np.diff(self.v, axis=0) / self.dt
-        checked_steps = np.flatnonzero(~self.rank_deficient[:-1])
+        dt = self.dt
+        accelerations = np.diff(self.v, axis=0) / dt
+        consecutive = np.abs(np.diff(self.t) - dt) <= 1e-9 * dt
+        checked_steps = np.flatnonzero(~self.rank_deficient[:-1] & consecutive)
         n, m = len(checked_steps), self.lam.shape[1]
         inverse_dynamics = np.empty((n, robot.nv))
         jacobians = np.empty((n, m, robot.nv))
@@ -161,9 +164,25 @@ class SimulationResult:
         worst = float(np.abs(residual).max()) if n else 0.0
         if not np.isfinite(worst):
             worst = float("inf")
-        checked, skipped = n, len(self.t) - 1 - n
+        checked, skipped = n, int(np.count_nonzero(consecutive)) - n
         scale = max(1.0, float(np.abs(self.tau).max()))
         return DynamicsResidual(worst, worst / scale, checked, skipped)
+
+    def decimated(self, every: int) -> SimulationResult:
+        """The samples k and k + 1 of every ``every`` steps (and the last): a smaller log that
+        keeps what :meth:`dynamics_residual` needs (consecutive pairs) and the run's envelope
+        at ``every``·dt [s]. ``every`` = 1 returns this result."""
+        every = int(every)
+        if every < 1:
+            raise ValueError(f"every must be an integer ≥ 1; got {every}")
+        if every == 1:
+            return self
+        n = len(self.t)
+        starts = np.arange(0, n, every)
+        rows = np.unique(np.concatenate([starts, np.minimum(starts + 1, n - 1), [n - 1]]))
+        arrays = {name: getattr(self, name)[rows] for name in ARRAYS}
+        metadata = {**self.metadata, "log_every": every, "dt": self.dt}
+        return SimulationResult(**arrays, metadata=metadata)
 
     # ------------------------------------------------------------------------------ metrics
     def window(self, t_from: float = 0.0, sigma_at_least: float = 0.0) -> np.ndarray:

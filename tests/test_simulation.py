@@ -3,6 +3,8 @@ user's own Python components run through the same loop; every run owns its state
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -108,3 +110,47 @@ def test_an_fnn_blow_up_is_the_same_error_on_both_steppers():
         errors.append(caught.value)
     assert type(errors[0]) is type(errors[1])
     assert (errors[0].step, str(errors[0])) == (errors[1].step, str(errors[1]))
+
+
+def test_a_decimated_log_keeps_the_pairs_the_dynamics_residual_needs(tmp_path):
+    result = _run(get_scenario("paper", t_end=0.3))
+    small = result.decimated(50)
+    assert len(small) < len(result) / 20
+    full, kept = result.dynamics_residual(), small.dynamics_residual()
+    assert kept.checked_steps == pytest.approx(full.checked_steps / 50, abs=2)
+    assert kept.passes(1e-6) and kept.max_abs <= full.max_abs
+    small.save(tmp_path / "small")
+    result.save(tmp_path / "full")
+    size = lambda folder: (tmp_path / folder / "result.npz").stat().st_size  # noqa: E731
+    assert size("small") < size("full") / 20
+
+
+def test_the_plant_may_be_another_robot_with_the_same_joints(tmp_path):
+    """The plant on a copy of the URDF with 20 % heavier links, the controller on the nominal
+    model: both steppers agree, and the run differs from the nominal plant's."""
+    import robots
+    from constraints import Plane, SurfaceConstraint
+    from hybridctl.plant import PaperDisturbance
+    from hybridctl.scenarios.paper import PAPER_FRICTION
+
+    source = Path(robots.__file__).parent / "paper_2link" / "paper_2link.urdf"
+    heavy = tmp_path / "heavy.urdf"
+    heavy.write_text(source.read_text().replace('<mass value="1.0"/>', '<mass value="1.2"/>'))
+    true_arm = robots.load(str(heavy), ee_frame="tip", gravity=[0.0, -9.8, 0.0])
+    assert (
+        true_arm.mass_matrix(np.array([0.3, 2.0]))[0, 0]
+        > 1.1 * robots.load("paper_2link").mass_matrix(np.array([0.3, 2.0]))[0, 0]
+    )
+    true_wall = SurfaceConstraint(
+        true_arm, Plane([0, 0, 0], [1, 0, 0]), independent_joints=["joint1"], branch_hint=[1, -2]
+    )
+    runs = {}
+    for stepper in ("compiled", "object"):
+        scenario = get_scenario("paper", t_end=0.2)
+        plant = RigidPlant(true_wall, PAPER_FRICTION, PaperDisturbance(), formulation="reduced")
+        runs[stepper] = simulate(
+            plant, scenario.controller, scenario.q0, t_end=0.2, dt=1e-4, stepper=stepper
+        )
+    _assert_same(runs["compiled"], runs["object"], 1e-12)
+    nominal = _run(get_scenario("paper", t_end=0.2))
+    assert np.abs(runs["compiled"].tau - nominal.tau).max() > 0.1

@@ -4,6 +4,9 @@ A run is a :class:`Run` (a numba ``StructRef``: one handle that compiled code re
 in place, cheap to pass on every step). Between two compiled calls Python only asks Pinocchio for
 the dynamics of the new state (:meth:`robots.Robot.evaluate_point`). Per step:
 
+Step k is :func:`settle` (of the state step k − 1 reached) then :func:`advance`, fused into one
+call (:func:`settle_and_advance`) where the controller shares the plant's model.
+
 1. :func:`advance`: the sensor takes the last step's force; the controller's law
    (:func:`hybridctl.kernels.law_command`, resolved by its record's type), the friction, the
    disturbance and the plant's dynamics (:func:`hybridctl.kernels.plant_response`); the log's
@@ -56,10 +59,10 @@ __all__ = [
     "settle_controller_model",
 ]
 
-DIVERGED = 1
+DIVERGED = 16
 """Status of :func:`advance`: the step ran away (see
 :func:`~hybridctl.simulation.divergence.is_runaway`)."""
-LAW_NOT_FINITE = 2
+LAW_NOT_FINITE = 32
 """Status of :func:`advance`: the law's adaptive state became non-finite."""
 NEEDS_REFRESH = 4
 """Status of :func:`settle`: an impulse changed v; evaluate the state again."""
@@ -358,6 +361,28 @@ def advance(run: Any, k: int, last: bool) -> int:
     q[:] = q_next
     v[:] = v_next
     return 0
+
+
+@njit(cache=True)
+def settle_and_advance(
+    run: Any,
+    k: int,
+    M_upper: np.ndarray,
+    M_inv: np.ndarray,
+    bias: np.ndarray,
+    placement: np.ndarray,
+    J6: np.ndarray,
+    acceleration: np.ndarray,
+    velocity: np.ndarray,
+    check: bool,
+    last: bool,
+) -> int:
+    """:func:`settle` then, unless the state needs correcting first, :func:`advance`: one call
+    per step where the controller shares the plant's model. Returns their statuses or-ed."""
+    status = settle(run, k, M_upper, M_inv, bias, placement, J6, acceleration, velocity, check)
+    if status & (NEEDS_REFRESH | NEEDS_POSITION_CORRECTION):
+        return status
+    return status | advance(run, k, last)
 
 
 def model_state(

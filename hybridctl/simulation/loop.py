@@ -113,7 +113,8 @@ def simulate(
             rank loss, where λ is the regularised multiplier).
         constraint_tolerance: max |Φ(q0)| and |J_Φ v0| accepted for a rigid plant.
         metadata: extra entries for the result's metadata (e.g. the scenario name).
-        observer: called as ``observer(t, q, v, λ)`` after every step (e.g.
+        observer: called as ``observer(t, q, v, λ)`` after every step with the state it reached
+            (before the post-step correction of the compiled stepper) (e.g.
             :meth:`hybridctl.viewer.LiveViewer.follow`, which shows the run while it happens).
         stepper: ``"auto"`` (compiled where every component has a compiled form), ``"object"``
             (object by object, always possible) or ``"compiled"`` (raises naming the component

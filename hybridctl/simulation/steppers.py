@@ -35,6 +35,8 @@ DIVERGED = compiled_step.DIVERGED
 LAW_NOT_FINITE = compiled_step.LAW_NOT_FINITE
 
 _settle: Any = compiled_step.settle
+_settle_and_advance: Any = compiled_step.settle_and_advance
+_advance: Any = compiled_step.advance
 _settle_controller_model: Any = compiled_step.settle_controller_model
 _correction_step: Any = compiled_step.correction_step
 
@@ -207,7 +209,6 @@ class CompiledStepper(Stepper):
             v_next=self._v_next,
         )
         self._last = setup.steps - 1
-        self._settle(0, check=False)
 
     @property
     def state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -216,27 +217,45 @@ class CompiledStepper(Stepper):
     def runaway(self) -> tuple[np.ndarray, np.ndarray]:
         return self._v_next.copy(), self._lam.copy()
 
-    def _settle(self, k: int, check: bool) -> None:
-        """Make the state the step reached the state step k starts from."""
-        q, v, run = self._q, self._v, self._run
-        raw = self._plant_robot.evaluate_point(q, v, self._plant_frame, self._plant_offset)
-        status = _settle(run, k, *raw, check)
-        if status & compiled_step.NEEDS_REFRESH:
-            raw = self._plant_robot.evaluate_point(q, v, self._plant_frame, self._plant_offset)
-            status = _settle(run, k, *raw, False)
-        elif status & compiled_step.NEEDS_POSITION_CORRECTION:
+    def _evaluate(self) -> Any:
+        return self._plant_robot.evaluate_point(
+            self._q, self._v, self._plant_frame, self._plant_offset
+        )
+
+    def _corrected(self, k: int, status: int, raw: Any, last: bool) -> int:
+        """Finish a correction :func:`~hybridctl.simulation.compiled_step.settle` asked for,
+        then settle (and, with a shared model, advance) again."""
+        if status & compiled_step.NEEDS_POSITION_CORRECTION:
             self._correct_position(k, raw.placement, raw.J6)
-            raw = self._plant_robot.evaluate_point(q, v, self._plant_frame, self._plant_offset)
-            status = _settle(run, k, *raw, False)
+        raw = self._evaluate()
+        if self._shared:
+            return _settle_and_advance(self._run, k, *raw, False, last)
+        return _settle(self._run, k, *raw, False)
+
+    def step(self, k: int) -> int:
+        run, last = self._run, k == self._last
+        check = k > 0
+        raw = self._evaluate()
+        needs = compiled_step.NEEDS_REFRESH | compiled_step.NEEDS_POSITION_CORRECTION
+        if self._shared:
+            status = _settle_and_advance(run, k, *raw, check, last)
+            if status & needs:
+                status = self._corrected(k, status, raw, last)
+            if status & compiled_step.EVENT_MASK:
+                self._report(self.setup.plant.constraint, self._plant_model, status)
+            return status & (DIVERGED | LAW_NOT_FINITE)
+        status = _settle(run, k, *raw, check)
+        if status & needs:
+            status = self._corrected(k, status, raw, last)
         if status & compiled_step.EVENT_MASK:
             self._report(self.setup.plant.constraint, self._plant_model, status)
-        if not self._shared:
-            raw = self._controller_robot.evaluate_point(
-                q, v, self._controller_frame, self._controller_offset
-            )
-            event = _settle_controller_model(run, *raw)
-            if event:
-                self._report(self.setup.controller.constraint, self._controller_model, event)
+        raw = self._controller_robot.evaluate_point(
+            self._q, self._v, self._controller_frame, self._controller_offset
+        )
+        event = _settle_controller_model(run, *raw)
+        if event:
+            self._report(self.setup.controller.constraint, self._controller_model, event)
+        return _advance(run, k, last)
 
     def _correct_position(self, k: int, placement: np.ndarray, J6: np.ndarray) -> None:
         """Newton steps back onto Φ = 0 (compiled), the projection of
@@ -258,11 +277,3 @@ class CompiledStepper(Stepper):
     @staticmethod
     def _report(constraint: Any, model: Any, status: int) -> None:
         constraint.tangent.report(status & compiled_step.EVENT_MASK, float(model.status[0]))
-
-    def step(self, k: int) -> int:
-        last = k == self._last
-        status = compiled_step.advance(self._run, k, last)
-        if status or last:
-            return status
-        self._settle(k + 1, check=True)
-        return 0
