@@ -129,8 +129,9 @@ class SimulationResult:
 
         The acceleration is the forward difference a_k = (v_{k+1} − v_k)/dt, which is what a
         semi-implicit Euler step applies (RK4 runs show an O(dt) residual); a decimated log
-        (:meth:`decimated`) keeps the consecutive pairs this needs, and only those are checked. The model comes only
-        from the metadata (a fresh robot from its URDF, and the constraint), not from the plant.
+        (:meth:`decimated`) keeps the consecutive pairs this needs, and only those are checked.
+        The model comes only from the metadata (a fresh robot from its URDF, and the
+        constraint), not from the plant.
 
         Args:
             constraint: the constraint to use; rebuilt from the metadata when None (needed for
