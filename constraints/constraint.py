@@ -165,6 +165,14 @@ class Constraint(ABC):
             self._q_indices = cached
         return cached[1]
 
+    @property
+    def independent_layout(self) -> tuple[np.ndarray, np.ndarray]:
+        """The q index (k,) int64 and the continuity flag (k,) bool of each independent
+        coordinate, for compiled laws that read q_a out of q themselves (see
+        :meth:`robots.Robot.coordinate_layout`); without continuous joints the indices are
+        :attr:`independent_q_indices` and the flags all False."""
+        return self.robot.coordinate_layout(self.independent_indices)
+
     def independent_coordinates(self, q: np.ndarray, near: np.ndarray | None = None) -> np.ndarray:
         r"""The independent coordinates q_a (k,) of a configuration q (nq,) [rad or m].
 

@@ -632,6 +632,25 @@ class Robot:
             indices.append(joint.idx_q + index - joint.idx_v)
         return np.array(indices, dtype=int)
 
+    def coordinate_layout(
+        self, velocity_indices: Sequence[int] | np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Where the joint coordinates of the given velocity indices are in q, for compiled code.
+
+        Returns:
+            The q index of each coordinate (k,) int64 — for a continuous joint that of its
+            cos θ, followed by sin θ — and whether it is continuous (k,) bool. A revolute or
+            prismatic coordinate is ``q[index]``; a continuous one is ``atan2(q[index + 1],
+            q[index])``, and its difference to an angle θ_d on the manifold is
+            ``atan2(s cos θ_d − c sin θ_d, c cos θ_d + s sin θ_d)`` with (c, s) = q[index:index+2].
+        """
+        indices = np.asarray(velocity_indices, dtype=int)
+        if indices.size and not (0 <= indices.min() and indices.max() < self.nv):
+            raise InvalidStateError(
+                f"velocity indices {indices.tolist()} are not all in [0, nv = {self.nv})"
+            )
+        return self._q_of_v[indices].astype(np.int64), self._continuous_of_v[indices].copy()
+
     # ---------------------------------------------------------------------- joint coordinates
     @property
     def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:

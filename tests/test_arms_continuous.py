@@ -240,3 +240,30 @@ def test_joint_tracking_error_is_per_velocity_coordinate_on_the_manifold():
     np.testing.assert_allclose(tracking, np.abs(errors[1:]).max(axis=0), atol=1e-9)
     assert np.isnan(result.joint_tracking_error()).all()  # the step without a reference
     assert result.joint_velocity_error().shape == (arm.nv,)
+
+
+def test_the_coordinate_layout_reads_q_a_out_of_q_as_compiled_code_would(arm, rng):
+    q = _random(arm, rng)
+    constraint = _plane_constraint(arm, q)
+    constraint.nullspace(q)
+    index, continuous = constraint.independent_layout
+    assert index.dtype == np.int64 and continuous.dtype == bool
+    desired = constraint.independent_coordinates(q) + rng.uniform(-0.3, 0.3, len(index)) + 4 * np.pi
+    error = np.empty(len(index))
+    for i, (j, flag) in enumerate(zip(index, continuous, strict=True)):  # the kernel's loop
+        if flag:
+            c, s, d = q[j], q[j + 1], desired[i]
+            error[i] = np.arctan2(s * np.cos(d) - c * np.sin(d), c * np.cos(d) + s * np.sin(d))
+        else:
+            error[i] = q[j] - desired[i]
+    expected = constraint.independent_coordinates(q, desired) - desired
+    np.testing.assert_allclose(error, expected, atol=1e-12)
+    assert np.abs(error[continuous]).max() <= np.pi  # two turns away, wrapped
+    five = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint"]
+    ur5 = SurfaceConstraint(
+        robots.load("ur5"),
+        Plane([0, 0, 0.4], [0, 0, 1]),
+        independent_joints=[*five, "wrist_2_joint"],
+    )
+    np.testing.assert_array_equal(ur5.independent_layout[0], ur5.independent_q_indices)
+    assert not ur5.independent_layout[1].any()
