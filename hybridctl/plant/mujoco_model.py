@@ -38,8 +38,11 @@ a plane, ``Sphere`` a sphere, ``Cylinder`` a finite cylinder of half-length
 ``cylinder_half_length``; :class:`~constraints.surfaces.ImplicitSurface` and other surfaces are
 refused with :class:`UnsupportedSurface`. The solid side of a surface is φ < 0 by default (a
 table under its upward normal, a ball or a pipe touched from outside); a plane may be solid on
-φ > 0 instead. Collisions happen only in explicit ``<contact><pair>`` elements between the tool
-and each surface (every geom has ``contype = conaffinity = 0``), so the links never collide.
+φ > 0 instead. With ``contact_at_centre`` the geoms are moved by the tool radius into their
+solid side, so that the sphere touches exactly when its centre is on φ = 0 (the plant's choice:
+MuJoCo's contact is then the constraint Φ = 0). Collisions happen only in explicit
+``<contact><pair>`` elements between the tool and each surface (every geom has
+``contype = conaffinity = 0``), so the links never collide.
 MuJoCo's contacts are unilateral: a reference force that changes sign (the paper's
 λ_d = 10 sin t on its wall) needs a bilateral constraint instead (an equality, as in
 ``benchmarks/mujoco_peer.py``).
@@ -333,7 +336,10 @@ def _surface_geom(
     index: int,
     side: str,
     cylinder_half_length: float,
+    inset: float = 0.0,
 ) -> dict[str, str]:
+    """The geom of one surface, moved by ``inset`` [m] into its solid side (see
+    ``contact_at_centre`` in :func:`build_mjcf`)."""
     attributes = {
         "name": surface_geom_name(index),
         "contype": "0",
@@ -347,7 +353,7 @@ def _surface_geom(
         attributes |= {
             "type": "plane",
             "size": "0 0 0.05",
-            "pos": _vec(surface.point),
+            "pos": _vec(surface.point - inset * normal),
             "zaxis": _vec(normal),
         }
         return attributes
@@ -357,16 +363,23 @@ def _surface_geom(
             f"a {type(surface).__name__} is solid inside (φ < 0) in MuJoCo; a solid outside "
             "(the tool inside a hollow) would need a mesh",
         )
+    if isinstance(surface, Sphere | Cylinder) and not surface.radius > inset:
+        raise UnsupportedSurface(
+            surface,
+            f"a {type(surface).__name__} of radius {surface.radius} m cannot be touched at its "
+            f"surface by the centre of a tool sphere of radius {inset} m (the geom would have "
+            "radius ≤ 0): use a smaller tool_radius",
+        )
     if isinstance(surface, Sphere):
         return attributes | {
             "type": "sphere",
-            "size": _num(surface.radius),
+            "size": _num(surface.radius - inset),
             "pos": _vec(surface.center),
         }
     if isinstance(surface, Cylinder):
         return attributes | {
             "type": "cylinder",
-            "size": f"{_num(surface.radius)} {_num(cylinder_half_length)}",
+            "size": f"{_num(surface.radius - inset)} {_num(cylinder_half_length)}",
             "pos": _vec(surface.point),
             "zaxis": _vec(surface.axis),
         }
@@ -400,6 +413,7 @@ def build_mjcf(
     cylinder_half_length: float = 5.0,
     integrator: Literal["Euler", "implicitfast", "implicit", "RK4"] = "Euler",
     inertia_floor: float = 1e-12,
+    contact_at_centre: bool = False,
 ) -> str:
     r"""The MJCF text of the arm, its tool sphere and the surfaces (see the module docstring).
 
@@ -423,6 +437,12 @@ def build_mjcf(
         cylinder_half_length: half-length of a cylinder's geom along its axis [m].
         integrator: MuJoCo's integrator (``"Euler"`` is semi-implicit, as the project's).
         inertia_floor: lower bound of the principal inertias [kg·m²] (see the module docstring).
+        contact_at_centre: move every surface's geom by ``tool_radius`` into its solid side (a
+            plane shifted along its normal, a sphere's or a cylinder's radius reduced), so that
+            the tool sphere touches a surface exactly when its centre, the constrained point,
+            is on φ = 0: MuJoCo's contact is then the constraint Φ = 0 (what
+            :class:`~hybridctl.plant.mujoco.MujocoPlant` builds). False by default: the geoms
+            are the surfaces themselves and the sphere is half sunk at φ = 0.
 
     Returns:
         The MJCF document, every number written to full double precision.
@@ -447,8 +467,9 @@ def build_mjcf(
     sides = ("negative",) * len(surfaces) if solid_sides is None else tuple(solid_sides)
     if len(sides) != len(surfaces):
         raise MujocoModelError(f"{len(sides)} solid sides given for {len(surfaces)} surfaces")
+    inset = tool_radius if contact_at_centre else 0.0
     surface_geoms = [
-        _surface_geom(s, i, side, cylinder_half_length)
+        _surface_geom(s, i, side, cylinder_half_length, inset)
         for i, (s, side) in enumerate(zip(surfaces, sides, strict=True))
     ]
     frame = robot.ee_frame if frame is None else frame
@@ -780,6 +801,10 @@ class ToolContactForce(NamedTuple):
     """Total force on the tool in the world frame (3,) [N], normal and friction."""
     contacts: int
     """Number of active contacts of the tool."""
+    surface_normals: np.ndarray
+    """Normal part of each surface's force on the tool in the world frame (m, 3) [N]: the sum
+    over its contacts of the normal component times the contact normal (from the surface to
+    the tool), friction left out."""
 
 
 def tool_contact_force(
@@ -800,6 +825,7 @@ def tool_contact_force(
     """
     geoms = contact_geoms(model) if geoms is None else geoms
     per_surface = np.zeros(len(geoms.surfaces))
+    surface_normals = np.zeros((len(geoms.surfaces), 3))
     force = np.zeros(3)
     wrench = np.zeros(6)
     count = 0
@@ -814,6 +840,8 @@ def tool_contact_force(
         force += sign * (frame.T @ wrench[:3])
         other = g1 if g2 == geoms.tool else g2
         if other in geoms.surfaces:
-            per_surface[geoms.surfaces.index(other)] += wrench[0]
+            index = geoms.surfaces.index(other)
+            per_surface[index] += wrench[0]
+            surface_normals[index] += sign * wrench[0] * frame[0]
         count += 1
-    return ToolContactForce(float(per_surface.sum()), per_surface, force, count)
+    return ToolContactForce(float(per_surface.sum()), per_surface, force, count, surface_normals)

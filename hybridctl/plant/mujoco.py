@@ -1,0 +1,382 @@
+r"""MuJoCo as an independent plant (issue 15): the arm, its tool sphere and the surfaces simulated
+by MuJoCo's own contact solver and integrator, logged in the project's conventions.
+
+The model is built from the plant's constraint and friction by
+:func:`~hybridctl.plant.mujoco_model.build_mjcf` (MuJoCo's import of the robot's URDF, never
+Pinocchio's model; ``contact_at_centre``: the tool sphere touches a surface exactly when the
+constrained point is on φ = 0) and compiled once; the MJCF text is kept for the run folder
+(:meth:`MujocoPlant.write_model` writes ``plant.xml``, which runs in MuJoCo's own viewer with the
+same inputs). A run is stepped by :class:`~hybridctl.simulation.mujoco_stepper.MujocoStepper`
+with ``mj_step`` at the run's dt; :meth:`MujocoPlant.evaluate` gives MuJoCo's continuous-time
+response at one state (``mj_forward``), for checks.
+
+What the log holds for step k, at the state (q_k, v_k) the step starts from:
+
+- τ_k = τ₀ + T λ_meas, applied to the actuators (``ctrl``), λ_meas the previous step's force
+  (MuJoCo's contact force is the output of its solver for the torque applied, so the ideal
+  sensor's algebraic loop cannot be closed: an ideal sensor is read as the previous step's
+  force, as a sampled sensor without noise or filter);
+- d(t_k) applied through ``qfrc_applied`` as −d (eq. (1) has +d on the left);
+- λ_k, the surfaces' normal contact forces of the step in the project's sign (below);
+- f_k, MuJoCo's joint friction of the step: ``damping`` b, which MuJoCo's Euler integrates
+  implicitly (its force is −b v_{k+1}), and the ``frictionloss`` constraint forces (dry
+  friction, solved with the contact) — logged as f = b v_{k+1} − (frictionloss forces), with
+  f on the left of eq. (1);
+- Φ(q_k), σ_min(J_b) and the rank-loss flag from the plant's constraint at q_k.
+
+**Contact sign.** Eq. (1) is M q̈ + C q̇ + G + f + d + J_Φᵀ λ = τ: the surface acts on the tool
+with −λ ∇φ. MuJoCo's contact pushes the tool out of the surface's solid with a normal force
+N ≥ 0 along the contact normal n (from the surface to the tool); its λ is the multiplier of
+that force along ∇φ at the constrained point x,
+
+.. math:: λ_i = −\frac{(N_i n_i) \cdot ∇φ_i(x)}{‖∇φ_i(x)‖^2}.
+
+For a surface solid on φ < 0 (the default: ∇φ points out of the solid, towards the tool) a
+push is **λ = −N ≤ 0** on the surface (‖∇φ‖ = 1 there); for a plane solid on φ > 0 it is
+λ = +N. A MuJoCo contact can only push: a commanded λ_d of the other sign (the shipped surface
+scenarios' λ_d > 0, the paper's λ_d = 10 sin t when it changes sign) cannot be tracked; the
+tool leaves the surface and λ = 0.
+
+**Self-check.** The rigid plant's self-check, ``SimulationResult.dynamics_residual``, re-derives
+eq. (1) from a Pinocchio model; here MuJoCo's physics is its own, so the plant's self-check is
+MuJoCo's: its forward–inverse consistency (``mjENBL_FWDINV``). At every step MuJoCo runs its
+inverse dynamics at the acceleration its forward solver found and reports the discrepancies of
+the joint forces (``solver_fwdinv[0]`` [N·m]) and of the constraint forces
+(``solver_fwdinv[1]`` [N]): both vanish when the contact solver converged to the soft
+constraint's exact solution. The stepper keeps their maxima and the number of steps where the
+solver ran out of iterations (:class:`MujocoSelfCheck`), stated in :meth:`MujocoPlant.describe`.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, Literal, NamedTuple
+
+import mujoco
+import numpy as np
+
+from constraints import SurfaceConstraint
+from hybridctl.controllers.base import Command
+from hybridctl.plant.base import Plant, PlantEvaluation
+from hybridctl.plant.friction import JointFriction
+from hybridctl.plant.mujoco_model import (
+    ContactGeoms,
+    ContactParameters,
+    MujocoModelError,
+    StateMap,
+    build_mjcf,
+    compile_mjcf,
+    contact_geoms,
+    state_map,
+    tool_contact_force,
+)
+
+__all__ = ["MODEL_FILE", "SELF_CHECK", "MujocoPlant", "MujocoSelfCheck"]
+
+logger = logging.getLogger(__name__)
+
+MODEL_FILE = "plant.xml"
+"""Name of the MJCF file :meth:`MujocoPlant.write_model` writes into a run folder."""
+
+SELF_CHECK = (
+    "MuJoCo's forward-inverse consistency (mjENBL_FWDINV): at every step mj_inverse at the "
+    "acceleration the forward solver found; max |qfrc discrepancy| [N·m] and max |efc force "
+    "discrepancy| [N] over the run, and the steps where the solver ran out of iterations"
+)
+"""What the plant's self-check is (recorded in :meth:`MujocoPlant.describe`)."""
+
+_BAD_STATE_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQACC,
+)
+
+
+class MujocoSelfCheck(NamedTuple):
+    """MuJoCo's own consistency over a run (see the module docstring)."""
+
+    steps: int
+    """Steps checked."""
+    qfrc_discrepancy: float
+    """max over the steps of ``solver_fwdinv[0]``, forward vs inverse joint forces [N·m]."""
+    efc_discrepancy: float
+    """max over the steps of ``solver_fwdinv[1]``, forward vs inverse constraint forces [N]."""
+    unconverged_steps: int
+    """Steps where the constraint solver used all its iterations."""
+
+    def passes(self, tolerance: float = 1e-6) -> bool:
+        """Both discrepancies below ``tolerance`` and the solver converged at every step."""
+        return (
+            self.qfrc_discrepancy <= tolerance
+            and self.efc_discrepancy <= tolerance
+            and self.unconverged_steps == 0
+        )
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-serialisable figures."""
+        return {
+            "steps": self.steps,
+            "qfrc_discrepancy": self.qfrc_discrepancy,
+            "efc_discrepancy": self.efc_discrepancy,
+            "unconverged_steps": self.unconverged_steps,
+        }
+
+
+class MujocoPlant(Plant):
+    """The constrained arm simulated by MuJoCo (see the module docstring).
+
+    Args:
+        constraint: a :class:`~constraints.SurfaceConstraint` (its robot, frame, offset and
+            surfaces: planes, spheres, cylinders).
+        friction: joint friction, mapped per joint to MuJoCo's ``damping`` (viscous b, exact)
+            and ``frictionloss`` (Coulomb f_c, as MuJoCo's dry-friction constraint: the joint
+            sticks below f_c instead of the project's smooth f_c tanh(q̇ / v_s)); none by
+            default.
+        disturbance: d(t) (nv,) [N·m], applied through ``qfrc_applied``; none by default.
+        dt: MuJoCo's time step [s]; a run at another dt rebuilds the model at the run's dt
+            (:meth:`prepare`), so that the plant's dt is always the run's.
+        tool_radius: radius of the tool sphere [m].
+        contact: MuJoCo's contact parameters (:class:`ContactParameters`' defaults if None).
+        solid_sides: per surface, ``"negative"`` (solid on φ < 0, the default) or
+            ``"positive"`` (planes only).
+        cylinder_half_length: half-length of a cylinder's geom [m].
+        self_check: run MuJoCo's forward–inverse comparison at every step (it costs an
+            inverse-dynamics evaluation per step).
+
+    Raises:
+        MujocoModelError: the constraint is not on surfaces, the friction is not a
+            :class:`~hybridctl.plant.friction.JointFriction`, or the model cannot be built.
+        UnsupportedSurface: a surface without MuJoCo geometry.
+    """
+
+    kind = "mujoco"
+
+    def __init__(
+        self,
+        constraint: SurfaceConstraint,
+        friction: JointFriction | None = None,
+        disturbance: Any = None,
+        *,
+        dt: float = 1e-3,
+        tool_radius: float = 0.005,
+        contact: ContactParameters | None = None,
+        solid_sides: Sequence[Literal["negative", "positive"]] | None = None,
+        cylinder_half_length: float = 5.0,
+        self_check: bool = True,
+    ) -> None:
+        if not isinstance(constraint, SurfaceConstraint):
+            raise MujocoModelError(
+                f"a MujocoPlant needs a SurfaceConstraint (a point on planes, spheres or "
+                f"cylinders); got {type(constraint).__name__}"
+            )
+        if friction is not None and type(friction) is not JointFriction:
+            raise MujocoModelError(
+                f"a MujocoPlant maps a JointFriction to MuJoCo's damping and frictionloss; "
+                f"{type(friction).__name__} has no MuJoCo form"
+            )
+        super().__init__(constraint, friction, disturbance)
+        self.constraint: SurfaceConstraint = constraint
+        self.tool_radius = float(tool_radius)
+        self.contact = ContactParameters() if contact is None else contact
+        self.solid_sides: tuple[str, ...] = (
+            ("negative",) * constraint.m if solid_sides is None else tuple(solid_sides)
+        )
+        self.cylinder_half_length = float(cylinder_half_length)
+        self.self_check = bool(self_check)
+        self.last_check: MujocoSelfCheck | None = None
+        """The self-check of the last run on this plant: set by its stepper at the run's last
+        step, None from the start of a run until then (and before any run)."""
+        self._dt = math.nan
+        self._xml = ""
+        self._build(dt)
+        self._scratch: mujoco.MjData | None = None
+
+    # ---------------------------------------------------------------------------- the model
+    def _build(self, dt: float) -> None:
+        xml = build_mjcf(
+            self.robot,
+            self.constraint.surfaces,
+            dt=dt,
+            frame=self.constraint.frame,
+            offset=self.constraint.offset,
+            contact=self.contact,
+            friction=self.friction,
+            tool_radius=self.tool_radius,
+            solid_sides=self.solid_sides,  # type: ignore[arg-type]
+            cylinder_half_length=self.cylinder_half_length,
+            contact_at_centre=True,
+        )
+        model = compile_mjcf(xml)
+        if self.self_check:
+            model.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_FWDINV)
+        self._xml, self._model, self._dt = xml, model, float(dt)
+        self._map: StateMap = state_map(self.robot, model)
+        self._geoms: ContactGeoms = contact_geoms(model)
+        order = self._map.qvel_index
+        self._actuator_order = self._map.v_index  # actuator i drives v index v_index[i]
+        self._dof_of_v = np.empty(self.robot.nv, dtype=int)
+        self._dof_of_v[self._map.v_index] = order
+        self._damping = model.dof_damping[self._dof_of_v].copy()
+        self._scratch = None
+
+    def prepare(self, dt: float) -> mujoco.MjModel:
+        """The compiled model at time step ``dt`` [s], rebuilt if the plant had another one."""
+        dt = float(dt)
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise MujocoModelError(f"dt must be a finite positive time step [s]; got {dt!r}")
+        if dt != self._dt:
+            logger.info(
+                "MuJoCo plant: model rebuilt at the run's dt = %g s (was %g s)", dt, self._dt
+            )
+            self._build(dt)
+        return self._model
+
+    @property
+    def model(self) -> mujoco.MjModel:
+        """The compiled model (read it; a run's state lives in its own ``MjData``)."""
+        return self._model
+
+    @property
+    def xml(self) -> str:
+        """The MJCF text the model was compiled from."""
+        return self._xml
+
+    @property
+    def dt(self) -> float:
+        """MuJoCo's time step [s]."""
+        return self._dt
+
+    @property
+    def mapping(self) -> StateMap:
+        """Pinocchio's (q, v) ↔ MuJoCo's (qpos, qvel)."""
+        return self._map
+
+    @property
+    def geoms(self) -> ContactGeoms:
+        """Geom ids of the tool and the surfaces."""
+        return self._geoms
+
+    def write_model(self, folder: str | Path) -> Path:
+        """Write the MJCF text into ``folder`` as :data:`MODEL_FILE`; returns its path."""
+        path = Path(folder) / MODEL_FILE
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(self._xml)
+        return path
+
+    # ------------------------------------------------------------------ one state in MuJoCo
+    def new_data(self, q: np.ndarray, v: np.ndarray) -> mujoco.MjData:
+        """A fresh ``MjData`` (a run's state) at Pinocchio's (q (nq,), v (nv,))."""
+        data = mujoco.MjData(self._model)
+        data.qpos[:], data.qvel[:] = self._map.to_mujoco(q, v)
+        return data
+
+    def read_state(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """Pinocchio's (q (nq,), v (nv,)) of ``data``."""
+        return self._map.from_mujoco(data.qpos, data.qvel)
+
+    def apply(self, data: mujoco.MjData, tau: np.ndarray, disturbance: np.ndarray) -> None:
+        """τ (nv,) [N·m] to the actuators and −d (nv,) [N·m] to ``qfrc_applied``."""
+        data.ctrl[:] = tau[self._actuator_order]
+        data.qfrc_applied[self._dof_of_v] = -disturbance
+
+    def contact_force(self, data: mujoco.MjData, q: np.ndarray) -> np.ndarray:
+        """λ (m,) [N] of the contact forces in ``data`` (after ``mj_forward`` or ``mj_step``), in
+        the project's sign, at the constrained point of q (the module docstring's formula)."""
+        reading = tool_contact_force(self._model, data, self._geoms)
+        lam = np.zeros(self.constraint.m)
+        if reading.contacts:
+            x = self.constraint.point(q)
+            for i, surface in enumerate(self.constraint.surfaces):
+                gradient = surface.gradient(x)
+                lam[i] = -float(reading.surface_normals[i] @ gradient) / float(gradient @ gradient)
+        return lam
+
+    def frictionloss_force(self, data: mujoco.MjData) -> np.ndarray:
+        """MuJoCo's dry-friction (``frictionloss``) joint forces in ``data`` (nv,) [N·m], as
+        generalised forces on the arm (they oppose the motion)."""
+        force = np.zeros(self._model.nv)
+        rows = np.flatnonzero(data.efc_type == mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF)
+        if rows.size:
+            np.add.at(force, data.efc_id[rows], data.efc_force[rows])
+        return force[self._dof_of_v]
+
+    # ----------------------------------------------------------------------- plant protocol
+    def evaluate(
+        self,
+        t: float,
+        q: np.ndarray,
+        v: np.ndarray,
+        command: Command,
+        lam_measured: np.ndarray | None,
+    ) -> PlantEvaluation:
+        """MuJoCo's continuous-time response at (t, q, v) (``mj_forward`` on a scratch
+        ``MjData``): q̈, λ and the friction of the explicit forces (f = b v − frictionloss
+        forces). A run is stepped by ``mj_step`` instead
+        (:class:`~hybridctl.simulation.mujoco_stepper.MujocoStepper`).
+
+        Args:
+            lam_measured: the force the command's feedback uses; None (the ideal sensor) is
+                read as zero, since MuJoCo cannot solve the algebraic force loop.
+        """
+        if self._scratch is None:
+            self._scratch = mujoco.MjData(self._model)
+        data = self._scratch
+        data.qpos[:], data.qvel[:] = self._map.to_mujoco(q, v)
+        m = self.constraint.m
+        tau = command.applied_torque(np.zeros(m) if lam_measured is None else lam_measured)
+        disturbance = np.asarray(self.disturbance(t), dtype=float)
+        self.apply(data, tau, disturbance)
+        mujoco.mj_forward(self._model, data)
+        a = data.qacc[self._dof_of_v].copy()
+        friction = self._damping * v - self.frictionloss_force(data)
+        terms = self.constraint.terms(q, v)
+        info = self.constraint.nullspace_info(q, terms.J)
+        return PlantEvaluation(
+            a,
+            self.contact_force(data, q),
+            tau,
+            friction,
+            disturbance,
+            terms.phi,
+            info.sigma_min,
+            bool(info.rank_deficient),
+        )
+
+    def step_friction(self, data: mujoco.MjData, v_next: np.ndarray) -> np.ndarray:
+        """f (nv,) [N·m] of the step ``mj_step`` just took into v_next: b v_{k+1} (MuJoCo's
+        Euler integrates damping implicitly) minus the frictionloss constraint forces."""
+        return self._damping * v_next - self.frictionloss_force(data)
+
+    @staticmethod
+    def bad_state_warnings(data: mujoco.MjData) -> int:
+        """How many times MuJoCo found a non-finite or huge qpos, qvel or qacc in ``data`` (it
+        then resets the state, so a run must stop there)."""
+        return int(sum(data.warning[int(w)].number for w in _BAD_STATE_WARNINGS))
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            **super().describe(),
+            "engine": f"MuJoCo {mujoco.__version__}",
+            "dt": self._dt,
+            "integrator": "Euler (semi-implicit; joint damping implicit)",
+            "tool_radius": self.tool_radius,
+            "contact": self.contact.describe(),
+            "solid_sides": list(self.solid_sides),
+            "cylinder_half_length": self.cylinder_half_length,
+            "contact_at_centre": True,
+            "model_file": MODEL_FILE,
+            "force_measurement": (
+                "the previous step's MuJoCo contact force (an ideal sensor included: MuJoCo "
+                "cannot solve the algebraic force loop)"
+            ),
+            "lambda_sign": "λ_i = −(N_i n_i)·∇φ_i/‖∇φ_i‖²: a push is λ < 0 on a surface solid "
+            "on φ < 0",
+            "friction_mapping": "viscous → damping (exact), Coulomb → frictionloss (dry friction)",
+            "self_check": {
+                "method": SELF_CHECK if self.self_check else "off",
+                "last_run": None if self.last_check is None else self.last_check.describe(),
+            },
+        }

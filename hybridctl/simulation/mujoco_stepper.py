@@ -1,0 +1,226 @@
+"""The step of a :class:`~hybridctl.plant.mujoco.MujocoPlant`: the controller through its
+object API, MuJoCo's ``mj_step`` for the plant (see :mod:`hybridctl.plant.mujoco` for what is
+logged and in which sign).
+
+Step k: the controller is called at the measured state, ``controller(t_k, ControllerInput(q_k,
+v_k, λ_{k−1}))`` (its own Pinocchio model evaluated there); the torque τ_k = τ₀ + T λ_meas with
+λ_meas the sensor's measurement (``sensor.measure()``; the previous step's force where the sensor
+gives none, the ideal sensor); τ_k to the actuators and −d(t_k) to ``qfrc_applied``; one
+``mj_step`` at the run's dt; row k of the log from the state the step started from and the forces
+MuJoCo applied during it; ``sensor.update(λ_k)``. MuJoCo's resets of a bad state (its
+``BADQACC`` … warnings) and a runaway state are reported as :data:`DIVERGED`.
+
+:func:`simulate_mujoco` runs such a run through the one loop of :mod:`hybridctl.simulation.loop`
+(its ``_loop``), for use until :func:`hybridctl.simulate` picks this stepper for a MuJoCo plant.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import mujoco
+import numpy as np
+from tqdm import tqdm
+
+from hybridctl.controllers.base import Controller, ControllerInput
+from hybridctl.exceptions import InvalidParameterError, SimulationDiverged
+from hybridctl.plant.disturbance import sample_disturbance
+from hybridctl.plant.mujoco import MujocoPlant, MujocoSelfCheck
+from hybridctl.plant.sensors import ForceSensor, IdealForceSensor
+from hybridctl.result import SimulationResult
+from hybridctl.simulation.divergence import is_runaway
+from hybridctl.simulation.log import SimulationLog, StepRecord
+from hybridctl.simulation.loop import Observer, RunSetup, _loop, _start_run
+from hybridctl.simulation.steppers import DIVERGED, LAW_NOT_FINITE, Stepper
+
+__all__ = ["MujocoStepper", "simulate_mujoco"]
+
+
+class MujocoStepper(Stepper):
+    """Takes the steps of one run on a :class:`~hybridctl.plant.mujoco.MujocoPlant` (see the
+    module docstring). The run's state is its own ``MjData``, made here.
+
+    Raises:
+        InvalidParameterError: the plant is not a MuJoCo plant, or another integrator than
+            ``"semi-implicit-euler"`` (MuJoCo's Euler) was asked for.
+    """
+
+    def __init__(self, setup: Any, log: SimulationLog) -> None:
+        super().__init__(setup, log)
+        plant = setup.plant
+        if not isinstance(plant, MujocoPlant):
+            raise InvalidParameterError(
+                f"MujocoStepper steps a MujocoPlant; got {type(plant).__name__}"
+            )
+        if setup.integrator != "semi-implicit-euler":
+            raise InvalidParameterError(
+                f"a MuJoCo plant is integrated by MuJoCo's semi-implicit Euler; integrator "
+                f"{setup.integrator!r} is not available (use 'semi-implicit-euler')"
+            )
+        self._plant = plant
+        self._model = plant.prepare(setup.dt)
+        self._data = plant.new_data(setup.q0, setup.v0)
+        self._q, self._v = plant.read_state(self._data)
+        nq, nv, m = plant.robot.nq, plant.robot.nv, plant.constraint.m
+        self._disturbance = sample_disturbance(plant.disturbance, setup.times, nv)
+        self._lam_previous = np.zeros(m)
+        self._runaway: tuple[np.ndarray, np.ndarray] | None = None
+        self._no_q, self._no_v, self._no_lam = (
+            np.full(nq, np.nan),
+            np.full(nv, np.nan),
+            np.full(m, np.nan),
+        )
+        self._check = [0, 0.0, 0.0, 0]  # steps, max qfrc, max efc, unconverged
+        plant.last_check = None
+
+    @property
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._q, self._v
+
+    def runaway(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._runaway  # type: ignore[return-value]
+
+    @property
+    def data(self) -> mujoco.MjData:
+        """The run's MuJoCo state."""
+        return self._data
+
+    def self_check(self) -> MujocoSelfCheck:
+        """MuJoCo's forward–inverse consistency over the steps taken so far."""
+        steps, qfrc, efc, unconverged = self._check
+        return MujocoSelfCheck(int(steps), float(qfrc), float(efc), int(unconverged))
+
+    def step(self, k: int) -> int:
+        setup, plant, model, data = self.setup, self._plant, self._model, self._data
+        sensor = setup.sensor
+        t = k * setup.dt
+        q, v = self._q, self._v
+        try:
+            command = setup.controller(t, ControllerInput(q, v, self._lam_previous))
+        except SimulationDiverged:
+            return LAW_NOT_FINITE
+        measured = sensor.measure()
+        tau = command.applied_torque(self._lam_previous if measured is None else measured)
+        disturbance = self._disturbance[k]
+        plant.apply(data, tau, disturbance)
+        warnings = plant.bad_state_warnings(data)
+        mujoco.mj_step(model, data)
+        q_next, v_next = plant.read_state(data)
+        lam = plant.contact_force(data, q)
+        terms = plant.constraint.terms(q, v)
+        info = plant.constraint.nullspace_info(q, terms.J)
+        self.log.write(
+            k,
+            StepRecord(
+                q,
+                v,
+                tau,
+                lam,
+                plant.step_friction(data, v_next),
+                disturbance,
+                terms.phi,
+                info.sigma_min,
+                bool(info.rank_deficient),
+                self._no_q if command.q_desired is None else command.q_desired,
+                self._no_v if command.v_desired is None else command.v_desired,
+                self._no_lam if command.lam_desired is None else command.lam_desired,
+            ),
+        )
+        self._record_check(model, data)
+        last = k == setup.steps - 1
+        if last:
+            plant.last_check = self.self_check()
+        bad = plant.bad_state_warnings(data) > warnings
+        if bad or is_runaway(q_next, v_next, lam, bool(info.rank_deficient), *setup.limits):
+            self._runaway = (v_next, lam)
+            plant.last_check = self.self_check()
+            return DIVERGED
+        if last:
+            return 0
+        self._q, self._v = q_next, v_next
+        sensor.update(lam)
+        self._lam_previous = lam
+        return 0
+
+    def _record_check(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        check = self._check
+        check[0] += 1
+        if self._plant.self_check:
+            check[1] = max(check[1], float(data.solver_fwdinv[0]))
+            check[2] = max(check[2], float(data.solver_fwdinv[1]))
+        if data.nefc and int(data.solver_niter[0]) >= model.opt.iterations:
+            check[3] += 1
+
+
+def simulate_mujoco(
+    plant: MujocoPlant,
+    controller: Controller,
+    q0: np.ndarray,
+    v0: np.ndarray | None = None,
+    *,
+    t_end: float,
+    dt: float,
+    sensor: ForceSensor | None = None,
+    velocity_limit: float = 1e3,
+    force_limit: float = 1e10,
+    metadata: dict[str, Any] | None = None,
+    observer: Observer | None = None,
+) -> SimulationResult:
+    """Run the closed loop on a MuJoCo plant from (q0, v0) for t ∈ [0, t_end] at step dt [s].
+
+    The same run as :func:`hybridctl.simulate` (every component reset, the one loop, the same
+    result), stepped by :class:`MujocoStepper`. The result's metadata has the plant's
+    description with MuJoCo's self-check of this run (``plant.self_check.last_run``).
+
+    Raises:
+        SimulationDiverged: a non-finite or runaway state, or one MuJoCo had to reset.
+    """
+    robot = plant.robot
+    dt, t_end = float(dt), float(t_end)
+    for name, value in (("dt", dt), ("t_end", t_end)):
+        if not (math.isfinite(value) and value > 0.0):
+            raise InvalidParameterError(f"{name} must be a finite positive number [s]; got {value}")
+    q = robot.check_configuration(q0).copy()
+    v = np.zeros(robot.nv) if v0 is None else robot.check_velocity(v0).copy()
+    sensor = IdealForceSensor() if sensor is None else sensor
+    _start_run(plant, controller, sensor, dt)
+    n = round(t_end / dt) + 1
+    times = np.arange(n) * dt
+    log = SimulationLog.allocate(n, robot.nq, robot.nv, plant.constraint.m)
+    setup = RunSetup(
+        plant,
+        controller,
+        sensor,
+        "semi-implicit-euler",
+        dt,
+        n,
+        times,
+        q,
+        v,
+        (velocity_limit, force_limit),
+        (1e-9, 1e-6),
+        None,
+    )
+    stepper = MujocoStepper(setup, log)
+    start = time.perf_counter()
+    bar = tqdm(total=n, disable=True)
+    try:
+        _loop(stepper, setup, log, bar, observer)
+    finally:
+        bar.close()
+    info = {
+        "robot": robot.describe(),
+        "constraint": plant.constraint.describe(),
+        "plant": plant.describe(),
+        "sensor": sensor.describe(),
+        "integrator": "semi-implicit-euler",
+        "dt": dt,
+        "t_end": t_end,
+        "controller": controller.describe(),
+        "stepper": "mujoco",
+        "wall_time_s": time.perf_counter() - start,
+        **(metadata or {}),
+    }
+    return SimulationResult(t=times, **log._asdict(), metadata=info)
