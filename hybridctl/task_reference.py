@@ -283,12 +283,15 @@ class TaskSpaceReference(Reference):
             force = np.array([np.atleast_1d(self._force(float(t))) for t in times], dtype=float)
         ramp = np.array([smooth_ramp(float(t), self.force_ramp) for t in times])
         k = self._k
+        q = value[:, k:]  # joint coordinates: the configurations themselves when nq = nv
+        if self._continuous:
+            q = self.constraint.robot.configuration_from_coordinates(q)
         return ReferenceTable(
             value[:, :k],
             rate[:, :k],
             curvature[:, :k],
             force * ramp[:, None],
-            value[:, k:],
+            q,
             rate[:, k:],
         )
 

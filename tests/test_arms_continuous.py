@@ -267,3 +267,15 @@ def test_the_coordinate_layout_reads_q_a_out_of_q_as_compiled_code_would(arm, rn
     )
     np.testing.assert_array_equal(ur5.independent_layout[0], ur5.independent_q_indices)
     assert not ur5.independent_layout[1].any()
+
+
+def test_the_sampled_reference_table_equals_at_on_a_continuous_arm():
+    arm, reference = _kinova_reference(t_end=0.3)
+    times = np.linspace(0.0, 0.3, 31)
+    table = reference.sample(times, arm.nq, arm.nv)
+    assert table.q.shape == (31, arm.nq) and table.v.shape == (31, arm.nv)
+    for row, t in enumerate(times):
+        sample = reference.at(float(t))
+        np.testing.assert_allclose(table.q[row], sample.q, atol=1e-14)
+        np.testing.assert_allclose(table.q_a[row], sample.q_a, atol=1e-14)
+        np.testing.assert_allclose(table.a_a[row], sample.a_a, atol=1e-12)
