@@ -28,7 +28,12 @@ def _cmd_robots(args: argparse.Namespace) -> int:
 
 
 def _run_and_report(scenario, args: argparse.Namespace) -> int:
-    from hybridctl.outputs import replay_until_interrupted, run_scenario, summary
+    from hybridctl.outputs import (
+        check_output_folder,
+        replay_until_interrupted,
+        run_scenario,
+        summary,
+    )
 
     replay, progress = not args.no_replay, (False if args.quiet else None)
     try:
@@ -36,16 +41,20 @@ def _run_and_report(scenario, args: argparse.Namespace) -> int:
             outcome = run_scenario(scenario, args.out, replay=replay, progress=progress)
             print(summary(scenario, outcome))
             return 0
+        check_output_folder(args.out)  # before the viewer starts; run_scenario locks it
         from hybridctl.viewer import LiveViewer
 
         with LiveViewer() as viewer:
             viewer.show(scenario.constraint)
-            print(f"live viewer at {viewer.url}: the run is shown as it happens (Ctrl-C to stop)")
+            print(
+                f"live viewer at {viewer.url}: the run is shown as it happens (Ctrl-C to stop)",
+                flush=True,
+            )
             viewer.open_browser()
             outcome = run_scenario(
                 scenario, args.out, replay=replay, progress=progress, observer=viewer.follow()
             )
-            print(summary(scenario, outcome))
+            print(summary(scenario, outcome), flush=True)
             replay_until_interrupted(viewer, outcome.result, realtime_factor=1.0)
     except SimulationDiverged as error:
         print(f"hybridctl: the run stopped: {error}", file=sys.stderr)
@@ -107,9 +116,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
+    from hybridctl.outputs import check_output_folder
     from hybridctl.viewer import replay_directory
 
-    path = replay_directory(Path(args.directory), Path(args.output) if args.output else None)
+    directory = Path(args.directory)
+    output = Path(args.output) if args.output else None
+    # Saved-run errors (a missing folder, a truncated or corrupt file, a log of NaN) are raised
+    # by replay_directory as OutputError, and printed by main() on one line.
+    check_output_folder((directory / "replay.html" if output is None else output).parent)
+    path = replay_directory(directory, output)
     print(f"replay written to {path} ({path.stat().st_size / 1e6:.1f} MB)")
     if args.open:
         import webbrowser
@@ -200,15 +215,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``hybridctl`` script; returns the process exit code."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    logging.basicConfig(
-        level=logging.DEBUG if args.verbose else logging.WARNING,
-        format="%(levelname)s %(name)s: %(message)s",
-        stream=sys.stderr,
-    )
+    """Entry point of the ``hybridctl`` script; returns the process exit code.
+
+    Exit codes: 0 done, 2 an error of the library (one line on stderr), 3 the run diverged,
+    130 interrupted by Ctrl-C (one line saying where the run was and what it wrote).
+    """
     try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        logging.basicConfig(
+            level=logging.DEBUG if args.verbose else logging.WARNING,
+            format="%(levelname)s %(name)s: %(message)s",
+            stream=sys.stderr,
+        )
         return int(args.handler(args))
     except robots.HybridControlError as error:
         print(f"hybridctl: error: {error}", file=sys.stderr)
@@ -216,3 +235,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # the output was piped into a reader that stopped (`| head`)
         sys.stderr.close()
         return 0
+    except KeyboardInterrupt as interrupt:
+        # hybridctl.outputs.RunInterrupted says where the run was and what it wrote; a bare
+        # Ctrl-C (outside a run) may carry the simulated time it stopped at.
+        message = str(interrupt)
+        if not message:
+            reached = getattr(interrupt, "time", None)
+            message = "interrupted" if reached is None else f"interrupted at t = {reached:g} s"
+        print(f"hybridctl: {message}", file=sys.stderr)
+        # A KeyboardInterrupt that went through exec() of a string (as scipy's imports run
+        # one) is marked unhandled by CPython, which then ends the process with SIGINT, not
+        # with the code returned here; exec() of a string that succeeds clears that mark.
+        exec("")
+        return 130

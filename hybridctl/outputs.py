@@ -1,11 +1,33 @@
-"""What a run leaves behind: result files, ``metrics.json``, figures, the HTML replay, a summary."""
+"""What a run leaves behind: result files, ``metrics.json``, figures, the HTML replay, a summary.
+
+The output folder is held by one run at a time (:class:`OutputFolder`):
+
+* it is checked before the simulation starts (:func:`check_output_folder`): an existing file, a
+  path under a file or a folder that cannot be written raises :class:`OutputError`;
+* it is locked (``fcntl.flock`` on ``.hybridctl.lock``, which holds the run's pid) until the run
+  ends: a second run into the same folder refuses and names the first one's pid. The lock goes
+  with the process that holds it, so the lock of a killed run never blocks a new one;
+* the previous run's outputs stay untouched until the simulation has succeeded; then an
+  ``INCOMPLETE`` marker is written, the previous outputs (:data:`OUTPUT_FILES`) are removed,
+  and the new ones are written, each to a temporary name (``.<stem>.tmp-<pid><suffix>``) renamed
+  into place (:func:`os.replace`). The marker is removed once the last one is in place: a folder
+  that keeps it holds the partial outputs of an interrupted run.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import multiprocessing
+import os
+import queue
+import signal
+import tempfile
 import time
+from collections.abc import Callable, Iterator
+from datetime import datetime, timezone
 from pathlib import Path
+from types import TracebackType
 from typing import Any, NamedTuple
 
 from hybridctl import report
@@ -13,8 +35,19 @@ from hybridctl.exceptions import OutputError
 from hybridctl.result import SimulationResult
 from hybridctl.scenarios.base import Claim, Scenario
 
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - Windows: folders are not locked
+    fcntl = None  # type: ignore[assignment]
+
 __all__ = [
+    "INCOMPLETE_MARKER",
+    "LOCK_FILE",
+    "OUTPUT_FILES",
+    "OutputFolder",
+    "RunInterrupted",
     "RunOutcome",
+    "check_output_folder",
     "replay_until_interrupted",
     "run_scenario",
     "show_live",
@@ -24,6 +57,50 @@ __all__ = [
 ]
 
 logger = logging.getLogger(__name__)
+
+OUTPUT_FILES = (
+    "result.npz",
+    "metadata.json",
+    "metrics.json",
+    "fig2_joint*_tracking.png",
+    "fig3_force_tracking.png",
+    "replay.html",
+)
+"""Names (glob patterns) of the files a run writes; a new run removes those of the previous one."""
+
+LOCK_FILE = ".hybridctl.lock"
+"""Lock file of an output folder (its content: the pid of the run holding it)."""
+
+INCOMPLETE_MARKER = "INCOMPLETE"
+"""File present while a run replaces the outputs in its folder, and after it if interrupted."""
+
+_TEMPORARY_FILES = ".*.tmp-*"
+"""Temporary files of outputs being written (``.<stem>.tmp-<pid><suffix>``)."""
+
+_OUTPUT_TIMEOUT = 600.0
+"""Longest wait for a figure or replay worker [s] (a UR5 replay takes a few seconds)."""
+
+_PARENT_POLL_PERIOD = 0.5
+"""Period [s] at which a worker checks its parent is alive, and the parent its workers."""
+
+_WORKER_END_TIMEOUT = 5.0
+"""How long a worker is given to end (its meshcat server with it) before it is killed [s]."""
+
+_HELD_LOCKS: set[int] = set()
+"""Descriptors of the lock files this process holds (closed in forked children)."""
+
+
+def _forget_locks_after_fork() -> None:
+    # A forked child shares the parent's locks through these descriptors: closing its copies
+    # leaves each lock to the parent alone (flock locks are released when every copy is closed).
+    for descriptor in _HELD_LOCKS:
+        with contextlib.suppress(OSError):
+            os.close(descriptor)
+    _HELD_LOCKS.clear()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_locks_after_fork)
 
 
 class RunOutcome(NamedTuple):
@@ -36,21 +113,276 @@ class RunOutcome(NamedTuple):
     """Wall time of the whole run, outputs included [s]."""
 
 
+class RunInterrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`run_scenario`, raised once its worker processes have ended.
+
+    ``str(error)`` is the line to show, e.g. ``interrupted at t = 1.2 s; nothing written to
+    runs/paper``.
+
+    Attributes:
+        folder: the output folder.
+        written: the outputs of this run in place when it was interrupted; empty when nothing
+            was written (the folder then holds what it held before the run).
+        time: simulated time reached [s], or None when the simulation did not say.
+    """
+
+    def __init__(self, folder: Path, written: list[Path], time: float | None) -> None:
+        self.folder = folder
+        self.written = written
+        self.time = time
+        super().__init__(self._message())
+
+    def _message(self) -> str:
+        when = "interrupted" if self.time is None else f"interrupted at t = {self.time:g} s"
+        if not self.written:
+            return f"{when}; nothing written to {self.folder}"
+        names = ", ".join(path.name for path in self.written)
+        return (
+            f"{when}; written to {self.folder}: {names} only (the folder keeps its "
+            f"{INCOMPLETE_MARKER} marker)"
+        )
+
+    def __str__(self) -> str:
+        return self._message()
+
+
+# ------------------------------------------------------------------------------ the folder
+def _probe(folder: Path) -> None:
+    """Create and remove a file in ``folder`` (root writes through permission bits)."""
+    try:
+        descriptor, name = tempfile.mkstemp(prefix=".hybridctl-probe-", dir=folder)
+    except OSError as error:
+        raise OutputError(
+            f"cannot write in {folder} ({error.strerror or error}): choose another output folder"
+        ) from None
+    os.close(descriptor)
+    os.unlink(name)
+
+
+def check_output_folder(path: str | Path) -> Path:
+    """Check, creating nothing, that a run can write into the folder ``path``.
+
+    Returns:
+        ``path`` as a :class:`~pathlib.Path`.
+
+    Raises:
+        OutputError: ``path`` is an existing file, or is under a file, or the folder (or the
+            nearest existing folder above it, in which it would be created) cannot be written.
+    """
+    path = Path(path)
+    try:
+        existing = path
+        while not existing.exists() and existing != existing.parent:
+            existing = existing.parent
+        is_folder = existing.is_dir()
+    except OSError as error:  # a folder on the way that cannot be searched
+        raise OutputError(f"cannot reach the output folder {path}: {error}") from None
+    if not is_folder:
+        if existing == path:
+            raise OutputError(f"the output folder {path} is an existing file, not a folder")
+        raise OutputError(
+            f"the output folder {path} cannot be created: {existing} is a file, not a folder"
+        )
+    _probe(existing)
+    return path
+
+
+def _read_pid(descriptor: int) -> str:
+    with contextlib.suppress(OSError):
+        os.lseek(descriptor, 0, os.SEEK_SET)
+        text = os.read(descriptor, 64).decode("ascii", errors="replace").strip()
+        if text:
+            return text
+    return "not yet recorded"
+
+
+class OutputFolder:
+    """The folder a run writes into, held by that run from before it simulates to its end.
+
+    >>> with OutputFolder("runs/paper") as folder:    # doctest: +SKIP
+    ...     result = scenario.run()                    # checked and locked meanwhile
+    ...     folder.begin()                             # marker; previous outputs removed
+    ...     result.save(folder.path)
+    ...     folder.complete()                          # marker removed
+
+    Entering checks the folder (:func:`check_output_folder`), creates it and locks it; leaving
+    removes temporary files and the lock file, and the folders it created if nothing was
+    written into them.
+
+    Raises:
+        OutputError: on entering, the folder cannot be written, or another run holds it (the
+            message names the folder and that run's pid).
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        """The folder."""
+        self._descriptor: int | None = None
+        self._owner_pid = os.getpid()
+        self._created: list[Path] = []
+        self._begun = False
+        self._completed = False
+
+    # ------------------------------------------------------------------------------ holding
+    def acquire(self) -> None:
+        """Check, create and lock the folder (see the class docstring)."""
+        check_output_folder(self.path)
+        missing = []
+        folder = self.path
+        while not folder.exists() and folder != folder.parent:
+            missing.append(folder)
+            folder = folder.parent
+        try:
+            self.path.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            raise OutputError(
+                f"cannot create the output folder {self.path}: {error.strerror or error}"
+            ) from None
+        self._created = missing
+        try:
+            self._lock()
+        except BaseException:
+            self._remove_created()
+            raise
+
+    def _lock(self) -> None:
+        lock = self.path / LOCK_FILE
+        if fcntl is None:  # pragma: no cover - Windows
+            logger.warning("output folders cannot be locked on this platform: %s", self.path)
+            return
+        for _ in range(10):
+            descriptor = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                holder = _read_pid(descriptor)
+                os.close(descriptor)
+                raise OutputError(
+                    f"the output folder {self.path} is in use by another run (pid {holder}); "
+                    "wait for it to end, or choose another folder"
+                ) from None
+            except OSError as error:
+                os.close(descriptor)
+                raise OutputError(f"cannot lock the output folder {self.path}: {error}") from None
+            try:
+                current = os.stat(lock).st_ino == os.fstat(descriptor).st_ino
+            except FileNotFoundError:
+                current = False
+            if current:
+                os.ftruncate(descriptor, 0)
+                os.write(descriptor, f"{os.getpid()}\n".encode())
+                self._descriptor = descriptor
+                _HELD_LOCKS.add(descriptor)
+                return
+            os.close(descriptor)  # the holder removed the file as it let go: lock the new one
+        raise OutputError(
+            f"cannot lock the output folder {self.path}: its lock file keeps changing"
+        )
+
+    def begin(self) -> None:
+        """Mark the folder incomplete, then remove the previous run's outputs from it."""
+        started = datetime.now(timezone.utc).isoformat(timespec="seconds")
+        (self.path / INCOMPLETE_MARKER).write_text(
+            f"The outputs of the run of pid {os.getpid()} (started writing {started}) are being "
+            "written here.\nThis file is removed once they all are: if it stays, that run was "
+            "interrupted and the outputs here are partial.\n",
+            encoding="utf-8",
+        )
+        self._begun = True
+        for pattern in (*OUTPUT_FILES, _TEMPORARY_FILES):
+            for stale in self.path.glob(pattern):
+                stale.unlink(missing_ok=True)
+
+    def complete(self) -> None:
+        """Remove the marker: every output is in place."""
+        (self.path / INCOMPLETE_MARKER).unlink(missing_ok=True)
+        self._completed = True
+
+    def written(self) -> list[Path]:
+        """The outputs of this run in place so far (none before :meth:`begin`)."""
+        if not self._begun:
+            return []
+        return [path for pattern in OUTPUT_FILES for path in sorted(self.path.glob(pattern))]
+
+    def release(self) -> None:
+        """Remove temporary files and the lock file, then let go of the lock; idempotent."""
+        if os.getpid() != self._owner_pid:
+            return  # a forked copy: the lock is the parent's
+        for temporary in self.path.glob(_TEMPORARY_FILES):
+            temporary.unlink(missing_ok=True)
+        descriptor, self._descriptor = self._descriptor, None
+        if descriptor is not None:
+            (self.path / LOCK_FILE).unlink(missing_ok=True)
+            _HELD_LOCKS.discard(descriptor)
+            os.close(descriptor)
+        if not self._begun:
+            self._remove_created()
+
+    def _remove_created(self) -> None:
+        for folder in self._created:  # deepest first; only the empty ones
+            with contextlib.suppress(OSError):
+                folder.rmdir()
+        self._created = []
+
+    def __enter__(self) -> OutputFolder:
+        self.acquire()
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        traceback: TracebackType | None,
+    ) -> None:
+        self.release()
+
+
+@contextlib.contextmanager
+def _replacing(path: Path) -> Iterator[Path]:
+    """A temporary name beside ``path`` (same suffix) to write to; renamed to ``path`` after."""
+    temporary = path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")
+    try:
+        yield temporary
+        os.replace(temporary, path)
+    finally:
+        temporary.unlink(missing_ok=True)
+
+
+# ----------------------------------------------------------------------------- the outputs
 def write_figures(scenario: Scenario, result: SimulationResult, out: Path) -> list[Path]:
-    """The paper's two figures for a run: joint tracking (Fig. 2) and force tracking (Fig. 3)."""
+    """The paper's two figures for a run: joint tracking (Fig. 2) and force tracking (Fig. 3).
+
+    Each is drawn into a temporary file, then renamed to its name.
+    """
     window = scenario.rank_loss_window
     joint = int(scenario.constraint.independent_indices[0])
-    return [
-        report.plot_joint_tracking(
-            result,
-            out / f"fig2_joint{joint + 1}_tracking.png",
-            joint=joint,
-            rank_loss_window=window,
-        ),
-        report.plot_force_tracking(
-            result, out / "fig3_force_tracking.png", rank_loss_window=window
-        ),
-    ]
+    joint_figure = out / f"fig2_joint{joint + 1}_tracking.png"
+    force_figure = out / "fig3_force_tracking.png"
+    with _replacing(joint_figure) as temporary:
+        report.plot_joint_tracking(result, temporary, joint=joint, rank_loss_window=window)
+    with _replacing(force_figure) as temporary:
+        report.plot_force_tracking(result, temporary, rank_loss_window=window)
+    return [joint_figure, force_figure]
+
+
+def _write_metrics(result: SimulationResult, claims: list[Claim], out: Path) -> Path:
+    path = out / "metrics.json"
+    with _replacing(path) as temporary:
+        report.write_metrics(result, claims, temporary)
+    return path
+
+
+def _write_all(
+    scenario: Scenario, result: SimulationResult, claims: list[Claim], out: Path, replay: bool
+) -> list[Path]:
+    result.save(out)
+    written = [out / "result.npz", out / "metadata.json", _write_metrics(result, claims, out)]
+    written += write_figures(scenario, result, out)
+    if replay:
+        from hybridctl.viewer import write_replay
+
+        written.append(write_replay(result, scenario.constraint, out / "replay.html"))
+    return written
 
 
 def write_outputs(
@@ -61,23 +393,49 @@ def write_outputs(
     *,
     replay: bool = True,
 ) -> list[Path]:
-    """Write result.npz, metadata.json, metrics.json, the two figures and optionally the replay."""
-    out.mkdir(parents=True, exist_ok=True)
-    result.save(out)
-    written = [out / "result.npz", out / "metadata.json"]
-    written.append(report.write_metrics(result, claims, out / "metrics.json"))
-    written += write_figures(scenario, result, out)
-    if replay:
-        from hybridctl.viewer import write_replay
+    """Write result.npz, metadata.json, metrics.json, the two figures and optionally the replay.
 
-        written.append(write_replay(result, scenario.constraint, out / "replay.html"))
+    The folder is held as by :func:`run_scenario` (:class:`OutputFolder`): the previous run's
+    outputs are replaced, and each file is written under a temporary name, then renamed.
+
+    Raises:
+        OutputError: the folder cannot be written, or another run holds it.
+    """
+    with OutputFolder(out) as folder:
+        folder.begin()
+        written = _write_all(scenario, result, claims, folder.path, replay)
+        folder.complete()
     return written
 
 
-def _output_worker(kind: str, scenario: Scenario, out: Path, go: Any, results: Any) -> None:
+# ------------------------------------------------------------------------------ the workers
+_worker_ending = False
+"""Set in an output worker by SIGTERM (which also raises SystemExit there)."""
+
+
+def _end_on_sigterm(signum: int, frame: Any) -> None:
+    global _worker_ending
+    _worker_ending = True
+    # Unwinds the worker, whose finally ends its meshcat server. A SystemExit raised while the
+    # worker runs a finalizer is swallowed by the interpreter ("Exception ignored in …"): the
+    # flag ends the worker then, at its next wait.
+    raise SystemExit(128 + signum)
+
+
+def _output_worker(
+    kind: str, scenario: Scenario, out: Path, go: Any, results: Any, parent: int
+) -> None:
     """A forked process started with the simulation: it does its slow imports (and, for the
     replay, starts its meshcat server) while the simulation runs, then waits for the saved
-    result and draws the figures or the replay from it."""
+    result and draws the figures or the replay from it.
+
+    Ctrl-C is left to the parent, which ends its workers with SIGTERM; that ends the worker
+    through its ``finally`` clause, so that its meshcat server ends with it (within a wait
+    period at most, should the SystemExit be lost).
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _end_on_sigterm)
+    server = None
     try:
         if kind == "replay":
             from hybridctl.viewer import MeshcatServer, write_replay
@@ -85,20 +443,94 @@ def _output_worker(kind: str, scenario: Scenario, out: Path, go: Any, results: A
             server = MeshcatServer()
         else:
             report.load_pyplot()
-        go.wait()
+        while not go.wait(timeout=_PARENT_POLL_PERIOD):
+            if _worker_ending or os.getppid() != parent:
+                return  # ended, or the parent has gone without saving a result
         result = SimulationResult.load(out)
         if kind == "replay":
-            with server:
-                paths = [
-                    write_replay(result, scenario.constraint, out / "replay.html", server=server)
-                ]
+            paths = [write_replay(result, scenario.constraint, out / "replay.html", server=server)]
         else:
             paths = write_figures(scenario, result, out)
         results.put((kind, [str(path) for path in paths], None))
     except Exception as error:  # reported by the parent, which raises OutputError
         results.put((kind, None, f"{type(error).__name__}: {error}"))
+    finally:
+        if server is not None:
+            server.close()
 
 
+def _collect(workers: dict[str, Any], results: Any) -> dict[str, list[Path]]:
+    """What each worker drew; OutputError when one failed, died, or took too long."""
+    drawn: dict[str, list[Path]] = {}
+    deadline = time.monotonic() + _OUTPUT_TIMEOUT
+    while len(drawn) < len(workers):
+        try:
+            kind, paths, error = results.get(timeout=_PARENT_POLL_PERIOD)
+        except queue.Empty:
+            for kind, worker in workers.items():
+                if kind not in drawn and worker.exitcode is not None and results.empty():
+                    time.sleep(_PARENT_POLL_PERIOD)  # its last message may be on the way
+                    if results.empty():
+                        raise OutputError(
+                            f"drawing the {kind} of the run failed: its worker process "
+                            f"{worker.pid} ended with exit code {worker.exitcode}"
+                        ) from None
+            if time.monotonic() > deadline:
+                late = ", ".join(kind for kind in workers if kind not in drawn)
+                raise OutputError(
+                    f"drawing the {late} of the run took longer than {_OUTPUT_TIMEOUT:g} s"
+                ) from None
+            continue
+        if error is not None:
+            raise OutputError(f"drawing the {kind} of the run failed: {error}")
+        drawn[kind] = [Path(path) for path in paths]
+    return drawn
+
+
+def _end_workers(workers: dict[str, Any], *, finished: bool) -> None:
+    """Wait for the workers; end them first (SIGTERM, then SIGKILL) unless the run finished."""
+    started = {kind: worker for kind, worker in workers.items() if worker.pid is not None}
+    if not finished:
+        for worker in started.values():
+            if worker.is_alive():
+                worker.terminate()
+    for kind, worker in started.items():
+        worker.join(timeout=_WORKER_END_TIMEOUT)
+        if worker.is_alive():
+            logger.warning("the %s worker %d did not end; killing it", kind, worker.pid)
+            worker.kill()
+            worker.join()
+
+
+class _Clock:
+    """The simulated time an observer last saw [s] (to say where a run was interrupted)."""
+
+    def __init__(self, observer: Any) -> None:
+        self.time: float | None = None
+        self.observer: Callable[..., None] | None = None
+        if observer is not None:
+
+            def observe(t: float, *state: Any) -> None:
+                self.time = float(t)
+                observer(t, *state)
+
+            self.observer = observe
+
+
+def _interruption(error: BaseException) -> KeyboardInterrupt | None:
+    """The Ctrl-C behind an error: itself, or the cause of a SystemError (numba turns a
+    KeyboardInterrupt raised while it loads or compiles a kernel into one)."""
+    chain: list[BaseException] = []
+    link: BaseException | None = error
+    while link is not None and link not in chain:
+        if isinstance(link, KeyboardInterrupt):
+            return link
+        chain.append(link)
+        link = link.__cause__ or link.__context__
+    return None
+
+
+# ----------------------------------------------------------------------------------- a run
 def run_scenario(
     scenario: Scenario,
     out: str | Path,
@@ -108,6 +540,9 @@ def run_scenario(
     observer: Any = None,
 ) -> RunOutcome:
     """Simulate a scenario, check its claims and write every output into ``out``.
+
+    The folder is checked and locked before the simulation starts, and its previous outputs are
+    replaced only once the simulation has succeeded (see the module docstring).
 
     Where processes can be forked (Linux), two worker processes start with the simulation, do
     their slow imports and start the replay's meshcat server while it runs, then draw the
@@ -122,58 +557,71 @@ def run_scenario(
         observer: ``observer(t, q, v, λ)`` after every step, e.g. a live viewer's ``follow()``.
 
     Raises:
-        SimulationDiverged: the run blew up (nothing is written then).
-        OutputError: a figure or the replay could not be drawn (the message says why).
+        OutputError: before simulating, ``out`` cannot be written or another run holds it;
+            after, a figure or the replay could not be drawn (the message says why).
+        SimulationDiverged: the run blew up (the folder is left as it was).
+        RunInterrupted: Ctrl-C; the workers have ended, and the error says what was written.
     """
     started = time.perf_counter()
-    out = Path(out)
+    clock = _Clock(observer)
+    with OutputFolder(out) as folder:
+        try:
+            result, claims, files = _run_into(folder, scenario, replay, progress, clock.observer)
+        except (KeyboardInterrupt, SystemError) as error:
+            interrupt = _interruption(error)
+            if interrupt is None:
+                raise
+            reached = getattr(interrupt, "time", None)
+            if reached is None:
+                reached = clock.time
+            raise RunInterrupted(folder.path, folder.written(), reached) from None
+    return RunOutcome(result, claims, files, time.perf_counter() - started)
+
+
+def _run_into(
+    folder: OutputFolder,
+    scenario: Scenario,
+    replay: bool,
+    progress: bool | None,
+    observer: Any,
+) -> tuple[SimulationResult, list[Claim], list[Path]]:
+    out = folder.path
     if "fork" not in multiprocessing.get_all_start_methods():
         result = scenario.run(progress=progress, observer=observer)
         claims = scenario.claims(result)
-        files = write_outputs(scenario, result, claims, out, replay=replay)
-        return RunOutcome(result, claims, files, time.perf_counter() - started)
+        folder.begin()
+        files = _write_all(scenario, result, claims, out, replay)
+        folder.complete()
+        return result, claims, files
     context = multiprocessing.get_context("fork")
     go, results = context.Event(), context.Queue()
     kinds = ["figures", "replay"] if replay else ["figures"]
-    workers = [
-        context.Process(
+    workers = {
+        kind: context.Process(
             target=_output_worker,
-            args=(kind, scenario, out, go, results),
+            args=(kind, scenario, out, go, results, os.getpid()),
             daemon=True,
             name=f"hybridctl-{kind}",
         )
         for kind in kinds
-    ]
-    for worker in workers:
-        worker.start()
+    }
+    finished = False
     try:
+        for worker in workers.values():
+            worker.start()
         result = scenario.run(progress=progress, observer=observer)
-        out.mkdir(parents=True, exist_ok=True)
+        folder.begin()
         result.save(out)
         go.set()
         claims = scenario.claims(result)
-        files = [
-            out / "result.npz",
-            out / "metadata.json",
-            report.write_metrics(result, claims, out / "metrics.json"),
-        ]
-        drawn: dict[str, list[Path]] = {}
-        for _ in workers:
-            kind, paths, error = results.get(timeout=_OUTPUT_TIMEOUT)
-            if error is not None:
-                raise OutputError(f"drawing the {kind} of the run failed: {error}")
-            drawn[kind] = [Path(path) for path in paths]
+        files = [out / "result.npz", out / "metadata.json", _write_metrics(result, claims, out)]
+        drawn = _collect(workers, results)
         files += [path for kind in kinds for path in drawn[kind]]
+        folder.complete()
+        finished = True
     finally:
-        for worker in workers:
-            if not go.is_set():
-                worker.terminate()
-            worker.join(timeout=5.0)
-    return RunOutcome(result, claims, files, time.perf_counter() - started)
-
-
-_OUTPUT_TIMEOUT = 600.0
-"""Longest wait for a figure or replay worker [s] (a UR5 replay takes a few seconds)."""
+        _end_workers(workers, finished=finished)
+    return result, claims, files
 
 
 def summary(scenario: Scenario, outcome: RunOutcome) -> str:

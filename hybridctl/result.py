@@ -78,20 +78,110 @@ class SimulationResult:
 
     # ------------------------------------------------------------------------------- storage
     def save(self, directory: str | Path) -> Path:
-        """Write ``result.npz`` (the arrays of :data:`ARRAYS`) and ``metadata.json``."""
+        """Write ``result.npz`` (the arrays of :data:`ARRAYS`) and ``metadata.json``.
+
+        Both are written to temporary files in ``directory`` first (``.result.tmp-<pid>.npz``,
+        ``.metadata.tmp-<pid>.json``), then renamed over their names (:func:`os.replace`),
+        ``metadata.json`` last and the old one removed first: a save that is interrupted leaves
+        the previous pair, or a ``result.npz`` without ``metadata.json`` (which :meth:`load`
+        reports), never a truncated file nor the arrays of one run beside the metadata of
+        another.
+        """
+        import os
+
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
-        np.savez(directory / "result.npz", **{n: getattr(self, n) for n in ARRAYS})
-        (directory / "metadata.json").write_text(json.dumps(self.metadata, indent=2, default=str))
+        arrays_path, metadata_path = directory / "result.npz", directory / "metadata.json"
+        arrays_temporary = directory / f".result.tmp-{os.getpid()}.npz"
+        metadata_temporary = directory / f".metadata.tmp-{os.getpid()}.json"
+        try:
+            with arrays_temporary.open("wb") as stream:
+                np.savez(stream, **{n: getattr(self, n) for n in ARRAYS})
+            metadata_temporary.write_text(
+                json.dumps(self.metadata, indent=2, default=str), encoding="utf-8"
+            )
+            metadata_path.unlink(missing_ok=True)
+            os.replace(arrays_temporary, arrays_path)
+            os.replace(metadata_temporary, metadata_path)
+        finally:
+            arrays_temporary.unlink(missing_ok=True)
+            metadata_temporary.unlink(missing_ok=True)
         return directory
 
     @classmethod
     def load(cls, directory: str | Path) -> SimulationResult:
-        """Read a result written by :meth:`save`."""
+        """Read a result written by :meth:`save`, checking its two files.
+
+        Raises:
+            OutputError: the folder does not exist or is empty; ``result.npz`` or
+                ``metadata.json`` is missing; ``result.npz`` is truncated or corrupt, lacks an
+                array of :data:`ARRAYS` or holds arrays of different lengths; ``metadata.json``
+                is truncated, not JSON or not an object. The message names the file and says
+                what is wrong with it.
+        """
+        import zipfile
+
+        from hybridctl.exceptions import OutputError
+
         directory = Path(directory)
-        with np.load(directory / "result.npz") as arrays:
-            data = {name: arrays[name] for name in ARRAYS}
-        metadata = json.loads((directory / "metadata.json").read_text())
+        if not directory.is_dir():
+            what = "is a file, not a folder" if directory.exists() else "does not exist"
+            raise OutputError(f"no saved run at {directory}: {what}")
+        arrays_path, metadata_path = directory / "result.npz", directory / "metadata.json"
+        missing = [path.name for path in (arrays_path, metadata_path) if not path.is_file()]
+        if missing:
+            held = sorted(path.name for path in directory.iterdir())
+            contents = (
+                "the folder is empty"
+                if not held
+                else "the folder holds " + ", ".join(held[:6]) + (" …" if len(held) > 6 else "")
+            )
+            raise OutputError(
+                f"no saved run in {directory}: {' and '.join(missing)} missing ({contents}); "
+                "a run writes both (hybridctl paper/run --out, SimulationResult.save)"
+            )
+        try:
+            with zipfile.ZipFile(arrays_path) as archive:
+                names = {name.removesuffix(".npy") for name in archive.namelist()}
+            absent = [name for name in ARRAYS if name not in names]
+            if absent:
+                raise OutputError(
+                    f"{arrays_path} has no array {', '.join(absent)}: it was not written by "
+                    f"SimulationResult.save (it holds {', '.join(sorted(names)) or 'nothing'})"
+                )
+            with np.load(arrays_path, allow_pickle=False) as arrays:
+                data = {name: arrays[name] for name in ARRAYS}
+        except OutputError:
+            raise
+        except Exception as error:  # zipfile, zlib, numpy's header parser: all mean "corrupt"
+            raise OutputError(
+                f"{arrays_path} cannot be read, it is truncated or corrupt "
+                f"({type(error).__name__}: {error})"
+            ) from None
+        n = data["t"].shape[0] if data["t"].ndim == 1 else -1
+        if n < 1:
+            raise OutputError(
+                f"{arrays_path}: t must hold the sample times (N,) with N ≥ 1; "
+                f"it has shape {data['t'].shape}"
+            )
+        uneven = [f"{name} {a.shape}" for name, a in data.items() if a.ndim < 1 or len(a) != n]
+        if uneven:
+            raise OutputError(
+                f"{arrays_path}: every array must have one row per sample ({n}, as t); "
+                f"not {', '.join(uneven)}"
+            )
+        try:
+            metadata = json.loads(metadata_path.read_text(encoding="utf-8"))
+        except (OSError, ValueError, RecursionError) as error:  # JSONDecodeError, UnicodeError
+            raise OutputError(
+                f"{metadata_path} cannot be read, it is truncated or not JSON "
+                f"({type(error).__name__}: {error})"
+            ) from None
+        if not isinstance(metadata, dict):
+            raise OutputError(
+                f"{metadata_path} must hold a JSON object (the run's parameters); "
+                f"it holds a {type(metadata).__name__}"
+            )
         return cls(**data, metadata=metadata)
 
     @property

@@ -66,12 +66,14 @@ def main(argv: Sequence[str] | None = None) -> None:
         help="exit when this process is no longer the parent",
     )
     args = parser.parse_args(argv)
+    if args.parent_pid is not None:
+        # Watched from the start: a parent that dies while the bridge is still being built
+        # must not leave a server that starts up afterwards, orphaned.
+        threading.Thread(target=_exit_when_orphaned, args=(args.parent_pid,), daemon=True).start()
     bridge = LoopbackBridge(zmq_url=args.zmq_url, host=LOOPBACK)
     # The two lines below are the protocol the parent reads, not diagnostics.
     sys.stdout.write(f"zmq_url={bridge.zmq_url}\nweb_url={bridge.web_url}\n")
     sys.stdout.flush()
-    if args.parent_pid is not None:
-        threading.Thread(target=_exit_when_orphaned, args=(args.parent_pid,), daemon=True).start()
     try:
         bridge.run()
     except KeyboardInterrupt:

@@ -22,6 +22,7 @@ import contextlib
 import html
 import logging
 import math
+import os
 from pathlib import Path
 from typing import NamedTuple
 
@@ -29,7 +30,7 @@ import numpy as np
 from meshcat.animation import Animation
 
 from constraints import Constraint
-from hybridctl.exceptions import InvalidParameterError
+from hybridctl.exceptions import InvalidParameterError, OutputError
 from hybridctl.result import SimulationResult
 from hybridctl.viewer.errors import ViewerError
 from hybridctl.viewer.framing import working_area
@@ -122,6 +123,24 @@ def _compact(animation: Animation) -> int:
     return dropped
 
 
+REPLAYED = ("t", "q", "lam")
+"""Arrays of a result a replay draws from, which must be finite (q_d may be NaN: no target)."""
+
+
+def _not_replayable(result: SimulationResult) -> str | None:
+    """Why the result cannot be replayed (which array is not finite, from where), or None."""
+    for name in REPLAYED:
+        values = np.asarray(getattr(result, name), dtype=float)
+        bad = ~np.isfinite(values.reshape(len(values), -1)).all(axis=1)
+        if bad.any():
+            first = int(np.argmax(bad))
+            return (
+                f"{name} is not finite in {int(bad.sum())} of {len(bad)} samples, from sample "
+                f"{first} (t = {result.t[first]:g} s) on"
+            )
+    return None
+
+
 def write_replay(
     result: SimulationResult,
     constraint: Constraint,
@@ -154,8 +173,12 @@ def write_replay(
     Returns:
         The path written.
 
+    The page is written to a temporary file beside ``path`` (``.<stem>.tmp-<pid>.html``), then
+    renamed to ``path`` (:func:`os.replace`): an interrupted write leaves no truncated page.
+
     Raises:
-        ViewerError: the result does not belong to the constraint's robot (nq differs).
+        ViewerError: the result does not belong to the constraint's robot (nq differs), or its
+            t, q or λ is not finite (NaN or infinite samples cannot be drawn).
         InvalidParameterError: bad fps or max_frames.
         ServerStartError, ServerNotResponding: the private meshcat server failed.
     """
@@ -165,6 +188,9 @@ def write_replay(
             f"the result's q has shape {result.q.shape} but the constraint's robot "
             f"'{robot.name}' has nq = {robot.nq}: pass the constraint of this run"
         )
+    reason = _not_replayable(result)
+    if reason is not None:
+        raise ViewerError(f"the run cannot be replayed: {reason}")
     schedule = frame_schedule(result.t, fps, max_frames)
     t0 = float(result.t[0])
     scene_q = result.q[schedule.indices]
@@ -193,7 +219,12 @@ def write_replay(
             page = vis.static_html()
     name = title or f"{robot.name}: {result.t[-1] - t0:g} s replay"
     page = page.replace("<title>MeshCat</title>", f"<title>{html.escape(name)}</title>", 1)
-    path.write_text(page, encoding="utf-8")
+    temporary = path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")
+    try:
+        temporary.write_text(page, encoding="utf-8")
+        os.replace(temporary, path)
+    finally:
+        temporary.unlink(missing_ok=True)
     logger.info(
         "replay of %d frames at %.3g fps (%d redundant keys dropped) written to %s (%.2f MB)",
         len(schedule.indices),
@@ -209,17 +240,29 @@ def replay_directory(directory: str | Path, output: str | Path | None = None) ->
     """Write the replay of a saved run in its folder (what ``hybridctl replay DIR`` does).
 
     That is ``write_replay(SimulationResult.load(DIR), result.rebuild_constraint(),
-    DIR / "replay.html")``.
+    DIR / "replay.html")``, after checking the saved run.
 
     Args:
         directory: folder with ``result.npz`` and ``metadata.json`` (:meth:`SimulationResult.save`).
         output: HTML file; ``directory/replay.html`` by default.
 
     Raises:
+        OutputError: the folder or its files are missing, truncated or corrupt (see
+            :meth:`SimulationResult.load`), ``metadata.json`` does not describe the robot and
+            constraint, or the log's t, q or λ is not finite.
         InvalidSurface: the run's constraint is a user implicit surface, which cannot be rebuilt
             from metadata (call :func:`write_replay` with the constraint instead).
     """
     directory = Path(directory)
     result = SimulationResult.load(directory)
-    constraint = result.rebuild_constraint()
+    reason = _not_replayable(result)
+    if reason is not None:
+        raise OutputError(f"{directory / 'result.npz'} cannot be replayed: {reason}")
+    try:
+        constraint = result.rebuild_constraint()
+    except (KeyError, TypeError) as error:  # a key missing, or a section of the wrong type
+        raise OutputError(
+            f"{directory / 'metadata.json'} does not describe the run's robot and constraint "
+            f"({type(error).__name__}: {error}); it was not written by a simulation"
+        ) from None
     return write_replay(result, constraint, directory / "replay.html" if output is None else output)

@@ -9,6 +9,14 @@ ends the process by its pid in :meth:`MeshcatServer.close`, which also runs at i
 By default it runs :mod:`hybridctl.viewer._meshcat_server`, meshcat's server with its web port
 bound to 127.0.0.1 (``python -m meshcat.servers.zmqserver`` binds it to every interface and has no
 option against that); ``loopback_only=False`` runs meshcat's module unchanged.
+
+Fork trap (meshcat 0.3.2): every client's socket comes from one ZeroMQ context that meshcat makes
+when it is imported (the class attribute ``meshcat.visualizer.ViewerWindow.context``). A forked
+child inherits that context without the I/O threads behind it, so once the parent has used it (a
+live viewer is open), a ``meshcat.Visualizer`` made in the child waits forever for its first
+answer. This module gives meshcat a fresh context in every child forked after it is imported
+(:func:`os.register_at_fork`); the inherited one is kept, unused, so that it is never destroyed
+from the child.
 """
 
 from __future__ import annotations
@@ -40,6 +48,19 @@ logger = logging.getLogger(__name__)
 
 _PACKAGE_ROOT = str(Path(__file__).resolve().parents[2])
 """Folder that holds the ``hybridctl`` package, put on the server's PYTHONPATH."""
+
+_INHERITED_CONTEXTS: list[zmq.Context[zmq.Socket[bytes]]] = []
+"""ZeroMQ contexts of the parent processes, held (and never used) in a forked child."""
+
+
+def _fresh_zmq_context_after_fork() -> None:
+    """In a forked child: a ZeroMQ context of its own for meshcat's clients (see above)."""
+    window = meshcat.visualizer.ViewerWindow
+    _INHERITED_CONTEXTS.append(window.context)
+    window.context = zmq.Context()
+
+
+os.register_at_fork(after_in_child=_fresh_zmq_context_after_fork)
 
 
 def _positive(value: float, what: str) -> float:
@@ -236,11 +257,20 @@ class MeshcatServer:
 
     # -------------------------------------------------------------------------------- closing
     def close(self, timeout: float = 3.0) -> None:
-        """End the server by its pid: SIGTERM, then SIGKILL after ``timeout`` [s]; idempotent."""
+        """End the server by its pid: SIGTERM, then SIGKILL after ``timeout`` [s]; idempotent.
+
+        In a forked child holding a copy of this object, only marks the copy closed: the server
+        belongs to the process that started it.
+        """
         if self._closed:
             return
         self._closed = True
         atexit.unregister(self.close)
+        if os.getpid() != self._owner_pid:
+            # A forked copy of this object: the server, its pipe and the sockets belong to the
+            # process that started it, which ends them.
+            self._clients.clear()
+            return
         for vis in self._clients:
             with contextlib.suppress(Exception):
                 vis.window.zmq_socket.close(linger=0)
