@@ -17,15 +17,18 @@ directly (it is *not* squared), so :math:`b` has the units of :math:`x^2`.
 
 The rule layer is evaluated in the log domain,
 :math:`z_j = -\sum_i (x_i - c_{ij})^2 / b_{ij} \leq 0` and
-:math:`h = \operatorname{softmax}(z)`, which is algebraically identical to eq. (14). Since
-:math:`z \leq 0`, :math:`e^{z}` cannot overflow; when :math:`\sum_j e^{z_j}` falls below
-``1e-200`` (the input is far from every centre) the maximum of :math:`z` is subtracted before
-exponentiation, so the normalisation never divides by zero and stays accurate to rounding.
+:math:`h = \operatorname{softmax}(z)`, which is algebraically identical to eq. (14). The
+maximum of :math:`z` is subtracted before exponentiation, so the largest term is exactly 1:
+the normalisation never divides by zero, however far the input is from every centre (as long
+as the squared distances do not overflow), and stays accurate to rounding.
 
-Evaluations are cheap but not free (numpy's per-call overhead dominates for the paper's
-2 inputs and 7 rules): the rule layer of the last input is cached, keyed on the values of
-``x``, ``c`` and ``b``, so :meth:`FuzzyNeuralNetwork.firing`, :meth:`~FuzzyNeuralNetwork.output`
-and :meth:`~FuzzyNeuralNetwork.adaptation_rates` at one input evaluate it once.
+Every formula is implemented once, in the compiled kernels of :mod:`hybridctl.kernels`
+(:func:`~hybridctl.kernels.fnn_firing`, :func:`~hybridctl.kernels.fnn_output`,
+:func:`~hybridctl.kernels.fnn_adaptation_rates`, their composition
+:func:`~hybridctl.kernels.fnn_output_and_rates` and :func:`~hybridctl.kernels.fnn_euler_update`),
+which the controller's compiled law calls directly. This module holds the network's state and
+structure, validates inputs and raises typed errors, and calls those kernels; the tests compare
+them with an independent numpy reference (``tests/reference_numpy.py``).
 
 Shapes used throughout: ``W`` is ``(n_rules, n_outputs)``, ``c`` and ``b`` are
 ``(n_inputs, n_rules)``, ``h`` is ``(n_rules,)``.
@@ -44,15 +47,17 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from hybridctl.exceptions import InvalidParameterError
-from hybridctl.kernels import fnn_euler_update, fnn_output_and_rates
+from hybridctl.kernels import (
+    fnn_adaptation_rates,
+    fnn_euler_update,
+    fnn_firing,
+    fnn_output,
+    fnn_output_and_rates,
+)
 
 __all__ = ["FNNState", "FNNStructure", "FuzzyNeuralNetwork"]
 
 _FloatArray = NDArray[np.float64]
-
-# Below this sum of unshifted rule products the firing strengths are computed with the
-# maximum of z subtracted first (exp(-460) ~ 1e-200, far above the subnormal range).
-_MIN_FAST_TOTAL = 1e-200
 
 
 def _positive_int(name: str, value: object) -> int:
@@ -266,10 +271,6 @@ class FuzzyNeuralNetwork:
     that object, and changes made to it are seen by the network. Use
     :meth:`FNNState.copy` for snapshots.
 
-    Evaluations at one ``x`` are cached (keyed on the values of ``x``, ``c`` and ``b``),
-    so calling :meth:`firing`, :meth:`output` and :meth:`adaptation_rates` at the same
-    input costs a single evaluation of the rule layer.
-
     Args:
         state: The adaptive state; the structure is inferred from its shapes.
 
@@ -285,15 +286,6 @@ class FuzzyNeuralNetwork:
         self._structure = state.structure
         self._x_shape = (self._structure.n_inputs,)
         self._sigma_shape = (self._structure.n_outputs,)
-        # z = -1^T ((x - c)^2 / b) as one BLAS dot, which beats a sum reduction on tiny arrays.
-        self._minus_ones = -np.ones(self._structure.n_inputs)
-        self._cache: tuple[tuple[bytes, bytes, bytes], _FloatArray, _FloatArray] | None = None
-        # Gains of the last adaptation_rates call and the matching 0-d factors
-        # (-gamma_w, -2 gamma_c, -gamma_b); a 0-d array multiplies faster than a Python float.
-        self._gain_cache: tuple[tuple[object, object, object], tuple[_FloatArray, ...]] = (
-            (None, None, None),
-            (),
-        )
 
     @property
     def state(self) -> FNNState:
@@ -320,14 +312,11 @@ class FuzzyNeuralNetwork:
         """int: Number of outputs."""
         return self._structure.n_outputs
 
-    # ------------------------------------------------------------------ evaluation
-    def _rule_layer(self, x: ArrayLike) -> tuple[_FloatArray, _FloatArray]:
-        """Return ``(h, r)`` with ``h`` of eq. (14) and ``r = (x[:, None] - c) / b``.
-
-        Both arrays are internal (cached) and must not be modified.
-        """
+    # ------------------------------------------------------------------ validation
+    def _input(self, x: ArrayLike) -> _FloatArray:
+        """Return ``x`` as a finite C-contiguous float64 array of shape ``(n_inputs,)``."""
         try:
-            xa = np.asarray(x, dtype=np.float64)
+            xa = np.array(x, dtype=np.float64, order="C")
         except (TypeError, ValueError):
             raise InvalidParameterError(
                 f"x must be a real array of shape (n_inputs,) = {self._x_shape}; got {x!r}"
@@ -336,37 +325,62 @@ class FuzzyNeuralNetwork:
             raise InvalidParameterError(
                 f"x must have shape (n_inputs,) = {self._x_shape}; got {xa.shape}"
             )
+        _check_finite("x", xa)
+        return xa
+
+    def _sigma(self, sigma: ArrayLike) -> _FloatArray:
+        """Return ``sigma`` as a finite C-contiguous float64 array of shape ``(n_outputs,)``."""
+        try:
+            sig = np.array(sigma, dtype=np.float64, order="C")
+        except (TypeError, ValueError):
+            raise InvalidParameterError(
+                f"sigma must be a real array of shape (n_outputs,) = {self._sigma_shape}; "
+                f"got {sigma!r}"
+            ) from None
+        if sig.shape != self._sigma_shape:
+            raise InvalidParameterError(
+                f"sigma must have shape (n_outputs,) = {self._sigma_shape}; got {sig.shape}"
+            )
+        _check_finite("sigma", sig)
+        return sig
+
+    @staticmethod
+    def _gains(gamma_w: float, gamma_c: float, gamma_b: float) -> tuple[float, float, float]:
+        """Return the adaptation gains as finite floats >= 0."""
+        return (
+            _finite_float("gamma_w", gamma_w, low=0.0, strict=False),
+            _finite_float("gamma_c", gamma_c, low=0.0, strict=False),
+            _finite_float("gamma_b", gamma_b, low=0.0, strict=False),
+        )
+
+    def _rule_layer(self, xa: _FloatArray) -> tuple[_FloatArray, _FloatArray]:
+        """``(h, r)`` of :func:`~hybridctl.kernels.fnn_firing` at a validated input ``xa``.
+
+        Raises:
+            InvalidParameterError: If the squared distance of ``xa`` to every centre overflows.
+        """
         state = self._state
-        c = state.c
-        b = state.b
-        key = (xa.tobytes(), c.tobytes(), b.tobytes())
-        cache = self._cache
-        if cache is not None and cache[0] == key:
-            return cache[1], cache[2]
-        d = xa[:, None] - c  # (n_inputs, n_rules)
-        r = d / b
-        z = np.dot(self._minus_ones, d * r)  # log of the rule products, <= 0, (n_rules,)
-        # Fast path: z <= 0, so exp(z) cannot overflow; if the total is not tiny, the
-        # unshifted quotient is as accurate as the shifted softmax (entries that underflow
-        # are negligible next to it). Python's sum over .tolist() beats numpy's reduction
-        # on a handful of rules, where the call overhead dominates.
-        e = np.exp(z)
-        total = sum(e.tolist())
-        if not total >= _MIN_FAST_TOTAL:  # also catches NaN
-            z_max = max(z.tolist())  # NaN if x holds a NaN (every z_k is then NaN)
-            if not math.isfinite(z_max):
-                if not np.isfinite(xa).all():
-                    raise InvalidParameterError(f"x must contain only finite values; got {xa}")
-                raise InvalidParameterError(
-                    f"x = {xa} is so far from every centre that the squared distance "
-                    "overflows; x must be within about 1e150 of the centres"
-                )
-            e = np.exp(z - z_max)  # log-domain softmax: the largest entry is exactly 1
-            total = sum(e.tolist())  # >= 1, never a division by zero
-        h = e / total
-        self._cache = (key, h, r)
+        h, r = fnn_firing(xa, state.c, state.b)
+        if not np.isfinite(h).all():  # every z_k = -inf: exp(z - max z) is NaN
+            raise InvalidParameterError(
+                f"x = {xa} is so far from every centre that the squared distance "
+                "overflows; x must be within about 1e150 of the centres"
+            )
         return h, r
 
+    @staticmethod
+    def _check_rates(
+        rates: tuple[_FloatArray, _FloatArray, _FloatArray], xa: _FloatArray, sig: _FloatArray
+    ) -> None:
+        """Raise :class:`InvalidParameterError` if an adaptation rate overflowed."""
+        for name, rate in zip(("W_dot", "c_dot", "b_dot"), rates, strict=True):
+            if not np.isfinite(rate).all():
+                raise InvalidParameterError(
+                    f"the adaptation rate {name} overflows at x = {xa}, sigma = {sig}: "
+                    "W @ sigma or (x - c) / b exceeds the float range"
+                )
+
+    # ------------------------------------------------------------------ evaluation
     def firing(self, x: ArrayLike) -> _FloatArray:
         r"""Normalised rule firing strengths of eq. (14).
 
@@ -376,6 +390,8 @@ class FuzzyNeuralNetwork:
                 = \operatorname{softmax}(z)_j, \qquad
             z_j = -\sum_i \frac{(x_i - c_{ij})^2}{b_{ij}}
 
+        Computed by :func:`~hybridctl.kernels.fnn_firing`.
+
         Args:
             x: Input, shape ``(n_inputs,)``, input units.
 
@@ -383,12 +399,16 @@ class FuzzyNeuralNetwork:
             np.ndarray: ``h``, shape ``(n_rules,)``, entries in ``[0, 1]`` summing to 1.
 
         Raises:
-            InvalidParameterError: If ``x`` has the wrong shape or is not finite.
+            InvalidParameterError: If ``x`` has the wrong shape, is not finite, or is so far
+                from every centre that the squared distance overflows.
         """
-        return self._rule_layer(x)[0].copy()
+        return self._rule_layer(self._input(x))[0]
 
     def output(self, x: ArrayLike) -> _FloatArray:
         r"""Network output of eq. (15), :math:`y = W^\top h(x)`.
+
+        Computed by :func:`~hybridctl.kernels.fnn_firing` and
+        :func:`~hybridctl.kernels.fnn_output`.
 
         Args:
             x: Input, shape ``(n_inputs,)``, input units.
@@ -397,46 +417,11 @@ class FuzzyNeuralNetwork:
             np.ndarray: ``y``, shape ``(n_outputs,)``, output units.
 
         Raises:
-            InvalidParameterError: If ``x`` has the wrong shape or is not finite.
+            InvalidParameterError: If ``x`` has the wrong shape, is not finite, or is so far
+                from every centre that the squared distance overflows.
         """
-        return np.dot(self._rule_layer(x)[0], self._state.W)
-
-    def firing_jacobians(self, x: ArrayLike) -> tuple[_FloatArray, _FloatArray, _FloatArray]:
-        r"""Firing strengths and their analytic Jacobians with respect to ``c`` and ``b``.
-
-        With :math:`z_k = -\sum_i (x_i - c_{ik})^2 / b_{ik}` and
-        :math:`h = \operatorname{softmax}(z)`:
-
-        .. math::
-
-            \frac{\partial h_j}{\partial z_k} = h_j(\delta_{jk} - h_k), \quad
-            \frac{\partial z_k}{\partial c_{ik}} = \frac{2(x_i - c_{ik})}{b_{ik}}, \quad
-            \frac{\partial z_k}{\partial b_{ik}} = \frac{(x_i - c_{ik})^2}{b_{ik}^2}
-
-        and :math:`z_k` depends only on column :math:`k` of ``c`` and ``b``, hence
-        :math:`\partial h_j / \partial c_{ik} = h_j(\delta_{jk} - h_k)\,
-        \partial z_k / \partial c_{ik}` (likewise for ``b``).
-
-        This builds the full tensors and is meant for analysis and testing;
-        :meth:`adaptation_rates` uses a cheaper closed-form contraction.
-
-        Args:
-            x: Input, shape ``(n_inputs,)``, input units.
-
-        Returns:
-            tuple[np.ndarray, np.ndarray, np.ndarray]: ``(h, dh_dc, dh_db)`` with ``h`` of
-            shape ``(n_rules,)`` and ``dh_dc[j, i, k]`` = :math:`\partial h_j/\partial c_{ik}`,
-            ``dh_db[j, i, k]`` = :math:`\partial h_j/\partial b_{ik}`, both of shape
-            ``(n_rules, n_inputs, n_rules)`` (units 1/input and 1/input², respectively).
-
-        Raises:
-            InvalidParameterError: If ``x`` has the wrong shape or is not finite.
-        """
-        h, r = self._rule_layer(x)
-        dh_dz = np.diag(h) - np.outer(h, h)  # (n_rules, n_rules), [j, k]
-        dh_dc = dh_dz[:, None, :] * (2.0 * r)[None, :, :]
-        dh_db = dh_dz[:, None, :] * (r * r)[None, :, :]
-        return h.copy(), dh_dc, dh_db
+        h, _ = self._rule_layer(self._input(x))
+        return fnn_output(self._state.W, h)
 
     # ------------------------------------------------------------------ adaptation
     def adaptation_rates(
@@ -487,8 +472,14 @@ class FuzzyNeuralNetwork:
         = -\sigma^\top \hat W^\top h_c \tilde c` (likewise for ``b``), so the cross term
         cancels and :math:`\dot V = -k_d \sigma^\top \sigma + \dots \leq 0`.
 
-        The contraction is computed in closed form, without building the Jacobian
-        tensors: with :math:`u = \hat W \sigma`,
+        With :math:`z_k = -\sum_i (x_i - c_{ik})^2 / b_{ik}` and
+        :math:`h = \operatorname{softmax}(z)`,
+        :math:`\partial h_j / \partial z_k = h_j(\delta_{jk} - h_k)`,
+        :math:`\partial z_k / \partial c_{ik} = 2(x_i - c_{ik}) / b_{ik}` and
+        :math:`\partial z_k / \partial b_{ik} = (x_i - c_{ik})^2 / b_{ik}^2`, and
+        :math:`z_k` depends only on column :math:`k` of ``c`` and ``b``. The contraction is
+        therefore computed in closed form, without building the Jacobian tensors: with
+        :math:`u = \hat W \sigma`,
         :math:`\sum_j u_j \partial h_j / \partial z_k = h_k (u_k - h^\top u)`, so
 
         .. math::
@@ -498,7 +489,9 @@ class FuzzyNeuralNetwork:
             \dot b_{ik} = -\gamma_b\, h_k (u_k - h^\top u)\,
                 \frac{(x_i - c_{ik})^2}{b_{ik}^2}.
 
-        The state is not modified; see :meth:`apply_rates`.
+        Computed by :func:`~hybridctl.kernels.fnn_firing` and
+        :func:`~hybridctl.kernels.fnn_adaptation_rates`. The state is not modified; see
+        :meth:`apply_rates`.
 
         Args:
             x: Network input, shape ``(n_inputs,)``, input units.
@@ -514,70 +507,52 @@ class FuzzyNeuralNetwork:
 
         Raises:
             InvalidParameterError: If a shape is wrong, ``x`` or ``sigma`` is not finite,
-                or a gain is negative or not finite.
+                a gain is negative or not finite, or a rate overflows.
         """
-        gains = (gamma_w, gamma_c, gamma_b)
-        gain_cache = self._gain_cache
-        try:
-            hit = gain_cache[0] == gains
-        except (TypeError, ValueError):  # e.g. array-valued gains
-            hit = False
-        if not hit:
-            gain_cache = (
-                gains,
-                (
-                    np.array(-_finite_float("gamma_w", gamma_w, low=0.0, strict=False)),
-                    np.array(-2.0 * _finite_float("gamma_c", gamma_c, low=0.0, strict=False)),
-                    np.array(-_finite_float("gamma_b", gamma_b, low=0.0, strict=False)),
-                ),
-            )
-            self._gain_cache = gain_cache
-        k_w, k_c, k_b = gain_cache[1]
-        h, r = self._rule_layer(x)
-        try:
-            sig = np.asarray(sigma, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise InvalidParameterError(
-                f"sigma must be a real array of shape (n_outputs,) = {self._sigma_shape}; "
-                f"got {sigma!r}"
-            ) from None
-        if sig.shape != self._sigma_shape:
-            raise InvalidParameterError(
-                f"sigma must have shape (n_outputs,) = {self._sigma_shape}; got {sig.shape}"
-            )
-        u = np.dot(self._state.W, sig)  # (n_rules,)
-        hu = np.empty(())  # a 0-d array broadcasts faster than a Python float
-        np.dot(h, u, out=hu)
-        if not math.isfinite(hu):
-            _check_finite("sigma", sig)
-            raise InvalidParameterError(f"W @ sigma overflows for sigma = {sig}")
-        g = h * (u - hu)  # sum_j u_j dh_j/dz_k, (n_rules,)
-        gr = g * r  # (n_inputs, n_rules)
-        W_dot = np.dot((h * k_w)[:, None], sig[None, :])  # outer product, faster than np.outer
-        c_dot = gr * k_c
-        b_dot = (gr * r) * k_b
-        return W_dot, c_dot, b_dot
+        gains = self._gains(gamma_w, gamma_c, gamma_b)
+        xa = self._input(x)
+        sig = self._sigma(sigma)
+        h, r = self._rule_layer(xa)
+        rates = fnn_adaptation_rates(h, r, sig, self._state.W, *gains)
+        self._check_rates(rates, xa, sig)
+        return rates
 
     def output_and_rates(
         self,
-        x: np.ndarray,
-        sigma: np.ndarray,
+        x: ArrayLike,
+        sigma: ArrayLike,
         gamma_w: float,
         gamma_c: float,
         gamma_b: float,
     ) -> tuple[_FloatArray, tuple[_FloatArray, _FloatArray, _FloatArray]]:
-        """:meth:`output` and :meth:`adaptation_rates` at once, in one compiled pass.
+        """:meth:`output` and :meth:`adaptation_rates` at once.
 
-        The inner loop's form: x and sigma must be float arrays of shapes (n_inputs,) and
-        (n_outputs,) and the gains ≥ 0 (the controller validates them once).
+        Computed by :func:`~hybridctl.kernels.fnn_output_and_rates`, the kernel the
+        controller's compiled law calls.
+
+        Args:
+            x: Network input, shape ``(n_inputs,)``, input units.
+            sigma: Joint-space sliding variable, shape ``(n_outputs,)``.
+            gamma_w: Adaptation gain >= 0 for ``W``.
+            gamma_c: Adaptation gain >= 0 for ``c``.
+            gamma_b: Adaptation gain >= 0 for ``b``.
 
         Returns:
-            ``y`` (n_outputs,) and the rates ``(W_dot, c_dot, b_dot)``.
+            tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]]: ``y`` of shape
+            ``(n_outputs,)`` and the rates ``(W_dot, c_dot, b_dot)`` of
+            :meth:`adaptation_rates`.
+
+        Raises:
+            InvalidParameterError: As :meth:`output` and :meth:`adaptation_rates`.
         """
+        gains = self._gains(gamma_w, gamma_c, gamma_b)
+        xa = self._input(x)
+        sig = self._sigma(sigma)
         state = self._state
-        y, W_dot, c_dot, b_dot = fnn_output_and_rates(
-            x, sigma, state.W, state.c, state.b, gamma_w, gamma_c, gamma_b
-        )
+        y, W_dot, c_dot, b_dot = fnn_output_and_rates(xa, sig, state.W, state.c, state.b, *gains)
+        if not np.isfinite(y).all():
+            self._rule_layer(xa)  # raises: h is NaN only when every squared distance overflows
+        self._check_rates((W_dot, c_dot, b_dot), xa, sig)
         return y, (W_dot, c_dot, b_dot)
 
     def apply_rates(
@@ -585,8 +560,6 @@ class FuzzyNeuralNetwork:
         rates: tuple[ArrayLike, ArrayLike, ArrayLike],
         dt: float,
         min_width: float = 1e-6,
-        *,
-        check: bool = True,
     ) -> None:
         r"""Advance the state by one explicit Euler step of the adaptive laws.
 
@@ -598,30 +571,19 @@ class FuzzyNeuralNetwork:
 
         The element-wise clipping at ``min_width`` is the projection of the adaptive law
         onto the set :math:`b \geq b_{min}`; it keeps every width strictly positive, as
-        eq. (13) requires. The state's attributes are rebound to new arrays; on error the
-        state is left unchanged.
+        eq. (13) requires. Computed by :func:`~hybridctl.kernels.fnn_euler_update` on copies
+        of the arrays; the state's attributes are then rebound to them, so on error the state
+        is left unchanged.
 
         Args:
             rates: ``(W_dot, c_dot, b_dot)`` as returned by :meth:`adaptation_rates`.
             dt: Time step :math:`\Delta t > 0`, same time unit as the rates.
             min_width: Lower bound :math:`b_{min} > 0` of the widths, squared input units.
 
-            check: validate ``dt`` and the rates' shapes (``False``: the inner loop's form,
-                for rates from :meth:`output_and_rates`, updating the arrays in place; a
-                non-finite update still raises).
-
         Raises:
             InvalidParameterError: If ``dt`` or ``min_width`` is not finite and > 0, if
                 ``rates`` do not have the state's shapes, or if the update is not finite.
         """
-        if not check:
-            state = self._state
-            W_dot, c_dot, b_dot = (np.asarray(rate, dtype=np.float64) for rate in rates)
-            if not fnn_euler_update(state.W, state.c, state.b, W_dot, c_dot, b_dot, dt, min_width):
-                raise InvalidParameterError(
-                    f"the adaptive update over dt = {dt} made the FNN state non-finite"
-                )
-            return
         step = _finite_float("dt", dt, low=0.0, strict=True)
         b_min = _finite_float("min_width", min_width, low=0.0, strict=True)
         try:
@@ -638,7 +600,7 @@ class FuzzyNeuralNetwork:
             ("W_dot", "c_dot", "b_dot"), rates, (state.W, state.c, state.b), strict=True
         ):
             try:
-                rate_arr = np.asarray(rate, dtype=np.float64)
+                rate_arr = np.array(rate, dtype=np.float64, order="C")
             except (TypeError, ValueError):
                 raise InvalidParameterError(
                     f"rates {name} must be a real array of shape {current.shape}; got {rate!r}"

@@ -29,7 +29,10 @@ __all__ = [
     "LawInputs",
     "PlantInputs",
     "constrained_dynamics",
+    "fnn_adaptation_rates",
     "fnn_euler_update",
+    "fnn_firing",
+    "fnn_output",
     "fnn_output_and_rates",
     "law_command",
     "plant_response",
@@ -156,23 +159,14 @@ def _plant_response(plant, inputs):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def fnn_output_and_rates(
-    x: np.ndarray,
-    sigma: np.ndarray,
-    W: np.ndarray,
-    c: np.ndarray,
-    b: np.ndarray,
-    gamma_w: float,
-    gamma_c: float,
-    gamma_b: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """FNN output y = Wᵀh(x) and the adaptive-law rates (Ẇ, ċ, ḃ) in one pass.
+def fnn_firing(x: np.ndarray, c: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """FNN rule layer (eqs. 13–14): firing strengths h (n_rules,) and r = (x − c)/b.
 
-    Same formulas as :meth:`hybridctl.fnn.FuzzyNeuralNetwork.output` and
-    :meth:`~hybridctl.fnn.FuzzyNeuralNetwork.adaptation_rates` (shifted softmax for h).
+    h = softmax(z) with z_k = −Σ_i (x_i − c_ik)²/b_ik ≤ 0, shifted by max z (so h is finite
+    however far x is from the centres, as long as the squared distances do not overflow);
+    r (n_inputs, n_rules) is the scaled distance the adaptive laws use.
     """
     n_inputs, n_rules = c.shape
-    n_outputs = W.shape[1]
     z = np.empty(n_rules)
     r = np.empty((n_inputs, n_rules))
     for k in range(n_rules):
@@ -186,11 +180,41 @@ def fnn_output_and_rates(
     z_max = z.max()
     h = np.exp(z - z_max)
     h /= h.sum()
+    return h, r
+
+
+@njit(cache=True)
+def fnn_output(W: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """FNN output (eq. 15): y = Wᵀh (n_outputs,), from the firing strengths h (n_rules,)."""
+    n_rules, n_outputs = W.shape
     y = np.zeros(n_outputs)
-    u = np.zeros(n_rules)
     for k in range(n_rules):
         for j in range(n_outputs):
             y[j] += W[k, j] * h[k]
+    return y
+
+
+@njit(cache=True)
+def fnn_adaptation_rates(
+    h: np.ndarray,
+    r: np.ndarray,
+    sigma: np.ndarray,
+    W: np.ndarray,
+    gamma_w: float,
+    gamma_c: float,
+    gamma_b: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The FNN's adaptive laws (Ẇ, ċ, ḃ), from (h, r) of :func:`fnn_firing` and σ (n_outputs,).
+
+    With u = Wσ and g_k = h_k (u_k − hᵀu): Ẇ = −γ_w h σᵀ, ċ_ik = −2 γ_c g_k r_ik,
+    ḃ_ik = −γ_b g_k r_ik² (:meth:`hybridctl.fnn.FuzzyNeuralNetwork.adaptation_rates` derives
+    them).
+    """
+    n_inputs, n_rules = r.shape
+    n_outputs = W.shape[1]
+    u = np.zeros(n_rules)
+    for k in range(n_rules):
+        for j in range(n_outputs):
             u[k] += W[k, j] * sigma[j]
     hu = 0.0
     for k in range(n_rules):
@@ -205,6 +229,29 @@ def fnn_output_and_rates(
         for i in range(n_inputs):
             c_dot[i, k] = -2.0 * gamma_c * g * r[i, k]
             b_dot[i, k] = -gamma_b * g * r[i, k] * r[i, k]
+    return W_dot, c_dot, b_dot
+
+
+@njit(cache=True)
+def fnn_output_and_rates(
+    x: np.ndarray,
+    sigma: np.ndarray,
+    W: np.ndarray,
+    c: np.ndarray,
+    b: np.ndarray,
+    gamma_w: float,
+    gamma_c: float,
+    gamma_b: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """FNN output y = Wᵀh(x) and the adaptive-law rates (Ẇ, ċ, ḃ) in one pass.
+
+    The composition of :func:`fnn_firing`, :func:`fnn_output` and :func:`fnn_adaptation_rates`
+    (the controller's inner loop; :meth:`hybridctl.fnn.FuzzyNeuralNetwork.output_and_rates` is
+    its validated form).
+    """
+    h, r = fnn_firing(x, c, b)
+    y = fnn_output(W, h)
+    W_dot, c_dot, b_dot = fnn_adaptation_rates(h, r, sigma, W, gamma_w, gamma_c, gamma_b)
     return y, W_dot, c_dot, b_dot
 
 

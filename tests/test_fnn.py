@@ -1,15 +1,26 @@
-"""The fuzzy neural network against eqs. (13)-(15), finite differences and a Lyapunov function."""
+"""The fuzzy neural network against eqs. (13)-(15), finite differences and a Lyapunov function.
+
+Every public method of :class:`FuzzyNeuralNetwork` runs through the compiled kernels of
+``hybridctl.kernels`` (the ones the controller calls); they are compared here with the
+independent numpy reference of ``tests/reference_numpy.py``.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+import reference_numpy as ref
 
 from hybridctl.exceptions import InvalidParameterError
 from hybridctl.fnn import FNNState, FNNStructure, FuzzyNeuralNetwork
 from robots.exceptions import HybridControlError
 
 PAPER_CENTRES = np.arange(-6.0, 7.0, 2.0)
+
+# (n_inputs, n_rules, n_outputs) of the comparisons with the reference
+SHAPES = [(1, 1, 1), (1, 7, 1), (2, 7, 2), (3, 4, 2), (4, 1, 3), (6, 5, 6)]
+GAINS = (5000.0, 50.0, 20.0)
+TOL = 1e-12
 
 
 def random_state(rng, n_inputs=2, n_rules=5, n_outputs=2):
@@ -20,11 +31,101 @@ def random_state(rng, n_inputs=2, n_rules=5, n_outputs=2):
     )
 
 
-def direct_firing(x, c, b):
-    """Eqs. (13)-(14) written out literally: product of exponentials over their sum."""
-    mu = np.exp(-((x[:, None] - c) ** 2) / b)
-    p = np.prod(mu, axis=0)
-    return p / np.sum(p)
+def inputs(regime, state, rng, count=20):
+    """Inputs of one regime for ``state``: near the centres, far from all, at or between them."""
+    c, n_inputs = state.c, state.c.shape[0]
+    if regime == "near":
+        return [rng.normal(scale=2.0, size=n_inputs) for _ in range(count)]
+    if regime == "far":  # one rule wins; the other products underflow
+        return [
+            s * u / np.linalg.norm(u) for s in (1e2, 1e3) for u in rng.normal(size=(5, n_inputs))
+        ]
+    if regime == "very-far":  # z ~ -1e200: only the shift keeps h finite
+        return [1e100 * u / np.linalg.norm(u) for u in rng.normal(size=(5, n_inputs))]
+    if regime == "at-centres":
+        return [c[:, k].copy() for k in range(c.shape[1])]
+    if regime == "between-centres":  # ties between pairs of rules
+        return [0.5 * (c[:, k] + c[:, k - 1]) for k in range(1, c.shape[1])] or [c[:, 0] + 1.0]
+    raise ValueError(regime)
+
+
+def assert_close(name, got, expected, scale):
+    """``|got - expected| <= TOL * scale``, with ``scale`` the magnitude of the terms summed."""
+    assert got.shape == expected.shape, name
+    err = np.abs(got - expected).max()
+    assert err <= TOL * max(1.0, scale), f"{name}: error {err:.3g} at scale {scale:.3g}"
+
+
+# ------------------------------------------------------------------ kernels against reference
+@pytest.mark.parametrize("regime", ["near", "far", "very-far", "at-centres", "between-centres"])
+@pytest.mark.parametrize("shape", SHAPES, ids=lambda s: "x".join(map(str, s)))
+def test_kernels_match_the_numpy_reference(shape, regime, rng):
+    n_inputs, n_rules, n_outputs = shape
+    for trial in range(3):
+        state = random_state(rng, n_inputs, n_rules, n_outputs)
+        if trial == 2:  # narrow and wide rules together
+            state.b = rng.uniform(1e-3, 10.0, size=state.b.shape)
+        W, c, b = state.W, state.c, state.b
+        net = FuzzyNeuralNetwork(state)
+        for x in inputs(regime, state, rng):
+            sigma = rng.normal(size=n_outputs)
+            h_ref = ref.firing(x, c, b)
+            y_ref = ref.output(x, W, c, b)
+            rates_ref = ref.adaptation_rates(x, sigma, W, c, b, *GAINS)
+            r = (x[:, None] - c) / b
+            u = np.abs(W @ sigma).max()
+            scales = (
+                np.abs(W).max(),  # y = W^T h, h in [0, 1] summing to 1
+                GAINS[0] * np.abs(sigma).max(),
+                2 * GAINS[1] * u * np.abs(r).max(),
+                GAINS[2] * u * (r**2).max(),
+            )
+            assert_close("h", net.firing(x), h_ref, 1.0)
+            assert_close("y", net.output(x), y_ref, scales[0])
+            rates = net.adaptation_rates(x, sigma, *GAINS)
+            y, rates_joint = net.output_and_rates(x, sigma, *GAINS)
+            assert_close("y of output_and_rates", y, y_ref, scales[0])
+            for name, got, joint, expected, scale in zip(
+                ("W_dot", "c_dot", "b_dot"), rates, rates_joint, rates_ref, scales[1:], strict=True
+            ):
+                assert_close(name, got, expected, scale)
+                assert_close(f"{name} of output_and_rates", joint, expected, scale)
+
+
+def test_output_and_rates_is_output_and_adaptation_rates_bit_for_bit(rng):
+    """The controller's kernel composes the same kernels the separate methods call."""
+    for shape in SHAPES:
+        net = FuzzyNeuralNetwork(random_state(rng, *shape))
+        for _ in range(20):
+            x = rng.normal(scale=3.0, size=shape[0])
+            sigma = rng.normal(size=shape[2])
+            y, rates = net.output_and_rates(x, sigma, *GAINS)
+            np.testing.assert_array_equal(y, net.output(x))
+            for got, separate in zip(rates, net.adaptation_rates(x, sigma, *GAINS), strict=True):
+                np.testing.assert_array_equal(got, separate)
+
+
+def test_apply_rates_matches_the_reference_euler_step(rng):
+    for shape in SHAPES:
+        state = random_state(rng, *shape)
+        net = FuzzyNeuralNetwork(state)
+        for _ in range(5):
+            before = state.copy()
+            x, sigma = rng.normal(size=shape[0]), rng.normal(size=shape[2])
+            rates = net.adaptation_rates(x, sigma, *GAINS)
+            net.apply_rates(rates, dt=1e-3, min_width=0.4)
+            expected = ref.euler_update(before.W, before.c, before.b, rates, 1e-3, 0.4)
+            for name, value in zip(("W", "c", "b"), expected, strict=True):
+                assert_close(name, getattr(state, name), value, np.abs(value).max())
+
+
+def test_reference_softmax_is_eqs_13_14_written_out(rng):
+    # the reference's log-domain form against the literal formula, where the latter is exact
+    for shape in SHAPES:
+        state = random_state(rng, *shape)
+        for x in inputs("near", state, rng):
+            h_direct = ref.firing_direct(x, state.c, state.b)
+            assert np.abs(ref.firing(x, state.c, state.b) - h_direct).max() <= TOL
 
 
 # ------------------------------------------------------------------ forward pass
@@ -59,55 +160,74 @@ def test_matches_direct_implementation_of_eqs_13_to_15(rng):
         net = FuzzyNeuralNetwork(state)
         for _ in range(200):
             x = rng.normal(scale=2.0, size=net.n_inputs)
-            h_ref = direct_firing(x, state.c, state.b)
+            h_ref = ref.firing_direct(x, state.c, state.b)
             assert np.abs(net.firing(x) - h_ref).max() <= 1e-12
             y_ref = state.W.T @ h_ref
             assert np.abs(net.output(x) - y_ref).max() <= 1e-12 * max(1.0, np.abs(y_ref).max())
 
 
-def test_shifted_softmax_branch_matches_direct_implementation():
-    # Every rule product lies between 1e-305 and 1e-200: representable, so the direct
-    # formula is still exact, but below the threshold of the unshifted fast path.
+def test_tiny_rule_products_match_direct_implementation():
+    # Every rule product lies between 1e-305 and 1e-200: representable, so the literal
+    # formula is still exact, though the unshifted sum is tiny.
     state = FNNState(W=np.arange(3.0)[:, None], c=[[0.0, 0.5, 1.0]], b=[[1.0, 1.0, 1.0]])
     net = FuzzyNeuralNetwork(state)
     for x in [22.0, 23.0, 24.0, 25.0]:
-        h_ref = direct_firing(np.array([x]), state.c, state.b)
+        h_ref = ref.firing_direct(np.array([x]), state.c, state.b)
         assert np.abs(net.firing([x]) - h_ref).max() <= 1e-12
-    # and continuity across the branch threshold (the winning product is ~1e-200 at x = 22.45)
+    # and h is continuous in x through that range (the winning product is ~1e-200 at x = 22.45)
     xs = np.linspace(21.0, 24.0, 301)
     hs = np.array([net.firing([x]) for x in xs])
     assert np.abs(np.diff(hs, axis=0)).max() < 0.02
 
 
-def test_cache_follows_state_changes(rng):
+def test_evaluation_follows_state_changes(rng):
     state = random_state(rng)
     net = FuzzyNeuralNetwork(state)
     x = rng.normal(size=2)
     h0 = net.firing(x)
-    state.c[0, 1] += 0.5  # in-place edit: the cache is keyed on values, not identity
-    np.testing.assert_allclose(net.firing(x), direct_firing(x, state.c, state.b), atol=1e-14)
+    state.c[0, 1] += 0.5  # in-place edit of the state the network holds
+    np.testing.assert_allclose(net.firing(x), ref.firing(x, state.c, state.b), atol=1e-14)
     assert np.abs(net.firing(x) - h0).max() > 1e-6
     x_inplace = x.copy()
     net.firing(x_inplace)
     x_inplace[1] += 1.0
     np.testing.assert_allclose(
-        net.firing(x_inplace), direct_firing(x_inplace, state.c, state.b), atol=1e-14
+        net.firing(x_inplace), ref.firing(x_inplace, state.c, state.b), atol=1e-14
     )
-    # the returned h is a copy: mutating it does not corrupt later evaluations
+    state.W = state.W + 1.0  # rebinding an attribute
+    np.testing.assert_allclose(net.output(x), ref.output(x, state.W, state.c, state.b), atol=1e-14)
+    # the returned h is a new array: mutating it does not corrupt later evaluations
     h = net.firing(x)
     h[:] = 0.0
     assert net.firing(x).sum() == pytest.approx(1.0)
 
 
+def test_overflowing_distances_and_rates_are_typed_errors(rng):
+    net = FuzzyNeuralNetwork(random_state(rng, n_inputs=2, n_rules=3, n_outputs=2))
+    far, sigma = [1e200, 0.0], [1.0, -1.0]
+    for evaluate in (
+        lambda: net.firing(far),
+        lambda: net.output(far),
+        lambda: net.adaptation_rates(far, sigma, *GAINS),
+        lambda: net.output_and_rates(far, sigma, *GAINS),
+    ):
+        with pytest.raises(InvalidParameterError, match="so far from every centre"):
+            evaluate()
+    x, huge = [0.1, 0.2], [1e306, 1e306]
+    with pytest.raises(InvalidParameterError, match="W_dot overflows"):
+        net.adaptation_rates(x, huge, *GAINS)
+    with pytest.raises(InvalidParameterError, match="W_dot overflows"):
+        net.output_and_rates(x, huge, *GAINS)
+
+
 # ------------------------------------------------------------------ Jacobians
-def test_firing_jacobians_match_central_differences(rng):
+def test_reference_jacobians_match_central_differences_of_the_kernel(rng):
     eps = 1e-6
     for _ in range(5):
         state = random_state(rng, n_inputs=2, n_rules=5, n_outputs=1)
-        net = FuzzyNeuralNetwork(state)
         x = rng.normal(size=2)
-        h, dh_dc, dh_db = net.firing_jacobians(x)
-        np.testing.assert_allclose(h, net.firing(x), rtol=0, atol=1e-15)
+        h, dh_dc, dh_db = ref.firing_jacobians(x, state.c, state.b)
+        np.testing.assert_allclose(h, FuzzyNeuralNetwork(state).firing(x), rtol=0, atol=1e-15)
         assert dh_dc.shape == dh_db.shape == (5, 2, 5)
         for name, analytic in (("c", dh_dc), ("b", dh_db)):
             fd = np.empty_like(analytic)
@@ -124,24 +244,43 @@ def test_firing_jacobians_match_central_differences(rng):
             assert np.abs(fd - analytic).max() <= 1e-7 * scale, name
 
 
+def test_adaptation_rates_are_minus_gain_times_gradient_by_central_differences(rng):
+    # With u = W sigma held fixed, the laws are rate_theta = -gamma_theta d(sigma^T y)/d theta
+    # for theta in (W, c, b), y = W^T h(x; c, b): checked on the kernels alone.
+    eps = 1e-6
+    for n_inputs, n_rules, n_outputs in [(2, 7, 2), (3, 4, 1), (1, 3, 3)]:
+        state = random_state(rng, n_inputs, n_rules, n_outputs)
+        net = FuzzyNeuralNetwork(state)
+        x = rng.normal(size=n_inputs)
+        sigma = rng.normal(size=n_outputs)
+        rates = net.adaptation_rates(x, sigma, *GAINS)
+        for name, rate, gamma in zip(("W", "c", "b"), rates, GAINS, strict=True):
+            fd = np.empty_like(rate)
+            for index in np.ndindex(rate.shape):
+                plus, minus = state.copy(), state.copy()
+                getattr(plus, name)[index] += eps
+                getattr(minus, name)[index] -= eps
+                fd[index] = (
+                    sigma @ FuzzyNeuralNetwork(plus).output(x)
+                    - sigma @ FuzzyNeuralNetwork(minus).output(x)
+                ) / (2 * eps)
+            scale = np.abs(rate).max() / gamma
+            assert scale > 1e-3  # the check is not vacuous
+            assert np.abs(-gamma * fd - rate).max() <= 1e-7 * gamma * scale, name
+
+
 def test_adaptation_rates_equal_the_full_jacobian_contraction(rng):
     for n_inputs, n_rules, n_outputs in [(2, 7, 2), (3, 4, 1), (1, 1, 3)]:
         state = random_state(rng, n_inputs, n_rules, n_outputs)
         before = state.copy()
         net = FuzzyNeuralNetwork(state)
-        gw, gc, gb = 5000.0, 50.0, 20.0
         for _ in range(20):
             x = rng.normal(size=n_inputs)
             sigma = rng.normal(size=n_outputs)
-            W_dot, c_dot, b_dot = net.adaptation_rates(x, sigma, gw, gc, gb)
-            h, dh_dc, dh_db = net.firing_jacobians(x)
-            u = state.W @ sigma
-            W_ref = -gw * np.einsum("j,o->jo", h, sigma)
-            c_ref = -gc * np.einsum("jik,j->ik", dh_dc, u)
-            b_ref = -gb * np.einsum("jik,j->ik", dh_db, u)
-            for got, ref in ((W_dot, W_ref), (c_dot, c_ref), (b_dot, b_ref)):
-                assert got.shape == ref.shape
-                assert np.abs(got - ref).max() <= 1e-10 * max(1.0, np.abs(ref).max())
+            rates = net.adaptation_rates(x, sigma, *GAINS)
+            expected = ref.adaptation_rates(x, sigma, state.W, state.c, state.b, *GAINS)
+            for name, got, want in zip(("W_dot", "c_dot", "b_dot"), rates, expected, strict=True):
+                assert_close(name, got, want, np.abs(want).max())
         for name in ("W", "c", "b"):  # rates do not touch the state
             np.testing.assert_array_equal(getattr(state, name), getattr(before, name))
 
@@ -220,9 +359,9 @@ def test_apply_rates_is_an_euler_step_with_width_projection(rng):
     expected_b[1, 2] = 1e-4
     np.testing.assert_array_equal(state.b, expected_b)
     assert net.state is state
-    # the cached evaluation follows the update
+    # the evaluation follows the update
     x = rng.normal(size=2)
-    np.testing.assert_allclose(net.firing(x), direct_firing(x, state.c, state.b), atol=1e-14)
+    np.testing.assert_allclose(net.firing(x), ref.firing(x, state.c, state.b), atol=1e-14)
 
 
 def test_apply_rates_rejects_bad_input_and_leaves_state_unchanged(rng):
@@ -366,29 +505,37 @@ def test_uniform_grid_rejects_unbroadcastable_weights():
 
 def test_evaluation_input_validation(rng):
     net = FuzzyNeuralNetwork(random_state(rng, n_inputs=2, n_rules=3, n_outputs=2))
-    for method in (net.firing, net.output, net.firing_jacobians):
-        with pytest.raises(InvalidParameterError, match="x must have shape"):
-            method(np.zeros(3))
+    sigma = [1.0, 2.0]
+    for method in (
+        net.firing,
+        net.output,
+        lambda x: net.adaptation_rates(x, sigma, 1.0, 1.0, 1.0),
+        lambda x: net.output_and_rates(x, sigma, 1.0, 1.0, 1.0),
+    ):
+        for wrong in (np.zeros(3), np.zeros((2, 1)), 0.5):
+            with pytest.raises(InvalidParameterError, match="x must have shape"):
+                method(wrong)
         with pytest.raises(InvalidParameterError, match="x must contain only finite"):
             method([np.nan, 0.0])
         with pytest.raises(InvalidParameterError, match="x must contain only finite"):
             method([0.0, np.inf])
-    with pytest.raises(InvalidParameterError, match="x must be a real array"):
-        net.firing(["a", "b"])
-    x, sigma = [0.1, 0.2], [1.0, 2.0]
-    with pytest.raises(InvalidParameterError, match="sigma must have shape"):
-        net.adaptation_rates(x, [1.0], 1.0, 1.0, 1.0)
-    with pytest.raises(InvalidParameterError, match="sigma must contain only finite"):
-        net.adaptation_rates(x, [np.nan, 1.0], 1.0, 1.0, 1.0)
-    with pytest.raises(InvalidParameterError, match="x must contain only finite"):
-        net.adaptation_rates([np.nan, 1.0], sigma, 1.0, 1.0, 1.0)
-    for bad in (-1.0, np.nan, np.inf, "fast"):
-        with pytest.raises(InvalidParameterError, match="gamma_w"):
-            net.adaptation_rates(x, sigma, bad, 1.0, 1.0)
-        with pytest.raises(InvalidParameterError, match="gamma_c"):
-            net.adaptation_rates(x, sigma, 1.0, bad, 1.0)
-        with pytest.raises(InvalidParameterError, match="gamma_b"):
-            net.adaptation_rates(x, sigma, 1.0, 1.0, bad)
-    # after a rejected gain, valid gains work again (the gain cache was not poisoned)
+        with pytest.raises(InvalidParameterError, match="x must be a real array"):
+            method(["a", "b"])
+    x = [0.1, 0.2]
+    for rates in (net.adaptation_rates, net.output_and_rates):
+        with pytest.raises(InvalidParameterError, match="sigma must have shape"):
+            rates(x, [1.0], 1.0, 1.0, 1.0)
+        with pytest.raises(InvalidParameterError, match="sigma must contain only finite"):
+            rates(x, [np.nan, 1.0], 1.0, 1.0, 1.0)
+        with pytest.raises(InvalidParameterError, match="sigma must be a real array"):
+            rates(x, ["a", "b"], 1.0, 1.0, 1.0)
+        for bad in (-1.0, np.nan, np.inf, "fast"):
+            with pytest.raises(InvalidParameterError, match="gamma_w"):
+                rates(x, sigma, bad, 1.0, 1.0)
+            with pytest.raises(InvalidParameterError, match="gamma_c"):
+                rates(x, sigma, 1.0, bad, 1.0)
+            with pytest.raises(InvalidParameterError, match="gamma_b"):
+                rates(x, sigma, 1.0, 1.0, bad)
+    # after a rejected gain, valid gains work again
     W_dot, _, _ = net.adaptation_rates(x, sigma, 2.0, 1.0, 1.0)
     np.testing.assert_allclose(W_dot, -2.0 * np.outer(net.firing(x), sigma))
