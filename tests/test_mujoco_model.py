@@ -314,3 +314,58 @@ def test_errors_name_what_is_wrong():
     _, _, mapping = compiled(arm)
     with pytest.raises(MujocoModelError, match="shapes"):
         mapping.to_mujoco(np.zeros(3), np.zeros(2))
+
+
+def test_contact_at_centre_touches_when_the_constrained_point_is_on_phi_zero(rng):
+    """With ``contact_at_centre`` the geoms are moved by the tool radius into their solid side:
+    the tool sphere's distance to each surface is its centre's φ (to first order off it)."""
+    arm = load_arm("ur5")
+    q0 = np.array([0.0, -1.9, 1.9, -1.57, -1.57, 0.0])
+    x0 = arm.frame_position(q0, "tool0")
+    surfaces = [
+        Plane(x0, [0.2, 0.3, 1.0]),
+        Sphere(x0 - [0.0, 0.0, 0.3], 0.3),
+        Cylinder(x0 - [0.0, 0.0, 0.05], [0.0, 1.0, 0.0], 0.05),
+    ]
+    radius = 0.01
+    constraint = SurfaceConstraint(arm, surfaces, "tool0")
+    model, data, mapping = compiled(
+        arm, surfaces, frame="tool0", tool_radius=radius, contact_at_centre=True
+    )
+    geoms = contact_geoms(model)
+    for _ in range(20):
+        q = q0 + 0.05 * rng.normal(size=arm.nv)
+        data.qpos[:], _ = mapping.to_mujoco(q, np.zeros(arm.nv))
+        mujoco.mj_kinematics(model, data)
+        x = constraint.point(q)
+        for surface, geom in zip(surfaces, geoms.surfaces, strict=True):
+            distance = mujoco.mj_geomDistance(model, data, geom, geoms.tool, 1.0, None)
+            assert distance == pytest.approx(_true_distance(surface, x), abs=1e-6)
+    data.qpos[:], _ = mapping.to_mujoco(q0, np.zeros(arm.nv))
+    mujoco.mj_kinematics(model, data)
+    plane = geoms.surfaces[0]
+    assert mujoco.mj_geomDistance(model, data, plane, geoms.tool, 1.0, None) == pytest.approx(
+        0.0, abs=1e-12
+    )
+    with pytest.raises(UnsupportedSurface, match="smaller tool_radius"):
+        build_mjcf(arm, Sphere(x0, 0.01), dt=1e-4, tool_radius=0.01, contact_at_centre=True)
+
+
+def test_surface_normals_are_each_surfaces_push_on_the_tool():
+    """Two walls of the paper's arm's tip (solid below y and beyond x): the normal parts of
+    their forces on the tool are along each surface's outward normal and add up to the total."""
+    arm = load_arm("paper_2link")
+    q = np.array([0.5, -1.0])
+    x = arm.frame_position(q)
+    radius = 0.005
+    floor = Plane(x - [0.0, radius - 1e-4, 0.0], [0.0, 1.0, 0.0])  # 0.1 mm deep
+    wall = Plane(x + np.array([radius - 1e-4, 0.0, 0.0]), [-1.0, 0.0, 0.0])
+    model, data, mapping = compiled(arm, [floor, wall], tool_radius=radius)
+    data.qpos[:], _ = mapping.to_mujoco(q, np.zeros(2))
+    mujoco.mj_forward(model, data)
+    reading = tool_contact_force(model, data)
+    assert reading.contacts == 2 and (reading.per_surface > 0).all()
+    normals = reading.surface_normals
+    assert np.allclose(normals[0], [0.0, reading.per_surface[0], 0.0], atol=1e-12)
+    assert np.allclose(normals[1], [-reading.per_surface[1], 0.0, 0.0], atol=1e-12)
+    assert np.allclose(normals.sum(axis=0), reading.force, atol=1e-9)

@@ -92,6 +92,7 @@ _BAD_STATE_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQPOS,
     mujoco.mjtWarning.mjWARN_BADQVEL,
     mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADCTRL,
 )
 
 
@@ -220,6 +221,7 @@ class MujocoPlant(Plant):
         self._dof_of_v = np.empty(self.robot.nv, dtype=int)
         self._dof_of_v[self._map.v_index] = order
         self._damping = model.dof_damping[self._dof_of_v].copy()
+        self._has_frictionloss = bool(model.dof_frictionloss.any())
         self._scratch = None
 
     def prepare(self, dt: float) -> mujoco.MjModel:
@@ -298,8 +300,8 @@ class MujocoPlant(Plant):
         """MuJoCo's dry-friction (``frictionloss``) joint forces in ``data`` (nv,) [N·m], as
         generalised forces on the arm (they oppose the motion)."""
         force = np.zeros(self._model.nv)
-        rows = np.flatnonzero(data.efc_type == mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF)
-        if rows.size:
+        if self._has_frictionloss:
+            rows = np.flatnonzero(data.efc_type == mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF)
             np.add.at(force, data.efc_id[rows], data.efc_force[rows])
         return force[self._dof_of_v]
 
@@ -352,8 +354,8 @@ class MujocoPlant(Plant):
 
     @staticmethod
     def bad_state_warnings(data: mujoco.MjData) -> int:
-        """How many times MuJoCo found a non-finite or huge qpos, qvel or qacc in ``data`` (it
-        then resets the state, so a run must stop there)."""
+        """How many times MuJoCo found a non-finite or huge qpos, qvel, qacc or ctrl in ``data``
+        (it then resets the state, or zeroes the controls, so a run must stop there)."""
         return int(sum(data.warning[int(w)].number for w in _BAD_STATE_WARNINGS))
 
     def describe(self) -> dict[str, Any]:

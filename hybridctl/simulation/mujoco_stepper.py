@@ -16,6 +16,7 @@ MuJoCo applied during it; ``sensor.update(λ_k)``. MuJoCo's resets of a bad stat
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from typing import Any
@@ -36,6 +37,8 @@ from hybridctl.simulation.loop import Observer, RunSetup, _loop, _start_run
 from hybridctl.simulation.steppers import DIVERGED, LAW_NOT_FINITE, Stepper
 
 __all__ = ["MujocoStepper", "simulate_mujoco"]
+
+logger = logging.getLogger(__name__)
 
 
 class MujocoStepper(Stepper):
@@ -132,9 +135,17 @@ class MujocoStepper(Stepper):
         last = k == setup.steps - 1
         if last:
             plant.last_check = self.self_check()
-        bad = plant.bad_state_warnings(data) > warnings
-        if bad or is_runaway(q_next, v_next, lam, bool(info.rank_deficient), *setup.limits):
+        if plant.bad_state_warnings(data) > warnings:
+            logger.warning(
+                "MuJoCo found a non-finite or huge value at t = %.4f s (ctrl = %s) and reset "
+                "its state or zeroed the controls: the run stops here",
+                t,
+                np.array2string(tau, precision=3),
+            )
+            self._runaway = (np.full_like(v_next, np.nan), lam)
+        elif is_runaway(q_next, v_next, lam, bool(info.rank_deficient), *setup.limits):
             self._runaway = (v_next, lam)
+        if self._runaway is not None:
             plant.last_check = self.self_check()
             return DIVERGED
         if last:
