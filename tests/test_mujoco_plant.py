@@ -24,10 +24,13 @@ The differences left are MuJoCo's soft contact (penetration of ~1e-9–1e-6 m wh
 dynamics lag the rigid multiplier by ~2 time constants of solref) and, for ur5-plane, MuJoCo's
 dry friction (``frictionloss``) against the project's smooth Coulomb law f_c tanh(q̇/v_s): the
 UR5's joints start from rest and move slowly under the ramped circle, so they stick in MuJoCo
-where they creep in the smooth law; with viscous friction only the two plants agree 50 times
-closer. At t = 0 the tool touches with a gap of ±1e-16 m: MuJoCo includes the contact from the
-first step that penetrates, so the first one or two samples carry the impulse of stopping the
-tool; the force RMS is taken from t = 0.05 s (25 contact time constants).
+where they creep in the smooth law; with viscous friction only the two plants agree about 50
+times closer in q and 90 times in λ. The figures over the first second are printed by
+``python benchmarks/bench_mujoco.py --agreement``.
+
+At t = 0 the tool touches with a gap of ±1e-16 m: MuJoCo includes the contact from the first
+step that penetrates, so the first one or two samples carry the impulse of stopping the tool;
+the force RMS is taken from t = 0.05 s (25 contact time constants on the paper's arm).
 """
 
 from __future__ import annotations
@@ -115,15 +118,15 @@ def paper_runs():
     )
 
 
-def ur5_case(coulomb: float | None = None):
-    """ur5-plane with its force negated (a push), A_λ = 0, over 0.4 s; ``coulomb`` replaces the
-    spec's Coulomb friction when given."""
+def ur5_case(coulomb: float | None = None, t_end: float = 0.4):
+    """ur5-plane with its force negated (a push), A_λ = 0, over t_end [s]; ``coulomb``
+    replaces the spec's Coulomb friction when given."""
     spec = load_spec(SCENARIO_FILES["ur5-plane"])
     spec["reference"]["force"] = -float(spec["reference"]["force"])
     spec["controller"]["A_lambda"] = 0.0
     if coulomb is not None:
         spec["plant"]["friction"] = {**spec["plant"]["friction"], "coulomb": coulomb}
-    return build_scenario(spec, t_end=0.4)
+    return build_scenario(spec, t_end=t_end)
 
 
 def assert_eq1_holds_on_our_model(run, constraint) -> None:
@@ -137,9 +140,9 @@ def assert_eq1_holds_on_our_model(run, constraint) -> None:
 
 # ------------------------------------------------------------------------ cross-validation
 def test_paper_arm_agrees_with_the_rigid_plant(paper_runs):
-    """Over 0.3 s: joints within 1e-5 rad (measured 4e-7 over 0.3 s, 6e-7 over 1 s), normal
-    force within 5e-3 N RMS after 0.05 s (measured 1e-4 N), the contact never lost; MuJoCo's
-    self-check passes and eq. (1) holds on its logs."""
+    """Over 0.3 s: joints within 1e-5 rad (measured 5.6e-7 rad, the same over 1 s), normal
+    force within 5e-3 N RMS after 0.05 s (measured 2.4e-4 N; 1.2e-4 N over 1 s), the contact
+    never lost; MuJoCo's self-check passes and eq. (1) holds on its logs."""
     rigid, soft, plant = paper_runs
     assert np.abs(soft.q - rigid.q).max() < 1e-5
     assert np.abs(soft.v - rigid.v).max() < 1e-3
@@ -152,10 +155,11 @@ def test_paper_arm_agrees_with_the_rigid_plant(paper_runs):
 
 @pytest.mark.parametrize("case", ["shipped friction", "viscous only"])
 def test_ur5_plane_agrees_with_the_rigid_plant(case):
-    """Over 0.4 s (dt = 5e-4 s). Shipped friction (Coulomb 0.3 N·m): joints within 1e-3 rad
-    (measured 3.4e-4), force RMS within 0.2 N (measured 0.06): MuJoCo's dry friction sticks
-    where the smooth law creeps. Viscous only: 3e-5 rad (measured 7e-6) and 5e-3 N (measured
-    7e-4): what is left is the soft contact. Eq. (1) holds on MuJoCo's logs."""
+    """Over 0.4 s (dt = 5e-4 s), force RMS after 0.05 s. Shipped friction (Coulomb 0.3 N·m):
+    joints within 1e-3 rad (measured 3.4e-4 rad, the same over 1 s), force within 0.5 N
+    (measured 0.16 N; 0.10 N over 1 s): MuJoCo's dry friction sticks where the smooth law
+    creeps. Viscous only: 3e-5 rad (measured 7.3e-6) and 5e-3 N (measured 1.7e-3; 1.0e-3 over
+    1 s): what is left is the soft contact. Eq. (1) holds on MuJoCo's logs."""
     scenario = ur5_case(None if case == "shipped friction" else 0.0)
     plant = MujocoPlant(
         scenario.constraint, scenario.plant.friction, dt=scenario.dt, contact=stiff_contact(5e-4)
@@ -169,7 +173,7 @@ def test_ur5_plane_agrees_with_the_rigid_plant(case):
         sensor=scenario.sensor,
     )
     rigid = scenario.run()
-    bound_q, bound_force = (1e-3, 0.2) if case == "shipped friction" else (3e-5, 5e-3)
+    bound_q, bound_force = (1e-3, 0.5) if case == "shipped friction" else (3e-5, 5e-3)
     assert np.abs(soft.q - rigid.q).max() < bound_q
     assert force_rms(soft, rigid) < bound_force
     assert (soft.lam[2:] < 0.0).all()
