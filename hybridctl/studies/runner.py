@@ -1,0 +1,294 @@
+"""Running a study on Dask: a LocalCluster of processes by default, or any scheduler.
+
+Each trial is one task (:func:`hybridctl.studies.trial.run_trial`), submitted with
+``retries=`` so that an exception of the task itself is tried again; a worker that dies
+mid-trial loses nothing either, since the scheduler gives its trials to another worker (after
+``distributed.scheduler.allowed-failures`` deaths a trial is recorded as ``error``). Rows come
+back through Dask (no shared disk) and are written as they finish
+(:class:`~hybridctl.studies.results.ResultStore`).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import sys
+import time
+import uuid
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+import pandas as pd
+from tqdm import tqdm
+
+from hybridctl.studies.errors import StudyError
+from hybridctl.studies.keys import BaseScenario
+from hybridctl.studies.results import ResultStore
+from hybridctl.studies.sampling import expand
+from hybridctl.studies.spec import Study, validate
+from hybridctl.studies.trial import TrialOutcome, TrialTask, failed_row, run_trial
+
+if TYPE_CHECKING:
+    from distributed import Client
+
+__all__ = ["StudyOutcome", "StudyPlan", "dask_client", "plan", "run_study"]
+
+logger = logging.getLogger(__name__)
+
+CONNECT_TIMEOUT = 10.0
+"""Seconds to wait for a scheduler given by address."""
+
+
+class StudyPlan(NamedTuple):
+    """A validated study and its tasks."""
+
+    study: Study
+    base: BaseScenario
+    t_from: float
+    """Start of the metrics' window [s]."""
+    tasks: list[TrialTask]
+
+
+class StudyOutcome(NamedTuple):
+    """What :func:`run_study` did."""
+
+    out: Path
+    """The output folder."""
+    table: pd.DataFrame
+    """Every row of the study so far (this run's and earlier runs')."""
+    ran: int
+    """Trials run now."""
+    skipped: int
+    """Trials found finished in the folder (resume)."""
+    elapsed: float
+    """Wall time of this run [s]."""
+
+    def counts(self) -> dict[str, int]:
+        """Trials per status in the table."""
+        if not len(self.table):
+            return {}
+        return {str(k): int(v) for k, v in self.table["status"].value_counts().items()}
+
+
+def plan(study: Study, trials: int | None = None, keep_logs: bool = False) -> StudyPlan:
+    """Validate the study against its scenario and list its tasks (the first ``trials``).
+
+    Raises:
+        AxisError, StudyError: see :func:`hybridctl.studies.spec.validate`.
+    """
+    if trials is not None and (
+        isinstance(trials, bool) or not isinstance(trials, int) or trials < 1
+    ):
+        raise StudyError(f"the number of trials must be an integer ≥ 1; got {trials!r}")
+    base, t_from = validate(study)
+    fixed = study.fixed_assignments()
+    tasks = [
+        TrialTask(study.name, base, fixed, spec, t_from, study.claims, keep_logs)
+        for spec in expand(study, base, trials)
+    ]
+    return StudyPlan(study, base, t_from, tasks)
+
+
+@contextmanager
+def dask_client(scheduler: str | None = None, workers: int | None = None) -> Iterator[Client]:
+    """A Dask client: of an existing scheduler (``tcp://HOST:8786``), or of a new
+    ``LocalCluster`` of ``workers`` processes (one per core by default) with one thread each.
+
+    Raises:
+        StudyError: the scheduler cannot be reached, or ``workers`` is not a positive integer.
+    """
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        if workers is not None:
+            logger.warning("--workers is ignored with --scheduler (the cluster has its own)")
+        try:
+            client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+        except (OSError, TimeoutError, ValueError) as error:
+            raise StudyError(
+                f"cannot reach the Dask scheduler at {scheduler} ({type(error).__name__}: "
+                f"{' '.join(str(error).split())}); start one with `dask scheduler` and workers "
+                "with `dask worker ADDRESS`"
+            ) from None
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    count = (os.cpu_count() or 1) if workers is None else workers
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise StudyError(f"the number of workers must be an integer ≥ 1; got {workers!r}")
+    cluster = LocalCluster(
+        n_workers=count,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        silence_logs=logging.ERROR,
+    )
+    client = Client(cluster)
+    try:
+        yield client
+    finally:
+        client.close()
+        cluster.close()
+
+
+def _workers(client: Client) -> int:
+    try:
+        return max(1, len(client.scheduler_info()["workers"]))
+    except Exception:  # only sizes the batches
+        return 1
+
+
+def run_study(
+    study: Study,
+    out: str | Path | None = None,
+    *,
+    trials: int | None = None,
+    resume: bool = False,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    client: Client | None = None,
+    keep_logs: bool = False,
+    progress: bool | None = None,
+    retries: int = 2,
+    flush_seconds: float = 2.0,
+    on_row: Callable[[dict[str, Any]], None] | None = None,
+) -> StudyOutcome:
+    """Validate and run a study, writing its rows to ``out`` as trials finish.
+
+    Args:
+        study: the study.
+        out: output folder (``studies/<name>`` by default).
+        trials: run only the first ``trials`` trials of the study's list.
+        resume: continue the study in ``out``: its finished trials are not run again.
+        scheduler: address of a Dask scheduler; a LocalCluster when None (and no ``client``).
+        workers: processes of the LocalCluster (one per core by default).
+        client: an existing Dask client (then ``scheduler`` and ``workers`` are not used).
+        keep_logs: write each trial's full log into ``out/logs/<trial_id>/``.
+        progress: a progress bar (trials done, failed, ETA); by default when stderr is a
+            terminal.
+        retries: Dask retries of a task that raised.
+        flush_seconds: rows are written at most this often, as one part each (and at the end,
+            and when the run is interrupted).
+        on_row: called with each row as it comes back.
+
+    Raises:
+        AxisError, StudyError: the study is invalid (before anything runs), its folder holds
+            another study, or the scheduler cannot be reached.
+    """
+    start = time.perf_counter()
+    prepared = plan(study, trials, keep_logs)
+    store = ResultStore(Path("studies") / study.name if out is None else out)
+    store.open(study, prepared.base, resume, prepared.t_from)
+    finished = store.finished()
+    pending = [task for task in prepared.tasks if task.trial.trial_id not in finished]
+    skipped = len(prepared.tasks) - len(pending)
+    if skipped:
+        logger.info("%s: %d trials already finished in %s", study.name, skipped, store.out)
+    ran = 0
+    if pending:
+        if client is not None:
+            ran = _run_on(
+                client,
+                pending,
+                store,
+                len(prepared.tasks),
+                skipped,
+                progress,
+                retries,
+                flush_seconds,
+                on_row,
+                study.name,
+            )
+        else:
+            with dask_client(scheduler, workers) as own:
+                ran = _run_on(
+                    own,
+                    pending,
+                    store,
+                    len(prepared.tasks),
+                    skipped,
+                    progress,
+                    retries,
+                    flush_seconds,
+                    on_row,
+                    study.name,
+                )
+    store.consolidate()
+    return StudyOutcome(store.out, store.table(), ran, skipped, time.perf_counter() - start)
+
+
+def _run_on(
+    client: Client,
+    pending: list[TrialTask],
+    store: ResultStore,
+    total: int,
+    skipped: int,
+    progress: bool | None,
+    retries: int,
+    flush_seconds: float,
+    on_row: Callable[[dict[str, Any]], None] | None,
+    name: str,
+) -> int:
+    from distributed import as_completed
+
+    token = uuid.uuid4().hex[:8]
+    futures = {
+        client.submit(
+            run_trial, task, key=f"trial-{task.trial.trial_id}-{token}", retries=retries, pure=False
+        ): task
+        for task in pending
+    }
+    show = sys.stderr.isatty() if progress is None else progress
+    bar = tqdm(total=total, initial=skipped, unit="trial", desc=name, disable=not show)
+    buffer: list[dict[str, Any]] = []
+    failed = ran = 0
+    last_flush = time.monotonic()
+
+    def flush() -> None:
+        nonlocal last_flush
+        store.append(buffer)
+        buffer.clear()
+        last_flush = time.monotonic()
+
+    try:
+        for future in as_completed(list(futures)):
+            task = futures.pop(future)
+            row = _collect(future, task, store)
+            buffer.append(row)
+            ran += 1
+            failed += row["status"] != "ok"
+            bar.update(1)
+            bar.set_postfix(failed=failed, refresh=False)
+            if on_row is not None:
+                on_row(row)
+            if time.monotonic() - last_flush >= flush_seconds:
+                flush()
+    finally:
+        bar.close()
+        if futures:
+            client.cancel(list(futures))
+        flush()
+        if futures:
+            store.consolidate()
+    return ran
+
+
+def _collect(future: Any, task: TrialTask, store: ResultStore) -> dict[str, Any]:
+    """The row of a finished future (its log written when it carries one)."""
+    if future.status != "finished":
+        try:
+            error = future.exception()
+        except Exception as reason:  # a cancelled future raises here
+            error = reason
+        return failed_row(
+            task,
+            f"the trial did not come back from its worker ({type(error).__name__}: {error})",
+        )
+    outcome: TrialOutcome = future.result()
+    if outcome.log is not None and outcome.metadata is not None:
+        store.write_log(task.trial.trial_id, outcome.log, outcome.metadata)
+    return outcome.row

@@ -1,0 +1,671 @@
+r"""Gain tuning: Optuna's TPE sampler over key paths, each candidate judged on sampled worlds.
+
+A tuning file is a study file (its ``[study]`` table: the base scenario, the fixed settings,
+and the axes and ``samples`` that make the *worlds*, the conditions every candidate is run in)
+with a ``[tune]`` table::
+
+    [tune]
+    trials = 40                  # candidates evaluated (in all, over every resumed run)
+    seed = 0                     # TPE's seed
+    aggregate = "worst"          # "mean" or "worst" (max) of the worlds' values
+    penalty = 1000.0             # a world's value when its trial diverged or failed
+    parallel = 2                 # candidates in flight at once (default: the workers)
+
+    [tune.objective]             # weights of the metrics (hybridctl.studies.metrics.METRICS)
+    force_error_rms = 1.0        # per N
+    tool_error_rms = 1000.0      # per m
+
+    [tune.parameters]            # the search space, by key path
+    "controller.k1" = { low = 5.0, high = 50.0, log = true }
+    "controller.k_d" = { low = 0.5, high = 2.0, log = true, scale = true }
+    "controller.switching" = { choices = ["sign", "boundary-layer"] }
+
+A world's value is Σ weight · metric; a candidate's objective is their mean or their worst
+case, minimised. The worlds are the same for every candidate (common random numbers). The
+state lives in an Optuna storage (SQLite file ``OUT/tune.db`` by default): running the same
+tuning again continues it, and a candidate that was in flight when the process stopped is
+evaluated again with the same parameters. Every world's row goes into ``OUT``'s results table
+once its candidate is told (:mod:`hybridctl.studies.results`, with columns ``tune_trial`` and
+``objective``). The best candidate is written as ``best-params.toml`` and, for a scenario
+described as TOML, as ``best.toml``: the base scenario with the best gains, which
+``hybridctl run best.toml`` takes (the tuning's fixed settings are listed in its header, not
+applied).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import math
+import sys
+import time
+import uuid
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+from tqdm import tqdm
+
+from hybridctl.studies.errors import AxisError, StudyError
+from hybridctl.studies.keys import Assignment, BaseScenario, plain
+from hybridctl.studies.metrics import METRICS
+from hybridctl.studies.results import ResultStore
+from hybridctl.studies.sampling import TrialSpec, expand
+from hybridctl.studies.spec import (
+    Axis,
+    Study,
+    log_uniform,
+    read_study_file,
+    study_from_mapping,
+    uniform,
+    validate,
+)
+from hybridctl.studies.toml_text import dumps
+from hybridctl.studies.trial import TrialTask, run_trial
+
+if TYPE_CHECKING:
+    from distributed import Client
+
+__all__ = ["AGGREGATES", "Parameter", "Tuning", "TuningOutcome", "load_tuning", "run_tuning"]
+
+logger = logging.getLogger(__name__)
+
+AGGREGATES = ("mean", "worst")
+"""How the worlds' values make a candidate's objective."""
+
+_TUNE_KEYS = {"trials", "seed", "aggregate", "penalty", "parallel", "objective", "parameters"}
+_PARAMETER_KEYS = {"low", "high", "log", "int", "choices", "scale"}
+
+
+def _number(value: Any, key: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise StudyError(f"{key} must be a number; got {value!r}")
+    if not math.isfinite(float(value)):
+        raise StudyError(f"{key} must be finite; got {value!r}")
+    return float(value)
+
+
+def _positive_integer(value: Any, key: str, minimum: int = 1) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise StudyError(f"{key} must be an integer ≥ {minimum}; got {value!r}")
+    return int(value)
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One tuned key: a range (optionally logarithmic, or of integers) or a list of choices.
+
+    Attributes:
+        path: dotted key path into the scenario.
+        low, high: the range.
+        log: sample log x uniformly (0 < low).
+        integer: integers only.
+        choices: the values to choose from (numbers, strings or booleans) instead of a range.
+        scale: the value multiplies the scenario's own (a number or each entry of a list).
+    """
+
+    path: str
+    low: float | None = None
+    high: float | None = None
+    log: bool = False
+    integer: bool = False
+    choices: tuple[Any, ...] | None = None
+    scale: bool = False
+
+    def __post_init__(self) -> None:
+        where = f"[tune.parameters] {self.path}"
+        if self.choices is not None:
+            if self.low is not None or self.high is not None:
+                raise AxisError(self.path, "a parameter has either choices or low and high")
+            choices = tuple(plain(c) for c in self.choices)
+            if not choices or not all(
+                isinstance(c, str | int | float | bool) and not isinstance(c, list) for c in choices
+            ):
+                raise AxisError(
+                    self.path,
+                    "choices must be a non-empty list of numbers, strings or booleans; "
+                    f"got {self.choices!r}",
+                )
+            object.__setattr__(self, "choices", choices)
+            return
+        if self.low is None or self.high is None:
+            raise AxisError(self.path, "a parameter needs low and high (or choices)")
+        low, high = _number(self.low, f"{where} low"), _number(self.high, f"{where} high")
+        if not low < high:
+            raise AxisError(self.path, f"needs low < high; got {low}, {high}")
+        if self.log and low <= 0:
+            raise AxisError(self.path, f"log = true needs 0 < low; got {low}")
+        object.__setattr__(self, "low", low)
+        object.__setattr__(self, "high", high)
+
+    @property
+    def column(self) -> str:
+        """The parameter's name in Optuna and in the results table."""
+        return f"{self.path}:scale" if self.scale else self.path
+
+    def suggest(self, trial: Any) -> Any:
+        """The candidate's value, from an Optuna trial."""
+        if self.choices is not None:
+            return trial.suggest_categorical(self.column, list(self.choices))
+        if self.integer:
+            return trial.suggest_int(self.column, int(self.low), int(self.high), log=self.log)  # type: ignore[arg-type]
+        return trial.suggest_float(self.column, self.low, self.high, log=self.log)
+
+    def representatives(self) -> tuple[Any, ...]:
+        """Values that validation builds the scenario with."""
+        if self.choices is not None:
+            return self.choices
+        if self.integer:
+            return (int(self.low), int(self.high))  # type: ignore[arg-type]
+        return (self.low, self.high)
+
+    def as_axis(self) -> Axis:
+        """The parameter as a study axis (for the results' summary)."""
+        if self.choices is not None:
+            return Axis(self.path, values=self.choices, scale=self.scale)
+        make = log_uniform if self.log else uniform
+        return Axis(self.path, distribution=make(self.low, self.high), scale=self.scale)  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True)
+class Tuning:
+    """A tuning: the worlds (a study), the search space, the objective, the budget.
+
+    Attributes:
+        worlds: the study whose trials are the worlds each candidate runs in.
+        parameters: the search space.
+        objective: metric → weight (:data:`~hybridctl.studies.metrics.METRICS`).
+        aggregate: ``"mean"`` or ``"worst"`` of the worlds' values.
+        trials: candidates in all (over every resumed run).
+        seed: TPE's seed.
+        penalty: a world's value when its trial did not finish ``ok`` or a metric is NaN.
+        parallel: candidates in flight at once (None: one per worker).
+    """
+
+    worlds: Study
+    parameters: tuple[Parameter, ...]
+    objective: dict[str, float] = field(default_factory=dict)
+    aggregate: str = "mean"
+    trials: int = 20
+    seed: int = 0
+    penalty: float = 1e3
+    parallel: int | None = None
+
+    def __post_init__(self) -> None:
+        if not self.parameters:
+            raise StudyError("[tune.parameters] needs at least one parameter")
+        paths = {p.path for p in self.parameters}
+        for path in paths:
+            if sum(p.path == path for p in self.parameters) > 1:
+                raise AxisError(path, "is tuned twice")
+            if path in self.worlds.fixed or any(a.path == path for a in self.worlds.axes):
+                raise AxisError(path, "is both tuned and set by [study] (an axis or [study.set])")
+        if not self.objective:
+            raise StudyError(
+                f"[tune.objective] needs at least one metric weight; metrics: {', '.join(METRICS)}"
+            )
+        weights = {}
+        for metric, weight in self.objective.items():
+            if metric not in METRICS:
+                raise StudyError(
+                    f"[tune.objective] {metric!r} is not a metric; metrics: {', '.join(METRICS)}"
+                )
+            weights[metric] = _number(weight, f"[tune.objective] {metric}")
+            if weights[metric] < 0:
+                raise StudyError(f"[tune.objective] {metric} must be ≥ 0; got {weight}")
+        if not any(weights.values()):
+            raise StudyError("[tune.objective] needs a weight > 0")
+        object.__setattr__(self, "objective", weights)
+        if self.aggregate not in AGGREGATES:
+            raise StudyError(
+                f"[tune] aggregate = {self.aggregate!r} is not known; "
+                f"allowed: {', '.join(AGGREGATES)}"
+            )
+        object.__setattr__(self, "trials", _positive_integer(self.trials, "[tune] trials"))
+        object.__setattr__(self, "seed", _positive_integer(self.seed, "[tune] seed", 0))
+        object.__setattr__(self, "penalty", _number(self.penalty, "[tune] penalty"))
+        if self.parallel is not None:
+            object.__setattr__(
+                self, "parallel", _positive_integer(self.parallel, "[tune] parallel")
+            )
+
+    @property
+    def name(self) -> str:
+        """The tuning's name (its Optuna study's)."""
+        return self.worlds.name
+
+    def summary_study(self) -> Study:
+        """The worlds' study with the parameters as axes (what ``study.json`` describes)."""
+        return Study(
+            name=self.worlds.name,
+            scenario=self.worlds.scenario,
+            axes=(*self.worlds.axes, *(p.as_axis() for p in self.parameters)),
+            samples=self.worlds.samples,
+            repeats=self.worlds.repeats,
+            seed=self.worlds.seed,
+            fixed=self.worlds.fixed,
+            t_from=self.worlds.t_from,
+            claims=False,
+            description=self.worlds.description,
+            source=self.worlds.source,
+        )
+
+    def world_value(self, row: Mapping[str, Any]) -> float:
+        """Σ weight · metric of one world's row (the penalty when it failed)."""
+        if row.get("status") != "ok":
+            return self.penalty
+        total = 0.0
+        for metric, weight in self.objective.items():
+            value = float(row.get(metric, float("nan")))
+            if not math.isfinite(value):
+                return self.penalty
+            total += weight * value
+        return total
+
+    def value(self, rows: list[Mapping[str, Any]]) -> float:
+        """The candidate's objective: mean or worst of its worlds' values."""
+        values = [self.world_value(row) for row in rows]
+        return max(values) if self.aggregate == "worst" else sum(values) / len(values)
+
+
+def _parameter(path: str, entry: Any) -> Parameter:
+    if not isinstance(entry, Mapping):
+        raise AxisError(
+            path,
+            f"a tuned parameter is a table (low, high, log, int, choices, scale); got {entry!r}",
+        )
+    unknown = set(entry) - _PARAMETER_KEYS
+    if unknown:
+        raise AxisError(
+            path,
+            f"unknown key {', '.join(sorted(unknown))}; "
+            f"allowed: {', '.join(sorted(_PARAMETER_KEYS))}",
+        )
+    for flag in ("log", "int", "scale"):
+        if not isinstance(entry.get(flag, False), bool):
+            raise AxisError(path, f"{flag} must be true or false; got {entry[flag]!r}")
+    choices = entry.get("choices")
+    if choices is not None and not isinstance(choices, list):
+        raise AxisError(path, f"choices must be a list; got {choices!r}")
+    return Parameter(
+        path,
+        entry.get("low"),
+        entry.get("high"),
+        log=entry.get("log", False),
+        integer=entry.get("int", False),
+        choices=None if choices is None else tuple(choices),
+        scale=entry.get("scale", False),
+    )
+
+
+def _flatten_parameters(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    flat: dict[str, Any] = {}
+    for key, value in table.items():
+        path = f"{prefix}.{key}" if prefix else str(key)
+        if isinstance(value, Mapping) and not (_PARAMETER_KEYS & set(value)):
+            flat.update(_flatten_parameters(value, path))
+        else:
+            flat[path] = value
+    return flat
+
+
+def load_tuning(name_or_path: str | Path) -> Tuning:
+    """Read a tuning file (a study file with a ``[tune]`` table), or a shipped one by name."""
+    mapping, path = read_study_file(name_or_path)
+    unknown = set(mapping) - {"study", "tune"}
+    if unknown:
+        raise StudyError(
+            f"unknown table {', '.join(sorted(unknown))} in '{path}'; allowed: study, tune"
+        )
+    table = mapping.get("tune")
+    if not isinstance(table, Mapping):
+        raise StudyError(
+            f"'{path}' has no [tune] table: it is a study (run it with `hybridctl study`)"
+        )
+    extra = set(table) - _TUNE_KEYS
+    if extra:
+        raise StudyError(
+            f"unknown key {', '.join(sorted(extra))} in [tune]; "
+            f"allowed: {', '.join(sorted(_TUNE_KEYS))}"
+        )
+    parameters = table.get("parameters", {})
+    objective = table.get("objective", {})
+    for key, value in (("parameters", parameters), ("objective", objective)):
+        if not isinstance(value, Mapping):
+            raise StudyError(f"[tune.{key}] must be a table; got {value!r}")
+    return Tuning(
+        worlds=study_from_mapping(mapping, path),
+        parameters=tuple(_parameter(p, e) for p, e in _flatten_parameters(parameters).items()),
+        objective=dict(objective),
+        aggregate=table.get("aggregate", "mean"),
+        trials=table.get("trials", 20),
+        seed=table.get("seed", 0),
+        penalty=table.get("penalty", 1e3),
+        parallel=table.get("parallel"),
+    )
+
+
+def validate_tuning(tuning: Tuning) -> tuple[BaseScenario, float, list[TrialSpec]]:
+    """Check the worlds (:func:`~hybridctl.studies.spec.validate`) and every parameter's key
+    and range against the scenario; the base scenario, t_from and the worlds."""
+    base, t_from = validate(tuning.worlds)
+    fixed = tuning.worlds.fixed_assignments()
+    for parameter in tuning.parameters:
+        for value in parameter.representatives():
+            base.check(parameter.path, value, parameter.scale)
+            try:
+                base.build((*fixed, Assignment(parameter.path, value, parameter.scale)))
+            except AxisError:
+                raise
+            except Exception as error:  # any failure to build names the parameter
+                raise AxisError(
+                    parameter.path, f"= {value!r}: {' '.join(str(error).split())}"
+                ) from None
+    return base, t_from, expand(tuning.worlds, base)
+
+
+class TuningOutcome(NamedTuple):
+    """What :func:`run_tuning` did and found."""
+
+    out: Path
+    """The output folder."""
+    storage: str
+    """The Optuna storage URL."""
+    complete: int
+    """Candidates told (over every run)."""
+    ran: int
+    """Candidates evaluated in this run."""
+    best_trial: int
+    """Number of the best candidate."""
+    best_value: float
+    """Its objective."""
+    best_params: dict[str, Any]
+    """Its parameters (by column)."""
+    best_params_path: Path
+    """``best-params.toml``."""
+    best_scenario: Path | None
+    """``best.toml``, the tuned scenario (None for a scenario built in Python)."""
+
+
+def _candidate_tasks(
+    tuning: Tuning,
+    base: BaseScenario,
+    t_from: float,
+    worlds: list[TrialSpec],
+    number: int,
+    values: dict[str, Any],
+) -> list[TrialTask]:
+    fixed = tuning.worlds.fixed_assignments()
+    assignments = tuple(Assignment(p.path, values[p.column], p.scale) for p in tuning.parameters)
+    tasks = []
+    for world in worlds:
+        params = {**{p.column: values[p.column] for p in tuning.parameters}, **world.params}
+        text = json.dumps([number, base.identity(), plain(params), world.trial_id], sort_keys=True)
+        spec = TrialSpec(
+            hashlib.sha256(text.encode()).hexdigest()[:16],
+            world.position,
+            world.sample,
+            world.repeat,
+            world.seed,
+            params,
+            (*assignments, *world.assignments),
+        )
+        tasks.append(TrialTask(tuning.name, base, fixed, spec, t_from, False, False))
+    return tasks
+
+
+def run_tuning(
+    tuning: Tuning,
+    out: str | Path | None = None,
+    *,
+    trials: int | None = None,
+    storage: str | None = None,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    client: Client | None = None,
+    progress: bool | None = None,
+    retries: int = 2,
+) -> TuningOutcome:
+    """Run (or continue) a tuning until ``trials`` candidates (``tuning.trials`` by default)
+    have been told, evaluating its candidates in parallel on Dask (ask/tell with futures).
+
+    Args:
+        tuning: the tuning.
+        out: output folder (``studies/<name>`` by default).
+        trials: candidates in all (over every run of this tuning).
+        storage: Optuna storage URL (``sqlite:///OUT/tune.db`` by default).
+        scheduler, workers, client: the Dask cluster (see :func:`~hybridctl.studies.run_study`).
+        progress: a progress bar; by default when stderr is a terminal.
+        retries: Dask retries of a task that raised.
+
+    Raises:
+        AxisError, StudyError: the tuning is invalid (before anything runs), or the scheduler
+            cannot be reached.
+    """
+    import optuna
+
+    from hybridctl.studies.runner import _collect, dask_client
+
+    target = tuning.trials if trials is None else _positive_integer(trials, "the number of trials")
+    base, t_from, worlds = validate_tuning(tuning)
+    store = ResultStore(Path("studies") / tuning.name if out is None else out)
+    store.open(tuning.summary_study(), base, resume=True, t_from=t_from)
+    url = storage or f"sqlite:///{(store.out / 'tune.db').resolve()}"
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    try:
+        existing = optuna.load_study(study_name=tuning.name, storage=url)
+        count = len(existing.trials)
+    except KeyError:
+        count = 0
+    except Exception as error:  # SQLAlchemy's errors for a bad URL or an unreadable file
+        raise StudyError(
+            f"cannot open the Optuna storage {url}: {' '.join(str(error).split())}"
+        ) from None
+    sampler = optuna.samplers.TPESampler(seed=tuning.seed + count, constant_liar=True)
+    optuna_study = optuna.create_study(
+        study_name=tuning.name,
+        storage=url,
+        load_if_exists=True,
+        direction="minimize",
+        sampler=sampler,
+    )
+    state = optuna.trial.TrialState
+    for stale in optuna_study.get_trials(deepcopy=False, states=(state.RUNNING,)):
+        optuna_study.enqueue_trial(stale.params)
+        optuna_study.tell(stale.number, state=state.FAIL)
+        logger.info("candidate #%d was interrupted: evaluated again", stale.number)
+
+    def told() -> int:
+        return len(optuna_study.get_trials(deepcopy=False, states=(state.COMPLETE,)))
+
+    ran = 0
+    done = told()
+    if done < target:
+        if client is not None:
+            ran = _tune_on(
+                client,
+                tuning,
+                optuna_study,
+                base,
+                t_from,
+                worlds,
+                store,
+                done,
+                target,
+                progress,
+                retries,
+                _collect,
+            )
+        else:
+            with dask_client(scheduler, workers) as own:
+                ran = _tune_on(
+                    own,
+                    tuning,
+                    optuna_study,
+                    base,
+                    t_from,
+                    worlds,
+                    store,
+                    done,
+                    target,
+                    progress,
+                    retries,
+                    _collect,
+                )
+    store.consolidate()
+    return _write_best(tuning, optuna_study, base, store, url, told(), ran)
+
+
+def _tune_on(
+    client: Client,
+    tuning: Tuning,
+    optuna_study: Any,
+    base: BaseScenario,
+    t_from: float,
+    worlds: list[TrialSpec],
+    store: ResultStore,
+    done: int,
+    target: int,
+    progress: bool | None,
+    retries: int,
+    collect: Any,
+) -> int:
+    from distributed import as_completed
+
+    try:
+        workers = max(1, len(client.scheduler_info()["workers"]))
+    except Exception:  # only sizes the batches
+        workers = 1
+    parallel = tuning.parallel or workers
+    token = uuid.uuid4().hex[:8]
+    in_flight: dict[int, dict[str, Any]] = {}
+    owner: dict[Any, tuple[int, TrialTask]] = {}
+    completed = as_completed()
+    show = sys.stderr.isatty() if progress is None else progress
+    bar = tqdm(total=target, initial=done, unit="candidate", desc=tuning.name, disable=not show)
+    ran = 0
+
+    def launch() -> None:
+        trial = optuna_study.ask()
+        values = {p.column: plain(p.suggest(trial)) for p in tuning.parameters}
+        tasks = _candidate_tasks(tuning, base, t_from, worlds, trial.number, values)
+        in_flight[trial.number] = {"trial": trial, "rows": [], "expected": len(tasks)}
+        for task in tasks:
+            future = client.submit(
+                run_trial,
+                task,
+                key=f"tune-{trial.number}-{task.trial.trial_id}-{token}",
+                retries=retries,
+                pure=False,
+            )
+            owner[future] = (trial.number, task)
+            completed.add(future)
+
+    try:
+        while done + len(in_flight) < target and len(in_flight) < parallel:
+            launch()
+        for future in completed:
+            number, task = owner.pop(future)
+            entry = in_flight[number]
+            entry["rows"].append(collect(future, task, store))
+            if len(entry["rows"]) < entry["expected"]:
+                continue
+            rows = entry["rows"]
+            value = tuning.value(rows)
+            trial = entry["trial"]
+            trial.set_user_attr("worlds_failed", sum(r["status"] != "ok" for r in rows))
+            optuna_study.tell(trial, value)
+            for row in rows:
+                row["tune_trial"] = number
+                row["objective"] = value
+            store.append(rows)
+            del in_flight[number]
+            done += 1
+            ran += 1
+            bar.update(1)
+            bar.set_postfix(best=f"{optuna_study.best_value:.4g}", refresh=False)
+            while done + len(in_flight) < target and len(in_flight) < parallel:
+                launch()
+    finally:
+        bar.close()
+        if owner:
+            client.cancel(list(owner))
+    return ran
+
+
+def _with_controller(spec: dict[str, Any], name: str) -> dict[str, Any]:
+    """The description with the law ``name``: its gains kept if they are that law's (as
+    ``build_scenario(controller=...)`` does), else that law's defaults."""
+    from hybridctl.scenarios import build_scenario
+
+    kept = {**spec, "controller": {**(spec.get("controller") or {}), "name": name}}
+    try:
+        build_scenario(kept)
+    except Exception:  # the gains belong to another law
+        return {**spec, "controller": {"name": name}}
+    return kept
+
+
+def _write_best(
+    tuning: Tuning,
+    optuna_study: Any,
+    base: BaseScenario,
+    store: ResultStore,
+    url: str,
+    complete: int,
+    ran: int,
+) -> TuningOutcome:
+    try:
+        best = optuna_study.best_trial
+    except ValueError:
+        raise StudyError(f"the tuning '{tuning.name}' has no finished candidate yet") from None
+    params = {p.column: plain(best.params[p.column]) for p in tuning.parameters}
+    weights = " + ".join(f"{w:g}·{m}" for m, w in tuning.objective.items())
+    header = (
+        f"Tuned by hybridctl tune ({tuning.name}): candidate #{best.number} of {complete}, "
+        f"objective {best.value:.6g}\n"
+        f"= {tuning.aggregate} over {len(expand(tuning.worlds, base))} worlds of {weights}\n"
+        f"Tuning's fixed settings (not applied here): {json.dumps(tuning.worlds.fixed)}\n"
+        f"Written {time.strftime('%Y-%m-%d %H:%M:%S')}"
+    )
+    best_params = store.out / "best-params.toml"
+    best_params.write_text(
+        dumps(
+            {
+                "best": {
+                    "scenario": tuning.worlds.scenario,
+                    "trial": best.number,
+                    "objective": float(best.value),
+                    "parameters": params,
+                }
+            },
+            header,
+        ),
+        encoding="utf-8",
+    )
+    scenario_path = None
+    if base.described:
+        assignments = [Assignment(p.path, params[p.column], p.scale) for p in tuning.parameters]
+        spec = base.description(assignments)
+        for assignment in assignments:
+            if assignment.path == "controller.name":
+                spec = _with_controller(spec, base.resolved(assignment))
+        spec["name"] = f"{spec.get('name', tuning.name)}-tuned"
+        spec["description"] = (
+            f"{spec.get('description', '')} (gains tuned by {tuning.name})".strip()
+        )
+        scenario_path = store.out / "best.toml"
+        scenario_path.write_text(dumps(spec, header), encoding="utf-8")
+    return TuningOutcome(
+        store.out,
+        url,
+        complete,
+        ran,
+        best.number,
+        float(best.value),
+        params,
+        best_params,
+        scenario_path,
+    )
