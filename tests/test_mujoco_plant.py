@@ -199,6 +199,15 @@ def test_self_check_is_mujocos_forward_inverse_consistency():
     assert quiet.describe()["self_check"] == {"method": "off", "last_run": None}
 
 
+def test_two_runs_of_the_same_objects_give_the_same_log():
+    """The run owns its state (a fresh MjData, the controller and sensor reset)."""
+    wall, controller, q0 = paper_case()
+    plant = MujocoPlant(wall, PAPER_FRICTION, PaperDisturbance(), dt=1e-4)
+    first, second = (simulate_mujoco(plant, controller, q0, t_end=0.01, dt=1e-4) for _ in "ab")
+    for name in ("q", "v", "tau", "lam", "friction", "disturbance", "phi"):
+        assert np.array_equal(getattr(first, name), getattr(second, name)), name
+
+
 # ------------------------------------------------------------------------ the contact sign
 def _held_on_plane(normal_sign: float, push: float, side: str, t_end: float = 0.1):
     """The paper's arm at rest at q = (0.5, −1) with its tip on the plane y = y_tip (normal
