@@ -22,7 +22,7 @@ def _cmd_robots(args: argparse.Namespace) -> int:
     width = max(len(name) for name in models)
     print(f"{'name'.ljust(width)}  {'source':<18}  {'ee frame':<20}  description")
     for name, entry in models.items():
-        frame = entry.ee_frame or "(last body frame)"
+        frame = entry.ee_frame or "(tip of the longest chain)"
         print(f"{name.ljust(width)}  {entry.source:<18}  {frame:<20}  {entry.description}")
     print(f"\n{len(models)} models; any URDF file path is accepted as well.")
     return 0

@@ -34,6 +34,7 @@ __all__ = [
     "fnn_firing",
     "fnn_output",
     "fnn_output_and_rates",
+    "independent_coordinate",
     "law_command",
     "plant_response",
     "register_law",
@@ -278,6 +279,18 @@ def fnn_euler_update(
             b[i, k] = max(b[i, k] + dt * b_dot[i, k], min_width)
             finite &= np.isfinite(c[i, k]) and np.isfinite(b[i, k])
     return finite
+
+
+@njit(cache=True)
+def independent_coordinate(q: np.ndarray, index: int, continuous: bool, near: float) -> float:
+    """An independent coordinate read out of q: q[index], or for a continuous joint its angle
+    atan2(sin, cos) taken on the turn nearest ``near`` (the reference), so that the error
+    q_a − q_a,d is the angle difference in (−π, π]."""
+    if not continuous:
+        return q[index]
+    c, s = q[index], q[index + 1]
+    cos_near, sin_near = np.cos(near), np.sin(near)
+    return near + np.arctan2(s * cos_near - c * sin_near, c * cos_near + s * sin_near)
 
 
 @njit(cache=True)

@@ -125,15 +125,16 @@ class IndependentTrajectory(Reference):
         q = v = None
         if self._constraint is not None:
             constraint = self._constraint
-            indices = constraint.independent_q_indices
+            robot, independent = constraint.robot, constraint.independent_indices
             if self._guess is None:
-                guess = constraint.robot.neutral()
-                guess[indices] = q_a
+                guess = robot.with_coordinates(robot.neutral(), independent, q_a)
             else:
                 previous = self._guess
-                step = constraint.nullspace(previous) @ (q_a - previous[indices])
-                guess = constraint.robot.integrate(previous, step)
-                guess[indices] = q_a
+                step = constraint.nullspace(previous) @ (
+                    q_a - constraint.independent_coordinates(previous, q_a)
+                )
+                guess = robot.integrate(previous, step)
+                guess = robot.with_coordinates(guess, independent, q_a)
             q = constraint.project(guess, hold_independent=True)
             v = constraint.nullspace(q) @ v_a
             self._guess = q

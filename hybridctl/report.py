@@ -102,8 +102,15 @@ def plot_joint_tracking(
     """Fig. 2 of the paper: joint angle and angular velocity against their references."""
     figure, angle, rate = _two_panels()
     t = result.t
-    _plot(angle, t, result.q_d[:, joint], "r--", lw=1.5, label=f"$q_{{d{joint + 1}}}$")
-    _plot(angle, t, result.q[:, joint], "b", lw=1.0, label=f"$q_{joint + 1}$")
+    q, q_d = result.q, result.q_d
+    if q.shape[1] != result.v.shape[1]:  # continuous joints: their angles, not (cos, sin)
+        robot = result.rebuild_robot()
+        q = robot.unwrapped_coordinates(q)
+        q_d = (
+            robot.unwrapped_coordinates(q_d) if np.isfinite(q_d).all() else np.full(q.shape, np.nan)
+        )
+    _plot(angle, t, q_d[:, joint], "r--", lw=1.5, label=f"$q_{{d{joint + 1}}}$")
+    _plot(angle, t, q[:, joint], "b", lw=1.0, label=f"$q_{joint + 1}$")
     angle.set_ylabel("angle [rad]")
     angle.set_title(f"Joint {joint + 1}: angle tracking")
     _plot(rate, t, result.v_d[:, joint], "r--", lw=1.5, label=rf"$\dot q_{{d{joint + 1}}}$")

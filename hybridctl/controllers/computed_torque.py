@@ -23,7 +23,7 @@ from constraints.kernels import particular_solution
 from constraints.linalg import mv
 from hybridctl.controllers.base import Command, CompiledLaw, Controller, ControllerInput
 from hybridctl.controllers.gains import ComputedTorqueGains, as_vector
-from hybridctl.kernels import LawInputs, register_law
+from hybridctl.kernels import LawInputs, independent_coordinate, register_law
 from hybridctl.references import Reference
 
 __all__ = ["ComputedTorqueController", "ComputedTorqueLaw", "computed_torque_command"]
@@ -33,7 +33,10 @@ class ComputedTorqueLaw(NamedTuple):
     """The law's gains and indices, as its compiled form reads them."""
 
     q_index: np.ndarray
-    """Configuration indices of the independent coordinates (k,) int64."""
+    """Configuration index of each independent coordinate (k,) int64 (of the cos entry for a
+    continuous joint)."""
+    continuous: np.ndarray
+    """Whether each is a continuous joint's angle (k,) bool."""
     v_index: np.ndarray
     """Their velocity indices (k,) int64."""
     k_p: np.ndarray
@@ -53,7 +56,8 @@ def computed_torque_command(
     k = law.q_index.shape[0]
     a_star = np.empty(k)
     for i in range(k):
-        e = inputs.q[law.q_index[i]] - inputs.q_a_desired[i]
+        desired = inputs.q_a_desired[i]
+        e = independent_coordinate(inputs.q, law.q_index[i], law.continuous[i], desired) - desired
         e_dot = inputs.v[law.v_index[i]] - inputs.v_a_desired[i]
         a_star[i] = inputs.a_a_desired[i] - law.k_v[i] * e_dot - law.k_p[i] * e
     J = inputs.J
@@ -101,8 +105,10 @@ class ComputedTorqueController(Controller):
 
     def _law(self) -> ComputedTorqueLaw:
         constraint = self.constraint
+        q_index, continuous = constraint.independent_layout
         return ComputedTorqueLaw(
-            constraint.independent_q_indices.astype(np.int64),
+            q_index,
+            continuous,
             constraint.independent_indices.astype(np.int64),
             self._k_p,
             self._k_v,

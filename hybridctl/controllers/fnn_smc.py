@@ -41,6 +41,7 @@ from hybridctl.kernels import (
     LawInputs,
     fnn_euler_update,
     fnn_output_and_rates,
+    independent_coordinate,
     register_law,
     sliding_mode_torque,
 )
@@ -63,7 +64,10 @@ class SlidingModeLaw(NamedTuple):
     """The fixed part of the law, as its compiled form reads it."""
 
     q_index: np.ndarray
-    """Configuration indices of the independent coordinates (k,) int64."""
+    """Configuration index of each independent coordinate (k,) int64 (of the cos entry for a
+    continuous joint)."""
+    continuous: np.ndarray
+    """Whether each is a continuous joint's angle (k,) bool."""
     v_index: np.ndarray
     """Their velocity indices (k,) int64."""
     k1: np.ndarray
@@ -114,7 +118,7 @@ def sliding_mode_command(
     q_a = np.empty(k)
     v_a = np.empty(k)
     for i in range(k):
-        q_a[i] = q[law.q_index[i]]
+        q_a[i] = independent_coordinate(q, law.q_index[i], law.continuous[i], inputs.q_a_desired[i])
         v_a[i] = v[law.v_index[i]]
     clock, t = memory.clock, inputs.t
     finite = True
@@ -223,8 +227,10 @@ class FNNSlidingModeController(Controller):
 
     def _law(self) -> SlidingModeLaw:
         g, constraint = self.gains, self.constraint
+        q_index, continuous = constraint.independent_layout
         return SlidingModeLaw(
-            constraint.independent_q_indices.astype(np.int64),
+            q_index,
+            continuous,
             constraint.independent_indices.astype(np.int64),
             self._k1,
             self._k_d,

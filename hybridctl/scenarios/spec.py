@@ -100,14 +100,19 @@ _SURFACES = {
 
 
 def load_spec(path: str | Path) -> dict[str, Any]:
-    """Read a scenario TOML file (no validation yet: see :func:`build_scenario`)."""
+    """Read a scenario TOML file (no validation yet: see :func:`build_scenario`); a relative
+    URDF path in [robot] model is taken relative to the file's folder."""
     path = Path(path)
     if not path.is_file():
         raise ScenarioError(f"no scenario file at '{path}'")
     try:
-        return tomllib.loads(path.read_text())
+        spec = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as error:
         raise ScenarioError(f"'{path}' is not valid TOML: {error}") from None
+    robot = spec.get("robot")
+    if isinstance(robot, dict) and "model" in robot:  # a relative URDF path: the file's folder
+        robot["model"] = robots.resolve_model(robot["model"], path.parent)
+    return spec
 
 
 def _check_keys(table: Mapping[str, Any], allowed: set[str], where: str) -> None:
