@@ -299,17 +299,25 @@ def test_disturbance_goes_to_qfrc_applied_and_tau_to_the_actuators():
     assert np.array_equal(data.qfrc_applied, [-3.0, -4.0])
 
 
-def test_a_runaway_and_a_state_mujoco_resets_are_reported():
+def test_a_runaway_and_a_non_finite_torque_are_reported(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # where MuJoCo would write MUJOCO_LOG.TXT
     wall, _, q0 = paper_case()
     plant = MujocoPlant(wall, dt=1e-4)
     with pytest.raises(SimulationDiverged, match="diverged"):
         simulate_mujoco(
             plant, OpenLoopController(2, lambda t: np.full(2, 1e9)), q0, t_end=0.1, dt=1e-4
         )
-    with pytest.raises(SimulationDiverged, match="non-finite"):
+    with pytest.raises(SimulationDiverged, match="non-finite") as caught:
         simulate_mujoco(
             plant, OpenLoopController(2, lambda t: np.full(2, np.nan)), q0, t_end=0.1, dt=1e-4
         )
+    assert caught.value.step == 0
+    # a finite torque MuJoCo refuses (beyond its 1e10): it zeroes the controls, the run stops
+    with pytest.raises(SimulationDiverged, match="non-finite velocity") as caught:
+        simulate_mujoco(
+            plant, OpenLoopController(2, lambda t: np.full(2, 1e11)), q0, t_end=0.1, dt=1e-4
+        )
+    assert caught.value.step == 0 and (tmp_path / "MUJOCO_LOG.TXT").is_file()
 
 
 # -------------------------------------------------------------------------- the model file

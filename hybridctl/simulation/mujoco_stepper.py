@@ -7,8 +7,9 @@ v_k, λ_{k−1}))`` (its own Pinocchio model evaluated there); the torque τ_k =
 λ_meas the sensor's measurement (``sensor.measure()``; the previous step's force where the sensor
 gives none, the ideal sensor); τ_k to the actuators and −d(t_k) to ``qfrc_applied``; one
 ``mj_step`` at the run's dt; row k of the log from the state the step started from and the forces
-MuJoCo applied during it; ``sensor.update(λ_k)``. MuJoCo's resets of a bad state (its
-``BADQACC`` … warnings) and a runaway state are reported as :data:`DIVERGED`.
+MuJoCo applied during it; ``sensor.update(λ_k)``. A non-finite torque is reported as
+:data:`LAW_NOT_FINITE` before MuJoCo sees it; MuJoCo's resets of a bad state (its ``BADQACC`` …
+warnings) and a runaway state as :data:`DIVERGED`.
 
 :func:`simulate_mujoco` runs such a run through the one loop of :mod:`hybridctl.simulation.loop`
 (its ``_loop``), for use until :func:`hybridctl.simulate` picks this stepper for a MuJoCo plant.
@@ -106,6 +107,8 @@ class MujocoStepper(Stepper):
             return LAW_NOT_FINITE
         measured = sensor.measure()
         tau = command.applied_torque(self._lam_previous if measured is None else measured)
+        if not np.isfinite(tau).all():
+            return LAW_NOT_FINITE  # before MuJoCo zeroes it (and writes MUJOCO_LOG.TXT)
         disturbance = self._disturbance[k]
         plant.apply(data, tau, disturbance)
         warnings = plant.bad_state_warnings(data)
