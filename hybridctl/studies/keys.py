@@ -405,14 +405,21 @@ class BaseScenario:
             return scaled(self.value(assignment.path), float(assignment.value))
         return plain(assignment.value)
 
-    def build(self, assignments: Iterable[Assignment]) -> Scenario:
+    def build(self, assignments: Iterable[Assignment], t_end: float | None = None) -> Scenario:
         """The scenario with each assignment applied, in order (validated by the scenario's
-        builder, which raises :class:`~hybridctl.exceptions.ScenarioError`)."""
+        builder, which raises :class:`~hybridctl.exceptions.ScenarioError`).
+
+        Args:
+            assignments: the values.
+            t_end: a duration [s] that overrides the scenario's (as ``--t-end`` does); a
+                short one makes a build that only checks the keys quick (a task-space
+                reference solves its inverse kinematics over the whole duration).
+        """
         from hybridctl.scenarios import SCENARIOS, build_scenario
 
         if self.spec is not None:
             spec = copy.deepcopy(self.spec)
-            keywords: dict[str, Any] = {}
+            keywords: dict[str, Any] = {} if t_end is None else {"t_end": t_end}
             for assignment in assignments:
                 value = self.resolved(assignment)
                 if assignment.path == "controller.name":
@@ -432,6 +439,8 @@ class BaseScenario:
                 raise AxisError(assignment.path, f"the scenario '{self.name}' does not take it")
         if world:
             arguments["world"] = world
+        if t_end is not None and "t_end" in self.keywords:
+            arguments["t_end"] = t_end
         return SCENARIOS[self.name](**arguments)
 
     def description(self, assignments: Iterable[Assignment]) -> dict[str, Any]:

@@ -46,7 +46,7 @@ from typing import Any
 import numpy as np
 
 from hybridctl.studies.errors import AxisError, StudyError
-from hybridctl.studies.keys import Assignment, BaseScenario, parse_path, plain
+from hybridctl.studies.keys import Assignment, BaseScenario, get_value, parse_path, plain
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -86,6 +86,8 @@ _STUDY_KEYS = {
     "set",
     "axes",
 }
+CHECK_T_END = 0.05
+"""Duration [s] of the builds that check a study's keys (they are not simulated)."""
 _PYTHON_T_FROM = {"paper": 0.2}
 """The claims window of scenarios built in Python [s] (the paper's: after 0.2 s)."""
 
@@ -523,8 +525,9 @@ def validate(study: Study, base: BaseScenario | None = None) -> tuple[BaseScenar
     """Check every key path and value of the study against its scenario, before anything runs.
 
     Each fixed setting and each axis value is checked for its key and type, and the scenario
-    is built (not simulated) with the fixed settings, and with each axis at each of its
-    :meth:`Axis.representatives` in turn, so that the scenario's own schema judges them.
+    is built (not simulated, and for :data:`CHECK_T_END` unless the axis is the duration)
+    with the fixed settings, and with each axis at each of its :meth:`Axis.representatives`
+    in turn, so that the scenario's own schema judges them.
 
     Returns:
         The base scenario and the metrics' window start t_from [s].
@@ -541,22 +544,27 @@ def validate(study: Study, base: BaseScenario | None = None) -> tuple[BaseScenar
     for axis in study.axes:
         for value in axis.representatives():
             base.check(axis.path, value, axis.scale)
+    durations = [_duration(base, fixed)]
     try:
-        scenario = base.build(fixed)
+        base.build(fixed, t_end=CHECK_T_END)
     except AxisError:
         raise
     except Exception as error:  # any failure to build names the settings
         raise StudyError(f"[study.set] does not build the scenario: {_one_line(error)}") from None
-    t_ends = [scenario.t_end]
     for axis in study.axes:
         for value in axis.representatives():
+            assignments = (*fixed, Assignment(axis.path, value, axis.scale))
             try:
-                built = base.build((*fixed, Assignment(axis.path, value, axis.scale)))
+                base.build(
+                    assignments, t_end=None if axis.path == "simulation.t_end" else CHECK_T_END
+                )
             except AxisError:
                 raise
             except Exception as error:
                 raise AxisError(axis.path, f"= {value!r}: {_one_line(error)}") from None
-            t_ends.append(built.t_end)
+            if axis.path == "simulation.t_end":
+                durations.append(_duration(base, assignments))
+    t_ends = durations
     t_from = default_t_from(base, fixed) if study.t_from is None else float(study.t_from)
     if t_from >= min(t_ends):
         raise StudyError(
@@ -565,6 +573,14 @@ def validate(study: Study, base: BaseScenario | None = None) -> tuple[BaseScenar
             "[study.set] for a scenario file's claims)"
         )
     return base, t_from
+
+
+def _duration(base: BaseScenario, assignments: Sequence[Assignment]) -> float:
+    """t_end [s] of the scenario with the assignments (built when its description has none)."""
+    value = get_value(base.description(assignments), "simulation.t_end")
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return float(value)
+    return float(base.build(assignments).t_end)
 
 
 def _one_line(error: BaseException) -> str:

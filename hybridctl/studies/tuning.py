@@ -54,6 +54,7 @@ from hybridctl.studies.metrics import METRICS
 from hybridctl.studies.results import ResultStore
 from hybridctl.studies.sampling import TrialSpec, expand
 from hybridctl.studies.spec import (
+    CHECK_T_END,
     Axis,
     Study,
     log_uniform,
@@ -356,7 +357,10 @@ def validate_tuning(tuning: Tuning) -> tuple[BaseScenario, float, list[TrialSpec
         for value in parameter.representatives():
             base.check(parameter.path, value, parameter.scale)
             try:
-                base.build((*fixed, Assignment(parameter.path, value, parameter.scale)))
+                base.build(
+                    (*fixed, Assignment(parameter.path, value, parameter.scale)),
+                    t_end=None if parameter.path == "simulation.t_end" else CHECK_T_END,
+                )
             except AxisError:
                 raise
             except Exception as error:  # any failure to build names the parameter
