@@ -499,13 +499,15 @@ class Robot:
 
     def evaluate_point(
         self, q: np.ndarray, v: np.ndarray, frame_id: int, with_velocity: bool = False
-    ) -> PinocchioPoint:
+    ) -> tuple[np.ndarray, ...]:
         """Pinocchio's passes at (q, v) for a point of the frame ``frame_id``: CRBA, Cholesky and
         M⁻¹, RNEA at zero acceleration, forward kinematics with v, the frame's placement,
         Jacobian and classical acceleration (and velocity with ``with_velocity``).
 
-        Meant for inner loops: nothing is validated. :meth:`point_dynamics` turns the result
-        into the point's quantities; the compiled simulation step does the same arithmetic.
+        Meant for inner loops: nothing is validated, and the result is a plain tuple in the
+        order of :class:`PinocchioPoint`'s fields (``PinocchioPoint(*result)`` names them).
+        :meth:`point_dynamics` turns it into the point's quantities; the compiled simulation
+        step does the same arithmetic.
         """
         model, data = self._model, self._data
         M = pin.crba(model, data, q, pin.Convention.WORLD)
@@ -523,7 +525,7 @@ class Robot:
             if with_velocity
             else self._zero_6
         )
-        return PinocchioPoint(M, M_inv, bias, placement, J6, acceleration, velocity)
+        return M, M_inv, bias, placement, J6, acceleration, velocity
 
     def evaluate_placement(self, q: np.ndarray, frame_id: int) -> tuple[np.ndarray, np.ndarray]:
         """The frame's world placement (4, 4) and world-aligned spatial Jacobian (6, nv) at q:
@@ -544,7 +546,7 @@ class Robot:
         Meant for inner loops: q and v are not validated here (the caller validates the state
         once per step); use the single-purpose methods elsewhere.
         """
-        raw = self.evaluate_point(q, v, self.frame_id(frame), offset is not None)
+        raw = PinocchioPoint(*self.evaluate_point(q, v, self.frame_id(frame), offset is not None))
         has_offset = offset is not None
         x, Jx, bias = point_kinematics(
             raw.placement,

@@ -40,6 +40,10 @@ _advance: Any = compiled_step.advance
 _settle_controller_model: Any = compiled_step.settle_controller_model
 _correction_step: Any = compiled_step.correction_step
 
+_NEEDS_CORRECTION = compiled_step.NEEDS_REFRESH | compiled_step.NEEDS_POSITION_CORRECTION
+_EVENT_MASK = compiled_step.EVENT_MASK
+_FAILED = DIVERGED | LAW_NOT_FINITE
+
 _NEWTON_STEPS = 3
 """Newton steps of the position correction before the projection takes over (as in
 :meth:`constraints.constraint.Constraint.correct_state`)."""
@@ -226,7 +230,7 @@ class CompiledStepper(Stepper):
         """Finish a correction :func:`~hybridctl.simulation.compiled_step.settle` asked for,
         then settle (and, with a shared model, advance) again."""
         if status & compiled_step.NEEDS_POSITION_CORRECTION:
-            self._correct_position(k, raw.placement, raw.J6)
+            self._correct_position(k, raw[3], raw[4])
         raw = self._evaluate()
         if self._shared:
             return _settle_and_advance(self._run, k, *raw, False, last)
@@ -235,17 +239,18 @@ class CompiledStepper(Stepper):
     def step(self, k: int) -> int:
         run, last = self._run, k == self._last
         check = k > 0
-        raw = self._evaluate()
-        needs = compiled_step.NEEDS_REFRESH | compiled_step.NEEDS_POSITION_CORRECTION
+        raw = self._plant_robot.evaluate_point(
+            self._q, self._v, self._plant_frame, self._plant_offset
+        )
         if self._shared:
             status = _settle_and_advance(run, k, *raw, check, last)
-            if status & needs:
+            if status & _NEEDS_CORRECTION:
                 status = self._corrected(k, status, raw, last)
-            if status & compiled_step.EVENT_MASK:
+            if status & _EVENT_MASK:
                 self._report(self.setup.plant.constraint, self._plant_model, status)
-            return status & (DIVERGED | LAW_NOT_FINITE)
+            return status & _FAILED
         status = _settle(run, k, *raw, check)
-        if status & needs:
+        if status & _NEEDS_CORRECTION:
             status = self._corrected(k, status, raw, last)
         if status & compiled_step.EVENT_MASK:
             self._report(self.setup.plant.constraint, self._plant_model, status)
