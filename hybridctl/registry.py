@@ -123,10 +123,16 @@ def controller(
 PLANTS: dict[str, str] = {
     "rigid": "rigid bilateral constraint, λ the exact multiplier (formulation, baumgarte)",
     "compliant": "spring-damper contact (stiffness [N/m], damping [N·s/m])",
+    "mujoco": "MuJoCo's soft unilateral contact (tool_radius [m], contact, solid_sides; "
+    "pip install 'hybridctl[mujoco]')",
 }
 """Every named plant, with its settings."""
 
-_PLANT_KEYS = {"rigid": {"formulation", "baumgarte"}, "compliant": {"stiffness", "damping"}}
+_PLANT_KEYS = {
+    "rigid": {"formulation", "baumgarte"},
+    "compliant": {"stiffness", "damping"},
+    "mujoco": {"tool_radius", "contact", "solid_sides", "dt"},
+}
 
 
 def plant(
@@ -145,6 +151,8 @@ def plant(
             f"plant {name!r} has no setting {', '.join(sorted(unknown))}; its settings: "
             f"{', '.join(sorted(_PLANT_KEYS[name]))}"
         )
+    if name == "mujoco":
+        return _mujoco_plant(constraint, friction, disturbance, settings)
     if name == "rigid":
         return RigidPlant(
             constraint,
@@ -160,6 +168,28 @@ def plant(
         float(settings.get("damping", 2.0 * np.sqrt(stiffness))),
         friction,
         disturbance,
+    )
+
+
+def _mujoco_plant(
+    constraint: Constraint, friction: Any, disturbance: Any, settings: Mapping[str, Any]
+) -> Plant:
+    """MuJoCo as the plant (an optional extra)."""
+    try:
+        from hybridctl.plant.mujoco import MujocoPlant
+        from hybridctl.plant.mujoco_model import ContactParameters
+    except ImportError:
+        raise InvalidParameterError(
+            "plant 'mujoco' needs MuJoCo: pip install 'hybridctl[mujoco]'"
+        ) from None
+    return MujocoPlant(
+        constraint,  # type: ignore[arg-type]
+        friction,
+        disturbance,
+        dt=float(settings.get("dt", 1e-3)),
+        tool_radius=float(settings.get("tool_radius", 0.005)),
+        contact=ContactParameters(**dict(settings.get("contact", {}))),
+        solid_sides=settings.get("solid_sides"),
     )
 
 

@@ -67,18 +67,19 @@ def paper_scenario(
 
     Args:
         controller: a name of :data:`hybridctl.registry.CONTROLLERS`, with the paper's gains.
-        plant: ``"rigid"`` or ``"compliant"`` (a spring-damper wall of ``stiffness`` [N/m],
-            critically damped for a 1 kg tip).
+        plant: ``"rigid"``, ``"compliant"`` (a spring-damper wall of ``stiffness`` [N/m],
+            critically damped for a 1 kg tip) or ``"mujoco"`` (MuJoCo's contact, which only
+            pushes: the paper's λ_d = 10 sin t pulls half of the time).
         sensor: ``"ideal"`` (force loop solved jointly) or ``"sampled"`` (previous step's λ).
         t_end, dt: duration and step [s].
     """
     wall = paper_constraint()
     reference = PaperReference()
-    settings = (
-        {"formulation": "reduced"}
-        if plant == "rigid"
-        else {"stiffness": stiffness, "damping": 2.0 * np.sqrt(stiffness)}
-    )
+    settings = {
+        "rigid": {"formulation": "reduced"},
+        "compliant": {"stiffness": stiffness, "damping": 2.0 * np.sqrt(stiffness)},
+        "mujoco": {"dt": dt},
+    }.get(plant, {})
     try:
         plant_object = registry.plant(plant, wall, PAPER_FRICTION, PaperDisturbance(), settings)
         controller_object = registry.controller(controller, wall, reference)

@@ -87,7 +87,17 @@ _SECTIONS = {
         "posture",
         "sample_dt",
     },
-    "plant": {"kind", "formulation", "baumgarte", "stiffness", "damping", "friction"},
+    "plant": {
+        "kind",
+        "formulation",
+        "baumgarte",
+        "stiffness",
+        "damping",
+        "friction",
+        "tool_radius",
+        "contact",
+        "solid_sides",
+    },
     "friction": {"viscous", "coulomb", "smoothing_velocity"},
     "simulation": {"t_end", "dt", "integrator", "sensor", "sensor_filter", "sensor_noise"},
     "claims": {"t_from", "position_mm", "force_N", "phi_m"},
@@ -231,6 +241,8 @@ def build_scenario(
     friction_spec = dict(plant_spec.get("friction") or {})
     _check_keys(friction_spec, _SECTIONS["friction"], "[plant.friction]")
     plant_settings = {k: v for k, v in plant_spec.items() if k not in ("kind", "friction")}
+    if plant_kind == "mujoco":
+        plant_settings["dt"] = dt
     if plant_kind == "rigid" and "formulation" in plant_settings:
         _choice(plant_settings["formulation"], {"kkt", "reduced"}, "[plant] formulation")
     try:

@@ -175,13 +175,19 @@ def simulate(
         "dt": dt,
         "t_end": t_end,
         "controller": controller.describe(),
-        "stepper": "compiled" if isinstance(chosen, CompiledStepper) else "object",
+        "stepper": _stepper_name(chosen),
         **(metadata or {}),
     }
     rank_loss_steps = int(log.rank_deficient.sum())
     if rank_loss_steps:
         logger.info("%d of %d steps at rank loss of J_Φ (λ regularised there)", rank_loss_steps, n)
     return SimulationResult(t=times, **log._asdict(), metadata=info)
+
+
+def _stepper_name(stepper: Stepper) -> str:
+    if isinstance(stepper, CompiledStepper):
+        return "compiled"
+    return "mujoco" if type(stepper).__name__ == "MujocoStepper" else "object"
 
 
 def _start_run(plant: Plant, controller: Controller, sensor: ForceSensor, dt: float) -> None:
@@ -199,6 +205,15 @@ def _start_run(plant: Plant, controller: Controller, sensor: ForceSensor, dt: fl
 def _stepper(setup: RunSetup, log: SimulationLog, n: int, choice: str) -> Stepper:
     """The compiled stepper where every component has a compiled form (and ``choice`` allows
     it), else the object one."""
+    if setup.plant.kind == "mujoco":  # MuJoCo integrates itself (hybridctl.plant.mujoco)
+        from hybridctl.simulation.mujoco_stepper import MujocoStepper
+
+        if choice == "compiled":
+            raise InvalidParameterError(
+                "stepper='compiled' is not possible: a MuJoCo plant is stepped by mj_step "
+                "(use stepper='auto' or 'object')"
+            )
+        return MujocoStepper(setup, log)
     if choice == "object":
         return ObjectStepper(setup, log)
     forms, missing = _compiled_forms(setup, n)
