@@ -312,14 +312,23 @@ def constrained_dynamics(
     """
     M, M_inv, J, T = inputs.M, inputs.M_inv, inputs.J, inputs.T
     rank_deficient = inputs.rank_deficient
-    rhs = tau0 - inputs.bias - inputs.friction - inputs.disturbance
-    W = J.T - T if joint_solve else J.T.copy()
+    bias, friction, disturbance = inputs.bias, inputs.friction, inputs.disturbance
+    m, nv = J.shape
+    rhs = np.empty(nv)
+    for i in range(nv):
+        rhs[i] = tau0[i] - bias[i] - friction[i] - disturbance[i]
+    W = np.empty((nv, m))
+    for i in range(nv):
+        for j in range(m):
+            W[i, j] = J[j, i] - T[i, j] if joint_solve else J[j, i]
     a_free = mv(M_inv, rhs)
     B = mm(M_inv, W)
     gamma = inputs.Jdot_v.copy()
     if not reduced:
         alpha, beta = baumgarte
-        gamma += 2.0 * alpha * mv(J, inputs.v) + beta * beta * inputs.phi
+        normal_velocity = mv(J, inputs.v)
+        for j in range(m):
+            gamma[j] += 2.0 * alpha * normal_velocity[j] + beta * beta * inputs.phi[j]
     lam = solve_small(mm(J, B), mv(J, a_free) + gamma, rank_deficient, damping)
     if reduced:
         dependent = inputs.dependent
@@ -363,11 +372,15 @@ def sliding_mode_torque(
     σ = L (ė + k1 e), and the force feedback T = −J_Φᵀ A_λ; sw = sign for boundary_layer = 0,
     else sat(σ / boundary_layer).
     """
-    s = (v_a - v_a_desired) + k1 * (q_a - q_a_desired)
+    s = np.empty(q_a.shape[0])
+    for i in range(q_a.shape[0]):
+        s[i] = (v_a[i] - v_a_desired[i]) + k1[i] * (q_a[i] - q_a_desired[i])
     sigma = mv(L, s)
     nv = sigma.shape[0]
     tau = np.empty(nv)
-    feedforward = (1.0 + A) * lam_desired
+    feedforward = np.empty(A.shape[0])
+    for j in range(A.shape[0]):
+        feedforward[j] = (1.0 + A[j]) * lam_desired[j]
     for i in range(nv):
         if boundary_layer > 0.0:
             switching = min(1.0, max(-1.0, sigma[i] / boundary_layer))

@@ -238,15 +238,15 @@ class SimulationResult:
         accelerations = np.diff(self.v, axis=0) / dt
         consecutive = np.abs(np.diff(self.t) - dt) <= 1e-9 * dt
         checked_steps = np.flatnonzero(~self.rank_deficient[:-1] & consecutive)
-        n, m = len(checked_steps), self.lam.shape[1]
-        inverse_dynamics = np.empty((n, robot.nv))
-        jacobians = np.empty((n, m, robot.nv))
+        n = len(checked_steps)
         q, v = self.q, self.v
-        for row, k in enumerate(checked_steps):  # the model evaluated afresh at every sample
-            inverse_dynamics[row] = robot.inverse_dynamics(
-                q[k], v[k], accelerations[k], check=False
-            )
-            jacobians[row] = constraint.phi_and_jacobian(q[k])[1]
+        inverse_dynamics = np.array(
+            [
+                robot.inverse_dynamics(q[k], v[k], accelerations[k], check=False)
+                for k in checked_steps
+            ]
+        ).reshape(n, robot.nv)
+        jacobians = constraint.jacobians(q[checked_steps])  # the model evaluated afresh
         residual = (
             inverse_dynamics
             + (self.friction + self.disturbance - self.tau)[checked_steps]

@@ -30,7 +30,11 @@ class FrictionParameters(NamedTuple):
 @njit(cache=True)
 def joint_friction(parameters: FrictionParameters, v: np.ndarray) -> np.ndarray:
     """f(q̇) = b q̇ + f_c tanh(q̇ / v_s) (nv,) [N·m]."""
-    return parameters.viscous * v + parameters.coulomb * np.tanh(v * parameters.inverse_smoothing)
+    viscous, coulomb, inverse = parameters.viscous, parameters.coulomb, parameters.inverse_smoothing
+    f = np.empty(v.shape[0])
+    for i in range(v.shape[0]):
+        f[i] = viscous[i] * v[i] + coulomb[i] * np.tanh(v[i] * inverse)
+    return f
 
 
 @dataclass(frozen=True)

@@ -351,8 +351,13 @@ def advance(run: Any, k: int, last: bool) -> int:
     log.lam_d[k] = reference.lam[k]
     if last:
         return 0
-    v_next = v + dt * a
-    q_next = integrate_configuration(run.joints, q, dt * v_next)
+    nv = v.shape[0]
+    v_next = np.empty(nv)
+    dq = np.empty(nv)
+    for i in range(nv):
+        v_next[i] = v[i] + dt * a[i]
+        dq[i] = dt * v_next[i]
+    q_next = integrate_configuration(run.joints, q, dq)
     run.lam[:] = lam
     run.v_next[:] = v_next
     if is_runaway(q_next, v_next, lam, rank_deficient, settings[1], settings[2]):
@@ -383,6 +388,14 @@ def settle_and_advance(
     if status & (NEEDS_REFRESH | NEEDS_POSITION_CORRECTION):
         return status
     return status | advance(run, k, last)
+
+
+@njit(cache=True)
+def _make_run(*fields: Any) -> Run:
+    """The :class:`Run` of these fields, built in compiled code so that its construction is
+    cached on disk like the kernels (the proxy's own constructor is compiled anew in every
+    process)."""
+    return Run(*fields)
 
 
 def model_state(
@@ -429,7 +442,7 @@ def new_run(
     """A :class:`Run` of these components. The arrays are shared, not copied: q, v, ``J_step``
     (the last step's J_Φ), ``lam`` and ``v_next`` (its λ and v⁺) are updated in place."""
     m = plant_model.phi.shape[0]
-    return Run(
+    return _make_run(
         law,
         memory,
         dynamics,
