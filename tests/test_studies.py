@@ -364,3 +364,14 @@ def test_pandas_reads_the_consolidated_table(tmp_path):
     path = store.consolidate()
     table = pd.read_parquet(path)
     assert list(table["trial_id"]) == ["b", "a"] and list(table["x"][1]) == [1.0, 2.0]
+
+
+def test_an_unreachable_scheduler_is_a_one_line_error(tmp_path, monkeypatch):
+    from hybridctl.studies import run_study, runner
+
+    monkeypatch.setattr(runner, "CONNECT_TIMEOUT", 0.5)
+    study = Study("u", "paper", fixed={"simulation.t_end": 0.3})
+    with pytest.raises(
+        StudyError, match=r"cannot reach the Dask scheduler at tcp://127\.0\.0\.1:9"
+    ):
+        run_study(study, tmp_path, scheduler="tcp://127.0.0.1:9", progress=False)

@@ -36,6 +36,7 @@ __all__ = [
     "Metric",
     "claim_column",
     "claim_columns",
+    "claim_descriptions",
     "comparison_metrics",
     "torque_power_above",
 ]
@@ -170,3 +171,10 @@ def claim_columns(claims: Iterable[Claim]) -> dict[str, Any]:
             verdicts.append(bool(claim.holds))
     columns["claims_hold"] = all(verdicts)
     return columns
+
+
+def claim_descriptions(claims: Iterable[Claim]) -> dict[str, dict[str, str]]:
+    """``claim_<slug>`` → the claim's name, what it claims and the unit of its measure."""
+    return {
+        claim_column(c.name): {"name": c.name, "claimed": c.claimed, "unit": c.unit} for c in claims
+    }

@@ -109,6 +109,19 @@ class ResultStore:
         }
         _atomic_write_bytes(self.manifest, json.dumps(manifest, indent=2, default=str).encode())
 
+    def describe_claims(self, claims: dict[str, dict[str, str]]) -> None:
+        """Add the claims' names (column → name, claim, unit) to ``study.json``."""
+        manifest = self._read_manifest()
+        known = manifest.setdefault("claims", {})
+        if all(column in known for column in claims):
+            return
+        known.update(claims)
+        _atomic_write_bytes(self.manifest, json.dumps(manifest, indent=2, default=str).encode())
+
+    def claims(self) -> dict[str, dict[str, str]]:
+        """The claims' columns → their names, what they claim and their units."""
+        return dict(self._read_manifest().get("claims", {}))
+
     def _read_manifest(self) -> dict[str, Any]:
         if not self.manifest.is_file():
             return {}

@@ -289,6 +289,8 @@ def _collect(future: Any, task: TrialTask, store: ResultStore) -> dict[str, Any]
             f"the trial did not come back from its worker ({type(error).__name__}: {error})",
         )
     outcome: TrialOutcome = future.result()
+    if outcome.claims:
+        store.describe_claims(outcome.claims)
     if outcome.log is not None and outcome.metadata is not None:
         store.write_log(task.trial.trial_id, outcome.log, outcome.metadata)
     return outcome.row

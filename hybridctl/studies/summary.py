@@ -180,21 +180,24 @@ def _worst_trials(ok: pd.DataFrame, metrics: Sequence[str], columns: Sequence[st
     return lines
 
 
-def _claims_table(ok: pd.DataFrame) -> list[str]:
+def _claims_table(ok: pd.DataFrame, described: dict[str, dict[str, str]]) -> list[str]:
     columns = [c for c in ok.columns if c.startswith("claim_") and c.endswith("_holds")]
     judged = [c for c in columns if ok[c].notna().any()]
     if not judged:
         return []
     controllers = sorted(ok["controller"].astype(str).unique())
-    lines = ["| claim | " + " | ".join(controllers) + " |", "|" + " --- |" * (1 + len(controllers))]
+    lines = ["| claim | claimed | " + " | ".join(controllers) + " |"]
+    lines.append("|" + " --- |" * (2 + len(controllers)))
     for column in judged:
         cells = []
         for controller in controllers:
             verdicts = ok.loc[ok["controller"].astype(str) == controller, column].dropna()
             held = int(sum(bool(v) for v in verdicts))
             cells.append(f"{held}/{len(verdicts)}" if len(verdicts) else "—")
-        name = column.removeprefix("claim_").removesuffix("_holds").replace("_", " ")
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        key = column.removesuffix("_holds")
+        about = described.get(key, {})
+        name = about.get("name", key.removeprefix("claim_").replace("_", " "))
+        lines.append(f"| {name} | {about.get('claimed', '')} | " + " | ".join(cells) + " |")
     return lines
 
 
@@ -271,7 +274,7 @@ def summarize(
             *_worst_trials(ok, chosen, [c for c in columns if c in ok.columns]),
             "",
         ]
-        claims = _claims_table(ok)
+        claims = _claims_table(ok, store.claims())
         if claims:
             lines += ["## Claims held (trials of status ok)", "", *claims, ""]
     failed = table[table["status"] != "ok"]

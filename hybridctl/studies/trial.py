@@ -22,7 +22,12 @@ import numpy as np
 from hybridctl.exceptions import SimulationDiverged
 from hybridctl.result import ARRAYS
 from hybridctl.studies.keys import Assignment, BaseScenario
-from hybridctl.studies.metrics import METRICS, claim_columns, comparison_metrics
+from hybridctl.studies.metrics import (
+    METRICS,
+    claim_columns,
+    claim_descriptions,
+    comparison_metrics,
+)
 from hybridctl.studies.sampling import TrialSpec
 
 __all__ = ["STATUSES", "TrialOutcome", "TrialTask", "failed_row", "run_trial"]
@@ -62,6 +67,8 @@ class TrialOutcome(NamedTuple):
     """``result.npz`` of the run (:data:`hybridctl.result.ARRAYS`), when asked and it ran."""
     metadata: str | None = None
     """``metadata.json`` of the run, with the log."""
+    claims: dict[str, dict[str, str]] | None = None
+    """The claims' columns → their names, what they claim and their units."""
 
 
 def _row(task: TrialTask) -> dict[str, Any]:
@@ -84,7 +91,10 @@ def _row(task: TrialTask) -> dict[str, Any]:
         "diverged_at_s": float("nan"),
         **dict.fromkeys(METRICS, float("nan")),
         "steps": 0,
+        "build_s": float("nan"),
         "sim_time_s": float("nan"),
+        "metrics_s": float("nan"),
+        "claims_s": float("nan"),
         "wall_time_s": float("nan"),
         "warnings": "",
         "worker": "",
@@ -148,9 +158,12 @@ def run_trial(task: TrialTask) -> TrialOutcome:
     row["worker"] = _worker_address()
     log: bytes | None = None
     metadata: str | None = None
+    described: dict[str, dict[str, str]] | None = None
     with _captured() as messages:
         try:
+            begin = time.perf_counter()
             scenario = task.base.build((*task.fixed, *task.trial.assignments))
+            row["build_s"] = time.perf_counter() - begin
             row["controller"] = str(scenario.settings.get("controller", row["controller"]))
             if hasattr(scenario.sensor, "seed"):
                 scenario.sensor.seed = task.trial.seed
@@ -166,15 +179,21 @@ def run_trial(task: TrialTask) -> TrialOutcome:
             row["steps"] = len(result)
             row["sim_time_s"] = float(result.metadata.get("wall_time_s", float("nan")))
             notes = []
+            begin = time.perf_counter()
             try:
                 row.update(comparison_metrics(scenario, result, task.t_from))
             except Exception as error:
                 notes.append(f"metrics not computed: {_one_line(error)}")
+            row["metrics_s"] = time.perf_counter() - begin
             if task.claims:
+                begin = time.perf_counter()
                 try:
-                    row.update(claim_columns(scenario.claims(result)))
+                    claims = scenario.claims(result)
+                    row.update(claim_columns(claims))
+                    described = claim_descriptions(claims)
                 except Exception as error:
                     notes.append(f"claims not computed: {_one_line(error)}")
+                row["claims_s"] = time.perf_counter() - begin
             row["message"] = "; ".join(notes)[:_MESSAGE_LENGTH]
             if task.keep_log:
                 stream = io.BytesIO()
@@ -183,4 +202,4 @@ def run_trial(task: TrialTask) -> TrialOutcome:
                 metadata = json.dumps(result.metadata, indent=2, default=str)
     row["warnings"] = "; ".join(dict.fromkeys(messages))[:_MESSAGE_LENGTH]
     row["wall_time_s"] = time.perf_counter() - start
-    return TrialOutcome(row, log, metadata)
+    return TrialOutcome(row, log, metadata, described)
