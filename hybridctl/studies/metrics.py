@@ -44,7 +44,7 @@ __all__ = [
 CHATTER_CUTOFF = 50.0
 """Frequency above which the torque's power counts as chattering [Hz]."""
 
-TOOL_SAMPLES = 20_000
+TOOL_SAMPLES = 2_000
 """At most this many instants are used for the tool-point error (the forward kinematics of
 each costs a few µs)."""
 

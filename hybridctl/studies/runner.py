@@ -120,19 +120,25 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
     count = (os.cpu_count() or 1) if workers is None else workers
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
         raise StudyError(f"the number of workers must be an integer ≥ 1; got {workers!r}")
-    cluster = LocalCluster(
-        n_workers=count,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-        silence_logs=logging.ERROR,
-    )
-    client = Client(cluster)
+    quiet = logging.getLogger("distributed")  # the scheduler and nannies log here, at INFO
+    level = quiet.level
+    quiet.setLevel(logging.WARNING if level < logging.WARNING else level)
     try:
-        yield client
+        cluster = LocalCluster(
+            n_workers=count,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        )
+        client = Client(cluster)
+        try:
+            yield client
+        finally:
+            client.close()
+            cluster.close()
     finally:
-        client.close()
-        cluster.close()
+        quiet.setLevel(level)
 
 
 def _workers(client: Client) -> int:
