@@ -15,7 +15,7 @@ import pytest
 
 from hybridctl import SimulationDiverged, simulate
 from hybridctl.plant import SampledForceSensor
-from hybridctl.scenarios import build_scenario, get_scenario
+from hybridctl.scenarios import SCENARIO_FILES, build_scenario, get_scenario, load_spec
 
 GOLDEN = Path(__file__).resolve().parent / "golden"
 
@@ -61,14 +61,24 @@ def test_paper_case_matches_both_old_loops(controller, stepper):
         _compare(result, scenario.controller, f"paper-{controller}-{path}")
 
 
+def _as_recorded(spec):
+    """The spec with its [reference] force negated: the traces were recorded when ``force`` was
+    λ_d itself (a surface that pulls the tool); today ``force`` is the surface's push and
+    λ_d = −force · sign φ(x(posture)) = −force on these surfaces, so −force gives the recorded λ_d
+    (the loop's arithmetic is what the goldens check, not the sign of the command)."""
+    force = spec["reference"]["force"]
+    spec["reference"]["force"] = [-f for f in force] if isinstance(force, list) else -float(force)
+    return spec
+
+
 @pytest.mark.parametrize("name", SHORT_SCENARIOS)
 def test_shipped_scenarios_match(name):
-    scenario = get_scenario(name, t_end=SHORT_T_END)
+    scenario = build_scenario(_as_recorded(load_spec(SCENARIO_FILES[name])), t_end=SHORT_T_END)
     _compare(_run(scenario, "compiled"), scenario.controller, name)
 
 
 def test_two_planes_match():
-    scenario = build_scenario(two_plane_spec(), t_end=SHORT_T_END)
+    scenario = build_scenario(_as_recorded(two_plane_spec()), t_end=SHORT_T_END)
     _compare(_run(scenario, "compiled"), scenario.controller, "ur5-two-planes")
 
 

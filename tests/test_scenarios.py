@@ -21,16 +21,67 @@ LOOSE = {
 }
 
 
+_RUNS: dict = {}
+
+
+def _brief_run(name):
+    """The scenario and its 1.6 s run, made once per test process and shared by the tests."""
+    if name not in _RUNS:
+        scenario = get_scenario(name, t_end=1.6)
+        _RUNS[name] = (scenario, scenario.run(progress=False))
+    return _RUNS[name]
+
+
 @pytest.mark.parametrize("name", sorted(LOOSE))
 def test_task_space_scenarios_run_briefly_within_looser_bounds(name):
-    scenario = get_scenario(name, t_end=1.6)
-    result = scenario.run(progress=False)
+    scenario, result = _brief_run(name)
     claims = {claim.name: claim for claim in scenario.claims(result)}
     position, force = LOOSE[name]
     assert claims["tool-point error on the surface"].measured <= position
     assert claims["normal force error"].measured <= force
     assert claims["constraint violation"].measured <= 1e-6
     assert claims["finite"].holds and claims["dynamics residual"].holds
+
+
+def _contact_push(scenario, result):
+    """The push of the surface on the tool along the outward normal, re-derived from the log
+    (N,) [N]: λ from the logged torques by least squares on J_Φᵀ λ = τ − M a − C v − G − f − d
+    (a = (v_{k+1} − v_k)/dt, the semi-implicit Euler step), the force on the tool −λ∇φ at the
+    logged tool point, projected on the outward normal n_out = s ∇φ/‖∇φ‖, s = sign φ at the
+    posture's tool point (read from the scenario file, not from the reference's λ_d)."""
+    constraint = scenario.constraint
+    robot, surface = constraint.robot, constraint.surfaces[0]
+    spec = scenario.settings["spec"]["reference"]
+    side = np.sign(surface.value(constraint.point(np.asarray(spec["posture"], dtype=float))))
+    dt = float(np.diff(result.t[:2])[0])
+    a = np.diff(result.v, axis=0) / dt
+    push = np.empty(len(a))
+    for k in range(len(a)):
+        q, v = result.q[k], result.v[k]
+        rhs = (
+            result.tau[k] - result.friction[k] - result.disturbance[k]
+            - robot.inverse_dynamics(q, v, a[k], check=False)
+        )  # fmt: skip
+        J = constraint.jacobian(q)
+        lam = np.linalg.lstsq(J.T, rhs, rcond=None)[0]
+        x = constraint.point(q)
+        gradient = surface.gradient(x)
+        force_on_tool = -lam[0] * gradient
+        push[k] = force_on_tool @ (side * gradient / np.linalg.norm(gradient))
+    return push
+
+
+@pytest.mark.parametrize("name", sorted(LOOSE))
+def test_shipped_surfaces_push_the_tool_with_the_commanded_force(name):
+    """[reference] force is the surface's push: the contact force re-derived from the logged
+    torques points out of the surface on every sample after the force ramp, and its size is the
+    commanded force within the scenario's (loose) force bound."""
+    scenario, result = _brief_run(name)
+    spec = scenario.settings["spec"]["reference"]
+    push = _contact_push(scenario, result)
+    after_ramp = result.t[:-1] >= float(spec.get("force_ramp", 0.5))
+    assert (push[after_ramp] > 0.0).all()
+    assert np.abs(push[after_ramp] - float(spec["force"])).max() <= LOOSE[name][1]
 
 
 def test_paper_scenario_is_listed_and_runs():

@@ -13,6 +13,14 @@ naming the key and what would be allowed. The file format, section by section::
     [reference]    kind = "circle" (center, radius, normal, period, ramp)
                    | "line" (start, end, period); and force [N], force_ramp [s],
                    posture [rad] (the redundancy target and IK start), sample_dt [s]
+                   force = 10: the surface PUSHES the tool with 10 N, along the surface's
+                   outward normal (one number, or one per surface; < 0 is a pull, which only
+                   a bilateral constraint can make). Outward is the side of the surface the
+                   tool is on, read from the posture: n_out = sign(φ(x(posture))) ∇φ. With
+                   eq. (1) the surface acts on the tool with −λ∇φ, so the commanded
+                   λ_d = −force · sign(φ(x(posture))). A posture whose tool point lies on a
+                   surface (|φ| ≤ 1e-6 m) with a non-zero force there is refused (the side
+                   is unknown): lift the posture off the surface, to the tool's side.
     [controller]   name (a key of hybridctl.registry.CONTROLLERS), and that law's gains
     [plant]        kind = "rigid" (formulation, baumgarte) | "compliant" (stiffness, damping);
                    friction = {viscous, coulomb, smoothing_velocity}
@@ -304,6 +312,10 @@ def _jsonable(value: Any) -> Any:
 def _reference(
     spec: dict[str, Any], constraint: SurfaceConstraint, t_end: float
 ) -> TaskSpaceReference:
+    """The [reference] table as a :class:`TaskSpaceReference`; ``force`` is the push of each
+    surface on the tool [N] (module docstring), turned into λ_d = −force · sign(φ(x(posture)))."""
+    from hybridctl.world.sign import push_to_multiplier
+
     kind = _choice(spec.get("kind"), {"circle", "line"}, "[reference] kind")
     needed = {"circle": {"center", "radius", "period"}, "line": {"start", "end", "period"}}[kind]
     missing = needed - set(spec)
@@ -335,7 +347,7 @@ def _reference(
     return TaskSpaceReference(
         constraint,
         path,
-        spec.get("force", 10.0),
+        push_to_multiplier(spec.get("force", 10.0), constraint, posture, "[reference] force"),
         t_end=t_end,
         posture=posture,
         sample_dt=float(spec.get("sample_dt", 2e-3)),

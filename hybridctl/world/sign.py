@@ -1,0 +1,93 @@
+r"""The contact sign, stated once: a force a user writes is the push of the surface on the tool.
+
+With eq. (1), :math:`M \ddot q + C \dot q + G + f + d + J_Φ^T λ = τ`, the surface acts on the
+constrained point with :math:`−λ ∇φ(x)` (∇φ has unit length on the shipped surfaces, so λ is a
+force [N]). Which way is "out of the surface" depends on the side the tool is on, not on how φ
+was written: the *outward normal* is the unit normal on the tool's side,
+
+.. math:: n_{out} = s\, ∇φ / ‖∇φ‖, \qquad s = \operatorname{sign} φ(x(q_{posture})),
+
+read from a configuration of the tool (a scenario's posture). A push F > 0 along n_out is then
+
+.. math:: −λ ∇φ = F\, n_{out} \iff λ = −s F,
+
+so a table below the tool (φ = z − h, the tool above: s = +1) pushes with λ < 0, and a sphere
+pushing a tool inside it (φ < 0 there: s = −1) with λ > 0. A force F < 0 is a pull, which only
+a bilateral constraint can exert.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from constraints import SurfaceConstraint
+from hybridctl.exceptions import ScenarioError
+from hybridctl.world.errors import ContactSideUnknown
+
+__all__ = ["SIDE_TOLERANCE", "multiplier_to_push", "push_to_multiplier", "tool_sides"]
+
+SIDE_TOLERANCE = 1e-6
+"""|φ(x(q))| [m] at or below which the tool point counts as on a surface, its side unknown."""
+
+
+def tool_sides(constraint: SurfaceConstraint, q: np.ndarray) -> np.ndarray:
+    """s_i = sign φ_i(x(q)) (m,): +1 where the tool point is on the side ∇φ_i points to, −1 on the
+    other, 0 on the surface (|φ_i| ≤ :data:`SIDE_TOLERANCE`)."""
+    phi = constraint.phi(q)
+    return np.where(np.abs(phi) <= SIDE_TOLERANCE, 0.0, np.sign(phi))
+
+
+def push_to_multiplier(
+    force: Any,
+    constraint: SurfaceConstraint,
+    q: np.ndarray,
+    where: str = "force",
+) -> np.ndarray | Callable[[float], np.ndarray]:
+    """λ_d = −s F: the multiplier of a push F of each surface on the tool (module docstring).
+
+    Args:
+        force: F [N], one number for every surface or one per surface (m,), or a function of
+            t [s] returning them; > 0 pushes the tool out of the surface, < 0 pulls it.
+        constraint: the surfaces.
+        q: a configuration of the tool on its side of the surfaces (a scenario's posture) (nq,).
+        where: the key named in error messages.
+
+    Returns:
+        λ_d (m,) [N], or a function of t returning it for a callable ``force``.
+
+    Raises:
+        ScenarioError: ``force`` is not finite numbers, one or m of them.
+        ContactSideUnknown: a non-zero force on a surface that the tool point at q lies on.
+    """
+    sides = tool_sides(constraint, q)
+    phi = constraint.phi(q)
+
+    def check_side(values: np.ndarray) -> None:
+        for i in np.flatnonzero((values != 0.0) & (sides == 0.0)).tolist():
+            raise ContactSideUnknown(where, int(i), float(phi[i]), SIDE_TOLERANCE)
+
+    if callable(force):
+        check_side(np.ones(constraint.m))
+        return lambda t: -sides * np.asarray(force(t), dtype=float)
+    try:
+        values = np.atleast_1d(np.asarray(force, dtype=float))
+    except (TypeError, ValueError):
+        values = np.full(0, np.nan)
+    m = constraint.m
+    if values.ndim != 1 or values.size not in (1, m) or not np.isfinite(values).all():
+        raise ScenarioError(
+            f"{where} must be a finite number or {m} of them (one per surface), the push of each "
+            f"surface on the tool [N]; got {force!r}"
+        )
+    values = np.broadcast_to(values, (m,)).astype(float)
+    check_side(values)
+    return np.where(values == 0.0, 0.0, -sides * values)
+
+
+def multiplier_to_push(lam: np.ndarray, sides: np.ndarray) -> np.ndarray:
+    """F = −s λ (…, m) [N]: the push of each surface on the tool from multipliers λ (…, m) in
+    the sign of eq. (1), with the tool's sides s (m,) from :func:`tool_sides`."""
+    return -np.asarray(sides, dtype=float) * np.asarray(lam, dtype=float)
