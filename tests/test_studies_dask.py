@@ -165,3 +165,33 @@ tool_error_rms = 1000.0
     assert tuned.name == "ur5-plane-tuned"
     gains = load_spec(second.best_scenario)["controller"]
     assert gains["k1"] == pytest.approx(second.best_params["controller.k1"])
+
+
+def test_the_study_command_runs_a_study_file_on_its_own_cluster(tmp_path, capsys):
+    import argparse
+
+    from hybridctl.studies.commands import add_commands
+
+    path = tmp_path / "s.toml"
+    path.write_text(
+        """
+[study]
+name = "cli"
+scenario = "paper"
+[study.set]
+"simulation.t_end" = 0.25
+"simulation.dt" = 1e-3
+[study.axes]
+"controller.name" = ["fnn-smc", "smc", "computed-torque"]
+"""
+    )
+    parser = argparse.ArgumentParser()
+    add_commands(parser.add_subparsers(dest="command", required=True))
+    out = tmp_path / "out"
+    argv = ["study", str(path), "--out", str(out), "--workers", "1", "--trials", "2", "-q"]
+    args = parser.parse_args(argv)
+    assert args.handler(args) == 0
+    printed = capsys.readouterr().out.strip()
+    assert printed.count("\n") == 0 and printed.startswith("study cli: 2 trials run")
+    assert (out / "report.md").is_file() and (out / "figures" / "controller.name.png").is_file()
+    assert list(load_results(out)["controller.name"]) == ["fnn-smc", "smc"]

@@ -113,6 +113,7 @@ def _cmd_studies(args: argparse.Namespace) -> int:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
+    from hybridctl.studies.summary import summarize
     from hybridctl.studies.tuning import load_tuning, run_tuning
 
     out = None
@@ -128,6 +129,9 @@ def _cmd_tune(args: argparse.Namespace) -> int:
             workers=args.workers,
             progress=_progress(args),
         )
+        if not args.no_summary:
+            metrics = ["objective", *tuning.objective]
+            summarize(outcome.out, metrics=metrics)
     except KeyboardInterrupt:
         print(
             f"hybridctl tune: interrupted; the candidates told so far are in the storage "
@@ -200,4 +204,5 @@ def add_commands(subparsers: Any) -> None:
     tune.add_argument("file", help="tuning .toml file, or a shipped one's name")
     _cluster_options(tune, "candidates in all, over every run of this tuning ([tune] trials)")
     tune.add_argument("--storage", metavar="URL", help="Optuna storage (sqlite:///OUT/tune.db)")
+    tune.add_argument("--no-summary", action="store_true", help="no figures and report.md")
     tune.set_defaults(handler=_cmd_tune)

@@ -128,7 +128,7 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
             n_workers=count,
             threads_per_worker=1,
             processes=True,
-            dashboard_address=None,
+            dashboard_address=":0",  # any free port (the HTTP routes start regardless)
             silence_logs=logging.ERROR,
         )
         client = Client(cluster)

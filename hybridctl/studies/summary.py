@@ -112,9 +112,8 @@ def _axis_figure(
                 for label in labels:
                     lost = int(sum(_label(v) == label for v in mine[column]))
                     ticks.append(f"{label}\n({lost} failed)" if lost else label)
-                axis.boxplot(
-                    [g if len(g) else [np.nan] for g in groups], tick_labels=ticks, showfliers=True
-                )
+                axis.boxplot([g if len(g) else [np.nan] for g in groups], showfliers=True)
+                axis.set_xticks(range(1, len(ticks) + 1), ticks)
                 axis.tick_params(axis="x", labelrotation=30, labelsize=7)
             else:
                 xs = x.to_numpy(dtype=float)
