@@ -375,3 +375,32 @@ def test_an_unreachable_scheduler_is_a_one_line_error(tmp_path, monkeypatch):
         StudyError, match=r"cannot reach the Dask scheduler at tcp://127\.0\.0\.1:9"
     ):
         run_study(study, tmp_path, scheduler="tcp://127.0.0.1:9", progress=False)
+
+
+def test_a_tuning_checks_its_objective_and_writes_the_best_of_a_python_scenario(tmp_path):
+    import optuna
+
+    from hybridctl.studies.tuning import Parameter, Tuning, _write_best
+
+    worlds = Study("pt", "paper", fixed={"simulation.t_end": 0.3})
+    space = (Parameter("simulation.dt", 1e-4, 1e-3, log=True),)
+    with pytest.raises(StudyError, match="'force_rms' is not a metric"):
+        Tuning(worlds, space, {"force_rms": 1.0})
+    with pytest.raises(AxisError, match="both tuned and set"):
+        Tuning(worlds, (Parameter("simulation.t_end", 0.3, 0.5),), {"force_error_rms": 1.0})
+    tuning = Tuning(worlds, space, {"force_error_rms": 1.0, "phi_max": 2.0}, aggregate="worst")
+    rows = [{"status": "ok", "force_error_rms": 0.5, "phi_max": 0.1}, {"status": "diverged"}]
+    assert tuning.world_value(rows[0]) == pytest.approx(0.7)
+    assert tuning.value(rows) == tuning.penalty == 1e3
+    study = optuna.create_study(study_name="pt")
+    distribution = optuna.distributions.FloatDistribution(1e-4, 1e-3, log=True)
+    study.add_trial(
+        optuna.trial.create_trial(
+            params={"simulation.dt": 2e-4}, distributions={"simulation.dt": distribution}, value=0.7
+        )
+    )
+    store = ResultStore(tmp_path)
+    outcome = _write_best(tuning, study, BaseScenario.resolve("paper"), store, "memory", 1, 0)
+    assert outcome.best_scenario is None  # the paper is built in Python: no scenario file
+    written = tomllib.loads(outcome.best_params_path.read_text())
+    assert written["best"]["parameters"] == {"simulation.dt": 2e-4}

@@ -74,14 +74,19 @@ def _is_discrete(values: pd.Series, grid: bool) -> bool:
 
 
 def _axis_figure(
-    table: pd.DataFrame, column: str, grid: bool, metrics: Sequence[str], path: Path
+    table: pd.DataFrame,
+    column: str,
+    described: dict[str, Any],
+    metrics: Sequence[str],
+    path: Path,
 ) -> Path:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     by_controller = column not in ("controller.name", "controller")
     controllers = sorted(table["controller"].astype(str).unique()) if by_controller else ["all"]
-    discrete = _is_discrete(table[column], grid)
+    discrete = _is_discrete(table[column], "values" in described)
+    logarithmic = described.get("distribution") == "log-uniform"
     every = list(dict.fromkeys(_label(v) for v in table[column].dropna()))
     failed = table["status"] != "ok"
     failed_rows = table[failed]
@@ -118,6 +123,8 @@ def _axis_figure(
             else:
                 xs = x.to_numpy(dtype=float)
                 axis.scatter(xs, y, s=8, alpha=0.6)
+                if logarithmic:
+                    axis.set_xscale("log")
                 if len(xs) >= 4:
                     order = np.argsort(xs)
                     edges = np.quantile(xs, np.linspace(0, 1, min(8, len(xs) // 2) + 1))
@@ -238,7 +245,7 @@ def summarize(
                     _axis_figure(
                         table,
                         column,
-                        "values" in axis,
+                        axis,
                         chosen,
                         store.out / "figures" / f"{_slug(column)}.png",
                     )
