@@ -33,7 +33,16 @@ from hybridctl.studies.trial import TrialOutcome, TrialTask, failed_row, run_tri
 if TYPE_CHECKING:
     from distributed import Client
 
-__all__ = ["StudyOutcome", "StudyPlan", "dask_client", "plan", "run_study"]
+__all__ = [
+    "StudyOutcome",
+    "StudyPlan",
+    "collect",
+    "connected",
+    "dask_client",
+    "plan",
+    "run_study",
+    "worker_count",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -141,13 +150,6 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
         quiet.setLevel(level)
 
 
-def _workers(client: Client) -> int:
-    try:
-        return max(1, len(client.scheduler_info()["workers"]))
-    except Exception:  # only sizes the batches
-        return 1
-
-
 def run_study(
     study: Study,
     out: str | Path | None = None,
@@ -196,60 +198,64 @@ def run_study(
         logger.info("%s: %d trials already finished in %s", study.name, skipped, store.out)
     ran = 0
     if pending:
-        if client is not None:
-            ran = _run_on(
-                client,
-                pending,
-                store,
-                len(prepared.tasks),
-                skipped,
-                progress,
-                retries,
-                flush_seconds,
-                on_row,
-                study.name,
-            )
-        else:
-            with dask_client(scheduler, workers) as own:
-                ran = _run_on(
-                    own,
-                    pending,
-                    store,
-                    len(prepared.tasks),
-                    skipped,
-                    progress,
-                    retries,
-                    flush_seconds,
-                    on_row,
-                    study.name,
-                )
+        settings = _Settings(len(prepared.tasks), skipped, progress, retries, flush_seconds, on_row)
+        with connected(client, scheduler, workers) as active:
+            ran = _run_on(active, study.name, pending, store, settings)
     store.consolidate()
     return StudyOutcome(store.out, store.table(), ran, skipped, time.perf_counter() - start)
 
 
+class _Settings(NamedTuple):
+    """How :func:`_run_on` runs and reports."""
+
+    total: int
+    skipped: int
+    progress: bool | None
+    retries: int
+    flush_seconds: float
+    on_row: Callable[[dict[str, Any]], None] | None
+
+
+@contextmanager
+def connected(
+    client: Client | None, scheduler: str | None, workers: int | None
+) -> Iterator[Client]:
+    """``client`` when given (left open), else a new one of :func:`dask_client`."""
+    if client is not None:
+        yield client
+        return
+    with dask_client(scheduler, workers) as own:
+        yield own
+
+
+def worker_count(client: Client) -> int:
+    """Workers of the cluster now (at least 1)."""
+    try:
+        return max(1, len(client.scheduler_info()["workers"]))
+    except Exception:  # only sizes what runs at once
+        return 1
+
+
 def _run_on(
-    client: Client,
-    pending: list[TrialTask],
-    store: ResultStore,
-    total: int,
-    skipped: int,
-    progress: bool | None,
-    retries: int,
-    flush_seconds: float,
-    on_row: Callable[[dict[str, Any]], None] | None,
-    name: str,
+    client: Client, name: str, pending: list[TrialTask], store: ResultStore, settings: _Settings
 ) -> int:
     from distributed import as_completed
 
     token = uuid.uuid4().hex[:8]
     futures = {
         client.submit(
-            run_trial, task, key=f"trial-{task.trial.trial_id}-{token}", retries=retries, pure=False
+            run_trial,
+            task,
+            key=f"trial-{task.trial.trial_id}-{token}",
+            retries=settings.retries,
+            pure=False,
         ): task
         for task in pending
     }
-    show = sys.stderr.isatty() if progress is None else progress
-    bar = tqdm(total=total, initial=skipped, unit="trial", desc=name, disable=not show)
+    show = sys.stderr.isatty() if settings.progress is None else settings.progress
+    bar = tqdm(
+        total=settings.total, initial=settings.skipped, unit="trial", desc=name, disable=not show
+    )
     buffer: list[dict[str, Any]] = []
     failed = ran = 0
     last_flush = time.monotonic()
@@ -263,15 +269,15 @@ def _run_on(
     try:
         for future in as_completed(list(futures)):
             task = futures.pop(future)
-            row = _collect(future, task, store)
+            row = collect(future, task, store)
             buffer.append(row)
             ran += 1
             failed += row["status"] != "ok"
             bar.update(1)
             bar.set_postfix(failed=failed, refresh=False)
-            if on_row is not None:
-                on_row(row)
-            if time.monotonic() - last_flush >= flush_seconds:
+            if settings.on_row is not None:
+                settings.on_row(row)
+            if time.monotonic() - last_flush >= settings.flush_seconds:
                 flush()
     finally:
         bar.close()
@@ -283,7 +289,7 @@ def _run_on(
     return ran
 
 
-def _collect(future: Any, task: TrialTask, store: ResultStore) -> dict[str, Any]:
+def collect(future: Any, task: TrialTask, store: ResultStore) -> dict[str, Any]:
     """The row of a finished future (its log written when it carries one)."""
     if future.status != "finished":
         try:

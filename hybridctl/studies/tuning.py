@@ -393,31 +393,109 @@ class TuningOutcome(NamedTuple):
     """``best.toml``, the tuned scenario (None for a scenario built in Python)."""
 
 
-def _candidate_tasks(
-    tuning: Tuning,
-    base: BaseScenario,
-    t_from: float,
-    worlds: list[TrialSpec],
-    number: int,
-    values: dict[str, Any],
-) -> list[TrialTask]:
-    fixed = tuning.worlds.fixed_assignments()
-    assignments = tuple(Assignment(p.path, values[p.column], p.scale) for p in tuning.parameters)
-    tasks = []
-    for world in worlds:
-        params = {**{p.column: values[p.column] for p in tuning.parameters}, **world.params}
-        text = json.dumps([number, base.identity(), plain(params), world.trial_id], sort_keys=True)
-        spec = TrialSpec(
-            hashlib.sha256(text.encode()).hexdigest()[:16],
-            world.position,
-            world.sample,
-            world.repeat,
-            world.seed,
-            params,
-            (*assignments, *world.assignments),
+@dataclass
+class _TuningRun:
+    """One run of a tuning: its candidates asked, evaluated on the worlds, told."""
+
+    tuning: Tuning
+    optuna_study: Any
+    base: BaseScenario
+    t_from: float
+    worlds: list[TrialSpec]
+    store: ResultStore
+
+    def tasks(self, number: int, values: dict[str, Any]) -> list[TrialTask]:
+        """Candidate ``number``'s trials: its values in each world."""
+        tuning = self.tuning
+        fixed = tuning.worlds.fixed_assignments()
+        assignments = tuple(
+            Assignment(p.path, values[p.column], p.scale) for p in tuning.parameters
         )
-        tasks.append(TrialTask(tuning.name, base, fixed, spec, t_from, False, False))
-    return tasks
+        tasks = []
+        for world in self.worlds:
+            params = {**{p.column: values[p.column] for p in tuning.parameters}, **world.params}
+            text = json.dumps(
+                [number, self.base.identity(), plain(params), world.trial_id], sort_keys=True
+            )
+            spec = TrialSpec(
+                hashlib.sha256(text.encode()).hexdigest()[:16],
+                world.position,
+                world.sample,
+                world.repeat,
+                world.seed,
+                params,
+                (*assignments, *world.assignments),
+            )
+            tasks.append(TrialTask(tuning.name, self.base, fixed, spec, self.t_from, False, False))
+        return tasks
+
+    def evaluate(
+        self, client: Client, done: int, target: int, progress: bool | None, retries: int
+    ) -> int:
+        """Ask, evaluate and tell candidates until ``target`` are told; the number told now.
+
+        Up to ``tuning.parallel`` candidates (one per worker by default) are in flight; a
+        candidate is told when all its worlds are back, and its rows are written then."""
+        from distributed import as_completed
+
+        from hybridctl.studies.runner import collect, worker_count
+
+        tuning, optuna_study = self.tuning, self.optuna_study
+        parallel = tuning.parallel or worker_count(client)
+        token = uuid.uuid4().hex[:8]
+        in_flight: dict[int, dict[str, Any]] = {}
+        owner: dict[Any, tuple[int, TrialTask]] = {}
+        completed = as_completed()
+        show = sys.stderr.isatty() if progress is None else progress
+        bar = tqdm(total=target, initial=done, unit="candidate", desc=tuning.name, disable=not show)
+        ran = 0
+
+        def launch() -> None:
+            trial = optuna_study.ask()
+            values = {p.column: plain(p.suggest(trial)) for p in tuning.parameters}
+            tasks = self.tasks(trial.number, values)
+            in_flight[trial.number] = {"trial": trial, "rows": [], "expected": len(tasks)}
+            for task in tasks:
+                future = client.submit(
+                    run_trial,
+                    task,
+                    key=f"tune-{trial.number}-{task.trial.trial_id}-{token}",
+                    retries=retries,
+                    pure=False,
+                )
+                owner[future] = (trial.number, task)
+                completed.add(future)
+
+        try:
+            while done + len(in_flight) < target and len(in_flight) < parallel:
+                launch()
+            for future in completed:
+                number, task = owner.pop(future)
+                entry = in_flight[number]
+                entry["rows"].append(collect(future, task, self.store))
+                if len(entry["rows"]) < entry["expected"]:
+                    continue
+                rows = entry["rows"]
+                value = tuning.value(rows)
+                trial = entry["trial"]
+                trial.set_user_attr("worlds_failed", sum(r["status"] != "ok" for r in rows))
+                optuna_study.tell(trial, value)
+                for row in rows:
+                    row["tune_trial"] = number
+                    row["objective"] = value
+                self.store.append(rows)
+                del in_flight[number]
+                done += 1
+                ran += 1
+                bar.update(1)
+                bar.set_postfix(best=f"{optuna_study.best_value:.4g}", refresh=False)
+                while done + len(in_flight) < target and len(in_flight) < parallel:
+                    launch()
+        finally:
+            bar.close()
+            if owner:
+                client.cancel(list(owner))
+        return ran
 
 
 def run_tuning(
@@ -450,7 +528,7 @@ def run_tuning(
     """
     import optuna
 
-    from hybridctl.studies.runner import _collect, dask_client
+    from hybridctl.studies.runner import connected
 
     target = tuning.trials if trials is None else _positive_integer(trials, "the number of trials")
     base, t_from, worlds = validate_tuning(tuning)
@@ -487,116 +565,11 @@ def run_tuning(
     ran = 0
     done = told()
     if done < target:
-        if client is not None:
-            ran = _tune_on(
-                client,
-                tuning,
-                optuna_study,
-                base,
-                t_from,
-                worlds,
-                store,
-                done,
-                target,
-                progress,
-                retries,
-                _collect,
-            )
-        else:
-            with dask_client(scheduler, workers) as own:
-                ran = _tune_on(
-                    own,
-                    tuning,
-                    optuna_study,
-                    base,
-                    t_from,
-                    worlds,
-                    store,
-                    done,
-                    target,
-                    progress,
-                    retries,
-                    _collect,
-                )
+        run = _TuningRun(tuning, optuna_study, base, t_from, worlds, store)
+        with connected(client, scheduler, workers) as active:
+            ran = run.evaluate(active, done, target, progress, retries)
     store.consolidate()
     return _write_best(tuning, optuna_study, base, store, url, told(), ran)
-
-
-def _tune_on(
-    client: Client,
-    tuning: Tuning,
-    optuna_study: Any,
-    base: BaseScenario,
-    t_from: float,
-    worlds: list[TrialSpec],
-    store: ResultStore,
-    done: int,
-    target: int,
-    progress: bool | None,
-    retries: int,
-    collect: Any,
-) -> int:
-    from distributed import as_completed
-
-    try:
-        workers = max(1, len(client.scheduler_info()["workers"]))
-    except Exception:  # only sizes the batches
-        workers = 1
-    parallel = tuning.parallel or workers
-    token = uuid.uuid4().hex[:8]
-    in_flight: dict[int, dict[str, Any]] = {}
-    owner: dict[Any, tuple[int, TrialTask]] = {}
-    completed = as_completed()
-    show = sys.stderr.isatty() if progress is None else progress
-    bar = tqdm(total=target, initial=done, unit="candidate", desc=tuning.name, disable=not show)
-    ran = 0
-
-    def launch() -> None:
-        trial = optuna_study.ask()
-        values = {p.column: plain(p.suggest(trial)) for p in tuning.parameters}
-        tasks = _candidate_tasks(tuning, base, t_from, worlds, trial.number, values)
-        in_flight[trial.number] = {"trial": trial, "rows": [], "expected": len(tasks)}
-        for task in tasks:
-            future = client.submit(
-                run_trial,
-                task,
-                key=f"tune-{trial.number}-{task.trial.trial_id}-{token}",
-                retries=retries,
-                pure=False,
-            )
-            owner[future] = (trial.number, task)
-            completed.add(future)
-
-    try:
-        while done + len(in_flight) < target and len(in_flight) < parallel:
-            launch()
-        for future in completed:
-            number, task = owner.pop(future)
-            entry = in_flight[number]
-            entry["rows"].append(collect(future, task, store))
-            if len(entry["rows"]) < entry["expected"]:
-                continue
-            rows = entry["rows"]
-            value = tuning.value(rows)
-            trial = entry["trial"]
-            trial.set_user_attr("worlds_failed", sum(r["status"] != "ok" for r in rows))
-            optuna_study.tell(trial, value)
-            for row in rows:
-                row["tune_trial"] = number
-                row["objective"] = value
-            store.append(rows)
-            del in_flight[number]
-            done += 1
-            ran += 1
-            bar.update(1)
-            bar.set_postfix(best=f"{optuna_study.best_value:.4g}", refresh=False)
-            while done + len(in_flight) < target and len(in_flight) < parallel:
-                launch()
-    finally:
-        bar.close()
-        if owner:
-            client.cancel(list(owner))
-    return ran
 
 
 def _with_controller(spec: dict[str, Any], name: str) -> dict[str, Any]:
