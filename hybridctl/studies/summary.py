@@ -74,14 +74,19 @@ def _is_discrete(values: pd.Series, grid: bool) -> bool:
 
 
 def _axis_figure(
-    table: pd.DataFrame, column: str, grid: bool, metrics: Sequence[str], path: Path
+    table: pd.DataFrame,
+    column: str,
+    described: dict[str, Any],
+    metrics: Sequence[str],
+    path: Path,
 ) -> Path:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     by_controller = column not in ("controller.name", "controller")
     controllers = sorted(table["controller"].astype(str).unique()) if by_controller else ["all"]
-    discrete = _is_discrete(table[column], grid)
+    discrete = _is_discrete(table[column], "values" in described)
+    logarithmic = described.get("distribution") == "log-uniform"
     every = list(dict.fromkeys(_label(v) for v in table[column].dropna()))
     failed = table["status"] != "ok"
     failed_rows = table[failed]
@@ -112,13 +117,14 @@ def _axis_figure(
                 for label in labels:
                     lost = int(sum(_label(v) == label for v in mine[column]))
                     ticks.append(f"{label}\n({lost} failed)" if lost else label)
-                axis.boxplot(
-                    [g if len(g) else [np.nan] for g in groups], tick_labels=ticks, showfliers=True
-                )
+                axis.boxplot([g if len(g) else [np.nan] for g in groups], showfliers=True)
+                axis.set_xticks(range(1, len(ticks) + 1), ticks)
                 axis.tick_params(axis="x", labelrotation=30, labelsize=7)
             else:
                 xs = x.to_numpy(dtype=float)
                 axis.scatter(xs, y, s=8, alpha=0.6)
+                if logarithmic:
+                    axis.set_xscale("log")
                 if len(xs) >= 4:
                     order = np.argsort(xs)
                     edges = np.quantile(xs, np.linspace(0, 1, min(8, len(xs) // 2) + 1))
@@ -180,21 +186,24 @@ def _worst_trials(ok: pd.DataFrame, metrics: Sequence[str], columns: Sequence[st
     return lines
 
 
-def _claims_table(ok: pd.DataFrame) -> list[str]:
+def _claims_table(ok: pd.DataFrame, described: dict[str, dict[str, str]]) -> list[str]:
     columns = [c for c in ok.columns if c.startswith("claim_") and c.endswith("_holds")]
     judged = [c for c in columns if ok[c].notna().any()]
     if not judged:
         return []
     controllers = sorted(ok["controller"].astype(str).unique())
-    lines = ["| claim | " + " | ".join(controllers) + " |", "|" + " --- |" * (1 + len(controllers))]
+    lines = ["| claim | claimed | " + " | ".join(controllers) + " |"]
+    lines.append("|" + " --- |" * (2 + len(controllers)))
     for column in judged:
         cells = []
         for controller in controllers:
             verdicts = ok.loc[ok["controller"].astype(str) == controller, column].dropna()
             held = int(sum(bool(v) for v in verdicts))
             cells.append(f"{held}/{len(verdicts)}" if len(verdicts) else "—")
-        name = column.removeprefix("claim_").removesuffix("_holds").replace("_", " ")
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        key = column.removesuffix("_holds")
+        about = described.get(key, {})
+        name = about.get("name", key.removeprefix("claim_").replace("_", " "))
+        lines.append(f"| {name} | {about.get('claimed', '')} | " + " | ".join(cells) + " |")
     return lines
 
 
@@ -236,7 +245,7 @@ def summarize(
                     _axis_figure(
                         table,
                         column,
-                        "values" in axis,
+                        axis,
                         chosen,
                         store.out / "figures" / f"{_slug(column)}.png",
                     )
@@ -271,7 +280,7 @@ def summarize(
             *_worst_trials(ok, chosen, [c for c in columns if c in ok.columns]),
             "",
         ]
-        claims = _claims_table(ok)
+        claims = _claims_table(ok, store.claims())
         if claims:
             lines += ["## Claims held (trials of status ok)", "", *claims, ""]
     failed = table[table["status"] != "ok"]
