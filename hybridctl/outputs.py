@@ -22,7 +22,9 @@ import multiprocessing
 import os
 import queue
 import signal
+import sys
 import tempfile
+import threading
 import time
 from collections.abc import Callable, Iterator
 from datetime import datetime, timezone
@@ -147,16 +149,16 @@ class RunInterrupted(KeyboardInterrupt):
 
 
 # ------------------------------------------------------------------------------ the folder
-def _probe(folder: Path) -> None:
-    """Create and remove a file in ``folder`` (root writes through permission bits)."""
+def _not_writable(folder: Path) -> str | None:
+    """Why no file can be created in ``folder``, or None: a file is created and removed (root
+    writes through permission bits, so they are not read)."""
     try:
         descriptor, name = tempfile.mkstemp(prefix=".hybridctl-probe-", dir=folder)
     except OSError as error:
-        raise OutputError(
-            f"cannot write in {folder} ({error.strerror or error}): choose another output folder"
-        ) from None
+        return error.strerror or str(error)
     os.close(descriptor)
     os.unlink(name)
+    return None
 
 
 def check_output_folder(path: str | Path) -> Path:
@@ -183,7 +185,13 @@ def check_output_folder(path: str | Path) -> Path:
         raise OutputError(
             f"the output folder {path} cannot be created: {existing} is a file, not a folder"
         )
-    _probe(existing)
+    reason = _not_writable(existing)
+    if reason is not None:
+        if existing == path:
+            raise OutputError(f"cannot write in the output folder {path} ({reason})")
+        raise OutputError(
+            f"cannot create the output folder {path}: {existing} is not writable ({reason})"
+        )
     return path
 
 
@@ -503,7 +511,8 @@ def _end_workers(workers: dict[str, Any], *, finished: bool) -> None:
 
 
 class _Clock:
-    """The simulated time an observer last saw [s] (to say where a run was interrupted)."""
+    """The simulated time a run reached [s], as its observer last saw it or once it has ended
+    (to say where a run was interrupted)."""
 
     def __init__(self, observer: Any) -> None:
         self.time: float | None = None
@@ -528,6 +537,51 @@ def _interruption(error: BaseException) -> KeyboardInterrupt | None:
         chain.append(link)
         link = link.__cause__ or link.__context__
     return None
+
+
+class _Interrupts:
+    """Counts the SIGINTs (Ctrl-C) received during a run, each then handled as before (a
+    KeyboardInterrupt).
+
+    numba swallows a KeyboardInterrupt raised while it compiles a kernel (llvmlite's ctypes
+    callback reports it as "Exception ignored …" with its traceback, and the compilation goes
+    on); :meth:`check` raises it again once the simulation returns, and such reports of a
+    KeyboardInterrupt are not printed meanwhile. Only in the main thread, and only when
+    Python's handler is in place (not where SIGINT is ignored).
+    """
+
+    def __init__(self) -> None:
+        self.count = 0
+        self._previous: Any = None
+        self._unraisable_hook: Any = None
+
+    def __enter__(self) -> _Interrupts:
+        current = signal.getsignal(signal.SIGINT)
+        if threading.current_thread() is threading.main_thread() and callable(current):
+            self._previous = current
+            signal.signal(signal.SIGINT, self._handle)
+            self._unraisable_hook = sys.unraisablehook
+            sys.unraisablehook = self._unraisable
+        return self
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        self.count += 1
+        self._previous(signum, frame)
+
+    def _unraisable(self, unraisable: Any) -> None:
+        if self.count and issubclass(unraisable.exc_type, KeyboardInterrupt):
+            return  # raised again by check()
+        self._unraisable_hook(unraisable)
+
+    def check(self) -> None:
+        """Raise KeyboardInterrupt if a Ctrl-C was received (and swallowed on its way)."""
+        if self.count:
+            raise KeyboardInterrupt
+
+    def __exit__(self, *exc_info: object) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            sys.unraisablehook = self._unraisable_hook
 
 
 # ----------------------------------------------------------------------------------- a run
@@ -564,9 +618,9 @@ def run_scenario(
     """
     started = time.perf_counter()
     clock = _Clock(observer)
-    with OutputFolder(out) as folder:
+    with OutputFolder(out) as folder, _Interrupts() as interrupts:
         try:
-            result, claims, files = _run_into(folder, scenario, replay, progress, clock.observer)
+            result, claims, files = _run_into(folder, scenario, replay, progress, clock, interrupts)
         except (KeyboardInterrupt, SystemError) as error:
             interrupt = _interruption(error)
             if interrupt is None:
@@ -583,11 +637,14 @@ def _run_into(
     scenario: Scenario,
     replay: bool,
     progress: bool | None,
-    observer: Any,
+    clock: _Clock,
+    interrupts: _Interrupts,
 ) -> tuple[SimulationResult, list[Claim], list[Path]]:
     out = folder.path
     if "fork" not in multiprocessing.get_all_start_methods():
-        result = scenario.run(progress=progress, observer=observer)
+        result = scenario.run(progress=progress, observer=clock.observer)
+        clock.time = float(result.t[-1])
+        interrupts.check()
         claims = scenario.claims(result)
         folder.begin()
         files = _write_all(scenario, result, claims, out, replay)
@@ -609,7 +666,9 @@ def _run_into(
     try:
         for worker in workers.values():
             worker.start()
-        result = scenario.run(progress=progress, observer=observer)
+        result = scenario.run(progress=progress, observer=clock.observer)
+        clock.time = float(result.t[-1])
+        interrupts.check()
         folder.begin()
         result.save(out)
         go.set()

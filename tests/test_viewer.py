@@ -9,9 +9,12 @@ save screenshots to ``test-artifacts/`` at the root of the repository.
 from __future__ import annotations
 
 import os
+import queue
+import signal
 import subprocess
 import sys
 import textwrap
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -328,6 +331,63 @@ def test_live_session_follows_display_and_leaves_no_process(
     assert not leftovers, f"meshcat processes left: {leftovers}"
 
 
+@pytest.mark.browser
+def test_paper_view_shows_the_run_then_writes_its_replay_and_ends_on_ctrl_c(
+    page: Any, paper_arm: robots.Robot, tmp_path: Path
+) -> None:
+    """``hybridctl paper --view``: the live page fills while the run goes on, the outputs
+    (replay included) are written, and the live replay that follows ends on Ctrl-C (it plays
+    until then by design), leaving no process."""
+    psutil = pytest.importorskip("psutil")
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "hybridctl", "paper", "--view", "--t-end", "0.5", "-q"]
+    process = subprocess.Popen(
+        [*command, "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=dict(os.environ, BROWSER="true"),  # `true URL`: no browser of the user's opens
+    )
+    lines: queue.Queue[str] = queue.Queue()
+    assert process.stdout is not None
+    reader = threading.Thread(target=lambda: [lines.put(line) for line in process.stdout])
+    reader.start()
+
+    def next_line_with(text: str, timeout: float) -> str:
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                line = lines.get(timeout=max(deadline - time.monotonic(), 0.01))
+            except queue.Empty:
+                pytest.fail(f"`{' '.join(command)}` printed no line with {text!r} in {timeout} s")
+            if text in line:
+                return line
+
+    owned: list[Any] = []
+    try:
+        url = next_line_with("live viewer at", 120).split()[3].rstrip(":")
+        assert url.startswith("http://127.0.0.1:")
+        owned = psutil.Process(process.pid).children(recursive=True)
+        page.goto(url, timeout=TIMEOUT_MS)
+        meshes = len(paper_arm.visual_model.geometryObjects)
+        assert _wait_for_scene(page, meshes, animated=False)["robot_meshes"] == meshes
+        next_line_with("written to", 120)  # hung here, in the replay worker, before the fix
+        owned += psutil.Process(process.pid).children(recursive=True)
+        replay = out / "replay.html"
+        assert replay.stat().st_size > 500_000 and "</html>" in replay.read_text()[-200:]
+        assert not (out / "INCOMPLETE").exists()
+        process.send_signal(signal.SIGINT)  # ends the live replay, as a person would
+        _, stderr = process.communicate(timeout=60)
+    finally:
+        process.kill()
+        reader.join(timeout=10)
+    assert "Traceback" not in stderr, stderr
+    assert process.returncode == 0, stderr
+    time.sleep(0.5)
+    survivors = [p for p in owned if p.is_running() and p.status() != psutil.STATUS_ZOMBIE]
+    assert not survivors, f"processes of the command survived it: {survivors}"
+
+
 # ------------------------------------------------------------------- server and live, no browser
 def test_server_serves_on_loopback_only_by_default() -> None:
     psutil = pytest.importorskip("psutil")
@@ -342,6 +402,43 @@ def test_server_serves_on_loopback_only_by_default() -> None:
         # meshcat's own module: its web server listens on every interface.
         assert listening(server) - {"127.0.0.1"}
     assert not server.running
+
+
+def _draw_in_a_fork(parent_server: MeshcatServer, results: Any) -> None:
+    import meshcat.geometry as mg  # imported by hybridctl.viewer (which hides its warning)
+
+    try:
+        parent_server.close()  # a forked copy: must leave the parent's server alone
+        with MeshcatServer(start_timeout=20.0, response_timeout=20.0) as server:
+            server.connect()["probe"].set_object(mg.Box([0.1, 0.1, 0.1]))
+        results.put("drawn")
+    except BaseException as error:
+        results.put(f"{type(error).__name__}: {error}")
+
+
+def test_a_forked_child_draws_while_its_parent_holds_a_client() -> None:
+    """The output workers of `--view`: forked once the live viewer's client exists. They used
+    the parent's ZeroMQ context, and waited forever for their server's first answer."""
+    import multiprocessing
+
+    import meshcat.geometry as mg
+
+    context = multiprocessing.get_context("fork")
+    with MeshcatServer() as parent_server:
+        parent_server.connect()  # ZeroMQ's context is in use in this process
+        results = context.Queue()
+        child = context.Process(target=_draw_in_a_fork, args=(parent_server, results))
+        child.start()
+        try:
+            outcome = results.get(timeout=60)
+        except queue.Empty:
+            outcome = "the forked child did not answer within 60 s"
+        finally:
+            child.terminate()
+            child.join(timeout=10)
+        assert outcome == "drawn"
+        assert parent_server.running
+        parent_server.connect()["again"].set_object(mg.Sphere(0.1))
 
 
 def test_server_ends_itself_when_its_client_is_killed(tmp_path: Path) -> None:

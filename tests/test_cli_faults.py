@@ -1,0 +1,213 @@
+"""The command line under faults: damaged saved runs, and Ctrl-C during a run.
+
+Each fault ends with one line on stderr, no traceback, a non-zero exit code (2 for an error of
+the library, 130 for Ctrl-C) and no process left behind.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import re
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+from test_outputs_load import DAMAGES, damaged_copy
+
+from hybridctl import outputs
+from hybridctl.outputs import run_scenario
+from hybridctl.scenarios.paper import paper_scenario
+
+INTERRUPTED = re.compile(
+    r"hybridctl: interrupted(?: at t = [0-9.e+-]+ s)?(?:; nothing written to (?P<out>.+))?"
+)
+"""The line Ctrl-C leaves on stderr when it stops a run before anything is written."""
+
+
+def _hybridctl(*args: str) -> list[str]:
+    return [sys.executable, "-m", "hybridctl", *args]
+
+
+def _alive(process: Any) -> bool:
+    import psutil
+
+    try:
+        return bool(process.is_running() and process.status() != psutil.STATUS_ZOMBIE)
+    except psutil.NoSuchProcess:
+        return False
+
+
+def _runs_meshcat(process: Any) -> bool:
+    import psutil
+
+    try:
+        return any("meshcat" in part for part in process.cmdline())
+    except psutil.Error:
+        return False
+
+
+def _messages(stderr: str) -> list[str]:
+    """stderr without the log's warnings (a rank-loss warning is expected in the paper's run)."""
+    return [line for line in stderr.splitlines() if line and not line.startswith("WARNING ")]
+
+
+# ------------------------------------------------------------------------- damaged saved runs
+@pytest.fixture(scope="module")
+def saved_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """0.25 s of the paper's case, saved."""
+    directory = tmp_path_factory.mktemp("saved_run")
+    paper_scenario(t_end=0.25).run(progress=False).save(directory)
+    return directory
+
+
+@pytest.mark.parametrize("case", [*DAMAGES, "log of NaN"])
+def test_replay_of_a_damaged_run_prints_one_line_and_exits_2(
+    saved_run: Path, tmp_path: Path, case: str
+) -> None:
+    run, expected = damaged_copy(saved_run, tmp_path, case)
+    completed = subprocess.run(
+        _hybridctl("replay", str(run)), capture_output=True, text=True, timeout=300
+    )
+    assert "Traceback" not in completed.stderr, completed.stderr
+    assert completed.returncode == 2, completed.stderr
+    (line,) = _messages(completed.stderr)
+    assert re.fullmatch("hybridctl: error: .*" + expected + ".*", line), line
+    assert not (run / "replay.html").exists()
+
+
+# --------------------------------------------------------------------------------- Ctrl-C
+@pytest.fixture(scope="module")
+def compiled_kernels(tmp_path_factory: pytest.TempPathFactory) -> None:
+    """One short run first, so that numba's cache is filled and Ctrl-C lands in the runs."""
+    out = tmp_path_factory.mktemp("warm_up")
+    completed = subprocess.run(
+        _hybridctl("paper", "--t-end", "0.25", "--no-replay", "-q", "--out", str(out)),
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert completed.returncode == 0, completed.stderr
+
+
+@pytest.mark.parametrize(
+    "command",
+    [["paper"], ["run", "paper"], ["paper", "--view"]],
+    ids=["paper", "run", "paper-view"],
+)
+def test_ctrl_c_prints_one_line_exits_130_and_leaves_no_process(
+    command: list[str], tmp_path: Path, compiled_kernels: None
+) -> None:
+    psutil = pytest.importorskip("psutil")
+    out = tmp_path / "out"
+    process = subprocess.Popen(
+        _hybridctl(*command, "--t-end", "3", "--out", str(out)),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=dict(os.environ, BROWSER="true"),  # --view opens no browser
+    )
+    parent = psutil.Process(process.pid)
+    seen: dict[int, Any] = {}
+    deadline = time.monotonic() + 1.5
+    while time.monotonic() < deadline:  # every process of the run, to check on them after
+        try:
+            seen.update((child.pid, child) for child in parent.children(recursive=True))
+        except psutil.Error:
+            break
+        time.sleep(0.05)
+    process.send_signal(signal.SIGINT)
+    try:
+        _, stderr = process.communicate(timeout=120)
+    finally:
+        process.kill()
+    time.sleep(0.5)
+    survivors = [child for child in seen.values() if _alive(child)]
+    for child in survivors:
+        child.kill()
+    assert "Traceback" not in stderr, stderr
+    assert process.returncode == 130, stderr
+    (line,) = _messages(stderr)
+    match = INTERRUPTED.fullmatch(line)
+    assert match is not None, line
+    if match["out"] is not None:
+        assert match["out"] == str(out)
+        assert not out.exists(), "the folder of a run that wrote nothing was left behind"
+    assert not survivors, f"processes of the run survived it: {survivors}"
+
+
+def test_an_interrupted_run_ends_its_workers_and_their_meshcat_server(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    psutil = pytest.importorskip("psutil")
+    me = psutil.Process()
+    scenario = paper_scenario(t_end=0.25)
+    seen: dict[int, Any] = {}
+
+    def interrupted_once_the_replay_server_runs(**kwargs: Any) -> None:
+        deadline = time.monotonic() + 60
+        while not any(_runs_meshcat(child) for child in seen.values()):
+            assert time.monotonic() < deadline, "the replay worker started no meshcat server"
+            seen.update((child.pid, child) for child in me.children(recursive=True))
+            time.sleep(0.05)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(scenario, "run", interrupted_once_the_replay_server_runs)
+    with pytest.raises(KeyboardInterrupt) as caught:
+        run_scenario(scenario, tmp_path / "out", progress=False)
+    survivors = [child for child in seen.values() if _alive(child)]  # no grace period
+    for child in survivors:
+        child.kill()
+    assert not survivors, f"left running: {survivors}"
+    assert isinstance(caught.value, outputs.RunInterrupted)
+    assert str(caught.value) == f"interrupted; nothing written to {tmp_path / 'out'}"
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_ctrl_c_swallowed_by_compiled_code_still_stops_the_run(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    scenario = paper_scenario(t_end=0.25)
+    result = scenario.run(progress=False)
+
+    def swallowing_callback() -> None:  # as llvmlite's, while numba compiles a kernel
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(1.0)  # interrupted here
+
+    def run_with_a_swallowed_interrupt(**kwargs: Any) -> Any:
+        ctypes.CFUNCTYPE(None)(swallowing_callback)()  # "Exception ignored on calling …"
+        return result
+
+    monkeypatch.setattr(scenario, "run", run_with_a_swallowed_interrupt)
+    with pytest.raises(KeyboardInterrupt) as caught:
+        run_scenario(scenario, tmp_path / "out", replay=False, progress=False)
+    assert isinstance(caught.value, outputs.RunInterrupted)
+    assert str(caught.value) == f"interrupted at t = 0.25 s; nothing written to {tmp_path / 'out'}"
+    assert not (tmp_path / "out").exists()
+    assert "Exception ignored" not in capsys.readouterr().err
+
+
+def test_ctrl_c_exits_130_even_when_it_went_through_exec() -> None:
+    # CPython marks a KeyboardInterrupt that went through exec() of a string (scipy's imports
+    # run one) as unhandled, and would end the process by SIGINT instead of the code returned.
+    script = textwrap.dedent(
+        """
+        import hybridctl.cli as cli
+
+        def interrupted(args):
+            exec("raise KeyboardInterrupt")
+
+        cli._cmd_robots = interrupted
+        raise SystemExit(cli.main(["robots"]))
+        """
+    )
+    completed = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=120
+    )
+    assert completed.stderr == "hybridctl: interrupted\n"
+    assert completed.returncode == 130
