@@ -1,16 +1,56 @@
-"""The world the plant simulates, beside the model the controller believes (issue 11)."""
+"""The world the plant simulates, beside the model the controller believes (issue 11).
+
+>>> from hybridctl.world import World
+>>> World.preset("realistic").control.rate
+1000.0
+
+:class:`World` (:mod:`hybridctl.world.spec`) declares the differences — the true arm's links and
+joints, the true surfaces, the contact, the actuators, the sensors, the control rate — with
+their units, as data; :mod:`hybridctl.world.presets` names two worlds; :func:`realise` turns a
+world and the controller's constraint into the plant's own arm (``plant.urdf``) and surfaces;
+:mod:`hybridctl.world.sign` states the contact sign once.
+"""
 
 from hybridctl.world.errors import ContactSideUnknown, WorldError
+from hybridctl.world.presets import PRESETS
 from hybridctl.world.sign import (
     SIDE_TOLERANCE,
     multiplier_to_push,
     push_to_multiplier,
     tool_sides,
 )
+from hybridctl.world.spec import (
+    ActuatorSpec,
+    ArmSpec,
+    ContactSpec,
+    ControlSpec,
+    DrawnWorld,
+    EncoderSpec,
+    ForceSensorSpec,
+    SensorSpec,
+    SurfaceSpec,
+    World,
+)
+from hybridctl.world.values import Distribution, LogUniform, Normal, Uniform
 
 __all__ = [
+    "PRESETS",
     "SIDE_TOLERANCE",
+    "ActuatorSpec",
+    "ArmSpec",
     "ContactSideUnknown",
+    "ContactSpec",
+    "ControlSpec",
+    "Distribution",
+    "DrawnWorld",
+    "EncoderSpec",
+    "ForceSensorSpec",
+    "LogUniform",
+    "Normal",
+    "SensorSpec",
+    "SurfaceSpec",
+    "Uniform",
+    "World",
     "WorldError",
     "multiplier_to_push",
     "push_to_multiplier",

@@ -14,11 +14,13 @@ class WorldError(ScenarioError):
 
     Attributes:
         path: the dotted key path at fault, e.g. ``world.arm.mass_scale``.
+        problem: what is wrong.
         expected: what the key accepts, in words.
     """
 
     def __init__(self, path: str, problem: str, expected: str = "") -> None:
         self.path = path
+        self.problem = problem
         self.expected = expected
         message = f"{path}: {problem}" if path else problem
         super().__init__(f"{message}; {expected}" if expected else message)

@@ -1,0 +1,485 @@
+r"""The world specification: what the plant simulates, declared once, validated, drawn from a seed.
+
+A :class:`World` says how the real world differs from the model the controller believes::
+
+    World(seed, arm, surface, contact, actuators, sensors, control)
+
+    [world]        preset = "nominal" | "realistic" (then the keys below override it), seed
+    [world.arm]    mass_scale [-], com_shift [m], inertia_scale [-] (per link),
+                   length_offset [m], viscous [N·m·s/rad], coulomb [N·m] (per joint)
+    [world.surface]    offset [m], tilt [rad], tilt_axis (per surface)
+    [world.contact]    model, restitution [-], stiffness [N/m], damping, law, friction μ [-]
+    [world.actuators]  torque_limit [N·m] ("urdf", a number, a list, "none"), lag [s]
+    [world.sensors.encoder]  resolution [counts/turn], noise [rad]
+    [world.sensors.force]    rate [Hz] or "control", latency [samples], noise [N], bias [N],
+                             filter [s]
+    [world.control]    rate [Hz] or "every-step", delay [control periods]
+
+Links and joints. The arm's *links* are its moving bodies, one per joint of the loaded
+:class:`~robots.Robot`, in the order of :attr:`~robots.Robot.joint_names`: link i is the child link
+of joint i with every link fixed to it (through fixed joints, or joints locked at loading) — the
+body Pinocchio merges them into. Its values are in that joint's frame.
+
+Values. Each per-link, per-joint or per-surface value is one of
+
+- a number: the same value for every link, joint or surface;
+- a list with one number per link, joint or surface;
+- a distribution, drawn independently for each link, joint or surface with the world's ``seed``:
+  ``{dist = "uniform", low, high}``, ``{dist = "normal", mean, std}`` or
+  ``{dist = "log-uniform", low, high}`` (0 < low ≤ high; log x uniform).
+
+``com_shift`` is a length: a number, a list (one per link) or a distribution gives the length of
+each link's shift, in a direction drawn uniformly on the sphere (isotropically, with the seed); a
+list of 3-vectors gives each link's shift itself, in its joint's frame [m].
+
+Draws are reproducible: the value of key ``k`` for item ``i`` comes from the generator seeded
+with (seed, crc32(k), i), so it does not depend on the number of links or on the other keys.
+
+A world is built from a table (:meth:`World.from_table`, a scenario's ``[world]``), a standalone
+file (:meth:`World.from_file`), a preset (:meth:`World.preset`, :mod:`hybridctl.world.presets`)
+or in Python (``World(arm=ArmSpec(mass_scale=1.1))``). Every key is checked: a misspelt key, a
+value out of its range or of the wrong kind raises :class:`~hybridctl.world.errors.WorldError`,
+one line naming the key path (``world.arm.mass_scale``) and what it accepts.
+"""
+
+from __future__ import annotations
+
+import sys
+import zlib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Annotated, Any, ClassVar, Literal, NamedTuple
+
+import numpy as np
+from pydantic import BeforeValidator, Field, field_validator, model_validator
+
+from hybridctl.world.errors import WorldError
+from hybridctl.world.values import (
+    _ANY,
+    _NON_NEGATIVE,
+    _POSITIVE,
+    _UNIT_INTERVAL,
+    Distribution,
+    LogUniform,
+    Normal,
+    PerItem,
+    Uniform,
+    _checked,
+    _com_shift,
+    _Domain,
+    _merge,
+    _number,
+    _per_item,
+    _rate,
+    _Spec,
+)
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+__all__ = [
+    "ActuatorSpec",
+    "ArmSpec",
+    "ContactSpec",
+    "ControlSpec",
+    "Distribution",
+    "DrawnWorld",
+    "EncoderSpec",
+    "ForceSensorSpec",
+    "LogUniform",
+    "Normal",
+    "SensorSpec",
+    "SurfaceSpec",
+    "Uniform",
+    "World",
+]
+
+
+# ----------------------------------------------------------------------------------- sections
+class ArmSpec(_Spec):
+    """How the true arm differs from the nominal URDF (module docstring: links, joints, values).
+
+    The nominal values (the defaults) leave the arm as it is.
+    """
+
+    _path: ClassVar[str] = "world.arm"
+    mass_scale: Annotated[PerItem, _per_item(_POSITIVE, "link", "-")] = 1.0
+    """Factor on each link's mass (> 0) [-]; its rotational inertia is left to inertia_scale."""
+    com_shift: Annotated[
+        float | tuple[float, ...] | tuple[tuple[float, float, float], ...] | Distribution,
+        BeforeValidator(_com_shift),
+    ] = 0.0
+    """Shift of each link's centre of mass [m] (module docstring)."""
+    inertia_scale: Annotated[PerItem, _per_item(_POSITIVE, "link", "-")] = 1.0
+    """Factor on each link's rotational inertia about its centre of mass (> 0) [-]."""
+    length_offset: Annotated[PerItem, _per_item(_ANY, "joint", "m")] = 0.0
+    """Lengthening of each joint's origin along its translation [m] (the distance from the
+    parent link's frame to the joint becomes ‖t‖ + offset); a joint whose origin has no
+    translation has no length and keeps it (a number or a distribution applies to the others; a
+    non-zero entry of a list for it is refused)."""
+    viscous: Annotated[PerItem | None, _per_item(_NON_NEGATIVE, "joint", "N·m·s/rad", True)] = None
+    """Viscous friction b of each joint (≥ 0) [N·m·s/rad]; None: the scenario's [plant]
+    friction."""
+    coulomb: Annotated[PerItem | None, _per_item(_NON_NEGATIVE, "joint", "N·m", True)] = None
+    """Coulomb friction f_c of each joint (≥ 0) [N·m]; None: the scenario's [plant] friction."""
+
+
+def _direction(value: Any) -> Any:
+    expected = "a direction: 3 numbers, not all zero (e.g. [1, 0, 0])"
+    if value is None:
+        return None
+    if not isinstance(value, list | tuple) or len(value) != 3:
+        raise ValueError(f"got {value!r}; expected {expected}")
+    vector = tuple(_number(v, _ANY, expected) for v in value)
+    if not any(vector):
+        raise ValueError(f"got {value!r}; expected {expected}")
+    return vector
+
+
+class SurfaceSpec(_Spec):
+    """Where the true surfaces are, against the nominal ones (one value per surface).
+
+    A plane is moved by ``offset`` along its normal n̂ (∇φ) and tilted by ``tilt`` about an
+    axis in the plane through its (moved) point. A sphere's centre, a cylinder's axis and an
+    implicit surface are moved by ``offset`` along ∇φ at the tool's contact point (the
+    constrained point at the configuration given to :func:`~hybridctl.world.realise`); a
+    cylinder's axis is tilted about an axis perpendicular to it through its (moved) point. A
+    tilt of a sphere or of an implicit surface is refused. The tilt axis is ``tilt_axis``
+    projected onto the plane (the plane normal to the cylinder's axis), the world x axis by
+    default (y where x is within 1e-6 of the normal); the rotation is right-handed about it.
+    """
+
+    _path: ClassVar[str] = "world.surface"
+    offset: Annotated[PerItem, _per_item(_ANY, "surface", "m")] = 0.0
+    """Displacement of each surface along its normal ∇φ [m]."""
+    tilt: Annotated[PerItem, _per_item(_ANY, "surface", "rad")] = 0.0
+    """Rotation of each plane (or cylinder axis) about the tilt axis [rad]."""
+    tilt_axis: Annotated[tuple[float, float, float] | None, BeforeValidator(_direction)] = None
+    """Direction of the tilt axis in the world frame (3,), projected as above; None: world x."""
+
+
+class ContactSpec(_Spec):
+    """How the tool and the true surface touch.
+
+    ``model``: ``"bilateral"`` — rigid, holds the tool on the surface both ways (today's plant);
+    ``"unilateral"`` — rigid, can only push: the tool may lift off, and an impact reverses the
+    normal approach velocity times ``restitution``; ``"compliant"`` — a one-sided
+    spring-damper on the penetration δ ≥ 0 (it can only push; unlike ``[plant] kind =
+    "compliant"``, which is bilateral): ``law = "spring-damper"``, F = k δ + c δ̇ with damping c
+    [N·s/m]; ``law = "hunt-crossley"``, F = k δ + c δ δ̇ with c [N·s/m²] (n = 1; no pull on
+    separation). ``friction`` is Coulomb's μ of the tangential force, ‖F_t‖ ≤ μ F_n.
+    """
+
+    _path: ClassVar[str] = "world.contact"
+    model: Literal["bilateral", "unilateral", "compliant"] = "bilateral"
+    restitution: Annotated[float, _checked(_UNIT_INTERVAL, "e [-]")] = 0.0
+    """Coefficient of restitution e ∈ [0, 1] of a unilateral impact [-]."""
+    stiffness: Annotated[float | None, _checked(_POSITIVE, "the stiffness k [N/m]", True)] = None
+    """k [N/m]; needed by the compliant model."""
+    damping: Annotated[float | None, _checked(_NON_NEGATIVE, "the damping c", True)] = None
+    """c [N·s/m] (spring-damper) or [N·s/m²] (hunt-crossley); None: 0."""
+    law: Literal["spring-damper", "hunt-crossley"] = "spring-damper"
+    """The compliant model's force law."""
+    friction: Annotated[float, _checked(_NON_NEGATIVE, "Coulomb's μ [-]")] = 0.0
+    """Coulomb friction coefficient μ ≥ 0 of the contact [-]."""
+
+    @model_validator(mode="after")
+    def _compliant_needs_stiffness(self) -> ContactSpec:
+        if self.model == "compliant" and self.stiffness is None:
+            raise ValueError(
+                "stiffness: the compliant model needs a stiffness k > 0 [N/m] (e.g. 1e5)"
+            )
+        return self
+
+
+def _torque_limit(value: Any) -> Any:
+    expected = '"urdf" (the URDF efforts), a number or a list (one per joint) [N·m] > 0, or "none"'
+    if value is None or value == "none":
+        return None
+    if value == "urdf":
+        return "urdf"
+    if isinstance(value, str):
+        raise ValueError(f"got {value!r}; expected {expected}")
+    if isinstance(value, list | tuple):
+        if not value:
+            raise ValueError(f"an empty list; expected {expected}")
+        return tuple(_number(v, _POSITIVE, expected) for v in value)
+    return _number(value, _POSITIVE, expected)
+
+
+class ActuatorSpec(_Spec):
+    """The joints' motors."""
+
+    _path: ClassVar[str] = "world.actuators"
+    torque_limit: Annotated[
+        Literal["urdf"] | float | tuple[float, ...] | None, BeforeValidator(_torque_limit)
+    ] = None
+    """|τ_i| ≤ limit_i [N·m]: ``"urdf"`` (each joint's effort in the URDF), a number, a list
+    (one per joint), or None / ``"none"`` (no limit)."""
+    lag: Annotated[float, _checked(_NON_NEGATIVE, "a time constant [s]")] = 0.0
+    """First-order lag of the applied torque behind the command, time constant [s]; 0: none."""
+
+
+class EncoderSpec(_Spec):
+    """The joint encoders."""
+
+    _path: ClassVar[str] = "world.sensors.encoder"
+    resolution: Annotated[int, Field(gt=0)] | None = None
+    """Counts per turn: q is read in steps of 2π/resolution [rad] (of the same number [m] for a
+    prismatic joint); None: exact."""
+    noise: Annotated[float, _checked(_NON_NEGATIVE, "a standard deviation [rad]")] = 0.0
+    """Standard deviation of white noise on each reading [rad]."""
+
+
+class ForceSensorSpec(_Spec):
+    """The contact-force sensor, which measures λ (m,) [N].
+
+    ``latency = 0`` at ``rate = "control"`` is the ideal sensor: the force of the same instant,
+    solved together with the command (today's algebraic loop, which only a simulation can do).
+    """
+
+    _path: ClassVar[str] = "world.sensors.force"
+    rate: Annotated[float | Literal["control"], _rate("control")] = "control"
+    """Sampling rate [Hz], or ``"control"``: one sample per control period."""
+    latency: Annotated[int, Field(ge=0)] = 0
+    """Delay of a reading, in sensor samples [-]."""
+    noise: Annotated[float, _checked(_NON_NEGATIVE, "a standard deviation [N]")] = 0.0
+    """Standard deviation of white noise on each reading [N]."""
+    bias: Annotated[float | tuple[float, ...], _per_item(_ANY, "surface", "N")] = 0.0
+    """Constant offset of the reading, one number or one per surface [N]."""
+    filter: Annotated[float, _checked(_NON_NEGATIVE, "a time constant [s]")] = 0.0
+    """First-order low-pass filter of the reading, time constant [s]; 0: none."""
+
+    @field_validator("bias", mode="after")
+    @classmethod
+    def _exact_bias(cls, value: Any) -> Any:
+        if isinstance(value, Uniform | Normal | LogUniform):
+            raise ValueError("the bias is a number or a list (one per surface) [N]")
+        return value
+
+
+class SensorSpec(_Spec):
+    """The sensors the controller reads."""
+
+    _path: ClassVar[str] = "world.sensors"
+    encoder: EncoderSpec = EncoderSpec()
+    force: ForceSensorSpec = ForceSensorSpec()
+
+
+class ControlSpec(_Spec):
+    """When the controller runs (its torque is held between runs: zero-order hold)."""
+
+    _path: ClassVar[str] = "world.control"
+    rate: Annotated[float | Literal["every-step"], _rate("every-step")] = "every-step"
+    """Control rate [Hz], or ``"every-step"``: once per simulation step."""
+    delay: Literal[0, 1] = 0
+    """Computation delay [control periods]: 0, the torque applies at once; 1, at the next
+    control instant."""
+
+
+# ------------------------------------------------------------------------------------ draws
+class DrawnWorld(NamedTuple):
+    """The values of a world for an arm of nv links (joints) and m surfaces, drawn."""
+
+    mass_scale: np.ndarray
+    """(nv,) [-]."""
+    com_shift: np.ndarray
+    """(nv, 3) [m], each in its joint's frame."""
+    inertia_scale: np.ndarray
+    """(nv,) [-]."""
+    length_offset: np.ndarray
+    """(nv,) [m]."""
+    viscous: np.ndarray | None
+    """(nv,) [N·m·s/rad], None: the scenario's friction."""
+    coulomb: np.ndarray | None
+    """(nv,) [N·m], None: the scenario's friction."""
+    surface_offset: np.ndarray
+    """(m,) [m]."""
+    tilt: np.ndarray
+    """(m,) [rad]."""
+
+    def describe(self) -> dict[str, Any]:
+        """The values as lists (JSON-serialisable)."""
+        return {
+            name: None if value is None else np.asarray(value).tolist()
+            for name, value in self._asdict().items()
+        }
+
+
+def _generator(seed: int, key: str, index: int) -> np.random.Generator:
+    return np.random.default_rng([seed, zlib.crc32(key.encode()), index])
+
+
+# ------------------------------------------------------------------------------------ world
+class World(_Spec):
+    """What the plant simulates (module docstring). The defaults are the ``nominal`` world.
+
+    Attributes:
+        seed: seeds every draw of the world's distributions.
+        arm, surface, contact, actuators, sensors, control: the sections.
+    """
+
+    _extra_keys: ClassVar[tuple[str, ...]] = ("preset",)
+    seed: Annotated[int, Field(ge=0)] = 0
+    arm: ArmSpec = ArmSpec()
+    surface: SurfaceSpec = SurfaceSpec()
+    contact: ContactSpec = ContactSpec()
+    actuators: ActuatorSpec = ActuatorSpec()
+    sensors: SensorSpec = SensorSpec()
+    control: ControlSpec = ControlSpec()
+
+    # ------------------------------------------------------------------------- building
+    @classmethod
+    def from_table(cls, table: Mapping[str, Any], where: str = "[world]") -> World:
+        """A world from a table (a scenario's ``[world]``): ``preset = "<name>"`` starts from a
+        preset (:mod:`hybridctl.world.presets`), whose values the other keys override (a
+        section's keys one by one; a value, distributions included, as a whole).
+
+        Args:
+            table: the world's keys.
+            where: the table's name in error messages (``[world]`` → ``world.arm.mass_scale``).
+
+        Raises:
+            WorldError: an unknown preset or key, or a value out of its range (one line naming
+                the key path and what it accepts).
+        """
+        prefix = where.strip().strip("[]") or "world"
+        if not isinstance(table, Mapping):
+            raise WorldError(prefix, f"must be a table; got {table!r}")
+        data = dict(table)
+        name = data.pop("preset", None)
+        if name is not None:
+            from hybridctl.world.presets import PRESETS
+
+            if name not in PRESETS:
+                raise WorldError(
+                    f"{prefix}.preset",
+                    f"{name!r} is not a preset",
+                    f"allowed: {', '.join(PRESETS)}",
+                )
+            data = _merge(cls, _plain(PRESETS[name]), data)
+        try:
+            return cls(**data)
+        except WorldError as error:
+            if prefix == "world" or not error.path.startswith("world"):
+                raise
+            path = prefix + error.path.removeprefix("world")
+            raise WorldError(path, error.problem, error.expected) from None
+
+    @classmethod
+    def preset(cls, name: str) -> World:
+        """A preset world by name (``"nominal"``, ``"realistic"``; see
+        :mod:`hybridctl.world.presets`)."""
+        return cls.from_table({"preset": name})
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> World:
+        """A world from a TOML file whose top-level table is the world, or which has a
+        ``[world]`` table (a scenario file).
+
+        Raises:
+            WorldError: no such file, not TOML, or an invalid world (the message starts with
+                the file's path).
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise WorldError("", f"no world file at '{path}'")
+        try:
+            table = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as error:
+            raise WorldError("", f"'{path}' is not valid TOML: {error}") from None
+        if isinstance(table.get("world"), Mapping):
+            table = table["world"]
+        try:
+            return cls.from_table(table)
+        except WorldError as error:
+            raise WorldError(error.path, f"(in {path}) {error.problem}", error.expected) from None
+
+    # --------------------------------------------------------------------------- drawing
+    def draw(self, nv: int, m: int) -> DrawnWorld:
+        """The world's values for an arm of nv links (and joints) and m surfaces.
+
+        Raises:
+            WorldError: a list whose length is not nv (or m), or a normal draw out of its key's
+                range (a mass scale ≤ 0).
+        """
+        arm, surface = self.arm, self.surface
+        friction = {
+            key: None
+            if getattr(arm, key) is None
+            else self._items(f"arm.{key}", getattr(arm, key), nv, "joint", _NON_NEGATIVE)
+            for key in ("viscous", "coulomb")
+        }
+        return DrawnWorld(
+            mass_scale=self._items("arm.mass_scale", arm.mass_scale, nv, "link", _POSITIVE),
+            com_shift=self._com_shifts(nv),
+            inertia_scale=self._items(
+                "arm.inertia_scale", arm.inertia_scale, nv, "link", _POSITIVE
+            ),
+            length_offset=self._items("arm.length_offset", arm.length_offset, nv, "joint", _ANY),
+            viscous=friction["viscous"],
+            coulomb=friction["coulomb"],
+            surface_offset=self._items("surface.offset", surface.offset, m, "surface", _ANY),
+            tilt=self._items("surface.tilt", surface.tilt, m, "surface", _ANY),
+        )
+
+    def _items(self, key: str, value: Any, n: int, item: str, domain: _Domain) -> np.ndarray:
+        if isinstance(value, tuple):
+            if len(value) != n:
+                raise WorldError(
+                    f"world.{key}",
+                    f"a list of {len(value)} values for {n} {item}s",
+                    f"give one per {item} ({n}), or one number for all",
+                )
+            return np.array(value, dtype=float)
+        if isinstance(value, Uniform | Normal | LogUniform):
+            draws = np.array([value.sample(_generator(self.seed, key, i)) for i in range(n)])
+            bad = [i for i in range(n) if not domain.admits(float(draws[i]))]
+            if bad:
+                raise WorldError(
+                    f"world.{key}",
+                    f"the draw for {item} {bad[0]} is {draws[bad[0]]:.6g}, not {domain.text()} "
+                    f"(seed {self.seed})",
+                    "narrow the distribution (a uniform or log-uniform one stays within its "
+                    "bounds)",
+                )
+            return draws
+        return np.full(n, float(value))
+
+    def _com_shifts(self, nv: int) -> np.ndarray:
+        value = self.arm.com_shift
+        if isinstance(value, tuple) and value and isinstance(value[0], tuple):
+            if len(value) != nv:
+                raise WorldError(
+                    "world.arm.com_shift",
+                    f"a list of {len(value)} shifts for {nv} links",
+                    f"give one 3-vector per link ({nv}), or a length for all",
+                )
+            return np.array(value, dtype=float)
+        lengths = self._items("arm.com_shift", value, nv, "link", _NON_NEGATIVE)
+        shifts = np.zeros((nv, 3))
+        for i in range(nv):
+            if lengths[i] != 0.0:
+                direction = _generator(self.seed, "arm.com_shift.direction", i).normal(size=3)
+                shifts[i] = lengths[i] * direction / np.linalg.norm(direction)
+        return shifts
+
+    # ------------------------------------------------------------------------ description
+    def describe(self, nv: int | None = None, m: int | None = None) -> dict[str, Any]:
+        """The world as a JSON-serialisable table: its seed, its keys (``spec``, which
+        :meth:`from_table` reads back) and, given nv and m, the values drawn (``drawn``)."""
+        return {
+            "seed": self.seed,
+            "spec": self.model_dump(mode="json"),
+            "drawn": None if nv is None or m is None else self.draw(nv, m).describe(),
+        }
+
+
+# ------------------------------------------------------------------------------- helpers
+def _plain(value: Any) -> Any:
+    """Nested mappings as dicts (a preset's tables are read-only mappings)."""
+    if isinstance(value, Mapping):
+        return {k: _plain(v) for k, v in value.items()}
+    return value
