@@ -7,7 +7,10 @@ seconds each, claims included) run twice, after every process has run one trial 
 
 - ``serial``: one process calls :func:`hybridctl.studies.trial.run_trial` on each in turn;
 - ``study``: :func:`hybridctl.studies.run_study` on a LocalCluster of ``workers`` processes
-  (validation, Dask scheduling and transfer, Parquet parts and the consolidated table included).
+  (validation, Dask scheduling and transfer, Parquet parts and the consolidated table included);
+- ``process pool``: the same trials on a plain ``ProcessPoolExecutor`` of ``workers``
+  processes, the machine's own ceiling for running them in parallel (two vCPUs of a shared host
+  rarely give twice the speed of one).
 
 Printed: both wall times; the parallel efficiency T_serial / (workers · T_study) (target
 ≥ 0.85); the study's overhead per trial, (workers · T_study − Σ trial wall times) / trials, the
@@ -19,15 +22,17 @@ machine's load average (other processes on the same cores lower the efficiency).
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import os
 import tempfile
 import time
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
 from hybridctl.studies import Axis, Study, dask_client, run_study
 from hybridctl.studies.runner import plan
-from hybridctl.studies.trial import run_trial
+from hybridctl.studies.trial import TrialTask, run_trial
 
 
 def benchmark_study(trials: int, t_end: float) -> Study:
@@ -56,6 +61,10 @@ def warm_up() -> float:
     for task in plan(warm).tasks:
         run_trial(task)
     return time.perf_counter() - start
+
+
+def _status(task: TrialTask) -> str:
+    return str(run_trial(task).row["status"])
 
 
 def main() -> None:
@@ -89,12 +98,25 @@ def main() -> None:
     table = outcome.table
     assert len(table) == n and (table["status"] == "ok").all(), "a study trial failed"
 
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(workers, mp_context=context, initializer=warm_up) as pool:
+        list(pool.map(_status, tasks[:workers]))  # every process started and warm
+        start = time.perf_counter()
+        statuses = list(pool.map(_status, tasks))
+        pooled = time.perf_counter() - start
+    assert statuses == ["ok"] * n, "a pooled trial failed"
+
     efficiency = serial / (workers * parallel)
     busy = float(table["wall_time_s"].sum())
     overhead = (workers * parallel - busy) / n
     print(f"serial, one process     {serial:8.2f} s   ({serial / n * 1e3:6.1f} ms per trial)")
     print(f"study, {workers} workers       {parallel:8.2f} s")
+    print(f"process pool, {workers} procs  {pooled:8.2f} s")
     print(f"parallel efficiency     {efficiency:8.2f}     (target ≥ 0.85)")
+    print(
+        f"  the machine's ceiling {serial / (workers * pooled):8.2f}     (the plain process "
+        f"pool); the study reaches {pooled / parallel:.0%} of it"
+    )
     print(f"overhead per trial      {overhead * 1e3:8.1f} ms  (target ≤ 50 ms)")
     print(
         f"load average {load:.2f} before, {os.getloadavg()[0]:.2f} after, on {os.cpu_count()} "
