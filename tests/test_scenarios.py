@@ -84,6 +84,28 @@ def test_shipped_surfaces_push_the_tool_with_the_commanded_force(name):
     assert np.abs(push[after_ramp] - float(spec["force"])).max() <= LOOSE[name][1]
 
 
+def test_the_force_is_a_push_whichever_way_the_normal_is_written():
+    """ur5-plane with its table's normal written downwards (φ < 0 on the tool's side): the same
+    physical command, λ_d ∇φ unchanged."""
+    up = build_scenario(_spec(), t_end=0.1)
+    down_table = [{"kind": "plane", "point": [0.0, 0.0, 0.389], "normal": [0.0, 0.0, -1.0]}]
+    down = build_scenario(
+        _spec(**{"constraint.surfaces": down_table, "reference.normal": [0.0, 0.0, 1.0]}),
+        t_end=0.1,
+    )
+    assert up.controller.reference.at(1.0).lam.tolist() == [-10.0]
+    assert down.controller.reference.at(1.0).lam.tolist() == [10.0]
+
+
+def test_a_push_on_a_surface_through_the_postures_tool_point_is_refused():
+    spec = _spec()
+    robot = build_scenario(spec, t_end=0.1).constraint.robot
+    x = robot.frame_position(np.asarray(spec["reference"]["posture"], dtype=float), "tool0")
+    through = [{"kind": "plane", "point": x.tolist(), "normal": [0.0, 0.0, 1.0]}]
+    with pytest.raises(ScenarioError, match=r"\[reference\] force: the posture's tool point lies"):
+        build_scenario(_spec(**{"constraint.surfaces": through}), t_end=0.1)
+
+
 def test_paper_scenario_is_listed_and_runs():
     assert set(SCENARIOS) >= {"paper", "ur5-plane", "panda-sphere", "z1-cylinder", "custom-surface"}
     scenario = get_scenario("paper", t_end=0.5)
