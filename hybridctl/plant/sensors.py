@@ -24,7 +24,9 @@ __all__ = [
     "ForceSensor",
     "IdealForceSensor",
     "SampledForceSensor",
+    "SensorState",
     "filter_update",
+    "sensor_sample",
 ]
 
 
@@ -34,11 +36,26 @@ class CompiledSensor(NamedTuple):
     ideal: bool
     """The force feedback sees the λ being solved (the algebraic loop)."""
     alpha: float
-    """Filter coefficient α = dt / (τ_f + dt) (1: no filter)."""
-    value: np.ndarray
-    """The measurement (m,) [N], updated in place."""
+    """Filter coefficient α = dt_s / (τ_f + dt_s) at the sensor's sampling period dt_s."""
+    period: int
+    """Steps between two samples (1: every simulation step)."""
+    bias: np.ndarray
+    """Added to every sample (m,) [N]."""
     noise: np.ndarray
-    """The noise added to the k-th sample (n, m) [N], drawn before the run from the seed."""
+    """The noise added to the j-th sample (n, m) [N], drawn before the run from the seed."""
+    state: SensorState
+    """The samples in flight and the filter's output, updated in place."""
+
+
+class SensorState(NamedTuple):
+    """A sampled sensor's memory: the last latency + 1 samples and the filtered measurement."""
+
+    value: np.ndarray
+    """The measurement the controller reads (m,) [N]."""
+    buffer: np.ndarray
+    """The samples in flight (latency + 1, m) [N], a ring."""
+    count: np.ndarray
+    """(samples taken,) int64."""
 
 
 @njit(cache=True)
@@ -46,6 +63,23 @@ def filter_update(value: np.ndarray, alpha: float, sample: np.ndarray) -> None:
     """In place: y ← y + α (sample − y)."""
     for i in range(value.shape[0]):
         value[i] = value[i] + alpha * (sample[i] - value[i])
+
+
+@njit(cache=True)
+def sensor_sample(state: SensorState, alpha: float, sample: np.ndarray) -> None:
+    """Take sample j; the filter sees sample j − latency (latency = the ring's length − 1), so
+    that the measurement after sample j is the filter of the samples up to j − latency."""
+    buffer, count = state.buffer, state.count
+    size = buffer.shape[0]
+    j = count[0]
+    buffer[j % size] = sample
+    count[0] = j + 1
+    if j + 1 >= size:
+        filter_update(state.value, alpha, buffer[(j + 1 - size) % size])
+
+
+def _sensor_state(m: int, latency: int) -> SensorState:
+    return SensorState(np.zeros(m), np.zeros((latency + 1, m)), np.zeros(1, dtype=np.int64))
 
 
 class ForceSensor:
@@ -80,22 +114,38 @@ class IdealForceSensor(ForceSensor):
     def compiled_sensor(self, n: int, m: int) -> CompiledSensor | None:
         if type(self) is not IdealForceSensor:
             return None
-        return CompiledSensor(True, 1.0, np.zeros(m), np.zeros((0, m)))
+        return CompiledSensor(True, 1.0, 1, np.zeros(m), np.zeros((1, m)), _sensor_state(m, 0))
 
 
 class SampledForceSensor(ForceSensor):
-    """λ_meas = filtered λ of the previous step, plus optional noise.
+    r"""A force sensor sampled every ``period`` steps, with latency, bias, noise and a filter.
+
+    At step k ≥ 1 with (k − 1) mod p = 0 it takes sample j = (k − 1)/p of the force of the
+    previous step, :math:`s_j = λ_{k−1} + b + n_j`; the measurement is the first-order filter
+    :math:`y ← y + α (s_{j−L} − y)` of the samples L (``latency``) samples old, α = dt_s/(τ_f +
+    dt_s) with dt_s = p·dt. With the defaults (p = 1, L = 0, no bias) the controller sees the
+    filtered force of the previous step.
 
     Args:
         noise_std: standard deviation of additive white noise [N].
         filter_time_constant: τ_f of the first-order filter [s]; 0 for none.
         seed: seed of the noise generator.
+        period: simulation steps between two samples.
+        latency: samples between a sample and the filter seeing it.
+        bias: added to every sample [N] (scalar or (m,)).
     """
 
     kind = "sampled"
 
     def __init__(
-        self, noise_std: float = 0.0, filter_time_constant: float = 0.0, seed: int = 0
+        self,
+        noise_std: float = 0.0,
+        filter_time_constant: float = 0.0,
+        seed: int = 0,
+        *,
+        period: int = 1,
+        latency: int = 0,
+        bias: Any = 0.0,
     ) -> None:
         if not (np.isfinite(noise_std) and noise_std >= 0):
             raise InvalidParameterError(f"noise_std must be ≥ 0 [N]; got {noise_std}")
@@ -103,38 +153,63 @@ class SampledForceSensor(ForceSensor):
             raise InvalidParameterError(
                 f"filter_time_constant must be ≥ 0 [s]; got {filter_time_constant}"
             )
+        for name, value in (("period", period), ("latency", latency)):
+            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
+                raise InvalidParameterError(f"{name} must be an integer ≥ 0; got {value!r}")
+        if period < 1:
+            raise InvalidParameterError(f"period must be ≥ 1 step; got {period}")
+        bias_array = np.atleast_1d(np.asarray(bias, dtype=float))
+        if not np.isfinite(bias_array).all():
+            raise InvalidParameterError(f"bias must be finite [N]; got {bias!r}")
         self.noise_std = float(noise_std)
         self.filter_time_constant = float(filter_time_constant)
         self.seed = int(seed)
+        self.period, self.latency, self.bias = int(period), int(latency), bias_array
         self.alpha = 1.0
-        self._value = np.zeros(1)
+        self._state = _sensor_state(1, self.latency)
+        self._bias = bias_array
         self._rng = np.random.default_rng(seed)
+        self._steps = 0
 
     def reset(self, m: int, dt: float) -> None:
-        self._value = np.zeros(m)
+        self._state = _sensor_state(m, self.latency)
+        try:
+            self._bias = np.broadcast_to(self.bias, (m,)).astype(float)
+        except ValueError:
+            raise InvalidParameterError(
+                f"bias must be a scalar or have {m} entries (one per constraint); "
+                f"got {self.bias.tolist()}"
+            ) from None
         self._rng = np.random.default_rng(self.seed)
-        self.alpha = dt / (self.filter_time_constant + dt)
+        self._steps = 0
+        sample_dt = self.period * dt
+        self.alpha = sample_dt / (self.filter_time_constant + sample_dt)
 
     def measure(self) -> np.ndarray:
-        return self._value
+        return self._state.value
 
     def update(self, lam: np.ndarray) -> None:
-        sample = lam
+        self._steps += 1
+        if (self._steps - 1) % self.period:
+            return
+        sample = lam + self._bias
         if self.noise_std > 0:
-            sample = lam + self._rng.normal(0.0, self.noise_std, lam.shape)
-        value = self._value.copy()
-        filter_update(value, self.alpha, sample)
-        self._value = value
+            sample = sample + self._rng.normal(0.0, self.noise_std, lam.shape)
+        state = self._state
+        value = state.value.copy()
+        self._state = SensorState(value, state.buffer, state.count)
+        sensor_sample(self._state, self.alpha, sample)
 
     def compiled_sensor(self, n: int, m: int) -> CompiledSensor | None:
         if type(self) is not SampledForceSensor:
             return None
+        samples = n // self.period + 1
         noise = (
-            self._rng.normal(0.0, self.noise_std, (n, m))
+            self._rng.normal(0.0, self.noise_std, (samples, m))
             if self.noise_std > 0
-            else np.zeros((n, m))
+            else np.zeros((samples, m))
         )
-        return CompiledSensor(False, self.alpha, self._value.copy(), noise)
+        return CompiledSensor(False, self.alpha, self.period, self._bias, noise, self._state)
 
     def describe(self) -> dict[str, Any]:
         return {
@@ -142,4 +217,7 @@ class SampledForceSensor(ForceSensor):
             "noise_std": self.noise_std,
             "filter_time_constant": self.filter_time_constant,
             "seed": self.seed,
+            "period_steps": self.period,
+            "latency_samples": self.latency,
+            "bias": self.bias.tolist(),
         }

@@ -33,10 +33,11 @@ from numba.experimental import structref
 
 from constraints.kernels import PointSurfaces, TangentLayout, TangentMemory, surface_terms
 from constraints.kernels import tangent_basis as basis_kernel
-from constraints.linalg import damped_minimum_norm, impulse_projection
+from constraints.linalg import damped_minimum_norm, impulse_projection, mv
 from hybridctl.kernels import LawInputs, PlantInputs, law_command, plant_response
+from hybridctl.plant.actuators import actuate
 from hybridctl.plant.friction import joint_friction
-from hybridctl.plant.sensors import filter_update
+from hybridctl.plant.sensors import sensor_sample
 from hybridctl.references import ReferenceTable
 from hybridctl.simulation.divergence import is_runaway
 from hybridctl.simulation.log import SimulationLog
@@ -70,6 +71,19 @@ NEEDS_POSITION_CORRECTION = 8
 """Status of :func:`settle`: q has left the constraint; correct it in Python."""
 EVENT_MASK = 3
 """The low bits of :func:`settle`'s status: the tangent basis's event."""
+
+
+class HeldCommand(NamedTuple):
+    """The zero-order hold of the command between control instants (updated in place)."""
+
+    tau: np.ndarray
+    """τ₀ applied now (nv,) [N·m] (with a sampled sensor: τ₀ + T λ_meas, and T = 0)."""
+    T: np.ndarray
+    """The force feedback solved with λ (ideal sensor) (nv, m)."""
+    pending_tau: np.ndarray
+    """The command computed at the last instant, applied from the next one (delay = 1)."""
+    pending_T: np.ndarray
+    """Its force feedback."""
 
 
 class ModelState(NamedTuple):
@@ -109,10 +123,9 @@ _RUN_FIELDS = (
     "controller_model",
     "shared_model",
     "joints",
-    "ideal",
-    "alpha",
-    "measured",
-    "noise",
+    "sensor",
+    "actuators",
+    "held",
     "reference",
     "disturbance",
     "log",
@@ -125,7 +138,8 @@ _RUN_FIELDS = (
     "settings",
 )
 """Fields of :class:`Run`; ``settings`` = (dt [s], velocity limit, force limit, |Φ| tolerance,
-|J_Φ v| tolerance, correct (0/1)). ``lam`` and ``v_next`` hold the last step's λ and v⁺ (for the
+|J_Φ v| tolerance, correct (0/1), control period [steps], delay (0/1), actuators (0/1)).
+``held`` is the command held between control instants and the one pending under a delay. ``lam`` and ``v_next`` hold the last step's λ and v⁺ (for the
 divergence message); ``J_step`` its J_Φ (the normals of a correcting impulse)."""
 
 structref.define_proxy(Run, RunType, list(_RUN_FIELDS))
@@ -287,35 +301,49 @@ def advance(run: Any, k: int, last: bool) -> int:
     log, reference, plant_model = run.log, run.reference, run.plant_model
     m = plant_model.phi.shape[0]
     previous = np.zeros(m) if k == 0 else log.lam[k - 1].copy()
-    if not run.ideal and k > 0:
-        sample = previous + run.noise[k - 1]
-        filter_update(run.measured, run.alpha, sample)
-    control = plant_model if run.shared_model else run.controller_model
+    sensor, held = run.sensor, run.held
+    if not sensor.ideal and k > 0 and (k - 1) % sensor.period == 0:
+        j = sensor.state.count[0]
+        sensor_sample(sensor.state, sensor.alpha, previous + sensor.bias + sensor.noise[j])
     q, v = run.q, run.v
     t = k * dt
-    inputs = LawInputs(
-        t,
-        q,
-        v,
-        previous,
-        control.M,
-        control.bias,
-        control.J,
-        control.Jdot_v,
-        control.L,
-        control.layout.dependent,
-        control.status[1] > 0.5,
-        reference.q_a[k],
-        reference.v_a[k],
-        reference.a_a[k],
-        reference.lam[k],
-    )
-    tau0, T, finite = law_command(run.law, run.memory, inputs)
-    if not finite:
-        return LAW_NOT_FINITE
+    rank_deficient = plant_model.status[1] > 0.5
+    if k % int(settings[6]) == 0:
+        control = plant_model if run.shared_model else run.controller_model
+        inputs = LawInputs(
+            t,
+            q,
+            v,
+            previous,
+            control.M,
+            control.bias,
+            control.J,
+            control.Jdot_v,
+            control.L,
+            control.layout.dependent,
+            control.status[1] > 0.5,
+            reference.q_a[k],
+            reference.v_a[k],
+            reference.a_a[k],
+            reference.lam[k],
+        )
+        tau0, T, finite = law_command(run.law, run.memory, inputs)
+        if not finite:
+            return LAW_NOT_FINITE
+        if not sensor.ideal:
+            tau0 = tau0 + mv(T, sensor.state.value)
+            T = np.zeros_like(T)
+        if settings[7] > 0.0:
+            held.tau[:] = held.pending_tau
+            held.T[:, :] = held.pending_T
+            held.pending_tau[:] = tau0
+            held.pending_T[:, :] = T
+        else:
+            held.tau[:] = tau0
+            held.T[:, :] = T
+    command = actuate(run.actuators, held.tau) if settings[8] > 0.0 else held.tau
     friction = joint_friction(run.friction, v)
     disturbance = run.disturbance[k]
-    rank_deficient = plant_model.status[1] > 0.5
     a, lam, tau = plant_response(
         run.dynamics,
         PlantInputs(
@@ -329,10 +357,10 @@ def advance(run: Any, k: int, last: bool) -> int:
             plant_model.layout.dependent,
             rank_deficient,
             v,
-            tau0,
-            T,
-            run.measured,
-            run.ideal,
+            command,
+            held.T,
+            sensor.state.value,
+            sensor.ideal,
             friction,
             disturbance,
         ),
@@ -428,6 +456,7 @@ def new_run(
     controller_model: ModelState | None,
     joints: JointLayout,
     sensor: NamedTuple,
+    actuators: NamedTuple,
     reference: ReferenceTable,
     disturbance: np.ndarray,
     log: SimulationLog,
@@ -441,7 +470,8 @@ def new_run(
 ) -> Run:
     """A :class:`Run` of these components. The arrays are shared, not copied: q, v, ``J_step``
     (the last step's J_Φ), ``lam`` and ``v_next`` (its λ and v⁺) are updated in place."""
-    m = plant_model.phi.shape[0]
+    m, nv = plant_model.phi.shape[0], v.shape[0]
+    held = HeldCommand(np.zeros(nv), np.zeros((nv, m)), np.zeros(nv), np.zeros((nv, m)))
     return _make_run(
         law,
         memory,
@@ -451,10 +481,9 @@ def new_run(
         plant_model if controller_model is None else controller_model,
         controller_model is None,
         joints,
-        sensor.ideal,  # type: ignore[attr-defined]
-        sensor.alpha,  # type: ignore[attr-defined]
-        sensor.value,  # type: ignore[attr-defined]
-        sensor.noise if sensor.noise.shape[0] else np.zeros((1, m)),  # type: ignore[attr-defined]
+        sensor,
+        actuators,
+        held,
         reference,
         disturbance,
         log,

@@ -16,6 +16,7 @@ from constraints.constraint import Constraint
 from hybridctl.controllers.base import Controller
 from hybridctl.exceptions import InitialStateError, InvalidParameterError
 from hybridctl.integrators import INTEGRATORS
+from hybridctl.plant.actuators import Actuators
 from hybridctl.plant.base import Plant
 from hybridctl.plant.sensors import ForceSensor, IdealForceSensor
 from hybridctl.references import ReferenceTable
@@ -29,6 +30,7 @@ from hybridctl.simulation.steppers import (
     ObjectStepper,
     Stepper,
 )
+from hybridctl.simulation.timing import ControlTiming
 
 __all__ = ["Observer", "RunSetup", "simulate"]
 
@@ -60,6 +62,12 @@ class RunSetup(NamedTuple):
     """(|Φ| [m], |J_Φ v| [m/s]) accepted without a post-step correction."""
     reference_table: ReferenceTable | None
     """The controller's reference on the time grid (compiled stepper only)."""
+    timing: ControlTiming
+    """When the controller runs and when its torque acts."""
+    control_period: int
+    """T_c in simulation steps."""
+    actuators: Actuators | None
+    """Torque limits and lag between the command and the joints (None: none)."""
 
 
 def _check_positive(value: float, name: str, unit: str) -> float:
@@ -88,6 +96,8 @@ def simulate(
     metadata: dict[str, Any] | None = None,
     observer: Observer | None = None,
     stepper: str = "auto",
+    control: ControlTiming | None = None,
+    actuators: Actuators | None = None,
 ) -> SimulationResult:
     """Run the closed loop from (q0, v0) for t ∈ [0, t_end] with a fixed step.
 
@@ -119,6 +129,11 @@ def simulate(
         stepper: ``"auto"`` (compiled where every component has a compiled form), ``"object"``
             (object by object, always possible) or ``"compiled"`` (raises naming the component
             that has no compiled form).
+        control: the control rate and delay (sampled-data control with a zero-order hold);
+            control at every step by default.
+        actuators: torque limits and lag; none by default. They need a sampled sensor: the
+            ideal sensor solves the force loop algebraically with the torque, which a limit or
+            a lag would break.
 
     Raises:
         InitialStateError: q0 off the constraint or v0 across it (rigid plant).
@@ -142,6 +157,14 @@ def simulate(
     if plant.kind == "rigid":
         _check_initial_state(constraint, q, v, constraint_tolerance)
 
+    timing = ControlTiming() if control is None else control
+    period = timing.period(dt)
+    if sensor.kind == "ideal" and (actuators is not None or timing.delay):
+        raise InvalidParameterError(
+            "the ideal sensor solves the force loop with the torque it produces; torque limits, "
+            "an actuator lag or a computation delay need a sampled sensor "
+            "(sensor=SampledForceSensor(...))"
+        )
     n = round(t_end / dt) + 1
     times = np.arange(n) * dt
     log = SimulationLog.allocate(n, robot.nq, robot.nv, constraint.m)
@@ -158,6 +181,9 @@ def simulate(
         (velocity_limit, force_limit),
         (1e-9, 1e-6),
         None,
+        timing,
+        period,
+        actuators,
     )
     chosen = _stepper(setup, log, n, stepper)
     show = progress if progress is not None else (n >= 20_000 and sys.stderr.isatty())
@@ -175,6 +201,8 @@ def simulate(
         "dt": dt,
         "t_end": t_end,
         "controller": controller.describe(),
+        "control": timing.describe(dt),
+        "actuators": None if actuators is None else actuators.describe(robot),
         "stepper": _stepper_name(chosen),
         **(metadata or {}),
     }

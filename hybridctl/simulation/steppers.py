@@ -21,9 +21,10 @@ from typing import Any
 
 import numpy as np
 
-from hybridctl.controllers.base import ControllerInput
+from hybridctl.controllers.base import Command, ControllerInput
 from hybridctl.exceptions import SimulationDiverged
 from hybridctl.integrators import INTEGRATORS
+from hybridctl.plant.actuators import Actuators, actuate
 from hybridctl.plant.disturbance import sample_disturbance
 from hybridctl.simulation import compiled_step
 from hybridctl.simulation.divergence import is_runaway
@@ -86,6 +87,13 @@ class ObjectStepper(Stepper):
             np.full(nv, np.nan),
             np.full(m, np.nan),
         )
+        self._no_measurement = np.zeros(m)
+        idle = Command(np.zeros(nv), None, None, None, None)
+        self._held, self._pending = idle, idle
+        robot = setup.plant.robot
+        self._actuators = (
+            None if setup.actuators is None else setup.actuators.state(robot, setup.dt)
+        )
 
     @property
     def state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -99,11 +107,24 @@ class ObjectStepper(Stepper):
         plant, sensor, dt = setup.plant, setup.sensor, setup.dt
         t = k * dt
         q, v = self._q, self._v
-        try:
-            command = setup.controller(t, ControllerInput(q, v, self._lam_previous))
-        except SimulationDiverged:
-            return LAW_NOT_FINITE
-        lam_measured = sensor.measure()
+        if k % setup.control_period == 0:
+            try:
+                command = setup.controller(t, ControllerInput(q, v, self._lam_previous))
+            except SimulationDiverged:
+                return LAW_NOT_FINITE
+            measured = sensor.measure()
+            if measured is not None:  # a sampled sensor: the torque is known at the instant
+                command = command._replace(
+                    tau=command.applied_torque(measured), force_feedback=None
+                )
+            if setup.timing.delay:
+                self._held, self._pending = self._pending, command
+            else:
+                self._held = command
+        command = self._held
+        if self._actuators is not None:
+            command = command._replace(tau=actuate(self._actuators, command.tau))
+        lam_measured = None if sensor.measure() is None else self._no_measurement
         last = k == setup.steps - 1
         if last:
             evaluation = plant.evaluate(t, q, v, command, lam_measured)
@@ -184,7 +205,15 @@ class CompiledStepper(Stepper):
                 setup.correction_tolerances[0],
                 setup.correction_tolerances[1],
                 1.0 if plant_form.correction else 0.0,
+                float(setup.control_period),
+                float(setup.timing.delay),
+                0.0 if setup.actuators is None else 1.0,
             ]
+        )
+        actuators = (
+            setup.actuators.state(robot, setup.dt)
+            if setup.actuators is not None
+            else Actuators(None).state(robot, setup.dt)
         )
         m = plant.constraint.m
         self._J_step, self._lam, self._v_next = (
@@ -201,6 +230,7 @@ class CompiledStepper(Stepper):
             controller_model=controller_model,
             joints=robot.joint_layout(),
             sensor=sensor_form,
+            actuators=actuators,
             reference=setup.reference_table,
             disturbance=sample_disturbance(plant.disturbance, setup.times, robot.nv),
             log=log,
