@@ -404,3 +404,14 @@ def test_a_tuning_checks_its_objective_and_writes_the_best_of_a_python_scenario(
     assert outcome.best_scenario is None  # the paper is built in Python: no scenario file
     written = tomllib.loads(outcome.best_params_path.read_text())
     assert written["best"]["parameters"] == {"simulation.dt": 2e-4}
+
+
+def test_an_integer_distribution_draws_each_count_of_its_range():
+    from hybridctl.studies import Distribution
+
+    rng = np.random.default_rng(0)
+    counts = Distribution("integer", low=0, high=2)
+    draws = [counts.sample(rng) for _ in range(300)]
+    assert set(draws) == {0, 1, 2} and all(isinstance(d, int) for d in draws)
+    with pytest.raises(StudyError, match="integer bounds"):
+        Distribution("integer", low=0, high=2.5)

@@ -20,7 +20,7 @@ A study file::
     [study.axes]                        # one entry per axis: a list is a grid …
     "controller.name" = ["fnn-smc", "smc", "computed-torque"]
     "simulation.dt" = [1e-4, 5e-4]
-    # … a table with a distribution is sampled (uniform, normal, log-uniform) …
+    # … a table with a distribution is sampled (uniform, normal, log-uniform, integer) …
     "reference.force" = { distribution = "uniform", low = 5.0, high = 20.0 }
     # … and scale = true multiplies the scenario's own value (a number or a list)
     "controller.k_d" = { distribution = "log-uniform", low = 0.5, high = 2.0, scale = true }
@@ -68,7 +68,7 @@ __all__ = [
     "validate",
 ]
 
-DISTRIBUTIONS = ("uniform", "normal", "log-uniform")
+DISTRIBUTIONS = ("uniform", "normal", "log-uniform", "integer")
 """The distributions an axis may be sampled from."""
 
 SHIPPED_STUDIES = {path.stem: path for path in sorted(Path(__file__).parent.glob("*.toml"))}
@@ -112,9 +112,10 @@ class Distribution:
     """What a sampled axis draws from.
 
     Attributes:
-        kind: ``"uniform"`` on [low, high], ``"normal"`` (mean, std) or ``"log-uniform"``
-            (log x uniform on [log low, log high], 0 < low).
-        low, high: bounds (uniform, log-uniform).
+        kind: ``"uniform"`` on [low, high], ``"normal"`` (mean, std), ``"log-uniform"``
+            (log x uniform on [log low, log high], 0 < low) or ``"integer"`` (each integer of
+            low, …, high equally likely: a count such as a latency in samples).
+        low, high: bounds (uniform, log-uniform, integer).
         mean, std: moments (normal).
         seed: the axis's own seed (default: derived from the study's seed and the key path).
     """
@@ -144,6 +145,14 @@ class Distribution:
                 )
         if self.seed is not None:
             object.__setattr__(self, "seed", _integer(self.seed, "an axis seed", 0))
+        if self.kind == "integer":
+            for name in needed:
+                value = getattr(self, name)
+                if not float(value).is_integer():
+                    raise StudyError(
+                        f"an integer distribution needs integer bounds; {name} = {value}"
+                    )
+                object.__setattr__(self, name, int(value))
         if self.kind == "normal":
             if not self.std > 0:  # type: ignore[operator]
                 raise StudyError(f"a normal distribution needs std > 0; got {self.std}")
@@ -159,18 +168,22 @@ class Distribution:
         first, second = (self.mean, self.std) if self.kind == "normal" else (self.low, self.high)
         return float(first), float(second)  # type: ignore[arg-type]
 
-    def sample(self, rng: np.random.Generator) -> float:
+    def sample(self, rng: np.random.Generator) -> float | int:
         """One draw."""
         first, second = self._pair()
+        if self.kind == "integer":
+            return int(rng.integers(int(first), int(second), endpoint=True))
         if self.kind == "uniform":
             return float(rng.uniform(first, second))
         if self.kind == "normal":
             return float(rng.normal(first, second))
         return float(np.exp(rng.uniform(np.log(first), np.log(second))))
 
-    def representatives(self) -> tuple[float, ...]:
+    def representatives(self) -> tuple[float | int, ...]:
         """Values that validation builds the scenario with (the bounds, or the mean)."""
         first, second = self._pair()
+        if self.kind == "integer":
+            return (int(first), int(second))
         return (first,) if self.kind == "normal" else (first, second)
 
     def describe(self) -> dict[str, Any]:
