@@ -132,20 +132,16 @@ class RunInterrupted(KeyboardInterrupt):
         self.folder = folder
         self.written = written
         self.time = time
-        super().__init__(self._message())
-
-    def _message(self) -> str:
-        when = "interrupted" if self.time is None else f"interrupted at t = {self.time:g} s"
-        if not self.written:
-            return f"{when}; nothing written to {self.folder}"
-        names = ", ".join(path.name for path in self.written)
-        return (
-            f"{when}; written to {self.folder}: {names} only (the folder keeps its "
-            f"{INCOMPLETE_MARKER} marker)"
-        )
-
-    def __str__(self) -> str:
-        return self._message()
+        when = "interrupted" if time is None else f"interrupted at t = {time:g} s"
+        if not written:
+            message = f"{when}; nothing written to {folder}"
+        else:
+            names = ", ".join(path.name for path in written)
+            message = (
+                f"{when}; written to {folder}: {names} only (the folder keeps its "
+                f"{INCOMPLETE_MARKER} marker)"
+            )
+        super().__init__(message)
 
 
 # ------------------------------------------------------------------------------ the folder
@@ -229,7 +225,6 @@ class OutputFolder:
         self._owner_pid = os.getpid()
         self._created: list[Path] = []
         self._begun = False
-        self._completed = False
 
     # ------------------------------------------------------------------------------ holding
     def acquire(self) -> None:
@@ -304,7 +299,6 @@ class OutputFolder:
     def complete(self) -> None:
         """Remove the marker: every output is in place."""
         (self.path / INCOMPLETE_MARKER).unlink(missing_ok=True)
-        self._completed = True
 
     def written(self) -> list[Path]:
         """The outputs of this run in place so far (none before :meth:`begin`)."""
