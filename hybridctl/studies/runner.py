@@ -133,13 +133,21 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
     level = quiet.level
     quiet.setLevel(logging.WARNING if level < logging.WARNING else level)
     try:
-        cluster = LocalCluster(
-            n_workers=count,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=":0",  # any free port (the HTTP routes start regardless)
-            silence_logs=logging.ERROR,
-        )
+        try:
+            cluster = LocalCluster(
+                n_workers=count,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=":0",  # any free port (the HTTP routes start regardless)
+                silence_logs=logging.ERROR,
+            )
+        except (RuntimeError, OSError, TimeoutError) as error:
+            raise StudyError(
+                f"the local Dask cluster of {count} workers did not start "
+                f"({type(error).__name__}: {' '.join(str(error).split())}); a script that "
+                "starts one must guard its top level with `if __name__ == '__main__':` "
+                "(its workers are spawned and import it)"
+            ) from None
         client = Client(cluster)
         try:
             yield client
