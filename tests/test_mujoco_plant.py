@@ -46,6 +46,7 @@ import mujoco
 
 import robots
 from constraints import JointSpaceConstraint, Plane, SurfaceConstraint
+from hybridctl import simulate
 from hybridctl.controllers import FNNSlidingModeController, FNNSMCGains
 from hybridctl.controllers.base import Command, Controller, ControllerInput
 from hybridctl.controllers.open_loop import OpenLoopController
@@ -66,8 +67,7 @@ from hybridctl.plant.mujoco_model import (
 from hybridctl.references import IndependentTrajectory
 from hybridctl.scenarios import SCENARIO_FILES, build_scenario, load_spec
 from hybridctl.scenarios.paper import PAPER_FRICTION, paper_constraint
-from hybridctl.simulation import simulate
-from hybridctl.simulation.mujoco_stepper import MujocoStepper, simulate_mujoco
+from hybridctl.simulation.mujoco_stepper import MujocoStepper
 
 PUSH = -10.0
 """λ_d [N] of the cross-validation cases: a push on a surface whose ∇φ points to the tool."""
@@ -113,7 +113,7 @@ def paper_runs():
     plant = MujocoPlant(wall, PAPER_FRICTION, PaperDisturbance(), dt=dt, contact=stiff_contact(dt))
     return (
         simulate(rigid, controller, q0, t_end=t_end, dt=dt),
-        simulate_mujoco(plant, controller, q0, t_end=t_end, dt=dt),
+        simulate(plant, controller, q0, t_end=t_end, dt=dt),
         plant,
     )
 
@@ -164,7 +164,7 @@ def test_ur5_plane_agrees_with_the_rigid_plant(case):
     plant = MujocoPlant(
         scenario.constraint, scenario.plant.friction, dt=scenario.dt, contact=stiff_contact(5e-4)
     )
-    soft = simulate_mujoco(
+    soft = simulate(
         plant,
         scenario.controller,
         scenario.q0,
@@ -185,7 +185,7 @@ def test_self_check_is_mujocos_forward_inverse_consistency():
     wall, controller, q0 = paper_case()
     plant = MujocoPlant(wall, PAPER_FRICTION, PaperDisturbance(), dt=1e-4)
     assert plant.describe()["self_check"] == {"method": SELF_CHECK, "last_run": None}
-    run = simulate_mujoco(plant, controller, q0, t_end=0.02, dt=1e-4)
+    run = simulate(plant, controller, q0, t_end=0.02, dt=1e-4)
     check = plant.last_check
     assert check is not None and check.steps == len(run.t)
     assert check.passes(1e-8) and check.unconverged_steps == 0
@@ -203,7 +203,7 @@ def test_two_runs_of_the_same_objects_give_the_same_log():
     """The run owns its state (a fresh MjData, the controller and sensor reset)."""
     wall, controller, q0 = paper_case()
     plant = MujocoPlant(wall, PAPER_FRICTION, PaperDisturbance(), dt=1e-4)
-    first, second = (simulate_mujoco(plant, controller, q0, t_end=0.01, dt=1e-4) for _ in "ab")
+    first, second = (simulate(plant, controller, q0, t_end=0.01, dt=1e-4) for _ in "ab")
     for name in ("q", "v", "tau", "lam", "friction", "disturbance", "phi"):
         assert np.array_equal(getattr(first, name), getattr(second, name)), name
 
@@ -226,7 +226,7 @@ def _held_on_plane(normal_sign: float, push: float, side: str, t_end: float = 0.
         solid_sides=[side],  # type: ignore[list-item]
     )
     controller = OpenLoopController(2, lambda t: tau)
-    return simulate_mujoco(plant, controller, q, t_end=t_end, dt=1e-4), constraint, controller, q
+    return simulate(plant, controller, q, t_end=t_end, dt=1e-4), constraint, controller, q
 
 
 def test_a_push_is_negative_lambda_where_grad_phi_points_to_the_tool():
@@ -280,7 +280,7 @@ def test_the_feedback_sees_the_previous_steps_contact_force(sensor):
     constraint = SurfaceConstraint(arm, Plane(arm.frame_position(q), [0.0, 1.0, 0.0]))
     plant = MujocoPlant(constraint, JointFriction(viscous=2.0), dt=1e-4)
     controller = _Recorder(constraint)
-    run = simulate_mujoco(plant, controller, q, t_end=0.02, dt=1e-4, sensor=sensor)
+    run = simulate(plant, controller, q, t_end=0.02, dt=1e-4, sensor=sensor)
     seen = np.array(controller.inputs)
     assert np.array_equal(seen[1:], run.lam[:-1]) and not seen[0].any()
     for k in (1, 50, len(run.t) - 1):
@@ -304,19 +304,13 @@ def test_a_runaway_and_a_non_finite_torque_are_reported(tmp_path, monkeypatch):
     wall, _, q0 = paper_case()
     plant = MujocoPlant(wall, dt=1e-4)
     with pytest.raises(SimulationDiverged, match="diverged"):
-        simulate_mujoco(
-            plant, OpenLoopController(2, lambda t: np.full(2, 1e9)), q0, t_end=0.1, dt=1e-4
-        )
+        simulate(plant, OpenLoopController(2, lambda t: np.full(2, 1e9)), q0, t_end=0.1, dt=1e-4)
     with pytest.raises(SimulationDiverged, match="non-finite") as caught:
-        simulate_mujoco(
-            plant, OpenLoopController(2, lambda t: np.full(2, np.nan)), q0, t_end=0.1, dt=1e-4
-        )
+        simulate(plant, OpenLoopController(2, lambda t: np.full(2, np.nan)), q0, t_end=0.1, dt=1e-4)
     assert caught.value.step == 0
     # a finite torque MuJoCo refuses (beyond its 1e10): it zeroes the controls, the run stops
     with pytest.raises(SimulationDiverged, match="non-finite velocity") as caught:
-        simulate_mujoco(
-            plant, OpenLoopController(2, lambda t: np.full(2, 1e11)), q0, t_end=0.1, dt=1e-4
-        )
+        simulate(plant, OpenLoopController(2, lambda t: np.full(2, 1e11)), q0, t_end=0.1, dt=1e-4)
     assert caught.value.step == 0 and (tmp_path / "MUJOCO_LOG.TXT").is_file()
 
 
@@ -324,7 +318,7 @@ def test_a_runaway_and_a_non_finite_torque_are_reported(tmp_path, monkeypatch):
 def test_plant_xml_is_the_model_and_follows_the_runs_dt(tmp_path):
     wall, controller, q0 = paper_case()
     plant = MujocoPlant(wall, PAPER_FRICTION, dt=1e-3, tool_radius=0.01)
-    run = simulate_mujoco(plant, controller, q0, t_end=0.002, dt=1e-4)
+    run = simulate(plant, controller, q0, t_end=0.002, dt=1e-4)
     assert plant.dt == 1e-4 and run.metadata["plant"]["dt"] == 1e-4  # rebuilt at the run's dt
     path = plant.write_model(tmp_path / "run")
     assert path == tmp_path / "run" / MODEL_FILE and path.read_text() == plant.xml
@@ -346,6 +340,7 @@ def test_refusals_name_what_is_wrong():
     rigid = RigidPlant(wall)
     from hybridctl.simulation.log import SimulationLog
     from hybridctl.simulation.loop import RunSetup
+    from hybridctl.simulation.timing import ControlTiming
 
     setup = RunSetup(
         rigid,
@@ -359,6 +354,9 @@ def test_refusals_name_what_is_wrong():
         np.zeros(2),
         (1e3, 1e10),
         (1e-9, 1e-6),
+        None,
+        ControlTiming(),
+        1,
         None,
     )
     log = SimulationLog.allocate(2, 2, 2, 1)

@@ -54,7 +54,7 @@ class SensorState(NamedTuple):
     """The measurement the controller reads (m,) [N]."""
     buffer: np.ndarray
     """The samples in flight (latency + 1, m) [N], a ring."""
-    count: np.ndarray
+    samples: np.ndarray
     """(samples taken,) int64."""
 
 
@@ -69,7 +69,7 @@ def filter_update(value: np.ndarray, alpha: float, sample: np.ndarray) -> None:
 def sensor_sample(state: SensorState, alpha: float, sample: np.ndarray) -> None:
     """Take sample j; the filter sees sample j − latency (latency = the ring's length − 1), so
     that the measurement after sample j is the filter of the samples up to j − latency."""
-    buffer, count = state.buffer, state.count
+    buffer, count = state.buffer, state.samples
     size = buffer.shape[0]
     j = count[0]
     buffer[j % size] = sample
@@ -197,7 +197,7 @@ class SampledForceSensor(ForceSensor):
             sample = sample + self._rng.normal(0.0, self.noise_std, lam.shape)
         state = self._state
         value = state.value.copy()
-        self._state = SensorState(value, state.buffer, state.count)
+        self._state = SensorState(value, state.buffer, state.samples)
         sensor_sample(self._state, self.alpha, sample)
 
     def compiled_sensor(self, n: int, m: int) -> CompiledSensor | None:

@@ -139,8 +139,9 @@ _RUN_FIELDS = (
 )
 """Fields of :class:`Run`; ``settings`` = (dt [s], velocity limit, force limit, |Φ| tolerance,
 |J_Φ v| tolerance, correct (0/1), control period [steps], delay (0/1), actuators (0/1)).
-``held`` is the command held between control instants and the one pending under a delay. ``lam`` and ``v_next`` hold the last step's λ and v⁺ (for the
-divergence message); ``J_step`` its J_Φ (the normals of a correcting impulse)."""
+``held`` is the command held between control instants and the one pending under a delay.
+``lam`` and ``v_next`` hold the last step's λ and v⁺ (for the divergence message); ``J_step``
+its J_Φ (the normals of a correcting impulse)."""
 
 structref.define_proxy(Run, RunType, list(_RUN_FIELDS))
 
@@ -303,7 +304,7 @@ def advance(run: Any, k: int, last: bool) -> int:
     previous = np.zeros(m) if k == 0 else log.lam[k - 1].copy()
     sensor, held = run.sensor, run.held
     if not sensor.ideal and k > 0 and (k - 1) % sensor.period == 0:
-        j = sensor.state.count[0]
+        j = sensor.state.samples[0]
         sensor_sample(sensor.state, sensor.alpha, previous + sensor.bias + sensor.noise[j])
     q, v = run.q, run.v
     t = k * dt

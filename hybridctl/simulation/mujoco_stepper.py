@@ -11,33 +11,27 @@ MuJoCo applied during it; ``sensor.update(λ_k)``. A non-finite torque is report
 :data:`LAW_NOT_FINITE` before MuJoCo sees it; MuJoCo's resets of a bad state (its ``BADQACC`` …
 warnings) and a runaway state as :data:`DIVERGED`.
 
-:func:`simulate_mujoco` runs such a run through the one loop of :mod:`hybridctl.simulation.loop`
-(its ``_loop``), for use until :func:`hybridctl.simulate` picks this stepper for a MuJoCo plant.
+:func:`hybridctl.simulate` takes this stepper for a MuJoCo plant, in the one loop of
+:mod:`hybridctl.simulation.loop`.
 """
 
 from __future__ import annotations
 
 import logging
-import math
-import time
 from typing import Any
 
 import mujoco
 import numpy as np
-from tqdm import tqdm
 
-from hybridctl.controllers.base import Controller, ControllerInput
+from hybridctl.controllers.base import ControllerInput
 from hybridctl.exceptions import InvalidParameterError, SimulationDiverged
 from hybridctl.plant.disturbance import sample_disturbance
 from hybridctl.plant.mujoco import MujocoPlant, MujocoSelfCheck
-from hybridctl.plant.sensors import ForceSensor, IdealForceSensor
-from hybridctl.result import SimulationResult
 from hybridctl.simulation.divergence import is_runaway
 from hybridctl.simulation.log import SimulationLog, StepRecord
-from hybridctl.simulation.loop import Observer, RunSetup, _loop, _start_run
 from hybridctl.simulation.steppers import DIVERGED, LAW_NOT_FINITE, Stepper
 
-__all__ = ["MujocoStepper", "simulate_mujoco"]
+__all__ = ["MujocoStepper"]
 
 logger = logging.getLogger(__name__)
 
@@ -166,75 +160,3 @@ class MujocoStepper(Stepper):
             check[2] = max(check[2], float(data.solver_fwdinv[1]))
         if data.nefc and int(data.solver_niter[0]) >= model.opt.iterations:
             check[3] += 1
-
-
-def simulate_mujoco(
-    plant: MujocoPlant,
-    controller: Controller,
-    q0: np.ndarray,
-    v0: np.ndarray | None = None,
-    *,
-    t_end: float,
-    dt: float,
-    sensor: ForceSensor | None = None,
-    velocity_limit: float = 1e3,
-    force_limit: float = 1e10,
-    metadata: dict[str, Any] | None = None,
-    observer: Observer | None = None,
-) -> SimulationResult:
-    """Run the closed loop on a MuJoCo plant from (q0, v0) for t ∈ [0, t_end] at step dt [s].
-
-    The same run as :func:`hybridctl.simulate` (every component reset, the one loop, the same
-    result), stepped by :class:`MujocoStepper`. The result's metadata has the plant's
-    description with MuJoCo's self-check of this run (``plant.self_check.last_run``).
-
-    Raises:
-        SimulationDiverged: a non-finite or runaway state, or one MuJoCo had to reset.
-    """
-    robot = plant.robot
-    dt, t_end = float(dt), float(t_end)
-    for name, value in (("dt", dt), ("t_end", t_end)):
-        if not (math.isfinite(value) and value > 0.0):
-            raise InvalidParameterError(f"{name} must be a finite positive number [s]; got {value}")
-    q = robot.check_configuration(q0).copy()
-    v = np.zeros(robot.nv) if v0 is None else robot.check_velocity(v0).copy()
-    sensor = IdealForceSensor() if sensor is None else sensor
-    _start_run(plant, controller, sensor, dt)
-    n = round(t_end / dt) + 1
-    times = np.arange(n) * dt
-    log = SimulationLog.allocate(n, robot.nq, robot.nv, plant.constraint.m)
-    setup = RunSetup(
-        plant,
-        controller,
-        sensor,
-        "semi-implicit-euler",
-        dt,
-        n,
-        times,
-        q,
-        v,
-        (velocity_limit, force_limit),
-        (1e-9, 1e-6),
-        None,
-    )
-    stepper = MujocoStepper(setup, log)
-    start = time.perf_counter()
-    bar = tqdm(total=n, disable=True)
-    try:
-        _loop(stepper, setup, log, bar, observer)
-    finally:
-        bar.close()
-    info = {
-        "robot": robot.describe(),
-        "constraint": plant.constraint.describe(),
-        "plant": plant.describe(),
-        "sensor": sensor.describe(),
-        "integrator": "semi-implicit-euler",
-        "dt": dt,
-        "t_end": t_end,
-        "controller": controller.describe(),
-        "stepper": "mujoco",
-        "wall_time_s": time.perf_counter() - start,
-        **(metadata or {}),
-    }
-    return SimulationResult(t=times, **log._asdict(), metadata=info)
