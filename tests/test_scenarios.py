@@ -97,15 +97,6 @@ def test_the_force_is_a_push_whichever_way_the_normal_is_written():
     assert down.controller.reference.at(1.0).lam.tolist() == [10.0]
 
 
-def test_a_push_on_a_surface_through_the_postures_tool_point_is_refused():
-    spec = _spec()
-    robot = build_scenario(spec, t_end=0.1).constraint.robot
-    x = robot.frame_position(np.asarray(spec["reference"]["posture"], dtype=float), "tool0")
-    through = [{"kind": "plane", "point": x.tolist(), "normal": [0.0, 0.0, 1.0]}]
-    with pytest.raises(ScenarioError, match=r"\[reference\] force: the posture's tool point lies"):
-        build_scenario(_spec(**{"constraint.surfaces": through}), t_end=0.1)
-
-
 def test_paper_scenario_is_listed_and_runs():
     assert set(SCENARIOS) >= {"paper", "ur5-plane", "panda-sphere", "z1-cylinder", "custom-surface"}
     scenario = get_scenario("paper", t_end=0.5)

@@ -9,12 +9,7 @@ from conftest import load_arm
 
 from constraints import Plane, Sphere, SurfaceConstraint
 from hybridctl import ScenarioError
-from hybridctl.world import (
-    ContactSideUnknown,
-    multiplier_to_push,
-    push_to_multiplier,
-    tool_sides,
-)
+from hybridctl.world import multiplier_to_push, push_to_multiplier, tool_sides
 
 # the paper's arm with its tip at (cos q1 + cos(q1 + q2), sin q1 + sin(q1 + q2), 0)
 TIP_AT_X_0_6 = np.array([np.arccos(0.3), -2 * np.arccos(0.3)])  # tip at (0.6, 0, 0)
@@ -52,17 +47,17 @@ def test_a_sphere_pushes_a_tool_inside_it_towards_its_centre():
     np.testing.assert_allclose(force / np.linalg.norm(force), [-1.0, 0, 0], atol=1e-12)
 
 
-def test_a_push_on_a_surface_the_posture_touches_is_refused_and_zero_is_not():
+def test_a_tool_point_on_the_surface_takes_the_side_its_normal_points_to():
     arm = load_arm("ur5")
     q = arm.neutral() + 0.2
     x = arm.frame_position(q)
-    planes = SurfaceConstraint(arm, [Plane(x, [0, 0, 1]), Plane(x - [0.1, 0, 0], [1, 0, 0])])
-    with pytest.raises(ContactSideUnknown, match=r"^\[reference\] force: .*surface #1") as caught:
-        push_to_multiplier(10.0, planes, q, "[reference] force")
-    assert isinstance(caught.value, ScenarioError) and caught.value.surface == 0
-    lam = push_to_multiplier([0.0, 3.0], planes, q)
-    assert lam.tolist() == [0.0, -3.0]
-    with pytest.raises(ScenarioError, match=r"a finite number or 2 of them"):
+    planes = SurfaceConstraint(arm, [Plane(x, [0, 0, -1]), Plane(x - [0.1, 0, 0], [1, 0, 0])])
+    np.testing.assert_array_equal(tool_sides(planes, q), [1.0, 1.0])
+    lam = push_to_multiplier([4.0, 3.0], planes, q)
+    assert lam.tolist() == [-4.0, -3.0]
+    np.testing.assert_allclose(_force_on_tool(planes, q, lam), [3.0, 0.0, -4.0], atol=1e-12)
+    assert push_to_multiplier([0.0, 3.0], planes, q).tolist() == [0.0, -3.0]
+    with pytest.raises(ScenarioError, match=r"^force must be a finite number or 2 of them"):
         push_to_multiplier([1.0, 2.0, 3.0], planes, q)
-    with pytest.raises(ContactSideUnknown):  # a function of t may push on any surface
-        push_to_multiplier(lambda t: np.array([0.0, 2.0 * t]), planes, q)
+    with pytest.raises(ScenarioError, match=r"^\[reference\] force must be a finite number"):
+        push_to_multiplier("ten", planes, q, "[reference] force")

@@ -11,8 +11,9 @@ world and the controller's constraint into the plant's own arm (``plant.urdf``) 
 :mod:`hybridctl.world.sign` states the contact sign once.
 """
 
-from hybridctl.world.errors import ContactSideUnknown, WorldError
+from hybridctl.world.errors import WorldError
 from hybridctl.world.presets import PRESETS
+from hybridctl.world.realise import PLANT_URDF, TrueWorld, realise
 from hybridctl.world.sign import (
     SIDE_TOLERANCE,
     multiplier_to_push,
@@ -34,11 +35,11 @@ from hybridctl.world.spec import (
 from hybridctl.world.values import Distribution, LogUniform, Normal, Uniform
 
 __all__ = [
+    "PLANT_URDF",
     "PRESETS",
     "SIDE_TOLERANCE",
     "ActuatorSpec",
     "ArmSpec",
-    "ContactSideUnknown",
     "ContactSpec",
     "ControlSpec",
     "Distribution",
@@ -49,10 +50,12 @@ __all__ = [
     "Normal",
     "SensorSpec",
     "SurfaceSpec",
+    "TrueWorld",
     "Uniform",
     "World",
     "WorldError",
     "multiplier_to_push",
     "push_to_multiplier",
+    "realise",
     "tool_sides",
 ]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from hybridctl.exceptions import ScenarioError
 
-__all__ = ["ContactSideUnknown", "WorldError"]
+__all__ = ["WorldError"]
 
 
 class WorldError(ScenarioError):
@@ -24,23 +24,3 @@ class WorldError(ScenarioError):
         self.expected = expected
         message = f"{path}: {problem}" if path else problem
         super().__init__(f"{message}; {expected}" if expected else message)
-
-
-class ContactSideUnknown(ScenarioError):
-    """A push is commanded on a surface that the posture's tool point lies on: the side the tool
-    is on, and so the direction of the push, is unknown.
-
-    Attributes:
-        surface: index of the surface (0-based).
-        phi: φ at the posture's tool point [m].
-    """
-
-    def __init__(self, where: str, surface: int, phi: float, tolerance: float) -> None:
-        self.surface = surface
-        self.phi = phi
-        super().__init__(
-            f"{where}: the posture's tool point lies on surface #{surface + 1} (φ = {phi:.3g} m, "
-            f"within {tolerance:g} m), so the side the tool is on, and with it the direction of "
-            "the push, is unknown; give a posture whose tool point is off that surface, on the "
-            "side the tool works from"
-        )

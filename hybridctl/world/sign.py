@@ -7,7 +7,9 @@ was written: the *outward normal* is the unit normal on the tool's side,
 
 .. math:: n_{out} = s\, ∇φ / ‖∇φ‖, \qquad s = \operatorname{sign} φ(x(q_{posture})),
 
-read from a configuration of the tool (a scenario's posture). A push F > 0 along n_out is then
+read from a configuration of the tool (a scenario's posture); where the tool point lies on the
+surface (|φ| ≤ :data:`SIDE_TOLERANCE`) the side is the one ∇φ points to (s = +1: the normal as
+written, e.g. a plane's ``normal``, is taken as outward). A push F > 0 along n_out is then
 
 .. math:: −λ ∇φ = F\, n_{out} \iff λ = −s F,
 
@@ -25,19 +27,19 @@ import numpy as np
 
 from constraints import SurfaceConstraint
 from hybridctl.exceptions import ScenarioError
-from hybridctl.world.errors import ContactSideUnknown
 
 __all__ = ["SIDE_TOLERANCE", "multiplier_to_push", "push_to_multiplier", "tool_sides"]
 
 SIDE_TOLERANCE = 1e-6
-"""|φ(x(q))| [m] at or below which the tool point counts as on a surface, its side unknown."""
+"""|φ(x(q))| [m] at or below which the tool point counts as on a surface: its side is then the
+one ∇φ points to."""
 
 
 def tool_sides(constraint: SurfaceConstraint, q: np.ndarray) -> np.ndarray:
-    """s_i = sign φ_i(x(q)) (m,): +1 where the tool point is on the side ∇φ_i points to, −1 on the
-    other, 0 on the surface (|φ_i| ≤ :data:`SIDE_TOLERANCE`)."""
-    phi = constraint.phi(q)
-    return np.where(np.abs(phi) <= SIDE_TOLERANCE, 0.0, np.sign(phi))
+    """s_i (m,): −1 where the tool point at q is on the side of surface i that ∇φ_i points away
+    from (φ_i < −:data:`SIDE_TOLERANCE`), +1 elsewhere (on the side ∇φ_i points to, or on the
+    surface)."""
+    return np.where(constraint.phi(q) < -SIDE_TOLERANCE, -1.0, 1.0)
 
 
 def push_to_multiplier(
@@ -60,17 +62,9 @@ def push_to_multiplier(
 
     Raises:
         ScenarioError: ``force`` is not finite numbers, one or m of them.
-        ContactSideUnknown: a non-zero force on a surface that the tool point at q lies on.
     """
     sides = tool_sides(constraint, q)
-    phi = constraint.phi(q)
-
-    def check_side(values: np.ndarray) -> None:
-        for i in np.flatnonzero((values != 0.0) & (sides == 0.0)).tolist():
-            raise ContactSideUnknown(where, int(i), float(phi[i]), SIDE_TOLERANCE)
-
     if callable(force):
-        check_side(np.ones(constraint.m))
         return lambda t: -sides * np.asarray(force(t), dtype=float)
     try:
         values = np.atleast_1d(np.asarray(force, dtype=float))
@@ -83,7 +77,6 @@ def push_to_multiplier(
             f"surface on the tool [N]; got {force!r}"
         )
     values = np.broadcast_to(values, (m,)).astype(float)
-    check_side(values)
     return np.where(values == 0.0, 0.0, -sides * values)
 
 
