@@ -1,15 +1,137 @@
-"""Gains of the hybrid force/position laws, as frozen value objects with validation."""
+r"""Gains of the hybrid force/position laws, as frozen value objects with validation.
+
+Each gain is declared once, with its unit, its size and its range (:class:`GainSpec`, in the
+field's metadata): the dataclass validates itself with it, and the scenario schema
+(:mod:`hybridctl.scenarios.schema`) builds the ``[controller]`` table's keys from it, so that the
+Python API and the scenario files accept and refuse the same values.
+
+A numeric gain is a real number (``int`` or ``float``, numpy scalars and arrays included), never a
+string: ``k_d = "20"`` is refused, as is ``True``.
+
+Step size. :meth:`FNNSMCGains.step_limit` and :meth:`ComputedTorqueGains.step_limit` estimate
+the fastest mode of the closed loop's linear part at a configuration (:class:`StepLimit`) and
+the largest step that the semi-implicit Euler integrator keeps stable for it.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
-from typing import Any
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from hybridctl.exceptions import InvalidParameterError
 
-__all__ = ["ComputedTorqueGains", "FNNSMCGains", "as_vector"]
+__all__ = [
+    "ComputedTorqueGains",
+    "FNNSMCGains",
+    "GainSpec",
+    "StepLimit",
+    "as_vector",
+    "gain_specs",
+]
+
+SIZES = {
+    "scalar": "a number",
+    "joint": "a number (every joint) or one per joint",
+    "coordinate": "a number (every reduced coordinate) or one per independent coordinate",
+    "constraint": "a number (every constraint) or one per constraint",
+    "list": "a non-empty list of numbers",
+    "choice": "one of",
+}
+"""What each size of gain accepts, in words."""
+
+
+class GainSpec(NamedTuple):
+    """What one gain accepts: its unit, size and range, or its choices.
+
+    ``size`` is ``"scalar"``, ``"joint"`` (nv entries), ``"coordinate"`` (nv − m entries, the
+    independent coordinates), ``"constraint"`` (m entries), ``"list"`` (any non-empty list) or
+    ``"choice"`` (one of ``choices``). A per-joint, per-coordinate or per-constraint gain also
+    accepts a scalar (every entry) and a diagonal matrix (its diagonal).
+    """
+
+    unit: str
+    """Unit, as written in messages (``"N·m·s/rad"``; ``"-"`` for none)."""
+    size: str = "scalar"
+    """``scalar``, ``joint``, ``coordinate``, ``constraint``, ``list`` or ``choice``."""
+    positive: bool = False
+    """True: > 0; False: ≥ 0 (``list`` gains: any finite number)."""
+    choices: tuple[str, ...] = ()
+    """The allowed strings of a ``choice`` gain."""
+
+    def expected(self) -> str:
+        """What the gain accepts, in words (for error messages)."""
+        if self.size == "choice":
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        if self.size == "list":
+            return f"a non-empty list of finite numbers [{self.unit}]"
+        bound = "> 0" if self.positive else "≥ 0"
+        if self.size == "scalar":
+            return f"a finite number {bound} [{self.unit}]"
+        return f"{SIZES[self.size]}, each finite and {bound} [{self.unit}]"
+
+    def problem(self, value: Any) -> tuple[str, Any] | None:
+        """Where ``value`` is wrong and what was given there, or None if it is allowed.
+
+        Returns:
+            (index suffix such as ``"[2]"``, or ``""`` for the whole value; the value at fault).
+        """
+        if self.size == "choice":
+            return None if isinstance(value, str) and value in self.choices else ("", value)
+        if isinstance(value, np.ndarray) and value.ndim == 0:
+            value = value.item()
+        if _is_number(value):
+            return None if self.size != "list" and self._admits(float(value)) else ("", value)
+        if self.size == "scalar" or not isinstance(value, list | tuple | np.ndarray):
+            return "", value
+        try:
+            array = np.asarray(value, dtype=object)
+        except ValueError:  # ragged nesting
+            return "", value
+        if array.size == 0 or array.ndim > (1 if self.size == "list" else 2):
+            return "", value
+        for where, entry in np.ndenumerate(array):
+            if not (_is_number(entry) and self._admits(float(entry))):
+                return "".join(f"[{i}]" for i in where), entry
+        return None
+
+    def _admits(self, x: float) -> bool:
+        if not math.isfinite(x):
+            return False
+        if self.size == "list":
+            return True
+        return x > 0.0 if self.positive else x >= 0.0
+
+    def check(self, name: str, value: Any) -> None:
+        """Raise :class:`InvalidParameterError` naming ``name`` (and the entry) unless allowed."""
+        fault = self.problem(value)
+        if fault is not None:
+            where, given = fault
+            raise InvalidParameterError(f"{name}{where} = {given!r}: expected {self.expected()}")
+
+
+def _is_number(value: Any) -> bool:
+    """A real number, not a bool or a string (numpy scalars included)."""
+    if isinstance(value, bool | np.bool_):
+        return False
+    return isinstance(value, int | float | np.integer | np.floating)
+
+
+def _gain(unit: str, size: str = "scalar", **spec: Any) -> dict[str, GainSpec]:
+    """A dataclass field's metadata holding its :class:`GainSpec`."""
+    return {"gain": GainSpec(unit, size, **spec)}
+
+
+def gain_specs(gains: type) -> dict[str, GainSpec]:
+    """The :class:`GainSpec` of each field of a gains dataclass, by name."""
+    return {f.name: f.metadata["gain"] for f in fields(gains) if "gain" in f.metadata}
+
+
+def _validate(gains: Any) -> None:
+    for name, spec in gain_specs(type(gains)).items():
+        spec.check(name, getattr(gains, name))
 
 
 def as_vector(value: Any, n: int, name: str, unit: str) -> np.ndarray:
@@ -33,11 +155,63 @@ def as_vector(value: Any, n: int, name: str, unit: str) -> np.ndarray:
     return vector
 
 
-def _check_scalars(gains: Any, names: tuple[str, ...]) -> None:
-    for name in names:
-        value = getattr(gains, name)
-        if not (np.isfinite(value) and value >= 0):
-            raise InvalidParameterError(f"{name} must be finite and ≥ 0; got {value!r}")
+# ------------------------------------------------------------------------------- step size
+STEP_BOUND = 2.0
+r"""Bound on :math:`ω\,dt + \tfrac12 κ\,dt^2` for a stable semi-implicit Euler step
+(:class:`StepLimit`)."""
+
+
+class StepLimit(NamedTuple):
+    r"""The fastest mode of a closed loop's linear part, and the step it allows.
+
+    The mode is :math:`\ddot x + ω \dot x + κ x = 0` (damping rate ω [1/s], stiffness κ
+    [1/s²]). The semi-implicit Euler step (v⁺ = v + dt a, x⁺ = x + dt v⁺) maps it by a matrix
+    of determinant 1 − ω dt and trace 2 − ω dt − κ dt², which is stable (Jury) exactly when
+
+    .. math:: ω\,dt + \tfrac12 κ\,dt^2 < 2,
+
+    i.e. for dt < :attr:`largest_step`; for κ = 0 this is the familiar ω dt < 2 of explicit
+    Euler on a decaying mode.
+    """
+
+    rate: float
+    """ω [1/s]."""
+    stiffness: float
+    """κ [1/s²]."""
+    source: str
+    """Which gains and inertia make the mode (for messages)."""
+
+    def step_number(self, dt: float) -> float:
+        """ω dt + κ dt² / 2 [-] (stable below :data:`STEP_BOUND`)."""
+        return self.rate * dt + 0.5 * self.stiffness * dt * dt
+
+    @property
+    def largest_step(self) -> float:
+        """The dt [s] at which ω dt + κ dt² / 2 = 2 (inf for a mode with no rate)."""
+        a, b = 0.5 * self.stiffness, self.rate
+        if a <= 0.0:
+            return STEP_BOUND / b if b > 0.0 else math.inf
+        return (-b + math.sqrt(b * b + 4.0 * a * STEP_BOUND)) / (2.0 * a)
+
+    def message(self, dt: float) -> str:
+        """Why dt [s] is too large for this mode, one line."""
+        return (
+            f"dt = {dt:g} s is too large for the closed loop: {self.source} gives a mode of rate "
+            f"ω = {self.rate:.4g} 1/s and stiffness κ = {self.stiffness:.4g} 1/s², so "
+            f"ω·dt = {self.rate * dt:.4g} and ω·dt + κ·dt²/2 = {self.step_number(dt):.4g} ≥ "
+            f"{STEP_BOUND:g}, beyond the stability bound of the semi-implicit Euler step (the run "
+            f"may chatter, drift off its reference or diverge); take dt < "
+            f"{self.largest_step:.3g} s or smaller gains"
+        )
+
+
+def _fastest(stiffness: np.ndarray, mass_matrix: np.ndarray) -> tuple[float, int]:
+    """λ_max of K v = λ M v (K diagonal ≥ 0, M symmetric positive definite), and the joint that
+    dominates its eigenvector (0-based)."""
+    from scipy.linalg import eigh
+
+    values, vectors = eigh(np.diag(stiffness), mass_matrix)
+    return float(values[-1]), int(np.argmax(np.abs(vectors[:, -1])))
 
 
 @dataclass(frozen=True)
@@ -46,7 +220,7 @@ class FNNSMCGains:
 
     Vector gains accept a scalar (same for every joint or coordinate), a vector or a diagonal
     matrix; they are sized when the controller is built (nv joints, k reduced coordinates,
-    m constraints).
+    m constraints). Numbers are numbers: a string (``k_d="20"``) raises.
 
     Attributes:
         k1: sliding-surface slope per reduced coordinate [1/s] (paper: 10).
@@ -65,46 +239,32 @@ class FNNSMCGains:
         fnn_input: ``"sigma"`` (default: the joint-space sliding variable σ = L s, the paper's
             S_L as used in its eq. 23; see the module docstring) or ``"sigma-force"`` (σ and the
             force error of the previous step).
+
+    Raises:
+        InvalidParameterError: a gain of the wrong type, not finite, or out of its range.
     """
 
-    k1: Any = 10.0
-    k_d: Any = (200.0, 80.0)
-    k_r: Any = (20.0, 10.0)
-    A_lambda: Any = 10.0
-    gamma_w: float = 5000.0
-    gamma_c: float = 50.0
-    gamma_b: float = 50.0
-    centres: tuple[float, ...] = (-6.0, -4.0, -2.0, 0.0, 2.0, 4.0, 6.0)
-    width: float = 2.0
-    switching: str = "sign"
-    boundary_layer: float = 0.05
-    fnn_input: str = "sigma"
+    k1: Any = field(default=10.0, metadata=_gain("1/s", "coordinate"))
+    k_d: Any = field(default=(200.0, 80.0), metadata=_gain("N·m·s/rad", "joint"))
+    k_r: Any = field(default=(20.0, 10.0), metadata=_gain("N·m", "joint"))
+    A_lambda: Any = field(default=10.0, metadata=_gain("-", "constraint"))
+    gamma_w: float = field(default=5000.0, metadata=_gain("N·m per (rad/s)·s"))
+    gamma_c: float = field(default=50.0, metadata=_gain("rad/s per (rad/s)·s"))
+    gamma_b: float = field(default=50.0, metadata=_gain("(rad/s)² per (rad/s)·s"))
+    centres: tuple[float, ...] = field(
+        default=(-6.0, -4.0, -2.0, 0.0, 2.0, 4.0, 6.0), metadata=_gain("rad/s", "list")
+    )
+    width: float = field(default=2.0, metadata=_gain("(rad/s)²", positive=True))
+    switching: str = field(
+        default="sign", metadata=_gain("-", "choice", choices=("sign", "boundary-layer"))
+    )
+    boundary_layer: float = field(default=0.05, metadata=_gain("rad/s", positive=True))
+    fnn_input: str = field(
+        default="sigma", metadata=_gain("-", "choice", choices=("sigma", "sigma-force"))
+    )
 
     def __post_init__(self) -> None:
-        _check_scalars(self, ("gamma_w", "gamma_c", "gamma_b"))
-        if not (np.isfinite(self.width) and self.width > 0):
-            raise InvalidParameterError(f"width must be > 0 [(rad/s)²]; got {self.width!r}")
-        if not (np.isfinite(self.boundary_layer) and self.boundary_layer > 0):
-            raise InvalidParameterError(
-                f"boundary_layer must be > 0 [rad/s]; got {self.boundary_layer!r}"
-            )
-        centres = np.asarray(self.centres, dtype=float)
-        if centres.ndim != 1 or centres.size < 1 or not np.isfinite(centres).all():
-            raise InvalidParameterError(
-                f"centres must be a non-empty finite list; got {self.centres!r}"
-            )
-        if self.switching not in ("sign", "boundary-layer"):
-            raise InvalidParameterError(
-                f"switching must be 'sign' or 'boundary-layer'; got {self.switching!r}"
-            )
-        if self.fnn_input not in ("sigma", "sigma-force"):
-            raise InvalidParameterError(
-                f"fnn_input must be 'sigma' or 'sigma-force'; got {self.fnn_input!r}"
-            )
-        for name in ("k1", "k_d", "k_r", "A_lambda"):
-            value = np.asarray(getattr(self, name), dtype=float)
-            if not np.isfinite(value).all() or (value < 0).any():
-                raise InvalidParameterError(f"{name} must be finite and ≥ 0; got {value!r}")
+        _validate(self)
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-serialisable gains."""
@@ -113,6 +273,37 @@ class FNNSMCGains:
             for f in fields(self)
             if f.name not in ("switching", "fnn_input")
         } | {"switching": self.switching, "fnn_input": self.fnn_input}
+
+    def step_limit(self, mass_matrix: np.ndarray, viscous: Any = 0.0) -> StepLimit:
+        r"""The fastest mode of the sliding-mode law's damping at a configuration.
+
+        The law's linear part τ = −K_d σ with σ = ė + k_1 e (per joint, near the reference)
+        acts on the arm M q̈ = τ − B q̇ as damping K_d + B and stiffness k_1 K_d. The estimate
+        takes the largest rates of each on the mass matrix,
+
+        .. math:: ω = λ_{max}(M^{-1}(K_d + B)), \qquad κ = \max(k_1)\, λ_{max}(M^{-1} K_d),
+
+        (for a diagonal M, ω = max_i (k_{d,i} + b_i) / M_ii); the constraint only removes modes,
+        so the constrained loop is no faster.
+
+        Args:
+            mass_matrix: M(q) (nv, nv) of the plant at the configuration (q0).
+            viscous: the plant's viscous friction b, a scalar or (nv,) [N·m·s/rad].
+        """
+        nv = mass_matrix.shape[0]
+        k_d = as_vector(self.k_d, nv, "k_d", "N·m·s/rad")
+        b = np.broadcast_to(np.asarray(viscous, dtype=float), (nv,))
+        rate, joint = _fastest(k_d + b, mass_matrix)
+        k1 = float(np.max(np.asarray(self.k1, dtype=float)))
+        stiffness = k1 * _fastest(k_d, mass_matrix)[0]
+        i = joint + 1
+        return StepLimit(
+            rate,
+            stiffness,
+            f"the sliding-mode damping k_d = {k_d[joint]:.4g} N·m·s/rad (+ viscous "
+            f"{b[joint]:.3g}) on M_{i}{i} = {mass_matrix[joint, joint]:.4g} at joint {i} "
+            f"(slope k1 = {k1:.3g} 1/s)",
+        )
 
 
 @dataclass(frozen=True)
@@ -123,18 +314,27 @@ class ComputedTorqueGains:
         k_p: position gain per reduced coordinate [1/s²].
         k_v: velocity gain per reduced coordinate [1/s].
         k_f: force-error feedback per constraint [-].
+
+    Raises:
+        InvalidParameterError: a gain of the wrong type, not finite, or negative.
     """
 
-    k_p: Any = 400.0
-    k_v: Any = 40.0
-    k_f: Any = 10.0
+    k_p: Any = field(default=400.0, metadata=_gain("1/s²", "coordinate"))
+    k_v: Any = field(default=40.0, metadata=_gain("1/s", "coordinate"))
+    k_f: Any = field(default=10.0, metadata=_gain("-", "constraint"))
 
     def __post_init__(self) -> None:
-        for name in ("k_p", "k_v", "k_f"):
-            value = np.asarray(getattr(self, name), dtype=float)
-            if not np.isfinite(value).all() or (value < 0).any():
-                raise InvalidParameterError(f"{name} must be finite and ≥ 0; got {value!r}")
+        _validate(self)
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-serialisable gains."""
         return {f.name: np.asarray(getattr(self, f.name)).tolist() for f in fields(self)}
+
+    def step_limit(self, mass_matrix: np.ndarray, viscous: Any = 0.0) -> StepLimit:
+        """The error dynamics ë + k_v ė + k_p e = 0 that the law imposes (the model cancels the
+        inertia, so ``mass_matrix`` and ``viscous`` do not enter): ω = max k_v, κ = max k_p."""
+        k_v = float(np.max(np.asarray(self.k_v, dtype=float)))
+        k_p = float(np.max(np.asarray(self.k_p, dtype=float)))
+        return StepLimit(
+            k_v, k_p, f"the computed-torque gains k_v = {k_v:.4g} 1/s, k_p = {k_p:.4g} 1/s²"
+        )

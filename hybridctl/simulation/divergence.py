@@ -39,6 +39,32 @@ def is_runaway(
     return not (lam2 < np.inf and (rank_deficient or lam2 < force_limit * force_limit))
 
 
+def _norm(x: np.ndarray) -> float:
+    """‖x‖₂ without overflow (the norm :func:`is_runaway` compares with the limits)."""
+    scale = float(np.max(np.abs(x))) if x.size else 0.0
+    if scale == 0.0 or not np.isfinite(scale):
+        return scale
+    return scale * float(np.sqrt(np.sum((x / scale) ** 2)))
+
+
+def _cause(v_next: np.ndarray, lam: np.ndarray, velocity_limit: float, force_limit: float) -> str:
+    """Which test of :func:`is_runaway` failed, in its order and with its Euclidean norms: a
+    velocity that is not finite or reaches its limit, then a force that is not finite or reaches
+    its limit (named even at rank loss, where the check leaves λ's size out), else the
+    configuration (the one remaining test)."""
+    if not np.isfinite(v_next).all():
+        return "a non-finite velocity v⁺"
+    speed = _norm(v_next)
+    if not speed < velocity_limit:
+        return f"‖v⁺‖₂ = {speed:.3e} rad/s ≥ the velocity limit {velocity_limit:.3g} rad/s"
+    if not np.isfinite(lam).all():
+        return "a non-finite constraint force λ"
+    force = _norm(lam)
+    if not force < force_limit:
+        return f"‖λ‖₂ = {force:.3e} N ≥ the force limit {force_limit:.3g} N"
+    return "a non-finite configuration q⁺"
+
+
 def divergence_error(
     t: float,
     k: int,
@@ -66,13 +92,7 @@ def _explained(
     limits: tuple[float, float],
 ) -> SimulationDiverged:
     velocity_limit, force_limit = limits
-    what = (
-        f"‖v‖₂ = {np.linalg.norm(v_next):.3e} rad/s (limit {velocity_limit:.0e})"
-        if np.isfinite(v_next).all()
-        else "a non-finite velocity"
-    )
-    if np.isfinite(lam).all() and np.linalg.norm(lam) >= force_limit:
-        what = f"‖λ‖₂ = {np.linalg.norm(lam):.3e} N (limit {force_limit:.0e})"
+    what = _cause(v_next, lam, velocity_limit, force_limit)
     message = f"the simulation diverged at t = {t:.4f} s (step {k}): {what}."
     if plant_kind == "compliant":
         message += (

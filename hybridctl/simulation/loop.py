@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import logging
+import math
 import sys
 from collections.abc import Callable
 from typing import Any, NamedTuple
@@ -14,9 +15,11 @@ from tqdm import tqdm
 from constraints import SurfaceConstraint
 from constraints.constraint import Constraint
 from hybridctl.controllers.base import Controller
+from hybridctl.controllers.gains import STEP_BOUND
 from hybridctl.exceptions import InitialStateError, InvalidParameterError
 from hybridctl.integrators import INTEGRATORS
 from hybridctl.plant.base import Plant
+from hybridctl.plant.friction import JointFriction
 from hybridctl.plant.sensors import ForceSensor, IdealForceSensor
 from hybridctl.references import ReferenceTable
 from hybridctl.result import SimulationResult
@@ -63,12 +66,54 @@ class RunSetup(NamedTuple):
 
 
 def _check_positive(value: float, name: str, unit: str) -> float:
-    number = float(value)
-    if not (np.isfinite(number) and number > 0):
+    """A finite number > 0 (an int or a float, not a string or a bool)."""
+    is_number = isinstance(value, int | float | np.integer | np.floating) and not isinstance(
+        value, bool | np.bool_
+    )
+    if not (is_number and np.isfinite(value) and value > 0):
         raise InvalidParameterError(
-            f"{name} must be a finite positive number [{unit}]; got {value}"
+            f"{name} must be a finite positive number [{unit}]; got {value!r}"
         )
-    return number
+    return float(value)
+
+
+def _check_duration(t_end: float, dt: float) -> float:
+    """t_end ≥ dt, rounded down to a whole number of steps (with a warning when it is not one)."""
+    if t_end < dt:
+        raise InvalidParameterError(
+            f"t_end = {t_end:g} s is shorter than one step dt = {dt:g} s: a run needs "
+            "t_end ≥ dt (lengthen t_end or shorten dt)"
+        )
+    steps = t_end / dt
+    whole = round(steps)
+    if abs(steps - whole) <= 1e-9 * steps:
+        return t_end
+    whole = math.floor(steps)
+    logger.warning(
+        "t_end = %g s is not a multiple of dt = %g s: the run takes %d steps and ends at "
+        "t = %g s (t_end rounded down to a whole number of steps)",
+        t_end,
+        dt,
+        whole,
+        whole * dt,
+    )
+    return whole * dt
+
+
+def _check_step(
+    plant: Plant, controller: Controller, q: np.ndarray, dt: float, integrator: str
+) -> None:
+    """Warn when dt exceeds the semi-implicit Euler bound of the closed loop's fastest mode
+    (:meth:`~hybridctl.controllers.gains.FNNSMCGains.step_limit`), estimated at q0."""
+    step_limit = getattr(getattr(controller, "gains", None), "step_limit", None)
+    if integrator != "semi-implicit-euler" or step_limit is None:
+        return
+    friction = getattr(plant, "friction", None)
+    robot = plant.robot
+    viscous = friction.parameters(robot.nv).viscous if isinstance(friction, JointFriction) else 0.0
+    limit = step_limit(robot.mass_matrix(q), viscous)
+    if limit.step_number(dt) >= STEP_BOUND:
+        logger.warning("%s", limit.message(dt))
 
 
 def simulate(
@@ -102,8 +147,12 @@ def simulate(
         controller: the feedback law (called once per step), with its own constraint model.
         q0: initial configuration (nq,), on the constraint.
         v0: initial velocity (nv,), tangent to the constraint; zero by default.
-        t_end: duration [s].
-        dt: step [s].
+        t_end: duration [s], at least one step; a duration that is not a whole number of
+            steps is rounded down to one (N = ⌊t_end / dt⌋ steps, logged as a warning).
+        dt: step [s]. A step beyond the semi-implicit Euler bound of the closed loop's
+            fastest mode, estimated at q0 from the controller's gains and M(q0)
+            (:meth:`~hybridctl.controllers.gains.FNNSMCGains.step_limit`), is logged as a
+            warning naming dt, ω·dt and the gain (the run goes on: it may still diverge).
         integrator: ``"semi-implicit-euler"`` or ``"rk4"`` (object by object).
         sensor: force sensor; :class:`~hybridctl.plant.sensors.IdealForceSensor` by default.
         progress: show a progress bar; by default when stderr is a terminal and the run has
@@ -121,12 +170,14 @@ def simulate(
             that has no compiled form).
 
     Raises:
+        InvalidParameterError: t_end or dt not a finite positive number (a string is not
+            one), t_end < dt, an unknown integrator or stepper.
         InitialStateError: q0 off the constraint or v0 across it (rigid plant).
         SimulationDiverged: a non-finite or runaway state; the message says when and why.
     """
     robot, constraint = plant.robot, plant.constraint
     dt = _check_positive(dt, "dt", "s")
-    t_end = _check_positive(t_end, "t_end", "s")
+    t_end = _check_duration(_check_positive(t_end, "t_end", "s"), dt)
     if integrator not in INTEGRATORS:
         raise InvalidParameterError(
             f"unknown integrator {integrator!r}; known: {', '.join(INTEGRATORS)}"
@@ -137,6 +188,7 @@ def simulate(
         )
     q = robot.check_configuration(q0).copy()
     v = np.zeros(robot.nv) if v0 is None else robot.check_velocity(v0).copy()
+    _check_step(plant, controller, q, dt, integrator)
     sensor = IdealForceSensor() if sensor is None else sensor
     _start_run(plant, controller, sensor, dt)
     if plant.kind == "rigid":
