@@ -17,6 +17,7 @@ import numpy as np
 
 from constraints import Constraint
 from hybridctl.controllers.base import Command
+from hybridctl.exceptions import InvalidParameterError
 from hybridctl.kernels import PlantInputs
 from hybridctl.plant.disturbance import NoDisturbance
 from hybridctl.plant.friction import FrictionParameters, JointFriction
@@ -145,6 +146,13 @@ class Plant(ABC):
             lam_measured: the force the controller's feedback uses; None for the ideal sensor,
                 in which case the command's force feedback and λ are solved together.
         """
+
+    def on(self, constraint: Constraint, friction: JointFriction | None) -> Plant:
+        """The same plant (same settings and disturbance) holding another arm on another
+        constraint: the true world's (:mod:`hybridctl.world`)."""
+        raise InvalidParameterError(
+            f"a {type(self).__name__} cannot be moved onto another arm or surface"
+        )
 
     def correct(
         self, q: np.ndarray, v: np.ndarray, J_step: np.ndarray

@@ -90,6 +90,9 @@ class CompliantPlant(Plant):
             CompliantDynamics(self.stiffness, self.damping), friction, False, False
         )
 
+    def on(self, constraint: Constraint, friction: JointFriction | None) -> CompliantPlant:
+        return CompliantPlant(constraint, self.stiffness, self.damping, friction, self.disturbance)
+
     def evaluate(
         self,
         t: float,

@@ -146,6 +146,17 @@ class RigidPlant(Plant):
             a, lam, tau, inputs.friction, inputs.disturbance, inputs.phi, sigma_min, rank_deficient
         )
 
+    def on(self, constraint: Constraint, friction: JointFriction | None) -> RigidPlant:
+        return RigidPlant(
+            constraint,
+            friction,
+            self.disturbance,
+            formulation=self.formulation,
+            baumgarte=self.baumgarte,
+            projection=self.projection,
+            force_damping=self.force_damping,
+        )
+
     def correct(
         self, q: np.ndarray, v: np.ndarray, J_step: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:

@@ -6,6 +6,7 @@ import logging
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -16,6 +17,8 @@ from hybridctl.plant.base import Plant
 from hybridctl.plant.sensors import ForceSensor
 from hybridctl.result import SimulationResult
 from hybridctl.simulation import simulate
+from hybridctl.world.components import world_run
+from hybridctl.world.spec import World
 
 __all__ = ["Claim", "Scenario"]
 
@@ -75,26 +78,48 @@ class Scenario:
     settings: dict[str, Any] = field(default_factory=dict)
     rank_loss_window: float | None = None
 
-    def run(self, progress: bool | None = None, observer: Any = None) -> SimulationResult:
+    def run(
+        self,
+        progress: bool | None = None,
+        observer: Any = None,
+        *,
+        world: World | None = None,
+        folder: str | Path | None = None,
+    ) -> SimulationResult:
         """Simulate the scenario; the wall-clock time goes into the metadata.
 
         Args:
             progress: progress bar (see :func:`hybridctl.simulate`).
             observer: ``observer(t, q, v, λ)`` after every step (see :func:`hybridctl.simulate`).
+            world: the world the plant simulates (:mod:`hybridctl.world`): the plant on the true
+                arm and surfaces, the world's force sensor, control rate and actuators; the
+                controller keeps its nominal model. None: the scenario's own plant and sensor.
+            folder: where the true arm's ``plant.urdf`` is written (the run's output folder).
         """
         start = time.perf_counter()
+        plant, q0, sensor = self.plant, self.q0, self.sensor
+        control = actuators = None
+        metadata: dict[str, Any] = {"scenario": self.name, "settings": self.settings}
+        if world is not None:
+            setup = world_run(world, self.plant, self.q0, self.dt, folder)
+            plant, q0, sensor = setup.plant, setup.q0, setup.sensor
+            control, actuators = setup.control, setup.actuators
+            metadata["world"] = setup.true.describe()
+            metadata["nominal_robot"] = self.constraint.robot.describe()
         result = simulate(
-            self.plant,
+            plant,
             self.controller,
-            self.q0,
+            q0,
             self.v0,
             t_end=self.t_end,
             dt=self.dt,
             integrator=self.integrator,
-            sensor=self.sensor,
+            sensor=sensor,
             progress=progress,
-            metadata={"scenario": self.name, "settings": self.settings},
+            metadata=metadata,
             observer=observer,
+            control=control,
+            actuators=actuators,
         )
         result.metadata["wall_time_s"] = time.perf_counter() - start
         logger.info(

@@ -1,0 +1,120 @@
+"""A world turned into what the simulation runs: the plant on the true arm and surfaces, the
+force sensor, the control timing and the actuators (the controller keeps its nominal model)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from constraints import SurfaceConstraint
+from hybridctl.plant.actuators import Actuators
+from hybridctl.plant.base import Plant
+from hybridctl.plant.sensors import ForceSensor, IdealForceSensor, SampledForceSensor
+from hybridctl.simulation.timing import ControlTiming
+from hybridctl.world.errors import WorldError
+from hybridctl.world.realise import TrueWorld, realise
+from hybridctl.world.spec import World
+
+__all__ = ["WorldRun", "world_run"]
+
+
+class WorldRun(NamedTuple):
+    """The pieces of a run in a world."""
+
+    plant: Plant
+    """The plant on the true arm and surfaces."""
+    q0: np.ndarray
+    """The start projected onto the true surfaces (nq,)."""
+    sensor: ForceSensor
+    """The force sensor the controller reads."""
+    control: ControlTiming
+    """The control rate and delay."""
+    actuators: Actuators | None
+    """Torque limits and lag (None: none)."""
+    true: TrueWorld
+    """The realised world (``plant.urdf``, the values drawn)."""
+
+
+def _not_simulated(world: World) -> WorldError | None:
+    """The first part of the world this simulation does not model yet, if any."""
+    if world.contact.model != "bilateral":
+        return WorldError(
+            "world.contact.model",
+            f"{world.contact.model!r}: unilateral and compliant contact are not yet simulated",
+            "only 'bilateral' (the rigid constraint) runs so far",
+        )
+    if world.contact.friction > 0:
+        return WorldError(
+            "world.contact.friction", "friction at the contact is not simulated yet", "give 0"
+        )
+    encoder = world.sensors.encoder
+    if encoder.resolution is not None or encoder.noise > 0:
+        return WorldError(
+            "world.sensors.encoder",
+            "quantised or noisy encoders are not simulated yet",
+            "leave resolution and noise unset",
+        )
+    return None
+
+
+def _sensor(world: World, dt: float, control_period: int) -> ForceSensor:
+    force = world.sensors.force
+    ideal = (
+        force.rate == "control"
+        and force.latency == 0
+        and force.noise == 0
+        and force.filter == 0
+        and not np.any(np.asarray(force.bias, dtype=float))
+    )
+    if ideal and control_period == 1 and world.control.delay == 0:
+        return IdealForceSensor()
+    if force.rate == "control":
+        period = control_period
+    else:
+        period = ControlTiming(rate=float(force.rate)).period(dt)
+    return SampledForceSensor(
+        force.noise,
+        force.filter,
+        seed=world.seed,
+        period=period,
+        latency=force.latency,
+        bias=force.bias,
+    )
+
+
+def world_run(
+    world: World, plant: Plant, q0: np.ndarray, dt: float, folder: str | Path | None = None
+) -> WorldRun:
+    """The plant, start, sensor, timing and actuators of ``plant``'s scenario in ``world``.
+
+    Args:
+        world: the world.
+        plant: the scenario's plant on the nominal model (its constraint is the controller's).
+        q0: the scenario's start on the nominal constraint (nq,).
+        dt: the simulation step [s].
+        folder: where ``plant.urdf`` is written (a run's output folder); temporary when None.
+
+    Raises:
+        WorldError: a part of the world that is not simulated yet, or values the arm cannot take.
+    """
+    missing = _not_simulated(world)
+    if missing is not None:
+        raise missing
+    constraint = plant.constraint
+    if not isinstance(constraint, SurfaceConstraint):
+        raise WorldError(
+            "world", f"a {type(constraint).__name__} has no surfaces to move", "a surface scenario"
+        )
+    true = realise(world, constraint, folder, q=q0, friction=plant.friction)
+    true_plant = plant.on(true.constraint, true.friction)
+    start = true.constraint.project(q0)
+    timing = ControlTiming(
+        rate=None if world.control.rate == "every-step" else float(world.control.rate),
+        delay=world.control.delay,
+    )
+    period = timing.period(dt)
+    limit, lag = true.torque_limit, world.actuators.lag
+    actuators = None if limit is None and lag == 0 else Actuators(torque_limit=limit, lag=lag)
+    return WorldRun(true_plant, start, _sensor(world, dt, period), timing, actuators, true)

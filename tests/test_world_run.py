@@ -1,0 +1,54 @@
+"""A scenario run in a world: the plant on the true arm (plant.urdf) and surfaces, the
+controller on the nominal model, the world's sensor, control rate and actuators."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hybridctl.scenarios import get_scenario
+from hybridctl.scenarios.paper import paper_constraint
+from hybridctl.world import World, WorldError
+
+
+def test_the_residual_holds_with_the_true_arm_and_fails_with_the_nominal_one(tmp_path):
+    scenario = get_scenario("paper", t_end=0.2)
+    world = World.from_table({"arm": {"mass_scale": 1.2}})
+    result = scenario.run(progress=False, world=world, folder=tmp_path)
+    assert (tmp_path / "plant.urdf").is_file()
+    assert result.metadata["world"]["drawn"]["mass_scale"] == [1.2, 1.2]
+    true_residual = result.dynamics_residual()  # the model rebuilt from the run: plant.urdf
+    assert true_residual.passes(1e-6), true_residual
+    nominal_residual = result.dynamics_residual(paper_constraint())
+    assert nominal_residual.relative > 1e-2
+    assert not nominal_residual.passes(1e-6)
+
+
+def test_a_world_with_sampled_control_holds_the_torque_and_limits_it(tmp_path):
+    scenario = get_scenario("paper", t_end=0.05, controller="fnn-smc-bl")
+    scenario.controller = type(scenario.controller)(
+        scenario.constraint,
+        scenario.controller.reference,
+        scenario.controller.gains.__class__(
+            A_lambda=0.5, switching="boundary-layer", boundary_layer=0.05
+        ),
+    )
+    world = World.from_table(
+        {
+            "control": {"rate": 1000.0},
+            "sensors": {"force": {"latency": 1, "noise": 0.01}},
+            "actuators": {"torque_limit": [40.0, 20.0]},
+        }
+    )
+    result = scenario.run(progress=False, world=world, folder=tmp_path)
+    assert result.metadata["control"]["period_steps"] == 10
+    assert result.metadata["stepper"] == "compiled"
+    blocks = result.tau[:500].reshape(-1, 10, 2)
+    np.testing.assert_array_equal(blocks, np.repeat(blocks[:, :1], 10, axis=1))
+    assert (np.abs(result.tau) <= np.array([40.0, 20.0])).all()
+
+
+def test_what_is_not_simulated_yet_is_said_before_the_run(tmp_path):
+    scenario = get_scenario("paper", t_end=0.05)
+    with pytest.raises(WorldError, match="unilateral and compliant contact are not yet"):
+        scenario.run(progress=False, world=World.preset("realistic"), folder=tmp_path)
