@@ -139,6 +139,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every sub-command."""
     from hybridctl import registry
+    from hybridctl.studies.commands import add_commands as add_study_commands
 
     parser = argparse.ArgumentParser(
         prog="hybridctl",
@@ -146,6 +147,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    add_study_commands(commands)
 
     listing = commands.add_parser("robots", help="list the loadable robot models")
     listing.set_defaults(handler=_cmd_robots)
@@ -170,6 +172,18 @@ def build_parser() -> argparse.ArgumentParser:
         choices=list(registry.SENSORS),
         default="ideal",
         help="ideal: force loop solved jointly; sampled: previous step's force",
+    )
+    paper.add_argument(
+        "--world",
+        help="the world the plant simulates: nominal (the controller's own model, default), "
+        "realistic, or a world TOML file",
+    )
+    paper.add_argument(
+        "--log-every",
+        type=int,
+        default=1,
+        metavar="N",
+        help="keep the samples k and k + 1 of every N steps in result.npz (long runs)",
     )
     paper.add_argument("--out", default="runs/paper", help="output folder (runs/paper)")
     paper.add_argument(
@@ -199,6 +213,18 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--controller", choices=list(registry.CONTROLLERS))
     run.add_argument("--plant", choices=list(registry.PLANTS))
     run.add_argument("--sensor", choices=list(registry.SENSORS))
+    run.add_argument(
+        "--world",
+        help="the world the plant simulates: nominal (the controller's own model, default), "
+        "realistic, or a world TOML file",
+    )
+    run.add_argument(
+        "--log-every",
+        type=int,
+        default=1,
+        metavar="N",
+        help="keep the samples k and k + 1 of every N steps in result.npz (long runs)",
+    )
     run.add_argument("--out", help="output folder (runs/NAME)")
     run.add_argument(
         "--view",

@@ -17,7 +17,17 @@ from hybridctl.world.errors import WorldError
 from hybridctl.world.realise import TrueWorld, realise
 from hybridctl.world.spec import World
 
-__all__ = ["WorldRun", "world_run"]
+__all__ = ["WorldRun", "world_from_option", "world_run"]
+
+
+def world_from_option(option: str | None) -> World | None:
+    """The world a command line names: ``nominal`` (or nothing: the scenario's own plant, None),
+    a preset name, or the path of a world TOML file."""
+    if option is None or option == "nominal":
+        return None
+    if option.endswith(".toml") or Path(option).is_file():
+        return World.from_file(option)
+    return World.preset(option)
 
 
 class WorldRun(NamedTuple):
