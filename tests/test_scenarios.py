@@ -21,28 +21,6 @@ LOOSE = {
 }
 
 
-_RUNS: dict = {}
-
-
-def _brief_run(name):
-    """The scenario and its 1.6 s run, made once per test process and shared by the tests."""
-    if name not in _RUNS:
-        scenario = get_scenario(name, t_end=1.6)
-        _RUNS[name] = (scenario, scenario.run(progress=False))
-    return _RUNS[name]
-
-
-@pytest.mark.parametrize("name", sorted(LOOSE))
-def test_task_space_scenarios_run_briefly_within_looser_bounds(name):
-    scenario, result = _brief_run(name)
-    claims = {claim.name: claim for claim in scenario.claims(result)}
-    position, force = LOOSE[name]
-    assert claims["tool-point error on the surface"].measured <= position
-    assert claims["normal force error"].measured <= force
-    assert claims["constraint violation"].measured <= 1e-6
-    assert claims["finite"].holds and claims["dynamics residual"].holds
-
-
 def _contact_push(scenario, result):
     """The push of the surface on the tool along the outward normal, re-derived from the log
     (N,) [N]: λ from the logged torques by least squares on J_Φᵀ λ = τ − M a − C v − G − f − d
@@ -72,16 +50,23 @@ def _contact_push(scenario, result):
 
 
 @pytest.mark.parametrize("name", sorted(LOOSE))
-def test_shipped_surfaces_push_the_tool_with_the_commanded_force(name):
-    """[reference] force is the surface's push: the contact force re-derived from the logged
-    torques points out of the surface on every sample after the force ramp, and its size is the
-    commanded force within the scenario's (loose) force bound."""
-    scenario, result = _brief_run(name)
+def test_task_space_scenarios_run_briefly_push_and_meet_looser_bounds(name):
+    """Within the looser bounds; and [reference] force is the surface's push: the contact force
+    re-derived from the logged torques points out of the surface on every sample after the force
+    ramp, its size the commanded force within the scenario's (loose) force bound."""
+    scenario = get_scenario(name, t_end=1.6)
+    result = scenario.run(progress=False)
+    claims = {claim.name: claim for claim in scenario.claims(result)}
+    position, force = LOOSE[name]
+    assert claims["tool-point error on the surface"].measured <= position
+    assert claims["normal force error"].measured <= force
+    assert claims["constraint violation"].measured <= 1e-6
+    assert claims["finite"].holds and claims["dynamics residual"].holds
     spec = scenario.settings["spec"]["reference"]
     push = _contact_push(scenario, result)
     after_ramp = result.t[:-1] >= float(spec.get("force_ramp", 0.5))
     assert (push[after_ramp] > 0.0).all()
-    assert np.abs(push[after_ramp] - float(spec["force"])).max() <= LOOSE[name][1]
+    assert np.abs(push[after_ramp] - float(spec["force"])).max() <= force
 
 
 def test_the_force_is_a_push_whichever_way_the_normal_is_written():
