@@ -30,6 +30,7 @@ def _cmd_robots(args: argparse.Namespace) -> int:
 
 def _run_and_report(scenario, args: argparse.Namespace) -> int:
     from hybridctl.outputs import (
+        check_interrupt,
         check_output_folder,
         replay_until_interrupted,
         run_scenario,
@@ -56,6 +57,7 @@ def _run_and_report(scenario, args: argparse.Namespace) -> int:
                 scenario, args.out, replay=replay, progress=progress, observer=viewer.follow()
             )
             print(summary(scenario, outcome), flush=True)
+            check_interrupt()  # a Ctrl-C that compiled code swallowed (see main) ends it here
             replay_until_interrupted(viewer, outcome.result, realtime_factor=1.0)
     except SimulationDiverged as error:
         print(f"hybridctl: the run stopped: {error}", file=sys.stderr)
@@ -227,14 +229,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     130 interrupted by Ctrl-C (one line saying where the run was and what it wrote).
     """
     try:
-        parser = build_parser()
-        args = parser.parse_args(argv)
-        logging.basicConfig(
-            level=logging.DEBUG if args.verbose else logging.WARNING,
-            format="%(levelname)s %(name)s: %(message)s",
-            stream=sys.stderr,
-        )
-        return int(args.handler(args))
+        from hybridctl.outputs import interrupt_guard
+
+        # Ctrl-C that numba swallows while it compiles is counted, and raised again by the run
+        # (hybridctl.outputs.check_interrupt) instead of being lost.
+        with interrupt_guard():
+            parser = build_parser()
+            args = parser.parse_args(argv)
+            logging.basicConfig(
+                level=logging.DEBUG if args.verbose else logging.WARNING,
+                format="%(levelname)s %(name)s: %(message)s",
+                stream=sys.stderr,
+            )
+            return int(args.handler(args))
     except robots.HybridControlError as error:
         print(f"hybridctl: error: {error}", file=sys.stderr)
         return 2

@@ -49,7 +49,9 @@ __all__ = [
     "OutputFolder",
     "RunInterrupted",
     "RunOutcome",
+    "check_interrupt",
     "check_output_folder",
+    "interrupt_guard",
     "replay_until_interrupted",
     "run_scenario",
     "show_live",
@@ -533,49 +535,65 @@ def _interruption(error: BaseException) -> KeyboardInterrupt | None:
     return None
 
 
-class _Interrupts:
-    """Counts the SIGINTs (Ctrl-C) received during a run, each then handled as before (a
-    KeyboardInterrupt).
+_pending_interrupts = 0
+"""Ctrl-C received under :func:`interrupt_guard` that no code here has seen raised yet."""
 
-    numba swallows a KeyboardInterrupt raised while it compiles a kernel (llvmlite's ctypes
-    callback reports it as "Exception ignored …" with its traceback, and the compilation goes
-    on); :meth:`check` raises it again once the simulation returns, and such reports of a
-    KeyboardInterrupt are not printed meanwhile. Only in the main thread, and only when
-    Python's handler is in place (not where SIGINT is ignored).
+_previous_sigint_handler: Any = None
+_previous_unraisable_hook: Any = None
+
+
+def _count_interrupt(signum: int, frame: Any) -> None:
+    global _pending_interrupts
+    _pending_interrupts += 1
+    _previous_sigint_handler(signum, frame)  # Python's own: raises KeyboardInterrupt
+
+
+def _unraisable(unraisable: Any) -> None:
+    if _pending_interrupts and issubclass(unraisable.exc_type, KeyboardInterrupt):
+        return  # raised again by check_interrupt()
+    _previous_unraisable_hook(unraisable)
+
+
+@contextlib.contextmanager
+def interrupt_guard() -> Iterator[None]:
+    """Notice a Ctrl-C that compiled code swallows, so that :func:`check_interrupt` raises it.
+
+    numba swallows a KeyboardInterrupt raised while it compiles a kernel: llvmlite's ctypes
+    callback reports it ("Exception ignored …", with its traceback) and the compilation, then
+    the run, goes on. Inside this block SIGINT is counted before Python's handler raises
+    KeyboardInterrupt, and such reports are not printed. Nested blocks share the count. Only in
+    the main thread, and only where Python's handler is in place (not where SIGINT is ignored).
     """
+    global _pending_interrupts, _previous_sigint_handler, _previous_unraisable_hook
+    current = signal.getsignal(signal.SIGINT)
+    install = (
+        threading.current_thread() is threading.main_thread()
+        and callable(current)
+        and current is not _count_interrupt
+    )
+    if install:
+        _pending_interrupts = 0
+        _previous_sigint_handler, _previous_unraisable_hook = current, sys.unraisablehook
+        signal.signal(signal.SIGINT, _count_interrupt)
+        sys.unraisablehook = _unraisable
+    try:
+        yield
+    finally:
+        if install:
+            signal.signal(signal.SIGINT, _previous_sigint_handler)
+            sys.unraisablehook = _previous_unraisable_hook
 
-    def __init__(self) -> None:
-        self.count = 0
-        self._previous: Any = None
-        self._unraisable_hook: Any = None
 
-    def __enter__(self) -> _Interrupts:
-        current = signal.getsignal(signal.SIGINT)
-        if threading.current_thread() is threading.main_thread() and callable(current):
-            self._previous = current
-            signal.signal(signal.SIGINT, self._handle)
-            self._unraisable_hook = sys.unraisablehook
-            sys.unraisablehook = self._unraisable
-        return self
+def check_interrupt() -> None:
+    """Raise KeyboardInterrupt for a Ctrl-C received under :func:`interrupt_guard` that was
+    swallowed on its way (see there)."""
+    if _pending_interrupts:
+        raise KeyboardInterrupt
 
-    def _handle(self, signum: int, frame: Any) -> None:
-        self.count += 1
-        self._previous(signum, frame)
 
-    def _unraisable(self, unraisable: Any) -> None:
-        if self.count and issubclass(unraisable.exc_type, KeyboardInterrupt):
-            return  # raised again by check()
-        self._unraisable_hook(unraisable)
-
-    def check(self) -> None:
-        """Raise KeyboardInterrupt if a Ctrl-C was received (and swallowed on its way)."""
-        if self.count:
-            raise KeyboardInterrupt
-
-    def __exit__(self, *exc_info: object) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
-            sys.unraisablehook = self._unraisable_hook
+def _interrupt_seen() -> None:
+    global _pending_interrupts
+    _pending_interrupts = 0
 
 
 # ----------------------------------------------------------------------------------- a run
@@ -612,13 +630,15 @@ def run_scenario(
     """
     started = time.perf_counter()
     clock = _Clock(observer)
-    with OutputFolder(out) as folder, _Interrupts() as interrupts:
+    with interrupt_guard(), OutputFolder(out) as folder:
         try:
-            result, claims, files = _run_into(folder, scenario, replay, progress, clock, interrupts)
+            check_interrupt()  # one that was swallowed before the run, under an outer guard
+            result, claims, files = _run_into(folder, scenario, replay, progress, clock)
         except (KeyboardInterrupt, SystemError) as error:
             interrupt = _interruption(error)
             if interrupt is None:
                 raise
+            _interrupt_seen()
             reached = getattr(interrupt, "time", None)
             if reached is None:
                 reached = clock.time
@@ -632,13 +652,12 @@ def _run_into(
     replay: bool,
     progress: bool | None,
     clock: _Clock,
-    interrupts: _Interrupts,
 ) -> tuple[SimulationResult, list[Claim], list[Path]]:
     out = folder.path
     if "fork" not in multiprocessing.get_all_start_methods():
         result = scenario.run(progress=progress, observer=clock.observer)
         clock.time = float(result.t[-1])
-        interrupts.check()
+        check_interrupt()
         claims = scenario.claims(result)
         folder.begin()
         files = _write_all(scenario, result, claims, out, replay)
@@ -662,7 +681,7 @@ def _run_into(
             worker.start()
         result = scenario.run(progress=progress, observer=clock.observer)
         clock.time = float(result.t[-1])
-        interrupts.check()
+        check_interrupt()
         folder.begin()
         result.save(out)
         go.set()
@@ -713,6 +732,7 @@ def replay_until_interrupted(viewer: Any, result: SimulationResult, realtime_fac
     """Play a run in a live viewer over and over until Ctrl-C."""
     try:
         while True:
+            check_interrupt()
             viewer.play(result, realtime_factor=realtime_factor)
     except KeyboardInterrupt:
-        pass
+        _interrupt_seen()
