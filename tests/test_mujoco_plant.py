@@ -8,7 +8,7 @@ contact, the same controller object, reset by each run):
   which with eq. (1) (the surface acts on the tool with −λ∇φ) is a surface that *pulls* the
   tool, and the paper's λ_d = 10 sin t changes sign. The cases below command a push: the paper's
   arm with λ_d = −10 N on its wall x = 0 (∇φ = +x points out of the wall, towards the arm), and
-  ur5-plane with the spec's force negated (−10 N on the table, ∇φ = +z).
+  ur5-plane as shipped (its ``force`` is the table's push on the tool: λ_d = −10 N, ∇φ = +z).
 - The paper's arm follows q_d1 = π/6 + 0.5 sin t instead of sin t (an ``IndependentTrajectory``):
   the paper's start q1 = 0 is a rank loss of J_Φ (the wall force makes no joint torque, the
   rigid λ is the regularised multiplier, MuJoCo's is 0), so the comparison starts where both
@@ -119,10 +119,9 @@ def paper_runs():
 
 
 def ur5_case(coulomb: float | None = None, t_end: float = 0.4):
-    """ur5-plane with its force negated (a push), A_λ = 0, over t_end [s]; ``coulomb``
-    replaces the spec's Coulomb friction when given."""
+    """ur5-plane (its force a push), A_λ = 0, over t_end [s]; ``coulomb`` replaces the spec's
+    Coulomb friction when given."""
     spec = load_spec(SCENARIO_FILES["ur5-plane"])
-    spec["reference"]["force"] = -float(spec["reference"]["force"])
     spec["controller"]["A_lambda"] = 0.0
     if coulomb is not None:
         spec["plant"]["friction"] = {**spec["plant"]["friction"], "coulomb": coulomb}
