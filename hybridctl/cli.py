@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 import robots
-from hybridctl.exceptions import SimulationDiverged
+from hybridctl.exceptions import InvalidParameterError, SimulationDiverged
 
 __all__ = ["build_parser", "main"]
 
@@ -36,11 +36,20 @@ def _run_and_report(scenario, args: argparse.Namespace) -> int:
         run_scenario,
         summary,
     )
+    from hybridctl.world.components import world_from_option
 
     replay, progress = not args.no_replay, (False if args.quiet else None)
+    world, log_every = world_from_option(args.world), _log_every(args.log_every)
     try:
         if not args.view:
-            outcome = run_scenario(scenario, args.out, replay=replay, progress=progress)
+            outcome = run_scenario(
+                scenario,
+                args.out,
+                replay=replay,
+                progress=progress,
+                world=world,
+                log_every=log_every,
+            )
             print(summary(scenario, outcome))
             return 0
         check_output_folder(args.out)  # before the viewer starts; run_scenario locks it
@@ -54,7 +63,13 @@ def _run_and_report(scenario, args: argparse.Namespace) -> int:
             )
             viewer.open_browser()
             outcome = run_scenario(
-                scenario, args.out, replay=replay, progress=progress, observer=viewer.follow()
+                scenario,
+                args.out,
+                replay=replay,
+                progress=progress,
+                observer=viewer.follow(),
+                world=world,
+                log_every=log_every,
             )
             print(summary(scenario, outcome), flush=True)
             check_interrupt()  # a Ctrl-C that compiled code swallowed (see main) ends it here
@@ -65,24 +80,37 @@ def _run_and_report(scenario, args: argparse.Namespace) -> int:
     return 0
 
 
+def _log_every(value: int) -> int:
+    if value < 1:
+        raise InvalidParameterError(f"--log-every must be an integer ≥ 1 step; got {value}")
+    return value
+
+
 def _cmd_paper(args: argparse.Namespace) -> int:
     from hybridctl.scenarios.paper import paper_scenario
 
     options = {"plant": args.plant, "sensor": args.sensor, "t_end": args.t_end, "dt": args.dt}
     if not args.compare:
         return _run_and_report(paper_scenario(controller=args.controller, **options), args)
-    return _compare(lambda name: paper_scenario(controller=name, **options), Path(args.out))
+    return _compare(
+        lambda name: paper_scenario(controller=name, **options), Path(args.out), args.world
+    )
 
 
-def _compare(build: Callable[[str], Any], out: Path) -> int:
-    """Run every named controller on the case ``build(name)`` makes; print one table."""
+def _compare(build: Callable[[str], Any], out: Path, world_option: str | None) -> int:
+    """Run every named controller on the case ``build(name)`` makes, in the world named; print
+    one table."""
     from hybridctl import registry, report
     from hybridctl.outputs import run_scenario
+    from hybridctl.world.components import world_from_option
 
+    world = world_from_option(world_option)
     claims = {}
     for name in registry.CONTROLLERS:
         try:
-            outcome = run_scenario(build(name), out / name, replay=False, progress=False)
+            outcome = run_scenario(
+                build(name), out / name, replay=False, progress=False, world=world
+            )
         except SimulationDiverged as error:
             print(f"{name}: the run stopped: {error}", file=sys.stderr)
             continue
@@ -115,7 +143,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         args.out = f"runs/{scenario.name}"
     if args.compare:
         return _compare(
-            lambda name: get_scenario(args.scenario, controller=name, **options), Path(args.out)
+            lambda name: get_scenario(args.scenario, controller=name, **options),
+            Path(args.out),
+            args.world,
         )
     return _run_and_report(scenario, args)
 

@@ -21,6 +21,7 @@ import logging
 import multiprocessing
 import os
 import queue
+import shutil
 import signal
 import sys
 import tempfile
@@ -36,6 +37,7 @@ from hybridctl import report
 from hybridctl.exceptions import OutputError
 from hybridctl.result import SimulationResult
 from hybridctl.scenarios.base import Claim, Scenario
+from hybridctl.world.spec import World
 
 try:
     import fcntl
@@ -69,6 +71,8 @@ OUTPUT_FILES = (
     "fig2_joint*_tracking.png",
     "fig3_force_tracking.png",
     "replay.html",
+    "plant.urdf",
+    "plant.xml",
 )
 """Names (glob patterns) of the files a run writes; a new run removes those of the previous one."""
 
@@ -604,6 +608,8 @@ def run_scenario(
     replay: bool = True,
     progress: bool | None = None,
     observer: Any = None,
+    world: World | None = None,
+    log_every: int = 1,
 ) -> RunOutcome:
     """Simulate a scenario, check its claims and write every output into ``out``.
 
@@ -621,6 +627,10 @@ def run_scenario(
         replay: write ``replay.html``.
         progress: progress bar (see :func:`hybridctl.simulate`).
         observer: ``observer(t, q, v, λ)`` after every step, e.g. a live viewer's ``follow()``.
+        world: the world the plant simulates (see :meth:`Scenario.run`); its true arm is
+            written as ``plant.urdf`` (a MuJoCo plant's model as ``plant.xml``).
+        log_every: ``result.npz`` keeps the samples k and k + 1 of every ``log_every`` steps
+            (:meth:`SimulationResult.decimated`); the claims are measured on every step.
 
     Raises:
         OutputError: before simulating, ``out`` cannot be written or another run holds it;
@@ -633,7 +643,8 @@ def run_scenario(
     with interrupt_guard(), OutputFolder(out) as folder:
         try:
             check_interrupt()  # one that was swallowed before the run, under an outer guard
-            result, claims, files = _run_into(folder, scenario, replay, progress, clock)
+            run = _Run(scenario, replay, progress, clock, world, log_every)
+            result, claims, files = _run_into(folder, run)
         except (KeyboardInterrupt, SystemError) as error:
             interrupt = _interruption(error)
             if interrupt is None:
@@ -646,21 +657,49 @@ def run_scenario(
     return RunOutcome(result, claims, files, time.perf_counter() - started)
 
 
-def _run_into(
-    folder: OutputFolder,
-    scenario: Scenario,
-    replay: bool,
-    progress: bool | None,
-    clock: _Clock,
-) -> tuple[SimulationResult, list[Claim], list[Path]]:
-    out = folder.path
+class _Run(NamedTuple):
+    """What :func:`run_scenario` runs, and how."""
+
+    scenario: Scenario
+    replay: bool
+    progress: bool | None
+    clock: _Clock
+    world: World | None
+    log_every: int
+
+
+def _simulate(run: _Run) -> SimulationResult:
+    result = run.scenario.run(progress=run.progress, observer=run.clock.observer, world=run.world)
+    run.clock.time = float(result.t[-1])
+    check_interrupt()
+    return result
+
+
+def _write_plant_models(scenario: Scenario, result: SimulationResult, out: Path) -> list[Path]:
+    """``plant.urdf`` (the true arm of a world) and ``plant.xml`` (a MuJoCo plant's model); the
+    metadata then names the run folder's copy, so that the run rebuilds from its folder."""
+    written = []
+    world = result.metadata.get("world")
+    if world is not None:
+        target = out / "plant.urdf"
+        shutil.copyfile(world["urdf"], target)
+        world["urdf"] = str(target)
+        result.metadata["robot"]["source"] = str(target)
+        written.append(target)
+    write_model = getattr(scenario.plant, "write_model", None)
+    if write_model is not None:
+        written.append(Path(write_model(out)))
+    return written
+
+
+def _run_into(folder: OutputFolder, run: _Run) -> tuple[SimulationResult, list[Claim], list[Path]]:
+    out, scenario, replay = folder.path, run.scenario, run.replay
     if "fork" not in multiprocessing.get_all_start_methods():
-        result = scenario.run(progress=progress, observer=clock.observer)
-        clock.time = float(result.t[-1])
-        check_interrupt()
+        result = _simulate(run)
         claims = scenario.claims(result)
         folder.begin()
-        files = _write_all(scenario, result, claims, out, replay)
+        files = _write_plant_models(scenario, result, out)
+        files += _write_all(scenario, result.decimated(run.log_every), claims, out, replay)
         folder.complete()
         return result, claims, files
     context = multiprocessing.get_context("fork")
@@ -679,14 +718,13 @@ def _run_into(
     try:
         for worker in workers.values():
             worker.start()
-        result = scenario.run(progress=progress, observer=clock.observer)
-        clock.time = float(result.t[-1])
-        check_interrupt()
+        result = _simulate(run)
         folder.begin()
-        result.save(out)
+        files = _write_plant_models(scenario, result, out)
+        result.decimated(run.log_every).save(out)
         go.set()
         claims = scenario.claims(result)
-        files = [out / "result.npz", out / "metadata.json", _write_metrics(result, claims, out)]
+        files += [out / "result.npz", out / "metadata.json", _write_metrics(result, claims, out)]
         drawn = _collect(workers, results)
         files += [path for kind in kinds for path in drawn[kind]]
         folder.complete()

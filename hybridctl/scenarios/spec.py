@@ -382,7 +382,7 @@ def task_space_claims(
     )
     force = result.force_tracking_error(t_from)
     phi = result.max_constraint_violation(t_from)
-    residual = result.dynamics_residual(constraint)
+    residual = result.dynamics_residual(None if "world" in result.metadata else constraint)
 
     def verdict(value: float, bound: Any) -> bool | None:
         return None if bound is None else bool(value <= float(bound))
