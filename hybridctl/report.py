@@ -1,29 +1,50 @@
-"""Reports of a run: the paper's figures as PNG, the claims table, ``metrics.json``."""
+"""Reports of a run: the figures as PNG, the claims table, ``metrics.json``.
+
+Figures (:func:`scenario_figures`, what a run writes): a task-space scenario (its controller
+follows a :class:`~hybridctl.task_reference.TaskSpaceReference`: ``ur5-plane`` …) is shown by
+what it is about: the tool point's path on the surface against its reference, in the surface's
+own 2-D coordinates (:func:`surface_coordinates`), the tracking error [mm], and the normal force
+of the surface on the tool [N] (:func:`plot_tool_path`, :func:`plot_normal_force`); any other run
+by the paper's Fig. 2 (joint tracking) and Fig. 3 (contact force).
+"""
 
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
+from constraints import Cylinder, Plane, Sphere, Surface, SurfaceConstraint
 from hybridctl.result import SimulationResult
-from hybridctl.scenarios.base import Claim
+from hybridctl.scenarios.base import Claim, Scenario
 
 if TYPE_CHECKING:
     import matplotlib.pyplot as plt
 
 __all__ = [
+    "FIGURE_FILES",
+    "Figure",
+    "SurfaceCoordinates",
+    "TaskSeries",
     "claims_table",
     "comparison_table",
     "load_pyplot",
     "plot_force_tracking",
     "plot_joint_tracking",
+    "plot_normal_force",
+    "plot_tool_path",
+    "scenario_figures",
+    "surface_coordinates",
+    "task_series",
     "write_metrics",
 ]
+
+FIGURE_FILES = ("fig2_joint*_tracking.png", "fig2_tool_path.png", "fig3_force_tracking.png")
+"""Names (glob patterns) of the figures :func:`scenario_figures` may write."""
 
 
 def _envelope(t: np.ndarray, y: np.ndarray, bins: int = 3000) -> tuple[np.ndarray, np.ndarray]:
@@ -86,10 +107,7 @@ def _finish(
         _shade_rank_loss(axis, result, window)
         axis.grid(alpha=0.3)
         axis.legend(loc="upper right")
-    path = Path(path)
-    figure.savefig(path, dpi=120)
-    load_pyplot().close(figure)
-    return path
+    return _save(figure, path)
 
 
 def plot_joint_tracking(
@@ -222,4 +240,323 @@ def write_metrics(result: SimulationResult, claims: Sequence[Claim], path: str |
     }
     path = Path(path)
     path.write_text(json.dumps(payload, indent=2, ensure_ascii=False))
+    return path
+
+
+# ------------------------------------------------------------------------ task-space figures
+class Figure(NamedTuple):
+    """One figure of a run: its file name and how to draw it."""
+
+    name: str
+    """File name (``fig2_tool_path.png`` …)."""
+    draw: Callable[[Path], Path]
+    """``draw(path)`` writes the PNG to path and returns it."""
+
+
+def scenario_figures(scenario: Scenario, result: SimulationResult) -> list[Figure]:
+    """The figures of a run of ``scenario``.
+
+    A task-space run (the controller's reference is a
+    :class:`~hybridctl.task_reference.TaskSpaceReference` on a surface constraint) gets
+    ``fig2_tool_path.png`` (:func:`plot_tool_path`) and ``fig3_force_tracking.png``
+    (:func:`plot_normal_force`); any other the paper's ``fig2_joint<i>_tracking.png`` (the first
+    independent joint, :func:`plot_joint_tracking`) and ``fig3_force_tracking.png``
+    (:func:`plot_force_tracking`).
+    """
+    from hybridctl.task_reference import TaskSpaceReference
+
+    constraint = scenario.constraint
+    reference = getattr(scenario.controller, "reference", None)
+    window = scenario.rank_loss_window
+    if isinstance(reference, TaskSpaceReference) and isinstance(constraint, SurfaceConstraint):
+        series = _once(lambda: task_series(result, constraint, reference, _posture(scenario)))
+        return [
+            Figure("fig2_tool_path.png", lambda path: plot_tool_path(series(), path)),
+            Figure("fig3_force_tracking.png", lambda path: plot_normal_force(series(), path)),
+        ]
+    joint = int(constraint.independent_indices[0])
+    return [
+        Figure(
+            f"fig2_joint{joint + 1}_tracking.png",
+            lambda path: plot_joint_tracking(result, path, joint=joint, rank_loss_window=window),
+        ),
+        Figure(
+            "fig3_force_tracking.png",
+            lambda path: plot_force_tracking(result, path, rank_loss_window=window),
+        ),
+    ]
+
+
+def _once(make: Callable[[], Any]) -> Callable[[], Any]:
+    """``make`` evaluated once, on the first call."""
+    held: list[Any] = []
+
+    def value() -> Any:
+        if not held:
+            held.append(make())
+        return held[0]
+
+    return value
+
+
+def _posture(scenario: Scenario) -> np.ndarray | None:
+    """The posture of a scenario described as data (the side of the surfaces the tool is on)."""
+    posture = scenario.settings.get("spec", {}).get("reference", {}).get("posture")
+    return None if posture is None else np.asarray(posture, dtype=float)
+
+
+class SurfaceCoordinates(NamedTuple):
+    """Points (N, 3) of a surface in its own 2-D coordinates."""
+
+    u: np.ndarray
+    """First coordinate (N,): in-plane [mm] (plane), azimuth [deg] (sphere), axial position
+    [mm] (cylinder)."""
+    v: np.ndarray
+    """Second coordinate (N,): in-plane [mm], elevation [deg], angle about the axis [deg]."""
+    u_label: str
+    """Axis label of u, with its unit."""
+    v_label: str
+    """Axis label of v, with its unit."""
+    equal: bool
+    """True when u and v have one unit (the plot keeps the aspect ratio 1)."""
+
+
+def _unit(x: np.ndarray) -> np.ndarray:
+    return x / np.linalg.norm(x)
+
+
+def _across(normal: np.ndarray, preferred: np.ndarray | None = None) -> np.ndarray:
+    """A unit vector ⊥ normal: ``preferred`` (or the world axis least along the normal)
+    projected off it."""
+    candidates = [preferred] if preferred is not None else []
+    candidates += [np.eye(3)[i] for i in np.argsort(np.abs(normal))]
+    for candidate in candidates:
+        along = candidate - float(candidate @ normal) * normal
+        if np.linalg.norm(along) > 1e-6:
+            return _unit(along)
+    raise ValueError("no direction across the normal")  # pragma: no cover - normal ≠ 0
+
+
+def surface_coordinates(
+    surface: Surface, points: np.ndarray, anchor: np.ndarray
+) -> SurfaceCoordinates:
+    r"""The surface's own 2-D coordinates of points on it, about an anchor point.
+
+    * Plane (point p, normal n): x − a on two orthonormal axes of the plane, e₁ along the world
+      axis least aligned with n (projected onto the plane), e₂ = n × e₁ [mm], a the anchor
+      projected onto the plane.
+    * Sphere (centre c): azimuth and elevation [deg] of x − c in the frame whose forward axis
+      f points from c to the anchor, with up the world z (or x) across f: azimuth =
+      atan2((x − c)·s, (x − c)·f), elevation = asin((x − c)·u / ‖x − c‖), s = u × f; the anchor
+      is at (0, 0), where they are locally a map of the surface.
+    * Cylinder (point p, axis a): the position along the axis from the anchor's [mm] and the
+      angle about the axis [deg] from the anchor's radial direction.
+    * Any other surface: the points on the two principal directions of their spread about the
+      anchor [mm] (the best-fit plane).
+
+    Args:
+        surface: the surface.
+        points: (N, 3) [m].
+        anchor: (3,) [m], e.g. the centroid of the reference path.
+    """
+    points = np.atleast_2d(np.asarray(points, dtype=float))
+    anchor = np.asarray(anchor, dtype=float)
+    if isinstance(surface, Plane):
+        n = surface.normal
+        e1 = _across(n)
+        e2 = np.cross(n, e1)
+        origin = anchor - float((anchor - surface.point) @ n) * n
+        d = (points - origin) * 1e3
+        return SurfaceCoordinates(
+            d @ e1, d @ e2, f"along {_name(e1)} [mm]", f"along {_name(e2)} [mm]", True
+        )
+    if isinstance(surface, Sphere):
+        f = _unit(anchor - surface.center)
+        up = _across(f, np.array([0.0, 0.0, 1.0]))
+        side = np.cross(up, f)
+        d = points - surface.center
+        azimuth = np.degrees(np.arctan2(d @ side, d @ f))
+        elevation = np.degrees(np.arcsin(np.clip((d @ up) / np.linalg.norm(d, axis=1), -1, 1)))
+        return SurfaceCoordinates(
+            azimuth, elevation, "azimuth [deg] (0: the path's centre)", "elevation [deg]", True
+        )
+    if isinstance(surface, Cylinder):
+        a = surface.axis
+        radial = anchor - surface.point
+        f = (
+            _unit(radial - float(radial @ a) * a)
+            if np.linalg.norm(radial - float(radial @ a) * a) > 1e-9
+            else _across(a)
+        )
+        g = np.cross(a, f)
+        d = points - surface.point
+        axial = (d - anchor + surface.point) @ a * 1e3
+        angle = np.degrees(np.arctan2(d @ g, d @ f))
+        return SurfaceCoordinates(
+            axial,
+            angle,
+            f"along the axis {_name(a)} [mm]",
+            "angle about the axis [deg] (0: the path's centre)",
+            False,
+        )
+    d = points - anchor
+    _, _, vt = np.linalg.svd(d - d.mean(axis=0), full_matrices=True)
+    return SurfaceCoordinates(
+        d @ vt[0] * 1e3,
+        d @ vt[1] * 1e3,
+        "first principal direction [mm]",
+        "second principal direction [mm]",
+        True,
+    )
+
+
+def _name(direction: np.ndarray) -> str:
+    """'+x' for a world axis, else the rounded vector."""
+    for i, axis in enumerate("xyz"):
+        if abs(abs(direction[i]) - 1.0) < 1e-9:
+            return ("+" if direction[i] > 0 else "−") + axis
+    return str(np.round(direction, 2).tolist())
+
+
+class TaskSeries(NamedTuple):
+    """What the task-space figures show, computed once from a run."""
+
+    t: np.ndarray
+    """Times (N,) [s] (every sample, or evenly spaced ones of a long run)."""
+    path: SurfaceCoordinates
+    """The tool point x(q) on the surface."""
+    target: SurfaceCoordinates
+    """Its reference x_d(t), in the same coordinates."""
+    error_mm: np.ndarray
+    """‖x(q) − x_d‖ (N,) [mm]."""
+    push: np.ndarray
+    """The surfaces' push on the tool F = −s λ (N, m) [N] (> 0 pushes it out of the surface)."""
+    push_d: np.ndarray
+    """The commanded push −s λ_d (N, m) [N]."""
+    surfaces: tuple[str, ...]
+    """The surfaces' kinds, for labels."""
+
+
+MAX_SAMPLES = 20_000
+"""The most samples a task-space figure evaluates (longer runs are sampled evenly)."""
+
+
+def task_series(
+    result: SimulationResult,
+    constraint: SurfaceConstraint,
+    reference: Any,
+    posture: np.ndarray | None = None,
+) -> TaskSeries:
+    """The tool path, its reference, the tracking error and the normal force of a run.
+
+    Args:
+        result: the run.
+        constraint: its surface constraint (x(q) = ``constraint.point(q)``).
+        reference: the task-space reference (x_d(t) = ``reference.point(t)``), or None for
+            x(q_d).
+        posture: a configuration on the tool's side of the surfaces (the scenario's posture),
+            which gives the sides s = sign φ(x(posture)) of
+            :func:`hybridctl.world.sign.tool_sides`; without it s = −sign λ_d (a push).
+    """
+    from hybridctl.world.sign import multiplier_to_push, tool_sides
+
+    stride = max(1, int(np.ceil(len(result.t) / MAX_SAMPLES)))
+    index = np.arange(0, len(result.t), stride)
+    if index[-1] != len(result.t) - 1:
+        index = np.append(index, len(result.t) - 1)
+    t = result.t[index]
+    x = np.array([constraint.point(q) for q in result.q[index]])
+    if reference is not None and hasattr(reference, "point"):
+        x_d = np.asarray(reference.point(t), dtype=float).reshape(-1, 3)
+    else:
+        x_d = np.array([constraint.point(q) for q in result.q_d[index]])
+    surface = constraint.surfaces[0]
+    anchor = _middle(surface, x_d if np.isfinite(x_d).all() else x)
+    lam, lam_d = result.lam[index], result.lam_d[index]
+    if posture is not None:
+        sides = tool_sides(constraint, posture)
+    else:
+        last = lam_d[-1] if len(lam_d) else np.zeros(constraint.m)
+        sides = np.where(last != 0.0, -np.sign(last), 1.0)
+    sides = np.where(sides == 0.0, 1.0, sides)
+    return TaskSeries(
+        t,
+        surface_coordinates(surface, x, anchor),
+        surface_coordinates(surface, x_d, anchor),
+        np.linalg.norm(x - x_d, axis=1) * 1e3,
+        multiplier_to_push(lam, sides),
+        multiplier_to_push(lam_d, sides),
+        tuple(type(s).__name__.lower() for s in constraint.surfaces),
+    )
+
+
+def _middle(surface: Surface, points: np.ndarray) -> np.ndarray:
+    """The middle of a path on a surface: its centroid, or on a sphere (cylinder) the point at
+    the path's mean distance in the mean direction from the centre (the axis)."""
+    finite = points[np.isfinite(points).all(axis=1)]
+    mean = finite.mean(axis=0)
+    if isinstance(surface, Sphere):
+        d = finite - surface.center
+        if np.linalg.norm(d.mean(axis=0)) > 1e-9:
+            return surface.center + _unit(d.mean(axis=0)) * float(np.linalg.norm(d, axis=1).mean())
+    if isinstance(surface, Cylinder):
+        a = surface.axis
+        d = finite - surface.point
+        radial = d - np.outer(d @ a, a)
+        if np.linalg.norm(radial.mean(axis=0)) > 1e-9:
+            distance = float(np.linalg.norm(radial, axis=1).mean())
+            return surface.point + float((d @ a).mean()) * a + _unit(radial.mean(axis=0)) * distance
+    return mean
+
+
+def plot_tool_path(series: TaskSeries, path: str | Path) -> Path:
+    """The tool point's path on the surface against its reference (left), in the surface's
+    coordinates (:func:`surface_coordinates`), and the tracking error ‖x − x_d‖ [mm] (right)."""
+    figure, (where, error) = load_pyplot().subplots(
+        1, 2, figsize=(12, 5), constrained_layout=True, width_ratios=(1, 1.3)
+    )
+    target, actual = series.target, series.path
+    where.plot(target.u, target.v, "r--", lw=1.5, label=r"reference $x_d$")
+    where.plot(actual.u, actual.v, "b", lw=1.0, label=r"tool point $x(q)$")
+    where.plot(actual.u[:1], actual.v[:1], "ko", ms=4, label="start")
+    if actual.equal:
+        where.set_aspect("equal", adjustable="datalim")
+    where.set_xlabel(actual.u_label)
+    where.set_ylabel(actual.v_label)
+    where.set_title(f"Tool point on the {series.surfaces[0]}")
+    _plot(error, series.t, series.error_mm, "k", lw=0.8, label=r"$\|x(q) - x_d\|$")
+    error.set_xlabel("t [s]")
+    error.set_ylabel("tracking error [mm]")
+    error.set_title("Tool-point tracking error on the surface")
+    for axis in (where, error):
+        axis.grid(alpha=0.3)
+        axis.legend(loc="upper right")
+    return _save(figure, path)
+
+
+def plot_normal_force(series: TaskSeries, path: str | Path) -> Path:
+    """The normal force of each surface on the tool, F = −s λ [N] (> 0: a push), against the
+    commanded one, and the force error."""
+    figure, force, error = _two_panels()
+    for i, kind in enumerate(series.surfaces):
+        tag = f" ({kind} {i + 1})" if len(series.surfaces) > 1 else ""
+        _plot(force, series.t, series.push_d[:, i], "r--", lw=1.5, label=r"commanded $F_d$" + tag)
+        _plot(force, series.t, series.push[:, i], "b", lw=0.8, label=r"$F = -s\,\lambda$" + tag)
+        e = series.push[:, i] - series.push_d[:, i]
+        _plot(error, series.t, e, "k", lw=0.8, label=r"$F - F_d$" + tag)
+    force.set_ylabel("normal force on the tool [N]")
+    force.set_title("Normal force of the surface on the tool (> 0: a push)")
+    error.set_ylabel("force error [N]")
+    error.set_xlabel("t [s]")
+    error.set_title("Normal force tracking error")
+    for axis in (force, error):
+        axis.grid(alpha=0.3)
+        axis.legend(loc="upper right")
+    return _save(figure, path)
+
+
+def _save(figure: Any, path: str | Path) -> Path:
+    path = Path(path)
+    figure.savefig(path, dpi=120)
+    load_pyplot().close(figure)
     return path

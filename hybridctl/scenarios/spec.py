@@ -1,32 +1,41 @@
 """Scenarios described as data (a TOML file or a dict): robot, surfaces, reference, gains, plant.
 
-Every key is validated before anything is simulated: a misspelt key, an unknown value, a frame
-that does not exist or a path out of reach raise :class:`~hybridctl.exceptions.ScenarioError`
-naming the key and what would be allowed. The file format, section by section::
+The whole description is validated before anything is loaded or simulated, against the schema
+declared once in :mod:`hybridctl.scenarios.schema` (each key's type, range and unit): a misspelt
+key, a value of the wrong type (a word or a numeric string where a number is expected), out of its
+range or inconsistent with another (the claims window outside [0, t_end), t_end < dt) raises
+:class:`~hybridctl.scenarios.schema.ScenarioKeyError`, a
+:class:`~hybridctl.exceptions.ScenarioError` of one line naming the key path, the value given and
+what the key accepts. Then the robot is loaded and what depends on it is checked (the posture's
+size, the gains' sizes, the joints named, a frame that does not exist, a path out of reach). The
+file format, section by section::
 
     name = "ur5-plane"                 # required
     description = "…"
-    [robot]        model (name or URDF path, required), ee_frame, locked_joints, gravity
-    [constraint]   frame, offset, independent_joints, surfaces (required: a list of tables)
-      [[constraint.surfaces]]  kind = "plane" (point, normal) | "sphere" (center, radius)
-                               | "cylinder" (point, axis, radius)
-    [reference]    kind = "circle" (center, radius, normal, period, ramp)
-                   | "line" (start, end, period); and force [N], force_ramp [s],
+    [robot]        model (name or URDF path, required), ee_frame, locked_joints, gravity [m/s²]
+    [constraint]   frame, offset [m], independent_joints, branch_hint, surfaces (required: a list
+                   of tables)
+      [[constraint.surfaces]]  kind = "plane" (point [m], normal) | "sphere" (center [m],
+                               radius [m]) | "cylinder" (point [m], axis, radius [m])
+    [reference]    kind = "circle" (center [m], radius [m], normal, period [s], ramp [s])
+                   | "line" (start [m], end [m], period [s]); and force [N], force_ramp [s],
                    posture [rad] (the redundancy target and IK start), sample_dt [s]
                    force = 10: the surface PUSHES the tool with 10 N, along the surface's
                    outward normal (one number, or one per surface; < 0 is a pull, which only
                    a bilateral constraint can make). Outward is the side of the surface the
                    tool is on, read from the posture: n_out = sign(φ(x(posture))) ∇φ. With
                    eq. (1) the surface acts on the tool with −λ∇φ, so the commanded
-                   λ_d = −force · sign(φ(x(posture))); a posture whose tool point lies on a
-                   surface (|φ| ≤ 1e-6 m) takes the side ∇φ points to (a plane's normal as
-                   written is then the outward one). See hybridctl.world.sign.
-    [controller]   name (a key of hybridctl.registry.CONTROLLERS), and that law's gains
-    [plant]        kind = "rigid" (formulation, baumgarte) | "compliant" (stiffness, damping);
-                   friction = {viscous, coulomb, smoothing_velocity}
-    [simulation]   t_end [s], dt [s], integrator, sensor = "ideal" | "sampled",
+                   λ_d = −force · sign(φ(x(posture))). A posture whose tool point lies on a
+                   surface (|φ| ≤ 1e-6 m) with a non-zero force there is refused (the side
+                   is unknown): lift the posture off the surface, to the tool's side.
+    [controller]   name (a key of hybridctl.registry.CONTROLLERS), and that law's gains (the
+                   fields of its gains dataclass, with their units)
+    [plant]        kind = "rigid" (formulation, baumgarte [1/s]) | "compliant" (stiffness [N/m],
+                   damping [N·s/m]); friction = {viscous, coulomb, smoothing_velocity}
+    [simulation]   t_end [s] (≥ dt), dt [s], integrator, sensor = "ideal" | "sampled",
                    sensor_filter [s], sensor_noise [N]
-    [claims]       t_from [s], position_mm, force_N, phi_m (the bounds the run must meet)
+    [claims]       t_from [s] (in [0, t_end)), position_mm, force_N, phi_m (the bounds the run
+                   must meet)
 
 Lengths in m, angles in rad, forces in N, times in s.
 """
@@ -52,10 +61,19 @@ from constraints import (
 )
 from hybridctl import registry
 from hybridctl.exceptions import InvalidParameterError, ScenarioError
-from hybridctl.integrators import INTEGRATORS
 from hybridctl.plant import JointFriction
 from hybridctl.result import SimulationResult
 from hybridctl.scenarios.base import Claim, Scenario
+from hybridctl.scenarios.schema import (
+    CylinderTable,
+    PlaneTable,
+    ScenarioSpec,
+    SphereTable,
+    check_against_robot,
+    key_path,
+    run_timing,
+    validate_spec,
+)
 from hybridctl.task_reference import TaskSpaceReference, circle_path, line_path
 
 if sys.version_info >= (3, 11):
@@ -66,45 +84,6 @@ else:  # pragma: no cover - Python 3.10
 __all__ = ["build_scenario", "load_spec", "task_space_claims"]
 
 logger = logging.getLogger(__name__)
-
-_SECTIONS = {
-    "": {
-        "name",
-        "description",
-        "robot",
-        "constraint",
-        "reference",
-        "controller",
-        "plant",
-        "simulation",
-        "claims",
-    },
-    "robot": {"model", "ee_frame", "locked_joints", "gravity"},
-    "constraint": {"frame", "offset", "independent_joints", "branch_hint", "surfaces"},
-    "reference": {
-        "kind",
-        "center",
-        "radius",
-        "normal",
-        "period",
-        "ramp",
-        "start",
-        "end",
-        "force",
-        "force_ramp",
-        "posture",
-        "sample_dt",
-    },
-    "plant": {"kind", "formulation", "baumgarte", "stiffness", "damping", "friction"},
-    "friction": {"viscous", "coulomb", "smoothing_velocity"},
-    "simulation": {"t_end", "dt", "integrator", "sensor", "sensor_filter", "sensor_noise"},
-    "claims": {"t_from", "position_mm", "force_N", "phi_m"},
-}
-_SURFACES = {
-    "plane": {"point", "normal"},
-    "sphere": {"center", "radius"},
-    "cylinder": {"point", "axis", "radius"},
-}
 
 
 def load_spec(path: str | Path) -> dict[str, Any]:
@@ -123,27 +102,6 @@ def load_spec(path: str | Path) -> dict[str, Any]:
     return spec
 
 
-def _check_keys(table: Mapping[str, Any], allowed: set[str], where: str) -> None:
-    for key in table:
-        if key not in allowed:
-            raise ScenarioError(
-                f"unknown key '{key}' in {where or 'the top level'}; allowed: "
-                f"{', '.join(sorted(allowed))}"
-            )
-
-
-def _section(spec: Mapping[str, Any], name: str, required: bool = False) -> dict[str, Any]:
-    value = spec.get(name)
-    if value is None:
-        if required:
-            raise ScenarioError(f"the scenario needs a [{name}] section")
-        return {}
-    if not isinstance(value, Mapping):
-        raise ScenarioError(f"[{name}] must be a table; got {value!r}")
-    _check_keys(value, _SECTIONS[name], f"[{name}]")
-    return dict(value)
-
-
 def _choice(value: Any, allowed: Mapping[str, Any] | set[str], key: str) -> str:
     if value not in allowed:
         raise ScenarioError(
@@ -153,24 +111,46 @@ def _choice(value: Any, allowed: Mapping[str, Any] | set[str], key: str) -> str:
 
 
 def _surface(table: Any, index: int) -> Surface:
+    """The surface of a validated ``[[constraint.surfaces]]`` entry (or the Surface given)."""
     if isinstance(table, Surface):
         return table
-    where = f"[[constraint.surfaces]] #{index + 1}"
-    if not isinstance(table, Mapping) or "kind" not in table:
-        raise ScenarioError(f"{where} must be a table with a 'kind'")
-    kind = _choice(table["kind"], _SURFACES, f"{where} kind")
-    _check_keys(table, _SURFACES[kind] | {"kind"}, where)
-    missing = _SURFACES[kind] - set(table)
-    if missing:
-        raise ScenarioError(f"{where} ({kind}) is missing {', '.join(sorted(missing))}")
     try:
-        if kind == "plane":
-            return Plane(table["point"], table["normal"])
-        if kind == "sphere":
-            return Sphere(table["center"], table["radius"])
-        return Cylinder(table["point"], table["axis"], table["radius"])
+        if isinstance(table, PlaneTable):
+            return Plane(table.point, table.normal)
+        if isinstance(table, SphereTable):
+            return Sphere(table.center, table.radius)
+        if isinstance(table, CylinderTable):
+            return Cylinder(table.point, table.axis, table.radius)
     except ConstraintError as error:
-        raise ScenarioError(f"{where}: {error}") from None
+        raise ScenarioError(f"{key_path(('constraint', 'surfaces', index))}: {error}") from None
+    raise ScenarioError(f"{key_path(('constraint', 'surfaces', index))}: not a surface: {table!r}")
+
+
+def _load_constraint(table: ScenarioSpec) -> SurfaceConstraint:
+    """The robot and its constraint, with the keys that depend on the robot checked."""
+    robot_table, constraint_table = table.robot, table.constraint
+    try:
+        arm = robots.load(
+            robot_table.model,
+            ee_frame=robot_table.ee_frame,
+            gravity=None if robot_table.gravity is None else list(robot_table.gravity),
+            locked_joints=robot_table.locked_joints,
+        )
+    except robots.RobotError as error:
+        raise ScenarioError(f"[robot]: {error}") from None
+    check_against_robot(table, arm, len(constraint_table.surfaces))
+    surfaces = [_surface(s, i) for i, s in enumerate(constraint_table.surfaces)]
+    try:
+        return SurfaceConstraint(
+            arm,
+            surfaces,
+            constraint_table.frame,
+            None if constraint_table.offset is None else list(constraint_table.offset),
+            independent_joints=constraint_table.independent_joints,
+            branch_hint=constraint_table.branch_hint,
+        )
+    except (robots.RobotError, ConstraintError) as error:
+        raise ScenarioError(f"[constraint]: {error}") from None
 
 
 def build_scenario(
@@ -184,98 +164,65 @@ def build_scenario(
 ) -> Scenario:
     """Validate a scenario description and build everything it needs (before simulating).
 
-    Keyword arguments override the description (the command line's options).
+    Keyword arguments override the description (the command line's options) and are checked
+    the same way. A controller (plant) named here whose gains (settings) are of another kind
+    than the described one's runs with its own defaults.
+
+    Raises:
+        ScenarioError: the first problem found (:class:`~hybridctl.scenarios.schema.
+            ScenarioKeyError` for a key of the description), before anything runs.
     """
-    _check_keys(spec, _SECTIONS[""], "")
-    if "name" not in spec:
-        raise ScenarioError("the scenario needs a 'name'")
-    robot_spec = _section(spec, "robot", required=True)
-    constraint_spec = _section(spec, "constraint", required=True)
-    reference_spec = _section(spec, "reference", required=True)
-    plant_spec = _section(spec, "plant")
-    simulation = _section(spec, "simulation")
-    claims_spec = _section(spec, "claims")
-    controller_spec = dict(spec.get("controller") or {})
+    table = validate_spec(spec)
     controllers = registry.CONTROLLERS
-    described = _choice(controller_spec.pop("name", "fnn-smc"), controllers, "[controller] name")
-    _check_keys(controller_spec, controllers[described].keys, f"[controller] ({described})")
+    controller_spec = dict(spec.get("controller") or {})
+    described = str(controller_spec.pop("name", "fnn-smc"))
     name = described if controller is None else _choice(controller, controllers, "controller")
     if controllers[name].gains is not controllers[described].gains:
         controller_spec = {}  # the described gains belong to another law: use name's defaults
+    plant_kind = table.plant.kind if plant is None else _choice(plant, registry.PLANTS, "plant")
+    sensor_kind = (
+        table.simulation.sensor if sensor is None else _choice(sensor, registry.SENSORS, "sensor")
+    )
+    t_end, dt = run_timing(table, t_end, dt)
 
-    if "model" not in robot_spec:
-        raise ScenarioError("[robot] needs a 'model' (a model name or a URDF path)")
-    try:
-        arm = robots.load(
-            robot_spec["model"],
-            ee_frame=robot_spec.get("ee_frame"),
-            gravity=robot_spec.get("gravity"),
-            locked_joints=robot_spec.get("locked_joints", ()),
-        )
-        surfaces_spec = constraint_spec.get("surfaces")
-        if not surfaces_spec:
-            raise ScenarioError("[constraint] needs at least one [[constraint.surfaces]]")
-        surfaces = [_surface(s, i) for i, s in enumerate(surfaces_spec)]
-        constraint = SurfaceConstraint(
-            arm,
-            surfaces,
-            constraint_spec.get("frame"),
-            constraint_spec.get("offset"),
-            independent_joints=constraint_spec.get("independent_joints"),
-            branch_hint=constraint_spec.get("branch_hint"),
-        )
-    except robots.RobotError as error:
-        raise ScenarioError(f"[robot]/[constraint]: {error}") from None
-
-    t_end = float(t_end if t_end is not None else simulation.get("t_end", 10.0))
-    dt = float(dt if dt is not None else simulation.get("dt", 5e-4))
-    reference = _reference(reference_spec, constraint, t_end)
+    constraint = _load_constraint(table)
+    reference = _reference(dict(spec["reference"]), constraint, t_end)
     try:
         control = registry.controller(name, constraint, reference, controller_spec)
     except (InvalidParameterError, TypeError) as error:
         raise ScenarioError(f"[controller] ({name}): {error}") from None
 
-    plant_kind = _choice(plant or plant_spec.get("kind", "rigid"), registry.PLANTS, "[plant] kind")
+    plant_spec = dict(spec.get("plant") or {})
     friction_spec = dict(plant_spec.get("friction") or {})
-    _check_keys(friction_spec, _SECTIONS["friction"], "[plant.friction]")
     plant_settings = {k: v for k, v in plant_spec.items() if k not in ("kind", "friction")}
-    if plant_kind == "rigid" and "formulation" in plant_settings:
-        _choice(plant_settings["formulation"], {"kkt", "reduced"}, "[plant] formulation")
+    if plant_kind != table.plant.kind:
+        plant_settings = {}  # the described settings belong to another plant: its defaults
     try:
         friction = JointFriction(**friction_spec)
         plant_object = registry.plant(plant_kind, constraint, friction, None, plant_settings)
     except InvalidParameterError as error:
         raise ScenarioError(f"[plant]: {error}") from None
 
-    sensor_kind = _choice(
-        sensor or simulation.get("sensor", "ideal"), registry.SENSORS, "[simulation] sensor"
-    )
-    sensor_object = registry.sensor(
-        sensor_kind,
-        float(simulation.get("sensor_noise", 0.0)),
-        float(simulation.get("sensor_filter", 0.0)),
-    )
-    integrator = _choice(
-        simulation.get("integrator", "semi-implicit-euler"), INTEGRATORS, "[simulation] integrator"
-    )
-    bounds = {"t_from": 1.0, "position_mm": None, "force_N": None, "phi_m": None, **claims_spec}
-    t_from, own_t_end = bounds["t_from"], float(simulation.get("t_end", 10.0))
-    if not (isinstance(t_from, int | float) and 0.0 <= t_from < own_t_end):
-        raise ScenarioError(
-            f"[claims] t_from = {t_from!r} s must lie in [0, t_end = {own_t_end:g} s): the claims "
-            "are measured from t_from on; run longer ([simulation] t_end) or set [claims] t_from"
-        )
-    if t_from >= t_end:
+    simulation = table.simulation
+    sensor_object = registry.sensor(sensor_kind, simulation.sensor_noise, simulation.sensor_filter)
+    claims = table.claims
+    bounds: dict[str, Any] = {
+        "t_from": claims.t_from,
+        "position_mm": claims.position_mm,
+        "force_N": claims.force_N,
+        "phi_m": claims.phi_m,
+    }
+    if claims.t_from >= t_end:
         logger.warning(
             "the run is shortened to %g s, before the claims window (t ≥ %g s): its claims are "
             "measured over the whole run",
             t_end,
-            t_from,
+            claims.t_from,
         )
         bounds["t_from"] = 0.0
     return Scenario(
-        name=str(spec["name"]),
-        description=str(spec.get("description", spec["name"])),
+        name=table.name,
+        description=table.description or table.name,
         constraint=constraint,
         plant=plant_object,
         controller=control,
@@ -284,7 +231,7 @@ def build_scenario(
         t_end=t_end,
         dt=dt,
         sensor=sensor_object,
-        integrator=integrator,
+        integrator=simulation.integrator,
         claims=lambda result: task_space_claims(result, reference, constraint, bounds),
         settings={
             "spec": _jsonable(spec),
@@ -293,10 +240,6 @@ def build_scenario(
             "sensor": sensor_kind,
         },
     )
-
-
-def _tuples(table: Mapping[str, Any]) -> dict[str, Any]:
-    return {k: tuple(v) if isinstance(v, list) else v for k, v in table.items()}
 
 
 def _jsonable(value: Any) -> Any:
