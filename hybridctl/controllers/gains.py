@@ -30,6 +30,7 @@ __all__ = [
     "StepLimit",
     "as_vector",
     "gain_specs",
+    "is_number",
 ]
 
 SIZES = {
@@ -82,7 +83,7 @@ class GainSpec(NamedTuple):
             return None if isinstance(value, str) and value in self.choices else ("", value)
         if isinstance(value, np.ndarray) and value.ndim == 0:
             value = value.item()
-        if _is_number(value):
+        if is_number(value):
             return None if self.size != "list" and self._admits(float(value)) else ("", value)
         if self.size == "scalar" or not isinstance(value, list | tuple | np.ndarray):
             return "", value
@@ -93,7 +94,7 @@ class GainSpec(NamedTuple):
         if array.size == 0 or array.ndim > (1 if self.size == "list" else 2):
             return "", value
         for where, entry in np.ndenumerate(array):
-            if not (_is_number(entry) and self._admits(float(entry))):
+            if not (is_number(entry) and self._admits(float(entry))):
                 return "".join(f"[{i}]" for i in where), entry
         return None
 
@@ -112,8 +113,9 @@ class GainSpec(NamedTuple):
             raise InvalidParameterError(f"{name}{where} = {given!r}: expected {self.expected()}")
 
 
-def _is_number(value: Any) -> bool:
-    """A real number, not a bool or a string (numpy scalars included)."""
+def is_number(value: Any) -> bool:
+    """True for a real number (``int``, ``float``, numpy's integer and floating scalars), False
+    for anything else: a bool, a string (``"20"`` is text, not a number), None, a list."""
     if isinstance(value, bool | np.bool_):
         return False
     return isinstance(value, int | float | np.integer | np.floating)

@@ -25,9 +25,9 @@ file format, section by section::
                    a bilateral constraint can make). Outward is the side of the surface the
                    tool is on, read from the posture: n_out = sign(φ(x(posture))) ∇φ. With
                    eq. (1) the surface acts on the tool with −λ∇φ, so the commanded
-                   λ_d = −force · sign(φ(x(posture))). A posture whose tool point lies on a
-                   surface (|φ| ≤ 1e-6 m) with a non-zero force there is refused (the side
-                   is unknown): lift the posture off the surface, to the tool's side.
+                   λ_d = −force · sign(φ(x(posture))); a posture whose tool point lies on a
+                   surface (|φ| ≤ 1e-6 m) takes the side ∇φ points to (a plane's normal as
+                   written is then the outward one). See hybridctl.world.sign.
     [controller]   name (a key of hybridctl.registry.CONTROLLERS), and that law's gains (the
                    fields of its gains dataclass, with their units)
     [plant]        kind = "rigid" (formulation, baumgarte [1/s]) | "compliant" (stiffness [N/m],

@@ -1,0 +1,269 @@
+"""Issue 14, bad inputs: every bad key of a scenario, gain or run setting gets a typed one-line
+error naming the key path, the value given and what would be right, before anything runs."""
+
+from __future__ import annotations
+
+import copy
+import logging
+import math
+
+import numpy as np
+import pytest
+
+from hybridctl import InvalidParameterError, ScenarioError, registry, simulate
+from hybridctl.controllers import ComputedTorqueGains, FNNSMCGains
+from hybridctl.scenarios import SCENARIO_FILES, build_scenario, load_spec, paper_scenario
+from hybridctl.scenarios.schema import (
+    ScenarioKeyError,
+    controller_table,
+    validate_spec,
+)
+
+SPECS = {name: load_spec(path) for name, path in SCENARIO_FILES.items()}
+
+
+def _changed(name: str, path: str, value: object) -> dict:
+    """A shipped description with one key set (``a.b.2`` indexes a list)."""
+    spec = copy.deepcopy(SPECS[name])
+    table = spec
+    *parents, last = path.split(".")
+    for part in parents:
+        table = table[int(part)] if part.isdigit() else table[part]
+    if last.isdigit():
+        table[int(last)] = value
+    else:
+        table[last] = value
+    return spec
+
+
+# (scenario, key set, value, expected message start): the message must name the key path, the
+# value given and what the key accepts.
+BAD_KEYS = [
+    ("panda-sphere", "constraint.surfaces.0.radius", "big",
+     "[[constraint.surfaces]] #1 radius = 'big': expected a number, finite and > 0 [m]"),
+    ("panda-sphere", "constraint.surfaces.0.radius", -0.3,
+     "[[constraint.surfaces]] #1 radius = -0.3: expected a number, finite and > 0 [m]"),
+    ("ur5-plane", "controller.k_d.2", "x",
+     "controller.k_d[2] = 'x': expected a number (every joint) or one per joint, each finite "
+     "and ≥ 0 [N·m·s/rad]"),
+    ("ur5-plane", "controller.k1", "20", "controller.k1 = '20': expected a number"),
+    ("ur5-plane", "controller.switching", "tanh",
+     "controller.switching = 'tanh': expected one of 'sign', 'boundary-layer'"),
+    ("ur5-plane", "simulation.t_end", "ten",
+     "simulation.t_end = 'ten': expected a number, finite and > 0 [s]"),
+    ("ur5-plane", "simulation.dt", True, "simulation.dt = True: expected a number"),
+    ("ur5-plane", "reference.force", "ten",
+     "reference.force = 'ten': expected a number or a list of numbers (one per surface)"),
+    ("ur5-plane", "reference.force", [10.0, 2.0, 1.0],
+     "reference.force = [10.0, 2.0, 1.0]: expected one number or 1 (one per surface)"),
+    ("ur5-plane", "reference.normal", "up",
+     "reference.normal = 'up': expected a direction: 3 finite numbers, not all zero"),
+    ("ur5-plane", "reference.normal", [0.0, 0.0, 0.0],
+     "reference.normal = [0.0, 0.0, 0.0]: expected a direction: 3 finite numbers, not all zero"),
+    ("ur5-plane", "reference.radius", 0.0, "reference.radius = 0.0: expected a number"),
+    ("ur5-plane", "plant.friction.viscous", "some",
+     "plant.friction.viscous = 'some': expected a number or a list of numbers (one per joint), "
+     "each finite and ≥ 0 [N·m·s/rad]"),
+    ("ur5-plane", "claims.position_mm", "one",
+     "claims.position_mm = 'one': expected a number, finite and ≥ 0 [mm]"),
+    ("ur5-plane", "robot.gravity", [0.0, 0.0, math.nan],
+     "robot.gravity[2] = nan: expected 3 finite numbers [m/s²]"),
+    ("ur5-plane", "robot.gravity", [0.0, -9.81],
+     "robot.gravity = [0.0, -9.81]: expected 3 finite numbers [m/s²]"),
+    ("z1-cylinder", "constraint.surfaces.0.axis", [0, 0, 0],
+     "[[constraint.surfaces]] #1 axis = [0, 0, 0]: expected a direction"),
+    ("z1-cylinder", "reference.radius", 0.05,
+     "unknown key 'radius' in [reference] (line); allowed: end, force, force_ramp, kind, "
+     "period, posture, sample_dt, start"),
+    ("ur5-plane", "plant.stiffness", 1e5,
+     "plant.stiffness is a setting of kind = 'compliant'; this plant is kind = 'rigid'"),
+    ("ur5-plane", "simulation.dt", 20.0,
+     "simulation.t_end = 10 s is shorter than one step (simulation.dt = 20 s)"),
+    ("ur5-plane", "claims.t_from", 12.0, "[claims] t_from = 12.0 s must lie in [0, t_end = 10"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("name, path, value, message", BAD_KEYS, ids=[c[1] for c in BAD_KEYS])
+def test_a_bad_key_is_refused_before_anything_runs_naming_its_path_and_value(
+    name, path, value, message
+):
+    """The schema refuses it before the robot is loaded (validate_spec) and build_scenario
+    raises the same one-line typed error."""
+    spec = _changed(name, path, value)
+    with pytest.raises(ScenarioKeyError) as schema:
+        validate_spec(spec)
+    assert str(schema.value).startswith(message), str(schema.value)
+    assert "\n" not in str(schema.value)
+    with pytest.raises(ScenarioError) as built:
+        build_scenario(spec, t_end=0.01)
+    assert str(built.value) == str(schema.value)
+
+
+def test_a_misspelt_key_is_named_with_the_table_the_keys_and_the_closest_one():
+    spec = _changed("ur5-plane", "plant.stifness", 1e5)
+    with pytest.raises(
+        ScenarioKeyError, match=r"^unknown key 'stifness' in \[plant\]; allowed: "
+    ) as info:
+        validate_spec(spec)
+    assert str(info.value).endswith("(did you mean 'stiffness'?)")
+    assert info.value.path == "[plant]" and info.value.value == "stifness"
+
+
+def test_a_missing_key_is_named_with_what_it_takes():
+    spec = copy.deepcopy(SPECS["panda-sphere"])
+    del spec["constraint"]["surfaces"][0]["radius"]
+    with pytest.raises(ScenarioKeyError) as info:
+        validate_spec(spec)
+    assert str(info.value) == (
+        "[[constraint.surfaces]] #1 (sphere) needs 'radius': a number, finite and > 0 [m]"
+    )
+
+
+def test_the_controller_keys_are_the_fields_of_the_registry_gains():
+    for name, entry in registry.CONTROLLERS.items():
+        table = controller_table(name, entry.gains)
+        assert set(table.model_fields) == entry.keys | {"name"}
+    spec = _changed("ur5-plane", "controller.k_p", 400.0)  # a computed-torque gain on fnn-smc
+    with pytest.raises(ScenarioKeyError, match=r"unknown key 'k_p' in \[controller\] \(fnn-smc\)"):
+        validate_spec(spec)
+    spec["controller"] = {"name": "computed-torque", "k_p": "400"}
+    with pytest.raises(ScenarioKeyError, match=r"^controller\.k_p = '400': expected a number"):
+        validate_spec(spec)
+
+
+def test_robot_dependent_sizes_are_checked_once_it_is_loaded():
+    spec = _changed("ur5-plane", "reference.posture", [0.0, -1.9, 1.9])
+    validate_spec(spec)  # three numbers are a posture until the robot says how many it needs
+    with pytest.raises(ScenarioKeyError, match=r"^reference\.posture = \[0\.0, -1\.9, 1\.9\]: "
+                       r"expected 6 numbers, one per entry of q"):  # fmt: skip
+        build_scenario(spec, t_end=0.01)
+    spec = _changed("ur5-plane", "constraint.independent_joints", ["shoulder_pan_joint", "elbow"])
+    with pytest.raises(ScenarioKeyError, match=r"^constraint\.independent_joints\[1\] = 'elbow': "
+                       r"expected a joint of the robot"):  # fmt: skip
+        build_scenario(spec, t_end=0.01)
+
+
+def test_the_shipped_scenarios_are_valid():
+    for name, spec in SPECS.items():
+        table = validate_spec(spec)
+        assert table.name == name and table.simulation.t_end >= table.simulation.dt
+
+
+# ------------------------------------------------------------------------------ Python API
+@pytest.mark.parametrize(
+    "gains, keywords, message",
+    [
+        (FNNSMCGains, {"k_d": "20"}, r"^k_d = '20': expected a number"),
+        (FNNSMCGains, {"k1": "10"}, r"^k1 = '10': expected a number"),
+        (FNNSMCGains, {"k_r": [1.0, "2"]}, r"^k_r\[1\] = '2': expected"),
+        (FNNSMCGains, {"A_lambda": True}, r"^A_lambda = True: expected"),
+        (FNNSMCGains, {"width": "2"}, r"^width = '2': expected a finite number > 0"),
+        (FNNSMCGains, {"centres": ["-1", "1"]}, r"^centres\[0\] = '-1': expected a non-empty"),
+        (ComputedTorqueGains, {"k_p": "400"}, r"^k_p = '400': expected a number"),
+    ],
+)
+def test_a_gain_given_as_a_string_is_refused(gains, keywords, message):
+    with pytest.raises(InvalidParameterError, match=message):
+        gains(**keywords)
+
+
+def test_gains_of_numbers_and_arrays_are_accepted():
+    gains = FNNSMCGains(k_d=np.array([1.0, 2.0]), k1=np.float64(3.0), centres=np.linspace(-1, 1, 3))
+    assert gains.k1 == 3.0
+    FNNSMCGains(k_d=[[1.0, 0.0], [0.0, 2.0]])  # a diagonal matrix
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return paper_scenario(t_end=0.02)
+
+
+def _run(scenario, **timing):
+    return simulate(
+        scenario.plant, scenario.controller, scenario.q0, sensor=scenario.sensor, **timing
+    )
+
+
+@pytest.mark.parametrize(
+    "timing, message",
+    [
+        ({"t_end": 5e-5, "dt": 1e-4}, r"^t_end = 5e-05 s is shorter than one step dt = 0\.0001 s"),
+        ({"t_end": "1", "dt": 1e-4}, r"^t_end must be a finite positive number \[s\]; got '1'"),
+        ({"t_end": 0.01, "dt": True}, r"^dt must be a finite positive number \[s\]; got True"),
+        ({"t_end": 0.01, "dt": -1e-4}, r"^dt must be a finite positive number"),
+    ],
+)
+def test_simulate_refuses_a_run_shorter_than_a_step_and_non_numbers(paper, timing, message):
+    with pytest.raises(InvalidParameterError, match=message):
+        _run(paper, **timing)
+
+
+def test_a_duration_that_is_not_a_whole_number_of_steps_is_rounded_down_with_a_warning(
+    paper, caplog
+):
+    with caplog.at_level(logging.WARNING, logger="hybridctl.simulation.loop"):
+        result = _run(paper, t_end=0.00105, dt=2e-4)  # 5.25 steps
+    assert len(result) == 6 and result.t[-1] == pytest.approx(1e-3)
+    assert result.t[-1] <= 0.00105
+    assert "t_end = 0.00105 s is not a multiple of dt = 0.0002 s: the run takes 5 steps" in (
+        caplog.text
+    )
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger="hybridctl.simulation.loop"):
+        assert len(_run(paper, t_end=1.2e-3, dt=1e-4)) == 13  # 11.999… steps: a whole number
+    assert "not a multiple" not in caplog.text
+
+
+# ------------------------------------------------------------------------------ step size
+def test_the_step_limit_of_the_paper_law_is_its_damping_on_the_inertia():
+    """ω = (k_d + b)/M_11 = 200.5 1/s and κ = k1 k_d/M_11 = 2000 1/s² at the paper's start
+    (M = I): semi-implicit Euler is stable below dt* with ω dt* + κ dt*²/2 = 2."""
+    limit = FNNSMCGains().step_limit(np.eye(2), 0.5)
+    assert limit.rate == pytest.approx(200.5) and limit.stiffness == pytest.approx(2000.0)
+    dt = limit.largest_step
+    assert limit.step_number(dt) == pytest.approx(2.0)
+    assert 5e-3 < dt < 1e-2  # the paper's case tracks at 5 ms and drifts off at 10 ms
+    # the scalar test equation of semi-implicit Euler: stable just below dt*, not just above
+    for factor, stable in ((0.99, True), (1.01, False)):
+        h = factor * dt
+        step = np.array([[1.0 - limit.stiffness * h * h, h * (1.0 - limit.rate * h)],
+                         [-limit.stiffness * h, 1.0 - limit.rate * h]])  # fmt: skip
+        assert (np.abs(np.linalg.eigvals(step)).max() < 1.0) == stable
+
+
+@pytest.mark.parametrize("dt, warned", [(1e-2, True), (1e-1, True), (1e-3, False)])
+def test_a_step_too_large_for_the_closed_loop_is_named_before_the_run(dt, warned, caplog):
+    scenario = paper_scenario(t_end=0.2, dt=dt)
+    with caplog.at_level(logging.WARNING, logger="hybridctl.simulation.loop"):
+        try:
+            scenario.run(progress=False)
+        except Exception as error:  # at 0.1 s the run diverges: its message uses ‖·‖₂
+            assert dt == 1e-1 and "‖v⁺‖₂ = " in str(error) and "≥ the velocity limit" in str(error)
+    messages = [r.getMessage() for r in caplog.records if "too large" in r.getMessage()]
+    assert bool(messages) == warned
+    if warned:
+        (message,) = messages
+        assert message.startswith(f"dt = {dt:g} s is too large for the closed loop")
+        assert f"ω·dt = {200.5 * dt:.4g}" in message and "k_d = 200 N·m·s/rad" in message
+        assert "take dt < 0.00952 s" in message
+
+
+def test_the_divergence_message_names_the_norm_the_check_uses():
+    from hybridctl.plant import IdealForceSensor
+    from hybridctl.simulation.divergence import divergence_error, is_runaway
+
+    def message(v, lam):
+        assert is_runaway(np.zeros(2), v, lam, False, 1e3, 1e10)
+        return str(
+            divergence_error(0.1, 1, v, lam, plant_kind="rigid", sensor=IdealForceSensor(),
+                             force_feedback=True, limits=(1e3, 1e10))
+        )  # fmt: skip
+
+    v = np.array([800.0, 700.0])  # ‖v‖₂ = 1063 ≥ 1000 although ‖v‖∞ = 800 < 1000
+    assert f"‖v⁺‖₂ = {np.linalg.norm(v):.3e} rad/s ≥ the velocity limit 1e+03" in message(
+        v, np.ones(1)
+    )
+    huge = np.full(2, 1e300)  # the norm does not overflow in the message
+    assert "‖v⁺‖₂ = 1.414e+300 rad/s" in message(huge, np.ones(1))
+    assert "a non-finite constraint force λ" in message(np.ones(2), np.array([np.nan]))
+    assert "‖λ‖₂ = 2.000e+10 N ≥ the force limit 1e+10 N" in message(np.ones(2), np.array([2e10]))
