@@ -479,15 +479,25 @@ def task_series(
         last = lam_d[-1] if len(lam_d) else np.zeros(constraint.m)
         sides = np.where(last != 0.0, -np.sign(last), 1.0)
     sides = np.where(sides == 0.0, 1.0, sides)
-    return TaskSeries(
-        t,
+    path, target = (
         surface_coordinates(surface, x, anchor),
         surface_coordinates(surface, x_d, anchor),
+    )
+    u0, v0 = (_midrange(values) for values in (target.u, target.v))  # the path's centre at 0
+    return TaskSeries(
+        t,
+        path._replace(u=path.u - u0, v=path.v - v0),
+        target._replace(u=target.u - u0, v=target.v - v0),
         np.linalg.norm(x - x_d, axis=1) * 1e3,
         multiplier_to_push(lam, sides),
         multiplier_to_push(lam_d, sides),
         tuple(type(s).__name__.lower() for s in constraint.surfaces),
     )
+
+
+def _midrange(values: np.ndarray) -> float:
+    finite = values[np.isfinite(values)]
+    return 0.5 * float(finite.min() + finite.max()) if finite.size else 0.0
 
 
 def _middle(surface: Surface, points: np.ndarray) -> np.ndarray:
@@ -530,7 +540,7 @@ def plot_tool_path(series: TaskSeries, path: str | Path) -> Path:
     error.set_title("Tool-point tracking error on the surface")
     for axis in (where, error):
         axis.grid(alpha=0.3)
-        axis.legend(loc="upper right")
+        axis.legend(loc="best")
     return _save(figure, path)
 
 
