@@ -794,12 +794,17 @@ class ScenarioSpec(_Table):
         return self
 
 
+_OPTIONAL_SECTIONS = ("description", "controller", "plant", "simulation", "claims")
+
+
 def validate_spec(spec: Mapping[str, Any]) -> ScenarioSpec:
     """The whole description validated against the schema (before anything is loaded).
 
     Raises:
         ScenarioKeyError: the first key at fault, with its path, its value and what it accepts.
     """
+    if isinstance(spec, Mapping):  # an optional section given as None is left out (Python)
+        spec = {k: v for k, v in spec.items() if v is not None or k not in _OPTIONAL_SECTIONS}
     try:
         return ScenarioSpec.model_validate(spec)
     except ValidationError as error:
