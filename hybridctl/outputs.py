@@ -68,8 +68,7 @@ OUTPUT_FILES = (
     "result.npz",
     "metadata.json",
     "metrics.json",
-    "fig2_joint*_tracking.png",
-    "fig3_force_tracking.png",
+    *report.FIGURE_FILES,
     "replay.html",
     "plant.urdf",
     "plant.xml",
@@ -358,19 +357,14 @@ def _replacing(path: Path) -> Iterator[Path]:
 
 # ----------------------------------------------------------------------------- the outputs
 def write_figures(scenario: Scenario, result: SimulationResult, out: Path) -> list[Path]:
-    """The paper's two figures for a run: joint tracking (Fig. 2) and force tracking (Fig. 3).
-
-    Each is drawn into a temporary file, then renamed to its name.
-    """
-    window = scenario.rank_loss_window
-    joint = int(scenario.constraint.independent_indices[0])
-    joint_figure = out / f"fig2_joint{joint + 1}_tracking.png"
-    force_figure = out / "fig3_force_tracking.png"
-    with _replacing(joint_figure) as temporary:
-        report.plot_joint_tracking(result, temporary, joint=joint, rank_loss_window=window)
-    with _replacing(force_figure) as temporary:
-        report.plot_force_tracking(result, temporary, rank_loss_window=window)
-    return [joint_figure, force_figure]
+    """The run's figures (:func:`hybridctl.report.scenario_figures`: the paper's Fig. 2 and 3,
+    or a task-space scenario's tool path and normal push), each via a temporary file."""
+    written = []
+    for figure in report.scenario_figures(scenario, result):
+        with _replacing(out / figure.name) as temporary:
+            figure.draw(temporary)
+        written.append(out / figure.name)
+    return written
 
 
 def _write_metrics(result: SimulationResult, claims: list[Claim], out: Path) -> Path:

@@ -77,6 +77,8 @@ class Scenario:
     claims: Callable[[SimulationResult], list[Claim]] = field(default=lambda result: [])
     settings: dict[str, Any] = field(default_factory=dict)
     rank_loss_window: float | None = None
+    world: World | None = None
+    """The world the plant simulates (a scenario file's ``[world]``); None: the idealised one."""
 
     def run(
         self,
@@ -93,14 +95,16 @@ class Scenario:
             observer: ``observer(t, q, v, λ)`` after every step (see :func:`hybridctl.simulate`).
             world: the world the plant simulates (:mod:`hybridctl.world`): the plant on the true
                 arm and surfaces, the world's force sensor, control rate and actuators; the
-                controller keeps its nominal model. None: the scenario's own plant and sensor.
+                controller keeps its nominal model. None: the scenario's own :attr:`world`;
+                the ``nominal`` world: the scenario's own plant and sensor.
             folder: where the true arm's ``plant.urdf`` is written (the run's output folder).
         """
         start = time.perf_counter()
         plant, q0, sensor = self.plant, self.q0, self.sensor
         control = actuators = None
         metadata: dict[str, Any] = {"scenario": self.name, "settings": self.settings}
-        if world is not None:
+        world = self.world if world is None else world
+        if world is not None and world != World.preset("nominal"):
             setup = world_run(world, self.plant, self.q0, self.dt, folder)
             plant, q0, sensor = setup.plant, setup.q0, setup.sensor
             control, actuators = setup.control, setup.actuators

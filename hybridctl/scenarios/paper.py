@@ -15,6 +15,9 @@ paper's branch through every crossing of q1 = 0 (see :mod:`hybridctl.plant.rigid
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any
+
 import numpy as np
 
 import robots
@@ -25,6 +28,7 @@ from hybridctl.plant import JointFriction, PaperDisturbance
 from hybridctl.references import PaperReference
 from hybridctl.result import SimulationResult
 from hybridctl.scenarios.base import Claim, Scenario
+from hybridctl.world.spec import World
 
 __all__ = [
     "PAPER_FRICTION",
@@ -62,6 +66,7 @@ def paper_scenario(
     t_end: float = 10.0,
     dt: float = 1e-4,
     stiffness: float = 1e6,
+    world: Mapping[str, Any] | World | None = None,
 ) -> Scenario:
     """Build the canonical case.
 
@@ -72,6 +77,8 @@ def paper_scenario(
             pushes: the paper's λ_d = 10 sin t pulls half of the time).
         sensor: ``"ideal"`` (force loop solved jointly) or ``"sampled"`` (previous step's λ).
         t_end, dt: duration and step [s].
+        world: the world the plant simulates (a ``[world]`` table or a
+            :class:`~hybridctl.world.World`); the idealised one when None.
     """
     wall = paper_constraint()
     reference = PaperReference()
@@ -106,6 +113,7 @@ def paper_scenario(
             "rank_loss_window": RANK_LOSS_WINDOW,
         },
         rank_loss_window=RANK_LOSS_WINDOW,
+        world=world if world is None or isinstance(world, World) else World.from_table(world),
     )
 
 

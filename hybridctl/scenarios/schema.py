@@ -777,6 +777,9 @@ class ScenarioSpec(_Table):
     """``[simulation]``."""
     claims: ClaimsTable = Field(default_factory=ClaimsTable)
     """``[claims]``."""
+    world: dict[str, Any] | None = None
+    """``[world]``: the world the plant simulates (:class:`hybridctl.world.World`, which
+    validates it)."""
 
     @model_validator(mode="after")
     def _consistent(self) -> ScenarioSpec:

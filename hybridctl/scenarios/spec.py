@@ -75,6 +75,7 @@ from hybridctl.scenarios.schema import (
     validate_spec,
 )
 from hybridctl.task_reference import TaskSpaceReference, circle_path, line_path
+from hybridctl.world.spec import World
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -241,6 +242,7 @@ def build_scenario(
             "plant": plant_kind,
             "sensor": sensor_kind,
         },
+        world=None if spec.get("world") is None else World.from_table(spec["world"]),
     )
 
 

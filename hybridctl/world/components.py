@@ -21,9 +21,10 @@ __all__ = ["WorldRun", "world_from_option", "world_run"]
 
 
 def world_from_option(option: str | None) -> World | None:
-    """The world a command line names: ``nominal`` (or nothing: the scenario's own plant, None),
-    a preset name, or the path of a world TOML file."""
-    if option is None or option == "nominal":
+    """The world a command line names: a preset name (``nominal``: the idealised simulation,
+    whatever the scenario's own ``[world]``), or the path of a world TOML file; None when none
+    is named (the scenario's own world)."""
+    if option is None:
         return None
     if option.endswith(".toml") or Path(option).is_file():
         return World.from_file(option)
