@@ -56,9 +56,12 @@ def _run_and_report(scenario, args: argparse.Namespace) -> int:
             outcome = run_scenario(
                 scenario, args.out, replay=replay, progress=progress, observer=viewer.follow()
             )
-            print(summary(scenario, outcome), flush=True)
-            check_interrupt()  # a Ctrl-C that compiled code swallowed (see main) ends it here
-            replay_until_interrupted(viewer, outcome.result, realtime_factor=1.0)
+            try:  # every output is written: from here on, Ctrl-C ends the live replay
+                print(summary(scenario, outcome), flush=True)
+                check_interrupt()  # one that compiled code swallowed (see main)
+                replay_until_interrupted(viewer, outcome.result, realtime_factor=1.0)
+            except KeyboardInterrupt:
+                pass
     except SimulationDiverged as error:
         print(f"hybridctl: the run stopped: {error}", file=sys.stderr)
         return 3
