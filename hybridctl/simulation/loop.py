@@ -111,7 +111,10 @@ def _check_step(
     friction = getattr(plant, "friction", None)
     robot = plant.robot
     viscous = friction.parameters(robot.nv).viscous if isinstance(friction, JointFriction) else 0.0
-    limit = step_limit(robot.mass_matrix(q), viscous)
+    try:
+        limit = step_limit(robot.mass_matrix(q), viscous)
+    except InvalidParameterError:  # gains sized for a model of other joints than the plant's
+        return
     if limit.step_number(dt) >= STEP_BOUND:
         logger.warning("%s", limit.message(dt))
 
