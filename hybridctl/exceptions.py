@@ -35,4 +35,5 @@ class InitialStateError(HybridControlError, ValueError):
 
 
 class OutputError(HybridControlError, RuntimeError):
-    """A figure or the replay of a finished run could not be written."""
+    """An output folder or a saved run's file cannot be written or read: the message names it
+    and says what is wrong."""

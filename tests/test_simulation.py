@@ -154,3 +154,15 @@ def test_the_plant_may_be_another_robot_with_the_same_joints(tmp_path):
     _assert_same(runs["compiled"], runs["object"], 1e-12)
     nominal = _run(get_scenario("paper", t_end=0.2))
     assert np.abs(runs["compiled"].tau - nominal.tau).max() > 0.1
+
+
+def test_a_ctrl_c_leaves_the_loop_with_the_time_it_reached():
+    scenario = get_scenario("paper", t_end=0.2)
+
+    def interrupt_after_50_ms(t, q, v, lam):
+        if t > 0.05:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt) as caught:
+        scenario.run(progress=False, observer=interrupt_after_50_ms)
+    assert (caught.value.time, caught.value.step) == (pytest.approx(0.05), 500)

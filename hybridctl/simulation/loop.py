@@ -353,17 +353,23 @@ def _loop(
     bar: tqdm,
     observer: Observer | None,
 ) -> None:
-    """The one loop: a step, its status, the observer, the progress bar."""
+    """The one loop: a step, its status, the observer, the progress bar. A Ctrl-C leaves with
+    the simulated time and step it reached (``error.time`` [s], ``error.step``)."""
     dt, n = setup.dt, setup.steps
-    for k in range(n):
-        status = stepper.step(k)
-        if status:
-            _raise(status, stepper, setup, k)
-        if observer is not None and k < n - 1:
-            q, v = stepper.state
-            observer((k + 1) * dt, q, v, log.lam[k])
-        if k % _PROGRESS_CHUNK == 0 and k:
-            bar.update(_PROGRESS_CHUNK)
+    k = 0
+    try:
+        for k in range(n):
+            status = stepper.step(k)
+            if status:
+                _raise(status, stepper, setup, k)
+            if observer is not None and k < n - 1:
+                q, v = stepper.state
+                observer((k + 1) * dt, q, v, log.lam[k])
+            if k % _PROGRESS_CHUNK == 0 and k:
+                bar.update(_PROGRESS_CHUNK)
+    except KeyboardInterrupt as interrupt:
+        interrupt.time, interrupt.step = k * dt, k  # type: ignore[attr-defined]
+        raise
 
 
 def _raise(status: int, stepper: Stepper, setup: RunSetup, k: int) -> None:
