@@ -469,10 +469,24 @@ class CylinderTable(_Table):
     """Its radius [m]."""
 
 
+class ExpressionTable(_Table):
+    """``[[constraint.surfaces]]`` of kind ``expression``: φ(x, y, z) = 0 written as text, its
+    gradient and Hessian derived symbolically (:meth:`ImplicitSurface.from_expression`)."""
+
+    label: ClassVar[str] = " (expression)"
+    kind: Annotated[str, choice(("expression",))]
+    """``"expression"``."""
+    phi: Annotated[str, text("φ in x, y, z [m], e.g. 'z - 0.3 - 0.5*x**2'")]
+    """φ as an expression of x, y, z (its zero set is the surface)."""
+    name: Annotated[str | None, text("a label", optional=True)] = None
+    """A label for metadata and figures."""
+
+
 SURFACE_TABLES: dict[str, type[_Table]] = {
     "plane": PlaneTable,
     "sphere": SphereTable,
     "cylinder": CylinderTable,
+    "expression": ExpressionTable,
 }
 """The table of each kind of ``[[constraint.surfaces]]``."""
 

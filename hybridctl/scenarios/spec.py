@@ -54,6 +54,7 @@ import robots
 from constraints import (
     ConstraintError,
     Cylinder,
+    ImplicitSurface,
     Plane,
     Sphere,
     Surface,
@@ -66,6 +67,7 @@ from hybridctl.result import SimulationResult
 from hybridctl.scenarios.base import Claim, Scenario
 from hybridctl.scenarios.schema import (
     CylinderTable,
+    ExpressionTable,
     PlaneTable,
     ScenarioSpec,
     SphereTable,
@@ -122,6 +124,8 @@ def _surface(table: Any, index: int) -> Surface:
             return Sphere(table.center, table.radius)
         if isinstance(table, CylinderTable):
             return Cylinder(table.point, table.axis, table.radius)
+        if isinstance(table, ExpressionTable):
+            return ImplicitSurface.from_expression(table.phi, name=table.name)
     except ConstraintError as error:
         raise ScenarioError(f"{key_path(('constraint', 'surfaces', index))}: {error}") from None
     raise ScenarioError(f"{key_path(('constraint', 'surfaces', index))}: not a surface: {table!r}")
