@@ -174,7 +174,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every sub-command."""
     from hybridctl import registry
-    from hybridctl.studies.commands import add_commands as add_study_commands
+    from hybridctl.studies.cli import add_commands as add_study_commands
 
     parser = argparse.ArgumentParser(
         prog="hybridctl",

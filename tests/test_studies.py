@@ -24,7 +24,7 @@ from hybridctl.studies import (
     uniform,
     validate,
 )
-from hybridctl.studies.commands import add_commands
+from hybridctl.studies.cli import add_commands
 from hybridctl.studies.keys import BaseScenario, get_value, parse_path, set_value
 from hybridctl.studies.metrics import METRICS, claim_column, torque_power_above
 from hybridctl.studies.results import ResultStore

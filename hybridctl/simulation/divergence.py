@@ -76,21 +76,8 @@ def divergence_error(
     force_feedback: bool,
     limits: tuple[float, float],
 ) -> SimulationDiverged:
-    """The error of a runaway step at t [s] (step k), with its likely cause."""
-    with np.errstate(over="ignore"):
-        return _explained(t, k, v_next, lam, plant_kind, sensor, force_feedback, limits)
-
-
-def _explained(
-    t: float,
-    k: int,
-    v_next: np.ndarray,
-    lam: np.ndarray,
-    plant_kind: str,
-    sensor: Any,
-    force_feedback: bool,
-    limits: tuple[float, float],
-) -> SimulationDiverged:
+    """The error of a runaway step at t [s] (step k), with its likely cause (the norms are taken
+    without overflow, :func:`_norm`)."""
     velocity_limit, force_limit = limits
     what = _cause(v_next, lam, velocity_limit, force_limit)
     message = f"the simulation diverged at t = {t:.4f} s (step {k}): {what}."
