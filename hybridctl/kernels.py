@@ -39,7 +39,6 @@ __all__ = [
     "plant_response",
     "register_law",
     "register_plant",
-    "sliding_mode_torque",
 ]
 
 
@@ -349,48 +348,3 @@ def constrained_dynamics(
         a = a_free - mv(B, lam)
     tau = tau0 + mv(T, lam) if joint_solve else tau0.copy()
     return a, lam, tau
-
-
-@njit(cache=True)
-def sliding_mode_torque(
-    q_a: np.ndarray,
-    v_a: np.ndarray,
-    q_a_desired: np.ndarray,
-    v_a_desired: np.ndarray,
-    L: np.ndarray,
-    J: np.ndarray,
-    lam_desired: np.ndarray,
-    k1: np.ndarray,
-    k_d: np.ndarray,
-    k_r: np.ndarray,
-    A: np.ndarray,
-    boundary_layer: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The sliding-mode part of eq. (19) (formulas of :mod:`hybridctl.controllers.fnn_smc`).
-
-    Returns τ_smc = −k_d σ − k_r sw(σ) + J_Φᵀ (1 + A_λ) λ_d, the joint-space sliding variable
-    σ = L (ė + k1 e), and the force feedback T = −J_Φᵀ A_λ; sw = sign for boundary_layer = 0,
-    else sat(σ / boundary_layer).
-    """
-    s = np.empty(q_a.shape[0])
-    for i in range(q_a.shape[0]):
-        s[i] = (v_a[i] - v_a_desired[i]) + k1[i] * (q_a[i] - q_a_desired[i])
-    sigma = mv(L, s)
-    nv = sigma.shape[0]
-    tau = np.empty(nv)
-    feedforward = np.empty(A.shape[0])
-    for j in range(A.shape[0]):
-        feedforward[j] = (1.0 + A[j]) * lam_desired[j]
-    for i in range(nv):
-        if boundary_layer > 0.0:
-            switching = min(1.0, max(-1.0, sigma[i] / boundary_layer))
-        else:
-            switching = np.sign(sigma[i])
-        tau[i] = -k_d[i] * sigma[i] - k_r[i] * switching
-        for j in range(J.shape[0]):
-            tau[i] += J[j, i] * feedforward[j]
-    T = np.empty((nv, J.shape[0]))
-    for i in range(nv):
-        for j in range(J.shape[0]):
-            T[i, j] = -J[j, i] * A[j]
-    return tau, sigma, T

@@ -34,6 +34,7 @@ import numpy as np
 from numba import njit
 
 from constraints import Constraint
+from constraints.linalg import mv
 from hybridctl.controllers.base import Command, CompiledLaw, Controller, ControllerInput
 from hybridctl.controllers.gains import FNNSMCGains, as_vector
 from hybridctl.fnn import FNNState
@@ -43,7 +44,6 @@ from hybridctl.kernels import (
     fnn_output_and_rates,
     independent_coordinate,
     register_law,
-    sliding_mode_torque,
 )
 from hybridctl.references import Reference
 
@@ -57,6 +57,7 @@ __all__ = [
     "SlidingModeController",
     "SlidingModeLaw",
     "sliding_mode_command",
+    "sliding_mode_torque",
 ]
 
 
@@ -103,6 +104,47 @@ class FNNMemory(NamedTuple):
 
 
 @njit(cache=True)
+def sliding_mode_torque(
+    law: SlidingModeLaw, q_a: np.ndarray, v_a: np.ndarray, inputs: LawInputs
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The sliding-mode part of eq. (19) (formulas of :mod:`hybridctl.controllers.fnn_smc`).
+
+    Returns τ_smc = −k_d σ − k_r sw(σ) + J_Φᵀ (1 + A_λ) λ_d, the joint-space sliding variable
+    σ = L (ė + k1 e), and the force feedback T = −J_Φᵀ A_λ; sw = sign for boundary_layer = 0,
+    else sat(σ / boundary_layer).
+    """
+    q_a_desired, v_a_desired, lam_desired = (
+        inputs.q_a_desired,
+        inputs.v_a_desired,
+        inputs.lam_desired,
+    )
+    L, J = inputs.L, inputs.J
+    k1, k_d, k_r, A, boundary_layer = law.k1, law.k_d, law.k_r, law.A, law.boundary_layer
+    s = np.empty(q_a.shape[0])
+    for i in range(q_a.shape[0]):
+        s[i] = (v_a[i] - v_a_desired[i]) + k1[i] * (q_a[i] - q_a_desired[i])
+    sigma = mv(L, s)
+    nv = sigma.shape[0]
+    tau = np.empty(nv)
+    feedforward = np.empty(A.shape[0])
+    for j in range(A.shape[0]):
+        feedforward[j] = (1.0 + A[j]) * lam_desired[j]
+    for i in range(nv):
+        if boundary_layer > 0.0:
+            switching = min(1.0, max(-1.0, sigma[i] / boundary_layer))
+        else:
+            switching = np.sign(sigma[i])
+        tau[i] = -k_d[i] * sigma[i] - k_r[i] * switching
+        for j in range(J.shape[0]):
+            tau[i] += J[j, i] * feedforward[j]
+    T = np.empty((nv, J.shape[0]))
+    for i in range(nv):
+        for j in range(J.shape[0]):
+            T[i, j] = -J[j, i] * A[j]
+    return tau, sigma, T
+
+
+@njit(cache=True)
 def sliding_mode_command(
     law: SlidingModeLaw, memory: FNNMemory, inputs: LawInputs
 ) -> tuple[np.ndarray, np.ndarray, bool]:
@@ -133,20 +175,7 @@ def sliding_mode_command(
             t - clock[0],
             law.gammas[3],
         )
-    tau, sigma, T = sliding_mode_torque(
-        q_a,
-        v_a,
-        inputs.q_a_desired,
-        inputs.v_a_desired,
-        inputs.L,
-        inputs.J,
-        inputs.lam_desired,
-        law.k1,
-        law.k_d,
-        law.k_r,
-        law.A,
-        law.boundary_layer,
-    )
+    tau, sigma, T = sliding_mode_torque(law, q_a, v_a, inputs)
     if law.use_fnn:
         if law.force_input:
             x = np.concatenate((sigma, inputs.lam - inputs.lam_desired))

@@ -114,36 +114,55 @@ class Run(structref.StructRefProxy):
     """One run's components, tables, log and state, as compiled code holds them."""
 
 
-_RUN_FIELDS = (
-    "law",
-    "memory",
-    "dynamics",
-    "friction",
-    "plant_model",
-    "controller_model",
-    "shared_model",
-    "joints",
-    "sensor",
-    "actuators",
-    "held",
-    "reference",
-    "disturbance",
-    "log",
-    "q",
-    "v",
-    "J_step",
-    "hold_independent",
-    "lam",
-    "v_next",
-    "settings",
-)
-"""Fields of :class:`Run`; ``settings`` = (dt [s], velocity limit, force limit, |Φ| tolerance,
-|J_Φ v| tolerance, correct (0/1), control period [steps], delay (0/1), actuators (0/1)).
-``held`` is the command held between control instants and the one pending under a delay.
-``lam`` and ``v_next`` hold the last step's λ and v⁺ (for the divergence message); ``J_step``
-its J_Φ (the normals of a correcting impulse)."""
+class RunFields(NamedTuple):
+    """The fields of a :class:`Run`, in order."""
 
-structref.define_proxy(Run, RunType, list(_RUN_FIELDS))
+    law: Any
+    """The controller's record."""
+    memory: Any
+    """Its state record."""
+    dynamics: Any
+    """The plant's record."""
+    friction: Any
+    """The joint friction (:class:`~hybridctl.plant.friction.FrictionParameters`)."""
+    plant_model: ModelState
+    """The plant's constraint model and its terms."""
+    controller_model: ModelState
+    """The controller's (the plant's own where ``shared_model``)."""
+    shared_model: bool
+    """Whether the controller's model is the plant's object."""
+    joints: JointLayout
+    """Where the joints sit in q and v."""
+    sensor: Any
+    """The force sensor (:class:`~hybridctl.plant.sensors.CompiledSensor`)."""
+    actuators: Any
+    """The actuators (:class:`~hybridctl.plant.actuators.ActuatorState`)."""
+    held: HeldCommand
+    """The command held between control instants, and the one pending under a delay."""
+    reference: ReferenceTable
+    """The controller's reference on the time grid."""
+    disturbance: np.ndarray
+    """d(t_k) (N, nv) [N·m]."""
+    log: SimulationLog
+    """The run's log."""
+    q: np.ndarray
+    """The state's configuration, updated in place."""
+    v: np.ndarray
+    """Its velocity, updated in place."""
+    J_step: np.ndarray
+    """J_Φ of the last step (the normals of a correcting impulse)."""
+    hold_independent: bool
+    """Whether the position correction moves the dependent coordinates only."""
+    lam: np.ndarray
+    """λ of the last step (for the divergence message)."""
+    v_next: np.ndarray
+    """v⁺ of the last step (for the divergence message)."""
+    settings: np.ndarray
+    """(dt [s], velocity limit, force limit, |Φ| tolerance, |J_Φ v| tolerance, correct (0/1),
+    control period [steps], delay (0/1), actuators (0/1))."""
+
+
+structref.define_proxy(Run, RunType, list(RunFields._fields))
 
 
 @njit(cache=True)
@@ -447,52 +466,8 @@ def model_state(
     )
 
 
-def new_run(
-    *,
-    law: NamedTuple,
-    memory: NamedTuple,
-    dynamics: NamedTuple,
-    friction: NamedTuple,
-    plant_model: ModelState,
-    controller_model: ModelState | None,
-    joints: JointLayout,
-    sensor: NamedTuple,
-    actuators: NamedTuple,
-    reference: ReferenceTable,
-    disturbance: np.ndarray,
-    log: SimulationLog,
-    q: np.ndarray,
-    v: np.ndarray,
-    settings: np.ndarray,
-    J_step: np.ndarray,
-    hold_independent: bool,
-    lam: np.ndarray,
-    v_next: np.ndarray,
-) -> Run:
-    """A :class:`Run` of these components. The arrays are shared, not copied: q, v, ``J_step``
-    (the last step's J_Φ), ``lam`` and ``v_next`` (its λ and v⁺) are updated in place."""
-    m, nv = plant_model.phi.shape[0], v.shape[0]
-    held = HeldCommand(np.zeros(nv), np.zeros((nv, m)), np.zeros(nv), np.zeros((nv, m)))
-    return _make_run(
-        law,
-        memory,
-        dynamics,
-        friction,
-        plant_model,
-        plant_model if controller_model is None else controller_model,
-        controller_model is None,
-        joints,
-        sensor,
-        actuators,
-        held,
-        reference,
-        disturbance,
-        log,
-        q,
-        v,
-        J_step,
-        hold_independent,
-        lam,
-        v_next,
-        settings,
-    )
+def new_run(fields: RunFields) -> Run:
+    """The :class:`Run` of these fields, built by cached compiled code. The arrays are shared,
+    not copied: q, v, ``J_step``, ``lam``, ``v_next`` and the records' state are updated in
+    place by the steps."""
+    return _make_run(*fields)

@@ -221,26 +221,34 @@ class CompiledStepper(Stepper):
             np.zeros(m),
             np.zeros(robot.nv),
         )
+        nv = robot.nv
+        held = compiled_step.HeldCommand(
+            np.zeros(nv), np.zeros((nv, m)), np.zeros(nv), np.zeros((nv, m))
+        )
         self._run = compiled_step.new_run(
-            law=law.law,
-            memory=law.memory,
-            dynamics=plant_form.dynamics,
-            friction=plant_form.friction,
-            plant_model=plant_model,
-            controller_model=controller_model,
-            joints=robot.joint_layout(),
-            sensor=sensor_form,
-            actuators=actuators,
-            reference=setup.reference_table,
-            disturbance=sample_disturbance(plant.disturbance, setup.times, robot.nv),
-            log=log,
-            q=self._q,
-            v=self._v,
-            settings=settings,
-            J_step=self._J_step,
-            hold_independent=plant_form.hold_independent,
-            lam=self._lam,
-            v_next=self._v_next,
+            compiled_step.RunFields(
+                law=law.law,
+                memory=law.memory,
+                dynamics=plant_form.dynamics,
+                friction=plant_form.friction,
+                plant_model=plant_model,
+                controller_model=plant_model if controller_model is None else controller_model,
+                shared_model=controller_model is None,
+                joints=robot.joint_layout(),
+                sensor=sensor_form,
+                actuators=actuators,
+                held=held,
+                reference=setup.reference_table,
+                disturbance=sample_disturbance(plant.disturbance, setup.times, nv),
+                log=log,
+                q=self._q,
+                v=self._v,
+                J_step=self._J_step,
+                hold_independent=plant_form.hold_independent,
+                lam=self._lam,
+                v_next=self._v_next,
+                settings=settings,
+            )
         )
         self._last = setup.steps - 1
 
