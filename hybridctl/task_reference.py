@@ -121,6 +121,8 @@ class TaskSpaceReference(Reference):
         posture: configuration (nq,) the redundancy is resolved towards; also the IK start;
             within the joint limits.
         sample_dt: spacing of the IK samples [s].
+        end_margin: the path is sampled this long past t_end [s], so that the splines' clamped
+            end (zero velocity) does not bend the reference inside the run.
         posture_gain: k_p of the null-space posture term [-].
         force_ramp: λ_d rises smoothly from 0 over this time [s].
 
@@ -139,6 +141,7 @@ class TaskSpaceReference(Reference):
         t_end: float,
         posture: np.ndarray,
         sample_dt: float = 2e-3,
+        end_margin: float = 0.25,
         posture_gain: float = 0.2,
         force_ramp: float = 0.5,
     ) -> None:
@@ -150,7 +153,7 @@ class TaskSpaceReference(Reference):
         )
         self.force_ramp = float(force_ramp)
         robot = constraint.robot
-        times = np.arange(0.0, t_end + 2 * sample_dt, sample_dt)
+        times = np.arange(0.0, t_end + end_margin, sample_dt)
         q = robot.check_configuration(posture).copy()
         posture = q.copy()
         outside = robot.limit_violations(posture)

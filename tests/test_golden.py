@@ -65,9 +65,12 @@ def _as_recorded(spec):
     """The spec with its [reference] force negated: the traces were recorded when ``force`` was
     λ_d itself (a surface that pulls the tool); today ``force`` is the surface's push and
     λ_d = −force · sign φ(x(posture)) = −force on these surfaces, so −force gives the recorded λ_d
-    (the loop's arithmetic is what the goldens check, not the sign of the command)."""
+    (the loop's arithmetic is what the goldens check, not the sign of the command); and the
+    reference sampled two samples past t_end, as it was then (today 0.25 s past, so that its
+    spline's clamped end does not bend q̇_d inside the run)."""
     force = spec["reference"]["force"]
     spec["reference"]["force"] = [-f for f in force] if isinstance(force, list) else -float(force)
+    spec["reference"]["end_margin"] = 2 * spec["reference"].get("sample_dt", 2e-3)  # as recorded
     return spec
 
 

@@ -558,6 +558,9 @@ class _ReferenceTable(_Table):
     """The redundancy target and IK start (nq,) [rad or m] (default: the neutral one)."""
     sample_dt: Annotated[float, number("s", POSITIVE)] = 2e-3
     """Spacing of the inverse-kinematics samples [s]."""
+    end_margin: Annotated[float, number("s", NON_NEGATIVE)] = 0.25
+    """How long past t_end the path is sampled [s] (the splines' clamped end stays outside the
+    run)."""
 
 
 class CircleReference(_ReferenceTable):

@@ -19,7 +19,7 @@ file format, section by section::
                                radius [m]) | "cylinder" (point [m], axis, radius [m])
     [reference]    kind = "circle" (center [m], radius [m], normal, period [s], ramp [s])
                    | "line" (start [m], end [m], period [s]); and force [N], force_ramp [s],
-                   posture [rad] (the redundancy target and IK start), sample_dt [s]
+                   posture [rad] (the redundancy target and IK start), sample_dt [s], end_margin [s]
                    force = 10: the surface PUSHES the tool with 10 N, along the surface's
                    outward normal (one number, or one per surface; < 0 is a pull, which only
                    a bilateral constraint can make). Outward is the side of the surface the
@@ -302,6 +302,7 @@ def _reference(
         t_end=t_end,
         posture=posture,
         sample_dt=float(spec.get("sample_dt", 2e-3)),
+        end_margin=float(spec.get("end_margin", 0.25)),
         force_ramp=float(spec.get("force_ramp", 0.5)),
     )
 
