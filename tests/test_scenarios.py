@@ -111,7 +111,7 @@ def test_misspelt_key_is_named_with_the_allowed_keys():
 def test_unknown_value_lists_the_allowed_values():
     with pytest.raises(ScenarioError, match=r"'spring'.*compliant, mujoco, rigid"):
         build_scenario(_spec(**{"plant.kind": "spring"}))
-    with pytest.raises(ScenarioError, match=r"'cone'.*cylinder, plane, sphere"):
+    with pytest.raises(ScenarioError, match=r"'cone'.*cylinder, expression, plane, sphere"):
         build_scenario(_spec(**{"constraint.surfaces": [{"kind": "cone"}]}))
 
 
