@@ -125,6 +125,47 @@ def _compare(build: Callable[[str], Any], out: Path, world_option: str | None) -
     return 0
 
 
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from hybridctl import registry
+    from hybridctl.comparison import compare, table, write_comparison
+    from hybridctl.scenarios import get_scenario
+    from hybridctl.world.components import world_from_option
+
+    controllers = (
+        list(registry.CONTROLLERS)
+        if args.controllers is None
+        else [name.strip() for name in args.controllers.split(",") if name.strip()]
+    )
+    unknown = [name for name in controllers if name not in registry.CONTROLLERS]
+    if unknown:
+        raise InvalidParameterError(
+            f"unknown controller {', '.join(unknown)}; known: {', '.join(registry.CONTROLLERS)}"
+        )
+    options = {"t_end": args.t_end, "dt": args.dt, "plant": args.plant}
+    first = get_scenario(args.scenario, controller=controllers[0], **options)
+    t_from = min(0.2 if first.name == "paper" else 1.0, 0.5 * first.t_end)
+    world = world_from_option(args.world)
+    rows = compare(
+        lambda name: get_scenario(args.scenario, controller=name, **options),
+        controllers,
+        t_from=t_from,
+        world=world,
+    )
+    out = Path(args.out or f"runs/{first.name}-compare")
+    settings = {
+        "scenario": args.scenario,
+        "world": args.world or "scenario's own",
+        "plant": args.plant or "scenario's own",
+        "t_end": first.t_end,
+        "dt": first.dt,
+        "t_from": t_from,
+    }
+    files = write_comparison(rows, out, settings)
+    print(table(rows))
+    print(f"\nmetrics over t ≥ {t_from:g} s; written: {', '.join(str(f) for f in files)}")
+    return 0 if any(row.stopped is None for row in rows) else 3
+
+
 def _cmd_scenarios(args: argparse.Namespace) -> int:
     from hybridctl.scenarios import SCENARIO_FILES, SCENARIOS
 
@@ -232,6 +273,23 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument("--no-replay", action="store_true", help="skip the HTML replay")
     paper.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     paper.set_defaults(handler=_cmd_paper)
+
+    comparing = commands.add_parser(
+        "compare",
+        help="every controller on one case and world: one table, comparison.json/.md, a figure",
+    )
+    comparing.add_argument("scenario", help="scenario name or path of a .toml file")
+    comparing.add_argument("--controllers", help="comma-separated names (all by default)")
+    comparing.add_argument("--world", help="nominal, realistic, or a world TOML file")
+    comparing.add_argument("--plant", choices=list(registry.PLANTS))
+    comparing.add_argument("--t-end", type=float, help="duration [s]")
+    comparing.add_argument("--dt", type=float, help="step [s]")
+    comparing.add_argument(
+        "--out",
+        help="output folder (runs/NAME-compare); the metrics are taken from t = 0.2 s (paper) "
+        "or 1 s on (at most half the run)",
+    )
+    comparing.set_defaults(handler=_cmd_compare)
 
     listing = commands.add_parser("scenarios", help="list the shipped scenarios")
     listing.set_defaults(handler=_cmd_scenarios)

@@ -363,3 +363,24 @@ def test_refusals_name_what_is_wrong():
         MujocoStepper(setup, log)
     with pytest.raises(InvalidParameterError, match="semi-implicit"):
         MujocoStepper(setup._replace(plant=MujocoPlant(wall, dt=1e-4)), log)
+
+
+def test_the_mujoco_plant_takes_the_same_sampled_data_control():
+    """1 kHz control with a sampled force sensor and torque limits: τ held over each period of
+    10 steps and never beyond its limit, as on the rigid plant."""
+    from hybridctl.plant import SampledForceSensor
+    from hybridctl.plant.actuators import Actuators
+    from hybridctl.simulation.timing import ControlTiming
+
+    dt = 1e-4
+    wall, controller, q0 = paper_case()
+    plant = MujocoPlant(wall, PAPER_FRICTION, PaperDisturbance(), dt=dt, contact=stiff_contact(dt))
+    limit = np.array([30.0, 12.0])
+    result = simulate(
+        plant, controller, q0, t_end=0.03, dt=dt, sensor=SampledForceSensor(period=10),
+        control=ControlTiming(rate=1000.0), actuators=Actuators(torque_limit=limit),
+    )  # fmt: skip
+    blocks = result.tau[:300].reshape(-1, 10, 2)
+    np.testing.assert_array_equal(blocks, np.repeat(blocks[:, :1], 10, axis=1))
+    assert (np.abs(result.tau) <= limit).all()
+    assert result.metadata["control"]["period_steps"] == 10

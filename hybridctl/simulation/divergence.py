@@ -88,10 +88,16 @@ def divergence_error(
             "is stable only while dt·√(k_eff/m) and dt·c_eff/m stay small: reduce dt, the "
             "contact stiffness or A_λ."
         )
-    if sensor.kind == "sampled" and force_feedback:
+    if (sensor.kind == "sampled" or plant_kind == "mujoco") and force_feedback:
         alpha = getattr(sensor, "alpha", 1.0)
         message += (
-            " The force loop is closed through a sampled sensor: with λ_meas one sample old, "
+            (
+                " MuJoCo's contact force is the previous step's (its solver cannot close the "
+                "algebraic loop)."
+                if plant_kind == "mujoco"
+                else ""
+            )
+            + " The force loop is closed through a sampled sensor: with λ_meas one sample old, "
             "λ_k = δ_k + G λ_meas,k-1 where G is the force-feedback gain through the constraint "
             "(−A_λ for the paper's law), so the force error follows "
             f"e_k = (1 − α + α G) e_(k−1) with α = {alpha:.3g}; it grows whenever |1 − α(1 + A_λ)| "

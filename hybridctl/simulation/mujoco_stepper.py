@@ -23,8 +23,9 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from hybridctl.controllers.base import ControllerInput
+from hybridctl.controllers.base import Command, ControllerInput
 from hybridctl.exceptions import InvalidParameterError, SimulationDiverged
+from hybridctl.plant.actuators import actuate
 from hybridctl.plant.disturbance import sample_disturbance
 from hybridctl.plant.mujoco import MujocoPlant, MujocoSelfCheck
 from hybridctl.simulation.divergence import is_runaway
@@ -72,6 +73,11 @@ class MujocoStepper(Stepper):
         )
         self._check = [0, 0.0, 0.0, 0]  # steps, max qfrc, max efc, unconverged
         plant.last_check = None
+        idle = Command(np.zeros(nv), None, None, None, None)
+        self._held, self._pending = idle, idle  # the zero-order hold, and the delayed command
+        self._held_tau, self._pending_tau = np.zeros(nv), np.zeros(nv)
+        actuators = setup.actuators
+        self._actuators = None if actuators is None else actuators.state(plant.robot, setup.dt)
 
     @property
     def state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -95,12 +101,23 @@ class MujocoStepper(Stepper):
         sensor = setup.sensor
         t = k * setup.dt
         q, v = self._q, self._v
-        try:
-            command = setup.controller(t, ControllerInput(q, v, self._lam_previous))
-        except SimulationDiverged:
-            return LAW_NOT_FINITE
-        measured = sensor.measure()
-        tau = command.applied_torque(self._lam_previous if measured is None else measured)
+        if k % setup.control_period == 0:  # a control instant: the command is held until the next
+            try:
+                command = setup.controller(t, ControllerInput(q, v, self._lam_previous))
+            except SimulationDiverged:
+                return LAW_NOT_FINITE
+            measured = sensor.measure()
+            torque = command.applied_torque(self._lam_previous if measured is None else measured)
+            if setup.timing.delay:
+                (self._held, self._held_tau), (self._pending, self._pending_tau) = (
+                    (self._pending, self._pending_tau),
+                    (command, torque),
+                )
+            else:
+                self._held, self._held_tau = command, torque
+        command, tau = self._held, self._held_tau
+        if self._actuators is not None:
+            tau = actuate(self._actuators, tau)
         if not np.isfinite(tau).all():
             return LAW_NOT_FINITE  # before MuJoCo zeroes it (and writes MUJOCO_LOG.TXT)
         disturbance = self._disturbance[k]

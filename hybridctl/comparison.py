@@ -1,0 +1,171 @@
+"""Every named controller on the same case and world: one table, two files and one figure.
+
+The table's columns are the comparison metrics of :mod:`hybridctl.studies.metrics` (tool-point
+and normal-force errors, max and RMS, max |Φ|, torque RMS, chattering as the torque's power above
+50 Hz), the time out of contact (samples whose surface force does not push), and the cost of a
+step (the run's wall time over its steps). A controller whose run stops is listed with the
+reason.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from hybridctl.exceptions import SimulationDiverged
+from hybridctl.result import SimulationResult
+from hybridctl.scenarios.base import Scenario
+from hybridctl.simulation import simulate
+from hybridctl.studies.metrics import METRICS, comparison_metrics
+from hybridctl.world.spec import World
+
+__all__ = ["COLUMNS", "ComparisonRow", "compare", "write_comparison"]
+
+logger = logging.getLogger(__name__)
+
+COLUMNS: dict[str, tuple[str, str]] = {
+    "tool_error_max": ("tool max", "mm"),
+    "tool_error_rms": ("tool RMS", "mm"),
+    "force_error_max": ("force max", "N"),
+    "force_error_rms": ("force RMS", "N"),
+    "phi_max": ("|Φ| max", "m"),
+    "out_of_contact": ("out of contact", "s"),
+    "torque_rms": ("τ RMS", "N·m"),
+    "chattering": ("τ > 50 Hz", "(N·m)²"),
+    "step_us": ("cost/step", "µs"),
+}
+"""The table's columns: (heading, unit) by key."""
+
+
+class ComparisonRow(NamedTuple):
+    """One controller's line of the table."""
+
+    controller: str
+    """Its name in :data:`hybridctl.registry.CONTROLLERS`."""
+    metrics: dict[str, float]
+    """The values of :data:`COLUMNS` (tool errors in mm); empty for a run that stopped."""
+    stopped: str | None
+    """Why the run stopped (None: it ran to the end)."""
+    result: SimulationResult | None
+    """The run (None where it stopped)."""
+
+
+def _time_out_of_contact(result: SimulationResult, t_from: float) -> float:
+    """Time after t_from during which the commanded push is not met by a push (λ and λ_d of
+    opposite signs, or λ = 0) [s]."""
+    late = result.t >= t_from
+    lam, lam_d = result.lam[late], result.lam_d[late]
+    pushing = np.all(np.sign(lam) == np.sign(lam_d), axis=1) & np.all(lam != 0, axis=1)
+    return float(np.count_nonzero(~pushing) * result.dt)
+
+
+def _warm_up(scenario: Scenario) -> None:
+    """Two steps of the scenario's own plant, so that the timed run does not include the
+    compilation of its kernels (the same specialisation serves every world)."""
+    try:
+        simulate(
+            scenario.plant,
+            scenario.controller,
+            scenario.q0,
+            scenario.v0,
+            t_end=2 * scenario.dt,
+            dt=scenario.dt,
+            sensor=scenario.sensor,
+            integrator=scenario.integrator,
+        )
+    except SimulationDiverged:
+        logger.debug("the warm-up of %s stopped; its run will say why", scenario.name)
+
+
+def compare(
+    build: Callable[[str], Scenario],
+    controllers: Sequence[str],
+    *,
+    t_from: float,
+    world: World | None = None,
+) -> list[ComparisonRow]:
+    """Run ``build(name)`` for every controller name, in ``world``, and measure each run."""
+    rows = []
+    for name in controllers:
+        scenario = build(name)
+        _warm_up(scenario)
+        started = time.perf_counter()
+        try:
+            result = scenario.run(progress=False, world=world)
+        except SimulationDiverged as error:
+            rows.append(ComparisonRow(name, {}, str(error), None))
+            continue
+        wall = time.perf_counter() - started
+        metrics = comparison_metrics(scenario, result, t_from)
+        values = {key: float(metrics[key]) for key in COLUMNS if key in METRICS}
+        for key in ("tool_error_max", "tool_error_rms"):
+            values[key] *= 1e3
+        values["out_of_contact"] = _time_out_of_contact(result, t_from)
+        values["step_us"] = wall / len(result) * 1e6
+        rows.append(ComparisonRow(name, values, None, result))
+    return rows
+
+
+def table(rows: Sequence[ComparisonRow]) -> str:
+    """The rows as a Markdown table."""
+    headings = ["controller"] + [f"{title} [{unit}]" for title, unit in COLUMNS.values()]
+    lines = ["| " + " | ".join(headings) + " |", "|" + "---|" * len(headings)]
+    for row in rows:
+        if row.stopped is not None:
+            reason = row.stopped.split(":", 1)[0]
+            cells = [row.controller, f"stopped: {reason}"] + [""] * (len(COLUMNS) - 1)
+        else:
+            cells = [row.controller] + [f"{row.metrics[key]:.4g}" for key in COLUMNS]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def write_comparison(
+    rows: Sequence[ComparisonRow], out: Path, settings: dict[str, Any]
+) -> list[Path]:
+    """``comparison.json``, ``comparison.md`` and ``comparison_force.png`` (every controller's
+    normal push against the commanded one) into ``out``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    data = {
+        "settings": settings,
+        "columns": {key: {"title": title, "unit": unit} for key, (title, unit) in COLUMNS.items()},
+        "rows": [
+            {"controller": row.controller, "stopped": row.stopped, **row.metrics} for row in rows
+        ],
+    }
+    json_path, md_path, figure_path = (
+        out / "comparison.json",
+        out / "comparison.md",
+        out / "comparison_force.png",
+    )
+    json_path.write_text(json.dumps(data, indent=2) + "\n")
+    md_path.write_text(table(rows) + "\n")
+    figure, axes = plt.subplots(figsize=(8, 4))
+    reference_drawn = False
+    for row in rows:
+        if row.result is None:
+            continue
+        result = row.result
+        if not reference_drawn:
+            axes.plot(result.t, -result.lam_d[:, 0], "k--", lw=1.2, label="commanded")
+            reference_drawn = True
+        axes.plot(result.t, -result.lam[:, 0], lw=0.8, label=row.controller)
+    axes.set_xlabel("t [s]")
+    axes.set_ylabel("−λ [N] (the surface's push where ∇φ points to the tool)")
+    axes.set_title("contact force of every controller")
+    axes.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(figure_path, dpi=120)
+    plt.close(figure)
+    return [json_path, md_path, figure_path]

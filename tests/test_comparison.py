@@ -1,0 +1,37 @@
+"""`hybridctl compare`: every controller on one case, one table, comparison.json/.md, a figure."""
+
+from __future__ import annotations
+
+import json
+
+from hybridctl import registry
+from hybridctl.cli import main
+
+
+def test_compare_writes_one_row_per_controller(tmp_path, capsys):
+    out = tmp_path / "compare"
+    assert main(["compare", "paper", "--t-end", "0.3", "--out", str(out)]) == 0
+    data = json.loads((out / "comparison.json").read_text())
+    assert [row["controller"] for row in data["rows"]] == list(registry.CONTROLLERS)
+    for row in data["rows"]:
+        assert row["stopped"] is None
+        assert row["force_error_rms"] >= 0 and row["step_us"] > 0
+    table = (out / "comparison.md").read_text()
+    assert table.count("\n") == len(registry.CONTROLLERS) + 2
+    assert (out / "comparison_force.png").stat().st_size > 10_000
+    assert "cost/step" in capsys.readouterr().out
+
+
+def test_compare_on_mujoco_reports_the_runs_that_stop(tmp_path):
+    out = tmp_path / "mujoco"
+    main(["compare", "ur5-plane", "--plant", "mujoco", "--t-end", "0.2", "--out", str(out),
+          "--controllers", "fnn-smc,computed-torque"])  # fmt: skip
+    rows = json.loads((out / "comparison.json").read_text())["rows"]
+    assert [row["controller"] for row in rows] == ["fnn-smc", "computed-torque"]
+    for row in rows:  # either measured, or stopped with the loop's explanation
+        assert row["stopped"] is None or "diverged" in row["stopped"]
+
+
+def test_compare_refuses_an_unknown_controller(tmp_path, capsys):
+    code = main(["compare", "paper", "--controllers", "pid", "--out", str(tmp_path)])
+    assert code == 2 and "unknown controller pid" in capsys.readouterr().err
