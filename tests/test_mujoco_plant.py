@@ -384,3 +384,17 @@ def test_the_mujoco_plant_takes_the_same_sampled_data_control():
     np.testing.assert_array_equal(blocks, np.repeat(blocks[:, :1], 10, axis=1))
     assert (np.abs(result.tau) <= limit).all()
     assert result.metadata["control"]["period_steps"] == 10
+
+
+def test_a_mujoco_plant_runs_in_a_world_of_its_own(tmp_path):
+    """In a world, the MuJoCo plant is rebuilt on the true arm (plant.urdf) like the rigid one."""
+    from hybridctl.scenarios import get_scenario
+    from hybridctl.world import World
+
+    scenario = get_scenario("ur5-plane", t_end=0.02, plant="mujoco")
+    world = World.from_table({"arm": {"mass_scale": 1.1}, "surface": {"offset": 0.001}})
+    result = scenario.run(progress=False, world=world, folder=tmp_path)
+    assert result.metadata["stepper"] == "mujoco"
+    assert result.metadata["robot"]["source"].endswith("plant.urdf")
+    assert result.metadata["world"]["drawn"]["mass_scale"][0] == 1.1
+    assert result.is_finite()

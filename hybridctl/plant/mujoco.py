@@ -58,7 +58,7 @@ from typing import Any, Literal, NamedTuple
 import mujoco
 import numpy as np
 
-from constraints import SurfaceConstraint
+from constraints import Constraint, SurfaceConstraint
 from hybridctl.controllers.base import Command
 from hybridctl.plant.base import Plant, PlantEvaluation
 from hybridctl.plant.friction import JointFriction
@@ -260,6 +260,21 @@ class MujocoPlant(Plant):
     def geoms(self) -> ContactGeoms:
         """Geom ids of the tool and the surfaces."""
         return self._geoms
+
+    def on(self, constraint: Constraint, friction: JointFriction | None) -> MujocoPlant:
+        """The same MuJoCo plant (contact, tool sphere, self-check, disturbance) built on
+        another arm and constraint: the true world's (:mod:`hybridctl.world`)."""
+        return MujocoPlant(
+            constraint,  # type: ignore[arg-type]
+            friction,
+            self.disturbance,
+            dt=self._dt,
+            tool_radius=self.tool_radius,
+            contact=self.contact,
+            solid_sides=self.solid_sides,  # type: ignore[arg-type]
+            cylinder_half_length=self.cylinder_half_length,
+            self_check=self.self_check,
+        )
 
     def write_model(self, folder: str | Path) -> Path:
         """Write the MJCF text into ``folder`` as :data:`MODEL_FILE`; returns its path."""
