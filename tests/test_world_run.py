@@ -78,3 +78,14 @@ def test_the_command_line_refuses_what_is_not_simulated_in_one_line(tmp_path, ca
     code = main(["paper", "--world", "realistic", "--t-end", "0.05", "--out", str(tmp_path)])
     error = capsys.readouterr().err
     assert code == 2 and error.count("\n") == 1 and "world.contact.model" in error
+
+
+def test_an_ideal_force_sensor_stays_ideal_under_sampled_control(tmp_path):
+    """A world that only lowers the control rate keeps the force of the same instant (the
+    sensor spec's latency 0 at the control rate): the held command's force feedback is solved
+    with λ at every step."""
+    scenario = get_scenario("paper", t_end=0.02)
+    world = World.from_table({"control": {"rate": 1000.0}})
+    result = scenario.run(progress=False, world=world, folder=tmp_path)
+    assert result.metadata["sensor"]["kind"] == "ideal"
+    assert result.metadata["control"]["period_steps"] == 10

@@ -79,7 +79,7 @@ def _sensor(world: World, dt: float, control_period: int) -> ForceSensor:
         and force.filter == 0
         and not np.any(np.asarray(force.bias, dtype=float))
     )
-    if ideal and control_period == 1 and world.control.delay == 0:
+    if ideal and world.control.delay == 0:  # the force of the same instant, as the spec says
         return IdealForceSensor()
     if force.rate == "control":
         period = control_period
