@@ -1,0 +1,324 @@
+r"""Discrete stability bounds of the gains: the force loop through a delayed measurement, and the
+mechanical mode under the semi-implicit Euler step.
+
+**The force loop.** On a rigid contact the constraint force answers the torque within the step:
+with the force feedback :math:`τ = τ_0 − J_Φ^T K λ_{meas}` the plant's solve
+λ = (J_Φ M⁻¹ J_Φᵀ)⁻¹(J_Φ M⁻¹ (τ − h) + J̇_Φ q̇) passes −K λ_meas to λ one for one (the
+(J_Φ M⁻¹ J_Φᵀ) factors cancel), so the force error e = λ − λ_d [N] obeys a scalar recursion per
+constraint, whatever the arm. Its **loop delay** n [samples] is the number of control periods
+between a force and the first force it changes: n = 0 for the ideal sensor (the loop solved
+jointly with the torque), n = 1 for the sampled sensor that gives the controller the previous
+step's λ (the paper's case with a real sensor), more with latency, a slower sensor or a
+computation delay (:func:`loop_delay`). With δ_k the part of λ_k that does not depend on the
+measurement (the state's, the disturbance's):
+
+- *proportional* (algebraic) feedback, the paper's λ_r = λ_d − A_λ(λ − λ_d), gain K = A_λ [-]:
+
+  .. math:: e_k = −K e_{k−n} + δ_k, \qquad z^n + K = 0 .
+
+  Every root has modulus :math:`|K|^{1/n}`, so the loop is stable iff **|K| < 1, for every
+  n ≥ 1** (the delay changes the frequency of the divergence, not its threshold); n = 0 gives
+  e = δ / (1 + K), stable for every K > −1 (bound ∞).
+
+- *integral* feedback :math:`u_k = u_{k−1} + g(λ_d − λ_{meas,k})`, λ_k = u_k + δ_k, gain
+  g [-] (per sample):
+
+  .. math:: e_k = e_{k−1} − g e_{k−n} + Δδ_k, \qquad z^n − z^{n−1} + g = 0 .
+
+  For 0 < g small the roots are inside the unit circle (one near 1 − g); they leave it where
+  z = e^{iθ} solves z^{n−1}(z − 1) = −g: the modulus gives g = |z − 1| = 2 sin(θ/2), the phase
+  (n − 1)θ + (π/2 + θ/2) = π gives θ = π / (2n − 1). So the loop is stable iff
+
+  .. math:: 0 < g < 2 \sin\frac{π}{2(2n − 1)},
+
+  i.e. g < 2 (n = 1), 1 (n = 2), 0.618 (n = 3), 0.445 (n = 4). A law whose force also needs one
+  step to follow its command (a measurement d samples old, n = d + 1) has the bound
+  2 sin(π / (2(2d + 1))): 1 for d = 1.
+
+- *proportional–integral* (K_P, K_I) with the same loop: (z − 1) z^n + K_P (z − 1) + K_I z = 0;
+  the bound on K_I at a given K_P is computed from the roots (:func:`force_loop_bound` with
+  ``kind="integral"`` and ``k_p``; no closed form is claimed).
+
+A first-order filter y_k = y_{k−1} + α(λ_{k−n} − y_{k−1}) on the measurement (α ∈ (0, 1] per
+control period) multiplies the loop by α z / (z − (1 − α)): the characteristic polynomials become
+(z − a) z^{n−1} + α K (proportional; n = 1: stable iff K < 2/α − 1) and
+(z − 1)(z − a) z^{n−1} + α (K_P (z − 1) + K_I z) (integral), a = 1 − α. The bound is then found
+from the roots (the smallest gain > 0 at which the spectral radius reaches 1, by bisection).
+
+**The mechanical mode.** :class:`~hybridctl.controllers.gains.StepLimit` gives the bound
+ω dt + κ dt²/2 < 2 of the semi-implicit Euler step on the fastest mode (ω ≈ k_d / M_ii);
+:func:`check_step` applies it with the same raise-or-warn policy.
+
+**Policy** (:func:`check_force_loop`, :func:`check_step`): a gain at or beyond its bound raises
+:class:`~hybridctl.exceptions.InvalidParameterError` with ``strict=True`` (the default) and is
+logged as a warning with ``strict=False`` (what :func:`hybridctl.simulate` does: a run the user
+asked for still runs, and its divergence message names the bound); a gain within 10 % of its
+bound (≥ :data:`WARN_FRACTION` of it) is logged as a warning in both cases. Every message names
+the gain, its value and the bound.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from typing import Any
+
+import numpy as np
+
+from hybridctl.controllers.gains import STEP_BOUND, StepLimit
+from hybridctl.exceptions import InvalidParameterError
+
+__all__ = [
+    "FORCE_LOOP_KINDS",
+    "WARN_FRACTION",
+    "check_force_loop",
+    "check_step",
+    "force_loop_bound",
+    "force_loop_polynomial",
+    "force_loop_radius",
+    "loop_delay",
+]
+
+logger = logging.getLogger(__name__)
+
+FORCE_LOOP_KINDS = ("proportional", "integral")
+"""The force-feedback laws covered: λ_r = λ_d − K e (proportional) and u_k = u_{k−1} − g e
+(integral, optionally with a proportional part ``k_p``)."""
+
+WARN_FRACTION = 0.9
+"""A gain ≥ this fraction of its bound (within 10 % of it) is logged as a warning."""
+
+_SCAN_TOP = 1e4
+"""Largest gain [-] searched for a bound; beyond it the bound is reported as ∞."""
+
+
+def _check_kind(kind: str) -> None:
+    if kind not in FORCE_LOOP_KINDS:
+        raise InvalidParameterError(
+            f"unknown force-loop kind {kind!r}; known: {', '.join(FORCE_LOOP_KINDS)}"
+        )
+
+
+def _check_loop(delay: int, alpha: float) -> None:
+    if isinstance(delay, bool) or not isinstance(delay, int | np.integer) or delay < 0:
+        raise InvalidParameterError(f"the loop delay must be an integer ≥ 0 samples; got {delay!r}")
+    if not (math.isfinite(alpha) and 0.0 < alpha <= 1.0):
+        raise InvalidParameterError(f"the filter coefficient α must be in (0, 1]; got {alpha!r}")
+
+
+def force_loop_polynomial(
+    delay: int, k_p: float = 0.0, k_i: float = 0.0, alpha: float = 1.0
+) -> np.ndarray:
+    r"""The characteristic polynomial of the force loop, highest power first.
+
+    With a = 1 − α and n = ``delay`` ≥ 1:
+
+    - k_i = 0 (proportional): :math:`(z − a) z^{n−1} + α K_P`;
+    - otherwise (integral, PI): :math:`(z − 1)(z − a) z^{n−1} + α (K_P (z − 1) + K_I z)`.
+
+    Args:
+        delay: loop delay n ≥ 1 [samples] (the module docstring).
+        k_p: proportional gain K_P [-].
+        k_i: integral gain K_I [-] per sample.
+        alpha: filter coefficient α ∈ (0, 1] per sample (1: no filter).
+    """
+    _check_loop(delay, alpha)
+    if delay < 1:
+        raise InvalidParameterError("a loop with delay 0 (the ideal sensor) has no recursion")
+    a = 1.0 - alpha
+    shift = np.zeros(delay)
+    shift[0] = 1.0  # z^{n−1}
+    poly = np.polymul([1.0, -a], shift)  # (z − a) z^{n−1}
+    if k_i == 0.0:
+        return np.polyadd(poly, [alpha * k_p])
+    poly = np.polymul([1.0, -1.0], poly)
+    return np.polyadd(poly, [alpha * (k_p + k_i), -alpha * k_p])
+
+
+def force_loop_radius(delay: int, k_p: float = 0.0, k_i: float = 0.0, alpha: float = 1.0) -> float:
+    """The spectral radius [-] of the force loop (stable below 1): the largest modulus of the
+    roots of :func:`force_loop_polynomial`; 0 for the ideal sensor (delay 0, no recursion)."""
+    _check_loop(delay, alpha)
+    if delay == 0:
+        return 0.0
+    return float(np.max(np.abs(np.roots(force_loop_polynomial(delay, k_p, k_i, alpha)))))
+
+
+def force_loop_bound(
+    delay: int, kind: str = "proportional", *, alpha: float = 1.0, k_p: float = 0.0
+) -> float:
+    """The largest stable gain of the force loop [-] (stable for gains in [0, bound)).
+
+    Closed forms without a filter (the module docstring): 1 for ``"proportional"`` (any
+    n ≥ 1), 2 sin(π / (2(2n − 1))) for ``"integral"`` with k_p = 0. With a filter (α < 1) or a
+    proportional part (k_p > 0) the bound is the smallest gain at which the spectral radius
+    reaches 1 (a scan and a bisection to 1e-12 relative). ∞ for delay 0 (the ideal sensor) or
+    when no gain up to 1e4 destabilises the loop.
+
+    Args:
+        delay: loop delay n ≥ 0 [samples] (:func:`loop_delay`).
+        kind: ``"proportional"`` (K, the paper's A_λ) or ``"integral"`` (g = K_I per sample).
+        alpha: measurement filter coefficient α ∈ (0, 1] per sample (1: no filter).
+        k_p: for ``"integral"``, the proportional gain K_P [-] that accompanies it.
+
+    Raises:
+        InvalidParameterError: an unknown kind, a negative delay, α outside (0, 1], or an
+            integral loop whose k_p alone is already unstable.
+    """
+    _check_kind(kind)
+    _check_loop(delay, alpha)
+    if delay == 0:
+        return math.inf
+    if alpha == 1.0:
+        if kind == "proportional":
+            return 1.0
+        if k_p == 0.0:
+            return 2.0 * math.sin(math.pi / (2.0 * (2 * delay - 1)))
+
+    def radius(gain: float) -> float:
+        if kind == "proportional":
+            return force_loop_radius(delay, gain, 0.0, alpha)
+        return force_loop_radius(delay, k_p, gain, alpha)
+
+    if kind == "integral" and k_p > 0.0 and force_loop_radius(delay, k_p, 0.0, alpha) >= 1.0:
+        raise InvalidParameterError(
+            f"the proportional part k_p = {k_p:g} of the force loop is unstable on its own for a "
+            f"delay of {delay} sample(s) (bound {force_loop_bound(delay, alpha=alpha):.4g})"
+        )
+    grid = np.geomspace(1e-9, _SCAN_TOP, 1200)
+    stable_below = 0.0
+    for gain in grid:
+        if radius(float(gain)) >= 1.0:
+            low, high = stable_below, float(gain)
+            break
+        stable_below = float(gain)
+    else:
+        return math.inf
+    while high - low > 1e-12 * high:
+        middle = 0.5 * (low + high)
+        if radius(middle) >= 1.0:
+            high = middle
+        else:
+            low = middle
+    return 0.5 * (low + high)
+
+
+def loop_delay(sensor: Any, dt: float, timing: Any = None) -> tuple[int, float]:
+    """The force loop's delay n [control periods] and filter coefficient α per control period.
+
+    For the ideal sensor n = 0. For a sampled sensor (``period`` p steps, ``latency`` L samples,
+    filter time constant τ_f) under a control period of P steps with a computation delay D
+    (:class:`~hybridctl.simulation.timing.ControlTiming`), the measurement used at a control
+    instant is at most A = 1 + (p − 1) + L p steps old (the previous step's force, the wait for
+    the next sample, the latency), so n = ⌈A / P⌉ + D (an upper bound of a multi-rate loop: the
+    exact loop is periodic, and this is its worst case); the filter's decay over one control
+    period gives α = 1 − (1 − α_s)^{P/p}, α_s = p dt / (τ_f + p dt).
+
+    Args:
+        sensor: a :class:`~hybridctl.plant.sensors.ForceSensor` (its ``kind``, ``period``,
+            ``latency``, ``filter_time_constant``); a sensor of another kind counts as a
+            one-sample-old measurement without filter.
+        dt: the simulation step [s].
+        timing: the control timing (None: control at every step, no delay).
+    """
+    kind = getattr(sensor, "kind", "ideal")
+    delay_periods = int(getattr(timing, "delay", 0) or 0)
+    period = 1 if timing is None else int(timing.period(dt))
+    if kind == "ideal":
+        return 0, 1.0
+    p = int(getattr(sensor, "period", 1))
+    latency = int(getattr(sensor, "latency", 0))
+    age = 1 + (p - 1) + latency * p
+    n = -(-age // period) + delay_periods
+    tau_f = float(getattr(sensor, "filter_time_constant", 0.0))
+    alpha_s = p * dt / (tau_f + p * dt)
+    alpha = 1.0 - (1.0 - alpha_s) ** (period / p)
+    return max(n, 1), float(min(1.0, max(alpha, 1e-12)))
+
+
+def _gain_value(value: Any) -> float:
+    array = np.abs(np.asarray(value, dtype=float))
+    return float(array.max()) if array.size else 0.0
+
+
+def check_force_loop(
+    name: str,
+    value: Any,
+    delay: int,
+    kind: str = "proportional",
+    *,
+    alpha: float = 1.0,
+    k_p: float = 0.0,
+    strict: bool = True,
+) -> float:
+    """Check a force-loop gain against its discrete stability bound (the policy of the module
+    docstring) and return the bound.
+
+    Args:
+        name: the gain's name, as messages write it (``"A_lambda"``).
+        value: the gain, a number or one per constraint (the largest is checked) [-].
+        delay: loop delay n ≥ 0 [samples] (:func:`loop_delay`).
+        kind: ``"proportional"`` or ``"integral"``.
+        alpha: measurement filter coefficient per sample (1: none).
+        k_p: for an integral gain, its proportional companion [-].
+        strict: raise beyond the bound (True) or log a warning (False).
+
+    Raises:
+        InvalidParameterError: ``strict`` and the gain ≥ its bound; the message names the gain,
+            its value, the bound and the loop (delay, filter).
+    """
+    bound = force_loop_bound(delay, kind, alpha=alpha, k_p=k_p)
+    gain = _gain_value(value)
+    if gain < WARN_FRACTION * bound:
+        return bound
+    loop = (
+        f"the {kind} force loop closed through a measurement {delay} sample(s) old"
+        + (f" and a filter α = {alpha:.3g}" if alpha < 1.0 else "")
+        + (f" with k_p = {k_p:g}" if kind == "integral" and k_p else "")
+    )
+    if gain >= bound:
+        message = (
+            f"{name} = {gain:.4g} ≥ {bound:.4g}, the discrete stability bound of {loop}: the "
+            f"force error grows every sample (see hybridctl.controllers.stability); take "
+            f"{name} < {WARN_FRACTION * bound:.4g}, a smaller delay, or the ideal sensor"
+        )
+        if strict:
+            raise InvalidParameterError(message)
+        logger.warning("%s", message)
+    else:
+        logger.warning(
+            "%s = %.4g is within %d %% of %.4g, the discrete stability bound of %s: the force "
+            "error decays slowly and rings",
+            name,
+            gain,
+            round(100 * (1 - WARN_FRACTION)),
+            bound,
+            loop,
+        )
+    return bound
+
+
+def check_step(limit: StepLimit, dt: float, *, strict: bool = True) -> float:
+    """Check the step dt [s] against the fastest mechanical mode (:class:`StepLimit`) with the
+    policy of the module docstring, and return ω dt + κ dt²/2 [-] (stable below 2).
+
+    Raises:
+        InvalidParameterError: ``strict`` and ω dt + κ dt²/2 ≥ 2 (the message is
+            :meth:`StepLimit.message`: the gain, the inertia, ω dt and the largest step).
+    """
+    number = limit.step_number(dt)
+    if number >= STEP_BOUND:
+        if strict:
+            raise InvalidParameterError(limit.message(dt))
+        logger.warning("%s", limit.message(dt))
+    elif number >= WARN_FRACTION * STEP_BOUND:
+        logger.warning(
+            "dt = %g s is within %d %% of the step bound of the closed loop's fastest mode "
+            "(%s): ω·dt + κ·dt²/2 = %.4g, bound %g; the run may ring",
+            dt,
+            round(100 * (1 - WARN_FRACTION)),
+            limit.source,
+            number,
+            STEP_BOUND,
+        )
+    return number
