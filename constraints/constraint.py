@@ -40,6 +40,14 @@ class ConstrainedTerms(NamedTuple):
     """J_Φ(q) (m, nv)."""
     Jdot_v: np.ndarray
     """J̇_Φ(q, v) v (m,), the constraint's velocity-product acceleration."""
+    x: np.ndarray | None = None
+    """The constrained point (3,) [m]; None for a constraint without one."""
+    point_jacobian: np.ndarray | None = None
+    """Its world-aligned Jacobian J_x (3, nv); None likewise."""
+    point_bias: np.ndarray | None = None
+    """J̇_x v (3,) [m/s²]; None likewise."""
+    normals: np.ndarray | None = None
+    """∇φ_i at the point (m, 3); None likewise."""
 
 
 class ReducedModel(NamedTuple):

@@ -31,6 +31,7 @@ __all__ = [
     "particular_solution",
     "surface_curvature",
     "surface_gradient",
+    "surface_normals",
     "surface_terms",
     "surface_value",
     "tangent_basis",
@@ -118,6 +119,15 @@ def surface_terms(
         J[i] = gradient @ Jx
         Jdot_v[i] = gradient @ acceleration_bias + surface_curvature(kinds[i], row, x, xdot)
     return phi, J, Jdot_v
+
+
+@njit(cache=True)
+def surface_normals(kinds: np.ndarray, params: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """∇φ_i(x) of m surfaces on a point, one row per surface (m, 3)."""
+    normals = np.empty((kinds.shape[0], 3))
+    for i in range(kinds.shape[0]):
+        normals[i] = surface_gradient(kinds[i], params[i], x)
+    return normals
 
 
 class PointSurfaces(NamedTuple):

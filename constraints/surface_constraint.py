@@ -18,7 +18,7 @@ import numpy as np
 
 from constraints.constraint import ConstrainedTerms, Constraint
 from constraints.exceptions import InvalidConstraint, RedundantConstraints
-from constraints.kernels import PointSurfaces, surface_terms
+from constraints.kernels import PointSurfaces, surface_normals, surface_terms
 from constraints.surfaces import Cylinder, Plane, Sphere, Surface, surface_from_description
 from robots import Robot
 
@@ -220,7 +220,10 @@ class SurfaceConstraint(Constraint):
         geometry = self._geometry
         if geometry is not None:
             phi, J, Jdot_v = surface_terms(geometry.kinds, geometry.params, x, Jx, acceleration, v)
-            return ConstrainedTerms(point.M, point.M_inv, point.bias, phi, J, Jdot_v)
+            normals = surface_normals(geometry.kinds, geometry.params, x)
+            return ConstrainedTerms(
+                point.M, point.M_inv, point.bias, phi, J, Jdot_v, x, Jx, acceleration, normals
+            )
         xdot = Jx @ v
         gradients = self._gradients(x)
         phi = np.array([s.value(x) for s in self.surfaces])
@@ -232,6 +235,10 @@ class SurfaceConstraint(Constraint):
             phi,
             gradients @ Jx,
             gradients @ acceleration + curvatures,
+            x,
+            Jx,
+            acceleration,
+            gradients,
         )
 
     def describe(self) -> dict[str, Any]:

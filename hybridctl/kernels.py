@@ -53,7 +53,8 @@ class LawInputs(NamedTuple):
     v: np.ndarray
     """Measured velocity (nv,) [rad/s]."""
     lam: np.ndarray
-    """Constraint force of the previous step (m,) [N]."""
+    """The measured constraint force (m,) [N]: the sampled sensor's reading, or with the ideal
+    sensor the force of the previous step."""
     M: np.ndarray
     """The controller's M(q) (nv, nv)."""
     bias: np.ndarray
@@ -76,6 +77,26 @@ class LawInputs(NamedTuple):
     """q̈_a,d (k,) [rad/s²]."""
     lam_desired: np.ndarray
     """λ_d (m,) [N]."""
+    x: np.ndarray
+    """The constrained (tool) point of its model at the measured state (3,) [m] (zeros for a
+    constraint without a point)."""
+    point_jacobian: np.ndarray
+    """Its world-aligned Jacobian J_x (3, nv)."""
+    point_bias: np.ndarray
+    """J̇_x v (3,) [m/s²]."""
+    normals: np.ndarray
+    """∇φ_i at x, one row per surface (m, 3) (zeros for a constraint without surfaces)."""
+    q_desired: np.ndarray
+    """The full desired configuration (nq,); NaN where the reference gives none."""
+    v_desired: np.ndarray
+    """Its velocity (nv,) [rad/s]; NaN where the reference gives none."""
+    x_desired: np.ndarray
+    """The desired tool point x_d (3,) [m]; NaN unless the law asks for a task-space reference
+    (:meth:`hybridctl.controllers.base.Controller.reference_table`)."""
+    xdot_desired: np.ndarray
+    """ẋ_d (3,) [m/s]; NaN likewise."""
+    xddot_desired: np.ndarray
+    """ẍ_d (3,) [m/s²]; NaN likewise."""
 
 
 class PlantInputs(NamedTuple):
@@ -113,6 +134,11 @@ class PlantInputs(NamedTuple):
     """f(q̇) (nv,) [N·m]."""
     disturbance: np.ndarray
     """d(t) (nv,) [N·m]."""
+    point_jacobian: np.ndarray
+    """The constrained point's world-aligned Jacobian J_x (3, nv) (zeros without a point)."""
+    normals: np.ndarray
+    """∇φ_i at the point, one row per surface (m, 3): the surface acts on the point with
+    −Σ λ_i ∇φ_i."""
 
 
 _LAWS: dict[type, object] = {}
@@ -127,8 +153,13 @@ def register_law(record: type, implementation: object) -> None:
 
 
 def register_plant(record: type, implementation: object) -> None:
-    """Make ``implementation(plant, inputs) -> (q̈ (nv,), λ (m,), τ (nv,))`` the compiled form of
-    plants described by ``record``; ``inputs`` is a :class:`PlantInputs`."""
+    """Make ``implementation(plant, inputs) -> (q̈ (nv,), λ (m,), τ (nv,), F_t (3,), contact)``
+    the compiled form of plants described by ``record``; ``inputs`` is a :class:`PlantInputs`.
+
+    λ is the normal multiplier (the surfaces act on the point with −Σ λ_i ∇φ_i), F_t the
+    tangential (friction) force of the surface on the point in the world frame [N] (zeros for a
+    frictionless plant), and ``contact`` whether the surface touches the tool (always True for a
+    bilateral constraint)."""
     _PLANTS[record] = implementation
 
 
@@ -138,7 +169,8 @@ def law_command(law, memory, inputs):  # type: ignore[no-untyped-def]
 
 
 def plant_response(plant, inputs):  # type: ignore[no-untyped-def]
-    """Compiled hook: q̈, λ, τ of the plant described by ``plant`` (see :func:`register_plant`)."""
+    """Compiled hook: q̈, λ, τ, F_t and the contact flag of the plant described by ``plant``
+    (see :func:`register_plant`)."""
     raise NotImplementedError("plant_response is called from compiled code only")
 
 

@@ -22,6 +22,7 @@ __all__ = [
     "Reference",
     "ReferenceSample",
     "ReferenceTable",
+    "no_task_space",
 ]
 
 
@@ -40,6 +41,12 @@ class ReferenceSample(NamedTuple):
     """Full desired configuration on the constraint (nq,), if known."""
     v: np.ndarray | None
     """Full desired velocity (nv,), if known."""
+    x: np.ndarray | None = None
+    """The desired tool point x_d (3,) [m], where a task-space law asked for it."""
+    xdot: np.ndarray | None = None
+    """ẋ_d (3,) [m/s], likewise."""
+    xddot: np.ndarray | None = None
+    """ẍ_d (3,) [m/s²], likewise."""
 
 
 class ReferenceTable(NamedTuple):
@@ -57,6 +64,19 @@ class ReferenceTable(NamedTuple):
     """(N, nq); NaN where the reference gives no full configuration."""
     v: np.ndarray
     """(N, nv); NaN where it gives no full velocity."""
+    x: np.ndarray
+    """The desired tool point x_d (N, 3) [m]; NaN unless a task-space law asked for it
+    (:meth:`hybridctl.controllers.base.Controller.reference_table`)."""
+    xdot: np.ndarray
+    """ẋ_d (N, 3) [m/s]; NaN likewise."""
+    xddot: np.ndarray
+    """ẍ_d (N, 3) [m/s²]; NaN likewise."""
+
+
+def no_task_space(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The x, ẋ, ẍ columns of a :class:`ReferenceTable` of n rows without a task-space
+    reference (NaN)."""
+    return np.full((n, 3), np.nan), np.full((n, 3), np.nan), np.full((n, 3), np.nan)
 
 
 class Reference(ABC):
@@ -78,6 +98,7 @@ class Reference(ABC):
             np.array([s.lam for s in samples], dtype=float),
             np.array([np.full(nq, np.nan) if s.q is None else s.q for s in samples], dtype=float),
             np.array([np.full(nv, np.nan) if s.v is None else s.v for s in samples], dtype=float),
+            *no_task_space(len(samples)),
         )
 
     def describe(self) -> dict[str, Any]:
@@ -181,6 +202,7 @@ class PaperReference(Reference):
             (self.force_amplitude * s)[:, None],
             np.stack([q1, math.pi - 2.0 * q1], axis=1),
             np.stack([v1, -2.0 * v1], axis=1),
+            *no_task_space(times.shape[0]),
         )
 
     def describe(self) -> dict[str, Any]:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 
@@ -28,8 +28,16 @@ ARRAYS = (
     "phi",
     "sigma_min",
     "rank_deficient",
+    "contact_force",
+    "in_contact",
+    "impulse",
 )
 """Names of the arrays in ``result.npz`` (one row per step)."""
+
+LATER_ARRAYS = ("contact_force", "in_contact", "impulse")
+"""Arrays that results saved before they were logged lack: :meth:`SimulationResult.load`
+reads such a result with ``contact_force`` and ``impulse`` unknown (NaN) and the tool in
+contact (a bilateral constraint's)."""
 
 
 class DynamicsResidual(NamedTuple):
@@ -58,6 +66,10 @@ class SimulationResult:
         v, v_d: velocity and its reference (N, nv) [rad/s]. tau: applied torque (N, nv) [N·m].
         lam, lam_d: constraint force and its reference (N, m) [N]. friction, disturbance: (N, nv)
         [N·m]. phi: Φ(q) (N, m). sigma_min: σ_min(J_b) (N,). rank_deficient: (N,) bool.
+        contact_force: the force of the surfaces on the tool point, world frame, friction
+        included (N, 3) [N]. in_contact: whether the surface touched the tool (N,) bool.
+        impulse: the constraint impulse of each step's post-step correction (an impact) (N, m)
+        [N·s] (its Λ/dt is in λ).
         metadata: robot, constraint, plant, sensor, integrator, dt, controller and gains.
     """
 
@@ -74,6 +86,9 @@ class SimulationResult:
     phi: np.ndarray
     sigma_min: np.ndarray
     rank_deficient: np.ndarray
+    contact_force: np.ndarray
+    in_contact: np.ndarray
+    impulse: np.ndarray
     metadata: dict[str, Any] = field(default_factory=dict)
 
     # ------------------------------------------------------------------------------- storage
@@ -143,14 +158,14 @@ class SimulationResult:
         try:
             with zipfile.ZipFile(arrays_path) as archive:
                 names = {name.removesuffix(".npy") for name in archive.namelist()}
-            absent = [name for name in ARRAYS if name not in names]
+            absent = [name for name in ARRAYS if name not in names and name not in LATER_ARRAYS]
             if absent:
                 raise OutputError(
                     f"{arrays_path} has no array {', '.join(absent)}: it was not written by "
                     f"SimulationResult.save (it holds {', '.join(sorted(names)) or 'nothing'})"
                 )
             with np.load(arrays_path, allow_pickle=False) as arrays:
-                data = {name: arrays[name] for name in ARRAYS}
+                data = {name: arrays[name] for name in ARRAYS if name in names}
         except OutputError:
             raise
         except Exception as error:  # zipfile, zlib, numpy's header parser: all mean "corrupt"
@@ -165,6 +180,10 @@ class SimulationResult:
                 f"it has shape {data['t'].shape}"
             )
         uneven = [f"{name} {a.shape}" for name, a in data.items() if a.ndim < 1 or len(a) != n]
+        m = data["lam"].shape[1] if data["lam"].ndim == 2 else 1
+        data.setdefault("contact_force", np.full((n, 3), np.nan))
+        data.setdefault("in_contact", np.ones(n, dtype=bool))
+        data.setdefault("impulse", np.full((n, m), np.nan))
         if uneven:
             raise OutputError(
                 f"{arrays_path}: every array must have one row per sample ({n}, as t); "
@@ -193,9 +212,25 @@ class SimulationResult:
         return len(self.t)
 
     # ------------------------------------------------------------------------ rebuilding
-    def rebuild_robot(self) -> robots.Robot:
-        """Load the robot of this run again from the metadata."""
-        spec = self.metadata["robot"]
+    @property
+    def had_world(self) -> bool:
+        """True when the plant simulated a world (:mod:`hybridctl.world`): the metadata's
+        ``robot`` and ``constraint`` are then the true arm (``plant.urdf``) and surfaces, and
+        ``nominal_robot`` (and ``nominal_constraint``) the controller's model."""
+        return self.metadata.get("world") is not None
+
+    def rebuild_robot(self, arm: Literal["plant", "nominal"] = "plant") -> robots.Robot:
+        """Load the robot of this run again from the metadata.
+
+        Args:
+            arm: ``"plant"``: the arm the plant simulated (metadata ``robot``: a world run's
+                ``plant.urdf``); ``"nominal"``: the controller's model (metadata
+                ``nominal_robot``; the same arm when the run had no world).
+        """
+        if arm not in ("plant", "nominal"):
+            raise ValueError(f"arm must be 'plant' or 'nominal'; got {arm!r}")
+        key = "nominal_robot" if arm == "nominal" and self.had_world else "robot"
+        spec = self.metadata[key]
         return robots.load(
             spec["source"],
             ee_frame=spec["ee_frame"],
@@ -204,9 +239,30 @@ class SimulationResult:
         )
 
     def rebuild_constraint(self, robot: robots.Robot | None = None) -> Constraint:
-        """Rebuild the constraint of this run (analytic surfaces only)."""
+        """Rebuild the plant's constraint of this run (analytic surfaces only): the true
+        surfaces of a world run, on ``robot`` (the plant's arm by default)."""
         robot = self.rebuild_robot() if robot is None else robot
         return SurfaceConstraint.from_description(robot, self.metadata["constraint"])
+
+    def rebuild_nominal_constraint(self, robot: robots.Robot | None = None) -> Constraint:
+        """Rebuild the controller's constraint (the nominal surfaces, metadata
+        ``nominal_constraint``) on ``robot`` (the nominal arm by default); the plant's
+        constraint when the run had no world.
+
+        Raises:
+            KeyError: a world run whose metadata lacks ``nominal_constraint`` (written by
+                :meth:`hybridctl.scenarios.Scenario.run`).
+        """
+        if not self.had_world:
+            return self.rebuild_constraint(robot)
+        description = self.metadata.get("nominal_constraint")
+        if description is None:
+            raise KeyError(
+                "nominal_constraint: this world run's metadata does not describe the nominal "
+                "surfaces (Scenario.run records them)"
+            )
+        robot = self.rebuild_robot("nominal") if robot is None else robot
+        return SurfaceConstraint.from_description(robot, description)
 
     # ------------------------------------------------------------------------- self-checks
     def max_constraint_violation(self, t_from: float = 0.0) -> float:
@@ -215,17 +271,28 @@ class SimulationResult:
         return float(np.abs(self.phi[mask]).max()) if mask.any() else 0.0
 
     def dynamics_residual(self, constraint: Constraint | None = None) -> DynamicsResidual:
-        r"""Re-evaluate M a + C v + G + f + d + J_Φᵀ λ − τ on the logged signals.
+        r"""Re-evaluate the equation of motion on the logged signals, with the plant's arm:
+
+        .. math:: r_k = M(q_k) a_k + C(q_k, v_k) v_k + G(q_k) + f_k + d_k − J_x(q_k)^T F_k − τ_k
+
+        F_k is the logged ``contact_force`` (the surfaces' force on the tool point, world
+        frame, contact friction and the step's impulse included) and J_x (3, nv) the
+        constrained point's Jacobian on the arm. Where F_k is unknown (NaN: a result saved
+        before it was logged), and for a constraint without a point (joint space), the
+        constraint force J_Φᵀ λ_k takes its place (the two agree for a rigid bilateral
+        surface: F = −Σ λ_i ∇φ_i).
 
         The acceleration is the forward difference a_k = (v_{k+1} − v_k)/dt, which is what a
         semi-implicit Euler step applies (RK4 runs show an O(dt) residual); a decimated log
         (:meth:`decimated`) keeps the consecutive pairs this needs, and only those are checked.
         The model comes only from the metadata (a fresh robot from its URDF, and the
-        constraint), not from the plant.
+        constraint), not from the plant: for a world run the true arm (``plant.urdf``, metadata
+        ``robot``) and surfaces (:meth:`rebuild_constraint`).
 
         Args:
-            constraint: the constraint to use; rebuilt from the metadata when None (needed for
-                user implicit surfaces, which are code).
+            constraint: the constraint to use (its arm is the one evaluated: pass the nominal
+                one to see the model–plant mismatch); rebuilt from the metadata when None
+                (needed for user implicit surfaces, which are code).
         """
         constraint = self.rebuild_constraint() if constraint is None else constraint
         robot = constraint.robot
@@ -246,11 +313,10 @@ class SimulationResult:
                 for k in checked_steps
             ]
         ).reshape(n, robot.nv)
-        jacobians = constraint.jacobians(q[checked_steps])  # the model evaluated afresh
         residual = (
             inverse_dynamics
             + (self.friction + self.disturbance - self.tau)[checked_steps]
-            + np.einsum("kmn,km->kn", jacobians, self.lam[checked_steps])
+            + self._contact_torques(constraint, checked_steps)
         )
         worst = float(np.abs(residual).max()) if n else 0.0
         if not np.isfinite(worst):
@@ -258,6 +324,25 @@ class SimulationResult:
         checked, skipped = n, int(np.count_nonzero(consecutive)) - n
         scale = max(1.0, float(np.abs(self.tau).max()))
         return DynamicsResidual(worst, worst / scale, checked, skipped)
+
+    def _contact_torques(self, constraint: Constraint, steps: np.ndarray) -> np.ndarray:
+        """−J_xᵀ F_k of the logged contact force at ``steps`` (K, nv) [N·m]; J_Φᵀ λ_k where F_k
+        is not finite or the constraint has no point (:meth:`dynamics_residual`)."""
+        robot = constraint.robot
+        torques = np.zeros((len(steps), robot.nv))
+        force = np.asarray(self.contact_force, dtype=float)[steps].reshape(len(steps), -1)
+        surfaces = constraint if isinstance(constraint, SurfaceConstraint) else None
+        known = np.isfinite(force).all(axis=1) & (surfaces is not None and force.shape[1] == 3)
+        if surfaces is not None:
+            frame, offset = surfaces.frame, surfaces.offset
+            for row in np.flatnonzero(known):
+                _, jacobian = robot.point_position_and_jacobian(self.q[steps[row]], frame, offset)
+                torques[row] = -jacobian.T @ force[row]
+        unknown = steps[~known]
+        if unknown.size:
+            jacobians = constraint.jacobians(self.q[unknown])  # the model evaluated afresh
+            torques[~known] = np.einsum("kmn,km->kn", jacobians, self.lam[unknown])
+        return torques
 
     def decimated(self, every: int) -> SimulationResult:
         """The samples k and k + 1 of every ``every`` steps (and the last): a smaller log that

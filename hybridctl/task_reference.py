@@ -39,7 +39,7 @@ import numpy as np
 from constraints import SurfaceConstraint
 from constraints.linalg import damped_minimum_norm
 from hybridctl.exceptions import ScenarioError
-from hybridctl.references import Reference, ReferenceSample, ReferenceTable
+from hybridctl.references import Reference, ReferenceSample, ReferenceTable, no_task_space
 
 __all__ = ["TaskSpaceReference", "circle_path", "line_path", "smooth_ramp"]
 
@@ -296,6 +296,7 @@ class TaskSpaceReference(Reference):
             force * ramp[:, None],
             q,
             rate[:, k:],
+            *no_task_space(len(times)),
         )
 
     def point(self, t: float | np.ndarray) -> np.ndarray:

@@ -233,6 +233,7 @@ def test_joint_tracking_error_is_per_velocity_coordinate_on_the_manifold():
         lam=np.zeros((n, 1)), lam_d=np.zeros((n, 1)), q_d=q_d, v_d=np.ones((n, arm.nv)),
         friction=np.zeros((n, arm.nv)), disturbance=np.zeros((n, arm.nv)),
         phi=np.zeros((n, 1)), sigma_min=np.ones(n), rank_deficient=np.zeros(n, bool),
+        contact_force=np.zeros((n, 3)), in_contact=np.ones(n, bool), impulse=np.zeros((n, 1)),
         metadata={"robot": arm.describe(), "dt": 0.1},
     )  # fmt: skip
     tracking = result.joint_tracking_error(t_from=0.05)

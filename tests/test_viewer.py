@@ -140,6 +140,9 @@ def _synthetic_result(q: np.ndarray, lam: np.ndarray, dt: float) -> SimulationRe
         phi=np.zeros_like(lam),
         sigma_min=np.ones(n),
         rank_deficient=np.zeros(n, dtype=bool),
+        contact_force=np.zeros((n, 3)),
+        in_contact=np.ones(n, dtype=bool),
+        impulse=np.zeros_like(lam),
         metadata={"dt": dt},
     )
 

@@ -11,7 +11,7 @@ from hybridctl.exceptions import SimulationDiverged
 from hybridctl.kernels import LawInputs
 
 if TYPE_CHECKING:
-    from hybridctl.references import ReferenceSample
+    from hybridctl.references import ReferenceSample, ReferenceTable
 
 __all__ = ["Command", "CompiledLaw", "Controller", "ControllerInput"]
 
@@ -102,12 +102,25 @@ class Controller(ABC):
         is ``owner``'s, does not describe it)."""
         return type(self).compute is not owner.compute  # type: ignore[attr-defined]
 
+    def reference_table(self, times: np.ndarray, nq: int, nv: int) -> ReferenceTable:
+        """The reference on a run's time grid, as the compiled step reads it: the reference's
+        own samples (a task-space law adds x_d, ẋ_d, ẍ_d)."""
+        return self.reference.sample(times, nq, nv)
+
+    def reference_sample(self, t: float) -> ReferenceSample:
+        """The reference at t [s], as :meth:`compute` reads it (the row of
+        :meth:`reference_table` at t)."""
+        return self.reference.at(t)  # type: ignore[no-any-return]
+
     def law_inputs(self, t: float, state: ControllerInput, reference: ReferenceSample) -> LawInputs:
         """The :class:`~hybridctl.kernels.LawInputs` of the compiled law at (t, state): this
         controller's own constraint model evaluated at the measured state, and the reference."""
         constraint = self.constraint
         terms = constraint.terms(state.q, state.v)
         info = constraint.nullspace_info(state.q, terms.J)
+        nq, nv, m = constraint.robot.nq, constraint.robot.nv, constraint.m
+        has_point = terms.point_jacobian is not None
+        unknown = np.full(3, np.nan)
         return LawInputs(
             float(t),
             state.q,
@@ -124,6 +137,15 @@ class Controller(ABC):
             reference.v_a,
             reference.a_a,
             reference.lam,
+            terms.x if has_point else np.zeros(3),
+            terms.point_jacobian if has_point else np.zeros((3, nv)),
+            terms.point_bias if has_point else np.zeros(3),
+            terms.normals if has_point else np.zeros((m, 3)),
+            np.full(nq, np.nan) if reference.q is None else reference.q,
+            np.full(nv, np.nan) if reference.v is None else reference.v,
+            unknown if reference.x is None else reference.x,
+            unknown if reference.xdot is None else reference.xdot,
+            unknown if reference.xddot is None else reference.xddot,
         )
 
     @staticmethod

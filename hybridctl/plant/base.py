@@ -57,6 +57,11 @@ class PlantEvaluation(NamedTuple):
     """σ_min(J_b), the conditioning of the constraint Jacobian (see constraints.nullspace)."""
     rank_deficient: bool
     """True where J_Φ has lost rank (λ is then the regularised solution)."""
+    contact_force: np.ndarray
+    """The force of the surfaces on the constrained point, −Σ λ_i ∇φ_i + F_t, in the world
+    frame (3,) [N], friction included (zeros for a constraint without a point)."""
+    in_contact: bool
+    """Whether the surface touches the tool (always True for a bilateral constraint)."""
 
 
 class Plant(ABC):
@@ -108,6 +113,7 @@ class Plant(ABC):
         info = constraint.nullspace_info(q, terms.J)
         m, nv = constraint.m, self.robot.nv
         T = command.force_feedback
+        has_point = terms.point_jacobian is not None
         return (
             PlantInputs(
                 terms.M,
@@ -126,9 +132,34 @@ class Plant(ABC):
                 lam_measured is None,
                 self.friction(v),
                 np.asarray(self.disturbance(t), dtype=float),
+                terms.point_jacobian if has_point else np.zeros((3, nv)),
+                terms.normals if has_point else np.zeros((m, 3)),
             ),
             info.sigma_min,
             bool(info.rank_deficient),
+        )
+
+    @staticmethod
+    def evaluation(
+        inputs: PlantInputs,
+        response: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool],
+        sigma_min: float,
+        rank_deficient: bool,
+    ) -> PlantEvaluation:
+        """The :class:`PlantEvaluation` of a compiled response (q̈, λ, τ, F_t, contact) at
+        ``inputs``, with the contact force −Σ λ_i ∇φ_i + F_t."""
+        a, lam, tau, tangential, contact = response
+        return PlantEvaluation(
+            a,
+            lam,
+            tau,
+            inputs.friction,
+            inputs.disturbance,
+            inputs.phi,
+            sigma_min,
+            rank_deficient,
+            tangential - inputs.normals.T @ lam,
+            bool(contact),
         )
 
     @abstractmethod

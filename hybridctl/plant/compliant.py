@@ -37,14 +37,14 @@ class CompliantDynamics(NamedTuple):
 @njit(cache=True)
 def compliant_response(
     plant: CompliantDynamics, inputs: PlantInputs
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
     """λ = k Φ + c J_Φ v, τ = τ₀ + T λ_meas (λ_meas = λ with the ideal sensor) and
-    q̈ = M⁻¹(τ − C v − G − f − d − J_Φᵀ λ)."""
+    q̈ = M⁻¹(τ − C v − G − f − d − J_Φᵀ λ); no tangential force, and (bilateral) in contact."""
     J = inputs.J
     lam = plant.stiffness * inputs.phi + plant.damping * mv(J, inputs.v)
     tau = inputs.tau0 + mv(inputs.T, lam if inputs.ideal else inputs.lam_measured)
     rhs = tau - inputs.bias - inputs.friction - inputs.disturbance - mv(J.T.copy(), lam)
-    return mv(inputs.M_inv, rhs), lam, tau
+    return mv(inputs.M_inv, rhs), lam, tau, np.zeros(3), True
 
 
 register_plant(CompliantDynamics, compliant_response)
@@ -102,10 +102,8 @@ class CompliantPlant(Plant):
         lam_measured: np.ndarray | None,
     ) -> PlantEvaluation:
         inputs, sigma_min, rank_deficient = self.plant_inputs(t, q, v, command, lam_measured)
-        a, lam, tau = compliant_response(CompliantDynamics(self.stiffness, self.damping), inputs)
-        return PlantEvaluation(
-            a, lam, tau, inputs.friction, inputs.disturbance, inputs.phi, sigma_min, rank_deficient
-        )
+        response = compliant_response(CompliantDynamics(self.stiffness, self.damping), inputs)
+        return self.evaluation(inputs, response, sigma_min, rank_deficient)
 
     def describe(self) -> dict[str, Any]:
         return {

@@ -67,6 +67,7 @@ from hybridctl.plant.mujoco_model import (
     ContactParameters,
     MujocoModelError,
     StateMap,
+    ToolContactForce,
     build_mjcf,
     compile_mjcf,
     contact_geoms,
@@ -311,6 +312,11 @@ class MujocoPlant(Plant):
                 lam[i] = -float(reading.surface_normals[i] @ gradient) / float(gradient @ gradient)
         return lam
 
+    def tool_force(self, data: mujoco.MjData) -> ToolContactForce:
+        """The contact force of the surfaces on the tool in ``data`` (world frame, friction
+        included; :func:`~hybridctl.plant.mujoco_model.tool_contact_force`)."""
+        return tool_contact_force(self._model, data, self._geoms)
+
     def frictionloss_force(self, data: mujoco.MjData) -> np.ndarray:
         """MuJoCo's dry-friction (``frictionloss``) joint forces in ``data`` (nv,) [N·m], as
         generalised forces on the arm (they oppose the motion)."""
@@ -351,6 +357,7 @@ class MujocoPlant(Plant):
         friction = self._damping * v - self.frictionloss_force(data)
         terms = self.constraint.terms(q, v)
         info = self.constraint.nullspace_info(q, terms.J)
+        reading = self.tool_force(data)
         return PlantEvaluation(
             a,
             self.contact_force(data, q),
@@ -360,6 +367,8 @@ class MujocoPlant(Plant):
             terms.phi,
             info.sigma_min,
             bool(info.rank_deficient),
+            reading.force,
+            reading.contacts > 0,
         )
 
     def step_friction(self, data: mujoco.MjData, v_next: np.ndarray) -> np.ndarray:

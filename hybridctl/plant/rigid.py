@@ -63,16 +63,17 @@ class RigidDynamics(NamedTuple):
 @njit(cache=True)
 def rigid_response(
     plant: RigidDynamics, inputs: PlantInputs
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """q̈, λ, τ (the module docstring): with the ideal sensor the force feedback is solved with
-    λ; otherwise τ₀ + T λ_meas is a known torque."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
+    """q̈, λ, τ (the module docstring), no tangential force, in contact: with the ideal sensor
+    the force feedback is solved with λ; otherwise τ₀ + T λ_meas is a known torque."""
     if inputs.ideal:
         tau0 = inputs.tau0
     else:
         tau0 = inputs.tau0 + mv(inputs.T, inputs.lam_measured)
-    return constrained_dynamics(
+    a, lam, tau = constrained_dynamics(
         inputs, tau0, inputs.ideal, plant.reduced, plant.baumgarte, plant.force_damping
     )
+    return a, lam, tau, np.zeros(3), True
 
 
 register_plant(RigidDynamics, rigid_response)
@@ -141,10 +142,8 @@ class RigidPlant(Plant):
         lam_measured: np.ndarray | None,
     ) -> PlantEvaluation:
         inputs, sigma_min, rank_deficient = self.plant_inputs(t, q, v, command, lam_measured)
-        a, lam, tau = rigid_response(self._dynamics(), inputs)
-        return PlantEvaluation(
-            a, lam, tau, inputs.friction, inputs.disturbance, inputs.phi, sigma_min, rank_deficient
-        )
+        response = rigid_response(self._dynamics(), inputs)
+        return self.evaluation(inputs, response, sigma_min, rank_deficient)
 
     def on(self, constraint: Constraint, friction: JointFriction | None) -> RigidPlant:
         return RigidPlant(

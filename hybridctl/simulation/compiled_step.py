@@ -31,7 +31,13 @@ import numpy as np
 from numba import njit, types
 from numba.experimental import structref
 
-from constraints.kernels import PointSurfaces, TangentLayout, TangentMemory, surface_terms
+from constraints.kernels import (
+    PointSurfaces,
+    TangentLayout,
+    TangentMemory,
+    surface_normals,
+    surface_terms,
+)
 from constraints.kernels import tangent_basis as basis_kernel
 from constraints.linalg import damped_minimum_norm, impulse_projection, mv
 from hybridctl.kernels import LawInputs, PlantInputs, law_command, plant_response
@@ -102,6 +108,14 @@ class ModelState(NamedTuple):
     L: np.ndarray
     status: np.ndarray
     """(σ_min(J_b), rank deficient 0/1) (2,)."""
+    point: np.ndarray
+    """The constrained point x (3,) [m]."""
+    point_jacobian: np.ndarray
+    """J_x (3, nv)."""
+    point_bias: np.ndarray
+    """J̇_x v (3,) [m/s²]."""
+    normals: np.ndarray
+    """∇φ_i at x (m, 3)."""
 
 
 @structref.register
@@ -151,6 +165,8 @@ class RunFields(NamedTuple):
     """Its velocity, updated in place."""
     J_step: np.ndarray
     """J_Φ of the last step (the normals of a correcting impulse)."""
+    normals_step: np.ndarray
+    """∇φ_i of the last step (m, 3) (the direction of that impulse's force on the point)."""
     hold_independent: bool
     """Whether the position correction moves the dependent coordinates only."""
     lam: np.ndarray
@@ -183,6 +199,10 @@ def _evaluate_model(
         placement, J6, acceleration, velocity, geometry.offset, geometry.has_offset
     )
     phi, J, Jdot_v = surface_terms(geometry.kinds, geometry.params, x, Jx, acceleration_bias, v)
+    model.normals[:, :] = surface_normals(geometry.kinds, geometry.params, x)
+    model.point[:] = x
+    model.point_jacobian[:, :] = Jx
+    model.point_bias[:] = acceleration_bias
     model.M[:, :] = _symmetric_from_upper(M_upper)
     model.M_inv[:, :] = M_inv
     model.bias[:] = bias
@@ -199,6 +219,19 @@ def _update_basis(model: ModelState) -> int:
     model.status[0] = sigma
     model.status[1] = 1.0 if rank_deficient else 0.0
     return event
+
+
+@njit(cache=True)
+def _log_impulse(run: Any, k: int, impulse: np.ndarray) -> None:
+    """Book a correction's impulse Λ (m,) [N·s] on the step that reached the state (row
+    k − 1): Λ/dt into λ and, along the step's normals, into the contact force."""
+    log, dt = run.log, run.settings[0]
+    normals = run.normals_step
+    for i in range(impulse.shape[0]):
+        log.lam[k - 1, i] += impulse[i] / dt
+        log.impulse[k - 1, i] += impulse[i]
+        for j in range(3):
+            log.contact_force[k - 1, j] -= normals[i, j] * impulse[i] / dt
 
 
 @njit(cache=True)
@@ -233,9 +266,7 @@ def settle(
         if normal2 > settings[4] * settings[4]:
             v_new, impulse = impulse_projection(model.M_inv, J, run.J_step, v, 1e-12)
             v[:] = v_new
-            dt = settings[0]
-            for i in range(impulse.shape[0]):
-                run.log.lam[k - 1, i] += impulse[i] / dt
+            _log_impulse(run, k, impulse)
             return NEEDS_REFRESH
     return _update_basis(model)
 
@@ -275,8 +306,7 @@ def correction_step(
     if np.abs(phi).max() <= settings[3]:
         v_new, impulse = impulse_projection(model.M_inv, J, run.J_step, v, 1e-12)
         v[:] = v_new
-        for i in range(impulse.shape[0]):
-            run.log.lam[k - 1, i] += impulse[i] / settings[0]
+        _log_impulse(run, k, impulse)
         return CORRECTED
     if not may_step:
         return OUT_OF_STEPS
@@ -325,6 +355,7 @@ def advance(run: Any, k: int, last: bool) -> int:
     if not sensor.ideal and k > 0 and (k - 1) % sensor.period == 0:
         j = sensor.state.samples[0]
         sensor_sample(sensor.state, sensor.alpha, previous + sensor.bias + sensor.noise[j])
+    measured = previous if sensor.ideal else sensor.state.value.copy()
     q, v = run.q, run.v
     t = k * dt
     rank_deficient = plant_model.status[1] > 0.5
@@ -334,7 +365,7 @@ def advance(run: Any, k: int, last: bool) -> int:
             t,
             q,
             v,
-            previous,
+            measured,
             control.M,
             control.bias,
             control.J,
@@ -346,6 +377,15 @@ def advance(run: Any, k: int, last: bool) -> int:
             reference.v_a[k],
             reference.a_a[k],
             reference.lam[k],
+            control.point,
+            control.point_jacobian,
+            control.point_bias,
+            control.normals,
+            reference.q[k],
+            reference.v[k],
+            reference.x[k],
+            reference.xdot[k],
+            reference.xddot[k],
         )
         tau0, T, finite = law_command(run.law, run.memory, inputs)
         if not finite:
@@ -364,7 +404,7 @@ def advance(run: Any, k: int, last: bool) -> int:
     command = actuate(run.actuators, held.tau) if settings[8] > 0.0 else held.tau
     friction = joint_friction(run.friction, v)
     disturbance = run.disturbance[k]
-    a, lam, tau = plant_response(
+    a, lam, tau, tangential, contact = plant_response(
         run.dynamics,
         PlantInputs(
             plant_model.M,
@@ -383,8 +423,18 @@ def advance(run: Any, k: int, last: bool) -> int:
             sensor.ideal,
             friction,
             disturbance,
+            plant_model.point_jacobian,
+            plant_model.normals,
         ),
     )
+    normals = plant_model.normals
+    for j in range(3):
+        force = tangential[j]
+        for i in range(m):
+            force -= normals[i, j] * lam[i]
+        log.contact_force[k, j] = force
+    log.in_contact[k] = contact
+    log.impulse[k] = 0.0
     log.q[k] = q
     log.v[k] = v
     log.tau[k] = tau
@@ -411,6 +461,7 @@ def advance(run: Any, k: int, last: bool) -> int:
     if is_runaway(q_next, v_next, lam, rank_deficient, settings[1], settings[2]):
         return DIVERGED
     run.J_step[:, :] = plant_model.J
+    run.normals_step[:, :] = normals
     q[:] = q_next
     v[:] = v_next
     return 0
@@ -463,6 +514,10 @@ def model_state(
         np.zeros(m),
         np.zeros((nv, k)),
         np.zeros(2),
+        np.zeros(3),
+        np.zeros((3, nv)),
+        np.zeros(3),
+        np.zeros((m, 3)),
     )
 
 

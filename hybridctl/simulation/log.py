@@ -36,6 +36,14 @@ class StepRecord(NamedTuple):
     """Desired velocity (nv,); NaN where the reference gives none."""
     lam_d: np.ndarray
     """Desired constraint force (m,) [N]."""
+    contact_force: np.ndarray
+    """The force of the surfaces on the tool point, world frame (3,) [N]: −Σ λ_i ∇φ_i plus the
+    contact's friction (the step's correcting impulse included, as in λ)."""
+    in_contact: bool
+    """Whether the surface touched the tool (always True for a bilateral constraint)."""
+    impulse: np.ndarray
+    """The constraint impulse Λ that the step's post-step correction applied (an impact, or
+    the projection of the velocity back onto the constraint) (m,) [N·s]; Λ/dt is in λ."""
 
 
 class SimulationLog(NamedTuple):
@@ -53,6 +61,9 @@ class SimulationLog(NamedTuple):
     q_d: np.ndarray
     v_d: np.ndarray
     lam_d: np.ndarray
+    contact_force: np.ndarray
+    in_contact: np.ndarray
+    impulse: np.ndarray
 
     @classmethod
     def allocate(cls, n: int, nq: int, nv: int, m: int) -> SimulationLog:
@@ -70,6 +81,9 @@ class SimulationLog(NamedTuple):
             np.full((n, nq), np.nan),
             np.full((n, nv), np.nan),
             np.full((n, m), np.nan),
+            np.zeros((n, 3)),
+            np.ones(n, dtype=bool),
+            np.zeros((n, m)),
         )
 
     def write(self, k: int, record: StepRecord) -> None:

@@ -309,7 +309,7 @@ def _stepper(setup: RunSetup, log: SimulationLog, n: int, choice: str) -> Steppe
         logger.debug("object-by-object steps: %s has no compiled form", missing)
         return ObjectStepper(setup, log)
     controller = setup.controller
-    table = controller.reference.sample(setup.times, setup.plant.robot.nq, setup.plant.robot.nv)
+    table = controller.reference_table(setup.times, setup.plant.robot.nq, setup.plant.robot.nv)
     return CompiledStepper(setup._replace(reference_table=table), log, forms)
 
 

@@ -71,6 +71,7 @@ class MujocoStepper(Stepper):
             np.full(nv, np.nan),
             np.full(m, np.nan),
         )
+        self._no_impulse = np.zeros(m)
         self._check = [0, 0.0, 0.0, 0]  # steps, max qfrc, max efc, unconverged
         plant.last_check = None
         idle = Command(np.zeros(nv), None, None, None, None)
@@ -102,12 +103,13 @@ class MujocoStepper(Stepper):
         t = k * setup.dt
         q, v = self._q, self._v
         if k % setup.control_period == 0:  # a control instant: the command is held until the next
+            measured = sensor.measure()
+            force = self._lam_previous if measured is None else measured
             try:
-                command = setup.controller(t, ControllerInput(q, v, self._lam_previous))
+                command = setup.controller(t, ControllerInput(q, v, force))
             except SimulationDiverged:
                 return LAW_NOT_FINITE
-            measured = sensor.measure()
-            torque = command.applied_torque(self._lam_previous if measured is None else measured)
+            torque = command.applied_torque(force)
             if setup.timing.delay:
                 (self._held, self._held_tau), (self._pending, self._pending_tau) = (
                     (self._pending, self._pending_tau),
@@ -125,7 +127,7 @@ class MujocoStepper(Stepper):
         warnings = plant.bad_state_warnings(data)
         mujoco.mj_step(model, data)
         q_next, v_next = plant.read_state(data)
-        lam = plant.contact_force(data, q)
+        lam, reading = plant.contact_force(data, q), plant.tool_force(data)
         terms = plant.constraint.terms(q, v)
         info = plant.constraint.nullspace_info(q, terms.J)
         self.log.write(
@@ -143,6 +145,9 @@ class MujocoStepper(Stepper):
                 self._no_q if command.q_desired is None else command.q_desired,
                 self._no_v if command.v_desired is None else command.v_desired,
                 self._no_lam if command.lam_desired is None else command.lam_desired,
+                reading.force,
+                reading.contacts > 0,
+                self._no_impulse,
             ),
         )
         self._record_check(model, data)

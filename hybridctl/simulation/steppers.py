@@ -88,6 +88,7 @@ class ObjectStepper(Stepper):
             np.full(m, np.nan),
         )
         self._no_measurement = np.zeros(m)
+        self._no_impulse = np.zeros(m)
         idle = Command(np.zeros(nv), None, None, None, None)
         self._held, self._pending = idle, idle
         robot = setup.plant.robot
@@ -108,11 +109,12 @@ class ObjectStepper(Stepper):
         t = k * dt
         q, v = self._q, self._v
         if k % setup.control_period == 0:
+            measured = sensor.measure()
+            force = self._lam_previous if measured is None else measured
             try:
-                command = setup.controller(t, ControllerInput(q, v, self._lam_previous))
+                command = setup.controller(t, ControllerInput(q, v, force))
             except SimulationDiverged:
                 return LAW_NOT_FINITE
-            measured = sensor.measure()
             if measured is not None:  # a sampled sensor: the torque is known at the instant
                 command = command._replace(
                     tau=command.applied_torque(measured), force_feedback=None
@@ -129,7 +131,8 @@ class ObjectStepper(Stepper):
         if last:
             evaluation = plant.evaluate(t, q, v, command, lam_measured)
         else:
-            J_step = plant.constraint.terms(q, v).J
+            start = plant.constraint.terms(q, v)
+            J_step, normals_step = start.J, start.normals
             q_next, v_next, evaluation = self._integrate(plant, t, q, v, command, lam_measured, dt)
         self.log.write(
             k,
@@ -146,6 +149,9 @@ class ObjectStepper(Stepper):
                 self._no_q if command.q_desired is None else command.q_desired,
                 self._no_v if command.v_desired is None else command.v_desired,
                 self._no_lam if command.lam_desired is None else command.lam_desired,
+                evaluation.contact_force,
+                evaluation.in_contact,
+                self._no_impulse,
             ),
         )
         if last:
@@ -157,6 +163,9 @@ class ObjectStepper(Stepper):
         self._q, self._v, impulse = plant.correct(q_next, v_next, J_step)
         if impulse is not None:
             self.log.lam[k] += impulse / dt
+            self.log.impulse[k] = impulse
+            if normals_step is not None:
+                self.log.contact_force[k] -= normals_step.T @ impulse / dt
         lam = self.log.lam[k].copy()
         sensor.update(lam)
         self._lam_previous = lam
@@ -216,8 +225,9 @@ class CompiledStepper(Stepper):
             else Actuators(None).state(robot, setup.dt)
         )
         m = plant.constraint.m
-        self._J_step, self._lam, self._v_next = (
+        self._J_step, self._normals_step, self._lam, self._v_next = (
             np.zeros((m, robot.nv)),
+            np.zeros((m, 3)),
             np.zeros(m),
             np.zeros(robot.nv),
         )
@@ -244,6 +254,7 @@ class CompiledStepper(Stepper):
                 q=self._q,
                 v=self._v,
                 J_step=self._J_step,
+                normals_step=self._normals_step,
                 hold_independent=plant_form.hold_independent,
                 lam=self._lam,
                 v_next=self._v_next,
