@@ -28,7 +28,6 @@ def main() -> None:
     along /= np.linalg.norm(along)
     if np.linalg.norm(along @ J) < 1e-3:  # … in which the point can move (not across a planar arm)
         along = np.linalg.svd((np.eye(3) - np.outer(up, up)) @ J)[0][:, 0]
-    inertia = np.diag(arm.mass_matrix(start))  # gains scaled by each joint's inertia
     if along @ (x0 - arm.frame_position(start, arm.joint_names[0])) > 0:
         along = -along  # the stroke goes from x0 towards the base: it stays within reach
     spec = {
@@ -48,9 +47,8 @@ def main() -> None:
         },
         "controller": {
             "name": "fnn-smc",
-            "k1": 20.0,  # 1/s
-            "k_d": (40.0 * inertia + 0.5).tolist(),  # N·m·s/rad
-            "k_r": (1.0 * inertia + 0.01).tolist(),  # N·m
+            "k1": 20.0,  # 1/s; k_d [N·m·s/rad] and k_r [N·m] left out: sized from the arm's
+            # inertia along the reference (hybridctl.controllers.sizing)
             "A_lambda": 100.0,  # -
             "gamma_w": 100.0,
             "gamma_c": 0.0,

@@ -218,7 +218,7 @@ def test_a_duration_that_is_not_a_whole_number_of_steps_is_rounded_down_with_a_w
 def test_the_step_limit_of_the_paper_law_is_its_damping_on_the_inertia():
     """ω = (k_d + b)/M_11 = 200.5 1/s and κ = k1 k_d/M_11 = 2000 1/s² at the paper's start
     (M = I): semi-implicit Euler is stable below dt* with ω dt* + κ dt*²/2 = 2."""
-    limit = FNNSMCGains().step_limit(np.eye(2), 0.5)
+    limit = FNNSMCGains.paper().step_limit(np.eye(2), 0.5)
     assert limit.rate == pytest.approx(200.5) and limit.stiffness == pytest.approx(2000.0)
     dt = limit.largest_step
     assert limit.step_number(dt) == pytest.approx(2.0)

@@ -30,7 +30,7 @@ def test_short_paper_run_meets_the_position_claim_and_the_dynamics():
     wall = paper_wall()
     result = simulate(
         paper_plant(wall),
-        FNNSlidingModeController(wall, PaperReference()),
+        FNNSlidingModeController(wall, PaperReference(), FNNSMCGains.paper()),
         PAPER_START,
         t_end=1.0,
         dt=1e-4,
@@ -43,11 +43,11 @@ def test_short_paper_run_meets_the_position_claim_and_the_dynamics():
 
 def test_fnn_adapts_and_improves_on_the_plain_sliding_mode_law():
     wall = paper_wall()
-    fnn = FNNSlidingModeController(wall, PaperReference())
+    fnn = FNNSlidingModeController(wall, PaperReference(), FNNSMCGains.paper())
     with_fnn = simulate(paper_plant(wall), fnn, PAPER_START, t_end=1.0, dt=1e-4)
     without = simulate(
         paper_plant(wall),
-        SlidingModeController(wall, PaperReference()),
+        SlidingModeController(wall, PaperReference(), FNNSMCGains.paper()),
         PAPER_START,
         t_end=1.0,
         dt=1e-4,
@@ -71,7 +71,7 @@ def test_zero_gains_and_zero_weights_leave_only_the_force_feedforward():
 
 def test_force_feedback_is_minus_a_lambda_through_the_constraint():
     wall = paper_wall()
-    controller = FNNSlidingModeController(wall, PaperReference())
+    controller = FNNSlidingModeController(wall, PaperReference(), FNNSMCGains.paper())
     q = np.array([0.5, np.pi - 1.0])
     command = controller(0.5, ControllerInput(q, np.zeros(2), np.zeros(1)))
     np.testing.assert_allclose(command.force_feedback, -10.0 * wall.jacobian(q).T)

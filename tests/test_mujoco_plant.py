@@ -100,7 +100,7 @@ def paper_case() -> tuple[SurfaceConstraint, Controller, np.ndarray]:
         constraint=wall,
         start=q0,
     )
-    gains = FNNSMCGains(A_lambda=0.0, switching="boundary-layer", boundary_layer=0.05)
+    gains = FNNSMCGains.paper(A_lambda=0.0, switching="boundary-layer", boundary_layer=0.05)
     return wall, FNNSlidingModeController(wall, reference, gains), q0
 
 

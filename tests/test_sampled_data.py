@@ -20,7 +20,7 @@ def _run(stepper, *, control=None, actuators=None, sensor=None):
     """The paper's case at 1 kHz control with a law whose force loop survives a sampled sensor
     (A_λ = 0.5 < 1, boundary layer)."""
     scenario = get_scenario("paper", t_end=T_END)
-    gains = FNNSMCGains(A_lambda=0.5, switching="boundary-layer", boundary_layer=0.05)
+    gains = FNNSMCGains.paper(A_lambda=0.5, switching="boundary-layer", boundary_layer=0.05)
     law = FNNSlidingModeController(scenario.constraint, scenario.controller.reference, gains)
     return simulate(
         scenario.plant, law, scenario.q0, t_end=T_END, dt=DT, stepper=stepper,

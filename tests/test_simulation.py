@@ -103,7 +103,7 @@ def test_an_fnn_blow_up_is_the_same_error_on_both_steppers():
         scenario = get_scenario("paper", t_end=0.2)
         reference = scenario.controller.reference
         controller = FNNSlidingModeController(
-            scenario.constraint, reference, FNNSMCGains(gamma_w=1e308)
+            scenario.constraint, reference, FNNSMCGains.paper(gamma_w=1e308)
         )
         with pytest.raises(SimulationDiverged) as caught:
             simulate(scenario.plant, controller, scenario.q0, t_end=0.2, dt=1e-4, stepper=stepper)

@@ -23,6 +23,7 @@ from constraints.kernels import particular_solution
 from constraints.linalg import mv
 from hybridctl.controllers.base import Command, CompiledLaw, Controller, ControllerInput
 from hybridctl.controllers.gains import ComputedTorqueGains, as_vector
+from hybridctl.controllers.sizing import size_gains
 from hybridctl.kernels import LawInputs, independent_coordinate, register_law
 from hybridctl.references import Reference
 
@@ -83,7 +84,8 @@ class ComputedTorqueController(Controller):
     Args:
         constraint: the controller's model of the robot and the constraint.
         reference: desired independent coordinates and force.
-        gains: k_p [1/s²], k_v [1/s], k_f [-].
+        gains: k_p [1/s²], k_v [1/s], k_f [-]; a field left at None (every one by default) is
+            sized by :func:`hybridctl.controllers.sizing.computed_torque_gains`.
     """
 
     name = "computed-torque"
@@ -97,7 +99,9 @@ class ComputedTorqueController(Controller):
     ) -> None:
         self.constraint = constraint
         self.reference = reference
-        self.gains = ComputedTorqueGains() if gains is None else gains
+        self.gains = size_gains(
+            ComputedTorqueGains() if gains is None else gains, constraint, reference
+        )
         k, m = constraint.n_independent, constraint.m
         self._k_p = as_vector(self.gains.k_p, k, "k_p", "1/s²")
         self._k_v = as_vector(self.gains.k_v, k, "k_v", "1/s")

@@ -37,6 +37,7 @@ from constraints import Constraint
 from constraints.linalg import mv
 from hybridctl.controllers.base import Command, CompiledLaw, Controller, ControllerInput
 from hybridctl.controllers.gains import FNNSMCGains, as_vector
+from hybridctl.controllers.sizing import size_gains
 from hybridctl.fnn import FNNState
 from hybridctl.kernels import (
     LawInputs,
@@ -202,7 +203,9 @@ class FNNSlidingModeController(Controller):
     Args:
         constraint: the controller's model of the constraint (its robot, Φ, J_Φ, L).
         reference: desired independent coordinates and force.
-        gains: gains; the paper's by default.
+        gains: gains; a field left at None (k_d, k_r, A_lambda by default) is sized from this
+            arm along this reference (:func:`hybridctl.controllers.sizing.size_gains`); the
+            paper's are :meth:`FNNSMCGains.paper`.
         use_fnn: False gives the same law without model compensation
             (:class:`SlidingModeController`).
         name: the name results and tables use for this configuration (``fnn-smc`` by default).
@@ -224,7 +227,7 @@ class FNNSlidingModeController(Controller):
             self.name = name
         self.constraint = constraint
         self.reference = reference
-        self.gains = FNNSMCGains() if gains is None else gains
+        self.gains = size_gains(FNNSMCGains() if gains is None else gains, constraint, reference)
         nv, m, k = constraint.robot.nv, constraint.m, constraint.n_independent
         g = self.gains
         self._k1 = as_vector(g.k1, k, "k1", "1/s")

@@ -8,6 +8,10 @@ Python API and the scenario files accept and refuse the same values.
 A numeric gain is a real number (``int`` or ``float``, numpy scalars and arrays included), never a
 string: ``k_d = "20"`` is refused, as is ``True``.
 
+Sized defaults. A gain whose spec is ``sized`` may be left at None, its default: the controller
+then derives it from its arm and reference when it is built (the rule of
+:mod:`hybridctl.controllers.sizing`). The paper's own numbers are :meth:`FNNSMCGains.paper`.
+
 Step size. :meth:`FNNSMCGains.step_limit` and :meth:`ComputedTorqueGains.step_limit` estimate
 the fastest mode of the closed loop's linear part at a configuration (:class:`StepLimit`) and
 the largest step that the semi-implicit Euler integrator keeps stable for it.
@@ -61,6 +65,9 @@ class GainSpec(NamedTuple):
     """True: > 0; False: ≥ 0 (``list`` gains: any finite number)."""
     choices: tuple[str, ...] = ()
     """The allowed strings of a ``choice`` gain."""
+    sized: bool = False
+    """True: None is allowed, meaning "sized from the arm when the controller is built"
+    (:mod:`hybridctl.controllers.sizing`)."""
 
     def expected(self) -> str:
         """What the gain accepts, in words (for error messages)."""
@@ -79,6 +86,8 @@ class GainSpec(NamedTuple):
         Returns:
             (index suffix such as ``"[2]"``, or ``""`` for the whole value; the value at fault).
         """
+        if value is None and self.sized:
+            return None
         if self.size == "choice":
             return None if isinstance(value, str) and value in self.choices else ("", value)
         if isinstance(value, np.ndarray) and value.ndim == 0:
@@ -216,9 +225,24 @@ def _fastest(stiffness: np.ndarray, mass_matrix: np.ndarray) -> tuple[float, int
     return float(values[-1]), int(np.argmax(np.abs(vectors[:, -1])))
 
 
+def _resolved(gains: Any, *names: str) -> None:
+    """Raise unless the sized gains ``names`` have been given or sized (are not None)."""
+    missing = [name for name in names if getattr(gains, name) is None]
+    if missing:
+        raise InvalidParameterError(
+            f"{', '.join(missing)} of {type(gains).__name__} are left to be sized from the arm: "
+            "build the controller (or call hybridctl.controllers.sizing.size_gains) first"
+        )
+
+
 @dataclass(frozen=True)
 class FNNSMCGains:
-    """Gains of the FNN sliding-mode law; the defaults are the paper's (section 4.1).
+    """Gains of the FNN sliding-mode law.
+
+    k_d, k_r, A_lambda and gamma_w default to None: sized from the arm when the controller is
+    built (:mod:`hybridctl.controllers.sizing`: k_d = ω_σ M̄_ii, k_r = 2 rad/s² · M̄_ii,
+    A_λ = 0.5, γ_w = (ω_σ/2)² λ_min(M)).
+    The other defaults, and every number of :meth:`paper`, are the paper's (section 4.1).
 
     Vector gains accept a scalar (same for every joint or coordinate), a vector or a diagonal
     matrix; they are sized when the controller is built (nv joints, k reduced coordinates,
@@ -227,10 +251,12 @@ class FNNSMCGains:
     Attributes:
         k1: sliding-surface slope per reduced coordinate [1/s] (paper: 10).
         k_d: damping on the joint-space sliding variable σ per joint [N·m·s/rad]
-            (paper: diag(200, 80)).
-        k_r: switching gain per joint [N·m] (paper: diag(20, 10)).
-        A_lambda: force-error feedback per constraint [-] (paper: 10).
-        gamma_w: adaptation gain of the weights W [N·m per (rad/s)·s] (paper: 5000).
+            (paper: diag(200, 80); None: sized).
+        k_r: switching gain per joint [N·m] (paper: diag(20, 10); None: sized).
+        A_lambda: force-error feedback per constraint [-] (paper: 10, for the ideal sensor;
+            None: sized, 0.5, half the bound of a measurement one sample old).
+        gamma_w: adaptation gain of the weights W [N·m per (rad/s)·s] (paper: 5000; None:
+            sized, (ω_σ/2)² λ_min(M)).
         gamma_c: adaptation gain of the centres c (paper: 50).
         gamma_b: adaptation gain of the widths b (paper: 50).
         centres: centres of the Gaussian rules, the same for every input [rad/s]
@@ -247,10 +273,10 @@ class FNNSMCGains:
     """
 
     k1: Any = field(default=10.0, metadata=_gain("1/s", "coordinate"))
-    k_d: Any = field(default=(200.0, 80.0), metadata=_gain("N·m·s/rad", "joint"))
-    k_r: Any = field(default=(20.0, 10.0), metadata=_gain("N·m", "joint"))
-    A_lambda: Any = field(default=10.0, metadata=_gain("-", "constraint"))
-    gamma_w: float = field(default=5000.0, metadata=_gain("N·m per (rad/s)·s"))
+    k_d: Any = field(default=None, metadata=_gain("N·m·s/rad", "joint", sized=True))
+    k_r: Any = field(default=None, metadata=_gain("N·m", "joint", sized=True))
+    A_lambda: Any = field(default=None, metadata=_gain("-", "constraint", sized=True))
+    gamma_w: float | None = field(default=None, metadata=_gain("N·m per (rad/s)·s", sized=True))
     gamma_c: float = field(default=50.0, metadata=_gain("rad/s per (rad/s)·s"))
     gamma_b: float = field(default=50.0, metadata=_gain("(rad/s)² per (rad/s)·s"))
     centres: tuple[float, ...] = field(
@@ -267,6 +293,24 @@ class FNNSMCGains:
 
     def __post_init__(self) -> None:
         _validate(self)
+
+    @classmethod
+    def paper(cls, **changes: Any) -> FNNSMCGains:
+        """The paper's gains (section 4.1): k1 = 10, k_d = diag(200, 80), k_r = diag(20, 10),
+        A_λ = 10, γ_w = 5000, γ_c = γ_b = 50, centres −6 … 6, width 2, sign switching; any
+        field of ``changes`` replaces the paper's (e.g. ``paper(A_lambda=0.5)``)."""
+        paper: dict[str, Any] = {
+            "k_d": (200.0, 80.0),
+            "k_r": (20.0, 10.0),
+            "A_lambda": 10.0,
+            "gamma_w": 5000.0,
+        }
+        return cls(**(paper | changes))
+
+    def force_loop_gains(self) -> dict[str, tuple[Any, str]]:
+        """The gains that close the force loop through the measurement, with their kind
+        (:func:`hybridctl.controllers.stability.force_loop_bound`): A_λ, proportional."""
+        return {"A_lambda": (self.A_lambda, "proportional")}
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-serialisable gains."""
@@ -292,6 +336,7 @@ class FNNSMCGains:
             mass_matrix: M(q) (nv, nv) of the plant at the configuration (q0).
             viscous: the plant's viscous friction b, a scalar or (nv,) [N·m·s/rad].
         """
+        _resolved(self, "k_d")
         nv = mass_matrix.shape[0]
         k_d = as_vector(self.k_d, nv, "k_d", "N·m·s/rad")
         b = np.broadcast_to(np.asarray(viscous, dtype=float), (nv,))
@@ -312,6 +357,11 @@ class FNNSMCGains:
 class ComputedTorqueGains:
     """Gains of the reduced-order computed-torque law with force feedforward and feedback.
 
+    Every default is None: sized when the controller is built
+    (:func:`hybridctl.controllers.sizing.computed_torque_gains`: k_p = ω_e², k_v = 2 ω_e with
+    ω_e = 20 1/s at 1 kHz, i.e. 400 and 40; k_f = 0.5). :meth:`paper` gives the numbers this
+    baseline has been run with on the paper's case.
+
     Attributes:
         k_p: position gain per reduced coordinate [1/s²].
         k_v: velocity gain per reduced coordinate [1/s].
@@ -321,12 +371,23 @@ class ComputedTorqueGains:
         InvalidParameterError: a gain of the wrong type, not finite, or negative.
     """
 
-    k_p: Any = field(default=400.0, metadata=_gain("1/s²", "coordinate"))
-    k_v: Any = field(default=40.0, metadata=_gain("1/s", "coordinate"))
-    k_f: Any = field(default=10.0, metadata=_gain("-", "constraint"))
+    k_p: Any = field(default=None, metadata=_gain("1/s²", "coordinate", sized=True))
+    k_v: Any = field(default=None, metadata=_gain("1/s", "coordinate", sized=True))
+    k_f: Any = field(default=None, metadata=_gain("-", "constraint", sized=True))
 
     def __post_init__(self) -> None:
         _validate(self)
+
+    @classmethod
+    def paper(cls, **changes: Any) -> ComputedTorqueGains:
+        """The gains of this baseline on the paper's case (the paper has no computed-torque
+        law; these were the library's defaults): k_p = 400 1/s², k_v = 40 1/s, k_f = 10 (the
+        ideal sensor); any field of ``changes`` replaces them."""
+        return cls(**({"k_p": 400.0, "k_v": 40.0, "k_f": 10.0} | changes))
+
+    def force_loop_gains(self) -> dict[str, tuple[Any, str]]:
+        """The gains that close the force loop through the measurement: k_f, proportional."""
+        return {"k_f": (self.k_f, "proportional")}
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-serialisable gains."""
@@ -335,6 +396,7 @@ class ComputedTorqueGains:
     def step_limit(self, mass_matrix: np.ndarray, viscous: Any = 0.0) -> StepLimit:
         """The error dynamics ë + k_v ė + k_p e = 0 that the law imposes (the model cancels the
         inertia, so ``mass_matrix`` and ``viscous`` do not enter): ω = max k_v, κ = max k_p."""
+        _resolved(self, "k_p", "k_v")
         k_v = float(np.max(np.asarray(self.k_v, dtype=float)))
         k_p = float(np.max(np.asarray(self.k_p, dtype=float)))
         return StepLimit(

@@ -7,7 +7,8 @@ r"""The paper's canonical case (section 4): planar 2-link arm, tip on the wall x
 - disturbance d = [3 sin 4πt, 2 sin 5πt] N·m;
 - friction (not given by the paper; our choice): viscous 0.5 N·m·s/rad plus Coulomb 0.3 N·m
   smoothed over 0.01 rad/s, on both joints;
-- gains: the paper's (:class:`~hybridctl.controllers.gains.FNNSMCGains` defaults).
+- gains: the paper's (:meth:`~hybridctl.controllers.gains.FNNSMCGains.paper`; a law whose gains
+  have a ``paper()`` gets those, any other is sized from the arm: :func:`paper_gains`).
 
 The plant is rigid in the ``"reduced"`` formulation by default, which keeps the motion on the
 paper's branch through every crossing of q1 = 0 (see :mod:`hybridctl.plant.rigid`).
@@ -16,6 +17,7 @@ paper's branch through every crossing of q1 = 0 (see :mod:`hybridctl.plant.rigid
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import MISSING, fields
 from typing import Any
 
 import numpy as np
@@ -35,6 +37,7 @@ __all__ = [
     "RANK_LOSS_WINDOW",
     "paper_claims",
     "paper_constraint",
+    "paper_gains",
     "paper_scenario",
 ]
 
@@ -58,6 +61,23 @@ def paper_constraint() -> SurfaceConstraint:
     )
 
 
+def paper_gains(controller: str) -> dict[str, Any]:
+    """The gains of ``controller`` on the paper's case, as a table of settings: the fields where
+    its gains' ``paper()`` (:meth:`~hybridctl.controllers.gains.FNNSMCGains.paper`,
+    :meth:`~hybridctl.controllers.gains.ComputedTorqueGains.paper`) differ from the type's
+    defaults; empty (every gain sized from the arm) for a law without one."""
+    gains = registry.CONTROLLERS[controller].gains
+    paper = getattr(gains, "paper", None)
+    if paper is None:
+        return {}
+    chosen = paper()
+    return {
+        f.name: getattr(chosen, f.name)
+        for f in fields(chosen)
+        if f.default is MISSING or getattr(chosen, f.name) != f.default
+    }
+
+
 def paper_scenario(
     *,
     controller: str = "fnn-smc",
@@ -71,7 +91,8 @@ def paper_scenario(
     """Build the canonical case.
 
     Args:
-        controller: a name of :data:`hybridctl.registry.CONTROLLERS`, with the paper's gains.
+        controller: a name of :data:`hybridctl.registry.CONTROLLERS`, with the paper's gains
+            (:func:`paper_gains`).
         plant: ``"rigid"``, ``"compliant"`` (a spring-damper wall of ``stiffness`` [N/m],
             critically damped for a 1 kg tip) or ``"mujoco"`` (MuJoCo's contact, which only
             pushes: the paper's λ_d = 10 sin t pulls half of the time).
@@ -89,7 +110,8 @@ def paper_scenario(
     }.get(plant, {})
     try:
         plant_object = registry.plant(plant, wall, PAPER_FRICTION, PaperDisturbance(), settings)
-        controller_object = registry.controller(controller, wall, reference)
+        gains = paper_gains(controller) if controller in registry.CONTROLLERS else None
+        controller_object = registry.controller(controller, wall, reference, gains)
         sensor_object = registry.sensor(sensor)
     except InvalidParameterError as error:
         raise ScenarioError(f"paper scenario: {error}") from None

@@ -1,0 +1,297 @@
+r"""Default gains sized to the arm and the control rate: one documented rule for every law.
+
+**The rule.** The scales come from the controller's own model, sampled along its reference at
+:data:`SAMPLE_TIMES` (the start and ten more instants over its first second:
+:func:`reference_configurations`), and from the control period T [s]
+(:data:`DEFAULT_CONTROL_PERIOD` = 1 ms, a real arm's rate, when it is not given):
+
+- **joint inertia** :math:`\bar M_{ii} = \max_k M_{ii}(q_k)` [kg·m² or kg], per joint;
+- **effective mass along each constraint normal**
+  :math:`\bar m_j = \max_k 1 / (J_Φ M^{-1} J_Φ^T)_{jj}(q_k)` [kg], and along each world axis of
+  the constrained point, :math:`1 / (e_i^T J_x M^{-1} J_x^T e_i)` (∞ where the point cannot move);
+- **bandwidths**: a rate :math:`ω_σ = \min(50, 0.05 / T)` [1/s] for the sliding variable (ω_σ T ≤
+  0.05, forty times inside the bound ω T < 2 of :class:`~hybridctl.controllers.gains.StepLimit`),
+  and an error-dynamics bandwidth :math:`ω_e = \min(20, 0.02 / T)` [1/s] for laws that cancel the
+  inertia (computed torque, impedance, the task-space laws).
+
+From them (:func:`sliding_mode_gains`, :func:`computed_torque_gains`, :func:`force_gain`):
+
+- sliding mode (``fnn-smc``, ``fnn-smc-bl``, ``smc``): :math:`k_{d,i} = ω_σ \bar M_{ii}`
+  [N·m·s/rad], then scaled down if needed so that the fastest mode of the samples,
+  max_k λ_max(M_k⁻¹ K_d), times T stays ≤ :data:`STEP_FRACTION` · 2 = 0.1 (the coupling between
+  joints can make it faster than ω_σ); :math:`k_{r,i} = ρ \bar M_{ii}` with ρ = 2 rad/s²
+  [N·m] (a switching torque that accelerates each joint by at most ρ); the FNN's weight
+  adaptation γ_w = (ω_σ / 2)² min_k λ_min(M_k) [N·m per (rad/s)·s]: its weights integrate σ
+  (ẏ = −γ_w ‖h‖² σ with ‖h‖ ≤ 1, the rules' firing strengths summing to 1), a stiffness of at most
+  γ_w / λ_min(M) on the σ mode, held at ω_σ² / 4 so that the mode stays (critically) damped
+  by k_d; γ_c, γ_b, the centres and the width keep the paper's numbers;
+- computed torque: k_v = 2 ζ ω_e, k_p = ω_e² (ζ = 1, critically damped): 40 1/s and 400 1/s² at
+  1 kHz, the former defaults;
+- force feedback: :data:`FORCE_MARGIN` = ½ of the discrete bound of the force loop for a
+  measurement one sample old (:func:`hybridctl.controllers.stability.force_loop_bound`): a
+  proportional gain (A_λ, k_f) of 0.5, an integral gain of 1 per sample (bound 2). This is the
+  real sensor's case; with the ideal sensor any A_λ ≥ 0 is stable and a larger one rejects
+  more of the disturbance (the paper's 10, the shipped scenarios' 100).
+
+The paper's own numbers are not this rule's: :meth:`~hybridctl.controllers.gains.FNNSMCGains.paper`.
+
+**For other laws.** :func:`task_space_scales` returns the sampled scales (joint inertia,
+constraint-normal and point masses, both bandwidths, T) for a law to derive its own gains from:
+e.g. an impedance's stiffness K_x = m̄ ω_e² and damping D_x = 2 ζ m̄ ω_e along each axis, a
+force loop's gains from :func:`force_gain`.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from hybridctl.controllers.gains import STEP_BOUND, ComputedTorqueGains, FNNSMCGains
+from hybridctl.controllers.stability import force_loop_bound
+
+__all__ = [
+    "DEFAULT_CONTROL_PERIOD",
+    "ERROR_BANDWIDTH",
+    "FORCE_MARGIN",
+    "SAMPLE_TIMES",
+    "SIGMA_RATE",
+    "STEP_FRACTION",
+    "SWITCHING_ACCELERATION",
+    "TaskSpaceScales",
+    "computed_torque_gains",
+    "error_bandwidth",
+    "force_gain",
+    "reference_configurations",
+    "sigma_rate",
+    "size_gains",
+    "sliding_mode_gains",
+    "task_space_scales",
+]
+
+DEFAULT_CONTROL_PERIOD = 1e-3
+"""T [s] assumed when the control period is not given (a real arm's 1 kHz)."""
+
+SAMPLE_TIMES = tuple(0.1 * i for i in range(11))
+"""Where the reference is sampled [s]: its start and ten instants over its first second."""
+
+SIGMA_RATE = (50.0, 0.05)
+"""(cap [1/s], ω T): the sliding variable's rate ω_σ = min(50, 0.05 / T)."""
+
+ERROR_BANDWIDTH = (20.0, 0.02)
+"""(cap [1/s], ω T): the error dynamics' bandwidth ω_e = min(20, 0.02 / T)."""
+
+STEP_FRACTION = 0.05
+"""The sized fastest mode keeps ω T ≤ this fraction of the step bound 2 (ω T ≤ 0.1)."""
+
+SWITCHING_ACCELERATION = 2.0
+"""ρ [rad/s²]: the switching gain k_r,i = ρ M̄_ii."""
+
+FORCE_MARGIN = 0.5
+"""Force-feedback gains are this fraction of their discrete stability bound."""
+
+
+class TaskSpaceScales(NamedTuple):
+    """The arm's scales along its reference, and the rule's bandwidths (the module docstring)."""
+
+    joint_inertia: np.ndarray
+    """M̄_ii, the largest diagonal of M over the samples (nv,) [kg·m² or kg]."""
+    normal_mass: np.ndarray
+    """m̄_j = max 1/(J_Φ M⁻¹ J_Φᵀ)_jj, the effective mass along each constraint normal (m,)
+    [kg] (of the constraint's own units when Φ is not a distance)."""
+    point_mass: np.ndarray | None
+    """The largest 1/(e_iᵀ J_x M⁻¹ J_xᵀ e_i) along the world axes x, y, z of the constrained
+    point (3,) [kg] (∞ along an axis the point cannot move in); None for a constraint without a
+    point."""
+    sigma_rate: float
+    """ω_σ [1/s] (sliding-mode laws)."""
+    bandwidth: float
+    """ω_e [1/s] (laws that cancel the inertia: computed torque, impedance, task space)."""
+    control_period: float
+    """T [s] the bandwidths were chosen for."""
+
+
+def _period(control_period: float | None) -> float:
+    period = DEFAULT_CONTROL_PERIOD if control_period is None else float(control_period)
+    if not (math.isfinite(period) and period > 0.0):
+        from hybridctl.exceptions import InvalidParameterError
+
+        raise InvalidParameterError(f"control_period must be > 0 [s]; got {control_period!r}")
+    return period
+
+
+def sigma_rate(control_period: float | None = None) -> float:
+    """ω_σ = min(50, 0.05 / T) [1/s] for a control period T [s] (1 ms when None)."""
+    cap, fraction = SIGMA_RATE
+    return min(cap, fraction / _period(control_period))
+
+
+def error_bandwidth(control_period: float | None = None) -> float:
+    """ω_e = min(20, 0.02 / T) [1/s] for a control period T [s] (1 ms when None)."""
+    cap, fraction = ERROR_BANDWIDTH
+    return min(cap, fraction / _period(control_period))
+
+
+def force_gain(delay: int = 1, kind: str = "proportional", *, alpha: float = 1.0) -> float:
+    """:data:`FORCE_MARGIN` of the force loop's discrete bound [-] (the loop delay ``delay`` in
+    samples, filter α: :func:`~hybridctl.controllers.stability.force_loop_bound`); 0.5 for a
+    proportional gain and 1 for an integral gain per sample at delay 1; for delay 0 (the ideal
+    sensor, no bound) the delay-1 value."""
+    bound = force_loop_bound(max(delay, 1), kind, alpha=alpha)
+    return FORCE_MARGIN * bound
+
+
+def reference_configurations(
+    constraint: Any, reference: Any, times: Any = SAMPLE_TIMES
+) -> np.ndarray:
+    """The configurations of ``reference`` at ``times`` [s] (K, nq) on the controller's model.
+
+    The reference is sampled on a shallow copy (a reference that warm-starts from its last
+    sample keeps its own state); a sample without a configuration (a reference of the
+    independent coordinates only) is completed from the robot's neutral configuration with the
+    independent coordinates set (close enough for the inertia it is used for).
+    """
+    robot = constraint.robot
+    grid = np.asarray(times, dtype=float)
+    table = copy.copy(reference).sample(grid, robot.nq, robot.nv)
+    configurations = np.array(table.q, dtype=float)
+    independent = constraint.independent_indices
+    for k in range(grid.shape[0]):
+        if not np.isfinite(configurations[k]).all():
+            configurations[k] = robot.with_coordinates(
+                robot.neutral(), independent, np.asarray(table.q_a[k], dtype=float)
+            )
+    return configurations
+
+
+def task_space_scales(
+    constraint: Any,
+    reference: Any,
+    control_period: float | None = None,
+    *,
+    times: Any = SAMPLE_TIMES,
+) -> TaskSpaceScales:
+    """The arm's inertia scales along the reference and the rule's bandwidths.
+
+    Args:
+        constraint: the controller's model of the constraint (its robot's M, J_Φ).
+        reference: the controller's reference.
+        control_period: T [s]; :data:`DEFAULT_CONTROL_PERIOD` when None.
+        times: where the reference is sampled [s].
+    """
+    robot = constraint.robot
+    inertia = np.zeros(robot.nv)
+    normal = np.zeros(constraint.m)
+    point = None
+    frame = getattr(constraint, "frame", None)
+    if frame is not None:
+        point = np.zeros(3)
+    for q in reference_configurations(constraint, reference, times):
+        M = robot.mass_matrix(q)
+        inertia = np.maximum(inertia, np.diag(M))
+        J = np.atleast_2d(constraint.jacobian(q))
+        mobility = np.einsum("ij,ji->i", J, np.linalg.solve(M, J.T))
+        normal = np.maximum(normal, _inverse(mobility))
+        if point is not None:
+            _, J_x = robot.point_position_and_jacobian(
+                q, frame, getattr(constraint, "offset", None)
+            )
+            point = np.maximum(
+                point, _inverse(np.einsum("ij,ji->i", J_x, np.linalg.solve(M, J_x.T)))
+            )
+    period = _period(control_period)
+    return TaskSpaceScales(
+        inertia, normal, point, sigma_rate(period), error_bandwidth(period), period
+    )
+
+
+def _inverse(mobility: np.ndarray) -> np.ndarray:
+    """1 / mobility, ∞ where the mobility is (numerically) zero."""
+    scale = max(float(np.max(np.abs(mobility))), 1e-300)
+    with np.errstate(divide="ignore"):
+        return np.where(mobility > 1e-12 * scale, 1.0 / np.maximum(mobility, 1e-300), np.inf)
+
+
+def sliding_mode_gains(
+    constraint: Any,
+    reference: Any,
+    control_period: float | None = None,
+    *,
+    times: Any = SAMPLE_TIMES,
+) -> dict[str, Any]:
+    """k_d [N·m·s/rad] and k_r [N·m] per joint, A_λ [-] and γ_w, by the rule (module docstring).
+
+    Returns:
+        ``{"k_d": (nv,), "k_r": (nv,), "A_lambda": float, "gamma_w": float}``.
+    """
+    period = _period(control_period)
+    rate = sigma_rate(period)
+    configurations = reference_configurations(constraint, reference, times)
+    robot = constraint.robot
+    masses = [robot.mass_matrix(q) for q in configurations]
+    inertia = np.max([np.diag(M) for M in masses], axis=0)
+    k_d = rate * inertia
+    lightest = min(float(np.linalg.eigvalsh(M)[0]) for M in masses)
+    fastest = max(_fastest_rate(k_d, M) for M in masses)
+    allowed = STEP_FRACTION * STEP_BOUND / period
+    if fastest > allowed:
+        k_d = k_d * (allowed / fastest)
+    return {
+        "k_d": k_d,
+        "k_r": SWITCHING_ACCELERATION * inertia,
+        "A_lambda": force_gain(1, "proportional"),
+        "gamma_w": 0.25 * rate * rate * lightest,
+    }
+
+
+def _fastest_rate(damping: np.ndarray, mass_matrix: np.ndarray) -> float:
+    """λ_max(M⁻¹ K_d) [1/s] (K_d diagonal ≥ 0)."""
+    from scipy.linalg import eigh
+
+    return float(eigh(np.diag(damping), mass_matrix, eigvals_only=True)[-1])
+
+
+def computed_torque_gains(control_period: float | None = None) -> dict[str, float]:
+    """k_p = ω_e² [1/s²], k_v = 2 ω_e [1/s] (critically damped) and k_f [-] by the rule (the
+    inertia is cancelled by the model: no arm scale enters)."""
+    omega = error_bandwidth(control_period)
+    return {"k_p": omega * omega, "k_v": 2.0 * omega, "k_f": force_gain(1, "proportional")}
+
+
+def size_gains(
+    gains: Any, constraint: Any, reference: Any, control_period: float | None = None
+) -> Any:
+    """``gains`` with every field left at None (the "sized" default) set by the rule.
+
+    Args:
+        gains: a :class:`~hybridctl.controllers.gains.FNNSMCGains` or
+            :class:`~hybridctl.controllers.gains.ComputedTorqueGains`.
+        constraint, reference: the controller's model and reference.
+        control_period: T [s]; :data:`DEFAULT_CONTROL_PERIOD` when None.
+
+    Returns:
+        The same type, with no None left (the same object when nothing was None).
+    """
+    missing = [f.name for f in dataclasses.fields(gains) if getattr(gains, f.name) is None]
+    if not missing:
+        return gains
+    if isinstance(gains, FNNSMCGains):
+        if {"k_d", "k_r", "gamma_w"} & set(missing):
+            sized = sliding_mode_gains(constraint, reference, control_period)
+        else:
+            sized = {"A_lambda": force_gain(1, "proportional")}
+    elif isinstance(gains, ComputedTorqueGains):
+        sized = computed_torque_gains(control_period)
+    else:
+        raise TypeError(f"no sizing rule for {type(gains).__name__}")
+    values = {name: _as_field(sized[name]) for name in missing}
+    return dataclasses.replace(gains, **values)
+
+
+def _as_field(value: Any) -> Any:
+    """A tuple of floats for a vector, a float for a scalar (the dataclasses' own form)."""
+    array = np.asarray(value, dtype=float)
+    return float(array) if array.ndim == 0 else tuple(float(x) for x in array)
