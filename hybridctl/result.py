@@ -10,9 +10,9 @@ from typing import Any, Literal, NamedTuple
 import numpy as np
 
 import robots
-from constraints import Constraint, SurfaceConstraint
+from constraints import Constraint, Surface, SurfaceConstraint
 
-__all__ = ["DynamicsResidual", "SimulationResult"]
+__all__ = ["DynamicsResidual", "SimulationResult", "WorldMetrics"]
 
 ARRAYS = (
     "t",
@@ -55,6 +55,38 @@ class DynamicsResidual(NamedTuple):
     def passes(self, tolerance: float = 1e-6) -> bool:
         """True when the relative residual is at most ``tolerance``."""
         return bool(np.isfinite(self.relative) and self.relative <= tolerance)
+
+
+class WorldMetrics(NamedTuple):
+    """A run measured in the world its plant simulated (:meth:`SimulationResult.world_metrics`).
+
+    In a run without a world the true world is the nominal one, and each figure is the one the
+    idealised run always reported (λ for the force, |Φ| for the surface).
+    """
+
+    tool_error_max: float
+    """max ‖Π(x(q)) − Π(x_d)‖ [m]: the tool point against the reference carried onto the true
+    surfaces (:meth:`SimulationResult.tool_point_errors`)."""
+    tool_error_rms: float
+    """Its RMS [m]."""
+    force_error_max: float
+    """max |F_n − F_d| over surfaces and samples [N] (:meth:`SimulationResult.normal_push`)."""
+    force_error_rms: float
+    """Its RMS [N]."""
+    phi_max: float
+    """max |Φ(q)| on the true surfaces [m]."""
+    penetration: float
+    """max max(0, −s φ_i) [m]: how far the tool went into a surface (≥ 0)."""
+    violation: float
+    """What the contact model bounds: :attr:`penetration` for a unilateral or compliant
+    contact, :attr:`phi_max` for a bilateral one [m]."""
+    time_out_of_contact: float
+    """[s] (:meth:`SimulationResult.out_of_contact`)."""
+    impacts: int
+    """Entries into contact after a free phase (:meth:`SimulationResult.impacts`)."""
+    peak_torque_ratio: float
+    """max_i max_k |τ_i| / τ_max,i [-]; NaN without torque limits
+    (:meth:`SimulationResult.peak_torque_ratios`)."""
 
 
 @dataclass
@@ -399,7 +431,262 @@ class SimulationResult:
             float(np.sqrt(np.mean((self.lam[mask] - self.lam_d[mask]) ** 2))) if mask.any() else 0.0
         )
 
+    # ------------------------------------------------------------ metrics in the true world
+    @property
+    def contact_model(self) -> str:
+        """The world's contact model (metadata ``world.spec.contact.model``: ``bilateral``,
+        ``unilateral`` or ``compliant``); ``bilateral`` for a run without a world."""
+        world = self.metadata.get("world") or {}
+        return str(world.get("spec", {}).get("contact", {}).get("model", "bilateral"))
+
+    def contact_sides(self) -> np.ndarray:
+        """The tool's side s_i of each surface (m,), ±1, which turns λ into a push, F = −s λ
+        (:mod:`hybridctl.world.sign`).
+
+        Read from metadata ``contact_sides`` when the run recorded it; otherwise the side on
+        which the commanded force is a push, s_i = −sign λ_d,i at the last sample where
+        λ_d,i ≠ 0 (+1 where λ_d,i is never given: the side ∇φ_i points to).
+        """
+        recorded = self.metadata.get("contact_sides")
+        m = self.lam.shape[1]
+        if recorded is not None:
+            return np.broadcast_to(np.asarray(recorded, dtype=float), (m,)).copy()
+        sides = np.ones(m)
+        for i in range(m):
+            given = np.flatnonzero(np.isfinite(self.lam_d[:, i]) & (self.lam_d[:, i] != 0.0))
+            if given.size:
+                sides[i] = -np.sign(self.lam_d[given[-1], i])
+        return sides
+
+    def commanded_push(self) -> np.ndarray:
+        """F_d = −s λ_d (N, m) [N], the push of each surface on the tool that was asked for."""
+        return -self.contact_sides() * self.lam_d
+
+    def normal_push(
+        self, constraint: SurfaceConstraint | None = None, indices: np.ndarray | None = None
+    ) -> np.ndarray:
+        r"""The push of each true surface on the tool, F_n (K, m) [N] (> 0 pushes it out).
+
+        For a world run whose ``contact_force`` F was logged, its components along the
+        outward normals :math:`n_i = s_i ∇φ_i/‖∇φ_i‖` of the true surfaces at the tool point:
+        the coefficients of F's normal part, :math:`F_n = (N N^T)^{-1} N F` with N (m, 3) the
+        normals' rows (n·F for one surface; the contact's friction, tangential, drops out).
+        Otherwise −s λ, which is the same force for a bilateral rigid surface with unit ∇φ.
+
+        Args:
+            constraint: the plant's constraint (true arm and surfaces); rebuilt when None.
+            indices: the samples (K,); every sample when None.
+        """
+        rows = np.arange(len(self.t)) if indices is None else np.asarray(indices, dtype=int)
+        sides = self.contact_sides()
+        force = np.asarray(self.contact_force, dtype=float)[rows]
+        if not self.had_world or not np.isfinite(force).all():
+            return -sides * self.lam[rows]
+        constraint = self._surface_constraint(constraint)
+        frame, offset, robot = constraint.frame, constraint.offset, constraint.robot
+        push = np.empty((len(rows), constraint.m))
+        for row, k in enumerate(rows):
+            x = robot.frame_position(self.q[k], frame, offset)
+            normals = np.array([s.gradient(x) for s in constraint.surfaces])
+            normals *= (sides / np.linalg.norm(normals, axis=1))[:, None]
+            push[row] = np.linalg.solve(normals @ normals.T, normals @ force[row])
+        return push
+
+    def normal_force_errors(
+        self,
+        t_from: float = 0.0,
+        sigma_at_least: float = 0.0,
+        constraint: SurfaceConstraint | None = None,
+    ) -> np.ndarray:
+        """F_n − F_d over t ≥ t_from and σ_min ≥ sigma_at_least (K, m) [N]
+        (:meth:`normal_push`, :meth:`commanded_push`); equal to −s (λ − λ_d) for a bilateral
+        rigid run."""
+        rows = np.flatnonzero(self.window(t_from, sigma_at_least))
+        return self.normal_push(constraint, rows) - self.commanded_push()[rows]
+
+    def tool_point_errors(
+        self,
+        indices: np.ndarray | None = None,
+        constraint: SurfaceConstraint | None = None,
+        nominal: robots.Robot | None = None,
+    ) -> np.ndarray:
+        r"""The tool point against its reference carried onto the true surfaces (K,) [m].
+
+        The reference is :math:`x_d = x_{nom}(q_d)`, the constrained point of the controller's
+        (nominal) arm at q_d, on the nominal surfaces; x = x(q) is the point of the plant's
+        (true) arm. In a world run both are projected onto the true surfaces
+        (:math:`Π`, along the normal: the nearest point of a plane, sphere or cylinder; for a
+        plane moved along its normal Π(x_d) is x_d translated), and the error is the distance
+        within them, ‖Π(x) − Π(x_d)‖: the normal part, the tool off or into the surface, is the
+        penetration's (:meth:`world_metrics`). Without a world it is ‖x(q) − x(q_d)‖. NaN
+        where q_d is not given.
+
+        Args:
+            indices: the samples (K,); every sample when None.
+            constraint: the plant's constraint; rebuilt when None.
+            nominal: the controller's arm (the same frame and offset); rebuilt when None
+                (the plant's arm for a run without a world).
+        """
+        rows = np.arange(len(self.t)) if indices is None else np.asarray(indices, dtype=int)
+        constraint = self._surface_constraint(constraint)
+        if nominal is None:
+            nominal = self.rebuild_robot("nominal") if self.had_world else constraint.robot
+        frame, offset = constraint.frame, constraint.offset
+        errors = np.full(len(rows), np.nan)
+        for row, k in enumerate(rows):
+            if not np.isfinite(self.q_d[k]).all():
+                continue
+            x = constraint.robot.frame_position(self.q[k], frame, offset)
+            x_d = nominal.frame_position(self.q_d[k], frame, offset)
+            if self.had_world:
+                x, x_d = (_onto_surfaces(constraint.surfaces, point) for point in (x, x_d))
+            errors[row] = np.linalg.norm(x - x_d)
+        return errors
+
+    def penetration(self, t_from: float = 0.0) -> float:
+        """max over t ≥ t_from of max_i max(0, −s_i φ_i(q)) [m] (φ of the true surfaces, the
+        signed distance near them): how far the tool went into a surface."""
+        mask = self.t >= t_from
+        if not mask.any():
+            return 0.0
+        depth = -self.contact_sides() * self.phi[mask]
+        return float(max(0.0, np.nanmax(depth))) if np.isfinite(depth).any() else 0.0
+
+    def contact_violation(self, t_from: float = 0.0) -> float:
+        """What the contact model bounds over t ≥ t_from [m]: the :meth:`penetration` of a
+        unilateral or compliant contact, max |Φ| (:meth:`max_constraint_violation`) of a
+        bilateral one."""
+        if self.contact_model == "bilateral":
+            return self.max_constraint_violation(t_from)
+        return self.penetration(t_from)
+
+    def out_of_contact(self, t_from: float = 0.0) -> np.ndarray:
+        """Mask (N,) of the samples at t ≥ t_from where the surfaces do not push the tool: out
+        of contact (``in_contact`` False) for a unilateral or compliant contact; for a
+        bilateral one, where some surface pulls or exerts nothing (−s λ_i ≤ 0: a real surface
+        would have let go)."""
+        late = self.t >= t_from
+        if self.contact_model == "bilateral":
+            pushing = np.all(-self.contact_sides() * self.lam > 0.0, axis=1)
+        else:
+            pushing = np.asarray(self.in_contact, dtype=bool)
+        return late & ~pushing
+
+    def time_out_of_contact(self, t_from: float = 0.0) -> float:
+        """Time over t ≥ t_from during which the surfaces do not push the tool [s]
+        (:meth:`out_of_contact`, samples × dt)."""
+        return float(np.count_nonzero(self.out_of_contact(t_from)) * self.dt)
+
+    def impacts(self, t_from: float = 0.0) -> int:
+        """Entries into contact after a free phase at t ≥ t_from (``in_contact`` going from
+        False to True): a rigid unilateral contact's impacts, each with a non-zero
+        ``impulse``; 0 for a bilateral run."""
+        contact = np.asarray(self.in_contact, dtype=bool)
+        entries = np.flatnonzero(~contact[:-1] & contact[1:]) + 1
+        return int(np.count_nonzero(self.t[entries] >= t_from))
+
+    def torque_limits(self) -> np.ndarray | None:
+        """|τ_i| ≤ τ_max,i (nv,) [N·m] that the run's actuators applied (metadata
+        ``actuators.torque_limit_Nm``, else ``world.torque_limit``; ∞ for an unlimited
+        joint); None when the run had none."""
+        actuators = self.metadata.get("actuators") or {}
+        limits = actuators.get("torque_limit_Nm")
+        if limits is None:
+            limits = (self.metadata.get("world") or {}).get("torque_limit")
+        if limits is None:
+            return None
+        values = np.array([np.inf if x is None else float(x) for x in np.atleast_1d(limits)])
+        return np.broadcast_to(values, (self.tau.shape[1],)).copy()
+
+    def peak_torque_ratios(self) -> np.ndarray:
+        """max_k |τ_i| / τ_max,i per joint (nv,) [-] (≤ 1 where the limit held); NaN without
+        limits (:meth:`torque_limits`)."""
+        limits = self.torque_limits()
+        if limits is None:
+            return np.full(self.tau.shape[1], np.nan)
+        return np.abs(self.tau).max(axis=0) / limits
+
+    def world_metrics(
+        self,
+        t_from: float = 0.0,
+        sigma_at_least: float = 0.0,
+        *,
+        constraint: SurfaceConstraint | None = None,
+        nominal: robots.Robot | None = None,
+        tool_samples: int | None = None,
+    ) -> WorldMetrics:
+        """Every figure of :class:`WorldMetrics` over t ≥ t_from (the force error also leaves
+        out σ_min < sigma_at_least; the peak torque is over the whole run).
+
+        Args:
+            t_from: start of the window [s].
+            sigma_at_least: σ_min(J_b) below which the force error leaves samples out.
+            constraint, nominal: the plant's constraint and the controller's arm (rebuilt
+                from the metadata when None).
+            tool_samples: at most this many instants for the tool-point error, evenly spread
+                (each costs two forward kinematics); every sample when None.
+        """
+        constraint = self._surface_constraint(constraint)
+        late = np.flatnonzero(self.t >= t_from)
+        chosen = late[np.isfinite(self.q_d[late]).all(axis=1)]
+        if tool_samples is not None and chosen.size > tool_samples:
+            chosen = chosen[np.linspace(0, chosen.size - 1, tool_samples).astype(int)]
+        tool = self.tool_point_errors(chosen, constraint, nominal)
+        force = self.normal_force_errors(t_from, sigma_at_least, constraint).ravel()
+        ratios = self.peak_torque_ratios()
+        return WorldMetrics(
+            _finite_max(np.abs(tool)),
+            _finite_rms(tool),
+            _finite_max(np.abs(force)),
+            _finite_rms(force),
+            self.max_constraint_violation(t_from),
+            self.penetration(t_from),
+            self.contact_violation(t_from),
+            self.time_out_of_contact(t_from),
+            self.impacts(t_from),
+            float(np.nanmax(ratios)) if np.isfinite(ratios).any() else float("nan"),
+        )
+
+    def _surface_constraint(self, constraint: Constraint | None) -> SurfaceConstraint:
+        """``constraint``, or the plant's rebuilt from the metadata, checked to be one of
+        surfaces (what the tool-point and contact metrics need)."""
+        chosen = self.rebuild_constraint() if constraint is None else constraint
+        if not isinstance(chosen, SurfaceConstraint):
+            from hybridctl.exceptions import InvalidParameterError
+
+            raise InvalidParameterError(
+                f"tool-point and contact metrics need a SurfaceConstraint; this run's is a "
+                f"{type(chosen).__name__}"
+            )
+        return chosen
+
     def is_finite(self) -> bool:
         """True when every simulated signal is finite (references are NaN when there is none)."""
         simulated = ("t", "q", "v", "tau", "lam", "friction", "disturbance", "phi", "sigma_min")
         return all(np.isfinite(getattr(self, name)).all() for name in simulated)
+
+
+def _finite_max(values: np.ndarray) -> float:
+    finite = values[np.isfinite(values)]
+    return float(finite.max()) if finite.size else float("nan")
+
+
+def _finite_rms(values: np.ndarray) -> float:
+    finite = values[np.isfinite(values)]
+    return float(np.sqrt(np.mean(finite**2))) if finite.size else float("nan")
+
+
+def _onto_surfaces(
+    surfaces: tuple[Surface, ...], x: np.ndarray, tolerance: float = 1e-12
+) -> np.ndarray:
+    """x carried onto the intersection of the surfaces (3,) [m] by Gauss–Newton steps
+    x ← x − Gᵀ (G Gᵀ)⁻¹ φ(x), G the gradients' rows (m, 3): the nearest point for a plane (one
+    step), a sphere or a cylinder (the steps stay on the normal line), near it otherwise."""
+    x = np.asarray(x, dtype=float).copy()
+    for _ in range(50):
+        phi = np.array([s.value(x) for s in surfaces])
+        if np.abs(phi).max() <= tolerance:
+            break
+        gradients = np.array([s.gradient(x) for s in surfaces])
+        x -= gradients.T @ np.linalg.solve(gradients @ gradients.T, phi)
+    return x

@@ -110,6 +110,7 @@ class Scenario:
             control, actuators = setup.control, setup.actuators
             metadata["world"] = setup.true.describe()
             metadata["nominal_robot"] = self.constraint.robot.describe()
+            metadata["nominal_constraint"] = self.constraint.describe()
         result = simulate(
             plant,
             self.controller,
