@@ -1,10 +1,12 @@
 """Every named controller on the same case and world: one table, two files and one figure.
 
-The table's columns are the comparison metrics of :mod:`hybridctl.studies.metrics` (tool-point
-and normal-force errors, max and RMS, max |Φ|, torque RMS, chattering as the torque's power above
-50 Hz), the time out of contact (samples whose surface force does not push), and the cost of a
-step (the run's wall time over its steps). A controller whose run stops is listed with the
-reason.
+The table's columns are the comparison metrics of :mod:`hybridctl.studies.metrics`, measured in
+the world the plant simulated (:meth:`hybridctl.result.SimulationResult.world_metrics`): the
+tool-point error on the true surface and the normal-force error of the true contact force, max
+and RMS; max |Φ| of a bilateral contact or the penetration of a unilateral one; the time out of
+contact (for a bilateral contact, where the surface pulls); torque RMS; chattering as the
+torque's power above 50 Hz; and the cost of a step (the run's wall time over its steps). A
+controller whose run stops is listed with the reason.
 """
 
 from __future__ import annotations
@@ -15,8 +17,6 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
-
-import numpy as np
 
 from hybridctl.exceptions import SimulationDiverged
 from hybridctl.result import SimulationResult
@@ -34,7 +34,7 @@ COLUMNS: dict[str, tuple[str, str]] = {
     "tool_error_rms": ("tool RMS", "mm"),
     "force_error_max": ("force max", "N"),
     "force_error_rms": ("force RMS", "N"),
-    "phi_max": ("|Φ| max", "m"),
+    "phi_max": ("|Φ| or penetration max", "m"),
     "out_of_contact": ("out of contact", "s"),
     "torque_rms": ("τ RMS", "N·m"),
     "chattering": ("τ > 50 Hz", "(N·m)²"),
@@ -54,15 +54,6 @@ class ComparisonRow(NamedTuple):
     """Why the run stopped (None: it ran to the end)."""
     result: SimulationResult | None
     """The run (None where it stopped)."""
-
-
-def _time_out_of_contact(result: SimulationResult, t_from: float) -> float:
-    """Time after t_from during which the commanded push is not met by a push (λ and λ_d of
-    opposite signs, or λ = 0) [s]."""
-    late = result.t >= t_from
-    lam, lam_d = result.lam[late], result.lam_d[late]
-    pushing = np.all(np.sign(lam) == np.sign(lam_d), axis=1) & np.all(lam != 0, axis=1)
-    return float(np.count_nonzero(~pushing) * result.dt)
 
 
 def _warm_up(scenario: Scenario) -> None:
@@ -106,7 +97,6 @@ def compare(
         values = {key: float(metrics[key]) for key in COLUMNS if key in METRICS}
         for key in ("tool_error_max", "tool_error_rms"):
             values[key] *= 1e3
-        values["out_of_contact"] = _time_out_of_contact(result, t_from)
         values["step_us"] = wall / len(result) * 1e6
         rows.append(ComparisonRow(name, values, None, result))
     return rows

@@ -3,12 +3,21 @@ r"""What a trial measures: comparison metrics of a run, and its claims table as 
 Every metric is computed over t ≥ t_from (the study's window) unless said otherwise:
 
 ============================  ========  ===========================================================
-``tool_error_max``/``_rms``   m         ‖x(q) − x(q_d)‖ of the constrained point (at most
-                                        :data:`TOOL_SAMPLES` instants, evenly spread)
+``tool_error_max``/``_rms``   m         the constrained point against the reference x_d = x(q_d)
+                                        carried onto the true surface
+                                        (``SimulationResult.tool_point_errors``;
+                                        at most :data:`TOOL_SAMPLES` instants, evenly spread)
 ``joint_error_max``/``_rms``  rad       q ⊖ q_d over joints and samples (differenced on the
                                         manifold)
-``force_error_max``/``_rms``  N         λ − λ_d, leaving out the scenario's rank-loss window
-``phi_max``                   m         max \|Φ(q)\| over the whole run
+``force_error_max``/``_rms``  N         F_n − F_d, the true contact force along the true outward
+                                        normal against the commanded push (−s (λ − λ_d) without a
+                                        world), leaving out the scenario's rank-loss window
+``phi_max``                   m         max \|Φ(q)\| (a bilateral contact) or the penetration (a
+                                        unilateral one) over the whole run
+``penetration``               m         max of max(0, −s φ), how far the tool went into a surface
+``out_of_contact``            s         time the surfaces do not push the tool (out of contact;
+                                        for a bilateral one, where it pulls)
+``impacts``                   -         entries into contact after a free phase
 ``torque_rms``                N·m       τ over joints and samples
 ``chattering``                (N·m)²    power of τ above :data:`CHATTER_CUTOFF` (its mean square
                                         above the cutoff, one-sided spectrum, summed over joints)
@@ -59,13 +68,22 @@ class Metric(NamedTuple):
 
 
 METRICS: dict[str, Metric] = {
-    "tool_error_max": Metric("m", "max ‖x(q) − x(q_d)‖ of the constrained point"),
-    "tool_error_rms": Metric("m", "RMS of ‖x(q) − x(q_d)‖ of the constrained point"),
+    "tool_error_max": Metric("m", "max ‖x(q) − x_d‖ of the constrained point, on the true surface"),
+    "tool_error_rms": Metric(
+        "m", "RMS of ‖x(q) − x_d‖ of the constrained point, on the true surface"
+    ),
     "joint_error_max": Metric("rad", "max over joints and samples of |q ⊖ q_d|"),
     "joint_error_rms": Metric("rad", "RMS over joints and samples of q ⊖ q_d"),
-    "force_error_max": Metric("N", "max |λ − λ_d| (out of the rank-loss window)"),
-    "force_error_rms": Metric("N", "RMS of λ − λ_d (out of the rank-loss window)"),
-    "phi_max": Metric("m", "max |Φ(q)| over the whole run"),
+    "force_error_max": Metric(
+        "N", "max |F_n − F_d| of the true contact force (out of the rank-loss window)"
+    ),
+    "force_error_rms": Metric(
+        "N", "RMS of F_n − F_d of the true contact force (out of the rank-loss window)"
+    ),
+    "phi_max": Metric("m", "max |Φ(q)| (bilateral) or penetration (unilateral) over the whole run"),
+    "penetration": Metric("m", "max of max(0, −s φ) on the true surfaces"),
+    "out_of_contact": Metric("s", "time the surfaces do not push the tool"),
+    "impacts": Metric("-", "entries into contact after a free phase"),
     "torque_rms": Metric("N·m", "RMS of τ over joints and samples"),
     "chattering": Metric("(N·m)²", f"power of τ above {CHATTER_CUTOFF:g} Hz, summed over joints"),
 }
@@ -115,7 +133,9 @@ def comparison_metrics(
     scenario: Scenario, result: SimulationResult, t_from: float
 ) -> dict[str, float]:
     """The comparison metrics of :data:`METRICS` for a finished run (NaN where a window is
-    empty or the run logged no reference)."""
+    empty or the run logged no reference), measured in the world the plant simulated
+    (:meth:`~hybridctl.result.SimulationResult.world_metrics`: the tool point, the contact
+    force and the surfaces are the true ones; the reference is the controller's)."""
     late = np.flatnonzero(result.t >= t_from)
     robot = scenario.constraint.robot
     q, q_d = result.q[late], result.q_d[late]
@@ -128,26 +148,26 @@ def comparison_metrics(
         joint_max, joint_rms = _max(np.abs(differences)), _rms(differences)
     else:
         joint_max = joint_rms = float("nan")
-
-    chosen = late[known]
-    if chosen.size > TOOL_SAMPLES:
-        chosen = chosen[np.linspace(0, chosen.size - 1, TOOL_SAMPLES).astype(int)]
-    point = scenario.constraint.point
-    distances = np.array(
-        [np.linalg.norm(point(result.q[k]) - point(result.q_d[k])) for k in chosen], dtype=float
+    # without a world the plant's constraint is the scenario's (no model to load again)
+    world = result.world_metrics(
+        t_from,
+        scenario.rank_loss_window or 0.0,
+        constraint=None if result.had_world else scenario.constraint,
+        nominal=robot,
+        tool_samples=TOOL_SAMPLES,
     )
-
-    window = result.window(t_from, scenario.rank_loss_window or 0.0)
-    force = (result.lam[window] - result.lam_d[window]).ravel()
     tau = result.tau[late]
     return {
-        "tool_error_max": _max(distances),
-        "tool_error_rms": _rms(distances),
+        "tool_error_max": world.tool_error_max,
+        "tool_error_rms": world.tool_error_rms,
         "joint_error_max": joint_max,
         "joint_error_rms": joint_rms,
-        "force_error_max": _max(np.abs(force)),
-        "force_error_rms": _rms(force),
-        "phi_max": _max(np.abs(result.phi).ravel()),
+        "force_error_max": world.force_error_max,
+        "force_error_rms": world.force_error_rms,
+        "phi_max": result.contact_violation(0.0),
+        "penetration": result.penetration(t_from),
+        "out_of_contact": world.time_out_of_contact,
+        "impacts": float(world.impacts),
         "torque_rms": _rms(tau.ravel()),
         "chattering": torque_power_above(tau, result.dt) if tau.size else float("nan"),
     }
