@@ -61,7 +61,7 @@ from __future__ import annotations
 
 import logging
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -71,11 +71,14 @@ from hybridctl.exceptions import InvalidParameterError
 __all__ = [
     "FORCE_LOOP_KINDS",
     "WARN_FRACTION",
+    "GainCheck",
     "check_force_loop",
+    "check_gains",
     "check_step",
     "force_loop_bound",
     "force_loop_polynomial",
     "force_loop_radius",
+    "gain_checks",
     "loop_delay",
 ]
 
@@ -322,3 +325,149 @@ def check_step(limit: StepLimit, dt: float, *, strict: bool = True) -> float:
             STEP_BOUND,
         )
     return number
+
+
+class GainCheck(NamedTuple):
+    """One gain (or the step) against its discrete stability bound."""
+
+    kind: str
+    """``"step"`` (the simulation step dt on the fastest mode), ``"control period"`` (the same
+    mode under a torque held over T_c > dt) or ``"force loop"``."""
+    name: str
+    """The gain, as messages name it (``"A_lambda"``; ``"dt"`` / ``"T_c"`` for the steps)."""
+    value: float
+    """ω h + κ h²/2 [-] for a step h; the gain's largest entry for a force-loop gain."""
+    bound: float
+    """The stability bound of ``value``."""
+    message: str
+    """One line: the gain, its value, the bound and what makes it."""
+
+    @property
+    def violated(self) -> bool:
+        """value ≥ bound: the loop is unstable."""
+        return self.value >= self.bound
+
+    @property
+    def near(self) -> bool:
+        """Within 10 % of the bound (and below it)."""
+        return WARN_FRACTION * self.bound <= self.value < self.bound
+
+
+def gain_checks(
+    controller: Any,
+    mass_matrix: np.ndarray,
+    dt: float,
+    *,
+    sensor: Any = None,
+    timing: Any = None,
+    viscous: Any = 0.0,
+) -> list[GainCheck]:
+    """Every stability check of a controller's gains at one configuration (no logging).
+
+    The mechanical mode comes from the gains' ``step_limit(M, viscous)``
+    (:class:`~hybridctl.controllers.gains.StepLimit`), checked at the step dt and, when the
+    controller runs every T_c = P dt with P > 1, at T_c (the torque is held over T_c: the same
+    bound, an estimate for the sampled-data loop). The force loop is checked when the controller
+    feeds the measured force back (``closes_force_loop``): each gain of the gains'
+    ``force_loop_gains()`` (name → (value, kind)) against :func:`force_loop_bound` at the delay
+    and filter of :func:`loop_delay`. A law's gains declare these two methods to be checked; a
+    law without them (a user's own) has nothing checked.
+
+    Args:
+        controller: a :class:`~hybridctl.controllers.base.Controller` (its ``gains``).
+        mass_matrix: M(q) (nv, nv) of the plant at the configuration.
+        dt: the simulation step [s].
+        sensor: the force sensor (None: the ideal one).
+        timing: the :class:`~hybridctl.simulation.timing.ControlTiming` (None: every step).
+        viscous: the plant's viscous friction, a scalar or (nv,) [N·m·s/rad].
+    """
+    gains = getattr(controller, "gains", None)
+    checks: list[GainCheck] = []
+    step_limit = getattr(gains, "step_limit", None)
+    if step_limit is not None:
+        try:
+            limit = step_limit(mass_matrix, viscous)
+        except InvalidParameterError:  # gains sized for a model of other joints than the plant's
+            limit = None
+        if limit is not None:
+            checks.append(
+                GainCheck("step", "dt", limit.step_number(dt), STEP_BOUND, limit.message(dt))
+            )
+            period = 1 if timing is None else int(timing.period(dt))
+            if period > 1:
+                held = period * dt
+                checks.append(
+                    GainCheck(
+                        "control period",
+                        "T_c",
+                        limit.step_number(held),
+                        STEP_BOUND,
+                        "the control period T_c = " + limit.message(held).removeprefix("dt = "),
+                    )
+                )
+    force_gains = getattr(gains, "force_loop_gains", None)
+    if force_gains is not None and getattr(controller, "closes_force_loop", False):
+        delay, alpha = loop_delay(sensor, dt, timing)
+        if delay > 0:
+            for name, (value, kind) in force_gains().items():
+                bound = force_loop_bound(delay, kind, alpha=alpha)
+                gain = _gain_value(value)
+                filtered = f" and a filter α = {alpha:.3g}" if alpha < 1.0 else ""
+                checks.append(
+                    GainCheck(
+                        "force loop",
+                        name,
+                        gain,
+                        bound,
+                        f"{name} = {gain:.4g} {'≥' if gain >= bound else '<'} {bound:.4g}, the "
+                        "discrete stability bound "
+                        f"of the {kind} force loop closed through a measurement {delay} "
+                        f"sample(s) old{filtered} (hybridctl.controllers.stability); take "
+                        f"{name} < {WARN_FRACTION * bound:.4g}, a smaller delay, or the ideal "
+                        "sensor",
+                    )
+                )
+    return checks
+
+
+def check_gains(
+    controller: Any,
+    mass_matrix: np.ndarray,
+    dt: float,
+    *,
+    sensor: Any = None,
+    timing: Any = None,
+    viscous: Any = 0.0,
+    strict: bool = True,
+    skip: tuple[str, ...] = (),
+) -> list[GainCheck]:
+    """:func:`gain_checks` with the policy of the module docstring: raise (``strict``) or warn
+    for a violated bound, warn within 10 % of one; checks whose kind is in ``skip`` are left
+    out. Returns the checks made.
+
+    Raises:
+        InvalidParameterError: ``strict`` and a bound violated (the message names every one).
+    """
+    checks = [
+        c
+        for c in gain_checks(
+            controller, mass_matrix, dt, sensor=sensor, timing=timing, viscous=viscous
+        )
+        if c.kind not in skip
+    ]
+    violated = [c.message for c in checks if c.violated]
+    if violated and strict:
+        raise InvalidParameterError("; ".join(violated))
+    for check in checks:
+        if check.violated:
+            logger.warning("%s", check.message)
+        elif check.near:
+            logger.warning(
+                "%s = %.4g is within %d %% of its stability bound %.4g (%s)",
+                check.name,
+                check.value,
+                round(100 * (1 - WARN_FRACTION)),
+                check.bound,
+                check.kind,
+            )
+    return checks

@@ -1,15 +1,20 @@
-"""Divergence: the one check every stepper applies, and the explanation of what went wrong."""
+"""Divergence: the one check every stepper applies, the explanation of what went wrong, and the
+gains' stability checks before a run (:func:`check_run_gains`)."""
 
 from __future__ import annotations
 
+import logging
 from typing import Any
 
 import numpy as np
 from numba import njit
 
+from hybridctl.controllers.stability import GainCheck, gain_checks
 from hybridctl.exceptions import SimulationDiverged
 
-__all__ = ["divergence_error", "is_runaway"]
+__all__ = ["check_run_gains", "divergence_error", "is_runaway", "likely_causes"]
+
+logger = logging.getLogger(__name__)
 
 
 @njit(cache=True)
@@ -65,6 +70,57 @@ def _cause(v_next: np.ndarray, lam: np.ndarray, velocity_limit: float, force_lim
     return "a non-finite configuration q⁺"
 
 
+def _run_checks(setup: Any) -> list[GainCheck]:
+    """:func:`~hybridctl.controllers.stability.gain_checks` of a run (a
+    :class:`~hybridctl.simulation.loop.RunSetup`) at its start q0, on the plant's M(q0) and
+    viscous friction."""
+    from hybridctl.plant.friction import JointFriction
+
+    robot = setup.plant.robot
+    friction = getattr(setup.plant, "friction", None)
+    viscous = friction.parameters(robot.nv).viscous if isinstance(friction, JointFriction) else 0.0
+    return gain_checks(
+        setup.controller,
+        robot.mass_matrix(setup.q0),
+        setup.dt,
+        sensor=setup.sensor,
+        timing=setup.timing,
+        viscous=viscous,
+    )
+
+
+def check_run_gains(setup: Any) -> None:
+    """Before a run: log a warning for each of the controller's gains beyond (or within 10 % of)
+    its discrete stability bound at the run's step, control period and sensor delay (the
+    policy of :func:`~hybridctl.controllers.stability.check_gains` with ``strict=False``: the
+    run the user asked for still runs, and its divergence message names the bound). The step's
+    own check at dt is left to :func:`hybridctl.simulation.loop.simulate`'s step warning
+    (semi-implicit Euler only), which it would repeat."""
+    checks = [c for c in _run_checks(setup) if c.kind != "step"]
+    for check in checks:
+        if check.violated:
+            logger.warning("%s", check.message)
+        elif check.near:
+            logger.warning(
+                "%s = %.4g is within 10 %% of its stability bound %.4g (%s)",
+                check.name,
+                check.value,
+                check.bound,
+                check.kind,
+            )
+
+
+def likely_causes(setup: Any) -> list[str]:
+    """The bounds a run's gains violate at its start (one line each; empty when none does):
+    a step too large for the fastest mode, a control period too long for it, a force-loop gain
+    too high for the sensor's delay."""
+    try:
+        return [c.message for c in _run_checks(setup) if c.violated]
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError):  # never mask the divergence
+        logger.debug("no gain check for the divergence message", exc_info=True)
+        return []
+
+
 def divergence_error(
     t: float,
     k: int,
@@ -75,12 +131,17 @@ def divergence_error(
     sensor: Any,
     force_feedback: bool,
     limits: tuple[float, float],
+    setup: Any = None,
 ) -> SimulationDiverged:
     """The error of a runaway step at t [s] (step k), with its likely cause (the norms are taken
-    without overflow, :func:`_norm`)."""
+    without overflow, :func:`_norm`): with the run's ``setup``, the stability bounds its gains
+    violate at q0 (:func:`likely_causes`) come first, then the plant's and the sensor's notes."""
     velocity_limit, force_limit = limits
     what = _cause(v_next, lam, velocity_limit, force_limit)
     message = f"the simulation diverged at t = {t:.4f} s (step {k}): {what}."
+    causes = [] if setup is None else likely_causes(setup)
+    if causes:
+        message += " Likely cause: " + "; ".join(causes) + "."
     if plant_kind == "compliant":
         message += (
             " The contact is a stiff spring-damper: with force feedback through the ideal "

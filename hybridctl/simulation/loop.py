@@ -24,7 +24,7 @@ from hybridctl.plant.friction import JointFriction
 from hybridctl.plant.sensors import ForceSensor, IdealForceSensor
 from hybridctl.references import ReferenceTable
 from hybridctl.result import SimulationResult
-from hybridctl.simulation.divergence import divergence_error
+from hybridctl.simulation.divergence import check_run_gains, divergence_error
 from hybridctl.simulation.log import SimulationLog
 from hybridctl.simulation.steppers import (
     DIVERGED,
@@ -240,6 +240,7 @@ def simulate(
         period,
         actuators,
     )
+    check_run_gains(setup)  # control period and force loop vs the sensor's delay (warnings)
     chosen = _stepper(setup, log, n, stepper)
     show = progress if progress is not None else (n >= 20_000 and sys.stderr.isatty())
     bar = tqdm(total=n, unit="step", disable=not show, leave=False, desc="simulating")
@@ -387,6 +388,7 @@ def _raise(status: int, stepper: Stepper, setup: RunSetup, k: int) -> None:
             sensor=setup.sensor,
             force_feedback=setup.controller.closes_force_loop,
             limits=setup.limits,
+            setup=setup,
         )
 
 
