@@ -6,11 +6,19 @@ what it is about: the tool point's path on the surface against its reference, in
 own 2-D coordinates (:func:`surface_coordinates`), the tracking error [mm], and the normal force
 of the surface on the tool [N] (:func:`plot_tool_path`, :func:`plot_normal_force`); any other run
 by the paper's Fig. 2 (joint tracking) and Fig. 3 (contact force).
+
+A run in a world (:mod:`hybridctl.world`) is measured in the true world: its claims table gets
+the rows of :func:`world_claims` (:meth:`~hybridctl.result.SimulationResult.world_metrics`: the
+tool point on the true surface, the normal force of the logged contact force, penetration or
+|Φ|, time out of contact, impacts, peak torque against its limit; :func:`run_claims`), and its
+task-space figures show the true arm's tool point, the reference carried onto the true surface,
+the true contact force, and the time out of contact shaded.
 """
 
 from __future__ import annotations
 
 import json
+import logging
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict
 from pathlib import Path
@@ -31,17 +39,22 @@ __all__ = [
     "SurfaceCoordinates",
     "TaskSeries",
     "claims_table",
+    "claims_window",
     "comparison_table",
     "load_pyplot",
     "plot_force_tracking",
     "plot_joint_tracking",
     "plot_normal_force",
     "plot_tool_path",
+    "run_claims",
     "scenario_figures",
     "surface_coordinates",
     "task_series",
+    "world_claims",
     "write_metrics",
 ]
+
+logger = logging.getLogger(__name__)
 
 FIGURE_FILES = ("fig2_joint*_tracking.png", "fig2_tool_path.png", "fig3_force_tracking.png")
 """Names (glob patterns) of the figures :func:`scenario_figures` may write."""
@@ -218,6 +231,120 @@ def comparison_table(claims_by_controller: Mapping[str, Sequence[Claim]]) -> str
     return "\n".join(lines)
 
 
+def claims_window(scenario: Scenario, result: SimulationResult) -> float:
+    """Where a scenario's claims are measured from [s]: a scenario file's ``[claims] t_from``
+    (1 s by default; 0 when the run ends before it, as the file's own claims do), the paper's
+    0.2 s otherwise."""
+    spec = scenario.settings.get("spec")
+    if not isinstance(spec, Mapping):
+        return 0.2
+    t_from = float((spec.get("claims") or {}).get("t_from", 1.0))
+    return t_from if t_from < float(result.t[-1]) else 0.0
+
+
+def world_claims(
+    result: SimulationResult,
+    t_from: float,
+    *,
+    sigma_at_least: float = 0.0,
+    constraint: SurfaceConstraint | None = None,
+) -> list[Claim]:
+    """The rows a run in a world adds to its claims table, measured in the true world
+    (:meth:`~hybridctl.result.SimulationResult.world_metrics`); none for a run without one.
+
+    Args:
+        result: the run.
+        t_from: start of the window [s].
+        sigma_at_least: σ_min(J_b) below which the force error leaves samples out.
+        constraint: the plant's constraint (true arm and surfaces); rebuilt when None.
+    """
+    if not result.had_world:
+        return []
+    metrics = result.world_metrics(t_from, sigma_at_least, constraint=constraint)
+    note = f"t ≥ {t_from:g} s"
+    unilateral = result.contact_model != "bilateral"
+    ratio = metrics.peak_torque_ratio
+    return [
+        Claim(
+            "tool-point error on the true surface",
+            "—",
+            metrics.tool_error_max * 1e3,
+            "mm",
+            None,
+            f"max ‖Π(x(q)) − Π(x_nom(q_d))‖, the reference carried onto the true surface, {note}",
+        ),
+        Claim(
+            "tool-point RMS error on the true surface",
+            "—",
+            metrics.tool_error_rms * 1e3,
+            "mm",
+            None,
+            note,
+        ),
+        Claim(
+            "normal force error (true contact force)",
+            "—",
+            metrics.force_error_max,
+            "N",
+            None,
+            f"max |F_n − F_d|, F_n the contact force along the true outward normal, {note}",
+        ),
+        Claim(
+            "normal force RMS error (true contact force)",
+            "—",
+            metrics.force_error_rms,
+            "N",
+            None,
+            note,
+        ),
+        Claim(
+            "penetration" if unilateral else "|Φ| on the true surface",
+            "—",
+            metrics.violation,
+            "m",
+            None,
+            ("max max(0, −s φ), " if unilateral else "max |Φ(q)|, ") + note,
+        ),
+        Claim(
+            "time out of contact",
+            "—",
+            metrics.time_out_of_contact,
+            "s",
+            None,
+            ("the tool off the surface, " if unilateral else "the surface pulling, ") + note,
+        ),
+        Claim(
+            "impacts",
+            "—",
+            float(metrics.impacts),
+            "",
+            None,
+            "entries into contact after a free phase, " + note,
+        ),
+        Claim(
+            "peak torque / limit",
+            "≤ 1" if np.isfinite(ratio) else "—",
+            ratio,
+            "",
+            bool(ratio <= 1.0 + 1e-9) if np.isfinite(ratio) else None,
+            "max over joints of max |τ_i| / τ_max,i, the whole run"
+            if np.isfinite(ratio)
+            else "no torque limits",
+        ),
+    ]
+
+
+def run_claims(scenario: Scenario, result: SimulationResult) -> list[Claim]:
+    """A run's claims table: the scenario's claims, and for a run in a world the rows of
+    :func:`world_claims` over :func:`claims_window`."""
+    claims = list(scenario.claims(result))
+    return claims + world_claims(
+        result,
+        claims_window(scenario, result),
+        sigma_at_least=scenario.rank_loss_window or 0.0,
+    )
+
+
 def write_metrics(result: SimulationResult, claims: Sequence[Claim], path: str | Path) -> Path:
     """``metrics.json``: the claims, the run's settings and its wall time."""
     payload = {
@@ -269,7 +396,11 @@ def scenario_figures(scenario: Scenario, result: SimulationResult) -> list[Figur
     reference = getattr(scenario.controller, "reference", None)
     window = scenario.rank_loss_window
     if isinstance(reference, TaskSpaceReference) and isinstance(constraint, SurfaceConstraint):
-        series = _once(lambda: task_series(result, constraint, reference, _posture(scenario)))
+        series = _once(
+            lambda: task_series(
+                result, constraint, reference, _posture(scenario), true=_true_constraint(result)
+            )
+        )
         return [
             Figure("fig2_tool_path.png", lambda path: plot_tool_path(series(), path)),
             Figure("fig3_force_tracking.png", lambda path: plot_normal_force(series(), path)),
@@ -285,6 +416,20 @@ def scenario_figures(scenario: Scenario, result: SimulationResult) -> list[Figur
             lambda path: plot_force_tracking(result, path, rank_loss_window=window),
         ),
     ]
+
+
+def _true_constraint(result: SimulationResult) -> SurfaceConstraint | None:
+    """The plant's constraint of a run in a world (true arm and surfaces, rebuilt from the
+    metadata), None without a world, or where it cannot be rebuilt (a user's implicit
+    surface: the figures then show the nominal world, and a warning says so)."""
+    if not result.had_world:
+        return None
+    try:
+        constraint = result.rebuild_constraint()
+    except Exception as error:  # an implicit surface is code: not in the metadata
+        logger.warning("the figures show the nominal surfaces: %s", error)
+        return None
+    return constraint if isinstance(constraint, SurfaceConstraint) else None
 
 
 def _once(make: Callable[[], Any]) -> Callable[[], Any]:
@@ -435,6 +580,13 @@ class TaskSeries(NamedTuple):
     """The commanded push −s λ_d (N, m) [N]."""
     surfaces: tuple[str, ...]
     """The surfaces' kinds, for labels."""
+    out_of_contact: np.ndarray | None = None
+    """Where the surfaces do not push the tool (N,) bool
+    (:meth:`~hybridctl.result.SimulationResult.out_of_contact`); None for a run without a
+    world."""
+    true_world: bool = False
+    """True when the series is measured in the run's true world (true arm, surfaces and
+    contact force)."""
 
 
 MAX_SAMPLES = 20_000
@@ -446,17 +598,26 @@ def task_series(
     constraint: SurfaceConstraint,
     reference: Any,
     posture: np.ndarray | None = None,
+    *,
+    true: SurfaceConstraint | None = None,
 ) -> TaskSeries:
     """The tool path, its reference, the tracking error and the normal force of a run.
 
     Args:
         result: the run.
-        constraint: its surface constraint (x(q) = ``constraint.point(q)``).
+        constraint: its surface constraint (x(q) = ``constraint.point(q)``), the controller's.
         reference: the task-space reference (x_d(t) = ``reference.point(t)``), or None for
             x(q_d).
         posture: a configuration on the tool's side of the surfaces (the scenario's posture),
             which gives the sides s = sign φ(x(posture)) of
             :func:`hybridctl.world.sign.tool_sides`; without it s = −sign λ_d (a push).
+        true: the plant's constraint of a run in a world (true arm and surfaces): the series is
+            then measured in the true world, as its claims are
+            (:meth:`~hybridctl.result.SimulationResult.world_metrics`): x is the true arm's
+            tool point and x_d the reference carried onto the true surface (both projected
+            onto it, :meth:`~hybridctl.result.SimulationResult.tool_point_errors`), on the true
+            surface's coordinates; F the logged contact force along the true outward normal,
+            F_d = −s λ_d; and the samples out of contact are marked.
     """
     from hybridctl.world.sign import multiplier_to_push, tool_sides
 
@@ -465,6 +626,8 @@ def task_series(
     if index[-1] != len(result.t) - 1:
         index = np.append(index, len(result.t) - 1)
     t = result.t[index]
+    if true is not None:
+        return _true_world_series(result, constraint, true, index)
     x = np.array([constraint.point(q) for q in result.q[index]])
     if reference is not None and hasattr(reference, "point"):
         x_d = np.asarray(reference.point(t), dtype=float).reshape(-1, 3)
@@ -492,6 +655,44 @@ def task_series(
         multiplier_to_push(lam, sides),
         multiplier_to_push(lam_d, sides),
         tuple(type(s).__name__.lower() for s in constraint.surfaces),
+    )
+
+
+def _true_world_series(
+    result: SimulationResult,
+    nominal: SurfaceConstraint,
+    true: SurfaceConstraint,
+    index: np.ndarray,
+) -> TaskSeries:
+    """:func:`task_series` of a run in a world, at the samples ``index`` (its ``true``)."""
+    from hybridctl.result import carried_onto
+
+    robot, frame, offset = true.robot, true.frame, true.offset
+    known = np.isfinite(result.q_d[index]).all(axis=1)
+    x = np.array([carried_onto(true.surfaces, robot.frame_position(q, frame, offset))
+                  for q in result.q[index]])  # fmt: skip
+    x_d = np.full_like(x, np.nan)
+    x_d[known] = [
+        carried_onto(true.surfaces, nominal.robot.frame_position(q, frame, offset))
+        for q in result.q_d[index[known]]
+    ]
+    surface = true.surfaces[0]
+    anchor = _middle(surface, x_d if known.any() else x)
+    path, target = (
+        surface_coordinates(surface, x, anchor),
+        surface_coordinates(surface, x_d, anchor),
+    )
+    u0, v0 = (_midrange(values) for values in (target.u, target.v))
+    return TaskSeries(
+        result.t[index],
+        path._replace(u=path.u - u0, v=path.v - v0),
+        target._replace(u=target.u - u0, v=target.v - v0),
+        np.linalg.norm(x - x_d, axis=1) * 1e3,
+        result.normal_push(true, index),
+        result.commanded_push()[index],
+        tuple(type(s).__name__.lower() for s in true.surfaces),
+        result.out_of_contact()[index],
+        True,
     )
 
 
@@ -533,11 +734,16 @@ def plot_tool_path(series: TaskSeries, path: str | Path) -> Path:
         where.set_aspect("equal", adjustable="datalim")
     where.set_xlabel(actual.u_label)
     where.set_ylabel(actual.v_label)
-    where.set_title(f"Tool point on the {series.surfaces[0]}")
+    where.set_title(f"Tool point on the {'true ' if series.true_world else ''}{series.surfaces[0]}")
     _plot(error, series.t, series.error_mm, "k", lw=0.8, label=r"$\|x(q) - x_d\|$")
+    _shade_out_of_contact(error, series)
     error.set_xlabel("t [s]")
     error.set_ylabel("tracking error [mm]")
-    error.set_title("Tool-point tracking error on the surface")
+    error.set_title(
+        "Tool-point tracking error on the true surface (the reference carried onto it)"
+        if series.true_world
+        else "Tool-point tracking error on the surface"
+    )
     for axis in (where, error):
         axis.grid(alpha=0.3)
         axis.legend(loc="best")
@@ -551,11 +757,17 @@ def plot_normal_force(series: TaskSeries, path: str | Path) -> Path:
     for i, kind in enumerate(series.surfaces):
         tag = f" ({kind} {i + 1})" if len(series.surfaces) > 1 else ""
         _plot(force, series.t, series.push_d[:, i], "r--", lw=1.5, label=r"commanded $F_d$" + tag)
-        _plot(force, series.t, series.push[:, i], "b", lw=0.8, label=r"$F = -s\,\lambda$" + tag)
+        measured = r"contact force $F_n$" if series.true_world else r"$F = -s\,\lambda$"
+        _plot(force, series.t, series.push[:, i], "b", lw=0.8, label=measured + tag)
         e = series.push[:, i] - series.push_d[:, i]
         _plot(error, series.t, e, "k", lw=0.8, label=r"$F - F_d$" + tag)
+    for axis in (force, error):
+        _shade_out_of_contact(axis, series)
+    if series.true_world:
+        force.set_title("Contact force of the true surface on the tool, along its normal")
     force.set_ylabel("normal force on the tool [N]")
-    force.set_title("Normal force of the surface on the tool (> 0: a push)")
+    if not series.true_world:
+        force.set_title("Normal force of the surface on the tool (> 0: a push)")
     error.set_ylabel("force error [N]")
     error.set_xlabel("t [s]")
     error.set_title("Normal force tracking error")
@@ -563,6 +775,25 @@ def plot_normal_force(series: TaskSeries, path: str | Path) -> Path:
         axis.grid(alpha=0.3)
         axis.legend(loc="upper right")
     return _save(figure, path)
+
+
+def _shade_out_of_contact(axis: Any, series: TaskSeries) -> None:
+    """Shade, in light orange, the spans where the surfaces do not push the tool (a run in a
+    world: out of contact, or a bilateral surface pulling)."""
+    out = series.out_of_contact
+    if out is None or not out.any():
+        return
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], out.astype(int), [0]])))
+    for number, (start, stop) in enumerate(zip(edges[::2], edges[1::2], strict=True)):
+        axis.axvspan(
+            series.t[start],
+            series.t[stop - 1],
+            color="#f5c08a",
+            alpha=0.5,
+            lw=0,
+            zorder=0,
+            label="out of contact" if number == 0 else None,
+        )
 
 
 def _save(figure: Any, path: str | Path) -> Path:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, NamedTuple
@@ -12,7 +13,7 @@ import numpy as np
 import robots
 from constraints import Constraint, Surface, SurfaceConstraint
 
-__all__ = ["DynamicsResidual", "SimulationResult", "WorldMetrics"]
+__all__ = ["DynamicsResidual", "SimulationResult", "WorldMetrics", "carried_onto"]
 
 ARRAYS = (
     "t",
@@ -539,7 +540,7 @@ class SimulationResult:
             x = constraint.robot.frame_position(self.q[k], frame, offset)
             x_d = nominal.frame_position(self.q_d[k], frame, offset)
             if self.had_world:
-                x, x_d = (_onto_surfaces(constraint.surfaces, point) for point in (x, x_d))
+                x, x_d = (carried_onto(constraint.surfaces, point) for point in (x, x_d))
             errors[row] = np.linalg.norm(x - x_d)
         return errors
 
@@ -676,8 +677,8 @@ def _finite_rms(values: np.ndarray) -> float:
     return float(np.sqrt(np.mean(finite**2))) if finite.size else float("nan")
 
 
-def _onto_surfaces(
-    surfaces: tuple[Surface, ...], x: np.ndarray, tolerance: float = 1e-12
+def carried_onto(
+    surfaces: Sequence[Surface], x: np.ndarray, tolerance: float = 1e-12
 ) -> np.ndarray:
     """x carried onto the intersection of the surfaces (3,) [m] by Gauss–Newton steps
     x ← x − Gᵀ (G Gᵀ)⁻¹ φ(x), G the gradients' rows (m, 3): the nearest point for a plane (one
