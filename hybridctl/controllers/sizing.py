@@ -9,6 +9,7 @@ r"""Default gains sized to the arm and the control rate: one documented rule for
 - **effective mass along each constraint normal**
   :math:`\bar m_j = \max_k 1 / (J_Φ M^{-1} J_Φ^T)_{jj}(q_k)` [kg], and along each world axis of
   the constrained point, :math:`1 / (e_i^T J_x M^{-1} J_x^T e_i)` (∞ where the point cannot move);
+  a sample at a rank loss of J (where that mass is unbounded) is left out of the maximum;
 - **bandwidths**: a rate :math:`ω_σ = \min(50, 0.05 / T)` [1/s] for the sliding variable (ω_σ T ≤
   0.05, forty times inside the bound ω T < 2 of :class:`~hybridctl.controllers.gains.StepLimit`),
   and an error-dynamics bandwidth :math:`ω_e = \min(20, 0.02 / T)` [1/s] for laws that cancel the
@@ -183,36 +184,43 @@ def task_space_scales(
         times: where the reference is sampled [s].
     """
     robot = constraint.robot
-    inertia = np.zeros(robot.nv)
-    normal = np.zeros(constraint.m)
-    point = None
     frame = getattr(constraint, "frame", None)
-    if frame is not None:
-        point = np.zeros(3)
+    inertia = np.zeros(robot.nv)
+    normal, point = [], []
     for q in reference_configurations(constraint, reference, times):
         M = robot.mass_matrix(q)
         inertia = np.maximum(inertia, np.diag(M))
         J = np.atleast_2d(constraint.jacobian(q))
-        mobility = np.einsum("ij,ji->i", J, np.linalg.solve(M, J.T))
-        normal = np.maximum(normal, _inverse(mobility))
-        if point is not None:
+        normal.append(np.einsum("ij,ji->i", J, np.linalg.solve(M, J.T)))
+        if frame is not None:
             _, J_x = robot.point_position_and_jacobian(
                 q, frame, getattr(constraint, "offset", None)
             )
-            point = np.maximum(
-                point, _inverse(np.einsum("ij,ji->i", J_x, np.linalg.solve(M, J_x.T)))
-            )
+            point.append(np.einsum("ij,ji->i", J_x, np.linalg.solve(M, J_x.T)))
     period = _period(control_period)
     return TaskSpaceScales(
-        inertia, normal, point, sigma_rate(period), error_bandwidth(period), period
+        inertia,
+        _largest_mass(np.array(normal)),
+        _largest_mass(np.array(point)) if point else None,
+        sigma_rate(period),
+        error_bandwidth(period),
+        period,
     )
 
 
-def _inverse(mobility: np.ndarray) -> np.ndarray:
-    """1 / mobility, ∞ where the mobility is (numerically) zero."""
-    scale = max(float(np.max(np.abs(mobility))), 1e-300)
-    with np.errstate(divide="ignore"):
-        return np.where(mobility > 1e-12 * scale, 1.0 / np.maximum(mobility, 1e-300), np.inf)
+def _largest_mass(mobility: np.ndarray) -> np.ndarray:
+    """max_k 1 / mobility[k, i] per column of (K, n) → (n,), over the samples where the
+    mobility is regular: a sample below 1e-9 of its column's largest (a rank loss of J, where
+    the effective mass is unbounded) is left out; ∞ for a column that is (numerically) zero at
+    every sample, 1e-12 of the largest of all (an axis the point cannot move along)."""
+    overall = max(float(np.max(np.abs(mobility))), 1e-300)
+    masses = np.full(mobility.shape[1], np.inf)
+    for i in range(mobility.shape[1]):
+        column = mobility[:, i]
+        top = float(column.max())
+        if top > 1e-12 * overall:
+            masses[i] = float(np.max(1.0 / column[column > 1e-9 * top]))
+    return masses
 
 
 def sliding_mode_gains(
