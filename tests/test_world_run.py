@@ -50,7 +50,7 @@ def test_a_world_with_sampled_control_holds_the_torque_and_limits_it(tmp_path):
 
 def test_what_is_not_simulated_yet_is_said_before_the_run(tmp_path):
     scenario = get_scenario("paper", t_end=0.05)
-    with pytest.raises(WorldError, match="unilateral and compliant contact are not yet"):
+    with pytest.raises(WorldError, match="encoders are not simulated yet"):
         scenario.run(progress=False, world=World.preset("realistic"), folder=tmp_path)
 
 
@@ -77,7 +77,7 @@ def test_the_command_line_refuses_what_is_not_simulated_in_one_line(tmp_path, ca
 
     code = main(["paper", "--world", "realistic", "--t-end", "0.05", "--out", str(tmp_path)])
     error = capsys.readouterr().err
-    assert code == 2 and error.count("\n") == 1 and "world.contact.model" in error
+    assert code == 2 and error.count("\n") == 1 and "world.sensors.encoder" in error
 
 
 def test_an_ideal_force_sensor_stays_ideal_under_sampled_control(tmp_path):

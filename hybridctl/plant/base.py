@@ -22,7 +22,22 @@ from hybridctl.kernels import PlantInputs
 from hybridctl.plant.disturbance import NoDisturbance
 from hybridctl.plant.friction import FrictionParameters, JointFriction
 
-__all__ = ["CompiledPlant", "Plant", "PlantEvaluation"]
+__all__ = ["BILATERAL", "CompiledPlant", "OneSided", "Plant", "PlantEvaluation"]
+
+
+class OneSided(NamedTuple):
+    """How the post-step correction treats a rigid contact that can let go."""
+
+    active: bool
+    """Whether the contact only pushes (else the correction is bilateral)."""
+    restitution: float
+    """e [-] of an impact."""
+    side: float
+    """s = ±1, the tool's side of the surface."""
+
+
+BILATERAL = OneSided(False, 0.0, 1.0)
+"""The correction of a bilateral constraint."""
 
 
 class CompiledPlant(NamedTuple):
@@ -36,6 +51,8 @@ class CompiledPlant(NamedTuple):
     """Whether the state is put back on the constraint after each step (:meth:`Plant.correct`)."""
     hold_independent: bool
     """Whether that correction moves only the dependent coordinates."""
+    one_sided: OneSided = BILATERAL
+    """How the correction treats a contact that can let go."""
 
 
 class PlantEvaluation(NamedTuple):

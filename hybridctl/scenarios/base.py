@@ -79,6 +79,9 @@ class Scenario:
     rank_loss_window: float | None = None
     world: World | None = None
     """The world the plant simulates (a scenario file's ``[world]``); None: the idealised one."""
+    sides: np.ndarray | None = None
+    """The tool's side s_i = ±1 of each surface (:mod:`hybridctl.world.sign`), read from the
+    scenario's posture; None: read at q0."""
 
     def run(
         self,
@@ -105,7 +108,9 @@ class Scenario:
         metadata: dict[str, Any] = {"scenario": self.name, "settings": self.settings}
         world = self.world if world is None else world
         if world is not None and world != World.preset("nominal"):
-            setup = world_run(world, self.plant, self.q0, self.dt, folder)
+            setup = world_run(world, self.plant, self.q0, self.dt, folder, self.sides)
+            if world.contact.model != "bilateral":
+                self._warn_of_pulls(setup.plant)
             plant, q0, sensor = setup.plant, setup.q0, setup.sensor
             control, actuators = setup.control, setup.actuators
             metadata["world"] = setup.true.describe()
@@ -131,3 +136,20 @@ class Scenario:
             "%s: %d steps in %.2f s", self.name, len(result), result.metadata["wall_time_s"]
         )
         return result
+
+    def _warn_of_pulls(self, plant: Plant) -> None:
+        """Warn, before the run, where the desired force would need the surface to pull (a
+        contact that can let go cannot: the tool will leave it)."""
+        side = float(getattr(plant, "side", 1.0))
+        steps = max(2, round(self.t_end / max(self.dt, 1e-3)) + 1)
+        times = np.linspace(0.0, self.t_end, min(steps, 2001))
+        pulls = [t for t in times if side * float(self.controller.reference.at(t).lam[0]) > 0.0]
+        if pulls:
+            logger.warning(
+                "%s: the desired force pulls the tool (λ_d of the side that only pushes) over "
+                "%.0f %% of the run, from t = %.3g s: a surface that can let go cannot pull, so "
+                "the tool will lift off there",
+                self.name,
+                100.0 * len(pulls) / len(times),
+                pulls[0],
+            )

@@ -77,6 +77,7 @@ from hybridctl.scenarios.schema import (
     validate_spec,
 )
 from hybridctl.task_reference import TaskSpaceReference, circle_path, line_path
+from hybridctl.world.sign import tool_sides
 from hybridctl.world.spec import World
 
 if sys.version_info >= (3, 11):
@@ -247,6 +248,10 @@ def build_scenario(
             "sensor": sensor_kind,
         },
         world=None if spec.get("world") is None else World.from_table(spec["world"]),
+        sides=tool_sides(
+            constraint,
+            np.asarray(spec["reference"].get("posture", constraint.robot.neutral()), dtype=float),
+        ),
     )
 
 

@@ -175,7 +175,8 @@ class RunFields(NamedTuple):
     """v⁺ of the last step (for the divergence message)."""
     settings: np.ndarray
     """(dt [s], velocity limit, force limit, |Φ| tolerance, |J_Φ v| tolerance, correct (0/1),
-    control period [steps], delay (0/1), actuators (0/1))."""
+    control period [steps], delay (0/1), actuators (0/1), one-sided contact (0/1), its
+    restitution e, its side s)."""
 
 
 structref.define_proxy(Run, RunType, list(RunFields._fields))
@@ -235,6 +236,56 @@ def _log_impulse(run: Any, k: int, impulse: np.ndarray) -> None:
 
 
 @njit(cache=True)
+def _stop_normal_velocity(run: Any, k: int, M_inv: np.ndarray, J: np.ndarray) -> bool:
+    """The correcting impulse along the step's normals: J_Φ v⁺ = 0 (bilateral), or for a
+    one-sided contact δ̇⁺ = −e δ̇ where the tool approaches (δ̇ > 0), nothing where it leaves.
+    Returns whether v changed."""
+    settings, v = run.settings, run.v
+    scale = 1.0
+    if settings[9] > 0.0:
+        if -settings[11] * (J[0] @ v) <= 0.0:
+            return False
+        scale += settings[10]
+    v_stop, impulse = impulse_projection(M_inv, J, run.J_step, v, 1e-12)
+    if scale == 1.0:
+        v[:] = v_stop
+    else:
+        for i in range(v.shape[0]):
+            v[i] += scale * (v_stop[i] - v[i])
+    _log_impulse(run, k, scale * impulse)
+    return True
+
+
+@njit(cache=True)
+def _needs_correction(run: Any, phi: np.ndarray, J: np.ndarray) -> int:
+    """What the state the step reached needs: :data:`NEEDS_POSITION_CORRECTION` where q left
+    the constraint (a one-sided contact: went inside the surface), :data:`NEEDS_REFRESH` where
+    only the normal velocity did (one-sided: the tool on the surface moves into it), else 0."""
+    settings, v = run.settings, run.v
+    position_tolerance, velocity_tolerance = settings[3], settings[4]
+    if settings[9] > 0.0:
+        side = settings[11]
+        penetration, rate = -side * phi[0], -side * (J[0] @ v)
+        if penetration > position_tolerance:
+            return NEEDS_POSITION_CORRECTION
+        if penetration > -position_tolerance and rate > velocity_tolerance:
+            return NEEDS_REFRESH
+        return 0
+    phi2 = 0.0
+    for i in range(phi.shape[0]):
+        phi2 += phi[i] * phi[i]
+    normal = J @ v
+    normal2 = 0.0
+    for i in range(normal.shape[0]):
+        normal2 += normal[i] * normal[i]
+    if phi2 > position_tolerance * position_tolerance:
+        return NEEDS_POSITION_CORRECTION
+    if normal2 > velocity_tolerance * velocity_tolerance:
+        return NEEDS_REFRESH
+    return 0
+
+
+@njit(cache=True)
 def settle(
     run: Any,
     k: int,
@@ -253,21 +304,11 @@ def settle(
     _evaluate_model(model, run.v, M_upper, M_inv, bias, placement, J6, acceleration, velocity)
     settings = run.settings
     if check and settings[5] > 0.0:
-        phi, J, v = model.phi, model.J, run.v
-        phi2 = 0.0
-        for i in range(phi.shape[0]):
-            phi2 += phi[i] * phi[i]
-        normal = J @ v
-        normal2 = 0.0
-        for i in range(normal.shape[0]):
-            normal2 += normal[i] * normal[i]
-        if phi2 > settings[3] * settings[3]:
-            return NEEDS_POSITION_CORRECTION
-        if normal2 > settings[4] * settings[4]:
-            v_new, impulse = impulse_projection(model.M_inv, J, run.J_step, v, 1e-12)
-            v[:] = v_new
-            _log_impulse(run, k, impulse)
-            return NEEDS_REFRESH
+        needs = _needs_correction(run, model.phi, model.J)
+        if needs == NEEDS_POSITION_CORRECTION:
+            return needs
+        if needs == NEEDS_REFRESH and _stop_normal_velocity(run, k, model.M_inv, model.J):
+            return needs
     return _update_basis(model)
 
 
@@ -304,9 +345,7 @@ def correction_step(
         )
         phi, J, _ = surface_terms(geometry.kinds, geometry.params, x, Jx, zeros[:3], np.zeros(nv))
     if np.abs(phi).max() <= settings[3]:
-        v_new, impulse = impulse_projection(model.M_inv, J, run.J_step, v, 1e-12)
-        v[:] = v_new
-        _log_impulse(run, k, impulse)
+        _stop_normal_velocity(run, k, model.M_inv, J)
         return CORRECTED
     if not may_step:
         return OUT_OF_STEPS

@@ -217,6 +217,9 @@ class CompiledStepper(Stepper):
                 float(setup.control_period),
                 float(setup.timing.delay),
                 0.0 if setup.actuators is None else 1.0,
+                1.0 if plant_form.one_sided.active else 0.0,
+                plant_form.one_sided.restitution,
+                plant_form.one_sided.side,
             ]
         )
         actuators = (

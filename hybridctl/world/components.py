@@ -11,10 +11,12 @@ import numpy as np
 from constraints import SurfaceConstraint
 from hybridctl.plant.actuators import Actuators
 from hybridctl.plant.base import Plant
+from hybridctl.plant.contact import ContactPlant
 from hybridctl.plant.sensors import ForceSensor, IdealForceSensor, SampledForceSensor
 from hybridctl.simulation.timing import ControlTiming
 from hybridctl.world.errors import WorldError
 from hybridctl.world.realise import TrueWorld, realise
+from hybridctl.world.sign import tool_sides
 from hybridctl.world.spec import World
 
 __all__ = ["WorldRun", "world_from_option", "world_run"]
@@ -50,15 +52,12 @@ class WorldRun(NamedTuple):
 
 def _not_simulated(world: World) -> WorldError | None:
     """The first part of the world this simulation does not model yet, if any."""
-    if world.contact.model != "bilateral":
+    if world.contact.model == "bilateral" and world.contact.friction > 0:
         return WorldError(
-            "world.contact.model",
-            f"{world.contact.model!r}: unilateral and compliant contact are not yet simulated",
-            "only 'bilateral' (the rigid constraint) runs so far",
-        )
-    if world.contact.friction > 0:
-        return WorldError(
-            "world.contact.friction", "friction at the contact is not simulated yet", "give 0"
+            "world.contact.friction",
+            "friction on a bilateral constraint is not simulated (it would hold the tool on a "
+            "wall that also pulls)",
+            "give 0, or a contact that can let go (model = 'unilateral' or 'compliant')",
         )
     encoder = world.sensors.encoder
     if encoder.resolution is not None or encoder.noise > 0:
@@ -95,8 +94,41 @@ def _sensor(world: World, dt: float, control_period: int) -> ForceSensor:
     )
 
 
+def _true_plant(world: World, plant: Plant, true: TrueWorld, dt: float, sides: np.ndarray) -> Plant:
+    """The plant on the true arm and surfaces: the scenario's own plant for a bilateral
+    contact, else a :class:`~hybridctl.plant.contact.ContactPlant` of the world's contact."""
+    contact = world.contact
+    if contact.model == "bilateral":
+        return plant.on(true.constraint, true.friction)
+    if true.constraint.m != 1:
+        raise WorldError(
+            "world.contact.model",
+            f"{contact.model!r} contact on {true.constraint.m} surfaces is not simulated (the "
+            "surfaces could let go one at a time, which needs a complementarity solve)",
+            "'bilateral', or a scenario with one surface",
+        )
+    compliant = contact.model == "compliant"
+    return ContactPlant(
+        true.constraint,
+        float(sides[0]),
+        contact.law if compliant else "unilateral",
+        dt,
+        stiffness=contact.stiffness or 0.0,
+        damping=contact.damping or 0.0,
+        friction_coefficient=contact.friction,
+        restitution=contact.restitution,
+        friction=true.friction,
+        disturbance=plant.disturbance,
+    )
+
+
 def world_run(
-    world: World, plant: Plant, q0: np.ndarray, dt: float, folder: str | Path | None = None
+    world: World,
+    plant: Plant,
+    q0: np.ndarray,
+    dt: float,
+    folder: str | Path | None = None,
+    sides: np.ndarray | None = None,
 ) -> WorldRun:
     """The plant, start, sensor, timing and actuators of ``plant``'s scenario in ``world``.
 
@@ -106,6 +138,8 @@ def world_run(
         q0: the scenario's start on the nominal constraint (nq,).
         dt: the simulation step [s].
         folder: where ``plant.urdf`` is written (a run's output folder); temporary when None.
+        sides: the tool's side s_i = ±1 of each surface (:mod:`hybridctl.world.sign`), which a
+            contact that can let go pushes from; read at q0 when None (+1 on the surface).
 
     Raises:
         WorldError: a part of the world that is not simulated yet, or values the arm cannot take.
@@ -119,7 +153,9 @@ def world_run(
             "world", f"a {type(constraint).__name__} has no surfaces to move", "a surface scenario"
         )
     true = realise(world, constraint, folder, q=q0, friction=plant.friction)
-    true_plant = plant.on(true.constraint, true.friction)
+    true_plant = _true_plant(
+        world, plant, true, dt, tool_sides(constraint, q0) if sides is None else sides
+    )
     start = true.constraint.project(q0)
     timing = ControlTiming(
         rate=None if world.control.rate == "every-step" else float(world.control.rate),
