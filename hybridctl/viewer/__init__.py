@@ -33,6 +33,7 @@ _EXPORTS = {
     "WorkingArea": "framing",
     "contact_forces": "geometry",
     "frame_schedule": "replay",
+    "replay_constraints": "replay",
     "replay_directory": "replay",
     "working_area": "framing",
     "write_replay": "replay",

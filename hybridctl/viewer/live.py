@@ -15,17 +15,22 @@ import atexit
 import logging
 import time
 import webbrowser
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from types import TracebackType
 
 import numpy as np
 
-from constraints import Constraint
+from constraints import Constraint, Surface
 from hybridctl.exceptions import InvalidParameterError
 from hybridctl.result import SimulationResult
 from hybridctl.viewer.errors import ViewerError, ViewerStateError
 from hybridctl.viewer.framing import WorkingArea, working_area
-from hybridctl.viewer.replay import DEFAULT_FPS, frame_schedule, trail_samples
+from hybridctl.viewer.replay import (
+    DEFAULT_FPS,
+    frame_schedule,
+    replay_constraints,
+    trail_samples,
+)
 from hybridctl.viewer.scene import ConstraintScene
 from hybridctl.viewer.server import MeshcatServer, translate_timeouts
 from hybridctl.viewer.style import SceneStyle
@@ -77,6 +82,7 @@ class LiveViewer:
             self._server.close()
             raise
         self._scene: ConstraintScene | None = None
+        self._shown_for: Robot | Constraint | None = None
         self._closed = False
         atexit.register(self.close)
 
@@ -107,23 +113,33 @@ class LiveViewer:
         return bool(webbrowser.open(self.url, new=2))
 
     # -------------------------------------------------------------------------------- drawing
-    def show(self, target: Robot | Constraint, q: np.ndarray | None = None) -> None:
+    def show(
+        self,
+        target: Robot | Constraint,
+        q: np.ndarray | None = None,
+        *,
+        nominal_surfaces: Sequence[Surface] = (),
+    ) -> None:
         """Draw a robot (and its constraint's surfaces), replacing what was shown.
 
         Args:
             target: the robot, or a constraint on it.
             q: configuration(s) (nq,) or (K, nq) [rad] the camera frames and the arm is shown
                 at (the first); the neutral configuration if None.
+            nominal_surfaces: a run in a world's nominal surfaces, drawn beside the true ones
+                of ``target`` (:class:`ConstraintScene`).
         """
         self._check_open()
         timeout = self._server.response_timeout
         with translate_timeouts("drawing the scene", timeout):
             self._vis.delete()
-            scene = ConstraintScene(self._vis, target, self._style)
+            scene = ConstraintScene(
+                self._vis, target, self._style, nominal_surfaces=nominal_surfaces
+            )
             qs = None if q is None else np.atleast_2d(np.asarray(q, dtype=float))
             scene.frame(working_area(target, qs))
             scene.update(scene.robot.neutral() if qs is None else qs[0])
-        self._scene = scene
+        self._scene, self._shown_for = scene, target
 
     def display(
         self, q: np.ndarray, lam: np.ndarray | None = None, q_d: np.ndarray | None = None
@@ -169,12 +185,13 @@ class LiveViewer:
                 f"realtime_factor must be a finite positive number; got {realtime_factor!r}"
             )
         schedule = frame_schedule(result.t, fps, max_frames=max(2, len(result.t)))
-        if constraint is not None and (
-            self._scene is None or self._scene.constraint is not constraint
-        ):
-            self.show(constraint, result.q[schedule.indices])
+        if constraint is not None and (self._scene is None or self._shown_for is not constraint):
+            drawn, nominal = replay_constraints(result, constraint)  # a world's: the true one
+            self.show(drawn, result.q[schedule.indices], nominal_surfaces=nominal)
+            self._shown_for = constraint
         elif self._scene is None:
-            self.show(result.rebuild_constraint(), result.q[schedule.indices])
+            drawn, nominal = replay_constraints(result, result.rebuild_constraint())
+            self.show(drawn, result.q[schedule.indices], nominal_surfaces=nominal)
         scene = self._require_scene()
         if result.q.ndim != 2 or result.q.shape[1] != scene.robot.nq:
             raise ViewerError(
@@ -182,6 +199,7 @@ class LiveViewer:
                 f"'{scene.robot.name}', has nq = {scene.robot.nq}"
             )
         target = scene.robot if scene.constraint is None else scene.constraint
+        contact = np.asarray(result.in_contact, dtype=bool)
         t0 = float(result.t[0])
         shown = 0
         with translate_timeouts("playing the run", self._server.response_timeout):
@@ -199,7 +217,7 @@ class LiveViewer:
                 due = frame / schedule.fps / realtime_factor
                 if elapsed < due:
                     time.sleep(due - elapsed)
-                scene.update(result.q[k], result.lam[k], result.q_d[k])
+                scene.update(result.q[k], result.lam[k], result.q_d[k], in_contact=contact[k])
                 scene.show_trail(float(result.t[k]) - t0)
                 shown += 1
         if shown < len(schedule.indices):

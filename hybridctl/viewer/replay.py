@@ -29,7 +29,7 @@ from typing import NamedTuple
 import numpy as np
 from meshcat.animation import Animation
 
-from constraints import Constraint
+from constraints import Constraint, Surface, SurfaceConstraint
 from hybridctl.exceptions import InvalidParameterError, OutputError
 from hybridctl.result import SimulationResult
 from hybridctl.viewer.errors import ViewerError
@@ -37,8 +37,16 @@ from hybridctl.viewer.framing import working_area
 from hybridctl.viewer.scene import ConstraintScene
 from hybridctl.viewer.server import MeshcatServer, translate_timeouts
 from hybridctl.viewer.style import SceneStyle
+from robots.exceptions import HybridControlError
 
-__all__ = ["FrameSchedule", "frame_schedule", "replay_directory", "trail_samples", "write_replay"]
+__all__ = [
+    "FrameSchedule",
+    "frame_schedule",
+    "replay_constraints",
+    "replay_directory",
+    "trail_samples",
+    "write_replay",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -158,6 +166,9 @@ def write_replay(
     (revealed as the arm passes), the desired point x(q_d) and the contact force −λ ∇φ as an
     arrow, animated at ``fps`` frames per second of simulated time (see :func:`frame_schedule`).
     It plays once on opening; meshcat's "Animations" panel has play, pause and a time scrubber.
+    A run in a world is drawn in its true world (:func:`replay_constraints`): the true arm and
+    surfaces, the nominal surfaces beside them, and the tool marked by contact (green on the
+    surface; orange off it, joined to the surface by a segment).
 
     Args:
         result: the run (t, q, q_d, lam are used).
@@ -182,6 +193,7 @@ def write_replay(
         InvalidParameterError: bad fps or max_frames.
         ServerStartError, ServerNotResponding: the private meshcat server failed.
     """
+    constraint, nominal_surfaces = replay_constraints(result, constraint)
     robot = constraint.robot
     if result.q.ndim != 2 or result.q.shape[1] != robot.nq:
         raise ViewerError(
@@ -201,18 +213,21 @@ def write_replay(
     with contextlib.nullcontext(server) if server is not None else MeshcatServer() as server:
         vis = server.connect()
         with translate_timeouts("drawing the replay", server.response_timeout):
-            scene = ConstraintScene(vis, constraint, style)
+            scene = ConstraintScene(vis, constraint, style, nominal_surfaces=nominal_surfaces)
             scene.frame(area)
             scene.set_trail_through(result.q[trail], result.t[trail] - t0)
             # The static scene must already be frame 0: see the module docstring.
             first = int(schedule.indices[0])
-            scene.update(result.q[first], result.lam[first], result.q_d[first])
+            contact = np.asarray(result.in_contact, dtype=bool)
+            scene.update(
+                result.q[first], result.lam[first], result.q_d[first], in_contact=contact[first]
+            )
             scene.show_trail(0.0)
             animation = Animation(default_framerate=schedule.fps)
             scene.restart_trail()
             for frame, k in enumerate(schedule.indices):
                 sink = animation.at_frame(vis, frame)
-                scene.update(result.q[k], result.lam[k], result.q_d[k], sink)
+                scene.update(result.q[k], result.lam[k], result.q_d[k], sink, contact[k])
                 scene.show_trail(float(result.t[k]) - t0, sink)
             dropped = _compact(animation)
             vis.set_animation(animation, play=True, repetitions=1)
@@ -234,6 +249,41 @@ def write_replay(
         path.stat().st_size / 1e6,
     )
     return path
+
+
+def replay_constraints(
+    result: SimulationResult, constraint: Constraint
+) -> tuple[Constraint, tuple[Surface, ...]]:
+    """The constraint a replay draws and the nominal surfaces it draws beside it.
+
+    For a run in a world (:attr:`SimulationResult.had_world`), the plant's constraint rebuilt
+    from the metadata (true arm from ``robot``, i.e. ``plant.urdf``, and true surfaces from
+    ``constraint``) and the nominal surfaces: those of ``constraint`` where they differ from
+    the true ones, else the metadata's ``nominal_constraint``. Otherwise (or where the true
+    constraint cannot be rebuilt: a user's implicit surface, a ``plant.urdf`` no longer there;
+    a warning says so) ``constraint`` and none.
+    """
+    if not result.had_world:
+        return constraint, ()
+    try:
+        true = result.rebuild_constraint()
+    except (KeyError, TypeError, OSError, HybridControlError) as error:
+        logger.warning("the replay shows the nominal world, the true one not rebuilt: %s", error)
+        return constraint, ()
+    if not isinstance(true, SurfaceConstraint):
+        return constraint, ()
+    given = constraint.surfaces if isinstance(constraint, SurfaceConstraint) else ()
+    if given and [s.describe() for s in given] != [s.describe() for s in true.surfaces]:
+        return true, tuple(given)
+    try:
+        nominal = result.rebuild_nominal_constraint(true.robot)
+    except (KeyError, TypeError, HybridControlError) as error:
+        logger.warning("the replay draws no nominal surface: %s", error)
+        return true, ()
+    surfaces = nominal.surfaces if isinstance(nominal, SurfaceConstraint) else ()
+    if [s.describe() for s in surfaces] == [s.describe() for s in true.surfaces]:
+        return true, ()
+    return true, tuple(surfaces)
 
 
 def replay_directory(directory: str | Path, output: str | Path | None = None) -> Path:

@@ -8,7 +8,14 @@ Everything is drawn under the visualizer's root (``/meshcat``), in world coordin
 ``/meshcat/trail/<k>``             piece k of the path of the constrained point (a line)
 ``/meshcat/target``                the desired constrained point x(q_d), a small sphere
 ``/meshcat/force/<i>/shaft|head``  the contact force of surface i, an arrow (cylinder + cone)
+``/meshcat/nominal_surfaces/<i>``  a run in a world: nominal surface i, beside the true one
+``/meshcat/tool/contact|free``     a run in a world: the tool point, one sphere shown at a time
+                                   (on the surface, or off it)
+``/meshcat/gap``                   a run in a world, off the surface: the tool to its projection
 =================================  ==============================================================
+
+In a run in a world (:mod:`hybridctl.world`) the scene's constraint is the plant's: the true arm
+and surfaces; the nominal surfaces, which the controller believes, are drawn beside them.
 
 The shapes come from :mod:`hybridctl.viewer.geometry`, the camera from
 :mod:`hybridctl.viewer.framing`, colours and sizes from :class:`~hybridctl.viewer.style.SceneStyle`.
@@ -18,6 +25,7 @@ from __future__ import annotations
 
 import itertools
 import logging
+from collections.abc import Sequence
 from typing import Any
 
 import meshcat
@@ -33,6 +41,7 @@ from hybridctl.viewer.geometry import (
     Placement,
     arrow_placements,
     contact_forces,
+    rotation_taking,
     surface_geometry,
 )
 from hybridctl.viewer.style import SceneStyle
@@ -47,6 +56,9 @@ SURFACES_NODE = "surfaces"
 TRAIL_NODE = "trail"
 TARGET_NODE = "target"
 FORCE_NODE = "force"
+NOMINAL_SURFACES_NODE = "nominal_surfaces"
+TOOL_NODE = "tool"
+GAP_NODE = "gap"
 
 Sink = Any
 """Where commands go: the live ``meshcat.Visualizer``, or an ``AnimationFrameVisualizer`` (a
@@ -108,12 +120,21 @@ class ConstraintScene:
     Args:
         vis: the root visualizer (path ``/meshcat``), typically freshly cleared.
         target: a robot, or a constraint on a robot (a :class:`SurfaceConstraint` brings its
-            surfaces, constrained point and contact forces).
+            surfaces, constrained point and contact forces); for a run in a world, the plant's
+            (true arm and surfaces).
         style: colours and sizes.
+        nominal_surfaces: for a run in a world, the nominal surfaces (the controller's), drawn
+            beside the true ones; with them the scene also marks the tool point, by whether it
+            touches the surface (:meth:`update`'s ``in_contact``).
     """
 
     def __init__(
-        self, vis: meshcat.Visualizer, target: Robot | Constraint, style: SceneStyle | None = None
+        self,
+        vis: meshcat.Visualizer,
+        target: Robot | Constraint,
+        style: SceneStyle | None = None,
+        *,
+        nominal_surfaces: Sequence[Surface] = (),
     ) -> None:
         self.vis = vis
         self.style = SceneStyle() if style is None else style
@@ -122,6 +143,7 @@ class ConstraintScene:
         self.surfaces: tuple[Surface, ...] = (
             target.surfaces if isinstance(target, SurfaceConstraint) else ()
         )
+        self.nominal_surfaces: tuple[Surface, ...] = tuple(nominal_surfaces)
         self.area: WorkingArea | None = None
         self._viz = MeshcatVisualizer(self.robot.model, None, self.robot.visual_model)
         self._viz.initViewer(viewer=vis)
@@ -140,8 +162,25 @@ class ConstraintScene:
             node = self.vis[f"{SURFACES_NODE}/{index}"]
             node.set_object(drawn.geometry, _material(style.surface_color, style.surface_opacity))
             _place(node, drawn.placement)
+        self.vis[NOMINAL_SURFACES_NODE].delete()
+        for index, surface in enumerate(self.nominal_surfaces):
+            drawn = surface_geometry(surface, area, style)
+            node = self.vis[f"{NOMINAL_SURFACES_NODE}/{index}"]
+            node.set_object(
+                drawn.geometry,
+                _material(style.nominal_surface_color, style.nominal_surface_opacity),
+            )
+            _place(node, drawn.placement)
         _, _, target_radius = style.sizes(area.radius)
         self.vis[TARGET_NODE].set_object(mg.Sphere(target_radius), _material(style.target_color))
+        self.vis[TOOL_NODE].delete()
+        self.vis[GAP_NODE].delete()
+        if self.marks_contact:
+            for name, color in (("contact", style.contact_color), ("free", style.free_color)):
+                self.vis[f"{TOOL_NODE}/{name}"].set_object(
+                    mg.Sphere(0.8 * target_radius), _material(color)
+                )
+            self.vis[GAP_NODE].set_object(mg.Cylinder(1.0, 1.0), _material(style.free_color))
         self.vis[FORCE_NODE].delete()
         if isinstance(self.constraint, SurfaceConstraint):
             for index in range(len(self.surfaces)):
@@ -215,6 +254,12 @@ class ConstraintScene:
         self._trail_shown = shown
 
     # ---------------------------------------------------------------------------- updates
+    @property
+    def marks_contact(self) -> bool:
+        """True when the scene marks the tool point by contact (a run in a world: nominal
+        surfaces were given, beside a surface constraint)."""
+        return bool(self.nominal_surfaces) and isinstance(self.constraint, SurfaceConstraint)
+
     def point(self, q: np.ndarray) -> np.ndarray:
         """The constrained point x(q) (3,) [m]; the end effector when there is no surface."""
         if isinstance(self.constraint, SurfaceConstraint):
@@ -227,6 +272,7 @@ class ConstraintScene:
         lam: np.ndarray | None = None,
         q_d: np.ndarray | None = None,
         sink: AnimationFrameVisualizer | None = None,
+        in_contact: bool = True,
     ) -> None:
         """Move the robot to q, the target to x(q_d), and the force arrows to f = −λ ∇φ.
 
@@ -235,6 +281,9 @@ class ConstraintScene:
             lam: constraint force (m,) [N]; arrows are hidden when None or non-finite.
             q_d: desired configuration (nq,) [rad]; the target is hidden when None or NaN.
             sink: an ``AnimationFrameVisualizer`` to record into; the live visualizer if None.
+            in_contact: whether the surface touches the tool (:attr:`marks_contact` scenes:
+                the tool marker takes the contact or the free colour, and off the surface a
+                segment joins the tool to its projection on the nearest true surface).
 
         Raises:
             ViewerStateError: :meth:`frame` was not called first (arrows need a size).
@@ -275,3 +324,29 @@ class ConstraintScene:
                 shaft, head = arrow_placements(contact, self.style, self.area)
                 _place(target_sink[f"{FORCE_NODE}/{index}/shaft"], shaft)
                 _place(target_sink[f"{FORCE_NODE}/{index}/head"], head)
+            if self.marks_contact:
+                self._mark_contact(target_sink, self.constraint.point(q), bool(in_contact))
+
+    def _mark_contact(self, sink: Sink, x: np.ndarray, in_contact: bool) -> None:
+        """The tool marker at x, in its contact or free colour, and the gap segment from x to
+        its projection on the nearest surface (hidden in contact)."""
+        from hybridctl.result import carried_onto
+
+        here = Placement(x, np.eye(3), np.ones(3))
+        for name, shown in (("contact", in_contact), ("free", not in_contact)):
+            node = sink[f"{TOOL_NODE}/{name}"]
+            _place(node, here)
+            _set_visible(node, shown)
+        gap = sink[GAP_NODE]
+        feet = [carried_onto((surface,), x) for surface in self.surfaces]
+        foot = min(feet, key=lambda point: float(np.linalg.norm(point - x)))
+        length = float(np.linalg.norm(foot - x))
+        if in_contact or length < 1e-9 or self.area is None:
+            _place(gap, Placement(x, np.eye(3), np.full(3, 1e-6)))
+            _set_visible(gap, False)
+            return
+        _, radius, _ = self.style.sizes(self.area.radius)
+        rotation = rotation_taking(np.array([0.0, 1.0, 0.0]), (foot - x) / length)
+        scale = np.array([0.5 * radius, length, 0.5 * radius])
+        _place(gap, Placement(0.5 * (x + foot), rotation, scale))
+        _set_visible(gap, True)

@@ -36,6 +36,10 @@ class SceneStyle:
         trail_pieces: pieces the trail is cut into (each appears once the arm has passed it).
         surface_color, surface_opacity: colour (0xRRGGBB) and opacity in (0, 1] of surfaces.
         trail_color, target_color, force_color: colours (0xRRGGBB).
+        nominal_surface_color, nominal_surface_opacity: the nominal surfaces of a run in a
+            world, drawn beside the true ones.
+        contact_color, free_color: the tool marker of a run in a world, touching the surface
+            and off it (with a line of ``free_color`` to its projection on the surface).
         view_direction: direction from the working area's centre to the camera (3,); None:
             chosen by :func:`view_direction`.
         background: RGB colours in [0, 1] at the top and bottom of the background gradient
@@ -56,6 +60,10 @@ class SceneStyle:
     trail_color: int = 0xC2185B
     target_color: int = 0x2E7D32
     force_color: int = 0xE53935
+    nominal_surface_color: int = 0xFFB300
+    nominal_surface_opacity: float = 0.18
+    contact_color: int = 0x2E7D32
+    free_color: int = 0xFF6F00
     view_direction: tuple[float, float, float] | None = None
     background: tuple[tuple[float, float, float], tuple[float, float, float]] = (
         (0.98, 0.98, 0.98),
@@ -80,10 +88,11 @@ class SceneStyle:
             "cylinder_length",
         ):
             _check_positive(getattr(self, name), name)
-        if not 0.0 < self.surface_opacity <= 1.0:
-            raise InvalidParameterError(
-                f"SceneStyle.surface_opacity must be in (0, 1]; got {self.surface_opacity!r}"
-            )
+        for name in ("surface_opacity", "nominal_surface_opacity"):
+            if not 0.0 < getattr(self, name) <= 1.0:
+                raise InvalidParameterError(
+                    f"SceneStyle.{name} must be in (0, 1]; got {getattr(self, name)!r}"
+                )
         for name in ("implicit_resolution", "trail_pieces"):
             value = getattr(self, name)
             if not isinstance(value, int) or value < 2:
