@@ -690,7 +690,7 @@ def _run_into(folder: OutputFolder, run: _Run) -> tuple[SimulationResult, list[C
     out, scenario, replay = folder.path, run.scenario, run.replay
     if "fork" not in multiprocessing.get_all_start_methods():
         result = _simulate(run)
-        claims = scenario.claims(result)
+        claims = report.run_claims(scenario, result)
         folder.begin()
         files = _write_plant_models(scenario, result, out)
         files += _write_all(scenario, result.decimated(run.log_every), claims, out, replay)
@@ -717,7 +717,7 @@ def _run_into(folder: OutputFolder, run: _Run) -> tuple[SimulationResult, list[C
         files = _write_plant_models(scenario, result, out)
         result.decimated(run.log_every).save(out)
         go.set()
-        claims = scenario.claims(result)
+        claims = report.run_claims(scenario, result)
         files += [out / "result.npz", out / "metadata.json", _write_metrics(result, claims, out)]
         drawn = _collect(workers, results)
         files += [path for kind in kinds for path in drawn[kind]]

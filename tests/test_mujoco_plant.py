@@ -337,6 +337,7 @@ def test_refusals_name_what_is_wrong():
     with pytest.raises(MujocoModelError, match="no MuJoCo form"):
         MujocoPlant(wall, friction=lambda v: v)  # type: ignore[arg-type]
     rigid = RigidPlant(wall)
+    from hybridctl.plant.encoders import Encoders
     from hybridctl.simulation.log import SimulationLog
     from hybridctl.simulation.loop import RunSetup
     from hybridctl.simulation.timing import ControlTiming
@@ -357,6 +358,7 @@ def test_refusals_name_what_is_wrong():
         ControlTiming(),
         1,
         None,
+        Encoders(),
     )
     log = SimulationLog.allocate(2, 2, 2, 1)
     with pytest.raises(InvalidParameterError, match="MujocoPlant"):

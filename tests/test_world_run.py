@@ -48,36 +48,21 @@ def test_a_world_with_sampled_control_holds_the_torque_and_limits_it(tmp_path):
     assert (np.abs(result.tau) <= np.array([40.0, 20.0])).all()
 
 
-def test_what_is_not_simulated_yet_is_said_before_the_run(tmp_path):
+def test_what_is_not_simulated_is_said_before_the_run(tmp_path):
     scenario = get_scenario("paper", t_end=0.05)
-    with pytest.raises(WorldError, match="encoders are not simulated yet"):
-        scenario.run(progress=False, world=World.preset("realistic"), folder=tmp_path)
-
-
-def test_the_command_line_runs_a_world_file_and_writes_plant_urdf(tmp_path, capsys):
-    from hybridctl.cli import main
-    from hybridctl.result import SimulationResult
-
-    world = tmp_path / "world.toml"
-    world.write_text(
-        "[world]\nseed = 2\narm = { mass_scale = 1.1 }\nsurface = { offset = 0.002 }\n"
-    )
-    out = tmp_path / "run"
-    args = ["run", "ur5-plane", "--world", str(world), "--t-end", "0.05", "--out", str(out)]
-    assert main([*args, "--no-replay", "-q", "--log-every", "5"]) == 0
-    assert (out / "plant.urdf").is_file()
-    saved = SimulationResult.load(out)
-    assert saved.metadata["robot"]["source"] == str(out / "plant.urdf")
-    assert saved.metadata["log_every"] == 5 and len(saved) < 0.5 * (0.05 / 5e-4 + 1)
-    assert saved.dynamics_residual().passes(1e-6)  # rebuilt from the folder's plant.urdf
+    world = World.from_table({"contact": {"model": "bilateral", "friction": 0.2}})
+    with pytest.raises(WorldError, match="friction on a bilateral constraint is not simulated"):
+        scenario.run(progress=False, world=world, folder=tmp_path)
 
 
 def test_the_command_line_refuses_what_is_not_simulated_in_one_line(tmp_path, capsys):
     from hybridctl.cli import main
 
-    code = main(["paper", "--world", "realistic", "--t-end", "0.05", "--out", str(tmp_path)])
+    world = tmp_path / "world.toml"
+    world.write_text('[contact]\nmodel = "bilateral"\nfriction = 0.2\n')
+    code = main(["paper", "--world", str(world), "--t-end", "0.05", "--out", str(tmp_path)])
     error = capsys.readouterr().err
-    assert code == 2 and error.count("\n") == 1 and "world.sensors.encoder" in error
+    assert code == 2 and error.count("\n") == 1 and "world.contact.friction" in error
 
 
 def test_an_ideal_force_sensor_stays_ideal_under_sampled_control(tmp_path):

@@ -130,7 +130,6 @@ class Plant(ABC):
         info = constraint.nullspace_info(q, terms.J)
         m, nv = constraint.m, self.robot.nv
         T = command.force_feedback
-        has_point = terms.point_jacobian is not None
         return (
             PlantInputs(
                 terms.M,
@@ -149,8 +148,8 @@ class Plant(ABC):
                 lam_measured is None,
                 self.friction(v),
                 np.asarray(self.disturbance(t), dtype=float),
-                terms.point_jacobian if has_point else np.zeros((3, nv)),
-                terms.normals if has_point else np.zeros((m, 3)),
+                np.zeros((3, nv)) if terms.point_jacobian is None else terms.point_jacobian,
+                np.zeros((m, 3)) if terms.normals is None else terms.normals,
             ),
             info.sigma_min,
             bool(info.rank_deficient),
@@ -194,6 +193,10 @@ class Plant(ABC):
             lam_measured: the force the controller's feedback uses; None for the ideal sensor,
                 in which case the command's force feedback and λ are solved together.
         """
+
+    def check_step(self, dt: float, integrator: str) -> None:  # noqa: B027 - any step by default
+        """Refuse a step or an integrator this plant cannot take (before the run); any by
+        default."""
 
     def on(self, constraint: Constraint, friction: JointFriction | None) -> Plant:
         """The same plant (same settings and disturbance) holding another arm on another

@@ -315,6 +315,20 @@ class ContactPlant(Plant):
         response = contact_response(self._dynamics(), inputs)
         return self.evaluation(inputs, response, sigma_min, rank_deficient)
 
+    def check_step(self, dt: float, integrator: str) -> None:
+        """The contact's forces are set-valued (a contact that starts and stops, friction that
+        sticks): refuse RK4, and a step other than the friction impulse's."""
+        if integrator != "semi-implicit-euler":
+            raise InvalidParameterError(
+                f"a contact that can let go is stepped by semi-implicit Euler; got integrator "
+                f"{integrator!r}"
+            )
+        if self.friction_coefficient > 0 and abs(dt - self.dt) > 1e-12 * self.dt:
+            raise InvalidParameterError(
+                f"this contact's friction is built for dt = {self.dt:g} s; the run has "
+                f"dt = {dt:g} s (build the plant with the run's step)"
+            )
+
     def on(self, constraint: Constraint, friction: JointFriction | None) -> ContactPlant:
         return ContactPlant(
             constraint,

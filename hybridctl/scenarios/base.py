@@ -18,6 +18,7 @@ from hybridctl.plant.sensors import ForceSensor
 from hybridctl.result import SimulationResult
 from hybridctl.simulation import simulate
 from hybridctl.world.components import world_run
+from hybridctl.world.sign import tool_sides
 from hybridctl.world.spec import World
 
 __all__ = ["Claim", "Scenario"]
@@ -104,7 +105,7 @@ class Scenario:
         """
         start = time.perf_counter()
         plant, q0, sensor = self.plant, self.q0, self.sensor
-        control = actuators = None
+        control = actuators = encoders = None
         metadata: dict[str, Any] = {"scenario": self.name, "settings": self.settings}
         world = self.world if world is None else world
         if world is not None and world != World.preset("nominal"):
@@ -112,8 +113,11 @@ class Scenario:
             if world.contact.model != "bilateral":
                 self._warn_of_pulls(setup.plant)
             plant, q0, sensor = setup.plant, setup.q0, setup.sensor
-            control, actuators = setup.control, setup.actuators
+            control, actuators, encoders = setup.control, setup.actuators, setup.encoders
             metadata["world"] = setup.true.describe()
+            metadata["contact_sides"] = (
+                tool_sides(self.constraint, self.q0) if self.sides is None else self.sides
+            ).tolist()
             metadata["nominal_robot"] = self.constraint.robot.describe()
             metadata["nominal_constraint"] = self.constraint.describe()
         result = simulate(
@@ -130,6 +134,7 @@ class Scenario:
             observer=observer,
             control=control,
             actuators=actuators,
+            encoders=encoders,
         )
         result.metadata["wall_time_s"] = time.perf_counter() - start
         logger.info(

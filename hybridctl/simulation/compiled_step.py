@@ -17,8 +17,9 @@ call (:func:`settle_and_advance`) where the controller shares the plant's model.
    in Python (:meth:`hybridctl.plant.Plant.correct`) where the position has; then the tangent
    basis of the state the next step starts from.
 3. Where the controller's model is not the plant's (another constraint object, another robot of
-   the same joint structure), its own terms and basis at the measured state:
-   :func:`settle_controller_model`.
+   the same joint structure, or encoders between the two), at each control instant: the
+   encoders' reading (:func:`measure_joints`), then its own terms and basis at the measured
+   state (:func:`settle_controller_model`).
 
 The arithmetic is the object API's: the same kernels, called from here.
 """
@@ -42,6 +43,7 @@ from constraints.kernels import tangent_basis as basis_kernel
 from constraints.linalg import damped_minimum_norm, impulse_projection, mv
 from hybridctl.kernels import LawInputs, PlantInputs, law_command, plant_response
 from hybridctl.plant.actuators import actuate
+from hybridctl.plant.encoders import read_encoders
 from hybridctl.plant.friction import joint_friction
 from hybridctl.plant.sensors import sensor_sample
 from hybridctl.references import ReferenceTable
@@ -163,6 +165,12 @@ class RunFields(NamedTuple):
     """The state's configuration, updated in place."""
     v: np.ndarray
     """Its velocity, updated in place."""
+    encoders: Any
+    """The joint encoders (:class:`~hybridctl.plant.encoders.EncoderState`)."""
+    q_measured: np.ndarray
+    """The configuration the controller read at the last control instant (nq,)."""
+    v_measured: np.ndarray
+    """The velocity it read (nv,) [rad/s]."""
     J_step: np.ndarray
     """J_Φ of the last step (the normals of a correcting impulse)."""
     normals_step: np.ndarray
@@ -375,10 +383,19 @@ def settle_controller_model(
     acceleration: np.ndarray,
     velocity: np.ndarray,
 ) -> int:
-    """The controller's own model at the measured state (where it is not the plant's)."""
+    """The controller's own model at the measured state (where it is not the plant's), after
+    :func:`measure_joints`."""
     model = run.controller_model
-    _evaluate_model(model, run.v, M_upper, M_inv, bias, placement, J6, acceleration, velocity)
+    _evaluate_model(
+        model, run.v_measured, M_upper, M_inv, bias, placement, J6, acceleration, velocity
+    )
     return _update_basis(model)
+
+
+@njit(cache=True)
+def measure_joints(run: Any) -> None:
+    """The encoders' reading of the state (q_measured, v_measured) at a control instant."""
+    read_encoders(run.encoders, run.joints, run.q, run.v, run.q_measured, run.v_measured)
 
 
 @njit(cache=True)
@@ -399,11 +416,12 @@ def advance(run: Any, k: int, last: bool) -> int:
     t = k * dt
     rank_deficient = plant_model.status[1] > 0.5
     if k % int(settings[6]) == 0:
-        control = plant_model if run.shared_model else run.controller_model
+        shared = run.shared_model
+        control = plant_model if shared else run.controller_model
         inputs = LawInputs(
             t,
-            q,
-            v,
+            q if shared else run.q_measured,
+            v if shared else run.v_measured,
             measured,
             control.M,
             control.bias,

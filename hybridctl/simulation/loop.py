@@ -20,6 +20,7 @@ from hybridctl.exceptions import InitialStateError, InvalidParameterError
 from hybridctl.integrators import INTEGRATORS
 from hybridctl.plant.actuators import Actuators
 from hybridctl.plant.base import Plant
+from hybridctl.plant.encoders import Encoders
 from hybridctl.plant.friction import JointFriction
 from hybridctl.plant.sensors import ForceSensor, IdealForceSensor
 from hybridctl.references import ReferenceTable
@@ -71,6 +72,8 @@ class RunSetup(NamedTuple):
     """T_c in simulation steps."""
     actuators: Actuators | None
     """Torque limits and lag between the command and the joints (None: none)."""
+    encoders: Encoders
+    """The joint encoders the controller reads."""
 
 
 def _check_positive(value: float, name: str, unit: str) -> float:
@@ -146,6 +149,7 @@ def simulate(
     stepper: str = "auto",
     control: ControlTiming | None = None,
     actuators: Actuators | None = None,
+    encoders: Encoders | None = None,
 ) -> SimulationResult:
     """Run the closed loop from (q0, v0) for t ∈ [0, t_end] with a fixed step.
 
@@ -186,6 +190,8 @@ def simulate(
         actuators: torque limits and lag; none by default. They need a sampled sensor: the
             ideal sensor solves the force loop algebraically with the torque, which a limit or
             a lag would break.
+        encoders: the joint encoders the controller reads q and v through (quantised, noisy,
+            the velocity differentiated, :mod:`hybridctl.plant.encoders`); exact by default.
 
     Raises:
         InvalidParameterError: t_end or dt not a finite positive number (a string is not
@@ -208,6 +214,12 @@ def simulate(
     v = np.zeros(robot.nv) if v0 is None else robot.check_velocity(v0).copy()
     _check_step(plant, controller, q, dt, integrator)
     sensor = IdealForceSensor() if sensor is None else sensor
+    plant.check_step(dt, integrator)
+    if encoders is not None and not encoders.exact and robot.joint_layout() is None:
+        raise InvalidParameterError(
+            "quantised or noisy encoders read revolute, prismatic and continuous joints; "
+            f"'{robot.name}' has another kind of joint (use exact encoders)"
+        )
     _start_run(plant, controller, sensor, dt)
     if plant.kind == "rigid":
         _check_initial_state(constraint, q, v, constraint_tolerance)
@@ -239,6 +251,7 @@ def simulate(
         timing,
         period,
         actuators,
+        Encoders() if encoders is None else encoders,
     )
     check_run_gains(setup)  # control period and force loop vs the sensor's delay (warnings)
     chosen = _stepper(setup, log, n, stepper)
@@ -259,6 +272,7 @@ def simulate(
         "controller": controller.describe(),
         "control": timing.describe(dt),
         "actuators": None if actuators is None else actuators.describe(robot),
+        "encoders": None if encoders is None else encoders.describe(),
         "stepper": _stepper_name(chosen),
         **(metadata or {}),
     }

@@ -27,6 +27,7 @@ from hybridctl.controllers.base import Command, ControllerInput
 from hybridctl.exceptions import InvalidParameterError, SimulationDiverged
 from hybridctl.plant.actuators import actuate
 from hybridctl.plant.disturbance import sample_disturbance
+from hybridctl.plant.encoders import read_encoders
 from hybridctl.plant.mujoco import MujocoPlant, MujocoSelfCheck
 from hybridctl.simulation.divergence import is_runaway
 from hybridctl.simulation.log import SimulationLog, StepRecord
@@ -72,6 +73,10 @@ class MujocoStepper(Stepper):
             np.full(m, np.nan),
         )
         self._no_impulse = np.zeros(m)
+        self._layout: Any = plant.robot.joint_layout()
+        self._encoders = setup.encoders.state(
+            nv, setup.steps // setup.control_period + 1, setup.control_period * setup.dt
+        )
         self._check = [0, 0.0, 0.0, 0]  # steps, max qfrc, max efc, unconverged
         plant.last_check = None
         idle = Command(np.zeros(nv), None, None, None, None)
@@ -105,8 +110,12 @@ class MujocoStepper(Stepper):
         if k % setup.control_period == 0:  # a control instant: the command is held until the next
             measured = sensor.measure()
             force = self._lam_previous if measured is None else measured
+            q_read, v_read = q, v
+            if not setup.encoders.exact:
+                q_read, v_read = np.empty_like(q), np.empty_like(v)
+                read_encoders(self._encoders, self._layout, q, v, q_read, v_read)
             try:
-                command = setup.controller(t, ControllerInput(q, v, force))
+                command = setup.controller(t, ControllerInput(q_read, v_read, force))
             except SimulationDiverged:
                 return LAW_NOT_FINITE
             torque = command.applied_torque(force)

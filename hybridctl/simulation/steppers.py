@@ -26,6 +26,7 @@ from hybridctl.exceptions import SimulationDiverged
 from hybridctl.integrators import INTEGRATORS
 from hybridctl.plant.actuators import Actuators, actuate
 from hybridctl.plant.disturbance import sample_disturbance
+from hybridctl.plant.encoders import read_encoders
 from hybridctl.simulation import compiled_step
 from hybridctl.simulation.divergence import is_runaway
 from hybridctl.simulation.log import SimulationLog, StepRecord
@@ -40,6 +41,7 @@ _settle_and_advance: Any = compiled_step.settle_and_advance
 _advance: Any = compiled_step.advance
 _settle_controller_model: Any = compiled_step.settle_controller_model
 _correction_step: Any = compiled_step.correction_step
+_measure_joints: Any = compiled_step.measure_joints
 
 _NEEDS_CORRECTION = compiled_step.NEEDS_REFRESH | compiled_step.NEEDS_POSITION_CORRECTION
 _EVENT_MASK = compiled_step.EVENT_MASK
@@ -95,6 +97,10 @@ class ObjectStepper(Stepper):
         self._actuators = (
             None if setup.actuators is None else setup.actuators.state(robot, setup.dt)
         )
+        self._layout: Any = robot.joint_layout()
+        self._encoders = setup.encoders.state(
+            nv, setup.steps // setup.control_period + 1, setup.control_period * setup.dt
+        )
 
     @property
     def state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -111,8 +117,12 @@ class ObjectStepper(Stepper):
         if k % setup.control_period == 0:
             measured = sensor.measure()
             force = self._lam_previous if measured is None else measured
+            q_read, v_read = q, v
+            if not setup.encoders.exact:
+                q_read, v_read = np.empty_like(q), np.empty_like(v)
+                read_encoders(self._encoders, self._layout, q, v, q_read, v_read)
             try:
-                command = setup.controller(t, ControllerInput(q, v, force))
+                command = setup.controller(t, ControllerInput(q_read, v_read, force))
             except SimulationDiverged:
                 return LAW_NOT_FINITE
             if measured is not None:  # a sampled sensor: the torque is known at the instant
@@ -180,6 +190,7 @@ class CompiledStepper(Stepper):
         plant, controller = setup.plant, setup.controller
         law, plant_form, sensor_form, plant_geometry, controller_geometry = forms
         self._q, self._v = setup.q0.copy(), setup.v0.copy()
+        self._q_measured, self._v_measured = setup.q0.copy(), setup.v0.copy()
         robot = plant.robot
         self._plant_robot, self._plant_frame = robot, plant_geometry.frame_id
         self._plant_offset = bool(plant_geometry.has_offset)
@@ -189,14 +200,14 @@ class CompiledStepper(Stepper):
             plant.constraint.tangent.memory,
             robot.nv,
         )
-        shared = controller.constraint is plant.constraint
+        shared = controller.constraint is plant.constraint and setup.encoders.exact
         controller_model = None
         if not shared:
+            memory = controller.constraint.tangent.memory
+            if controller.constraint is plant.constraint:  # encoders: its own branch history
+                memory = type(memory)(*(np.copy(array) for array in memory))
             controller_model = compiled_step.model_state(
-                controller_geometry,
-                controller.constraint.tangent.layout(),
-                controller.constraint.tangent.memory,
-                robot.nv,
+                controller_geometry, controller.constraint.tangent.layout(), memory, robot.nv
             )
             self._controller_robot = controller.constraint.robot
             self._controller_frame = controller_geometry.frame_id
@@ -256,6 +267,13 @@ class CompiledStepper(Stepper):
                 log=log,
                 q=self._q,
                 v=self._v,
+                encoders=setup.encoders.state(
+                    robot.nv,
+                    setup.steps // setup.control_period + 1,
+                    setup.control_period * setup.dt,
+                ),
+                q_measured=self._q_measured,
+                v_measured=self._v_measured,
                 J_step=self._J_step,
                 normals_step=self._normals_step,
                 hold_independent=plant_form.hold_independent,
@@ -306,12 +324,14 @@ class CompiledStepper(Stepper):
             status = self._corrected(k, status, raw, last)
         if status & compiled_step.EVENT_MASK:
             self._report(self.setup.plant.constraint, self._plant_model, status)
-        raw = self._controller_robot.evaluate_point(
-            self._q, self._v, self._controller_frame, self._controller_offset
-        )
-        event = _settle_controller_model(run, *raw)
-        if event:
-            self._report(self.setup.controller.constraint, self._controller_model, event)
+        if k % self.setup.control_period == 0:
+            _measure_joints(run)
+            raw = self._controller_robot.evaluate_point(
+                self._q_measured, self._v_measured, self._controller_frame, self._controller_offset
+            )
+            event = _settle_controller_model(run, *raw)
+            if event:
+                self._report(self.setup.controller.constraint, self._controller_model, event)
         return _advance(run, k, last)
 
     def _correct_position(self, k: int, placement: np.ndarray, J6: np.ndarray) -> None:

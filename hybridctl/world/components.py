@@ -12,6 +12,7 @@ from constraints import SurfaceConstraint
 from hybridctl.plant.actuators import Actuators
 from hybridctl.plant.base import Plant
 from hybridctl.plant.contact import ContactPlant
+from hybridctl.plant.encoders import Encoders
 from hybridctl.plant.sensors import ForceSensor, IdealForceSensor, SampledForceSensor
 from hybridctl.simulation.timing import ControlTiming
 from hybridctl.world.errors import WorldError
@@ -46,6 +47,8 @@ class WorldRun(NamedTuple):
     """The control rate and delay."""
     actuators: Actuators | None
     """Torque limits and lag (None: none)."""
+    encoders: Encoders
+    """The joint encoders the controller reads."""
     true: TrueWorld
     """The realised world (``plant.urdf``, the values drawn)."""
 
@@ -58,13 +61,6 @@ def _not_simulated(world: World) -> WorldError | None:
             "friction on a bilateral constraint is not simulated (it would hold the tool on a "
             "wall that also pulls)",
             "give 0, or a contact that can let go (model = 'unilateral' or 'compliant')",
-        )
-    encoder = world.sensors.encoder
-    if encoder.resolution is not None or encoder.noise > 0:
-        return WorldError(
-            "world.sensors.encoder",
-            "quantised or noisy encoders are not simulated yet",
-            "leave resolution and noise unset",
         )
     return None
 
@@ -164,4 +160,8 @@ def world_run(
     period = timing.period(dt)
     limit, lag = true.torque_limit, world.actuators.lag
     actuators = None if limit is None and lag == 0 else Actuators(torque_limit=limit, lag=lag)
-    return WorldRun(true_plant, start, _sensor(world, dt, period), timing, actuators, true)
+    encoder = world.sensors.encoder
+    encoders = Encoders(encoder.resolution, encoder.noise, encoder.velocity_filter, world.seed)
+    return WorldRun(
+        true_plant, start, _sensor(world, dt, period), timing, actuators, encoders, true
+    )

@@ -12,7 +12,8 @@ the same instant), control every simulation step without delay, no torque limit,
 
 - control at 1 kHz (torque held between control instants), no computation delay;
 - force sensor sampled at 1 kHz with 1 sample of latency and 0.05 N of white noise (standard
-  deviation), no bias, no filter; encoders of 2¹⁷ = 131072 counts per turn (4.8e-5 rad);
+  deviation), no bias, no filter; encoders of 2¹⁷ = 131072 counts per turn (4.8e-5 rad), the
+  velocity differentiated from them and filtered with τ_v = 2 ms;
 - link masses scaled by factors drawn uniformly in [0.9, 1.1] (±10 %), one per link, with
   seed 0; inertias, centres of mass, lengths as in the URDF;
 - each surface 2 mm from its nominal place, along its normal ∇φ;
@@ -60,7 +61,7 @@ PRESETS: MappingProxyType[str, MappingProxyType[str, Any]] = MappingProxyType(
                 },
                 "actuators": {"torque_limit": "urdf", "lag": 0.0},
                 "sensors": {
-                    "encoder": {"resolution": 2**17, "noise": 0.0},
+                    "encoder": {"resolution": 2**17, "noise": 0.0, "velocity_filter": 0.002},
                     "force": {"rate": 1000.0, "latency": 1, "noise": 0.05},
                 },
                 "control": {"rate": 1000.0, "delay": 0},

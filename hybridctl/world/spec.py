@@ -10,7 +10,7 @@ A :class:`World` says how the real world differs from the model the controller b
     [world.surface]    offset [m], tilt [rad], tilt_axis (per surface)
     [world.contact]    model, restitution [-], stiffness [N/m], damping, law, friction μ [-]
     [world.actuators]  torque_limit [N·m] ("urdf", a number, a list, "none"), lag [s]
-    [world.sensors.encoder]  resolution [counts/turn], noise [rad]
+    [world.sensors.encoder]  resolution [counts/turn], noise [rad], velocity_filter [s]
     [world.sensors.force]    rate [Hz] or "control", latency [samples], noise [N], bias [N],
                              filter [s]
     [world.control]    rate [Hz] or "every-step", delay [control periods]
@@ -231,6 +231,9 @@ class EncoderSpec(_Spec):
     prismatic joint); None: exact."""
     noise: Annotated[float, _checked(_NON_NEGATIVE, "a standard deviation [rad]")] = 0.0
     """Standard deviation of white noise on each reading [rad]."""
+    velocity_filter: Annotated[float, _checked(_NON_NEGATIVE, "a time constant [s]")] = 0.0
+    """τ_v of the first-order filter of the velocity estimated from successive readings [s]
+    (:mod:`hybridctl.plant.encoders`); 0: the raw difference."""
 
 
 class ForceSensorSpec(_Spec):
