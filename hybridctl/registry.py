@@ -23,6 +23,11 @@ from hybridctl.controllers import (
     FNNSlidingModeController,
     FNNSMCGains,
 )
+from hybridctl.controllers.fnn_smc_pi import FNNSlidingModePIController, FNNSMCPIGains
+from hybridctl.controllers.hybrid_position_force import HybridPositionForceController
+from hybridctl.controllers.impedance import ImpedanceController
+from hybridctl.controllers.parallel_force import ParallelForceController
+from hybridctl.controllers.task_space import TaskSpaceGains
 from hybridctl.exceptions import InvalidParameterError
 from hybridctl.plant import (
     CompliantPlant,
@@ -101,6 +106,27 @@ CONTROLLERS: dict[str, ControllerEntry] = {
         ComputedTorqueGains,
         ComputedTorqueController,
         "reduced-order computed torque with force feedforward and feedback",
+    ),
+    "fnn-smc-pi": ControllerEntry(
+        FNNSMCPIGains,
+        FNNSlidingModePIController,
+        "the paper's law with a filtered PI force loop on the measured force (boundary layer)",
+        {"switching": "boundary-layer", "boundary_layer": 0.05},
+    ),
+    "hybrid-rc": ControllerEntry(
+        TaskSpaceGains,
+        HybridPositionForceController,
+        "Raibert-Craig hybrid position/force (selection matrices, inverse dynamics, force PI)",
+    ),
+    "parallel-cs": ControllerEntry(
+        TaskSpaceGains,
+        ParallelForceController,
+        "Chiaverini-Sciavicco parallel force/position with integral force action",
+    ),
+    "impedance": ControllerEntry(
+        TaskSpaceGains,
+        ImpedanceController,
+        "Hogan task-space impedance with Seraji-Colbaugh force tracking",
     ),
 }
 """Every named controller."""

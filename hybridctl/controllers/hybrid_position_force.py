@@ -1,0 +1,99 @@
+r"""Hybrid position/force control (Raibert & Craig, 1981), inverse dynamics of the nominal model.
+
+Task frame at the contact, from the measured surface gradients N = ∇φ (m, 3) at the tool point
+(one surface: n̂ = ∇φ/‖∇φ‖): the force-controlled directions S_f = N⁺N (= n̂n̂ᵀ), the
+position-controlled ones S_p = I − S_f. With e = x − x_d, ė = J_x v − ẋ_d,
+
+.. math::
+
+    \ddot x_{cmd} = S_p (\ddot x_d − K_D \dot e − K_P e) − N^{+} c, \qquad
+    λ_{cmd} = λ_d − (K_{P,f}\, e_{λ,f} + K_{I,f} \textstyle\int e_{λ,f}\, dt),
+
+    τ = M \big(J_x^{+}(\ddot x_{cmd} − \dot J_x v) + (I − J_x^{+}J_x) a_0\big) + C v + G
+        + J_Φ^T λ_{cmd},
+
+with K_P = ω², K_D = 2ζω, c the surfaces' curvature term (the acceleration the constraint
+itself imposes along S_f, :func:`~hybridctl.controllers.task_space.normal_curvature`), the force
+loop of :mod:`hybridctl.controllers.force_loop` on the measured λ (e_λ = λ_meas − λ_d), and the
+inverse dynamics and null-space posture a_0 of :mod:`hybridctl.controllers.task_space`. The
+force loop closes through the law's own state: T = 0.
+
+**Stability with a delay of N samples.** On a rigid contact N ẍ_cmd = −c, so the plant's λ
+answers λ_cmd one for one (:mod:`hybridctl.controllers.task_space`): λ_k = λ_d − u_k + δ_k, the
+scalar loop of :mod:`hybridctl.controllers.force_loop`. It is stable iff the roots of
+(z − 1)(z − a) z^{N−1} + α(K_P,f (z − 1) + K_I,f T z) lie inside the unit circle
+(:meth:`~hybridctl.controllers.force_loop.ForceLoopGains.radius`): without filter, K_P,f < 1 for
+every N and K_I,f T < 2 sin(π/(2(2N − 1))) at K_P,f = 0
+(:func:`~hybridctl.controllers.stability.force_loop_bound`). The position loop is the decoupled
+ë + 2ζω ė + ω² e = 0 along S_p (exact model), stable under the semi-implicit Euler step for
+2ζω dt + ω² dt²/2 < 2.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from hybridctl.controllers.force_loop import ForceLoopLaw, ForceLoopMemory, force_loop_correction
+from hybridctl.controllers.task_space import (
+    TaskSpaceController,
+    TaskSpaceLaw,
+    normal_curvature,
+    normal_frame,
+    task_space_torque,
+)
+from hybridctl.kernels import LawInputs, register_law
+
+__all__ = ["HybridPositionForceController", "HybridPositionForceLaw", "hybrid_command"]
+
+
+class HybridPositionForceLaw(NamedTuple):
+    """The law's record."""
+
+    task: TaskSpaceLaw
+    force: ForceLoopLaw
+    k_p: float
+    """K_P = ω² [1/s²]."""
+    k_d: float
+    """K_D = 2ζω [1/s]."""
+
+
+@njit(cache=True)
+def hybrid_command(
+    law: HybridPositionForceLaw, memory: ForceLoopMemory, inputs: LawInputs
+) -> tuple[np.ndarray, np.ndarray, bool]:
+    """τ₀ of the module docstring, T = 0, and whether τ₀ is finite."""
+    pinv, S_f = normal_frame(inputs.normals)
+    c = normal_curvature(inputs)
+    xdot = inputs.point_jacobian @ inputs.v
+    a_position = (
+        inputs.xddot_desired
+        - law.k_d * (xdot - inputs.xdot_desired)
+        - law.k_p * (inputs.x - inputs.x_desired)
+    )
+    xddot = a_position - S_f @ a_position - pinv @ c
+    u = force_loop_correction(law.force, memory, inputs.lam - inputs.lam_desired, inputs.t)
+    tau = task_space_torque(law.task, inputs, xddot, inputs.lam_desired - u)
+    T = np.zeros((tau.shape[0], inputs.lam.shape[0]))
+    return tau, T, bool(np.isfinite(tau).all())
+
+
+register_law(HybridPositionForceLaw, hybrid_command)
+
+
+class HybridPositionForceController(TaskSpaceController):
+    """Raibert–Craig hybrid position/force control (the module docstring).
+
+    Args:
+        constraint, reference, gains: see
+            :class:`~hybridctl.controllers.task_space.TaskSpaceController`.
+    """
+
+    name = "hybrid-rc"
+    _command = hybrid_command
+
+    def _law(self) -> HybridPositionForceLaw:
+        k_p, k_d = self._pd()
+        return HybridPositionForceLaw(self._task(), self._force, k_p, k_d)

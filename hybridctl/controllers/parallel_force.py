@@ -1,0 +1,101 @@
+r"""Parallel force/position control with integral force action (Chiaverini & Sciavicco, 1993).
+
+The position and force loops act in parallel along every direction; the force loop's integral
+action dominates along the normal, because it removes any constant force error whatever the
+position loop asks for. The force loop moves the position reference along the surface
+gradients N = ∇φ (m, 3): x_r = x_d + x_F, with e = x − x_d, ė = J_x v − ẋ_d,
+
+.. math::
+
+    \ddot x_{cmd} = \ddot x_d − K_D \dot e − K_P (e − x_F), \qquad
+    x_F = −K_P^{-1} N^{+} W u, \qquad u = K_{P,f}\, e_{λ,f} + K_{I,f} \textstyle\int e_{λ,f}\, dt,
+
+    τ = M \big(J_x^{+}(\ddot x_{cmd} − \dot J_x v) + (I − J_x^{+}J_x) a_0\big) + C v + G
+        + J_Φ^T λ_d,
+
+with K_P = ω², K_D = 2ζω, W = J_Φ M⁻¹ J_Φᵀ the model's mobility along the normals
+(:func:`~hybridctl.controllers.task_space.constraint_mobility`) and the force loop u of
+:mod:`hybridctl.controllers.force_loop` on the measured λ. x_F is Chiaverini–Sciavicco's
+displacement C_F(K_P,f e_F + K_I,f ∫e_F) with the compliance C_F = (K_P m_n)⁻¹ taken from the model
+(m_n = W⁻¹ the arm's apparent mass along the normal): the displacement whose position-loop
+acceleration makes the contact force change by −u, so that the force gains are the same on every
+arm. The force enters through the position loop (no selection matrix, λ_d as feedforward);
+T = 0.
+
+**Stability with a delay of N samples.** On a rigid contact
+λ = λ_d + W⁻¹(N ẍ_cmd + c) = λ_d − u + W⁻¹(N(ẍ_d − K_D ė − K_P e) + c): the loop
+λ_k = λ_d − u_k + δ_k of :mod:`hybridctl.controllers.force_loop`, stable iff the roots of
+(z − 1)(z − a) z^{N−1} + α(K_P,f (z − 1) + K_I,f T z) lie inside the unit circle (K_P,f < 1, and
+K_I,f T < 2 sin(π/(2(2N − 1))) at K_P,f = 0, without filter). The normal position error
+K_P e_n (a compliant contact, a surface that is not where the model puts it) enters δ as a
+force and is removed by the integral.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from hybridctl.controllers.force_loop import ForceLoopLaw, ForceLoopMemory, force_loop_correction
+from hybridctl.controllers.task_space import (
+    TaskSpaceController,
+    TaskSpaceLaw,
+    constraint_mobility,
+    normal_frame,
+    task_space_torque,
+)
+from hybridctl.kernels import LawInputs, register_law
+
+__all__ = ["ParallelForceController", "ParallelForceLaw", "parallel_command"]
+
+
+class ParallelForceLaw(NamedTuple):
+    """The law's record."""
+
+    task: TaskSpaceLaw
+    force: ForceLoopLaw
+    k_p: float
+    """K_P = ω² [1/s²]."""
+    k_d: float
+    """K_D = 2ζω [1/s]."""
+
+
+@njit(cache=True)
+def parallel_command(
+    law: ParallelForceLaw, memory: ForceLoopMemory, inputs: LawInputs
+) -> tuple[np.ndarray, np.ndarray, bool]:
+    """τ₀ of the module docstring, T = 0, and whether τ₀ is finite."""
+    pinv, _ = normal_frame(inputs.normals)
+    W = constraint_mobility(inputs.M, inputs.J)
+    u = force_loop_correction(law.force, memory, inputs.lam - inputs.lam_desired, inputs.t)
+    displacement = -(pinv @ (W @ u)) / law.k_p  # x_F [m]
+    xdot = inputs.point_jacobian @ inputs.v
+    xddot = (
+        inputs.xddot_desired
+        - law.k_d * (xdot - inputs.xdot_desired)
+        - law.k_p * (inputs.x - inputs.x_desired - displacement)
+    )
+    tau = task_space_torque(law.task, inputs, xddot, inputs.lam_desired)
+    T = np.zeros((tau.shape[0], inputs.lam.shape[0]))
+    return tau, T, bool(np.isfinite(tau).all())
+
+
+register_law(ParallelForceLaw, parallel_command)
+
+
+class ParallelForceController(TaskSpaceController):
+    """Chiaverini–Sciavicco parallel force/position control (the module docstring).
+
+    Args:
+        constraint, reference, gains: see
+            :class:`~hybridctl.controllers.task_space.TaskSpaceController`.
+    """
+
+    name = "parallel-cs"
+    _command = parallel_command
+
+    def _law(self) -> ParallelForceLaw:
+        k_p, k_d = self._pd()
+        return ParallelForceLaw(self._task(), self._force, k_p, k_d)

@@ -1,0 +1,408 @@
+r"""The task-space layer of the laws of issue #12: the tool point's reference and inverse dynamics.
+
+**Reference.** A task-space law tracks the constrained point x(q). From the reference's full
+configuration q_d, velocity v_d and reduced acceleration q̈_a,d
+(:class:`~hybridctl.references.ReferenceTable`) :func:`task_space_reference` computes,
+exactly and sample by sample,
+
+.. math::
+
+    x_d = x(q_d), \qquad \dot x_d = J_x(q_d)\, v_d, \qquad
+    \ddot x_d = J_x(q_d)\, a_d + \dot J_x(q_d, v_d)\, v_d, \qquad a_d = L(q_d)\, \ddot q_{a,d} + p,
+
+with a_d the full acceleration on the constraint manifold (p the particular solution of
+J_Φ p = −J̇_Φ v_d, :func:`constraints.kernels.particular_solution`; L follows the branch along
+the samples as the run's tangent basis does, from a history of its own). Pinocchio is called once
+per sample (:meth:`robots.Robot.evaluate_point`); the arithmetic runs compiled over the grid.
+
+**Inverse dynamics** (:func:`task_space_torque`). For a commanded point acceleration ẍ_cmd (3,)
+and constraint force λ_cmd (m,), with the model's M, C v + G, J_x, J̇_x v and J_Φ at the
+measured state,
+
+.. math::
+
+    τ = M \big(J_x^{+}(\ddot x_{cmd} − \dot J_x v) + (I − J_x^{+} J_x)\, a_0\big) + C v + G
+        + J_Φ^T λ_{cmd}, \qquad
+    a_0 = −ω_0^2 (q ⊖ q_d) − 2 ω_0 (v − v_d),
+
+with the damped pseudo-inverse :math:`J_x^{+} = J_x^T (J_x J_x^T + μ^2 I)^{-1}` (the paper's arm
+is planar: its J_x has a zero row) and a null-space posture PD a_0 toward the reference's q_d
+(redundant arms, nv > 3). On a rigid contact the plant's λ then answers λ_cmd one for one,
+λ = λ_cmd + W⁻¹(N ẍ_cmd + c) with W = J_Φ M⁻¹ J_Φᵀ, N the surface gradients (m, 3) and
+c = J̇_Φ v − N J̇_x v the surfaces' curvature term (:func:`normal_curvature`): a law that keeps
+N ẍ_cmd = −c commands the force exactly.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+from numba import njit
+
+from constraints.kernels import (
+    TangentMemory,
+    particular_solution,
+    surface_terms,
+    tangent_basis,
+)
+from constraints.linalg import mv
+from hybridctl.controllers.base import Command, CompiledLaw, Controller, ControllerInput
+from hybridctl.controllers.force_loop import ForceLoopGains, ForceLoopMemory
+from hybridctl.controllers.gains import StepLimit, _gain
+from hybridctl.exceptions import InvalidParameterError
+from hybridctl.references import ReferenceSample, ReferenceTable
+from robots.robot import point_kinematics
+
+__all__ = [
+    "TaskSpaceController",
+    "TaskSpaceGains",
+    "TaskSpaceLaw",
+    "constraint_mobility",
+    "normal_curvature",
+    "normal_frame",
+    "task_space_reference",
+    "task_space_torque",
+]
+
+
+# ------------------------------------------------------------------------------ the reference
+@njit(cache=True)
+def _reference_rows(
+    placements: np.ndarray,
+    J6: np.ndarray,
+    accelerations: np.ndarray,
+    velocities: np.ndarray,
+    offset: np.ndarray,
+    has_offset: bool,
+    kinds: np.ndarray,
+    params: np.ndarray,
+    v: np.ndarray,
+    a_a: np.ndarray,
+    layout: Any,
+    memory: TangentMemory,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """x_d, ẋ_d, ẍ_d (N, 3) from Pinocchio's raw outputs per sample (the module docstring)."""
+    n = v.shape[0]
+    x = np.empty((n, 3))
+    xdot = np.empty((n, 3))
+    xddot = np.empty((n, 3))
+    for k in range(n):
+        point, Jx, bias = point_kinematics(
+            placements[k], J6[k], accelerations[k], velocities[k], offset, has_offset
+        )
+        _, J, Jdot_v = surface_terms(kinds, params, point, Jx, bias, v[k])
+        L, _, rank_deficient, _ = tangent_basis(layout, memory, J)
+        a = mv(L, a_a[k]) + particular_solution(J, -Jdot_v, layout.dependent, rank_deficient)
+        x[k] = point
+        xdot[k] = mv(Jx, v[k])
+        xddot[k] = mv(Jx, a) + bias
+    return x, xdot, xddot
+
+
+def task_space_reference(
+    constraint: Any, table: ReferenceTable, memory: TangentMemory | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """x_d, ẋ_d, ẍ_d (N, 3) [m, m/s, m/s²] of the constrained point along a reference table
+    (the module docstring), in the table's (time) order.
+
+    Args:
+        constraint: a :class:`~constraints.SurfaceConstraint` with analytic surfaces (the
+            controller's model).
+        table: the reference on a grid (its ``q``, ``v`` and ``a_a`` columns).
+        memory: the branch history of L along the samples, updated in place (a fresh one when
+            None: the first sample at rank loss takes the branch hint).
+
+    Raises:
+        InvalidParameterError: a table without full configurations (NaN in ``q`` or ``v``).
+    """
+    q = np.ascontiguousarray(table.q, dtype=float)
+    v = np.ascontiguousarray(table.v, dtype=float)
+    if not (np.isfinite(q).all() and np.isfinite(v).all()):
+        raise InvalidParameterError(
+            "a task-space law needs the reference's full configuration q_d and velocity v_d "
+            "(give the reference its constraint, e.g. IndependentTrajectory(..., constraint=...))"
+        )
+    robot, geometry = constraint.robot, constraint.compiled_geometry()
+    tangent = constraint.tangent
+    if len(q):
+        tangent.prepare(constraint.jacobian(q[0]))
+    layout = tangent.layout()
+    if memory is None:
+        memory = TangentMemory(np.zeros_like(layout.template), np.zeros(2, dtype=np.int64))
+    n, nv = v.shape
+    placements = np.empty((n, 4, 4))
+    J6 = np.empty((n, 6, nv))
+    accelerations = np.empty((n, 6))
+    velocities = np.empty((n, 6))
+    evaluate, frame_id = robot.evaluate_point, geometry.frame_id
+    for k in range(n):
+        raw = evaluate(q[k], v[k], frame_id, geometry.has_offset)
+        placements[k], J6[k], accelerations[k], velocities[k] = raw[3:7]
+    return _reference_rows(  # type: ignore[no-any-return]
+        placements,
+        J6,
+        accelerations,
+        velocities,
+        geometry.offset,
+        geometry.has_offset,
+        geometry.kinds,
+        geometry.params,
+        v,
+        np.ascontiguousarray(table.a_a, dtype=float),
+        layout,
+        memory,
+    )
+
+
+# ------------------------------------------------------------------------- inverse dynamics
+class TaskSpaceLaw(NamedTuple):
+    """What the inverse dynamics reads besides the inputs: the joint layout (for q ⊖ q_d), the
+    posture gains and the pseudo-inverse's damping."""
+
+    kinds: np.ndarray
+    """Per joint (int64): 0 one coordinate, 1 a continuous joint's (cos, sin) pair."""
+    q_start: np.ndarray
+    """Each joint's first index in q (int64)."""
+    v_start: np.ndarray
+    """Each joint's index in v (int64)."""
+    posture_omega: float
+    """ω_0 of the null-space posture PD [1/s]."""
+    damping: float
+    """μ of the damped pseudo-inverse [m]."""
+
+
+@njit(cache=True)
+def _posture_acceleration(task: TaskSpaceLaw, inputs: Any) -> np.ndarray:
+    """a_0 = −ω_0² (q ⊖ q_d) − 2 ω_0 (v − v_d) (nv,); a term whose reference is NaN is dropped."""
+    q, v, q_d, v_d = inputs.q, inputs.v, inputs.q_desired, inputs.v_desired
+    w = task.posture_omega
+    a = np.zeros(v.shape[0])
+    for joint in range(task.kinds.shape[0]):
+        i, j = task.q_start[joint], task.v_start[joint]
+        if task.kinds[joint] == 0:
+            e = q[i] - q_d[i]
+        else:
+            c, s = q[i], q[i + 1]
+            e = math.atan2(s * q_d[i] - c * q_d[i + 1], c * q_d[i] + s * q_d[i + 1])
+        ev = v[j] - v_d[j]
+        a[j] = (-w * w * e if np.isfinite(e) else 0.0) - (
+            2.0 * w * ev if np.isfinite(ev) else 2.0 * w * v[j]
+        )
+    return a
+
+
+@njit(cache=True)
+def task_space_torque(
+    task: TaskSpaceLaw, inputs: Any, xddot_command: np.ndarray, lam_command: np.ndarray
+) -> np.ndarray:
+    """τ (nv,) [N·m] = M(J_x⁺(ẍ_cmd − J̇_x v) + (I − J_x⁺ J_x) a_0) + C v + G + J_Φᵀ λ_cmd (the
+    module docstring); ``inputs`` is a :class:`~hybridctl.kernels.LawInputs`."""
+    Jx, M, J = inputs.point_jacobian, inputs.M, inputs.J
+    nv = Jx.shape[1]
+    A = Jx @ Jx.T
+    for i in range(3):
+        A[i, i] += task.damping * task.damping
+    pinv = np.linalg.solve(A, Jx).T  # J_x⁺ (nv, 3): A symmetric
+    a = mv(pinv, xddot_command - inputs.point_bias)
+    a0 = _posture_acceleration(task, inputs)
+    a += a0 - mv(pinv, mv(Jx, a0))
+    tau = mv(M, a) + inputs.bias
+    for i in range(nv):
+        for j in range(J.shape[0]):
+            tau[i] += J[j, i] * lam_command[j]
+    return tau
+
+
+@njit(cache=True)
+def normal_frame(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """N⁺ = Nᵀ(N Nᵀ)⁻¹ (3, m) and the force selection S_f = N⁺ N (3, 3) of the surface gradients
+    N = ∇φ (m, 3) at the point (S_f = n̂ n̂ᵀ for one surface, n̂ = ∇φ/‖∇φ‖)."""
+    pinv = np.linalg.solve(normals @ normals.T, normals).T
+    return pinv, pinv @ normals
+
+
+@njit(cache=True)
+def normal_curvature(inputs: Any) -> np.ndarray:
+    """c = J̇_Φ v − N J̇_x v (m,) [m/s² times ‖∇φ‖]: the constraint holds iff N ẍ + c = 0."""
+    return inputs.Jdot_v - mv(inputs.normals, inputs.point_bias)
+
+
+@njit(cache=True)
+def constraint_mobility(M: np.ndarray, J: np.ndarray) -> np.ndarray:
+    """W = J_Φ M⁻¹ J_Φᵀ (m, m): the constraint's mobility (the inverse of its apparent mass)."""
+    return J @ np.linalg.solve(M, J.T.copy())
+
+
+# ------------------------------------------------------------------------------------ gains
+@dataclass(frozen=True)
+class TaskSpaceGains(ForceLoopGains):
+    """Gains of the task-space laws (``hybrid-rc``, ``parallel-cs``, ``impedance``).
+
+    The inverse dynamics cancels the arm's inertia, so every gain is a rate or a ratio, the same
+    on every arm. ω = 20 1/s and ζ = 1 are the sizing rule's error bandwidth at 1 kHz
+    (:func:`hybridctl.controllers.sizing.error_bandwidth`: ω T = 0.02); ω dt + ω² dt²/2 at
+    dt = 1e-3 s is 0.04, far inside the semi-implicit Euler bound 2.
+
+    Attributes:
+        omega: natural frequency ω of the position error [1/s] (20): K_P = ω², K_D = 2 ζ ω.
+        zeta: its damping ratio ζ [-] (1).
+        posture_omega: ω_0 of the null-space posture PD [1/s] (10).
+        pinv_damping: μ of the damped pseudo-inverse of J_x [m] (1e-3).
+        k_p_force, k_i_force, force_filter, integral_limit: the force loop
+            (:class:`~hybridctl.controllers.force_loop.ForceLoopGains`).
+
+    Raises:
+        InvalidParameterError: a gain of the wrong type, not finite, or out of its range.
+    """
+
+    omega: float = field(default=20.0, metadata=_gain("1/s", positive=True))
+    zeta: float = field(default=1.0, metadata=_gain("-", positive=True))
+    posture_omega: float = field(default=10.0, metadata=_gain("1/s"))
+    pinv_damping: float = field(default=1e-3, metadata=_gain("m", positive=True))
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-serialisable gains."""
+        return {name: np.asarray(value).tolist() for name, value in self.__dict__.items()}
+
+    def step_limit(self, mass_matrix: np.ndarray, viscous: Any = 0.0) -> StepLimit:
+        """The error dynamics ë + 2ζω ė + ω² e = 0 that the law imposes (the model cancels the
+        inertia): rate 2ζω, stiffness ω² (the faster of the task and posture loops)."""
+        omega = max(self.omega, self.posture_omega)
+        zeta = max(self.zeta, 1.0)
+        return StepLimit(
+            2.0 * zeta * omega,
+            omega * omega,
+            f"the task-space gains ω = {self.omega:.4g} 1/s, ζ = {self.zeta:.3g}, "
+            f"ω_0 = {self.posture_omega:.4g} 1/s",
+        )
+
+    def force_loop_gains(self) -> dict[str, tuple[Any, str]]:
+        """The gain that closes the force loop proportionally through the measurement (the
+        integral's bound depends on the control period: :meth:`ForceLoopGains.check`)."""
+        return {"k_p_force": (self.k_p_force, "proportional")}
+
+
+# ----------------------------------------------------------------------- the controller base
+class TaskSpaceController(Controller):
+    """Base of the task-space laws: validation, the task-space reference, and the plumbing of a
+    compiled law whose state is a :class:`~hybridctl.controllers.force_loop.ForceLoopMemory`.
+
+    A subclass sets :attr:`name`, ``_command`` (its registered compiled function) and
+    :meth:`_law` (its record).
+
+    Args:
+        constraint: the controller's model: a :class:`~constraints.SurfaceConstraint` with
+            analytic surfaces (the law needs the tool point and the normals).
+        reference: a reference with full configurations (q_d, v_d).
+        gains: :class:`TaskSpaceGains` (the defaults when None).
+
+    Raises:
+        InvalidParameterError: a constraint without a point or with a surface that has no
+            compiled form, or an arm whose joints are not revolute, prismatic or continuous.
+    """
+
+    closes_force_loop = True
+    _command: Any = None
+
+    def __init__(self, constraint: Any, reference: Any, gains: TaskSpaceGains | None = None):
+        compiled = getattr(constraint, "compiled_geometry", None)
+        if compiled is None or compiled() is None:
+            raise InvalidParameterError(
+                f"{self.name} is a task-space law: it needs a constraint on a point of the arm "
+                f"with analytic surfaces (SurfaceConstraint of Plane, Sphere, Cylinder); got "
+                f"{type(constraint).__name__}"
+            )
+        layout = constraint.robot.joint_layout()
+        if layout is None:
+            raise InvalidParameterError(
+                f"{self.name}: the arm {constraint.robot.name!r} has a joint that is neither "
+                "one-coordinate nor continuous; the posture term cannot difference it"
+            )
+        self.constraint = constraint
+        self.reference = reference
+        self.gains = TaskSpaceGains() if gains is None else gains
+        if not isinstance(self.gains, TaskSpaceGains):
+            raise InvalidParameterError(
+                f"{self.name} takes TaskSpaceGains; got {type(self.gains).__name__}"
+            )
+        self._layout = layout
+        self._force = ForceLoopGains.of(self.gains).law(constraint.m)
+        self._memory = ForceLoopMemory.zeros(constraint.m)
+        self._reference_memory: TangentMemory | None = None
+        self.reset()
+
+    def reset(self) -> None:
+        self._memory.reset()
+        self._reference_memory = None
+
+    def _task(self) -> TaskSpaceLaw:
+        layout, g = self._layout, self.gains
+        return TaskSpaceLaw(
+            layout.kinds,
+            layout.q_start,
+            layout.v_start,
+            float(g.posture_omega),
+            float(g.pinv_damping),
+        )
+
+    def _pd(self) -> tuple[float, float]:
+        """(K_P = ω², K_D = 2ζω) [1/s², 1/s]."""
+        g = self.gains
+        return g.omega * g.omega, 2.0 * g.zeta * g.omega
+
+    def _law(self) -> Any:
+        raise NotImplementedError
+
+    def reference_table(self, times: np.ndarray, nq: int, nv: int) -> ReferenceTable:
+        """The reference's samples with x_d, ẋ_d, ẍ_d (:func:`task_space_reference`)."""
+        table = self.reference.sample(times, nq, nv)
+        x, xdot, xddot = task_space_reference(self.constraint, table)
+        return table._replace(x=x, xdot=xdot, xddot=xddot)
+
+    def reference_sample(self, t: float) -> ReferenceSample:
+        """The reference at t with x_d, ẋ_d, ẍ_d, by the same function as the table (its
+        branch history follows the calls since :meth:`reset`, as the table's its rows)."""
+        sample = self.reference.at(t)
+        robot = self.constraint.robot
+        row = ReferenceTable(
+            sample.q_a[None],
+            sample.v_a[None],
+            sample.a_a[None],
+            sample.lam[None],
+            (np.full(robot.nq, np.nan) if sample.q is None else sample.q)[None],
+            (np.full(robot.nv, np.nan) if sample.v is None else sample.v)[None],
+            *(np.full((1, 3), np.nan) for _ in range(3)),
+        )
+        if self._reference_memory is None:
+            layout = self.constraint.tangent
+            if sample.q is not None:
+                layout.prepare(self.constraint.jacobian(sample.q))
+            template = layout.layout().template
+            self._reference_memory = TangentMemory(
+                np.zeros_like(template), np.zeros(2, dtype=np.int64)
+            )
+        x, xdot, xddot = task_space_reference(self.constraint, row, self._reference_memory)
+        return sample._replace(x=x[0], xdot=xdot[0], xddot=xddot[0])
+
+    def compiled_law(self) -> CompiledLaw | None:
+        if self._overrides_compute(TaskSpaceController):
+            return None
+        return CompiledLaw(self._law(), self._memory)
+
+    def compute(self, t: float, state: ControllerInput) -> Command:
+        reference = self.reference_sample(t)
+        inputs = self.law_inputs(t, state, reference)
+        tau, force_feedback, finite = type(self)._command(self._law(), self._memory, inputs)
+        if not finite:
+            raise self.diverged(t)
+        return Command(tau, force_feedback, reference.q, reference.v, reference.lam)
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "gains": self.gains.as_dict(),
+            "reference": self.reference.describe(),
+        }
