@@ -21,7 +21,7 @@ for a loop delay of n control periods of T [s] (:func:`~hybridctl.controllers.st
 n = 1 for the ideal sensor or a sampled sensor without latency at the control rate, n = 2 with
 one sample of latency). The loop is stable iff every root is inside the unit circle
 (:meth:`ForceLoopGains.radius`). At the defaults (K_P = 0.25, K_I = 250 1/s, no filter) and a
-1 kHz control rate, g = 0.25 and the spectral radius is 0.71 (n = 1), 0.77 (n = 2) and 0.86
+1 kHz control rate, g = 0.25 and the spectral radius is 0.81 (n = 1), 0.77 (n = 2) and 0.71
 (n = 3); at a control call every 0.1 ms step, g = 0.025 and the loop is slower and further
 inside its bound.
 
