@@ -189,36 +189,27 @@ def test_an_impact_on_the_table_never_adds_energy_and_e_1_keeps_it(restitution, 
 def impacts_after_a_step_into_the_table(rng, restitution: float):
     """The simulation's case, ten times: the step ended inside the table, so q is projected
     back and the impulse acts along the normals the step started with (J_Φ(q_k) ≠ J_Φ(q⁺)).
-    Yields the state reached, the corrected one and the impulse."""
+    Yields the state reached, the corrected one, the impulse and those normals J_0."""
     for _ in range(10):
         constraint, q, v, J_step = approaching_state(rng, inside=True)
         assert constraint.phi(q)[0] < -1e-5  # m: inside
         plant = ContactPlant(constraint, 1.0, "unilateral", DT, restitution=restitution)
-        yield constraint, q, v, *plant.correct(q, v, J_step)
+        yield constraint, q, v, *plant.correct(q, v, J_step), J_step
 
 
 @pytest.mark.parametrize("restitution", [0.0, 0.5, 1.0])
 def test_an_impact_after_a_step_into_the_table_reverses_the_normal_speed(restitution, rng):
-    for constraint, _, v, q_after, v_after, impulse in impacts_after_a_step_into_the_table(
+    for constraint, _, v, q_after, v_after, impulse, J0 in impacts_after_a_step_into_the_table(
         rng, restitution
     ):
         assert abs(constraint.phi(q_after)[0]) <= 1e-9
-        J = constraint.jacobian(q_after)
-        np.testing.assert_allclose((J @ v_after)[0], -restitution * (J @ v)[0], atol=1e-12)
+        np.testing.assert_allclose((J0 @ v_after)[0], -restitution * (J0 @ v)[0], atol=1e-12)
         assert impulse is not None and impulse[0] < 0.0
 
 
-ENERGY_ACROSS_NORMALS = pytest.mark.xfail(
-    strict=True,
-    reason="e = 1 after a step into the table: the impulse acts along J_Φ(q_k) but reverses "
-    "J_Φ(q⁺) v, so ΔE = 0 only when the two agree; here the kinetic energy grows in 6 of 10 "
-    "impacts, by up to 7e-4 of itself (3e-3 over 300 states; O(dt ‖v‖))",
-)
-
-
-@pytest.mark.parametrize("restitution", [0.0, 0.5, pytest.param(1.0, marks=ENERGY_ACROSS_NORMALS)])
+@pytest.mark.parametrize("restitution", [0.0, 0.5, 1.0])
 def test_an_impact_after_a_step_into_the_table_never_adds_energy(restitution, rng):
-    for constraint, _, v, q_after, v_after, _ in impacts_after_a_step_into_the_table(
+    for constraint, _, v, q_after, v_after, _, _ in impacts_after_a_step_into_the_table(
         rng, restitution
     ):
         robot = constraint.robot  # both energies at the corrected configuration
@@ -338,13 +329,7 @@ def turning_pull(t: float) -> np.ndarray:
     return np.array([side, 0.5 * side, -10.0])
 
 
-RIGID_CONE = pytest.mark.xfail(
-    strict=True,
-    reason="rigid contact: the cone is bounded by the frictionless solve's F_n, but friction's "
-    "coupling then changes λ (by ~2 % here), so the logged |F_t| / (μ F_n) reaches 1.020 under "
-    "the turning pull and 0.980 in steady slip (module docstring: one pass, no iteration)",
-)
-FRICTION_CONE_MODELS = [pytest.param("unilateral", marks=RIGID_CONE), "spring-damper"]
+FRICTION_CONE_MODELS = ["unilateral", "spring-damper"]
 
 
 @pytest.mark.parametrize("model", FRICTION_MODELS)

@@ -17,10 +17,12 @@ impulse along the step's normal in the kinetic-energy metric,
 
 .. math:: v^+ = v − (1 + e)\, M^{-1} J_0^T Λ_0, \qquad Λ_0 = (J_Φ M^{-1} J_0^T)^{-1} J_Φ v,
 
-so that δ̇⁺ = −e δ̇ (restitution e ∈ [0, 1]; e = 0 an inelastic impact that ends in contact).
-Its kinetic energy change, −(1 − e²)/2 · u² / (J M⁻¹ Jᵀ), is never positive. The impulse (1 + e)
-Λ_0 is logged, and Λ/dt enters λ and the contact force of the step, as the post-step correction
-of the bilateral plant does.
+with J_Φ = J_0 the normal of the step (its start), so that the normal speed along it becomes
+−e times what it was (restitution e ∈ [0, 1]; e = 0 an inelastic impact that ends in contact)
+and the kinetic energy changes by −(1 − e²)/2 · (J_0 v)² / (J_0 M⁻¹ J_0ᵀ), never positive (the
+normal at the reached state differs by O(dt); the next steps' drift terms hold the rest). The
+impulse (1 + e) Λ_0 is logged, and Λ/dt enters λ and the contact force of the step, as the
+post-step correction of the bilateral plant does.
 
 **Compliant** (``"spring-damper"``, ``"hunt-crossley"``): F_n = max(0, k δ + c δ̇) or
 max(0, k δ + c δ δ̇) for δ > 0, else 0 (no pull on separation); the state is never corrected.
@@ -78,6 +80,10 @@ TOUCH_GAP = 1e-6
 
 TOUCH_RATE = 1e-6
 """δ̇ [m/s] below which (δ̇ < −TOUCH_RATE) a touching tool is leaving the surface."""
+
+FRICTION_PASSES = 4
+"""Passes of the rigid contact's friction between its cone and the normal force it changes
+(the coupling is a few per cent, so the cone holds to ~1e-6 after four)."""
 
 
 class ContactDynamics(NamedTuple):
@@ -186,15 +192,17 @@ def contact_response(
                 coupling[:, c] = solve_small(S, mv(J, response[:, c]), False, 0.0)
             response = response - mm(B, coupling)
         trial = mv(Jt, inputs.v + plant.dt * a)
-        p = friction_impulse(trial, mm(Jt, response), plant.friction * normal_force * plant.dt)
+        G = mm(Jt, response)
+        lam_frictionless = lam.copy()
+        p = np.zeros(2)
+        for _ in range(FRICTION_PASSES if rigid else 1):
+            p = friction_impulse(trial, G, plant.friction * max(-s * lam[0], 0.0) * plant.dt)
+            lam = lam_frictionless + mv(coupling, p) / plant.dt
         for j in range(3):
             tangential[j] = (p[0] * basis[0, j] + p[1] * basis[1, j]) / plant.dt
         a = a + mv(response, p) / plant.dt
-        if rigid:
-            change = mv(coupling, p) / plant.dt
-            lam = lam + change
-            if inputs.ideal:
-                tau = tau + mv(inputs.T, change)
+        if rigid and inputs.ideal:
+            tau = tau + mv(inputs.T, lam - lam_frictionless)
     return a, lam, tau, tangential, contact
 
 
@@ -354,9 +362,9 @@ class ContactPlant(Plant):
         velocity_tolerance: float = 1e-6,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """The rigid contact's post-step correction (module docstring): a state inside the
-        surface (δ > ``tolerance`` [m]) is projected onto it, and an approaching normal velocity
-        (after the projection δ̇ > 0; on the surface δ̇ > ``velocity_tolerance`` [m/s]) is
-        reversed by the impact impulse. Returns q, v and the impulse (None where none)."""
+        surface (δ > ``tolerance`` [m]) is projected onto it, and a velocity that approaches
+        along the step's normal J_0 (on the surface: where δ̇ > ``velocity_tolerance`` [m/s])
+        is reversed by the impact impulse. Returns q, v and the impulse (None where none)."""
         if not self.rigid:
             return q, v, None
         constraint, s = self.constraint, self.side
@@ -373,12 +381,12 @@ class ContactPlant(Plant):
                 if np.abs(phi).max() > tolerance:
                     q = constraint.project(q, tolerance=tolerance)
                     J = constraint.jacobian(q)
-            rate = -s * float(J[0] @ v)
-            if rate <= 0.0:
-                return q, v, None
+            terms = constraint.terms(q, v)  # the impact in the corrected state's metric
         elif penetration <= -tolerance or rate <= velocity_tolerance:
             return q, v, None
-        v_stop, impulse = impulse_projection(terms.M_inv, J, J_step, v, IMPULSE_DAMPING)
+        if -s * float(J_step[0] @ v) <= 0.0:
+            return q, v, None
+        v_stop, impulse = impulse_projection(terms.M_inv, J_step, J_step, v, IMPULSE_DAMPING)
         scale = 1.0 + self.restitution
         return q, v + scale * (v_stop - v), scale * impulse
 

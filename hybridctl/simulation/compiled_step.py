@@ -245,12 +245,13 @@ def _log_impulse(run: Any, k: int, impulse: np.ndarray) -> None:
 
 @njit(cache=True)
 def _stop_normal_velocity(run: Any, k: int, M_inv: np.ndarray, J: np.ndarray) -> bool:
-    """The correcting impulse along the step's normals: J_Φ v⁺ = 0 (bilateral), or for a
-    one-sided contact δ̇⁺ = −e δ̇ where the tool approaches (δ̇ > 0), nothing where it leaves.
-    Returns whether v changed."""
+    """The correcting impulse along the step's normals J_0: J_Φ v⁺ = 0 (bilateral), or for a
+    one-sided contact J_0 v⁺ = −e J_0 v where the tool approaches along J_0, nothing where it
+    leaves (:mod:`hybridctl.plant.contact`). Returns whether v changed."""
     settings, v = run.settings, run.v
     scale = 1.0
-    if settings[9] > 0.0:
+    if settings[9] > 0.0:  # along the step's normal J_0 alone: ΔE ≤ 0 exactly
+        J = run.J_step
         if -settings[11] * (J[0] @ v) <= 0.0:
             return False
         scale += settings[10]
@@ -353,7 +354,8 @@ def correction_step(
         )
         phi, J, _ = surface_terms(geometry.kinds, geometry.params, x, Jx, zeros[:3], np.zeros(nv))
     if np.abs(phi).max() <= settings[3]:
-        _stop_normal_velocity(run, k, model.M_inv, J)
+        if settings[9] == 0.0:  # a one-sided contact's impact follows at the corrected q
+            _stop_normal_velocity(run, k, model.M_inv, J)
         return CORRECTED
     if not may_step:
         return OUT_OF_STEPS
@@ -370,6 +372,26 @@ def correction_step(
         step = -damped_minimum_norm(J, phi)
     q[:] = integrate_configuration(run.joints, q, step)
     return STEPPED
+
+
+@njit(cache=True)
+def impact_after_projection(
+    run: Any,
+    k: int,
+    M_upper: np.ndarray,
+    M_inv: np.ndarray,
+    bias: np.ndarray,
+    placement: np.ndarray,
+    J6: np.ndarray,
+    acceleration: np.ndarray,
+    velocity: np.ndarray,
+) -> None:
+    """A one-sided contact's impact after its position correction: the model at the corrected
+    q (Pinocchio's outputs there), then the impulse in that state's kinetic-energy metric
+    (:func:`_stop_normal_velocity`), so that ΔE ≤ 0 holds exactly."""
+    model = run.plant_model
+    _evaluate_model(model, run.v, M_upper, M_inv, bias, placement, J6, acceleration, velocity)
+    _stop_normal_velocity(run, k, model.M_inv, model.J)
 
 
 @njit(cache=True)

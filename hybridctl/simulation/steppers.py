@@ -42,6 +42,7 @@ _advance: Any = compiled_step.advance
 _settle_controller_model: Any = compiled_step.settle_controller_model
 _correction_step: Any = compiled_step.correction_step
 _measure_joints: Any = compiled_step.measure_joints
+_impact_after_projection: Any = compiled_step.impact_after_projection
 
 _NEEDS_CORRECTION = compiled_step.NEEDS_REFRESH | compiled_step.NEEDS_POSITION_CORRECTION
 _EVENT_MASK = compiled_step.EVENT_MASK
@@ -214,6 +215,7 @@ class CompiledStepper(Stepper):
             self._controller_offset = bool(controller_geometry.has_offset)
         self._shared = shared
         self._hold_independent = plant_form.hold_independent
+        self._one_sided = plant_form.one_sided.active
         self._plant_model = plant_model
         self._controller_model = controller_model
         velocity_limit, force_limit = setup.limits
@@ -350,6 +352,8 @@ class CompiledStepper(Stepper):
             q[:] = constraint.project(q, hold_independent=self._hold_independent, tolerance=1e-9)
             placement, J6 = robot.evaluate_placement(q, frame)
             _correction_step(run, k, placement, J6, False, False)
+        if self._one_sided:
+            _impact_after_projection(run, k, *self._evaluate())
 
     @staticmethod
     def _report(constraint: Any, model: Any, status: int) -> None:
