@@ -374,11 +374,12 @@ def _assert_same_run(a, b, rtol: float) -> None:
 
 _PAPER_SHARED_MODEL = pytest.mark.xfail(
     strict=True,
-    reason="ObjectStepper (and MujocoStepper) evaluate the controller's model at the measured "
-    "state on the plant's own constraint object when the two share it, so the tangent basis's "
-    "branch history of the true and the measured state mix; the compiled stepper gives the "
-    "controller its own copy. The paper case starts at rank loss (q = (0, π)), where the held "
-    "basis comes from that history: the runs part at step 2 (1e-8) and at step 37 (τ by 500 N·m)",
+    reason="ObjectStepper (by reading, MujocoStepper too) evaluates the controller's model at "
+    "the measured state on the plant's own constraint object when the two share it, so the "
+    "tangent basis's branch history of the true and the measured state mix; the compiled "
+    "stepper gives the controller its own copy. The paper case starts at rank loss "
+    "(q = (0, π)), where the held basis comes from that history: the runs part at step 2 "
+    "(1e-8) and at step 37 (τ by 500 N·m)",
 )
 
 
