@@ -96,6 +96,12 @@ def _true_plant(world: World, plant: Plant, true: TrueWorld, dt: float, sides: n
     contact = world.contact
     if contact.model == "bilateral":
         return plant.on(true.constraint, true.friction)
+    if plant.kind == "mujoco":
+        raise WorldError(
+            "world.contact.model",
+            f"{contact.model!r}: a MuJoCo plant simulates its own contact (soft, one-sided)",
+            "leave the contact 'bilateral' with --plant mujoco, or use the rigid plant",
+        )
     if true.constraint.m != 1:
         raise WorldError(
             "world.contact.model",
