@@ -246,6 +246,13 @@ class TangentBasis:
                 "paper's arm on its wall, [1, -2]) or start from a regular configuration."
             )
 
+    def use_memory(self, memory: TangentMemory) -> TangentMemory:
+        """Continue from another branch history (a second reader of the same constraint at
+        other states, e.g. a controller behind encoders); returns the one it replaces."""
+        previous = self.memory
+        self._memory, self._memo = memory, None
+        return previous
+
     def reset(self) -> None:
         """Forget the branch history (the partition is kept): every run starts from here."""
         self._memory = TangentMemory(np.zeros((self.nv, self.k)), np.zeros(2, dtype=np.int64))

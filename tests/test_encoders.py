@@ -372,22 +372,11 @@ def _assert_same_run(a, b, rtol: float) -> None:
         )
 
 
-_PAPER_SHARED_MODEL = pytest.mark.xfail(
-    strict=True,
-    reason="ObjectStepper (by reading, MujocoStepper too) evaluates the controller's model at "
-    "the measured state on the plant's own constraint object when the two share it, so the "
-    "tangent basis's branch history of the true and the measured state mix; the compiled "
-    "stepper gives the controller its own copy. The paper case starts at rank loss "
-    "(q = (0, π)), where the held basis comes from that history: the runs part at step 2 "
-    "(1e-8) and at step 37 (τ by 500 N·m)",
-)
-
-
 @pytest.mark.parametrize(
     ("name", "t_end", "options"),
     [
         ("ur5-plane", 0.5, {}),
-        pytest.param("paper", 0.1, {}, marks=_PAPER_SHARED_MODEL),
+        ("paper", 0.1, {}),
     ],
 )
 def test_compiled_encoders_equal_the_object_stepper_and_differ_from_exact(name, t_end, options):

@@ -27,7 +27,7 @@ from numba import njit
 from hybridctl.exceptions import InvalidParameterError
 from robots.robot import JointLayout
 
-__all__ = ["EncoderState", "Encoders", "read_encoders"]
+__all__ = ["EncoderState", "Encoders", "fresh_memory", "read_encoders"]
 
 
 class EncoderState(NamedTuple):
@@ -49,6 +49,12 @@ class EncoderState(NamedTuple):
     """The velocity estimate (nv,) [rad/s]."""
     readings: np.ndarray
     """(readings taken,) int64."""
+
+
+def fresh_memory(memory: Any) -> Any:
+    """A copy of a tangent basis's branch history (a TangentMemory), for a controller that
+    reads the plant's constraint at the encoders' states: its own history from the same start."""
+    return type(memory)(*(np.copy(array) for array in memory))
 
 
 @njit(cache=True)

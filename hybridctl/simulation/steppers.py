@@ -26,6 +26,7 @@ from hybridctl.exceptions import SimulationDiverged
 from hybridctl.integrators import INTEGRATORS
 from hybridctl.plant.actuators import Actuators, actuate
 from hybridctl.plant.disturbance import sample_disturbance
+from hybridctl.plant.encoders import fresh_memory as _fresh_memory
 from hybridctl.plant.encoders import read_encoders
 from hybridctl.simulation import compiled_step
 from hybridctl.simulation.divergence import is_runaway
@@ -99,6 +100,13 @@ class ObjectStepper(Stepper):
             None if setup.actuators is None else setup.actuators.state(robot, setup.dt)
         )
         self._layout: Any = robot.joint_layout()
+        tangent: Any = setup.plant.constraint.tangent
+        reads_plant_model = getattr(setup.controller, "constraint", None) is setup.plant.constraint
+        self._controller_memory: Any = (
+            _fresh_memory(tangent.memory)
+            if reads_plant_model and not setup.encoders.exact
+            else None
+        )
         self._encoders = setup.encoders.state(
             nv, setup.steps // setup.control_period + 1, setup.control_period * setup.dt
         )
@@ -122,10 +130,17 @@ class ObjectStepper(Stepper):
             if not setup.encoders.exact:
                 q_read, v_read = np.empty_like(q), np.empty_like(v)
                 read_encoders(self._encoders, self._layout, q, v, q_read, v_read)
+            shared = self._controller_memory is not None
+            if shared:  # the controller's own branch history on the plant's constraint
+                tangent: Any = setup.plant.constraint.tangent
+                plant_memory = tangent.use_memory(self._controller_memory)
             try:
                 command = setup.controller(t, ControllerInput(q_read, v_read, force))
             except SimulationDiverged:
                 return LAW_NOT_FINITE
+            finally:
+                if shared:
+                    self._controller_memory = tangent.use_memory(plant_memory)
             if measured is not None:  # a sampled sensor: the torque is known at the instant
                 command = command._replace(
                     tau=command.applied_torque(measured), force_feedback=None
@@ -206,7 +221,7 @@ class CompiledStepper(Stepper):
         if not shared:
             memory = controller.constraint.tangent.memory
             if controller.constraint is plant.constraint:  # encoders: its own branch history
-                memory = type(memory)(*(np.copy(array) for array in memory))
+                memory = _fresh_memory(memory)
             controller_model = compiled_step.model_state(
                 controller_geometry, controller.constraint.tangent.layout(), memory, robot.nv
             )
