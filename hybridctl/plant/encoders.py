@@ -12,8 +12,8 @@ is estimated from successive readings by a first-order-filtered backward differe
     \qquad α = T_c / (τ_v + T_c),
 
 (the difference of a continuous joint taken in (−π, π]); the first reading's velocity is the
-run's known initial velocity v₀. Exact encoders (no resolution, no noise) read q and v as they
-are. A prismatic joint is read in steps of the same Δ [m].
+run's known initial velocity v₀. Exact encoders (no resolution, no noise, no velocity filter)
+read q and v as they are. A prismatic joint is read in steps of the same Δ [m].
 """
 
 from __future__ import annotations
@@ -131,8 +131,9 @@ class Encoders:
 
     @property
     def exact(self) -> bool:
-        """Whether q and v are read as they are."""
-        return self.resolution is None and self.noise == 0.0
+        """Whether q and v are read as they are (no resolution, no noise, no velocity filter;
+        a filter alone differentiates the exact angles and filters the difference)."""
+        return self.resolution is None and self.noise == 0.0 and self.velocity_filter == 0.0
 
     def state(self, nv: int, readings: int, period: float) -> EncoderState:
         """A fresh :class:`EncoderState` for a run of ``readings`` control instants of period
