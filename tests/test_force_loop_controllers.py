@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hybridctl import registry, simulate
+from hybridctl import SimulationDiverged, registry, simulate
 from hybridctl.controllers.fnn_smc_pi import FNNSlidingModePIController, FNNSMCPIGains
 from hybridctl.controllers.force_loop import (
     ForceLoopGains,
@@ -62,11 +62,83 @@ def test_the_kernel_converges_below_its_bound_and_diverges_above(delay, filter_t
         assert (error < 1e-3) == converges, (factor, radius, error)
 
 
-def test_the_default_force_loop_is_inside_its_bound_at_1_khz_with_two_samples_of_delay():
-    gains = ForceLoopGains()
-    for delay in (1, 2, 3):
-        assert gains.radius(delay, 1e-3) < 0.9
-    assert gains.check(2, 1e-3) > gains.per_period(1e-3)[1]
+@pytest.mark.parametrize("period", [1e-4, 1e-3, 2e-3])
+@pytest.mark.parametrize("delay", [1, 2, 3])
+def test_the_sized_integral_gain_follows_the_control_period_and_the_delay(period, delay):
+    """K_I T_c = ¼ of the bound at (n, K_P): the same point of the bound at every rate, and the
+    loop's spectral radius below 1 (and below 0.9) there."""
+    from hybridctl.controllers.sizing import FORCE_LOOP_FRACTION, force_loop_integral_gain
+    from hybridctl.controllers.stability import force_loop_bound
+
+    k_i = force_loop_integral_gain(0.25, period, delay)
+    bound = force_loop_bound(delay, "integral", k_p=0.25)
+    assert k_i * period == pytest.approx(FORCE_LOOP_FRACTION * bound, rel=1e-12)
+    gains = ForceLoopGains(k_i_force=k_i)
+    assert gains.radius(delay, period) < 0.9
+    assert gains.check(delay, period) > gains.per_period(period)[1]
+
+
+def _run_on(sensor, dt, control=None, gains=None, name="hybrid-rc"):
+    scenario = get_scenario("ur5-plane", t_end=0.01)
+    law = registry.controller(name, scenario.constraint, scenario.controller.reference, gains)
+    result = simulate(
+        scenario.plant, law, scenario.q0, t_end=4 * dt, dt=dt, sensor=sensor, control=control
+    )
+    return law, result
+
+
+@pytest.mark.parametrize("name", ["hybrid-rc", "fnn-smc-pi"])
+@pytest.mark.parametrize(
+    ("dt", "rate", "latency", "delay"),
+    [(1e-4, None, 0, 1), (5e-4, 1000.0, 1, 2), (1e-3, 500.0, 3, 4), (1e-3, None, 2, 3)],
+)
+def test_a_run_sizes_the_left_gains_for_its_rate_and_delay_and_records_them(
+    name, dt, rate, latency, delay
+):
+    from hybridctl.controllers.sizing import force_loop_integral_gain
+    from hybridctl.simulation.timing import ControlTiming
+
+    control = ControlTiming(rate)
+    period = dt * control.period(dt)
+    sensor = SampledForceSensor(0.0, 0.0, period=control.period(dt), latency=latency)
+    law, result = _run_on(sensor, dt, control, name=name)
+    expected = force_loop_integral_gain(0.25, period, delay)
+    assert law.gains.k_i_force == pytest.approx(expected, rel=1e-12)
+    assert law.compiled_law().law.force.k_i[0] == pytest.approx(expected, rel=1e-12)
+    recorded = result.metadata["controller"]
+    assert recorded["gains"]["k_i_force"] == pytest.approx(expected, rel=1e-12)
+    assert recorded["sized_for"]["loop_delay"] == delay
+    assert recorded["sized_for"]["control_period_s"] == pytest.approx(period)
+
+
+@pytest.mark.parametrize("name", ["hybrid-rc", "fnn-smc-pi"])
+def test_gains_given_explicitly_are_never_resized(name):
+    gains = {"k_i_force": 123.0, "k_p_force": 0.1}
+    if name == "hybrid-rc":
+        gains["omega"] = 17.0
+    sensor = SampledForceSensor(0.0, 0.0, latency=2)
+    law, result = _run_on(sensor, 1e-4, gains=gains, name=name)
+    assert law.gains.k_i_force == 123.0
+    assert law.gains.k_p_force == 0.1
+    assert result.metadata["controller"]["gains"]["k_i_force"] == 123.0
+    assert result.metadata["controller"]["sized_for"]["sized"] == []
+    if name == "hybrid-rc":
+        assert law.gains.omega == 17.0
+
+
+def test_an_integral_gain_beyond_its_bound_for_the_runs_delay_is_warned_of(caplog):
+    """3000 1/s is 0.3 per period at 0.1 ms (bound 1.5 at n = 1) but 3 at 1 ms: the run's check
+    names the gain, its value and the bound."""
+    sensor = SampledForceSensor(0.0, 0.0, latency=1)
+    with caplog.at_level("WARNING"):
+        _run_on(sensor, 1e-4, gains={"k_i_force": 3000.0})
+    assert "k_i_force" not in caplog.text
+    with caplog.at_level("WARNING"):
+        try:
+            _run_on(sensor, 1e-3, gains={"k_i_force": 3000.0})
+        except SimulationDiverged:  # the run may also stop; the warning came first
+            pass
+    assert "k_i_force·T_c = 3000 1/s · 0.001 s = 3" in caplog.text
 
 
 def _paper_gains(**changes):
@@ -126,7 +198,8 @@ def test_fnn_smc_pi_compute_is_the_compiled_law():
 
 
 # bounds on a 0.2 s run with a measurement two steps old, at the registry's defaults (sized
-# k_d, k_r; K_I = 250 1/s, a slow loop at dt = 1e-4), measured with margin; the paper's force
+# k_d, k_r; K_I sized for the run: K_I·dt = ¼ of the bound at n = 2), measured with margin;
+# the paper's force
 # error after 0.1 s on both (the paper's start is a rank-loss crossing; on ur5 the law, which
 # does not cancel gravity along the normal, starts 35 N off until the integral has caught up)
 RUNS = {"paper": (0.05, 4.0), "ur5-plane": (3e-3, 1.5)}

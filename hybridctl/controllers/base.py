@@ -93,6 +93,23 @@ class Controller(ABC):
     def reset(self) -> None:  # noqa: B027 - stateless controllers have nothing to reset
         """Return to the initial adaptive state (every run starts here)."""
 
+    def prepare_run(  # noqa: B027 - a law without run-sized gains has nothing to prepare
+        self, *, dt: float, control_period: int, sensor: Any, timing: Any = None
+    ) -> None:
+        """Size the gains that depend on the run, before its first step (the default: none).
+
+        :func:`hybridctl.simulate` calls it once per run, before the gains are checked and the
+        compiled law is taken; a law whose defaults follow the control period or the force
+        loop's delay (:func:`hybridctl.controllers.sizing.size_for_run`) fills them here. Gains
+        the user gave are never changed. The gains stay those of the last run prepared.
+
+        Args:
+            dt: the simulation step [s].
+            control_period: T_c in simulation steps (T_c = ``control_period`` · dt [s]).
+            sensor: the run's force sensor.
+            timing: the run's :class:`~hybridctl.simulation.timing.ControlTiming`.
+        """
+
     def compiled_law(self) -> CompiledLaw | None:
         """The law's compiled form, or None where it has none (the default)."""
         return None

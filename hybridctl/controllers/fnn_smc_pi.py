@@ -52,6 +52,7 @@ from hybridctl.controllers.force_loop import (
     force_loop_correction,
 )
 from hybridctl.controllers.gains import FNNSMCGains, _gain
+from hybridctl.controllers.sizing import size_for_run
 from hybridctl.kernels import LawInputs, register_law
 from hybridctl.references import Reference
 
@@ -75,6 +76,14 @@ class FNNSMCPIGains(FNNSMCGains, ForceLoopGains):
     """
 
     A_lambda: Any = field(default=0.0, metadata=_gain("-", "constraint"))
+
+    @classmethod
+    def paper(cls, **changes: Any) -> FNNSMCPIGains:
+        """The paper's sliding-mode gains (:meth:`FNNSMCGains.paper`) with A_λ = 0: this
+        variant's force loop is the PI through the measurement, not the paper's algebraic
+        A_λ = 10 (which a measurement one sample old only tolerates below 1); any field of
+        ``changes`` replaces them."""
+        return super().paper(**({"A_lambda": 0.0} | changes))  # type: ignore[return-value]
 
     def force_loop_gains(self) -> dict[str, tuple[Any, str]]:
         """The proportional gains closing the force loop through the measurement (A_λ through T,
@@ -140,9 +149,31 @@ class FNNSlidingModePIController(FNNSlidingModeController):
         name: str | None = None,
     ) -> None:
         gains = FNNSMCPIGains() if gains is None else gains
+        self._given_gains = gains
+        self._sized_for: dict[str, Any] | None = None
         self._force_memory = ForceLoopMemory.zeros(constraint.m)
         super().__init__(constraint, reference, gains, use_fnn=True, name=name)
         self._force = ForceLoopGains.of(self.gains).law(constraint.m)
+
+    def prepare_run(
+        self, *, dt: float, control_period: int, sensor: Any, timing: Any = None
+    ) -> None:
+        """K_I left at None sized for this run's T_c and force-loop delay
+        (:func:`~hybridctl.controllers.sizing.size_for_run`); the compiled record follows."""
+        self.gains, self._sized_for = size_for_run(
+            self.gains,
+            self._given_gains,
+            self.constraint,
+            self.reference,
+            dt=dt,
+            control_period=control_period,
+            sensor=sensor,
+            timing=timing,
+        )
+        self._force = ForceLoopGains.of(self.gains).law(self.constraint.m)
+
+    def describe(self) -> dict[str, Any]:
+        return super().describe() | {"sized_for": self._sized_for}
 
     def reset(self) -> None:
         super().reset()

@@ -17,13 +17,19 @@ the filtered error: this is exactly the loop whose characteristic polynomial
 
 .. math:: (z − 1)(z − a) z^{n−1} + α (K_P (z − 1) + g z) = 0, \qquad a = 1 − α, \; g = K_I T,
 
-for a loop delay of n control periods of T [s] (:func:`~hybridctl.controllers.stability.loop_delay`:
-n = 1 for the ideal sensor or a sampled sensor without latency at the control rate, n = 2 with
-one sample of latency). The loop is stable iff every root is inside the unit circle
-(:meth:`ForceLoopGains.radius`). At the defaults (K_P = 0.25, K_I = 250 1/s, no filter) and a
-1 kHz control rate, g = 0.25 and the spectral radius is 0.81 (n = 1), 0.77 (n = 2) and 0.71
-(n = 3); at a control call every 0.1 ms step, g = 0.025 and the loop is slower and further
-inside its bound.
+for a loop delay of n control periods of T [s]
+(:func:`~hybridctl.controllers.stability.state_loop_delay`: n = 1 for the ideal sensor, whose
+force is the previous step's for a law that closes the loop through its own state, or a sampled
+sensor without latency at the control rate; n = 2 with one sample of latency). The loop is
+stable iff every root is inside the unit circle (:meth:`ForceLoopGains.radius`).
+
+**Defaults.** K_P = 0.25, no filter, and K_I left at None: sized for the run
+(:func:`hybridctl.controllers.sizing.force_loop_integral_gain`, called by the laws'
+``prepare_run`` with the run's control period T_c and loop delay n): K_I T_c = ¼ of the bound on
+g at that n, K_P and filter — 0.375 (n = 1), 0.234 (n = 2), 0.156 (n = 3) without filter, i.e.
+K_I = 3750 1/s at T_c = 0.1 ms and n = 1 (the paper's rate, sampled sensor), 234 1/s at 1 kHz
+with one sample of latency. Before a run (a law built and not yet run) K_I is sized for
+T_c = 1 ms and n = 1 (750 1/s).
 
 The integral is clamped to ± ``integral_limit`` [N] (anti-windup: where the constraint loses
 rank, as the paper's arm does at q1 = 0, the torque has no authority on λ and the integral would
@@ -39,8 +45,14 @@ from typing import Any, NamedTuple
 import numpy as np
 from numba import njit
 
-from hybridctl.controllers.gains import _gain, _validate, as_vector
-from hybridctl.controllers.stability import check_force_loop, force_loop_radius
+from hybridctl.controllers.gains import _gain, _resolved, _validate, as_vector
+from hybridctl.controllers.stability import (
+    WARN_FRACTION,
+    GainCheck,
+    check_force_loop,
+    force_loop_bound,
+    force_loop_radius,
+)
 
 __all__ = [
     "ForceLoopGains",
@@ -53,12 +65,14 @@ __all__ = [
 
 def force_loop_fields() -> dict[str, Any]:
     """The dataclass fields of the force loop's gains, for a law's gains dataclass to include
-    (``k_p_force`` [-], ``k_i_force`` [1/s], ``force_filter`` [s], ``integral_limit`` [N])."""
+    (``k_p_force`` [-], ``k_i_force`` [1/s], ``force_filter`` [s], ``integral_limit`` [N],
+    ``force_loop_fraction`` [-])."""
     return {
         "k_p_force": field(default=0.25, metadata=_gain("-", "constraint")),
-        "k_i_force": field(default=250.0, metadata=_gain("1/s", "constraint")),
+        "k_i_force": field(default=None, metadata=_gain("1/s", "constraint", sized=True)),
         "force_filter": field(default=0.0, metadata=_gain("s")),
         "integral_limit": field(default=1e3, metadata=_gain("N", positive=True)),
+        "force_loop_fraction": field(default=0.25, metadata=_gain("-", positive=True)),
     }
 
 
@@ -126,18 +140,24 @@ class ForceLoopGains:
 
     Attributes:
         k_p_force: K_P per constraint [-] (0.25).
-        k_i_force: K_I per constraint [1/s] (250: 0.25 per period at 1 kHz).
+        k_i_force: K_I per constraint [1/s] (None: sized for the run's control period and loop
+            delay, :func:`hybridctl.controllers.sizing.force_loop_integral_gain`).
         force_filter: τ_f of the measurement filter [s] (0: none).
         integral_limit: anti-windup bound on the integral [N] (1000).
+        force_loop_fraction: the fraction of its discrete bound that a sized ``k_i_force`` puts
+            K_I T_c at [-] (0.25, :data:`~hybridctl.controllers.sizing.FORCE_LOOP_FRACTION`;
+            0.5 for a rigid contact and the ideal sensor: the fastest decay at a delay of one
+            period). Only read when ``k_i_force`` is sized.
 
     Raises:
         InvalidParameterError: a gain of the wrong type, not finite, or out of its range.
     """
 
     k_p_force: Any = field(default=0.25, metadata=_gain("-", "constraint"))
-    k_i_force: Any = field(default=250.0, metadata=_gain("1/s", "constraint"))
+    k_i_force: Any = field(default=None, metadata=_gain("1/s", "constraint", sized=True))
     force_filter: float = field(default=0.0, metadata=_gain("s"))
     integral_limit: float = field(default=1e3, metadata=_gain("N", positive=True))
+    force_loop_fraction: float = field(default=0.25, metadata=_gain("-", positive=True))
 
     def __post_init__(self) -> None:
         _validate(self)
@@ -148,7 +168,12 @@ class ForceLoopGains:
         return cls(*(getattr(gains, f.name) for f in fields(cls)))
 
     def law(self, m: int) -> ForceLoopLaw:
-        """The compiled record for m constraints."""
+        """The compiled record for m constraints.
+
+        Raises:
+            InvalidParameterError: ``k_i_force`` still to be sized (None).
+        """
+        _resolved(self, "k_i_force")
         return ForceLoopLaw(
             as_vector(self.k_p_force, m, "k_p_force", "-"),
             as_vector(self.k_i_force, m, "k_i_force", "1/s"),
@@ -156,31 +181,75 @@ class ForceLoopGains:
             float(self.integral_limit),
         )
 
-    def per_period(self, control_period: float) -> tuple[float, float, float]:
-        """(K_P, g = K_I T, α) of the loop at a control period T [s], the largest entries."""
-        k_p = float(np.max(np.asarray(self.k_p_force, dtype=float)))
-        g = float(np.max(np.asarray(self.k_i_force, dtype=float))) * control_period
+    def filter_alpha(self, control_period: float, sensor_alpha: float = 1.0) -> float:
+        """α [-] of the loop per control period T [s]: the law's filter,
+        T / (τ_f + T), or the sensor's ``sensor_alpha`` where that is smaller (the slower of
+        the two filters stands for both: an estimate where both filter)."""
         tau = float(self.force_filter)
         alpha = 1.0 if tau <= 0.0 else control_period / (tau + control_period)
-        return k_p, g, alpha
+        return min(alpha, float(sensor_alpha))
 
-    def radius(self, delay: int, control_period: float) -> float:
+    def per_period(
+        self, control_period: float, sensor_alpha: float = 1.0
+    ) -> tuple[float, float, float]:
+        """(K_P, g = K_I T, α) of the loop at a control period T [s], the largest entries
+        (:meth:`filter_alpha` for α)."""
+        _resolved(self, "k_i_force")
+        k_p = float(np.max(np.asarray(self.k_p_force, dtype=float)))
+        g = float(np.max(np.asarray(self.k_i_force, dtype=float))) * control_period
+        return k_p, g, self.filter_alpha(control_period, sensor_alpha)
+
+    def radius(self, delay: int, control_period: float, sensor_alpha: float = 1.0) -> float:
         """The spectral radius [-] of the loop (stable below 1) for a delay of ``delay``
         control periods of ``control_period`` [s]
         (:func:`~hybridctl.controllers.stability.force_loop_radius`)."""
-        k_p, g, alpha = self.per_period(control_period)
-        if g == 0.0:
-            return force_loop_radius(delay, k_p, 0.0, alpha)
+        k_p, g, alpha = self.per_period(control_period, sensor_alpha)
         return force_loop_radius(delay, k_p, g, alpha)
 
-    def check(self, delay: int, control_period: float, *, strict: bool = True) -> float:
+    def check(
+        self,
+        delay: int,
+        control_period: float,
+        *,
+        strict: bool = True,
+        sensor_alpha: float = 1.0,
+    ) -> float:
         """Check g = K_I T against its discrete bound at this K_P, delay and filter (the raise-
         or-warn policy of :func:`~hybridctl.controllers.stability.check_force_loop`); returns
         the bound on g [-]."""
-        k_p, g, alpha = self.per_period(control_period)
+        k_p, g, alpha = self.per_period(control_period, sensor_alpha)
         check_force_loop("k_p_force", k_p, delay, "proportional", alpha=alpha, strict=strict)
         if g == 0.0:
             return math.inf
         return check_force_loop(
             "k_i_force·T", g, delay, "integral", alpha=alpha, k_p=k_p, strict=strict
+        )
+
+    def integral_check(
+        self, delay: int, control_period: float, sensor_alpha: float = 1.0
+    ) -> GainCheck | None:
+        """g = K_I T_c against its discrete bound at this K_P, delay n ≥ 1 and filter, as a
+        :class:`~hybridctl.controllers.stability.GainCheck` (what
+        :func:`~hybridctl.controllers.stability.gain_checks` lists for a run); None where there
+        is nothing to check (K_I = 0, still to be sized, or K_P unstable on its own, which the
+        proportional check reports)."""
+        if self.k_i_force is None:
+            return None
+        k_p, g, alpha = self.per_period(control_period, sensor_alpha)
+        if g == 0.0 or force_loop_radius(delay, k_p, 0.0, alpha) >= 1.0:
+            return None
+        bound = force_loop_bound(delay, "integral", alpha=alpha, k_p=k_p)
+        filtered = f" and a filter α = {alpha:.3g}" if alpha < 1.0 else ""
+        k_i = g / control_period
+        return GainCheck(
+            "force loop",
+            "k_i_force·T_c",
+            g,
+            bound,
+            f"k_i_force·T_c = {k_i:.4g} 1/s · {control_period:g} s = {g:.4g} "
+            f"{'≥' if g >= bound else '<'} {bound:.4g}, the discrete stability bound of the "
+            f"integral force loop with k_p_force = {k_p:g} closed through a measurement {delay} "
+            f"control period(s) old{filtered} (hybridctl.controllers.stability); take "
+            f"k_i_force < {WARN_FRACTION * bound / control_period:.4g} 1/s, a smaller delay or "
+            "a faster control rate",
         )

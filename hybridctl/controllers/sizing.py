@@ -12,8 +12,9 @@ r"""Default gains sized to the arm and the control rate: one documented rule for
   a sample at a rank loss of J (where that mass is unbounded) is left out of the maximum;
 - **bandwidths**: a rate :math:`ω_σ = \min(50, 0.05 / T)` [1/s] for the sliding variable (ω_σ T ≤
   0.05, forty times inside the bound ω T < 2 of :class:`~hybridctl.controllers.gains.StepLimit`),
-  and an error-dynamics bandwidth :math:`ω_e = \min(20, 0.02 / T)` [1/s] for laws that cancel the
-  inertia (computed torque, impedance, the task-space laws).
+  an error-dynamics bandwidth :math:`ω_e = \min(20, 0.02 / T)` [1/s] for computed torque, and
+  a task-space bandwidth :math:`ω_x = \min(60, 0.04 / T)` [1/s] for the task-space laws
+  (``hybrid-rc``, ``parallel-cs``, ``impedance``: 40 1/s at 1 kHz, 60 1/s at 2 kHz and above).
 
 From them (:func:`sliding_mode_gains`, :func:`computed_torque_gains`, :func:`force_gain`):
 
@@ -28,6 +29,14 @@ From them (:func:`sliding_mode_gains`, :func:`computed_torque_gains`, :func:`for
   by k_d; γ_c, γ_b, the centres and the width keep the paper's numbers;
 - computed torque: k_v = 2 ζ ω_e, k_p = ω_e² (ζ = 1, critically damped): 40 1/s and 400 1/s² at
   1 kHz, the former defaults;
+- the force loops closed through the law's state (:mod:`hybridctl.controllers.force_loop`):
+  :func:`force_loop_integral_gain`, K_I T_c = :data:`FORCE_LOOP_FRACTION` = ¼ of the discrete
+  bound on g = K_I T_c at the run's loop delay n, K_P and filter (half the bound for the delay,
+  and half again for what the rigid model leaves out: a compliant contact's force follows the
+  command over several control periods — the realistic world's, critically damped at 2.5 kg,
+  over about 7 ms). The laws size it when a run starts (``prepare_run``: the run's T_c and
+  :func:`~hybridctl.controllers.stability.state_loop_delay`), before that for T_c = 1 ms and
+  n = 1;
 - force feedback: :data:`FORCE_MARGIN` = ½ of the discrete bound of the force loop for a
   measurement one sample old (:func:`hybridctl.controllers.stability.force_loop_bound`): a
   proportional gain (A_λ, k_f) of 0.5, an integral gain of 1 per sample (bound 2). This is the
@@ -52,24 +61,29 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from hybridctl.controllers.gains import STEP_BOUND, ComputedTorqueGains, FNNSMCGains
-from hybridctl.controllers.stability import force_loop_bound
+from hybridctl.controllers.stability import force_loop_bound, state_loop_delay
 
 __all__ = [
     "DEFAULT_CONTROL_PERIOD",
     "ERROR_BANDWIDTH",
+    "FORCE_LOOP_FRACTION",
     "FORCE_MARGIN",
     "SAMPLE_TIMES",
     "SIGMA_RATE",
     "STEP_FRACTION",
     "SWITCHING_ACCELERATION",
+    "TASK_SPACE_BANDWIDTH",
     "TaskSpaceScales",
     "computed_torque_gains",
     "error_bandwidth",
     "force_gain",
+    "force_loop_integral_gain",
     "reference_configurations",
     "sigma_rate",
+    "size_for_run",
     "size_gains",
     "sliding_mode_gains",
+    "task_space_bandwidth",
     "task_space_scales",
 ]
 
@@ -93,6 +107,13 @@ SWITCHING_ACCELERATION = 2.0
 
 FORCE_MARGIN = 0.5
 """Force-feedback gains are this fraction of their discrete stability bound."""
+
+FORCE_LOOP_FRACTION = 0.25
+"""The sized integral gain of a force loop closed through the law's state: K_I T_c is this
+fraction of its discrete bound (:func:`force_loop_integral_gain`)."""
+
+TASK_SPACE_BANDWIDTH = (60.0, 0.04)
+"""(cap [1/s], ω T): the task-space laws' error bandwidth ω_x = min(60, 0.04 / T)."""
 
 
 class TaskSpaceScales(NamedTuple):
@@ -134,6 +155,47 @@ def error_bandwidth(control_period: float | None = None) -> float:
     """ω_e = min(20, 0.02 / T) [1/s] for a control period T [s] (1 ms when None)."""
     cap, fraction = ERROR_BANDWIDTH
     return min(cap, fraction / _period(control_period))
+
+
+def task_space_bandwidth(control_period: float | None = None) -> float:
+    """ω_x = min(60, 0.04 / T) [1/s] for a control period T [s] (1 ms when None): the
+    task-space laws' ω (K_P = ω², K_D = 2ζω)."""
+    cap, fraction = TASK_SPACE_BANDWIDTH
+    return min(cap, fraction / _period(control_period))
+
+
+def force_loop_integral_gain(
+    k_p: float,
+    control_period: float | None = None,
+    delay: int = 1,
+    alpha: float = 1.0,
+    fraction: float = FORCE_LOOP_FRACTION,
+) -> float:
+    """K_I [1/s] of a force loop closed through the law's state, by the rule:
+    K_I T_c = :data:`FORCE_LOOP_FRACTION` · g_max(n, K_P, α), with g_max the discrete bound of
+    :func:`~hybridctl.controllers.stability.force_loop_bound` (``kind="integral"``).
+
+    Args:
+        k_p: the loop's proportional gain K_P [-] (the largest entry).
+        control_period: T_c [s] (:data:`DEFAULT_CONTROL_PERIOD` when None).
+        delay: the loop delay n ≥ 1 [control periods]
+            (:func:`~hybridctl.controllers.stability.state_loop_delay`).
+        alpha: the filter coefficient per control period (1: none).
+        fraction: the fraction of the bound [-], in (0, 1).
+
+    Raises:
+        InvalidParameterError: a fraction outside (0, 1), or a K_P unstable on its own.
+    """
+    if not (math.isfinite(fraction) and 0.0 < fraction < 1.0):
+        from hybridctl.exceptions import InvalidParameterError
+
+        raise InvalidParameterError(
+            f"force_loop_fraction must be in (0, 1) (the fraction of the force loop's stability "
+            f"bound that K_I·T_c is sized at); got {fraction!r}"
+        )
+    period = _period(control_period)
+    bound = force_loop_bound(max(int(delay), 1), "integral", alpha=alpha, k_p=k_p)
+    return fraction * bound / period
 
 
 def force_gain(delay: int = 1, kind: str = "proportional", *, alpha: float = 1.0) -> float:
@@ -269,16 +331,29 @@ def computed_torque_gains(control_period: float | None = None) -> dict[str, floa
     return {"k_p": omega * omega, "k_v": 2.0 * omega, "k_f": force_gain(1, "proportional")}
 
 
+FORCE_LOOP_SIZED = ("k_i_force",)
+"""The force loop's fields sized by :func:`force_loop_integral_gain`."""
+
+
 def size_gains(
-    gains: Any, constraint: Any, reference: Any, control_period: float | None = None
+    gains: Any,
+    constraint: Any,
+    reference: Any,
+    control_period: float | None = None,
+    *,
+    delay: int = 1,
+    sensor_alpha: float = 1.0,
 ) -> Any:
     """``gains`` with every field left at None (the "sized" default) set by the rule.
 
     Args:
-        gains: a :class:`~hybridctl.controllers.gains.FNNSMCGains` or
-            :class:`~hybridctl.controllers.gains.ComputedTorqueGains`.
+        gains: a :class:`~hybridctl.controllers.gains.FNNSMCGains` (and its force-loop
+            variant), a :class:`~hybridctl.controllers.gains.ComputedTorqueGains` or a
+            :class:`~hybridctl.controllers.task_space.TaskSpaceGains`.
         constraint, reference: the controller's model and reference.
         control_period: T [s]; :data:`DEFAULT_CONTROL_PERIOD` when None.
+        delay: the force loop's delay n ≥ 1 [control periods] (a law with a force loop).
+        sensor_alpha: the sensor filter's coefficient per control period (1: none).
 
     Returns:
         The same type, with no None left (the same object when nothing was None).
@@ -286,6 +361,7 @@ def size_gains(
     missing = [f.name for f in dataclasses.fields(gains) if getattr(gains, f.name) is None]
     if not missing:
         return gains
+    sized: dict[str, Any] = {}
     if isinstance(gains, FNNSMCGains):
         if {"k_d", "k_r", "gamma_w"} & set(missing):
             sized = sliding_mode_gains(constraint, reference, control_period)
@@ -293,10 +369,66 @@ def size_gains(
             sized = {"A_lambda": force_gain(1, "proportional")}
     elif isinstance(gains, ComputedTorqueGains):
         sized = computed_torque_gains(control_period)
-    else:
-        raise TypeError(f"no sizing rule for {type(gains).__name__}")
+    elif not {"omega", *FORCE_LOOP_SIZED} >= set(missing):
+        raise TypeError(f"no sizing rule for {', '.join(missing)} of {type(gains).__name__}")
+    if "omega" in missing:
+        sized["omega"] = task_space_bandwidth(control_period)
+    if "k_i_force" in missing:
+        period = _period(control_period)
+        k_p = float(np.max(np.asarray(gains.k_p_force, dtype=float)))
+        sized["k_i_force"] = force_loop_integral_gain(
+            k_p,
+            period,
+            delay,
+            gains.filter_alpha(period, sensor_alpha),
+            float(gains.force_loop_fraction),
+        )
     values = {name: _as_field(sized[name]) for name in missing}
     return dataclasses.replace(gains, **values)
+
+
+RUN_SIZED = ("omega", "k_i_force")
+"""The sized fields that depend on the run (its control period and the force loop's delay):
+re-sized by :func:`size_for_run` when the user left them at None."""
+
+
+def size_for_run(
+    gains: Any,
+    given: Any,
+    constraint: Any,
+    reference: Any,
+    *,
+    dt: float,
+    control_period: int,
+    sensor: Any,
+    timing: Any = None,
+) -> tuple[Any, dict[str, Any]]:
+    """``gains`` with the run-dependent fields the user left at None in ``given``
+    (:data:`RUN_SIZED`) sized for this run; every other field as it is.
+
+    Args:
+        gains: the controller's current gains (sized fields already resolved).
+        given: the gains the user gave (None where a field is to be sized).
+        constraint, reference: the controller's model and reference.
+        dt: the simulation step [s].
+        control_period: T_c in simulation steps (T_c = ``control_period`` · dt).
+        sensor: the run's force sensor.
+        timing: the run's :class:`~hybridctl.simulation.timing.ControlTiming` (None: every
+            step).
+
+    Returns:
+        (the gains, what they were sized for: ``control_period_s`` [s], ``loop_delay`` [control
+        periods], ``alpha`` [-] and the ``sized`` field names).
+    """
+    names = [n for n in RUN_SIZED if hasattr(given, n) and getattr(given, n) is None]
+    period = float(dt) * int(control_period)
+    delay, alpha = state_loop_delay(sensor, dt, timing)
+    record = {"control_period_s": period, "loop_delay": delay, "alpha": alpha, "sized": names}
+    if not names:
+        return gains, record
+    cleared = dataclasses.replace(gains, **{name: None for name in names})
+    sized = size_gains(cleared, constraint, reference, period, delay=delay, sensor_alpha=alpha)
+    return sized, record
 
 
 def _as_field(value: Any) -> Any:

@@ -80,6 +80,7 @@ __all__ = [
     "force_loop_radius",
     "gain_checks",
     "loop_delay",
+    "state_loop_delay",
 ]
 
 logger = logging.getLogger(__name__)
@@ -239,6 +240,16 @@ def loop_delay(sensor: Any, dt: float, timing: Any = None) -> tuple[int, float]:
     return max(n, 1), float(min(1.0, max(alpha, 1e-12)))
 
 
+def state_loop_delay(sensor: Any, dt: float, timing: Any = None) -> tuple[int, float]:
+    """:func:`loop_delay` of a force loop closed through the law's own state (T = 0, the laws of
+    :mod:`hybridctl.controllers.force_loop`): at least one control period. The ideal sensor
+    solves λ jointly with the torque τ₀ + T λ, but a law with T = 0 reads the force of the step
+    before its control instant (``ControllerInput.lam``), the delay of a sampled sensor without
+    latency: n = 1, α = 1."""
+    delay, alpha = loop_delay(sensor, dt, timing)
+    return max(delay, 1), alpha
+
+
 def _gain_value(value: Any) -> float:
     array = np.abs(np.asarray(value, dtype=float))
     return float(array.max()) if array.size else 0.0
@@ -370,7 +381,9 @@ def gain_checks(
     bound, an estimate for the sampled-data loop). The force loop is checked when the controller
     feeds the measured force back (``closes_force_loop``): each gain of the gains'
     ``force_loop_gains()`` (name → (value, kind)) against :func:`force_loop_bound` at the delay
-    and filter of :func:`loop_delay`. A law's gains declare these two methods to be checked; a
+    and filter of :func:`loop_delay`; a gains' ``integral_check(delay, T_c, α)`` (the force loop
+    of :mod:`hybridctl.controllers.force_loop`) adds its g = K_I T_c against its bound at the
+    delay of :func:`state_loop_delay`. A law's gains declare these methods to be checked; a
     law without them (a user's own) has nothing checked.
 
     Args:
@@ -405,6 +418,13 @@ def gain_checks(
                         "the control period T_c = " + limit.message(held).removeprefix("dt = "),
                     )
                 )
+    integral_check = getattr(gains, "integral_check", None)
+    if integral_check is not None and getattr(controller, "closes_force_loop", False):
+        delay, alpha = state_loop_delay(sensor, dt, timing)
+        period = 1 if timing is None else int(timing.period(dt))
+        check = integral_check(delay, period * dt, alpha)
+        if check is not None:
+            checks.append(check)
     force_gains = getattr(gains, "force_loop_gains", None)
     if force_gains is not None and getattr(controller, "closes_force_loop", False):
         delay, alpha = loop_delay(sensor, dt, timing)

@@ -51,12 +51,14 @@ from constraints.kernels import (
 from constraints.linalg import mv
 from hybridctl.controllers.base import Command, CompiledLaw, Controller, ControllerInput
 from hybridctl.controllers.force_loop import ForceLoopGains, ForceLoopMemory
-from hybridctl.controllers.gains import StepLimit, _gain
+from hybridctl.controllers.gains import StepLimit, _gain, _resolved
+from hybridctl.controllers.sizing import size_for_run, size_gains
 from hybridctl.exceptions import InvalidParameterError
 from hybridctl.references import ReferenceSample, ReferenceTable
 from robots.robot import point_kinematics
 
 __all__ = [
+    "RIGID_CONTACT",
     "TaskSpaceController",
     "TaskSpaceGains",
     "TaskSpaceLaw",
@@ -242,23 +244,28 @@ class TaskSpaceGains(ForceLoopGains):
     """Gains of the task-space laws (``hybrid-rc``, ``parallel-cs``, ``impedance``).
 
     The inverse dynamics cancels the arm's inertia, so every gain is a rate or a ratio, the same
-    on every arm. ω = 20 1/s and ζ = 1 are the sizing rule's error bandwidth at 1 kHz
-    (:func:`hybridctl.controllers.sizing.error_bandwidth`: ω T = 0.02); ω dt + ω² dt²/2 at
-    dt = 1e-3 s is 0.04, far inside the semi-implicit Euler bound 2.
+    on every arm. ω and K_I default to None: sized for the run's control period T_c and force-loop
+    delay when it starts (:func:`hybridctl.controllers.sizing.size_for_run`): ω = min(60, 0.04/T_c)
+    (40 1/s at 1 kHz; ω dt + ω² dt²/2 far inside the semi-implicit Euler bound 2) and
+    K_I T_c = ¼ of the force loop's bound
+    (:func:`~hybridctl.controllers.sizing.force_loop_integral_gain`).
+    For a rigid contact read through the ideal sensor (the ``nominal`` world)
+    ``force_loop_fraction = 0.5`` gives the fastest force loop (:data:`RIGID_CONTACT`).
 
     Attributes:
-        omega: natural frequency ω of the position error [1/s] (20): K_P = ω², K_D = 2 ζ ω.
+        omega: natural frequency ω of the position error [1/s] (None: sized): K_P = ω²,
+            K_D = 2 ζ ω.
         zeta: its damping ratio ζ [-] (1).
         posture_omega: ω_0 of the null-space posture PD [1/s] (10).
         pinv_damping: μ of the damped pseudo-inverse of J_x [m] (1e-3).
-        k_p_force, k_i_force, force_filter, integral_limit: the force loop
+        k_p_force, k_i_force, force_filter, integral_limit, force_loop_fraction: the force loop
             (:class:`~hybridctl.controllers.force_loop.ForceLoopGains`).
 
     Raises:
         InvalidParameterError: a gain of the wrong type, not finite, or out of its range.
     """
 
-    omega: float = field(default=20.0, metadata=_gain("1/s", positive=True))
+    omega: float | None = field(default=None, metadata=_gain("1/s", positive=True, sized=True))
     zeta: float = field(default=1.0, metadata=_gain("-", positive=True))
     posture_omega: float = field(default=10.0, metadata=_gain("1/s"))
     pinv_damping: float = field(default=1e-3, metadata=_gain("m", positive=True))
@@ -270,7 +277,8 @@ class TaskSpaceGains(ForceLoopGains):
     def step_limit(self, mass_matrix: np.ndarray, viscous: Any = 0.0) -> StepLimit:
         """The error dynamics ë + 2ζω ė + ω² e = 0 that the law imposes (the model cancels the
         inertia): rate 2ζω, stiffness ω² (the faster of the task and posture loops)."""
-        omega = max(self.omega, self.posture_omega)
+        _resolved(self, "omega")
+        omega = max(float(self.omega), self.posture_omega)  # type: ignore[arg-type]
         zeta = max(self.zeta, 1.0)
         return StepLimit(
             2.0 * zeta * omega,
@@ -283,6 +291,14 @@ class TaskSpaceGains(ForceLoopGains):
         """The gain that closes the force loop proportionally through the measurement (the
         integral's bound depends on the control period: :meth:`ForceLoopGains.check`)."""
         return {"k_p_force": (self.k_p_force, "proportional")}
+
+
+RIGID_CONTACT: dict[str, Any] = {"force_loop_fraction": 0.5}
+"""A documented gain set for a rigid contact read through the ideal sensor (the ``nominal``
+world), as a ``[controller]`` table or ``registry.controller(..., gains=RIGID_CONTACT)``: the
+force integral sized at half its bound instead of a quarter (at a delay of one period, the
+fastest decay: spectral radius 0.5 at K_P = 0.25). Its K_I is twice the default's; on a compliant
+contact (the ``realistic`` world) that is beyond what the contact's lag allows."""
 
 
 # ----------------------------------------------------------------------- the controller base
@@ -323,11 +339,14 @@ class TaskSpaceController(Controller):
             )
         self.constraint = constraint
         self.reference = reference
-        self.gains = TaskSpaceGains() if gains is None else gains
-        if not isinstance(self.gains, TaskSpaceGains):
+        given = TaskSpaceGains() if gains is None else gains
+        if not isinstance(given, TaskSpaceGains):
             raise InvalidParameterError(
-                f"{self.name} takes TaskSpaceGains; got {type(self.gains).__name__}"
+                f"{self.name} takes TaskSpaceGains; got {type(given).__name__}"
             )
+        self._given_gains = given
+        self.gains = size_gains(given, constraint, reference)
+        self._sized_for: dict[str, Any] | None = None
         self._layout = layout
         self._force = ForceLoopGains.of(self.gains).law(constraint.m)
         self._memory = ForceLoopMemory.zeros(constraint.m)
@@ -337,6 +356,23 @@ class TaskSpaceController(Controller):
     def reset(self) -> None:
         self._memory.reset()
         self._reference_memory = None
+
+    def prepare_run(
+        self, *, dt: float, control_period: int, sensor: Any, timing: Any = None
+    ) -> None:
+        """ω and K_I left at None sized for this run's T_c and force-loop delay
+        (:func:`~hybridctl.controllers.sizing.size_for_run`); the compiled record follows."""
+        self.gains, self._sized_for = size_for_run(
+            self.gains,
+            self._given_gains,
+            self.constraint,
+            self.reference,
+            dt=dt,
+            control_period=control_period,
+            sensor=sensor,
+            timing=timing,
+        )
+        self._force = ForceLoopGains.of(self.gains).law(self.constraint.m)
 
     def _task(self) -> TaskSpaceLaw:
         layout, g = self._layout, self.gains
@@ -351,7 +387,8 @@ class TaskSpaceController(Controller):
     def _pd(self) -> tuple[float, float]:
         """(K_P = ω², K_D = 2ζω) [1/s², 1/s]."""
         g = self.gains
-        return g.omega * g.omega, 2.0 * g.zeta * g.omega
+        omega = float(g.omega)  # type: ignore[arg-type]  # sized when the law is built
+        return omega * omega, 2.0 * g.zeta * omega
 
     def _law(self) -> Any:
         raise NotImplementedError
@@ -404,5 +441,6 @@ class TaskSpaceController(Controller):
         return {
             "name": self.name,
             "gains": self.gains.as_dict(),
+            "sized_for": self._sized_for,
             "reference": self.reference.describe(),
         }

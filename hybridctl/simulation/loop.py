@@ -253,6 +253,7 @@ def simulate(
         actuators,
         Encoders() if encoders is None else encoders,
     )
+    controller.prepare_run(dt=dt, control_period=period, sensor=sensor, timing=timing)
     check_run_gains(setup)  # control period and force loop vs the sensor's delay (warnings)
     chosen = _stepper(setup, log, n, stepper)
     show = progress if progress is not None else (n >= 20_000 and sys.stderr.isatty())
