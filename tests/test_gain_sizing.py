@@ -15,8 +15,10 @@ import robots
 from hybridctl import SimulationDiverged, simulate
 from hybridctl.controllers import ComputedTorqueGains, FNNSlidingModeController, FNNSMCGains
 from hybridctl.controllers.sizing import (
+    force_loop_integral_gain,
     reference_configurations,
     sliding_mode_gains,
+    task_space_bandwidth,
     task_space_scales,
 )
 from hybridctl.controllers.stability import check_gains
@@ -193,3 +195,17 @@ def test_a_scalar_k_d_on_a_ur10_diverges_naming_the_step_too_large_for_the_faste
     message = str(caught.value)
     assert "Likely cause: dt = 0.001 s is too large for the closed loop" in message
     assert "k_d = 20 N·m·s/rad" in message and "at joint 6" in message
+
+
+@pytest.mark.parametrize("period", [1e-4, 5e-4, 1e-3, 2e-3])
+def test_the_task_space_bandwidth_is_four_hundredths_per_period_up_to_sixty(period):
+    assert task_space_bandwidth(period) == pytest.approx(min(60.0, 0.04 / period))
+    assert task_space_bandwidth() == pytest.approx(40.0)  # 1 ms before a run
+
+
+@pytest.mark.parametrize("fraction", [0.0, 1.0, -0.1, float("nan")])
+def test_a_force_loop_fraction_outside_zero_one_is_refused(fraction):
+    from hybridctl.exceptions import InvalidParameterError
+
+    with pytest.raises(InvalidParameterError, match="force_loop_fraction"):
+        force_loop_integral_gain(0.25, 1e-3, 1, fraction=fraction)

@@ -23,6 +23,7 @@ from hybridctl.controllers.stability import (
     force_loop_bound,
     force_loop_radius,
     loop_delay,
+    state_loop_delay,
 )
 from hybridctl.exceptions import InvalidParameterError
 from hybridctl.plant import IdealForceSensor, SampledForceSensor
@@ -137,6 +138,16 @@ def test_the_loop_delay_of_a_sensor_and_a_control_rate():
     assert loop_delay(SampledForceSensor(period=10), dt, control)[0] == 2
     delay, alpha = loop_delay(SampledForceSensor(filter_time_constant=dt), dt)
     assert (delay, alpha) == (1, pytest.approx(0.5))
+
+
+def test_a_loop_through_the_laws_state_is_at_least_one_period_old():
+    """The ideal sensor solves λ with τ₀ + T λ, but a law with T = 0 reads the previous step's
+    force: its loop has the delay of a sampled sensor without latency."""
+    dt = 1e-4
+    assert state_loop_delay(IdealForceSensor(), dt) == (1, 1.0)
+    assert state_loop_delay(SampledForceSensor(latency=2), dt) == loop_delay(
+        SampledForceSensor(latency=2), dt
+    )
 
 
 @pytest.mark.parametrize("factor, stable", [(0.9, True), (1.1, False)])
