@@ -7,8 +7,12 @@ world=World.preset(name))`` over the scenario's own duration in each world: one 
 (compilation, the true arm's model), then the median of 3 runs. The time is the wall time of
 ``scenario.run`` (the world's set-up — drawing it, building the true arm — and the simulation).
 
+A third world, the realistic one with control and the force sensor at every simulation step
+(:data:`EVERY_STEP_REALISTIC`), shows what its plant, contact, encoders and sensor cost without
+the saving of the realistic preset's lower control rate.
+
 It prints a markdown table: wall time per simulated second [s/s], µs per step, and the ratio
-realistic / nominal. A realistic run that diverges is reported with its message, and a world
+to nominal. A realistic run that diverges is reported with its message, and a world
 with the same arm, sensors, control and actuators but rigid bilateral contact (no contact
 friction: bilateral friction is refused) is timed in its place, its row saying so.
 """
@@ -31,6 +35,22 @@ CONTROLLERS = ("fnn-smc", "computed-torque")
 BILATERAL_REALISTIC = {"preset": "realistic", "contact": {"model": "bilateral", "friction": 0.0}}
 """The realistic world with rigid bilateral contact instead of the compliant one-sided one."""
 
+EVERY_STEP_REALISTIC = {
+    "preset": "realistic",
+    "control": {"rate": "every-step"},
+    "sensors": {"force": {"rate": "control"}},
+}
+"""The realistic world with control (and the force sensor) at every simulation step, as the
+nominal world has it: what its plant, contact, friction, encoders and sensor cost alone, without
+the saving of a lower control rate."""
+
+WORLDS = {
+    "nominal": {"preset": "nominal"},
+    "realistic": {"preset": "realistic"},
+    "realistic, control every step": EVERY_STEP_REALISTIC,
+}
+"""The worlds timed, by label."""
+
 
 def timed_runs(scenario: Any, world: World, runs: int) -> tuple[float, int]:
     """Median wall time [s] of ``runs`` runs of ``scenario`` in ``world`` after one warm-up
@@ -49,8 +69,8 @@ def measure(name: str, controller: str, runs: int) -> list[dict[str, Any]]:
     scenario = SCENARIOS[name](controller=controller)
     rows = []
     nominal_wall = None
-    for world_name in ("nominal", "realistic"):
-        world, note = World.preset(world_name), ""
+    for world_name, world_table in WORLDS.items():
+        world, note = World.from_table(world_table), ""
         try:
             wall, steps = timed_runs(scenario, world, runs)
         except SimulationDiverged as error:
@@ -90,7 +110,7 @@ def table(rows: list[dict[str, Any]]) -> str:
     """The rows as a markdown table."""
     lines = [
         "| scenario | controller | world | t_end [s] | dt [s] | steps | wall / simulated s "
-        "[s/s] | µs / step | realistic / nominal | note |",
+        "[s/s] | µs / step | ÷ nominal | note |",
         "| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
     ]
     for row in rows:
