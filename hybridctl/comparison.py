@@ -15,13 +15,13 @@ import json
 import logging
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, NamedTuple
 
 from hybridctl.exceptions import SimulationDiverged
 from hybridctl.result import SimulationResult
 from hybridctl.scenarios.base import Scenario
-from hybridctl.simulation import simulate
 from hybridctl.studies.metrics import METRICS, comparison_metrics
 from hybridctl.world.spec import World
 
@@ -56,20 +56,11 @@ class ComparisonRow(NamedTuple):
     """The run (None where it stopped)."""
 
 
-def _warm_up(scenario: Scenario) -> None:
-    """Two steps of the scenario's own plant, so that the timed run does not include the
-    compilation of its kernels (the same specialisation serves every world)."""
+def _warm_up(scenario: Scenario, world: World | None) -> None:
+    """Two steps of the scenario in the same world, so that the timed run does not include the
+    compilation of the kernels that world's components specialise."""
     try:
-        simulate(
-            scenario.plant,
-            scenario.controller,
-            scenario.q0,
-            scenario.v0,
-            t_end=2 * scenario.dt,
-            dt=scenario.dt,
-            sensor=scenario.sensor,
-            integrator=scenario.integrator,
-        )
+        replace(scenario, t_end=2 * scenario.dt).run(progress=False, world=world)
     except SimulationDiverged:
         logger.debug("the warm-up of %s stopped; its run will say why", scenario.name)
 
@@ -85,7 +76,7 @@ def compare(
     rows = []
     for name in controllers:
         scenario = build(name)
-        _warm_up(scenario)
+        _warm_up(scenario, world)
         started = time.perf_counter()
         try:
             result = scenario.run(progress=False, world=world)

@@ -121,6 +121,21 @@ def likely_causes(setup: Any) -> list[str]:
         return []
 
 
+def _feeds_force_back_algebraically(setup: Any) -> bool:
+    """Whether the run's law feeds the measured force back through its command's T (the paper's
+    A_λ, computed torque's k_f) rather than through its own state (True when unknown)."""
+    gains = getattr(getattr(setup, "controller", None), "gains", None)
+    force_loop_gains = getattr(gains, "force_loop_gains", None)
+    if force_loop_gains is None:
+        return True
+    algebraic = [
+        value for name, (value, _) in force_loop_gains().items() if name in ("A_lambda", "k_f")
+    ]
+    return any(
+        value is not None and np.any(np.asarray(value, dtype=float) != 0) for value in algebraic
+    )
+
+
 def divergence_error(
     t: float,
     k: int,
@@ -149,7 +164,15 @@ def divergence_error(
             "is stable only while dt·√(k_eff/m) and dt·c_eff/m stay small: reduce dt, the "
             "contact stiffness or A_λ."
         )
-    if (sensor.kind == "sampled" or plant_kind == "mujoco") and force_feedback:
+    delayed = sensor.kind == "sampled" or plant_kind == "mujoco"
+    if delayed and force_feedback and not _feeds_force_back_algebraically(setup):
+        message += (
+            " The force loop is closed through a delayed measurement and the law's own state "
+            "(an integral of the force error): it is stable while K_I·T_c stays below the "
+            "discrete bound of the loop's delay (hybridctl.controllers.stability); lower the "
+            "integral gain (or force_loop_fraction), or shorten the sensor's latency."
+        )
+    elif delayed and force_feedback:
         alpha = getattr(sensor, "alpha", 1.0)
         message += (
             (
