@@ -74,3 +74,13 @@ def test_an_ideal_force_sensor_stays_ideal_under_sampled_control(tmp_path):
     result = scenario.run(progress=False, world=world, folder=tmp_path)
     assert result.metadata["sensor"]["kind"] == "ideal"
     assert result.metadata["control"]["period_steps"] == 10
+
+
+def test_a_start_where_the_jacobian_vanishes_is_brought_onto_a_moved_wall(tmp_path):
+    """The paper's folded start (0, π) has J_Φ = 0: Newton has no direction there, so the start
+    is projected onto the wall moved by 2 mm from a nudged configuration, the nearest one."""
+    scenario = get_scenario("paper", t_end=0.01)
+    world = World.from_table({"surface": {"offset": 0.002}})
+    result = scenario.run(progress=False, world=world, folder=tmp_path)
+    assert abs(result.phi[0, 0]) <= 1e-10  # on the true wall
+    assert np.linalg.norm(result.q[0] - scenario.q0) < 0.1  # the nearest branch, not a far one

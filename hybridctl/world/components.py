@@ -9,6 +9,7 @@ from typing import NamedTuple
 import numpy as np
 
 from constraints import SurfaceConstraint
+from constraints.exceptions import SurfaceUnreachable
 from hybridctl.plant.actuators import Actuators
 from hybridctl.plant.base import Plant
 from hybridctl.plant.contact import ContactPlant
@@ -90,6 +91,42 @@ def _sensor(world: World, dt: float, control_period: int) -> ForceSensor:
     )
 
 
+START_NUDGE = 1e-3
+"""Joint displacement [rad or m] from which the start is projected again onto the true surfaces
+where Newton stalls at it (a configuration where J_Φ vanishes, like the paper's folded start)."""
+
+
+def _start_on(constraint: SurfaceConstraint, q0: np.ndarray) -> np.ndarray:
+    """The scenario's start projected onto the true surfaces: Newton from q0, or where it stalls
+    there (J_Φ(q0) = 0 gives it no direction), from q0 nudged by ±:data:`START_NUDGE` along
+    each joint in turn, keeping the projection nearest q0.
+
+    Raises:
+        WorldError: no projection reaches the true surfaces.
+    """
+    try:
+        return constraint.project(q0)
+    except SurfaceUnreachable as stalled:
+        robot = constraint.robot
+        candidates = []
+        for joint in range(robot.nv):
+            for sign in (1.0, -1.0):
+                nudge = np.zeros(robot.nv)
+                nudge[joint] = sign * START_NUDGE
+                try:
+                    candidates.append(constraint.project(robot.integrate(q0, nudge)))
+                except SurfaceUnreachable:
+                    continue
+        if not candidates:
+            raise WorldError(
+                "world.surface",
+                f"the scenario's start cannot be brought onto the true surfaces ({stalled})",
+                "a smaller offset or tilt",
+            ) from None
+        distances = [float(np.linalg.norm(robot.difference(q0, q))) for q in candidates]
+        return candidates[int(np.argmin(distances))]
+
+
 def _true_plant(world: World, plant: Plant, true: TrueWorld, dt: float, sides: np.ndarray) -> Plant:
     """The plant on the true arm and surfaces: the scenario's own plant for a bilateral
     contact, else a :class:`~hybridctl.plant.contact.ContactPlant` of the world's contact."""
@@ -158,7 +195,7 @@ def world_run(
     true_plant = _true_plant(
         world, plant, true, dt, tool_sides(constraint, q0) if sides is None else sides
     )
-    start = true.constraint.project(q0)
+    start = _start_on(true.constraint, q0)
     timing = ControlTiming(
         rate=None if world.control.rate == "every-step" else float(world.control.rate),
         delay=world.control.delay,
