@@ -84,3 +84,21 @@ def test_a_start_where_the_jacobian_vanishes_is_brought_onto_a_moved_wall(tmp_pa
     result = scenario.run(progress=False, world=world, folder=tmp_path)
     assert abs(result.phi[0, 0]) <= 1e-10  # on the true wall
     assert np.linalg.norm(result.q[0] - scenario.q0) < 0.1  # the nearest branch, not a far one
+
+
+def test_a_task_space_law_stopped_by_the_folded_arm_is_told_it_is_a_singularity(tmp_path):
+    """The paper's arm folded (tip at its base, J_x → 0): a task-space law loses authority and
+    its divergence names the kinematic singularity, not its force loop."""
+    from hybridctl.exceptions import SimulationDiverged
+
+    scenario = get_scenario("paper", t_end=0.05, controller="hybrid-rc", sensor="sampled")
+    world = World.from_table(
+        {
+            "arm": {"mass_scale": 0.85},
+            "surface": {"offset": -0.0012},
+            "sensors": {"force": {"rate": 1000.0, "latency": 2}},
+        }
+    )
+    with pytest.raises(SimulationDiverged, match="kinematic singularity: σ_min\\(J_x\\)") as error:
+        scenario.run(progress=False, world=world, folder=tmp_path)
+    assert "integral" not in str(error.value)

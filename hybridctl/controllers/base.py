@@ -79,6 +79,9 @@ class Controller(ABC):
     """The controller's model of the constraint (None for a law that has none)."""
     reference: Any = None
     """The controller's reference (None for a law that has none)."""
+    task_space: bool = False
+    """Whether the law commands the tool point through J_x⁺ (a kinematic singularity of the
+    point then leaves it without authority)."""
     closes_force_loop: bool = False
     """Whether the law feeds the measured constraint force back (then a sampled sensor closes
     a loop whose stability depends on its delay)."""

@@ -321,6 +321,7 @@ class TaskSpaceController(Controller):
     """
 
     closes_force_loop = True
+    task_space = True
     _command: Any = None
 
     def __init__(self, constraint: Any, reference: Any, gains: TaskSpaceGains | None = None):

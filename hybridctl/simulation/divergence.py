@@ -121,6 +121,25 @@ def likely_causes(setup: Any) -> list[str]:
         return []
 
 
+SINGULAR_POINT = 0.01
+"""σ_min(J_x) [m/rad] below which the divergence message calls the tool point singular."""
+
+
+def _point_singularity(controller: Any, q: np.ndarray) -> float | None:
+    """σ_min(J_x) (of its min(3, nv) largest singular values) at q for a task-space law whose
+    tool point is singular there (below :data:`SINGULAR_POINT`), else None."""
+    constraint: Any = getattr(controller, "constraint", None)
+    if not getattr(controller, "task_space", False) or not hasattr(constraint, "frame"):
+        return None
+    robot = constraint.robot
+    if not np.isfinite(q).all():
+        return None
+    _, J = robot.point_position_and_jacobian(q, constraint.frame, constraint.offset)
+    values = np.linalg.svd(J, compute_uv=False)[: min(3, robot.nv)]
+    smallest = float(values.min())
+    return smallest if smallest < SINGULAR_POINT else None
+
+
 def _feeds_force_back_algebraically(setup: Any) -> bool:
     """Whether the run's law feeds the measured force back through its command's T (the paper's
     A_λ, computed torque's k_f) rather than through its own state (True when unknown)."""
@@ -147,6 +166,7 @@ def divergence_error(
     force_feedback: bool,
     limits: tuple[float, float],
     setup: Any = None,
+    q: np.ndarray | None = None,
 ) -> SimulationDiverged:
     """The error of a runaway step at t [s] (step k), with its likely cause (the norms are taken
     without overflow, :func:`_norm`): with the run's ``setup``, the stability bounds its gains
@@ -164,15 +184,28 @@ def divergence_error(
             "is stable only while dt·√(k_eff/m) and dt·c_eff/m stay small: reduce dt, the "
             "contact stiffness or A_λ."
         )
+    singular = None if setup is None or q is None else _point_singularity(setup.controller, q)
+    if singular is not None:
+        message += (
+            f" The tool point is at a kinematic singularity: σ_min(J_x) = {singular:.2g} m/rad "
+            f"at the state reached (below {SINGULAR_POINT:g}). A task-space law commands the "
+            "point through J_x⁺ and has no authority there (a law in the constraint's reduced "
+            "coordinates, such as the paper's, passes through it)."
+        )
     delayed = sensor.kind == "sampled" or plant_kind == "mujoco"
-    if delayed and force_feedback and not _feeds_force_back_algebraically(setup):
+    if (
+        singular is None
+        and delayed
+        and force_feedback
+        and not _feeds_force_back_algebraically(setup)
+    ):
         message += (
             " The force loop is closed through a delayed measurement and the law's own state "
             "(an integral of the force error): it is stable while K_I·T_c stays below the "
             "discrete bound of the loop's delay (hybridctl.controllers.stability); lower the "
             "integral gain (or force_loop_fraction), or shorten the sensor's latency."
         )
-    elif delayed and force_feedback:
+    elif singular is None and delayed and force_feedback:
         alpha = getattr(sensor, "alpha", 1.0)
         message += (
             (

@@ -404,6 +404,7 @@ def _raise(status: int, stepper: Stepper, setup: RunSetup, k: int) -> None:
             force_feedback=setup.controller.closes_force_loop,
             limits=setup.limits,
             setup=setup,
+            q=stepper.state[0],
         )
 
 
