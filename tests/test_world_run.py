@@ -102,3 +102,21 @@ def test_a_task_space_law_stopped_by_the_folded_arm_is_told_it_is_a_singularity(
     with pytest.raises(SimulationDiverged, match="kinematic singularity: σ_min\\(J_x\\)") as error:
         scenario.run(progress=False, world=world, folder=tmp_path)
     assert "integral" not in str(error.value)
+
+
+def test_a_state_the_correction_cannot_bring_back_is_a_divergence_not_a_crash(tmp_path):
+    """A runaway that leaves the wall where the post-step correction's projection cannot bring
+    it back (the paper's folded arm, a moved wall, computed torque's k_f = 10 through a delayed
+    sensor) stops as a divergence that says so."""
+    from hybridctl.exceptions import SimulationDiverged
+
+    scenario = get_scenario("paper", t_end=0.05, controller="computed-torque", sensor="sampled")
+    world = World.from_table(
+        {
+            "arm": {"mass_scale": 0.85},
+            "surface": {"offset": -0.00125},
+            "sensors": {"force": {"rate": 1000.0, "latency": 2}},
+        }
+    )
+    with pytest.raises(SimulationDiverged, match="could not bring the state back onto"):
+        scenario.run(progress=False, world=world, folder=tmp_path)

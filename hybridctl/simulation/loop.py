@@ -12,11 +12,11 @@ from typing import Any, NamedTuple
 import numpy as np
 from tqdm import tqdm
 
-from constraints import SurfaceConstraint
+from constraints import SurfaceConstraint, SurfaceUnreachable
 from constraints.constraint import Constraint
 from hybridctl.controllers.base import Controller
 from hybridctl.controllers.gains import STEP_BOUND
-from hybridctl.exceptions import InitialStateError, InvalidParameterError
+from hybridctl.exceptions import InitialStateError, InvalidParameterError, SimulationDiverged
 from hybridctl.integrators import INTEGRATORS
 from hybridctl.plant.actuators import Actuators
 from hybridctl.plant.base import Plant
@@ -375,7 +375,15 @@ def _loop(
     k = 0
     try:
         for k in range(n):
-            status = stepper.step(k)
+            try:
+                status = stepper.step(k)
+            except SurfaceUnreachable as error:
+                raise SimulationDiverged(
+                    f"the simulation diverged at t = {k * dt:.4f} s (step {k}): the post-step "
+                    f"correction could not bring the state back onto the constraint ({error})",
+                    time=k * dt,
+                    step=k,
+                ) from None
             if status:
                 _raise(status, stepper, setup, k)
             if observer is not None and k < n - 1:
