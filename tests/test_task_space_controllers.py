@@ -4,8 +4,6 @@ against the compiled one, and short runs with a sampled sensor on two arms."""
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
@@ -47,19 +45,17 @@ def test_the_task_space_reference_is_the_derivative_of_x_of_q_d(case):
     np.testing.assert_allclose(xddot[1::3], fd_a, atol=2e-5 * scale + 1e-6)
 
 
-def test_the_task_space_reference_of_a_paper_run_costs_well_under_a_second():
+def test_the_task_space_reference_of_a_paper_run_is_the_wall_path_on_the_whole_grid():
+    """The vectorised reference on a paper run's 100 000 samples: the tip on the wall x = 0 at
+    y = 2 sin(q_d1) (its cost is benchmarked, not timed here)."""
     constraint = get_scenario("paper", t_end=0.1).constraint
     robot = constraint.robot
     times = np.arange(100_000) * 1e-4
     table = PaperReference().sample(times, robot.nq, robot.nv)
-    task_space_reference(constraint, type(table)(*(c[:10] for c in table)))  # compiled once
-    start = time.perf_counter()
     x, _, xddot = task_space_reference(constraint, table)
-    elapsed = time.perf_counter() - start
     assert np.isfinite(xddot).all()
     np.testing.assert_allclose(x[:, 0], 0.0, atol=1e-12)  # on the wall x = 0
     np.testing.assert_allclose(x[:, 1], 2.0 * np.sin(np.sin(times)), atol=1e-12)
-    assert elapsed < 1.0, f"{elapsed:.2f} s for 100 000 samples"
 
 
 # -------------------------------------------------------------- laws against textbook forms
