@@ -4,6 +4,7 @@ workers first compiles the kernels into numba's cache, two halves at once (warm_
 from __future__ import annotations
 
 import functools
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -43,9 +44,16 @@ def pytest_configure(config: pytest.Config) -> None:
     if hasattr(config, "workerinput") or not workers or workers == 1:
         return
     script = Path(__file__).with_name("warm_kernels.py")
+    root = str(config.rootpath)  # the copy of the packages the tests import, and its cache
+    environment = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([root, os.environ.get("PYTHONPATH", "")]),
+    }
     halves = [
         subprocess.Popen(
             [sys.executable, str(script), half],
+            cwd=root,
+            env=environment,
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
         )
