@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -13,6 +14,12 @@ import robots
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 SCRIPTS = sorted(p for p in EXAMPLES.glob("*.py") if not p.name.startswith("_"))
+ENVIRONMENT = {
+    **os.environ,
+    "PYTHONPATH": os.pathsep.join([str(EXAMPLES.parent), os.environ.get("PYTHONPATH", "")]),
+}
+"""The examples import the packages the tests import (this repository's, whose compiled kernels
+the other tests have cached), not an installed copy."""
 
 
 @pytest.mark.parametrize("script", SCRIPTS, ids=[s.stem for s in SCRIPTS])
@@ -25,6 +32,7 @@ def test_every_example_has_a_one_line_docstring_and_the_common_options(script):
         text=True,
         timeout=120,
         cwd=EXAMPLES,
+        env=ENVIRONMENT,
     )
     assert usage.returncode == 0, usage.stderr
     assert "--duration" in usage.stdout and "--no-viewer" in usage.stdout
@@ -54,7 +62,9 @@ def test_example_runs_briefly(script, tmp_path):
     ]
     if script.stem == "urdf_from_path":
         arguments.insert(2, robots.load("ur5").source)
-    completed = subprocess.run(arguments, capture_output=True, text=True, timeout=300, cwd=EXAMPLES)
+    completed = subprocess.run(
+        arguments, capture_output=True, text=True, timeout=300, cwd=EXAMPLES, env=ENVIRONMENT
+    )
     assert completed.returncode == 0, completed.stderr[-3000:]
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["steps"] > 100
