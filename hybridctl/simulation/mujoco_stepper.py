@@ -23,16 +23,14 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from hybridctl.controllers.base import Command, ControllerInput
+from hybridctl.controllers.base import Command
 from hybridctl.exceptions import InvalidParameterError, SimulationDiverged
 from hybridctl.plant.actuators import actuate
 from hybridctl.plant.disturbance import sample_disturbance
-from hybridctl.plant.encoders import fresh_memory as _fresh_memory
-from hybridctl.plant.encoders import read_encoders
 from hybridctl.plant.mujoco import MujocoPlant, MujocoSelfCheck
 from hybridctl.simulation.divergence import is_runaway
 from hybridctl.simulation.log import SimulationLog, StepRecord
-from hybridctl.simulation.steppers import DIVERGED, LAW_NOT_FINITE, Stepper
+from hybridctl.simulation.steppers import DIVERGED, LAW_NOT_FINITE, MeasuredController, Stepper
 
 __all__ = ["MujocoStepper"]
 
@@ -74,17 +72,7 @@ class MujocoStepper(Stepper):
             np.full(m, np.nan),
         )
         self._no_impulse = np.zeros(m)
-        self._layout: Any = plant.robot.joint_layout()
-        tangent: Any = setup.plant.constraint.tangent
-        reads_plant_model = getattr(setup.controller, "constraint", None) is setup.plant.constraint
-        self._controller_memory: Any = (
-            _fresh_memory(tangent.memory)
-            if reads_plant_model and not setup.encoders.exact
-            else None
-        )
-        self._encoders = setup.encoders.state(
-            nv, setup.steps // setup.control_period + 1, setup.control_period * setup.dt
-        )
+        self._controller = MeasuredController(setup)
         self._check = [0, 0.0, 0.0, 0]  # steps, max qfrc, max efc, unconverged
         plant.last_check = None
         idle = Command(np.zeros(nv), None, None, None, None)
@@ -118,21 +106,10 @@ class MujocoStepper(Stepper):
         if k % setup.control_period == 0:  # a control instant: the command is held until the next
             measured = sensor.measure()
             force = self._lam_previous if measured is None else measured
-            q_read, v_read = q, v
-            if not setup.encoders.exact:
-                q_read, v_read = np.empty_like(q), np.empty_like(v)
-                read_encoders(self._encoders, self._layout, q, v, q_read, v_read)
-            shared = self._controller_memory is not None
-            if shared:  # the controller's own branch history on the plant's constraint
-                tangent: Any = setup.plant.constraint.tangent
-                plant_memory = tangent.use_memory(self._controller_memory)
             try:
-                command = setup.controller(t, ControllerInput(q_read, v_read, force))
+                command = self._controller.command(t, q, v, force)
             except SimulationDiverged:
                 return LAW_NOT_FINITE
-            finally:
-                if shared:
-                    self._controller_memory = tangent.use_memory(plant_memory)
             torque = command.applied_torque(force)
             if setup.timing.delay:
                 (self._held, self._held_tau), (self._pending, self._pending_tau) = (

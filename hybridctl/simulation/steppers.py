@@ -32,7 +32,14 @@ from hybridctl.simulation import compiled_step
 from hybridctl.simulation.divergence import is_runaway
 from hybridctl.simulation.log import SimulationLog, StepRecord
 
-__all__ = ["DIVERGED", "LAW_NOT_FINITE", "CompiledStepper", "ObjectStepper", "Stepper"]
+__all__ = [
+    "DIVERGED",
+    "LAW_NOT_FINITE",
+    "CompiledStepper",
+    "MeasuredController",
+    "ObjectStepper",
+    "Stepper",
+]
 
 DIVERGED = compiled_step.DIVERGED
 LAW_NOT_FINITE = compiled_step.LAW_NOT_FINITE
@@ -75,6 +82,47 @@ class Stepper(ABC):
         """(v⁺, λ) of the step that ran away, for the divergence message."""
 
 
+class MeasuredController:
+    """The controller as a Python stepper calls it at a control instant: it reads the joints
+    through the encoders, and where it reads the plant's own constraint object at those
+    measured states it keeps its own branch history of the tangent basis (the compiled stepper
+    gives it its own model)."""
+
+    def __init__(self, setup: Any) -> None:
+        self.setup = setup
+        robot, tangent = setup.plant.robot, setup.plant.constraint.tangent
+        self._layout: Any = robot.joint_layout()
+        self._encoders = setup.encoders.state(
+            robot.nv, setup.steps // setup.control_period + 1, setup.control_period * setup.dt
+        )
+        reads_plant_model = getattr(setup.controller, "constraint", None) is setup.plant.constraint
+        self._memory: Any = (
+            _fresh_memory(tangent.memory)
+            if reads_plant_model and not setup.encoders.exact
+            else None
+        )
+
+    def command(self, t: float, q: np.ndarray, v: np.ndarray, force: np.ndarray) -> Command:
+        """The controller's command at t [s] for the true state (q, v) and the measured force.
+
+        Raises:
+            SimulationDiverged: the law's adaptive state became non-finite.
+        """
+        setup = self.setup
+        q_read, v_read = q, v
+        if not setup.encoders.exact:
+            q_read, v_read = np.empty_like(q), np.empty_like(v)
+            read_encoders(self._encoders, self._layout, q, v, q_read, v_read)
+        if self._memory is None:
+            return setup.controller(t, ControllerInput(q_read, v_read, force))  # type: ignore[no-any-return]
+        tangent: Any = setup.plant.constraint.tangent
+        plant_memory = tangent.use_memory(self._memory)
+        try:
+            return setup.controller(t, ControllerInput(q_read, v_read, force))  # type: ignore[no-any-return]
+        finally:
+            self._memory = tangent.use_memory(plant_memory)
+
+
 class ObjectStepper(Stepper):
     """Object by object: ``controller(t, state)``, the sensor, the integrator's plant
     evaluations, the plant's correction."""
@@ -99,17 +147,7 @@ class ObjectStepper(Stepper):
         self._actuators = (
             None if setup.actuators is None else setup.actuators.state(robot, setup.dt)
         )
-        self._layout: Any = robot.joint_layout()
-        tangent: Any = setup.plant.constraint.tangent
-        reads_plant_model = getattr(setup.controller, "constraint", None) is setup.plant.constraint
-        self._controller_memory: Any = (
-            _fresh_memory(tangent.memory)
-            if reads_plant_model and not setup.encoders.exact
-            else None
-        )
-        self._encoders = setup.encoders.state(
-            nv, setup.steps // setup.control_period + 1, setup.control_period * setup.dt
-        )
+        self._controller = MeasuredController(setup)
 
     @property
     def state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -126,21 +164,10 @@ class ObjectStepper(Stepper):
         if k % setup.control_period == 0:
             measured = sensor.measure()
             force = self._lam_previous if measured is None else measured
-            q_read, v_read = q, v
-            if not setup.encoders.exact:
-                q_read, v_read = np.empty_like(q), np.empty_like(v)
-                read_encoders(self._encoders, self._layout, q, v, q_read, v_read)
-            shared = self._controller_memory is not None
-            if shared:  # the controller's own branch history on the plant's constraint
-                tangent: Any = setup.plant.constraint.tangent
-                plant_memory = tangent.use_memory(self._controller_memory)
             try:
-                command = setup.controller(t, ControllerInput(q_read, v_read, force))
+                command = self._controller.command(t, q, v, force)
             except SimulationDiverged:
                 return LAW_NOT_FINITE
-            finally:
-                if shared:
-                    self._controller_memory = tangent.use_memory(plant_memory)
             if measured is not None:  # a sampled sensor: the torque is known at the instant
                 command = command._replace(
                     tau=command.applied_torque(measured), force_feedback=None
