@@ -52,7 +52,7 @@ from hybridctl.controllers.force_loop import (
     force_loop_correction,
 )
 from hybridctl.controllers.gains import FNNSMCGains, _gain
-from hybridctl.controllers.sizing import size_for_run
+from hybridctl.controllers.sizing import SizedForRun
 from hybridctl.kernels import LawInputs, register_law
 from hybridctl.references import Reference
 
@@ -127,7 +127,7 @@ def fnn_smc_pi_command(
 register_law(FNNSMCPILaw, fnn_smc_pi_command)
 
 
-class FNNSlidingModePIController(FNNSlidingModeController):
+class FNNSlidingModePIController(SizedForRun, FNNSlidingModeController):
     """The paper's law with the filtered PI force loop (the module docstring).
 
     Args:
@@ -154,23 +154,6 @@ class FNNSlidingModePIController(FNNSlidingModeController):
         self._force_memory = ForceLoopMemory.zeros(constraint.m)
         super().__init__(constraint, reference, gains, use_fnn=True, name=name)
         self._force = ForceLoopGains.of(self.gains).law(constraint.m)
-
-    def prepare_run(
-        self, *, dt: float, control_period: int, sensor: Any, timing: Any = None
-    ) -> None:
-        """K_I left at None sized for this run's T_c and force-loop delay
-        (:func:`~hybridctl.controllers.sizing.size_for_run`); the compiled record follows."""
-        self.gains, self._sized_for = size_for_run(
-            self.gains,
-            self._given_gains,
-            self.constraint,
-            self.reference,
-            dt=dt,
-            control_period=control_period,
-            sensor=sensor,
-            timing=timing,
-        )
-        self._force = ForceLoopGains.of(self.gains).law(self.constraint.m)
 
     def describe(self) -> dict[str, Any]:
         return super().describe() | {"sized_for": self._sized_for}

@@ -60,6 +60,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from hybridctl.controllers.force_loop import ForceLoopGains
 from hybridctl.controllers.gains import STEP_BOUND, ComputedTorqueGains, FNNSMCGains
 from hybridctl.controllers.stability import force_loop_bound, state_loop_delay
 
@@ -73,6 +74,7 @@ __all__ = [
     "STEP_FRACTION",
     "SWITCHING_ACCELERATION",
     "TASK_SPACE_BANDWIDTH",
+    "SizedForRun",
     "TaskSpaceScales",
     "computed_torque_gains",
     "error_bandwidth",
@@ -435,3 +437,37 @@ def _as_field(value: Any) -> Any:
     """A tuple of floats for a vector, a float for a scalar (the dataclasses' own form)."""
     array = np.asarray(value, dtype=float)
     return float(array) if array.ndim == 0 else tuple(float(x) for x in array)
+
+
+class SizedForRun:
+    """Mixin of the controllers whose force loop is sized at the start of each run: their
+    ``prepare_run`` sizes the gains left at None (:func:`size_for_run`) and rebuilds the force
+    loop's record from them (``self._force``, read by the compiled law).
+
+    The controller holds ``gains`` (current), ``_given_gains`` (as the user gave them),
+    ``constraint``, ``reference`` and ``_sized_for`` (what the last run sized them for).
+    """
+
+    gains: Any
+    _given_gains: Any
+    constraint: Any
+    reference: Any
+    _sized_for: dict[str, Any] | None
+    _force: Any
+
+    def prepare_run(
+        self, *, dt: float, control_period: int, sensor: Any, timing: Any = None
+    ) -> None:
+        """The gains left at None sized for this run's T_c and force-loop delay
+        (:func:`size_for_run`); the compiled record follows."""
+        self.gains, self._sized_for = size_for_run(
+            self.gains,
+            self._given_gains,
+            self.constraint,
+            self.reference,
+            dt=dt,
+            control_period=control_period,
+            sensor=sensor,
+            timing=timing,
+        )
+        self._force = ForceLoopGains.of(self.gains).law(self.constraint.m)

@@ -52,7 +52,7 @@ from constraints.linalg import mv
 from hybridctl.controllers.base import Command, CompiledLaw, Controller, ControllerInput
 from hybridctl.controllers.force_loop import ForceLoopGains, ForceLoopMemory
 from hybridctl.controllers.gains import StepLimit, _gain, _resolved
-from hybridctl.controllers.sizing import size_for_run, size_gains
+from hybridctl.controllers.sizing import SizedForRun, size_gains
 from hybridctl.exceptions import InvalidParameterError
 from hybridctl.references import ReferenceSample, ReferenceTable
 from robots.robot import point_kinematics
@@ -302,7 +302,7 @@ contact (the ``realistic`` world) that is beyond what the contact's lag allows."
 
 
 # ----------------------------------------------------------------------- the controller base
-class TaskSpaceController(Controller):
+class TaskSpaceController(SizedForRun, Controller):
     """Base of the task-space laws: validation, the task-space reference, and the plumbing of a
     compiled law whose state is a :class:`~hybridctl.controllers.force_loop.ForceLoopMemory`.
 
@@ -357,23 +357,6 @@ class TaskSpaceController(Controller):
     def reset(self) -> None:
         self._memory.reset()
         self._reference_memory = None
-
-    def prepare_run(
-        self, *, dt: float, control_period: int, sensor: Any, timing: Any = None
-    ) -> None:
-        """ω and K_I left at None sized for this run's T_c and force-loop delay
-        (:func:`~hybridctl.controllers.sizing.size_for_run`); the compiled record follows."""
-        self.gains, self._sized_for = size_for_run(
-            self.gains,
-            self._given_gains,
-            self.constraint,
-            self.reference,
-            dt=dt,
-            control_period=control_period,
-            sensor=sensor,
-            timing=timing,
-        )
-        self._force = ForceLoopGains.of(self.gains).law(self.constraint.m)
 
     def _task(self) -> TaskSpaceLaw:
         layout, g = self._layout, self.gains
