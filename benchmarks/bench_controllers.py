@@ -18,6 +18,8 @@ default gains unless a row says otherwise.
   max ≤ 0.02 N, ahead of TSID (0.23 mm / 0.83 N, 0.020 N with an integral loop: issue #12); the
   defaults and the documented gain set :data:`hybridctl.controllers.task_space.RIGID_CONTACT`
   (``hybridctl compare ur5-plane --t-end 3``).
+- **Goal 1, what limits it** (``--goals 1k``): ``hybrid-rc`` on goal 1's case at four K_I; an
+  RMS error that scales as 1/K_I is the integral lagging the disturbance.
 - **Goal 4** (``--matrix``): tool max [mm], force RMS [N] and time out of contact [s] of each
   run, or why it stopped (the divergence message's cause).
 """
@@ -212,19 +214,47 @@ def matrix(t_end: float, cases: Sequence[str], worlds: Sequence[str]) -> str:
     return "\n\n".join(blocks)
 
 
+KI_SWEEP = (1875.0, 3750.0, 7500.0, 12000.0)
+"""K_I [1/s] of the goal-1 sweep (goal ``1k``)."""
+
+
+def goal_1_sweep(t_end: float) -> str:
+    """What limits goal 1: ``hybrid-rc`` on the paper case with the sampled sensor at K_I of
+    :data:`KI_SWEEP` (K_I·T = 0.19–1.2 at T = 1e-4 s; the loop's bound is 1.5). An error that
+    scales as 1/K_I (RMS·K_I constant) is the integral lagging the disturbance."""
+    lines = []
+    for k_i in KI_SWEEP:
+        (row,) = _rows(
+            "paper", "nominal", t_end, ["hybrid-rc"], sensor="sampled", gains={"k_i_force": k_i}
+        )
+        if row.stopped is not None:
+            lines.append([f"{k_i:g}", f"{k_i * 1e-4:.3g}", stop_reason(row.stopped), ""])
+            continue
+        assert row.result is not None
+        rms = row.result.force_rms_error(0.2, 0.1)
+        lines.append([f"{k_i:g}", f"{k_i * 1e-4:.3g}", f"{rms:.4g}", f"{rms * k_i:.3g}"])
+    headings = ["K_I [1/s]", "K_I·T [-]", "force RMS [N]", "RMS·K_I [N/s]"]
+    return (
+        f"### Goal 1, what limits it: hybrid-rc on the paper case, sampled sensor, t ∈ [0.2, "
+        f"{t_end:g}] s\n\n" + _table(headings, lines)
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     parser.add_argument("--matrix", action="store_true", help="every controller × case × world")
     parser.add_argument("--t-end", type=float, default=3.0, help="duration of each run [s]")
     parser.add_argument("--cases", default=",".join(CASES), help="cases of the matrix")
     parser.add_argument("--worlds", default=",".join(WORLDS), help="worlds of the matrix")
-    parser.add_argument("--goals", default="1,2,3", help="which goals' tables (without --matrix)")
+    parser.add_argument(
+        "--goals", default="1,1k,2,3", help="which goals' tables (without --matrix): 1, 1k, 2, 3"
+    )
     args = parser.parse_args()
     logging.basicConfig(level=logging.ERROR, format="%(levelname)s %(name)s: %(message)s")
     if args.matrix:
         print(matrix(args.t_end, args.cases.split(","), args.worlds.split(",")))
         return
-    tables = {"1": goal_1, "2": goal_2, "3": goal_3}
+    tables = {"1": goal_1, "1k": goal_1_sweep, "2": goal_2, "3": goal_3}
     for goal in args.goals.split(","):
         print(tables[goal](args.t_end), end="\n\n", flush=True)
 
