@@ -168,6 +168,22 @@ class Controller(ABC):
             unknown if reference.xddot is None else reference.xddot,
         )
 
+    def command_from(
+        self, kernel: Any, law: Any, memory: Any, t: float, state: ControllerInput
+    ) -> Command:
+        """The object API's command: the compiled law ``kernel(law, memory, inputs)`` (the one
+        the compiled step calls) at (t, state) with :meth:`law_inputs` and the reference of
+        :meth:`reference_sample`.
+
+        Raises:
+            SimulationDiverged: the law's adaptive state became non-finite.
+        """
+        reference = self.reference_sample(t)
+        tau, force_feedback, finite = kernel(law, memory, self.law_inputs(t, state, reference))
+        if not finite:
+            raise self.diverged(t)
+        return Command(tau, force_feedback, reference.q, reference.v, reference.lam)
+
     @staticmethod
     def diverged(t: float, step: int = -1) -> SimulationDiverged:
         """The error of a law whose adaptive state became non-finite at t [s]."""

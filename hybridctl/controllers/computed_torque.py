@@ -125,10 +125,7 @@ class ComputedTorqueController(Controller):
         return CompiledLaw(self._law(), _NO_MEMORY)
 
     def compute(self, t: float, state: ControllerInput) -> Command:
-        reference = self.reference.at(t)
-        inputs = self.law_inputs(t, state, reference)
-        tau, force_feedback, _ = computed_torque_command(self._law(), _NO_MEMORY, inputs)
-        return Command(tau, force_feedback, reference.q, reference.v, reference.lam)
+        return self.command_from(computed_torque_command, self._law(), _NO_MEMORY, t, state)
 
     def describe(self) -> dict[str, Any]:
         return {

@@ -280,12 +280,7 @@ class FNNSlidingModeController(Controller):
         return CompiledLaw(self._law(), self._memory)
 
     def compute(self, t: float, state: ControllerInput) -> Command:
-        reference = self.reference.at(t)
-        inputs = self.law_inputs(t, state, reference)
-        tau, force_feedback, finite = sliding_mode_command(self._law(), self._memory, inputs)
-        if not finite:
-            raise self.diverged(t)
-        return Command(tau, force_feedback, reference.q, reference.v, reference.lam)
+        return self.command_from(sliding_mode_command, self._law(), self._memory, t, state)
 
     def describe(self) -> dict[str, Any]:
         return {

@@ -174,9 +174,4 @@ class FNNSlidingModePIController(SizedForRun, FNNSlidingModeController):
         return CompiledLaw(self._pi_law(), self._pi_memory())
 
     def compute(self, t: float, state: ControllerInput) -> Command:
-        reference = self.reference.at(t)
-        inputs = self.law_inputs(t, state, reference)
-        tau, force_feedback, finite = fnn_smc_pi_command(self._pi_law(), self._pi_memory(), inputs)
-        if not finite:
-            raise self.diverged(t)
-        return Command(tau, force_feedback, reference.q, reference.v, reference.lam)
+        return self.command_from(fnn_smc_pi_command, self._pi_law(), self._pi_memory(), t, state)

@@ -414,12 +414,7 @@ class TaskSpaceController(SizedForRun, Controller):
         return CompiledLaw(self._law(), self._memory)
 
     def compute(self, t: float, state: ControllerInput) -> Command:
-        reference = self.reference_sample(t)
-        inputs = self.law_inputs(t, state, reference)
-        tau, force_feedback, finite = type(self)._command(self._law(), self._memory, inputs)
-        if not finite:
-            raise self.diverged(t)
-        return Command(tau, force_feedback, reference.q, reference.v, reference.lam)
+        return self.command_from(type(self)._command, self._law(), self._memory, t, state)
 
     def describe(self) -> dict[str, Any]:
         return {
