@@ -37,8 +37,10 @@ __all__ = [
     "UNIT_TOLERANCE",
     "JointLayout",
     "PinocchioPoint",
+    "PinocchioViews",
     "PointDynamics",
     "Robot",
+    "frame_state",
     "integrate_configuration",
     "point_kinematics",
 ]
@@ -60,7 +62,7 @@ class PointDynamics(NamedTuple):
     M: np.ndarray
     """Joint-space inertia matrix (nv, nv) [kg·m², kg·m, kg]."""
     M_inv: np.ndarray
-    """Its inverse (nv, nv), from Pinocchio's sparse Cholesky factorisation."""
+    """Its inverse (nv, nv), by its Cholesky factor."""
     bias: np.ndarray
     """C(q, v) v + G(q), shape (nv,) [N·m or N]."""
     position: np.ndarray
@@ -91,10 +93,10 @@ class PinocchioPoint(NamedTuple):
     """Pinocchio's outputs at one state (q, v) for a point of a frame, before any arithmetic:
     what :meth:`Robot.evaluate_point` returns and :func:`point_kinematics` consumes."""
 
-    M_upper: np.ndarray
-    """CRBA's M (nv, nv), its upper triangle filled."""
+    M: np.ndarray
+    """M(q) (nv, nv), symmetric."""
     M_inv: np.ndarray
-    """M⁻¹ (nv, nv) from Pinocchio's Cholesky factorisation."""
+    """M⁻¹ (nv, nv), by its Cholesky factor."""
     bias: np.ndarray
     """C v + G (nv,) [N·m]."""
     placement: np.ndarray
@@ -104,7 +106,141 @@ class PinocchioPoint(NamedTuple):
     acceleration: np.ndarray
     """Classical acceleration of the frame at zero q̈, world-aligned (6,): linear, angular."""
     velocity: np.ndarray
-    """Velocity of the frame, world-aligned (6,); zeros unless asked for (an offset point)."""
+    """Velocity of the frame, world-aligned (6,): linear, angular."""
+
+
+class PinocchioViews(NamedTuple):
+    """Arrays that alias one robot's ``pinocchio.Data`` (no copy: :meth:`Robot.compute_terms`
+    updates them in place) for a frame, and the frame's constant placement on its joint.
+
+    What compiled code reads of Pinocchio after CRBA (world convention) and the nonlinear
+    effects: :func:`frame_state` turns it into :class:`PinocchioPoint`'s quantities. The arrays
+    do not keep the data alive: whoever holds the views holds the :class:`Robot`.
+    """
+
+    M_upper: np.ndarray
+    """``data.M`` (nv, nv): CRBA's upper triangle."""
+    bias: np.ndarray
+    """``data.nle`` (nv,): C v + G [N·m]."""
+    joint_jacobians: np.ndarray
+    """``data.J`` (6, nv): each joint's motion subspace in the world frame, at the world origin
+    (linear rows, then angular)."""
+    joint_rotation: np.ndarray
+    """R_i (3, 3) of the frame's parent joint i in the world (``data.oMi[i]``)."""
+    joint_translation: np.ndarray
+    """p_i (3,) [m]."""
+    joint_velocity: np.ndarray
+    """The joint's spatial velocity in its own frame (6,) (``data.v[i]``): linear, angular."""
+    joint_acceleration_gf: np.ndarray
+    """Its spatial acceleration at zero q̈ with the gravity field (6,) (``data.a_gf[i]``)."""
+    frame_rotation: np.ndarray
+    """R_f (3, 3): the frame in the joint's frame (constant)."""
+    frame_translation: np.ndarray
+    """p_f (3,) [m] (constant)."""
+    support: np.ndarray
+    """1.0 for the velocity indices of the joints that move the frame, else 0.0 (nv,)."""
+    gravity: np.ndarray
+    """g (3,) [m/s²]: the model's gravity."""
+
+
+@njit(cache=True)
+def _spd_inverse(M: np.ndarray) -> np.ndarray:
+    """M⁻¹ of a symmetric positive definite M by its Cholesky factor M = C Cᵀ (small M: loops)."""
+    n = M.shape[0]
+    C = np.zeros((n, n))
+    for j in range(n):
+        pivot = M[j, j]
+        for k in range(j):
+            pivot -= C[j, k] * C[j, k]
+        C[j, j] = np.sqrt(pivot)
+        for i in range(j + 1, n):
+            acc = M[i, j]
+            for k in range(j):
+                acc -= C[i, k] * C[j, k]
+            C[i, j] = acc / C[j, j]
+    inverse_factor = np.zeros((n, n))  # C⁻¹, lower triangular
+    for j in range(n):
+        inverse_factor[j, j] = 1.0 / C[j, j]
+        for i in range(j + 1, n):
+            acc = 0.0
+            for k in range(j, i):
+                acc -= C[i, k] * inverse_factor[k, j]
+            inverse_factor[i, j] = acc / C[i, i]
+    inverse = np.empty((n, n))  # M⁻¹ = C⁻ᵀ C⁻¹
+    for i in range(n):
+        for j in range(i, n):
+            acc = 0.0
+            for k in range(j, n):
+                acc += inverse_factor[k, i] * inverse_factor[k, j]
+            inverse[i, j] = acc
+            inverse[j, i] = acc
+    return inverse
+
+
+@njit(cache=True)
+def frame_state(
+    views: PinocchioViews,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    r"""The quantities of :class:`PinocchioPoint` from Pinocchio's data (:class:`PinocchioViews`).
+
+    With R_i, p_i the parent joint's placement, (v, ω) and (a, α) its velocity and acceleration
+    at zero q̈ in its own frame (a = a_gf + R_iᵀ g: the gravity field taken out) and R_f, p_f
+    the frame on the joint:
+
+    .. math:: R = R_i R_f, \quad p = R_i p_f + p_i, \quad
+              J_6 = \begin{bmatrix} J_{lin} + J_{ang} × p \\ J_{ang} \end{bmatrix}
+              \text{ (support columns)}, \quad
+              \dot x_f = R_i (v + ω × p_f), \quad
+              \ddot x_f = R_i (a + α × p_f + ω × (v + ω × p_f)),
+
+    the angular velocity R_i ω and acceleration R_i α. Returns (M, M⁻¹, C v + G, the
+    placement (4, 4), J_6 (6, nv), the classical acceleration (6,), the velocity (6,)), all
+    world-aligned at the frame's origin, as Pinocchio's frame functions give them.
+    """
+    M = _symmetric_from_upper(np.ascontiguousarray(views.M_upper))
+    R_i, p_i = views.joint_rotation, views.joint_translation
+    R_f, p_f = views.frame_rotation, views.frame_translation
+    placement = np.zeros((4, 4))
+    placement[3, 3] = 1.0
+    for r in range(3):
+        for c in range(3):
+            placement[r, c] = R_i[r, 0] * R_f[0, c] + R_i[r, 1] * R_f[1, c] + R_i[r, 2] * R_f[2, c]
+        placement[r, 3] = R_i[r, 0] * p_f[0] + R_i[r, 1] * p_f[1] + R_i[r, 2] * p_f[2] + p_i[r]
+    p = placement[:3, 3]
+    J, support = views.joint_jacobians, views.support
+    nv = J.shape[1]
+    J6 = np.zeros((6, nv))
+    for j in range(nv):
+        if support[j] == 0.0:
+            continue
+        wx, wy, wz = J[3, j], J[4, j], J[5, j]
+        J6[0, j] = J[0, j] + wy * p[2] - wz * p[1]
+        J6[1, j] = J[1, j] + wz * p[0] - wx * p[2]
+        J6[2, j] = J[2, j] + wx * p[1] - wy * p[0]
+        J6[3, j], J6[4, j], J6[5, j] = wx, wy, wz
+    motion, field, g = views.joint_velocity, views.joint_acceleration_gf, views.gravity
+    w, alpha = motion[3:], field[3:]
+    linear = np.empty(3)  # v + ω × p_f
+    accel = np.empty(3)  # a + α × p_f + ω × (v + ω × p_f)
+    for r in range(3):
+        linear[r] = motion[r]
+    linear[0] += w[1] * p_f[2] - w[2] * p_f[1]
+    linear[1] += w[2] * p_f[0] - w[0] * p_f[2]
+    linear[2] += w[0] * p_f[1] - w[1] * p_f[0]
+    for r in range(3):
+        accel[r] = field[r] + R_i[0, r] * g[0] + R_i[1, r] * g[1] + R_i[2, r] * g[2]
+    accel[0] += alpha[1] * p_f[2] - alpha[2] * p_f[1] + w[1] * linear[2] - w[2] * linear[1]
+    accel[1] += alpha[2] * p_f[0] - alpha[0] * p_f[2] + w[2] * linear[0] - w[0] * linear[2]
+    accel[2] += alpha[0] * p_f[1] - alpha[1] * p_f[0] + w[0] * linear[1] - w[1] * linear[0]
+    acceleration = np.empty(6)
+    velocity = np.empty(6)
+    for r in range(3):
+        acceleration[r] = R_i[r, 0] * accel[0] + R_i[r, 1] * accel[1] + R_i[r, 2] * accel[2]
+        acceleration[3 + r] = R_i[r, 0] * alpha[0] + R_i[r, 1] * alpha[1] + R_i[r, 2] * alpha[2]
+        velocity[r] = R_i[r, 0] * linear[0] + R_i[r, 1] * linear[1] + R_i[r, 2] * linear[2]
+        velocity[3 + r] = R_i[r, 0] * w[0] + R_i[r, 1] * w[1] + R_i[r, 2] * w[2]
+    bias = views.bias.copy()
+    return M, _spd_inverse(M), bias, placement, J6, acceleration, velocity
 
 
 @njit(cache=True)
@@ -216,9 +352,8 @@ class Robot:
         self.locked_joints: tuple[str, ...] = tuple(locked_joints)
         """Joints fixed at their neutral value when the model was loaded."""
         self._visual_model: pin.GeometryModel | None = None
-        self._zero_v = np.zeros(model.nv)
         self._zero_3 = np.zeros(3)
-        self._zero_6 = np.zeros(6)
+        self._views: dict[int, PinocchioViews] = {}
         self._joint_v_starts = np.array([joint.idx_v for joint in model.joints[1:]])
         self.joint_names: tuple[str, ...] = tuple(model.names[1:])
         """Names of the joints, in the order of q and v."""
@@ -497,35 +632,53 @@ class Robot:
         q, v = self.check_configuration(q), self.check_velocity(v)
         return self.point_dynamics(q, v, frame, offset).acceleration_bias
 
-    def evaluate_point(
-        self, q: np.ndarray, v: np.ndarray, frame_id: int, with_velocity: bool = False
-    ) -> tuple[np.ndarray, ...]:
-        """Pinocchio's passes at (q, v) for a point of the frame ``frame_id``: CRBA, Cholesky and
-        M⁻¹, RNEA at zero acceleration, forward kinematics with v, the frame's placement,
-        Jacobian and classical acceleration (and velocity with ``with_velocity``).
+    def compute_terms(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Pinocchio's two passes at (q, v) that :meth:`views` alias: CRBA (world convention:
+        M, the joints' placements and world Jacobians) and the nonlinear effects (C v + G, the
+        joints' velocities and accelerations at zero q̈). Meant for inner loops: nothing is
+        validated."""
+        pin.crba(self._model, self._data, q, pin.Convention.WORLD)
+        pin.nonLinearEffects(self._model, self._data, q, v)
+
+    def views(self, frame_id: int) -> PinocchioViews:
+        """The :class:`PinocchioViews` of the frame ``frame_id`` on this robot's data (made once
+        per frame; valid as long as the robot lives)."""
+        views = self._views.get(frame_id)
+        if views is None:
+            model, data = self._model, self._data
+            frame = model.frames[frame_id]
+            joint = frame.parentJoint
+            support = np.zeros(model.nv)
+            for index in model.supports[joint][1:]:
+                start = model.joints[index].idx_v
+                support[start : start + model.joints[index].nv] = 1.0
+            views = PinocchioViews(
+                data.M,
+                data.nle,
+                data.J,
+                data.oMi[joint].rotation,
+                data.oMi[joint].translation,
+                data.v[joint].vector,
+                data.a_gf[joint].vector,
+                np.ascontiguousarray(frame.placement.rotation),
+                frame.placement.translation.copy(),
+                support,
+                model.gravity.linear.copy(),
+            )
+            self._views[frame_id] = views
+        return views
+
+    def evaluate_point(self, q: np.ndarray, v: np.ndarray, frame_id: int) -> tuple[np.ndarray, ...]:
+        """Pinocchio's passes at (q, v) (:meth:`compute_terms`) and what they give for the frame
+        ``frame_id``: M, M⁻¹, C v + G, the frame's placement, world-aligned Jacobian, classical
+        acceleration and velocity (:func:`frame_state`, the arithmetic of the compiled
+        simulation step).
 
         Meant for inner loops: nothing is validated, and the result is a plain tuple in the
         order of :class:`PinocchioPoint`'s fields (``PinocchioPoint(*result)`` names them).
-        :meth:`point_dynamics` turns it into the point's quantities; the compiled simulation
-        step does the same arithmetic.
         """
-        model, data = self._model, self._data
-        M = pin.crba(model, data, q, pin.Convention.WORLD)
-        pin.cholesky.decompose(model, data)
-        M_inv = pin.cholesky.computeMinv(model, data)
-        bias = pin.nonLinearEffects(model, data, q, v)
-        pin.forwardKinematics(model, data, q, v, self._zero_v)
-        placement = pin.updateFramePlacement(model, data, frame_id).homogeneous
-        J6 = pin.getFrameJacobian(model, data, frame_id, _WORLD_ALIGNED)
-        acceleration = pin.getFrameClassicalAcceleration(
-            model, data, frame_id, _WORLD_ALIGNED
-        ).vector
-        velocity = (
-            pin.getFrameVelocity(model, data, frame_id, _WORLD_ALIGNED).vector
-            if with_velocity
-            else self._zero_6
-        )
-        return M, M_inv, bias, placement, J6, acceleration, velocity
+        self.compute_terms(q, v)
+        return frame_state(self.views(frame_id))  # type: ignore[no-any-return]
 
     def evaluate_placement(self, q: np.ndarray, frame_id: int) -> tuple[np.ndarray, np.ndarray]:
         """The frame's world placement (4, 4) and world-aligned spatial Jacobian (6, nv) at q:
@@ -546,7 +699,7 @@ class Robot:
         Meant for inner loops: q and v are not validated here (the caller validates the state
         once per step); use the single-purpose methods elsewhere.
         """
-        raw = PinocchioPoint(*self.evaluate_point(q, v, self.frame_id(frame), offset is not None))
+        raw = PinocchioPoint(*self.evaluate_point(q, v, self.frame_id(frame)))
         has_offset = offset is not None
         x, Jx, bias = point_kinematics(
             raw.placement,
@@ -556,7 +709,7 @@ class Robot:
             self._zero_3 if offset is None else np.asarray(offset, dtype=float),
             has_offset,
         )
-        return PointDynamics(_symmetric_from_upper(raw.M_upper), raw.M_inv, raw.bias, x, Jx, bias)
+        return PointDynamics(raw.M, raw.M_inv, raw.bias, x, Jx, bias)
 
     def joint_layout(self) -> JointLayout | None:
         """The joints' places in q and v for compiled integration, or None where a joint is

@@ -12,6 +12,7 @@ import yourdfpy
 from conftest import load_arm
 
 import robots
+from robots.robot import PinocchioPoint
 
 ERD_ARMS = ["ur5", "panda", "z1", "xarm7", "so101"]
 MODELS = robots.available_models()  # every name load() accepts
@@ -138,6 +139,65 @@ def test_frame_jacobian_and_acceleration_bias_by_finite_differences(name, offset
         np.testing.assert_allclose(pd.jacobian, J, atol=1e-12)
         np.testing.assert_allclose(pd.M, arm.mass_matrix(q), atol=1e-12)
         np.testing.assert_allclose(pd.bias, arm.bias_forces(q, v), atol=1e-12)
+
+
+_MIXED_JOINTS_URDF = """<robot name="mixed">
+  <link name="base"/>
+  <link name="a"><inertial><origin xyz="0.1 0.02 0.05"/><mass value="1.3"/>
+    <inertia ixx="0.02" iyy="0.03" izz="0.01" ixy="0.001" ixz="0" iyz="0.002"/></inertial></link>
+  <link name="b"><inertial><origin xyz="0 0.2 0"/><mass value="0.7"/>
+    <inertia ixx="0.01" iyy="0.01" izz="0.02" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="c"><inertial><origin xyz="0.05 0 0.1"/><mass value="0.5"/>
+    <inertia ixx="0.004" iyy="0.005" izz="0.006" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="tool"/>
+  <joint name="slide" type="prismatic"><parent link="base"/><child link="a"/>
+    <origin xyz="0 0 0.3" rpy="0.2 0 0.1"/><axis xyz="0.6 0 0.8"/>
+    <limit lower="-0.5" upper="0.5" effort="100" velocity="1"/></joint>
+  <joint name="tilt" type="revolute"><parent link="a"/><child link="b"/>
+    <origin xyz="0.2 0 0.1" rpy="0 0.4 0"/><axis xyz="0.3 0.4 -0.866"/>
+    <limit lower="-3" upper="3" effort="100" velocity="1"/></joint>
+  <joint name="spin" type="continuous"><parent link="b"/><child link="c"/>
+    <origin xyz="0 0.4 0" rpy="0.1 0.2 0.3"/><axis xyz="0 0 1"/></joint>
+  <joint name="flange" type="fixed"><parent link="c"/><child link="tool"/>
+    <origin xyz="0.1 -0.05 0.2" rpy="0.5 -0.3 0.2"/></joint>
+</robot>
+"""
+
+
+@pytest.mark.parametrize("name", ["paper_2link", "ur5", "panda", "kinova", "mixed"])
+def test_frame_state_of_pinocchio_data_equals_pinocchio_frame_functions(name, rng, tmp_path):
+    """What the compiled step reads of Pinocchio's data after its two passes (CRBA in the world
+    convention, the nonlinear effects) equals Pinocchio's own frame functions and M⁻¹, on every
+    frame of the arm (revolute, prismatic and continuous joints, fixed frames)."""
+    if name == "mixed":
+        path = tmp_path / "mixed.urdf"
+        path.write_text(_MIXED_JOINTS_URDF)
+        arm = robots.load(path, ee_frame="tool")
+    else:
+        arm = load_arm(name)
+    model = arm.model
+    reference = model.createData()
+    world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    for _ in range(5):
+        q, v = arm.random_configuration(rng), rng.normal(size=arm.nv)
+        M = arm.mass_matrix(q)
+        pin.forwardKinematics(model, reference, q, v, np.zeros(arm.nv))
+        pin.computeJointJacobians(model, reference, q)
+        pin.updateFramePlacements(model, reference)
+        for frame_id in range(1, len(model.frames)):
+            state = PinocchioPoint(*arm.evaluate_point(q, v, frame_id))
+            np.testing.assert_allclose(state.M, M, atol=1e-13)
+            np.testing.assert_allclose(state.M_inv @ M, np.eye(arm.nv), atol=1e-9)
+            np.testing.assert_allclose(state.bias, arm.bias_forces(q, v), atol=1e-12)
+            expected = (
+                reference.oMf[frame_id].homogeneous,
+                pin.getFrameJacobian(model, reference, frame_id, world),
+                pin.getFrameClassicalAcceleration(model, reference, frame_id, world).vector,
+                pin.getFrameVelocity(model, reference, frame_id, world).vector,
+            )
+            actual = (state.placement, state.J6, state.acceleration, state.velocity)
+            for got, want in zip(actual, expected, strict=True):
+                np.testing.assert_allclose(got, want, atol=1e-12)
 
 
 def test_integrate_and_difference_are_inverse(rng):

@@ -141,7 +141,7 @@ def task_space_reference(
     velocities = np.empty((n, 6))
     evaluate, frame_id = robot.evaluate_point, geometry.frame_id
     for k in range(n):
-        raw = evaluate(q[k], v[k], frame_id, geometry.has_offset)
+        raw = evaluate(q[k], v[k], frame_id)
         placements[k], J6[k], accelerations[k], velocities[k] = raw[3:7]
     return _reference_rows(  # type: ignore[no-any-return]
         placements,

@@ -2,7 +2,8 @@ r"""The compiled step: every shipped controller, plant, friction and sensor in o
 
 A run is a :class:`Run` (a numba ``StructRef``: one handle that compiled code reads and updates
 in place, cheap to pass on every step). Between two compiled calls Python only asks Pinocchio for
-the dynamics of the new state (:meth:`robots.Robot.evaluate_point`). Per step:
+its two passes at the new state (:meth:`robots.Robot.compute_terms`), whose outputs the run reads
+in place (:class:`robots.robot.PinocchioViews`, :func:`robots.robot.frame_state`). Per step:
 
 Step k is :func:`settle` (of the state step k − 1 reached) then :func:`advance`, fused into one
 call (:func:`settle_and_advance`) where the controller shares the plant's model.
@@ -51,7 +52,8 @@ from hybridctl.simulation.divergence import is_runaway
 from hybridctl.simulation.log import SimulationLog
 from robots.robot import (
     JointLayout,
-    _symmetric_from_upper,
+    PinocchioViews,
+    frame_state,
     integrate_configuration,
     point_kinematics,
 )
@@ -145,6 +147,10 @@ class RunFields(NamedTuple):
     """The plant's constraint model and its terms."""
     controller_model: ModelState
     """The controller's (the plant's own where ``shared_model``)."""
+    plant_views: PinocchioViews
+    """Pinocchio's data of the plant's arm, for the plant's frame."""
+    controller_views: PinocchioViews
+    """Those of the controller's model (the plant's where ``shared_model``)."""
     shared_model: bool
     """Whether the controller's model is the plant's object."""
     joints: JointLayout
@@ -191,19 +197,10 @@ structref.define_proxy(Run, RunType, list(RunFields._fields))
 
 
 @njit(cache=True)
-def _evaluate_model(
-    model: ModelState,
-    v: np.ndarray,
-    M_upper: np.ndarray,
-    M_inv: np.ndarray,
-    bias: np.ndarray,
-    placement: np.ndarray,
-    J6: np.ndarray,
-    acceleration: np.ndarray,
-    velocity: np.ndarray,
-) -> None:
-    """The model's M, M⁻¹, C v + G, Φ, J_Φ and J̇_Φ v from Pinocchio's outputs, in place."""
+def _evaluate_model(model: ModelState, v: np.ndarray, views: PinocchioViews) -> None:
+    """The model's M, M⁻¹, C v + G, Φ, J_Φ and J̇_Φ v from Pinocchio's data, in place."""
     geometry = model.geometry
+    M, M_inv, bias, placement, J6, acceleration, velocity = frame_state(views)
     x, Jx, acceleration_bias = point_kinematics(
         placement, J6, acceleration, velocity, geometry.offset, geometry.has_offset
     )
@@ -212,7 +209,7 @@ def _evaluate_model(
     model.point[:] = x
     model.point_jacobian[:, :] = Jx
     model.point_bias[:] = acceleration_bias
-    model.M[:, :] = _symmetric_from_upper(M_upper)
+    model.M[:, :] = M
     model.M_inv[:, :] = M_inv
     model.bias[:] = bias
     model.phi[:] = phi
@@ -295,22 +292,11 @@ def _needs_correction(run: Any, phi: np.ndarray, J: np.ndarray) -> int:
 
 
 @njit(cache=True)
-def settle(
-    run: Any,
-    k: int,
-    M_upper: np.ndarray,
-    M_inv: np.ndarray,
-    bias: np.ndarray,
-    placement: np.ndarray,
-    J6: np.ndarray,
-    acceleration: np.ndarray,
-    velocity: np.ndarray,
-    check: bool,
-) -> int:
-    """Take Pinocchio's outputs at the state the last step reached (step k − 1; k = 0 for the
+def settle(run: Any, k: int, check: bool) -> int:
+    """Take Pinocchio's passes at the state the last step reached (step k − 1; k = 0 for the
     initial state) and make it the state step k starts from (see the module docstring)."""
     model = run.plant_model
-    _evaluate_model(model, run.v, M_upper, M_inv, bias, placement, J6, acceleration, velocity)
+    _evaluate_model(model, run.v, run.plant_views)
     settings = run.settings
     if check and settings[5] > 0.0:
         needs = _needs_correction(run, model.phi, model.J)
@@ -375,42 +361,21 @@ def correction_step(
 
 
 @njit(cache=True)
-def impact_after_projection(
-    run: Any,
-    k: int,
-    M_upper: np.ndarray,
-    M_inv: np.ndarray,
-    bias: np.ndarray,
-    placement: np.ndarray,
-    J6: np.ndarray,
-    acceleration: np.ndarray,
-    velocity: np.ndarray,
-) -> None:
+def impact_after_projection(run: Any, k: int) -> None:
     """A one-sided contact's impact after its position correction: the model at the corrected
-    q (Pinocchio's outputs there), then the impulse in that state's kinetic-energy metric
+    q (Pinocchio's passes there), then the impulse in that state's kinetic-energy metric
     (:func:`_stop_normal_velocity`), so that ΔE ≤ 0 holds exactly."""
     model = run.plant_model
-    _evaluate_model(model, run.v, M_upper, M_inv, bias, placement, J6, acceleration, velocity)
+    _evaluate_model(model, run.v, run.plant_views)
     _stop_normal_velocity(run, k, model.M_inv, model.J)
 
 
 @njit(cache=True)
-def settle_controller_model(
-    run: Any,
-    M_upper: np.ndarray,
-    M_inv: np.ndarray,
-    bias: np.ndarray,
-    placement: np.ndarray,
-    J6: np.ndarray,
-    acceleration: np.ndarray,
-    velocity: np.ndarray,
-) -> int:
+def settle_controller_model(run: Any) -> int:
     """The controller's own model at the measured state (where it is not the plant's), after
-    :func:`measure_joints`."""
+    :func:`measure_joints` and Pinocchio's passes there."""
     model = run.controller_model
-    _evaluate_model(
-        model, run.v_measured, M_upper, M_inv, bias, placement, J6, acceleration, velocity
-    )
+    _evaluate_model(model, run.v_measured, run.controller_views)
     return _update_basis(model)
 
 
@@ -547,22 +512,10 @@ def advance(run: Any, k: int, last: bool) -> int:
 
 
 @njit(cache=True)
-def settle_and_advance(
-    run: Any,
-    k: int,
-    M_upper: np.ndarray,
-    M_inv: np.ndarray,
-    bias: np.ndarray,
-    placement: np.ndarray,
-    J6: np.ndarray,
-    acceleration: np.ndarray,
-    velocity: np.ndarray,
-    check: bool,
-    last: bool,
-) -> int:
+def settle_and_advance(run: Any, k: int, check: bool, last: bool) -> int:
     """:func:`settle` then, unless the state needs correcting first, :func:`advance`: one call
     per step where the controller shares the plant's model. Returns their statuses or-ed."""
-    status = settle(run, k, M_upper, M_inv, bias, placement, J6, acceleration, velocity, check)
+    status = settle(run, k, check)
     if status & (NEEDS_REFRESH | NEEDS_POSITION_CORRECTION):
         return status
     return status | advance(run, k, last)

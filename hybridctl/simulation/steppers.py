@@ -236,7 +236,8 @@ class CompiledStepper(Stepper):
         self._q_measured, self._v_measured = setup.q0.copy(), setup.v0.copy()
         robot = plant.robot
         self._plant_robot, self._plant_frame = robot, plant_geometry.frame_id
-        self._plant_offset = bool(plant_geometry.has_offset)
+        plant_views = robot.views(plant_geometry.frame_id)
+        controller_views = plant_views
         plant_model = compiled_step.model_state(
             plant_geometry,
             plant.constraint.tangent.layout(),
@@ -253,8 +254,7 @@ class CompiledStepper(Stepper):
                 controller_geometry, controller.constraint.tangent.layout(), memory, robot.nv
             )
             self._controller_robot = controller.constraint.robot
-            self._controller_frame = controller_geometry.frame_id
-            self._controller_offset = bool(controller_geometry.has_offset)
+            controller_views = self._controller_robot.views(controller_geometry.frame_id)
         self._shared = shared
         self._hold_independent = plant_form.hold_independent
         self._one_sided = plant_form.one_sided.active
@@ -301,6 +301,8 @@ class CompiledStepper(Stepper):
                 friction=plant_form.friction,
                 plant_model=plant_model,
                 controller_model=plant_model if controller_model is None else controller_model,
+                plant_views=plant_views,
+                controller_views=controller_views,
                 shared_model=controller_model is None,
                 joints=robot.joint_layout(),
                 sensor=sensor_form,
@@ -327,6 +329,9 @@ class CompiledStepper(Stepper):
             )
         )
         self._last = setup.steps - 1
+        self._settled_kinematics = (np.eye(4), np.zeros((6, nv)))
+        """What the first correction step is given in place of a placement and a Jacobian: it
+        starts from the settled Φ and J_Φ."""
 
     @property
     def state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -335,55 +340,45 @@ class CompiledStepper(Stepper):
     def runaway(self) -> tuple[np.ndarray, np.ndarray]:
         return self._v_next.copy(), self._lam.copy()
 
-    def _evaluate(self) -> Any:
-        return self._plant_robot.evaluate_point(
-            self._q, self._v, self._plant_frame, self._plant_offset
-        )
-
-    def _corrected(self, k: int, status: int, raw: Any, last: bool) -> int:
+    def _corrected(self, k: int, status: int, last: bool) -> int:
         """Finish a correction :func:`~hybridctl.simulation.compiled_step.settle` asked for,
         then settle (and, with a shared model, advance) again."""
         if status & compiled_step.NEEDS_POSITION_CORRECTION:
-            self._correct_position(k, raw[3], raw[4])
-        raw = self._evaluate()
+            self._correct_position(k)
+        self._plant_robot.compute_terms(self._q, self._v)
         if self._shared:
-            return _settle_and_advance(self._run, k, *raw, False, last)
-        return _settle(self._run, k, *raw, False)
+            return _settle_and_advance(self._run, k, False, last)
+        return _settle(self._run, k, False)
 
     def step(self, k: int) -> int:
         run, last = self._run, k == self._last
-        check = k > 0
-        raw = self._plant_robot.evaluate_point(
-            self._q, self._v, self._plant_frame, self._plant_offset
-        )
+        self._plant_robot.compute_terms(self._q, self._v)
         if self._shared:
-            status = _settle_and_advance(run, k, *raw, check, last)
+            status = _settle_and_advance(run, k, k > 0, last)
             if status & _NEEDS_CORRECTION:
-                status = self._corrected(k, status, raw, last)
+                status = self._corrected(k, status, last)
             if status & _EVENT_MASK:
                 self._report(self.setup.plant.constraint, self._plant_model, status)
             return status & _FAILED
-        status = _settle(run, k, *raw, check)
+        status = _settle(run, k, k > 0)
         if status & _NEEDS_CORRECTION:
-            status = self._corrected(k, status, raw, last)
+            status = self._corrected(k, status, last)
         if status & compiled_step.EVENT_MASK:
             self._report(self.setup.plant.constraint, self._plant_model, status)
         if k % self.setup.control_period == 0:
             _measure_joints(run)
-            raw = self._controller_robot.evaluate_point(
-                self._q_measured, self._v_measured, self._controller_frame, self._controller_offset
-            )
-            event = _settle_controller_model(run, *raw)
+            self._controller_robot.compute_terms(self._q_measured, self._v_measured)
+            event = _settle_controller_model(run)
             if event:
                 self._report(self.setup.controller.constraint, self._controller_model, event)
         return _advance(run, k, last)
 
-    def _correct_position(self, k: int, placement: np.ndarray, J6: np.ndarray) -> None:
+    def _correct_position(self, k: int) -> None:
         """Newton steps back onto Φ = 0 (compiled), the projection of
         :meth:`~constraints.constraint.Constraint.project` if they do not get there, then the
         velocity's impulse."""
         run, q, robot, frame = self._run, self._q, self._plant_robot, self._plant_frame
-        status = _correction_step(run, k, placement, J6, True, True)
+        status = _correction_step(run, k, *self._settled_kinematics, True, True)
         steps = 1
         while status == compiled_step.STEPPED:
             placement, J6 = robot.evaluate_placement(q, frame)
@@ -395,7 +390,8 @@ class CompiledStepper(Stepper):
             placement, J6 = robot.evaluate_placement(q, frame)
             _correction_step(run, k, placement, J6, False, False)
         if self._one_sided:
-            _impact_after_projection(run, k, *self._evaluate())
+            self._plant_robot.compute_terms(q, self._v)
+            _impact_after_projection(run, k)
 
     @staticmethod
     def _report(constraint: Any, model: Any, status: int) -> None:
