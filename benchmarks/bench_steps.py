@@ -3,15 +3,18 @@
 Run: ``python benchmarks/bench_steps.py``. Prints µs per step for the paper's arm, the UR5 of
 ``ur5-plane`` and the Panda of ``panda-sphere``:
 
-- ``closed loop``: the wall time of a real ``simulate()`` run of the scenario (1 s; controller,
-  plant step, correction, logging; compiled stepper) divided by its number of steps, best of 3;
+- ``closed loop``: the cost of one more step of a real ``simulate()`` run of the scenario
+  (controller, plant step, post-step correction, logging; compiled stepper): the difference of
+  the wall times of a 3 s and a 1 s run over their difference in steps, each the best of 3, so
+  that the run's fixed cost (the reference table, the stepper's set-up) is left out;
+- ``per run``: that fixed cost [ms];
 - ``object``: the same run object by object (``stepper="object"``, the path of a user's own
   Python components), best of 2 on 0.2 s;
 - ``python law``: a plain-Python controller (a joint PD plus the force feedforward, written with
   numpy in ``compute``) on the same plant, which takes the object path;
-- ``pinocchio``: Pinocchio's passes for one evaluation of the state (CRBA, Cholesky and M⁻¹,
-  RNEA, forward kinematics with v, the frame's placement, Jacobian and classical acceleration:
-  :meth:`robots.Robot.evaluate_point`) on the same state;
+- ``pinocchio``: Pinocchio's two passes of a step on the same state (CRBA in the world convention
+  and the nonlinear effects: :meth:`robots.Robot.compute_terms`); a step that corrects its
+  position back onto the surface adds a CRBA per Newton step and the nonlinear effects once more;
 - ``mujoco peer`` (paper arm only): MuJoCo + a Python sliding-mode law at dt = 1e-4
   (``benchmarks/mujoco_peer.py``), skipped with a message when mujoco is not installed.
 """
@@ -48,48 +51,61 @@ class PythonLaw(Controller):
         return Command(-2.0 * state.v + J.T @ self._force)
 
 
-def per_step(scenario, runs: int, **options) -> float:
-    """Best wall time of ``runs`` simulations, per step [µs]."""
+def best_run(scenario, runs: int, **options) -> tuple[float, int]:
+    """Best wall time of ``runs`` simulations [s], and their number of steps."""
     steps = round(scenario.t_end / scenario.dt) + 1
+    controller = options.pop("controller", scenario.controller)
     best = np.inf
     for _ in range(runs):
         start = time.perf_counter()
         simulate(
-            scenario.plant, options.pop("controller", scenario.controller), scenario.q0,
-            scenario.v0, t_end=scenario.t_end, dt=scenario.dt, sensor=scenario.sensor, **options,
+            scenario.plant, controller, scenario.q0, scenario.v0, t_end=scenario.t_end,
+            dt=scenario.dt, sensor=scenario.sensor, **options,
         )  # fmt: skip
         best = min(best, time.perf_counter() - start)
-    return best / steps * 1e6
+    return best, steps
+
+
+def per_step(scenario, runs: int, **options) -> float:
+    """Best wall time of ``runs`` simulations, per step [µs]."""
+    seconds, steps = best_run(scenario, runs, **options)
+    return seconds / steps * 1e6
+
+
+def marginal_step(name: str) -> tuple[float, float]:
+    """The cost of one more step [µs] and the run's fixed cost [ms] (the module docstring)."""
+    short, short_steps = best_run(get_scenario(name, t_end=1.0), 3)
+    long, long_steps = best_run(get_scenario(name, t_end=3.0), 3)
+    step = (long - short) / (long_steps - short_steps)
+    return step * 1e6, (short - step * short_steps) * 1e3
 
 
 def main() -> None:
     logging.disable(logging.WARNING)  # the paper's start logs its rank loss on every run
     print(
-        f"{'arm':<12} {'closed loop':>12} {'object':>8} {'python law':>11} {'pinocchio':>10} "
-        f"{'mujoco peer':>12}   [µs per step]"
+        f"{'arm':<12} {'closed loop':>12} {'per run':>8} {'object':>8} {'python law':>11} "
+        f"{'pinocchio':>10} {'mujoco peer':>12}   [µs per step; per run: ms]"
     )
     for arm_name, scenario_name in CASES.items():
-        scenario = get_scenario(scenario_name, t_end=1.0)
-        per_step(scenario, 1)  # compile and warm up
-        compiled = per_step(scenario, 3)
+        per_step(get_scenario(scenario_name, t_end=0.2), 1)  # compile and warm up
+        compiled, fixed = marginal_step(scenario_name)
         short = get_scenario(scenario_name, t_end=0.2)
         objects = per_step(short, 2, stepper="object")
         law = PythonLaw(short.constraint, 5.0)
         python_law = per_step(short, 2, controller=law)
-        constraint = scenario.constraint
+        constraint = short.constraint
         robot = constraint.robot
-        q = scenario.q0 if arm_name != "paper_2link" else np.array([0.4, np.pi - 0.8])
+        q = short.q0 if arm_name != "paper_2link" else np.array([0.4, np.pi - 0.8])
         v = constraint.tangent_velocity(q, np.random.default_rng(1).normal(size=robot.nv))
-        frame = robot.frame_id(constraint.frame)
         pinocchio = (
-            min(timeit.repeat(lambda: robot.evaluate_point(q, v, frame), number=20000, repeat=5))
+            min(timeit.repeat(lambda: robot.compute_terms(q, v), number=20000, repeat=5))
             / 20000
             * 1e6
         )
         peer = mujoco_peer_us_per_step() if arm_name == "paper_2link" else None
         peer_text = "—" if peer is None else f"{peer:.1f}"
         print(
-            f"{arm_name:<12} {compiled:>12.1f} {objects:>8.1f} {python_law:>11.1f} "
+            f"{arm_name:<12} {compiled:>12.1f} {fixed:>8.1f} {objects:>8.1f} {python_law:>11.1f} "
             f"{pinocchio:>10.1f} {peer_text:>12}"
         )
 

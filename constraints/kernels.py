@@ -181,7 +181,7 @@ def _sigma_min(J: np.ndarray, dependent: np.ndarray) -> float:
     return np.linalg.svd(Jb)[1][-1]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def tangent_basis(
     layout: TangentLayout, memory: TangentMemory, J: np.ndarray
 ) -> tuple[np.ndarray, float, bool, int]:

@@ -324,7 +324,7 @@ def independent_coordinate(q: np.ndarray, index: int, continuous: bool, near: fl
     return near + np.arctan2(s * cos_near - c * sin_near, c * cos_near + s * sin_near)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def constrained_dynamics(
     inputs: PlantInputs,
     tau0: np.ndarray,

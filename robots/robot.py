@@ -40,6 +40,7 @@ __all__ = [
     "PinocchioViews",
     "PointDynamics",
     "Robot",
+    "frame_kinematics",
     "frame_state",
     "integrate_configuration",
     "point_kinematics",
@@ -177,27 +178,18 @@ def _spd_inverse(M: np.ndarray) -> np.ndarray:
     return inverse
 
 
-@njit(cache=True)
-def frame_state(
-    views: PinocchioViews,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    r"""The quantities of :class:`PinocchioPoint` from Pinocchio's data (:class:`PinocchioViews`).
+@njit(cache=True, inline="always")
+def frame_kinematics(views: PinocchioViews) -> tuple[np.ndarray, np.ndarray]:
+    r"""The frame's world placement (4, 4) and world-aligned Jacobian J_6 (6, nv) at its
+    origin, from the joints' placements and world Jacobians in Pinocchio's data
+    (:class:`PinocchioViews`, after CRBA or the joint Jacobians' pass).
 
-    With R_i, p_i the parent joint's placement, (v, ω) and (a, α) its velocity and acceleration
-    at zero q̈ in its own frame (a = a_gf + R_iᵀ g: the gravity field taken out) and R_f, p_f
-    the frame on the joint:
+    With R_i, p_i the parent joint's placement and R_f, p_f the frame on the joint:
 
     .. math:: R = R_i R_f, \quad p = R_i p_f + p_i, \quad
               J_6 = \begin{bmatrix} J_{lin} + J_{ang} × p \\ J_{ang} \end{bmatrix}
-              \text{ (support columns)}, \quad
-              \dot x_f = R_i (v + ω × p_f), \quad
-              \ddot x_f = R_i (a + α × p_f + ω × (v + ω × p_f)),
-
-    the angular velocity R_i ω and acceleration R_i α. Returns (M, M⁻¹, C v + G, the
-    placement (4, 4), J_6 (6, nv), the classical acceleration (6,), the velocity (6,)), all
-    world-aligned at the frame's origin, as Pinocchio's frame functions give them.
+              \text{ (the columns of the joints that move the frame)}.
     """
-    M = _symmetric_from_upper(np.ascontiguousarray(views.M_upper))
     R_i, p_i = views.joint_rotation, views.joint_translation
     R_f, p_f = views.frame_rotation, views.frame_translation
     placement = np.zeros((4, 4))
@@ -206,7 +198,6 @@ def frame_state(
         for c in range(3):
             placement[r, c] = R_i[r, 0] * R_f[0, c] + R_i[r, 1] * R_f[1, c] + R_i[r, 2] * R_f[2, c]
         placement[r, 3] = R_i[r, 0] * p_f[0] + R_i[r, 1] * p_f[1] + R_i[r, 2] * p_f[2] + p_i[r]
-    p = placement[:3, 3]
     J, support = views.joint_jacobians, views.support
     nv = J.shape[1]
     J6 = np.zeros((6, nv))
@@ -214,10 +205,33 @@ def frame_state(
         if support[j] == 0.0:
             continue
         wx, wy, wz = J[3, j], J[4, j], J[5, j]
-        J6[0, j] = J[0, j] + wy * p[2] - wz * p[1]
-        J6[1, j] = J[1, j] + wz * p[0] - wx * p[2]
-        J6[2, j] = J[2, j] + wx * p[1] - wy * p[0]
+        J6[0, j] = J[0, j] + wy * placement[2, 3] - wz * placement[1, 3]
+        J6[1, j] = J[1, j] + wz * placement[0, 3] - wx * placement[2, 3]
+        J6[2, j] = J[2, j] + wx * placement[1, 3] - wy * placement[0, 3]
         J6[3, j], J6[4, j], J6[5, j] = wx, wy, wz
+    return placement, J6
+
+
+@njit(cache=True, inline="always")
+def frame_state(
+    views: PinocchioViews,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    r"""The quantities of :class:`PinocchioPoint` from Pinocchio's data after its two passes
+    (:meth:`Robot.compute_terms`): M, M⁻¹, C v + G, and the frame's placement and J_6
+    (:func:`frame_kinematics`), classical acceleration and velocity, world-aligned at its origin
+    as Pinocchio's frame functions give them.
+
+    With (v, ω) and (a, α) the parent joint's velocity and acceleration at zero q̈ in its own
+    frame (a = a_gf + R_iᵀ g: the gravity field taken out):
+
+    .. math:: \dot x_f = R_i (v + ω × p_f), \qquad
+              \ddot x_f = R_i (a + α × p_f + ω × (v + ω × p_f)),
+
+    the angular velocity R_i ω and acceleration R_i α.
+    """
+    M = _symmetric_from_upper(np.ascontiguousarray(views.M_upper))
+    placement, J6 = frame_kinematics(views)
+    R_i, p_f = views.joint_rotation, views.frame_translation
     motion, field, g = views.joint_velocity, views.joint_acceleration_gf, views.gravity
     w, alpha = motion[3:], field[3:]
     linear = np.empty(3)  # v + ω × p_f
@@ -633,11 +647,20 @@ class Robot:
         return self.point_dynamics(q, v, frame, offset).acceleration_bias
 
     def compute_terms(self, q: np.ndarray, v: np.ndarray) -> None:
-        """Pinocchio's two passes at (q, v) that :meth:`views` alias: CRBA (world convention:
-        M, the joints' placements and world Jacobians) and the nonlinear effects (C v + G, the
-        joints' velocities and accelerations at zero q̈). Meant for inner loops: nothing is
-        validated."""
+        """Pinocchio's two passes at (q, v) that :meth:`views` alias: :meth:`compute_kinematics`
+        then :meth:`compute_bias`. Meant for inner loops: nothing is validated."""
         pin.crba(self._model, self._data, q, pin.Convention.WORLD)
+        pin.nonLinearEffects(self._model, self._data, q, v)
+
+    def compute_kinematics(self, q: np.ndarray) -> None:
+        """CRBA at q in the world convention: M, the joints' placements and world Jacobians
+        (what :func:`frame_kinematics` reads). Meant for inner loops: nothing is validated."""
+        pin.crba(self._model, self._data, q, pin.Convention.WORLD)
+
+    def compute_bias(self, q: np.ndarray, v: np.ndarray) -> None:
+        """The nonlinear effects at (q, v): C v + G and the joints' velocities and accelerations
+        at zero q̈ (after :meth:`compute_kinematics` at the same q, :meth:`views` hold both
+        passes). Meant for inner loops: nothing is validated."""
         pin.nonLinearEffects(self._model, self._data, q, v)
 
     def views(self, frame_id: int) -> PinocchioViews:
@@ -679,13 +702,6 @@ class Robot:
         """
         self.compute_terms(q, v)
         return frame_state(self.views(frame_id))  # type: ignore[no-any-return]
-
-    def evaluate_placement(self, q: np.ndarray, frame_id: int) -> tuple[np.ndarray, np.ndarray]:
-        """The frame's world placement (4, 4) and world-aligned spatial Jacobian (6, nv) at q:
-        the kinematics passes of :meth:`point_position_and_jacobian`, for compiled callers."""
-        model, data = self._model, self._data
-        J6 = pin.computeFrameJacobian(model, data, q, frame_id, _WORLD_ALIGNED)
-        return pin.updateFramePlacement(model, data, frame_id).homogeneous, J6
 
     def point_dynamics(
         self,

@@ -48,7 +48,7 @@ class ComputedTorqueLaw(NamedTuple):
     """(m,) [-]."""
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def computed_torque_command(
     law: ComputedTorqueLaw, memory: np.ndarray, inputs: LawInputs
 ) -> tuple[np.ndarray, np.ndarray, bool]:

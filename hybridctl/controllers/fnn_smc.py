@@ -104,7 +104,7 @@ class FNNMemory(NamedTuple):
     """(time of the last call [s], whether there was one) (2,)."""
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sliding_mode_torque(
     law: SlidingModeLaw, q_a: np.ndarray, v_a: np.ndarray, inputs: LawInputs
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -145,7 +145,7 @@ def sliding_mode_torque(
     return tau, sigma, T
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sliding_mode_command(
     law: SlidingModeLaw, memory: FNNMemory, inputs: LawInputs
 ) -> tuple[np.ndarray, np.ndarray, bool]:

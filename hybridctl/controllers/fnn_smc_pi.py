@@ -109,7 +109,7 @@ class FNNSMCPIMemory(NamedTuple):
     force: ForceLoopMemory
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def fnn_smc_pi_command(
     law: FNNSMCPILaw, memory: FNNSMCPIMemory, inputs: LawInputs
 ) -> tuple[np.ndarray, np.ndarray, bool]:

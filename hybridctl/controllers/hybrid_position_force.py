@@ -60,7 +60,7 @@ class HybridPositionForceLaw(NamedTuple):
     """K_D = 2ζω [1/s]."""
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def hybrid_command(
     law: HybridPositionForceLaw, memory: ForceLoopMemory, inputs: LawInputs
 ) -> tuple[np.ndarray, np.ndarray, bool]:

@@ -63,7 +63,7 @@ class ImpedanceLaw(NamedTuple):
     """2ζω [1/s]."""
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def impedance_command(
     law: ImpedanceLaw, memory: ForceLoopMemory, inputs: LawInputs
 ) -> tuple[np.ndarray, np.ndarray, bool]:

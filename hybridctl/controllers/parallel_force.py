@@ -62,7 +62,7 @@ class ParallelForceLaw(NamedTuple):
     """K_D = 2ζω [1/s]."""
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def parallel_command(
     law: ParallelForceLaw, memory: ForceLoopMemory, inputs: LawInputs
 ) -> tuple[np.ndarray, np.ndarray, bool]:

@@ -196,7 +196,7 @@ def _posture_acceleration(task: TaskSpaceLaw, inputs: Any) -> np.ndarray:
     return a
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def task_space_torque(
     task: TaskSpaceLaw, inputs: Any, xddot_command: np.ndarray, lam_command: np.ndarray
 ) -> np.ndarray:

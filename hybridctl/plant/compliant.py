@@ -34,7 +34,7 @@ class CompliantDynamics(NamedTuple):
     """c (m,) [N·s/m]."""
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def compliant_response(
     plant: CompliantDynamics, inputs: PlantInputs
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:

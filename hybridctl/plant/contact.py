@@ -146,7 +146,7 @@ def friction_impulse(u: np.ndarray, G: np.ndarray, bound: float) -> np.ndarray:
     return -sigma * direction
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def contact_response(
     plant: ContactDynamics, inputs: PlantInputs
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:

@@ -60,7 +60,7 @@ class RigidDynamics(NamedTuple):
     """ε of the damped solve for λ at rank loss."""
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def rigid_response(
     plant: RigidDynamics, inputs: PlantInputs
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:

@@ -14,9 +14,9 @@ call (:func:`settle_and_advance`) where the controller shares the plant's model.
    row k; the semi-implicit Euler step v⁺ = v + dt q̈, q⁺ = q ⊕ dt v⁺; the divergence check.
 2. Pinocchio at (q⁺, v⁺), then :func:`settle`: the constraint's terms (Φ, J_Φ, J̇_Φ v) and the
    post-step correction: an impulse along the step's normals where only the velocity has left
-   the constraint (compiled, :func:`constraints.linalg.impulse_projection`), a Newton projection
-   in Python (:meth:`hybridctl.plant.Plant.correct`) where the position has; then the tangent
-   basis of the state the next step starts from.
+   the constraint (compiled, :func:`constraints.linalg.impulse_projection`), Newton steps
+   (:func:`correction_step`, each after Pinocchio's kinematics at the new q) where the position
+   has; then the tangent basis of the state the next step starts from.
 3. Where the controller's model is not the plant's (another constraint object, another robot of
    the same joint structure, or encoders between the two), at each control instant: the
    encoders' reading (:func:`measure_joints`), then its own terms and basis at the measured
@@ -53,6 +53,7 @@ from hybridctl.simulation.log import SimulationLog
 from robots.robot import (
     JointLayout,
     PinocchioViews,
+    frame_kinematics,
     frame_state,
     integrate_configuration,
     point_kinematics,
@@ -78,7 +79,8 @@ LAW_NOT_FINITE = 32
 NEEDS_REFRESH = 4
 """Status of :func:`settle`: an impulse changed v; evaluate the state again."""
 NEEDS_POSITION_CORRECTION = 8
-"""Status of :func:`settle`: q has left the constraint; correct it in Python."""
+"""Status of :func:`settle`: q has left the constraint; settle took the first Newton step back
+(:func:`correction_step`), the stepper finishes the correction."""
 EVENT_MASK = 3
 """The low bits of :func:`settle`'s status: the tangent basis's event."""
 
@@ -196,7 +198,7 @@ class RunFields(NamedTuple):
 structref.define_proxy(Run, RunType, list(RunFields._fields))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _evaluate_model(model: ModelState, v: np.ndarray, views: PinocchioViews) -> None:
     """The model's M, M⁻¹, C v + G, Φ, J_Φ and J̇_Φ v from Pinocchio's data, in place."""
     geometry = model.geometry
@@ -217,7 +219,7 @@ def _evaluate_model(model: ModelState, v: np.ndarray, views: PinocchioViews) -> 
     model.Jdot_v[:] = Jdot_v
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _update_basis(model: ModelState) -> int:
     """The tangent basis at the model's current J_Φ; returns the basis's event."""
     L, sigma, rank_deficient, event = basis_kernel(model.layout, model.memory, model.J)
@@ -301,6 +303,7 @@ def settle(run: Any, k: int, check: bool) -> int:
     if check and settings[5] > 0.0:
         needs = _needs_correction(run, model.phi, model.J)
         if needs == NEEDS_POSITION_CORRECTION:
+            correction_step(run, k, True, True)  # its first Newton step
             return needs
         if needs == NEEDS_REFRESH and _stop_normal_velocity(run, k, model.M_inv, model.J):
             return needs
@@ -316,13 +319,12 @@ OUT_OF_STEPS = 2
 
 
 @njit(cache=True)
-def correction_step(
-    run: Any, k: int, placement: np.ndarray, J6: np.ndarray, start: bool, may_step: bool
-) -> int:
+def correction_step(run: Any, k: int, start: bool, may_step: bool) -> int:
     r"""One iteration of the post-step correction of :meth:`Constraint.correct_state`.
 
     With Φ, J_Φ at the current q (those of :func:`settle` at ``start``, else from Pinocchio's
-    ``placement`` and ``J6``): where max |Φ| is within the tolerance, the velocity is projected
+    kinematics pass there, :func:`robots.robot.frame_kinematics`): where max |Φ| is within the
+    tolerance, the velocity is projected
     by the impulse along the step's normals (with the M⁻¹ of the state the step reached) and
     Λ/dt is added to row k − 1's λ; otherwise a Newton step
     q ← q ⊕ (−J⁺Φ) (minimum-norm, or in the dependent coordinates only) where ``may_step``.
@@ -335,6 +337,7 @@ def correction_step(
         phi, J = model.phi.copy(), model.J.copy()
     else:
         zeros = np.zeros(6)
+        placement, J6 = frame_kinematics(run.plant_views)
         x, Jx, _ = point_kinematics(
             placement, J6, zeros, zeros, geometry.offset, geometry.has_offset
         )

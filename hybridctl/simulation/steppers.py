@@ -19,6 +19,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from typing import Any
 
+import numba
 import numpy as np
 
 from hybridctl.controllers.base import Command, ControllerInput
@@ -44,13 +45,6 @@ __all__ = [
 DIVERGED = compiled_step.DIVERGED
 LAW_NOT_FINITE = compiled_step.LAW_NOT_FINITE
 
-_settle: Any = compiled_step.settle
-_settle_and_advance: Any = compiled_step.settle_and_advance
-_advance: Any = compiled_step.advance
-_settle_controller_model: Any = compiled_step.settle_controller_model
-_correction_step: Any = compiled_step.correction_step
-_measure_joints: Any = compiled_step.measure_joints
-_impact_after_projection: Any = compiled_step.impact_after_projection
 
 _NEEDS_CORRECTION = compiled_step.NEEDS_REFRESH | compiled_step.NEEDS_POSITION_CORRECTION
 _EVENT_MASK = compiled_step.EVENT_MASK
@@ -59,6 +53,22 @@ _FAILED = DIVERGED | LAW_NOT_FINITE
 _NEWTON_STEPS = 3
 """Newton steps of the position correction before the projection takes over (as in
 :meth:`constraints.constraint.Constraint.correct_state`)."""
+
+
+class _DirectCall:
+    """A compiled step function that a stepper calls with arguments of fixed types (the run,
+    ints and bools): the first call resolves its compiled entry point for those types (compiling
+    it or loading it from the cache) and puts it in the stepper's attribute ``name``, so later
+    calls skip numba's per-call type dispatch (≈ 0.5 µs each: ``benchmarks/bench_steps.py``)."""
+
+    def __init__(self, owner: Any, name: str, dispatcher: Any) -> None:
+        self._owner, self._name, self._dispatcher = owner, name, dispatcher
+
+    def __call__(self, *args: Any) -> Any:
+        signature = tuple(numba.typeof(argument) for argument in args)
+        entry = self._dispatcher.compile(signature)
+        setattr(self._owner, self._name, entry)
+        return entry(*args)
 
 
 class Stepper(ABC):
@@ -114,11 +124,11 @@ class MeasuredController:
             q_read, v_read = np.empty_like(q), np.empty_like(v)
             read_encoders(self._encoders, self._layout, q, v, q_read, v_read)
         if self._memory is None:
-            return setup.controller(t, ControllerInput(q_read, v_read, force))  # type: ignore[no-any-return]
+            return setup.controller(t, ControllerInput(q_read, v_read, force))
         tangent: Any = setup.plant.constraint.tangent
         plant_memory = tangent.use_memory(self._memory)
         try:
-            return setup.controller(t, ControllerInput(q_read, v_read, force))  # type: ignore[no-any-return]
+            return setup.controller(t, ControllerInput(q_read, v_read, force))
         finally:
             self._memory = tangent.use_memory(plant_memory)
 
@@ -329,9 +339,20 @@ class CompiledStepper(Stepper):
             )
         )
         self._last = setup.steps - 1
-        self._settled_kinematics = (np.eye(4), np.zeros((6, nv)))
-        """What the first correction step is given in place of a placement and a Jacobian: it
-        starts from the settled Φ and J_Φ."""
+        direct = compiled_step
+        self._settle_and_advance: Any = _DirectCall(
+            self, "_settle_and_advance", direct.settle_and_advance
+        )
+        self._settle: Any = _DirectCall(self, "_settle", direct.settle)
+        self._advance: Any = _DirectCall(self, "_advance", direct.advance)
+        self._settle_controller_model: Any = _DirectCall(
+            self, "_settle_controller_model", direct.settle_controller_model
+        )
+        self._measure_joints: Any = _DirectCall(self, "_measure_joints", direct.measure_joints)
+        self._correction_step: Any = _DirectCall(self, "_correction_step", direct.correction_step)
+        self._impact_after_projection: Any = _DirectCall(
+            self, "_impact_after_projection", direct.impact_after_projection
+        )
 
     @property
     def state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -345,53 +366,53 @@ class CompiledStepper(Stepper):
         then settle (and, with a shared model, advance) again."""
         if status & compiled_step.NEEDS_POSITION_CORRECTION:
             self._correct_position(k)
-        self._plant_robot.compute_terms(self._q, self._v)
+        self._plant_robot.compute_bias(self._q, self._v)  # the kinematics are at this q
         if self._shared:
-            return _settle_and_advance(self._run, k, False, last)
-        return _settle(self._run, k, False)
+            return self._settle_and_advance(self._run, k, False, last)
+        return self._settle(self._run, k, False)
 
     def step(self, k: int) -> int:
         run, last = self._run, k == self._last
         self._plant_robot.compute_terms(self._q, self._v)
         if self._shared:
-            status = _settle_and_advance(run, k, k > 0, last)
+            status = self._settle_and_advance(run, k, k > 0, last)
             if status & _NEEDS_CORRECTION:
                 status = self._corrected(k, status, last)
             if status & _EVENT_MASK:
                 self._report(self.setup.plant.constraint, self._plant_model, status)
             return status & _FAILED
-        status = _settle(run, k, k > 0)
+        status = self._settle(run, k, k > 0)
         if status & _NEEDS_CORRECTION:
             status = self._corrected(k, status, last)
         if status & compiled_step.EVENT_MASK:
             self._report(self.setup.plant.constraint, self._plant_model, status)
         if k % self.setup.control_period == 0:
-            _measure_joints(run)
+            self._measure_joints(run)
             self._controller_robot.compute_terms(self._q_measured, self._v_measured)
-            event = _settle_controller_model(run)
+            event = self._settle_controller_model(run)
             if event:
                 self._report(self.setup.controller.constraint, self._controller_model, event)
-        return _advance(run, k, last)
+        return self._advance(run, k, last)
 
     def _correct_position(self, k: int) -> None:
-        """Newton steps back onto Φ = 0 (compiled), the projection of
+        """After the first Newton step back onto Φ = 0 (taken by ``settle``): more of them,
+        each after Pinocchio's kinematics at the new q, the projection of
         :meth:`~constraints.constraint.Constraint.project` if they do not get there, then the
         velocity's impulse."""
-        run, q, robot, frame = self._run, self._q, self._plant_robot, self._plant_frame
-        status = _correction_step(run, k, *self._settled_kinematics, True, True)
-        steps = 1
+        run, q, robot = self._run, self._q, self._plant_robot
+        status, steps = compiled_step.STEPPED, 1
         while status == compiled_step.STEPPED:
-            placement, J6 = robot.evaluate_placement(q, frame)
-            status = _correction_step(run, k, placement, J6, False, steps < _NEWTON_STEPS)
+            robot.compute_kinematics(q)
+            status = self._correction_step(run, k, False, steps < _NEWTON_STEPS)
             steps += 1
         if status == compiled_step.OUT_OF_STEPS:
             constraint = self.setup.plant.constraint
             q[:] = constraint.project(q, hold_independent=self._hold_independent, tolerance=1e-9)
-            placement, J6 = robot.evaluate_placement(q, frame)
-            _correction_step(run, k, placement, J6, False, False)
+            robot.compute_kinematics(q)
+            self._correction_step(run, k, False, False)
         if self._one_sided:
-            self._plant_robot.compute_terms(q, self._v)
-            _impact_after_projection(run, k)
+            robot.compute_bias(q, self._v)
+            self._impact_after_projection(run, k)
 
     @staticmethod
     def _report(constraint: Any, model: Any, status: int) -> None:
