@@ -428,8 +428,8 @@ def _output_worker(
     kind: str, scenario: Scenario, out: Path, go: Any, results: Any, parent: int
 ) -> None:
     """A forked process started with the simulation: it does its slow imports (and, for the
-    replay, starts its meshcat server) while the simulation runs, then waits for the saved
-    result and draws the figures or the replay from it.
+    replay, starts its meshcat server and loads its compiled kernels) while the simulation
+    runs, then waits for the saved result and draws the figures or the replay from it.
 
     Ctrl-C is left to the parent, which ends its workers with SIGTERM; that ends the worker
     through its ``finally`` clause, so that its meshcat server ends with it (within a wait
@@ -441,8 +441,12 @@ def _output_worker(
     try:
         if kind == "replay":
             from hybridctl.viewer import MeshcatServer, write_replay
+            from hybridctl.viewer.framing import working_area
 
             server = MeshcatServer()
+            # framing the start loads the compiled surface kernels the replay evaluates (about
+            # 0.4 s in a fresh process) while the simulation runs, not after it
+            working_area(scenario.constraint, scenario.q0)
         else:
             report.load_pyplot()
         while not go.wait(timeout=_PARENT_POLL_PERIOD):

@@ -339,13 +339,9 @@ class SimulationResult:
         consecutive = np.abs(np.diff(self.t) - dt) <= 1e-9 * dt
         checked_steps = np.flatnonzero(~self.rank_deficient[:-1] & consecutive)
         n = len(checked_steps)
-        q, v = self.q, self.v
-        inverse_dynamics = np.array(
-            [
-                robot.inverse_dynamics(q[k], v[k], accelerations[k], check=False)
-                for k in checked_steps
-            ]
-        ).reshape(n, robot.nv)
+        inverse_dynamics = robot.inverse_dynamics_along(
+            self.q[checked_steps], self.v[checked_steps], accelerations[checked_steps]
+        )
         residual = (
             inverse_dynamics
             + (self.friction + self.disturbance - self.tau)[checked_steps]
@@ -366,11 +362,11 @@ class SimulationResult:
         force = np.asarray(self.contact_force, dtype=float)[steps].reshape(len(steps), -1)
         surfaces = constraint if isinstance(constraint, SurfaceConstraint) else None
         known = np.isfinite(force).all(axis=1) & (surfaces is not None and force.shape[1] == 3)
-        if surfaces is not None:
-            frame, offset = surfaces.frame, surfaces.offset
-            for row in np.flatnonzero(known):
-                _, jacobian = robot.point_position_and_jacobian(self.q[steps[row]], frame, offset)
-                torques[row] = -jacobian.T @ force[row]
+        if surfaces is not None and known.any():
+            jacobians = robot.point_jacobians_along(
+                self.q[steps[known]], surfaces.frame, surfaces.offset
+            )
+            torques[known] = -np.einsum("kin,ki->kn", jacobians, force[known])
         unknown = steps[~known]
         if unknown.size:
             jacobians = constraint.jacobians(self.q[unknown])  # the model evaluated afresh

@@ -546,6 +546,36 @@ class Robot:
             a = self.check_velocity(a, "a (acceleration)")
         return pin.rnea(self._model, self._data, q, v, a).copy()
 
+    def inverse_dynamics_along(
+        self, configurations: np.ndarray, velocities: np.ndarray, accelerations: np.ndarray
+    ) -> np.ndarray:
+        """:meth:`inverse_dynamics` at K states (K, nv) [N·m], by RNEA (no validation: for logs
+        this library wrote)."""
+        model, data = self._model, self._data
+        torques = np.empty((len(configurations), self.nv))
+        for k, (q, v, a) in enumerate(zip(configurations, velocities, accelerations, strict=True)):
+            torques[k] = pin.rnea(model, data, q, v, a)
+        return torques
+
+    def point_jacobians_along(
+        self, configurations: np.ndarray, frame: str | None = None, offset: np.ndarray | None = None
+    ) -> np.ndarray:
+        """The point's linear world-aligned Jacobians J_x(q_k) (K, 3, nv) at K configurations, by
+        Pinocchio's frame Jacobian, J_lin − [R o]_× J_ang for an offset o (no validation: for
+        logs this library wrote)."""
+        model, data, frame_id = self._model, self._data, self.frame_id(frame)
+        n = len(configurations)
+        J6 = np.empty((n, 6, self.nv))
+        rotations = np.empty((n, 3, 3))
+        for k, q in enumerate(configurations):
+            J6[k] = pin.computeFrameJacobian(model, data, q, frame_id, _WORLD_ALIGNED)
+            if offset is not None:
+                rotations[k] = pin.updateFramePlacement(model, data, frame_id).rotation
+        if offset is None:
+            return J6[:, :3].copy()
+        arms = rotations @ np.asarray(offset, dtype=float)  # (K, 3): R_k o
+        return J6[:, :3] - np.cross(arms[:, :, None], J6[:, 3:], axis=1)
+
     def kinetic_energy(self, q: np.ndarray, v: np.ndarray) -> float:
         """½ vᵀ M(q) v [J]."""
         q, v = self.check_configuration(q), self.check_velocity(v)

@@ -200,6 +200,20 @@ def test_frame_state_of_pinocchio_data_equals_pinocchio_frame_functions(name, rn
                 np.testing.assert_allclose(got, want, atol=1e-12)
 
 
+@pytest.mark.parametrize("offset", [None, np.array([0.03, -0.02, 0.05])])
+def test_the_batch_passes_equal_the_single_state_ones(offset, rng):
+    """What dynamics_residual evaluates along a log equals the validated one-state methods."""
+    arm = load_arm("ur5")
+    Q = np.array([arm.random_configuration(rng) for _ in range(6)])
+    V, A = rng.normal(size=(6, arm.nv)), rng.normal(size=(6, arm.nv))
+    torques = arm.inverse_dynamics_along(Q, V, A)
+    jacobians = arm.point_jacobians_along(Q, offset=offset)
+    for k in range(6):
+        np.testing.assert_allclose(torques[k], arm.inverse_dynamics(Q[k], V[k], A[k]), atol=1e-12)
+        expected = arm.frame_jacobian(Q[k], offset=offset)
+        np.testing.assert_allclose(jacobians[k], expected, atol=1e-12)
+
+
 def test_integrate_and_difference_are_inverse(rng):
     arm = robots.load("so101")
     for _ in range(5):

@@ -43,6 +43,7 @@ import numpy as np
 from numba import njit
 
 from constraints.kernels import (
+    PointSurfaces,
     TangentMemory,
     particular_solution,
     surface_terms,
@@ -77,20 +78,23 @@ def _reference_rows(
     J6: np.ndarray,
     accelerations: np.ndarray,
     velocities: np.ndarray,
-    offset: np.ndarray,
-    has_offset: bool,
-    kinds: np.ndarray,
-    params: np.ndarray,
+    geometry: PointSurfaces,
     v: np.ndarray,
     a_a: np.ndarray,
     layout: Any,
     memory: TangentMemory,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """x_d, ẋ_d, ẍ_d (N, 3) from Pinocchio's raw outputs per sample (the module docstring)."""
+    """x_d, ẋ_d, ẍ_d (N, 3) from the frame's terms per sample (the module docstring)."""
     n = v.shape[0]
     x = np.empty((n, 3))
     xdot = np.empty((n, 3))
     xddot = np.empty((n, 3))
+    offset, has_offset, kinds, params = (
+        geometry.offset,
+        geometry.has_offset,
+        geometry.kinds,
+        geometry.params,
+    )
     for k in range(n):
         point, Jx, bias = point_kinematics(
             placements[k], J6[k], accelerations[k], velocities[k], offset, has_offset
@@ -148,10 +152,7 @@ def task_space_reference(
         J6,
         accelerations,
         velocities,
-        geometry.offset,
-        geometry.has_offset,
-        geometry.kinds,
-        geometry.params,
+        geometry,
         v,
         np.ascontiguousarray(table.a_a, dtype=float),
         layout,
