@@ -31,7 +31,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit, types
+from numba.core import cgutils
 from numba.experimental import structref
+from numba.extending import intrinsic
 
 from constraints.kernels import (
     PointSurfaces,
@@ -198,6 +200,39 @@ class RunFields(NamedTuple):
 structref.define_proxy(Run, RunType, list(RunFields._fields))
 
 
+def _null_meminfos(context: Any, builder: Any, typ: Any, value: Any) -> Any:
+    """The LLVM value of an array, or of a (nested) tuple's arrays, with no memory owner."""
+    if isinstance(typ, types.Array):
+        array = context.make_array(typ)(context, builder, value=value)
+        array.meminfo = cgutils.get_null_value(array.meminfo.type)
+        return array._getvalue()
+    if isinstance(typ, types.BaseTuple):
+        out = value
+        members: Any = typ
+        for index, member in enumerate(members):
+            item = _null_meminfos(context, builder, member, builder.extract_value(value, index))
+            out = builder.insert_value(out, item, index)
+        return out
+    return value
+
+
+def _borrowed_views(typingctx: Any, value: Any) -> Any:
+    """The same array or record of arrays, as borrowed views (no reference counts): the run
+    holds the arrays, so the views that compiled code passes around within a step need no
+    counting. Numba raises and lowers an array's count atomically each time a record holding it
+    is passed, copied or taken apart, and that was about a third of a step
+    (``benchmarks/bench_steps.py``). Only for the run's own arrays, never for a temporary,
+    which numba frees after its last use."""
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        return _null_meminfos(context, builder, signature.args[0], args[0])
+
+    return value(value), codegen
+
+
+_borrowed: Any = intrinsic(_borrowed_views)
+
+
 @njit(cache=True, inline="always")
 def _evaluate_model(model: ModelState, v: np.ndarray, views: PinocchioViews) -> None:
     """The model's M, M⁻¹, C v + G, Φ, J_Φ and J̇_Φ v from Pinocchio's data, in place."""
@@ -233,7 +268,7 @@ def _update_basis(model: ModelState) -> int:
 def _log_impulse(run: Any, k: int, impulse: np.ndarray) -> None:
     """Book a correction's impulse Λ (m,) [N·s] on the step that reached the state (row
     k − 1): Λ/dt into λ and, along the step's normals, into the contact force."""
-    log, dt = run.log, run.settings[0]
+    log, dt = _borrowed(run.log), run.settings[0]
     normals = run.normals_step
     for i in range(impulse.shape[0]):
         log.lam[k - 1, i] += impulse[i] / dt
@@ -297,8 +332,8 @@ def _needs_correction(run: Any, phi: np.ndarray, J: np.ndarray) -> int:
 def settle(run: Any, k: int, check: bool) -> int:
     """Take Pinocchio's passes at the state the last step reached (step k − 1; k = 0 for the
     initial state) and make it the state step k starts from (see the module docstring)."""
-    model = run.plant_model
-    _evaluate_model(model, run.v, run.plant_views)
+    model = _borrowed(run.plant_model)
+    _evaluate_model(model, _borrowed(run.v), _borrowed(run.plant_views))
     settings = run.settings
     if check and settings[5] > 0.0:
         needs = _needs_correction(run, model.phi, model.J)
@@ -329,7 +364,7 @@ def correction_step(run: Any, k: int, start: bool, may_step: bool) -> int:
     Λ/dt is added to row k − 1's λ; otherwise a Newton step
     q ← q ⊕ (−J⁺Φ) (minimum-norm, or in the dependent coordinates only) where ``may_step``.
     """
-    model, settings = run.plant_model, run.settings
+    model, settings = _borrowed(run.plant_model), run.settings
     geometry = model.geometry
     q, v = run.q, run.v
     nv = v.shape[0]
@@ -337,7 +372,7 @@ def correction_step(run: Any, k: int, start: bool, may_step: bool) -> int:
         phi, J = model.phi.copy(), model.J.copy()
     else:
         zeros = np.zeros(6)
-        placement, J6 = frame_kinematics(run.plant_views)
+        placement, J6 = frame_kinematics(_borrowed(run.plant_views))
         x, Jx, _ = point_kinematics(
             placement, J6, zeros, zeros, geometry.offset, geometry.has_offset
         )
@@ -368,8 +403,8 @@ def impact_after_projection(run: Any, k: int) -> None:
     """A one-sided contact's impact after its position correction: the model at the corrected
     q (Pinocchio's passes there), then the impulse in that state's kinetic-energy metric
     (:func:`_stop_normal_velocity`), so that ΔE ≤ 0 holds exactly."""
-    model = run.plant_model
-    _evaluate_model(model, run.v, run.plant_views)
+    model = _borrowed(run.plant_model)
+    _evaluate_model(model, _borrowed(run.v), _borrowed(run.plant_views))
     _stop_normal_velocity(run, k, model.M_inv, model.J)
 
 
@@ -377,8 +412,8 @@ def impact_after_projection(run: Any, k: int) -> None:
 def settle_controller_model(run: Any) -> int:
     """The controller's own model at the measured state (where it is not the plant's), after
     :func:`measure_joints` and Pinocchio's passes there."""
-    model = run.controller_model
-    _evaluate_model(model, run.v_measured, run.controller_views)
+    model = _borrowed(run.controller_model)
+    _evaluate_model(model, _borrowed(run.v_measured), _borrowed(run.controller_views))
     return _update_basis(model)
 
 
@@ -394,24 +429,25 @@ def advance(run: Any, k: int, last: bool) -> int:
     or :data:`LAW_NOT_FINITE`. With ``last`` the step is only evaluated and logged."""
     settings = run.settings
     dt = settings[0]
-    log, reference, plant_model = run.log, run.reference, run.plant_model
+    log, reference = _borrowed(run.log), _borrowed(run.reference)
+    plant_model = _borrowed(run.plant_model)
     m = plant_model.phi.shape[0]
     previous = np.zeros(m) if k == 0 else log.lam[k - 1].copy()
-    sensor, held = run.sensor, run.held
+    sensor, held = _borrowed(run.sensor), _borrowed(run.held)
     if not sensor.ideal and k > 0 and (k - 1) % sensor.period == 0:
         j = sensor.state.samples[0]
         sensor_sample(sensor.state, sensor.alpha, previous + sensor.bias + sensor.noise[j])
     measured = previous if sensor.ideal else sensor.state.value.copy()
-    q, v = run.q, run.v
+    q, v = _borrowed(run.q), _borrowed(run.v)
     t = k * dt
     rank_deficient = plant_model.status[1] > 0.5
     if k % int(settings[6]) == 0:
         shared = run.shared_model
-        control = plant_model if shared else run.controller_model
+        control = plant_model if shared else _borrowed(run.controller_model)
         inputs = LawInputs(
             t,
-            q if shared else run.q_measured,
-            v if shared else run.v_measured,
+            q if shared else _borrowed(run.q_measured),
+            v if shared else _borrowed(run.v_measured),
             measured,
             control.M,
             control.bias,
@@ -434,7 +470,7 @@ def advance(run: Any, k: int, last: bool) -> int:
             reference.xdot[k],
             reference.xddot[k],
         )
-        tau0, T, finite = law_command(run.law, run.memory, inputs)
+        tau0, T, finite = law_command(_borrowed(run.law), _borrowed(run.memory), inputs)
         if not finite:
             return LAW_NOT_FINITE
         if not sensor.ideal:
@@ -449,10 +485,10 @@ def advance(run: Any, k: int, last: bool) -> int:
             held.tau[:] = tau0
             held.T[:, :] = T
     command = actuate(run.actuators, held.tau) if settings[8] > 0.0 else held.tau
-    friction = joint_friction(run.friction, v)
+    friction = joint_friction(_borrowed(run.friction), v)
     disturbance = run.disturbance[k]
     a, lam, tau, tangential, contact = plant_response(
-        run.dynamics,
+        _borrowed(run.dynamics),
         PlantInputs(
             plant_model.M,
             plant_model.M_inv,
