@@ -6,8 +6,7 @@ Run: ``python benchmarks/bench_steps.py``. Prints µs per step for the paper's a
 - ``closed loop``: the cost of one more step of a real ``simulate()`` run of the scenario
   (controller, plant step, post-step correction, logging; compiled stepper): the difference of
   the wall times of a 3 s and a 1 s run over their difference in steps, each the best of 3, so
-  that the run's fixed cost (the reference table, the stepper's set-up) is left out;
-- ``per run``: that fixed cost [ms];
+  that the run's fixed cost (the reference table, the stepper's set-up: a few ms) is left out;
 - ``object``: the same run object by object (``stepper="object"``, the path of a user's own
   Python components), best of 2 on 0.2 s;
 - ``python law``: a plain-Python controller (a joint PD plus the force feedforward, written with
@@ -72,23 +71,22 @@ def per_step(scenario, runs: int, **options) -> float:
     return seconds / steps * 1e6
 
 
-def marginal_step(name: str) -> tuple[float, float]:
-    """The cost of one more step [µs] and the run's fixed cost [ms] (the module docstring)."""
+def marginal_step(name: str) -> float:
+    """The cost of one more step [µs] (the module docstring)."""
     short, short_steps = best_run(get_scenario(name, t_end=1.0), 3)
     long, long_steps = best_run(get_scenario(name, t_end=3.0), 3)
-    step = (long - short) / (long_steps - short_steps)
-    return step * 1e6, (short - step * short_steps) * 1e3
+    return (long - short) / (long_steps - short_steps) * 1e6
 
 
 def main() -> None:
     logging.disable(logging.WARNING)  # the paper's start logs its rank loss on every run
     print(
-        f"{'arm':<12} {'closed loop':>12} {'per run':>8} {'object':>8} {'python law':>11} "
-        f"{'pinocchio':>10} {'mujoco peer':>12}   [µs per step; per run: ms]"
+        f"{'arm':<12} {'closed loop':>12} {'object':>8} {'python law':>11} {'pinocchio':>10} "
+        f"{'mujoco peer':>12}   [µs per step]"
     )
     for arm_name, scenario_name in CASES.items():
         per_step(get_scenario(scenario_name, t_end=0.2), 1)  # compile and warm up
-        compiled, fixed = marginal_step(scenario_name)
+        compiled = marginal_step(scenario_name)
         short = get_scenario(scenario_name, t_end=0.2)
         objects = per_step(short, 2, stepper="object")
         law = PythonLaw(short.constraint, 5.0)
@@ -105,7 +103,7 @@ def main() -> None:
         peer = mujoco_peer_us_per_step() if arm_name == "paper_2link" else None
         peer_text = "—" if peer is None else f"{peer:.1f}"
         print(
-            f"{arm_name:<12} {compiled:>12.1f} {fixed:>8.1f} {objects:>8.1f} {python_law:>11.1f} "
+            f"{arm_name:<12} {compiled:>12.1f} {objects:>8.1f} {python_law:>11.1f} "
             f"{pinocchio:>10.1f} {peer_text:>12}"
         )
 

@@ -4,15 +4,18 @@ user's own Python components run through the same loop; every run owns its state
 from __future__ import annotations
 
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pytest
+from numba import njit
 
 from hybridctl import InvalidParameterError, SimulationDiverged, simulate
 from hybridctl.controllers import Command, Controller, FNNSlidingModeController, FNNSMCGains
 from hybridctl.plant import JointFriction, RigidPlant
 from hybridctl.scenarios import get_scenario
 from hybridctl.scenarios.paper import paper_constraint
+from hybridctl.simulation import compiled_step
 
 SIGNALS = ("q", "v", "tau", "lam", "friction", "disturbance", "phi", "q_d", "lam_d")
 
@@ -166,3 +169,30 @@ def test_a_ctrl_c_leaves_the_loop_with_the_time_it_reached():
     with pytest.raises(KeyboardInterrupt) as caught:
         scenario.run(progress=False, observer=interrupt_after_50_ms)
     assert (caught.value.time, caught.value.step) == (pytest.approx(0.05), 500)
+
+
+class _Inner(NamedTuple):
+    values: np.ndarray
+    scale: float
+
+
+class _Outer(NamedTuple):
+    inner: _Inner
+    out: np.ndarray
+
+
+@njit
+def _sum_and_write_through_borrowed_views(record):
+    borrowed = compiled_step._borrowed(record)
+    total = borrowed.inner.values.sum() * borrowed.inner.scale
+    borrowed.out[0] = total
+    return total
+
+
+def test_borrowed_views_read_and_write_the_run_arrays():
+    """The step's borrowed views (arrays without a memory owner) are views of the same memory:
+    what compiled code reads and writes through them is the run's arrays."""
+    record = _Outer(_Inner(np.arange(4.0), 2.0), np.zeros(1))
+    assert _sum_and_write_through_borrowed_views(record) == 12.0
+    assert record.out[0] == 12.0
+    np.testing.assert_array_equal(record.inner.values, np.arange(4.0))

@@ -328,7 +328,7 @@ def _needs_correction(run: Any, phi: np.ndarray, J: np.ndarray) -> int:
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def settle(run: Any, k: int, check: bool) -> int:
     """Take Pinocchio's passes at the state the last step reached (step k − 1; k = 0 for the
     initial state) and make it the state step k starts from (see the module docstring)."""
@@ -423,7 +423,7 @@ def measure_joints(run: Any) -> None:
     read_encoders(run.encoders, run.joints, run.q, run.v, run.q_measured, run.v_measured)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def advance(run: Any, k: int, last: bool) -> int:
     """Step k from the settled state (see the module docstring); returns 0, :data:`DIVERGED`
     or :data:`LAW_NOT_FINITE`. With ``last`` the step is only evaluated and logged."""
