@@ -220,9 +220,9 @@ def _borrowed_views(typingctx: Any, value: Any) -> Any:
     """The same array or record of arrays, as borrowed views (no reference counts): the run
     holds the arrays, so the views that compiled code passes around within a step need no
     counting. Numba raises and lowers an array's count atomically each time a record holding it
-    is passed, copied or taken apart, and that was about a third of a step
-    (``benchmarks/bench_steps.py``). Only for the run's own arrays, never for a temporary,
-    which numba frees after its last use."""
+    is passed, copied or taken apart: about 1 200 atomic operations per step of the paper's
+    case before (``NUMBA_DEBUG_NRT=1``, ``docs/design.md``). Only for the run's own arrays,
+    never for a temporary, which numba frees after its last use."""
 
     def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
         return _null_meminfos(context, builder, signature.args[0], args[0])

@@ -59,7 +59,7 @@ class _DirectCall:
     """A compiled step function that a stepper calls with arguments of fixed types (the run,
     ints and bools): the first call resolves its compiled entry point for those types (compiling
     it or loading it from the cache) and puts it in the stepper's attribute ``name``, so later
-    calls skip numba's per-call type dispatch (≈ 0.5 µs each: ``benchmarks/bench_steps.py``)."""
+    calls skip numba's per-call type dispatch (``python benchmarks/bench_dispatch.py``)."""
 
     def __init__(self, owner: Any, name: str, dispatcher: Any) -> None:
         self._owner, self._name, self._dispatcher = owner, name, dispatcher
@@ -245,7 +245,7 @@ class CompiledStepper(Stepper):
         self._q, self._v = setup.q0.copy(), setup.v0.copy()
         self._q_measured, self._v_measured = setup.q0.copy(), setup.v0.copy()
         robot = plant.robot
-        self._plant_robot, self._plant_frame = robot, plant_geometry.frame_id
+        self._plant_robot = robot
         plant_views = robot.views(plant_geometry.frame_id)
         controller_views = plant_views
         plant_model = compiled_step.model_state(
