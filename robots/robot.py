@@ -695,9 +695,10 @@ class Robot:
 
     def views(self, frame_id: int) -> PinocchioViews:
         """The :class:`PinocchioViews` of the frame ``frame_id`` on this robot's data (made once
-        per frame; valid as long as the robot lives)."""
+        per frame, and again for a copy of the robot, whose data is its own; valid as long as
+        the robot lives)."""
         views = self._views.get(frame_id)
-        if views is None:
+        if views is None or not np.shares_memory(views.M_upper, self._data.M):
             model, data = self._model, self._data
             frame = model.frames[frame_id]
             joint = frame.parentJoint

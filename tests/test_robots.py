@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import re
 from pathlib import Path
 
@@ -212,6 +213,21 @@ def test_the_batch_passes_equal_the_single_state_ones(offset, rng):
         np.testing.assert_allclose(torques[k], arm.inverse_dynamics(Q[k], V[k], A[k]), atol=1e-12)
         expected = arm.frame_jacobian(Q[k], offset=offset)
         np.testing.assert_allclose(jacobians[k], expected, atol=1e-12)
+
+
+def test_a_copied_robot_reads_its_own_pinocchio_data(rng):
+    """The views compiled code reads alias the robot's own data, also for a deep copy (whose
+    data is a new object): a copy evaluates its own state, not a snapshot or the original's."""
+    arm = load_arm("ur5")
+    frame_id = arm.frame_id()
+    states = [(arm.random_configuration(rng), rng.normal(size=arm.nv)) for _ in range(3)]
+    arm.evaluate_point(*states[0], frame_id)  # the views are made
+    copied = copy.deepcopy(arm)
+    expected = PinocchioPoint(*arm.evaluate_point(*states[1], frame_id))
+    arm.evaluate_point(*states[2], frame_id)
+    actual = PinocchioPoint(*copied.evaluate_point(*states[1], frame_id))
+    for got, want in zip(actual, expected, strict=True):
+        np.testing.assert_allclose(got, want, atol=1e-12)
 
 
 def test_integrate_and_difference_are_inverse(rng):
