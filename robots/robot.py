@@ -476,6 +476,11 @@ class Robot:
             "nv": self.nv,
         }
 
+    def __getstate__(self) -> dict[str, object]:
+        """A copy's state without the views: they alias this robot's data, and a copy makes
+        its own of its own data (:meth:`views`)."""
+        return {**self.__dict__, "_views": {}}
+
     def __repr__(self) -> str:
         return f"Robot({self._name!r}, nq={self.nq}, nv={self.nv}, ee_frame={self._ee_frame!r})"
 
@@ -695,10 +700,9 @@ class Robot:
 
     def views(self, frame_id: int) -> PinocchioViews:
         """The :class:`PinocchioViews` of the frame ``frame_id`` on this robot's data (made once
-        per frame, and again for a copy of the robot, whose data is its own; valid as long as
-        the robot lives)."""
+        per frame; valid as long as the robot lives)."""
         views = self._views.get(frame_id)
-        if views is None or not np.shares_memory(views.M_upper, self._data.M):
+        if views is None:
             model, data = self._model, self._data
             frame = model.frames[frame_id]
             joint = frame.parentJoint
