@@ -17,6 +17,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from constraints.linalg import assign, solve
+
 __all__ = [
     "CYLINDER",
     "PLANE",
@@ -116,7 +118,7 @@ def surface_terms(
         row = params[i]
         phi[i] = surface_value(kinds[i], row, x)
         gradient = surface_gradient(kinds[i], row, x)
-        J[i] = gradient @ Jx
+        assign(J[i], gradient @ Jx)
         Jdot_v[i] = gradient @ acceleration_bias + surface_curvature(kinds[i], row, x, xdot)
     return phi, J, Jdot_v
 
@@ -126,7 +128,7 @@ def surface_normals(kinds: np.ndarray, params: np.ndarray, x: np.ndarray) -> np.
     """∇φ_i(x) of m surfaces on a point, one row per surface (m, 3)."""
     normals = np.empty((kinds.shape[0], 3))
     for i in range(kinds.shape[0]):
-        normals[i] = surface_gradient(kinds[i], params[i], x)
+        assign(normals[i], surface_gradient(kinds[i], params[i], x))
     return normals
 
 
@@ -177,7 +179,7 @@ def _sigma_min(J: np.ndarray, dependent: np.ndarray) -> float:
         return abs(J[0, dependent[0]])
     Jb = np.empty((J.shape[0], dependent.shape[0]))
     for column in range(dependent.shape[0]):
-        Jb[:, column] = J[:, dependent[column]]
+        assign(Jb[:, column], J[:, dependent[column]])
     return np.linalg.svd(Jb)[1][-1]
 
 
@@ -208,15 +210,15 @@ def tangent_basis(
         else:
             Jb = np.empty((J.shape[0], b.shape[0]))
             for column in range(b.shape[0]):
-                Jb[:, column] = J[:, b[column]]
+                assign(Jb[:, column], J[:, b[column]])
             Ja = np.empty((J.shape[0], a.shape[0]))
             for column in range(a.shape[0]):
-                Ja[:, column] = J[:, a[column]]
-            block = np.linalg.solve(Jb, Ja)
+                assign(Ja[:, column], J[:, a[column]])
+            block = solve(Jb, Ja)
             for row in range(b.shape[0]):
                 for column in range(a.shape[0]):
                     L[b[row], column] = -block[row, column]
-        memory.held[:, :] = L
+        assign(memory.held, L)
         event = TANGENT_LEFT_RANK_LOSS if flags[1] else 0
         flags[0] = 1
         flags[1] = 0
@@ -244,8 +246,8 @@ def particular_solution(
         return p
     Jb = np.empty((J.shape[0], dependent.shape[0]))
     for column in range(dependent.shape[0]):
-        Jb[:, column] = J[:, dependent[column]]
-    solution = np.linalg.solve(Jb, rhs)
+        assign(Jb[:, column], J[:, dependent[column]])
+    solution = solve(Jb, rhs)
     for row in range(dependent.shape[0]):
         p[dependent[row]] = solution[row]
     return p

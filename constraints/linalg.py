@@ -7,13 +7,33 @@ import numpy as np
 from numba import njit
 
 __all__ = [
+    "assign",
     "damped_minimum_norm",
     "damped_square_solve",
     "impulse_projection",
     "mm",
     "mv",
+    "solve",
     "solve_small",
 ]
+
+
+@njit(cache=True)
+def assign(target: np.ndarray, source: np.ndarray) -> None:
+    """target[...] = source, element by element, for arrays of one shape (any number of
+    dimensions; either may be a strided view).
+
+    Compiled code writes arrays into arrays with this, not with slice assignment: numba's slice
+    assignment compiles an error path that formats both shapes as text, about 3 s of a first
+    run's compilation. Same cost per element once compiled.
+
+    Raises:
+        ValueError: the shapes differ.
+    """
+    if target.shape != source.shape:
+        raise ValueError("assign: the target and the source differ in shape")
+    for index in np.ndindex(target.shape):
+        target[index] = source[index]
 
 
 @njit(cache=True)
@@ -29,7 +49,7 @@ def damped_minimum_norm(A: np.ndarray, rhs: np.ndarray, damping: float = 1e-7) -
         row = A[0]
         return row * (rhs[0] / (row @ row + mu2))
     gram = A @ A.T
-    return A.T @ np.linalg.solve(gram + mu2 * np.eye(gram.shape[0]), rhs)
+    return A.T @ solve(gram + mu2 * np.eye(gram.shape[0]), rhs)
 
 
 @njit(cache=True)
@@ -39,7 +59,7 @@ def damped_square_solve(S: np.ndarray, rhs: np.ndarray, damping: float) -> np.nd
         s = S[0, 0]
         return rhs * (s / (s * s + damping * damping))
     St = S.T.copy()
-    return np.linalg.solve(mm(St, S) + damping * damping * np.eye(S.shape[0]), mv(St, rhs))
+    return solve(mm(St, S) + damping * damping * np.eye(S.shape[0]), mv(St, rhs))
 
 
 @njit(cache=True)
@@ -89,6 +109,59 @@ def mm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
+def solve(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """X = A⁻¹ B for a small square A (n, n) and B (n,) or (n, k): Gaussian elimination with
+    partial pivoting, then back substitution. A and B are left as they are.
+
+    The compiled code solves with this rather than ``np.linalg.solve``, whose numba form compiles
+    LAPACK's calling code and an error path that formats shapes as text (about 3 s of a first
+    run's compilation); the same errors as ``np.linalg.solve`` are raised.
+
+    Raises:
+        np.linalg.LinAlgError: A or B holds an inf or a NaN, or A is singular (a zero pivot).
+    """
+    n = A.shape[0]
+    if A.shape[1] != n or B.shape[0] != n:
+        raise ValueError("solve: A must be square (n, n) and B have n rows")
+    LU = A.copy()
+    X = B.copy()
+    R = X.reshape((n, X.size // n))
+    for index in np.ndindex(LU.shape):
+        if not np.isfinite(LU[index]):
+            raise np.linalg.LinAlgError("Array must not contain infs or NaNs.")
+    for index in np.ndindex(R.shape):
+        if not np.isfinite(R[index]):
+            raise np.linalg.LinAlgError("Array must not contain infs or NaNs.")
+    columns = R.shape[1]
+    for k in range(n):
+        pivot, largest = k, abs(LU[k, k])
+        for i in range(k + 1, n):
+            if abs(LU[i, k]) > largest:
+                pivot, largest = i, abs(LU[i, k])
+        if largest == 0.0:
+            raise np.linalg.LinAlgError("Matrix is singular to machine precision.")
+        if pivot != k:
+            for j in range(n):
+                LU[k, j], LU[pivot, j] = LU[pivot, j], LU[k, j]
+            for j in range(columns):
+                R[k, j], R[pivot, j] = R[pivot, j], R[k, j]
+        inverse = 1.0 / LU[k, k]
+        for i in range(k + 1, n):
+            factor = LU[i, k] * inverse
+            for j in range(k + 1, n):
+                LU[i, j] -= factor * LU[k, j]
+            for j in range(columns):
+                R[i, j] -= factor * R[k, j]
+    for k in range(n - 1, -1, -1):
+        for j in range(columns):
+            total = R[k, j]
+            for c in range(k + 1, n):
+                total -= LU[k, c] * R[c, j]
+            R[k, j] = total / LU[k, k]
+    return X
+
+
+@njit(cache=True)
 def solve_small(S: np.ndarray, r: np.ndarray, damped: bool, damping: float) -> np.ndarray:
     """S x = r for a small square S; damped least squares (SᵀS + μ²I) x = Sᵀ r when asked."""
     if S.shape[0] == 1:
@@ -98,5 +171,5 @@ def solve_small(S: np.ndarray, r: np.ndarray, damped: bool, damping: float) -> n
         return out
     if damped:
         St = S.T.copy()
-        return np.linalg.solve(St @ S + damping * damping * np.eye(S.shape[0]), St @ r)
-    return np.linalg.solve(S, r)
+        return solve(St @ S + damping * damping * np.eye(S.shape[0]), St @ r)
+    return solve(S, r)

@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit
 from numba.extending import overload
 
-from constraints.linalg import mm, mv, solve_small
+from constraints.linalg import assign, mm, mv, solve_small
 
 __all__ = [
     "LawInputs",
@@ -367,7 +367,7 @@ def constrained_dynamics(
         if not rank_deficient:
             Jb = np.empty((J.shape[0], dependent.shape[0]))
             for column in range(dependent.shape[0]):
-                Jb[:, column] = J[:, dependent[column]]
+                assign(Jb[:, column], J[:, dependent[column]])
             p_b = solve_small(Jb, -inputs.Jdot_v, False, 0.0)
             for column in range(dependent.shape[0]):
                 p[dependent[column]] = p_b[column]

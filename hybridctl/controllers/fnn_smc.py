@@ -34,7 +34,7 @@ import numpy as np
 from numba import njit
 
 from constraints import Constraint
-from constraints.linalg import mv
+from constraints.linalg import assign, mv
 from hybridctl.controllers.base import Command, CompiledLaw, Controller, ControllerInput
 from hybridctl.controllers.gains import FNNSMCGains, as_vector
 from hybridctl.controllers.sizing import size_gains
@@ -186,9 +186,9 @@ def sliding_mode_command(
             x, sigma, memory.W, memory.c, memory.b, law.gammas[0], law.gammas[1], law.gammas[2]
         )
         tau = tau + y
-        memory.W_rate[:, :] = W_dot
-        memory.c_rate[:, :] = c_dot
-        memory.b_rate[:, :] = b_dot
+        assign(memory.W_rate, W_dot)
+        assign(memory.c_rate, c_dot)
+        assign(memory.b_rate, b_dot)
     clock[0] = t
     clock[1] = 1.0
     return tau, T, finite

@@ -49,7 +49,7 @@ from constraints.kernels import (
     surface_terms,
     tangent_basis,
 )
-from constraints.linalg import mv
+from constraints.linalg import assign, mv, solve
 from hybridctl.controllers.base import Command, CompiledLaw, Controller, ControllerInput
 from hybridctl.controllers.force_loop import ForceLoopGains, ForceLoopMemory
 from hybridctl.controllers.gains import StepLimit, _gain, _resolved
@@ -102,9 +102,9 @@ def _reference_rows(
         _, J, Jdot_v = surface_terms(kinds, params, point, Jx, bias, v[k])
         L, _, rank_deficient, _ = tangent_basis(layout, memory, J)
         a = mv(L, a_a[k]) + particular_solution(J, -Jdot_v, layout.dependent, rank_deficient)
-        x[k] = point
-        xdot[k] = mv(Jx, v[k])
-        xddot[k] = mv(Jx, a) + bias
+        assign(x[k], point)
+        assign(xdot[k], mv(Jx, v[k]))
+        assign(xddot[k], mv(Jx, a) + bias)
     return x, xdot, xddot
 
 
@@ -208,7 +208,7 @@ def task_space_torque(
     A = Jx @ Jx.T
     for i in range(3):
         A[i, i] += task.damping * task.damping
-    pinv = np.linalg.solve(A, Jx).T  # J_x⁺ (nv, 3): A symmetric
+    pinv = solve(A, Jx).T  # J_x⁺ (nv, 3): A symmetric
     a = mv(pinv, xddot_command - inputs.point_bias)
     a0 = _posture_acceleration(task, inputs)
     a += a0 - mv(pinv, mv(Jx, a0))
@@ -223,7 +223,7 @@ def task_space_torque(
 def normal_frame(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """N⁺ = Nᵀ(N Nᵀ)⁻¹ (3, m) and the force selection S_f = N⁺ N (3, 3) of the surface gradients
     N = ∇φ (m, 3) at the point (S_f = n̂ n̂ᵀ for one surface, n̂ = ∇φ/‖∇φ‖)."""
-    pinv = np.linalg.solve(normals @ normals.T, normals).T
+    pinv = solve(normals @ normals.T, normals).T
     return pinv, pinv @ normals
 
 
@@ -236,7 +236,7 @@ def normal_curvature(inputs: Any) -> np.ndarray:
 @njit(cache=True)
 def constraint_mobility(M: np.ndarray, J: np.ndarray) -> np.ndarray:
     """W = J_Φ M⁻¹ J_Φᵀ (m, m): the constraint's mobility (the inverse of its apparent mass)."""
-    return J @ np.linalg.solve(M, J.T.copy())
+    return J @ solve(M, J.T)
 
 
 # ------------------------------------------------------------------------------------ gains

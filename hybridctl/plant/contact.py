@@ -55,7 +55,14 @@ from numba import njit
 
 from constraints import Constraint, SurfaceConstraint
 from constraints.constraint import IMPULSE_DAMPING
-from constraints.linalg import damped_minimum_norm, impulse_projection, mm, mv, solve_small
+from constraints.linalg import (
+    assign,
+    damped_minimum_norm,
+    impulse_projection,
+    mm,
+    mv,
+    solve_small,
+)
 from hybridctl.controllers.base import Command
 from hybridctl.exceptions import InvalidParameterError
 from hybridctl.kernels import PlantInputs, constrained_dynamics, register_plant
@@ -120,8 +127,8 @@ def _tangent_basis(n: np.ndarray) -> np.ndarray:
         [n[1] * t1[2] - n[2] * t1[1], n[2] * t1[0] - n[0] * t1[2], n[0] * t1[1] - n[1] * t1[0]]
     )
     basis = np.empty((2, 3))
-    basis[0] = t1
-    basis[1] = t2
+    assign(basis[0], t1)
+    assign(basis[1], t2)
     return basis
 
 
@@ -189,7 +196,7 @@ def contact_response(
             B = mm(M_inv, W)
             S = mm(J, B)
             for c in range(2):
-                coupling[:, c] = solve_small(S, mv(J, response[:, c]), False, 0.0)
+                assign(coupling[:, c], solve_small(S, mv(J, response[:, c]), False, 0.0))
             response = response - mm(B, coupling)
         trial = mv(Jt, inputs.v + plant.dt * a)
         G = mm(Jt, response)

@@ -24,6 +24,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numba import njit
 
+from constraints.linalg import assign
 from hybridctl.exceptions import InvalidParameterError
 from robots.robot import JointLayout
 
@@ -69,8 +70,8 @@ def read_encoders(
     """Take one reading of the true (q, v) into (q_measured, v_measured), in place (module
     docstring)."""
     if state.exact:
-        q_measured[:] = q
-        v_measured[:] = v
+        assign(q_measured, q)
+        assign(v_measured, v)
         return
     j = state.readings[0]
     first = j == 0

@@ -17,6 +17,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numba import njit
 
+from constraints.linalg import assign
 from hybridctl.exceptions import InvalidParameterError
 
 __all__ = [
@@ -72,7 +73,7 @@ def sensor_sample(state: SensorState, alpha: float, sample: np.ndarray) -> None:
     buffer, count = state.buffer, state.samples
     size = buffer.shape[0]
     j = count[0]
-    buffer[j % size] = sample
+    assign(buffer[j % size], sample)
     count[0] = j + 1
     if j + 1 >= size:
         filter_update(state.value, alpha, buffer[(j + 1 - size) % size])

@@ -43,7 +43,7 @@ from constraints.kernels import (
     surface_terms,
 )
 from constraints.kernels import tangent_basis as basis_kernel
-from constraints.linalg import damped_minimum_norm, impulse_projection, mv
+from constraints.linalg import assign, damped_minimum_norm, impulse_projection, mv
 from hybridctl.kernels import LawInputs, PlantInputs, law_command, plant_response
 from hybridctl.plant.actuators import actuate
 from hybridctl.plant.encoders import read_encoders
@@ -242,23 +242,23 @@ def _evaluate_model(model: ModelState, v: np.ndarray, views: PinocchioViews) -> 
         placement, J6, acceleration, velocity, geometry.offset, geometry.has_offset
     )
     phi, J, Jdot_v = surface_terms(geometry.kinds, geometry.params, x, Jx, acceleration_bias, v)
-    model.normals[:, :] = surface_normals(geometry.kinds, geometry.params, x)
-    model.point[:] = x
-    model.point_jacobian[:, :] = Jx
-    model.point_bias[:] = acceleration_bias
-    model.M[:, :] = M
-    model.M_inv[:, :] = M_inv
-    model.bias[:] = bias
-    model.phi[:] = phi
-    model.J[:, :] = J
-    model.Jdot_v[:] = Jdot_v
+    assign(model.normals, surface_normals(geometry.kinds, geometry.params, x))
+    assign(model.point, x)
+    assign(model.point_jacobian, Jx)
+    assign(model.point_bias, acceleration_bias)
+    assign(model.M, M)
+    assign(model.M_inv, M_inv)
+    assign(model.bias, bias)
+    assign(model.phi, phi)
+    assign(model.J, J)
+    assign(model.Jdot_v, Jdot_v)
 
 
 @njit(cache=True, inline="always")
 def _update_basis(model: ModelState) -> int:
     """The tangent basis at the model's current J_Φ; returns the basis's event."""
     L, sigma, rank_deficient, event = basis_kernel(model.layout, model.memory, model.J)
-    model.L[:, :] = L
+    assign(model.L, L)
     model.status[0] = sigma
     model.status[1] = 1.0 if rank_deficient else 0.0
     return event
@@ -291,7 +291,7 @@ def _stop_normal_velocity(run: Any, k: int, M_inv: np.ndarray, J: np.ndarray) ->
         scale += settings[10]
     v_stop, impulse = impulse_projection(M_inv, J, run.J_step, v, 1e-12)
     if scale == 1.0:
-        v[:] = v_stop
+        assign(v, v_stop)
     else:
         for i in range(v.shape[0]):
             v[i] += scale * (v_stop[i] - v[i])
@@ -388,13 +388,13 @@ def correction_step(run: Any, k: int, start: bool, may_step: bool) -> int:
         b = model.layout.dependent
         Jb = np.empty((J.shape[0], b.shape[0]))
         for column in range(b.shape[0]):
-            Jb[:, column] = J[:, b[column]]
+            assign(Jb[:, column], J[:, b[column]])
         dependent_step = damped_minimum_norm(Jb, phi)
         for column in range(b.shape[0]):
             step[b[column]] = -dependent_step[column]
     else:
         step = -damped_minimum_norm(J, phi)
-    q[:] = integrate_configuration(run.joints, q, step)
+    assign(q, integrate_configuration(run.joints, q, step))
     return STEPPED
 
 
@@ -477,13 +477,13 @@ def advance(run: Any, k: int, last: bool) -> int:
             tau0 = tau0 + mv(T, sensor.state.value)
             T = np.zeros_like(T)
         if settings[7] > 0.0:
-            held.tau[:] = held.pending_tau
-            held.T[:, :] = held.pending_T
-            held.pending_tau[:] = tau0
-            held.pending_T[:, :] = T
+            assign(held.tau, held.pending_tau)
+            assign(held.T, held.pending_T)
+            assign(held.pending_tau, tau0)
+            assign(held.pending_T, T)
         else:
-            held.tau[:] = tau0
-            held.T[:, :] = T
+            assign(held.tau, tau0)
+            assign(held.T, T)
     command = actuate(run.actuators, held.tau) if settings[8] > 0.0 else held.tau
     friction = joint_friction(_borrowed(run.friction), v)
     disturbance = run.disturbance[k]
@@ -518,18 +518,18 @@ def advance(run: Any, k: int, last: bool) -> int:
         log.contact_force[k, j] = force
     log.in_contact[k] = contact
     log.impulse[k] = 0.0
-    log.q[k] = q
-    log.v[k] = v
-    log.tau[k] = tau
-    log.lam[k] = lam
-    log.friction[k] = friction
-    log.disturbance[k] = disturbance
-    log.phi[k] = plant_model.phi
+    assign(log.q[k], q)
+    assign(log.v[k], v)
+    assign(log.tau[k], tau)
+    assign(log.lam[k], lam)
+    assign(log.friction[k], friction)
+    assign(log.disturbance[k], disturbance)
+    assign(log.phi[k], plant_model.phi)
     log.sigma_min[k] = plant_model.status[0]
     log.rank_deficient[k] = rank_deficient
-    log.q_d[k] = reference.q[k]
-    log.v_d[k] = reference.v[k]
-    log.lam_d[k] = reference.lam[k]
+    assign(log.q_d[k], reference.q[k])
+    assign(log.v_d[k], reference.v[k])
+    assign(log.lam_d[k], reference.lam[k])
     if last:
         return 0
     nv = v.shape[0]
@@ -539,14 +539,14 @@ def advance(run: Any, k: int, last: bool) -> int:
         v_next[i] = v[i] + dt * a[i]
         dq[i] = dt * v_next[i]
     q_next = integrate_configuration(run.joints, q, dq)
-    run.lam[:] = lam
-    run.v_next[:] = v_next
+    assign(run.lam, lam)
+    assign(run.v_next, v_next)
     if is_runaway(q_next, v_next, lam, rank_deficient, settings[1], settings[2]):
         return DIVERGED
-    run.J_step[:, :] = plant_model.J
-    run.normals_step[:, :] = normals
-    q[:] = q_next
-    v[:] = v_next
+    assign(run.J_step, plant_model.J)
+    assign(run.normals_step, normals)
+    assign(q, q_next)
+    assign(v, v_next)
     return 0
 
 
