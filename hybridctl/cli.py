@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 import argparse
+import atexit
 import logging
+import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import robots
 from hybridctl.exceptions import InvalidParameterError, SimulationDiverged
 
-__all__ = ["build_parser", "main"]
+__all__ = ["build_parser", "main", "run"]
 
 logger = logging.getLogger("hybridctl")
 
@@ -378,3 +380,22 @@ def main(argv: Sequence[str] | None = None) -> int:
         # with the code returned here; exec() of a string that succeeds clears that mark.
         exec("")
         return 130
+
+
+def run() -> NoReturn:
+    """The ``hybridctl`` script and ``python -m hybridctl``: :func:`main`, then the end of the
+    process with its exit code, without the interpreter's teardown of every loaded module.
+
+    After a simulation that teardown takes 0.1–0.25 s, most of it freeing numba's compiled
+    code, and a finished command has no use for it. The exit handlers (``atexit``: temporary
+    folders, multiprocessing's and logging's clean-up) still run, and both output streams are
+    flushed, first.
+    """
+    code = main()
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # closed, or a pipe whose reader has gone: nothing to say
+            pass
+    os._exit(code)

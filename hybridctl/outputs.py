@@ -427,9 +427,10 @@ def _end_on_sigterm(signum: int, frame: Any) -> None:
 def _output_worker(
     kind: str, scenario: Scenario, out: Path, go: Any, results: Any, parent: int
 ) -> None:
-    """A forked process started with the simulation: it does its slow imports (and, for the
-    replay, starts its meshcat server and loads its compiled kernels) while the simulation
-    runs, then waits for the saved result and draws the figures or the replay from it.
+    """A forked process started with the simulation: it does its slow imports and draws a
+    throw-away figure (or, for the replay, starts its meshcat server and loads its compiled
+    kernels) while the simulation runs, then waits for the saved result and draws the figures
+    or the replay from it.
 
     Ctrl-C is left to the parent, which ends its workers with SIGTERM; that ends the worker
     through its ``finally`` clause, so that its meshcat server ends with it (within a wait
@@ -449,6 +450,7 @@ def _output_worker(
             working_area(scenario.constraint, scenario.q0)
         else:
             report.load_pyplot()
+            report.warm_up_drawing()
         while not go.wait(timeout=_PARENT_POLL_PERIOD):
             if _worker_ending or os.getppid() != parent:
                 return  # ended, or the parent has gone without saving a result

@@ -17,6 +17,7 @@ the true contact force, and the time out of contact shaded.
 
 from __future__ import annotations
 
+import io
 import json
 import logging
 from collections.abc import Callable, Mapping, Sequence
@@ -98,6 +99,24 @@ def load_pyplot() -> Any:
     import matplotlib.pyplot as pyplot
 
     return pyplot
+
+
+def warm_up_drawing() -> None:
+    """Draw and discard a small two-panel figure like the run's (mathtext legend, grid, shaded
+    span, PNG): the first figure a process draws also loads matplotlib's fonts, its mathtext
+    parser and its text-layout caches (0.2–0.4 s here), which a figure worker can do while the
+    simulation runs."""
+    figure, top, bottom = _two_panels()
+    for axis in (top, bottom):
+        axis.plot([0.0, 1.0], [0.0, 1.0], "r--", lw=1.5, label=r"$\dot q_{d1}$")
+        axis.axvspan(0.2, 0.3, color="0.85", lw=0, zorder=0)
+        axis.set_title("warm-up")
+        axis.set_ylabel("angle [rad]")
+        axis.grid(alpha=0.3)
+        axis.legend(loc="upper right")
+    bottom.set_xlabel("t [s]")
+    figure.savefig(io.BytesIO(), format="png", dpi=120)
+    load_pyplot().close(figure)
 
 
 def _two_panels() -> tuple[Any, Any, Any]:
