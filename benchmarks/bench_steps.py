@@ -7,8 +7,8 @@ Run: ``python benchmarks/bench_steps.py``. Prints µs per step for the paper's a
   (controller, plant step, post-step correction, logging; compiled stepper): the difference of
   the wall times of a 3 s and a 1 s run over their difference in steps, each the best of 3, so
   that the run's fixed cost (the reference table, the stepper's set-up: a few ms) is left out;
-- ``object``: the same run object by object (``stepper="object"``, the path of a user's own
-  Python components), best of 2 on 0.2 s;
+- ``object``: the same run object by object (``SimulationOptions(stepper="object")``, the path
+  of a user's own Python components), best of 2 on 0.2 s;
 - ``python law``: a plain-Python controller (a joint PD plus the force feedforward, written with
   numpy in ``compute``) on the same plant, which takes the object path;
 - ``pinocchio``: Pinocchio's two passes of a step on the same state (CRBA in the world convention
@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hybridctl import simulate
+from hybridctl import Hardware, SimulationOptions, simulate
 from hybridctl.controllers import Command, Controller
 from hybridctl.scenarios import get_scenario
 
@@ -50,24 +50,25 @@ class PythonLaw(Controller):
         return Command(-2.0 * state.v + J.T @ self._force)
 
 
-def best_run(scenario, runs: int, **options) -> tuple[float, int]:
+def best_run(scenario, runs: int, controller=None, stepper: str = "auto") -> tuple[float, int]:
     """Best wall time of ``runs`` simulations [s], and their number of steps."""
     steps = round(scenario.t_end / scenario.dt) + 1
-    controller = options.pop("controller", scenario.controller)
+    law = scenario.controller if controller is None else controller
     best = np.inf
     for _ in range(runs):
         start = time.perf_counter()
         simulate(
-            scenario.plant, controller, scenario.q0, scenario.v0, t_end=scenario.t_end,
-            dt=scenario.dt, sensor=scenario.sensor, **options,
+            scenario.plant, law, scenario.q0, scenario.v0, t_end=scenario.t_end,
+            dt=scenario.dt, hardware=Hardware(sensor=scenario.sensor),
+            options=SimulationOptions(stepper=stepper),
         )  # fmt: skip
         best = min(best, time.perf_counter() - start)
     return best, steps
 
 
-def per_step(scenario, runs: int, **options) -> float:
+def per_step(scenario, runs: int, controller=None, stepper: str = "auto") -> float:
     """Best wall time of ``runs`` simulations, per step [µs]."""
-    seconds, steps = best_run(scenario, runs, **options)
+    seconds, steps = best_run(scenario, runs, controller, stepper)
     return seconds / steps * 1e6
 
 

@@ -13,14 +13,17 @@ from hybridctl.exceptions import (
     SimulationDiverged,
 )
 from hybridctl.result import DynamicsResidual, SimulationResult
-from hybridctl.simulation import simulate
+from hybridctl.simulation import Hardware, RunLimits, SimulationOptions, simulate
 
 __all__ = [
     "DynamicsResidual",
+    "Hardware",
     "InitialStateError",
     "InvalidParameterError",
+    "RunLimits",
     "ScenarioError",
     "SimulationDiverged",
+    "SimulationOptions",
     "SimulationResult",
     "simulate",
 ]

@@ -10,8 +10,18 @@ import math
 import numpy as np
 import pytest
 
-from hybridctl import InvalidParameterError, ScenarioError, registry, simulate
+from hybridctl import (
+    Hardware,
+    InvalidParameterError,
+    RunLimits,
+    ScenarioError,
+    SimulationDiverged,
+    SimulationOptions,
+    registry,
+    simulate,
+)
 from hybridctl.controllers import ComputedTorqueGains, FNNSMCGains
+from hybridctl.plant.contact import ContactLaw
 from hybridctl.scenarios import SCENARIO_FILES, build_scenario, load_spec, paper_scenario
 from hybridctl.scenarios.schema import (
     ScenarioKeyError,
@@ -180,8 +190,38 @@ def paper():
 
 def _run(scenario, **timing):
     return simulate(
-        scenario.plant, scenario.controller, scenario.q0, sensor=scenario.sensor, **timing
-    )
+        scenario.plant, scenario.controller, scenario.q0,
+        hardware=Hardware(sensor=scenario.sensor), **timing,
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("record", "settings", "message"),
+    [
+        (SimulationOptions, {"integrator": "verlet"}, r"^unknown integrator 'verlet'; known: "),
+        (
+            SimulationOptions,
+            {"stepper": "fast"},
+            r"^stepper must be 'auto', 'object' or 'compiled'",
+        ),
+        (RunLimits, {"velocity": 0.0}, r"^RunLimits\.velocity must be a number > 0 \[rad/s\]"),
+        (RunLimits, {"force": math.nan}, r"^RunLimits\.force must be a number > 0 \[N\]"),
+        (RunLimits, {"start_tolerance": "1e-8"}, r"^RunLimits\.start_tolerance must be a number"),
+        (ContactLaw, {"model": "sticky"}, r"^contact model 'sticky' is not one of unilateral, "),
+        (ContactLaw, {"model": "hunt-crossley"}, r"^contact stiffness must be > 0 \[N/m\]; got 0"),
+        (ContactLaw, {"restitution": 1.5}, r"^contact restitution must be in \[0, 1\]; got 1\.5"),
+        (ContactLaw, {"friction_coefficient": -0.1}, r"^contact friction_coefficient must be ≥ 0"),
+    ],
+)
+def test_a_simulation_record_names_the_value_it_refuses(record, settings, message):
+    with pytest.raises(InvalidParameterError, match=message):
+        record(**settings)
+
+
+def test_run_limits_may_be_infinite_and_the_tightest_stops_the_run(paper):
+    assert RunLimits(force=math.inf).force == math.inf
+    with pytest.raises(SimulationDiverged, match=r"velocity limit 1e-06 rad/s"):
+        _run(paper, t_end=0.01, dt=1e-4, options=SimulationOptions(limits=RunLimits(velocity=1e-6)))
 
 
 @pytest.mark.parametrize(

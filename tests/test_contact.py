@@ -20,10 +20,10 @@ from conftest import load_arm
 from constraints import Plane, SurfaceConstraint
 from hybridctl.controllers.base import Command, Controller, ControllerInput
 from hybridctl.plant import JointFriction
-from hybridctl.plant.contact import ContactPlant
+from hybridctl.plant.contact import ContactLaw, ContactPlant
 from hybridctl.result import SimulationResult
 from hybridctl.scenarios import SCENARIOS
-from hybridctl.simulation import simulate
+from hybridctl.simulation import SimulationOptions, simulate
 from hybridctl.world.components import world_run
 from hybridctl.world.spec import World
 
@@ -77,7 +77,7 @@ def run(plant: ContactPlant, force, q0, v0=None, t_end: float = 0.3) -> Simulati
         v0,
         t_end=t_end,
         dt=DT,
-        stepper="object",
+        options=SimulationOptions(stepper="object"),
     )
 
 
@@ -119,7 +119,7 @@ def kinetic_energy(robot, q, v) -> float:
 def test_rigid_table_pushes_and_never_pulls(rng):
     constraint, q0 = table()
     v0 = constraint.tangent_velocity(q0, 0.05 * rng.normal(size=6))  # a sliding start
-    plant = ContactPlant(constraint, 1.0, "unilateral", DT, friction=DAMPING)
+    plant = ContactPlant(constraint, 1.0, ContactLaw(), DT, friction=DAMPING)
     result = run(plant, [0.0, 0.0, -10.0], q0, v0, t_end=1.0)
     assert np.all(result.lam[:, 0] <= 0.0)  # s λ ≤ 0: a push
     assert np.all(normal_force(result) >= 0.0)
@@ -136,7 +136,7 @@ def test_rigid_table_pushes_and_never_pulls(rng):
 
 def test_rigid_table_lets_go_of_a_lifting_tool():
     constraint, q0 = table()
-    plant = ContactPlant(constraint, 1.0, "unilateral", DT, friction=DAMPING)
+    plant = ContactPlant(constraint, 1.0, ContactLaw(), DT, friction=DAMPING)
     lift_at = 0.05  # s: 10 N down, then 5 N up
     result = run(plant, lambda t: np.array([0.0, 0.0, -10.0 if t < lift_at else 5.0]), q0)
     pressed = result.t < lift_at - 1e-9
@@ -173,7 +173,7 @@ def test_an_impact_on_the_table_never_adds_energy_and_e_1_keeps_it(restitution, 
     for _ in range(10):
         constraint, q, v, J_step = approaching_state(rng, inside=False)
         robot = constraint.robot
-        plant = ContactPlant(constraint, 1.0, "unilateral", DT, restitution=restitution)
+        plant = ContactPlant(constraint, 1.0, ContactLaw(restitution=restitution), DT)
         q_after, v_after, impulse = plant.correct(q, v, J_step)
         np.testing.assert_array_equal(q_after, q)  # on the table: nothing to project
         J = constraint.jacobian(q_after)
@@ -193,7 +193,7 @@ def impacts_after_a_step_into_the_table(rng, restitution: float):
     for _ in range(10):
         constraint, q, v, J_step = approaching_state(rng, inside=True)
         assert constraint.phi(q)[0] < -1e-5  # m: inside
-        plant = ContactPlant(constraint, 1.0, "unilateral", DT, restitution=restitution)
+        plant = ContactPlant(constraint, 1.0, ContactLaw(restitution=restitution), DT)
         yield constraint, q, v, *plant.correct(q, v, J_step), J_step
 
 
@@ -219,7 +219,7 @@ def test_an_impact_after_a_step_into_the_table_never_adds_energy(restitution, rn
 
 def test_a_falling_tool_strikes_the_table_once_and_stays():
     constraint, q0 = table(height=2e-3)  # the tool 2 mm above the table
-    plant = ContactPlant(constraint, 1.0, "unilateral", DT, friction=DAMPING)
+    plant = ContactPlant(constraint, 1.0, ContactLaw(), DT, friction=DAMPING)
     result = run(plant, [0.0, 0.0, -10.0], q0)
     struck = np.flatnonzero(result.impulse[:, 0])
     assert len(struck) == 1
@@ -235,21 +235,15 @@ def test_a_falling_tool_strikes_the_table_once_and_stays():
 
 
 # ------------------------------------------------------------------------------ 2. compliant
-def compliant_plant(model: str, constraint, q0, rest_force: float = 10.0, **settings):
+def compliant_plant(
+    model: str, constraint, q0, rest_force: float = 10.0, friction_coefficient: float = 0.0
+):
     """k = 1e5 N/m, critically damped about the tool's effective mass at q0: c = 2√(k m)
     [N·s/m], or for Hunt–Crossley c = 2√(k m) / δ_rest [N·s/m²] (δ_rest = F/k)."""
     critical = 2.0 * np.sqrt(STIFFNESS * effective_mass(constraint, q0))
     damping = critical if model == "spring-damper" else critical * STIFFNESS / rest_force
-    return ContactPlant(
-        constraint,
-        1.0,
-        model,
-        DT,
-        stiffness=STIFFNESS,
-        damping=damping,
-        friction=DAMPING,
-        **settings,
-    )
+    law = ContactLaw(model, STIFFNESS, damping, friction_coefficient)
+    return ContactPlant(constraint, 1.0, law, DT, friction=DAMPING)
 
 
 @pytest.mark.parametrize("model", ["spring-damper", "hunt-crossley"])
@@ -277,9 +271,9 @@ def test_compliant_table_never_pulls_a_lifting_tool(model):
     J_phi = np.array([constraint.jacobian(q)[0] for q in result.q])
     rate = -np.einsum("kn,kn->k", J_phi, result.v)
     if model == "spring-damper":
-        law = STIFFNESS * penetration + plant.damping * rate
+        law = STIFFNESS * penetration + plant.law.damping * rate
     else:
-        law = penetration * (STIFFNESS + plant.damping * rate)
+        law = penetration * (STIFFNESS + plant.law.damping * rate)
     would_pull = (penetration > 0) & (law < 0)
     assert would_pull.any()  # the separation where the unclamped law pulls was reached
     np.testing.assert_array_equal(result.lam[would_pull], 0.0)
@@ -299,7 +293,8 @@ def friction_plant(model: str) -> ContactPlant:
     cone is open from the first step."""
     if model == "unilateral":
         constraint, _ = table()
-        return ContactPlant(constraint, 1.0, model, DT, friction=DAMPING, friction_coefficient=MU)
+        law = ContactLaw(model, friction_coefficient=MU)
+        return ContactPlant(constraint, 1.0, law, DT, friction=DAMPING)
     constraint, q0 = table(-10.0 / STIFFNESS)
     return compliant_plant(model, constraint, q0, friction_coefficient=MU)
 
@@ -414,11 +409,8 @@ def test_compiled_and_object_steppers_agree_on_a_contact_run(contact, tmp_path):
         scenario.v0,
         t_end=scenario.t_end,
         dt=scenario.dt,
-        integrator=scenario.integrator,
-        sensor=pieces.sensor,
-        control=pieces.control,
-        actuators=pieces.actuators,
-        stepper="object",
+        hardware=pieces.hardware,
+        options=SimulationOptions(scenario.integrator, "object"),
     )
     assert by_object.metadata["stepper"] == "object"
     # pressed, and dragged (the compliant run's force loop also throws the tool off the table)

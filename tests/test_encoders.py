@@ -29,7 +29,7 @@ from hybridctl.plant import JointFriction, RigidPlant
 from hybridctl.plant.encoders import Encoders, read_encoders
 from hybridctl.scenarios import SCENARIOS
 from hybridctl.scenarios.paper import paper_constraint
-from hybridctl.simulation import simulate
+from hybridctl.simulation import Hardware, SimulationOptions, simulate
 from hybridctl.simulation.timing import ControlTiming
 
 CONTINUOUS_ARMS = ["kinova", "double_pendulum_continuous"]
@@ -290,9 +290,9 @@ def test_a_python_controller_reads_quantised_angles_and_their_filtered_differenc
         scenario.v0,
         t_end=scenario.t_end,
         dt=scenario.dt,
-        sensor=scenario.sensor,
-        control=timing,
-        encoders=Encoders(resolution, velocity_filter=velocity_filter),
+        hardware=Hardware(
+            scenario.sensor, Encoders(resolution, velocity_filter=velocity_filter), control=timing
+        ),
     )
     assert result.metadata["stepper"] == "object"
     assert result.metadata["encoders"]["resolution"] == resolution
@@ -329,7 +329,7 @@ def test_a_python_controller_on_a_continuous_arm_reads_quantised_angles():
         q0,
         t_end=0.3,
         dt=1e-3,
-        encoders=Encoders(resolution),
+        hardware=Hardware(encoders=Encoders(resolution)),
     )
     assert result.metadata["stepper"] == "object" and result.is_finite()
     delta = _step(resolution)
@@ -346,7 +346,9 @@ def test_a_python_controller_on_a_continuous_arm_reads_quantised_angles():
     np.testing.assert_allclose(np.array(recorder.v), expected_v, rtol=1e-9, atol=1e-9)
 
 
-def _runs(scenario, encoders: Encoders, **options):
+def _runs(scenario, encoders: Encoders, control: ControlTiming | None = None):
+    timing = ControlTiming() if control is None else control
+
     def run(stepper: str, chosen: Encoders | None):
         return simulate(
             scenario.plant,
@@ -355,11 +357,8 @@ def _runs(scenario, encoders: Encoders, **options):
             scenario.v0,
             t_end=scenario.t_end,
             dt=scenario.dt,
-            integrator=scenario.integrator,
-            sensor=scenario.sensor,
-            stepper=stepper,
-            encoders=chosen,
-            **options,
+            hardware=Hardware(scenario.sensor, chosen, control=timing),
+            options=SimulationOptions(scenario.integrator, stepper),
         )
 
     return run("compiled", encoders), run("object", encoders), run("compiled", None)

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hybridctl import SimulationDiverged, registry, simulate
+from hybridctl import Hardware, SimulationDiverged, SimulationOptions, registry, simulate
 from hybridctl.controllers.fnn_smc_pi import FNNSlidingModePIController, FNNSMCPIGains
 from hybridctl.controllers.force_loop import (
     ForceLoopGains,
@@ -16,6 +16,7 @@ from hybridctl.controllers.force_loop import (
 )
 from hybridctl.plant import SampledForceSensor
 from hybridctl.scenarios import get_scenario
+from hybridctl.simulation.timing import ControlTiming
 
 
 def test_the_force_loop_is_its_filtered_pi_recursion():
@@ -81,9 +82,11 @@ def test_the_sized_integral_gain_follows_the_control_period_and_the_delay(period
 def _run_on(sensor, dt, control=None, gains=None, name="hybrid-rc"):
     scenario = get_scenario("ur5-plane", t_end=0.01)
     law = registry.controller(name, scenario.constraint, scenario.controller.reference, gains)
+    timing = ControlTiming() if control is None else control
     result = simulate(
-        scenario.plant, law, scenario.q0, t_end=4 * dt, dt=dt, sensor=sensor, control=control
-    )
+        scenario.plant, law, scenario.q0, t_end=4 * dt, dt=dt,
+        hardware=Hardware(sensor=sensor, control=timing),
+    )  # fmt: skip
     return law, result
 
 
@@ -96,7 +99,6 @@ def test_a_run_sizes_the_left_gains_for_its_rate_and_delay_and_records_them(
     name, dt, rate, latency, delay
 ):
     from hybridctl.controllers.sizing import force_loop_integral_gain
-    from hybridctl.simulation.timing import ControlTiming
 
     control = ControlTiming(rate)
     period = dt * control.period(dt)
@@ -187,8 +189,8 @@ def test_fnn_smc_pi_compute_is_the_compiled_law():
                 scenario.q0,
                 t_end=0.02,
                 dt=1e-4,
-                stepper=stepper,
-                sensor=sensor,
+                hardware=Hardware(sensor=sensor),
+                options=SimulationOptions(stepper=stepper),
             )
         )
     for signal in ("q", "v", "tau", "lam"):
@@ -211,7 +213,7 @@ def test_fnn_smc_pi_tracks_for_0_2_s_with_a_sampled_sensor(case):
     law = registry.controller("fnn-smc-pi", scenario.constraint, scenario.controller.reference)
     result = simulate(
         scenario.plant, law, scenario.q0, scenario.v0, t_end=0.2, dt=scenario.dt,
-        sensor=SampledForceSensor(0.0, 0.0, period=1, latency=1),
+        hardware=Hardware(sensor=SampledForceSensor(0.0, 0.0, period=1, latency=1)),
     )  # fmt: skip
     position, force = RUNS[case]
     after = result.t >= 0.1

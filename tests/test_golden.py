@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hybridctl import SimulationDiverged, simulate
+from hybridctl import Hardware, SimulationDiverged, SimulationOptions, simulate
 from hybridctl.plant import SampledForceSensor
 from hybridctl.scenarios import SCENARIO_FILES, build_scenario, get_scenario, load_spec
 
@@ -32,7 +32,8 @@ from golden.make_goldens import (  # noqa: E402
 def _run(scenario, stepper):
     return simulate(
         scenario.plant, scenario.controller, scenario.q0, scenario.v0,
-        t_end=scenario.t_end, dt=scenario.dt, sensor=scenario.sensor, stepper=stepper,
+        t_end=scenario.t_end, dt=scenario.dt, hardware=Hardware(sensor=scenario.sensor),
+        options=SimulationOptions(stepper=stepper),
     )  # fmt: skip
 
 
@@ -92,7 +93,8 @@ def test_sampled_sensor_divergence_is_the_same(stepper):
     with pytest.raises(SimulationDiverged, match="sampled sensor") as caught:
         simulate(
             scenario.plant, scenario.controller, scenario.q0,
-            t_end=0.5, dt=1e-4, sensor=SampledForceSensor(), stepper=stepper,
+            t_end=0.5, dt=1e-4, hardware=Hardware(sensor=SampledForceSensor()),
+            options=SimulationOptions(stepper=stepper),
         )  # fmt: skip
     assert type(caught.value).__name__ == expected["type"]
     assert (caught.value.time, caught.value.step) == (expected["time"], expected["step"])

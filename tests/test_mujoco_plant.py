@@ -46,7 +46,7 @@ import mujoco
 
 import robots
 from constraints import JointSpaceConstraint, Plane, SurfaceConstraint
-from hybridctl import simulate
+from hybridctl import Hardware, simulate
 from hybridctl.controllers import FNNSlidingModeController, FNNSMCGains
 from hybridctl.controllers.base import Command, Controller, ControllerInput
 from hybridctl.controllers.open_loop import OpenLoopController
@@ -169,7 +169,7 @@ def test_ur5_plane_agrees_with_the_rigid_plant(case):
         scenario.q0,
         t_end=scenario.t_end,
         dt=scenario.dt,
-        sensor=scenario.sensor,
+        hardware=Hardware(sensor=scenario.sensor),
     )
     rigid = scenario.run()
     bound_q, bound_force = (1e-3, 0.5) if case == "shipped friction" else (3e-5, 5e-3)
@@ -279,7 +279,7 @@ def test_the_feedback_sees_the_previous_steps_contact_force(sensor):
     constraint = SurfaceConstraint(arm, Plane(arm.frame_position(q), [0.0, 1.0, 0.0]))
     plant = MujocoPlant(constraint, JointFriction(viscous=2.0), dt=1e-4)
     controller = _Recorder(constraint)
-    run = simulate(plant, controller, q, t_end=0.02, dt=1e-4, sensor=sensor)
+    run = simulate(plant, controller, q, t_end=0.02, dt=1e-4, hardware=Hardware(sensor=sensor))
     seen = np.array(controller.inputs)
     assert np.array_equal(seen[1:], run.lam[:-1]) and not seen[0].any()
     for k in (1, 50, len(run.t) - 1):
@@ -378,10 +378,12 @@ def test_the_mujoco_plant_takes_the_same_sampled_data_control():
     wall, controller, q0 = paper_case()
     plant = MujocoPlant(wall, PAPER_FRICTION, PaperDisturbance(), dt=dt, contact=stiff_contact(dt))
     limit = np.array([30.0, 12.0])
-    result = simulate(
-        plant, controller, q0, t_end=0.03, dt=dt, sensor=SampledForceSensor(period=10),
-        control=ControlTiming(rate=1000.0), actuators=Actuators(torque_limit=limit),
-    )  # fmt: skip
+    hardware = Hardware(
+        SampledForceSensor(period=10),
+        actuators=Actuators(torque_limit=limit),
+        control=ControlTiming(rate=1000.0),
+    )
+    result = simulate(plant, controller, q0, t_end=0.03, dt=dt, hardware=hardware)
     blocks = result.tau[:300].reshape(-1, 10, 2)
     np.testing.assert_array_equal(blocks, np.repeat(blocks[:, :1], 10, axis=1))
     assert (np.abs(result.tau) <= limit).all()

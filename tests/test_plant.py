@@ -20,7 +20,7 @@ from hybridctl.plant import (
 from hybridctl.result import SimulationResult
 from hybridctl.scenarios.paper import paper_constraint as paper_wall
 from hybridctl.scenarios.paper import paper_scenario
-from hybridctl.simulation import simulate
+from hybridctl.simulation import Hardware, SimulationOptions, simulate
 
 
 def ur5_on(kind: str, rng):
@@ -89,9 +89,8 @@ def test_passive_motion_conserves_energy_and_drift_correction_matters(rng):
     arm, constraint, q = ur5_on("sphere", rng)
     v = constraint.tangent_velocity(q, rng.normal(size=6))
     passive = OpenLoopController(6)
-    corrected = simulate(
-        RigidPlant(constraint), passive, q, v, t_end=5.0, dt=1e-3, integrator="rk4"
-    )
+    rk4 = SimulationOptions(integrator="rk4")
+    corrected = simulate(RigidPlant(constraint), passive, q, v, t_end=5.0, dt=1e-3, options=rk4)
     E = energy(arm, corrected)
     assert np.abs(E - E[0]).max() <= 1e-5 * max(1.0, abs(E[0]))  # stated tolerance: 1e-5 J
     assert corrected.max_constraint_violation() <= 1e-8
@@ -102,7 +101,7 @@ def test_passive_motion_conserves_energy_and_drift_correction_matters(rng):
         v,
         t_end=5.0,
         dt=1e-3,
-        integrator="rk4",
+        options=rk4,
     )
     assert uncorrected.max_constraint_violation() > 1e-8
     assert uncorrected.max_constraint_violation() > 100 * corrected.max_constraint_violation()
@@ -136,7 +135,7 @@ def test_paper_arm_matches_the_reduced_coordinate_model(formulation):
         q0,
         t_end=0.4,
         dt=1e-3,
-        integrator="rk4",
+        options=SimulationOptions(integrator="rk4"),
     )
     assert np.abs(result.q[:, 0]).min() > 0.1  # away from the singular crossing
     ode = solve_ivp(
@@ -240,6 +239,6 @@ def test_sampled_sensor_with_the_papers_force_gain_stops_with_an_explanation():
             scenario.q0,
             t_end=1.0,
             dt=1e-4,
-            sensor=scenario.sensor,
+            hardware=Hardware(sensor=scenario.sensor),
         )
     assert "docs/paper-notes.md item 4" in str(info.value)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hybridctl import InvalidParameterError, simulate
+from hybridctl import Hardware, InvalidParameterError, SimulationOptions, simulate
 from hybridctl.controllers import FNNSlidingModeController, FNNSMCGains
 from hybridctl.plant import SampledForceSensor
 from hybridctl.plant.actuators import Actuators
@@ -22,11 +22,14 @@ def _run(stepper, *, control=None, actuators=None, sensor=None):
     scenario = get_scenario("paper", t_end=T_END)
     gains = FNNSMCGains.paper(A_lambda=0.5, switching="boundary-layer", boundary_layer=0.05)
     law = FNNSlidingModeController(scenario.constraint, scenario.controller.reference, gains)
-    return simulate(
-        scenario.plant, law, scenario.q0, t_end=T_END, dt=DT, stepper=stepper,
-        sensor=SampledForceSensor() if sensor is None else sensor,
-        control=ControlTiming(rate=1.0 / (PERIOD * DT)) if control is None else control,
+    hardware = Hardware(
+        SampledForceSensor() if sensor is None else sensor,
         actuators=actuators,
+        control=ControlTiming(rate=1.0 / (PERIOD * DT)) if control is None else control,
+    )
+    return simulate(
+        scenario.plant, law, scenario.q0, t_end=T_END, dt=DT, hardware=hardware,
+        options=SimulationOptions(stepper=stepper),
     )  # fmt: skip
 
 
@@ -94,12 +97,10 @@ def test_a_first_order_lag_smooths_a_step_of_torque():
 
 
 def test_the_ideal_sensor_refuses_limits_and_delays():
-    scenario = get_scenario("paper", t_end=0.01)
     with pytest.raises(InvalidParameterError, match="need a sampled sensor"):
-        simulate(
-            scenario.plant, scenario.controller, scenario.q0, t_end=0.01, dt=DT,
-            actuators=Actuators(),
-        )  # fmt: skip
+        Hardware(actuators=Actuators())
+    with pytest.raises(InvalidParameterError, match="need a sampled sensor"):
+        Hardware(control=ControlTiming(rate=1000.0, delay=1))
 
 
 def test_a_control_period_must_be_whole_steps():

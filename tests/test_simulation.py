@@ -10,7 +10,13 @@ import numpy as np
 import pytest
 from numba import njit
 
-from hybridctl import InvalidParameterError, SimulationDiverged, simulate
+from hybridctl import (
+    Hardware,
+    InvalidParameterError,
+    SimulationDiverged,
+    SimulationOptions,
+    simulate,
+)
 from hybridctl.controllers import Command, Controller, FNNSlidingModeController, FNNSMCGains
 from hybridctl.plant import JointFriction, RigidPlant
 from hybridctl.scenarios import get_scenario
@@ -20,10 +26,11 @@ from hybridctl.simulation import compiled_step
 SIGNALS = ("q", "v", "tau", "lam", "friction", "disturbance", "phi", "q_d", "lam_d")
 
 
-def _run(scenario, **options):
+def _run(scenario, stepper="auto"):
     return simulate(
         scenario.plant, scenario.controller, scenario.q0, scenario.v0,
-        t_end=scenario.t_end, dt=scenario.dt, sensor=scenario.sensor, **options,
+        t_end=scenario.t_end, dt=scenario.dt, hardware=Hardware(sensor=scenario.sensor),
+        options=SimulationOptions(stepper=stepper),
     )  # fmt: skip
 
 
@@ -86,7 +93,10 @@ def test_a_plain_python_controller_runs_in_the_same_loop():
     assert result.metadata["stepper"] == "object"
     assert result.is_finite() and result.max_constraint_violation() < 1e-8
     with pytest.raises(InvalidParameterError, match="controller _PythonPD"):
-        simulate(plant, _PythonPD(wall), q0, t_end=0.05, dt=1e-4, stepper="compiled")
+        simulate(
+            plant, _PythonPD(wall), q0, t_end=0.05, dt=1e-4,
+            options=SimulationOptions(stepper="compiled"),
+        )  # fmt: skip
 
 
 def test_plant_and_controller_may_hold_different_models_of_the_same_arm():
@@ -109,7 +119,10 @@ def test_an_fnn_blow_up_is_the_same_error_on_both_steppers():
             scenario.constraint, reference, FNNSMCGains.paper(gamma_w=1e308)
         )
         with pytest.raises(SimulationDiverged) as caught:
-            simulate(scenario.plant, controller, scenario.q0, t_end=0.2, dt=1e-4, stepper=stepper)
+            simulate(
+                scenario.plant, controller, scenario.q0, t_end=0.2, dt=1e-4,
+                options=SimulationOptions(stepper=stepper),
+            )  # fmt: skip
         errors.append(caught.value)
     assert type(errors[0]) is type(errors[1])
     assert (errors[0].step, str(errors[0])) == (errors[1].step, str(errors[1]))
@@ -152,8 +165,9 @@ def test_the_plant_may_be_another_robot_with_the_same_joints(tmp_path):
         scenario = get_scenario("paper", t_end=0.2)
         plant = RigidPlant(true_wall, PAPER_FRICTION, PaperDisturbance(), formulation="reduced")
         runs[stepper] = simulate(
-            plant, scenario.controller, scenario.q0, t_end=0.2, dt=1e-4, stepper=stepper
-        )
+            plant, scenario.controller, scenario.q0, t_end=0.2, dt=1e-4,
+            options=SimulationOptions(stepper=stepper),
+        )  # fmt: skip
     _assert_same(runs["compiled"], runs["object"], 1e-12)
     nominal = _run(get_scenario("paper", t_end=0.2))
     assert np.abs(runs["compiled"].tau - nominal.tau).max() > 0.1

@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from hybridctl import SimulationDiverged, simulate
+from hybridctl import Hardware, SimulationDiverged, simulate
 from hybridctl.controllers import FNNSlidingModeController, FNNSMCGains
 from hybridctl.controllers.gains import StepLimit
 from hybridctl.controllers.stability import (
@@ -161,8 +161,9 @@ def test_the_paper_case_through_the_sampled_sensor_follows_the_bound(factor, sta
         FNNSMCGains.paper(A_lambda=factor * force_loop_bound(1)),
     )
     run = lambda: simulate(  # noqa: E731
-        scenario.plant, law, scenario.q0, t_end=0.04, dt=1e-4, sensor=SampledForceSensor()
-    )
+        scenario.plant, law, scenario.q0, t_end=0.04, dt=1e-4,
+        hardware=Hardware(sensor=SampledForceSensor()),
+    )  # fmt: skip
     if not stable:
         with pytest.raises(SimulationDiverged, match=r"Likely cause: A_lambda = 1\.1 ≥ 1"):
             run()

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hybridctl import registry, simulate
+from hybridctl import Hardware, SimulationOptions, registry, simulate
 from hybridctl.controllers.hybrid_position_force import HybridPositionForceController
 from hybridctl.controllers.impedance import ImpedanceController
 from hybridctl.controllers.parallel_force import ParallelForceController
@@ -168,8 +168,9 @@ def test_compute_is_the_compiled_law(name):
         law = registry.controller(name, scenario.constraint, scenario.controller.reference)
         sensor = SampledForceSensor(0.0, 0.0, period=1, latency=1)
         run = simulate(
-            scenario.plant, law, scenario.q0, t_end=0.02, dt=1e-4, stepper=stepper, sensor=sensor
-        )
+            scenario.plant, law, scenario.q0, t_end=0.02, dt=1e-4,
+            hardware=Hardware(sensor=sensor), options=SimulationOptions(stepper=stepper),
+        )  # fmt: skip
         runs.append(run)
     for signal in ("q", "v", "tau", "lam"):
         np.testing.assert_allclose(
@@ -195,7 +196,7 @@ def test_each_law_tracks_for_0_2_s_with_a_sampled_sensor(case, name):
     law = registry.controller(name, scenario.constraint, scenario.controller.reference)
     result = simulate(
         scenario.plant, law, scenario.q0, scenario.v0, t_end=0.2, dt=scenario.dt,
-        sensor=SampledForceSensor(0.0, 0.0, period=1, latency=1),
+        hardware=Hardware(sensor=SampledForceSensor(0.0, 0.0, period=1, latency=1)),
     )  # fmt: skip
     position, force = RUNS[case]
     after = result.t >= (0.1 if case == "paper" else 0.0)

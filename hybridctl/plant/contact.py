@@ -48,7 +48,8 @@ refused. Like the rigid plant, the step is semi-implicit Euler.
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from dataclasses import dataclass
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -67,6 +68,7 @@ __all__ = [
     "TOUCH_GAP",
     "TOUCH_RATE",
     "ContactDynamics",
+    "ContactLaw",
     "ContactPlant",
     "contact_response",
     "friction_impulse",
@@ -209,6 +211,53 @@ def contact_response(
 register_plant(ContactDynamics, contact_response)
 
 
+@dataclass(frozen=True)
+class ContactLaw:
+    """How the tool and the surface touch (module docstring): the normal force's model and its
+    parameters, and Coulomb's friction.
+
+    Attributes:
+        model: ``"unilateral"`` (rigid), ``"spring-damper"`` or ``"hunt-crossley"``.
+        stiffness: k [N/m] (compliant models; > 0 there).
+        damping: c [N·s/m] (spring-damper) or [N·s/m²] (Hunt–Crossley).
+        friction_coefficient: Coulomb's μ ≥ 0 at the contact [-].
+        restitution: e ∈ [0, 1] of an impact (rigid) [-].
+
+    Raises:
+        InvalidParameterError: an unknown model, or a parameter out of its range (named, with
+            the range).
+    """
+
+    model: Literal["unilateral", "spring-damper", "hunt-crossley"] = "unilateral"
+    stiffness: float = 0.0
+    damping: float = 0.0
+    friction_coefficient: float = 0.0
+    restitution: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.model not in CONTACT_MODELS:
+            raise InvalidParameterError(
+                f"contact model {self.model!r} is not one of {', '.join(CONTACT_MODELS)}"
+            )
+        stiffness, damping = self.stiffness, self.damping
+        friction_coefficient, restitution = self.friction_coefficient, self.restitution
+        checks = (
+            ("stiffness", stiffness, stiffness > 0 or self.model == "unilateral", "> 0 [N/m]"),
+            ("damping", damping, damping >= 0, "≥ 0"),
+            ("friction_coefficient", friction_coefficient, friction_coefficient >= 0, "≥ 0"),
+            ("restitution", restitution, 0 <= restitution <= 1, "in [0, 1]"),
+        )
+        for name, value, admitted, expected in checks:
+            if not (np.isfinite(value) and admitted):
+                raise InvalidParameterError(f"contact {name} must be {expected}; got {value!r}")
+            object.__setattr__(self, name, float(value))
+
+    @property
+    def rigid(self) -> bool:
+        """Whether the contact is rigid (its state is corrected after each step)."""
+        return self.model == "unilateral"
+
+
 class ContactPlant(Plant):
     """A surface that only pushes, rigid or compliant, with Coulomb friction (module docstring).
 
@@ -216,19 +265,16 @@ class ContactPlant(Plant):
         constraint: one surface (m = 1) on the tool point; its φ is the signed distance [m].
         side: s = ±1, the side of the surface the tool is on
             (:func:`hybridctl.world.sign.tool_sides`).
-        model: ``"unilateral"`` (rigid), ``"spring-damper"`` or ``"hunt-crossley"``.
+        law: the contact's model, stiffness, damping, friction and restitution
+            (:class:`ContactLaw`).
         dt: the simulation step the plant is built for [s] (the friction impulse's).
-        stiffness: k [N/m] (compliant models).
-        damping: c [N·s/m] (spring-damper) or [N·s/m²] (Hunt–Crossley).
-        friction_coefficient: Coulomb's μ ≥ 0 at the contact [-].
-        restitution: e ∈ [0, 1] of an impact (rigid) [-].
         friction, disturbance: the joints' friction and d(t) (:class:`~hybridctl.plant.base.Plant`).
         baumgarte: (α, β) [1/s] of the rigid contact's drift terms.
         force_damping: ε of the damped solve at rank loss.
 
     Raises:
-        InvalidParameterError: a constraint that is not one surface, an unknown model, a side
-            that is not ±1, or a parameter out of its range (named, with the range).
+        InvalidParameterError: a constraint that is not one surface, a side that is not ±1, or
+            dt ≤ 0 (a :class:`ContactLaw` checks its own parameters).
     """
 
     kind = "contact"
@@ -237,13 +283,9 @@ class ContactPlant(Plant):
         self,
         constraint: Constraint,
         side: float,
-        model: str,
+        law: ContactLaw,
         dt: float,
         *,
-        stiffness: float = 0.0,
-        damping: float = 0.0,
-        friction_coefficient: float = 0.0,
-        restitution: float = 0.0,
         friction: JointFriction | None = None,
         disturbance: Any = None,
         baumgarte: tuple[float, float] = (20.0, 20.0),
@@ -256,44 +298,28 @@ class ContactPlant(Plant):
                 f"SurfaceConstraint with m = 1); got {type(constraint).__name__} with m = "
                 f"{constraint.m} (more surfaces would need a complementarity solve)"
             )
-        if model not in CONTACT_MODELS:
-            raise InvalidParameterError(
-                f"contact model {model!r} is not one of {', '.join(CONTACT_MODELS)}"
-            )
         if side not in (-1.0, 1.0):
             raise InvalidParameterError(f"side must be +1 or -1; got {side!r}")
-        checks = (
-            ("dt", dt, dt > 0, "> 0 [s]"),
-            ("stiffness", stiffness, stiffness > 0 or model == "unilateral", "> 0 [N/m]"),
-            ("damping", damping, damping >= 0, "≥ 0"),
-            ("friction_coefficient", friction_coefficient, friction_coefficient >= 0, "≥ 0"),
-            ("restitution", restitution, 0 <= restitution <= 1, "in [0, 1]"),
-        )
-        for name, value, admitted, expected in checks:
-            if not (np.isfinite(value) and admitted):
-                raise InvalidParameterError(f"contact {name} must be {expected}; got {value!r}")
-        self.side, self.model, self.dt = float(side), model, float(dt)
-        self.stiffness, self.damping = float(stiffness), float(damping)
-        self.friction_coefficient, self.restitution = (
-            float(friction_coefficient),
-            float(restitution),
-        )
+        if not (np.isfinite(dt) and dt > 0):
+            raise InvalidParameterError(f"contact dt must be > 0 [s]; got {dt!r}")
+        self.side, self.law, self.dt = float(side), law, float(dt)
         self.baumgarte = (float(baumgarte[0]), float(baumgarte[1]))
         self.force_damping = float(force_damping)
 
     @property
     def rigid(self) -> bool:
         """Whether the contact is rigid (its state is corrected after each step)."""
-        return self.model == "unilateral"
+        return self.law.rigid
 
     def _dynamics(self) -> ContactDynamics:
+        law = self.law
         return ContactDynamics(
-            CONTACT_MODELS[self.model],
+            CONTACT_MODELS[law.model],
             self.side,
-            self.stiffness,
-            self.damping,
-            self.friction_coefficient,
-            self.restitution,
+            law.stiffness,
+            law.damping,
+            law.friction_coefficient,
+            law.restitution,
             self.dt,
             self.baumgarte,
             self.force_damping,
@@ -308,7 +334,7 @@ class ContactPlant(Plant):
             friction,
             self.rigid,
             False,
-            OneSided(True, self.restitution, self.side),
+            OneSided(True, self.law.restitution, self.side),
         )
 
     def evaluate(
@@ -331,7 +357,7 @@ class ContactPlant(Plant):
                 f"a contact that can let go is stepped by semi-implicit Euler; got integrator "
                 f"{integrator!r}"
             )
-        if self.friction_coefficient > 0 and abs(dt - self.dt) > 1e-12 * self.dt:
+        if self.law.friction_coefficient > 0 and abs(dt - self.dt) > 1e-12 * self.dt:
             raise InvalidParameterError(
                 f"this contact's friction is built for dt = {self.dt:g} s; the run has "
                 f"dt = {dt:g} s (build the plant with the run's step)"
@@ -341,12 +367,8 @@ class ContactPlant(Plant):
         return ContactPlant(
             constraint,
             self.side,
-            self.model,
+            self.law,
             self.dt,
-            stiffness=self.stiffness,
-            damping=self.damping,
-            friction_coefficient=self.friction_coefficient,
-            restitution=self.restitution,
             friction=friction,
             disturbance=self.disturbance,
             baumgarte=self.baumgarte,
@@ -387,18 +409,19 @@ class ContactPlant(Plant):
         if -s * float(J_step[0] @ v) <= 0.0:
             return q, v, None
         v_stop, impulse = impulse_projection(terms.M_inv, J_step, J_step, v, IMPULSE_DAMPING)
-        scale = 1.0 + self.restitution
+        scale = 1.0 + self.law.restitution
         return q, v + scale * (v_stop - v), scale * impulse
 
     def describe(self) -> dict[str, Any]:
+        law = self.law
         return {
             **super().describe(),
-            "model": self.model,
+            "model": law.model,
             "side": self.side,
             "dt": self.dt,
-            "stiffness": self.stiffness,
-            "damping": self.damping,
-            "friction_coefficient": self.friction_coefficient,
-            "restitution": self.restitution,
+            "stiffness": law.stiffness,
+            "damping": law.damping,
+            "friction_coefficient": law.friction_coefficient,
+            "restitution": law.restitution,
             "baumgarte": list(self.baumgarte),
         }

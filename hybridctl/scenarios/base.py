@@ -16,7 +16,7 @@ from hybridctl.controllers.base import Controller
 from hybridctl.plant.base import Plant
 from hybridctl.plant.sensors import ForceSensor
 from hybridctl.result import SimulationResult
-from hybridctl.simulation import simulate
+from hybridctl.simulation import Hardware, SimulationOptions, simulate
 from hybridctl.world.components import world_run
 from hybridctl.world.sign import tool_sides
 from hybridctl.world.spec import World
@@ -98,22 +98,20 @@ class Scenario:
             progress: progress bar (see :func:`hybridctl.simulate`).
             observer: ``observer(t, q, v, λ)`` after every step (see :func:`hybridctl.simulate`).
             world: the world the plant simulates (:mod:`hybridctl.world`): the plant on the true
-                arm and surfaces, the world's force sensor, control rate and actuators; the
-                controller keeps its nominal model. None: the scenario's own :attr:`world`;
-                the ``nominal`` world: the scenario's own plant and sensor.
+                arm and surfaces, the world's hardware (force sensor, encoders, actuators,
+                control rate); the controller keeps its nominal model. None: the scenario's
+                own :attr:`world`; the ``nominal`` world: the scenario's own plant and sensor.
             folder: where the true arm's ``plant.urdf`` is written (the run's output folder).
         """
         start = time.perf_counter()
-        plant, q0, sensor = self.plant, self.q0, self.sensor
-        control = actuators = encoders = None
+        plant, q0, hardware = self.plant, self.q0, Hardware(sensor=self.sensor)
         metadata: dict[str, Any] = {"scenario": self.name, "settings": self.settings}
         world = self.world if world is None else world
         if world is not None and world != World.preset("nominal"):
             setup = world_run(world, self.plant, self.q0, self.dt, folder, self.sides)
             if world.contact.model != "bilateral":
                 self._warn_of_pulls(setup.plant)
-            plant, q0, sensor = setup.plant, setup.q0, setup.sensor
-            control, actuators, encoders = setup.control, setup.actuators, setup.encoders
+            plant, q0, hardware = setup.plant, setup.q0, setup.hardware
             metadata["world"] = setup.true.describe()
             metadata["contact_sides"] = (
                 tool_sides(self.constraint, self.q0) if self.sides is None else self.sides
@@ -127,14 +125,10 @@ class Scenario:
             self.v0,
             t_end=self.t_end,
             dt=self.dt,
-            integrator=self.integrator,
-            sensor=sensor,
-            progress=progress,
-            metadata=metadata,
+            hardware=hardware,
             observer=observer,
-            control=control,
-            actuators=actuators,
-            encoders=encoders,
+            progress=progress,
+            options=SimulationOptions(integrator=self.integrator, metadata=metadata),
         )
         result.metadata["wall_time_s"] = time.perf_counter() - start
         logger.info(

@@ -17,16 +17,17 @@ from constraints.constraint import Constraint
 from hybridctl.controllers.base import Controller
 from hybridctl.controllers.gains import STEP_BOUND
 from hybridctl.exceptions import InitialStateError, InvalidParameterError, SimulationDiverged
-from hybridctl.integrators import INTEGRATORS
 from hybridctl.plant.actuators import Actuators
 from hybridctl.plant.base import Plant
 from hybridctl.plant.encoders import Encoders
 from hybridctl.plant.friction import JointFriction
-from hybridctl.plant.sensors import ForceSensor, IdealForceSensor
+from hybridctl.plant.sensors import ForceSensor
 from hybridctl.references import ReferenceTable
 from hybridctl.result import SimulationResult
 from hybridctl.simulation.divergence import check_run_gains, divergence_error
+from hybridctl.simulation.hardware import Hardware
 from hybridctl.simulation.log import SimulationLog
+from hybridctl.simulation.options import SimulationOptions
 from hybridctl.simulation.steppers import (
     DIVERGED,
     LAW_NOT_FINITE,
@@ -138,18 +139,10 @@ def simulate(
     *,
     t_end: float,
     dt: float,
-    integrator: str = "semi-implicit-euler",
-    sensor: ForceSensor | None = None,
-    progress: bool | None = None,
-    velocity_limit: float = 1e3,
-    force_limit: float = 1e10,
-    constraint_tolerance: float = 1e-8,
-    metadata: dict[str, Any] | None = None,
+    hardware: Hardware | None = None,
     observer: Observer | None = None,
-    stepper: str = "auto",
-    control: ControlTiming | None = None,
-    actuators: Actuators | None = None,
-    encoders: Encoders | None = None,
+    progress: bool | None = None,
+    options: SimulationOptions | None = None,
 ) -> SimulationResult:
     """Run the closed loop from (q0, v0) for t ∈ [0, t_end] with a fixed step.
 
@@ -170,51 +163,35 @@ def simulate(
             fastest mode, estimated at q0 from the controller's gains and M(q0)
             (:meth:`~hybridctl.controllers.gains.FNNSMCGains.step_limit`), is logged as a
             warning naming dt, ω·dt and the gain (the run goes on: it may still diverge).
-        integrator: ``"semi-implicit-euler"`` or ``"rk4"`` (object by object).
-        sensor: force sensor; :class:`~hybridctl.plant.sensors.IdealForceSensor` by default.
-        progress: show a progress bar; by default when stderr is a terminal and the run has
-            ≥ 20 000 steps.
-        velocity_limit: ‖v‖₂ beyond which the run counts as diverged [rad/s].
-        force_limit: ‖λ‖₂ beyond which the run counts as diverged [N] (not applied at steps of
-            rank loss, where λ is the regularised multiplier).
-        constraint_tolerance: max |Φ(q0)| and |J_Φ v0| accepted for a rigid plant.
-        metadata: extra entries for the result's metadata (e.g. the scenario name).
+        hardware: the force sensor, encoders, actuators and control timing between the law
+            and the plant (:class:`~hybridctl.simulation.hardware.Hardware`); the idealised
+            loop, ``Hardware()``, by default.
         observer: called as ``observer(t, q, v, λ)`` after every step with the state it reached
             (before the post-step correction of the compiled stepper) (e.g.
             :meth:`hybridctl.viewer.LiveViewer.follow`, which shows the run while it happens).
-        stepper: ``"auto"`` (compiled where every component has a compiled form), ``"object"``
-            (object by object, always possible) or ``"compiled"`` (raises naming the component
-            that has no compiled form).
-        control: the control rate and delay (sampled-data control with a zero-order hold);
-            control at every step by default.
-        actuators: torque limits and lag; none by default. They need a sampled sensor: the
-            ideal sensor solves the force loop algebraically with the torque, which a limit or
-            a lag would break.
-        encoders: the joint encoders the controller reads q and v through (quantised, noisy,
-            the velocity differentiated, :mod:`hybridctl.plant.encoders`); exact by default.
+        progress: show a progress bar; by default when stderr is a terminal and the run has
+            ≥ 20 000 steps.
+        options: the integrator, the stepper, the divergence limits and extra metadata
+            (:class:`~hybridctl.simulation.options.SimulationOptions`); its defaults if None.
 
     Raises:
         InvalidParameterError: t_end or dt not a finite positive number (a string is not
-            one), t_end < dt, an unknown integrator or stepper.
+            one), t_end < dt, encoders that cannot read the arm's joints, a stepper that
+            cannot run these components.
         InitialStateError: q0 off the constraint or v0 across it (rigid plant).
         SimulationDiverged: a non-finite or runaway state; the message says when and why.
     """
     robot, constraint = plant.robot, plant.constraint
+    hardware = Hardware() if hardware is None else hardware
+    options = SimulationOptions() if options is None else options
+    sensor, encoders, actuators = hardware.sensor, hardware.encoders, hardware.actuators
+    timing, limits = hardware.control, options.limits
     dt = _check_positive(dt, "dt", "s")
     t_end = _check_duration(_check_positive(t_end, "t_end", "s"), dt)
-    if integrator not in INTEGRATORS:
-        raise InvalidParameterError(
-            f"unknown integrator {integrator!r}; known: {', '.join(INTEGRATORS)}"
-        )
-    if stepper not in ("auto", "object", "compiled"):
-        raise InvalidParameterError(
-            f"stepper must be 'auto', 'object' or 'compiled'; got {stepper!r}"
-        )
     q = robot.check_configuration(q0).copy()
     v = np.zeros(robot.nv) if v0 is None else robot.check_velocity(v0).copy()
-    _check_step(plant, controller, q, dt, integrator)
-    sensor = IdealForceSensor() if sensor is None else sensor
-    plant.check_step(dt, integrator)
+    _check_step(plant, controller, q, dt, options.integrator)
+    plant.check_step(dt, options.integrator)
     if encoders is not None and not encoders.exact and robot.joint_layout() is None:
         raise InvalidParameterError(
             "quantised or noisy encoders read revolute, prismatic and continuous joints; "
@@ -222,16 +199,9 @@ def simulate(
         )
     _start_run(plant, controller, sensor, dt)
     if plant.kind == "rigid":
-        _check_initial_state(constraint, q, v, constraint_tolerance)
+        _check_initial_state(constraint, q, v, limits.start_tolerance)
 
-    timing = ControlTiming() if control is None else control
     period = timing.period(dt)
-    if sensor.kind == "ideal" and (actuators is not None or timing.delay):
-        raise InvalidParameterError(
-            "the ideal sensor solves the force loop with the torque it produces; torque limits, "
-            "an actuator lag or a computation delay need a sampled sensor "
-            "(sensor=SampledForceSensor(...))"
-        )
     n = round(t_end / dt) + 1
     times = np.arange(n) * dt
     log = SimulationLog.allocate(n, robot.nq, robot.nv, constraint.m)
@@ -239,13 +209,13 @@ def simulate(
         plant,
         controller,
         sensor,
-        integrator,
+        options.integrator,
         dt,
         n,
         times,
         q,
         v,
-        (velocity_limit, force_limit),
+        (limits.velocity, limits.force),
         (1e-9, 1e-6),
         None,
         timing,
@@ -255,7 +225,7 @@ def simulate(
     )
     controller.prepare_run(dt=dt, control_period=period, sensor=sensor, timing=timing)
     check_run_gains(setup)  # control period and force loop vs the sensor's delay (warnings)
-    chosen = _stepper(setup, log, n, stepper)
+    chosen = _stepper(setup, log, n, options.stepper)
     show = progress if progress is not None else (n >= 20_000 and sys.stderr.isatty())
     bar = tqdm(total=n, unit="step", disable=not show, leave=False, desc="simulating")
     try:
@@ -267,7 +237,7 @@ def simulate(
         "constraint": constraint.describe(),
         "plant": plant.describe(),
         "sensor": sensor.describe(),
-        "integrator": integrator,
+        "integrator": options.integrator,
         "dt": dt,
         "t_end": t_end,
         "controller": controller.describe(),
@@ -275,7 +245,7 @@ def simulate(
         "actuators": None if actuators is None else actuators.describe(robot),
         "encoders": None if encoders is None else encoders.describe(),
         "stepper": _stepper_name(chosen),
-        **(metadata or {}),
+        **options.metadata,
     }
     rank_loss_steps = int(log.rank_deficient.sum())
     if rank_loss_steps:
@@ -309,8 +279,8 @@ def _stepper(setup: RunSetup, log: SimulationLog, n: int, choice: str) -> Steppe
 
         if choice == "compiled":
             raise InvalidParameterError(
-                "stepper='compiled' is not possible: a MuJoCo plant is stepped by mj_step "
-                "(use stepper='auto' or 'object')"
+                "SimulationOptions(stepper='compiled') is not possible: a MuJoCo plant is "
+                "stepped by mj_step (use stepper='auto' or 'object')"
             )
         return MujocoStepper(setup, log)
     if choice == "object":
@@ -319,8 +289,8 @@ def _stepper(setup: RunSetup, log: SimulationLog, n: int, choice: str) -> Steppe
     if forms is None:
         if choice == "compiled":
             raise InvalidParameterError(
-                f"stepper='compiled' is not possible: {missing} has no compiled form "
-                "(use stepper='auto' or 'object')"
+                f"SimulationOptions(stepper='compiled') is not possible: {missing} has no "
+                "compiled form (use stepper='auto' or 'object')"
             )
         logger.debug("object-by-object steps: %s has no compiled form", missing)
         return ObjectStepper(setup, log)

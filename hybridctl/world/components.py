@@ -1,5 +1,6 @@
-"""A world turned into what the simulation runs: the plant on the true arm and surfaces, the
-force sensor, the control timing and the actuators (the controller keeps its nominal model)."""
+"""A world turned into what the simulation runs: the plant on the true arm and surfaces, and the
+hardware (force sensor, encoders, actuators, control timing); the controller keeps its nominal
+model."""
 
 from __future__ import annotations
 
@@ -12,9 +13,10 @@ from constraints import SurfaceConstraint
 from constraints.exceptions import SurfaceUnreachable
 from hybridctl.plant.actuators import Actuators
 from hybridctl.plant.base import Plant
-from hybridctl.plant.contact import ContactPlant
+from hybridctl.plant.contact import ContactLaw, ContactPlant
 from hybridctl.plant.encoders import Encoders
 from hybridctl.plant.sensors import ForceSensor, IdealForceSensor, SampledForceSensor
+from hybridctl.simulation.hardware import Hardware
 from hybridctl.simulation.timing import ControlTiming
 from hybridctl.world.errors import WorldError
 from hybridctl.world.realise import TrueWorld, realise
@@ -42,14 +44,8 @@ class WorldRun(NamedTuple):
     """The plant on the true arm and surfaces."""
     q0: np.ndarray
     """The start projected onto the true surfaces (nq,)."""
-    sensor: ForceSensor
-    """The force sensor the controller reads."""
-    control: ControlTiming
-    """The control rate and delay."""
-    actuators: Actuators | None
-    """Torque limits and lag (None: none)."""
-    encoders: Encoders
-    """The joint encoders the controller reads."""
+    hardware: Hardware
+    """The force sensor and encoders the controller reads, the actuators, the control timing."""
     true: TrueWorld
     """The realised world (``plant.urdf``, the values drawn)."""
 
@@ -146,16 +142,18 @@ def _true_plant(world: World, plant: Plant, true: TrueWorld, dt: float, sides: n
             "surfaces could let go one at a time, which needs a complementarity solve)",
             "'bilateral', or a scenario with one surface",
         )
-    compliant = contact.model == "compliant"
-    return ContactPlant(
-        true.constraint,
-        float(sides[0]),
-        contact.law if compliant else "unilateral",
-        dt,
+    law = ContactLaw(
+        contact.law if contact.model == "compliant" else "unilateral",
         stiffness=contact.stiffness or 0.0,
         damping=contact.damping or 0.0,
         friction_coefficient=contact.friction,
         restitution=contact.restitution,
+    )
+    return ContactPlant(
+        true.constraint,
+        float(sides[0]),
+        law,
+        dt,
         friction=true.friction,
         disturbance=plant.disturbance,
     )
@@ -169,7 +167,7 @@ def world_run(
     folder: str | Path | None = None,
     sides: np.ndarray | None = None,
 ) -> WorldRun:
-    """The plant, start, sensor, timing and actuators of ``plant``'s scenario in ``world``.
+    """The plant, start and hardware of ``plant``'s scenario in ``world``.
 
     Args:
         world: the world.
@@ -182,6 +180,8 @@ def world_run(
 
     Raises:
         WorldError: a part of the world that is not simulated yet, or values the arm cannot take.
+        InvalidParameterError: torque limits, an actuator lag or a delay with a force sensor
+            that the world leaves ideal (:class:`~hybridctl.simulation.hardware.Hardware`).
     """
     missing = _not_simulated(world)
     if missing is not None:
@@ -205,6 +205,5 @@ def world_run(
     actuators = None if limit is None and lag == 0 else Actuators(torque_limit=limit, lag=lag)
     encoder = world.sensors.encoder
     encoders = Encoders(encoder.resolution, encoder.noise, encoder.velocity_filter, world.seed)
-    return WorldRun(
-        true_plant, start, _sensor(world, dt, period), timing, actuators, encoders, true
-    )
+    hardware = Hardware(_sensor(world, dt, period), encoders, actuators, timing)
+    return WorldRun(true_plant, start, hardware, true)
