@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -17,6 +19,7 @@ from hybridctl.plant.friction import JointFriction  # noqa: E402
 from hybridctl.plant.mujoco_model import (  # noqa: E402
     TOOL_GEOM,
     ContactParameters,
+    MjcfOptions,
     MujocoModelError,
     UnsupportedSurface,
     build_mjcf,
@@ -141,7 +144,9 @@ def test_tool_sphere_is_at_the_constrained_point(name, rng):
     arm = arm_or_skip(name)
     frames = [SCENARIO_FRAMES.get(name, arm.ee_frame), arm.joint_names[-1]]
     for frame in frames:
-        model, data, mapping = compiled(arm, frame=frame, offset=OFFSET, tool_radius=0.01)
+        model, data, mapping = compiled(
+            arm, frame=frame, offset=OFFSET, options=MjcfOptions(tool_radius=0.01)
+        )
         tool = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, TOOL_GEOM)
         assert model.geom_size[tool, 0] == 0.01
         for _ in range(20):
@@ -172,7 +177,9 @@ def test_surfaces_are_where_the_constraint_says(rng):
     ]
     radius = 0.005
     constraint = SurfaceConstraint(arm, surfaces, "tool0")
-    model, data, mapping = compiled(arm, surfaces, frame="tool0", tool_radius=radius)
+    model, data, mapping = compiled(
+        arm, surfaces, frame="tool0", options=MjcfOptions(tool_radius=radius)
+    )
     geoms = contact_geoms(model)
     assert model.npair == 3 and len(geoms.surfaces) == 3
     mujoco.mj_kinematics(model, data)
@@ -196,7 +203,9 @@ def test_tool_on_the_surface_has_phi_zero_and_touches(rng):
     radius = 0.005
     x0 = arm.frame_position(q0, "tool0")
     plane = Plane(x0, [0.0, 0.0, 1.0])  # φ = 0 at the constrained point
-    model, data, mapping = compiled(arm, plane, frame="tool0", tool_radius=radius)
+    model, data, mapping = compiled(
+        arm, plane, frame="tool0", options=MjcfOptions(tool_radius=radius)
+    )
     data.qpos[:], _ = mapping.to_mujoco(q0, np.zeros(arm.nv))
     mujoco.mj_forward(model, data)
     geoms = contact_geoms(model)
@@ -212,13 +221,15 @@ def test_implicit_surfaces_are_refused_naming_the_supported_ones():
         build_mjcf(arm, [Plane([0, 0, 0], [1, 0, 0]), blob], dt=1e-4)
     assert isinstance(caught.value, HybridControlError) and caught.value.surface is blob
     with pytest.raises(UnsupportedSurface, match="solid inside"):
-        build_mjcf(arm, Sphere([0, 0, 0], 1.0), dt=1e-4, solid_sides=["positive"])
+        build_mjcf(
+            arm, Sphere([0, 0, 0], 1.0), dt=1e-4, options=MjcfOptions(solid_sides=["positive"])
+        )
 
 
 def test_a_plane_solid_on_its_positive_side_faces_the_other_way():
     arm = load_arm("paper_2link")
     wall = Plane([0.0, 0.0, 0.0], [1.0, 0.0, 0.0])
-    model, data, _ = compiled(arm, wall, solid_sides=["positive"])
+    model, data, _ = compiled(arm, wall, options=MjcfOptions(solid_sides=["positive"]))
     mujoco.mj_kinematics(model, data)
     geom = contact_geoms(model).surfaces[0]
     assert np.allclose(data.geom_xmat[geom].reshape(3, 3)[:, 2], [-1.0, 0.0, 0.0])
@@ -279,7 +290,7 @@ def test_static_contact_force_pushes_out_with_the_static_balance(surface_kind):
         surface,
         contact=ContactParameters(friction=1.0),
         friction=JointFriction(viscous=2.0),
-        tool_radius=radius,
+        options=MjcfOptions(tool_radius=radius),
     )
     data.qpos[:], data.qvel[:] = mapping.to_mujoco(q, np.zeros(2))
     normal = np.array([0.0, 1.0, 0.0])  # out of the surface, against gravity
@@ -308,9 +319,18 @@ def test_errors_name_what_is_wrong():
     with pytest.raises(MujocoModelError, match="dt"):
         build_mjcf(arm, dt=0.0)
     with pytest.raises(MujocoModelError, match="solid sides"):
-        build_mjcf(arm, Plane([0, 0, 0], [1, 0, 0]), dt=1e-4, solid_sides=[])
+        build_mjcf(arm, Plane([0, 0, 0], [1, 0, 0]), dt=1e-4, options=MjcfOptions(solid_sides=[]))
     with pytest.raises(robots.FrameNotFound):
         build_mjcf(arm, dt=1e-4, frame="nowhere")
+    for options, message in [
+        ({"tool_radius": 0.0}, "tool_radius must be > 0"),
+        ({"cylinder_half_length": math.inf}, "cylinder_half_length must be > 0"),
+        ({"integrator": "Verlet"}, "unknown MuJoCo integrator 'Verlet'"),
+        ({"inertia_floor": 1e-16}, "inertia_floor must be ≥ 1e-15"),
+        ({"solid_sides": ["inside"]}, "a solid side is 'negative'"),
+    ]:
+        with pytest.raises(MujocoModelError, match=message):
+            MjcfOptions(**options)
     _, _, mapping = compiled(arm)
     with pytest.raises(MujocoModelError, match="shapes"):
         mapping.to_mujoco(np.zeros(3), np.zeros(2))
@@ -330,7 +350,10 @@ def test_contact_at_centre_touches_when_the_constrained_point_is_on_phi_zero(rng
     radius = 0.01
     constraint = SurfaceConstraint(arm, surfaces, "tool0")
     model, data, mapping = compiled(
-        arm, surfaces, frame="tool0", tool_radius=radius, contact_at_centre=True
+        arm,
+        surfaces,
+        frame="tool0",
+        options=MjcfOptions(tool_radius=radius, contact_at_centre=True),
     )
     geoms = contact_geoms(model)
     for _ in range(20):
@@ -348,7 +371,12 @@ def test_contact_at_centre_touches_when_the_constrained_point_is_on_phi_zero(rng
         0.0, abs=1e-12
     )
     with pytest.raises(UnsupportedSurface, match="smaller tool_radius"):
-        build_mjcf(arm, Sphere(x0, 0.01), dt=1e-4, tool_radius=0.01, contact_at_centre=True)
+        build_mjcf(
+            arm,
+            Sphere(x0, 0.01),
+            dt=1e-4,
+            options=MjcfOptions(tool_radius=0.01, contact_at_centre=True),
+        )
 
 
 def test_surface_normals_are_each_surfaces_push_on_the_tool():
@@ -360,7 +388,7 @@ def test_surface_normals_are_each_surfaces_push_on_the_tool():
     radius = 0.005
     floor = Plane(x - [0.0, radius - 1e-4, 0.0], [0.0, 1.0, 0.0])  # 0.1 mm deep
     wall = Plane(x + np.array([radius - 1e-4, 0.0, 0.0]), [-1.0, 0.0, 0.0])
-    model, data, mapping = compiled(arm, [floor, wall], tool_radius=radius)
+    model, data, mapping = compiled(arm, [floor, wall], options=MjcfOptions(tool_radius=radius))
     data.qpos[:], _ = mapping.to_mujoco(q, np.zeros(2))
     mujoco.mj_forward(model, data)
     reading = tool_contact_force(model, data)

@@ -65,6 +65,7 @@ from hybridctl.plant.friction import JointFriction
 from hybridctl.plant.mujoco_model import (
     ContactGeoms,
     ContactParameters,
+    MjcfOptions,
     MujocoModelError,
     StateMap,
     ToolContactForce,
@@ -181,12 +182,15 @@ class MujocoPlant(Plant):
             )
         super().__init__(constraint, friction, disturbance)
         self.constraint: SurfaceConstraint = constraint
-        self.tool_radius = float(tool_radius)
         self.contact = ContactParameters() if contact is None else contact
-        self.solid_sides: tuple[str, ...] = (
-            ("negative",) * constraint.m if solid_sides is None else tuple(solid_sides)
+        self.mjcf_options = MjcfOptions(
+            tool_radius=float(tool_radius),
+            solid_sides=solid_sides,
+            cylinder_half_length=float(cylinder_half_length),
+            contact_at_centre=True,
         )
-        self.cylinder_half_length = float(cylinder_half_length)
+        """How the model is built (:func:`~hybridctl.plant.mujoco_model.build_mjcf`): always
+        MuJoCo's Euler and the contact at the tool's centre."""
         self.self_check = bool(self_check)
         self.last_check: MujocoSelfCheck | None = None
         """The self-check of the last run on this plant: set by its stepper at the run's last
@@ -206,10 +210,7 @@ class MujocoPlant(Plant):
             offset=self.constraint.offset,
             contact=self.contact,
             friction=self.friction,
-            tool_radius=self.tool_radius,
-            solid_sides=self.solid_sides,  # type: ignore[arg-type]
-            cylinder_half_length=self.cylinder_half_length,
-            contact_at_centre=True,
+            options=self.mjcf_options,
         )
         model = compile_mjcf(xml)
         if self.self_check:
@@ -270,10 +271,10 @@ class MujocoPlant(Plant):
             friction,
             self.disturbance,
             dt=self._dt,
-            tool_radius=self.tool_radius,
+            tool_radius=self.mjcf_options.tool_radius,
             contact=self.contact,
-            solid_sides=self.solid_sides,  # type: ignore[arg-type]
-            cylinder_half_length=self.cylinder_half_length,
+            solid_sides=self.mjcf_options.solid_sides,
+            cylinder_half_length=self.mjcf_options.cylinder_half_length,
             self_check=self.self_check,
         )
 
@@ -388,11 +389,11 @@ class MujocoPlant(Plant):
             "engine": f"MuJoCo {mujoco.__version__}",
             "dt": self._dt,
             "integrator": "Euler (semi-implicit; joint damping implicit)",
-            "tool_radius": self.tool_radius,
+            "tool_radius": self.mjcf_options.tool_radius,
             "contact": self.contact.describe(),
-            "solid_sides": list(self.solid_sides),
-            "cylinder_half_length": self.cylinder_half_length,
-            "contact_at_centre": True,
+            "solid_sides": list(self.mjcf_options.sides(self.constraint.m)),
+            "cylinder_half_length": self.mjcf_options.cylinder_half_length,
+            "contact_at_centre": self.mjcf_options.contact_at_centre,
             "model_file": MODEL_FILE,
             "force_measurement": (
                 "the previous step's MuJoCo contact force (an ideal sensor included: MuJoCo "

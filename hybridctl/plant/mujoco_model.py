@@ -32,16 +32,18 @@ joint axes and ranges of the compiled import, and the inertials read from the UR
 principal axes with numpy (MuJoCo 3.3 diagonalises a full tensor with relative errors up to
 1e-7).
 
-The tool is a sphere of radius ``tool_radius`` centred on the constrained point, a geom of the
-body that carries the frame's parent joint. Each surface is a geom of the world body: ``Plane``
-a plane, ``Sphere`` a sphere, ``Cylinder`` a finite cylinder of half-length
-``cylinder_half_length``; :class:`~constraints.surfaces.ImplicitSurface` and other surfaces are
-refused with :class:`UnsupportedSurface`. The solid side of a surface is φ < 0 by default (a
-table under its upward normal, a ball or a pipe touched from outside); a plane may be solid on
-φ > 0 instead. With ``contact_at_centre`` the geoms are moved by the tool radius into their
-solid side, so that the sphere touches exactly when its centre is on φ = 0 (the plant's choice:
-MuJoCo's contact is then the constraint Φ = 0). Collisions happen only in explicit
-``<contact><pair>`` elements between the tool and each surface (every geom has
+The model-building choices are one record, :class:`MjcfOptions` (``tool_radius``,
+``solid_sides``, ``cylinder_half_length``, ``integrator``, ``inertia_floor``,
+``contact_at_centre``). The tool is a sphere of radius ``tool_radius`` centred on the
+constrained point, a geom of the body that carries the frame's parent joint. Each surface is a
+geom of the world body: ``Plane`` a plane, ``Sphere`` a sphere, ``Cylinder`` a finite cylinder
+of half-length ``cylinder_half_length``; :class:`~constraints.surfaces.ImplicitSurface` and
+other surfaces are refused with :class:`UnsupportedSurface`. The solid side of a surface is
+φ < 0 by default (a table under its upward normal, a ball or a pipe touched from outside); a
+plane may be solid on φ > 0 instead. With ``contact_at_centre`` the geoms are moved by the tool
+radius into their solid side, so that the sphere touches exactly when its centre is on φ = 0 (the
+plant's choice: MuJoCo's contact is then the constraint Φ = 0). Collisions happen only in
+explicit ``<contact><pair>`` elements between the tool and each surface (every geom has
 ``contype = conaffinity = 0``), so the links never collide.
 MuJoCo's contacts are unilateral: a reference force that changes sign (the paper's
 λ_d = 10 sin t on its wall) needs a bilateral constraint instead (an equality, as in
@@ -73,6 +75,7 @@ __all__ = [
     "TOOL_GEOM",
     "ContactGeoms",
     "ContactParameters",
+    "MjcfOptions",
     "MujocoModelError",
     "StateMap",
     "ToolContactForce",
@@ -179,6 +182,69 @@ class ContactParameters:
             "cone": self.cone,
             "condim": self.condim,
         }
+
+
+@dataclass(frozen=True)
+class MjcfOptions:
+    """How :func:`build_mjcf` builds the model beyond the arm and its surfaces.
+
+    Attributes:
+        tool_radius: radius of the tool sphere [m].
+        solid_sides: per surface, ``"negative"`` (the solid is φ < 0) or ``"positive"``
+            (planes only); None: every surface solid on φ < 0.
+        cylinder_half_length: half-length of a cylinder's geom along its axis [m].
+        integrator: MuJoCo's integrator (``"Euler"`` is semi-implicit, as the project's).
+        inertia_floor: lower bound of the principal inertias [kg·m²] (see the module docstring).
+        contact_at_centre: move every surface's geom by ``tool_radius`` into its solid side (a
+            plane shifted along its normal, a sphere's or a cylinder's radius reduced), so that
+            the tool sphere touches a surface exactly when its centre, the constrained point,
+            is on φ = 0: MuJoCo's contact is then the constraint Φ = 0 (what
+            :class:`~hybridctl.plant.mujoco.MujocoPlant` builds). False by default: the geoms
+            are the surfaces themselves and the sphere is half sunk at φ = 0.
+
+    Raises:
+        MujocoModelError: a value out of its range, an unknown integrator or solid side.
+    """
+
+    tool_radius: float = 0.005
+    solid_sides: Sequence[Literal["negative", "positive"]] | None = None
+    cylinder_half_length: float = 5.0
+    integrator: Literal["Euler", "implicitfast", "implicit", "RK4"] = "Euler"
+    inertia_floor: float = 1e-12
+    contact_at_centre: bool = False
+
+    def __post_init__(self) -> None:
+        if self.solid_sides is not None:
+            object.__setattr__(self, "solid_sides", tuple(self.solid_sides))
+            for side in self.solid_sides:
+                if side not in ("negative", "positive"):
+                    raise MujocoModelError(
+                        f"a solid side is 'negative' (φ < 0) or 'positive'; got {side!r}"
+                    )
+        tool_radius, half_length = self.tool_radius, self.cylinder_half_length
+        if not (math.isfinite(tool_radius) and tool_radius > 0.0):
+            raise MujocoModelError(f"tool_radius must be > 0 [m]; got {tool_radius!r}")
+        if not (math.isfinite(half_length) and half_length > 0.0):
+            raise MujocoModelError(f"cylinder_half_length must be > 0 [m]; got {half_length}")
+        if self.integrator not in ("Euler", "implicitfast", "implicit", "RK4"):
+            raise MujocoModelError(f"unknown MuJoCo integrator {self.integrator!r}")
+        floor = self.inertia_floor
+        if not (math.isfinite(floor) and floor >= _MJ_MINVAL):
+            raise MujocoModelError(f"inertia_floor must be ≥ {_MJ_MINVAL} [kg·m²]; got {floor}")
+
+    def sides(self, count: int) -> tuple[str, ...]:
+        """The solid side of each of ``count`` surfaces.
+
+        Raises:
+            MujocoModelError: :attr:`solid_sides` does not give one side per surface.
+        """
+        if self.solid_sides is None:
+            return ("negative",) * count
+        if len(self.solid_sides) != count:
+            raise MujocoModelError(
+                f"{len(self.solid_sides)} solid sides given for {count} surfaces"
+            )
+        return tuple(self.solid_sides)
 
 
 # ----------------------------------------------------------------------------- the MJCF text
@@ -339,15 +405,13 @@ def _surface_geom(
     inset: float = 0.0,
 ) -> dict[str, str]:
     """The geom of one surface, moved by ``inset`` [m] into its solid side (see
-    ``contact_at_centre`` in :func:`build_mjcf`)."""
+    :attr:`MjcfOptions.contact_at_centre`)."""
     attributes = {
         "name": surface_geom_name(index),
         "contype": "0",
         "conaffinity": "0",
         "rgba": "0.6 0.6 0.65 0.5",
     }
-    if side not in ("negative", "positive"):
-        raise MujocoModelError(f"a solid side is 'negative' (φ < 0) or 'positive'; got {side!r}")
     if isinstance(surface, Plane):
         normal = surface.normal if side == "negative" else -surface.normal
         attributes |= {
@@ -408,12 +472,7 @@ def build_mjcf(
     offset: Any = None,
     contact: ContactParameters | None = None,
     friction: JointFriction | None = None,
-    tool_radius: float = 0.005,
-    solid_sides: Sequence[Literal["negative", "positive"]] | None = None,
-    cylinder_half_length: float = 5.0,
-    integrator: Literal["Euler", "implicitfast", "implicit", "RK4"] = "Euler",
-    inertia_floor: float = 1e-12,
-    contact_at_centre: bool = False,
+    options: MjcfOptions | None = None,
 ) -> str:
     r"""The MJCF text of the arm, its tool sphere and the surfaces (see the module docstring).
 
@@ -431,18 +490,8 @@ def build_mjcf(
             [N·m], an approximation: MuJoCo's frictionloss is a dry-friction constraint (the
             joint sticks below f_c, and the force is solved with the other constraints), not
             the project's smooth f_c tanh(q̇ / v_s), which always lets the joint creep.
-        tool_radius: radius of the tool sphere [m].
-        solid_sides: per surface, ``"negative"`` (the solid is φ < 0, the default) or
-            ``"positive"`` (planes only).
-        cylinder_half_length: half-length of a cylinder's geom along its axis [m].
-        integrator: MuJoCo's integrator (``"Euler"`` is semi-implicit, as the project's).
-        inertia_floor: lower bound of the principal inertias [kg·m²] (see the module docstring).
-        contact_at_centre: move every surface's geom by ``tool_radius`` into its solid side (a
-            plane shifted along its normal, a sphere's or a cylinder's radius reduced), so that
-            the tool sphere touches a surface exactly when its centre, the constrained point,
-            is on φ = 0: MuJoCo's contact is then the constraint Φ = 0 (what
-            :class:`~hybridctl.plant.mujoco.MujocoPlant` builds). False by default: the geoms
-            are the surfaces themselves and the sphere is half sunk at φ = 0.
+        options: the tool sphere, the surfaces' solid sides and geoms, the integrator and the
+            inertia floor (:class:`MjcfOptions`); its defaults if None.
 
     Returns:
         The MJCF document, every number written to full double precision.
@@ -450,33 +499,25 @@ def build_mjcf(
     Raises:
         UnsupportedSurface: an implicit surface, or a sphere or cylinder solid outside.
         MujocoModelError: the URDF cannot be imported, a joint is of a type MuJoCo's import or
-            this mapping does not support, or a parameter is out of range.
+            this mapping does not support, dt is not a positive step, or the solid sides are
+            not one per surface.
     """
     surfaces = (surfaces,) if isinstance(surfaces, Surface) else tuple(surfaces)
     contact = ContactParameters() if contact is None else contact
+    options = MjcfOptions() if options is None else options
     if not (math.isfinite(dt) and dt > 0.0):
         raise MujocoModelError(f"dt must be a finite positive time step [s]; got {dt!r}")
-    if not (math.isfinite(tool_radius) and tool_radius > 0.0):
-        raise MujocoModelError(f"tool_radius must be > 0 [m]; got {tool_radius!r}")
-    if not (math.isfinite(cylinder_half_length) and cylinder_half_length > 0.0):
-        raise MujocoModelError(f"cylinder_half_length must be > 0 [m]; got {cylinder_half_length}")
-    if integrator not in ("Euler", "implicitfast", "implicit", "RK4"):
-        raise MujocoModelError(f"unknown MuJoCo integrator {integrator!r}")
-    if not (math.isfinite(inertia_floor) and inertia_floor >= _MJ_MINVAL):
-        raise MujocoModelError(f"inertia_floor must be ≥ {_MJ_MINVAL} [kg·m²]; got {inertia_floor}")
-    sides = ("negative",) * len(surfaces) if solid_sides is None else tuple(solid_sides)
-    if len(sides) != len(surfaces):
-        raise MujocoModelError(f"{len(sides)} solid sides given for {len(surfaces)} surfaces")
-    inset = tool_radius if contact_at_centre else 0.0
+    sides = options.sides(len(surfaces))
+    inset = options.tool_radius if options.contact_at_centre else 0.0
     surface_geoms = [
-        _surface_geom(s, i, side, cylinder_half_length, inset)
+        _surface_geom(s, i, side, options.cylinder_half_length, inset)
         for i, (s, side) in enumerate(zip(surfaces, sides, strict=True))
     ]
     frame = robot.ee_frame if frame is None else frame
     tool_joint, tool_position = _tool_placement(robot, frame, offset)
     damping, frictionloss = _friction_vectors(friction, robot.nv)
 
-    urdf = _import_urdf(robot, inertia_floor)
+    urdf = _import_urdf(robot, options.inertia_floor)
     imported = urdf.model
     locked = set(robot.locked_joints)
     mj_joints = {imported.joint(j).name: j for j in range(imported.njnt)}
@@ -516,7 +557,7 @@ def build_mjcf(
         {
             "timestep": _num(dt),
             "gravity": _vec(robot.gravity),
-            "integrator": integrator,
+            "integrator": options.integrator,
             "cone": contact.cone,
         },
     )
@@ -560,7 +601,7 @@ def build_mjcf(
                 {
                     "name": TOOL_GEOM,
                     "type": "sphere",
-                    "size": _num(tool_radius),
+                    "size": _num(options.tool_radius),
                     "pos": _vec(tool_position),
                     "contype": "0",
                     "conaffinity": "0",
