@@ -30,7 +30,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from hybridctl.studies import Axis, Study, dask_client, run_study
+from hybridctl.studies import Axis, Execution, Study, dask_client, run_study
 from hybridctl.studies.runner import plan
 from hybridctl.studies.trial import TrialTask, run_trial
 
@@ -93,7 +93,7 @@ def main() -> None:
         workers = len(client.scheduler_info()["workers"])
         with tempfile.TemporaryDirectory() as out:
             start = time.perf_counter()
-            outcome = run_study(study, out, client=client, progress=False)
+            outcome = run_study(study, out, execution=Execution(client=client), progress=False)
             parallel = time.perf_counter() - start
     table = outcome.table
     assert len(table) == n and (table["status"] == "ok").all(), "a study trial failed"

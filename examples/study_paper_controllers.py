@@ -8,7 +8,7 @@ from pathlib import Path
 
 from _common import parser
 
-from hybridctl.studies import Axis, Study, run_study, summarize
+from hybridctl.studies import Axis, Execution, Study, run_study, summarize
 from hybridctl.studies.results import ResultStore
 
 
@@ -28,7 +28,7 @@ def main() -> None:
         description="the paper's law, its boundary-layer variant and the baselines at two steps",
     )
     out = Path(args.out or f"runs/{study.name}")
-    outcome = run_study(study, out, workers=args.workers, resume=True)
+    outcome = run_study(study, out, execution=Execution(workers=args.workers), resume=True)
     summary = summarize(outcome.out, outcome.table)
     table = outcome.table
     ok = table[table["status"] == "ok"]

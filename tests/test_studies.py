@@ -367,14 +367,32 @@ def test_pandas_reads_the_consolidated_table(tmp_path):
 
 
 def test_an_unreachable_scheduler_is_a_one_line_error(tmp_path, monkeypatch):
-    from hybridctl.studies import run_study, runner
+    from hybridctl.studies import Execution, run_study, runner
 
     monkeypatch.setattr(runner, "CONNECT_TIMEOUT", 0.5)
     study = Study("u", "paper", fixed={"simulation.t_end": 0.3})
     with pytest.raises(
         StudyError, match=r"cannot reach the Dask scheduler at tcp://127\.0\.0\.1:9"
     ):
-        run_study(study, tmp_path, scheduler="tcp://127.0.0.1:9", progress=False)
+        run_study(
+            study, tmp_path, execution=Execution(scheduler="tcp://127.0.0.1:9"), progress=False
+        )
+
+
+@pytest.mark.parametrize(
+    ("settings", "message"),
+    [
+        ({"workers": 0}, r"^the number of workers must be an integer ≥ 1; got 0$"),
+        ({"workers": 2.0}, r"^the number of workers must be an integer ≥ 1; got 2\.0$"),
+        ({"retries": -1}, r"^retries must be an integer ≥ 0; got -1$"),
+        ({"retries": True}, r"^retries must be an integer ≥ 0; got True$"),
+    ],
+)
+def test_an_execution_refuses_counts_that_are_not_whole_numbers(settings, message):
+    from hybridctl.studies import Execution
+
+    with pytest.raises(StudyError, match=message):
+        Execution(**settings)
 
 
 def test_a_tuning_checks_its_objective_and_writes_the_best_of_a_python_scenario(tmp_path):

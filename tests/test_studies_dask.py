@@ -12,6 +12,7 @@ from hybridctl import SimulationResult
 from hybridctl.scenarios import build_scenario, load_spec
 from hybridctl.studies import (
     Axis,
+    Execution,
     Study,
     dask_client,
     load_results,
@@ -44,7 +45,13 @@ def _six_trials(name: str) -> Study:
 
 
 def test_a_six_trial_study_writes_six_rows_with_their_parameters(client, tmp_path):
-    outcome = run_study(_six_trials("six"), tmp_path, client=client, keep_logs=True, progress=False)
+    outcome = run_study(
+        _six_trials("six"),
+        tmp_path,
+        execution=Execution(client=client),
+        keep_logs=True,
+        progress=False,
+    )
     table = load_results(tmp_path)
     assert outcome.ran == 6 and len(table) == 6 and table["trial_id"].is_unique
     assert list(zip(table["simulation.sensor"], table["simulation.dt"], strict=True)) == [
@@ -78,19 +85,29 @@ def test_resuming_after_an_interruption_adds_only_the_missing_rows(client, tmp_p
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        run_study(study, tmp_path, client=client, progress=False, on_row=interrupt_after_two)
+        run_study(
+            study,
+            tmp_path,
+            execution=Execution(client=client),
+            progress=False,
+            on_row=interrupt_after_two,
+        )
     first = load_results(tmp_path)
     assert sorted(first["trial_id"]) == sorted(seen)
     with pytest.raises(Exception, match="--resume"):
-        run_study(study, tmp_path, client=client, progress=False)
-    outcome = run_study(study, tmp_path, client=client, progress=False, resume=True)
+        run_study(study, tmp_path, execution=Execution(client=client), progress=False)
+    outcome = run_study(
+        study, tmp_path, execution=Execution(client=client), progress=False, resume=True
+    )
     assert (outcome.ran, outcome.skipped) == (4, 2)
     table = load_results(tmp_path)
     assert len(table) == 6 and table["trial_id"].is_unique
     assert list(table["position"]) == list(range(6))
     kept = table.set_index("trial_id").loc[first["trial_id"], "wall_time_s"]
     assert list(kept) == list(first["wall_time_s"])  # not run again
-    again = run_study(study, tmp_path, client=client, progress=False, resume=True)
+    again = run_study(
+        study, tmp_path, execution=Execution(client=client), progress=False, resume=True
+    )
     assert again.ran == 0 and len(again.table) == 6
 
 
@@ -115,7 +132,13 @@ def test_a_worker_killed_mid_study_loses_no_trial(client, tmp_path):
             psutil.Process(pids[busy[0]]).kill()
             killed.append(busy[0])
 
-    outcome = run_study(study, tmp_path, client=client, progress=False, on_row=kill_a_busy_worker)
+    outcome = run_study(
+        study,
+        tmp_path,
+        execution=Execution(client=client),
+        progress=False,
+        on_row=kill_a_busy_worker,
+    )
     assert killed, "no trial was in flight to kill"
     table = load_results(tmp_path)
     assert len(table) == 6 and table["trial_id"].is_unique and outcome.ran == 6
@@ -148,11 +171,11 @@ tool_error_rms = 1000.0
     )
     tuning = load_tuning(path)
     out = tmp_path / "out"
-    first = run_tuning(tuning, out, trials=2, client=client, progress=False)
+    first = run_tuning(tuning, out, trials=2, execution=Execution(client=client), progress=False)
     assert (first.complete, first.ran) == (2, 2)
     assert first.storage == f"sqlite:///{(out / 'tune.db').resolve()}"
     before = optuna.load_study(study_name="tiny-tune", storage=first.storage).trials
-    second = run_tuning(tuning, out, client=client, progress=False)
+    second = run_tuning(tuning, out, execution=Execution(client=client), progress=False)
     assert (second.complete, second.ran) == (4, 2)
     after = optuna.load_study(study_name="tiny-tune", storage=second.storage).trials
     assert [t.state.name for t in after] == ["COMPLETE"] * 4

@@ -3,9 +3,9 @@
 * :class:`Study`, :class:`Axis`, :class:`Distribution` (:func:`uniform`, :func:`normal`,
   :func:`log_uniform`), :func:`load_study`: what varies (:mod:`~hybridctl.studies.spec`); the
   key paths into a scenario (:mod:`~hybridctl.studies.keys`).
-* :func:`run_study`: the trials on a Dask cluster, rows into a Parquet table as they finish,
-  ``resume`` (:mod:`~hybridctl.studies.runner`, :mod:`~hybridctl.studies.results`);
-  :func:`load_results` reads it back.
+* :func:`run_study`: the trials on a Dask cluster (:class:`Execution`), rows into a Parquet
+  table as they finish, ``resume`` (:mod:`~hybridctl.studies.runner`,
+  :mod:`~hybridctl.studies.results`); :func:`load_results` reads it back.
 * :func:`summarize`: figures of each metric against each axis and ``report.md``
   (:mod:`~hybridctl.studies.summary`).
 * :func:`load_tuning`, :func:`run_tuning`: Optuna TPE over gains, resumable from its SQLite
@@ -26,6 +26,7 @@ _EXPORTS = {
     "Axis": "spec",
     "AxisError": "errors",
     "Distribution": "spec",
+    "Execution": "runner",
     "Study": "spec",
     "StudyError": "errors",
     "StudyOutcome": "runner",

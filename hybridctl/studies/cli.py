@@ -9,9 +9,12 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from robots.exceptions import HybridControlError
+
+if TYPE_CHECKING:
+    from hybridctl.studies.runner import Execution
 
 __all__ = ["add_commands"]
 
@@ -26,6 +29,13 @@ def _fail(command: str, error: BaseException) -> int:
 
 def _progress(args: argparse.Namespace) -> bool | None:
     return False if args.quiet else None
+
+
+def _execution(args: argparse.Namespace) -> Execution:
+    """The Dask cluster of ``--scheduler`` and ``--workers``."""
+    from hybridctl.studies.runner import Execution
+
+    return Execution(scheduler=args.scheduler, workers=args.workers)
 
 
 def _cmd_study(args: argparse.Namespace) -> int:
@@ -43,8 +53,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
             out,
             trials=args.trials,
             resume=args.resume,
-            scheduler=args.scheduler,
-            workers=args.workers,
+            execution=_execution(args),
             keep_logs=args.keep_logs,
             progress=_progress(args),
         )
@@ -125,8 +134,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
             out,
             trials=args.trials,
             storage=args.storage,
-            scheduler=args.scheduler,
-            workers=args.workers,
+            execution=_execution(args),
             progress=_progress(args),
         )
         if not args.no_summary:

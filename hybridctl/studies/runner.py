@@ -17,6 +17,7 @@ import time
 import uuid
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -27,13 +28,14 @@ from hybridctl.studies.errors import StudyError
 from hybridctl.studies.keys import BaseScenario
 from hybridctl.studies.results import ResultStore
 from hybridctl.studies.sampling import expand
-from hybridctl.studies.spec import Study, validate
+from hybridctl.studies.spec import Study, _integer, validate
 from hybridctl.studies.trial import TrialOutcome, TrialTask, failed_row, run_trial
 
 if TYPE_CHECKING:
     from distributed import Client
 
 __all__ = [
+    "Execution",
     "StudyOutcome",
     "StudyPlan",
     "collect",
@@ -48,6 +50,34 @@ logger = logging.getLogger(__name__)
 
 CONNECT_TIMEOUT = 10.0
 """Seconds to wait for a scheduler given by address."""
+
+
+@dataclass(frozen=True)
+class Execution:
+    """Where a study's trials run on Dask, and how often a trial that raised is tried again.
+
+    Attributes:
+        scheduler: address of a running Dask scheduler (``tcp://HOST:8786``); None: a new
+            LocalCluster (unless ``client`` is given).
+        workers: processes of the LocalCluster (one per core by default); a scheduler's
+            cluster has its own.
+        client: an existing Dask client, left open (then ``scheduler`` and ``workers`` are not
+            used).
+        retries: Dask retries of a task that raised.
+
+    Raises:
+        StudyError: ``workers`` not an integer ≥ 1, or ``retries`` not an integer ≥ 0.
+    """
+
+    scheduler: str | None = None
+    workers: int | None = None
+    client: Client | None = None
+    retries: int = 2
+
+    def __post_init__(self) -> None:
+        if self.workers is not None:
+            object.__setattr__(self, "workers", _integer(self.workers, "the number of workers", 1))
+        object.__setattr__(self, "retries", _integer(self.retries, "retries", 0))
 
 
 class StudyPlan(NamedTuple):
@@ -126,9 +156,9 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
         finally:
             client.close()
         return
-    count = (os.cpu_count() or 1) if workers is None else workers
-    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
-        raise StudyError(f"the number of workers must be an integer ≥ 1; got {workers!r}")
+    count = _integer(
+        (os.cpu_count() or 1) if workers is None else workers, "the number of workers", 1
+    )
     quiet = logging.getLogger("distributed")  # the scheduler and nannies log here, at INFO
     level = quiet.level
     quiet.setLevel(logging.WARNING if level < logging.WARNING else level)
@@ -164,12 +194,9 @@ def run_study(
     *,
     trials: int | None = None,
     resume: bool = False,
-    scheduler: str | None = None,
-    workers: int | None = None,
-    client: Client | None = None,
+    execution: Execution | None = None,
     keep_logs: bool = False,
     progress: bool | None = None,
-    retries: int = 2,
     flush_seconds: float = 2.0,
     on_row: Callable[[dict[str, Any]], None] | None = None,
 ) -> StudyOutcome:
@@ -180,13 +207,11 @@ def run_study(
         out: output folder (``studies/<name>`` by default).
         trials: run only the first ``trials`` trials of the study's list.
         resume: continue the study in ``out``: its finished trials are not run again.
-        scheduler: address of a Dask scheduler; a LocalCluster when None (and no ``client``).
-        workers: processes of the LocalCluster (one per core by default).
-        client: an existing Dask client (then ``scheduler`` and ``workers`` are not used).
+        execution: the Dask scheduler, LocalCluster workers or client, and the retries
+            (:class:`Execution`); a LocalCluster of one worker per core when None.
         keep_logs: write each trial's full log into ``out/logs/<trial_id>/``.
         progress: a progress bar (trials done, failed, ETA); by default when stderr is a
             terminal.
-        retries: Dask retries of a task that raised.
         flush_seconds: rows are written at most this often, as one part each (and at the end,
             and when the run is interrupted).
         on_row: called with each row as it comes back.
@@ -196,6 +221,7 @@ def run_study(
             another study, or the scheduler cannot be reached.
     """
     start = time.perf_counter()
+    execution = Execution() if execution is None else execution
     prepared = plan(study, trials, keep_logs)
     store = ResultStore(Path("studies") / study.name if out is None else out)
     store.open(study, prepared.base, resume, prepared.t_from)
@@ -206,8 +232,10 @@ def run_study(
         logger.info("%s: %d trials already finished in %s", study.name, skipped, store.out)
     ran = 0
     if pending:
-        settings = _Settings(len(prepared.tasks), skipped, progress, retries, flush_seconds, on_row)
-        with connected(client, scheduler, workers) as active:
+        settings = _Settings(
+            len(prepared.tasks), skipped, progress, execution.retries, flush_seconds, on_row
+        )
+        with connected(execution) as active:
             ran = _run_on(active, study.name, pending, store, settings)
     store.consolidate()
     return StudyOutcome(store.out, store.table(), ran, skipped, time.perf_counter() - start)
@@ -225,14 +253,13 @@ class _Settings(NamedTuple):
 
 
 @contextmanager
-def connected(
-    client: Client | None, scheduler: str | None, workers: int | None
-) -> Iterator[Client]:
-    """``client`` when given (left open), else a new one of :func:`dask_client`."""
-    if client is not None:
-        yield client
+def connected(execution: Execution) -> Iterator[Client]:
+    """The execution's client when it has one (left open), else a new one of
+    :func:`dask_client`."""
+    if execution.client is not None:
+        yield execution.client
         return
-    with dask_client(scheduler, workers) as own:
+    with dask_client(execution.scheduler, execution.workers) as own:
         yield own
 
 

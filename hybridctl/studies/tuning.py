@@ -69,6 +69,8 @@ from hybridctl.studies.trial import TrialTask, run_trial
 if TYPE_CHECKING:
     from distributed import Client
 
+    from hybridctl.studies.runner import Execution
+
 __all__ = ["AGGREGATES", "Parameter", "Tuning", "TuningOutcome", "load_tuning", "run_tuning"]
 
 logger = logging.getLogger(__name__)
@@ -504,11 +506,8 @@ def run_tuning(
     *,
     trials: int | None = None,
     storage: str | None = None,
-    scheduler: str | None = None,
-    workers: int | None = None,
-    client: Client | None = None,
+    execution: Execution | None = None,
     progress: bool | None = None,
-    retries: int = 2,
 ) -> TuningOutcome:
     """Run (or continue) a tuning until ``trials`` candidates (``tuning.trials`` by default)
     have been told, evaluating its candidates in parallel on Dask (ask/tell with futures).
@@ -518,9 +517,10 @@ def run_tuning(
         out: output folder (``studies/<name>`` by default).
         trials: candidates in all (over every run of this tuning).
         storage: Optuna storage URL (``sqlite:///OUT/tune.db`` by default).
-        scheduler, workers, client: the Dask cluster (see :func:`~hybridctl.studies.run_study`).
+        execution: the Dask cluster and the retries
+            (:class:`~hybridctl.studies.runner.Execution`); a LocalCluster of one worker per
+            core when None.
         progress: a progress bar; by default when stderr is a terminal.
-        retries: Dask retries of a task that raised.
 
     Raises:
         AxisError, StudyError: the tuning is invalid (before anything runs), or the scheduler
@@ -528,8 +528,9 @@ def run_tuning(
     """
     import optuna
 
-    from hybridctl.studies.runner import connected
+    from hybridctl.studies.runner import Execution, connected
 
+    execution = Execution() if execution is None else execution
     target = tuning.trials if trials is None else _positive_integer(trials, "the number of trials")
     base, t_from, worlds = validate_tuning(tuning)
     store = ResultStore(Path("studies") / tuning.name if out is None else out)
@@ -566,8 +567,8 @@ def run_tuning(
     done = told()
     if done < target:
         run = _TuningRun(tuning, optuna_study, base, t_from, worlds, store)
-        with connected(client, scheduler, workers) as active:
-            ran = run.evaluate(active, done, target, progress, retries)
+        with connected(execution) as active:
+            ran = run.evaluate(active, done, target, progress, execution.retries)
     store.consolidate()
     return _write_best(tuning, optuna_study, base, store, url, told(), ran)
 
