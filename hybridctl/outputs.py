@@ -91,7 +91,7 @@ _PARENT_POLL_PERIOD = 0.5
 """Period [s] at which a worker checks its parent is alive, and the parent its workers."""
 
 _WORKER_END_TIMEOUT = 5.0
-"""How long a worker is given to end (its meshcat server with it) before it is killed [s]."""
+"""How long a worker is given to end before it is killed [s]."""
 
 _HELD_LOCKS: set[int] = set()
 """Descriptors of the lock files this process holds (closed in forked children)."""
@@ -418,9 +418,9 @@ _worker_ending = False
 def _end_on_sigterm(signum: int, frame: Any) -> None:
     global _worker_ending
     _worker_ending = True
-    # Unwinds the worker, whose finally ends its meshcat server. A SystemExit raised while the
-    # worker runs a finalizer is swallowed by the interpreter ("Exception ignored in …"): the
-    # flag ends the worker then, at its next wait.
+    # Unwinds the worker. A SystemExit raised while the worker runs a finalizer is swallowed
+    # by the interpreter ("Exception ignored in …"): the flag ends the worker then, at its
+    # next wait.
     raise SystemExit(128 + signum)
 
 
@@ -428,23 +428,19 @@ def _output_worker(
     kind: str, scenario: Scenario, out: Path, go: Any, results: Any, parent: int
 ) -> None:
     """A forked process started with the simulation: it does its slow imports and draws a
-    throw-away figure (or, for the replay, starts its meshcat server and loads its compiled
-    kernels) while the simulation runs, then waits for the saved result and draws the figures
-    or the replay from it.
+    throw-away figure (or, for the replay, loads its compiled kernels) while the simulation
+    runs, then waits for the saved result and draws the figures or the replay from it.
 
-    Ctrl-C is left to the parent, which ends its workers with SIGTERM; that ends the worker
-    through its ``finally`` clause, so that its meshcat server ends with it (within a wait
-    period at most, should the SystemExit be lost).
+    Ctrl-C is left to the parent, which ends its workers with SIGTERM (SystemExit in the worker,
+    or its flag at the next wait should the SystemExit be lost).
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _end_on_sigterm)
-    server = None
     try:
         if kind == "replay":
-            from hybridctl.viewer import MeshcatServer, write_replay
+            from hybridctl.viewer import write_replay
             from hybridctl.viewer.framing import working_area
 
-            server = MeshcatServer()
             # framing the start loads the compiled surface kernels the replay evaluates (about
             # 0.4 s in a fresh process) while the simulation runs, not after it
             working_area(scenario.constraint, scenario.q0)
@@ -456,15 +452,12 @@ def _output_worker(
                 return  # ended, or the parent has gone without saving a result
         result = SimulationResult.load(out)
         if kind == "replay":
-            paths = [write_replay(result, scenario.constraint, out / "replay.html", server=server)]
+            paths = [write_replay(result, scenario.constraint, out / "replay.html")]
         else:
             paths = write_figures(scenario, result, out)
         results.put((kind, [str(path) for path in paths], None))
     except Exception as error:  # reported by the parent, which raises OutputError
         results.put((kind, None, f"{type(error).__name__}: {error}"))
-    finally:
-        if server is not None:
-            server.close()
 
 
 def _collect(workers: dict[str, Any], results: Any) -> dict[str, list[Path]]:
@@ -617,8 +610,8 @@ def run_scenario(
     replaced only once the simulation has succeeded (see the module docstring).
 
     Where processes can be forked (Linux), two worker processes start with the simulation, do
-    their slow imports and start the replay's meshcat server while it runs, then draw the
-    figures and the replay from the saved result while this process checks the claims;
+    their slow imports while it runs, then draw the figures and the replay from the saved
+    result while this process checks the claims;
     elsewhere the same steps run one after another.
 
     Args:

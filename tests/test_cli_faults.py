@@ -141,7 +141,7 @@ def test_ctrl_c_prints_one_line_exits_130_and_leaves_no_process(
     assert not survivors, f"processes of the run survived it: {survivors}"
 
 
-def test_an_interrupted_run_ends_its_workers_and_their_meshcat_server(
+def test_an_interrupted_run_ends_its_workers_and_starts_no_server(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     psutil = pytest.importorskip("psutil")
@@ -149,21 +149,24 @@ def test_an_interrupted_run_ends_its_workers_and_their_meshcat_server(
     scenario = paper_scenario(t_end=0.25)
     seen: dict[int, Any] = {}
 
-    def interrupted_once_the_replay_server_runs(**kwargs: Any) -> None:
+    def interrupted_once_both_workers_run(**kwargs: Any) -> None:
         deadline = time.monotonic() + 60
-        while not any(_runs_meshcat(child) for child in seen.values()):
-            assert time.monotonic() < deadline, "the replay worker started no meshcat server"
+        while len(seen) < 2:
+            assert time.monotonic() < deadline, "the figure and replay workers did not start"
             seen.update((child.pid, child) for child in me.children(recursive=True))
             time.sleep(0.05)
+        time.sleep(0.5)  # into their imports
+        seen.update((child.pid, child) for child in me.children(recursive=True))
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(scenario, "run", interrupted_once_the_replay_server_runs)
+    monkeypatch.setattr(scenario, "run", interrupted_once_both_workers_run)
     with pytest.raises(KeyboardInterrupt) as caught:
         run_scenario(scenario, tmp_path / "out", progress=False)
     survivors = [child for child in seen.values() if _alive(child)]  # no grace period
     for child in survivors:
         child.kill()
     assert not survivors, f"left running: {survivors}"
+    assert not any(_runs_meshcat(child) for child in seen.values())  # the replay needs none
     assert isinstance(caught.value, outputs.RunInterrupted)
     assert str(caught.value) == f"interrupted; nothing written to {tmp_path / 'out'}"
     assert not (tmp_path / "out").exists()

@@ -7,7 +7,9 @@ Not imported by :mod:`hybridctl`: the core never needs meshcat's server or a bro
 * :class:`ConstraintScene` (:mod:`~hybridctl.viewer.scene`), :class:`SceneStyle`: what both draw
   (robot, surfaces, trail, target, contact-force arrow) and how it looks; the shapes are in
   :mod:`~hybridctl.viewer.geometry`, the camera in :mod:`~hybridctl.viewer.framing`.
-* :class:`MeshcatServer` (:mod:`~hybridctl.viewer.server`): the server process.
+* :class:`MeshcatServer` (:mod:`~hybridctl.viewer.server`): the server process of the live view;
+  the replays draw into :class:`RecordedScene` (:mod:`~hybridctl.viewer.static_page`), a scene
+  kept in the process, and need none.
 
 The names are loaded on first use (PEP 562): drawing needs ``pinocchio.visualize``, whose import
 takes most of a second, while starting a server does not.
@@ -25,6 +27,7 @@ _EXPORTS = {
     "FrameSchedule": "replay",
     "LiveViewer": "live",
     "MeshcatServer": "server",
+    "RecordedScene": "static_page",
     "SceneStyle": "style",
     "ServerNotResponding": "errors",
     "ServerStartError": "errors",

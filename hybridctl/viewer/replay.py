@@ -1,16 +1,16 @@
 """An offline HTML replay of a simulation: one self-contained file, no server needed to open it.
 
-:func:`write_replay` starts a private meshcat server, draws the scene (:class:`ConstraintScene`),
-records the run into a meshcat animation at a reduced frame rate, asks the server for
-``static_html()`` (the page, its JavaScript and every command, about 850 KB plus the meshes) and
-ends the server. The file opens from disk and makes no network request.
+:func:`write_replay` draws the scene (:class:`ConstraintScene`) into a scene kept in this process
+(:class:`~hybridctl.viewer.static_page.RecordedScene`, no meshcat server), records the run into a
+meshcat animation at a reduced frame rate, and writes the page: meshcat's JavaScript and every
+command, about 850 KB plus the meshes. The file opens from disk and makes no network request.
 
 Animation time is simulated time: frame i shows sample ``indices[i]`` at i / fps seconds after
 the first sample, where ``fps`` = 1 / (stride · dt) ≤ the requested rate (see
 :func:`frame_schedule`). Between frames meshcat interpolates positions linearly.
 
 Trap (meshcat 0.3.2): the static page replays the animation command *before* the scene's
-objects and transforms (the server stores it at the root of its scene tree), and three.js only
+objects and transforms (it is kept at the root of the scene tree), and three.js only
 writes an animated property when its value changes. A property that the animation holds constant
 (the position of a UR5's shoulder, which only turns) would thus keep whatever static transform
 follows. The scene is therefore first put, statically, in the state of frame 0.
@@ -18,14 +18,13 @@ follows. The scene is therefore first put, statically, in the state of frame 0.
 
 from __future__ import annotations
 
-import contextlib
-import html
 import logging
 import math
 import os
 from pathlib import Path
 from typing import NamedTuple
 
+import meshcat
 import numpy as np
 from meshcat.animation import Animation
 
@@ -35,7 +34,7 @@ from hybridctl.result import SimulationResult
 from hybridctl.viewer.errors import ViewerError
 from hybridctl.viewer.framing import working_area
 from hybridctl.viewer.scene import ConstraintScene
-from hybridctl.viewer.server import MeshcatServer, translate_timeouts
+from hybridctl.viewer.static_page import RecordedScene
 from hybridctl.viewer.style import SceneStyle
 from robots.exceptions import HybridControlError
 
@@ -158,7 +157,6 @@ def write_replay(
     max_frames: int = DEFAULT_MAX_FRAMES,
     style: SceneStyle | None = None,
     title: str | None = None,
-    server: MeshcatServer | None = None,
 ) -> Path:
     """Write a self-contained HTML replay of a run.
 
@@ -178,8 +176,6 @@ def write_replay(
         max_frames: largest number of frames (bounds the file size of long runs).
         style: colours and sizes of the scene.
         title: page title; the robot's name and the run's duration by default.
-        server: a running server to draw in (left running; a fresh one must be used for each
-            replay); a private one is started and ended when None.
 
     Returns:
         The path written.
@@ -191,7 +187,6 @@ def write_replay(
         ViewerError: the result does not belong to the constraint's robot (nq differs), or its
             t, q or λ is not finite (NaN or infinite samples cannot be drawn).
         InvalidParameterError: bad fps or max_frames.
-        ServerStartError, ServerNotResponding: the private meshcat server failed.
     """
     constraint, nominal_surfaces = replay_constraints(result, constraint)
     robot = constraint.robot
@@ -210,30 +205,25 @@ def write_replay(
     trail = trail_samples(len(result.t), len(schedule.indices))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with contextlib.nullcontext(server) if server is not None else MeshcatServer() as server:
-        vis = server.connect()
-        with translate_timeouts("drawing the replay", server.response_timeout):
-            scene = ConstraintScene(vis, constraint, style, nominal_surfaces=nominal_surfaces)
-            scene.frame(area)
-            scene.set_trail_through(result.q[trail], result.t[trail] - t0)
-            # The static scene must already be frame 0: see the module docstring.
-            first = int(schedule.indices[0])
-            contact = np.asarray(result.in_contact, dtype=bool)
-            scene.update(
-                result.q[first], result.lam[first], result.q_d[first], in_contact=contact[first]
-            )
-            scene.show_trail(0.0)
-            animation = Animation(default_framerate=schedule.fps)
-            scene.restart_trail()
-            for frame, k in enumerate(schedule.indices):
-                sink = animation.at_frame(vis, frame)
-                scene.update(result.q[k], result.lam[k], result.q_d[k], sink, contact[k])
-                scene.show_trail(float(result.t[k]) - t0, sink)
-            dropped = _compact(animation)
-            vis.set_animation(animation, play=True, repetitions=1)
-            page = vis.static_html()
-    name = title or f"{robot.name}: {result.t[-1] - t0:g} s replay"
-    page = page.replace("<title>MeshCat</title>", f"<title>{html.escape(name)}</title>", 1)
+    recording = RecordedScene()
+    vis = meshcat.Visualizer(window=recording)
+    scene = ConstraintScene(vis, constraint, style, nominal_surfaces=nominal_surfaces)
+    scene.frame(area)
+    scene.set_trail_through(result.q[trail], result.t[trail] - t0)
+    # The static scene must already be frame 0: see the module docstring.
+    first = int(schedule.indices[0])
+    contact = np.asarray(result.in_contact, dtype=bool)
+    scene.update(result.q[first], result.lam[first], result.q_d[first], in_contact=contact[first])
+    scene.show_trail(0.0)
+    animation = Animation(default_framerate=schedule.fps)
+    scene.restart_trail()
+    for frame, k in enumerate(schedule.indices):
+        sink = animation.at_frame(vis, frame)
+        scene.update(result.q[k], result.lam[k], result.q_d[k], sink, contact[k])
+        scene.show_trail(float(result.t[k]) - t0, sink)
+    dropped = _compact(animation)
+    vis.set_animation(animation, play=True, repetitions=1)
+    page = recording.page(title or f"{robot.name}: {result.t[-1] - t0:g} s replay")
     temporary = path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")
     try:
         temporary.write_text(page, encoding="utf-8")

@@ -1,0 +1,106 @@
+"""A meshcat scene kept in this process and written as one self-contained HTML page, with no
+meshcat server.
+
+:class:`RecordedScene` is a meshcat *window*: ``meshcat.Visualizer(window=RecordedScene())``
+sends it every command (``set_object``, ``set_property``, ``set_transform``, ``set_animation``,
+``delete``), which it keeps in a scene tree exactly as meshcat's server keeps its own
+(:mod:`meshcat.servers.tree`): a node's ``set_object`` replaces its object and clears its
+properties, ``set_transform`` and ``set_animation`` replace, ``set_property`` appends,
+``delete`` removes the node and everything under it (the whole tree at the root).
+
+:meth:`RecordedScene.page` is the page the server's ``static_html()`` gives for that tree:
+meshcat's viewer script inline, then each node's commands (object, properties, transform,
+animation), nodes depth-first from the root. Drawing this way needs no subprocess, no sockets
+and no round trip per command. Starting meshcat's server process for a replay cost 0.9 s of
+CPU on the project's two-core machine, a third of ``hybridctl paper``'s wall time.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+from importlib import resources
+from typing import Any
+
+import umsgpack
+from meshcat.servers.tree import SceneTree, find_node, walk
+
+__all__ = ["RecordedScene"]
+
+_VIEWER_SCRIPT = ("viewer", "dist", "main.min.js")
+"""meshcat's viewer (three.js and its command handler), in the meshcat package."""
+
+
+class RecordedScene:
+    """The scene tree that a meshcat visualizer draws into, and the static page of it."""
+
+    def __init__(self) -> None:
+        self._tree = SceneTree()
+
+    def send(self, command: Any) -> None:
+        """Apply one meshcat command (``meshcat.commands``) to the tree, packed as the
+        browser reads it (msgpack of the command's ``lower()``)."""
+        data = command.lower()
+        kind = data["type"]
+        path = [part for part in data["path"].split("/") if part]
+        packed = umsgpack.packb(data)
+        if kind == "delete":
+            if not path:
+                self._tree = SceneTree()
+                return
+            parent = find_node(self._tree, path[:-1])
+            parent.pop(path[-1], None)
+            return
+        node = find_node(self._tree, path)
+        if kind == "set_object":
+            node.object = packed
+            node.properties = []
+        elif kind == "set_property":
+            node.properties.append(packed)
+        elif kind == "set_transform":
+            node.transform = packed
+        elif kind == "set_animation":
+            node.animation = packed
+        else:
+            raise ValueError(f"meshcat command {kind!r} cannot be recorded into a static page")
+
+    def commands(self) -> list[bytes]:
+        """The packed commands that redraw the scene, in the static page's order."""
+        out: list[bytes] = []
+        for node in walk(self._tree):
+            if node.object is not None:
+                out.append(node.object)
+            out.extend(node.properties)
+            if node.transform is not None:
+                out.append(node.transform)
+            if node.animation is not None:
+                out.append(node.animation)
+        return out
+
+    def page(self, title: str) -> str:
+        """The self-contained HTML page of the scene: it opens from disk, with no request."""
+        script = resources.files("meshcat").joinpath(*_VIEWER_SCRIPT).read_text(encoding="utf-8")
+        encoded = ",\n".join(
+            f'"{base64.b64encode(command).decode("ascii")}"' for command in self.commands()
+        )
+        return f"""<!DOCTYPE html>
+<html>
+<head><meta charset="utf-8"><title>{html.escape(title)}</title>
+<style>body {{ margin: 0; }} #meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
+</style></head>
+<body>
+<div id="meshcat-pane"></div>
+<script>
+{script}
+</script>
+<script>
+var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+[{encoded}].forEach(function (command) {{
+    var text = atob(command), bytes = new Uint8Array(text.length);
+    for (var i = 0; i < text.length; i++) bytes[i] = text.charCodeAt(i);
+    viewer.handle_command_bytearray(bytes);
+}});
+</script>
+</body>
+</html>
+"""
