@@ -90,6 +90,10 @@ _OUTPUT_TIMEOUT = 600.0
 _PARENT_POLL_PERIOD = 0.5
 """Period [s] at which a worker checks its parent is alive, and the parent its workers."""
 
+_WORKER_NICENESS = 10
+"""How much lower the workers' scheduling priority is than the run's: their imports and warm-up
+take the cores the simulation leaves, not the simulation's."""
+
 _WORKER_END_TIMEOUT = 5.0
 """How long a worker is given to end before it is killed [s]."""
 
@@ -435,6 +439,7 @@ def _output_worker(
     or its flag at the next wait should the SystemExit be lost).
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    os.nice(_WORKER_NICENESS)
     signal.signal(signal.SIGTERM, _end_on_sigterm)
     try:
         if kind == "replay":
