@@ -106,7 +106,7 @@ def test_ctrl_c_prints_one_line_exits_130_and_leaves_no_process(
     psutil = pytest.importorskip("psutil")
     out = tmp_path / "out"
     process = subprocess.Popen(
-        _hybridctl(*command, "--t-end", "3", "--out", str(out)),
+        _hybridctl(*command, "--t-end", "30", "--out", str(out)),  # still running at 1.5 s
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
