@@ -38,10 +38,9 @@ def _run_and_report(scenario, args: argparse.Namespace) -> int:
         run_scenario,
         summary,
     )
-    from hybridctl.world.components import world_from_option
 
     replay, progress = not args.no_replay, (False if args.quiet else None)
-    world, log_every = world_from_option(args.world), _log_every(args.log_every)
+    world, log_every = _world(args.world), _log_every(args.log_every)
     try:
         if not args.view:
             outcome = run_scenario(
@@ -83,6 +82,16 @@ def _run_and_report(scenario, args: argparse.Namespace) -> int:
         print(f"hybridctl: the run stopped: {error}", file=sys.stderr)
         return 3
     return 0
+
+
+def _world(option: str | None) -> Any:
+    """The world ``--world`` names; None without the option (hybridctl.world, 0.1 s to import,
+    is then not imported)."""
+    if option is None:
+        return None
+    from hybridctl.world.components import world_from_option
+
+    return world_from_option(option)
 
 
 def _log_every(value: int) -> int:

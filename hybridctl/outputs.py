@@ -31,13 +31,18 @@ from collections.abc import Callable, Iterator
 from datetime import datetime, timezone
 from pathlib import Path
 from types import TracebackType
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
+import numpy as np
+
+from constraints.linalg import assign
 from hybridctl import report
 from hybridctl.exceptions import OutputError
 from hybridctl.result import SimulationResult
 from hybridctl.scenarios.base import Claim, Scenario
-from hybridctl.world.spec import World
+
+if TYPE_CHECKING:
+    from hybridctl.world.spec import World
 
 try:
     import fcntl
@@ -700,6 +705,9 @@ def _run_into(folder: OutputFolder, run: _Run) -> tuple[SimulationResult, list[C
         files += _write_all(scenario, result.decimated(run.log_every), claims, out, replay)
         folder.complete()
         return result, claims, files
+    # numba's start-up (its compilation target and scipy's BLAS, 0.35 s) is done once here, by
+    # one small cached kernel, so that the forked replay worker inherits it
+    assign(np.zeros(1), np.zeros(1))
     context = multiprocessing.get_context("fork")
     go, results = context.Event(), context.Queue()
     kinds = ["figures", "replay"] if replay else ["figures"]

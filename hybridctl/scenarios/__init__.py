@@ -9,7 +9,6 @@ from typing import Any
 from hybridctl.exceptions import ScenarioError
 from hybridctl.scenarios.base import Claim, Scenario
 from hybridctl.scenarios.paper import paper_claims, paper_scenario
-from hybridctl.scenarios.spec import build_scenario, load_spec
 
 __all__ = [
     "SCENARIOS",
@@ -30,7 +29,24 @@ SCENARIO_FILES = {path.stem: path for path in sorted(_HERE.glob("*.toml"))}
 
 
 def _from_file(name: str) -> Callable[..., Scenario]:
-    return lambda **overrides: build_scenario(load_spec(SCENARIO_FILES[name]), **overrides)
+    return lambda **overrides: _from_spec(SCENARIO_FILES[name], overrides)
+
+
+def _from_spec(path: str | Path, overrides: dict[str, Any]) -> Scenario:
+    from hybridctl.scenarios.spec import build_scenario, load_spec
+
+    return build_scenario(load_spec(path), **overrides)
+
+
+def __getattr__(name: str) -> Any:
+    """``build_scenario`` and ``load_spec``, from :mod:`hybridctl.scenarios.spec`, imported on
+    first use (PEP 562): the scenario files' schema and :mod:`hybridctl.world` take 0.15 s to
+    import, which the paper's case does not need."""
+    if name in ("build_scenario", "load_spec"):
+        from hybridctl.scenarios import spec
+
+        return getattr(spec, name)
+    raise AttributeError(f"module 'hybridctl.scenarios' has no attribute {name!r}")
 
 
 def _custom_surface(**overrides: Any) -> Scenario:
@@ -53,7 +69,7 @@ def get_scenario(name_or_path: str, **overrides: Any) -> Scenario:
     if name_or_path in SCENARIOS:
         return SCENARIOS[name_or_path](**overrides)
     if name_or_path.endswith(".toml") or Path(name_or_path).is_file():
-        return build_scenario(load_spec(name_or_path), **overrides)
+        return _from_spec(name_or_path, overrides)
     raise ScenarioError(
         f"unknown scenario '{name_or_path}'; shipped: {', '.join(SCENARIOS)} "
         "(or give the path of a scenario .toml file)"

@@ -7,7 +7,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -17,11 +17,20 @@ from hybridctl.plant.base import Plant
 from hybridctl.plant.sensors import ForceSensor
 from hybridctl.result import SimulationResult
 from hybridctl.simulation import Hardware, SimulationOptions, simulate
-from hybridctl.world.components import world_run
-from hybridctl.world.sign import tool_sides
-from hybridctl.world.spec import World
+
+if TYPE_CHECKING:
+    from hybridctl.world.spec import World
 
 __all__ = ["Claim", "Scenario"]
+
+
+def _nominal_world() -> World:
+    """The idealised world; :mod:`hybridctl.world` (pydantic, the world's specs: 0.1 s) is
+    imported only for a run given a world."""
+    from hybridctl.world.spec import World
+
+    return World.preset("nominal")
+
 
 logger = logging.getLogger(__name__)
 
@@ -107,7 +116,10 @@ class Scenario:
         plant, q0, hardware = self.plant, self.q0, Hardware(sensor=self.sensor)
         metadata: dict[str, Any] = {"scenario": self.name, "settings": self.settings}
         world = self.world if world is None else world
-        if world is not None and world != World.preset("nominal"):
+        if world is not None and world != _nominal_world():
+            from hybridctl.world.components import world_run
+            from hybridctl.world.sign import tool_sides
+
             setup = world_run(world, self.plant, self.q0, self.dt, folder, self.sides)
             if world.contact.model != "bilateral":
                 self._warn_of_pulls(setup.plant)

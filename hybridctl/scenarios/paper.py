@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import MISSING, fields
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -30,7 +30,9 @@ from hybridctl.plant import JointFriction, PaperDisturbance
 from hybridctl.references import PaperReference
 from hybridctl.result import SimulationResult
 from hybridctl.scenarios.base import Claim, Scenario
-from hybridctl.world.spec import World
+
+if TYPE_CHECKING:
+    from hybridctl.world.spec import World
 
 __all__ = [
     "PAPER_FRICTION",
@@ -135,7 +137,7 @@ def paper_scenario(
             "rank_loss_window": RANK_LOSS_WINDOW,
         },
         rank_loss_window=RANK_LOSS_WINDOW,
-        world=world if world is None or isinstance(world, World) else World.from_table(world),
+        world=_world(world),
     )
 
 
@@ -233,3 +235,12 @@ def paper_claims(result: SimulationResult) -> list[Claim]:
             f"{residual.skipped_rank_deficient} rank-loss steps left out",
         ),
     ]
+
+
+def _world(world: Mapping[str, Any] | World | None) -> World | None:
+    """A world given as a table (a scenario file's ``[world]``) made a :class:`World`."""
+    if world is None:
+        return None
+    from hybridctl.world.spec import World
+
+    return world if isinstance(world, World) else World.from_table(world)
