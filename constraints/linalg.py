@@ -24,8 +24,10 @@ def assign(target: np.ndarray, source: np.ndarray) -> None:
     dimensions; either may be a strided view).
 
     Compiled code writes arrays into arrays with this, not with slice assignment: numba's slice
-    assignment compiles an error path that formats both shapes as text, about 3 s of a first
-    run's compilation. Same cost per element once compiled.
+    assignment compiles an error path that formats both shapes as text, which took seconds of a
+    first run's compilation (``python benchmarks/profile_compilation.py`` lists it as
+    ``ol_raise_with_shape_context_cpu`` wherever one is left). Same cost per element once
+    compiled.
 
     Raises:
         ValueError: the shapes differ.
@@ -114,8 +116,8 @@ def solve(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     partial pivoting, then back substitution. A and B are left as they are.
 
     The compiled code solves with this rather than ``np.linalg.solve``, whose numba form compiles
-    LAPACK's calling code and an error path that formats shapes as text (about 3 s of a first
-    run's compilation); the same errors as ``np.linalg.solve`` are raised.
+    LAPACK's calling code and the same shape-formatting error path as slice assignment (see
+    :func:`assign`); the same errors as ``np.linalg.solve`` are raised.
 
     Raises:
         np.linalg.LinAlgError: A or B holds an inf or a NaN, or A is singular (a zero pivot).

@@ -85,7 +85,7 @@ def _run_and_report(scenario, args: argparse.Namespace) -> int:
 
 
 def _world(option: str | None) -> Any:
-    """The world ``--world`` names; None without the option (hybridctl.world, 0.1 s to import,
+    """The world ``--world`` names; None without the option (hybridctl.world, slow to import,
     is then not imported)."""
     if option is None:
         return None
@@ -395,10 +395,10 @@ def run() -> NoReturn:
     """The ``hybridctl`` script and ``python -m hybridctl``: :func:`main`, then the end of the
     process with its exit code, without the interpreter's teardown of every loaded module.
 
-    After a simulation that teardown takes 0.1–0.25 s, most of it freeing numba's compiled
-    code, and a finished command has no use for it. The exit handlers (``atexit``: temporary
-    folders, multiprocessing's and logging's clean-up) still run, and both output streams are
-    flushed, first.
+    That teardown frees every module and object one by one, which after a simulation is a
+    noticeable part of a short command's wall time, and a finished command has no use for it.
+    The exit handlers (``atexit``: temporary folders, multiprocessing's and logging's clean-up)
+    still run, and both output streams are flushed, first.
     """
     code = main()
     atexit._run_exitfuncs()

@@ -705,8 +705,8 @@ def _run_into(folder: OutputFolder, run: _Run) -> tuple[SimulationResult, list[C
         files += _write_all(scenario, result.decimated(run.log_every), claims, out, replay)
         folder.complete()
         return result, claims, files
-    # numba's start-up (its compilation target and scipy's BLAS, 0.35 s) is done once here, by
-    # one small cached kernel, so that the forked replay worker inherits it
+    # numba's start-up (its compilation target, scipy's BLAS) is done once here, by one small
+    # cached kernel, so that the forked replay worker inherits it instead of doing it again
     assign(np.zeros(1), np.zeros(1))
     context = multiprocessing.get_context("fork")
     go, results = context.Event(), context.Queue()

@@ -1,8 +1,8 @@
 """What a run of the paper's case loads before it simulates: nothing it does not use.
 
 ``hybridctl.world`` (pydantic and the world's specs), the scenario files' schema, matplotlib and
-meshcat cost 0.1–0.5 s each to import; the main process of ``hybridctl paper`` needs none of them
-(the figures and the replay are drawn by worker processes).
+meshcat are slow to import (``python -X importtime``); the main process of ``hybridctl paper``
+needs none of them (the figures and the replay are drawn by worker processes).
 """
 
 from __future__ import annotations

@@ -40,8 +40,9 @@ def _from_spec(path: str | Path, overrides: dict[str, Any]) -> Scenario:
 
 def __getattr__(name: str) -> Any:
     """``build_scenario`` and ``load_spec``, from :mod:`hybridctl.scenarios.spec`, imported on
-    first use (PEP 562): the scenario files' schema and :mod:`hybridctl.world` take 0.15 s to
-    import, which the paper's case does not need."""
+    first use (PEP 562): the scenario files' schema and :mod:`hybridctl.world` are slow to
+    import (``python -X importtime -c "import hybridctl.scenarios.spec"``), and the paper's
+    case does not need them."""
     if name in ("build_scenario", "load_spec"):
         from hybridctl.scenarios import spec
 

@@ -25,8 +25,8 @@ __all__ = ["Claim", "Scenario"]
 
 
 def _nominal_world() -> World:
-    """The idealised world; :mod:`hybridctl.world` (pydantic, the world's specs: 0.1 s) is
-    imported only for a run given a world."""
+    """The idealised world; :mod:`hybridctl.world` (pydantic, the world's specs, slow to
+    import) is imported only for a run given a world."""
     from hybridctl.world.spec import World
 
     return World.preset("nominal")

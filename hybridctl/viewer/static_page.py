@@ -11,8 +11,8 @@ properties, ``set_transform`` and ``set_animation`` replace, ``set_property`` ap
 :meth:`RecordedScene.page` is the page the server's ``static_html()`` gives for that tree:
 meshcat's viewer script inline, then each node's commands (object, properties, transform,
 animation), nodes depth-first from the root. Drawing this way needs no subprocess, no sockets
-and no round trip per command. Starting meshcat's server process for a replay cost 0.9 s of
-CPU on the project's two-core machine, a third of ``hybridctl paper``'s wall time.
+and no round trip per command: the server process a replay started before cost more CPU than
+the replay itself (``python benchmarks/bench_replay.py``).
 """
 
 from __future__ import annotations
