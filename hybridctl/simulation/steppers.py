@@ -16,6 +16,8 @@ to the sensor. It returns 0 or a status that :func:`hybridctl.simulate` turns in
 
 from __future__ import annotations
 
+import logging
+import threading
 from abc import ABC, abstractmethod
 from typing import Any
 
@@ -50,6 +52,8 @@ _NEEDS_CORRECTION = compiled_step.NEEDS_REFRESH | compiled_step.NEEDS_POSITION_C
 _EVENT_MASK = compiled_step.EVENT_MASK
 _FAILED = DIVERGED | LAW_NOT_FINITE
 
+logger = logging.getLogger(__name__)
+
 _NEWTON_STEPS = 3
 """Newton steps of the position correction before the projection takes over (as in
 :meth:`constraints.constraint.Constraint.correct_state`)."""
@@ -64,11 +68,33 @@ class _DirectCall:
     def __init__(self, owner: Any, name: str, dispatcher: Any) -> None:
         self._owner, self._name, self._dispatcher = owner, name, dispatcher
 
+    NOTICE_AFTER = 2.0
+    """Seconds after which a compilation still under way is announced, once per process (a
+    cached one loads in a fraction of a second)."""
+
+    _announced = False
+
     def __call__(self, *args: Any) -> Any:
         signature = tuple(numba.typeof(argument) for argument in args)
-        entry = self._dispatcher.compile(signature)
+        notice = threading.Timer(self.NOTICE_AFTER, self._announce)
+        notice.daemon = True
+        notice.start()
+        try:
+            entry = self._dispatcher.compile(signature)
+        finally:
+            notice.cancel()
         setattr(self._owner, self._name, entry)
         return entry(*args)
+
+    def _announce(self) -> None:
+        if _DirectCall._announced:
+            return
+        _DirectCall._announced = True
+        logger.warning(
+            "numba is compiling the simulation step for this controller and plant (%s): once, "
+            "about half a minute on the paper's case; it is cached on disk for the next runs",
+            self._dispatcher.py_func.__name__,
+        )
 
 
 class Stepper(ABC):
