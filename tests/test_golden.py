@@ -1,89 +1,38 @@
 """The one loop reproduces the golden traces of the two loops it replaced (tests/golden/).
 
 The traces were made from commit 410cca5 by ``tests/golden/make_goldens.py`` (its docstring says
-how); every signal must match at rtol = atol = 1e-12, the rank-loss flags exactly, the FNN's final
-W, c, b at the same tolerance, and the sampled-sensor divergence must stop the same way.
+how). Every signal must stay within :data:`golden.compare.TRACE_TOLERANCE` of its trace's peak
+(a bound chosen from the spread measured across CPUs, code generations and library versions,
+``tests/golden/spread.py``), the rank-loss flags exactly, the FNN's final W, c, b likewise, and
+the sampled-sensor divergence must stop at the same step. The last tests show that the bound
+still catches a real change: a gain moved by 1e-6 of its value, a force of the other sign.
 """
 
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
-import numpy as np
 import pytest
+from golden.compare import (
+    GOLDEN,
+    TRACE_TOLERANCE,
+    assert_matches,
+    golden_cases,
+    run,
+    shipped_scenario,
+    trace_deviations,
+)
 
 from hybridctl import Hardware, SimulationDiverged, SimulationOptions, simulate
 from hybridctl.plant import SampledForceSensor
-from hybridctl.scenarios import SCENARIO_FILES, build_scenario, get_scenario, load_spec
+from hybridctl.scenarios import get_scenario
 
-GOLDEN = Path(__file__).resolve().parent / "golden"
-
-from golden.make_goldens import (  # noqa: E402
-    PAPER_CONTROLLERS,
-    PAPER_T_END,
-    SHORT_SCENARIOS,
-    SHORT_T_END,
-    SIGNALS,
-    two_plane_spec,
-)
+CASES = dict(golden_cases())
 
 
-def _run(scenario, stepper):
-    return simulate(
-        scenario.plant, scenario.controller, scenario.q0, scenario.v0,
-        t_end=scenario.t_end, dt=scenario.dt, hardware=Hardware(sensor=scenario.sensor),
-        options=SimulationOptions(stepper=stepper),
-    )  # fmt: skip
-
-
-def _compare(result, controller, golden_name):
-    golden = np.load(GOLDEN / f"{golden_name}.npz")
-    for signal in SIGNALS:
-        expected, actual = golden[signal], getattr(result, signal)
-        if signal == "rank_deficient":
-            np.testing.assert_array_equal(actual, expected, err_msg=signal)
-        else:
-            np.testing.assert_allclose(actual, expected, rtol=1e-12, atol=1e-12, err_msg=signal)
-    if "fnn_W" in golden.files:
-        state = controller.state
-        for name in ("W", "c", "b"):
-            np.testing.assert_allclose(
-                getattr(state, name), golden[f"fnn_{name}"], rtol=1e-12, atol=1e-12, err_msg=name
-            )
-
-
-@pytest.mark.parametrize("stepper", ["compiled", "object"])
-@pytest.mark.parametrize("controller", PAPER_CONTROLLERS)
-def test_paper_case_matches_both_old_loops(controller, stepper):
-    scenario = get_scenario("paper", controller=controller, t_end=PAPER_T_END)
-    result = _run(scenario, stepper)
-    for path in ("generic", "compiled"):
-        _compare(result, scenario.controller, f"paper-{controller}-{path}")
-
-
-def _as_recorded(spec):
-    """The spec with its [reference] force negated: the traces were recorded when ``force`` was
-    λ_d itself (a surface that pulls the tool); today ``force`` is the surface's push and
-    λ_d = −force · sign φ(x(posture)) = −force on these surfaces, so −force gives the recorded λ_d
-    (the loop's arithmetic is what the goldens check, not the sign of the command); and the
-    reference sampled two samples past t_end, as it was then (today 0.25 s past, so that its
-    spline's clamped end does not bend q̇_d inside the run)."""
-    force = spec["reference"]["force"]
-    spec["reference"]["force"] = [-f for f in force] if isinstance(force, list) else -float(force)
-    spec["reference"]["end_margin"] = 2 * spec["reference"].get("sample_dt", 2e-3)  # as recorded
-    return spec
-
-
-@pytest.mark.parametrize("name", SHORT_SCENARIOS)
-def test_shipped_scenarios_match(name):
-    scenario = build_scenario(_as_recorded(load_spec(SCENARIO_FILES[name])), t_end=SHORT_T_END)
-    _compare(_run(scenario, "compiled"), scenario.controller, name)
-
-
-def test_two_planes_match():
-    scenario = build_scenario(_as_recorded(two_plane_spec()), t_end=SHORT_T_END)
-    _compare(_run(scenario, "compiled"), scenario.controller, "ur5-two-planes")
+@pytest.mark.parametrize("case", list(CASES))
+def test_golden_trace(case):
+    assert_matches(*CASES[case]())
 
 
 @pytest.mark.parametrize("stepper", ["compiled", "object"])
@@ -97,4 +46,24 @@ def test_sampled_sensor_divergence_is_the_same(stepper):
             options=SimulationOptions(stepper=stepper),
         )  # fmt: skip
     assert type(caught.value).__name__ == expected["type"]
-    assert (caught.value.time, caught.value.step) == (expected["time"], expected["step"])
+    assert caught.value.step == expected["step"]
+    assert caught.value.time == pytest.approx(expected["time"], rel=1e-12)
+
+
+def _worst(deviations):
+    return max(value for signal, value in deviations.items() if signal != "rank_deficient")
+
+
+@pytest.mark.parametrize("gain", ["k1", "gamma_w"])
+def test_a_gain_changed_by_a_millionth_is_caught(gain):
+    recorded = shipped_scenario("ur5-plane")
+    value = recorded.controller.gains.__dict__[gain]
+    changed = shipped_scenario("ur5-plane", **{gain: float(value) * (1.0 + 1e-6)})
+    worst = _worst(trace_deviations(run(changed), changed.controller, "ur5-plane"))
+    assert worst > 10.0 * TRACE_TOLERANCE, f"{gain} × (1 + 1e-6) moved the traces by {worst:.2e}"
+
+
+def test_a_force_of_the_other_sign_is_caught():
+    flipped = shipped_scenario("ur5-plane", force_sign=1.0)
+    worst = _worst(trace_deviations(run(flipped), flipped.controller, "ur5-plane"))
+    assert worst > 1e-3

@@ -6,9 +6,9 @@ These traces were produced from commit 410cca5 (the last commit with two closed 
     PYTHONPATH=<checkout of 410cca5> python tests/golden/make_goldens.py tests/golden
 
 which writes one ``.npz`` per case into the folder given. ``tests/test_golden.py`` checks that
-today's loop reproduces every trace at rtol = atol = 1e-12 (rank-loss flags and the FNN's final
-W, c, b included), and that the sampled-sensor divergence stops with the same exception, time and
-step. The cases:
+today's loop reproduces every trace within ``golden.compare.TRACE_TOLERANCE`` of its peak
+(rank-loss flags exactly, the FNN's final W, c, b included), and that the sampled-sensor
+divergence stops with the same exception at the same step. The cases:
 
 - the paper's case (0.8 s) with fnn-smc, fnn-smc-bl, smc and computed-torque, on the old
   object-by-object loop (``generic``) and on the old compiled loop (``compiled``; computed-torque
