@@ -22,6 +22,10 @@ default gains unless a row says otherwise.
   RMS error that scales as 1/K_I is the integral lagging the disturbance.
 - **Goal 4** (``--matrix``): tool max [mm], force RMS [N] and time out of contact [s] of each
   run, or why it stopped (the divergence message's cause).
+- **Issue 21** (``--goals 21 --t-end 10``): the sampled-data law ``fnn-smc-sampled``, its
+  ablation ``smc-sampled`` and the task-space laws on every shipped surface case in the
+  realistic world, t ≥ 1 s: 0 s out of contact, tool RMS ≤ 0.4 mm, force RMS ≤ 0.05 N
+  (``hybridctl compare NAME --world realistic --t-end 10``).
 """
 
 from __future__ import annotations
@@ -214,6 +218,33 @@ def matrix(t_end: float, cases: Sequence[str], worlds: Sequence[str]) -> str:
     return "\n\n".join(blocks)
 
 
+ISSUE_21_LAWS = ("fnn-smc-sampled", "smc-sampled", "hybrid-rc", "parallel-cs", "impedance")
+"""The laws of issue 21's table: the sampled-data law, its ablation and the field's."""
+
+
+def issue_21(t_end: float) -> str:
+    """Issue 21's goals on each surface case of the realistic world (the paper's case needs its
+    bilateral groove, issue 22's world)."""
+    lines = []
+    for case in CASES[:3]:
+        for row in _rows(case, "realistic", t_end, ISSUE_21_LAWS):
+            if row.stopped is not None:
+                lines.append([case, row.controller, stop_reason(row.stopped), "", "", "no"])
+                continue
+            m = row.metrics
+            meets = (
+                m["out_of_contact"] == 0.0
+                and m["tool_error_rms"] <= 0.4
+                and m["force_error_rms"] <= 0.05
+            )
+            lines.append([case, row.controller, f"{m['tool_error_rms']:.3g}",
+                          f"{m['force_error_rms']:.3g}", f"{m['out_of_contact']:.3g}",
+                          _mark(meets)])  # fmt: skip
+    headings = ["case", "controller", "tool RMS [mm]", "force RMS [N]", "out of contact [s]",
+                "0 s, ≤ 0.4 mm, ≤ 0.05 N"]  # fmt: skip
+    return f"### Issue 21: realistic world, t ∈ [1, {t_end:g}] s\n\n" + _table(headings, lines)
+
+
 KI_SWEEP = (1875.0, 3750.0, 7500.0, 12000.0)
 """K_I [1/s] of the goal-1 sweep (goal ``1k``)."""
 
@@ -247,14 +278,16 @@ def main() -> None:
     parser.add_argument("--cases", default=",".join(CASES), help="cases of the matrix")
     parser.add_argument("--worlds", default=",".join(WORLDS), help="worlds of the matrix")
     parser.add_argument(
-        "--goals", default="1,1k,2,3", help="which goals' tables (without --matrix): 1, 1k, 2, 3"
+        "--goals",
+        default="1,1k,2,3",
+        help="which goals' tables (without --matrix): 1, 1k, 2, 3, 21",
     )
     args = parser.parse_args()
     logging.basicConfig(level=logging.ERROR, format="%(levelname)s %(name)s: %(message)s")
     if args.matrix:
         print(matrix(args.t_end, args.cases.split(","), args.worlds.split(",")))
         return
-    tables = {"1": goal_1, "1k": goal_1_sweep, "2": goal_2, "3": goal_3}
+    tables = {"1": goal_1, "1k": goal_1_sweep, "2": goal_2, "3": goal_3, "21": issue_21}
     for goal in args.goals.split(","):
         print(tables[goal](args.t_end), end="\n\n", flush=True)
 

@@ -97,6 +97,9 @@ class LawInputs(NamedTuple):
     """ẋ_d (3,) [m/s]; NaN likewise."""
     xddot_desired: np.ndarray
     """ẍ_d (3,) [m/s²]; NaN likewise."""
+    phi: np.ndarray
+    """Its Φ(q) at the measured state (m,) (where the model puts the measured tool relative to
+    its surfaces)."""
 
 
 class PlantInputs(NamedTuple):

@@ -101,6 +101,12 @@ class Reference(ABC):
             *no_task_space(len(samples)),
         )
 
+    @property
+    def horizon(self) -> float:
+        """The time up to which the reference is defined [s] (``inf``: a closed form, defined
+        for every t)."""
+        return math.inf
+
     def describe(self) -> dict[str, Any]:
         """A JSON-serialisable description."""
         return {"kind": type(self).__name__}

@@ -24,6 +24,7 @@ from hybridctl.controllers import (
     FNNSMCGains,
 )
 from hybridctl.controllers.fnn_smc_pi import FNNSlidingModePIController, FNNSMCPIGains
+from hybridctl.controllers.fnn_smc_sampled import SampledSMCController, SampledSMCGains
 from hybridctl.controllers.hybrid_position_force import HybridPositionForceController
 from hybridctl.controllers.impedance import ImpedanceController
 from hybridctl.controllers.parallel_force import ParallelForceController
@@ -112,6 +113,19 @@ CONTROLLERS: dict[str, ControllerEntry] = {
         FNNSlidingModePIController,
         "the paper's law with a filtered PI force loop on the measured force (boundary layer)",
         {"switching": "boundary-layer", "boundary_layer": 0.05},
+    ),
+    "fnn-smc-sampled": ControllerEntry(
+        SampledSMCGains,
+        lambda constraint, reference, gains: SampledSMCController(constraint, reference, gains),
+        "reduced-order FNN sliding mode for sampled data: nominal model, FNN on (q_a, q̇_a), "
+        "force channel that keeps contact",
+    ),
+    "smc-sampled": ControllerEntry(
+        SampledSMCGains,
+        lambda constraint, reference, gains: SampledSMCController(
+            constraint, reference, gains, use_fnn=False
+        ),
+        "fnn-smc-sampled without its FNN (the ablation)",
     ),
     "hybrid-rc": ControllerEntry(
         TaskSpaceGains,

@@ -250,6 +250,12 @@ class TaskSpaceReference(Reference):
             self._limited_ik = LimitedPointIK(constraint.robot, constraint.frame, constraint.offset)
         return tuple(self._limited_ik.solve(q, target, posture))  # type: ignore[return-value]
 
+    @property
+    def horizon(self) -> float:
+        """The last time of the sampled path [s] (t_end + end_margin): beyond it the splines
+        hold their clamped end."""
+        return float(self.times[-1])
+
     def at(self, t: float) -> ReferenceSample:
         t_clamped = min(max(t, 0.0), float(self.times[-1]))
         index = min(int(t_clamped / self._step), len(self._coefficients) - 1)

@@ -857,6 +857,14 @@ class Robot:
             )
         return self._q_of_v[indices].astype(np.int64), self._continuous_of_v[indices].copy()
 
+    @property
+    def effort_limits(self) -> np.ndarray:
+        """Each joint's effort limit from the URDF (nv,) [N·m or N]; ``inf`` where the URDF
+        gives none (no effort, or an effort ≤ 0)."""
+        effort = np.array(self._model.effortLimit, dtype=float)
+        effort[~(np.isfinite(effort) & (effort > 0.0))] = np.inf
+        return effort
+
     # ---------------------------------------------------------------------- joint coordinates
     @property
     def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:

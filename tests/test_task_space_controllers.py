@@ -77,7 +77,7 @@ def _hand_state(seed=1, nv=6):
         point_jacobian=Jx, point_bias=rng.normal(size=3), normals=normal,
         q_desired=q + 0.01 * rng.normal(size=nv), v_desired=v + 0.1 * rng.normal(size=nv),
         x_desired=rng.normal(size=3), xdot_desired=rng.normal(size=3),
-        xddot_desired=rng.normal(size=3),
+        xddot_desired=rng.normal(size=3), phi=np.array([1e-4]),
     )  # fmt: skip
 
 

@@ -97,7 +97,13 @@ class Controller(ABC):
         """Return to the initial adaptive state (every run starts here)."""
 
     def prepare_run(  # noqa: B027 - a law without run-sized gains has nothing to prepare
-        self, *, dt: float, control_period: int, sensor: Any, timing: Any = None
+        self,
+        *,
+        dt: float,
+        control_period: int,
+        sensor: Any,
+        timing: Any = None,
+        contact: Any = None,
     ) -> None:
         """Size the gains that depend on the run, before its first step (the default: none).
 
@@ -111,6 +117,8 @@ class Controller(ABC):
             control_period: T_c in simulation steps (T_c = ``control_period`` · dt [s]).
             sensor: the run's force sensor.
             timing: the run's :class:`~hybridctl.simulation.timing.ControlTiming`.
+            contact: the plant's :class:`~hybridctl.plant.base.ContactDescription` (None: a
+                rigid bilateral constraint).
         """
 
     def compiled_law(self) -> CompiledLaw | None:
@@ -166,6 +174,7 @@ class Controller(ABC):
             unknown if reference.x is None else reference.x,
             unknown if reference.xdot is None else reference.xdot,
             unknown if reference.xddot is None else reference.xddot,
+            terms.phi,
         )
 
     def command_from(

@@ -60,6 +60,7 @@ __all__ = [
     "ForceLoopMemory",
     "force_loop_correction",
     "force_loop_fields",
+    "force_loop_update",
 ]
 
 
@@ -112,11 +113,12 @@ class ForceLoopMemory(NamedTuple):
 
 
 @njit(cache=True)
-def force_loop_correction(
-    law: ForceLoopLaw, memory: ForceLoopMemory, error: np.ndarray, t: float
+def force_loop_update(
+    law: ForceLoopLaw, memory: ForceLoopMemory, error: np.ndarray, t: float, integrate: bool
 ) -> np.ndarray:
-    """u = K_P e_f + I (m,) [N] after the update of e_f and I at time t [s] with the measured
-    error e = λ_meas − λ_d (m,) [N] (the module docstring); the law asks for λ_d − u."""
+    """u = K_P e_f + I (m,) [N] after the update of e_f and, where ``integrate``, of I at time
+    t [s] with the measured error e = λ_meas − λ_d (m,) [N] (the module docstring; a frozen
+    integral keeps its value: conditional integration)."""
     clock = memory.clock
     started = clock[1] > 0.0
     h = max(t - clock[0], 0.0) if started else 0.0
@@ -126,12 +128,22 @@ def force_loop_correction(
     u = np.empty(error.shape[0])
     for j in range(error.shape[0]):
         memory.filtered[j] += alpha * (error[j] - memory.filtered[j])
-        integral = memory.integral[j] + law.k_i[j] * h * memory.filtered[j]
-        memory.integral[j] = min(limit, max(-limit, integral))
+        if integrate:
+            integral = memory.integral[j] + law.k_i[j] * h * memory.filtered[j]
+            memory.integral[j] = min(limit, max(-limit, integral))
         u[j] = law.k_p[j] * memory.filtered[j] + memory.integral[j]
     clock[0] = t
     clock[1] = 1.0
     return u
+
+
+@njit(cache=True)
+def force_loop_correction(
+    law: ForceLoopLaw, memory: ForceLoopMemory, error: np.ndarray, t: float
+) -> np.ndarray:
+    """u = K_P e_f + I (m,) [N] after the update of e_f and I at time t [s] with the measured
+    error e = λ_meas − λ_d (m,) [N] (the module docstring); the law asks for λ_d − u."""
+    return force_loop_update(law, memory, error, t, True)
 
 
 @dataclass(frozen=True)

@@ -456,10 +456,17 @@ class SizedForRun:
     _force: Any
 
     def prepare_run(
-        self, *, dt: float, control_period: int, sensor: Any, timing: Any = None
+        self,
+        *,
+        dt: float,
+        control_period: int,
+        sensor: Any,
+        timing: Any = None,
+        contact: Any = None,
     ) -> None:
         """The gains left at None sized for this run's T_c and force-loop delay
-        (:func:`size_for_run`); the compiled record follows."""
+        (:func:`size_for_run`, on the rigid model of the contact); the compiled record
+        follows."""
         self.gains, self._sized_for = size_for_run(
             self.gains,
             self._given_gains,

@@ -22,7 +22,14 @@ from hybridctl.kernels import PlantInputs
 from hybridctl.plant.disturbance import NoDisturbance
 from hybridctl.plant.friction import FrictionParameters, JointFriction
 
-__all__ = ["BILATERAL", "CompiledPlant", "OneSided", "Plant", "PlantEvaluation"]
+__all__ = [
+    "BILATERAL",
+    "CompiledPlant",
+    "ContactDescription",
+    "OneSided",
+    "Plant",
+    "PlantEvaluation",
+]
 
 
 class OneSided(NamedTuple):
@@ -38,6 +45,32 @@ class OneSided(NamedTuple):
 
 BILATERAL = OneSided(False, 0.0, 1.0)
 """The correction of a bilateral constraint."""
+
+
+class ContactDescription(NamedTuple):
+    """What a plant's contact is along the normal, as a law that sizes its force loop on the
+    contact that is simulated reads it (:mod:`hybridctl.controllers.contact_stability`)."""
+
+    push_sign: np.ndarray
+    """Per constraint (m,): the sign of λ that is a push where the contact only pushes (−s, s the
+    tool's side), 0 where it holds both ways."""
+    stiffness: float
+    """k along the normal [N/m]; ``inf`` for a rigid contact."""
+    damping: float
+    """c along the normal [N·s/m] (0 for a rigid contact)."""
+
+    @property
+    def one_sided(self) -> bool:
+        """Whether some constraint only pushes."""
+        return bool(np.any(self.push_sign != 0.0))
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-serialisable."""
+        return {
+            "push_sign": self.push_sign.tolist(),
+            "stiffness": self.stiffness,
+            "damping": self.damping,
+        }
 
 
 class CompiledPlant(NamedTuple):
@@ -102,6 +135,10 @@ class Plant(ABC):
         self.robot = constraint.robot
         self.friction = JointFriction() if friction is None else friction
         self.disturbance = NoDisturbance(self.robot.nv) if disturbance is None else disturbance
+
+    def contact_description(self) -> ContactDescription:
+        """The contact along the normal: rigid and bilateral (the default)."""
+        return ContactDescription(np.zeros(self.constraint.m), float("inf"), 0.0)
 
     def compiled_plant(self) -> CompiledPlant | None:
         """The plant's compiled form, or None where it has none (a friction that is not a

@@ -19,7 +19,7 @@ from constraints.linalg import mv
 from hybridctl.controllers.base import Command
 from hybridctl.exceptions import InvalidParameterError
 from hybridctl.kernels import PlantInputs, register_plant
-from hybridctl.plant.base import CompiledPlant, Plant, PlantEvaluation
+from hybridctl.plant.base import CompiledPlant, ContactDescription, Plant, PlantEvaluation
 from hybridctl.plant.friction import JointFriction
 
 __all__ = ["CompliantDynamics", "CompliantPlant", "compliant_response"]
@@ -104,6 +104,13 @@ class CompliantPlant(Plant):
         inputs, sigma_min, rank_deficient = self.plant_inputs(t, q, v, command, lam_measured)
         response = compliant_response(CompliantDynamics(self.stiffness, self.damping), inputs)
         return self.evaluation(inputs, response, sigma_min, rank_deficient)
+
+    def contact_description(self) -> ContactDescription:
+        """Compliant both ways: the stiffest constraint's k and the least damped one's c."""
+        m = self.constraint.m
+        return ContactDescription(
+            np.zeros(m), float(self.stiffness.max()), float(self.damping.min())
+        )
 
     def describe(self) -> dict[str, Any]:
         return {

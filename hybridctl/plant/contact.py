@@ -67,7 +67,13 @@ from constraints.linalg import (
 from hybridctl.controllers.base import Command
 from hybridctl.exceptions import InvalidParameterError
 from hybridctl.kernels import PlantInputs, constrained_dynamics, register_plant
-from hybridctl.plant.base import CompiledPlant, OneSided, Plant, PlantEvaluation
+from hybridctl.plant.base import (
+    CompiledPlant,
+    ContactDescription,
+    OneSided,
+    Plant,
+    PlantEvaluation,
+)
 from hybridctl.plant.friction import JointFriction
 
 __all__ = [
@@ -317,6 +323,12 @@ class ContactPlant(Plant):
     def rigid(self) -> bool:
         """Whether the contact is rigid (its state is corrected after each step)."""
         return self.law.rigid
+
+    def contact_description(self) -> ContactDescription:
+        """One-sided: a push is λ of sign −s; the law's k and c (k = ∞ where rigid)."""
+        law = self.law
+        stiffness = float("inf") if law.rigid else law.stiffness
+        return ContactDescription(np.array([-self.side]), stiffness, law.damping)
 
     def _dynamics(self) -> ContactDynamics:
         law = self.law

@@ -60,7 +60,7 @@ import numpy as np
 
 from constraints import Constraint, SurfaceConstraint
 from hybridctl.controllers.base import Command
-from hybridctl.plant.base import Plant, PlantEvaluation
+from hybridctl.plant.base import ContactDescription, Plant, PlantEvaluation
 from hybridctl.plant.friction import JointFriction
 from hybridctl.plant.mujoco_model import (
     ContactGeoms,
@@ -382,6 +382,14 @@ class MujocoPlant(Plant):
         """How many times MuJoCo found a non-finite or huge qpos, qvel, qacc or ctrl in ``data``
         (it then resets the state, or zeroes the controls, so a run must stop there)."""
         return int(sum(data.warning[int(w)].number for w in _BAD_STATE_WARNINGS))
+
+    def contact_description(self) -> ContactDescription:
+        """One-sided on every surface (MuJoCo's contact only pushes): a push is λ of sign −s,
+        s = +1 where the solid is on φ < 0; MuJoCo's soft constraint is far stiffer than the
+        force loop's bandwidth, so it counts as rigid (k = ∞)."""
+        sides = self.mjcf_options.sides(self.constraint.m)
+        push = np.array([-1.0 if side == "negative" else 1.0 for side in sides])
+        return ContactDescription(push, float("inf"), 0.0)
 
     def describe(self) -> dict[str, Any]:
         return {

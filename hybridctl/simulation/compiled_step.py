@@ -469,6 +469,7 @@ def advance(run: Any, k: int, last: bool) -> int:
             reference.x[k],
             reference.xdot[k],
             reference.xddot[k],
+            control.phi,
         )
         tau0, T, finite = law_command(_borrowed(run.law), _borrowed(run.memory), inputs)
         if not finite:

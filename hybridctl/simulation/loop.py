@@ -223,7 +223,13 @@ def simulate(
         actuators,
         Encoders() if encoders is None else encoders,
     )
-    controller.prepare_run(dt=dt, control_period=period, sensor=sensor, timing=timing)
+    controller.prepare_run(
+        dt=dt,
+        control_period=period,
+        sensor=sensor,
+        timing=timing,
+        contact=plant.contact_description(),
+    )
     check_run_gains(setup)  # control period and force loop vs the sensor's delay (warnings)
     chosen = _stepper(setup, log, n, options.stepper)
     show = progress if progress is not None else (n >= 20_000 and sys.stderr.isatty())

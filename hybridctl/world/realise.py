@@ -84,12 +84,8 @@ def _torque_limit(world: World, robot: robots.Robot) -> np.ndarray | None:
     if limit is None:
         return None
     if limit == "urdf":
-        effort = np.array(robot.model.effortLimit, dtype=float)
-        missing = [
-            robot.velocity_joint_names[i]
-            for i in range(robot.nv)
-            if not (np.isfinite(effort[i]) and effort[i] > 0.0)
-        ]
+        effort = robot.effort_limits
+        missing = [robot.velocity_joint_names[i] for i in range(robot.nv) if np.isinf(effort[i])]
         if missing:
             raise WorldError(
                 "world.actuators.torque_limit",

@@ -1,0 +1,133 @@
+r"""The force channel of a law that closes its force loop through the measurement and keeps contact.
+
+What a law asks of the constraint force, λ_c (m,) [N] in eq. (1)'s sign (the surface acts on the
+tool with −λ∇φ; the law's torque carries J_Φᵀ λ_c). It is built on the filtered PI loop of
+:mod:`hybridctl.controllers.force_loop` and adds what a one-sided contact needs:
+
+- **Pre-load.** On a one-sided contact the push is λ of sign s_p = −s (s the tool's side,
+  :mod:`hybridctl.world.sign`); the reference is clipped so that it never asks for less push
+  than the pre-load P [N]: λ_ref = s_p max(s_p λ_d, P).
+- **Contact, read from the measurement.** The tool is taken to touch while the measured push
+  s_p λ_meas exceeds the threshold ε [N] (above the sensor's noise); a two-sided contact
+  (s_p = 0) always touches.
+- **In contact**, with e = λ_meas − λ_ref, u = K_P e_f + I (the PI of
+  :func:`~hybridctl.controllers.force_loop.force_loop_update`, the integral clamped to ±I_max)
+  and φ̇ = J_Φ v the normal velocity,
+
+  .. math:: λ_c = λ_{ref} − u − m_n k_{d,n} \dot φ, \qquad m_n = (J_Φ \hat M^{-1} J_Φ^T)^{-1},
+
+  the last term an active normal damping D_n = m_n k_d,n [N·s/m] (rate k_d,n [1/s]).
+- **Out of contact** the measurement carries nothing: the force error stops driving the
+  integral (conditional integration), and the law adds a servo of the normal velocity to an
+  approach at v_a [m/s] toward the surface, e_v = φ̇ − s_p v_a:
+
+  .. math::
+
+      λ_c = λ_{ref} − u − m_n k_n e_v, \qquad \dot I = m_n \tfrac{k_n^2}{4} e_v ,
+
+  which, with the inverse dynamics that cancels the arm's own normal acceleration, gives
+  ë_v + k_n ė_v + (k_n²/4) e_v = 0 under a constant normal disturbance: a critically damped
+  approach however large the normal force the model misses (a gravity error that lifts the tool
+  is what makes it leave). The integral is the one state that estimates that missing force in
+  both phases: the approach starts from the value contact left and hands its value back at
+  re-entry, so λ_c is continuous (bumpless).
+
+For a law whose inverse dynamics makes the plant's λ equal λ_c on the nominal model (the
+reduced-order law of :mod:`hybridctl.controllers.fnn_smc_sampled`), λ_ref is also the model's
+feed-forward: the gravity share of the normal force is in the model term, not in the integral.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from constraints.linalg import mm, mv, solve
+from hybridctl.controllers.force_loop import ForceLoopLaw, ForceLoopMemory, force_loop_update
+
+__all__ = ["ForceChannelLaw", "ForceChannelMemory", "force_channel_command"]
+
+
+class ForceChannelLaw(NamedTuple):
+    """The force channel's settings, as compiled code reads them."""
+
+    loop: ForceLoopLaw
+    """The PI on the measured force."""
+    push_sign: np.ndarray
+    """s_p per constraint (m,): the sign of λ that is a push where the contact is one-sided
+    (±1), 0 where it is two-sided."""
+    preload: float
+    """P, the smallest push asked for on a one-sided contact [N]."""
+    threshold: float
+    """ε, the measured push above which the tool touches [N]."""
+    damping_rate: float
+    """k_d,n of the active normal damping in contact [1/s] (D_n = m_n k_d,n)."""
+    approach_rate: float
+    """k_n of the approach servo out of contact [1/s]."""
+    approach_speed: float
+    """v_a, the approach speed toward the surface out of contact [m/s]."""
+
+
+class ForceChannelMemory(NamedTuple):
+    """The channel's state: the PI's, and whether the last call saw contact."""
+
+    loop: ForceLoopMemory
+    contact: np.ndarray
+    """(1,): 1.0 where the last call saw contact, else 0.0."""
+
+    @classmethod
+    def zeros(cls, m: int) -> ForceChannelMemory:
+        """The initial state of m constraints (taken as touching)."""
+        return cls(ForceLoopMemory.zeros(m), np.ones(1))
+
+    def reset(self) -> None:
+        """Back to the initial state, in place."""
+        self.loop.reset()
+        self.contact[0] = 1.0
+
+
+@njit(cache=True)
+def force_channel_command(
+    law: ForceChannelLaw,
+    memory: ForceChannelMemory,
+    lam_measured: np.ndarray,
+    lam_desired: np.ndarray,
+    J: np.ndarray,
+    M: np.ndarray,
+    v: np.ndarray,
+    t: float,
+) -> np.ndarray:
+    """λ_c (m,) [N] at time t [s] (the module docstring), from the measured and desired λ (m,),
+    the model's J_Φ (m, nv) and M (nv, nv), and the measured v (nv,); updates the state."""
+    m = lam_desired.shape[0]
+    s_p = law.push_sign
+    loop = memory.loop
+    h = max(t - loop.clock[0], 0.0) if loop.clock[1] > 0.0 else 0.0
+    reference = lam_desired.copy()
+    touching = True
+    for j in range(m):
+        if s_p[j] != 0.0:
+            reference[j] = s_p[j] * max(s_p[j] * lam_desired[j], law.preload)
+            if s_p[j] * lam_measured[j] <= law.threshold:
+                touching = False
+    u = force_loop_update(law.loop, loop, lam_measured - reference, t, touching)
+    mobility = mm(J, solve(M, J.T.copy()))
+    normal_velocity = mv(J, v)
+    if touching:
+        correction = solve(mobility, law.damping_rate * normal_velocity)
+    else:
+        for j in range(m):
+            normal_velocity[j] -= s_p[j] * law.approach_speed
+        push = solve(mobility, normal_velocity)
+        kappa = 0.25 * law.approach_rate * law.approach_rate
+        limit = law.loop.integral_limit
+        for j in range(m):
+            before = loop.integral[j]
+            loop.integral[j] = min(limit, max(-limit, before + h * kappa * push[j]))
+            u[j] += loop.integral[j] - before
+        correction = law.approach_rate * push
+    lam = reference - u - correction
+    memory.contact[0] = 1.0 if touching else 0.0
+    return lam
