@@ -22,9 +22,10 @@ from hybridctl.controllers import (
     Controller,
     FNNSlidingModeController,
     FNNSMCGains,
+    SampledSMCController,
+    SampledSMCGains,
 )
 from hybridctl.controllers.fnn_smc_pi import FNNSlidingModePIController, FNNSMCPIGains
-from hybridctl.controllers.fnn_smc_sampled import SampledSMCController, SampledSMCGains
 from hybridctl.controllers.hybrid_position_force import HybridPositionForceController
 from hybridctl.controllers.impedance import ImpedanceController
 from hybridctl.controllers.parallel_force import ParallelForceController

@@ -325,12 +325,13 @@ def world_claims(
             ("max max(0, −s φ), " if unilateral else "max |Φ(q)|, ") + note,
         ),
         Claim(
-            "time out of contact",
+            "time out of contact" if unilateral else "time pulling",
             "—",
-            metrics.time_out_of_contact,
+            metrics.time_out_of_contact if unilateral else metrics.time_pulling,
             "s",
             None,
-            ("the tool off the surface, " if unilateral else "the surface pulling, ") + note,
+            ("the tool off the surface, " if unilateral else "the bilateral surface pulling, ")
+            + note,
         ),
         Claim(
             "impacts",

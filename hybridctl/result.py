@@ -13,7 +13,7 @@ import numpy as np
 import robots
 from constraints import Constraint, Surface, SurfaceConstraint
 
-__all__ = ["DynamicsResidual", "SimulationResult", "WorldMetrics", "carried_onto"]
+__all__ = ["PULL_TOLERANCE", "DynamicsResidual", "SimulationResult", "WorldMetrics", "carried_onto"]
 
 ARRAYS = (
     "t",
@@ -58,6 +58,11 @@ class DynamicsResidual(NamedTuple):
         return bool(np.isfinite(self.relative) and self.relative <= tolerance)
 
 
+PULL_TOLERANCE = 1e-6
+"""A bilateral surface's pull [N] below which it is rounding, not a pull (the solve's λ at a
+state of zero push is ±1e-10 N)."""
+
+
 class WorldMetrics(NamedTuple):
     """A run measured in the world its plant simulated (:meth:`SimulationResult.world_metrics`).
 
@@ -82,7 +87,9 @@ class WorldMetrics(NamedTuple):
     """What the contact model bounds: :attr:`penetration` for a unilateral or compliant
     contact, :attr:`phi_max` for a bilateral one [m]."""
     time_out_of_contact: float
-    """[s] (:meth:`SimulationResult.out_of_contact`)."""
+    """[s] (:meth:`SimulationResult.out_of_contact`; 0 on a bilateral contact)."""
+    time_pulling: float
+    """[s] (:meth:`SimulationResult.pulling`; 0 on a one-sided contact)."""
     impacts: int
     """Entries into contact after a free phase (:meth:`SimulationResult.impacts`)."""
     peak_torque_ratio: float
@@ -558,21 +565,32 @@ class SimulationResult:
         return self.penetration(t_from)
 
     def out_of_contact(self, t_from: float = 0.0) -> np.ndarray:
-        """Mask (N,) of the samples at t ≥ t_from where the surfaces do not push the tool: out
-        of contact (``in_contact`` False) for a unilateral or compliant contact; for a
-        bilateral one, where some surface pulls or exerts nothing (−s λ_i ≤ 0: a real surface
-        would have let go)."""
+        """Mask (N,) of the samples at t ≥ t_from where the tool is off a one-sided surface
+        (``in_contact`` False, a unilateral or compliant contact); all False on a bilateral
+        contact, which cannot let go (:meth:`pulling` says where it pulls)."""
         late = self.t >= t_from
         if self.contact_model == "bilateral":
-            pushing = np.all(-self.contact_sides() * self.lam > 0.0, axis=1)
-        else:
-            pushing = np.asarray(self.in_contact, dtype=bool)
-        return late & ~pushing
+            return np.zeros_like(late)
+        return late & ~np.asarray(self.in_contact, dtype=bool)
+
+    def pulling(self, t_from: float = 0.0) -> np.ndarray:
+        """Mask (N,) of the samples at t ≥ t_from where a bilateral surface pulls the tool
+        (−s λ_i < −:data:`PULL_TOLERANCE` for some i: a one-sided surface would have let go
+        there); all False on a one-sided contact."""
+        late = self.t >= t_from
+        if self.contact_model != "bilateral":
+            return np.zeros_like(late)
+        return late & np.any(-self.contact_sides() * self.lam < -PULL_TOLERANCE, axis=1)
 
     def time_out_of_contact(self, t_from: float = 0.0) -> float:
-        """Time over t ≥ t_from during which the surfaces do not push the tool [s]
+        """Time over t ≥ t_from during which the tool is off a one-sided surface [s]
         (:meth:`out_of_contact`, samples × dt)."""
         return float(np.count_nonzero(self.out_of_contact(t_from)) * self.dt)
+
+    def time_pulling(self, t_from: float = 0.0) -> float:
+        """Time over t ≥ t_from during which a bilateral surface pulls the tool [s]
+        (:meth:`pulling`, samples × dt)."""
+        return float(np.count_nonzero(self.pulling(t_from)) * self.dt)
 
     def impacts(self, t_from: float = 0.0) -> int:
         """Entries into contact after a free phase at t ≥ t_from (``in_contact`` going from
@@ -640,6 +658,7 @@ class SimulationResult:
             self.penetration(t_from),
             self.contact_violation(t_from),
             self.time_out_of_contact(t_from),
+            self.time_pulling(t_from),
             self.impacts(t_from),
             float(np.nanmax(ratios)) if np.isfinite(ratios).any() else float("nan"),
         )

@@ -29,3 +29,20 @@ def load_arm(name: str) -> robots.Robot:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20261214)
+
+
+@pytest.fixture(scope="session")
+def ur5_fnn_smc_file(tmp_path_factory):
+    """ur5-plane as a scenario file whose controller is the paper's law with the per-joint gains
+    the file shipped with before the sampled-data law (tests/golden/recorded_controllers.toml):
+    for tests of per-joint gain keys (lists, scales)."""
+    from golden.compare import RECORDED_CONTROLLERS
+
+    from hybridctl.scenarios import SCENARIO_FILES, load_spec
+    from hybridctl.studies.toml_text import dumps
+
+    spec = load_spec(SCENARIO_FILES["ur5-plane"])
+    spec["controller"] = dict(RECORDED_CONTROLLERS["ur5-plane"])
+    path = tmp_path_factory.mktemp("scenarios") / "ur5-plane.toml"
+    path.write_text(dumps(spec, "ur5-plane with the paper's law (tests)"))
+    return path

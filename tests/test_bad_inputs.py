@@ -30,6 +30,11 @@ from hybridctl.scenarios.schema import (
 )
 
 SPECS = {name: load_spec(path) for name, path in SCENARIO_FILES.items()}
+SPECS["ur5-plane fnn-smc"] = copy.deepcopy(SPECS["ur5-plane"]) | {
+    "controller": {"name": "fnn-smc", "k1": 20.0, "k_d": [40.0, 40.0, 20.0, 5.0, 5.0, 2.0],
+                   "switching": "boundary-layer"}
+}  # fmt: skip
+"""ur5-plane with the paper's law, whose keys some cases set."""
 
 
 def _changed(name: str, path: str, value: object) -> dict:
@@ -53,11 +58,15 @@ BAD_KEYS = [
      "[[constraint.surfaces]] #1 radius = 'big': expected a number, finite and > 0 [m]"),
     ("panda-sphere", "constraint.surfaces.0.radius", -0.3,
      "[[constraint.surfaces]] #1 radius = -0.3: expected a number, finite and > 0 [m]"),
-    ("ur5-plane", "controller.k_d.2", "x",
+    ("ur5-plane fnn-smc", "controller.k_d.2", "x",
      "controller.k_d[2] = 'x': expected a number (every joint) or one per joint, each finite "
      "and ≥ 0 [N·m·s/rad]"),
-    ("ur5-plane", "controller.k1", "20", "controller.k1 = '20': expected a number"),
-    ("ur5-plane", "controller.switching", "tanh",
+    ("ur5-plane fnn-smc", "controller.k1", "20", "controller.k1 = '20': expected a number"),
+    ("ur5-plane", "controller.omega", "20",
+     "controller.omega = '20': expected a finite number > 0 [1/s]"),
+    ("ur5-plane", "controller.surface_estimate", "guess",
+     "controller.surface_estimate = 'guess': expected one of 'contact', 'model'"),
+    ("ur5-plane fnn-smc", "controller.switching", "tanh",
      "controller.switching = 'tanh': expected one of 'sign', 'boundary-layer'"),
     ("ur5-plane", "simulation.t_end", "ten",
      "simulation.t_end = 'ten': expected a number, finite and > 0 [s]"),
@@ -133,7 +142,7 @@ def test_the_controller_keys_are_the_fields_of_the_registry_gains():
     for name, entry in registry.CONTROLLERS.items():
         table = controller_table(name, entry.gains)
         assert set(table.model_fields) == entry.keys | {"name"}
-    spec = _changed("ur5-plane", "controller.k_p", 400.0)  # a computed-torque gain on fnn-smc
+    spec = _changed("ur5-plane fnn-smc", "controller.k_p", 400.0)  # computed-torque's, on fnn-smc
     with pytest.raises(ScenarioKeyError, match=r"unknown key 'k_p' in \[controller\] \(fnn-smc\)"):
         validate_spec(spec)
     spec["controller"] = {"name": "computed-torque", "k_p": "400"}
@@ -156,7 +165,7 @@ def test_robot_dependent_sizes_are_checked_once_it_is_loaded():
 def test_the_shipped_scenarios_are_valid():
     for name, spec in SPECS.items():
         table = validate_spec(spec)
-        assert table.name == name and table.simulation.t_end >= table.simulation.dt
+        assert table.name == name.split()[0] and table.simulation.t_end >= table.simulation.dt
 
 
 # ------------------------------------------------------------------------------ Python API

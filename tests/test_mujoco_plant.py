@@ -43,6 +43,7 @@ import pytest
 pytest.importorskip("mujoco", reason="mujoco is not installed (pip install 'hybridctl[mujoco]')")
 
 import mujoco
+from golden.compare import RECORDED_CONTROLLERS
 
 import robots
 from constraints import JointSpaceConstraint, Plane, SurfaceConstraint
@@ -119,10 +120,11 @@ def paper_runs():
 
 
 def ur5_case(coulomb: float | None = None, t_end: float = 0.4):
-    """ur5-plane (its force a push), A_λ = 0, over t_end [s]; ``coulomb`` replaces the spec's
+    """ur5-plane (its force a push) with the paper's law at A_λ = 0 (the gains the file shipped
+    with, tests/golden/recorded_controllers.toml), over t_end [s]; ``coulomb`` replaces the spec's
     Coulomb friction when given."""
     spec = load_spec(SCENARIO_FILES["ur5-plane"])
-    spec["controller"]["A_lambda"] = 0.0
+    spec["controller"] = dict(RECORDED_CONTROLLERS["ur5-plane"], A_lambda=0.0)  # the paper's law
     if coulomb is not None:
         spec["plant"]["friction"] = {**spec["plant"]["friction"], "coulomb": coulomb}
     return build_scenario(spec, t_end=t_end)

@@ -136,8 +136,10 @@ def test_unreachable_path_names_the_point_and_the_time():
 
 
 def test_bad_gain_is_reported_with_its_section():
+    with pytest.raises(ScenarioError, match=r"^controller\.omega = -2\.0: expected"):
+        build_scenario(_spec(**{"controller.omega": -2.0}))
     with pytest.raises(ScenarioError, match=r"\[controller\].*k_d"):
-        build_scenario(_spec(**{"controller.k_d": [1.0, 2.0]}))
+        build_scenario(_spec(**{"controller.name": "fnn-smc", "controller.k_d": [1.0, 2.0]}))
 
 
 def test_scenario_file_runs_from_the_command_line(tmp_path):

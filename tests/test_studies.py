@@ -61,11 +61,12 @@ def test_an_unknown_key_path_is_refused_before_anything_runs_naming_the_path():
     assert "\n" not in str(caught.value)
 
 
-def test_a_value_of_the_wrong_type_is_refused_naming_the_path():
-    study = Study("bad", "ur5-plane", axes=(Axis("controller.k1", values=("fast",)),))
-    with pytest.raises(AxisError, match=r"^controller\.k1: expects a number .*'fast'"):
+def test_a_value_of_the_wrong_type_is_refused_naming_the_path(ur5_fnn_smc_file):
+    study = Study("bad", "ur5-plane", axes=(Axis("controller.omega", values=("fast",)),))
+    with pytest.raises(AxisError, match=r"^controller\.omega = 'fast': expected a finite number"):
         validate(study)
-    lists = Study("bad", "ur5-plane", axes=(Axis("controller.k_d", values=([1.0, 2.0],)),))
+    paper_law = str(ur5_fnn_smc_file)
+    lists = Study("bad", paper_law, axes=(Axis("controller.k_d", values=([1.0, 2.0],)),))
     with pytest.raises(AxisError, match=r"controller\.k_d: expects a list of 6 numbers"):
         validate(lists)
 
@@ -212,9 +213,12 @@ def test_a_diverging_trial_is_recorded_with_its_reason():
     assert all(math.isnan(outcome.row[m]) for m in METRICS)
 
 
-def test_a_trial_measures_its_metrics_and_claims():
+def test_a_trial_measures_its_metrics_and_claims(ur5_fnn_smc_file):
     study = Study(
-        "m", "ur5-plane", fixed=TINY_UR5, axes=(Axis("controller.k_d", values=(1.5,), scale=True),)
+        "m",
+        str(ur5_fnn_smc_file),
+        fixed=TINY_UR5,
+        axes=(Axis("controller.k_d", values=(1.5,), scale=True),),
     )
     (task,) = plan(study).tasks
     row = run_trial(task).row
@@ -341,10 +345,10 @@ def _run_handler(argv: list[str], capsys) -> str:
     return capsys.readouterr().err
 
 
-def test_the_tuned_scenario_is_a_scenario_file(tmp_path):
+def test_the_tuned_scenario_is_a_scenario_file(tmp_path, ur5_fnn_smc_file):
     from hybridctl.studies.tuning import _with_controller
 
-    spec = load_spec(SCENARIO_FILES["ur5-plane"])
+    spec = load_spec(ur5_fnn_smc_file)
     assert _with_controller(spec, "smc")["controller"]["k1"] == spec["controller"]["k1"]
     assert _with_controller(spec, "computed-torque")["controller"] == {"name": "computed-torque"}
     build_scenario(tomllib.loads(dumps(_with_controller(spec, "computed-torque"))), t_end=0.01)

@@ -165,8 +165,8 @@ aggregate = "worst"
 force_error_rms = 1.0
 tool_error_rms = 1000.0
 [tune.parameters]
-"controller.k1" = { low = 5.0, high = 50.0, log = true }
-"controller.k_d" = { low = 0.5, high = 2.0, log = true, scale = true }
+"controller.omega" = { low = 20.0, high = 60.0, log = true }
+"controller.gamma" = { low = 100.0, high = 2000.0, log = true }
 """
     )
     tuning = load_tuning(path)
@@ -187,7 +187,7 @@ tool_error_rms = 1000.0
     tuned = build_scenario(load_spec(second.best_scenario), t_end=0.01)
     assert tuned.name == "ur5-plane-tuned"
     gains = load_spec(second.best_scenario)["controller"]
-    assert gains["k1"] == pytest.approx(second.best_params["controller.k1"])
+    assert gains["omega"] == pytest.approx(second.best_params["controller.omega"])
 
 
 def test_the_study_command_runs_a_study_file_on_its_own_cluster(tmp_path, capsys):

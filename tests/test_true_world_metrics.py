@@ -110,7 +110,7 @@ def test_the_claims_table_and_figures_of_a_world_run_measure_the_true_world(
     )
     # the scenario's own row measures against the nominal table, 2 mm below the tool
     assert claims["tool-point error on the surface"].measured > 0.9 * OFFSET * 1e3
-    assert claims["time out of contact"].measured == 0.0
+    assert claims["time pulling"].measured == 0.0
     series = report.task_series(
         result, ur5.constraint, ur5.controller.reference, true=result.rebuild_constraint()
     )

@@ -4,6 +4,7 @@ from hybridctl.controllers.base import Command, CompiledLaw, Controller, Control
 from hybridctl.controllers.computed_torque import ComputedTorqueController
 from hybridctl.controllers.fnn_smc import FNNSlidingModeController, SlidingModeController
 from hybridctl.controllers.fnn_smc_pi import FNNSlidingModePIController, FNNSMCPIGains
+from hybridctl.controllers.fnn_smc_sampled import SampledSMCController, SampledSMCGains
 from hybridctl.controllers.force_loop import ForceLoopGains
 from hybridctl.controllers.gains import ComputedTorqueGains, FNNSMCGains
 from hybridctl.controllers.hybrid_position_force import HybridPositionForceController
@@ -28,6 +29,8 @@ __all__ = [
     "ImpedanceController",
     "OpenLoopController",
     "ParallelForceController",
+    "SampledSMCController",
+    "SampledSMCGains",
     "SlidingModeController",
     "TaskSpaceGains",
 ]

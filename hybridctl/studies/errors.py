@@ -25,4 +25,11 @@ class AxisError(StudyError):
 
     def __init__(self, path: str, message: str) -> None:
         self.path = path
-        super().__init__(f"{path}: {message}")
+        super().__init__(message if message.startswith(f"{path} = ") else f"{path}: {message}")
+
+    @classmethod
+    def not_built(cls, path: str, value: object, error: BaseException) -> AxisError:
+        """The error of a value the scenario does not build with: the scenario's own one-line
+        message where it names the path already, else ``path: = value: message``."""
+        text = " ".join(str(error).split())
+        return cls(path, text if text.startswith(f"{path} = ") else f"= {value!r}: {text}")

@@ -15,8 +15,10 @@ Every metric is computed over t ≥ t_from (the study's window) unless said othe
 ``phi_max``                   m         max \|Φ(q)\| (a bilateral contact) or the penetration (a
                                         unilateral one) over the whole run
 ``penetration``               m         max of max(0, −s φ), how far the tool went into a surface
-``out_of_contact``            s         time the surfaces do not push the tool (out of contact;
-                                        for a bilateral one, where it pulls)
+``out_of_contact``            s         time the tool is off a one-sided surface (0 on a
+                                        bilateral contact)
+``pulling``                   s         time a bilateral surface pulls the tool (0 on a one-sided
+                                        contact)
 ``impacts``                   -         entries into contact after a free phase
 ``torque_rms``                N·m       τ over joints and samples
 ``chattering``                (N·m)²    power of τ above :data:`CHATTER_CUTOFF` (its mean square
@@ -82,7 +84,8 @@ METRICS: dict[str, Metric] = {
     ),
     "phi_max": Metric("m", "max |Φ(q)| (bilateral) or penetration (unilateral) over the whole run"),
     "penetration": Metric("m", "max of max(0, −s φ) on the true surfaces"),
-    "out_of_contact": Metric("s", "time the surfaces do not push the tool"),
+    "out_of_contact": Metric("s", "time the tool is off a one-sided surface"),
+    "pulling": Metric("s", "time a bilateral surface pulls the tool"),
     "impacts": Metric("-", "entries into contact after a free phase"),
     "torque_rms": Metric("N·m", "RMS of τ over joints and samples"),
     "chattering": Metric("(N·m)²", f"power of τ above {CHATTER_CUTOFF:g} Hz, summed over joints"),
@@ -167,6 +170,7 @@ def comparison_metrics(
         "phi_max": result.contact_violation(0.0),
         "penetration": result.penetration(t_from),
         "out_of_contact": world.time_out_of_contact,
+        "pulling": world.time_pulling,
         "impacts": float(world.impacts),
         "torque_rms": _rms(tau.ravel()),
         "chattering": torque_power_above(tau, result.dt) if tau.size else float("nan"),

@@ -574,7 +574,7 @@ def validate(study: Study, base: BaseScenario | None = None) -> tuple[BaseScenar
             except AxisError:
                 raise
             except Exception as error:
-                raise AxisError(axis.path, f"= {value!r}: {_one_line(error)}") from None
+                raise AxisError.not_built(axis.path, value, error) from None
             if axis.path == "simulation.t_end":
                 durations.append(_duration(base, assignments))
     t_ends = durations

@@ -366,9 +366,7 @@ def validate_tuning(tuning: Tuning) -> tuple[BaseScenario, float, list[TrialSpec
             except AxisError:
                 raise
             except Exception as error:  # any failure to build names the parameter
-                raise AxisError(
-                    parameter.path, f"= {value!r}: {' '.join(str(error).split())}"
-                ) from None
+                raise AxisError.not_built(parameter.path, value, error) from None
     return base, t_from, expand(tuning.worlds, base)
 
 

@@ -9,6 +9,7 @@ exactly.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -23,6 +24,11 @@ from golden.make_goldens import (
     SIGNALS,
     two_plane_spec,
 )
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
 
 GOLDEN = Path(__file__).resolve().parent
 
@@ -114,14 +120,19 @@ def as_recorded(spec: dict, *, force_sign: float = -1.0) -> dict:
     return spec
 
 
+RECORDED_CONTROLLERS = tomllib.loads((GOLDEN / "recorded_controllers.toml").read_text())
+"""The shipped files' [controller] tables when the traces were recorded, by scenario."""
+
+
 def shipped_scenario(name: str, *, force_sign: float = -1.0, **controller: Any) -> Any:
-    """A shipped scenario (or ``ur5-two-planes``) as recorded (:func:`as_recorded`), its
-    [controller] table updated with ``controller``."""
+    """A shipped scenario (or ``ur5-two-planes``) as recorded (:func:`as_recorded`, the
+    controller of :data:`RECORDED_CONTROLLERS`), that table updated with ``controller``."""
     from hybridctl.scenarios import SCENARIO_FILES, build_scenario, load_spec
 
     spec = two_plane_spec() if name == "ur5-two-planes" else load_spec(SCENARIO_FILES[name])
     spec = as_recorded(spec, force_sign=force_sign)
-    spec["controller"] = dict(spec.get("controller", {})) | controller
+    recorded = RECORDED_CONTROLLERS["ur5-plane" if name == "ur5-two-planes" else name]
+    spec["controller"] = dict(recorded) | controller
     return build_scenario(spec, t_end=SHORT_T_END)
 
 
