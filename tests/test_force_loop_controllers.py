@@ -66,14 +66,14 @@ def test_the_kernel_converges_below_its_bound_and_diverges_above(delay, filter_t
 @pytest.mark.parametrize("period", [1e-4, 1e-3, 2e-3])
 @pytest.mark.parametrize("delay", [1, 2, 3])
 def test_the_sized_integral_gain_follows_the_control_period_and_the_delay(period, delay):
-    """K_I T_c = ¼ of the bound at (n, K_P): the same point of the bound at every rate, and the
-    loop's spectral radius below 1 (and below 0.9) there."""
-    from hybridctl.controllers.sizing import FORCE_LOOP_FRACTION, force_loop_integral_gain
+    """K_I T_c = ½ of the rigid bound at (n, K_P): the same point of the bound at every rate, and
+    the loop's spectral radius below 1 (and below 0.9) there."""
+    from hybridctl.controllers.sizing import RIGID_FRACTION, force_loop_integral_gain
     from hybridctl.controllers.stability import force_loop_bound
 
     k_i = force_loop_integral_gain(0.25, period, delay)
     bound = force_loop_bound(delay, "integral", k_p=0.25)
-    assert k_i * period == pytest.approx(FORCE_LOOP_FRACTION * bound, rel=1e-12)
+    assert k_i * period == pytest.approx(RIGID_FRACTION * bound, rel=1e-12)
     gains = ForceLoopGains(k_i_force=k_i)
     assert gains.radius(delay, period) < 0.9
     assert gains.check(delay, period) > gains.per_period(period)[1]
@@ -104,11 +104,11 @@ def test_a_run_sizes_the_left_gains_for_its_rate_and_delay_and_records_them(
     period = dt * control.period(dt)
     sensor = SampledForceSensor(0.0, 0.0, period=control.period(dt), latency=latency)
     law, result = _run_on(sensor, dt, control, name=name)
-    expected = force_loop_integral_gain(0.25, period, delay)
-    assert law.gains.k_i_force == pytest.approx(expected, rel=1e-12)
-    assert law.compiled_law().law.force.k_i[0] == pytest.approx(expected, rel=1e-12)
+    expected = force_loop_integral_gain(0.25, period, delay)  # a rigid contact: ½ of its bound
+    assert law.gains.k_i_force == pytest.approx(expected, rel=1e-9)
+    assert law.compiled_law().law.force.loop.k_i[0] == pytest.approx(expected, rel=1e-9)
     recorded = result.metadata["controller"]
-    assert recorded["gains"]["k_i_force"] == pytest.approx(expected, rel=1e-12)
+    assert recorded["gains"]["k_i_force"] == pytest.approx(expected, rel=1e-9)
     assert recorded["sized_for"]["loop_delay"] == delay
     assert recorded["sized_for"]["control_period_s"] == pytest.approx(period)
 
@@ -150,7 +150,8 @@ def _paper_gains(**changes):
 
 def test_fnn_smc_pi_is_the_sliding_mode_law_plus_the_force_pi():
     """τ = −k_d σ − k_r sat(σ/φ) + J_Φᵀ λ_r + Ŵᵀĥ with Ŵ = 0 at the start, σ = L(ė + k1 e),
-    λ_r = λ_d − K_P e (first call: no integral yet), T = 0."""
+    λ_r = λ_d − K_P e − m_n k_d,n J_Φ v (first call: no integral yet; the force channel's normal
+    damping on a two-sided contact), T = 0."""
     scenario = get_scenario("paper", t_end=0.1)
     constraint = scenario.constraint
     gains = _paper_gains(k_p_force=0.4)
@@ -166,7 +167,9 @@ def test_fnn_smc_pi_is_the_sliding_mode_law_plus_the_force_pi():
     J = constraint.jacobian(q)
     s = (v[0] - reference.v_a[0]) + 10.0 * (q[0] - reference.q_a[0])
     sigma = L[:, 0] * s
-    lam_r = reference.lam - 0.4 * (lam - reference.lam)
+    M = constraint.robot.mass_matrix(q)
+    damping = gains.damping_rate * (J @ v) / (J @ np.linalg.solve(M, J.T))[0]
+    lam_r = reference.lam - 0.4 * (lam - reference.lam) - damping
     expected = (
         -np.array([200.0, 80.0]) * sigma
         - np.array([20.0, 10.0]) * np.clip(sigma / 0.05, -1, 1)

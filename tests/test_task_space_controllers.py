@@ -81,6 +81,12 @@ def _hand_state(seed=1, nv=6):
     )  # fmt: skip
 
 
+def _normal_damping(s, g):
+    """The force channel's active normal damping m_n k_d,n φ̇ (m,) [N] (two-sided contact)."""
+    W = s["J"] @ np.linalg.solve(s["M"], s["J"].T)
+    return np.linalg.solve(W, g.damping_rate * (s["J"] @ s["v"]))
+
+
 def _textbook_torque(s, g, xddot, lam_command):
     """τ = M(J⁺(ẍ − J̇v) + (I − J⁺J) a_0) + h + J_Φᵀλ, in numpy."""
     Jx, M = s["point_jacobian"], s["M"]
@@ -104,7 +110,7 @@ def _textbook(name, s, g, u):
         S_p = np.eye(3) - np.outer(n_hat, n_hat)
         c = s["Jdot_v"] - N @ s["point_bias"]
         xddot = S_p @ (s["xddot_desired"] - k_d * e_dot - k_p * e) - n_plus @ c
-        return _textbook_torque(s, g, xddot, lam_d - u)
+        return _textbook_torque(s, g, xddot, lam_d - u - _normal_damping(s, g))
     x_shift = -(n_plus @ W @ u) / k_p  # x_F, and x_r − x_d of the impedance
     xddot = s["xddot_desired"] - k_d * e_dot - k_p * (e - x_shift)
     if name == "parallel-cs":
@@ -156,7 +162,8 @@ def test_on_a_rigid_contact_the_force_answers_the_command_one_for_one(name):
     lam = np.linalg.solve(J @ np.linalg.solve(M, J.T), J @ np.linalg.solve(M, tau - s["bias"]))
     lam += np.linalg.solve(J @ np.linalg.solve(M, J.T), s["Jdot_v"])
     u = g.k_p_force * (s["lam"] - s["lam_desired"])
-    np.testing.assert_allclose(lam, s["lam_desired"] - u, rtol=1e-8)
+    damping = _normal_damping(s, g) if name == "hybrid-rc" else 0.0
+    np.testing.assert_allclose(lam, s["lam_desired"] - u - damping, rtol=1e-8)
 
 
 # ------------------------------------------------------------------ object path = compiled

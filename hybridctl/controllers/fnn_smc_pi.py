@@ -9,12 +9,14 @@ force term by a filtered proportional–integral loop on the measured λ
 
 .. math::
 
-    λ_r = λ_d − K_{P,f}\, e_{λ,f} − K_{I,f} \textstyle\int e_{λ,f}\, dt, \qquad
-    τ = \hat W^T \hat h − k_d σ − k_r \operatorname{sw}(σ) + J_Φ^T λ_r .
+    λ_r = λ_{ref} − K_{P,f}\, e_{λ,f} − K_{I,f} \textstyle\int e_{λ,f}\, dt − m_n k_{d,n} \dot φ,
+    \qquad τ = \hat W^T \hat h − k_d σ − k_r \operatorname{sw}(σ) + J_Φ^T λ_r
 
-λ_r enters τ₀: the loop closes through the law's own state, not through the plant's solve
-(T = 0; ``A_lambda`` > 0 adds the paper's algebraic term back through T, which a sampled sensor
-only tolerates below 1).
+(the force channel of :mod:`hybridctl.controllers.force_channel`: a one-sided contact's
+pre-load in λ_ref, active normal damping, the integral frozen and an approach servo while the
+tool is off the surface). λ_r enters τ₀: the loop closes through the law's own state, not
+through the plant's solve (T = 0; ``A_lambda`` > 0 adds the paper's algebraic term back
+through T, which a sampled sensor only tolerates below 1).
 
 **Stability with a delay of N samples.** On a rigid contact the plant's λ answers J_Φᵀλ_r one
 for one (the (J_Φ M⁻¹ J_Φᵀ) factors cancel, :mod:`hybridctl.controllers.stability`), so
@@ -45,12 +47,13 @@ from hybridctl.controllers.fnn_smc import (
     SlidingModeLaw,
     sliding_mode_command,
 )
-from hybridctl.controllers.force_loop import (
-    ForceLoopGains,
-    ForceLoopLaw,
-    ForceLoopMemory,
-    force_loop_correction,
+from hybridctl.controllers.force_channel import (
+    ForceChannelGains,
+    ForceChannelLaw,
+    ForceChannelMemory,
+    force_channel_command,
 )
+from hybridctl.controllers.force_loop import ForceLoopGains
 from hybridctl.controllers.gains import FNNSMCGains, _gain
 from hybridctl.controllers.sizing import SizedForRun
 from hybridctl.kernels import LawInputs, register_law
@@ -66,10 +69,11 @@ __all__ = [
 
 
 @dataclass(frozen=True)
-class FNNSMCPIGains(FNNSMCGains, ForceLoopGains):
-    """The sliding-mode law's gains (:class:`~hybridctl.controllers.gains.FNNSMCGains`) and the
+class FNNSMCPIGains(FNNSMCGains, ForceChannelGains, ForceLoopGains):
+    """The sliding-mode law's gains (:class:`~hybridctl.controllers.gains.FNNSMCGains`), the
     force loop's (:class:`~hybridctl.controllers.force_loop.ForceLoopGains`: ``k_p_force`` [-],
-    ``k_i_force`` [1/s], ``force_filter`` [s], ``integral_limit`` [N]).
+    ``k_i_force`` [1/s], ``force_filter`` [s], ``integral_limit`` [N]) and the force channel's
+    (:class:`~hybridctl.controllers.force_channel.ForceChannelGains`).
 
     Attributes:
         A_lambda: the paper's algebraic force feedback [-], 0 by default (T = 0).
@@ -96,31 +100,35 @@ class FNNSMCPIGains(FNNSMCGains, ForceLoopGains):
 
 
 class FNNSMCPILaw(NamedTuple):
-    """The law's record: the sliding-mode law (A_λ as given, 0 by default) and the force loop."""
+    """The law's record: the sliding-mode law (A_λ as given, 0 by default) and the force
+    channel."""
 
     smc: SlidingModeLaw
-    force: ForceLoopLaw
+    force: ForceChannelLaw
 
 
 class FNNSMCPIMemory(NamedTuple):
-    """The law's state: the FNN's and the force loop's."""
+    """The law's state: the FNN's and the force channel's."""
 
     fnn: FNNMemory
-    force: ForceLoopMemory
+    force: ForceChannelMemory
 
 
 @njit(cache=True, inline="always")
 def fnn_smc_pi_command(
     law: FNNSMCPILaw, memory: FNNSMCPIMemory, inputs: LawInputs
 ) -> tuple[np.ndarray, np.ndarray, bool]:
-    """τ₀ = (the paper's τ₀ with A_λ, whose force term is J_Φᵀλ_d) − J_Φᵀ u, T = −J_Φᵀ A_λ, and
-    whether the FNN stayed finite (the module docstring)."""
+    """τ₀ = (the paper's τ₀ with A_λ, whose force term is J_Φᵀλ_d) + J_Φᵀ(λ_c − λ_d), λ_c the
+    force channel's command, T = −J_Φᵀ A_λ, and whether the FNN stayed finite (the module
+    docstring)."""
     tau, T, finite = sliding_mode_command(law.smc, memory.fnn, inputs)
-    u = force_loop_correction(law.force, memory.force, inputs.lam - inputs.lam_desired, inputs.t)
     J = inputs.J
+    lam_command = force_channel_command(
+        law.force, memory.force, inputs.lam, inputs.lam_desired, J, inputs.M, inputs.v, inputs.t
+    )
     for i in range(tau.shape[0]):
         for j in range(J.shape[0]):
-            tau[i] -= J[j, i] * u[j]
+            tau[i] += J[j, i] * (lam_command[j] - inputs.lam_desired[j])
     return tau, T, finite
 
 
@@ -151,9 +159,10 @@ class FNNSlidingModePIController(SizedForRun, FNNSlidingModeController):
         gains = FNNSMCPIGains() if gains is None else gains
         self._given_gains = gains
         self._sized_for: dict[str, Any] | None = None
-        self._force_memory = ForceLoopMemory.zeros(constraint.m)
+        self._force_memory = ForceChannelMemory.zeros(constraint.m)
         super().__init__(constraint, reference, gains, use_fnn=True, name=name)
-        self._force = ForceLoopGains.of(self.gains).law(constraint.m)
+        loop = ForceLoopGains.of(self.gains).law(constraint.m)
+        self._force, _ = self.gains.channel(loop, None, None, constraint.m)
 
     def describe(self) -> dict[str, Any]:
         return super().describe() | {"sized_for": self._sized_for}

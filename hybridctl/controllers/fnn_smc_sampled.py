@@ -58,23 +58,26 @@ from constraints import Constraint
 from constraints.kernels import particular_solution
 from constraints.linalg import damped_minimum_norm, mm, mv, solve
 from hybridctl.controllers.base import Command, CompiledLaw, Controller, ControllerInput
-from hybridctl.controllers.contact_stability import NormalContact, contact_loop_bound
 from hybridctl.controllers.force_channel import (
+    ForceChannelGains,
     ForceChannelLaw,
     ForceChannelMemory,
     force_channel_command,
 )
 from hybridctl.controllers.force_loop import ForceLoopLaw
 from hybridctl.controllers.gains import _gain, _validate, as_vector
-from hybridctl.controllers.sizing import task_space_bandwidth
+from hybridctl.controllers.sizing import (
+    COMPLIANT_FRACTION,
+    RIGID_FRACTION,
+    contact_integral_gain,
+    task_space_bandwidth,
+)
 from hybridctl.controllers.stability import state_loop_delay
 from hybridctl.exceptions import InvalidParameterError
 from hybridctl.kernels import LawInputs, fnn_firing, independent_coordinate, register_law
 from hybridctl.references import Reference
 
 __all__ = [
-    "COMPLIANT_FRACTION",
-    "RIGID_FRACTION",
     "SampledSMCController",
     "SampledSMCGains",
     "SampledSMCLaw",
@@ -85,17 +88,9 @@ __all__ = [
     "tangent_directions",
 ]
 
-RIGID_FRACTION = 0.5
-"""K_I T_c as a fraction of its discrete bound on a rigid contact (the fastest decay at a delay
-of one period)."""
-
-COMPLIANT_FRACTION = 0.3
-"""K_I T_c as a fraction of its discrete bound on a compliant contact (near the fastest decay
-of the sampled mass–spring–damper loop: docs/controllers.md)."""
-
 
 @dataclass(frozen=True)
-class SampledSMCGains:
+class SampledSMCGains(ForceChannelGains):
     """Gains of the sampled-data reduced-order law (the module docstring). Fields left at None
     are sized for the arm and the run (:meth:`SampledSMCController.prepare_run`).
 
@@ -119,14 +114,8 @@ class SampledSMCGains:
         force_loop_fraction: that fraction [-] (None: 0.5 rigid, 0.3 compliant).
         integral_limit: I_max [N] (None: ½ (|λ_g| + max |λ_d|) + 5 N, λ_g the normal force of
             the model's gravity at the start: the mismatch it must absorb).
-        preload: P, the least push asked of a one-sided contact [N] (None: max(1, 4 ε)).
-        contact_threshold: ε, the measured push above which the tool touches [N] (None:
-            max(0.1, 5 × the sensor's noise)).
-        damping_rate: k_d,n of the active normal damping in contact [1/s] (2: D_n = m_n k_d,n;
-            the damping reads the encoders' velocity, whose quantisation noise it passes to the
-            force, docs/controllers.md).
-        approach_rate: k_n of the approach servo out of contact [1/s] (20).
-        approach_speed: v_a toward the surface out of contact [m/s] (0.005).
+        preload, contact_threshold, damping_rate, approach_rate, approach_speed: the force
+            channel (:class:`~hybridctl.controllers.force_channel.ForceChannelGains`).
         surface_estimate: ``"contact"`` (default): where the tool touches, the model's Φ at the
             measured state is the surface's offset from the model's, low-passed with
             ``surface_time_constant``, and the reference of the independent coordinates is
@@ -160,11 +149,6 @@ class SampledSMCGains:
     integral_limit: float | None = field(
         default=None, metadata=_gain("N", positive=True, sized=True)
     )
-    preload: float | None = field(default=None, metadata=_gain("N", sized=True))
-    contact_threshold: float | None = field(default=None, metadata=_gain("N", sized=True))
-    damping_rate: float = field(default=2.0, metadata=_gain("1/s"))
-    approach_rate: float = field(default=20.0, metadata=_gain("1/s"))
-    approach_speed: float = field(default=0.005, metadata=_gain("m/s"))
     surface_estimate: str = field(
         default="contact", metadata=_gain("-", "choice", choices=("contact", "model"))
     )
@@ -553,28 +537,33 @@ class SampledSMCController(Controller):
         period = float(dt) * int(control_period)
         delay, alpha = state_loop_delay(sensor, dt, timing) if sensor is not None else (1, 1.0)
         m = self.constraint.m
-        push_sign = np.zeros(m) if contact is None else np.asarray(contact.push_sign, float)
-        stiffness = math.inf if contact is None else float(contact.stiffness)
-        damping = 0.0 if contact is None else float(contact.damping)
         omega = given.omega if given.omega is not None else task_space_bandwidth(period)
-        normal_damping = start["mass"] * given.damping_rate
+        stiffness = math.inf if contact is None else float(contact.stiffness)
         fraction = given.force_loop_fraction
         if fraction is None:
             fraction = RIGID_FRACTION if math.isinf(stiffness) else COMPLIANT_FRACTION
-        bound = contact_loop_bound(
-            NormalContact(stiffness, damping, start["mass"]),
+        sized_k_i, bound = contact_integral_gain(
+            contact,
+            start["mass"],
+            float(given.k_p_force),
             period,
             delay,
-            float(given.k_p_force),
             alpha=alpha,
-            normal_damping=normal_damping,
+            normal_damping=start["mass"] * given.damping_rate,
+            fraction=fraction,
         )
-        k_i = given.k_i_force if given.k_i_force is not None else fraction * bound / period
-        noise = float(getattr(sensor, "noise_std", 0.0) or 0.0)
-        threshold = given.contact_threshold
-        if threshold is None:
-            threshold = max(0.1, 5.0 * noise)
-        preload = given.preload if given.preload is not None else max(1.0, 4.0 * threshold)
+        k_i = given.k_i_force if given.k_i_force is not None else sized_k_i
+        loop = ForceLoopLaw(
+            as_vector(given.k_p_force, m, "k_p_force", "-"),
+            as_vector(k_i, m, "k_i_force", "1/s"),
+            0.0,
+            float(
+                0.5 * (start["gravity_force"] + start["max_force"]) + 5.0
+                if given.integral_limit is None
+                else given.integral_limit
+            ),
+        )
+        channel, channel_sized = given.channel(loop, contact, sensor, m)
         rules = self.rules
         sized = {
             "omega": omega,
@@ -587,11 +576,8 @@ class SampledSMCController(Controller):
             else given.weight_limit,
             "k_i_force": k_i,
             "force_loop_fraction": fraction,
-            "integral_limit": 0.5 * (start["gravity_force"] + start["max_force"]) + 5.0
-            if given.integral_limit is None
-            else given.integral_limit,
-            "preload": preload,
-            "contact_threshold": threshold,
+            "integral_limit": loop.integral_limit,
+            **channel_sized,
         }
         self.gains = replace(given, **sized)
         self._sized_for = {
@@ -620,20 +606,7 @@ class SampledSMCController(Controller):
             float(g.weight_limit),
             self.constraint.robot.effort_limits,
             float(g.surface_time_constant) if g.surface_estimate == "contact" else 0.0,
-            ForceChannelLaw(
-                ForceLoopLaw(
-                    as_vector(g.k_p_force, m, "k_p_force", "-"),
-                    as_vector(g.k_i_force, m, "k_i_force", "1/s"),
-                    0.0,
-                    float(g.integral_limit),
-                ),
-                push_sign,
-                float(g.preload),
-                float(g.contact_threshold),
-                float(g.damping_rate),
-                float(g.approach_rate),
-                float(g.approach_speed),
-            ),
+            channel,
         )
 
     def reset(self) -> None:

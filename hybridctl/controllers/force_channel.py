@@ -39,15 +39,23 @@ feed-forward: the gravity share of the normal force is in the model term, not in
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
 
 from constraints.linalg import mm, mv, solve
 from hybridctl.controllers.force_loop import ForceLoopLaw, ForceLoopMemory, force_loop_update
+from hybridctl.controllers.gains import _gain
 
-__all__ = ["ForceChannelLaw", "ForceChannelMemory", "force_channel_command"]
+__all__ = [
+    "ForceChannelGains",
+    "ForceChannelLaw",
+    "ForceChannelMemory",
+    "contact_reference",
+    "force_channel_command",
+]
 
 
 class ForceChannelLaw(NamedTuple):
@@ -88,6 +96,68 @@ class ForceChannelMemory(NamedTuple):
         self.contact[0] = 1.0
 
 
+@dataclass(frozen=True)
+class ForceChannelGains:
+    """The force channel's settings, as the gains of every law that has it carry them.
+
+    Attributes:
+        preload: P, the least push asked of a one-sided contact [N] (None: max(1, 4 ε)).
+        contact_threshold: ε, the measured push above which the tool touches [N] (None:
+            max(0.1, 5 × the sensor's noise)).
+        damping_rate: k_d,n of the active normal damping in contact [1/s] (2: D_n = m_n k_d,n;
+            the damping reads the encoders' velocity, whose quantisation noise it passes to the
+            force, docs/controllers.md).
+        approach_rate: k_n of the approach servo out of contact [1/s] (20).
+        approach_speed: v_a toward the surface out of contact [m/s] (0.005).
+    """
+
+    preload: float | None = field(default=None, metadata=_gain("N", sized=True))
+    contact_threshold: float | None = field(default=None, metadata=_gain("N", sized=True))
+    damping_rate: float = field(default=2.0, metadata=_gain("1/s"))
+    approach_rate: float = field(default=20.0, metadata=_gain("1/s"))
+    approach_speed: float = field(default=0.005, metadata=_gain("m/s"))
+
+    def channel(
+        self, loop: ForceLoopLaw, contact: Any, sensor: Any, m: int
+    ) -> tuple[ForceChannelLaw, dict[str, float]]:
+        """The compiled channel around ``loop`` for the run's contact
+        (:class:`~hybridctl.plant.base.ContactDescription`, None: two-sided) and sensor (its
+        ``noise_std`` sizes ε), and the values it sized (``preload``, ``contact_threshold``)."""
+        push_sign = np.zeros(m) if contact is None else np.asarray(contact.push_sign, float)
+        noise = float(getattr(sensor, "noise_std", 0.0) or 0.0)
+        threshold = self.contact_threshold
+        if threshold is None:
+            threshold = max(0.1, 5.0 * noise)
+        preload = self.preload if self.preload is not None else max(1.0, 4.0 * threshold)
+        law = ForceChannelLaw(
+            loop,
+            push_sign,
+            float(preload),
+            float(threshold),
+            float(self.damping_rate),
+            float(self.approach_rate),
+            float(self.approach_speed),
+        )
+        return law, {"preload": float(preload), "contact_threshold": float(threshold)}
+
+
+@njit(cache=True)
+def contact_reference(
+    law: ForceChannelLaw, lam_measured: np.ndarray, lam_desired: np.ndarray
+) -> tuple[np.ndarray, bool]:
+    """λ_ref (m,) [N], the reference with the pre-load of a one-sided contact, and whether the
+    measurement shows contact (the module docstring)."""
+    s_p = law.push_sign
+    reference = lam_desired.copy()
+    touching = True
+    for j in range(lam_desired.shape[0]):
+        if s_p[j] != 0.0:
+            reference[j] = s_p[j] * max(s_p[j] * lam_desired[j], law.preload)
+            if s_p[j] * lam_measured[j] <= law.threshold:
+                touching = False
+    return reference, touching
+
+
 @njit(cache=True)
 def force_channel_command(
     law: ForceChannelLaw,
@@ -105,13 +175,7 @@ def force_channel_command(
     s_p = law.push_sign
     loop = memory.loop
     h = max(t - loop.clock[0], 0.0) if loop.clock[1] > 0.0 else 0.0
-    reference = lam_desired.copy()
-    touching = True
-    for j in range(m):
-        if s_p[j] != 0.0:
-            reference[j] = s_p[j] * max(s_p[j] * lam_desired[j], law.preload)
-            if s_p[j] * lam_measured[j] <= law.threshold:
-                touching = False
+    reference, touching = contact_reference(law, lam_measured, lam_desired)
     u = force_loop_update(law.loop, loop, lam_measured - reference, t, touching)
     mobility = mm(J, solve(M, J.T.copy()))
     normal_velocity = mv(J, v)

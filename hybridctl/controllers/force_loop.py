@@ -23,17 +23,20 @@ force is the previous step's for a law that closes the loop through its own stat
 sensor without latency at the control rate; n = 2 with one sample of latency). The loop is
 stable iff every root is inside the unit circle (:meth:`ForceLoopGains.radius`).
 
-**Defaults.** K_P = 0.25, no filter, and K_I left at None: sized for the run
-(:func:`hybridctl.controllers.sizing.force_loop_integral_gain`, called by the laws'
-``prepare_run`` with the run's control period T_c and loop delay n): K_I T_c = ¼ of the bound on
-g at that n, K_P and filter — 0.375 (n = 1), 0.234 (n = 2), 0.156 (n = 3) without filter, i.e.
-K_I = 3750 1/s at T_c = 0.1 ms and n = 1 (the paper's rate, sampled sensor), 234 1/s at 1 kHz
-with one sample of latency. Before a run (a law built and not yet run) K_I is sized for
-T_c = 1 ms and n = 1 (750 1/s).
+**Defaults.** K_P = 0.25, no filter, and K_I left at None: sized for the run on the contact the
+plant simulates (:func:`hybridctl.controllers.sizing.contact_integral_gain`, called by the laws'
+``prepare_run`` with the run's control period T_c, loop delay n and contact): on a rigid
+contact K_I T_c = ½ of the rigid bound on g at that n, K_P and filter — 0.75 (n = 1), 0.47
+(n = 2) without filter, i.e. K_I = 7500 1/s at T_c = 0.1 ms and n = 1 (the paper's rate,
+sampled sensor); on a compliant contact 0.3 of the bound of its sampled mass–spring–damper
+(:mod:`hybridctl.controllers.contact_stability`: 0.45–0.54 on the realistic world's contact at
+1 kHz and n = 2, so K_I ≈ 140–160 1/s). Before a run (a law built and not yet run) K_I is sized
+for T_c = 1 ms, n = 1 and a rigid contact (1500 1/s).
 
-The integral is clamped to ± ``integral_limit`` [N] (anti-windup: where the constraint loses
-rank, as the paper's arm does at q1 = 0, the torque has no authority on λ and the integral would
-otherwise wind up).
+The integral is clamped to ± ``integral_limit`` [N] (where the constraint loses rank, as the
+paper's arm does at q1 = 0, the torque has no authority on λ and the integral would otherwise
+wind up); the laws that keep contact freeze it while the tool is off a one-sided surface
+(:func:`force_loop_update`, :mod:`hybridctl.controllers.force_channel`).
 """
 
 from __future__ import annotations
@@ -59,22 +62,8 @@ __all__ = [
     "ForceLoopLaw",
     "ForceLoopMemory",
     "force_loop_correction",
-    "force_loop_fields",
     "force_loop_update",
 ]
-
-
-def force_loop_fields() -> dict[str, Any]:
-    """The dataclass fields of the force loop's gains, for a law's gains dataclass to include
-    (``k_p_force`` [-], ``k_i_force`` [1/s], ``force_filter`` [s], ``integral_limit`` [N],
-    ``force_loop_fraction`` [-])."""
-    return {
-        "k_p_force": field(default=0.25, metadata=_gain("-", "constraint")),
-        "k_i_force": field(default=None, metadata=_gain("1/s", "constraint", sized=True)),
-        "force_filter": field(default=0.0, metadata=_gain("s")),
-        "integral_limit": field(default=1e3, metadata=_gain("N", positive=True)),
-        "force_loop_fraction": field(default=0.25, metadata=_gain("-", positive=True)),
-    }
 
 
 class ForceLoopLaw(NamedTuple):
@@ -157,9 +146,10 @@ class ForceLoopGains:
         force_filter: τ_f of the measurement filter [s] (0: none).
         integral_limit: anti-windup bound on the integral [N] (1000).
         force_loop_fraction: the fraction of its discrete bound that a sized ``k_i_force`` puts
-            K_I T_c at [-] (0.25, :data:`~hybridctl.controllers.sizing.FORCE_LOOP_FRACTION`;
-            0.5 for a rigid contact and the ideal sensor: the fastest decay at a delay of one
-            period). Only read when ``k_i_force`` is sized.
+            K_I T_c at [-] (None: :data:`~hybridctl.controllers.sizing.RIGID_FRACTION` = 0.5 of
+            the rigid bound on a rigid contact, :data:`~hybridctl.controllers.sizing.
+            COMPLIANT_FRACTION` = 0.3 of the compliant contact's, the bound of the contact the
+            plant simulates). Only read when ``k_i_force`` is sized.
 
     Raises:
         InvalidParameterError: a gain of the wrong type, not finite, or out of its range.
@@ -169,7 +159,9 @@ class ForceLoopGains:
     k_i_force: Any = field(default=None, metadata=_gain("1/s", "constraint", sized=True))
     force_filter: float = field(default=0.0, metadata=_gain("s"))
     integral_limit: float = field(default=1e3, metadata=_gain("N", positive=True))
-    force_loop_fraction: float = field(default=0.25, metadata=_gain("-", positive=True))
+    force_loop_fraction: float | None = field(
+        default=None, metadata=_gain("-", positive=True, sized=True)
+    )
 
     def __post_init__(self) -> None:
         _validate(self)

@@ -7,16 +7,19 @@ position-controlled ones S_p = I − S_f. With e = x − x_d, ė = J_x v − ẋ
 .. math::
 
     \ddot x_{cmd} = S_p (\ddot x_d − K_D \dot e − K_P e) − N^{+} c, \qquad
-    λ_{cmd} = λ_d − (K_{P,f}\, e_{λ,f} + K_{I,f} \textstyle\int e_{λ,f}\, dt),
+    λ_{cmd} = λ_{ref} − (K_{P,f}\, e_{λ,f} + K_{I,f} \textstyle\int e_{λ,f}\, dt)
+              − m_n k_{d,n} \dot φ,
 
     τ = M \big(J_x^{+}(\ddot x_{cmd} − \dot J_x v) + (I − J_x^{+}J_x) a_0\big) + C v + G
         + J_Φ^T λ_{cmd},
 
 with K_P = ω², K_D = 2ζω, c the surfaces' curvature term (the acceleration the constraint
 itself imposes along S_f, :func:`~hybridctl.controllers.task_space.normal_curvature`), the force
-loop of :mod:`hybridctl.controllers.force_loop` on the measured λ (e_λ = λ_meas − λ_d), and the
-inverse dynamics and null-space posture a_0 of :mod:`hybridctl.controllers.task_space`. The
-force loop closes through the law's own state: T = 0.
+channel of :mod:`hybridctl.controllers.force_channel` on the measured λ (e_λ = λ_meas − λ_ref,
+λ_ref the reference with a one-sided contact's pre-load; along the normal it is the law's
+impedance: active damping in contact, an approach servo with the integral frozen out of it),
+and the inverse dynamics and null-space posture a_0 of :mod:`hybridctl.controllers.task_space`.
+The force loop closes through the law's own state: T = 0.
 
 **Stability with a delay of N samples.** On a rigid contact N ẍ_cmd = −c, so the plant's λ
 answers λ_cmd one for one (:mod:`hybridctl.controllers.task_space`): λ_k = λ_d − u_k + δ_k, the
@@ -36,7 +39,11 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from hybridctl.controllers.force_loop import ForceLoopLaw, ForceLoopMemory, force_loop_correction
+from hybridctl.controllers.force_channel import (
+    ForceChannelLaw,
+    ForceChannelMemory,
+    force_channel_command,
+)
 from hybridctl.controllers.task_space import (
     TaskSpaceController,
     TaskSpaceLaw,
@@ -53,7 +60,7 @@ class HybridPositionForceLaw(NamedTuple):
     """The law's record."""
 
     task: TaskSpaceLaw
-    force: ForceLoopLaw
+    force: ForceChannelLaw
     k_p: float
     """K_P = ω² [1/s²]."""
     k_d: float
@@ -62,7 +69,7 @@ class HybridPositionForceLaw(NamedTuple):
 
 @njit(cache=True, inline="always")
 def hybrid_command(
-    law: HybridPositionForceLaw, memory: ForceLoopMemory, inputs: LawInputs
+    law: HybridPositionForceLaw, memory: ForceChannelMemory, inputs: LawInputs
 ) -> tuple[np.ndarray, np.ndarray, bool]:
     """τ₀ of the module docstring, T = 0, and whether τ₀ is finite."""
     pinv, S_f = normal_frame(inputs.normals)
@@ -74,8 +81,10 @@ def hybrid_command(
         - law.k_p * (inputs.x - inputs.x_desired)
     )
     xddot = a_position - S_f @ a_position - pinv @ c
-    u = force_loop_correction(law.force, memory, inputs.lam - inputs.lam_desired, inputs.t)
-    tau = task_space_torque(law.task, inputs, xddot, inputs.lam_desired - u)
+    lam_command = force_channel_command(
+        law.force, memory, inputs.lam, inputs.lam_desired, inputs.J, inputs.M, inputs.v, inputs.t
+    )
+    tau = task_space_torque(law.task, inputs, xddot, lam_command)
     T = np.zeros((tau.shape[0], inputs.lam.shape[0]))
     return tau, T, bool(np.isfinite(tau).all())
 

@@ -39,7 +39,12 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from hybridctl.controllers.force_loop import ForceLoopLaw, ForceLoopMemory, force_loop_correction
+from hybridctl.controllers.force_channel import (
+    ForceChannelLaw,
+    ForceChannelMemory,
+    contact_reference,
+)
+from hybridctl.controllers.force_loop import force_loop_update
 from hybridctl.controllers.task_space import (
     TaskSpaceController,
     TaskSpaceLaw,
@@ -56,7 +61,7 @@ class ImpedanceLaw(NamedTuple):
     """The law's record."""
 
     task: TaskSpaceLaw
-    force: ForceLoopLaw
+    force: ForceChannelLaw
     k_p: float
     """ω² [1/s²]."""
     k_d: float
@@ -65,19 +70,21 @@ class ImpedanceLaw(NamedTuple):
 
 @njit(cache=True, inline="always")
 def impedance_command(
-    law: ImpedanceLaw, memory: ForceLoopMemory, inputs: LawInputs
+    law: ImpedanceLaw, memory: ForceChannelMemory, inputs: LawInputs
 ) -> tuple[np.ndarray, np.ndarray, bool]:
     """τ₀ of the module docstring, T = 0, and whether τ₀ is finite."""
     pinv, _ = normal_frame(inputs.normals)
     W = constraint_mobility(inputs.M, inputs.J)
-    u = force_loop_correction(law.force, memory, inputs.lam - inputs.lam_desired, inputs.t)
+    reference, touching = contact_reference(law.force, inputs.lam, inputs.lam_desired)
+    u = force_loop_update(law.force.loop, memory.loop, inputs.lam - reference, inputs.t, touching)
+    memory.contact[0] = 1.0 if touching else 0.0
     x_r = inputs.x_desired - (pinv @ (W @ u)) / law.k_p
     xdot = inputs.point_jacobian @ inputs.v
     xddot = (
         inputs.xddot_desired
         - law.k_d * (xdot - inputs.xdot_desired)
         - law.k_p * (inputs.x - x_r)
-        + pinv @ (W @ (inputs.lam_desired - inputs.lam))
+        + pinv @ (W @ (reference - inputs.lam))
     )
     tau = task_space_torque(law.task, inputs, xddot, inputs.lam)
     T = np.zeros((tau.shape[0], inputs.lam.shape[0]))

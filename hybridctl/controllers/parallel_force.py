@@ -38,7 +38,12 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from hybridctl.controllers.force_loop import ForceLoopLaw, ForceLoopMemory, force_loop_correction
+from hybridctl.controllers.force_channel import (
+    ForceChannelLaw,
+    ForceChannelMemory,
+    contact_reference,
+)
+from hybridctl.controllers.force_loop import force_loop_update
 from hybridctl.controllers.task_space import (
     TaskSpaceController,
     TaskSpaceLaw,
@@ -55,7 +60,7 @@ class ParallelForceLaw(NamedTuple):
     """The law's record."""
 
     task: TaskSpaceLaw
-    force: ForceLoopLaw
+    force: ForceChannelLaw
     k_p: float
     """K_P = ω² [1/s²]."""
     k_d: float
@@ -64,12 +69,14 @@ class ParallelForceLaw(NamedTuple):
 
 @njit(cache=True, inline="always")
 def parallel_command(
-    law: ParallelForceLaw, memory: ForceLoopMemory, inputs: LawInputs
+    law: ParallelForceLaw, memory: ForceChannelMemory, inputs: LawInputs
 ) -> tuple[np.ndarray, np.ndarray, bool]:
     """τ₀ of the module docstring, T = 0, and whether τ₀ is finite."""
     pinv, _ = normal_frame(inputs.normals)
     W = constraint_mobility(inputs.M, inputs.J)
-    u = force_loop_correction(law.force, memory, inputs.lam - inputs.lam_desired, inputs.t)
+    reference, touching = contact_reference(law.force, inputs.lam, inputs.lam_desired)
+    u = force_loop_update(law.force.loop, memory.loop, inputs.lam - reference, inputs.t, touching)
+    memory.contact[0] = 1.0 if touching else 0.0
     displacement = -(pinv @ (W @ u)) / law.k_p  # x_F [m]
     xdot = inputs.point_jacobian @ inputs.v
     xddot = (
@@ -77,7 +84,7 @@ def parallel_command(
         - law.k_d * (xdot - inputs.xdot_desired)
         - law.k_p * (inputs.x - inputs.x_desired - displacement)
     )
-    tau = task_space_torque(law.task, inputs, xddot, inputs.lam_desired)
+    tau = task_space_torque(law.task, inputs, xddot, reference)
     T = np.zeros((tau.shape[0], inputs.lam.shape[0]))
     return tau, T, bool(np.isfinite(tau).all())
 

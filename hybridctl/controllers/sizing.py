@@ -30,13 +30,16 @@ From them (:func:`sliding_mode_gains`, :func:`computed_torque_gains`, :func:`for
 - computed torque: k_v = 2 ζ ω_e, k_p = ω_e² (ζ = 1, critically damped): 40 1/s and 400 1/s² at
   1 kHz, the former defaults;
 - the force loops closed through the law's state (:mod:`hybridctl.controllers.force_loop`):
-  :func:`force_loop_integral_gain`, K_I T_c = :data:`FORCE_LOOP_FRACTION` = ¼ of the discrete
-  bound on g = K_I T_c at the run's loop delay n, K_P and filter (half the bound for the delay,
-  and half again for what the rigid model leaves out: a compliant contact's force follows the
-  command over several control periods — the realistic world's, critically damped at 2.5 kg,
-  over about 7 ms). The laws size it when a run starts (``prepare_run``: the run's T_c and
-  :func:`~hybridctl.controllers.stability.state_loop_delay`), before that for T_c = 1 ms and
-  n = 1;
+  K_I T_c a fraction of the discrete bound on g = K_I T_c of the loop on the contact the plant
+  simulates, at the run's loop delay n, K_P and filter: on a rigid contact
+  :data:`RIGID_FRACTION` = ½ of the rigid bound (:func:`force_loop_integral_gain`, the fastest
+  decay at n = 1); on a compliant one :data:`COMPLIANT_FRACTION` = 0.3 of the bound of the
+  sampled mass–spring–damper along the normal (:func:`contact_integral_gain`,
+  :mod:`hybridctl.controllers.contact_stability`: the realistic world's contact halves the
+  bound, and the rigid rule's g sits at a spectral radius of 0.91–0.93 there). The laws size it
+  when a run starts (``prepare_run``: the run's T_c,
+  :func:`~hybridctl.controllers.stability.state_loop_delay` and the plant's
+  ``contact_description()``), before that for T_c = 1 ms, n = 1 and a rigid contact;
 - force feedback: :data:`FORCE_MARGIN` = ½ of the discrete bound of the force loop for a
   measurement one sample old (:func:`hybridctl.controllers.stability.force_loop_bound`): a
   proportional gain (A_λ, k_f) of 0.5, an integral gain of 1 per sample (bound 2). This is the
@@ -65,10 +68,11 @@ from hybridctl.controllers.gains import STEP_BOUND, ComputedTorqueGains, FNNSMCG
 from hybridctl.controllers.stability import force_loop_bound, state_loop_delay
 
 __all__ = [
+    "COMPLIANT_FRACTION",
     "DEFAULT_CONTROL_PERIOD",
     "ERROR_BANDWIDTH",
-    "FORCE_LOOP_FRACTION",
     "FORCE_MARGIN",
+    "RIGID_FRACTION",
     "SAMPLE_TIMES",
     "SIGMA_RATE",
     "STEP_FRACTION",
@@ -77,9 +81,11 @@ __all__ = [
     "SizedForRun",
     "TaskSpaceScales",
     "computed_torque_gains",
+    "contact_integral_gain",
     "error_bandwidth",
     "force_gain",
     "force_loop_integral_gain",
+    "normal_mass",
     "reference_configurations",
     "sigma_rate",
     "size_for_run",
@@ -110,9 +116,13 @@ SWITCHING_ACCELERATION = 2.0
 FORCE_MARGIN = 0.5
 """Force-feedback gains are this fraction of their discrete stability bound."""
 
-FORCE_LOOP_FRACTION = 0.25
-"""The sized integral gain of a force loop closed through the law's state: K_I T_c is this
-fraction of its discrete bound (:func:`force_loop_integral_gain`)."""
+RIGID_FRACTION = 0.5
+"""K_I T_c as a fraction of its discrete bound on a rigid contact (the fastest decay at a delay
+of one period)."""
+
+COMPLIANT_FRACTION = 0.3
+"""K_I T_c as a fraction of its discrete bound on a compliant contact (near the fastest decay
+of the sampled mass–spring–damper loop: docs/controllers.md)."""
 
 TASK_SPACE_BANDWIDTH = (60.0, 0.04)
 """(cap [1/s], ω T): the task-space laws' error bandwidth ω_x = min(60, 0.04 / T)."""
@@ -171,10 +181,11 @@ def force_loop_integral_gain(
     control_period: float | None = None,
     delay: int = 1,
     alpha: float = 1.0,
-    fraction: float = FORCE_LOOP_FRACTION,
+    fraction: float = 0.5,
 ) -> float:
-    """K_I [1/s] of a force loop closed through the law's state, by the rule:
-    K_I T_c = :data:`FORCE_LOOP_FRACTION` · g_max(n, K_P, α), with g_max the discrete bound of
+    """K_I [1/s] of a force loop closed through the law's state on a rigid contact, by the rule:
+    K_I T_c = ``fraction`` · g_max(n, K_P, α) (:data:`RIGID_FRACTION` by default), g_max the
+    discrete bound of
     :func:`~hybridctl.controllers.stability.force_loop_bound` (``kind="integral"``).
 
     Args:
@@ -198,6 +209,60 @@ def force_loop_integral_gain(
     period = _period(control_period)
     bound = force_loop_bound(max(int(delay), 1), "integral", alpha=alpha, k_p=k_p)
     return fraction * bound / period
+
+
+def normal_mass(constraint: Any, reference: Any) -> float:
+    """m_n [kg]: the arm's effective mass along the constraint normals at the reference's start,
+    1 / λ_min(J_Φ M⁻¹ J_Φᵀ) of the controller's model (the heaviest direction: the slowest mode
+    of the force loop on a compliant contact)."""
+    robot = constraint.robot
+    q0 = reference.at(0.0).q
+    if q0 is None:
+        q0 = constraint.project(robot.neutral())
+    J = constraint.jacobian(q0)
+    mobility = J @ np.linalg.solve(robot.mass_matrix(q0), J.T)
+    return float(1.0 / np.linalg.eigvalsh(mobility).min())
+
+
+def contact_integral_gain(
+    contact: Any,
+    mass: float,
+    k_p: float,
+    control_period: float,
+    delay: int,
+    *,
+    alpha: float = 1.0,
+    normal_damping: float = 0.0,
+    fraction: float | None = None,
+) -> tuple[float, float]:
+    """K_I [1/s] of a force loop on the contact the plant simulates, and the bound on g = K_I T
+    it was sized against: ``fraction`` (:data:`RIGID_FRACTION` on a rigid contact,
+    :data:`COMPLIANT_FRACTION` on a compliant one, when None) of the discrete bound of
+    :func:`~hybridctl.controllers.contact_stability.contact_loop_bound` (the rigid loop's
+    :func:`~hybridctl.controllers.stability.force_loop_bound` where k = ∞ or no contact is
+    given).
+
+    Args:
+        contact: the plant's :class:`~hybridctl.plant.base.ContactDescription` (None: rigid).
+        mass: m_n along the normal [kg] (:func:`normal_mass`).
+        k_p: K_P [-]; control_period: T [s]; delay: n ≥ 1; alpha: the filter's α.
+        normal_damping: the law's active normal damping D_n [N·s/m].
+    """
+    from hybridctl.controllers.contact_stability import NormalContact, contact_loop_bound
+
+    stiffness = math.inf if contact is None else float(contact.stiffness)
+    damping = 0.0 if contact is None else float(contact.damping)
+    if fraction is None:
+        fraction = RIGID_FRACTION if math.isinf(stiffness) else COMPLIANT_FRACTION
+    bound = contact_loop_bound(
+        NormalContact(stiffness, damping, mass),
+        control_period,
+        max(int(delay), 1),
+        k_p,
+        alpha=alpha,
+        normal_damping=normal_damping,
+    )
+    return fraction * bound / control_period, bound
 
 
 def force_gain(delay: int = 1, kind: str = "proportional", *, alpha: float = 1.0) -> float:
@@ -360,7 +425,11 @@ def size_gains(
     Returns:
         The same type, with no None left (the same object when nothing was None).
     """
-    missing = [f.name for f in dataclasses.fields(gains) if getattr(gains, f.name) is None]
+    missing = [
+        f.name
+        for f in dataclasses.fields(gains)
+        if getattr(gains, f.name) is None and f.name not in RESOLVED_AT_RUN
+    ]
     if not missing:
         return gains
     sized: dict[str, Any] = {}
@@ -378,16 +447,22 @@ def size_gains(
     if "k_i_force" in missing:
         period = _period(control_period)
         k_p = float(np.max(np.asarray(gains.k_p_force, dtype=float)))
+        fraction = gains.force_loop_fraction
         sized["k_i_force"] = force_loop_integral_gain(
             k_p,
             period,
             delay,
             gains.filter_alpha(period, sensor_alpha),
-            float(gains.force_loop_fraction),
+            RIGID_FRACTION if fraction is None else float(fraction),
         )
     values = {name: _as_field(sized[name]) for name in missing}
     return dataclasses.replace(gains, **values)
 
+
+RESOLVED_AT_RUN = ("force_loop_fraction", "preload", "contact_threshold")
+"""Fields left at None that the run resolves from its contact and sensor, not the sizing rule:
+the fraction of the force loop's bound (rigid or compliant), the force channel's pre-load and
+contact threshold (:class:`~hybridctl.controllers.force_channel.ForceChannelGains`)."""
 
 RUN_SIZED = ("omega", "k_i_force")
 """The sized fields that depend on the run (its control period and the force loop's delay):
@@ -404,9 +479,11 @@ def size_for_run(
     control_period: int,
     sensor: Any,
     timing: Any = None,
+    contact: Any = None,
 ) -> tuple[Any, dict[str, Any]]:
     """``gains`` with the run-dependent fields the user left at None in ``given``
-    (:data:`RUN_SIZED`) sized for this run; every other field as it is.
+    (:data:`RUN_SIZED`) sized for this run; every other field as it is. K_I is sized on the
+    contact the plant simulates (:func:`contact_integral_gain`).
 
     Args:
         gains: the controller's current gains (sized fields already resolved).
@@ -417,6 +494,7 @@ def size_for_run(
         sensor: the run's force sensor.
         timing: the run's :class:`~hybridctl.simulation.timing.ControlTiming` (None: every
             step).
+        contact: the plant's :class:`~hybridctl.plant.base.ContactDescription` (None: rigid).
 
     Returns:
         (the gains, what they were sized for: ``control_period_s`` [s], ``loop_delay`` [control
@@ -430,6 +508,21 @@ def size_for_run(
         return gains, record
     cleared = dataclasses.replace(gains, **{name: None for name in names})
     sized = size_gains(cleared, constraint, reference, period, delay=delay, sensor_alpha=alpha)
+    if "k_i_force" in names:
+        mass = normal_mass(constraint, reference)
+        k_i, bound = contact_integral_gain(
+            contact,
+            mass,
+            float(np.max(np.asarray(sized.k_p_force, dtype=float))),
+            period,
+            delay,
+            alpha=sized.filter_alpha(period, alpha),
+            normal_damping=mass * float(getattr(sized, "damping_rate", 0.0)),
+            fraction=sized.force_loop_fraction,
+        )
+        sized = dataclasses.replace(sized, k_i_force=_as_field(k_i))
+        record |= {"normal_mass_kg": mass, "k_i_bound_per_period": bound}
+    record["contact"] = None if contact is None else contact.describe()
     return sized, record
 
 
@@ -464,9 +557,9 @@ class SizedForRun:
         timing: Any = None,
         contact: Any = None,
     ) -> None:
-        """The gains left at None sized for this run's T_c and force-loop delay
-        (:func:`size_for_run`, on the rigid model of the contact); the compiled record
-        follows."""
+        """The gains left at None sized for this run's T_c, force-loop delay and contact
+        (:func:`size_for_run`), the force channel for its contact and sensor; the compiled
+        record follows."""
         self.gains, self._sized_for = size_for_run(
             self.gains,
             self._given_gains,
@@ -476,5 +569,8 @@ class SizedForRun:
             control_period=control_period,
             sensor=sensor,
             timing=timing,
+            contact=contact,
         )
-        self._force = ForceLoopGains.of(self.gains).law(self.constraint.m)
+        loop = ForceLoopGains.of(self.gains).law(self.constraint.m)
+        self._force, sized = self.gains.channel(loop, contact, sensor, self.constraint.m)
+        self._sized_for["channel"] = sized

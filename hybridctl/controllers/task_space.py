@@ -51,7 +51,8 @@ from constraints.kernels import (
 )
 from constraints.linalg import assign, mv, solve
 from hybridctl.controllers.base import Command, CompiledLaw, Controller, ControllerInput
-from hybridctl.controllers.force_loop import ForceLoopGains, ForceLoopMemory
+from hybridctl.controllers.force_channel import ForceChannelGains, ForceChannelMemory
+from hybridctl.controllers.force_loop import ForceLoopGains
 from hybridctl.controllers.gains import StepLimit, _gain, _resolved
 from hybridctl.controllers.sizing import SizedForRun, size_gains
 from hybridctl.exceptions import InvalidParameterError
@@ -241,7 +242,7 @@ def constraint_mobility(M: np.ndarray, J: np.ndarray) -> np.ndarray:
 
 # ------------------------------------------------------------------------------------ gains
 @dataclass(frozen=True)
-class TaskSpaceGains(ForceLoopGains):
+class TaskSpaceGains(ForceChannelGains, ForceLoopGains):
     """Gains of the task-space laws (``hybrid-rc``, ``parallel-cs``, ``impedance``).
 
     The inverse dynamics cancels the arm's inertia, so every gain is a rate or a ratio, the same
@@ -261,6 +262,8 @@ class TaskSpaceGains(ForceLoopGains):
         pinv_damping: μ of the damped pseudo-inverse of J_x [m] (1e-3).
         k_p_force, k_i_force, force_filter, integral_limit, force_loop_fraction: the force loop
             (:class:`~hybridctl.controllers.force_loop.ForceLoopGains`).
+        preload, contact_threshold, damping_rate, approach_rate, approach_speed: the force
+            channel (:class:`~hybridctl.controllers.force_channel.ForceChannelGains`).
 
     Raises:
         InvalidParameterError: a gain of the wrong type, not finite, or out of its range.
@@ -305,7 +308,7 @@ contact (the ``realistic`` world) that is beyond what the contact's lag allows."
 # ----------------------------------------------------------------------- the controller base
 class TaskSpaceController(SizedForRun, Controller):
     """Base of the task-space laws: validation, the task-space reference, and the plumbing of a
-    compiled law whose state is a :class:`~hybridctl.controllers.force_loop.ForceLoopMemory`.
+    compiled law whose state is a :class:`~hybridctl.controllers.force_channel.ForceChannelMemory`.
 
     A subclass sets :attr:`name`, ``_command`` (its registered compiled function) and
     :meth:`_law` (its record).
@@ -350,8 +353,9 @@ class TaskSpaceController(SizedForRun, Controller):
         self.gains = size_gains(given, constraint, reference)
         self._sized_for: dict[str, Any] | None = None
         self._layout = layout
-        self._force = ForceLoopGains.of(self.gains).law(constraint.m)
-        self._memory = ForceLoopMemory.zeros(constraint.m)
+        loop = ForceLoopGains.of(self.gains).law(constraint.m)
+        self._force, _ = self.gains.channel(loop, None, None, constraint.m)
+        self._memory = ForceChannelMemory.zeros(constraint.m)
         self._reference_memory: TangentMemory | None = None
         self.reset()
 
