@@ -8,6 +8,10 @@
 [1.0, -2.0]
 """
 
+# isort: off
+import robots.compile_cache  # noqa: F401 - first: the kernels' cache folder
+
+# isort: on
 from constraints.constraint import ConstrainedTerms, Constraint, ReducedModel
 from constraints.exceptions import (
     BranchAmbiguous,

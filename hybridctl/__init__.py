@@ -6,6 +6,10 @@ viewer lives in :mod:`hybridctl.viewer` and is not imported here, so that the co
 browser.
 """
 
+# isort: off
+import robots.compile_cache  # noqa: F401 - first: the kernels' cache folder
+
+# isort: on
 from hybridctl.exceptions import (
     InitialStateError,
     InvalidParameterError,

@@ -36,6 +36,7 @@ __all__ = [
     "fnn_output_and_rates",
     "independent_coordinate",
     "law_command",
+    "learned_output",
     "plant_response",
     "register_law",
     "register_plant",
@@ -171,6 +172,13 @@ def law_command(law, memory, inputs):  # type: ignore[no-untyped-def]
     raise NotImplementedError("law_command is called from compiled code only")
 
 
+def learned_output(memory):  # type: ignore[no-untyped-def]
+    """Compiled hook: the law's learned output of its last call, its memory's ``output`` (or
+    its ``fnn.output``), an empty array for a law without one
+    (:meth:`hybridctl.controllers.base.Controller.learned_output`)."""
+    raise NotImplementedError("learned_output is called from compiled code only")
+
+
 def plant_response(plant, inputs):  # type: ignore[no-untyped-def]
     """Compiled hook: q̈, λ, τ, F_t and the contact flag of the plant described by ``plant``
     (see :func:`register_plant`)."""
@@ -183,6 +191,16 @@ def _law_command(law, memory, inputs):  # type: ignore[no-untyped-def]
     if implementation is None:
         return None
     return lambda law, memory, inputs: implementation(law, memory, inputs)
+
+
+@overload(learned_output, jit_options={"cache": True})  # type: ignore[typeddict-unknown-key]
+def _learned_output(memory):  # type: ignore[no-untyped-def]
+    fields = getattr(memory, "fields", ())
+    if "output" in fields:
+        return lambda memory: memory.output
+    if "fnn" in fields:
+        return lambda memory: memory.fnn.output
+    return lambda memory: np.zeros(0)
 
 
 @overload(plant_response, jit_options={"cache": True})  # type: ignore[typeddict-unknown-key]

@@ -57,7 +57,12 @@ __all__ = [
 
 logger = logging.getLogger(__name__)
 
-FIGURE_FILES = ("fig2_joint*_tracking.png", "fig2_tool_path.png", "fig3_force_tracking.png")
+FIGURE_FILES = (
+    "fig2_joint*_tracking.png",
+    "fig2_tool_path.png",
+    "fig3_force_tracking.png",
+    "fig4_learned_torque.png",
+)
 """Names (glob patterns) of the figures :func:`scenario_figures` may write."""
 
 
@@ -233,17 +238,25 @@ def claims_table(claims: Sequence[Claim]) -> str:
 
 
 def comparison_table(claims_by_controller: Mapping[str, Sequence[Claim]]) -> str:
-    """One row per claim, one column per controller (measured values, ✗ where a claim fails)."""
+    """One row per claim, one column per controller (measured values, ✗ where a claim fails,
+    — where a controller has no such row: the FNN rows of a law without one)."""
     names = list(claims_by_controller)
-    first = next(iter(claims_by_controller.values()))
+    by_name = {name: {c.name: c for c in claims} for name, claims in claims_by_controller.items()}
+    order: dict[str, Claim] = {}
+    for claims in claims_by_controller.values():
+        for claim in claims:
+            order.setdefault(claim.name, claim)
     rows = [("quantity", "claimed", *names)]
-    for index, claim in enumerate(first):
+    for quantity, claim in order.items():
         cells = []
         for name in names:
-            other = claims_by_controller[name][index]
+            other = by_name[name].get(quantity)
+            if other is None:
+                cells.append("—")
+                continue
             mark = "" if other.holds is None else (" ✓" if other.holds else " ✗")
             cells.append(f"{_format(other.measured)} {other.unit}{mark}")
-        rows.append((claim.name, claim.claimed, *cells))
+        rows.append((quantity, claim.claimed, *cells))
     widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
     lines = ["  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)) for row in rows]
     lines.insert(1, "  ".join("-" * w for w in widths))
@@ -355,14 +368,64 @@ def world_claims(
 
 
 def run_claims(scenario: Scenario, result: SimulationResult) -> list[Claim]:
-    """A run's claims table: the scenario's claims, and for a run in a world the rows of
-    :func:`world_claims` over :func:`claims_window`."""
+    """A run's claims table: the scenario's claims, for a run in a world the rows of
+    :func:`world_claims` over :func:`claims_window`, and for a law with an FNN the rows of
+    :func:`learned_claims`."""
     claims = list(scenario.claims(result))
-    return claims + world_claims(
-        result,
-        claims_window(scenario, result),
-        sigma_at_least=scenario.rank_loss_window or 0.0,
+    window = claims_window(scenario, result)
+    claims += world_claims(result, window, sigma_at_least=scenario.rank_loss_window or 0.0)
+    return claims + learned_claims(scenario, result, window)
+
+
+def learned_claims(scenario: Scenario, result: SimulationResult, t_from: float) -> list[Claim]:
+    """What the FNN learned against the reduced torque the controller's model misses
+    (:meth:`~hybridctl.result.SimulationResult.learned_compensation`, the nominal arm against
+    the logged torques and contact force): the least-squares gain and the correlation, where
+    the run logged a learned output and its constraint has a tangent basis."""
+    if result.learned.shape[1] == 0 or not hasattr(scenario.constraint, "nullspace"):
+        return []
+    t_from = t_from if t_from < float(result.t[-1]) else 0.0
+    learned = result.learned_compensation(scenario.constraint, t_from)
+    note = (
+        f"Δ = L̂ᵀ(ID_nominal − τ − J_xᵀF), RMS {learned.unmodelled_rms:.3g} N·m, the FNN's "
+        f"RMS {learned.learned_rms:.3g} N·m; t ≥ {t_from:g} s in contact"
     )
+    return [
+        Claim("FNN share of the unmodelled reduced torque", "—", learned.gain, "",
+              None, "least-squares gain Σ y·Δ / Σ Δ·Δ (1: all of it), " + note),
+        Claim("FNN correlation with the unmodelled torque", "—", learned.correlation, "",
+              None, "Pearson, the reduced coordinates stacked"),
+    ]  # fmt: skip
+
+
+def plot_learned_torque(
+    scenario: Scenario, result: SimulationResult, path: str | Path, t_from: float = 0.0
+) -> Path:
+    """The reduced torque the model misses (Δ) and what the FNN added, per reduced coordinate,
+    over time (one panel each)."""
+    plt = load_pyplot()
+    t_from = t_from if t_from < float(result.t[-1]) else 0.0
+    learned = result.learned_compensation(scenario.constraint, t_from)
+    k = learned.unmodelled.shape[1]
+    figure, axes = plt.subplots(k, 1, figsize=(8, 1.6 * k + 1), sharex=True, squeeze=False)
+    names = [scenario.constraint.robot.velocity_joint_names[i]
+             for i in scenario.constraint.independent_indices]  # fmt: skip
+    for i, axis in enumerate(axes[:, 0]):
+        axis.plot(learned.t, learned.unmodelled[:, i], "k", lw=0.8, label="unmodelled Δ")
+        axis.plot(learned.t, learned.learned[:, i], "C1", lw=0.8, label="FNN Ŵᵀh")
+        axis.set_ylabel(f"{names[i]}\n[N·m]", fontsize=8)
+    axes[0, 0].legend(loc="upper right", fontsize=8)
+    axes[0, 0].set_title(
+        f"What the FNN learned: gain {learned.gain:.2f}, correlation {learned.correlation:.2f} "
+        "(reduced torque the model misses vs the FNN's output)",
+        fontsize=9,
+    )
+    axes[-1, 0].set_xlabel("t [s]")
+    figure.tight_layout()
+    path = Path(path)
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+    return path
 
 
 def write_metrics(result: SimulationResult, claims: Sequence[Claim], path: str | Path) -> Path:
@@ -415,6 +478,15 @@ def scenario_figures(scenario: Scenario, result: SimulationResult) -> list[Figur
     constraint = scenario.constraint
     reference = getattr(scenario.controller, "reference", None)
     window = scenario.rank_loss_window
+    learned = []
+    if result.learned.shape[1] and hasattr(constraint, "nullspace"):
+        t_from = claims_window(scenario, result)
+        learned = [
+            Figure(
+                "fig4_learned_torque.png",
+                lambda path: plot_learned_torque(scenario, result, path, t_from),
+            )
+        ]
     if isinstance(reference, TaskSpaceReference) and isinstance(constraint, SurfaceConstraint):
         series = _once(
             lambda: task_series(
@@ -424,6 +496,7 @@ def scenario_figures(scenario: Scenario, result: SimulationResult) -> list[Figur
         return [
             Figure("fig2_tool_path.png", lambda path: plot_tool_path(series(), path)),
             Figure("fig3_force_tracking.png", lambda path: plot_normal_force(series(), path)),
+            *learned,
         ]
     joint = int(constraint.independent_indices[0])
     return [
@@ -435,6 +508,7 @@ def scenario_figures(scenario: Scenario, result: SimulationResult) -> list[Figur
             "fig3_force_tracking.png",
             lambda path: plot_force_tracking(result, path, rank_loss_window=window),
         ),
+        *learned,
     ]
 
 

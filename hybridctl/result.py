@@ -13,7 +13,14 @@ import numpy as np
 import robots
 from constraints import Constraint, Surface, SurfaceConstraint
 
-__all__ = ["PULL_TOLERANCE", "DynamicsResidual", "SimulationResult", "WorldMetrics", "carried_onto"]
+__all__ = [
+    "PULL_TOLERANCE",
+    "DynamicsResidual",
+    "LearnedCompensation",
+    "SimulationResult",
+    "WorldMetrics",
+    "carried_onto",
+]
 
 ARRAYS = (
     "t",
@@ -32,13 +39,14 @@ ARRAYS = (
     "contact_force",
     "in_contact",
     "impulse",
+    "learned",
 )
 """Names of the arrays in ``result.npz`` (one row per step)."""
 
-LATER_ARRAYS = ("contact_force", "in_contact", "impulse")
+LATER_ARRAYS = ("contact_force", "in_contact", "impulse", "learned")
 """Arrays that results saved before they were logged lack: :meth:`SimulationResult.load`
-reads such a result with ``contact_force`` and ``impulse`` unknown (NaN) and the tool in
-contact (a bilateral constraint's)."""
+reads such a result with ``contact_force`` and ``impulse`` unknown (NaN), the tool in
+contact (a bilateral constraint's) and no learned output."""
 
 
 class DynamicsResidual(NamedTuple):
@@ -61,6 +69,28 @@ class DynamicsResidual(NamedTuple):
 PULL_TOLERANCE = 1e-6
 """A bilateral surface's pull [N] below which it is rounding, not a pull (the solve's λ at a
 state of zero push is ±1e-10 N)."""
+
+
+class LearnedCompensation(NamedTuple):
+    """What a run's FNN learned against what its model missed
+    (:meth:`SimulationResult.learned_compensation`)."""
+
+    gain: float
+    """Least-squares gain of the learned reduced torque on the unmodelled one [-] (1: all)."""
+    correlation: float
+    """Pearson's correlation of the two [-]."""
+    unmodelled_rms: float
+    """RMS of the unmodelled reduced torque Δ [N·m]."""
+    learned_rms: float
+    """RMS of the learned reduced torque [N·m]."""
+    samples: int
+    """Instants compared."""
+    t: np.ndarray
+    """Their times (K,) [s]."""
+    unmodelled: np.ndarray
+    """Δ (K, k) [N·m]."""
+    learned: np.ndarray
+    """The learned reduced torque (K, k) [N·m]."""
 
 
 class WorldMetrics(NamedTuple):
@@ -110,6 +140,9 @@ class SimulationResult:
         included (N, 3) [N]. in_contact: whether the surface touched the tool (N,) bool.
         impulse: the constraint impulse of each step's post-step correction (an impact) (N, m)
         [N·s] (its Λ/dt is in λ).
+        learned: what the controller's FNN added at its last control instant (N, p) [N·m]
+            (p = 0 for a law without one; :meth:`learned_compensation` compares it with the
+            torque the controller's model misses).
         metadata: robot, constraint, plant, sensor, integrator, dt, controller and gains.
     """
 
@@ -129,7 +162,12 @@ class SimulationResult:
     contact_force: np.ndarray
     in_contact: np.ndarray
     impulse: np.ndarray
+    learned: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     metadata: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.learned.shape[0] != len(self.t):  # a result made without it: no learned output
+            self.learned = np.zeros((len(self.t), 0))
 
     # ------------------------------------------------------------------------------- storage
     def save(self, directory: str | Path) -> Path:
@@ -224,6 +262,7 @@ class SimulationResult:
         data.setdefault("contact_force", np.full((n, 3), np.nan))
         data.setdefault("in_contact", np.ones(n, dtype=bool))
         data.setdefault("impulse", np.full((n, m), np.nan))
+        data.setdefault("learned", np.zeros((n, 0)))
         if uneven:
             raise OutputError(
                 f"{arrays_path}: every array must have one row per sample ({n}, as t); "
@@ -335,6 +374,33 @@ class SimulationResult:
                 (needed for user implicit surfaces, which are code).
         """
         constraint = self.rebuild_constraint() if constraint is None else constraint
+        checked_steps, gap = self.model_torque_gap(constraint)
+        residual = gap + (self.friction + self.disturbance)[checked_steps]
+        n = len(checked_steps)
+        worst = float(np.abs(residual).max()) if n else 0.0
+        if not np.isfinite(worst):
+            worst = float("inf")
+        consecutive = np.abs(np.diff(self.t) - self.dt) <= 1e-9 * self.dt
+        checked, skipped = n, int(np.count_nonzero(consecutive)) - n
+        scale = max(1.0, float(np.abs(self.tau).max()))
+        return DynamicsResidual(worst, worst / scale, checked, skipped)
+
+    def model_torque_gap(
+        self, constraint: Constraint, steps: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        r"""The torque the arm of ``constraint`` needs beyond what was applied, friction and
+        disturbance left out, at the steps checked (those of :meth:`dynamics_residual`, or
+        the checked ones among ``steps``):
+
+        .. math:: g_k = M(q_k) a_k + C(q_k, v_k) v_k + G(q_k) − J_x(q_k)^T F_k − τ_k
+
+        (K, nv) [N·m]. With the plant's arm, g_k = −f_k − d_k (the residual is g + f + d); with
+        the controller's nominal arm, g_k is the torque its model misses: mass, gravity and
+        friction errors, the disturbance, the surface's friction.
+
+        Returns:
+            The steps (K,) and g at them (K, nv).
+        """
         robot = constraint.robot
         if self.q.shape[1:] != (robot.nq,) or self.v.shape[1:] != (robot.nv,):
             raise ValueError(
@@ -342,24 +408,74 @@ class SimulationResult:
                 f"'{robot.name}' has nq = {robot.nq}, nv = {robot.nv}"
             )
         dt = self.dt
-        accelerations = np.diff(self.v, axis=0) / dt
         consecutive = np.abs(np.diff(self.t) - dt) <= 1e-9 * dt
-        checked_steps = np.flatnonzero(~self.rank_deficient[:-1] & consecutive)
-        n = len(checked_steps)
+        checked = ~self.rank_deficient[:-1] & consecutive
+        if steps is not None:
+            chosen = np.zeros_like(checked)
+            chosen[np.asarray(steps, dtype=int)[np.asarray(steps) < len(checked)]] = True
+            checked &= chosen
+        checked_steps = np.flatnonzero(checked)
+        accelerations = (self.v[checked_steps + 1] - self.v[checked_steps]) / dt
         inverse_dynamics = robot.inverse_dynamics_along(
-            self.q[checked_steps], self.v[checked_steps], accelerations[checked_steps]
+            self.q[checked_steps], self.v[checked_steps], accelerations
         )
-        residual = (
+        gap = (
             inverse_dynamics
-            + (self.friction + self.disturbance - self.tau)[checked_steps]
+            - self.tau[checked_steps]
             + self._contact_torques(constraint, checked_steps)
         )
-        worst = float(np.abs(residual).max()) if n else 0.0
-        if not np.isfinite(worst):
-            worst = float("inf")
-        checked, skipped = n, int(np.count_nonzero(consecutive)) - n
-        scale = max(1.0, float(np.abs(self.tau).max()))
-        return DynamicsResidual(worst, worst / scale, checked, skipped)
+        return checked_steps, gap
+
+    def learned_compensation(
+        self, nominal: Constraint, t_from: float = 0.0, samples: int = 2000
+    ) -> LearnedCompensation:
+        r"""How much of the reduced torque the controller's model misses its FNN carried.
+
+        Δ_k = L̂(q_k)ᵀ g_k with g the :meth:`model_torque_gap` of the nominal arm and L̂ its
+        tangent basis at the logged state; y_k the logged :attr:`learned` output, reduced
+        (L̂ᵀ y for a joint-space output). Over t ≥ t_from, where the tool touches, at most
+        ``samples`` instants: the least-squares gain Σ y·Δ / Σ Δ·Δ (1: the FNN carries all of
+        Δ) and Pearson's correlation of the stacked components.
+
+        Args:
+            nominal: the controller's model of the constraint (its arm and tangent basis).
+            t_from: start of the window [s]; samples: the most instants used.
+
+        Raises:
+            ValueError: a run whose controller logged no learned output.
+        """
+        if self.learned.shape[1] == 0:
+            raise ValueError("this run's controller logged no learned output (no FNN)")
+        window = np.flatnonzero((self.t[:-1] >= t_from) & np.asarray(self.in_contact[:-1], bool))
+        if window.size > samples:
+            window = window[np.linspace(0, window.size - 1, samples).astype(int)]
+        k = nominal.n_independent
+        if window.size == 0:
+            nan, none = float("nan"), np.zeros((0, k))
+            return LearnedCompensation(nan, nan, nan, nan, 0, np.zeros(0), none, none)
+        steps, gap = self.model_torque_gap(nominal, window)
+        unmodelled, learned = [], []
+        for step, torque in zip(steps, gap, strict=True):
+            L = nominal.nullspace(self.q[step])
+            unmodelled.append(L.T @ torque)
+            output = self.learned[step]
+            learned.append(L.T @ output if output.shape[0] == L.shape[0] else output)
+        delta, y = np.asarray(unmodelled).reshape(-1, k), np.asarray(learned).reshape(-1, k)
+        if delta.size == 0:
+            nan = float("nan")
+            return LearnedCompensation(nan, nan, nan, nan, 0, self.t[steps], delta, y)
+        gain = float(np.sum(y * delta) / np.sum(delta * delta))
+        correlation = float(np.corrcoef(delta.ravel(), y.ravel())[0, 1])
+        return LearnedCompensation(
+            gain,
+            correlation,
+            float(np.sqrt(np.mean(delta**2))),
+            float(np.sqrt(np.mean(y**2))),
+            len(steps),
+            self.t[steps],
+            delta,
+            y,
+        )
 
     def _contact_torques(self, constraint: Constraint, steps: np.ndarray) -> np.ndarray:
         """−J_xᵀ F_k of the logged contact force at ``steps`` (K, nv) [N·m]; J_Φᵀ λ_k where F_k

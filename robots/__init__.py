@@ -6,6 +6,7 @@
 (2, 2)
 """
 
+from robots import compile_cache  # noqa: F401 - first: the kernels' cache folder, keyed on the sources
 from robots.exceptions import (
     ContinuousJointIndex,
     FrameNotFound,

@@ -125,6 +125,7 @@ def test_a_new_run_replaces_every_output_of_the_previous_one(tmp_path: Path, sce
         [
             "fig2_joint1_tracking.png",
             "fig3_force_tracking.png",
+            "fig4_learned_torque.png",
             "metadata.json",
             "metrics.json",
             "notes.txt",

@@ -75,7 +75,11 @@ def test_a_task_space_run_shows_the_tool_path_the_error_in_mm_and_the_normal_for
 ):
     scenario, result = ur5_run
     figures = report.scenario_figures(scenario, result)
-    assert [f.name for f in figures] == ["fig2_tool_path.png", "fig3_force_tracking.png"]
+    assert [f.name for f in figures] == [
+        "fig2_tool_path.png",
+        "fig3_force_tracking.png",
+        "fig4_learned_torque.png",  # the default law has an FNN
+    ]
     for figure in figures:
         assert figure.draw(tmp_path / figure.name).stat().st_size > 10_000
     reference = scenario.controller.reference
@@ -97,6 +101,10 @@ def test_the_paper_run_keeps_the_paper_s_figures(tmp_path):
     scenario = paper_scenario(t_end=0.05)
     result = scenario.run(progress=False)
     figures = report.scenario_figures(scenario, result)
-    assert [f.name for f in figures] == ["fig2_joint1_tracking.png", "fig3_force_tracking.png"]
+    assert [f.name for f in figures] == [
+        "fig2_joint1_tracking.png",
+        "fig3_force_tracking.png",
+        "fig4_learned_torque.png",
+    ]
     for figure in figures:
         assert figure.draw(tmp_path / figure.name).is_file()

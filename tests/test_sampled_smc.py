@@ -277,3 +277,55 @@ def test_the_law_holds_contact_in_the_realistic_world_and_beats_its_ablation(
         figures[controller] = metrics["tool_error_rms"]
     assert figures["fnn-smc-sampled"] < 0.4e-3
     assert figures["fnn-smc-sampled"] < 0.8 * figures["smc-sampled"]
+
+
+# --------------------------------------------------------------------- what the FNN learned
+@pytest.fixture(scope="module")
+def nominal_ur5_runs():
+    runs = {}
+    from hybridctl import Hardware, SimulationOptions, simulate
+
+    for stepper, t_end in (("compiled", 6.0), ("object", 0.05)):
+        scenario = get_scenario("ur5-plane", t_end=6.0)  # one reference, one set of rules
+        runs[stepper] = (
+            scenario,
+            simulate(
+                scenario.plant, scenario.controller, scenario.q0, scenario.v0,
+                t_end=t_end, dt=scenario.dt, hardware=Hardware(sensor=scenario.sensor),
+                options=SimulationOptions(stepper=stepper),
+            ),
+        )  # fmt: skip
+    return runs
+
+
+def test_the_learned_output_is_logged_the_same_by_both_steppers(nominal_ur5_runs):
+    scenario, compiled = nominal_ur5_runs["compiled"]
+    _, objects = nominal_ur5_runs["object"]
+    k = scenario.constraint.n_independent
+    assert compiled.learned.shape == (len(compiled.t), k)
+    rows = len(objects.t)
+    np.testing.assert_allclose(objects.learned, compiled.learned[:rows], rtol=1e-9, atol=1e-12)
+    assert np.abs(compiled.learned[-1]).max() > 0.01  # it learned something
+
+
+def test_in_the_nominal_world_the_fnn_carries_the_torque_its_model_misses(nominal_ur5_runs):
+    """ur5-plane's plant has joint friction its controller does not model: over 3–6 s the FNN's
+    reduced torque is that friction's, at a least-squares gain of 0.79 and a correlation of
+    0.97 (0.96 and 0.99 over 5–10 s of a 10 s run)."""
+    scenario, result = nominal_ur5_runs["compiled"]
+    learned = result.learned_compensation(scenario.constraint, t_from=3.0)
+    assert 0.6 < learned.gain < 1.2 and learned.correlation > 0.9
+    assert learned.unmodelled_rms > 0.1  # a real model error, not rounding
+
+
+def test_a_law_without_an_fnn_logs_nothing_and_a_saved_run_keeps_the_output(tmp_path):
+    from hybridctl.result import SimulationResult
+
+    scenario = get_scenario("ur5-plane", controller="smc-sampled", t_end=0.02)
+    result = scenario.run(progress=False)
+    assert result.learned.shape == (len(result.t), 0)
+    with pytest.raises(ValueError, match="no learned output"):
+        result.learned_compensation(scenario.constraint)
+    learning = get_scenario("ur5-plane", t_end=0.02).run(progress=False)
+    learning.save(tmp_path)
+    np.testing.assert_array_equal(SimulationResult.load(tmp_path).learned, learning.learned)

@@ -122,7 +122,13 @@ def test_the_claims_table_and_figures_of_a_world_run_measure_the_true_world(
 
 def test_the_nominal_world_keeps_its_metrics(ur5, nominal_run):
     result = nominal_run
-    assert not result.had_world and report.run_claims(ur5, result) == ur5.claims(result)
+    claims = report.run_claims(ur5, result)
+    assert not result.had_world
+    assert claims == ur5.claims(result) + report.learned_claims(ur5, result, 0.0)
+    assert [c.name for c in claims[-2:]] == [
+        "FNN share of the unmodelled reduced torque",
+        "FNN correlation with the unmodelled torque",
+    ]
     metrics = result.world_metrics(0.1, constraint=ur5.constraint)
     assert metrics.force_error_max == result.force_tracking_error(0.1)
     assert metrics.force_error_rms == result.force_rms_error(0.1)

@@ -125,6 +125,12 @@ class Controller(ABC):
         """The law's compiled form, or None where it has none (the default)."""
         return None
 
+    def learned_output(self) -> np.ndarray:
+        """What the law's FNN added at its last control call (p,) [N·m]: the reduced torque of
+        ``fnn-smc-sampled`` (k,), the joint torque of the paper's FNN laws (nv,); empty for a
+        law without one (the default). The run logs it (``SimulationResult.learned``)."""
+        return np.zeros(0)
+
     def _overrides_compute(self, owner: type) -> bool:
         """Whether a subclass replaced ``owner``'s arithmetic (then its compiled form, which
         is ``owner``'s, does not describe it)."""

@@ -102,6 +102,8 @@ class FNNMemory(NamedTuple):
     b_rate: np.ndarray
     clock: np.ndarray
     """(time of the last call [s], whether there was one) (2,)."""
+    output: np.ndarray
+    """Ŵᵀĥ of the last call (nv,) [N·m], the joint torque the FNN added."""
 
 
 @njit(cache=True, inline="always")
@@ -186,6 +188,7 @@ def sliding_mode_command(
             x, sigma, memory.W, memory.c, memory.b, law.gammas[0], law.gammas[1], law.gammas[2]
         )
         tau = tau + y
+        assign(memory.output, y)
         assign(memory.W_rate, W_dot)
         assign(memory.c_rate, c_dot)
         assign(memory.b_rate, b_dot)
@@ -249,6 +252,7 @@ class FNNSlidingModeController(Controller):
             np.zeros_like(state.c),
             np.zeros_like(state.b),
             np.zeros(2),
+            np.zeros(self.constraint.robot.nv),
         )
 
     @property
@@ -278,6 +282,10 @@ class FNNSlidingModeController(Controller):
         if self._overrides_compute(FNNSlidingModeController):
             return None
         return CompiledLaw(self._law(), self._memory)
+
+    def learned_output(self) -> np.ndarray:
+        """Ŵᵀĥ of the last call (nv,) [N·m] (empty without the FNN)."""
+        return self._memory.output.copy() if self.use_fnn else np.zeros(0)
 
     def compute(self, t: float, state: ControllerInput) -> Command:
         return self.command_from(sliding_mode_command, self._law(), self._memory, t, state)

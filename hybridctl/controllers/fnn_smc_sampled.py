@@ -612,6 +612,11 @@ class SampledSMCController(Controller):
     def reset(self) -> None:
         self._memory.reset()
 
+    def learned_output(self) -> np.ndarray:
+        """Ŵᵀh of the last call (k,) [N·m], the reduced torque the FNN added (empty for the
+        ablation)."""
+        return self._memory.output.copy() if self.use_fnn else np.zeros(0)
+
     def compiled_law(self) -> CompiledLaw | None:
         if self._overrides_compute(SampledSMCController):
             return None

@@ -107,14 +107,16 @@ class ForceChannelGains:
         damping_rate: k_d,n of the active normal damping in contact [1/s] (2: D_n = m_n k_d,n;
             the damping reads the encoders' velocity, whose quantisation noise it passes to the
             force, docs/controllers.md).
-        approach_rate: k_n of the approach servo out of contact [1/s] (20).
+        approach_rate: k_n of the approach servo out of contact [1/s] (40: the other loops'
+            bandwidth at 1 kHz; at 20 1/s its integral, κ = k_n²/4, built the normal force that
+            a ±30 % mass error leaves too slowly, and a UR5 world lost the table for 2.4 s).
         approach_speed: v_a toward the surface out of contact [m/s] (0.005).
     """
 
     preload: float | None = field(default=None, metadata=_gain("N", sized=True))
     contact_threshold: float | None = field(default=None, metadata=_gain("N", sized=True))
     damping_rate: float = field(default=2.0, metadata=_gain("1/s"))
-    approach_rate: float = field(default=20.0, metadata=_gain("1/s"))
+    approach_rate: float = field(default=40.0, metadata=_gain("1/s"))
     approach_speed: float = field(default=0.005, metadata=_gain("m/s"))
 
     def channel(

@@ -44,7 +44,13 @@ from constraints.kernels import (
 )
 from constraints.kernels import tangent_basis as basis_kernel
 from constraints.linalg import assign, damped_minimum_norm, impulse_projection, mv
-from hybridctl.kernels import LawInputs, PlantInputs, law_command, plant_response
+from hybridctl.kernels import (
+    LawInputs,
+    PlantInputs,
+    law_command,
+    learned_output,
+    plant_response,
+)
 from hybridctl.plant.actuators import actuate
 from hybridctl.plant.encoders import read_encoders
 from hybridctl.plant.friction import joint_friction
@@ -531,6 +537,9 @@ def advance(run: Any, k: int, last: bool) -> int:
     assign(log.q_d[k], reference.q[k])
     assign(log.v_d[k], reference.v[k])
     assign(log.lam_d[k], reference.lam[k])
+    learned = learned_output(_borrowed(run.memory))
+    for i in range(log.learned.shape[1]):
+        log.learned[k, i] = learned[i]
     if last:
         return 0
     nv = v.shape[0]

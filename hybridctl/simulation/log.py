@@ -44,6 +44,10 @@ class StepRecord(NamedTuple):
     impulse: np.ndarray
     """The constraint impulse Λ that the step's post-step correction applied (an impact, or
     the projection of the velocity back onto the constraint) (m,) [N·s]; Λ/dt is in λ."""
+    learned: np.ndarray
+    """What the controller's FNN added at its last control instant (p,) [N·m]
+    (:meth:`hybridctl.controllers.base.Controller.learned_output`; p = 0 for a law without
+    one)."""
 
 
 class SimulationLog(NamedTuple):
@@ -64,10 +68,11 @@ class SimulationLog(NamedTuple):
     contact_force: np.ndarray
     in_contact: np.ndarray
     impulse: np.ndarray
+    learned: np.ndarray
 
     @classmethod
-    def allocate(cls, n: int, nq: int, nv: int, m: int) -> SimulationLog:
-        """Room for n steps."""
+    def allocate(cls, n: int, nq: int, nv: int, m: int, learned: int = 0) -> SimulationLog:
+        """Room for n steps (``learned``: the width p of the controller's learned output)."""
         return cls(
             np.empty((n, nq)),
             np.empty((n, nv)),
@@ -84,6 +89,7 @@ class SimulationLog(NamedTuple):
             np.zeros((n, 3)),
             np.ones(n, dtype=bool),
             np.zeros((n, m)),
+            np.zeros((n, learned)),
         )
 
     def write(self, k: int, record: StepRecord) -> None:

@@ -204,7 +204,9 @@ def simulate(
     period = timing.period(dt)
     n = round(t_end / dt) + 1
     times = np.arange(n) * dt
-    log = SimulationLog.allocate(n, robot.nq, robot.nv, constraint.m)
+    log = SimulationLog.allocate(
+        n, robot.nq, robot.nv, constraint.m, len(controller.learned_output())
+    )
     setup = RunSetup(
         plant,
         controller,

@@ -149,6 +149,7 @@ class MujocoStepper(Stepper):
                 reading.force,
                 reading.contacts > 0,
                 self._no_impulse,
+                self._learned(),
             ),
         )
         self._record_check(model, data)

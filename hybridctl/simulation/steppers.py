@@ -108,6 +108,11 @@ class Stepper(ABC):
     def step(self, k: int) -> int:
         """Step k; returns 0, :data:`DIVERGED` or :data:`LAW_NOT_FINITE`."""
 
+    def _learned(self) -> np.ndarray:
+        """The controller's learned output of its last control call, for the log's row
+        (:meth:`~hybridctl.controllers.base.Controller.learned_output`)."""
+        return self.setup.controller.learned_output()  # type: ignore[no-any-return]
+
     @property
     @abstractmethod
     def state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -241,6 +246,7 @@ class ObjectStepper(Stepper):
                 evaluation.contact_force,
                 evaluation.in_contact,
                 self._no_impulse,
+                self._learned(),
             ),
         )
         if last:

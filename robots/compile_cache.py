@@ -1,0 +1,52 @@
+"""Where the compiled kernels of ``robots``, ``constraints`` and ``hybridctl`` are cached: one
+folder per content hash of all their sources, so that the cache cannot serve old code.
+
+numba's own cache (``cache=True``) checks each function against its own file's timestamp only:
+a kernel that calls or inlines a function of another file keeps serving the machine code of that
+function's old version after an edit of the other file. Every package of this library imports
+this module first (before any kernel is decorated), and it points numba's cache at
+
+    ``$NUMBA_CACHE_DIR/hybridctl-<hash>`` (where the variable is set), else
+    ``~/.cache/hybridctl/numba/<hash>`` (``$XDG_CACHE_HOME`` respected),
+
+``<hash>`` a BLAKE2b digest of every ``.py`` file of the three packages (names and contents,
+about 200 files, a few ms at import). Any edit starts a new folder: the next run compiles once
+and caches again (``tests/test_compile_cache.py`` edits a kernel in a copy and sees the edit).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+import numba
+
+__all__ = ["PACKAGES", "cache_folder", "source_hash"]
+
+PACKAGES = ("robots", "constraints", "hybridctl")
+"""The packages whose compiled code shares the cache (and whose sources key it)."""
+
+
+def source_hash(root: Path | None = None) -> str:
+    """The digest (16 hex digits) of every ``.py`` file of :data:`PACKAGES` under ``root`` (the
+    folder that holds them; this installation's when None)."""
+    root = Path(__file__).resolve().parent.parent if root is None else root
+    digest = hashlib.blake2b(digest_size=8)
+    for package in PACKAGES:
+        for path in sorted((root / package).rglob("*.py")):
+            digest.update(path.relative_to(root).as_posix().encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def cache_folder() -> Path:
+    """The cache folder of this installation's sources (the module docstring)."""
+    given = os.environ.get("NUMBA_CACHE_DIR")
+    if given:
+        return Path(given) / f"hybridctl-{source_hash()}"
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return base / "hybridctl" / "numba" / source_hash()
+
+
+numba.config.CACHE_DIR = str(cache_folder())

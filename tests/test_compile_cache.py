@@ -1,0 +1,68 @@
+"""The compiled kernels' cache is keyed on the sources (robots/compile_cache.py): an edit of a
+function in one file reaches a kernel of another file that calls it, on the next run."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numba
+
+from robots.compile_cache import PACKAGES, cache_folder, source_hash
+
+ROOT = Path(__file__).resolve().parent.parent
+
+PROBE = """
+import numpy as np
+import robots.compile_cache
+from constraints.kernels import particular_solution
+print(robots.compile_cache.__file__)
+J = np.array([[1.0, 2.0, 0.5], [0.0, 1.0, 3.0]])
+print(particular_solution(J, np.array([3.0, 1.0]), np.array([1, 2]), False)[1])
+"""
+"""A kernel of constraints/kernels.py whose solve is constraints/linalg.py's."""
+
+
+def _probe(source: Path, cache: Path) -> float:
+    env = dict(os.environ, PYTHONPATH=str(source), NUMBA_CACHE_DIR=str(cache))
+    done = subprocess.run(
+        [sys.executable, "-c", PROBE],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+        cwd=source,  # not the checkout: its packages would come first on sys.path
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    module, value = done.stdout.split()[-2:]
+    assert Path(module).is_relative_to(source), module
+    return float(value)
+
+
+def test_an_edit_in_another_file_reaches_the_next_run(tmp_path):
+    source = tmp_path / "src"
+    for package in PACKAGES:
+        shutil.copytree(ROOT / package, source / package, ignore=shutil.ignore_patterns("*.pyc"))
+    cache = tmp_path / "cache"
+    before = _probe(source, cache)
+    assert _probe(source, cache) == before  # the second run loads the cache
+    linalg = source / "constraints" / "linalg.py"
+    text = linalg.read_text()
+    start = text.index("def solve(")
+    end = text.index("    return X\n", start)
+    linalg.write_text(text[:end] + "    return 2.0 * X\n" + text[end + len("    return X\n") :])
+    assert _probe(source, cache) == 2.0 * before
+    assert len([p for p in cache.iterdir() if p.name.startswith("hybridctl-")]) == 2
+
+
+def test_the_cache_folder_follows_the_sources_and_numba_uses_it(tmp_path):
+    assert numba.config.CACHE_DIR == str(cache_folder())
+    assert source_hash() in cache_folder().name or source_hash() in str(cache_folder())
+    for package in PACKAGES:
+        shutil.copytree(ROOT / package, tmp_path / package, ignore=shutil.ignore_patterns("*.pyc"))
+    assert source_hash(tmp_path) == source_hash()
+    (tmp_path / "hybridctl" / "kernels.py").write_text("# edited\n", encoding="utf-8")
+    assert source_hash(tmp_path) != source_hash()
