@@ -32,6 +32,11 @@ tool with −λ∇φ; the law's torque carries J_Φᵀ λ_c). It is built on the
   both phases: the approach starts from the value contact left and hands its value back at
   re-entry, so λ_c is continuous (bumpless).
 
+A law whose force loop moves a position reference instead (``parallel-cs``, ``impedance``) takes
+the pre-load and the contact test (:func:`contact_reference`), and out of contact moves its
+reference toward the surface at v_a (:func:`position_approach`) rather than integrating a force
+error the measurement cannot see.
+
 For a law whose inverse dynamics makes the plant's λ equal λ_c on the nominal model (the
 reduced-order law of :mod:`hybridctl.controllers.fnn_smc_sampled`), λ_ref is also the model's
 feed-forward: the gravity share of the normal force is in the model term, not in the integral.
@@ -39,6 +44,7 @@ feed-forward: the gravity share of the normal force is in the model term, not in
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -55,6 +61,7 @@ __all__ = [
     "ForceChannelMemory",
     "contact_reference",
     "force_channel_command",
+    "position_approach",
 ]
 
 
@@ -158,6 +165,36 @@ def contact_reference(
             if s_p[j] * lam_measured[j] <= law.threshold:
                 touching = False
     return reference, touching
+
+
+@njit(cache=True)
+def position_approach(
+    law: ForceChannelLaw,
+    memory: ForceChannelMemory,
+    mobility: np.ndarray,
+    normals: np.ndarray,
+    stiffness: float,
+    h: float,
+) -> None:
+    r"""Out of contact, for a law whose force loop moves its position reference
+    (x_F = −N⁺ W u / K_P: ``parallel-cs``, ``impedance``): step the integral over h [s] so that
+    the reference moves toward the surface at v_a,
+
+    .. math:: \dot I = −K_P W^{-1} (s_p ‖∇φ‖) v_a ,
+
+    which gives ẋ_F = s_p ∇φ/‖∇φ‖ v_a (the approach direction; the force error, which the
+    measurement cannot see off the surface, does not drive it), within ± the integral's limit.
+    ``mobility`` is W = J_Φ M̂⁻¹ J_Φᵀ (m, m), ``stiffness`` K_P = ω² [1/s²]."""
+    m = normals.shape[0]
+    rate = np.empty(m)
+    for j in range(m):
+        size = math.sqrt(normals[j, 0] ** 2 + normals[j, 1] ** 2 + normals[j, 2] ** 2)
+        rate[j] = -stiffness * law.push_sign[j] * size * law.approach_speed
+    step = solve(mobility, rate)
+    limit = law.loop.integral_limit
+    integral = memory.loop.integral
+    for j in range(m):
+        integral[j] = min(limit, max(-limit, integral[j] + h * step[j]))
 
 
 @njit(cache=True)
