@@ -28,6 +28,7 @@ it with λ (ideal sensor) or applies it to the sampled λ.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -37,7 +38,7 @@ from constraints import Constraint
 from constraints.linalg import assign, mv
 from hybridctl.controllers.base import Command, CompiledLaw, Controller, ControllerInput
 from hybridctl.controllers.gains import FNNSMCGains, as_vector
-from hybridctl.controllers.sizing import size_gains
+from hybridctl.controllers.sizing import algebraic_force_gain, size_gains
 from hybridctl.fnn import FNNState
 from hybridctl.kernels import (
     LawInputs,
@@ -230,7 +231,9 @@ class FNNSlidingModeController(Controller):
             self.name = name
         self.constraint = constraint
         self.reference = reference
-        self.gains = size_gains(FNNSMCGains() if gains is None else gains, constraint, reference)
+        given = FNNSMCGains() if gains is None else gains
+        self._sized_A = given.A_lambda is None
+        self.gains = size_gains(given, constraint, reference)
         nv, m, k = constraint.robot.nv, constraint.m, constraint.n_independent
         g = self.gains
         self._k1 = as_vector(g.k1, k, "k1", "1/s")
@@ -241,6 +244,25 @@ class FNNSlidingModeController(Controller):
         n_inputs = nv + (m if g.fnn_input == "sigma-force" else 0)
         self._initial_state = FNNState.uniform_grid(n_inputs, nv, np.asarray(g.centres), g.width)
         self.reset()
+
+    def prepare_run(
+        self,
+        *,
+        dt: float,
+        control_period: int,
+        sensor: Any,
+        timing: Any = None,
+        contact: Any = None,
+    ) -> None:
+        """A_λ left at None sized for the run's sensor
+        (:func:`~hybridctl.controllers.sizing.algebraic_force_gain`: 100 for the ideal sensor,
+        ½ of the bound through a delayed measurement); the other gains as they are."""
+        if not self._sized_A:
+            return
+        plant_delay = 0 if contact is None else int(getattr(contact, "force_delay", 0))
+        A = algebraic_force_gain(sensor, dt, timing, plant_delay)
+        self.gains = dataclasses.replace(self.gains, A_lambda=A)
+        self._A = as_vector(A, self.constraint.m, "A_lambda", "-")
 
     def reset(self) -> None:
         state = self._initial_state.copy()

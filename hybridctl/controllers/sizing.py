@@ -65,13 +65,14 @@ import numpy as np
 
 from hybridctl.controllers.force_loop import ForceLoopGains
 from hybridctl.controllers.gains import STEP_BOUND, ComputedTorqueGains, FNNSMCGains
-from hybridctl.controllers.stability import force_loop_bound, state_loop_delay
+from hybridctl.controllers.stability import force_loop_bound, loop_delay, state_loop_delay
 
 __all__ = [
     "COMPLIANT_FRACTION",
     "DEFAULT_CONTROL_PERIOD",
     "ERROR_BANDWIDTH",
     "FORCE_MARGIN",
+    "IDEAL_SENSOR_FORCE_GAIN",
     "RIGID_FRACTION",
     "SAMPLE_TIMES",
     "SIGMA_RATE",
@@ -80,6 +81,7 @@ __all__ = [
     "TASK_SPACE_BANDWIDTH",
     "SizedForRun",
     "TaskSpaceScales",
+    "algebraic_force_gain",
     "computed_torque_gains",
     "contact_integral_gain",
     "error_bandwidth",
@@ -115,6 +117,11 @@ SWITCHING_ACCELERATION = 2.0
 
 FORCE_MARGIN = 0.5
 """Force-feedback gains are this fraction of their discrete stability bound."""
+
+IDEAL_SENSOR_FORCE_GAIN = 100.0
+"""A_λ [-] of the paper's algebraic force feedback where the run's sensor is ideal (the loop
+solved jointly, stable for every A_λ ≥ 0: e_λ = δ/(1 + A_λ), 1 % of δ left); through a delayed
+measurement it is sized at :data:`FORCE_MARGIN` of its bound instead (0.5)."""
 
 RIGID_FRACTION = 0.5
 """K_I T_c as a fraction of its discrete bound on a rigid contact (the fastest decay at a delay
@@ -263,6 +270,19 @@ def contact_integral_gain(
         normal_damping=normal_damping,
     )
     return fraction * bound / control_period, bound
+
+
+def algebraic_force_gain(sensor: Any, dt: float, timing: Any = None, plant_delay: int = 0) -> float:
+    """A_λ [-] of the paper's algebraic force feedback for a run's sensor:
+    :data:`IDEAL_SENSOR_FORCE_GAIN` for the ideal sensor on a plant that solves λ with the
+    command (loop delay 0), else :func:`force_gain` at the run's delay and filter (½ of the
+    bound, 0.5 without filter); ``plant_delay`` is the plant's own
+    (:attr:`~hybridctl.plant.base.ContactDescription.force_delay`)."""
+    delay, alpha = loop_delay(sensor, dt, timing)
+    delay = max(delay, int(plant_delay))
+    if delay == 0:
+        return IDEAL_SENSOR_FORCE_GAIN
+    return force_gain(delay, "proportional", alpha=alpha)
 
 
 def force_gain(delay: int = 1, kind: str = "proportional", *, alpha: float = 1.0) -> float:

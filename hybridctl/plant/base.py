@@ -58,6 +58,9 @@ class ContactDescription(NamedTuple):
     """k along the normal [N/m]; ``inf`` for a rigid contact."""
     damping: float
     """c along the normal [N·s/m] (0 for a rigid contact)."""
+    force_delay: int = 0
+    """Steps by which the plant's λ reaches even the ideal sensor late (0: solved with the
+    command, the algebraic loop; 1 for MuJoCo, whose contact force is the previous step's)."""
 
     @property
     def one_sided(self) -> bool:
@@ -70,6 +73,7 @@ class ContactDescription(NamedTuple):
             "push_sign": self.push_sign.tolist(),
             "stiffness": self.stiffness,
             "damping": self.damping,
+            "force_delay": self.force_delay,
         }
 
 

@@ -386,10 +386,11 @@ class MujocoPlant(Plant):
     def contact_description(self) -> ContactDescription:
         """One-sided on every surface (MuJoCo's contact only pushes): a push is λ of sign −s,
         s = +1 where the solid is on φ < 0; MuJoCo's soft constraint is far stiffer than the
-        force loop's bandwidth, so it counts as rigid (k = ∞)."""
+        force loop's bandwidth, so it counts as rigid (k = ∞); its force reaches the controller
+        one step late (``force_delay`` = 1)."""
         sides = self.mjcf_options.sides(self.constraint.m)
         push = np.array([-1.0 if side == "negative" else 1.0 for side in sides])
-        return ContactDescription(push, float("inf"), 0.0)
+        return ContactDescription(push, float("inf"), 0.0, force_delay=1)
 
     def describe(self) -> dict[str, Any]:
         return {
