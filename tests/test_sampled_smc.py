@@ -28,6 +28,7 @@ from hybridctl.controllers.force_channel import (
     ForceChannelLaw,
     ForceChannelMemory,
     force_channel_command,
+    position_force_correction,
 )
 from hybridctl.controllers.force_loop import ForceLoopLaw
 from hybridctl.controllers.stability import force_loop_bound
@@ -129,6 +130,24 @@ def test_out_of_contact_the_channel_approaches_and_its_integral_holds_the_missin
     assert memory.contact[0] == 0.0
     assert first[0] < -10.0 and second[0] < first[0]
     assert memory.loop.integral[0] > 0.0  # u = … + I is subtracted: a push of sign −1
+
+
+def test_off_the_surface_a_position_force_law_moves_its_reference_toward_it():
+    """parallel-cs and impedance: x_F = −N⁺ W u / K_P moves at v_a along the approach direction
+    s_p ∇φ/‖∇φ‖ while the measurement shows no contact, and the force error does not drive u."""
+    law, memory = _channel(push_sign=-1.0)
+    M, J, _ = _arm_state()
+    normals = np.array([[0.0, 0.6, 0.8]])  # ‖∇φ‖ = 1
+    W = J @ np.linalg.solve(M, J.T)
+    k_p, h = 1600.0, 1e-3
+    for k in range(3):
+        u, reference = position_force_correction(
+            law, memory, np.zeros(1), np.array([-10.0]), W, normals, k_p, k * h
+        )
+    assert memory.contact[0] == 0.0 and reference[0] == -10.0
+    moved = -(normals.T @ (W @ memory.loop.integral)) / k_p  # the integral's x_F after 2 h
+    np.testing.assert_allclose(moved, -normals[0] * 0.005 * 2 * h, rtol=1e-12)
+    assert u[0] == pytest.approx(0.25 * 10.0 + memory.loop.integral[0])  # K_P on e, I stepped
 
 
 def test_a_two_sided_contact_is_always_touching_and_never_clipped():

@@ -34,8 +34,8 @@ tool with −λ∇φ; the law's torque carries J_Φᵀ λ_c). It is built on the
 
 A law whose force loop moves a position reference instead (``parallel-cs``, ``impedance``) takes
 the pre-load and the contact test (:func:`contact_reference`), and out of contact moves its
-reference toward the surface at v_a (:func:`position_approach`) rather than integrating a force
-error the measurement cannot see.
+reference toward the surface at v_a (:func:`position_force_correction`) rather than integrating
+a force error the measurement cannot see.
 
 For a law whose inverse dynamics makes the plant's λ equal λ_c on the nominal model (the
 reduced-order law of :mod:`hybridctl.controllers.fnn_smc_sampled`), λ_ref is also the model's
@@ -61,7 +61,7 @@ __all__ = [
     "ForceChannelMemory",
     "contact_reference",
     "force_channel_command",
-    "position_approach",
+    "position_force_correction",
 ]
 
 
@@ -168,33 +168,45 @@ def contact_reference(
 
 
 @njit(cache=True)
-def position_approach(
+def position_force_correction(
     law: ForceChannelLaw,
     memory: ForceChannelMemory,
+    lam_measured: np.ndarray,
+    lam_desired: np.ndarray,
     mobility: np.ndarray,
     normals: np.ndarray,
     stiffness: float,
-    h: float,
-) -> None:
-    r"""Out of contact, for a law whose force loop moves its position reference
-    (x_F = −N⁺ W u / K_P: ``parallel-cs``, ``impedance``): step the integral over h [s] so that
-    the reference moves toward the surface at v_a,
+    t: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""The channel of a law whose force loop moves its position reference
+    (x_F = −N⁺ W u / K_P: ``parallel-cs``, ``impedance``): u (m,) [N] and λ_ref (m,) [N] at
+    time t [s], the state updated.
+
+    In contact, u is the PI on e = λ_meas − λ_ref (:func:`contact_reference`'s pre-load). Out
+    of contact the force error, which the measurement cannot see off the surface, stops
+    driving the integral, and the integral steps instead so that the reference moves toward
+    the surface at v_a,
 
     .. math:: \dot I = −K_P W^{-1} (s_p ‖∇φ‖) v_a ,
 
-    which gives ẋ_F = s_p ∇φ/‖∇φ‖ v_a (the approach direction; the force error, which the
-    measurement cannot see off the surface, does not drive it), within ± the integral's limit.
-    ``mobility`` is W = J_Φ M̂⁻¹ J_Φᵀ (m, m), ``stiffness`` K_P = ω² [1/s²]."""
-    m = normals.shape[0]
-    rate = np.empty(m)
-    for j in range(m):
-        size = math.sqrt(normals[j, 0] ** 2 + normals[j, 1] ** 2 + normals[j, 2] ** 2)
-        rate[j] = -stiffness * law.push_sign[j] * size * law.approach_speed
-    step = solve(mobility, rate)
-    limit = law.loop.integral_limit
-    integral = memory.loop.integral
-    for j in range(m):
-        integral[j] = min(limit, max(-limit, integral[j] + h * step[j]))
+    which gives ẋ_F = s_p ∇φ/‖∇φ‖ v_a (within ± the integral's limit). ``mobility`` is
+    W = J_Φ M̂⁻¹ J_Φᵀ (m, m), ``normals`` ∇φ (m, 3), ``stiffness`` K_P = ω² [1/s²]."""
+    reference, touching = contact_reference(law, lam_measured, lam_desired)
+    loop = memory.loop
+    if not touching and loop.clock[1] > 0.0:
+        h = max(t - loop.clock[0], 0.0)
+        m = normals.shape[0]
+        rate = np.empty(m)
+        for j in range(m):
+            size = math.sqrt(normals[j, 0] ** 2 + normals[j, 1] ** 2 + normals[j, 2] ** 2)
+            rate[j] = -stiffness * law.push_sign[j] * size * law.approach_speed
+        step = solve(mobility, rate)
+        limit = law.loop.integral_limit
+        for j in range(m):
+            loop.integral[j] = min(limit, max(-limit, loop.integral[j] + h * step[j]))
+    u = force_loop_update(law.loop, loop, lam_measured - reference, t, touching)
+    memory.contact[0] = 1.0 if touching else 0.0
+    return u, reference
 
 
 @njit(cache=True)

@@ -41,10 +41,8 @@ from numba import njit
 from hybridctl.controllers.force_channel import (
     ForceChannelLaw,
     ForceChannelMemory,
-    contact_reference,
-    position_approach,
+    position_force_correction,
 )
-from hybridctl.controllers.force_loop import force_loop_update
 from hybridctl.controllers.task_space import (
     TaskSpaceController,
     TaskSpaceLaw,
@@ -75,13 +73,9 @@ def parallel_command(
     """τ₀ of the module docstring, T = 0, and whether τ₀ is finite."""
     pinv, _ = normal_frame(inputs.normals)
     W = constraint_mobility(inputs.M, inputs.J)
-    reference, touching = contact_reference(law.force, inputs.lam, inputs.lam_desired)
-    clock = memory.loop.clock
-    h = max(inputs.t - clock[0], 0.0) if clock[1] > 0.0 else 0.0
-    if not touching:
-        position_approach(law.force, memory, W, inputs.normals, law.k_p, h)
-    u = force_loop_update(law.force.loop, memory.loop, inputs.lam - reference, inputs.t, touching)
-    memory.contact[0] = 1.0 if touching else 0.0
+    u, reference = position_force_correction(
+        law.force, memory, inputs.lam, inputs.lam_desired, W, inputs.normals, law.k_p, inputs.t
+    )
     displacement = -(pinv @ (W @ u)) / law.k_p  # x_F [m]
     xdot = inputs.point_jacobian @ inputs.v
     xddot = (
