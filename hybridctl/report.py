@@ -385,9 +385,10 @@ def learned_claims(scenario: Scenario, result: SimulationResult, t_from: float) 
     if result.learned.shape[1] == 0 or not hasattr(scenario.constraint, "nullspace"):
         return []
     t_from = t_from if t_from < float(result.t[-1]) else 0.0
-    learned = result.learned_compensation(scenario.constraint, t_from)
+    sigma = scenario.rank_loss_window or 0.0
+    learned = result.learned_compensation(scenario.constraint, t_from, sigma_at_least=sigma)
     note = (
-        f"Δ = L̂ᵀ(ID_nominal − τ − J_xᵀF), RMS {learned.unmodelled_rms:.3g} N·m, the FNN's "
+        f"Δ = L̂ᵀ(τ + J_xᵀF − τ_model), RMS {learned.unmodelled_rms:.3g} N·m, the FNN's "
         f"RMS {learned.learned_rms:.3g} N·m; t ≥ {t_from:g} s in contact"
     )
     return [
@@ -405,14 +406,15 @@ def plot_learned_torque(
     over time (one panel each)."""
     plt = load_pyplot()
     t_from = t_from if t_from < float(result.t[-1]) else 0.0
-    learned = result.learned_compensation(scenario.constraint, t_from)
+    sigma = scenario.rank_loss_window or 0.0
+    learned = result.learned_compensation(scenario.constraint, t_from, sigma_at_least=sigma)
     k = learned.unmodelled.shape[1]
     figure, axes = plt.subplots(k, 1, figsize=(8, 1.6 * k + 1), sharex=True, squeeze=False)
     names = [scenario.constraint.robot.velocity_joint_names[i]
              for i in scenario.constraint.independent_indices]  # fmt: skip
     for i, axis in enumerate(axes[:, 0]):
         axis.plot(learned.t, learned.unmodelled[:, i], "k", lw=0.8, label="unmodelled Δ")
-        axis.plot(learned.t, learned.learned[:, i], "C1", lw=0.8, label="FNN Ŵᵀh")
+        axis.plot(learned.t, learned.learned[:, i], "C1", lw=0.8, label="what the FNN added")
         axis.set_ylabel(f"{names[i]}\n[N·m]", fontsize=8)
     axes[0, 0].legend(loc="upper right", fontsize=8)
     axes[0, 0].set_title(

@@ -427,12 +427,20 @@ class SimulationResult:
         return checked_steps, gap
 
     def learned_compensation(
-        self, nominal: Constraint, t_from: float = 0.0, samples: int = 2000
+        self,
+        nominal: Constraint,
+        t_from: float = 0.0,
+        samples: int = 2000,
+        sigma_at_least: float = 0.0,
     ) -> LearnedCompensation:
         r"""How much of the reduced torque the controller's model misses its FNN carried.
 
-        Δ_k = L̂(q_k)ᵀ g_k with g the :meth:`model_torque_gap` of the nominal arm and L̂ its
-        tangent basis at the logged state; y_k the logged :attr:`learned` output, reduced
+        Δ_k = L̂(q_k)ᵀ (τ_k + J_x(q_k)ᵀ F_k − τ_model,k): the reduced torque the arm needed
+        (the logged torque and contact force: M q̈ + C q̇ + G + f + d of the true arm) beyond the
+        law's model term, τ_model = the nominal arm's M̂ q̈ + Ĉ q̇ + Ĝ for a law with a model
+        (metadata ``controller.model`` = ``"nominal"``, the default) and 0 for one without
+        (``"none"``: the paper's laws, whose FNN carries the whole dynamics). L̂ is the nominal
+        tangent basis at the logged state; y_k the logged :attr:`learned` torque, reduced
         (L̂ᵀ y for a joint-space output). Over t ≥ t_from, where the tool touches, at most
         ``samples`` instants: the least-squares gain Σ y·Δ / Σ Δ·Δ (1: the FNN carries all of
         Δ) and Pearson's correlation of the stacked components.
@@ -440,13 +448,16 @@ class SimulationResult:
         Args:
             nominal: the controller's model of the constraint (its arm and tangent basis).
             t_from: start of the window [s]; samples: the most instants used.
+            sigma_at_least: σ_min(J_b) below which samples are left out (near rank loss the
+                held basis no longer annihilates the constraint force, which grows as 1/σ).
 
         Raises:
             ValueError: a run whose controller logged no learned output.
         """
         if self.learned.shape[1] == 0:
             raise ValueError("this run's controller logged no learned output (no FNN)")
-        window = np.flatnonzero((self.t[:-1] >= t_from) & np.asarray(self.in_contact[:-1], bool))
+        kept = (self.t >= t_from) & (self.sigma_min >= sigma_at_least)
+        window = np.flatnonzero(kept[:-1] & np.asarray(self.in_contact[:-1], bool))
         if window.size > samples:
             window = window[np.linspace(0, window.size - 1, samples).astype(int)]
         k = nominal.n_independent
@@ -454,8 +465,12 @@ class SimulationResult:
             nan, none = float("nan"), np.zeros((0, k))
             return LearnedCompensation(nan, nan, nan, nan, 0, np.zeros(0), none, none)
         steps, gap = self.model_torque_gap(nominal, window)
+        needed = self.tau[steps] - self._contact_torques(nominal, steps)
+        model_based = (self.metadata.get("controller") or {}).get("model", "nominal") != "none"
+        model_term = needed + gap  # the nominal arm's M̂ q̈ + Ĉ q̇ + Ĝ
+        missing = needed - model_term if model_based else needed
         unmodelled, learned = [], []
-        for step, torque in zip(steps, gap, strict=True):
+        for step, torque in zip(steps, missing, strict=True):
             L = nominal.nullspace(self.q[step])
             unmodelled.append(L.T @ torque)
             output = self.learned[step]

@@ -126,9 +126,11 @@ class Controller(ABC):
         return None
 
     def learned_output(self) -> np.ndarray:
-        """What the law's FNN added at its last control call (p,) [N·m]: the reduced torque of
-        ``fnn-smc-sampled`` (k,), the joint torque of the paper's FNN laws (nv,); empty for a
-        law without one (the default). The run logs it (``SimulationResult.learned``)."""
+        """The torque the law's FNN added at its last control call (p,) [N·m]: to Lᵀτ for
+        ``fnn-smc-sampled`` (k,), to τ for the paper's FNN laws (nv,); empty for a law without
+        one (the default). The run logs it (``SimulationResult.learned``); a law's description
+        says which model the FNN completes (``"model"``: ``"nominal"``, or ``"none"`` for a law
+        without a model term)."""
         return np.zeros(0)
 
     def _overrides_compute(self, owner: type) -> bool:

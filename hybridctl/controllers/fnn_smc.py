@@ -314,6 +314,7 @@ class FNNSlidingModeController(Controller):
 
     def describe(self) -> dict[str, Any]:
         return {
+            "model": "none",
             "name": self.name,
             "gains": self.gains.as_dict(),
             "use_fnn": self.use_fnn,

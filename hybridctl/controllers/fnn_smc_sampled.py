@@ -219,7 +219,8 @@ class SampledSMCMemory(NamedTuple):
     W_rate: np.ndarray
     """Ẇ of the last call (rules, k), integrated to the next call."""
     output: np.ndarray
-    """Ŵᵀh of the last call (k,) [N·m], the reduced torque the FNN adds."""
+    """−Ŵᵀh of the last call (k,) [N·m]: the reduced torque the FNN adds to Lᵀτ (its term of τ
+    is −M̂ L M̂_L⁻¹ Ŵᵀh)."""
     clock: np.ndarray
     """(time of the last call [s], whether there was one) (2,)."""
     force: ForceChannelMemory
@@ -379,7 +380,7 @@ def sampled_smc_command(
                 law.gamma * h[r] * Ms[i] - law.leakage * W[r, i] if learning else 0.0
             )
     for i in range(k):
-        memory.output[i] = y[i]
+        memory.output[i] = -y[i]
     clock[0] = t
     clock[1] = 1.0
     finite = bool(np.isfinite(tau).all()) and bool(np.isfinite(W).all())
@@ -613,8 +614,8 @@ class SampledSMCController(Controller):
         self._memory.reset()
 
     def learned_output(self) -> np.ndarray:
-        """Ŵᵀh of the last call (k,) [N·m], the reduced torque the FNN added (empty for the
-        ablation)."""
+        """−Ŵᵀh of the last call (k,) [N·m], the reduced torque the FNN added to Lᵀτ (empty
+        for the ablation)."""
         return self._memory.output.copy() if self.use_fnn else np.zeros(0)
 
     def compiled_law(self) -> CompiledLaw | None:
@@ -630,6 +631,7 @@ class SampledSMCController(Controller):
             "name": self.name,
             "gains": self.gains.as_dict(),
             "use_fnn": self.use_fnn,
+            "model": "nominal",
             "sized_for": self._sized_for,
             "reference": self.reference.describe(),
         }
