@@ -60,7 +60,7 @@ def test_an_edit_in_another_file_reaches_the_next_run(tmp_path):
 
 def test_the_cache_folder_follows_the_sources_and_numba_uses_it(tmp_path):
     assert numba.config.CACHE_DIR == str(cache_folder())
-    assert source_hash() in cache_folder().name or source_hash() in str(cache_folder())
+    assert cache_folder().name.endswith(source_hash())
     for package in PACKAGES:
         shutil.copytree(ROOT / package, tmp_path / package, ignore=shutil.ignore_patterns("*.pyc"))
     assert source_hash(tmp_path) == source_hash()

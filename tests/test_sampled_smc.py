@@ -292,6 +292,14 @@ def test_the_law_holds_contact_in_the_realistic_world_and_beats_its_ablation(
         result = scenario.run(progress=False, world=realistic, folder=tmp_path / controller)
         metrics = comparison_metrics(scenario, result, 1.0)
         assert metrics["out_of_contact"] == 0.0
+        # the sign the law took for a push is the plant's: the logged contact force pushes the
+        # tool out of the surface (for the table, up in the world frame) where λ has that sign
+        push_sign = result.metadata["controller"]["sized_for"]["contact"]["push_sign"][0]
+        touching = np.flatnonzero(result.in_contact & (result.t >= 1.0))
+        assert (push_sign * result.lam[touching, 0] > 0.0).all()
+        assert (result.normal_push(indices=touching) > 0.0).all()
+        if name == "ur5-plane":
+            assert (result.contact_force[touching, 2] > 0.0).all()
         assert metrics["force_error_rms"] < 0.05
         figures[controller] = metrics["tool_error_rms"]
     assert figures["fnn-smc-sampled"] < 0.4e-3

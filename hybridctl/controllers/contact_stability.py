@@ -162,18 +162,7 @@ def contact_loop_bound(
 
     if radius(_MARGINAL) >= 1.0:
         return 0.0
-    low, high = 0.0, None
-    for g in np.geomspace(1e-6, 10.0, 200):
-        if radius(float(g)) >= 1.0:
-            high = float(g)
-            break
-        low = float(g)
-    if high is None:
-        return math.inf
-    while high - low > 1e-9 * high:
-        middle = 0.5 * (low + high)
-        if radius(middle) >= 1.0:
-            high = middle
-        else:
-            low = middle
-    return low
+    from hybridctl.controllers.stability import stability_edge
+
+    bracket = stability_edge(radius, np.geomspace(1e-6, 10.0, 200), 1e-9)
+    return math.inf if bracket is None else bracket[0]

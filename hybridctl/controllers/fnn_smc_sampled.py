@@ -70,6 +70,7 @@ from hybridctl.controllers.sizing import (
     COMPLIANT_FRACTION,
     RIGID_FRACTION,
     contact_integral_gain,
+    normal_mass,
     task_space_bandwidth,
 )
 from hybridctl.controllers.stability import state_loop_delay
@@ -495,8 +496,9 @@ class SampledSMCController(Controller):
         self.prepare_run(dt=1e-3, control_period=1, sensor=None)
 
     def _start_terms(self, table: Any) -> dict[str, float]:
-        """The model at the reference's start: the normal's effective mass [kg], the normal
-        force of gravity |λ_g| [N] and ‖Lᵀ Ĝ‖ [N·m], and max |λ_d| over the rule horizon."""
+        """The model at the reference's start: the normal's effective mass [kg]
+        (:func:`~hybridctl.controllers.sizing.normal_mass`), the normal force of gravity |λ_g|
+        [N] and ‖Lᵀ Ĝ‖ [N·m], and max |λ_d| over the rule horizon."""
         constraint, robot = self.constraint, self.constraint.robot
         q0 = table.q[0] if np.isfinite(table.q[0]).all() else constraint.project(robot.neutral())
         M = robot.mass_matrix(q0)
@@ -506,7 +508,7 @@ class SampledSMCController(Controller):
         mobility = J @ np.linalg.solve(M, J.T)
         lam_gravity = np.linalg.solve(mobility, J @ np.linalg.solve(M, G))
         return {
-            "mass": float(1.0 / np.linalg.eigvalsh(mobility).min()),
+            "mass": normal_mass(constraint, self.reference),
             "gravity_force": float(np.abs(lam_gravity).max()),
             "reduced_gravity": float(np.linalg.norm(L.T @ G)),
             "max_force": float(np.abs(table.lam).max(initial=0.0)),

@@ -61,6 +61,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -80,6 +81,7 @@ __all__ = [
     "force_loop_radius",
     "gain_checks",
     "loop_delay",
+    "stability_edge",
     "state_loop_delay",
 ]
 
@@ -189,22 +191,31 @@ def force_loop_bound(
             f"the proportional part k_p = {k_p:g} of the force loop is unstable on its own for a "
             f"delay of {delay} sample(s) (bound {force_loop_bound(delay, alpha=alpha):.4g})"
         )
-    grid = np.geomspace(1e-9, _SCAN_TOP, 1200)
-    stable_below = 0.0
+    bracket = stability_edge(radius, np.geomspace(1e-9, _SCAN_TOP, 1200), 1e-12)
+    return math.inf if bracket is None else 0.5 * (bracket[0] + bracket[1])
+
+
+def stability_edge(
+    radius: Callable[[float], float], grid: np.ndarray, tolerance: float
+) -> tuple[float, float] | None:
+    """(low, high): the gains, ``tolerance`` apart relative to high, between which
+    ``radius(gain)`` first reaches 1 along the increasing ``grid`` (scanned, then bisected; low
+    stable, high not); None where every gain of the grid is stable."""
+    low = 0.0
     for gain in grid:
         if radius(float(gain)) >= 1.0:
-            low, high = stable_below, float(gain)
+            high = float(gain)
             break
-        stable_below = float(gain)
+        low = float(gain)
     else:
-        return math.inf
-    while high - low > 1e-12 * high:
+        return None
+    while high - low > tolerance * high:
         middle = 0.5 * (low + high)
         if radius(middle) >= 1.0:
             high = middle
         else:
             low = middle
-    return 0.5 * (low + high)
+    return low, high
 
 
 def loop_delay(sensor: Any, dt: float, timing: Any = None) -> tuple[int, float]:
