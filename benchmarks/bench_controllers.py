@@ -41,7 +41,7 @@ from hybridctl.comparison import ComparisonRow, compare
 from hybridctl.controllers.task_space import RIGID_CONTACT, TaskSpaceGains
 from hybridctl.scenarios import SCENARIOS
 from hybridctl.scenarios.base import Scenario
-from hybridctl.world import World
+from hybridctl.world.components import world_from_option
 
 CASES = ("ur5-plane", "panda-sphere", "z1-cylinder", "paper")
 WORLDS = ("nominal", "realistic")
@@ -82,12 +82,13 @@ def stop_reason(message: str) -> str:
 def _rows(
     case: str, world: str, t_end: float, controllers: Sequence[str], **options: Any
 ) -> list[ComparisonRow]:
-    t_from = 0.2 if case == "paper" else 1.0
+    t_from = 0.2 if case.startswith("paper") else 1.0
+    chosen = world_from_option(world, case)
     return compare(
-        builder(case, t_end, **options),
+        builder(case, t_end, world=chosen, **options),
         controllers,
         t_from=t_from,
-        world=World.preset(world),
+        world=chosen,
     )
 
 
@@ -178,7 +179,7 @@ def goal_3(t_end: float) -> str:
         builder("ur5-plane", t_end, gains=RIGID_CONTACT),
         TASK_SPACE,
         t_from=1.0,
-        world=World.preset("nominal"),
+        world=world_from_option("nominal"),
     )
     lines += _task_lines(rigid, "RIGID_CONTACT", meets)
     lines.append(["TSID (issue #12)", "contact + normal + circle + posture", "0.23", "0.83",
@@ -223,25 +224,27 @@ ISSUE_21_LAWS = ("fnn-smc-sampled", "smc-sampled", "hybrid-rc", "parallel-cs", "
 
 
 def issue_21(t_end: float) -> str:
-    """Issue 21's goals on each surface case of the realistic world (the paper's case needs its
-    bilateral groove, issue 22's world)."""
+    """Issue 21's goals on each case of the realistic world (the paper's case in its groove,
+    ``paper-realistic``: its position goal is the paper's own, joint 1 within 3e-3 rad, and its
+    force RMS leaves out the crossings, σ_min(J_b) < 0.1 m/rad)."""
     lines = []
-    for case in CASES[:3]:
+    for case in CASES:
         for row in _rows(case, "realistic", t_end, ISSUE_21_LAWS):
             if row.stopped is not None:
                 lines.append([case, row.controller, stop_reason(row.stopped), "", "", "no"])
                 continue
             m = row.metrics
-            meets = (
-                m["out_of_contact"] == 0.0
-                and m["tool_error_rms"] <= 0.4
-                and m["force_error_rms"] <= 0.05
-            )
-            lines.append([case, row.controller, f"{m['tool_error_rms']:.3g}",
-                          f"{m['force_error_rms']:.3g}", f"{m['out_of_contact']:.3g}",
-                          _mark(meets)])  # fmt: skip
-    headings = ["case", "controller", "tool RMS [mm]", "force RMS [N]", "out of contact [s]",
-                "0 s, ≤ 0.4 mm, ≤ 0.05 N"]  # fmt: skip
+            if case == "paper":
+                assert row.result is not None
+                position = float(row.result.joint_tracking_error(0.2)[0])
+                cell, holds = f"{position:.3g} rad (joint 1, max)", position <= 3e-3
+            else:
+                cell, holds = f"{m['tool_error_rms']:.3g} mm", m["tool_error_rms"] <= 0.4
+            meets = m["out_of_contact"] == 0.0 and holds and m["force_error_rms"] <= 0.05
+            lines.append([case, row.controller, cell, f"{m['force_error_rms']:.3g}",
+                          f"{m['out_of_contact']:.3g}", _mark(meets)])  # fmt: skip
+    headings = ["case", "controller", "tool RMS (paper: joint 1)", "force RMS [N]",
+                "out of contact [s]", "0 s, ≤ 0.4 mm (3e-3 rad), ≤ 0.05 N"]  # fmt: skip
     return f"### Issue 21: realistic world, t ∈ [1, {t_end:g}] s\n\n" + _table(headings, lines)
 
 

@@ -1,4 +1,5 @@
-"""The ``hybridctl`` command line: ``robots``, ``paper``, ``scenarios``, ``run``, ``replay``."""
+"""The ``hybridctl`` command line: ``robots``, ``paper``, ``scenarios``, ``worlds``, ``run``,
+``replay``."""
 
 from __future__ import annotations
 
@@ -30,7 +31,7 @@ def _cmd_robots(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run_and_report(scenario, args: argparse.Namespace) -> int:
+def _run_and_report(scenario, args: argparse.Namespace, world: Any) -> int:
     from hybridctl.outputs import (
         check_interrupt,
         check_output_folder,
@@ -40,7 +41,7 @@ def _run_and_report(scenario, args: argparse.Namespace) -> int:
     )
 
     replay, progress = not args.no_replay, (False if args.quiet else None)
-    world, log_every = _world(args.world), _log_every(args.log_every)
+    log_every = _log_every(args.log_every)
     try:
         if not args.view:
             outcome = run_scenario(
@@ -84,14 +85,14 @@ def _run_and_report(scenario, args: argparse.Namespace) -> int:
     return 0
 
 
-def _world(option: str | None) -> Any:
-    """The world ``--world`` names; None without the option (hybridctl.world, slow to import,
-    is then not imported)."""
+def _world(option: str | None, scenario: str) -> Any:
+    """The world ``--world`` names for ``scenario``; None without the option (hybridctl.world,
+    slow to import, is then not imported)."""
     if option is None:
         return None
     from hybridctl.world.components import world_from_option
 
-    return world_from_option(option)
+    return world_from_option(option, scenario)
 
 
 def _log_every(value: int) -> int:
@@ -103,22 +104,22 @@ def _log_every(value: int) -> int:
 def _cmd_paper(args: argparse.Namespace) -> int:
     from hybridctl.scenarios.paper import paper_scenario
 
+    world = _world(args.world, "paper")
     options = {"plant": args.plant, "sensor": args.sensor, "t_end": args.t_end, "dt": args.dt}
     if not args.compare:
-        return _run_and_report(paper_scenario(controller=args.controller, **options), args)
+        scenario = paper_scenario(controller=args.controller, world=world, **options)
+        return _run_and_report(scenario, args, world)
     return _compare(
-        lambda name: paper_scenario(controller=name, **options), Path(args.out), args.world
+        lambda name: paper_scenario(controller=name, world=world, **options), Path(args.out), world
     )
 
 
-def _compare(build: Callable[[str], Any], out: Path, world_option: str | None) -> int:
-    """Run every named controller on the case ``build(name)`` makes, in the world named; print
-    one table."""
+def _compare(build: Callable[[str], Any], out: Path, world: Any) -> int:
+    """Run every named controller on the case ``build(name)`` makes, in ``world``; print one
+    table."""
     from hybridctl import registry, report
     from hybridctl.outputs import run_scenario
-    from hybridctl.world.components import world_from_option
 
-    world = world_from_option(world_option)
     claims = {}
     for name in registry.CONTROLLERS:
         try:
@@ -152,10 +153,10 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         raise InvalidParameterError(
             f"unknown controller {', '.join(unknown)}; known: {', '.join(registry.CONTROLLERS)}"
         )
-    options = {"t_end": args.t_end, "dt": args.dt, "plant": args.plant}
+    world = world_from_option(args.world, args.scenario)
+    options = {"t_end": args.t_end, "dt": args.dt, "plant": args.plant, "world": world}
     first = get_scenario(args.scenario, controller=controllers[0], **options)
-    t_from = min(0.2 if first.name == "paper" else 1.0, 0.5 * first.t_end)
-    world = world_from_option(args.world)
+    t_from = min(0.2 if first.name.startswith("paper") else 1.0, 0.5 * first.t_end)
     rows = compare(
         lambda name: get_scenario(args.scenario, controller=name, **options),
         controllers,
@@ -189,10 +190,33 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_worlds(args: argparse.Namespace) -> int:
+    from hybridctl.world.presets import DESCRIPTIONS, SCENARIO_WORLDS
+
+    width = max(len(name) for name in DESCRIPTIONS)
+    for name, description in DESCRIPTIONS.items():
+        print(f"{name.ljust(width)}  {description}")
+    for scenario, aliases in SCENARIO_WORLDS.items():
+        for option, preset in aliases.items():
+            print(f"\n--world {option} means {preset} for the scenario {scenario}", end="")
+    print(
+        "\n\nUse one with `--world NAME`, or a world TOML file of your own (`--world FILE.toml`; "
+        "`preset = NAME` in it starts from a preset). Sources: hybridctl/world/presets.py."
+    )
+    return 0
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from hybridctl.scenarios import get_scenario
 
-    options = {"t_end": args.t_end, "dt": args.dt, "plant": args.plant, "sensor": args.sensor}
+    world = _world(args.world, args.scenario)
+    options = {
+        "t_end": args.t_end,
+        "dt": args.dt,
+        "plant": args.plant,
+        "sensor": args.sensor,
+        "world": world,
+    }
     scenario = get_scenario(args.scenario, controller=args.controller, **options)
     if args.out is None:
         args.out = f"runs/{scenario.name}"
@@ -200,9 +224,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         return _compare(
             lambda name: get_scenario(args.scenario, controller=name, **options),
             Path(args.out),
-            args.world,
+            world,
         )
-    return _run_and_report(scenario, args)
+    return _run_and_report(scenario, args, world)
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
@@ -250,8 +274,9 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument(
         "--controller",
         choices=list(registry.CONTROLLERS),
-        default="fnn-smc",
-        help="controller (fnn-smc: the paper's law)",
+        default=None,
+        help="controller (fnn-smc, the paper's law, in the idealised world; fnn-smc-sampled in "
+        "any other)",
     )
     paper.add_argument("--plant", choices=list(registry.PLANTS), default="rigid")
     paper.add_argument(
@@ -263,7 +288,8 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument(
         "--world",
         help="the world the plant simulates: nominal (the controller's own model, default), "
-        "realistic, or a world TOML file",
+        "realistic (the paper-realistic groove), a preset of `hybridctl worlds`, or a world "
+        "TOML file",
     )
     paper.add_argument(
         "--log-every",
@@ -304,6 +330,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     listing = commands.add_parser("scenarios", help="list the shipped scenarios")
     listing.set_defaults(handler=_cmd_scenarios)
+
+    worlds = commands.add_parser("worlds", help="list the world presets")
+    worlds.set_defaults(handler=_cmd_worlds)
 
     run = commands.add_parser(
         "run",

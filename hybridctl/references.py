@@ -172,26 +172,31 @@ class PaperReference(Reference):
     r"""The paper's reference: q_d1 = sin t, λ_d = 10 sin t, on the branch q2 = π − 2 q1.
 
     q_d = (sin t, π − 2 sin t) and v_d = (cos t, −2 cos t) follow from ψ(q1) = π − 2 q1
-    (section 4.1, eq. 27).
+    (section 4.1, eq. 27). With a force offset λ_0, λ_d = λ_0 + A sin ωt.
 
     Args:
         amplitude: of q_d1 [rad] (1 in the paper).
-        force_amplitude: of λ_d [N] (10 in the paper).
+        force_amplitude: A of λ_d [N] (10 in the paper).
         frequency: angular frequency ω of both [rad/s] (1 in the paper).
+        force_offset: λ_0 [N] (0 in the paper), in the sign of eq. (1).
     """
 
     def __init__(
-        self, amplitude: float = 1.0, force_amplitude: float = 10.0, frequency: float = 1.0
+        self,
+        amplitude: float = 1.0,
+        force_amplitude: float = 10.0,
+        frequency: float = 1.0,
+        force_offset: float = 0.0,
     ) -> None:
         self.amplitude, self.force_amplitude, self.frequency = amplitude, force_amplitude, frequency
+        self.force_offset = force_offset
 
     def at(self, t: float) -> ReferenceSample:
         w = self.frequency
         s, c = math.sin(w * t), math.cos(w * t)
         q1, v1, a1 = self.amplitude * s, self.amplitude * w * c, -self.amplitude * w * w * s
-        values = np.array(
-            [q1, v1, a1, self.force_amplitude * s, q1, math.pi - 2.0 * q1, v1, -2.0 * v1]
-        )
+        force = self.force_offset + self.force_amplitude * s
+        values = np.array([q1, v1, a1, force, q1, math.pi - 2.0 * q1, v1, -2.0 * v1])
         return ReferenceSample(
             values[0:1], values[1:2], values[2:3], values[3:4], values[4:6], values[6:8]
         )
@@ -205,7 +210,7 @@ class PaperReference(Reference):
             q1[:, None],
             v1[:, None],
             a1[:, None],
-            (self.force_amplitude * s)[:, None],
+            (self.force_offset + self.force_amplitude * s)[:, None],
             np.stack([q1, math.pi - 2.0 * q1], axis=1),
             np.stack([v1, -2.0 * v1], axis=1),
             *no_task_space(times.shape[0]),
@@ -215,6 +220,7 @@ class PaperReference(Reference):
         return {
             "kind": "paper",
             "q_d1": f"{self.amplitude} sin({self.frequency} t)",
-            "lambda_d": f"{self.force_amplitude} sin({self.frequency} t)",
+            "lambda_d": (f"{self.force_offset} + " if self.force_offset else "")
+            + f"{self.force_amplitude} sin({self.frequency} t)",
             "branch": "q2 = pi - 2 q1",
         }

@@ -241,7 +241,7 @@ def compliant_plant(
     """k = 1e5 N/m, critically damped about the tool's effective mass at q0: c = 2√(k m)
     [N·s/m], or for Hunt–Crossley c = 2√(k m) / δ_rest [N·s/m²] (δ_rest = F/k)."""
     critical = 2.0 * np.sqrt(STIFFNESS * effective_mass(constraint, q0))
-    damping = critical if model == "spring-damper" else critical * STIFFNESS / rest_force
+    damping = critical if model != "hunt-crossley" else critical * STIFFNESS / rest_force
     law = ContactLaw(model, STIFFNESS, damping, friction_coefficient)
     return ContactPlant(constraint, 1.0, law, DT, friction=DAMPING)
 
@@ -284,6 +284,35 @@ def test_compliant_table_never_pulls_a_lifting_tool(model):
         -result.lam[pushing, 0], np.maximum(law[pushing], 0.0), rtol=1e-9, atol=1e-9
     )
     assert not result.in_contact[-1] and result.phi[-1, 0] > 1e-3  # left the table, rose
+
+
+def test_a_groove_pushes_and_pulls_by_its_spring_damper_and_never_lets_go():
+    constraint, q0 = table()
+    plant = compliant_plant("groove", constraint, q0)
+    lift_at = 0.15  # s: 10 N down, then 5 N up
+    result = run(plant, lambda t: np.array([0.0, 0.0, -10.0 if t < lift_at else 5.0]), q0)
+    penetration = -result.phi[:, 0]
+    J_phi = np.array([constraint.jacobian(q)[0] for q in result.q])
+    rate = -np.einsum("kn,kn->k", J_phi, result.v)
+    law = STIFFNESS * penetration + plant.law.damping * rate
+    np.testing.assert_allclose(-result.lam[:, 0], law, rtol=1e-9, atol=1e-9)
+    assert result.in_contact.all()
+    late = result.t >= 0.28
+    np.testing.assert_allclose(normal_force(result)[late], -5.0, rtol=0.02)  # a pull of 5 N
+    np.testing.assert_allclose(penetration[late], -5.0 / STIFFNESS, rtol=0.02)
+    assert plant.contact_description().push_sign.tolist() == [0.0]  # two-sided
+
+
+def test_a_groove_holds_its_friction_cone_on_a_pull():
+    constraint, q0 = table(5.0 / STIFFNESS)  # the rest of a 5 N pull: the cone open at once
+    plant = compliant_plant("groove", constraint, q0, friction_coefficient=MU)
+    pull = lambda t: turning_pull(t) * np.array([1.0, 1.0, -0.5])  # noqa: E731
+    result = run(plant, pull, q0)
+    F_n, F_t = normal_force(result), np.linalg.norm(tangential_force(result), axis=1)
+    assert F_n[result.t >= 0.05].max() < 0.0  # it pulls throughout
+    assert np.all(F_t <= MU * np.abs(F_n) * (1 + 1e-6) + 1e-9)
+    assert (F_t >= MU * np.abs(F_n) * (1 - 1e-6)).sum() > 50  # and slid on the cone
+    assert slip_power(result).min() >= -1e-9
 
 
 # ------------------------------------------------------------------------------- 3. friction

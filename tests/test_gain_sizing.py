@@ -209,3 +209,28 @@ def test_a_force_loop_fraction_outside_zero_one_is_refused(fraction):
 
     with pytest.raises(InvalidParameterError, match="force_loop_fraction"):
         force_loop_integral_gain(0.25, 1e-3, 1, fraction=fraction)
+
+
+def test_the_normal_mass_is_the_heaviest_regular_sample_of_the_reference():
+    """The paper's reference starts at the fold (m_n = ∞ there): the force loop is sized on the
+    heaviest sample that is not near the rank loss, not on the start."""
+    from hybridctl.controllers.sizing import (
+        NEAR_SINGULAR_MASS,
+        SAMPLE_TIMES,
+        normal_mass,
+        reference_configurations,
+    )
+    from hybridctl.scenarios import get_scenario
+
+    scenario = get_scenario("paper", t_end=0.1)
+    constraint, reference = scenario.constraint, scenario.controller.reference
+    masses = []
+    for q in reference_configurations(constraint, reference, SAMPLE_TIMES):
+        J = constraint.jacobian(q)
+        mobility = (J @ np.linalg.solve(constraint.robot.mass_matrix(q), J.T))[0, 0]
+        masses.append(np.inf if mobility <= 0.0 else 1.0 / mobility)
+    masses = np.array(masses)
+    assert masses[0] > 1e20  # the folded start: J_Φ vanishes to rounding
+    regular = masses[masses <= NEAR_SINGULAR_MASS * np.median(masses)]
+    assert normal_mass(constraint, reference) == pytest.approx(regular.max(), rel=1e-12)
+    assert 1.0 < normal_mass(constraint, reference) < 20.0

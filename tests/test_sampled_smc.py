@@ -19,6 +19,7 @@ from hybridctl.controllers.contact_stability import (
 from hybridctl.controllers.fnn_smc_sampled import (
     SampledSMCController,
     SampledSMCGains,
+    branch_hold,
     place_rules,
     reference_shift,
     sampled_smc_command,
@@ -356,3 +357,46 @@ def test_a_law_without_an_fnn_logs_nothing_and_a_saved_run_keeps_the_output(tmp_
     learning = get_scenario("ur5-plane", t_end=0.02).run(progress=False)
     learning.save(tmp_path)
     np.testing.assert_array_equal(SimulationResult.load(tmp_path).learned, learning.learned)
+
+
+def _paper_law_inputs(q, v, t=0.5):
+    from hybridctl.controllers.base import ControllerInput
+    from hybridctl.scenarios.paper import HOLD_BAND, paper_constraint
+    from hybridctl.references import PaperReference
+
+    law = SampledSMCController(paper_constraint(HOLD_BAND), PaperReference())
+    state = ControllerInput(np.asarray(q, float), np.asarray(v, float), np.zeros(1))
+    return law, law.law_inputs(t, state, law.reference_sample(t))
+
+
+def test_the_branch_hold_is_the_full_pd_off_the_tangent_at_the_fold():
+    """At the fold q = (0, π) J_Φ = 0: the hold is −(I − P_L)(ω² e + 2ω ė) on the branch
+    error, with L the hinted tangent (1, −2)/√5; and with ε = 0 it is absent."""
+    law, inputs = _paper_law_inputs([0.0, np.pi], [0.0, 0.0], t=0.0)
+    assert np.abs(inputs.J).max() < 1e-12
+    off_branch = inputs._replace(q=np.array([0.0, np.pi + 0.01]), v=np.array([1.0, -1.0]))
+    record, _ = law.compiled_law()
+    held = branch_hold(record, off_branch)
+    L = np.array([1.0, -2.0]) / np.sqrt(5.0)
+    omega = record.omega
+    e, e_dot = np.array([0.0, 0.01]), off_branch.v - off_branch.v_desired
+    drive = omega**2 * e + 2.0 * omega * e_dot
+    np.testing.assert_allclose(held, -(drive - L * (L @ drive)), rtol=1e-9, atol=1e-12)
+    assert abs(held @ L) < 1e-12 and np.linalg.norm(held) > 1.0
+    assert not branch_hold(record._replace(branch_conditioning=0.0), off_branch).any()
+
+
+def test_the_branch_hold_vanishes_on_the_branch_and_fades_where_j_is_regular():
+    """Away from the fold an error along the tangent L is the reduced law's, and the hold leaves
+    it; an error across it is weighted by ε²/(‖J_Φ‖² + ε²) (m = 1)."""
+    law, inputs = _paper_law_inputs([0.6, np.pi - 1.2], [0.0, 0.0])
+    record, _ = law.compiled_law()
+    L = inputs.L[:, 0]
+    q_d = inputs.q_desired
+    along = inputs._replace(q=q_d + 0.01 * L, v=inputs.v_desired.copy())
+    assert np.linalg.norm(branch_hold(record, along)) < 1e-12
+    normal = inputs.J[0] / np.linalg.norm(inputs.J[0])
+    across = inputs._replace(q=q_d + 0.01 * normal, v=inputs.v_desired.copy())
+    eps2, j2 = record.branch_conditioning**2, float(inputs.J[0] @ inputs.J[0])
+    expected = -(record.omega**2) * 0.01 * normal * eps2 / (j2 + eps2)
+    np.testing.assert_allclose(branch_hold(record, across), expected, rtol=1e-9)

@@ -241,3 +241,29 @@ def test_paper_compare_prints_every_named_controller(tmp_path):
     for name in ("fnn-smc", "fnn-smc-bl", "smc", "computed-torque"):
         assert name in header
         assert (tmp_path / name / "metrics.json").is_file()
+
+
+def test_paper_push_is_a_push_at_every_instant():
+    """F_d = 15 + 10 sin t > 0 along the outward normal: λ_d = −s F_d with the tool on the side
+    ∇φ = +x points to (s = +1, the arm's elbow at x > 0)."""
+    from hybridctl.world.sign import multiplier_to_push, tool_sides
+
+    scenario = get_scenario("paper-push", t_end=0.1)
+    sides = tool_sides(scenario.constraint, scenario.q0)
+    times = np.linspace(0.0, 10.0, 101)
+    pushes = [multiplier_to_push(scenario.controller.reference.at(t).lam, sides)[0] for t in times]
+    np.testing.assert_allclose(pushes, 15.0 + 10.0 * np.sin(times), rtol=1e-12)
+    elbow = scenario.constraint.robot.frame_position(np.array([0.5, np.pi - 1.0]), "joint2")
+    assert elbow[0] > 0.0  # the arm lives on the +x side of its wall: s = +1 is physical
+
+
+def test_the_papers_law_in_the_idealised_world_and_the_sampled_law_in_any_other():
+    from hybridctl.world import World
+
+    assert get_scenario("paper", t_end=0.1).controller.name == "fnn-smc"
+    honest = get_scenario("paper", t_end=0.1, world=World.preset("paper-realistic"))
+    assert honest.controller.name == "fnn-smc-sampled"
+    assert honest.world == World.preset("paper-realistic")
+    assert honest.controller.constraint.tangent.rank_tolerance > 1e-3  # the hold band
+    explicit = get_scenario("paper", t_end=0.1, controller="hybrid-rc", world=World())
+    assert explicit.controller.name == "hybrid-rc"

@@ -55,7 +55,26 @@ def test_realistic_preset_holds_what_its_docstring_says():
     drawn = world.draw(7, 1)
     assert ((drawn.mass_scale >= 0.9) & (drawn.mass_scale <= 1.1)).all()
     assert len(set(drawn.mass_scale.tolist())) == 7  # one draw per link
-    assert set(PRESETS) == {"nominal", "realistic"}
+    assert set(PRESETS) == {"nominal", "realistic", "paper-realistic", "paper-wall"}
+
+
+@pytest.mark.parametrize(("name", "model"), [("paper-realistic", "groove"), ("paper-wall", "compliant")])
+def test_the_papers_worlds_are_realistic_with_its_wall_unmoved(name, model):
+    paper, realistic = World.preset(name), World.preset("realistic")
+    assert paper.contact.model == model and paper.surface.offset == 0.0
+    assert paper.contact.stiffness == realistic.contact.stiffness
+    assert paper.contact.friction == realistic.contact.friction
+    assert (paper.sensors, paper.control, paper.arm) == (
+        realistic.sensors, realistic.control, realistic.arm,
+    )  # fmt: skip
+
+
+def test_realistic_means_the_groove_for_the_papers_case():
+    from hybridctl.world.components import world_from_option
+
+    assert world_from_option("realistic", "paper") == World.preset("paper-realistic")
+    assert world_from_option("realistic", "paper-push") == World.preset("paper-wall")
+    assert world_from_option("realistic", "ur5-plane") == World.preset("realistic")
 
 
 def test_overrides_replace_values_and_merge_sections():
@@ -98,6 +117,15 @@ def test_overrides_replace_values_and_merge_sections():
         ({"arm": {"viscous": [0.1, -0.2]}}, r"^world\.arm\.viscous: got -0\.2, which is not ≥ 0"),
         ({"contact": {"model": "rigid"}}, r"^world\.contact\.model: got 'rigid'; allowed: bilat"),
         ({"contact": {"model": "compliant"}}, r"^world\.contact\.stiffness: the compliant model"),
+        ({"contact": {"model": "groove"}}, r"^world\.contact\.stiffness: the groove model"),
+        (
+            {"contact": {"model": "groove", "stiffness": 1e5, "law": "hunt-crossley"}},
+            r"^world\.contact\.law: a groove is a spring-damper",
+        ),
+        (
+            {"contact": {"model": "bilateral", "stiffness": 1e5}},
+            r"^world\.contact\.stiffness: the bilateral contact is rigid.*model = 'groove'",
+        ),
         ({"contact": {"restitution": 1.5}}, r"^world\.contact\.restitution: got 1\.5.*\[0, 1\]"),
         ({"actuators": {"torque_limit": "max"}}, r"^world\.actuators\.torque_limit: got 'max'"),
         ({"sensors": {"force": {"rate": "fast"}}}, r"^world\.sensors\.force\.rate: got 'fast'"),
@@ -201,3 +229,14 @@ def test_world_files_standalone_or_in_a_scenario(tmp_path):
         World.from_file(bad)
     with pytest.raises(WorldError, match="no world file"):
         World.from_file(tmp_path / "missing.toml")
+
+
+def test_the_worlds_command_lists_every_preset_in_one_line(capsys):
+    from hybridctl.cli import main
+    from hybridctl.world.presets import DESCRIPTIONS
+
+    assert main(["worlds"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert set(DESCRIPTIONS) == set(PRESETS)
+    for name in PRESETS:
+        assert sum(line.startswith(f"{name} ") for line in lines) == 1

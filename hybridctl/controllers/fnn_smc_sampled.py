@@ -123,6 +123,9 @@ class SampledSMCGains(ForceChannelGains):
             moved so that the tool's tangential position is the reference's on that surface
             (:func:`reference_shift`); ``"model"``: the model's surface is trusted.
         surface_time_constant: τ_Δ of that estimate [s] (0.05).
+        branch_conditioning: ε of the branch hold [m/rad] (0.2; 0: none): the conditioning of
+            J_Φ below which the law holds the dependent coordinates on the reference's branch
+            (the module docstring).
 
     Raises:
         InvalidParameterError: a gain of the wrong type, not finite, or out of its range.
@@ -154,6 +157,7 @@ class SampledSMCGains(ForceChannelGains):
         default="contact", metadata=_gain("-", "choice", choices=("contact", "model"))
     )
     surface_time_constant: float = field(default=0.05, metadata=_gain("s", positive=True))
+    branch_conditioning: float = field(default=0.2, metadata=_gain("m/rad"))
 
     def __post_init__(self) -> None:
         _validate(self)
@@ -204,6 +208,12 @@ class SampledSMCLaw(NamedTuple):
     """The model's effort limits (nv,) [N·m] (inf: none); the adaptation freezes at them."""
     surface_time_constant: float
     """τ_Δ of the surface-offset estimate [s]; 0: the model's surface is trusted."""
+    joint_q_index: np.ndarray
+    """Configuration index of every joint's coordinate (nv,) int64 (the branch hold's)."""
+    joint_continuous: np.ndarray
+    """Whether each joint is continuous (nv,) bool."""
+    branch_conditioning: float
+    """ε of the branch hold [m/rad]; 0: none."""
     force: ForceChannelLaw
     """The force channel."""
 
@@ -294,6 +304,36 @@ def reference_shift(
     return damped_minimum_norm(mm(TJ, L), -mv(TJ, p))
 
 
+@njit(cache=True)
+def branch_hold(law: SampledSMCLaw, inputs: LawInputs) -> np.ndarray:
+    r"""The acceleration (nv,) [rad/s²] that holds the dependent coordinates on the reference's
+    branch where J_Φ loses rank (the module docstring):
+
+    .. math:: −N_ε (I − P_L) (2ω \dot e_q + ω^2 e_q), \qquad
+        N_ε = I − J_Φ^T (J_Φ J_Φ^T + ε^2 I)^{-1} J_Φ, \qquad P_L = L (L^T L)^{-1} L^T,
+
+    with e_q = q ⊖ q_d the joint-space error to the reference's full configuration. Zero where
+    ε = 0 or the reference gives no full configuration."""
+    nv = inputs.v.shape[0]
+    if law.branch_conditioning == 0.0 or not np.isfinite(inputs.q_desired).all():
+        return np.zeros(nv)
+    e = np.empty(nv)
+    for j in range(nv):
+        index, continuous = law.joint_q_index[j], law.joint_continuous[j]
+        desired = inputs.q_desired[index]
+        if continuous:
+            desired = math.atan2(inputs.q_desired[index + 1], inputs.q_desired[index])
+        e[j] = independent_coordinate(inputs.q, index, continuous, desired) - desired
+    drive = law.omega * law.omega * e + 2.0 * law.omega * (inputs.v - inputs.v_desired)
+    L, J = inputs.L, inputs.J
+    off_tangent = drive - mv(L, solve(mm(L.T.copy(), L), mv(L.T.copy(), drive)))
+    gram = mm(J, J.T.copy())
+    for i in range(gram.shape[0]):
+        gram[i, i] += law.branch_conditioning * law.branch_conditioning
+    held = off_tangent - mv(J.T.copy(), solve(gram, mv(J, off_tangent)))
+    return -held
+
+
 @njit(cache=True, inline="always")
 def sampled_smc_command(
     law: SampledSMCLaw, memory: SampledSMCMemory, inputs: LawInputs
@@ -345,8 +385,10 @@ def sampled_smc_command(
         a_a[i] = inputs.a_a_desired[i] - law.omega * e_dot
         xi[i] = q_a
         xi[k + i] = v[law.v_index[i]]
-    a_r = mv(L, a_a) + particular_solution(
-        J, -inputs.Jdot_v, inputs.dependent, inputs.rank_deficient
+    a_r = (
+        mv(L, a_a)
+        + particular_solution(J, -inputs.Jdot_v, inputs.dependent, inputs.rank_deficient)
+        + branch_hold(law, inputs)
     )
     Lt = L.T.copy()
     M_L = mm(Lt, mm(M, L))
@@ -596,6 +638,8 @@ class SampledSMCController(Controller):
         }
         g = self.gains
         q_index, continuous = self.constraint.independent_layout
+        robot = self.constraint.robot
+        joint_q_index, joint_continuous = robot.coordinate_layout(np.arange(robot.nv))
         self._law = SampledSMCLaw(
             q_index,
             continuous,
@@ -609,6 +653,9 @@ class SampledSMCController(Controller):
             float(g.weight_limit),
             self.constraint.robot.effort_limits,
             float(g.surface_time_constant) if g.surface_estimate == "contact" else 0.0,
+            joint_q_index,
+            joint_continuous,
+            float(g.branch_conditioning),
             channel,
         )
 

@@ -218,17 +218,28 @@ def force_loop_integral_gain(
     return fraction * bound / period
 
 
-def normal_mass(constraint: Any, reference: Any) -> float:
-    """m_n [kg]: the arm's effective mass along the constraint normals at the reference's start,
-    1 / λ_min(J_Φ M⁻¹ J_Φᵀ) of the controller's model (the heaviest direction: the slowest mode
-    of the force loop on a compliant contact)."""
+NEAR_SINGULAR_MASS = 10.0
+"""A sampled configuration whose normal mass exceeds this multiple of the median along the
+reference is near a rank loss of J_Φ (the normal force moves the arm there hardly at all, and
+no force loop can be held): :func:`normal_mass` leaves it out."""
+
+
+def normal_mass(constraint: Any, reference: Any, times: Any = SAMPLE_TIMES) -> float:
+    """m_n [kg]: the arm's effective mass along the constraint normals, 1 / λ_min(J_Φ M⁻¹ J_Φᵀ)
+    of the controller's model (the heaviest direction: the slowest mode of the force loop on a
+    compliant contact), the heaviest along the reference's samples at ``times`` [s] (the force
+    loop's discrete bound falls as m_n grows), leaving out those near a rank loss
+    (:data:`NEAR_SINGULAR_MASS`; the paper's folded start, where m_n is infinite)."""
     robot = constraint.robot
-    q0 = reference.at(0.0).q
-    if q0 is None:
-        q0 = constraint.project(robot.neutral())
-    J = constraint.jacobian(q0)
-    mobility = J @ np.linalg.solve(robot.mass_matrix(q0), J.T)
-    return float(1.0 / np.linalg.eigvalsh(mobility).min())
+    masses = []
+    for q in reference_configurations(constraint, reference, times):
+        J = constraint.jacobian(q)
+        mobility = np.linalg.eigvalsh(J @ np.linalg.solve(robot.mass_matrix(q), J.T)).min()
+        masses.append(1.0 / mobility if mobility > 0.0 else math.inf)
+    masses = np.asarray(masses)
+    median = float(np.median(masses))
+    regular = masses[masses <= NEAR_SINGULAR_MASS * median] if math.isfinite(median) else masses
+    return float(regular.max()) if regular.size else median
 
 
 def contact_integral_gain(

@@ -1,4 +1,5 @@
-r"""Contact that can let go: a surface that only pushes, rigid or compliant, with Coulomb friction.
+r"""Contact with a surface that only pushes (rigid or compliant) or a compliant groove that holds
+both ways, with Coulomb friction.
 
 One surface (m = 1) and the tool on its side s = ±1 (:mod:`hybridctl.world.sign`): the
 penetration is δ = −s φ(x) (> 0 inside the surface), its rate δ̇ = −s J_Φ q̇, and the surface
@@ -26,6 +27,11 @@ post-step correction of the bilateral plant does.
 
 **Compliant** (``"spring-damper"``, ``"hunt-crossley"``): F_n = max(0, k δ + c δ̇) or
 max(0, k δ + c δ δ̇) for δ > 0, else 0 (no pull on separation); the state is never corrected.
+
+**Groove** (``"groove"``): the tool runs in a slot whose walls are springs on both sides,
+F_n = k δ + c δ̇ for every δ (a pull where F_n < 0: the far wall), always in contact; the
+friction cone is μ |F_n|. It is the compliant counterpart of the bilateral constraint (the
+paper's λ_d = 10 sin t pushes and pulls).
 
 **Friction** (μ > 0). Over the step dt the tangential slip velocity of the tool point is
 u_t = J_t v (J_t: the two tangent rows of J_x). With q̈₀ the frictionless response and
@@ -87,7 +93,7 @@ __all__ = [
     "friction_impulse",
 ]
 
-CONTACT_MODELS = {"unilateral": 0, "spring-damper": 1, "hunt-crossley": 2}
+CONTACT_MODELS = {"unilateral": 0, "spring-damper": 1, "hunt-crossley": 2, "groove": 3}
 """The contact models and their codes in :class:`ContactDynamics`."""
 
 TOUCH_GAP = 1e-6
@@ -180,7 +186,10 @@ def contact_response(
         )
         if s * lam_rigid[0] <= 0.0:  # a push: the contact holds
             lam, contact = lam_rigid, True
-    if not rigid and penetration > 0.0:
+    if plant.model == 3:  # the groove: both ways, always touching
+        lam[0] = -s * (plant.stiffness * penetration + plant.damping * rate)
+        contact = True
+    elif not rigid and penetration > 0.0:
         if plant.model == 1:
             push = plant.stiffness * penetration + plant.damping * rate
         else:
@@ -192,7 +201,7 @@ def contact_response(
         rhs = tau - inputs.bias - inputs.friction - inputs.disturbance
         a = mv(M_inv, rhs - J[0] * lam[0])
     tangential = np.zeros(3)
-    normal_force = -s * lam[0]
+    normal_force = abs(lam[0])
     if plant.friction > 0.0 and contact and normal_force > 0.0:
         gradient = inputs.normals[0]
         basis = _tangent_basis(gradient / np.sqrt(gradient @ gradient))
@@ -211,7 +220,8 @@ def contact_response(
         lam_frictionless = lam.copy()
         p = np.zeros(2)
         for _ in range(FRICTION_PASSES if rigid else 1):
-            p = friction_impulse(trial, G, plant.friction * max(-s * lam[0], 0.0) * plant.dt)
+            cone = max(-s * lam[0], 0.0) if plant.model != 3 else abs(lam[0])
+            p = friction_impulse(trial, G, plant.friction * cone * plant.dt)
             lam = lam_frictionless + mv(coupling, p) / plant.dt
         for j in range(3):
             tangential[j] = (p[0] * basis[0, j] + p[1] * basis[1, j]) / plant.dt
@@ -230,9 +240,10 @@ class ContactLaw:
     parameters, and Coulomb's friction.
 
     Attributes:
-        model: ``"unilateral"`` (rigid), ``"spring-damper"`` or ``"hunt-crossley"``.
+        model: ``"unilateral"`` (rigid), ``"spring-damper"``, ``"hunt-crossley"`` (one-sided
+            and compliant) or ``"groove"`` (compliant both ways).
         stiffness: k [N/m] (compliant models; > 0 there).
-        damping: c [N·s/m] (spring-damper) or [N·s/m²] (Hunt–Crossley).
+        damping: c [N·s/m] (spring-damper, groove) or [N·s/m²] (Hunt–Crossley).
         friction_coefficient: Coulomb's μ ≥ 0 at the contact [-].
         restitution: e ∈ [0, 1] of an impact (rigid) [-].
 
@@ -241,7 +252,7 @@ class ContactLaw:
             the range).
     """
 
-    model: Literal["unilateral", "spring-damper", "hunt-crossley"] = "unilateral"
+    model: Literal["unilateral", "spring-damper", "hunt-crossley", "groove"] = "unilateral"
     stiffness: float = 0.0
     damping: float = 0.0
     friction_coefficient: float = 0.0
@@ -270,9 +281,15 @@ class ContactLaw:
         """Whether the contact is rigid (its state is corrected after each step)."""
         return self.model == "unilateral"
 
+    @property
+    def one_sided(self) -> bool:
+        """Whether the contact only pushes (every model but the groove)."""
+        return self.model != "groove"
+
 
 class ContactPlant(Plant):
-    """A surface that only pushes, rigid or compliant, with Coulomb friction (module docstring).
+    """A surface that only pushes, rigid or compliant, or a compliant groove, with Coulomb
+    friction (module docstring).
 
     Args:
         constraint: one surface (m = 1) on the tool point; its φ is the signed distance [m].
@@ -325,10 +342,12 @@ class ContactPlant(Plant):
         return self.law.rigid
 
     def contact_description(self) -> ContactDescription:
-        """One-sided: a push is λ of sign −s; the law's k and c (k = ∞ where rigid)."""
+        """A push is λ of sign −s where the contact is one-sided (0 for the groove); the law's k
+        and c (k = ∞ where rigid)."""
         law = self.law
         stiffness = float("inf") if law.rigid else law.stiffness
-        return ContactDescription(np.array([-self.side]), stiffness, law.damping)
+        push_sign = -self.side if law.one_sided else 0.0
+        return ContactDescription(np.array([push_sign]), stiffness, law.damping)
 
     def _dynamics(self) -> ContactDynamics:
         law = self.law
@@ -353,7 +372,7 @@ class ContactPlant(Plant):
             friction,
             self.rigid,
             False,
-            OneSided(True, self.law.restitution, self.side),
+            OneSided(self.law.one_sided, self.law.restitution, self.side),
         )
 
     def evaluate(

@@ -56,12 +56,17 @@ def _custom_surface(**overrides: Any) -> Scenario:
     return custom_surface_scenario(**overrides)
 
 
+def _paper_push(**overrides: Any) -> Scenario:
+    return paper_scenario(push=True, **overrides)
+
+
 SCENARIOS: dict[str, Callable[..., Scenario]] = {
     "paper": paper_scenario,
+    "paper-push": _paper_push,
     **{name: _from_file(name) for name in SCENARIO_FILES},
     "custom-surface": _custom_surface,
 }
-"""Every shipped scenario: name → builder accepting t_end, dt, controller, plant, sensor."""
+"""Every shipped scenario: name → builder accepting t_end, dt, controller, plant, sensor, world."""
 
 
 def get_scenario(name_or_path: str, **overrides: Any) -> Scenario:

@@ -121,8 +121,7 @@ class Scenario:
             from hybridctl.world.sign import tool_sides
 
             setup = world_run(world, self.plant, self.q0, self.dt, folder, self.sides)
-            if world.contact.model != "bilateral":
-                self._warn_of_pulls(setup.plant)
+            self._warn_of_pulls(setup.plant)
             plant, q0, hardware = setup.plant, setup.q0, setup.hardware
             metadata["world"] = setup.true.describe()
             metadata["contact_sides"] = (
@@ -150,11 +149,16 @@ class Scenario:
 
     def _warn_of_pulls(self, plant: Plant) -> None:
         """Warn, before the run, where the desired force would need the surface to pull (a
-        contact that can let go cannot: the tool will leave it)."""
-        side = float(getattr(plant, "side", 1.0))
+        contact that can let go cannot: the tool will leave it); nothing for a contact that
+        holds both ways."""
+        push_sign = plant.contact_description().push_sign
+        if not np.any(push_sign):
+            return
         steps = max(2, round(self.t_end / max(self.dt, 1e-3)) + 1)
         times = np.linspace(0.0, self.t_end, min(steps, 2001))
-        pulls = [t for t in times if side * float(self.controller.reference.at(t).lam[0]) > 0.0]
+        pulls = [
+            t for t in times if np.any(push_sign * self.controller.reference.at(t).lam < 0.0)
+        ]
         if pulls:
             logger.warning(
                 "%s: the desired force pulls the tool (λ_d of the side that only pushes) over "

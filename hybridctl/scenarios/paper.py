@@ -12,6 +12,19 @@ r"""The paper's canonical case (section 4): planar 2-link arm, tip on the wall x
 
 The plant is rigid in the ``"reduced"`` formulation by default, which keeps the motion on the
 paper's branch through every crossing of q1 = 0 (see :mod:`hybridctl.plant.rigid`).
+
+**In a world** (``paper --world realistic``: the ``paper-realistic`` groove of
+:mod:`hybridctl.world.presets`) the default law is ``fnn-smc-sampled``, sized to the run (the
+paper's printed gains are for the idealised reproduction), and the controller's model holds its
+tangent basis over the band σ_min(J_b) < :data:`HOLD_BAND` around the fold: a plant that lets
+the tool off Φ = 0 puts the measured state a little off the branch, and there J_b's ratio, of
+two numbers that both vanish at the fold, no longer says which branch the arm is on.
+
+**paper-push** is the one-sided variant: the wall pushes the tool with F_d = 15 + 10 sin t > 0
+(λ_d = −F_d: the tool is on the side ∇φ = +x points to, :mod:`hybridctl.world.sign`), which a
+wall that can let go (``paper-wall``) can follow away from the fold. At the fold itself no wall
+can push: there x ≈ q1 (q2 − π) + (q2 − π)²/2 ≥ 0 for q1 = 0, so the tip cannot press into the
+wall at all, and contact opens for a moment at each crossing.
 """
 
 from __future__ import annotations
@@ -35,7 +48,9 @@ if TYPE_CHECKING:
     from hybridctl.world.spec import World
 
 __all__ = [
+    "HOLD_BAND",
     "PAPER_FRICTION",
+    "PUSH_OFFSET",
     "RANK_LOSS_WINDOW",
     "paper_claims",
     "paper_constraint",
@@ -52,14 +67,26 @@ around each crossing, where λ grows like 1/|sin q1|: docs/paper-notes.md item 3
 the full figure."""
 
 
-def paper_constraint() -> SurfaceConstraint:
-    """The wall x = 0 on the tip of ``paper_2link``, independent joint q1, on the paper's branch."""
+HOLD_BAND = 0.03
+"""σ_min(J_b) [m/rad] below which the controller's model holds its tangent basis in a world
+(module docstring): some ten times the branch error of a compliant run there (1e-3 rad of q2),
+so that |q1| ≲ 0.015 rad around each crossing."""
+
+PUSH_OFFSET = 15.0
+"""F_0 [N] of paper-push's F_d = F_0 + 10 sin t, a push at every instant."""
+
+
+def paper_constraint(rank_tolerance: float = 1e-6) -> SurfaceConstraint:
+    """The wall x = 0 on the tip of ``paper_2link``, independent joint q1, on the paper's branch;
+    σ_min(J_b) below ``rank_tolerance`` [m/rad] counts as rank loss (:data:`HOLD_BAND` in a
+    world)."""
     arm = robots.load("paper_2link")
     return SurfaceConstraint(
         arm,
         Plane([0.0, 0.0, 0.0], [1.0, 0.0, 0.0]),
         independent_joints=["joint1"],
         branch_hint=[1.0, -2.0],
+        rank_tolerance=rank_tolerance,
     )
 
 
@@ -82,19 +109,21 @@ def paper_gains(controller: str) -> dict[str, Any]:
 
 def paper_scenario(
     *,
-    controller: str = "fnn-smc",
+    controller: str | None = None,
     plant: str = "rigid",
     sensor: str = "ideal",
     t_end: float = 10.0,
     dt: float = 1e-4,
     stiffness: float = 1e6,
     world: Mapping[str, Any] | World | None = None,
+    push: bool = False,
 ) -> Scenario:
     """Build the canonical case.
 
     Args:
         controller: a name of :data:`hybridctl.registry.CONTROLLERS`, with the paper's gains
-            (:func:`paper_gains`).
+            (:func:`paper_gains`); None: ``fnn-smc`` (the paper's law) in the idealised world,
+            ``fnn-smc-sampled`` in any other.
         plant: ``"rigid"``, ``"compliant"`` (a spring-damper wall of ``stiffness`` [N/m],
             critically damped for a 1 kg tip) or ``"mujoco"`` (MuJoCo's contact, which only
             pushes: the paper's λ_d = 10 sin t pulls half of the time).
@@ -102,9 +131,18 @@ def paper_scenario(
         t_end, dt: duration and step [s].
         world: the world the plant simulates (a ``[world]`` table or a
             :class:`~hybridctl.world.World`); the idealised one when None.
+        push: the one-sided variant ``paper-push`` (F_d = 15 + 10 sin t, module docstring).
     """
-    wall = paper_constraint()
-    reference = PaperReference()
+    chosen_world = _world(world)
+    idealised = chosen_world is None or chosen_world == _nominal()
+    if controller is None:
+        controller = "fnn-smc" if idealised else "fnn-smc-sampled"
+    wall = paper_constraint(1e-6 if idealised else HOLD_BAND)
+    reference = (
+        PaperReference(force_amplitude=-10.0, force_offset=-PUSH_OFFSET)
+        if push
+        else PaperReference()
+    )
     settings = {
         "rigid": {"formulation": "reduced"},
         "compliant": {"stiffness": stiffness, "damping": 2.0 * np.sqrt(stiffness)},
@@ -118,8 +156,12 @@ def paper_scenario(
     except InvalidParameterError as error:
         raise ScenarioError(f"paper scenario: {error}") from None
     return Scenario(
-        name="paper",
-        description="Wang & Sun's planar 2-link arm with its tip on the wall x = 0 (section 4)",
+        name="paper-push" if push else "paper",
+        description=(
+            "the paper's arm pushed by its wall with F_d = 15 + 10 sin t N (one-sided variant)"
+            if push
+            else "Wang & Sun's planar 2-link arm with its tip on the wall x = 0 (section 4)"
+        ),
         constraint=wall,
         plant=plant_object,
         controller=controller_object,
@@ -137,7 +179,7 @@ def paper_scenario(
             "rank_loss_window": RANK_LOSS_WINDOW,
         },
         rank_loss_window=RANK_LOSS_WINDOW,
-        world=_world(world),
+        world=chosen_world,
     )
 
 
@@ -235,6 +277,12 @@ def paper_claims(result: SimulationResult) -> list[Claim]:
             f"{residual.skipped_rank_deficient} rank-loss steps left out",
         ),
     ]
+
+
+def _nominal() -> World:
+    from hybridctl.world.spec import World
+
+    return World()
 
 
 def _world(world: Mapping[str, Any] | World | None) -> World | None:

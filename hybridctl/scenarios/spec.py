@@ -167,11 +167,12 @@ def build_scenario(
     controller: str | None = None,
     plant: str | None = None,
     sensor: str | None = None,
+    world: World | None = None,
 ) -> Scenario:
     """Validate a scenario description and build everything it needs (before simulating).
 
     Keyword arguments override the description (the command line's options) and are checked
-    the same way. A controller (plant) named here whose gains (settings) are of another kind
+    the same way; ``world`` replaces the description's ``[world]``. A controller (plant) named here whose gains (settings) are of another kind
     than the described one's runs with its own defaults.
 
     Raises:
@@ -247,7 +248,9 @@ def build_scenario(
             "plant": plant_kind,
             "sensor": sensor_kind,
         },
-        world=None if spec.get("world") is None else World.from_table(spec["world"]),
+        world=world
+        if world is not None
+        else (None if spec.get("world") is None else World.from_table(spec["world"])),
         sides=tool_sides(
             constraint,
             np.asarray(spec["reference"].get("posture", constraint.robot.neutral()), dtype=float),

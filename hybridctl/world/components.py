@@ -19,6 +19,7 @@ from hybridctl.plant.sensors import ForceSensor, IdealForceSensor, SampledForceS
 from hybridctl.simulation.hardware import Hardware
 from hybridctl.simulation.timing import ControlTiming
 from hybridctl.world.errors import WorldError
+from hybridctl.world.presets import SCENARIO_WORLDS
 from hybridctl.world.realise import TrueWorld, realise
 from hybridctl.world.sign import tool_sides
 from hybridctl.world.spec import World
@@ -26,15 +27,16 @@ from hybridctl.world.spec import World
 __all__ = ["WorldRun", "world_from_option", "world_run"]
 
 
-def world_from_option(option: str | None) -> World | None:
+def world_from_option(option: str | None, scenario: str | None = None) -> World | None:
     """The world a command line names: a preset name (``nominal``: the idealised simulation,
-    whatever the scenario's own ``[world]``), or the path of a world TOML file; None when none
-    is named (the scenario's own world)."""
+    whatever the scenario's own ``[world]``; ``realistic`` is ``paper-realistic`` for the
+    paper's case, :data:`~hybridctl.world.presets.SCENARIO_WORLDS`), or the path of a world TOML
+    file; None when none is named (the scenario's own world)."""
     if option is None:
         return None
     if option.endswith(".toml") or Path(option).is_file():
         return World.from_file(option)
-    return World.preset(option)
+    return World.preset(SCENARIO_WORLDS.get(scenario or "", {}).get(option, option))
 
 
 class WorldRun(NamedTuple):
@@ -57,7 +59,8 @@ def _not_simulated(world: World) -> WorldError | None:
             "world.contact.friction",
             "friction on a bilateral constraint is not simulated (it would hold the tool on a "
             "wall that also pulls)",
-            "give 0, or a contact that can let go (model = 'unilateral' or 'compliant')",
+            "give 0, a compliant groove that holds both ways (model = 'groove'), or a contact that "
+            "can let go (model = 'unilateral' or 'compliant')",
         )
     return None
 
@@ -125,7 +128,8 @@ def _start_on(constraint: SurfaceConstraint, q0: np.ndarray) -> np.ndarray:
 
 def _true_plant(world: World, plant: Plant, true: TrueWorld, dt: float, sides: np.ndarray) -> Plant:
     """The plant on the true arm and surfaces: the scenario's own plant for a bilateral
-    contact, else a :class:`~hybridctl.plant.contact.ContactPlant` of the world's contact."""
+    contact, else a :class:`~hybridctl.plant.contact.ContactPlant` of the world's contact (one
+    that can let go, or the groove)."""
     contact = world.contact
     if contact.model == "bilateral":
         return plant.on(true.constraint, true.friction)
@@ -136,14 +140,19 @@ def _true_plant(world: World, plant: Plant, true: TrueWorld, dt: float, sides: n
             "leave the contact 'bilateral' with --plant mujoco, or use the rigid plant",
         )
     if true.constraint.m != 1:
+        why = (
+            "the compliant groove is built for one surface of the tool point"
+            if contact.model == "groove"
+            else "the surfaces could let go one at a time, which needs a complementarity solve"
+        )
         raise WorldError(
             "world.contact.model",
-            f"{contact.model!r} contact on {true.constraint.m} surfaces is not simulated (the "
-            "surfaces could let go one at a time, which needs a complementarity solve)",
+            f"{contact.model!r} contact on {true.constraint.m} surfaces is not simulated ({why})",
             "'bilateral', or a scenario with one surface",
         )
+    model = {"compliant": contact.law, "groove": "groove"}.get(contact.model, "unilateral")
     law = ContactLaw(
-        contact.law if contact.model == "compliant" else "unilateral",
+        model,
         stiffness=contact.stiffness or 0.0,
         damping=contact.damping or 0.0,
         friction_coefficient=contact.friction,

@@ -8,7 +8,8 @@ A :class:`World` says how the real world differs from the model the controller b
     [world.arm]    mass_scale [-], com_shift [m], inertia_scale [-] (per link),
                    length_offset [m], viscous [N·m·s/rad], coulomb [N·m] (per joint)
     [world.surface]    offset [m], tilt [rad], tilt_axis (per surface)
-    [world.contact]    model, restitution [-], stiffness [N/m], damping, law, friction μ [-]
+    [world.contact]    model ("bilateral", "unilateral", "compliant", "groove"), restitution [-],
+                       stiffness [N/m], damping, law, friction μ [-]
     [world.actuators]  torque_limit [N·m] ("urdf", a number, a list, "none"), lag [s]
     [world.sensors.encoder]  resolution [counts/turn], noise [rad], velocity_filter [s]
     [world.sensors.force]    rate [Hz] or "control", latency [samples], noise [N], bias [N],
@@ -163,23 +164,27 @@ class SurfaceSpec(_Spec):
 class ContactSpec(_Spec):
     """How the tool and the true surface touch.
 
-    ``model``: ``"bilateral"`` — rigid, holds the tool on the surface both ways (today's plant);
+    ``model``: ``"bilateral"`` — rigid, holds the tool on the surface both ways (the scenario's
+    own constraint; a stiffness or damping is refused there, see ``"groove"``);
     ``"unilateral"`` — rigid, can only push: the tool may lift off, and an impact reverses the
     normal approach velocity times ``restitution``; ``"compliant"`` — a one-sided
     spring-damper on the penetration δ ≥ 0 (it can only push; unlike ``[plant] kind =
     "compliant"``, which is bilateral): ``law = "spring-damper"``, F = k δ + c δ̇ with damping c
     [N·s/m]; ``law = "hunt-crossley"``, F = k δ + c δ δ̇ with c [N·s/m²] (n = 1; no pull on
-    separation). ``friction`` is Coulomb's μ of the tangential force, ‖F_t‖ ≤ μ F_n.
+    separation); ``"groove"`` — the tool in a slot with compliant walls on both sides,
+    F = k δ + c δ̇ for every δ (spring-damper only), which pushes and pulls and never lets go.
+    ``friction`` is Coulomb's μ of the tangential force, ‖F_t‖ ≤ μ |F_n| (refused on the
+    rigid bilateral constraint).
     """
 
     _path: ClassVar[str] = "world.contact"
-    model: Literal["bilateral", "unilateral", "compliant"] = "bilateral"
+    model: Literal["bilateral", "unilateral", "compliant", "groove"] = "bilateral"
     restitution: Annotated[float, _checked(_UNIT_INTERVAL, "e [-]")] = 0.0
     """Coefficient of restitution e ∈ [0, 1] of a unilateral impact [-]."""
     stiffness: Annotated[float | None, _checked(_POSITIVE, "the stiffness k [N/m]", True)] = None
-    """k [N/m]; needed by the compliant model."""
+    """k [N/m]; needed by the compliant and groove models."""
     damping: Annotated[float | None, _checked(_NON_NEGATIVE, "the damping c", True)] = None
-    """c [N·s/m] (spring-damper) or [N·s/m²] (hunt-crossley); None: 0."""
+    """c [N·s/m] (spring-damper, groove) or [N·s/m²] (hunt-crossley); None: 0."""
     law: Literal["spring-damper", "hunt-crossley"] = "spring-damper"
     """The compliant model's force law."""
     friction: Annotated[float, _checked(_NON_NEGATIVE, "Coulomb's μ [-]")] = 0.0
@@ -187,9 +192,19 @@ class ContactSpec(_Spec):
 
     @model_validator(mode="after")
     def _compliant_needs_stiffness(self) -> ContactSpec:
-        if self.model == "compliant" and self.stiffness is None:
+        if self.model in ("compliant", "groove") and self.stiffness is None:
             raise ValueError(
-                "stiffness: the compliant model needs a stiffness k > 0 [N/m] (e.g. 1e5)"
+                f"stiffness: the {self.model} model needs a stiffness k > 0 [N/m] (e.g. 1e5)"
+            )
+        if self.model == "groove" and self.law != "spring-damper":
+            raise ValueError(
+                "law: a groove is a spring-damper on both walls; got 'hunt-crossley' (which "
+                "cannot pull), give law = 'spring-damper' or model = 'compliant'"
+            )
+        if self.model == "bilateral" and (self.stiffness is not None or self.damping is not None):
+            raise ValueError(
+                "stiffness: the bilateral contact is rigid and would ignore a stiffness or "
+                "damping; leave them out, or give model = 'groove' (compliant both ways)"
             )
         return self
 

@@ -328,8 +328,10 @@ def _world_error(error: ValidationError, model: type[BaseModel], prefix: str) ->
         return WorldError(path, f"must be a table; got {value!r}")
     if message.startswith("Value error, "):
         text = message.removeprefix("Value error, ")
-        if text.startswith("stiffness: "):  # a section's own check names its key
-            return WorldError(f"{path}.stiffness", text.removeprefix("stiffness: "))
+        key, _, rest = text.partition(": ")
+        section = _model_at(model, keys)
+        if rest and section is not None and key in section.model_fields:  # a section's own
+            return WorldError(f"{path}.{key}", rest)  # check names its key
         return WorldError(path, text)
     field = None
     parent = _model_at(model, keys[:-1])
