@@ -40,13 +40,14 @@ ARRAYS = (
     "in_contact",
     "impulse",
     "learned",
+    "lam_measured",
 )
 """Names of the arrays in ``result.npz`` (one row per step)."""
 
-LATER_ARRAYS = ("contact_force", "in_contact", "impulse", "learned")
+LATER_ARRAYS = ("contact_force", "in_contact", "impulse", "learned", "lam_measured")
 """Arrays that results saved before they were logged lack: :meth:`SimulationResult.load`
-reads such a result with ``contact_force`` and ``impulse`` unknown (NaN), the tool in
-contact (a bilateral constraint's) and no learned output."""
+reads such a result with ``contact_force``, ``impulse`` and ``lam_measured`` unknown (NaN),
+the tool in contact (a bilateral constraint's) and no learned output."""
 
 
 class DynamicsResidual(NamedTuple):
@@ -143,6 +144,8 @@ class SimulationResult:
         learned: what the controller's FNN added at its last control instant (N, p) [N·m]
             (p = 0 for a law without one; :meth:`learned_compensation` compares it with the
             torque the controller's model misses).
+        lam_measured: the force sensor's reading at each step, what the force feedback saw
+            (N, m) [N] (NaN where unknown).
         metadata: robot, constraint, plant, sensor, integrator, dt, controller and gains.
     """
 
@@ -163,11 +166,14 @@ class SimulationResult:
     in_contact: np.ndarray
     impulse: np.ndarray
     learned: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    lam_measured: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     metadata: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.learned.shape[0] != len(self.t):  # a result made without it: no learned output
             self.learned = np.zeros((len(self.t), 0))
+        if self.lam_measured.shape[0] != len(self.t):  # nor a reading: unknown
+            self.lam_measured = np.full(self.lam.shape, np.nan)
 
     # ------------------------------------------------------------------------------- storage
     def save(self, directory: str | Path) -> Path:
@@ -263,6 +269,7 @@ class SimulationResult:
         data.setdefault("in_contact", np.ones(n, dtype=bool))
         data.setdefault("impulse", np.full((n, m), np.nan))
         data.setdefault("learned", np.zeros((n, 0)))
+        data.setdefault("lam_measured", np.full((n, m), np.nan))
         if uneven:
             raise OutputError(
                 f"{arrays_path}: every array must have one row per sample ({n}, as t); "

@@ -386,17 +386,22 @@ def test_the_branch_hold_is_the_full_pd_off_the_tangent_at_the_fold():
     assert not branch_hold(record._replace(branch_conditioning=0.0), off_branch).any()
 
 
-def test_the_branch_hold_vanishes_on_the_branch_and_fades_where_j_is_regular():
-    """Away from the fold an error along the tangent L is the reduced law's, and the hold leaves
-    it; an error across it is weighted by ε²/(‖J_Φ‖² + ε²) (m = 1)."""
+def test_the_branch_hold_fades_in_over_the_band_and_is_absent_beyond_it():
+    """w = (1 − σ²/ε²)² for σ = ‖J_Φ‖ < ε (m = 1), 0 beyond: the reduced law alone where J_Φ is
+    regular."""
     law, inputs = _paper_law_inputs([0.6, np.pi - 1.2], [0.0, 0.0])
     record, _ = law.compiled_law()
-    L = inputs.L[:, 0]
-    q_d = inputs.q_desired
-    along = inputs._replace(q=q_d + 0.01 * L, v=inputs.v_desired.copy())
-    assert np.linalg.norm(branch_hold(record, along)) < 1e-12
     normal = inputs.J[0] / np.linalg.norm(inputs.J[0])
-    across = inputs._replace(q=q_d + 0.01 * normal, v=inputs.v_desired.copy())
-    eps2, j2 = record.branch_conditioning**2, float(inputs.J[0] @ inputs.J[0])
-    expected = -(record.omega**2) * 0.01 * normal * eps2 / (j2 + eps2)
-    np.testing.assert_allclose(branch_hold(record, across), expected, rtol=1e-9)
+    across = inputs._replace(q=inputs.q_desired + 0.01 * normal, v=inputs.v_desired.copy())
+    assert not branch_hold(record, across).any()  # ‖J_Φ‖ = √5 sin 0.6 = 1.26 ≥ ε
+    near, near_inputs = _paper_law_inputs([0.05, np.pi - 0.1], [0.0, 0.0], t=0.05)
+    record, _ = near.compiled_law()
+    J = near_inputs.J[0]
+    off = near_inputs._replace(q=near_inputs.q_desired + np.array([0.0, 0.01]))
+    L = near_inputs.L[:, 0]
+    e = np.array([0.0, 0.01])
+    weight = (1.0 - (J @ J) / record.branch_conditioning**2) ** 2
+    assert 0.0 < weight < 1.0
+    drive = record.omega**2 * e + 2.0 * record.omega * (off.v - off.v_desired)
+    expected = -weight * (drive - L * (L @ drive) / (L @ L))
+    np.testing.assert_allclose(branch_hold(record, off), expected, rtol=1e-9, atol=1e-12)

@@ -233,10 +233,10 @@ def test_world_files_standalone_or_in_a_scenario(tmp_path):
 
 def test_the_worlds_command_lists_every_preset_in_one_line(capsys):
     from hybridctl.cli import main
-    from hybridctl.world.presets import DESCRIPTIONS
+    from hybridctl.world.presets import CONTROL_PRESETS, DESCRIPTIONS, SENSOR_PRESETS
 
     assert main(["worlds"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert set(DESCRIPTIONS) == set(PRESETS)
-    for name in PRESETS:
+    assert set(DESCRIPTIONS) == {*PRESETS, *SENSOR_PRESETS, *CONTROL_PRESETS}
+    for name in DESCRIPTIONS:
         assert sum(line.startswith(f"{name} ") for line in lines) == 1

@@ -42,6 +42,13 @@ the boundary layer φ = η/ω doubles the rate inside the layer at most (the swi
 saturated proportional, it does not chatter at 1 kHz). The force channel's integral is sized on
 the contact that is simulated (:mod:`hybridctl.controllers.contact_stability`).
 
+**The branch hold.** The reduced law steers q_a only: the dependent coordinates follow from
+Φ = 0. Where J_Φ loses rank (the paper's fold, where two branches of Φ = 0 cross) they no
+longer do, and a compliant plant can leave the reference's branch for the other one, on which
+the surface exerts no force to bring it back. There the law adds a joint-space PD on the part
+of the error across L (:func:`branch_hold`), faded in over σ < ε of J_Φ's conditioning and
+absent elsewhere.
+
 ``use_fnn=False`` gives the ablation ``smc-sampled``: the same law with Ŵᵀh ≡ 0.
 """
 
@@ -125,7 +132,7 @@ class SampledSMCGains(ForceChannelGains):
         surface_time_constant: τ_Δ of that estimate [s] (0.05).
         branch_conditioning: ε of the branch hold [m/rad] (0.2; 0: none): the conditioning of
             J_Φ below which the law holds the dependent coordinates on the reference's branch
-            (the module docstring).
+            (:func:`branch_hold`).
 
     Raises:
         InvalidParameterError: a gain of the wrong type, not finite, or out of its range.
@@ -213,7 +220,7 @@ class SampledSMCLaw(NamedTuple):
     joint_continuous: np.ndarray
     """Whether each joint is continuous (nv,) bool."""
     branch_conditioning: float
-    """ε of the branch hold [m/rad]; 0: none."""
+    """ε of the branch hold [m/rad] (:func:`branch_hold`); 0: none."""
     force: ForceChannelLaw
     """The force channel."""
 
@@ -307,15 +314,23 @@ def reference_shift(
 @njit(cache=True)
 def branch_hold(law: SampledSMCLaw, inputs: LawInputs) -> np.ndarray:
     r"""The acceleration (nv,) [rad/s²] that holds the dependent coordinates on the reference's
-    branch where J_Φ loses rank (the module docstring):
+    branch where J_Φ nears a rank loss (the module docstring's branch hold):
 
-    .. math:: −N_ε (I − P_L) (2ω \dot e_q + ω^2 e_q), \qquad
-        N_ε = I − J_Φ^T (J_Φ J_Φ^T + ε^2 I)^{-1} J_Φ, \qquad P_L = L (L^T L)^{-1} L^T,
+    .. math:: −w\,(I − P_L)(2ω \dot e_q + ω^2 e_q), \qquad P_L = L (L^T L)^{-1} L^T, \qquad
+        w = \big(1 − \min(1, σ^2/ε^2)\big)^2,
 
-    with e_q = q ⊖ q_d the joint-space error to the reference's full configuration. Zero where
-    ε = 0 or the reference gives no full configuration."""
+    with e_q = q ⊖ q_d the joint-space error to the reference's full configuration and σ² the
+    smallest eigenvalue of J_Φ J_Φᵀ: w = 1 at the rank loss, 0 for σ ≥ ε, so that away from it
+    the law is the reduced one alone (where the error across L is the normal's, the force
+    channel's). Zero where ε = 0 or the reference gives no full configuration."""
     nv = inputs.v.shape[0]
-    if law.branch_conditioning == 0.0 or not np.isfinite(inputs.q_desired).all():
+    epsilon = law.branch_conditioning
+    if epsilon == 0.0 or not np.isfinite(inputs.q_desired).all():
+        return np.zeros(nv)
+    J = inputs.J
+    conditioning = np.linalg.eigvalsh(mm(J, J.T.copy()))[0] if J.shape[0] > 0 else 0.0
+    weight = (1.0 - min(1.0, conditioning / (epsilon * epsilon))) ** 2
+    if weight == 0.0:
         return np.zeros(nv)
     e = np.empty(nv)
     for j in range(nv):
@@ -325,13 +340,9 @@ def branch_hold(law: SampledSMCLaw, inputs: LawInputs) -> np.ndarray:
             desired = math.atan2(inputs.q_desired[index + 1], inputs.q_desired[index])
         e[j] = independent_coordinate(inputs.q, index, continuous, desired) - desired
     drive = law.omega * law.omega * e + 2.0 * law.omega * (inputs.v - inputs.v_desired)
-    L, J = inputs.L, inputs.J
+    L = inputs.L
     off_tangent = drive - mv(L, solve(mm(L.T.copy(), L), mv(L.T.copy(), drive)))
-    gram = mm(J, J.T.copy())
-    for i in range(gram.shape[0]):
-        gram[i, i] += law.branch_conditioning * law.branch_conditioning
-    held = off_tangent - mv(J.T.copy(), solve(gram, mv(J, off_tangent)))
-    return -held
+    return -weight * off_tangent
 
 
 @njit(cache=True, inline="always")

@@ -442,7 +442,8 @@ def advance(run: Any, k: int, last: bool) -> int:
     sensor, held = _borrowed(run.sensor), _borrowed(run.held)
     if not sensor.ideal and k > 0 and (k - 1) % sensor.period == 0:
         j = sensor.state.samples[0]
-        sensor_sample(sensor.state, sensor.alpha, previous + sensor.bias + sensor.noise[j])
+        sample = previous + sensor.bias + sensor.noise[j]
+        sensor_sample(sensor.state, sensor.alpha, sample, sensor.resolution)
     measured = previous if sensor.ideal else sensor.state.value.copy()
     q, v = _borrowed(run.q), _borrowed(run.v)
     t = k * dt
@@ -537,6 +538,7 @@ def advance(run: Any, k: int, last: bool) -> int:
     assign(log.q_d[k], reference.q[k])
     assign(log.v_d[k], reference.v[k])
     assign(log.lam_d[k], reference.lam[k])
+    assign(log.lam_measured[k], lam if sensor.ideal else measured)
     learned = learned_output(_borrowed(run.memory))
     for i in range(log.learned.shape[1]):
         log.learned[k, i] = learned[i]

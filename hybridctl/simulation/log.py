@@ -48,6 +48,9 @@ class StepRecord(NamedTuple):
     """What the controller's FNN added at its last control instant (p,) [N·m]
     (:meth:`hybridctl.controllers.base.Controller.learned_output`; p = 0 for a law without
     one)."""
+    lam_measured: np.ndarray
+    """The force sensor's reading at step k (m,) [N]: what the controller's force feedback saw
+    (the ideal sensor's is λ itself)."""
 
 
 class SimulationLog(NamedTuple):
@@ -69,6 +72,7 @@ class SimulationLog(NamedTuple):
     in_contact: np.ndarray
     impulse: np.ndarray
     learned: np.ndarray
+    lam_measured: np.ndarray
 
     @classmethod
     def allocate(cls, n: int, nq: int, nv: int, m: int, learned: int = 0) -> SimulationLog:
@@ -90,6 +94,7 @@ class SimulationLog(NamedTuple):
             np.ones(n, dtype=bool),
             np.zeros((n, m)),
             np.zeros((n, learned)),
+            np.full((n, m), np.nan),
         )
 
     def write(self, k: int, record: StepRecord) -> None:

@@ -150,6 +150,7 @@ class MujocoStepper(Stepper):
                 reading.contacts > 0,
                 self._no_impulse,
                 self._learned(),
+                lam if sensor.measure() is None else sensor.measure(),
             ),
         )
         self._record_check(model, data)

@@ -247,6 +247,7 @@ class ObjectStepper(Stepper):
                 evaluation.in_contact,
                 self._no_impulse,
                 self._learned(),
+                evaluation.lam if lam_measured is None else sensor.measure(),
             ),
         )
         if last:

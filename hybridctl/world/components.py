@@ -5,7 +5,7 @@ model."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -19,7 +19,7 @@ from hybridctl.plant.sensors import ForceSensor, IdealForceSensor, SampledForceS
 from hybridctl.simulation.hardware import Hardware
 from hybridctl.simulation.timing import ControlTiming
 from hybridctl.world.errors import WorldError
-from hybridctl.world.presets import SCENARIO_WORLDS
+from hybridctl.world.presets import CONTROL_PRESETS, SCENARIO_WORLDS, SENSOR_PRESETS
 from hybridctl.world.realise import TrueWorld, realise
 from hybridctl.world.sign import tool_sides
 from hybridctl.world.spec import World
@@ -31,12 +31,30 @@ def world_from_option(option: str | None, scenario: str | None = None) -> World 
     """The world a command line names: a preset name (``nominal``: the idealised simulation,
     whatever the scenario's own ``[world]``; ``realistic`` is ``paper-realistic`` for the
     paper's case, :data:`~hybridctl.world.presets.SCENARIO_WORLDS`), or the path of a world TOML
-    file; None when none is named (the scenario's own world)."""
+    file, followed by ``+``-joined force sensor and control presets that replace its own
+    (``realistic+robotiq-ft300+ur-rtde``); None when none is named (the scenario's own world).
+
+    Raises:
+        WorldError: an unknown preset or component, or an invalid world file.
+    """
     if option is None:
         return None
     if option.endswith(".toml") or Path(option).is_file():
         return World.from_file(option)
-    return World.preset(SCENARIO_WORLDS.get(scenario or "", {}).get(option, option))
+    base, *components = option.split("+")
+    table: dict[str, Any] = {"preset": SCENARIO_WORLDS.get(scenario or "", {}).get(base, base)}
+    for name in components:
+        if name in SENSOR_PRESETS:
+            table["sensors"] = {"force": name}
+        elif name in CONTROL_PRESETS:
+            table["control"] = name
+        else:
+            raise WorldError(
+                "--world",
+                f"{name!r} in {option!r} is neither a force sensor nor a control preset",
+                f"allowed after '+': {', '.join([*SENSOR_PRESETS, *CONTROL_PRESETS])}",
+            )
+    return World.from_table(table)
 
 
 class WorldRun(NamedTuple):
@@ -72,6 +90,8 @@ def _sensor(world: World, dt: float, control_period: int) -> ForceSensor:
         and force.latency == 0
         and force.noise == 0
         and force.filter == 0
+        and force.drift == 0
+        and force.resolution == 0
         and not np.any(np.asarray(force.bias, dtype=float))
     )
     if ideal and world.control.delay == 0:  # the force of the same instant, as the spec says
@@ -87,6 +107,8 @@ def _sensor(world: World, dt: float, control_period: int) -> ForceSensor:
         period=period,
         latency=force.latency,
         bias=force.bias,
+        drift=force.drift,
+        resolution=force.resolution,
     )
 
 

@@ -52,7 +52,15 @@ import math
 from types import MappingProxyType
 from typing import Any
 
-__all__ = ["CONTACT_STIFFNESS", "DESCRIPTIONS", "EFFECTIVE_MASS", "PRESETS", "SCENARIO_WORLDS"]
+__all__ = [
+    "CONTACT_STIFFNESS",
+    "CONTROL_PRESETS",
+    "DESCRIPTIONS",
+    "EFFECTIVE_MASS",
+    "PRESETS",
+    "SCENARIO_WORLDS",
+    "SENSOR_PRESETS",
+]
 
 CONTACT_STIFFNESS = 1e5
 """k of the realistic contact [N/m]."""
@@ -102,6 +110,63 @@ PRESETS: MappingProxyType[str, MappingProxyType[str, Any]] = MappingProxyType(
 )
 """Every preset's world table, by name (read-only)."""
 
+def _force_sensor(
+    rate: float, latency: int, noise: float, bias: float, drift: float, resolution: float
+) -> dict[str, Any]:
+    """A ``[world.sensors.force]`` table with every key set (a preset replaces the section)."""
+    return {
+        "rate": rate,
+        "latency": latency,
+        "noise": noise,
+        "bias": bias,
+        "drift": drift,
+        "resolution": resolution,
+        "filter": 0.0,
+    }
+
+
+SENSOR_PRESETS: MappingProxyType[str, MappingProxyType[str, Any]] = MappingProxyType(
+    {
+        # ATI Gamma SI-32-2.5 / Mini45 class, streamed over Net F/T at up to 7 kHz and read at
+        # the 1 kHz control loop: resolution 6.25 mN (roboticscenter.ai F/T selection guide);
+        # noise σ = one resolution step, latency 1 sample (1 ms, UDP + the loop), drift
+        # 2 mN/√s: assumptions; bias 0 (zeroed in free space).
+        "ati-gamma": _frozen(_force_sensor(1000.0, 1, 0.00625, 0.0, 0.002, 0.00625)),
+        # Robotiq FT 300-S: 100 Hz, 0.1 N noise (the guide above); a 30 s static hold shows
+        # σ = 0.6 N (forum.universal-robots.com/t/internal-force-sensor-properties/229), taken
+        # as a random walk 0.6 N/√30 s ≈ 0.11 N/√s; resolution 0.1 N, latency 1 sample
+        # (10 ms) and bias 0 after zeroing: assumptions.
+        "robotiq-ft300": _frozen(_force_sensor(100.0, 1, 0.1, 0.0, 0.11, 0.1)),
+        # UR e-Series built-in FT sensor, 500 Hz over RTDE (UniversalRobots client library
+        # #85); accuracy ±2.5 N (infoneva.com, low confidence), taken as a 2.5 N bias and
+        # 0.5 N noise; the CB-series internal estimate's 3.6 N σ (UR forum thread above) is
+        # the older sensorless one. Latency 1 sample (2 ms), drift 0.05 N/√s, resolution 0.1 N:
+        # assumptions.
+        "ur-e-series": _frozen(_force_sensor(500.0, 1, 0.5, 2.5, 0.05, 0.1)),
+        # Franka's estimated external wrench O_F_ext_hat_K, 1 kHz: offsets of 1.4, −0.37 and
+        # 1.72 N at rest, steady (frankarobotics/franka_ros#404), taken as a 1.5 N bias and no
+        # drift; noise 0.15 N (the EE force RMSE of Kružić et al.'s estimator, in simulation);
+        # latency 1 sample. The bias is pose-dependent on the robot; here it is the constant
+        # of the start (an assumption), and the estimate is exact otherwise.
+        "franka-estimate": _frozen(_force_sensor(1000.0, 1, 0.15, 1.5, 0.0, 0.0)),
+    }
+)
+"""Force sensors by name, as ``[world.sensors] force = "<name>"`` (or ``--world W+<name>``)
+names them: every key of ``[world.sensors.force]``, with the sources in the comments above."""
+
+CONTROL_PRESETS: MappingProxyType[str, MappingProxyType[str, Any]] = MappingProxyType(
+    {
+        # Franka FCI: 1 kHz torque interface, the command applies one period later.
+        "franka-fci": _frozen({"rate": 1000.0, "delay": 1}),
+        # UR RTDE: 500 Hz on the e-Series (125 Hz on CB3; UniversalRobots client library #85),
+        # one period (2 ms) of delay (the "2 ms cycle" of the low-confidence infoneva page;
+        # 4–10 ms are reported in practice). Torque control over it is an assumption.
+        "ur-rtde": _frozen({"rate": 500.0, "delay": 1}),
+    }
+)
+"""Control interfaces by name, as ``[world] control = "<name>"`` (or ``--world W+<name>``) names
+them: the keys of ``[world.control]``."""
+
 DESCRIPTIONS: MappingProxyType[str, str] = MappingProxyType(
     {
         "nominal": "the controller's own model: rigid bilateral contact, ideal sensors, no delay",
@@ -110,9 +175,16 @@ DESCRIPTIONS: MappingProxyType[str, str] = MappingProxyType(
         "paper-realistic": "realistic for the paper's case: its wall a compliant groove (pushes "
         "and pulls), not offset",
         "paper-wall": "paper-realistic with a wall that only pushes (for paper-push)",
+        "ati-gamma": "force sensor: ATI Gamma class, 1 kHz, 6.25 mN resolution and noise",
+        "robotiq-ft300": "force sensor: Robotiq FT 300, 100 Hz, 0.1 N noise, 0.11 N/√s drift",
+        "ur-e-series": "force sensor: UR e-Series built-in, 500 Hz, 0.5 N noise, 2.5 N bias",
+        "franka-estimate": "force estimate: Franka O_F_ext_hat_K, 1 kHz, 0.15 N noise, 1.5 N bias",
+        "franka-fci": "control: Franka FCI, 1 kHz torque, one period of delay",
+        "ur-rtde": "control: UR RTDE, 500 Hz, one period of delay",
     }
 )
-"""One line per preset, as ``hybridctl worlds`` lists them."""
+"""One line per preset (worlds, force sensors, control interfaces), as ``hybridctl worlds``
+lists them."""
 
 SCENARIO_WORLDS: MappingProxyType[str, MappingProxyType[str, str]] = MappingProxyType(
     {

@@ -13,7 +13,7 @@ A :class:`World` says how the real world differs from the model the controller b
     [world.actuators]  torque_limit [N·m] ("urdf", a number, a list, "none"), lag [s]
     [world.sensors.encoder]  resolution [counts/turn], noise [rad], velocity_filter [s]
     [world.sensors.force]    rate [Hz] or "control", latency [samples], noise [N], bias [N],
-                             filter [s]
+                             drift [N/√s], resolution [N], filter [s]
     [world.control]    rate [Hz] or "every-step", delay [control periods]
 
 Links and joints. The arm's *links* are its moving bodies, one per joint of the loaded
@@ -267,6 +267,11 @@ class ForceSensorSpec(_Spec):
     """Standard deviation of white noise on each reading [N]."""
     bias: Annotated[float | tuple[float, ...], _per_item(_ANY, "surface", "N")] = 0.0
     """Constant offset of the reading, one number or one per surface [N]."""
+    drift: Annotated[float, _checked(_NON_NEGATIVE, "σ_w [N/√s]")] = 0.0
+    """σ_w of the bias's random walk [N/√s] (after t seconds it has moved by σ_w √t, standard
+    deviation); 0: none."""
+    resolution: Annotated[float, _checked(_NON_NEGATIVE, "a force step [N]")] = 0.0
+    """The reading's step [N]: each sample is rounded to a multiple of it; 0: exact."""
     filter: Annotated[float, _checked(_NON_NEGATIVE, "a time constant [s]")] = 0.0
     """First-order low-pass filter of the reading, time constant [s]; 0: none."""
 
@@ -330,6 +335,30 @@ def _generator(seed: int, key: str, index: int) -> np.random.Generator:
     return np.random.default_rng([seed, zlib.crc32(key.encode()), index])
 
 
+def _named_components(data: dict[str, Any], prefix: str) -> dict[str, Any]:
+    """``data`` with a force sensor or a control interface given by name (``[world.sensors]
+    force = "robotiq-ft300"``, ``[world] control = "ur-rtde"``) replaced by its preset's table
+    (:data:`~hybridctl.world.presets.SENSOR_PRESETS`, :data:`~hybridctl.world.presets.
+    CONTROL_PRESETS`)."""
+    from hybridctl.world.presets import CONTROL_PRESETS, SENSOR_PRESETS
+
+    def named(value: Any, presets: Mapping[str, Any], path: str) -> Any:
+        if not isinstance(value, str):
+            return value
+        if value not in presets:
+            raise WorldError(path, f"{value!r} is not a preset", f"allowed: {', '.join(presets)}")
+        return _plain(presets[value])
+
+    data["control"] = named(data.get("control"), CONTROL_PRESETS, f"{prefix}.control")
+    if data["control"] is None:
+        del data["control"]
+    sensors = data.get("sensors")
+    if isinstance(sensors, Mapping) and "force" in sensors:
+        force = named(sensors["force"], SENSOR_PRESETS, f"{prefix}.sensors.force")
+        data["sensors"] = {**sensors, "force": force}
+    return data
+
+
 # ------------------------------------------------------------------------------------ world
 class World(_Spec):
     """What the plant simulates (module docstring). The defaults are the ``nominal`` world.
@@ -366,7 +395,7 @@ class World(_Spec):
         prefix = where.strip().strip("[]") or "world"
         if not isinstance(table, Mapping):
             raise WorldError(prefix, f"must be a table; got {table!r}")
-        data = dict(table)
+        data = _named_components(dict(table), prefix)
         name = data.pop("preset", None)
         if name is not None:
             from hybridctl.world.presets import PRESETS
