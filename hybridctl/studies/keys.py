@@ -334,9 +334,10 @@ class BaseScenario:
         known = {
             name: p.default
             for name, p in parameters.items()
-            if p.default is not inspect.Parameter.empty
+            if p.default is not inspect.Parameter.empty and p.default is not None
         }
-        if set(self.keywords) - set(known):  # builder(**overrides): read its defaults off it
+        if set(self.keywords) - set(known):  # builder(**overrides), or a default it resolves
+            # itself (None: the paper's law by world): read the defaults off a built scenario
             scenario = builder()
             known = {
                 "t_end": scenario.t_end,
