@@ -2,7 +2,7 @@
 their table and figure (issue 21).
 
 Run: ``python benchmarks/fnn_ablation.py`` (125 trials of 10 s per arm, resumable; about 5
-minutes per arm on 2 workers) or ``--summarize`` to read the finished studies in
+minutes per arm on 2 workers, the paper's case in its groove about 20) or ``--summarize`` to read the finished studies in
 ``runs/fnn-ablation-<arm>/`` without running anything. Prints, per arm and law, the median and
 worst tool-point RMS error [mm] and normal-force RMS error [N] over the trials that held
 contact, how many held it (0 s out of contact) and how many stopped, and the ratio of
@@ -22,7 +22,7 @@ import pandas as pd
 from hybridctl.studies import Execution, load_study, run_study
 from hybridctl.studies.results import load_results
 
-ARMS = ("ur5", "panda", "z1")
+ARMS = ("ur5", "panda", "z1", "paper")
 LAWS = ("fnn-smc-sampled", "smc-sampled", "hybrid-rc", "parallel-cs", "impedance")
 
 
@@ -69,7 +69,8 @@ def figure(results: dict[str, pd.DataFrame], path: Path) -> None:
         axis.set_ylabel("tool-point RMS error [mm]")
     fig.suptitle(
         "fnn-ablation: 25 worlds per arm (masses ×U(0.7, 1.3) per link, friction ×0.5–2, "
-        "±2 mm surface, realistic sensors); black: median, red ×: lost contact",
+        "±2 mm surface (the paper's groove: unmoved), realistic sensors); black: median, red ×: "
+        "lost contact",
         fontsize=8,
     )
     fig.tight_layout()

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import zlib
 
 import numpy as np
 import pytest
@@ -240,3 +241,31 @@ def test_the_worlds_command_lists_every_preset_in_one_line(capsys):
     assert set(DESCRIPTIONS) == {*PRESETS, *SENSOR_PRESETS, *CONTROL_PRESETS}
     for name in DESCRIPTIONS:
         assert sum(line.startswith(f"{name} ") for line in lines) == 1
+
+
+def test_two_arms_in_one_world_draw_independent_factors():
+    """The arm's name seeds its draws (SeedSequence([seed, crc32(arm), crc32(key), i])): the
+    UR5 and the Panda in `realistic` no longer share one sequence of mass factors."""
+    world = World.preset("realistic")
+    ur5, panda = world.draw(6, 1, "ur5"), world.draw(6, 1, "panda")
+    assert not np.array_equal(ur5.mass_scale, panda.mass_scale)
+    np.testing.assert_array_equal(ur5.mass_scale, world.draw(6, 1, "ur5").mass_scale)
+    direct = np.random.default_rng(
+        np.random.SeedSequence([0, zlib.crc32(b"ur5"), zlib.crc32(b"arm.mass_scale"), 2])
+    ).uniform(0.9, 1.1)
+    assert ur5.mass_scale[2] == direct
+    assert world.describe(6, 1, "ur5")["drawn"]["mass_scale"] == ur5.mass_scale.tolist()
+
+
+def test_the_friction_factor_scales_the_scenarios_friction_joint_by_joint():
+    from hybridctl.plant import JointFriction
+    from hybridctl.world.arm import _friction
+
+    nominal = JointFriction(viscous=0.5, coulomb=0.3, smoothing_velocity=0.02)
+    world = World(arm={"friction_scale": {"dist": "log-uniform", "low": 0.5, "high": 2.0}})
+    drawn = world.draw(3, 1, "arm")
+    assert ((drawn.friction_scale >= 0.5) & (drawn.friction_scale <= 2.0)).all()
+    scaled = _friction(drawn, nominal, 3).parameters(3)
+    np.testing.assert_allclose(scaled.viscous, 0.5 * drawn.friction_scale, rtol=1e-15)
+    np.testing.assert_allclose(scaled.coulomb, 0.3 * drawn.friction_scale, rtol=1e-15)
+    assert _friction(World().draw(3, 1), nominal, 3) is nominal  # nothing changed

@@ -158,13 +158,17 @@ def _applied_lengths(
 
 
 def _friction(drawn: DrawnWorld, nominal: JointFriction | None, nv: int) -> JointFriction | None:
-    if drawn.viscous is None and drawn.coulomb is None:
+    """The world's joint friction: its viscous and Coulomb values (the nominal ones where it
+    gives none) times its friction factors; the nominal friction itself where it changes
+    nothing."""
+    scale = drawn.friction_scale
+    if drawn.viscous is None and drawn.coulomb is None and np.all(scale == 1.0):
         return nominal
     base = (nominal or JointFriction()).parameters(nv)
     smoothing = 0.01 if nominal is None else nominal.smoothing_velocity
     return JointFriction(
-        base.viscous if drawn.viscous is None else drawn.viscous.copy(),
-        base.coulomb if drawn.coulomb is None else drawn.coulomb.copy(),
+        scale * (base.viscous if drawn.viscous is None else drawn.viscous),
+        scale * (base.coulomb if drawn.coulomb is None else drawn.coulomb),
         smoothing,
     )
 

@@ -17,7 +17,8 @@ the same instant), control every simulation step without delay, no torque limit,
   deviation), no bias, no filter; encoders of 2¹⁷ = 131072 counts per turn (4.8e-5 rad), the
   velocity differentiated from them and filtered with τ_v = 2 ms;
 - link masses scaled by factors drawn uniformly in [0.9, 1.1] (±10 %), one per link, with
-  seed 0; inertias, centres of mass, lengths as in the URDF;
+  seed 0 (and the arm's name: no two arms share a sequence); inertias, centres of mass, lengths
+  as in the URDF;
 - each surface 2 mm from its nominal place, along its normal ∇φ;
 - compliant contact that can only push (unilateral), k = 1e5 N/m, critically damped for an
   effective mass of :data:`EFFECTIVE_MASS` = 2.5 kg at the tool along the normal:

@@ -132,7 +132,7 @@ def realise(
         RobotError: the perturbed URDF does not load (the message names the file).
     """
     robot = nominal_constraint.robot
-    drawn = world.draw(robot.nv, nominal_constraint.m)
+    drawn = world.draw(robot.nv, nominal_constraint.m, robot.name)
     arm = perturbed_urdf(
         robot,
         drawn,

@@ -6,7 +6,8 @@ A :class:`World` says how the real world differs from the model the controller b
 
     [world]        preset = "nominal" | "realistic" (then the keys below override it), seed
     [world.arm]    mass_scale [-], com_shift [m], inertia_scale [-] (per link),
-                   length_offset [m], viscous [N·m·s/rad], coulomb [N·m] (per joint)
+                   length_offset [m], viscous [N·m·s/rad], coulomb [N·m],
+                   friction_scale [-] (per joint)
     [world.surface]    offset [m], tilt [rad], tilt_axis (per surface)
     [world.contact]    model ("bilateral", "unilateral", "compliant", "groove"), restitution [-],
                        stiffness [N/m], damping, law, friction μ [-]
@@ -33,8 +34,10 @@ Values. Each per-link, per-joint or per-surface value is one of
 each link's shift, in a direction drawn uniformly on the sphere (isotropically, with the seed); a
 list of 3-vectors gives each link's shift itself, in its joint's frame [m].
 
-Draws are reproducible: the value of key ``k`` for item ``i`` comes from the generator seeded
-with (seed, crc32(k), i), so it does not depend on the number of links or on the other keys.
+Draws are reproducible and independent: the value of key ``k`` for item ``i`` of an arm named
+``a`` comes from the generator of numpy's ``SeedSequence([seed, crc32(a), crc32(k), i])``, so it
+depends neither on the number of links nor on the other keys, and two arms in one world do not
+share a sequence of factors.
 
 A world is built from a table (:meth:`World.from_table`, a scenario's ``[world]``), a standalone
 file (:meth:`World.from_file`), a preset (:meth:`World.preset`, :mod:`hybridctl.world.presets`)
@@ -125,6 +128,9 @@ class ArmSpec(_Spec):
     friction."""
     coulomb: Annotated[PerItem | None, _per_item(_NON_NEGATIVE, "joint", "N·m", True)] = None
     """Coulomb friction f_c of each joint (≥ 0) [N·m]; None: the scenario's [plant] friction."""
+    friction_scale: Annotated[PerItem, _per_item(_POSITIVE, "joint", "-")] = 1.0
+    """Factor on each joint's friction, viscous and Coulomb alike (> 0) [-], applied to the
+    world's viscous and coulomb or, where they are None, to the scenario's friction."""
 
 
 def _direction(value: Any) -> Any:
@@ -318,6 +324,8 @@ class DrawnWorld(NamedTuple):
     """(nv,) [N·m·s/rad], None: the scenario's friction."""
     coulomb: np.ndarray | None
     """(nv,) [N·m], None: the scenario's friction."""
+    friction_scale: np.ndarray
+    """(nv,) [-]."""
     surface_offset: np.ndarray
     """(m,) [m]."""
     tilt: np.ndarray
@@ -331,8 +339,10 @@ class DrawnWorld(NamedTuple):
         }
 
 
-def _generator(seed: int, key: str, index: int) -> np.random.Generator:
-    return np.random.default_rng([seed, zlib.crc32(key.encode()), index])
+def _generator(seed: int, arm: str, key: str, index: int) -> np.random.Generator:
+    """The generator of item ``index`` of ``key`` for the arm named ``arm`` (module docstring)."""
+    entropy = [seed, zlib.crc32(arm.encode()), zlib.crc32(key.encode()), index]
+    return np.random.default_rng(np.random.SeedSequence(entropy))
 
 
 def _named_components(data: dict[str, Any], prefix: str) -> dict[str, Any]:
@@ -445,34 +455,42 @@ class World(_Spec):
             raise WorldError(error.path, f"(in {path}) {error.problem}", error.expected) from None
 
     # --------------------------------------------------------------------------- drawing
-    def draw(self, nv: int, m: int) -> DrawnWorld:
-        """The world's values for an arm of nv links (and joints) and m surfaces.
+    def draw(self, nv: int, m: int, arm: str = "") -> DrawnWorld:
+        """The world's values for the arm named ``arm`` of nv links (and joints) and m surfaces
+        (the name seeds its draws, module docstring).
 
         Raises:
             WorldError: a list whose length is not nv (or m), or a normal draw out of its key's
                 range (a mass scale ≤ 0).
         """
-        arm, surface = self.arm, self.surface
+        spec, surface = self.arm, self.surface
+
+        def items(key: str, value: Any, n: int, item: str, domain: _Domain) -> np.ndarray:
+            return self._items(key, value, n, item, domain, arm)
+
         friction = {
             key: None
-            if getattr(arm, key) is None
-            else self._items(f"arm.{key}", getattr(arm, key), nv, "joint", _NON_NEGATIVE)
+            if getattr(spec, key) is None
+            else items(f"arm.{key}", getattr(spec, key), nv, "joint", _NON_NEGATIVE)
             for key in ("viscous", "coulomb")
         }
         return DrawnWorld(
-            mass_scale=self._items("arm.mass_scale", arm.mass_scale, nv, "link", _POSITIVE),
-            com_shift=self._com_shifts(nv),
-            inertia_scale=self._items(
-                "arm.inertia_scale", arm.inertia_scale, nv, "link", _POSITIVE
-            ),
-            length_offset=self._items("arm.length_offset", arm.length_offset, nv, "joint", _ANY),
+            mass_scale=items("arm.mass_scale", spec.mass_scale, nv, "link", _POSITIVE),
+            com_shift=self._com_shifts(nv, arm),
+            inertia_scale=items("arm.inertia_scale", spec.inertia_scale, nv, "link", _POSITIVE),
+            length_offset=items("arm.length_offset", spec.length_offset, nv, "joint", _ANY),
             viscous=friction["viscous"],
             coulomb=friction["coulomb"],
-            surface_offset=self._items("surface.offset", surface.offset, m, "surface", _ANY),
-            tilt=self._items("surface.tilt", surface.tilt, m, "surface", _ANY),
+            friction_scale=items(
+                "arm.friction_scale", spec.friction_scale, nv, "joint", _POSITIVE
+            ),
+            surface_offset=items("surface.offset", surface.offset, m, "surface", _ANY),
+            tilt=items("surface.tilt", surface.tilt, m, "surface", _ANY),
         )
 
-    def _items(self, key: str, value: Any, n: int, item: str, domain: _Domain) -> np.ndarray:
+    def _items(
+        self, key: str, value: Any, n: int, item: str, domain: _Domain, arm: str
+    ) -> np.ndarray:
         if isinstance(value, tuple):
             if len(value) != n:
                 raise WorldError(
@@ -482,7 +500,9 @@ class World(_Spec):
                 )
             return np.array(value, dtype=float)
         if isinstance(value, Uniform | Normal | LogUniform):
-            draws = np.array([value.sample(_generator(self.seed, key, i)) for i in range(n)])
+            draws = np.array(
+                [value.sample(_generator(self.seed, arm, key, i)) for i in range(n)]
+            )
             bad = [i for i in range(n) if not domain.admits(float(draws[i]))]
             if bad:
                 raise WorldError(
@@ -495,7 +515,7 @@ class World(_Spec):
             return draws
         return np.full(n, float(value))
 
-    def _com_shifts(self, nv: int) -> np.ndarray:
+    def _com_shifts(self, nv: int, arm: str) -> np.ndarray:
         value = self.arm.com_shift
         if isinstance(value, tuple) and value and isinstance(value[0], tuple):
             if len(value) != nv:
@@ -505,22 +525,26 @@ class World(_Spec):
                     f"give one 3-vector per link ({nv}), or a length for all",
                 )
             return np.array(value, dtype=float)
-        lengths = self._items("arm.com_shift", value, nv, "link", _NON_NEGATIVE)
+        lengths = self._items("arm.com_shift", value, nv, "link", _NON_NEGATIVE, arm)
         shifts = np.zeros((nv, 3))
         for i in range(nv):
             if lengths[i] != 0.0:
-                direction = _generator(self.seed, "arm.com_shift.direction", i).normal(size=3)
+                generator = _generator(self.seed, arm, "arm.com_shift.direction", i)
+                direction = generator.normal(size=3)
                 shifts[i] = lengths[i] * direction / np.linalg.norm(direction)
         return shifts
 
     # ------------------------------------------------------------------------ description
-    def describe(self, nv: int | None = None, m: int | None = None) -> dict[str, Any]:
+    def describe(
+        self, nv: int | None = None, m: int | None = None, arm: str = ""
+    ) -> dict[str, Any]:
         """The world as a JSON-serialisable table: its seed, its keys (``spec``, which
-        :meth:`from_table` reads back) and, given nv and m, the values drawn (``drawn``)."""
+        :meth:`from_table` reads back) and, given nv and m, the values drawn for ``arm``
+        (``drawn``)."""
         return {
             "seed": self.seed,
             "spec": self.model_dump(mode="json"),
-            "drawn": None if nv is None or m is None else self.draw(nv, m).describe(),
+            "drawn": None if nv is None or m is None else self.draw(nv, m, arm).describe(),
         }
 
 
