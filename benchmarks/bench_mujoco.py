@@ -9,12 +9,16 @@ ur5-plane pushed with 10 N on its table at dt = 5e-4 s; stiff contact, MuJoCo's 
 - ``mj_step``: µs per bare ``mj_step`` of the plant's model with the tool in contact and the
   torques of the run's first step held, with and without the self-check (MuJoCo's
   forward–inverse comparison), best of 3;
-- ``closed loop``: µs per step of a whole 1 s run (``simulate_mujoco``: the law through its
+- ``closed loop``: µs per step of a whole 1 s run (``simulate`` on the MuJoCo plant: the law through its
   object API with its reference, ``mj_step``, the contact force in the project's sign, Φ and
   σ_min from the constraint, the log), best of 3, with and without the self-check;
 - with ``--agreement``: over 1 s, the largest joint difference to the rigid plant (ideal sensor)
   [rad] and the RMS difference of the normal force after 0.05 s [N]; ur5-plane with its shipped
-  friction (Coulomb 0.3 N·m) and with viscous friction only.
+  friction (Coulomb 0.3 N·m) and with viscous friction only;
+- with ``--world``: ur5-plane with ``hybrid-rc`` over 3 s in ``realistic``, on the compliant
+  plant and on MuJoCo with its contact matched to the world's (k, c, μ), with μ = 0.2 and μ = 0:
+  the normal force's RMS difference relative to its RMS, the mean penetration at the 10 N
+  set-point (t ≥ 1 s) of each, and each one's mean sliding friction over μ F_n.
 """
 
 from __future__ import annotations
@@ -34,7 +38,6 @@ from hybridctl.plant.mujoco import MujocoPlant
 from hybridctl.result import SimulationResult
 from hybridctl.scenarios.paper import PAPER_FRICTION
 from hybridctl.simulation import simulate
-from hybridctl.simulation.mujoco_stepper import simulate_mujoco
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from test_mujoco_plant import FORCE_WINDOW, paper_case, stiff_contact, ur5_case
@@ -93,7 +96,7 @@ def ur5(t_end: float, coulomb: float | None = None) -> Case:
 def mj_step_us(case: Case, self_check: bool, steps: int = 5000) -> float:
     """µs per bare ``mj_step`` with the first step's torques held, best of 3."""
     plant = case.plant(self_check)
-    run = simulate_mujoco(plant, case.controller, case.q0, t_end=case.dt, dt=case.dt)
+    run = simulate(plant, case.controller, case.q0, t_end=case.dt, dt=case.dt)
     model, best = plant.model, np.inf
     for _ in range(3):
         data = plant.new_data(case.q0, np.zeros(plant.robot.nv))
@@ -110,18 +113,46 @@ def closed_loop_us(case: Case, self_check: bool, t_end: float, runs: int = 3) ->
     plant, best = case.plant(self_check), np.inf
     for _ in range(runs):
         start = time.perf_counter()
-        result = simulate_mujoco(plant, case.controller, case.q0, t_end=t_end, dt=case.dt)
+        result = simulate(plant, case.controller, case.q0, t_end=t_end, dt=case.dt)
         best = min(best, time.perf_counter() - start)
     return best / len(result.t) * 1e6
 
 
 def agreement(case: Case, t_end: float) -> tuple[float, float]:
     """(max |q_mujoco − q_rigid| [rad], RMS of λ_mujoco − λ_rigid for t ≥ 0.05 s [N])."""
-    soft = simulate_mujoco(case.plant(True), case.controller, case.q0, t_end=t_end, dt=case.dt)
+    soft = simulate(case.plant(True), case.controller, case.q0, t_end=t_end, dt=case.dt)
     rigid = case.rigid()
     late = soft.t >= FORCE_WINDOW
     rms = float(np.sqrt(np.mean((soft.lam[late] - rigid.lam[late]) ** 2)))
     return float(np.abs(soft.q - rigid.q).max()), rms
+
+
+def world_agreement(friction: float, t_end: float = 3.0) -> str:
+    """One line of ``--world`` (the module docstring)."""
+    from hybridctl.scenarios import get_scenario
+    from hybridctl.world import World
+
+    world = World.from_table({"preset": "realistic", "contact": {"friction": friction}})
+    runs = {}
+    for plant in (None, "mujoco"):
+        scenario = get_scenario(
+            "ur5-plane", controller="hybrid-rc", plant=plant, t_end=t_end, world=world
+        )
+        runs[plant or "compliant"] = scenario.run(progress=False, world=world)
+    up = np.array([0.0, 0.0, 1.0])
+    normals = {name: run.contact_force @ up for name, run in runs.items()}
+    late = runs["compliant"].t >= 1.0
+    difference = np.sqrt(np.mean((normals["mujoco"] - normals["compliant"]) ** 2))
+    relative = difference / np.sqrt(np.mean(normals["compliant"] ** 2))
+    cells = [f"μ = {friction:g}: normal force RMS difference {100 * relative:.2f} %"]
+    for name, run in runs.items():
+        tangential = np.linalg.norm(run.contact_force[late] - np.outer(normals[name][late], up), axis=1)
+        ratio = tangential.mean() / (friction * normals[name][late].mean()) if friction else 0.0
+        cells.append(
+            f"{name}: penetration {1e6 * float(np.mean(-run.phi[late, 0])):.1f} µm, "
+            f"friction/μF_n {ratio:.2f}, out of contact {run.time_out_of_contact(0.01):g} s"
+        )
+    return "; ".join(cells)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -130,7 +161,14 @@ def main(argv: list[str] | None = None) -> None:
         "--agreement", action="store_true", help="also compare with the rigid plant over 1 s"
     )
     parser.add_argument("--duration", type=float, default=T_END, help="run length [s] (1)")
+    parser.add_argument(
+        "--world", action="store_true", help="only the compliant plant against matched MuJoCo"
+    )
     args = parser.parse_args(argv)
+    if args.world:
+        for friction in (0.2, 0.0):
+            print(world_agreement(friction))
+        return
     print(f"MuJoCo {mujoco.__version__}; µs per step (best of 3)")
     for case in (paper(args.duration), ur5(args.duration)):
         bare = [mj_step_us(case, check) for check in (False, True)]

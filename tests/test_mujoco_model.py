@@ -243,6 +243,7 @@ def test_contact_parameters_are_validated_stated_and_written():
         "friction": 0.5,
         "margin": 1e-3,
         "cone": "elliptic",
+        "impratio": 1.0,
         "condim": 3,
     }
     assert ContactParameters().condim == 1

@@ -404,3 +404,77 @@ def test_a_mujoco_plant_runs_in_a_world_of_its_own(tmp_path):
     assert result.metadata["robot"]["source"].endswith("plant.urdf")
     assert result.metadata["world"]["drawn"]["mass_scale"][0] == 1.1
     assert result.is_finite()
+
+
+def _world_mujoco_plant(table):
+    from hybridctl.scenarios import get_scenario
+    from hybridctl.world import World
+    from hybridctl.world.components import world_run
+
+    scenario = get_scenario("ur5-plane", t_end=0.1, plant="mujoco")
+    setup = world_run(World.from_table(table), scenario.plant, scenario.q0, scenario.dt)
+    return setup.plant, setup.q0
+
+
+def test_a_matched_contact_sinks_by_force_over_the_worlds_stiffness():
+    """MuJoCo's contact matched to k = 1e5 N/m: a 10 N push held at rest sinks 0.1 mm, as the
+    compliant plant's spring does (MuJoCo's own stiff contact: 1e-7 m)."""
+    plant, q = _world_mujoco_plant(
+        {"preset": "realistic", "arm": {"mass_scale": 1.0}, "surface": {"offset": 0.0},
+         "contact": {"friction": 0.0}}
+    )  # fmt: skip
+    assert plant.contact_description().stiffness == 1e5
+    robot, v = plant.constraint.robot, np.zeros(plant.constraint.robot.nv)
+    data = plant.new_data(q, v)
+    for _ in range(4000):  # gravity compensation, a 10 N push down, joint damping: it settles
+        qk, vk = plant.read_state(data)
+        _, J_x = robot.point_position_and_jacobian(qk)
+        tau = robot.gravity_torques(qk) + J_x.T @ np.array([0.0, 0.0, -10.0]) - 5.0 * vk
+        plant.apply(data, tau, np.zeros(robot.nv))
+        mujoco.mj_step(plant.model, data)
+    qk, _ = plant.read_state(data)
+    assert -plant.constraint.phi(qk)[0] == pytest.approx(10.0 / 1e5, rel=0.01)
+    assert plant.contact_force(data, qk)[0] == pytest.approx(-10.0, rel=1e-3)
+
+
+def test_a_worlds_torque_limits_clamp_what_mujoco_is_given(tmp_path):
+    """`realistic` limits every joint to its URDF effort: the MuJoCo plant gets the clamped
+    command, as the others do (the world's actuators act before any plant)."""
+    from hybridctl.scenarios import get_scenario
+    from hybridctl.world import World
+
+    world = World.from_table(
+        {"actuators": {"torque_limit": [5.0] * 6}, "sensors": {"force": {"latency": 1}}}
+    )
+    scenario = get_scenario("ur5-plane", t_end=0.05, plant="mujoco")
+    result = scenario.run(progress=False, world=world, folder=tmp_path)
+    assert np.abs(result.tau).max() == pytest.approx(5.0)  # gravity alone needs more
+
+
+def test_mujoco_cannot_be_a_groove():
+    from hybridctl.world import WorldError
+
+    with pytest.raises(WorldError, match=r"^world\.contact\.model: MuJoCo's contact only pushes"):
+        _world_mujoco_plant({"preset": "realistic", "contact": {"model": "groove"}})
+
+
+def test_the_compliant_plant_and_mujoco_agree_on_the_contact_force_in_one_world():
+    """ur5-plane, hybrid-rc, 3 s in `realistic` (μ = 0.2): the same world on the compliant plant
+    and on MuJoCo with its contact matched. Their contact forces differ by ≤ 5 % RMS (measured
+    0.5 %; the friction of the matched MuJoCo contact is below μ F_n, MATCHED_IMPRATIO, so the
+    comparison is on the normal force)."""
+    from hybridctl.scenarios import get_scenario
+    from hybridctl.world.components import world_from_option
+
+    world = world_from_option("realistic")
+    forces = []
+    for plant in (None, "mujoco"):
+        scenario = get_scenario("ur5-plane", controller="hybrid-rc", plant=plant, t_end=3.0,
+                                world=world)  # fmt: skip
+        result = scenario.run(progress=False, world=world)
+        assert result.time_out_of_contact(0.01) == 0.0
+        normal = result.contact_force @ np.array([0.0, 0.0, 1.0])
+        forces.append(normal)
+    compliant, engine = forces
+    difference = np.sqrt(np.mean((engine - compliant) ** 2)) / np.sqrt(np.mean(compliant**2))
+    assert difference <= 0.05

@@ -72,6 +72,7 @@ from hybridctl.plant.mujoco_model import (
     build_mjcf,
     compile_mjcf,
     contact_geoms,
+    matched_contact,
     state_map,
     tool_contact_force,
 )
@@ -148,6 +149,8 @@ class MujocoPlant(Plant):
         cylinder_half_length: half-length of a cylinder's geom [m].
         self_check: run MuJoCo's forward–inverse comparison at every step (it costs an
             inverse-dynamics evaluation per step).
+        spring: (k [N/m], c [N·s/m]) where the contact is matched to a world's spring-damper
+            (:meth:`matched`); None for MuJoCo's own stiff contact.
 
     Raises:
         MujocoModelError: the constraint is not on surfaces, the friction is not a
@@ -169,6 +172,7 @@ class MujocoPlant(Plant):
         solid_sides: Sequence[Literal["negative", "positive"]] | None = None,
         cylinder_half_length: float = 5.0,
         self_check: bool = True,
+        spring: tuple[float, float] | None = None,
     ) -> None:
         if not isinstance(constraint, SurfaceConstraint):
             raise MujocoModelError(
@@ -192,6 +196,7 @@ class MujocoPlant(Plant):
         """How the model is built (:func:`~hybridctl.plant.mujoco_model.build_mjcf`): always
         MuJoCo's Euler and the contact at the tool's centre."""
         self.self_check = bool(self_check)
+        self.spring = spring
         self.last_check: MujocoSelfCheck | None = None
         """The self-check of the last run on this plant: set by its stepper at the run's last
         step, None from the start of a run until then (and before any run)."""
@@ -276,6 +281,34 @@ class MujocoPlant(Plant):
             solid_sides=self.mjcf_options.solid_sides,
             cylinder_half_length=self.mjcf_options.cylinder_half_length,
             self_check=self.self_check,
+            spring=self.spring,
+        )
+
+    def matched(self, stiffness: float, damping: float, friction: float) -> MujocoPlant:
+        """This plant with its contact matched to the spring-damper F = k δ + c δ̇ (stiffness
+        [N/m], damping [N·s/m]) and Coulomb's μ of a world
+        (:func:`~hybridctl.plant.mujoco_model.matched_contact`; A_diag from this model's inverse
+        weight of the tool's body)."""
+        tool_body = int(self._model.geom_bodyid[self._geoms.tool])
+        diag_approx = float(self._model.body_invweight0[tool_body, 0])
+        contact = matched_contact(stiffness, damping, friction, diag_approx)
+        return self.with_contact(contact, (float(stiffness), float(damping)))
+
+    def with_contact(
+        self, contact: ContactParameters, spring: tuple[float, float] | None = None
+    ) -> MujocoPlant:
+        """This plant with other contact parameters (``spring``: the (k, c) they match)."""
+        return MujocoPlant(
+            self.constraint,
+            self.friction,
+            self.disturbance,
+            dt=self._dt,
+            tool_radius=self.mjcf_options.tool_radius,
+            contact=contact,
+            solid_sides=self.mjcf_options.solid_sides,
+            cylinder_half_length=self.mjcf_options.cylinder_half_length,
+            self_check=self.self_check,
+            spring=spring,
         )
 
     def write_model(self, folder: str | Path) -> Path:
@@ -387,10 +420,12 @@ class MujocoPlant(Plant):
         """One-sided on every surface (MuJoCo's contact only pushes): a push is λ of sign −s,
         s = +1 where the solid is on φ < 0; MuJoCo's soft constraint is far stiffer than the
         force loop's bandwidth, so it counts as rigid (k = ∞); its force reaches the controller
-        one step late (``force_delay`` = 1)."""
+        one step late (``force_delay`` = 1); a contact matched to a world's spring-damper
+        (:meth:`matched`) has its k and c."""
         sides = self.mjcf_options.sides(self.constraint.m)
         push = np.array([-1.0 if side == "negative" else 1.0 for side in sides])
-        return ContactDescription(push, float("inf"), 0.0, force_delay=1)
+        stiffness, damping = (float("inf"), 0.0) if self.spring is None else self.spring
+        return ContactDescription(push, stiffness, damping, force_delay=1)
 
     def describe(self) -> dict[str, Any]:
         return {
@@ -400,6 +435,7 @@ class MujocoPlant(Plant):
             "integrator": "Euler (semi-implicit; joint damping implicit)",
             "tool_radius": self.mjcf_options.tool_radius,
             "contact": self.contact.describe(),
+            "matched_spring": None if self.spring is None else list(self.spring),
             "solid_sides": list(self.mjcf_options.sides(self.constraint.m)),
             "cylinder_half_length": self.mjcf_options.cylinder_half_length,
             "contact_at_centre": self.mjcf_options.contact_at_centre,

@@ -19,7 +19,9 @@ engines only share the file:
   ``<mimic>`` couplings are dropped, as the robot's Pinocchio model has neither;
 - joint damping and ``frictionloss`` are zero unless a
   :class:`~hybridctl.plant.friction.JointFriction` is given (see :func:`build_mjcf`);
-- one ``motor`` actuator per joint, gear 1, no control or force limits, in the order of
+- one ``motor`` actuator per joint, gear 1, no control or force limits (a world's torque limits
+  clamp the command before it reaches any plant, :class:`~hybridctl.plant.actuators.Actuators`),
+  in the order of
   Pinocchio's v: ``data.ctrl[:] = tau`` applies τ [N·m or N]. Actuators rather than
   ``qfrc_applied``: the torque is then part of the model file (``plant.xml`` runs in MuJoCo's
   own viewer with the same inputs), it is reported separately as ``qfrc_actuator``, and
@@ -72,6 +74,8 @@ if TYPE_CHECKING:
     from hybridctl.plant.friction import JointFriction
 
 __all__ = [
+    "MATCHED_IMPEDANCE",
+    "MATCHED_IMPRATIO",
     "TOOL_GEOM",
     "ContactGeoms",
     "ContactParameters",
@@ -84,6 +88,7 @@ __all__ = [
     "compile_mjcf",
     "contact_geoms",
     "mass_matrix",
+    "matched_contact",
     "state_map",
     "surface_geom_name",
     "tool_contact_force",
@@ -127,6 +132,8 @@ class ContactParameters:
     Attributes:
         solref: (timeconst [s], dampratio): the constraint's reference dynamics. 2 ms and
             critical damping by default, stiff; MuJoCo raises timeconst to 2 dt if it is smaller.
+            Negative, (−k, −b): MuJoCo's direct stiffness and damping (:func:`matched_contact`
+            sizes them to a spring-damper of given k and c).
         solimp: (d_min, d_max, width [m]) of the impedance, optionally (…, midpoint, power);
             (0.99, 0.999, 1e-4) by default: the constraint is 99 % to 99.9 % "hard" within
             0.1 mm of penetration.
@@ -134,6 +141,8 @@ class ContactParameters:
             the rigid plant's constraint, which has no tangential force. μ > 0 uses condim 3.
         margin: distance [m] at which contacts become active; 0 by default.
         cone: ``"elliptic"`` (the default, the exact Coulomb cone) or ``"pyramidal"``.
+        impratio: MuJoCo's ratio of the friction rows' impedance to the normal row's (1, its
+            default; :func:`matched_contact` softens the friction rows).
     """
 
     solref: tuple[float, float] = (0.002, 1.0)
@@ -141,15 +150,20 @@ class ContactParameters:
     friction: float = 0.0
     margin: float = 0.0
     cone: Literal["elliptic", "pyramidal"] = "elliptic"
+    impratio: float = 1.0
 
     def __post_init__(self) -> None:
         solref = tuple(float(x) for x in self.solref)
         solimp = tuple(float(x) for x in self.solimp)
         object.__setattr__(self, "solref", solref)
         object.__setattr__(self, "solimp", solimp)
-        if len(solref) != 2 or not all(math.isfinite(x) for x in solref) or solref[0] <= 0:
+        direct = len(solref) == 2 and solref[0] < 0 and solref[1] <= 0
+        if len(solref) != 2 or not all(math.isfinite(x) for x in solref) or not (
+            solref[0] > 0 or direct
+        ):
             raise MujocoModelError(
-                f"solref must be (timeconst > 0 [s], dampratio); got {self.solref!r}"
+                "solref must be (timeconst > 0 [s], dampratio) or (−stiffness < 0, −damping ≤ 0); "
+                f"got {self.solref!r}"
             )
         if len(solimp) not in (3, 5) or not all(math.isfinite(x) for x in solimp):
             raise MujocoModelError(
@@ -166,6 +180,8 @@ class ContactParameters:
             raise MujocoModelError(f"margin must be finite and ≥ 0 [m]; got {self.margin!r}")
         if self.cone not in ("elliptic", "pyramidal"):
             raise MujocoModelError(f"cone must be 'elliptic' or 'pyramidal'; got {self.cone!r}")
+        if not (math.isfinite(self.impratio) and self.impratio > 0.0):
+            raise MujocoModelError(f"impratio must be finite and > 0; got {self.impratio!r}")
 
     @property
     def condim(self) -> int:
@@ -180,6 +196,7 @@ class ContactParameters:
             "friction": self.friction,
             "margin": self.margin,
             "cone": self.cone,
+            "impratio": self.impratio,
             "condim": self.condim,
         }
 
@@ -559,6 +576,7 @@ def build_mjcf(
             "gravity": _vec(robot.gravity),
             "integrator": options.integrator,
             "cone": contact.cone,
+            "impratio": _num(contact.impratio),
         },
     )
     world = ET.SubElement(root, "worldbody")
@@ -637,6 +655,55 @@ def build_mjcf(
         ET.SubElement(actuators, "motor", {"name": name, "joint": name, "gear": "1"})
     ET.indent(root)
     return ET.tostring(root, encoding="unicode") + "\n"
+
+
+MATCHED_IMPEDANCE = 0.01
+"""MuJoCo's impedance d of a contact matched to a spring-damper (:func:`matched_contact`): small,
+so that its regulariser R = (1 − d)/d · A_diag dwarfs the true inverse inertia A of the contact
+and the soft constraint's force is the reference spring's (to ~d A/A_diag)."""
+
+MATCHED_IMPRATIO = 0.01
+"""impratio of a matched contact with friction. MuJoCo's soft contact cannot hold a spring-damper
+normal and Coulomb friction together: with friction rows as stiff as the soft normal one or
+stiffer (impratio ≥ 0.03, measured on ur5-plane in ``realistic``, μ = 0.2), the sliding cone
+drives the normal force to 10 times the spring's at a fixed penetration and lifts the tool off
+within 0.5 s (the behaviour of MuJoCo issue #1649); at 0.01 the normal force is the world's to
+0.3 % RMS and the friction rows are soft, so that sliding friction is about 0.6 μ F_n instead of
+μ F_n (benchmarks/bench_mujoco.py --world)."""
+
+
+def matched_contact(
+    stiffness: float, damping: float, friction: float, diag_approx: float
+) -> ContactParameters:
+    r"""MuJoCo contact parameters whose force is the spring-damper F = k δ + c δ̇ of a world.
+
+    With direct solref (−k_m, −b_m) and a constant impedance d (solimp d_min = d_max), MuJoCo's
+    reference acceleration is a_ref = −(b_m/d) δ̇ − (k_m/d) δ and its contact force
+    f = (A + R)⁻¹ (a_ref − a_0), R = (1 − d)/d · A_diag, where A_diag is the normal row's
+    diagonal approximation (the bodies' inverse weights at the model's reference configuration).
+    For d ≪ 1, R ≫ A and f ≈ R⁻¹ a_ref = −(k_m δ + b_m δ̇) / ((1 − d) A_diag), so that
+
+    .. math:: k_m = k (1 − d) A_{diag}, \qquad b_m = c (1 − d) A_{diag}
+
+    give k and c whatever the arm's inertia (d = :data:`MATCHED_IMPEDANCE`; the static
+    penetration is exactly F/k, the dynamics within ~d A/A_diag). With friction the friction
+    rows are softened (:data:`MATCHED_IMPRATIO`), and MuJoCo's sliding friction is then below
+    μ F_n.
+
+    Args:
+        stiffness: k [N/m] (> 0); damping: c [N·s/m] (≥ 0); friction: Coulomb's μ (≥ 0).
+        diag_approx: A_diag of the contact's normal row [1/kg] (> 0).
+    """
+    if not (math.isfinite(diag_approx) and diag_approx > 0.0):
+        raise MujocoModelError(f"the contact's inverse weight must be > 0; got {diag_approx!r}")
+    d = MATCHED_IMPEDANCE
+    scale = (1.0 - d) * diag_approx
+    return ContactParameters(
+        solref=(-stiffness * scale, -damping * scale),
+        solimp=(d, d, 1e-3),
+        friction=friction,
+        impratio=MATCHED_IMPRATIO if friction > 0.0 else 1.0,
+    )
 
 
 def _write_joint(

@@ -4,6 +4,7 @@ model."""
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -25,6 +26,8 @@ from hybridctl.world.sign import tool_sides
 from hybridctl.world.spec import World
 
 __all__ = ["WorldRun", "world_from_option", "world_run"]
+
+logger = logging.getLogger(__name__)
 
 
 def world_from_option(option: str | None, scenario: str | None = None) -> World | None:
@@ -153,14 +156,10 @@ def _true_plant(world: World, plant: Plant, true: TrueWorld, dt: float, sides: n
     contact, else a :class:`~hybridctl.plant.contact.ContactPlant` of the world's contact (one
     that can let go, or the groove)."""
     contact = world.contact
+    if plant.kind == "mujoco":
+        return _mujoco_plant(world, plant, true)
     if contact.model == "bilateral":
         return plant.on(true.constraint, true.friction)
-    if plant.kind == "mujoco":
-        raise WorldError(
-            "world.contact.model",
-            f"{contact.model!r}: a MuJoCo plant simulates its own contact (soft, one-sided)",
-            "leave the contact 'bilateral' with --plant mujoco, or use the rigid plant",
-        )
     if true.constraint.m != 1:
         why = (
             "the compliant groove is built for one surface of the tool point"
@@ -188,6 +187,41 @@ def _true_plant(world: World, plant: Plant, true: TrueWorld, dt: float, sides: n
         friction=true.friction,
         disturbance=plant.disturbance,
     )
+
+
+def _mujoco_plant(world: World, plant: Plant, true: TrueWorld) -> Plant:
+    """The MuJoCo plant on the true arm and surfaces: its own stiff one-sided contact for a
+    ``bilateral`` or ``unilateral`` world (with the world's μ), or its contact matched to a
+    ``compliant`` spring-damper's k, c and μ (:meth:`~hybridctl.plant.mujoco.MujocoPlant.
+    matched`)."""
+    from dataclasses import replace
+
+    contact = world.contact
+    spring_damper = contact.model == "compliant" and contact.law == "spring-damper"
+    if contact.model == "groove" or (contact.model == "compliant" and not spring_damper):
+        what = "a groove, which pulls" if contact.model == "groove" else "a Hunt–Crossley law"
+        raise WorldError(
+            "world.contact.model",
+            f"MuJoCo's contact only pushes, as a spring-damper: it cannot be {what}",
+            "a compliant spring-damper or a unilateral contact with --plant mujoco, or the "
+            "compliant plant (leave --plant out)",
+        )
+    on_true = plant.on(true.constraint, true.friction)
+    if contact.model == "compliant":
+        if contact.friction > 0.0:
+            logger.warning(
+                "MuJoCo's soft contact cannot hold the world's spring-damper and Coulomb friction "
+                "together: its friction rows are softened so that the normal force is the "
+                "world's, and its sliding friction is then about 0.6 μ F_n, not μ F_n "
+                "(hybridctl.plant.mujoco_model.MATCHED_IMPRATIO)"
+            )
+        return on_true.matched(  # type: ignore[attr-defined, no-any-return]
+            float(contact.stiffness or 0.0), float(contact.damping or 0.0), contact.friction
+        )
+    if contact.friction > 0.0:
+        own = on_true.contact  # type: ignore[attr-defined]
+        return on_true.with_contact(replace(own, friction=contact.friction))  # type: ignore[attr-defined, no-any-return]
+    return on_true
 
 
 def world_run(
