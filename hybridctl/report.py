@@ -280,6 +280,7 @@ def world_claims(
     *,
     sigma_at_least: float = 0.0,
     constraint: SurfaceConstraint | None = None,
+    bounds: Mapping[str, Any] | None = None,
 ) -> list[Claim]:
     """The rows a run in a world adds to its claims table, measured in the true world
     (:meth:`~hybridctl.result.SimulationResult.world_metrics`); none for a run without one.
@@ -289,20 +290,31 @@ def world_claims(
         t_from: start of the window [s].
         sigma_at_least: σ_min(J_b) below which the force error leaves samples out.
         constraint: the plant's constraint (true arm and surfaces); rebuilt when None.
+        bounds: a scenario file's ``[claims]`` (``position_mm``, ``force_N``): the bounds its
+            tool and force claims hold the true world to.
     """
     if not result.had_world:
         return []
     metrics = result.world_metrics(t_from, sigma_at_least, constraint=constraint)
     note = f"t ≥ {t_from:g} s"
-    unilateral = result.contact_model != "bilateral"
+    unilateral = not result.two_sided
     ratio = metrics.peak_torque_ratio
+    bounds = bounds or {}
+
+    def bound(key: str, value: float, unit: str) -> tuple[str, bool | None]:
+        if bounds.get(key) is None:
+            return "—", None
+        return f"≤ {bounds[key]} {unit}", bool(value <= float(bounds[key]))
+
+    tool_claimed, tool_holds = bound("position_mm", metrics.tool_error_max * 1e3, "mm")
+    force_claimed, force_holds = bound("force_N", metrics.force_error_max, "N")
     return [
         Claim(
             "tool-point error on the true surface",
-            "—",
+            tool_claimed,
             metrics.tool_error_max * 1e3,
             "mm",
-            None,
+            tool_holds,
             f"max ‖Π(x(q)) − Π(x_nom(q_d))‖, the reference carried onto the true surface, {note}",
         ),
         Claim(
@@ -315,10 +327,10 @@ def world_claims(
         ),
         Claim(
             "normal force error (true contact force)",
-            "—",
+            force_claimed,
             metrics.force_error_max,
             "N",
-            None,
+            force_holds,
             f"max |F_n − F_d|, F_n the contact force along the true outward normal, {note}",
         ),
         Claim(
@@ -368,12 +380,17 @@ def world_claims(
 
 
 def run_claims(scenario: Scenario, result: SimulationResult) -> list[Claim]:
-    """A run's claims table: the scenario's claims, for a run in a world the rows of
-    :func:`world_claims` over :func:`claims_window`, and for a law with an FNN the rows of
-    :func:`learned_claims`."""
-    claims = list(scenario.claims(result))
+    """A run's claims table: for a run in a world first the rows of :func:`world_claims` over
+    :func:`claims_window` (the true world, held to a scenario file's bounds), then the
+    scenario's claims (which a scenario file's task-space claims label as measured on the
+    nominal surface there), and for a law with an FNN the rows of :func:`learned_claims`."""
     window = claims_window(scenario, result)
-    claims += world_claims(result, window, sigma_at_least=scenario.rank_loss_window or 0.0)
+    spec = scenario.settings.get("spec")
+    bounds = (spec.get("claims") or {}) if isinstance(spec, Mapping) else {}
+    claims = world_claims(
+        result, window, sigma_at_least=scenario.rank_loss_window or 0.0, bounds=bounds
+    )
+    claims += scenario.claims(result)
     return claims + learned_claims(scenario, result, window)
 
 

@@ -577,9 +577,15 @@ class SimulationResult:
     @property
     def contact_model(self) -> str:
         """The world's contact model (metadata ``world.spec.contact.model``: ``bilateral``,
-        ``unilateral`` or ``compliant``); ``bilateral`` for a run without a world."""
+        ``unilateral``, ``compliant`` or ``groove``); ``bilateral`` for a run without a world."""
         world = self.metadata.get("world") or {}
         return str(world.get("spec", {}).get("contact", {}).get("model", "bilateral"))
+
+    @property
+    def two_sided(self) -> bool:
+        """Whether the contact holds both ways (``bilateral`` or ``groove``): it never lets go,
+        and it may pull."""
+        return self.contact_model in ("bilateral", "groove")
 
     def contact_sides(self) -> np.ndarray:
         """The tool's side s_i of each surface (m,), ±1, which turns λ into a push, F = −s λ
@@ -697,26 +703,26 @@ class SimulationResult:
     def contact_violation(self, t_from: float = 0.0) -> float:
         """What the contact model bounds over t ≥ t_from [m]: the :meth:`penetration` of a
         unilateral or compliant contact, max |Φ| (:meth:`max_constraint_violation`) of a
-        bilateral one."""
-        if self.contact_model == "bilateral":
+        two-sided one (bilateral, groove)."""
+        if self.two_sided:
             return self.max_constraint_violation(t_from)
         return self.penetration(t_from)
 
     def out_of_contact(self, t_from: float = 0.0) -> np.ndarray:
         """Mask (N,) of the samples at t ≥ t_from where the tool is off a one-sided surface
-        (``in_contact`` False, a unilateral or compliant contact); all False on a bilateral
+        (``in_contact`` False, a unilateral or compliant contact); all False on a two-sided
         contact, which cannot let go (:meth:`pulling` says where it pulls)."""
         late = self.t >= t_from
-        if self.contact_model == "bilateral":
+        if self.two_sided:
             return np.zeros_like(late)
         return late & ~np.asarray(self.in_contact, dtype=bool)
 
     def pulling(self, t_from: float = 0.0) -> np.ndarray:
-        """Mask (N,) of the samples at t ≥ t_from where a bilateral surface pulls the tool
-        (−s λ_i < −:data:`PULL_TOLERANCE` for some i: a one-sided surface would have let go
-        there); all False on a one-sided contact."""
+        """Mask (N,) of the samples at t ≥ t_from where a two-sided surface (bilateral, groove)
+        pulls the tool (−s λ_i < −:data:`PULL_TOLERANCE` for some i: a one-sided surface would
+        have let go there); all False on a one-sided contact."""
         late = self.t >= t_from
-        if self.contact_model != "bilateral":
+        if not self.two_sided:
             return np.zeros_like(late)
         return late & np.any(-self.contact_sides() * self.lam < -PULL_TOLERANCE, axis=1)
 

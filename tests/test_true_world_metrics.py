@@ -108,8 +108,14 @@ def test_the_claims_table_and_figures_of_a_world_run_measure_the_true_world(
     assert claims["tool-point error on the true surface"].measured == pytest.approx(
         metrics.tool_error_max * 1e3
     )
-    # the scenario's own row measures against the nominal table, 2 mm below the tool
-    assert claims["tool-point error on the surface"].measured > 0.9 * OFFSET * 1e3
+    # the scenario's own row measures against the nominal table, 2 mm below the tool, after
+    # the true world's rows, and carries no verdict (the bounds hold the true surface)
+    nominal = claims["tool-point error on the nominal surface"]
+    assert nominal.measured > 0.9 * OFFSET * 1e3 and nominal.holds is None
+    names = list(claims)
+    assert names.index("tool-point error on the true surface") < names.index(
+        "tool-point error on the nominal surface"
+    )
     assert claims["time pulling"].measured == 0.0
     series = report.task_series(
         result, ur5.constraint, ur5.controller.reference, true=result.rebuild_constraint()

@@ -332,30 +332,36 @@ def task_space_claims(
     phi = result.max_constraint_violation(t_from)
     residual = result.dynamics_residual(None if "world" in result.metadata else constraint)
 
-    def verdict(value: float, bound: Any) -> bool | None:
-        return None if bound is None else bool(value <= float(bound))
+    nominal = result.had_world  # the world holds its true surfaces to the bounds (report)
 
-    note = f"t ≥ {t_from} s"
+    def verdict(value: float, bound: Any) -> bool | None:
+        return None if bound is None or nominal else bool(value <= float(bound))
+
+    def claimed(bound: Any, unit: str) -> str:
+        return "—" if nominal else _bound(bound, unit)
+
+    on = "on the nominal surface" if nominal else "on the surface"
+    note = f"t ≥ {t_from} s" + (", the controller's model of the surfaces" if nominal else "")
     return [
         Claim(
-            "tool-point error on the surface",
-            _bound(bounds.get("position_mm"), "mm"),
+            f"tool-point error {on}",
+            claimed(bounds.get("position_mm"), "mm"),
             position_mm,
             "mm",
             verdict(position_mm, bounds.get("position_mm")),
             "max ‖x(q) − x_d‖, " + note,
         ),
         Claim(
-            "normal force error",
-            _bound(bounds.get("force_N"), "N"),
+            "normal force error (λ, nominal model)" if nominal else "normal force error",
+            claimed(bounds.get("force_N"), "N"),
             force,
             "N",
             verdict(force, bounds.get("force_N")),
             "max |λ − λ_d|, " + note,
         ),
         Claim(
-            "constraint violation",
-            _bound(bounds.get("phi_m"), "m"),
+            f"constraint violation {on}" if nominal else "constraint violation",
+            claimed(bounds.get("phi_m"), "m"),
             phi,
             "m",
             verdict(phi, bounds.get("phi_m")),
