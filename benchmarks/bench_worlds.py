@@ -42,12 +42,9 @@ def row(scenario: str, world_name: str, t_end: float, plant: str | None) -> list
         return [scenario, world_name, name, f"refused: {error}", "", ""]
     if result.stopped is not None:
         return [scenario, world_name, name, f"stopped: {result.stopped}", "", ""]
-    m = result.metrics
-    lost = (
-        f"out {m['out_of_contact']:.3g} s"
-        if m["pulling"] == 0.0
-        else f"pulled {m['pulling']:.3g} s"
-    )
+    m, run = result.metrics, result.result
+    pulled = 0.0 if run is None else run.time_pulling(t_from)
+    lost = f"out {m['out_of_contact']:.3g} s" if not pulled else f"pulled {pulled:.3g} s"
     return [
         scenario,
         world_name,
