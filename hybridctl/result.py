@@ -168,6 +168,9 @@ class SimulationResult:
     learned: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     lam_measured: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     metadata: dict[str, Any] = field(default_factory=dict)
+    plant_constraint: Constraint | None = field(default=None, repr=False, compare=False)
+    """The plant's constraint itself, where the run that made this result kept it (not saved:
+    a result read back rebuilds it from ``metadata``, which a user's Python surface cannot)."""
 
     def __post_init__(self) -> None:
         if self.learned.shape[0] != len(self.t):  # a result made without it: no learned output
@@ -326,7 +329,10 @@ class SimulationResult:
 
     def rebuild_constraint(self, robot: robots.Robot | None = None) -> Constraint:
         """Rebuild the plant's constraint of this run (analytic surfaces only): the true
-        surfaces of a world run, on ``robot`` (the plant's arm by default)."""
+        surfaces of a world run, on ``robot`` (the plant's arm by default); the constraint
+        itself where the run kept it (:attr:`plant_constraint`) and no robot is given."""
+        if robot is None and self.plant_constraint is not None:
+            return self.plant_constraint
         robot = self.rebuild_robot() if robot is None else robot
         return SurfaceConstraint.from_description(robot, self.metadata["constraint"])
 

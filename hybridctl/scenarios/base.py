@@ -142,6 +142,7 @@ class Scenario:
             options=SimulationOptions(integrator=self.integrator, metadata=metadata),
         )
         result.metadata["wall_time_s"] = time.perf_counter() - start
+        result.plant_constraint = plant.constraint
         logger.info(
             "%s: %d steps in %.2f s", self.name, len(result), result.metadata["wall_time_s"]
         )

@@ -341,7 +341,8 @@ def task_space_claims(
         return "—" if nominal else _bound(bound, unit)
 
     on = "on the nominal surface" if nominal else "on the surface"
-    note = f"t ≥ {t_from} s" + (", the controller's model of the surfaces" if nominal else "")
+    note = f"t ≥ {t_from} s"
+    model_note = note + (", the controller's model of the surfaces" if nominal else "")
     return [
         Claim(
             f"tool-point error {on}",
@@ -349,7 +350,7 @@ def task_space_claims(
             position_mm,
             "mm",
             verdict(position_mm, bounds.get("position_mm")),
-            "max ‖x(q) − x_d‖, " + note,
+            "max ‖x(q) − x_d‖, " + model_note,
         ),
         Claim(
             "normal force error (λ, nominal model)" if nominal else "normal force error",
@@ -357,7 +358,7 @@ def task_space_claims(
             force,
             "N",
             verdict(force, bounds.get("force_N")),
-            "max |λ − λ_d|, " + note,
+            "max |λ − λ_d|, " + model_note,
         ),
         Claim(
             f"constraint violation {on}" if nominal else "constraint violation",
@@ -365,7 +366,7 @@ def task_space_claims(
             phi,
             "m",
             verdict(phi, bounds.get("phi_m")),
-            "max |Φ(q)|, " + note,
+            "max |Φ(q)|, " + model_note,
         ),
         Claim(
             "joint tracking error",
