@@ -328,7 +328,8 @@ def branch_hold(law: SampledSMCLaw, inputs: LawInputs) -> np.ndarray:
     if epsilon == 0.0 or not np.isfinite(inputs.q_desired).all():
         return np.zeros(nv)
     J = inputs.J
-    conditioning = np.linalg.eigvalsh(mm(J, J.T.copy()))[0] if J.shape[0] > 0 else 0.0
+    smallest = np.linalg.svd(J)[1][-1] if J.shape[0] <= J.shape[1] else 0.0
+    conditioning = smallest * smallest  # λ_min(J_Φ J_Φᵀ)
     weight = (1.0 - min(1.0, conditioning / (epsilon * epsilon))) ** 2
     if weight == 0.0:
         return np.zeros(nv)
