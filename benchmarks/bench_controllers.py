@@ -22,6 +22,8 @@ default gains unless a row says otherwise.
   RMS error that scales as 1/K_I is the integral lagging the disturbance.
 - **Goal 4** (``--matrix``): tool max [mm], force RMS [N] and time out of contact [s] of each
   run, or why it stopped (the divergence message's cause).
+- **Issue 21, the paper's force** (``--goals 21d --t-end 10``): the paper's case in its groove
+  with and without its joint disturbance.
 - **Issue 21** (``--goals 21 --t-end 10``): the sampled-data law ``fnn-smc-sampled``, its
   ablation ``smc-sampled`` and the task-space laws on every shipped surface case in the
   realistic world, t ≥ 1 s: 0 s out of contact, tool RMS ≤ 0.4 mm, force RMS ≤ 0.05 N
@@ -248,6 +250,31 @@ def issue_21(t_end: float) -> str:
     return f"### Issue 21: realistic world, t ∈ [1, {t_end:g}] s\n\n" + _table(headings, lines)
 
 
+def paper_disturbance(t_end: float) -> str:
+    """What limits the paper's force in its groove (``--goals 21d``): ``fnn-smc-sampled`` in
+    ``paper-realistic`` with the paper's joint disturbance d(t) and without it, the joint-1 error
+    and the normal-force RMS over t ≥ 0.2 s (the crossings left out)."""
+    from hybridctl.plant import NoDisturbance
+
+    world = world_from_option("realistic", "paper")
+    lines = []
+    for label, keep in (("d(t) = (3 sin 4πt, 2 sin 5πt) N·m", True), ("no disturbance", False)):
+
+        def build(name: str, keep: bool = keep) -> Scenario:
+            scenario = SCENARIOS["paper"](controller=name, t_end=t_end, world=world)
+            if not keep:
+                scenario.plant.disturbance = NoDisturbance(scenario.constraint.robot.nv)
+            return scenario
+
+        (row,) = compare(build, ["fnn-smc-sampled"], t_from=0.2, world=world)
+        assert row.result is not None
+        joint = float(row.result.joint_tracking_error(0.2)[0])
+        lines.append([label, f"{joint:.3g}", f"{row.metrics['force_error_rms']:.3g}"])
+    headings = ["paper's case, fnn-smc-sampled, paper-realistic", "joint 1 max [rad]",
+                "force RMS [N]"]  # fmt: skip
+    return f"### Issue 21, the paper's force, t ∈ [0.2, {t_end:g}] s\n\n" + _table(headings, lines)
+
+
 KI_SWEEP = (1875.0, 3750.0, 7500.0, 12000.0)
 """K_I [1/s] of the goal-1 sweep (goal ``1k``)."""
 
@@ -283,14 +310,21 @@ def main() -> None:
     parser.add_argument(
         "--goals",
         default="1,1k,2,3",
-        help="which goals' tables (without --matrix): 1, 1k, 2, 3, 21",
+        help="which goals' tables (without --matrix): 1, 1k, 2, 3, 21, 21d",
     )
     args = parser.parse_args()
     logging.basicConfig(level=logging.ERROR, format="%(levelname)s %(name)s: %(message)s")
     if args.matrix:
         print(matrix(args.t_end, args.cases.split(","), args.worlds.split(",")))
         return
-    tables = {"1": goal_1, "1k": goal_1_sweep, "2": goal_2, "3": goal_3, "21": issue_21}
+    tables = {
+        "1": goal_1,
+        "1k": goal_1_sweep,
+        "2": goal_2,
+        "3": goal_3,
+        "21": issue_21,
+        "21d": paper_disturbance,
+    }
     for goal in args.goals.split(","):
         print(tables[goal](args.t_end), end="\n\n", flush=True)
 

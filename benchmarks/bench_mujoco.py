@@ -9,16 +9,18 @@ ur5-plane pushed with 10 N on its table at dt = 5e-4 s; stiff contact, MuJoCo's 
 - ``mj_step``: µs per bare ``mj_step`` of the plant's model with the tool in contact and the
   torques of the run's first step held, with and without the self-check (MuJoCo's
   forward–inverse comparison), best of 3;
-- ``closed loop``: µs per step of a whole 1 s run (``simulate`` on the MuJoCo plant: the law through its
-  object API with its reference, ``mj_step``, the contact force in the project's sign, Φ and
-  σ_min from the constraint, the log), best of 3, with and without the self-check;
+- ``closed loop``: µs per step of a whole 1 s run (``simulate`` on the MuJoCo plant: the law
+  through its object API with its reference, ``mj_step``, the contact force in the project's
+  sign, Φ and σ_min from the constraint, the log), best of 3, with and without the self-check;
 - with ``--agreement``: over 1 s, the largest joint difference to the rigid plant (ideal sensor)
   [rad] and the RMS difference of the normal force after 0.05 s [N]; ur5-plane with its shipped
   friction (Coulomb 0.3 N·m) and with viscous friction only;
 - with ``--world``: ur5-plane with ``hybrid-rc`` over 3 s in ``realistic``, on the compliant
   plant and on MuJoCo with its contact matched to the world's (k, c, μ), with μ = 0.2 and μ = 0:
   the normal force's RMS difference relative to its RMS, the mean penetration at the 10 N
-  set-point (t ≥ 1 s) of each, and each one's mean sliding friction over μ F_n.
+  set-point (t ≥ 1 s) of each, each one's mean sliding friction over μ F_n and its time out of
+  contact; ``--impratio 0.03,1,100`` repeats the μ = 0.2 line with the matched contact's
+  friction rows at those impratios instead of ``MATCHED_IMPRATIO`` (the measurement behind it).
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ from typing import Any, NamedTuple
 import mujoco
 import numpy as np
 
-from hybridctl.plant import PaperDisturbance, RigidPlant
+from hybridctl.plant import PaperDisturbance, RigidPlant, mujoco_model
 from hybridctl.plant.mujoco import MujocoPlant
 from hybridctl.result import SimulationResult
 from hybridctl.scenarios.paper import PAPER_FRICTION
@@ -146,7 +148,9 @@ def world_agreement(friction: float, t_end: float = 3.0) -> str:
     relative = difference / np.sqrt(np.mean(normals["compliant"] ** 2))
     cells = [f"μ = {friction:g}: normal force RMS difference {100 * relative:.2f} %"]
     for name, run in runs.items():
-        tangential = np.linalg.norm(run.contact_force[late] - np.outer(normals[name][late], up), axis=1)
+        tangential = np.linalg.norm(
+            run.contact_force[late] - np.outer(normals[name][late], up), axis=1
+        )
         ratio = tangential.mean() / (friction * normals[name][late].mean()) if friction else 0.0
         cells.append(
             f"{name}: penetration {1e6 * float(np.mean(-run.phi[late, 0])):.1f} µm, "
@@ -164,10 +168,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--world", action="store_true", help="only the compliant plant against matched MuJoCo"
     )
+    parser.add_argument("--impratio", help="with --world: impratios to try, comma-separated")
     args = parser.parse_args(argv)
     if args.world:
         for friction in (0.2, 0.0):
             print(world_agreement(friction))
+        for value in (args.impratio or "").split(","):
+            if value.strip():
+                mujoco_model.MATCHED_IMPRATIO = float(value)
+                print(f"impratio {float(value):g}: {world_agreement(0.2)}")
         return
     print(f"MuJoCo {mujoco.__version__}; µs per step (best of 3)")
     for case in (paper(args.duration), ur5(args.duration)):

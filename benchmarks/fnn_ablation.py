@@ -2,12 +2,12 @@
 their table and figure (issue 21).
 
 Run: ``python benchmarks/fnn_ablation.py`` (125 trials of 10 s per arm, resumable; about 5
-minutes per arm on 2 workers, the paper's case in its groove about 20) or ``--summarize`` to read the finished studies in
-``runs/fnn-ablation-<arm>/`` without running anything. Prints, per arm and law, the median and
-worst tool-point RMS error [mm] and normal-force RMS error [N] over the trials that held
-contact, how many held it (0 s out of contact) and how many stopped, and the ratio of
-``fnn-smc-sampled``'s median tool RMS to its ablation's (the goal: ≤ 0.8 on every arm, at no
-worse force RMS); ``--figure PATH`` also draws the tool RMS of every trial (PNG).
+minutes per arm on 2 workers, the paper's case in its groove about 20) or ``--summarize`` to
+read the finished studies in ``runs/fnn-ablation-<arm>/`` without running anything. Prints,
+per arm and law, the median and worst tool-point RMS error [mm] and normal-force RMS error [N]
+over the trials that held contact, how many held it (0 s out of contact) and how many stopped,
+and the ratio of ``fnn-smc-sampled``'s median tool RMS to its ablation's (the goal: ≤ 0.8 on
+every arm, at no worse force RMS); ``--figure PATH`` also draws the tool RMS of every trial (PNG).
 """
 
 from __future__ import annotations

@@ -226,10 +226,13 @@ class TangentBasis:
         return info
 
     def report(self, event: int, sigma: float) -> None:
-        """Log a change of regime returned by :func:`~constraints.kernels.tangent_basis`, or
-        raise :class:`BranchAmbiguous` when the branch cannot be determined."""
+        """Log a change of regime returned by :func:`~constraints.kernels.tangent_basis` (the
+        first entry into rank loss of a run as a warning, the next ones as info), or raise
+        :class:`BranchAmbiguous` when the branch cannot be determined."""
         if event == TANGENT_ENTERED_RANK_LOSS:
-            logger.warning(
+            self._entries += 1
+            logger.log(
+                logging.WARNING if self._entries == 1 else logging.INFO,
                 "constraint Jacobian rank loss: σ_min(J_b) = %.2e < %.1e; holding the %s tangent "
                 "basis until it is regular again",
                 sigma,
@@ -257,6 +260,7 @@ class TangentBasis:
         """Forget the branch history (the partition is kept): every run starts from here."""
         self._memory = TangentMemory(np.zeros((self.nv, self.k)), np.zeros(2, dtype=np.int64))
         self._memo = None
+        self._entries = 0  # entries into rank loss since: the first one is warned of
 
     def particular_solution(
         self, J: np.ndarray, rhs: np.ndarray, rank_deficient: bool

@@ -361,8 +361,8 @@ def test_a_law_without_an_fnn_logs_nothing_and_a_saved_run_keeps_the_output(tmp_
 
 def _paper_law_inputs(q, v, t=0.5):
     from hybridctl.controllers.base import ControllerInput
-    from hybridctl.scenarios.paper import HOLD_BAND, paper_constraint
     from hybridctl.references import PaperReference
+    from hybridctl.scenarios.paper import HOLD_BAND, paper_constraint
 
     law = SampledSMCController(paper_constraint(HOLD_BAND), PaperReference())
     state = ControllerInput(np.asarray(q, float), np.asarray(v, float), np.zeros(1))

@@ -59,7 +59,9 @@ def test_realistic_preset_holds_what_its_docstring_says():
     assert set(PRESETS) == {"nominal", "realistic", "paper-realistic", "paper-wall"}
 
 
-@pytest.mark.parametrize(("name", "model"), [("paper-realistic", "groove"), ("paper-wall", "compliant")])
+@pytest.mark.parametrize(
+    ("name", "model"), [("paper-realistic", "groove"), ("paper-wall", "compliant")]
+)
 def test_the_papers_worlds_are_realistic_with_its_wall_unmoved(name, model):
     paper, realistic = World.preset(name), World.preset("realistic")
     assert paper.contact.model == model and paper.surface.offset == 0.0

@@ -158,8 +158,10 @@ class ContactParameters:
         object.__setattr__(self, "solref", solref)
         object.__setattr__(self, "solimp", solimp)
         direct = len(solref) == 2 and solref[0] < 0 and solref[1] <= 0
-        if len(solref) != 2 or not all(math.isfinite(x) for x in solref) or not (
-            solref[0] > 0 or direct
+        if (
+            len(solref) != 2
+            or not all(math.isfinite(x) for x in solref)
+            or not (solref[0] > 0 or direct)
         ):
             raise MujocoModelError(
                 "solref must be (timeconst > 0 [s], dampratio) or (−stiffness < 0, −damping ≤ 0); "

@@ -123,9 +123,7 @@ class IdealForceSensor(ForceSensor):
     def compiled_sensor(self, n: int, m: int) -> CompiledSensor | None:
         if type(self) is not IdealForceSensor:
             return None
-        return CompiledSensor(
-            True, 1.0, 1, np.zeros(m), np.zeros((1, m)), 0.0, _sensor_state(m, 0)
-        )
+        return CompiledSensor(True, 1.0, 1, np.zeros(m), np.zeros((1, m)), 0.0, _sensor_state(m, 0))
 
 
 class SampledForceSensor(ForceSensor):

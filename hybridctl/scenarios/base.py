@@ -157,9 +157,7 @@ class Scenario:
             return
         steps = max(2, round(self.t_end / max(self.dt, 1e-3)) + 1)
         times = np.linspace(0.0, self.t_end, min(steps, 2001))
-        pulls = [
-            t for t in times if np.any(push_sign * self.controller.reference.at(t).lam < 0.0)
-        ]
+        pulls = [t for t in times if np.any(push_sign * self.controller.reference.at(t).lam < 0.0)]
         if pulls:
             logger.warning(
                 "%s: the desired force pulls the tool (λ_d of the side that only pushes) over "

@@ -172,8 +172,9 @@ def build_scenario(
     """Validate a scenario description and build everything it needs (before simulating).
 
     Keyword arguments override the description (the command line's options) and are checked
-    the same way; ``world`` replaces the description's ``[world]``. A controller (plant) named here whose gains (settings) are of another kind
-    than the described one's runs with its own defaults.
+    the same way; ``world`` replaces the description's ``[world]``. A controller (plant) named
+    here whose gains (settings) are of another kind than the described one's runs with its own
+    defaults.
 
     Raises:
         ScenarioError: the first problem found (:class:`~hybridctl.scenarios.schema.

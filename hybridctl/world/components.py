@@ -5,6 +5,7 @@ model."""
 from __future__ import annotations
 
 import logging
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -194,8 +195,6 @@ def _mujoco_plant(world: World, plant: Plant, true: TrueWorld) -> Plant:
     ``bilateral`` or ``unilateral`` world (with the world's μ), or its contact matched to a
     ``compliant`` spring-damper's k, c and μ (:meth:`~hybridctl.plant.mujoco.MujocoPlant.
     matched`)."""
-    from dataclasses import replace
-
     contact = world.contact
     spring_damper = contact.model == "compliant" and contact.law == "spring-damper"
     if contact.model == "groove" or (contact.model == "compliant" and not spring_damper):

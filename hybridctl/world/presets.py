@@ -111,6 +111,7 @@ PRESETS: MappingProxyType[str, MappingProxyType[str, Any]] = MappingProxyType(
 )
 """Every preset's world table, by name (read-only)."""
 
+
 def _force_sensor(
     rate: float, latency: int, noise: float, bias: float, drift: float, resolution: float
 ) -> dict[str, Any]:

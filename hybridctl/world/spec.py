@@ -481,9 +481,7 @@ class World(_Spec):
             length_offset=items("arm.length_offset", spec.length_offset, nv, "joint", _ANY),
             viscous=friction["viscous"],
             coulomb=friction["coulomb"],
-            friction_scale=items(
-                "arm.friction_scale", spec.friction_scale, nv, "joint", _POSITIVE
-            ),
+            friction_scale=items("arm.friction_scale", spec.friction_scale, nv, "joint", _POSITIVE),
             surface_offset=items("surface.offset", surface.offset, m, "surface", _ANY),
             tilt=items("surface.tilt", surface.tilt, m, "surface", _ANY),
         )
@@ -500,9 +498,7 @@ class World(_Spec):
                 )
             return np.array(value, dtype=float)
         if isinstance(value, Uniform | Normal | LogUniform):
-            draws = np.array(
-                [value.sample(_generator(self.seed, arm, key, i)) for i in range(n)]
-            )
+            draws = np.array([value.sample(_generator(self.seed, arm, key, i)) for i in range(n)])
             bad = [i for i in range(n) if not domain.admits(float(draws[i]))]
             if bad:
                 raise WorldError(
