@@ -667,11 +667,11 @@ and the soft constraint's force is the reference spring's (to ~d A/A_diag)."""
 MATCHED_IMPRATIO = 0.01
 """impratio of a matched contact with friction. MuJoCo's soft contact cannot hold a spring-damper
 normal and Coulomb friction together: with friction rows as stiff as the soft normal one or
-stiffer (impratio ≥ 0.03, measured on ur5-plane in ``realistic``, μ = 0.2), the sliding cone
-drives the normal force to 10 times the spring's at a fixed penetration and lifts the tool off
-within 0.5 s (the behaviour of MuJoCo issue #1649); at 0.01 the normal force is the world's to
-0.3 % RMS and the friction rows are soft, so that sliding friction is about 0.6 μ F_n instead of
-μ F_n (benchmarks/bench_mujoco.py --world)."""
+stiffer (impratio 0.03–100, measured on ur5-plane with hybrid-rc in ``realistic``, μ = 0.2),
+the sliding cone raises the normal force above the spring's and the tool is out of contact for
+2.0–2.5 s of 3 (the behaviour of MuJoCo issue #1649); at 0.01 the normal force is the world's to
+0.5 % RMS and the friction rows are soft, so that sliding friction is 0.63 μ F_n instead of μ F_n
+(``python benchmarks/bench_mujoco.py --world --impratio 0.03,1,100``)."""
 
 
 def matched_contact(
