@@ -99,7 +99,7 @@ def test_a_contact_without_mass_is_refused():
 # ------------------------------------------------------------------------------ force channel
 def _channel(push_sign=-1.0, k_i=100.0):
     loop = ForceLoopLaw(np.array([0.25]), np.array([k_i]), 0.0, 50.0)
-    law = ForceChannelLaw(loop, np.array([push_sign]), 2.0, 0.25, 2.0, 20.0, 0.005)
+    law = ForceChannelLaw(loop, np.array([push_sign]), 2.0, 0.25, 2.0, 20.0, 0.005, 0.0)
     return law, ForceChannelMemory.zeros(1)
 
 
@@ -117,6 +117,35 @@ def test_the_preload_keeps_a_one_sided_reference_a_push():
     lam = force_channel_command(law, memory, np.array([-5.0]), np.array([+3.0]), J, M, 0 * v, 0.0)
     # λ_d = +3 would pull (push sign −1): asked for −P = −2 N, corrected by the measured −5 N
     assert lam[0] == pytest.approx(-2.0 - 0.25 * (-5.0 + 2.0))
+
+
+def test_near_a_rank_loss_the_channels_normal_mass_is_floored():
+    """J_Φ → 0 (the paper's fold): out of contact the approach servo's W⁻¹ (J v − s_p v_a) would
+    grow as 1/‖J‖²; with the floor W ≥ 1/(10 m_n) it is the servo of a 10 m_n mass, and the
+    regular case is untouched (its W is above the floor)."""
+    M, J, v = _arm_state()
+    law, memory = _channel()
+    mass = 2.0
+    floored = law._replace(mobility_floor=1.0 / (10.0 * mass))
+    folded = 1e-9 * J
+    unbounded = force_channel_command(
+        law, memory, np.zeros(1), np.array([-10.0]), folded, M, v, 0.0
+    )
+    memory.reset()
+    bounded = force_channel_command(
+        floored, memory, np.zeros(1), np.array([-10.0]), folded, M, v, 0.0
+    )
+    assert abs(unbounded[0]) > 1e12
+    approach = 20.0 * (folded[0] @ v + 0.005) * 10.0 * mass  # k_n (J v − s_p v_a) · 10 m_n
+    proportional = 0.25 * (0.0 - (-10.0))  # K_P (λ_meas − λ_ref), the integral still 0
+    assert bounded[0] == pytest.approx(-10.0 - proportional - approach, rel=1e-6)
+    memory.reset()
+    regular = force_channel_command(
+        floored, memory, np.array([-9.0]), np.array([-10.0]), J, M, v, 0.0
+    )
+    memory.reset()
+    plain = force_channel_command(law, memory, np.array([-9.0]), np.array([-10.0]), J, M, v, 0.0)
+    assert regular[0] == plain[0]
 
 
 def test_out_of_contact_the_channel_approaches_and_its_integral_holds_the_missing_push():

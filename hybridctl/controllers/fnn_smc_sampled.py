@@ -620,7 +620,7 @@ class SampledSMCController(Controller):
                 else given.integral_limit
             ),
         )
-        channel, channel_sized = given.channel(loop, contact, sensor, m)
+        channel, channel_sized = given.channel(loop, contact, sensor, m, start["mass"])
         rules = self.rules
         sized = {
             "omega": omega,

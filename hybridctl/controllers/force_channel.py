@@ -83,6 +83,10 @@ class ForceChannelLaw(NamedTuple):
     """k_n of the approach servo out of contact [1/s]."""
     approach_speed: float
     """v_a, the approach speed toward the surface out of contact [m/s]."""
+    mobility_floor: float
+    """The least eigenvalue W = J_Φ M̂⁻¹ J_Φᵀ is given [1/kg] (0: none): 1/(10 m_n), so that near
+    a rank loss of J_Φ (W → 0: no normal force moves the arm) the channel's normal mass stays
+    ten times the run's instead of growing without bound."""
 
 
 class ForceChannelMemory(NamedTuple):
@@ -127,11 +131,20 @@ class ForceChannelGains:
     approach_speed: float = field(default=0.005, metadata=_gain("m/s"))
 
     def channel(
-        self, loop: ForceLoopLaw, contact: Any, sensor: Any, m: int
+        self,
+        loop: ForceLoopLaw,
+        contact: Any,
+        sensor: Any,
+        m: int,
+        normal_mass: float = math.inf,
     ) -> tuple[ForceChannelLaw, dict[str, float]]:
         """The compiled channel around ``loop`` for the run's contact
         (:class:`~hybridctl.plant.base.ContactDescription`, None: two-sided) and sensor (its
-        ``noise_std`` sizes ε), and the values it sized (``preload``, ``contact_threshold``)."""
+        ``noise_std`` sizes ε), and the values it sized (``preload``, ``contact_threshold``);
+        ``normal_mass`` m_n [kg] (:func:`~hybridctl.controllers.sizing.normal_mass`) sets the
+        mobility floor (inf: none)."""
+        from hybridctl.controllers.sizing import NEAR_SINGULAR_MASS
+
         push_sign = np.zeros(m) if contact is None else np.asarray(contact.push_sign, float)
         noise = float(getattr(sensor, "noise_std", 0.0) or 0.0)
         threshold = self.contact_threshold
@@ -146,6 +159,7 @@ class ForceChannelGains:
             float(self.damping_rate),
             float(self.approach_rate),
             float(self.approach_speed),
+            1.0 / (NEAR_SINGULAR_MASS * normal_mass) if math.isfinite(normal_mass) else 0.0,
         )
         return law, {"preload": float(preload), "contact_threshold": float(threshold)}
 
@@ -229,6 +243,10 @@ def force_channel_command(
     reference, touching = contact_reference(law, lam_measured, lam_desired)
     u = force_loop_update(law.loop, loop, lam_measured - reference, t, touching)
     mobility = mm(J, solve(M, J.T.copy()))
+    smallest = np.linalg.svd(mobility)[1][-1]
+    if smallest < law.mobility_floor:  # near a rank loss of J_Φ
+        for j in range(m):
+            mobility[j, j] += law.mobility_floor - smallest
     normal_velocity = mv(J, v)
     if touching:
         correction = solve(mobility, law.damping_rate * normal_velocity)

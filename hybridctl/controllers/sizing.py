@@ -603,5 +603,7 @@ class SizedForRun:
             contact=contact,
         )
         loop = ForceLoopGains.of(self.gains).law(self.constraint.m)
-        self._force, sized = self.gains.channel(loop, contact, sensor, self.constraint.m)
+        self._force, sized = self.gains.channel(
+            loop, contact, sensor, self.constraint.m, normal_mass(self.constraint, self.reference)
+        )
         self._sized_for["channel"] = sized

@@ -14,9 +14,9 @@ The plant is rigid in the ``"reduced"`` formulation by default, which keeps the 
 paper's branch through every crossing of q1 = 0 (see :mod:`hybridctl.plant.rigid`).
 
 **In a world** (``paper --world realistic``: the ``paper-realistic`` groove of
-:mod:`hybridctl.world.presets`) the default law is ``fnn-smc-sampled``, sized to the run (the
-paper's printed gains are for the idealised reproduction), and the controller's model holds its
-tangent basis over the band σ_min(J_b) < :data:`HOLD_BAND` around the fold: a plant that lets
+:mod:`hybridctl.world.presets`), on another plant and for ``paper-push`` the default law is
+``fnn-smc-sampled``, sized to the run (the paper's printed gains are for the idealised
+reproduction), and the controller's model holds its tangent basis over the band σ_min(J_b) < :data:`HOLD_BAND` around the fold: a plant that lets
 the tool off Φ = 0 puts the measured state a little off the branch, and there J_b's ratio, of
 two numbers that both vanish at the fold, no longer says which branch the arm is on.
 
@@ -122,8 +122,9 @@ def paper_scenario(
 
     Args:
         controller: a name of :data:`hybridctl.registry.CONTROLLERS`, with the paper's gains
-            (:func:`paper_gains`); None: ``fnn-smc`` (the paper's law) in the idealised world,
-            ``fnn-smc-sampled`` in any other.
+            (:func:`paper_gains`); None: ``fnn-smc`` (the paper's law) for the reproduction (the
+            rigid plant in the idealised world), ``fnn-smc-sampled`` for anything else
+            (another plant, a world, ``paper-push``).
         plant: ``"rigid"``, ``"compliant"`` (a spring-damper wall of ``stiffness`` [N/m],
             critically damped for a 1 kg tip) or ``"mujoco"`` (MuJoCo's contact, which only
             pushes: the paper's λ_d = 10 sin t pulls half of the time).
@@ -134,9 +135,9 @@ def paper_scenario(
         push: the one-sided variant ``paper-push`` (F_d = 15 + 10 sin t, module docstring).
     """
     chosen_world = _world(world)
-    idealised = chosen_world is None or chosen_world == _nominal()
+    idealised = plant == "rigid" and (chosen_world is None or chosen_world == _nominal())
     if controller is None:
-        controller = "fnn-smc" if idealised else "fnn-smc-sampled"
+        controller = "fnn-smc" if idealised and not push else "fnn-smc-sampled"
     wall = paper_constraint(1e-6 if idealised else HOLD_BAND)
     reference = (
         PaperReference(force_amplitude=-10.0, force_offset=-PUSH_OFFSET)
