@@ -16,9 +16,10 @@ paper's branch through every crossing of q1 = 0 (see :mod:`hybridctl.plant.rigid
 **In a world** (``paper --world realistic``: the ``paper-realistic`` groove of
 :mod:`hybridctl.world.presets`), on another plant and for ``paper-push`` the default law is
 ``fnn-smc-sampled``, sized to the run (the paper's printed gains are for the idealised
-reproduction), and the controller's model holds its tangent basis over the band σ_min(J_b) < :data:`HOLD_BAND` around the fold: a plant that lets
-the tool off Φ = 0 puts the measured state a little off the branch, and there J_b's ratio, of
-two numbers that both vanish at the fold, no longer says which branch the arm is on.
+reproduction), and the controller's model holds its tangent basis over the band
+σ_min(J_b) < :data:`HOLD_BAND` around the fold: a plant that lets the tool off Φ = 0 puts the
+measured state a little off the branch, and there J_b's ratio, of two numbers that both vanish
+at the fold, no longer says which branch the arm is on.
 
 **paper-push** is the one-sided variant: the wall pushes the tool with F_d = 15 + 10 sin t > 0
 (λ_d = −F_d: the tool is on the side ∇φ = +x points to, :mod:`hybridctl.world.sign`), which a
