@@ -84,9 +84,10 @@ class ForceChannelLaw(NamedTuple):
     approach_speed: float
     """v_a, the approach speed toward the surface out of contact [m/s]."""
     mobility_floor: float
-    """The least eigenvalue W = J_Φ M̂⁻¹ J_Φᵀ is given [1/kg] (0: none): 1/(10 m_n), so that near
-    a rank loss of J_Φ (W → 0: no normal force moves the arm) the channel's normal mass stays
-    ten times the run's instead of growing without bound."""
+    """The least mean eigenvalue (trace/m) W = J_Φ M̂⁻¹ J_Φᵀ is given [1/kg] (0: none):
+    1/(10 m_n), so that where J_Φ vanishes (W → 0: no normal force moves the arm, the paper's
+    fold) the channel's normal mass stays ten times the run's instead of growing without
+    bound."""
 
 
 class ForceChannelMemory(NamedTuple):
@@ -243,10 +244,10 @@ def force_channel_command(
     reference, touching = contact_reference(law, lam_measured, lam_desired)
     u = force_loop_update(law.loop, loop, lam_measured - reference, t, touching)
     mobility = mm(J, solve(M, J.T.copy()))
-    smallest = np.linalg.svd(mobility)[1][-1]
-    if smallest < law.mobility_floor:  # near a rank loss of J_Φ
+    mean = np.trace(mobility) / m  # the mean of W's eigenvalues: small where J_Φ → 0
+    if mean < law.mobility_floor:
         for j in range(m):
-            mobility[j, j] += law.mobility_floor - smallest
+            mobility[j, j] += law.mobility_floor - mean
     normal_velocity = mv(J, v)
     if touching:
         correction = solve(mobility, law.damping_rate * normal_velocity)
