@@ -69,9 +69,9 @@ the full figure."""
 
 
 HOLD_BAND = 0.03
-"""σ_min(J_b) [m/rad] below which the controller's model holds its tangent basis in a world
-(module docstring): some ten times the branch error of a compliant run there (1e-3 rad of q2),
-so that |q1| ≲ 0.015 rad around each crossing."""
+"""σ_min(J_b) [m/rad] below which the controller's model holds its tangent basis in a world or on
+a plant other than the rigid one (module docstring): some ten times the branch error of a
+compliant run there (1e-3 rad of q2), so that |q1| ≲ 0.015 rad around each crossing."""
 
 PUSH_OFFSET = 15.0
 """F_0 [N] of paper-push's F_d = F_0 + 10 sin t, a push at every instant."""
@@ -79,8 +79,8 @@ PUSH_OFFSET = 15.0
 
 def paper_constraint(rank_tolerance: float = 1e-6) -> SurfaceConstraint:
     """The wall x = 0 on the tip of ``paper_2link``, independent joint q1, on the paper's branch;
-    σ_min(J_b) below ``rank_tolerance`` [m/rad] counts as rank loss (:data:`HOLD_BAND` in a
-    world)."""
+    σ_min(J_b) below ``rank_tolerance`` [m/rad] counts as rank loss (:data:`HOLD_BAND` beyond
+    the reproduction)."""
     arm = robots.load("paper_2link")
     return SurfaceConstraint(
         arm,
