@@ -359,9 +359,8 @@ def _named_components(data: dict[str, Any], prefix: str) -> dict[str, Any]:
             raise WorldError(path, f"{value!r} is not a preset", f"allowed: {', '.join(presets)}")
         return _plain(presets[value])
 
-    data["control"] = named(data.get("control"), CONTROL_PRESETS, f"{prefix}.control")
-    if data["control"] is None:
-        del data["control"]
+    if "control" in data:
+        data["control"] = named(data["control"], CONTROL_PRESETS, f"{prefix}.control")
     sensors = data.get("sensors")
     if isinstance(sensors, Mapping) and "force" in sensors:
         force = named(sensors["force"], SENSOR_PRESETS, f"{prefix}.sensors.force")
