@@ -230,14 +230,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
-    from hybridctl.outputs import check_output_folder
+    from hybridctl.outputs import check_output_file, check_output_folder
     from hybridctl.viewer import replay_directory
 
     directory = Path(args.directory)
     output = Path(args.output) if args.output else None
     # Saved-run errors (a missing folder, a truncated or corrupt file, a log of NaN) are raised
     # by replay_directory as OutputError, and printed by main() on one line.
-    check_output_folder((directory / "replay.html" if output is None else output).parent)
+    if output is None:
+        check_output_folder(directory)
+    else:
+        check_output_file(output)
     path = replay_directory(directory, output)
     print(f"replay written to {path} ({path.stat().st_size / 1e6:.1f} MB)")
     if args.open:

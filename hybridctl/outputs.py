@@ -57,6 +57,7 @@ __all__ = [
     "RunInterrupted",
     "RunOutcome",
     "check_interrupt",
+    "check_output_file",
     "check_output_folder",
     "interrupt_guard",
     "replay_until_interrupted",
@@ -202,6 +203,44 @@ def check_output_folder(path: str | Path) -> Path:
         raise OutputError(
             f"cannot create the output folder {path}: {existing} is not writable ({reason})"
         )
+    return path
+
+
+def check_output_file(path: str | Path) -> Path:
+    """Check, creating nothing, that a command can write the file ``path`` (``replay
+    --output``): it must be a regular file or not exist yet, in an existing folder that can be
+    written. The file is then written beside itself and renamed onto ``path``, so a device, a
+    folder or a link to one would be replaced: they are refused.
+
+    Returns:
+        ``path`` as a :class:`~pathlib.Path`.
+
+    Raises:
+        OutputError: ``path`` exists and is not a regular file (a folder, a device, a pipe, a
+            link), or its folder does not exist or cannot be written.
+    """
+    path = Path(path)
+    try:
+        exists = path.is_symlink() or path.exists()
+        regular = path.is_file() and not path.is_symlink()
+        folder_exists = path.parent.is_dir()
+    except OSError as error:
+        raise OutputError(f"cannot reach the output file {path}: {error}") from None
+    if exists and not regular:
+        kind = (
+            "a link" if path.is_symlink() else "a folder" if path.is_dir() else "a special file"
+        )
+        raise OutputError(
+            f"the output {path} is {kind}, not a file: name a file to write (e.g. replay.html)"
+        )
+    if not folder_exists:
+        raise OutputError(
+            f"the output file's folder {path.parent} does not exist: create it first (a command "
+            "creates no folder for a file it is asked to write)"
+        )
+    reason = _not_writable(path.parent)
+    if reason is not None:
+        raise OutputError(f"cannot write in {path.parent} ({reason})")
     return path
 
 

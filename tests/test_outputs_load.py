@@ -137,3 +137,35 @@ def test_replay_of_a_log_of_nan_is_refused_by_name(saved_run: Path, tmp_path: Pa
 def test_a_saved_run_loads_back_unchanged(saved_run: Path) -> None:
     result = SimulationResult.load(saved_run)
     assert len(result) == 2501 and result.metadata["scenario"] == "paper"
+
+
+@pytest.mark.parametrize(
+    ("target", "says"),
+    [
+        ("/dev/null", r"/dev/null is a special file, not a file"),
+        ("folder", r"is a folder, not a file"),
+        ("missing/deeper/replay.html", r"folder .*missing/deeper does not exist: create it first"),
+    ],
+)
+def test_replay_refuses_an_output_that_is_not_a_file_it_may_write(
+    saved_run: Path, tmp_path: Path, capsys, target: str, says: str
+) -> None:
+    """`replay --output` names a file: a device, a folder or a file in a folder that does not
+    exist is refused in one line before anything is written, and nothing is created."""
+    from hybridctl.cli import main
+
+    (tmp_path / "folder").mkdir()
+    output = target if target.startswith("/") else str(tmp_path / target)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    code = main(["replay", str(saved_run), "--output", output])
+    error = capsys.readouterr().err
+    assert code == 2 and error.count("\n") == 1 and re.search(says, error)
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+    assert Path("/dev/null").is_char_device()
+
+
+def test_replay_writes_a_named_file_in_an_existing_folder(saved_run: Path, tmp_path: Path) -> None:
+    from hybridctl.cli import main
+
+    assert main(["replay", str(saved_run), "--output", str(tmp_path / "mine.html")]) == 0
+    assert (tmp_path / "mine.html").stat().st_size > 10_000
