@@ -401,6 +401,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                 format="%(levelname)s %(name)s: %(message)s",
                 stream=sys.stderr,
             )
+            for option in ("out", "output"):
+                if getattr(args, option, None) == "":
+                    raise InvalidParameterError(
+                        f"--{option} is empty: name the folder or file to write (an empty "
+                        "name would write into the current folder)"
+                    )
             return int(args.handler(args))
     except robots.HybridControlError as error:
         print(f"hybridctl: error: {error}", file=sys.stderr)

@@ -227,9 +227,7 @@ def check_output_file(path: str | Path) -> Path:
     except OSError as error:
         raise OutputError(f"cannot reach the output file {path}: {error}") from None
     if exists and not regular:
-        kind = (
-            "a link" if path.is_symlink() else "a folder" if path.is_dir() else "a special file"
-        )
+        kind = "a link" if path.is_symlink() else "a folder" if path.is_dir() else "a special file"
         raise OutputError(
             f"the output {path} is {kind}, not a file: name a file to write (e.g. replay.html)"
         )

@@ -214,3 +214,26 @@ def test_ctrl_c_exits_130_even_when_it_went_through_exec() -> None:
     )
     assert completed.stderr == "hybridctl: interrupted\n"
     assert completed.returncode == 130
+
+
+def test_a_scenario_name_is_a_name_and_an_empty_out_is_refused(tmp_path, capsys):
+    """A scenario named "../../x" would have written its run outside runs/, and `--out ""`
+    into the current folder: both are refused in one line before anything runs."""
+    from hybridctl.cli import main
+    from hybridctl.scenarios import SCENARIO_FILES
+
+    text = (
+        SCENARIO_FILES["ur5-plane"]
+        .read_text()
+        .replace('name = "ur5-plane"', 'name = "../../escaped"', 1)
+    )
+    assert 'name = "../../escaped"' in text
+    scenario = tmp_path / "evil.toml"
+    scenario.write_text(text)
+    code = main(["run", str(scenario), "--t-end", "0.01"])
+    error = capsys.readouterr().err
+    assert code == 2 and error.count("\n") == 1 and "name" in error and "runs/NAME" in error
+    assert not (Path("runs") / ".." / ".." / "escaped").exists()  # where runs/NAME would be
+    code = main(["run", "ur5-plane", "--t-end", "0.01", "--out", ""])
+    error = capsys.readouterr().err
+    assert code == 2 and error.count("\n") == 1 and "--out is empty" in error

@@ -30,6 +30,7 @@ import difflib
 import functools
 import math
 import os
+import re
 from collections.abc import Callable, Collection, Mapping, Sequence
 from typing import Annotated, Any, ClassVar, Literal, NamedTuple, get_args
 
@@ -341,6 +342,23 @@ def text(what: str, *, optional: bool = False) -> Any:
         raise _Problem("value", given=value, expected=expected)
 
     return _kind(check, expected, optional)
+
+
+SCENARIO_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+"""A scenario's name: letters, digits, '.', '_' and '-', starting with a letter or a digit (it
+names the run's folder, runs/NAME: a name is a name, not a path)."""
+
+
+def scenario_name() -> Any:
+    """A scenario's name (:data:`SCENARIO_NAME`)."""
+    expected = "a name of letters, digits, '.', '_' and '-' (it names the folder runs/NAME)"
+
+    def check(value: Any) -> str:
+        if isinstance(value, str) and SCENARIO_NAME.fullmatch(value) and ".." not in value:
+            return value
+        raise _Problem("value", given=value, expected=expected)
+
+    return _kind(check, expected, False)
 
 
 def names(what: str, *, optional: bool = False) -> Any:
@@ -772,8 +790,8 @@ class ClaimsTable(_Table):
 class ScenarioSpec(_Table):
     """A whole scenario description (the top level of a scenario file)."""
 
-    name: Annotated[str, text("the scenario's name")]
-    """The scenario's name."""
+    name: Annotated[str, scenario_name()]
+    """The scenario's name (:data:`SCENARIO_NAME`)."""
     description: Annotated[str | None, text("one sentence", optional=True)] = None
     """One sentence."""
     robot: RobotTable
