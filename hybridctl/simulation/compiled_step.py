@@ -1,26 +1,33 @@
-r"""The compiled step: every shipped controller, plant, friction and sensor in one compiled call.
+r"""The compiled step: every shipped controller, plant, friction and sensor, compiled once each.
 
 A run is a :class:`Run` (a numba ``StructRef``: one handle that compiled code reads and updates
-in place, cheap to pass on every step). Between two compiled calls Python only asks Pinocchio for
-its two passes at the new state (:meth:`robots.Robot.compute_terms`), whose outputs the run reads
-in place (:class:`robots.robot.PinocchioViews`, :func:`robots.robot.frame_state`). Per step:
+in place, cheap to pass on every step). Its type is the same for every law, plant, sensor and
+surface, so the functions that take it alone compile once for all of them. The controller's
+and the plant's records travel beside it, each in its own handle (:class:`ControllerForm`,
+:class:`PlantForm`), and only the function that uses one is specialised on it: a new law
+compiles :func:`command` for that law, a new plant :func:`respond` for that plant, never the
+rest of the step again (``docs/design.md``). Between compiled calls Python only asks Pinocchio
+for its two passes at the new state (:meth:`robots.Robot.compute_terms`), whose outputs the run
+reads in place (:class:`robots.robot.PinocchioViews`, :func:`robots.robot.frame_state`). Step k
+is three calls:
 
-Step k is :func:`settle` (of the state step k − 1 reached) then :func:`advance`, fused into one
-call (:func:`settle_and_advance`) where the controller shares the plant's model.
+1. :func:`settle`, on the state step k − 1 reached (Pinocchio's passes there): the constraint's
+   terms (Φ, J_Φ, J̇_Φ v) and the post-step correction: an impulse along the step's normals
+   where only the velocity has left the constraint (compiled,
+   :func:`constraints.linalg.impulse_projection`), Newton steps (:func:`correction_step`, each
+   after Pinocchio's kinematics at the new q) where the position has; then the tangent basis
+   of the state step k starts from.
+2. :func:`command`: the sensor takes the last step's force; the controller's law
+   (:func:`hybridctl.kernels.law_command`, resolved by its record's type) at a control instant,
+   and the command it holds.
+3. :func:`respond`: the friction, the disturbance and the plant's dynamics
+   (:func:`hybridctl.kernels.plant_response`); the log's row k; the semi-implicit Euler step
+   v⁺ = v + dt q̈, q⁺ = q ⊕ dt v⁺; the divergence check.
 
-1. :func:`advance`: the sensor takes the last step's force; the controller's law
-   (:func:`hybridctl.kernels.law_command`, resolved by its record's type), the friction, the
-   disturbance and the plant's dynamics (:func:`hybridctl.kernels.plant_response`); the log's
-   row k; the semi-implicit Euler step v⁺ = v + dt q̈, q⁺ = q ⊕ dt v⁺; the divergence check.
-2. Pinocchio at (q⁺, v⁺), then :func:`settle`: the constraint's terms (Φ, J_Φ, J̇_Φ v) and the
-   post-step correction: an impulse along the step's normals where only the velocity has left
-   the constraint (compiled, :func:`constraints.linalg.impulse_projection`), Newton steps
-   (:func:`correction_step`, each after Pinocchio's kinematics at the new q) where the position
-   has; then the tangent basis of the state the next step starts from.
-3. Where the controller's model is not the plant's (another constraint object, another robot of
-   the same joint structure, or encoders between the two), at each control instant: the
-   encoders' reading (:func:`measure_joints`), then its own terms and basis at the measured
-   state (:func:`settle_controller_model`).
+Where the controller's model is not the plant's (another constraint object, another robot of
+the same joint structure, or encoders between the two), at each control instant before
+:func:`command`: the encoders' reading (:func:`measure_joints`), then its own terms and basis
+at the measured state (:func:`settle_controller_model`).
 
 The arithmetic is the object API's: the same kernels, called from here.
 """
@@ -72,9 +79,14 @@ __all__ = [
     "LAW_NOT_FINITE",
     "NEEDS_POSITION_CORRECTION",
     "NEEDS_REFRESH",
+    "ControllerForm",
     "ModelState",
+    "PlantForm",
     "Run",
-    "advance",
+    "command",
+    "controller_form",
+    "plant_form",
+    "respond",
     "settle",
     "settle_controller_model",
 ]
@@ -145,12 +157,6 @@ class Run(structref.StructRefProxy):
 class RunFields(NamedTuple):
     """The fields of a :class:`Run`, in order."""
 
-    law: Any
-    """The controller's record."""
-    memory: Any
-    """Its state record."""
-    dynamics: Any
-    """The plant's record."""
     friction: Any
     """The joint friction (:class:`~hybridctl.plant.friction.FrictionParameters`)."""
     plant_model: ModelState
@@ -204,6 +210,33 @@ class RunFields(NamedTuple):
 
 
 structref.define_proxy(Run, RunType, list(RunFields._fields))
+
+
+@structref.register
+class ControllerFormType(types.StructRef):
+    def preprocess_fields(self, fields):  # type: ignore[no-untyped-def]
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class ControllerForm(structref.StructRefProxy):
+    """A controller's compiled form as :func:`command` takes it: its law's record (``law``)
+    and its state record (``memory``)."""
+
+
+structref.define_proxy(ControllerForm, ControllerFormType, ["law", "memory"])
+
+
+@structref.register
+class PlantFormType(types.StructRef):
+    def preprocess_fields(self, fields):  # type: ignore[no-untyped-def]
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class PlantForm(structref.StructRefProxy):
+    """A plant's compiled form as :func:`respond` takes it: its record (``dynamics``)."""
+
+
+structref.define_proxy(PlantForm, PlantFormType, ["dynamics"])
 
 
 def _null_meminfos(context: Any, builder: Any, typ: Any, value: Any) -> Any:
@@ -334,7 +367,7 @@ def _needs_correction(run: Any, phi: np.ndarray, J: np.ndarray) -> int:
     return 0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def settle(run: Any, k: int, check: bool) -> int:
     """Take Pinocchio's passes at the state the last step reached (step k − 1; k = 0 for the
     initial state) and make it the state step k starts from (see the module docstring)."""
@@ -429,12 +462,13 @@ def measure_joints(run: Any) -> None:
     read_encoders(run.encoders, run.joints, run.q, run.v, run.q_measured, run.v_measured)
 
 
-@njit(cache=True, inline="always")
-def advance(run: Any, k: int, last: bool) -> int:
-    """Step k from the settled state (see the module docstring); returns 0, :data:`DIVERGED`
-    or :data:`LAW_NOT_FINITE`. With ``last`` the step is only evaluated and logged."""
+@njit(cache=True)
+def command(run: Any, controller: Any, k: int) -> int:
+    """The controller's side of step k from the settled state: the sensor takes the last step's
+    force; at a control instant the law (:func:`hybridctl.kernels.law_command`) and the held
+    command; the law's learned output into the log's row k. Returns 0 or
+    :data:`LAW_NOT_FINITE`. Compiled once per law, whatever the plant."""
     settings = run.settings
-    dt = settings[0]
     log, reference = _borrowed(run.log), _borrowed(run.reference)
     plant_model = _borrowed(run.plant_model)
     m = plant_model.phi.shape[0]
@@ -444,17 +478,15 @@ def advance(run: Any, k: int, last: bool) -> int:
         j = sensor.state.samples[0]
         sample = previous + sensor.bias + sensor.noise[j]
         sensor_sample(sensor.state, sensor.alpha, sample, sensor.resolution)
-    measured = previous if sensor.ideal else sensor.state.value.copy()
-    q, v = _borrowed(run.q), _borrowed(run.v)
-    t = k * dt
-    rank_deficient = plant_model.status[1] > 0.5
+    memory = _borrowed(controller.memory)
     if k % int(settings[6]) == 0:
+        measured = previous if sensor.ideal else sensor.state.value.copy()
         shared = run.shared_model
         control = plant_model if shared else _borrowed(run.controller_model)
         inputs = LawInputs(
-            t,
-            q if shared else _borrowed(run.q_measured),
-            v if shared else _borrowed(run.v_measured),
+            k * settings[0],
+            _borrowed(run.q) if shared else _borrowed(run.q_measured),
+            _borrowed(run.v) if shared else _borrowed(run.v_measured),
             measured,
             control.M,
             control.bias,
@@ -478,7 +510,7 @@ def advance(run: Any, k: int, last: bool) -> int:
             reference.xddot[k],
             control.phi,
         )
-        tau0, T, finite = law_command(_borrowed(run.law), _borrowed(run.memory), inputs)
+        tau0, T, finite = law_command(_borrowed(controller.law), memory, inputs)
         if not finite:
             return LAW_NOT_FINITE
         if not sensor.ideal:
@@ -492,11 +524,32 @@ def advance(run: Any, k: int, last: bool) -> int:
         else:
             assign(held.tau, tau0)
             assign(held.T, T)
+    learned = learned_output(memory)
+    for i in range(log.learned.shape[1]):
+        log.learned[k, i] = learned[i]
+    return 0
+
+
+@njit(cache=True)
+def respond(run: Any, plant: Any, k: int, last: bool) -> int:
+    """The plant's side of step k, after :func:`command`: the actuators, the friction, the
+    disturbance and the plant's dynamics (:func:`hybridctl.kernels.plant_response`); the log's
+    row k; the semi-implicit Euler step v⁺ = v + dt q̈, q⁺ = q ⊕ dt v⁺; the divergence check.
+    Returns 0 or :data:`DIVERGED`; with ``last`` the step is only evaluated and logged.
+    Compiled once per plant, whatever the law."""
+    settings = run.settings
+    dt = settings[0]
+    log, reference = _borrowed(run.log), _borrowed(run.reference)
+    plant_model = _borrowed(run.plant_model)
+    m = plant_model.phi.shape[0]
+    sensor, held = _borrowed(run.sensor), _borrowed(run.held)
+    q, v = _borrowed(run.q), _borrowed(run.v)
+    rank_deficient = plant_model.status[1] > 0.5
     command = actuate(run.actuators, held.tau) if settings[8] > 0.0 else held.tau
     friction = joint_friction(_borrowed(run.friction), v)
     disturbance = run.disturbance[k]
     a, lam, tau, tangential, contact = plant_response(
-        _borrowed(run.dynamics),
+        _borrowed(plant.dynamics),
         PlantInputs(
             plant_model.M,
             plant_model.M_inv,
@@ -538,10 +591,7 @@ def advance(run: Any, k: int, last: bool) -> int:
     assign(log.q_d[k], reference.q[k])
     assign(log.v_d[k], reference.v[k])
     assign(log.lam_d[k], reference.lam[k])
-    assign(log.lam_measured[k], lam if sensor.ideal else measured)
-    learned = learned_output(_borrowed(run.memory))
-    for i in range(log.learned.shape[1]):
-        log.learned[k, i] = learned[i]
+    assign(log.lam_measured[k], lam if sensor.ideal else sensor.state.value)
     if last:
         return 0
     nv = v.shape[0]
@@ -560,16 +610,6 @@ def advance(run: Any, k: int, last: bool) -> int:
     assign(q, q_next)
     assign(v, v_next)
     return 0
-
-
-@njit(cache=True)
-def settle_and_advance(run: Any, k: int, check: bool, last: bool) -> int:
-    """:func:`settle` then, unless the state needs correcting first, :func:`advance`: one call
-    per step where the controller shares the plant's model. Returns their statuses or-ed."""
-    status = settle(run, k, check)
-    if status & (NEEDS_REFRESH | NEEDS_POSITION_CORRECTION):
-        return status
-    return status | advance(run, k, last)
 
 
 @njit(cache=True)
@@ -602,6 +642,29 @@ def model_state(
         np.zeros(3),
         np.zeros((m, 3)),
     )
+
+
+@njit(cache=True)
+def _make_controller_form(law: Any, memory: Any) -> ControllerForm:
+    """The :class:`ControllerForm` of a law and its memory (cached like :func:`_make_run`)."""
+    return ControllerForm(law, memory)
+
+
+@njit(cache=True)
+def _make_plant_form(dynamics: Any) -> PlantForm:
+    """The :class:`PlantForm` of a plant's record (cached like :func:`_make_run`)."""
+    return PlantForm(dynamics)
+
+
+def controller_form(law: Any, memory: Any) -> ControllerForm:
+    """A controller's compiled form for :func:`command` (the records are shared, not copied:
+    the memory is updated in place)."""
+    return _make_controller_form(law, memory)
+
+
+def plant_form(dynamics: Any) -> PlantForm:
+    """A plant's compiled form for :func:`respond`."""
+    return _make_plant_form(dynamics)
 
 
 def new_run(fields: RunFields) -> Run:

@@ -31,6 +31,7 @@ from hybridctl.plant.actuators import Actuators, actuate
 from hybridctl.plant.disturbance import sample_disturbance
 from hybridctl.plant.encoders import fresh_memory as _fresh_memory
 from hybridctl.plant.encoders import read_encoders
+from hybridctl.references import ReferenceTable
 from hybridctl.simulation import compiled_step
 from hybridctl.simulation.divergence import is_runaway
 from hybridctl.simulation.log import SimulationLog, StepRecord
@@ -49,8 +50,6 @@ LAW_NOT_FINITE = compiled_step.LAW_NOT_FINITE
 
 
 _NEEDS_CORRECTION = compiled_step.NEEDS_REFRESH | compiled_step.NEEDS_POSITION_CORRECTION
-_EVENT_MASK = compiled_step.EVENT_MASK
-_FAILED = DIVERGED | LAW_NOT_FINITE
 
 logger = logging.getLogger(__name__)
 
@@ -338,9 +337,6 @@ class CompiledStepper(Stepper):
         )
         self._run = compiled_step.new_run(
             compiled_step.RunFields(
-                law=law.law,
-                memory=law.memory,
-                dynamics=plant_form.dynamics,
                 friction=plant_form.friction,
                 plant_model=plant_model,
                 controller_model=plant_model if controller_model is None else controller_model,
@@ -351,8 +347,12 @@ class CompiledStepper(Stepper):
                 sensor=sensor_form,
                 actuators=actuators,
                 held=held,
-                reference=setup.reference_table,
-                disturbance=sample_disturbance(plant.disturbance, setup.times, nv),
+                reference=ReferenceTable(
+                    *(np.ascontiguousarray(column) for column in setup.reference_table)
+                ),
+                disturbance=np.ascontiguousarray(
+                    sample_disturbance(plant.disturbance, setup.times, nv)
+                ),
                 log=log,
                 q=self._q,
                 v=self._v,
@@ -371,13 +371,13 @@ class CompiledStepper(Stepper):
                 settings=settings,
             )
         )
+        self._controller_form = compiled_step.controller_form(law.law, law.memory)
+        self._plant_form = compiled_step.plant_form(plant_form.dynamics)
         self._last = setup.steps - 1
         direct = compiled_step
-        self._settle_and_advance: Any = _DirectCall(
-            self, "_settle_and_advance", direct.settle_and_advance
-        )
         self._settle: Any = _DirectCall(self, "_settle", direct.settle)
-        self._advance: Any = _DirectCall(self, "_advance", direct.advance)
+        self._command: Any = _DirectCall(self, "_command", direct.command)
+        self._respond: Any = _DirectCall(self, "_respond", direct.respond)
         self._settle_controller_model: Any = _DirectCall(
             self, "_settle_controller_model", direct.settle_controller_model
         )
@@ -396,36 +396,29 @@ class CompiledStepper(Stepper):
 
     def _corrected(self, k: int, status: int, last: bool) -> int:
         """Finish a correction :func:`~hybridctl.simulation.compiled_step.settle` asked for,
-        then settle (and, with a shared model, advance) again."""
+        then settle again."""
         if status & compiled_step.NEEDS_POSITION_CORRECTION:
             self._correct_position(k)
         self._plant_robot.compute_bias(self._q, self._v)  # the kinematics are at this q
-        if self._shared:
-            return self._settle_and_advance(self._run, k, False, last)
         return self._settle(self._run, k, False)
 
     def step(self, k: int) -> int:
         run, last = self._run, k == self._last
         self._plant_robot.compute_terms(self._q, self._v)
-        if self._shared:
-            status = self._settle_and_advance(run, k, k > 0, last)
-            if status & _NEEDS_CORRECTION:
-                status = self._corrected(k, status, last)
-            if status & _EVENT_MASK:
-                self._report(self.setup.plant.constraint, self._plant_model, status)
-            return status & _FAILED
         status = self._settle(run, k, k > 0)
         if status & _NEEDS_CORRECTION:
             status = self._corrected(k, status, last)
         if status & compiled_step.EVENT_MASK:
             self._report(self.setup.plant.constraint, self._plant_model, status)
-        if k % self.setup.control_period == 0:
+        if not self._shared and k % self.setup.control_period == 0:
             self._measure_joints(run)
             self._controller_robot.compute_terms(self._q_measured, self._v_measured)
             event = self._settle_controller_model(run)
             if event:
                 self._report(self.setup.controller.constraint, self._controller_model, event)
-        return self._advance(run, k, last)
+        if self._command(run, self._controller_form, k):
+            return compiled_step.LAW_NOT_FINITE
+        return self._respond(run, self._plant_form, k, last)  # type: ignore[no-any-return]
 
     def _correct_position(self, k: int) -> None:
         """After the first Newton step back onto Φ = 0 (taken by ``settle``): more of them,
