@@ -10,8 +10,14 @@ this module first (before any kernel is decorated), and it points numba's cache 
     ``~/.cache/hybridctl/numba/<hash>`` (``$XDG_CACHE_HOME`` respected),
 
 ``<hash>`` a BLAKE2b digest of every ``.py`` file of the three packages (names and contents,
-about 200 files, a few ms at import). Any edit starts a new folder: the next run compiles once
-and caches again (``tests/test_compile_cache.py`` edits a kernel in a copy and sees the edit).
+about 200 files, a few ms at import) and numba's optimisation level. Any edit starts a new
+folder: the next run compiles once and caches again (``tests/test_compile_cache.py`` edits a
+kernel in a copy and sees the edit).
+
+It also sets numba's (LLVM's) optimisation level to :data:`OPTIMISATION_LEVEL` where
+``NUMBA_OPT`` is not set. The kernels work on arrays of a few entries, and a step's cost is
+Pinocchio's passes and the calls between them: level 1 compiles a first run about a quarter
+faster than numba's default 3, and its steps cost the same (``docs/design.md``).
 """
 
 from __future__ import annotations
@@ -22,10 +28,13 @@ from pathlib import Path
 
 import numba
 
-__all__ = ["PACKAGES", "cache_folder", "source_hash"]
+__all__ = ["OPTIMISATION_LEVEL", "PACKAGES", "cache_folder", "source_hash"]
 
 PACKAGES = ("robots", "constraints", "hybridctl")
 """The packages whose compiled code shares the cache (and whose sources key it)."""
+
+OPTIMISATION_LEVEL = 1
+"""numba's optimisation level (``NUMBA_OPT``) unless the environment sets one."""
 
 
 def source_hash(root: Path | None = None) -> str:
@@ -42,11 +51,15 @@ def source_hash(root: Path | None = None) -> str:
 
 def cache_folder() -> Path:
     """The cache folder of this installation's sources (the module docstring)."""
+    key = f"{source_hash()}-o{os.environ.get('NUMBA_OPT', '3')}"
     given = os.environ.get("NUMBA_CACHE_DIR")
     if given:
-        return Path(given) / f"hybridctl-{source_hash()}"
+        return Path(given) / f"hybridctl-{key}"
     base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return base / "hybridctl" / "numba" / source_hash()
+    return base / "hybridctl" / "numba" / key
 
 
+if "NUMBA_OPT" not in os.environ:
+    os.environ["NUMBA_OPT"] = str(OPTIMISATION_LEVEL)  # and so in every worker this starts
+    numba.config.reload_config()
 numba.config.CACHE_DIR = str(cache_folder())

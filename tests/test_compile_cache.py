@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numba
 
-from robots.compile_cache import PACKAGES, cache_folder, source_hash
+from robots.compile_cache import OPTIMISATION_LEVEL, PACKAGES, cache_folder, source_hash
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -60,9 +60,26 @@ def test_an_edit_in_another_file_reaches_the_next_run(tmp_path):
 
 def test_the_cache_folder_follows_the_sources_and_numba_uses_it(tmp_path):
     assert numba.config.CACHE_DIR == str(cache_folder())
-    assert cache_folder().name.endswith(source_hash())
+    assert cache_folder().name.endswith(f"{source_hash()}-o{int(numba.config.OPT)}")
     for package in PACKAGES:
         shutil.copytree(ROOT / package, tmp_path / package, ignore=shutil.ignore_patterns("*.pyc"))
     assert source_hash(tmp_path) == source_hash()
     (tmp_path / "hybridctl" / "kernels.py").write_text("# edited\n", encoding="utf-8")
     assert source_hash(tmp_path) != source_hash()
+
+
+def test_the_kernels_compile_at_the_library_s_optimisation_level_unless_numba_opt_is_set():
+    probe = "import hybridctl, numba; print(int(numba.config.OPT))"
+    environment = {k: v for k, v in os.environ.items() if k != "NUMBA_OPT"}
+    default = subprocess.run(
+        [sys.executable, "-c", probe], env=environment, capture_output=True, text=True, check=True
+    )
+    assert default.stdout.strip() == str(OPTIMISATION_LEVEL)
+    given = subprocess.run(
+        [sys.executable, "-c", probe],
+        env={**environment, "NUMBA_OPT": "2"},
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert given.stdout.strip() == "2"
