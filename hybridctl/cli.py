@@ -121,7 +121,8 @@ def _compare(build: Callable[[str], Any], out: Path, world: Any) -> int:
     from hybridctl.outputs import run_scenario
 
     claims = {}
-    for name in registry.CONTROLLERS:
+    for index, name in enumerate(registry.CONTROLLERS, 1):
+        print(f"[{index}/{len(registry.CONTROLLERS)}] {name}", file=sys.stderr, flush=True)
         try:
             outcome = run_scenario(
                 build(name), out / name, replay=False, progress=False, world=world
@@ -162,6 +163,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         controllers,
         t_from=t_from,
         world=world,
+        announce=lambda line: print(f"compare: {line}", file=sys.stderr, flush=True),
     )
     out = Path(args.out or f"runs/{first.name}-compare")
     settings = {

@@ -71,19 +71,33 @@ def compare(
     *,
     t_from: float,
     world: World | None = None,
+    announce: Callable[[str], None] | None = None,
 ) -> list[ComparisonRow]:
-    """Run ``build(name)`` for every controller name, in ``world``, and measure each run."""
+    """Run ``build(name)`` for every controller name, in ``world``, and measure each run.
+
+    ``announce`` receives one line as each controller starts (its warm-up, which compiles a law
+    met for the first time, is timed apart from the measured run) and one as it ends."""
+    say = announce or (lambda line: None)
     rows = []
-    for name in controllers:
+    for index, name in enumerate(controllers, 1):
+        label = f"[{index}/{len(controllers)}] {name}"
         scenario = build(name)
+        say(f"{label}: preparing (a law met for the first time is compiled now)")
+        started = time.perf_counter()
         _warm_up(scenario, world)
+        prepared = time.perf_counter() - started
         started = time.perf_counter()
         try:
             result = scenario.run(progress=False, world=world)
         except SimulationDiverged as error:
+            say(f"{label}: the run stopped: {error}")
             rows.append(ComparisonRow(name, {}, str(error), None))
             continue
         wall = time.perf_counter() - started
+        say(
+            f"{label}: {result.t[-1]:g} s simulated in {wall:.1f} s "
+            f"(after {prepared:.1f} s of preparation)"
+        )
         metrics = comparison_metrics(scenario, result, t_from)
         values = {key: float(metrics[key]) for key in COLUMNS if key in METRICS}
         for key in ("tool_error_max", "tool_error_rms"):

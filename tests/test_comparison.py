@@ -19,7 +19,12 @@ def test_compare_writes_one_row_per_controller(tmp_path, capsys):
     table = (out / "comparison.md").read_text()
     assert table.count("\n") == len(registry.CONTROLLERS) + 2
     assert (out / "comparison_force.png").stat().st_size > 10_000
-    assert "cost/step" in capsys.readouterr().out
+    printed = capsys.readouterr()
+    assert "cost/step" in printed.out
+    total = len(registry.CONTROLLERS)
+    for index, name in enumerate(registry.CONTROLLERS, 1):  # progress, one line as each starts
+        assert f"compare: [{index}/{total}] {name}: preparing" in printed.err
+        assert f"compare: [{index}/{total}] {name}: 0.3 s simulated in" in printed.err
 
 
 def test_compare_on_mujoco_reports_the_runs_that_stop(tmp_path):

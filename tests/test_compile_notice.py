@@ -11,12 +11,12 @@ import pytest
 from hybridctl.simulation.steppers import _DirectCall
 
 
-def settle_and_advance() -> None:
+def command() -> None:
     """Stands for the compiled function: only its name is read."""
 
 
 class _Dispatcher:
-    py_func = staticmethod(settle_and_advance)
+    py_func = staticmethod(command)
 
     def __init__(self, seconds: float) -> None:
         self.seconds = seconds
@@ -29,30 +29,31 @@ class _Dispatcher:
 @pytest.fixture
 def quick_notice(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(_DirectCall, "NOTICE_AFTER", 0.05)
-    monkeypatch.setattr(_DirectCall, "_announced", False)
+    monkeypatch.setattr(_DirectCall, "_announced", set())
 
 
 def _notices(caplog: pytest.LogCaptureFixture) -> list[str]:
     return [r.getMessage() for r in caplog.records if "numba is compiling" in r.getMessage()]
 
 
-def test_a_long_compilation_is_announced_once(
+def test_a_long_compilation_is_announced_once_per_function_and_subject(
     quick_notice: None, caplog: pytest.LogCaptureFixture
 ) -> None:
     owner = types.SimpleNamespace()
     with caplog.at_level(logging.WARNING, logger="hybridctl.simulation.steppers"):
-        for name in ("first", "second"):
-            call = _DirectCall(owner, name, _Dispatcher(0.3))
+        for name, subject in (("first", "law (A)"), ("second", "law (A)"), ("third", "law (B)")):
+            call = _DirectCall(owner, name, _Dispatcher(0.3), subject)
             assert call(1, 2) == 3
             assert getattr(owner, name)(3, 4) == 7  # the entry point, put in place of the call
-    (notice,) = _notices(caplog)
-    assert "settle_and_advance" in notice and "cached on disk" in notice
+    first, second = _notices(caplog)
+    assert "command for law (A)" in first and "cached on disk" in first
+    assert "command for law (B)" in second
 
 
 def test_a_quick_load_is_not_announced(
     quick_notice: None, caplog: pytest.LogCaptureFixture
 ) -> None:
     with caplog.at_level(logging.WARNING, logger="hybridctl.simulation.steppers"):
-        assert _DirectCall(types.SimpleNamespace(), "step", _Dispatcher(0.0))(1, 2) == 3
+        assert _DirectCall(types.SimpleNamespace(), "step", _Dispatcher(0.0), "law (A)")(1, 2) == 3
         time.sleep(0.1)  # past NOTICE_AFTER: a timer left running would announce now
     assert _notices(caplog) == []

@@ -19,7 +19,7 @@ from __future__ import annotations
 import logging
 import threading
 from abc import ABC, abstractmethod
-from typing import Any
+from typing import Any, ClassVar
 
 import numba
 import numpy as np
@@ -60,18 +60,21 @@ _NEWTON_STEPS = 3
 
 class _DirectCall:
     """A compiled step function that a stepper calls with arguments of fixed types (the run,
-    ints and bools): the first call resolves its compiled entry point for those types (compiling
-    it or loading it from the cache) and puts it in the stepper's attribute ``name``, so later
-    calls skip numba's per-call type dispatch (``python benchmarks/bench_dispatch.py``)."""
+    a component's form, ints and bools): the first call resolves its compiled entry point for
+    those types (compiling it or loading it from the cache) and puts it in the stepper's
+    attribute ``name``, so later calls skip numba's per-call type dispatch
+    (``python benchmarks/bench_dispatch.py``). ``subject`` names what the function is compiled
+    for (the core of the step, a law, a plant), for the notice of a long compilation."""
 
-    def __init__(self, owner: Any, name: str, dispatcher: Any) -> None:
+    def __init__(self, owner: Any, name: str, dispatcher: Any, subject: str) -> None:
         self._owner, self._name, self._dispatcher = owner, name, dispatcher
+        self._subject = subject
 
     NOTICE_AFTER = 2.0
-    """Seconds after which a compilation still under way is announced, once per process (a
-    cached one loads in a fraction of a second)."""
+    """Seconds after which a compilation still under way is announced, once per function and
+    subject in a process (a cached one loads in a fraction of a second)."""
 
-    _announced = False
+    _announced: ClassVar[set[tuple[str, str]]] = set()
 
     def __call__(self, *args: Any) -> Any:
         signature = tuple(numba.typeof(argument) for argument in args)
@@ -86,13 +89,14 @@ class _DirectCall:
         return entry(*args)
 
     def _announce(self) -> None:
-        if _DirectCall._announced:
+        key = (self._dispatcher.py_func.__name__, self._subject)
+        if key in _DirectCall._announced:
             return
-        _DirectCall._announced = True
+        _DirectCall._announced.add(key)
         logger.warning(
-            "numba is compiling the simulation step for this controller and plant (%s): once, "
-            "about half a minute on the paper's case; it is cached on disk for the next runs",
-            self._dispatcher.py_func.__name__,
+            "numba is compiling the step's %s for %s: once (a minute or less), then cached on "
+            "disk for every later run",
+            *key,
         )
 
 
@@ -375,16 +379,22 @@ class CompiledStepper(Stepper):
         self._plant_form = compiled_step.plant_form(plant_form.dynamics)
         self._last = setup.steps - 1
         direct = compiled_step
-        self._settle: Any = _DirectCall(self, "_settle", direct.settle)
-        self._command: Any = _DirectCall(self, "_command", direct.command)
-        self._respond: Any = _DirectCall(self, "_respond", direct.respond)
+        law_name = f"law ({type(law.law).__name__})"
+        plant_name = f"plant ({type(plant_form.dynamics).__name__})"
+        self._settle: Any = _DirectCall(self, "_settle", direct.settle, "constraint")
+        self._command: Any = _DirectCall(self, "_command", direct.command, law_name)
+        self._respond: Any = _DirectCall(self, "_respond", direct.respond, plant_name)
         self._settle_controller_model: Any = _DirectCall(
-            self, "_settle_controller_model", direct.settle_controller_model
+            self, "_settle_controller_model", direct.settle_controller_model, "constraint"
         )
-        self._measure_joints: Any = _DirectCall(self, "_measure_joints", direct.measure_joints)
-        self._correction_step: Any = _DirectCall(self, "_correction_step", direct.correction_step)
+        self._measure_joints: Any = _DirectCall(
+            self, "_measure_joints", direct.measure_joints, "encoders"
+        )
+        self._correction_step: Any = _DirectCall(
+            self, "_correction_step", direct.correction_step, "constraint"
+        )
         self._impact_after_projection: Any = _DirectCall(
-            self, "_impact_after_projection", direct.impact_after_projection
+            self, "_impact_after_projection", direct.impact_after_projection, "contact"
         )
 
     @property
