@@ -3,8 +3,9 @@ compiled entry point (what :class:`hybridctl.simulation.steppers._DirectCall` do
 run).
 
 Run: ``python benchmarks/bench_dispatch.py``. Prints ns per call of a compiled function that
-takes (StructRef, int, bool, bool) and returns at once, the signature of the compiled step's
-``settle_and_advance``: through the dispatcher, and through its entry point; best of 5 × 200 000.
+takes (StructRef, int, bool, bool) and returns at once, like the compiled step's three calls
+(``settle``, ``command``, ``respond``): through the dispatcher, and through its entry point; best
+of 5 × 200 000.
 """
 
 from __future__ import annotations

@@ -15,8 +15,9 @@ seconds each, claims included) run twice, after every process has run one trial 
 Printed: both wall times; the parallel efficiency T_serial / (workers · T_study) (target
 ≥ 0.85); the study's overhead per trial, (workers · T_study − Σ trial wall times) / trials, the
 time the workers spend on a trial beyond running it (target ≤ 50 ms); and what a trial's own
-wall time is made of (building the scenario, simulating, the metrics, the claims table), and the
-machine's load average (other processes on the same cores lower the efficiency).
+wall time is made of (building the scenario, simulating, the metrics, the claims table, and all
+of it beyond its steps: its wall time − steps × the marginal step cost of ``bench_steps.py``),
+and the machine's load average (other processes on the same cores lower the efficiency).
 """
 
 from __future__ import annotations
@@ -24,15 +25,20 @@ from __future__ import annotations
 import argparse
 import multiprocessing
 import os
+import sys
 import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
 
 import numpy as np
 
 from hybridctl.studies import Axis, Execution, Study, dask_client, run_study
 from hybridctl.studies.runner import plan
 from hybridctl.studies.trial import TrialTask, run_trial
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_steps import marginal_step  # noqa: E402
 
 
 def benchmark_study(trials: int, t_end: float) -> Study:
@@ -131,6 +137,12 @@ def main() -> None:
         ("wall_time_s", "in all"),
     ):
         print(f"  {label:<22}{float(table[column].median()) * 1e3:8.1f} ms")
+    step_us = marginal_step("paper")
+    beyond = table["wall_time_s"] - table["steps"] * step_us * 1e-6
+    print(
+        f"  beyond its steps      {float(beyond.median()) * 1e3:8.1f} ms  (in all − steps × "
+        f"{step_us:.1f} µs, the marginal step of bench_steps.py; target ≤ 200 ms)"
+    )
 
 
 if __name__ == "__main__":

@@ -218,3 +218,13 @@ scenario = "paper"
     assert printed.count("\n") == 0 and printed.startswith("study cli: 2 trials run")
     assert (out / "report.md").is_file() and (out / "figures" / "controller.name.png").is_file()
     assert list(load_results(out)["controller.name"]) == ["fnn-smc", "smc"]
+
+
+def test_the_local_cluster_s_workers_run_without_dask_s_profiler(client):
+    # the profiler walks the trial thread's stack every 10 ms with the GIL held: 40 % slower
+    def profiler_enabled() -> bool:
+        import dask
+
+        return bool(dask.config.get("distributed.worker.profile.enabled"))
+
+    assert set(client.run(profiler_enabled).values()) == {False}

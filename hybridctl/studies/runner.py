@@ -130,6 +130,13 @@ def plan(study: Study, trials: int | None = None, keep_logs: bool = False) -> St
     return StudyPlan(study, base, t_from, tasks)
 
 
+_WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+"""The LocalCluster's workers run without Dask's statistical profiler: it takes the GIL every
+10 ms to walk the task thread's stack, which slows a trial (a Python loop around short compiled
+calls) by about 40 % (``python benchmarks/bench_studies.py``: 235 against 334 ms of simulation
+per 3 s trial of the paper's case, parallel efficiency 0.93 against 0.66)."""
+
+
 @contextmanager
 def dask_client(scheduler: str | None = None, workers: int | None = None) -> Iterator[Client]:
     """A Dask client: of an existing scheduler (``tcp://HOST:8786``), or of a new
@@ -138,6 +145,7 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
     Raises:
         StudyError: the scheduler cannot be reached, or ``workers`` is not a positive integer.
     """
+    import dask
     from distributed import Client, LocalCluster
 
     if scheduler:
@@ -164,13 +172,14 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
     quiet.setLevel(logging.WARNING if level < logging.WARNING else level)
     try:
         try:
-            cluster = LocalCluster(
-                n_workers=count,
-                threads_per_worker=1,
-                processes=True,
-                dashboard_address=":0",  # any free port (the HTTP routes start regardless)
-                silence_logs=logging.ERROR,
-            )
+            with dask.config.set(_WORKER_CONFIG):  # the nannies pass it to their workers
+                cluster = LocalCluster(
+                    n_workers=count,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=":0",  # any free port (the HTTP routes start regardless)
+                    silence_logs=logging.ERROR,
+                )
         except (RuntimeError, OSError, TimeoutError) as error:
             raise StudyError(
                 f"the local Dask cluster of {count} workers did not start "
