@@ -38,7 +38,7 @@ from hybridctl.studies.runner import plan
 from hybridctl.studies.trial import TrialTask, run_trial
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_steps import marginal_step  # noqa: E402
+from bench_steps import marginal_step
 
 
 def benchmark_study(trials: int, t_end: float) -> Study:
