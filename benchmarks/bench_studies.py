@@ -23,6 +23,7 @@ and the machine's load average (other processes on the same cores lower the effi
 from __future__ import annotations
 
 import argparse
+import logging
 import multiprocessing
 import os
 import sys
@@ -137,6 +138,7 @@ def main() -> None:
         ("wall_time_s", "in all"),
     ):
         print(f"  {label:<22}{float(table[column].median()) * 1e3:8.1f} ms")
+    logging.disable(logging.WARNING)  # the paper's start logs its rank loss on every run
     step_us = marginal_step("paper")
     beyond = table["wall_time_s"] - table["steps"] * step_us * 1e-6
     print(
