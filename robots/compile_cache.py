@@ -18,17 +18,36 @@ It also sets numba's (LLVM's) optimisation level to :data:`OPTIMISATION_LEVEL` w
 ``NUMBA_OPT`` is not set. The kernels work on arrays of a few entries, and a step's cost is
 Pinocchio's passes and the calls between them: level 1 compiles a first run about a quarter
 faster than numba's default 3, and its steps cost the same (``docs/design.md``).
+
+And it makes numba's cache safe for processes that compile at the same time (two test
+workers, a study's workers, the step's parts compiled in parallel). numba saves an entry by
+reading the function's index, choosing the first unused data-file number and writing the index
+back; two processes saving two signatures of one function at once can choose the same file, and
+the index then serves one signature the other's machine code. Each save holds a file lock on
+its cache folder (:func:`serialise_cache_saves`, ``tests/test_compile_cache.py``).
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
+import logging
 import os
 from pathlib import Path
+from typing import Any
 
 import numba
+from filelock import FileLock
 
-__all__ = ["OPTIMISATION_LEVEL", "PACKAGES", "cache_folder", "source_hash"]
+__all__ = [
+    "OPTIMISATION_LEVEL",
+    "PACKAGES",
+    "cache_folder",
+    "serialise_cache_saves",
+    "source_hash",
+]
+
+logger = logging.getLogger(__name__)
 
 PACKAGES = ("robots", "constraints", "hybridctl")
 """The packages whose compiled code shares the cache (and whose sources key it)."""
@@ -59,6 +78,35 @@ def cache_folder() -> Path:
     return base / "hybridctl" / "numba" / key
 
 
+SAVE_LOCK = ".hybridctl-save.lock"
+"""The lock file, in each cache folder, that numba's saves into that folder hold."""
+
+
+def serialise_cache_saves() -> bool:
+    """Make every save into numba's on-disk cache hold :data:`SAVE_LOCK` of its folder (the
+    module docstring). Returns False, and leaves numba as it is, where numba's cache is not
+    built as this expects (``numba.core.caching.IndexDataCacheFile.save``)."""
+    try:
+        from numba.core.caching import IndexDataCacheFile
+
+        save = IndexDataCacheFile.save
+    except (ImportError, AttributeError):
+        logger.debug("numba's cache has no IndexDataCacheFile.save: its saves are not locked")
+        return False
+    if getattr(save, "serialised", False):
+        return True
+
+    @functools.wraps(save)
+    def locked_save(self: Any, key: Any, data: Any) -> None:
+        with FileLock(os.path.join(self._cache_path, SAVE_LOCK)):
+            save(self, key, data)
+
+    locked_save.serialised = True  # type: ignore[attr-defined]
+    IndexDataCacheFile.save = locked_save
+    return True
+
+
+serialise_cache_saves()
 if "NUMBA_OPT" not in os.environ:
     os.environ["NUMBA_OPT"] = str(OPTIMISATION_LEVEL)  # and so in every worker this starts
     numba.config.reload_config()

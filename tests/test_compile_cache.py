@@ -83,3 +83,55 @@ def test_the_kernels_compile_at_the_library_s_optimisation_level_unless_numba_op
         check=True,
     )
     assert given.stdout.strip() == "2"
+
+
+RACE = """
+import sys, time
+import robots.compile_cache
+from numba.core import caching
+sys.path.insert(0, sys.argv[1])
+if sys.argv[3] == "unlocked":
+    caching.IndexDataCacheFile.save = caching.IndexDataCacheFile.save.__wrapped__
+load = caching.IndexDataCacheFile._load_index
+
+def slow_load(self):  # the race's window, widened: the index read, then a second's pause
+    index = load(self)
+    if sys.argv[2] != "check":
+        time.sleep(1.0)
+    return index
+
+caching.IndexDataCacheFile._load_index = slow_load
+from probe_module import twice
+if sys.argv[2] == "check":
+    stats = twice.stats
+    print(twice(3), twice(3.5), sum(stats.cache_hits.values()), sum(stats.cache_misses.values()))
+else:
+    print(twice(3 if sys.argv[2] == "int" else 3.5))
+"""
+"""Compiles (or, with ``check``, loads) the two signatures of one cached function."""
+
+
+def _race(tmp_path: Path, lock: str) -> str:
+    folder = tmp_path / lock
+    folder.mkdir()
+    (folder / "probe_module.py").write_text(
+        "from numba import njit\n\n@njit(cache=True)\ndef twice(x):\n    return 2 * x\n"
+    )
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(folder / "cache"))
+    command = [sys.executable, "-c", RACE, str(folder)]
+    racing = [
+        subprocess.Popen([*command, kind, lock], env=env, stdout=subprocess.PIPE, text=True)
+        for kind in ("int", "float")
+    ]
+    assert [process.wait(timeout=300) for process in racing] == [0, 0]
+    return subprocess.run(
+        [*command, "check", lock], env=env, capture_output=True, text=True, check=True
+    ).stdout
+
+
+def test_two_processes_saving_one_function_at_once_both_keep_their_entry(tmp_path):
+    # numba alone: both read the empty index, and the second write loses the first's entry
+    # (or gives it the other's data file); with the save lock both entries load afterwards
+    assert _race(tmp_path, "locked").split() == ["6", "7.0", "2", "0"]  # hits, misses
+    unlocked = _race(tmp_path, "unlocked").split()
+    assert unlocked[:2] == ["6", "7.0"] and int(unlocked[3]) > 0  # one had to compile again
