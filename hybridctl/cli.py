@@ -399,10 +399,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             parser = build_parser()
             args = parser.parse_args(argv)
             logging.basicConfig(
-                level=logging.DEBUG if args.verbose else logging.WARNING,
+                level=logging.WARNING,
                 format="%(levelname)s %(name)s: %(message)s",
                 stream=sys.stderr,
             )
+            if args.verbose:  # the library's own debug lines, not numba's compiler passes
+                for package in ("hybridctl", "robots", "constraints"):
+                    logging.getLogger(package).setLevel(logging.DEBUG)
             for option in ("out", "output"):
                 if getattr(args, option, None) == "":
                     raise InvalidParameterError(

@@ -33,6 +33,7 @@ from hybridctl.plant.encoders import fresh_memory as _fresh_memory
 from hybridctl.plant.encoders import read_encoders
 from hybridctl.references import ReferenceTable
 from hybridctl.simulation import compiled_step
+from hybridctl.simulation.compile_ahead import compile_in_child, wait_for
 from hybridctl.simulation.divergence import is_runaway
 from hybridctl.simulation.log import SimulationLog, StepRecord
 
@@ -69,6 +70,35 @@ class _DirectCall:
     def __init__(self, owner: Any, name: str, dispatcher: Any, subject: str) -> None:
         self._owner, self._name, self._dispatcher = owner, name, dispatcher
         self._subject = subject
+        self._ahead: int | None = None
+
+    def job(self, *args: Any) -> tuple[Any, tuple[Any, ...]]:
+        """(dispatcher, signature) of this function for these arguments, for
+        :func:`~hybridctl.simulation.compile_ahead.compile_in_child`."""
+        return self._dispatcher, self._signature(args)
+
+    def after(self, pid: int | None) -> None:
+        """The first call waits for process ``pid`` (compiling this function into the cache),
+        then loads the function from the cache."""
+        self._ahead = pid
+
+    def resolve(self, *args: Any) -> Any:
+        """The entry point for these arguments' types, compiled or loaded now and put in
+        place of this call."""
+        notice = threading.Timer(self.NOTICE_AFTER, self._announce)
+        notice.daemon = True
+        notice.start()
+        try:
+            wait_for(self._ahead)
+            entry = self._dispatcher.compile(self._signature(args))
+        finally:
+            notice.cancel()
+        setattr(self._owner, self._name, entry)
+        return entry
+
+    @staticmethod
+    def _signature(args: tuple[Any, ...]) -> tuple[Any, ...]:
+        return tuple(numba.typeof(argument) for argument in args)
 
     NOTICE_AFTER = 2.0
     """Seconds after which a compilation still under way is announced, once per function and
@@ -77,16 +107,7 @@ class _DirectCall:
     _announced: ClassVar[set[tuple[str, str]]] = set()
 
     def __call__(self, *args: Any) -> Any:
-        signature = tuple(numba.typeof(argument) for argument in args)
-        notice = threading.Timer(self.NOTICE_AFTER, self._announce)
-        notice.daemon = True
-        notice.start()
-        try:
-            entry = self._dispatcher.compile(signature)
-        finally:
-            notice.cancel()
-        setattr(self._owner, self._name, entry)
-        return entry(*args)
+        return self.resolve(*args)(*args)
 
     def _announce(self) -> None:
         key = (self._dispatcher.py_func.__name__, self._subject)
@@ -396,6 +417,17 @@ class CompiledStepper(Stepper):
         self._impact_after_projection: Any = _DirectCall(
             self, "_impact_after_projection", direct.impact_after_projection, "contact"
         )
+        # a first run: the law's part compiles in a forked process while this one compiles
+        # the plant's and the constraint's (hybridctl/simulation/compile_ahead.py)
+        ahead = compile_in_child(
+            [
+                self._command.job(self._run, self._controller_form, 0),
+                self._correction_step.job(self._run, 0, True, True),
+            ]
+        )
+        self._command.after(ahead)
+        self._correction_step.after(ahead)
+        self._respond.resolve(self._run, self._plant_form, 0, False)
 
     @property
     def state(self) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,90 @@
+"""A first run compiles the step's parts on both cores: the law's part in a forked process.
+
+The compiled step is three functions that compile apart (:mod:`hybridctl.simulation.compiled_step`):
+``settle`` for the constraint, ``command`` for the law, ``respond`` for the plant. On a first
+run none of them is in numba's disk cache, and compiling them one after the other is most of
+the run's wall time. :func:`compile_in_child` forks a process that compiles one of them into the
+cache while this one compiles the others; the stepper waits for it (:func:`wait_for`) before
+loading that function from the cache. numba's cache is safe for processes that save at the same
+time (:func:`robots.compile_cache.serialise_cache_saves`).
+
+Nothing is forked where it would not help or might not be safe: a function already compiled in
+this process or on disk, a platform other than Linux, a process with other threads (a lock one
+of them holds would stay held in the child), or a numba whose cache is not built as expected.
+The child dies with its parent (``PR_SET_PDEATHSIG``) and never raises: should it fail, the
+parent compiles the function itself, as without it.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import logging
+import os
+import signal
+import sys
+import threading
+from typing import Any
+
+__all__ = ["compile_in_child", "wait_for"]
+
+logger = logging.getLogger(__name__)
+
+_PR_SET_PDEATHSIG = 1
+"""prctl(2)'s option: the signal a process gets when its parent ends."""
+
+
+def _in_disk_cache(dispatcher: Any, signature: tuple[Any, ...]) -> bool:
+    """Whether numba's disk cache holds ``dispatcher`` compiled for ``signature`` (True where
+    that cannot be told: then nothing is forked)."""
+    try:
+        cache = dispatcher._cache
+        key = cache._index_key(signature, dispatcher.targetctx.codegen())
+        return key in cache._cache_file._load_index()
+    except Exception:  # another numba's internals: do as without the child
+        logger.debug("cannot read numba's cache index of %s", dispatcher.py_func.__name__)
+        return True
+
+
+def _die_with_parent(parent: int) -> None:
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    if os.getppid() != parent:  # the parent ended before the request was made
+        os._exit(0)
+
+
+def compile_in_child(jobs: list[tuple[Any, tuple[Any, ...]]]) -> int | None:
+    """Fork a process that compiles each (dispatcher, signature of numba types) of ``jobs``
+    into the disk cache, in turn; its pid, or None where nothing was forked (the module
+    docstring)."""
+    if sys.platform != "linux" or threading.active_count() > 1:
+        return None
+    missing = [
+        (dispatcher, signature)
+        for dispatcher, signature in jobs
+        if signature not in dispatcher.overloads and not _in_disk_cache(dispatcher, signature)
+    ]
+    if not missing:
+        return None
+    parent = os.getpid()
+    pid = os.fork()
+    if pid == 0:
+        try:
+            _die_with_parent(parent)
+            signal.signal(signal.SIGINT, signal.SIG_DFL)  # Ctrl-C ends it at once
+            for dispatcher, signature in missing:
+                dispatcher.compile(signature)
+        finally:
+            os._exit(0)
+    names = ", ".join(dispatcher.py_func.__name__ for dispatcher, _ in missing)
+    logger.debug("compiling %s in process %d", names, pid)
+    return pid
+
+
+def wait_for(pid: int | None) -> None:
+    """Wait for the process :func:`compile_in_child` forked (nothing for None)."""
+    if pid is None:
+        return
+    try:
+        os.waitpid(pid, 0)
+    except ChildProcessError:  # already collected
+        pass
