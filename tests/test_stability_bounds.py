@@ -172,3 +172,21 @@ def test_the_paper_case_through_the_sampled_sensor_follows_the_bound(factor, sta
     error = result.lam[:, 0] - result.lam_d[:, 0]
     swing = np.abs(np.diff(error))
     assert result.is_finite() and swing[-50:].max() < 1e-3 * swing[:100].max()
+
+
+@pytest.mark.parametrize(
+    ("delay", "kind", "alpha", "k_p"),
+    [(1, "proportional", 1.0, 0.0), (2, "proportional", 0.4, 0.0), (1, "integral", 0.3, 0.1),
+     (3, "integral", 1.0, 0.3), (4, "integral", 0.7, 0.0)],
+)  # fmt: skip
+def test_the_batched_scan_is_the_scalar_radius_at_every_gain(delay, kind, alpha, k_p):
+    from hybridctl.controllers.stability import _force_loop_radii, force_loop_radius
+
+    gains = np.geomspace(1e-9, 1e4, 300)
+    batched = _force_loop_radii(delay, kind, gains, k_p, alpha)
+    proportional = kind == "proportional"
+    scalar = [
+        force_loop_radius(delay, g if proportional else k_p, 0.0 if proportional else g, alpha)
+        for g in gains
+    ]
+    np.testing.assert_array_equal(batched, scalar)

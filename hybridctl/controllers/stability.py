@@ -131,14 +131,41 @@ def force_loop_polynomial(
     _check_loop(delay, alpha)
     if delay < 1:
         raise InvalidParameterError("a loop with delay 0 (the ideal sensor) has no recursion")
-    a = 1.0 - alpha
-    shift = np.zeros(delay)
-    shift[0] = 1.0  # z^{n−1}
-    poly = np.polymul([1.0, -a], shift)  # (z − a) z^{n−1}
+    poly = _monic_part(delay, alpha, integral=k_i != 0.0)
     if k_i == 0.0:
         return np.polyadd(poly, [alpha * k_p])
-    poly = np.polymul([1.0, -1.0], poly)
     return np.polyadd(poly, [alpha * (k_p + k_i), -alpha * k_p])
+
+
+def _monic_part(delay: int, alpha: float, *, integral: bool) -> np.ndarray:
+    """(z − a) z^{n−1}, times (z − 1) for a loop with an integral (a = 1 − α)."""
+    shift = np.zeros(delay)
+    shift[0] = 1.0  # z^{n−1}
+    poly = np.polymul([1.0, -(1.0 - alpha)], shift)  # (z − a) z^{n−1}
+    return np.polymul([1.0, -1.0], poly) if integral else poly
+
+
+def _force_loop_radii(
+    delay: int, kind: str, gains: np.ndarray, k_p: float, alpha: float
+) -> np.ndarray:
+    """:func:`force_loop_radius` at every gain of ``gains`` (K_P for ``"proportional"``, K_I
+    at ``k_p`` for ``"integral"``; every gain > 0), in one batched eigenvalue call: the
+    polynomials of :func:`force_loop_polynomial` (its monic part, then the gain's terms added
+    as there) and the companion matrices of :func:`numpy.roots`."""
+    integral = kind == "integral"
+    polynomials = np.tile(_monic_part(delay, alpha, integral=integral), (gains.size, 1))
+    if integral:
+        polynomials[:, -2] += alpha * (k_p + gains)
+        polynomials[:, -1] += -alpha * k_p
+    else:
+        polynomials[:, -1] += alpha * gains
+    while polynomials.shape[1] > 2 and not polynomials[:, -1].any():
+        polynomials = polynomials[:, :-1]  # roots at 0, which numpy.roots leaves out too
+    order = polynomials.shape[1] - 1
+    companions = np.zeros((gains.size, order, order))
+    companions[:, 0, :] = -polynomials[:, 1:] / polynomials[:, :1]
+    companions[:, np.arange(1, order), np.arange(order - 1)] = 1.0
+    return np.abs(np.linalg.eigvals(companions)).max(axis=1)  # type: ignore[no-any-return]
 
 
 def force_loop_radius(delay: int, k_p: float = 0.0, k_i: float = 0.0, alpha: float = 1.0) -> float:
@@ -191,24 +218,35 @@ def force_loop_bound(
             f"the proportional part k_p = {k_p:g} of the force loop is unstable on its own for a "
             f"delay of {delay} sample(s) (bound {force_loop_bound(delay, alpha=alpha):.4g})"
         )
-    bracket = stability_edge(radius, np.geomspace(1e-9, _SCAN_TOP, 1200), 1e-12)
+    bracket = stability_edge(
+        radius,
+        np.geomspace(1e-9, _SCAN_TOP, 1200),
+        1e-12,
+        radii=lambda gains: _force_loop_radii(delay, kind, gains, k_p, alpha),
+    )
     return math.inf if bracket is None else 0.5 * (bracket[0] + bracket[1])
 
 
 def stability_edge(
-    radius: Callable[[float], float], grid: np.ndarray, tolerance: float
+    radius: Callable[[float], float],
+    grid: np.ndarray,
+    tolerance: float,
+    *,
+    radii: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> tuple[float, float] | None:
     """(low, high): the gains, ``tolerance`` apart relative to high, between which
     ``radius(gain)`` first reaches 1 along the increasing ``grid`` (scanned, then bisected; low
-    stable, high not); None where every gain of the grid is stable."""
-    low = 0.0
-    for gain in grid:
-        if radius(float(gain)) >= 1.0:
-            high = float(gain)
-            break
-        low = float(gain)
+    stable, high not); None where every gain of the grid is stable. ``radii``, the same radius
+    at every gain of an array, scans the grid in one call."""
+    if radii is None:
+        first = next((i for i, gain in enumerate(grid) if radius(float(gain)) >= 1.0), None)
     else:
+        unstable = np.flatnonzero(radii(np.asarray(grid, dtype=float)) >= 1.0)
+        first = int(unstable[0]) if unstable.size else None
+    if first is None:
         return None
+    high = float(grid[first])
+    low = 0.0 if first == 0 else float(grid[first - 1])
     while high - low > tolerance * high:
         middle = 0.5 * (low + high)
         if radius(middle) >= 1.0:

@@ -25,7 +25,7 @@ import sys
 import threading
 from typing import Any
 
-__all__ = ["compile_in_child", "wait_for"]
+__all__ = ["compile_in_child", "stop", "wait_for"]
 
 logger = logging.getLogger(__name__)
 
@@ -81,10 +81,25 @@ def compile_in_child(jobs: list[tuple[Any, tuple[Any, ...]]]) -> int | None:
 
 
 def wait_for(pid: int | None) -> None:
-    """Wait for the process :func:`compile_in_child` forked (nothing for None)."""
+    """Wait for the process :func:`compile_in_child` forked (nothing for None); interrupted
+    (Ctrl-C), end it first."""
     if pid is None:
         return
     try:
         os.waitpid(pid, 0)
     except ChildProcessError:  # already collected
+        pass
+    except BaseException:
+        stop(pid)
+        raise
+
+
+def stop(pid: int | None) -> None:
+    """End the process :func:`compile_in_child` forked, and collect it (nothing for None)."""
+    if pid is None:
+        return
+    try:
+        os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+    except (ProcessLookupError, ChildProcessError):  # already ended and collected
         pass

@@ -33,7 +33,7 @@ from hybridctl.plant.encoders import fresh_memory as _fresh_memory
 from hybridctl.plant.encoders import read_encoders
 from hybridctl.references import ReferenceTable
 from hybridctl.simulation import compiled_step
-from hybridctl.simulation.compile_ahead import compile_in_child, wait_for
+from hybridctl.simulation.compile_ahead import compile_in_child, stop, wait_for
 from hybridctl.simulation.divergence import is_runaway
 from hybridctl.simulation.log import SimulationLog, StepRecord
 
@@ -419,15 +419,14 @@ class CompiledStepper(Stepper):
         )
         # a first run: the law's part compiles in a forked process while this one compiles
         # the plant's and the constraint's (hybridctl/simulation/compile_ahead.py)
-        ahead = compile_in_child(
-            [
-                self._command.job(self._run, self._controller_form, 0),
-                self._correction_step.job(self._run, 0, True, True),
-            ]
-        )
+        # (the first step always calls command, so it always waits for the process)
+        ahead = compile_in_child([self._command.job(self._run, self._controller_form, 0)])
         self._command.after(ahead)
-        self._correction_step.after(ahead)
-        self._respond.resolve(self._run, self._plant_form, 0, False)
+        try:
+            self._respond.resolve(self._run, self._plant_form, 0, False)
+        except BaseException:
+            stop(ahead)
+            raise
 
     @property
     def state(self) -> tuple[np.ndarray, np.ndarray]:
