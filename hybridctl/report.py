@@ -408,11 +408,19 @@ def learned_claims(scenario: Scenario, result: SimulationResult, t_from: float) 
         f"Δ = L̂ᵀ(τ + J_xᵀF − τ_model), RMS {learned.unmodelled_rms:.3g} N·m, the FNN's "
         f"RMS {learned.learned_rms:.3g} N·m; t ≥ {t_from:g} s in contact"
     )
+    undefined = (
+        "undefined (NaN): no sample in contact in the window"
+        if learned.t.size == 0
+        else "undefined (NaN): Δ or the FNN's output is zero or constant over the window"
+    )
+    gain_note = "least-squares gain Σ y·Δ / Σ Δ·Δ (1: all of it), " + note
+    correlation_note = "Pearson, the reduced coordinates stacked"
     return [
-        Claim("FNN share of the unmodelled reduced torque", "—", learned.gain, "",
-              None, "least-squares gain Σ y·Δ / Σ Δ·Δ (1: all of it), " + note),
-        Claim("FNN correlation with the unmodelled torque", "—", learned.correlation, "",
-              None, "Pearson, the reduced coordinates stacked"),
+        Claim("FNN share of the unmodelled reduced torque", "—", learned.gain, "", None,
+              gain_note if np.isfinite(learned.gain) else f"{undefined}; {gain_note}"),
+        Claim("FNN correlation with the unmodelled torque", "—", learned.correlation, "", None,
+              correlation_note if np.isfinite(learned.correlation)
+              else f"{undefined}; {correlation_note}"),
     ]  # fmt: skip
 
 

@@ -237,3 +237,15 @@ def test_a_scenario_name_is_a_name_and_an_empty_out_is_refused(tmp_path, capsys)
     code = main(["run", "ur5-plane", "--t-end", "0.01", "--out", ""])
     error = capsys.readouterr().err
     assert code == 2 and error.count("\n") == 1 and "--out is empty" in error
+
+
+def test_verbose_shows_the_library_s_debug_lines_and_not_numba_s(tmp_path: Path) -> None:
+    done = subprocess.run(
+        _hybridctl("-v", "paper", "--t-end", "0.001", "--no-replay", "-q", "--out", str(tmp_path)),
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "DEBUG hybridctl." in done.stderr or "DEBUG robots." in done.stderr
+    assert "DEBUG numba" not in done.stderr

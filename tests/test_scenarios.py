@@ -267,3 +267,15 @@ def test_the_papers_law_in_the_idealised_world_and_the_sampled_law_in_any_other(
     assert honest.controller.constraint.tangent.rank_tolerance > 1e-3  # the hold band
     explicit = get_scenario("paper", t_end=0.1, controller="hybrid-rc", world=World())
     assert explicit.controller.name == "hybrid-rc"
+
+
+def test_a_paper_run_shorter_than_its_claims_window_says_what_it_could_not_measure(caplog):
+    scenario = get_scenario("paper", t_end=0.001)
+    result = scenario.run(progress=False)
+    with caplog.at_level("WARNING", logger="hybridctl.scenarios.paper"):
+        claims = {claim.name: claim for claim in scenario.claims(result)}
+    assert "before the claims window" in caplog.text
+    assert claims["joint 1 angle error"].note.endswith("t ≥ 0 s")
+    windowed = claims["force error (windowed)"]  # every sample is at the first crossing
+    assert np.isnan(windowed.measured) and windowed.holds is None
+    assert "no sample in the window" in windowed.note

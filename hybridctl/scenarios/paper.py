@@ -30,6 +30,7 @@ wall at all, and contact opens for a moment at each crossing.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Mapping
 from dataclasses import MISSING, fields
 from typing import TYPE_CHECKING, Any
@@ -49,6 +50,7 @@ if TYPE_CHECKING:
     from hybridctl.world.spec import World
 
 __all__ = [
+    "CLAIMS_FROM",
     "HOLD_BAND",
     "PAPER_FRICTION",
     "PUSH_OFFSET",
@@ -58,6 +60,8 @@ __all__ = [
     "paper_gains",
     "paper_scenario",
 ]
+
+logger = logging.getLogger(__name__)
 
 PAPER_FRICTION = JointFriction(viscous=0.5, coulomb=0.3, smoothing_velocity=0.01)
 """Friction of the canonical case (the paper gives none): 0.5 N·m·s/rad + 0.3 N·m tanh(q̇/0.01)."""
@@ -185,14 +189,27 @@ def paper_scenario(
     )
 
 
+CLAIMS_FROM = 0.2
+"""Start of the paper's claims window [s] (its figures' errors after the initial transient)."""
+
+
 def _crossings(result: SimulationResult) -> int:
     q1 = result.q[:, 0]
     return int(np.count_nonzero(np.diff(np.sign(q1[q1 != 0.0]))))
 
 
 def paper_claims(result: SimulationResult) -> list[Claim]:
-    """The paper's claims against this run (section 4.2 and the abstract)."""
-    t_from = 0.2
+    """The paper's claims against this run (section 4.2 and the abstract), after
+    :data:`CLAIMS_FROM`; over the whole run where it ends before that (with a warning)."""
+    t_from = CLAIMS_FROM
+    if result.t[-1] <= CLAIMS_FROM:
+        logger.warning(
+            "the run ends at %g s, before the claims window (t ≥ %g s): its claims are measured "
+            "over the whole run",
+            result.t[-1],
+            CLAIMS_FROM,
+        )
+        t_from = 0.0
     position = result.joint_tracking_error(t_from)
     velocity = result.joint_velocity_error(t_from)
     window = result.window(t_from, RANK_LOSS_WINDOW)
@@ -201,10 +218,15 @@ def paper_claims(result: SimulationResult) -> list[Claim]:
     force_all = result.force_tracking_error(t_from)
     residual = result.dynamics_residual()
     window_note = (
-        f"t ≥ {t_from} s, leaving out σ_min(J_b) < {RANK_LOSS_WINDOW} m/rad "
+        f"t ≥ {t_from:g} s, leaving out σ_min(J_b) < {RANK_LOSS_WINDOW} m/rad "
         f"(|q1| < {np.arcsin(RANK_LOSS_WINDOW):.3f} rad at each crossing, "
         f"{excluded:.1f} % of samples)"
     )
+    windowed = bool(window.any())
+    if not windowed:
+        window_note = f"no sample in the window (NaN): {window_note}"
+        force_windowed = float("nan")
+    force_rms = result.force_rms_error(t_from, RANK_LOSS_WINDOW) if windowed else float("nan")
     return [
         Claim(
             "joint 1 angle error",
@@ -212,7 +234,7 @@ def paper_claims(result: SimulationResult) -> list[Claim]:
             float(position[0]),
             "rad",
             bool(position[0] <= 3e-3),
-            "max |q1 − q_d1|, t ≥ 0.2 s",
+            f"max |q1 − q_d1|, t ≥ {t_from:g} s",
         ),
         Claim(
             "joint 2 angle error",
@@ -220,7 +242,7 @@ def paper_claims(result: SimulationResult) -> list[Claim]:
             float(position[1]),
             "rad",
             bool(position[1] <= 3e-3),
-            "max |q2 − q_d2|, t ≥ 0.2 s (q2 = π − 2 q1)",
+            f"max |q2 − q_d2|, t ≥ {t_from:g} s (q2 = π − 2 q1)",
         ),
         Claim(
             "joint 1 velocity error",
@@ -228,14 +250,14 @@ def paper_claims(result: SimulationResult) -> list[Claim]:
             float(velocity[0]),
             "rad/s",
             None,
-            "max |q̇1 − q̇_d1|, t ≥ 0.2 s",
+            f"max |q̇1 − q̇_d1|, t ≥ {t_from:g} s",
         ),
         Claim(
             "force error (windowed)",
             "≤ 0.001 N after 0.2 s",
             force_windowed,
             "N",
-            bool(force_windowed <= 1e-3),
+            bool(force_windowed <= 1e-3) if windowed else None,
             "max |λ − λ_d|, " + window_note,
         ),
         Claim(
@@ -244,12 +266,12 @@ def paper_claims(result: SimulationResult) -> list[Claim]:
             force_all,
             "N",
             bool(force_all <= 1e-3),
-            "max |λ − λ_d|, t ≥ 0.2 s, nothing left out",
+            f"max |λ − λ_d|, t ≥ {t_from:g} s, nothing left out",
         ),
         Claim(
             "force RMS error (windowed)",
             "—",
-            result.force_rms_error(t_from, RANK_LOSS_WINDOW),
+            force_rms,
             "N",
             None,
             window_note,
