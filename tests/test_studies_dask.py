@@ -228,3 +228,5 @@ def test_the_local_cluster_s_workers_run_without_dask_s_profiler(client):
         return bool(dask.config.get("distributed.worker.profile.enabled"))
 
     assert set(client.run(profiler_enabled).values()) == {False}
+    client.restart()  # as the nanny restarts a worker that died
+    assert set(client.run(profiler_enabled).values()) == {False}

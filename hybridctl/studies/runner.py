@@ -170,9 +170,10 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
     quiet = logging.getLogger("distributed")  # the scheduler and nannies log here, at INFO
     level = quiet.level
     quiet.setLevel(logging.WARNING if level < logging.WARNING else level)
-    try:
+    # while the cluster lives: its nannies read the configuration at each (re)start of a worker
+    with dask.config.set(_WORKER_CONFIG):
         try:
-            with dask.config.set(_WORKER_CONFIG):  # the nannies pass it to their workers
+            try:
                 cluster = LocalCluster(
                     n_workers=count,
                     threads_per_worker=1,
@@ -180,21 +181,21 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
                     dashboard_address=":0",  # any free port (the HTTP routes start regardless)
                     silence_logs=logging.ERROR,
                 )
-        except (RuntimeError, OSError, TimeoutError) as error:
-            raise StudyError(
-                f"the local Dask cluster of {count} workers did not start "
-                f"({type(error).__name__}: {' '.join(str(error).split())}); a script that "
-                "starts one must guard its top level with `if __name__ == '__main__':` "
-                "(its workers are spawned and import it)"
-            ) from None
-        client = Client(cluster)
-        try:
-            yield client
+            except (RuntimeError, OSError, TimeoutError) as error:
+                raise StudyError(
+                    f"the local Dask cluster of {count} workers did not start "
+                    f"({type(error).__name__}: {' '.join(str(error).split())}); a script that "
+                    "starts one must guard its top level with `if __name__ == '__main__':` "
+                    "(its workers are spawned and import it)"
+                ) from None
+            client = Client(cluster)
+            try:
+                yield client
+            finally:
+                client.close()
+                cluster.close()
         finally:
-            client.close()
-            cluster.close()
-    finally:
-        quiet.setLevel(level)
+            quiet.setLevel(level)
 
 
 def run_study(
