@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import signal
 
 import numpy as np
 import pytest
@@ -46,3 +47,18 @@ def ur5_fnn_smc_file(tmp_path_factory):
     path = tmp_path_factory.mktemp("scenarios") / "ur5-plane.toml"
     path.write_text(dumps(spec, "ur5-plane with the paper's law (tests)"))
     return path
+
+
+def with_ctrl_c() -> None:
+    """``preexec_fn`` of a subprocess that a test ends with SIGINT: Ctrl-C handled as at a
+    terminal, even where the suite itself was started with SIGINT ignored (a background job of
+    a shell without job control), which the subprocess would otherwise inherit."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+@pytest.fixture
+def python_sigint_handler():
+    """Python's own SIGINT handler for the test, whatever the suite was started with."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from conftest import with_ctrl_c
 from test_outputs_load import DAMAGES, damaged_copy
 
 from hybridctl import outputs
@@ -111,6 +112,7 @@ def test_ctrl_c_prints_one_line_exits_130_and_leaves_no_process(
         stderr=subprocess.PIPE,
         text=True,
         env=dict(os.environ, BROWSER="true"),  # --view opens no browser
+        preexec_fn=with_ctrl_c,
     )
     parent = psutil.Process(process.pid)
     seen: dict[int, Any] = {}
@@ -173,7 +175,10 @@ def test_an_interrupted_run_ends_its_workers_and_starts_no_server(
 
 
 def test_a_ctrl_c_swallowed_by_compiled_code_still_stops_the_run(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+    python_sigint_handler: None,
 ) -> None:
     scenario = paper_scenario(t_end=0.25)
     result = scenario.run(progress=False)

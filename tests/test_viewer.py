@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from conftest import with_ctrl_c
 
 import robots
 from constraints import ImplicitSurface, SurfaceConstraint
@@ -350,6 +351,7 @@ def test_paper_view_shows_the_run_then_writes_its_replay_and_ends_on_ctrl_c(
         stderr=subprocess.PIPE,
         text=True,
         env=dict(os.environ, BROWSER="true"),  # `true URL`: no browser of the user's opens
+        preexec_fn=with_ctrl_c,
     )
     lines: queue.Queue[str] = queue.Queue()
     assert process.stdout is not None
