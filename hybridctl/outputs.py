@@ -37,6 +37,7 @@ import numpy as np
 
 from constraints.linalg import assign
 from hybridctl import report
+from hybridctl.children import die_with_parent
 from hybridctl.exceptions import OutputError
 from hybridctl.result import SimulationResult
 from hybridctl.scenarios.base import Claim, Scenario
@@ -480,6 +481,7 @@ def _output_worker(
     Ctrl-C is left to the parent, which ends its workers with SIGTERM (SystemExit in the worker,
     or its flag at the next wait should the SystemExit be lost).
     """
+    die_with_parent(parent)  # SIGKILL of the run ends its workers too
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.nice(_WORKER_NICENESS)
     signal.signal(signal.SIGTERM, _end_on_sigterm)

@@ -254,3 +254,30 @@ def test_verbose_shows_the_library_s_debug_lines_and_not_numba_s(tmp_path: Path)
     assert done.returncode == 0, done.stderr[-2000:]
     assert "DEBUG hybridctl." in done.stderr or "DEBUG robots." in done.stderr
     assert "DEBUG numba" not in done.stderr
+
+
+def test_the_output_workers_of_a_run_killed_outright_end_with_it(
+    tmp_path: Path, compiled_kernels: None
+) -> None:
+    # an orphaned worker once wrote a killed run's replay into the next run's folder: the run
+    # is killed once its result is saved, while its workers draw from it
+    psutil = pytest.importorskip("psutil")
+    out = tmp_path / "out"
+    process = subprocess.Popen(
+        _hybridctl("paper", "--t-end", "20", "--out", str(out)),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    parent = psutil.Process(process.pid)
+    deadline = time.monotonic() + 120
+    while not (out / "result.npz").exists() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    workers = parent.children()
+    process.kill()
+    process.wait(timeout=30)
+    assert len(workers) == 2  # the figures' and the replay's
+    _, alive = psutil.wait_procs(workers, timeout=5)
+    for worker in alive:
+        worker.kill()
+    assert alive == []
+    assert not (out / "replay.html").exists()

@@ -11,13 +11,12 @@ time (:func:`robots.compile_cache.serialise_cache_saves`).
 Nothing is forked where it would not help or might not be safe: a function already compiled in
 this process or on disk, a platform other than Linux, a process with other threads (a lock one
 of them holds would stay held in the child), or a numba whose cache is not built as expected.
-The child dies with its parent (``PR_SET_PDEATHSIG``) and never raises: should it fail, the
-parent compiles the function itself, as without it.
+The child dies with its parent (:func:`hybridctl.children.die_with_parent`) and never raises:
+should it fail, the parent compiles the function itself, as without it.
 """
 
 from __future__ import annotations
 
-import ctypes
 import logging
 import os
 import signal
@@ -25,12 +24,11 @@ import sys
 import threading
 from typing import Any
 
+from hybridctl.children import die_with_parent
+
 __all__ = ["compile_in_child", "stop", "wait_for"]
 
 logger = logging.getLogger(__name__)
-
-_PR_SET_PDEATHSIG = 1
-"""prctl(2)'s option: the signal a process gets when its parent ends."""
 
 
 def _in_disk_cache(dispatcher: Any, signature: tuple[Any, ...]) -> bool:
@@ -43,13 +41,6 @@ def _in_disk_cache(dispatcher: Any, signature: tuple[Any, ...]) -> bool:
     except Exception:  # another numba's internals: do as without the child
         logger.debug("cannot read numba's cache index of %s", dispatcher.py_func.__name__)
         return True
-
-
-def _die_with_parent(parent: int) -> None:
-    libc = ctypes.CDLL(None, use_errno=True)
-    libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-    if os.getppid() != parent:  # the parent ended before the request was made
-        os._exit(0)
 
 
 def compile_in_child(jobs: list[tuple[Any, tuple[Any, ...]]]) -> int | None:
@@ -69,7 +60,7 @@ def compile_in_child(jobs: list[tuple[Any, tuple[Any, ...]]]) -> int | None:
     pid = os.fork()
     if pid == 0:
         try:
-            _die_with_parent(parent)
+            die_with_parent(parent)
             signal.signal(signal.SIGINT, signal.SIG_DFL)  # Ctrl-C ends it at once
             for dispatcher, signature in missing:
                 dispatcher.compile(signature)

@@ -1,0 +1,31 @@
+"""Forked child processes that end with their parent.
+
+A child forked for a run (an output worker drawing its figures or replay, a compilation ahead of
+the step) must not outlive the process that forked it: killed outright (SIGKILL), the parent
+cannot end them, and an orphan would go on writing a run that no longer exists.
+:func:`die_with_parent` asks Linux to send the child SIGKILL when its parent ends
+(``PR_SET_PDEATHSIG``, prctl(2)); elsewhere it does nothing, and the children keep watching
+their parent's pid as they do anyway.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import signal
+import sys
+
+__all__ = ["die_with_parent"]
+
+_PR_SET_PDEATHSIG = 1
+"""prctl(2)'s option: the signal a process gets when its parent ends."""
+
+
+def die_with_parent(parent: int) -> None:
+    """In a forked child of ``parent`` (its pid): SIGKILL when the parent ends; and if it has
+    ended already (before the request was made), end now."""
+    if sys.platform == "linux":
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    if os.getppid() != parent:
+        os._exit(0)
