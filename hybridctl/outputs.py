@@ -403,11 +403,18 @@ def _replacing(path: Path) -> Iterator[Path]:
 
 
 # ----------------------------------------------------------------------------- the outputs
-def write_figures(scenario: Scenario, result: SimulationResult, out: Path) -> list[Path]:
+def write_figures(
+    scenario: Scenario, result: SimulationResult, out: Path, share: tuple[int, int] = (0, 1)
+) -> list[Path]:
     """The run's figures (:func:`hybridctl.report.scenario_figures`: the paper's Fig. 2 and 3,
-    or a task-space scenario's tool path and normal push), each via a temporary file."""
+    or a task-space scenario's tool path and normal push), each via a temporary file; with
+    ``share`` = (i, n), only the i-th of n consecutive parts of the list (the share of one of
+    n workers)."""
+    index, count = share
+    figures = report.scenario_figures(scenario, result)
+    part = figures[index * len(figures) // count : (index + 1) * len(figures) // count]
     written = []
-    for figure in report.scenario_figures(scenario, result):
+    for figure in part:
         with _replacing(out / figure.name) as temporary:
             figure.draw(temporary)
         written.append(out / figure.name)
@@ -473,7 +480,7 @@ def _end_on_sigterm(signum: int, frame: Any) -> None:
 
 def _output_worker(
     kind: str, scenario: Scenario, out: Path, go: Any, results: Any, parent: int
-) -> None:
+) -> None:  # kind: "replay", or "figures i/n" (the i-th of n figure workers' share)
     """A forked process started with the simulation: it does its slow imports and draws a
     throw-away figure (or, for the replay, loads its compiled kernels) while the simulation
     runs, then waits for the saved result and draws the figures or the replay from it.
@@ -503,7 +510,8 @@ def _output_worker(
         if kind == "replay":
             paths = [write_replay(result, scenario.constraint, out / "replay.html")]
         else:
-            paths = write_figures(scenario, result, out)
+            index, count = kind.removeprefix("figures ").split("/")
+            paths = write_figures(scenario, result, out, (int(index) - 1, int(count)))
         results.put((kind, [str(path) for path in paths], None))
     except Exception as error:  # reported by the parent, which raises OutputError
         results.put((kind, None, f"{type(error).__name__}: {error}"))
@@ -749,7 +757,8 @@ def _run_into(folder: OutputFolder, run: _Run) -> tuple[SimulationResult, list[C
     assign(np.zeros(1), np.zeros(1))
     context = multiprocessing.get_context("fork")
     go, results = context.Event(), context.Queue()
-    kinds = ["figures", "replay"] if replay else ["figures"]
+    # one worker per core: without a replay the figures are drawn by two, each its share
+    kinds = ["figures 1/1", "replay"] if replay else ["figures 1/2", "figures 2/2"]
     workers = {
         kind: context.Process(
             target=_output_worker,
