@@ -31,10 +31,18 @@ def _cmd_robots(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run_and_report(scenario, args: argparse.Namespace, world: Any) -> int:
+def _locked_run(out: str, build: Callable[[], Any], args: argparse.Namespace, world: Any) -> int:
+    """Hold the output folder, then build the scenario and run it: of two runs into one folder,
+    the one started first keeps it."""
+    from hybridctl.outputs import OutputFolder
+
+    with OutputFolder(out) as folder:
+        return _run_and_report(build(), args, world, folder)
+
+
+def _run_and_report(scenario, args: argparse.Namespace, world: Any, folder: Any) -> int:
     from hybridctl.outputs import (
         check_interrupt,
-        check_output_folder,
         replay_until_interrupted,
         run_scenario,
         summary,
@@ -46,7 +54,7 @@ def _run_and_report(scenario, args: argparse.Namespace, world: Any) -> int:
         if not args.view:
             outcome = run_scenario(
                 scenario,
-                args.out,
+                folder,
                 replay=replay,
                 progress=progress,
                 world=world,
@@ -54,7 +62,6 @@ def _run_and_report(scenario, args: argparse.Namespace, world: Any) -> int:
             )
             print(summary(scenario, outcome))
             return 0
-        check_output_folder(args.out)  # before the viewer starts; run_scenario locks it
         from hybridctl.viewer import LiveViewer
 
         with LiveViewer() as viewer:
@@ -66,7 +73,7 @@ def _run_and_report(scenario, args: argparse.Namespace, world: Any) -> int:
             viewer.open_browser()
             outcome = run_scenario(
                 scenario,
-                args.out,
+                folder,
                 replay=replay,
                 progress=progress,
                 observer=viewer.follow(),
@@ -107,8 +114,12 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     world = _world(args.world, "paper")
     options = {"plant": args.plant, "sensor": args.sensor, "t_end": args.t_end, "dt": args.dt}
     if not args.compare:
-        scenario = paper_scenario(controller=args.controller, world=world, **options)
-        return _run_and_report(scenario, args, world)
+        return _locked_run(
+            args.out,
+            lambda: paper_scenario(controller=args.controller, world=world, **options),
+            args,
+            world,
+        )
     return _compare(
         lambda name: paper_scenario(controller=name, world=world, **options), Path(args.out), world
     )
@@ -209,7 +220,7 @@ def _cmd_worlds(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from hybridctl.scenarios import get_scenario
+    from hybridctl.scenarios import get_scenario, scenario_name
 
     world = _world(args.world, args.scenario)
     options = {
@@ -219,16 +230,20 @@ def _cmd_run(args: argparse.Namespace) -> int:
         "sensor": args.sensor,
         "world": world,
     }
-    scenario = get_scenario(args.scenario, controller=args.controller, **options)
     if args.out is None:
-        args.out = f"runs/{scenario.name}"
+        args.out = f"runs/{scenario_name(args.scenario)}"
     if args.compare:
         return _compare(
             lambda name: get_scenario(args.scenario, controller=name, **options),
             Path(args.out),
             world,
         )
-    return _run_and_report(scenario, args, world)
+    return _locked_run(
+        args.out,
+        lambda: get_scenario(args.scenario, controller=args.controller, **options),
+        args,
+        world,
+    )
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:

@@ -653,7 +653,7 @@ def _interrupt_seen() -> None:
 # ----------------------------------------------------------------------------------- a run
 def run_scenario(
     scenario: Scenario,
-    out: str | Path,
+    out: str | Path | OutputFolder,
     *,
     replay: bool = True,
     progress: bool | None = None,
@@ -673,7 +673,8 @@ def run_scenario(
 
     Args:
         scenario: what to run.
-        out: output folder.
+        out: output folder, or an :class:`OutputFolder` the caller holds already (taken before
+            it built the scenario, so that of two runs into one folder the first keeps it).
         replay: write ``replay.html``.
         progress: progress bar (see :func:`hybridctl.simulate`).
         observer: ``observer(t, q, v, λ)`` after every step, e.g. a live viewer's ``follow()``.
@@ -690,7 +691,8 @@ def run_scenario(
     """
     started = time.perf_counter()
     clock = _Clock(observer)
-    with interrupt_guard(), OutputFolder(out) as folder:
+    held: Any = contextlib.nullcontext(out) if isinstance(out, OutputFolder) else OutputFolder(out)
+    with interrupt_guard(), held as folder:
         try:
             check_interrupt()  # one that was swallowed before the run, under an outer guard
             run = _Run(scenario, replay, progress, clock, world, log_every)

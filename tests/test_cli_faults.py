@@ -281,3 +281,27 @@ def test_the_output_workers_of_a_run_killed_outright_end_with_it(
         worker.kill()
     assert alive == []
     assert not (out / "replay.html").exists()
+
+
+def test_of_two_runs_into_one_folder_the_first_started_keeps_it(
+    tmp_path: Path, compiled_kernels: None
+) -> None:
+    # the first builds its reference (inverse kinematics) longer than the second: a lock taken
+    # after the set-up would go to the second
+    out = str(tmp_path / "out")
+    first = subprocess.Popen(
+        _hybridctl("run", "ur5-plane", "--t-end", "0.3", "--no-replay", "-q", "--out", out),
+        stderr=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        text=True,
+    )
+    time.sleep(0.3)
+    second = subprocess.run(
+        _hybridctl("paper", "--t-end", "0.3", "--no-replay", "-q", "--out", out),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    _, first_errors = first.communicate(timeout=300)
+    assert first.returncode == 0, first_errors
+    assert second.returncode == 2 and "is in use by another run" in second.stderr

@@ -20,6 +20,7 @@ __all__ = [
     "load_spec",
     "paper_claims",
     "paper_scenario",
+    "scenario_name",
 ]
 
 _HERE = Path(__file__).resolve().parent
@@ -69,6 +70,18 @@ SCENARIOS: dict[str, Callable[..., Scenario]] = {
 """Every shipped scenario: name → builder accepting t_end, dt, controller, plant, sensor, world."""
 
 
+def scenario_name(name_or_path: str) -> str:
+    """The name of the scenario :func:`get_scenario` would build, without building it (a
+    file's ``name``, read from the file)."""
+    if name_or_path in SCENARIOS:
+        return name_or_path
+    if name_or_path.endswith(".toml") or Path(name_or_path).is_file():
+        from hybridctl.scenarios.spec import load_spec
+
+        return str(load_spec(name_or_path)["name"])
+    raise _unknown(name_or_path)
+
+
 def get_scenario(name_or_path: str, **overrides: Any) -> Scenario:
     """A shipped scenario by name, or a scenario TOML file by path (options override it)."""
     overrides = {k: v for k, v in overrides.items() if v is not None}
@@ -76,7 +89,11 @@ def get_scenario(name_or_path: str, **overrides: Any) -> Scenario:
         return SCENARIOS[name_or_path](**overrides)
     if name_or_path.endswith(".toml") or Path(name_or_path).is_file():
         return _from_spec(name_or_path, overrides)
-    raise ScenarioError(
-        f"unknown scenario '{name_or_path}'; shipped: {', '.join(SCENARIOS)} "
+    raise _unknown(name_or_path)
+
+
+def _unknown(name: str) -> ScenarioError:
+    return ScenarioError(
+        f"unknown scenario '{name}'; shipped: {', '.join(SCENARIOS)} "
         "(or give the path of a scenario .toml file)"
     )
