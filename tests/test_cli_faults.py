@@ -19,7 +19,7 @@ from typing import Any
 
 import pytest
 from conftest import with_ctrl_c
-from test_outputs_load import DAMAGES, damaged_copy
+from test_outputs_load import DAMAGES, REPLAY_DAMAGES, damaged_copy
 
 from hybridctl import outputs
 from hybridctl.outputs import run_scenario
@@ -67,7 +67,7 @@ def saved_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return directory
 
 
-@pytest.mark.parametrize("case", [*DAMAGES, "log of NaN"])
+@pytest.mark.parametrize("case", [*DAMAGES, "log of NaN", *REPLAY_DAMAGES])
 def test_replay_of_a_damaged_run_prints_one_line_and_exits_2(
     saved_run: Path, tmp_path: Path, case: str
 ) -> None:

@@ -6,6 +6,7 @@ same folders.
 
 from __future__ import annotations
 
+import json
 import re
 import shutil
 from collections.abc import Callable
@@ -100,9 +101,45 @@ def saved_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return directory
 
 
+def _incomplete(run: Path) -> Path:
+    (run / "INCOMPLETE").write_text("a run stopped while writing its outputs\n")
+    return run
+
+
+def _edited_metadata(edit: Callable[[dict], None]) -> Callable[[Path], Path]:
+    def damage(run: Path) -> Path:
+        metadata = json.loads((run / "metadata.json").read_text())
+        edit(metadata)
+        (run / "metadata.json").write_text(json.dumps(metadata))
+        return run
+
+    return damage
+
+
+def _second_surface(metadata: dict) -> None:
+    surfaces = metadata["constraint"]["surfaces"]
+    surfaces.append({"kind": "plane", "point": [0.0, 0.0, 0.0], "normal": [0.0, 1.0, 0.0]})
+
+
+REPLAY_DAMAGES: dict[str, tuple[Callable[[Path], Path], str, str]] = {
+    "INCOMPLETE marker": (_incomplete, "", "holds an INCOMPLETE marker"),
+    "metadata with another constraint": (
+        _edited_metadata(_second_surface),
+        "metadata.json",
+        "does not describe the run's robot and constraint",
+    ),
+    "metadata with a negative dt": (
+        _edited_metadata(lambda metadata: metadata.update(dt=-1.0)),
+        "metadata.json",
+        "dt = -1.0 is not a positive number",
+    ),
+}
+"""Damages that SimulationResult.load leaves to the replay, which refuses them."""
+
+
 def damaged_copy(saved_run: Path, tmp_path: Path, case: str) -> tuple[Path, str]:
     """A copy of the saved run with one damage, and the pattern of the message expected."""
-    damage, name, says = NAN if case == "log of NaN" else DAMAGES[case]
+    damage, name, says = NAN if case == "log of NaN" else REPLAY_DAMAGES.get(case) or DAMAGES[case]
     run = damage(Path(shutil.copytree(saved_run, tmp_path / "run")))
     named = run / name if name else run
     return run, re.escape(str(named)) + ".*" + re.escape(says)
@@ -169,3 +206,17 @@ def test_replay_writes_a_named_file_in_an_existing_folder(saved_run: Path, tmp_p
 
     assert main(["replay", str(saved_run), "--output", str(tmp_path / "mine.html")]) == 0
     assert (tmp_path / "mine.html").stat().st_size > 10_000
+
+
+def test_the_replay_refuses_a_log_and_metadata_of_two_different_arms(saved_run: Path) -> None:
+    from conftest import load_arm
+
+    from constraints import Plane, SurfaceConstraint
+    from hybridctl.viewer.replay import _metadata_mismatch
+
+    result = SimulationResult.load(saved_run)  # the paper's 2-joint arm
+    ur5 = SurfaceConstraint(load_arm("ur5"), Plane(point=[0.4, 0.1, 0.3], normal=[0, 0, 1]))
+    assert _metadata_mismatch(result, ur5) == (
+        "the log's configuration has 2 columns, and robot 'ur5' has nq = 6"
+    )
+    assert _metadata_mismatch(result, result.rebuild_constraint()) is None

@@ -293,16 +293,50 @@ def replay_directory(directory: str | Path, output: str | Path | None = None) ->
         InvalidSurface: the run's constraint is a user implicit surface, which cannot be rebuilt
             from metadata (call :func:`write_replay` with the constraint instead).
     """
+    from hybridctl.outputs import INCOMPLETE_MARKER
+
     directory = Path(directory)
+    if (directory / INCOMPLETE_MARKER).exists():
+        raise OutputError(
+            f"{directory} holds an {INCOMPLETE_MARKER} marker: the run that wrote it stopped "
+            "while writing its outputs, which may be of two runs; run it again"
+        )
     result = SimulationResult.load(directory)
     reason = _not_replayable(result)
     if reason is not None:
         raise OutputError(f"{directory / 'result.npz'} cannot be replayed: {reason}")
     try:
         constraint = result.rebuild_constraint()
-    except (KeyError, TypeError) as error:  # a key missing, or a section of the wrong type
+    except (KeyError, TypeError, ValueError) as error:  # a key missing, or a wrong value
         raise OutputError(
             f"{directory / 'metadata.json'} does not describe the run's robot and constraint "
             f"({type(error).__name__}: {error}); it was not written by a simulation"
         ) from None
+    mismatch = _metadata_mismatch(result, constraint)
+    if mismatch is not None:
+        raise OutputError(
+            f"{directory / 'metadata.json'} does not describe the log in result.npz: {mismatch}"
+        )
     return write_replay(result, constraint, directory / "replay.html" if output is None else output)
+
+
+def _metadata_mismatch(result: SimulationResult, constraint: Constraint) -> str | None:
+    """Where the metadata's robot, constraint and dt disagree with the logged arrays, or None."""
+    robot = constraint.robot
+    checks = (
+        ("configuration", result.q.shape[1], robot.nq, f"robot {robot.name!r} has nq"),
+        ("velocity", result.v.shape[1], robot.nv, f"robot {robot.name!r} has nv"),
+        ("constraint force", result.lam.shape[1], constraint.m, "its constraint has m"),
+    )
+    for what, logged, described, owner in checks:
+        if logged != described:
+            return f"the log's {what} has {logged} columns, and {owner} = {described}"
+    try:
+        dt = result.dt
+    except (KeyError, TypeError, ValueError):
+        return "it has no time step dt"
+    if not (np.isfinite(dt) and dt > 0):
+        return f"its time step dt = {dt!r} is not a positive number of seconds"
+    if len(result.t) > 1 and not np.isclose(result.t[1] - result.t[0], dt, rtol=1e-9, atol=0.0):
+        return f"its dt = {dt:g} s, and the log's first step is {result.t[1] - result.t[0]:g} s"
+    return None
