@@ -15,7 +15,7 @@ import os
 import signal
 import sys
 
-__all__ = ["die_with_parent"]
+__all__ = ["die_with_parent", "end_child"]
 
 _PR_SET_PDEATHSIG = 1
 """prctl(2)'s option: the signal a process gets when its parent ends."""
@@ -29,3 +29,15 @@ def die_with_parent(parent: int) -> None:
         libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
     if os.getppid() != parent:
         os._exit(0)
+
+
+def end_child(pid: int | None) -> None:
+    """End a forked child (SIGKILL) and collect it; nothing for None or a child already
+    collected."""
+    if pid is None:
+        return
+    try:
+        os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+    except (ProcessLookupError, ChildProcessError):
+        pass

@@ -13,12 +13,17 @@ from __future__ import annotations
 
 import json
 import logging
+import os
+import signal
+import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any, NamedTuple
 
+from hybridctl.children import die_with_parent, end_child
 from hybridctl.exceptions import SimulationDiverged
 from hybridctl.result import SimulationResult
 from hybridctl.scenarios.base import Scenario
@@ -65,6 +70,28 @@ def _warm_up(scenario: Scenario, world: World | None) -> None:
         logger.debug("the warm-up of %s stopped; its run will say why", scenario.name)
 
 
+def _warm_up_in_a_child(
+    build: Callable[[str], Scenario], controllers: Sequence[str], world: World | None
+) -> int | None:
+    """Fork a process that warms ``controllers`` up (compiling their laws into the cache) while
+    this one warms up the others; its pid, or None where nothing was forked (off Linux, or a
+    process with other threads, as :func:`hybridctl.simulation.compile_ahead.compile_in_child`)."""
+    if not controllers or sys.platform != "linux" or threading.active_count() > 1:
+        return None
+    parent = os.getpid()
+    pid = os.fork()
+    if pid == 0:
+        try:
+            die_with_parent(parent)
+            signal.signal(signal.SIGINT, signal.SIG_DFL)
+            logging.disable(logging.CRITICAL)  # the parent's runs say what goes wrong
+            for name in controllers:
+                _warm_up(build(name), world)
+        finally:
+            os._exit(0)
+    return pid
+
+
 def compare(
     build: Callable[[str], Scenario],
     controllers: Sequence[str],
@@ -78,33 +105,50 @@ def compare(
     ``announce`` receives one line as each controller starts (its warm-up, which compiles a law
     met for the first time, is timed apart from the measured run) and one as it ends."""
     say = announce or (lambda line: None)
+    # the second half's laws compile in a forked process while this one runs the first half
+    helper = _warm_up_in_a_child(build, controllers[(len(controllers) + 1) // 2 :], world)
     rows = []
-    for index, name in enumerate(controllers, 1):
-        label = f"[{index}/{len(controllers)}] {name}"
-        scenario = build(name)
-        say(f"{label}: preparing (a law met for the first time is compiled now)")
-        started = time.perf_counter()
-        _warm_up(scenario, world)
-        prepared = time.perf_counter() - started
-        started = time.perf_counter()
-        try:
-            result = scenario.run(progress=False, world=world)
-        except SimulationDiverged as error:
-            say(f"{label}: the run stopped: {error}")
-            rows.append(ComparisonRow(name, {}, str(error), None))
-            continue
-        wall = time.perf_counter() - started
-        say(
-            f"{label}: {result.t[-1]:g} s simulated in {wall:.1f} s "
-            f"(after {prepared:.1f} s of preparation)"
-        )
-        metrics = comparison_metrics(scenario, result, t_from)
-        values = {key: float(metrics[key]) for key in COLUMNS if key in METRICS}
-        for key in ("tool_error_max", "tool_error_rms"):
-            values[key] *= 1e3
-        values["step_us"] = wall / len(result) * 1e6
-        rows.append(ComparisonRow(name, values, None, result))
+    try:
+        for index, name in enumerate(controllers, 1):
+            rows.append(_compare_one(build, name, index, len(controllers), t_from, world, say))
+    finally:
+        end_child(helper)
     return rows
+
+
+def _compare_one(
+    build: Callable[[str], Scenario],
+    name: str,
+    index: int,
+    count: int,
+    t_from: float,
+    world: World | None,
+    say: Callable[[str], None],
+) -> ComparisonRow:
+    """One controller's row of :func:`compare` (its warm-up timed apart from its run)."""
+    label = f"[{index}/{count}] {name}"
+    scenario = build(name)
+    say(f"{label}: preparing (a law met for the first time is compiled now)")
+    started = time.perf_counter()
+    _warm_up(scenario, world)
+    prepared = time.perf_counter() - started
+    started = time.perf_counter()
+    try:
+        result = scenario.run(progress=False, world=world)
+    except SimulationDiverged as error:
+        say(f"{label}: the run stopped: {error}")
+        return ComparisonRow(name, {}, str(error), None)
+    wall = time.perf_counter() - started
+    say(
+        f"{label}: {result.t[-1]:g} s simulated in {wall:.1f} s "
+        f"(after {prepared:.1f} s of preparation)"
+    )
+    metrics = comparison_metrics(scenario, result, t_from)
+    values = {key: float(metrics[key]) for key in COLUMNS if key in METRICS}
+    for key in ("tool_error_max", "tool_error_rms"):
+        values[key] *= 1e3
+    values["step_us"] = wall / len(result) * 1e6
+    return ComparisonRow(name, values, None, result)
 
 
 def table(rows: Sequence[ComparisonRow]) -> str:

@@ -24,9 +24,9 @@ import sys
 import threading
 from typing import Any
 
-from hybridctl.children import die_with_parent
+from hybridctl.children import die_with_parent, end_child
 
-__all__ = ["compile_in_child", "stop", "wait_for"]
+__all__ = ["compile_in_child", "wait_for"]
 
 logger = logging.getLogger(__name__)
 
@@ -81,16 +81,5 @@ def wait_for(pid: int | None) -> None:
     except ChildProcessError:  # already collected
         pass
     except BaseException:
-        stop(pid)
+        end_child(pid)
         raise
-
-
-def stop(pid: int | None) -> None:
-    """End the process :func:`compile_in_child` forked, and collect it (nothing for None)."""
-    if pid is None:
-        return
-    try:
-        os.kill(pid, signal.SIGKILL)
-        os.waitpid(pid, 0)
-    except (ProcessLookupError, ChildProcessError):  # already ended and collected
-        pass

@@ -24,6 +24,7 @@ from typing import Any, ClassVar
 import numba
 import numpy as np
 
+from hybridctl.children import end_child
 from hybridctl.controllers.base import Command, ControllerInput
 from hybridctl.exceptions import SimulationDiverged
 from hybridctl.integrators import INTEGRATORS
@@ -33,7 +34,7 @@ from hybridctl.plant.encoders import fresh_memory as _fresh_memory
 from hybridctl.plant.encoders import read_encoders
 from hybridctl.references import ReferenceTable
 from hybridctl.simulation import compiled_step
-from hybridctl.simulation.compile_ahead import compile_in_child, stop, wait_for
+from hybridctl.simulation.compile_ahead import compile_in_child, wait_for
 from hybridctl.simulation.divergence import is_runaway
 from hybridctl.simulation.log import SimulationLog, StepRecord
 
@@ -425,7 +426,7 @@ class CompiledStepper(Stepper):
         try:
             self._respond.resolve(self._run, self._plant_form, 0, False)
         except BaseException:
-            stop(ahead)
+            end_child(ahead)
             raise
 
     @property
