@@ -26,7 +26,7 @@ from typing import Any
 
 from hybridctl.children import die_with_parent, end_child
 
-__all__ = ["compile_in_child", "wait_for"]
+__all__ = ["compile_in_child", "compiled", "wait_for"]
 
 logger = logging.getLogger(__name__)
 
@@ -43,17 +43,20 @@ def _in_disk_cache(dispatcher: Any, signature: tuple[Any, ...]) -> bool:
         return True
 
 
+def compiled(dispatcher: Any, signature: tuple[Any, ...]) -> bool:
+    """Whether ``dispatcher`` is compiled for ``signature`` in this process or on disk (True
+    where that cannot be told)."""
+    return signature in dispatcher.overloads or _in_disk_cache(dispatcher, signature)
+
+
 def compile_in_child(jobs: list[tuple[Any, tuple[Any, ...]]]) -> int | None:
     """Fork a process that compiles each (dispatcher, signature of numba types) of ``jobs``
     into the disk cache, in turn; its pid, or None where nothing was forked (the module
     docstring)."""
     if sys.platform != "linux" or threading.active_count() > 1:
         return None
-    missing = [
-        (dispatcher, signature)
-        for dispatcher, signature in jobs
-        if signature not in dispatcher.overloads and not _in_disk_cache(dispatcher, signature)
-    ]
+    missing = [(dispatcher, signature) for dispatcher, signature in jobs if not compiled(
+        dispatcher, signature)]  # fmt: skip
     if not missing:
         return None
     parent = os.getpid()

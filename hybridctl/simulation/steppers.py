@@ -34,7 +34,7 @@ from hybridctl.plant.encoders import fresh_memory as _fresh_memory
 from hybridctl.plant.encoders import read_encoders
 from hybridctl.references import ReferenceTable
 from hybridctl.simulation import compiled_step
-from hybridctl.simulation.compile_ahead import compile_in_child, wait_for
+from hybridctl.simulation.compile_ahead import compile_in_child, compiled, wait_for
 from hybridctl.simulation.divergence import is_runaway
 from hybridctl.simulation.log import SimulationLog, StepRecord
 
@@ -418,13 +418,27 @@ class CompiledStepper(Stepper):
         self._impact_after_projection: Any = _DirectCall(
             self, "_impact_after_projection", direct.impact_after_projection, "contact"
         )
-        # a first run: the law's part compiles in a forked process while this one compiles
-        # the plant's and the constraint's (hybridctl/simulation/compile_ahead.py)
-        # (the first step always calls command, so it always waits for the process)
-        ahead = compile_in_child([self._command.job(self._run, self._controller_form, 0)])
-        self._command.after(ahead)
+        self._compile_ahead()
+
+    def _compile_ahead(self) -> None:
+        """A first run: the law's part (or, where it is cached, the plant's) compiles in a
+        forked process while this one compiles the others, before the first step, which calls
+        them all (hybridctl/simulation/compile_ahead.py)."""
+        run = self._run
+        command, respond = (
+            self._command.job(run, self._controller_form, 0),
+            self._respond.job(run, self._plant_form, 0, False),
+        )
+        forked = self._respond if compiled(*command) else self._command
+        ahead = compile_in_child([respond if forked is self._respond else command])
+        forked.after(ahead)
         try:
-            self._respond.resolve(self._run, self._plant_form, 0, False)
+            if forked is not self._respond:
+                self._respond.resolve(run, self._plant_form, 0, False)
+            self._settle.resolve(run, 0, False)
+            if not self._shared:
+                self._measure_joints.resolve(run)
+                self._settle_controller_model.resolve(run)
         except BaseException:
             end_child(ahead)
             raise
