@@ -11,11 +11,14 @@ their parent's pid as they do anyway.
 from __future__ import annotations
 
 import ctypes
+import logging
 import os
 import signal
 import sys
+import threading
+from collections.abc import Callable
 
-__all__ = ["die_with_parent", "end_child"]
+__all__ = ["die_with_parent", "end_child", "fork_helper"]
 
 _PR_SET_PDEATHSIG = 1
 """prctl(2)'s option: the signal a process gets when its parent ends."""
@@ -41,3 +44,24 @@ def end_child(pid: int | None) -> None:
         os.waitpid(pid, 0)
     except (ProcessLookupError, ChildProcessError):
         pass
+
+
+def fork_helper(work: Callable[[], None]) -> int | None:
+    """Fork a child that does ``work`` (compiling kernels into the disk cache, say) and ends:
+    it dies with its parent, Ctrl-C ends it at once, its log is silent (the parent's own work
+    says what goes wrong) and it never raises. Returns its pid, or None where nothing was
+    forked: off Linux, or in a process with other threads (a lock one of them holds would stay
+    held in the child)."""
+    if sys.platform != "linux" or threading.active_count() > 1:
+        return None
+    parent = os.getpid()
+    pid = os.fork()
+    if pid == 0:
+        try:
+            die_with_parent(parent)
+            signal.signal(signal.SIGINT, signal.SIG_DFL)
+            logging.disable(logging.CRITICAL)
+            work()
+        finally:
+            os._exit(0)
+    return pid

@@ -13,17 +13,13 @@ from __future__ import annotations
 
 import json
 import logging
-import os
-import signal
-import sys
-import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from hybridctl.children import die_with_parent, end_child
+from hybridctl.children import end_child, fork_helper
 from hybridctl.exceptions import SimulationDiverged
 from hybridctl.result import SimulationResult
 from hybridctl.scenarios.base import Scenario
@@ -74,22 +70,15 @@ def _warm_up_in_a_child(
     build: Callable[[str], Scenario], controllers: Sequence[str], world: World | None
 ) -> int | None:
     """Fork a process that warms ``controllers`` up (compiling their laws into the cache) while
-    this one warms up the others; its pid, or None where nothing was forked (off Linux, or a
-    process with other threads, as :func:`hybridctl.simulation.compile_ahead.compile_in_child`)."""
-    if not controllers or sys.platform != "linux" or threading.active_count() > 1:
+    this one warms up the others (:func:`hybridctl.children.fork_helper`); its pid, or None."""
+    if not controllers:
         return None
-    parent = os.getpid()
-    pid = os.fork()
-    if pid == 0:
-        try:
-            die_with_parent(parent)
-            signal.signal(signal.SIGINT, signal.SIG_DFL)
-            logging.disable(logging.CRITICAL)  # the parent's runs say what goes wrong
-            for name in controllers:
-                _warm_up(build(name), world)
-        finally:
-            os._exit(0)
-    return pid
+
+    def warm_them_up() -> None:
+        for name in controllers:
+            _warm_up(build(name), world)
+
+    return fork_helper(warm_them_up)
 
 
 def compare(

@@ -29,19 +29,23 @@ print(pid is not None, again, twice_in_memory, triple(4), sum(triple.stats.cache
 """
 
 
-def test_the_forked_process_fills_the_cache_and_the_parent_loads_from_it(tmp_path: Path) -> None:
-    (tmp_path / "probe_module.py").write_text(
-        "from numba import njit\n\n@njit(cache=True)\ndef triple(x):\n    return 3 * x\n"
-    )
-    done = subprocess.run(
-        [sys.executable, "-c", SCRIPT, str(tmp_path)],
-        env=dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache")),
+def _run(script: str, folder: Path) -> str:
+    """The output of ``script`` run with ``folder`` (its probe module) and its own cache."""
+    return subprocess.run(
+        [sys.executable, "-c", script, str(folder)],
+        env=dict(os.environ, NUMBA_CACHE_DIR=str(folder / "cache")),
         capture_output=True,
         text=True,
         timeout=300,
         check=True,
+    ).stdout
+
+
+def test_the_forked_process_fills_the_cache_and_the_parent_loads_from_it(tmp_path: Path) -> None:
+    (tmp_path / "probe_module.py").write_text(
+        "from numba import njit\n\n@njit(cache=True)\ndef triple(x):\n    return 3 * x\n"
     )
-    forked, again, in_memory, value, hits, misses = done.stdout.split()
+    forked, again, in_memory, value, hits, misses = _run(SCRIPT, tmp_path).split()
     assert forked == "True" and again == "None" and in_memory == "None"
     assert (value, hits, misses) == ("12", "1", "0")  # loaded from the child's compilation
 
@@ -64,15 +68,7 @@ def test_the_forked_process_dies_with_its_parent(tmp_path: Path) -> None:
     (tmp_path / "probe_module.py").write_text(
         f"from numba import njit\n\n@njit(cache=True)\ndef slow(x):\n{body}\n    return x\n"
     )
-    done = subprocess.run(
-        [sys.executable, "-c", ORPHAN, str(tmp_path)],
-        env=dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache")),
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=True,
-    )
-    child = int(done.stdout.split()[0])
+    child = int(_run(ORPHAN, tmp_path).split()[0])
     try:
         psutil.Process(child).wait(timeout=10)
     except psutil.NoSuchProcess:

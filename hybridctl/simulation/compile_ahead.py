@@ -19,12 +19,9 @@ from __future__ import annotations
 
 import logging
 import os
-import signal
-import sys
-import threading
 from typing import Any
 
-from hybridctl.children import die_with_parent, end_child
+from hybridctl.children import end_child, fork_helper
 
 __all__ = ["compile_in_child", "compiled", "wait_for"]
 
@@ -51,26 +48,21 @@ def compiled(dispatcher: Any, signature: tuple[Any, ...]) -> bool:
 
 def compile_in_child(jobs: list[tuple[Any, tuple[Any, ...]]]) -> int | None:
     """Fork a process that compiles each (dispatcher, signature of numba types) of ``jobs``
-    into the disk cache, in turn; its pid, or None where nothing was forked (the module
-    docstring)."""
-    if sys.platform != "linux" or threading.active_count() > 1:
-        return None
+    not compiled yet into the disk cache, in turn (:func:`hybridctl.children.fork_helper`);
+    its pid, or None where nothing was forked (the module docstring)."""
     missing = [(dispatcher, signature) for dispatcher, signature in jobs if not compiled(
         dispatcher, signature)]  # fmt: skip
     if not missing:
         return None
-    parent = os.getpid()
-    pid = os.fork()
-    if pid == 0:
-        try:
-            die_with_parent(parent)
-            signal.signal(signal.SIGINT, signal.SIG_DFL)  # Ctrl-C ends it at once
-            for dispatcher, signature in missing:
-                dispatcher.compile(signature)
-        finally:
-            os._exit(0)
-    names = ", ".join(dispatcher.py_func.__name__ for dispatcher, _ in missing)
-    logger.debug("compiling %s in process %d", names, pid)
+
+    def compile_them() -> None:
+        for dispatcher, signature in missing:
+            dispatcher.compile(signature)
+
+    pid = fork_helper(compile_them)
+    if pid is not None:
+        names = ", ".join(dispatcher.py_func.__name__ for dispatcher, _ in missing)
+        logger.debug("compiling %s in process %d", names, pid)
     return pid
 
 
