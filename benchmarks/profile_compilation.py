@@ -1,11 +1,15 @@
 """What numba compiles for a first run, and how long each function takes.
 
-Run: ``python benchmarks/profile_compilation.py [scenario] [--top N] [--stepper object]`` (a
-minute or so). With an empty numba cache (a temporary ``NUMBA_CACHE_DIR``, set before numba is
-imported) it runs the scenario (``paper`` by default) for 0.01 s on the chosen stepper (``auto``:
-the compiled one) and times every ``Dispatcher.compile``: it prints the whole time, the number
-of compilations (of numba's own overloads too), and the functions that took longest, each with
-its own time (its callees' compilations taken out) and its total [s].
+Run: ``python benchmarks/profile_compilation.py [scenario] [--top N] [--stepper object]
+[--then CONTROLLER …]`` (a minute or so). With an empty numba cache (a temporary
+``NUMBA_CACHE_DIR``, set before numba is imported) it runs the scenario (``paper`` by default)
+for 0.01 s on the chosen stepper (``auto``: the compiled one) and times every
+``Dispatcher.compile``, all in this process (serially, without the first run's compilation on
+both cores): it prints the whole time, the number of compilations (of numba's own overloads
+too), and the functions that took longest, each with its own time (its callees' compilations
+taken out) and its total [s]. ``--then`` runs the same case with another controller after it
+and profiles that run on its own: what a new law costs once the rest is compiled (e.g.
+``ur5-plane --then computed-torque --then hybrid-rc``).
 """
 
 from __future__ import annotations
@@ -14,8 +18,34 @@ import argparse
 import logging
 import os
 import tempfile
+import threading
 import time
 from collections import defaultdict
+
+
+def _run(scenario_name: str, controller: str | None, stepper: str) -> None:
+    from hybridctl import Hardware, SimulationOptions, simulate
+    from hybridctl.scenarios import get_scenario
+
+    scenario = get_scenario(scenario_name, t_end=0.01, controller=controller)
+    simulate(
+        scenario.plant,
+        scenario.controller,
+        scenario.q0,
+        scenario.v0,
+        t_end=scenario.t_end,
+        dt=scenario.dt,
+        hardware=Hardware(sensor=scenario.sensor),
+        progress=False,
+        options=SimulationOptions(integrator=scenario.integrator, stepper=stepper),
+    )
+
+
+def _report(title: str, seconds: float, calls: int, totals: dict, top: int) -> None:
+    print(f"{title}: {seconds:.1f} s, {calls} compilations of {len(totals)} functions")
+    print(f"{'own [s]':>8} {'total [s]':>9}  function")
+    for name, (own, total) in sorted(totals.items(), key=lambda item: -item[1][0])[:top]:
+        print(f"{own:8.2f} {total:9.2f}  {name}")
 
 
 def main() -> None:
@@ -23,13 +53,22 @@ def main() -> None:
     parser.add_argument("scenario", nargs="?", default="paper")
     parser.add_argument("--top", type=int, default=20)
     parser.add_argument("--stepper", choices=["auto", "object"], default="auto")
+    parser.add_argument(
+        "--then",
+        metavar="CONTROLLER",
+        action="append",
+        default=[],
+        help="after the first run, the same case with this controller, profiled on its own "
+        "(what a new law compiles once the rest is compiled); may be repeated",
+    )
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as cache:
         os.environ["NUMBA_CACHE_DIR"] = cache
+        # a second thread keeps every compilation in this process, where it is timed: the
+        # compilation ahead forks nothing where other threads run (simulation/compile_ahead.py)
+        keep_in_process = threading.Event()
+        threading.Thread(target=keep_in_process.wait, daemon=True).start()
         from numba.core import dispatcher
-
-        from hybridctl import Hardware, SimulationOptions, simulate
-        from hybridctl.scenarios import get_scenario
 
         compile_one = dispatcher.Dispatcher.compile
         totals: dict[str, list[float]] = defaultdict(lambda: [0.0, 0.0])
@@ -53,24 +92,13 @@ def main() -> None:
 
         dispatcher.Dispatcher.compile = timed
         logging.disable(logging.WARNING)
-        start = time.perf_counter()
-        scenario = get_scenario(args.scenario, t_end=0.01)
-        simulate(
-            scenario.plant,
-            scenario.controller,
-            scenario.q0,
-            scenario.v0,
-            t_end=scenario.t_end,
-            dt=scenario.dt,
-            hardware=Hardware(sensor=scenario.sensor),
-            progress=False,
-            options=SimulationOptions(integrator=scenario.integrator, stepper=args.stepper),
-        )
-        whole = time.perf_counter() - start
-    print(f"{args.scenario}: {whole:.1f} s, {calls[0]} compilations of {len(totals)} functions")
-    print(f"{'own [s]':>8} {'total [s]':>9}  function")
-    for name, (own, total) in sorted(totals.items(), key=lambda item: -item[1][0])[: args.top]:
-        print(f"{own:8.2f} {total:9.2f}  {name}")
+        for controller in [None, *args.then]:
+            totals.clear()
+            calls[0] = 0
+            start = time.perf_counter()
+            _run(args.scenario, controller, args.stepper)
+            title = args.scenario if controller is None else f"then {controller}"
+            _report(title, time.perf_counter() - start, calls[0], totals, args.top)
 
 
 if __name__ == "__main__":
