@@ -160,6 +160,11 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         if args.controllers is None
         else [name.strip() for name in args.controllers.split(",") if name.strip()]
     )
+    if not controllers:
+        raise InvalidParameterError(
+            f"--controllers names no controller ({args.controllers!r}); give a comma-separated "
+            f"list of: {', '.join(registry.CONTROLLERS)}"
+        )
     unknown = [name for name in controllers if name not in registry.CONTROLLERS]
     if unknown:
         raise InvalidParameterError(

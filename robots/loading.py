@@ -296,6 +296,16 @@ def load(
         URDFNotFound, MalformedURDF, RobotModelNotFound, FrameNotFound, JointNotFound,
         UnsupportedJoint, InvalidRobotParameter.
     """
+    if not isinstance(spec, str | os.PathLike):
+        raise InvalidRobotParameter(
+            f"the robot must be a model name or the path of a URDF file; got {spec!r} "
+            f"({type(spec).__name__}); e.g. robots.load(\"ur5\") or robots.load(\"arm.urdf\")"
+        )
+    if ee_frame is not None and not isinstance(ee_frame, str):
+        raise InvalidRobotParameter(
+            f"ee_frame must be a frame name (a string) or None for the model's tool frame; got "
+            f"{ee_frame!r} ({type(ee_frame).__name__})"
+        )
     entry = _resolve(resolve_model(spec, base_dir))
     gravity_vector = None if gravity is None else _gravity(gravity)
     if isinstance(locked_joints, str):

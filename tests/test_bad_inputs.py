@@ -10,6 +10,7 @@ import math
 import numpy as np
 import pytest
 
+import robots
 from hybridctl import (
     Hardware,
     InvalidParameterError,
@@ -316,3 +317,23 @@ def test_the_divergence_message_names_the_norm_the_check_uses():
     assert "‖v⁺‖₂ = 1.414e+300 rad/s" in message(huge, np.ones(1))
     assert "a non-finite constraint force λ" in message(np.ones(2), np.array([np.nan]))
     assert "‖λ‖₂ = 2.000e+10 N ≥ the force limit 1e+10 N" in message(np.ones(2), np.array([2e10]))
+
+
+@pytest.mark.parametrize(
+    ("arguments", "message"),
+    [
+        ({"spec": None}, r"^the robot must be a model name or the path of a URDF file; got None"),
+        ({"spec": 3}, r"^the robot must be a model name .*; got 3 \(int\)"),
+        ({"spec": "ur5", "ee_frame": 3}, r"^ee_frame must be a frame name \(a string\).*got 3"),
+    ],
+)
+def test_a_robot_is_named_by_a_string(arguments, message):
+    with pytest.raises(robots.InvalidRobotParameter, match=message):
+        robots.load(**arguments)
+
+
+def test_compare_refuses_a_list_that_names_no_controller(tmp_path, capsys):
+    from hybridctl.cli import main
+
+    assert main(["compare", "paper", "--controllers", ",", "--out", str(tmp_path)]) == 2
+    assert "--controllers names no controller (',')" in capsys.readouterr().err
