@@ -30,7 +30,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from constraints.exceptions import BranchAmbiguous, TooManyConstraints
+from constraints.exceptions import BranchAmbiguous, InvalidConstraint, TooManyConstraints
 from constraints.kernels import (
     TANGENT_AMBIGUOUS,
     TANGENT_ENTERED_RANK_LOSS,
@@ -152,12 +152,16 @@ class TangentBasis:
             self.choose_partition(J)
 
     def _check_hint(self, hint: np.ndarray) -> np.ndarray:
-        array = np.asarray(hint, dtype=float).reshape(self.nv, -1)
-        if array.shape != (self.nv, self.k) or not np.isfinite(array).all():
-            raise ValueError(
-                f"branch_hint must be {self.k} finite tangent direction(s) of length {self.nv}; "
-                f"got shape {np.shape(hint)}"
-            )
+        wanted = f"branch_hint must be {self.k} finite tangent direction(s) of length {self.nv}"
+        try:
+            array = np.asarray(hint, dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidConstraint(f"{wanted}; got {hint!r}") from None
+        if array.size != self.nv * self.k:
+            raise InvalidConstraint(f"{wanted}; got shape {array.shape}")
+        array = array.reshape(self.nv, self.k)
+        if not np.isfinite(array).all():
+            raise InvalidConstraint(f"{wanted}; got non-finite entries")
         return array
 
     # ------------------------------------------------------------------------------------ basis

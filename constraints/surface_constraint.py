@@ -189,10 +189,12 @@ class SurfaceConstraint(Constraint):
         return np.einsum("kmi,kin->kmn", gradients, Jx)
 
     def jacobian_dot_times_v(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return self._compute_terms(q, v).Jdot_v
+        robot = self.robot
+        return self._compute_terms(robot.check_configuration(q), robot.check_velocity(v)).Jdot_v
 
     def jacobian_time_derivative(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         robot = self.robot
+        q, v = robot.check_configuration(q), robot.check_velocity(v)
         x = self.point(q)
         Jx = robot.frame_jacobian(q, self.frame, self.offset)
         Jx_dot = robot.frame_jacobian_time_variation(q, v, self.frame, self.offset)

@@ -299,7 +299,7 @@ def load(
     if not isinstance(spec, str | os.PathLike):
         raise InvalidRobotParameter(
             f"the robot must be a model name or the path of a URDF file; got {spec!r} "
-            f"({type(spec).__name__}); e.g. robots.load(\"ur5\") or robots.load(\"arm.urdf\")"
+            f'({type(spec).__name__}); e.g. robots.load("ur5") or robots.load("arm.urdf")'
         )
     if ee_frame is not None and not isinstance(ee_frame, str):
         raise InvalidRobotParameter(

@@ -508,7 +508,12 @@ class Robot:
 
     @staticmethod
     def _check(x: np.ndarray, n: int, what: str) -> np.ndarray:
-        array = np.asarray(x, dtype=float)
+        try:
+            array = np.asarray(x, dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidStateError(
+                f"{what} must be {n} numbers; got {x!r} ({type(x).__name__})"
+            ) from None
         if array.shape != (n,):
             raise InvalidStateError(f"{what} must have shape ({n},); got shape {array.shape}")
         if not np.isfinite(array).all():

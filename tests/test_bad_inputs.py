@@ -337,3 +337,32 @@ def test_compare_refuses_a_list_that_names_no_controller(tmp_path, capsys):
 
     assert main(["compare", "paper", "--controllers", ",", "--out", str(tmp_path)]) == 2
     assert "--controllers names no controller (',')" in capsys.readouterr().err
+
+
+def test_a_run_refuses_a_configuration_that_is_not_numbers_and_an_observer_that_does_not_fit(
+    paper,
+):
+    with pytest.raises(robots.InvalidStateError, match=r"q \(configuration\) must be 2 numbers"):
+        _run_from(paper, "abc")
+    with pytest.raises(InvalidParameterError, match=r"observer must accept four arguments"):
+        _run_from(paper, paper.q0, observer=lambda t: None)
+
+
+def _run_from(scenario, q0, **options):
+    return simulate(
+        scenario.plant, scenario.controller, q0, t_end=1e-3, dt=1e-4,
+        hardware=Hardware(sensor=scenario.sensor), **options,
+    )  # fmt: skip
+
+
+def test_constraint_terms_refuse_a_velocity_of_the_wrong_length(paper):
+    with pytest.raises(robots.InvalidStateError, match=r"v \(velocity\) must have shape \(2,\)"):
+        paper.constraint.jacobian_dot_times_v(paper.q0, np.zeros(5))
+
+
+def test_a_branch_hint_of_the_wrong_shape_is_named():
+    from constraints import InvalidConstraint, Plane, SurfaceConstraint
+
+    arm = robots.load("paper_2link")
+    with pytest.raises(InvalidConstraint, match=r"branch_hint must be 1 finite tangent direct"):
+        SurfaceConstraint(arm, Plane(point=[0, 0, 0], normal=[1, 0, 0]), branch_hint=np.zeros(7))

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import inspect
 import logging
 import math
 import sys
@@ -131,6 +132,28 @@ def _check_step(
         logger.warning("%s", limit.message(dt))
 
 
+def _check_observer(observer: Any) -> None:
+    """An observer must be callable as ``observer(t, q, v, λ)`` (checked on its signature,
+    where Python can read one)."""
+    if observer is None:
+        return
+    if not callable(observer):
+        raise InvalidParameterError(
+            f"observer must be a function called as observer(t, q, v, λ); got {observer!r}"
+        )
+    try:
+        signature = inspect.signature(observer)
+    except (TypeError, ValueError):  # a builtin without a readable signature
+        return
+    try:
+        signature.bind(0.0, None, None, None)
+    except TypeError:
+        raise InvalidParameterError(
+            f"observer must accept four arguments (t, q, v, λ); its signature is "
+            f"{getattr(observer, '__name__', 'observer')}{signature}"
+        ) from None
+
+
 def simulate(
     plant: Plant,
     controller: Controller,
@@ -190,6 +213,7 @@ def simulate(
     t_end = _check_duration(_check_positive(t_end, "t_end", "s"), dt)
     q = robot.check_configuration(q0).copy()
     v = np.zeros(robot.nv) if v0 is None else robot.check_velocity(v0).copy()
+    _check_observer(observer)
     _check_step(plant, controller, q, dt, options.integrator)
     plant.check_step(dt, options.integrator)
     if encoders is not None and not encoders.exact and robot.joint_layout() is None:
