@@ -6,6 +6,7 @@ from __future__ import annotations
 import copy
 import logging
 import math
+import re
 
 import numpy as np
 import pytest
@@ -366,3 +367,26 @@ def test_a_branch_hint_of_the_wrong_shape_is_named():
     arm = robots.load("paper_2link")
     with pytest.raises(InvalidConstraint, match=r"branch_hint must be 1 finite tangent direct"):
         SurfaceConstraint(arm, Plane(point=[0, 0, 0], normal=[1, 0, 0]), branch_hint=np.zeros(7))
+
+
+@pytest.mark.parametrize("command", ["run", "world", "study"])
+@pytest.mark.parametrize(
+    ("content", "says"),
+    [(bytes(range(128, 256)), "is not a text file (not UTF-8 at byte 0)"),
+     (b"[robot\nmodel = ", "is not valid TOML")],
+    ids=["binary", "broken"],
+)  # fmt: skip
+def test_a_file_that_is_not_toml_text_gets_one_line_naming_it(tmp_path, capsys, command, content,
+                                                               says):  # fmt: skip
+    from hybridctl.cli import main
+
+    path = tmp_path / "bad.toml"
+    path.write_bytes(content)
+    arguments = {
+        "run": ["run", str(path), "--out", str(tmp_path / "out")],
+        "world": ["run", "paper", "--world", str(path), "--out", str(tmp_path / "out")],
+        "study": ["study", str(path), "--out", str(tmp_path / "study")],
+    }[command]
+    assert main(arguments) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert f"'{path}' {says}" in line and re.match(r"hybridctl( study)?: error: ", line)

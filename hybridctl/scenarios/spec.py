@@ -43,7 +43,6 @@ Lengths in m, angles in rad, forces in N, times in s.
 from __future__ import annotations
 
 import logging
-import sys
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -77,13 +76,9 @@ from hybridctl.scenarios.schema import (
     validate_spec,
 )
 from hybridctl.task_reference import TaskSpaceReference, circle_path, line_path
+from hybridctl.toml_file import UnreadableToml, read_toml
 from hybridctl.world.sign import tool_sides
 from hybridctl.world.spec import World
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
 
 __all__ = ["build_scenario", "load_spec", "task_space_claims"]
 
@@ -97,9 +92,9 @@ def load_spec(path: str | Path) -> dict[str, Any]:
     if not path.is_file():
         raise ScenarioError(f"no scenario file at '{path}'")
     try:
-        spec = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as error:
-        raise ScenarioError(f"'{path}' is not valid TOML: {error}") from None
+        spec = read_toml(path)
+    except UnreadableToml as error:
+        raise ScenarioError(str(error)) from None
     robot = spec.get("robot")
     if isinstance(robot, dict) and "model" in robot:  # a relative URDF path: the file's folder
         robot["model"] = robots.resolve_model(robot["model"], path.parent)

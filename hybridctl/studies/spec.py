@@ -37,7 +37,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -47,11 +46,7 @@ import numpy as np
 
 from hybridctl.studies.errors import AxisError, StudyError
 from hybridctl.studies.keys import Assignment, BaseScenario, get_value, parse_path, plain
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
+from hybridctl.toml_file import UnreadableToml, read_toml
 
 __all__ = [
     "DISTRIBUTIONS",
@@ -505,11 +500,9 @@ def read_study_file(name_or_path: str | Path) -> tuple[dict[str, Any], Path]:
         shipped = ", ".join(SHIPPED_STUDIES) or "none"
         raise StudyError(f"no study file at '{text}' (shipped studies: {shipped})")
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8")), path
-    except tomllib.TOMLDecodeError as error:
-        raise StudyError(f"'{path}' is not valid TOML: {error}") from None
-    except UnicodeDecodeError as error:
-        raise StudyError(f"'{path}' is not a text file: {error}") from None
+        return read_toml(path), path
+    except UnreadableToml as error:
+        raise StudyError(str(error)) from None
 
 
 def load_study(name_or_path: str | Path, allowed_tables: Sequence[str] = ("study",)) -> Study:

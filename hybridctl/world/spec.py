@@ -48,7 +48,6 @@ one line naming the key path (``world.arm.mass_scale``) and what it accepts.
 
 from __future__ import annotations
 
-import sys
 import zlib
 from collections.abc import Mapping
 from pathlib import Path
@@ -57,6 +56,7 @@ from typing import Annotated, Any, ClassVar, Literal, NamedTuple
 import numpy as np
 from pydantic import BeforeValidator, Field, field_validator, model_validator
 
+from hybridctl.toml_file import UnreadableToml, read_toml
 from hybridctl.world.errors import WorldError
 from hybridctl.world.values import (
     _ANY,
@@ -77,11 +77,6 @@ from hybridctl.world.values import (
     _rate,
     _Spec,
 )
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
 
 __all__ = [
     "ActuatorSpec",
@@ -443,9 +438,9 @@ class World(_Spec):
         if not path.is_file():
             raise WorldError("", f"no world file at '{path}'")
         try:
-            table = tomllib.loads(path.read_text())
-        except tomllib.TOMLDecodeError as error:
-            raise WorldError("", f"'{path}' is not valid TOML: {error}") from None
+            table = read_toml(path)
+        except UnreadableToml as error:
+            raise WorldError("", str(error)) from None
         if isinstance(table.get("world"), Mapping):
             table = table["world"]
         try:
