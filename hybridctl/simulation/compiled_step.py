@@ -92,10 +92,10 @@ __all__ = [
 ]
 
 DIVERGED = 16
-"""Status of :func:`advance`: the step ran away (see
+"""Status of :func:`respond`: the step ran away (see
 :func:`~hybridctl.simulation.divergence.is_runaway`)."""
 LAW_NOT_FINITE = 32
-"""Status of :func:`advance`: the law's adaptive state became non-finite."""
+"""Status of :func:`command`: the law's adaptive state became non-finite."""
 NEEDS_REFRESH = 4
 """Status of :func:`settle`: an impulse changed v; evaluate the state again."""
 NEEDS_POSITION_CORRECTION = 8
