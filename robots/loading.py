@@ -339,6 +339,11 @@ def load(
     reference = pin.neutral(full_model)
     if lock_ids:
         model = pin.buildReducedModel(full_model, lock_ids, reference)
+        if model.nv == 0:
+            raise InvalidRobotParameter(
+                f"locked_joints locks every joint of {entry.name} ({', '.join(locked_joints)}): "
+                "leave at least one joint free to move"
+            )
     _check_joints(model, info, tuple(locked_joints))
     if gravity_vector is not None:
         model.gravity = pin.Motion(np.concatenate([gravity_vector, np.zeros(3)]))

@@ -320,15 +320,25 @@ def test_the_divergence_message_names_the_norm_the_check_uses():
     assert "‖λ‖₂ = 2.000e+10 N ≥ the force limit 1e+10 N" in message(np.ones(2), np.array([2e10]))
 
 
+UR5_JOINTS = [
+    f"{part}_joint"
+    for part in ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")
+]
+
+
 @pytest.mark.parametrize(
     ("arguments", "message"),
     [
         ({"spec": None}, r"^the robot must be a model name or the path of a URDF file; got None"),
         ({"spec": 3}, r"^the robot must be a model name .*; got 3 \(int\)"),
         ({"spec": "ur5", "ee_frame": 3}, r"^ee_frame must be a frame name \(a string\).*got 3"),
+        (
+            {"spec": "ur5", "locked_joints": UR5_JOINTS},
+            r"^locked_joints locks every joint of ur5 .*: leave at least one joint free",
+        ),
     ],
 )
-def test_a_robot_is_named_by_a_string(arguments, message):
+def test_a_robot_is_named_by_a_string_and_keeps_a_joint_free(arguments, message):
     with pytest.raises(robots.InvalidRobotParameter, match=message):
         robots.load(**arguments)
 
