@@ -11,6 +11,7 @@ module (a few µs per call on a 3-vector, with common subexpressions shared).
 from __future__ import annotations
 
 import ast
+import math
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
@@ -116,6 +117,11 @@ def _translate(expression: str) -> Any:
         if isinstance(node, ast.Constant):
             if isinstance(node.value, bool) or not isinstance(node.value, int | float):
                 raise InvalidExpression(expression, f"{node.value!r} is not a real number")
+            if isinstance(node.value, float) and not math.isfinite(node.value):
+                literal = ast.get_source_segment(expression, node) or repr(node.value)
+                raise InvalidExpression(
+                    expression, f"the number {literal} is not finite (beyond a float's range)"
+                )
             return (
                 sp.Integer(node.value) if isinstance(node.value, int) else sp.Float(node.value, 17)
             )

@@ -132,6 +132,7 @@ def test_an_expression_surface_constraint_has_consistent_derivatives(rng):
         ("True*x", "not a real number"),
         ("3.5", "does not depend on x, y or z"),
         ("1/0 + x", "not a finite real function"),
+        ("x - 1e999", "the number 1e999 is not finite"),
         ("x" + "+x" * 6000, "longer than"),
         ("-" * 5000 + "x", "nested too deeply"),
         ("sin(" * 300 + "x" + ")" * 300, "not a formula"),
