@@ -728,8 +728,9 @@ def _simulate(run: _Run) -> SimulationResult:
 
 
 def _write_plant_models(scenario: Scenario, result: SimulationResult, out: Path) -> list[Path]:
-    """``plant.urdf`` (the true arm of a world) and ``plant.xml`` (a MuJoCo plant's model); the
-    metadata then names the run folder's copy, so that the run rebuilds from its folder."""
+    """``plant.urdf`` (the true arm of a world) and ``plant.xml`` (the model of the MuJoCo plant
+    that was simulated: a world's true arm, not the scenario's); the metadata then names the run
+    folder's copy, so that the run rebuilds from its folder."""
     written = []
     world = result.metadata.get("world")
     if world is not None:
@@ -738,7 +739,8 @@ def _write_plant_models(scenario: Scenario, result: SimulationResult, out: Path)
         world["urdf"] = str(target)
         result.metadata["robot"]["source"] = str(target)
         written.append(target)
-    write_model = getattr(scenario.plant, "write_model", None)
+    simulated = scenario.plant if result.plant is None else result.plant
+    write_model = getattr(simulated, "write_model", None)
     if write_model is not None:
         written.append(Path(write_model(out)))
     return written

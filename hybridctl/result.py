@@ -171,6 +171,8 @@ class SimulationResult:
     plant_constraint: Constraint | None = field(default=None, repr=False, compare=False)
     """The plant's constraint itself, where the run that made this result kept it (not saved:
     a result read back rebuilds it from ``metadata``, which a user's Python surface cannot)."""
+    plant: Any = field(default=None, repr=False, compare=False)
+    """The plant that was simulated (a world's true plant), where the run kept it (not saved)."""
 
     def __post_init__(self) -> None:
         if self.learned.shape[0] != len(self.t):  # a result made without it: no learned output

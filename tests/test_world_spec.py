@@ -236,11 +236,11 @@ def test_world_files_standalone_or_in_a_scenario(tmp_path):
 
 def test_the_worlds_command_lists_every_preset_in_one_line(capsys):
     from hybridctl.cli import main
-    from hybridctl.world.presets import CONTROL_PRESETS, DESCRIPTIONS, SENSOR_PRESETS
+    from hybridctl.world.presets import CONTROL_PRESETS, DESCRIPTIONS, SENSOR_PRESETS, TOOL_PRESETS
 
     assert main(["worlds"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert set(DESCRIPTIONS) == {*PRESETS, *SENSOR_PRESETS, *CONTROL_PRESETS}
+    assert set(DESCRIPTIONS) == {*PRESETS, *SENSOR_PRESETS, *CONTROL_PRESETS, *TOOL_PRESETS}
     for name in DESCRIPTIONS:
         assert sum(line.startswith(f"{name} ") for line in lines) == 1
 

@@ -8,6 +8,10 @@ r"""Force sensing: what λ the controller's force feedback sees.
   filter :math:`y_k = y_{k-1} + α (λ_{k-1} + n_k − y_{k-1})`, α = dt / (τ_f + dt).
   With a one-sample delay the force loop is e_k = (1 − α − α A_λ) e_{k−1} + …: unstable for
   A_λ > 1 without filtering (α = 1), which is what the paper's A_λ = 10 does with a real sensor.
+- :class:`WristForceSensor`: the same sampling, of a sensor at the flange that carries a tool.
+  It reads the force the tool exerts on it, in its own frame, and the library turns that reading
+  back into λ: zeroed in free space, the tool's weight taken out, projected on the normals
+  (``docs/worlds.md``, "A tool on a wrist sensor").
 """
 
 from __future__ import annotations
@@ -17,18 +21,32 @@ from typing import Any, NamedTuple
 import numpy as np
 from numba import njit
 
-from constraints.linalg import assign
+from constraints.linalg import assign, mm, mv, solve
 from hybridctl.exceptions import InvalidParameterError
 
 __all__ = [
+    "TOOL_RADIUS",
+    "ZEROING_SAMPLES",
     "CompiledSensor",
     "ForceSensor",
     "IdealForceSensor",
     "SampledForceSensor",
+    "SensedContact",
     "SensorState",
+    "WristForceSensor",
+    "contact_multipliers",
     "filter_update",
     "sensor_sample",
+    "tool_motion",
+    "wrist_reading",
 ]
+
+TOOL_RADIUS = 0.03
+"""The tool's rotational inertia is that of a solid sphere of this radius [m] about its centre of
+mass, I = ⅖ m_t r² (an assumption: the world gives the tool's mass and centre of mass only)."""
+
+ZEROING_SAMPLES = 100
+"""Readings averaged to zero a wrist sensor in free space at the start pose [-]."""
 
 
 class CompiledSensor(NamedTuple):
@@ -49,6 +67,40 @@ class CompiledSensor(NamedTuple):
     """The reading's step [N]: a sample is rounded to a multiple of it (0: exact)."""
     state: SensorState
     """The samples in flight and the filter's output, updated in place."""
+    wrist: bool
+    """A wrist sensor carrying a tool (:class:`WristForceSensor`): the fields below apply, and
+    ``bias`` and ``noise`` are per sensor axis (3,) and (n, 3)."""
+    tool_mass: float
+    """m_t [kg]."""
+    tool_com: np.ndarray
+    """The tool's centre of mass in the sensor's frame (3,) [m]."""
+    gravity: np.ndarray
+    """g (3,) [m/s²]."""
+    offset: np.ndarray
+    """The zeroing offset subtracted from every reading (3,) [N]."""
+    compensated_mass: float
+    """The tool mass whose weight the compensation takes out (m_t, or 0 without it) [kg]."""
+    rotation: np.ndarray
+    """R (3, 3) of the sensor's frame at the last state recorded, updated in place."""
+    com_velocity: np.ndarray
+    """ċ (3,) [m/s] of the tool's centre of mass there, updated in place."""
+
+
+class SensedContact(NamedTuple):
+    """What a wrist sensor's reading depends on, for the step just taken (object paths)."""
+
+    force: np.ndarray
+    """The force of the surface on the tool, world frame (3,) [N]."""
+    normals: np.ndarray
+    """∇φ_i at the contact point (m, 3)."""
+    q: np.ndarray
+    """The state the force acted at (nq,)."""
+    v: np.ndarray
+    """(nv,)."""
+    q_next: np.ndarray
+    """The state after the step (nq,)."""
+    v_next: np.ndarray
+    """(nv,)."""
 
 
 class SensorState(NamedTuple):
@@ -87,14 +139,84 @@ def sensor_sample(state: SensorState, alpha: float, sample: np.ndarray, resoluti
         filter_update(state.value, alpha, buffer[(j + 1 - size) % size])
 
 
+@njit(cache=True)
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
+
+
+@njit(cache=True)
+def tool_motion(views: Any, com: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    r"""The sensor frame's rotation R = R_i R_f (3, 3) and the velocity ċ (3,) [m/s] of the
+    tool's centre of mass c (in the frame) from Pinocchio's data
+    (:class:`robots.robot.PinocchioViews`): with (v, ω) the parent joint's velocity in its own
+    frame, :math:`\dot c = R_i (v + ω × p_f) + (R_i ω) × (R c)`."""
+    R_i = np.ascontiguousarray(views.joint_rotation)
+    motion = views.joint_velocity
+    R = mm(R_i, np.ascontiguousarray(views.frame_rotation))
+    omega = motion[3:].copy()
+    local = motion[:3] + _cross(omega, views.frame_translation.copy())
+    return R, mv(R_i, local) + _cross(mv(R_i, omega), mv(R, com))
+
+
+@njit(cache=True)
+def wrist_reading(
+    force: np.ndarray,
+    rotation: np.ndarray,
+    com_acceleration: np.ndarray,
+    tool_mass: float,
+    gravity: np.ndarray,
+) -> np.ndarray:
+    r"""The force the tool exerts on the sensor, in the sensor's frame (3,) [N]:
+    :math:`R^\top (F_c + m_t (g - a_c))`, from the tool's Newton equation
+    m_t a_c = F_c + m_t g − F_s (F_c the surface's force on the tool, F_s the sensor's)."""
+    return mv(rotation.T.copy(), force + tool_mass * (gravity - com_acceleration))
+
+
+@njit(cache=True)
+def contact_multipliers(
+    reading: np.ndarray,
+    rotation: np.ndarray,
+    offset: np.ndarray,
+    compensated_mass: float,
+    gravity: np.ndarray,
+    normals: np.ndarray,
+) -> np.ndarray:
+    r"""λ (m,) [N] from a wrist reading: zeroed, the tool's weight taken out and turned into
+    the world, :math:`F = R (y - o) - \hat m_t g`, then the multipliers whose normal force
+    −∇Φᵀλ is nearest F: :math:`λ = -(N N^\top)^{-1} N F`, N the normals (m, 3). The
+    tangential friction, orthogonal to the normals, drops out."""
+    world = mv(rotation, reading - offset) - compensated_mass * gravity
+    return -solve(mm(normals, normals.T.copy()), mv(normals, world))
+
+
 def _sensor_state(m: int, latency: int) -> SensorState:
     return SensorState(np.zeros(m), np.zeros((latency + 1, m)), np.zeros(1, dtype=np.int64))
+
+
+def _compiled(
+    ideal: bool,
+    alpha: float,
+    period: int,
+    bias: np.ndarray,
+    noise: np.ndarray,
+    resolution: float,
+    state: SensorState,
+) -> CompiledSensor:
+    """A contact sensor's compiled form: the wrist fields unused."""
+    return CompiledSensor(
+        ideal, alpha, period, bias, noise, resolution, state, False, 0.0, np.zeros(3),
+        np.zeros(3), np.zeros(3), 0.0, np.eye(3), np.zeros(3),
+    )  # fmt: skip
 
 
 class ForceSensor:
     """Base class: :meth:`measure` returns λ_meas (m,) or None for the joint solve."""
 
     kind = "sensor"
+    bias_items = "one per constraint"
+    """What a list of biases gives one value for."""
 
     def reset(self, m: int, dt: float) -> None:
         """Prepare for a run with m constraint forces at step dt [s]."""
@@ -103,8 +225,9 @@ class ForceSensor:
         """The measurement available to the controller at this step."""
         return None
 
-    def update(self, lam: np.ndarray) -> None:
-        """Record the constraint force of the step just taken."""
+    def update(self, lam: np.ndarray, contact: SensedContact | None = None) -> None:
+        """Record the constraint force of the step just taken (and, for a sensor that reads
+        more than λ, what it depends on)."""
 
     def compiled_sensor(self, n: int, m: int) -> CompiledSensor | None:
         """The sensor's compiled form for a run of n steps with m forces, after :meth:`reset`;
@@ -123,7 +246,7 @@ class IdealForceSensor(ForceSensor):
     def compiled_sensor(self, n: int, m: int) -> CompiledSensor | None:
         if type(self) is not IdealForceSensor:
             return None
-        return CompiledSensor(True, 1.0, 1, np.zeros(m), np.zeros((1, m)), 0.0, _sensor_state(m, 0))
+        return _compiled(True, 1.0, 1, np.zeros(m), np.zeros((1, m)), 0.0, _sensor_state(m, 0))
 
 
 class SampledForceSensor(ForceSensor):
@@ -202,7 +325,7 @@ class SampledForceSensor(ForceSensor):
             self._bias = np.broadcast_to(self.bias, (m,)).astype(float)
         except ValueError:
             raise InvalidParameterError(
-                f"bias must be a scalar or have {m} entries (one per constraint); "
+                f"bias must be a scalar or have {m} entries ({self.bias_items}); "
                 f"got {self.bias.tolist()}"
             ) from None
         self._rng = np.random.default_rng(self.seed)
@@ -235,21 +358,24 @@ class SampledForceSensor(ForceSensor):
     def measure(self) -> np.ndarray:
         return self._state.value
 
-    def update(self, lam: np.ndarray) -> None:
+    def update(self, lam: np.ndarray, contact: SensedContact | None = None) -> None:
         self._steps += 1
         if (self._steps - 1) % self.period:
             return
         sample = lam + self._bias + self._errors(1, lam.shape[0], self._steps == 1)[0]
+        self._take(sample, self.resolution)
+
+    def _take(self, sample: np.ndarray, resolution: float) -> None:
+        """Take a sample into a new value array (the one :meth:`measure` gave stays as read)."""
         state = self._state
-        value = state.value.copy()
-        self._state = SensorState(value, state.buffer, state.samples)
-        sensor_sample(self._state, self.alpha, sample, self.resolution)
+        self._state = SensorState(state.value.copy(), state.buffer, state.samples)
+        sensor_sample(self._state, self.alpha, sample, resolution)
 
     def compiled_sensor(self, n: int, m: int) -> CompiledSensor | None:
         if type(self) is not SampledForceSensor:
             return None
         noise = self._errors(n // self.period + 1, m, True)
-        return CompiledSensor(
+        return _compiled(
             False, self.alpha, self.period, self._bias, noise, self.resolution, self._state
         )
 
@@ -264,4 +390,157 @@ class SampledForceSensor(ForceSensor):
             "bias": self.bias.tolist(),
             "drift": self.drift,
             "resolution": self.resolution,
+        }
+
+
+class WristForceSensor(SampledForceSensor):
+    r"""A force sensor at the flange (the constrained frame) carrying a tool of mass m_t, its
+    centre of mass c in the sensor's frame, sampled as :class:`SampledForceSensor`.
+
+    Sample j, of step k − 1, is the force the tool exerts on the sensor in its frame, with the
+    sensor's bias b, drift w_j and noise n_j per axis and its resolution Q:
+
+    .. math:: y_j = Q\big(R^\top (F_c + m_t (g - a_c)) + b + w_j + n_j\big)
+
+    (:func:`wrist_reading`), a_c the centre of mass's acceleration over the step,
+    (ċ_k − ċ_{k−1})/dt. With ``compensate`` the library zeroes the sensor first: at the start
+    pose q_0, at rest and in free space, it averages :data:`ZEROING_SAMPLES` readings,
+    o = mean(y) − R_0ᵀ m_t g, and takes every sample to :math:`F = R (y_j - o) - m_t g`
+    in the world; without it o = 0 and the weight stays in. λ is then F projected on the normals
+    (:func:`contact_multipliers`), and the latency, filter and hold act on it as on a contact
+    sensor's. What the compensation leaves (:meth:`uncompensated`, in the run's metadata): the
+    inertia m_t a_c, the drift, the zeroing's noise σ/√Z and half a resolution step.
+
+    Args:
+        robot: the arm the sensor is on (the plant's true arm, which carries the tool).
+        frame: the sensor's frame, the constrained frame.
+        start: the start pose q_0, where the sensor is zeroed (nq,).
+        tool_mass: m_t [kg] (> 0).
+        tool_com: c in the sensor's frame (3,) [m].
+        compensate: zero the sensor and take the tool's weight out.
+        noise_std, filter_time_constant, seed, period, latency, bias, drift, resolution: as
+            :class:`SampledForceSensor`'s, per sensor axis; ``bias`` is one number for the
+            three axes or three.
+    """
+
+    kind = "wrist"
+    bias_items = "one per sensor axis"
+
+    def __init__(
+        self,
+        robot: Any,
+        frame: str,
+        start: np.ndarray,
+        tool_mass: float,
+        tool_com: Any = (0.0, 0.0, 0.0),
+        *,
+        compensate: bool = True,
+        **sampling: Any,
+    ) -> None:
+        super().__init__(**sampling)
+        if not (np.isfinite(tool_mass) and tool_mass > 0):
+            raise InvalidParameterError(f"tool_mass must be > 0 [kg]; got {tool_mass}")
+        com = np.asarray(tool_com, dtype=float)
+        if com.shape != (3,) or not np.isfinite(com).all():
+            raise InvalidParameterError(f"tool_com must be 3 finite numbers [m]; got {tool_com!r}")
+        self.robot, self.frame = robot, frame
+        robot.frame_id(frame)
+        self.start = robot.check_configuration(start)
+        self.tool_mass, self.tool_com, self.compensate = float(tool_mass), com, bool(compensate)
+        self.gravity = np.asarray(robot.gravity, dtype=float)
+        self.offset = np.zeros(3)
+        self._dt = 0.0
+
+    def reset(self, m: int, dt: float) -> None:
+        super().reset(3, dt)
+        self._state = _sensor_state(m, self.latency)
+        self._dt = dt
+        self.offset = self._zeroing_offset() if self.compensate else np.zeros(3)
+
+    def _zeroing_offset(self) -> np.ndarray:
+        """o = mean of the readings at rest in free space at q_0, less R_0ᵀ m_t g (3,) [N]."""
+        rotation = self.robot.frame_placement(self.start, self.frame)[:3, :3]
+        weight = rotation.T @ (self.tool_mass * self.gravity)
+        noise = np.random.default_rng([self.seed, 2]).normal(
+            0.0, self.noise_std, (ZEROING_SAMPLES, 3)
+        )
+        readings = weight + self._bias + noise
+        if self.resolution > 0:
+            readings = self.resolution * np.round(readings / self.resolution)
+        return np.asarray(readings.mean(axis=0) - weight)
+
+    def _motion(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """R (3, 3) and ċ (3,) [m/s] at (q, v), from Pinocchio's frame functions."""
+        rotation = self.robot.frame_placement(q, self.frame)[:3, :3]
+        jacobian = self.robot.frame_jacobian(q, self.frame, self.tool_com)
+        return rotation, jacobian @ v
+
+    @property
+    def _compensated_mass(self) -> float:
+        return self.tool_mass if self.compensate else 0.0
+
+    def update(self, lam: np.ndarray, contact: SensedContact | None = None) -> None:
+        if contact is None:
+            raise InvalidParameterError(
+                "a wrist sensor reads the tool's force and motion: update(lam, contact) needs "
+                "the SensedContact of the step"
+            )
+        self._steps += 1
+        if (self._steps - 1) % self.period:
+            return
+        rotation, before = self._motion(contact.q, contact.v)
+        after = self._motion(contact.q_next, contact.v_next)[1]
+        reading = wrist_reading(
+            np.asarray(contact.force, dtype=float),
+            rotation,
+            (after - before) / self._dt,
+            self.tool_mass,
+            self.gravity,
+        )
+        reading = reading + self._bias + self._errors(1, 3, self._steps == 1)[0]
+        if self.resolution > 0:
+            reading = self.resolution * np.round(reading / self.resolution)
+        sample = contact_multipliers(
+            reading, rotation, self.offset, self._compensated_mass, self.gravity,
+            np.ascontiguousarray(contact.normals, dtype=float),
+        )  # fmt: skip
+        self._take(sample, 0.0)
+
+    def compiled_sensor(self, n: int, m: int) -> CompiledSensor | None:
+        if type(self) is not WristForceSensor:
+            return None
+        rotation, velocity = self._motion(self.start, np.zeros(self.robot.nv))
+        return CompiledSensor(
+            False, self.alpha, self.period, self._bias, self._errors(n // self.period + 1, 3, True),
+            self.resolution, self._state, True, self.tool_mass, self.tool_com.copy(),
+            self.gravity.copy(), self.offset.copy(), self._compensated_mass, rotation, velocity,
+        )  # fmt: skip
+
+    def uncompensated(self) -> dict[str, float | str]:
+        """What the compensation leaves in a reading, per axis: the zeroing's noise σ/√Z [N],
+        the drift's σ_w [N/√s] (σ_w √t after t seconds), half a resolution step [N], and the
+        tool's inertia m_t a_c, which depends on the motion; without compensation, also the
+        tool's weight m_t ‖g‖ [N] and the bias [N]."""
+        left: dict[str, float | str] = {
+            "zeroing_noise_N": self.noise_std / np.sqrt(ZEROING_SAMPLES),
+            "drift_N_per_sqrt_s": self.drift,
+            "resolution_N": self.resolution / 2,
+            "inertia": f"{self.tool_mass:g} kg × the tool's acceleration",
+        }
+        if not self.compensate:
+            left["weight_N"] = self.tool_mass * float(np.linalg.norm(self.gravity))
+            left["bias_N"] = float(np.max(np.abs(self._bias)))
+        return left
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            **super().describe(),
+            "kind": self.kind,
+            "frame": self.frame,
+            "tool_mass": self.tool_mass,
+            "tool_com": self.tool_com.tolist(),
+            "compensation": "gravity" if self.compensate else "none",
+            "zeroing_offset": self.offset.tolist(),
+            "zeroing_samples": ZEROING_SAMPLES,
+            "uncompensated": self.uncompensated(),
         }

@@ -143,6 +143,7 @@ class Scenario:
         )
         result.metadata["wall_time_s"] = time.perf_counter() - start
         result.plant_constraint = plant.constraint
+        result.plant = plant
         logger.info(
             "%s: %d steps in %.2f s", self.name, len(result), result.metadata["wall_time_s"]
         )

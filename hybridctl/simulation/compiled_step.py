@@ -61,7 +61,12 @@ from hybridctl.kernels import (
 from hybridctl.plant.actuators import actuate
 from hybridctl.plant.encoders import read_encoders
 from hybridctl.plant.friction import joint_friction
-from hybridctl.plant.sensors import sensor_sample
+from hybridctl.plant.sensors import (
+    contact_multipliers,
+    sensor_sample,
+    tool_motion,
+    wrist_reading,
+)
 from hybridctl.references import ReferenceTable
 from hybridctl.simulation.divergence import is_runaway
 from hybridctl.simulation.log import SimulationLog
@@ -463,6 +468,43 @@ def measure_joints(run: Any) -> None:
 
 
 @njit(cache=True)
+def _sample_wrist(run: Any, sensor: Any, k: int) -> None:
+    """A wrist sensor at step k: sample j of step k − 1's contact force, rotation and tool
+    acceleration (:class:`~hybridctl.plant.sensors.WristForceSensor`), then the frame's motion
+    at state k recorded for the next sample."""
+    period = sensor.period
+    if k % period != 0 and (k - 1) % period != 0:
+        return
+    rotation, velocity = tool_motion(_borrowed(run.plant_views), sensor.tool_com)
+    if k > 0 and (k - 1) % period == 0:
+        j = sensor.state.samples[0]
+        acceleration = (velocity - sensor.com_velocity) / run.settings[0]
+        reading = wrist_reading(
+            _borrowed(run.log).contact_force[k - 1],
+            sensor.rotation,
+            acceleration,
+            sensor.tool_mass,
+            sensor.gravity,
+        )
+        reading = reading + sensor.bias + sensor.noise[j]
+        if sensor.resolution > 0.0:
+            for i in range(3):
+                reading[i] = sensor.resolution * np.round(reading[i] / sensor.resolution)
+        sample = contact_multipliers(
+            reading,
+            sensor.rotation,
+            sensor.offset,
+            sensor.compensated_mass,
+            sensor.gravity,
+            _borrowed(run.normals_step),
+        )
+        sensor_sample(sensor.state, sensor.alpha, sample, 0.0)
+    if k % period == 0:
+        assign(sensor.rotation, rotation)
+        assign(sensor.com_velocity, velocity)
+
+
+@njit(cache=True)
 def command(run: Any, controller: Any, k: int) -> int:
     """The controller's side of step k from the settled state: the sensor takes the last step's
     force; at a control instant the law (:func:`hybridctl.kernels.law_command`) and the held
@@ -474,7 +516,9 @@ def command(run: Any, controller: Any, k: int) -> int:
     m = plant_model.phi.shape[0]
     previous = np.zeros(m) if k == 0 else log.lam[k - 1].copy()
     sensor, held = _borrowed(run.sensor), _borrowed(run.held)
-    if not sensor.ideal and k > 0 and (k - 1) % sensor.period == 0:
+    if sensor.wrist:
+        _sample_wrist(run, sensor, k)
+    elif not sensor.ideal and k > 0 and (k - 1) % sensor.period == 0:
         j = sensor.state.samples[0]
         sample = previous + sensor.bias + sensor.noise[j]
         sensor_sample(sensor.state, sensor.alpha, sample, sensor.resolution)

@@ -22,7 +22,7 @@ from hybridctl.plant.actuators import Actuators
 from hybridctl.plant.base import Plant
 from hybridctl.plant.encoders import Encoders
 from hybridctl.plant.friction import JointFriction
-from hybridctl.plant.sensors import ForceSensor
+from hybridctl.plant.sensors import ForceSensor, WristForceSensor
 from hybridctl.references import ReferenceTable
 from hybridctl.result import SimulationResult
 from hybridctl.simulation.divergence import check_run_gains, divergence_error
@@ -342,9 +342,14 @@ def _compiled_forms(setup: RunSetup, n: int) -> tuple[tuple[Any, ...] | None, st
     plant_form = plant.compiled_plant()
     if plant_form is None:
         return None, f"the plant {type(plant).__name__} (or its friction)"
-    sensor_form = setup.sensor.compiled_sensor(n, plant.constraint.m)
+    sensor = setup.sensor
+    if isinstance(sensor, WristForceSensor) and (
+        sensor.robot is not plant.robot or sensor.frame != getattr(plant.constraint, "frame", None)
+    ):
+        return None, "the wrist sensor (on another arm or frame than the plant's constrained one)"
+    sensor_form = sensor.compiled_sensor(n, plant.constraint.m)
     if sensor_form is None:
-        return None, f"the sensor {type(setup.sensor).__name__}"
+        return None, f"the sensor {type(sensor).__name__}"
     models = (plant.constraint, controller.constraint)
     geometries = [
         model.compiled_geometry() if isinstance(model, SurfaceConstraint) else None

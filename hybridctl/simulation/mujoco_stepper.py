@@ -7,7 +7,7 @@ v_k, λ_{k−1}))`` (its own Pinocchio model evaluated there); the torque τ_k =
 λ_meas the sensor's measurement (``sensor.measure()``; the previous step's force where the sensor
 gives none, the ideal sensor); τ_k to the actuators and −d(t_k) to ``qfrc_applied``; one
 ``mj_step`` at the run's dt; row k of the log from the state the step started from and the forces
-MuJoCo applied during it; ``sensor.update(λ_k)``. A non-finite torque is reported as
+MuJoCo applied during it; ``sensor.update(λ_k, contact)``. A non-finite torque is reported as
 :data:`LAW_NOT_FINITE` before MuJoCo sees it; MuJoCo's resets of a bad state (its ``BADQACC`` …
 warnings) and a runaway state as :data:`DIVERGED`.
 
@@ -28,6 +28,7 @@ from hybridctl.exceptions import InvalidParameterError, SimulationDiverged
 from hybridctl.plant.actuators import actuate
 from hybridctl.plant.disturbance import sample_disturbance
 from hybridctl.plant.mujoco import MujocoPlant, MujocoSelfCheck
+from hybridctl.plant.sensors import SensedContact
 from hybridctl.simulation.divergence import is_runaway
 from hybridctl.simulation.log import SimulationLog, StepRecord
 from hybridctl.simulation.steppers import DIVERGED, LAW_NOT_FINITE, MeasuredController, Stepper
@@ -173,7 +174,7 @@ class MujocoStepper(Stepper):
         if last:
             return 0
         self._q, self._v = q_next, v_next
-        sensor.update(lam)
+        sensor.update(lam, SensedContact(reading.force, terms.normals, q, v, q_next, v_next))
         self._lam_previous = lam
         return 0
 

@@ -32,6 +32,7 @@ from hybridctl.plant.actuators import Actuators, actuate
 from hybridctl.plant.disturbance import sample_disturbance
 from hybridctl.plant.encoders import fresh_memory as _fresh_memory
 from hybridctl.plant.encoders import read_encoders
+from hybridctl.plant.sensors import SensedContact
 from hybridctl.references import ReferenceTable
 from hybridctl.simulation import compiled_step
 from hybridctl.simulation.compile_ahead import compile_in_child, compiled, wait_for
@@ -288,7 +289,8 @@ class ObjectStepper(Stepper):
             if normals_step is not None:
                 self.log.contact_force[k] -= normals_step.T @ impulse / dt
         lam = self.log.lam[k].copy()
-        sensor.update(lam)
+        contact = SensedContact(self.log.contact_force[k], normals_step, q, v, self._q, self._v)
+        sensor.update(lam, contact)
         self._lam_previous = lam
         return 0
 

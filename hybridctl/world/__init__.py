@@ -30,6 +30,7 @@ from hybridctl.world.spec import (
     ForceSensorSpec,
     SensorSpec,
     SurfaceSpec,
+    ToolSpec,
     World,
 )
 from hybridctl.world.values import Distribution, LogUniform, Normal, Uniform
@@ -50,6 +51,7 @@ __all__ = [
     "Normal",
     "SensorSpec",
     "SurfaceSpec",
+    "ToolSpec",
     "TrueWorld",
     "Uniform",
     "World",

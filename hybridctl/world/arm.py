@@ -15,7 +15,9 @@ Joint i's origin translation t_i (from its parent link's frame) → t_i (1 + δ_
 its direction kept. Joint friction goes into ``<dynamics damping="b_i" friction="f_c,i"/>``.
 Mesh file names are made absolute where they resolve (``package://`` URIs, relative paths), so
 that the copy loads from any folder. Links before the first joint and links of no moved body are
-left as they are.
+left as they are. A world's tool (``[world.tool]``) becomes the link ``hybridctl_tool``, fixed to
+the constrained frame's link, with the tool's mass at its centre of mass and the inertia of a
+solid sphere of :data:`~hybridctl.plant.sensors.TOOL_RADIUS`.
 """
 
 from __future__ import annotations
@@ -28,12 +30,16 @@ from typing import Any
 import numpy as np
 
 from hybridctl.plant.friction import JointFriction
+from hybridctl.plant.sensors import TOOL_RADIUS
 from hybridctl.world.errors import WorldError
-from hybridctl.world.spec import DrawnWorld
+from hybridctl.world.spec import DrawnWorld, ToolSpec
 from robots import Robot
 from robots.urdf import resolve_mesh
 
-__all__ = ["ArmBodies", "PerturbedArm", "arm_bodies", "perturbed_urdf"]
+__all__ = ["TOOL_LINK", "ArmBodies", "PerturbedArm", "arm_bodies", "perturbed_urdf"]
+
+TOOL_LINK = "hybridctl_tool"
+"""The name of the tool's link in ``plant.urdf``."""
 
 _ZERO_LENGTH = 1e-12
 """‖t‖ [m] below which a joint origin has no translation (no length to change)."""
@@ -173,12 +179,36 @@ def _friction(drawn: DrawnWorld, nominal: JointFriction | None, nv: int) -> Join
     )
 
 
+def _mount_tool(urdf: Any, frame: str, tool: ToolSpec) -> None:
+    """Fix the tool's link to the link of ``frame`` (a URDF link, or the child link of a URDF
+    joint, whose frames coincide)."""
+    from yourdfpy import Inertial, Joint, Link
+
+    links = {link.name for link in urdf.robot.links}
+    child_of_joint = {joint.name: joint.child for joint in urdf.robot.joints}
+    parent = frame if frame in links else child_of_joint.get(frame)
+    if parent is None:
+        raise WorldError(
+            "world.tool",
+            f"the constrained frame {frame!r} is neither a link nor a joint of the URDF, so the "
+            "tool has nothing to be fixed to",
+            "a scenario whose frame is a URDF link (its end effector)",
+        )
+    origin = np.eye(4)
+    origin[:3, 3] = tool.com
+    inertia = 0.4 * tool.mass * TOOL_RADIUS**2 * np.eye(3)
+    urdf.robot.links.append(Link(TOOL_LINK, Inertial(origin, tool.mass, inertia)))
+    urdf.robot.joints.append(Joint(f"{TOOL_LINK}_mount", "fixed", parent, TOOL_LINK, np.eye(4)))
+
+
 def perturbed_urdf(
     robot: Robot,
     drawn: DrawnWorld,
     *,
     nominal_friction: JointFriction | None = None,
     explicit_lengths: bool = False,
+    tool: ToolSpec | None = None,
+    frame: str | None = None,
 ) -> PerturbedArm:
     """The nominal arm's URDF with the world's arm values applied (module docstring).
 
@@ -188,10 +218,12 @@ def perturbed_urdf(
         nominal_friction: the scenario's joint friction, kept where the world gives none.
         explicit_lengths: whether the length offsets were given joint by joint (a non-zero one
             for a joint without translation is then refused rather than dropped).
+        tool: the world's tool, fixed to ``frame``'s link where its mass is > 0.
+        frame: the constrained frame (needed with a tool).
 
     Raises:
         WorldError: a non-zero length offset given for a joint whose origin has no translation,
-            or an offset that would make a length negative.
+            an offset that would make a length negative, or a tool on a frame that is no link.
     """
     from yourdfpy import Dynamics
 
@@ -228,6 +260,8 @@ def perturbed_urdf(
             joint.dynamics = Dynamics(
                 damping=float(parameters.viscous[i]), friction=float(parameters.coulomb[i])
             )
+    if tool is not None and tool.mass > 0.0:
+        _mount_tool(urdf, frame or robot.ee_frame, tool)
     _absolute_meshes(urdf, source)
     text = urdf.write_xml_string()
     return PerturbedArm(

@@ -17,11 +17,21 @@ from hybridctl.plant.actuators import Actuators
 from hybridctl.plant.base import Plant
 from hybridctl.plant.contact import ContactLaw, ContactPlant
 from hybridctl.plant.encoders import Encoders
-from hybridctl.plant.sensors import ForceSensor, IdealForceSensor, SampledForceSensor
+from hybridctl.plant.sensors import (
+    ForceSensor,
+    IdealForceSensor,
+    SampledForceSensor,
+    WristForceSensor,
+)
 from hybridctl.simulation.hardware import Hardware
 from hybridctl.simulation.timing import ControlTiming
 from hybridctl.world.errors import WorldError
-from hybridctl.world.presets import CONTROL_PRESETS, SCENARIO_WORLDS, SENSOR_PRESETS
+from hybridctl.world.presets import (
+    CONTROL_PRESETS,
+    SCENARIO_WORLDS,
+    SENSOR_PRESETS,
+    TOOL_PRESETS,
+)
 from hybridctl.world.realise import TrueWorld, realise
 from hybridctl.world.sign import tool_sides
 from hybridctl.world.spec import World
@@ -35,8 +45,9 @@ def world_from_option(option: str | None, scenario: str | None = None) -> World 
     """The world a command line names: a preset name (``nominal``: the idealised simulation,
     whatever the scenario's own ``[world]``; ``realistic`` is ``paper-realistic`` for the
     paper's case, :data:`~hybridctl.world.presets.SCENARIO_WORLDS`), or the path of a world TOML
-    file, followed by ``+``-joined force sensor and control presets that replace its own
-    (``realistic+robotiq-ft300+ur-rtde``); None when none is named (the scenario's own world).
+    file, followed by ``+``-joined force sensor, control and tool presets that replace its own
+    (``realistic+robotiq-ft300+ur-rtde+tool-1kg``); None when none is named (the scenario's own
+    world).
 
     Raises:
         WorldError: an unknown preset or component, or an invalid world file.
@@ -52,11 +63,14 @@ def world_from_option(option: str | None, scenario: str | None = None) -> World 
             table["sensors"] = {"force": name}
         elif name in CONTROL_PRESETS:
             table["control"] = name
+        elif name in TOOL_PRESETS:
+            table["tool"] = name
         else:
+            allowed = ", ".join([*SENSOR_PRESETS, *CONTROL_PRESETS, *TOOL_PRESETS])
             raise WorldError(
                 "--world",
-                f"{name!r} in {option!r} is neither a force sensor nor a control preset",
-                f"allowed after '+': {', '.join([*SENSOR_PRESETS, *CONTROL_PRESETS])}",
+                f"{name!r} in {option!r} is neither a force sensor, a control nor a tool preset",
+                f"allowed after '+': {allowed}",
             )
     return World.from_table(table)
 
@@ -87,8 +101,13 @@ def _not_simulated(world: World) -> WorldError | None:
     return None
 
 
-def _sensor(world: World, dt: float, control_period: int) -> ForceSensor:
-    force = world.sensors.force
+def _sensor(
+    world: World, dt: float, control_period: int, true: TrueWorld, start: np.ndarray
+) -> ForceSensor:
+    """The world's force sensor: on the wrist, under the tool, where the world has one
+    (:class:`~hybridctl.plant.sensors.WristForceSensor`, zeroed at ``start``); else of λ
+    itself, ideal where nothing in the world samples, delays or perturbs it."""
+    force, tool = world.sensors.force, world.tool
     ideal = (
         force.rate == "control"
         and force.latency == 0
@@ -98,21 +117,32 @@ def _sensor(world: World, dt: float, control_period: int) -> ForceSensor:
         and force.resolution == 0
         and not np.any(np.asarray(force.bias, dtype=float))
     )
-    if ideal and world.control.delay == 0:  # the force of the same instant, as the spec says
-        return IdealForceSensor()
+    if ideal and world.control.delay == 0 and tool.mass == 0:
+        return IdealForceSensor()  # the force of the same instant, as the spec says
     if force.rate == "control":
         period = control_period
     else:
         period = ControlTiming(rate=float(force.rate)).period(dt)
-    return SampledForceSensor(
-        force.noise,
-        force.filter,
-        seed=world.seed,
-        period=period,
-        latency=force.latency,
-        bias=force.bias,
-        drift=force.drift,
-        resolution=force.resolution,
+    sampling = {
+        "noise_std": force.noise,
+        "filter_time_constant": force.filter,
+        "seed": world.seed,
+        "period": period,
+        "latency": force.latency,
+        "bias": force.bias,
+        "drift": force.drift,
+        "resolution": force.resolution,
+    }
+    if tool.mass == 0:
+        return SampledForceSensor(**sampling)
+    return WristForceSensor(
+        true.robot,
+        true.constraint.frame,
+        start,
+        tool.mass,
+        tool.com,
+        compensate=tool.compensation == "gravity",
+        **sampling,
     )
 
 
@@ -269,5 +299,5 @@ def world_run(
     actuators = None if limit is None and lag == 0 else Actuators(torque_limit=limit, lag=lag)
     encoder = world.sensors.encoder
     encoders = Encoders(encoder.resolution, encoder.noise, encoder.velocity_filter, world.seed)
-    hardware = Hardware(_sensor(world, dt, period), encoders, actuators, timing)
+    hardware = Hardware(_sensor(world, dt, period, true, start), encoders, actuators, timing)
     return WorldRun(true_plant, start, hardware, true)

@@ -61,6 +61,7 @@ __all__ = [
     "PRESETS",
     "SCENARIO_WORLDS",
     "SENSOR_PRESETS",
+    "TOOL_PRESETS",
 ]
 
 CONTACT_STIFFNESS = 1e5
@@ -169,6 +170,20 @@ CONTROL_PRESETS: MappingProxyType[str, MappingProxyType[str, Any]] = MappingProx
 """Control interfaces by name, as ``[world] control = "<name>"`` (or ``--world W+<name>``) names
 them: the keys of ``[world.control]``."""
 
+TOOL_PRESETS: MappingProxyType[str, MappingProxyType[str, Any]] = MappingProxyType(
+    {
+        # An example tool, not a product: a 1 kg polishing spindle or gripper with its centre of
+        # mass 10 cm out along the flange's z (an assumption; the payloads of the UR5e and the
+        # Panda are 5 and 3 kg). The force sensor reads it between the flange and the surface.
+        "tool-1kg": _frozen({"mass": 1.0, "com": (0.0, 0.0, 0.1), "compensation": "gravity"}),
+        "tool-1kg-uncompensated": _frozen(
+            {"mass": 1.0, "com": (0.0, 0.0, 0.1), "compensation": "none"}
+        ),
+    }
+)
+"""Tools on a wrist force sensor by name, as ``[world] tool = "<name>"`` (or ``--world
+W+<name>``) names them: the keys of ``[world.tool]``."""
+
 DESCRIPTIONS: MappingProxyType[str, str] = MappingProxyType(
     {
         "nominal": "the controller's own model: rigid bilateral contact, ideal sensors, no delay",
@@ -183,9 +198,11 @@ DESCRIPTIONS: MappingProxyType[str, str] = MappingProxyType(
         "franka-estimate": "force estimate: Franka O_F_ext_hat_K, 1 kHz, 0.15 N noise, 1.5 N bias",
         "franka-fci": "control: Franka FCI, 1 kHz torque, one period of delay",
         "ur-rtde": "control: UR RTDE, 500 Hz, one period of delay",
+        "tool-1kg": "tool: 1 kg, 10 cm out, on a wrist sensor; zeroed and its weight taken out",
+        "tool-1kg-uncompensated": "tool: the same 1 kg tool, its weight left in the reading",
     }
 )
-"""One line per preset (worlds, force sensors, control interfaces), as ``hybridctl worlds``
+"""One line per preset (worlds, force sensors, control interfaces, tools), as ``hybridctl worlds``
 lists them."""
 
 SCENARIO_WORLDS: MappingProxyType[str, MappingProxyType[str, str]] = MappingProxyType(

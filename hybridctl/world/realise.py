@@ -138,6 +138,8 @@ def realise(
         drawn,
         nominal_friction=friction,
         explicit_lengths=isinstance(world.arm.length_offset, tuple),
+        tool=world.tool,
+        frame=nominal_constraint.frame,
     )
     if folder is None:
         target = Path(tempfile.mkdtemp(prefix="hybridctl-world-"))

@@ -16,6 +16,8 @@ A :class:`World` says how the real world differs from the model the controller b
     [world.sensors.force]    rate [Hz] or "control", latency [samples], noise [N], bias [N],
                              drift [N/√s], resolution [N], filter [s]
     [world.control]    rate [Hz] or "every-step", delay [control periods]
+    [world.tool]       mass [kg], com [m] (in the constrained frame), compensation
+                       ("gravity" or "none"): a tool on a wrist force sensor
 
 Links and joints. The arm's *links* are its moving bodies, one per joint of the loaded
 :class:`~robots.Robot`, in the order of :attr:`~robots.Robot.joint_names`: link i is the child link
@@ -91,6 +93,7 @@ __all__ = [
     "Normal",
     "SensorSpec",
     "SurfaceSpec",
+    "ToolSpec",
     "Uniform",
     "World",
 ]
@@ -303,6 +306,46 @@ class ControlSpec(_Spec):
     control instant."""
 
 
+def _vector(value: Any) -> Any:
+    expected = "3 numbers [m] (e.g. [0, 0, 0.1])"
+    if not isinstance(value, list | tuple) or len(value) != 3:
+        raise ValueError(f"got {value!r}; expected {expected}")
+    return tuple(_number(v, _ANY, expected) for v in value)
+
+
+class ToolSpec(_Spec):
+    r"""A tool of mass m_t on a wrist force sensor, between the sensor and the contact point.
+
+    The tool is fixed to the constrained frame (the sensor's frame, the flange), its centre of
+    mass at ``com`` in that frame; the true arm carries it (``plant.urdf`` gains the link
+    ``hybridctl_tool``, a solid sphere of :data:`~hybridctl.plant.sensors.TOOL_RADIUS` about
+    its centre of mass), the controller's model does not. The force sensor then measures, in
+    its frame, :math:`R^\top(F_c + m_t (g - a_c))` (contact, weight and inertia) plus its bias
+    and noise; ``compensation = "gravity"`` zeroes it in free space at the start and takes the
+    tool's weight out (:class:`~hybridctl.plant.sensors.WristForceSensor`). ``mass = 0``: no
+    tool, the sensor measures the contact force λ itself.
+    """
+
+    _path: ClassVar[str] = "world.tool"
+    mass: Annotated[float, _checked(_NON_NEGATIVE, "a mass [kg]")] = 0.0
+    """m_t [kg]; 0: no tool."""
+    com: Annotated[tuple[float, float, float], BeforeValidator(_vector)] = (0.0, 0.0, 0.0)
+    """The tool's centre of mass in the constrained frame (3,) [m]."""
+    compensation: Literal["gravity", "none"] = "gravity"
+    """``"gravity"``: the library zeroes the sensor in free space at the start pose and
+    subtracts the tool's weight from every reading; ``"none"``: the controller sees the raw
+    reading."""
+
+    @model_validator(mode="after")
+    def _com_needs_mass(self) -> ToolSpec:
+        if self.mass == 0.0 and any(self.com):
+            raise ValueError(
+                "com: a centre of mass is given for a tool of mass 0; give the tool's mass "
+                "[kg] > 0, or leave com out"
+            )
+        return self
+
+
 # ------------------------------------------------------------------------------------ draws
 class DrawnWorld(NamedTuple):
     """The values of a world for an arm of nv links (joints) and m surfaces, drawn."""
@@ -341,11 +384,12 @@ def _generator(seed: int, arm: str, key: str, index: int) -> np.random.Generator
 
 
 def _named_components(data: dict[str, Any], prefix: str) -> dict[str, Any]:
-    """``data`` with a force sensor or a control interface given by name (``[world.sensors]
-    force = "robotiq-ft300"``, ``[world] control = "ur-rtde"``) replaced by its preset's table
-    (:data:`~hybridctl.world.presets.SENSOR_PRESETS`, :data:`~hybridctl.world.presets.
-    CONTROL_PRESETS`)."""
-    from hybridctl.world.presets import CONTROL_PRESETS, SENSOR_PRESETS
+    """``data`` with a force sensor, a control interface or a tool given by name
+    (``[world.sensors] force = "robotiq-ft300"``, ``[world] control = "ur-rtde"``, ``[world]
+    tool = "tool-1kg"``) replaced by its preset's table (:data:`~hybridctl.world.presets.
+    SENSOR_PRESETS`, :data:`~hybridctl.world.presets.CONTROL_PRESETS`,
+    :data:`~hybridctl.world.presets.TOOL_PRESETS`)."""
+    from hybridctl.world.presets import CONTROL_PRESETS, SENSOR_PRESETS, TOOL_PRESETS
 
     def named(value: Any, presets: Mapping[str, Any], path: str) -> Any:
         if not isinstance(value, str):
@@ -356,6 +400,8 @@ def _named_components(data: dict[str, Any], prefix: str) -> dict[str, Any]:
 
     if "control" in data:
         data["control"] = named(data["control"], CONTROL_PRESETS, f"{prefix}.control")
+    if "tool" in data:
+        data["tool"] = named(data["tool"], TOOL_PRESETS, f"{prefix}.tool")
     sensors = data.get("sensors")
     if isinstance(sensors, Mapping) and "force" in sensors:
         force = named(sensors["force"], SENSOR_PRESETS, f"{prefix}.sensors.force")
@@ -369,7 +415,7 @@ class World(_Spec):
 
     Attributes:
         seed: seeds every draw of the world's distributions.
-        arm, surface, contact, actuators, sensors, control: the sections.
+        arm, surface, contact, actuators, sensors, control, tool: the sections.
     """
 
     _extra_keys: ClassVar[tuple[str, ...]] = ("preset",)
@@ -380,6 +426,7 @@ class World(_Spec):
     actuators: ActuatorSpec = ActuatorSpec()
     sensors: SensorSpec = SensorSpec()
     control: ControlSpec = ControlSpec()
+    tool: ToolSpec = ToolSpec()
 
     # ------------------------------------------------------------------------- building
     @classmethod
