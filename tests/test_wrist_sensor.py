@@ -189,3 +189,17 @@ def test_a_tool_is_refused_where_it_means_nothing():
         World.from_table({"tool": {"mass": 1.0, "com": [0, 0]}})
     assert world_from_option("realistic+tool-1kg").tool.mass == 1.0
     assert World.from_table({"tool": "tool-1kg-uncompensated"}).tool.compensation == "none"
+
+
+def test_a_mujoco_world_run_writes_the_model_it_simulated(tmp_path):
+    """plant.xml of a run in a world is the true arm's model (perturbed masses, the tool), not
+    the scenario's nominal one."""
+    pytest.importorskip("mujoco")
+    from hybridctl.outputs import run_scenario
+
+    world = world_from_option("realistic+tool-1kg")
+    scenario = get_scenario("ur5-plane", t_end=0.01, plant="mujoco", world=world)
+    run_scenario(scenario, tmp_path, replay=False, progress=False, world=world)
+    written = (tmp_path / "plant.xml").read_text()
+    assert 'name="hybridctl_tool"' in written
+    assert written != scenario.plant._xml
