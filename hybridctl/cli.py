@@ -452,6 +452,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         # with the code returned here; exec() of a string that succeeds clears that mark.
         exec("")
         return 130
+    except Exception:
+        # A library that caught the KeyboardInterrupt of a Ctrl-C (trimesh's optional imports
+        # keep it as a placeholder) fails afterwards with an error of its own: that failure is
+        # the interrupt's, not a fault to report with a traceback.
+        from hybridctl.outputs import interrupt_pending
+
+        if not interrupt_pending():
+            raise
+        print("hybridctl: interrupted", file=sys.stderr)
+        return 130
 
 
 def run() -> NoReturn:

@@ -9,9 +9,9 @@ The output folder is held by one run at a time (:class:`OutputFolder`):
   with the process that holds it, so the lock of a killed run never blocks a new one;
 * the previous run's outputs stay untouched until the simulation has succeeded; then an
   ``INCOMPLETE`` marker is written, the previous outputs (:data:`OUTPUT_FILES`) are removed,
-  and the new ones are written, each to a temporary name (``.<stem>.tmp-<pid><suffix>``) renamed
-  into place (:func:`os.replace`). The marker is removed once the last one is in place: a folder
-  that keeps it holds the partial outputs of an interrupted run.
+  and the new ones are written, each to a temporary name renamed into place
+  (:func:`hybridctl.atomic_files.replacing`). The marker is removed once the last one is in
+  place: a folder that keeps it holds the partial outputs of an interrupted run.
 """
 
 from __future__ import annotations
@@ -37,6 +37,7 @@ import numpy as np
 
 from constraints.linalg import assign
 from hybridctl import report
+from hybridctl.atomic_files import TEMPORARY_PATTERN, replacing
 from hybridctl.children import die_with_parent
 from hybridctl.exceptions import OutputError
 from hybridctl.result import SimulationResult
@@ -61,6 +62,7 @@ __all__ = [
     "check_output_file",
     "check_output_folder",
     "interrupt_guard",
+    "interrupt_pending",
     "replay_until_interrupted",
     "run_scenario",
     "show_live",
@@ -88,8 +90,6 @@ LOCK_FILE = ".hybridctl.lock"
 INCOMPLETE_MARKER = "INCOMPLETE"
 """File present while a run replaces the outputs in its folder, and after it if interrupted."""
 
-_TEMPORARY_FILES = ".*.tmp-*"
-"""Temporary files of outputs being written (``.<stem>.tmp-<pid><suffix>``)."""
 
 _OUTPUT_TIMEOUT = 600.0
 """Longest wait for a figure or replay worker [s] (a UR5 replay takes a few seconds)."""
@@ -344,7 +344,7 @@ class OutputFolder:
             encoding="utf-8",
         )
         self._begun = True
-        for pattern in (*OUTPUT_FILES, _TEMPORARY_FILES):
+        for pattern in (*OUTPUT_FILES, TEMPORARY_PATTERN):
             for stale in self.path.glob(pattern):
                 stale.unlink(missing_ok=True)
 
@@ -362,7 +362,7 @@ class OutputFolder:
         """Remove temporary files and the lock file, then let go of the lock; idempotent."""
         if os.getpid() != self._owner_pid:
             return  # a forked copy: the lock is the parent's
-        for temporary in self.path.glob(_TEMPORARY_FILES):
+        for temporary in self.path.glob(TEMPORARY_PATTERN):
             temporary.unlink(missing_ok=True)
         descriptor, self._descriptor = self._descriptor, None
         if descriptor is not None:
@@ -391,17 +391,6 @@ class OutputFolder:
         self.release()
 
 
-@contextlib.contextmanager
-def _replacing(path: Path) -> Iterator[Path]:
-    """A temporary name beside ``path`` (same suffix) to write to; renamed to ``path`` after."""
-    temporary = path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")
-    try:
-        yield temporary
-        os.replace(temporary, path)
-    finally:
-        temporary.unlink(missing_ok=True)
-
-
 # ----------------------------------------------------------------------------- the outputs
 def write_figures(
     scenario: Scenario, result: SimulationResult, out: Path, share: tuple[int, int] = (0, 1)
@@ -415,7 +404,7 @@ def write_figures(
     part = figures[index * len(figures) // count : (index + 1) * len(figures) // count]
     written = []
     for figure in part:
-        with _replacing(out / figure.name) as temporary:
+        with replacing(out / figure.name) as temporary:
             figure.draw(temporary)
         written.append(out / figure.name)
     return written
@@ -423,7 +412,7 @@ def write_figures(
 
 def _write_metrics(result: SimulationResult, claims: list[Claim], out: Path) -> Path:
     path = out / "metrics.json"
-    with _replacing(path) as temporary:
+    with replacing(path) as temporary:
         report.write_metrics(result, claims, temporary)
     return path
 
@@ -643,6 +632,11 @@ def check_interrupt() -> None:
     swallowed on its way (see there)."""
     if _pending_interrupts:
         raise KeyboardInterrupt
+
+
+def interrupt_pending() -> bool:
+    """Whether a Ctrl-C was received under :func:`interrupt_guard` and not yet handled."""
+    return _pending_interrupts > 0
 
 
 def _interrupt_seen() -> None:

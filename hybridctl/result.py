@@ -12,6 +12,7 @@ import numpy as np
 
 import robots
 from constraints import Constraint, Surface, SurfaceConstraint
+from hybridctl.atomic_files import replacing
 
 __all__ = [
     "PULL_TOLERANCE",
@@ -184,32 +185,22 @@ class SimulationResult:
     def save(self, directory: str | Path) -> Path:
         """Write ``result.npz`` (the arrays of :data:`ARRAYS`) and ``metadata.json``.
 
-        Both are written to temporary files in ``directory`` first (``.result.tmp-<pid>.npz``,
-        ``.metadata.tmp-<pid>.json``), then renamed over their names (:func:`os.replace`),
-        ``metadata.json`` last and the old one removed first: a save that is interrupted leaves
-        the previous pair, or a ``result.npz`` without ``metadata.json`` (which :meth:`load`
-        reports), never a truncated file nor the arrays of one run beside the metadata of
-        another.
+        Both are written to temporary files beside them first, then renamed over their names
+        (:func:`hybridctl.atomic_files.replacing`), ``metadata.json`` last and the old one
+        removed first: a save that is interrupted leaves the previous pair, or a ``result.npz``
+        without ``metadata.json`` (which :meth:`load` reports), never a truncated file nor the
+        arrays of one run beside the metadata of another.
         """
-        import os
-
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
         arrays_path, metadata_path = directory / "result.npz", directory / "metadata.json"
-        arrays_temporary = directory / f".result.tmp-{os.getpid()}.npz"
-        metadata_temporary = directory / f".metadata.tmp-{os.getpid()}.json"
-        try:
-            with arrays_temporary.open("wb") as stream:
-                np.savez(stream, **{n: getattr(self, n) for n in ARRAYS})
-            metadata_temporary.write_text(
-                json.dumps(self.metadata, indent=2, default=str), encoding="utf-8"
-            )
-            metadata_path.unlink(missing_ok=True)
-            os.replace(arrays_temporary, arrays_path)
-            os.replace(metadata_temporary, metadata_path)
-        finally:
-            arrays_temporary.unlink(missing_ok=True)
-            metadata_temporary.unlink(missing_ok=True)
+        text = json.dumps(self.metadata, indent=2, default=str)
+        with replacing(metadata_path) as metadata_temporary:  # renamed after the arrays
+            with replacing(arrays_path) as arrays_temporary:
+                with arrays_temporary.open("wb") as stream:
+                    np.savez(stream, **{n: getattr(self, n) for n in ARRAYS})
+                metadata_temporary.write_text(text, encoding="utf-8")
+                metadata_path.unlink(missing_ok=True)
         return directory
 
     @classmethod

@@ -40,12 +40,12 @@ def ur5_fnn_smc_file(tmp_path_factory):
     from golden.compare import RECORDED_CONTROLLERS
 
     from hybridctl.scenarios import SCENARIO_FILES, load_spec
-    from hybridctl.studies.toml_text import dumps
+    from hybridctl.toml_file import toml_text
 
     spec = load_spec(SCENARIO_FILES["ur5-plane"])
     spec["controller"] = dict(RECORDED_CONTROLLERS["ur5-plane"])
     path = tmp_path_factory.mktemp("scenarios") / "ur5-plane.toml"
-    path.write_text(dumps(spec, "ur5-plane with the paper's law (tests)"))
+    path.write_text(toml_text(spec, "ur5-plane with the paper's law (tests)"))
     return path
 
 

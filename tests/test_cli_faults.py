@@ -21,7 +21,7 @@ import pytest
 from conftest import with_ctrl_c
 from test_outputs_load import DAMAGES, REPLAY_DAMAGES, damaged_copy
 
-from hybridctl import outputs
+from hybridctl import cli, outputs
 from hybridctl.outputs import run_scenario
 from hybridctl.scenarios.paper import paper_scenario
 
@@ -198,6 +198,35 @@ def test_a_ctrl_c_swallowed_by_compiled_code_still_stops_the_run(
     assert str(caught.value) == f"interrupted at t = 0.25 s; nothing written to {tmp_path / 'out'}"
     assert not (tmp_path / "out").exists()
     assert "Exception ignored" not in capsys.readouterr().err
+
+
+def test_an_error_caused_by_a_swallowed_ctrl_c_is_an_interrupt_not_a_traceback(
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+    python_sigint_handler: None,
+) -> None:
+    """trimesh keeps a KeyboardInterrupt raised during its optional imports as a placeholder
+    and then fails with a TypeError: Ctrl-C while `--view` imports the viewer. Such a failure
+    after a Ctrl-C is the interrupt; the same failure without one stays a fault."""
+
+    def import_that_swallows_ctrl_c(args: Any) -> int:
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(1.0)  # interrupted here
+        except BaseException:  # as trimesh does
+            pass
+        raise TypeError("unsupported operand type(s) for |: 'ExceptionWrapper' and 'NoneType'")
+
+    monkeypatch.setattr(cli, "_cmd_robots", import_that_swallows_ctrl_c)
+    assert cli.main(["robots"]) == 130
+    assert capsys.readouterr().err == "hybridctl: interrupted\n"
+
+    def plain_fault(args: Any) -> int:
+        raise TypeError("a bug")
+
+    monkeypatch.setattr(cli, "_cmd_robots", plain_fault)
+    with pytest.raises(TypeError, match="a bug"):
+        cli.main(["robots"])
 
 
 def test_ctrl_c_exits_130_even_when_it_went_through_exec() -> None:

@@ -31,9 +31,9 @@ from hybridctl.studies.results import ResultStore
 from hybridctl.studies.runner import plan
 from hybridctl.studies.sampling import expand
 from hybridctl.studies.spec import SHIPPED_STUDIES
-from hybridctl.studies.toml_text import dumps
 from hybridctl.studies.trial import run_trial
 from hybridctl.studies.tuning import load_tuning, validate_tuning
+from hybridctl.toml_file import UnwritableToml, toml_text
 
 TINY_UR5 = {"simulation.t_end": 0.05, "claims.t_from": 0.02}
 
@@ -235,11 +235,11 @@ def test_a_trial_measures_its_metrics_and_claims(ur5_fnn_smc_file):
 def test_toml_text_reads_back_as_the_same_scenario():
     for path in SCENARIO_FILES.values():
         spec = load_spec(path)
-        assert tomllib.loads(dumps(spec, "a header\non two lines")) == spec
+        assert tomllib.loads(toml_text(spec, "a header\non two lines")) == spec
     odd = {"a": [1e-6, float("inf")], "b": {"c d": {"e": 'Φ "q"'}}, "f": [{"g": 1}, {"g": 2}]}
-    assert tomllib.loads(dumps(odd)) == odd
-    with pytest.raises(StudyError, match="None has no TOML form"):
-        dumps({"a": None})
+    assert tomllib.loads(toml_text(odd)) == odd
+    with pytest.raises(UnwritableToml, match=r"^a: None has no TOML form"):
+        toml_text({"a": None})
 
 
 # ------------------------------------------------------------------------ results, summary
@@ -351,7 +351,7 @@ def test_the_tuned_scenario_is_a_scenario_file(tmp_path, ur5_fnn_smc_file):
     spec = load_spec(ur5_fnn_smc_file)
     assert _with_controller(spec, "smc")["controller"]["k1"] == spec["controller"]["k1"]
     assert _with_controller(spec, "computed-torque")["controller"] == {"name": "computed-torque"}
-    build_scenario(tomllib.loads(dumps(_with_controller(spec, "computed-torque"))), t_end=0.01)
+    build_scenario(tomllib.loads(toml_text(_with_controller(spec, "computed-torque"))), t_end=0.01)
 
 
 def test_pandas_reads_the_consolidated_table(tmp_path):

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import json
 import logging
-import os
 import time
 import uuid
 from collections.abc import Sequence
@@ -28,6 +27,7 @@ from typing import Any
 
 import pandas as pd
 
+from hybridctl.atomic_files import replacing
 from hybridctl.studies.errors import StudyError
 from hybridctl.studies.keys import BaseScenario
 from hybridctl.studies.spec import Study
@@ -35,24 +35,6 @@ from hybridctl.studies.spec import Study
 __all__ = ["ResultStore", "load_results"]
 
 logger = logging.getLogger(__name__)
-
-
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    temporary = path.with_name(f".{path.name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:6]}")
-    try:
-        temporary.write_bytes(data)
-        os.replace(temporary, path)
-    finally:
-        temporary.unlink(missing_ok=True)
-
-
-def _atomic_write_frame(path: Path, frame: pd.DataFrame) -> None:
-    temporary = path.with_name(f".{path.name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:6]}")
-    try:
-        frame.to_parquet(temporary, index=False, engine="pyarrow")
-        os.replace(temporary, path)
-    finally:
-        temporary.unlink(missing_ok=True)
 
 
 def _frame(rows: Sequence[dict[str, Any]]) -> pd.DataFrame:
@@ -107,7 +89,8 @@ class ResultStore:
             "t_from": t_from,
             "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         }
-        _atomic_write_bytes(self.manifest, json.dumps(manifest, indent=2, default=str).encode())
+        with replacing(self.manifest) as temporary:
+            temporary.write_text(json.dumps(manifest, indent=2, default=str), encoding="utf-8")
 
     def describe_claims(self, claims: dict[str, dict[str, str]]) -> None:
         """Add the claims' names (column → name, claim, unit) to ``study.json``."""
@@ -116,7 +99,8 @@ class ResultStore:
         if all(column in known for column in claims):
             return
         known.update(claims)
-        _atomic_write_bytes(self.manifest, json.dumps(manifest, indent=2, default=str).encode())
+        with replacing(self.manifest) as temporary:
+            temporary.write_text(json.dumps(manifest, indent=2, default=str), encoding="utf-8")
 
     def claims(self) -> dict[str, dict[str, str]]:
         """The claims' columns → their names, what they claim and their units."""
@@ -144,7 +128,8 @@ class ResultStore:
         self.parts.mkdir(parents=True, exist_ok=True)
         name = f"part-{time.time_ns():020d}-{uuid.uuid4().hex[:8]}.parquet"
         path = self.parts / name
-        _atomic_write_frame(path, _frame(rows))
+        with replacing(path) as temporary:
+            _frame(rows).to_parquet(temporary, index=False, engine="pyarrow")
         return path
 
     def write_log(self, trial_id: str, log: bytes, metadata: str) -> Path:
@@ -152,8 +137,10 @@ class ResultStore:
         :meth:`hybridctl.SimulationResult.save`)."""
         folder = self.logs / trial_id
         folder.mkdir(parents=True, exist_ok=True)
-        _atomic_write_bytes(folder / "result.npz", log)
-        _atomic_write_bytes(folder / "metadata.json", metadata.encode())
+        with replacing(folder / "result.npz") as temporary:
+            temporary.write_bytes(log)
+        with replacing(folder / "metadata.json") as temporary:
+            temporary.write_bytes(metadata.encode())
         return folder
 
     def table(self) -> pd.DataFrame:
@@ -191,7 +178,8 @@ class ResultStore:
         table = self.table()
         if not len(table):
             return None
-        _atomic_write_frame(self.table_path, table)
+        with replacing(self.table_path) as temporary:
+            table.to_parquet(temporary, index=False, engine="pyarrow")
         return self.table_path
 
 

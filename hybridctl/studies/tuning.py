@@ -48,6 +48,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 from tqdm import tqdm
 
+from hybridctl.atomic_files import replacing
 from hybridctl.studies.errors import AxisError, StudyError
 from hybridctl.studies.keys import Assignment, BaseScenario, plain
 from hybridctl.studies.metrics import METRICS
@@ -63,8 +64,8 @@ from hybridctl.studies.spec import (
     uniform,
     validate,
 )
-from hybridctl.studies.toml_text import dumps
 from hybridctl.studies.trial import TrialTask, run_trial
+from hybridctl.toml_file import UnwritableToml, toml_text
 
 if TYPE_CHECKING:
     from distributed import Client
@@ -584,6 +585,16 @@ def _with_controller(spec: dict[str, Any], name: str) -> dict[str, Any]:
     return kept
 
 
+def _write_toml(path: Path, table: dict[str, Any], header: str) -> None:
+    """``table`` as TOML at ``path``, written whole or not at all."""
+    try:
+        text = toml_text(table, header)
+    except UnwritableToml as error:
+        raise StudyError(f"{path.name}: {error}") from None
+    with replacing(path) as temporary:
+        temporary.write_text(text, encoding="utf-8")
+
+
 def _write_best(
     tuning: Tuning,
     optuna_study: Any,
@@ -606,21 +617,14 @@ def _write_best(
         f"Tuning's fixed settings (not applied here): {json.dumps(tuning.worlds.fixed)}\n"
         f"Written {time.strftime('%Y-%m-%d %H:%M:%S')}"
     )
+    summary = {
+        "scenario": tuning.worlds.scenario,
+        "trial": best.number,
+        "objective": float(best.value),
+        "parameters": params,
+    }
     best_params = store.out / "best-params.toml"
-    best_params.write_text(
-        dumps(
-            {
-                "best": {
-                    "scenario": tuning.worlds.scenario,
-                    "trial": best.number,
-                    "objective": float(best.value),
-                    "parameters": params,
-                }
-            },
-            header,
-        ),
-        encoding="utf-8",
-    )
+    _write_toml(best_params, {"best": summary}, header)
     scenario_path = None
     if base.described:
         assignments = [Assignment(p.path, params[p.column], p.scale) for p in tuning.parameters]
@@ -633,7 +637,7 @@ def _write_best(
             f"{spec.get('description', '')} (gains tuned by {tuning.name})".strip()
         )
         scenario_path = store.out / "best.toml"
-        scenario_path.write_text(dumps(spec, header), encoding="utf-8")
+        _write_toml(scenario_path, spec, header)
     return TuningOutcome(
         store.out,
         url,

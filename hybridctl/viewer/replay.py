@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import logging
 import math
-import os
 from pathlib import Path
 from typing import NamedTuple
 
@@ -29,6 +28,7 @@ import numpy as np
 from meshcat.animation import Animation
 
 from constraints import Constraint, Surface, SurfaceConstraint
+from hybridctl.atomic_files import replacing
 from hybridctl.exceptions import InvalidParameterError, OutputError
 from hybridctl.result import SimulationResult
 from hybridctl.viewer.errors import ViewerError
@@ -180,8 +180,8 @@ def write_replay(
     Returns:
         The path written.
 
-    The page is written to a temporary file beside ``path`` (``.<stem>.tmp-<pid>.html``), then
-    renamed to ``path`` (:func:`os.replace`): an interrupted write leaves no truncated page.
+    The page is written to a temporary file beside ``path``, then renamed to it
+    (:func:`hybridctl.atomic_files.replacing`): an interrupted write leaves no truncated page.
 
     Raises:
         ViewerError: the result does not belong to the constraint's robot (nq differs), or its
@@ -224,12 +224,8 @@ def write_replay(
     dropped = _compact(animation)
     vis.set_animation(animation, play=True, repetitions=1)
     page = recording.page(title or f"{robot.name}: {result.t[-1] - t0:g} s replay")
-    temporary = path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")
-    try:
+    with replacing(path) as temporary:
         temporary.write_text(page, encoding="utf-8")
-        os.replace(temporary, path)
-    finally:
-        temporary.unlink(missing_ok=True)
     logger.info(
         "replay of %d frames at %.3g fps (%d redundant keys dropped) written to %s (%.2f MB)",
         len(schedule.indices),
