@@ -1,5 +1,5 @@
-"""Compiled inner-loop kernels (numba): the per-step arithmetic on small arrays, and the hooks
-through which the compiled simulation step composes controllers and plants.
+"""Compiled inner-loop kernels (numba): the per-step arithmetic on small arrays, and the records
+a law and a plant read (:class:`LawInputs`, :class:`PlantInputs`).
 
 On arrays of a few entries numpy spends most of its time in call overhead; these kernels do the
 arithmetic in one compiled call, and the object API (``controller(t, state)``,
@@ -7,12 +7,8 @@ arithmetic in one compiled call, and the object API (``controller(t, state)``,
 references (``tests/reference_numpy.py``). Compiled code is cached on disk (``cache=True``), so
 only the first run after installation pays the compilation.
 
-Composition. A controller or a plant that has a compiled form describes itself by a *record*, a
-``NamedTuple`` of arrays and scalars, and registers the compiled function that implements it for
-that record type (:func:`register_law`, :func:`register_plant`). The generic hooks
-:func:`law_command` and :func:`plant_response`, called from compiled code, are resolved at
-compile time by the record's type, so one compiled step serves every registered combination and
-is cached like any other kernel. A component without a record runs through the object API.
+How the compiled step reaches a law's or a plant's kernel through its record is
+:mod:`hybridctl.hooks`.
 """
 
 from __future__ import annotations
@@ -21,7 +17,6 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
-from numba.extending import overload
 
 from constraints.linalg import assign, mm, mv, solve_small
 
@@ -35,11 +30,6 @@ __all__ = [
     "fnn_output",
     "fnn_output_and_rates",
     "independent_coordinate",
-    "law_command",
-    "learned_output",
-    "plant_response",
-    "register_law",
-    "register_plant",
 ]
 
 
@@ -143,72 +133,6 @@ class PlantInputs(NamedTuple):
     normals: np.ndarray
     """∇φ_i at the point, one row per surface (m, 3): the surface acts on the point with
     −Σ λ_i ∇φ_i."""
-
-
-_LAWS: dict[type, object] = {}
-_PLANTS: dict[type, object] = {}
-
-
-def register_law(record: type, implementation: object) -> None:
-    """Make ``implementation(law, memory, inputs) -> (τ₀ (nv,), T (nv, m), finite)`` the compiled
-    form of controllers described by ``record`` (a NamedTuple class); ``memory`` is the law's
-    mutable state record and ``inputs`` a :class:`LawInputs`."""
-    _LAWS[record] = implementation
-
-
-def register_plant(record: type, implementation: object) -> None:
-    """Make ``implementation(plant, inputs) -> (q̈ (nv,), λ (m,), τ (nv,), F_t (3,), contact)``
-    the compiled form of plants described by ``record``; ``inputs`` is a :class:`PlantInputs`.
-
-    λ is the normal multiplier (the surfaces act on the point with −Σ λ_i ∇φ_i), F_t the
-    tangential (friction) force of the surface on the point in the world frame [N] (zeros for a
-    frictionless plant), and ``contact`` whether the surface touches the tool (always True for a
-    bilateral constraint)."""
-    _PLANTS[record] = implementation
-
-
-def law_command(law, memory, inputs):  # type: ignore[no-untyped-def]
-    """Compiled hook: the command of the law described by ``law`` (see :func:`register_law`)."""
-    raise NotImplementedError("law_command is called from compiled code only")
-
-
-def learned_output(memory):  # type: ignore[no-untyped-def]
-    """Compiled hook: the law's learned output of its last call, its memory's ``output`` (or
-    its ``fnn.output``), an empty array for a law without one
-    (:meth:`hybridctl.controllers.base.Controller.learned_output`)."""
-    raise NotImplementedError("learned_output is called from compiled code only")
-
-
-def plant_response(plant, inputs):  # type: ignore[no-untyped-def]
-    """Compiled hook: q̈, λ, τ, F_t and the contact flag of the plant described by ``plant``
-    (see :func:`register_plant`)."""
-    raise NotImplementedError("plant_response is called from compiled code only")
-
-
-@overload(law_command, jit_options={"cache": True})  # type: ignore[typeddict-unknown-key]
-def _law_command(law, memory, inputs):  # type: ignore[no-untyped-def]
-    implementation = _LAWS.get(getattr(law, "instance_class", None))
-    if implementation is None:
-        return None
-    return lambda law, memory, inputs: implementation(law, memory, inputs)
-
-
-@overload(learned_output, jit_options={"cache": True})  # type: ignore[typeddict-unknown-key]
-def _learned_output(memory):  # type: ignore[no-untyped-def]
-    fields = getattr(memory, "fields", ())
-    if "output" in fields:
-        return lambda memory: memory.output
-    if "fnn" in fields:
-        return lambda memory: memory.fnn.output
-    return lambda memory: np.zeros(0)
-
-
-@overload(plant_response, jit_options={"cache": True})  # type: ignore[typeddict-unknown-key]
-def _plant_response(plant, inputs):  # type: ignore[no-untyped-def]
-    implementation = _PLANTS.get(getattr(plant, "instance_class", None))
-    if implementation is None:
-        return None
-    return lambda plant, inputs: implementation(plant, inputs)
 
 
 @njit(cache=True)

@@ -12,6 +12,7 @@ from hybridctl.controllers.hybrid_position_force import HybridPositionForceContr
 from hybridctl.controllers.impedance import ImpedanceController
 from hybridctl.controllers.parallel_force import ParallelForceController
 from hybridctl.controllers.task_space import TaskSpaceGains, task_space_reference
+from hybridctl.hooks import law_kernel
 from hybridctl.kernels import LawInputs
 from hybridctl.plant import SampledForceSensor
 from hybridctl.references import PaperReference
@@ -126,13 +127,13 @@ def test_each_law_is_its_textbook_form_on_a_state_by_hand(name):
     law = LAWS[name](scenario.constraint, scenario.controller.reference, g)
     record, memory = law.compiled_law()
     s = _hand_state()
-    tau, T, finite = type(law)._command(record, memory, LawInputs(**s))
+    tau, T, finite = law_kernel(type(record))(record, memory, LawInputs(**s))
     e1 = s["lam"] - s["lam_desired"]
     assert finite and np.array_equal(T, np.zeros((6, 1)))
     np.testing.assert_allclose(tau, _textbook(name, s, g, g.k_p_force * e1), rtol=1e-12)
     # a second call 1 ms later: the integral adds K_I h e (no filter)
     s2 = dict(s, t=1e-3, lam=np.array([-9.5]))
-    tau2, _, _ = type(law)._command(record, memory, LawInputs(**s2))
+    tau2, _, _ = law_kernel(type(record))(record, memory, LawInputs(**s2))
     e2 = s2["lam"] - s2["lam_desired"]
     u2 = g.k_p_force * e2 + g.k_i_force * 1e-3 * e2
     np.testing.assert_allclose(tau2, _textbook(name, s2, g, u2), rtol=1e-12)
@@ -157,7 +158,7 @@ def test_on_a_rigid_contact_the_force_answers_the_command_one_for_one(name):
     s["xddot_desired"] = s["xddot_desired"] - n_hat * (
         n_hat @ s["xddot_desired"] + c[0] / np.linalg.norm(N)
     )
-    tau, _, _ = type(law)._command(record, memory, LawInputs(**s))
+    tau, _, _ = law_kernel(type(record))(record, memory, LawInputs(**s))
     M, J = s["M"], s["J"]
     lam = np.linalg.solve(J @ np.linalg.solve(M, J.T), J @ np.linalg.solve(M, tau - s["bias"]))
     lam += np.linalg.solve(J @ np.linalg.solve(M, J.T), s["Jdot_v"])

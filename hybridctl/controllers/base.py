@@ -8,17 +8,28 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 
 from hybridctl.exceptions import SimulationDiverged
+from hybridctl.hooks import law_kernel
 from hybridctl.kernels import LawInputs
 
 if TYPE_CHECKING:
     from hybridctl.references import ReferenceSample, ReferenceTable
 
-__all__ = ["Command", "CompiledLaw", "Controller", "ControllerInput"]
+__all__ = [
+    "NO_MEMORY",
+    "Command",
+    "CompiledController",
+    "CompiledLaw",
+    "Controller",
+    "ControllerInput",
+]
+
+NO_MEMORY = np.zeros(0)
+"""The memory of a law without state."""
 
 
 class CompiledLaw(NamedTuple):
     """A controller's compiled form: its record and its mutable state record (see
-    :func:`hybridctl.kernels.register_law`)."""
+    :func:`hybridctl.hooks.compiled_law`)."""
 
     law: Any
     """The fixed part (gains, indices), a registered NamedTuple."""
@@ -214,3 +225,29 @@ class Controller(ABC):
     def describe(self) -> dict[str, Any]:
         """A JSON-serialisable description (name, gains) for result metadata."""
         return {"name": self.name}
+
+
+class CompiledController(Controller):
+    """A law with a compiled form: :meth:`law_record` describes it, :meth:`law_memory` holds its
+    state, and the kernel that :func:`hybridctl.hooks.compiled_law` linked to the record's type
+    computes its command, on the compiled stepper and in :meth:`compute` alike. A subclass that
+    overrides :meth:`compute` runs through the object API instead (its arithmetic is then no
+    longer the kernel's)."""
+
+    @abstractmethod
+    def law_record(self) -> Any:
+        """The law's record: its gains and indices, a NamedTuple whose type names its kernel."""
+
+    def law_memory(self) -> Any:
+        """The law's mutable state record (:data:`NO_MEMORY` by default: no state)."""
+        return NO_MEMORY
+
+    def compiled_law(self) -> CompiledLaw | None:
+        if type(self).compute is not CompiledController.compute:
+            return None
+        return CompiledLaw(self.law_record(), self.law_memory())
+
+    def compute(self, t: float, state: ControllerInput) -> Command:
+        record = self.law_record()
+        kernel = law_kernel(type(record))
+        return self.command_from(kernel, record, self.law_memory(), t, state)

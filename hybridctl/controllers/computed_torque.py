@@ -21,10 +21,11 @@ from numba import njit
 from constraints import Constraint
 from constraints.kernels import particular_solution
 from constraints.linalg import mv
-from hybridctl.controllers.base import Command, CompiledLaw, Controller, ControllerInput
+from hybridctl.controllers.base import CompiledController
 from hybridctl.controllers.gains import ComputedTorqueGains, as_vector
 from hybridctl.controllers.sizing import size_gains
-from hybridctl.kernels import LawInputs, independent_coordinate, register_law
+from hybridctl.hooks import compiled_law
+from hybridctl.kernels import LawInputs, independent_coordinate
 from hybridctl.references import Reference
 
 __all__ = ["ComputedTorqueController", "ComputedTorqueLaw", "computed_torque_command"]
@@ -48,6 +49,7 @@ class ComputedTorqueLaw(NamedTuple):
     """(m,) [-]."""
 
 
+@compiled_law(ComputedTorqueLaw)
 @njit(cache=True, inline="always")
 def computed_torque_command(
     law: ComputedTorqueLaw, memory: np.ndarray, inputs: LawInputs
@@ -73,12 +75,7 @@ def computed_torque_command(
     return tau, T, True
 
 
-register_law(ComputedTorqueLaw, computed_torque_command)
-
-_NO_MEMORY = np.zeros(0)
-
-
-class ComputedTorqueController(Controller):
+class ComputedTorqueController(CompiledController):
     """Model-based hybrid law on the reduced coordinates (see the module docstring).
 
     Args:
@@ -107,7 +104,7 @@ class ComputedTorqueController(Controller):
         self._k_v = as_vector(self.gains.k_v, k, "k_v", "1/s")
         self._k_f = as_vector(self.gains.k_f, m, "k_f", "-")
 
-    def _law(self) -> ComputedTorqueLaw:
+    def law_record(self) -> ComputedTorqueLaw:
         constraint = self.constraint
         q_index, continuous = constraint.independent_layout
         return ComputedTorqueLaw(
@@ -118,14 +115,6 @@ class ComputedTorqueController(Controller):
             self._k_v,
             self._k_f,
         )
-
-    def compiled_law(self) -> CompiledLaw | None:
-        if self._overrides_compute(ComputedTorqueController):
-            return None
-        return CompiledLaw(self._law(), _NO_MEMORY)
-
-    def compute(self, t: float, state: ControllerInput) -> Command:
-        return self.command_from(computed_torque_command, self._law(), _NO_MEMORY, t, state)
 
     def describe(self) -> dict[str, Any]:
         return {

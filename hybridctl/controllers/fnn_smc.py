@@ -36,16 +36,16 @@ from numba import njit
 
 from constraints import Constraint
 from constraints.linalg import assign, mv
-from hybridctl.controllers.base import Command, CompiledLaw, Controller, ControllerInput
+from hybridctl.controllers.base import CompiledController
 from hybridctl.controllers.gains import FNNSMCGains, as_vector
 from hybridctl.controllers.sizing import algebraic_force_gain, size_gains
 from hybridctl.fnn import FNNState
+from hybridctl.hooks import compiled_law
 from hybridctl.kernels import (
     LawInputs,
     fnn_euler_update,
     fnn_output_and_rates,
     independent_coordinate,
-    register_law,
 )
 from hybridctl.references import Reference
 
@@ -148,6 +148,7 @@ def sliding_mode_torque(
     return tau, sigma, T
 
 
+@compiled_law(SlidingModeLaw)
 @njit(cache=True, inline="always")
 def sliding_mode_command(
     law: SlidingModeLaw, memory: FNNMemory, inputs: LawInputs
@@ -198,10 +199,7 @@ def sliding_mode_command(
     return tau, T, finite
 
 
-register_law(SlidingModeLaw, sliding_mode_command)
-
-
-class FNNSlidingModeController(Controller):
+class FNNSlidingModeController(CompiledController):
     """The paper's law (eqs. 10, 11, 19, 20) on the reduced coordinates of any constraint.
 
     Args:
@@ -283,6 +281,12 @@ class FNNSlidingModeController(Controller):
         memory = self._memory
         return FNNState(memory.W, memory.c, memory.b)
 
+    def law_record(self) -> Any:
+        return self._law()
+
+    def law_memory(self) -> Any:
+        return self._memory
+
     def _law(self) -> SlidingModeLaw:
         g, constraint = self.gains, self.constraint
         q_index, continuous = constraint.independent_layout
@@ -300,17 +304,9 @@ class FNNSlidingModeController(Controller):
             np.array([g.gamma_w, g.gamma_c, g.gamma_b, MIN_WIDTH]),
         )
 
-    def compiled_law(self) -> CompiledLaw | None:
-        if self._overrides_compute(FNNSlidingModeController):
-            return None
-        return CompiledLaw(self._law(), self._memory)
-
     def learned_output(self) -> np.ndarray:
         """Ŵᵀĥ of the last call (nv,) [N·m] (empty without the FNN)."""
         return self._memory.output.copy() if self.use_fnn else np.zeros(0)
-
-    def compute(self, t: float, state: ControllerInput) -> Command:
-        return self.command_from(sliding_mode_command, self._law(), self._memory, t, state)
 
     def describe(self) -> dict[str, Any]:
         return {

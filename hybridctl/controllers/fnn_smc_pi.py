@@ -40,7 +40,6 @@ import numpy as np
 from numba import njit
 
 from constraints import Constraint
-from hybridctl.controllers.base import Command, CompiledLaw, ControllerInput
 from hybridctl.controllers.fnn_smc import (
     FNNMemory,
     FNNSlidingModeController,
@@ -56,7 +55,8 @@ from hybridctl.controllers.force_channel import (
 from hybridctl.controllers.force_loop import ForceLoopGains
 from hybridctl.controllers.gains import FNNSMCGains, _gain
 from hybridctl.controllers.sizing import SizedForRun
-from hybridctl.kernels import LawInputs, register_law
+from hybridctl.hooks import compiled_law
+from hybridctl.kernels import LawInputs
 from hybridctl.references import Reference
 
 __all__ = [
@@ -114,6 +114,7 @@ class FNNSMCPIMemory(NamedTuple):
     force: ForceChannelMemory
 
 
+@compiled_law(FNNSMCPILaw)
 @njit(cache=True, inline="always")
 def fnn_smc_pi_command(
     law: FNNSMCPILaw, memory: FNNSMCPIMemory, inputs: LawInputs
@@ -130,9 +131,6 @@ def fnn_smc_pi_command(
         for j in range(J.shape[0]):
             tau[i] += J[j, i] * (lam_command[j] - inputs.lam_desired[j])
     return tau, T, finite
-
-
-register_law(FNNSMCPILaw, fnn_smc_pi_command)
 
 
 class FNNSlidingModePIController(SizedForRun, FNNSlidingModeController):
@@ -171,16 +169,8 @@ class FNNSlidingModePIController(SizedForRun, FNNSlidingModeController):
         super().reset()
         self._force_memory.reset()
 
-    def _pi_law(self) -> FNNSMCPILaw:
+    def law_record(self) -> FNNSMCPILaw:
         return FNNSMCPILaw(self._law(), self._force)
 
-    def _pi_memory(self) -> FNNSMCPIMemory:
+    def law_memory(self) -> FNNSMCPIMemory:
         return FNNSMCPIMemory(self._memory, self._force_memory)
-
-    def compiled_law(self) -> CompiledLaw | None:
-        if self._overrides_compute(FNNSlidingModePIController):
-            return None
-        return CompiledLaw(self._pi_law(), self._pi_memory())
-
-    def compute(self, t: float, state: ControllerInput) -> Command:
-        return self.command_from(fnn_smc_pi_command, self._pi_law(), self._pi_memory(), t, state)

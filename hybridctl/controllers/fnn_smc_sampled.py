@@ -64,7 +64,7 @@ from numba import njit
 from constraints import Constraint
 from constraints.kernels import particular_solution
 from constraints.linalg import damped_minimum_norm, mm, mv, solve
-from hybridctl.controllers.base import Command, CompiledLaw, Controller, ControllerInput
+from hybridctl.controllers.base import CompiledController
 from hybridctl.controllers.force_channel import (
     ForceChannelGains,
     ForceChannelLaw,
@@ -82,7 +82,8 @@ from hybridctl.controllers.sizing import (
 )
 from hybridctl.controllers.stability import state_loop_delay
 from hybridctl.exceptions import InvalidParameterError
-from hybridctl.kernels import LawInputs, fnn_firing, independent_coordinate, register_law
+from hybridctl.hooks import compiled_law
+from hybridctl.kernels import LawInputs, fnn_firing, independent_coordinate
 from hybridctl.references import Reference
 
 __all__ = [
@@ -346,6 +347,7 @@ def branch_hold(law: SampledSMCLaw, inputs: LawInputs) -> np.ndarray:
     return -weight * off_tangent
 
 
+@compiled_law(SampledSMCLaw)
 @njit(cache=True, inline="always")
 def sampled_smc_command(
     law: SampledSMCLaw, memory: SampledSMCMemory, inputs: LawInputs
@@ -442,9 +444,6 @@ def sampled_smc_command(
     return tau, np.zeros((nv, J.shape[0])), finite
 
 
-register_law(SampledSMCLaw, sampled_smc_command)
-
-
 def place_rules(
     configurations: np.ndarray,
     velocities: np.ndarray,
@@ -486,7 +485,7 @@ def place_rules(
     return c, b
 
 
-class SampledSMCController(Controller):
+class SampledSMCController(CompiledController):
     """The reduced-order FNN sliding-mode law for sampled data (the module docstring).
 
     Args:
@@ -674,18 +673,16 @@ class SampledSMCController(Controller):
     def reset(self) -> None:
         self._memory.reset()
 
+    def law_record(self) -> SampledSMCLaw:
+        return self._law
+
+    def law_memory(self) -> SampledSMCMemory:
+        return self._memory
+
     def learned_output(self) -> np.ndarray:
         """−Ŵᵀh of the last call (k,) [N·m], the reduced torque the FNN added to Lᵀτ (empty
         for the ablation)."""
         return self._memory.output.copy() if self.use_fnn else np.zeros(0)
-
-    def compiled_law(self) -> CompiledLaw | None:
-        if self._overrides_compute(SampledSMCController):
-            return None
-        return CompiledLaw(self._law, self._memory)
-
-    def compute(self, t: float, state: ControllerInput) -> Command:
-        return self.command_from(sampled_smc_command, self._law, self._memory, t, state)
 
     def describe(self) -> dict[str, Any]:
         return {

@@ -51,7 +51,8 @@ from hybridctl.controllers.task_space import (
     normal_frame,
     task_space_torque,
 )
-from hybridctl.kernels import LawInputs, register_law
+from hybridctl.hooks import compiled_law
+from hybridctl.kernels import LawInputs
 
 __all__ = ["HybridPositionForceController", "HybridPositionForceLaw", "hybrid_command"]
 
@@ -67,6 +68,7 @@ class HybridPositionForceLaw(NamedTuple):
     """K_D = 2ζω [1/s]."""
 
 
+@compiled_law(HybridPositionForceLaw)
 @njit(cache=True, inline="always")
 def hybrid_command(
     law: HybridPositionForceLaw, memory: ForceChannelMemory, inputs: LawInputs
@@ -89,9 +91,6 @@ def hybrid_command(
     return tau, T, bool(np.isfinite(tau).all())
 
 
-register_law(HybridPositionForceLaw, hybrid_command)
-
-
 class HybridPositionForceController(TaskSpaceController):
     """Raibert–Craig hybrid position/force control (the module docstring).
 
@@ -101,8 +100,7 @@ class HybridPositionForceController(TaskSpaceController):
     """
 
     name = "hybrid-rc"
-    _command = hybrid_command
 
-    def _law(self) -> HybridPositionForceLaw:
+    def law_record(self) -> HybridPositionForceLaw:
         k_p, k_d = self._pd()
         return HybridPositionForceLaw(self._task(), self._force, k_p, k_d)

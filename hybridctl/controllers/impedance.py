@@ -51,7 +51,8 @@ from hybridctl.controllers.task_space import (
     normal_frame,
     task_space_torque,
 )
-from hybridctl.kernels import LawInputs, register_law
+from hybridctl.hooks import compiled_law
+from hybridctl.kernels import LawInputs
 
 __all__ = ["ImpedanceController", "ImpedanceLaw", "impedance_command"]
 
@@ -67,6 +68,7 @@ class ImpedanceLaw(NamedTuple):
     """2ζω [1/s]."""
 
 
+@compiled_law(ImpedanceLaw)
 @njit(cache=True, inline="always")
 def impedance_command(
     law: ImpedanceLaw, memory: ForceChannelMemory, inputs: LawInputs
@@ -90,9 +92,6 @@ def impedance_command(
     return tau, T, bool(np.isfinite(tau).all())
 
 
-register_law(ImpedanceLaw, impedance_command)
-
-
 class ImpedanceController(TaskSpaceController):
     """Hogan's impedance with Seraji–Colbaugh force tracking (the module docstring).
 
@@ -102,8 +101,7 @@ class ImpedanceController(TaskSpaceController):
     """
 
     name = "impedance"
-    _command = impedance_command
 
-    def _law(self) -> ImpedanceLaw:
+    def law_record(self) -> ImpedanceLaw:
         k_p, k_d = self._pd()
         return ImpedanceLaw(self._task(), self._force, k_p, k_d)

@@ -50,7 +50,8 @@ from hybridctl.controllers.task_space import (
     normal_frame,
     task_space_torque,
 )
-from hybridctl.kernels import LawInputs, register_law
+from hybridctl.hooks import compiled_law
+from hybridctl.kernels import LawInputs
 
 __all__ = ["ParallelForceController", "ParallelForceLaw", "parallel_command"]
 
@@ -66,6 +67,7 @@ class ParallelForceLaw(NamedTuple):
     """K_D = 2ζω [1/s]."""
 
 
+@compiled_law(ParallelForceLaw)
 @njit(cache=True, inline="always")
 def parallel_command(
     law: ParallelForceLaw, memory: ForceChannelMemory, inputs: LawInputs
@@ -88,9 +90,6 @@ def parallel_command(
     return tau, T, bool(np.isfinite(tau).all())
 
 
-register_law(ParallelForceLaw, parallel_command)
-
-
 class ParallelForceController(TaskSpaceController):
     """Chiaverini–Sciavicco parallel force/position control (the module docstring).
 
@@ -100,8 +99,7 @@ class ParallelForceController(TaskSpaceController):
     """
 
     name = "parallel-cs"
-    _command = parallel_command
 
-    def _law(self) -> ParallelForceLaw:
+    def law_record(self) -> ParallelForceLaw:
         k_p, k_d = self._pd()
         return ParallelForceLaw(self._task(), self._force, k_p, k_d)

@@ -50,7 +50,7 @@ from constraints.kernels import (
     tangent_basis,
 )
 from constraints.linalg import assign, mv, solve
-from hybridctl.controllers.base import Command, CompiledLaw, Controller, ControllerInput
+from hybridctl.controllers.base import CompiledController
 from hybridctl.controllers.force_channel import ForceChannelGains, ForceChannelMemory
 from hybridctl.controllers.force_loop import ForceLoopGains
 from hybridctl.controllers.gains import StepLimit, _gain, _resolved
@@ -306,7 +306,7 @@ contact (the ``realistic`` world) that is beyond what the contact's lag allows."
 
 
 # ----------------------------------------------------------------------- the controller base
-class TaskSpaceController(SizedForRun, Controller):
+class TaskSpaceController(SizedForRun, CompiledController):
     """Base of the task-space laws: validation, the task-space reference, and the plumbing of a
     compiled law whose state is a :class:`~hybridctl.controllers.force_channel.ForceChannelMemory`.
 
@@ -379,8 +379,8 @@ class TaskSpaceController(SizedForRun, Controller):
         omega = float(g.omega)  # type: ignore[arg-type]  # sized when the law is built
         return omega * omega, 2.0 * g.zeta * omega
 
-    def _law(self) -> Any:
-        raise NotImplementedError
+    def law_memory(self) -> ForceChannelMemory:
+        return self._memory
 
     def reference_table(self, times: np.ndarray, nq: int, nv: int) -> ReferenceTable:
         """The reference's samples with x_d, ẋ_d, ẍ_d (:func:`task_space_reference`)."""
@@ -412,14 +412,6 @@ class TaskSpaceController(SizedForRun, Controller):
             )
         x, xdot, xddot = task_space_reference(self.constraint, row, self._reference_memory)
         return sample._replace(x=x[0], xdot=xdot[0], xddot=xddot[0])
-
-    def compiled_law(self) -> CompiledLaw | None:
-        if self._overrides_compute(TaskSpaceController):
-            return None
-        return CompiledLaw(self._law(), self._memory)
-
-    def compute(self, t: float, state: ControllerInput) -> Command:
-        return self.command_from(type(self)._command, self._law(), self._memory, t, state)
 
     def describe(self) -> dict[str, Any]:
         return {

@@ -78,7 +78,7 @@ class ContactDescription(NamedTuple):
 
 
 class CompiledPlant(NamedTuple):
-    """A plant's compiled form (see :func:`hybridctl.kernels.register_plant`)."""
+    """A plant's compiled form (see :func:`hybridctl.hooks.compiled_response`)."""
 
     dynamics: Any
     """The registered record of its dynamics."""

@@ -18,7 +18,8 @@ from constraints import Constraint
 from constraints.linalg import mv
 from hybridctl.controllers.base import Command
 from hybridctl.exceptions import InvalidParameterError
-from hybridctl.kernels import PlantInputs, register_plant
+from hybridctl.hooks import compiled_response
+from hybridctl.kernels import PlantInputs
 from hybridctl.plant.base import CompiledPlant, ContactDescription, Plant, PlantEvaluation
 from hybridctl.plant.friction import JointFriction
 
@@ -34,6 +35,7 @@ class CompliantDynamics(NamedTuple):
     """c (m,) [N·s/m]."""
 
 
+@compiled_response(CompliantDynamics)
 @njit(cache=True, inline="always")
 def compliant_response(
     plant: CompliantDynamics, inputs: PlantInputs
@@ -45,9 +47,6 @@ def compliant_response(
     tau = inputs.tau0 + mv(inputs.T, lam if inputs.ideal else inputs.lam_measured)
     rhs = tau - inputs.bias - inputs.friction - inputs.disturbance - mv(J.T.copy(), lam)
     return mv(inputs.M_inv, rhs), lam, tau, np.zeros(3), True
-
-
-register_plant(CompliantDynamics, compliant_response)
 
 
 class CompliantPlant(Plant):

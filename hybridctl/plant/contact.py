@@ -72,7 +72,8 @@ from constraints.linalg import (
 )
 from hybridctl.controllers.base import Command
 from hybridctl.exceptions import InvalidParameterError
-from hybridctl.kernels import PlantInputs, constrained_dynamics, register_plant
+from hybridctl.hooks import compiled_response
+from hybridctl.kernels import PlantInputs, constrained_dynamics
 from hybridctl.plant.base import (
     CompiledPlant,
     ContactDescription,
@@ -167,6 +168,7 @@ def friction_impulse(u: np.ndarray, G: np.ndarray, bound: float) -> np.ndarray:
     return -sigma * direction
 
 
+@compiled_response(ContactDynamics)
 @njit(cache=True, inline="always")
 def contact_response(
     plant: ContactDynamics, inputs: PlantInputs
@@ -229,9 +231,6 @@ def contact_response(
         if rigid and inputs.ideal:
             tau = tau + mv(inputs.T, lam - lam_frictionless)
     return a, lam, tau, tangential, contact
-
-
-register_plant(ContactDynamics, contact_response)
 
 
 @dataclass(frozen=True)

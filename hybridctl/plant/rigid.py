@@ -42,7 +42,8 @@ from constraints import Constraint
 from constraints.linalg import mv
 from hybridctl.controllers.base import Command
 from hybridctl.exceptions import InvalidParameterError
-from hybridctl.kernels import PlantInputs, constrained_dynamics, register_plant
+from hybridctl.hooks import compiled_response
+from hybridctl.kernels import PlantInputs, constrained_dynamics
 from hybridctl.plant.base import CompiledPlant, Plant, PlantEvaluation
 from hybridctl.plant.friction import JointFriction
 
@@ -60,6 +61,7 @@ class RigidDynamics(NamedTuple):
     """ε of the damped solve for λ at rank loss."""
 
 
+@compiled_response(RigidDynamics)
 @njit(cache=True, inline="always")
 def rigid_response(
     plant: RigidDynamics, inputs: PlantInputs
@@ -74,9 +76,6 @@ def rigid_response(
         inputs, tau0, inputs.ideal, plant.reduced, plant.baumgarte, plant.force_damping
     )
     return a, lam, tau, np.zeros(3), True
-
-
-register_plant(RigidDynamics, rigid_response)
 
 
 class RigidPlant(Plant):

@@ -18,10 +18,10 @@ is three calls:
    after Pinocchio's kinematics at the new q) where the position has; then the tangent basis
    of the state step k starts from.
 2. :func:`command`: the sensor takes the last step's force; the controller's law
-   (:func:`hybridctl.kernels.law_command`, resolved by its record's type) at a control instant,
+   (:func:`hybridctl.hooks.law_command`, resolved by its record's type) at a control instant,
    and the command it holds.
 3. :func:`respond`: the friction, the disturbance and the plant's dynamics
-   (:func:`hybridctl.kernels.plant_response`); the log's row k; the semi-implicit Euler step
+   (:func:`hybridctl.hooks.plant_response`); the log's row k; the semi-implicit Euler step
    v⁺ = v + dt q̈, q⁺ = q ⊕ dt v⁺; the divergence check.
 
 Where the controller's model is not the plant's (another constraint object, another robot of
@@ -51,13 +51,8 @@ from constraints.kernels import (
 )
 from constraints.kernels import tangent_basis as basis_kernel
 from constraints.linalg import assign, damped_minimum_norm, impulse_projection, mv
-from hybridctl.kernels import (
-    LawInputs,
-    PlantInputs,
-    law_command,
-    learned_output,
-    plant_response,
-)
+from hybridctl.hooks import law_command, learned_output, plant_response
+from hybridctl.kernels import LawInputs, PlantInputs
 from hybridctl.plant.actuators import actuate
 from hybridctl.plant.encoders import read_encoders
 from hybridctl.plant.friction import joint_friction
@@ -507,7 +502,7 @@ def _sample_wrist(run: Any, sensor: Any, k: int) -> None:
 @njit(cache=True)
 def command(run: Any, controller: Any, k: int) -> int:
     """The controller's side of step k from the settled state: the sensor takes the last step's
-    force; at a control instant the law (:func:`hybridctl.kernels.law_command`) and the held
+    force; at a control instant the law (:func:`hybridctl.hooks.law_command`) and the held
     command; the law's learned output into the log's row k. Returns 0 or
     :data:`LAW_NOT_FINITE`. Compiled once per law, whatever the plant."""
     settings = run.settings
@@ -577,7 +572,7 @@ def command(run: Any, controller: Any, k: int) -> int:
 @njit(cache=True)
 def respond(run: Any, plant: Any, k: int, last: bool) -> int:
     """The plant's side of step k, after :func:`command`: the actuators, the friction, the
-    disturbance and the plant's dynamics (:func:`hybridctl.kernels.plant_response`); the log's
+    disturbance and the plant's dynamics (:func:`hybridctl.hooks.plant_response`); the log's
     row k; the semi-implicit Euler step v⁺ = v + dt q̈, q⁺ = q ⊕ dt v⁺; the divergence check.
     Returns 0 or :data:`DIVERGED`; with ``last`` the step is only evaluated and logged.
     Compiled once per plant, whatever the law."""
