@@ -272,6 +272,50 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _case_flags(registry: Any) -> argparse.ArgumentParser:
+    """The flags of every command that simulates a case: its duration, step, plant and world."""
+    flags = argparse.ArgumentParser(add_help=False)
+    flags.add_argument("--t-end", type=float, help="duration [s]")
+    flags.add_argument("--dt", type=float, help="step [s]")
+    flags.add_argument("--plant", choices=list(registry.PLANTS))
+    flags.add_argument(
+        "--world",
+        help="the world the plant simulates: nominal (the controller's own model, the "
+        "default), realistic (for the paper's case, its groove), a preset of `hybridctl "
+        "worlds` with +SENSOR, +CONTROL and +TOOL presets, or a world TOML file",
+    )
+    return flags
+
+
+def _run_flags(registry: Any) -> argparse.ArgumentParser:
+    """The flags of a command that runs one case and writes its outputs (paper, run)."""
+    flags = argparse.ArgumentParser(add_help=False)
+    flags.add_argument("--controller", choices=list(registry.CONTROLLERS))
+    flags.add_argument(
+        "--sensor",
+        choices=list(registry.SENSORS),
+        help="ideal: force loop solved jointly; sampled: previous step's force",
+    )
+    flags.add_argument(
+        "--log-every",
+        type=int,
+        default=1,
+        metavar="N",
+        help="keep the samples k and k + 1 of every N steps in result.npz (long runs)",
+    )
+    flags.add_argument(
+        "--view",
+        action="store_true",
+        help="follow the run in the live Meshcat viewer, then replay it",
+    )
+    flags.add_argument(
+        "--compare", action="store_true", help="run every named controller and print one table"
+    )
+    flags.add_argument("--no-replay", action="store_true", help="skip the HTML replay")
+    flags.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    return flags
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every sub-command."""
     from hybridctl import registry
@@ -288,64 +332,27 @@ def build_parser() -> argparse.ArgumentParser:
     listing = commands.add_parser("robots", help="list the loadable robot models")
     listing.set_defaults(handler=_cmd_robots)
 
+    # each command gets its own copies of the shared flags: argparse shares a parent's actions,
+    # so that paper's defaults set on shared ones would become run's and compare's too
     paper = commands.add_parser(
         "paper",
+        parents=[_case_flags(registry), _run_flags(registry)],
         help="run the paper's case: metrics, figures, replay",
         description="Run the canonical case of Wang & Sun (planar 2-link arm on the wall x = 0) "
-        "and write result files, metrics.json, the paper's figures and an HTML replay.",
-    )
-    paper.add_argument("--t-end", type=float, default=10.0, help="duration [s] (10)")
-    paper.add_argument("--dt", type=float, default=1e-4, help="step [s] (1e-4)")
-    paper.add_argument(
-        "--controller",
-        choices=list(registry.CONTROLLERS),
-        default=None,
-        help="controller (fnn-smc, the paper's law, in the idealised world; fnn-smc-sampled in "
-        "any other)",
-    )
-    paper.add_argument("--plant", choices=list(registry.PLANTS), default="rigid")
-    paper.add_argument(
-        "--sensor",
-        choices=list(registry.SENSORS),
-        default="ideal",
-        help="ideal: force loop solved jointly; sampled: previous step's force",
-    )
-    paper.add_argument(
-        "--world",
-        help="the world the plant simulates: nominal (the controller's own model, default), "
-        "realistic (the paper-realistic groove), a preset of `hybridctl worlds`, or a world "
-        "TOML file",
-    )
-    paper.add_argument(
-        "--log-every",
-        type=int,
-        default=1,
-        metavar="N",
-        help="keep the samples k and k + 1 of every N steps in result.npz (long runs)",
+        "and write result files, metrics.json, the paper's figures and an HTML replay. "
+        "Defaults: --t-end 10, --dt 1e-4, --plant rigid, --sensor ideal, and the paper's law "
+        "fnn-smc in the idealised world (fnn-smc-sampled in any other).",
     )
     paper.add_argument("--out", default="runs/paper", help="output folder (runs/paper)")
-    paper.add_argument(
-        "--view",
-        action="store_true",
-        help="follow the run in the live Meshcat viewer, then replay it",
-    )
-    paper.add_argument(
-        "--compare", action="store_true", help="run every named controller and print one table"
-    )
-    paper.add_argument("--no-replay", action="store_true", help="skip the HTML replay")
-    paper.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
-    paper.set_defaults(handler=_cmd_paper)
+    paper.set_defaults(handler=_cmd_paper, t_end=10.0, dt=1e-4, plant="rigid", sensor="ideal")
 
     comparing = commands.add_parser(
         "compare",
+        parents=[_case_flags(registry)],
         help="every controller on one case and world: one table, comparison.json/.md, a figure",
     )
     comparing.add_argument("scenario", help="scenario name or path of a .toml file")
     comparing.add_argument("--controllers", help="comma-separated names (all by default)")
-    comparing.add_argument("--world", help="nominal, realistic, or a world TOML file")
-    comparing.add_argument("--plant", choices=list(registry.PLANTS))
-    comparing.add_argument("--t-end", type=float, help="duration [s]")
-    comparing.add_argument("--dt", type=float, help="step [s]")
     comparing.add_argument(
         "--out",
         help="output folder (runs/NAME-compare); the metrics are taken from t = 0.2 s (paper) "
@@ -361,39 +368,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = commands.add_parser(
         "run",
+        parents=[_case_flags(registry), _run_flags(registry)],
         help="run a shipped scenario or a scenario TOML file",
         description="Run a scenario by name (see `hybridctl scenarios`) or from a TOML file; "
         "options override the scenario's own settings.",
     )
     run.add_argument("scenario", help="scenario name or path of a .toml file")
-    run.add_argument("--t-end", type=float, help="duration [s]")
-    run.add_argument("--dt", type=float, help="step [s]")
-    run.add_argument("--controller", choices=list(registry.CONTROLLERS))
-    run.add_argument("--plant", choices=list(registry.PLANTS))
-    run.add_argument("--sensor", choices=list(registry.SENSORS))
-    run.add_argument(
-        "--world",
-        help="the world the plant simulates: nominal (the controller's own model, default), "
-        "realistic, or a world TOML file",
-    )
-    run.add_argument(
-        "--log-every",
-        type=int,
-        default=1,
-        metavar="N",
-        help="keep the samples k and k + 1 of every N steps in result.npz (long runs)",
-    )
     run.add_argument("--out", help="output folder (runs/NAME)")
-    run.add_argument(
-        "--view",
-        action="store_true",
-        help="follow the run in the live Meshcat viewer, then replay it",
-    )
-    run.add_argument(
-        "--compare", action="store_true", help="run every named controller and print one table"
-    )
-    run.add_argument("--no-replay", action="store_true", help="skip the HTML replay")
-    run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     run.set_defaults(handler=_cmd_run)
 
     replay = commands.add_parser("replay", help="write (and open) the HTML replay of a saved run")
@@ -407,8 +388,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``hybridctl`` script; returns the process exit code.
 
-    Exit codes: 0 done, 2 an error of the library (one line on stderr), 3 the run diverged,
-    130 interrupted by Ctrl-C (one line saying where the run was and what it wrote).
+    Exit codes: 0 done, 2 an error of the library or one the system raised (one line on
+    stderr), 3 the run diverged, 130 interrupted by Ctrl-C (one line saying where the run was
+    and what it wrote). Every command, the studies' included, ends through here.
     """
     try:
         from hybridctl.outputs import interrupt_guard
@@ -434,11 +416,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                     )
             return int(args.handler(args))
     except robots.HybridControlError as error:
+        print(f"hybridctl: error: {' '.join(str(error).split())}", file=sys.stderr)
+        return 2
+    except OSError as error:  # what the system refused (a full disk, a file it cannot write)
+        if isinstance(error, BrokenPipeError):  # the output was piped into a reader that
+            sys.stderr.close()  # stopped (`| head`): nothing to say
+            return 0
         print(f"hybridctl: error: {error}", file=sys.stderr)
         return 2
-    except BrokenPipeError:  # the output was piped into a reader that stopped (`| head`)
-        sys.stderr.close()
-        return 0
     except KeyboardInterrupt as interrupt:
         # hybridctl.outputs.RunInterrupted says where the run was and what it wrote; a bare
         # Ctrl-C (outside a run) may carry the simulated time it stopped at.

@@ -334,3 +334,19 @@ def test_of_two_runs_into_one_folder_the_first_started_keeps_it(
     _, first_errors = first.communicate(timeout=300)
     assert first.returncode == 0, first_errors
     assert second.returncode == 2 and "is in use by another run" in second.stderr
+
+
+def test_the_shared_flags_are_one_set_and_the_papers_defaults_stay_its_own() -> None:
+    """paper, run and compare take their case flags from one definition; paper's defaults
+    (10 s at 1e-4 s, the rigid plant, the ideal sensor) do not become run's or compare's."""
+    parser = cli.build_parser()
+    paper = vars(parser.parse_args(["paper"]))
+    run = vars(parser.parse_args(["run", "ur5-plane"]))
+    compare = vars(parser.parse_args(["compare", "ur5-plane"]))
+    case = ("t_end", "dt", "plant", "world")
+    assert [paper[k] for k in case] == [10.0, 1e-4, "rigid", None]
+    assert [run[k] for k in case] == [compare[k] for k in case] == [None] * 4
+    outputs = ("controller", "sensor", "log_every", "view", "compare", "no_replay", "quiet")
+    assert [paper[k] for k in outputs] == [None, "ideal", 1, False, False, False, False]
+    assert [run[k] for k in outputs] == [None, None, 1, False, False, False, False]
+    assert not set(outputs) & set(compare)

@@ -10,9 +10,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import reference_numpy as ref
+from fnn_network import FuzzyNeuralNetwork
 
 from hybridctl.exceptions import InvalidParameterError
-from hybridctl.fnn import FNNState, FNNStructure, FuzzyNeuralNetwork
+from hybridctl.fnn import FNNState, FNNStructure
 from robots.exceptions import HybridControlError
 
 PAPER_CENTRES = np.arange(-6.0, 7.0, 2.0)

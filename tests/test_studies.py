@@ -10,6 +10,7 @@ import pandas as pd
 import pytest
 import tomllib
 
+from hybridctl.cli import main
 from hybridctl.scenarios import SCENARIO_FILES, build_scenario, load_spec
 from hybridctl.studies import (
     Axis,
@@ -330,18 +331,16 @@ def test_a_bad_study_file_is_one_line_and_a_nonzero_exit(tmp_path, capsys):
         '[study]\nname = "b"\nscenario = "paper"\n[study.axes]\n"reference.force" = [1.0]\n'
     )
     for command in ("study", "tune"):
-        args = _parser().parse_args([command, str(path), "--out", str(tmp_path / "out")])
-        assert args.handler(args) == 2
+        assert main([command, str(path), "--out", str(tmp_path / "out")]) == 2
         error = capsys.readouterr().err
-        assert error.count("\n") == 1 and "Traceback" not in error
+        assert error.count("\n") == 1 and error.startswith("hybridctl: error: ")
     assert "reference.force" in _run_handler(["study", str(path)], capsys)
     assert "no study file" in _run_handler(["study", str(tmp_path / "missing.toml")], capsys)
     assert "no [tune] table" in _run_handler(["tune", "paper-controllers"], capsys)
 
 
 def _run_handler(argv: list[str], capsys) -> str:
-    args = _parser().parse_args(argv)
-    assert args.handler(args) == 2
+    assert main(argv) == 2
     return capsys.readouterr().err
 
 

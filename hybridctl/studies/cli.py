@@ -1,14 +1,14 @@
 """The ``study``, ``studies`` and ``tune`` sub-commands of the ``hybridctl`` command line.
 
-:func:`add_commands` adds them to an argparse sub-parsers object; each handler returns an exit
-code: 0 done, 2 a typed error (one line on stderr, no traceback), 130 interrupted (one line
-saying what was written and how to resume).
+:func:`add_commands` adds them to an argparse sub-parsers object. Each handler returns 0 when
+done; its typed errors and its Ctrl-C (a KeyboardInterrupt whose message says what was written
+and how to resume) reach :func:`hybridctl.cli.main`, which prints them in one line as for every
+command.
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 from typing import TYPE_CHECKING, Any
 
 from robots.exceptions import HybridControlError
@@ -17,14 +17,6 @@ if TYPE_CHECKING:
     from hybridctl.studies.runner import Execution
 
 __all__ = ["add_commands"]
-
-_ERROR, _INTERRUPTED = 2, 130
-
-
-def _fail(command: str, error: BaseException) -> int:
-    text = " ".join(str(error).split())
-    print(f"hybridctl {command}: error: {text}", file=sys.stderr)
-    return _ERROR
 
 
 def _progress(args: argparse.Namespace) -> bool | None:
@@ -65,13 +57,9 @@ def _cmd_study(args: argparse.Namespace) -> int:
                 rows = len(ResultStore(out).table())
             except HybridControlError:
                 pass
-        print(
-            f"hybridctl study: interrupted; {rows} trials are in {out}: continue with --resume",
-            file=sys.stderr,
-        )
-        return _INTERRUPTED
-    except (HybridControlError, OSError) as error:
-        return _fail("study", error)
+        raise KeyboardInterrupt(
+            f"study interrupted; {rows} trials are in {out}: continue with --resume"
+        ) from None
     counts = outcome.counts()
     statuses = ", ".join(f"{counts.get(s, 0)} {s}" for s in ("ok", "diverged", "error"))
     print(
@@ -104,12 +92,7 @@ def _describe(path: Any) -> tuple[str, str, str, str]:
 def _cmd_studies(args: argparse.Namespace) -> int:
     from hybridctl.studies.spec import SHIPPED_STUDIES
 
-    rows = []
-    try:
-        for name, path in SHIPPED_STUDIES.items():
-            rows.append((name, *_describe(path)))
-    except HybridControlError as error:
-        return _fail("studies", error)
+    rows = [(name, *_describe(path)) for name, path in SHIPPED_STUDIES.items()]
     width = max((len(r[0]) for r in rows), default=4)
     print(f"{'name'.ljust(width)}  kind   {'scenario':<12}  {'trials':>7}  description")
     for name, kind, scenario, trials, description in rows:
@@ -141,14 +124,10 @@ def _cmd_tune(args: argparse.Namespace) -> int:
             metrics = ["objective", *tuning.objective]
             summarize(outcome.out, metrics=metrics)
     except KeyboardInterrupt:
-        print(
-            f"hybridctl tune: interrupted; the candidates told so far are in the storage "
-            f"(in {out}): run the same command again to continue",
-            file=sys.stderr,
-        )
-        return _INTERRUPTED
-    except (HybridControlError, OSError) as error:
-        return _fail("tune", error)
+        raise KeyboardInterrupt(
+            f"tune interrupted; the candidates told so far are in the storage (in {out}): run "
+            "the same command again to continue"
+        ) from None
     params = ", ".join(
         f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}"
         for k, v in outcome.best_params.items()
