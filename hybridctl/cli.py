@@ -109,6 +109,7 @@ def _log_every(value: int) -> int:
 
 
 def _cmd_paper(args: argparse.Namespace) -> int:
+    from hybridctl import registry
     from hybridctl.scenarios.paper import paper_scenario
 
     world = _world(args.world, "paper")
@@ -121,38 +122,51 @@ def _cmd_paper(args: argparse.Namespace) -> int:
             world,
         )
     return _compare(
-        lambda name: paper_scenario(controller=name, world=world, **options), Path(args.out), world
+        lambda name: paper_scenario(controller=name, world=world, **options),
+        list(registry.CONTROLLERS),
+        Path(args.out),
+        world,
+        _comparison_settings(args, "paper"),
+        keep_runs=True,
     )
 
 
-def _compare(build: Callable[[str], Any], out: Path, world: Any) -> int:
-    """Run every named controller on the case ``build(name)`` makes, in ``world``; print one
-    table."""
-    from hybridctl import registry, report
-    from hybridctl.outputs import run_scenario
+def _compare(
+    build: Callable[[str], Any],
+    controllers: Sequence[str],
+    out: Path,
+    world: Any,
+    settings: dict[str, Any],
+    keep_runs: bool,
+) -> int:
+    """Every named controller on the case ``build(name)`` makes, in ``world``
+    (:func:`hybridctl.comparison.compare`): one table printed, ``comparison.json``, ``.md`` and
+    the force figure in ``out``; with ``keep_runs`` each controller's run folder as well
+    (``out/<controller>/``, as ``run`` writes it). Exit code 3 when every run stopped."""
+    from hybridctl.comparison import compare, table, write_comparison
 
-    claims = {}
-    for index, name in enumerate(registry.CONTROLLERS, 1):
-        print(f"[{index}/{len(registry.CONTROLLERS)}] {name}", file=sys.stderr, flush=True)
-        try:
-            outcome = run_scenario(
-                build(name), out / name, replay=False, progress=False, world=world
-            )
-        except SimulationDiverged as error:
-            print(f"{name}: the run stopped: {error}", file=sys.stderr)
-            continue
-        claims[name] = outcome.claims
-    if not claims:
-        return 3
-    print(report.comparison_table(claims))
-    print(f"\nper-controller results in {out}/<controller>/")
-    return 0
+    first = build(controllers[0])
+    t_from = min(0.2 if first.name.startswith("paper") else 1.0, 0.5 * first.t_end)
+    rows = compare(
+        build,
+        controllers,
+        t_from=t_from,
+        world=world,
+        announce=lambda line: print(f"compare: {line}", file=sys.stderr, flush=True),
+        runs_into=out if keep_runs else None,
+    )
+    settings = {**settings, "t_end": first.t_end, "dt": first.dt, "t_from": t_from}
+    files = write_comparison(rows, out, settings)
+    print(table(rows))
+    print(f"\nmetrics over t ≥ {t_from:g} s; written: {', '.join(str(f) for f in files)}")
+    if keep_runs:
+        print(f"per-controller results in {out}/<controller>/")
+    return 0 if any(row.stopped is None for row in rows) else 3
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
     from hybridctl import registry
-    from hybridctl.comparison import compare, table, write_comparison
-    from hybridctl.scenarios import get_scenario
+    from hybridctl.scenarios import get_scenario, scenario_name
     from hybridctl.world.components import world_from_option
 
     controllers = (
@@ -172,28 +186,23 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         )
     world = world_from_option(args.world, args.scenario)
     options = {"t_end": args.t_end, "dt": args.dt, "plant": args.plant, "world": world}
-    first = get_scenario(args.scenario, controller=controllers[0], **options)
-    t_from = min(0.2 if first.name.startswith("paper") else 1.0, 0.5 * first.t_end)
-    rows = compare(
+    out = Path(args.out or f"runs/{scenario_name(args.scenario)}-compare")
+    return _compare(
         lambda name: get_scenario(args.scenario, controller=name, **options),
         controllers,
-        t_from=t_from,
-        world=world,
-        announce=lambda line: print(f"compare: {line}", file=sys.stderr, flush=True),
+        out,
+        world,
+        _comparison_settings(args, args.scenario),
+        keep_runs=False,
     )
-    out = Path(args.out or f"runs/{first.name}-compare")
-    settings = {
-        "scenario": args.scenario,
+
+
+def _comparison_settings(args: argparse.Namespace, scenario: str) -> dict[str, Any]:
+    return {
+        "scenario": scenario,
         "world": args.world or "scenario's own",
         "plant": args.plant or "scenario's own",
-        "t_end": first.t_end,
-        "dt": first.dt,
-        "t_from": t_from,
     }
-    files = write_comparison(rows, out, settings)
-    print(table(rows))
-    print(f"\nmetrics over t ≥ {t_from:g} s; written: {', '.join(str(f) for f in files)}")
-    return 0 if any(row.stopped is None for row in rows) else 3
 
 
 def _cmd_scenarios(args: argparse.Namespace) -> int:
@@ -225,6 +234,7 @@ def _cmd_worlds(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    from hybridctl import registry
     from hybridctl.scenarios import get_scenario, scenario_name
 
     world = _world(args.world, args.scenario)
@@ -240,8 +250,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.compare:
         return _compare(
             lambda name: get_scenario(args.scenario, controller=name, **options),
+            list(registry.CONTROLLERS),
             Path(args.out),
             world,
+            _comparison_settings(args, args.scenario),
+            keep_runs=True,
         )
     return _locked_run(
         args.out,

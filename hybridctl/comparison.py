@@ -88,55 +88,66 @@ def compare(
     t_from: float,
     world: World | None = None,
     announce: Callable[[str], None] | None = None,
+    runs_into: Path | None = None,
 ) -> list[ComparisonRow]:
     """Run ``build(name)`` for every controller name, in ``world``, and measure each run.
 
     ``announce`` receives one line as each controller starts (its warm-up, which compiles a law
-    met for the first time, is timed apart from the measured run) and one as it ends."""
+    met for the first time, is timed apart from the measured run) and one as it ends. With
+    ``runs_into`` every run also writes its outputs into ``runs_into/<controller>/``
+    (:func:`hybridctl.outputs.run_scenario`, without a replay)."""
     say = announce or (lambda line: None)
     # the second half's laws compile in a forked process while this one runs the first half
     helper = _warm_up_in_a_child(build, controllers[(len(controllers) + 1) // 2 :], world)
     rows = []
     try:
         for index, name in enumerate(controllers, 1):
-            rows.append(_compare_one(build, name, index, len(controllers), t_from, world, say))
+            label = f"[{index}/{len(controllers)}] {name}"
+            folder = None if runs_into is None else runs_into / name
+            rows.append(_compare_one(build(name), name, label, t_from, world, say, folder))
     finally:
         end_child(helper)
     return rows
 
 
 def _compare_one(
-    build: Callable[[str], Scenario],
+    scenario: Scenario,
     name: str,
-    index: int,
-    count: int,
+    label: str,
     t_from: float,
     world: World | None,
     say: Callable[[str], None],
+    folder: Path | None,
 ) -> ComparisonRow:
-    """One controller's row of :func:`compare` (its warm-up timed apart from its run)."""
-    label = f"[{index}/{count}] {name}"
-    scenario = build(name)
+    """One controller's row of :func:`compare` (its warm-up timed apart from its run), its
+    outputs written into ``folder`` where one is given."""
     say(f"{label}: preparing (a law met for the first time is compiled now)")
     started = time.perf_counter()
     _warm_up(scenario, world)
     prepared = time.perf_counter() - started
     started = time.perf_counter()
     try:
-        result = scenario.run(progress=False, world=world)
+        if folder is None:
+            result = scenario.run(progress=False, world=world)
+        else:
+            from hybridctl.outputs import run_scenario
+
+            outcome = run_scenario(scenario, folder, replay=False, progress=False, world=world)
+            result = outcome.result
     except SimulationDiverged as error:
         say(f"{label}: the run stopped: {error}")
         return ComparisonRow(name, {}, str(error), None)
-    wall = time.perf_counter() - started
+    wall = time.perf_counter() - started  # with its outputs, where it writes them
+    simulated_in = float(result.metadata.get("wall_time_s", wall))  # the run alone
     say(
-        f"{label}: {result.t[-1]:g} s simulated in {wall:.1f} s "
+        f"{label}: {result.t[-1]:g} s simulated in {simulated_in:.1f} s "
         f"(after {prepared:.1f} s of preparation)"
     )
     metrics = comparison_metrics(scenario, result, t_from)
     values = {key: float(metrics[key]) for key in COLUMNS if key in METRICS}
     for key in ("tool_error_max", "tool_error_rms"):
         values[key] *= 1e3
-    values["step_us"] = wall / len(result) * 1e6
+    values["step_us"] = simulated_in / len(result) * 1e6
     return ComparisonRow(name, values, None, result)
 
 

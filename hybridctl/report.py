@@ -41,7 +41,6 @@ __all__ = [
     "TaskSeries",
     "claims_table",
     "claims_window",
-    "comparison_table",
     "load_pyplot",
     "plot_force_tracking",
     "plot_joint_tracking",
@@ -234,32 +233,6 @@ def claims_table(claims: Sequence[Claim]) -> str:
         lines.append(cells + "  " + row[4])
         if index == 0:
             lines.append("  ".join("-" * w for w in widths) + "  " + "-" * 3)
-    return "\n".join(lines)
-
-
-def comparison_table(claims_by_controller: Mapping[str, Sequence[Claim]]) -> str:
-    """One row per claim, one column per controller (measured values, ✗ where a claim fails,
-    — where a controller has no such row: the FNN rows of a law without one)."""
-    names = list(claims_by_controller)
-    by_name = {name: {c.name: c for c in claims} for name, claims in claims_by_controller.items()}
-    order: dict[str, Claim] = {}
-    for claims in claims_by_controller.values():
-        for claim in claims:
-            order.setdefault(claim.name, claim)
-    rows = [("quantity", "claimed", *names)]
-    for quantity, claim in order.items():
-        cells = []
-        for name in names:
-            other = by_name[name].get(quantity)
-            if other is None:
-                cells.append("—")
-                continue
-            mark = "" if other.holds is None else (" ✓" if other.holds else " ✗")
-            cells.append(f"{_format(other.measured)} {other.unit}{mark}")
-        rows.append((quantity, claim.claimed, *cells))
-    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
-    lines = ["  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)) for row in rows]
-    lines.insert(1, "  ".join("-" * w for w in widths))
     return "\n".join(lines)
 
 

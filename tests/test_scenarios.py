@@ -237,10 +237,13 @@ def test_paper_compare_prints_every_named_controller(tmp_path):
         timeout=300,
     )
     assert completed.returncode == 0, completed.stderr
-    header = completed.stdout.splitlines()[0]
+    rows = [
+        line.split("|")[1].strip() for line in completed.stdout.splitlines() if line[:2] == "| "
+    ]
     for name in ("fnn-smc", "fnn-smc-bl", "smc", "computed-torque"):
-        assert name in header
+        assert name in rows
         assert (tmp_path / name / "metrics.json").is_file()
+    assert (tmp_path / "comparison.json").is_file()  # the same outputs as `hybridctl compare`
 
 
 def test_paper_push_is_a_push_at_every_instant():
