@@ -20,7 +20,10 @@ ur5-plane pushed with 10 N on its table at dt = 5e-4 s; stiff contact, MuJoCo's 
   the normal force's RMS difference relative to its RMS, the mean penetration at the 10 N
   set-point (t ≥ 1 s) of each, each one's mean sliding friction over μ F_n and its time out of
   contact; ``--impratio 0.03,1,100`` repeats the μ = 0.2 line with the matched contact's
-  friction rows at those impratios instead of ``MATCHED_IMPRATIO`` (the measurement behind it).
+  friction rows at those impratios instead of ``MATCHED_IMPRATIO``, and ``--cone
+  elliptic,pyramidal`` with those friction cones instead of ``MATCHED_CONE`` (the measurements
+  behind both); ``--scenario`` and ``--controller`` choose another case (ur5-plane and
+  hybrid-rc by default).
 """
 
 from __future__ import annotations
@@ -129,8 +132,11 @@ def agreement(case: Case, t_end: float) -> tuple[float, float]:
     return float(np.abs(soft.q - rigid.q).max()), rms
 
 
-def world_agreement(friction: float, t_end: float = 3.0) -> str:
-    """One line of ``--world`` (the module docstring)."""
+def world_agreement(
+    friction: float, t_end: float = 3.0, scenario_name: str = "ur5-plane", controller: str = ""
+) -> str:
+    """One line of ``--world`` (the module docstring): ``scenario_name`` with ``controller``
+    (hybrid-rc where none is named)."""
     from hybridctl.scenarios import get_scenario
     from hybridctl.world import World
 
@@ -138,19 +144,22 @@ def world_agreement(friction: float, t_end: float = 3.0) -> str:
     runs = {}
     for plant in (None, "mujoco"):
         scenario = get_scenario(
-            "ur5-plane", controller="hybrid-rc", plant=plant, t_end=t_end, world=world
+            scenario_name,
+            controller=controller or "hybrid-rc",
+            plant=plant,
+            t_end=t_end,
+            world=world,
         )
         runs[plant or "compliant"] = scenario.run(progress=False, world=world)
-    up = np.array([0.0, 0.0, 1.0])
-    normals = {name: run.contact_force @ up for name, run in runs.items()}
+    # the surfaces' φ are distances (|∇φ| = 1): the normal push is |λ|, the rest of F friction
+    normals = {name: np.abs(run.lam[:, 0]) for name, run in runs.items()}
     late = runs["compliant"].t >= 1.0
     difference = np.sqrt(np.mean((normals["mujoco"] - normals["compliant"]) ** 2))
     relative = difference / np.sqrt(np.mean(normals["compliant"] ** 2))
     cells = [f"μ = {friction:g}: normal force RMS difference {100 * relative:.2f} %"]
     for name, run in runs.items():
-        tangential = np.linalg.norm(
-            run.contact_force[late] - np.outer(normals[name][late], up), axis=1
-        )
+        total = np.linalg.norm(run.contact_force[late], axis=1)
+        tangential = np.sqrt(np.maximum(total**2 - normals[name][late] ** 2, 0.0))
         ratio = tangential.mean() / (friction * normals[name][late].mean()) if friction else 0.0
         cells.append(
             f"{name}: penetration {1e6 * float(np.mean(-run.phi[late, 0])):.1f} µm, "
@@ -169,14 +178,22 @@ def main(argv: list[str] | None = None) -> None:
         "--world", action="store_true", help="only the compliant plant against matched MuJoCo"
     )
     parser.add_argument("--impratio", help="with --world: impratios to try, comma-separated")
+    parser.add_argument("--cone", help="with --world: friction cones to try, comma-separated")
+    parser.add_argument("--scenario", default="ur5-plane", help="with --world (ur5-plane)")
+    parser.add_argument("--controller", default="", help="with --world (hybrid-rc)")
     args = parser.parse_args(argv)
     if args.world:
+        case = {"scenario_name": args.scenario, "controller": args.controller}
         for friction in (0.2, 0.0):
-            print(world_agreement(friction))
+            print(world_agreement(friction, **case))
         for value in (args.impratio or "").split(","):
             if value.strip():
                 mujoco_model.MATCHED_IMPRATIO = float(value)
-                print(f"impratio {float(value):g}: {world_agreement(0.2)}")
+                print(f"impratio {float(value):g}: {world_agreement(0.2, **case)}")
+        for cone in (args.cone or "").split(","):
+            if cone.strip():
+                mujoco_model.MATCHED_CONE = cone.strip()
+                print(f"cone {cone.strip()}: {world_agreement(0.2, **case)}")
         return
     print(f"MuJoCo {mujoco.__version__}; µs per step (best of 3)")
     for case in (paper(args.duration), ur5(args.duration)):

@@ -74,6 +74,7 @@ if TYPE_CHECKING:
     from hybridctl.plant.friction import JointFriction
 
 __all__ = [
+    "MATCHED_CONE",
     "MATCHED_IMPEDANCE",
     "MATCHED_IMPRATIO",
     "TOOL_GEOM",
@@ -673,6 +674,15 @@ the sliding cone raises the normal force above the spring's and the tool is out 
 0.5 % RMS and the friction rows are soft, so that sliding friction is 0.63 μ F_n instead of μ F_n
 (``python benchmarks/bench_mujoco.py --world --impratio 0.03,1,100``)."""
 
+MATCHED_CONE = "elliptic"
+"""The friction cone of a matched contact with friction. The pyramidal cone at the same impratio
+keeps the Z1's tool on its cylinder in ``realistic`` (0 s out of contact of 3 s, fnn-smc-sampled,
+where the elliptic cone loses it for 1.26 s), but it no longer gives the world's stiffness: the
+UR5's 10 N push sinks 200.6 µm instead of 100.0, the Z1's 3 N 40.8 instead of 30.1 µm, by a
+factor that depends on the arm. The elliptic cone keeps the static penetration exact, which is
+what the match is for (``python benchmarks/bench_mujoco.py --world --cone elliptic,pyramidal``,
+and with ``--scenario z1-cylinder --controller fnn-smc-sampled``)."""
+
 
 def matched_contact(
     stiffness: float, damping: float, friction: float, diag_approx: float
@@ -689,8 +699,8 @@ def matched_contact(
 
     give k and c whatever the arm's inertia (d = :data:`MATCHED_IMPEDANCE`; the static
     penetration is exactly F/k, the dynamics within ~d A/A_diag). With friction the friction
-    rows are softened (:data:`MATCHED_IMPRATIO`), and MuJoCo's sliding friction is then below
-    μ F_n.
+    rows are softened (:data:`MATCHED_IMPRATIO`, on the cone :data:`MATCHED_CONE`), and MuJoCo's
+    sliding friction is then below μ F_n.
 
     Args:
         stiffness: k [N/m] (> 0); damping: c [N·s/m] (≥ 0); friction: Coulomb's μ (≥ 0).
@@ -704,6 +714,7 @@ def matched_contact(
         solref=(-stiffness * scale, -damping * scale),
         solimp=(d, d, 1e-3),
         friction=friction,
+        cone=MATCHED_CONE if friction > 0.0 else "elliptic",
         impratio=MATCHED_IMPRATIO if friction > 0.0 else 1.0,
     )
 

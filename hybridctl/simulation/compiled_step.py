@@ -105,6 +105,35 @@ EVENT_MASK = 3
 """The low bits of :func:`settle`'s status: the tangent basis's event."""
 
 
+class StepSettings(NamedTuple):
+    """What a run's step is set to, fixed for the run."""
+
+    dt: float
+    """The simulation step [s]."""
+    velocity_limit: float
+    """|v| above which the run has run away [rad/s or m/s]."""
+    force_limit: float
+    """|λ| above which it has [N]."""
+    position_tolerance: float
+    """|Φ| above which the state is corrected back onto the constraint [m]."""
+    velocity_tolerance: float
+    """|J_Φ v| above which the velocity is [m/s]."""
+    correct: bool
+    """Whether the plant corrects the state after a step (a rigid plant)."""
+    control_period: int
+    """Simulation steps between two control instants."""
+    delay: bool
+    """The command applies from the next control instant (one period of computation delay)."""
+    actuators: bool
+    """The command goes through the actuators' limits and lag."""
+    one_sided: bool
+    """The contact can let go (a one-sided rigid contact)."""
+    restitution: float
+    """Its coefficient of restitution e [-]."""
+    side: float
+    """The tool's side s = ±1 of the surface, which the contact pushes from."""
+
+
 class HeldCommand(NamedTuple):
     """The zero-order hold of the command between control instants (updated in place)."""
 
@@ -203,10 +232,8 @@ class RunFields(NamedTuple):
     """λ of the last step (for the divergence message)."""
     v_next: np.ndarray
     """v⁺ of the last step (for the divergence message)."""
-    settings: np.ndarray
-    """(dt [s], velocity limit, force limit, |Φ| tolerance, |J_Φ v| tolerance, correct (0/1),
-    control period [steps], delay (0/1), actuators (0/1), one-sided contact (0/1), its
-    restitution e, its side s)."""
+    settings: StepSettings
+    """What the step is set to."""
 
 
 structref.define_proxy(Run, RunType, list(RunFields._fields))
@@ -307,7 +334,7 @@ def _update_basis(model: ModelState) -> int:
 def _log_impulse(run: Any, k: int, impulse: np.ndarray) -> None:
     """Book a correction's impulse Λ (m,) [N·s] on the step that reached the state (row
     k − 1): Λ/dt into λ and, along the step's normals, into the contact force."""
-    log, dt = _borrowed(run.log), run.settings[0]
+    log, dt = _borrowed(run.log), run.settings.dt
     normals = run.normals_step
     for i in range(impulse.shape[0]):
         log.lam[k - 1, i] += impulse[i] / dt
@@ -323,11 +350,11 @@ def _stop_normal_velocity(run: Any, k: int, M_inv: np.ndarray, J: np.ndarray) ->
     leaves (:mod:`hybridctl.plant.contact`). Returns whether v changed."""
     settings, v = run.settings, run.v
     scale = 1.0
-    if settings[9] > 0.0:  # along the step's normal J_0 alone: ΔE ≤ 0 exactly
+    if settings.one_sided:  # along the step's normal J_0 alone: ΔE ≤ 0 exactly
         J = run.J_step
-        if -settings[11] * (J[0] @ v) <= 0.0:
+        if -settings.side * (J[0] @ v) <= 0.0:
             return False
-        scale += settings[10]
+        scale += settings.restitution
     v_stop, impulse = impulse_projection(M_inv, J, run.J_step, v, 1e-12)
     if scale == 1.0:
         assign(v, v_stop)
@@ -344,9 +371,10 @@ def _needs_correction(run: Any, phi: np.ndarray, J: np.ndarray) -> int:
     the constraint (a one-sided contact: went inside the surface), :data:`NEEDS_REFRESH` where
     only the normal velocity did (one-sided: the tool on the surface moves into it), else 0."""
     settings, v = run.settings, run.v
-    position_tolerance, velocity_tolerance = settings[3], settings[4]
-    if settings[9] > 0.0:
-        side = settings[11]
+    position_tolerance = settings.position_tolerance
+    velocity_tolerance = settings.velocity_tolerance
+    if settings.one_sided:
+        side = settings.side
         penetration, rate = -side * phi[0], -side * (J[0] @ v)
         if penetration > position_tolerance:
             return NEEDS_POSITION_CORRECTION
@@ -374,7 +402,7 @@ def settle(run: Any, k: int, check: bool) -> int:
     model = _borrowed(run.plant_model)
     _evaluate_model(model, _borrowed(run.v), _borrowed(run.plant_views))
     settings = run.settings
-    if check and settings[5] > 0.0:
+    if check and settings.correct:
         needs = _needs_correction(run, model.phi, model.J)
         if needs == NEEDS_POSITION_CORRECTION:
             correction_step(run, k, True, True)  # its first Newton step
@@ -416,8 +444,8 @@ def correction_step(run: Any, k: int, start: bool, may_step: bool) -> int:
             placement, J6, zeros, zeros, geometry.offset, geometry.has_offset
         )
         phi, J, _ = surface_terms(geometry.kinds, geometry.params, x, Jx, zeros[:3], np.zeros(nv))
-    if np.abs(phi).max() <= settings[3]:
-        if settings[9] == 0.0:  # a one-sided contact's impact follows at the corrected q
+    if np.abs(phi).max() <= settings.position_tolerance:
+        if not settings.one_sided:  # a one-sided contact's impact follows at the corrected q
             _stop_normal_velocity(run, k, model.M_inv, J)
         return CORRECTED
     if not may_step:
@@ -473,7 +501,7 @@ def _sample_wrist(run: Any, sensor: Any, k: int) -> None:
     rotation, velocity = tool_motion(_borrowed(run.plant_views), sensor.tool_com)
     if k > 0 and (k - 1) % period == 0:
         j = sensor.state.samples[0]
-        acceleration = (velocity - sensor.com_velocity) / run.settings[0]
+        acceleration = (velocity - sensor.com_velocity) / run.settings.dt
         reading = wrist_reading(
             _borrowed(run.log).contact_force[k - 1],
             sensor.rotation,
@@ -518,12 +546,12 @@ def command(run: Any, controller: Any, k: int) -> int:
         sample = previous + sensor.bias + sensor.noise[j]
         sensor_sample(sensor.state, sensor.alpha, sample, sensor.resolution)
     memory = _borrowed(controller.memory)
-    if k % int(settings[6]) == 0:
+    if k % settings.control_period == 0:
         measured = previous if sensor.ideal else sensor.state.value.copy()
         shared = run.shared_model
         control = plant_model if shared else _borrowed(run.controller_model)
         inputs = LawInputs(
-            k * settings[0],
+            k * settings.dt,
             _borrowed(run.q) if shared else _borrowed(run.q_measured),
             _borrowed(run.v) if shared else _borrowed(run.v_measured),
             measured,
@@ -555,7 +583,7 @@ def command(run: Any, controller: Any, k: int) -> int:
         if not sensor.ideal:
             tau0 = tau0 + mv(T, sensor.state.value)
             T = np.zeros_like(T)
-        if settings[7] > 0.0:
+        if settings.delay:
             assign(held.tau, held.pending_tau)
             assign(held.T, held.pending_T)
             assign(held.pending_tau, tau0)
@@ -577,14 +605,14 @@ def respond(run: Any, plant: Any, k: int, last: bool) -> int:
     Returns 0 or :data:`DIVERGED`; with ``last`` the step is only evaluated and logged.
     Compiled once per plant, whatever the law."""
     settings = run.settings
-    dt = settings[0]
+    dt = settings.dt
     log, reference = _borrowed(run.log), _borrowed(run.reference)
     plant_model = _borrowed(run.plant_model)
     m = plant_model.phi.shape[0]
     sensor, held = _borrowed(run.sensor), _borrowed(run.held)
     q, v = _borrowed(run.q), _borrowed(run.v)
     rank_deficient = plant_model.status[1] > 0.5
-    command = actuate(run.actuators, held.tau) if settings[8] > 0.0 else held.tau
+    command = actuate(run.actuators, held.tau) if settings.actuators else held.tau
     friction = joint_friction(_borrowed(run.friction), v)
     disturbance = run.disturbance[k]
     a, lam, tau, tangential, contact = plant_response(
@@ -642,7 +670,8 @@ def respond(run: Any, plant: Any, k: int, last: bool) -> int:
     q_next = integrate_configuration(run.joints, q, dq)
     assign(run.lam, lam)
     assign(run.v_next, v_next)
-    if is_runaway(q_next, v_next, lam, rank_deficient, settings[1], settings[2]):
+    velocity_limit, force_limit = settings.velocity_limit, settings.force_limit
+    if is_runaway(q_next, v_next, lam, rank_deficient, velocity_limit, force_limit):
         return DIVERGED
     assign(run.J_step, plant_model.J)
     assign(run.normals_step, normals)

@@ -331,21 +331,19 @@ class CompiledStepper(Stepper):
         self._plant_model = plant_model
         self._controller_model = controller_model
         velocity_limit, force_limit = setup.limits
-        settings = np.array(
-            [
-                setup.dt,
-                velocity_limit,
-                force_limit,
-                setup.correction_tolerances[0],
-                setup.correction_tolerances[1],
-                1.0 if plant_form.correction else 0.0,
-                float(setup.control_period),
-                float(setup.timing.delay),
-                0.0 if setup.actuators is None else 1.0,
-                1.0 if plant_form.one_sided.active else 0.0,
-                plant_form.one_sided.restitution,
-                plant_form.one_sided.side,
-            ]
+        settings = compiled_step.StepSettings(
+            dt=setup.dt,
+            velocity_limit=velocity_limit,
+            force_limit=force_limit,
+            position_tolerance=setup.correction_tolerances[0],
+            velocity_tolerance=setup.correction_tolerances[1],
+            correct=bool(plant_form.correction),
+            control_period=int(setup.control_period),
+            delay=bool(setup.timing.delay),
+            actuators=setup.actuators is not None,
+            one_sided=bool(plant_form.one_sided.active),
+            restitution=float(plant_form.one_sided.restitution),
+            side=float(plant_form.one_sided.side),
         )
         actuators = (
             setup.actuators.state(robot, setup.dt)
