@@ -37,6 +37,7 @@ from numba import njit
 from constraints import Constraint
 from constraints.linalg import assign, mv
 from hybridctl.controllers.base import CompiledController
+from hybridctl.controllers.call_clock import no_call, record_call, since_last_call
 from hybridctl.controllers.gains import FNNSMCGains, as_vector
 from hybridctl.controllers.sizing import algebraic_force_gain, size_gains
 from hybridctl.fnn import FNNState
@@ -87,8 +88,14 @@ class SlidingModeLaw(NamedTuple):
     """Whether the FNN compensation Ŵᵀĥ is added."""
     force_input: bool
     """FNN input (σ, λ − λ_d) instead of σ."""
-    gammas: np.ndarray
-    """(γ_w, γ_c, γ_b, minimum width)."""
+    gamma_w: float
+    """Adaptation gain of the weights W [-]."""
+    gamma_c: float
+    """Of the centres c [-]."""
+    gamma_b: float
+    """Of the widths b [-]."""
+    min_width: float
+    """The widths' floor after each update [input units²]."""
 
 
 class FNNMemory(NamedTuple):
@@ -101,8 +108,9 @@ class FNNMemory(NamedTuple):
     W_rate: np.ndarray
     c_rate: np.ndarray
     b_rate: np.ndarray
-    clock: np.ndarray
-    """(time of the last call [s], whether there was one) (2,)."""
+    last_call: np.ndarray
+    """The time of the last call (1,) [s], NaN before the first
+    (:mod:`~hybridctl.controllers.call_clock`)."""
     output: np.ndarray
     """Ŵᵀĥ of the last call (nv,) [N·m], the joint torque the FNN added."""
 
@@ -167,9 +175,10 @@ def sliding_mode_command(
     for i in range(k):
         q_a[i] = independent_coordinate(q, law.q_index[i], law.continuous[i], inputs.q_a_desired[i])
         v_a[i] = v[law.v_index[i]]
-    clock, t = memory.clock, inputs.t
+    t = inputs.t
+    h = since_last_call(memory.last_call, t)
     finite = True
-    if law.use_fnn and clock[1] > 0.0 and t > clock[0]:
+    if law.use_fnn and h > 0.0:
         finite = fnn_euler_update(
             memory.W,
             memory.c,
@@ -177,8 +186,8 @@ def sliding_mode_command(
             memory.W_rate,
             memory.c_rate,
             memory.b_rate,
-            t - clock[0],
-            law.gammas[3],
+            h,
+            law.min_width,
         )
     tau, sigma, T = sliding_mode_torque(law, q_a, v_a, inputs)
     if law.use_fnn:
@@ -187,15 +196,14 @@ def sliding_mode_command(
         else:
             x = sigma
         y, W_dot, c_dot, b_dot = fnn_output_and_rates(
-            x, sigma, memory.W, memory.c, memory.b, law.gammas[0], law.gammas[1], law.gammas[2]
+            x, sigma, memory.W, memory.c, memory.b, law.gamma_w, law.gamma_c, law.gamma_b
         )
         tau = tau + y
         assign(memory.output, y)
         assign(memory.W_rate, W_dot)
         assign(memory.c_rate, c_dot)
         assign(memory.b_rate, b_dot)
-    clock[0] = t
-    clock[1] = 1.0
+    record_call(memory.last_call, t)
     return tau, T, finite
 
 
@@ -271,7 +279,7 @@ class FNNSlidingModeController(CompiledController):
             np.zeros_like(state.W),
             np.zeros_like(state.c),
             np.zeros_like(state.b),
-            np.zeros(2),
+            no_call(),
             np.zeros(self.constraint.robot.nv),
         )
 
@@ -301,7 +309,10 @@ class FNNSlidingModeController(CompiledController):
             0.0 if g.switching == "sign" else float(g.boundary_layer),
             self.use_fnn,
             g.fnn_input == "sigma-force",
-            np.array([g.gamma_w, g.gamma_c, g.gamma_b, MIN_WIDTH]),
+            float(g.gamma_w),
+            float(g.gamma_c),
+            float(g.gamma_b),
+            MIN_WIDTH,
         )
 
     def learned_output(self) -> np.ndarray:

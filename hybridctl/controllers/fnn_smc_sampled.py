@@ -65,6 +65,7 @@ from constraints import Constraint
 from constraints.kernels import particular_solution
 from constraints.linalg import damped_minimum_norm, mm, mv, solve
 from hybridctl.controllers.base import CompiledController
+from hybridctl.controllers.call_clock import called_before, no_call, record_call, since_last_call
 from hybridctl.controllers.force_channel import (
     ForceChannelGains,
     ForceChannelLaw,
@@ -240,8 +241,9 @@ class SampledSMCMemory(NamedTuple):
     output: np.ndarray
     """−Ŵᵀh of the last call (k,) [N·m]: the reduced torque the FNN adds to Lᵀτ (its term of τ
     is −M̂ L M̂_L⁻¹ Ŵᵀh)."""
-    clock: np.ndarray
-    """(time of the last call [s], whether there was one) (2,)."""
+    last_call: np.ndarray
+    """The time of the last call (1,) [s], NaN before the first
+    (:mod:`~hybridctl.controllers.call_clock`)."""
     force: ForceChannelMemory
     """The force channel's."""
     surface_offset: np.ndarray
@@ -257,7 +259,7 @@ class SampledSMCMemory(NamedTuple):
         self.W[:] = 0.0
         self.W_rate[:] = 0.0
         self.output[:] = 0.0
-        self.clock[:] = 0.0
+        self.last_call[:] = np.nan
         self.force.reset()
 
 
@@ -359,10 +361,10 @@ def sampled_smc_command(
     q, v, L, M, J = inputs.q, inputs.v, inputs.L, inputs.M, inputs.J
     k = law.q_index.shape[0]
     nv = v.shape[0]
-    clock, t = memory.clock, inputs.t
+    t = inputs.t
+    h_step = since_last_call(memory.last_call, t)
     W = memory.W
-    if law.use_fnn and clock[1] > 0.0 and t > clock[0]:
-        h_step = t - clock[0]
+    if law.use_fnn and h_step > 0.0:
         norm = 0.0
         for r in range(W.shape[0]):
             for i in range(k):
@@ -374,11 +376,11 @@ def sampled_smc_command(
     shift = memory.reference_shift
     if law.surface_time_constant > 0.0:
         offset = memory.surface_offset
-        if clock[1] == 0.0:
+        if not called_before(memory.last_call):
             for j in range(offset.shape[0]):
                 offset[j] = inputs.phi[j]
-        elif memory.force.contact[0] > 0.0 and t > clock[0]:
-            beta = (t - clock[0]) / (law.surface_time_constant + t - clock[0])
+        elif memory.force.contact[0] > 0.0 and h_step > 0.0:
+            beta = h_step / (law.surface_time_constant + h_step)
             for j in range(offset.shape[0]):
                 offset[j] += beta * (inputs.phi[j] - offset[j])
         shift = reference_shift(
@@ -438,8 +440,7 @@ def sampled_smc_command(
             )
     for i in range(k):
         memory.output[i] = -y[i]
-    clock[0] = t
-    clock[1] = 1.0
+    record_call(memory.last_call, t)
     finite = bool(np.isfinite(tau).all()) and bool(np.isfinite(W).all())
     return tau, np.zeros((nv, J.shape[0])), finite
 
@@ -540,7 +541,7 @@ class SampledSMCController(CompiledController):
             b,
             np.zeros((c.shape[1], k)),
             np.zeros(k),
-            np.zeros(2),
+            no_call(),
             ForceChannelMemory.zeros(constraint.m),
             np.zeros(constraint.m),
             np.zeros(k),

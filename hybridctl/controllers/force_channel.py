@@ -52,6 +52,7 @@ import numpy as np
 from numba import njit
 
 from constraints.linalg import mm, mv, solve
+from hybridctl.controllers.call_clock import called_before, since_last_call
 from hybridctl.controllers.force_loop import ForceLoopLaw, ForceLoopMemory, force_loop_update
 from hybridctl.controllers.gains import _gain
 
@@ -208,8 +209,8 @@ def position_force_correction(
     W = J_Φ M̂⁻¹ J_Φᵀ (m, m), ``normals`` ∇φ (m, 3), ``stiffness`` K_P = ω² [1/s²]."""
     reference, touching = contact_reference(law, lam_measured, lam_desired)
     loop = memory.loop
-    if not touching and loop.clock[1] > 0.0:
-        h = max(t - loop.clock[0], 0.0)
+    if not touching and called_before(loop.last_call):
+        h = since_last_call(loop.last_call, t)
         m = normals.shape[0]
         rate = np.empty(m)
         for j in range(m):
@@ -240,7 +241,7 @@ def force_channel_command(
     m = lam_desired.shape[0]
     s_p = law.push_sign
     loop = memory.loop
-    h = max(t - loop.clock[0], 0.0) if loop.clock[1] > 0.0 else 0.0
+    h = since_last_call(loop.last_call, t)
     reference, touching = contact_reference(law, lam_measured, lam_desired)
     u = force_loop_update(law.loop, loop, lam_measured - reference, t, touching)
     mobility = mm(J, solve(M, J.T.copy()))

@@ -48,6 +48,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numba import njit
 
+from hybridctl.controllers.call_clock import called_before, no_call, record_call, since_last_call
 from hybridctl.controllers.gains import _gain, _resolved, _validate, as_vector
 from hybridctl.controllers.stability import (
     WARN_FRACTION,
@@ -86,19 +87,20 @@ class ForceLoopMemory(NamedTuple):
     """e_f (m,) [N]."""
     integral: np.ndarray
     """I (m,) [N]."""
-    clock: np.ndarray
-    """(time of the last call [s], whether there was one) (2,)."""
+    last_call: np.ndarray
+    """The time of the last call (1,) [s], NaN before the first
+    (:mod:`~hybridctl.controllers.call_clock`)."""
 
     @classmethod
     def zeros(cls, m: int) -> ForceLoopMemory:
         """The initial state of m constraints (nothing measured yet)."""
-        return cls(np.zeros(m), np.zeros(m), np.zeros(2))
+        return cls(np.zeros(m), np.zeros(m), no_call())
 
     def reset(self) -> None:
         """Back to the initial state, in place."""
         self.filtered[:] = 0.0
         self.integral[:] = 0.0
-        self.clock[:] = 0.0
+        self.last_call[:] = np.nan
 
 
 @njit(cache=True)
@@ -108,9 +110,8 @@ def force_loop_update(
     """u = K_P e_f + I (m,) [N] after the update of e_f and, where ``integrate``, of I at time
     t [s] with the measured error e = λ_meas − λ_d (m,) [N] (the module docstring; a frozen
     integral keeps its value: conditional integration)."""
-    clock = memory.clock
-    started = clock[1] > 0.0
-    h = max(t - clock[0], 0.0) if started else 0.0
+    started = called_before(memory.last_call)
+    h = since_last_call(memory.last_call, t)
     tau = law.time_constant
     alpha = 1.0 if (tau <= 0.0 or not started) else h / (tau + h)
     limit = law.integral_limit
@@ -121,8 +122,7 @@ def force_loop_update(
             integral = memory.integral[j] + law.k_i[j] * h * memory.filtered[j]
             memory.integral[j] = min(limit, max(-limit, integral))
         u[j] = law.k_p[j] * memory.filtered[j] + memory.integral[j]
-    clock[0] = t
-    clock[1] = 1.0
+    record_call(memory.last_call, t)
     return u
 
 

@@ -91,6 +91,27 @@ __all__ = [
     "settle_controller_model",
 ]
 
+# The status codes of the compiled calls, in one table:
+#
+# | code | name                      | returned by       | meaning                              |
+# |------|---------------------------|-------------------|--------------------------------------|
+# | 0    | (none) / CORRECTED        | every call        | done / the correction is done        |
+# | 1–3  | EVENT_MASK bits           | settle            | the tangent basis's event            |
+# |      |                           |                   | (constraints.kernels.TANGENT_*)      |
+# | 1    | STEPPED                   | correction_step   | a Newton step moved q                |
+# | 2    | OUT_OF_STEPS              | correction_step   | |Φ| is above tolerance, no step left |
+# | 4    | NEEDS_REFRESH             | settle            | an impulse changed v                 |
+# | 8    | NEEDS_POSITION_CORRECTION | settle            | q left the constraint                |
+# | 16   | DIVERGED                  | respond           | the step ran away                    |
+# | 32   | LAW_NOT_FINITE            | command           | the law's state became non-finite    |
+#
+# settle's codes are bits that combine; correction_step's are its own (0–2).
+CORRECTED = 0
+"""Status of :func:`correction_step`: the state is back on the constraint, its velocity too."""
+STEPPED = 1
+"""Status of :func:`correction_step`: a Newton step moved q; evaluate the kinematics again."""
+OUT_OF_STEPS = 2
+"""Status of :func:`correction_step`: |Φ| is still above the tolerance and no step is left."""
 DIVERGED = 16
 """Status of :func:`respond`: the step ran away (see
 :func:`~hybridctl.simulation.divergence.is_runaway`)."""
@@ -410,14 +431,6 @@ def settle(run: Any, k: int, check: bool) -> int:
         if needs == NEEDS_REFRESH and _stop_normal_velocity(run, k, model.M_inv, model.J):
             return needs
     return _update_basis(model)
-
-
-CORRECTED = 0
-"""Status of :func:`correction_step`: the state is back on the constraint, its velocity too."""
-STEPPED = 1
-"""Status of :func:`correction_step`: a Newton step moved q; evaluate the kinematics again."""
-OUT_OF_STEPS = 2
-"""Status of :func:`correction_step`: |Φ| is still above the tolerance and no step is left."""
 
 
 @njit(cache=True)
