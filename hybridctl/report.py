@@ -17,6 +17,7 @@ the true contact force, and the time out of contact shaded.
 
 from __future__ import annotations
 
+import functools
 import io
 import json
 import logging
@@ -576,6 +577,7 @@ def _across(normal: np.ndarray, preferred: np.ndarray | None = None) -> np.ndarr
     raise ValueError("no direction across the normal")  # pragma: no cover - normal ≠ 0
 
 
+@functools.singledispatch
 def surface_coordinates(
     surface: Surface, points: np.ndarray, anchor: np.ndarray
 ) -> SurfaceCoordinates:
@@ -590,54 +592,17 @@ def surface_coordinates(
       is at (0, 0), where they are locally a map of the surface.
     * Cylinder (point p, axis a): the position along the axis from the anchor's [mm] and the
       angle about the axis [deg] from the anchor's radial direction.
-    * Any other surface: the points on the two principal directions of their spread about the
-      anchor [mm] (the best-fit plane).
+    * Any other surface (this default): the points on the two principal directions of their
+      spread about the anchor [mm] (the best-fit plane).
+
+    One implementation per surface type (register one for a new type).
 
     Args:
         surface: the surface.
         points: (N, 3) [m].
         anchor: (3,) [m], e.g. the centroid of the reference path.
     """
-    points = np.atleast_2d(np.asarray(points, dtype=float))
-    anchor = np.asarray(anchor, dtype=float)
-    if isinstance(surface, Plane):
-        n = surface.normal
-        e1 = _across(n)
-        e2 = np.cross(n, e1)
-        origin = anchor - float((anchor - surface.point) @ n) * n
-        d = (points - origin) * 1e3
-        return SurfaceCoordinates(
-            d @ e1, d @ e2, f"along {_name(e1)} [mm]", f"along {_name(e2)} [mm]", True
-        )
-    if isinstance(surface, Sphere):
-        f = _unit(anchor - surface.center)
-        up = _across(f, np.array([0.0, 0.0, 1.0]))
-        side = np.cross(up, f)
-        d = points - surface.center
-        azimuth = np.degrees(np.arctan2(d @ side, d @ f))
-        elevation = np.degrees(np.arcsin(np.clip((d @ up) / np.linalg.norm(d, axis=1), -1, 1)))
-        return SurfaceCoordinates(
-            azimuth, elevation, "azimuth [deg] (0: the path's centre)", "elevation [deg]", True
-        )
-    if isinstance(surface, Cylinder):
-        a = surface.axis
-        radial = anchor - surface.point
-        f = (
-            _unit(radial - float(radial @ a) * a)
-            if np.linalg.norm(radial - float(radial @ a) * a) > 1e-9
-            else _across(a)
-        )
-        g = np.cross(a, f)
-        d = points - surface.point
-        axial = (d - anchor + surface.point) @ a * 1e3
-        angle = np.degrees(np.arctan2(d @ g, d @ f))
-        return SurfaceCoordinates(
-            axial,
-            angle,
-            f"along the axis {_name(a)} [mm]",
-            "angle about the axis [deg] (0: the path's centre)",
-            False,
-        )
+    points, anchor = _points_and_anchor(points, anchor)
     d = points - anchor
     _, _, vt = np.linalg.svd(d - d.mean(axis=0), full_matrices=True)
     return SurfaceCoordinates(
@@ -646,6 +611,60 @@ def surface_coordinates(
         "first principal direction [mm]",
         "second principal direction [mm]",
         True,
+    )
+
+
+def _points_and_anchor(points: np.ndarray, anchor: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return np.atleast_2d(np.asarray(points, dtype=float)), np.asarray(anchor, dtype=float)
+
+
+@surface_coordinates.register
+def _(surface: Plane, points: np.ndarray, anchor: np.ndarray) -> SurfaceCoordinates:
+    points, anchor = _points_and_anchor(points, anchor)
+    n = surface.normal
+    e1 = _across(n)
+    e2 = np.cross(n, e1)
+    origin = anchor - float((anchor - surface.point) @ n) * n
+    d = (points - origin) * 1e3
+    return SurfaceCoordinates(
+        d @ e1, d @ e2, f"along {_name(e1)} [mm]", f"along {_name(e2)} [mm]", True
+    )
+
+
+@surface_coordinates.register
+def _(surface: Sphere, points: np.ndarray, anchor: np.ndarray) -> SurfaceCoordinates:
+    points, anchor = _points_and_anchor(points, anchor)
+    f = _unit(anchor - surface.center)
+    up = _across(f, np.array([0.0, 0.0, 1.0]))
+    side = np.cross(up, f)
+    d = points - surface.center
+    azimuth = np.degrees(np.arctan2(d @ side, d @ f))
+    elevation = np.degrees(np.arcsin(np.clip((d @ up) / np.linalg.norm(d, axis=1), -1, 1)))
+    return SurfaceCoordinates(
+        azimuth, elevation, "azimuth [deg] (0: the path's centre)", "elevation [deg]", True
+    )
+
+
+@surface_coordinates.register
+def _(surface: Cylinder, points: np.ndarray, anchor: np.ndarray) -> SurfaceCoordinates:
+    points, anchor = _points_and_anchor(points, anchor)
+    a = surface.axis
+    radial = anchor - surface.point
+    f = (
+        _unit(radial - float(radial @ a) * a)
+        if np.linalg.norm(radial - float(radial @ a) * a) > 1e-9
+        else _across(a)
+    )
+    g = np.cross(a, f)
+    d = points - surface.point
+    axial = (d - anchor + surface.point) @ a * 1e3
+    angle = np.degrees(np.arctan2(d @ g, d @ f))
+    return SurfaceCoordinates(
+        axial,
+        angle,
+        f"along the axis {_name(a)} [mm]",
+        "angle about the axis [deg] (0: the path's centre)",
+        False,
     )
 
 
@@ -728,7 +747,7 @@ def task_series(
     else:
         x_d = np.array([constraint.point(q) for q in result.q_d[index]])
     surface = constraint.surfaces[0]
-    anchor = _middle(surface, x_d if np.isfinite(x_d).all() else x)
+    anchor = path_middle(surface, x_d if np.isfinite(x_d).all() else x)
     lam, lam_d = result.lam[index], result.lam_d[index]
     if posture is not None:
         sides = tool_sides(constraint, posture)
@@ -771,7 +790,7 @@ def _true_world_series(
         for q in result.q_d[index[known]]
     ]
     surface = true.surfaces[0]
-    anchor = _middle(surface, x_d if known.any() else x)
+    anchor = path_middle(surface, x_d if known.any() else x)
     path, target = (
         surface_coordinates(surface, x, anchor),
         surface_coordinates(surface, x_d, anchor),
@@ -795,23 +814,35 @@ def _midrange(values: np.ndarray) -> float:
     return 0.5 * float(finite.min() + finite.max()) if finite.size else 0.0
 
 
-def _middle(surface: Surface, points: np.ndarray) -> np.ndarray:
-    """The middle of a path on a surface: its centroid, or on a sphere (cylinder) the point at
-    the path's mean distance in the mean direction from the centre (the axis)."""
-    finite = points[np.isfinite(points).all(axis=1)]
-    mean = finite.mean(axis=0)
-    if isinstance(surface, Sphere):
-        d = finite - surface.center
-        if np.linalg.norm(d.mean(axis=0)) > 1e-9:
-            return surface.center + _unit(d.mean(axis=0)) * float(np.linalg.norm(d, axis=1).mean())
-    if isinstance(surface, Cylinder):
-        a = surface.axis
-        d = finite - surface.point
-        radial = d - np.outer(d @ a, a)
-        if np.linalg.norm(radial.mean(axis=0)) > 1e-9:
-            distance = float(np.linalg.norm(radial, axis=1).mean())
-            return surface.point + float((d @ a).mean()) * a + _unit(radial.mean(axis=0)) * distance
-    return mean
+@functools.singledispatch
+def path_middle(surface: Surface, points: np.ndarray) -> np.ndarray:
+    """The middle of a path on a surface (3,) [m]: its centroid (this default), or on a sphere
+    (cylinder) the point at the path's mean distance in the mean direction from the centre (the
+    axis). One implementation per surface type."""
+    return _finite(points).mean(axis=0)
+
+
+def _finite(points: np.ndarray) -> np.ndarray:
+    return points[np.isfinite(points).all(axis=1)]
+
+
+@path_middle.register
+def _(surface: Sphere, points: np.ndarray) -> np.ndarray:
+    d = _finite(points) - surface.center
+    if np.linalg.norm(d.mean(axis=0)) > 1e-9:
+        return surface.center + _unit(d.mean(axis=0)) * float(np.linalg.norm(d, axis=1).mean())
+    return _finite(points).mean(axis=0)
+
+
+@path_middle.register
+def _(surface: Cylinder, points: np.ndarray) -> np.ndarray:
+    a = surface.axis
+    d = _finite(points) - surface.point
+    radial = d - np.outer(d @ a, a)
+    if np.linalg.norm(radial.mean(axis=0)) > 1e-9:
+        distance = float(np.linalg.norm(radial, axis=1).mean())
+        return surface.point + float((d @ a).mean()) * a + _unit(radial.mean(axis=0)) * distance
+    return _finite(points).mean(axis=0)
 
 
 def plot_tool_path(series: TaskSeries, path: str | Path) -> Path:

@@ -57,6 +57,7 @@ actuators are named after their joints.
 
 from __future__ import annotations
 
+import functools
 import math
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
@@ -88,6 +89,7 @@ __all__ = [
     "build_mjcf",
     "compile_mjcf",
     "contact_geoms",
+    "geom_shape",
     "mass_matrix",
     "matched_contact",
     "state_map",
@@ -432,42 +434,66 @@ def _surface_geom(
         "conaffinity": "0",
         "rgba": "0.6 0.6 0.65 0.5",
     }
-    if isinstance(surface, Plane):
-        normal = surface.normal if side == "negative" else -surface.normal
-        attributes |= {
-            "type": "plane",
-            "size": "0 0 0.05",
-            "pos": _vec(surface.point - inset * normal),
-            "zaxis": _vec(normal),
-        }
-        return attributes
+    return attributes | geom_shape(surface, side, inset, cylinder_half_length)
+
+
+@functools.singledispatch
+def geom_shape(
+    surface: Surface, side: str, inset: float, cylinder_half_length: float
+) -> dict[str, str]:
+    """A surface's MuJoCo geom: its type, size and placement, solid on ``side`` (``"negative"``:
+    where φ < 0), moved by ``inset`` [m] into the solid; one implementation per surface type
+    (register one for a new type).
+
+    Raises:
+        UnsupportedSurface: the type has no geom (this default: an implicit surface would need a
+            mesh), or not solid on that side.
+    """
+    raise UnsupportedSurface(surface)
+
+
+def _solid_inside(surface: Sphere | Cylinder, side: str, inset: float) -> None:
     if side != "negative":
         raise UnsupportedSurface(
             surface,
             f"a {type(surface).__name__} is solid inside (φ < 0) in MuJoCo; a solid outside "
             "(the tool inside a hollow) would need a mesh",
         )
-    if isinstance(surface, Sphere | Cylinder) and not surface.radius > inset:
+    if not surface.radius > inset:
         raise UnsupportedSurface(
             surface,
             f"a {type(surface).__name__} of radius {surface.radius} m cannot be touched at its "
             f"surface by the centre of a tool sphere of radius {inset} m (the geom would have "
             "radius ≤ 0): use a smaller tool_radius",
         )
-    if isinstance(surface, Sphere):
-        return attributes | {
-            "type": "sphere",
-            "size": _num(surface.radius - inset),
-            "pos": _vec(surface.center),
-        }
-    if isinstance(surface, Cylinder):
-        return attributes | {
-            "type": "cylinder",
-            "size": f"{_num(surface.radius - inset)} {_num(cylinder_half_length)}",
-            "pos": _vec(surface.point),
-            "zaxis": _vec(surface.axis),
-        }
-    raise UnsupportedSurface(surface)
+
+
+@geom_shape.register
+def _(surface: Plane, side: str, inset: float, cylinder_half_length: float) -> dict[str, str]:
+    normal = surface.normal if side == "negative" else -surface.normal
+    return {
+        "type": "plane",
+        "size": "0 0 0.05",
+        "pos": _vec(surface.point - inset * normal),
+        "zaxis": _vec(normal),
+    }
+
+
+@geom_shape.register
+def _(surface: Sphere, side: str, inset: float, cylinder_half_length: float) -> dict[str, str]:
+    _solid_inside(surface, side, inset)
+    return {"type": "sphere", "size": _num(surface.radius - inset), "pos": _vec(surface.center)}
+
+
+@geom_shape.register
+def _(surface: Cylinder, side: str, inset: float, cylinder_half_length: float) -> dict[str, str]:
+    _solid_inside(surface, side, inset)
+    return {
+        "type": "cylinder",
+        "size": f"{_num(surface.radius - inset)} {_num(cylinder_half_length)}",
+        "pos": _vec(surface.point),
+        "zaxis": _vec(surface.axis),
+    }
 
 
 def _friction_vectors(friction: JointFriction | None, nv: int) -> tuple[np.ndarray, np.ndarray]:

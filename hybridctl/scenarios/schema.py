@@ -45,7 +45,7 @@ from pydantic import (
     model_validator,
 )
 
-from constraints import Surface
+from constraints import Cylinder, ImplicitSurface, Plane, Sphere, Surface
 from hybridctl.controllers.gains import GainSpec, gain_specs, is_number
 from hybridctl.exceptions import ScenarioError
 from robots import RobotError
@@ -449,7 +449,15 @@ def _model(value: Any) -> Any:
     raise _Problem("value", given=value, expected="a model name (hybridctl robots) or a URDF path")
 
 
-class PlaneTable(_Table):
+class SurfaceTable(_Table):
+    """A ``[[constraint.surfaces]]`` entry, which builds its surface."""
+
+    def surface(self) -> Surface:
+        """The surface the table describes."""
+        raise NotImplementedError
+
+
+class PlaneTable(SurfaceTable):
     """``[[constraint.surfaces]]`` of kind ``plane``: (x − point) · normal = 0."""
 
     label: ClassVar[str] = " (plane)"
@@ -460,8 +468,12 @@ class PlaneTable(_Table):
     normal: Annotated[tuple[float, float, float], vector3("-", direction=True)]
     """Its normal (any length, not zero)."""
 
+    def surface(self) -> Surface:
+        """The surface the table describes."""
+        return Plane(self.point, self.normal)
 
-class SphereTable(_Table):
+
+class SphereTable(SurfaceTable):
     """``[[constraint.surfaces]]`` of kind ``sphere``: ‖x − center‖ = radius."""
 
     label: ClassVar[str] = " (sphere)"
@@ -472,8 +484,12 @@ class SphereTable(_Table):
     radius: Annotated[float, number("m", POSITIVE)]
     """Its radius [m]."""
 
+    def surface(self) -> Surface:
+        """The surface the table describes."""
+        return Sphere(self.center, self.radius)
 
-class CylinderTable(_Table):
+
+class CylinderTable(SurfaceTable):
     """``[[constraint.surfaces]]`` of kind ``cylinder``: distance from the axis = radius."""
 
     label: ClassVar[str] = " (cylinder)"
@@ -486,8 +502,12 @@ class CylinderTable(_Table):
     radius: Annotated[float, number("m", POSITIVE)]
     """Its radius [m]."""
 
+    def surface(self) -> Surface:
+        """The surface the table describes."""
+        return Cylinder(self.point, self.axis, self.radius)
 
-class ExpressionTable(_Table):
+
+class ExpressionTable(SurfaceTable):
     """``[[constraint.surfaces]]`` of kind ``expression``: φ(x, y, z) = 0 written as text, its
     gradient and Hessian derived symbolically (:meth:`ImplicitSurface.from_expression`)."""
 
@@ -499,14 +519,19 @@ class ExpressionTable(_Table):
     name: Annotated[str | None, text("a label", optional=True)] = None
     """A label for metadata and figures."""
 
+    def surface(self) -> Surface:
+        """The surface the table describes (its derivatives derived symbolically)."""
+        return ImplicitSurface.from_expression(self.phi, name=self.name)
 
-SURFACE_TABLES: dict[str, type[_Table]] = {
+
+SURFACE_TABLES: dict[str, type[SurfaceTable]] = {
     "plane": PlaneTable,
     "sphere": SphereTable,
     "cylinder": CylinderTable,
     "expression": ExpressionTable,
 }
-"""The table of each kind of ``[[constraint.surfaces]]``."""
+"""The table of each kind of ``[[constraint.surfaces]]``; each builds its surface
+(``table.surface()``)."""
 
 
 def _tagged(value: Any, tag: str, tables: Mapping[str, type[_Table]], default: str | None) -> Any:

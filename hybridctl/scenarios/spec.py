@@ -52,10 +52,6 @@ import numpy as np
 import robots
 from constraints import (
     ConstraintError,
-    Cylinder,
-    ImplicitSurface,
-    Plane,
-    Sphere,
     Surface,
     SurfaceConstraint,
 )
@@ -65,11 +61,8 @@ from hybridctl.plant import JointFriction
 from hybridctl.result import SimulationResult
 from hybridctl.scenarios.base import Claim, Scenario
 from hybridctl.scenarios.schema import (
-    CylinderTable,
-    ExpressionTable,
-    PlaneTable,
     ScenarioSpec,
-    SphereTable,
+    SurfaceTable,
     check_against_robot,
     key_path,
     run_timing,
@@ -113,18 +106,13 @@ def _surface(table: Any, index: int) -> Surface:
     """The surface of a validated ``[[constraint.surfaces]]`` entry (or the Surface given)."""
     if isinstance(table, Surface):
         return table
+    if not isinstance(table, SurfaceTable):
+        where = key_path(("constraint", "surfaces", index))
+        raise ScenarioError(f"{where}: not a surface: {table!r}")
     try:
-        if isinstance(table, PlaneTable):
-            return Plane(table.point, table.normal)
-        if isinstance(table, SphereTable):
-            return Sphere(table.center, table.radius)
-        if isinstance(table, CylinderTable):
-            return Cylinder(table.point, table.axis, table.radius)
-        if isinstance(table, ExpressionTable):
-            return ImplicitSurface.from_expression(table.phi, name=table.name)
+        return table.surface()
     except ConstraintError as error:
         raise ScenarioError(f"{key_path(('constraint', 'surfaces', index))}: {error}") from None
-    raise ScenarioError(f"{key_path(('constraint', 'surfaces', index))}: not a surface: {table!r}")
 
 
 def _load_constraint(table: ScenarioSpec) -> SurfaceConstraint:

@@ -18,6 +18,7 @@ point appears in it (the tests check that all of the above is in view, with marg
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from typing import NamedTuple
@@ -191,12 +192,61 @@ def _contact_region(
     spread = float(np.linalg.norm(contacts - middle, axis=1).max())
     region = [(middle, max(spread, 0.25 * arm_radius))]
     for surface in surfaces:
-        if isinstance(surface, Sphere) and surface.radius <= arm_radius:
-            region.append((surface.center.copy(), float(surface.radius)))
-        if isinstance(surface, Cylinder) and surface.radius <= arm_radius:
-            foot = surface.point + float(surface.axis @ (middle - surface.point)) * surface.axis
-            region.append((foot, float(surface.radius)))
+        ball = small_part(surface, middle, arm_radius)
+        if ball is not None:
+            region.append(ball)
     return region
+
+
+@functools.singledispatch
+def small_part(
+    surface: Surface, middle: np.ndarray, arm_radius: float
+) -> tuple[np.ndarray, float] | None:
+    """The ball (centre [m], radius [m]) of a surface small enough beside the arm to be kept
+    in view whole, seen from the contacts' ``middle``; None for one that is not (this default:
+    an unbounded or implicit surface). One implementation per surface type."""
+    return None
+
+
+@small_part.register
+def _(surface: Sphere, middle: np.ndarray, arm_radius: float) -> tuple[np.ndarray, float] | None:
+    if surface.radius > arm_radius:
+        return None
+    return surface.center.copy(), float(surface.radius)
+
+
+@small_part.register
+def _(surface: Cylinder, middle: np.ndarray, arm_radius: float) -> tuple[np.ndarray, float] | None:
+    if surface.radius > arm_radius:
+        return None
+    foot = surface.point + float(surface.axis @ (middle - surface.point)) * surface.axis
+    return foot, float(surface.radius)
+
+
+@functools.singledispatch
+def facing(surface: Surface, area: WorkingArea) -> tuple[np.ndarray, float] | None:
+    """The unit normal m (3,) the camera is to stay on the arm's side of, and the side of it the
+    arm is on (φ at the arm's last joint; 0: on the surface); None where the surface sets no
+    side (this default: an implicit surface). One implementation per surface type."""
+    return None
+
+
+@facing.register
+def _(surface: Plane, area: WorkingArea) -> tuple[np.ndarray, float] | None:
+    return surface.normal, float(surface.value(area.approach))
+
+
+def _curved_facing(
+    surface: Sphere | Cylinder, area: WorkingArea
+) -> tuple[np.ndarray, float] | None:
+    if area.contact is None:
+        return None
+    m = _towards(surface, area.contact, area.approach)  # the contact's side, outward
+    return (m, 1.0) if m.any() else None
+
+
+facing.register(Sphere, _curved_facing)
+facing.register(Cylinder, _curved_facing)
 
 
 def _towards(surface: Surface, x: np.ndarray, side: np.ndarray) -> np.ndarray:
@@ -250,17 +300,11 @@ def view_direction(
         direction = 1.0 * first + 0.7 * np.cross(up, first) + 0.6 * up
     direction = unit_vector(direction)
     for surface in surfaces:
-        if isinstance(surface, Plane):
-            m = surface.normal
-            if n is not None and abs(float(m @ n)) > 0.9:
-                continue
-            side = surface.value(area.approach)
-        elif isinstance(surface, Sphere | Cylinder) and area.contact is not None:
-            m = _towards(surface, area.contact, area.approach)  # the contact's side, outward
-            side = 1.0
-            if not m.any() or (n is not None and abs(float(m @ n)) > 0.9):
-                continue
-        else:
+        faced = facing(surface, area)
+        if faced is None:
+            continue
+        m, side = faced
+        if n is not None and abs(float(m @ n)) > 0.9:
             continue
         if side != 0.0 and float(direction @ m) * side < 0.0:
             direction = direction - 2.0 * float(direction @ m) * m

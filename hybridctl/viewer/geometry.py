@@ -16,6 +16,7 @@ triangulated with vertices interpolated linearly on the cell edges (error O(h²)
 
 from __future__ import annotations
 
+import functools
 import logging
 from typing import Any, NamedTuple
 
@@ -138,46 +139,22 @@ def implicit_surface_mesh(
     return vertices + low, faces.astype(np.int64)
 
 
+_IDENTITY = Placement(np.zeros(3), np.eye(3), np.ones(3))
+
+
+@functools.singledispatch
 def surface_geometry(surface: Surface, area: WorkingArea, style: SceneStyle) -> SurfaceGeometry:
-    """Geometry and placement drawn for a surface around the working area.
+    """Geometry and placement drawn for a surface around the working area, one implementation
+    per surface type (register one for a new type).
 
     A plane becomes a thin square box centred at the point of the plane closest to the centre c
     of the working area, laid on the side of the plane away from the arm's last joint (for a
     planar arm and a plane across its plane of motion, a band R/2 high about their line of
-    intersection); a sphere a sphere; a
-    cylinder a finite cylinder centred at the point of its axis closest to c; any other surface
-    a triangle mesh over its ``bounds`` (when it has them) or the cube of side 2R about c.
+    intersection); a sphere a sphere; a cylinder a finite cylinder centred at the point of its
+    axis closest to c; any other surface (this default) a triangle mesh over its ``bounds``
+    (when it has them) or the cube of side 2R about c.
     """
     c, R = area.center, area.radius
-    identity = Placement(np.zeros(3), np.eye(3), np.ones(3))
-    if isinstance(surface, Plane):
-        m = surface.normal
-        size = style.plane_size if style.plane_size is not None else 2.0 * R
-        side = 1.0 if surface.value(area.approach) >= 0.0 else -1.0
-        position = c - surface.value(c) * m - side * 0.5 * style.plane_thickness * m
-        rotation = rotation_taking(_EZ, m)
-        lengths = [size, size, style.plane_thickness]
-        plane_of_motion = area.plane_normal
-        if plane_of_motion is not None and abs(float(m @ plane_of_motion)) < 0.9:
-            # A planar arm only meets the plane along a line: draw a band of height R/2 about it.
-            u = unit_vector(np.cross(plane_of_motion, m))
-            rotation = np.column_stack([u, np.cross(m, u), m])
-            lengths = [size, 0.5 * R, style.plane_thickness]
-        return SurfaceGeometry(
-            mg.Box(lengths), identity._replace(position=position, rotation=rotation)
-        )
-    if isinstance(surface, Sphere):
-        return SurfaceGeometry(
-            mg.Sphere(surface.radius), identity._replace(position=surface.center.copy())
-        )
-    if isinstance(surface, Cylinder):
-        a = surface.axis
-        length = style.cylinder_length if style.cylinder_length is not None else 2.0 * R
-        foot = surface.point + float(a @ (c - surface.point)) * a
-        geometry = mg.Cylinder(length, surface.radius)  # meshcat cylinders run along local y
-        return SurfaceGeometry(
-            geometry, identity._replace(position=foot, rotation=rotation_taking(_EY, a))
-        )
     bounds = getattr(surface, "bounds", None)
     if bounds is None:
         bounds = (c - R, c + R)
@@ -189,7 +166,45 @@ def surface_geometry(surface: Surface, area: WorkingArea, style: SceneStyle) -> 
             np.round(bounds[0], 3).tolist(),
             np.round(bounds[1], 3).tolist(),
         )
-    return SurfaceGeometry(mg.TriangularMeshGeometry(vertices, faces), identity)
+    return SurfaceGeometry(mg.TriangularMeshGeometry(vertices, faces), _IDENTITY)
+
+
+@surface_geometry.register
+def _(surface: Plane, area: WorkingArea, style: SceneStyle) -> SurfaceGeometry:
+    c, R = area.center, area.radius
+    m = surface.normal
+    size = style.plane_size if style.plane_size is not None else 2.0 * R
+    side = 1.0 if surface.value(area.approach) >= 0.0 else -1.0
+    position = c - surface.value(c) * m - side * 0.5 * style.plane_thickness * m
+    rotation = rotation_taking(_EZ, m)
+    lengths = [size, size, style.plane_thickness]
+    plane_of_motion = area.plane_normal
+    if plane_of_motion is not None and abs(float(m @ plane_of_motion)) < 0.9:
+        # A planar arm only meets the plane along a line: draw a band of height R/2 about it.
+        u = unit_vector(np.cross(plane_of_motion, m))
+        rotation = np.column_stack([u, np.cross(m, u), m])
+        lengths = [size, 0.5 * R, style.plane_thickness]
+    return SurfaceGeometry(
+        mg.Box(lengths), _IDENTITY._replace(position=position, rotation=rotation)
+    )
+
+
+@surface_geometry.register
+def _(surface: Sphere, area: WorkingArea, style: SceneStyle) -> SurfaceGeometry:
+    return SurfaceGeometry(
+        mg.Sphere(surface.radius), _IDENTITY._replace(position=surface.center.copy())
+    )
+
+
+@surface_geometry.register
+def _(surface: Cylinder, area: WorkingArea, style: SceneStyle) -> SurfaceGeometry:
+    a = surface.axis
+    length = style.cylinder_length if style.cylinder_length is not None else 2.0 * area.radius
+    foot = surface.point + float(a @ (area.center - surface.point)) * a
+    geometry = mg.Cylinder(length, surface.radius)  # meshcat cylinders run along local y
+    return SurfaceGeometry(
+        geometry, _IDENTITY._replace(position=foot, rotation=rotation_taking(_EY, a))
+    )
 
 
 def contact_forces(

@@ -18,14 +18,15 @@ object itself.
 
 from __future__ import annotations
 
-from typing import Any
+import functools
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from constraints import Cylinder, ImplicitSurface, Plane, Sphere, Surface
 from hybridctl.world.errors import WorldError
 
-__all__ = ["moved_surface", "rotation"]
+__all__ = ["Move", "moved", "moved_surface", "rotation"]
 
 
 def rotation(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -100,34 +101,78 @@ def moved_surface(
     """
     if offset == 0.0 and tilt == 0.0:
         return surface
-    if tilt != 0.0 and not isinstance(surface, Plane | Cylinder):
-        raise WorldError(
-            "world.surface.tilt",
-            f"surface #{index + 1} is a {type(surface).__name__}, which has no axis to tilt",
-            "tilt applies to planes and cylinders; give 0 for it",
-        )
-    if isinstance(surface, Plane):
-        point = surface.point + offset * surface.normal
-        if tilt == 0.0:
-            return Plane(point, surface.normal)
-        axis = _tilt_axis(surface.normal, tilt_axis, index)
-        return Plane(point, rotation(axis, tilt) @ surface.normal)
-    u = np.zeros(3) if offset == 0.0 else _normal_at(surface, anchor, index)
-    if isinstance(surface, Sphere):
-        return Sphere(surface.center + offset * u, surface.radius)
-    if isinstance(surface, Cylinder):
-        point = surface.point + offset * u
-        direction = surface.axis
+    return moved(surface, offset, tilt, Move(tilt_axis, anchor, index))
+
+
+class Move(NamedTuple):
+    """Where a surface is moved from and about what (:func:`moved`)."""
+
+    tilt_axis: Any
+    """The requested tilt axis (3,), world x when None."""
+    anchor: np.ndarray | None
+    """The tool's contact point (3,) [m], where a curved surface's normal is taken."""
+    index: int
+    """The surface's index, for messages."""
+
+    def normal(self, surface: Surface, offset: float) -> np.ndarray:
+        """u = ∇φ/‖∇φ‖ at the anchor (zeros where the offset is 0)."""
+        return np.zeros(3) if offset == 0.0 else _normal_at(surface, self.anchor, self.index)
+
+    def refuse_tilt(self, surface: Surface, tilt: float) -> None:
+        """A surface without an axis cannot be tilted."""
         if tilt != 0.0:
-            direction = rotation(_tilt_axis(surface.axis, tilt_axis, index), tilt) @ direction
-        return Cylinder(point, direction, surface.radius)
-    if isinstance(surface, ImplicitSurface):
-        return _translated(surface, offset * u)
+            raise WorldError(
+                "world.surface.tilt",
+                f"surface #{self.index + 1} is a {type(surface).__name__}, which has no axis to "
+                "tilt",
+                "tilt applies to planes and cylinders; give 0 for it",
+            )
+
+
+@functools.singledispatch
+def moved(surface: Surface, offset: float, tilt: float, move: Move) -> Surface:
+    """``surface`` moved by ``offset`` [m] along its normal and tilted by ``tilt`` [rad], one
+    implementation per surface type (the module docstring; register one for a new type).
+
+    Raises:
+        WorldError: the type cannot be moved (this default), or not as asked.
+    """
+    move.refuse_tilt(surface, tilt)
     raise WorldError(
         "world.surface.offset",
-        f"surface #{index + 1} is a {type(surface).__name__}, which cannot be moved",
+        f"surface #{move.index + 1} is a {type(surface).__name__}, which cannot be moved",
         "offsets apply to Plane, Sphere, Cylinder and ImplicitSurface; give 0 for it",
     )
+
+
+@moved.register
+def _(surface: Plane, offset: float, tilt: float, move: Move) -> Surface:
+    point = surface.point + offset * surface.normal
+    if tilt == 0.0:
+        return Plane(point, surface.normal)
+    axis = _tilt_axis(surface.normal, move.tilt_axis, move.index)
+    return Plane(point, rotation(axis, tilt) @ surface.normal)
+
+
+@moved.register
+def _(surface: Sphere, offset: float, tilt: float, move: Move) -> Surface:
+    move.refuse_tilt(surface, tilt)
+    return Sphere(surface.center + offset * move.normal(surface, offset), surface.radius)
+
+
+@moved.register
+def _(surface: Cylinder, offset: float, tilt: float, move: Move) -> Surface:
+    point = surface.point + offset * move.normal(surface, offset)
+    direction = surface.axis
+    if tilt != 0.0:
+        direction = rotation(_tilt_axis(surface.axis, move.tilt_axis, move.index), tilt) @ direction
+    return Cylinder(point, direction, surface.radius)
+
+
+@moved.register
+def _(surface: ImplicitSurface, offset: float, tilt: float, move: Move) -> Surface:
+    move.refuse_tilt(surface, tilt)
+    return _translated(surface, offset * move.normal(surface, offset))
 
 
 def _translated(surface: ImplicitSurface, shift: np.ndarray) -> ImplicitSurface:
