@@ -18,7 +18,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from constraints.linalg import assign, mm, mv, solve_small
+from constraints.kernels import particular_solution
+from constraints.linalg import mm, mv, solve_small
 
 __all__ = [
     "LawInputs",
@@ -307,15 +308,7 @@ def constrained_dynamics(
             gamma[j] += 2.0 * alpha * normal_velocity[j] + beta * beta * inputs.phi[j]
     lam = solve_small(mm(J, B), mv(J, a_free) + gamma, rank_deficient, damping)
     if reduced:
-        dependent = inputs.dependent
-        p = np.zeros(M.shape[0])
-        if not rank_deficient:
-            Jb = np.empty((J.shape[0], dependent.shape[0]))
-            for column in range(dependent.shape[0]):
-                assign(Jb[:, column], J[:, dependent[column]])
-            p_b = solve_small(Jb, -inputs.Jdot_v, False, 0.0)
-            for column in range(dependent.shape[0]):
-                p[dependent[column]] = p_b[column]
+        p = particular_solution(J, -inputs.Jdot_v, inputs.dependent, rank_deficient)
         L = inputs.L
         Lt = L.T.copy()
         force = mv(Lt, rhs - mv(M, p) - mv(W, lam))

@@ -42,6 +42,7 @@ from numba.core import cgutils
 from numba.experimental import structref
 from numba.extending import intrinsic
 
+from constraints.constraint import IMPULSE_DAMPING
 from constraints.kernels import (
     PointSurfaces,
     TangentLayout,
@@ -376,7 +377,7 @@ def _stop_normal_velocity(run: Any, k: int, M_inv: np.ndarray, J: np.ndarray) ->
         if -settings.side * (J[0] @ v) <= 0.0:
             return False
         scale += settings.restitution
-    v_stop, impulse = impulse_projection(M_inv, J, run.J_step, v, 1e-12)
+    v_stop, impulse = impulse_projection(M_inv, J, run.J_step, v, IMPULSE_DAMPING)
     if scale == 1.0:
         assign(v, v_stop)
     else:
