@@ -23,15 +23,13 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from hybridctl.controllers.base import Command
 from hybridctl.exceptions import InvalidParameterError, SimulationDiverged
-from hybridctl.plant.actuators import actuate
 from hybridctl.plant.disturbance import sample_disturbance
 from hybridctl.plant.mujoco import MujocoPlant, MujocoSelfCheck
 from hybridctl.plant.sensors import SensedContact
 from hybridctl.simulation.divergence import is_runaway
 from hybridctl.simulation.log import SimulationLog, StepRecord
-from hybridctl.simulation.steppers import DIVERGED, LAW_NOT_FINITE, MeasuredController, Stepper
+from hybridctl.simulation.steppers import DIVERGED, LAW_NOT_FINITE, CommandHold, Stepper
 
 __all__ = ["MujocoStepper"]
 
@@ -73,14 +71,9 @@ class MujocoStepper(Stepper):
             np.full(m, np.nan),
         )
         self._no_impulse = np.zeros(m)
-        self._controller = MeasuredController(setup)
+        self._command = CommandHold(setup, joint_solve=False)  # MuJoCo solves λ on its own
         self._check = [0, 0.0, 0.0, 0]  # steps, max qfrc, max efc, unconverged
         plant.last_check = None
-        idle = Command(np.zeros(nv), None, None, None, None)
-        self._held, self._pending = idle, idle  # the zero-order hold, and the delayed command
-        self._held_tau, self._pending_tau = np.zeros(nv), np.zeros(nv)
-        actuators = setup.actuators
-        self._actuators = None if actuators is None else actuators.state(plant.robot, setup.dt)
 
     @property
     def state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -104,24 +97,11 @@ class MujocoStepper(Stepper):
         sensor = setup.sensor
         t = k * setup.dt
         q, v = self._q, self._v
-        if k % setup.control_period == 0:  # a control instant: the command is held until the next
-            measured = sensor.measure()
-            force = self._lam_previous if measured is None else measured
-            try:
-                command = self._controller.command(t, q, v, force)
-            except SimulationDiverged:
-                return LAW_NOT_FINITE
-            torque = command.applied_torque(force)
-            if setup.timing.delay:
-                (self._held, self._held_tau), (self._pending, self._pending_tau) = (
-                    (self._pending, self._pending_tau),
-                    (command, torque),
-                )
-            else:
-                self._held, self._held_tau = command, torque
-        command, tau = self._held, self._held_tau
-        if self._actuators is not None:
-            tau = actuate(self._actuators, tau)
+        try:
+            command = self._command.at(k, q, v, self._lam_previous)
+        except SimulationDiverged:
+            return LAW_NOT_FINITE
+        tau = command.tau
         if not np.isfinite(tau).all():
             return LAW_NOT_FINITE  # before MuJoCo zeroes it (and writes MUJOCO_LOG.TXT)
         disturbance = self._disturbance[k]

@@ -190,6 +190,51 @@ class MeasuredController:
             self._memory = tangent.use_memory(plant_memory)
 
 
+class CommandHold:
+    """The command a Python stepper applies at step k.
+
+    At a control instant it reads the sensor, or λ of the last step where the sensor gives no
+    reading (the ideal one), and calls the controller through the encoders
+    (:class:`MeasuredController`). It folds the force into the torque where the plant will not
+    solve the two together: with a sampled sensor, or with ``joint_solve`` False. The zero-order
+    hold applies the command from the next control instant under a computation delay. At every
+    step it puts the held torque through the actuators. This is the compiled step's
+    :func:`~hybridctl.simulation.compiled_step.command` for the object and MuJoCo steppers.
+    """
+
+    def __init__(self, setup: Any, joint_solve: bool) -> None:
+        self.setup, self.joint_solve = setup, joint_solve
+        self._controller = MeasuredController(setup)
+        nv = setup.plant.robot.nv
+        idle = Command(np.zeros(nv), None, None, None, None)
+        self._held, self._pending = idle, idle
+        actuators = setup.actuators
+        self._actuators = (
+            None if actuators is None else actuators.state(setup.plant.robot, setup.dt)
+        )
+
+    def at(self, k: int, q: np.ndarray, v: np.ndarray, lam_previous: np.ndarray) -> Command:
+        """The command applied at step k from the state (q, v).
+
+        Raises:
+            SimulationDiverged: the law's adaptive state became non-finite.
+        """
+        setup = self.setup
+        if k % setup.control_period == 0:
+            measured = setup.sensor.measure()
+            force = lam_previous if measured is None else measured
+            command = self._controller.command(k * setup.dt, q, v, force)
+            if measured is not None or not self.joint_solve:
+                command = command._replace(tau=command.applied_torque(force), force_feedback=None)
+            if setup.timing.delay:
+                self._held, self._pending = self._pending, command
+            else:
+                self._held = command
+        if self._actuators is None:
+            return self._held
+        return self._held._replace(tau=actuate(self._actuators, self._held.tau))
+
+
 class ObjectStepper(Stepper):
     """Object by object: ``controller(t, state)``, the sensor, the integrator's plant
     evaluations, the plant's correction."""
@@ -208,13 +253,7 @@ class ObjectStepper(Stepper):
         )
         self._no_measurement = np.zeros(m)
         self._no_impulse = np.zeros(m)
-        idle = Command(np.zeros(nv), None, None, None, None)
-        self._held, self._pending = idle, idle
-        robot = setup.plant.robot
-        self._actuators = (
-            None if setup.actuators is None else setup.actuators.state(robot, setup.dt)
-        )
-        self._controller = MeasuredController(setup)
+        self._command = CommandHold(setup, joint_solve=True)
 
     @property
     def state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -228,24 +267,10 @@ class ObjectStepper(Stepper):
         plant, sensor, dt = setup.plant, setup.sensor, setup.dt
         t = k * dt
         q, v = self._q, self._v
-        if k % setup.control_period == 0:
-            measured = sensor.measure()
-            force = self._lam_previous if measured is None else measured
-            try:
-                command = self._controller.command(t, q, v, force)
-            except SimulationDiverged:
-                return LAW_NOT_FINITE
-            if measured is not None:  # a sampled sensor: the torque is known at the instant
-                command = command._replace(
-                    tau=command.applied_torque(measured), force_feedback=None
-                )
-            if setup.timing.delay:
-                self._held, self._pending = self._pending, command
-            else:
-                self._held = command
-        command = self._held
-        if self._actuators is not None:
-            command = command._replace(tau=actuate(self._actuators, command.tau))
+        try:
+            command = self._command.at(k, q, v, self._lam_previous)
+        except SimulationDiverged:
+            return LAW_NOT_FINITE
         lam_measured = None if sensor.measure() is None else self._no_measurement
         last = k == setup.steps - 1
         if last:
