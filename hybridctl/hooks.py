@@ -17,8 +17,10 @@ cannot be used without its kernel being known, whatever the order of imports):
 
 The generic hooks :func:`law_command` and :func:`plant_response`, called from compiled code, are
 resolved at compile time by the record's type, so one compiled step serves every registered
-combination and is cached like any other kernel. A component without a record runs through the
-object API.
+combination. The hooks themselves are not written to the disk cache: the compiled functions
+that call them are, for the library's records (:func:`~hybridctl.simulation.compiled_step.
+from_the_library`), and an index entry for a record of a user's script would break every process
+that cannot import it. A component without a record runs through the object API.
 """
 
 from __future__ import annotations
@@ -107,7 +109,7 @@ def plant_response(plant, inputs):  # type: ignore[no-untyped-def]
     raise NotImplementedError("plant_response is called from compiled code only")
 
 
-@overload(law_command, jit_options={"cache": True})  # type: ignore[typeddict-unknown-key]
+@overload(law_command)
 def _law_command(law, memory, inputs):  # type: ignore[no-untyped-def]
     implementation = _LAWS.get(getattr(law, "instance_class", None))
     if implementation is None:
@@ -115,7 +117,7 @@ def _law_command(law, memory, inputs):  # type: ignore[no-untyped-def]
     return lambda law, memory, inputs: implementation(law, memory, inputs)
 
 
-@overload(learned_output, jit_options={"cache": True})  # type: ignore[typeddict-unknown-key]
+@overload(learned_output)
 def _learned_output(memory):  # type: ignore[no-untyped-def]
     fields = getattr(memory, "fields", ())
     if "output" in fields:
@@ -125,7 +127,7 @@ def _learned_output(memory):  # type: ignore[no-untyped-def]
     return lambda memory: np.zeros(0)
 
 
-@overload(plant_response, jit_options={"cache": True})  # type: ignore[typeddict-unknown-key]
+@overload(plant_response)
 def _plant_response(plant, inputs):  # type: ignore[no-untyped-def]
     implementation = _PLANTS.get(getattr(plant, "instance_class", None))
     if implementation is None:

@@ -13,8 +13,6 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
-import numpy as np
-
 from constraints import Constraint
 from hybridctl.controllers import (
     ComputedTorqueController,
@@ -202,11 +200,10 @@ def plant(
             formulation=settings.get("formulation", "kkt"),
             baumgarte=tuple(settings.get("baumgarte", (20.0, 20.0))),
         )
-    stiffness = float(settings.get("stiffness", 1e5))
     return CompliantPlant(
         constraint,
-        stiffness,
-        float(settings.get("damping", 2.0 * np.sqrt(stiffness))),
+        float(settings.get("stiffness", 1e5)),
+        settings.get("damping"),
         friction,
         disturbance,
     )

@@ -53,3 +53,26 @@ def test_a_record_without_a_kernel_names_the_decorator():
 
     with pytest.raises(KeyError, match=r"decorate its kernel with @compiled_law\(Unlinked\)"):
         law_kernel(Unlinked)
+
+
+def test_a_law_of_ones_own_leaves_the_shared_cache_readable_by_every_process(tmp_path):
+    """numba rebuilds every type of a compiled function's cache index when it reads it: an entry
+    for the example's record in the step's shared index would make every process that cannot
+    import the example fail (ModuleNotFoundError). The step's parts for such a law compile in
+    the process; only the example's own kernel is cached, in its own folder."""
+    import subprocess
+
+    from robots.compile_cache import cache_folder
+
+    _run("compiled")
+    indexes = [path for path in cache_folder().rglob("*.nbi") if "examples_" not in str(path)]
+    assert indexes, "the step's parts were not cached"
+    assert not [path for path in indexes if b"own_compiled_controller" in path.read_bytes()]
+    script = (
+        "from hybridctl.scenarios import get_scenario;"
+        "get_scenario('ur5-plane', t_end=0.01).run(progress=False)"
+    )
+    completed = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=600, cwd=tmp_path
+    )
+    assert completed.returncode == 0, completed.stderr[-2000:]

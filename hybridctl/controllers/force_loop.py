@@ -1,9 +1,9 @@
 r"""A force loop closed through the measured constraint force: filtered proportional–integral.
 
-Every law of issue #12 (``fnn-smc-pi``, ``hybrid-rc``, ``parallel-cs``, ``impedance``) corrects
-its force command with the same dynamic loop on the measured force λ_meas (m,) [N], in the
-paper's sign (the surface acts on the tool with −λ∇φ). With e = λ_meas − λ_d, at a control call
-h [s] after the previous one,
+Every law that closes the force loop through a measurement (``fnn-smc-pi``, ``hybrid-rc``,
+``parallel-cs``, ``impedance``) corrects its force command with the same dynamic loop on the
+measured force λ_meas (m,) [N], in the paper's sign (the surface acts on the tool with −λ∇φ).
+With e = λ_meas − λ_d, at a control call h [s] after the previous one,
 
 .. math::
 

@@ -1,4 +1,5 @@
-r"""The task-space layer of the laws of issue #12: the tool point's reference and inverse dynamics.
+r"""The task-space layer of the hybrid and force-tracking laws: the tool point's reference and
+inverse dynamics.
 
 **Reference.** A task-space law tracks the constrained point x(q). From the reference's full
 configuration q_d, velocity v_d and reduced acceleration q̈_a,d

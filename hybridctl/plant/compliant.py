@@ -49,13 +49,18 @@ def compliant_response(
     return mv(inputs.M_inv, rhs), lam, tau, np.zeros(3), True
 
 
+UNIT_MASS = 1.0
+"""The effective mass [kg] the default damping is critical for."""
+
+
 class CompliantPlant(Plant):
     """Spring-damper contact.
 
     Args:
         constraint: the constraint whose Φ is the penetration [m].
         stiffness: k (scalar or (m,)) [N/m].
-        damping: c (scalar or (m,)) [N·s/m].
+        damping: c (scalar or (m,)) [N·s/m]; None: critically damped for a 1 kg effective mass,
+            c = 2 √(k · 1 kg) (:data:`UNIT_MASS`).
         friction, disturbance: see :class:`~hybridctl.plant.base.Plant`.
     """
 
@@ -65,13 +70,15 @@ class CompliantPlant(Plant):
         self,
         constraint: Constraint,
         stiffness: Any = 1e5,
-        damping: Any = 1e3,
+        damping: Any = None,
         friction: JointFriction | None = None,
         disturbance: Any = None,
     ) -> None:
         super().__init__(constraint, friction, disturbance)
         m = constraint.m
         self.stiffness = np.broadcast_to(np.asarray(stiffness, dtype=float), (m,)).copy()
+        if damping is None:
+            damping = 2.0 * np.sqrt(np.maximum(self.stiffness, 0.0) * UNIT_MASS)
         self.damping = np.broadcast_to(np.asarray(damping, dtype=float), (m,)).copy()
         for name, value in (("stiffness", self.stiffness), ("damping", self.damping)):
             if not np.isfinite(value).all() or (value < 0).any():

@@ -1,4 +1,4 @@
-r"""MuJoCo as an independent plant (issue 15): the arm, its tool sphere and the surfaces simulated
+r"""MuJoCo as an independent plant: the arm, its tool sphere and the surfaces simulated
 by MuJoCo's own contact solver and integrator, logged in the project's conventions.
 
 The model is built from the plant's constraint and friction by

@@ -1,4 +1,4 @@
-r"""A MuJoCo model of a constrained arm: the MJCF of an independent plant (issue 15).
+r"""A MuJoCo model of a constrained arm: the MJCF of an independent plant.
 
 :func:`build_mjcf` turns a :class:`~robots.Robot`, its constrained point and the surfaces into
 MJCF text. The arm comes from MuJoCo's own URDF import (``mujoco.MjSpec.from_string``) of the

@@ -151,7 +151,7 @@ def paper_scenario(
     )
     settings = {
         "rigid": {"formulation": "reduced"},
-        "compliant": {"stiffness": stiffness, "damping": 2.0 * np.sqrt(stiffness)},
+        "compliant": {"stiffness": stiffness},
         "mujoco": {"dt": dt},
     }.get(plant, {})
     try:

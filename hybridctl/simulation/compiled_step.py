@@ -741,12 +741,37 @@ def _make_plant_form(dynamics: Any) -> PlantForm:
 def controller_form(law: Any, memory: Any) -> ControllerForm:
     """A controller's compiled form for :func:`command` (the records are shared, not copied:
     the memory is updated in place)."""
+    if not from_the_library(law, memory):
+        return _make_controller_form_outside(law, memory)
     return _make_controller_form(law, memory)
 
 
 def plant_form(dynamics: Any) -> PlantForm:
     """A plant's compiled form for :func:`respond`."""
+    if not from_the_library(dynamics):
+        return _make_plant_form_outside(dynamics)
     return _make_plant_form(dynamics)
+
+
+_LIBRARY_PACKAGES = ("robots", "constraints", "hybridctl")
+
+
+def from_the_library(*records: Any) -> bool:
+    """Whether every record type here, and every record type in their fields, is defined in the
+    library's packages.
+
+    Only these compile into the disk cache. Every process shares one index per compiled
+    function, and reading that index rebuilds every type it holds, so an entry for a record of
+    a user's script would break every later run that cannot import that script. A law or plant
+    of one's own therefore compiles the step's parts that take it (:func:`command_outside`,
+    :func:`respond_outside`) in its own process, at every run."""
+    for record in records:
+        if isinstance(record, tuple) and hasattr(type(record), "_fields"):
+            if type(record).__module__.split(".")[0] not in _LIBRARY_PACKAGES:
+                return False
+            if not from_the_library(*record):
+                return False
+    return True
 
 
 def new_run(fields: RunFields) -> Run:
@@ -754,3 +779,12 @@ def new_run(fields: RunFields) -> Run:
     not copied: q, v, ``J_step``, ``lam``, ``v_next`` and the records' state are updated in
     place by the steps."""
     return _make_run(*fields)
+
+
+command_outside = njit(command.py_func)
+""":func:`command` for a law whose records are not the library's (:func:`from_the_library`):
+compiled in the process, never written to the disk cache."""
+respond_outside = njit(respond.py_func)
+""":func:`respond` for such a plant."""
+_make_controller_form_outside = njit(_make_controller_form.py_func)
+_make_plant_form_outside = njit(_make_plant_form.py_func)

@@ -429,8 +429,20 @@ class CompiledStepper(Stepper):
         law_name = f"law ({type(law.law).__name__})"
         plant_name = f"plant ({type(plant_form.dynamics).__name__})"
         self._settle: Any = _DirectCall(self, "_settle", direct.settle, "constraint")
-        self._command: Any = _DirectCall(self, "_command", direct.command, law_name)
-        self._respond: Any = _DirectCall(self, "_respond", direct.respond, plant_name)
+        self._law_cached = direct.from_the_library(law.law, law.memory)
+        self._plant_cached = direct.from_the_library(plant_form.dynamics)
+        self._command: Any = _DirectCall(
+            self,
+            "_command",
+            direct.command if self._law_cached else direct.command_outside,
+            law_name,
+        )
+        self._respond: Any = _DirectCall(
+            self,
+            "_respond",
+            direct.respond if self._plant_cached else direct.respond_outside,
+            plant_name,
+        )
         self._settle_controller_model: Any = _DirectCall(
             self, "_settle_controller_model", direct.settle_controller_model, "constraint"
         )
@@ -450,6 +462,8 @@ class CompiledStepper(Stepper):
         forked process while this one compiles the others, before the first step, which calls
         them all (hybridctl/simulation/compile_ahead.py)."""
         run = self._run
+        if not (self._law_cached and self._plant_cached):
+            return  # a part compiled outside the disk cache cannot be shared by a child
         command, respond = (
             self._command.job(run, self._controller_form, 0),
             self._respond.job(run, self._plant_form, 0, False),

@@ -1,4 +1,4 @@
-"""The world the plant simulates, beside the model the controller believes (issue 11).
+"""The world the plant simulates, beside the model the controller believes.
 
 >>> from hybridctl.world import World
 >>> World.preset("realistic").control.rate
