@@ -38,7 +38,8 @@ import numpy as np
 
 from constraints import SurfaceConstraint
 from constraints.linalg import damped_minimum_norm
-from hybridctl.exceptions import ScenarioError
+from hybridctl.budget import check_count
+from hybridctl.exceptions import InvalidParameterError, ScenarioError
 from hybridctl.references import Reference, ReferenceSample, ReferenceTable, no_task_space
 
 __all__ = ["TaskSpaceReference", "circle_path", "line_path", "smooth_ramp"]
@@ -110,6 +111,14 @@ def line_path(start: Any, end: Any, period: float) -> Callable[[float], np.ndarr
     return path
 
 
+_BYTES_PER_SAMPLE = 8.0 * 40
+"""What one IK sample of the path holds per coordinate [bytes]: its q and q̇, the splines'
+coefficients and the solver's work, an upper bound."""
+
+_FEWEST_SAMPLES = 3
+"""The fewest intervals a path's clamped cubic splines are built on."""
+
+
 class TaskSpaceReference(Reference):
     """A reference built from a path of the constrained point (see the module docstring).
 
@@ -153,7 +162,20 @@ class TaskSpaceReference(Reference):
         )
         self.force_ramp = float(force_ramp)
         robot = constraint.robot
-        times = np.arange(0.0, t_end + end_margin, sample_dt)
+        span = t_end + end_margin
+        samples = check_count(
+            span / sample_dt,
+            _BYTES_PER_SAMPLE * (robot.nq + robot.nv),
+            "inverse-kinematics samples of the path",
+            f"t_end + end_margin = {span:g} s at sample_dt = {sample_dt:g} s",
+        )
+        if samples < _FEWEST_SAMPLES:
+            raise InvalidParameterError(
+                f"sample_dt = {sample_dt:g} s leaves {samples + 1} sample(s) of the path over "
+                f"t_end + end_margin = {span:g} s; its splines need {_FEWEST_SAMPLES + 1}: give "
+                f"sample_dt ≤ {span / _FEWEST_SAMPLES:.3g} s"
+            )
+        times = np.arange(0.0, span, sample_dt)
         q = robot.check_configuration(posture).copy()
         posture = q.copy()
         outside = robot.limit_violations(posture)

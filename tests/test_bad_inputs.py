@@ -400,3 +400,57 @@ def test_a_file_that_is_not_toml_text_gets_one_line_naming_it(tmp_path, capsys, 
     assert main(arguments) == 2
     (line,) = capsys.readouterr().err.strip().splitlines()
     assert f"'{path}' {says}" in line and re.match(r"hybridctl( study)?: error: ", line)
+
+
+@pytest.mark.parametrize(
+    "timing, cause",
+    [
+        ({"t_end": 1e300, "dt": 1e-4}, r"t_end = 1e\+300 s at dt = 0\.0001 s"),
+        ({"t_end": 10.0, "dt": 1e-300}, r"t_end = 10 s at dt = 1e-300 s"),
+        ({"t_end": 10.0, "dt": 1e-12}, r"t_end = 10 s at dt = 1e-12 s"),
+    ],
+)
+def test_a_run_too_long_for_the_memory_is_refused_with_its_estimate(paper, timing, cause):
+    from hybridctl.budget import TooMuchWork
+
+    with pytest.raises(TooMuchWork, match=rf"^{cause} asks for .* steps .* GiB, over the limit"):
+        _run(paper, **timing)
+
+
+def test_the_memory_limit_is_configurable_and_checked(paper, monkeypatch):
+    from hybridctl.budget import TooMuchWork, memory_limit
+
+    monkeypatch.setenv("HYBRIDCTL_MEMORY_LIMIT", "1e-6")  # 1 kiB: a 0.01 s run is over it
+    with pytest.raises(TooMuchWork, match=r"over the limit of 1e-06 GiB"):
+        _run(paper, t_end=0.01, dt=1e-4)
+    monkeypatch.setenv("HYBRIDCTL_MEMORY_LIMIT", "lots")
+    with pytest.raises(InvalidParameterError, match="HYBRIDCTL_MEMORY_LIMIT must be a positive"):
+        memory_limit()
+
+
+@pytest.mark.parametrize(
+    "reference, message",
+    [
+        ({"end_margin": 1e6}, r"^t_end \+ end_margin = 1e\+06 s at sample_dt = 0\.002 s asks for"),
+        ({"sample_dt": 1e-9}, r"at sample_dt = 1e-09 s asks for .* inverse-kinematics samples"),
+        ({"sample_dt": 100.0}, r"^sample_dt = 100 s leaves 1 sample\(s\) of the path"),
+    ],
+)
+def test_a_path_sampled_beyond_the_memory_or_too_coarsely_is_refused(reference, message):
+    from hybridctl.exceptions import ScenarioError
+
+    spec = load_spec(SCENARIO_FILES["ur5-plane"])
+    spec["reference"] |= reference
+    with pytest.raises((InvalidParameterError, ScenarioError), match=message):
+        build_scenario(spec, t_end=0.5)
+
+
+def test_a_study_of_a_billion_samples_is_refused_before_any_trial():
+    from hybridctl.budget import TooMuchWork
+    from hybridctl.studies import Axis, Study, normal
+    from hybridctl.studies.sampling import expand
+
+    axis = Axis("plant.stiffness", distribution=normal(1e6, 1e5, seed=3))
+    study = Study("huge", "paper", axes=(axis,), samples=10**9)
+    with pytest.raises(TooMuchWork, match=r"samples = 1000000000 .* asks for 1e\+09 trials"):
+        expand(study, study.base_scenario())

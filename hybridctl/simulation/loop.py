@@ -15,6 +15,7 @@ from tqdm import tqdm
 
 from constraints import SurfaceConstraint, SurfaceUnreachable
 from constraints.constraint import Constraint
+from hybridctl.budget import check_count
 from hybridctl.controllers.base import Controller
 from hybridctl.controllers.gains import STEP_BOUND
 from hybridctl.exceptions import InitialStateError, InvalidParameterError, SimulationDiverged
@@ -88,6 +89,13 @@ def _check_positive(value: float, name: str, unit: str) -> float:
             f"{name} must be a finite positive number [{unit}]; got {value!r}"
         )
     return float(value)
+
+
+def _bytes_per_step(nq: int, nv: int, m: int) -> float:
+    """What one step of a run holds [bytes]: its log (q, v, τ, λ, friction, disturbance, Φ, the
+    reference's q_d, v_d, λ_d, the contact force, the reading, the impulse), its row of the
+    reference table and of the disturbance, an upper bound over the laws."""
+    return 8.0 * (3 * nq + 10 * nv + 8 * m + 20)
 
 
 def _check_duration(t_end: float, dt: float) -> float:
@@ -210,7 +218,14 @@ def simulate(
     sensor, encoders, actuators = hardware.sensor, hardware.encoders, hardware.actuators
     timing, limits = hardware.control, options.limits
     dt = _check_positive(dt, "dt", "s")
-    t_end = _check_duration(_check_positive(t_end, "t_end", "s"), dt)
+    t_end = _check_positive(t_end, "t_end", "s")
+    check_count(
+        t_end / dt,
+        _bytes_per_step(robot.nq, robot.nv, constraint.m),
+        "steps (its log, reference table and disturbance)",
+        f"t_end = {t_end:g} s at dt = {dt:g} s",
+    )
+    t_end = _check_duration(t_end, dt)
     q = robot.check_configuration(q0).copy()
     v = np.zeros(robot.nv) if v0 is None else robot.check_velocity(v0).copy()
     _check_observer(observer)

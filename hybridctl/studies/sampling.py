@@ -20,6 +20,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from hybridctl.budget import check_count
 from hybridctl.studies.keys import Assignment, BaseScenario, plain
 from hybridctl.studies.spec import Axis, Study
 
@@ -75,6 +76,11 @@ def trial_identity(
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+_BYTES_PER_TRIAL = 2048.0
+"""What a trial of the list holds per axis [bytes]: its identity, parameters and assignments, an
+upper bound."""
+
+
 def expand(study: Study, base: BaseScenario, limit: int | None = None) -> list[TrialSpec]:
     """The study's trials, in order; the first ``limit`` of them when given."""
     grid = study.grid_axes
@@ -83,6 +89,12 @@ def expand(study: Study, base: BaseScenario, limit: int | None = None) -> list[T
     points = list(itertools.product(*(axis.values or () for axis in grid)))
     total = len(points) * study.samples * study.repeats
     count = total if limit is None else min(int(limit), total)
+    check_count(
+        count,
+        _BYTES_PER_TRIAL * max(len(study.axes), 1),
+        "trials",
+        f"{len(points)} grid points × samples = {study.samples} × repeats = {study.repeats}",
+    )
     trials: list[TrialSpec] = []
     index = 0
     for sample in range(study.samples):
