@@ -165,13 +165,22 @@ def compile_expression(expression: str) -> CompiledSurface:
 
     Raises:
         InvalidExpression: a syntax error, a name or function outside the allowed set, a
-            constant φ; the message quotes the expression and says what is allowed.
+            constant φ, a φ with a kink; the message quotes the expression and says what is
+            allowed.
     """
     import sympy as sp
 
     phi, xyz = _translate(expression)
     gradient = [sp.diff(phi, s) for s in xyz]
     hessian = [[sp.diff(g, s) for s in xyz] for g in gradient]
+    kinks = (sp.sign, sp.DiracDelta, sp.Heaviside, sp.Derivative)
+    if any(entry.has(*kinks) for row in hessian for entry in row):
+        raise InvalidExpression(
+            expression,
+            "φ has a kink (an abs whose argument crosses 0): its gradient jumps there and its "
+            "Hessian is not a function, and a constraint needs φ twice differentiable; smooth "
+            "it, e.g. sqrt(u**2 + 1e-8) for abs(u)",
+        )
     flat = all(sp.simplify(entry) == 0 for row in hessian for entry in row)
     value_fn = sp.lambdify(xyz, phi, modules="math")
     gradient_fn = sp.lambdify(xyz, gradient, modules="math", cse=True)

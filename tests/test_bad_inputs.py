@@ -24,7 +24,13 @@ from hybridctl import (
 )
 from hybridctl.controllers import ComputedTorqueGains, FNNSMCGains
 from hybridctl.plant.contact import ContactLaw
-from hybridctl.scenarios import SCENARIO_FILES, build_scenario, load_spec, paper_scenario
+from hybridctl.scenarios import (
+    SCENARIO_FILES,
+    build_scenario,
+    get_scenario,
+    load_spec,
+    paper_scenario,
+)
 from hybridctl.scenarios.schema import (
     ScenarioKeyError,
     controller_table,
@@ -454,3 +460,11 @@ def test_a_study_of_a_billion_samples_is_refused_before_any_trial():
     study = Study("huge", "paper", axes=(axis,), samples=10**9)
     with pytest.raises(TooMuchWork, match=r"samples = 1000000000 .* asks for 1e\+09 trials"):
         expand(study, study.base_scenario())
+
+
+def test_a_plant_and_a_controller_on_arms_of_other_joints_are_refused_before_the_run(paper):
+    ur5 = get_scenario("ur5-plane", t_end=0.01)
+    with pytest.raises(
+        InvalidParameterError, match=r"controller's model is the robot 'paper_2link'"
+    ):
+        simulate(ur5.plant, paper.controller, ur5.q0, t_end=0.01, dt=5e-4)

@@ -133,6 +133,8 @@ def test_an_expression_surface_constraint_has_consistent_derivatives(rng):
         ("3.5", "does not depend on x, y or z"),
         ("1/0 + x", "not a finite real function"),
         ("x - 1e999", "the number 1e999 is not finite"),
+        ("abs(z) - 0.3", "φ has a kink"),
+        ("z - 0.1*abs(x - y)", "φ has a kink"),
         ("x" + "+x" * 6000, "longer than"),
         ("-" * 5000 + "x", "nested too deeply"),
         ("sin(" * 300 + "x" + ")" * 300, "not a formula"),

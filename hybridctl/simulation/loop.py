@@ -98,6 +98,20 @@ def _bytes_per_step(nq: int, nv: int, m: int) -> float:
     return 8.0 * (3 * nq + 10 * nv + 8 * m + 20)
 
 
+def _check_same_joints(plant: Plant, controller: Controller) -> None:
+    """The controller's model reads the plant's q and v: the same numbers of coordinates."""
+    model = getattr(controller, "constraint", None)
+    if model is None:
+        return
+    mine, theirs = plant.robot, model.robot
+    if (mine.nq, mine.nv) != (theirs.nq, theirs.nv):
+        raise InvalidParameterError(
+            f"the controller's model is the robot '{theirs.name}' (nq = {theirs.nq}, nv = "
+            f"{theirs.nv}) and the plant is '{mine.name}' (nq = {mine.nq}, nv = {mine.nv}): "
+            "the controller reads the plant's joints, so build both on arms of the same joints"
+        )
+
+
 def _check_duration(t_end: float, dt: float) -> float:
     """t_end ≥ dt, rounded down to a whole number of steps (with a warning when it is not one)."""
     if t_end < dt:
@@ -226,6 +240,7 @@ def simulate(
         f"t_end = {t_end:g} s at dt = {dt:g} s",
     )
     t_end = _check_duration(t_end, dt)
+    _check_same_joints(plant, controller)
     q = robot.check_configuration(q0).copy()
     v = np.zeros(robot.nv) if v0 is None else robot.check_velocity(v0).copy()
     _check_observer(observer)
