@@ -15,6 +15,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from constraints import Constraint
+from hybridctl.exceptions import InvalidParameterError
 
 __all__ = [
     "IndependentTrajectory",
@@ -22,6 +23,7 @@ __all__ = [
     "Reference",
     "ReferenceSample",
     "ReferenceTable",
+    "check_fits",
     "no_task_space",
 ]
 
@@ -224,3 +226,25 @@ class PaperReference(Reference):
             + f"{self.force_amplitude} sin({self.frequency} t)",
             "branch": "q2 = pi - 2 q1",
         }
+
+
+def check_fits(reference: Any, constraint: Any) -> None:
+    """The reference's sizes at t = 0 are those of the constraint it is tracked on: k
+    independent coordinates, m forces, and the arm's nq where it gives the joints.
+
+    Raises:
+        InvalidParameterError: a size differs (the message names it, the reference and the arm).
+    """
+    sample = reference.at(0.0)
+    robot, k, m = constraint.robot, constraint.n_independent, constraint.m
+    expected = [("independent coordinates q_a", np.size(sample.q_a), k)]
+    expected.append(("forces λ_d", np.size(sample.lam), m))
+    if sample.q is not None:
+        expected.append(("joint coordinates q_d", np.size(sample.q), robot.nq))
+    for what, given, wanted in expected:
+        if given != wanted:
+            raise InvalidParameterError(
+                f"the reference {type(reference).__name__} gives {given} {what}, and the "
+                f"controller's model ('{robot.name}' on {m} surface(s), {k} independent "
+                f"coordinates) needs {wanted}: give a reference built for this arm and constraint"
+            )

@@ -38,7 +38,7 @@ from hybridctl.plant import (
     RigidPlant,
     SampledForceSensor,
 )
-from hybridctl.references import Reference
+from hybridctl.references import Reference, check_fits
 
 __all__ = [
     "CONTROLLERS",
@@ -156,6 +156,7 @@ def controller(
             f"controller {name!r} has no gain {', '.join(sorted(unknown))}; its gains: "
             f"{', '.join(sorted(entry.keys))}"
         )
+    check_fits(reference, constraint)
     return entry.build(constraint, reference, entry.make_gains(gains or {}))
 
 

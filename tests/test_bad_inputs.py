@@ -468,3 +468,16 @@ def test_a_plant_and_a_controller_on_arms_of_other_joints_are_refused_before_the
         InvalidParameterError, match=r"controller's model is the robot 'paper_2link'"
     ):
         simulate(ur5.plant, paper.controller, ur5.q0, t_end=0.01, dt=5e-4)
+
+
+def test_a_reference_built_for_another_arm_is_named_before_the_controller_is_built():
+    from hybridctl.references import PaperReference
+
+    ur5 = get_scenario("ur5-plane", t_end=0.01)
+    for name in ("computed-torque", "fnn-smc-sampled"):
+        with pytest.raises(
+            InvalidParameterError,
+            match=r"^the reference PaperReference gives 1 independent coordinates q_a, .*\('ur5'"
+            r" on 1 surface\(s\), 5 independent coordinates\) needs 5",
+        ):
+            registry.controller(name, ur5.constraint, PaperReference(), None)

@@ -24,7 +24,7 @@ from hybridctl.plant.base import Plant
 from hybridctl.plant.encoders import Encoders
 from hybridctl.plant.friction import JointFriction
 from hybridctl.plant.sensors import ForceSensor, WristForceSensor
-from hybridctl.references import ReferenceTable
+from hybridctl.references import ReferenceTable, check_fits
 from hybridctl.result import SimulationResult
 from hybridctl.simulation.divergence import check_run_gains, divergence_error
 from hybridctl.simulation.hardware import Hardware
@@ -110,6 +110,13 @@ def _check_same_joints(plant: Plant, controller: Controller) -> None:
             f"{theirs.nv}) and the plant is '{mine.name}' (nq = {mine.nq}, nv = {mine.nv}): "
             "the controller reads the plant's joints, so build both on arms of the same joints"
         )
+
+
+def _check_reference(controller: Controller) -> None:
+    """The controller's reference fits its model (:func:`~hybridctl.references.check_fits`)."""
+    model, reference = controller.constraint, controller.reference
+    if model is not None and reference is not None and hasattr(model, "n_independent"):
+        check_fits(reference, model)
 
 
 def _check_duration(t_end: float, dt: float) -> float:
@@ -241,6 +248,7 @@ def simulate(
     )
     t_end = _check_duration(t_end, dt)
     _check_same_joints(plant, controller)
+    _check_reference(controller)
     q = robot.check_configuration(q0).copy()
     v = np.zeros(robot.nv) if v0 is None else robot.check_velocity(v0).copy()
     _check_observer(observer)
