@@ -27,8 +27,8 @@ class JointPDLaw(NamedTuple):
 @njit(cache=True)
 def joint_pd_command(law: JointPDLaw, memory: Any, inputs: Any) -> Any:
     """τ = M (k_p (q_d − q) + k_d (q̇_d − q̇)) + C q̇ + G + J_Φᵀ λ_d, and no force feedback."""
-    a = law.k_p * (inputs.q_desired - inputs.q) + law.k_d * (inputs.v_desired - inputs.v)
-    tau = inputs.M @ a + inputs.bias + inputs.J.T @ inputs.lam_desired
+    a = law.k_p * (inputs.reference.q - inputs.q) + law.k_d * (inputs.reference.v - inputs.v)
+    tau = inputs.model.M @ a + inputs.model.bias + inputs.model.J.T @ inputs.reference.lam
     return tau, np.zeros((tau.shape[0], inputs.lam.shape[0])), bool(np.isfinite(tau).all())
 
 

@@ -13,7 +13,7 @@ How the compiled step reaches a law's or a plant's kernel through its record is
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -23,6 +23,7 @@ from constraints.linalg import mm, mv, solve_small
 
 __all__ = [
     "LawInputs",
+    "ModelTerms",
     "PlantInputs",
     "constrained_dynamics",
     "fnn_adaptation_rates",
@@ -31,12 +32,73 @@ __all__ = [
     "fnn_output",
     "fnn_output_and_rates",
     "independent_coordinate",
+    "model_terms",
 ]
 
 
+class ModelTerms(NamedTuple):
+    """A model's terms at one state, as a compiled law or plant reads them: its arm's dynamics,
+    its constraint's geometry and tangent basis, and the constrained point."""
+
+    M: np.ndarray
+    """M(q) (nv, nv)."""
+    M_inv: np.ndarray
+    """M(q)⁻¹ (nv, nv)."""
+    bias: np.ndarray
+    """C v + G (nv,) [N·m]."""
+    phi: np.ndarray
+    """Φ(q) (m,): where the model puts the point relative to its surfaces."""
+    J: np.ndarray
+    """J_Φ(q) (m, nv)."""
+    Jdot_v: np.ndarray
+    """J̇_Φ v (m,)."""
+    L: np.ndarray
+    """The tangent basis (nv, k)."""
+    dependent: np.ndarray
+    """Velocity indices of the dependent coordinates (m,) int64."""
+    rank_deficient: bool
+    """Whether J_Φ has lost rank (L is then the held basis)."""
+    point: np.ndarray
+    """The constrained (tool) point x (3,) [m] (zeros for a constraint without a point)."""
+    point_jacobian: np.ndarray
+    """Its world-aligned Jacobian J_x (3, nv)."""
+    point_bias: np.ndarray
+    """J̇_x v (3,) [m/s²]."""
+    normals: np.ndarray
+    """∇φ_i at x, one row per surface (m, 3): the surface acts on the point with
+    −Σ λ_i ∇φ_i (zeros for a constraint without surfaces)."""
+
+
+def model_terms(constraint: Any, q: np.ndarray, v: np.ndarray) -> tuple[ModelTerms, Any]:
+    """The :class:`ModelTerms` of ``constraint`` at (q, v), and its null-space information
+    (σ_min(J_b), the rank-loss flag), from its object API."""
+    terms = constraint.terms(q, v)
+    info = constraint.nullspace_info(q, terms.J)
+    m, nv = constraint.m, constraint.robot.nv
+    has_point = terms.point_jacobian is not None
+    return (
+        ModelTerms(
+            terms.M,
+            terms.M_inv,
+            terms.bias,
+            terms.phi,
+            terms.J,
+            terms.Jdot_v,
+            info.L,
+            constraint.tangent.dependent.astype(np.int64),
+            bool(info.rank_deficient),
+            terms.x if has_point else np.zeros(3),
+            terms.point_jacobian if has_point else np.zeros((3, nv)),
+            terms.point_bias if has_point else np.zeros(3),
+            terms.normals if has_point else np.zeros((m, 3)),
+        ),
+        info,
+    )
+
+
 class LawInputs(NamedTuple):
-    """What a compiled control law reads at one control instant (its own model evaluated at the
-    measured state, and the reference)."""
+    """What a compiled control law reads at one control instant: the measurement, its own model
+    evaluated at the measured state, and the reference."""
 
     t: float
     """Time [s]."""
@@ -47,74 +109,20 @@ class LawInputs(NamedTuple):
     lam: np.ndarray
     """The measured constraint force (m,) [N]: the sampled sensor's reading, or with the ideal
     sensor the force of the previous step."""
-    M: np.ndarray
-    """The controller's M(q) (nv, nv)."""
-    bias: np.ndarray
-    """Its C v + G (nv,) [N·m]."""
-    J: np.ndarray
-    """Its J_Φ(q) (m, nv)."""
-    Jdot_v: np.ndarray
-    """Its J̇_Φ v (m,)."""
-    L: np.ndarray
-    """Its tangent basis (nv, k)."""
-    dependent: np.ndarray
-    """Velocity indices of the dependent coordinates (m,)."""
-    rank_deficient: bool
-    """Whether its J_Φ has lost rank (L is then the held basis)."""
-    q_a_desired: np.ndarray
-    """q_a,d (k,) [rad]."""
-    v_a_desired: np.ndarray
-    """q̇_a,d (k,) [rad/s]."""
-    a_a_desired: np.ndarray
-    """q̈_a,d (k,) [rad/s²]."""
-    lam_desired: np.ndarray
-    """λ_d (m,) [N]."""
-    x: np.ndarray
-    """The constrained (tool) point of its model at the measured state (3,) [m] (zeros for a
-    constraint without a point)."""
-    point_jacobian: np.ndarray
-    """Its world-aligned Jacobian J_x (3, nv)."""
-    point_bias: np.ndarray
-    """J̇_x v (3,) [m/s²]."""
-    normals: np.ndarray
-    """∇φ_i at x, one row per surface (m, 3) (zeros for a constraint without surfaces)."""
-    q_desired: np.ndarray
-    """The full desired configuration (nq,); NaN where the reference gives none."""
-    v_desired: np.ndarray
-    """Its velocity (nv,) [rad/s]; NaN where the reference gives none."""
-    x_desired: np.ndarray
-    """The desired tool point x_d (3,) [m]; NaN unless the law asks for a task-space reference
-    (:meth:`hybridctl.controllers.base.Controller.reference_table`)."""
-    xdot_desired: np.ndarray
-    """ẋ_d (3,) [m/s]; NaN likewise."""
-    xddot_desired: np.ndarray
-    """ẍ_d (3,) [m/s²]; NaN likewise."""
-    phi: np.ndarray
-    """Its Φ(q) at the measured state (m,) (where the model puts the measured tool relative to
-    its surfaces)."""
+    model: ModelTerms
+    """The controller's model at the measured state."""
+    reference: Any
+    """The reference at the instant: a row of :class:`~hybridctl.references.ReferenceTable`
+    (q_a,d (k,), q̇_a,d, q̈_a,d, λ_d (m,), the full q_d (nq,) and q̇_d (nv,), and x_d, ẋ_d, ẍ_d
+    (3,)), NaN where the reference gives none (x_d unless the law asks for a task-space
+    reference, :meth:`hybridctl.controllers.base.Controller.reference_table`)."""
 
 
 class PlantInputs(NamedTuple):
     """What a compiled plant reads at one state: the terms of its own model and the torque."""
 
-    M: np.ndarray
-    """M(q) (nv, nv)."""
-    M_inv: np.ndarray
-    """M(q)⁻¹ (nv, nv)."""
-    bias: np.ndarray
-    """C v + G (nv,) [N·m]."""
-    phi: np.ndarray
-    """Φ(q) (m,)."""
-    J: np.ndarray
-    """J_Φ(q) (m, nv)."""
-    Jdot_v: np.ndarray
-    """J̇_Φ v (m,)."""
-    L: np.ndarray
-    """Tangent basis (nv, k)."""
-    dependent: np.ndarray
-    """Velocity indices of the dependent coordinates (m,)."""
-    rank_deficient: bool
-    """Whether J_Φ has lost rank."""
+    model: ModelTerms
+    """The plant's model at the state."""
     v: np.ndarray
     """Velocity (nv,) [rad/s]."""
     tau0: np.ndarray
@@ -129,11 +137,6 @@ class PlantInputs(NamedTuple):
     """f(q̇) (nv,) [N·m]."""
     disturbance: np.ndarray
     """d(t) (nv,) [N·m]."""
-    point_jacobian: np.ndarray
-    """The constrained point's world-aligned Jacobian J_x (3, nv) (zeros without a point)."""
-    normals: np.ndarray
-    """∇φ_i at the point, one row per surface (m, 3): the surface acts on the point with
-    −Σ λ_i ∇φ_i."""
 
 
 @njit(cache=True)
@@ -287,9 +290,9 @@ def constrained_dynamics(
     M_L q̈_a = Lᵀ(r − M p − Wλ), p the particular solution (p_b = −J_b⁻¹ J̇v, zero at rank
     loss). ``damping`` regularises S at rank loss.
     """
-    M, M_inv, J, T = inputs.M, inputs.M_inv, inputs.J, inputs.T
-    rank_deficient = inputs.rank_deficient
-    bias, friction, disturbance = inputs.bias, inputs.friction, inputs.disturbance
+    M, M_inv, J, T = inputs.model.M, inputs.model.M_inv, inputs.model.J, inputs.T
+    rank_deficient = inputs.model.rank_deficient
+    bias, friction, disturbance = inputs.model.bias, inputs.friction, inputs.disturbance
     m, nv = J.shape
     rhs = np.empty(nv)
     for i in range(nv):
@@ -300,16 +303,16 @@ def constrained_dynamics(
             W[i, j] = J[j, i] - T[i, j] if joint_solve else J[j, i]
     a_free = mv(M_inv, rhs)
     B = mm(M_inv, W)
-    gamma = inputs.Jdot_v.copy()
+    gamma = inputs.model.Jdot_v.copy()
     if not reduced:
         alpha, beta = baumgarte
         normal_velocity = mv(J, inputs.v)
         for j in range(m):
-            gamma[j] += 2.0 * alpha * normal_velocity[j] + beta * beta * inputs.phi[j]
+            gamma[j] += 2.0 * alpha * normal_velocity[j] + beta * beta * inputs.model.phi[j]
     lam = solve_small(mm(J, B), mv(J, a_free) + gamma, rank_deficient, damping)
     if reduced:
-        p = particular_solution(J, -inputs.Jdot_v, inputs.dependent, rank_deficient)
-        L = inputs.L
+        p = particular_solution(J, -inputs.model.Jdot_v, inputs.model.dependent, rank_deficient)
+        L = inputs.model.L
         Lt = L.T.copy()
         force = mv(Lt, rhs - mv(M, p) - mv(W, lam))
         M_L = mm(Lt, mm(M, L))

@@ -256,7 +256,7 @@ def test_the_reduced_correction_makes_no_constraint_force():
     tau1, _, _ = sampled_smc_command(record, memory, state_inputs)
     change = tau1 - tau0
     assert np.linalg.norm(change) > 1e-3
-    M, J = state_inputs.M, state_inputs.J
+    M, J = state_inputs.model.M, state_inputs.model.J
     assert abs((J @ np.linalg.solve(M, change))[0]) < 1e-10 * np.linalg.norm(change)
 
 
@@ -402,13 +402,13 @@ def test_the_branch_hold_is_the_full_pd_off_the_tangent_at_the_fold():
     """At the fold q = (0, π) J_Φ = 0: the hold is −(I − P_L)(ω² e + 2ω ė) on the branch
     error, with L the hinted tangent (1, −2)/√5; and with ε = 0 it is absent."""
     law, inputs = _paper_law_inputs([0.0, np.pi], [0.0, 0.0], t=0.0)
-    assert np.abs(inputs.J).max() < 1e-12
+    assert np.abs(inputs.model.J).max() < 1e-12
     off_branch = inputs._replace(q=np.array([0.0, np.pi + 0.01]), v=np.array([1.0, -1.0]))
     record, _ = law.compiled_law()
     held = branch_hold(record, off_branch)
     L = np.array([1.0, -2.0]) / np.sqrt(5.0)
     omega = record.omega
-    e, e_dot = np.array([0.0, 0.01]), off_branch.v - off_branch.v_desired
+    e, e_dot = np.array([0.0, 0.01]), off_branch.v - off_branch.reference.v
     drive = omega**2 * e + 2.0 * omega * e_dot
     np.testing.assert_allclose(held, -(drive - L * (L @ drive)), rtol=1e-9, atol=1e-12)
     assert abs(held @ L) < 1e-12 and np.linalg.norm(held) > 1.0
@@ -420,17 +420,17 @@ def test_the_branch_hold_fades_in_over_the_band_and_is_absent_beyond_it():
     regular."""
     law, inputs = _paper_law_inputs([0.6, np.pi - 1.2], [0.0, 0.0])
     record, _ = law.compiled_law()
-    normal = inputs.J[0] / np.linalg.norm(inputs.J[0])
-    across = inputs._replace(q=inputs.q_desired + 0.01 * normal, v=inputs.v_desired.copy())
+    normal = inputs.model.J[0] / np.linalg.norm(inputs.model.J[0])
+    across = inputs._replace(q=inputs.reference.q + 0.01 * normal, v=inputs.reference.v.copy())
     assert not branch_hold(record, across).any()  # ‖J_Φ‖ = √5 sin 0.6 = 1.26 ≥ ε
     near, near_inputs = _paper_law_inputs([0.05, np.pi - 0.1], [0.0, 0.0], t=0.05)
     record, _ = near.compiled_law()
-    J = near_inputs.J[0]
-    off = near_inputs._replace(q=near_inputs.q_desired + np.array([0.0, 0.01]))
-    L = near_inputs.L[:, 0]
+    J = near_inputs.model.J[0]
+    off = near_inputs._replace(q=near_inputs.reference.q + np.array([0.0, 0.01]))
+    L = near_inputs.model.L[:, 0]
     e = np.array([0.0, 0.01])
     weight = (1.0 - (J @ J) / record.branch_conditioning**2) ** 2
     assert 0.0 < weight < 1.0
-    drive = record.omega**2 * e + 2.0 * record.omega * (off.v - off.v_desired)
+    drive = record.omega**2 * e + 2.0 * record.omega * (off.v - off.reference.v)
     expected = -weight * (drive - L * (L @ drive) / (L @ L))
     np.testing.assert_allclose(branch_hold(record, off), expected, rtol=1e-9, atol=1e-12)

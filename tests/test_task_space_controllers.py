@@ -13,9 +13,9 @@ from hybridctl.controllers.impedance import ImpedanceController
 from hybridctl.controllers.parallel_force import ParallelForceController
 from hybridctl.controllers.task_space import TaskSpaceGains, task_space_reference
 from hybridctl.hooks import law_kernel
-from hybridctl.kernels import LawInputs
+from hybridctl.kernels import LawInputs, ModelTerms
 from hybridctl.plant import SampledForceSensor
-from hybridctl.references import PaperReference
+from hybridctl.references import PaperReference, ReferenceTable
 from hybridctl.scenarios import get_scenario
 
 LAWS = {
@@ -82,6 +82,20 @@ def _hand_state(seed=1, nv=6):
     )  # fmt: skip
 
 
+def _inputs(s):
+    """The law's inputs of a state made by hand (its keys as above)."""
+    model = ModelTerms(
+        s["M"], np.linalg.inv(s["M"]), s["bias"], s["phi"], s["J"], s["Jdot_v"], s["L"],
+        s["dependent"], s["rank_deficient"], s["x"], s["point_jacobian"], s["point_bias"],
+        s["normals"],
+    )  # fmt: skip
+    reference = ReferenceTable(
+        s["q_a_desired"], s["v_a_desired"], s["a_a_desired"], s["lam_desired"], s["q_desired"],
+        s["v_desired"], s["x_desired"], s["xdot_desired"], s["xddot_desired"],
+    )  # fmt: skip
+    return LawInputs(s["t"], s["q"], s["v"], s["lam"], model, reference)
+
+
 def _normal_damping(s, g):
     """The force channel's active normal damping m_n k_d,n φ̇ (m,) [N] (two-sided contact)."""
     W = s["J"] @ np.linalg.solve(s["M"], s["J"].T)
@@ -127,13 +141,13 @@ def test_each_law_is_its_textbook_form_on_a_state_by_hand(name):
     law = LAWS[name](scenario.constraint, scenario.controller.reference, g)
     record, memory = law.compiled_law()
     s = _hand_state()
-    tau, T, finite = law_kernel(type(record))(record, memory, LawInputs(**s))
+    tau, T, finite = law_kernel(type(record))(record, memory, _inputs(s))
     e1 = s["lam"] - s["lam_desired"]
     assert finite and np.array_equal(T, np.zeros((6, 1)))
     np.testing.assert_allclose(tau, _textbook(name, s, g, g.k_p_force * e1), rtol=1e-12)
     # a second call 1 ms later: the integral adds K_I h e (no filter)
     s2 = dict(s, t=1e-3, lam=np.array([-9.5]))
-    tau2, _, _ = law_kernel(type(record))(record, memory, LawInputs(**s2))
+    tau2, _, _ = law_kernel(type(record))(record, memory, _inputs(s2))
     e2 = s2["lam"] - s2["lam_desired"]
     u2 = g.k_p_force * e2 + g.k_i_force * 1e-3 * e2
     np.testing.assert_allclose(tau2, _textbook(name, s2, g, u2), rtol=1e-12)
@@ -158,7 +172,7 @@ def test_on_a_rigid_contact_the_force_answers_the_command_one_for_one(name):
     s["xddot_desired"] = s["xddot_desired"] - n_hat * (
         n_hat @ s["xddot_desired"] + c[0] / np.linalg.norm(N)
     )
-    tau, _, _ = law_kernel(type(record))(record, memory, LawInputs(**s))
+    tau, _, _ = law_kernel(type(record))(record, memory, _inputs(s))
     M, J = s["M"], s["J"]
     lam = np.linalg.solve(J @ np.linalg.solve(M, J.T), J @ np.linalg.solve(M, tau - s["bias"]))
     lam += np.linalg.solve(J @ np.linalg.solve(M, J.T), s["Jdot_v"])

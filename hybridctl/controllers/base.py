@@ -9,10 +9,11 @@ import numpy as np
 
 from hybridctl.exceptions import SimulationDiverged
 from hybridctl.hooks import law_kernel
-from hybridctl.kernels import LawInputs
+from hybridctl.kernels import LawInputs, model_terms
+from hybridctl.references import ReferenceTable
 
 if TYPE_CHECKING:
-    from hybridctl.references import ReferenceSample, ReferenceTable
+    from hybridctl.references import ReferenceSample
 
 __all__ = [
     "NO_MEMORY",
@@ -163,38 +164,21 @@ class Controller(ABC):
         """The :class:`~hybridctl.kernels.LawInputs` of the compiled law at (t, state): this
         controller's own constraint model evaluated at the measured state, and the reference."""
         constraint = self.constraint
-        terms = constraint.terms(state.q, state.v)
-        info = constraint.nullspace_info(state.q, terms.J)
-        nq, nv, m = constraint.robot.nq, constraint.robot.nv, constraint.m
-        has_point = terms.point_jacobian is not None
+        nq, nv = constraint.robot.nq, constraint.robot.nv
         unknown = np.full(3, np.nan)
-        return LawInputs(
-            float(t),
-            state.q,
-            state.v,
-            np.asarray(state.lam, dtype=float),
-            terms.M,
-            terms.bias,
-            terms.J,
-            terms.Jdot_v,
-            info.L,
-            constraint.tangent.dependent.astype(np.int64),
-            bool(info.rank_deficient),
+        row = ReferenceTable(
             reference.q_a,
             reference.v_a,
             reference.a_a,
             reference.lam,
-            terms.x if has_point else np.zeros(3),
-            terms.point_jacobian if has_point else np.zeros((3, nv)),
-            terms.point_bias if has_point else np.zeros(3),
-            terms.normals if has_point else np.zeros((m, 3)),
             np.full(nq, np.nan) if reference.q is None else reference.q,
             np.full(nv, np.nan) if reference.v is None else reference.v,
             unknown if reference.x is None else reference.x,
             unknown if reference.xdot is None else reference.xdot,
             unknown if reference.xddot is None else reference.xddot,
-            terms.phi,
         )
+        model = model_terms(constraint, state.q, state.v)[0]
+        return LawInputs(float(t), state.q, state.v, np.asarray(state.lam, dtype=float), model, row)
 
     def command_from(
         self, kernel: Any, law: Any, memory: Any, t: float, state: ControllerInput

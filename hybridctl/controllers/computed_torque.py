@@ -59,18 +59,20 @@ def computed_torque_command(
     k = law.q_index.shape[0]
     a_star = np.empty(k)
     for i in range(k):
-        desired = inputs.q_a_desired[i]
+        desired = inputs.reference.q_a[i]
         e = independent_coordinate(inputs.q, law.q_index[i], law.continuous[i], desired) - desired
-        e_dot = inputs.v[law.v_index[i]] - inputs.v_a_desired[i]
-        a_star[i] = inputs.a_a_desired[i] - law.k_v[i] * e_dot - law.k_p[i] * e
-    J = inputs.J
-    drift = particular_solution(J, -inputs.Jdot_v, inputs.dependent, inputs.rank_deficient)
-    tau = mv(inputs.M, mv(inputs.L, a_star) + drift) + inputs.bias
+        e_dot = inputs.v[law.v_index[i]] - inputs.reference.v_a[i]
+        a_star[i] = inputs.reference.a_a[i] - law.k_v[i] * e_dot - law.k_p[i] * e
+    J = inputs.model.J
+    drift = particular_solution(
+        J, -inputs.model.Jdot_v, inputs.model.dependent, inputs.model.rank_deficient
+    )
+    tau = mv(inputs.model.M, mv(inputs.model.L, a_star) + drift) + inputs.model.bias
     m, nv = J.shape
     T = np.empty((nv, m))
     for i in range(nv):
         for j in range(m):
-            tau[i] += J[j, i] * ((1.0 + law.k_f[j]) * inputs.lam_desired[j])
+            tau[i] += J[j, i] * ((1.0 + law.k_f[j]) * inputs.reference.lam[j])
             T[i, j] = -(J[j, i] * law.k_f[j])
     return tau, T, True
 

@@ -126,11 +126,11 @@ def sliding_mode_torque(
     else sat(σ / boundary_layer).
     """
     q_a_desired, v_a_desired, lam_desired = (
-        inputs.q_a_desired,
-        inputs.v_a_desired,
-        inputs.lam_desired,
+        inputs.reference.q_a,
+        inputs.reference.v_a,
+        inputs.reference.lam,
     )
-    L, J = inputs.L, inputs.J
+    L, J = inputs.model.L, inputs.model.J
     k1, k_d, k_r, A, boundary_layer = law.k1, law.k_d, law.k_r, law.A, law.boundary_layer
     s = np.empty(q_a.shape[0])
     for i in range(q_a.shape[0]):
@@ -173,7 +173,9 @@ def sliding_mode_command(
     q_a = np.empty(k)
     v_a = np.empty(k)
     for i in range(k):
-        q_a[i] = independent_coordinate(q, law.q_index[i], law.continuous[i], inputs.q_a_desired[i])
+        q_a[i] = independent_coordinate(
+            q, law.q_index[i], law.continuous[i], inputs.reference.q_a[i]
+        )
         v_a[i] = v[law.v_index[i]]
     t = inputs.t
     h = since_last_call(memory.last_call, t)
@@ -192,7 +194,7 @@ def sliding_mode_command(
     tau, sigma, T = sliding_mode_torque(law, q_a, v_a, inputs)
     if law.use_fnn:
         if law.force_input:
-            x = np.concatenate((sigma, inputs.lam - inputs.lam_desired))
+            x = np.concatenate((sigma, inputs.lam - inputs.reference.lam))
         else:
             x = sigma
         y, W_dot, c_dot, b_dot = fnn_output_and_rates(

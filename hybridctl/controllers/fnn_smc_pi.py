@@ -123,13 +123,20 @@ def fnn_smc_pi_command(
     force channel's command, T = −J_Φᵀ A_λ, and whether the FNN stayed finite (the module
     docstring)."""
     tau, T, finite = sliding_mode_command(law.smc, memory.fnn, inputs)
-    J = inputs.J
+    J = inputs.model.J
     lam_command = force_channel_command(
-        law.force, memory.force, inputs.lam, inputs.lam_desired, J, inputs.M, inputs.v, inputs.t
+        law.force,
+        memory.force,
+        inputs.lam,
+        inputs.reference.lam,
+        J,
+        inputs.model.M,
+        inputs.v,
+        inputs.t,
     )
     for i in range(tau.shape[0]):
         for j in range(J.shape[0]):
-            tau[i] += J[j, i] * (lam_command[j] - inputs.lam_desired[j])
+            tau[i] += J[j, i] * (lam_command[j] - inputs.reference.lam[j])
     return tau, T, finite
 
 

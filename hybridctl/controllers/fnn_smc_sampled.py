@@ -328,9 +328,9 @@ def branch_hold(law: SampledSMCLaw, inputs: LawInputs) -> np.ndarray:
     channel's). Zero where ε = 0 or the reference gives no full configuration."""
     nv = inputs.v.shape[0]
     epsilon = law.branch_conditioning
-    if epsilon == 0.0 or not np.isfinite(inputs.q_desired).all():
+    if epsilon == 0.0 or not np.isfinite(inputs.reference.q).all():
         return np.zeros(nv)
-    J = inputs.J
+    J = inputs.model.J
     smallest = np.linalg.svd(J)[1][-1] if J.shape[0] <= J.shape[1] else 0.0
     conditioning = smallest * smallest  # λ_min(J_Φ J_Φᵀ)
     weight = (1.0 - min(1.0, conditioning / (epsilon * epsilon))) ** 2
@@ -339,12 +339,12 @@ def branch_hold(law: SampledSMCLaw, inputs: LawInputs) -> np.ndarray:
     e = np.empty(nv)
     for j in range(nv):
         index, continuous = law.joint_q_index[j], law.joint_continuous[j]
-        desired = inputs.q_desired[index]
+        desired = inputs.reference.q[index]
         if continuous:
-            desired = math.atan2(inputs.q_desired[index + 1], inputs.q_desired[index])
+            desired = math.atan2(inputs.reference.q[index + 1], inputs.reference.q[index])
         e[j] = independent_coordinate(inputs.q, index, continuous, desired) - desired
-    drive = law.omega * law.omega * e + 2.0 * law.omega * (inputs.v - inputs.v_desired)
-    L = inputs.L
+    drive = law.omega * law.omega * e + 2.0 * law.omega * (inputs.v - inputs.reference.v)
+    L = inputs.model.L
     off_tangent = drive - mv(L, solve(mm(L.T.copy(), L), mv(L.T.copy(), drive)))
     return -weight * off_tangent
 
@@ -358,7 +358,7 @@ def sampled_smc_command(
 
     Ŵ is first advanced over the time since the last call with that call's rate, and projected
     on ‖Ŵ‖_F ≤ W_max; the new rate is stored for the next call."""
-    q, v, L, M, J = inputs.q, inputs.v, inputs.L, inputs.M, inputs.J
+    q, v, L, M, J = inputs.q, inputs.v, inputs.model.L, inputs.model.M, inputs.model.J
     k = law.q_index.shape[0]
     nv = v.shape[0]
     t = inputs.t
@@ -378,14 +378,14 @@ def sampled_smc_command(
         offset = memory.surface_offset
         if not called_before(memory.last_call):
             for j in range(offset.shape[0]):
-                offset[j] = inputs.phi[j]
+                offset[j] = inputs.model.phi[j]
         elif memory.force.contact[0] > 0.0 and h_step > 0.0:
             beta = h_step / (law.surface_time_constant + h_step)
             for j in range(offset.shape[0]):
-                offset[j] += beta * (inputs.phi[j] - offset[j])
+                offset[j] += beta * (inputs.model.phi[j] - offset[j])
         shift = reference_shift(
-            offset, J, L, inputs.point_jacobian, inputs.normals, inputs.dependent,
-            inputs.rank_deficient,
+            offset, J, L, inputs.model.point_jacobian, inputs.model.normals, inputs.model.dependent,
+            inputs.model.rank_deficient,
         )  # fmt: skip
         for i in range(k):
             memory.reference_shift[i] = shift[i]
@@ -393,17 +393,19 @@ def sampled_smc_command(
     s = np.empty(k)
     a_a = np.empty(k)
     for i in range(k):
-        q_a_desired = inputs.q_a_desired[i] + shift[i]
+        q_a_desired = inputs.reference.q_a[i] + shift[i]
         q_a = independent_coordinate(q, law.q_index[i], law.continuous[i], q_a_desired)
         e = q_a - q_a_desired
-        e_dot = v[law.v_index[i]] - inputs.v_a_desired[i]
+        e_dot = v[law.v_index[i]] - inputs.reference.v_a[i]
         s[i] = e_dot + law.omega * e
-        a_a[i] = inputs.a_a_desired[i] - law.omega * e_dot
+        a_a[i] = inputs.reference.a_a[i] - law.omega * e_dot
         xi[i] = q_a
         xi[k + i] = v[law.v_index[i]]
     a_r = (
         mv(L, a_a)
-        + particular_solution(J, -inputs.Jdot_v, inputs.dependent, inputs.rank_deficient)
+        + particular_solution(
+            J, -inputs.model.Jdot_v, inputs.model.dependent, inputs.model.rank_deficient
+        )
         + branch_hold(law, inputs)
     )
     Lt = L.T.copy()
@@ -420,9 +422,9 @@ def sampled_smc_command(
         z[i] += law.omega * s[i] + law.switching_gain * min(
             1.0, max(-1.0, s[i] / law.boundary_layer)
         )
-    tau = mv(M, a_r - mv(L, z)) + inputs.bias
+    tau = mv(M, a_r - mv(L, z)) + inputs.model.bias
     lam_c = force_channel_command(
-        law.force, memory.force, inputs.lam, inputs.lam_desired, J, M, v, t
+        law.force, memory.force, inputs.lam, inputs.reference.lam, J, M, v, t
     )
     for i in range(nv):
         for j in range(J.shape[0]):

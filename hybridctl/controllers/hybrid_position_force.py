@@ -74,17 +74,24 @@ def hybrid_command(
     law: HybridPositionForceLaw, memory: ForceChannelMemory, inputs: LawInputs
 ) -> tuple[np.ndarray, np.ndarray, bool]:
     """τ₀ of the module docstring, T = 0, and whether τ₀ is finite."""
-    pinv, S_f = normal_frame(inputs.normals)
+    pinv, S_f = normal_frame(inputs.model.normals)
     c = normal_curvature(inputs)
-    xdot = inputs.point_jacobian @ inputs.v
+    xdot = inputs.model.point_jacobian @ inputs.v
     a_position = (
-        inputs.xddot_desired
-        - law.k_d * (xdot - inputs.xdot_desired)
-        - law.k_p * (inputs.x - inputs.x_desired)
+        inputs.reference.xddot
+        - law.k_d * (xdot - inputs.reference.xdot)
+        - law.k_p * (inputs.model.point - inputs.reference.x)
     )
     xddot = a_position - S_f @ a_position - pinv @ c
     lam_command = force_channel_command(
-        law.force, memory, inputs.lam, inputs.lam_desired, inputs.J, inputs.M, inputs.v, inputs.t
+        law.force,
+        memory,
+        inputs.lam,
+        inputs.reference.lam,
+        inputs.model.J,
+        inputs.model.M,
+        inputs.v,
+        inputs.t,
     )
     tau = task_space_torque(law.task, inputs, xddot, lam_command)
     T = np.zeros((tau.shape[0], inputs.lam.shape[0]))

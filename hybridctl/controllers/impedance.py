@@ -74,17 +74,24 @@ def impedance_command(
     law: ImpedanceLaw, memory: ForceChannelMemory, inputs: LawInputs
 ) -> tuple[np.ndarray, np.ndarray, bool]:
     """τ₀ of the module docstring, T = 0, and whether τ₀ is finite."""
-    pinv, _ = normal_frame(inputs.normals)
-    W = constraint_mobility(inputs.M, inputs.J)
+    pinv, _ = normal_frame(inputs.model.normals)
+    W = constraint_mobility(inputs.model.M, inputs.model.J)
     u, reference = position_force_correction(
-        law.force, memory, inputs.lam, inputs.lam_desired, W, inputs.normals, law.k_p, inputs.t
+        law.force,
+        memory,
+        inputs.lam,
+        inputs.reference.lam,
+        W,
+        inputs.model.normals,
+        law.k_p,
+        inputs.t,
     )
-    x_r = inputs.x_desired - (pinv @ (W @ u)) / law.k_p
-    xdot = inputs.point_jacobian @ inputs.v
+    x_r = inputs.reference.x - (pinv @ (W @ u)) / law.k_p
+    xdot = inputs.model.point_jacobian @ inputs.v
     xddot = (
-        inputs.xddot_desired
-        - law.k_d * (xdot - inputs.xdot_desired)
-        - law.k_p * (inputs.x - x_r)
+        inputs.reference.xddot
+        - law.k_d * (xdot - inputs.reference.xdot)
+        - law.k_p * (inputs.model.point - x_r)
         + pinv @ (W @ (reference - inputs.lam))
     )
     tau = task_space_torque(law.task, inputs, xddot, inputs.lam)

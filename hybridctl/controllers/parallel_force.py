@@ -73,17 +73,24 @@ def parallel_command(
     law: ParallelForceLaw, memory: ForceChannelMemory, inputs: LawInputs
 ) -> tuple[np.ndarray, np.ndarray, bool]:
     """τ₀ of the module docstring, T = 0, and whether τ₀ is finite."""
-    pinv, _ = normal_frame(inputs.normals)
-    W = constraint_mobility(inputs.M, inputs.J)
+    pinv, _ = normal_frame(inputs.model.normals)
+    W = constraint_mobility(inputs.model.M, inputs.model.J)
     u, reference = position_force_correction(
-        law.force, memory, inputs.lam, inputs.lam_desired, W, inputs.normals, law.k_p, inputs.t
+        law.force,
+        memory,
+        inputs.lam,
+        inputs.reference.lam,
+        W,
+        inputs.model.normals,
+        law.k_p,
+        inputs.t,
     )
     displacement = -(pinv @ (W @ u)) / law.k_p  # x_F [m]
-    xdot = inputs.point_jacobian @ inputs.v
+    xdot = inputs.model.point_jacobian @ inputs.v
     xddot = (
-        inputs.xddot_desired
-        - law.k_d * (xdot - inputs.xdot_desired)
-        - law.k_p * (inputs.x - inputs.x_desired - displacement)
+        inputs.reference.xddot
+        - law.k_d * (xdot - inputs.reference.xdot)
+        - law.k_p * (inputs.model.point - inputs.reference.x - displacement)
     )
     tau = task_space_torque(law.task, inputs, xddot, reference)
     T = np.zeros((tau.shape[0], inputs.lam.shape[0]))

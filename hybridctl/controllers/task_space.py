@@ -182,7 +182,7 @@ class TaskSpaceLaw(NamedTuple):
 @njit(cache=True)
 def _posture_acceleration(task: TaskSpaceLaw, inputs: Any) -> np.ndarray:
     """a_0 = −ω_0² (q ⊖ q_d) − 2 ω_0 (v − v_d) (nv,); a term whose reference is NaN is dropped."""
-    q, v, q_d, v_d = inputs.q, inputs.v, inputs.q_desired, inputs.v_desired
+    q, v, q_d, v_d = inputs.q, inputs.v, inputs.reference.q, inputs.reference.v
     w = task.posture_omega
     a = np.zeros(v.shape[0])
     for joint in range(task.kinds.shape[0]):
@@ -205,16 +205,16 @@ def task_space_torque(
 ) -> np.ndarray:
     """τ (nv,) [N·m] = M(J_x⁺(ẍ_cmd − J̇_x v) + (I − J_x⁺ J_x) a_0) + C v + G + J_Φᵀ λ_cmd (the
     module docstring); ``inputs`` is a :class:`~hybridctl.kernels.LawInputs`."""
-    Jx, M, J = inputs.point_jacobian, inputs.M, inputs.J
+    Jx, M, J = inputs.model.point_jacobian, inputs.model.M, inputs.model.J
     nv = Jx.shape[1]
     A = Jx @ Jx.T
     for i in range(3):
         A[i, i] += task.damping * task.damping
     pinv = solve(A, Jx).T  # J_x⁺ (nv, 3): A symmetric
-    a = mv(pinv, xddot_command - inputs.point_bias)
+    a = mv(pinv, xddot_command - inputs.model.point_bias)
     a0 = _posture_acceleration(task, inputs)
     a += a0 - mv(pinv, mv(Jx, a0))
-    tau = mv(M, a) + inputs.bias
+    tau = mv(M, a) + inputs.model.bias
     for i in range(nv):
         for j in range(J.shape[0]):
             tau[i] += J[j, i] * lam_command[j]
@@ -232,7 +232,7 @@ def normal_frame(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 @njit(cache=True)
 def normal_curvature(inputs: Any) -> np.ndarray:
     """c = J̇_Φ v − N J̇_x v (m,) [m/s² times ‖∇φ‖]: the constraint holds iff N ẍ + c = 0."""
-    return inputs.Jdot_v - mv(inputs.normals, inputs.point_bias)
+    return inputs.model.Jdot_v - mv(inputs.model.normals, inputs.model.point_bias)
 
 
 @njit(cache=True)

@@ -18,7 +18,7 @@ import numpy as np
 from constraints import Constraint
 from hybridctl.controllers.base import Command
 from hybridctl.exceptions import InvalidParameterError
-from hybridctl.kernels import PlantInputs
+from hybridctl.kernels import PlantInputs, model_terms
 from hybridctl.plant.disturbance import NoDisturbance
 from hybridctl.plant.friction import FrictionParameters, JointFriction
 
@@ -167,21 +167,12 @@ class Plant(ABC):
         """The :class:`~hybridctl.kernels.PlantInputs` of the compiled dynamics at (t, q, v),
         with σ_min(J_b) and the rank-loss flag."""
         constraint = self.constraint
-        terms = constraint.terms(q, v)
-        info = constraint.nullspace_info(q, terms.J)
+        model, info = model_terms(constraint, q, v)
         m, nv = constraint.m, self.robot.nv
         T = command.force_feedback
         return (
             PlantInputs(
-                terms.M,
-                terms.M_inv,
-                terms.bias,
-                terms.phi,
-                terms.J,
-                terms.Jdot_v,
-                info.L,
-                constraint.tangent.dependent.astype(np.int64),
-                bool(info.rank_deficient),
+                model,
                 v,
                 command.tau,
                 np.zeros((nv, m)) if T is None else T,
@@ -189,8 +180,6 @@ class Plant(ABC):
                 lam_measured is None,
                 self.friction(v),
                 np.asarray(self.disturbance(t), dtype=float),
-                np.zeros((3, nv)) if terms.point_jacobian is None else terms.point_jacobian,
-                np.zeros((m, 3)) if terms.normals is None else terms.normals,
             ),
             info.sigma_min,
             bool(info.rank_deficient),
@@ -212,10 +201,10 @@ class Plant(ABC):
             tau,
             inputs.friction,
             inputs.disturbance,
-            inputs.phi,
+            inputs.model.phi,
             sigma_min,
             rank_deficient,
-            tangential - inputs.normals.T @ lam,
+            tangential - inputs.model.normals.T @ lam,
             bool(contact),
         )
 

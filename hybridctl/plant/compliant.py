@@ -42,11 +42,11 @@ def compliant_response(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
     """λ = k Φ + c J_Φ v, τ = τ₀ + T λ_meas (λ_meas = λ with the ideal sensor) and
     q̈ = M⁻¹(τ − C v − G − f − d − J_Φᵀ λ); no tangential force, and (bilateral) in contact."""
-    J = inputs.J
-    lam = plant.stiffness * inputs.phi + plant.damping * mv(J, inputs.v)
+    J = inputs.model.J
+    lam = plant.stiffness * inputs.model.phi + plant.damping * mv(J, inputs.v)
     tau = inputs.tau0 + mv(inputs.T, lam if inputs.ideal else inputs.lam_measured)
-    rhs = tau - inputs.bias - inputs.friction - inputs.disturbance - mv(J.T.copy(), lam)
-    return mv(inputs.M_inv, rhs), lam, tau, np.zeros(3), True
+    rhs = tau - inputs.model.bias - inputs.friction - inputs.disturbance - mv(J.T.copy(), lam)
+    return mv(inputs.model.M_inv, rhs), lam, tau, np.zeros(3), True
 
 
 UNIT_MASS = 1.0

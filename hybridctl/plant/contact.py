@@ -175,9 +175,9 @@ def contact_response(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
     """q̈, λ, τ, F_t and the contact flag (module docstring)."""
     s = plant.side
-    M_inv, J = inputs.M_inv, inputs.J
+    M_inv, J = inputs.model.M_inv, inputs.model.J
     tau0 = inputs.tau0 if inputs.ideal else inputs.tau0 + mv(inputs.T, inputs.lam_measured)
-    penetration = -s * inputs.phi[0]
+    penetration = -s * inputs.model.phi[0]
     rate = -s * (J[0] @ inputs.v)
     lam = np.zeros(1)
     contact = False
@@ -200,14 +200,14 @@ def contact_response(
         contact = True
     if not (rigid and contact):
         tau = tau0 + mv(inputs.T, lam) if inputs.ideal else tau0.copy()
-        rhs = tau - inputs.bias - inputs.friction - inputs.disturbance
+        rhs = tau - inputs.model.bias - inputs.friction - inputs.disturbance
         a = mv(M_inv, rhs - J[0] * lam[0])
     tangential = np.zeros(3)
     normal_force = abs(lam[0])
     if plant.friction > 0.0 and contact and normal_force > 0.0:
-        gradient = inputs.normals[0]
+        gradient = inputs.model.normals[0]
         basis = _tangent_basis(gradient / np.sqrt(gradient @ gradient))
-        Jt = mm(basis, inputs.point_jacobian)  # (2, nv)
+        Jt = mm(basis, inputs.model.point_jacobian)  # (2, nv)
         response = mm(M_inv, Jt.T.copy())  # M⁻¹ J_tᵀ (nv, 2)
         coupling = np.zeros((1, 2))  # ∂λ/∂p · dt: S⁻¹ J M⁻¹ J_tᵀ (rigid)
         if rigid:

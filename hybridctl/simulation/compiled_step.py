@@ -53,7 +53,7 @@ from constraints.kernels import (
 from constraints.kernels import tangent_basis as basis_kernel
 from constraints.linalg import assign, damped_minimum_norm, impulse_projection, mv
 from hybridctl.hooks import law_command, learned_output, plant_response
-from hybridctl.kernels import LawInputs, PlantInputs
+from hybridctl.kernels import LawInputs, ModelTerms, PlantInputs
 from hybridctl.plant.actuators import actuate
 from hybridctl.plant.encoders import read_encoders
 from hybridctl.plant.friction import joint_friction
@@ -343,6 +343,43 @@ def _evaluate_model(model: ModelState, v: np.ndarray, views: PinocchioViews) -> 
 
 
 @njit(cache=True, inline="always")
+def _terms(model: ModelState) -> ModelTerms:
+    """The :class:`~hybridctl.kernels.ModelTerms` of a model at its last state (its arrays,
+    not copies)."""
+    return ModelTerms(
+        model.M,
+        model.M_inv,
+        model.bias,
+        model.phi,
+        model.J,
+        model.Jdot_v,
+        model.L,
+        model.layout.dependent,
+        model.status[1] > 0.5,
+        model.point,
+        model.point_jacobian,
+        model.point_bias,
+        model.normals,
+    )
+
+
+@njit(cache=True, inline="always")
+def _reference_row(reference: ReferenceTable, k: int) -> ReferenceTable:
+    """Row k of the reference table, as a law reads it."""
+    return ReferenceTable(
+        reference.q_a[k],
+        reference.v_a[k],
+        reference.a_a[k],
+        reference.lam[k],
+        reference.q[k],
+        reference.v[k],
+        reference.x[k],
+        reference.xdot[k],
+        reference.xddot[k],
+    )
+
+
+@njit(cache=True, inline="always")
 def _update_basis(model: ModelState) -> int:
     """The tangent basis at the model's current J_Φ; returns the basis's event."""
     L, sigma, rank_deficient, event = basis_kernel(model.layout, model.memory, model.J)
@@ -569,27 +606,8 @@ def command(run: Any, controller: Any, k: int) -> int:
             _borrowed(run.q) if shared else _borrowed(run.q_measured),
             _borrowed(run.v) if shared else _borrowed(run.v_measured),
             measured,
-            control.M,
-            control.bias,
-            control.J,
-            control.Jdot_v,
-            control.L,
-            control.layout.dependent,
-            control.status[1] > 0.5,
-            reference.q_a[k],
-            reference.v_a[k],
-            reference.a_a[k],
-            reference.lam[k],
-            control.point,
-            control.point_jacobian,
-            control.point_bias,
-            control.normals,
-            reference.q[k],
-            reference.v[k],
-            reference.x[k],
-            reference.xdot[k],
-            reference.xddot[k],
-            control.phi,
+            _terms(control),
+            _reference_row(reference, k),
         )
         tau0, T, finite = law_command(_borrowed(controller.law), memory, inputs)
         if not finite:
@@ -632,15 +650,7 @@ def respond(run: Any, plant: Any, k: int, last: bool) -> int:
     a, lam, tau, tangential, contact = plant_response(
         _borrowed(plant.dynamics),
         PlantInputs(
-            plant_model.M,
-            plant_model.M_inv,
-            plant_model.bias,
-            plant_model.phi,
-            plant_model.J,
-            plant_model.Jdot_v,
-            plant_model.L,
-            plant_model.layout.dependent,
-            rank_deficient,
+            _terms(plant_model),
             v,
             command,
             held.T,
@@ -648,8 +658,6 @@ def respond(run: Any, plant: Any, k: int, last: bool) -> int:
             sensor.ideal,
             friction,
             disturbance,
-            plant_model.point_jacobian,
-            plant_model.normals,
         ),
     )
     normals = plant_model.normals
