@@ -153,6 +153,12 @@ def _translate(expression: str) -> Any:
         raise InvalidExpression(expression[:40] + "…", "nested too deeply") from None
     if result.has(sp.I) or result.has(sp.zoo, sp.nan, sp.oo):
         raise InvalidExpression(expression, "φ is not a finite real function")
+    if result.is_extended_real is False:
+        raise InvalidExpression(
+            expression,
+            "φ is never real: it takes a root, logarithm or inverse function of a value outside "
+            "its domain for every real x, y, z",
+        )
     if not result.free_symbols & set(symbols.values()):
         raise InvalidExpression(
             expression, "φ does not depend on x, y or z: its zero set is empty or all of space"

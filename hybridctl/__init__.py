@@ -7,7 +7,8 @@ browser.
 """
 
 # isort: off
-import robots.compile_cache  # noqa: F401 - first: the kernels' cache folder
+import hybridctl.startup  # noqa: F401 - first: Ctrl-C while the command imports is one line
+import robots.compile_cache  # noqa: F401 - before any kernel: the kernels' cache folder
 
 # isort: on
 from hybridctl.exceptions import (

@@ -14,6 +14,7 @@ from typing import Any, NoReturn
 
 import robots
 from hybridctl.exceptions import InvalidParameterError, SimulationDiverged
+from hybridctl.startup import end_of_the_start
 
 __all__ = ["build_parser", "main", "run"]
 
@@ -406,6 +407,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     and what it wrote). Every command, the studies' included, ends through here.
     """
     try:
+        end_of_the_start()
         from hybridctl.outputs import interrupt_guard
 
         # Ctrl-C that numba swallows while it compiles is counted, and raised again by the run

@@ -147,7 +147,8 @@ class FNNState:
 
     Raises:
         InvalidParameterError: If an array has the wrong dimension or shape, contains a
-            non-finite value, has no rule, or if some width is not > 0.
+            non-finite value, has no rule, if some width is not > 0, or if two rules have the
+            same centres and widths (a degenerate rule base).
     """
 
     W: _FloatArray
@@ -168,7 +169,7 @@ class FNNState:
         )
 
     def validate(self) -> None:
-        """Check the state's invariants (shapes, finiteness, ``b > 0``).
+        """Check the state's invariants (shapes, finiteness, ``b > 0``, distinct rules).
 
         Raises:
             InvalidParameterError: If an invariant is violated; the message names the field.
@@ -204,6 +205,16 @@ class FNNState:
             i, k = np.unravel_index(int(np.argmin(self.b)), self.b.shape)
             raise InvalidParameterError(
                 f"FNNState.b must be > 0 everywhere; got min {self.b[i, k]} at input {i}, rule {k}"
+            )
+        rules = np.vstack((self.c, self.b)).T
+        _, first, counts = np.unique(rules, axis=0, return_index=True, return_counts=True)
+        if (counts > 1).any():
+            k = int(first[np.argmax(counts > 1)])
+            twin = int(np.flatnonzero((rules == rules[k]).all(axis=1))[1])
+            raise InvalidParameterError(
+                f"FNNState: rules {k} and {twin} have the same centres and widths on every input "
+                f"(c = {self.c[:, k].tolist()}), so the rule base is degenerate: they are one "
+                "rule twice; give every rule its own centre"
             )
 
     def copy(self) -> FNNState:

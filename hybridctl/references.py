@@ -248,3 +248,51 @@ def check_fits(reference: Any, constraint: Any) -> None:
                 f"controller's model ('{robot.name}' on {m} surface(s), {k} independent "
                 f"coordinates) needs {wanted}: give a reference built for this arm and constraint"
             )
+
+
+LIMIT_CHECK_SAMPLES = 20_001
+"""The most times of a run at which :func:`check_within_limits` reads the reference (its
+velocities; the torques on every tenth of them)."""
+
+
+def check_within_limits(reference: Any, robot: Any, times: np.ndarray) -> None:
+    """The arm can follow the reference over ``times`` (N,) [s]: no joint faster than its
+    URDF velocity limit, and the reference's inverse dynamics τ_d = M(q_d) q̈_d + C q̇_d + G
+    (q̈_d by finite differences of q̇_d on the grid, the contact force left out) within each
+    joint's effort limit. A reference without full joint coordinates is not checked.
+
+    Raises:
+        InvalidParameterError: the first joint over a limit, with the time, the demand and
+            the limit (a path too fast for the arm: a period of 1 µs asks for 10⁵ m/s).
+    """
+    first = reference.at(0.0)
+    if times.shape[0] < 2 or first.q is None or first.v is None:
+        return
+    grid = times
+    table = reference.sample(grid, robot.nq, robot.nv)
+    if not (np.isfinite(table.q).all() and np.isfinite(table.v).all()):
+        return
+    names = robot.velocity_joint_names
+    speed, velocity_limits = np.abs(table.v), robot.velocity_limits
+    over = speed > velocity_limits
+    if over.any():
+        k, i = np.argwhere(over)[0]
+        raise InvalidParameterError(
+            f"the reference asks joint '{names[i]}' for {speed[k, i]:.4g} rad/s at t = "
+            f"{grid[k]:.4g} s, beyond its velocity limit {velocity_limits[i]:.4g} rad/s (URDF): "
+            "the arm cannot follow it; slow the path (a longer period or ramp)"
+        )
+    accelerations = np.gradient(table.v, grid, axis=0)
+    rows = slice(None, None, 10)
+    torques = np.abs(
+        robot.inverse_dynamics_along(table.q[rows], table.v[rows], accelerations[rows])
+    )
+    effort_limits = robot.effort_limits
+    over = torques > effort_limits
+    if over.any():
+        k, i = np.argwhere(over)[0]
+        raise InvalidParameterError(
+            f"the reference needs {torques[k, i]:.4g} N·m at joint '{names[i]}' at t = "
+            f"{grid[rows][k]:.4g} s (M q̈_d + C q̇_d + G), beyond its effort limit "
+            f"{effort_limits[i]:.4g} N·m (URDF): the arm cannot follow it; slow the path"
+        )

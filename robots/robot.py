@@ -870,6 +870,14 @@ class Robot:
         effort[~(np.isfinite(effort) & (effort > 0.0))] = np.inf
         return effort
 
+    @property
+    def velocity_limits(self) -> np.ndarray:
+        """Each joint's velocity limit from the URDF (nv,) [rad/s or m/s]; ``inf`` where the
+        URDF gives none (no velocity, or a velocity ≤ 0)."""
+        velocity = np.array(self._model.velocityLimit, dtype=float)
+        velocity[~(np.isfinite(velocity) & (velocity > 0.0))] = np.inf
+        return velocity
+
     # ---------------------------------------------------------------------- joint coordinates
     @property
     def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:

@@ -23,6 +23,7 @@ from hybridctl import (
     simulate,
 )
 from hybridctl.controllers import ComputedTorqueGains, FNNSMCGains
+from hybridctl.fnn import FNNState
 from hybridctl.plant.contact import ContactLaw
 from hybridctl.scenarios import (
     SCENARIO_FILES,
@@ -74,6 +75,8 @@ BAD_KEYS = [
      "controller.omega = '20': expected a finite number > 0 [1/s]"),
     ("ur5-plane", "controller.surface_estimate", "guess",
      "controller.surface_estimate = 'guess': expected one of 'contact', 'model'"),
+    ("ur5-plane fnn-smc", "controller.centres", [0.0, 0.0, 0.0, 0.0, 0.0],
+     "controller.centres[1] = 0.0: expected a non-empty list of distinct finite numbers [rad/s]"),
     ("ur5-plane fnn-smc", "controller.switching", "tanh",
      "controller.switching = 'tanh': expected one of 'sign', 'boundary-layer'"),
     ("ur5-plane", "simulation.t_end", "ten",
@@ -192,6 +195,16 @@ def test_the_shipped_scenarios_are_valid():
 def test_a_gain_given_as_a_string_is_refused(gains, keywords, message):
     with pytest.raises(InvalidParameterError, match=message):
         gains(**keywords)
+
+
+def test_a_degenerate_rule_base_is_refused_naming_the_twin_rules():
+    """Two rules with the same centres and widths on every input are one rule twice."""
+    with pytest.raises(InvalidParameterError, match=r"^FNNState: rules 1 and 3 have the same"):
+        FNNState.uniform_grid(2, 2, np.array([0.0, 1.0, 2.0, 1.0]), 2.0)
+    c = np.array([[0.0, 1.0], [0.0, 0.0]])  # distinct on the first input: two rules
+    FNNState(W=np.zeros((2, 1)), c=c, b=np.ones((2, 2)))
+    with pytest.raises(InvalidParameterError, match=r"rules 0 and 1"):
+        FNNState(W=np.zeros((2, 1)), c=np.zeros((2, 2)), b=np.ones((2, 2)))
 
 
 def test_gains_of_numbers_and_arrays_are_accepted():
@@ -481,3 +494,33 @@ def test_a_reference_built_for_another_arm_is_named_before_the_controller_is_bui
             r" on 1 surface\(s\), 5 independent coordinates\) needs 5",
         ):
             registry.controller(name, ur5.constraint, PaperReference(), None)
+
+
+@pytest.mark.parametrize(
+    "amplitude, frequency, message",
+    [
+        (1.0, 400.0, r"^the reference asks joint 'joint1' for 400 rad/s at t = 0 s, beyond its "
+         r"velocity limit 100 rad/s \(URDF\)"),
+        (1e-3, 5000.0, r"^the reference needs .* N·m at joint 'joint\d' .*beyond its effort limit "
+         r"1000 N·m \(URDF\)"),
+    ],
+    ids=["velocity", "torque"],
+)  # fmt: skip
+def test_a_reference_the_arm_cannot_follow_is_refused_before_the_run(
+    paper, amplitude, frequency, message
+):
+    """q₁,d = A sin ωt asks for A ω [rad/s] and A ω² [rad/s²]: over the URDF's limits it is
+    refused by simulate before the first step, naming the joint, the time and the limit."""
+    from hybridctl.references import PaperReference
+
+    controller = paper.controller
+    controller.reference = PaperReference(amplitude=amplitude, frequency=frequency)
+    with pytest.raises(InvalidParameterError, match=message):
+        _run(paper, t_end=0.02, dt=1e-4)
+
+
+def test_a_path_faster_than_the_arm_is_refused_from_its_scenario_file():
+    """A wiping circle of 1 µs per turn (10⁵ m/s) on the UR5 is refused, not run."""
+    scenario = build_scenario(_changed("ur5-plane", "reference.period", 1e-6), t_end=0.2)
+    with pytest.raises(InvalidParameterError, match=r"beyond its velocity limit 3.15 rad/s"):
+        simulate(scenario.plant, scenario.controller, scenario.q0, t_end=0.2, dt=scenario.dt)

@@ -96,6 +96,41 @@ def compiled_kernels(tmp_path_factory: pytest.TempPathFactory) -> None:
     assert completed.returncode == 0, completed.stderr
 
 
+@pytest.mark.parametrize("seconds", [0.15, 0.3, 0.6, 1.0])
+@pytest.mark.parametrize("script", [False, True], ids=["python-m", "script"])
+def test_ctrl_c_while_the_command_starts_is_one_line_and_130(
+    seconds: float, script: bool, tmp_path: Path
+) -> None:
+    """From the package's first line on (the interpreter's own start, ~25 ms, is before it),
+    Ctrl-C during the imports and the set-up ends the command with one line."""
+    command = [str(Path(sys.executable).parent / "hybridctl")] if script else _hybridctl()
+    if script and not Path(command[0]).exists():
+        pytest.skip("the hybridctl script is not installed beside this interpreter")
+    process = subprocess.Popen(
+        [*command, "run", "ur5-plane", "--t-end", "1", "--out", str(tmp_path / "out")],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=with_ctrl_c,
+    )
+    time.sleep(seconds)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=120)
+    assert "Traceback" not in stderr, stderr
+    assert process.returncode == 130, stderr
+    (line,) = _messages(stderr)
+    assert line == "hybridctl: interrupted while starting; nothing was written" or (
+        INTERRUPTED.fullmatch(line) is not None
+    ), line
+
+
+def test_importing_the_library_leaves_ctrl_c_to_python() -> None:
+    """Only the command's process takes Ctrl-C while it starts; a script's import does not."""
+    code = "import signal, hybridctl; print(signal.getsignal(2) is signal.default_int_handler)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.stdout.strip() == "True", done.stderr
+
+
 @pytest.mark.parametrize(
     "command",
     [["paper"], ["run", "paper"], ["paper", "--view"]],

@@ -132,6 +132,8 @@ def test_an_expression_surface_constraint_has_consistent_derivatives(rng):
         ("True*x", "not a real number"),
         ("3.5", "does not depend on x, y or z"),
         ("1/0 + x", "not a finite real function"),
+        ("sqrt(-1 - z*z)", "φ is never real"),
+        ("x + log(-1 - y**2)", "φ is never real"),
         ("x - 1e999", "the number 1e999 is not finite"),
         ("abs(z) - 0.3", "φ has a kink"),
         ("z - 0.1*abs(x - y)", "φ has a kink"),

@@ -42,7 +42,7 @@ SIZES = {
     "joint": "a number (every joint) or one per joint",
     "coordinate": "a number (every reduced coordinate) or one per independent coordinate",
     "constraint": "a number (every constraint) or one per constraint",
-    "list": "a non-empty list of numbers",
+    "list": "a non-empty list of distinct numbers",
     "choice": "one of",
 }
 """What each size of gain accepts, in words."""
@@ -52,7 +52,8 @@ class GainSpec(NamedTuple):
     """What one gain accepts: its unit, size and range, or its choices.
 
     ``size`` is ``"scalar"``, ``"joint"`` (nv entries), ``"coordinate"`` (nv − m entries, the
-    independent coordinates), ``"constraint"`` (m entries), ``"list"`` (any non-empty list) or
+    independent coordinates), ``"constraint"`` (m entries), ``"list"`` (a non-empty list of
+    distinct numbers: the centres of a rule base, where two equal entries are one rule twice) or
     ``"choice"`` (one of ``choices``). A per-joint, per-coordinate or per-constraint gain also
     accepts a scalar (every entry) and a diagonal matrix (its diagonal).
     """
@@ -74,7 +75,7 @@ class GainSpec(NamedTuple):
         if self.size == "choice":
             return "one of " + ", ".join(repr(c) for c in self.choices)
         if self.size == "list":
-            return f"a non-empty list of finite numbers [{self.unit}]"
+            return f"a non-empty list of distinct finite numbers [{self.unit}]"
         bound = "> 0" if self.positive else "≥ 0"
         if self.size == "scalar":
             return f"a finite number {bound} [{self.unit}]"
@@ -105,6 +106,12 @@ class GainSpec(NamedTuple):
         for where, entry in np.ndenumerate(array):
             if not (is_number(entry) and self._admits(float(entry))):
                 return "".join(f"[{i}]" for i in where), entry
+        if self.size == "list":
+            seen: set[float] = set()
+            for i, entry in enumerate(array):
+                if float(entry) in seen:  # the first repeated entry
+                    return f"[{i}]", entry
+                seen.add(float(entry))
         return None
 
     def _admits(self, x: float) -> bool:

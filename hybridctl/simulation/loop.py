@@ -24,7 +24,12 @@ from hybridctl.plant.base import Plant
 from hybridctl.plant.encoders import Encoders
 from hybridctl.plant.friction import JointFriction
 from hybridctl.plant.sensors import ForceSensor, WristForceSensor
-from hybridctl.references import ReferenceTable, check_fits
+from hybridctl.references import (
+    LIMIT_CHECK_SAMPLES,
+    ReferenceTable,
+    check_fits,
+    check_within_limits,
+)
 from hybridctl.result import SimulationResult
 from hybridctl.simulation.divergence import check_run_gains, divergence_error
 from hybridctl.simulation.hardware import Hardware
@@ -112,11 +117,14 @@ def _check_same_joints(plant: Plant, controller: Controller) -> None:
         )
 
 
-def _check_reference(controller: Controller) -> None:
-    """The controller's reference fits its model (:func:`~hybridctl.references.check_fits`)."""
+def _check_reference(controller: Controller, t_end: float, dt: float) -> None:
+    """The controller's reference fits its model (:func:`~hybridctl.references.check_fits`)
+    and its arm can follow it over the run (:func:`~hybridctl.references.check_within_limits`)."""
     model, reference = controller.constraint, controller.reference
     if model is not None and reference is not None and hasattr(model, "n_independent"):
         check_fits(reference, model)
+        count = min(round(t_end / dt) + 1, LIMIT_CHECK_SAMPLES)
+        check_within_limits(reference, model.robot, np.linspace(0.0, t_end, count))
 
 
 def _check_duration(t_end: float, dt: float) -> float:
@@ -248,7 +256,7 @@ def simulate(
     )
     t_end = _check_duration(t_end, dt)
     _check_same_joints(plant, controller)
-    _check_reference(controller)
+    _check_reference(controller, t_end, dt)
     q = robot.check_configuration(q0).copy()
     v = np.zeros(robot.nv) if v0 is None else robot.check_velocity(v0).copy()
     _check_observer(observer)
