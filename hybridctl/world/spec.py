@@ -44,27 +44,29 @@ share a sequence of factors.
 A world is built from a table (:meth:`World.from_table`, a scenario's ``[world]``), a standalone
 file (:meth:`World.from_file`), a preset (:meth:`World.preset`, :mod:`hybridctl.world.presets`)
 or in Python (``World(arm=ArmSpec(mass_scale=1.1))``). Every key is checked: a misspelt key, a
-value out of its range or of the wrong kind raises :class:`~hybridctl.world.errors.WorldError`,
-one line naming the key path (``world.arm.mass_scale``) and what it accepts.
+value of the wrong kind (a string or a bool for a number, 2.5 for a count) or out of its physical
+range raises :class:`~hybridctl.world.errors.WorldError`, one line naming the key path
+(``world.arm.mass_scale``), the value and what it accepts; a value in its range but outside its
+plausible band is logged as a warning. Each key declares both beside it, with its unit (a
+:class:`~hybridctl.world.values._Key`); docs/worlds.md § Ranges tabulates them, with the reasons.
 """
 
 from __future__ import annotations
 
+import math
 import zlib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any, ClassVar, Literal, NamedTuple
 
 import numpy as np
-from pydantic import BeforeValidator, Field, field_validator, model_validator
+from pydantic import BeforeValidator, field_validator, model_validator
 
 from hybridctl.toml_file import UnreadableToml, read_toml
 from hybridctl.world.errors import WorldError
 from hybridctl.world.values import (
     _ANY,
-    _NON_NEGATIVE,
-    _POSITIVE,
-    _UNIT_INTERVAL,
+    _PREFIX,
     Distribution,
     LogUniform,
     Normal,
@@ -73,11 +75,17 @@ from hybridctl.world.values import (
     _checked,
     _com_shift,
     _Domain,
+    _domain,
+    _integer,
+    _Key,
     _merge,
     _number,
     _per_item,
     _rate,
     _Spec,
+    _text,
+    _vector,
+    _whole,
 )
 
 __all__ = [
@@ -107,28 +115,48 @@ class ArmSpec(_Spec):
     """
 
     _path: ClassVar[str] = "world.arm"
-    mass_scale: Annotated[PerItem, _per_item(_POSITIVE, "link", "-")] = 1.0
-    """Factor on each link's mass (> 0) [-]; its rotational inertia is left to inertia_scale."""
+    mass_scale: Annotated[
+        PerItem, _per_item(_Domain(0.0, False, 100.0, (0.5, 2.0)), "link", "-")
+    ] = 1.0
+    """Factor on each link's mass [-], in (0, 100], plausible [0.5, 2]; its rotational inertia
+    is left to inertia_scale."""
     com_shift: Annotated[
         float | tuple[float, ...] | tuple[tuple[float, float, float], ...] | Distribution,
-        BeforeValidator(_com_shift),
+        _com_shift(_Domain(0.0, True, 1.0, (-math.inf, 0.05))),
     ] = 0.0
-    """Shift of each link's centre of mass [m] (module docstring)."""
-    inertia_scale: Annotated[PerItem, _per_item(_POSITIVE, "link", "-")] = 1.0
-    """Factor on each link's rotational inertia about its centre of mass (> 0) [-]."""
-    length_offset: Annotated[PerItem, _per_item(_ANY, "joint", "m")] = 0.0
-    """Lengthening of each joint's origin along its translation [m] (the distance from the
-    parent link's frame to the joint becomes ‖t‖ + offset); a joint whose origin has no
-    translation has no length and keeps it (a number or a distribution applies to the others; a
-    non-zero entry of a list for it is refused)."""
-    viscous: Annotated[PerItem | None, _per_item(_NON_NEGATIVE, "joint", "N·m·s/rad", True)] = None
-    """Viscous friction b of each joint (≥ 0) [N·m·s/rad]; None: the scenario's [plant]
-    friction."""
-    coulomb: Annotated[PerItem | None, _per_item(_NON_NEGATIVE, "joint", "N·m", True)] = None
-    """Coulomb friction f_c of each joint (≥ 0) [N·m]; None: the scenario's [plant] friction."""
-    friction_scale: Annotated[PerItem, _per_item(_POSITIVE, "joint", "-")] = 1.0
-    """Factor on each joint's friction, viscous and Coulomb alike (> 0) [-], applied to the
-    world's viscous and coulomb or, where they are None, to the scenario's friction."""
+    """Shift of each link's centre of mass [m] (module docstring), of length in [0, 1],
+    plausible ≤ 0.05."""
+    inertia_scale: Annotated[
+        PerItem, _per_item(_Domain(0.0, False, 100.0, (0.5, 2.0)), "link", "-")
+    ] = 1.0
+    """Factor on each link's rotational inertia about its centre of mass [-], in (0, 100],
+    plausible [0.5, 2]."""
+    length_offset: Annotated[
+        PerItem, _per_item(_Domain(-1.0, True, 1.0, (-0.01, 0.01)), "joint", "m")
+    ] = 0.0
+    """Lengthening of each joint's origin along its translation [m], in [-1, 1], plausible
+    [-0.01, 0.01] (the distance from the parent link's frame to the joint becomes ‖t‖ + offset,
+    which must stay > 0); a joint whose origin has no translation has no length and keeps it (a
+    number or a distribution applies to the others; a non-zero entry of a list for it is
+    refused)."""
+    viscous: Annotated[
+        PerItem | None,
+        _per_item(_Domain(0.0, True, 1000.0, (-math.inf, 100.0)), "joint", "N·m·s/rad", True),
+    ] = None
+    """Viscous friction b of each joint [N·m·s/rad], in [0, 1000], plausible ≤ 100; None: the
+    scenario's [plant] friction."""
+    coulomb: Annotated[
+        PerItem | None,
+        _per_item(_Domain(0.0, True, 1000.0, (-math.inf, 100.0)), "joint", "N·m", True),
+    ] = None
+    """Coulomb friction f_c of each joint [N·m], in [0, 1000], plausible ≤ 100; None: the
+    scenario's [plant] friction."""
+    friction_scale: Annotated[
+        PerItem, _per_item(_Domain(0.0, False, 100.0, (0.2, 5.0)), "joint", "-")
+    ] = 1.0
+    """Factor on each joint's friction, viscous and Coulomb alike [-], in (0, 100], plausible
+    [0.2, 5], applied to the world's viscous and coulomb or, where they are None, to the
+    scenario's friction."""
 
 
 def _direction(value: Any) -> Any:
@@ -157,10 +185,17 @@ class SurfaceSpec(_Spec):
     """
 
     _path: ClassVar[str] = "world.surface"
-    offset: Annotated[PerItem, _per_item(_ANY, "surface", "m")] = 0.0
-    """Displacement of each surface along its normal ∇φ [m]."""
-    tilt: Annotated[PerItem, _per_item(_ANY, "surface", "rad")] = 0.0
-    """Rotation of each plane (or cylinder axis) about the tilt axis [rad]."""
+    offset: Annotated[
+        PerItem, _per_item(_Domain(-1.0, True, 1.0, (-0.02, 0.02)), "surface", "m")
+    ] = 0.0
+    """Displacement of each surface along its normal ∇φ [m], in [-1, 1], plausible
+    [-0.02, 0.02]."""
+    tilt: Annotated[
+        PerItem,
+        _per_item(_Domain(-math.pi / 2, True, math.pi / 2, (-0.1, 0.1)), "surface", "rad"),
+    ] = 0.0
+    """Rotation of each plane (or cylinder axis) about the tilt axis [rad], in [-π/2, π/2],
+    plausible [-0.1, 0.1]."""
     tilt_axis: Annotated[tuple[float, float, float] | None, BeforeValidator(_direction)] = None
     """Direction of the tilt axis in the world frame (3,), projected as above; None: world x."""
 
@@ -183,16 +218,25 @@ class ContactSpec(_Spec):
 
     _path: ClassVar[str] = "world.contact"
     model: Literal["bilateral", "unilateral", "compliant", "groove"] = "bilateral"
-    restitution: Annotated[float, _checked(_UNIT_INTERVAL, "e [-]")] = 0.0
-    """Coefficient of restitution e ∈ [0, 1] of a unilateral impact [-]."""
-    stiffness: Annotated[float | None, _checked(_POSITIVE, "the stiffness k [N/m]", True)] = None
-    """k [N/m]; needed by the compliant and groove models."""
-    damping: Annotated[float | None, _checked(_NON_NEGATIVE, "the damping c", True)] = None
-    """c [N·s/m] (spring-damper, groove) or [N·s/m²] (hunt-crossley); None: 0."""
+    restitution: Annotated[float, _checked(_Domain(0.0, True, 1.0), "-", "e")] = 0.0
+    """Coefficient of restitution e of a unilateral impact [-], in [0, 1]."""
+    stiffness: Annotated[
+        float | None,
+        _checked(_Domain(0.0, False, 1e10, (100.0, 1e7)), "N/m", "the stiffness k", True),
+    ] = None
+    """k [N/m], in (0, 1e10], plausible [100, 1e7]; needed by the compliant and groove
+    models."""
+    damping: Annotated[
+        float | None,
+        _checked(_Domain(0.0, True, 1e10), "N·s/m or N·s/m²", "the damping c", True),
+    ] = None
+    """c [N·s/m] (spring-damper, groove) or [N·s/m²] (hunt-crossley), in [0, 1e10]; None: 0."""
     law: Literal["spring-damper", "hunt-crossley"] = "spring-damper"
     """The compliant model's force law."""
-    friction: Annotated[float, _checked(_NON_NEGATIVE, "Coulomb's μ [-]")] = 0.0
-    """Coulomb friction coefficient μ ≥ 0 of the contact [-]."""
+    friction: Annotated[
+        float, _checked(_Domain(0.0, True, 10.0, (-math.inf, 1.5)), "-", "Coulomb's μ")
+    ] = 0.0
+    """Coulomb friction coefficient μ of the contact [-], in [0, 10], plausible ≤ 1.5."""
 
     @model_validator(mode="after")
     def _compliant_needs_stiffness(self) -> ContactSpec:
@@ -213,19 +257,27 @@ class ContactSpec(_Spec):
         return self
 
 
-def _torque_limit(value: Any) -> Any:
-    expected = '"urdf" (the URDF efforts), a number or a list (one per joint) [N·m] > 0, or "none"'
-    if value is None or value == "none":
-        return None
-    if value == "urdf":
-        return "urdf"
-    if isinstance(value, str):
-        raise ValueError(f"got {value!r}; expected {expected}")
-    if isinstance(value, list | tuple):
-        if not value:
-            raise ValueError(f"an empty list; expected {expected}")
-        return tuple(_number(v, _POSITIVE, expected) for v in value)
-    return _number(value, _POSITIVE, expected)
+def _torque_limit(domain: _Domain) -> _Key:
+    """The key of a torque limit: ``"urdf"``, ``"none"`` (or None), or numbers in ``domain``."""
+    expected = (
+        f'"urdf" (the URDF efforts), a number or a list (one per joint) {domain.text()} [N·m], '
+        'or "none"'
+    )
+
+    def check(value: Any) -> Any:
+        if value is None or value == "none":
+            return None
+        if value == "urdf":
+            return "urdf"
+        if isinstance(value, str):
+            raise ValueError(f"got {value!r}; expected {expected}")
+        if isinstance(value, list | tuple):
+            if not value:
+                raise ValueError(f"an empty list; expected {expected}")
+            return tuple(_number(v, domain, expected) for v in value)
+        return _number(value, domain, expected)
+
+    return _Key(domain, "N·m", check)
 
 
 class ActuatorSpec(_Spec):
@@ -233,26 +285,39 @@ class ActuatorSpec(_Spec):
 
     _path: ClassVar[str] = "world.actuators"
     torque_limit: Annotated[
-        Literal["urdf"] | float | tuple[float, ...] | None, BeforeValidator(_torque_limit)
+        Literal["urdf"] | float | tuple[float, ...] | None,
+        _torque_limit(_Domain(0.0, False, 1e5, (0.1, 1e4))),
     ] = None
     """|τ_i| ≤ limit_i [N·m]: ``"urdf"`` (each joint's effort in the URDF), a number, a list
-    (one per joint), or None / ``"none"`` (no limit)."""
-    lag: Annotated[float, _checked(_NON_NEGATIVE, "a time constant [s]")] = 0.0
-    """First-order lag of the applied torque behind the command, time constant [s]; 0: none."""
+    (one per joint), in (0, 1e5], plausible [0.1, 1e4], or None / ``"none"`` (no limit)."""
+    lag: Annotated[
+        float, _checked(_Domain(0.0, True, 1.0, (-math.inf, 0.01)), "s", "a time constant")
+    ] = 0.0
+    """First-order lag of the applied torque behind the command, time constant [s], in [0, 1],
+    plausible ≤ 0.01; 0: none."""
 
 
 class EncoderSpec(_Spec):
     """The joint encoders."""
 
     _path: ClassVar[str] = "world.sensors.encoder"
-    resolution: Annotated[int, Field(gt=0)] | None = None
-    """Counts per turn: q is read in steps of 2π/resolution [rad] (of the same number [m] for a
-    prismatic joint); None: exact."""
-    noise: Annotated[float, _checked(_NON_NEGATIVE, "a standard deviation [rad]")] = 0.0
-    """Standard deviation of white noise on each reading [rad]."""
-    velocity_filter: Annotated[float, _checked(_NON_NEGATIVE, "a time constant [s]")] = 0.0
-    """τ_v of the first-order filter of the velocity estimated from successive readings [s]
-    (:mod:`hybridctl.plant.encoders`); 0: the raw difference."""
+    resolution: Annotated[
+        int | None,
+        _integer(_Domain(1.0, True, 1e10, (1024.0, math.inf)), "counts/turn", "counts", True),
+    ] = None
+    """Counts per turn [counts/turn], in [1, 1e10], plausible ≥ 1024: q is read in steps of
+    2π/resolution [rad] (of the same number [m] for a prismatic joint); None: exact."""
+    noise: Annotated[
+        float,
+        _checked(_Domain(0.0, True, 0.1, (-math.inf, 0.001)), "rad", "a standard deviation"),
+    ] = 0.0
+    """Standard deviation of white noise on each reading [rad], in [0, 0.1], plausible
+    ≤ 0.001."""
+    velocity_filter: Annotated[
+        float, _checked(_Domain(0.0, True, 1.0, (-math.inf, 0.02)), "s", "a time constant")
+    ] = 0.0
+    """τ_v of the first-order filter of the velocity estimated from successive readings [s], in
+    [0, 1], plausible ≤ 0.02 (:mod:`hybridctl.plant.encoders`); 0: the raw difference."""
 
 
 class ForceSensorSpec(_Spec):
@@ -263,21 +328,42 @@ class ForceSensorSpec(_Spec):
     """
 
     _path: ClassVar[str] = "world.sensors.force"
-    rate: Annotated[float | Literal["control"], _rate("control")] = "control"
-    """Sampling rate [Hz], or ``"control"``: one sample per control period."""
-    latency: Annotated[int, Field(ge=0)] = 0
-    """Delay of a reading, in sensor samples [-]."""
-    noise: Annotated[float, _checked(_NON_NEGATIVE, "a standard deviation [N]")] = 0.0
-    """Standard deviation of white noise on each reading [N]."""
-    bias: Annotated[float | tuple[float, ...], _per_item(_ANY, "surface", "N")] = 0.0
-    """Constant offset of the reading, one number or one per surface [N]."""
-    drift: Annotated[float, _checked(_NON_NEGATIVE, "σ_w [N/√s]")] = 0.0
-    """σ_w of the bias's random walk [N/√s] (after t seconds it has moved by σ_w √t, standard
-    deviation); 0: none."""
-    resolution: Annotated[float, _checked(_NON_NEGATIVE, "a force step [N]")] = 0.0
-    """The reading's step [N]: each sample is rounded to a multiple of it; 0: exact."""
-    filter: Annotated[float, _checked(_NON_NEGATIVE, "a time constant [s]")] = 0.0
-    """First-order low-pass filter of the reading, time constant [s]; 0: none."""
+    rate: Annotated[
+        float | Literal["control"], _rate(_Domain(1.0, True, 1e6, (50.0, 1e4)), "control")
+    ] = "control"
+    """Sampling rate [Hz], in [1, 1e6], plausible [50, 1e4], or ``"control"``: one sample per
+    control period."""
+    latency: Annotated[
+        int, _integer(_Domain(0.0, True, 10_000.0), "samples", "a delay in samples")
+    ] = 0
+    """Delay of a reading, in sensor samples [samples], in [0, 1e4]; as a time (where the
+    world knows the rate, :class:`World`), in [0, 1] s, plausible ≤ 0.02 s."""
+    noise: Annotated[
+        float,
+        _checked(_Domain(0.0, True, 100.0, (-math.inf, 5.0)), "N", "a standard deviation"),
+    ] = 0.0
+    """Standard deviation of white noise on each reading [N], in [0, 100], plausible ≤ 5."""
+    bias: Annotated[
+        float | tuple[float, ...],
+        _per_item(_Domain(-1000.0, True, 1000.0, (-10.0, 10.0)), "surface", "N"),
+    ] = 0.0
+    """Constant offset of the reading, one number or one per surface [N], in [-1000, 1000],
+    plausible [-10, 10]."""
+    drift: Annotated[float, _checked(_Domain(0.0, True, 10.0, (-math.inf, 0.5)), "N/√s", "σ_w")] = (
+        0.0
+    )
+    """σ_w of the bias's random walk [N/√s], in [0, 10], plausible ≤ 0.5 (after t seconds it
+    has moved by σ_w √t, standard deviation); 0: none."""
+    resolution: Annotated[
+        float, _checked(_Domain(0.0, True, 10.0, (-math.inf, 1.0)), "N", "a force step")
+    ] = 0.0
+    """The reading's step [N], in [0, 10], plausible ≤ 1: each sample is rounded to a multiple
+    of it; 0: exact."""
+    filter: Annotated[
+        float, _checked(_Domain(0.0, True, 1.0, (-math.inf, 0.02)), "s", "a time constant")
+    ] = 0.0
+    """First-order low-pass filter of the reading, time constant [s], in [0, 1], plausible
+    ≤ 0.02; 0: none."""
 
     @field_validator("bias", mode="after")
     @classmethod
@@ -299,18 +385,17 @@ class ControlSpec(_Spec):
     """When the controller runs (its torque is held between runs: zero-order hold)."""
 
     _path: ClassVar[str] = "world.control"
-    rate: Annotated[float | Literal["every-step"], _rate("every-step")] = "every-step"
-    """Control rate [Hz], or ``"every-step"``: once per simulation step."""
-    delay: Literal[0, 1] = 0
-    """Computation delay [control periods]: 0, the torque applies at once; 1, at the next
-    control instant."""
-
-
-def _vector(value: Any) -> Any:
-    expected = "3 numbers [m] (e.g. [0, 0, 0.1])"
-    if not isinstance(value, list | tuple) or len(value) != 3:
-        raise ValueError(f"got {value!r}; expected {expected}")
-    return tuple(_number(v, _ANY, expected) for v in value)
+    rate: Annotated[
+        float | Literal["every-step"],
+        _rate(_Domain(1.0, True, 1e6, (100.0, 1e4)), "every-step"),
+    ] = "every-step"
+    """Control rate [Hz], in [1, 1e6], plausible [100, 1e4], or ``"every-step"``: once per
+    simulation step."""
+    delay: Annotated[
+        Literal[0, 1], BeforeValidator(lambda value: _whole(value, "0 or 1 [control periods]"))
+    ] = 0
+    """Computation delay [control periods], 0 or 1: 0, the torque applies at once; 1, at the
+    next control instant."""
 
 
 class ToolSpec(_Spec):
@@ -327,10 +412,16 @@ class ToolSpec(_Spec):
     """
 
     _path: ClassVar[str] = "world.tool"
-    mass: Annotated[float, _checked(_NON_NEGATIVE, "a mass [kg]")] = 0.0
-    """m_t [kg]; 0: no tool."""
-    com: Annotated[tuple[float, float, float], BeforeValidator(_vector)] = (0.0, 0.0, 0.0)
-    """The tool's centre of mass in the constrained frame (3,) [m]."""
+    mass: Annotated[
+        float, _checked(_Domain(0.0, True, 100.0, (-math.inf, 10.0)), "kg", "a mass")
+    ] = 0.0
+    """m_t [kg], in [0, 100], plausible ≤ 10; 0: no tool."""
+    com: Annotated[
+        tuple[float, float, float],
+        _vector(_Domain(0.0, True, 1.0, (-math.inf, 0.3)), "m", "the centre of mass"),
+    ] = (0.0, 0.0, 0.0)
+    """The tool's centre of mass in the constrained frame (3,) [m], of length in [0, 1],
+    plausible ≤ 0.3."""
     compensation: Literal["gravity", "none"] = "gravity"
     """``"gravity"``: the library zeroes the sensor in free space at the start pose and
     subtracts the tool's weight from every reading; ``"none"``: the controller sees the raw
@@ -410,16 +501,26 @@ def _named_components(data: dict[str, Any], prefix: str) -> dict[str, Any]:
 
 
 # ------------------------------------------------------------------------------------ world
+_LATENCY = _Domain(0.0, True, 1.0, (-math.inf, 0.02))
+"""The force sensor's latency as a time [s]: a reading a second late is no longer feedback; one
+20 ms late is already slower than any sensor of docs/worlds.md (FT 300: 10 ms)."""
+
+
 class World(_Spec):
     """What the plant simulates (module docstring). The defaults are the ``nominal`` world.
 
     Attributes:
         seed: seeds every draw of the world's distributions.
         arm, surface, contact, actuators, sensors, control, tool: the sections.
+
+    A force sensor's latency is also bounded as a time, latency / rate (the sensor's rate, or
+    the control rate for ``rate = "control"``), where the rate is known: in [0, 1] s, plausible
+    ≤ 0.02 s (:data:`_LATENCY`).
     """
 
     _extra_keys: ClassVar[tuple[str, ...]] = ("preset",)
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Annotated[int, _integer(_Domain(0.0, True, math.inf), "-", "a seed")] = 0
+    """Seeds every draw of the world's distributions [-], ≥ 0."""
     arm: ArmSpec = ArmSpec()
     surface: SurfaceSpec = SurfaceSpec()
     contact: ContactSpec = ContactSpec()
@@ -427,6 +528,39 @@ class World(_Spec):
     sensors: SensorSpec = SensorSpec()
     control: ControlSpec = ControlSpec()
     tool: ToolSpec = ToolSpec()
+
+    @model_validator(mode="after")
+    def _latency_in_time(self) -> World:
+        seconds, late = self._latency()
+        if seconds is not None and not _LATENCY.admits(seconds):
+            raise ValueError(
+                f"sensors.force.latency: {late}, which is not {_LATENCY.broken(seconds)} s; "
+                f"expected a latency {_LATENCY.text()} s (fewer samples, or a faster rate)"
+            )
+        return self
+
+    def _latency(self) -> tuple[float | None, str]:
+        """The force sensor's latency as a time [s] (None where the rate is not known: the
+        sensor's and the control's are ``"control"`` and ``"every-step"``), and in words."""
+        force = self.sensors.force
+        rate = self.control.rate if force.rate == "control" else force.rate
+        if rate == "every-step":
+            return None, ""
+        seconds = force.latency / float(rate)
+        return seconds, f"{force.latency} samples at {_text(float(rate))} Hz are {_text(seconds)} s"
+
+    def _implausible(self) -> list[tuple[str, str]]:
+        found = super()._implausible()
+        seconds, late = self._latency()
+        if seconds is not None and not _LATENCY.is_plausible(seconds, seconds):
+            found.append(
+                (
+                    "sensors.force.latency",
+                    f"{late}, outside the plausible {_LATENCY.plausible_text()} s (possible: "
+                    f"{_LATENCY.text()} s; docs/worlds.md § Ranges)",
+                )
+            )
+        return found
 
     # ------------------------------------------------------------------------- building
     @classmethod
@@ -440,8 +574,9 @@ class World(_Spec):
             where: the table's name in error messages (``[world]`` → ``world.arm.mass_scale``).
 
         Raises:
-            WorldError: an unknown preset or key, or a value out of its range (one line naming
-                the key path and what it accepts).
+            WorldError: an unknown preset or key, a value of the wrong type or out of its range
+                (one line naming the key path, the value and what it accepts). A value in its
+                range but outside its plausible band is logged as a warning.
         """
         prefix = where.strip().strip("[]") or "world"
         if not isinstance(table, Mapping):
@@ -458,6 +593,7 @@ class World(_Spec):
                     f"allowed: {', '.join(PRESETS)}",
                 )
             data = _merge(cls, _plain(PRESETS[name]), data)
+        token = _PREFIX.set(prefix)  # the warnings' key paths
         try:
             return cls(**data)
         except WorldError as error:
@@ -465,6 +601,8 @@ class World(_Spec):
                 raise
             path = prefix + error.path.removeprefix("world")
             raise WorldError(path, error.problem, error.expected) from None
+        finally:
+            _PREFIX.reset(token)
 
     @classmethod
     def preset(cls, name: str) -> World:
@@ -502,29 +640,28 @@ class World(_Spec):
 
         Raises:
             WorldError: a list whose length is not nv (or m), or a normal draw out of its key's
-                range (a mass scale ≤ 0).
+                range (a mass scale ≤ 0 or > 100).
         """
         spec, surface = self.arm, self.surface
 
-        def items(key: str, value: Any, n: int, item: str, domain: _Domain) -> np.ndarray:
-            return self._items(key, value, n, item, domain, arm)
+        def items(section: _Spec, name: str, n: int, item: str) -> np.ndarray:
+            key = f"{section._path.removeprefix('world.')}.{name}"
+            domain = _domain(type(section), name)  # the range the key declares
+            return self._items(key, getattr(section, name), n, item, domain, arm)
 
-        friction = {
-            key: None
-            if getattr(spec, key) is None
-            else items(f"arm.{key}", getattr(spec, key), nv, "joint", _NON_NEGATIVE)
-            for key in ("viscous", "coulomb")
-        }
+        def friction(name: str) -> np.ndarray | None:
+            return None if getattr(spec, name) is None else items(spec, name, nv, "joint")
+
         return DrawnWorld(
-            mass_scale=items("arm.mass_scale", spec.mass_scale, nv, "link", _POSITIVE),
+            mass_scale=items(spec, "mass_scale", nv, "link"),
             com_shift=self._com_shifts(nv, arm),
-            inertia_scale=items("arm.inertia_scale", spec.inertia_scale, nv, "link", _POSITIVE),
-            length_offset=items("arm.length_offset", spec.length_offset, nv, "joint", _ANY),
-            viscous=friction["viscous"],
-            coulomb=friction["coulomb"],
-            friction_scale=items("arm.friction_scale", spec.friction_scale, nv, "joint", _POSITIVE),
-            surface_offset=items("surface.offset", surface.offset, m, "surface", _ANY),
-            tilt=items("surface.tilt", surface.tilt, m, "surface", _ANY),
+            inertia_scale=items(spec, "inertia_scale", nv, "link"),
+            length_offset=items(spec, "length_offset", nv, "joint"),
+            viscous=friction("viscous"),
+            coulomb=friction("coulomb"),
+            friction_scale=items(spec, "friction_scale", nv, "joint"),
+            surface_offset=items(surface, "offset", m, "surface"),
+            tilt=items(surface, "tilt", m, "surface"),
         )
 
     def _items(
@@ -562,7 +699,8 @@ class World(_Spec):
                     f"give one 3-vector per link ({nv}), or a length for all",
                 )
             return np.array(value, dtype=float)
-        lengths = self._items("arm.com_shift", value, nv, "link", _NON_NEGATIVE, arm)
+        domain = _domain(ArmSpec, "com_shift")
+        lengths = self._items("arm.com_shift", value, nv, "link", domain, arm)
         shifts = np.zeros((nv, 3))
         for i in range(nv):
             if lengths[i] != 0.0:

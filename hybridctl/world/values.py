@@ -3,34 +3,58 @@ conversion of pydantic's errors into one-line :class:`~hybridctl.world.errors.Wo
 
 A per-link, per-joint or per-surface value is a number (for every item), a list (one per item),
 or a distribution drawn per item (:class:`Uniform`, :class:`Normal`, :class:`LogUniform`); see
-:mod:`hybridctl.world.spec`.
+:mod:`hybridctl.world.spec`. Each key declares its range and its plausible band once, as a
+:class:`_Key` in its field's annotation: a value out of the range is refused, one out of the
+band is logged as a warning (this module's logger), and docs/worlds.md § Ranges tabulates both.
+Types are strict: a string or a bool is not a number, and a count refuses 2.5 and 2.0.
 """
 
 from __future__ import annotations
 
 import contextvars
+import dataclasses
+import logging
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, ClassVar, Literal, NamedTuple, TypeAlias
 
 import numpy as np
-from pydantic import BaseModel, BeforeValidator, ConfigDict, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    GetCoreSchemaHandler,
+    ValidationError,
+    model_validator,
+)
+from pydantic.fields import FieldInfo
+from pydantic_core import core_schema
 
 from hybridctl.world.errors import WorldError
 
 __all__ = ["Distribution", "LogUniform", "Normal", "PerItem", "Uniform"]
+
+logger = logging.getLogger(__name__)
 
 
 # ------------------------------------------------------------------------------ base model
 _DEPTH: contextvars.ContextVar[int] = contextvars.ContextVar("world_spec_depth", default=0)
 """How deep the construction of world sections is nested (see :meth:`_Spec.__init__`)."""
 
+_PREFIX: contextvars.ContextVar[str] = contextvars.ContextVar("world_key_prefix", default="world")
+"""The name of the world's table in warnings (``plant.world``: see
+:meth:`~hybridctl.world.World.from_table`)."""
+
 
 class _Spec(BaseModel):
-    """A frozen, strictly keyed part of the world; errors become :class:`WorldError`."""
+    """A frozen, strictly keyed and strictly typed part of the world; errors become
+    :class:`WorldError`, implausible values warnings."""
 
     model_config = ConfigDict(
-        frozen=True, extra="forbid", validate_default=True, use_attribute_docstrings=True
+        frozen=True,
+        extra="forbid",
+        strict=True,
+        validate_default=True,
+        use_attribute_docstrings=True,
     )
     _path: ClassVar[str] = "world"
     """The key path of the section, for error messages."""
@@ -47,10 +71,24 @@ class _Spec(BaseModel):
             raise _world_error(error, type(self), self._path) from None
         finally:
             _DEPTH.reset(token)
+        # here, not in a model validator, which pydantic runs a second time for a nested section
+        path = _PREFIX.get() + self._path.removeprefix("world")
+        for key, problem in self._implausible():
+            logger.warning("%s.%s: %s", path, key, problem)
+
+    def _implausible(self) -> list[tuple[str, str]]:
+        """The section's own keys outside their plausible bands, and what is implausible."""
+        found = []
+        for name, field in type(self).model_fields.items():
+            key = _key_of(field)
+            problem = "" if key is None else key.warning(getattr(self, name))
+            if problem:
+                found.append((name, problem))
+        return found
 
 
 def _finite(value: Any, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
+    if not _is_number(value):
         raise ValueError(f"{what} must be a number; got {value!r}")
     number = float(value)
     if not math.isfinite(number):
@@ -166,37 +204,212 @@ def _distribution(table: Mapping[str, Any]) -> Distribution:
 
 
 # ------------------------------------------------------------------------------ value kinds
+def _text(x: float) -> str:
+    """A bound or a value as the messages and docs/worlds.md write it (``1e6``, ``π/2``)."""
+    if x != 0.0 and math.isclose(abs(x), math.pi / 2, rel_tol=1e-12):
+        return "π/2" if x > 0 else "-π/2"
+    if abs(x) >= 1e4 and math.isfinite(x) and x == 10.0 ** round(math.log10(abs(x))):
+        return f"1e{round(math.log10(x))}"  # 1e4, not 10000
+    mantissa, exponent, power = f"{x:g}".partition("e")
+    return f"{mantissa}e{int(power)}" if exponent else mantissa
+
+
 class _Domain(NamedTuple):
-    """Where a value may lie: lower < x (or ≤ with ``closed``), x ≤ upper."""
+    """Where a key's value may lie, and where it is plausible.
+
+    The range, lower < x (≤ with ``closed``) ≤ upper, is what is physically possible at all: a
+    value beyond it is refused. The plausible band, ``plausible[0] ≤ x ≤ plausible[1]``, is what
+    a real arm, surface or sensor has: a value beyond it is taken, with a warning. The ranges
+    and the reasons for them are in docs/worlds.md § Ranges.
+    """
 
     lower: float
     closed: bool
     upper: float
+    plausible: tuple[float, float] = (-math.inf, math.inf)
 
     def admits(self, x: float) -> bool:
         above = x >= self.lower if self.closed else x > self.lower
         return above and x <= self.upper
 
+    def broken(self, x: float) -> str:
+        """The bound that x breaks (``> 0``, ``≤ 100``, ``finite``); empty where it admits x."""
+        if not math.isfinite(x):
+            return "finite"
+        if not (x >= self.lower if self.closed else x > self.lower):
+            return f"{'≥' if self.closed else '>'} {_text(self.lower)}"
+        return "" if x <= self.upper else f"≤ {_text(self.upper)}"
+
     def text(self) -> str:
         if self.lower == -math.inf and self.upper == math.inf:
             return "any number"
-        low = f"{'≥' if self.closed else '>'} {self.lower:g}"
-        return low if self.upper == math.inf else f"in [{self.lower:g}, {self.upper:g}]"
+        if self.upper == math.inf:
+            return f"{'≥' if self.closed else '>'} {_text(self.lower)}"
+        if self.lower == -math.inf:
+            return f"≤ {_text(self.upper)}"
+        opening = "[" if self.closed else "("
+        return f"in {opening}{_text(self.lower)}, {_text(self.upper)}]"
+
+    def plausible_text(self) -> str:
+        low, high = self.plausible
+        if low == -math.inf and high == math.inf:
+            return "—"
+        if low == -math.inf:
+            return f"≤ {_text(high)}"
+        return f"≥ {_text(low)}" if high == math.inf else f"[{_text(low)}, {_text(high)}]"
+
+    def is_plausible(self, low: float, high: float) -> bool:
+        return self.plausible[0] <= low and high <= self.plausible[1]
 
 
-_POSITIVE = _Domain(0.0, False, math.inf)
-_NON_NEGATIVE = _Domain(0.0, True, math.inf)
 _ANY = _Domain(-math.inf, True, math.inf)
-_UNIT_INTERVAL = _Domain(0.0, True, 1.0)
 
 PerItem: TypeAlias = float | tuple[float, ...] | Distribution
 """A number for every item, one number per item, or a distribution drawn per item."""
 
 
-def _per_item(domain: _Domain, items: str, unit: str, optional: bool = False) -> Any:
-    """The validator of a per-link, per-joint or per-surface value in ``domain`` (or None)."""
+def _extent(value: Any) -> tuple[float, float] | None:
+    """The interval a value covers, for the plausibility check: a number's own, a list's
+    smallest to largest entry (the lengths of a list of vectors), a uniform or log-uniform
+    distribution's support, a normal one's mean ± 2σ (95 % of its draws); None for a word or
+    None."""
+    if value is None or isinstance(value, str):
+        return None
+    if isinstance(value, Normal):
+        return value.mean - 2.0 * value.std, value.mean + 2.0 * value.std
+    if isinstance(value, Uniform | LogUniform):
+        return value.support()
+    if isinstance(value, tuple):
+        if value and isinstance(value[0], tuple):
+            value = tuple(math.hypot(*vector) for vector in value)
+        numbers = [float(v) for v in value]
+        return min(numbers), max(numbers)
+    return float(value), float(value)
+
+
+def _length(value: Any) -> tuple[float, float] | None:
+    """The extent of a 3-vector: its length."""
+    length = math.hypot(*value)
+    return length, length
+
+
+@dataclasses.dataclass(frozen=True)
+class _Key:
+    """A world key's check and its range, as the metadata of its field (``Annotated[T, key]``).
+
+    Pydantic runs ``check`` before the type's own validation: it refuses a value of the wrong
+    kind (a string, a bool) or out of ``domain``'s range, and returns the value in its type.
+    Each section then warns of a value whose ``extent`` leaves the plausible band
+    (:meth:`_Spec._implausible`, logged by :meth:`_Spec.__init__`); each draw of a distribution
+    is checked against the range when it is drawn (:meth:`~hybridctl.world.World.draw`).
+    """
+
+    domain: _Domain
+    unit: str
+    check: Callable[[Any], Any]
+    extent: Callable[[Any], tuple[float, float] | None] = _extent
+
+    def __get_pydantic_core_schema__(
+        self, source: Any, handler: GetCoreSchemaHandler
+    ) -> core_schema.CoreSchema:
+        return core_schema.no_info_before_validator_function(self.check, handler(source))
+
+    def warning(self, value: Any) -> str:
+        """What is implausible about ``value`` (empty if nothing)."""
+        extent = self.extent(value)
+        if extent is None or self.domain.is_plausible(*extent):
+            return ""
+        low, high = extent
+        if isinstance(value, Normal):
+            shown = f"mean ± 2σ = [{_text(low)}, {_text(high)}]"
+        elif isinstance(value, Uniform | LogUniform):
+            shown = f"draws in [{_text(low)}, {_text(high)}]"
+        elif low != high:
+            shown = f"values in [{_text(low)}, {_text(high)}]"
+        else:
+            shown = _text(low)
+        return (
+            f"{shown} [{self.unit}], outside the plausible {self.domain.plausible_text()} "
+            f"(possible: {self.domain.text()}; docs/worlds.md § Ranges)"
+        )
+
+
+def _key_of(field: FieldInfo | None) -> _Key | None:
+    """The :class:`_Key` among a field's metadata, if it has one."""
+    if field is None:
+        return None
+    return next((item for item in field.metadata if isinstance(item, _Key)), None)
+
+
+def _domain(model: type[BaseModel], name: str) -> _Domain:
+    """The range of the key ``name`` of ``model``."""
+    key = _key_of(model.model_fields[name])
+    if key is None:
+        raise TypeError(f"{model.__name__}.{name} declares no range")
+    return key.domain
+
+
+def _is_number(value: Any) -> bool:
+    return not isinstance(value, bool | np.bool_) and isinstance(
+        value, int | float | np.integer | np.floating
+    )
+
+
+def _number(value: Any, domain: _Domain, expected: str) -> float:
+    if not _is_number(value):
+        raise ValueError(f"got {value!r}; expected {expected}")
+    number = float(value)
+    if not domain.admits(number):
+        raise ValueError(
+            f"got {value!r}, which is not {domain.broken(number)}; expected {expected}"
+        )
+    return number
+
+
+def _whole(value: Any, expected: str) -> int:
+    """``value`` as an int, refusing bools, floats (2.0 too) and strings."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
+        raise ValueError(f"got {value!r}; expected {expected}")
+    return int(value)
+
+
+def _checked(domain: _Domain, unit: str, what: str, optional: bool = False) -> _Key:
+    """The key of one number in ``domain`` [unit] (or None), described as ``what``."""
+    expected = f"{what} {domain.text()} [{unit}]"
+
+    def check(value: Any) -> Any:
+        if value is None and optional:
+            return None
+        return _number(value, domain, expected)
+
+    return _Key(domain, unit, check)
+
+
+def _integer(domain: _Domain, unit: str, what: str, optional: bool = False) -> _Key:
+    """The key of one integer in ``domain`` [unit] (or None), described as ``what``."""
+    expected = f"{what}: an integer {domain.text()} [{unit}]"
+
+    def check(value: Any) -> Any:
+        if value is None and optional:
+            return None
+        number = _whole(value, expected)
+        if not domain.admits(number):
+            raise ValueError(
+                f"got {value!r}, which is not {domain.broken(number)}; expected {expected}"
+            )
+        return number
+
+    return _Key(domain, unit, check)
+
+
+def _per_item(domain: _Domain, items: str, unit: str, optional: bool = False) -> _Key:
+    """The key of a per-link, per-joint or per-surface value in ``domain`` [unit] (or None).
+
+    A uniform or log-uniform distribution's support must lie in the range; a normal one's mean
+    must, and each of its draws is checked when drawn.
+    """
     expected = (
-        f"a number ({domain.text()}) [{unit}], a list of them (one per {items}) or a "
+        f"a number {domain.text()} [{unit}], a list of them (one per {items}) or a "
         f"distribution {_DIST_HELP}"
     )
 
@@ -207,69 +420,89 @@ def _per_item(domain: _Domain, items: str, unit: str, optional: bool = False) ->
             value = value.model_dump()
         if isinstance(value, Mapping):
             distribution = _distribution(value)
+            if isinstance(distribution, Normal):
+                if not domain.admits(distribution.mean):
+                    raise ValueError(
+                        f"the normal distribution's mean {distribution.mean:g} must be "
+                        f"{domain.broken(distribution.mean)}; expected {expected}"
+                    )
+                return distribution
             low, high = distribution.support()
-            if not (domain.admits(low) and domain.admits(high)) and not isinstance(
-                distribution, Normal
-            ):
+            broken = domain.broken(low) or domain.broken(high)
+            if broken:
                 raise ValueError(
-                    f"the distribution's draws [{low:g}, {high:g}] must be {domain.text()}"
+                    f"the distribution's draws [{low:g}, {high:g}] must be {broken}; expected "
+                    f"{expected}"
                 )
             return distribution
         if isinstance(value, list | tuple):
             if not value:
                 raise ValueError(f"an empty list; expected {expected}")
-            numbers = tuple(_number(v, domain, expected) for v in value)
-            return numbers
+            return tuple(_number(v, domain, expected) for v in value)
         return _number(value, domain, expected)
 
-    return BeforeValidator(check)
+    return _Key(domain, unit, check)
 
 
-def _number(value: Any, domain: _Domain, expected: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ValueError(f"got {value!r}; expected {expected}")
-    number = float(value)
-    if not math.isfinite(number) or not domain.admits(number):
-        raise ValueError(f"got {value!r}, which is not {domain.text()}; expected {expected}")
-    return number
-
-
-def _com_shift(value: Any) -> Any:
+def _com_shift(domain: _Domain) -> _Key:
+    """The key of the centres of mass' shifts: lengths in ``domain`` [m] (per link), or
+    3-vectors whose lengths are in it."""
     expected = (
-        "a length [m] (≥ 0, each link shifted by it in a direction drawn isotropically), a list "
-        "of lengths (one per link), a list of 3-vectors (each link's shift in its joint's frame) "
-        f"or a distribution of the length {_DIST_HELP}"
+        f"a length [m] {domain.text()} (each link shifted by it in a direction drawn "
+        "isotropically), a list of lengths (one per link), a list of 3-vectors of such lengths "
+        f"(each link's shift in its joint's frame) or a distribution of the length {_DIST_HELP}"
     )
-    if isinstance(value, list | tuple) and value and isinstance(value[0], list | tuple):
+    lengths = _per_item(domain, "link", "m").check
+
+    def check(value: Any) -> Any:
+        if not (isinstance(value, list | tuple) and value and isinstance(value[0], list | tuple)):
+            return lengths(value)
         vectors = []
         for entry in value:
             if not isinstance(entry, list | tuple) or len(entry) != 3:
                 raise ValueError(f"got {value!r}; expected {expected}")
-            vectors.append(tuple(_number(x, _ANY, expected) for x in entry))
+            vector = tuple(_number(x, _ANY, expected) for x in entry)
+            length = math.hypot(*vector)
+            if not domain.admits(length):
+                raise ValueError(
+                    f"got {list(entry)!r}, of length {length:g} m, which is not "
+                    f"{domain.broken(length)}; expected {expected}"
+                )
+            vectors.append(vector)
         return tuple(vectors)
-    return _per_item(_NON_NEGATIVE, "link", "m").func(value)
+
+    return _Key(domain, "m", check)
 
 
-def _checked(domain: _Domain, what: str, optional: bool = False) -> Any:
-    """The validator of one number in ``domain`` (or None), described as ``what``."""
+def _vector(domain: _Domain, unit: str, what: str) -> _Key:
+    """The key of a 3-vector whose length is in ``domain`` [unit]."""
+    expected = f"{what}: 3 numbers [{unit}] of length {domain.text()} (e.g. [0, 0, 0.1])"
 
     def check(value: Any) -> Any:
-        if value is None and optional:
-            return None
-        return _number(value, domain, f"{what} ({domain.text()})")
+        if not isinstance(value, list | tuple) or len(value) != 3:
+            raise ValueError(f"got {value!r}; expected {expected}")
+        vector = tuple(_number(v, _ANY, expected) for v in value)
+        length = math.hypot(*vector)
+        if not domain.admits(length):
+            raise ValueError(
+                f"got {list(value)!r}, of length {length:g} {unit}, which is not "
+                f"{domain.broken(length)}; expected {expected}"
+            )
+        return vector
 
-    return BeforeValidator(check)
+    return _Key(domain, unit, check, _length)
 
 
-def _rate(other: str) -> Any:
-    """The validator of a rate [Hz] > 0, or the word ``other``."""
+def _rate(domain: _Domain, other: str) -> _Key:
+    """The key of a rate in ``domain`` [Hz], or the word ``other``."""
+    expected = f'a rate {domain.text()} [Hz] or "{other}"'
 
     def check(value: Any) -> Any:
         if value == other:
             return other
-        return _number(value, _POSITIVE, f'a rate [Hz] (> 0) or "{other}"')
+        return _number(value, domain, expected)
 
-    return BeforeValidator(check)
+    return _Key(domain, "Hz", check)
 
 
 def _section_model(model: type[BaseModel], key: str) -> type[BaseModel] | None:
@@ -330,13 +563,16 @@ def _world_error(error: ValidationError, model: type[BaseModel], prefix: str) ->
         text = message.removeprefix("Value error, ")
         key, _, rest = text.partition(": ")
         section = _model_at(model, keys)
-        if rest and section is not None and key in section.model_fields:  # a section's own
-            return WorldError(f"{path}.{key}", rest)  # check names its key
+        if rest and section is not None and key.split(".")[0] in section.model_fields:
+            return WorldError(f"{path}.{key}", rest)  # a section's own check names its key
         return WorldError(path, text)
     field = None
     parent = _model_at(model, keys[:-1])
     if parent is not None and keys:
         field = parent.model_fields.get(keys[-1])
+    declared = _key_of(field)
     described = " ".join((field.description or "").split()) if field is not None else ""
+    if declared is not None:  # the range and the unit, as the key declares them
+        described = f"a value {declared.domain.text()} [{declared.unit}]: {described}"
     problem = f"got {value!r} ({message[0].lower()}{message[1:]})"
     return WorldError(path, problem, f"expected: {described}" if described else "")
