@@ -11,7 +11,15 @@ The output folder is held by one run at a time (:class:`OutputFolder`):
   ``INCOMPLETE`` marker is written, the previous outputs (:data:`OUTPUT_FILES`) are removed,
   and the new ones are written, each to a temporary name renamed into place
   (:func:`hybridctl.atomic_files.replacing`). The marker is removed once the last one is in
-  place: a folder that keeps it holds the partial outputs of an interrupted run.
+  place: a folder that keeps it holds the partial outputs of an interrupted run;
+* the run has an identity, its run id, made as it claims the folder (the claim file
+  ``.hybridctl.claim`` names it while the run holds the folder) and kept in ``metadata.json``
+  as ``run_id``. Every output carries it (:func:`hybridctl.atomic_files.stamp_identity`), and
+  each is renamed into place only while the claim still names the run: a process that outlived
+  its run (a worker of a run killed outright, although workers die with their run) is refused,
+  with an :class:`OutputError`, instead of writing into the folder of the next run. When the run
+  completes, an output of another identity found in the folder is removed; loading a folder
+  (:meth:`SimulationResult.load`, ``hybridctl replay``) refuses one (:func:`check_identities`).
 """
 
 from __future__ import annotations
@@ -37,7 +45,14 @@ import numpy as np
 
 from constraints.linalg import assign
 from hybridctl import report
-from hybridctl.atomic_files import TEMPORARY_PATTERN, replacing
+from hybridctl.atomic_files import (
+    RUN_ID_FIELD,
+    TEMPORARY_PATTERN,
+    new_run_id,
+    read_identity,
+    replacing,
+    writing_for,
+)
 from hybridctl.children import die_with_parent
 from hybridctl.exceptions import OutputError
 from hybridctl.result import SimulationResult
@@ -52,19 +67,23 @@ except ImportError:  # pragma: no cover - Windows: folders are not locked
     fcntl = None  # type: ignore[assignment]
 
 __all__ = [
+    "CLAIM_FILE",
     "INCOMPLETE_MARKER",
     "LOCK_FILE",
     "OUTPUT_FILES",
     "OutputFolder",
     "RunInterrupted",
     "RunOutcome",
+    "check_identities",
     "check_interrupt",
     "check_output_file",
     "check_output_folder",
+    "foreign_outputs",
     "interrupt_guard",
     "interrupt_pending",
     "replay_until_interrupted",
     "run_scenario",
+    "saved_run_writer",
     "show_live",
     "summary",
     "write_figures",
@@ -86,6 +105,10 @@ OUTPUT_FILES = (
 
 LOCK_FILE = ".hybridctl.lock"
 """Lock file of an output folder (its content: the pid of the run holding it)."""
+
+CLAIM_FILE = ".hybridctl.claim"
+"""Claim of an output folder, written once its lock is taken: the run id and pid of the run
+holding the folder (``<run id> <pid>``), checked before each output is renamed into place."""
 
 INCOMPLETE_MARKER = "INCOMPLETE"
 """File present while a run replaces the outputs in its folder, and after it if interrupted."""
@@ -243,6 +266,24 @@ def check_output_file(path: str | Path) -> Path:
     return path
 
 
+class _Holder(NamedTuple):
+    """The run a folder's claim file names."""
+
+    run_id: str
+    pid: str
+
+
+def _read_claim(folder: Path) -> _Holder | None:
+    """The run the claim file of ``folder`` names, or None when there is no claim file."""
+    try:
+        words = (folder / CLAIM_FILE).read_text(encoding="ascii", errors="replace").split()
+    except FileNotFoundError:
+        return None
+    except OSError as error:
+        return _Holder(f"unknown (the claim cannot be read: {error.strerror or error})", "unknown")
+    return _Holder(words[0] if words else "unknown", words[1] if len(words) > 1 else "unknown")
+
+
 def _read_pid(descriptor: int) -> str:
     with contextlib.suppress(OSError):
         os.lseek(descriptor, 0, os.SEEK_SET)
@@ -261,9 +302,12 @@ class OutputFolder:
     ...     result.save(folder.path)
     ...     folder.complete()                          # marker removed
 
-    Entering checks the folder (:func:`check_output_folder`), creates it and locks it; leaving
-    removes temporary files and the lock file, and the folders it created if nothing was
-    written into them.
+    Entering checks the folder (:func:`check_output_folder`), creates it, locks it and claims
+    it for a new run id (:attr:`run_id`, named by the claim file): from then on every file
+    written into it through :func:`hybridctl.atomic_files.replacing`, by this process or one it
+    forks, carries that id and is renamed into place only while the claim names it. Leaving
+    removes temporary files, the claim and the lock file, and the folders it created if nothing
+    was written into them.
 
     Raises:
         OutputError: on entering, the folder cannot be written, or another run holds it (the
@@ -277,6 +321,20 @@ class OutputFolder:
         self._owner_pid = os.getpid()
         self._created: list[Path] = []
         self._begun = False
+        self._run_id: str | None = None
+        self._writing: contextlib.ExitStack | None = None
+
+    @property
+    def run_id(self) -> str:
+        """The identity of the run holding the folder (32 hexadecimal digits), made as it was
+        claimed.
+
+        Raises:
+            OutputError: the folder is not held (:meth:`acquire` first).
+        """
+        if self._run_id is None:
+            raise OutputError(f"the output folder {self.path} is not held: acquire it first")
+        return self._run_id
 
     # ------------------------------------------------------------------------------ holding
     def acquire(self) -> None:
@@ -298,6 +356,11 @@ class OutputFolder:
             self._lock()
         except BaseException:
             self._remove_created()
+            raise
+        try:
+            self._claim()
+        except BaseException:
+            self.release()  # the folder is held: what it holds of a dead run may go
             raise
 
     def _lock(self) -> None:
@@ -334,13 +397,36 @@ class OutputFolder:
             f"cannot lock the output folder {self.path}: its lock file keeps changing"
         )
 
+    def _claim(self) -> None:
+        """Name a new run in the claim file (the lock is held), and write for it from now on."""
+        run_id = new_run_id()
+        try:
+            with replacing(self.path / CLAIM_FILE) as temporary:
+                temporary.write_text(f"{run_id} {os.getpid()}\n", encoding="ascii")
+        except OSError as error:
+            raise OutputError(
+                f"cannot claim the output folder {self.path}: {error.strerror or error}"
+            ) from None
+        self._run_id = run_id
+        self._writing = contextlib.ExitStack()
+        self._writing.enter_context(writing_for(self.path, run_id, self._refusal))
+
+    def _refusal(self) -> str | None:
+        """Why the folder no longer belongs to this run, or None while its claim names it."""
+        holder = _read_claim(self.path)
+        if holder is None:
+            return f"no run holds {self.path} any more (its {CLAIM_FILE} is gone)"
+        if holder.run_id != self._run_id:
+            return f"{self.path} is held by run {holder.run_id} (pid {holder.pid}) now"
+        return None
+
     def begin(self) -> None:
         """Mark the folder incomplete, then remove the previous run's outputs from it."""
         started = datetime.now(timezone.utc).isoformat(timespec="seconds")
         (self.path / INCOMPLETE_MARKER).write_text(
-            f"The outputs of the run of pid {os.getpid()} (started writing {started}) are being "
-            "written here.\nThis file is removed once they all are: if it stays, that run was "
-            "interrupted and the outputs here are partial.\n",
+            f"The outputs of run {self._run_id} (pid {os.getpid()}, started writing {started}) "
+            "are being written here.\nThis file is removed once they all are: if it stays, that "
+            "run was interrupted and the outputs here are partial.\n",
             encoding="utf-8",
         )
         self._begun = True
@@ -349,7 +435,11 @@ class OutputFolder:
                 stale.unlink(missing_ok=True)
 
     def complete(self) -> None:
-        """Remove the marker: every output is in place."""
+        """Every output is in place: remove those of another run found in the folder (each with
+        a warning; :func:`foreign_outputs`), then the marker."""
+        for path, message in foreign_outputs(self.path, self.run_id).items():
+            logger.warning("removed from the run's folder: %s", message)
+            path.unlink(missing_ok=True)
         (self.path / INCOMPLETE_MARKER).unlink(missing_ok=True)
 
     def written(self) -> list[Path]:
@@ -359,11 +449,18 @@ class OutputFolder:
         return [path for pattern in OUTPUT_FILES for path in sorted(self.path.glob(pattern))]
 
     def release(self) -> None:
-        """Remove temporary files and the lock file, then let go of the lock; idempotent."""
+        """Remove temporary files, the claim and the lock file, then let go of the lock;
+        idempotent."""
         if os.getpid() != self._owner_pid:
             return  # a forked copy: the lock is the parent's
         for temporary in self.path.glob(TEMPORARY_PATTERN):
             temporary.unlink(missing_ok=True)
+        writing, self._writing = self._writing, None
+        if writing is not None:
+            writing.close()
+            holder = _read_claim(self.path)
+            if holder is not None and holder.run_id == self._run_id:
+                (self.path / CLAIM_FILE).unlink(missing_ok=True)
         descriptor, self._descriptor = self._descriptor, None
         if descriptor is not None:
             (self.path / LOCK_FILE).unlink(missing_ok=True)
@@ -389,6 +486,79 @@ class OutputFolder:
         traceback: TracebackType | None,
     ) -> None:
         self.release()
+
+
+# -------------------------------------------------------------------------- the identities
+def foreign_outputs(folder: str | Path, run_id: str | None) -> dict[Path, str]:
+    """The outputs (:data:`OUTPUT_FILES`) in ``folder`` that are not of the run ``run_id``, each
+    with a one-line message that starts with its path and says whose it is.
+
+    Args:
+        folder: a run's output folder.
+        run_id: the folder's run (``metadata.json``'s ``run_id``); None for a result saved
+            outside a run (:meth:`SimulationResult.save`), whose files carry no run id.
+    """
+    folder = Path(folder)
+    found: dict[Path, str] = {}
+    for pattern in OUTPUT_FILES:
+        for path in sorted(folder.glob(pattern)):
+            try:
+                carried = read_identity(path)
+            except OutputError as error:  # its message names the file and what is wrong
+                found[path] = f"{error}, so its run is unknown"
+                continue
+            if carried == run_id:
+                continue
+            if run_id is None:
+                found[path] = (
+                    f"{path} is of run {carried}, and the folder's metadata.json names none"
+                )
+            elif carried is None:
+                found[path] = f"{path} carries no run id, and the folder's run is {run_id}"
+            else:
+                found[path] = f"{path} is of run {carried}, not of the folder's run {run_id}"
+    return found
+
+
+def check_identities(folder: str | Path, run_id: str | None) -> None:
+    """Refuse a folder holding an output of another run than ``run_id`` (see
+    :func:`foreign_outputs`).
+
+    Raises:
+        OutputError: naming the first such file and the two runs, in one line.
+    """
+    found = foreign_outputs(folder, run_id)
+    if found:
+        message = next(iter(found.values()))
+        raise OutputError(
+            f"{message}: it is not an output of the run saved there; remove it, or run again "
+            f"into {Path(folder)}"
+        )
+
+
+def saved_run_writer(folder: str | Path, run_id: str | None) -> contextlib.AbstractContextManager:
+    """Write into a saved run's folder as that run (``hybridctl replay DIR``): within the block
+    the files written into ``folder`` carry ``run_id`` (:func:`hybridctl.atomic_files.writing_for`),
+    and each is renamed into place only while no other run claims the folder and its
+    ``metadata.json`` still names ``run_id``. Nothing is stamped for a result saved outside a
+    run (``run_id`` None)."""
+    if run_id is None:
+        return contextlib.nullcontext()
+    folder = Path(folder)
+
+    def refusal() -> str | None:
+        holder = _read_claim(folder)
+        if holder is not None:
+            if holder.run_id == run_id:
+                return None
+            return f"{folder} is held by run {holder.run_id} (pid {holder.pid}) now"
+        try:
+            named = read_identity(folder / "metadata.json")
+        except OutputError as error:
+            return str(error)
+        return None if named == run_id else f"{folder}/metadata.json names run {named} now"
+
+    return writing_for(folder, run_id, refusal)
 
 
 # ----------------------------------------------------------------------------- the outputs
@@ -441,12 +611,14 @@ def write_outputs(
     """Write result.npz, metadata.json, metrics.json, the two figures and optionally the replay.
 
     The folder is held as by :func:`run_scenario` (:class:`OutputFolder`): the previous run's
-    outputs are replaced, and each file is written under a temporary name, then renamed.
+    outputs are replaced, and each file is written under a temporary name, then renamed. The
+    result's metadata gets the folder's new ``run_id``.
 
     Raises:
         OutputError: the folder cannot be written, or another run holds it.
     """
     with OutputFolder(out) as folder:
+        result.metadata[RUN_ID_FIELD] = folder.run_id
         folder.begin()
         written = _write_all(scenario, result, claims, folder.path, replay)
         folder.complete()
@@ -476,6 +648,10 @@ def _output_worker(
 
     Ctrl-C is left to the parent, which ends its workers with SIGTERM (SystemExit in the worker,
     or its flag at the next wait should the SystemExit be lost).
+
+    It writes for its parent's run (forked while the parent holds ``out``,
+    :func:`hybridctl.atomic_files.writing_for`): each file carries the run id, and is not
+    renamed into place once the folder is claimed by another run (OutputError, reported).
     """
     die_with_parent(parent)  # SIGKILL of the run ends its workers too
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -729,14 +905,18 @@ def _write_plant_models(scenario: Scenario, result: SimulationResult, out: Path)
     world = result.metadata.get("world")
     if world is not None:
         target = out / "plant.urdf"
-        shutil.copyfile(world["urdf"], target)
+        with replacing(target) as temporary:
+            shutil.copyfile(world["urdf"], temporary)
         world["urdf"] = str(target)
         result.metadata["robot"]["source"] = str(target)
         written.append(target)
     simulated = scenario.plant if result.plant is None else result.plant
     write_model = getattr(simulated, "write_model", None)
     if write_model is not None:
-        written.append(Path(write_model(out)))
+        model = Path(write_model(out))  # written in place: copied once more, to carry the run id
+        with replacing(model) as temporary:
+            shutil.copyfile(model, temporary)
+        written.append(model)
     return written
 
 
@@ -744,6 +924,7 @@ def _run_into(folder: OutputFolder, run: _Run) -> tuple[SimulationResult, list[C
     out, scenario, replay = folder.path, run.scenario, run.replay
     if "fork" not in multiprocessing.get_all_start_methods():
         result = _simulate(run)
+        result.metadata[RUN_ID_FIELD] = folder.run_id
         claims = report.run_claims(scenario, result)
         folder.begin()
         files = _write_plant_models(scenario, result, out)
@@ -771,6 +952,7 @@ def _run_into(folder: OutputFolder, run: _Run) -> tuple[SimulationResult, list[C
         for worker in workers.values():
             worker.start()
         result = _simulate(run)
+        result.metadata[RUN_ID_FIELD] = folder.run_id
         folder.begin()
         files = _write_plant_models(scenario, result, out)
         result.decimated(run.log_every).save(out)

@@ -147,7 +147,9 @@ class SimulationResult:
             torque the controller's model misses).
         lam_measured: the force sensor's reading at each step, what the force feedback saw
             (N, m) [N] (NaN where unknown).
-        metadata: robot, constraint, plant, sensor, integrator, dt, controller and gains.
+        metadata: robot, constraint, plant, sensor, integrator, dt, controller and gains; for
+            a run written into an output folder, ``run_id``, the identity every file of the
+            folder carries (:mod:`hybridctl.atomic_files`).
     """
 
     t: np.ndarray
@@ -183,7 +185,8 @@ class SimulationResult:
 
     # ------------------------------------------------------------------------------- storage
     def save(self, directory: str | Path) -> Path:
-        """Write ``result.npz`` (the arrays of :data:`ARRAYS`) and ``metadata.json``.
+        """Write ``result.npz`` (the arrays of :data:`ARRAYS`, and the metadata's ``run_id``
+        where it has one) and ``metadata.json``.
 
         Both are written to temporary files beside them first, then renamed over their names
         (:func:`hybridctl.atomic_files.replacing`), ``metadata.json`` last and the old one
@@ -195,10 +198,13 @@ class SimulationResult:
         directory.mkdir(parents=True, exist_ok=True)
         arrays_path, metadata_path = directory / "result.npz", directory / "metadata.json"
         text = json.dumps(self.metadata, indent=2, default=str)
+        arrays = {name: getattr(self, name) for name in ARRAYS}
+        if self.metadata.get("run_id") is not None:  # the arrays carry it too
+            arrays["run_id"] = np.array(str(self.metadata["run_id"]))
         with replacing(metadata_path) as metadata_temporary:  # renamed after the arrays
             with replacing(arrays_path) as arrays_temporary:
                 with arrays_temporary.open("wb") as stream:
-                    np.savez(stream, **{n: getattr(self, n) for n in ARRAYS})
+                    np.savez(stream, **arrays)
                 metadata_temporary.write_text(text, encoding="utf-8")
                 metadata_path.unlink(missing_ok=True)
         return directory
@@ -211,8 +217,10 @@ class SimulationResult:
             OutputError: the folder does not exist or is empty; ``result.npz`` or
                 ``metadata.json`` is missing; ``result.npz`` is truncated or corrupt, lacks an
                 array of :data:`ARRAYS` or holds arrays of different lengths; ``metadata.json``
-                is truncated, not JSON or not an object. The message names the file and says
-                what is wrong with it.
+                is truncated, not JSON or not an object; an output in the folder is of another
+                run than the one ``metadata.json`` names as ``run_id``
+                (:func:`hybridctl.outputs.check_identities`). The message names the file and
+                says what is wrong with it.
         """
         import zipfile
 
@@ -283,6 +291,9 @@ class SimulationResult:
                 f"{metadata_path} must hold a JSON object (the run's parameters); "
                 f"it holds a {type(metadata).__name__}"
             )
+        from hybridctl.outputs import check_identities
+
+        check_identities(directory, metadata.get("run_id"))
         return cls(**data, metadata=metadata)
 
     @property

@@ -276,20 +276,22 @@ def replay_directory(directory: str | Path, output: str | Path | None = None) ->
     """Write the replay of a saved run in its folder (what ``hybridctl replay DIR`` does).
 
     That is ``write_replay(SimulationResult.load(DIR), result.rebuild_constraint(),
-    DIR / "replay.html")``, after checking the saved run.
+    DIR / "replay.html")``, after checking the saved run; the page written into the folder
+    carries the run's ``run_id`` (:func:`hybridctl.outputs.saved_run_writer`).
 
     Args:
         directory: folder with ``result.npz`` and ``metadata.json`` (:meth:`SimulationResult.save`).
         output: HTML file; ``directory/replay.html`` by default.
 
     Raises:
-        OutputError: the folder or its files are missing, truncated or corrupt (see
-            :meth:`SimulationResult.load`), ``metadata.json`` does not describe the robot and
-            constraint, or the log's t, q or λ is not finite.
+        OutputError: the folder or its files are missing, truncated or corrupt, or one of
+            them is of another run (see :meth:`SimulationResult.load`), ``metadata.json`` does
+            not describe the robot and constraint, the log's t, q or λ is not finite, or another
+            run holds the folder when the page is to be renamed into place.
         InvalidSurface: the run's constraint is a user implicit surface, which cannot be rebuilt
             from metadata (call :func:`write_replay` with the constraint instead).
     """
-    from hybridctl.outputs import INCOMPLETE_MARKER
+    from hybridctl.outputs import INCOMPLETE_MARKER, saved_run_writer
 
     directory = Path(directory)
     if (directory / INCOMPLETE_MARKER).exists():
@@ -313,7 +315,10 @@ def replay_directory(directory: str | Path, output: str | Path | None = None) ->
         raise OutputError(
             f"{directory / 'metadata.json'} does not describe the log in result.npz: {mismatch}"
         )
-    return write_replay(result, constraint, directory / "replay.html" if output is None else output)
+    with saved_run_writer(directory, result.metadata.get("run_id")):
+        return write_replay(
+            result, constraint, directory / "replay.html" if output is None else output
+        )
 
 
 def _metadata_mismatch(result: SimulationResult, constraint: Constraint) -> str | None:
