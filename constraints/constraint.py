@@ -14,7 +14,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from constraints.exceptions import SurfaceUnreachable
+from constraints.exceptions import SurfaceUnreachable, TooManyConstraints
 from constraints.linalg import damped_minimum_norm, impulse_projection
 from constraints.nullspace import NullSpaceInfo, TangentBasis
 from robots import Robot
@@ -93,6 +93,13 @@ class Constraint(ABC):
     ) -> None:
         self.robot = robot
         self.m = int(m)
+        if self.m >= robot.nv:
+            raise TooManyConstraints(
+                f"{self.m} constraint(s) on '{robot.name}', an arm of {robot.nv} joint(s): no "
+                f"motion is left along the constraint (nv − m = {robot.nv - self.m}), and a "
+                "constrained arm needs at least one; free more joints (fewer locked_joints) or "
+                "constrain fewer surfaces"
+            )
         independent = (
             None if independent_joints is None else robot.joint_indices(independent_joints)
         )

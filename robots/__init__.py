@@ -18,6 +18,7 @@ from robots.exceptions import (
     NotOnUnitCircle,
     RobotError,
     RobotModelNotFound,
+    UnphysicalURDF,
     UnsupportedJoint,
     URDFNotFound,
 )
@@ -40,6 +41,7 @@ __all__ = [
     "RobotError",
     "RobotModelNotFound",
     "URDFNotFound",
+    "UnphysicalURDF",
     "UnsupportedJoint",
     "available_models",
     "load",

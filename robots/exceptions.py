@@ -20,6 +20,7 @@ __all__ = [
     "RobotError",
     "RobotModelNotFound",
     "URDFNotFound",
+    "UnphysicalURDF",
     "UnsupportedJoint",
 ]
 
@@ -54,6 +55,29 @@ class MalformedURDF(RobotError, ValueError):
         self.path = path
         self.reason = reason
         super().__init__(f"the URDF '{path}' could not be parsed: {reason}")
+
+
+class UnphysicalURDF(MalformedURDF):
+    """A URDF parses, but a number in it belongs to no physical arm.
+
+    Raised by :func:`robots.urdf.read_urdf` for a negative mass, an inertia with a negative
+    principal moment, a lower joint limit above the upper one, a negative velocity or effort
+    limit, a joint axis of zero length. ``element`` is the link or joint at fault
+    (``"link 'l2'"``), ``problem`` what is wrong with its value (``"has mass -1 kg"``), ``valid``
+    what would be valid; the message is the three in one line. An inertia no rigid body has but
+    the dynamics can use (principal moments that break the triangle inequality, inertia on a
+    mass of 0 kg) is described by one too, in :attr:`robots.urdf.URDFInfo.implausible`, which
+    :func:`robots.load` logs.
+    """
+
+    def __init__(self, path: str, element: str, problem: str, valid: str) -> None:
+        self.element = element
+        self.problem = problem
+        self.valid = valid
+        self.path = path
+        self.reason = f"{element} {problem}; {valid}"
+        # not MalformedURDF.__init__: the file did parse, and the message says so
+        ValueError.__init__(self, f"the URDF '{path}' describes no physical arm: {self.reason}")
 
 
 class RobotModelNotFound(RobotError, KeyError):

@@ -261,6 +261,41 @@ def _check_joints(model: pin.Model, info: URDFInfo, locked: Sequence[str]) -> No
         )
 
 
+def _report_implausible(entry: ModelEntry, info: URDFInfo) -> None:
+    """Log each moving link whose inertia no rigid body has (:attr:`URDFInfo.implausible`).
+
+    Logged, not raised: the dynamics stay well defined (the link's spatial inertia is positive
+    semi-definite), and such links ship in example-robot-data (its Allegro hands' finger tips
+    break the triangle inequality by 11 %; Alex, Bolt and PR2 have some) and in the test suite
+    (``tests/test_robots.py``'s mixed-joint arm, by 2 %).
+    """
+    for error in info.implausible:
+        logger.warning("%s: %s (loaded as it is)", entry.name, error.reason)
+
+
+_MISSING_MESH = {
+    "visual": "the viewer cannot draw the arm",
+    "collision": "unused by the dynamics; a '<link>_tip' frame on this link is placed without it",
+}
+
+
+def _report_missing_meshes(entry: ModelEntry, info: URDFInfo, package_dirs: list[str]) -> None:
+    """Log, at loading, every mesh file of the URDF that is not on disk (and what it costs)."""
+    for name, link in info.links.items():
+        for element, filename in link.meshes:
+            if resolve_mesh(filename, entry.urdf, package_dirs) is None:
+                logger.warning(
+                    "%s: the %s mesh '%s' of link '%s' is not on disk (looked beside %s, in its "
+                    "parent folders and ROS_PACKAGE_PATH): %s",
+                    entry.name,
+                    element,
+                    filename,
+                    name,
+                    entry.urdf.name,
+                    _MISSING_MESH[element],
+                )
+
+
 def load(
     spec: str | os.PathLike[str],
     *,
@@ -292,9 +327,15 @@ def load(
     :class:`~robots.exceptions.UnsupportedJoint` saying how to fix the model. A model that
     example-robot-data loads with a floating base is loaded with its root link fixed.
 
+    The URDF's numbers are checked before the model is built (:func:`robots.urdf.read_urdf`):
+    a negative mass or principal moment, a zero joint axis, a lower limit above the upper one, a
+    negative velocity or effort limit, NaN or infinity anywhere raise. A moving link whose
+    inertia no rigid body has (inertia on 0 kg, moments that break the triangle inequality), and
+    a mesh file that is not on disk, are logged as warnings naming the link.
+
     Raises:
-        URDFNotFound, MalformedURDF, RobotModelNotFound, FrameNotFound, JointNotFound,
-        UnsupportedJoint, InvalidRobotParameter.
+        URDFNotFound, MalformedURDF (UnphysicalURDF for the checks above), RobotModelNotFound,
+        FrameNotFound, JointNotFound, UnsupportedJoint, InvalidRobotParameter.
     """
     if not isinstance(spec, str | os.PathLike):
         raise InvalidRobotParameter(
@@ -314,6 +355,12 @@ def load(
             f"(write [{locked_joints!r}])"
         )
     info = read_urdf(entry.urdf)
+    _report_implausible(entry, info)
+    package_dirs = [str(d) for d in entry.package_dirs]
+    package_dirs += [str(p) for p in entry.urdf.resolve().parents[:5]]
+    package_dirs += [p for p in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if p]
+    package_dirs = list(dict.fromkeys(package_dirs))  # a file's folder is also its first parent
+    _report_missing_meshes(entry, info, package_dirs)
     model = build_model(entry.urdf)
     if model.nv == 0:
         raise MalformedURDF(
@@ -349,10 +396,6 @@ def load(
         model.gravity = pin.Motion(np.concatenate([gravity_vector, np.zeros(3)]))
     elif entry.gravity is not None:
         model.gravity = pin.Motion(np.concatenate([np.asarray(entry.gravity), np.zeros(3)]))
-
-    package_dirs = [str(d) for d in entry.package_dirs]
-    package_dirs += [str(p) for p in entry.urdf.resolve().parents[:5]]
-    package_dirs += [p for p in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if p]
 
     def add_tip(link: str) -> str:
         point = tip_point(info.links[link], lambda uri: resolve_mesh(uri, entry.urdf, package_dirs))

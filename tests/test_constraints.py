@@ -402,8 +402,12 @@ def test_surfaces_that_are_not_surfaces_raise():
 def test_too_many_constraints():
     arm = load_arm("paper_2link")
     planes = [Plane([0, 0, 0], n) for n in ([1, 0, 0], [0, 1, 0], [1, 1, 0])]
-    with pytest.raises(TooManyConstraints, match="2 degrees of freedom"):
+    with pytest.raises(
+        TooManyConstraints, match=r"3 constraint\(s\) on 'paper_2link', an arm of 2"
+    ):
         SurfaceConstraint(arm, planes)
+    with pytest.raises(TooManyConstraints, match=r"no motion is left .*\(nv − m = 0\)"):
+        SurfaceConstraint(arm, planes[:2])  # a point held on a line, but the arm has 2 joints
 
 
 def test_unknown_frame():
