@@ -12,7 +12,9 @@ Layout of ``OUT/``::
     report.md, figures/  the summary (:mod:`hybridctl.studies.summary`)
 
 A process killed mid-study loses only the rows it had not flushed; resuming reads the parts,
-skips the trials whose identity is there, and never writes a row twice.
+skips the trials whose identity is there, and never writes a row twice. A tuning removes the
+rows of candidates its storage does not hold as told (:meth:`ResultStore.discard`), one part
+rewritten atomically at a time.
 """
 
 from __future__ import annotations
@@ -132,6 +134,30 @@ class ResultStore:
             _frame(rows).to_parquet(temporary, index=False, engine="pyarrow")
         return path
 
+    def discard(self, trial_ids: set[str]) -> int:
+        """Remove the rows of ``trial_ids`` from the parts; the number of rows removed.
+
+        Each part that holds one is rewritten without it (atomically, under its own name) or
+        removed when nothing is left of it, so that a process killed meanwhile leaves every
+        part whole: the old or the new one.
+
+        Raises:
+            StudyError: a part cannot be read.
+        """
+        removed = 0
+        for path in self.part_files():
+            frame = self._read_part(path)
+            drop = frame["trial_id"].isin(trial_ids) if "trial_id" in frame else None
+            if drop is None or not drop.any():
+                continue
+            removed += int(drop.sum())
+            if drop.all():
+                path.unlink(missing_ok=True)
+                continue
+            with replacing(path) as temporary:
+                frame[~drop].to_parquet(temporary, index=False, engine="pyarrow")
+        return removed
+
     def write_log(self, trial_id: str, log: bytes, metadata: str) -> Path:
         """Write a trial's ``result.npz`` and ``metadata.json`` (the format of
         :meth:`hybridctl.SimulationResult.save`)."""
@@ -149,15 +175,7 @@ class ResultStore:
         Raises:
             StudyError: a part cannot be read.
         """
-        frames = []
-        for path in self.part_files():
-            try:
-                frames.append(pd.read_parquet(path, engine="pyarrow"))
-            except Exception as error:  # pyarrow's errors: all mean "corrupt"
-                raise StudyError(
-                    f"{path} cannot be read ({type(error).__name__}: {error}); remove it and "
-                    "resume to run its trials again"
-                ) from None
+        frames = [self._read_part(path) for path in self.part_files()]
         frames = [frame for frame in frames if len(frame)]
         if not frames:
             return pd.DataFrame()
@@ -167,6 +185,16 @@ class ResultStore:
             logger.warning("%d duplicated trial rows left out", int(duplicated.sum()))
             table = table[~duplicated]
         return table.sort_values("position", kind="stable").reset_index(drop=True)
+
+    @staticmethod
+    def _read_part(path: Path) -> pd.DataFrame:
+        try:
+            return pd.read_parquet(path, engine="pyarrow")
+        except Exception as error:  # pyarrow's errors: all mean "corrupt"
+            raise StudyError(
+                f"{path} cannot be read ({type(error).__name__}: {error}); remove it and "
+                "resume to run its trials again"
+            ) from None
 
     def finished(self) -> set[str]:
         """The identities of the trials with a row."""

@@ -23,10 +23,13 @@ with a ``[tune]`` table::
 A world's value is Σ weight · metric; a candidate's objective is their mean or their worst
 case, minimised. The worlds are the same for every candidate (common random numbers). The
 state lives in an Optuna storage (SQLite file ``OUT/tune.db`` by default): running the same
-tuning again continues it, and a candidate that was in flight when the process stopped is
-evaluated again with the same parameters. Every world's row goes into ``OUT``'s results table
-once its candidate is told (:mod:`hybridctl.studies.results`, with columns ``tune_trial`` and
-``objective``). The best candidate is written as ``best-params.toml`` and, for a scenario
+tuning again continues it. A candidate's rows (one per world, with columns ``tune_trial`` and
+``objective``) go into ``OUT``'s results table (:mod:`hybridctl.studies.results`), one part
+written atomically, *before* the candidate is told; so a run killed at any point leaves every
+told candidate with all its rows, and the next run reconciles the rest
+(:meth:`_TuningRun.reconcile`): a candidate stopped after its rows is told with their value, one
+stopped before them is evaluated again with the same parameters, and no row is written twice.
+The best candidate is written as ``best-params.toml`` and, for a scenario
 described as TOML, as ``best.toml``: the base scenario with the best gains, which
 ``hybridctl run best.toml`` takes (the tuning's fixed settings are listed in its header, not
 applied).
@@ -41,7 +44,7 @@ import math
 import sys
 import time
 import uuid
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
@@ -268,7 +271,7 @@ class Tuning:
             total += weight * value
         return total
 
-    def value(self, rows: list[Mapping[str, Any]]) -> float:
+    def value(self, rows: Sequence[Mapping[str, Any]]) -> float:
         """The candidate's objective: mean or worst of its worlds' values."""
         values = [self.world_value(row) for row in rows]
         return max(values) if self.aggregate == "worst" else sum(values) / len(values)
@@ -430,13 +433,96 @@ class _TuningRun:
             tasks.append(TrialTask(tuning.name, self.base, fixed, spec, self.t_from, False, False))
         return tasks
 
-    def evaluate(
-        self, client: Client, done: int, target: int, progress: bool | None, retries: int
-    ) -> int:
-        """Ask, evaluate and tell candidates until ``target`` are told; the number told now.
+    def values_of(self, trial: Any) -> dict[str, Any] | None:
+        """A stored candidate's values by column; None when it lacks one (it was stopped
+        while they were being suggested, or it is another tuning's)."""
+        if not all(p.column in trial.params for p in self.tuning.parameters):
+            return None
+        return {p.column: plain(trial.params[p.column]) for p in self.tuning.parameters}
 
-        Up to ``tuning.parallel`` candidates (one per worker by default) are in flight; a
-        candidate is told when all its worlds are back, and its rows are written then."""
+    def reconcile(self) -> list[_Repair]:
+        """Make the storage and the results table agree again after a run that was stopped
+        (killed at any point), before anything else is evaluated; the candidates to repair.
+
+        * A candidate told (COMPLETE) keeps its rows; the worlds it has no row of are returned
+          to be run again (the candidate keeps the value it was told with).
+        * A candidate RUNNING whose rows are all written (stopped between its rows and its
+          tell) is told, with the value of those rows.
+        * Any other candidate RUNNING fails, and its values are enqueued to be evaluated
+          again, once (the new candidate carries the user attribute ``rerun_of``).
+        * The rows of every other candidate (failed, or unknown to the storage) are removed.
+
+        Each step may be interrupted as well: the next run finds what is left to do.
+        """
+        import optuna
+
+        state = optuna.trial.TrialState
+        table = self.store.table()
+        rows = {row["trial_id"]: row for row in table.to_dict("records")} if len(table) else {}
+        trials = self.optuna_study.get_trials(deepcopy=False)
+        enqueued = {t.user_attrs.get("rerun_of") for t in trials}
+        keep: set[str] = set()
+        repairs = []
+        for trial in trials:
+            if trial.state not in (state.COMPLETE, state.RUNNING):
+                continue
+            values = self.values_of(trial)
+            tasks = [] if values is None else self.tasks(trial.number, values)
+            ids = [task.trial.trial_id for task in tasks]
+            if trial.state == state.COMPLETE:
+                keep.update(ids)
+                missing = [task for task in tasks if task.trial.trial_id not in rows]
+                if values is None:
+                    logger.warning(
+                        "candidate #%d is not one of this tuning's (its parameters are %s)",
+                        trial.number,
+                        ", ".join(sorted(trial.params)),
+                    )
+                elif missing:
+                    logger.warning(
+                        "candidate #%d was told without %d of its %d rows: they are run again",
+                        trial.number,
+                        len(missing),
+                        len(tasks),
+                    )
+                    repairs.append(_Repair(trial.number, float(trial.value), missing))
+                continue
+            if ids and all(trial_id in rows for trial_id in ids):
+                self.optuna_study.tell(trial.number, self.tuning.value([rows[i] for i in ids]))
+                keep.update(ids)
+                logger.info(
+                    "candidate #%d was stopped once its rows were written: told", trial.number
+                )
+                continue
+            if values is not None and trial.number not in enqueued:
+                self.optuna_study.enqueue_trial(values, user_attrs={"rerun_of": trial.number})
+            self.optuna_study.tell(trial.number, state=state.FAIL)
+            logger.info("candidate #%d was interrupted: evaluated again", trial.number)
+        stale = set(rows) - keep
+        if stale:
+            logger.warning(
+                "%d rows of candidates that were not told were removed from %s",
+                self.store.discard(stale),
+                self.store.out,
+            )
+        return repairs
+
+    def evaluate(
+        self,
+        client: Client,
+        done: int,
+        target: int,
+        progress: bool | None,
+        retries: int,
+        repairs: list[_Repair],
+    ) -> int:
+        """Run the ``repairs``' worlds, then ask, evaluate and tell candidates until ``target``
+        are told; the number told now.
+
+        Up to ``tuning.parallel`` candidates (one per worker by default) are in flight. When
+        all of a candidate's worlds are back, its rows are written (one part), and then it is
+        told: a candidate told is one whose rows are in the table (a process stopped in
+        between leaves a RUNNING candidate with its rows, which :meth:`reconcile` tells)."""
         from distributed import as_completed
 
         from hybridctl.studies.runner import collect, worker_count
@@ -444,59 +530,93 @@ class _TuningRun:
         tuning, optuna_study = self.tuning, self.optuna_study
         parallel = tuning.parallel or worker_count(client)
         token = uuid.uuid4().hex[:8]
-        in_flight: dict[int, dict[str, Any]] = {}
+        in_flight: dict[int, _InFlight] = {}
         owner: dict[Any, tuple[int, TrialTask]] = {}
         completed = as_completed()
         show = sys.stderr.isatty() if progress is None else progress
         bar = tqdm(total=target, initial=done, unit="candidate", desc=tuning.name, disable=not show)
         ran = 0
 
-        def launch() -> None:
-            trial = optuna_study.ask()
-            values = {p.column: plain(p.suggest(trial)) for p in tuning.parameters}
-            tasks = self.tasks(trial.number, values)
-            in_flight[trial.number] = {"trial": trial, "rows": [], "expected": len(tasks)}
+        def submit(number: int, tasks: list[TrialTask], entry: _InFlight) -> None:
+            in_flight[number] = entry
             for task in tasks:
                 future = client.submit(
                     run_trial,
                     task,
-                    key=f"tune-{trial.number}-{task.trial.trial_id}-{token}",
+                    key=f"tune-{number}-{task.trial.trial_id}-{token}",
                     retries=retries,
                     pure=False,
                 )
-                owner[future] = (trial.number, task)
+                owner[future] = (number, task)
                 completed.add(future)
 
+        def asked() -> int:
+            return sum(entry.trial is not None for entry in in_flight.values())
+
+        def launch() -> None:
+            while done + asked() < target and asked() < parallel:
+                trial = optuna_study.ask()
+                values = {p.column: plain(p.suggest(trial)) for p in tuning.parameters}
+                tasks = self.tasks(trial.number, values)
+                submit(trial.number, tasks, _InFlight(len(tasks), trial=trial))
+
         try:
-            while done + len(in_flight) < target and len(in_flight) < parallel:
-                launch()
+            for repair in repairs:
+                submit(
+                    repair.number, repair.tasks, _InFlight(len(repair.tasks), value=repair.value)
+                )
+            launch()
             for future in completed:
                 number, task = owner.pop(future)
                 entry = in_flight[number]
-                entry["rows"].append(collect(future, task, self.store))
-                if len(entry["rows"]) < entry["expected"]:
+                entry.rows.append(collect(future, task, self.store))
+                if len(entry.rows) < entry.expected:
                     continue
-                rows = entry["rows"]
-                value = tuning.value(rows)
-                trial = entry["trial"]
-                trial.set_user_attr("worlds_failed", sum(r["status"] != "ok" for r in rows))
-                optuna_study.tell(trial, value)
-                for row in rows:
-                    row["tune_trial"] = number
-                    row["objective"] = value
-                self.store.append(rows)
                 del in_flight[number]
+                rows = entry.rows
+                if entry.trial is None:  # a repair: the candidate was told already
+                    self.store.append(
+                        [{**r, "tune_trial": number, "objective": entry.value} for r in rows]
+                    )
+                    continue
+                value = tuning.value(rows)
+                entry.trial.set_user_attr("worlds_failed", sum(r["status"] != "ok" for r in rows))
+                self.store.append([{**r, "tune_trial": number, "objective": value} for r in rows])
+                optuna_study.tell(entry.trial, value)
                 done += 1
                 ran += 1
                 bar.update(1)
                 bar.set_postfix(best=f"{optuna_study.best_value:.4g}", refresh=False)
-                while done + len(in_flight) < target and len(in_flight) < parallel:
-                    launch()
+                launch()
         finally:
             bar.close()
             if owner:
                 client.cancel(list(owner))
         return ran
+
+
+class _Repair(NamedTuple):
+    """A candidate told without some of its rows (told by an earlier version, which wrote its
+    rows after telling it, or whose rows were removed from the folder)."""
+
+    number: int
+    """The candidate's number."""
+    value: float
+    """The objective it was told with."""
+    tasks: list[TrialTask]
+    """Its worlds that have no row."""
+
+
+@dataclass
+class _InFlight:
+    """A candidate being evaluated: the rows back so far of its ``expected`` worlds."""
+
+    expected: int
+    trial: Any = None
+    """Its Optuna trial (None for a repair, which is not told)."""
+    value: float | None = None
+    """A repair's objective."""
+    rows: list[dict[str, Any]] = field(default_factory=list)
 
 
 def run_tuning(
@@ -553,21 +673,18 @@ def run_tuning(
         direction="minimize",
         sampler=sampler,
     )
-    state = optuna.trial.TrialState
-    for stale in optuna_study.get_trials(deepcopy=False, states=(state.RUNNING,)):
-        optuna_study.enqueue_trial(stale.params)
-        optuna_study.tell(stale.number, state=state.FAIL)
-        logger.info("candidate #%d was interrupted: evaluated again", stale.number)
+    complete = (optuna.trial.TrialState.COMPLETE,)
 
     def told() -> int:
-        return len(optuna_study.get_trials(deepcopy=False, states=(state.COMPLETE,)))
+        return len(optuna_study.get_trials(deepcopy=False, states=complete))
 
+    run = _TuningRun(tuning, optuna_study, base, t_from, worlds, store)
+    repairs = run.reconcile()
     ran = 0
     done = told()
-    if done < target:
-        run = _TuningRun(tuning, optuna_study, base, t_from, worlds, store)
+    if done < target or repairs:
         with connected(execution) as active:
-            ran = run.evaluate(active, done, target, progress, execution.retries)
+            ran = run.evaluate(active, done, target, progress, execution.retries, repairs)
     store.consolidate()
     return _write_best(tuning, optuna_study, base, store, url, told(), ran)
 
