@@ -280,7 +280,6 @@ _SHIPPED_ARMS = {
     "paper_2link": {},
     "ur5": {},
     "ur3": {},
-    "ur10": {},
     "panda": {"locked_joints": PANDA_FINGERS},
     "z1": {"locked_joints": ("jointGripper",)},
     "kinova": {},

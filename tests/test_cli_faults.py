@@ -127,7 +127,9 @@ def test_ctrl_c_while_the_command_starts_is_one_line_and_130(
 def test_importing_the_library_leaves_ctrl_c_to_python() -> None:
     """Only the command's process takes Ctrl-C while it starts; a script's import does not."""
     code = "import signal, hybridctl; print(signal.getsignal(2) is signal.default_int_handler)"
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, preexec_fn=with_ctrl_c
+    )
     assert done.stdout.strip() == "True", done.stderr
 
 

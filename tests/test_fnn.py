@@ -408,7 +408,7 @@ def test_uniform_grid_builds_the_papers_network():
 
 def test_state_copies_its_inputs_and_copy_is_deep(rng):
     W = rng.normal(size=(3, 1))
-    state = FNNState(W=W, c=np.zeros((2, 3)), b=np.ones((2, 3)))
+    state = FNNState(W=W, c=np.array([[0.0, 1.0, 2.0], [0.0, 1.0, 2.0]]), b=np.ones((2, 3)))
     W[0, 0] = 99.0
     assert state.W[0, 0] != 99.0
     clone = state.copy()
@@ -437,7 +437,11 @@ def test_structure_validation(kwargs, field):
 
 
 def _arrays(**override):
-    arrays = {"W": np.zeros((3, 2)), "c": np.zeros((2, 3)), "b": np.ones((2, 3))}
+    arrays = {
+        "W": np.zeros((3, 2)),
+        "c": np.array([[0.0, 1.0, 2.0], [0.0, 1.0, 2.0]]),
+        "b": np.ones((2, 3)),
+    }
     arrays.update(override)
     return arrays
 

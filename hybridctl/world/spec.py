@@ -581,7 +581,7 @@ class World(_Spec):
         prefix = where.strip().strip("[]") or "world"
         if not isinstance(table, Mapping):
             raise WorldError(prefix, f"must be a table; got {table!r}")
-        data = _named_components(dict(table), prefix)
+        data = _named_components(_plain(table), prefix)
         name = data.pop("preset", None)
         if name is not None:
             from hybridctl.world.presets import PRESETS
