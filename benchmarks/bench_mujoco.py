@@ -19,10 +19,7 @@ ur5-plane pushed with 10 N on its table at dt = 5e-4 s; stiff contact, MuJoCo's 
   plant and on MuJoCo with its contact matched to the world's (k, c, μ), with μ = 0.2 and μ = 0:
   the normal force's RMS difference relative to its RMS, the mean penetration at the 10 N
   set-point (t ≥ 1 s) of each, each one's mean sliding friction over μ F_n and its time out of
-  contact; ``--impratio 0.03,1,100`` repeats the μ = 0.2 line with the matched contact's
-  friction rows at those impratios instead of ``MATCHED_IMPRATIO``, and ``--cone
-  elliptic,pyramidal`` with those friction cones instead of ``MATCHED_CONE`` (the measurements
-  behind both); ``--scenario`` and ``--controller`` choose another case (ur5-plane and
+  contact; ``--scenario`` and ``--controller`` choose another case (ur5-plane and
   hybrid-rc by default).
 """
 
@@ -38,7 +35,7 @@ from typing import Any, NamedTuple
 import mujoco
 import numpy as np
 
-from hybridctl.plant import PaperDisturbance, RigidPlant, mujoco_model
+from hybridctl.plant import PaperDisturbance, RigidPlant
 from hybridctl.plant.mujoco import MujocoPlant
 from hybridctl.result import SimulationResult
 from hybridctl.scenarios.paper import PAPER_FRICTION
@@ -177,8 +174,6 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--world", action="store_true", help="only the compliant plant against matched MuJoCo"
     )
-    parser.add_argument("--impratio", help="with --world: impratios to try, comma-separated")
-    parser.add_argument("--cone", help="with --world: friction cones to try, comma-separated")
     parser.add_argument("--scenario", default="ur5-plane", help="with --world (ur5-plane)")
     parser.add_argument("--controller", default="", help="with --world (hybrid-rc)")
     args = parser.parse_args(argv)
@@ -186,14 +181,6 @@ def main(argv: list[str] | None = None) -> None:
         case = {"scenario_name": args.scenario, "controller": args.controller}
         for friction in (0.2, 0.0):
             print(world_agreement(friction, **case))
-        for value in (args.impratio or "").split(","):
-            if value.strip():
-                mujoco_model.MATCHED_IMPRATIO = float(value)
-                print(f"impratio {float(value):g}: {world_agreement(0.2, **case)}")
-        for cone in (args.cone or "").split(","):
-            if cone.strip():
-                mujoco_model.MATCHED_CONE = cone.strip()
-                print(f"cone {cone.strip()}: {world_agreement(0.2, **case)}")
         return
     print(f"MuJoCo {mujoco.__version__}; µs per step (best of 3)")
     for case in (paper(args.duration), ur5(args.duration)):

@@ -244,10 +244,18 @@ def test_contact_parameters_are_validated_stated_and_written():
         "margin": 1e-3,
         "cone": "elliptic",
         "impratio": 1.0,
+        "surface_friction": 0.0,
         "condim": 3,
     }
     assert ContactParameters().condim == 1
-    for bad in ({"solref": (0.0, 1.0)}, {"solimp": (0.9, 0.5, 1e-3)}, {"friction": -1.0}):
+    assert ContactParameters(surface_friction=0.5).condim == 1  # the library's, not MuJoCo's
+    for bad in (
+        {"solref": (0.0, 1.0)},
+        {"solimp": (0.9, 0.5, 1e-3)},
+        {"friction": -1.0},
+        {"surface_friction": math.nan},
+        {"friction": 0.5, "surface_friction": 0.5},  # Coulomb twice
+    ):
         with pytest.raises(MujocoModelError):
             ContactParameters(**bad)
     arm = load_arm("paper_2link")

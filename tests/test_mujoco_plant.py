@@ -460,21 +460,49 @@ def test_mujoco_cannot_be_a_groove():
 
 def test_the_compliant_plant_and_mujoco_agree_on_the_contact_force_in_one_world():
     """ur5-plane, hybrid-rc, 3 s in `realistic` (μ = 0.2): the same world on the compliant plant
-    and on MuJoCo with its contact matched. Their contact forces differ by ≤ 5 % RMS (measured
-    0.5 %; the friction of the matched MuJoCo contact is below μ F_n, MATCHED_IMPRATIO, so the
-    comparison is on the normal force)."""
+    and on MuJoCo with its contact matched and the world's friction applied by the library.
+    Their normal forces differ by ≤ 5 % RMS (measured 0.5 %), and so do their sliding frictions
+    over μ F_n (measured 1.00 and 1.00)."""
     from hybridctl.scenarios import get_scenario
     from hybridctl.world.components import world_from_option
 
     world = world_from_option("realistic")
-    forces = []
+    forces, frictions = [], []
     for plant in (None, "mujoco"):
         scenario = get_scenario("ur5-plane", controller="hybrid-rc", plant=plant, t_end=3.0,
                                 world=world)  # fmt: skip
         result = scenario.run(progress=False, world=world)
         assert result.time_out_of_contact(0.01) == 0.0
         normal = result.contact_force @ np.array([0.0, 0.0, 1.0])
+        tangential = np.linalg.norm(result.contact_force[:, :2], axis=1)
+        late = result.t >= 1.0
+        frictions.append(tangential[late].mean() / (0.2 * normal[late].mean()))
         forces.append(normal)
     compliant, engine = forces
     difference = np.sqrt(np.mean((engine - compliant) ** 2)) / np.sqrt(np.mean(compliant**2))
     assert difference <= 0.05
+    assert frictions[1] == pytest.approx(frictions[0], rel=0.05)  # MuJoCo's own: 0.63 of it
+
+
+def test_the_library_s_surface_friction_opposes_the_slip_at_mu_times_the_normal_force():
+    """A matched contact is frictionless in MuJoCo (condim 1) and carries the world's μ: the
+    friction is −μ N v̂_t once the slip is fast, along the surface only, a damper below v_s, and
+    nothing without a push; J_xᵀ F is its generalised force."""
+    plant, q = _world_mujoco_plant({"preset": "realistic", "contact": {"friction": 0.3}})
+    assert plant.contact.condim == 1 and plant.contact.surface_friction == 0.3
+    robot = plant.constraint.robot
+    rng = np.random.default_rng(4)
+    v = rng.normal(size=robot.nv)
+    terms = plant.constraint.terms(q, v)
+    push = np.array([[0.0, 0.0, 12.0]])  # 12 N up, out of the table
+    force, generalised = plant.surface_friction(v, terms, push)
+    slip = terms.point_jacobian @ v
+    slip[2] = 0.0
+    assert np.linalg.norm(slip) > 0.05  # fast: Coulomb's constant force
+    np.testing.assert_allclose(force, -0.3 * 12.0 * slip / np.linalg.norm(slip), rtol=1e-12)
+    np.testing.assert_allclose(generalised, terms.point_jacobian.T @ force, rtol=1e-12)
+    slow, _ = plant.surface_friction(1e-5 * v, terms, push)  # below v_s: viscous, smaller
+    assert 0.0 < np.linalg.norm(slow) < 0.3 * 12.0 * 0.1
+    assert slow @ slip < 0.0
+    none, _ = plant.surface_friction(v, terms, np.zeros((1, 3)))
+    assert not none.any()

@@ -63,6 +63,7 @@ from hybridctl.controllers.base import Command
 from hybridctl.plant.base import ContactDescription, Plant, PlantEvaluation
 from hybridctl.plant.friction import JointFriction
 from hybridctl.plant.mujoco_model import (
+    SLIP_VELOCITY,
     ContactGeoms,
     ContactParameters,
     MjcfOptions,
@@ -329,10 +330,64 @@ class MujocoPlant(Plant):
         """Pinocchio's (q (nq,), v (nv,)) of ``data``."""
         return self._map.from_mujoco(data.qpos, data.qvel)
 
-    def apply(self, data: mujoco.MjData, tau: np.ndarray, disturbance: np.ndarray) -> None:
-        """τ (nv,) [N·m] to the actuators and −d (nv,) [N·m] to ``qfrc_applied``."""
+    def apply(
+        self,
+        data: mujoco.MjData,
+        tau: np.ndarray,
+        disturbance: np.ndarray,
+        surface_friction: np.ndarray | None = None,
+    ) -> None:
+        """τ (nv,) [N·m] to the actuators, and −d (nv,) [N·m] with the generalised surface
+        friction J_xᵀ F_t (:meth:`surface_friction`) to ``qfrc_applied``."""
         data.ctrl[:] = tau[self._actuator_order]
-        data.qfrc_applied[self._dof_of_v] = -disturbance
+        applied = -disturbance if surface_friction is None else surface_friction - disturbance
+        data.qfrc_applied[self._dof_of_v] = applied
+
+    def surface_friction(
+        self, v: np.ndarray, terms: Any, normal_forces: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        r"""Coulomb's friction of the surfaces on the tool, applied by the library where the
+        contact's ``surface_friction`` μ > 0 (MuJoCo's contact is then frictionless,
+        :func:`~hybridctl.plant.mujoco_model.matched_contact`).
+
+        For each surface i with normal force N_i n̂_i (of the last step, ``normal_forces``
+        (m, 3) [N]) and the tool point's slip v_t = (I − n̂ n̂ᵀ) J_x v,
+
+        .. math:: F_i = −μ N_i \, v_t / \max(‖v_t‖, v_s), \qquad
+                  v_s = \max(v_{s,0},\; μ N_i\, dt\; \hat t^T J_x M^{-1} J_x^T \hat t),
+
+        Coulomb's force against the slip, viscous below v_s. It is applied explicitly over the
+        next step, so v_s keeps that damper's step number μ N_i dt / (v_s m_t) ≤ 1 on the
+        tangent's effective mass m_t (v_{s,0} = :data:`~hybridctl.plant.mujoco_model.
+        SLIP_VELOCITY`).
+
+        Args:
+            v: the velocity (nv,) [rad/s]; terms: the plant constraint's terms at the state
+                (J_x, M⁻¹).
+
+        Returns:
+            (F (3,) [N], the force on the tool in the world frame; J_xᵀ F (nv,) [N·m]).
+        """
+        mu = self.contact.surface_friction
+        force = np.zeros(3)
+        J_x = terms.point_jacobian
+        if mu > 0.0 and J_x is not None:
+            velocity = J_x @ v
+            for push in normal_forces:
+                normal = float(np.linalg.norm(push))
+                if normal == 0.0:
+                    continue
+                n_hat = push / normal
+                slip = velocity - n_hat * float(n_hat @ velocity)
+                speed = float(np.linalg.norm(slip))
+                if speed == 0.0:
+                    continue
+                t_hat = slip / speed
+                inverse_mass = float(t_hat @ J_x @ terms.M_inv @ J_x.T @ t_hat)
+                slip_floor = max(SLIP_VELOCITY, mu * normal * self._dt * inverse_mass)
+                force -= mu * normal * slip / max(speed, slip_floor)
+        generalised = np.zeros(self.robot.nv) if J_x is None else J_x.T @ force
+        return force, generalised
 
     def contact_force(self, data: mujoco.MjData, q: np.ndarray) -> np.ndarray:
         """λ (m,) [N] of the contact forces in ``data`` (after ``mj_forward`` or ``mj_step``), in
@@ -371,7 +426,8 @@ class MujocoPlant(Plant):
     ) -> PlantEvaluation:
         """MuJoCo's continuous-time response at (t, q, v) (``mj_forward`` on a scratch
         ``MjData``): q̈, λ and the friction of the explicit forces (f = b v − frictionloss
-        forces). A run is stepped by ``mj_step`` instead
+        forces); the library's surface friction at this state's normal force (a second
+        ``mj_forward``), in the contact force. A run is stepped by ``mj_step`` instead
         (:class:`~hybridctl.simulation.mujoco_stepper.MujocoStepper`).
 
         Args:
@@ -387,9 +443,16 @@ class MujocoPlant(Plant):
         disturbance = np.asarray(self.disturbance(t), dtype=float)
         self.apply(data, tau, disturbance)
         mujoco.mj_forward(self._model, data)
+        terms = self.constraint.terms(q, v)
+        surface_force = np.zeros(3)
+        if self.contact.surface_friction > 0.0:  # at the normal force of this state
+            surface_force, generalised = self.surface_friction(
+                v, terms, self.tool_force(data).surface_normals
+            )
+            self.apply(data, tau, disturbance, generalised)
+            mujoco.mj_forward(self._model, data)
         a = data.qacc[self._dof_of_v].copy()
         friction = self._damping * v - self.frictionloss_force(data)
-        terms = self.constraint.terms(q, v)
         info = self.constraint.nullspace_info(q, terms.J)
         reading = self.tool_force(data)
         return PlantEvaluation(
@@ -401,7 +464,7 @@ class MujocoPlant(Plant):
             terms.phi,
             info.sigma_min,
             bool(info.rank_deficient),
-            reading.force,
+            reading.force + surface_force,
             reading.contacts > 0,
         )
 

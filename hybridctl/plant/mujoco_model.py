@@ -75,9 +75,8 @@ if TYPE_CHECKING:
     from hybridctl.plant.friction import JointFriction
 
 __all__ = [
-    "MATCHED_CONE",
     "MATCHED_IMPEDANCE",
-    "MATCHED_IMPRATIO",
+    "SLIP_VELOCITY",
     "TOOL_GEOM",
     "ContactGeoms",
     "ContactParameters",
@@ -145,7 +144,11 @@ class ContactParameters:
         margin: distance [m] at which contacts become active; 0 by default.
         cone: ``"elliptic"`` (the default, the exact Coulomb cone) or ``"pyramidal"``.
         impratio: MuJoCo's ratio of the friction rows' impedance to the normal row's (1, its
-            default; :func:`matched_contact` softens the friction rows).
+            default).
+        surface_friction: Coulomb's μ of the tool on the surfaces applied by the library at the
+            tool point between ``mj_step``s (:meth:`~hybridctl.plant.mujoco.MujocoPlant.
+            surface_friction`), with MuJoCo's contact frictionless (``friction`` 0): what
+            :func:`matched_contact` uses; 0 by default.
     """
 
     solref: tuple[float, float] = (0.002, 1.0)
@@ -154,6 +157,7 @@ class ContactParameters:
     margin: float = 0.0
     cone: Literal["elliptic", "pyramidal"] = "elliptic"
     impratio: float = 1.0
+    surface_friction: float = 0.0
 
     def __post_init__(self) -> None:
         solref = tuple(float(x) for x in self.solref)
@@ -181,6 +185,16 @@ class ContactParameters:
             )
         if not (math.isfinite(self.friction) and self.friction >= 0.0):
             raise MujocoModelError(f"friction μ must be finite and ≥ 0; got {self.friction!r}")
+        if not (math.isfinite(self.surface_friction) and self.surface_friction >= 0.0):
+            raise MujocoModelError(
+                f"surface_friction μ must be finite and ≥ 0; got {self.surface_friction!r}"
+            )
+        if self.friction > 0.0 and self.surface_friction > 0.0:
+            raise MujocoModelError(
+                f"friction = {self.friction!r} (MuJoCo's) and surface_friction = "
+                f"{self.surface_friction!r} (the library's) would apply Coulomb friction twice; "
+                "give one of them"
+            )
         if not (math.isfinite(self.margin) and self.margin >= 0.0):
             raise MujocoModelError(f"margin must be finite and ≥ 0 [m]; got {self.margin!r}")
         if self.cone not in ("elliptic", "pyramidal"):
@@ -202,6 +216,7 @@ class ContactParameters:
             "margin": self.margin,
             "cone": self.cone,
             "impratio": self.impratio,
+            "surface_friction": self.surface_friction,
             "condim": self.condim,
         }
 
@@ -691,23 +706,10 @@ MATCHED_IMPEDANCE = 0.01
 so that its regulariser R = (1 − d)/d · A_diag dwarfs the true inverse inertia A of the contact
 and the soft constraint's force is the reference spring's (to ~d A/A_diag)."""
 
-MATCHED_IMPRATIO = 0.01
-"""impratio of a matched contact with friction. MuJoCo's soft contact cannot hold a spring-damper
-normal and Coulomb friction together: with friction rows as stiff as the soft normal one or
-stiffer (impratio 0.03–100, measured on ur5-plane with hybrid-rc in ``realistic``, μ = 0.2),
-the sliding cone raises the normal force above the spring's and the tool is out of contact for
-2.0–2.5 s of 3 (the behaviour of MuJoCo issue #1649); at 0.01 the normal force is the world's to
-0.5 % RMS and the friction rows are soft, so that sliding friction is 0.63 μ F_n instead of μ F_n
-(``python benchmarks/bench_mujoco.py --world --impratio 0.03,1,100``)."""
-
-MATCHED_CONE = "elliptic"
-"""The friction cone of a matched contact with friction. The pyramidal cone at the same impratio
-keeps the Z1's tool on its cylinder in ``realistic`` (0 s out of contact of 3 s, fnn-smc-sampled,
-where the elliptic cone loses it for 1.26 s), but it no longer gives the world's stiffness: the
-UR5's 10 N push sinks 200.6 µm instead of 100.0, the Z1's 3 N 40.8 instead of 30.1 µm, by a
-factor that depends on the arm. The elliptic cone keeps the static penetration exact, which is
-what the match is for (``python benchmarks/bench_mujoco.py --world --cone elliptic,pyramidal``,
-and with ``--scenario z1-cylinder --controller fnn-smc-sampled``)."""
+SLIP_VELOCITY = 1e-3
+"""The slip speed [m/s] below which the library's surface friction on a MuJoCo plant
+(:meth:`~hybridctl.plant.mujoco.MujocoPlant.surface_friction`) is a viscous damper instead of
+Coulomb's constant force, at least (it is raised where the step needs it)."""
 
 
 def matched_contact(
@@ -724,9 +726,17 @@ def matched_contact(
     .. math:: k_m = k (1 − d) A_{diag}, \qquad b_m = c (1 − d) A_{diag}
 
     give k and c whatever the arm's inertia (d = :data:`MATCHED_IMPEDANCE`; the static
-    penetration is exactly F/k, the dynamics within ~d A/A_diag). With friction the friction
-    rows are softened (:data:`MATCHED_IMPRATIO`, on the cone :data:`MATCHED_CONE`), and MuJoCo's
-    sliding friction is then below μ F_n.
+    penetration is exactly F/k, the dynamics within ~d A/A_diag).
+
+    Coulomb's μ is applied by the library (``surface_friction``), and MuJoCo's contact is
+    frictionless: its soft contact cannot hold a spring-damper normal and Coulomb friction
+    together. With its own friction rows a sliding cone raises the normal force above the
+    spring's (the contact's normal and tangential residuals are traded in one cost), and the
+    tool is lifted off: 1.26 s of 3 out of contact for the Z1 on its cylinder in ``realistic``
+    (elliptic cone, friction rows softened to impratio 0.01, which also leaves sliding friction
+    at 0.6 μ F_n), 2.0–2.5 s for the UR5 at impratio 0.03–100; the pyramidal cone changes the
+    normal stiffness by a factor of 2.06 and still loses the Z1's contact once it is rescaled
+    (docs/worlds.md, "MuJoCo in a world").
 
     Args:
         stiffness: k [N/m] (> 0); damping: c [N·s/m] (≥ 0); friction: Coulomb's μ (≥ 0).
@@ -739,9 +749,7 @@ def matched_contact(
     return ContactParameters(
         solref=(-stiffness * scale, -damping * scale),
         solimp=(d, d, 1e-3),
-        friction=friction,
-        cone=MATCHED_CONE if friction > 0.0 else "elliptic",
-        impratio=MATCHED_IMPRATIO if friction > 0.0 else 1.0,
+        surface_friction=friction,
     )
 
 

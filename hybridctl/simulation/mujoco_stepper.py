@@ -5,7 +5,8 @@ logged and in which sign).
 Step k: the controller is called at the measured state, ``controller(t_k, ControllerInput(q_k,
 v_k, λ_{k−1}))`` (its own Pinocchio model evaluated there); the torque τ_k = τ₀ + T λ_meas with
 λ_meas the sensor's measurement (``sensor.measure()``; the previous step's force where the sensor
-gives none, the ideal sensor); τ_k to the actuators and −d(t_k) to ``qfrc_applied``; one
+gives none, the ideal sensor); τ_k to the actuators and −d(t_k), with the library's surface
+friction at the previous step's normal force where the contact has one, to ``qfrc_applied``; one
 ``mj_step`` at the run's dt; row k of the log from the state the step started from and the forces
 MuJoCo applied during it; ``sensor.update(λ_k, contact)``. A non-finite torque is reported as
 :data:`LAW_NOT_FINITE` before MuJoCo sees it; MuJoCo's resets of a bad state (its ``BADQACC`` …
@@ -64,6 +65,10 @@ class MujocoStepper(Stepper):
         nq, nv, m = plant.robot.nq, plant.robot.nv, plant.constraint.m
         self._disturbance = sample_disturbance(plant.disturbance, setup.times, nv)
         self._lam_previous = np.zeros(m)
+        self._normal_forces = np.zeros((m, 3))
+        """The surfaces' normal forces on the tool of the last step (m, 3) [N], which set the
+        library's surface friction of the next (:meth:`~hybridctl.plant.mujoco.MujocoPlant.
+        surface_friction`)."""
         self._runaway: tuple[np.ndarray, np.ndarray] | None = None
         self._no_q, self._no_v, self._no_lam = (
             np.full(nq, np.nan),
@@ -105,12 +110,14 @@ class MujocoStepper(Stepper):
         if not np.isfinite(tau).all():
             return LAW_NOT_FINITE  # before MuJoCo zeroes it (and writes MUJOCO_LOG.TXT)
         disturbance = self._disturbance[k]
-        plant.apply(data, tau, disturbance)
+        terms = plant.constraint.terms(q, v)
+        surface_force, surface_torque = plant.surface_friction(v, terms, self._normal_forces)
+        plant.apply(data, tau, disturbance, surface_torque)
         warnings = plant.bad_state_warnings(data)
         mujoco.mj_step(model, data)
         q_next, v_next = plant.read_state(data)
         lam, reading = plant.contact_force(data, q), plant.tool_force(data)
-        terms = plant.constraint.terms(q, v)
+        contact_force = reading.force + surface_force
         info = plant.constraint.nullspace_info(q, terms.J)
         self.log.write(
             k,
@@ -127,7 +134,7 @@ class MujocoStepper(Stepper):
                 self._no_q if command.q_desired is None else command.q_desired,
                 self._no_v if command.v_desired is None else command.v_desired,
                 self._no_lam if command.lam_desired is None else command.lam_desired,
-                reading.force,
+                contact_force,
                 reading.contacts > 0,
                 self._no_impulse,
                 self._learned(),
@@ -154,8 +161,8 @@ class MujocoStepper(Stepper):
         if last:
             return 0
         self._q, self._v = q_next, v_next
-        sensor.update(lam, SensedContact(reading.force, terms.normals, q, v, q_next, v_next))
-        self._lam_previous = lam
+        sensor.update(lam, SensedContact(contact_force, terms.normals, q, v, q_next, v_next))
+        self._lam_previous, self._normal_forces = lam, reading.surface_normals
         return 0
 
     def _record_check(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:

@@ -237,13 +237,6 @@ def _mujoco_plant(world: World, plant: Plant, true: TrueWorld) -> Plant:
         )
     on_true = plant.on(true.constraint, true.friction)
     if contact.model == "compliant":
-        if contact.friction > 0.0:
-            logger.warning(
-                "MuJoCo's soft contact cannot hold the world's spring-damper and Coulomb friction "
-                "together: its friction rows are softened so that the normal force is the "
-                "world's, and its sliding friction is then about 0.6 μ F_n, not μ F_n "
-                "(hybridctl.plant.mujoco_model.MATCHED_IMPRATIO)"
-            )
         return on_true.matched(  # type: ignore[attr-defined, no-any-return]
             float(contact.stiffness or 0.0), float(contact.damping or 0.0), contact.friction
         )
