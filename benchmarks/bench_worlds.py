@@ -14,10 +14,11 @@ import argparse
 import logging
 
 from hybridctl.comparison import compare
-from hybridctl.exceptions import ScenarioError, SimulationDiverged
+from hybridctl.exceptions import SimulationDiverged
 from hybridctl.scenarios import SCENARIOS, get_scenario
 from hybridctl.world.components import world_from_option
 from hybridctl.world.presets import PRESETS
+from robots import HybridControlError
 
 
 def row(scenario: str, world_name: str, t_end: float, plant: str | None) -> list[str]:
@@ -25,7 +26,7 @@ def row(scenario: str, world_name: str, t_end: float, plant: str | None) -> list
     try:
         world = world_from_option(world_name, scenario)
         first = get_scenario(scenario, t_end=t_end, plant=plant, world=world)
-    except ScenarioError as error:
+    except HybridControlError as error:
         return [scenario, world_name, "—", f"refused: {error}", "", ""]
     t_from = min(0.2 if scenario.startswith("paper") else 1.0, 0.5 * t_end)
     name = first.controller.name
@@ -38,7 +39,7 @@ def row(scenario: str, world_name: str, t_end: float, plant: str | None) -> list
             t_from=t_from,
             world=world,
         )
-    except (ScenarioError, SimulationDiverged) as error:
+    except (HybridControlError, SimulationDiverged) as error:
         return [scenario, world_name, name, f"refused: {error}", "", ""]
     if result.stopped is not None:
         return [scenario, world_name, name, f"stopped: {result.stopped}", "", ""]
