@@ -273,26 +273,18 @@ def check_within_limits(reference: Any, robot: Any, times: np.ndarray) -> None:
     if not (np.isfinite(table.q).all() and np.isfinite(table.v).all()):
         return
     names = robot.velocity_joint_names
-    speed, velocity_limits = np.abs(table.v), robot.velocity_limits
-    over = speed > velocity_limits
-    if over.any():
-        k, i = np.argwhere(over)[0]
-        raise InvalidParameterError(
-            f"the reference asks joint '{names[i]}' for {speed[k, i]:.4g} rad/s at t = "
-            f"{grid[k]:.4g} s, beyond its velocity limit {velocity_limits[i]:.4g} rad/s (URDF): "
-            "the arm cannot follow it; slow the path (a longer period or ramp)"
-        )
     accelerations = np.gradient(table.v, grid, axis=0)
     rows = slice(None, None, 10)
-    torques = np.abs(
-        robot.inverse_dynamics_along(table.q[rows], table.v[rows], accelerations[rows])
-    )
-    effort_limits = robot.effort_limits
-    over = torques > effort_limits
-    if over.any():
-        k, i = np.argwhere(over)[0]
-        raise InvalidParameterError(
-            f"the reference needs {torques[k, i]:.4g} N·m at joint '{names[i]}' at t = "
-            f"{grid[rows][k]:.4g} s (M q̈_d + C q̇_d + G), beyond its effort limit "
-            f"{effort_limits[i]:.4g} N·m (URDF): the arm cannot follow it; slow the path"
-        )
+    torques = robot.inverse_dynamics_along(table.q[rows], table.v[rows], accelerations[rows])
+    for demand, times, limits, what, unit in (
+        (np.abs(table.v), grid, robot.velocity_limits, "a speed", "rad/s"),
+        (np.abs(torques), grid[rows], robot.effort_limits, "an effort (M q̈_d + C q̇_d + G)", "N·m"),
+    ):
+        over = np.argwhere(demand > limits)
+        if over.size:
+            k, i = over[0]
+            raise InvalidParameterError(
+                f"the reference asks joint '{names[i]}' for {what} of {demand[k, i]:.4g} "
+                f"{unit} at t = {times[k]:.4g} s, beyond its limit {limits[i]:.4g} {unit} (URDF): "
+                "the arm cannot follow it; slow the path (a longer period or ramp)"
+            )

@@ -499,10 +499,10 @@ def test_a_reference_built_for_another_arm_is_named_before_the_controller_is_bui
 @pytest.mark.parametrize(
     "amplitude, frequency, message",
     [
-        (1.0, 400.0, r"^the reference asks joint 'joint1' for 400 rad/s at t = 0 s, beyond its "
-         r"velocity limit 100 rad/s \(URDF\)"),
-        (1e-3, 5000.0, r"^the reference needs .* N·m at joint 'joint\d' .*beyond its effort limit "
-         r"1000 N·m \(URDF\)"),
+        (1.0, 400.0, r"^the reference asks joint 'joint1' for a speed of 400 rad/s at t = 0 s, "
+         r"beyond its limit 100 rad/s \(URDF\)"),
+        (1e-3, 5000.0, r"^the reference asks joint 'joint\d' for an effort .* N·m at t = .*beyond "
+         r"its limit 1000 N·m \(URDF\)"),
     ],
     ids=["velocity", "torque"],
 )  # fmt: skip
@@ -522,5 +522,5 @@ def test_a_reference_the_arm_cannot_follow_is_refused_before_the_run(
 def test_a_path_faster_than_the_arm_is_refused_from_its_scenario_file():
     """A wiping circle of 1 µs per turn (10⁵ m/s) on the UR5 is refused, not run."""
     scenario = build_scenario(_changed("ur5-plane", "reference.period", 1e-6), t_end=0.2)
-    with pytest.raises(InvalidParameterError, match=r"beyond its velocity limit 3.15 rad/s"):
+    with pytest.raises(InvalidParameterError, match=r"for a speed of .* beyond its limit 3.15 rad"):
         simulate(scenario.plant, scenario.controller, scenario.q0, t_end=0.2, dt=scenario.dt)

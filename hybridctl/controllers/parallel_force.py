@@ -38,16 +38,11 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from hybridctl.controllers.force_channel import (
-    ForceChannelLaw,
-    ForceChannelMemory,
-    position_force_correction,
-)
+from hybridctl.controllers.force_channel import ForceChannelLaw, ForceChannelMemory
 from hybridctl.controllers.task_space import (
     TaskSpaceController,
     TaskSpaceLaw,
-    constraint_mobility,
-    normal_frame,
+    force_reference_shift,
     task_space_torque,
 )
 from hybridctl.hooks import compiled_law
@@ -73,19 +68,7 @@ def parallel_command(
     law: ParallelForceLaw, memory: ForceChannelMemory, inputs: LawInputs
 ) -> tuple[np.ndarray, np.ndarray, bool]:
     """τ₀ of the module docstring, T = 0, and whether τ₀ is finite."""
-    pinv, _ = normal_frame(inputs.model.normals)
-    W = constraint_mobility(inputs.model.M, inputs.model.J)
-    u, reference = position_force_correction(
-        law.force,
-        memory,
-        inputs.lam,
-        inputs.reference.lam,
-        W,
-        inputs.model.normals,
-        law.k_p,
-        inputs.t,
-    )
-    displacement = -(pinv @ (W @ u)) / law.k_p  # x_F [m]
+    displacement, reference, _, _ = force_reference_shift(law.force, memory, inputs, law.k_p)
     xdot = inputs.model.point_jacobian @ inputs.v
     xddot = (
         inputs.reference.xddot

@@ -52,11 +52,17 @@ from constraints.kernels import (
 )
 from constraints.linalg import assign, mv, solve
 from hybridctl.controllers.base import CompiledController
-from hybridctl.controllers.force_channel import ForceChannelGains, ForceChannelMemory
+from hybridctl.controllers.force_channel import (
+    ForceChannelGains,
+    ForceChannelLaw,
+    ForceChannelMemory,
+    position_force_correction,
+)
 from hybridctl.controllers.force_loop import ForceLoopGains
 from hybridctl.controllers.gains import StepLimit, _gain, _resolved
 from hybridctl.controllers.sizing import SizedForRun, size_gains
 from hybridctl.exceptions import InvalidParameterError
+from hybridctl.kernels import LawInputs
 from hybridctl.references import ReferenceSample, ReferenceTable
 from robots.robot import point_kinematics
 
@@ -239,6 +245,29 @@ def normal_curvature(inputs: Any) -> np.ndarray:
 def constraint_mobility(M: np.ndarray, J: np.ndarray) -> np.ndarray:
     """W = J_Φ M⁻¹ J_Φᵀ (m, m): the constraint's mobility (the inverse of its apparent mass)."""
     return J @ solve(M, J.T)
+
+
+@njit(cache=True, inline="always")
+def force_reference_shift(
+    force: ForceChannelLaw, memory: ForceChannelMemory, inputs: LawInputs, stiffness: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The force channel of a law that moves its position reference
+    (:func:`~hybridctl.controllers.force_channel.position_force_correction`): the shift
+    x_F = −N⁺ W u / K_P (3,) [m], λ_ref (m,) [N], N⁺ (3, m) and W = J_Φ M̂⁻¹ J_Φᵀ (m, m), with
+    K_P = ``stiffness`` [1/s²]."""
+    pinv, _ = normal_frame(inputs.model.normals)
+    W = constraint_mobility(inputs.model.M, inputs.model.J)
+    u, reference = position_force_correction(
+        force,
+        memory,
+        inputs.lam,
+        inputs.reference.lam,
+        W,
+        inputs.model.normals,
+        stiffness,
+        inputs.t,
+    )
+    return -(pinv @ (W @ u)) / stiffness, reference, pinv, W
 
 
 # ------------------------------------------------------------------------------------ gains

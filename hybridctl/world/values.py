@@ -453,30 +453,22 @@ def _com_shift(domain: _Domain) -> _Key:
         f"(each link's shift in its joint's frame) or a distribution of the length {_DIST_HELP}"
     )
     lengths = _per_item(domain, "link", "m").check
+    vector = _vector(domain, "m", "each link's shift", expected).check
 
     def check(value: Any) -> Any:
         if not (isinstance(value, list | tuple) and value and isinstance(value[0], list | tuple)):
             return lengths(value)
-        vectors = []
-        for entry in value:
-            if not isinstance(entry, list | tuple) or len(entry) != 3:
-                raise ValueError(f"got {value!r}; expected {expected}")
-            vector = tuple(_number(x, _ANY, expected) for x in entry)
-            length = math.hypot(*vector)
-            if not domain.admits(length):
-                raise ValueError(
-                    f"got {list(entry)!r}, of length {length:g} m, which is not "
-                    f"{domain.broken(length)}; expected {expected}"
-                )
-            vectors.append(vector)
-        return tuple(vectors)
+        return tuple(vector(entry) for entry in value)
 
     return _Key(domain, "m", check)
 
 
-def _vector(domain: _Domain, unit: str, what: str) -> _Key:
-    """The key of a 3-vector whose length is in ``domain`` [unit]."""
-    expected = f"{what}: 3 numbers [{unit}] of length {domain.text()} (e.g. [0, 0, 0.1])"
+def _vector(domain: _Domain, unit: str, what: str, expected: str = "") -> _Key:
+    """The key of a 3-vector whose length is in ``domain`` [unit] (``expected``: what the
+    message says the key accepts, the vector's own description by default)."""
+    expected = (
+        expected or f"{what}: 3 numbers [{unit}] of length {domain.text()} (e.g. [0, 0, 0.1])"
+    )
 
     def check(value: Any) -> Any:
         if not isinstance(value, list | tuple) or len(value) != 3:
