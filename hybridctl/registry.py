@@ -42,6 +42,7 @@ from hybridctl.references import Reference, check_fits
 
 __all__ = [
     "CONTROLLERS",
+    "DEFAULT_CONTROLLER",
     "PLANTS",
     "SENSORS",
     "ControllerEntry",
@@ -86,6 +87,10 @@ def _fnn_smc(name: str, use_fnn: bool) -> Callable[[Constraint, Reference, Any],
 
     return build
 
+
+DEFAULT_CONTROLLER = "fnn-smc-sampled"
+"""The law of a scenario that names none: the library's sampled-data FNN sliding-mode law, its
+gains sized for the arm, the reference and the run (``fnn-smc`` is the paper's law as printed)."""
 
 CONTROLLERS: dict[str, ControllerEntry] = {
     "fnn-smc": ControllerEntry(

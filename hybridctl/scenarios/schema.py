@@ -680,7 +680,7 @@ def _controller(value: Any) -> Any:
 
     if not isinstance(value, Mapping):
         raise _Problem("value", given=value, expected="a table with a 'name' and its gains")
-    name = value.get("name", "fnn-smc")
+    name = value.get("name", registry.DEFAULT_CONTROLLER)
     if not (isinstance(name, str) and name in registry.CONTROLLERS):
         known = ", ".join(sorted(registry.CONTROLLERS))
         raise _Problem("value", ("name",), given=name, expected=f"one of {known}")
@@ -803,7 +803,8 @@ class ClaimsTable(_Table):
     """``[claims]``: the bounds the run must meet, measured from t_from on."""
 
     t_from: Annotated[float, number("s", NON_NEGATIVE)] = 1.0
-    """Start of the claims window [s], before t_end."""
+    """Start of the claims window [s], before t_end; left out, 1 s, or half the run if it is
+    shorter than 2 s."""
     position_mm: Annotated[float | None, number("mm", NON_NEGATIVE, optional=True)] = None
     """Bound on the tool point's distance to its reference [mm]."""
     force_N: Annotated[float | None, number("N", NON_NEGATIVE, optional=True)] = None
@@ -853,7 +854,7 @@ class ScenarioSpec(_Table):
                 "surface), the push of each surface on the tool [N]",
             )
         t_from, t_end = self.claims.t_from, self.simulation.t_end
-        if not t_from < t_end:
+        if "t_from" in self.claims.model_fields_set and not t_from < t_end:
             raise _Problem(
                 "custom",
                 ("claims", "t_from"),

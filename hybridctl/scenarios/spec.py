@@ -28,8 +28,10 @@ file format, section by section::
                    λ_d = −force · sign(φ(x(posture))); a posture whose tool point lies on a
                    surface (|φ| ≤ 1e-6 m) takes the side ∇φ points to (a plane's normal as
                    written is then the outward one). See hybridctl.world.sign.
-    [controller]   name (a key of hybridctl.registry.CONTROLLERS), and that law's gains (the
-                   fields of its gains dataclass, with their units)
+    [controller]   name (a key of hybridctl.registry.CONTROLLERS; without a [controller] table
+                   or a name, registry.DEFAULT_CONTROLLER, fnn-smc-sampled, the library's law
+                   with gains sized for the arm and the run), and that law's gains (the fields
+                   of its gains dataclass, with their units)
     [plant]        kind = "rigid" (formulation, baumgarte [1/s]) | "compliant" (stiffness [N/m],
                    damping [N·s/m]); friction = {viscous, coulomb, smoothing_velocity}
     [simulation]   t_end [s] (≥ dt), dt [s], integrator, sensor = "ideal" | "sampled",
@@ -166,7 +168,7 @@ def build_scenario(
     table = validate_spec(spec)
     controllers = registry.CONTROLLERS
     controller_spec = dict(spec.get("controller") or {})
-    described = str(controller_spec.pop("name", "fnn-smc"))
+    described = str(controller_spec.pop("name", registry.DEFAULT_CONTROLLER))
     name = described if controller is None else _choice(controller, controllers, "controller")
     if controllers[name].gains is not controllers[described].gains:
         controller_spec = {}  # the described gains belong to another law: use name's defaults
@@ -205,7 +207,9 @@ def build_scenario(
         "force_N": claims.force_N,
         "phi_m": claims.phi_m,
     }
-    if claims.t_from >= t_end:
+    if "t_from" not in claims.model_fields_set:
+        bounds["t_from"] = min(claims.t_from, 0.5 * t_end)
+    elif claims.t_from >= t_end:
         logger.warning(
             "the run is shortened to %g s, before the claims window (t ≥ %g s): its claims are "
             "measured over the whole run",
