@@ -21,6 +21,7 @@ import functools
 import io
 import json
 import logging
+import textwrap
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict
 from pathlib import Path
@@ -213,11 +214,21 @@ def _format(value: float) -> str:
     return f"{value:.3g}" if abs(value) >= 1e-3 and abs(value) < 1e4 else f"{value:.3e}"
 
 
+TABLE_WIDTH = 100
+"""The width [characters] the claims table fits in."""
+
+_HOW_WIDTH = 30
+"""The narrowest "how" column kept beside the cells; narrower, it goes under each row."""
+
+
 def claims_table(claims: Sequence[Claim]) -> str:
-    """The claims as a plain-text table: claim, what the run measured, whether it holds."""
+    """The claims as a plain-text table of :data:`TABLE_WIDTH` columns: claim, what the run
+    measured, whether it holds, and how it was measured (beside the row, or under it)."""
     rows = [("quantity", "claimed", "measured", "holds", "how")]
     for claim in claims:
-        verdict = "—" if claim.holds is None else ("yes" if claim.holds else "NO")
+        verdict = claim.verdict or (
+            "—" if claim.holds is None else ("yes" if claim.holds else "NO")
+        )
         rows.append(
             (
                 claim.name,
@@ -228,12 +239,23 @@ def claims_table(claims: Sequence[Claim]) -> str:
             )
         )
     widths = [max(len(row[i]) for row in rows) for i in range(4)]
+    offset = sum(widths) + 2 * len(widths)
+    beside = TABLE_WIDTH - offset >= _HOW_WIDTH  # "how" beside the cells, or under them
     lines = []
     for index, row in enumerate(rows):
         cells = "  ".join(cell.ljust(w) for cell, w in zip(row[:4], widths, strict=True))
-        lines.append(cells + "  " + row[4])
+        if beside:
+            how = textwrap.wrap(row[4], TABLE_WIDTH - offset) or [""]
+            lines.append((cells + "  " + how[0]).rstrip())
+            lines.extend(" " * offset + line for line in how[1:])
+        else:
+            lines.append(cells.rstrip())
+            if index > 0 and row[4]:
+                lines.extend(textwrap.wrap(row[4], TABLE_WIDTH, initial_indent="    ",
+                                           subsequent_indent="    "))  # fmt: skip
         if index == 0:
-            lines.append("  ".join("-" * w for w in widths) + "  " + "-" * 3)
+            rule = "  ".join("-" * w for w in widths)
+            lines.append(rule + "  " + "-" * 3 if beside else rule)
     return "\n".join(lines)
 
 
@@ -273,6 +295,7 @@ def world_claims(
     note = f"t ≥ {t_from:g} s"
     unilateral = not result.two_sided
     ratio = metrics.peak_torque_ratio
+    saturated = bool(np.isfinite(ratio) and ratio >= 1.0 - 1e-9)  # clamped: at the limit
     bounds = bounds or {}
 
     def bound(key: str, value: float, unit: str) -> tuple[str, bool | None]:
@@ -345,10 +368,12 @@ def world_claims(
             "≤ 1" if np.isfinite(ratio) else "—",
             ratio,
             "",
-            bool(ratio <= 1.0 + 1e-9) if np.isfinite(ratio) else None,
+            bool(ratio < 1.0 - 1e-9) if np.isfinite(ratio) and not saturated else None,
             "max over joints of max |τ_i| / τ_max,i, the whole run"
+            + (" (the actuators clamped the command)" if saturated else "")
             if np.isfinite(ratio)
             else "no torque limits",
+            "at the limit" if saturated else "",
         ),
     ]
 

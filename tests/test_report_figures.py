@@ -108,3 +108,21 @@ def test_the_paper_run_keeps_the_paper_s_figures(tmp_path):
     ]
     for figure in figures:
         assert figure.draw(tmp_path / figure.name).is_file()
+
+
+def test_the_claims_table_fits_its_width_and_a_saturated_torque_is_at_the_limit():
+    """Long "how" texts wrap under their row within report.TABLE_WIDTH columns; a claim's
+    verdict, where it has one, replaces yes / NO."""
+    from hybridctl.report import TABLE_WIDTH, claims_table
+    from hybridctl.scenarios.base import Claim
+
+    claims = [
+        Claim("FNN share of the unmodelled reduced torque", "—", 0.43, "", None, "x " * 120),
+        Claim("peak torque / limit", "≤ 1", 1.0, "", None, "clamped", "at the limit"),
+        Claim("tool-point error", "≤ 1 mm", 0.2, "mm", True, "max ‖x − x_d‖"),
+    ]
+    table = claims_table(claims)
+    assert max(len(line) for line in table.splitlines()) <= TABLE_WIDTH
+    torque = next(line for line in table.splitlines() if line.startswith("peak torque"))
+    assert torque.split()[-3:] == ["at", "the", "limit"]
+    assert "yes" in next(line for line in table.splitlines() if line.startswith("tool-point"))

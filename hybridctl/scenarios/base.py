@@ -51,6 +51,9 @@ class Claim:
     """True/False against the claim; None for a figure reported without a claim."""
     note: str = ""
     """How it was measured (window, exclusions)."""
+    verdict: str = ""
+    """What the table says in place of yes / NO / — (``"at the limit"`` for a saturated
+    torque, which neither holds nor fails)."""
 
 
 @dataclass
