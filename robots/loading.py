@@ -175,7 +175,7 @@ def _details(entry: ModelEntry) -> str:
         if len(choice.candidates) > 1:
             details += f", tied with {', '.join(choice.candidates[1:])} (pass ee_frame)"
     if info.mimics:
-        details += f"; mimic joints {', '.join(m.joint for m in info.mimics)} (lock them)"
+        details += f"; gripper (mimic) joints {', '.join(m.joint for m in info.mimics)} locked"
     return details
 
 
@@ -229,6 +229,23 @@ def _gravity(value: Any) -> np.ndarray:
             f"(e.g. [0, 0, -9.81]); got {value!r}"
         )
     return array
+
+
+def _gripper_joints(model: pin.Model, info: URDFInfo, locked: Sequence[str]) -> tuple[str, ...]:
+    """The joints of the URDF's mimic couplings that no other moving joint follows (a
+    gripper's fingers at the end of a chain), not yet in ``locked``: they are locked by default.
+    A coupling with another moving joint downstream (a linkage inside the arm) is left to
+    :func:`_check_joints`, which refuses it."""
+    coupled = {m.joint for m in info.mimics} | {m.leader for m in info.mimics}
+    coupled = {name for name in coupled if model.existJointName(name) and name not in locked}
+    if not coupled:
+        return ()
+    moving = {model.names[i] for i in range(1, model.njoints) if model.joints[i].nv > 0}
+    for name in coupled:
+        downstream = {model.names[i] for i in model.subtrees[model.getJointId(name)]}
+        if downstream & moving - coupled - set(locked):
+            return ()
+    return tuple(sorted(coupled))
 
 
 def _check_joints(model: pin.Model, info: URDFInfo, locked: Sequence[str]) -> None:
@@ -323,8 +340,10 @@ def load(
             folder); the current directory when None.
 
     Joints: revolute, prismatic and continuous (q holds (cos θ, sin θ), see
-    :meth:`Robot.coordinates`). A floating or planar joint and an unlocked mimic joint raise
-    :class:`~robots.exceptions.UnsupportedJoint` saying how to fix the model. A model that
+    :meth:`Robot.coordinates`). A gripper's mimic-coupled fingers (no other moving joint after
+    them) are locked at their neutral value by default, and logged. A floating or planar joint,
+    and a mimic coupling inside the arm, raise :class:`~robots.exceptions.UnsupportedJoint`
+    saying how to fix the model. A model that
     example-robot-data loads with a floating base is loaded with its root link fixed.
 
     The URDF's numbers are checked before the model is built (:func:`robots.urdf.read_urdf`):
@@ -378,6 +397,15 @@ def load(
             entry.name,
         )
     full_model = model
+    grippers = _gripper_joints(full_model, info, locked_joints)
+    if grippers:
+        logger.info(
+            "%s: the gripper's coupled (mimic) joints %s are locked at their neutral value "
+            "(q = 0, the closed gripper); name them in locked_joints to say so yourself",
+            entry.name,
+            ", ".join(grippers),
+        )
+        locked_joints = (*locked_joints, *grippers)
     lock_ids = []
     for joint in locked_joints:
         if not full_model.existJointName(joint):

@@ -439,13 +439,30 @@ def test_a_planar_joint_is_refused(tmp_path):
         robots.load(_urdf(tmp_path, body))
 
 
-def test_mimic_joints_are_refused_until_locked():
+def test_a_gripper_s_mimic_fingers_are_locked_by_default_and_logged(caplog):
+    with caplog.at_level("INFO", logger="robots.loading"):
+        arm = robots.load("panda")
+    assert arm.nv == 7 and "panda_finger_joint1" not in arm.joint_names
+    assert "mimic) joints panda_finger_joint1, panda_finger_joint2 are locked" in caplog.text
+    assert robots.load("baxter").nv == 15  # its four fingers, both arms and the head stay
+
+
+def test_a_mimic_coupling_inside_the_arm_is_refused(tmp_path):
+    """A joint that follows another, with a moving joint after it, is not a gripper's finger:
+    locking it would lock the arm; it is refused with the fix."""
+    revolute = (
+        "<joint name='{n}' type='revolute'><parent link='{p}'/><child link='{c}'/>"
+        "<axis xyz='0 0 1'/><limit lower='-1' upper='1' effort='1' velocity='1'/>{m}</joint>"
+    )
+    body = "".join(_LINK.format(name=n) for n in "abcd") + "".join(
+        revolute.format(n=n, p=p, c=c, m=m)
+        for n, p, c, m in (("j1", "a", "b", ""),
+                           ("j2", "b", "c", "<mimic joint='j1' multiplier='1'/>"),
+                           ("j3", "c", "d", ""))
+    )  # fmt: skip
     with pytest.raises(robots.UnsupportedJoint, match="mimic") as info:
-        robots.load("panda")
-    message = str(info.value)
-    assert "panda_finger_joint2" in message and "'panda_finger_joint1'" in message
-    assert "locked_joints=['panda_finger_joint1', 'panda_finger_joint2']" in message
-    assert load_arm("panda").nv == 7  # with the fingers locked, as the message says
+        robots.load(_urdf(tmp_path, body))
+    assert "locked_joints=['j1', 'j2']" in str(info.value)
 
 
 def test_example_robot_data_floating_bases_are_loaded_fixed(caplog):
@@ -497,7 +514,7 @@ def test_available_models_describe_the_choice_and_its_ties():
     models = MODELS
     assert "hand_grasping_frame" in models["tiago"].description
     assert "tied with hand_tool_link" in models["tiago"].description
-    assert "mimic joints panda_finger_joint2 (lock them)" in models["panda"].description
+    assert "gripper (mimic) joints panda_finger_joint2 locked" in models["panda"].description
 
 
 # -------------------------------------------------------------------- names and their files
