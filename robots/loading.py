@@ -16,6 +16,7 @@ import pinocchio as pin
 
 from robots.end_effector import TIP_SUFFIX, add_tip_frame, choose_end_effector, tip_point
 from robots.exceptions import (
+    FrameNotFound,
     InvalidRobotParameter,
     JointNotFound,
     MalformedURDF,
@@ -231,6 +232,27 @@ def _gravity(value: Any) -> np.ndarray:
     return array
 
 
+def _off_the_chain(model: pin.Model, frame: str, locked: Sequence[str]) -> tuple[str, ...]:
+    """The moving joints of ``model`` not between its root and ``frame``, not yet in ``locked``.
+
+    Raises:
+        InvalidRobotParameter: ``frame`` is not a frame name; FrameNotFound: no such frame.
+    """
+    if not isinstance(frame, str):
+        raise InvalidRobotParameter(
+            f"chain must be a frame name (a string), the end of the limb to keep; got {frame!r}"
+        )
+    if not model.existFrame(frame):
+        raise FrameNotFound(frame, [f.name for f in model.frames])
+    parent = model.frames[model.getFrameId(frame)].parentJoint
+    kept = set(model.supports[parent])
+    return tuple(
+        model.names[i]
+        for i in range(1, model.njoints)
+        if i not in kept and model.joints[i].nv > 0 and model.names[i] not in locked
+    )
+
+
 def _gripper_joints(model: pin.Model, info: URDFInfo, locked: Sequence[str]) -> tuple[str, ...]:
     """The joints of the URDF's mimic couplings that no other moving joint follows (a
     gripper's fingers at the end of a chain), not yet in ``locked``: they are locked by default.
@@ -320,6 +342,7 @@ def load(
     gravity: Sequence[float] | None = None,
     locked_joints: Sequence[str] = (),
     base_dir: str | os.PathLike[str] | None = None,
+    chain: str | None = None,
 ) -> Robot:
     """Load a fixed-base arm as a :class:`~robots.robot.Robot`.
 
@@ -338,6 +361,10 @@ def load(
             (e.g. ``("panda_finger_joint1", "panda_finger_joint2")``).
         base_dir: folder against which a relative URDF path is resolved (a scenario file's
             folder); the current directory when None.
+        chain: a frame of one limb of a larger robot (``"LF_FOOT"`` of a quadruped, a hand of a
+            mobile manipulator): the joints between the root and that frame stay, every other
+            moving joint is locked at its neutral value (the list is logged), and the frame is
+            the end effector unless ``ee_frame`` names another.
 
     Joints: revolute, prismatic and continuous (q holds (cos θ, sin θ), see
     :meth:`Robot.coordinates`). A gripper's mimic-coupled fingers (no other moving joint after
@@ -397,6 +424,18 @@ def load(
             entry.name,
         )
     full_model = model
+    if chain is not None:
+        limb = _off_the_chain(full_model, chain, locked_joints)
+        if limb:
+            logger.info(
+                "%s: the chain to '%s' keeps its %d joints; locked at their neutral value: %s",
+                entry.name,
+                chain,
+                sum(full_model.joints[i].nv for i in range(1, full_model.njoints)) - len(limb),
+                ", ".join(limb),
+            )
+        locked_joints = (*locked_joints, *limb)
+        ee_frame = chain if ee_frame is None else ee_frame
     grippers = _gripper_joints(full_model, info, locked_joints)
     if grippers:
         logger.info(

@@ -524,3 +524,13 @@ def test_a_path_faster_than_the_arm_is_refused_from_its_scenario_file():
     scenario = build_scenario(_changed("ur5-plane", "reference.period", 1e-6), t_end=0.2)
     with pytest.raises(InvalidParameterError, match=r"for a speed of .* beyond its limit 3.15 rad"):
         simulate(scenario.plant, scenario.controller, scenario.q0, t_end=0.2, dt=scenario.dt)
+
+
+def test_a_scenario_s_robot_chain_selects_the_limb_and_is_checked():
+    """[robot] chain goes to robots.load(chain=): on the UR5 the chain to tool0 is the arm."""
+    scenario = build_scenario(_changed("ur5-plane", "robot.chain", "tool0"), t_end=0.01)
+    assert scenario.constraint.robot.nv == 6
+    with pytest.raises(ScenarioKeyError, match=r"^robot\.chain = 3: expected"):
+        validate_spec(_changed("ur5-plane", "robot.chain", 3))
+    with pytest.raises(ScenarioError, match=r"^\[robot\]: frame 'hand' does not exist"):
+        build_scenario(_changed("ur5-plane", "robot.chain", "hand"), t_end=0.01)

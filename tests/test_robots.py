@@ -447,6 +447,31 @@ def test_a_gripper_s_mimic_fingers_are_locked_by_default_and_logged(caplog):
     assert robots.load("baxter").nv == 15  # its four fingers, both arms and the head stay
 
 
+@pytest.mark.parametrize(
+    "name, chain, joints",
+    [
+        ("tiago", "hand_grasping_frame", ("torso_lift_joint", *(f"arm_{i}_joint" for i in range(1, 8)))),  # noqa: E501
+        ("anymal", "LF_FOOT", ("LF_HAA", "LF_HFE", "LF_KFE")),
+        ("baxter", "left_gripper", tuple(f"left_{j}" for j in ("s0", "s1", "e0", "e1", "w0", "w1", "w2"))),  # noqa: E501
+    ],
+    ids=["tiago-arm", "anymal-leg", "baxter-left-arm"],
+)  # fmt: skip
+def test_one_limb_of_a_larger_robot_is_its_chain_to_a_frame(name, chain, joints, caplog):
+    """chain= keeps the joints from the root to the frame (the head, the wheels, the other legs
+    and arms locked, and logged), and the frame is the end effector."""
+    with caplog.at_level("INFO", logger="robots.loading"):
+        arm = robots.load(name, chain=chain)
+    assert arm.joint_names == joints and arm.ee_frame == chain
+    assert f"the chain to '{chain}' keeps its {len(joints)} joints" in caplog.text
+
+
+def test_a_chain_that_is_not_a_frame_is_named():
+    with pytest.raises(robots.FrameNotFound, match="frame 'LF_HAND' does not exist"):
+        robots.load("anymal", chain="LF_HAND")
+    with pytest.raises(robots.InvalidRobotParameter, match="chain must be a frame name"):
+        robots.load("anymal", chain=3)  # type: ignore[arg-type]
+
+
 def test_a_mimic_coupling_inside_the_arm_is_refused(tmp_path):
     """A joint that follows another, with a moving joint after it, is not a gripper's finger:
     locking it would lock the arm; it is refused with the fix."""

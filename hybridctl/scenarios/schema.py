@@ -436,7 +436,12 @@ class RobotTable(_Table):
     ] = None
     """The end-effector frame (default: the model's)."""
     locked_joints: Annotated[tuple[str, ...], names("joints held at their neutral value")] = ()
-    """Joints held at their neutral value (mimic joints must be)."""
+    """Joints held at their neutral value (a gripper's mimic fingers are by default)."""
+    chain: Annotated[
+        str | None, text("a frame: the limb of the robot to keep, to that frame", optional=True)
+    ] = None
+    """A frame of one limb of a larger robot: the joints between the root and it stay, the
+    others are locked, and it is the end effector unless ``ee_frame`` names another."""
     gravity: Annotated[
         tuple[float, float, float] | None, vector3("m/s²", optional=True, example="[0, 0, -9.81]")
     ] = None

@@ -12,7 +12,8 @@ file format, section by section::
 
     name = "ur5-plane"                 # required
     description = "…"
-    [robot]        model (name or URDF path, required), ee_frame, locked_joints, gravity [m/s²]
+    [robot]        model (name or URDF path, required), ee_frame, locked_joints, chain (a frame:
+                   the limb to keep of a larger robot), gravity [m/s²]
     [constraint]   frame, offset [m], independent_joints, branch_hint, surfaces (required: a list
                    of tables)
       [[constraint.surfaces]]  kind = "plane" (point [m], normal) | "sphere" (center [m],
@@ -126,6 +127,7 @@ def _load_constraint(table: ScenarioSpec) -> SurfaceConstraint:
             ee_frame=robot_table.ee_frame,
             gravity=None if robot_table.gravity is None else list(robot_table.gravity),
             locked_joints=robot_table.locked_joints,
+            chain=robot_table.chain,
         )
     except robots.RobotError as error:
         raise ScenarioError(f"[robot]: {error}") from None
