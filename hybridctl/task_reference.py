@@ -47,6 +47,14 @@ __all__ = ["TaskSpaceReference", "circle_path", "line_path", "smooth_ramp"]
 logger = logging.getLogger(__name__)
 
 
+IK_STARTS = 8
+"""How many starts the inverse kinematics of a path's first point tries: the posture, then
+configurations drawn within the joint limits (:data:`IK_SEED`)."""
+
+IK_SEED = 20_241_224
+"""The seed of those draws: a path's first configuration does not depend on the run."""
+
+
 def _describe_limits(joints: dict[str, tuple[float, float, float]]) -> str:
     """'quill' = 0.45 (limits [0, 0.4]), … for an error message."""
     if not joints:
@@ -222,9 +230,60 @@ class TaskSpaceReference(Reference):
     def _solve_ik(
         self, q: np.ndarray, target: np.ndarray, posture: np.ndarray, gain: float, t: float
     ) -> np.ndarray:
+        """The configuration (nq,) that puts the constrained point at ``target`` (3,) [m],
+        within the joint limits, from q (the previous sample's: the path stays on its branch).
+
+        At the path's first point, which has no branch to keep, a start that does not get there
+        is followed by others (:data:`IK_STARTS`: the posture, then configurations drawn within
+        the limits), and the first that does is kept.
+
+        Raises:
+            ScenarioError: no start reaches the point (the message says what stopped it).
+        """
+        starts = [q]
+        if t == 0.0:
+            rng = np.random.default_rng(IK_SEED)
+            robot = self.constraint.robot
+            starts += [robot.random_configuration(rng) for _ in range(IK_STARTS - 1)]
+        best: tuple[float, dict[str, tuple[float, float, float]]] = (np.inf, {})
+        for start in starts:
+            reached, error, at_limit = self._reach(start, target, posture, gain)
+            if error <= 1e-6:
+                q = reached
+                break
+            best = min(best, (error, at_limit), key=lambda attempt: attempt[0])
+        else:
+            error, at_limit = best
+            where = f"the path point {np.round(target, 4).tolist()} m at t = {t:.3f} s"
+            tried = f"from {len(starts)} starts" if len(starts) > 1 else "from the last sample"
+            stopped = (
+                f"with {_describe_limits(at_limit)} at a limit"
+                if at_limit
+                else "with no joint at a limit (the point is beyond the arm's reach there)"
+            )
+            raise ScenarioError(
+                f"{where} is out of the arm's reach within its joint limits: inverse "
+                f"kinematics {tried} stopped {error * 1e3:.3g} mm away at best, {stopped}; "
+                "move the path or the surface closer, or choose another posture"
+            )
         robot, constraint = self.constraint.robot, self.constraint
-        error = np.inf
-        start = q
+        projected = constraint.project(q, hold_independent=True)
+        outside = robot.limit_violations(projected)
+        if outside:
+            raise ScenarioError(
+                f"at t = {t:.3f} s the configuration on the surface is outside the joint limits "
+                f"({_describe_limits(outside)}); move the path or the surface"
+            )
+        return projected
+
+    def _reach(
+        self, start: np.ndarray, target: np.ndarray, posture: np.ndarray, gain: float
+    ) -> tuple[np.ndarray, float, dict[str, tuple[float, float, float]]]:
+        """Damped least squares from ``start`` with the posture in the null space, then, where
+        that leaves the joint limits, the within-limits solve from ``start``: (q, the distance
+        left [m], the joints at a limit)."""
+        robot, constraint = self.constraint.robot, self.constraint
+        q, error = start, np.inf
         for _ in range(200):
             x, Jx = robot.point_position_and_jacobian(q, constraint.frame, constraint.offset)
             residual = target - x
@@ -236,31 +295,9 @@ class TaskSpaceReference(Reference):
             null = np.eye(robot.nv) - pinv_J @ Jx
             step = step + null @ (gain * robot.difference(q, posture))
             q = robot.integrate(q, step)
-        outside = robot.limit_violations(q)
-        if outside:
-            q, error, at_limit = self._solve_within_limits(start, target, posture)
-            if error > 1e-6:
-                raise ScenarioError(
-                    f"the path point {np.round(target, 4).tolist()} m at t = {t:.3f} s is out "
-                    f"of the arm's reach within its joint limits: inverse kinematics stopped "
-                    f"{error * 1e3:.3g} mm away with {_describe_limits(at_limit)} (without the "
-                    f"limits it would need {_describe_limits(outside)}); move the path or the "
-                    "surface, or choose another posture"
-                )
-        if error > 1e-6:
-            raise ScenarioError(
-                f"the path point {np.round(target, 4).tolist()} m at t = {t:.3f} s is out of the "
-                f"arm's reach: inverse kinematics stopped {error * 1e3:.3g} mm away; move the "
-                "path or the surface closer to the arm"
-            )
-        projected = constraint.project(q, hold_independent=True)
-        outside = robot.limit_violations(projected)
-        if outside:
-            raise ScenarioError(
-                f"at t = {t:.3f} s the configuration on the surface is outside the joint limits "
-                f"({_describe_limits(outside)}); move the path or the surface"
-            )
-        return projected
+        if not robot.limit_violations(q):
+            return q, error, {}
+        return self._solve_within_limits(start, target, posture)
 
     def _solve_within_limits(
         self, q: np.ndarray, target: np.ndarray, posture: np.ndarray

@@ -9,6 +9,7 @@ import sys
 import numpy as np
 import pytest
 
+import robots
 from hybridctl import ScenarioError
 from hybridctl.scenarios import SCENARIO_FILES, SCENARIOS, build_scenario, get_scenario, load_spec
 
@@ -282,3 +283,34 @@ def test_a_paper_run_shorter_than_its_claims_window_says_what_it_could_not_measu
     windowed = claims["force error (windowed)"]  # every sample is at the first crossing
     assert np.isnan(windowed.measured) and windowed.holds is None
     assert "no sample in the window" in windowed.note
+
+
+@pytest.mark.parametrize("below, builds", [(0.01, False), (-0.01, True)], ids=["below", "above"])
+def test_a_leg_s_path_is_reached_by_bending_it_or_refused_in_one_consistent_line(below, builds):
+    """An Anymal leg (chain to LF_FOOT) is straight at its neutral configuration: a plane 1 cm
+    above the foot is reached by bending the knee; 1 cm below is beyond the leg's length, which
+    the message says without blaming a joint limit no joint is at."""
+    from constraints import Plane
+
+    arm = robots.load("anymal", chain="LF_FOOT")
+    foot = arm.frame_position(arm.neutral())
+    height = foot[2] - below
+    spec = {
+        "name": "anymal-leg",
+        "robot": {"model": "anymal", "chain": "LF_FOOT"},
+        "constraint": {"surfaces": [Plane(point=[0.0, 0.0, height], normal=[0.0, 0.0, 1.0])]},
+        "reference": {"kind": "line", "start": [foot[0], foot[1], height],
+                      "end": [foot[0] + 0.05, foot[1], height], "period": 4.0, "force": 5.0,
+                      "posture": arm.neutral().tolist()},
+        "simulation": {"t_end": 0.5},
+    }  # fmt: skip
+    if builds:
+        scenario = build_scenario(spec)
+        assert abs(scenario.constraint.phi(scenario.q0)[0]) < 1e-9
+        return
+    with pytest.raises(ScenarioError) as info:
+        build_scenario(spec)
+    message = str(info.value)
+    assert "inverse kinematics from 8 starts stopped" in message
+    assert "with no joint at a limit (the point is beyond the arm's reach there)" in message
+    assert "would need" not in message and "\n" not in message
