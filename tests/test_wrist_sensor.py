@@ -163,7 +163,7 @@ def test_the_zeroing_offset_is_the_bias_and_the_averaged_noise():
     scenario = get_scenario("ur5-plane")
     robot = scenario.plant.robot
     sensor = WristForceSensor(
-        robot, scenario.constraint.frame, scenario.q0, 1.5, (0, 0, 0.05), noise_std=0.3,
+        robot, scenario.constraint.frame, scenario.q0, 1.5, (0, 0, 0.05), noise=0.3,
         bias=[1.0, -2.0, 0.5], seed=4, drift=0.01,
     )  # fmt: skip
     sensor.reset(1, 5e-4)

@@ -142,13 +142,13 @@ class ForceChannelGains:
     ) -> tuple[ForceChannelLaw, dict[str, float]]:
         """The compiled channel around ``loop`` for the run's contact
         (:class:`~hybridctl.plant.base.ContactDescription`, None: two-sided) and sensor (its
-        ``noise_std`` sizes ε), and the values it sized (``preload``, ``contact_threshold``);
+        ``noise`` sizes ε), and the values it sized (``preload``, ``contact_threshold``);
         ``normal_mass`` m_n [kg] (:func:`~hybridctl.controllers.sizing.normal_mass`) sets the
         mobility floor (inf: none)."""
         from hybridctl.controllers.sizing import NEAR_SINGULAR_MASS
 
         push_sign = np.zeros(m) if contact is None else np.asarray(contact.push_sign, float)
-        noise = float(getattr(sensor, "noise_std", 0.0) or 0.0)
+        noise = float(getattr(sensor, "noise", 0.0) or 0.0)
         threshold = self.contact_threshold
         if threshold is None:
             threshold = max(0.1, 5.0 * noise)

@@ -262,7 +262,7 @@ class SampledForceSensor(ForceSensor):
     L = 0, no bias) the controller sees the filtered force of the previous step.
 
     Args:
-        noise_std: σ_n, standard deviation of additive white noise [N].
+        noise: σ_n, standard deviation of additive white noise [N].
         filter_time_constant: τ_f of the first-order filter [s]; 0 for none.
         seed: seed of the noise generator.
         period: simulation steps between two samples.
@@ -276,7 +276,7 @@ class SampledForceSensor(ForceSensor):
 
     def __init__(
         self,
-        noise_std: float = 0.0,
+        noise: float = 0.0,
         filter_time_constant: float = 0.0,
         seed: int = 0,
         *,
@@ -287,7 +287,7 @@ class SampledForceSensor(ForceSensor):
         resolution: float = 0.0,
     ) -> None:
         for name, value, unit in (
-            ("noise_std", noise_std, "N"),
+            ("noise", noise, "N"),
             ("drift", drift, "N/√s"),
             ("resolution", resolution, "N"),
         ):
@@ -305,7 +305,7 @@ class SampledForceSensor(ForceSensor):
         bias_array = np.atleast_1d(np.asarray(bias, dtype=float))
         if not np.isfinite(bias_array).all():
             raise InvalidParameterError(f"bias must be finite [N]; got {bias!r}")
-        self.noise_std = float(noise_std)
+        self.noise = float(noise)
         self.drift, self.resolution = float(drift), float(resolution)
         self.filter_time_constant = float(filter_time_constant)
         self.seed = int(seed)
@@ -341,8 +341,8 @@ class SampledForceSensor(ForceSensor):
         start with sample 0 (w_0 = 0); the noise and the drift's steps come from generators of
         their own, so that both paths draw the same values."""
         noise = (
-            self._rng.normal(0.0, self.noise_std, (samples, m))
-            if self.noise_std > 0
+            self._rng.normal(0.0, self.noise, (samples, m))
+            if self.noise > 0
             else np.zeros((samples, m))
         )
         if self.drift > 0:
@@ -382,7 +382,7 @@ class SampledForceSensor(ForceSensor):
     def describe(self) -> dict[str, Any]:
         return {
             "kind": self.kind,
-            "noise_std": self.noise_std,
+            "noise": self.noise,
             "filter_time_constant": self.filter_time_constant,
             "seed": self.seed,
             "period_steps": self.period,
@@ -418,7 +418,7 @@ class WristForceSensor(SampledForceSensor):
         tool_mass: m_t [kg] (> 0).
         tool_com: c in the sensor's frame (3,) [m].
         compensate: zero the sensor and take the tool's weight out.
-        noise_std, filter_time_constant, seed, period, latency, bias, drift, resolution: as
+        noise, filter_time_constant, seed, period, latency, bias, drift, resolution: as
             :class:`SampledForceSensor`'s, per sensor axis; ``bias`` is one number for the
             three axes or three.
     """
@@ -461,9 +461,7 @@ class WristForceSensor(SampledForceSensor):
         """o = mean of the readings at rest in free space at q_0, less R_0ᵀ m_t g (3,) [N]."""
         rotation = self.robot.frame_placement(self.start, self.frame)[:3, :3]
         weight = rotation.T @ (self.tool_mass * self.gravity)
-        noise = np.random.default_rng([self.seed, 2]).normal(
-            0.0, self.noise_std, (ZEROING_SAMPLES, 3)
-        )
+        noise = np.random.default_rng([self.seed, 2]).normal(0.0, self.noise, (ZEROING_SAMPLES, 3))
         readings = weight + self._bias + noise
         if self.resolution > 0:
             readings = self.resolution * np.round(readings / self.resolution)
@@ -522,7 +520,7 @@ class WristForceSensor(SampledForceSensor):
         tool's inertia m_t a_c, which depends on the motion; without compensation, also the
         tool's weight m_t ‖g‖ [N] and the bias [N]."""
         left: dict[str, float | str] = {
-            "zeroing_noise_N": self.noise_std / np.sqrt(ZEROING_SAMPLES),
+            "zeroing_noise_N": self.noise / np.sqrt(ZEROING_SAMPLES),
             "drift_N_per_sqrt_s": self.drift,
             "resolution_N": self.resolution / 2,
             "inertia": f"{self.tool_mass:g} kg × the tool's acceleration",

@@ -124,7 +124,7 @@ def _sensor(
     else:
         period = ControlTiming(rate=float(force.rate)).period(dt)
     sampling = {
-        "noise_std": force.noise,
+        "noise": force.noise,
         "filter_time_constant": force.filter,
         "seed": world.seed,
         "period": period,
