@@ -600,3 +600,27 @@ def test_style_validation_raises_library_errors() -> None:
         SceneStyle(surface_opacity=1.5)
     with pytest.raises(InvalidParameterError):
         SceneStyle(view_direction=(0.0, 0.0, 0.0))
+
+
+@pytest.mark.parametrize("arm", ["ur5", "ur3"])
+def test_a_ur_arm_s_collada_meshes_are_read_whole_where_its_stl_collision_meshes_are(arm):
+    """Each visual .dae of the UR's links (nodes with their own transforms, drawn apart by
+    three.js's ColladaLoader) is read by hybridctl.viewer.meshes with its nodes applied: its
+    bounding box is that of the link's STL collision mesh, in the same frame, to 2 mm."""
+    import trimesh
+
+    from hybridctl.viewer.meshes import collada_mesh
+
+    robot = robots.load(arm)
+    meshes = [g.meshPath for g in robot.visual_model.geometryObjects if g.meshPath.endswith(".dae")]
+    assert len(meshes) == 7
+    for path in meshes:
+        drawn = collada_mesh(path)
+        vertices = getattr(drawn, "geometry", drawn).vertices
+        collision = trimesh.load(
+            path.replace("/visual/", "/collision/")[:-4] + ".stl", force="mesh"
+        )
+        np.testing.assert_allclose(
+            np.array([vertices.min(axis=0), vertices.max(axis=0)]), collision.bounds, atol=2e-3,
+            err_msg=path,
+        )  # fmt: skip

@@ -32,7 +32,6 @@ import meshcat
 import meshcat.geometry as mg
 import numpy as np
 from meshcat.animation import AnimationFrameVisualizer
-from pinocchio.visualize import MeshcatVisualizer
 
 from constraints import Constraint, Surface, SurfaceConstraint
 from hybridctl.viewer.errors import ViewerStateError
@@ -44,6 +43,7 @@ from hybridctl.viewer.geometry import (
     rotation_taking,
     surface_geometry,
 )
+from hybridctl.viewer.meshes import WholeMeshVisualizer
 from hybridctl.viewer.style import SceneStyle
 from robots import Robot
 
@@ -111,7 +111,8 @@ def _material(color: int, opacity: float = 1.0) -> mg.MeshPhongMaterial:
 class ConstraintScene:
     """A robot, and optionally its constraint, drawn into a meshcat visualizer.
 
-    Construction draws the robot (Pinocchio's ``MeshcatVisualizer`` with the robot's visual
+    Construction draws the robot (Pinocchio's ``MeshcatVisualizer``, its COLLADA meshes read by
+    :mod:`hybridctl.viewer.meshes`, with the robot's visual
     model, no collision model: a hidden collision group would be a second copy of every mesh in
     a replay file). :meth:`frame` draws the surfaces, target and arrows around a working area
     and aims the camera; :meth:`set_trail` draws the path; :meth:`update` moves everything to a
@@ -145,7 +146,7 @@ class ConstraintScene:
         )
         self.nominal_surfaces: tuple[Surface, ...] = tuple(nominal_surfaces)
         self.area: WorkingArea | None = None
-        self._viz = MeshcatVisualizer(self.robot.model, None, self.robot.visual_model)
+        self._viz = WholeMeshVisualizer(self.robot.model, None, self.robot.visual_model)
         self._viz.initViewer(viewer=vis)
         self._viz.loadViewerModel(rootNodeName=ROBOT_NODE)
         self._trail_release: np.ndarray = np.zeros(0)
