@@ -51,7 +51,9 @@ def collada_mesh(path: str | Path) -> mg.Mesh | mg.TriangularMeshGeometry:
 def _vertex_colours(mesh: Any, count: int) -> np.ndarray | None:
     """The file's colour of each of ``count`` vertices (count, 3) in [0, 1], or None where the
     file gives one colour or none (its materials as trimesh reads them)."""
-    rgba = np.asarray(mesh.visual.to_color().vertex_colors, dtype=np.float32)
+    visual = mesh.visual
+    as_colours = getattr(visual, "to_color", None)  # texture or material: colours per vertex
+    rgba = np.asarray((visual if as_colours is None else as_colours()).vertex_colors, np.float32)
     if rgba.ndim != 2 or rgba.shape[0] != count or rgba.shape[1] < 3:
         return None
     return rgba[:, :3] / 255.0
