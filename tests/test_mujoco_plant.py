@@ -478,6 +478,12 @@ def test_the_compliant_plant_and_mujoco_agree_on_the_contact_force_in_one_world(
         late = result.t >= 1.0
         frictions.append(tangential[late].mean() / (0.2 * normal[late].mean()))
         forces.append(normal)
+        # the logged friction on the tool opposes the tool's own slip, re-derived from the log
+        constraint = result.plant.constraint
+        J = constraint.robot.point_jacobians_along(result.q, constraint.frame, constraint.offset)
+        slip = np.einsum("kij,kj->ki", J, result.v)[:, :2]
+        sliding = late & (np.linalg.norm(slip, axis=1) > 1e-2)
+        assert np.einsum("ki,ki->k", result.contact_force[sliding, :2], slip[sliding]).max() < 0
     compliant, engine = forces
     difference = np.sqrt(np.mean((engine - compliant) ** 2)) / np.sqrt(np.mean(compliant**2))
     assert difference <= 0.05
