@@ -86,14 +86,25 @@ def _plot(axis: plt.Axes, t: np.ndarray, y: np.ndarray, style: str, **kwargs: An
 
 
 def _shade_rank_loss(axis: plt.Axes, result: SimulationResult, threshold: float | None) -> None:
+    """Shade, in grey and labelled for the legend, the spans where σ_min(J_b) < ``threshold``
+    (the crossings the force metrics leave out)."""
     if threshold is None:
         return
     low = result.sigma_min < threshold
     if not low.any():
         return
     edges = np.flatnonzero(np.diff(np.concatenate([[0], low.astype(int), [0]])))
-    for start, stop in zip(edges[::2], edges[1::2], strict=False):
-        axis.axvspan(result.t[start], result.t[stop - 1], color="0.85", lw=0, zorder=0)
+    for number, (start, stop) in enumerate(zip(edges[::2], edges[1::2], strict=False)):
+        axis.axvspan(
+            result.t[start],
+            result.t[stop - 1],
+            color="0.85",
+            lw=0,
+            zorder=0,
+            label=f"rank loss, σ_min(J_b) < {threshold:g}: left out of the force metrics"
+            if number == 0
+            else None,
+        )
 
 
 def load_pyplot() -> Any:

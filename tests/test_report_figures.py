@@ -126,3 +126,18 @@ def test_the_claims_table_fits_its_width_and_a_saturated_torque_is_at_the_limit(
     torque = next(line for line in table.splitlines() if line.startswith("peak torque"))
     assert torque.split()[-3:] == ["at", "the", "limit"]
     assert "yes" in next(line for line in table.splitlines() if line.startswith("tool-point"))
+
+
+def test_the_grey_bands_say_what_they_are_in_the_legend(monkeypatch, tmp_path):
+    """The paper's start is a rank loss (q = (0, π), σ_min(J_b) = 0): the force figure's grey
+    band carries its meaning in each panel's legend, once."""
+    scenario = paper_scenario(t_end=0.05)
+    result = scenario.run(progress=False)
+    legends = []
+    pyplot = report.load_pyplot()
+    monkeypatch.setattr(pyplot, "close", lambda figure: legends.extend(
+        [text.get_text() for axis in figure.axes for text in axis.get_legend().get_texts()]
+    ))  # fmt: skip
+    report.plot_force_tracking(result, tmp_path / "force.png", rank_loss_window=0.1)
+    band = "rank loss, σ_min(J_b) < 0.1: left out of the force metrics"
+    assert legends.count(band) == 2, legends
