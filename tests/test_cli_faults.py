@@ -6,6 +6,7 @@ the library, 130 for Ctrl-C) and no process left behind.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import os
 import re
@@ -96,13 +97,26 @@ def compiled_kernels(tmp_path_factory: pytest.TempPathFactory) -> None:
     assert completed.returncode == 0, completed.stderr
 
 
-@pytest.mark.parametrize("seconds", [0.15, 0.3, 0.6, 1.0])
+def _wait_for_library(pid: int, name: str, timeout: float = 60.0) -> None:
+    """Wait until the process ``pid`` has mapped a shared library whose path holds ``name``."""
+    maps, deadline = Path(f"/proc/{pid}/maps"), time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        with contextlib.suppress(OSError):
+            if name in maps.read_text():
+                return
+        time.sleep(0.002)
+    raise AssertionError(f"process {pid} did not load {name} in {timeout:g} s")
+
+
+@pytest.mark.parametrize("seconds", [0.0, 0.15, 0.45, 0.9])
 @pytest.mark.parametrize("script", [False, True], ids=["python-m", "script"])
 def test_ctrl_c_while_the_command_starts_is_one_line_and_130(
     seconds: float, script: bool, tmp_path: Path
 ) -> None:
-    """From the package's first line on (the interpreter's own start, ~25 ms, is before it),
-    Ctrl-C during the imports and the set-up ends the command with one line."""
+    """From the package's first line on, Ctrl-C during the imports and the set-up ends the
+    command with one line. The package's first line takes Ctrl-C before numba is imported, so
+    the signal is sent ``seconds`` after numba's library appears in the process (the
+    interpreter's own start, before the package, is outside: ~25 ms here)."""
     command = [str(Path(sys.executable).parent / "hybridctl")] if script else _hybridctl()
     if script and not Path(command[0]).exists():
         pytest.skip("the hybridctl script is not installed beside this interpreter")
@@ -113,9 +127,13 @@ def test_ctrl_c_while_the_command_starts_is_one_line_and_130(
         text=True,
         preexec_fn=with_ctrl_c,
     )
-    time.sleep(seconds)
-    process.send_signal(signal.SIGINT)
-    _, stderr = process.communicate(timeout=120)
+    try:
+        _wait_for_library(process.pid, "numba")
+        time.sleep(seconds)
+        process.send_signal(signal.SIGINT)
+        _, stderr = process.communicate(timeout=120)
+    finally:
+        process.kill()
     assert "Traceback" not in stderr, stderr
     assert process.returncode == 130, stderr
     (line,) = _messages(stderr)
