@@ -85,26 +85,23 @@ def _plot(axis: plt.Axes, t: np.ndarray, y: np.ndarray, style: str, **kwargs: An
     axis.plot(*_envelope(t, y), style, **kwargs)
 
 
+def _shade_spans(axis: Any, t: np.ndarray, mask: np.ndarray, label: str, **style: Any) -> None:
+    """Shade the spans of ``t`` (N,) [s] where ``mask`` (N,) holds, ``label`` on the first
+    one only (one legend entry)."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
+    for number, (start, stop) in enumerate(zip(edges[::2], edges[1::2], strict=True)):
+        axis.axvspan(
+            t[start], t[stop - 1], lw=0, zorder=0, label=label if number == 0 else None, **style
+        )
+
+
 def _shade_rank_loss(axis: plt.Axes, result: SimulationResult, threshold: float | None) -> None:
     """Shade, in grey and labelled for the legend, the spans where σ_min(J_b) < ``threshold``
     (the crossings the force metrics leave out)."""
     if threshold is None:
         return
-    low = result.sigma_min < threshold
-    if not low.any():
-        return
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], low.astype(int), [0]])))
-    for number, (start, stop) in enumerate(zip(edges[::2], edges[1::2], strict=False)):
-        axis.axvspan(
-            result.t[start],
-            result.t[stop - 1],
-            color="0.85",
-            lw=0,
-            zorder=0,
-            label=f"rank loss, σ_min(J_b) < {threshold:g}: left out of the force metrics"
-            if number == 0
-            else None,
-        )
+    label = f"rank loss, σ_min(J_b) < {threshold:g}: left out of the force metrics"
+    _shade_spans(axis, result.t, result.sigma_min < threshold, label, color="0.85")
 
 
 def load_pyplot() -> Any:
@@ -941,19 +938,9 @@ def plot_normal_force(series: TaskSeries, path: str | Path) -> Path:
 def _shade_out_of_contact(axis: Any, series: TaskSeries) -> None:
     """Shade, in light orange, the spans where the surfaces do not push the tool (a run in a
     world: out of contact, or a bilateral surface pulling)."""
-    out = series.out_of_contact
-    if out is None or not out.any():
-        return
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], out.astype(int), [0]])))
-    for number, (start, stop) in enumerate(zip(edges[::2], edges[1::2], strict=True)):
-        axis.axvspan(
-            series.t[start],
-            series.t[stop - 1],
-            color="#f5c08a",
-            alpha=0.5,
-            lw=0,
-            zorder=0,
-            label="out of contact" if number == 0 else None,
+    if series.out_of_contact is not None:
+        _shade_spans(
+            axis, series.t, series.out_of_contact, "out of contact", color="#f5c08a", alpha=0.5
         )
 
 
