@@ -164,7 +164,12 @@ def test_an_interrupted_write_leaves_a_marked_folder_and_no_partial_file(
         Path(path).write_text('{"claims": [{"na')  # half a file, then Ctrl-C
         raise KeyboardInterrupt
 
+    def figures_not_drawn_yet(scenario, result):  # the figure worker (forked, so it inherits
+        time.sleep(60)  # this) is still drawing when Ctrl-C comes, whatever the machine's speed
+        return []
+
     monkeypatch.setattr(report, "write_metrics", interrupted_while_writing)
+    monkeypatch.setattr(report, "scenario_figures", figures_not_drawn_yet)
     with pytest.raises(KeyboardInterrupt) as caught:
         run_scenario(scenario, tmp_path, replay=False, progress=False)
     interrupt = caught.value
