@@ -16,9 +16,37 @@ import robots
 from hybridctl.exceptions import InvalidParameterError, SimulationDiverged
 from hybridctl.startup import end_of_the_start
 
-__all__ = ["build_parser", "main", "run"]
+__all__ = ["NOTICE", "build_parser", "main", "run"]
 
 logger = logging.getLogger("hybridctl")
+
+NOTICE = {"notice": True}
+"""``extra=`` of an INFO record that a person running a command should see though it asks
+nothing of them (numba compiling a part of the step, the live viewer's address): the command
+line prints it as ``hybridctl: …``; warnings are for what the user should act on."""
+
+
+class _Shown(logging.Filter):
+    """The records the command line prints: warnings and errors, notices (:data:`NOTICE`), and
+    every record of the library's loggers with ``-v``."""
+
+    def __init__(self, verbose: bool) -> None:
+        super().__init__()
+        self._verbose = verbose
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return (
+            record.levelno >= logging.WARNING or self._verbose or getattr(record, "notice", False)
+        )
+
+
+class _Format(logging.Formatter):
+    """``LEVEL logger: message``, and a notice as ``hybridctl: message``."""
+
+    def format(self, record: logging.LogRecord) -> str:
+        if getattr(record, "notice", False) and record.levelno < logging.WARNING:
+            return f"hybridctl: {record.getMessage()}"
+        return f"{record.levelname} {record.name}: {record.getMessage()}"
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
@@ -66,7 +94,7 @@ def _run_and_report(scenario, args: argparse.Namespace, world: Any, folder: Any)
         from hybridctl.viewer import LiveViewer
 
         with LiveViewer() as viewer:
-            viewer.show(scenario.constraint)
+            viewer.show_scenario(scenario)  # framed and drawn as the run's replay will be
             print(
                 f"live viewer at {viewer.url}: the run is shown as it happens (Ctrl-C to stop)",
                 flush=True,
@@ -415,14 +443,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         with interrupt_guard():
             parser = build_parser()
             args = parser.parse_args(argv)
-            logging.basicConfig(
-                level=logging.WARNING,
-                format="%(levelname)s %(name)s: %(message)s",
-                stream=sys.stderr,
-            )
-            if args.verbose:  # the library's own debug lines, not numba's compiler passes
-                for package in ("hybridctl", "robots", "constraints"):
-                    logging.getLogger(package).setLevel(logging.DEBUG)
+            handler = logging.StreamHandler(sys.stderr)
+            handler.setFormatter(_Format())
+            handler.addFilter(_Shown(args.verbose))
+            logging.basicConfig(level=logging.WARNING, handlers=[handler])
+            # the library's notices, and its debug lines with -v (not numba's compiler passes)
+            for package in ("hybridctl", "robots", "constraints"):
+                logging.getLogger(package).setLevel(logging.DEBUG if args.verbose else logging.INFO)
             for option in ("out", "output"):
                 if getattr(args, option, None) == "":
                     raise InvalidParameterError(

@@ -33,6 +33,7 @@ import shutil
 import signal
 import sys
 import tempfile
+import textwrap
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -45,6 +46,7 @@ import numpy as np
 
 from constraints.linalg import assign
 from hybridctl import report
+from hybridctl.advice import after_run
 from hybridctl.atomic_files import (
     RUN_ID_FIELD,
     TEMPORARY_PATTERN,
@@ -969,22 +971,45 @@ def _run_into(folder: OutputFolder, run: _Run) -> tuple[SimulationResult, list[C
 
 
 def summary(scenario: Scenario, outcome: RunOutcome) -> str:
-    """The text a person reads after a run: settings, claims table, files written."""
+    """The text a person reads after a run: settings, claims table, what to change where a claim
+    fails (:func:`hybridctl.advice.after_run`), files written; every line within
+    :data:`~hybridctl.report.TABLE_WIDTH` columns but a file name longer than that."""
     result = outcome.result
     meta = result.metadata
     out = outcome.files[0].parent
+    changes = after_run(outcome.claims, meta)
+    width = report.TABLE_WIDTH
+    written = (
+        f"written to {out}/: "
+        + ", ".join(p.name for p in outcome.files)
+        + f"  (total {outcome.seconds:.2f} s)"
+    )
+    settings = (
+        f"controller {meta['controller']['name']}, plant {meta['plant']['kind']}, sensor "
+        f"{meta['sensor']['kind']}, dt = {result.dt:g} s, {result.t[-1]:g} s simulated in "
+        f"{meta['wall_time_s']:.2f} s"
+    )
     return "\n".join(
         [
-            scenario.description,
-            f"controller {meta['controller']['name']}, plant {meta['plant']['kind']}, sensor "
-            f"{meta['sensor']['kind']}, dt = {result.dt:g} s, {result.t[-1]:g} s simulated in "
-            f"{meta['wall_time_s']:.2f} s",
+            *textwrap.wrap(scenario.description, width),
+            *textwrap.wrap(settings, width),
             "",
             report.claims_table(outcome.claims),
             "",
-            f"written to {out}/: "
-            + ", ".join(p.name for p in outcome.files)
-            + f"  (total {outcome.seconds:.2f} s)",
+            *(
+                ["what to change:"]
+                + [
+                    line
+                    for change in changes
+                    for line in textwrap.wrap(
+                        change, width, initial_indent="- ", subsequent_indent="  "
+                    )
+                ]
+                + [""]
+                if changes
+                else []
+            ),
+            *textwrap.wrap(written, width, subsequent_indent="  ", break_long_words=False),
         ]
     )
 
@@ -995,7 +1020,7 @@ def show_live(scenario: Scenario, result: SimulationResult, realtime_factor: flo
 
     with LiveViewer() as viewer:
         viewer.show(scenario.constraint)
-        logger.warning("live viewer at %s (Ctrl-C to stop)", viewer.url)
+        logger.info("live viewer at %s (Ctrl-C to stop)", viewer.url, extra={"notice": True})
         viewer.open_browser()
         replay_until_interrupted(viewer, result, realtime_factor)
 

@@ -255,15 +255,20 @@ LIMIT_CHECK_SAMPLES = 20_001
 velocities; the torques on every tenth of them)."""
 
 
-def check_within_limits(reference: Any, robot: Any, times: np.ndarray) -> None:
+def check_within_limits(
+    reference: Any, robot: Any, times: np.ndarray, constraint: Any = None
+) -> None:
     """The arm can follow the reference over ``times`` (N,) [s]: no joint faster than its
-    URDF velocity limit, and the reference's inverse dynamics τ_d = M(q_d) q̈_d + C q̇_d + G
-    (q̈_d by finite differences of q̇_d on the grid, the contact force left out) within each
-    joint's effort limit. A reference without full joint coordinates is not checked.
+    URDF velocity limit, and the reference's inverse dynamics with its contact force,
+    τ_d = M(q_d) q̈_d + C q̇_d + G + J_Φ(q_d)ᵀ λ_d (eq. 1; q̈_d by finite differences of q̇_d on
+    the grid; the contact term where ``constraint`` is given and the reference has λ_d), within
+    each joint's effort limit. A reference without full joint coordinates is not checked.
 
     Raises:
-        InvalidParameterError: the first joint over a limit, with the time, the demand and
-            the limit (a path too fast for the arm: a period of 1 µs asks for 10⁵ m/s).
+        InvalidParameterError: the first joint over a limit, with the time, the demand, the
+            limit and what to change: a slower path where the motion asks for it (a period of
+            1 µs asks for 10⁵ m/s), another posture or a smaller force where the arm's weight
+            and the push alone, G + J_Φᵀ λ_d, already exceed the limit.
     """
     first = reference.at(0.0)
     if times.shape[0] < 2 or first.q is None or first.v is None:
@@ -273,18 +278,39 @@ def check_within_limits(reference: Any, robot: Any, times: np.ndarray) -> None:
     if not (np.isfinite(table.q).all() and np.isfinite(table.v).all()):
         return
     names = robot.velocity_joint_names
-    accelerations = np.gradient(table.v, grid, axis=0)
+    over = np.argwhere(np.abs(table.v) > robot.velocity_limits)
+    if over.size:
+        k, i = over[0]
+        raise InvalidParameterError(
+            f"the reference asks joint '{names[i]}' for a speed of {abs(table.v[k, i]):.4g} "
+            f"rad/s at t = {grid[k]:.4g} s, beyond its limit {robot.velocity_limits[i]:.4g} "
+            "rad/s (URDF): the arm cannot follow it; slow the path (a longer period or ramp)"
+        )
     rows = slice(None, None, 10)
-    torques = robot.inverse_dynamics_along(table.q[rows], table.v[rows], accelerations[rows])
-    for demand, times, limits, what, unit in (
-        (np.abs(table.v), grid, robot.velocity_limits, "a speed", "rad/s"),
-        (np.abs(torques), grid[rows], robot.effort_limits, "an effort (M q̈_d + C q̇_d + G)", "N·m"),
-    ):
-        over = np.argwhere(demand > limits)
-        if over.size:
-            k, i = over[0]
-            raise InvalidParameterError(
-                f"the reference asks joint '{names[i]}' for {what} of {demand[k, i]:.4g} "
-                f"{unit} at t = {times[k]:.4g} s, beyond its limit {limits[i]:.4g} {unit} (URDF): "
-                "the arm cannot follow it; slow the path (a longer period or ramp)"
-            )
+    q_d, v_d = table.q[rows], table.v[rows]
+    accelerations = np.gradient(table.v, grid, axis=0)[rows]
+    torques = robot.inverse_dynamics_along(q_d, v_d, accelerations)
+    contact = np.zeros_like(torques)
+    pushes = constraint is not None and np.isfinite(table.lam).all()
+    if pushes:
+        contact = np.einsum("kmi,km->ki", constraint.jacobians(q_d), table.lam[rows])
+        torques += contact
+    limits = robot.effort_limits
+    over = np.argwhere(np.abs(torques) > limits)
+    if over.size:
+        k, i = over[0]
+        rest = np.zeros((1, robot.nv))
+        static = robot.inverse_dynamics_along(q_d[k : k + 1], rest, rest)[0] + contact[k]
+        what = "M q̈_d + C q̇_d + G + J_Φᵀ λ_d" if pushes else "M q̈_d + C q̇_d + G"
+        change = (
+            f"the arm's weight{' and the push' if pushes else ''} alone need "
+            f"{abs(static[i]):.4g} N·m there: choose another posture"
+            f"{' or a smaller force' if pushes else ''}"
+            if abs(static[i]) > limits[i]
+            else "slow the path (a longer period or ramp)"
+        )
+        raise InvalidParameterError(
+            f"the reference asks joint '{names[i]}' for an effort ({what}) of "
+            f"{abs(torques[k, i]):.4g} N·m at t = {grid[rows][k]:.4g} s, beyond its limit "
+            f"{limits[i]:.4g} N·m (URDF): the arm cannot follow it; {change}"
+        )

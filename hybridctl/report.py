@@ -321,6 +321,7 @@ def world_claims(
             "mm",
             tool_holds,
             f"max ‖Π(x(q)) − Π(x_nom(q_d))‖, the reference carried onto the true surface, {note}",
+            kind="tool",
         ),
         Claim(
             "tool-point RMS error on the true surface",
@@ -337,6 +338,7 @@ def world_claims(
             "N",
             force_holds,
             f"max |F_n − F_d|, F_n the contact force along the true outward normal, {note}",
+            kind="force",
         ),
         Claim(
             "normal force RMS error (true contact force)",
@@ -362,6 +364,7 @@ def world_claims(
             None,
             ("the tool off the surface, " if unilateral else "the bilateral surface pulling, ")
             + note,
+            kind="contact" if unilateral else "",
         ),
         Claim(
             "impacts",
@@ -382,6 +385,7 @@ def world_claims(
             if np.isfinite(ratio)
             else "no torque limits",
             "at the limit" if saturated else "",
+            kind="torque",
         ),
     ]
 

@@ -300,6 +300,19 @@ def _check_joints(model: pin.Model, info: URDFInfo, locked: Sequence[str]) -> No
         )
 
 
+def _is_listed(urdf: Path) -> bool:
+    """The file is in this package's models or in example-robot-data's."""
+    folders = [_SHIPPED_DIR]
+    try:
+        from example_robot_data.robots_loader import getModelPath
+
+        folders.append(Path(getModelPath("ur_description")))
+    except (ImportError, OSError):  # pragma: no cover - a dependency of the package
+        pass
+    resolved = urdf.resolve()
+    return any(resolved.is_relative_to(folder.resolve()) for folder in folders)
+
+
 def _report_implausible(entry: ModelEntry, info: URDFInfo) -> None:
     """Log each moving link whose inertia no rigid body has (:attr:`URDFInfo.implausible`).
 
@@ -307,9 +320,17 @@ def _report_implausible(entry: ModelEntry, info: URDFInfo) -> None:
     semi-definite), and such links ship in example-robot-data (its Allegro hands' finger tips
     break the triangle inequality by 11 %; Alex, Bolt and PR2 have some) and in the test suite
     (``tests/test_robots.py``'s mixed-joint arm, by 2 %).
+
+    A listed model's (shipped, or example-robot-data's, by name or by its path as a saved run
+    reloads it) are logged at INFO, the user's own file's as a warning: only the file's author
+    can correct it.
     """
+    if not info.implausible:
+        return
+    own = entry.source == "file" and not _is_listed(entry.urdf)
+    level = logging.WARNING if own else logging.INFO
     for error in info.implausible:
-        logger.warning("%s: %s (loaded as it is)", entry.name, error.reason)
+        logger.log(level, "%s: %s (loaded as it is)", entry.name, error.reason)
 
 
 _MISSING_MESH = {

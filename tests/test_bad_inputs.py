@@ -526,6 +526,19 @@ def test_a_path_faster_than_the_arm_is_refused_from_its_scenario_file():
         simulate(scenario.plant, scenario.controller, scenario.q0, t_end=0.2, dt=scenario.dt)
 
 
+def test_a_push_the_arm_cannot_hold_is_refused_naming_the_static_load():
+    """τ_d includes the push J_Φᵀ λ_d: 2 kN on the UR5's table is beyond its wrist's 28 N·m at
+    rest, so the advice is another posture or a smaller force, not a slower path."""
+    scenario = build_scenario(_changed("ur5-plane", "reference.force", 2000.0), t_end=0.2)
+    with pytest.raises(
+        InvalidParameterError,
+        match=r"for an effort \(M q̈_d \+ C q̇_d \+ G \+ J_Φᵀ λ_d\) of .* N·m at t = .* s, beyond "
+        r"its limit .* the arm's weight and the push alone need .* choose another posture or a "
+        r"smaller force$",
+    ):
+        simulate(scenario.plant, scenario.controller, scenario.q0, t_end=0.2, dt=scenario.dt)
+
+
 def test_a_scenario_s_robot_chain_selects_the_limb_and_is_checked():
     """[robot] chain goes to robots.load(chain=): on the UR5 the chain to tool0 is the arm."""
     scenario = build_scenario(_changed("ur5-plane", "robot.chain", "tool0"), t_end=0.01)

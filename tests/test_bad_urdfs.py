@@ -9,6 +9,7 @@ masses, marker frames, equal limits, a thin rod, rounding, dummy inertias welded
 from __future__ import annotations
 
 import logging
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -264,14 +265,23 @@ def test_a_missing_mesh_is_reported_at_loading(tmp_path, caplog, element):
     assert _robot_warnings(caplog) == []  # the same file, with its mesh: no warning
 
 
-def test_example_robot_data_inertias_no_body_has_are_reported_by_name_and_by_path(caplog):
+def test_example_robot_data_inertias_no_body_has_are_reported_by_name_and_by_path(caplog, tmp_path):
     """The Allegro hand's finger tips break the triangle inequality (example-robot-data's file):
-    by its name and by its path (a saved run reloads its arm so) it loads, naming the links."""
-    with caplog.at_level(logging.WARNING):
+    by its name and by its path (a saved run reloads its arm so) it loads, naming the links at
+    INFO (the user cannot correct a listed model); a copy of the file, the user's own, warns."""
+    with caplog.at_level(logging.INFO, logger="robots"):
         hand = robots.load("allegro_right_hand")
         robots.load(hand.source)
+    assert [w for w in _robot_warnings(caplog) if "principal moments" in w] == []
+    reported = [r for r in caplog.records if "principal moments" in r.getMessage()]
+    assert len(reported) == 8 and {r.levelname for r in reported} == {"INFO"}
+    caplog.clear()
+    own = tmp_path / "hand.urdf"
+    own.write_text(Path(hand.source).read_text())
+    with caplog.at_level(logging.WARNING):
+        robots.load(own)
     warnings = [w for w in _robot_warnings(caplog) if "principal moments" in w]
-    assert len(warnings) == 8
+    assert len(warnings) == 4
     assert any("link 'link_3.0'" in w and "2.3e-06 + 3.49e-06 < 7.27e-06" in w for w in warnings)
 
 

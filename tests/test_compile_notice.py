@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import sys
 import time
 import types
 
@@ -40,7 +41,7 @@ def test_a_long_compilation_is_announced_once_per_function_and_subject(
     quick_notice: None, caplog: pytest.LogCaptureFixture
 ) -> None:
     owner = types.SimpleNamespace()
-    with caplog.at_level(logging.WARNING, logger="hybridctl.simulation.steppers"):
+    with caplog.at_level(logging.INFO, logger="hybridctl.simulation.steppers"):
         for name, subject in (("first", "law (A)"), ("second", "law (A)"), ("third", "law (B)")):
             call = _DirectCall(owner, name, _Dispatcher(0.3), subject)
             assert call(1, 2) == 3
@@ -53,7 +54,30 @@ def test_a_long_compilation_is_announced_once_per_function_and_subject(
 def test_a_quick_load_is_not_announced(
     quick_notice: None, caplog: pytest.LogCaptureFixture
 ) -> None:
-    with caplog.at_level(logging.WARNING, logger="hybridctl.simulation.steppers"):
+    with caplog.at_level(logging.INFO, logger="hybridctl.simulation.steppers"):
         assert _DirectCall(types.SimpleNamespace(), "step", _Dispatcher(0.0), "law (A)")(1, 2) == 3
         time.sleep(0.1)  # past NOTICE_AFTER: a timer left running would announce now
     assert _notices(caplog) == []
+
+
+def test_the_command_line_prints_a_notice_as_its_own_line(capsys):
+    """A notice (hybridctl.cli.NOTICE) asks nothing of the user: not a WARNING but one line
+    `hybridctl: …` on stderr; another INFO record is not printed, a warning is."""
+    from hybridctl.cli import NOTICE, _Format, _Shown
+
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(_Format())
+    handler.addFilter(_Shown(verbose=False))
+    log = logging.getLogger("hybridctl.test_notice")
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
+    try:
+        log.info("numba is compiling", extra=NOTICE)
+        log.info("an info line")
+        log.warning("act on this")
+    finally:
+        log.removeHandler(handler)
+    assert capsys.readouterr().err.splitlines() == [
+        "hybridctl: numba is compiling",
+        "WARNING hybridctl.test_notice: act on this",
+    ]

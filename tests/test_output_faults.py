@@ -35,8 +35,8 @@ RUN = ("run", "ur5-plane", "--t-end", "0.2", "-q")
 """The run killed and run again: a few seconds, all outputs (figures, replay) included."""
 
 BUILT = "the run is shortened to 0.2 s"
-"""What building this scenario logs (its claims window starts later): a run that logs it has
-started working."""
+"""What building this scenario logs with ``-v`` (its claims window starts later): a run that logs
+it has started working."""
 
 
 def _hybridctl(*args: str) -> list[str]:
@@ -320,7 +320,7 @@ def test_of_two_concurrent_runs_into_one_folder_the_second_is_refused_before_any
 ) -> None:
     out = tmp_path / "out"
     first = subprocess.Popen(
-        _hybridctl(*RUN, "--out", str(out)),
+        _hybridctl("-v", *RUN, "--out", str(out)),
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
@@ -332,7 +332,7 @@ def test_of_two_concurrent_runs_into_one_folder_the_second_is_refused_before_any
     try:
         started = time.monotonic()
         second = subprocess.run(
-            _hybridctl(*RUN, "--out", str(out)), capture_output=True, text=True, timeout=120
+            _hybridctl("-v", *RUN, "--out", str(out)), capture_output=True, text=True, timeout=120
         )
         seconds = time.monotonic() - started
         assert first.poll() is None

@@ -168,6 +168,8 @@ def test_scenario_file_runs_from_the_command_line(tmp_path):
     )
     assert completed.returncode == 0, completed.stderr
     assert "tool-point error on the surface" in completed.stdout
+    assert "what to change" not in completed.stdout  # its claims hold
+    assert max(map(len, completed.stdout.splitlines())) <= 100  # the written-to line wrapped
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["scenario"] == "mine" and metrics["steps"] == 2401
     assert np.isfinite([c["measured"] for c in metrics["claims"]]).all()
@@ -276,9 +278,10 @@ def test_the_papers_law_in_the_idealised_world_and_the_sampled_law_in_any_other(
 def test_a_paper_run_shorter_than_its_claims_window_says_what_it_could_not_measure(caplog):
     scenario = get_scenario("paper", t_end=0.001)
     result = scenario.run(progress=False)
-    with caplog.at_level("WARNING", logger="hybridctl.scenarios.paper"):
+    with caplog.at_level("INFO", logger="hybridctl.scenarios.paper"):
         claims = {claim.name: claim for claim in scenario.claims(result)}
-    assert "before the claims window" in caplog.text
+    (record,) = [r for r in caplog.records if "before the claims window" in r.message]
+    assert record.levelname == "INFO"  # the table's notes say the window: nothing to act on
     assert claims["joint 1 angle error"].note.endswith("t ≥ 0 s")
     windowed = claims["force error (windowed)"]  # every sample is at the first crossing
     assert np.isnan(windowed.measured) and windowed.holds is None

@@ -370,7 +370,7 @@ def test_paper_view_shows_the_run_then_writes_its_replay_and_ends_on_ctrl_c(
 
     owned: list[Any] = []
     try:
-        url = next_line_with("live viewer at", 120).split()[3].rstrip(":")
+        url = next_line_with("live viewer at", 120).split("live viewer at ")[1].split()[0]
         assert url.startswith("http://127.0.0.1:")
         owned = psutil.Process(process.pid).children(recursive=True)
         page.goto(url, timeout=TIMEOUT_MS)

@@ -54,6 +54,9 @@ class Claim:
     verdict: str = ""
     """What the table says in place of yes / NO / — (``"at the limit"`` for a saturated
     torque, which neither holds nor fails)."""
+    kind: str = ""
+    """What it measures, for the advice after a run (:mod:`hybridctl.advice`): ``"tool"``,
+    ``"force"``, ``"constraint"``, ``"torque"``, ``"contact"`` (time out of contact), or empty."""
 
 
 @dataclass

@@ -200,10 +200,11 @@ def _crossings(result: SimulationResult) -> int:
 
 def paper_claims(result: SimulationResult) -> list[Claim]:
     """The paper's claims against this run (section 4.2 and the abstract), after
-    :data:`CLAIMS_FROM`; over the whole run where it ends before that (with a warning)."""
+    :data:`CLAIMS_FROM`; over the whole run where it ends before that (logged at INFO: the
+    table says the window)."""
     t_from = CLAIMS_FROM
     if result.t[-1] <= CLAIMS_FROM:
-        logger.warning(
+        logger.info(
             "the run ends at %g s, before the claims window (t ≥ %g s): its claims are measured "
             "over the whole run",
             result.t[-1],

@@ -212,7 +212,7 @@ def build_scenario(
     if "t_from" not in claims.model_fields_set:
         bounds["t_from"] = min(claims.t_from, 0.5 * t_end)
     elif claims.t_from >= t_end:
-        logger.warning(
+        logger.info(
             "the run is shortened to %g s, before the claims window (t ≥ %g s): its claims are "
             "measured over the whole run",
             t_end,
@@ -341,6 +341,7 @@ def task_space_claims(
             "mm",
             verdict(position_mm, bounds.get("position_mm")),
             "max ‖x(q) − x_d‖, " + model_note,
+            kind="tool",
         ),
         Claim(
             "normal force error (λ, nominal model)" if nominal else "normal force error",
@@ -349,6 +350,7 @@ def task_space_claims(
             "N",
             verdict(force, bounds.get("force_N")),
             "max |λ − λ_d|, " + model_note,
+            kind="force",
         ),
         Claim(
             f"constraint violation {on}" if nominal else "constraint violation",
@@ -357,6 +359,7 @@ def task_space_claims(
             "m",
             verdict(phi, bounds.get("phi_m")),
             "max |Φ(q)|, " + model_note,
+            kind="constraint",
         ),
         Claim(
             "joint tracking error",

@@ -124,7 +124,7 @@ def _check_reference(controller: Controller, t_end: float, dt: float) -> None:
     if model is not None and reference is not None and hasattr(model, "n_independent"):
         check_fits(reference, model)
         count = min(round(t_end / dt) + 1, LIMIT_CHECK_SAMPLES)
-        check_within_limits(reference, model.robot, np.linspace(0.0, t_end, count))
+        check_within_limits(reference, model.robot, np.linspace(0.0, t_end, count), model)
 
 
 def _check_duration(t_end: float, dt: float) -> float:

@@ -116,10 +116,11 @@ class _DirectCall:
         if key in _DirectCall._announced:
             return
         _DirectCall._announced.add(key)
-        logger.warning(
+        logger.info(
             "numba is compiling the step's %s for %s: once (a minute or less), then cached on "
             "disk for every later run",
             *key,
+            extra={"notice": True},  # hybridctl.cli.NOTICE: shown by the command line
         )
 
 
