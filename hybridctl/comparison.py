@@ -152,17 +152,19 @@ def _compare_one(
 
 
 def table(rows: Sequence[ComparisonRow]) -> str:
-    """The rows as a Markdown table."""
+    """The rows as a Markdown table (pandas ``to_markdown``)."""
+    import pandas as pd
+
     headings = ["controller"] + [f"{title} [{unit}]" for title, unit in COLUMNS.values()]
-    lines = ["| " + " | ".join(headings) + " |", "|" + "---|" * len(headings)]
+    cells = []
     for row in rows:
         if row.stopped is not None:
             reason = row.stopped.split(":", 1)[0]
-            cells = [row.controller, f"stopped: {reason}"] + [""] * (len(COLUMNS) - 1)
+            cells.append([row.controller, f"stopped: {reason}"] + [""] * (len(COLUMNS) - 1))
         else:
-            cells = [row.controller] + [f"{row.metrics[key]:.4g}" for key in COLUMNS]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+            cells.append([row.controller] + [f"{row.metrics[key]:.4g}" for key in COLUMNS])
+    frame = pd.DataFrame(cells, columns=headings)
+    return frame.to_markdown(index=False, disable_numparse=True)
 
 
 def write_comparison(

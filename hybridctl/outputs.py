@@ -4,9 +4,11 @@ The output folder is held by one run at a time (:class:`OutputFolder`):
 
 * it is checked before the simulation starts (:func:`check_output_folder`): an existing file, a
   path under a file or a folder that cannot be written raises :class:`OutputError`;
-* it is locked (``fcntl.flock`` on ``.hybridctl.lock``, which holds the run's pid) until the run
-  ends: a second run into the same folder refuses and names the first one's pid. The lock goes
-  with the process that holds it, so the lock of a killed run never blocks a new one;
+* it is locked (``filelock``'s ``flock`` on ``.hybridctl.lock``) until the run ends: a second
+  run into the same folder refuses and names the first one's pid (from the claim file, below).
+  The lock goes with the process that holds it, so the lock of a killed run never blocks a new
+  one, and forked workers do not hold it (filelock closes their copies); the file is removed
+  as the run lets go;
 * the previous run's outputs stay untouched until the simulation has succeeded; then an
   ``INCOMPLETE`` marker is written, the previous outputs (:data:`OUTPUT_FILES`) are removed,
   and the new ones are written, each to a temporary name renamed into place
@@ -42,6 +44,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import TYPE_CHECKING, Any, NamedTuple
 
+import filelock
 import numpy as np
 
 from constraints.linalg import assign
@@ -62,11 +65,6 @@ from hybridctl.scenarios.base import Claim, Scenario
 
 if TYPE_CHECKING:
     from hybridctl.world.spec import World
-
-try:
-    import fcntl
-except ImportError:  # pragma: no cover - Windows: folders are not locked
-    fcntl = None  # type: ignore[assignment]
 
 __all__ = [
     "CLAIM_FILE",
@@ -128,22 +126,6 @@ take the cores the simulation leaves, not the simulation's."""
 
 _WORKER_END_TIMEOUT = 5.0
 """How long a worker is given to end before it is killed [s]."""
-
-_HELD_LOCKS: set[int] = set()
-"""Descriptors of the lock files this process holds (closed in forked children)."""
-
-
-def _forget_locks_after_fork() -> None:
-    # A forked child shares the parent's locks through these descriptors: closing its copies
-    # leaves each lock to the parent alone (flock locks are released when every copy is closed).
-    for descriptor in _HELD_LOCKS:
-        with contextlib.suppress(OSError):
-            os.close(descriptor)
-    _HELD_LOCKS.clear()
-
-
-if hasattr(os, "register_at_fork"):
-    os.register_at_fork(after_in_child=_forget_locks_after_fork)
 
 
 class RunOutcome(NamedTuple):
@@ -286,15 +268,6 @@ def _read_claim(folder: Path) -> _Holder | None:
     return _Holder(words[0] if words else "unknown", words[1] if len(words) > 1 else "unknown")
 
 
-def _read_pid(descriptor: int) -> str:
-    with contextlib.suppress(OSError):
-        os.lseek(descriptor, 0, os.SEEK_SET)
-        text = os.read(descriptor, 64).decode("ascii", errors="replace").strip()
-        if text:
-            return text
-    return "not yet recorded"
-
-
 class OutputFolder:
     """The folder a run writes into, held by that run from before it simulates to its end.
 
@@ -319,7 +292,7 @@ class OutputFolder:
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         """The folder."""
-        self._descriptor: int | None = None
+        self._lock_file: filelock.FileLock | None = None
         self._owner_pid = os.getpid()
         self._created: list[Path] = []
         self._begun = False
@@ -366,38 +339,19 @@ class OutputFolder:
             raise
 
     def _lock(self) -> None:
-        lock = self.path / LOCK_FILE
-        if fcntl is None:  # pragma: no cover - Windows
-            logger.warning("output folders cannot be locked on this platform: %s", self.path)
-            return
-        for _ in range(10):
-            descriptor = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
-            try:
-                fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                holder = _read_pid(descriptor)
-                os.close(descriptor)
-                raise OutputError(
-                    f"the output folder {self.path} is in use by another run (pid {holder}); "
-                    "wait for it to end, or choose another folder"
-                ) from None
-            except OSError as error:
-                os.close(descriptor)
-                raise OutputError(f"cannot lock the output folder {self.path}: {error}") from None
-            try:
-                current = os.stat(lock).st_ino == os.fstat(descriptor).st_ino
-            except FileNotFoundError:
-                current = False
-            if current:
-                os.ftruncate(descriptor, 0)
-                os.write(descriptor, f"{os.getpid()}\n".encode())
-                self._descriptor = descriptor
-                _HELD_LOCKS.add(descriptor)
-                return
-            os.close(descriptor)  # the holder removed the file as it let go: lock the new one
-        raise OutputError(
-            f"cannot lock the output folder {self.path}: its lock file keeps changing"
-        )
+        lock = filelock.FileLock(self.path / LOCK_FILE, blocking=False)
+        try:
+            lock.acquire()
+        except filelock.Timeout:
+            holder = _read_claim(self.path)
+            pid = "not yet recorded" if holder is None else holder.pid
+            raise OutputError(
+                f"the output folder {self.path} is in use by another run (pid {pid}); wait for "
+                "it to end, or choose another folder"
+            ) from None
+        except OSError as error:
+            raise OutputError(f"cannot lock the output folder {self.path}: {error}") from None
+        self._lock_file = lock
 
     def _claim(self) -> None:
         """Name a new run in the claim file (the lock is held), and write for it from now on."""
@@ -463,11 +417,12 @@ class OutputFolder:
             holder = _read_claim(self.path)
             if holder is not None and holder.run_id == self._run_id:
                 (self.path / CLAIM_FILE).unlink(missing_ok=True)
-        descriptor, self._descriptor = self._descriptor, None
-        if descriptor is not None:
+        lock, self._lock_file = self._lock_file, None
+        if lock is not None:
+            # Removed while still held: a peer waiting on this file finds it unlinked once it
+            # gets the lock and takes a new one (filelock ≥ 4 checks), so no two runs hold it.
             (self.path / LOCK_FILE).unlink(missing_ok=True)
-            _HELD_LOCKS.discard(descriptor)
-            os.close(descriptor)
+            lock.release()
         if not self._begun:
             self._remove_created()
 

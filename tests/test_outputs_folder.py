@@ -267,7 +267,7 @@ def test_a_second_run_into_a_held_folder_refuses_and_a_dead_holder_does_not_bloc
 
 def test_a_folder_is_held_by_one_output_folder_at_a_time_in_one_process(tmp_path: Path) -> None:
     with outputs.OutputFolder(tmp_path / "run") as first:
-        assert (first.path / outputs.LOCK_FILE).read_text().strip() == str(os.getpid())
+        assert (first.path / outputs.CLAIM_FILE).read_text().split()[1] == str(os.getpid())
         with pytest.raises(OutputError, match="in use by another run"):
             outputs.OutputFolder(tmp_path / "run").acquire()
     with outputs.OutputFolder(tmp_path / "run"):

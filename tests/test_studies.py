@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 
 import numpy as np
 import pandas as pd
@@ -290,7 +291,7 @@ def test_results_are_appended_as_parts_and_summarised(tmp_path):
         ResultStore(tmp_path).open(other, base, resume=True)
     summary = summarize(tmp_path)
     text = summary.report.read_text()
-    assert "| force_error_rms | N |" in text and "## Failed trials" in text
+    assert re.search(r"^\| force_error_rms +\| N +\|", text, re.M) and "## Failed trials" in text
     assert {p.name for p in summary.figures} == {"controller.name.png", "simulation.dt.png"}
     assert all(p.stat().st_size > 10_000 for p in summary.figures)
 

@@ -152,59 +152,100 @@ def _axis_figure(
     return path
 
 
+def _markdown(frame: pd.DataFrame) -> list[str]:
+    """A table's Markdown lines, its cells formatted by :func:`_format` (pandas ``to_markdown``)."""
+    return frame.map(_format).to_markdown(index=False, disable_numparse=True).splitlines()
+
+
 def _medians_table(ok: pd.DataFrame, metrics: Sequence[str]) -> list[str]:
-    controllers = sorted(ok["controller"].astype(str).unique())
-    header = (
-        "| metric | unit | " + " | ".join(f"{c} median | {c} worst" for c in controllers) + " |"
-    )
-    lines = [header, "|" + " --- |" * (2 + 2 * len(controllers))]
+    values = ok[["controller", *metrics]].copy()
+    values["controller"] = values["controller"].astype(str)
     for metric in metrics:
-        cells = []
-        for controller in controllers:
-            values = _finite(ok.loc[ok["controller"].astype(str) == controller, metric])
-            cells += (
-                [_format(values.median()), _format(values.max())] if len(values) else ["—", "—"]
-            )
-        unit = METRICS[metric].unit if metric in METRICS else ""
-        lines.append(f"| {metric} | {unit} | " + " | ".join(cells) + " |")
-    return lines
+        values[metric] = pd.to_numeric(values[metric], errors="coerce").where(
+            lambda column: np.isfinite(column.to_numpy(dtype=float))
+        )
+    statistics = values.groupby("controller")[list(metrics)].agg(["median", "max"])
+    frame = pd.DataFrame(
+        {
+            "metric": list(metrics),
+            "unit": [METRICS[m].unit if m in METRICS else "" for m in metrics],
+        }
+    )
+    for controller in statistics.index:
+        for statistic, label in (("median", "median"), ("max", "worst")):
+            frame[f"{controller} {label}"] = [
+                statistics.loc[controller, (m, statistic)] for m in metrics
+            ]
+    return _markdown(frame)
 
 
 def _worst_trials(ok: pd.DataFrame, metrics: Sequence[str], columns: Sequence[str]) -> list[str]:
-    lines = ["| metric | worst | trial | controller | " + " | ".join(columns) + " |"]
-    lines.append("|" + " --- |" * (4 + len(columns)))
+    rows = []
     for metric in metrics:
         values = pd.to_numeric(ok[metric], errors="coerce")
         if not np.isfinite(values.to_numpy(dtype=float)).any():
             continue
         worst = ok.loc[values.idxmax()]
-        params = " | ".join(_format(worst[c]) for c in columns)
-        lines.append(
-            f"| {metric} | {_format(worst[metric])} | {worst['trial_id']} | "
-            f"{worst['controller']} | {params} |"
+        rows.append(
+            {
+                "metric": metric,
+                "worst": worst[metric],
+                "trial": worst["trial_id"],
+                "controller": worst["controller"],
+                **{column: worst[column] for column in columns},
+            }
         )
-    return lines
+    header = ["metric", "worst", "trial", "controller", *columns]
+    return _markdown(pd.DataFrame(rows, columns=header))
 
 
 def _claims_table(ok: pd.DataFrame, described: dict[str, dict[str, str]]) -> list[str]:
-    columns = [c for c in ok.columns if c.startswith("claim_") and c.endswith("_holds")]
-    judged = [c for c in columns if ok[c].notna().any()]
+    judged = [
+        c
+        for c in ok.columns
+        if c.startswith("claim_") and c.endswith("_holds") and ok[c].notna().any()
+    ]
     if not judged:
         return []
-    controllers = sorted(ok["controller"].astype(str).unique())
-    lines = ["| claim | claimed | " + " | ".join(controllers) + " |"]
-    lines.append("|" + " --- |" * (2 + len(controllers)))
+    verdicts = ok[["controller", *judged]].copy()
+    verdicts["controller"] = verdicts["controller"].astype(str)
+    grouped = verdicts.groupby("controller")[judged]
+    held = grouped.agg(lambda v: int(v.dropna().astype(bool).sum()))
+    counted = grouped.count()
+    rows = []
     for column in judged:
-        cells = []
-        for controller in controllers:
-            verdicts = ok.loc[ok["controller"].astype(str) == controller, column].dropna()
-            held = int(sum(bool(v) for v in verdicts))
-            cells.append(f"{held}/{len(verdicts)}" if len(verdicts) else "—")
         key = column.removesuffix("_holds")
         about = described.get(key, {})
-        name = about.get("name", key.removeprefix("claim_").replace("_", " "))
-        lines.append(f"| {name} | {about.get('claimed', '')} | " + " | ".join(cells) + " |")
-    return lines
+        rows.append(
+            {
+                "claim": about.get("name", key.removeprefix("claim_").replace("_", " ")),
+                "claimed": about.get("claimed", ""),
+                **{
+                    controller: f"{held.loc[controller, column]}/{counted.loc[controller, column]}"
+                    if counted.loc[controller, column]
+                    else "—"
+                    for controller in held.index
+                },
+            }
+        )
+    return _markdown(pd.DataFrame(rows))
+
+
+def _failed_trials(failed: pd.DataFrame, columns: Sequence[str]) -> list[str]:
+    rows = []
+    for _, row in failed.iterrows():
+        message = str(row["message"])
+        rows.append(
+            {
+                "trial": row["trial_id"],
+                "status": row["status"],
+                **{column: row[column] if column in row else "—" for column in columns},
+                "message": message if len(message) <= 200 else message[:197] + "…",
+            }
+        )
+    frame = pd.DataFrame(rows, columns=["trial", "status", *columns, "message"])
+    frame["message"] = frame["message"].str.replace("|", "\\|", regex=False)
+    return _markdown(frame)
 
 
 def summarize(
@@ -263,10 +304,13 @@ def summarize(
         "",
         "## Axes",
         "",
-        "| axis | values |",
-        "| --- | --- |",
-        *(f"| `{p}` | {json.dumps(a)} |" for p, a in axes.items()),
-        *(f"| `{p}` (fixed) | {json.dumps(v)} |" for p, v in described.get("set", {}).items()),
+        *_markdown(
+            pd.DataFrame(
+                [(f"`{p}`", json.dumps(a)) for p, a in axes.items()]
+                + [(f"`{p}` (fixed)", json.dumps(v)) for p, v in described.get("set", {}).items()],
+                columns=["axis", "values"],
+            )
+        ),
         "",
     ]
     if len(ok) and chosen:
@@ -285,18 +329,7 @@ def summarize(
             lines += ["## Claims held (trials of status ok)", "", *claims, ""]
     failed = table[table["status"] != "ok"]
     if len(failed):
-        lines += [
-            "## Failed trials",
-            "",
-            "| trial | status | " + " | ".join(columns) + " | message |",
-        ]
-        lines.append("|" + " --- |" * (3 + len(columns)))
-        for _, row in failed.iterrows():
-            params = " | ".join(_format(row[c]) if c in row else "—" for c in columns)
-            message = str(row["message"]).replace("|", "\\|")
-            message = message if len(message) <= 200 else message[:197] + "…"
-            lines.append(f"| {row['trial_id']} | {row['status']} | {params} | {message} |")
-        lines.append("")
+        lines += ["## Failed trials", "", *_failed_trials(failed, columns), ""]
     if paths:
         lines += ["## Figures", ""]
         lines += [f"![{p.stem}](figures/{p.name})" for p in paths]
