@@ -1,4 +1,5 @@
-"""Constraint geometry: surfaces on a point of the arm → Φ, J_Φ, J̇_Φ v, L, reduced model.
+"""Constraint geometry: surfaces on a point of the arm and orientations of a frame → Φ, J_Φ,
+J̇_Φ v, L, reduced model.
 
 >>> import numpy as np, robots
 >>> from constraints import Plane, SurfaceConstraint
@@ -12,6 +13,7 @@
 import robots.compile_cache  # noqa: F401 - first: the kernels' cache folder
 
 # isort: on
+from constraints.combined import CombinedConstraint, constraint_from_description
 from constraints.constraint import ConstrainedTerms, Constraint, ReducedModel
 from constraints.exceptions import (
     BranchAmbiguous,
@@ -20,12 +22,20 @@ from constraints.exceptions import (
     InvalidConstraint,
     InvalidExpression,
     InvalidSurface,
+    OrientationSingular,
     RedundantConstraints,
     SurfaceUnreachable,
     TooManyConstraints,
 )
 from constraints.joint_space import JointSpaceConstraint
 from constraints.nullspace import NullSpaceInfo, TangentBasis
+from constraints.orientation import (
+    AxisAlignment,
+    FixedAxis,
+    FixedOrientation,
+    OrientationConstraint,
+    SurfaceOrientation,
+)
 from constraints.surface_constraint import SurfaceConstraint
 from constraints.surfaces import (
     Cylinder,
@@ -37,26 +47,34 @@ from constraints.surfaces import (
 )
 
 __all__ = [
+    "AxisAlignment",
     "BranchAmbiguous",
+    "CombinedConstraint",
     "ConstrainedTerms",
     "Constraint",
     "ConstraintError",
     "Cylinder",
     "DegenerateSurface",
+    "FixedAxis",
+    "FixedOrientation",
     "ImplicitSurface",
     "InvalidConstraint",
     "InvalidExpression",
     "InvalidSurface",
     "JointSpaceConstraint",
     "NullSpaceInfo",
+    "OrientationConstraint",
+    "OrientationSingular",
     "Plane",
     "ReducedModel",
     "RedundantConstraints",
     "Sphere",
     "Surface",
     "SurfaceConstraint",
+    "SurfaceOrientation",
     "SurfaceUnreachable",
     "TangentBasis",
     "TooManyConstraints",
+    "constraint_from_description",
     "surface_from_description",
 ]

@@ -11,6 +11,7 @@ __all__ = [
     "InvalidConstraint",
     "InvalidExpression",
     "InvalidSurface",
+    "OrientationSingular",
     "RedundantConstraints",
     "SurfaceUnreachable",
     "TooManyConstraints",
@@ -69,3 +70,20 @@ class SurfaceUnreachable(ConstraintError, RuntimeError):
 
 class BranchAmbiguous(ConstraintError, RuntimeError):
     """The constraint Jacobian has lost rank here and no history or hint selects a branch."""
+
+
+class OrientationSingular(ConstraintError, RuntimeError):
+    """An orientation constraint evaluated where its formulation has no value: the tool turned
+    by π from its target (the one configuration a minimal three- or two-number measure of a
+    rotation or a direction cannot represent), a normal field with ∇φ = 0 (a sphere's centre),
+    or a tangent frame whose reference direction is along the normal.
+
+    Attributes:
+        what: which quantity degenerated.
+        margin: its value (0 at the singularity itself).
+    """
+
+    def __init__(self, what: str, margin: float, advice: str) -> None:
+        self.what = what
+        self.margin = margin
+        super().__init__(f"{what} (margin {margin:.3e}): {advice}")

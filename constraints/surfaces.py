@@ -93,6 +93,23 @@ class Surface(ABC):
         form, None for one evaluated in Python only."""
         return None
 
+    def hessian_rate(self, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
+        """d/dt ∇²φ(x(t)) = ∇³φ(x)[ẋ] (3, 3) [1/(m·s) times the units of φ/m], what the
+        normal's acceleration needs (:func:`constraints.orientation_kernels.unit_normal`).
+
+        Zero for a flat surface; otherwise central differences of :meth:`hessian` along the
+        unit direction of ẋ (step 1e-5·max(1, ‖x‖) [m], scaled by ‖ẋ‖): accurate to ~1e-9 on an
+        analytic Hessian, to the Hessian's own finite-difference noise otherwise.
+        """
+        xdot = np.asarray(xdot, dtype=float)
+        speed = float(np.linalg.norm(xdot))
+        if self.flat or speed == 0.0:
+            return np.zeros((3, 3))
+        x = np.asarray(x, dtype=float)
+        step = 1e-5 * max(1.0, float(np.linalg.norm(x)))
+        direction = (step / speed) * xdot
+        return (self.hessian(x + direction) - self.hessian(x - direction)) * (speed / (2 * step))
+
 
 class _CompiledSurface(Surface):
     """A surface whose φ, ∇φ and curvature are the compiled kernels of
@@ -116,6 +133,10 @@ class _CompiledSurface(Surface):
 
     def compiled_form(self) -> tuple[int, np.ndarray]:
         return self._kind, self._row
+
+    def hessian_rate(self, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
+        """Zero: a plane's, a sphere's and a cylinder's Hessians are constant."""
+        return np.zeros((3, 3))
 
 
 class Plane(_CompiledSurface):

@@ -1,0 +1,238 @@
+r"""Several constraints on one arm held at once, as one constraint.
+
+With parts Φ₁ (m₁), …, Φ_p (m_p) on the same arm,
+
+.. math:: Φ = (Φ_1, …, Φ_p) ∈ \mathbb{R}^m, \quad J_Φ = \begin{bmatrix} J_1 \\ ⋮ \\ J_p
+          \end{bmatrix}, \quad \dot J_Φ v = (\dot J_1 v, …, \dot J_p v), \quad m = Σ m_i,
+
+and one tangent basis L (J_Φ L = 0), projection and reduced model on them (the base class), as
+for the surfaces of one :class:`~constraints.surface_constraint.SurfaceConstraint`. A pad held
+flat on a table is ``CombinedConstraint([SurfaceConstraint(arm, table, frame),
+AxisAlignment(arm, frame, "-z", table)])``: m = 1 + 2.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from constraints.constraint import ConstrainedTerms, Constraint
+from constraints.exceptions import InvalidConstraint, RedundantConstraints
+from constraints.orientation import (
+    AxisAlignment,
+    FixedAxis,
+    FixedOrientation,
+    OrientationConstraint,
+    SurfaceOrientation,
+)
+from constraints.surface_constraint import SurfaceConstraint, _check_distinct
+from robots import Robot
+
+__all__ = ["CombinedConstraint", "constraint_from_description"]
+
+
+def _flatten(parts: Sequence[Constraint]) -> list[Constraint]:
+    flat: list[Constraint] = []
+    for part in parts:
+        flat.extend(part.parts if isinstance(part, CombinedConstraint) else (part,))
+    return flat
+
+
+def _point_of(part: SurfaceConstraint) -> tuple[str, tuple[float, ...] | None]:
+    """(frame, offset) of a surface part's constrained point."""
+    return part.frame, None if part.offset is None else tuple(part.offset.tolist())
+
+
+def _without_partition(description: dict[str, Any]) -> dict[str, Any]:
+    return {key: value for key, value in description.items() if key != "independent_joints"}
+
+
+class CombinedConstraint(Constraint):
+    """The parts' constraints all at once (see the module docstring).
+
+    Args:
+        parts: constraints on one :class:`~robots.Robot` object: surfaces
+            (:class:`~constraints.surface_constraint.SurfaceConstraint`), orientations
+            (:mod:`constraints.orientation`), joint-space constraints; a
+            :class:`CombinedConstraint` among them is flattened. Their rows keep this order.
+        independent_joints, branch_hint, rank_tolerance: see :class:`Constraint`, for the
+            combined m rows (the parts' own partitions and hints are not used).
+
+    The constrained point of the terms (x, J_x, J̇_x v, and ∇φ per row, zero on the rows that
+    are not a surface's) is the surfaces' point, where every surface part holds the same point
+    of the same frame; otherwise the terms have no point (a plant then reports no contact force,
+    and the dynamics residual uses J_Φᵀ λ).
+
+    Raises:
+        InvalidConstraint: no parts, a part that is not a Constraint, or parts on different
+            robot objects.
+        RedundantConstraints: a part given twice, surfaces on one point that repeat one another
+            (as :class:`~constraints.surface_constraint.SurfaceConstraint` refuses them), or
+            more than 3 rows with constant targets (fixed axes and rotations, planes' normals)
+            on one frame: J_Φ would have rank below m everywhere.
+        TooManyConstraints: m ≥ nv.
+    """
+
+    kind = "combined"
+
+    def __init__(
+        self,
+        parts: Sequence[Constraint],
+        *,
+        independent_joints: Sequence[str] | None = None,
+        branch_hint: Any = None,
+        rank_tolerance: float = 1e-6,
+    ) -> None:
+        if isinstance(parts, Constraint) or not all(isinstance(p, Constraint) for p in parts):
+            raise InvalidConstraint(
+                "parts must be a list of Constraint objects (SurfaceConstraint, AxisAlignment, "
+                f"FixedOrientation, …); got {parts!r}"
+            )
+        self.parts: tuple[Constraint, ...] = tuple(_flatten(parts))
+        if not self.parts:
+            raise InvalidConstraint("parts must be a non-empty list of Constraint objects")
+        robot = self.parts[0].robot
+        others = [i + 1 for i, p in enumerate(self.parts) if p.robot is not robot]
+        if others:
+            raise InvalidConstraint(
+                f"every part must be on the same Robot object; part(s) {others} are on another "
+                f"(of '{self.parts[others[0] - 1].robot.name}' against '{robot.name}'): build "
+                "all of them on one robots.load(...)"
+            )
+        super().__init__(
+            robot,
+            sum(p.m for p in self.parts),
+            independent_joints=independent_joints,
+            branch_hint=branch_hint,
+            rank_tolerance=rank_tolerance,
+        )
+        self._check_redundancy()
+        bounds = np.cumsum([0] + [p.m for p in self.parts])
+        self._slices = [slice(int(a), int(b)) for a, b in itertools.pairwise(bounds)]
+        surfaces = [i for i, p in enumerate(self.parts) if isinstance(p, SurfaceConstraint)]
+        points = {_point_of(self.parts[i]) for i in surfaces}  # type: ignore[arg-type]
+        self._point_parts = surfaces if len(points) == 1 else []
+
+    def _check_redundancy(self) -> None:
+        described = [_without_partition(p.describe()) for p in self.parts]
+        for i, a in enumerate(described):
+            for j in range(i + 1, len(described)):
+                if a == described[j]:
+                    raise RedundantConstraints(
+                        f"parts #{i + 1} and #{j + 1} are the same {a.get('kind')} constraint: "
+                        f"the rows repeat (J_Φ has rank below m = {self.m} everywhere); give it "
+                        "once"
+                    )
+        by_point: dict[tuple[str, Any], list[Any]] = {}
+        for part in self.parts:
+            if isinstance(part, SurfaceConstraint):
+                by_point.setdefault(_point_of(part), []).extend(part.surfaces)
+        for surfaces in by_point.values():
+            _check_distinct(surfaces)
+        fixed: dict[str, int] = {}
+        for part in self.parts:
+            if isinstance(part, OrientationConstraint) and part.fixed_target:
+                fixed[part.frame] = fixed.get(part.frame, 0) + part.m
+        for frame, rows in fixed.items():
+            if rows > 3:
+                raise RedundantConstraints(
+                    f"{rows} rows on the rotation of frame '{frame}' with constant targets "
+                    "(fixed axes and rotations, planes' normals): they all lie in the span of "
+                    "the frame's 3 angular velocities, so J_Φ has rank below m everywhere; "
+                    "keep at most 3 (one FixedOrientation, or one axis)"
+                )
+
+    # --------------------------------------------------------------------------- primitives
+    def phi(self, q: np.ndarray) -> np.ndarray:
+        return np.concatenate([part.phi(q) for part in self.parts])
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        return np.vstack([part.jacobian(q) for part in self.parts])
+
+    def phi_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        pairs = [part.phi_and_jacobian(q) for part in self.parts]
+        return np.concatenate([p for p, _ in pairs]), np.vstack([J for _, J in pairs])
+
+    def jacobian_dot_times_v(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return np.concatenate([part.jacobian_dot_times_v(q, v) for part in self.parts])
+
+    def jacobian_time_derivative(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return np.vstack([part.jacobian_time_derivative(q, v) for part in self.parts])
+
+    def _compute_terms(self, q: np.ndarray, v: np.ndarray) -> ConstrainedTerms:
+        terms = [part._compute_terms(q, v) for part in self.parts]
+        first = terms[0]
+        phi = np.concatenate([t.phi for t in terms])
+        J = np.vstack([t.J for t in terms])
+        Jdot_v = np.concatenate([t.Jdot_v for t in terms])
+        if not self._point_parts:
+            return ConstrainedTerms(first.M, first.M_inv, first.bias, phi, J, Jdot_v)
+        point = terms[self._point_parts[0]]
+        normals = np.zeros((self.m, 3))
+        for i in self._point_parts:
+            normals[self._slices[i]] = terms[i].normals
+        return ConstrainedTerms(
+            first.M,
+            first.M_inv,
+            first.bias,
+            phi,
+            J,
+            Jdot_v,
+            point.x,
+            point.point_jacobian,
+            point.point_bias,
+            normals,
+        )
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "kind": self.kind,
+            "robot": self.robot.name,
+            "parts": [part.describe() for part in self.parts],
+            "independent_joints": (
+                list(self.independent_joints) if self.tangent.is_partitioned else None
+            ),
+        }
+
+    @classmethod
+    def from_description(cls, robot: Robot, description: dict[str, Any]) -> CombinedConstraint:
+        """Rebuild from :meth:`describe`'s output (see :func:`constraint_from_description`)."""
+        return cls(
+            [constraint_from_description(robot, part) for part in description["parts"]],
+            independent_joints=description.get("independent_joints"),
+        )
+
+
+_KINDS: dict[str, Any] = {
+    kind.kind: kind
+    for kind in (
+        AxisAlignment,
+        CombinedConstraint,
+        FixedAxis,
+        FixedOrientation,
+        SurfaceOrientation,
+    )
+}
+
+
+def constraint_from_description(robot: Robot, description: dict[str, Any]) -> Constraint:
+    """Rebuild a constraint from its ``describe()`` output, whatever its kind: surfaces (analytic
+    or expressions), orientations, and combinations of them.
+
+    Raises:
+        InvalidConstraint: a kind that cannot be rebuilt from data (a joint-space constraint is
+            Python code) or that is unknown.
+    """
+    kind = description.get("kind")
+    if kind == "surface":
+        return SurfaceConstraint.from_description(robot, description)
+    if kind in _KINDS:
+        return _KINDS[kind].from_description(robot, description)  # type: ignore[no-any-return]
+    raise InvalidConstraint(
+        f"a constraint of kind {kind!r} cannot be rebuilt from its description (known: "
+        f"surface, {', '.join(sorted(_KINDS))}; a joint-space constraint is Python code: pass "
+        "it explicitly)"
+    )
