@@ -1,7 +1,7 @@
 """Reports of a run: the figures as PNG, the claims table, ``metrics.json``.
 
 Figures (:func:`scenario_figures`, what a run writes): a task-space scenario (its controller
-follows a :class:`~hybridctl.task_reference.TaskSpaceReference`: ``ur5-plane`` …) is shown by
+follows a :class:`~hybridctl.references.task_space.TaskSpaceReference`: ``ur5-plane`` …) is shown by
 what it is about: the tool point's path on the surface against its reference, in the surface's
 own 2-D coordinates (:func:`surface_coordinates`), the tracking error [mm], and the normal force
 of the surface on the tool [N] (:func:`plot_tool_path`, :func:`plot_normal_force`); any other run
@@ -505,13 +505,13 @@ def scenario_figures(scenario: Scenario, result: SimulationResult) -> list[Figur
     """The figures of a run of ``scenario``.
 
     A task-space run (the controller's reference is a
-    :class:`~hybridctl.task_reference.TaskSpaceReference` on a surface constraint) gets
+    :class:`~hybridctl.references.task_space.TaskSpaceReference` on a surface constraint) gets
     ``fig2_tool_path.png`` (:func:`plot_tool_path`) and ``fig3_force_tracking.png``
     (:func:`plot_normal_force`); any other the paper's ``fig2_joint<i>_tracking.png`` (the first
     independent joint, :func:`plot_joint_tracking`) and ``fig3_force_tracking.png``
     (:func:`plot_force_tracking`).
     """
-    from hybridctl.task_reference import TaskSpaceReference
+    from hybridctl.references.task_space import TaskSpaceReference
 
     constraint = scenario.constraint
     reference = getattr(scenario.controller, "reference", None)

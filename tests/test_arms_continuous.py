@@ -10,8 +10,8 @@ import pytest
 
 import robots
 from constraints import Plane, Sphere, SurfaceConstraint
+from hybridctl.references.task_space import TaskSpaceReference, circle_path, line_path
 from hybridctl.result import SimulationResult
-from hybridctl.task_reference import TaskSpaceReference, circle_path, line_path
 
 CONTINUOUS = ["kinova", "double_pendulum_continuous"]
 

@@ -14,7 +14,7 @@ import pytest
 import robots
 from constraints import Plane, SurfaceConstraint
 from hybridctl.exceptions import ScenarioError
-from hybridctl.task_reference import TaskSpaceReference, line_path
+from hybridctl.references.task_space import TaskSpaceReference, line_path
 
 
 def _inertial(mass: float, com: str = "0 0 0") -> str:

@@ -9,8 +9,8 @@ import pytest
 
 from constraints import Cylinder, ImplicitSurface, Plane, Sphere
 from hybridctl import report
+from hybridctl.references.task_space import smooth_ramp
 from hybridctl.scenarios import get_scenario, paper_scenario
-from hybridctl.task_reference import smooth_ramp
 
 
 def _circle(center, e1, e2, radius, n=50):

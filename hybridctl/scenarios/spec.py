@@ -61,6 +61,7 @@ from constraints import (
 from hybridctl import registry
 from hybridctl.exceptions import InvalidParameterError, ScenarioError
 from hybridctl.plant import JointFriction
+from hybridctl.references.task_space import TaskSpaceReference, circle_path, line_path
 from hybridctl.result import SimulationResult
 from hybridctl.scenarios.base import Claim, Scenario
 from hybridctl.scenarios.schema import (
@@ -71,7 +72,6 @@ from hybridctl.scenarios.schema import (
     run_timing,
     validate_spec,
 )
-from hybridctl.task_reference import TaskSpaceReference, circle_path, line_path
 from hybridctl.toml_file import UnreadableToml, read_toml
 from hybridctl.world.sign import tool_sides
 from hybridctl.world.spec import World

@@ -24,7 +24,7 @@ from hybridctl.plant.base import Plant
 from hybridctl.plant.encoders import Encoders
 from hybridctl.plant.friction import JointFriction
 from hybridctl.plant.sensors import ForceSensor, WristForceSensor
-from hybridctl.references import (
+from hybridctl.references.base import (
     LIMIT_CHECK_SAMPLES,
     ReferenceTable,
     check_fits,

@@ -40,7 +40,7 @@ from constraints import SurfaceConstraint
 from constraints.linalg import damped_minimum_norm
 from hybridctl.budget import check_count
 from hybridctl.exceptions import InvalidParameterError, ScenarioError
-from hybridctl.references import Reference, ReferenceSample, ReferenceTable, no_task_space
+from hybridctl.references.base import Reference, ReferenceSample, ReferenceTable, no_task_space
 
 __all__ = ["TaskSpaceReference", "circle_path", "line_path", "smooth_ramp"]
 
