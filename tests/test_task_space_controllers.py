@@ -26,8 +26,10 @@ LAWS = {
 
 
 # ------------------------------------------------------------------------ the reference
-@pytest.mark.parametrize("case", ["paper", "ur5-plane"])
+@pytest.mark.parametrize("case", ["paper", "ur5-plane", "custom-surface"])
 def test_the_task_space_reference_is_the_derivative_of_x_of_q_d(case):
+    """On the analytic surfaces through their kernels, on custom-surface's ImplicitSurface (a
+    user's function) through the constraint's object API."""
     scenario = get_scenario(case, t_end=0.5)
     constraint, reference = scenario.constraint, scenario.controller.reference
     robot = constraint.robot
@@ -57,6 +59,36 @@ def test_the_task_space_reference_of_a_paper_run_is_the_wall_path_on_the_whole_g
     assert np.isfinite(xddot).all()
     np.testing.assert_allclose(x[:, 0], 0.0, atol=1e-12)  # on the wall x = 0
     np.testing.assert_allclose(x[:, 1], 2.0 * np.sin(np.sin(times)), atol=1e-12)
+
+
+def test_the_object_api_gives_the_kernels_task_space_reference_on_an_analytic_surface():
+    """The rows of a surface evaluated in Python are the compiled rows: the same plane as an
+    ImplicitSurface of the same φ, ∇φ, ∇²φ gives ur5-plane's x_d, ẋ_d, ẍ_d."""
+    from constraints import ImplicitSurface, SurfaceConstraint
+
+    scenario = get_scenario("ur5-plane", t_end=0.5)
+    constraint, reference = scenario.constraint, scenario.controller.reference
+    (plane,) = constraint.surfaces
+    as_function = ImplicitSurface(plane.value, gradient=plane.gradient, hessian=plane.hessian)
+    python = SurfaceConstraint(constraint.robot, as_function, frame=constraint.frame)
+    assert python.compiled_geometry() is None
+    robot = constraint.robot
+    table = reference.sample(np.linspace(0.0, 0.45, 46), robot.nq, robot.nv)
+    for compiled, evaluated in zip(
+        task_space_reference(constraint, table), task_space_reference(python, table), strict=True
+    ):
+        np.testing.assert_allclose(evaluated, compiled, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", sorted(LAWS))
+def test_every_task_space_law_holds_a_user_s_implicit_surface(name):
+    """custom-surface's wavy sheet is a Python function: each law runs it (on the object
+    stepper) on the surface and at its force."""
+    scenario = get_scenario("custom-surface", t_end=0.3, controller=name)
+    result = scenario.run(progress=False)
+    assert result.metadata["stepper"] == "object"
+    assert result.max_constraint_violation() < 1e-9
+    np.testing.assert_allclose(result.lam[-50:], result.lam_d[-50:], atol=0.5)
 
 
 # -------------------------------------------------------------- laws against textbook forms

@@ -43,6 +43,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numba import njit
 
+from constraints import SurfaceConstraint
 from constraints.kernels import (
     PointSurfaces,
     TangentMemory,
@@ -123,8 +124,8 @@ def task_space_reference(
     (the module docstring), in the table's (time) order.
 
     Args:
-        constraint: a :class:`~constraints.SurfaceConstraint` with analytic surfaces (the
-            controller's model).
+        constraint: the controller's model, a :class:`~constraints.SurfaceConstraint` of any
+            surfaces (compiled ones through their kernels, the others through the object API).
         table: the reference on a grid (its ``q``, ``v`` and ``a_a`` columns).
         memory: the branch history of L along the samples, updated in place (a fresh one when
             None: the first sample at rank loss takes the branch hint).
@@ -146,6 +147,9 @@ def task_space_reference(
     layout = tangent.layout()
     if memory is None:
         memory = TangentMemory(np.zeros_like(layout.template), np.zeros(2, dtype=np.int64))
+    a_a = np.ascontiguousarray(table.a_a, dtype=float)
+    if geometry is None:  # surfaces evaluated in Python (ImplicitSurface, expressions)
+        return _object_reference_rows(constraint, q, v, a_a, layout, memory)
     n, nv = v.shape
     placements = np.empty((n, 4, 4))
     J6 = np.empty((n, 6, nv))
@@ -162,10 +166,36 @@ def task_space_reference(
         velocities,
         geometry,
         v,
-        np.ascontiguousarray(table.a_a, dtype=float),
+        a_a,
         layout,
         memory,
     )
+
+
+def _object_reference_rows(
+    constraint: Any,
+    q: np.ndarray,
+    v: np.ndarray,
+    a_a: np.ndarray,
+    layout: Any,
+    memory: TangentMemory,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_reference_rows` for surfaces evaluated in Python: the point's x, J_x, J̇_x v and
+    Φ's J_Φ, J̇_Φ v from the constraint's object API (:meth:`~constraints.Constraint.terms`),
+    the tangent basis and the particular solution from the same kernels."""
+    n = v.shape[0]
+    x, xdot, xddot = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+    for k in range(n):
+        terms = constraint.terms(q[k], v[k])
+        L, _, rank_deficient, _ = tangent_basis(layout, memory, terms.J)
+        a = L @ a_a[k] + particular_solution(
+            terms.J, -terms.Jdot_v, layout.dependent, rank_deficient
+        )
+        x[k] = terms.x
+        xdot[k] = terms.point_jacobian @ v[k]
+        xddot[k] = terms.point_jacobian @ a + terms.point_bias
+    constraint.forget_terms()
+    return x, xdot, xddot
 
 
 # ------------------------------------------------------------------------- inverse dynamics
@@ -344,14 +374,15 @@ class TaskSpaceController(SizedForRun, CompiledController):
     :meth:`_law` (its record).
 
     Args:
-        constraint: the controller's model: a :class:`~constraints.SurfaceConstraint` with
-            analytic surfaces (the law needs the tool point and the normals).
+        constraint: the controller's model: a :class:`~constraints.SurfaceConstraint` of any
+            surfaces (the law reads the tool point and the normals ∇φ; their curvature term
+            J̇_Φ v − N J̇_x v comes from the Hessians).
         reference: a reference with full configurations (q_d, v_d).
         gains: :class:`TaskSpaceGains` (the defaults when None).
 
     Raises:
-        InvalidParameterError: a constraint without a point or with a surface that has no
-            compiled form, or an arm whose joints are not revolute, prismatic or continuous.
+        InvalidParameterError: a constraint that is not on a point's surfaces, or an arm whose
+            joints are not revolute, prismatic or continuous.
     """
 
     closes_force_loop = True
@@ -359,12 +390,10 @@ class TaskSpaceController(SizedForRun, CompiledController):
     _command: Any = None
 
     def __init__(self, constraint: Any, reference: Any, gains: TaskSpaceGains | None = None):
-        compiled = getattr(constraint, "compiled_geometry", None)
-        if compiled is None or compiled() is None:
+        if not isinstance(constraint, SurfaceConstraint):
             raise InvalidParameterError(
-                f"{self.name} is a task-space law: it needs a constraint on a point of the arm "
-                f"with analytic surfaces (SurfaceConstraint of Plane, Sphere, Cylinder); got "
-                f"{type(constraint).__name__}"
+                f"{self.name} is a task-space law: it needs the surfaces a point of the arm is "
+                f"held on (a SurfaceConstraint, any surface); got {type(constraint).__name__}"
             )
         layout = constraint.robot.joint_layout()
         if layout is None:
