@@ -1,15 +1,17 @@
 """What numba compiles for a first run, and how long each function takes.
 
 Run: ``python benchmarks/profile_compilation.py [scenario] [--top N] [--stepper object]
-[--then CONTROLLER …]`` (a minute or so). With an empty numba cache (a temporary
-``NUMBA_CACHE_DIR``, set before numba is imported) it runs the scenario (``paper`` by default)
-for 0.01 s on the chosen stepper (``auto``: the compiled one) and times every
+[--then CONTROLLER …] [--then-world WORLD …]`` (a minute or so). With an empty numba cache (a
+temporary ``NUMBA_CACHE_DIR``, set before numba is imported) it runs the scenario (``paper`` by
+default) for 0.01 s on the chosen stepper (``auto``: the compiled one) and times every
 ``Dispatcher.compile``, all in this process (serially, without the first run's compilation on
 both cores): it prints the whole time, the number of compilations (of numba's own overloads
 too), and the functions that took longest, each with its own time (its callees' compilations
 taken out) and its total [s]. ``--then`` runs the same case with another controller after it
 and profiles that run on its own: what a new law costs once the rest is compiled (e.g.
-``ur5-plane --then computed-torque --then hybrid-rc``).
+``ur5-plane --then computed-torque --then hybrid-rc``); ``--then-world`` runs the scenario's own
+controller in a world (a preset name: ``realistic``) after those, and profiles what the world
+adds (its plant, encoders, the controller's own model).
 """
 
 from __future__ import annotations
@@ -23,11 +25,15 @@ import time
 from collections import defaultdict
 
 
-def _run(scenario_name: str, controller: str | None, stepper: str) -> None:
+def _run(scenario_name: str, controller: str | None, stepper: str, world: str | None) -> None:
     from hybridctl import Hardware, SimulationOptions, simulate
     from hybridctl.scenarios import get_scenario
+    from hybridctl.world import World
 
     scenario = get_scenario(scenario_name, t_end=0.01, controller=controller)
+    if world is not None:
+        scenario.run(progress=False, world=World.preset(world))
+        return
     simulate(
         scenario.plant,
         scenario.controller,
@@ -61,6 +67,14 @@ def main() -> None:
         help="after the first run, the same case with this controller, profiled on its own "
         "(what a new law compiles once the rest is compiled); may be repeated",
     )
+    parser.add_argument(
+        "--then-world",
+        metavar="WORLD",
+        action="append",
+        default=[],
+        help="after those runs, the scenario in this world preset, profiled on its own; may be "
+        "repeated",
+    )
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as cache:
         os.environ["NUMBA_CACHE_DIR"] = cache
@@ -92,12 +106,19 @@ def main() -> None:
 
         dispatcher.Dispatcher.compile = timed
         logging.disable(logging.WARNING)
-        for controller in [None, *args.then]:
+        runs = (
+            [(None, None)] + [(c, None) for c in args.then] + [(None, w) for w in args.then_world]
+        )
+        for controller, world in runs:
             totals.clear()
             calls[0] = 0
             start = time.perf_counter()
-            _run(args.scenario, controller, args.stepper)
-            title = args.scenario if controller is None else f"then {controller}"
+            _run(args.scenario, controller, args.stepper, world)
+            title = (
+                f"then the world {world}"
+                if world is not None
+                else (args.scenario if controller is None else f"then {controller}")
+            )
             _report(title, time.perf_counter() - start, calls[0], totals, args.top)
 
 
