@@ -111,6 +111,19 @@ def _rotation(value: Any, what: str) -> np.ndarray:
     return u @ vt  # the nearest rotation: exact to rounding
 
 
+def _surface(value: Any) -> Surface:
+    """``value`` if it is a :class:`~constraints.surfaces.Surface`.
+
+    Raises:
+        InvalidConstraint: it is not.
+    """
+    if not isinstance(value, Surface):
+        raise InvalidConstraint(
+            f"surface must be a Surface (Plane, Sphere, Cylinder, ImplicitSurface); got {value!r}"
+        )
+    return value
+
+
 def _perpendicular(axis: np.ndarray) -> np.ndarray:
     """The frame's coordinate axis least aligned with ``axis`` (x first on ties), made
     perpendicular to it and unit."""
@@ -458,12 +471,7 @@ class AxisAlignment(_AxisOnTarget):
         branch_hint: Any = None,
         rank_tolerance: float = 1e-6,
     ) -> None:
-        if not isinstance(surface, Surface):
-            raise InvalidConstraint(
-                f"surface must be a Surface (Plane, Sphere, Cylinder, ImplicitSurface); got "
-                f"{surface!r}"
-            )
-        self.surface = surface
+        self.surface = _surface(surface)
         super().__init__(
             robot,
             frame,
@@ -647,12 +655,7 @@ class SurfaceOrientation(OrientationConstraint):
         branch_hint: Any = None,
         rank_tolerance: float = 1e-6,
     ) -> None:
-        if not isinstance(surface, Surface):
-            raise InvalidConstraint(
-                f"surface must be a Surface (Plane, Sphere, Cylinder, ImplicitSurface); got "
-                f"{surface!r}"
-            )
-        self.surface = surface
+        self.surface = _surface(surface)
         self.reference = _direction(reference, "reference")
         self.relative = np.eye(3) if rotation is None else _rotation(rotation, "rotation")
         super().__init__(
