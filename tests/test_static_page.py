@@ -101,3 +101,30 @@ def test_a_command_a_page_cannot_hold_is_refused() -> None:
 
     with pytest.raises(ValueError, match="capture_image"):
         RecordedScene().send(CaptureImage())
+
+
+def test_a_geometry_drawn_by_several_nodes_is_in_the_page_once() -> None:
+    """Two nodes drawing one geometry (a quadruped's thighs): its triangles in the first node's
+    command only, the second's a placeholder of the same uuid that the page's script fills."""
+    from hybridctl.viewer.static_page import SHARED_PLACEHOLDER
+
+    recording = RecordedScene()
+    vis = meshcat.Visualizer(window=recording)
+    thigh = mg.TriangularMeshGeometry(np.random.default_rng(0).random((300, 3)), [[0, 1, 2]] * 99)
+    vis["left"].set_object(thigh, mg.MeshPhongMaterial(color=0xFF0000))
+    vis["right"].set_object(thigh, mg.MeshPhongMaterial(color=0x00FF00))
+    vis["box"].set_object(mg.Box([0.1, 0.1, 0.1]))
+    unshared = [umsgpack.unpackb(c) for c in recording.commands()]
+    shared = [umsgpack.unpackb(c) for c in recording.commands(share=True)]
+    geometries = {c["path"]: c["object"]["geometries"][0] for c in shared}
+    left, right = geometries["/meshcat/left"], geometries["/meshcat/right"]
+    assert left["uuid"] == right["uuid"] == thigh.uuid
+    assert "position" in left["data"]["attributes"] and left.get("name") != SHARED_PLACEHOLDER
+    assert right["name"] == SHARED_PLACEHOLDER and right["data"]["attributes"] == {}
+    assert (
+        geometries["/meshcat/box"]
+        == {c["path"]: c for c in unshared}["/meshcat/box"]["object"]["geometries"][0]
+    )
+    script = recording.page("shared").split("new MeshCat.Viewer", 1)[1]
+    assert script.count(base64.b64encode(recording.commands(share=True)[0]).decode()) == 1
+    assert f'geometry.name === "{SHARED_PLACEHOLDER}"' in script  # what fills the placeholders

@@ -45,6 +45,7 @@ from hybridctl.viewer.geometry import (
     implicit_surface_mesh,
     surface_geometry,
 )
+from hybridctl.viewer.replay import run_area
 from robots.exceptions import HybridControlError
 
 CHROMIUM = Path("/usr/bin/chromium")
@@ -253,7 +254,7 @@ def test_replay_opens_offline_and_shows_the_logged_motion(
 
     # The frames the animation shows, as write_replay chose them.
     schedule = frame_schedule(result.t)
-    area = working_area(paper_wall, result.q[schedule.indices])
+    area = run_area(paper_wall, result)  # the run's q and q_d at those frames
     frames = (len(schedule.indices) // 3, 2 * len(schedule.indices) // 3)
     tips = []
     for frame in frames:
@@ -371,6 +372,7 @@ def test_paper_view_shows_the_run_then_writes_its_replay_and_ends_on_ctrl_c(
     owned: list[Any] = []
     try:
         url = next_line_with("live viewer at", 120).split("live viewer at ")[1].split()[0]
+        url = url.rstrip(":")
         assert url.startswith("http://127.0.0.1:")
         owned = psutil.Process(process.pid).children(recursive=True)
         page.goto(url, timeout=TIMEOUT_MS)
@@ -404,7 +406,7 @@ def test_server_serves_on_loopback_only_by_default() -> None:
     with MeshcatServer() as server:
         assert listening(server) == {"127.0.0.1"}
     with MeshcatServer(loopback_only=False) as server:
-        # meshcat's own module: its web server listens on every interface.
+        # as meshcat's own server: the web server listens on every interface.
         assert listening(server) - {"127.0.0.1"}
     assert not server.running
 
@@ -507,7 +509,10 @@ def test_follow_shows_a_running_simulation_at_the_chosen_pace(
         with pytest.raises(InvalidParameterError, match="fps"):
             live.follow(fps=0.0)
         display = live.display
-        live.display = lambda q, lam=None, q_d=None: (shown.append(q.copy()), display(q, lam, q_d))
+        live.display = lambda q, lam=None, q_d=None, **readout: (
+            shown.append(q.copy()),
+            display(q, lam, q_d, **readout),
+        )
         started = time.perf_counter()
         result = simulate(
             scenario.plant,

@@ -5,8 +5,11 @@ Not imported by :mod:`hybridctl`: the core never needs meshcat's server or a bro
 * :func:`write_replay` / :func:`replay_directory`: one self-contained HTML file per run.
 * :class:`LiveViewer`: a browser view driven from Python, with its own server process.
 * :class:`ConstraintScene` (:mod:`~hybridctl.viewer.scene`), :class:`SceneStyle`: what both draw
-  (robot, surfaces, trail, target, contact-force arrow) and how it looks; the shapes are in
-  :mod:`~hybridctl.viewer.geometry`, the camera in :mod:`~hybridctl.viewer.framing`.
+  (robot, surfaces, desired path, followed trail, target, contact-force arrow) and how it looks;
+  the shapes are in :mod:`~hybridctl.viewer.geometry`, the camera in
+  :mod:`~hybridctl.viewer.framing` (the same for a replay and a live view), the meshes in
+  :mod:`~hybridctl.viewer.meshes` (decimated, each file once), the time, force and legend shown
+  over the view in :mod:`~hybridctl.viewer.overlay`.
 * :class:`MeshcatServer` (:mod:`~hybridctl.viewer.server`): the server process of the live view;
   the replays draw into :class:`RecordedScene` (:mod:`~hybridctl.viewer.static_page`), a scene
   kept in the process, and need none.

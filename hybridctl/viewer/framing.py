@@ -34,6 +34,7 @@ __all__ = [
     "CameraPose",
     "WorkingArea",
     "camera_pose",
+    "framed_configurations",
     "motion_plane_normal",
     "set_camera",
     "unit_vector",
@@ -173,6 +174,20 @@ def working_area(
         max(view_radius, radius),
         contacts.mean(axis=0),
     )
+
+
+def framed_configurations(q: np.ndarray, q_d: np.ndarray | None = None) -> np.ndarray:
+    """The configurations a run is framed on: its configurations q (K, nq) [rad] followed by the
+    finite rows of its desired configurations q_d (K', nq) [rad] (the desired path is drawn, so
+    it is kept in view too). A replay frames on the run's q and q_d at its frames; a live view
+    that follows a run frames, before the run, on q0 and the reference's q_d at the same frames,
+    and, once the run is over, on the run's as the replay does
+    (:meth:`hybridctl.viewer.LiveViewer.show_scenario`)."""
+    rows = [np.atleast_2d(np.asarray(q, dtype=float))]
+    if q_d is not None:
+        desired = np.atleast_2d(np.asarray(q_d, dtype=float))
+        rows.append(desired[np.isfinite(desired).all(axis=1)])
+    return np.vstack(rows)
 
 
 def _enclosing(balls: Sequence[tuple[np.ndarray, float]]) -> tuple[np.ndarray, float]:
@@ -367,10 +382,10 @@ def view_coordinates(pose: CameraPose, points: np.ndarray, aspect: float = 1.0) 
 
 def set_camera(
     vis: meshcat.Visualizer, area: WorkingArea, direction: np.ndarray, *, margin: float = 1.2
-) -> None:
+) -> CameraPose:
     """Aim the camera at the framed ball's centre from ``direction``, the ball filling the view
-    (:func:`camera_pose`); see the module docstring for why the drawn world, not the camera's
-    parent node, is translated."""
+    (:func:`camera_pose`), and return that camera; see the module docstring for why the drawn
+    world, not the camera's parent node, is translated."""
     pose = camera_pose(area, direction, margin=margin)
     shift = np.eye(4)
     shift[:3, 3] = -pose.target
@@ -383,3 +398,4 @@ def set_camera(
     offset = pose.position - pose.target
     # The camera's parent "rotated" turns meshcat's z-up frame into three.js's y-up frame.
     camera.set_property("position", [float(offset[0]), float(offset[2]), float(-offset[1])])
+    return pose

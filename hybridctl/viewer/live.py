@@ -7,6 +7,14 @@
 
 The viewer prints nothing (it logs to ``hybridctl.viewer``); :attr:`LiveViewer.url` is the page to
 open. :meth:`LiveViewer.close` (also run by ``with`` and at interpreter exit) ends the server.
+
+The page shows what a replay shows (:func:`~hybridctl.viewer.write_replay`), framed by the same
+code: the time and each constraint's actual and desired force over the view, and a legend
+(:mod:`hybridctl.viewer.overlay`, in the page the server serves). Following a run
+(:meth:`LiveViewer.show_scenario`, then :meth:`LiveViewer.follow` as the simulation's observer),
+the camera frames q0 and the reference's desired configurations at the replay's frames, and the
+desired path and forces are the reference's; playing a run (:meth:`LiveViewer.play`) frames it
+exactly as its replay does (:func:`~hybridctl.viewer.replay.run_area`).
 """
 
 from __future__ import annotations
@@ -17,6 +25,7 @@ import time
 import webbrowser
 from collections.abc import Callable, Sequence
 from types import TracebackType
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -24,11 +33,13 @@ from constraints import Constraint, Surface
 from hybridctl.exceptions import InvalidParameterError
 from hybridctl.result import SimulationResult
 from hybridctl.viewer.errors import ViewerError, ViewerStateError
-from hybridctl.viewer.framing import WorkingArea, working_area
+from hybridctl.viewer.framing import WorkingArea, framed_configurations, working_area
+from hybridctl.viewer.overlay import bar_scale, send_setup, send_state
 from hybridctl.viewer.replay import (
     DEFAULT_FPS,
     frame_schedule,
     replay_constraints,
+    run_area,
     trail_samples,
 )
 from hybridctl.viewer.scene import ConstraintScene
@@ -36,7 +47,7 @@ from hybridctl.viewer.server import MeshcatServer, translate_timeouts
 from hybridctl.viewer.style import SceneStyle
 from robots import Robot
 
-__all__ = ["LiveViewer"]
+__all__ = ["LiveViewer", "RunPlan", "run_plan"]
 
 logger = logging.getLogger(__name__)
 
@@ -47,6 +58,38 @@ def _same_area(a: WorkingArea | None, b: WorkingArea) -> bool:
         and bool(np.allclose(a.center, b.center, atol=1e-6))
         and abs(a.radius - b.radius) < 1e-6
     )
+
+
+class RunPlan(NamedTuple):
+    """What a run is to do, known before it starts: its reference on a grid of times."""
+
+    t: np.ndarray
+    """Times (P,) [s], increasing."""
+    q_d: np.ndarray
+    """Desired configurations (P, nq) [rad]; NaN rows where the reference gives none."""
+    lam_d: np.ndarray
+    """Desired constraint forces (P, m) [N]."""
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(q_d at the grid time nearest to t, λ_d (m,) interpolated linearly at t)."""
+        nearest = int(np.argmin(np.abs(self.t - t)))
+        lam_d = np.array([np.interp(t, self.t, column) for column in self.lam_d.T])
+        return self.q_d[nearest], lam_d
+
+
+def run_plan(scenario: Any) -> RunPlan:
+    """The reference of a scenario (its ``controller.reference``, sampled once, before the run:
+    the controller's own state is not touched) at the frames and trail samples of the replay
+    of its run (:func:`frame_schedule` and :func:`trail_samples` of the times k · dt,
+    k = 0 … t_end / dt)."""
+    robot = scenario.constraint.robot
+    n = round(scenario.t_end / scenario.dt) + 1
+    t = scenario.dt * np.arange(n)
+    frames = frame_schedule(t).indices
+    rows = np.union1d(frames, trail_samples(n, len(frames)))
+    table = scenario.controller.reference.sample(t[rows], robot.nq, robot.nv)
+    q_d = np.asarray(table.q, dtype=float).reshape(len(rows), robot.nq)
+    return RunPlan(t[rows], q_d, np.asarray(table.lam, dtype=float).reshape(len(rows), -1))
 
 
 class LiveViewer:
@@ -83,6 +126,7 @@ class LiveViewer:
             raise
         self._scene: ConstraintScene | None = None
         self._shown_for: Robot | Constraint | None = None
+        self._plan: RunPlan | None = None
         self._closed = False
         atexit.register(self.close)
 
@@ -139,12 +183,42 @@ class LiveViewer:
             qs = None if q is None else np.atleast_2d(np.asarray(q, dtype=float))
             scene.frame(working_area(target, qs))
             scene.update(scene.robot.neutral() if qs is None else qs[0])
-        self._scene, self._shown_for = scene, target
+            send_setup(self._vis, scene.overlay_setup(bar_scale()))
+            send_state(self._vis, None, None, None)
+        self._scene, self._shown_for, self._plan = scene, target, None
+
+    def show_scenario(self, scenario: Any) -> None:
+        """Draw a scenario before it runs, as the replay of its run will look.
+
+        The arm is shown at q0; the camera frames q0 and the desired configurations of the
+        scenario's reference at the replay's frames (:func:`run_plan`,
+        :func:`~hybridctl.viewer.framing.framed_configurations`: the replay frames the run's q
+        and q_d there, which differ by the tracking error); the desired path is drawn, and the
+        readout's desired forces and the target follow the reference in :meth:`follow`.
+
+        Args:
+            scenario: a :class:`hybridctl.scenarios.Scenario` (its ``constraint``,
+                ``controller.reference``, ``q0``, ``t_end`` and ``dt`` are read).
+        """
+        plan = run_plan(scenario)
+        self.show(scenario.constraint, framed_configurations(scenario.q0, plan.q_d))
+        scene = self._require_scene()
+        with translate_timeouts("drawing the scene", self._server.response_timeout):
+            scene.set_desired_path(scene.points_through(plan.q_d))
+            send_setup(self._vis, scene.overlay_setup(bar_scale(plan.lam_d)))
+        self._plan = plan
 
     def display(
-        self, q: np.ndarray, lam: np.ndarray | None = None, q_d: np.ndarray | None = None
+        self,
+        q: np.ndarray,
+        lam: np.ndarray | None = None,
+        q_d: np.ndarray | None = None,
+        *,
+        t: float | None = None,
+        lam_d: np.ndarray | None = None,
     ) -> None:
-        """Move the arm to q; with λ (m,) [N] show the contact force, with q_d the target.
+        """Move the arm to q; with λ (m,) [N] show the contact force, with q_d the target;
+        with the time t [s], show t, λ and λ_d (m,) [N] in the readout.
 
         Raises:
             ViewerStateError: nothing shown yet (call :meth:`show` first) or viewer closed.
@@ -152,6 +226,8 @@ class LiveViewer:
         scene = self._require_scene()
         with translate_timeouts("moving the robot", self._server.response_timeout):
             scene.update(np.asarray(q, dtype=float), lam, q_d)
+            if t is not None:
+                send_state(self._vis, t, lam, lam_d)
 
     def play(
         self,
@@ -203,11 +279,13 @@ class LiveViewer:
         t0 = float(result.t[0])
         shown = 0
         with translate_timeouts("playing the run", self._server.response_timeout):
-            area = working_area(target, result.q[schedule.indices])
+            area = run_area(target, result)  # exactly the replay's (its frames, not ours)
             if not _same_area(scene.area, area):
                 scene.frame(area)
             trail = trail_samples(len(result.t), len(schedule.indices))
             scene.set_trail_through(result.q[trail], result.t[trail] - t0)
+            scene.set_desired_path(scene.points_through(result.q_d[trail]))
+            send_setup(self._vis, scene.overlay_setup(bar_scale(result.lam, result.lam_d)))
             start = time.perf_counter()
             last = len(schedule.indices) - 1
             for frame, k in enumerate(schedule.indices):
@@ -219,6 +297,7 @@ class LiveViewer:
                     time.sleep(due - elapsed)
                 scene.update(result.q[k], result.lam[k], result.q_d[k], in_contact=contact[k])
                 scene.show_trail(float(result.t[k]) - t0)
+                send_state(self._vis, float(result.t[k]), result.lam[k], result.lam_d[k])
                 shown += 1
         if shown < len(schedule.indices):
             logger.info(
@@ -233,10 +312,11 @@ class LiveViewer:
     ) -> Callable[[float, np.ndarray, np.ndarray, np.ndarray], None]:
         """An observer for :func:`hybridctl.simulate` that shows the run while it happens.
 
-        It displays the arm, the contact force and the target at most ``fps`` times per
-        simulated second and holds the simulation back to ``realtime_factor`` × real time
-        (a faster simulation waits; a slower one is shown as it comes). Call :meth:`show`
-        first.
+        It displays the arm, the contact force, the path followed so far and the readout
+        (time, λ; after :meth:`show_scenario` also the target and λ_d, from the reference)
+        at most ``fps`` times per simulated second and holds the simulation back to
+        ``realtime_factor`` × real time (a faster simulation waits; a slower one is shown as
+        it comes). Call :meth:`show` or :meth:`show_scenario` first.
 
         Raises:
             InvalidParameterError: realtime_factor or fps not positive.
@@ -247,9 +327,11 @@ class LiveViewer:
                 raise InvalidParameterError(
                     f"{name} must be a finite positive number; got {value!r}"
                 )
-        self._require_scene()
+        scene = self._require_scene()
+        plan = self._plan
         period = 1.0 / fps
         clock: dict[str, float] = {}
+        followed: list[np.ndarray] = []
 
         def observe(t: float, q: np.ndarray, v: np.ndarray, lam: np.ndarray) -> None:
             if "start" not in clock:
@@ -260,7 +342,14 @@ class LiveViewer:
             due = (t - clock["t0"]) / realtime_factor - (time.perf_counter() - clock["start"])
             if due > 0.0:
                 time.sleep(due)
-            self.display(q, lam)
+            q_d, lam_d = (None, None) if plan is None else plan.at(t)
+            self.display(q, lam, q_d, t=t, lam_d=lam_d)
+            followed.append(scene.point(np.asarray(q, dtype=float)))
+            with translate_timeouts("drawing the trail", self._server.response_timeout):
+                scene.draw_trail(np.array(followed))
+                if len(followed) == 2:  # the legend now has the trail
+                    scale = bar_scale() if plan is None else bar_scale(plan.lam_d)
+                    send_setup(self._vis, scene.overlay_setup(scale))
 
         return observe
 

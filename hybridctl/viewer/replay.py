@@ -32,10 +32,12 @@ from hybridctl.atomic_files import replacing
 from hybridctl.exceptions import InvalidParameterError, OutputError
 from hybridctl.result import SimulationResult
 from hybridctl.viewer.errors import ViewerError
-from hybridctl.viewer.framing import working_area
+from hybridctl.viewer.framing import WorkingArea, framed_configurations, working_area
+from hybridctl.viewer.overlay import bar_scale, replay_overlay
 from hybridctl.viewer.scene import ConstraintScene
 from hybridctl.viewer.static_page import RecordedScene
 from hybridctl.viewer.style import SceneStyle
+from robots import Robot
 from robots.exceptions import HybridControlError
 
 __all__ = [
@@ -43,6 +45,7 @@ __all__ = [
     "frame_schedule",
     "replay_constraints",
     "replay_directory",
+    "run_area",
     "trail_samples",
     "write_replay",
 ]
@@ -161,8 +164,12 @@ def write_replay(
     """Write a self-contained HTML replay of a run.
 
     The page shows the robot, the constraint's surfaces, the trail of the constrained point
-    (revealed as the arm passes), the desired point x(q_d) and the contact force −λ ∇φ as an
-    arrow, animated at ``fps`` frames per second of simulated time (see :func:`frame_schedule`).
+    (revealed as the arm passes), the desired path x(q_d(t)) and the desired point on it, and
+    the contact force −λ ∇φ as an arrow, animated at ``fps`` frames per second of simulated time
+    (see :func:`frame_schedule`), framed on the run's q and q_d
+    (:func:`~hybridctl.viewer.framing.framed_configurations`). Over the view, a readout shows
+    the time and each constraint's actual and desired force at the frame shown, and a legend
+    names what is drawn (:mod:`hybridctl.viewer.overlay`).
     It plays once on opening; meshcat's "Animations" panel has play, pause and a time scrubber.
     A run in a world is drawn in its true world (:func:`replay_constraints`): the true arm and
     surfaces, the nominal surfaces beside them, and the tool marked by contact (green on the
@@ -200,9 +207,9 @@ def write_replay(
         raise ViewerError(f"the run cannot be replayed: {reason}")
     schedule = frame_schedule(result.t, fps, max_frames)
     t0 = float(result.t[0])
-    scene_q = result.q[schedule.indices]
-    area = working_area(constraint, scene_q)
-    trail = trail_samples(len(result.t), len(schedule.indices))
+    frames = schedule.indices
+    area = run_area(constraint, result, fps, max_frames)
+    trail = trail_samples(len(result.t), len(frames))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     recording = RecordedScene()
@@ -210,6 +217,7 @@ def write_replay(
     scene = ConstraintScene(vis, constraint, style, nominal_surfaces=nominal_surfaces)
     scene.frame(area)
     scene.set_trail_through(result.q[trail], result.t[trail] - t0)
+    scene.set_desired_path(scene.points_through(result.q_d[trail]))
     # The static scene must already be frame 0: see the module docstring.
     first = int(schedule.indices[0])
     contact = np.asarray(result.in_contact, dtype=bool)
@@ -223,7 +231,14 @@ def write_replay(
         scene.show_trail(float(result.t[k]) - t0, sink)
     dropped = _compact(animation)
     vis.set_animation(animation, play=True, repetitions=1)
-    page = recording.page(title or f"{robot.name}: {result.t[-1] - t0:g} s replay")
+    readout = replay_overlay(
+        scene.overlay_setup(bar_scale(result.lam, result.lam_d)),
+        result.t[frames],
+        result.lam[frames],
+        result.lam_d[frames],
+        schedule.fps,
+    )
+    page = recording.page(title or f"{robot.name}: {result.t[-1] - t0:g} s replay", readout)
     with replacing(path) as temporary:
         temporary.write_text(page, encoding="utf-8")
     logger.info(
@@ -235,6 +250,18 @@ def write_replay(
         path.stat().st_size / 1e6,
     )
     return path
+
+
+def run_area(
+    constraint: Robot | Constraint,
+    result: SimulationResult,
+    fps: float = DEFAULT_FPS,
+    max_frames: int = DEFAULT_MAX_FRAMES,
+) -> WorkingArea:
+    """The working area a replay of the run frames (and a live view playing it): the run's q
+    and q_d at the frames of :func:`frame_schedule` (:func:`framed_configurations`)."""
+    frames = frame_schedule(result.t, fps, max_frames).indices
+    return working_area(constraint, framed_configurations(result.q[frames], result.q_d[frames]))
 
 
 def replay_constraints(

@@ -6,6 +6,7 @@ Everything is drawn under the visualizer's root (``/meshcat``), in world coordin
 ``/meshcat/robot/visuals/<geom>``  the robot, by Pinocchio's ``MeshcatVisualizer``
 ``/meshcat/surfaces/<i>``          surface i of the constraint, semi-transparent
 ``/meshcat/trail/<k>``             piece k of the path of the constrained point (a line)
+``/meshcat/desired_path``          the desired path of the constrained point, x(q_d(t)) (a line)
 ``/meshcat/target``                the desired constrained point x(q_d), a small sphere
 ``/meshcat/force/<i>/shaft|head``  the contact force of surface i, an arrow (cylinder + cone)
 ``/meshcat/nominal_surfaces/<i>``  a run in a world: nominal surface i, beside the true one
@@ -18,7 +19,9 @@ In a run in a world (:mod:`hybridctl.world`) the scene's constraint is the plant
 and surfaces; the nominal surfaces, which the controller believes, are drawn beside them.
 
 The shapes come from :mod:`hybridctl.viewer.geometry`, the camera from
-:mod:`hybridctl.viewer.framing`, colours and sizes from :class:`~hybridctl.viewer.style.SceneStyle`.
+:mod:`hybridctl.viewer.framing`, colours and sizes from :class:`~hybridctl.viewer.style.SceneStyle`;
+:meth:`ConstraintScene.legend` names what is drawn, for the overlay of
+:mod:`hybridctl.viewer.overlay`.
 """
 
 from __future__ import annotations
@@ -35,7 +38,13 @@ from meshcat.animation import AnimationFrameVisualizer
 
 from constraints import Constraint, Surface, SurfaceConstraint
 from hybridctl.viewer.errors import ViewerStateError
-from hybridctl.viewer.framing import WorkingArea, set_camera, unit_vector, view_direction
+from hybridctl.viewer.framing import (
+    CameraPose,
+    WorkingArea,
+    set_camera,
+    unit_vector,
+    view_direction,
+)
 from hybridctl.viewer.geometry import (
     Placement,
     arrow_placements,
@@ -44,6 +53,7 @@ from hybridctl.viewer.geometry import (
     surface_geometry,
 )
 from hybridctl.viewer.meshes import WholeMeshVisualizer
+from hybridctl.viewer.overlay import LegendEntry, OverlaySetup, channel_names
 from hybridctl.viewer.style import SceneStyle
 from robots import Robot
 
@@ -52,8 +62,11 @@ __all__ = ["ConstraintScene"]
 logger = logging.getLogger(__name__)
 
 ROBOT_NODE = "robot"
+ROBOT_SWATCH = 0x9E9E9E
+"""The legend's colour for the robot (drawn in its URDF's colours)."""
 SURFACES_NODE = "surfaces"
 TRAIL_NODE = "trail"
+DESIRED_PATH_NODE = "desired_path"
 TARGET_NODE = "target"
 FORCE_NODE = "force"
 NOMINAL_SURFACES_NODE = "nominal_surfaces"
@@ -115,8 +128,9 @@ class ConstraintScene:
     :mod:`hybridctl.viewer.meshes`, with the robot's visual
     model, no collision model: a hidden collision group would be a second copy of every mesh in
     a replay file). :meth:`frame` draws the surfaces, target and arrows around a working area
-    and aims the camera; :meth:`set_trail` draws the path; :meth:`update` moves everything to a
-    state, live or into an animation frame.
+    and aims the camera; :meth:`set_trail` (revealed piece by piece) or :meth:`draw_trail` draws
+    the path followed, :meth:`set_desired_path` the desired one; :meth:`update` moves everything
+    to a state, live or into an animation frame; :meth:`legend` names what is drawn.
 
     Args:
         vis: the root visualizer (path ``/meshcat``), typically freshly cleared.
@@ -146,11 +160,15 @@ class ConstraintScene:
         )
         self.nominal_surfaces: tuple[Surface, ...] = tuple(nominal_surfaces)
         self.area: WorkingArea | None = None
+        self.camera: CameraPose | None = None
+        """The camera :meth:`frame` set (None before)."""
         self._viz = WholeMeshVisualizer(self.robot.model, None, self.robot.visual_model)
         self._viz.initViewer(viewer=vis)
         self._viz.loadViewerModel(rootNodeName=ROBOT_NODE)
         self._trail_release: np.ndarray = np.zeros(0)
         self._trail_shown: np.ndarray | None = None
+        self._trail_drawn = False
+        self._path_drawn = False
 
     # ---------------------------------------------------------------------------- drawing
     def frame(self, area: WorkingArea) -> None:
@@ -195,7 +213,7 @@ class ConstraintScene:
             if style.view_direction is not None
             else view_direction(area, self.robot.gravity, self.surfaces)
         )
-        set_camera(self.vis, area, direction)
+        self.camera = set_camera(self.vis, area, direction)
         top, bottom = style.background
         self.vis["/Background"].set_property("top_color", [float(c) for c in top])
         self.vis["/Background"].set_property("bottom_color", [float(c) for c in bottom])
@@ -212,6 +230,7 @@ class ConstraintScene:
         points, times = points[keep], times[keep]
         self.vis[TRAIL_NODE].delete()
         self._trail_shown = None
+        self._trail_drawn = len(points) >= 2
         if len(points) < 2:
             self._trail_release = np.zeros(0)
             return
@@ -226,12 +245,53 @@ class ConstraintScene:
             )
         self._trail_release = times[bounds[1:]]
 
+    def draw_trail(self, points: np.ndarray) -> None:
+        """Draw the path followed so far, ``points`` (P, 3) [m], as one line, replacing any
+        trail (a live view that follows a run redraws it as the run goes; non-finite rows are
+        dropped)."""
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        points = points[np.isfinite(points).all(axis=1)]
+        if len(self._trail_release) or len(points) < 2:  # pieces of a replayed trail
+            self.vis[TRAIL_NODE].delete()
+        self._trail_release, self._trail_shown = np.zeros(0), None
+        self._trail_drawn = len(points) >= 2
+        if self._trail_drawn:
+            self.vis[f"{TRAIL_NODE}/live"].set_object(
+                mg.Line(
+                    mg.PointsGeometry(points.T.astype(np.float32)),
+                    mg.LineBasicMaterial(color=self.style.trail_color, linewidth=2),
+                )
+            )
+
+    def set_desired_path(self, points: np.ndarray) -> None:
+        """Draw the desired path of the constrained point, ``points`` (P, 3) [m] in time order,
+        whole, as one line (non-finite rows, where no desired configuration is known, are
+        dropped; fewer than two points: no path)."""
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        points = points[np.isfinite(points).all(axis=1)]
+        self.vis[DESIRED_PATH_NODE].delete()
+        self._path_drawn = len(points) >= 2
+        if self._path_drawn:
+            self.vis[DESIRED_PATH_NODE].set_object(
+                mg.Line(
+                    mg.PointsGeometry(points.T.astype(np.float32)),
+                    mg.LineBasicMaterial(color=self.style.path_color, linewidth=2),
+                )
+            )
+
+    def points_through(self, configurations: np.ndarray) -> np.ndarray:
+        """The constrained point x(q) (P, 3) [m] of configurations (P, nq) [rad]; NaN rows for
+        non-finite configurations."""
+        return np.array(
+            [
+                self.point(q) if np.isfinite(q).all() else np.full(3, np.nan)
+                for q in np.atleast_2d(np.asarray(configurations, dtype=float))
+            ]
+        ).reshape(-1, 3)
+
     def set_trail_through(self, configurations: np.ndarray, times: np.ndarray) -> None:
         """:meth:`set_trail` through the constrained point x(q) of configurations (P, nq) [rad]."""
-        points = np.array(
-            [self.point(q) if np.isfinite(q).all() else np.full(3, np.nan) for q in configurations]
-        )
-        self.set_trail(points.reshape(-1, 3), times)
+        self.set_trail(self.points_through(configurations), times)
 
     def restart_trail(self) -> None:
         """Forget which trail pieces are shown: the next :meth:`show_trail` sets them all."""
@@ -253,6 +313,48 @@ class ConstraintScene:
         for index in np.flatnonzero(changed):
             _set_visible(target[f"{TRAIL_NODE}/{index:03d}"], bool(shown[index]))
         self._trail_shown = shown
+
+    # ---------------------------------------------------------------------------- legend
+    def legend(self) -> tuple[LegendEntry, ...]:
+        """What the scene draws, each with its colour: the robot, the surfaces (true and
+        nominal in a world run), the desired path and the target on it (when a desired path
+        is drawn), the followed trail (when drawn), the contact-force arrow and the tool
+        marks."""
+        style = self.style
+        world = bool(self.nominal_surfaces)
+        entries = [LegendEntry("robot", ROBOT_SWATCH, "fill")]
+        if self.surfaces:
+            kinds = ", ".join(dict.fromkeys(_kind(s) for s in self.surfaces))
+            label = f"{'true ' if world else ''}surface ({kinds})"
+            entries.append(LegendEntry(label, style.surface_color, "fill"))
+        if world:
+            entries.append(
+                LegendEntry(
+                    "nominal surface (the controller's)", style.nominal_surface_color, "fill"
+                )
+            )
+        if self._path_drawn:
+            entries.append(LegendEntry("desired path x(q_d(t))", style.path_color, "line"))
+        if self._trail_drawn:
+            entries.append(LegendEntry("followed trail x(q(t))", style.trail_color, "line"))
+        if self._path_drawn:
+            entries.append(LegendEntry("target x(q_d) now", style.target_color, "dot"))
+        if isinstance(self.constraint, SurfaceConstraint):
+            entries.append(LegendEntry("contact force −λ∇φ", style.force_color, "arrow"))
+        if self.marks_contact:
+            entries.append(LegendEntry("tool on the surface", style.contact_color, "dot"))
+            entries.append(LegendEntry("tool off the surface", style.free_color, "dot"))
+        return tuple(entries)
+
+    def overlay_setup(self, scale: float) -> OverlaySetup:
+        """The overlay's legend (:meth:`legend`), the name of each constraint's force and the
+        force [N] that fills its bar."""
+        if self.surfaces:
+            names = channel_names([_kind(surface) for surface in self.surfaces])
+        else:
+            m = 0 if self.constraint is None else self.constraint.m
+            names = tuple(f"λ{i + 1}" for i in range(m))
+        return OverlaySetup(self.legend(), names, float(scale))
 
     # ---------------------------------------------------------------------------- updates
     @property
@@ -351,3 +453,12 @@ class ConstraintScene:
         scale = np.array([0.5 * radius, length, 0.5 * radius])
         _place(gap, Placement(0.5 * (x + foot), rotation, scale))
         _set_visible(gap, True)
+
+
+def _kind(surface: Surface) -> str:
+    """A surface's kind as its description names it ("plane"), or its class's name."""
+    try:
+        kind = surface.describe().get("kind")
+    except (AttributeError, TypeError, ValueError):
+        kind = None
+    return str(kind) if kind else type(surface).__name__.lower()

@@ -6,9 +6,10 @@ SIGKILL leaves it running. :class:`MeshcatServer` starts the server itself with 
 ``/dev/null``, reads stdout on a thread (the two URL lines, then anything else into the log), and
 ends the process by its pid in :meth:`MeshcatServer.close`, which also runs at interpreter exit.
 
-By default it runs :mod:`hybridctl.viewer._meshcat_server`, meshcat's server with its web port
-bound to 127.0.0.1 (``python -m meshcat.servers.zmqserver`` binds it to every interface and has no
-option against that); ``loopback_only=False`` runs meshcat's module unchanged.
+It runs :mod:`hybridctl.viewer._meshcat_server`, meshcat's server with its web port bound to
+127.0.0.1 (``python -m meshcat.servers.zmqserver`` binds it to every interface and has no option
+against that), its page carrying the viewer's overlay (time, forces, legend) and its scene
+keeping one value per property; ``loopback_only=False`` binds the web port to every interface.
 
 Fork trap (meshcat 0.3.2): every client's socket comes from one ZeroMQ context that meshcat makes
 when it is imported (the class attribute ``meshcat.visualizer.ViewerWindow.context``). A forked
@@ -95,10 +96,9 @@ class MeshcatServer:
     """A meshcat server subprocess, started on construction and ended by :meth:`close`.
 
     Args:
-        loopback_only: serve the web page on 127.0.0.1 only (meshcat's server code, started
-            through :mod:`hybridctl.viewer._meshcat_server`, which also exits when this process
-            dies); False runs ``python -m meshcat.servers.zmqserver`` as it is, whose web server
-            listens on every interface.
+        loopback_only: serve the web page on 127.0.0.1 only; False: on every interface, as
+            meshcat's own server does. Either way the server is meshcat's code, started through
+            :mod:`hybridctl.viewer._meshcat_server`, which also exits when this process dies.
         start_timeout: how long to wait for the server to print its URLs [s].
         response_timeout: how long a client waits for any answer of the server [s] (drawing a
             10 MB mesh scene or building the static HTML takes a few seconds).
@@ -119,12 +119,10 @@ class MeshcatServer:
     ) -> None:
         self._start_timeout = _positive(start_timeout, "start_timeout")
         self._response_timeout = _positive(response_timeout, "response_timeout")
-        module = (
-            "hybridctl.viewer._meshcat_server" if loopback_only else "meshcat.servers.zmqserver"
-        )
-        self._command = [sys.executable, "-u", "-m", module]
-        if loopback_only:
-            self._command += ["--parent-pid", str(os.getpid())]
+        self._command = [sys.executable, "-u", "-m", "hybridctl.viewer._meshcat_server"]
+        self._command += ["--parent-pid", str(os.getpid())]
+        if not loopback_only:
+            self._command.append("--all-interfaces")
         self.loopback_only = loopback_only
         """Whether the web server listens on 127.0.0.1 only."""
         env = dict(os.environ)

@@ -36,6 +36,7 @@ class SceneStyle:
         trail_pieces: pieces the trail is cut into (each appears once the arm has passed it).
         surface_color, surface_opacity: colour (0xRRGGBB) and opacity in (0, 1] of surfaces.
         trail_color, target_color, force_color: colours (0xRRGGBB).
+        path_color: colour of the desired path x(q_d(t)) over the run (0xRRGGBB).
         nominal_surface_color, nominal_surface_opacity: the nominal surfaces of a run in a
             world, drawn beside the true ones.
         contact_color, free_color: the tool marker of a run in a world, touching the surface
@@ -60,6 +61,7 @@ class SceneStyle:
     trail_color: int = 0xC2185B
     target_color: int = 0x2E7D32
     force_color: int = 0xE53935
+    path_color: int = 0x43A047
     nominal_surface_color: int = 0xFFB300
     nominal_surface_opacity: float = 0.18
     contact_color: int = 0x2E7D32
