@@ -974,7 +974,7 @@ def show_live(scenario: Scenario, result: SimulationResult, realtime_factor: flo
     from hybridctl.viewer import LiveViewer
 
     with LiveViewer() as viewer:
-        viewer.show(scenario.constraint)
+        viewer.show_scenario(scenario)  # framed and drawn as the run's replay
         logger.info("live viewer at %s (Ctrl-C to stop)", viewer.url, extra={"notice": True})
         viewer.open_browser()
         replay_until_interrupted(viewer, result, realtime_factor)
