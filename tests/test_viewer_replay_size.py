@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 import umsgpack
 from test_viewer import ARTIFACTS, TIMEOUT_MS, _synthetic_result, browser  # noqa: F401
+from test_viewer_readouts import _number, _wait_for_time
 
 import robots
 from constraints import Plane, SurfaceConstraint
@@ -105,8 +106,16 @@ def test_the_anymal_leg_replay_shows_the_robot_whole_and_framed(
             timeout=TIMEOUT_MS,
         )
         page.evaluate(
-            "() => { viewer.animator.play(); viewer.animator.pause(); viewer.animator.seek(1.0);"
-            " viewer.gui.domElement.style.display = 'none';"
+            "() => { viewer.animator.play(); viewer.animator.pause(); viewer.animator.seek(1.0); }"
+        )
+        shown = _wait_for_time(page, 1.0)  # the readouts of the mesh-heavy robot's run
+        ((force,),) = [shown["forces"]]
+        assert _number(force["actual"]) == pytest.approx(-20.0)
+        legend = shown["legend"]  # what is drawn: this synthetic run has no reference
+        for name in ("robot", "surface", "followed trail", "contact force"):
+            assert any(line.startswith(name) for line in legend), (name, legend)
+        page.evaluate(
+            "() => { viewer.gui.domElement.style.display = 'none';"
             " document.getElementById('hybridctl-overlay').style.display = 'none'; }"
         )
         counts = page.evaluate(FRAMING)
