@@ -26,6 +26,13 @@ joint coordinates of the samples (:meth:`robots.Robot.coordinates`: the angle of
 joint, unwrapped along the path, in place of its (cos θ, sin θ)) are interpolated by cubic
 splines, which give the reference q_a, q̇_a, q̈_a per independent velocity coordinate, and q_d, v_d,
 at any t. The force reference rises from 0 with a smooth ramp.
+
+The path is any function of t: ``circle_path``, ``line_path``, or a pattern of
+:mod:`~hybridctl.references.patterns` (raster, spiral, Lissajous figure, waypoints), which also
+gives its duration (the default ``t_end``) and its description. The force is a constant, a
+function of t, or a :class:`~hybridctl.references.forces.ForceProfile` (ramp, approach, steps,
+per waypoint …), which states λ_d(t) itself: no ``force_ramp`` is applied to it unless one is
+given.
 """
 
 from __future__ import annotations
@@ -41,6 +48,9 @@ from constraints.linalg import damped_minimum_norm
 from hybridctl.budget import check_count
 from hybridctl.exceptions import InvalidParameterError, ScenarioError
 from hybridctl.references.base import Reference, ReferenceSample, ReferenceTable, no_task_space
+from hybridctl.references.forces import ForceProfile
+from hybridctl.references.patterns import SurfacePath
+from hybridctl.references.timing import smooth_ramp
 
 __all__ = ["TaskSpaceReference", "circle_path", "line_path", "smooth_ramp"]
 
@@ -63,16 +73,6 @@ def _describe_limits(joints: dict[str, tuple[float, float, float]]) -> str:
         f"'{name}' = {value:.4g} (limits [{lower:.4g}, {upper:.4g}])"
         for name, (value, lower, upper) in joints.items()
     )
-
-
-def smooth_ramp(t: float, duration: float) -> float:
-    """0 → 1 over [0, duration] with zero first and second derivatives at both ends (quintic)."""
-    if duration <= 0.0 or t >= duration:
-        return 1.0
-    if t <= 0.0:
-        return 0.0
-    s = t / duration
-    return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
 
 
 def circle_path(
@@ -132,18 +132,24 @@ class TaskSpaceReference(Reference):
 
     Args:
         constraint: the surface constraint (single surface or several).
-        path: x_d(t) (3,) [m]; points off the surface are moved onto it.
-        force: λ_d, a constant (m,) [N] or a function of t.
-        t_end: the path is sampled on [0, t_end] [s].
+        path: x_d(t) (3,) [m], a function of t or a pattern (:class:`~hybridctl.references.
+            patterns.SurfacePath`); points off the surface are moved onto it.
+        force: λ_d [N] in the sign of eq. (1): a constant (m,), a function of t (checked at
+            every call: finite, one number or m), or a :class:`~hybridctl.references.forces.
+            ForceProfile`.
+        t_end: the path is sampled on [0, t_end] [s]; a pattern's duration when None.
         posture: configuration (nq,) the redundancy is resolved towards; also the IK start;
             within the joint limits.
         sample_dt: spacing of the IK samples [s].
         end_margin: the path is sampled this long past t_end [s], so that the splines' clamped
             end (zero velocity) does not bend the reference inside the run.
         posture_gain: k_p of the null-space posture term [-].
-        force_ramp: λ_d rises smoothly from 0 over this time [s].
+        force_ramp: λ_d is multiplied by the quintic 0 → 1 over this time [s]; None: 0.5 s
+            for a constant or a function, none for a ForceProfile (which states its own rise).
 
     Raises:
+        InvalidParameterError: no ``t_end`` for a path function, a force of another size than 1
+            or m, a force function whose value at t = 0 is not finite.
         ScenarioError: a posture outside the joint limits, or a path point the arm cannot
             reach (within its limits): the message gives the time, the point, the distance left
             and the joints at their limits.
@@ -152,22 +158,35 @@ class TaskSpaceReference(Reference):
     def __init__(
         self,
         constraint: SurfaceConstraint,
-        path: Callable[[float], np.ndarray],
+        path: Callable[[float], np.ndarray] | SurfacePath,
         force: Any,
         *,
-        t_end: float,
+        t_end: float | None = None,
         posture: np.ndarray,
         sample_dt: float = 2e-3,
         end_margin: float = 0.25,
         posture_gain: float = 0.2,
-        force_ramp: float = 0.5,
+        force_ramp: float | None = None,
     ) -> None:
         self.constraint = constraint
         self._path = path
-        self._force = force
-        self._constant_force = (
-            None if callable(force) else np.atleast_1d(np.asarray(force, dtype=float))
-        )
+        if t_end is None:
+            if not isinstance(path, SurfacePath):
+                raise InvalidParameterError(
+                    "TaskSpaceReference needs t_end [s] for a path given as a function (a "
+                    "pattern of hybridctl.references.patterns gives its own duration)"
+                )
+            t_end = path.duration
+        self._profile: ForceProfile | None = None
+        self._constant_force = np.zeros(0)  # read where no profile is
+        if isinstance(force, ForceProfile) or callable(force):
+            given = force if isinstance(force, ForceProfile) else ForceProfile.function(force)
+            self._profile = given.bind(constraint.m)
+        else:
+            self._constant_force = np.atleast_1d(np.asarray(force, dtype=float))
+        self._described_force = force if isinstance(force, ForceProfile) else None
+        if force_ramp is None:
+            force_ramp = 0.0 if isinstance(force, ForceProfile) else 0.5
         self.force_ramp = float(force_ramp)
         robot = constraint.robot
         span = t_end + end_margin
@@ -325,11 +344,7 @@ class TaskSpaceReference(Reference):
         )
         value, rate, curvature = powers @ self._coefficients[index]
         k = self._k
-        force = (
-            self._constant_force
-            if self._constant_force is not None
-            else np.atleast_1d(np.asarray(self._force(t), dtype=float))
-        )
+        force = self._constant_force if self._profile is None else self._profile(t)
         lam = force * smooth_ramp(t, self.force_ramp)
         q = value[k:]
         if self._continuous:
@@ -345,10 +360,11 @@ class TaskSpaceReference(Reference):
         value = ((c3 * h + c2) * h + c1) * h + c0
         rate = (3.0 * c3 * h + 2.0 * c2) * h + c1
         curvature = 6.0 * c3 * h + 2.0 * c2
-        if self._constant_force is not None:
-            force = np.broadcast_to(self._constant_force, (len(times), self._constant_force.size))
+        if self._profile is None:
+            constant = self._constant_force
+            force = np.broadcast_to(constant, (len(times), constant.size))
         else:
-            force = np.array([np.atleast_1d(self._force(float(t))) for t in times], dtype=float)
+            force = self._profile.sample(times)
         ramp = np.array([smooth_ramp(float(t), self.force_ramp) for t in times])
         k = self._k
         q = value[:, k:]  # joint coordinates: the configurations themselves when nq = nv
@@ -369,8 +385,15 @@ class TaskSpaceReference(Reference):
         return self._position_spline(np.clip(t, 0.0, self.times[-1]))
 
     def describe(self) -> dict[str, Any]:
-        return {
+        """The sampling, and the pattern and the force profile where they were given as such."""
+        description: dict[str, Any] = {
             "kind": "task-space",
             "samples": len(self.times),
             "sample_dt": float(self.times[1] - self.times[0]),
         }
+        if isinstance(self._path, SurfacePath):
+            description["path"] = self._path.describe()
+        if self._described_force is not None:
+            description["force"] = self._described_force.describe()
+            description["force_ramp"] = self.force_ramp
+        return description
