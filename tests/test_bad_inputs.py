@@ -64,13 +64,14 @@ def _changed(name: str, path: str, value: object) -> dict:
 # value given and what the key accepts.
 BAD_KEYS = [
     ("panda-sphere", "constraint.surfaces.0.radius", "big",
-     "[[constraint.surfaces]] #1 radius = 'big': expected a number, finite and > 0 [m]"),
+     "[[constraint.surfaces]] #1 radius = 'big': expected a finite number > 0 [m]"),
     ("panda-sphere", "constraint.surfaces.0.radius", -0.3,
-     "[[constraint.surfaces]] #1 radius = -0.3: expected a number, finite and > 0 [m]"),
+     "[[constraint.surfaces]] #1 radius = -0.3: expected a finite number > 0 [m]"),
     ("ur5-plane fnn-smc", "controller.k_d.2", "x",
-     "controller.k_d[2] = 'x': expected a number (every joint) or one per joint, each finite "
-     "and ≥ 0 [N·m·s/rad]"),
-    ("ur5-plane fnn-smc", "controller.k1", "20", "controller.k1 = '20': expected a number"),
+     "controller.k_d[2] = 'x': expected a finite number ≥ 0 [N·m·s/rad] or a list of them (one "
+     "per joint)"),
+    ("ur5-plane fnn-smc", "controller.k1", "20",
+     "controller.k1 = '20': expected a finite number ≥ 0 [1/s]"),
     ("ur5-plane", "controller.omega", "20",
      "controller.omega = '20': expected a finite number > 0 [1/s]"),
     ("ur5-plane", "controller.surface_estimate", "guess",
@@ -80,22 +81,22 @@ BAD_KEYS = [
     ("ur5-plane fnn-smc", "controller.switching", "tanh",
      "controller.switching = 'tanh': expected one of 'sign', 'boundary-layer'"),
     ("ur5-plane", "simulation.t_end", "ten",
-     "simulation.t_end = 'ten': expected a number, finite and > 0 [s]"),
-    ("ur5-plane", "simulation.dt", True, "simulation.dt = True: expected a number"),
+     "simulation.t_end = 'ten': expected a finite number > 0 [s]"),
+    ("ur5-plane", "simulation.dt", True, "simulation.dt = True: expected a finite number > 0 [s]"),
     ("ur5-plane", "reference.force", "ten",
-     "reference.force = 'ten': expected a number or a list of numbers (one per surface)"),
+     "reference.force = 'ten': expected a finite number [N] or a list of them (one per surface)"),
     ("ur5-plane", "reference.force", [10.0, 2.0, 1.0],
      "reference.force = [10.0, 2.0, 1.0]: expected one number or 1 (one per surface)"),
     ("ur5-plane", "reference.normal", "up",
      "reference.normal = 'up': expected a direction: 3 finite numbers, not all zero"),
     ("ur5-plane", "reference.normal", [0.0, 0.0, 0.0],
      "reference.normal = [0.0, 0.0, 0.0]: expected a direction: 3 finite numbers, not all zero"),
-    ("ur5-plane", "reference.radius", 0.0, "reference.radius = 0.0: expected a number"),
+    ("ur5-plane", "reference.radius", 0.0, "reference.radius = 0.0: expected a finite number > 0"),
     ("ur5-plane", "plant.friction.viscous", "some",
-     "plant.friction.viscous = 'some': expected a number or a list of numbers (one per joint), "
-     "each finite and ≥ 0 [N·m·s/rad]"),
+     "plant.friction.viscous = 'some': expected a finite number ≥ 0 [N·m·s/rad] or a list of "
+     "them (one per joint)"),
     ("ur5-plane", "claims.position_mm", "one",
-     "claims.position_mm = 'one': expected a number, finite and ≥ 0 [mm]"),
+     "claims.position_mm = 'one': expected a finite number ≥ 0 [mm]"),
     ("ur5-plane", "robot.gravity", [0.0, 0.0, math.nan],
      "robot.gravity[2] = nan: expected 3 finite numbers [m/s²]"),
     ("ur5-plane", "robot.gravity", [0.0, -9.81],
@@ -145,7 +146,7 @@ def test_a_missing_key_is_named_with_what_it_takes():
     with pytest.raises(ScenarioKeyError) as info:
         validate_spec(spec)
     assert str(info.value) == (
-        "[[constraint.surfaces]] #1 (sphere) needs 'radius': a number, finite and > 0 [m]"
+        "[[constraint.surfaces]] #1 (sphere) needs 'radius': a finite number > 0 [m]"
     )
 
 
@@ -157,7 +158,7 @@ def test_the_controller_keys_are_the_fields_of_the_registry_gains():
     with pytest.raises(ScenarioKeyError, match=r"unknown key 'k_p' in \[controller\] \(fnn-smc\)"):
         validate_spec(spec)
     spec["controller"] = {"name": "computed-torque", "k_p": "400"}
-    with pytest.raises(ScenarioKeyError, match=r"^controller\.k_p = '400': expected a number"):
+    with pytest.raises(ScenarioKeyError, match=r"^controller\.k_p = '400': expected a finite num"):
         validate_spec(spec)
 
 
@@ -183,13 +184,13 @@ def test_the_shipped_scenarios_are_valid():
 @pytest.mark.parametrize(
     "gains, keywords, message",
     [
-        (FNNSMCGains, {"k_d": "20"}, r"^k_d = '20': expected a number"),
-        (FNNSMCGains, {"k1": "10"}, r"^k1 = '10': expected a number"),
+        (FNNSMCGains, {"k_d": "20"}, r"^k_d = '20': expected a finite number ≥ 0"),
+        (FNNSMCGains, {"k1": "10"}, r"^k1 = '10': expected a finite number ≥ 0"),
         (FNNSMCGains, {"k_r": [1.0, "2"]}, r"^k_r\[1\] = '2': expected"),
         (FNNSMCGains, {"A_lambda": True}, r"^A_lambda = True: expected"),
         (FNNSMCGains, {"width": "2"}, r"^width = '2': expected a finite number > 0"),
         (FNNSMCGains, {"centres": ["-1", "1"]}, r"^centres\[0\] = '-1': expected a non-empty"),
-        (ComputedTorqueGains, {"k_p": "400"}, r"^k_p = '400': expected a number"),
+        (ComputedTorqueGains, {"k_p": "400"}, r"^k_p = '400': expected a finite number ≥ 0"),
     ],
 )
 def test_a_gain_given_as_a_string_is_refused(gains, keywords, message):

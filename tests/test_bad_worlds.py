@@ -15,22 +15,23 @@ from pathlib import Path
 import pytest
 import tomllib
 
+from hybridctl.validation import Quantity
 from hybridctl.world import World, WorldError
 from hybridctl.world.components import world_from_option
 from hybridctl.world.presets import CONTROL_PRESETS, PRESETS, SENSOR_PRESETS, TOOL_PRESETS
-from hybridctl.world.values import _Key, _key_of, _section_model
+from hybridctl.world.values import quantity_of, section_of
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _keys(model: type = World, prefix: str = "world") -> dict[str, _Key]:
-    """Every key path of the world that declares a range, and its key."""
+def _keys(model: type = World, prefix: str = "world") -> dict[str, Quantity]:
+    """Every key path of the world that declares a range, and its range."""
     found = {}
-    for name, field in model.model_fields.items():
-        section = _section_model(model, name)
+    for name in model.model_fields:
+        section = section_of(model, name)
         if section is not None:
             found.update(_keys(section, f"{prefix}.{name}"))
-        elif (key := _key_of(field)) is not None:
+        elif (key := quantity_of(model, name)) is not None:
             found[f"{prefix}.{name}"] = key
     return found
 
@@ -141,7 +142,7 @@ def test_a_value_out_of_its_range_is_refused_naming_key_value_and_range(
         message = str(error)
         assert error.path == path and "\n" not in message
         assert re.search(rf"got {re.escape(value)}\b", message), message
-        assert KEYS[path].domain.text() in message, message  # the valid range
+        assert KEYS[path].text() in message, message  # the valid range
 
 
 @pytest.mark.parametrize(
@@ -362,18 +363,18 @@ def test_the_docs_table_and_the_docstrings_hold_the_declared_ranges():
     for path, key in KEYS.items():
         unit, range_, plausible, why = rows[path]
         assert (unit, range_, plausible) == (
-            key.unit, key.domain.text().removeprefix("in "), key.domain.plausible_text()
+            key.unit, key.text().removeprefix("in "), key.plausible_text()
         ), path  # fmt: skip
         assert why, path
         section, name = path.rsplit(".", 1)
         description = " ".join(_description(section, name).split())
-        assert key.domain.text().removeprefix("in ") in description, (path, description)
-        if key.domain.plausible_text() != "—":
-            assert f"plausible {key.domain.plausible_text()}" in description, (path, description)
+        assert key.text().removeprefix("in ") in description, (path, description)
+        if key.plausible_text() != "—":
+            assert f"plausible {key.plausible_text()}" in description, (path, description)
 
 
 def _description(section: str, name: str) -> str:
     model: type = World
     for part in section.split(".")[1:]:
-        model = _section_model(model, part)
+        model = section_of(model, part)
     return model.model_fields[name].description or ""

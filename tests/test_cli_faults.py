@@ -171,11 +171,16 @@ def test_ctrl_c_prints_one_line_exits_130_and_leaves_no_process(
     )
     parent = psutil.Process(process.pid)
     seen: dict[int, Any] = {}
-    deadline = time.monotonic() + 1.5
+    claimed = out / outputs.CLAIM_FILE  # the run holds its folder: past its start
+    started, deadline = None, time.monotonic() + 120
     while time.monotonic() < deadline:  # every process of the run, to check on them after
         try:
             seen.update((child.pid, child) for child in parent.children(recursive=True))
         except psutil.Error:
+            break
+        if started is None and claimed.exists():
+            started = time.monotonic()
+        if started is not None and time.monotonic() > started + 1.0:  # simulating by now
             break
         time.sleep(0.05)
     process.send_signal(signal.SIGINT)

@@ -1,8 +1,9 @@
 """What a run of the paper's case loads before it simulates: nothing it does not use.
 
-``hybridctl.world`` (pydantic and the world's specs), the scenario files' schema, matplotlib and
-meshcat are slow to import (``python -X importtime``); the main process of ``hybridctl paper``
-needs none of them (the figures and the replay are drawn by worker processes).
+``hybridctl.world`` (the world's specs), the scenario files' schema, matplotlib and meshcat are
+slow to import (``python -X importtime``); the main process of ``hybridctl paper`` needs none of
+them (the figures and the replay are drawn by worker processes). pydantic it does need: the
+laws' gains are checked by the one validation system (:mod:`hybridctl.validation`), 0.07 s.
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ from __future__ import annotations
 import subprocess
 import sys
 
-NOT_LOADED = ("hybridctl.world", "hybridctl.scenarios.spec", "pydantic", "matplotlib", "meshcat")
+NOT_LOADED = ("hybridctl.world", "hybridctl.scenarios.spec", "scipy.stats", "matplotlib", "meshcat")
 
 PROGRAM = f"""
 import sys

@@ -118,7 +118,10 @@ def test_overrides_replace_values_and_merge_sections():
             r"^world\.arm\.com_shift: a normal distribution takes mean, std; got no std",
         ),
         ({"arm": {"viscous": [0.1, -0.2]}}, r"^world\.arm\.viscous: got -0\.2, which is not ≥ 0"),
-        ({"contact": {"model": "rigid"}}, r"^world\.contact\.model: got 'rigid'; allowed: bilat"),
+        (
+            {"contact": {"model": "rigid"}},
+            r"^world\.contact\.model: got 'rigid'; expected one of 'bilateral', 'unil",
+        ),
         ({"contact": {"model": "compliant"}}, r"^world\.contact\.stiffness: the compliant model"),
         ({"contact": {"model": "groove"}}, r"^world\.contact\.stiffness: the groove model"),
         (
@@ -134,9 +137,12 @@ def test_overrides_replace_values_and_merge_sections():
         ({"sensors": {"force": {"rate": "fast"}}}, r"^world\.sensors\.force\.rate: got 'fast'"),
         ({"sensors": {"force": {"latency": 1.5}}}, r"^world\.sensors\.force\.latency: got 1\.5"),
         ({"sensors": {"encoder": {"resolution": 0}}}, r"^world\.sensors\.encoder\.resolution"),
-        ({"control": {"delay": 2}}, r"^world\.control\.delay: got 2; allowed: 0, 1"),
+        (
+            {"control": {"delay": 2}},
+            r"^world\.control\.delay: got 2, which is not ≤ 1; expected 0 or 1",
+        ),
         ({"surface": {"tilt_axis": [0, 0, 0]}}, r"^world\.surface\.tilt_axis: .*not all zero"),
-        ({"arm": 3}, r"^world\.arm: must be a table"),
+        ({"arm": 3}, r"^world\.arm: got 3; expected a table"),
         ({"seeds": 1}, r"^world\.seeds: unknown key; allowed: .*preset.*seed"),
         ({"preset": "lab"}, r"^world\.preset: 'lab' is not a preset; allowed: nominal, realistic"),
     ],

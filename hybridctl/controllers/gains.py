@@ -1,9 +1,10 @@
 r"""Gains of the hybrid force/position laws, as frozen value objects with validation.
 
 Each gain is declared once, with its unit, its size and its range (:class:`GainSpec`, in the
-field's metadata): the dataclass validates itself with it, and the scenario schema
-(:mod:`hybridctl.scenarios.schema`) builds the ``[controller]`` table's keys from it, so that the
-Python API and the scenario files accept and refuse the same values.
+field's metadata). Its pydantic type (:meth:`GainSpec.annotation`, :mod:`hybridctl.validation`)
+checks the dataclass, and the scenario schema (:mod:`hybridctl.scenarios.schema`) makes the
+``[controller]`` table's keys of it, so that the Python API and the scenario files accept and
+refuse the same values with the same words.
 
 A numeric gain is a real number (``int`` or ``float``, numpy scalars and arrays included), never a
 string: ``k_d = "20"`` is refused, as is ``True``.
@@ -19,13 +20,25 @@ the largest step that the semi-implicit Euler integrator keeps stable for it.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, fields
-from typing import Any, NamedTuple
+from typing import Annotated, Any, Literal, NamedTuple
 
 import numpy as np
+from pydantic import AfterValidator, BeforeValidator, Field, TypeAdapter, ValidationError
 
 from hybridctl.exceptions import InvalidParameterError
+from hybridctl.validation import (
+    Expect,
+    Quantity,
+    Refused,
+    fault,
+    is_number,
+    number,
+    per_item,
+    plain_numbers,
+)
 
 __all__ = [
     "ComputedTorqueGains",
@@ -37,15 +50,16 @@ __all__ = [
     "is_number",
 ]
 
-SIZES = {
-    "scalar": "a number",
-    "joint": "a number (every joint) or one per joint",
-    "coordinate": "a number (every reduced coordinate) or one per independent coordinate",
-    "constraint": "a number (every constraint) or one per constraint",
-    "list": "a non-empty list of distinct numbers",
-    "choice": "one of",
-}
-"""What each size of gain accepts, in words."""
+ITEMS = {"joint": "joint", "coordinate": "independent coordinate", "constraint": "constraint"}
+"""What one entry of a per-joint, per-coordinate or per-constraint gain is for."""
+
+
+def _distinct(values: tuple[float, ...]) -> tuple[float, ...]:
+    """The first entry equal to an earlier one is refused: two equal centres are one rule."""
+    for i, entry in enumerate(values):
+        if entry in values[:i]:
+            raise Refused(at=(i,), value=entry)
+    return values
 
 
 class GainSpec(NamedTuple):
@@ -55,7 +69,8 @@ class GainSpec(NamedTuple):
     independent coordinates), ``"constraint"`` (m entries), ``"list"`` (a non-empty list of
     distinct numbers: the centres of a rule base, where two equal entries are one rule twice) or
     ``"choice"`` (one of ``choices``). A per-joint, per-coordinate or per-constraint gain also
-    accepts a scalar (every entry) and a diagonal matrix (its diagonal).
+    accepts a scalar (every entry) and a diagonal matrix (its diagonal). Its pydantic type is
+    :meth:`annotation` (the scenario's ``[controller]`` keys are those).
     """
 
     unit: str
@@ -70,71 +85,59 @@ class GainSpec(NamedTuple):
     """True: None is allowed, meaning "sized from the arm when the controller is built"
     (:mod:`hybridctl.controllers.sizing`)."""
 
+    def quantity(self) -> Quantity:
+        """The gain's unit and range."""
+        return Quantity(self.unit, gt=0.0) if self.positive else Quantity(self.unit, ge=0.0)
+
     def expected(self) -> str:
         """What the gain accepts, in words (for error messages)."""
         if self.size == "choice":
             return "one of " + ", ".join(repr(c) for c in self.choices)
         if self.size == "list":
             return f"a non-empty list of distinct finite numbers [{self.unit}]"
-        bound = "> 0" if self.positive else "≥ 0"
         if self.size == "scalar":
-            return f"a finite number {bound} [{self.unit}]"
-        return f"{SIZES[self.size]}, each finite and {bound} [{self.unit}]"
+            return self.quantity().a_number()
+        return f"{self.quantity().a_number()} or a list of them (one per {ITEMS[self.size]})"
 
-    def problem(self, value: Any) -> tuple[str, Any] | None:
-        """Where ``value`` is wrong and what was given there, or None if it is allowed.
-
-        Returns:
-            (index suffix such as ``"[2]"``, or ``""`` for the whole value; the value at fault).
-        """
-        if value is None and self.sized:
-            return None
+    def annotation(self) -> Any:
+        """The gain's pydantic type (None allowed where it is ``sized``)."""
+        words = self.expected()
         if self.size == "choice":
-            return None if isinstance(value, str) and value in self.choices else ("", value)
-        if isinstance(value, np.ndarray) and value.ndim == 0:
-            value = value.item()
-        if is_number(value):
-            return None if self.size != "list" and self._admits(float(value)) else ("", value)
-        if self.size == "scalar" or not isinstance(value, list | tuple | np.ndarray):
-            return "", value
-        try:
-            array = np.asarray(value, dtype=object)
-        except ValueError:  # ragged nesting
-            return "", value
-        if array.size == 0 or array.ndim > (1 if self.size == "list" else 2):
-            return "", value
-        for where, entry in np.ndenumerate(array):
-            if not (is_number(entry) and self._admits(float(entry))):
-                return "".join(f"[{i}]" for i in where), entry
-        if self.size == "list":
-            seen: set[float] = set()
-            for i, entry in enumerate(array):
-                if float(entry) in seen:  # the first repeated entry
-                    return f"[{i}]", entry
-                seen.add(float(entry))
-        return None
-
-    def _admits(self, x: float) -> bool:
-        if not math.isfinite(x):
-            return False
-        if self.size == "list":
-            return True
-        return x > 0.0 if self.positive else x >= 0.0
+            kind: Any = Annotated[Literal[self.choices], Expect(words)]  # type: ignore[valid-type]
+        elif self.size == "list":
+            finite = Annotated[float, Field(allow_inf_nan=False)]
+            kind = Annotated[
+                tuple[finite, ...],
+                Field(strict=False, min_length=1),
+                BeforeValidator(plain_numbers),
+                AfterValidator(_distinct),
+                Expect(words),
+            ]
+        elif self.size == "scalar":
+            quantity = self.quantity()
+            kind = Annotated[float, number(self.unit, words, ge=quantity.ge, gt=quantity.gt)]
+        else:
+            entry = Annotated[float, self.quantity().field()]
+            row = Annotated[tuple[entry, ...], Field(strict=False)]
+            rows = Annotated[tuple[row, ...], Field(strict=False, min_length=1)]
+            kind = Annotated[Any, per_item(self.quantity(), ITEMS[self.size], words, rows=rows)]
+        return kind | None if self.sized else kind
 
     def check(self, name: str, value: Any) -> None:
         """Raise :class:`InvalidParameterError` naming ``name`` (and the entry) unless allowed."""
-        fault = self.problem(value)
-        if fault is not None:
-            where, given = fault
-            raise InvalidParameterError(f"{name}{where} = {given!r}: expected {self.expected()}")
+        try:
+            _adapter(self).validate_python(value)
+        except ValidationError as error:
+            found = fault(error)
+            where = "".join(f"[{i}]" for i in found.keys if isinstance(i, int))
+            raise InvalidParameterError(
+                f"{name}{where} = {found.value!r}: expected {self.expected()}"
+            ) from None
 
 
-def is_number(value: Any) -> bool:
-    """True for a real number (``int``, ``float``, numpy's integer and floating scalars), False
-    for anything else: a bool, a string (``"20"`` is text, not a number), None, a list."""
-    if isinstance(value, bool | np.bool_):
-        return False
-    return isinstance(value, int | float | np.integer | np.floating)
+@functools.cache
+def _adapter(spec: GainSpec) -> TypeAdapter[Any]:
+    return TypeAdapter(spec.annotation(), config={"strict": True})
 
 
 def _gain(unit: str, size: str = "scalar", **spec: Any) -> dict[str, GainSpec]:

@@ -35,8 +35,8 @@ file format, section by section::
                    of its gains dataclass, with their units)
     [plant]        kind = "rigid" (formulation, baumgarte [1/s]) | "compliant" (stiffness [N/m],
                    damping [N·s/m]); friction = {viscous, coulomb, smoothing_velocity}
-    [simulation]   t_end [s] (≥ dt), dt [s], integrator, sensor = "ideal" | "sampled",
-                   sensor_filter [s], sensor_noise [N]
+    [simulation]   t_end [s] (≥ dt), dt [s], integrator, sensor = "ideal" | "sampled" | a table
+                   {kind = "sampled", noise [N], filter [s]} (as [world.sensors.force] names them)
     [claims]       t_from [s] (in [0, t_end)), position_mm, force_N, phi_m (the bounds the run
                    must meet)
 
@@ -61,10 +61,13 @@ from constraints import (
 from hybridctl import registry
 from hybridctl.exceptions import InvalidParameterError, ScenarioError
 from hybridctl.plant import JointFriction
+from hybridctl.references import ForceProfile
 from hybridctl.references.task_space import TaskSpaceReference, circle_path, line_path
 from hybridctl.result import SimulationResult
 from hybridctl.scenarios.base import Claim, Scenario
 from hybridctl.scenarios.schema import (
+    ForceProfileTable,
+    ScenarioKeyError,
     ScenarioSpec,
     SurfaceTable,
     check_against_robot,
@@ -175,8 +178,9 @@ def build_scenario(
     if controllers[name].gains is not controllers[described].gains:
         controller_spec = {}  # the described gains belong to another law: use name's defaults
     plant_kind = table.plant.kind if plant is None else _choice(plant, registry.PLANTS, "plant")
+    described_sensor, noise, filter_time_constant = table.simulation.sensor_settings()
     sensor_kind = (
-        table.simulation.sensor if sensor is None else _choice(sensor, registry.SENSORS, "sensor")
+        described_sensor if sensor is None else _choice(sensor, registry.SENSORS, "sensor")
     )
     t_end, dt = run_timing(table, t_end, dt)
 
@@ -201,7 +205,7 @@ def build_scenario(
         raise ScenarioError(f"[plant]: {error}") from None
 
     simulation = table.simulation
-    sensor_object = registry.sensor(sensor_kind, simulation.sensor_noise, simulation.sensor_filter)
+    sensor_object = registry.sensor(sensor_kind, noise, filter_time_constant)
     claims = table.claims
     bounds: dict[str, Any] = {
         "t_from": claims.t_from,
@@ -258,18 +262,59 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
+_PATTERN_KEYS = {
+    "raster": ("width", "height", "spacing", "speed"),
+    "spiral": ("inner_radius", "outer_radius", "pitch", "speed"),
+    "lissajous": ("a", "b", "frequency_u", "frequency_v", "duration"),
+}
+"""The positional keys of each pattern kind, in the order its class takes them."""
+
+
+def _path(spec: dict[str, Any], constraint: SurfaceConstraint) -> Any:
+    """The [reference] table's path: a circle or a line in space, or a pattern in a surface's
+    (u, v) chart (:mod:`hybridctl.references.patterns`)."""
+    from hybridctl.references import Lissajous, Raster, Spiral, Waypoints
+
+    kind = spec["kind"]
+    if kind == "circle":
+        center = np.asarray(spec["center"], dtype=float)
+        normal = spec.get("normal") or constraint.surfaces[0].gradient(center).tolist()
+        return circle_path(
+            center, float(spec["radius"]), normal, float(spec["period"]),
+            float(spec.get("ramp", 1.0)),
+        )  # fmt: skip
+    if kind == "line":
+        return line_path(spec["start"], spec["end"], float(spec["period"]))
+    index = int(spec.get("surface", 0))
+    if index >= len(constraint.surfaces):
+        raise ScenarioKeyError(
+            f"reference.surface = {index}: expected the index of one of the constraint's "
+            f"{len(constraint.surfaces)} surface(s), from 0",
+            "reference.surface",
+            index,
+        )
+    surface, center, u_axis = constraint.surfaces[index], spec["center"], spec.get("u_axis")
+    if kind == "waypoints":
+        return Waypoints(
+            surface, center, spec["points"], spec.get("times"), spec.get("speeds"),
+            u_axis=u_axis,
+        )  # fmt: skip
+    pattern = {"raster": Raster, "spiral": Spiral, "lissajous": Lissajous}[kind]
+    extra = {"phase": float(spec["phase"])} if "phase" in spec else {}
+    return pattern(
+        surface, center, *(float(spec[key]) for key in _PATTERN_KEYS[kind]), u_axis=u_axis,
+        ramp=float(spec.get("ramp", 0.5)), **extra,
+    )  # fmt: skip
+
+
 def _reference(
     spec: dict[str, Any], constraint: SurfaceConstraint, t_end: float
 ) -> TaskSpaceReference:
-    """The [reference] table as a :class:`TaskSpaceReference`; ``force`` is the push of each
-    surface on the tool [N] (module docstring), turned into λ_d = −force · sign(φ(x(posture)))."""
+    """The [reference] table as a :class:`TaskSpaceReference`; ``force`` (or the
+    ``force_profile``) is the push of each surface on the tool [N] (module docstring), turned
+    into λ_d = −force · sign(φ(x(posture)))."""
     from hybridctl.world.sign import push_to_multiplier
 
-    kind = _choice(spec.get("kind"), {"circle", "line"}, "[reference] kind")
-    needed = {"circle": {"center", "radius", "period"}, "line": {"start", "end", "period"}}[kind]
-    missing = needed - set(spec)
-    if missing:
-        raise ScenarioError(f"[reference] ({kind}) is missing {', '.join(sorted(missing))}")
     robot = constraint.robot
     posture = np.asarray(spec.get("posture", robot.neutral()), dtype=float)
     if posture.shape != (robot.nq,):
@@ -277,31 +322,35 @@ def _reference(
             f"[reference] posture must have {robot.nq} entries (the joints "
             f"{', '.join(robot.joint_names)}); got {len(posture)}"
         )
-    if kind == "circle":
-        center = np.asarray(spec["center"], dtype=float)
-        normal = spec.get("normal") or constraint.surfaces[0].gradient(center).tolist()
-        path = circle_path(
-            center,
-            float(spec["radius"]),
-            normal,
-            float(spec["period"]),
-            float(spec.get("ramp", 1.0)),
-        )
-    else:
-        path = line_path(spec["start"], spec["end"], float(spec["period"]))
+    path = _path(spec, constraint)
     try:
         constraint.nullspace_info(constraint.project(posture))
     except ConstraintError as error:
         raise ScenarioError(f"[reference] posture: {error}") from None
+    profile = spec.get("force_profile")
+    if profile is None:
+        force: Any = push_to_multiplier(
+            spec.get("force", 10.0), constraint, posture, "[reference] force"
+        )
+        force_ramp: float | None = float(spec.get("force_ramp", 0.5))
+    else:
+        table = ForceProfileTable.model_validate(profile)
+        pushes = table.profile()
+        if pushes is None:  # per waypoint: the path's own waypoints
+            pushes = ForceProfile.per_waypoint(
+                path, table.forces, transition=table.transition, initial=table.initial
+            )
+        force = pushes.scaled(push_to_multiplier(1.0, constraint, posture, "[reference] force"))
+        force_ramp = None
     return TaskSpaceReference(
         constraint,
         path,
-        push_to_multiplier(spec.get("force", 10.0), constraint, posture, "[reference] force"),
+        force,
         t_end=t_end,
         posture=posture,
         sample_dt=float(spec.get("sample_dt", 2e-3)),
         end_margin=float(spec.get("end_margin", 0.25)),
-        force_ramp=float(spec.get("force_ramp", 0.5)),
+        force_ramp=force_ramp,
     )
 
 

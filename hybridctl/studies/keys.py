@@ -38,6 +38,7 @@ from typing import Any, NamedTuple
 from hybridctl.exceptions import ScenarioError
 from hybridctl.scenarios.base import Scenario
 from hybridctl.studies.errors import AxisError, StudyError
+from hybridctl.validation import is_number
 
 __all__ = [
     "KEYWORD_PATHS",
@@ -179,12 +180,8 @@ def _kind(value: Any) -> str:
     return f"a {type(value).__name__}"
 
 
-def _is_number(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool)
-
-
 def _numbers(value: Any) -> bool:
-    return isinstance(value, list | tuple) and bool(value) and all(_is_number(v) for v in value)
+    return isinstance(value, list | tuple) and bool(value) and all(is_number(v) for v in value)
 
 
 _TOML_KINDS = {"a boolean", "a number", "a string", "a list", "a table"}
@@ -198,12 +195,12 @@ def check_type(path: str, value: Any, base: Any, scale: bool = False) -> None:
     decides when it is built). With ``scale``, the value is a number and the base a number or
     a list of numbers.
     """
-    if _is_number(value) and not math.isfinite(float(value)):
+    if is_number(value) and not math.isfinite(float(value)):
         raise AxisError(path, f"the value must be finite; got {value!r}")
     if scale:
-        if not _is_number(value):
+        if not is_number(value):
             raise AxisError(path, f"a scale factor must be a number; got {value!r}")
-        if not (_is_number(base) or _numbers(base)):
+        if not (is_number(base) or _numbers(base)):
             have = "no value" if base is MISSING else f"{_kind(base)} ({base!r})"
             raise AxisError(
                 path,

@@ -38,15 +38,26 @@ import hashlib
 import json
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, ClassVar
 
-import numpy as np
+from pydantic import AfterValidator, Field, model_validator
 
 from hybridctl.studies.errors import AxisError, StudyError
 from hybridctl.studies.keys import Assignment, BaseScenario, get_value, parse_path, plain
 from hybridctl.toml_file import UnreadableToml, read_toml
+from hybridctl.validation import (
+    FLAG,
+    Expect,
+    Fault,
+    Record,
+    Refused,
+    integer,
+    is_integer,
+    is_number,
+    number,
+)
+from hybridctl.world.values import PARAMETERS, Distribution
 
 __all__ = [
     "DISTRIBUTIONS",
@@ -63,24 +74,13 @@ __all__ = [
     "validate",
 ]
 
-DISTRIBUTIONS = ("uniform", "normal", "log-uniform", "integer")
-"""The distributions an axis may be sampled from."""
+DISTRIBUTIONS = tuple(PARAMETERS)
+"""The distributions an axis may be sampled from (:class:`~hybridctl.world.values.
+Distribution`, the world's too)."""
 
 SHIPPED_STUDIES = {path.stem: path for path in sorted(Path(__file__).parent.glob("*.toml"))}
 """The study (and tuning) files shipped in ``hybridctl/studies/``, by name."""
 
-_STUDY_KEYS = {
-    "name",
-    "description",
-    "scenario",
-    "samples",
-    "repeats",
-    "seed",
-    "t_from",
-    "claims",
-    "set",
-    "axes",
-}
 CHECK_T_END = 0.05
 """Duration [s] of the builds that check a study's keys (they are not simulated)."""
 _PYTHON_T_FROM = {"paper": 0.2}
@@ -88,132 +88,65 @@ _PYTHON_T_FROM = {"paper": 0.2}
 
 
 def _integer(value: Any, key: str, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
+    """``value`` as an int ≥ ``minimum``, or a :class:`StudyError` naming ``key``."""
+    if not is_integer(value) or value < minimum:
         raise StudyError(f"{key} must be an integer ≥ {minimum}; got {value!r}")
     return int(value)
 
 
-def _number(value: Any, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.number):
-        raise StudyError(f"{key} must be a number; got {value!r}")
-    number = float(value)
-    if not math.isfinite(number):
-        raise StudyError(f"{key} must be finite; got {value!r}")
-    return number
-
-
-@dataclass(frozen=True)
-class Distribution:
-    """What a sampled axis draws from.
-
-    Attributes:
-        kind: ``"uniform"`` on [low, high], ``"normal"`` (mean, std), ``"log-uniform"``
-            (log x uniform on [log low, log high], 0 < low) or ``"integer"`` (each integer of
-            low, …, high equally likely: a count such as a latency in samples).
-        low, high: bounds (uniform, log-uniform, integer).
-        mean, std: moments (normal).
-        seed: the axis's own seed (default: derived from the study's seed and the key path).
-    """
-
-    kind: str
-    low: float | None = None
-    high: float | None = None
-    mean: float | None = None
-    std: float | None = None
-    seed: int | None = None
-
-    def __post_init__(self) -> None:
-        if self.kind not in DISTRIBUTIONS:
-            raise StudyError(
-                f"distribution = {self.kind!r} is not known; known: {', '.join(DISTRIBUTIONS)}"
-            )
-        needed = ("mean", "std") if self.kind == "normal" else ("low", "high")
-        unused = ("low", "high") if self.kind == "normal" else ("mean", "std")
-        for name in needed:
-            if getattr(self, name) is None:
-                raise StudyError(f"a {self.kind} distribution needs {' and '.join(needed)}")
-            object.__setattr__(self, name, _number(getattr(self, name), f"{self.kind} {name}"))
-        for name in unused:
-            if getattr(self, name) is not None:
-                raise StudyError(
-                    f"a {self.kind} distribution takes {' and '.join(needed)}, not {name}"
-                )
-        if self.seed is not None:
-            object.__setattr__(self, "seed", _integer(self.seed, "an axis seed", 0))
-        if self.kind == "integer":
-            for name in needed:
-                value = getattr(self, name)
-                if not float(value).is_integer():
-                    raise StudyError(
-                        f"an integer distribution needs integer bounds; {name} = {value}"
-                    )
-                object.__setattr__(self, name, int(value))
-        if self.kind == "normal":
-            if not self.std > 0:  # type: ignore[operator]
-                raise StudyError(f"a normal distribution needs std > 0; got {self.std}")
-        else:
-            if not self.low < self.high:  # type: ignore[operator]
-                raise StudyError(
-                    f"a {self.kind} distribution needs low < high; got {self.low}, {self.high}"
-                )
-            if self.kind == "log-uniform" and not self.low > 0:  # type: ignore[operator]
-                raise StudyError(f"a log-uniform distribution needs 0 < low; got low = {self.low}")
-
-    def _pair(self) -> tuple[float, float]:
-        first, second = (self.mean, self.std) if self.kind == "normal" else (self.low, self.high)
-        return float(first), float(second)  # type: ignore[arg-type]
-
-    def sample(self, rng: np.random.Generator) -> float | int:
-        """One draw."""
-        first, second = self._pair()
-        if self.kind == "integer":
-            return int(rng.integers(int(first), int(second), endpoint=True))
-        if self.kind == "uniform":
-            return float(rng.uniform(first, second))
-        if self.kind == "normal":
-            return float(rng.normal(first, second))
-        return float(np.exp(rng.uniform(np.log(first), np.log(second))))
-
-    def representatives(self) -> tuple[float | int, ...]:
-        """Values that validation builds the scenario with (the bounds, or the mean)."""
-        first, second = self._pair()
-        if self.kind == "integer":
-            return (int(first), int(second))
-        return (first,) if self.kind == "normal" else (first, second)
-
-    def describe(self) -> dict[str, Any]:
-        """JSON-serialisable description."""
-        return {
-            k: v
-            for k, v in (
-                ("distribution", self.kind),
-                ("low", self.low),
-                ("high", self.high),
-                ("mean", self.mean),
-                ("std", self.std),
-                ("seed", self.seed),
-            )
-            if v is not None
-        }
-
-
 def uniform(low: float, high: float, seed: int | None = None) -> Distribution:
     """Uniform on [low, high]."""
-    return Distribution("uniform", low=low, high=high, seed=seed)
+    return Distribution(kind="uniform", low=low, high=high, seed=seed)
 
 
 def normal(mean: float, std: float, seed: int | None = None) -> Distribution:
     """Normal of mean ``mean`` and standard deviation ``std``."""
-    return Distribution("normal", mean=mean, std=std, seed=seed)
+    return Distribution(kind="normal", mean=mean, std=std, seed=seed)
 
 
 def log_uniform(low: float, high: float, seed: int | None = None) -> Distribution:
     """log x uniform on [log low, log high] (0 < low < high)."""
-    return Distribution("log-uniform", low=low, high=high, seed=seed)
+    return Distribution(kind="log-uniform", low=low, high=high, seed=seed)
 
 
-@dataclass(frozen=True)
-class Axis:
+def study_error(fault: Fault, where: str, path: str | None = None) -> Exception:
+    """A fault of a study's or a tuning's table (``where``) as one line: an :class:`AxisError`
+    for the entry of a key path, else a :class:`StudyError`."""
+    if fault.kind == "error" and fault.error is not None:
+        return fault.error
+    key = ".".join(str(k) for k in fault.keys)
+    if fault.kind == "unknown":
+        where = f" in {where}" if where else ""
+        text = f"unknown key {fault.value}{where}; allowed: {fault.expected}"
+    elif fault.kind == "missing":
+        text = f"{where} needs '{key}'"
+    elif fault.kind == "message":
+        text = fault.message
+    else:
+        text = (
+            f"{' '.join(filter(None, (where, key)))} = {fault.value!r}: expected {fault.expected}"
+        )
+        text = text.strip()
+    return StudyError(text) if path is None else AxisError(path, text)
+
+
+def key_path(text: str) -> str:
+    """A study's key path, checked (:func:`~hybridctl.studies.keys.parse_path`)."""
+    parse_path(text)
+    return text
+
+
+KeyPath = Annotated[str, AfterValidator(key_path)]
+
+
+def _distinct(values: tuple[Any, ...]) -> tuple[Any, ...]:
+    values = tuple(plain(v) for v in values)
+    if len({json.dumps(v, sort_keys=True) for v in values}) != len(values):
+        raise Refused(f"the values repeat: {list(values)!r} (use repeats)")
+    return values
+
+
+class Axis(Record):
     """One varied key: a list of values (a grid axis) or a distribution (a sampled axis).
 
     Attributes:
@@ -224,30 +157,29 @@ class Axis:
             entry of a list) instead of replacing it.
     """
 
-    path: str
-    values: tuple[Any, ...] | None = None
+    path: KeyPath
+    values: (
+        Annotated[
+            tuple[Any, ...],
+            Field(strict=False, min_length=1),
+            AfterValidator(_distinct),
+            Expect("a non-empty list of values"),
+        ]
+        | None
+    ) = None
     distribution: Distribution | None = None
-    scale: bool = False
+    scale: Annotated[bool, FLAG] = False
 
-    def __post_init__(self) -> None:
-        parse_path(self.path)
+    @model_validator(mode="after")
+    def _values_or_distribution(self) -> Axis:
         if (self.values is None) == (self.distribution is None):
-            raise AxisError(self.path, "an axis has either a list of values or a distribution")
-        if self.values is not None:
-            if isinstance(self.values, str | bytes) or not isinstance(self.values, Sequence):
-                raise AxisError(self.path, f"values must be a list; got {self.values!r}")
-            values = tuple(plain(v) for v in self.values)
-            if not values:
-                raise AxisError(self.path, "the list of values is empty")
-            if len({json.dumps(v, sort_keys=True) for v in values}) != len(values):
-                raise AxisError(self.path, f"the values repeat: {list(values)!r} (use repeats)")
-            object.__setattr__(self, "values", values)
-        elif not isinstance(self.distribution, Distribution):
-            raise AxisError(
-                self.path, f"distribution must be a Distribution; got {self.distribution!r}"
-            )
-        if not isinstance(self.scale, bool):
-            raise AxisError(self.path, f"scale must be true or false; got {self.scale!r}")
+            raise Refused("an axis has either a list of values or a distribution")
+        return self
+
+    @classmethod
+    def refusal(cls, fault: Fault, data: Mapping[str, Any]) -> Exception:
+        """An :class:`AxisError` naming the axis's path."""
+        return study_error(fault, "", str(data.get("path")))
 
     @property
     def column(self) -> str:
@@ -265,7 +197,7 @@ class Axis:
         if self.distribution is not None:
             return self.distribution.representatives()
         values = self.values or ()
-        if all(isinstance(v, int | float) and not isinstance(v, bool) for v in values):
+        if all(is_number(v) for v in values):
             return tuple(dict.fromkeys((min(values), max(values))))
         return values
 
@@ -281,8 +213,14 @@ class Axis:
         return described
 
 
-@dataclass(frozen=True)
-class Study:
+def _paths(fixed: dict[str, Any]) -> dict[str, Any]:
+    fixed = {str(path): plain(value) for path, value in fixed.items()}
+    for path in fixed:
+        parse_path(path)
+    return fixed
+
+
+class Study(Record):
     """A study: a base scenario, fixed settings, axes, samples and repeats.
 
     Attributes:
@@ -300,57 +238,47 @@ class Study:
         source: the file the study was read from (relative scenario paths start there).
     """
 
-    name: str
-    scenario: str
-    axes: tuple[Axis, ...] = ()
-    samples: int = 1
-    repeats: int = 1
-    seed: int = 0
-    fixed: dict[str, Any] = field(default_factory=dict)
-    t_from: float | None = None
-    claims: bool = True
+    name: Annotated[str, Field(pattern=r"\S"), Expect("a non-empty string")]
+    scenario: Annotated[str, Field(min_length=1), Expect("a scenario name or path")]
+    axes: Annotated[tuple[Axis, ...], Field(strict=False)] = ()
+    samples: Annotated[int, integer("-", ge=1)] = 1
+    repeats: Annotated[int, integer("-", ge=1)] = 1
+    seed: Annotated[int, integer("-", ge=0)] = 0
+    fixed: Annotated[
+        dict[str, Any], Field(strict=False), AfterValidator(_paths), Expect("a table of key paths")
+    ] = Field(default_factory=dict)
+    t_from: Annotated[float, number("s", ge=0.0)] | None = None
+    claims: Annotated[bool, FLAG] = True
     description: str = ""
-    source: Path | None = None
+    source: Annotated[Path, Field(strict=False)] | None = None
 
-    def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name.strip():
-            raise StudyError(f"[study] name must be a non-empty string; got {self.name!r}")
-        if not isinstance(self.scenario, str) or not self.scenario:
-            raise StudyError(
-                f"[study] scenario must be a scenario name or path; got {self.scenario!r}"
-            )
-        axes = tuple(self.axes)
-        for axis in axes:
-            if not isinstance(axis, Axis):
-                raise StudyError(f"[study] axes must be Axis objects; got {axis!r}")
-        object.__setattr__(self, "axes", axes)
-        object.__setattr__(self, "samples", _integer(self.samples, "[study] samples", 1))
-        object.__setattr__(self, "repeats", _integer(self.repeats, "[study] repeats", 1))
-        object.__setattr__(self, "seed", _integer(self.seed, "[study] seed", 0))
-        if not isinstance(self.claims, bool):
-            raise StudyError(f"[study] claims must be true or false; got {self.claims!r}")
-        if self.t_from is not None:
-            t_from = _number(self.t_from, "[study] t_from")
-            if t_from < 0:
-                raise StudyError(f"[study] t_from must be ≥ 0 [s]; got {t_from}")
-            object.__setattr__(self, "t_from", t_from)
-        if not isinstance(self.fixed, Mapping):
-            raise StudyError(f"[study.set] must be a table of key paths; got {self.fixed!r}")
-        fixed = {str(path): plain(value) for path, value in self.fixed.items()}
-        for path in fixed:
-            parse_path(path)
-        object.__setattr__(self, "fixed", fixed)
-        paths = [axis.path for axis in axes]
+    KEYS: ClassVar[tuple[str, ...]] = (
+        "axes", "claims", "description", "name", "repeats", "samples", "scenario", "seed",
+        "set", "t_from",
+    )  # fmt: skip
+    """The keys of a study file's ``[study]`` table (``set`` is :attr:`fixed`)."""
+
+    @model_validator(mode="after")
+    def _each_key_once(self) -> Study:
+        paths = [axis.path for axis in self.axes]
         for path in paths:
             if paths.count(path) > 1:
                 raise AxisError(path, "is varied by two axes")
-            if path in fixed:
+            if path in self.fixed:
                 raise AxisError(path, "is both varied (an axis) and fixed ([study.set])")
-        if self.samples > 1 and not any(axis.distribution is not None for axis in axes):
-            raise StudyError(
+        if self.samples > 1 and not any(axis.distribution is not None for axis in self.axes):
+            raise Refused(
                 f"[study] samples = {self.samples} needs an axis with a distribution "
                 "(to run the same trials again, use repeats)"
             )
+        return self
+
+    @classmethod
+    def refusal(cls, fault: Fault, data: Mapping[str, Any]) -> Exception:
+        """A :class:`StudyError` (an :class:`AxisError` for an axis) naming the key."""
+        if fault.kind == "unknown":
+            fault = fault._replace(expected=", ".join(cls.KEYS))
+        return study_error(fault, "[study]")
 
     @property
     def grid_axes(self) -> tuple[Axis, ...]:
@@ -427,35 +355,17 @@ def axis_from_entry(path: str, entry: Any) -> Axis:
     """An axis from its TOML entry: a list of values, or a table with ``values`` or
     ``distribution`` (and its parameters), and optionally ``scale``."""
     if isinstance(entry, list):
-        return Axis(path, values=tuple(entry))
-    if not isinstance(entry, Mapping):
+        return Axis(path=path, values=tuple(entry))
+    if not isinstance(entry, Mapping) or not {"values", "distribution"} & set(entry):
         raise AxisError(
             path,
-            f"an axis is a list of values or a table with a distribution; got {entry!r}",
+            f"an axis is a list of values or a table with values or a distribution; got {entry!r}",
         )
     entry = dict(entry)
     scale = entry.pop("scale", False)
     if "values" in entry:
-        values = entry.pop("values")
-        if entry:
-            raise AxisError(path, f"a list axis takes values and scale; not {', '.join(entry)}")
-        if not isinstance(values, list):
-            raise AxisError(path, f"values must be a list; got {values!r}")
-        return Axis(path, values=tuple(values), scale=scale)
-    kind = entry.pop("distribution")
-    allowed = {"low", "high", "mean", "std", "seed"}
-    unknown = set(entry) - allowed
-    if unknown:
-        raise AxisError(
-            path,
-            f"unknown key {', '.join(sorted(unknown))} in the axis; allowed: distribution, "
-            f"{', '.join(sorted(allowed))}, scale",
-        )
-    try:
-        distribution = Distribution(kind, **entry)
-    except StudyError as error:
-        raise AxisError(path, str(error)) from None
-    return Axis(path, distribution=distribution, scale=scale)
+        return Axis(path=path, scale=scale, **entry)
+    return Axis(path=path, distribution=entry, scale=scale)
 
 
 def study_from_mapping(mapping: Mapping[str, Any], source: Path | None = None) -> Study:
@@ -463,31 +373,17 @@ def study_from_mapping(mapping: Mapping[str, Any], source: Path | None = None) -
     table = mapping.get("study")
     if not isinstance(table, Mapping):
         raise StudyError("a study file needs a [study] table (name, scenario, axes …)")
-    unknown = set(table) - _STUDY_KEYS
-    if unknown:
-        raise StudyError(
-            f"unknown key {', '.join(sorted(unknown))} in [study]; allowed: "
-            f"{', '.join(sorted(_STUDY_KEYS))}"
-        )
-    for key in ("name", "scenario"):
-        if key not in table:
-            raise StudyError(f"[study] needs a '{key}'")
-    fixed = table.get("set", {})
-    axes = table.get("axes", {})
+    data = dict(table)
+    fixed, axes = data.pop("set", {}), data.pop("axes", {})
     for key, value in (("set", fixed), ("axes", axes)):
         if not isinstance(value, Mapping):
             raise StudyError(f"[study.{key}] must be a table; got {value!r}")
+    for key in sorted({"fixed", "source"} & set(data)):  # fields that a file does not set
+        raise StudyError(f"unknown key {key} in [study]; allowed: {', '.join(Study.KEYS)}")
     return Study(
-        name=table["name"],
-        scenario=table["scenario"],
+        **data,
         axes=tuple(axis_from_entry(p, e) for p, e in _flatten_axes(axes).items()),
-        samples=table.get("samples", 1),
-        repeats=table.get("repeats", 1),
-        seed=table.get("seed", 0),
         fixed=_flatten_settings(fixed),
-        t_from=table.get("t_from"),
-        claims=table.get("claims", True),
-        description=str(table.get("description", "")),
         source=source,
     )
 

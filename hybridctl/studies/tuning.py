@@ -47,8 +47,9 @@ import uuid
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import TYPE_CHECKING, Annotated, Any, ClassVar, Literal, NamedTuple
 
+from pydantic import AliasChoices, Field, model_validator
 from tqdm import tqdm
 
 from hybridctl.atomic_files import replacing
@@ -60,15 +61,19 @@ from hybridctl.studies.sampling import TrialSpec, expand
 from hybridctl.studies.spec import (
     CHECK_T_END,
     Axis,
+    KeyPath,
     Study,
+    _integer,
     log_uniform,
     read_study_file,
+    study_error,
     study_from_mapping,
     uniform,
     validate,
 )
 from hybridctl.studies.trial import TrialTask, run_trial
 from hybridctl.toml_file import UnwritableToml, toml_text
+from hybridctl.validation import FLAG, Expect, Fault, Record, Refused, integer, number
 
 if TYPE_CHECKING:
     from distributed import Client
@@ -82,70 +87,62 @@ logger = logging.getLogger(__name__)
 AGGREGATES = ("mean", "worst")
 """How the worlds' values make a candidate's objective."""
 
-_TUNE_KEYS = {"trials", "seed", "aggregate", "penalty", "parallel", "objective", "parameters"}
 _PARAMETER_KEYS = {"low", "high", "log", "int", "choices", "scale"}
+"""The keys of a tuned parameter's table."""
+
+_Choice = Annotated[
+    str | bool | Annotated[float, Field(allow_inf_nan=False)],
+    Field(union_mode="left_to_right"),
+]
 
 
-def _number(value: Any, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise StudyError(f"{key} must be a number; got {value!r}")
-    if not math.isfinite(float(value)):
-        raise StudyError(f"{key} must be finite; got {value!r}")
-    return float(value)
-
-
-def _positive_integer(value: Any, key: str, minimum: int = 1) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise StudyError(f"{key} must be an integer ≥ {minimum}; got {value!r}")
-    return int(value)
-
-
-@dataclass(frozen=True)
-class Parameter:
+class Parameter(Record):
     """One tuned key: a range (optionally logarithmic, or of integers) or a list of choices.
+
+    The range is drawn like a study's uniform or log-uniform axis (:meth:`as_axis`), and
+    follows its rules: low < high, and 0 < low for ``log``.
 
     Attributes:
         path: dotted key path into the scenario.
         low, high: the range.
         log: sample log x uniformly (0 < low).
-        integer: integers only.
+        integer: integers only (``int`` in a tuning file).
         choices: the values to choose from (numbers, strings or booleans) instead of a range.
         scale: the value multiplies the scenario's own (a number or each entry of a list).
     """
 
-    path: str
-    low: float | None = None
-    high: float | None = None
-    log: bool = False
-    integer: bool = False
-    choices: tuple[Any, ...] | None = None
-    scale: bool = False
+    path: KeyPath
+    low: Annotated[float, number("", "a finite number")] | None = None
+    high: Annotated[float, number("", "a finite number")] | None = None
+    log: Annotated[bool, FLAG] = False
+    integer: Annotated[bool, FLAG] = Field(False, validation_alias=AliasChoices("integer", "int"))
+    choices: (
+        Annotated[
+            tuple[_Choice, ...],
+            Field(strict=False, min_length=1),
+            Expect("a non-empty list of numbers, strings or booleans"),
+        ]
+        | None
+    ) = None
+    scale: Annotated[bool, FLAG] = False
 
-    def __post_init__(self) -> None:
-        where = f"[tune.parameters] {self.path}"
+    @model_validator(mode="after")
+    def _range_or_choices(self) -> Parameter:
         if self.choices is not None:
             if self.low is not None or self.high is not None:
-                raise AxisError(self.path, "a parameter has either choices or low and high")
-            choices = tuple(plain(c) for c in self.choices)
-            if not choices or not all(
-                isinstance(c, str | int | float | bool) and not isinstance(c, list) for c in choices
-            ):
-                raise AxisError(
-                    self.path,
-                    "choices must be a non-empty list of numbers, strings or booleans; "
-                    f"got {self.choices!r}",
-                )
-            object.__setattr__(self, "choices", choices)
-            return
-        if self.low is None or self.high is None:
-            raise AxisError(self.path, "a parameter needs low and high (or choices)")
-        low, high = _number(self.low, f"{where} low"), _number(self.high, f"{where} high")
-        if not low < high:
-            raise AxisError(self.path, f"needs low < high; got {low}, {high}")
-        if self.log and low <= 0:
-            raise AxisError(self.path, f"log = true needs 0 < low; got {low}")
-        object.__setattr__(self, "low", low)
-        object.__setattr__(self, "high", high)
+                raise Refused("a parameter has either choices or low and high")
+        elif self.low is None or self.high is None:
+            raise Refused("a parameter needs low and high (or choices)")
+        else:
+            self.as_axis()  # the distribution's rules
+        return self
+
+    @classmethod
+    def refusal(cls, fault: Fault, data: Mapping[str, Any]) -> Exception:
+        """An :class:`AxisError` naming the parameter's path."""
+        if fault.kind == "unknown":
+            fault = fault._replace(expected=", ".join(sorted(_PARAMETER_KEYS)))
+        return study_error(fault, "", str(data.get("path")))
 
     @property
     def column(self) -> str:
@@ -171,13 +168,13 @@ class Parameter:
     def as_axis(self) -> Axis:
         """The parameter as a study axis (for the results' summary)."""
         if self.choices is not None:
-            return Axis(self.path, values=self.choices, scale=self.scale)
+            return Axis(path=self.path, values=self.choices, scale=self.scale)
         make = log_uniform if self.log else uniform
-        return Axis(self.path, distribution=make(self.low, self.high), scale=self.scale)  # type: ignore[arg-type]
+        distribution = make(self.low, self.high)  # type: ignore[arg-type]
+        return Axis(path=self.path, distribution=distribution, scale=self.scale)
 
 
-@dataclass(frozen=True)
-class Tuning:
+class Tuning(Record):
     """A tuning: the worlds (a study), the search space, the objective, the budget.
 
     Attributes:
@@ -192,51 +189,50 @@ class Tuning:
     """
 
     worlds: Study
-    parameters: tuple[Parameter, ...]
-    objective: dict[str, float] = field(default_factory=dict)
-    aggregate: str = "mean"
-    trials: int = 20
-    seed: int = 0
-    penalty: float = 1e3
-    parallel: int | None = None
+    parameters: Annotated[tuple[Parameter, ...], Field(strict=False, min_length=1)]
+    objective: Annotated[
+        dict[str, Annotated[float, number("-", ge=0.0)]],
+        Field(strict=False, min_length=1),
+        Expect(f"a table of metric weights ≥ 0; metrics: {', '.join(METRICS)}"),
+    ] = Field(default_factory=dict)
+    aggregate: Literal["mean", "worst"] = "mean"
+    trials: Annotated[int, integer("-", ge=1)] = 20
+    seed: Annotated[int, integer("-", ge=0)] = 0
+    penalty: Annotated[float, number("-")] = 1e3
+    parallel: Annotated[int, integer("-", ge=1)] | None = None
 
-    def __post_init__(self) -> None:
-        if not self.parameters:
-            raise StudyError("[tune.parameters] needs at least one parameter")
-        paths = {p.path for p in self.parameters}
+    KEYS: ClassVar[tuple[str, ...]] = (
+        "aggregate", "objective", "parallel", "parameters", "penalty", "seed", "trials",
+    )  # fmt: skip
+    """The keys of a tuning file's ``[tune]`` table."""
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Tuning:
+        paths = [p.path for p in self.parameters]
         for path in paths:
-            if sum(p.path == path for p in self.parameters) > 1:
+            if paths.count(path) > 1:
                 raise AxisError(path, "is tuned twice")
             if path in self.worlds.fixed or any(a.path == path for a in self.worlds.axes):
                 raise AxisError(path, "is both tuned and set by [study] (an axis or [study.set])")
-        if not self.objective:
-            raise StudyError(
-                f"[tune.objective] needs at least one metric weight; metrics: {', '.join(METRICS)}"
-            )
-        weights = {}
-        for metric, weight in self.objective.items():
+        for metric in self.objective:
             if metric not in METRICS:
-                raise StudyError(
+                raise Refused(
                     f"[tune.objective] {metric!r} is not a metric; metrics: {', '.join(METRICS)}"
                 )
-            weights[metric] = _number(weight, f"[tune.objective] {metric}")
-            if weights[metric] < 0:
-                raise StudyError(f"[tune.objective] {metric} must be ≥ 0; got {weight}")
-        if not any(weights.values()):
-            raise StudyError("[tune.objective] needs a weight > 0")
-        object.__setattr__(self, "objective", weights)
-        if self.aggregate not in AGGREGATES:
-            raise StudyError(
-                f"[tune] aggregate = {self.aggregate!r} is not known; "
-                f"allowed: {', '.join(AGGREGATES)}"
-            )
-        object.__setattr__(self, "trials", _positive_integer(self.trials, "[tune] trials"))
-        object.__setattr__(self, "seed", _positive_integer(self.seed, "[tune] seed", 0))
-        object.__setattr__(self, "penalty", _number(self.penalty, "[tune] penalty"))
-        if self.parallel is not None:
-            object.__setattr__(
-                self, "parallel", _positive_integer(self.parallel, "[tune] parallel")
-            )
+        if not any(self.objective.values()):
+            raise Refused("[tune.objective] needs a weight > 0")
+        return self
+
+    @classmethod
+    def refusal(cls, fault: Fault, data: Mapping[str, Any]) -> Exception:
+        """A :class:`StudyError` (an :class:`AxisError` for a parameter) naming the key."""
+        if fault.kind == "unknown":
+            fault = fault._replace(expected=", ".join(cls.KEYS))
+        where = {"objective": "[tune.objective]", "parameters": "[tune.parameters]"}
+        section = where.get(str(fault.keys[0]), "[tune]") if fault.keys else "[tune]"
+        if section != "[tune]":
+            fault = fault._replace(keys=fault.keys[1:])
+        return study_error(fault, section)
 
     @property
     def name(self) -> str:
@@ -283,28 +279,11 @@ def _parameter(path: str, entry: Any) -> Parameter:
             path,
             f"a tuned parameter is a table (low, high, log, int, choices, scale); got {entry!r}",
         )
-    unknown = set(entry) - _PARAMETER_KEYS
-    if unknown:
-        raise AxisError(
-            path,
-            f"unknown key {', '.join(sorted(unknown))}; "
-            f"allowed: {', '.join(sorted(_PARAMETER_KEYS))}",
-        )
-    for flag in ("log", "int", "scale"):
-        if not isinstance(entry.get(flag, False), bool):
-            raise AxisError(path, f"{flag} must be true or false; got {entry[flag]!r}")
-    choices = entry.get("choices")
-    if choices is not None and not isinstance(choices, list):
-        raise AxisError(path, f"choices must be a list; got {choices!r}")
-    return Parameter(
-        path,
-        entry.get("low"),
-        entry.get("high"),
-        log=entry.get("log", False),
-        integer=entry.get("int", False),
-        choices=None if choices is None else tuple(choices),
-        scale=entry.get("scale", False),
-    )
+    if "integer" in entry or "path" in entry:  # fields a file writes otherwise, or not at all
+        unknown = sorted({"integer", "path"} & set(entry))
+        allowed = ", ".join(sorted(_PARAMETER_KEYS))
+        raise AxisError(path, f"unknown key {', '.join(unknown)}; allowed: {allowed}")
+    return Parameter(path=path, **entry)
 
 
 def _flatten_parameters(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -331,26 +310,16 @@ def load_tuning(name_or_path: str | Path) -> Tuning:
         raise StudyError(
             f"'{path}' has no [tune] table: it is a study (run it with `hybridctl study`)"
         )
-    extra = set(table) - _TUNE_KEYS
-    if extra:
-        raise StudyError(
-            f"unknown key {', '.join(sorted(extra))} in [tune]; "
-            f"allowed: {', '.join(sorted(_TUNE_KEYS))}"
-        )
-    parameters = table.get("parameters", {})
-    objective = table.get("objective", {})
-    for key, value in (("parameters", parameters), ("objective", objective)):
-        if not isinstance(value, Mapping):
-            raise StudyError(f"[tune.{key}] must be a table; got {value!r}")
+    data = dict(table)
+    parameters = data.pop("parameters", {})
+    if "worlds" in data:  # the field that the [study] table makes
+        raise StudyError(f"unknown key worlds in [tune]; allowed: {', '.join(Tuning.KEYS)}")
+    if not isinstance(parameters, Mapping):
+        raise StudyError(f"[tune.parameters] must be a table; got {parameters!r}")
     return Tuning(
         worlds=study_from_mapping(mapping, path),
         parameters=tuple(_parameter(p, e) for p, e in _flatten_parameters(parameters).items()),
-        objective=dict(objective),
-        aggregate=table.get("aggregate", "mean"),
-        trials=table.get("trials", 20),
-        seed=table.get("seed", 0),
-        penalty=table.get("penalty", 1e3),
-        parallel=table.get("parallel"),
+        **data,
     )
 
 
@@ -650,7 +619,7 @@ def run_tuning(
     from hybridctl.studies.runner import Execution, connected
 
     execution = Execution() if execution is None else execution
-    target = tuning.trials if trials is None else _positive_integer(trials, "the number of trials")
+    target = tuning.trials if trials is None else _integer(trials, "the number of trials", 1)
     base, t_from, worlds = validate_tuning(tuning)
     store = ResultStore(Path("studies") / tuning.name if out is None else out)
     store.open(tuning.summary_study(), base, resume=True, t_from=t_from)

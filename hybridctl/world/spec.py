@@ -30,7 +30,8 @@ Values. Each per-link, per-joint or per-surface value is one of
 - a list with one number per link, joint or surface;
 - a distribution, drawn independently for each link, joint or surface with the world's ``seed``:
   ``{dist = "uniform", low, high}``, ``{dist = "normal", mean, std}`` or
-  ``{dist = "log-uniform", low, high}`` (0 < low ≤ high; log x uniform).
+  ``{dist = "log-uniform", low, high}`` (0 < low < high; log x uniform); a distribution spreads
+  (std > 0, low < high: :class:`~hybridctl.world.values.Distribution`, a study's too).
 
 ``com_shift`` is a length: a number, a list (one per link) or a distribution gives the length of
 each link's shift, in a direction drawn uniformly on the sphere (isotropically, with the seed); a
@@ -47,8 +48,9 @@ or in Python (``World(arm=ArmSpec(mass_scale=1.1))``). Every key is checked: a m
 value of the wrong kind (a string or a bool for a number, 2.5 for a count) or out of its physical
 range raises :class:`~hybridctl.world.errors.WorldError`, one line naming the key path
 (``world.arm.mass_scale``), the value and what it accepts; a value in its range but outside its
-plausible band is logged as a warning. Each key declares both beside it, with its unit (a
-:class:`~hybridctl.world.values._Key`); docs/worlds.md § Ranges tabulates them, with the reasons.
+plausible band is logged as a warning, once per key, when the world is built. Each key declares
+both beside it, with its unit (a :class:`~hybridctl.validation.Quantity`, its range the field's
+bounds); docs/worlds.md § Ranges tabulates them, with the reasons.
 """
 
 from __future__ import annotations
@@ -60,32 +62,38 @@ from pathlib import Path
 from typing import Annotated, Any, ClassVar, Literal, NamedTuple
 
 import numpy as np
-from pydantic import BeforeValidator, field_validator, model_validator
+from pydantic import BeforeValidator, Field, ValidationError, ValidationInfo, model_validator
 
 from hybridctl.toml_file import UnreadableToml, read_toml
+from hybridctl.validation import (
+    Expect,
+    Quantity,
+    Refused,
+    fault,
+    integer,
+    number,
+    number_text,
+    vector3,
+)
+from hybridctl.validation import per_item as _numbers
 from hybridctl.world.errors import WorldError
 from hybridctl.world.values import (
-    _ANY,
-    _PREFIX,
+    DISTRIBUTION_WORDS,
     Distribution,
     LogUniform,
     Normal,
     PerItem,
+    Section,
     Uniform,
-    _checked,
-    _com_shift,
-    _Domain,
-    _domain,
-    _integer,
-    _Key,
-    _merge,
-    _number,
-    _per_item,
-    _rate,
-    _Spec,
-    _text,
-    _vector,
-    _whole,
+    band,
+    implausible,
+    length_within,
+    logger,
+    merge,
+    per_item,
+    quantity_of,
+    word_or,
+    world_error,
 )
 
 __all__ = [
@@ -106,72 +114,77 @@ __all__ = [
     "World",
 ]
 
+_INF, _HALF_PI = math.inf, math.pi / 2
+_SCALE = Quantity("-", gt=0.0, le=100.0, plausible=(0.5, 2.0))
+_COM_SHIFT = Quantity("m", ge=0.0, le=1.0, plausible=(-_INF, 0.05))
+
 
 # ----------------------------------------------------------------------------------- sections
-class ArmSpec(_Spec):
+class ArmSpec(Section):
     """How the true arm differs from the nominal URDF (module docstring: links, joints, values).
 
     The nominal values (the defaults) leave the arm as it is.
     """
 
     _path: ClassVar[str] = "world.arm"
-    mass_scale: Annotated[
-        PerItem, _per_item(_Domain(0.0, False, 100.0, (0.5, 2.0)), "link", "-")
-    ] = 1.0
+    mass_scale: Annotated[PerItem, per_item(_SCALE, "link")] = 1.0
     """Factor on each link's mass [-], in (0, 100], plausible [0.5, 2]; its rotational inertia
     is left to inertia_scale."""
     com_shift: Annotated[
         float | tuple[float, ...] | tuple[tuple[float, float, float], ...] | Distribution,
-        _com_shift(_Domain(0.0, True, 1.0, (-math.inf, 0.05))),
+        per_item(
+            _COM_SHIFT,
+            "link",
+            "a length [m] in [0, 1] (each link shifted by it in a direction drawn isotropically), "
+            "a list of lengths (one per link), a list of 3-vectors of such lengths (each link's "
+            f"shift in its joint's frame) or a distribution of the length {DISTRIBUTION_WORDS}",
+            rows=Annotated[
+                tuple[
+                    Annotated[tuple[float, float, float], length_within(_COM_SHIFT, "a shift")], ...
+                ],
+                Field(strict=False),
+            ],
+        ),
     ] = 0.0
     """Shift of each link's centre of mass [m] (module docstring), of length in [0, 1],
     plausible ≤ 0.05."""
-    inertia_scale: Annotated[
-        PerItem, _per_item(_Domain(0.0, False, 100.0, (0.5, 2.0)), "link", "-")
-    ] = 1.0
+    inertia_scale: Annotated[PerItem, per_item(_SCALE, "link")] = 1.0
     """Factor on each link's rotational inertia about its centre of mass [-], in (0, 100],
     plausible [0.5, 2]."""
     length_offset: Annotated[
-        PerItem, _per_item(_Domain(-1.0, True, 1.0, (-0.01, 0.01)), "joint", "m")
+        PerItem, per_item(Quantity("m", ge=-1.0, le=1.0, plausible=(-0.01, 0.01)), "joint")
     ] = 0.0
     """Lengthening of each joint's origin along its translation [m], in [-1, 1], plausible
     [-0.01, 0.01] (the distance from the parent link's frame to the joint becomes ‖t‖ + offset,
     which must stay > 0); a joint whose origin has no translation has no length and keeps it (a
     number or a distribution applies to the others; a non-zero entry of a list for it is
     refused)."""
-    viscous: Annotated[
-        PerItem | None,
-        _per_item(_Domain(0.0, True, 1000.0, (-math.inf, 100.0)), "joint", "N·m·s/rad", True),
-    ] = None
+    viscous: (
+        Annotated[
+            PerItem,
+            per_item(Quantity("N·m·s/rad", ge=0.0, le=1000.0, plausible=(-_INF, 100.0)), "joint"),
+        ]
+        | None
+    ) = None
     """Viscous friction b of each joint [N·m·s/rad], in [0, 1000], plausible ≤ 100; None: the
     scenario's [plant] friction."""
-    coulomb: Annotated[
-        PerItem | None,
-        _per_item(_Domain(0.0, True, 1000.0, (-math.inf, 100.0)), "joint", "N·m", True),
-    ] = None
+    coulomb: (
+        Annotated[
+            PerItem, per_item(Quantity("N·m", ge=0.0, le=1000.0, plausible=(-_INF, 100.0)), "joint")
+        ]
+        | None
+    ) = None
     """Coulomb friction f_c of each joint [N·m], in [0, 1000], plausible ≤ 100; None: the
     scenario's [plant] friction."""
     friction_scale: Annotated[
-        PerItem, _per_item(_Domain(0.0, False, 100.0, (0.2, 5.0)), "joint", "-")
+        PerItem, per_item(Quantity("-", gt=0.0, le=100.0, plausible=(0.2, 5.0)), "joint")
     ] = 1.0
     """Factor on each joint's friction, viscous and Coulomb alike [-], in (0, 100], plausible
     [0.2, 5], applied to the world's viscous and coulomb or, where they are None, to the
     scenario's friction."""
 
 
-def _direction(value: Any) -> Any:
-    expected = "a direction: 3 numbers, not all zero (e.g. [1, 0, 0])"
-    if value is None:
-        return None
-    if not isinstance(value, list | tuple) or len(value) != 3:
-        raise ValueError(f"got {value!r}; expected {expected}")
-    vector = tuple(_number(v, _ANY, expected) for v in value)
-    if not any(vector):
-        raise ValueError(f"got {value!r}; expected {expected}")
-    return vector
-
-
-class SurfaceSpec(_Spec):
+class SurfaceSpec(Section):
     """Where the true surfaces are, against the nominal ones (one value per surface).
 
     A plane is moved by ``offset`` along its normal n̂ (∇φ) and tilted by ``tilt`` about an
@@ -186,21 +199,23 @@ class SurfaceSpec(_Spec):
 
     _path: ClassVar[str] = "world.surface"
     offset: Annotated[
-        PerItem, _per_item(_Domain(-1.0, True, 1.0, (-0.02, 0.02)), "surface", "m")
+        PerItem, per_item(Quantity("m", ge=-1.0, le=1.0, plausible=(-0.02, 0.02)), "surface")
     ] = 0.0
     """Displacement of each surface along its normal ∇φ [m], in [-1, 1], plausible
     [-0.02, 0.02]."""
     tilt: Annotated[
         PerItem,
-        _per_item(_Domain(-math.pi / 2, True, math.pi / 2, (-0.1, 0.1)), "surface", "rad"),
+        per_item(
+            Quantity("rad", ge=-math.pi / 2, le=math.pi / 2, plausible=(-0.1, 0.1)), "surface"
+        ),
     ] = 0.0
     """Rotation of each plane (or cylinder axis) about the tilt axis [rad], in [-π/2, π/2],
     plausible [-0.1, 0.1]."""
-    tilt_axis: Annotated[tuple[float, float, float] | None, BeforeValidator(_direction)] = None
+    tilt_axis: Annotated[tuple[float, float, float], vector3("-", direction=True)] | None = None
     """Direction of the tilt axis in the world frame (3,), projected as above; None: world x."""
 
 
-class ContactSpec(_Spec):
+class ContactSpec(Section):
     """How the tool and the true surface touch.
 
     ``model``: ``"bilateral"`` — rigid, holds the tool on the surface both ways (the scenario's
@@ -218,109 +233,84 @@ class ContactSpec(_Spec):
 
     _path: ClassVar[str] = "world.contact"
     model: Literal["bilateral", "unilateral", "compliant", "groove"] = "bilateral"
-    restitution: Annotated[float, _checked(_Domain(0.0, True, 1.0), "-", "e")] = 0.0
+    restitution: Annotated[float, number("-", ge=0.0, le=1.0)] = 0.0
     """Coefficient of restitution e of a unilateral impact [-], in [0, 1]."""
-    stiffness: Annotated[
-        float | None,
-        _checked(_Domain(0.0, False, 1e10, (100.0, 1e7)), "N/m", "the stiffness k", True),
-    ] = None
+    stiffness: Annotated[float, number("N/m", gt=0.0, le=1e10, plausible=(100.0, 1e7))] | None = (
+        None
+    )
     """k [N/m], in (0, 1e10], plausible [100, 1e7]; needed by the compliant and groove
     models."""
-    damping: Annotated[
-        float | None,
-        _checked(_Domain(0.0, True, 1e10), "N·s/m or N·s/m²", "the damping c", True),
-    ] = None
+    damping: Annotated[float, number("N·s/m or N·s/m²", ge=0.0, le=1e10)] | None = None
     """c [N·s/m] (spring-damper, groove) or [N·s/m²] (hunt-crossley), in [0, 1e10]; None: 0."""
     law: Literal["spring-damper", "hunt-crossley"] = "spring-damper"
     """The compliant model's force law."""
-    friction: Annotated[
-        float, _checked(_Domain(0.0, True, 10.0, (-math.inf, 1.5)), "-", "Coulomb's μ")
-    ] = 0.0
+    friction: Annotated[float, number("-", ge=0.0, le=10.0, plausible=(-_INF, 1.5))] = 0.0
     """Coulomb friction coefficient μ of the contact [-], in [0, 10], plausible ≤ 1.5."""
 
     @model_validator(mode="after")
     def _compliant_needs_stiffness(self) -> ContactSpec:
         if self.model in ("compliant", "groove") and self.stiffness is None:
-            raise ValueError(
-                f"stiffness: the {self.model} model needs a stiffness k > 0 [N/m] (e.g. 1e5)"
+            raise Refused(
+                f"the {self.model} model needs a stiffness k > 0 [N/m] (e.g. 1e5)",
+                at=("stiffness",),
             )
         if self.model == "groove" and self.law != "spring-damper":
-            raise ValueError(
-                "law: a groove is a spring-damper on both walls; got 'hunt-crossley' (which "
-                "cannot pull), give law = 'spring-damper' or model = 'compliant'"
+            raise Refused(
+                "a groove is a spring-damper on both walls; got 'hunt-crossley' (which cannot "
+                "pull), give law = 'spring-damper' or model = 'compliant'",
+                at=("law",),
             )
         if self.model == "bilateral" and (self.stiffness is not None or self.damping is not None):
-            raise ValueError(
-                "stiffness: the bilateral contact is rigid and would ignore a stiffness or "
-                "damping; leave them out, or give model = 'groove' (compliant both ways)"
+            raise Refused(
+                "the bilateral contact is rigid and would ignore a stiffness or damping; leave "
+                "them out, or give model = 'groove' (compliant both ways)",
+                at=("stiffness",),
             )
         return self
 
 
-def _torque_limit(domain: _Domain) -> _Key:
-    """The key of a torque limit: ``"urdf"``, ``"none"`` (or None), or numbers in ``domain``."""
-    expected = (
-        f'"urdf" (the URDF efforts), a number or a list (one per joint) {domain.text()} [N·m], '
-        'or "none"'
-    )
-
-    def check(value: Any) -> Any:
-        if value is None or value == "none":
-            return None
-        if value == "urdf":
-            return "urdf"
-        if isinstance(value, str):
-            raise ValueError(f"got {value!r}; expected {expected}")
-        if isinstance(value, list | tuple):
-            if not value:
-                raise ValueError(f"an empty list; expected {expected}")
-            return tuple(_number(v, domain, expected) for v in value)
-        return _number(value, domain, expected)
-
-    return _Key(domain, "N·m", check)
+_TORQUE = Quantity("N·m", gt=0.0, le=1e5, plausible=(0.1, 1e4))
 
 
-class ActuatorSpec(_Spec):
+class ActuatorSpec(Section):
     """The joints' motors."""
 
     _path: ClassVar[str] = "world.actuators"
     torque_limit: Annotated[
-        Literal["urdf"] | float | tuple[float, ...] | None,
-        _torque_limit(_Domain(0.0, False, 1e5, (0.1, 1e4))),
+        Annotated[float | tuple[float, ...], _numbers(_TORQUE, "joint")] | Literal["urdf"] | None,
+        Field(union_mode="left_to_right"),
+        BeforeValidator(lambda value: None if value == "none" else value),
+        Expect(
+            f'"urdf" (the URDF efforts), {_TORQUE.a_number()} or a list of them (one per joint), '
+            'or "none"',
+            _TORQUE,
+        ),
     ] = None
     """|τ_i| ≤ limit_i [N·m]: ``"urdf"`` (each joint's effort in the URDF), a number, a list
     (one per joint), in (0, 1e5], plausible [0.1, 1e4], or None / ``"none"`` (no limit)."""
-    lag: Annotated[
-        float, _checked(_Domain(0.0, True, 1.0, (-math.inf, 0.01)), "s", "a time constant")
-    ] = 0.0
+    lag: Annotated[float, number("s", ge=0.0, le=1.0, plausible=(-_INF, 0.01))] = 0.0
     """First-order lag of the applied torque behind the command, time constant [s], in [0, 1],
     plausible ≤ 0.01; 0: none."""
 
 
-class EncoderSpec(_Spec):
+class EncoderSpec(Section):
     """The joint encoders."""
 
     _path: ClassVar[str] = "world.sensors.encoder"
-    resolution: Annotated[
-        int | None,
-        _integer(_Domain(1.0, True, 1e10, (1024.0, math.inf)), "counts/turn", "counts", True),
-    ] = None
+    resolution: (
+        Annotated[int, integer("counts/turn", ge=1, le=1e10, plausible=(1024.0, _INF))] | None
+    ) = None
     """Counts per turn [counts/turn], in [1, 1e10], plausible ≥ 1024: q is read in steps of
     2π/resolution [rad] (of the same number [m] for a prismatic joint); None: exact."""
-    noise: Annotated[
-        float,
-        _checked(_Domain(0.0, True, 0.1, (-math.inf, 0.001)), "rad", "a standard deviation"),
-    ] = 0.0
+    noise: Annotated[float, number("rad", ge=0.0, le=0.1, plausible=(-_INF, 0.001))] = 0.0
     """Standard deviation of white noise on each reading [rad], in [0, 0.1], plausible
     ≤ 0.001."""
-    velocity_filter: Annotated[
-        float, _checked(_Domain(0.0, True, 1.0, (-math.inf, 0.02)), "s", "a time constant")
-    ] = 0.0
+    velocity_filter: Annotated[float, number("s", ge=0.0, le=1.0, plausible=(-_INF, 0.02))] = 0.0
     """τ_v of the first-order filter of the velocity estimated from successive readings [s], in
     [0, 1], plausible ≤ 0.02 (:mod:`hybridctl.plant.encoders`); 0: the raw difference."""
 
 
-class ForceSensorSpec(_Spec):
+class ForceSensorSpec(Section):
     """The contact-force sensor, which measures λ (m,) [N].
 
     ``latency = 0`` at ``rate = "control"`` is the ideal sensor: the force of the same instant,
@@ -329,51 +319,34 @@ class ForceSensorSpec(_Spec):
 
     _path: ClassVar[str] = "world.sensors.force"
     rate: Annotated[
-        float | Literal["control"], _rate(_Domain(1.0, True, 1e6, (50.0, 1e4)), "control")
+        float | Literal["control"],
+        word_or(Quantity("Hz", ge=1.0, le=1e6, plausible=(50.0, 1e4)), "control"),
     ] = "control"
     """Sampling rate [Hz], in [1, 1e6], plausible [50, 1e4], or ``"control"``: one sample per
     control period."""
-    latency: Annotated[
-        int, _integer(_Domain(0.0, True, 10_000.0), "samples", "a delay in samples")
-    ] = 0
+    latency: Annotated[int, integer("samples", ge=0, le=10_000)] = 0
     """Delay of a reading, in sensor samples [samples], in [0, 1e4]; as a time (where the
     world knows the rate, :class:`World`), in [0, 1] s, plausible ≤ 0.02 s."""
-    noise: Annotated[
-        float,
-        _checked(_Domain(0.0, True, 100.0, (-math.inf, 5.0)), "N", "a standard deviation"),
-    ] = 0.0
+    noise: Annotated[float, number("N", ge=0.0, le=100.0, plausible=(-_INF, 5.0))] = 0.0
     """Standard deviation of white noise on each reading [N], in [0, 100], plausible ≤ 5."""
     bias: Annotated[
         float | tuple[float, ...],
-        _per_item(_Domain(-1000.0, True, 1000.0, (-10.0, 10.0)), "surface", "N"),
+        _numbers(Quantity("N", ge=-1000.0, le=1000.0, plausible=(-10.0, 10.0)), "surface"),
     ] = 0.0
     """Constant offset of the reading, one number or one per surface [N], in [-1000, 1000],
     plausible [-10, 10]."""
-    drift: Annotated[float, _checked(_Domain(0.0, True, 10.0, (-math.inf, 0.5)), "N/√s", "σ_w")] = (
-        0.0
-    )
+    drift: Annotated[float, number("N/√s", ge=0.0, le=10.0, plausible=(-_INF, 0.5))] = 0.0
     """σ_w of the bias's random walk [N/√s], in [0, 10], plausible ≤ 0.5 (after t seconds it
     has moved by σ_w √t, standard deviation); 0: none."""
-    resolution: Annotated[
-        float, _checked(_Domain(0.0, True, 10.0, (-math.inf, 1.0)), "N", "a force step")
-    ] = 0.0
+    resolution: Annotated[float, number("N", ge=0.0, le=10.0, plausible=(-_INF, 1.0))] = 0.0
     """The reading's step [N], in [0, 10], plausible ≤ 1: each sample is rounded to a multiple
     of it; 0: exact."""
-    filter: Annotated[
-        float, _checked(_Domain(0.0, True, 1.0, (-math.inf, 0.02)), "s", "a time constant")
-    ] = 0.0
+    filter: Annotated[float, number("s", ge=0.0, le=1.0, plausible=(-_INF, 0.02))] = 0.0
     """First-order low-pass filter of the reading, time constant [s], in [0, 1], plausible
     ≤ 0.02; 0: none."""
 
-    @field_validator("bias", mode="after")
-    @classmethod
-    def _exact_bias(cls, value: Any) -> Any:
-        if isinstance(value, Uniform | Normal | LogUniform):
-            raise ValueError("the bias is a number or a list (one per surface) [N]")
-        return value
 
-
-class SensorSpec(_Spec):
+class SensorSpec(Section):
     """The sensors the controller reads."""
 
     _path: ClassVar[str] = "world.sensors"
@@ -381,24 +354,22 @@ class SensorSpec(_Spec):
     force: ForceSensorSpec = ForceSensorSpec()
 
 
-class ControlSpec(_Spec):
+class ControlSpec(Section):
     """When the controller runs (its torque is held between runs: zero-order hold)."""
 
     _path: ClassVar[str] = "world.control"
     rate: Annotated[
         float | Literal["every-step"],
-        _rate(_Domain(1.0, True, 1e6, (100.0, 1e4)), "every-step"),
+        word_or(Quantity("Hz", ge=1.0, le=1e6, plausible=(100.0, 1e4)), "every-step"),
     ] = "every-step"
     """Control rate [Hz], in [1, 1e6], plausible [100, 1e4], or ``"every-step"``: once per
     simulation step."""
-    delay: Annotated[
-        Literal[0, 1], BeforeValidator(lambda value: _whole(value, "0 or 1 [control periods]"))
-    ] = 0
+    delay: Annotated[int, Field(ge=0, le=1), Expect("0 or 1 [control periods]")] = 0
     """Computation delay [control periods], 0 or 1: 0, the torque applies at once; 1, at the
     next control instant."""
 
 
-class ToolSpec(_Spec):
+class ToolSpec(Section):
     r"""A tool of mass m_t on a wrist force sensor, between the sensor and the contact point.
 
     The tool is fixed to the constrained frame (the sensor's frame, the flange), its centre of
@@ -412,13 +383,11 @@ class ToolSpec(_Spec):
     """
 
     _path: ClassVar[str] = "world.tool"
-    mass: Annotated[
-        float, _checked(_Domain(0.0, True, 100.0, (-math.inf, 10.0)), "kg", "a mass")
-    ] = 0.0
+    mass: Annotated[float, number("kg", ge=0.0, le=100.0, plausible=(-_INF, 10.0))] = 0.0
     """m_t [kg], in [0, 100], plausible ≤ 10; 0: no tool."""
     com: Annotated[
         tuple[float, float, float],
-        _vector(_Domain(0.0, True, 1.0, (-math.inf, 0.3)), "m", "the centre of mass"),
+        length_within(Quantity("m", ge=0.0, le=1.0, plausible=(-_INF, 0.3)), "the centre of mass"),
     ] = (0.0, 0.0, 0.0)
     """The tool's centre of mass in the constrained frame (3,) [m], of length in [0, 1],
     plausible ≤ 0.3."""
@@ -430,9 +399,10 @@ class ToolSpec(_Spec):
     @model_validator(mode="after")
     def _com_needs_mass(self) -> ToolSpec:
         if self.mass == 0.0 and any(self.com):
-            raise ValueError(
-                "com: a centre of mass is given for a tool of mass 0; give the tool's mass "
-                "[kg] > 0, or leave com out"
+            raise Refused(
+                "a centre of mass is given for a tool of mass 0; give the tool's mass [kg] > 0, "
+                "or leave com out",
+                at=("com",),
             )
         return self
 
@@ -501,12 +471,12 @@ def _named_components(data: dict[str, Any], prefix: str) -> dict[str, Any]:
 
 
 # ------------------------------------------------------------------------------------ world
-_LATENCY = _Domain(0.0, True, 1.0, (-math.inf, 0.02))
+_LATENCY = Quantity("s", ge=0.0, le=1.0, plausible=(-math.inf, 0.02))
 """The force sensor's latency as a time [s]: a reading a second late is no longer feedback; one
 20 ms late is already slower than any sensor of docs/worlds.md (FT 300: 10 ms)."""
 
 
-class World(_Spec):
+class World(Section):
     """What the plant simulates (module docstring). The defaults are the ``nominal`` world.
 
     Attributes:
@@ -515,11 +485,12 @@ class World(_Spec):
 
     A force sensor's latency is also bounded as a time, latency / rate (the sensor's rate, or
     the control rate for ``rate = "control"``), where the rate is known: in [0, 1] s, plausible
-    ≤ 0.02 s (:data:`_LATENCY`).
+    ≤ 0.02 s (:data:`_LATENCY`). A world that is built logs one warning for each of its keys
+    outside its plausible band (:func:`~hybridctl.world.values.implausible`).
     """
 
     _extra_keys: ClassVar[tuple[str, ...]] = ("preset",)
-    seed: Annotated[int, _integer(_Domain(0.0, True, math.inf), "-", "a seed")] = 0
+    seed: Annotated[int, integer("-", ge=0)] = 0
     """Seeds every draw of the world's distributions [-], ≥ 0."""
     arm: ArmSpec = ArmSpec()
     surface: SurfaceSpec = SurfaceSpec()
@@ -530,13 +501,20 @@ class World(_Spec):
     tool: ToolSpec = ToolSpec()
 
     @model_validator(mode="after")
-    def _latency_in_time(self) -> World:
+    def _latency_in_time(self, info: ValidationInfo) -> World:
         seconds, late = self._latency()
         if seconds is not None and not _LATENCY.admits(seconds):
-            raise ValueError(
-                f"sensors.force.latency: {late}, which is not {_LATENCY.broken(seconds)} s; "
-                f"expected a latency {_LATENCY.text()} s (fewer samples, or a faster rate)"
+            raise Refused(
+                f"{late}, which is not {_LATENCY.broken(seconds)} s; expected a latency "
+                f"{_LATENCY.text()} s (fewer samples, or a faster rate)",
+                at=("sensors", "force", "latency"),
             )
+        prefix = (info.context or {}).get("prefix", "world")
+        found = implausible(self, prefix)
+        if seconds is not None and not _LATENCY.is_plausible(seconds, seconds):
+            found.append((f"{prefix}.sensors.force.latency", f"{late}, {band(_LATENCY, 's')}"))
+        for path, problem in found:
+            logger.warning("%s: %s", path, problem)
         return self
 
     def _latency(self) -> tuple[float | None, str]:
@@ -547,20 +525,8 @@ class World(_Spec):
         if rate == "every-step":
             return None, ""
         seconds = force.latency / float(rate)
-        return seconds, f"{force.latency} samples at {_text(float(rate))} Hz are {_text(seconds)} s"
-
-    def _implausible(self) -> list[tuple[str, str]]:
-        found = super()._implausible()
-        seconds, late = self._latency()
-        if seconds is not None and not _LATENCY.is_plausible(seconds, seconds):
-            found.append(
-                (
-                    "sensors.force.latency",
-                    f"{late}, outside the plausible {_LATENCY.plausible_text()} s (possible: "
-                    f"{_LATENCY.text()} s; docs/worlds.md § Ranges)",
-                )
-            )
-        return found
+        words = f"{number_text(float(rate))} Hz are {number_text(seconds)} s"
+        return seconds, f"{force.latency} samples at {words}"
 
     # ------------------------------------------------------------------------- building
     @classmethod
@@ -592,17 +558,11 @@ class World(_Spec):
                     f"{name!r} is not a preset",
                     f"allowed: {', '.join(PRESETS)}",
                 )
-            data = _merge(cls, _plain(PRESETS[name]), data)
-        token = _PREFIX.set(prefix)  # the warnings' key paths
+            data = merge(cls, _plain(PRESETS[name]), data)
         try:
-            return cls(**data)
-        except WorldError as error:
-            if prefix == "world" or not error.path.startswith("world"):
-                raise
-            path = prefix + error.path.removeprefix("world")
-            raise WorldError(path, error.problem, error.expected) from None
-        finally:
-            _PREFIX.reset(token)
+            return cls.model_validate(data, context={"prefix": prefix})
+        except ValidationError as error:
+            raise world_error(fault(error, cls), cls, prefix) from None
 
     @classmethod
     def preset(cls, name: str) -> World:
@@ -644,9 +604,10 @@ class World(_Spec):
         """
         spec, surface = self.arm, self.surface
 
-        def items(section: _Spec, name: str, n: int, item: str) -> np.ndarray:
+        def items(section: Section, name: str, n: int, item: str) -> np.ndarray:
             key = f"{section._path.removeprefix('world.')}.{name}"
-            domain = _domain(type(section), name)  # the range the key declares
+            domain = quantity_of(type(section), name)  # the range the key declares
+            assert domain is not None  # every per-item key declares one
             return self._items(key, getattr(section, name), n, item, domain, arm)
 
         def friction(name: str) -> np.ndarray | None:
@@ -665,7 +626,7 @@ class World(_Spec):
         )
 
     def _items(
-        self, key: str, value: Any, n: int, item: str, domain: _Domain, arm: str
+        self, key: str, value: Any, n: int, item: str, domain: Quantity, arm: str
     ) -> np.ndarray:
         if isinstance(value, tuple):
             if len(value) != n:
@@ -675,7 +636,7 @@ class World(_Spec):
                     f"give one per {item} ({n}), or one number for all",
                 )
             return np.array(value, dtype=float)
-        if isinstance(value, Uniform | Normal | LogUniform):
+        if isinstance(value, Distribution):
             draws = np.array([value.sample(_generator(self.seed, arm, key, i)) for i in range(n)])
             bad = [i for i in range(n) if not domain.admits(float(draws[i]))]
             if bad:
@@ -699,7 +660,7 @@ class World(_Spec):
                     f"give one 3-vector per link ({nv}), or a length for all",
                 )
             return np.array(value, dtype=float)
-        domain = _domain(ArmSpec, "com_shift")
+        domain = _COM_SHIFT
         lengths = self._items("arm.com_shift", value, nv, "link", domain, arm)
         shifts = np.zeros((nv, 3))
         for i in range(nv):
