@@ -14,7 +14,7 @@ import robots.compile_cache  # noqa: F401 - first: the kernels' cache folder
 
 # isort: on
 from constraints.combined import CombinedConstraint, constraint_from_description
-from constraints.constraint import ConstrainedTerms, Constraint, ReducedModel
+from constraints.constraint import ConstrainedTerms, Constraint, ConstraintRow, ReducedModel
 from constraints.exceptions import (
     BranchAmbiguous,
     ConstraintError,
@@ -33,6 +33,7 @@ from constraints.orientation import (
     AxisAlignment,
     FixedAxis,
     FixedOrientation,
+    HeldDirection,
     OrientationConstraint,
     SurfaceOrientation,
 )
@@ -53,10 +54,12 @@ __all__ = [
     "ConstrainedTerms",
     "Constraint",
     "ConstraintError",
+    "ConstraintRow",
     "Cylinder",
     "DegenerateSurface",
     "FixedAxis",
     "FixedOrientation",
+    "HeldDirection",
     "ImplicitSurface",
     "InvalidConstraint",
     "InvalidExpression",

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from constraints.constraint import ConstrainedTerms, Constraint
+from constraints.constraint import ConstrainedTerms, Constraint, ConstraintRow
 from constraints.exceptions import InvalidConstraint, RedundantConstraints
 from constraints.orientation import (
     AxisAlignment,
@@ -115,6 +115,40 @@ class CombinedConstraint(Constraint):
         surfaces = [i for i, p in enumerate(self.parts) if isinstance(p, SurfaceConstraint)]
         points = {_point_of(self.parts[i]) for i in surfaces}  # type: ignore[arg-type]
         self._point_parts = surfaces if len(points) == 1 else []
+        self._point: SurfaceConstraint | None = None
+        if self._point_parts:
+            first: SurfaceConstraint = self.parts[self._point_parts[0]]  # type: ignore[assignment]
+            self._point = SurfaceConstraint(
+                robot,
+                [s for i in self._point_parts for s in self.parts[i].surfaces],  # type: ignore[attr-defined]
+                first.frame,
+                first.offset,
+            )
+
+    @property
+    def slices(self) -> tuple[slice, ...]:
+        """The rows of each part in Φ, in the parts' order."""
+        return tuple(self._slices)
+
+    @property
+    def point_rows(self) -> np.ndarray:
+        """The rows (int) of the surfaces on the constrained point (empty where the surface
+        parts hold no common point); the others are orientations or joint-space rows."""
+        rows = [np.arange(self._slices[i].start, self._slices[i].stop) for i in self._point_parts]
+        return np.concatenate(rows) if rows else np.zeros(0, dtype=int)
+
+    def point_surfaces(self) -> SurfaceConstraint | None:
+        """The surfaces on the constrained point as one
+        :class:`~constraints.surface_constraint.SurfaceConstraint` (its rows are
+        :attr:`point_rows`, in order), for what reads a point's surfaces (figures, the viewer);
+        None where there is no such point."""
+        return self._point
+
+    def row_meanings(self) -> tuple[ConstraintRow, ...]:
+        """The parts' rows in order, each with its part's index."""
+        return tuple(
+            row._replace(part=i) for i, part in enumerate(self.parts) for row in part.row_meanings()
+        )
 
     def _check_redundancy(self) -> None:
         described = [_without_partition(p.describe()) for p in self.parts]

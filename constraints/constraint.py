@@ -19,7 +19,7 @@ from constraints.linalg import damped_minimum_norm, impulse_projection
 from constraints.nullspace import NullSpaceInfo, TangentBasis
 from robots import Robot
 
-__all__ = ["IMPULSE_DAMPING", "ConstrainedTerms", "Constraint", "ReducedModel"]
+__all__ = ["IMPULSE_DAMPING", "ConstrainedTerms", "Constraint", "ConstraintRow", "ReducedModel"]
 
 IMPULSE_DAMPING = 1e-12
 """Damping of the impulse solve of :meth:`Constraint.correct_state` [units of J M⁻¹ Jᵀ]."""
@@ -48,6 +48,55 @@ class ConstrainedTerms(NamedTuple):
     """J̇_x v (3,) [m/s²]; None likewise."""
     normals: np.ndarray | None = None
     """∇φ_i at the point (m, 3); None likewise."""
+
+
+class ConstraintRow(NamedTuple):
+    """What one row Φ_i of a constraint measures, and so what its λ_i is.
+
+    A surface's row is a distance (its λ a force [N] along ∇φ for a unit gradient); an
+    orientation's row is an angle to first order (its λ a torque [N·m], :mod:`constraints.
+    orientation`): Φ_i grows with a turn of the frame about the frame direction ``axis``
+    (J_Φ,i = (R a_i)ᵀ J_ω at Φ = 0, J_ω the frame's world angular Jacobian, for a constant
+    target), so the constraint acts on the frame with the torque −λ_i R a_i (eq. (1)'s sign).
+    """
+
+    part: int
+    """The part of a :class:`~constraints.combined.CombinedConstraint` the row belongs to (0
+    for a constraint of one part)."""
+    kind: str
+    """The kind of constraint the row comes from (``surface``, ``axis-alignment``, …)."""
+    quantity: str
+    """What λ_i is: ``force``, ``torque``, or ``generalised`` (a row of unknown meaning)."""
+    unit: str
+    """λ_i's unit: ``N``, ``N·m``, or ``""``."""
+    frame: str | None
+    """The frame the row is on (None where unknown)."""
+    axis: tuple[float, float, float] | None
+    """For a torque: a_i, the frame direction (in the frame's coordinates) it turns about;
+    None otherwise."""
+    label: str
+    """A short name for legends (``plane on tool0``, ``torque about tool0 -y``)."""
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-serialisable."""
+        return {
+            "part": self.part,
+            "kind": self.kind,
+            "quantity": self.quantity,
+            "unit": self.unit,
+            "frame": self.frame,
+            "axis": None if self.axis is None else [float(a) for a in self.axis],
+            "label": self.label,
+        }
+
+
+def axis_name(axis: np.ndarray) -> str:
+    """``x``, ``-y`` … for a coordinate axis, else the direction's 3 numbers rounded."""
+    for i, name in enumerate("xyz"):
+        for sign, prefix in ((1.0, ""), (-1.0, "-")):
+            if np.allclose(axis, sign * np.eye(3)[i], atol=1e-9):
+                return prefix + name
+    return str(np.round(axis, 3).tolist())
 
 
 class ReducedModel(NamedTuple):
@@ -128,6 +177,15 @@ class Constraint(ABC):
     @abstractmethod
     def describe(self) -> dict[str, Any]:
         """A JSON-serialisable description of the constraint, for metadata."""
+
+    def row_meanings(self) -> tuple[ConstraintRow, ...]:
+        """What each of the m rows measures (:class:`ConstraintRow`); rows of unknown meaning
+        (``generalised``) by default."""
+        kind = str(self.describe().get("kind", type(self).__name__))
+        return tuple(
+            ConstraintRow(0, kind, "generalised", "", None, None, f"{kind} row {i + 1}")
+            for i in range(self.m)
+        )
 
     def _compute_terms(self, q: np.ndarray, v: np.ndarray) -> ConstrainedTerms:
         robot = self.robot

@@ -35,7 +35,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from constraints.constraint import ConstrainedTerms, Constraint
+from constraints.constraint import ConstrainedTerms, Constraint, ConstraintRow, axis_name
 from constraints.exceptions import InvalidConstraint, OrientationSingular
 from constraints.orientation_kernels import (
     MARGIN,
@@ -56,6 +56,7 @@ __all__ = [
     "AxisAlignment",
     "FixedAxis",
     "FixedOrientation",
+    "HeldDirection",
     "OrientationConstraint",
     "SurfaceOrientation",
 ]
@@ -148,6 +149,18 @@ class FrameMotion(NamedTuple):
     """J̇_x v (3,) [m/s²]."""
     dynamics: tuple[np.ndarray, np.ndarray, np.ndarray] | None
     """(M, M⁻¹, C v + G) of the same Pinocchio pass; None for a kinematics-only evaluation."""
+
+
+class HeldDirection(NamedTuple):
+    """A direction of the tool and the one it is held along, at one configuration (for
+    drawing: the two coincide on the constraint)."""
+
+    point: np.ndarray
+    """The contact point (3,) [m] (the frame origin plus the offset)."""
+    held: np.ndarray
+    """The tool's held direction in the world (3,), unit."""
+    target: np.ndarray
+    """The direction it is held along (3,), unit."""
 
 
 class OrientationConstraint(Constraint):
@@ -273,6 +286,38 @@ class OrientationConstraint(Constraint):
         M, M_inv, bias = motion.dynamics  # type: ignore[misc]
         return ConstrainedTerms(M, M_inv, bias, phi, J, Jdot_v)
 
+    def _row_axes(self) -> np.ndarray:
+        """a_i (m, 3): the frame direction each row turns about (:class:`ConstraintRow`);
+        the frame's own axes x, y, z for a whole rotation (Φ̇ = G Rᵀ(ω − ω_d), G = I at Φ = 0)."""
+        return np.eye(3)
+
+    def row_meanings(self) -> tuple[ConstraintRow, ...]:
+        """One torque row [N·m, to first order] per row, about the frame axes of
+        :meth:`_row_axes`."""
+        return tuple(
+            ConstraintRow(
+                0,
+                self.kind,
+                "torque",
+                "N·m",
+                self.frame,
+                (float(a[0]), float(a[1]), float(a[2])),
+                f"torque about {self.frame} {axis_name(a)}",
+            )
+            for a in self._row_axes()
+        )
+
+    def held_direction(self, q: np.ndarray) -> HeldDirection:
+        """The tool's held direction and its target at q (a whole rotation: the frame's z
+        axis and the target rotation's)."""
+        motion = self._motion(self.robot.check_configuration(q), None)
+        held, target = self._directions(motion)
+        return HeldDirection(motion.x.copy(), held, target)
+
+    def _directions(self, motion: FrameMotion) -> tuple[np.ndarray, np.ndarray]:
+        """(held, target) directions (3,) at an evaluation."""
+        raise NotImplementedError
+
     def _describe(self, kind: str, **fields: Any) -> dict[str, Any]:
         return {
             "kind": kind,
@@ -345,6 +390,13 @@ class _AxisOnTarget(OrientationConstraint):
                 "'-z' for 'z')",
             )
         return phi, J, Jdot_v
+
+    def _row_axes(self) -> np.ndarray:
+        """Φ₁ turns about −c₂ and Φ₂ about c₁ (first order, in the frame's coordinates)."""
+        return np.array([-self._basis[1], self._basis[0]])
+
+    def _directions(self, motion: FrameMotion) -> tuple[np.ndarray, np.ndarray]:
+        return motion.rotation.R @ self._basis[2], np.asarray(self._target(motion).d).copy()
 
     def alignment(self, q: np.ndarray) -> float:
         """cos θ (dimensionless) of the angle θ between the held direction and the target:
@@ -580,6 +632,9 @@ class FixedOrientation(OrientationConstraint):
     def _rows(self, motion: FrameMotion) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return _orientation_rows(self, motion.rotation, self._constant)
 
+    def _directions(self, motion: FrameMotion) -> tuple[np.ndarray, np.ndarray]:
+        return motion.rotation.R[:, 2].copy(), self.target[:, 2].copy()
+
     def describe(self) -> dict[str, Any]:
         return self._describe(self.kind, rotation=self.target.tolist())
 
@@ -691,6 +746,9 @@ class SurfaceOrientation(OrientationConstraint):
 
     def _rows(self, motion: FrameMotion) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return _orientation_rows(self, motion.rotation, self._target(motion))
+
+    def _directions(self, motion: FrameMotion) -> tuple[np.ndarray, np.ndarray]:
+        return motion.rotation.R[:, 2].copy(), self._target(motion).R[:, 2].copy()
 
     def describe(self) -> dict[str, Any]:
         return self._describe(

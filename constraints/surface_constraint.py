@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from constraints.constraint import ConstrainedTerms, Constraint
+from constraints.constraint import ConstrainedTerms, Constraint, ConstraintRow
 from constraints.exceptions import InvalidConstraint, RedundantConstraints
 from constraints.kernels import PointSurfaces, surface_normals, surface_terms
 from constraints.surfaces import Cylinder, Plane, Sphere, Surface, surface_from_description
@@ -242,6 +242,21 @@ class SurfaceConstraint(Constraint):
             acceleration,
             gradients,
         )
+
+    def row_meanings(self) -> tuple[ConstraintRow, ...]:
+        """One force row [N] per surface (along ∇φ, exactly for a unit gradient)."""
+        rows = []
+        for surface in self.surfaces:
+            try:
+                name = str(surface.describe().get("kind", "surface"))
+            except (AttributeError, TypeError, ValueError):  # a user's implicit surface
+                name = type(surface).__name__.lower()
+            rows.append(
+                ConstraintRow(
+                    0, "surface", "force", "N", self.frame, None, f"{name} on {self.frame}"
+                )
+            )
+        return tuple(rows)
 
     def describe(self) -> dict[str, Any]:
         return {

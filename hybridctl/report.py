@@ -5,7 +5,10 @@ follows a :class:`~hybridctl.references.task_space.TaskSpaceReference`: ``ur5-pl
 what it is about: the tool point's path on the surface against its reference, in the surface's
 own 2-D coordinates (:func:`surface_coordinates`), the tracking error [mm], and the normal force
 of the surface on the tool [N] (:func:`plot_tool_path`, :func:`plot_normal_force`); any other run
-by the paper's Fig. 2 (joint tracking) and Fig. 3 (contact force).
+by the paper's Fig. 2 (joint tracking) and Fig. 3 (contact force). A run whose constraint holds
+an orientation (rows whose λ is a torque: a pad held flat) also gets ``fig5_orientation.png``
+(:func:`plot_orientation`): each torque row's λ against λ_d [N·m] and each orientation's angle
+error θ = 2 atan(|Φ|/2) [rad].
 
 A run in a world (:mod:`hybridctl.world`) is measured in the true world: its claims table gets
 the rows of :func:`world_claims` (:meth:`~hybridctl.result.SimulationResult.world_metrics`: the
@@ -47,6 +50,7 @@ __all__ = [
     "plot_force_tracking",
     "plot_joint_tracking",
     "plot_normal_force",
+    "plot_orientation",
     "plot_tool_path",
     "run_claims",
     "scenario_figures",
@@ -63,6 +67,7 @@ FIGURE_FILES = (
     "fig2_tool_path.png",
     "fig3_force_tracking.png",
     "fig4_learned_torque.png",
+    "fig5_orientation.png",
 )
 """Names (glob patterns) of the figures :func:`scenario_figures` may write."""
 
@@ -492,6 +497,62 @@ def write_metrics(result: SimulationResult, claims: Sequence[Claim], path: str |
 
 
 # ------------------------------------------------------------------------ task-space figures
+def plot_orientation(result: SimulationResult, path: str | Path) -> Path:
+    r"""The orientation rows of a run: the constraint torques and the angle errors.
+
+    Top, each torque row's λ_i against λ_d,i [N·m] (the torque −λ_i R a_i of the constraint on
+    the tool, a_i the frame axis of :meth:`~hybridctl.result.SimulationResult.constraint_rows`;
+    N·m to first order); bottom, each orientation part's angle θ = 2 atan(|Φ_part|/2) [rad]
+    between the held and the target axis (or rotation), exact for both measures of
+    :mod:`constraints.orientation`.
+
+    Raises:
+        InvalidParameterError: the run has no torque rows.
+    """
+    from hybridctl.exceptions import InvalidParameterError
+
+    rows = result.constraint_rows()
+    torques = [i for i, row in enumerate(rows) if row["quantity"] == "torque"]
+    if not torques:
+        raise InvalidParameterError(
+            "the run's constraint has no orientation rows (no λ is a torque): nothing to draw"
+        )
+    figure, torque, angle = _two_panels()
+    t = result.t
+    for colour, i in enumerate(torques):
+        style = f"C{colour % 10}"
+        label = rows[i]["label"]
+        _plot(torque, t, result.lam_d[:, i], f"{style}--", lw=1.2, label=rf"$\lambda_{{d{i + 1}}}$")
+        _plot(torque, t, result.lam[:, i], style, lw=0.9, label=rf"$\lambda_{i + 1}$: {label}")
+    torque.set_ylabel("constraint torque [N·m]")
+    torque.set_title("Constraint torques about the held axes")
+    parts: dict[int, list[int]] = {}
+    for i in torques:
+        parts.setdefault(int(rows[i]["part"]), []).append(i)
+    for colour, (part, columns) in enumerate(parts.items()):
+        theta = 2.0 * np.arctan(0.5 * np.linalg.norm(result.phi[:, columns], axis=1))
+        kind = rows[columns[0]]["kind"]
+        _plot(angle, t, theta, f"C{colour % 10}", lw=1.0, label=f"part {part + 1} ({kind})")
+    angle.set_ylabel("angle error θ [rad]")
+    angle.set_xlabel("t [s]")
+    angle.set_title(r"Orientation error $\theta = 2\,\mathrm{atan}(|\Phi|/2)$")
+    return _finish(figure, (torque, angle), result, None, path)
+
+
+def _has_torque_rows(result: SimulationResult) -> bool:
+    """Whether the run's constraint has torque rows (a run saved before rows were described:
+    only a constraint that is not of surfaces alone is rebuilt to find out)."""
+    if result.metadata.get("constraint_rows") is None and (
+        (result.metadata.get("constraint") or {}).get("kind") in ("surface", "joint-space", None)
+    ):
+        return False
+    try:
+        return bool(len(result.torque_rows()))
+    except Exception as error:  # an implicit surface is code: not in the metadata
+        logger.warning("no orientation figure: the constraint's rows are not known (%s)", error)
+        return False
+
+
 class Figure(NamedTuple):
     """One figure of a run: its file name and how to draw it."""
 
@@ -509,22 +570,25 @@ def scenario_figures(scenario: Scenario, result: SimulationResult) -> list[Figur
     ``fig2_tool_path.png`` (:func:`plot_tool_path`) and ``fig3_force_tracking.png``
     (:func:`plot_normal_force`); any other the paper's ``fig2_joint<i>_tracking.png`` (the first
     independent joint, :func:`plot_joint_tracking`) and ``fig3_force_tracking.png``
-    (:func:`plot_force_tracking`).
+    (:func:`plot_force_tracking`). A run whose constraint has torque rows (an orientation) also
+    gets ``fig5_orientation.png`` (:func:`plot_orientation`).
     """
     from hybridctl.references.task_space import TaskSpaceReference
 
     constraint = scenario.constraint
     reference = getattr(scenario.controller, "reference", None)
     window = scenario.rank_loss_window
-    learned = []
+    extra = []
     if result.learned.shape[1] and hasattr(constraint, "nullspace"):
         t_from = claims_window(scenario, result)
-        learned = [
+        extra = [
             Figure(
                 "fig4_learned_torque.png",
                 lambda path: plot_learned_torque(scenario, result, path, t_from),
             )
         ]
+    if _has_torque_rows(result):
+        extra.append(Figure("fig5_orientation.png", lambda path: plot_orientation(result, path)))
     if isinstance(reference, TaskSpaceReference) and isinstance(constraint, SurfaceConstraint):
         series = _once(
             lambda: task_series(
@@ -534,7 +598,7 @@ def scenario_figures(scenario: Scenario, result: SimulationResult) -> list[Figur
         return [
             Figure("fig2_tool_path.png", lambda path: plot_tool_path(series(), path)),
             Figure("fig3_force_tracking.png", lambda path: plot_normal_force(series(), path)),
-            *learned,
+            *extra,
         ]
     joint = int(constraint.independent_indices[0])
     return [
@@ -546,7 +610,7 @@ def scenario_figures(scenario: Scenario, result: SimulationResult) -> list[Figur
             "fig3_force_tracking.png",
             lambda path: plot_force_tracking(result, path, rank_loss_window=window),
         ),
-        *learned,
+        *extra,
     ]
 
 

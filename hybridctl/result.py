@@ -11,7 +11,7 @@ from typing import Any, Literal, NamedTuple
 import numpy as np
 
 import robots
-from constraints import Constraint, Surface, SurfaceConstraint
+from constraints import Constraint, Surface, SurfaceConstraint, constraint_from_description
 from hybridctl.atomic_files import replacing
 
 __all__ = [
@@ -332,13 +332,15 @@ class SimulationResult:
         )
 
     def rebuild_constraint(self, robot: robots.Robot | None = None) -> Constraint:
-        """Rebuild the plant's constraint of this run (analytic surfaces only): the true
-        surfaces of a world run, on ``robot`` (the plant's arm by default); the constraint
-        itself where the run kept it (:attr:`plant_constraint`) and no robot is given."""
+        """Rebuild the plant's constraint of this run (analytic surfaces and expressions,
+        orientations and their combinations: :func:`~constraints.constraint_from_description`):
+        the true surfaces of a world run, on ``robot`` (the plant's arm by default); the
+        constraint itself where the run kept it (:attr:`plant_constraint`) and no robot is
+        given."""
         if robot is None and self.plant_constraint is not None:
             return self.plant_constraint
         robot = self.rebuild_robot() if robot is None else robot
-        return SurfaceConstraint.from_description(robot, self.metadata["constraint"])
+        return constraint_from_description(robot, self.metadata["constraint"])
 
     def rebuild_nominal_constraint(self, robot: robots.Robot | None = None) -> Constraint:
         """Rebuild the controller's constraint (the nominal surfaces, metadata
@@ -358,7 +360,23 @@ class SimulationResult:
                 "surfaces (Scenario.run records them)"
             )
         robot = self.rebuild_robot("nominal") if robot is None else robot
-        return SurfaceConstraint.from_description(robot, description)
+        return constraint_from_description(robot, description)
+
+    def constraint_rows(self) -> list[dict[str, Any]]:
+        """What each column of ``lam`` and ``phi`` is (m entries, :class:`~constraints.
+        constraint.ConstraintRow` as dicts: ``quantity`` ``force`` [N] or ``torque`` [N·m], the
+        frame and the frame axis a torque turns about): metadata ``constraint_rows``, else
+        from the rebuilt constraint."""
+        rows = self.metadata.get("constraint_rows")
+        if rows is None:
+            rows = [row.describe() for row in self.rebuild_constraint().row_meanings()]
+        return [dict(row) for row in rows]
+
+    def torque_rows(self) -> np.ndarray:
+        """The columns of ``lam`` that are torques (an orientation's rows: N·m and rad to first
+        order) (int)."""
+        rows = self.constraint_rows()
+        return np.array([i for i, row in enumerate(rows) if row["quantity"] == "torque"], int)
 
     # ------------------------------------------------------------------------- self-checks
     def max_constraint_violation(self, t_from: float = 0.0) -> float:

@@ -104,8 +104,8 @@ BAD_KEYS = [
     ("z1-cylinder", "constraint.surfaces.0.axis", [0, 0, 0],
      "[[constraint.surfaces]] #1 axis = [0, 0, 0]: expected a direction"),
     ("z1-cylinder", "reference.radius", 0.05,
-     "unknown key 'radius' in [reference] (line); allowed: end, end_margin, force, force_ramp, "
-     "kind, period, posture, sample_dt, start"),
+     "unknown key 'radius' in [reference] (line); allowed: end, end_margin, force, "
+     "force_profile, force_ramp, kind, period, posture, sample_dt, start"),
     ("ur5-plane", "plant.stiffness", 1e5,
      "plant.stiffness is a setting of kind = 'compliant'; this plant is kind = 'rigid'"),
     ("ur5-plane", "simulation.dt", 20.0,

@@ -266,7 +266,21 @@ class SampledSMCMemory(NamedTuple):
 @njit(cache=True)
 def tangent_directions(normals: np.ndarray) -> np.ndarray:
     """Orthonormal directions (3 − m, 3) perpendicular to the m surface gradients (m, 3) at the
-    point (none for m ≥ 3 or a zero gradient)."""
+    point (none for m ≥ 3 or a zero gradient). Rows of zeros (the rows of a combined
+    constraint that are not the point's surfaces: an orientation) are left out."""
+    surface = 0
+    for j in range(normals.shape[0]):
+        if normals[j, 0] != 0.0 or normals[j, 1] != 0.0 or normals[j, 2] != 0.0:
+            surface += 1
+    if 0 < surface < normals.shape[0]:
+        kept = np.empty((surface, 3))
+        r = 0
+        for j in range(normals.shape[0]):
+            if normals[j, 0] != 0.0 or normals[j, 1] != 0.0 or normals[j, 2] != 0.0:
+                for i in range(3):
+                    kept[r, i] = normals[j, i]
+                r += 1
+        normals = kept
     m = normals.shape[0]
     if m >= 3:
         return np.zeros((0, 3))

@@ -19,7 +19,10 @@ channel of :mod:`hybridctl.controllers.force_channel` on the measured λ (e_λ =
 λ_ref the reference with a one-sided contact's pre-load; along the normal it is the law's
 impedance: active damping in contact, an approach servo with the integral frozen out of it),
 and the inverse dynamics and null-space posture a_0 of :mod:`hybridctl.controllers.task_space`.
-The force loop closes through the law's own state: T = 0.
+The force loop closes through the law's own state: T = 0. Rows held with the surfaces (an
+orientation) are written on the task y = (x, Φ_h) (:func:`~hybridctl.controllers.task_space.
+task_rows`): S_f is I on them, so their acceleration is the constraint's own (ÿ_h,cmd = 0) and
+their λ_d (a torque, zero by default) goes through the force channel.
 
 **Stability with a delay of N samples.** On a rigid contact N ẍ_cmd = −c, so the plant's λ
 answers λ_cmd one for one (:mod:`hybridctl.controllers.task_space`): λ_k = λ_d − u_k + δ_k, the
@@ -47,9 +50,10 @@ from hybridctl.controllers.force_channel import (
 from hybridctl.controllers.task_space import (
     TaskSpaceController,
     TaskSpaceLaw,
-    normal_curvature,
     normal_frame,
-    task_space_torque,
+    task_curvature,
+    task_rows,
+    task_rows_torque,
 )
 from hybridctl.hooks import compiled_law
 from hybridctl.kernels import LawInputs
@@ -74,14 +78,11 @@ def hybrid_command(
     law: HybridPositionForceLaw, memory: ForceChannelMemory, inputs: LawInputs
 ) -> tuple[np.ndarray, np.ndarray, bool]:
     """τ₀ of the module docstring, T = 0, and whether τ₀ is finite."""
-    pinv, S_f = normal_frame(inputs.model.normals)
-    c = normal_curvature(inputs)
-    xdot = inputs.model.point_jacobian @ inputs.v
-    a_position = (
-        inputs.reference.xddot
-        - law.k_d * (xdot - inputs.reference.xdot)
-        - law.k_p * (inputs.model.point - inputs.reference.x)
-    )
+    rows = task_rows(law.task, inputs)
+    pinv, S_f = normal_frame(rows.normals)
+    c = task_curvature(inputs, rows)
+    xdot = rows.J @ inputs.v
+    a_position = rows.yddot_d - law.k_d * (xdot - rows.ydot_d) - law.k_p * (rows.y - rows.y_d)
     xddot = a_position - S_f @ a_position - pinv @ c
     lam_command = force_channel_command(
         law.force,
@@ -93,7 +94,7 @@ def hybrid_command(
         inputs.v,
         inputs.t,
     )
-    tau = task_space_torque(law.task, inputs, xddot, lam_command)
+    tau = task_rows_torque(law.task, inputs, rows.J, rows.bias, xddot, lam_command)
     T = np.zeros((tau.shape[0], inputs.lam.shape[0]))
     return tau, T, bool(np.isfinite(tau).all())
 

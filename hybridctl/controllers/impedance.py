@@ -21,7 +21,10 @@ An impedance alone meets the desired force only where the environment is where t
 it. The outer loop (Seraji–Colbaugh's force tracking) moves the reference along the normals by
 an integral of the force error: x_r = x_d − ω⁻² N⁺ W u with u the force loop of
 :mod:`hybridctl.controllers.force_loop` (K_P,f e_λ,f + K_I,f ∫e_λ,f, e_λ = λ_meas − λ_d), scaled
-so that a shift changes the contact force by −u on any arm. T = 0.
+so that a shift changes the contact force by −u on any arm. T = 0. Rows held with the
+surfaces (an orientation) are written on the task y = (x, Φ_h)
+(:func:`~hybridctl.controllers.task_space.task_rows`): the impedance and the outer loop act on
+their angle and torque as on the normal's distance and force.
 
 **Stability with a delay of N samples.** On a rigid contact with the exact model the two uses
 of λ_meas cancel: λ = λ_meas + W⁻¹(N ẍ_cmd + c) = λ_d − u + W⁻¹(N(ẍ_d − 2ζω ė − ω²(x − x_d)) + c),
@@ -44,7 +47,8 @@ from hybridctl.controllers.task_space import (
     TaskSpaceController,
     TaskSpaceLaw,
     force_reference_shift,
-    task_space_torque,
+    task_rows,
+    task_rows_torque,
 )
 from hybridctl.hooks import compiled_law
 from hybridctl.kernels import LawInputs
@@ -69,16 +73,19 @@ def impedance_command(
     law: ImpedanceLaw, memory: ForceChannelMemory, inputs: LawInputs
 ) -> tuple[np.ndarray, np.ndarray, bool]:
     """τ₀ of the module docstring, T = 0, and whether τ₀ is finite."""
-    shift, reference, pinv, W = force_reference_shift(law.force, memory, inputs, law.k_p)
-    x_r = inputs.reference.x + shift
-    xdot = inputs.model.point_jacobian @ inputs.v
+    rows = task_rows(law.task, inputs)
+    shift, reference, pinv, W = force_reference_shift(
+        law.force, memory, inputs, law.k_p, rows.normals
+    )
+    x_r = rows.y_d + shift
+    xdot = rows.J @ inputs.v
     xddot = (
-        inputs.reference.xddot
-        - law.k_d * (xdot - inputs.reference.xdot)
-        - law.k_p * (inputs.model.point - x_r)
+        rows.yddot_d
+        - law.k_d * (xdot - rows.ydot_d)
+        - law.k_p * (rows.y - x_r)
         + pinv @ (W @ (reference - inputs.lam))
     )
-    tau = task_space_torque(law.task, inputs, xddot, inputs.lam)
+    tau = task_rows_torque(law.task, inputs, rows.J, rows.bias, xddot, inputs.lam)
     T = np.zeros((tau.shape[0], inputs.lam.shape[0]))
     return tau, T, bool(np.isfinite(tau).all())
 

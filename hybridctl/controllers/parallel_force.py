@@ -20,7 +20,9 @@ displacement C_F(K_P,f e_F + K_I,f ∫e_F) with the compliance C_F = (K_P m_n)�
 (m_n = W⁻¹ the arm's apparent mass along the normal): the displacement whose position-loop
 acceleration makes the contact force change by −u, so that the force gains are the same on every
 arm. The force enters through the position loop (no selection matrix, λ_d as feedforward);
-T = 0.
+T = 0. Rows held with the surfaces (an orientation) are written on the task y = (x, Φ_h)
+(:func:`~hybridctl.controllers.task_space.task_rows`): their target is Φ_h = 0 moved by
+x_F's share −(W u)_h / K_P, so the force loop acts on their λ (a torque) as on the normal's.
 
 **Stability with a delay of N samples.** On a rigid contact
 λ = λ_d + W⁻¹(N ẍ_cmd + c) = λ_d − u + W⁻¹(N(ẍ_d − K_D ė − K_P e) + c): the loop
@@ -43,7 +45,8 @@ from hybridctl.controllers.task_space import (
     TaskSpaceController,
     TaskSpaceLaw,
     force_reference_shift,
-    task_space_torque,
+    task_rows,
+    task_rows_torque,
 )
 from hybridctl.hooks import compiled_law
 from hybridctl.kernels import LawInputs
@@ -68,14 +71,15 @@ def parallel_command(
     law: ParallelForceLaw, memory: ForceChannelMemory, inputs: LawInputs
 ) -> tuple[np.ndarray, np.ndarray, bool]:
     """τ₀ of the module docstring, T = 0, and whether τ₀ is finite."""
-    displacement, reference, _, _ = force_reference_shift(law.force, memory, inputs, law.k_p)
-    xdot = inputs.model.point_jacobian @ inputs.v
-    xddot = (
-        inputs.reference.xddot
-        - law.k_d * (xdot - inputs.reference.xdot)
-        - law.k_p * (inputs.model.point - inputs.reference.x - displacement)
+    rows = task_rows(law.task, inputs)
+    displacement, reference, _, _ = force_reference_shift(
+        law.force, memory, inputs, law.k_p, rows.normals
     )
-    tau = task_space_torque(law.task, inputs, xddot, reference)
+    xdot = rows.J @ inputs.v
+    xddot = (
+        rows.yddot_d - law.k_d * (xdot - rows.ydot_d) - law.k_p * (rows.y - rows.y_d - displacement)
+    )
+    tau = task_rows_torque(law.task, inputs, rows.J, rows.bias, xddot, reference)
     T = np.zeros((tau.shape[0], inputs.lam.shape[0]))
     return tau, T, bool(np.isfinite(tau).all())
 

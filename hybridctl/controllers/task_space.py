@@ -32,6 +32,21 @@ is planar: its J_x has a zero row) and a null-space posture PD a_0 toward the re
 λ = λ_cmd + W⁻¹(N ẍ_cmd + c) with W = J_Φ M⁻¹ J_Φᵀ, N the surface gradients (m, 3) and
 c = J̇_Φ v − N J̇_x v the surfaces' curvature term (:func:`normal_curvature`): a law that keeps
 N ẍ_cmd = −c commands the force exactly.
+
+**Rows that are not the point's surfaces** (an orientation held with them, a
+:class:`~constraints.combined.CombinedConstraint`: a pad held flat is the point on the table and
+two rows on its axis). The task is then y = (x, Φ_h) ∈ R^(3 + h), the point and the h held rows,
+with J_y = [J_x; J_h], J̇_y v = (J̇_x v, J̇_h v), y_d = (x_d, 0), ẏ_d = (ẋ_d, 0), ÿ_d = (ẍ_d, 0)
+(the reference lies on the constraint, so Φ_h(q_d) = 0 and its rates vanish), and the rows'
+"normals" are N_y = [[N, 0], [0, I_h]] (m, 3 + h), so that J_Φ = N_y J_y exactly and
+c = J̇_Φ v − N_y J̇_y v is (c_surfaces, 0) (:func:`task_rows`). Every law is written on y: S_f =
+N_y⁺ N_y is I on the held rows (they are force-controlled: their λ_d, zero torque by default,
+commanded through J_Φᵀ λ_cmd and the force loop), S_p = I − S_f leaves the point's tangent
+directions, and the inverse dynamics with J_y⁺ commands J_h q̈ = ÿ_h,cmd − J̇_h v, the held rows'
+own acceleration, so that on a rigid contact λ = λ_cmd + W⁻¹(N_y ÿ_cmd + c) holds for the held
+rows as for the surfaces. J_y mixes metres and radians: only the pseudo-inverse's damping μ
+depends on the rows' scale (the minimum-norm solution of J_y q̈ = b does not). With no held rows
+(a :class:`~constraints.SurfaceConstraint`) y = x and the arithmetic is the surfaces' alone.
 """
 
 from __future__ import annotations
@@ -43,7 +58,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numba import njit
 
-from constraints import SurfaceConstraint
+from constraints import CombinedConstraint, SurfaceConstraint
 from constraints.kernels import (
     PointSurfaces,
     TangentMemory,
@@ -75,6 +90,7 @@ __all__ = [
     "constraint_mobility",
     "normal_curvature",
     "normal_frame",
+    "task_rows",
     "task_space_reference",
     "task_space_torque",
 ]
@@ -140,7 +156,8 @@ def task_space_reference(
             "a task-space law needs the reference's full configuration q_d and velocity v_d "
             "(give the reference its constraint, e.g. IndependentTrajectory(..., constraint=...))"
         )
-    robot, geometry = constraint.robot, constraint.compiled_geometry()
+    robot = constraint.robot
+    geometry = constraint.compiled_geometry() if isinstance(constraint, SurfaceConstraint) else None
     tangent = constraint.tangent
     if len(q):
         tangent.prepare(constraint.jacobian(q[0]))
@@ -148,7 +165,7 @@ def task_space_reference(
     if memory is None:
         memory = TangentMemory(np.zeros_like(layout.template), np.zeros(2, dtype=np.int64))
     a_a = np.ascontiguousarray(table.a_a, dtype=float)
-    if geometry is None:  # surfaces evaluated in Python (ImplicitSurface, expressions)
+    if geometry is None:  # surfaces evaluated in Python (ImplicitSurface, expressions, parts)
         return _object_reference_rows(constraint, q, v, a_a, layout, memory)
     n, nv = v.shape
     placements = np.empty((n, 4, 4))
@@ -213,6 +230,69 @@ class TaskSpaceLaw(NamedTuple):
     """ω_0 of the null-space posture PD [1/s]."""
     damping: float
     """μ of the damped pseudo-inverse [m]."""
+    held: np.ndarray
+    """The rows of Φ that are not the point's surfaces (int64, h of them; none for a
+    :class:`~constraints.SurfaceConstraint`): held as task rows (the module docstring)."""
+
+
+class TaskRows(NamedTuple):
+    """The task y = (x, Φ_h) of :func:`task_rows` at one instant."""
+
+    y: np.ndarray
+    """(x, Φ_h) (3 + h,) [m, rad]."""
+    J: np.ndarray
+    """J_y = [J_x; J_h] (3 + h, nv)."""
+    bias: np.ndarray
+    """J̇_y v = (J̇_x v, J̇_h v) (3 + h,)."""
+    normals: np.ndarray
+    """N_y (m, 3 + h): ∇φ on the point's rows, a unit entry on each held row."""
+    y_d: np.ndarray
+    """(x_d, 0) (3 + h,)."""
+    ydot_d: np.ndarray
+    """(ẋ_d, 0) (3 + h,)."""
+    yddot_d: np.ndarray
+    """(ẍ_d, 0) (3 + h,)."""
+
+
+@njit(cache=True, inline="always")
+def task_rows(task: TaskSpaceLaw, inputs: Any) -> TaskRows:
+    """The task y = (x, Φ_h) and its terms (:class:`TaskRows`, the module docstring); the
+    model's point terms themselves where no row is held."""
+    model, reference = inputs.model, inputs.reference
+    h = task.held.shape[0]
+    if h == 0:
+        return TaskRows(
+            model.point,
+            model.point_jacobian,
+            model.point_bias,
+            model.normals,
+            reference.x,
+            reference.xdot,
+            reference.xddot,
+        )
+    nv, m = model.J.shape[1], model.J.shape[0]
+    k = 3 + h
+    y, J, bias = np.zeros(k), np.zeros((k, nv)), np.zeros(k)
+    normals = np.zeros((m, k))
+    y_d, ydot_d, yddot_d = np.zeros(k), np.zeros(k), np.zeros(k)
+    for i in range(3):
+        y[i] = model.point[i]
+        bias[i] = model.point_bias[i]
+        y_d[i], ydot_d[i], yddot_d[i] = reference.x[i], reference.xdot[i], reference.xddot[i]
+        for j in range(nv):
+            J[i, j] = model.point_jacobian[i, j]
+        for r in range(m):
+            normals[r, i] = model.normals[r, i]
+    for a in range(h):
+        row = task.held[a]
+        y[3 + a] = model.phi[row]
+        bias[3 + a] = model.Jdot_v[row]
+        for j in range(nv):
+            J[3 + a, j] = model.J[row, j]
+        for i in range(3):
+            normals[row, i] = 0.0
+        normals[row, 3 + a] = 1.0
+    return TaskRows(y, J, bias, normals, y_d, ydot_d, yddot_d)
 
 
 @njit(cache=True)
@@ -241,13 +321,35 @@ def task_space_torque(
 ) -> np.ndarray:
     """τ (nv,) [N·m] = M(J_x⁺(ẍ_cmd − J̇_x v) + (I − J_x⁺ J_x) a_0) + C v + G + J_Φᵀ λ_cmd (the
     module docstring); ``inputs`` is a :class:`~hybridctl.kernels.LawInputs`."""
-    Jx, M, J = inputs.model.point_jacobian, inputs.model.M, inputs.model.J
+    return task_rows_torque(
+        task,
+        inputs,
+        inputs.model.point_jacobian,
+        inputs.model.point_bias,
+        xddot_command,
+        lam_command,
+    )
+
+
+@njit(cache=True, inline="always")
+def task_rows_torque(
+    task: TaskSpaceLaw,
+    inputs: Any,
+    Jy: np.ndarray,
+    bias: np.ndarray,
+    yddot_command: np.ndarray,
+    lam_command: np.ndarray,
+) -> np.ndarray:
+    """:func:`task_space_torque` on the task y (:func:`task_rows`): τ (nv,) [N·m] =
+    M(J_y⁺(ÿ_cmd − J̇_y v) + (I − J_y⁺ J_y) a_0) + C v + G + J_Φᵀ λ_cmd, with J_y (k, nv) and
+    J̇_y v (k,)."""
+    Jx, M, J = Jy, inputs.model.M, inputs.model.J
     nv = Jx.shape[1]
     A = Jx @ Jx.T
-    for i in range(3):
+    for i in range(Jx.shape[0]):
         A[i, i] += task.damping * task.damping
-    pinv = solve(A, Jx).T  # J_x⁺ (nv, 3): A symmetric
-    a = mv(pinv, xddot_command - inputs.model.point_bias)
+    pinv = solve(A, Jx).T  # J_y⁺ (nv, k): A symmetric
+    a = mv(pinv, yddot_command - bias)
     a0 = _posture_acceleration(task, inputs)
     a += a0 - mv(pinv, mv(Jx, a0))
     tau = mv(M, a) + inputs.model.bias
@@ -272,6 +374,13 @@ def normal_curvature(inputs: Any) -> np.ndarray:
 
 
 @njit(cache=True)
+def task_curvature(inputs: Any, rows: TaskRows) -> np.ndarray:
+    """c = J̇_Φ v − N_y J̇_y v (m,) (:func:`normal_curvature` on the task y; zero on the held
+    rows): the constraint holds iff N_y ÿ + c = 0."""
+    return inputs.model.Jdot_v - mv(rows.normals, rows.bias)
+
+
+@njit(cache=True)
 def constraint_mobility(M: np.ndarray, J: np.ndarray) -> np.ndarray:
     """W = J_Φ M⁻¹ J_Φᵀ (m, m): the constraint's mobility (the inverse of its apparent mass)."""
     return J @ solve(M, J.T)
@@ -279,13 +388,18 @@ def constraint_mobility(M: np.ndarray, J: np.ndarray) -> np.ndarray:
 
 @njit(cache=True, inline="always")
 def force_reference_shift(
-    force: ForceChannelLaw, memory: ForceChannelMemory, inputs: LawInputs, stiffness: float
+    force: ForceChannelLaw,
+    memory: ForceChannelMemory,
+    inputs: LawInputs,
+    stiffness: float,
+    normals: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The force channel of a law that moves its position reference
     (:func:`~hybridctl.controllers.force_channel.position_force_correction`): the shift
-    x_F = −N⁺ W u / K_P (3,) [m], λ_ref (m,) [N], N⁺ (3, m) and W = J_Φ M̂⁻¹ J_Φᵀ (m, m), with
-    K_P = ``stiffness`` [1/s²]."""
-    pinv, _ = normal_frame(inputs.model.normals)
+    x_F = −N⁺ W u / K_P (k,) [m, rad], λ_ref (m,) [N], N⁺ (k, m) and W = J_Φ M̂⁻¹ J_Φᵀ (m, m),
+    with K_P = ``stiffness`` [1/s²] and N the task's rows' normals (m, k): ∇φ (k = 3), or N_y
+    (:func:`task_rows`), which shifts a held row's target by −(W u)_h / K_P."""
+    pinv, _ = normal_frame(normals)
     W = constraint_mobility(inputs.model.M, inputs.model.J)
     u, reference = position_force_correction(
         force,
@@ -293,7 +407,7 @@ def force_reference_shift(
         inputs.lam,
         inputs.reference.lam,
         W,
-        inputs.model.normals,
+        normals,
         stiffness,
         inputs.t,
     )
@@ -376,13 +490,17 @@ class TaskSpaceController(SizedForRun, CompiledController):
     Args:
         constraint: the controller's model: a :class:`~constraints.SurfaceConstraint` of any
             surfaces (the law reads the tool point and the normals ∇φ; their curvature term
-            J̇_Φ v − N J̇_x v comes from the Hessians).
+            J̇_Φ v − N J̇_x v comes from the Hessians), or a
+            :class:`~constraints.CombinedConstraint` of surfaces on one point and other rows
+            (orientations: a pad held flat), which the law holds as task rows (the module
+            docstring).
         reference: a reference with full configurations (q_d, v_d).
         gains: :class:`TaskSpaceGains` (the defaults when None).
 
     Raises:
-        InvalidParameterError: a constraint that is not on a point's surfaces, or an arm whose
-            joints are not revolute, prismatic or continuous.
+        InvalidParameterError: a constraint without a point's surfaces (an orientation alone,
+            a joint-space constraint, surfaces on two points), or an arm whose joints are not
+            revolute, prismatic or continuous.
     """
 
     closes_force_loop = True
@@ -390,11 +508,7 @@ class TaskSpaceController(SizedForRun, CompiledController):
     _command: Any = None
 
     def __init__(self, constraint: Any, reference: Any, gains: TaskSpaceGains | None = None):
-        if not isinstance(constraint, SurfaceConstraint):
-            raise InvalidParameterError(
-                f"{self.name} is a task-space law: it needs the surfaces a point of the arm is "
-                f"held on (a SurfaceConstraint, any surface); got {type(constraint).__name__}"
-            )
+        self._held = _held_rows(self.name, constraint)
         layout = constraint.robot.joint_layout()
         if layout is None:
             raise InvalidParameterError(
@@ -430,6 +544,7 @@ class TaskSpaceController(SizedForRun, CompiledController):
             layout.v_start,
             float(g.posture_omega),
             float(g.pinv_damping),
+            self._held,
         )
 
     def _pd(self) -> tuple[float, float]:
@@ -479,3 +594,24 @@ class TaskSpaceController(SizedForRun, CompiledController):
             "sized_for": self._sized_for,
             "reference": self.reference.describe(),
         }
+
+
+def _held_rows(name: str, constraint: Any) -> np.ndarray:
+    """The rows a task-space law holds as task rows (int64): none for a SurfaceConstraint,
+    the rows off the point's surfaces for a CombinedConstraint with a point.
+
+    Raises:
+        InvalidParameterError: a constraint without a point's surfaces.
+    """
+    if isinstance(constraint, SurfaceConstraint):
+        return np.zeros(0, dtype=np.int64)
+    point = constraint.point_rows if isinstance(constraint, CombinedConstraint) else np.zeros(0)
+    if len(point) == 0:
+        raise InvalidParameterError(
+            f"{name} is a task-space law: it tracks a point of the arm on its surfaces, and a "
+            f"{type(constraint).__name__} holds no point on a surface (an orientation alone, "
+            "joint-space rows, or surfaces on two points); give the surfaces of the tool point "
+            "with it (CombinedConstraint([SurfaceConstraint(...), AxisAlignment(...)])), or a "
+            "reduced-order law (computed-torque, fnn-smc-sampled), which holds any constraint"
+        )
+    return np.setdiff1d(np.arange(constraint.m), point).astype(np.int64)

@@ -29,7 +29,49 @@ __all__ = [
     "OneSided",
     "Plant",
     "PlantEvaluation",
+    "UnsupportedConstraintRows",
+    "force_rows",
+    "torque_rows",
 ]
+
+
+class UnsupportedConstraintRows(InvalidParameterError):
+    """A plant (or a law) cannot hold some rows of a constraint (an orientation's, on a plant
+    that models a surface's normal contact only): raised before the run.
+
+    Attributes:
+        component: what refuses (``ContactPlant``, ``CompliantPlant``, ``MujocoPlant``).
+        constraint: the constraint's kind (``combined``, ``axis-alignment``, …).
+        rows: the rows refused (indices into Φ).
+        reason: why, and what would be accepted.
+    """
+
+    def __init__(self, component: str, constraint: str, rows: Any, reason: str) -> None:
+        self.component = component
+        self.constraint = constraint
+        self.rows = tuple(int(i) for i in rows)
+        self.reason = reason
+        super().__init__(
+            f"{component} cannot hold rows {list(self.rows)} of this {constraint} constraint: "
+            f"{reason}"
+        )
+
+
+def force_rows(constraint: Constraint) -> np.ndarray:
+    """The rows of a constraint whose λ is a force on a surface (int; all rows of a
+    :class:`~constraints.SurfaceConstraint`), from :meth:`~constraints.Constraint.row_meanings`."""
+    return _rows_of(constraint, "force")
+
+
+def torque_rows(constraint: Constraint) -> np.ndarray:
+    """The rows of a constraint whose λ is a torque about a frame's axis (an orientation's),
+    from :meth:`~constraints.Constraint.row_meanings` (int)."""
+    return _rows_of(constraint, "torque")
+
+
+def _rows_of(constraint: Constraint, quantity: str) -> np.ndarray:
+    rows = constraint.row_meanings()
+    return np.array([i for i, row in enumerate(rows) if row.quantity == quantity], dtype=int)
 
 
 class OneSided(NamedTuple):

@@ -80,6 +80,8 @@ from hybridctl.plant.base import (
     OneSided,
     Plant,
     PlantEvaluation,
+    UnsupportedConstraintRows,
+    torque_rows,
 )
 from hybridctl.plant.friction import JointFriction
 
@@ -302,6 +304,8 @@ class ContactPlant(Plant):
         force_damping: ε of the damped solve at rank loss.
 
     Raises:
+        UnsupportedConstraintRows: rows that are not a surface's (an orientation held with the
+            surface: a pad that lets go would also tip onto its edge, not modelled).
         InvalidParameterError: a constraint that is not one surface, a side that is not ±1, or
             dt ≤ 0 (a :class:`ContactLaw` checks its own parameters).
     """
@@ -321,6 +325,18 @@ class ContactPlant(Plant):
         force_damping: float = 1e-12,
     ) -> None:
         super().__init__(constraint, friction, disturbance)
+        held = torque_rows(constraint).tolist()
+        if held:
+            raise UnsupportedConstraintRows(
+                "ContactPlant",
+                str(constraint.describe().get("kind")),
+                held,
+                "they are an orientation's (torques about the tool's axes), not a surface's "
+                "normal, and a contact that can let go would have to let a pad tip onto its edge "
+                "once the torque exceeds its normal force times its radius, which this plant "
+                "does not model; use the bilateral world (the rigid plant holds them), or the "
+                "compliant plant with pad_radius for a pad's rocking",
+            )
         if not isinstance(constraint, SurfaceConstraint) or constraint.m != 1:
             raise InvalidParameterError(
                 "a contact that can let go is simulated on one surface of the tool point (a "

@@ -69,6 +69,7 @@ import mujoco
 import numpy as np
 
 from constraints.surfaces import Cylinder, Plane, Sphere, Surface
+from hybridctl.plant.base import UnsupportedConstraintRows, torque_rows
 from robots import HybridControlError, Robot
 
 if TYPE_CHECKING:
@@ -84,6 +85,7 @@ __all__ = [
     "MujocoModelError",
     "StateMap",
     "ToolContactForce",
+    "UnsupportedOrientation",
     "UnsupportedSurface",
     "build_mjcf",
     "compile_mjcf",
@@ -91,6 +93,7 @@ __all__ = [
     "geom_shape",
     "mass_matrix",
     "matched_contact",
+    "refuse_orientation_rows",
     "state_map",
     "surface_geom_name",
     "tool_contact_force",
@@ -119,6 +122,39 @@ class UnsupportedSurface(MujocoModelError, TypeError):
             f"{', '.join(SUPPORTED_SURFACES)} (an ImplicitSurface would need a mesh or an SDF)"
         )
         super().__init__(detail)
+
+
+class UnsupportedOrientation(MujocoModelError, UnsupportedConstraintRows):
+    """Rows of a constraint that MuJoCo's model of the tool cannot hold: an orientation's
+    (:func:`refuse_orientation_rows`)."""
+
+
+def refuse_orientation_rows(constraint: Any) -> None:
+    """Refuse a constraint with an orientation's rows (torques about the tool's axes: a pad
+    held flat), naming them.
+
+    The MJCF's tool is a sphere (:data:`TOOL_GEOM`) touching the surfaces' geoms at one point:
+    its contact has no torque but torsional and rolling *friction* (condim 4 and 6), which
+    resists a turn with a dry-friction torque bounded by μ_t F_n, not a stiffness towards an
+    axis. A flat pad would be a box or a cylinder geom whose contact with a plane MuJoCo
+    resolves into several points; mapping their forces onto the orientation rows' torques
+    (and the λ the log and the laws read) is not written.
+
+    Raises:
+        UnsupportedOrientation: the constraint has rows whose λ is a torque.
+    """
+    rows = constraint.row_meanings()
+    held = torque_rows(constraint).tolist()
+    if held:
+        raise UnsupportedOrientation(
+            "MujocoPlant",
+            str(constraint.describe().get("kind")),
+            held,
+            f"they are {', '.join(sorted({rows[i].kind for i in held}))} rows (torques about "
+            "the tool's axes), and the MuJoCo tool is a sphere in point contact, whose torsional "
+            "and rolling friction bound a turn but hold no axis; use the rigid plant, or the "
+            "compliant plant with pad_radius for a pad's rocking",
+        )
 
 
 def surface_geom_name(index: int) -> str:

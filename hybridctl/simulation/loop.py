@@ -313,6 +313,7 @@ def simulate(
     info = {
         "robot": robot.describe(),
         "constraint": constraint.describe(),
+        "constraint_rows": [row.describe() for row in constraint.row_meanings()],
         "plant": plant.describe(),
         "sensor": sensor.describe(),
         "integrator": options.integrator,

@@ -26,7 +26,8 @@ from typing import NamedTuple
 import meshcat
 import numpy as np
 
-from constraints import Constraint, Cylinder, Plane, Sphere, Surface, SurfaceConstraint
+from constraints import Constraint, Cylinder, Plane, Sphere, Surface
+from hybridctl.viewer.parts import drawn_parts
 from robots import Robot
 
 __all__ = [
@@ -138,8 +139,9 @@ def working_area(
     frames = [*robot.frame_names, robot.ee_frame]
     points = [robot.frame_position(q, name) for q in finite for name in frames]
     contacts = np.zeros((0, 3))
-    if isinstance(target, SurfaceConstraint):
-        contacts = np.array([target.point(q) for q in finite])
+    point = None if isinstance(target, Robot) else drawn_parts(target).point
+    if point is not None:
+        contacts = np.array([point.point(q) for q in finite])
         points += list(contacts)
     cloud = np.array(points)
     arm_center, arm_radius = _enclosing([(p, 0.0) for p in cloud])
@@ -150,7 +152,7 @@ def working_area(
     )
     balls = [(p, 0.0) for p in cloud]
     if len(contacts):
-        balls += _contact_region(target.surfaces, contacts, arm_radius)  # type: ignore[union-attr]
+        balls += _contact_region(point.surfaces, contacts, arm_radius)  # type: ignore[union-attr]
     center, radius = _enclosing(balls)
     radius = max(radius, min_radius)
     normal = motion_plane_normal(robot, finite[0])
@@ -162,7 +164,7 @@ def working_area(
     tips = [
         (x + longest * _towards(surface, x, approach), 0.0)
         for x in contacts
-        for surface in target.surfaces  # type: ignore[union-attr]
+        for surface in point.surfaces  # type: ignore[union-attr]
     ]
     view_center, view_radius = _enclosing(balls + tips)
     return WorkingArea(

@@ -36,6 +36,7 @@ __all__ = [
     "SurfaceGeometry",
     "arrow_placements",
     "contact_forces",
+    "direction_arrow",
     "implicit_surface_mesh",
     "rotation_taking",
     "surface_geometry",
@@ -217,6 +218,29 @@ def contact_forces(
         ContactForce(x, -float(lam_i) * np.asarray(surface.gradient(x), dtype=float))
         for surface, lam_i in zip(constraint.surfaces, lam, strict=True)
     ]
+
+
+def direction_arrow(
+    start: np.ndarray, vector: np.ndarray, radius: float
+) -> tuple[Placement, Placement]:
+    """Placements of the unit shaft cylinder and unit cone of an arrow from ``start`` (3,) [m]
+    along ``vector`` (3,) [m] (its length), shaft radius ``radius`` [m] (the cone as in
+    :func:`arrow_placements`); hidden where the vector is zero or not finite."""
+    start, vector = np.asarray(start, dtype=float), np.asarray(vector, dtype=float)
+    length = float(np.linalg.norm(vector))
+    if not np.isfinite(length) or length < 1e-9 or not np.isfinite(start).all():
+        hidden = Placement(np.nan_to_num(start), np.eye(3), np.full(3, _HIDDEN_SCALE))
+        return hidden, hidden
+    d = vector / length
+    R = rotation_taking(_EY, d)
+    head = min(0.35 * length, 5.0 * radius)
+    shaft = length - head
+    return (
+        Placement(start + 0.5 * shaft * d, R, np.array([radius, shaft, radius])),
+        Placement(
+            start + (shaft + 0.5 * head) * d, R, np.array([2.2 * radius, head, 2.2 * radius])
+        ),
+    )
 
 
 def arrow_placements(

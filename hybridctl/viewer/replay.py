@@ -27,13 +27,14 @@ import meshcat
 import numpy as np
 from meshcat.animation import Animation
 
-from constraints import Constraint, Surface, SurfaceConstraint
+from constraints import Constraint, Surface
 from hybridctl.atomic_files import replacing
 from hybridctl.exceptions import InvalidParameterError, OutputError
 from hybridctl.result import SimulationResult
 from hybridctl.viewer.errors import ViewerError
 from hybridctl.viewer.framing import WorkingArea, framed_configurations, working_area
 from hybridctl.viewer.overlay import bar_scale, replay_overlay
+from hybridctl.viewer.parts import drawn_parts
 from hybridctl.viewer.scene import ConstraintScene
 from hybridctl.viewer.static_page import RecordedScene
 from hybridctl.viewer.style import SceneStyle
@@ -283,18 +284,19 @@ def replay_constraints(
     except (KeyError, TypeError, OSError, HybridControlError) as error:
         logger.warning("the replay shows the nominal world, the true one not rebuilt: %s", error)
         return constraint, ()
-    if not isinstance(true, SurfaceConstraint):
+    true_surfaces = drawn_parts(true).surfaces
+    if not true_surfaces:
         return constraint, ()
-    given = constraint.surfaces if isinstance(constraint, SurfaceConstraint) else ()
-    if given and [s.describe() for s in given] != [s.describe() for s in true.surfaces]:
+    given = drawn_parts(constraint).surfaces
+    if given and [s.describe() for s in given] != [s.describe() for s in true_surfaces]:
         return true, tuple(given)
     try:
         nominal = result.rebuild_nominal_constraint(true.robot)
     except (KeyError, TypeError, HybridControlError) as error:
         logger.warning("the replay draws no nominal surface: %s", error)
         return true, ()
-    surfaces = nominal.surfaces if isinstance(nominal, SurfaceConstraint) else ()
-    if [s.describe() for s in surfaces] == [s.describe() for s in true.surfaces]:
+    surfaces = drawn_parts(nominal).surfaces
+    if [s.describe() for s in surfaces] == [s.describe() for s in true_surfaces]:
         return true, ()
     return true, tuple(surfaces)
 

@@ -13,7 +13,14 @@ Everything is drawn under the visualizer's root (``/meshcat``), in world coordin
 ``/meshcat/tool/contact|free``     a run in a world: the tool point, one sphere shown at a time
                                    (on the surface, or off it)
 ``/meshcat/gap``                   a run in a world, off the surface: the tool to its projection
+``/meshcat/axes/<j>/held|target``  orientation j: the tool's held axis and the axis it is held
+                                   along, two arrows from its contact point (``shaft|head``)
 =================================  ==============================================================
+
+A :class:`~constraints.CombinedConstraint` (a pad held flat) is drawn as its parts are
+(:mod:`hybridctl.viewer.parts`): its point's surfaces and contact forces as for a
+:class:`~constraints.SurfaceConstraint` (the rows of λ that are theirs), and each orientation's
+held and target axes.
 
 In a run in a world (:mod:`hybridctl.world`) the scene's constraint is the plant's: the true arm
 and surfaces; the nominal surfaces, which the controller believes, are drawn beside them.
@@ -36,7 +43,7 @@ import meshcat.geometry as mg
 import numpy as np
 from meshcat.animation import AnimationFrameVisualizer
 
-from constraints import Constraint, Surface, SurfaceConstraint
+from constraints import Constraint, Surface
 from hybridctl.viewer.errors import ViewerStateError
 from hybridctl.viewer.framing import (
     CameraPose,
@@ -49,13 +56,16 @@ from hybridctl.viewer.geometry import (
     Placement,
     arrow_placements,
     contact_forces,
+    direction_arrow,
     rotation_taking,
     surface_geometry,
 )
 from hybridctl.viewer.meshes import WholeMeshVisualizer
 from hybridctl.viewer.overlay import LegendEntry, OverlaySetup, channel_names
+from hybridctl.viewer.parts import drawn_parts
 from hybridctl.viewer.style import SceneStyle
 from robots import Robot
+from robots.exceptions import HybridControlError
 
 __all__ = ["ConstraintScene"]
 
@@ -72,6 +82,11 @@ FORCE_NODE = "force"
 NOMINAL_SURFACES_NODE = "nominal_surfaces"
 TOOL_NODE = "tool"
 GAP_NODE = "gap"
+AXES_NODE = "axes"
+HELD_AXIS_LENGTH = 0.45
+"""The held axis's arrow, as a fraction of the longest force arrow."""
+TARGET_AXIS_LENGTH = 0.6
+"""The target axis's arrow, likewise (longer and thinner than the held one)."""
 
 Sink = Any
 """Where commands go: the live ``meshcat.Visualizer``, or an ``AnimationFrameVisualizer`` (a
@@ -155,9 +170,9 @@ class ConstraintScene:
         self.style = SceneStyle() if style is None else style
         self.constraint: Constraint | None = None if isinstance(target, Robot) else target
         self.robot: Robot = target if isinstance(target, Robot) else target.robot
-        self.surfaces: tuple[Surface, ...] = (
-            target.surfaces if isinstance(target, SurfaceConstraint) else ()
-        )
+        self.parts = drawn_parts(self.constraint)
+        """What of the constraint is drawn (:mod:`hybridctl.viewer.parts`)."""
+        self.surfaces: tuple[Surface, ...] = self.parts.surfaces
         self.nominal_surfaces: tuple[Surface, ...] = tuple(nominal_surfaces)
         self.area: WorkingArea | None = None
         self.camera: CameraPose | None = None
@@ -201,13 +216,13 @@ class ConstraintScene:
                 )
             self.vis[GAP_NODE].set_object(mg.Cylinder(1.0, 1.0), _material(style.free_color))
         self.vis[FORCE_NODE].delete()
-        if isinstance(self.constraint, SurfaceConstraint):
-            for index in range(len(self.surfaces)):
-                arrow = self.vis[f"{FORCE_NODE}/{index}"]
-                arrow["shaft"].set_object(mg.Cylinder(1.0, 1.0), _material(style.force_color))
-                arrow["head"].set_object(
-                    mg.Cylinder(1.0, radiusTop=0.0, radiusBottom=1.0), _material(style.force_color)
-                )
+        if self.parts.point is not None:
+            for index in range(len(self.parts.point.surfaces)):
+                _arrow_objects(self.vis[f"{FORCE_NODE}/{index}"], style.force_color)
+        self.vis[AXES_NODE].delete()
+        for index in range(len(self.parts.orientations)):
+            _arrow_objects(self.vis[f"{AXES_NODE}/{index}/held"], style.held_axis_color)
+            _arrow_objects(self.vis[f"{AXES_NODE}/{index}/target"], style.target_axis_color)
         direction = (
             unit_vector(np.asarray(style.view_direction, dtype=float))
             if style.view_direction is not None
@@ -339,8 +354,11 @@ class ConstraintScene:
             entries.append(LegendEntry("followed trail x(q(t))", style.trail_color, "line"))
         if self._path_drawn:
             entries.append(LegendEntry("target x(q_d) now", style.target_color, "dot"))
-        if isinstance(self.constraint, SurfaceConstraint):
+        if self.parts.point is not None:
             entries.append(LegendEntry("contact force −λ∇φ", style.force_color, "arrow"))
+        if self.parts.orientations:
+            entries.append(LegendEntry("tool's held axis", style.held_axis_color, "arrow"))
+            entries.append(LegendEntry("target axis", style.target_axis_color, "arrow"))
         if self.marks_contact:
             entries.append(LegendEntry("tool on the surface", style.contact_color, "dot"))
             entries.append(LegendEntry("tool off the surface", style.free_color, "dot"))
@@ -349,11 +367,22 @@ class ConstraintScene:
     def overlay_setup(self, scale: float) -> OverlaySetup:
         """The overlay's legend (:meth:`legend`), the name of each constraint's force and the
         force [N] that fills its bar."""
-        if self.surfaces:
-            names = channel_names([_kind(surface) for surface in self.surfaces])
+        point = self.parts.point
+        if point is not None and point is self.constraint:
+            names = channel_names([_kind(surface) for surface in point.surfaces])
+        elif self.constraint is not None:
+            surfaces = () if point is None else point.surfaces
+            kinds = {
+                int(row): _kind(surface)
+                for row, surface in zip(self.parts.point_rows, surfaces, strict=True)
+            }
+            meanings = self.constraint.row_meanings()
+            names = tuple(
+                f"λ{i + 1} ({kinds[i]})" if i in kinds else _row_name(i, meanings[i])
+                for i in range(self.constraint.m)
+            )
         else:
-            m = 0 if self.constraint is None else self.constraint.m
-            names = tuple(f"λ{i + 1}" for i in range(m))
+            names = ()
         return OverlaySetup(self.legend(), names, float(scale))
 
     # ---------------------------------------------------------------------------- updates
@@ -361,12 +390,12 @@ class ConstraintScene:
     def marks_contact(self) -> bool:
         """True when the scene marks the tool point by contact (a run in a world: nominal
         surfaces were given, beside a surface constraint)."""
-        return bool(self.nominal_surfaces) and isinstance(self.constraint, SurfaceConstraint)
+        return bool(self.nominal_surfaces) and self.parts.point is not None
 
     def point(self, q: np.ndarray) -> np.ndarray:
         """The constrained point x(q) (3,) [m]; the end effector when there is no surface."""
-        if isinstance(self.constraint, SurfaceConstraint):
-            return self.constraint.point(q)
+        if self.parts.point is not None:
+            return self.parts.point.point(q)
         return self.robot.frame_position(q)
 
     def update(
@@ -414,21 +443,46 @@ class ConstraintScene:
             _set_visible(target, True)
         else:
             _set_visible(target, False)
-        if isinstance(self.constraint, SurfaceConstraint):
-            m = len(self.surfaces)
+        point = self.parts.point
+        if point is not None:
+            m = 0 if self.constraint is None else self.constraint.m
             lam_vector = (
                 np.full(m, np.nan) if lam is None else np.asarray(lam, dtype=float).reshape(-1)
             )
             if lam_vector.shape != (m,):
                 lam_vector = np.full(m, np.nan)
+            lam_point = lam_vector[self.parts.point_rows]
             for index, contact in enumerate(
-                contact_forces(self.constraint, q, np.nan_to_num(lam_vector, nan=0.0))
+                contact_forces(point, q, np.nan_to_num(lam_point, nan=0.0))
             ):
                 shaft, head = arrow_placements(contact, self.style, self.area)
                 _place(target_sink[f"{FORCE_NODE}/{index}/shaft"], shaft)
                 _place(target_sink[f"{FORCE_NODE}/{index}/head"], head)
             if self.marks_contact:
-                self._mark_contact(target_sink, self.constraint.point(q), bool(in_contact))
+                self._mark_contact(target_sink, point.point(q), bool(in_contact))
+        self._place_axes(target_sink, q)
+
+    def _place_axes(self, sink: Sink, q: np.ndarray) -> None:
+        """Each orientation's held and target axes at q, arrows from its contact point
+        (:data:`HELD_AXIS_LENGTH`, :data:`TARGET_AXIS_LENGTH` of the longest force arrow)."""
+        if not self.parts.orientations or self.area is None:
+            return
+        longest, radius, _ = self.style.sizes(self.area.radius)
+        for index, part in enumerate(self.parts.orientations):
+            try:
+                held = part.held_direction(q)
+            except HybridControlError as error:  # at the measure's singularity: not drawn
+                logger.debug("orientation %d not drawn at this q: %s", index, error)
+                continue
+            for name, direction, fraction, width in (
+                ("held", held.held, HELD_AXIS_LENGTH, 1.0),
+                ("target", held.target, TARGET_AXIS_LENGTH, 0.55),
+            ):
+                shaft, head = direction_arrow(
+                    held.point, fraction * longest * direction, width * radius
+                )
+                _place(sink[f"{AXES_NODE}/{index}/{name}/shaft"], shaft)
+                _place(sink[f"{AXES_NODE}/{index}/{name}/head"], head)
 
     def _mark_contact(self, sink: Sink, x: np.ndarray, in_contact: bool) -> None:
         """The tool marker at x, in its contact or free colour, and the gap segment from x to
@@ -453,6 +507,19 @@ class ConstraintScene:
         scale = np.array([0.5 * radius, length, 0.5 * radius])
         _place(gap, Placement(0.5 * (x + foot), rotation, scale))
         _set_visible(gap, True)
+
+
+def _arrow_objects(node: Sink, color: int) -> None:
+    """A unit shaft (cylinder) and head (cone) under ``node``, placed by :meth:`update`."""
+    node["shaft"].set_object(mg.Cylinder(1.0, 1.0), _material(color))
+    node["head"].set_object(mg.Cylinder(1.0, radiusTop=0.0, radiusBottom=1.0), _material(color))
+
+
+def _row_name(index: int, row: Any) -> str:
+    """A row's overlay name: ``λ3 (τ about tool0 -y, N·m)`` for a torque."""
+    if row.quantity == "torque":
+        return f"λ{index + 1} ({row.label.replace('torque', 'τ')}, N·m)"
+    return f"λ{index + 1} ({row.label})"
 
 
 def _kind(surface: Surface) -> str:

@@ -41,6 +41,9 @@ class SceneStyle:
             world, drawn beside the true ones.
         contact_color, free_color: the tool marker of a run in a world, touching the surface
             and off it (with a line of ``free_color`` to its projection on the surface).
+        held_axis_color, target_axis_color: an orientation's arrows, the tool's held axis and
+            the axis it is held along (the target's arrow is longer and thinner, so that both
+            show where they coincide).
         view_direction: direction from the working area's centre to the camera (3,); None:
             chosen by :func:`view_direction`.
         background: RGB colours in [0, 1] at the top and bottom of the background gradient
@@ -66,6 +69,8 @@ class SceneStyle:
     nominal_surface_opacity: float = 0.18
     contact_color: int = 0x2E7D32
     free_color: int = 0xFF6F00
+    held_axis_color: int = 0x1E88E5
+    target_axis_color: int = 0xFDD835
     view_direction: tuple[float, float, float] | None = None
     background: tuple[tuple[float, float, float], tuple[float, float, float]] = (
         (0.98, 0.98, 0.98),

@@ -11,10 +11,10 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from constraints import SurfaceConstraint
+from constraints import CombinedConstraint, Constraint, OrientationConstraint, SurfaceConstraint
 from constraints.exceptions import SurfaceUnreachable
 from hybridctl.plant.actuators import Actuators
-from hybridctl.plant.base import Plant
+from hybridctl.plant.base import Plant, torque_rows
 from hybridctl.plant.contact import ContactLaw, ContactPlant
 from hybridctl.plant.encoders import Encoders
 from hybridctl.plant.sensors import (
@@ -135,6 +135,14 @@ def _sensor(
     }
     if tool.mass == 0:
         return SampledForceSensor(**sampling)
+    if not isinstance(true.constraint, SurfaceConstraint):
+        raise WorldError(
+            "world.tool.mass",
+            f"a wrist sensor under a tool reads λ from the wrench along the surfaces' normals, "
+            f"and this {type(true.constraint).__name__} also has rows that are not a surface's "
+            "(an orientation's torques), which it does not read",
+            "0 (no tool on the wrist sensor) with a combined constraint",
+        )
     return WristForceSensor(
         true.robot,
         true.constraint.frame,
@@ -151,7 +159,7 @@ START_NUDGE = 1e-3
 where Newton stalls at it (a configuration where J_Φ vanishes, like the paper's folded start)."""
 
 
-def _start_on(constraint: SurfaceConstraint, q0: np.ndarray) -> np.ndarray:
+def _start_on(constraint: Constraint, q0: np.ndarray) -> np.ndarray:
     """The scenario's start projected onto the true surfaces: Newton from q0, or where it stalls
     there (J_Φ(q0) = 0 gives it no direction), from q0 nudged by ±:data:`START_NUDGE` along
     each joint in turn, keeping the projection nearest q0.
@@ -191,6 +199,15 @@ def _true_plant(world: World, plant: Plant, true: TrueWorld, dt: float, sides: n
         return _mujoco_plant(world, plant, true)
     if contact.model == "bilateral":
         return plant.on(true.constraint, true.friction)
+    held = torque_rows(true.constraint).tolist()
+    if held:
+        raise WorldError(
+            "world.contact.model",
+            f"{contact.model!r} contact with rows {held} that are not a surface's but an "
+            "orientation's (torques about the tool's axes) is not simulated (a pad that lets go "
+            "would also tip onto its edge)",
+            "'bilateral' (the scenario's plant holds them: rigid, or compliant with pad_radius)",
+        )
     if true.constraint.m != 1:
         why = (
             "the compliant groove is built for one surface of the tool point"
@@ -274,9 +291,11 @@ def world_run(
     if missing is not None:
         raise missing
     constraint = plant.constraint
-    if not isinstance(constraint, SurfaceConstraint):
+    if not isinstance(constraint, SurfaceConstraint | CombinedConstraint | OrientationConstraint):
         raise WorldError(
-            "world", f"a {type(constraint).__name__} has no surfaces to move", "a surface scenario"
+            "world",
+            f"a {type(constraint).__name__} has no surfaces to move",
+            "a surface scenario (surfaces, orientations, or a CombinedConstraint of them)",
         )
     true = realise(world, constraint, folder, q=q0, friction=plant.friction)
     true_plant = _true_plant(

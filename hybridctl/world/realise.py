@@ -6,28 +6,51 @@ URDF (``plant.urdf``, :mod:`hybridctl.world.arm`), loads it into a new :class:`~
 (:mod:`hybridctl.world.surface`) and builds the plant's :class:`~constraints.SurfaceConstraint`
 on them with the nominal constraint's frame, offset, independent joints, branch hint and rank
 tolerance. The controller keeps the nominal objects; nothing nominal is modified.
+
+A :class:`~constraints.CombinedConstraint` (a pad held flat: the point on a table and the pad's
+axis along its normal) and an orientation alone are rebuilt part by part on the true arm
+(:func:`true_part`). Their surfaces are the distinct surfaces of all the parts, in the order
+they first appear (a pad's table once, though its point and its axis both read it): the
+world's per-surface offsets and tilts are drawn for them, and every part that reads a surface
+reads its one moved copy, so that a tilt of the table turns the axis's target, the table's
+normal, with it. Each surface's curved-surface offset is taken at the contact point of the
+first part that reads it. A fixed axis or rotation is not a surface's and is not moved.
 """
 
 from __future__ import annotations
 
 import atexit
+import functools
 import logging
 import shutil
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
 
 import robots
-from constraints import SurfaceConstraint
+from constraints import (
+    AxisAlignment,
+    CombinedConstraint,
+    Constraint,
+    Cylinder,
+    FixedAxis,
+    FixedOrientation,
+    Plane,
+    Sphere,
+    Surface,
+    SurfaceConstraint,
+    SurfaceOrientation,
+)
 from hybridctl.plant.friction import JointFriction
 from hybridctl.world.arm import perturbed_urdf
 from hybridctl.world.errors import WorldError
 from hybridctl.world.spec import DrawnWorld, World
 from hybridctl.world.surface import moved_surface
 
-__all__ = ["PLANT_URDF", "TrueWorld", "realise"]
+__all__ = ["PLANT_URDF", "TrueWorld", "constraint_frame", "realise", "surfaces_of", "true_part"]
 
 logger = logging.getLogger(__name__)
 
@@ -51,8 +74,9 @@ class TrueWorld(NamedTuple):
 
     robot: robots.Robot
     """The true arm, loaded from ``plant.urdf``."""
-    constraint: SurfaceConstraint
-    """The true surfaces on the true arm's constrained point."""
+    constraint: Constraint
+    """The true surfaces on the true arm's constrained point (and, for a combined constraint,
+    its orientations on the true arm, turned with the true surfaces)."""
     friction: JointFriction | None
     """The joint friction to simulate: the world's, else the nominal one given to
     :func:`realise` (None when neither gives one)."""
@@ -103,9 +127,145 @@ def _torque_limit(world: World, robot: robots.Robot) -> np.ndarray | None:
     return np.broadcast_to(values, (robot.nv,)).copy()
 
 
+def _parts(constraint: Constraint) -> tuple[Constraint, ...]:
+    return constraint.parts if isinstance(constraint, CombinedConstraint) else (constraint,)
+
+
+def _read_surfaces(part: Constraint) -> tuple[Surface, ...]:
+    """The surfaces a part reads (none for a fixed axis or rotation, a joint-space part)."""
+    if isinstance(part, SurfaceConstraint):
+        return part.surfaces
+    surface = getattr(part, "surface", None)
+    return (surface,) if isinstance(surface, Surface) else ()
+
+
+def _key(surface: Surface) -> Any:
+    """Analytic surfaces that describe themselves alike are one surface (a constraint rebuilt
+    from its description reads two copies of its table); any other surface is one by
+    identity."""
+    if isinstance(surface, Plane | Sphere | Cylinder):
+        return repr(surface.describe())
+    return id(surface)
+
+
+def surfaces_of(constraint: Constraint) -> list[tuple[Surface, Constraint]]:
+    """The distinct surfaces the parts of ``constraint`` read, in the order they first appear,
+    each with the first part that reads it (whose contact point anchors its offset)."""
+    seen: dict[Any, tuple[Surface, Constraint]] = {}
+    for part in _parts(constraint):
+        for surface in _read_surfaces(part):
+            seen.setdefault(_key(surface), (surface, part))
+    return list(seen.values())
+
+
+def constraint_frame(constraint: Constraint) -> str:
+    """The frame a constraint holds (its point's, or its first part's with a frame; the robot's
+    end effector where none has one)."""
+    if isinstance(constraint, CombinedConstraint):
+        point = constraint.point_surfaces()
+        if point is not None:
+            return point.frame
+        for part in constraint.parts:
+            if hasattr(part, "frame"):
+                return str(part.frame)
+    return str(getattr(constraint, "frame", constraint.robot.ee_frame))
+
+
+def _contact_point(part: Constraint, q: np.ndarray) -> np.ndarray:
+    """The point where a part reads its surface at q (nominal arm) (3,) [m]."""
+    return part.robot.frame_position(q, part.frame, part.offset)  # type: ignore[attr-defined]
+
+
+Mover = Callable[[Surface], Surface]
+"""A nominal surface → its true one."""
+
+
+@functools.singledispatch
+def true_part(part: Constraint, robot: robots.Robot, move: Mover) -> Constraint:
+    """The same constraint as ``part`` on the true arm ``robot``, its surfaces moved by
+    ``move`` (one implementation per kind; register one for a new kind).
+
+    Raises:
+        WorldError: a kind that cannot be rebuilt on another arm (this default).
+    """
+    raise WorldError(
+        "world",
+        f"a {type(part).__name__} cannot be rebuilt on the true arm",
+        "surfaces, orientations (AxisAlignment, FixedAxis, FixedOrientation, "
+        "SurfaceOrientation) and their combinations",
+    )
+
+
+@true_part.register
+def _(part: SurfaceConstraint, robot: robots.Robot, move: Mover) -> Constraint:
+    tangent = part.tangent
+    return SurfaceConstraint(
+        robot,
+        [move(surface) for surface in part.surfaces],
+        part.frame,
+        part.offset,
+        independent_joints=list(part.independent_joints) if tangent.is_partitioned else None,
+        # the hint the nominal constraint was given (TangentBasis keeps it without an accessor)
+        branch_hint=getattr(tangent, "_hint", None),
+        rank_tolerance=tangent.rank_tolerance,
+    )
+
+
+@true_part.register
+def _(part: AxisAlignment, robot: robots.Robot, move: Mover) -> Constraint:
+    return AxisAlignment(
+        robot,
+        part.frame,
+        part.axis,
+        move(part.surface),
+        part.tilt,
+        tilt_axis=part.tilt_axis,
+        offset=part.offset,
+        **_partition(part),
+    )
+
+
+@true_part.register
+def _(part: SurfaceOrientation, robot: robots.Robot, move: Mover) -> Constraint:
+    return SurfaceOrientation(
+        robot,
+        part.frame,
+        move(part.surface),
+        part.reference,
+        part.relative,
+        offset=part.offset,
+        **_partition(part),
+    )
+
+
+@true_part.register
+def _(part: FixedAxis, robot: robots.Robot, move: Mover) -> Constraint:
+    return FixedAxis(robot, part.frame, part.axis, part.direction, **_partition(part))
+
+
+@true_part.register
+def _(part: FixedOrientation, robot: robots.Robot, move: Mover) -> Constraint:
+    return FixedOrientation(robot, part.frame, part.target, **_partition(part))
+
+
+@true_part.register
+def _(part: CombinedConstraint, robot: robots.Robot, move: Mover) -> Constraint:
+    return CombinedConstraint([true_part(p, robot, move) for p in part.parts], **_partition(part))
+
+
+def _partition(part: Constraint) -> dict[str, Any]:
+    """The nominal constraint's independent joints, branch hint and rank tolerance."""
+    tangent = part.tangent
+    return {
+        "independent_joints": list(part.independent_joints) if tangent.is_partitioned else None,
+        "branch_hint": getattr(tangent, "_hint", None),
+        "rank_tolerance": tangent.rank_tolerance,
+    }
+
+
 def realise(
     world: World,
-    nominal_constraint: SurfaceConstraint,
+    nominal_constraint: Constraint,
     folder: str | Path | None = None,
     *,
     q: np.ndarray | None = None,
@@ -116,7 +276,8 @@ def realise(
     Args:
         world: the world.
         nominal_constraint: the controller's constraint (its arm must come from a URDF file:
-            :func:`robots.load`).
+            :func:`robots.load`): surfaces on a point, orientations, or a
+            :class:`~constraints.CombinedConstraint` of them (the module docstring).
         folder: where ``plant.urdf`` is written (an existing or new folder, e.g. a run's output
             folder); a temporary folder, removed when the interpreter exits, when None.
         q: a configuration of the nominal arm (nq,) whose constrained point is the tool's
@@ -132,14 +293,15 @@ def realise(
         RobotError: the perturbed URDF does not load (the message names the file).
     """
     robot = nominal_constraint.robot
-    drawn = world.draw(robot.nv, nominal_constraint.m, robot.name)
+    read = surfaces_of(nominal_constraint)
+    drawn = world.draw(robot.nv, len(read), robot.name)
     arm = perturbed_urdf(
         robot,
         drawn,
         nominal_friction=friction,
         explicit_lengths=isinstance(world.arm.length_offset, tuple),
         tool=world.tool,
-        frame=nominal_constraint.frame,
+        frame=constraint_frame(nominal_constraint),
     )
     if folder is None:
         target = Path(tempfile.mkdtemp(prefix="hybridctl-world-"))
@@ -155,31 +317,19 @@ def realise(
         gravity=robot.gravity.tolist(),
         locked_joints=robot.locked_joints,
     )
-    anchor = None if q is None else nominal_constraint.point(robot.check_configuration(q))
-    surfaces = [
-        moved_surface(
+    start = None if q is None else robot.check_configuration(q)
+    surfaces = {
+        _key(surface): moved_surface(
             surface,
             float(arm.drawn.surface_offset[i]),
             float(arm.drawn.tilt[i]),
             tilt_axis=world.surface.tilt_axis,
-            anchor=anchor,
+            anchor=None if start is None else _contact_point(part, start),
             index=i,
         )
-        for i, surface in enumerate(nominal_constraint.surfaces)
-    ]
-    tangent = nominal_constraint.tangent
-    constraint = SurfaceConstraint(
-        true_robot,
-        surfaces,
-        nominal_constraint.frame,
-        nominal_constraint.offset,
-        independent_joints=(
-            list(nominal_constraint.independent_joints) if tangent.is_partitioned else None
-        ),
-        # the hint the nominal constraint was given (TangentBasis keeps it without an accessor)
-        branch_hint=getattr(tangent, "_hint", None),
-        rank_tolerance=tangent.rank_tolerance,
-    )
+        for i, (surface, part) in enumerate(read)
+    }
+    constraint = true_part(nominal_constraint, true_robot, lambda s: surfaces[_key(s)])
     logger.info("true world: %s written, %d surface(s)", path, len(surfaces))
     return TrueWorld(
         true_robot,

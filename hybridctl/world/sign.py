@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from constraints import SurfaceConstraint
+from constraints import Constraint
 from hybridctl.exceptions import ScenarioError
 
 __all__ = ["SIDE_TOLERANCE", "multiplier_to_push", "push_to_multiplier", "tool_sides"]
@@ -35,16 +35,17 @@ SIDE_TOLERANCE = 1e-6
 one ∇φ points to."""
 
 
-def tool_sides(constraint: SurfaceConstraint, q: np.ndarray) -> np.ndarray:
+def tool_sides(constraint: Constraint, q: np.ndarray) -> np.ndarray:
     """s_i (m,): −1 where the tool point at q is on the side of surface i that ∇φ_i points away
     from (φ_i < −:data:`SIDE_TOLERANCE`), +1 elsewhere (on the side ∇φ_i points to, or on the
-    surface)."""
+    surface; and for a row that is not a surface's, an orientation's, whose Φ vanishes on the
+    constraint)."""
     return np.where(constraint.phi(q) < -SIDE_TOLERANCE, -1.0, 1.0)
 
 
 def push_to_multiplier(
     force: Any,
-    constraint: SurfaceConstraint,
+    constraint: Constraint,
     q: np.ndarray,
     where: str = "force",
 ) -> np.ndarray | Callable[[float], np.ndarray]:
