@@ -68,6 +68,7 @@ import numpy as np
 
 from hybridctl.controllers.gains import STEP_BOUND, StepLimit
 from hybridctl.exceptions import InvalidParameterError
+from hybridctl.validation import is_integer
 
 __all__ = [
     "FORCE_LOOP_KINDS",
@@ -106,7 +107,7 @@ def _check_kind(kind: str) -> None:
 
 
 def _check_loop(delay: int, alpha: float) -> None:
-    if isinstance(delay, bool) or not isinstance(delay, int | np.integer) or delay < 0:
+    if not is_integer(delay) or delay < 0:
         raise InvalidParameterError(f"the loop delay must be an integer ≥ 0 samples; got {delay!r}")
     if not (math.isfinite(alpha) and 0.0 < alpha <= 1.0):
         raise InvalidParameterError(f"the filter coefficient α must be in (0, 1]; got {alpha!r}")

@@ -26,6 +26,7 @@ from numba import njit
 
 from constraints.linalg import assign
 from hybridctl.exceptions import InvalidParameterError
+from hybridctl.validation import is_integer
 from robots.robot import JointLayout
 
 __all__ = ["EncoderState", "Encoders", "fresh_memory", "read_encoders"]
@@ -117,9 +118,7 @@ class Encoders:
 
     def __post_init__(self) -> None:
         if self.resolution is not None and (
-            isinstance(self.resolution, bool)
-            or not isinstance(self.resolution, int | np.integer)
-            or self.resolution <= 0
+            not is_integer(self.resolution) or self.resolution <= 0
         ):
             raise InvalidParameterError(
                 f"encoder resolution must be a whole number of counts per turn > 0, or None "

@@ -23,6 +23,7 @@ from numba import njit
 
 from constraints.linalg import assign, mm, mv, solve
 from hybridctl.exceptions import InvalidParameterError
+from hybridctl.validation import is_integer
 
 __all__ = [
     "TOOL_RADIUS",
@@ -298,7 +299,7 @@ class SampledForceSensor(ForceSensor):
                 f"filter_time_constant must be ≥ 0 [s]; got {filter_time_constant}"
             )
         for name, value in (("period", period), ("latency", latency)):
-            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
+            if not is_integer(value) or value < 0:
                 raise InvalidParameterError(f"{name} must be an integer ≥ 0; got {value!r}")
         if period < 1:
             raise InvalidParameterError(f"period must be ≥ 1 step; got {period}")

@@ -43,6 +43,7 @@ from hybridctl.simulation.steppers import (
     Stepper,
 )
 from hybridctl.simulation.timing import ControlTiming
+from hybridctl.validation import is_number
 
 __all__ = ["Observer", "RunSetup", "simulate"]
 
@@ -86,10 +87,7 @@ class RunSetup(NamedTuple):
 
 def _check_positive(value: float, name: str, unit: str) -> float:
     """A finite number > 0 (an int or a float, not a string or a bool)."""
-    is_number = isinstance(value, int | float | np.integer | np.floating) and not isinstance(
-        value, bool | np.bool_
-    )
-    if not (is_number and np.isfinite(value) and value > 0):
+    if not (is_number(value) and np.isfinite(value) and value > 0):
         raise InvalidParameterError(
             f"{name} must be a finite positive number [{unit}]; got {value!r}"
         )

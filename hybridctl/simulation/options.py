@@ -7,10 +7,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
 from hybridctl.exceptions import InvalidParameterError
 from hybridctl.integrators import INTEGRATORS
+from hybridctl.validation import is_number
 
 __all__ = ["RunLimits", "SimulationOptions"]
 
@@ -36,10 +35,7 @@ class RunLimits:
     def __post_init__(self) -> None:
         for name, unit in (("velocity", "rad/s"), ("force", "N"), ("start_tolerance", "m")):
             value = getattr(self, name)
-            is_number = isinstance(value, int | float | np.integer | np.floating) and not (
-                isinstance(value, bool | np.bool_)
-            )
-            if not (is_number and value > 0):
+            if not (is_number(value) and value > 0):
                 raise InvalidParameterError(
                     f"RunLimits.{name} must be a number > 0 [{unit}] (inf: no limit); got {value!r}"
                 )

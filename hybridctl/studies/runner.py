@@ -30,6 +30,7 @@ from hybridctl.studies.results import ResultStore
 from hybridctl.studies.sampling import expand
 from hybridctl.studies.spec import Study, _integer, validate
 from hybridctl.studies.trial import TrialOutcome, TrialTask, failed_row, run_trial
+from hybridctl.validation import is_integer
 
 if TYPE_CHECKING:
     from distributed import Client
@@ -117,9 +118,7 @@ def plan(study: Study, trials: int | None = None, keep_logs: bool = False) -> St
     Raises:
         AxisError, StudyError: see :func:`hybridctl.studies.spec.validate`.
     """
-    if trials is not None and (
-        isinstance(trials, bool) or not isinstance(trials, int) or trials < 1
-    ):
+    if trials is not None and (not is_integer(trials) or trials < 1):
         raise StudyError(f"the number of trials must be an integer ≥ 1; got {trials!r}")
     base, t_from = validate(study)
     fixed = study.fixed_assignments()

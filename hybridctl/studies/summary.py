@@ -27,6 +27,7 @@ import pandas as pd
 from hybridctl.studies.errors import StudyError
 from hybridctl.studies.metrics import METRICS
 from hybridctl.studies.results import ResultStore
+from hybridctl.validation import is_number
 
 __all__ = ["DISCRETE_AT_MOST", "Summary", "summarize"]
 
@@ -68,7 +69,7 @@ def _is_discrete(values: pd.Series, grid: bool) -> bool:
     sample = values.dropna()
     if not len(sample):
         return True
-    if not all(isinstance(v, int | float | np.number) and not isinstance(v, bool) for v in sample):
+    if not all(is_number(v) for v in sample):
         return True
     return grid and sample.nunique() <= DISCRETE_AT_MOST
 
