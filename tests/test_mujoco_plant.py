@@ -301,7 +301,7 @@ def test_disturbance_goes_to_qfrc_applied_and_tau_to_the_actuators():
 
 
 def test_a_runaway_and_a_non_finite_torque_are_reported(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)  # where MuJoCo would write MUJOCO_LOG.TXT
+    monkeypatch.chdir(tmp_path)  # where MuJoCo's own warning handler would write MUJOCO_LOG.TXT
     wall, _, q0 = paper_case()
     plant = MujocoPlant(wall, dt=1e-4)
     with pytest.raises(SimulationDiverged, match="diverged"):
@@ -312,7 +312,8 @@ def test_a_runaway_and_a_non_finite_torque_are_reported(tmp_path, monkeypatch):
     # a finite torque MuJoCo refuses (beyond its 1e10): it zeroes the controls, the run stops
     with pytest.raises(SimulationDiverged, match="non-finite velocity") as caught:
         simulate(plant, OpenLoopController(2, lambda t: np.full(2, 1e11)), q0, t_end=0.1, dt=1e-4)
-    assert caught.value.step == 0 and (tmp_path / "MUJOCO_LOG.TXT").is_file()
+    assert caught.value.step == 0
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()  # MuJoCo's warning went to logging
 
 
 # -------------------------------------------------------------------------- the model file

@@ -7,8 +7,11 @@ Pinocchio's model; ``contact_at_centre``: the tool sphere touches a surface exac
 constrained point is on φ = 0) and compiled once; the MJCF text is kept for the run folder
 (:meth:`MujocoPlant.write_model` writes ``plant.xml``, which runs in MuJoCo's own viewer with the
 same inputs). A run is stepped by :class:`~hybridctl.simulation.mujoco_stepper.MujocoStepper`
-with ``mj_step`` at the run's dt; :meth:`MujocoPlant.evaluate` gives MuJoCo's continuous-time
-response at one state (``mj_forward``), for checks.
+with ``mj_step`` at the run's dt (a law's compiled form between the steps where it has one,
+:mod:`hybridctl.simulation.mujoco_compiled_step`; the per-step arithmetic of both ways is the
+kernels of :mod:`hybridctl.plant.mujoco_kernels`, which this class's methods call);
+:meth:`MujocoPlant.evaluate` gives MuJoCo's continuous-time response at one state
+(``mj_forward``), for checks.
 
 What the log holds for step k, at the state (q_k, v_k) the step starts from:
 
@@ -45,6 +48,10 @@ the joint forces (``solver_fwdinv[0]`` [N·m]) and of the constraint forces
 (``solver_fwdinv[1]`` [N]): both vanish when the contact solver converged to the soft
 constraint's exact solution. The stepper keeps their maxima and the number of steps where the
 solver ran out of iterations (:class:`MujocoSelfCheck`), stated in :meth:`MujocoPlant.describe`.
+
+**MuJoCo's warnings** go to this module's logger (:func:`route_warnings_to_logging`, installed
+by every plant): MuJoCo's own handler would print them and append them to ``MUJOCO_LOG.TXT`` in
+the current directory, a file nobody asked the library to write.
 """
 
 from __future__ import annotations
@@ -62,6 +69,13 @@ from constraints import Constraint, SurfaceConstraint
 from hybridctl.controllers.base import Command
 from hybridctl.plant.base import ContactDescription, Plant, PlantEvaluation
 from hybridctl.plant.friction import JointFriction
+from hybridctl.plant.mujoco_kernels import (
+    MujocoPlantRecord,
+    dry_friction_forces,
+    normal_multipliers,
+    surface_friction_force,
+)
+from hybridctl.plant.mujoco_memory import mujoco_memory
 from hybridctl.plant.mujoco_model import (
     SLIP_VELOCITY,
     ContactGeoms,
@@ -78,7 +92,13 @@ from hybridctl.plant.mujoco_model import (
     tool_contact_force,
 )
 
-__all__ = ["MODEL_FILE", "SELF_CHECK", "MujocoPlant", "MujocoSelfCheck"]
+__all__ = [
+    "MODEL_FILE",
+    "SELF_CHECK",
+    "MujocoPlant",
+    "MujocoSelfCheck",
+    "route_warnings_to_logging",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -98,6 +118,20 @@ _BAD_STATE_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQACC,
     mujoco.mjtWarning.mjWARN_BADCTRL,
 )
+
+
+def _log_warning(message: str) -> None:
+    logger.warning("MuJoCo: %s", message)
+
+
+def route_warnings_to_logging() -> None:
+    """MuJoCo's warnings (``mju_warning``: a bad state, a full contact buffer …) to this
+    module's logger as warnings, through the bindings' ``mujoco.set_mju_user_warning``, instead
+    of MuJoCo's default handler, which prints them and appends them to ``MUJOCO_LOG.TXT`` in the
+    current directory. A handler installed before (the user's own) is left in place. MuJoCo
+    still counts every warning in ``MjData.warning``, which the stepper reads."""
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(_log_warning)
 
 
 class MujocoSelfCheck(NamedTuple):
@@ -185,6 +219,7 @@ class MujocoPlant(Plant):
                 f"a MujocoPlant maps a JointFriction to MuJoCo's damping and frictionloss; "
                 f"{type(friction).__name__} has no MuJoCo form"
             )
+        route_warnings_to_logging()
         super().__init__(constraint, friction, disturbance)
         self.constraint: SurfaceConstraint = constraint
         self.contact = ContactParameters() if contact is None else contact
@@ -368,37 +403,29 @@ class MujocoPlant(Plant):
         Returns:
             (F (3,) [N], the force on the tool in the world frame; J_xᵀ F (nv,) [N·m]).
         """
-        mu = self.contact.surface_friction
-        force = np.zeros(3)
         J_x = terms.point_jacobian
-        if mu > 0.0 and J_x is not None:
-            velocity = J_x @ v
-            for push in normal_forces:
-                normal = float(np.linalg.norm(push))
-                if normal == 0.0:
-                    continue
-                n_hat = push / normal
-                slip = velocity - n_hat * float(n_hat @ velocity)
-                speed = float(np.linalg.norm(slip))
-                if speed == 0.0:
-                    continue
-                t_hat = slip / speed
-                inverse_mass = float(t_hat @ J_x @ terms.M_inv @ J_x.T @ t_hat)
-                slip_floor = max(SLIP_VELOCITY, mu * normal * self._dt * inverse_mass)
-                force -= mu * normal * slip / max(speed, slip_floor)
-        generalised = np.zeros(self.robot.nv) if J_x is None else J_x.T @ force
-        return force, generalised
+        if J_x is None:
+            return np.zeros(3), np.zeros(self.robot.nv)
+        return surface_friction_force(  # type: ignore[no-any-return]
+            self.contact.surface_friction,
+            self._dt,
+            SLIP_VELOCITY,
+            np.ascontiguousarray(v, dtype=float),
+            np.ascontiguousarray(J_x, dtype=float),
+            np.ascontiguousarray(terms.M_inv, dtype=float),
+            np.ascontiguousarray(normal_forces, dtype=float),
+        )
 
     def contact_force(self, data: mujoco.MjData, q: np.ndarray) -> np.ndarray:
         """λ (m,) [N] of the contact forces in ``data`` (after ``mj_forward`` or ``mj_step``), in
         the project's sign, at the constrained point of q (the module docstring's formula)."""
         reading = tool_contact_force(self._model, data, self._geoms)
+        if not reading.contacts:
+            return np.zeros(self.constraint.m)
+        x = self.constraint.point(q)
+        gradients = np.array([surface.gradient(x) for surface in self.constraint.surfaces])
         lam = np.zeros(self.constraint.m)
-        if reading.contacts:
-            x = self.constraint.point(q)
-            for i, surface in enumerate(self.constraint.surfaces):
-                gradient = surface.gradient(x)
-                lam[i] = -float(reading.surface_normals[i] @ gradient) / float(gradient @ gradient)
+        normal_multipliers(reading.surface_normals, gradients.reshape(-1, 3), reading.contacts, lam)
         return lam
 
     def tool_force(self, data: mujoco.MjData) -> ToolContactForce:
@@ -409,11 +436,17 @@ class MujocoPlant(Plant):
     def frictionloss_force(self, data: mujoco.MjData) -> np.ndarray:
         """MuJoCo's dry-friction (``frictionloss``) joint forces in ``data`` (nv,) [N·m], as
         generalised forces on the arm (they oppose the motion)."""
-        force = np.zeros(self._model.nv)
+        force = np.zeros(self.robot.nv)
         if self._has_frictionloss:
-            rows = np.flatnonzero(data.efc_type == mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF)
-            np.add.at(force, data.efc_id[rows], data.efc_force[rows])
-        return force[self._dof_of_v]
+            dry_friction_forces(
+                data.efc_type,
+                data.efc_id,
+                data.efc_force,
+                int(mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF),
+                self._dof_of_v,
+                force,
+            )
+        return force
 
     # ----------------------------------------------------------------------- plant protocol
     def evaluate(
@@ -478,6 +511,43 @@ class MujocoPlant(Plant):
         """How many times MuJoCo found a non-finite or huge qpos, qvel, qacc or ctrl in ``data``
         (it then resets the state, or zeroes the controls, so a run must stop there)."""
         return int(sum(data.warning[int(w)].number for w in _BAD_STATE_WARNINGS))
+
+    def compiled_record(self, data: mujoco.MjData) -> MujocoPlantRecord | None:
+        """This plant and a run's ``data`` as the compiled MuJoCo step reads them
+        (:mod:`hybridctl.simulation.mujoco_compiled_step`); None where compiled code cannot
+        read this MuJoCo's ``mjData`` (:func:`~hybridctl.plant.mujoco_memory.data_layout`)."""
+        memory = mujoco_memory(self._model, data)
+        if memory is None:
+            return None
+        mapping = self._map
+        shares_state = (
+            mapping.nq == mapping.nqpos == mapping.nv == mapping.nqvel
+            and not mapping.continuous.any()
+            and np.array_equal(mapping.q_index, mapping.qpos_index)
+            and np.array_equal(mapping.v_index, mapping.qvel_index)
+            and np.array_equal(np.sort(mapping.v_index), np.arange(mapping.nv))
+        )
+        return MujocoPlantRecord(
+            memory,
+            int(self._geoms.tool),
+            np.array(self._geoms.surfaces, dtype=np.int64),
+            np.asarray(self._actuator_order, dtype=np.int64),
+            np.asarray(self._dof_of_v, dtype=np.int64),
+            np.ascontiguousarray(self._damping, dtype=float),
+            self._has_frictionloss,
+            int(mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF),
+            float(self.contact.surface_friction),
+            float(SLIP_VELOCITY),
+            self.self_check,
+            int(self._model.opt.iterations),
+            np.array([int(w) for w in _BAD_STATE_WARNINGS], dtype=np.int64),
+            bool(shares_state),
+            np.asarray(mapping.q_index, dtype=np.int64),
+            np.asarray(mapping.v_index, dtype=np.int64),
+            np.asarray(mapping.qpos_index, dtype=np.int64),
+            np.asarray(mapping.qvel_index, dtype=np.int64),
+            np.asarray(mapping.continuous, dtype=np.bool_),
+        )
 
     def contact_description(self) -> ContactDescription:
         """One-sided on every surface (MuJoCo's contact only pushes): a push is λ of sign −s,

@@ -154,13 +154,19 @@ class StepSettings(NamedTuple):
     """Its coefficient of restitution e [-]."""
     side: float
     """The tool's side s = ±1 of the surface, which the contact pushes from."""
+    joint_solve: bool = True
+    """The plant solves λ with the torque, so that an ideal sensor's force feedback T is
+    applied with the step's own λ; False for a plant that cannot (MuJoCo): τ₀ + T λ_meas is
+    then held from the control instant, as with a sampled sensor
+    (:class:`~hybridctl.simulation.steppers.CommandHold`'s ``joint_solve``)."""
 
 
 class HeldCommand(NamedTuple):
     """The zero-order hold of the command between control instants (updated in place)."""
 
     tau: np.ndarray
-    """τ₀ applied now (nv,) [N·m] (with a sampled sensor: τ₀ + T λ_meas, and T = 0)."""
+    """τ₀ applied now (nv,) [N·m] (with a sampled sensor, or without the joint solve of
+    :attr:`StepSettings.joint_solve`: τ₀ + T λ_meas, and T = 0)."""
     T: np.ndarray
     """The force feedback solved with λ (ideal sensor) (nv, m)."""
     pending_tau: np.ndarray
@@ -612,8 +618,8 @@ def command(run: Any, controller: Any, k: int) -> int:
         tau0, T, finite = law_command(_borrowed(controller.law), memory, inputs)
         if not finite:
             return LAW_NOT_FINITE
-        if not sensor.ideal:
-            tau0 = tau0 + mv(T, sensor.state.value)
+        if not (sensor.ideal and settings.joint_solve):  # T λ_meas folded in, held
+            tau0 = tau0 + mv(T, measured)
             T = np.zeros_like(T)
         if settings.delay:
             assign(held.tau, held.pending_tau)
