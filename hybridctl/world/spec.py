@@ -607,7 +607,8 @@ class World(Section):
         def items(section: Section, name: str, n: int, item: str) -> np.ndarray:
             key = f"{section._path.removeprefix('world.')}.{name}"
             domain = quantity_of(type(section), name)  # the range the key declares
-            assert domain is not None  # every per-item key declares one
+            if domain is None:  # a per-item key declared without its Quantity: the library's
+                raise TypeError(f"{key} declares no Quantity (its unit and range)")
             return self._items(key, getattr(section, name), n, item, domain, arm)
 
         def friction(name: str) -> np.ndarray | None:
