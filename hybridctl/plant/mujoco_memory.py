@@ -36,6 +36,7 @@ from numba.extending import intrinsic
 __all__ = [
     "DataLayout",
     "MujocoMemory",
+    "constraint_rows",
     "data_layout",
     "dry_friction_rows",
     "mujoco_memory",
