@@ -24,7 +24,10 @@ Two ways to take that step, with the same arithmetic:
   :func:`~hybridctl.simulation.mujoco_compiled_step.apply_command`, ``mujoco.mj_step`` and
   :func:`~hybridctl.simulation.mujoco_compiled_step.record_step`. Where MuJoCo's qpos and qvel
   are Pinocchio's q and v (the joints in the same order, none continuous), the run's state *is*
-  MuJoCo's, never copied;
+  MuJoCo's, never copied; where besides the controller reads the plant's model exactly and its
+  law is the library's, the compiled parts are one call per step
+  (:func:`~hybridctl.simulation.mujoco_compiled_step.finish_and_prepare`: a step is then
+  ``mj_step``, Pinocchio's passes and that call);
 - **object**, otherwise (a user's Python controller or sensor): the controller through its
   object API (:class:`~hybridctl.simulation.steppers.CommandHold`) and the plant's methods.
 
