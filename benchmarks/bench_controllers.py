@@ -3,9 +3,10 @@
 Run: ``python benchmarks/bench_controllers.py`` (the four goals' tables, about 3 minutes) or
 ``python benchmarks/bench_controllers.py --matrix`` (8 controllers × 4 cases × 2 worlds at
 ``--t-end`` = 3 s, about 10 minutes); nothing else heavy at the same time. Every run is
-:func:`hybridctl.comparison.compare` (the command ``hybridctl compare``), its figures measured in
-the world the plant simulated (:meth:`hybridctl.result.SimulationResult.world_metrics`), with the
-default gains unless a row says otherwise.
+:func:`hybridctl.results.comparison.compare` (the command ``hybridctl compare``), its figures
+measured in the world the plant simulated
+(:meth:`hybridctl.results.result.SimulationResult.world_metrics`), with the default gains unless a
+row says otherwise.
 
 - **Goal 1**, the paper case (:data:`hybridctl.scenarios.SCENARIOS` ``["paper"]``) with the
   sampled sensor at the simulation rate (``sensor="sampled"``: the previous 1e-4 s step's force),
@@ -39,8 +40,8 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from hybridctl import registry
-from hybridctl.comparison import ComparisonRow, compare
 from hybridctl.controllers.task_space import RIGID_CONTACT, TaskSpaceGains
+from hybridctl.results.comparison import ComparisonRow, compare
 from hybridctl.scenarios import SCENARIOS
 from hybridctl.scenarios.base import Scenario
 from hybridctl.world.components import world_from_option
@@ -55,8 +56,8 @@ TASK_SPACE = tuple(
 def builder(
     case: str, t_end: float, gains: Mapping[str, Any] | None = None, **options: Any
 ) -> Callable[[str], Scenario]:
-    """``build(controller)`` for :func:`~hybridctl.comparison.compare`: the shipped case with
-    the controller's default gains, or ``gains`` over them."""
+    """``build(controller)`` for :func:`~hybridctl.results.comparison.compare`: the shipped case
+    with the controller's default gains, or ``gains`` over them."""
 
     def build(name: str) -> Scenario:
         scenario = SCENARIOS[case](controller=name, t_end=t_end, **options)

@@ -50,7 +50,7 @@ import numpy as np
 from hybridctl import Hardware
 from hybridctl.plant import PaperDisturbance, RigidPlant
 from hybridctl.plant.mujoco import MujocoPlant
-from hybridctl.result import SimulationResult
+from hybridctl.results.result import SimulationResult
 from hybridctl.scenarios.paper import PAPER_FRICTION
 from hybridctl.simulation import simulate
 

@@ -36,7 +36,7 @@ def _children_cpu() -> float:
 
 def _synthetic_run(robot):  # type: ignore[no-untyped-def]
     """61 samples over 3 s, every joint moving from neutral by 0.3 N(0, 1) rad, λ = −10 N."""
-    from hybridctl.result import SimulationResult
+    from hybridctl.results.result import SimulationResult
 
     n, dt = 61, 0.05
     q0 = robot.neutral()

@@ -13,8 +13,8 @@ from __future__ import annotations
 import argparse
 import logging
 
-from hybridctl.comparison import compare
 from hybridctl.exceptions import SimulationDiverged
+from hybridctl.results.comparison import compare
 from hybridctl.scenarios import SCENARIOS, get_scenario
 from hybridctl.world.components import world_from_option
 from hybridctl.world.presets import PRESETS

@@ -18,8 +18,8 @@ import time
 
 START = time.perf_counter()
 
-import hybridctl.cli as cli  # noqa: E402
-import hybridctl.outputs as outputs  # noqa: E402
+import hybridctl.cli.commands as cli  # noqa: E402
+import hybridctl.results.outputs as outputs  # noqa: E402
 import hybridctl.simulation.loop as loop  # noqa: E402
 
 

@@ -8,7 +8,7 @@ import logging
 import numpy as np
 
 import robots
-from hybridctl.outputs import run_scenario, show_live, summary
+from hybridctl.results.outputs import run_scenario, show_live, summary
 from hybridctl.scenarios import Scenario
 
 

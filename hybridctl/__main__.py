@@ -1,5 +1,5 @@
 """``python -m hybridctl``: the command line, as the ``hybridctl`` script."""
 
-from hybridctl.cli import run
+from hybridctl.cli.commands import run
 
 run()

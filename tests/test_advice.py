@@ -1,12 +1,12 @@
-"""The advice after a run (hybridctl.advice.after_run): one line per failing cause, naming the law,
-the key and its value; nothing when the bounded claims hold."""
+"""The advice after a run (hybridctl.results.advice.after_run): one line per failing cause, naming
+the law, the key and its value; nothing when the bounded claims hold."""
 
 from __future__ import annotations
 
 import pytest
 
-from hybridctl.advice import after_run
 from hybridctl.registry import DEFAULT_CONTROLLER
+from hybridctl.results.advice import after_run
 from hybridctl.scenarios.base import Claim
 
 SIZED = {

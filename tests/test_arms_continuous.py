@@ -11,7 +11,7 @@ import pytest
 import robots
 from constraints import Plane, Sphere, SurfaceConstraint
 from hybridctl.references.task_space import TaskSpaceReference, circle_path, line_path
-from hybridctl.result import SimulationResult
+from hybridctl.results.result import SimulationResult
 
 CONTINUOUS = ["kinova", "double_pendulum_continuous"]
 

@@ -364,7 +364,7 @@ def test_a_robot_is_named_by_a_string_and_keeps_a_joint_free(arguments, message)
 
 
 def test_compare_refuses_a_list_that_names_no_controller(tmp_path, capsys):
-    from hybridctl.cli import main
+    from hybridctl.cli.commands import main
 
     assert main(["compare", "paper", "--controllers", ",", "--out", str(tmp_path)]) == 2
     assert "--controllers names no controller (',')" in capsys.readouterr().err
@@ -408,7 +408,7 @@ def test_a_branch_hint_of_the_wrong_shape_is_named():
 )  # fmt: skip
 def test_a_file_that_is_not_toml_text_gets_one_line_naming_it(tmp_path, capsys, command, content,
                                                                says):  # fmt: skip
-    from hybridctl.cli import main
+    from hybridctl.cli.commands import main
 
     path = tmp_path / "bad.toml"
     path.write_bytes(content)

@@ -166,7 +166,7 @@ def test_a_normal_draw_out_of_range_is_refused_when_drawn():
 
 
 def test_the_command_line_refuses_an_impossible_world_in_one_line(tmp_path, capsys):
-    from hybridctl.cli import main
+    from hybridctl.cli.commands import main
 
     world = tmp_path / "lab.toml"
     world.write_text('preset = "realistic"\n[arm]\nmass_scale = 1e6\n')

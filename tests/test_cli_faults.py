@@ -22,8 +22,9 @@ import pytest
 from conftest import with_ctrl_c
 from test_outputs_load import DAMAGES, REPLAY_DAMAGES, damaged_copy
 
-from hybridctl import cli, outputs
-from hybridctl.outputs import run_scenario
+from hybridctl.cli.commands import commands as cli
+from hybridctl.results import outputs
+from hybridctl.results.outputs import run_scenario
 from hybridctl.scenarios.paper import paper_scenario
 
 INTERRUPTED = re.compile(
@@ -294,7 +295,7 @@ def test_ctrl_c_exits_130_even_when_it_went_through_exec() -> None:
     # run one) as unhandled, and would end the process by SIGINT instead of the code returned.
     script = textwrap.dedent(
         """
-        import hybridctl.cli as cli
+        import hybridctl.cli.commands as cli
 
         def interrupted(args):
             exec("raise KeyboardInterrupt")
@@ -313,7 +314,7 @@ def test_ctrl_c_exits_130_even_when_it_went_through_exec() -> None:
 def test_a_scenario_name_is_a_name_and_an_empty_out_is_refused(tmp_path, capsys):
     """A scenario named "../../x" would have written its run outside runs/, and `--out ""`
     into the current folder: both are refused in one line before anything runs."""
-    from hybridctl.cli import main
+    from hybridctl.cli.commands import main
     from hybridctl.scenarios import SCENARIO_FILES
 
     text = (

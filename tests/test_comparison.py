@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 from hybridctl import registry
-from hybridctl.cli import main
+from hybridctl.cli.commands import main
 
 
 def test_compare_writes_one_row_per_controller(tmp_path, capsys):

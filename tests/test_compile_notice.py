@@ -61,9 +61,9 @@ def test_a_quick_load_is_not_announced(
 
 
 def test_the_command_line_prints_a_notice_as_its_own_line(capsys):
-    """A notice (hybridctl.cli.NOTICE) asks nothing of the user: not a WARNING but one line
+    """A notice (hybridctl.cli.commands.NOTICE) asks nothing of the user: not a WARNING but one line
     `hybridctl: …` on stderr; another INFO record is not printed, a warning is."""
-    from hybridctl.cli import NOTICE, _Format, _Shown
+    from hybridctl.cli.commands import NOTICE, _Format, _Shown
 
     handler = logging.StreamHandler(sys.stderr)
     handler.setFormatter(_Format())

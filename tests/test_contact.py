@@ -21,7 +21,7 @@ from constraints import Plane, SurfaceConstraint
 from hybridctl.controllers.base import Command, Controller, ControllerInput
 from hybridctl.plant import JointFriction
 from hybridctl.plant.contact import ContactLaw, ContactPlant
-from hybridctl.result import SimulationResult
+from hybridctl.results.result import SimulationResult
 from hybridctl.scenarios import SCENARIOS
 from hybridctl.simulation import SimulationOptions, simulate
 from hybridctl.world.components import world_run

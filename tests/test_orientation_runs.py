@@ -253,7 +253,7 @@ def test_the_row_axes_are_the_first_order_turns(pad: Pad) -> None:
 
 
 def test_the_orientation_figure_is_written(rigid_run: SimulationResult, tmp_path) -> None:
-    from hybridctl.report import plot_orientation
+    from hybridctl.results.report import plot_orientation
 
     path = plot_orientation(rigid_run, tmp_path / "fig5_orientation.png")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 10_000

@@ -24,10 +24,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hybridctl import outputs
-from hybridctl.atomic_files import read_identity, replacing, stamp_identity
 from hybridctl.exceptions import OutputError
-from hybridctl.result import SimulationResult
+from hybridctl.results import outputs
+from hybridctl.results.atomic_files import read_identity, replacing, stamp_identity
+from hybridctl.results.result import SimulationResult
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -152,8 +152,8 @@ ORPHAN = textwrap.dedent(
     """
     import multiprocessing, os, sys, time
     from pathlib import Path
-    from hybridctl import outputs
-    from hybridctl.atomic_files import replacing
+    from hybridctl.results import outputs
+    from hybridctl.results.atomic_files import replacing
 
     folder, go = Path(sys.argv[1]), Path(sys.argv[2])
     outputs.OutputFolder(folder).acquire()
@@ -291,7 +291,7 @@ def test_a_run_removes_on_completion_the_files_of_another_run(
 ) -> None:
     _, other = finished_runs
     out = tmp_path / "out"
-    with caplog.at_level(logging.WARNING, logger="hybridctl.outputs"):
+    with caplog.at_level(logging.WARNING, logger="hybridctl.results.outputs"):
         with outputs.OutputFolder(out) as folder:
             folder.begin()
             with replacing(out / "metrics.json") as temporary:

@@ -20,10 +20,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hybridctl import outputs, report
 from hybridctl.exceptions import OutputError
-from hybridctl.outputs import run_scenario
-from hybridctl.result import SimulationResult
+from hybridctl.results import outputs, report
+from hybridctl.results.outputs import run_scenario
+from hybridctl.results.result import SimulationResult
 from hybridctl.scenarios.paper import paper_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -186,7 +186,7 @@ def test_an_interrupted_write_leaves_a_marked_folder_and_no_partial_file(
 
 
 def test_an_interrupted_save_keeps_the_previous_pair(tmp_path: Path, scenario, monkeypatch) -> None:
-    import hybridctl.result as result_module
+    import hybridctl.results.result as result_module
 
     first = scenario.run(progress=False)
     first.save(tmp_path)
@@ -229,7 +229,7 @@ def test_an_interrupted_replay_leaves_no_partial_page(tmp_path: Path, monkeypatc
 HOLDER = textwrap.dedent(
     """
     import sys, time
-    from hybridctl import outputs
+    from hybridctl.results import outputs
     folder = outputs.OutputFolder(sys.argv[1])
     folder.acquire()
     print("held", flush=True)
@@ -278,7 +278,7 @@ def test_a_folder_is_held_by_one_output_folder_at_a_time_in_one_process(tmp_path
 FORKING_HOLDER = textwrap.dedent(
     """
     import multiprocessing, sys, time
-    from hybridctl import outputs
+    from hybridctl.results import outputs
     outputs.OutputFolder(sys.argv[1]).acquire()
     child = multiprocessing.get_context("fork").Process(target=time.sleep, args=(120,))
     child.start()

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from hybridctl.exceptions import OutputError
-from hybridctl.result import ARRAYS, SimulationResult
+from hybridctl.results.result import ARRAYS, SimulationResult
 
 
 def _missing_folder(run: Path) -> Path:
@@ -189,7 +189,7 @@ def test_replay_refuses_an_output_that_is_not_a_file_it_may_write(
 ) -> None:
     """`replay --output` names a file: a device, a folder or a file in a folder that does not
     exist is refused in one line before anything is written, and nothing is created."""
-    from hybridctl.cli import main
+    from hybridctl.cli.commands import main
 
     (tmp_path / "folder").mkdir()
     output = target if target.startswith("/") else str(tmp_path / target)
@@ -202,7 +202,7 @@ def test_replay_refuses_an_output_that_is_not_a_file_it_may_write(
 
 
 def test_replay_writes_a_named_file_in_an_existing_folder(saved_run: Path, tmp_path: Path) -> None:
-    from hybridctl.cli import main
+    from hybridctl.cli.commands import main
 
     assert main(["replay", str(saved_run), "--output", str(tmp_path / "mine.html")]) == 0
     assert (tmp_path / "mine.html").stat().st_size > 10_000

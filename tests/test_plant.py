@@ -17,7 +17,7 @@ from hybridctl.plant import (
     RigidPlant,
     SampledForceSensor,
 )
-from hybridctl.result import SimulationResult
+from hybridctl.results.result import SimulationResult
 from hybridctl.scenarios.paper import paper_constraint as paper_wall
 from hybridctl.scenarios.paper import paper_scenario
 from hybridctl.simulation import Hardware, SimulationOptions, simulate

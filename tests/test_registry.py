@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from hybridctl import InvalidParameterError, ScenarioError, registry
-from hybridctl.cli import main
+from hybridctl.cli.commands import main
 from hybridctl.scenarios import SCENARIO_FILES, build_scenario, load_spec, paper_scenario
 
 

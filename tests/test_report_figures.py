@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from constraints import Cylinder, ImplicitSurface, Plane, Sphere
-from hybridctl import report
 from hybridctl.references.task_space import smooth_ramp
+from hybridctl.results import report
 from hybridctl.scenarios import get_scenario, paper_scenario
 
 
@@ -113,7 +113,7 @@ def test_the_paper_run_keeps_the_paper_s_figures(tmp_path):
 def test_the_claims_table_fits_its_width_and_a_saturated_torque_is_at_the_limit():
     """Long "how" texts wrap under their row within report.TABLE_WIDTH columns; a claim's
     verdict, where it has one, replaces yes / NO."""
-    from hybridctl.report import TABLE_WIDTH, claims_table
+    from hybridctl.results.report import TABLE_WIDTH, claims_table
     from hybridctl.scenarios.base import Claim
 
     claims = [

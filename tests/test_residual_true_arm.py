@@ -9,7 +9,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from hybridctl.result import SimulationResult
+from hybridctl.results.result import SimulationResult
 from hybridctl.scenarios import get_scenario
 from hybridctl.world import World
 

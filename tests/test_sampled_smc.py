@@ -376,7 +376,7 @@ def test_in_the_nominal_world_the_fnn_carries_the_torque_its_model_misses(nomina
 
 
 def test_a_law_without_an_fnn_logs_nothing_and_a_saved_run_keeps_the_output(tmp_path):
-    from hybridctl.result import SimulationResult
+    from hybridctl.results.result import SimulationResult
 
     scenario = get_scenario("ur5-plane", controller="smc-sampled", t_end=0.02)
     result = scenario.run(progress=False)

@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hybridctl.outputs import run_scenario
-from hybridctl.result import SimulationResult
+from hybridctl.results.outputs import run_scenario
+from hybridctl.results.result import SimulationResult
 from hybridctl.scenarios import get_scenario
 from hybridctl.world import World, WorldError
 from hybridctl.world.components import world_from_option

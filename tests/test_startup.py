@@ -15,7 +15,7 @@ NOT_LOADED = ("hybridctl.world", "hybridctl.scenarios.spec", "scipy.stats", "mat
 
 PROGRAM = f"""
 import sys
-import hybridctl.cli, hybridctl.outputs
+import hybridctl.cli.commands, hybridctl.results.outputs
 from hybridctl.scenarios import get_scenario
 get_scenario("paper", t_end=0.01).run(progress=False)
 print(",".join(name for name in {NOT_LOADED!r} if name in sys.modules))

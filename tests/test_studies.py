@@ -11,7 +11,8 @@ import pandas as pd
 import pytest
 import tomllib
 
-from hybridctl.cli import main
+from hybridctl.cli.commands import main
+from hybridctl.cli.studies import add_commands
 from hybridctl.scenarios import SCENARIO_FILES, build_scenario, load_spec
 from hybridctl.studies import (
     Axis,
@@ -26,7 +27,6 @@ from hybridctl.studies import (
     uniform,
     validate,
 )
-from hybridctl.studies.cli import add_commands
 from hybridctl.studies.keys import BaseScenario, get_value, parse_path, set_value
 from hybridctl.studies.metrics import METRICS, claim_column, torque_power_above
 from hybridctl.studies.results import ResultStore

@@ -193,7 +193,7 @@ tool_error_rms = 1000.0
 def test_the_study_command_runs_a_study_file_on_its_own_cluster(tmp_path, capsys):
     import argparse
 
-    from hybridctl.studies.cli import add_commands
+    from hybridctl.cli.studies import add_commands
 
     path = tmp_path / "s.toml"
     path.write_text(

@@ -8,8 +8,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hybridctl import report
-from hybridctl.result import SimulationResult, carried_onto
+from hybridctl.results import report
+from hybridctl.results.result import SimulationResult, carried_onto
 from hybridctl.scenarios import get_scenario
 from hybridctl.studies.metrics import comparison_metrics
 from hybridctl.world import World

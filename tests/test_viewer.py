@@ -27,7 +27,7 @@ from conftest import with_ctrl_c
 import robots
 from constraints import ImplicitSurface, SurfaceConstraint
 from hybridctl.exceptions import InvalidParameterError
-from hybridctl.result import SimulationResult
+from hybridctl.results.result import SimulationResult
 from hybridctl.viewer import (
     LiveViewer,
     MeshcatServer,

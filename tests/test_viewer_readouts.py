@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from test_viewer import TIMEOUT_MS, browser  # noqa: F401 (a fixture)
 
-from hybridctl.result import SimulationResult
+from hybridctl.results.result import SimulationResult
 from hybridctl.viewer import LiveViewer, MeshcatServer, frame_schedule, write_replay
 from hybridctl.viewer.overlay import READOUT_PATH, STATE_PROPERTY
 

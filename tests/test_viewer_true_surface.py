@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from test_viewer import READ_POSE, TIMEOUT_MS, browser, page  # noqa: F401 (fixtures)
 
-from hybridctl.result import SimulationResult
+from hybridctl.results.result import SimulationResult
 from hybridctl.scenarios.paper import paper_scenario
 from hybridctl.viewer import replay_constraints, replay_directory
 

@@ -56,7 +56,7 @@ def test_what_is_not_simulated_is_said_before_the_run(tmp_path):
 
 
 def test_the_command_line_refuses_what_is_not_simulated_in_one_line(tmp_path, capsys):
-    from hybridctl.cli import main
+    from hybridctl.cli.commands import main
 
     world = tmp_path / "world.toml"
     world.write_text('[contact]\nmodel = "bilateral"\nfriction = 0.2\n')

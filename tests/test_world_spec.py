@@ -241,7 +241,7 @@ def test_world_files_standalone_or_in_a_scenario(tmp_path):
 
 
 def test_the_worlds_command_lists_every_preset_in_one_line(capsys):
-    from hybridctl.cli import main
+    from hybridctl.cli.commands import main
     from hybridctl.world.presets import CONTROL_PRESETS, DESCRIPTIONS, SENSOR_PRESETS, TOOL_PRESETS
 
     assert main(["worlds"]) == 0

@@ -195,7 +195,7 @@ def test_a_mujoco_world_run_writes_the_model_it_simulated(tmp_path):
     """plant.xml of a run in a world is the true arm's model (perturbed masses, the tool), not
     the scenario's nominal one."""
     pytest.importorskip("mujoco")
-    from hybridctl.outputs import run_scenario
+    from hybridctl.results.outputs import run_scenario
 
     world = world_from_option("realistic+tool-1kg")
     scenario = get_scenario("ur5-plane", t_end=0.01, plant="mujoco", world=world)

@@ -15,7 +15,7 @@ from constraints import SurfaceConstraint
 from hybridctl.controllers.base import Controller
 from hybridctl.plant.base import Plant
 from hybridctl.plant.sensors import ForceSensor
-from hybridctl.result import SimulationResult
+from hybridctl.results.result import SimulationResult
 from hybridctl.simulation import Hardware, SimulationOptions, simulate
 
 if TYPE_CHECKING:
@@ -55,7 +55,7 @@ class Claim:
     """What the table says in place of yes / NO / — (``"at the limit"`` for a saturated
     torque, which neither holds nor fails)."""
     kind: str = ""
-    """What it measures, for the advice after a run (:mod:`hybridctl.advice`): ``"tool"``,
+    """What it measures, for the advice after a run (:mod:`hybridctl.results.advice`): ``"tool"``,
     ``"force"``, ``"constraint"``, ``"torque"``, ``"contact"`` (time out of contact), or empty."""
 
 

@@ -43,7 +43,7 @@ from hybridctl import registry
 from hybridctl.exceptions import InvalidParameterError, ScenarioError
 from hybridctl.plant import JointFriction, PaperDisturbance
 from hybridctl.references import PaperReference
-from hybridctl.result import SimulationResult
+from hybridctl.results.result import SimulationResult
 from hybridctl.scenarios.base import Claim, Scenario
 
 if TYPE_CHECKING:

@@ -63,7 +63,7 @@ from hybridctl.exceptions import InvalidParameterError, ScenarioError
 from hybridctl.plant import JointFriction
 from hybridctl.references import ForceProfile
 from hybridctl.references.task_space import TaskSpaceReference, circle_path, line_path
-from hybridctl.result import SimulationResult
+from hybridctl.results.result import SimulationResult
 from hybridctl.scenarios.base import Claim, Scenario
 from hybridctl.scenarios.schema import (
     ForceProfileTable,

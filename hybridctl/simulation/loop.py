@@ -30,7 +30,7 @@ from hybridctl.references.base import (
     check_fits,
     check_within_limits,
 )
-from hybridctl.result import SimulationResult
+from hybridctl.results.result import SimulationResult
 from hybridctl.simulation.divergence import check_run_gains, divergence_error
 from hybridctl.simulation.hardware import Hardware
 from hybridctl.simulation.log import SimulationLog

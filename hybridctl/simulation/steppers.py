@@ -120,7 +120,7 @@ class _DirectCall:
             "numba is compiling the step's %s for %s: once (a minute or less), then cached on "
             "disk for every later run",
             *key,
-            extra={"notice": True},  # hybridctl.cli.NOTICE: shown by the command line
+            extra={"notice": True},  # hybridctl.cli.commands.NOTICE: shown by the command line
         )
 
 

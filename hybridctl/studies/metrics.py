@@ -37,7 +37,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from hybridctl.result import SimulationResult
+from hybridctl.results.result import SimulationResult
 from hybridctl.scenarios.base import Claim, Scenario
 
 __all__ = [
@@ -137,7 +137,7 @@ def comparison_metrics(
 ) -> dict[str, float]:
     """The comparison metrics of :data:`METRICS` for a finished run (NaN where a window is
     empty or the run logged no reference), measured in the world the plant simulated
-    (:meth:`~hybridctl.result.SimulationResult.world_metrics`: the tool point, the contact
+    (:meth:`~hybridctl.results.result.SimulationResult.world_metrics`: the tool point, the contact
     force and the surfaces are the true ones; the reference is the controller's)."""
     late = np.flatnonzero(result.t >= t_from)
     robot = scenario.constraint.robot

@@ -20,7 +20,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from hybridctl.exceptions import SimulationDiverged
-from hybridctl.result import ARRAYS
+from hybridctl.results.result import ARRAYS
 from hybridctl.studies.keys import Assignment, BaseScenario
 from hybridctl.studies.metrics import (
     METRICS,
@@ -64,7 +64,8 @@ class TrialOutcome(NamedTuple):
     row: dict[str, Any]
     """The results table's row."""
     log: bytes | None = None
-    """``result.npz`` of the run (:data:`hybridctl.result.ARRAYS`), when asked and it ran."""
+    """``result.npz`` of the run (:data:`hybridctl.results.result.ARRAYS`), when asked and it
+    ran."""
     metadata: str | None = None
     """``metadata.json`` of the run, with the log."""
     claims: dict[str, dict[str, str]] | None = None

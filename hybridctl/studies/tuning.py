@@ -52,7 +52,7 @@ from typing import TYPE_CHECKING, Annotated, Any, ClassVar, Literal, NamedTuple
 from pydantic import AliasChoices, Field, model_validator
 from tqdm import tqdm
 
-from hybridctl.atomic_files import replacing
+from hybridctl.results.atomic_files import replacing
 from hybridctl.studies.errors import AxisError, StudyError
 from hybridctl.studies.keys import Assignment, BaseScenario, plain
 from hybridctl.studies.metrics import METRICS

@@ -28,9 +28,9 @@ import numpy as np
 from meshcat.animation import Animation
 
 from constraints import Constraint, Surface
-from hybridctl.atomic_files import replacing
 from hybridctl.exceptions import InvalidParameterError, OutputError
-from hybridctl.result import SimulationResult
+from hybridctl.results.atomic_files import replacing
+from hybridctl.results.result import SimulationResult
 from hybridctl.viewer.errors import ViewerError
 from hybridctl.viewer.framing import WorkingArea, framed_configurations, working_area
 from hybridctl.viewer.overlay import bar_scale, replay_overlay
@@ -189,7 +189,8 @@ def write_replay(
         The path written.
 
     The page is written to a temporary file beside ``path``, then renamed to it
-    (:func:`hybridctl.atomic_files.replacing`): an interrupted write leaves no truncated page.
+    (:func:`hybridctl.results.atomic_files.replacing`): an interrupted write leaves no truncated
+    page.
 
     Raises:
         ViewerError: the result does not belong to the constraint's robot (nq differs), or its
@@ -306,7 +307,7 @@ def replay_directory(directory: str | Path, output: str | Path | None = None) ->
 
     That is ``write_replay(SimulationResult.load(DIR), result.rebuild_constraint(),
     DIR / "replay.html")``, after checking the saved run; the page written into the folder
-    carries the run's ``run_id`` (:func:`hybridctl.outputs.saved_run_writer`).
+    carries the run's ``run_id`` (:func:`hybridctl.results.outputs.saved_run_writer`).
 
     Args:
         directory: folder with ``result.npz`` and ``metadata.json`` (:meth:`SimulationResult.save`).
@@ -320,7 +321,7 @@ def replay_directory(directory: str | Path, output: str | Path | None = None) ->
         InvalidSurface: the run's constraint is a user implicit surface, which cannot be rebuilt
             from metadata (call :func:`write_replay` with the constraint instead).
     """
-    from hybridctl.outputs import INCOMPLETE_MARKER, saved_run_writer
+    from hybridctl.results.outputs import INCOMPLETE_MARKER, saved_run_writer
 
     directory = Path(directory)
     if (directory / INCOMPLETE_MARKER).exists():

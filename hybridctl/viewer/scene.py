@@ -487,7 +487,7 @@ class ConstraintScene:
     def _mark_contact(self, sink: Sink, x: np.ndarray, in_contact: bool) -> None:
         """The tool marker at x, in its contact or free colour, and the gap segment from x to
         its projection on the nearest surface (hidden in contact)."""
-        from hybridctl.result import carried_onto
+        from hybridctl.results.result import carried_onto
 
         here = Placement(x, np.eye(3), np.ones(3))
         for name, shown in (("contact", in_contact), ("free", not in_contact)):

@@ -1,13 +1,13 @@
 """Ctrl-C while the ``hybridctl`` command is still starting.
 
 Importing the library (numba, Pinocchio, numpy, its own modules) takes about 0.3 s before
-:func:`hybridctl.cli.main` runs and can catch anything. A Ctrl-C in that window would end the
-process with the interpreter's traceback of whichever import it hit. When this process is the
+:func:`hybridctl.cli.commands.main` runs and can catch anything. A Ctrl-C in that window would end
+the process with the interpreter's traceback of whichever import it hit. When this process is the
 command (the ``hybridctl`` script, or ``python -m hybridctl`` while its package is imported),
 importing this module, the package's first line, calls :func:`guard_the_start`: Ctrl-C then
 ends the process at once with the command's one line and exit code 130, until
-:func:`hybridctl.cli.main` gives it back to Python's own handler (:func:`end_of_the_start`) as
-it begins. In any other process (a user's script, the tests) this does nothing.
+:func:`hybridctl.cli.commands.main` gives it back to Python's own handler (:func:`end_of_the_start`)
+as it begins. In any other process (a user's script, the tests) this does nothing.
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ from types import FrameType
 __all__ = ["end_of_the_start", "guard_the_start", "is_the_command"]
 
 INTERRUPTED_EXIT = 130
-"""The exit code of a command interrupted by Ctrl-C (128 + SIGINT), as :func:`hybridctl.cli.main`
-returns it."""
+"""The exit code of a command interrupted by Ctrl-C (128 + SIGINT), as
+:func:`hybridctl.cli.commands.main` returns it."""
 
 
 def is_the_command() -> bool:

@@ -11,8 +11,8 @@ an orientation (rows whose λ is a torque: a pad held flat) also gets ``fig5_ori
 error θ = 2 atan(|Φ|/2) [rad].
 
 A run in a world (:mod:`hybridctl.world`) is measured in the true world: its claims table gets
-the rows of :func:`world_claims` (:meth:`~hybridctl.result.SimulationResult.world_metrics`: the
-tool point on the true surface, the normal force of the logged contact force, penetration or
+the rows of :func:`world_claims` (:meth:`~hybridctl.results.result.SimulationResult.world_metrics`:
+the tool point on the true surface, the normal force of the logged contact force, penetration or
 |Φ|, time out of contact, impacts, peak torque against its limit; :func:`run_claims`), and its
 task-space figures show the true arm's tool point, the reference carried onto the true surface,
 the true contact force, and the time out of contact shaded.
@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 
 from constraints import Cylinder, Plane, Sphere, Surface, SurfaceConstraint
-from hybridctl.result import SimulationResult
+from hybridctl.results.result import SimulationResult
 from hybridctl.scenarios.base import Claim, Scenario
 
 if TYPE_CHECKING:
@@ -292,7 +292,7 @@ def world_claims(
     bounds: Mapping[str, Any] | None = None,
 ) -> list[Claim]:
     """The rows a run in a world adds to its claims table, measured in the true world
-    (:meth:`~hybridctl.result.SimulationResult.world_metrics`); none for a run without one.
+    (:meth:`~hybridctl.results.result.SimulationResult.world_metrics`); none for a run without one.
 
     Args:
         result: the run.
@@ -412,8 +412,8 @@ def run_claims(scenario: Scenario, result: SimulationResult) -> list[Claim]:
 
 def learned_claims(scenario: Scenario, result: SimulationResult, t_from: float) -> list[Claim]:
     """What the FNN learned against the reduced torque the controller's model misses
-    (:meth:`~hybridctl.result.SimulationResult.learned_compensation`, the nominal arm against
-    the logged torques and contact force): the least-squares gain and the correlation, where
+    (:meth:`~hybridctl.results.result.SimulationResult.learned_compensation`, the nominal arm
+    against the logged torques and contact force): the least-squares gain and the correlation, where
     the run logged a learned output and its constraint has a tangent basis."""
     if result.learned.shape[1] == 0 or not hasattr(scenario.constraint, "nullspace"):
         return []
@@ -501,10 +501,10 @@ def plot_orientation(result: SimulationResult, path: str | Path) -> Path:
     r"""The orientation rows of a run: the constraint torques and the angle errors.
 
     Top, each torque row's λ_i against λ_d,i [N·m] (the torque −λ_i R a_i of the constraint on
-    the tool, a_i the frame axis of :meth:`~hybridctl.result.SimulationResult.constraint_rows`;
-    N·m to first order); bottom, each orientation part's angle θ = 2 atan(|Φ_part|/2) [rad]
-    between the held and the target axis (or rotation), exact for both measures of
-    :mod:`constraints.orientation`.
+    the tool, a_i the frame axis of
+    :meth:`~hybridctl.results.result.SimulationResult.constraint_rows`; N·m to first order); bottom,
+    each orientation part's angle θ = 2 atan(|Φ_part|/2) [rad] between the held and the target axis
+    (or rotation), exact for both measures of :mod:`constraints.orientation`.
 
     Raises:
         InvalidParameterError: the run has no torque rows.
@@ -796,7 +796,7 @@ class TaskSeries(NamedTuple):
     """The surfaces' kinds, for labels."""
     out_of_contact: np.ndarray | None = None
     """Where the surfaces do not push the tool (N,) bool
-    (:meth:`~hybridctl.result.SimulationResult.out_of_contact`); None for a run without a
+    (:meth:`~hybridctl.results.result.SimulationResult.out_of_contact`); None for a run without a
     world."""
     true_world: bool = False
     """True when the series is measured in the run's true world (true arm, surfaces and
@@ -827,10 +827,10 @@ def task_series(
             :func:`hybridctl.world.sign.tool_sides`; without it s = −sign λ_d (a push).
         true: the plant's constraint of a run in a world (true arm and surfaces): the series is
             then measured in the true world, as its claims are
-            (:meth:`~hybridctl.result.SimulationResult.world_metrics`): x is the true arm's
+            (:meth:`~hybridctl.results.result.SimulationResult.world_metrics`): x is the true arm's
             tool point and x_d the reference carried onto the true surface (both projected
-            onto it, :meth:`~hybridctl.result.SimulationResult.tool_point_errors`), on the true
-            surface's coordinates; F the logged contact force along the true outward normal,
+            onto it, :meth:`~hybridctl.results.result.SimulationResult.tool_point_errors`), on the
+            true surface's coordinates; F the logged contact force along the true outward normal,
             F_d = −s λ_d; and the samples out of contact are marked.
     """
     from hybridctl.world.sign import multiplier_to_push, tool_sides
@@ -879,7 +879,7 @@ def _true_world_series(
     index: np.ndarray,
 ) -> TaskSeries:
     """:func:`task_series` of a run in a world, at the samples ``index`` (its ``true``)."""
-    from hybridctl.result import carried_onto
+    from hybridctl.results.result import carried_onto
 
     robot, frame, offset = true.robot, true.frame, true.offset
     known = np.isfinite(result.q_d[index]).all(axis=1)

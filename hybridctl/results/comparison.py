@@ -1,7 +1,7 @@
 """Every named controller on the same case and world: one table, two files and one figure.
 
 The table's columns are the comparison metrics of :mod:`hybridctl.studies.metrics`, measured in
-the world the plant simulated (:meth:`hybridctl.result.SimulationResult.world_metrics`): the
+the world the plant simulated (:meth:`hybridctl.results.result.SimulationResult.world_metrics`): the
 tool-point error on the true surface and the normal-force error of the true contact force, max
 and RMS; max |Φ| of a bilateral contact or the penetration of a unilateral one; the time out of
 contact (for a bilateral contact, where the surface pulls); torque RMS; chattering as the
@@ -21,7 +21,7 @@ from typing import Any, NamedTuple
 
 from hybridctl.children import end_child, fork_helper
 from hybridctl.exceptions import SimulationDiverged
-from hybridctl.result import SimulationResult
+from hybridctl.results.result import SimulationResult
 from hybridctl.scenarios.base import Scenario
 from hybridctl.studies.metrics import METRICS, comparison_metrics
 from hybridctl.world.spec import World
@@ -95,7 +95,7 @@ def compare(
     ``announce`` receives one line as each controller starts (its warm-up, which compiles a law
     met for the first time, is timed apart from the measured run) and one as it ends. With
     ``runs_into`` every run also writes its outputs into ``runs_into/<controller>/``
-    (:func:`hybridctl.outputs.run_scenario`, without a replay)."""
+    (:func:`hybridctl.results.outputs.run_scenario`, without a replay)."""
     say = announce or (lambda line: None)
     # the second half's laws compile in a forked process while this one runs the first half
     helper = _warm_up_in_a_child(build, controllers[(len(controllers) + 1) // 2 :], world)
@@ -130,7 +130,7 @@ def _compare_one(
         if folder is None:
             result = scenario.run(progress=False, world=world)
         else:
-            from hybridctl.outputs import run_scenario
+            from hybridctl.results.outputs import run_scenario
 
             outcome = run_scenario(scenario, folder, replay=False, progress=False, world=world)
             result = outcome.result

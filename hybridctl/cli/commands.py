@@ -13,8 +13,8 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 import robots
+from hybridctl.cli.startup import end_of_the_start
 from hybridctl.exceptions import InvalidParameterError, SimulationDiverged
-from hybridctl.startup import end_of_the_start
 
 __all__ = ["NOTICE", "build_parser", "main", "run"]
 
@@ -63,14 +63,14 @@ def _cmd_robots(args: argparse.Namespace) -> int:
 def _locked_run(out: str, build: Callable[[], Any], args: argparse.Namespace, world: Any) -> int:
     """Hold the output folder, then build the scenario and run it: of two runs into one folder,
     the one started first keeps it."""
-    from hybridctl.outputs import OutputFolder
+    from hybridctl.results.outputs import OutputFolder
 
     with OutputFolder(out) as folder:
         return _run_and_report(build(), args, world, folder)
 
 
 def _run_and_report(scenario, args: argparse.Namespace, world: Any, folder: Any) -> int:
-    from hybridctl.outputs import (
+    from hybridctl.results.outputs import (
         check_interrupt,
         replay_until_interrupted,
         run_scenario,
@@ -169,10 +169,10 @@ def _compare(
     keep_runs: bool,
 ) -> int:
     """Every named controller on the case ``build(name)`` makes, in ``world``
-    (:func:`hybridctl.comparison.compare`): one table printed, ``comparison.json``, ``.md`` and
-    the force figure in ``out``; with ``keep_runs`` each controller's run folder as well
+    (:func:`hybridctl.results.comparison.compare`): one table printed, ``comparison.json``, ``.md``
+    and the force figure in ``out``; with ``keep_runs`` each controller's run folder as well
     (``out/<controller>/``, as ``run`` writes it). Exit code 3 when every run stopped."""
-    from hybridctl.comparison import compare, table, write_comparison
+    from hybridctl.results.comparison import compare, table, write_comparison
 
     first = build(controllers[0])
     t_from = min(0.2 if first.name.startswith("paper") else 1.0, 0.5 * first.t_end)
@@ -294,7 +294,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
-    from hybridctl.outputs import check_output_file, check_output_folder
+    from hybridctl.results.outputs import check_output_file, check_output_folder
     from hybridctl.viewer import replay_directory
 
     directory = Path(args.directory)
@@ -361,7 +361,7 @@ def _run_flags(registry: Any) -> argparse.ArgumentParser:
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every sub-command."""
     from hybridctl import registry
-    from hybridctl.studies.cli import add_commands as add_study_commands
+    from hybridctl.cli.studies import add_commands as add_study_commands
 
     parser = argparse.ArgumentParser(
         prog="hybridctl",
@@ -436,10 +436,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     try:
         end_of_the_start()
-        from hybridctl.outputs import interrupt_guard
+        from hybridctl.results.outputs import interrupt_guard
 
         # Ctrl-C that numba swallows while it compiles is counted, and raised again by the run
-        # (hybridctl.outputs.check_interrupt) instead of being lost.
+        # (hybridctl.results.outputs.check_interrupt) instead of being lost.
         with interrupt_guard():
             parser = build_parser()
             args = parser.parse_args(argv)
@@ -467,7 +467,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"hybridctl: error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as interrupt:
-        # hybridctl.outputs.RunInterrupted says where the run was and what it wrote; a bare
+        # hybridctl.results.outputs.RunInterrupted says where the run was and what it wrote; a bare
         # Ctrl-C (outside a run) may carry the simulated time it stopped at.
         message = str(interrupt)
         if not message:
@@ -483,7 +483,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         # A library that caught the KeyboardInterrupt of a Ctrl-C (trimesh's optional imports
         # keep it as a placeholder) fails afterwards with an error of its own: that failure is
         # the interrupt's, not a fault to report with a traceback.
-        from hybridctl.outputs import interrupt_pending
+        from hybridctl.results.outputs import interrupt_pending
 
         if not interrupt_pending():
             raise

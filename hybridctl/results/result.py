@@ -12,7 +12,7 @@ import numpy as np
 
 import robots
 from constraints import Constraint, Surface, SurfaceConstraint, constraint_from_description
-from hybridctl.atomic_files import replacing
+from hybridctl.results.atomic_files import replacing
 
 __all__ = [
     "PULL_TOLERANCE",
@@ -149,7 +149,7 @@ class SimulationResult:
             (N, m) [N] (NaN where unknown).
         metadata: robot, constraint, plant, sensor, integrator, dt, controller and gains; for
             a run written into an output folder, ``run_id``, the identity every file of the
-            folder carries (:mod:`hybridctl.atomic_files`).
+            folder carries (:mod:`hybridctl.results.atomic_files`).
     """
 
     t: np.ndarray
@@ -189,7 +189,7 @@ class SimulationResult:
         where it has one) and ``metadata.json``.
 
         Both are written to temporary files beside them first, then renamed over their names
-        (:func:`hybridctl.atomic_files.replacing`), ``metadata.json`` last and the old one
+        (:func:`hybridctl.results.atomic_files.replacing`), ``metadata.json`` last and the old one
         removed first: a save that is interrupted leaves the previous pair, or a ``result.npz``
         without ``metadata.json`` (which :meth:`load` reports), never a truncated file nor the
         arrays of one run beside the metadata of another.
@@ -219,7 +219,7 @@ class SimulationResult:
                 array of :data:`ARRAYS` or holds arrays of different lengths; ``metadata.json``
                 is truncated, not JSON or not an object; an output in the folder is of another
                 run than the one ``metadata.json`` names as ``run_id``
-                (:func:`hybridctl.outputs.check_identities`). The message names the file and
+                (:func:`hybridctl.results.outputs.check_identities`). The message names the file and
                 says what is wrong with it.
         """
         import zipfile
@@ -291,7 +291,7 @@ class SimulationResult:
                 f"{metadata_path} must hold a JSON object (the run's parameters); "
                 f"it holds a {type(metadata).__name__}"
             )
-        from hybridctl.outputs import check_identities
+        from hybridctl.results.outputs import check_identities
 
         check_identities(directory, metadata.get("run_id"))
         return cls(**data, metadata=metadata)

@@ -2,8 +2,8 @@
 
 Each file is written to a temporary name beside it, then renamed into place (:func:`replacing`).
 
-A run's output folder (:class:`hybridctl.outputs.OutputFolder`) has an identity, its *run id*
-(a uuid4 hex made when the folder is claimed, kept in ``metadata.json`` as ``run_id``). While a
+A run's output folder (:class:`hybridctl.results.outputs.OutputFolder`) has an identity, its *run
+id* (a uuid4 hex made when the folder is claimed, kept in ``metadata.json`` as ``run_id``). While a
 process writes for a run (:func:`writing_for`: the process holding the folder, and the workers it
 forks meanwhile), every file :func:`replacing` writes into that folder is stamped with the run id
 before its rename (:func:`stamp_identity`), and renamed only if the folder still belongs to that
@@ -235,7 +235,7 @@ def _format_of(path: Path) -> str:
         known = ", ".join(sorted([*_FORMATS, ".npz"]))
         raise OutputError(
             f"{path} cannot carry a run id: no stamp is defined for {suffix or 'no suffix'} "
-            f"files (only for {known}; hybridctl.atomic_files)"
+            f"files (only for {known}; hybridctl.results.atomic_files)"
         )
     return suffix
 

@@ -1,9 +1,10 @@
 """What to change after a run whose claims fail: one line per cause, naming the law, the key and
 the value to move.
 
-A run's claims (:func:`hybridctl.report.run_claims`) carry a ``kind`` (``"tool"``, ``"force"``,
-``"constraint"``, ``"torque"``, ``"contact"``); :func:`after_run` reads the failing ones with the
-run's metadata (the law, its gains and what they were sized for) and says, in this order:
+A run's claims (:func:`hybridctl.results.report.run_claims`) carry a ``kind`` (``"tool"``,
+``"force"``, ``"constraint"``, ``"torque"``, ``"contact"``); :func:`after_run` reads the failing
+ones with the run's metadata (the law, its gains and what they were sized for) and says, in this
+order:
 
 - torques at their limits: the arm cannot do more, whatever the law (slow the path, lower the
   force);

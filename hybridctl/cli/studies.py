@@ -2,8 +2,8 @@
 
 :func:`add_commands` adds them to an argparse sub-parsers object. Each handler returns 0 when
 done; its typed errors and its Ctrl-C (a KeyboardInterrupt whose message says what was written
-and how to resume) reach :func:`hybridctl.cli.main`, which prints them in one line as for every
-command.
+and how to resume) reach :func:`hybridctl.cli.commands.main`, which prints them in one line as for
+every command.
 """
 
 from __future__ import annotations

@@ -12,12 +12,12 @@ The output folder is held by one run at a time (:class:`OutputFolder`):
 * the previous run's outputs stay untouched until the simulation has succeeded; then an
   ``INCOMPLETE`` marker is written, the previous outputs (:data:`OUTPUT_FILES`) are removed,
   and the new ones are written, each to a temporary name renamed into place
-  (:func:`hybridctl.atomic_files.replacing`). The marker is removed once the last one is in
+  (:func:`hybridctl.results.atomic_files.replacing`). The marker is removed once the last one is in
   place: a folder that keeps it holds the partial outputs of an interrupted run;
 * the run has an identity, its run id, made as it claims the folder (the claim file
   ``.hybridctl.claim`` names it while the run holds the folder) and kept in ``metadata.json``
-  as ``run_id``. Every output carries it (:func:`hybridctl.atomic_files.stamp_identity`), and
-  each is renamed into place only while the claim still names the run: a process that outlived
+  as ``run_id``. Every output carries it (:func:`hybridctl.results.atomic_files.stamp_identity`),
+  and each is renamed into place only while the claim still names the run: a process that outlived
   its run (a worker of a run killed outright, although workers die with their run) is refused,
   with an :class:`OutputError`, instead of writing into the folder of the next run. When the run
   completes, an output of another identity found in the folder is removed; loading a folder
@@ -48,9 +48,11 @@ import filelock
 import numpy as np
 
 from constraints.linalg import assign
-from hybridctl import report
-from hybridctl.advice import after_run
-from hybridctl.atomic_files import (
+from hybridctl.children import die_with_parent
+from hybridctl.exceptions import OutputError
+from hybridctl.results import report
+from hybridctl.results.advice import after_run
+from hybridctl.results.atomic_files import (
     RUN_ID_FIELD,
     TEMPORARY_PATTERN,
     new_run_id,
@@ -58,9 +60,7 @@ from hybridctl.atomic_files import (
     replacing,
     writing_for,
 )
-from hybridctl.children import die_with_parent
-from hybridctl.exceptions import OutputError
-from hybridctl.result import SimulationResult
+from hybridctl.results.result import SimulationResult
 from hybridctl.scenarios.base import Claim, Scenario
 
 if TYPE_CHECKING:
@@ -279,8 +279,8 @@ class OutputFolder:
 
     Entering checks the folder (:func:`check_output_folder`), creates it, locks it and claims
     it for a new run id (:attr:`run_id`, named by the claim file): from then on every file
-    written into it through :func:`hybridctl.atomic_files.replacing`, by this process or one it
-    forks, carries that id and is renamed into place only while the claim names it. Leaving
+    written into it through :func:`hybridctl.results.atomic_files.replacing`, by this process or one
+    it forks, carries that id and is renamed into place only while the claim names it. Leaving
     removes temporary files, the claim and the lock file, and the folders it created if nothing
     was written into them.
 
@@ -495,10 +495,10 @@ def check_identities(folder: str | Path, run_id: str | None) -> None:
 
 def saved_run_writer(folder: str | Path, run_id: str | None) -> contextlib.AbstractContextManager:
     """Write into a saved run's folder as that run (``hybridctl replay DIR``): within the block
-    the files written into ``folder`` carry ``run_id`` (:func:`hybridctl.atomic_files.writing_for`),
-    and each is renamed into place only while no other run claims the folder and its
-    ``metadata.json`` still names ``run_id``. Nothing is stamped for a result saved outside a
-    run (``run_id`` None)."""
+    the files written into ``folder`` carry ``run_id``
+    (:func:`hybridctl.results.atomic_files.writing_for`), and each is renamed into place only while
+    no other run claims the folder and its ``metadata.json`` still names ``run_id``. Nothing is
+    stamped for a result saved outside a run (``run_id`` None)."""
     if run_id is None:
         return contextlib.nullcontext()
     folder = Path(folder)
@@ -522,8 +522,8 @@ def saved_run_writer(folder: str | Path, run_id: str | None) -> contextlib.Abstr
 def write_figures(
     scenario: Scenario, result: SimulationResult, out: Path, share: tuple[int, int] = (0, 1)
 ) -> list[Path]:
-    """The run's figures (:func:`hybridctl.report.scenario_figures`: the paper's Fig. 2 and 3,
-    or a task-space scenario's tool path and normal push), each via a temporary file; with
+    """The run's figures (:func:`hybridctl.results.report.scenario_figures`: the paper's Fig. 2 and
+    3, or a task-space scenario's tool path and normal push), each via a temporary file; with
     ``share`` = (i, n), only the i-th of n consecutive parts of the list (the share of one of
     n workers)."""
     index, count = share
@@ -607,7 +607,7 @@ def _output_worker(
     or its flag at the next wait should the SystemExit be lost).
 
     It writes for its parent's run (forked while the parent holds ``out``,
-    :func:`hybridctl.atomic_files.writing_for`): each file carries the run id, and is not
+    :func:`hybridctl.results.atomic_files.writing_for`): each file carries the run id, and is not
     renamed into place once the folder is claimed by another run (OutputError, reported).
     """
     die_with_parent(parent)  # SIGKILL of the run ends its workers too
@@ -927,8 +927,8 @@ def _run_into(folder: OutputFolder, run: _Run) -> tuple[SimulationResult, list[C
 
 def summary(scenario: Scenario, outcome: RunOutcome) -> str:
     """The text a person reads after a run: settings, claims table, what to change where a claim
-    fails (:func:`hybridctl.advice.after_run`), files written; every line within
-    :data:`~hybridctl.report.TABLE_WIDTH` columns but a file name longer than that."""
+    fails (:func:`hybridctl.results.advice.after_run`), files written; every line within
+    :data:`~hybridctl.results.report.TABLE_WIDTH` columns but a file name longer than that."""
     result = outcome.result
     meta = result.metadata
     out = outcome.files[0].parent
