@@ -22,7 +22,7 @@ import pytest
 from conftest import with_ctrl_c
 from test_outputs_load import DAMAGES, REPLAY_DAMAGES, damaged_copy
 
-from hybridctl.cli.commands import commands as cli
+from hybridctl.cli import commands as cli
 from hybridctl.results import outputs
 from hybridctl.results.outputs import run_scenario
 from hybridctl.scenarios.paper import paper_scenario
@@ -373,21 +373,44 @@ def test_the_output_workers_of_a_run_killed_outright_end_with_it(
     assert not (out / "replay.html").exists()
 
 
-def test_of_two_runs_into_one_folder_the_first_started_keeps_it(
+def test_the_output_folder_is_held_before_the_scenario_is_built(tmp_path: Path) -> None:
+    """The folder is claimed before the set-up (the reference's inverse kinematics) begins, so
+    that of two runs into one folder the first started keeps it, however long its set-up."""
+    out = tmp_path / "out"
+    claimed_at_build: list[bool] = []
+
+    class SetUpReached(Exception):
+        pass
+
+    def build() -> None:
+        claimed_at_build.append((out / outputs.CLAIM_FILE).is_file())
+        raise SetUpReached
+
+    arguments = cli.build_parser().parse_args(["run", "ur5-plane", "--out", str(out)])
+    with pytest.raises(SetUpReached):
+        cli._locked_run(str(out), build, arguments, None)
+    assert claimed_at_build == [True]
+
+
+def test_of_two_runs_into_one_folder_the_second_is_refused(
     tmp_path: Path, compiled_kernels: None
 ) -> None:
-    # the first builds its reference (inverse kinematics) longer than the second: a lock taken
-    # after the set-up would go to the second
-    out = str(tmp_path / "out")
+    """A second run into a folder the first one holds is refused with one line, and the first
+    one finishes. The second starts once the first has claimed the folder (its claim file), not
+    after a fixed sleep, which a loaded machine can outlast while the first still imports."""
+    out = tmp_path / "out"
     first = subprocess.Popen(
-        _hybridctl("run", "ur5-plane", "--t-end", "0.3", "--no-replay", "-q", "--out", out),
+        _hybridctl("run", "ur5-plane", "--t-end", "0.3", "--no-replay", "-q", "--out", str(out)),
         stderr=subprocess.PIPE,
         stdout=subprocess.DEVNULL,
         text=True,
     )
-    time.sleep(0.3)
+    deadline = time.monotonic() + 120
+    while not (out / outputs.CLAIM_FILE).is_file() and first.poll() is None:
+        assert time.monotonic() < deadline, "the first run never claimed its folder"
+        time.sleep(0.01)
     second = subprocess.run(
-        _hybridctl("paper", "--t-end", "0.3", "--no-replay", "-q", "--out", out),
+        _hybridctl("paper", "--t-end", "0.3", "--no-replay", "-q", "--out", str(out)),
         capture_output=True,
         text=True,
         timeout=300,
