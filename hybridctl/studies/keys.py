@@ -37,7 +37,7 @@ from typing import Any, NamedTuple
 
 from hybridctl.exceptions import ScenarioError
 from hybridctl.scenarios.base import Scenario
-from hybridctl.studies.errors import AxisError, StudyError
+from hybridctl.studies.exceptions import AxisError, StudyError
 from hybridctl.validation import is_number
 
 __all__ = [

@@ -30,7 +30,7 @@ from typing import Any
 import pandas as pd
 
 from hybridctl.results.atomic_files import replacing
-from hybridctl.studies.errors import StudyError
+from hybridctl.studies.exceptions import StudyError
 from hybridctl.studies.keys import BaseScenario
 from hybridctl.studies.spec import Study
 

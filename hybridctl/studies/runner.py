@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import pandas as pd
 from tqdm import tqdm
 
-from hybridctl.studies.errors import StudyError
+from hybridctl.studies.exceptions import StudyError
 from hybridctl.studies.keys import BaseScenario
 from hybridctl.studies.results import ResultStore
 from hybridctl.studies.sampling import expand

@@ -43,7 +43,7 @@ from typing import Annotated, Any, ClassVar
 
 from pydantic import AfterValidator, Field, model_validator
 
-from hybridctl.studies.errors import AxisError, StudyError
+from hybridctl.studies.exceptions import AxisError, StudyError
 from hybridctl.studies.keys import Assignment, BaseScenario, get_value, parse_path, plain
 from hybridctl.toml_file import UnreadableToml, read_toml
 from hybridctl.validation import (

@@ -24,7 +24,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import pandas as pd
 
-from hybridctl.studies.errors import StudyError
+from hybridctl.studies.exceptions import StudyError
 from hybridctl.studies.metrics import METRICS
 from hybridctl.studies.results import ResultStore
 from hybridctl.validation import is_number

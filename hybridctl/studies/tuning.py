@@ -53,7 +53,7 @@ from pydantic import AliasChoices, Field, model_validator
 from tqdm import tqdm
 
 from hybridctl.results.atomic_files import replacing
-from hybridctl.studies.errors import AxisError, StudyError
+from hybridctl.studies.exceptions import AxisError, StudyError
 from hybridctl.studies.keys import Assignment, BaseScenario, plain
 from hybridctl.studies.metrics import METRICS
 from hybridctl.studies.results import ResultStore

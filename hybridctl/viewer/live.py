@@ -32,7 +32,7 @@ import numpy as np
 from constraints import Constraint, Surface
 from hybridctl.exceptions import InvalidParameterError
 from hybridctl.results.result import SimulationResult
-from hybridctl.viewer.errors import ViewerError, ViewerStateError
+from hybridctl.viewer.exceptions import ViewerError, ViewerStateError
 from hybridctl.viewer.framing import WorkingArea, framed_configurations, working_area
 from hybridctl.viewer.overlay import bar_scale, send_setup, send_state
 from hybridctl.viewer.replay import (

@@ -31,7 +31,7 @@ from constraints import Constraint, Surface
 from hybridctl.exceptions import InvalidParameterError, OutputError
 from hybridctl.results.atomic_files import replacing
 from hybridctl.results.result import SimulationResult
-from hybridctl.viewer.errors import ViewerError
+from hybridctl.viewer.exceptions import ViewerError
 from hybridctl.viewer.framing import WorkingArea, framed_configurations, working_area
 from hybridctl.viewer.overlay import bar_scale, replay_overlay
 from hybridctl.viewer.parts import drawn_parts

@@ -44,7 +44,7 @@ import numpy as np
 from meshcat.animation import AnimationFrameVisualizer
 
 from constraints import Constraint, Surface
-from hybridctl.viewer.errors import ViewerStateError
+from hybridctl.viewer.exceptions import ViewerStateError
 from hybridctl.viewer.framing import (
     CameraPose,
     WorkingArea,

@@ -41,7 +41,7 @@ import meshcat
 import zmq
 
 from hybridctl.exceptions import InvalidParameterError
-from hybridctl.viewer.errors import ServerNotResponding, ServerStartError, ViewerStateError
+from hybridctl.viewer.exceptions import ServerNotResponding, ServerStartError, ViewerStateError
 
 __all__ = ["MeshcatServer", "translate_timeouts"]
 
@@ -228,7 +228,7 @@ class MeshcatServer:
         """A new ``meshcat.Visualizer`` on this server, its scene cleared (``delete()``).
 
         The client's socket gives up after :attr:`response_timeout`: a dead server then raises
-        :class:`~hybridctl.viewer.errors.ServerNotResponding` instead of blocking forever (wrap
+        :class:`~hybridctl.viewer.exceptions.ServerNotResponding` instead of blocking forever (wrap
         calls in :func:`translate_timeouts`). meshcat's greeting on stdout is swallowed.
 
         Raises:

@@ -11,7 +11,7 @@ world and the controller's constraint into the plant's own arm (``plant.urdf``) 
 :mod:`hybridctl.world.sign` states the contact sign once.
 """
 
-from hybridctl.world.errors import WorldError
+from hybridctl.world.exceptions import WorldError
 from hybridctl.world.presets import PRESETS
 from hybridctl.world.realise import PLANT_URDF, TrueWorld, realise
 from hybridctl.world.sign import (

@@ -31,7 +31,7 @@ import numpy as np
 
 from hybridctl.plant.friction import JointFriction
 from hybridctl.plant.sensors import TOOL_RADIUS
-from hybridctl.world.errors import WorldError
+from hybridctl.world.exceptions import WorldError
 from hybridctl.world.spec import DrawnWorld, ToolSpec
 from robots import Robot
 from robots.urdf import resolve_mesh

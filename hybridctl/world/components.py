@@ -25,7 +25,7 @@ from hybridctl.plant.sensors import (
 )
 from hybridctl.simulation.hardware import Hardware
 from hybridctl.simulation.timing import ControlTiming
-from hybridctl.world.errors import WorldError
+from hybridctl.world.exceptions import WorldError
 from hybridctl.world.presets import (
     CONTROL_PRESETS,
     SCENARIO_WORLDS,

@@ -46,7 +46,7 @@ from constraints import (
 )
 from hybridctl.plant.friction import JointFriction
 from hybridctl.world.arm import perturbed_urdf
-from hybridctl.world.errors import WorldError
+from hybridctl.world.exceptions import WorldError
 from hybridctl.world.spec import DrawnWorld, World
 from hybridctl.world.surface import moved_surface
 

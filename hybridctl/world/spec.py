@@ -46,7 +46,7 @@ A world is built from a table (:meth:`World.from_table`, a scenario's ``[world]`
 file (:meth:`World.from_file`), a preset (:meth:`World.preset`, :mod:`hybridctl.world.presets`)
 or in Python (``World(arm=ArmSpec(mass_scale=1.1))``). Every key is checked: a misspelt key, a
 value of the wrong kind (a string or a bool for a number, 2.5 for a count) or out of its physical
-range raises :class:`~hybridctl.world.errors.WorldError`, one line naming the key path
+range raises :class:`~hybridctl.world.exceptions.WorldError`, one line naming the key path
 (``world.arm.mass_scale``), the value and what it accepts; a value in its range but outside its
 plausible band is logged as a warning, once per key, when the world is built. Each key declares
 both beside it, with its unit (a :class:`~hybridctl.validation.Quantity`, its range the field's
@@ -76,7 +76,7 @@ from hybridctl.validation import (
     vector3,
 )
 from hybridctl.validation import per_item as _numbers
-from hybridctl.world.errors import WorldError
+from hybridctl.world.exceptions import WorldError
 from hybridctl.world.values import (
     DISTRIBUTION_WORDS,
     Distribution,

@@ -24,7 +24,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from constraints import Cylinder, ImplicitSurface, Plane, Sphere, Surface
-from hybridctl.world.errors import WorldError
+from hybridctl.world.exceptions import WorldError
 
 __all__ = ["Move", "moved", "moved_surface", "rotation"]
 

@@ -20,7 +20,7 @@ from typing import Annotated, Any, ClassVar, Literal, TypeAlias
 import numpy as np
 from pydantic import AfterValidator, AliasChoices, Field, model_serializer, model_validator
 
-from hybridctl.studies.errors import StudyError
+from hybridctl.studies.exceptions import StudyError
 from hybridctl.validation import (
     Expect,
     Fault,
@@ -31,7 +31,7 @@ from hybridctl.validation import (
     number_text,
 )
 from hybridctl.validation import per_item as _numbers
-from hybridctl.world.errors import WorldError
+from hybridctl.world.exceptions import WorldError
 
 __all__ = ["Distribution", "DistributionError", "LogUniform", "Normal", "PerItem", "Uniform"]
 
