@@ -8,7 +8,8 @@ from _common import finish, parser
 import robots
 from constraints import Plane, SurfaceConstraint
 from hybridctl.controllers import FNNSlidingModeController, FNNSMCGains
-from hybridctl.plant import IdealForceSensor, JointFriction, PaperDisturbance, RigidPlant
+from hybridctl.hardware import IdealForceSensor
+from hybridctl.plant import JointFriction, PaperDisturbance, RigidPlant
 from hybridctl.references import PaperReference
 from hybridctl.scenarios import Scenario, paper_claims
 

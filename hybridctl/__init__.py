@@ -17,8 +17,9 @@ from hybridctl.exceptions import (
     ScenarioError,
     SimulationDiverged,
 )
+from hybridctl.hardware import Hardware
 from hybridctl.results.result import DynamicsResidual, SimulationResult
-from hybridctl.simulation import Hardware, RunLimits, SimulationOptions, simulate
+from hybridctl.simulation import RunLimits, SimulationOptions, simulate
 
 __all__ = [
     "DynamicsResidual",

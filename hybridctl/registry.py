@@ -29,15 +29,8 @@ from hybridctl.controllers.impedance import ImpedanceController
 from hybridctl.controllers.parallel_force import ParallelForceController
 from hybridctl.controllers.task_space import TaskSpaceGains
 from hybridctl.exceptions import InvalidParameterError
-from hybridctl.plant import (
-    CompliantPlant,
-    ForceSensor,
-    IdealForceSensor,
-    JointFriction,
-    Plant,
-    RigidPlant,
-    SampledForceSensor,
-)
+from hybridctl.hardware import ForceSensor, IdealForceSensor, SampledForceSensor
+from hybridctl.plant import CompliantPlant, JointFriction, Plant, RigidPlant
 from hybridctl.references import Reference, check_fits
 
 __all__ = [

@@ -320,7 +320,7 @@ def test_a_step_too_large_for_the_closed_loop_is_named_before_the_run(dt, warned
 
 
 def test_the_divergence_message_names_the_norm_the_check_uses():
-    from hybridctl.plant import IdealForceSensor
+    from hybridctl.hardware import IdealForceSensor
     from hybridctl.simulation.divergence import divergence_error, is_runaway
 
     def message(v, lam):

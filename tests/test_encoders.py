@@ -1,7 +1,7 @@
-r"""Joint encoders (:mod:`hybridctl.plant.encoders`): the reading, the velocity estimate, and that
-the controller reads only the measured state on every stepper.
+r"""Joint encoders (:mod:`hybridctl.hardware.encoders`): the reading, the velocity estimate, and
+that the controller reads only the measured state on every stepper.
 
-The reading is checked on the kernel :func:`~hybridctl.plant.encoders.read_encoders` against the
+The reading is checked on the kernel :func:`~hybridctl.hardware.encoders.read_encoders` against the
 module docstring's formulas; the wiring through :func:`hybridctl.simulate` by a Python controller
 that records what it is given, and by the compiled stepper against the object one. Every bound
 here is analytic: Δ/2 for a quantised angle, and for the velocity estimate of a joint at constant
@@ -25,12 +25,13 @@ import robots
 from constraints import Plane, SurfaceConstraint
 from hybridctl.controllers.base import Command, Controller, ControllerInput
 from hybridctl.exceptions import InvalidParameterError
+from hybridctl.hardware import Hardware
+from hybridctl.hardware.encoders import Encoders, read_encoders
+from hybridctl.hardware.timing import ControlTiming
 from hybridctl.plant import JointFriction, RigidPlant
-from hybridctl.plant.encoders import Encoders, read_encoders
 from hybridctl.scenarios import SCENARIOS
 from hybridctl.scenarios.paper import paper_constraint
-from hybridctl.simulation import Hardware, SimulationOptions, simulate
-from hybridctl.simulation.timing import ControlTiming
+from hybridctl.simulation import SimulationOptions, simulate
 
 CONTINUOUS_ARMS = ["kinova", "double_pendulum_continuous"]
 """Arms with continuous joints (tests/test_arms_continuous.py)."""

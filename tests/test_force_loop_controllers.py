@@ -14,9 +14,9 @@ from hybridctl.controllers.force_loop import (
     ForceLoopMemory,
     force_loop_correction,
 )
-from hybridctl.plant import SampledForceSensor
+from hybridctl.hardware import SampledForceSensor
+from hybridctl.hardware.timing import ControlTiming
 from hybridctl.scenarios import get_scenario
-from hybridctl.simulation.timing import ControlTiming
 
 
 def test_the_force_loop_is_its_filtered_pi_recursion():

@@ -22,7 +22,7 @@ from hybridctl.controllers.sizing import (
     task_space_scales,
 )
 from hybridctl.controllers.stability import check_gains
-from hybridctl.plant import SampledForceSensor
+from hybridctl.hardware import SampledForceSensor
 from hybridctl.registry import CONTROLLERS
 from hybridctl.scenarios import SCENARIO_FILES, build_scenario, get_scenario, load_spec
 

@@ -24,7 +24,7 @@ from golden.compare import (
 )
 
 from hybridctl import Hardware, SimulationDiverged, SimulationOptions, simulate
-from hybridctl.plant import SampledForceSensor
+from hybridctl.hardware import SampledForceSensor
 from hybridctl.scenarios import get_scenario
 
 CASES = dict(golden_cases())

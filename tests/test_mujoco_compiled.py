@@ -26,11 +26,12 @@ from hybridctl import Hardware, simulate
 from hybridctl.controllers import FNNSlidingModeController, FNNSMCGains
 from hybridctl.controllers.open_loop import OpenLoopController
 from hybridctl.exceptions import SimulationDiverged
-from hybridctl.plant import IdealForceSensor, PaperDisturbance, SampledForceSensor
+from hybridctl.hardware import IdealForceSensor, SampledForceSensor
+from hybridctl.hardware.timing import ControlTiming
+from hybridctl.plant import PaperDisturbance
 from hybridctl.plant.mujoco import MujocoPlant
 from hybridctl.scenarios.paper import PAPER_FRICTION
 from hybridctl.simulation import mujoco_stepper
-from hybridctl.simulation.timing import ControlTiming
 
 SIGNALS = (
     "q",

@@ -52,13 +52,8 @@ from hybridctl.controllers import FNNSlidingModeController, FNNSMCGains
 from hybridctl.controllers.base import Command, Controller, ControllerInput
 from hybridctl.controllers.open_loop import OpenLoopController
 from hybridctl.exceptions import InvalidParameterError, SimulationDiverged
-from hybridctl.plant import (
-    IdealForceSensor,
-    JointFriction,
-    PaperDisturbance,
-    RigidPlant,
-    SampledForceSensor,
-)
+from hybridctl.hardware import IdealForceSensor, SampledForceSensor
+from hybridctl.plant import JointFriction, PaperDisturbance, RigidPlant
 from hybridctl.plant.mujoco import MODEL_FILE, SELF_CHECK, MujocoPlant
 from hybridctl.plant.mujoco_model import (
     ContactParameters,
@@ -340,10 +335,10 @@ def test_refusals_name_what_is_wrong():
     with pytest.raises(MujocoModelError, match="no MuJoCo form"):
         MujocoPlant(wall, friction=lambda v: v)  # type: ignore[arg-type]
     rigid = RigidPlant(wall)
-    from hybridctl.plant.encoders import Encoders
+    from hybridctl.hardware.encoders import Encoders
+    from hybridctl.hardware.timing import ControlTiming
     from hybridctl.simulation.log import SimulationLog
     from hybridctl.simulation.loop import RunSetup
-    from hybridctl.simulation.timing import ControlTiming
 
     setup = RunSetup(
         rigid,
@@ -373,9 +368,9 @@ def test_refusals_name_what_is_wrong():
 def test_the_mujoco_plant_takes_the_same_sampled_data_control():
     """1 kHz control with a sampled force sensor and torque limits: τ held over each period of
     10 steps and never beyond its limit, as on the rigid plant."""
-    from hybridctl.plant import SampledForceSensor
-    from hybridctl.plant.actuators import Actuators
-    from hybridctl.simulation.timing import ControlTiming
+    from hybridctl.hardware import SampledForceSensor
+    from hybridctl.hardware.actuators import Actuators
+    from hybridctl.hardware.timing import ControlTiming
 
     dt = 1e-4
     wall, controller, q0 = paper_case()

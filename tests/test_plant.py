@@ -11,16 +11,12 @@ from scipy.integrate import solve_ivp
 from constraints import Plane, Sphere, SurfaceConstraint
 from hybridctl import InitialStateError, SimulationDiverged
 from hybridctl.controllers import Command, OpenLoopController
-from hybridctl.plant import (
-    CompliantPlant,
-    JointFriction,
-    RigidPlant,
-    SampledForceSensor,
-)
+from hybridctl.hardware import Hardware, SampledForceSensor
+from hybridctl.plant import CompliantPlant, JointFriction, RigidPlant
 from hybridctl.results.result import SimulationResult
 from hybridctl.scenarios.paper import paper_constraint as paper_wall
 from hybridctl.scenarios.paper import paper_scenario
-from hybridctl.simulation import Hardware, SimulationOptions, simulate
+from hybridctl.simulation import SimulationOptions, simulate
 
 
 def ur5_on(kind: str, rng):

@@ -8,10 +8,10 @@ import pytest
 
 from hybridctl import Hardware, InvalidParameterError, SimulationOptions, simulate
 from hybridctl.controllers import FNNSlidingModeController, FNNSMCGains
-from hybridctl.plant import SampledForceSensor
-from hybridctl.plant.actuators import Actuators
+from hybridctl.hardware import SampledForceSensor
+from hybridctl.hardware.actuators import Actuators
+from hybridctl.hardware.timing import ControlTiming
 from hybridctl.scenarios import get_scenario
-from hybridctl.simulation.timing import ControlTiming
 
 DT, T_END, PERIOD = 1e-4, 0.05, 10
 
@@ -86,7 +86,7 @@ def test_the_measurement_is_the_force_delayed_by_the_latency():
 
 
 def test_a_first_order_lag_smooths_a_step_of_torque():
-    from hybridctl.plant.actuators import actuate
+    from hybridctl.hardware.actuators import actuate
 
     robot = get_scenario("paper", t_end=0.01).constraint.robot
     state = Actuators(torque_limit=None, lag=1e-3).state(robot, 1e-4)

@@ -75,7 +75,7 @@ def test_the_measured_force_reproduces_its_preset(ur_sensor_run):
 def test_the_drift_is_a_random_walk_of_its_stated_size():
     """σ_w √dt_s per sample, from the sensor alone (no noise): the increments of the reading of
     a constant force."""
-    from hybridctl.plant.sensors import SampledForceSensor
+    from hybridctl.hardware.sensors import SampledForceSensor
 
     sensor = SampledForceSensor(0.0, seed=3, drift=0.2)
     sensor.reset(1, 1e-3)

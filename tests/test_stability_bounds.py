@@ -26,9 +26,9 @@ from hybridctl.controllers.stability import (
     state_loop_delay,
 )
 from hybridctl.exceptions import InvalidParameterError
-from hybridctl.plant import IdealForceSensor, SampledForceSensor
+from hybridctl.hardware import IdealForceSensor, SampledForceSensor
+from hybridctl.hardware.timing import ControlTiming
 from hybridctl.scenarios import get_scenario
-from hybridctl.simulation.timing import ControlTiming
 
 
 def simulate_loop(delay, *, k_p=0.0, k_i=0.0, alpha=1.0, steps=3000, disturbance=1.0):

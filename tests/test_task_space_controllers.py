@@ -12,9 +12,9 @@ from hybridctl.controllers.hybrid_position_force import HybridPositionForceContr
 from hybridctl.controllers.impedance import ImpedanceController
 from hybridctl.controllers.parallel_force import ParallelForceController
 from hybridctl.controllers.task_space import TaskSpaceGains, task_space_reference
+from hybridctl.hardware import SampledForceSensor
 from hybridctl.hooks import law_kernel
 from hybridctl.kernels import LawInputs, ModelTerms
-from hybridctl.plant import SampledForceSensor
 from hybridctl.references import PaperReference, ReferenceTable
 from hybridctl.scenarios import get_scenario
 

@@ -1,4 +1,4 @@
-"""A wrist force sensor that carries a tool (hybridctl.plant.sensors.WristForceSensor): what it
+"""A wrist force sensor that carries a tool (hybridctl.hardware.sensors.WristForceSensor): what it
 reads, what the library's compensation takes out, and a run in which the tool's weight decides
 the force the arm really applies."""
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from hybridctl import simulate
-from hybridctl.plant.sensors import (
+from hybridctl.hardware.sensors import (
     ZEROING_SAMPLES,
     WristForceSensor,
     contact_multipliers,

@@ -128,7 +128,7 @@ class Controller(ABC):
             dt: the simulation step [s].
             control_period: T_c in simulation steps (T_c = ``control_period`` · dt [s]).
             sensor: the run's force sensor.
-            timing: the run's :class:`~hybridctl.simulation.timing.ControlTiming`.
+            timing: the run's :class:`~hybridctl.hardware.timing.ControlTiming`.
             contact: the plant's :class:`~hybridctl.plant.base.ContactDescription` (None: a
                 rigid bilateral constraint).
         """

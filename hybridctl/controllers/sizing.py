@@ -523,7 +523,7 @@ def size_for_run(
         dt: the simulation step [s].
         control_period: T_c in simulation steps (T_c = ``control_period`` · dt).
         sensor: the run's force sensor.
-        timing: the run's :class:`~hybridctl.simulation.timing.ControlTiming` (None: every
+        timing: the run's :class:`~hybridctl.hardware.timing.ControlTiming` (None: every
             step).
         contact: the plant's :class:`~hybridctl.plant.base.ContactDescription` (None: rigid).
 

@@ -262,14 +262,14 @@ def loop_delay(sensor: Any, dt: float, timing: Any = None) -> tuple[int, float]:
 
     For the ideal sensor n = 0. For a sampled sensor (``period`` p steps, ``latency`` L samples,
     filter time constant τ_f) under a control period of P steps with a computation delay D
-    (:class:`~hybridctl.simulation.timing.ControlTiming`), the measurement used at a control
+    (:class:`~hybridctl.hardware.timing.ControlTiming`), the measurement used at a control
     instant is at most A = 1 + (p − 1) + L p steps old (the previous step's force, the wait for
     the next sample, the latency), so n = ⌈A / P⌉ + D (an upper bound of a multi-rate loop: the
     exact loop is periodic, and this is its worst case); the filter's decay over one control
     period gives α = 1 − (1 − α_s)^{P/p}, α_s = p dt / (τ_f + p dt).
 
     Args:
-        sensor: a :class:`~hybridctl.plant.sensors.ForceSensor` (its ``kind``, ``period``,
+        sensor: a :class:`~hybridctl.hardware.sensors.ForceSensor` (its ``kind``, ``period``,
             ``latency``, ``filter_time_constant``); a sensor of another kind counts as a
             one-sample-old measurement without filter.
         dt: the simulation step [s].
@@ -441,7 +441,7 @@ def gain_checks(
         mass_matrix: M(q) (nv, nv) of the plant at the configuration.
         dt: the simulation step [s].
         sensor: the force sensor (None: the ideal one).
-        timing: the :class:`~hybridctl.simulation.timing.ControlTiming` (None: every step).
+        timing: the :class:`~hybridctl.hardware.timing.ControlTiming` (None: every step).
         viscous: the plant's viscous friction, a scalar or (nv,) [N·m·s/rad].
     """
     gains = getattr(controller, "gains", None)

@@ -20,7 +20,7 @@ engines only share the file:
 - joint damping and ``frictionloss`` are zero unless a
   :class:`~hybridctl.plant.friction.JointFriction` is given (see :func:`build_mjcf`);
 - one ``motor`` actuator per joint, gear 1, no control or force limits (a world's torque limits
-  clamp the command before it reaches any plant, :class:`~hybridctl.plant.actuators.Actuators`),
+  clamp the command before it reaches any plant, :class:`~hybridctl.hardware.actuators.Actuators`),
   in the order of
   Pinocchio's v: ``data.ctrl[:] = tau`` applies τ [N·m or N]. Actuators rather than
   ``qfrc_applied``: the torque is then part of the model file (``plant.xml`` runs in MuJoCo's

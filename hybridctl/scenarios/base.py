@@ -13,10 +13,11 @@ import numpy as np
 
 from constraints import SurfaceConstraint
 from hybridctl.controllers.base import Controller
+from hybridctl.hardware import Hardware
+from hybridctl.hardware.sensors import ForceSensor
 from hybridctl.plant.base import Plant
-from hybridctl.plant.sensors import ForceSensor
 from hybridctl.results.result import SimulationResult
-from hybridctl.simulation import Hardware, SimulationOptions, simulate
+from hybridctl.simulation import SimulationOptions, simulate
 
 if TYPE_CHECKING:
     from hybridctl.world.spec import World

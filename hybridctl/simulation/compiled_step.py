@@ -52,17 +52,17 @@ from constraints.kernels import (
 )
 from constraints.kernels import tangent_basis as basis_kernel
 from constraints.linalg import assign, damped_minimum_norm, impulse_projection, mv
-from hybridctl.hooks import law_command, learned_output, plant_response
-from hybridctl.kernels import LawInputs, ModelTerms, PlantInputs
-from hybridctl.plant.actuators import actuate
-from hybridctl.plant.encoders import read_encoders
-from hybridctl.plant.friction import joint_friction
-from hybridctl.plant.sensors import (
+from hybridctl.hardware.actuators import actuate
+from hybridctl.hardware.encoders import read_encoders
+from hybridctl.hardware.sensors import (
     contact_multipliers,
     sensor_sample,
     tool_motion,
     wrist_reading,
 )
+from hybridctl.hooks import law_command, learned_output, plant_response
+from hybridctl.kernels import LawInputs, ModelTerms, PlantInputs
+from hybridctl.plant.friction import joint_friction
 from hybridctl.references import ReferenceTable
 from hybridctl.simulation.divergence import is_runaway
 from hybridctl.simulation.log import SimulationLog
@@ -229,9 +229,9 @@ class RunFields(NamedTuple):
     joints: JointLayout
     """Where the joints sit in q and v."""
     sensor: Any
-    """The force sensor (:class:`~hybridctl.plant.sensors.CompiledSensor`)."""
+    """The force sensor (:class:`~hybridctl.hardware.sensors.CompiledSensor`)."""
     actuators: Any
-    """The actuators (:class:`~hybridctl.plant.actuators.ActuatorState`)."""
+    """The actuators (:class:`~hybridctl.hardware.actuators.ActuatorState`)."""
     held: HeldCommand
     """The command held between control instants, and the one pending under a delay."""
     reference: ReferenceTable
@@ -245,7 +245,7 @@ class RunFields(NamedTuple):
     v: np.ndarray
     """Its velocity, updated in place."""
     encoders: Any
-    """The joint encoders (:class:`~hybridctl.plant.encoders.EncoderState`)."""
+    """The joint encoders (:class:`~hybridctl.hardware.encoders.EncoderState`)."""
     q_measured: np.ndarray
     """The configuration the controller read at the last control instant (nq,)."""
     v_measured: np.ndarray
@@ -550,7 +550,7 @@ def measure_joints(run: Any) -> None:
 @njit(cache=True)
 def _sample_wrist(run: Any, sensor: Any, k: int) -> None:
     """A wrist sensor at step k: sample j of step k − 1's contact force, rotation and tool
-    acceleration (:class:`~hybridctl.plant.sensors.WristForceSensor`), then the frame's motion
+    acceleration (:class:`~hybridctl.hardware.sensors.WristForceSensor`), then the frame's motion
     at state k recorded for the next sample."""
     period = sensor.period
     if k % period != 0 and (k - 1) % period != 0:

@@ -19,11 +19,13 @@ from hybridctl.budget import check_count
 from hybridctl.controllers.base import Controller
 from hybridctl.controllers.gains import STEP_BOUND
 from hybridctl.exceptions import InitialStateError, InvalidParameterError, SimulationDiverged
-from hybridctl.plant.actuators import Actuators
+from hybridctl.hardware.actuators import Actuators
+from hybridctl.hardware.encoders import Encoders
+from hybridctl.hardware.record import Hardware
+from hybridctl.hardware.sensors import ForceSensor, WristForceSensor
+from hybridctl.hardware.timing import ControlTiming
 from hybridctl.plant.base import Plant
-from hybridctl.plant.encoders import Encoders
 from hybridctl.plant.friction import JointFriction
-from hybridctl.plant.sensors import ForceSensor, WristForceSensor
 from hybridctl.references.base import (
     LIMIT_CHECK_SAMPLES,
     ReferenceTable,
@@ -32,7 +34,6 @@ from hybridctl.references.base import (
 )
 from hybridctl.results.result import SimulationResult
 from hybridctl.simulation.divergence import check_run_gains, divergence_error
-from hybridctl.simulation.hardware import Hardware
 from hybridctl.simulation.log import SimulationLog
 from hybridctl.simulation.options import SimulationOptions
 from hybridctl.simulation.steppers import (
@@ -42,7 +43,6 @@ from hybridctl.simulation.steppers import (
     ObjectStepper,
     Stepper,
 )
-from hybridctl.simulation.timing import ControlTiming
 from hybridctl.validation import is_number
 
 __all__ = ["Observer", "RunSetup", "simulate"]
@@ -222,7 +222,7 @@ def simulate(
             (:meth:`~hybridctl.controllers.gains.FNNSMCGains.step_limit`), is logged as a
             warning naming dt, ω·dt and the gain (the run goes on: it may still diverge).
         hardware: the force sensor, encoders, actuators and control timing between the law
-            and the plant (:class:`~hybridctl.simulation.hardware.Hardware`); the idealised
+            and the plant (:class:`~hybridctl.hardware.record.Hardware`); the idealised
             loop, ``Hardware()``, by default.
         observer: called as ``observer(t, q, v, λ)`` after every step with the state it reached
             (before the post-step correction of the compiled stepper) (e.g.

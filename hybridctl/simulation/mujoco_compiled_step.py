@@ -47,7 +47,7 @@ from numba import njit, types
 from numba.experimental import structref
 
 from constraints.linalg import assign
-from hybridctl.plant.actuators import actuate
+from hybridctl.hardware.actuators import actuate
 from hybridctl.plant.mujoco_kernels import (
     MujocoPlantRecord,
     dry_friction_forces,

@@ -46,12 +46,12 @@ import numpy as np
 
 from constraints import SurfaceConstraint
 from hybridctl.exceptions import InvalidParameterError, SimulationDiverged
-from hybridctl.plant.actuators import Actuators
+from hybridctl.hardware.actuators import Actuators
+from hybridctl.hardware.encoders import fresh_memory
+from hybridctl.hardware.sensors import SensedContact, WristForceSensor
 from hybridctl.plant.disturbance import sample_disturbance
-from hybridctl.plant.encoders import fresh_memory
 from hybridctl.plant.friction import FrictionParameters
 from hybridctl.plant.mujoco import MujocoPlant, MujocoSelfCheck
-from hybridctl.plant.sensors import SensedContact, WristForceSensor
 from hybridctl.references import ReferenceTable
 from hybridctl.simulation import compiled_step, mujoco_compiled_step
 from hybridctl.simulation.divergence import is_runaway

@@ -27,12 +27,12 @@ import numpy as np
 from hybridctl.children import end_child
 from hybridctl.controllers.base import Command, ControllerInput
 from hybridctl.exceptions import SimulationDiverged
+from hybridctl.hardware.actuators import Actuators, actuate
+from hybridctl.hardware.encoders import fresh_memory as _fresh_memory
+from hybridctl.hardware.encoders import read_encoders
+from hybridctl.hardware.sensors import SensedContact
 from hybridctl.integrators import INTEGRATORS
-from hybridctl.plant.actuators import Actuators, actuate
 from hybridctl.plant.disturbance import sample_disturbance
-from hybridctl.plant.encoders import fresh_memory as _fresh_memory
-from hybridctl.plant.encoders import read_encoders
-from hybridctl.plant.sensors import SensedContact
 from hybridctl.references import ReferenceTable
 from hybridctl.simulation import compiled_step
 from hybridctl.simulation.compile_ahead import compile_in_child, compiled, wait_for

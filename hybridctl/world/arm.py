@@ -17,7 +17,7 @@ Mesh file names are made absolute where they resolve (``package://`` URIs, relat
 that the copy loads from any folder. Links before the first joint and links of no moved body are
 left as they are. A world's tool (``[world.tool]``) becomes the link ``hybridctl_tool``, fixed to
 the constrained frame's link, with the tool's mass at its centre of mass and the inertia of a
-solid sphere of :data:`~hybridctl.plant.sensors.TOOL_RADIUS`.
+solid sphere of :data:`~hybridctl.hardware.sensors.TOOL_RADIUS`.
 """
 
 from __future__ import annotations
@@ -29,8 +29,8 @@ from typing import Any
 
 import numpy as np
 
+from hybridctl.hardware.sensors import TOOL_RADIUS
 from hybridctl.plant.friction import JointFriction
-from hybridctl.plant.sensors import TOOL_RADIUS
 from hybridctl.world.exceptions import WorldError
 from hybridctl.world.spec import DrawnWorld, ToolSpec
 from robots import Robot

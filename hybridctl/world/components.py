@@ -13,18 +13,18 @@ import numpy as np
 
 from constraints import CombinedConstraint, Constraint, OrientationConstraint, SurfaceConstraint
 from constraints.exceptions import SurfaceUnreachable
-from hybridctl.plant.actuators import Actuators
-from hybridctl.plant.base import Plant, torque_rows
-from hybridctl.plant.contact import ContactLaw, ContactPlant
-from hybridctl.plant.encoders import Encoders
-from hybridctl.plant.sensors import (
+from hybridctl.hardware.actuators import Actuators
+from hybridctl.hardware.encoders import Encoders
+from hybridctl.hardware.record import Hardware
+from hybridctl.hardware.sensors import (
     ForceSensor,
     IdealForceSensor,
     SampledForceSensor,
     WristForceSensor,
 )
-from hybridctl.simulation.hardware import Hardware
-from hybridctl.simulation.timing import ControlTiming
+from hybridctl.hardware.timing import ControlTiming
+from hybridctl.plant.base import Plant, torque_rows
+from hybridctl.plant.contact import ContactLaw, ContactPlant
 from hybridctl.world.exceptions import WorldError
 from hybridctl.world.presets import (
     CONTROL_PRESETS,
@@ -105,7 +105,7 @@ def _sensor(
     world: World, dt: float, control_period: int, true: TrueWorld, start: np.ndarray
 ) -> ForceSensor:
     """The world's force sensor: on the wrist, under the tool, where the world has one
-    (:class:`~hybridctl.plant.sensors.WristForceSensor`, zeroed at ``start``); else of λ
+    (:class:`~hybridctl.hardware.sensors.WristForceSensor`, zeroed at ``start``); else of λ
     itself, ideal where nothing in the world samples, delays or perturbs it."""
     force, tool = world.sensors.force, world.tool
     ideal = (
@@ -285,7 +285,7 @@ def world_run(
     Raises:
         WorldError: a part of the world that is not simulated yet, or values the arm cannot take.
         InvalidParameterError: torque limits, an actuator lag or a delay with a force sensor
-            that the world leaves ideal (:class:`~hybridctl.simulation.hardware.Hardware`).
+            that the world leaves ideal (:class:`~hybridctl.hardware.record.Hardware`).
     """
     missing = _not_simulated(world)
     if missing is not None:

@@ -307,7 +307,7 @@ class EncoderSpec(Section):
     ≤ 0.001."""
     velocity_filter: Annotated[float, number("s", ge=0.0, le=1.0, plausible=(-_INF, 0.02))] = 0.0
     """τ_v of the first-order filter of the velocity estimated from successive readings [s], in
-    [0, 1], plausible ≤ 0.02 (:mod:`hybridctl.plant.encoders`); 0: the raw difference."""
+    [0, 1], plausible ≤ 0.02 (:mod:`hybridctl.hardware.encoders`); 0: the raw difference."""
 
 
 class ForceSensorSpec(Section):
@@ -374,11 +374,11 @@ class ToolSpec(Section):
 
     The tool is fixed to the constrained frame (the sensor's frame, the flange), its centre of
     mass at ``com`` in that frame; the true arm carries it (``plant.urdf`` gains the link
-    ``hybridctl_tool``, a solid sphere of :data:`~hybridctl.plant.sensors.TOOL_RADIUS` about
+    ``hybridctl_tool``, a solid sphere of :data:`~hybridctl.hardware.sensors.TOOL_RADIUS` about
     its centre of mass), the controller's model does not. The force sensor then measures, in
     its frame, :math:`R^\top(F_c + m_t (g - a_c))` (contact, weight and inertia) plus its bias
     and noise; ``compensation = "gravity"`` zeroes it in free space at the start and takes the
-    tool's weight out (:class:`~hybridctl.plant.sensors.WristForceSensor`). ``mass = 0``: no
+    tool's weight out (:class:`~hybridctl.hardware.sensors.WristForceSensor`). ``mass = 0``: no
     tool, the sensor measures the contact force λ itself.
     """
 

@@ -75,7 +75,7 @@ def save(folder: Path, name: str, result, controller) -> None:
 
 def main(folder: Path) -> None:
     from hybridctl import SimulationDiverged
-    from hybridctl.plant import SampledForceSensor
+    from hybridctl.hardware import SampledForceSensor
     from hybridctl.scenarios import build_scenario, get_scenario
     from hybridctl.simulation import simulate
 

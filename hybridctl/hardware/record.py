@@ -6,10 +6,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from hybridctl.exceptions import InvalidParameterError
-from hybridctl.plant.actuators import Actuators
-from hybridctl.plant.encoders import Encoders
-from hybridctl.plant.sensors import ForceSensor, IdealForceSensor
-from hybridctl.simulation.timing import ControlTiming
+from hybridctl.hardware.actuators import Actuators
+from hybridctl.hardware.encoders import Encoders
+from hybridctl.hardware.sensors import ForceSensor, IdealForceSensor
+from hybridctl.hardware.timing import ControlTiming
 
 __all__ = ["Hardware"]
 
@@ -21,11 +21,11 @@ class Hardware:
     every step).
 
     Attributes:
-        sensor: the force sensor; :class:`~hybridctl.plant.sensors.IdealForceSensor` by
+        sensor: the force sensor; :class:`~hybridctl.hardware.sensors.IdealForceSensor` by
             default (its state is reset at the start of every run).
         encoders: the joint encoders the controller reads q and v through (quantised, noisy,
-            the velocity differentiated, :mod:`hybridctl.plant.encoders`); None: exact.
-        actuators: torque limits and lag (:class:`~hybridctl.plant.actuators.Actuators`);
+            the velocity differentiated, :mod:`hybridctl.hardware.encoders`); None: exact.
+        actuators: torque limits and lag (:class:`~hybridctl.hardware.actuators.Actuators`);
             None: the commanded torque acts as it is.
         control: the control rate and delay (sampled-data control with a zero-order hold);
             control at every step by default.
