@@ -30,6 +30,7 @@ __all__ = [
     "PointSurfaces",
     "TangentLayout",
     "TangentMemory",
+    "independent_coordinate",
     "particular_solution",
     "surface_curvature",
     "surface_gradient",
@@ -251,3 +252,15 @@ def particular_solution(
     for row in range(dependent.shape[0]):
         p[dependent[row]] = solution[row]
     return p
+
+
+@njit(cache=True)
+def independent_coordinate(q: np.ndarray, index: int, continuous: bool, near: float) -> float:
+    """An independent coordinate read out of q: q[index], or for a continuous joint its angle
+    atan2(sin, cos) taken on the turn nearest ``near`` (the reference), so that the error
+    q_a − q_a,d is the angle difference in (−π, π]."""
+    if not continuous:
+        return q[index]
+    c, s = q[index], q[index + 1]
+    cos_near, sin_near = np.cos(near), np.sin(near)
+    return near + np.arctan2(s * cos_near - c * sin_near, c * cos_near + s * sin_near)

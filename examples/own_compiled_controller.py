@@ -1,7 +1,7 @@
 """Your own controller, compiled: a joint-space PD with the model's feed-forward on ur5-plane."""
 
 # The law is a record (its gains), a kernel that the compiled step calls with the model's terms at
-# the measured state (hybridctl.kernels.LawInputs), and a controller that builds the record;
+# the measured state (hybridctl.step_inputs.LawInputs), and a controller that builds the record;
 # docs/controllers.md ("Your own compiled controller") explains each part.
 
 from __future__ import annotations

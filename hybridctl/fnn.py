@@ -22,10 +22,10 @@ maximum of :math:`z` is subtracted before exponentiation, so the largest term is
 the normalisation never divides by zero, however far the input is from every centre (as long
 as the squared distances do not overflow), and stays accurate to rounding.
 
-Every formula is implemented once, in the compiled kernels of :mod:`hybridctl.kernels`
-(:func:`~hybridctl.kernels.fnn_firing`, :func:`~hybridctl.kernels.fnn_output`,
-:func:`~hybridctl.kernels.fnn_adaptation_rates`, their composition
-:func:`~hybridctl.kernels.fnn_output_and_rates` and :func:`~hybridctl.kernels.fnn_euler_update`),
+Every formula is implemented once, in the compiled kernels of this module
+(:func:`fnn_firing`, :func:`fnn_output`,
+:func:`fnn_adaptation_rates`, their composition
+:func:`fnn_output_and_rates` and :func:`fnn_euler_update`),
 which the controller's compiled law calls directly. This module holds the network's state and
 structure and validates them; the tests drive the kernels through a small network object
 (``tests/fnn_network.py``) and compare them with an independent numpy reference
@@ -45,11 +45,20 @@ import operator
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from hybridctl.exceptions import InvalidParameterError
 
-__all__ = ["FNNState", "FNNStructure"]
+__all__ = [
+    "FNNState",
+    "FNNStructure",
+    "fnn_adaptation_rates",
+    "fnn_euler_update",
+    "fnn_firing",
+    "fnn_output",
+    "fnn_output_and_rates",
+]
 
 _FloatArray = NDArray[np.float64]
 
@@ -267,3 +276,125 @@ class FNNState:
             c=np.tile(centre_arr, (n_in, 1)),
             b=np.full((n_in, n_rules), b_value),
         )
+
+
+@njit(cache=True)
+def fnn_firing(x: np.ndarray, c: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """FNN rule layer (eqs. 13–14): firing strengths h (n_rules,) and r = (x − c)/b.
+
+    h = softmax(z) with z_k = −Σ_i (x_i − c_ik)²/b_ik ≤ 0, shifted by max z (so h is finite
+    however far x is from the centres, as long as the squared distances do not overflow);
+    r (n_inputs, n_rules) is the scaled distance the adaptive laws use.
+    """
+    n_inputs, n_rules = c.shape
+    z = np.empty(n_rules)
+    r = np.empty((n_inputs, n_rules))
+    for k in range(n_rules):
+        acc = 0.0
+        for i in range(n_inputs):
+            d = x[i] - c[i, k]
+            ratio = d / b[i, k]
+            r[i, k] = ratio
+            acc -= d * ratio
+        z[k] = acc
+    z_max = z.max()
+    h = np.exp(z - z_max)
+    h /= h.sum()
+    return h, r
+
+
+@njit(cache=True)
+def fnn_output(W: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """FNN output (eq. 15): y = Wᵀh (n_outputs,), from the firing strengths h (n_rules,)."""
+    n_rules, n_outputs = W.shape
+    y = np.zeros(n_outputs)
+    for k in range(n_rules):
+        for j in range(n_outputs):
+            y[j] += W[k, j] * h[k]
+    return y
+
+
+@njit(cache=True)
+def fnn_adaptation_rates(
+    h: np.ndarray,
+    r: np.ndarray,
+    sigma: np.ndarray,
+    W: np.ndarray,
+    gamma_w: float,
+    gamma_c: float,
+    gamma_b: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The FNN's adaptive laws (Ẇ, ċ, ḃ), from (h, r) of :func:`fnn_firing` and σ (n_outputs,).
+
+    With u = Wσ and g_k = h_k (u_k − hᵀu): Ẇ = −γ_w h σᵀ, ċ_ik = −2 γ_c g_k r_ik,
+    ḃ_ik = −γ_b g_k r_ik² (:meth:`hybridctl.fnn.FuzzyNeuralNetwork.adaptation_rates` derives
+    them).
+    """
+    n_inputs, n_rules = r.shape
+    n_outputs = W.shape[1]
+    u = np.zeros(n_rules)
+    for k in range(n_rules):
+        for j in range(n_outputs):
+            u[k] += W[k, j] * sigma[j]
+    hu = 0.0
+    for k in range(n_rules):
+        hu += h[k] * u[k]
+    W_dot = np.empty((n_rules, n_outputs))
+    c_dot = np.empty((n_inputs, n_rules))
+    b_dot = np.empty((n_inputs, n_rules))
+    for k in range(n_rules):
+        g = h[k] * (u[k] - hu)
+        for j in range(n_outputs):
+            W_dot[k, j] = -gamma_w * h[k] * sigma[j]
+        for i in range(n_inputs):
+            c_dot[i, k] = -2.0 * gamma_c * g * r[i, k]
+            b_dot[i, k] = -gamma_b * g * r[i, k] * r[i, k]
+    return W_dot, c_dot, b_dot
+
+
+@njit(cache=True)
+def fnn_output_and_rates(
+    x: np.ndarray,
+    sigma: np.ndarray,
+    W: np.ndarray,
+    c: np.ndarray,
+    b: np.ndarray,
+    gamma_w: float,
+    gamma_c: float,
+    gamma_b: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """FNN output y = Wᵀh(x) and the adaptive-law rates (Ẇ, ċ, ḃ) in one pass.
+
+    The composition of :func:`fnn_firing`, :func:`fnn_output` and :func:`fnn_adaptation_rates`
+    (the controller's inner loop; :meth:`hybridctl.fnn.FuzzyNeuralNetwork.output_and_rates` is
+    its validated form).
+    """
+    h, r = fnn_firing(x, c, b)
+    y = fnn_output(W, h)
+    W_dot, c_dot, b_dot = fnn_adaptation_rates(h, r, sigma, W, gamma_w, gamma_c, gamma_b)
+    return y, W_dot, c_dot, b_dot
+
+
+@njit(cache=True)
+def fnn_euler_update(
+    W: np.ndarray,
+    c: np.ndarray,
+    b: np.ndarray,
+    W_dot: np.ndarray,
+    c_dot: np.ndarray,
+    b_dot: np.ndarray,
+    dt: float,
+    min_width: float,
+) -> bool:
+    """In place: W += dt Ẇ, c += dt ċ, b = max(b + dt ḃ, min_width). Returns False on non-finite."""
+    finite = True
+    for k in range(W.shape[0]):
+        for j in range(W.shape[1]):
+            W[k, j] += dt * W_dot[k, j]
+            finite &= np.isfinite(W[k, j])
+    for i in range(c.shape[0]):
+        for k in range(c.shape[1]):
+            c[i, k] += dt * c_dot[i, k]
+            b[i, k] = max(b[i, k] + dt * b_dot[i, k], min_width)
+            finite &= np.isfinite(c[i, k]) and np.isfinite(b[i, k])
+    return finite

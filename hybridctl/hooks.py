@@ -50,7 +50,7 @@ def compiled_law(record: type) -> Callable[[Kernel], Kernel]:
     """Decorator: the decorated kernel ``kernel(law, memory, inputs) -> (τ₀ (nv,), T (nv, m),
     finite)`` is the compiled form of the laws described by ``record`` (a NamedTuple class);
     ``memory`` is the law's mutable state record and ``inputs`` a
-    :class:`~hybridctl.kernels.LawInputs`."""
+    :class:`~hybridctl.step_inputs.LawInputs`."""
 
     def link(kernel: Kernel) -> Kernel:
         _LAWS[record] = kernel
@@ -62,7 +62,7 @@ def compiled_law(record: type) -> Callable[[Kernel], Kernel]:
 def compiled_response(record: type) -> Callable[[Kernel], Kernel]:
     """Decorator: the decorated kernel ``kernel(plant, inputs) -> (q̈ (nv,), λ (m,), τ (nv,),
     F_t (3,), contact)`` is the compiled form of the plants described by ``record``; ``inputs``
-    is a :class:`~hybridctl.kernels.PlantInputs`.
+    is a :class:`~hybridctl.step_inputs.PlantInputs`.
 
     λ is the normal multiplier (the surfaces act on the point with −Σ λ_i ∇φ_i), F_t the
     tangential (friction) force of the surface on the point in the world frame [N] (zeros for a

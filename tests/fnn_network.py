@@ -1,5 +1,5 @@
 """The paper's FNN (eqs. 13–15) as an object over an explicit :class:`~hybridctl.fnn.FNNState`,
-for the tests: every method runs the library's compiled kernels (:mod:`hybridctl.kernels`), with
+for the tests: every method runs the library's compiled kernels (:mod:`hybridctl.fnn`), with
 the validation and typed errors a caller of those kernels needs."""
 
 from __future__ import annotations
@@ -8,8 +8,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from hybridctl.exceptions import InvalidParameterError
-from hybridctl.fnn import FNNState, FNNStructure, _check_finite, _finite_float
-from hybridctl.kernels import (
+from hybridctl.fnn import (
+    FNNState,
+    FNNStructure,
+    _check_finite,
+    _finite_float,
     fnn_adaptation_rates,
     fnn_euler_update,
     fnn_firing,
@@ -110,7 +113,7 @@ class FuzzyNeuralNetwork:
         )
 
     def _rule_layer(self, xa: _FloatArray) -> tuple[_FloatArray, _FloatArray]:
-        """``(h, r)`` of :func:`~hybridctl.kernels.fnn_firing` at a validated input ``xa``.
+        """``(h, r)`` of :func:`~hybridctl.fnn.fnn_firing` at a validated input ``xa``.
 
         Raises:
             InvalidParameterError: If the squared distance of ``xa`` to every centre overflows.
@@ -146,7 +149,7 @@ class FuzzyNeuralNetwork:
                 = \operatorname{softmax}(z)_j, \qquad
             z_j = -\sum_i \frac{(x_i - c_{ij})^2}{b_{ij}}
 
-        Computed by :func:`~hybridctl.kernels.fnn_firing`.
+        Computed by :func:`~hybridctl.fnn.fnn_firing`.
 
         Args:
             x: Input, shape ``(n_inputs,)``, input units.
@@ -163,8 +166,8 @@ class FuzzyNeuralNetwork:
     def output(self, x: ArrayLike) -> _FloatArray:
         r"""Network output of eq. (15), :math:`y = W^\top h(x)`.
 
-        Computed by :func:`~hybridctl.kernels.fnn_firing` and
-        :func:`~hybridctl.kernels.fnn_output`.
+        Computed by :func:`~hybridctl.fnn.fnn_firing` and
+        :func:`~hybridctl.fnn.fnn_output`.
 
         Args:
             x: Input, shape ``(n_inputs,)``, input units.
@@ -245,8 +248,8 @@ class FuzzyNeuralNetwork:
             \dot b_{ik} = -\gamma_b\, h_k (u_k - h^\top u)\,
                 \frac{(x_i - c_{ik})^2}{b_{ik}^2}.
 
-        Computed by :func:`~hybridctl.kernels.fnn_firing` and
-        :func:`~hybridctl.kernels.fnn_adaptation_rates`. The state is not modified; see
+        Computed by :func:`~hybridctl.fnn.fnn_firing` and
+        :func:`~hybridctl.fnn.fnn_adaptation_rates`. The state is not modified; see
         :meth:`apply_rates`.
 
         Args:
@@ -283,7 +286,7 @@ class FuzzyNeuralNetwork:
     ) -> tuple[_FloatArray, tuple[_FloatArray, _FloatArray, _FloatArray]]:
         """:meth:`output` and :meth:`adaptation_rates` at once.
 
-        Computed by :func:`~hybridctl.kernels.fnn_output_and_rates`, the kernel the
+        Computed by :func:`~hybridctl.fnn.fnn_output_and_rates`, the kernel the
         controller's compiled law calls.
 
         Args:
@@ -327,7 +330,7 @@ class FuzzyNeuralNetwork:
 
         The element-wise clipping at ``min_width`` is the projection of the adaptive law
         onto the set :math:`b \geq b_{min}`; it keeps every width strictly positive, as
-        eq. (13) requires. Computed by :func:`~hybridctl.kernels.fnn_euler_update` on copies
+        eq. (13) requires. Computed by :func:`~hybridctl.fnn.fnn_euler_update` on copies
         of the arrays; the state's attributes are then rebound to them, so on error the state
         is left unchanged.
 

@@ -1,10 +1,10 @@
 r"""The independent numpy reference of the FNN kernels: tests only, never imported by the library.
 
-The library implements each formula once, in the compiled kernels of ``hybridctl/kernels.py``
+The library implements each formula once, in the compiled kernels of ``hybridctl/fnn.py``
 (``fnn_firing``, ``fnn_output``, ``fnn_adaptation_rates``, ``fnn_output_and_rates``,
-``fnn_euler_update``), which both ``hybridctl.fnn.FuzzyNeuralNetwork`` and the controller's
-compiled law call. This module writes the same mathematics out again in plain, readable numpy,
-by a different route where one exists, so that ``tests/test_fnn.py`` can compare the two:
+``fnn_euler_update``), which both ``tests/fnn_network.py``'s ``FuzzyNeuralNetwork`` and the
+controller's compiled law call. This module writes the same mathematics out again in plain, readable
+numpy, by a different route where one exists, so that ``tests/test_fnn.py`` can compare the two:
 
 * :func:`firing_direct`: eqs. (13)-(14) literally, a product of Gaussians over their sum (exact
   while the products are representable, 0/0 far from every centre);

@@ -1,7 +1,7 @@
 """The fuzzy neural network against eqs. (13)-(15), finite differences and a Lyapunov function.
 
 Every public method of :class:`FuzzyNeuralNetwork` runs through the compiled kernels of
-``hybridctl.kernels`` (the ones the controller calls); they are compared here with the
+``hybridctl.fnn`` (the ones the controller calls); they are compared here with the
 independent numpy reference of ``tests/reference_numpy.py``.
 """
 

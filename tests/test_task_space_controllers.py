@@ -14,9 +14,9 @@ from hybridctl.controllers.parallel_force import ParallelForceController
 from hybridctl.controllers.task_space import TaskSpaceGains, task_space_reference
 from hybridctl.hardware import SampledForceSensor
 from hybridctl.hooks import law_kernel
-from hybridctl.kernels import LawInputs, ModelTerms
 from hybridctl.references import PaperReference, ReferenceTable
 from hybridctl.scenarios import get_scenario
+from hybridctl.step_inputs import LawInputs, ModelTerms
 
 LAWS = {
     "hybrid-rc": HybridPositionForceController,

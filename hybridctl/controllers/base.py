@@ -9,8 +9,8 @@ import numpy as np
 
 from hybridctl.exceptions import SimulationDiverged
 from hybridctl.hooks import law_kernel
-from hybridctl.kernels import LawInputs, model_terms
 from hybridctl.references import ReferenceTable
+from hybridctl.step_inputs import LawInputs, model_terms
 
 if TYPE_CHECKING:
     from hybridctl.references import ReferenceSample
@@ -161,7 +161,7 @@ class Controller(ABC):
         return self.reference.at(t)  # type: ignore[no-any-return]
 
     def law_inputs(self, t: float, state: ControllerInput, reference: ReferenceSample) -> LawInputs:
-        """The :class:`~hybridctl.kernels.LawInputs` of the compiled law at (t, state): this
+        """The :class:`~hybridctl.step_inputs.LawInputs` of the compiled law at (t, state): this
         controller's own constraint model evaluated at the measured state, and the reference."""
         constraint = self.constraint
         nq, nv = constraint.robot.nq, constraint.robot.nv

@@ -19,14 +19,14 @@ import numpy as np
 from numba import njit
 
 from constraints import Constraint
-from constraints.kernels import particular_solution
+from constraints.kernels import independent_coordinate, particular_solution
 from constraints.linalg import mv
 from hybridctl.controllers.base import CompiledController
 from hybridctl.controllers.gains import ComputedTorqueGains, as_vector
 from hybridctl.controllers.sizing import size_gains
 from hybridctl.hooks import compiled_law
-from hybridctl.kernels import LawInputs, independent_coordinate
 from hybridctl.references import Reference
+from hybridctl.step_inputs import LawInputs
 
 __all__ = ["ComputedTorqueController", "ComputedTorqueLaw", "computed_torque_command"]
 

@@ -35,20 +35,16 @@ import numpy as np
 from numba import njit
 
 from constraints import Constraint
+from constraints.kernels import independent_coordinate
 from constraints.linalg import assign, mv
 from hybridctl.controllers.base import CompiledController
 from hybridctl.controllers.call_clock import no_call, record_call, since_last_call
 from hybridctl.controllers.gains import FNNSMCGains, as_vector
 from hybridctl.controllers.sizing import algebraic_force_gain, size_gains
-from hybridctl.fnn import FNNState
+from hybridctl.fnn import FNNState, fnn_euler_update, fnn_output_and_rates
 from hybridctl.hooks import compiled_law
-from hybridctl.kernels import (
-    LawInputs,
-    fnn_euler_update,
-    fnn_output_and_rates,
-    independent_coordinate,
-)
 from hybridctl.references import Reference
+from hybridctl.step_inputs import LawInputs
 
 MIN_WIDTH = 1e-6
 """Lower bound of the FNN widths b [(rad/s)²] (the projection of the adaptive law on b > 0)."""
@@ -164,7 +160,7 @@ def sliding_mode_command(
     """τ₀, the force feedback T and whether the FNN stayed finite (eqs. 10, 11, 19, 20).
 
     First the adaptive state is advanced over the time since the last call with that call's
-    rates (:func:`~hybridctl.kernels.fnn_euler_update`); then
+    rates (:func:`~hybridctl.fnn.fnn_euler_update`); then
     τ₀ = −k_d σ − k_r sw(σ) + J_Φᵀ(1 + A_λ)λ_d + Ŵᵀĥ(x), T = −J_Φᵀ A_λ, and the new rates are
     stored.
     """

@@ -56,8 +56,8 @@ from hybridctl.controllers.force_loop import ForceLoopGains
 from hybridctl.controllers.gains import FNNSMCGains, _gain
 from hybridctl.controllers.sizing import SizedForRun
 from hybridctl.hooks import compiled_law
-from hybridctl.kernels import LawInputs
 from hybridctl.references import Reference
+from hybridctl.step_inputs import LawInputs
 
 __all__ = [
     "FNNSMCPIGains",

@@ -23,7 +23,7 @@ K_s = η M̂_L, so that every reduced coordinate's s decays at the same rate ω 
 **The FNN.** Its input is the configuration and velocity of the reduced coordinates,
 ξ = (q_a, q̇_a), so that it can learn the reduced torque the model misses (mass, gravity and
 friction errors, which depend on the configuration). Its rules are Gaussian, normalised
-(h = softmax, :func:`~hybridctl.kernels.fnn_firing`), placed along the reference at a spacing of
+(h = softmax, :func:`~hybridctl.fnn.fnn_firing`), placed along the reference at a spacing of
 δ_q [rad] and δ_v [rad/s] (:func:`place_rules`), with widths b = δ² and fixed centres. The
 weights adapt by
 
@@ -62,7 +62,7 @@ import numpy as np
 from numba import njit
 
 from constraints import Constraint
-from constraints.kernels import particular_solution
+from constraints.kernels import independent_coordinate, particular_solution
 from constraints.linalg import damped_minimum_norm, mm, mv, solve
 from hybridctl.controllers.base import CompiledController
 from hybridctl.controllers.call_clock import called_before, no_call, record_call, since_last_call
@@ -83,9 +83,10 @@ from hybridctl.controllers.sizing import (
 )
 from hybridctl.controllers.stability import state_loop_delay
 from hybridctl.exceptions import InvalidParameterError
+from hybridctl.fnn import fnn_firing
 from hybridctl.hooks import compiled_law
-from hybridctl.kernels import LawInputs, fnn_firing, independent_coordinate
 from hybridctl.references import Reference
+from hybridctl.step_inputs import LawInputs
 
 __all__ = [
     "SampledSMCController",

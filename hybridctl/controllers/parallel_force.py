@@ -49,7 +49,7 @@ from hybridctl.controllers.task_space import (
     task_rows_torque,
 )
 from hybridctl.hooks import compiled_law
-from hybridctl.kernels import LawInputs
+from hybridctl.step_inputs import LawInputs
 
 __all__ = ["ParallelForceController", "ParallelForceLaw", "parallel_command"]
 

@@ -78,8 +78,8 @@ from hybridctl.controllers.force_loop import ForceLoopGains
 from hybridctl.controllers.gains import StepLimit, _gain, _resolved
 from hybridctl.controllers.sizing import SizedForRun, size_gains
 from hybridctl.exceptions import InvalidParameterError
-from hybridctl.kernels import LawInputs
 from hybridctl.references import ReferenceSample, ReferenceTable
+from hybridctl.step_inputs import LawInputs
 from robots.robot import point_kinematics
 
 __all__ = [
@@ -320,7 +320,7 @@ def task_space_torque(
     task: TaskSpaceLaw, inputs: Any, xddot_command: np.ndarray, lam_command: np.ndarray
 ) -> np.ndarray:
     """τ (nv,) [N·m] = M(J_x⁺(ẍ_cmd − J̇_x v) + (I − J_x⁺ J_x) a_0) + C v + G + J_Φᵀ λ_cmd (the
-    module docstring); ``inputs`` is a :class:`~hybridctl.kernels.LawInputs`."""
+    module docstring); ``inputs`` is a :class:`~hybridctl.step_inputs.LawInputs`."""
     return task_rows_torque(
         task,
         inputs,

@@ -18,9 +18,9 @@ import numpy as np
 from constraints import Constraint
 from hybridctl.controllers.base import Command
 from hybridctl.exceptions import InvalidParameterError
-from hybridctl.kernels import PlantInputs, model_terms
 from hybridctl.plant.disturbance import NoDisturbance
 from hybridctl.plant.friction import FrictionParameters, JointFriction
+from hybridctl.step_inputs import PlantInputs, model_terms
 
 __all__ = [
     "BILATERAL",
@@ -206,7 +206,7 @@ class Plant(ABC):
         command: Command,
         lam_measured: np.ndarray | None,
     ) -> tuple[PlantInputs, float, bool]:
-        """The :class:`~hybridctl.kernels.PlantInputs` of the compiled dynamics at (t, q, v),
+        """The :class:`~hybridctl.step_inputs.PlantInputs` of the compiled dynamics at (t, q, v),
         with σ_min(J_b) and the rank-loss flag."""
         constraint = self.constraint
         model, info = model_terms(constraint, q, v)

@@ -37,7 +37,6 @@ from constraints.linalg import mv
 from hybridctl.controllers.base import Command
 from hybridctl.exceptions import InvalidParameterError
 from hybridctl.hooks import compiled_response
-from hybridctl.kernels import PlantInputs
 from hybridctl.plant.base import (
     CompiledPlant,
     ContactDescription,
@@ -48,6 +47,7 @@ from hybridctl.plant.base import (
     torque_rows,
 )
 from hybridctl.plant.friction import JointFriction
+from hybridctl.step_inputs import PlantInputs
 
 __all__ = ["CompliantDynamics", "CompliantPlant", "compliant_response", "rocking_rows"]
 

@@ -73,7 +73,6 @@ from constraints.linalg import (
 from hybridctl.controllers.base import Command
 from hybridctl.exceptions import InvalidParameterError
 from hybridctl.hooks import compiled_response
-from hybridctl.kernels import PlantInputs, constrained_dynamics
 from hybridctl.plant.base import (
     CompiledPlant,
     ContactDescription,
@@ -84,6 +83,8 @@ from hybridctl.plant.base import (
     torque_rows,
 )
 from hybridctl.plant.friction import JointFriction
+from hybridctl.plant.rigid import constrained_dynamics
+from hybridctl.step_inputs import PlantInputs
 
 __all__ = [
     "CONTACT_MODELS",

@@ -39,15 +39,71 @@ import numpy as np
 from numba import njit
 
 from constraints import Constraint
-from constraints.linalg import mv
+from constraints.kernels import particular_solution
+from constraints.linalg import mm, mv, solve_small
 from hybridctl.controllers.base import Command
 from hybridctl.exceptions import InvalidParameterError
 from hybridctl.hooks import compiled_response
-from hybridctl.kernels import PlantInputs, constrained_dynamics
 from hybridctl.plant.base import CompiledPlant, Plant, PlantEvaluation
 from hybridctl.plant.friction import JointFriction
+from hybridctl.step_inputs import PlantInputs
 
-__all__ = ["RigidDynamics", "RigidPlant", "rigid_response"]
+__all__ = [
+    "RigidDynamics",
+    "RigidPlant",
+    "constrained_dynamics",
+    "rigid_response",
+]
+
+
+@njit(cache=True, inline="always")
+def constrained_dynamics(
+    inputs: PlantInputs,
+    tau0: np.ndarray,
+    joint_solve: bool,
+    reduced: bool,
+    baumgarte: tuple[float, float],
+    damping: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """q̈, λ and the applied τ of the rigid plant (the formulas of this module).
+
+    W = Jᵀ − T when the force feedback T is solved jointly (ideal sensor), else Jᵀ;
+    S λ = J M⁻¹ r + γ with r = τ₀ − b − f − d; "kkt": q̈ = M⁻¹(r − Wλ) with Baumgarte
+    γ = J̇v + 2αJv + β²Φ (``baumgarte`` = (α, β)); "reduced": q̈ = L q̈_a + p with
+    M_L q̈_a = Lᵀ(r − M p − Wλ), p the particular solution (p_b = −J_b⁻¹ J̇v, zero at rank
+    loss). ``damping`` regularises S at rank loss.
+    """
+    M, M_inv, J, T = inputs.model.M, inputs.model.M_inv, inputs.model.J, inputs.T
+    rank_deficient = inputs.model.rank_deficient
+    bias, friction, disturbance = inputs.model.bias, inputs.friction, inputs.disturbance
+    m, nv = J.shape
+    rhs = np.empty(nv)
+    for i in range(nv):
+        rhs[i] = tau0[i] - bias[i] - friction[i] - disturbance[i]
+    W = np.empty((nv, m))
+    for i in range(nv):
+        for j in range(m):
+            W[i, j] = J[j, i] - T[i, j] if joint_solve else J[j, i]
+    a_free = mv(M_inv, rhs)
+    B = mm(M_inv, W)
+    gamma = inputs.model.Jdot_v.copy()
+    if not reduced:
+        alpha, beta = baumgarte
+        normal_velocity = mv(J, inputs.v)
+        for j in range(m):
+            gamma[j] += 2.0 * alpha * normal_velocity[j] + beta * beta * inputs.model.phi[j]
+    lam = solve_small(mm(J, B), mv(J, a_free) + gamma, rank_deficient, damping)
+    if reduced:
+        p = particular_solution(J, -inputs.model.Jdot_v, inputs.model.dependent, rank_deficient)
+        L = inputs.model.L
+        Lt = L.T.copy()
+        force = mv(Lt, rhs - mv(M, p) - mv(W, lam))
+        M_L = mm(Lt, mm(M, L))
+        a = mv(L, solve_small(M_L, force, False, 0.0)) + p
+    else:
+        a = a_free - mv(B, lam)
+    tau = tau0 + mv(T, lam) if joint_solve else tau0.copy()
+    return a, lam, tau
 
 
 class RigidDynamics(NamedTuple):

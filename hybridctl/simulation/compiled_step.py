@@ -61,11 +61,11 @@ from hybridctl.hardware.sensors import (
     wrist_reading,
 )
 from hybridctl.hooks import law_command, learned_output, plant_response
-from hybridctl.kernels import LawInputs, ModelTerms, PlantInputs
 from hybridctl.plant.friction import joint_friction
 from hybridctl.references import ReferenceTable
 from hybridctl.simulation.divergence import is_runaway
 from hybridctl.simulation.log import SimulationLog
+from hybridctl.step_inputs import LawInputs, ModelTerms, PlantInputs
 from robots.robot import (
     JointLayout,
     PinocchioViews,
@@ -350,7 +350,7 @@ def _evaluate_model(model: ModelState, v: np.ndarray, views: PinocchioViews) -> 
 
 @njit(cache=True, inline="always")
 def _terms(model: ModelState) -> ModelTerms:
-    """The :class:`~hybridctl.kernels.ModelTerms` of a model at its last state (its arrays,
+    """The :class:`~hybridctl.step_inputs.ModelTerms` of a model at its last state (its arrays,
     not copies)."""
     return ModelTerms(
         model.M,

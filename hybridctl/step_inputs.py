@@ -1,0 +1,117 @@
+"""The records a compiled law and a compiled plant read at one step (:class:`LawInputs`,
+:class:`PlantInputs`), and the model terms both carry (:class:`ModelTerms`), built once per route:
+:func:`model_terms` from a constraint's object API, ``_terms`` in the compiled step
+(:mod:`hybridctl.simulation.compiled_step`). How the step reaches a law's or a plant's kernel with
+them is :mod:`hybridctl.hooks`.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+
+__all__ = ["LawInputs", "ModelTerms", "PlantInputs", "model_terms"]
+
+
+class ModelTerms(NamedTuple):
+    """A model's terms at one state, as a compiled law or plant reads them: its arm's dynamics,
+    its constraint's geometry and tangent basis, and the constrained point."""
+
+    M: np.ndarray
+    """M(q) (nv, nv)."""
+    M_inv: np.ndarray
+    """M(q)⁻¹ (nv, nv)."""
+    bias: np.ndarray
+    """C v + G (nv,) [N·m]."""
+    phi: np.ndarray
+    """Φ(q) (m,): where the model puts the point relative to its surfaces."""
+    J: np.ndarray
+    """J_Φ(q) (m, nv)."""
+    Jdot_v: np.ndarray
+    """J̇_Φ v (m,)."""
+    L: np.ndarray
+    """The tangent basis (nv, k)."""
+    dependent: np.ndarray
+    """Velocity indices of the dependent coordinates (m,) int64."""
+    rank_deficient: bool
+    """Whether J_Φ has lost rank (L is then the held basis)."""
+    point: np.ndarray
+    """The constrained (tool) point x (3,) [m] (zeros for a constraint without a point)."""
+    point_jacobian: np.ndarray
+    """Its world-aligned Jacobian J_x (3, nv)."""
+    point_bias: np.ndarray
+    """J̇_x v (3,) [m/s²]."""
+    normals: np.ndarray
+    """∇φ_i at x, one row per surface (m, 3): the surface acts on the point with
+    −Σ λ_i ∇φ_i (zeros for a constraint without surfaces)."""
+
+
+def model_terms(constraint: Any, q: np.ndarray, v: np.ndarray) -> tuple[ModelTerms, Any]:
+    """The :class:`ModelTerms` of ``constraint`` at (q, v), and its null-space information
+    (σ_min(J_b), the rank-loss flag), from its object API."""
+    terms = constraint.terms(q, v)
+    info = constraint.nullspace_info(q, terms.J)
+    m, nv = constraint.m, constraint.robot.nv
+    has_point = terms.point_jacobian is not None
+    return (
+        ModelTerms(
+            terms.M,
+            terms.M_inv,
+            terms.bias,
+            terms.phi,
+            terms.J,
+            terms.Jdot_v,
+            info.L,
+            constraint.tangent.dependent.astype(np.int64),
+            bool(info.rank_deficient),
+            terms.x if has_point else np.zeros(3),
+            terms.point_jacobian if has_point else np.zeros((3, nv)),
+            terms.point_bias if has_point else np.zeros(3),
+            terms.normals if has_point else np.zeros((m, 3)),
+        ),
+        info,
+    )
+
+
+class LawInputs(NamedTuple):
+    """What a compiled control law reads at one control instant: the measurement, its own model
+    evaluated at the measured state, and the reference."""
+
+    t: float
+    """Time [s]."""
+    q: np.ndarray
+    """Measured configuration (nq,)."""
+    v: np.ndarray
+    """Measured velocity (nv,) [rad/s]."""
+    lam: np.ndarray
+    """The measured constraint force (m,) [N]: the sampled sensor's reading, or with the ideal
+    sensor the force of the previous step."""
+    model: ModelTerms
+    """The controller's model at the measured state."""
+    reference: Any
+    """The reference at the instant: a row of :class:`~hybridctl.references.ReferenceTable`
+    (q_a,d (k,), q̇_a,d, q̈_a,d, λ_d (m,), the full q_d (nq,) and q̇_d (nv,), and x_d, ẋ_d, ẍ_d
+    (3,)), NaN where the reference gives none (x_d unless the law asks for a task-space
+    reference, :meth:`hybridctl.controllers.base.Controller.reference_table`)."""
+
+
+class PlantInputs(NamedTuple):
+    """What a compiled plant reads at one state: the terms of its own model and the torque."""
+
+    model: ModelTerms
+    """The plant's model at the state."""
+    v: np.ndarray
+    """Velocity (nv,) [rad/s]."""
+    tau0: np.ndarray
+    """τ₀ of the command (nv,) [N·m]."""
+    T: np.ndarray
+    """Force feedback T of the command (nv, m): τ = τ₀ + T λ_meas."""
+    lam_measured: np.ndarray
+    """λ_meas (m,) [N]; unused where ``ideal``."""
+    ideal: bool
+    """Ideal sensor: the force feedback sees the λ being solved (the algebraic loop)."""
+    friction: np.ndarray
+    """f(q̇) (nv,) [N·m]."""
+    disturbance: np.ndarray
+    """d(t) (nv,) [N·m]."""
