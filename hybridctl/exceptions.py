@@ -5,6 +5,7 @@ from __future__ import annotations
 from robots.exceptions import HybridControlError
 
 __all__ = [
+    "HybridControlError",
     "InitialStateError",
     "InvalidParameterError",
     "OutputError",
