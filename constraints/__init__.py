@@ -28,6 +28,9 @@ from constraints.exceptions import (
     TooManyConstraints,
 )
 from constraints.joint_space import JointSpaceConstraint
+from constraints.motion import Motion, MotionState, PoseTrajectory, Rotation, Translation
+from constraints.moving_constraint import MovingSurfaceConstraint
+from constraints.moving_surface import MovingSurface, SurfaceRates
 from constraints.nullspace import NullSpaceInfo, TangentBasis
 from constraints.orientation import (
     AxisAlignment,
@@ -65,19 +68,27 @@ __all__ = [
     "InvalidExpression",
     "InvalidSurface",
     "JointSpaceConstraint",
+    "Motion",
+    "MotionState",
+    "MovingSurface",
+    "MovingSurfaceConstraint",
     "NullSpaceInfo",
     "OrientationConstraint",
     "OrientationSingular",
     "Plane",
+    "PoseTrajectory",
     "ReducedModel",
     "RedundantConstraints",
+    "Rotation",
     "Sphere",
     "Surface",
     "SurfaceConstraint",
     "SurfaceOrientation",
+    "SurfaceRates",
     "SurfaceUnreachable",
     "TangentBasis",
     "TooManyConstraints",
+    "Translation",
     "constraint_from_description",
     "surface_from_description",
 ]

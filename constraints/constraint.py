@@ -48,6 +48,9 @@ class ConstrainedTerms(NamedTuple):
     """J̇_x v (3,) [m/s²]; None likewise."""
     normals: np.ndarray | None = None
     """∇φ_i at the point (m, 3); None likewise."""
+    phi_t: np.ndarray | None = None
+    """∂Φ/∂t (m,) of a time-dependent constraint (Φ̇ = J_Φ v + ∂Φ/∂t, and ``Jdot_v`` then holds
+    all of Φ̈ − J_Φ v̇); None for one that does not depend on time."""
 
 
 class ConstraintRow(NamedTuple):
@@ -120,6 +123,10 @@ class ReducedModel(NamedTuple):
 class Constraint(ABC):
     """m holonomic constraints Φ(q) = 0 on a robot, with branch-continuous tangent basis.
 
+    A time-dependent constraint Φ(q, t) (:attr:`time_dependent`, a surface that moves:
+    :class:`~constraints.moving_constraint.MovingSurfaceConstraint`) is evaluated at the time
+    last given to :meth:`set_time`; a constraint that does not depend on time ignores it.
+
     Args:
         robot: the arm.
         m: number of scalar constraints.
@@ -156,6 +163,36 @@ class Constraint(ABC):
         self._q_indices: tuple[np.ndarray, np.ndarray] | None = None
         self._cache_key: tuple[bytes, bytes] | None = None
         self._cache_terms: ConstrainedTerms | None = None
+
+    time_dependent: bool = False
+    """Whether Φ depends on t (then only the object stepper runs it)."""
+
+    def set_time(self, t: float) -> None:  # noqa: B027 - a constraint of q alone ignores t
+        """Evaluate every later call at time t [s] (a time-dependent constraint); ignored by
+        a constraint that does not depend on time."""
+
+    def phi_time_derivative(self, q: np.ndarray) -> np.ndarray:
+        """∂Φ/∂t (m,) at q and the time of :meth:`set_time`: zero for a constraint of q alone."""
+        return np.zeros(self.m)
+
+    def phi_rate(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Φ̇ = J_Φ v + ∂Φ/∂t (m,) [units of Φ per s]."""
+        rate = self.jacobian(q) @ v
+        if self.time_dependent:
+            rate = rate + self.phi_time_derivative(q)
+        return rate
+
+    def _velocity_projection(
+        self,
+        terms: ConstrainedTerms,
+        q: np.ndarray,
+        J: np.ndarray,
+        J_impulse: np.ndarray,
+        v: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """v⁺ and Λ of the impulse that brings v onto J_Φ(q) v = 0 (:meth:`correct_state`;
+        M⁻¹ from ``terms``)."""
+        return impulse_projection(terms.M_inv, J, J_impulse, v, IMPULSE_DAMPING)
 
     # --------------------------------------------------------------------------- primitives
     @abstractmethod
@@ -423,7 +460,7 @@ class Constraint(ABC):
         """
         terms = self.terms(q, v)
         phi, J = terms.phi, terms.J
-        normal_velocity = J @ v
+        normal_velocity = J @ v if terms.phi_t is None else J @ v + terms.phi_t
         if (
             phi @ phi <= tolerance * tolerance
             and normal_velocity @ normal_velocity <= velocity_tolerance * velocity_tolerance
@@ -445,8 +482,8 @@ class Constraint(ABC):
             if np.abs(phi).max() > tolerance:
                 q = self.project(q, hold_independent=hold_independent, tolerance=tolerance)
                 J = self.jacobian(q)
-        v, impulse = impulse_projection(
-            terms.M_inv, J, J if J_impulse is None else J_impulse, v, IMPULSE_DAMPING
+        v, impulse = self._velocity_projection(
+            terms, q, J, J if J_impulse is None else J_impulse, v
         )
         return q, v, impulse
 

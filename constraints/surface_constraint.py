@@ -103,7 +103,8 @@ def _check_distinct(surfaces: Sequence[Surface], tolerance: float = 1e-9) -> Non
 
 
 class SurfaceConstraint(Constraint):
-    """The constrained point of ``frame`` (plus ``offset``) stays on every surface given.
+    """The constrained point of ``frame`` (plus ``offset``) stays on every fixed surface given
+    (moving ones: :class:`~constraints.moving_constraint.MovingSurfaceConstraint`).
 
     Args:
         robot: the arm.
@@ -121,6 +122,9 @@ class SurfaceConstraint(Constraint):
             planes, planes through one line) or have no common point (parallel planes): J_Φ
             would have rank below m everywhere, which no branch hint can mend.
     """
+
+    accepts_moving: bool = False
+    """Whether the class holds a :class:`~constraints.moving_surface.MovingSurface`."""
 
     def __init__(
         self,
@@ -140,6 +144,11 @@ class SurfaceConstraint(Constraint):
             raise InvalidConstraint(
                 f"surfaces must be one Surface or a non-empty list of Surface objects (Plane, "
                 f"Sphere, Cylinder, ImplicitSurface); got {surfaces!r}"
+            )
+        if not self.accepts_moving and any(s.moving for s in self.surfaces):
+            raise InvalidConstraint(
+                "a MovingSurface depends on time, which a SurfaceConstraint ignores: hold it "
+                "with constraints.MovingSurfaceConstraint(robot, surfaces, frame, offset)"
             )
         self.frame = robot.ee_frame if frame is None else frame
         robot.frame_id(self.frame)

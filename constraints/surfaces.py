@@ -68,6 +68,9 @@ class Surface(ABC):
     flat: bool = False
     """True when ∇²φ ≡ 0 (a plane): the curvature term of Φ̈ vanishes."""
 
+    moving: bool = False
+    """True for a surface that moves (:class:`~constraints.moving_surface.MovingSurface`)."""
+
     @abstractmethod
     def value(self, x: np.ndarray) -> float:
         """φ(x), zero on the surface."""
