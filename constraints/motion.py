@@ -81,24 +81,57 @@ class Motion(ABC):
 
 
 class Translation(Motion):
-    r"""p(t) = p₀ + v t + ½ a t², R = I.
+    r"""p(t) = p₀ + v w(t) + ½ a t², R = I.
+
+    w(t) = t, or with a start-up ``ramp`` T_r > 0 the integral of the quintic
+    s ↦ 10s³ − 15s⁴ + 6s⁵ (s = t/T_r), so that the speed rises smoothly from 0 to v over T_r:
+    w = T_r (2.5s⁴ − 3s⁵ + s⁶) for t < T_r, t − T_r/2 after (a belt that starts from rest).
 
     Args:
         velocity: v (3,) [m/s].
         acceleration: a (3,) [m/s²]; zero by default.
         start: p₀ (3,) [m], the displacement at t = 0; zero by default.
+        ramp: T_r [s] of the start-up; 0 (at speed from t = 0) by default.
     """
 
-    def __init__(self, velocity: Any, acceleration: Any = (0.0, 0.0, 0.0), start: Any = None):
+    def __init__(
+        self,
+        velocity: Any,
+        acceleration: Any = (0.0, 0.0, 0.0),
+        start: Any = None,
+        *,
+        ramp: float = 0.0,
+    ) -> None:
         self.velocity = _vector(velocity, "Translation velocity", "m/s")
         self.acceleration = _vector(acceleration, "Translation acceleration", "m/s²")
         self.start = np.zeros(3) if start is None else _vector(start, "Translation start", "m")
+        ramp = float(ramp)
+        if not (np.isfinite(ramp) and ramp >= 0.0):
+            raise InvalidSurface(f"Translation ramp must be a number ≥ 0 [s]; got {ramp!r}")
+        self.ramp = ramp
         self._eye, self._zero = np.eye(3), np.zeros(3)
+
+    def _profile(self, t: float) -> tuple[float, float, float]:
+        """w(t), ẇ, ẅ of the class docstring."""
+        T = self.ramp
+        if T == 0.0:
+            return t, 1.0, 0.0
+        if t >= T:
+            return t - 0.5 * T, 1.0, 0.0
+        if t <= 0.0:
+            return 0.0, 0.0, 0.0
+        s = t / T
+        return (
+            T * s**4 * (2.5 - 3.0 * s + s * s),
+            s**3 * (10.0 - 15.0 * s + 6.0 * s * s),
+            s * s * (30.0 - 60.0 * s + 30.0 * s * s) / T,
+        )
 
     def state(self, t: float) -> MotionState:
         v, a = self.velocity, self.acceleration
-        p = self.start + v * t + 0.5 * a * t * t
-        return MotionState(self._eye, p, self._zero, v + a * t, self._zero, a)
+        w, w_dot, w_ddot = self._profile(t)
+        p = self.start + v * w + 0.5 * a * t * t
+        return MotionState(self._eye, p, self._zero, v * w_dot + a * t, self._zero, v * w_ddot + a)
 
     def describe(self) -> dict[str, Any]:
         return {
@@ -106,6 +139,7 @@ class Translation(Motion):
             "velocity": self.velocity.tolist(),
             "acceleration": self.acceleration.tolist(),
             "start": self.start.tolist(),
+            "ramp": self.ramp,
         }
 
 

@@ -86,6 +86,11 @@ class MovingSurfaceConstraint(SurfaceConstraint):
         self.time = 0.0
         self.set_time(0.0)
 
+    @property
+    def moving_surfaces(self) -> tuple[MovingSurface, ...]:
+        """The surfaces that move, in their order among :attr:`surfaces`."""
+        return self._moving
+
     def set_time(self, t: float) -> None:
         """Evaluate every later call at time t [s] (each moving surface's clock)."""
         self.time = float(t)

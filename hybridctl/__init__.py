@@ -16,6 +16,7 @@ from hybridctl.exceptions import (
     InvalidParameterError,
     ScenarioError,
     SimulationDiverged,
+    UnsupportedMovingSurface,
 )
 from hybridctl.result import DynamicsResidual, SimulationResult
 from hybridctl.simulation import Hardware, RunLimits, SimulationOptions, simulate
@@ -30,5 +31,6 @@ __all__ = [
     "SimulationDiverged",
     "SimulationOptions",
     "SimulationResult",
+    "UnsupportedMovingSurface",
     "simulate",
 ]

@@ -10,6 +10,7 @@ __all__ = [
     "OutputError",
     "ScenarioError",
     "SimulationDiverged",
+    "UnsupportedMovingSurface",
 ]
 
 
@@ -37,3 +38,18 @@ class InitialStateError(HybridControlError, ValueError):
 class OutputError(HybridControlError, RuntimeError):
     """An output folder or a saved run's file cannot be written or read: the message names it
     and says what is wrong."""
+
+
+class UnsupportedMovingSurface(InvalidParameterError):
+    """A component cannot run on a time-dependent constraint (a surface that moves): raised
+    before the run.
+
+    Attributes:
+        component: what refuses (a controller's name, a plant's class).
+        reason: why, and what would be accepted.
+    """
+
+    def __init__(self, component: str, reason: str) -> None:
+        self.component = component
+        self.reason = reason
+        super().__init__(f"{component} cannot run on a moving surface: {reason}")

@@ -97,6 +97,10 @@ class Controller(ABC):
     closes_force_loop: bool = False
     """Whether the law feeds the measured constraint force back (then a sampled sensor closes
     a loop whose stability depends on its delay)."""
+    moving_surfaces: bool = False
+    """Whether the law takes a time-dependent constraint (a surface that moves): its model's
+    time terms through J̇_Φ v and a reference carried by the surface (docs/moving-surfaces.md);
+    a run refuses a moving surface to a law without it."""
 
     @abstractmethod
     def compute(self, t: float, state: ControllerInput) -> Command:
@@ -162,8 +166,10 @@ class Controller(ABC):
 
     def law_inputs(self, t: float, state: ControllerInput, reference: ReferenceSample) -> LawInputs:
         """The :class:`~hybridctl.kernels.LawInputs` of the compiled law at (t, state): this
-        controller's own constraint model evaluated at the measured state, and the reference."""
+        controller's own constraint model evaluated at the measured state (and at t, for a
+        time-dependent one), and the reference."""
         constraint = self.constraint
+        constraint.set_time(t)
         nq, nv = constraint.robot.nq, constraint.robot.nv
         unknown = np.full(3, np.nan)
         row = ReferenceTable(
@@ -190,6 +196,8 @@ class Controller(ABC):
         Raises:
             SimulationDiverged: the law's adaptive state became non-finite.
         """
+        if self.constraint is not None:
+            self.constraint.set_time(t)
         reference = self.reference_sample(t)
         tau, force_feedback, finite = kernel(law, memory, self.law_inputs(t, state, reference))
         if not finite:

@@ -151,6 +151,7 @@ class FNNSlidingModePIController(SizedForRun, FNNSlidingModeController):
     """
 
     name = "fnn-smc-pi"
+    moving_surfaces = False  # not verified on a moving surface
     closes_force_loop = True
 
     def __init__(

@@ -108,6 +108,8 @@ class HybridPositionForceController(TaskSpaceController):
     """
 
     name = "hybrid-rc"
+    # its curvature term reads J̇_Φ v, which holds the time terms (docs/moving-surfaces.md)
+    moving_surfaces = True
 
     def law_record(self) -> HybridPositionForceLaw:
         k_p, k_d = self._pd()

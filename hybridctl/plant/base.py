@@ -207,8 +207,9 @@ class Plant(ABC):
         lam_measured: np.ndarray | None,
     ) -> tuple[PlantInputs, float, bool]:
         """The :class:`~hybridctl.kernels.PlantInputs` of the compiled dynamics at (t, q, v),
-        with σ_min(J_b) and the rank-loss flag."""
+        with σ_min(J_b) and the rank-loss flag (a time-dependent constraint evaluated at t)."""
         constraint = self.constraint
+        constraint.set_time(t)
         model, info = model_terms(constraint, q, v)
         m, nv = constraint.m, self.robot.nv
         T = command.force_feedback

@@ -29,6 +29,10 @@ Two formulations:
   The velocity is corrected by the same constraint impulse as in ``"kkt"``.
 
 Away from rank loss both give the same q̈ and λ as Pinocchio's KKT routine (tested).
+
+A time-dependent constraint (a surface that moves, :mod:`constraints.moving_constraint`): J̇_Φ v
+holds all of Φ̈ − J_Φ q̈ (its time terms too), Φ̇ = J_Φ q̇ + ∂Φ/∂t in the drift term, and the
+correction projects v onto Φ̇ = 0; it runs on the object stepper.
 """
 
 from __future__ import annotations
@@ -141,8 +145,18 @@ class RigidPlant(Plant):
         lam_measured: np.ndarray | None,
     ) -> PlantEvaluation:
         inputs, sigma_min, rank_deficient = self.plant_inputs(t, q, v, command, lam_measured)
+        if self.constraint.time_dependent and self.formulation == "kkt":
+            inputs = self._moving_drift(inputs, self.constraint.terms(q, v).phi_t)
         response = rigid_response(self._dynamics(), inputs)
         return self.evaluation(inputs, response, sigma_min, rank_deficient)
+
+    def _moving_drift(self, inputs: PlantInputs, phi_t: np.ndarray) -> PlantInputs:
+        """The inputs of a time-dependent constraint: its drift term 2αΦ̇ has Φ̇ = J_Φ v + ∂Φ/∂t,
+        so γ (``Jdot_v``, which holds all of Φ̈ − J_Φ q̈ there) takes 2α ∂Φ/∂t."""
+        model = inputs.model
+        return inputs._replace(
+            model=model._replace(Jdot_v=model.Jdot_v + 2.0 * self.baumgarte[0] * phi_t)
+        )
 
     def on(self, constraint: Constraint, friction: JointFriction | None) -> RigidPlant:
         return RigidPlant(

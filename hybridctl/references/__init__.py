@@ -14,6 +14,7 @@ from hybridctl.references.base import (
     check_within_limits,
     no_task_space,
 )
+from hybridctl.references.carried import CarriedPathReference
 from hybridctl.references.forces import ForceProfile
 from hybridctl.references.joint_space import IndependentTrajectory, PaperReference
 from hybridctl.references.patterns import Lissajous, Raster, Spiral, SurfacePath, Waypoints
@@ -26,6 +27,7 @@ from hybridctl.references.task_space import (
 from hybridctl.references.timing import smooth_ramp
 
 __all__ = [
+    "CarriedPathReference",
     "ForceProfile",
     "IndependentTrajectory",
     "Lissajous",

@@ -18,7 +18,12 @@ from constraints.constraint import Constraint
 from hybridctl.budget import check_count
 from hybridctl.controllers.base import Controller
 from hybridctl.controllers.gains import STEP_BOUND
-from hybridctl.exceptions import InitialStateError, InvalidParameterError, SimulationDiverged
+from hybridctl.exceptions import (
+    InitialStateError,
+    InvalidParameterError,
+    SimulationDiverged,
+    UnsupportedMovingSurface,
+)
 from hybridctl.plant.actuators import Actuators
 from hybridctl.plant.base import Plant
 from hybridctl.plant.encoders import Encoders
@@ -167,6 +172,29 @@ def _check_step(
         logger.warning("%s", limit.message(dt))
 
 
+def _check_moving(plant: Plant, controller: Controller) -> None:
+    """A moving surface (a time-dependent constraint) runs on the rigid plant, with a law that
+    takes its time terms (:attr:`~hybridctl.controllers.base.Controller.moving_surfaces`).
+
+    Raises:
+        UnsupportedMovingSurface: another plant, or another law.
+    """
+    model = getattr(controller, "constraint", None)
+    if not (plant.constraint.time_dependent or getattr(model, "time_dependent", False)):
+        return
+    if plant.kind != "rigid":
+        raise UnsupportedMovingSurface(
+            type(plant).__name__,
+            "only the rigid plant (RigidPlant) holds a surface that moves (its contact, "
+            "compliance or MuJoCo model is of a fixed surface)",
+        )
+    if not controller.moving_surfaces:
+        raise UnsupportedMovingSurface(
+            f"the controller {getattr(controller, 'name', type(controller).__name__)!r}",
+            "its law does not take the surface's time terms; use fnn-smc or hybrid-rc",
+        )
+
+
 def _check_observer(observer: Any) -> None:
     """An observer must be callable as ``observer(t, q, v, λ)`` (checked on its signature,
     where Python can read one)."""
@@ -254,6 +282,7 @@ def simulate(
     )
     t_end = _check_duration(t_end, dt)
     _check_same_joints(plant, controller)
+    _check_moving(plant, controller)
     _check_reference(controller, t_end, dt)
     q = robot.check_configuration(q0).copy()
     v = np.zeros(robot.nv) if v0 is None else robot.check_velocity(v0).copy()
@@ -346,6 +375,7 @@ def _start_run(plant: Plant, controller: Controller, sensor: ForceSensor, dt: fl
     for model in models:
         model.tangent.reset()
         model.forget_terms()
+        model.set_time(0.0)
 
 
 def _stepper(setup: RunSetup, log: SimulationLog, n: int, choice: str) -> Stepper:
@@ -381,6 +411,8 @@ def _compiled_forms(setup: RunSetup, n: int) -> tuple[tuple[Any, ...] | None, st
     plant, controller = setup.plant, setup.controller
     if setup.integrator != "semi-implicit-euler":
         return None, f"the integrator {setup.integrator!r}"
+    if plant.constraint.time_dependent or getattr(controller.constraint, "time_dependent", False):
+        return None, "a moving surface (a time-dependent constraint runs on the object stepper)"
     law = controller.compiled_law()
     if law is None:
         return None, f"the controller {type(controller).__name__}"
@@ -476,10 +508,12 @@ def _check_initial_state(constraint: Any, q: np.ndarray, v: np.ndarray, toleranc
             f"> {tolerance:.1e}; start from constraint.project(q0) = "
             f"{np.round(constraint.project(q), 6).tolist()}"
         )
-    normal_velocity = constraint.jacobian(q) @ v
+    normal_velocity = constraint.phi_rate(q, v)
     if np.abs(normal_velocity).max() > tolerance:
+        moving = " + ∂Φ/∂t" if constraint.time_dependent else ""
         raise InitialStateError(
-            f"the initial velocity crosses the constraint: |J_Φ v0| = "
+            f"the initial velocity crosses the constraint: |J_Φ v0{moving}| = "
             f"{np.abs(normal_velocity).max():.3e} > {tolerance:.1e}; use a tangent velocity "
             "such as constraint.tangent_velocity(q0, v0)"
+            + (" plus the surface's own motion (the reference's v_d(0))" if moving else "")
         )

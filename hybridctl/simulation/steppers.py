@@ -11,7 +11,8 @@ to the sensor. It returns 0 or a status that :func:`hybridctl.simulate` turns in
   compiled calls and one Pinocchio evaluation per step (:mod:`hybridctl.simulation.compiled_step`).
 - :class:`ObjectStepper`: any controller, plant, sensor and integrator through their object API
   (``controller(t, state)``, ``plant.evaluate(...)``), which runs the same kernels where the
-  component has them.
+  component has them; the one that runs a time-dependent constraint (a moving surface), whose
+  time it sets wherever the step evaluates it.
 """
 
 from __future__ import annotations
@@ -277,6 +278,7 @@ class ObjectStepper(Stepper):
         if last:
             evaluation = plant.evaluate(t, q, v, command, lam_measured)
         else:
+            plant.constraint.set_time(t)
             start = plant.constraint.terms(q, v)
             J_step, normals_step = start.J, start.normals
             q_next, v_next, evaluation = self._integrate(plant, t, q, v, command, lam_measured, dt)
@@ -308,6 +310,7 @@ class ObjectStepper(Stepper):
         if is_runaway(q_next, v_next, evaluation.lam, evaluation.rank_deficient, *limits):
             self._runaway = (v_next, evaluation.lam)
             return DIVERGED
+        plant.constraint.set_time(t + dt)  # the state reached: a moving surface is there then
         self._q, self._v, impulse = plant.correct(q_next, v_next, J_step)
         if impulse is not None:
             self.log.lam[k] += impulse / dt
