@@ -94,6 +94,13 @@ class CombinedConstraint(Constraint):
         self.parts: tuple[Constraint, ...] = tuple(_flatten(parts))
         if not self.parts:
             raise InvalidConstraint("parts must be a non-empty list of Constraint objects")
+        moving = [i + 1 for i, p in enumerate(self.parts) if p.time_dependent]
+        if moving:
+            raise InvalidConstraint(
+                f"part(s) {moving} depend on time (a moving surface), which a "
+                "CombinedConstraint does not take yet: hold a moving surface alone, with "
+                "MovingSurfaceConstraint"
+            )
         robot = self.parts[0].robot
         others = [i + 1 for i, p in enumerate(self.parts) if p.robot is not robot]
         if others:
