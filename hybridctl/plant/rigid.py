@@ -145,8 +145,9 @@ class RigidPlant(Plant):
         lam_measured: np.ndarray | None,
     ) -> PlantEvaluation:
         inputs, sigma_min, rank_deficient = self.plant_inputs(t, q, v, command, lam_measured)
-        if self.constraint.time_dependent and self.formulation == "kkt":
-            inputs = self._moving_drift(inputs, self.constraint.terms(q, v).phi_t)
+        phi_t = self.constraint.terms(q, v).phi_t if self.constraint.time_dependent else None
+        if phi_t is not None and self.formulation == "kkt":
+            inputs = self._moving_drift(inputs, phi_t)
         response = rigid_response(self._dynamics(), inputs)
         return self.evaluation(inputs, response, sigma_min, rank_deficient)
 
