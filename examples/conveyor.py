@@ -46,16 +46,19 @@ LAWS: dict[str, dict[str, Any]] = {
 sized for the arm and the run)."""
 
 
-def conveyor(law: str = "fnn-smc", *, t_end: float = 3.0, moving: bool = True) -> Scenario:
+def conveyor(
+    law: str = "fnn-smc", *, t_end: float = 3.0, moving: bool = True, rise: float = 0.0
+) -> Scenario:
     """The conveyor scenario: ``law`` wipes a circle (r = 8 cm, 4 s per turn) drawn on the belt
-    at 10 N for ``t_end`` [s], on the moving belt (at speed after 0.5 s) or (``moving=False``)
-    on the belt at rest."""
+    at 10 N for ``t_end`` [s], on the moving belt (at speed after 0.5 s; rising along its normal
+    at ``rise`` [m/s] as well, a belt that also lifts its parts) or (``moving=False``) on the
+    belt at rest."""
     arm = robots.load("ur5")
     belt = Plane([0.0, 0.0, 0.389], [0.0, 0.0, 1.0])  # m: ur5-plane's table top
     circle = circle_path([0.35, 0.11 + 0.5 * BELT_SPEED * t_end, 0.389], 0.08, [0, 0, 1], 4.0)
     options = {"t_end": t_end, "posture": POSTURE, "force_ramp": 0.5}
     if moving:
-        surface = MovingSurface(belt, Translation([0.0, -BELT_SPEED, 0.0], ramp=BELT_START))
+        surface = MovingSurface(belt, Translation([0.0, -BELT_SPEED, rise], ramp=BELT_START))
         constraint: SurfaceConstraint = MovingSurfaceConstraint(arm, surface, "tool0")
         reference: TaskSpaceReference = CarriedPathReference(constraint, circle, -FORCE, **options)
     else:
@@ -88,8 +91,9 @@ def main() -> None:
     options: argparse.ArgumentParser = parser(__doc__, duration=3.0)
     options.add_argument("--law", choices=sorted(LAWS), default="fnn-smc")
     options.add_argument("--fixed", action="store_true", help="the belt at rest")
+    options.add_argument("--rise", type=float, default=0.0, help="the belt's rise [m/s]")
     args = options.parse_args()
-    finish(conveyor(args.law, t_end=args.duration, moving=not args.fixed), args)
+    finish(conveyor(args.law, t_end=args.duration, moving=not args.fixed, rise=args.rise), args)
 
 
 if __name__ == "__main__":

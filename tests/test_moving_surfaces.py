@@ -272,14 +272,17 @@ def test_a_run_refuses_a_law_a_plant_and_a_stepper_that_cannot_take_a_moving_sur
         )
 
 
-def test_the_conveyor_run_keeps_the_tool_on_the_moving_belt_and_follows_the_carried_path():
-    """A short conveyor run (object stepper): Φ(q(t_k), t_k) evaluated afresh on an
-    independent constraint along the log, the tool on the carried circle, and the force."""
-    scenario = _conveyor().conveyor("hybrid-rc", t_end=0.3)
+@pytest.mark.parametrize(("law", "rise"), [("hybrid-rc", 0.0), ("fnn-smc", 0.02)])
+def test_the_conveyor_run_keeps_the_tool_on_the_moving_belt_and_follows_the_carried_path(law, rise):
+    """A short conveyor run (object stepper), on the belt and on a belt that also rises along
+    its normal (∂Φ/∂t = −0.02 m/s at speed): Φ(q(t_k), t_k) evaluated afresh on an independent
+    constraint along the log, the tool on the carried circle, and the force, to the fixed
+    surface's bounds (measured: 0.11 mm, 0.020 N; 0.51 mm, 0.35 N)."""
+    scenario = _conveyor().conveyor(law, t_end=0.3, rise=rise)
     result = scenario.run()
     assert result.metadata["stepper"] == "object"
     belt = Plane([0.0, 0.0, 0.389], [0.0, 0.0, 1.0])
-    motion = Translation([0.0, -0.1, 0.0], ramp=0.5)
+    motion = Translation([0.0, -0.1, rise], ramp=0.5)
     check = MovingSurfaceConstraint(scenario.constraint.robot, MovingSurface(belt, motion), "tool0")
     worst = 0.0
     for t, q in zip(result.t, result.q, strict=True):
