@@ -279,6 +279,12 @@ def test_the_conveyor_run_keeps_the_tool_on_the_moving_belt_and_follows_the_carr
     constraint along the log, the tool on the carried circle, and the force, to the fixed
     surface's bounds (measured: 0.11 mm, 0.020 N; 0.51 mm, 0.35 N)."""
     scenario = _conveyor().conveyor(law, t_end=0.3, rise=rise)
+    constraint, reference = scenario.constraint, scenario.controller.reference
+    for t in np.linspace(0.0, 0.3, 31):  # the carried reference is on the belt and moves with it
+        sample = reference.at(t)
+        constraint.set_time(t)
+        assert np.abs(constraint.phi(sample.q)).max() <= 1e-10
+        assert np.abs(constraint.phi_rate(sample.q, sample.v)).max() <= 1e-8  # 2e-10 measured
     result = scenario.run()
     assert result.metadata["stepper"] == "object"
     belt = Plane([0.0, 0.0, 0.389], [0.0, 0.0, 1.0])
@@ -289,7 +295,6 @@ def test_the_conveyor_run_keeps_the_tool_on_the_moving_belt_and_follows_the_carr
         check.set_time(t)
         worst = max(worst, float(np.abs(check.phi(q)).max()))
     assert worst <= 1e-9
-    reference = scenario.controller.reference
     points = np.array([check.point(q) for q in result.q])
     assert np.linalg.norm(points - reference.point(result.t), axis=1).max() <= 1e-3
     carried = reference.point(0.3) - reference.body_path(0.3)

@@ -7,7 +7,7 @@ the surface carries it into the world: x_d(t) = R(t) y_d(t) + p(t). Each sample 
 the surface where it is at t and turned into joint space as a fixed surface's path is
 (:class:`~hybridctl.references.task_space.TaskSpaceReference`: inverse kinematics, projection
 onto Φ(q, t) = 0, cubic splines). The splines' q̇_d then holds the surface's motion, J_Φ q̇_d +
-∂Φ/∂t ≈ 0, to their interpolation error (O(h⁴) in the sample spacing h).
+∂Φ/∂t ≈ 0, to their interpolation error (O(h³) for a velocity, h the sample spacing).
 """
 
 from __future__ import annotations
