@@ -166,10 +166,9 @@ class Controller(ABC):
 
     def law_inputs(self, t: float, state: ControllerInput, reference: ReferenceSample) -> LawInputs:
         """The :class:`~hybridctl.kernels.LawInputs` of the compiled law at (t, state): this
-        controller's own constraint model evaluated at the measured state (and at t, for a
-        time-dependent one), and the reference."""
+        controller's own constraint model evaluated at the measured state, and the reference."""
         constraint = self.constraint
-        constraint.set_time(t)
+        constraint.set_time(t)  # a time-dependent model is evaluated at t
         nq, nv = constraint.robot.nq, constraint.robot.nv
         unknown = np.full(3, np.nan)
         row = ReferenceTable(

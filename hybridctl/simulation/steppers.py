@@ -11,8 +11,7 @@ to the sensor. It returns 0 or a status that :func:`hybridctl.simulate` turns in
   compiled calls and one Pinocchio evaluation per step (:mod:`hybridctl.simulation.compiled_step`).
 - :class:`ObjectStepper`: any controller, plant, sensor and integrator through their object API
   (``controller(t, state)``, ``plant.evaluate(...)``), which runs the same kernels where the
-  component has them; the one that runs a time-dependent constraint (a moving surface), whose
-  time it sets wherever the step evaluates it.
+  component has them.
 """
 
 from __future__ import annotations
@@ -310,7 +309,7 @@ class ObjectStepper(Stepper):
         if is_runaway(q_next, v_next, evaluation.lam, evaluation.rank_deficient, *limits):
             self._runaway = (v_next, evaluation.lam)
             return DIVERGED
-        plant.constraint.set_time(t + dt)  # the state reached: a moving surface is there then
+        plant.constraint.set_time(t + dt)  # a time-dependent constraint: where the step reached
         self._q, self._v, impulse = plant.correct(q_next, v_next, J_step)
         if impulse is not None:
             self.log.lam[k] += impulse / dt
