@@ -228,7 +228,7 @@ def test_the_rigid_plant_holds_the_moving_surface(ur5, projection):
         worst = max(worst, float(np.abs(constraint.phi(q)).max()))
         worst_rate = max(worst_rate, float(np.abs(constraint.phi_rate(q, v)).max()))
     if projection:
-        assert worst <= 1e-9 and worst_rate <= 1e-6
+        assert worst <= 1e-9 + 1e-15 and worst_rate <= 1e-6
     else:
         assert worst <= 1e-6, worst  # 1.7e-7 measured; 1.1e-5 without the time terms in γ
 
@@ -294,7 +294,7 @@ def test_the_conveyor_run_keeps_the_tool_on_the_moving_belt_and_follows_the_carr
     for t, q in zip(result.t, result.q, strict=True):
         check.set_time(t)
         worst = max(worst, float(np.abs(check.phi(q)).max()))
-    assert worst <= 1e-9
+    assert worst <= 1e-9 + 1e-15  # the correction's tolerance (its rounding aside)
     points = np.array([check.point(q) for q in result.q])
     assert np.linalg.norm(points - reference.point(result.t), axis=1).max() <= 1e-3
     carried = reference.point(0.3) - reference.body_path(0.3)
