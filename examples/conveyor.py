@@ -67,7 +67,7 @@ def conveyor(
     plant = RigidPlant(constraint, JointFriction(viscous=0.5, coulomb=0.3))
     controller = registry.controller(law, constraint, reference, LAWS[law])
     sample = reference.at(0.0)
-    bounds = {"t_from": 1.0, "position_mm": 1.0, "force_N": 0.5, "phi_m": 1e-6}
+    bounds = {"t_from": min(1.0, 0.5 * t_end), "position_mm": 1.0, "force_N": 0.5, "phi_m": 1e-6}
     return Scenario(
         name=f"conveyor-{law}" if moving else f"conveyor-{law}-at-rest",
         description=(
