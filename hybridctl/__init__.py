@@ -16,6 +16,7 @@ from hybridctl.exceptions import (
     InvalidParameterError,
     ScenarioError,
     SimulationDiverged,
+    UnsupportedMovingSurface,
 )
 from hybridctl.hardware import Hardware
 from hybridctl.results.result import DynamicsResidual, SimulationResult
@@ -31,5 +32,6 @@ __all__ = [
     "SimulationDiverged",
     "SimulationOptions",
     "SimulationResult",
+    "UnsupportedMovingSurface",
     "simulate",
 ]

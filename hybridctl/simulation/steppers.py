@@ -277,6 +277,7 @@ class ObjectStepper(Stepper):
         if last:
             evaluation = plant.evaluate(t, q, v, command, lam_measured)
         else:
+            plant.constraint.set_time(t)
             start = plant.constraint.terms(q, v)
             J_step, normals_step = start.J, start.normals
             q_next, v_next, evaluation = self._integrate(plant, t, q, v, command, lam_measured, dt)
@@ -308,6 +309,7 @@ class ObjectStepper(Stepper):
         if is_runaway(q_next, v_next, evaluation.lam, evaluation.rank_deficient, *limits):
             self._runaway = (v_next, evaluation.lam)
             return DIVERGED
+        plant.constraint.set_time(t + dt)  # a time-dependent constraint: where the step reached
         self._q, self._v, impulse = plant.correct(q_next, v_next, J_step)
         if impulse is not None:
             self.log.lam[k] += impulse / dt
