@@ -17,7 +17,8 @@ import robots
 from constraints import MovingSurface, MovingSurfaceConstraint, Plane, SurfaceConstraint
 from constraints.motion import Translation
 from hybridctl import registry
-from hybridctl.plant import IdealForceSensor, JointFriction, RigidPlant
+from hybridctl.hardware import IdealForceSensor
+from hybridctl.plant import JointFriction, RigidPlant
 from hybridctl.references import CarriedPathReference, TaskSpaceReference, circle_path
 from hybridctl.scenarios import Scenario
 from hybridctl.scenarios.spec import task_space_claims
