@@ -9,18 +9,24 @@ and one tangent basis L (J_Φ L = 0), projection and reduced model on them (the 
 for the surfaces of one :class:`~constraints.surface_constraint.SurfaceConstraint`. A pad held
 flat on a table is ``CombinedConstraint([SurfaceConstraint(arm, table, frame),
 AxisAlignment(arm, frame, "-z", table)])``: m = 1 + 2.
+
+Its compiled form (:func:`compiled_geometry`, evaluated by :func:`geometry_terms`) holds the
+surfaces on one point of a frame and the orientation parts on that frame's rotation in one
+record type, whatever the kinds and their number: the compiled step compiles once for them all.
 """
 
 from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
+from numba import njit
 
 from constraints.constraint import ConstrainedTerms, Constraint, ConstraintRow
 from constraints.exceptions import InvalidConstraint, RedundantConstraints
+from constraints.kernels import SURFACE_PARAMETERS, PointSurfaces, surface_normals, surface_terms
 from constraints.orientation import (
     AxisAlignment,
     FixedAxis,
@@ -28,10 +34,22 @@ from constraints.orientation import (
     OrientationConstraint,
     SurfaceOrientation,
 )
+from constraints.orientation_kernels import (
+    OrientationParts,
+    frame_rotation_motion,
+    orientation_part_terms,
+)
 from constraints.surface_constraint import SurfaceConstraint, _check_distinct
 from robots import Robot
+from robots.robot import point_kinematics
 
-__all__ = ["CombinedConstraint", "constraint_from_description"]
+__all__ = [
+    "CombinedConstraint",
+    "ConstraintGeometry",
+    "compiled_geometry",
+    "constraint_from_description",
+    "geometry_terms",
+]
 
 
 def _flatten(parts: Sequence[Constraint]) -> list[Constraint]:
@@ -270,3 +288,158 @@ def constraint_from_description(robot: Robot, description: dict[str, Any]) -> Co
         f"surface, {', '.join(sorted(_KINDS))}; a joint-space constraint is Python code: pass "
         "it explicitly)"
     )
+
+
+# ------------------------------------------------------------------------ the compiled form
+class ConstraintGeometry(NamedTuple):
+    """A constraint's rows on one frame as compiled code evaluates them
+    (:func:`geometry_terms`): surfaces on one point of the frame and orientation parts on its
+    rotation, in any order and number (one record type for every combination)."""
+
+    frame_id: int
+    """Pinocchio id of the frame."""
+    point: PointSurfaces
+    """The point and its m_s surfaces (none for orientation parts alone)."""
+    surface_rows: np.ndarray
+    """The surfaces' rows in Φ (m_s,) int64."""
+    orientations: OrientationParts
+    """The p orientation parts."""
+    orientation_rows: np.ndarray
+    """Each part's first row in Φ (p,) int64 (2 or 3 rows by its kind)."""
+    m: int
+    """The number of rows."""
+    has_point: bool
+    """Whether there are surfaces (else the terms' point is zeros, as the object API's)."""
+
+
+def _no_orientations() -> OrientationParts:
+    return OrientationParts(
+        np.zeros(0, dtype=np.int64),
+        np.zeros((0, 3, 3)),
+        np.zeros((0, 3, 3)),
+        np.zeros((0, 3)),
+        np.zeros(0, dtype=np.int64),
+        np.zeros((0, SURFACE_PARAMETERS)),
+        np.zeros((0, 3)),
+        np.zeros(0, dtype=bool),
+    )
+
+
+def compiled_geometry(constraint: Constraint) -> ConstraintGeometry | None:
+    """The constraint's :class:`ConstraintGeometry`, or None where it has no compiled form: a
+    part that is neither a surface constraint with compiled surfaces nor an orientation with a
+    compiled form (a joint-space constraint, an implicit surface, a kind or a subclass of
+    one's own), surfaces on two points, or parts on two frames. A
+    :class:`CombinedConstraint` subclassed elsewhere has none either (it may change the
+    rows)."""
+    if isinstance(constraint, CombinedConstraint):
+        if type(constraint).__module__ != __name__:
+            return None
+        parts: Sequence[Constraint] = constraint.parts
+    else:
+        parts = (constraint,)
+    frames, points = set(), set()
+    surfaces: list[PointSurfaces] = []
+    orientations: list[OrientationParts] = []
+    surface_rows: list[int] = []
+    orientation_rows: list[int] = []
+    row = 0
+    for part in parts:
+        if isinstance(part, SurfaceConstraint):
+            point = part.compiled_geometry()
+            if point is None:
+                return None
+            surfaces.append(point)
+            surface_rows.extend(range(row, row + part.m))
+            points.add(_point_of(part))
+        elif isinstance(part, OrientationConstraint):
+            record = part.compiled_part()
+            if record is None:
+                return None
+            orientations.append(record)
+            orientation_rows.append(row)
+        else:
+            return None
+        frames.add(part.frame)  # type: ignore[attr-defined]
+        row += part.m
+    if len(frames) != 1 or len(points) > 1:
+        return None
+    frame_id = constraint.robot.frame_id(frames.pop())
+    if surfaces:
+        first = surfaces[0]
+        point = first._replace(
+            kinds=np.concatenate([s.kinds for s in surfaces]),
+            params=np.concatenate([s.params for s in surfaces]),
+        )
+    else:
+        point = PointSurfaces(
+            frame_id, np.zeros(3), False, np.zeros(0, dtype=np.int64), np.zeros((0, 13))
+        )
+    if orientations:
+        fields = OrientationParts._fields
+        parts_record = OrientationParts(
+            *(np.concatenate([getattr(o, f) for o in orientations]) for f in fields)
+        )
+    else:
+        parts_record = _no_orientations()
+    return ConstraintGeometry(
+        frame_id,
+        point,
+        np.array(surface_rows, dtype=np.int64),
+        parts_record,
+        np.array(orientation_rows, dtype=np.int64),
+        row,
+        bool(surfaces),
+    )
+
+
+@njit(cache=True)
+def geometry_terms(
+    geometry: ConstraintGeometry,
+    placement: np.ndarray,
+    J6: np.ndarray,
+    acceleration: np.ndarray,
+    velocity: np.ndarray,
+    v: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Φ (m,), J_Φ (m, nv), J̇_Φ v (m,) of the constraint, its point x (3,) [m], J_x (3, nv),
+    J̇_x v (3,) [m/s²] and ∇φ per row (m, 3) (zero on the orientation rows), from the frame's
+    placement (4, 4), world-aligned Jacobian J_6 (6, nv), classical acceleration at zero q̈
+    (6,) and velocity (6,) (:func:`robots.robot.frame_state`), at the joint velocity v (nv,).
+
+    The surfaces' rows are :func:`constraints.kernels.surface_terms`, the orientation parts'
+    :func:`constraints.orientation_kernels.orientation_part_terms`, each in its rows; with no
+    orientation part the surfaces' arrays themselves. NaN rows where an orientation's measure
+    is undefined."""
+    point = geometry.point
+    x, Jx, x_bias = point_kinematics(
+        placement, J6, acceleration, velocity, point.offset, point.has_offset
+    )
+    phi_s, J_s, Jdot_s = surface_terms(point.kinds, point.params, x, Jx, x_bias, v)
+    normals_s = surface_normals(point.kinds, point.params, x)
+    parts = geometry.orientations
+    if parts.kinds.shape[0] == 0:
+        return phi_s, J_s, Jdot_s, x, Jx, x_bias, normals_s
+    m, nv = geometry.m, J6.shape[1]
+    phi, J, Jdot_v, normals = np.empty(m), np.empty((m, nv)), np.empty(m), np.zeros((m, 3))
+    for i in range(geometry.surface_rows.shape[0]):
+        r = geometry.surface_rows[i]
+        phi[r], Jdot_v[r] = phi_s[i], Jdot_s[i]
+        for j in range(nv):
+            J[r, j] = J_s[i, j]
+        for j in range(3):
+            normals[r, j] = normals_s[i, j]
+    tool = frame_rotation_motion(placement, J6, acceleration, velocity)
+    for i in range(parts.kinds.shape[0]):
+        xi, Jxi, bias_i = point_kinematics(
+            placement, J6, acceleration, velocity, parts.offsets[i], parts.has_offset[i]
+        )
+        phi_i, J_i, Jdot_i = orientation_part_terms(parts, i, tool, xi, Jxi, Jxi @ v, bias_i)
+        start = geometry.orientation_rows[i]
+        for k in range(phi_i.shape[0]):
+            phi[start + k], Jdot_v[start + k] = phi_i[k], Jdot_i[k]
+            for j in range(nv):
+                J[start + k, j] = J_i[k, j]
+    if not geometry.has_point:
+        return phi, J, Jdot_v, np.zeros(3), np.zeros((3, nv)), np.zeros(3), normals
+    return phi, J, Jdot_v, x, Jx, x_bias, normals

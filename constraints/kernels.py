@@ -33,6 +33,7 @@ __all__ = [
     "particular_solution",
     "surface_curvature",
     "surface_gradient",
+    "surface_hessian",
     "surface_normals",
     "surface_terms",
     "surface_value",
@@ -80,6 +81,17 @@ def surface_gradient(kind: int, params: np.ndarray, x: np.ndarray) -> np.ndarray
     if kind == SPHERE:
         return (x - params[:3]) / params[3]
     return _cylinder_offset(params, x) / params[3]
+
+
+@njit(cache=True)
+def surface_hessian(kind: int, params: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """∇²φ(x) (3, 3) [1/m]: 0 for a plane, I/r for a sphere, P/r for a cylinder (each constant:
+    ∇³φ = 0)."""
+    if kind == PLANE:
+        return np.zeros((3, 3))
+    if kind == SPHERE:
+        return np.eye(3) / params[3]
+    return params[4:13].reshape(3, 3) / params[3]
 
 
 @njit(cache=True)

@@ -37,9 +37,15 @@ import numpy as np
 
 from constraints.constraint import ConstrainedTerms, Constraint, ConstraintRow, axis_name
 from constraints.exceptions import InvalidConstraint, OrientationSingular
+from constraints.kernels import SURFACE_PARAMETERS
 from constraints.orientation_kernels import (
+    AXIS_ALIGNMENT,
+    FIXED_AXIS,
+    FIXED_ORIENTATION,
     MARGIN,
+    SURFACE_ORIENTATION,
     DirectionMotion,
+    OrientationParts,
     RotationMotion,
     axis_alignment_terms,
     frame_rotation_motion,
@@ -318,6 +324,42 @@ class OrientationConstraint(Constraint):
         """(held, target) directions (3,) at an evaluation."""
         raise NotImplementedError
 
+    def compiled_part(self) -> OrientationParts | None:
+        """This part as a one-part :class:`~constraints.orientation_kernels.OrientationParts`
+        for compiled code, or None where it has no compiled form (a kind of one's own, or a
+        target on a surface evaluated in Python); the default has none."""
+        return None
+
+    def _compiled(
+        self,
+        kind: int,
+        *,
+        triad: np.ndarray | None = None,
+        rotation: np.ndarray | None = None,
+        direction: np.ndarray | None = None,
+        surface: Surface | None = None,
+    ) -> OrientationParts | None:
+        """The one-part record of a kind code and what it reads (zeros for the rest); None for
+        a subclass defined elsewhere (it may change the rows)."""
+        if type(self).__module__ != __name__:
+            return None
+        surface_kind, surface_row = 0, np.zeros(SURFACE_PARAMETERS)
+        if surface is not None:
+            form = surface.compiled_form()
+            if form is None:
+                return None
+            surface_kind, surface_row = form
+        return OrientationParts(
+            np.array([kind], dtype=np.int64),
+            np.ascontiguousarray([np.eye(3) if triad is None else triad], dtype=float),
+            np.ascontiguousarray([np.eye(3) if rotation is None else rotation], dtype=float),
+            np.ascontiguousarray([np.zeros(3) if direction is None else direction], dtype=float),
+            np.array([surface_kind], dtype=np.int64),
+            np.ascontiguousarray([surface_row], dtype=float),
+            self._point_offset.reshape(1, 3).copy(),
+            np.array([self.offset is not None]),
+        )
+
     def _describe(self, kind: str, **fields: Any) -> dict[str, Any]:
         return {
             "kind": kind,
@@ -457,6 +499,9 @@ class FixedAxis(_AxisOnTarget):
     def _target(self, motion: FrameMotion) -> DirectionMotion:
         return self._constant
 
+    def compiled_part(self) -> OrientationParts | None:
+        return self._compiled(FIXED_AXIS, triad=self._basis, direction=self.direction)
+
     def describe(self) -> dict[str, Any]:
         return self._describe(self.kind, axis=self.axis.tolist(), direction=self.direction.tolist())
 
@@ -542,6 +587,9 @@ class AxisAlignment(_AxisOnTarget):
 
     def _target(self, motion: FrameMotion) -> DirectionMotion:
         return _normal_motion(self.surface, motion)
+
+    def compiled_part(self) -> OrientationParts | None:
+        return self._compiled(AXIS_ALIGNMENT, triad=self._basis, surface=self.surface)
 
     def describe(self) -> dict[str, Any]:
         return self._describe(
@@ -631,6 +679,9 @@ class FixedOrientation(OrientationConstraint):
 
     def _rows(self, motion: FrameMotion) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return _orientation_rows(self, motion.rotation, self._constant)
+
+    def compiled_part(self) -> OrientationParts | None:
+        return self._compiled(FIXED_ORIENTATION, rotation=self.target)
 
     def _directions(self, motion: FrameMotion) -> tuple[np.ndarray, np.ndarray]:
         return motion.rotation.R[:, 2].copy(), self.target[:, 2].copy()
@@ -746,6 +797,14 @@ class SurfaceOrientation(OrientationConstraint):
 
     def _rows(self, motion: FrameMotion) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return _orientation_rows(self, motion.rotation, self._target(motion))
+
+    def compiled_part(self) -> OrientationParts | None:
+        return self._compiled(
+            SURFACE_ORIENTATION,
+            rotation=self.relative,
+            direction=self.reference,
+            surface=self.surface,
+        )
 
     def _directions(self, motion: FrameMotion) -> tuple[np.ndarray, np.ndarray]:
         return motion.rotation.R[:, 2].copy(), self._target(motion).R[:, 2].copy()

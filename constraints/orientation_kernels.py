@@ -7,8 +7,11 @@ direction that moves is a :class:`DirectionMotion` (d, J_d with ḋ = J_d v, ḋ
 The tool frame's own motion comes from Pinocchio's frame quantities
 (:func:`frame_rotation_motion`); the targets are constant, the unit normal of a surface at the
 contact point (:func:`unit_normal`), or the surface's tangent frame there
-(:func:`tangent_frame`). The Python classes call these functions, and a compiled step would
-compose the same ones.
+(:func:`tangent_frame`). The Python classes call these functions, and the compiled step
+composes the same ones through :func:`orientation_part_terms`, which reads a part of any kind
+from one record (:class:`OrientationParts`) by its kind code (:data:`AXIS_ALIGNMENT`,
+:data:`FIXED_AXIS`, :data:`FIXED_ORIENTATION`, :data:`SURFACE_ORIENTATION`), as the surface
+kernels read a surface: one compiled form for every kind and combination.
 """
 
 from __future__ import annotations
@@ -18,12 +21,20 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from constraints.kernels import surface_gradient, surface_hessian
+
 __all__ = [
+    "AXIS_ALIGNMENT",
+    "FIXED_AXIS",
+    "FIXED_ORIENTATION",
     "MARGIN",
+    "SURFACE_ORIENTATION",
     "DirectionMotion",
+    "OrientationParts",
     "RotationMotion",
     "axis_alignment_terms",
     "frame_rotation_motion",
+    "orientation_part_terms",
     "orientation_terms",
     "tangent_frame",
     "unit_normal",
@@ -382,3 +393,83 @@ def orientation_terms(
     )
     bias += _matvec(GRt, tool.bias - target.bias - _cross(tool.omega, relative))
     return phi, J, bias, margin
+
+
+AXIS_ALIGNMENT = 0
+"""Kind code of :class:`~constraints.orientation.AxisAlignment`: the triad's e along the unit
+normal of the part's surface at its contact point (m = 2)."""
+FIXED_AXIS = 1
+"""Kind code of :class:`~constraints.orientation.FixedAxis`: e along the fixed direction d
+(m = 2)."""
+FIXED_ORIENTATION = 2
+"""Kind code of :class:`~constraints.orientation.FixedOrientation`: R on the fixed R_d (m = 3)."""
+SURFACE_ORIENTATION = 3
+"""Kind code of :class:`~constraints.orientation.SurfaceOrientation`: R on F R_o, F the tangent
+frame of the part's surface at its contact point along the reference direction (m = 3)."""
+
+
+class OrientationParts(NamedTuple):
+    """p orientation parts on the rotation of one frame, as compiled code evaluates them (each
+    field one entry per part; the entries a kind does not read are zeros)."""
+
+    kinds: np.ndarray
+    """The parts' kind codes (p,) int64 (:data:`AXIS_ALIGNMENT`, …)."""
+    triads: np.ndarray
+    """(c₁, c₂, e) as rows, in the frame's coordinates (p, 3, 3) (the axis kinds)."""
+    rotations: np.ndarray
+    """R_d (:data:`FIXED_ORIENTATION`) or R_o (:data:`SURFACE_ORIENTATION`) (p, 3, 3)."""
+    directions: np.ndarray
+    """d (:data:`FIXED_AXIS`) or the reference direction (:data:`SURFACE_ORIENTATION`), unit
+    (p, 3)."""
+    surface_kinds: np.ndarray
+    """The kind of the surface the target is read on (:mod:`constraints.kernels`) (p,) int64."""
+    surface_params: np.ndarray
+    """Its parameter row (p, 13)."""
+    offsets: np.ndarray
+    """The contact point in the frame's coordinates (p, 3) [m]."""
+    has_offset: np.ndarray
+    """False for the frame's origin (p,) bool."""
+
+
+@njit(cache=True)
+def orientation_part_terms(
+    parts: OrientationParts,
+    i: int,
+    tool: RotationMotion,
+    x: np.ndarray,
+    Jx: np.ndarray,
+    xdot: np.ndarray,
+    x_bias: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Φ, J_Φ, J̇_Φ v of part i (2 or 3 rows by its kind) from the tool's rotation and the part's
+    contact point (x (3,) [m], J_x (3, nv), ẋ (3,) [m/s], J̇_x v (3,) [m/s²]; read by the kinds
+    on a surface only): the same kernels as the object API's. NaN rows where the measure or
+    its target is undefined (the margins of :func:`axis_alignment_terms`,
+    :func:`orientation_terms`, :func:`unit_normal`, :func:`tangent_frame`)."""
+    kind = parts.kinds[i]
+    nv = tool.J.shape[1]
+    zero = np.zeros(3)
+    if kind == FIXED_AXIS:
+        fixed = DirectionMotion(parts.directions[i], np.zeros((3, nv)), zero, zero)
+        phi, J, Jdot_v, _ = axis_alignment_terms(tool, parts.triads[i], fixed)
+        return phi, J, Jdot_v
+    if kind == FIXED_ORIENTATION:
+        held = RotationMotion(parts.rotations[i], np.zeros((3, nv)), zero, zero)
+        phi, J, Jdot_v, _ = orientation_terms(tool, held)
+        return phi, J, Jdot_v
+    surface, row = parts.surface_kinds[i], parts.surface_params[i]
+    g = surface_gradient(surface, row, x)
+    H = surface_hessian(surface, row, x)
+    normal, _ = unit_normal(g, H, zero, Jx, xdot, x_bias)  # ∇³φ = 0 on the compiled surfaces
+    if kind == AXIS_ALIGNMENT:
+        phi, J, Jdot_v, _ = axis_alignment_terms(tool, parts.triads[i], normal)
+        return phi, J, Jdot_v
+    frame, _ = tangent_frame(normal, parts.directions[i])
+    R = np.zeros((3, 3))
+    relative = parts.rotations[i]
+    for r in range(3):
+        for c in range(3):
+            for k in range(3):
+                R[r, c] += frame.R[r, k] * relative[k, c]
+    phi, J, Jdot_v, _ = orientation_terms(tool, RotationMotion(R, frame.J, frame.omega, frame.bias))
+    return phi, J, Jdot_v

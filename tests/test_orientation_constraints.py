@@ -393,12 +393,20 @@ def test_a_pad_on_a_sphere_stays_on_it_in_a_simulation():
     )
     controller = ComputedTorqueController(pad, reference)
     result = simulate(RigidPlant(pad), controller, q, t_end=0.2, dt=1e-3)
-    assert result.metadata["stepper"] == "object"
+    assert result.metadata["stepper"] == "compiled"
     assert result.is_finite() and result.max_constraint_violation() <= 1e-6
     np.testing.assert_allclose(result.lam[-1], [-5.0, 0.0, 0.0], atol=1e-6)
     assert result.dynamics_residual(pad).passes(1e-6)
+    c, r = [float(value) for value in ball.center], float(ball.radius)
+    python_ball = ImplicitSurface.from_expression(
+        f"((x - {c[0]!r})**2 + (y - {c[1]!r})**2 + (z - {c[2]!r})**2 - {r * r!r}) / {2 * r!r}"
+    )
+    python_pad = CombinedConstraint(
+        [SurfaceConstraint(arm, ball), AxisAlignment(arm, None, "-z", python_ball)]
+    )
+    python_pad.nullspace(q)
     with pytest.raises(InvalidParameterError, match="no compiled form"):
         simulate(
-            RigidPlant(pad), controller, q, t_end=0.01, dt=1e-3,
-            options=SimulationOptions(stepper="compiled"),
+            RigidPlant(python_pad), ComputedTorqueController(python_pad, reference), q,
+            t_end=0.01, dt=1e-3, options=SimulationOptions(stepper="compiled"),
         )  # fmt: skip

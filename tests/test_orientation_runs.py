@@ -96,7 +96,7 @@ def test_every_law_holds_the_pad_flat_on_the_rigid_table(pad: Pad, law: str) -> 
     """Every law runs it: the reduced-order ones through Φ, J_Φ, L; the task-space ones with
     the axis's rows as task rows whose λ_d is zero torque."""
     result = pad.run(law)
-    assert result.is_finite() and result.metadata["stepper"] == "object"
+    assert result.is_finite() and result.metadata["stepper"] == "compiled"
     assert result.max_constraint_violation() <= 1e-6  # the point [m] and the axis [rad]
     assert np.abs(result.phi[:, 1:]).max() <= 1e-6
     late = result.t >= 0.15

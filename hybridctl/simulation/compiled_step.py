@@ -42,14 +42,9 @@ from numba.core import cgutils
 from numba.experimental import structref
 from numba.extending import intrinsic
 
+from constraints.combined import ConstraintGeometry, geometry_terms
 from constraints.constraint import IMPULSE_DAMPING
-from constraints.kernels import (
-    PointSurfaces,
-    TangentLayout,
-    TangentMemory,
-    surface_normals,
-    surface_terms,
-)
+from constraints.kernels import TangentLayout, TangentMemory
 from constraints.kernels import tangent_basis as basis_kernel
 from constraints.linalg import assign, damped_minimum_norm, impulse_projection, mv
 from hybridctl.hooks import law_command, learned_output, plant_response
@@ -72,7 +67,6 @@ from robots.robot import (
     frame_kinematics,
     frame_state,
     integrate_configuration,
-    point_kinematics,
 )
 
 __all__ = [
@@ -179,7 +173,8 @@ class ModelState(NamedTuple):
     """A constraint model as the compiled step evaluates it, with its terms at the last state
     (arrays overwritten in place)."""
 
-    geometry: PointSurfaces
+    geometry: ConstraintGeometry
+    """The constraint's rows: surfaces on a point and orientations of its frame."""
     layout: TangentLayout
     memory: TangentMemory
     M: np.ndarray
@@ -198,7 +193,7 @@ class ModelState(NamedTuple):
     point_bias: np.ndarray
     """J̇_x v (3,) [m/s²]."""
     normals: np.ndarray
-    """∇φ_i at x (m, 3)."""
+    """∇φ_i at x (m, 3) (zero on the orientation rows)."""
 
 
 @structref.register
@@ -330,13 +325,11 @@ _borrowed: Any = intrinsic(_borrowed_views)
 @njit(cache=True, inline="always")
 def _evaluate_model(model: ModelState, v: np.ndarray, views: PinocchioViews) -> None:
     """The model's M, M⁻¹, C v + G, Φ, J_Φ and J̇_Φ v from Pinocchio's data, in place."""
-    geometry = model.geometry
     M, M_inv, bias, placement, J6, acceleration, velocity = frame_state(views)
-    x, Jx, acceleration_bias = point_kinematics(
-        placement, J6, acceleration, velocity, geometry.offset, geometry.has_offset
+    phi, J, Jdot_v, x, Jx, acceleration_bias, normals = geometry_terms(
+        model.geometry, placement, J6, acceleration, velocity, v
     )
-    phi, J, Jdot_v = surface_terms(geometry.kinds, geometry.params, x, Jx, acceleration_bias, v)
-    assign(model.normals, surface_normals(geometry.kinds, geometry.params, x))
+    assign(model.normals, normals)
     assign(model.point, x)
     assign(model.point_jacobian, Jx)
     assign(model.point_bias, acceleration_bias)
@@ -489,7 +482,6 @@ def correction_step(run: Any, k: int, start: bool, may_step: bool) -> int:
     q ← q ⊕ (−J⁺Φ) (minimum-norm, or in the dependent coordinates only) where ``may_step``.
     """
     model, settings = _borrowed(run.plant_model), run.settings
-    geometry = model.geometry
     q, v = run.q, run.v
     nv = v.shape[0]
     if start:
@@ -497,10 +489,9 @@ def correction_step(run: Any, k: int, start: bool, may_step: bool) -> int:
     else:
         zeros = np.zeros(6)
         placement, J6 = frame_kinematics(_borrowed(run.plant_views))
-        x, Jx, _ = point_kinematics(
-            placement, J6, zeros, zeros, geometry.offset, geometry.has_offset
+        phi, J, _, _, _, _, _ = geometry_terms(
+            model.geometry, placement, J6, zeros, zeros, np.zeros(nv)
         )
-        phi, J, _ = surface_terms(geometry.kinds, geometry.params, x, Jx, zeros[:3], np.zeros(nv))
     if np.abs(phi).max() <= settings.position_tolerance:
         if not settings.one_sided:  # a one-sided contact's impact follows at the corrected q
             _stop_normal_velocity(run, k, model.M_inv, J)
@@ -717,10 +708,10 @@ def _make_run(*fields: Any) -> Run:
 
 
 def model_state(
-    geometry: PointSurfaces, layout: TangentLayout, memory: TangentMemory, nv: int
+    geometry: ConstraintGeometry, layout: TangentLayout, memory: TangentMemory, nv: int
 ) -> ModelState:
-    """An empty :class:`ModelState` for a constraint of m = len(geometry.kinds) surfaces."""
-    m, k = geometry.kinds.shape[0], layout.independent.shape[0]
+    """An empty :class:`ModelState` for a constraint of m = ``geometry.m`` rows."""
+    m, k = geometry.m, layout.independent.shape[0]
     return ModelState(
         geometry,
         layout,

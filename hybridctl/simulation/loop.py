@@ -13,7 +13,8 @@ from typing import Any, NamedTuple
 import numpy as np
 from tqdm import tqdm
 
-from constraints import SurfaceConstraint, SurfaceUnreachable
+from constraints import SurfaceUnreachable
+from constraints.combined import compiled_geometry
 from constraints.constraint import Constraint
 from hybridctl.budget import check_count
 from hybridctl.controllers.base import Controller
@@ -396,12 +397,12 @@ def _compiled_forms(setup: RunSetup, n: int) -> tuple[tuple[Any, ...] | None, st
     if sensor_form is None:
         return None, f"the sensor {type(sensor).__name__}"
     models = (plant.constraint, controller.constraint)
-    geometries = [
-        model.compiled_geometry() if isinstance(model, SurfaceConstraint) else None
-        for model in models
-    ]
+    geometries = [compiled_geometry(model) for model in models]
     if geometries[0] is None or geometries[1] is None:
-        return None, "a constraint (joint-space, or a surface evaluated in Python)"
+        return None, (
+            "a constraint (joint-space, a surface evaluated in Python, or parts on two points "
+            "or frames)"
+        )
     if plant.robot.joint_layout() is None:
         return None, "a joint of the arm (neither revolute, prismatic nor continuous)"
     if (

@@ -44,7 +44,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from constraints import SurfaceConstraint
+from constraints.combined import compiled_geometry
 from hybridctl.exceptions import InvalidParameterError, SimulationDiverged
 from hybridctl.plant.actuators import Actuators
 from hybridctl.plant.disturbance import sample_disturbance
@@ -88,10 +88,8 @@ def _compiled_parts(setup: Any) -> tuple[tuple[Any, ...] | None, str]:
     if sensor_form is None:
         return None, f"the sensor {type(sensor).__name__}"
     model = controller.constraint
-    controller_geometry = (
-        model.compiled_geometry() if isinstance(model, SurfaceConstraint) else None
-    )
-    plant_geometry = plant.constraint.compiled_geometry()
+    controller_geometry = compiled_geometry(model)
+    plant_geometry = compiled_geometry(plant.constraint)
     if plant_geometry is None or controller_geometry is None:
         return None, "a constraint (joint-space, or a surface evaluated in Python)"
     if plant.robot.joint_layout() is None:
