@@ -16,6 +16,11 @@ Run: ``python benchmarks/bench_steps.py``. Prints µs per step for the paper's a
   position back onto the surface adds a CRBA per Newton step and the nonlinear effects once more;
 - ``mujoco peer`` (paper arm only): MuJoCo + a Python sliding-mode law at dt = 1e-4
   (``benchmarks/mujoco_peer.py``), skipped with a message when mujoco is not installed.
+
+Then the cost of orientation rows on the compiled step: one more step of ur5-plane's table
+(m = 1) and of the same table with the pad's axis along its normal (``AxisAlignment``, m = 3),
+the same law (``fnn-smc-sampled``, the registry's gains), reference (a 0.05 rad sine of every
+independent coordinate) and step (ur5-plane's dt), measured as ``closed loop``, and their ratio.
 """
 
 from __future__ import annotations
@@ -28,8 +33,11 @@ from pathlib import Path
 
 import numpy as np
 
-from hybridctl import Hardware, SimulationOptions, simulate
+from constraints import AxisAlignment, CombinedConstraint, SurfaceConstraint
+from hybridctl import Hardware, SimulationOptions, registry, simulate
 from hybridctl.controllers import Command, Controller
+from hybridctl.plant import RigidPlant
+from hybridctl.references import IndependentTrajectory
 from hybridctl.scenarios import get_scenario
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -107,6 +115,54 @@ def main() -> None:
             f"{arm_name:<12} {compiled:>12.1f} {objects:>8.1f} {python_law:>11.1f} "
             f"{pinocchio:>10.1f} {peer_text:>12}"
         )
+    print()
+    print(f"{'ur5 plane':<24} {'closed loop':>12}   [µs per step]")
+    table = rows_step(with_axis=False)
+    pad = rows_step(with_axis=True)
+    print(f"{'m = 1':<24} {table:>12.1f}")
+    print(f"{'m = 3 (+ AxisAlignment)':<24} {pad:>12.1f}")
+    print(f"{'ratio m = 3 / m = 1':<24} {pad / table:>12.2f}")
+
+
+ORIENTATION_LAW = "fnn-smc-sampled"
+"""The law of the orientation rows' comparison."""
+
+
+def rows_step(with_axis: bool) -> float:
+    """One more step [µs] of ur5-plane's table, with or without the pad's axis (the module
+    docstring)."""
+    scenario = get_scenario("ur5-plane", t_end=0.2)
+    arm = scenario.constraint.robot
+    (table,) = scenario.constraint.surfaces
+    point = SurfaceConstraint(arm, table, "tool0")
+    axis = [AxisAlignment(arm, "tool0", "-z", table)] if with_axis else []
+    constraint = CombinedConstraint([point, *axis]) if with_axis else point
+    q0 = constraint.project(scenario.q0)
+    constraint.nullspace(q0)
+    qa0, k, w = constraint.independent_coordinates(q0), constraint.n_independent, 2.0
+    force = np.concatenate([[-10.0], np.zeros(constraint.m - 1)])  # [N], [N·m]
+
+    def run(t_end: float) -> tuple[float, int]:
+        reference = IndependentTrajectory(
+            lambda t: qa0 + 0.05 * np.sin(w * t),
+            lambda t: np.full(k, 0.05 * w * np.cos(w * t)),
+            lambda t: np.full(k, -0.05 * w * w * np.sin(w * t)),
+            force,
+            constraint=constraint,
+            start=q0,
+        )
+        controller = registry.controller(ORIENTATION_LAW, constraint, reference)
+        start = time.perf_counter()
+        result = simulate(RigidPlant(constraint), controller, q0, t_end=t_end, dt=scenario.dt)
+        seconds = time.perf_counter() - start
+        if result.metadata["stepper"] != "compiled":
+            raise RuntimeError(f"the run took the {result.metadata['stepper']} stepper")
+        return seconds, len(result.t)
+
+    run(0.2)  # compile and warm up
+    short = min((run(1.0) for _ in range(3)), key=lambda pair: pair[0])
+    long = min((run(3.0) for _ in range(3)), key=lambda pair: pair[0])
+    return (long[0] - short[0]) / (long[1] - short[1]) * 1e6
 
 
 if __name__ == "__main__":
