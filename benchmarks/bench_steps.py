@@ -20,7 +20,8 @@ Run: ``python benchmarks/bench_steps.py``. Prints µs per step for the paper's a
 Then the cost of orientation rows on the compiled step: one more step of ur5-plane's table
 (m = 1) and of the same table with the pad's axis along its normal (``AxisAlignment``, m = 3),
 the same law (``fnn-smc-sampled``, the registry's gains), reference (a 0.05 rad sine of every
-independent coordinate) and step (ur5-plane's dt), measured as ``closed loop``, and their ratio.
+independent coordinate, sampled once before the timed runs: :class:`TabledReference`) and step
+(ur5-plane's dt), measured as ``closed loop``, and their ratio.
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ from hybridctl import Hardware, SimulationOptions, registry, simulate
 from hybridctl.controllers import Command, Controller
 from hybridctl.plant import RigidPlant
 from hybridctl.references import IndependentTrajectory
+from hybridctl.references.base import Reference, ReferenceSample, ReferenceTable
 from hybridctl.scenarios import get_scenario
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -116,12 +118,37 @@ def main() -> None:
             f"{pinocchio:>10.1f} {peer_text:>12}"
         )
     print()
+    rows()
+
+
+def rows() -> None:
+    """The orientation rows' comparison (the module docstring)."""
     print(f"{'ur5 plane':<24} {'closed loop':>12}   [µs per step]")
     table = rows_step(with_axis=False)
     pad = rows_step(with_axis=True)
     print(f"{'m = 1':<24} {table:>12.1f}")
     print(f"{'m = 3 (+ AxisAlignment)':<24} {pad:>12.1f}")
     print(f"{'ratio m = 3 / m = 1':<24} {pad / table:>12.2f}")
+
+
+class TabledReference(Reference):
+    """A reference sampled once on a grid of step dt up to t_end [s], then served from its
+    table, so that a timed run does not sample it again (its q_d by Newton on the constraint,
+    in Python, costs more than a step)."""
+
+    def __init__(self, reference: Reference, dt: float, t_end: float, nq: int, nv: int) -> None:
+        self._dt = dt
+        self._table = reference.sample(np.arange(round(t_end / dt) + 1) * dt, nq, nv)
+
+    def sample(self, times: np.ndarray, nq: int, nv: int) -> ReferenceTable:
+        n = len(times)
+        return ReferenceTable(*(np.ascontiguousarray(column[:n]) for column in self._table))
+
+    def at(self, t: float) -> ReferenceSample:
+        k, table = round(t / self._dt), self._table
+        return ReferenceSample(
+            table.q_a[k], table.v_a[k], table.a_a[k], table.lam[k], table.q[k], table.v[k]
+        )
 
 
 ORIENTATION_LAW = "fnn-smc-sampled"
@@ -142,15 +169,17 @@ def rows_step(with_axis: bool) -> float:
     qa0, k, w = constraint.independent_coordinates(q0), constraint.n_independent, 2.0
     force = np.concatenate([[-10.0], np.zeros(constraint.m - 1)])  # [N], [N·m]
 
+    sine = IndependentTrajectory(
+        lambda t: qa0 + 0.05 * np.sin(w * t),
+        lambda t: np.full(k, 0.05 * w * np.cos(w * t)),
+        lambda t: np.full(k, -0.05 * w * w * np.sin(w * t)),
+        force,
+        constraint=constraint,
+        start=q0,
+    )
+    reference = TabledReference(sine, scenario.dt, 3.0, arm.nq, arm.nv)
+
     def run(t_end: float) -> tuple[float, int]:
-        reference = IndependentTrajectory(
-            lambda t: qa0 + 0.05 * np.sin(w * t),
-            lambda t: np.full(k, 0.05 * w * np.cos(w * t)),
-            lambda t: np.full(k, -0.05 * w * w * np.sin(w * t)),
-            force,
-            constraint=constraint,
-            start=q0,
-        )
         controller = registry.controller(ORIENTATION_LAW, constraint, reference)
         start = time.perf_counter()
         result = simulate(RigidPlant(constraint), controller, q0, t_end=t_end, dt=scenario.dt)
@@ -166,4 +195,8 @@ def rows_step(with_axis: bool) -> float:
 
 
 if __name__ == "__main__":
-    main()
+    if sys.argv[1:] == ["--rows"]:
+        logging.disable(logging.WARNING)
+        rows()
+    else:
+        main()

@@ -31,6 +31,7 @@ __all__ = [
     "TangentLayout",
     "TangentMemory",
     "particular_solution",
+    "smallest_singular_value",
     "surface_curvature",
     "surface_gradient",
     "surface_hessian",
@@ -186,13 +187,59 @@ class TangentMemory(NamedTuple):
 
 
 @njit(cache=True)
+def smallest_singular_value(A: np.ndarray) -> float:
+    r"""σ_min of an (m, n) matrix with m ≤ n, by one-sided Jacobi (Hestenes) on its rows.
+
+    Plane rotations G of row pairs (G A has A's singular values) until every pair is
+    orthogonal to 1e-15 of the product of their norms; the singular values are then the rows'
+    norms, to high relative accuracy. The same values as LAPACK's SVD within rounding, without
+    its call and workspace: a few µs less per call for m = 3 (``benchmarks/bench_steps.py``).
+    """
+    m, n = A.shape
+    U = A.copy()
+    if m > 1:
+        for _ in range(60):
+            rotated = False
+            for i in range(m - 1):
+                for j in range(i + 1, m):
+                    alpha = beta = gamma = 0.0
+                    for k in range(n):
+                        alpha += U[i, k] * U[i, k]
+                        beta += U[j, k] * U[j, k]
+                        gamma += U[i, k] * U[j, k]
+                    if gamma == 0.0 or abs(gamma) <= 1e-15 * np.sqrt(alpha * beta):
+                        continue
+                    rotated = True
+                    zeta = (beta - alpha) / (2.0 * gamma)
+                    t = (1.0 if zeta >= 0.0 else -1.0) / (abs(zeta) + np.sqrt(1.0 + zeta * zeta))
+                    c = 1.0 / np.sqrt(1.0 + t * t)
+                    s = c * t
+                    for k in range(n):
+                        ui, uj = U[i, k], U[j, k]
+                        U[i, k] = c * ui - s * uj
+                        U[j, k] = s * ui + c * uj
+            if not rotated:
+                break
+    smallest = np.inf
+    for i in range(m):
+        norm2 = 0.0
+        for k in range(n):
+            norm2 += U[i, k] * U[i, k]
+        smallest = min(smallest, norm2)
+    return np.sqrt(smallest)
+
+
+@njit(cache=True)
 def _sigma_min(J: np.ndarray, dependent: np.ndarray) -> float:
-    if dependent.shape[0] == 1:
+    """σ_min(J_b) of the square block J_b = J[:, dependent] (m, m)."""
+    m = dependent.shape[0]
+    if m == 1:
         return abs(J[0, dependent[0]])
-    Jb = np.empty((J.shape[0], dependent.shape[0]))
-    for column in range(dependent.shape[0]):
-        assign(Jb[:, column], J[:, dependent[column]])
-    return np.linalg.svd(Jb)[1][-1]
+    Jb = np.empty((m, m))
+    for column in range(m):
+        for row in range(m):
+            Jb[row, column] = J[row, dependent[column]]
+    return smallest_singular_value(Jb)
 
 
 @njit(cache=True, inline="always")

@@ -16,7 +16,7 @@ kernels read a surface: one compiled form for every kind and combination.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -74,16 +74,20 @@ class DirectionMotion(NamedTuple):
 
 
 @njit(cache=True, inline="always")
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def _cross(a: Any, b: Any) -> tuple[float, float, float]:
+    """a × b of two 3-vectors (arrays or tuples), as a tuple."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@njit(cache=True, inline="always")
+def _vector(a: tuple[float, float, float]) -> np.ndarray:
     out = np.empty(3)
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
+    out[0], out[1], out[2] = a[0], a[1], a[2]
     return out
 
 
 @njit(cache=True, inline="always")
-def _dot(a: np.ndarray, b: np.ndarray) -> float:
+def _dot(a: Any, b: Any) -> float:
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
@@ -94,6 +98,28 @@ def _matvec(A: np.ndarray, x: np.ndarray) -> np.ndarray:
         for j in range(A.shape[1]):
             out[i] += A[i, j] * x[j]
     return out
+
+
+_ZERO3 = (0.0, 0.0, 0.0)
+
+
+@njit(cache=True, inline="always")
+def _matvec3(
+    A: np.ndarray, x: Any, start: tuple[float, float, float]
+) -> tuple[float, float, float]:
+    """start + A x for a (3, 3) A and a 3-vector x, as a tuple."""
+    return (
+        start[0] + A[0, 0] * x[0] + A[0, 1] * x[1] + A[0, 2] * x[2],
+        start[1] + A[1, 0] * x[0] + A[1, 1] * x[1] + A[1, 2] * x[2],
+        start[2] + A[2, 0] * x[0] + A[2, 1] * x[1] + A[2, 2] * x[2],
+    )
+
+
+@njit(cache=True, inline="always")
+def _project(n: np.ndarray, u: tuple[float, float, float]) -> tuple[float, float, float]:
+    """(I − n nᵀ) u for a unit n, as a tuple."""
+    along = _dot(n, u)
+    return (u[0] - n[0] * along, u[1] - n[1] * along, u[2] - n[2] * along)
 
 
 @njit(cache=True, inline="always")
@@ -160,26 +186,28 @@ def unit_normal(
         nan3 = np.full(3, np.nan)
         return DirectionMotion(nan3, np.full((3, nv), np.nan), nan3.copy(), nan3.copy()), s
     n = g / s
-    P = np.eye(3)
-    for r in range(3):
-        for c in range(3):
-            P[r, c] -= n[r] * n[c]
-    PH = np.zeros((3, 3))
-    for r in range(3):
-        for k in range(3):
-            for c in range(3):
-                PH[r, c] += P[r, k] * H[k, c]
-    J = np.zeros((3, nv))
-    for r in range(3):
-        for k in range(3):
-            for j in range(nv):
-                J[r, j] += PH[r, k] * Jx[k, j] / s
-    g_rate = _matvec(H, xdot)
-    rate = _matvec(P, g_rate) / s
-    g_accel = _matvec(H, x_bias) + third
-    bias = (
-        _matvec(P, g_accel) / s - (2.0 * _dot(n, g_rate) / s) * rate - (_dot(rate, g_rate) / s) * n
+    # P u = u − n (nᵀu); J_n = P H J_x / s = (H J_x − n (nᵀH) J_x) / s
+    nH = (
+        n[0] * H[0, 0] + n[1] * H[1, 0] + n[2] * H[2, 0],
+        n[0] * H[0, 1] + n[1] * H[1, 1] + n[2] * H[2, 1],
+        n[0] * H[0, 2] + n[1] * H[1, 2] + n[2] * H[2, 2],
     )
+    J = np.empty((3, nv))
+    for j in range(nv):
+        along = nH[0] * Jx[0, j] + nH[1] * Jx[1, j] + nH[2] * Jx[2, j]
+        for r in range(3):
+            HJ = H[r, 0] * Jx[0, j] + H[r, 1] * Jx[1, j] + H[r, 2] * Jx[2, j]
+            J[r, j] = (HJ - n[r] * along) / s
+    g_rate = _matvec3(H, xdot, _ZERO3)
+    g_accel = _matvec3(H, x_bias, (third[0], third[1], third[2]))
+    Pg_rate, Pg_accel = _project(n, g_rate), _project(n, g_accel)
+    rate = np.empty(3)
+    for r in range(3):
+        rate[r] = Pg_rate[r] / s
+    along, across = 2.0 * _dot(n, g_rate) / s, _dot(rate, g_rate) / s
+    bias = np.empty(3)
+    for r in range(3):
+        bias[r] = Pg_accel[r] / s - along * rate[r] - across * n[r]
     return DirectionMotion(n, J, rate, bias), s
 
 
@@ -211,7 +239,7 @@ def tangent_frame(normal: DirectionMotion, reference: np.ndarray) -> tuple[Rotat
         )
         return undefined, rho
     t1 = projected / rho
-    t2 = _cross(n, t1)
+    t2 = _vector(_cross(n, t1))
     c = mu / rho
     R = np.empty((3, 3))
     for r in range(3):
@@ -228,7 +256,7 @@ def tangent_frame(normal: DirectionMotion, reference: np.ndarray) -> tuple[Rotat
                 J[r, j] += M[r, k] * Jn[k, j]
     a, b = _dot(t1, ndot), _dot(t2, ndot)
     omega = -b * t1 + a * t2 - (c * b) * n
-    t1dot, t2dot = _cross(omega, t1), _cross(omega, t2)
+    t1dot, t2dot = _vector(_cross(omega, t1)), _vector(_cross(omega, t2))
     adot = _dot(t1dot, ndot) + _dot(t1, nddot)
     bdot = _dot(t2dot, ndot) + _dot(t2, nddot)
     cdot = _dot(ndot, reference) / (rho * rho * rho)
@@ -247,26 +275,32 @@ def _undefined_rows(
 
 @njit(cache=True, inline="always")
 def _direction_row(
-    c: np.ndarray, tool: RotationMotion, target: DirectionMotion
-) -> tuple[float, np.ndarray, float, float]:
+    c: tuple[float, float, float],
+    tool: RotationMotion,
+    target: DirectionMotion,
+    Jp: np.ndarray,
+) -> tuple[float, float, float]:
     r"""p = cᵀd for a direction c = R c_f fixed in the tool (ċ = ω × c) and a target d:
 
     .. math:: J_p = (c × d)^T J_ω + c^T J_d, \qquad
               \ddot p_{bias} = (α × c + ω × (ω × c))^T d + 2 (ω × c)^T \dot d + c^T \ddot d_{bias}.
 
-    Returns p, J_p (nv,), ṗ, p̈ at zero q̈.
+    Writes J_p into ``Jp`` (nv,); returns p, ṗ, p̈ at zero q̈ (scalars and 3-tuples: no
+    arrays made).
     """
     d = target.d
     cd = _cross(c, d)
-    Jp = _tmatvec(tool.J, cd) + _tmatvec(target.J, c)
+    tool_J, target_J = tool.J, target.J
+    for j in range(Jp.shape[0]):
+        Jp[j] = (tool_J[0, j] * cd[0] + tool_J[1, j] * cd[1] + tool_J[2, j] * cd[2]) + (
+            target_J[0, j] * c[0] + target_J[1, j] * c[1] + target_J[2, j] * c[2]
+        )
     wc = _cross(tool.omega, c)
     pdot = _dot(wc, d) + _dot(c, target.rate)
-    pddot = (
-        _dot(_cross(tool.bias, c) + _cross(tool.omega, wc), d)
-        + 2.0 * _dot(wc, target.rate)
-        + _dot(c, target.bias)
-    )
-    return _dot(c, d), Jp, pdot, pddot
+    ac, wwc = _cross(tool.bias, c), _cross(tool.omega, wc)
+    turn = (ac[0] + wwc[0], ac[1] + wwc[1], ac[2] + wwc[2])
+    pddot = _dot(turn, d) + 2.0 * _dot(wc, target.rate) + _dot(c, target.bias)
+    return _dot(c, d), pdot, pddot
 
 
 @njit(cache=True)
@@ -296,16 +330,13 @@ def axis_alignment_terms(
         NaNs where the margin is at most :data:`MARGIN`).
     """
     nv = tool.J.shape[1]
-    values = np.empty(3)
     rows = np.empty((3, nv))
-    rates = np.empty(3)
-    accelerations = np.empty(3)
-    for i in range(3):
-        c = _matvec(tool.R, basis[i])
-        p, Jp, pdot, pddot = _direction_row(c, tool, target)
-        values[i], rates[i], accelerations[i] = p, pdot, pddot
-        for j in range(nv):
-            rows[i, j] = Jp[j]
+    R = tool.R
+    p0, pdot0, pddot0 = _direction_row(_matvec3(R, basis[0], _ZERO3), tool, target, rows[0])
+    p1, pdot1, pddot1 = _direction_row(_matvec3(R, basis[1], _ZERO3), tool, target, rows[1])
+    p2, pdot2, pddot2 = _direction_row(_matvec3(R, basis[2], _ZERO3), tool, target, rows[2])
+    values, rates = (p0, p1, p2), (pdot0, pdot1, pdot2)
+    accelerations = (pddot0, pddot1, pddot2)
     margin = 1.0 + values[2]
     if not margin > MARGIN:
         return _undefined_rows(2, nv, margin)
@@ -387,11 +418,11 @@ def orientation_terms(
     phidot = _matvec(G, omega_b)
     # Ġ ω_b = ½ Φ̇ × ω_b + ¼ (Φ̇ (Φᵀω_b) + Φ (Φ̇ᵀω_b))
     bias = (
-        0.5 * _cross(phidot, omega_b)
+        0.5 * _vector(_cross(phidot, omega_b))
         + (0.25 * _dot(phi, omega_b)) * phidot
         + (0.25 * _dot(phidot, omega_b)) * phi
     )
-    bias += _matvec(GRt, tool.bias - target.bias - _cross(tool.omega, relative))
+    bias += _matvec(GRt, tool.bias - target.bias - _vector(_cross(tool.omega, relative)))
     return phi, J, bias, margin
 
 
@@ -431,7 +462,7 @@ class OrientationParts(NamedTuple):
     """False for the frame's origin (p,) bool."""
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def orientation_part_terms(
     parts: OrientationParts,
     i: int,

@@ -172,7 +172,7 @@ RUNS += [("frame", "computed-torque")]
 @pytest.mark.parametrize("kind, law", RUNS, ids=[f"{k}-{law}" for k, law in RUNS])
 def test_a_compiled_run_is_the_object_steppers_run(kind, law):
     """The same case on both steppers: the same trajectory, torque and λ to 1e-9 of each
-    signal's scale (the goldens' bound; measured ≤ 1e-13, also with NUMBA_CPU_NAME=generic)."""
+    signal's scale (the goldens' bound; measured ≤ 2e-14, the same with NUMBA_CPU_NAME=generic)."""
     constraint, q = _pad_case(kind)
     q0 = constraint.project(q)
     force = np.concatenate([[-10.0], np.zeros(constraint.m - 1)])

@@ -62,7 +62,7 @@ import numpy as np
 from numba import njit
 
 from constraints import Constraint
-from constraints.kernels import particular_solution
+from constraints.kernels import particular_solution, smallest_singular_value
 from constraints.linalg import damped_minimum_norm, mm, mv, solve
 from hybridctl.controllers.base import CompiledController
 from hybridctl.controllers.call_clock import called_before, no_call, record_call, since_last_call
@@ -345,7 +345,7 @@ def branch_hold(law: SampledSMCLaw, inputs: LawInputs) -> np.ndarray:
     if epsilon == 0.0 or not np.isfinite(inputs.reference.q).all():
         return np.zeros(nv)
     J = inputs.model.J
-    smallest = np.linalg.svd(J)[1][-1] if J.shape[0] <= J.shape[1] else 0.0
+    smallest = smallest_singular_value(J) if J.shape[0] <= J.shape[1] else 0.0
     conditioning = smallest * smallest  # λ_min(J_Φ J_Φᵀ)
     weight = (1.0 - min(1.0, conditioning / (epsilon * epsilon))) ** 2
     if weight == 0.0:
