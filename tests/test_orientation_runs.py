@@ -147,6 +147,7 @@ def test_the_compliant_plant_rocks_the_pad_on_its_radius(pad: Pad) -> None:
     np.testing.assert_allclose(plant.stiffness, [1e5, 10.0, 10.0])  # N/m, N·m/rad, N·m/rad
     np.testing.assert_allclose(plant.damping[1:], plant.damping[0] * 0.02**2 / 4)
     result = pad.run("computed-torque", plant)
+    assert result.metadata["stepper"] == "compiled"
     assert result.is_finite() and result.dynamics_residual().passes(1e-6)
     assert np.abs(result.phi[:, 1:]).max() <= 1e-3  # rad: the pad rocks, a little
     rates = np.array(

@@ -7,8 +7,9 @@ constraint (the impulse of that correction is added to row k's λ), and hands th
 to the sensor. It returns 0 or a status that :func:`hybridctl.simulate` turns into an error.
 
 - :class:`CompiledStepper`: every component has a compiled form (shipped controllers, plants,
-  joint friction and sensors on surfaces with compiled geometry, semi-implicit Euler): one or two
-  compiled calls and one Pinocchio evaluation per step (:mod:`hybridctl.simulation.compiled_step`).
+  joint friction and sensors on constraints with compiled geometry, surfaces and orientations,
+  semi-implicit Euler): one or two compiled calls and one Pinocchio evaluation per step
+  (:mod:`hybridctl.simulation.compiled_step`).
 - :class:`ObjectStepper`: any controller, plant, sensor and integrator through their object API
   (``controller(t, state)``, ``plant.evaluate(...)``), which runs the same kernels where the
   component has them.
