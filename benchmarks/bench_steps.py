@@ -21,7 +21,8 @@ Then the cost of orientation rows on the compiled step: one more step of ur5-pla
 (m = 1) and of the same table with the pad's axis along its normal (``AxisAlignment``, m = 3),
 the same law (``fnn-smc-sampled``, the registry's gains), reference (a 0.05 rad sine of every
 independent coordinate, sampled once before the timed runs: :class:`TabledReference`) and step
-(ur5-plane's dt), measured as ``closed loop``, and their ratio.
+(ur5-plane's dt), measured as ``closed loop`` but in the process's CPU time, the runs of the
+two interleaved, best of 5 (``python benchmarks/bench_steps.py --rows`` for these alone).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ import logging
 import sys
 import time
 import timeit
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -123,12 +125,22 @@ def main() -> None:
 
 def rows() -> None:
     """The orientation rows' comparison (the module docstring)."""
-    print(f"{'ur5 plane':<24} {'closed loop':>12}   [µs per step]")
-    table = rows_step(with_axis=False)
-    pad = rows_step(with_axis=True)
-    print(f"{'m = 1':<24} {table:>12.1f}")
-    print(f"{'m = 3 (+ AxisAlignment)':<24} {pad:>12.1f}")
-    print(f"{'ratio m = 3 / m = 1':<24} {pad / table:>12.2f}")
+    print(f"{'ur5 plane':<24} {'closed loop':>12}   [µs per step, CPU time]")
+    cases = {"m = 1": pad_run(with_axis=False), "m = 3 (+ AxisAlignment)": pad_run(with_axis=True)}
+    for run in cases.values():
+        run(0.2)  # compile and warm up
+    best = {(name, t_end): (np.inf, 0) for name in cases for t_end in (1.0, 3.0)}
+    for _ in range(5):  # interleaved, so that both see the same load
+        for name, run in cases.items():
+            for t_end in (1.0, 3.0):
+                best[name, t_end] = min(best[name, t_end], run(t_end))
+    marginal = {}
+    for name in cases:
+        (short, short_steps), (long, long_steps) = best[name, 1.0], best[name, 3.0]
+        marginal[name] = (long - short) / (long_steps - short_steps) * 1e6
+        print(f"{name:<24} {marginal[name]:>12.1f}")
+    ratio = marginal["m = 3 (+ AxisAlignment)"] / marginal["m = 1"]
+    print(f"{'ratio m = 3 / m = 1':<24} {ratio:>12.2f}")
 
 
 class TabledReference(Reference):
@@ -155,9 +167,9 @@ ORIENTATION_LAW = "fnn-smc-sampled"
 """The law of the orientation rows' comparison."""
 
 
-def rows_step(with_axis: bool) -> float:
-    """One more step [µs] of ur5-plane's table, with or without the pad's axis (the module
-    docstring)."""
+def pad_run(with_axis: bool) -> Callable[[float], tuple[float, int]]:
+    """A timed run of ur5-plane's table, with or without the pad's axis (the module
+    docstring): t_end [s] → (the process's CPU time [s], the number of steps)."""
     scenario = get_scenario("ur5-plane", t_end=0.2)
     arm = scenario.constraint.robot
     (table,) = scenario.constraint.surfaces
@@ -168,7 +180,6 @@ def rows_step(with_axis: bool) -> float:
     constraint.nullspace(q0)
     qa0, k, w = constraint.independent_coordinates(q0), constraint.n_independent, 2.0
     force = np.concatenate([[-10.0], np.zeros(constraint.m - 1)])  # [N], [N·m]
-
     sine = IndependentTrajectory(
         lambda t: qa0 + 0.05 * np.sin(w * t),
         lambda t: np.full(k, 0.05 * w * np.cos(w * t)),
@@ -181,17 +192,14 @@ def rows_step(with_axis: bool) -> float:
 
     def run(t_end: float) -> tuple[float, int]:
         controller = registry.controller(ORIENTATION_LAW, constraint, reference)
-        start = time.perf_counter()
+        start = time.process_time()
         result = simulate(RigidPlant(constraint), controller, q0, t_end=t_end, dt=scenario.dt)
-        seconds = time.perf_counter() - start
+        seconds = time.process_time() - start
         if result.metadata["stepper"] != "compiled":
             raise RuntimeError(f"the run took the {result.metadata['stepper']} stepper")
         return seconds, len(result.t)
 
-    run(0.2)  # compile and warm up
-    short = min((run(1.0) for _ in range(3)), key=lambda pair: pair[0])
-    long = min((run(3.0) for _ in range(3)), key=lambda pair: pair[0])
-    return (long[0] - short[0]) / (long[1] - short[1]) * 1e6
+    return run
 
 
 if __name__ == "__main__":

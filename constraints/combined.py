@@ -41,7 +41,7 @@ from constraints.orientation_kernels import (
 )
 from constraints.surface_constraint import SurfaceConstraint, _check_distinct
 from robots import Robot
-from robots.robot import point_kinematics
+from robots.robot import frame_kinematics, point_kinematics
 
 __all__ = [
     "CombinedConstraint",
@@ -210,6 +210,23 @@ class CombinedConstraint(Constraint):
 
     def jacobian_dot_times_v(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         return np.concatenate([part.jacobian_dot_times_v(q, v) for part in self.parts])
+
+    def jacobians(self, configurations: np.ndarray) -> np.ndarray:
+        """J_Φ (N, m, nv) at every configuration (N, nq): one kinematics pass and the compiled
+        rows (:func:`geometry_terms`) per configuration where the parts have a compiled form
+        (a run's reference check reads every tenth sample), else the parts' own."""
+        geometry = compiled_geometry(self)
+        if geometry is None:
+            return super().jacobians(configurations)
+        robot = self.robot
+        views = robot.views(geometry.frame_id)
+        zero_6, zero_v = np.zeros(6), np.zeros(robot.nv)
+        out = np.empty((len(configurations), self.m, robot.nv))
+        for k, q in enumerate(configurations):
+            robot.compute_kinematics(robot.check_configuration(q))
+            placement, J6 = frame_kinematics(views)
+            out[k] = geometry_terms(geometry, placement, J6, zero_6, zero_6, zero_v)[1]
+        return out
 
     def jacobian_time_derivative(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         return np.vstack([part.jacobian_time_derivative(q, v) for part in self.parts])

@@ -190,3 +190,14 @@ def test_a_compiled_run_is_the_object_steppers_run(kind, law):
         a, b = getattr(compiled, name), getattr(by_object, name)
         scale = max(float(np.abs(b).max()), 1e-3 if name == "phi" else 1e-12)
         assert np.abs(a - b).max() <= 1e-9 * scale, name
+
+
+def test_the_jacobians_along_a_trajectory_are_the_parts():
+    """CombinedConstraint.jacobians (compiled rows per configuration) against J_Φ of each."""
+    arm = load_arm("panda")
+    rng = np.random.default_rng(11)
+    q = arm.random_configuration(rng)
+    constraint = _build(arm, "frame-on-sphere", q, rng)
+    configurations = np.array([arm.integrate(q, 0.1 * rng.normal(size=arm.nv)) for _ in range(4)])
+    expected = np.array([constraint.jacobian(c) for c in configurations])
+    np.testing.assert_allclose(constraint.jacobians(configurations), expected, rtol=0, atol=1e-12)
