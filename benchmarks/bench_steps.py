@@ -16,6 +16,13 @@ Run: ``python benchmarks/bench_steps.py``. Prints µs per step for the paper's a
   position back onto the surface adds a CRBA per Newton step and the nonlinear effects once more;
 - ``mujoco peer`` (paper arm only): MuJoCo + a Python sliding-mode law at dt = 1e-4
   (``benchmarks/mujoco_peer.py``), skipped with a message when mujoco is not installed.
+
+Then the cost of orientation rows on the compiled step: one more step of ur5-plane's table
+(m = 1) and of the same table with the pad's axis along its normal (``AxisAlignment``, m = 3),
+the same law (``fnn-smc-sampled``, the registry's gains), reference (a 0.05 rad sine of every
+independent coordinate, sampled once before the timed runs: :class:`TabledReference`) and step
+(ur5-plane's dt), measured as ``closed loop`` but in the process's CPU time, the runs of the
+two interleaved, best of 5 (``python benchmarks/bench_steps.py --rows`` for these alone).
 """
 
 from __future__ import annotations
@@ -24,12 +31,17 @@ import logging
 import sys
 import time
 import timeit
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
-from hybridctl import Hardware, SimulationOptions, simulate
+from constraints import AxisAlignment, CombinedConstraint, SurfaceConstraint
+from hybridctl import Hardware, SimulationOptions, registry, simulate
 from hybridctl.controllers import Command, Controller
+from hybridctl.plant import RigidPlant
+from hybridctl.references import IndependentTrajectory
+from hybridctl.references.base import Reference, ReferenceSample, ReferenceTable
 from hybridctl.scenarios import get_scenario
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -107,7 +119,92 @@ def main() -> None:
             f"{arm_name:<12} {compiled:>12.1f} {objects:>8.1f} {python_law:>11.1f} "
             f"{pinocchio:>10.1f} {peer_text:>12}"
         )
+    print()
+    rows()
+
+
+def rows() -> None:
+    """The orientation rows' comparison (the module docstring)."""
+    print(f"{'ur5 plane':<24} {'closed loop':>12}   [µs per step, CPU time]")
+    cases = {"m = 1": pad_run(with_axis=False), "m = 3 (+ AxisAlignment)": pad_run(with_axis=True)}
+    for run in cases.values():
+        run(0.2)  # compile and warm up
+    best = {(name, t_end): (np.inf, 0) for name in cases for t_end in (1.0, 3.0)}
+    for _ in range(5):  # interleaved, so that both see the same load
+        for name, run in cases.items():
+            for t_end in (1.0, 3.0):
+                best[name, t_end] = min(best[name, t_end], run(t_end))
+    marginal = {}
+    for name in cases:
+        (short, short_steps), (long, long_steps) = best[name, 1.0], best[name, 3.0]
+        marginal[name] = (long - short) / (long_steps - short_steps) * 1e6
+        print(f"{name:<24} {marginal[name]:>12.1f}")
+    ratio = marginal["m = 3 (+ AxisAlignment)"] / marginal["m = 1"]
+    print(f"{'ratio m = 3 / m = 1':<24} {ratio:>12.2f}")
+
+
+class TabledReference(Reference):
+    """A reference sampled once on a grid of step dt up to t_end [s], then served from its
+    table, so that a timed run does not sample it again (its q_d by Newton on the constraint,
+    in Python, costs more than a step)."""
+
+    def __init__(self, reference: Reference, dt: float, t_end: float, nq: int, nv: int) -> None:
+        self._dt = dt
+        self._table = reference.sample(np.arange(round(t_end / dt) + 1) * dt, nq, nv)
+
+    def sample(self, times: np.ndarray, nq: int, nv: int) -> ReferenceTable:
+        n = len(times)
+        return ReferenceTable(*(np.ascontiguousarray(column[:n]) for column in self._table))
+
+    def at(self, t: float) -> ReferenceSample:
+        k, table = round(t / self._dt), self._table
+        return ReferenceSample(
+            table.q_a[k], table.v_a[k], table.a_a[k], table.lam[k], table.q[k], table.v[k]
+        )
+
+
+ORIENTATION_LAW = "fnn-smc-sampled"
+"""The law of the orientation rows' comparison."""
+
+
+def pad_run(with_axis: bool) -> Callable[[float], tuple[float, int]]:
+    """A timed run of ur5-plane's table, with or without the pad's axis (the module
+    docstring): t_end [s] → (the process's CPU time [s], the number of steps)."""
+    scenario = get_scenario("ur5-plane", t_end=0.2)
+    arm = scenario.constraint.robot
+    (table,) = scenario.constraint.surfaces
+    point = SurfaceConstraint(arm, table, "tool0")
+    axis = [AxisAlignment(arm, "tool0", "-z", table)] if with_axis else []
+    constraint = CombinedConstraint([point, *axis]) if with_axis else point
+    q0 = constraint.project(scenario.q0)
+    constraint.nullspace(q0)
+    qa0, k, w = constraint.independent_coordinates(q0), constraint.n_independent, 2.0
+    force = np.concatenate([[-10.0], np.zeros(constraint.m - 1)])  # [N], [N·m]
+    sine = IndependentTrajectory(
+        lambda t: qa0 + 0.05 * np.sin(w * t),
+        lambda t: np.full(k, 0.05 * w * np.cos(w * t)),
+        lambda t: np.full(k, -0.05 * w * w * np.sin(w * t)),
+        force,
+        constraint=constraint,
+        start=q0,
+    )
+    reference = TabledReference(sine, scenario.dt, 3.0, arm.nq, arm.nv)
+
+    def run(t_end: float) -> tuple[float, int]:
+        controller = registry.controller(ORIENTATION_LAW, constraint, reference)
+        start = time.process_time()
+        result = simulate(RigidPlant(constraint), controller, q0, t_end=t_end, dt=scenario.dt)
+        seconds = time.process_time() - start
+        if result.metadata["stepper"] != "compiled":
+            raise RuntimeError(f"the run took the {result.metadata['stepper']} stepper")
+        return seconds, len(result.t)
+
+    return run
 
 
 if __name__ == "__main__":
-    main()
+    if sys.argv[1:] == ["--rows"]:
+        logging.disable(logging.WARNING)
+        rows()
+    else:
+        main()
