@@ -13,7 +13,7 @@ J̇_Φ v, L, reduced model.
 import robots.compile_cache  # noqa: F401 - first: the kernels' cache folder
 
 # isort: on
-from constraints.combined import CombinedConstraint, constraint_from_description
+from constraints.combined import CombinedConstraint, constraint_from_description, tool_point
 from constraints.constraint import ConstrainedTerms, Constraint, ConstraintRow, ReducedModel
 from constraints.exceptions import (
     BranchAmbiguous,
@@ -80,4 +80,5 @@ __all__ = [
     "TooManyConstraints",
     "constraint_from_description",
     "surface_from_description",
+    "tool_point",
 ]

@@ -31,7 +31,7 @@ from constraints.orientation import (
 from constraints.surface_constraint import SurfaceConstraint, _check_distinct
 from robots import Robot
 
-__all__ = ["CombinedConstraint", "constraint_from_description"]
+__all__ = ["CombinedConstraint", "constraint_from_description", "tool_point"]
 
 
 def _flatten(parts: Sequence[Constraint]) -> list[Constraint]:
@@ -238,6 +238,29 @@ class CombinedConstraint(Constraint):
             [constraint_from_description(robot, part) for part in description["parts"]],
             independent_joints=description.get("independent_joints"),
         )
+
+
+def tool_point(constraint: Constraint) -> tuple[SurfaceConstraint, np.ndarray]:
+    """The surfaces of a constraint's tool point, and the rows (int) that are not theirs:
+    (the constraint itself, none) for a :class:`~constraints.surface_constraint.
+    SurfaceConstraint`; for a :class:`CombinedConstraint`, its point's surfaces
+    (:meth:`~CombinedConstraint.point_surfaces`) and its other rows (an orientation's).
+
+    Raises:
+        InvalidConstraint: a constraint that holds no point on a surface (an orientation
+            alone, surfaces on two points, joint-space rows).
+    """
+    if isinstance(constraint, SurfaceConstraint):
+        return constraint, np.zeros(0, dtype=int)
+    point = constraint.point_surfaces() if isinstance(constraint, CombinedConstraint) else None
+    if point is None:
+        raise InvalidConstraint(
+            f"a {type(constraint).__name__} holds no point on a surface, and a path, a push or "
+            "a tool-point error is the tool point's on its surfaces; give the point's surfaces "
+            "with it (CombinedConstraint([SurfaceConstraint(...), AxisAlignment(...)]))"
+        )
+    others = np.setdiff1d(np.arange(constraint.m), constraint.point_rows)  # type: ignore[attr-defined]
+    return point, others
 
 
 _KINDS: dict[str, Any] = {

@@ -58,7 +58,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numba import njit
 
-from constraints import CombinedConstraint, SurfaceConstraint
+from constraints import InvalidConstraint, SurfaceConstraint, tool_point
 from constraints.kernels import (
     PointSurfaces,
     TangentMemory,
@@ -603,15 +603,14 @@ def _held_rows(name: str, constraint: Any) -> np.ndarray:
     Raises:
         InvalidParameterError: a constraint without a point's surfaces.
     """
-    if isinstance(constraint, SurfaceConstraint):
-        return np.zeros(0, dtype=np.int64)
-    point = constraint.point_rows if isinstance(constraint, CombinedConstraint) else np.zeros(0)
-    if len(point) == 0:
+    try:
+        _, held = tool_point(constraint)
+    except InvalidConstraint:
         raise InvalidParameterError(
             f"{name} is a task-space law: it tracks a point of the arm on its surfaces, and a "
             f"{type(constraint).__name__} holds no point on a surface (an orientation alone, "
             "joint-space rows, or surfaces on two points); give the surfaces of the tool point "
             "with it (CombinedConstraint([SurfaceConstraint(...), AxisAlignment(...)])), or a "
             "reduced-order law (computed-torque, fnn-smc-sampled), which holds any constraint"
-        )
-    return np.setdiff1d(np.arange(constraint.m), point).astype(np.int64)
+        ) from None
+    return held.astype(np.int64)

@@ -21,6 +21,12 @@ point of the redundant solution set, so using it everywhere would change every s
 reference, for no gain where no limit is active. A path that cannot be followed within the
 limits raises :class:`~hybridctl.exceptions.ScenarioError` naming the joints at their limits.
 
+A :class:`~constraints.CombinedConstraint` (a pad held flat: the point on its surfaces and
+rows on the tool's rotation) takes the path on its point's surfaces
+(:meth:`~constraints.CombinedConstraint.point_surfaces`), and the inverse kinematics solves
+the point and the other rows Φ_h(q) = 0 together: the task is y = (x, Φ_h), its residual
+(x_d − x, −Φ_h) and its Jacobian [J_x; J_h], in the same damped least-squares step.
+
 Each solution is finally projected onto Φ(q) = 0 with the independent coordinates held. The
 joint coordinates of the samples (:meth:`robots.Robot.coordinates`: the angle of a continuous
 joint, unwrapped along the path, in place of its (cos θ, sin θ)) are interpolated by cubic
@@ -43,7 +49,7 @@ from typing import Any
 
 import numpy as np
 
-from constraints import SurfaceConstraint
+from constraints import Constraint, tool_point
 from constraints.linalg import damped_minimum_norm
 from hybridctl.budget import check_count
 from hybridctl.exceptions import InvalidParameterError, ScenarioError
@@ -131,7 +137,9 @@ class TaskSpaceReference(Reference):
     """A reference built from a path of the constrained point (see the module docstring).
 
     Args:
-        constraint: the surface constraint (single surface or several).
+        constraint: the surface constraint (single surface or several), or a
+            :class:`~constraints.CombinedConstraint` of the tool point's surfaces and other
+            rows (:func:`~constraints.tool_point`), which the inverse kinematics also holds.
         path: x_d(t) (3,) [m], a function of t or a pattern (:class:`~hybridctl.references.
             patterns.SurfacePath`); points off the surface are moved onto it.
         force: λ_d [N] in the sign of eq. (1): a constant (m,), a function of t (checked at
@@ -150,6 +158,8 @@ class TaskSpaceReference(Reference):
     Raises:
         InvalidParameterError: no ``t_end`` for a path function, a force of another size than 1
             or m, a force function whose value at t = 0 is not finite.
+        InvalidConstraint: a constraint without a tool point on surfaces
+            (:func:`~constraints.tool_point`).
         ScenarioError: a posture outside the joint limits, or a path point the arm cannot
             reach (within its limits): the message gives the time, the point, the distance left
             and the joints at their limits.
@@ -157,7 +167,7 @@ class TaskSpaceReference(Reference):
 
     def __init__(
         self,
-        constraint: SurfaceConstraint,
+        constraint: Constraint,
         path: Callable[[float], np.ndarray] | SurfacePath,
         force: Any,
         *,
@@ -169,6 +179,7 @@ class TaskSpaceReference(Reference):
         force_ramp: float | None = None,
     ) -> None:
         self.constraint = constraint
+        self.tool, self._held = tool_point(constraint)
         self._path = path
         if t_end is None:
             if not isinstance(path, SurfacePath):
@@ -239,18 +250,19 @@ class TaskSpaceReference(Reference):
 
     def _on_surface(self, x: np.ndarray) -> np.ndarray:
         for _ in range(50):
-            values = np.array([s.value(x) for s in self.constraint.surfaces])
+            values = np.array([s.value(x) for s in self.tool.surfaces])
             if np.abs(values).max() < 1e-13:
                 break
-            gradients = np.array([s.gradient(x) for s in self.constraint.surfaces])
+            gradients = np.array([s.gradient(x) for s in self.tool.surfaces])
             x = x - damped_minimum_norm(gradients, values)
         return x
 
     def _solve_ik(
         self, q: np.ndarray, target: np.ndarray, posture: np.ndarray, gain: float, t: float
     ) -> np.ndarray:
-        """The configuration (nq,) that puts the constrained point at ``target`` (3,) [m],
-        within the joint limits, from q (the previous sample's: the path stays on its branch).
+        """The configuration (nq,) that puts the constrained point at ``target`` (3,) [m]
+        (and the other rows of a combined constraint at Φ_h = 0), within the joint limits,
+        from q (the previous sample's: the path stays on its branch).
 
         At the path's first point, which has no branch to keep, a start that does not get there
         is followed by others (:data:`IK_STARTS`: the posture, then configurations drawn within
@@ -298,19 +310,23 @@ class TaskSpaceReference(Reference):
     def _reach(
         self, start: np.ndarray, target: np.ndarray, posture: np.ndarray, gain: float
     ) -> tuple[np.ndarray, float, dict[str, tuple[float, float, float]]]:
-        """Damped least squares from ``start`` with the posture in the null space, then, where
-        that leaves the joint limits, the within-limits solve from ``start``: (q, the distance
-        left [m], the joints at a limit)."""
-        robot, constraint = self.constraint.robot, self.constraint
+        """Damped least squares on the task y = (x, Φ_h) from ``start`` with the posture in the
+        null space, then, where that leaves the joint limits, the within-limits solve from
+        ``start``: (q, the residual left [m, and rad on the held rows], the joints at a limit)."""
+        robot, tool, held = self.constraint.robot, self.tool, self._held
         q, error = start, np.inf
         for _ in range(200):
-            x, Jx = robot.point_position_and_jacobian(q, constraint.frame, constraint.offset)
+            x, Jx = robot.point_position_and_jacobian(q, tool.frame, tool.offset)
             residual = target - x
+            if held.size:
+                phi, J = self.constraint.phi_and_jacobian(q)
+                residual = np.concatenate([residual, -phi[held]])
+                Jx = np.vstack([Jx, J[held]])
             error = float(np.linalg.norm(residual))
             if error < 1e-11:
                 break
             step = damped_minimum_norm(Jx, residual, 1e-6)
-            pinv_J = Jx.T @ np.linalg.pinv(Jx @ Jx.T + 1e-12 * np.eye(3))
+            pinv_J = Jx.T @ np.linalg.pinv(Jx @ Jx.T + 1e-12 * np.eye(len(residual)))
             null = np.eye(robot.nv) - pinv_J @ Jx
             step = step + null @ (gain * robot.difference(q, posture))
             q = robot.integrate(q, step)
@@ -324,8 +340,8 @@ class TaskSpaceReference(Reference):
         if self._limited_ik is None:
             from robots.inverse_kinematics import LimitedPointIK  # imports Pink: only if needed
 
-            constraint = self.constraint
-            self._limited_ik = LimitedPointIK(constraint.robot, constraint.frame, constraint.offset)
+            tool = self.tool
+            self._limited_ik = LimitedPointIK(tool.robot, tool.frame, tool.offset)
         return tuple(self._limited_ik.solve(q, target, posture))  # type: ignore[return-value]
 
     @property
