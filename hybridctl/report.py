@@ -32,7 +32,16 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
-from constraints import Cylinder, Plane, Sphere, Surface, SurfaceConstraint
+from constraints import (
+    Constraint,
+    Cylinder,
+    InvalidConstraint,
+    Plane,
+    Sphere,
+    Surface,
+    SurfaceConstraint,
+    tool_point,
+)
 from hybridctl.result import SimulationResult
 from hybridctl.scenarios.base import Claim, Scenario
 
@@ -288,7 +297,7 @@ def world_claims(
     t_from: float,
     *,
     sigma_at_least: float = 0.0,
-    constraint: SurfaceConstraint | None = None,
+    constraint: Constraint | None = None,
     bounds: Mapping[str, Any] | None = None,
 ) -> list[Claim]:
     """The rows a run in a world adds to its claims table, measured in the true world
@@ -318,6 +327,30 @@ def world_claims(
 
     tool_claimed, tool_holds = bound("position_mm", metrics.tool_error_max * 1e3, "mm")
     force_claimed, force_holds = bound("force_N", metrics.force_error_max, "N")
+    orientation = []
+    if np.isfinite(metrics.orientation_error_max):
+        degrees = np.degrees(metrics.orientation_error_max)
+        claimed, holds = bound("orientation_deg", degrees, "deg")
+        orientation = [
+            Claim(
+                "orientation error on the true surface",
+                claimed,
+                degrees,
+                "deg",
+                holds,
+                "max θ, the held axis to the true surface's normal (or the rotation to its "
+                f"target), θ = 2 arctan(‖Φ‖/2), {note}",
+                kind="orientation",
+            ),
+            Claim(
+                "orientation RMS error on the true surface",
+                "—",
+                np.degrees(metrics.orientation_error_rms),
+                "deg",
+                None,
+                note,
+            ),
+        ]
     return [
         Claim(
             "tool-point error on the true surface",
@@ -353,6 +386,7 @@ def world_claims(
             None,
             note,
         ),
+        *orientation,
         Claim(
             "penetration" if unilateral else "|Φ| on the true surface",
             "—",
@@ -589,10 +623,11 @@ def scenario_figures(scenario: Scenario, result: SimulationResult) -> list[Figur
         ]
     if _has_torque_rows(result):
         extra.append(Figure("fig5_orientation.png", lambda path: plot_orientation(result, path)))
-    if isinstance(reference, TaskSpaceReference) and isinstance(constraint, SurfaceConstraint):
+    point = _tool_point(constraint)
+    if isinstance(reference, TaskSpaceReference) and point is not None:
         series = _once(
             lambda: task_series(
-                result, constraint, reference, _posture(scenario), true=_true_constraint(result)
+                result, point, reference, _posture(scenario), true=_true_constraint(result)
             )
         )
         return [
@@ -625,7 +660,16 @@ def _true_constraint(result: SimulationResult) -> SurfaceConstraint | None:
     except Exception as error:  # an implicit surface is code: not in the metadata
         logger.warning("the figures show the nominal surfaces: %s", error)
         return None
-    return constraint if isinstance(constraint, SurfaceConstraint) else None
+    return _tool_point(constraint)
+
+
+def _tool_point(constraint: Constraint) -> SurfaceConstraint | None:
+    """The surfaces of a constraint's tool point (:func:`~constraints.tool_point`), None
+    where it has none."""
+    try:
+        return tool_point(constraint)[0]
+    except InvalidConstraint:
+        return None
 
 
 def _once(make: Callable[[], Any]) -> Callable[[], Any]:
@@ -849,7 +893,8 @@ def task_series(
         x_d = np.array([constraint.point(q) for q in result.q_d[index]])
     surface = constraint.surfaces[0]
     anchor = path_middle(surface, x_d if np.isfinite(x_d).all() else x)
-    lam, lam_d = result.lam[index], result.lam_d[index]
+    columns = result.force_columns()  # the surfaces' rows: an orientation's torques left out
+    lam, lam_d = result.lam[index][:, columns], result.lam_d[index][:, columns]
     if posture is not None:
         sides = tool_sides(constraint, posture)
     else:
@@ -903,7 +948,7 @@ def _true_world_series(
         target._replace(u=target.u - u0, v=target.v - v0),
         np.linalg.norm(x - x_d, axis=1) * 1e3,
         result.normal_push(true, index),
-        result.commanded_push()[index],
+        result.commanded_push()[index][:, result.force_columns()],
         tuple(type(s).__name__.lower() for s in true.surfaces),
         result.out_of_contact()[index],
         True,

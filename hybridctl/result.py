@@ -11,7 +11,14 @@ from typing import Any, Literal, NamedTuple
 import numpy as np
 
 import robots
-from constraints import Constraint, Surface, SurfaceConstraint, constraint_from_description
+from constraints import (
+    Constraint,
+    InvalidConstraint,
+    Surface,
+    SurfaceConstraint,
+    constraint_from_description,
+    tool_point,
+)
 from hybridctl.atomic_files import replacing
 
 __all__ = [
@@ -127,6 +134,11 @@ class WorldMetrics(NamedTuple):
     peak_torque_ratio: float
     """max_i max_k |τ_i| / τ_max,i [-]; NaN without torque limits
     (:meth:`SimulationResult.peak_torque_ratios`)."""
+    orientation_error_max: float = float("nan")
+    """max θ over the orientation parts and samples [rad] (:meth:`SimulationResult.
+    orientation_errors`, on the true surfaces); NaN without orientation rows."""
+    orientation_error_rms: float = float("nan")
+    """Its RMS [rad]."""
 
 
 @dataclass
@@ -378,6 +390,35 @@ class SimulationResult:
         rows = self.constraint_rows()
         return np.array([i for i, row in enumerate(rows) if row["quantity"] == "torque"], int)
 
+    def force_columns(self) -> np.ndarray:
+        """The columns of ``lam`` that are not torques (the surfaces' forces [N]) (int): read
+        from metadata ``constraint_rows``; every column where the run did not record them."""
+        m = self.lam.shape[1]
+        if self.metadata.get("constraint_rows") is None:
+            return np.arange(m)
+        return np.setdiff1d(np.arange(m), self.torque_rows())
+
+    def orientation_errors(self, t_from: float = 0.0) -> np.ndarray:
+        r"""θ (K, p) [rad] of each orientation part over t ≥ t_from, from the logged Φ of its
+        rows (the plant's: the true surfaces in a world):
+
+        .. math:: θ = 2 \arctan(‖Φ_{part}‖ / 2),
+
+        exact for both measures of :mod:`constraints.orientation` (|Φ| = 2 tan(θ/2)): for an
+        axis held along a direction, the angle between them (an axis alignment's: the surface
+        normal, turned by its tilt); for a whole rotation, the angle of R_dᵀR. (K, 0) without
+        orientation rows.
+        """
+        mask = self.t >= t_from
+        rows = self.constraint_rows()
+        parts = sorted({row["part"] for row in rows if row["quantity"] == "torque"})
+        angles = np.empty((int(np.count_nonzero(mask)), len(parts)))
+        for j, part in enumerate(parts):
+            columns = [i for i, row in enumerate(rows) if row["part"] == part]
+            norm = np.linalg.norm(self.phi[mask][:, columns], axis=1)
+            angles[:, j] = 2.0 * np.arctan(0.5 * norm)
+        return angles
+
     # ------------------------------------------------------------------------- self-checks
     def max_constraint_violation(self, t_from: float = 0.0) -> float:
         """max |Φ(q_k)| over t ≥ t_from [units of Φ, m for a surface]."""
@@ -590,16 +631,20 @@ class SimulationResult:
         return np.abs(self.v[mask] - self.v_d[mask]).max(axis=0)
 
     def force_tracking_error(self, t_from: float = 0.0, sigma_at_least: float = 0.0) -> float:
-        """max_k ‖λ − λ_d‖_∞ over t ≥ t_from and σ_min ≥ sigma_at_least [N]."""
+        """max_k ‖λ − λ_d‖_∞ over t ≥ t_from and σ_min ≥ sigma_at_least [N], on the surfaces'
+        rows (:meth:`force_columns`: an orientation's torques left out)."""
         mask = self.window(t_from, sigma_at_least)
-        return float(np.abs(self.lam[mask] - self.lam_d[mask]).max()) if mask.any() else 0.0
+        error = self._force_error(mask)
+        return float(np.abs(error).max()) if mask.any() else 0.0
 
     def force_rms_error(self, t_from: float = 0.0, sigma_at_least: float = 0.0) -> float:
-        """RMS of λ − λ_d over the same window [N]."""
+        """RMS of λ − λ_d over the same window and rows [N]."""
         mask = self.window(t_from, sigma_at_least)
-        return (
-            float(np.sqrt(np.mean((self.lam[mask] - self.lam_d[mask]) ** 2))) if mask.any() else 0.0
-        )
+        return float(np.sqrt(np.mean(self._force_error(mask) ** 2))) if mask.any() else 0.0
+
+    def _force_error(self, mask: np.ndarray) -> np.ndarray:
+        columns = self.force_columns()
+        return (self.lam[mask] - self.lam_d[mask])[:, columns]
 
     # ------------------------------------------------------------ metrics in the true world
     @property
@@ -639,9 +684,10 @@ class SimulationResult:
         return -self.contact_sides() * self.lam_d
 
     def normal_push(
-        self, constraint: SurfaceConstraint | None = None, indices: np.ndarray | None = None
+        self, constraint: Constraint | None = None, indices: np.ndarray | None = None
     ) -> np.ndarray:
-        r"""The push of each true surface on the tool, F_n (K, m) [N] (> 0 pushes it out).
+        r"""The push of each true surface on the tool, F_n (K, s) [N] (> 0 pushes it out), s
+        the surfaces of the tool point (:meth:`force_columns`: an orientation's rows left out).
 
         For a world run whose ``contact_force`` F was logged, its components along the
         outward normals :math:`n_i = s_i ∇φ_i/‖∇φ_i‖` of the true surfaces at the tool point:
@@ -654,10 +700,11 @@ class SimulationResult:
             indices: the samples (K,); every sample when None.
         """
         rows = np.arange(len(self.t)) if indices is None else np.asarray(indices, dtype=int)
-        sides = self.contact_sides()
+        columns = self.force_columns()
+        sides = self.contact_sides()[columns]
         force = np.asarray(self.contact_force, dtype=float)[rows]
         if not self.had_world or not np.isfinite(force).all():
-            return -sides * self.lam[rows]
+            return -sides * self.lam[rows][:, columns]
         constraint = self._surface_constraint(constraint)
         frame, offset, robot = constraint.frame, constraint.offset, constraint.robot
         push = np.empty((len(rows), constraint.m))
@@ -672,18 +719,19 @@ class SimulationResult:
         self,
         t_from: float = 0.0,
         sigma_at_least: float = 0.0,
-        constraint: SurfaceConstraint | None = None,
+        constraint: Constraint | None = None,
     ) -> np.ndarray:
-        """F_n − F_d over t ≥ t_from and σ_min ≥ sigma_at_least (K, m) [N]
+        """F_n − F_d over t ≥ t_from and σ_min ≥ sigma_at_least (K, s) [N]
         (:meth:`normal_push`, :meth:`commanded_push`); equal to −s (λ − λ_d) for a bilateral
         rigid run."""
         rows = np.flatnonzero(self.window(t_from, sigma_at_least))
-        return self.normal_push(constraint, rows) - self.commanded_push()[rows]
+        commanded = self.commanded_push()[rows][:, self.force_columns()]
+        return self.normal_push(constraint, rows) - commanded
 
     def tool_point_errors(
         self,
         indices: np.ndarray | None = None,
-        constraint: SurfaceConstraint | None = None,
+        constraint: Constraint | None = None,
         nominal: robots.Robot | None = None,
     ) -> np.ndarray:
         r"""The tool point against its reference carried onto the true surfaces (K,) [m].
@@ -798,7 +846,7 @@ class SimulationResult:
         t_from: float = 0.0,
         sigma_at_least: float = 0.0,
         *,
-        constraint: SurfaceConstraint | None = None,
+        constraint: Constraint | None = None,
         nominal: robots.Robot | None = None,
         tool_samples: int | None = None,
     ) -> WorldMetrics:
@@ -821,6 +869,7 @@ class SimulationResult:
         tool = self.tool_point_errors(chosen, constraint, nominal)
         force = self.normal_force_errors(t_from, sigma_at_least, constraint).ravel()
         ratios = self.peak_torque_ratios()
+        angles = self.orientation_errors(t_from).ravel()
         return WorldMetrics(
             _finite_max(np.abs(tool)),
             _finite_rms(tool),
@@ -833,20 +882,24 @@ class SimulationResult:
             self.time_pulling(t_from),
             self.impacts(t_from),
             float(np.nanmax(ratios)) if np.isfinite(ratios).any() else float("nan"),
+            _finite_max(angles),
+            _finite_rms(angles),
         )
 
     def _surface_constraint(self, constraint: Constraint | None) -> SurfaceConstraint:
-        """``constraint``, or the plant's rebuilt from the metadata, checked to be one of
-        surfaces (what the tool-point and contact metrics need)."""
+        """The surfaces of the tool point (:func:`~constraints.tool_point`) of ``constraint``,
+        or of the plant's rebuilt from the metadata (what the tool-point and contact metrics
+        need): the constraint itself, or a combined constraint's point."""
         chosen = self.rebuild_constraint() if constraint is None else constraint
-        if not isinstance(chosen, SurfaceConstraint):
+        try:
+            return tool_point(chosen)[0]
+        except InvalidConstraint:
             from hybridctl.exceptions import InvalidParameterError
 
             raise InvalidParameterError(
-                f"tool-point and contact metrics need a SurfaceConstraint; this run's is a "
-                f"{type(chosen).__name__}"
-            )
-        return chosen
+                f"tool-point and contact metrics need the surfaces of a tool point; this run's "
+                f"{type(chosen).__name__} holds none"
+            ) from None
 
     def is_finite(self) -> bool:
         """True when every simulated signal is finite (references are NaN when there is none)."""

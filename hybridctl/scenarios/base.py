@@ -56,7 +56,8 @@ class Claim:
     torque, which neither holds nor fails)."""
     kind: str = ""
     """What it measures, for the advice after a run (:mod:`hybridctl.advice`): ``"tool"``,
-    ``"force"``, ``"constraint"``, ``"torque"``, ``"contact"`` (time out of contact), or empty."""
+    ``"force"``, ``"constraint"``, ``"orientation"``, ``"torque"``, ``"contact"`` (time out of
+    contact), or empty."""
 
 
 @dataclass

@@ -48,7 +48,18 @@ from pydantic import (
     model_validator,
 )
 
-from constraints import Cylinder, ImplicitSurface, Plane, Sphere, Surface
+from constraints import (
+    AxisAlignment,
+    Constraint,
+    Cylinder,
+    FixedAxis,
+    FixedOrientation,
+    ImplicitSurface,
+    Plane,
+    Sphere,
+    Surface,
+    SurfaceOrientation,
+)
 from hybridctl.controllers.gains import gain_specs
 from hybridctl.exceptions import ScenarioError
 from hybridctl.validation import (
@@ -69,14 +80,18 @@ from hybridctl.validation import (
 from robots import RobotError
 
 __all__ = [
+    "AxisAlignmentTable",
     "CircleReference",
     "ClaimsTable",
     "ConstraintTable",
     "CylinderTable",
+    "FixedAxisTable",
+    "FixedOrientationTable",
     "ForceProfileTable",
     "FrictionTable",
     "LineReference",
     "LissajousReference",
+    "OrientationTable",
     "PlaneTable",
     "PlantTable",
     "RasterReference",
@@ -87,6 +102,7 @@ __all__ = [
     "SimulationTable",
     "SphereTable",
     "SpiralReference",
+    "SurfaceOrientationTable",
     "WaypointsReference",
     "check_against_robot",
     "controller_table",
@@ -142,13 +158,25 @@ class ScenarioKeyError(ScenarioError):
 
 def key_path(loc: Sequence[str | int]) -> str:
     """A key's path as messages write it: ``controller.k_d[2]``, ``plant.friction.viscous``,
-    ``[[constraint.surfaces]] #1 radius`` (surfaces are counted from 1, as in the file)."""
+    ``[[constraint.surfaces]] #1 radius`` (the entries of a list of tables are counted from 1,
+    as in the file)."""
     parts = list(loc)
-    if parts[:2] == ["constraint", "surfaces"] and len(parts) > 2 and isinstance(parts[2], int):
+    if _listed_table(parts):
         rest = _dotted(parts[3:])
-        head = f"[[constraint.surfaces]] #{parts[2] + 1}"
+        head = f"[[constraint.{parts[1]}]] #{parts[2] + 1}"
         return f"{head} {rest}" if rest else head
     return _dotted(parts) or "the top level"
+
+
+def _listed_table(parts: Sequence[str | int]) -> bool:
+    """Whether a key path is inside an entry of a list of tables, ``[[constraint.surfaces]]``
+    or ``[[constraint.orientation]]``."""
+    return (
+        len(parts) > 2
+        and parts[0] == "constraint"
+        and parts[1] in ("surfaces", "orientation")
+        and isinstance(parts[2], int)
+    )
 
 
 def _dotted(parts: Sequence[str | int]) -> str:
@@ -164,7 +192,7 @@ def table_name(loc: Sequence[str | int]) -> str:
     parts = list(loc)
     if not parts:
         return "the top level"
-    if parts[:2] == ["constraint", "surfaces"] and len(parts) > 2:
+    if _listed_table(parts):
         return key_path(parts)
     return f"[{_dotted(parts)}]"
 
@@ -337,6 +365,167 @@ _SURFACE_TABLE: Any = Annotated[
 ]
 
 
+AXIS_NAMES = ("x", "y", "z", "-x", "-y", "-z")
+"""The axes a direction may be named by, in the frame's (or the world's) coordinates."""
+
+
+def _axis(what: str) -> Expect:
+    """A direction given by name (:data:`AXIS_NAMES`) or as 3 numbers, not all zero."""
+    names_ = ", ".join(f'"{name}"' for name in AXIS_NAMES)
+    words = f"{what}: one of {names_}, or 3 finite numbers, not all zero"
+    vector = vector3("-", direction=True).schema
+    schema = Annotated[
+        Literal[AXIS_NAMES] | vector,  # type: ignore[valid-type]
+        Field(union_mode="left_to_right"),
+    ]
+    return Expect(words, schema=schema)
+
+
+def _rotation_matrix() -> Expect:
+    entry = Annotated[float, Field(allow_inf_nan=False)]
+    row = Annotated[tuple[entry, entry, entry], Field(strict=False)]
+    return Expect(
+        "a rotation matrix: 3 rows of 3 finite numbers (world ← frame, RᵀR = I, det R = 1)",
+        schema=Annotated[tuple[row, row, row], Field(strict=False)],
+    )
+
+
+_Axis = Annotated[str | Vector, _axis("a frame axis")]
+_Direction = Annotated[str | Vector, _axis("a world direction")]
+_Rotation = Annotated[tuple[Vector, Vector, Vector], _rotation_matrix()]
+_SurfaceIndex = Annotated[
+    int, integer("-", "the index of a [[constraint.surfaces]] entry, from 0", ge=0)
+]
+
+
+class OrientationTable(Table):
+    """A ``[[constraint.orientation]]`` entry: rows on the rotation of a tool frame
+    (:mod:`constraints.orientation`), which builds its constraint."""
+
+    frame: Annotated[str, text("the tool frame (default: [constraint] frame)")] | None = None
+    """The tool frame (default: the constrained point's, ``[constraint] frame``, itself the end
+    effector by default)."""
+
+    def constraint(
+        self, robot: Any, surfaces: Sequence[Surface], frame: str | None, offset: Any
+    ) -> Constraint:
+        """The constraint of the table on ``robot``, its ``surface`` read from ``surfaces``;
+        ``frame`` and ``offset`` are the constrained point's (the frame by default, and the
+        offset where the frame is the point's)."""
+        raise NotImplementedError
+
+    def _frame(self, frame: str | None, offset: Any) -> tuple[str | None, Any]:
+        if self.frame is None or self.frame == frame:
+            return frame, offset
+        return self.frame, None
+
+
+class AxisAlignmentTable(OrientationTable):
+    """``[[constraint.orientation]]`` of kind ``axis-alignment``: a tool axis along a surface's
+    normal at the contact, or at a tilt from it (:class:`constraints.AxisAlignment`, m = 2)."""
+
+    label: ClassVar[str] = " (axis-alignment)"
+    kind: Literal["axis-alignment"]
+    """``"axis-alignment"``."""
+    axis: _Axis
+    """The tool axis, in the frame's coordinates ("-z" for a pad facing down its z axis)."""
+    surface: _SurfaceIndex = 0
+    """Which surface's normal it follows (the index of a ``[[constraint.surfaces]]`` entry)."""
+    tilt: Annotated[float, number("rad", gt=-np.pi / 2, lt=np.pi / 2)] = 0.0
+    """The angle between the axis and the normal [rad]."""
+    tilt_axis: _Axis | None = None
+    """The frame direction the tilt turns about, perpendicular to ``axis`` (default: chosen)."""
+
+    def constraint(
+        self, robot: Any, surfaces: Sequence[Surface], frame: str | None, offset: Any
+    ) -> Constraint:
+        """The :class:`~constraints.AxisAlignment` of the table."""
+        frame, offset = self._frame(frame, offset)
+        return AxisAlignment(
+            robot, frame, self.axis, surfaces[self.surface], self.tilt,
+            tilt_axis=self.tilt_axis, offset=offset,
+        )  # fmt: skip
+
+
+class FixedAxisTable(OrientationTable):
+    """``[[constraint.orientation]]`` of kind ``fixed-axis``: a tool axis along a fixed world
+    direction (:class:`constraints.FixedAxis`, m = 2)."""
+
+    label: ClassVar[str] = " (fixed-axis)"
+    kind: Literal["fixed-axis"]
+    """``"fixed-axis"``."""
+    axis: _Axis
+    """The tool axis, in the frame's coordinates."""
+    direction: _Direction
+    """The world direction it is held along."""
+
+    def constraint(
+        self, robot: Any, surfaces: Sequence[Surface], frame: str | None, offset: Any
+    ) -> Constraint:
+        """The :class:`~constraints.FixedAxis` of the table."""
+        return FixedAxis(robot, self._frame(frame, offset)[0], self.axis, self.direction)
+
+
+class FixedOrientationTable(OrientationTable):
+    """``[[constraint.orientation]]`` of kind ``fixed-orientation``: the frame's whole rotation
+    held (:class:`constraints.FixedOrientation`, m = 3)."""
+
+    label: ClassVar[str] = " (fixed-orientation)"
+    kind: Literal["fixed-orientation"]
+    """``"fixed-orientation"``."""
+    rotation: _Rotation
+    """R_d, world ← frame, 3 rows of 3 numbers."""
+
+    def constraint(
+        self, robot: Any, surfaces: Sequence[Surface], frame: str | None, offset: Any
+    ) -> Constraint:
+        """The :class:`~constraints.FixedOrientation` of the table."""
+        return FixedOrientation(robot, self._frame(frame, offset)[0], self.rotation)
+
+
+class SurfaceOrientationTable(OrientationTable):
+    """``[[constraint.orientation]]`` of kind ``surface-orientation``: the frame's whole
+    rotation held on a surface's tangent frame at the contact
+    (:class:`constraints.SurfaceOrientation`, m = 3)."""
+
+    label: ClassVar[str] = " (surface-orientation)"
+    kind: Literal["surface-orientation"]
+    """``"surface-orientation"``."""
+    surface: _SurfaceIndex = 0
+    """Which surface's tangent frame (the index of a ``[[constraint.surfaces]]`` entry)."""
+    direction: _Direction = "x"
+    """The world direction that fixes the tangent frame's first axis (projected on the
+    tangent plane)."""
+    rotation: _Rotation | None = None
+    """R_o, the frame in the tangent frame (default: the identity)."""
+
+    def constraint(
+        self, robot: Any, surfaces: Sequence[Surface], frame: str | None, offset: Any
+    ) -> Constraint:
+        """The :class:`~constraints.SurfaceOrientation` of the table."""
+        frame, offset = self._frame(frame, offset)
+        return SurfaceOrientation(
+            robot, frame, surfaces[self.surface], self.direction, self.rotation, offset=offset
+        )
+
+
+ORIENTATION_TABLES: dict[str, type[OrientationTable]] = {
+    table.model_fields["kind"].annotation.__args__[0]: table  # type: ignore[union-attr]
+    for table in (
+        AxisAlignmentTable,
+        FixedAxisTable,
+        FixedOrientationTable,
+        SurfaceOrientationTable,
+    )
+}
+"""The table of each kind of ``[[constraint.orientation]]``, named as the constraint classes'
+``kind``; each builds its constraint (``table.constraint(...)``)."""
+_ORIENTATION_TABLE: Any = Annotated[
+    Union[tuple(ORIENTATION_TABLES.values())],  # noqa: UP007 - the union of the tables
+    Discriminator("kind"),
+]
+
+
 class ConstraintTable(Table):
     """``[constraint]``."""
 
@@ -365,6 +554,27 @@ class ConstraintTable(Table):
         Expect("a list of tables ([[constraint.surfaces]]), at least one"),
     ]
     """The surfaces the point stays on (a list of tables, or of Surface objects in Python)."""
+    orientation: Annotated[
+        tuple[_ORIENTATION_TABLE, ...],
+        Field(strict=False),
+        Expect("a list of tables ([[constraint.orientation]])"),
+    ] = ()
+    """Rows on the tool's rotation held with the surfaces (a pad flat on them, a probe
+    normal to them): a list of tables."""
+
+    @model_validator(mode="after")
+    def _surfaces_named(self) -> ConstraintTable:
+        for index, table in enumerate(self.orientation):
+            surface = getattr(table, "surface", None)
+            if surface is not None and surface >= len(self.surfaces):
+                raise Refused(
+                    f"[[constraint.orientation]] #{index + 1} surface = {surface}: expected the "
+                    f"index of one of the {len(self.surfaces)} [[constraint.surfaces]] "
+                    f"entries, from 0 to {len(self.surfaces) - 1}",
+                    at=("orientation", index, "surface"),
+                    value=surface,
+                )
+        return self
 
 
 class ForceProfileTable(Table):
@@ -810,7 +1020,10 @@ class ClaimsTable(Table):
     force_N: Annotated[float, number("N", **_NON_NEGATIVE)] | None = None
     """Bound on |λ − λ_d| [N]."""
     phi_m: Annotated[float, number("m", **_NON_NEGATIVE)] | None = None
-    """Bound on |Φ(q)| [m]."""
+    """Bound on |Φ(q)| of the surfaces [m]."""
+    orientation_deg: Annotated[float, number("deg", **_NON_NEGATIVE)] | None = None
+    """Bound on the angle of each ``[[constraint.orientation]]`` to its target [deg] (the held
+    axis to the surface normal, or the whole rotation's)."""
 
 
 class ScenarioSpec(Table):

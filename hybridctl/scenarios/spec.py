@@ -18,6 +18,14 @@ file format, section by section::
                    of tables)
       [[constraint.surfaces]]  kind = "plane" (point [m], normal) | "sphere" (center [m],
                                radius [m]) | "cylinder" (point [m], axis, radius [m])
+                               | "expression" (phi: φ(x, y, z) as text, name)
+      [[constraint.orientation]]  rows on the tool's rotation, held with the surfaces:
+                               kind = "axis-alignment" (axis, surface, tilt [rad], tilt_axis)
+                               | "fixed-axis" (axis, direction) | "fixed-orientation"
+                               (rotation) | "surface-orientation" (surface, direction,
+                               rotation); frame (default: [constraint] frame). An axis or a
+                               direction is "x", "y", "z", "-x", "-y", "-z" or 3 numbers;
+                               surface the index of a [[constraint.surfaces]] entry
     [reference]    kind = "circle" (center [m], radius [m], normal, period [s], ramp [s])
                    | "line" (start [m], end [m], period [s]); and force [N], force_ramp [s],
                    posture [rad] (the redundancy target and IK start), sample_dt [s], end_margin [s]
@@ -54,9 +62,12 @@ import numpy as np
 
 import robots
 from constraints import (
+    CombinedConstraint,
+    Constraint,
     ConstraintError,
     Surface,
     SurfaceConstraint,
+    tool_point,
 )
 from hybridctl import registry
 from hybridctl.exceptions import InvalidParameterError, ScenarioError
@@ -121,8 +132,10 @@ def _surface(table: Any, index: int) -> Surface:
         raise ScenarioError(f"{key_path(('constraint', 'surfaces', index))}: {error}") from None
 
 
-def _load_constraint(table: ScenarioSpec) -> SurfaceConstraint:
-    """The robot and its constraint, with the keys that depend on the robot checked."""
+def _load_constraint(table: ScenarioSpec) -> Constraint:
+    """The robot and its constraint (the surfaces' point, and the orientation rows held with
+    it, as one :class:`~constraints.CombinedConstraint`), with the keys that depend on the
+    robot checked."""
     robot_table, constraint_table = table.robot, table.constraint
     try:
         arm = robots.load(
@@ -134,17 +147,25 @@ def _load_constraint(table: ScenarioSpec) -> SurfaceConstraint:
         )
     except robots.RobotError as error:
         raise ScenarioError(f"[robot]: {error}") from None
-    check_against_robot(table, arm, len(constraint_table.surfaces))
     surfaces = [_surface(s, i) for i, s in enumerate(constraint_table.surfaces)]
+    offset = None if constraint_table.offset is None else list(constraint_table.offset)
+    orientations = []
+    for index, entry in enumerate(constraint_table.orientation):
+        try:
+            orientations.append(entry.constraint(arm, surfaces, constraint_table.frame, offset))
+        except (robots.RobotError, ConstraintError) as error:
+            where = key_path(("constraint", "orientation", index))
+            raise ScenarioError(f"{where} ({entry.kind}): {error}") from None
+    check_against_robot(table, arm, len(surfaces) + sum(part.m for part in orientations))
+    partition = {
+        "independent_joints": constraint_table.independent_joints,
+        "branch_hint": constraint_table.branch_hint,
+    }
     try:
-        return SurfaceConstraint(
-            arm,
-            surfaces,
-            constraint_table.frame,
-            None if constraint_table.offset is None else list(constraint_table.offset),
-            independent_joints=constraint_table.independent_joints,
-            branch_hint=constraint_table.branch_hint,
-        )
+        if not orientations:
+            return SurfaceConstraint(arm, surfaces, constraint_table.frame, offset, **partition)
+        point = SurfaceConstraint(arm, surfaces, constraint_table.frame, offset)
+        return CombinedConstraint([point, *orientations], **partition)
     except (robots.RobotError, ConstraintError) as error:
         raise ScenarioError(f"[constraint]: {error}") from None
 
@@ -212,6 +233,7 @@ def build_scenario(
         "position_mm": claims.position_mm,
         "force_N": claims.force_N,
         "phi_m": claims.phi_m,
+        "orientation_deg": claims.orientation_deg,
     }
     if "t_from" not in claims.model_fields_set:
         bounds["t_from"] = min(claims.t_from, 0.5 * t_end)
@@ -270,11 +292,12 @@ _PATTERN_KEYS = {
 """The positional keys of each pattern kind, in the order its class takes them."""
 
 
-def _path(spec: dict[str, Any], constraint: SurfaceConstraint) -> Any:
+def _path(spec: dict[str, Any], constraint: Constraint) -> Any:
     """The [reference] table's path: a circle or a line in space, or a pattern in a surface's
-    (u, v) chart (:mod:`hybridctl.references.patterns`)."""
+    (u, v) chart (:mod:`hybridctl.references.patterns`), on the tool point's surfaces."""
     from hybridctl.references import Lissajous, Raster, Spiral, Waypoints
 
+    constraint, _ = tool_point(constraint)
     kind = spec["kind"]
     if kind == "circle":
         center = np.asarray(spec["center"], dtype=float)
@@ -307,9 +330,7 @@ def _path(spec: dict[str, Any], constraint: SurfaceConstraint) -> Any:
     )  # fmt: skip
 
 
-def _reference(
-    spec: dict[str, Any], constraint: SurfaceConstraint, t_end: float
-) -> TaskSpaceReference:
+def _reference(spec: dict[str, Any], constraint: Constraint, t_end: float) -> TaskSpaceReference:
     """The [reference] table as a :class:`TaskSpaceReference`; ``force`` (or the
     ``force_profile``) is the push of each surface on the tool [N] (module docstring), turned
     into λ_d = −force · sign(φ(x(posture)))."""
@@ -357,18 +378,20 @@ def _reference(
 def task_space_claims(
     result: SimulationResult,
     reference: TaskSpaceReference,
-    constraint: SurfaceConstraint,
+    constraint: Constraint,
     bounds: Mapping[str, Any],
 ) -> list[Claim]:
     """Tool-point tracking on the surface (mm), force and constraint figures of a run."""
     t_from = float(bounds.get("t_from", 1.0))
     late = result.t >= t_from
-    points = np.array([constraint.point(q) for q in result.q[late]])
+    point, _ = tool_point(constraint)
+    points = np.array([point.point(q) for q in result.q[late]])
     position_mm = float(
         np.linalg.norm(points - reference.point(result.t[late]), axis=1).max() * 1e3
     )
     force = result.force_tracking_error(t_from)
-    phi = result.max_constraint_violation(t_from)
+    columns = result.force_columns()
+    phi = float(np.abs(result.phi[late][:, columns]).max()) if late.any() else 0.0
     residual = result.dynamics_residual(None if "world" in result.metadata else constraint)
 
     nominal = result.had_world  # the world holds its true surfaces to the bounds (report)
@@ -410,6 +433,7 @@ def task_space_claims(
             "max |Φ(q)|, " + model_note,
             kind="constraint",
         ),
+        *_orientation_claims(result, t_from, bounds, on, model_note, nominal),
         Claim(
             "joint tracking error",
             "—",
@@ -434,6 +458,34 @@ def task_space_claims(
             residual.passes(1e-6),
             f"{residual.skipped_rank_deficient} rank-loss steps left out",
         ),
+    ]
+
+
+def _orientation_claims(
+    result: SimulationResult,
+    t_from: float,
+    bounds: Mapping[str, Any],
+    on: str,
+    note: str,
+    nominal: bool,
+) -> list[Claim]:
+    """The orientation rows' claim, max θ [deg] (:meth:`SimulationResult.orientation_errors`),
+    for a constraint with them; none otherwise."""
+    angles = result.orientation_errors(t_from)
+    if angles.shape[1] == 0:
+        return []
+    degrees = float(np.degrees(angles.max())) if angles.size else 0.0
+    bound = bounds.get("orientation_deg")
+    return [
+        Claim(
+            f"orientation error {on}",
+            "—" if nominal else _bound(bound, "deg"),
+            degrees,
+            "deg",
+            None if bound is None or nominal else bool(degrees <= float(bound)),
+            "max θ = 2 arctan(‖Φ‖/2), the held axis to its target (the surface normal), " + note,
+            kind="orientation",
+        )
     ]
 
 

@@ -14,7 +14,8 @@ import numpy as np
 from constraints import CombinedConstraint, Constraint, OrientationConstraint, SurfaceConstraint
 from constraints.exceptions import SurfaceUnreachable
 from hybridctl.plant.actuators import Actuators
-from hybridctl.plant.base import Plant, torque_rows
+from hybridctl.plant.base import Plant, UnsupportedConstraintRows, torque_rows
+from hybridctl.plant.compliant import CompliantPlant
 from hybridctl.plant.contact import ContactLaw, ContactPlant
 from hybridctl.plant.encoders import Encoders
 from hybridctl.plant.sensors import (
@@ -200,6 +201,8 @@ def _true_plant(world: World, plant: Plant, true: TrueWorld, dt: float, sides: n
     if contact.model == "bilateral":
         return plant.on(true.constraint, true.friction)
     held = torque_rows(true.constraint).tolist()
+    if held and contact.model == "groove" and contact.pad_radius is not None:
+        return _pad_in_groove(world, plant, true)
     if held:
         raise WorldError(
             "world.contact.model",
@@ -235,6 +238,40 @@ def _true_plant(world: World, plant: Plant, true: TrueWorld, dt: float, sides: n
         friction=true.friction,
         disturbance=plant.disturbance,
     )
+
+
+def _pad_in_groove(world: World, plant: Plant, true: TrueWorld) -> Plant:
+    """A pad held flat in a groove: the :class:`~hybridctl.plant.CompliantPlant` of the world's
+    k, c and pad radius on the true arm and surfaces (bilateral: the pad neither lets go nor
+    tips onto its edge).
+
+    Raises:
+        WorldError: a contact friction μ > 0 (the compliant plant has none), or rows that are
+            not a flat pad's rocking.
+    """
+    contact = world.contact
+    if contact.friction > 0.0:
+        raise WorldError(
+            "world.contact.friction",
+            f"μ = {contact.friction:g} on a pad held flat in a groove: the compliant plant "
+            "that rocks the pad has no friction on the surface",
+            "0 with pad_radius",
+        )
+    try:
+        return CompliantPlant(
+            true.constraint,
+            float(contact.stiffness or 0.0),
+            float(contact.damping or 0.0),
+            true.friction,
+            plant.disturbance,
+            pad_radius=contact.pad_radius,
+        )
+    except UnsupportedConstraintRows as error:
+        raise WorldError(
+            "world.contact.pad_radius",
+            str(error),
+            "an axis alignment without tilt on a surface of the tool point (a pad held flat)",
+        ) from None
 
 
 def _mujoco_plant(world: World, plant: Plant, true: TrueWorld) -> Plant:

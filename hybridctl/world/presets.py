@@ -1,6 +1,7 @@
 r"""Named worlds: ``nominal`` (today's simulation), ``realistic`` (a lab arm on a real table), and
 the paper's case in its honest worlds, ``paper-realistic`` (a groove) and ``paper-wall`` (a wall
-that only pushes).
+that only pushes), and the tasks that hold the tool's orientation, ``pad-realistic`` and
+``probe-realistic``.
 
 A preset is a world table, as a scenario's ``[world]`` would hold it; ``preset = "realistic"``
 in such a table starts from it, and the table's other keys override it
@@ -38,6 +39,14 @@ tip pass 2ε from the base while link 1 turns by π — no arm can do it, and ev
 branch there. ``paper-wall``: the same with a wall that only pushes (``model = "compliant"``),
 for the one-sided variant ``paper-push``.
 
+``pad-realistic`` (what ``run panda-polish --world realistic`` runs): ``realistic``'s sensors,
+encoders, control timing, mass draws, torque limits and 2 mm offset, with the pad held flat in a
+compliant **groove** of the same k and c that rocks it as a disc of radius a = 25 mm on a
+Winkler layer (k a²/4 = 15.6 N·m/rad, c a²/4), without surface friction: a contact that can let
+go would have to let the pad tip onto its edge, which is not simulated, and the plant that rocks
+the pad has no friction. ``probe-realistic`` (``ur5-probe``): the same with a = 5 mm (0.63
+N·m/rad), a probe's flat seat.
+
 Sources of the numbers (docs/worlds.md gives the links):
 1 kHz torque control with the torque held is Franka FCI's interface; σ_F = 0.05 N at 1 kHz is
 an ATI-class strain-gauge sensor's noise (the FT 300's is 0.1 N at 100 Hz); k = 1e5 N/m is a
@@ -58,7 +67,9 @@ __all__ = [
     "CONTROL_PRESETS",
     "DESCRIPTIONS",
     "EFFECTIVE_MASS",
+    "PAD_RADIUS",
     "PRESETS",
+    "PROBE_RADIUS",
     "SCENARIO_WORLDS",
     "SENSOR_PRESETS",
     "TOOL_PRESETS",
@@ -95,6 +106,21 @@ _REALISTIC: dict[str, Any] = {
 }
 
 
+def _pad(radius: float) -> dict[str, Any]:
+    """``realistic`` with the tool's orientation held by its contact: a pad (or a probe's seat)
+    of radius a held flat in a compliant groove of realistic's k and c, rocking with k a²/4 and
+    c a²/4, without friction (:class:`~hybridctl.plant.CompliantPlant`)."""
+    contact = {**_REALISTIC["contact"], "model": "groove", "friction": 0.0, "pad_radius": radius}
+    return {**_REALISTIC, "contact": contact}
+
+
+PAD_RADIUS = 0.025
+"""a [m] of ``pad-realistic``: a polishing pad of 50 mm across (an assumption)."""
+
+PROBE_RADIUS = 0.005
+"""a [m] of ``probe-realistic``: a probe's flat seat of 10 mm across (an assumption)."""
+
+
 def _paper(model: str) -> dict[str, Any]:
     """``realistic`` with the paper's wall unmoved and of the given contact model."""
     table = {**_REALISTIC, "surface": {"offset": 0.0}}
@@ -108,6 +134,8 @@ PRESETS: MappingProxyType[str, MappingProxyType[str, Any]] = MappingProxyType(
         "realistic": _frozen(_REALISTIC),
         "paper-realistic": _frozen(_paper("groove")),
         "paper-wall": _frozen(_paper("compliant")),
+        "pad-realistic": _frozen(_pad(PAD_RADIUS)),
+        "probe-realistic": _frozen(_pad(PROBE_RADIUS)),
     }
 )
 """Every preset's world table, by name (read-only)."""
@@ -192,6 +220,9 @@ DESCRIPTIONS: MappingProxyType[str, str] = MappingProxyType(
         "paper-realistic": "realistic for the paper's case: its wall a compliant groove (pushes "
         "and pulls), not offset",
         "paper-wall": "paper-realistic with a wall that only pushes (for paper-push)",
+        "pad-realistic": "realistic for a pad held flat (panda-polish): a frictionless "
+        "compliant groove that rocks a pad of radius 25 mm with k a²/4",
+        "probe-realistic": "pad-realistic with a probe's seat of radius 5 mm (ur5-probe)",
         "ati-gamma": "force sensor: ATI Gamma class, 1 kHz, 6.25 mN resolution and noise",
         "robotiq-ft300": "force sensor: Robotiq FT 300, 100 Hz, 0.1 N noise, 0.11 N/√s drift",
         "ur-e-series": "force sensor: UR e-Series built-in, 500 Hz, 0.5 N noise, 2.5 N bias",
@@ -209,7 +240,11 @@ SCENARIO_WORLDS: MappingProxyType[str, MappingProxyType[str, str]] = MappingProx
     {
         "paper": MappingProxyType({"realistic": "paper-realistic"}),
         "paper-push": MappingProxyType({"realistic": "paper-wall"}),
+        "panda-polish": MappingProxyType({"realistic": "pad-realistic"}),
+        "ur5-probe": MappingProxyType({"realistic": "probe-realistic"}),
     }
 )
 """The preset a world name means for a scenario, where it differs: ``realistic`` for the paper's
-case is ``paper-realistic`` (a table 2 mm off cannot hold its arm through the fold)."""
+case is ``paper-realistic`` (a table 2 mm off cannot hold its arm through the fold); for the
+tasks that hold the tool's orientation, a groove that rocks the pad (a contact that can let go
+would have to let the pad tip onto its edge, which is not simulated)."""

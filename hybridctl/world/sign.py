@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from constraints import Constraint
+from constraints import CombinedConstraint, Constraint
 from hybridctl.exceptions import ScenarioError
 
 __all__ = ["SIDE_TOLERANCE", "multiplier_to_push", "push_to_multiplier", "tool_sides"]
@@ -38,9 +38,10 @@ one ∇φ points to."""
 def tool_sides(constraint: Constraint, q: np.ndarray) -> np.ndarray:
     """s_i (m,): −1 where the tool point at q is on the side of surface i that ∇φ_i points away
     from (φ_i < −:data:`SIDE_TOLERANCE`), +1 elsewhere (on the side ∇φ_i points to, or on the
-    surface; and for a row that is not a surface's, an orientation's, whose Φ vanishes on the
-    constraint)."""
-    return np.where(constraint.phi(q) < -SIDE_TOLERANCE, -1.0, 1.0)
+    surface; and on a row that is not a surface's, a combined constraint's orientation row)."""
+    rows, sides = _surface_rows(constraint), np.ones(constraint.m)
+    sides[rows] = np.where(constraint.phi(q)[rows] < -SIDE_TOLERANCE, -1.0, 1.0)
+    return sides
 
 
 def push_to_multiplier(
@@ -54,7 +55,9 @@ def push_to_multiplier(
     Args:
         force: F [N], one number for every surface or one per surface (m,), or a function of
             t [s] returning them; > 0 pushes the tool out of the surface, < 0 pulls it.
-        constraint: the surfaces.
+        constraint: the surfaces; or a combined constraint of the tool point's surfaces and
+            orientation rows (:func:`~constraints.tool_point`), whose λ_d is 0 on the
+            orientation rows (no torque about the tool's axes) unless ``force`` gives all m.
         q: a configuration of the tool on its side of the surfaces (a scenario's posture) (nq,).
         where: the key named in error messages.
 
@@ -65,20 +68,39 @@ def push_to_multiplier(
         ScenarioError: ``force`` is not finite numbers, one or m of them.
     """
     sides = tool_sides(constraint, q)
+    m, rows = constraint.m, _surface_rows(constraint)
     if callable(force):
-        return lambda t: -sides * np.asarray(force(t), dtype=float)
+        if rows.size == m:
+            return lambda t: -sides * np.asarray(force(t), dtype=float)
+        return lambda t: -sides * _on_rows(np.asarray(force(t), dtype=float), rows, m)
     try:
         values = np.atleast_1d(np.asarray(force, dtype=float))
     except (TypeError, ValueError):
         values = np.full(0, np.nan)
-    m = constraint.m
-    if values.ndim != 1 or values.size not in (1, m) or not np.isfinite(values).all():
+    if values.ndim != 1 or values.size not in (1, rows.size, m) or not np.isfinite(values).all():
         raise ScenarioError(
-            f"{where} must be a finite number or {m} of them (one per surface), the push of each "
-            f"surface on the tool [N]; got {force!r}"
+            f"{where} must be a finite number or {rows.size} of them (one per surface), the "
+            f"push of each surface on the tool [N]; got {force!r}"
         )
-    values = np.broadcast_to(values, (m,)).astype(float)
+    values = _on_rows(values, rows, m)
     return np.where(values == 0.0, 0.0, -sides * values)
+
+
+def _on_rows(values: np.ndarray, rows: np.ndarray, m: int) -> np.ndarray:
+    """Pushes (1 or one per surface row, or m) as m values, 0 on the rows off the surfaces."""
+    if values.size == m:
+        return values.astype(float)
+    spread = np.zeros(m)
+    spread[rows] = np.broadcast_to(values, (rows.size,))
+    return spread
+
+
+def _surface_rows(constraint: Constraint) -> np.ndarray:
+    """The rows of a constraint that are its tool point's surfaces' (all rows, but for a
+    combined constraint's orientation rows)."""
+    if isinstance(constraint, CombinedConstraint) and constraint.point_surfaces() is not None:
+        return constraint.point_rows
+    return np.arange(constraint.m)
 
 
 def multiplier_to_push(lam: np.ndarray, sides: np.ndarray) -> np.ndarray:

@@ -246,6 +246,12 @@ class ContactSpec(Section):
     """The compliant model's force law."""
     friction: Annotated[float, number("-", ge=0.0, le=10.0, plausible=(-_INF, 1.5))] = 0.0
     """Coulomb friction coefficient μ of the contact [-], in [0, 10], plausible ≤ 1.5."""
+    pad_radius: Annotated[float, number("m", gt=0.0, le=1.0, plausible=(1e-3, 0.2))] | None = None
+    """The radius a of a pad held flat on the surface (an axis alignment without tilt) [m], in
+    (0, 1], plausible [1e-3, 0.2]: a groove then holds the pad as a disc on a Winkler layer,
+    k and c along the normal, k a²/4 and c a²/4 about its axes
+    (:class:`~hybridctl.plant.CompliantPlant`), without the contact's friction; needed for
+    orientation rows on a groove."""
 
     @model_validator(mode="after")
     def _compliant_needs_stiffness(self) -> ContactSpec:
@@ -259,6 +265,13 @@ class ContactSpec(Section):
                 "a groove is a spring-damper on both walls; got 'hunt-crossley' (which cannot "
                 "pull), give law = 'spring-damper' or model = 'compliant'",
                 at=("law",),
+            )
+        if self.pad_radius is not None and self.model != "groove":
+            raise Refused(
+                f"a pad's radius is read by the groove (compliant both ways), which rocks a "
+                f"pad held flat; this contact is {self.model!r}: give model = 'groove' or leave "
+                "pad_radius out",
+                at=("pad_radius",),
             )
         if self.model == "bilateral" and (self.stiffness is not None or self.damping is not None):
             raise Refused(
