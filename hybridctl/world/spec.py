@@ -10,7 +10,8 @@ A :class:`World` says how the real world differs from the model the controller b
                    friction_scale [-] (per joint)
     [world.surface]    offset [m], tilt [rad], tilt_axis (per surface)
     [world.contact]    model ("bilateral", "unilateral", "compliant", "groove"), restitution [-],
-                       stiffness [N/m], damping, law, friction μ [-]
+                       stiffness [N/m], damping, law, friction μ [-], pad_radius [m] (a groove
+                       rocking a pad held flat)
     [world.actuators]  torque_limit [N·m] ("urdf", a number, a list, "none"), lag [s]
     [world.sensors.encoder]  resolution [counts/turn], noise [rad], velocity_filter [s]
     [world.sensors.force]    rate [Hz] or "control", latency [samples], noise [N], bias [N],
