@@ -56,7 +56,14 @@ def test_realistic_preset_holds_what_its_docstring_says():
     drawn = world.draw(7, 1)
     assert ((drawn.mass_scale >= 0.9) & (drawn.mass_scale <= 1.1)).all()
     assert len(set(drawn.mass_scale.tolist())) == 7  # one draw per link
-    assert set(PRESETS) == {"nominal", "realistic", "paper-realistic", "paper-wall"}
+    assert set(PRESETS) == {
+        "nominal",
+        "realistic",
+        "paper-realistic",
+        "paper-wall",
+        "pad-realistic",
+        "probe-realistic",
+    }
 
 
 @pytest.mark.parametrize(
