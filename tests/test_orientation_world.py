@@ -90,3 +90,19 @@ def test_the_claims_report_the_orientation_beside_the_point_and_the_force(pad_sc
     assert "tool-point error on the true surface" in claims
     assert "normal force error (true contact force)" in claims
     assert claims["orientation error on the nominal surface"].unit == "deg"
+
+
+def test_a_moved_expression_surface_is_an_expression_rebuilt_from_its_text() -> None:
+    """The true world moves an expression surface by its text, so a run's metadata rebuilds
+    it (the true-world figures and replay of panda-polish): the same φ, ∇φ and ∇²φ as the
+    nominal surface at x − shift."""
+    from constraints import ImplicitSurface, surface_from_description
+    from hybridctl.world.surface import _translated
+
+    sheet = ImplicitSurface.from_expression("z - 0.40 + 0.8*(x - 0.484)**2 + 0.5*y**2 + sin(y)")
+    shift = np.array([-1.3e-4, 3.0e-5, 0.002])
+    moved = surface_from_description(_translated(sheet, shift).describe())
+    for x in np.random.default_rng(1).normal(0.3, 0.2, size=(5, 3)):
+        assert moved.value(x) == pytest.approx(sheet.value(x - shift), abs=1e-15)
+        np.testing.assert_allclose(moved.gradient(x), sheet.gradient(x - shift), atol=1e-14)
+        np.testing.assert_allclose(moved.hessian(x), sheet.hessian(x - shift), atol=1e-14)

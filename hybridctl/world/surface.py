@@ -19,6 +19,7 @@ object itself.
 from __future__ import annotations
 
 import functools
+import re
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -175,17 +176,30 @@ def _(surface: ImplicitSurface, offset: float, tilt: float, move: Move) -> Surfa
     return _translated(surface, offset * move.normal(surface, offset))
 
 
+_COORDINATE = re.compile(r"\b([xyz])\b")
+"""A coordinate of an expression's text (the parser's only names besides its functions)."""
+
+
 def _translated(surface: ImplicitSurface, shift: np.ndarray) -> ImplicitSurface:
-    """φ'(x) = φ(x − shift), with the same derivatives taken at x − shift."""
+    """φ'(x) = φ(x − shift), with the same derivatives taken at x − shift; an expression's
+    text has each coordinate replaced by (x − shift_x) …, so that the moved surface is an
+    expression too (saved as text, rebuilt from a run's metadata)."""
     shift = np.asarray(shift, dtype=float)
     bounds = None
     if surface.bounds is not None:
         bounds = (surface.bounds[0] + shift, surface.bounds[1] + shift)
+    name = f"{surface.name} moved by {np.round(shift, 9).tolist()} m"
+    if surface.expression is not None:
+        by = dict(zip("xyz", shift.tolist(), strict=True))
+        text = _COORDINATE.sub(lambda c: f"({c[1]} - ({by[c[1]]!r}))", surface.expression)
+        moved = ImplicitSurface.from_expression(text, name=name, bounds=bounds)
+        moved.flat = surface.flat
+        return moved
     moved = ImplicitSurface(
         lambda x: surface.value(np.asarray(x) - shift),
         lambda x: surface.gradient(np.asarray(x) - shift),
         lambda x: surface.hessian(np.asarray(x) - shift),
-        name=f"{surface.name} moved by {np.round(shift, 9).tolist()} m",
+        name=name,
         bounds=bounds,
     )
     moved.flat = surface.flat
