@@ -119,7 +119,7 @@ class WorldMetrics(NamedTuple):
     force_error_rms: float
     """Its RMS [N]."""
     phi_max: float
-    """max |Φ(q)| on the true surfaces [m]."""
+    """max |Φ(q)| on the true surfaces [m] (an orientation's rows left out)."""
     penetration: float
     """max max(0, −s φ_i) [m]: how far the tool went into a surface (≥ 0)."""
     violation: float
@@ -424,6 +424,12 @@ class SimulationResult:
         """max |Φ(q_k)| over t ≥ t_from [units of Φ, m for a surface]."""
         mask = self.t >= t_from
         return float(np.abs(self.phi[mask]).max()) if mask.any() else 0.0
+
+    def surface_violation(self, t_from: float = 0.0) -> float:
+        """max |Φ(q_k)| over t ≥ t_from of the surfaces' rows (:meth:`force_columns`: an
+        orientation's angles left out) [m]."""
+        phi = self.phi[self.t >= t_from][:, self.force_columns()]
+        return float(np.abs(phi).max()) if phi.size else 0.0
 
     def dynamics_residual(self, constraint: Constraint | None = None) -> DynamicsResidual:
         r"""Re-evaluate the equation of motion on the logged signals, with the plant's arm:
@@ -773,15 +779,16 @@ class SimulationResult:
         mask = self.t >= t_from
         if not mask.any():
             return 0.0
-        depth = -self.contact_sides() * self.phi[mask]
+        columns = self.force_columns()  # the surfaces' rows: an orientation's angles left out
+        depth = (-self.contact_sides() * self.phi[mask])[:, columns]
         return float(max(0.0, np.nanmax(depth))) if np.isfinite(depth).any() else 0.0
 
     def contact_violation(self, t_from: float = 0.0) -> float:
         """What the contact model bounds over t ≥ t_from [m]: the :meth:`penetration` of a
-        unilateral or compliant contact, max |Φ| (:meth:`max_constraint_violation`) of a
-        two-sided one (bilateral, groove)."""
+        unilateral or compliant contact, max |Φ| of the surfaces' rows (:meth:`force_columns`)
+        of a two-sided one (bilateral, groove)."""
         if self.two_sided:
-            return self.max_constraint_violation(t_from)
+            return self.surface_violation(t_from)
         return self.penetration(t_from)
 
     def out_of_contact(self, t_from: float = 0.0) -> np.ndarray:
@@ -800,7 +807,8 @@ class SimulationResult:
         late = self.t >= t_from
         if not self.two_sided:
             return np.zeros_like(late)
-        return late & np.any(-self.contact_sides() * self.lam < -PULL_TOLERANCE, axis=1)
+        push = (-self.contact_sides() * self.lam)[:, self.force_columns()]
+        return late & np.any(push < -PULL_TOLERANCE, axis=1)
 
     def time_out_of_contact(self, t_from: float = 0.0) -> float:
         """Time over t ≥ t_from during which the tool is off a one-sided surface [s]
@@ -875,7 +883,7 @@ class SimulationResult:
             _finite_rms(tool),
             _finite_max(np.abs(force)),
             _finite_rms(force),
-            self.max_constraint_violation(t_from),
+            self.surface_violation(t_from),
             self.penetration(t_from),
             self.contact_violation(t_from),
             self.time_out_of_contact(t_from),

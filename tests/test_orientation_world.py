@@ -78,6 +78,11 @@ def test_the_orientation_error_is_the_true_axis_to_the_true_normal(groove_run):
     assert metrics.orientation_error_max == pytest.approx(max(expected), abs=1e-7)
     assert np.isfinite([metrics.tool_error_max, metrics.force_error_max]).all()
     assert result.normal_push(true).shape == (len(result.t), 1)  # the surface's row only
+    # what the contact bounds is the surface's row's: the pad's torques and angles left out
+    push = -result.contact_sides()[0] * result.lam[:, 0]
+    late = result.t >= 0.1
+    assert result.time_pulling(0.1) == np.count_nonzero(late & (push < -1e-6)) * result.dt
+    assert metrics.phi_max == np.abs(result.phi[late, 0]).max()
 
 
 def test_the_claims_report_the_orientation_beside_the_point_and_the_force(pad_scenario, groove_run):

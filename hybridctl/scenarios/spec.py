@@ -390,8 +390,7 @@ def task_space_claims(
         np.linalg.norm(points - reference.point(result.t[late]), axis=1).max() * 1e3
     )
     force = result.force_tracking_error(t_from)
-    columns = result.force_columns()
-    phi = float(np.abs(result.phi[late][:, columns]).max()) if late.any() else 0.0
+    phi = result.surface_violation(t_from)
     residual = result.dynamics_residual(None if "world" in result.metadata else constraint)
 
     nominal = result.had_world  # the world holds its true surfaces to the bounds (report)
