@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from constraints import SurfaceConstraint
+from constraints import Constraint
 from hybridctl.controllers.base import Controller
 from hybridctl.plant.base import Plant
 from hybridctl.plant.sensors import ForceSensor
@@ -82,7 +82,7 @@ class Scenario:
 
     name: str
     description: str
-    constraint: SurfaceConstraint
+    constraint: Constraint
     plant: Plant
     controller: Controller
     q0: np.ndarray

@@ -163,7 +163,7 @@ def key_path(loc: Sequence[str | int]) -> str:
     parts = list(loc)
     if _listed_table(parts):
         rest = _dotted(parts[3:])
-        head = f"[[constraint.{parts[1]}]] #{parts[2] + 1}"
+        head = f"[[constraint.{parts[1]}]] #{int(parts[2]) + 1}"
         return f"{head} {rest}" if rest else head
     return _dotted(parts) or "the top level"
 

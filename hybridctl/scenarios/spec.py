@@ -157,15 +157,17 @@ def _load_constraint(table: ScenarioSpec) -> Constraint:
             where = key_path(("constraint", "orientation", index))
             raise ScenarioError(f"{where} ({entry.kind}): {error}") from None
     check_against_robot(table, arm, len(surfaces) + sum(part.m for part in orientations))
-    partition = {
-        "independent_joints": constraint_table.independent_joints,
-        "branch_hint": constraint_table.branch_hint,
-    }
+    independent, hint = constraint_table.independent_joints, constraint_table.branch_hint
     try:
         if not orientations:
-            return SurfaceConstraint(arm, surfaces, constraint_table.frame, offset, **partition)
+            return SurfaceConstraint(
+                arm, surfaces, constraint_table.frame, offset,
+                independent_joints=independent, branch_hint=hint,
+            )  # fmt: skip
         point = SurfaceConstraint(arm, surfaces, constraint_table.frame, offset)
-        return CombinedConstraint([point, *orientations], **partition)
+        return CombinedConstraint(
+            [point, *orientations], independent_joints=independent, branch_hint=hint
+        )
     except (robots.RobotError, ConstraintError) as error:
         raise ScenarioError(f"[constraint]: {error}") from None
 
