@@ -11,7 +11,14 @@ from typing import Any, Literal, NamedTuple
 import numpy as np
 
 import robots
-from constraints import Constraint, Surface, SurfaceConstraint, constraint_from_description
+from constraints import (
+    Constraint,
+    InvalidConstraint,
+    Surface,
+    SurfaceConstraint,
+    constraint_from_description,
+    tool_point,
+)
 from hybridctl.results.atomic_files import replacing
 
 __all__ = [
@@ -112,7 +119,7 @@ class WorldMetrics(NamedTuple):
     force_error_rms: float
     """Its RMS [N]."""
     phi_max: float
-    """max |Φ(q)| on the true surfaces [m]."""
+    """max |Φ(q)| on the true surfaces [m] (an orientation's rows left out)."""
     penetration: float
     """max max(0, −s φ_i) [m]: how far the tool went into a surface (≥ 0)."""
     violation: float
@@ -127,6 +134,11 @@ class WorldMetrics(NamedTuple):
     peak_torque_ratio: float
     """max_i max_k |τ_i| / τ_max,i [-]; NaN without torque limits
     (:meth:`SimulationResult.peak_torque_ratios`)."""
+    orientation_error_max: float = float("nan")
+    """max θ over the orientation parts and samples [rad] (:meth:`SimulationResult.
+    orientation_errors`, on the true surfaces); NaN without orientation rows."""
+    orientation_error_rms: float = float("nan")
+    """Its RMS [rad]."""
 
 
 @dataclass
@@ -378,11 +390,46 @@ class SimulationResult:
         rows = self.constraint_rows()
         return np.array([i for i, row in enumerate(rows) if row["quantity"] == "torque"], int)
 
+    def force_columns(self) -> np.ndarray:
+        """The columns of ``lam`` that are not torques (the surfaces' forces [N]) (int): read
+        from metadata ``constraint_rows``; every column where the run did not record them."""
+        m = self.lam.shape[1]
+        if self.metadata.get("constraint_rows") is None:
+            return np.arange(m)
+        return np.setdiff1d(np.arange(m), self.torque_rows())
+
+    def orientation_errors(self, t_from: float = 0.0) -> np.ndarray:
+        r"""θ (K, p) [rad] of each orientation part over t ≥ t_from, from the logged Φ of its
+        rows (the plant's: the true surfaces in a world):
+
+        .. math:: θ = 2 \arctan(‖Φ_{part}‖ / 2),
+
+        exact for both measures of :mod:`constraints.orientation` (|Φ| = 2 tan(θ/2)): for an
+        axis held along a direction, the angle between them (an axis alignment's: the surface
+        normal, turned by its tilt); for a whole rotation, the angle of R_dᵀR. (K, 0) without
+        orientation rows.
+        """
+        mask = self.t >= t_from
+        rows = self.constraint_rows()
+        parts = sorted({row["part"] for row in rows if row["quantity"] == "torque"})
+        angles = np.empty((int(np.count_nonzero(mask)), len(parts)))
+        for j, part in enumerate(parts):
+            columns = [i for i, row in enumerate(rows) if row["part"] == part]
+            norm = np.linalg.norm(self.phi[mask][:, columns], axis=1)
+            angles[:, j] = 2.0 * np.arctan(0.5 * norm)
+        return angles
+
     # ------------------------------------------------------------------------- self-checks
     def max_constraint_violation(self, t_from: float = 0.0) -> float:
         """max |Φ(q_k)| over t ≥ t_from [units of Φ, m for a surface]."""
         mask = self.t >= t_from
         return float(np.abs(self.phi[mask]).max()) if mask.any() else 0.0
+
+    def surface_violation(self, t_from: float = 0.0) -> float:
+        """max |Φ(q_k)| over t ≥ t_from of the surfaces' rows (:meth:`force_columns`: an
+        orientation's angles left out) [m]."""
+        phi = self.phi[self.t >= t_from][:, self.force_columns()]
+        return float(np.abs(phi).max()) if phi.size else 0.0
 
     def dynamics_residual(self, constraint: Constraint | None = None) -> DynamicsResidual:
         r"""Re-evaluate the equation of motion on the logged signals, with the plant's arm:
@@ -590,16 +637,20 @@ class SimulationResult:
         return np.abs(self.v[mask] - self.v_d[mask]).max(axis=0)
 
     def force_tracking_error(self, t_from: float = 0.0, sigma_at_least: float = 0.0) -> float:
-        """max_k ‖λ − λ_d‖_∞ over t ≥ t_from and σ_min ≥ sigma_at_least [N]."""
+        """max_k ‖λ − λ_d‖_∞ over t ≥ t_from and σ_min ≥ sigma_at_least [N], on the surfaces'
+        rows (:meth:`force_columns`: an orientation's torques left out)."""
         mask = self.window(t_from, sigma_at_least)
-        return float(np.abs(self.lam[mask] - self.lam_d[mask]).max()) if mask.any() else 0.0
+        error = self._force_error(mask)
+        return float(np.abs(error).max()) if mask.any() else 0.0
 
     def force_rms_error(self, t_from: float = 0.0, sigma_at_least: float = 0.0) -> float:
-        """RMS of λ − λ_d over the same window [N]."""
+        """RMS of λ − λ_d over the same window and rows [N]."""
         mask = self.window(t_from, sigma_at_least)
-        return (
-            float(np.sqrt(np.mean((self.lam[mask] - self.lam_d[mask]) ** 2))) if mask.any() else 0.0
-        )
+        return float(np.sqrt(np.mean(self._force_error(mask) ** 2))) if mask.any() else 0.0
+
+    def _force_error(self, mask: np.ndarray) -> np.ndarray:
+        columns = self.force_columns()
+        return (self.lam[mask] - self.lam_d[mask])[:, columns]
 
     # ------------------------------------------------------------ metrics in the true world
     @property
@@ -639,9 +690,10 @@ class SimulationResult:
         return -self.contact_sides() * self.lam_d
 
     def normal_push(
-        self, constraint: SurfaceConstraint | None = None, indices: np.ndarray | None = None
+        self, constraint: Constraint | None = None, indices: np.ndarray | None = None
     ) -> np.ndarray:
-        r"""The push of each true surface on the tool, F_n (K, m) [N] (> 0 pushes it out).
+        r"""The push of each true surface on the tool, F_n (K, s) [N] (> 0 pushes it out), s
+        the surfaces of the tool point (:meth:`force_columns`: an orientation's rows left out).
 
         For a world run whose ``contact_force`` F was logged, its components along the
         outward normals :math:`n_i = s_i ∇φ_i/‖∇φ_i‖` of the true surfaces at the tool point:
@@ -654,10 +706,11 @@ class SimulationResult:
             indices: the samples (K,); every sample when None.
         """
         rows = np.arange(len(self.t)) if indices is None else np.asarray(indices, dtype=int)
-        sides = self.contact_sides()
+        columns = self.force_columns()
+        sides = self.contact_sides()[columns]
         force = np.asarray(self.contact_force, dtype=float)[rows]
         if not self.had_world or not np.isfinite(force).all():
-            return -sides * self.lam[rows]
+            return -sides * self.lam[rows][:, columns]
         constraint = self._surface_constraint(constraint)
         frame, offset, robot = constraint.frame, constraint.offset, constraint.robot
         push = np.empty((len(rows), constraint.m))
@@ -672,18 +725,19 @@ class SimulationResult:
         self,
         t_from: float = 0.0,
         sigma_at_least: float = 0.0,
-        constraint: SurfaceConstraint | None = None,
+        constraint: Constraint | None = None,
     ) -> np.ndarray:
-        """F_n − F_d over t ≥ t_from and σ_min ≥ sigma_at_least (K, m) [N]
+        """F_n − F_d over t ≥ t_from and σ_min ≥ sigma_at_least (K, s) [N]
         (:meth:`normal_push`, :meth:`commanded_push`); equal to −s (λ − λ_d) for a bilateral
         rigid run."""
         rows = np.flatnonzero(self.window(t_from, sigma_at_least))
-        return self.normal_push(constraint, rows) - self.commanded_push()[rows]
+        commanded = self.commanded_push()[rows][:, self.force_columns()]
+        return self.normal_push(constraint, rows) - commanded
 
     def tool_point_errors(
         self,
         indices: np.ndarray | None = None,
-        constraint: SurfaceConstraint | None = None,
+        constraint: Constraint | None = None,
         nominal: robots.Robot | None = None,
     ) -> np.ndarray:
         r"""The tool point against its reference carried onto the true surfaces (K,) [m].
@@ -725,15 +779,16 @@ class SimulationResult:
         mask = self.t >= t_from
         if not mask.any():
             return 0.0
-        depth = -self.contact_sides() * self.phi[mask]
+        columns = self.force_columns()  # the surfaces' rows: an orientation's angles left out
+        depth = (-self.contact_sides() * self.phi[mask])[:, columns]
         return float(max(0.0, np.nanmax(depth))) if np.isfinite(depth).any() else 0.0
 
     def contact_violation(self, t_from: float = 0.0) -> float:
         """What the contact model bounds over t ≥ t_from [m]: the :meth:`penetration` of a
-        unilateral or compliant contact, max |Φ| (:meth:`max_constraint_violation`) of a
-        two-sided one (bilateral, groove)."""
+        unilateral or compliant contact, max |Φ| of the surfaces' rows (:meth:`force_columns`)
+        of a two-sided one (bilateral, groove)."""
         if self.two_sided:
-            return self.max_constraint_violation(t_from)
+            return self.surface_violation(t_from)
         return self.penetration(t_from)
 
     def out_of_contact(self, t_from: float = 0.0) -> np.ndarray:
@@ -752,7 +807,8 @@ class SimulationResult:
         late = self.t >= t_from
         if not self.two_sided:
             return np.zeros_like(late)
-        return late & np.any(-self.contact_sides() * self.lam < -PULL_TOLERANCE, axis=1)
+        push = (-self.contact_sides() * self.lam)[:, self.force_columns()]
+        return late & np.any(push < -PULL_TOLERANCE, axis=1)
 
     def time_out_of_contact(self, t_from: float = 0.0) -> float:
         """Time over t ≥ t_from during which the tool is off a one-sided surface [s]
@@ -798,7 +854,7 @@ class SimulationResult:
         t_from: float = 0.0,
         sigma_at_least: float = 0.0,
         *,
-        constraint: SurfaceConstraint | None = None,
+        constraint: Constraint | None = None,
         nominal: robots.Robot | None = None,
         tool_samples: int | None = None,
     ) -> WorldMetrics:
@@ -821,32 +877,37 @@ class SimulationResult:
         tool = self.tool_point_errors(chosen, constraint, nominal)
         force = self.normal_force_errors(t_from, sigma_at_least, constraint).ravel()
         ratios = self.peak_torque_ratios()
+        angles = self.orientation_errors(t_from).ravel()
         return WorldMetrics(
             _finite_max(np.abs(tool)),
             _finite_rms(tool),
             _finite_max(np.abs(force)),
             _finite_rms(force),
-            self.max_constraint_violation(t_from),
+            self.surface_violation(t_from),
             self.penetration(t_from),
             self.contact_violation(t_from),
             self.time_out_of_contact(t_from),
             self.time_pulling(t_from),
             self.impacts(t_from),
             float(np.nanmax(ratios)) if np.isfinite(ratios).any() else float("nan"),
+            _finite_max(angles),
+            _finite_rms(angles),
         )
 
     def _surface_constraint(self, constraint: Constraint | None) -> SurfaceConstraint:
-        """``constraint``, or the plant's rebuilt from the metadata, checked to be one of
-        surfaces (what the tool-point and contact metrics need)."""
+        """The surfaces of the tool point (:func:`~constraints.tool_point`) of ``constraint``,
+        or of the plant's rebuilt from the metadata (what the tool-point and contact metrics
+        need): the constraint itself, or a combined constraint's point."""
         chosen = self.rebuild_constraint() if constraint is None else constraint
-        if not isinstance(chosen, SurfaceConstraint):
+        try:
+            return tool_point(chosen)[0]
+        except InvalidConstraint:
             from hybridctl.exceptions import InvalidParameterError
 
             raise InvalidParameterError(
-                f"tool-point and contact metrics need a SurfaceConstraint; this run's is a "
-                f"{type(chosen).__name__}"
-            )
-        return chosen
+                f"tool-point and contact metrics need the surfaces of a tool point; this run's "
+                f"{type(chosen).__name__} holds none"
+            ) from None
 
     def is_finite(self) -> bool:
         """True when every simulated signal is finite (references are NaN when there is none)."""

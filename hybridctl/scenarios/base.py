@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from constraints import SurfaceConstraint
+from constraints import Constraint
 from hybridctl.controllers.base import Controller
 from hybridctl.hardware import Hardware
 from hybridctl.hardware.sensors import ForceSensor
@@ -57,7 +57,8 @@ class Claim:
     torque, which neither holds nor fails)."""
     kind: str = ""
     """What it measures, for the advice after a run (:mod:`hybridctl.results.advice`): ``"tool"``,
-    ``"force"``, ``"constraint"``, ``"torque"``, ``"contact"`` (time out of contact), or empty."""
+    ``"force"``, ``"constraint"``, ``"orientation"``, ``"torque"``, ``"contact"`` (time out of
+    contact), or empty."""
 
 
 @dataclass
@@ -82,7 +83,7 @@ class Scenario:
 
     name: str
     description: str
-    constraint: SurfaceConstraint
+    constraint: Constraint
     plant: Plant
     controller: Controller
     q0: np.ndarray
