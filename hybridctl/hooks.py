@@ -1,6 +1,8 @@
-"""The hooks through which the compiled step calls a law's and a plant's kernel.
+"""The hooks through which the compiled step calls a law's, a plant's, a sensor's and the
+encoders' kernel.
 
-A controller or a plant that has a compiled form describes itself by a *record*, a
+A controller, a plant, a force sensor or joint encoders that have a compiled form describe
+themselves by a *record*, a
 ``NamedTuple`` of arrays and scalars, and names the compiled function that implements it for
 that record type with a decorator on the kernel, in the record's own module (so that the record
 cannot be used without its kernel being known, whatever the order of imports):
@@ -15,12 +17,15 @@ cannot be used without its kernel being known, whatever the order of imports):
     def my_command(law, memory, inputs):  # -> (τ₀ (nv,), T (nv, m), finite)
         ...
 
-The generic hooks :func:`law_command` and :func:`plant_response`, called from compiled code, are
-resolved at compile time by the record's type, so one compiled step serves every registered
-combination. The hooks themselves are not written to the disk cache: the compiled functions
-that call them are, for the library's records (:func:`~hybridctl.simulation.compiled_step.
-from_the_library`), and an index entry for a record of a user's script would break every process
-that cannot import it. A component without a record runs through the object API.
+The generic hooks :func:`law_command`, :func:`plant_response`, :func:`sensor_reading` and
+:func:`encoder_reading`, called from compiled code, are resolved at compile time by the record's
+type; each is called from its own part of the step (``command``, ``respond``, ``sense``,
+``measure_joints`` in :mod:`hybridctl.simulation.compiled_step`), which compiles once per record
+type of that kind whatever the others are. The hooks themselves are not written to the disk
+cache: the compiled functions that call them are, for the library's records
+(:func:`~hybridctl.simulation.compiled_step.from_the_library`), and an index entry for a record
+of a user's script would break every process that cannot import it. A component without a
+record runs through the object API.
 """
 
 from __future__ import annotations
@@ -32,18 +37,41 @@ import numpy as np
 from numba.extending import overload
 
 __all__ = [
+    "compiled_encoders",
     "compiled_law",
     "compiled_response",
+    "compiled_sensor",
+    "encoder_kernel",
+    "encoder_reading",
     "law_command",
     "law_kernel",
     "learned_output",
     "plant_response",
+    "sensor_kernel",
+    "sensor_reading",
 ]
 
 Kernel = TypeVar("Kernel")
 
 _LAWS: dict[type, object] = {}
 _PLANTS: dict[type, object] = {}
+_SENSORS: dict[type, object] = {}
+_ENCODERS: dict[type, object] = {}
+
+
+def _linker(table: dict[type, object], record: type) -> Callable[[Kernel], Kernel]:
+    """The decorator that links a kernel to ``record`` in ``table``."""
+
+    def link(kernel: Kernel) -> Kernel:
+        table[record] = kernel
+        return kernel
+
+    return link
+
+
+def _linked(table: dict[type, object], typ: Any) -> Any:
+    """The kernel linked to the record type of the numba type ``typ``, or None."""
+    return table.get(getattr(typ, "instance_class", None))
 
 
 def compiled_law(record: type) -> Callable[[Kernel], Kernel]:
@@ -51,12 +79,7 @@ def compiled_law(record: type) -> Callable[[Kernel], Kernel]:
     finite)`` is the compiled form of the laws described by ``record`` (a NamedTuple class);
     ``memory`` is the law's mutable state record and ``inputs`` a
     :class:`~hybridctl.kernels.LawInputs`."""
-
-    def link(kernel: Kernel) -> Kernel:
-        _LAWS[record] = kernel
-        return kernel
-
-    return link
+    return _linker(_LAWS, record)
 
 
 def compiled_response(record: type) -> Callable[[Kernel], Kernel]:
@@ -68,12 +91,34 @@ def compiled_response(record: type) -> Callable[[Kernel], Kernel]:
     tangential (friction) force of the surface on the point in the world frame [N] (zeros for a
     frictionless plant), and ``contact`` whether the surface touches the tool (always True for a
     bilateral constraint)."""
+    return _linker(_PLANTS, record)
 
-    def link(kernel: Kernel) -> Kernel:
-        _PLANTS[record] = kernel
-        return kernel
 
-    return link
+def compiled_sensor(record: type) -> Callable[[Kernel], Kernel]:
+    """Decorator: the decorated kernel ``kernel(sensor, inputs) -> λ_meas (m,)`` is the compiled
+    form of the force sensors described by ``record``: at step k, after the state was settled, it
+    takes what it samples of the last step (``inputs``, a
+    :class:`~hybridctl.kernels.SensorInputs`) into its state, updated in place, and returns the
+    measurement the controller reads at step k [N]."""
+    return _linker(_SENSORS, record)
+
+
+def compiled_encoders(record: type) -> Callable[[Kernel], Kernel]:
+    """Decorator: the decorated kernel ``kernel(encoders, layout, q, v, q_measured,
+    v_measured) -> None`` is the compiled form of the joint encoders described by ``record``:
+    one reading of the true (q, v) into (q_measured, v_measured), in place, at a control
+    instant (``layout``: the arm's :class:`robots.robot.JointLayout`)."""
+    return _linker(_ENCODERS, record)
+
+
+def _kernel(table: dict[type, object], record: type, decorator: str) -> Any:
+    try:
+        return table[record]
+    except KeyError:
+        raise KeyError(
+            f"no kernel for {record.__name__}: decorate its kernel with "
+            f"@{decorator}({record.__name__})"
+        ) from None
 
 
 def law_kernel(record: type) -> Any:
@@ -82,13 +127,19 @@ def law_kernel(record: type) -> Any:
     Raises:
         KeyError: none is (the message names the record and the decorator).
     """
-    try:
-        return _LAWS[record]
-    except KeyError:
-        raise KeyError(
-            f"no compiled law for {record.__name__}: decorate its kernel with "
-            f"@compiled_law({record.__name__})"
-        ) from None
+    return _kernel(_LAWS, record, "compiled_law")
+
+
+def sensor_kernel(record: type) -> Any:
+    """The kernel :func:`compiled_sensor` linked to ``record`` (KeyError as
+    :func:`law_kernel`)."""
+    return _kernel(_SENSORS, record, "compiled_sensor")
+
+
+def encoder_kernel(record: type) -> Any:
+    """The kernel :func:`compiled_encoders` linked to ``record`` (KeyError as
+    :func:`law_kernel`), which the object path calls too."""
+    return _kernel(_ENCODERS, record, "compiled_encoders")
 
 
 def law_command(law, memory, inputs):  # type: ignore[no-untyped-def]
@@ -109,9 +160,21 @@ def plant_response(plant, inputs):  # type: ignore[no-untyped-def]
     raise NotImplementedError("plant_response is called from compiled code only")
 
 
+def sensor_reading(sensor, inputs):  # type: ignore[no-untyped-def]
+    """Compiled hook: the measurement of the sensor described by ``sensor`` (see
+    :func:`compiled_sensor`)."""
+    raise NotImplementedError("sensor_reading is called from compiled code only")
+
+
+def encoder_reading(encoders, layout, q, v, q_measured, v_measured):  # type: ignore[no-untyped-def]
+    """Compiled hook: the reading of the encoders described by ``encoders`` (see
+    :func:`compiled_encoders`)."""
+    raise NotImplementedError("encoder_reading is called from compiled code only")
+
+
 @overload(law_command)
 def _law_command(law, memory, inputs):  # type: ignore[no-untyped-def]
-    implementation = _LAWS.get(getattr(law, "instance_class", None))
+    implementation = _linked(_LAWS, law)
     if implementation is None:
         return None
     return lambda law, memory, inputs: implementation(law, memory, inputs)
@@ -129,7 +192,25 @@ def _learned_output(memory):  # type: ignore[no-untyped-def]
 
 @overload(plant_response)
 def _plant_response(plant, inputs):  # type: ignore[no-untyped-def]
-    implementation = _PLANTS.get(getattr(plant, "instance_class", None))
+    implementation = _linked(_PLANTS, plant)
     if implementation is None:
         return None
     return lambda plant, inputs: implementation(plant, inputs)
+
+
+@overload(sensor_reading)
+def _sensor_reading(sensor, inputs):  # type: ignore[no-untyped-def]
+    implementation = _linked(_SENSORS, sensor)
+    if implementation is None:
+        return None
+    return lambda sensor, inputs: implementation(sensor, inputs)
+
+
+@overload(encoder_reading)
+def _encoder_reading(encoders, layout, q, v, q_measured, v_measured):  # type: ignore[no-untyped-def]
+    implementation = _linked(_ENCODERS, encoders)
+    if implementation is None:
+        return None
+    return lambda encoders, layout, q, v, q_measured, v_measured: implementation(
+        encoders, layout, q, v, q_measured, v_measured
+    )

@@ -25,6 +25,7 @@ __all__ = [
     "LawInputs",
     "ModelTerms",
     "PlantInputs",
+    "SensorInputs",
     "constrained_dynamics",
     "fnn_adaptation_rates",
     "fnn_euler_update",
@@ -137,6 +138,25 @@ class PlantInputs(NamedTuple):
     """f(q̇) (nv,) [N·m]."""
     disturbance: np.ndarray
     """d(t) (nv,) [N·m]."""
+
+
+class SensorInputs(NamedTuple):
+    """What a compiled force sensor reads at step k (:func:`hybridctl.hooks.compiled_sensor`):
+    the last step's forces and the state step k starts from."""
+
+    k: int
+    """The step."""
+    dt: float
+    """The simulation step [s]."""
+    lam: np.ndarray
+    """λ of step k − 1, with its correction's impulse (m,) [N] (zeros at k = 0)."""
+    contact_force: np.ndarray
+    """The surfaces' force on the tool over step k − 1, world frame (3,) [N] (unused at
+    k = 0)."""
+    normals: np.ndarray
+    """∇φ_i of step k − 1 (m, 3)."""
+    views: Any
+    """Pinocchio's data of the plant's arm at state k (:class:`robots.robot.PinocchioViews`)."""
 
 
 @njit(cache=True)

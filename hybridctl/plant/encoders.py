@@ -26,6 +26,7 @@ from numba import njit
 
 from constraints.linalg import assign
 from hybridctl.exceptions import InvalidParameterError
+from hybridctl.hooks import compiled_encoders
 from hybridctl.validation import is_integer
 from robots.robot import JointLayout
 
@@ -59,6 +60,7 @@ def fresh_memory(memory: Any) -> Any:
     return type(memory)(*(np.copy(array) for array in memory))
 
 
+@compiled_encoders(EncoderState)
 @njit(cache=True)
 def read_encoders(
     state: EncoderState,

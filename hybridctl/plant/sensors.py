@@ -23,23 +23,29 @@ from numba import njit
 
 from constraints.linalg import assign, mm, mv, solve
 from hybridctl.exceptions import InvalidParameterError
+from hybridctl.hooks import compiled_sensor
 from hybridctl.validation import is_integer
 
 __all__ = [
     "TOOL_RADIUS",
     "ZEROING_SAMPLES",
-    "CompiledSensor",
     "ForceSensor",
     "IdealForceSensor",
+    "IdealSensorRecord",
     "SampledForceSensor",
+    "SampledSensorRecord",
     "SensedContact",
     "SensorState",
     "WristForceSensor",
+    "WristSensorRecord",
     "contact_multipliers",
     "filter_update",
+    "ideal_reading",
+    "sampled_reading",
     "sensor_sample",
     "tool_motion",
     "wrist_reading",
+    "wrist_sampled_reading",
 ]
 
 TOOL_RADIUS = 0.03
@@ -48,43 +54,6 @@ mass, I = ⅖ m_t r² (an assumption: the world gives the tool's mass and centre
 
 ZEROING_SAMPLES = 100
 """Readings averaged to zero a wrist sensor in free space at the start pose [-]."""
-
-
-class CompiledSensor(NamedTuple):
-    """A force sensor as the compiled step runs it, for one run of n steps."""
-
-    ideal: bool
-    """The force feedback sees the λ being solved (the algebraic loop)."""
-    alpha: float
-    """Filter coefficient α = dt_s / (τ_f + dt_s) at the sensor's sampling period dt_s."""
-    period: int
-    """Steps between two samples (1: every simulation step)."""
-    bias: np.ndarray
-    """Added to every sample (m,) [N]."""
-    noise: np.ndarray
-    """The noise and drift added to the j-th sample (n, m) [N], drawn before the run from the
-    seed."""
-    resolution: float
-    """The reading's step [N]: a sample is rounded to a multiple of it (0: exact)."""
-    state: SensorState
-    """The samples in flight and the filter's output, updated in place."""
-    wrist: bool
-    """A wrist sensor carrying a tool (:class:`WristForceSensor`): the fields below apply, and
-    ``bias`` and ``noise`` are per sensor axis (3,) and (n, 3)."""
-    tool_mass: float
-    """m_t [kg]."""
-    tool_com: np.ndarray
-    """The tool's centre of mass in the sensor's frame (3,) [m]."""
-    gravity: np.ndarray
-    """g (3,) [m/s²]."""
-    offset: np.ndarray
-    """The zeroing offset subtracted from every reading (3,) [N]."""
-    compensated_mass: float
-    """The tool mass whose weight the compensation takes out (m_t, or 0 without it) [kg]."""
-    rotation: np.ndarray
-    """R (3, 3) of the sensor's frame at the last state recorded, updated in place."""
-    com_velocity: np.ndarray
-    """ċ (3,) [m/s] of the tool's centre of mass there, updated in place."""
 
 
 class SensedContact(NamedTuple):
@@ -196,20 +165,109 @@ def _sensor_state(m: int, latency: int) -> SensorState:
     return SensorState(np.zeros(m), np.zeros((latency + 1, m)), np.zeros(1, dtype=np.int64))
 
 
-def _compiled(
-    ideal: bool,
-    alpha: float,
-    period: int,
-    bias: np.ndarray,
-    noise: np.ndarray,
-    resolution: float,
-    state: SensorState,
-) -> CompiledSensor:
-    """A contact sensor's compiled form: the wrist fields unused."""
-    return CompiledSensor(
-        ideal, alpha, period, bias, noise, resolution, state, False, 0.0, np.zeros(3),
-        np.zeros(3), np.zeros(3), 0.0, np.eye(3), np.zeros(3),
-    )  # fmt: skip
+class IdealSensorRecord(NamedTuple):
+    """The ideal sensor as the compiled step runs it (:class:`IdealForceSensor`)."""
+
+    value: np.ndarray
+    """λ of the last step (m,) [N], what a law reads where the plant cannot solve the force
+    loop; updated in place."""
+
+
+class SampledSensorRecord(NamedTuple):
+    """A sampled contact sensor as the compiled step runs it (:class:`SampledForceSensor`), for
+    one run of n steps."""
+
+    alpha: float
+    """Filter coefficient α = dt_s / (τ_f + dt_s) at the sensor's sampling period dt_s."""
+    period: int
+    """Steps between two samples (1: every simulation step)."""
+    bias: np.ndarray
+    """Added to every sample (m,) [N] ((3,) per sensor axis on a wrist)."""
+    noise: np.ndarray
+    """The noise and drift added to the j-th sample (n, m) [N] ((n, 3) on a wrist), drawn
+    before the run from the seed."""
+    resolution: float
+    """The reading's step [N]: a sample is rounded to a multiple of it (0: exact)."""
+    state: SensorState
+    """The samples in flight and the filter's output, updated in place."""
+
+
+class WristSensorRecord(NamedTuple):
+    """A wrist sensor carrying a tool as the compiled step runs it (:class:`WristForceSensor`)."""
+
+    sampling: SampledSensorRecord
+    """Its sampling, of the reading per sensor axis (``bias`` and ``noise`` (3,) and (n, 3))."""
+    tool_mass: float
+    """m_t [kg]."""
+    tool_com: np.ndarray
+    """The tool's centre of mass in the sensor's frame (3,) [m]."""
+    gravity: np.ndarray
+    """g (3,) [m/s²]."""
+    offset: np.ndarray
+    """The zeroing offset subtracted from every reading (3,) [N]."""
+    compensated_mass: float
+    """The tool mass whose weight the compensation takes out (m_t, or 0 without it) [kg]."""
+    rotation: np.ndarray
+    """R (3, 3) of the sensor's frame at the last state recorded, updated in place."""
+    com_velocity: np.ndarray
+    """ċ (3,) [m/s] of the tool's centre of mass there, updated in place."""
+
+
+@compiled_sensor(IdealSensorRecord)
+@njit(cache=True, inline="always")
+def ideal_reading(sensor: IdealSensorRecord, inputs: Any) -> np.ndarray:
+    """λ_meas = λ of the last step (the plant solves the force loop with the step's own λ)."""
+    assign(sensor.value, inputs.lam)
+    return sensor.value
+
+
+@compiled_sensor(SampledSensorRecord)
+@njit(cache=True, inline="always")
+def sampled_reading(sensor: SampledSensorRecord, inputs: Any) -> np.ndarray:
+    """At step k ≥ 1 with (k − 1) mod p = 0, sample j of λ_{k−1} + b + w_j + n_j
+    (:class:`SampledForceSensor`); the filtered measurement."""
+    k = inputs.k
+    if k > 0 and (k - 1) % sensor.period == 0:
+        j = sensor.state.samples[0]
+        sample = inputs.lam + sensor.bias + sensor.noise[j]
+        sensor_sample(sensor.state, sensor.alpha, sample, sensor.resolution)
+    return sensor.state.value
+
+
+@compiled_sensor(WristSensorRecord)
+@njit(cache=True, inline="always")
+def wrist_sampled_reading(sensor: WristSensorRecord, inputs: Any) -> np.ndarray:
+    """A wrist sensor at step k: sample j of step k − 1's contact force, rotation and tool
+    acceleration (:class:`WristForceSensor`), then the frame's motion at state k recorded for
+    the next sample; the filtered measurement."""
+    sampling, k = sensor.sampling, inputs.k
+    period = sampling.period
+    if k % period != 0 and (k - 1) % period != 0:
+        return sampling.state.value
+    rotation, velocity = tool_motion(inputs.views, sensor.tool_com)
+    if k > 0 and (k - 1) % period == 0:
+        j = sampling.state.samples[0]
+        acceleration = (velocity - sensor.com_velocity) / inputs.dt
+        reading = wrist_reading(
+            inputs.contact_force, sensor.rotation, acceleration, sensor.tool_mass, sensor.gravity
+        )
+        reading = reading + sampling.bias + sampling.noise[j]
+        if sampling.resolution > 0.0:
+            for i in range(3):
+                reading[i] = sampling.resolution * np.round(reading[i] / sampling.resolution)
+        sample = contact_multipliers(
+            reading,
+            sensor.rotation,
+            sensor.offset,
+            sensor.compensated_mass,
+            sensor.gravity,
+            inputs.normals,
+        )
+        sensor_sample(sampling.state, sampling.alpha, sample, 0.0)
+    if k % period == 0:
+        assign(sensor.rotation, rotation)
+        assign(sensor.com_velocity, velocity)
+    return sampling.state.value
 
 
 class ForceSensor:
@@ -230,9 +288,10 @@ class ForceSensor:
         """Record the constraint force of the step just taken (and, for a sensor that reads
         more than λ, what it depends on)."""
 
-    def compiled_sensor(self, n: int, m: int) -> CompiledSensor | None:
-        """The sensor's compiled form for a run of n steps with m forces, after :meth:`reset`;
-        None where it has none (the default: a user's own sensor runs in Python)."""
+    def compiled_sensor(self, n: int, m: int) -> tuple[Any, ...] | None:
+        """The sensor's compiled form for a run of n steps with m forces, after :meth:`reset`:
+        a record whose kernel :func:`hybridctl.hooks.compiled_sensor` links; None where it has
+        none (the default: a user's own sensor runs in Python)."""
         return None
 
     def describe(self) -> dict[str, Any]:
@@ -244,10 +303,10 @@ class IdealForceSensor(ForceSensor):
 
     kind = "ideal"
 
-    def compiled_sensor(self, n: int, m: int) -> CompiledSensor | None:
+    def compiled_sensor(self, n: int, m: int) -> tuple[Any, ...] | None:
         if type(self) is not IdealForceSensor:
             return None
-        return _compiled(True, 1.0, 1, np.zeros(m), np.zeros((1, m)), 0.0, _sensor_state(m, 0))
+        return IdealSensorRecord(np.zeros(m))
 
 
 class SampledForceSensor(ForceSensor):
@@ -372,12 +431,16 @@ class SampledForceSensor(ForceSensor):
         self._state = SensorState(state.value.copy(), state.buffer, state.samples)
         sensor_sample(self._state, self.alpha, sample, resolution)
 
-    def compiled_sensor(self, n: int, m: int) -> CompiledSensor | None:
+    def compiled_sensor(self, n: int, m: int) -> tuple[Any, ...] | None:
         if type(self) is not SampledForceSensor:
             return None
-        noise = self._errors(n // self.period + 1, m, True)
-        return _compiled(
-            False, self.alpha, self.period, self._bias, noise, self.resolution, self._state
+        return self._sampling(n, m)
+
+    def _sampling(self, n: int, axes: int) -> SampledSensorRecord:
+        """The record of the sampling for a run of n steps, of ``axes`` values a sample."""
+        noise = self._errors(n // self.period + 1, axes, True)
+        return SampledSensorRecord(
+            self.alpha, self.period, self._bias, noise, self.resolution, self._state
         )
 
     def describe(self) -> dict[str, Any]:
@@ -505,14 +568,13 @@ class WristForceSensor(SampledForceSensor):
         )  # fmt: skip
         self._take(sample, 0.0)
 
-    def compiled_sensor(self, n: int, m: int) -> CompiledSensor | None:
+    def compiled_sensor(self, n: int, m: int) -> tuple[Any, ...] | None:
         if type(self) is not WristForceSensor:
             return None
         rotation, velocity = self._motion(self.start, np.zeros(self.robot.nv))
-        return CompiledSensor(
-            False, self.alpha, self.period, self._bias, self._errors(n // self.period + 1, 3, True),
-            self.resolution, self._state, True, self.tool_mass, self.tool_com.copy(),
-            self.gravity.copy(), self.offset.copy(), self._compensated_mass, rotation, velocity,
+        return WristSensorRecord(
+            self._sampling(n, 3), self.tool_mass, self.tool_com.copy(), self.gravity.copy(),
+            self.offset.copy(), self._compensated_mass, rotation, velocity,
         )  # fmt: skip
 
     def uncompensated(self) -> dict[str, float | str]:

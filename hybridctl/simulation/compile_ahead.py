@@ -1,7 +1,8 @@
 """A first run compiles the step's parts on both cores: the law's part in a forked process.
 
-The compiled step is three functions that compile apart (:mod:`hybridctl.simulation.compiled_step`):
-``settle`` for the constraint, ``command`` for the law, ``respond`` for the plant. On a first
+The compiled step is functions that compile apart (:mod:`hybridctl.simulation.compiled_step`):
+``settle`` for the constraint, ``sense`` for the sensor, ``command`` for the law, ``respond``
+for the plant, ``measure_joints`` for the encoders. On a first
 run none of them is in numba's disk cache, and compiling them one after the other is most of
 the run's wall time. :func:`compile_in_child` forks a process that compiles one of them into the
 cache while this one compiles the others; the stepper waits for it (:func:`wait_for`) before

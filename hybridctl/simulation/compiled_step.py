@@ -1,15 +1,17 @@
-r"""The compiled step: every shipped controller, plant, friction and sensor, compiled once each.
+r"""The compiled step: every shipped controller, plant, friction, sensor and encoders, compiled
+once each.
 
 A run is a :class:`Run` (a numba ``StructRef``: one handle that compiled code reads and updates
 in place, cheap to pass on every step). Its type is the same for every law, plant, sensor and
-surface, so the functions that take it alone compile once for all of them. The controller's
-and the plant's records travel beside it, each in its own handle (:class:`ControllerForm`,
-:class:`PlantForm`), and only the function that uses one is specialised on it: a new law
-compiles :func:`command` for that law, a new plant :func:`respond` for that plant, never the
-rest of the step again (``docs/design.md``). Between compiled calls Python only asks Pinocchio
-for its two passes at the new state (:meth:`robots.Robot.compute_terms`), whose outputs the run
-reads in place (:class:`robots.robot.PinocchioViews`, :func:`robots.robot.frame_state`). Step k
-is three calls:
+surface, so the functions that take it alone compile once for all of them. The controller's,
+the plant's, the sensor's and the encoders' records travel beside it, each in its own handle
+(:class:`ControllerForm`, :class:`PlantForm`, :class:`ComponentForm`), and only the function that
+uses one is specialised on it: a new law compiles :func:`command` for that law, a new plant
+:func:`respond` for that plant, a new sensor :func:`sense`, new encoders :func:`measure_joints`,
+never the rest of the step again (``docs/design.md``). Between compiled calls Python only asks
+Pinocchio for its two passes at the new state (:meth:`robots.Robot.compute_terms`), whose
+outputs the run reads in place (:class:`robots.robot.PinocchioViews`,
+:func:`robots.robot.frame_state`). Step k is four calls:
 
 1. :func:`settle`, on the state step k − 1 reached (Pinocchio's passes there): the constraint's
    terms (Φ, J_Φ, J̇_Φ v) and the post-step correction: an impulse along the step's normals
@@ -17,17 +19,19 @@ is three calls:
    :func:`constraints.linalg.impulse_projection`), Newton steps (:func:`correction_step`, each
    after Pinocchio's kinematics at the new q) where the position has; then the tangent basis
    of the state step k starts from.
-2. :func:`command`: the sensor takes the last step's force; the controller's law
-   (:func:`hybridctl.hooks.law_command`, resolved by its record's type) at a control instant,
-   and the command it holds.
-3. :func:`respond`: the friction, the disturbance and the plant's dynamics
+2. :func:`sense`: the sensor takes the last step's force (:func:`hybridctl.hooks.
+   sensor_reading`, resolved by its record's type) into the measurement the law reads.
+3. :func:`command`: the controller's law (:func:`hybridctl.hooks.law_command`, resolved by its
+   record's type) at a control instant, and the command it holds.
+4. :func:`respond`: the friction, the disturbance and the plant's dynamics
    (:func:`hybridctl.hooks.plant_response`); the log's row k; the semi-implicit Euler step
    v⁺ = v + dt q̈, q⁺ = q ⊕ dt v⁺; the divergence check.
 
 Where the controller's model is not the plant's (another constraint object, another robot of
 the same joint structure, or encoders between the two), at each control instant before
-:func:`command`: the encoders' reading (:func:`measure_joints`), then its own terms and basis
-at the measured state (:func:`settle_controller_model`).
+:func:`command`: the encoders' reading (:func:`measure_joints`, :func:`hybridctl.hooks.
+encoder_reading`), then its own terms and basis at the measured state
+(:func:`settle_controller_model`).
 
 The arithmetic is the object API's: the same kernels, called from here.
 """
@@ -52,17 +56,16 @@ from constraints.kernels import (
 )
 from constraints.kernels import tangent_basis as basis_kernel
 from constraints.linalg import assign, damped_minimum_norm, impulse_projection, mv
-from hybridctl.hooks import law_command, learned_output, plant_response
-from hybridctl.kernels import LawInputs, ModelTerms, PlantInputs
-from hybridctl.plant.actuators import actuate
-from hybridctl.plant.encoders import read_encoders
-from hybridctl.plant.friction import joint_friction
-from hybridctl.plant.sensors import (
-    contact_multipliers,
-    sensor_sample,
-    tool_motion,
-    wrist_reading,
+from hybridctl.hooks import (
+    encoder_reading,
+    law_command,
+    learned_output,
+    plant_response,
+    sensor_reading,
 )
+from hybridctl.kernels import LawInputs, ModelTerms, PlantInputs, SensorInputs
+from hybridctl.plant.actuators import actuate
+from hybridctl.plant.friction import joint_friction
 from hybridctl.references import ReferenceTable
 from hybridctl.simulation.divergence import is_runaway
 from hybridctl.simulation.log import SimulationLog
@@ -80,14 +83,17 @@ __all__ = [
     "LAW_NOT_FINITE",
     "NEEDS_POSITION_CORRECTION",
     "NEEDS_REFRESH",
+    "ComponentForm",
     "ControllerForm",
     "ModelState",
     "PlantForm",
     "Run",
     "command",
+    "component_form",
     "controller_form",
     "plant_form",
     "respond",
+    "sense",
     "settle",
     "settle_controller_model",
 ]
@@ -154,6 +160,9 @@ class StepSettings(NamedTuple):
     """Its coefficient of restitution e [-]."""
     side: float
     """The tool's side s = ±1 of the surface, which the contact pushes from."""
+    ideal_sensor: bool
+    """The force sensor is ideal: the force feedback sees the λ being solved (where the plant
+    solves it, :attr:`joint_solve`), the law reads λ of the last step."""
     joint_solve: bool = True
     """The plant solves λ with the torque, so that an ideal sensor's force feedback T is
     applied with the step's own λ; False for a plant that cannot (MuJoCo): τ₀ + T λ_meas is
@@ -228,8 +237,9 @@ class RunFields(NamedTuple):
     """Whether the controller's model is the plant's object."""
     joints: JointLayout
     """Where the joints sit in q and v."""
-    sensor: Any
-    """The force sensor (:class:`~hybridctl.plant.sensors.CompiledSensor`)."""
+    measured: np.ndarray
+    """λ_meas (m,) [N], the sensor's measurement at this step (:func:`sense`), updated in
+    place."""
     actuators: Any
     """The actuators (:class:`~hybridctl.plant.actuators.ActuatorState`)."""
     held: HeldCommand
@@ -244,8 +254,6 @@ class RunFields(NamedTuple):
     """The state's configuration, updated in place."""
     v: np.ndarray
     """Its velocity, updated in place."""
-    encoders: Any
-    """The joint encoders (:class:`~hybridctl.plant.encoders.EncoderState`)."""
     q_measured: np.ndarray
     """The configuration the controller read at the last control instant (nq,)."""
     v_measured: np.ndarray
@@ -292,6 +300,20 @@ class PlantForm(structref.StructRefProxy):
 
 
 structref.define_proxy(PlantForm, PlantFormType, ["dynamics"])
+
+
+@structref.register
+class ComponentFormType(types.StructRef):
+    def preprocess_fields(self, fields):  # type: ignore[no-untyped-def]
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class ComponentForm(structref.StructRefProxy):
+    """A sensor's or the encoders' compiled form as :func:`sense` or :func:`measure_joints`
+    takes it: its record (``record``)."""
+
+
+structref.define_proxy(ComponentForm, ComponentFormType, ["record"])
 
 
 def _null_meminfos(context: Any, builder: Any, typ: Any, value: Any) -> Any:
@@ -542,71 +564,47 @@ def settle_controller_model(run: Any) -> int:
 
 
 @njit(cache=True)
-def measure_joints(run: Any) -> None:
-    """The encoders' reading of the state (q_measured, v_measured) at a control instant."""
-    read_encoders(run.encoders, run.joints, run.q, run.v, run.q_measured, run.v_measured)
+def measure_joints(run: Any, encoders: Any) -> None:
+    """The encoders' reading of the state (q_measured, v_measured) at a control instant
+    (:func:`hybridctl.hooks.encoder_reading`). Compiled once per encoders' record type."""
+    encoder_reading(
+        _borrowed(encoders.record), run.joints, run.q, run.v, run.q_measured, run.v_measured
+    )
 
 
 @njit(cache=True)
-def _sample_wrist(run: Any, sensor: Any, k: int) -> None:
-    """A wrist sensor at step k: sample j of step k − 1's contact force, rotation and tool
-    acceleration (:class:`~hybridctl.plant.sensors.WristForceSensor`), then the frame's motion
-    at state k recorded for the next sample."""
-    period = sensor.period
-    if k % period != 0 and (k - 1) % period != 0:
-        return
-    rotation, velocity = tool_motion(_borrowed(run.plant_views), sensor.tool_com)
-    if k > 0 and (k - 1) % period == 0:
-        j = sensor.state.samples[0]
-        acceleration = (velocity - sensor.com_velocity) / run.settings.dt
-        reading = wrist_reading(
-            _borrowed(run.log).contact_force[k - 1],
-            sensor.rotation,
-            acceleration,
-            sensor.tool_mass,
-            sensor.gravity,
-        )
-        reading = reading + sensor.bias + sensor.noise[j]
-        if sensor.resolution > 0.0:
-            for i in range(3):
-                reading[i] = sensor.resolution * np.round(reading[i] / sensor.resolution)
-        sample = contact_multipliers(
-            reading,
-            sensor.rotation,
-            sensor.offset,
-            sensor.compensated_mass,
-            sensor.gravity,
-            _borrowed(run.normals_step),
-        )
-        sensor_sample(sensor.state, sensor.alpha, sample, 0.0)
-    if k % period == 0:
-        assign(sensor.rotation, rotation)
-        assign(sensor.com_velocity, velocity)
+def sense(run: Any, sensor: Any, k: int) -> None:
+    """The sensor's side of step k from the settled state: it takes what it samples of the
+    last step (:func:`hybridctl.hooks.sensor_reading`) into the run's measurement. Compiled
+    once per sensor's record type, whatever the law and the plant."""
+    log = _borrowed(run.log)
+    measured = _borrowed(run.measured)
+    previous = np.zeros(measured.shape[0]) if k == 0 else log.lam[k - 1]
+    inputs = SensorInputs(
+        k,
+        run.settings.dt,
+        previous,
+        log.contact_force[max(k - 1, 0)],
+        _borrowed(run.normals_step),
+        _borrowed(run.plant_views),
+    )
+    assign(measured, sensor_reading(_borrowed(sensor.record), inputs))
 
 
 @njit(cache=True)
 def command(run: Any, controller: Any, k: int) -> int:
-    """The controller's side of step k from the settled state: the sensor takes the last step's
-    force; at a control instant the law (:func:`hybridctl.hooks.law_command`) and the held
-    command; the law's learned output into the log's row k. Returns 0 or
-    :data:`LAW_NOT_FINITE`. Compiled once per law, whatever the plant."""
+    """The controller's side of step k from the settled state, after :func:`sense`: at a
+    control instant the law (:func:`hybridctl.hooks.law_command`) and the held command; the
+    law's learned output into the log's row k. Returns 0 or :data:`LAW_NOT_FINITE`. Compiled
+    once per law, whatever the plant and the sensor."""
     settings = run.settings
     log, reference = _borrowed(run.log), _borrowed(run.reference)
-    plant_model = _borrowed(run.plant_model)
-    m = plant_model.phi.shape[0]
-    previous = np.zeros(m) if k == 0 else log.lam[k - 1].copy()
-    sensor, held = _borrowed(run.sensor), _borrowed(run.held)
-    if sensor.wrist:
-        _sample_wrist(run, sensor, k)
-    elif not sensor.ideal and k > 0 and (k - 1) % sensor.period == 0:
-        j = sensor.state.samples[0]
-        sample = previous + sensor.bias + sensor.noise[j]
-        sensor_sample(sensor.state, sensor.alpha, sample, sensor.resolution)
+    held = _borrowed(run.held)
     memory = _borrowed(controller.memory)
     if k % settings.control_period == 0:
-        measured = previous if sensor.ideal else sensor.state.value.copy()
+        measured = _borrowed(run.measured)
         shared = run.shared_model
-        control = plant_model if shared else _borrowed(run.controller_model)
+        control = _borrowed(run.plant_model) if shared else _borrowed(run.controller_model)
         inputs = LawInputs(
             k * settings.dt,
             _borrowed(run.q) if shared else _borrowed(run.q_measured),
@@ -618,7 +616,7 @@ def command(run: Any, controller: Any, k: int) -> int:
         tau0, T, finite = law_command(_borrowed(controller.law), memory, inputs)
         if not finite:
             return LAW_NOT_FINITE
-        if not (sensor.ideal and settings.joint_solve):  # T λ_meas folded in, held
+        if not (settings.ideal_sensor and settings.joint_solve):  # T λ_meas folded in, held
             tau0 = tau0 + mv(T, measured)
             T = np.zeros_like(T)
         if settings.delay:
@@ -647,7 +645,7 @@ def respond(run: Any, plant: Any, k: int, last: bool) -> int:
     log, reference = _borrowed(run.log), _borrowed(run.reference)
     plant_model = _borrowed(run.plant_model)
     m = plant_model.phi.shape[0]
-    sensor, held = _borrowed(run.sensor), _borrowed(run.held)
+    held, measured = _borrowed(run.held), _borrowed(run.measured)
     q, v = _borrowed(run.q), _borrowed(run.v)
     rank_deficient = plant_model.status[1] > 0.5
     command = actuate(run.actuators, held.tau) if settings.actuators else held.tau
@@ -660,8 +658,8 @@ def respond(run: Any, plant: Any, k: int, last: bool) -> int:
             v,
             command,
             held.T,
-            sensor.state.value,
-            sensor.ideal,
+            measured,
+            settings.ideal_sensor,
             friction,
             disturbance,
         ),
@@ -686,7 +684,7 @@ def respond(run: Any, plant: Any, k: int, last: bool) -> int:
     assign(log.q_d[k], reference.q[k])
     assign(log.v_d[k], reference.v[k])
     assign(log.lam_d[k], reference.lam[k])
-    assign(log.lam_measured[k], lam if sensor.ideal else sensor.state.value)
+    assign(log.lam_measured[k], lam if settings.ideal_sensor else measured)
     if last:
         return 0
     nv = v.shape[0]
@@ -752,6 +750,13 @@ def _make_plant_form(dynamics: Any) -> PlantForm:
     return PlantForm(dynamics)
 
 
+@njit(cache=True)
+def _make_component_form(record: Any) -> ComponentForm:
+    """The :class:`ComponentForm` of a sensor's or the encoders' record (cached like
+    :func:`_make_run`)."""
+    return ComponentForm(record)
+
+
 def controller_form(law: Any, memory: Any) -> ControllerForm:
     """A controller's compiled form for :func:`command` (the records are shared, not copied:
     the memory is updated in place)."""
@@ -767,6 +772,14 @@ def plant_form(dynamics: Any) -> PlantForm:
     return _make_plant_form(dynamics)
 
 
+def component_form(record: Any) -> ComponentForm:
+    """A sensor's compiled form for :func:`sense`, or the encoders' for :func:`measure_joints`
+    (the record is shared, not copied: its state is updated in place)."""
+    if not from_the_library(record):
+        return _make_component_form_outside(record)
+    return _make_component_form(record)
+
+
 _LIBRARY_PACKAGES = ("robots", "constraints", "hybridctl")
 
 
@@ -778,7 +791,8 @@ def from_the_library(*records: Any) -> bool:
     function, and reading that index rebuilds every type it holds, so an entry for a record of
     a user's script would break every later run that cannot import that script. A law or plant
     of one's own therefore compiles the step's parts that take it (:func:`command_outside`,
-    :func:`respond_outside`) in its own process, at every run."""
+    :func:`respond_outside`, :func:`sense_outside`, :func:`measure_joints_outside`) in its own
+    process, at every run."""
     for record in records:
         if isinstance(record, tuple) and hasattr(type(record), "_fields"):
             if type(record).__module__.split(".")[0] not in _LIBRARY_PACKAGES:
@@ -800,5 +814,10 @@ command_outside = njit(command.py_func)
 compiled in the process, never written to the disk cache."""
 respond_outside = njit(respond.py_func)
 """:func:`respond` for such a plant."""
+sense_outside = njit(sense.py_func)
+""":func:`sense` for such a sensor."""
+measure_joints_outside = njit(measure_joints.py_func)
+""":func:`measure_joints` for such encoders."""
 _make_controller_form_outside = njit(_make_controller_form.py_func)
 _make_plant_form_outside = njit(_make_plant_form.py_func)
+_make_component_form_outside = njit(_make_component_form.py_func)

@@ -4,8 +4,9 @@ A run on a :class:`~hybridctl.plant.mujoco.MujocoPlant` whose controller and sen
 compiled forms is a :class:`~hybridctl.simulation.compiled_step.Run`, as on the library's own
 plants, and shares its parts: :func:`~hybridctl.simulation.compiled_step.settle` evaluates the
 plant's model (Pinocchio's passes at the state MuJoCo reached, then Φ, J_Φ, the tangent basis
-and σ_min), :func:`~hybridctl.simulation.compiled_step.command` runs the sensor, the law, the
-control period, the delay and the held command (with ``joint_solve`` off: τ₀ + T λ_meas is
+and σ_min), :func:`~hybridctl.simulation.compiled_step.sense` the sensor,
+:func:`~hybridctl.simulation.compiled_step.command` the law, the control period, the delay and
+the held command (with ``joint_solve`` off: τ₀ + T λ_meas is
 held, MuJoCo cannot solve the force loop). What :func:`~hybridctl.simulation.compiled_step.
 respond` does for a plant of the library is here two calls around Python's ``mj_step``:
 
@@ -29,13 +30,14 @@ Each call from Python into compiled code costs 0.15–0.4 µs (about 0.1 µs per
 unboxes), and a step has about 13 µs (three bare ``mj_step`` calls on ur5-plane). Where
 nothing but Pinocchio has to run in Python between the parts (the controller reads the plant's
 model, exactly, and q, v are MuJoCo's own), the stepper calls them fused, once per step, with
-the run and both forms in one handle (:class:`MujocoRun`): after ``mj_step`` and Pinocchio's
-passes at the state it reached, :func:`finish_and_prepare` records step k and prepares step
-k + 1 (:func:`prepare_step`: ``settle``, ``command``, :func:`apply_command`). Their statuses are
+the run and the three forms in one handle (:class:`MujocoRun`): after ``mj_step`` and
+Pinocchio's passes at the state it reached, :func:`finish_and_prepare` records step k and
+prepares step k + 1 (:func:`prepare_step`: ``settle``, ``sense``, ``command``,
+:func:`apply_command`), compiled once per (law, sensor). Their statuses are
 bits that combine (``compiled_step``'s table): the tangent basis's event, LAW_NOT_FINITE of
 step k + 1's command, DIVERGED of step k. They call the law through ``command``, which is
-written to the disk cache, so they serve the library's laws only; a law of one's own takes the
-parts one call each, with ``command_outside``.
+written to the disk cache, so they serve the library's laws and sensors only; a law or sensor of
+one's own takes the parts one call each, with ``command_outside`` or ``sense_outside``.
 """
 
 from __future__ import annotations
@@ -61,6 +63,7 @@ from hybridctl.simulation.compiled_step import (
     LAW_NOT_FINITE,
     _borrowed,
     command,
+    sense,
     settle,
 )
 from hybridctl.simulation.divergence import is_runaway
@@ -124,24 +127,24 @@ class MujocoRunType(types.StructRef):
 
 
 class MujocoRun(structref.StructRefProxy):
-    """A :class:`~hybridctl.simulation.compiled_step.Run` with its law's form (``controller``)
-    and its MuJoCo plant's (``plant``), in one handle: a call from Python unboxes one record
-    instead of three (≈ 0.1 µs each)."""
+    """A :class:`~hybridctl.simulation.compiled_step.Run` with its law's form (``controller``),
+    its MuJoCo plant's (``plant``) and its sensor's (``sensor``), in one handle: a call from
+    Python unboxes one record instead of four (≈ 0.1 µs each)."""
 
 
-structref.define_proxy(MujocoRun, MujocoRunType, ["run", "controller", "plant"])
+structref.define_proxy(MujocoRun, MujocoRunType, ["run", "controller", "plant", "sensor"])
 
 
 @njit(cache=True)
-def _make_mujoco_run(run: Any, controller: Any, plant: Any) -> MujocoRun:
-    return MujocoRun(run, controller, plant)
+def _make_mujoco_run(run: Any, controller: Any, plant: Any, sensor: Any) -> MujocoRun:
+    return MujocoRun(run, controller, plant, sensor)
 
 
-def mujoco_run(run: Any, controller: Any, plant: Any) -> MujocoRun:
-    """The :class:`MujocoRun` of a run, its law's form and its MuJoCo plant's form (shared, not
-    copied), for a law of the library (:func:`~hybridctl.simulation.compiled_step.
-    from_the_library`: the handle's constructor is written to the disk cache)."""
-    return _make_mujoco_run(run, controller, plant)
+def mujoco_run(run: Any, controller: Any, plant: Any, sensor: Any) -> MujocoRun:
+    """The :class:`MujocoRun` of a run, its law's, MuJoCo plant's and sensor's forms (shared,
+    not copied), for a law and a sensor of the library (:func:`~hybridctl.simulation.
+    compiled_step.from_the_library`: the handle's constructor is written to the disk cache)."""
+    return _make_mujoco_run(run, controller, plant, sensor)
 
 
 def run_state(plant: MujocoPlantRecord, q: np.ndarray, v: np.ndarray, m: int) -> MujocoRunState:
@@ -187,7 +190,7 @@ def apply_command(run: Any, form: Any, k: int) -> int:
         if not np.isfinite(tau[i]):
             return LAW_NOT_FINITE
     model = _borrowed(run.plant_model)
-    log, reference, sensor = _borrowed(run.log), _borrowed(run.reference), _borrowed(run.sensor)
+    log, reference = _borrowed(run.log), _borrowed(run.reference)
     q, v = _borrowed(run.q), _borrowed(run.v)
     disturbance = run.disturbance[k]
     order, ctrl = plant.actuator_order, memory.ctrl
@@ -222,8 +225,8 @@ def apply_command(run: Any, form: Any, k: int) -> int:
     assign(log.v_d[k], reference.v[k])
     assign(log.lam_d[k], reference.lam[k])
     log.impulse[k] = 0.0
-    if not sensor.ideal:
-        assign(log.lam_measured[k], sensor.state.value)
+    if not settings.ideal_sensor:
+        assign(log.lam_measured[k], run.measured)
     return 0
 
 
@@ -238,7 +241,7 @@ def record_step(run: Any, form: Any, k: int, last: bool) -> int:
     plant, state, memory = step.plant, step.state, step.plant.memory
     settings = run.settings
     model = _borrowed(run.plant_model)
-    log, sensor = _borrowed(run.log), _borrowed(run.sensor)
+    log = _borrowed(run.log)
     surface_normals, contact_force = state.surface_normals, state.contact_force
     surface_normals.fill(0.0)
     contact_force.fill(0.0)
@@ -272,7 +275,7 @@ def record_step(run: Any, form: Any, k: int, last: bool) -> int:
     for j in range(3):
         log.contact_force[k, j] = contact_force[j] + state.surface_force[j]
     log.in_contact[k] = contacts > 0
-    if sensor.ideal:
+    if settings.ideal_sensor:
         assign(log.lam_measured[k], lam)
     state.checked_steps[0] += 1
     if plant.self_check:
@@ -303,11 +306,12 @@ def record_step(run: Any, form: Any, k: int, last: bool) -> int:
 
 
 @njit(cache=True)
-def prepare_step(run: Any, controller: Any, form: Any, k: int) -> int:
-    """Step k up to ``mj_step``, after Pinocchio's passes at its state: ``settle``, ``command``
-    and :func:`apply_command`. Returns the tangent basis's event, with LAW_NOT_FINITE where the
-    law or the torque is not finite."""
+def prepare_step(run: Any, controller: Any, form: Any, sensor: Any, k: int) -> int:
+    """Step k up to ``mj_step``, after Pinocchio's passes at its state: ``settle``, ``sense``,
+    ``command`` and :func:`apply_command`. Returns the tangent basis's event, with
+    LAW_NOT_FINITE where the law or the torque is not finite."""
     event = settle(run, k, False)
+    sense(run, sensor, k)
     if command(run, controller, k):
         return event | LAW_NOT_FINITE
     return event | apply_command(run, form, k)
@@ -322,4 +326,4 @@ def finish_and_prepare(handle: Any, k: int, last: bool) -> int:
     status = record_step(run, form, k, last)
     if status or last:
         return status
-    return prepare_step(run, controller, form, k + 1)
+    return prepare_step(run, controller, form, handle.sensor, k + 1)

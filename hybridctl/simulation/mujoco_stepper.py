@@ -211,11 +211,12 @@ class MujocoStepper(Stepper):
         if event:
             self._report(self._plant.constraint, self._plant_model, event)
         if not self._shared and k % self._period == 0:
-            self._measure_joints(run)
+            self._measure_joints(run, self._encoders_form)
             self._controller_robot.compute_terms(self._q_measured, self._v_measured)
             event = self._settle_controller_model(run)
             if event:
                 self._report(self.setup.controller.constraint, self._controller_model, event)
+        self._sense(run, self._sensor_form, k)
         if self._command(run, self._controller_form, k) or self._apply(run, self._form, k):
             return LAW_NOT_FINITE
         mujoco.mj_step(self._model, self._data)
@@ -276,6 +277,7 @@ class MujocoStepper(Stepper):
             one_sided=False,
             restitution=0.0,
             side=1.0,
+            ideal_sensor=setup.sensor.measure() is None,
             joint_solve=False,  # MuJoCo's λ is the output of its solver for the torque
         )
         actuators = (setup.actuators if setup.actuators is not None else _NO_ACTUATORS).state(
@@ -291,7 +293,7 @@ class MujocoStepper(Stepper):
                 controller_views=controller_views,
                 shared_model=shared,
                 joints=robot.joint_layout(),
-                sensor=sensor_form,
+                measured=np.zeros(m),
                 actuators=actuators,
                 held=compiled_step.HeldCommand(
                     np.zeros(nv), np.zeros((nv, m)), np.zeros(nv), np.zeros((nv, m))
@@ -303,9 +305,6 @@ class MujocoStepper(Stepper):
                 log=log,
                 q=self._q,
                 v=self._v,
-                encoders=setup.encoders.state(
-                    nv, setup.steps // self._period + 1, self._period * setup.dt
-                ),
                 q_measured=self._q_measured,
                 v_measured=self._v_measured,
                 J_step=np.zeros((m, nv)),
@@ -319,7 +318,13 @@ class MujocoStepper(Stepper):
         self._tally = mujoco_compiled_step.run_state(record, self._q, self._v, m)
         self._form = compiled_step.plant_form(mujoco_compiled_step.MujocoStep(record, self._tally))
         self._controller_form = compiled_step.controller_form(law.law, law.memory)
+        self._sensor_form = compiled_step.component_form(sensor_form)
+        encoders = setup.encoders.state(
+            nv, setup.steps // self._period + 1, self._period * setup.dt
+        )
+        self._encoders_form = compiled_step.component_form(encoders)
         cached = compiled_step.from_the_library(law.law, law.memory)
+        sensor_cached = compiled_step.from_the_library(sensor_form)
         law_name = f"law ({type(law.law).__name__})"
         self._settle: Any = _DirectCall(self, "_settle", compiled_step.settle, "constraint")
         self._command: Any = _DirectCall(
@@ -334,8 +339,19 @@ class MujocoStepper(Stepper):
         self._record: Any = _DirectCall(
             self, "_record", mujoco_compiled_step.record_step, "MuJoCo plant"
         )
+        self._sense: Any = _DirectCall(
+            self,
+            "_sense",
+            compiled_step.sense if sensor_cached else compiled_step.sense_outside,
+            f"sensor ({type(sensor_form).__name__})",
+        )
         self._measure_joints: Any = _DirectCall(
-            self, "_measure_joints", compiled_step.measure_joints, "encoders"
+            self,
+            "_measure_joints",
+            compiled_step.measure_joints
+            if compiled_step.from_the_library(encoders)
+            else compiled_step.measure_joints_outside,
+            f"encoders ({type(encoders).__name__})",
         )
         self._settle_controller_model: Any = _DirectCall(
             self, "_settle_controller_model", compiled_step.settle_controller_model, "constraint"
@@ -347,15 +363,17 @@ class MujocoStepper(Stepper):
             f"MuJoCo plant with the {law_name}",
         )
         self._run = run
-        if cached and shared and record.shares_state:
-            self._handle = mujoco_compiled_step.mujoco_run(run, self._controller_form, self._form)
+        if cached and sensor_cached and shared and record.shares_state:
+            self._handle = mujoco_compiled_step.mujoco_run(
+                run, self._controller_form, self._form, self._sensor_form
+            )
             self._mj_step = functools.partial(mujoco.mj_step, self._model, self._data)
             self._pinocchio = functools.partial(robot.compute_terms, self._q, self._v)
             self._pinocchio()
             prepare = _DirectCall(
                 self, "_prepare", mujoco_compiled_step.prepare_step, f"MuJoCo plant ({law_name})"
             )
-            status = prepare(run, self._controller_form, self._form, 0)
+            status = prepare(run, self._controller_form, self._form, self._sensor_form, 0)
             if status & compiled_step.EVENT_MASK:
                 self._report(plant.constraint, plant_model, status)
             self._pending = status & LAW_NOT_FINITE

@@ -7,8 +7,9 @@ constraint (the impulse of that correction is added to row k's λ), and hands th
 to the sensor. It returns 0 or a status that :func:`hybridctl.simulate` turns into an error.
 
 - :class:`CompiledStepper`: every component has a compiled form (shipped controllers, plants,
-  joint friction and sensors on surfaces with compiled geometry, semi-implicit Euler): one or two
-  compiled calls and one Pinocchio evaluation per step (:mod:`hybridctl.simulation.compiled_step`).
+  joint friction, sensors and encoders on surfaces with compiled geometry, semi-implicit Euler):
+  four compiled calls and one Pinocchio evaluation per step
+  (:mod:`hybridctl.simulation.compiled_step`).
 - :class:`ObjectStepper`: any controller, plant, sensor and integrator through their object API
   (``controller(t, state)``, ``plant.evaluate(...)``), which runs the same kernels where the
   component has them.
@@ -27,11 +28,11 @@ import numpy as np
 from hybridctl.children import end_child
 from hybridctl.controllers.base import Command, ControllerInput
 from hybridctl.exceptions import SimulationDiverged
+from hybridctl.hooks import encoder_kernel
 from hybridctl.integrators import INTEGRATORS
 from hybridctl.plant.actuators import Actuators, actuate
 from hybridctl.plant.disturbance import sample_disturbance
 from hybridctl.plant.encoders import fresh_memory as _fresh_memory
-from hybridctl.plant.encoders import read_encoders
 from hybridctl.plant.sensors import SensedContact
 from hybridctl.references import ReferenceTable
 from hybridctl.simulation import compiled_step
@@ -163,6 +164,7 @@ class MeasuredController:
         self._encoders = setup.encoders.state(
             robot.nv, setup.steps // setup.control_period + 1, setup.control_period * setup.dt
         )
+        self._read = encoder_kernel(type(self._encoders))
         reads_plant_model = getattr(setup.controller, "constraint", None) is setup.plant.constraint
         self._memory: Any = (
             _fresh_memory(tangent.memory)
@@ -180,7 +182,7 @@ class MeasuredController:
         q_read, v_read = q, v
         if not setup.encoders.exact:
             q_read, v_read = np.empty_like(q), np.empty_like(v)
-            read_encoders(self._encoders, self._layout, q, v, q_read, v_read)
+            self._read(self._encoders, self._layout, q, v, q_read, v_read)
         if self._memory is None:
             return setup.controller(t, ControllerInput(q_read, v_read, force))
         tangent: Any = setup.plant.constraint.tangent
@@ -370,6 +372,7 @@ class CompiledStepper(Stepper):
             one_sided=bool(plant_form.one_sided.active),
             restitution=float(plant_form.one_sided.restitution),
             side=float(plant_form.one_sided.side),
+            ideal_sensor=setup.sensor.measure() is None,
         )
         actuators = (
             setup.actuators.state(robot, setup.dt)
@@ -396,7 +399,7 @@ class CompiledStepper(Stepper):
                 controller_views=controller_views,
                 shared_model=controller_model is None,
                 joints=robot.joint_layout(),
-                sensor=sensor_form,
+                measured=np.zeros(m),
                 actuators=actuators,
                 held=held,
                 reference=ReferenceTable(
@@ -408,11 +411,6 @@ class CompiledStepper(Stepper):
                 log=log,
                 q=self._q,
                 v=self._v,
-                encoders=setup.encoders.state(
-                    robot.nv,
-                    setup.steps // setup.control_period + 1,
-                    setup.control_period * setup.dt,
-                ),
                 q_measured=self._q_measured,
                 v_measured=self._v_measured,
                 J_step=self._J_step,
@@ -425,6 +423,11 @@ class CompiledStepper(Stepper):
         )
         self._controller_form = compiled_step.controller_form(law.law, law.memory)
         self._plant_form = compiled_step.plant_form(plant_form.dynamics)
+        self._sensor_form = compiled_step.component_form(sensor_form)
+        encoders = setup.encoders.state(
+            robot.nv, setup.steps // setup.control_period + 1, setup.control_period * setup.dt
+        )
+        self._encoders_form = compiled_step.component_form(encoders)
         self._last = setup.steps - 1
         direct = compiled_step
         law_name = f"law ({type(law.law).__name__})"
@@ -444,11 +447,22 @@ class CompiledStepper(Stepper):
             direct.respond if self._plant_cached else direct.respond_outside,
             plant_name,
         )
+        self._sense: Any = _DirectCall(
+            self,
+            "_sense",
+            direct.sense if direct.from_the_library(sensor_form) else direct.sense_outside,
+            f"sensor ({type(sensor_form).__name__})",
+        )
         self._settle_controller_model: Any = _DirectCall(
             self, "_settle_controller_model", direct.settle_controller_model, "constraint"
         )
         self._measure_joints: Any = _DirectCall(
-            self, "_measure_joints", direct.measure_joints, "encoders"
+            self,
+            "_measure_joints",
+            direct.measure_joints
+            if direct.from_the_library(encoders)
+            else direct.measure_joints_outside,
+            f"encoders ({type(encoders).__name__})",
         )
         self._correction_step: Any = _DirectCall(
             self, "_correction_step", direct.correction_step, "constraint"
@@ -476,8 +490,9 @@ class CompiledStepper(Stepper):
             if forked is not self._respond:
                 self._respond.resolve(run, self._plant_form, 0, False)
             self._settle.resolve(run, 0, False)
+            self._sense.resolve(run, self._sensor_form, 0)
             if not self._shared:
-                self._measure_joints.resolve(run)
+                self._measure_joints.resolve(run, self._encoders_form)
                 self._settle_controller_model.resolve(run)
         except BaseException:
             end_child(ahead)
@@ -507,11 +522,12 @@ class CompiledStepper(Stepper):
         if status & compiled_step.EVENT_MASK:
             self._report(self.setup.plant.constraint, self._plant_model, status)
         if not self._shared and k % self.setup.control_period == 0:
-            self._measure_joints(run)
+            self._measure_joints(run, self._encoders_form)
             self._controller_robot.compute_terms(self._q_measured, self._v_measured)
             event = self._settle_controller_model(run)
             if event:
                 self._report(self.setup.controller.constraint, self._controller_model, event)
+        self._sense(run, self._sensor_form, k)
         if self._command(run, self._controller_form, k):
             return compiled_step.LAW_NOT_FINITE
         return self._respond(run, self._plant_form, k, last)  # type: ignore[no-any-return]
