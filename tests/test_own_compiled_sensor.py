@@ -53,7 +53,7 @@ class ScaledSensor(ForceSensor):
 
 
 def _run(sensor: ForceSensor, stepper: str) -> Any:
-    scenario = get_scenario("ur5-plane", t_end=0.05)
+    scenario = get_scenario("ur5-plane", t_end=0.2)
     return simulate(
         scenario.plant,
         scenario.controller,
