@@ -1,8 +1,8 @@
 """The records a compiled law and a compiled plant read at one step (:class:`LawInputs`,
-:class:`PlantInputs`), and the model terms both carry (:class:`ModelTerms`), built once per route:
-:func:`model_terms` from a constraint's object API, ``_terms`` in the compiled step
-(:mod:`hybridctl.simulation.compiled_step`). How the step reaches a law's or a plant's kernel with
-them is :mod:`hybridctl.hooks`.
+:class:`PlantInputs`, :class:`SensorInputs`), and the model terms both carry (:class:`ModelTerms`),
+built once per route: :func:`model_terms` from a constraint's object API, ``_terms`` in the compiled
+step (:mod:`hybridctl.simulation.compiled_step`). How the step reaches a law's or a plant's kernel
+with them is :mod:`hybridctl.hooks`.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-__all__ = ["LawInputs", "ModelTerms", "PlantInputs", "model_terms"]
+__all__ = ["LawInputs", "ModelTerms", "PlantInputs", "SensorInputs", "model_terms"]
 
 
 class ModelTerms(NamedTuple):
@@ -115,3 +115,22 @@ class PlantInputs(NamedTuple):
     """f(q̇) (nv,) [N·m]."""
     disturbance: np.ndarray
     """d(t) (nv,) [N·m]."""
+
+
+class SensorInputs(NamedTuple):
+    """What a compiled force sensor reads at step k (:func:`hybridctl.hooks.compiled_sensor`):
+    the last step's forces and the state step k starts from."""
+
+    k: int
+    """The step."""
+    dt: float
+    """The simulation step [s]."""
+    lam: np.ndarray
+    """λ of step k − 1, with its correction's impulse (m,) [N] (zeros at k = 0)."""
+    contact_force: np.ndarray
+    """The surfaces' force on the tool over step k − 1, world frame (3,) [N] (unused at
+    k = 0)."""
+    normals: np.ndarray
+    """∇φ_i of step k − 1 (m, 3)."""
+    views: Any
+    """Pinocchio's data of the plant's arm at state k (:class:`robots.robot.PinocchioViews`)."""
