@@ -84,6 +84,11 @@ OUT_OF_RANGE = [
         "100000000000.0",
     ),
     ("[contact]\nfriction = 1e6", "world.contact.friction", "1000000.0"),
+    (
+        '[contact]\nmodel = "groove"\nstiffness = 1e5\npad_radius = 2.0',
+        "world.contact.pad_radius",
+        "2.0",
+    ),
     ("[actuators]\ntorque_limit = [10.0, 1e9]", "world.actuators.torque_limit", "1000000000.0"),
     ("[actuators]\nlag = 10.0", "world.actuators.lag", "10.0"),
     ("[sensors.encoder]\nresolution = 0", "world.sensors.encoder.resolution", "0"),

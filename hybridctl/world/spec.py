@@ -249,7 +249,7 @@ class ContactSpec(Section):
     """Coulomb friction coefficient μ of the contact [-], in [0, 10], plausible ≤ 1.5."""
     pad_radius: Annotated[float, number("m", gt=0.0, le=1.0, plausible=(1e-3, 0.2))] | None = None
     """The radius a of a pad held flat on the surface (an axis alignment without tilt) [m], in
-    (0, 1], plausible [1e-3, 0.2]: a groove then holds the pad as a disc on a Winkler layer,
+    (0, 1], plausible [0.001, 0.2]: a groove then holds the pad as a disc on a Winkler layer,
     k and c along the normal, k a²/4 and c a²/4 about its axes
     (:class:`~hybridctl.plant.CompliantPlant`), without the contact's friction; needed for
     orientation rows on a groove."""
