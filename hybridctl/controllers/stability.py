@@ -81,6 +81,7 @@ __all__ = [
     "force_loop_polynomial",
     "force_loop_radius",
     "gain_checks",
+    "log_checks",
     "loop_delay",
     "stability_edge",
     "state_loop_delay",
@@ -528,11 +529,18 @@ def check_gains(
     violated = [c.message for c in checks if c.violated]
     if violated and strict:
         raise InvalidParameterError("; ".join(violated))
+    log_checks(checks)
+    return checks
+
+
+def log_checks(checks: list[GainCheck], log: logging.Logger = logger) -> None:
+    """Log a warning on ``log`` for each violated check (its message) and for each within
+    ``1 - WARN_FRACTION`` of its bound (name, value, bound and kind)."""
     for check in checks:
         if check.violated:
-            logger.warning("%s", check.message)
+            log.warning("%s", check.message)
         elif check.near:
-            logger.warning(
+            log.warning(
                 "%s = %.4g is within %d %% of its stability bound %.4g (%s)",
                 check.name,
                 check.value,
@@ -540,4 +548,3 @@ def check_gains(
                 check.bound,
                 check.kind,
             )
-    return checks

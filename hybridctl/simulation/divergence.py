@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from hybridctl.controllers.stability import GainCheck, gain_checks
+from hybridctl.controllers.stability import GainCheck, gain_checks, log_checks
 from hybridctl.exceptions import SimulationDiverged
 
 __all__ = ["check_run_gains", "divergence_error", "is_runaway", "likely_causes"]
@@ -96,18 +96,7 @@ def check_run_gains(setup: Any) -> None:
     run the user asked for still runs, and its divergence message names the bound). The step's
     own check at dt is left to :func:`hybridctl.simulation.loop.simulate`'s step warning
     (semi-implicit Euler only), which it would repeat."""
-    checks = [c for c in _run_checks(setup) if c.kind != "step"]
-    for check in checks:
-        if check.violated:
-            logger.warning("%s", check.message)
-        elif check.near:
-            logger.warning(
-                "%s = %.4g is within 10 %% of its stability bound %.4g (%s)",
-                check.name,
-                check.value,
-                check.bound,
-                check.kind,
-            )
+    log_checks([c for c in _run_checks(setup) if c.kind != "step"], log=logger)
 
 
 def likely_causes(setup: Any) -> list[str]:
