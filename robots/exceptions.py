@@ -80,7 +80,15 @@ class UnphysicalURDF(MalformedURDF):
         ValueError.__init__(self, f"the URDF '{path}' describes no physical arm: {self.reason}")
 
 
-class RobotModelNotFound(RobotError, KeyError):
+class _LookupFailure(RobotError, KeyError):
+    """A name not found in the robot layer: a :class:`KeyError` whose text is its message as
+    given (``KeyError`` would quote it)."""
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+class RobotModelNotFound(_LookupFailure):
     """A model name is neither a shipped model, nor an example-robot-data model, nor a file."""
 
     def __init__(self, name: str, known: Iterable[str]) -> None:
@@ -91,11 +99,8 @@ class RobotModelNotFound(RobotError, KeyError):
             "(or give the path of a URDF file)"
         )
 
-    def __str__(self) -> str:
-        return str(self.args[0])
 
-
-class FrameNotFound(RobotError, KeyError):
+class FrameNotFound(_LookupFailure):
     """A frame name does not exist in the robot model."""
 
     def __init__(self, frame: str, frames: Iterable[str]) -> None:
@@ -104,9 +109,6 @@ class FrameNotFound(RobotError, KeyError):
         super().__init__(
             f"frame '{frame}' does not exist in the model; its frames are: {', '.join(self.frames)}"
         )
-
-    def __str__(self) -> str:
-        return str(self.args[0])
 
 
 class InvalidStateError(RobotError, ValueError):
@@ -157,7 +159,7 @@ class InvalidRobotParameter(RobotError, ValueError):
     """An argument of :func:`robots.load` (gravity, a base folder…) is malformed."""
 
 
-class JointNotFound(RobotError, KeyError):
+class JointNotFound(_LookupFailure):
     """A joint name does not exist in the robot model."""
 
     def __init__(self, joint: str, joints: Iterable[str]) -> None:
@@ -166,6 +168,3 @@ class JointNotFound(RobotError, KeyError):
         super().__init__(
             f"joint '{joint}' does not exist in the model; its joints are: {', '.join(self.joints)}"
         )
-
-    def __str__(self) -> str:
-        return str(self.args[0])
