@@ -49,15 +49,24 @@ def _time(value: Any, what: str, *, positive: bool = False) -> float:
     return number
 
 
+def _finite_row(value: Any) -> np.ndarray | None:
+    """``value`` (one number or a sequence of them) as a non-empty, finite 1-D float array, or
+    None when it is not one."""
+    try:
+        row = np.atleast_1d(np.asarray(value, dtype=float))
+    except (TypeError, ValueError):
+        return None
+    if row.ndim != 1 or row.size == 0 or not np.isfinite(row).all():
+        return None
+    return row
+
+
 def _levels(values: Sequence[Any], what: str) -> np.ndarray:
     """The levels (k, s) of one number or s numbers each [N] (sizes 1 broadcast to s)."""
     rows = []
     for value in values:
-        try:
-            row = np.atleast_1d(np.asarray(value, dtype=float))
-        except (TypeError, ValueError):
-            row = np.full(0, np.nan)
-        if row.ndim != 1 or row.size == 0 or not np.isfinite(row).all():
+        row = _finite_row(value)
+        if row is None:
             raise InvalidParameterError(
                 f"ForceProfile {what}: each force must be a finite number or one per surface "
                 f"[N]; got {value!r}"
@@ -318,11 +327,8 @@ class ForceProfile:
     def scaled(self, factor: Any) -> ForceProfile:
         """The profile times ``factor`` (one number, or one per surface (m,)): e.g. −s for the
         multiplier of a push (the module docstring)."""
-        try:
-            values = np.atleast_1d(np.asarray(factor, dtype=float))
-        except (TypeError, ValueError):
-            values = np.full(0, np.nan)
-        if values.ndim != 1 or values.size == 0 or not np.isfinite(values).all():
+        values = _finite_row(factor)
+        if values is None:
             raise InvalidParameterError(
                 f"ForceProfile.scaled takes finite numbers, one or one per surface; got {factor!r}"
             )
