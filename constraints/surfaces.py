@@ -288,6 +288,29 @@ class ImplicitSurface(Surface):
             f"ImplicitSurface '{self.name}': {what} at x = {np.asarray(x).tolist()} {detail}"
         )
 
+    def _user_array(
+        self,
+        fn: Callable[[np.ndarray], Any],
+        x: np.ndarray,
+        shape: tuple[int, ...],
+        *,
+        what: str,
+        shaped: str,
+        finite: tuple[str, str],
+    ) -> np.ndarray:
+        """``fn(x)`` (a user's derivative) as a float array of ``shape``, or InvalidSurface:
+        ``what`` when it is no array of numbers, ``shaped`` (with its shape) when of another
+        shape, ``finite[0]`` (with ``finite[1]`` and its entries) when not finite."""
+        try:
+            result = np.asarray(fn(x), dtype=float)
+        except (TypeError, ValueError):
+            raise self._fail(what, x, "") from None
+        if result.shape != shape:
+            raise self._fail(shaped, x, f"but returned shape {result.shape}")
+        if not np.isfinite(result).all():
+            raise self._fail(finite[0], x, f"{finite[1]} {result.tolist()}")
+        return result
+
     def value(self, x: np.ndarray) -> float:
         raw = self._fn(x)
         if np.ndim(raw) != 0:
@@ -307,18 +330,14 @@ class ImplicitSurface(Surface):
 
     def gradient(self, x: np.ndarray) -> np.ndarray:
         if self._gradient is not None:
-            try:
-                grad = np.asarray(self._gradient(x), dtype=float)
-            except (TypeError, ValueError):
-                raise self._fail("the gradient must return 3 numbers", x, "") from None
-            if grad.shape != (3,):
-                raise self._fail(
-                    "the gradient must return 3 numbers (∂φ/∂x, ∂φ/∂y, ∂φ/∂z)",
-                    x,
-                    f"but returned shape {grad.shape}",
-                )
-            if not np.isfinite(grad).all():
-                raise self._fail("the gradient must be finite", x, f"but is {grad.tolist()}")
+            grad = self._user_array(
+                self._gradient,
+                x,
+                (3,),
+                what="the gradient must return 3 numbers",
+                shaped="the gradient must return 3 numbers (∂φ/∂x, ∂φ/∂y, ∂φ/∂z)",
+                finite=("the gradient must be finite", "but is"),
+            )
         else:
             step = 1e-6 * max(1.0, float(np.linalg.norm(x)))
             grad = np.empty(3)
@@ -366,17 +385,14 @@ class ImplicitSurface(Surface):
 
     def hessian(self, x: np.ndarray) -> np.ndarray:
         if self._hessian is not None:
-            try:
-                H = np.asarray(self._hessian(x), dtype=float)
-            except (TypeError, ValueError):
-                raise self._fail("the Hessian must return a (3, 3) matrix", x, "") from None
-            if H.shape != (3, 3) or not np.isfinite(H).all():
-                raise self._fail(
-                    "the Hessian must return a finite (3, 3) matrix",
-                    x,
-                    f"but returned shape {H.shape}" if H.shape != (3, 3) else f"but {H.tolist()}",
-                )
-            return H
+            return self._user_array(
+                self._hessian,
+                x,
+                (3, 3),
+                what="the Hessian must return a (3, 3) matrix",
+                shaped="the Hessian must return a finite (3, 3) matrix",
+                finite=("the Hessian must return a finite (3, 3) matrix", "but"),
+            )
         scale = max(1.0, float(np.linalg.norm(x)))
         if self._gradient is not None:
             step = 1e-5 * scale
