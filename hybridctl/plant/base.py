@@ -11,6 +11,7 @@ the joint acceleration and the constraint force λ of
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -31,6 +32,7 @@ __all__ = [
     "PlantEvaluation",
     "UnsupportedConstraintRows",
     "force_rows",
+    "refuse_torque_rows",
     "torque_rows",
 ]
 
@@ -67,6 +69,32 @@ def torque_rows(constraint: Constraint) -> np.ndarray:
     """The rows of a constraint whose λ is a torque about a frame's axis (an orientation's),
     from :meth:`~constraints.Constraint.row_meanings` (int)."""
     return _rows_of(constraint, "torque")
+
+
+def refuse_torque_rows(
+    constraint: Constraint,
+    component: str,
+    reason: str | Callable[[list[str]], str],
+    error: type[UnsupportedConstraintRows] = UnsupportedConstraintRows,
+) -> None:
+    """Refuse a constraint with rows whose λ is a torque (:func:`torque_rows`), naming them.
+
+    Args:
+        constraint: the constraint to check.
+        component: what refuses (``ContactPlant``, ``MujocoPlant``).
+        reason: why, and what would be accepted; or a function of the refused rows' kinds
+            (sorted, each once) that returns it.
+        error: the :class:`UnsupportedConstraintRows` type to raise.
+
+    Raises:
+        UnsupportedConstraintRows: (``error``) the constraint has torque rows.
+    """
+    held = torque_rows(constraint).tolist()
+    if held:
+        if callable(reason):
+            rows = constraint.row_meanings()
+            reason = reason(sorted({rows[i].kind for i in held}))
+        raise error(component, str(constraint.describe().get("kind")), held, reason)
 
 
 def _rows_of(constraint: Constraint, quantity: str) -> np.ndarray:

@@ -79,8 +79,7 @@ from hybridctl.plant.base import (
     OneSided,
     Plant,
     PlantEvaluation,
-    UnsupportedConstraintRows,
-    torque_rows,
+    refuse_torque_rows,
 )
 from hybridctl.plant.friction import JointFriction
 from hybridctl.plant.rigid import constrained_dynamics
@@ -326,18 +325,15 @@ class ContactPlant(Plant):
         force_damping: float = 1e-12,
     ) -> None:
         super().__init__(constraint, friction, disturbance)
-        held = torque_rows(constraint).tolist()
-        if held:
-            raise UnsupportedConstraintRows(
-                "ContactPlant",
-                str(constraint.describe().get("kind")),
-                held,
-                "they are an orientation's (torques about the tool's axes), not a surface's "
-                "normal, and a contact that can let go would have to let a pad tip onto its edge "
-                "once the torque exceeds its normal force times its radius, which this plant "
-                "does not model; use the bilateral world (the rigid plant holds them), or the "
-                "compliant plant with pad_radius for a pad's rocking",
-            )
+        refuse_torque_rows(
+            constraint,
+            "ContactPlant",
+            "they are an orientation's (torques about the tool's axes), not a surface's "
+            "normal, and a contact that can let go would have to let a pad tip onto its edge "
+            "once the torque exceeds its normal force times its radius, which this plant "
+            "does not model; use the bilateral world (the rigid plant holds them), or the "
+            "compliant plant with pad_radius for a pad's rocking",
+        )
         if not isinstance(constraint, SurfaceConstraint) or constraint.m != 1:
             raise InvalidParameterError(
                 "a contact that can let go is simulated on one surface of the tool point (a "

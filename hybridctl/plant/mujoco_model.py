@@ -69,7 +69,7 @@ import mujoco
 import numpy as np
 
 from constraints.surfaces import Cylinder, Plane, Sphere, Surface
-from hybridctl.plant.base import UnsupportedConstraintRows, torque_rows
+from hybridctl.plant.base import UnsupportedConstraintRows, refuse_torque_rows
 from robots import HybridControlError, Robot
 
 if TYPE_CHECKING:
@@ -143,18 +143,17 @@ def refuse_orientation_rows(constraint: Any) -> None:
     Raises:
         UnsupportedOrientation: the constraint has rows whose λ is a torque.
     """
-    rows = constraint.row_meanings()
-    held = torque_rows(constraint).tolist()
-    if held:
-        raise UnsupportedOrientation(
-            "MujocoPlant",
-            str(constraint.describe().get("kind")),
-            held,
-            f"they are {', '.join(sorted({rows[i].kind for i in held}))} rows (torques about "
-            "the tool's axes), and the MuJoCo tool is a sphere in point contact, whose torsional "
-            "and rolling friction bound a turn but hold no axis; use the rigid plant, or the "
-            "compliant plant with pad_radius for a pad's rocking",
-        )
+    refuse_torque_rows(
+        constraint,
+        "MujocoPlant",
+        lambda kinds: (
+            f"they are {', '.join(kinds)} rows (torques about the tool's axes), and the MuJoCo "
+            "tool is a sphere in point contact, whose torsional and rolling friction bound a "
+            "turn but hold no axis; use the rigid plant, or the compliant plant with pad_radius "
+            "for a pad's rocking"
+        ),
+        UnsupportedOrientation,
+    )
 
 
 def surface_geom_name(index: int) -> str:
