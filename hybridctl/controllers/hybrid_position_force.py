@@ -54,6 +54,7 @@ from hybridctl.controllers.task_space import (
     task_curvature,
     task_rows,
     task_rows_torque,
+    task_space_result,
 )
 from hybridctl.hooks import compiled_law
 from hybridctl.step_inputs import LawInputs
@@ -95,8 +96,7 @@ def hybrid_command(
         inputs.t,
     )
     tau = task_rows_torque(law.task, inputs, rows.J, rows.bias, xddot, lam_command)
-    T = np.zeros((tau.shape[0], inputs.lam.shape[0]))
-    return tau, T, bool(np.isfinite(tau).all())
+    return task_space_result(tau, inputs)
 
 
 class HybridPositionForceController(TaskSpaceController):
@@ -108,9 +108,6 @@ class HybridPositionForceController(TaskSpaceController):
     """
 
     name = "hybrid-rc"
+    _law_type = HybridPositionForceLaw
     # its curvature term reads J̇_Φ v, which holds the time terms (docs/moving-surfaces.md)
     moving_surfaces = True
-
-    def law_record(self) -> HybridPositionForceLaw:
-        k_p, k_d = self._pd()
-        return HybridPositionForceLaw(self._task(), self._force, k_p, k_d)

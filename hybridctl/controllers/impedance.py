@@ -49,6 +49,7 @@ from hybridctl.controllers.task_space import (
     force_reference_shift,
     task_rows,
     task_rows_torque,
+    task_space_result,
 )
 from hybridctl.hooks import compiled_law
 from hybridctl.step_inputs import LawInputs
@@ -86,8 +87,7 @@ def impedance_command(
         + pinv @ (W @ (reference - inputs.lam))
     )
     tau = task_rows_torque(law.task, inputs, rows.J, rows.bias, xddot, inputs.lam)
-    T = np.zeros((tau.shape[0], inputs.lam.shape[0]))
-    return tau, T, bool(np.isfinite(tau).all())
+    return task_space_result(tau, inputs)
 
 
 class ImpedanceController(TaskSpaceController):
@@ -99,7 +99,4 @@ class ImpedanceController(TaskSpaceController):
     """
 
     name = "impedance"
-
-    def law_record(self) -> ImpedanceLaw:
-        k_p, k_d = self._pd()
-        return ImpedanceLaw(self._task(), self._force, k_p, k_d)
+    _law_type = ImpedanceLaw

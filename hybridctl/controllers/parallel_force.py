@@ -47,6 +47,7 @@ from hybridctl.controllers.task_space import (
     force_reference_shift,
     task_rows,
     task_rows_torque,
+    task_space_result,
 )
 from hybridctl.hooks import compiled_law
 from hybridctl.step_inputs import LawInputs
@@ -80,8 +81,7 @@ def parallel_command(
         rows.yddot_d - law.k_d * (xdot - rows.ydot_d) - law.k_p * (rows.y - rows.y_d - displacement)
     )
     tau = task_rows_torque(law.task, inputs, rows.J, rows.bias, xddot, reference)
-    T = np.zeros((tau.shape[0], inputs.lam.shape[0]))
-    return tau, T, bool(np.isfinite(tau).all())
+    return task_space_result(tau, inputs)
 
 
 class ParallelForceController(TaskSpaceController):
@@ -93,7 +93,4 @@ class ParallelForceController(TaskSpaceController):
     """
 
     name = "parallel-cs"
-
-    def law_record(self) -> ParallelForceLaw:
-        k_p, k_d = self._pd()
-        return ParallelForceLaw(self._task(), self._force, k_p, k_d)
+    _law_type = ParallelForceLaw

@@ -92,6 +92,7 @@ __all__ = [
     "normal_frame",
     "task_rows",
     "task_space_reference",
+    "task_space_result",
     "task_space_torque",
 ]
 
@@ -359,6 +360,14 @@ def task_rows_torque(
     return tau
 
 
+@njit(cache=True, inline="always")
+def task_space_result(tau: np.ndarray, inputs: Any) -> tuple[np.ndarray, np.ndarray, bool]:
+    """A task-space law's return: τ (nv,) [N·m], T = 0 (nv, m) (no term in λ) and whether τ
+    is finite."""
+    T = np.zeros((tau.shape[0], inputs.lam.shape[0]))
+    return tau, T, bool(np.isfinite(tau).all())
+
+
 @njit(cache=True)
 def normal_frame(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """N⁺ = Nᵀ(N Nᵀ)⁻¹ (3, m) and the force selection S_f = N⁺ N (3, 3) of the surface gradients
@@ -484,8 +493,8 @@ class TaskSpaceController(SizedForRun, CompiledController):
     """Base of the task-space laws: validation, the task-space reference, and the plumbing of a
     compiled law whose state is a :class:`~hybridctl.controllers.force_channel.ForceChannelMemory`.
 
-    A subclass sets :attr:`name`, ``_command`` (its registered compiled function) and
-    :meth:`_law` (its record).
+    A subclass sets :attr:`name` and ``_law_type``: the NamedTuple type of its record, of
+    fields (task, force, k_p, k_d) (:meth:`law_record`), which names its compiled function.
 
     Args:
         constraint: the controller's model: a :class:`~constraints.SurfaceConstraint` of any
@@ -506,6 +515,7 @@ class TaskSpaceController(SizedForRun, CompiledController):
     closes_force_loop = True
     task_space = True
     _command: Any = None
+    _law_type: Any = None
 
     def __init__(self, constraint: Any, reference: Any, gains: TaskSpaceGains | None = None):
         self._held = _held_rows(self.name, constraint)
@@ -552,6 +562,10 @@ class TaskSpaceController(SizedForRun, CompiledController):
         g = self.gains
         omega = float(g.omega)  # type: ignore[arg-type]  # sized when the law is built
         return omega * omega, 2.0 * g.zeta * omega
+
+    def law_record(self) -> Any:
+        """The law's record: ``_law_type(task, force, K_P, K_D)``."""
+        return self._law_type(self._task(), self._force, *self._pd())
 
     def law_memory(self) -> ForceChannelMemory:
         return self._memory
