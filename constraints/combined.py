@@ -268,9 +268,7 @@ class CombinedConstraint(Constraint):
             "kind": self.kind,
             "robot": self.robot.name,
             "parts": [part.describe() for part in self.parts],
-            "independent_joints": (
-                list(self.independent_joints) if self.tangent.is_partitioned else None
-            ),
+            "independent_joints": self.chosen_independent_joints,
         }
 
     @classmethod

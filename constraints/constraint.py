@@ -316,6 +316,12 @@ class Constraint(ABC):
         return tuple(self.robot.joint_names[i] for i in self.independent_indices)
 
     @property
+    def chosen_independent_joints(self) -> list[str] | None:
+        """The independent joints' names once chosen (given, or found at a regular q), else
+        None: what :meth:`describe` records and a rebuilt constraint is given."""
+        return list(self.independent_joints) if self.tangent.is_partitioned else None
+
+    @property
     def n_independent(self) -> int:
         """k = nv − m, the number of reduced coordinates."""
         return self.tangent.k

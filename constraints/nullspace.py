@@ -117,6 +117,11 @@ class TangentBasis:
         self._template[self._independent] = np.eye(self.k)
 
     @property
+    def branch_hint(self) -> np.ndarray | None:
+        """The tangent direction(s) given as ``branch_hint`` (checked, (nv, nv − m)), or None."""
+        return self._hint
+
+    @property
     def is_partitioned(self) -> bool:
         """Whether the independent coordinates are chosen (given, or found at a regular q)."""
         return self._independent is not None

@@ -367,9 +367,7 @@ class OrientationConstraint(Constraint):
             "frame": self.frame,
             "offset": None if self.offset is None else self.offset.tolist(),
             **fields,
-            "independent_joints": (
-                list(self.independent_joints) if self.tangent.is_partitioned else None
-            ),
+            "independent_joints": self.chosen_independent_joints,
         }
 
 

@@ -274,9 +274,7 @@ class SurfaceConstraint(Constraint):
             "frame": self.frame,
             "offset": None if self.offset is None else self.offset.tolist(),
             "surfaces": [surface.describe() for surface in self.surfaces],
-            "independent_joints": (
-                list(self.independent_joints) if self.tangent.is_partitioned else None
-            ),
+            "independent_joints": self.chosen_independent_joints,
         }
 
     @classmethod

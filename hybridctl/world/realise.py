@@ -198,16 +198,12 @@ def true_part(part: Constraint, robot: robots.Robot, move: Mover) -> Constraint:
 
 @true_part.register
 def _(part: SurfaceConstraint, robot: robots.Robot, move: Mover) -> Constraint:
-    tangent = part.tangent
     return SurfaceConstraint(
         robot,
         [move(surface) for surface in part.surfaces],
         part.frame,
         part.offset,
-        independent_joints=list(part.independent_joints) if tangent.is_partitioned else None,
-        # the hint the nominal constraint was given (TangentBasis keeps it without an accessor)
-        branch_hint=getattr(tangent, "_hint", None),
-        rank_tolerance=tangent.rank_tolerance,
+        **_partition(part),
     )
 
 
@@ -255,11 +251,10 @@ def _(part: CombinedConstraint, robot: robots.Robot, move: Mover) -> Constraint:
 
 def _partition(part: Constraint) -> dict[str, Any]:
     """The nominal constraint's independent joints, branch hint and rank tolerance."""
-    tangent = part.tangent
     return {
-        "independent_joints": list(part.independent_joints) if tangent.is_partitioned else None,
-        "branch_hint": getattr(tangent, "_hint", None),
-        "rank_tolerance": tangent.rank_tolerance,
+        "independent_joints": part.chosen_independent_joints,
+        "branch_hint": part.tangent.branch_hint,
+        "rank_tolerance": part.tangent.rank_tolerance,
     }
 
 
