@@ -7,6 +7,7 @@ import itertools
 
 import numpy as np
 import pytest
+from finite_differences import derivative_along
 
 import robots
 from constraints import Plane, Sphere, SurfaceConstraint
@@ -131,17 +132,12 @@ def test_independent_coordinates_are_angles_taken_near_the_reference(arm, rng):
 def test_constraint_derivatives_by_finite_differences_on_continuous_joints(arm, rng):
     q0 = arm.integrate(arm.neutral(), np.full(arm.nv, 0.7))
     constraint = _plane_constraint(arm, q0)
-    eps = 1e-6
     for _ in range(3):
         q = arm.integrate(q0, 0.05 * rng.normal(size=arm.nv))
         v = rng.normal(size=arm.nv)
         J = constraint.jacobian(q)
-        for i in range(arm.nv):
-            e = np.zeros(arm.nv)
-            e[i] = eps
-            fd = (constraint.phi(arm.integrate(q, e)) - constraint.phi(arm.integrate(q, -e))) / (
-                2 * eps
-            )
+        for i, e in enumerate(np.eye(arm.nv)):
+            fd = derivative_along(constraint.phi, arm, q, e)
             np.testing.assert_allclose(J[:, i], fd, atol=1e-7)
         projected = constraint.project(q)
         assert np.abs(constraint.phi(projected)).max() <= 1e-10
@@ -150,10 +146,9 @@ def test_constraint_derivatives_by_finite_differences_on_continuous_joints(arm, 
         assert np.abs(constraint.jacobian(projected) @ L).max() <= 1e-10
         np.testing.assert_allclose(
             constraint.jacobian_dot_times_v(q, v),
-            (constraint.jacobian(arm.integrate(q, eps * v)) @ v
-             - constraint.jacobian(arm.integrate(q, -eps * v)) @ v) / (2 * eps),
+            derivative_along(lambda qq: constraint.jacobian(qq) @ v, arm, q, v),
             atol=2e-6,
-        )  # fmt: skip
+        )
 
 
 def _kinova_reference(t_end=1.0):

@@ -7,6 +7,7 @@ import logging
 import numpy as np
 import pytest
 from conftest import load_arm
+from finite_differences import derivative_along
 
 from constraints import (
     BranchAmbiguous,
@@ -24,8 +25,6 @@ from constraints import (
     TooManyConstraints,
 )
 from robots import FrameNotFound
-
-EPS = 1e-6
 
 
 def paper_wall(**kwargs):
@@ -164,12 +163,6 @@ def case(request):
     return constraint, q0, rng
 
 
-def _fd(f, robot, q, direction):
-    return (f(robot.integrate(q, EPS * direction)) - f(robot.integrate(q, -EPS * direction))) / (
-        2 * EPS
-    )
-
-
 def test_jacobian_and_jdot_v_by_finite_differences(case):
     constraint, q0, rng = case
     robot = constraint.robot
@@ -180,10 +173,12 @@ def test_jacobian_and_jdot_v_by_finite_differences(case):
         for i in range(robot.nv):
             e = np.zeros(robot.nv)
             e[i] = 1.0
-            np.testing.assert_allclose(J[:, i], _fd(constraint.phi, robot, q, e), atol=1e-7)
+            np.testing.assert_allclose(
+                J[:, i], derivative_along(constraint.phi, robot, q, e), atol=1e-7
+            )
         np.testing.assert_allclose(
             constraint.jacobian_dot_times_v(q, v),
-            _fd(lambda qq: constraint.jacobian(qq) @ v, robot, q, v),
+            derivative_along(lambda qq: constraint.jacobian(qq) @ v, robot, q, v),
             atol=2e-6,
         )
         np.testing.assert_allclose(
@@ -217,7 +212,9 @@ def test_projection_nullspace_and_its_derivative(case):
     np.testing.assert_allclose(L[constraint.independent_indices], np.eye(k), atol=1e-14)
     v = L @ rng.normal(size=k)
     L_dot = constraint.nullspace_time_derivative(q, v)
-    np.testing.assert_allclose(L_dot, _fd(constraint.nullspace, robot, q, v), atol=1e-6)
+    np.testing.assert_allclose(
+        L_dot, derivative_along(constraint.nullspace, robot, q, v), atol=1e-6
+    )
     np.testing.assert_allclose(
         constraint.nullspace_dot_times_v(q, v),
         L_dot @ v[constraint.independent_indices],
@@ -235,7 +232,7 @@ def test_reduced_model_property_2_skew_symmetry(case):
     q = constraint.project(q0)
     v = constraint.nullspace(q) @ rng.normal(size=k)
     reduced = constraint.reduced_model(q, v)
-    M_L_dot = _fd(lambda qq: constraint.reduced_model(qq, v).M_L, robot, q, v)
+    M_L_dot = derivative_along(lambda qq: constraint.reduced_model(qq, v).M_L, robot, q, v)
     S = M_L_dot - 2 * reduced.C_L
     scale = max(1.0, np.abs(M_L_dot).max())
     np.testing.assert_allclose(S + S.T, 0.0, atol=1e-6 * scale)

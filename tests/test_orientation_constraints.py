@@ -9,6 +9,7 @@ import logging
 import numpy as np
 import pytest
 from conftest import load_arm
+from finite_differences import derivative_along
 
 from constraints import (
     AxisAlignment,
@@ -29,7 +30,6 @@ from constraints import (
     constraint_from_description,
 )
 
-EPS = 1e-6
 AXIS_NAMES = ("x", "y", "z", "-x", "-y", "-z")
 
 
@@ -126,12 +126,6 @@ def case(request):
     return constraint, q0, rng
 
 
-def _fd(f, robot, q, direction):
-    """Central difference of f along the tangent direction, on the configuration manifold."""
-    plus, minus = robot.integrate(q, EPS * direction), robot.integrate(q, -EPS * direction)
-    return (f(plus) - f(minus)) / (2 * EPS)
-
-
 # ------------------------------------------------------------------------------ derivatives
 def test_jacobian_and_jdot_v_by_finite_differences(case):
     constraint, q0, rng = case
@@ -143,14 +137,16 @@ def test_jacobian_and_jdot_v_by_finite_differences(case):
         for _ in range(3):
             direction = rng.normal(size=robot.nv)
             np.testing.assert_allclose(
-                J @ direction, _fd(constraint.phi, robot, q, direction), atol=1e-7
+                J @ direction, derivative_along(constraint.phi, robot, q, direction), atol=1e-7
             )
         Jdot_v = constraint.jacobian_dot_times_v(q, v)
         np.testing.assert_allclose(
-            Jdot_v, _fd(lambda qq: constraint.jacobian(qq) @ v, robot, q, v), atol=1e-6
+            Jdot_v, derivative_along(lambda qq: constraint.jacobian(qq) @ v, robot, q, v), atol=1e-6
         )
         J_dot = constraint.jacobian_time_derivative(q, v)
-        np.testing.assert_allclose(J_dot, _fd(constraint.jacobian, robot, q, v), atol=1e-6)
+        np.testing.assert_allclose(
+            J_dot, derivative_along(constraint.jacobian, robot, q, v), atol=1e-6
+        )
         np.testing.assert_allclose(J_dot @ v, Jdot_v, atol=1e-10)
         terms = constraint.terms(q, v)
         np.testing.assert_allclose(terms.phi, constraint.phi(q), atol=1e-14)
@@ -175,11 +171,11 @@ def test_projection_nullspace_and_reduced_model(case):
     v = L @ rng.normal(size=k)
     np.testing.assert_allclose(
         constraint.nullspace_time_derivative(q, v),
-        _fd(constraint.nullspace, robot, q, v),
+        derivative_along(constraint.nullspace, robot, q, v),
         atol=1e-6,
     )
     reduced = constraint.reduced_model(q, v)
-    M_L_dot = _fd(lambda qq: constraint.reduced_model(qq, v).M_L, robot, q, v)
+    M_L_dot = derivative_along(lambda qq: constraint.reduced_model(qq, v).M_L, robot, q, v)
     S = M_L_dot - 2 * reduced.C_L
     np.testing.assert_allclose(S + S.T, 0.0, atol=1e-6 * max(1.0, np.abs(M_L_dot).max()))
     held = constraint.project(
