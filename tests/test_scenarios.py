@@ -143,29 +143,19 @@ def test_bad_gain_is_reported_with_its_section():
         build_scenario(_spec(**{"controller.name": "fnn-smc", "controller.k_d": [1.0, 2.0]}))
 
 
+def _cli(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
+    """``python -m hybridctl *args``, its output captured as text."""
+    return subprocess.run(
+        [sys.executable, "-m", "hybridctl", *args], capture_output=True, text=True, timeout=timeout
+    )
+
+
 def test_scenario_file_runs_from_the_command_line(tmp_path):
     source = SCENARIO_FILES["z1-cylinder"].read_text()
     path = tmp_path / "mine.toml"
     path.write_text(source.replace('name = "z1-cylinder"', 'name = "mine"'))
     out = tmp_path / "out"
-    completed = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "hybridctl",
-            "run",
-            str(path),
-            "--t-end",
-            "1.2",
-            "--no-replay",
-            "-q",
-            "--out",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    completed = _cli("run", str(path), "--t-end", "1.2", "--no-replay", "-q", "--out", str(out))
     assert completed.returncode == 0, completed.stderr
     assert "tool-point error on the surface" in completed.stdout
     assert "what to change" not in completed.stdout  # its claims hold
@@ -178,33 +168,13 @@ def test_scenario_file_runs_from_the_command_line(tmp_path):
 def test_bad_scenario_file_exits_with_a_message(tmp_path):
     path = tmp_path / "bad.toml"
     path.write_text('name = "bad"\n[robot]\nmodel = "ur5"\n[constraint]\nfrmae = "tool0"\n')
-    completed = subprocess.run(
-        [sys.executable, "-m", "hybridctl", "run", str(path)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    completed = _cli("run", str(path), timeout=120)
     assert completed.returncode == 2
     assert "unknown key 'frmae' in [constraint]" in completed.stderr
 
 
 def test_paper_command_writes_every_output(tmp_path):
-    completed = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "hybridctl",
-            "paper",
-            "--t-end",
-            "0.3",
-            "-q",
-            "--out",
-            str(tmp_path),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    completed = _cli("paper", "--t-end", "0.3", "-q", "--out", str(tmp_path))
     assert completed.returncode == 0, completed.stderr
     for name in (
         "result.npz",
@@ -223,22 +193,7 @@ def test_paper_command_writes_every_output(tmp_path):
 
 
 def test_paper_compare_prints_every_named_controller(tmp_path):
-    completed = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "hybridctl",
-            "paper",
-            "--compare",
-            "--t-end",
-            "0.3",
-            "--out",
-            str(tmp_path),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    completed = _cli("paper", "--compare", "--t-end", "0.3", "--out", str(tmp_path))
     assert completed.returncode == 0, completed.stderr
     rows = [
         line.split("|")[1].strip() for line in completed.stdout.splitlines() if line[:2] == "| "
