@@ -27,6 +27,7 @@ from numba import njit
 from constraints.constraint import ConstrainedTerms, Constraint, ConstraintRow
 from constraints.exceptions import InvalidConstraint, RedundantConstraints
 from constraints.kernels import SURFACE_PARAMETERS, PointSurfaces, surface_normals, surface_terms
+from constraints.linalg import mv
 from constraints.orientation import (
     AxisAlignment,
     FixedAxis,
@@ -440,16 +441,6 @@ def compiled_geometry(constraint: Constraint) -> ConstraintGeometry | None:
 
 
 @njit(cache=True, inline="always")
-def _times(A: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """A x for a small A (3, nv), in a loop (no BLAS call)."""
-    out = np.zeros(A.shape[0])
-    for i in range(A.shape[0]):
-        for j in range(A.shape[1]):
-            out[i] += A[i, j] * x[j]
-    return out
-
-
-@njit(cache=True, inline="always")
 def _same_point(point: PointSurfaces, parts: OrientationParts, i: int) -> bool:
     """Whether orientation part i reads its target at the surfaces' point."""
     if parts.has_offset[i] != point.has_offset:
@@ -499,7 +490,7 @@ def geometry_terms(
         for j in range(3):
             normals[r, j] = normals_s[i, j]
     tool = frame_rotation_motion(placement, J6, acceleration, velocity)
-    xdot = _times(Jx, v)
+    xdot = mv(Jx, v)
     for i in range(parts.kinds.shape[0]):
         if _same_point(point, parts, i):
             phi_i, J_i, Jdot_i = orientation_part_terms(parts, i, tool, x, Jx, xdot, x_bias)
@@ -507,9 +498,7 @@ def geometry_terms(
             xi, Jxi, bias_i = point_kinematics(
                 placement, J6, acceleration, velocity, parts.offsets[i], parts.has_offset[i]
             )
-            phi_i, J_i, Jdot_i = orientation_part_terms(
-                parts, i, tool, xi, Jxi, _times(Jxi, v), bias_i
-            )
+            phi_i, J_i, Jdot_i = orientation_part_terms(parts, i, tool, xi, Jxi, mv(Jxi, v), bias_i)
         start = geometry.orientation_rows[i]
         for k in range(phi_i.shape[0]):
             phi[start + k], Jdot_v[start + k] = phi_i[k], Jdot_i[k]

@@ -22,6 +22,7 @@ import numpy as np
 from numba import njit
 
 from constraints.kernels import surface_gradient, surface_hessian
+from constraints.linalg import mv
 
 __all__ = [
     "AXIS_ALIGNMENT",
@@ -89,15 +90,6 @@ def _vector(a: tuple[float, float, float]) -> np.ndarray:
 @njit(cache=True, inline="always")
 def _dot(a: Any, b: Any) -> float:
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-@njit(cache=True, inline="always")
-def _matvec(A: np.ndarray, x: np.ndarray) -> np.ndarray:
-    out = np.zeros(A.shape[0])
-    for i in range(A.shape[0]):
-        for j in range(A.shape[1]):
-            out[i] += A[i, j] * x[j]
-    return out
 
 
 _ZERO3 = (0.0, 0.0, 0.0)
@@ -415,14 +407,14 @@ def orientation_terms(
                 J[r, j] += GRt[r, k] * (tool.J[k, j] - target.J[k, j])
     relative = tool.omega - target.omega
     omega_b = _tmatvec(R, relative)
-    phidot = _matvec(G, omega_b)
+    phidot = mv(G, omega_b)
     # Ġ ω_b = ½ Φ̇ × ω_b + ¼ (Φ̇ (Φᵀω_b) + Φ (Φ̇ᵀω_b))
     bias = (
         0.5 * _vector(_cross(phidot, omega_b))
         + (0.25 * _dot(phi, omega_b)) * phidot
         + (0.25 * _dot(phidot, omega_b)) * phi
     )
-    bias += _matvec(GRt, tool.bias - target.bias - _vector(_cross(tool.omega, relative)))
+    bias += mv(GRt, tool.bias - target.bias - _vector(_cross(tool.omega, relative)))
     return phi, J, bias, margin
 
 
