@@ -22,7 +22,7 @@ from robots.exceptions import (
     UnsupportedJoint,
     URDFNotFound,
 )
-from robots.loading import ModelEntry, available_models, load, resolve_model
+from robots.loading import ModelEntry, available_models, left_out_models, load, resolve_model
 from robots.robot import UNIT_TOLERANCE, PointDynamics, Robot
 
 __all__ = [
@@ -44,6 +44,7 @@ __all__ = [
     "UnphysicalURDF",
     "UnsupportedJoint",
     "available_models",
+    "left_out_models",
     "load",
     "resolve_model",
 ]

@@ -27,7 +27,7 @@ from robots.exceptions import (
 from robots.robot import Robot
 from robots.urdf import URDFInfo, build_model, read_urdf, resolve_mesh
 
-__all__ = ["ModelEntry", "available_models", "load", "resolve_model"]
+__all__ = ["ModelEntry", "available_models", "left_out_models", "load", "resolve_model"]
 
 logger = logging.getLogger(__name__)
 
@@ -107,14 +107,16 @@ def names_file(name: str, urdf: Path) -> bool:
     return _tokens(name) <= _tokens(urdf.stem) | _tokens(urdf.parent.parent.name)
 
 
-def _erd_models() -> dict[str, ModelEntry]:
+def _erd_models(left_out: dict[str, str] | None = None) -> dict[str, ModelEntry]:
     """example-robot-data's loaders, each resolved to the URDF its name names.
 
     A loader whose URDF does not carry its name is redirected to ``<name>_robot.urdf`` or
     ``<name>.urdf`` beside it when such a file exists (example-robot-data maps ``ur3`` to its UR5
     loader although ``ur3_robot.urdf`` ships) and is left out otherwise (``talos_legs``, which
     example-robot-data builds in code by cutting ``talos_reduced.urdf``; ``cassie``, an SDF model).
+    Each model left out is put into ``left_out`` with the reason, where it is given.
     """
+    reasons: dict[str, str] = {} if left_out is None else left_out
     try:
         from example_robot_data.robots_loader import ROBOTS, getModelPath
     except ImportError:  # pragma: no cover - a dependency of the package
@@ -124,26 +126,24 @@ def _erd_models() -> dict[str, ModelEntry]:
     for name, loader in sorted(ROBOTS.items()):
         filename = getattr(loader, "urdf_filename", "")
         if not filename:
-            logger.debug("example-robot-data model '%s' has no URDF file: left out", name)
+            reasons[name] = "no URDF file (example-robot-data builds it in code or from an SDF)"
             continue
         subpath = os.path.join(loader.path, loader.urdf_subpath)
         try:
             model_path = Path(getModelPath(subpath))
         except OSError:
+            reasons[name] = f"its package {loader.path} is not installed"
             continue
         urdf = model_path / subpath / filename
         if not names_file(name, urdf) and name not in _ERD_ALIASES:
             named = [urdf.with_name(f"{name}_robot.urdf"), urdf.with_name(f"{name}.urdf")]
             found = [path for path in named if path.is_file()]
             if not found:
-                logger.debug(
-                    "example-robot-data maps '%s' to %s, which is another model: left out",
-                    name,
-                    urdf.name,
-                )
+                reasons[name] = f"example-robot-data loads it from {urdf.name}, another model"
                 continue
             urdf = found[0]
         if not urdf.is_file():
+            reasons[name] = f"its URDF {urdf.name} is missing from the installed package"
             continue
         floating = bool(getattr(loader, "free_flyer", False))
         entries[name] = ModelEntry(
@@ -192,6 +192,13 @@ def available_models() -> dict[str, ModelEntry]:
         name: ModelEntry(**{**entry.__dict__, "description": entry.description + _details(entry)})
         for name, entry in entries.items()
     }
+
+
+def left_out_models() -> dict[str, str]:
+    """example-robot-data's loaders that :func:`load` does not accept by name, each with why."""
+    reasons: dict[str, str] = {}
+    _erd_models(reasons)
+    return reasons
 
 
 def _looks_like_path(text: str) -> bool:

@@ -622,3 +622,16 @@ def test_joint_limits_treat_an_empty_urdf_range_as_no_limit(rng):
     q[2] = 3.5  # the elbow's limits are ±π
     assert list(ur5.limit_violations(q)) == ["elbow_joint"]
     np.testing.assert_allclose(ur5.limit_violations(q)["elbow_joint"], (3.5, -np.pi, np.pi))
+
+
+def test_the_listing_says_why_an_example_robot_data_loader_is_left_out(capsys):
+    from hybridctl.cli.commands import main
+
+    left_out = robots.left_out_models()
+    assert "talos_legs" in left_out and "talos_reduced.urdf" in left_out["talos_legs"]
+    assert not set(left_out) & set(MODELS)
+    assert main(["robots"]) == 0
+    listing = capsys.readouterr().out
+    assert "Left out of example-robot-data's" in listing
+    for name, reason in left_out.items():
+        assert f"{name}" in listing and reason in listing

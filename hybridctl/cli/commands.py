@@ -57,6 +57,12 @@ def _cmd_robots(args: argparse.Namespace) -> int:
         frame = entry.ee_frame or "(tip of the longest chain)"
         print(f"{name.ljust(width)}  {entry.source:<18}  {frame:<20}  {entry.description}")
     print(f"\n{len(models)} models; any URDF file path is accepted as well.")
+    left_out = robots.left_out_models()
+    if left_out:
+        loaders = sum(entry.source == "example-robot-data" for entry in models.values())
+        print(f"\nLeft out of example-robot-data's {loaders + len(left_out)} loaders:")
+        for name, reason in left_out.items():
+            print(f"  {name.ljust(width)}  {reason}")
     return 0
 
 
