@@ -1,9 +1,9 @@
-"""The hooks through which the compiled step calls a law's, a plant's, a sensor's and the
-encoders' kernel.
+"""The hooks through which the compiled step calls a law's, a plant's, a sensor's, the
+encoders', the actuators' and the joint friction's kernel.
 
-A controller, a plant, a force sensor or joint encoders that have a compiled form describe
-themselves by a *record*, a
-``NamedTuple`` of arrays and scalars, and names the compiled function that implements it for
+A controller, a plant, a force sensor, joint encoders, actuators or a joint friction that have a
+compiled form describe themselves by a *record*, a ``NamedTuple`` of arrays and scalars, and
+name the compiled function that implements it for
 that record type with a decorator on the kernel, in the record's own module (so that the record
 cannot be used without its kernel being known, whatever the order of imports):
 
@@ -17,11 +17,13 @@ cannot be used without its kernel being known, whatever the order of imports):
     def my_command(law, memory, inputs):  # -> (τ₀ (nv,), T (nv, m), finite)
         ...
 
-The generic hooks :func:`law_command`, :func:`plant_response`, :func:`sensor_reading` and
-:func:`encoder_reading`, called from compiled code, are resolved at compile time by the record's
-type; each is called from its own part of the step (``command``, ``respond``, ``sense``,
-``measure_joints`` in :mod:`hybridctl.simulation.compiled_step`), which compiles once per record
-type of that kind whatever the others are. The hooks themselves are not written to the disk
+The generic hooks :func:`law_command`, :func:`plant_response`, :func:`sensor_reading`,
+:func:`encoder_reading`, :func:`actuator_torque` and :func:`friction_torque`, called from compiled
+code, are resolved at compile time by the record's type; each is called from its own part of the
+step (``command``, ``respond``, ``sense``, ``measure_joints`` in
+:mod:`hybridctl.simulation.compiled_step`; the actuators and the friction from ``respond``, whose
+plant handle carries their records), which compiles once per record type of that kind whatever
+the others are. The hooks themselves are not written to the disk
 cache: the compiled functions that call them are, for the library's records
 (:func:`~hybridctl.simulation.compiled_step.from_the_library`), and an index entry for a record
 of a user's script would break every process that cannot import it. A component without a
@@ -37,12 +39,18 @@ import numpy as np
 from numba.extending import overload
 
 __all__ = [
+    "actuator_kernel",
+    "actuator_torque",
+    "compiled_actuators",
     "compiled_encoders",
+    "compiled_friction",
     "compiled_law",
     "compiled_response",
     "compiled_sensor",
     "encoder_kernel",
     "encoder_reading",
+    "friction_kernel",
+    "friction_torque",
     "law_command",
     "law_kernel",
     "learned_output",
@@ -57,6 +65,8 @@ _LAWS: dict[type, object] = {}
 _PLANTS: dict[type, object] = {}
 _SENSORS: dict[type, object] = {}
 _ENCODERS: dict[type, object] = {}
+_ACTUATORS: dict[type, object] = {}
+_FRICTIONS: dict[type, object] = {}
 
 
 def _linker(table: dict[type, object], record: type) -> Callable[[Kernel], Kernel]:
@@ -111,6 +121,20 @@ def compiled_encoders(record: type) -> Callable[[Kernel], Kernel]:
     return _linker(_ENCODERS, record)
 
 
+def compiled_actuators(record: type) -> Callable[[Kernel], Kernel]:
+    """Decorator: the decorated kernel ``kernel(actuators, command) -> τ (nv,)`` is the compiled
+    form of the actuators described by ``record``: the torque the joints receive at this step for
+    the commanded torque ``command`` (nv,) [N·m], the actuators' state updated in place."""
+    return _linker(_ACTUATORS, record)
+
+
+def compiled_friction(record: type) -> Callable[[Kernel], Kernel]:
+    """Decorator: the decorated kernel ``kernel(friction, v) -> f (nv,)`` is the compiled form
+    of the joint frictions described by ``record``: the friction torque f(q̇) [N·m] that the
+    joints lose at the velocity ``v`` (nv,) (the plant's dynamics take M q̈ = τ − f − …)."""
+    return _linker(_FRICTIONS, record)
+
+
 def _kernel(table: dict[type, object], record: type, decorator: str) -> Any:
     try:
         return table[record]
@@ -142,6 +166,18 @@ def encoder_kernel(record: type) -> Any:
     return _kernel(_ENCODERS, record, "compiled_encoders")
 
 
+def actuator_kernel(record: type) -> Any:
+    """The kernel :func:`compiled_actuators` linked to ``record`` (KeyError as
+    :func:`law_kernel`), which the object path calls too."""
+    return _kernel(_ACTUATORS, record, "compiled_actuators")
+
+
+def friction_kernel(record: type) -> Any:
+    """The kernel :func:`compiled_friction` linked to ``record`` (KeyError as
+    :func:`law_kernel`), which the object path calls too."""
+    return _kernel(_FRICTIONS, record, "compiled_friction")
+
+
 def law_command(law, memory, inputs):  # type: ignore[no-untyped-def]
     """Compiled hook: the command of the law described by ``law`` (see :func:`compiled_law`)."""
     raise NotImplementedError("law_command is called from compiled code only")
@@ -170,6 +206,18 @@ def encoder_reading(encoders, layout, q, v, q_measured, v_measured):  # type: ig
     """Compiled hook: the reading of the encoders described by ``encoders`` (see
     :func:`compiled_encoders`)."""
     raise NotImplementedError("encoder_reading is called from compiled code only")
+
+
+def actuator_torque(actuators, command):  # type: ignore[no-untyped-def]
+    """Compiled hook: the joints' torque from the actuators described by ``actuators`` (see
+    :func:`compiled_actuators`)."""
+    raise NotImplementedError("actuator_torque is called from compiled code only")
+
+
+def friction_torque(friction, v):  # type: ignore[no-untyped-def]
+    """Compiled hook: the joint friction described by ``friction`` at v (see
+    :func:`compiled_friction`)."""
+    raise NotImplementedError("friction_torque is called from compiled code only")
 
 
 @overload(law_command)
@@ -214,3 +262,19 @@ def _encoder_reading(encoders, layout, q, v, q_measured, v_measured):  # type: i
     return lambda encoders, layout, q, v, q_measured, v_measured: implementation(
         encoders, layout, q, v, q_measured, v_measured
     )
+
+
+@overload(actuator_torque)
+def _actuator_torque(actuators, command):  # type: ignore[no-untyped-def]
+    implementation = _linked(_ACTUATORS, actuators)
+    if implementation is None:
+        return None
+    return lambda actuators, command: implementation(actuators, command)
+
+
+@overload(friction_torque)
+def _friction_torque(friction, v):  # type: ignore[no-untyped-def]
+    implementation = _linked(_FRICTIONS, friction)
+    if implementation is None:
+        return None
+    return lambda friction, v: implementation(friction, v)

@@ -9,14 +9,25 @@ r"""The actuators between the controller's torque and the joints: a first-order 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 from numba import njit
 
 from hybridctl.exceptions import InvalidParameterError
+from hybridctl.hooks import compiled_actuators
 
-__all__ = ["ActuatorState", "Actuators", "actuate"]
+__all__ = ["ActuatorModel", "ActuatorState", "Actuators", "actuate"]
+
+
+class ActuatorModel(Protocol):
+    """Actuators as a run takes them: ``state(robot, dt)``, a fresh record whose kernel is
+    linked by :func:`hybridctl.hooks.compiled_actuators` (the compiled step and the object path
+    both call it), and a JSON-serialisable description."""
+
+    def state(self, robot: Any, dt: float) -> Any: ...
+
+    def describe(self, robot: Any) -> dict[str, Any]: ...
 
 
 class ActuatorState(NamedTuple):
@@ -30,6 +41,7 @@ class ActuatorState(NamedTuple):
     """u, the lagged torque (nv,) [N·m], updated in place."""
 
 
+@compiled_actuators(ActuatorState)
 @njit(cache=True)
 def actuate(state: ActuatorState, command: np.ndarray) -> np.ndarray:
     """The torque the joints receive for a commanded torque (see the module docstring)."""

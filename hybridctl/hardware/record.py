@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from hybridctl.exceptions import InvalidParameterError
-from hybridctl.hardware.actuators import Actuators
+from hybridctl.hardware.actuators import ActuatorModel
 from hybridctl.hardware.encoders import Encoders
 from hybridctl.hardware.sensors import ForceSensor, IdealForceSensor
 from hybridctl.hardware.timing import ControlTiming
@@ -25,8 +25,9 @@ class Hardware:
             default (its state is reset at the start of every run).
         encoders: the joint encoders the controller reads q and v through (quantised, noisy,
             the velocity differentiated, :mod:`hybridctl.hardware.encoders`); None: exact.
-        actuators: torque limits and lag (:class:`~hybridctl.hardware.actuators.Actuators`);
-            None: the commanded torque acts as it is.
+        actuators: torque limits and lag (:class:`~hybridctl.hardware.actuators.Actuators`, or
+            any :class:`~hybridctl.hardware.actuators.ActuatorModel`); None: the commanded
+            torque acts as it is.
         control: the control rate and delay (sampled-data control with a zero-order hold);
             control at every step by default.
 
@@ -38,7 +39,7 @@ class Hardware:
 
     sensor: ForceSensor = field(default_factory=IdealForceSensor)
     encoders: Encoders | None = None
-    actuators: Actuators | None = None
+    actuators: ActuatorModel | None = None
     control: ControlTiming = field(default_factory=ControlTiming)
 
     def __post_init__(self) -> None:

@@ -19,8 +19,9 @@ import numpy as np
 from constraints import Constraint
 from hybridctl.controllers.base import Command
 from hybridctl.exceptions import InvalidParameterError
+from hybridctl.hooks import friction_kernel
 from hybridctl.plant.disturbance import NoDisturbance
-from hybridctl.plant.friction import FrictionParameters, JointFriction
+from hybridctl.plant.friction import Friction, JointFriction
 from hybridctl.step_inputs import PlantInputs, model_terms
 
 __all__ = [
@@ -152,8 +153,8 @@ class CompiledPlant(NamedTuple):
 
     dynamics: Any
     """The registered record of its dynamics."""
-    friction: FrictionParameters
-    """Its joint friction."""
+    friction: Any
+    """Its joint friction's record (:func:`hybridctl.hooks.compiled_friction`)."""
     correction: bool
     """Whether the state is put back on the constraint after each step (:meth:`Plant.correct`)."""
     hold_independent: bool
@@ -193,7 +194,10 @@ class Plant(ABC):
 
     Args:
         constraint: the constraint the arm is held on.
-        friction: joint friction; none by default.
+        friction: joint friction f(q̇) (nv,) [N·m], a callable; none by default. It runs
+            compiled where its ``parameters(nv)`` returns a record linked to a kernel by
+            :func:`hybridctl.hooks.compiled_friction` (as :class:`~hybridctl.plant.friction.
+            JointFriction`'s does), else through ``friction(v)`` on the object path.
         disturbance: d(t), a callable returning (nv,) [N·m]; none by default.
     """
 
@@ -202,7 +206,7 @@ class Plant(ABC):
     def __init__(
         self,
         constraint: Constraint,
-        friction: JointFriction | None = None,
+        friction: Friction | None = None,
         disturbance: Any = None,
     ) -> None:
         self.constraint = constraint
@@ -215,16 +219,24 @@ class Plant(ABC):
         return ContactDescription(np.zeros(self.constraint.m), float("inf"), 0.0)
 
     def compiled_plant(self) -> CompiledPlant | None:
-        """The plant's compiled form, or None where it has none (a friction that is not a
-        :class:`~hybridctl.plant.friction.JointFriction`, or a subclass that overrides
-        :meth:`evaluate`); the default has none."""
+        """The plant's compiled form, or None where it has none (a friction without a compiled
+        record, or a subclass that overrides :meth:`evaluate`); the default has none."""
         return None
 
-    def _compiled_friction(self, owner: type) -> FrictionParameters | None:
-        """The friction's compiled form where this plant is ``owner``'s arithmetic."""
-        if type(self).evaluate is not owner.evaluate or type(self.friction) is not JointFriction:  # type: ignore[attr-defined]
+    def _compiled_friction(self, owner: type) -> Any:
+        """The friction's compiled record where this plant is ``owner``'s arithmetic and the
+        friction has one: ``friction.parameters(nv)``, a record whose kernel is linked by
+        :func:`hybridctl.hooks.compiled_friction`; else None (the object path, which calls
+        ``friction(v)``)."""
+        parameters = getattr(self.friction, "parameters", None)
+        if type(self).evaluate is not owner.evaluate or not callable(parameters):  # type: ignore[attr-defined]
             return None
-        return self.friction.parameters(self.robot.nv)
+        record = parameters(self.robot.nv)
+        try:
+            friction_kernel(type(record))
+        except KeyError:
+            return None
+        return record
 
     def plant_inputs(
         self,
@@ -299,7 +311,7 @@ class Plant(ABC):
         """Refuse a step or an integrator this plant cannot take (before the run); any by
         default."""
 
-    def on(self, constraint: Constraint, friction: JointFriction | None) -> Plant:
+    def on(self, constraint: Constraint, friction: Friction | None) -> Plant:
         """The same plant (same settings and disturbance) holding another arm on another
         constraint: the true world's (:mod:`hybridctl.world`)."""
         raise InvalidParameterError(

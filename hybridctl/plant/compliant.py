@@ -46,7 +46,7 @@ from hybridctl.plant.base import (
     force_rows,
     torque_rows,
 )
-from hybridctl.plant.friction import JointFriction
+from hybridctl.plant.friction import Friction
 from hybridctl.step_inputs import PlantInputs
 
 __all__ = ["CompliantDynamics", "CompliantPlant", "compliant_response", "rocking_rows"]
@@ -160,7 +160,7 @@ class CompliantPlant(Plant):
         constraint: Constraint,
         stiffness: Any = 1e5,
         damping: Any = None,
-        friction: JointFriction | None = None,
+        friction: Friction | None = None,
         disturbance: Any = None,
         *,
         pad_radius: float | None = None,
@@ -214,7 +214,7 @@ class CompliantPlant(Plant):
             CompliantDynamics(self.stiffness, self.damping), friction, False, False
         )
 
-    def on(self, constraint: Constraint, friction: JointFriction | None) -> CompliantPlant:
+    def on(self, constraint: Constraint, friction: Friction | None) -> CompliantPlant:
         moved = CompliantPlant(
             constraint,
             self.stiffness,

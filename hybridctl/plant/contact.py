@@ -81,7 +81,7 @@ from hybridctl.plant.base import (
     PlantEvaluation,
     refuse_torque_rows,
 )
-from hybridctl.plant.friction import JointFriction
+from hybridctl.plant.friction import Friction
 from hybridctl.plant.rigid import constrained_dynamics
 from hybridctl.step_inputs import PlantInputs
 
@@ -319,7 +319,7 @@ class ContactPlant(Plant):
         law: ContactLaw,
         dt: float,
         *,
-        friction: JointFriction | None = None,
+        friction: Friction | None = None,
         disturbance: Any = None,
         baumgarte: tuple[float, float] = (20.0, 20.0),
         force_damping: float = 1e-12,
@@ -413,7 +413,7 @@ class ContactPlant(Plant):
                 f"dt = {dt:g} s (build the plant with the run's step)"
             )
 
-    def on(self, constraint: Constraint, friction: JointFriction | None) -> ContactPlant:
+    def on(self, constraint: Constraint, friction: Friction | None) -> ContactPlant:
         return ContactPlant(
             constraint,
             self.side,

@@ -6,14 +6,25 @@ r"""Joint friction: viscous plus smoothed Coulomb, per joint.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 from numba import njit
 
 from hybridctl.exceptions import InvalidParameterError
+from hybridctl.hooks import compiled_friction
 
-__all__ = ["FrictionParameters", "JointFriction", "joint_friction"]
+__all__ = ["Friction", "FrictionParameters", "JointFriction", "joint_friction"]
+
+
+class Friction(Protocol):
+    """A joint friction as a plant takes it: f(q̇) (nv,) [N·m] and its description. It runs
+    compiled where it also has ``parameters(nv)``, a record whose kernel is linked by
+    :func:`hybridctl.hooks.compiled_friction` (as :class:`JointFriction` has)."""
+
+    def __call__(self, v: np.ndarray) -> np.ndarray: ...
+
+    def describe(self) -> dict[str, Any]: ...
 
 
 class FrictionParameters(NamedTuple):
@@ -27,6 +38,7 @@ class FrictionParameters(NamedTuple):
     """1/v_s [s/rad]."""
 
 
+@compiled_friction(FrictionParameters)
 @njit(cache=True)
 def joint_friction(parameters: FrictionParameters, v: np.ndarray) -> np.ndarray:
     """f(q̇) = b q̇ + f_c tanh(q̇ / v_s) (nv,) [N·m]."""

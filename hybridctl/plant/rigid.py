@@ -49,7 +49,7 @@ from hybridctl.controllers.base import Command
 from hybridctl.exceptions import InvalidParameterError
 from hybridctl.hooks import compiled_response
 from hybridctl.plant.base import CompiledPlant, Plant, PlantEvaluation
-from hybridctl.plant.friction import JointFriction
+from hybridctl.plant.friction import Friction
 from hybridctl.step_inputs import PlantInputs
 
 __all__ = [
@@ -155,7 +155,7 @@ class RigidPlant(Plant):
     def __init__(
         self,
         constraint: Constraint,
-        friction: JointFriction | None = None,
+        friction: Friction | None = None,
         disturbance: Any = None,
         *,
         formulation: str = "kkt",
@@ -215,7 +215,7 @@ class RigidPlant(Plant):
             model=model._replace(Jdot_v=model.Jdot_v + 2.0 * self.baumgarte[0] * phi_t)
         )
 
-    def on(self, constraint: Constraint, friction: JointFriction | None) -> RigidPlant:
+    def on(self, constraint: Constraint, friction: Friction | None) -> RigidPlant:
         return RigidPlant(
             constraint,
             friction,

@@ -1,17 +1,17 @@
-r"""The compiled step: every shipped controller, plant, friction, sensor and encoders, compiled
-once each.
+r"""The compiled step: every shipped controller, plant, friction, actuators, sensor and encoders,
+compiled once each.
 
 A run is a :class:`Run` (a numba ``StructRef``: one handle that compiled code reads and updates
 in place, cheap to pass on every step). Its type is the same for every law, plant, sensor and
 surface, so the functions that take it alone compile once for all of them. The controller's,
-the plant's, the sensor's and the encoders' records travel beside it, each in its own handle
-(:class:`ControllerForm`, :class:`PlantForm`, :class:`ComponentForm`), and only the function that
-uses one is specialised on it: a new law compiles :func:`command` for that law, a new plant
-:func:`respond` for that plant, a new sensor :func:`sense`, new encoders :func:`measure_joints`,
-never the rest of the step again (``docs/design.md``). Between compiled calls Python only asks
-Pinocchio for its two passes at the new state (:meth:`robots.Robot.compute_terms`), whose
-outputs the run reads in place (:class:`robots.robot.PinocchioViews`,
-:func:`robots.robot.frame_state`). Step k is four calls:
+the plant's (with its friction and actuators), the sensor's and the encoders' records travel
+beside it, each in its own handle (:class:`ControllerForm`, :class:`PlantForm`,
+:class:`ComponentForm`), and only the function that uses one is specialised on it: a new law
+compiles :func:`command` for that law, a new plant, friction or actuators :func:`respond`, a new
+sensor :func:`sense`, new encoders :func:`measure_joints`, never the rest of the step again
+(``docs/design.md``). Between compiled calls Python only asks Pinocchio for its two passes at
+the new state (:meth:`robots.Robot.compute_terms`), whose outputs the run reads in place
+(:class:`robots.robot.PinocchioViews`, :func:`robots.robot.frame_state`). Step k is four calls:
 
 1. :func:`settle`, on the state step k − 1 reached (Pinocchio's passes there): the constraint's
    terms (Φ, J_Φ, J̇_Φ v) and the post-step correction: an impulse along the step's normals
@@ -23,7 +23,8 @@ outputs the run reads in place (:class:`robots.robot.PinocchioViews`,
    sensor_reading`, resolved by its record's type) into the measurement the law reads.
 3. :func:`command`: the controller's law (:func:`hybridctl.hooks.law_command`, resolved by its
    record's type) at a control instant, and the command it holds.
-4. :func:`respond`: the friction, the disturbance and the plant's dynamics
+4. :func:`respond`: the actuators (:func:`hybridctl.hooks.actuator_torque`), the friction
+   (:func:`hybridctl.hooks.friction_torque`), the disturbance and the plant's dynamics
    (:func:`hybridctl.hooks.plant_response`); the log's row k; the semi-implicit Euler step
    v⁺ = v + dt q̈, q⁺ = q ⊕ dt v⁺; the divergence check.
 
@@ -51,15 +52,15 @@ from constraints.constraint import IMPULSE_DAMPING
 from constraints.kernels import TangentLayout, TangentMemory
 from constraints.kernels import tangent_basis as basis_kernel
 from constraints.linalg import assign, damped_minimum_norm, impulse_projection, mv
-from hybridctl.hardware.actuators import actuate
 from hybridctl.hooks import (
+    actuator_torque,
     encoder_reading,
+    friction_torque,
     law_command,
     learned_output,
     plant_response,
     sensor_reading,
 )
-from hybridctl.plant.friction import joint_friction
 from hybridctl.references import ReferenceTable
 from hybridctl.simulation.divergence import is_runaway
 from hybridctl.simulation.log import SimulationLog
@@ -218,8 +219,6 @@ class Run(structref.StructRefProxy):
 class RunFields(NamedTuple):
     """The fields of a :class:`Run`, in order."""
 
-    friction: Any
-    """The joint friction (:class:`~hybridctl.plant.friction.FrictionParameters`)."""
     plant_model: ModelState
     """The plant's constraint model and its terms."""
     controller_model: ModelState
@@ -235,8 +234,6 @@ class RunFields(NamedTuple):
     measured: np.ndarray
     """λ_meas (m,) [N], the sensor's measurement at this step (:func:`sense`), updated in
     place."""
-    actuators: Any
-    """The actuators (:class:`~hybridctl.hardware.actuators.ActuatorState`)."""
     held: HeldCommand
     """The command held between control instants, and the one pending under a delay."""
     reference: ReferenceTable
@@ -291,10 +288,13 @@ class PlantFormType(types.StructRef):
 
 
 class PlantForm(structref.StructRefProxy):
-    """A plant's compiled form as :func:`respond` takes it: its record (``dynamics``)."""
+    """A plant's compiled form as :func:`respond` takes it: its record (``dynamics``), its joint
+    friction's (``friction``, :func:`hybridctl.hooks.compiled_friction`) and the actuators'
+    between the command and the joints (``actuators``, :func:`hybridctl.hooks.
+    compiled_actuators`)."""
 
 
-structref.define_proxy(PlantForm, PlantFormType, ["dynamics"])
+structref.define_proxy(PlantForm, PlantFormType, ["dynamics", "friction", "actuators"])
 
 
 @structref.register
@@ -630,7 +630,7 @@ def respond(run: Any, plant: Any, k: int, last: bool) -> int:
     disturbance and the plant's dynamics (:func:`hybridctl.hooks.plant_response`); the log's
     row k; the semi-implicit Euler step v⁺ = v + dt q̈, q⁺ = q ⊕ dt v⁺; the divergence check.
     Returns 0 or :data:`DIVERGED`; with ``last`` the step is only evaluated and logged.
-    Compiled once per plant, whatever the law."""
+    Compiled once per (plant, friction, actuators) record types, whatever the law."""
     settings = run.settings
     dt = settings.dt
     log, reference = _borrowed(run.log), _borrowed(run.reference)
@@ -639,8 +639,10 @@ def respond(run: Any, plant: Any, k: int, last: bool) -> int:
     held, measured = _borrowed(run.held), _borrowed(run.measured)
     q, v = _borrowed(run.q), _borrowed(run.v)
     rank_deficient = plant_model.status[1] > 0.5
-    command = actuate(run.actuators, held.tau) if settings.actuators else held.tau
-    friction = joint_friction(_borrowed(run.friction), v)
+    command = (
+        actuator_torque(_borrowed(plant.actuators), held.tau) if settings.actuators else held.tau
+    )
+    friction = friction_torque(_borrowed(plant.friction), v)
     disturbance = run.disturbance[k]
     a, lam, tau, tangential, contact = plant_response(
         _borrowed(plant.dynamics),
@@ -736,9 +738,10 @@ def _make_controller_form(law: Any, memory: Any) -> ControllerForm:
 
 
 @njit(cache=True)
-def _make_plant_form(dynamics: Any) -> PlantForm:
-    """The :class:`PlantForm` of a plant's record (cached like :func:`_make_run`)."""
-    return PlantForm(dynamics)
+def _make_plant_form(dynamics: Any, friction: Any, actuators: Any) -> PlantForm:
+    """The :class:`PlantForm` of a plant's, its friction's and its actuators' records (cached
+    like :func:`_make_run`)."""
+    return PlantForm(dynamics, friction, actuators)
 
 
 @njit(cache=True)
@@ -756,11 +759,12 @@ def controller_form(law: Any, memory: Any) -> ControllerForm:
     return _make_controller_form(law, memory)
 
 
-def plant_form(dynamics: Any) -> PlantForm:
-    """A plant's compiled form for :func:`respond`."""
-    if not from_the_library(dynamics):
-        return _make_plant_form_outside(dynamics)
-    return _make_plant_form(dynamics)
+def plant_form(dynamics: Any, friction: Any, actuators: Any) -> PlantForm:
+    """A plant's compiled form for :func:`respond`: its dynamics', joint friction's and
+    actuators' records (shared, not copied: the actuators' state is updated in place)."""
+    if not from_the_library(dynamics, friction, actuators):
+        return _make_plant_form_outside(dynamics, friction, actuators)
+    return _make_plant_form(dynamics, friction, actuators)
 
 
 def component_form(record: Any) -> ComponentForm:

@@ -14,7 +14,6 @@ import numpy as np
 from tqdm import tqdm
 
 from constraints import SurfaceUnreachable
-from constraints.combined import compiled_geometry
 from constraints.constraint import Constraint
 from hybridctl.budget import check_count
 from hybridctl.controllers.base import Controller
@@ -25,10 +24,10 @@ from hybridctl.exceptions import (
     SimulationDiverged,
     UnsupportedMovingSurface,
 )
-from hybridctl.hardware.actuators import Actuators
+from hybridctl.hardware.actuators import ActuatorModel
 from hybridctl.hardware.encoders import Encoders
 from hybridctl.hardware.record import Hardware
-from hybridctl.hardware.sensors import ForceSensor, WristForceSensor
+from hybridctl.hardware.sensors import ForceSensor
 from hybridctl.hardware.timing import ControlTiming
 from hybridctl.plant.base import Plant
 from hybridctl.plant.friction import JointFriction
@@ -39,6 +38,7 @@ from hybridctl.references.base import (
     check_within_limits,
 )
 from hybridctl.results.result import SimulationResult
+from hybridctl.simulation.compiled_setup import compiled_parts
 from hybridctl.simulation.divergence import check_run_gains, divergence_error
 from hybridctl.simulation.log import SimulationLog
 from hybridctl.simulation.options import SimulationOptions
@@ -85,7 +85,7 @@ class RunSetup(NamedTuple):
     """When the controller runs and when its torque acts."""
     control_period: int
     """T_c in simulation steps."""
-    actuators: Actuators | None
+    actuators: ActuatorModel | None
     """Torque limits and lag between the command and the joints (None: none)."""
     encoders: Encoders
     """The joint encoders the controller reads."""
@@ -408,43 +408,20 @@ def _stepper(setup: RunSetup, log: SimulationLog, n: int, choice: str) -> Steppe
 
 
 def _compiled_forms(setup: RunSetup, n: int) -> tuple[tuple[Any, ...] | None, str]:
-    """The components' compiled forms, or None and the name of the one that has none."""
+    """The plant's and the other components' compiled forms, or None and the name of the one
+    that has none."""
     plant, controller = setup.plant, setup.controller
     if setup.integrator != "semi-implicit-euler":
         return None, f"the integrator {setup.integrator!r}"
     if plant.constraint.time_dependent or getattr(controller.constraint, "time_dependent", False):
         return None, "a moving surface (a time-dependent constraint runs on the object stepper)"
-    law = controller.compiled_law()
-    if law is None:
-        return None, f"the controller {type(controller).__name__}"
     plant_form = plant.compiled_plant()
     if plant_form is None:
         return None, f"the plant {type(plant).__name__} (or its friction)"
-    sensor = setup.sensor
-    if isinstance(sensor, WristForceSensor) and (
-        sensor.robot is not plant.robot or sensor.frame != getattr(plant.constraint, "frame", None)
-    ):
-        return None, "the wrist sensor (on another arm or frame than the plant's constrained one)"
-    sensor_form = sensor.compiled_sensor(n, plant.constraint.m)
-    if sensor_form is None:
-        return None, f"the sensor {type(sensor).__name__}"
-    models = (plant.constraint, controller.constraint)
-    geometries = [compiled_geometry(model) for model in models]
-    if geometries[0] is None or geometries[1] is None:
-        return None, (
-            "a constraint (joint-space, a surface evaluated in Python, or parts on two points "
-            "or frames)"
-        )
-    if plant.robot.joint_layout() is None:
-        return None, "a joint of the arm (neither revolute, prismatic nor continuous)"
-    if (
-        controller.constraint.robot.nv != plant.robot.nv
-        or controller.constraint.m != plant.constraint.m
-    ):
-        return None, "the controller's model (another joint structure than the plant's)"
-    for model in models:
-        model.tangent.prepare(model.jacobian(setup.q0))
-    return (law, plant_form, sensor_form, geometries[0], geometries[1]), ""
+    parts, missing = compiled_parts(setup, n)
+    if parts is None:
+        return None, missing
+    return (plant_form, parts), ""
 
 
 def _loop(

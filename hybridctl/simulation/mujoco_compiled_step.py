@@ -22,7 +22,8 @@ respond` does for a plant of the library is here two calls around Python's ``mj_
    reached (MuJoCo's own qpos and qvel where they are Pinocchio's q and v, else copied).
 
 The plant's records travel as a :class:`~hybridctl.simulation.compiled_step.PlantForm` whose
-record is a :class:`MujocoStep`. Both functions take the run and that form only, so they
+``dynamics`` is a :class:`MujocoStep` (its ``friction`` is unused: the joint friction is
+MuJoCo's own). Both functions take the run and that form only, so they
 compile once for every law, sensor and surface. What is logged, and in which sign, is
 :mod:`hybridctl.plant.mujoco`'s.
 
@@ -49,7 +50,7 @@ from numba import njit, types
 from numba.experimental import structref
 
 from constraints.linalg import assign
-from hybridctl.hardware.actuators import actuate
+from hybridctl.hooks import actuator_torque
 from hybridctl.plant.mujoco_kernels import (
     MujocoPlantRecord,
     dry_friction_forces,
@@ -185,7 +186,7 @@ def apply_command(run: Any, form: Any, k: int) -> int:
     plant, state, memory = step.plant, step.state, step.plant.memory
     settings = run.settings
     held = _borrowed(run.held)
-    tau = actuate(run.actuators, held.tau) if settings.actuators else held.tau
+    tau = actuator_torque(_borrowed(form.actuators), held.tau) if settings.actuators else held.tau
     for i in range(tau.shape[0]):
         if not np.isfinite(tau[i]):
             return LAW_NOT_FINITE

@@ -44,16 +44,14 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from constraints.combined import compiled_geometry
 from hybridctl.exceptions import InvalidParameterError, SimulationDiverged
-from hybridctl.hardware.actuators import Actuators
-from hybridctl.hardware.encoders import fresh_memory
-from hybridctl.hardware.sensors import SensedContact, WristForceSensor
+from hybridctl.hardware.sensors import SensedContact
+from hybridctl.plant.base import BILATERAL
 from hybridctl.plant.disturbance import sample_disturbance
-from hybridctl.plant.friction import FrictionParameters
+from hybridctl.plant.friction import JointFriction
 from hybridctl.plant.mujoco import MujocoPlant, MujocoSelfCheck
-from hybridctl.references import ReferenceTable
 from hybridctl.simulation import compiled_step, mujoco_compiled_step
+from hybridctl.simulation.compiled_setup import compiled_parts, compiled_run, step_settings
 from hybridctl.simulation.divergence import is_runaway
 from hybridctl.simulation.log import SimulationLog, StepRecord
 from hybridctl.simulation.steppers import (
@@ -68,37 +66,8 @@ __all__ = ["MujocoStepper"]
 
 logger = logging.getLogger(__name__)
 
-_NO_ACTUATORS = Actuators(None)
-"""Actuators that pass the command through (the compiled step's record of none)."""
-
-
-def _compiled_parts(setup: Any) -> tuple[tuple[Any, ...] | None, str]:
-    """The law's, the sensor's and the two constraint models' compiled forms for a MuJoCo run,
-    or None and what has none (the checks of the library's compiled step, without a plant's
-    compiled form: MuJoCo is the plant)."""
-    plant, controller, sensor = setup.plant, setup.controller, setup.sensor
-    law = controller.compiled_law()
-    if law is None:
-        return None, f"the controller {type(controller).__name__}"
-    if isinstance(sensor, WristForceSensor) and (
-        sensor.robot is not plant.robot or sensor.frame != plant.constraint.frame
-    ):
-        return None, "the wrist sensor (on another arm or frame than the plant's constrained one)"
-    sensor_form = sensor.compiled_sensor(setup.steps, plant.constraint.m)
-    if sensor_form is None:
-        return None, f"the sensor {type(sensor).__name__}"
-    model = controller.constraint
-    controller_geometry = compiled_geometry(model)
-    plant_geometry = compiled_geometry(plant.constraint)
-    if plant_geometry is None or controller_geometry is None:
-        return None, "a constraint (joint-space, or a surface evaluated in Python)"
-    if plant.robot.joint_layout() is None:
-        return None, "a joint of the arm (neither revolute, prismatic nor continuous)"
-    if model.robot.nv != plant.robot.nv or model.m != plant.constraint.m:
-        return None, "the controller's model (another joint structure than the plant's)"
-    for constraint in (plant.constraint, model):
-        constraint.tangent.prepare(constraint.jacobian(setup.q0))
-    return (law, sensor_form, plant_geometry, controller_geometry), ""
+_MUJOCO_FRICTION = JointFriction()
+"""The plant handle's joint friction, unused: MuJoCo applies the arm's own."""
 
 
 class MujocoStepper(Stepper):
@@ -231,96 +200,46 @@ class MujocoStepper(Stepper):
         record = plant.compiled_record(self._data)
         if record is None:
             return "this MuJoCo's mjData (compiled code cannot read it)"
-        parts, missing = _compiled_parts(setup)
+        parts, missing = compiled_parts(setup, setup.steps)
         if parts is None:
             return missing
-        law, sensor_form, plant_geometry, controller_geometry = parts
-        robot, nq, nv, m = plant.robot, plant.robot.nq, plant.robot.nv, plant.constraint.m
+        robot, nv, m = plant.robot, plant.robot.nv, plant.constraint.m
         if record.shares_state:
             self._q, self._v = record.memory.qpos, record.memory.qvel
         else:
             self._q, self._v = setup.q0.copy(), setup.v0.copy()
-        self._q_measured, self._v_measured = setup.q0.copy(), setup.v0.copy()
         self._robot = robot
-        plant_views = robot.views(plant_geometry.frame_id)
-        controller_views = plant_views
-        tangent = plant.constraint.tangent
-        plant_model = compiled_step.model_state(
-            plant_geometry, tangent.layout(), tangent.memory, nv
-        )
-        shared = controller.constraint is plant.constraint and setup.encoders.exact
-        controller_model = plant_model
-        if not shared:
-            memory = controller.constraint.tangent.memory
-            if controller.constraint is plant.constraint:  # encoders: its own branch history
-                memory = fresh_memory(memory)
-            controller_model = compiled_step.model_state(
-                controller_geometry, controller.constraint.tangent.layout(), memory, nv
-            )
-            self._controller_robot = controller.constraint.robot
-            controller_views = self._controller_robot.views(controller_geometry.frame_id)
-        self._shared, self._period = shared, int(setup.control_period)
-        self._plant_model, self._controller_model = plant_model, controller_model
-        velocity_limit, force_limit = setup.limits
-        settings = compiled_step.StepSettings(
-            dt=setup.dt,
-            velocity_limit=velocity_limit,
-            force_limit=force_limit,
-            position_tolerance=setup.correction_tolerances[0],
-            velocity_tolerance=setup.correction_tolerances[1],
+        self._period = int(setup.control_period)
+        settings = step_settings(
+            setup,
             correct=False,  # MuJoCo's contact is soft: nothing to put back on Φ = 0
-            control_period=self._period,
-            delay=bool(setup.timing.delay),
-            actuators=setup.actuators is not None,
-            one_sided=False,
-            restitution=0.0,
-            side=1.0,
-            ideal_sensor=setup.sensor.measure() is None,
+            one_sided=BILATERAL,
             joint_solve=False,  # MuJoCo's λ is the output of its solver for the torque
         )
-        actuators = (setup.actuators if setup.actuators is not None else _NO_ACTUATORS).state(
-            robot, setup.dt
+        table = controller.reference_table(setup.times, robot.nq, nv)
+        built = compiled_run(
+            setup._replace(reference_table=table),
+            log,
+            parts,
+            self._q,
+            self._v,
+            settings,
+            hold_independent=False,
         )
-        table = controller.reference_table(setup.times, nq, nv)
-        run = compiled_step.new_run(
-            compiled_step.RunFields(
-                friction=FrictionParameters(np.zeros(nv), np.zeros(nv), 1.0),  # MuJoCo's own
-                plant_model=plant_model,
-                controller_model=controller_model,
-                plant_views=plant_views,
-                controller_views=controller_views,
-                shared_model=shared,
-                joints=robot.joint_layout(),
-                measured=np.zeros(m),
-                actuators=actuators,
-                held=compiled_step.HeldCommand(
-                    np.zeros(nv), np.zeros((nv, m)), np.zeros(nv), np.zeros((nv, m))
-                ),
-                reference=ReferenceTable(*(np.ascontiguousarray(column) for column in table)),
-                disturbance=np.ascontiguousarray(
-                    sample_disturbance(plant.disturbance, setup.times, nv)
-                ),
-                log=log,
-                q=self._q,
-                v=self._v,
-                q_measured=self._q_measured,
-                v_measured=self._v_measured,
-                J_step=np.zeros((m, nv)),
-                normals_step=np.zeros((m, 3)),
-                hold_independent=False,
-                lam=np.zeros(m),
-                v_next=np.zeros(nv),
-                settings=settings,
-            )
-        )
+        run, shared = built.run, built.shared
+        self._q_measured, self._v_measured = built.fields.q_measured, built.fields.v_measured
+        self._shared = shared
+        self._plant_model, self._controller_model = built.plant_model, built.controller_model
+        self._controller_robot = built.controller_robot
         self._tally = mujoco_compiled_step.run_state(record, self._q, self._v, m)
-        self._form = compiled_step.plant_form(mujoco_compiled_step.MujocoStep(record, self._tally))
-        self._controller_form = compiled_step.controller_form(law.law, law.memory)
-        self._sensor_form = compiled_step.component_form(sensor_form)
-        encoders = setup.encoders.state(
-            nv, setup.steps // self._period + 1, self._period * setup.dt
+        self._form = compiled_step.plant_form(
+            mujoco_compiled_step.MujocoStep(record, self._tally),
+            _MUJOCO_FRICTION.parameters(nv),
+            parts.actuators,
         )
-        self._encoders_form = compiled_step.component_form(encoders)
+        self._controller_form = built.controller_form
+        self._sensor_form, self._encoders_form = built.sensor_form, built.encoders_form
+        law, sensor_form, encoders = parts.law, parts.sensor, parts.encoders
         cached = compiled_step.from_the_library(law.law, law.memory)
         sensor_cached = compiled_step.from_the_library(sensor_form)
         law_name = f"law ({type(law.law).__name__})"
@@ -373,7 +292,7 @@ class MujocoStepper(Stepper):
             )
             status = prepare(run, self._controller_form, self._form, self._sensor_form, 0)
             if status & compiled_step.EVENT_MASK:
-                self._report(plant.constraint, plant_model, status)
+                self._report(plant.constraint, self._plant_model, status)
             self._pending = status & LAW_NOT_FINITE
             self.step = self._fused_step  # type: ignore[method-assign]  # one call less a step
         return ""

@@ -27,16 +27,14 @@ import numpy as np
 
 from hybridctl.children import end_child
 from hybridctl.controllers.base import Command, ControllerInput
-from hybridctl.exceptions import SimulationDiverged
-from hybridctl.hardware.actuators import Actuators, actuate
+from hybridctl.exceptions import InvalidParameterError, SimulationDiverged
 from hybridctl.hardware.encoders import fresh_memory as _fresh_memory
 from hybridctl.hardware.sensors import SensedContact
-from hybridctl.hooks import encoder_kernel
+from hybridctl.hooks import actuator_kernel, encoder_kernel
 from hybridctl.integrators import INTEGRATORS
-from hybridctl.plant.disturbance import sample_disturbance
-from hybridctl.references import ReferenceTable
 from hybridctl.simulation import compiled_step
 from hybridctl.simulation.compile_ahead import compile_in_child, compiled, wait_for
+from hybridctl.simulation.compiled_setup import actuator_state, compiled_run, step_settings
 from hybridctl.simulation.divergence import is_runaway
 from hybridctl.simulation.log import SimulationLog, StepRecord
 
@@ -193,6 +191,21 @@ class MeasuredController:
             self._memory = tangent.use_memory(plant_memory)
 
 
+def _actuator_kernel(setup: Any) -> Any:
+    """The kernel of the run's actuators (:func:`hybridctl.hooks.compiled_actuators`).
+
+    Raises:
+        InvalidParameterError: their record has none linked.
+    """
+    record = type(actuator_state(setup))
+    try:
+        return actuator_kernel(record)
+    except KeyError as error:
+        raise InvalidParameterError(
+            f"the actuators {type(setup.actuators).__name__} have no kernel: {error.args[0]}"
+        ) from None
+
+
 class CommandHold:
     """The command a Python stepper applies at step k.
 
@@ -211,10 +224,8 @@ class CommandHold:
         nv = setup.plant.robot.nv
         idle = Command(np.zeros(nv), None, None, None, None)
         self._held, self._pending = idle, idle
-        actuators = setup.actuators
-        self._actuators = (
-            None if actuators is None else actuators.state(setup.plant.robot, setup.dt)
-        )
+        self._actuators = None if setup.actuators is None else actuator_state(setup)
+        self._actuate = None if self._actuators is None else _actuator_kernel(setup)
 
     def at(self, k: int, q: np.ndarray, v: np.ndarray, lam_previous: np.ndarray) -> Command:
         """The command applied at step k from the state (q, v).
@@ -233,9 +244,9 @@ class CommandHold:
                 self._held, self._pending = self._pending, command
             else:
                 self._held = command
-        if self._actuators is None:
+        if self._actuate is None:
             return self._held
-        return self._held._replace(tau=actuate(self._actuators, self._held.tau))
+        return self._held._replace(tau=self._actuate(self._actuators, self._held.tau))
 
 
 class ObjectStepper(Stepper):
@@ -330,113 +341,49 @@ class CompiledStepper(Stepper):
 
     def __init__(self, setup: Any, log: SimulationLog, forms: Any) -> None:
         super().__init__(setup, log)
-        plant, controller = setup.plant, setup.controller
-        law, plant_form, sensor_form, plant_geometry, controller_geometry = forms
-        self._q, self._v = setup.q0.copy(), setup.v0.copy()
-        self._q_measured, self._v_measured = setup.q0.copy(), setup.v0.copy()
-        robot = plant.robot
+        plant_form, parts = forms
+        law = parts.law
+        robot = setup.plant.robot
         self._plant_robot = robot
-        plant_views = robot.views(plant_geometry.frame_id)
-        controller_views = plant_views
-        plant_model = compiled_step.model_state(
-            plant_geometry,
-            plant.constraint.tangent.layout(),
-            plant.constraint.tangent.memory,
-            robot.nv,
+        self._q, self._v = setup.q0.copy(), setup.v0.copy()
+        settings = step_settings(
+            setup,
+            correct=bool(plant_form.correction),
+            one_sided=plant_form.one_sided,
+            joint_solve=True,
         )
-        shared = controller.constraint is plant.constraint and setup.encoders.exact
-        controller_model = None
-        if not shared:
-            memory = controller.constraint.tangent.memory
-            if controller.constraint is plant.constraint:  # encoders: its own branch history
-                memory = _fresh_memory(memory)
-            controller_model = compiled_step.model_state(
-                controller_geometry, controller.constraint.tangent.layout(), memory, robot.nv
-            )
-            self._controller_robot = controller.constraint.robot
-            controller_views = self._controller_robot.views(controller_geometry.frame_id)
-        self._shared = shared
+        built = compiled_run(
+            setup,
+            log,
+            parts,
+            self._q,
+            self._v,
+            settings,
+            hold_independent=plant_form.hold_independent,
+        )
+        self._run, fields = built.run, built.fields
+        self._q_measured, self._v_measured = fields.q_measured, fields.v_measured
+        self._lam, self._v_next = fields.lam, fields.v_next
+        self._shared = built.shared
         self._hold_independent = plant_form.hold_independent
         self._one_sided = plant_form.one_sided.active
-        self._plant_model = plant_model
-        self._controller_model = controller_model
-        velocity_limit, force_limit = setup.limits
-        settings = compiled_step.StepSettings(
-            dt=setup.dt,
-            velocity_limit=velocity_limit,
-            force_limit=force_limit,
-            position_tolerance=setup.correction_tolerances[0],
-            velocity_tolerance=setup.correction_tolerances[1],
-            correct=bool(plant_form.correction),
-            control_period=int(setup.control_period),
-            delay=bool(setup.timing.delay),
-            actuators=setup.actuators is not None,
-            one_sided=bool(plant_form.one_sided.active),
-            restitution=float(plant_form.one_sided.restitution),
-            side=float(plant_form.one_sided.side),
-            ideal_sensor=setup.sensor.measure() is None,
+        self._plant_model, self._controller_model = built.plant_model, built.controller_model
+        self._controller_robot = built.controller_robot
+        self._controller_form = built.controller_form
+        self._plant_form = compiled_step.plant_form(
+            plant_form.dynamics, plant_form.friction, parts.actuators
         )
-        actuators = (
-            setup.actuators.state(robot, setup.dt)
-            if setup.actuators is not None
-            else Actuators(None).state(robot, setup.dt)
-        )
-        m = plant.constraint.m
-        self._J_step, self._normals_step, self._lam, self._v_next = (
-            np.zeros((m, robot.nv)),
-            np.zeros((m, 3)),
-            np.zeros(m),
-            np.zeros(robot.nv),
-        )
-        nv = robot.nv
-        held = compiled_step.HeldCommand(
-            np.zeros(nv), np.zeros((nv, m)), np.zeros(nv), np.zeros((nv, m))
-        )
-        self._run = compiled_step.new_run(
-            compiled_step.RunFields(
-                friction=plant_form.friction,
-                plant_model=plant_model,
-                controller_model=plant_model if controller_model is None else controller_model,
-                plant_views=plant_views,
-                controller_views=controller_views,
-                shared_model=controller_model is None,
-                joints=robot.joint_layout(),
-                measured=np.zeros(m),
-                actuators=actuators,
-                held=held,
-                reference=ReferenceTable(
-                    *(np.ascontiguousarray(column) for column in setup.reference_table)
-                ),
-                disturbance=np.ascontiguousarray(
-                    sample_disturbance(plant.disturbance, setup.times, nv)
-                ),
-                log=log,
-                q=self._q,
-                v=self._v,
-                q_measured=self._q_measured,
-                v_measured=self._v_measured,
-                J_step=self._J_step,
-                normals_step=self._normals_step,
-                hold_independent=plant_form.hold_independent,
-                lam=self._lam,
-                v_next=self._v_next,
-                settings=settings,
-            )
-        )
-        self._controller_form = compiled_step.controller_form(law.law, law.memory)
-        self._plant_form = compiled_step.plant_form(plant_form.dynamics)
-        self._sensor_form = compiled_step.component_form(sensor_form)
-        encoders = setup.encoders.state(
-            robot.nv, setup.steps // setup.control_period + 1, setup.control_period * setup.dt
-        )
-        self._encoders_form = compiled_step.component_form(encoders)
+        self._sensor_form, self._encoders_form = built.sensor_form, built.encoders_form
+        sensor_form, encoders = parts.sensor, parts.encoders
         self._last = setup.steps - 1
         direct = compiled_step
         law_name = f"law ({type(law.law).__name__})"
         plant_name = f"plant ({type(plant_form.dynamics).__name__})"
         self._settle: Any = _DirectCall(self, "_settle", direct.settle, "constraint")
         self._law_cached = direct.from_the_library(law.law, law.memory)
-        self._plant_cached = direct.from_the_library(plant_form.dynamics)
+        self._plant_cached = direct.from_the_library(
+            plant_form.dynamics, plant_form.friction, parts.actuators
+        )
         self._command: Any = _DirectCall(
             self,
             "_command",
