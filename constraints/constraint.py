@@ -15,7 +15,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from constraints.exceptions import SurfaceUnreachable, TooManyConstraints
-from constraints.linalg import damped_minimum_norm, impulse_projection
+from constraints.linalg import damped_minimum_norm, impulse_onto, impulse_projection
 from constraints.nullspace import NullSpaceInfo, TangentBasis
 from robots import Robot
 
@@ -190,9 +190,12 @@ class Constraint(ABC):
         J_impulse: np.ndarray,
         v: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """v⁺ and Λ of the impulse that brings v onto J_Φ(q) v = 0 (:meth:`correct_state`;
-        M⁻¹ from ``terms``)."""
-        return impulse_projection(terms.M_inv, J, J_impulse, v, IMPULSE_DAMPING)
+        """v⁺ and Λ of the impulse that brings v onto Φ̇ = J_Φ(q) v (+ ∂Φ/∂t for a moving
+        constraint) = 0 (:meth:`correct_state`; M⁻¹ from ``terms``)."""
+        if not self.time_dependent:
+            return impulse_projection(terms.M_inv, J, J_impulse, v, IMPULSE_DAMPING)
+        rate = J @ v + self.phi_time_derivative(q)
+        return impulse_onto(terms.M_inv, J, J_impulse, v, rate, IMPULSE_DAMPING)
 
     # --------------------------------------------------------------------------- primitives
     @abstractmethod

@@ -10,6 +10,7 @@ __all__ = [
     "assign",
     "damped_minimum_norm",
     "damped_square_solve",
+    "impulse_onto",
     "impulse_projection",
     "mm",
     "mv",
@@ -65,12 +66,18 @@ def damped_square_solve(S: np.ndarray, rhs: np.ndarray, damping: float) -> np.nd
 
 
 @njit(cache=True)
-def impulse_projection(
-    M_inv: np.ndarray, J: np.ndarray, J_impulse: np.ndarray, v: np.ndarray, damping: float
+def impulse_onto(
+    M_inv: np.ndarray,
+    J: np.ndarray,
+    J_impulse: np.ndarray,
+    v: np.ndarray,
+    rate: np.ndarray,
+    damping: float,
 ) -> tuple[np.ndarray, np.ndarray]:
-    r"""The velocity after a constraint impulse along the normals J_0 that cancels J_Φ v.
+    r"""The velocity after a constraint impulse along the normals J_0 that cancels the
+    constraint's rate Φ̇ = ``rate`` (J_Φ v, plus ∂Φ/∂t for a moving constraint).
 
-    .. math:: Λ = (J_Φ M^{-1} J_0^T)^{-1} J_Φ v, \qquad v^+ = v − M^{-1} J_0^T Λ
+    .. math:: Λ = (J_Φ M^{-1} J_0^T)^{-1} Φ̇, \qquad v^+ = v − M^{-1} J_0^T Λ
 
     (damped least squares with ``damping`` where J_Φ M⁻¹ J_0ᵀ is singular). Λ [N·s] has the sign
     of λ: the impulse adds Λ/dt to the constraint force of the step.
@@ -79,8 +86,16 @@ def impulse_projection(
         v⁺ (nv,) and Λ (m,).
     """
     B = M_inv @ J_impulse.T
-    impulse = damped_square_solve(J @ B, J @ v, damping)
+    impulse = damped_square_solve(J @ B, rate, damping)
     return v - B @ impulse, impulse
+
+
+@njit(cache=True)
+def impulse_projection(
+    M_inv: np.ndarray, J: np.ndarray, J_impulse: np.ndarray, v: np.ndarray, damping: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`impulse_onto` the rate J_Φ v of a constraint that does not move."""
+    return impulse_onto(M_inv, J, J_impulse, v, J @ v, damping)
 
 
 @njit(cache=True)

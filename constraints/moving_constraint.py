@@ -28,10 +28,9 @@ from typing import Any
 
 import numpy as np
 
-from constraints.constraint import IMPULSE_DAMPING, ConstrainedTerms
+from constraints.constraint import ConstrainedTerms
 from constraints.exceptions import InvalidConstraint
 from constraints.kernels import PointSurfaces
-from constraints.linalg import damped_square_solve
 from constraints.moving_surface import MovingSurface
 from constraints.surface_constraint import SurfaceConstraint
 from constraints.surfaces import Surface
@@ -172,20 +171,6 @@ class MovingSurfaceConstraint(SurfaceConstraint):
             gradients,
             phi_t,
         )
-
-    def _velocity_projection(
-        self,
-        terms: ConstrainedTerms,
-        q: np.ndarray,
-        J: np.ndarray,
-        J_impulse: np.ndarray,
-        v: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        r"""The impulse onto Φ̇ = J_Φ v + ∂Φ/∂t = 0:
-        :math:`Λ = (J_Φ M^{-1} J_0^T)^{-1} Φ̇, \; v^+ = v − M^{-1} J_0^T Λ`."""
-        B = terms.M_inv @ J_impulse.T
-        impulse = damped_square_solve(J @ B, J @ v + self.phi_time_derivative(q), IMPULSE_DAMPING)
-        return v - B @ impulse, impulse
 
     def describe(self) -> dict[str, Any]:
         return {**super().describe(), "kind": "moving-surface", "time_dependent": True}

@@ -624,6 +624,32 @@ def command(run: Any, controller: Any, k: int) -> int:
     return 0
 
 
+@njit(cache=True, inline="always")
+def log_state_row(
+    log: SimulationLog,
+    reference: ReferenceTable,
+    k: int,
+    q: np.ndarray,
+    v: np.ndarray,
+    tau: np.ndarray,
+    disturbance: np.ndarray,
+    model: ModelState,
+) -> None:
+    """The part of the log's row k known before the plant's forces: the state, the torque
+    applied, d(t_k), Φ, σ_min and the rank-loss flag, the reference; no impulse yet."""
+    assign(log.q[k], q)
+    assign(log.v[k], v)
+    assign(log.tau[k], tau)
+    assign(log.disturbance[k], disturbance)
+    assign(log.phi[k], model.phi)
+    log.sigma_min[k] = model.status[0]
+    log.rank_deficient[k] = model.status[1] > 0.5
+    assign(log.q_d[k], reference.q[k])
+    assign(log.v_d[k], reference.v[k])
+    assign(log.lam_d[k], reference.lam[k])
+    log.impulse[k] = 0.0
+
+
 @njit(cache=True)
 def respond(run: Any, plant: Any, k: int, last: bool) -> int:
     """The plant's side of step k, after :func:`command`: the actuators, the friction, the
@@ -664,19 +690,9 @@ def respond(run: Any, plant: Any, k: int, last: bool) -> int:
             force -= normals[i, j] * lam[i]
         log.contact_force[k, j] = force
     log.in_contact[k] = contact
-    log.impulse[k] = 0.0
-    assign(log.q[k], q)
-    assign(log.v[k], v)
-    assign(log.tau[k], tau)
+    log_state_row(log, reference, k, q, v, tau, disturbance, plant_model)
     assign(log.lam[k], lam)
     assign(log.friction[k], friction)
-    assign(log.disturbance[k], disturbance)
-    assign(log.phi[k], plant_model.phi)
-    log.sigma_min[k] = plant_model.status[0]
-    log.rank_deficient[k] = rank_deficient
-    assign(log.q_d[k], reference.q[k])
-    assign(log.v_d[k], reference.v[k])
-    assign(log.lam_d[k], reference.lam[k])
     assign(log.lam_measured[k], lam if settings.ideal_sensor else measured)
     if last:
         return 0

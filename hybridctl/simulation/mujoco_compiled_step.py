@@ -64,6 +64,7 @@ from hybridctl.simulation.compiled_step import (
     LAW_NOT_FINITE,
     _borrowed,
     command,
+    log_state_row,
     sense,
     settle,
 )
@@ -215,17 +216,7 @@ def apply_command(run: Any, form: Any, k: int) -> int:
         for i in range(dof.shape[0]):
             applied[dof[i]] = 0.0 - disturbance[i]
     state.warnings_before[0] = _bad_states(plant)
-    assign(log.q[k], q)
-    assign(log.v[k], v)
-    assign(log.tau[k], tau)
-    assign(log.disturbance[k], disturbance)
-    assign(log.phi[k], model.phi)
-    log.sigma_min[k] = model.status[0]
-    log.rank_deficient[k] = model.status[1] > 0.5
-    assign(log.q_d[k], reference.q[k])
-    assign(log.v_d[k], reference.v[k])
-    assign(log.lam_d[k], reference.lam[k])
-    log.impulse[k] = 0.0
+    log_state_row(log, reference, k, q, v, tau, disturbance, model)
     if not settings.ideal_sensor:
         assign(log.lam_measured[k], run.measured)
     return 0
