@@ -61,6 +61,31 @@ class Claim:
     contact), or empty."""
 
 
+def finite_claim(result: Any) -> Claim:
+    """Every logged signal of ``result`` finite, beside the count of rank-loss steps."""
+    return Claim(
+        "finite",
+        "no NaN",
+        float(result.rank_deficient.sum()),
+        "rank-loss steps",
+        bool(result.is_finite()),
+        "every logged signal finite",
+    )
+
+
+def residual_claim(residual: Any) -> Claim:
+    """Eq. (1) re-derived from the logged torques (a :meth:`~hybridctl.results.result.
+    SimulationResult.dynamics_residual`) to 1e-6 relative."""
+    return Claim(
+        "dynamics residual",
+        "eq. (1) holds",
+        residual.relative,
+        "relative",
+        residual.passes(1e-6),
+        f"{residual.skipped_rank_deficient} rank-loss steps left out",
+    )
+
+
 @dataclass
 class Scenario:
     """A runnable case.

@@ -44,7 +44,7 @@ from hybridctl.exceptions import InvalidParameterError, ScenarioError
 from hybridctl.plant import JointFriction, PaperDisturbance
 from hybridctl.references import PaperReference
 from hybridctl.results.result import SimulationResult
-from hybridctl.scenarios.base import Claim, Scenario
+from hybridctl.scenarios.base import Claim, Scenario, residual_claim
 
 if TYPE_CHECKING:
     from hybridctl.world.spec import World
@@ -293,14 +293,7 @@ def paper_claims(result: SimulationResult) -> list[Claim]:
             bool(result.max_constraint_violation() <= 1e-8),
             "max |Φ(q)|",
         ),
-        Claim(
-            "dynamics residual",
-            "eq. (1) holds",
-            residual.relative,
-            "relative",
-            residual.passes(1e-6),
-            f"{residual.skipped_rank_deficient} rank-loss steps left out",
-        ),
+        residual_claim(residual),
     ]
 
 

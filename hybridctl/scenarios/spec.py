@@ -75,7 +75,7 @@ from hybridctl.plant import JointFriction
 from hybridctl.references import ForceProfile
 from hybridctl.references.task_space import TaskSpaceReference, circle_path, line_path
 from hybridctl.results.result import SimulationResult
-from hybridctl.scenarios.base import Claim, Scenario
+from hybridctl.scenarios.base import Claim, Scenario, finite_claim, residual_claim
 from hybridctl.scenarios.schema import (
     ForceProfileTable,
     ScenarioKeyError,
@@ -443,22 +443,8 @@ def task_space_claims(
             None,
             "max over joints of max |q − q_d|, " + note,
         ),
-        Claim(
-            "finite",
-            "no NaN",
-            float(result.rank_deficient.sum()),
-            "rank-loss steps",
-            bool(result.is_finite()),
-            "every logged signal finite",
-        ),
-        Claim(
-            "dynamics residual",
-            "eq. (1) holds",
-            residual.relative,
-            "relative",
-            residual.passes(1e-6),
-            f"{residual.skipped_rank_deficient} rank-loss steps left out",
-        ),
+        finite_claim(result),
+        residual_claim(residual),
     ]
 
 
