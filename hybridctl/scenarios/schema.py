@@ -60,6 +60,7 @@ from constraints import (
     Surface,
     SurfaceOrientation,
 )
+from constraints.motion import Motion, Rotation, Translation
 from hybridctl.controllers.gains import gain_specs
 from hybridctl.exceptions import ScenarioError
 from hybridctl.validation import (
@@ -526,6 +527,66 @@ _ORIENTATION_TABLE: Any = Annotated[
 ]
 
 
+class MotionTable(Table):
+    """``[constraint.motion]``: the known motion that carries the surfaces (a conveyor, a
+    turntable), which builds its :class:`~constraints.motion.Motion`; the constraint becomes
+    a :class:`~constraints.MovingSurfaceConstraint` and the reference is drawn on the surfaces
+    at rest and carried with them (:class:`~hybridctl.references.CarriedPathReference`)."""
+
+    def motion(self) -> Motion:
+        """The motion the table describes."""
+        raise NotImplementedError
+
+
+class TranslationTable(MotionTable):
+    """``[constraint.motion]`` of kind ``translation``: p(t) = v w(t) + ½ a t², R = I
+    (:class:`~constraints.motion.Translation`)."""
+
+    label: ClassVar[str] = " (translation)"
+    kind: Literal["translation"]
+    """``"translation"``."""
+    velocity: Annotated[Vector, vector3("m/s")]
+    """v, the surfaces' velocity once at speed [m/s]."""
+    acceleration: Annotated[Vector, vector3("m/s²")] = (0.0, 0.0, 0.0)
+    """a, a constant acceleration on top [m/s²]."""
+    ramp: Annotated[float, number("s", ge=0.0)] = 0.0
+    """T_r, the start-up from rest to v [s] (a run starts at rest: give one where v ≠ 0)."""
+
+    def motion(self) -> Motion:
+        """The :class:`~constraints.motion.Translation` of the table."""
+        return Translation(self.velocity, self.acceleration, ramp=self.ramp)
+
+
+class RotationTable(MotionTable):
+    """``[constraint.motion]`` of kind ``rotation``: a turn at a constant rate about a fixed
+    axis (:class:`~constraints.motion.Rotation`)."""
+
+    label: ClassVar[str] = " (rotation)"
+    kind: Literal["rotation"]
+    """``"rotation"``."""
+    axis: Annotated[Vector, vector3("-", direction=True)]
+    """The axis' direction (any length, not zero)."""
+    rate: Annotated[float, number("rad/s")]
+    """The turning rate about it [rad/s]."""
+    centre: Annotated[Vector, vector3("m")]
+    """A point of the axis [m]."""
+
+    def motion(self) -> Motion:
+        """The :class:`~constraints.motion.Rotation` of the table."""
+        return Rotation(self.axis, self.rate, self.centre)
+
+
+MOTION_TABLES: dict[str, type[MotionTable]] = {
+    table.model_fields["kind"].annotation.__args__[0]: table  # type: ignore[union-attr]
+    for table in (TranslationTable, RotationTable)
+}
+"""The table of each kind of ``[constraint.motion]``; each builds its motion."""
+_MOTION_TABLE: Any = Annotated[
+    Union[tuple(MOTION_TABLES.values())],  # noqa: UP007 - the union of the tables
+    Discriminator("kind"),
+]
+
+
 class ConstraintTable(Table):
     """``[constraint]``."""
 
@@ -561,6 +622,20 @@ class ConstraintTable(Table):
     ] = ()
     """Rows on the tool's rotation held with the surfaces (a pad flat on them, a probe
     normal to them): a list of tables."""
+    motion: _MOTION_TABLE | None = None
+    """The motion that carries every surface (a table); none: the surfaces are at rest."""
+
+    @model_validator(mode="after")
+    def _moving_surfaces_alone(self) -> ConstraintTable:
+        if self.motion is not None and self.orientation:
+            raise Refused(
+                "[constraint.motion] with [[constraint.orientation]]: a moving surface is held "
+                "by the tool point alone (constraints.MovingSurfaceConstraint); leave out "
+                "either the motion or the orientation tables",
+                at=("motion",),
+                value=self.motion.kind,
+            )
+        return self
 
     @model_validator(mode="after")
     def _surfaces_named(self) -> ConstraintTable:

@@ -26,6 +26,10 @@ file format, section by section::
                                rotation); frame (default: [constraint] frame). An axis or a
                                direction is "x", "y", "z", "-x", "-y", "-z" or 3 numbers;
                                surface the index of a [[constraint.surfaces]] entry
+      [constraint.motion]  the known motion carrying every surface (no orientation tables):
+                               kind = "translation" (velocity [m/s], acceleration [m/s²],
+                               ramp [s]) | "rotation" (axis, rate [rad/s], centre [m]); the
+                               reference is then drawn on the surfaces at rest and carried
     [reference]    kind = "circle" (center [m], radius [m], normal, period [s], ramp [s])
                    | "line" (start [m], end [m], period [s]); and force [N], force_ramp [s],
                    posture [rad] (the redundancy target and IK start), sample_dt [s], end_margin [s]
@@ -65,6 +69,8 @@ from constraints import (
     CombinedConstraint,
     Constraint,
     ConstraintError,
+    MovingSurface,
+    MovingSurfaceConstraint,
     Surface,
     SurfaceConstraint,
     tool_point,
@@ -72,7 +78,7 @@ from constraints import (
 from hybridctl import registry
 from hybridctl.exceptions import InvalidParameterError, ScenarioError
 from hybridctl.plant import JointFriction
-from hybridctl.references import ForceProfile
+from hybridctl.references import CarriedPathReference, ForceProfile
 from hybridctl.references.task_space import TaskSpaceReference, circle_path, line_path
 from hybridctl.results.result import SimulationResult
 from hybridctl.scenarios.base import Claim, Scenario, finite_claim, residual_claim
@@ -159,6 +165,12 @@ def _load_constraint(table: ScenarioSpec) -> Constraint:
     check_against_robot(table, arm, len(surfaces) + sum(part.m for part in orientations))
     independent, hint = constraint_table.independent_joints, constraint_table.branch_hint
     try:
+        if constraint_table.motion is not None:
+            motion = constraint_table.motion.motion()
+            return MovingSurfaceConstraint(
+                arm, [MovingSurface(surface, motion) for surface in surfaces],
+                constraint_table.frame, offset, independent_joints=independent, branch_hint=hint,
+            )  # fmt: skip
         if not orientations:
             return SurfaceConstraint(
                 arm, surfaces, constraint_table.frame, offset,
@@ -296,14 +308,16 @@ _PATTERN_KEYS = {
 
 def _path(spec: dict[str, Any], constraint: Constraint) -> Any:
     """The [reference] table's path: a circle or a line in space, or a pattern in a surface's
-    (u, v) chart (:mod:`hybridctl.references.patterns`), on the tool point's surfaces."""
+    (u, v) chart (:mod:`hybridctl.references.patterns`), on the tool point's surfaces (at rest,
+    for surfaces that move: the path is then in their own coordinates, carried with them)."""
     from hybridctl.references import Lissajous, Raster, Spiral, Waypoints
 
     constraint, _ = tool_point(constraint)
+    surfaces = [getattr(surface, "surface", surface) for surface in constraint.surfaces]
     kind = spec["kind"]
     if kind == "circle":
         center = np.asarray(spec["center"], dtype=float)
-        normal = spec.get("normal") or constraint.surfaces[0].gradient(center).tolist()
+        normal = spec.get("normal") or surfaces[0].gradient(center).tolist()
         return circle_path(
             center, float(spec["radius"]), normal, float(spec["period"]),
             float(spec.get("ramp", 1.0)),
@@ -311,14 +325,14 @@ def _path(spec: dict[str, Any], constraint: Constraint) -> Any:
     if kind == "line":
         return line_path(spec["start"], spec["end"], float(spec["period"]))
     index = int(spec.get("surface", 0))
-    if index >= len(constraint.surfaces):
+    if index >= len(surfaces):
         raise ScenarioKeyError(
             f"reference.surface = {index}: expected the index of one of the constraint's "
-            f"{len(constraint.surfaces)} surface(s), from 0",
+            f"{len(surfaces)} surface(s), from 0",
             "reference.surface",
             index,
         )
-    surface, center, u_axis = constraint.surfaces[index], spec["center"], spec.get("u_axis")
+    surface, center, u_axis = surfaces[index], spec["center"], spec.get("u_axis")
     if kind == "waypoints":
         return Waypoints(
             surface, center, spec["points"], spec.get("times"), spec.get("speeds"),
@@ -365,8 +379,9 @@ def _reference(spec: dict[str, Any], constraint: Constraint, t_end: float) -> Ta
             )
         force = pushes.scaled(push_to_multiplier(1.0, constraint, posture, "[reference] force"))
         force_ramp = None
-    return TaskSpaceReference(
-        constraint,
+    carried = isinstance(constraint, MovingSurfaceConstraint)
+    return (CarriedPathReference if carried else TaskSpaceReference)(
+        constraint,  # type: ignore[arg-type]
         path,
         force,
         t_end=t_end,
