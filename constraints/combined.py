@@ -28,6 +28,7 @@ from constraints.constraint import ConstrainedTerms, Constraint, ConstraintRow
 from constraints.exceptions import InvalidConstraint, RedundantConstraints
 from constraints.kernels import SURFACE_PARAMETERS, PointSurfaces, surface_normals, surface_terms
 from constraints.linalg import mv
+from constraints.moving_constraint import MovingSurfaceConstraint
 from constraints.orientation import (
     AxisAlignment,
     FixedAxis,
@@ -312,6 +313,7 @@ _KINDS: dict[str, Any] = {
         CombinedConstraint,
         FixedAxis,
         FixedOrientation,
+        MovingSurfaceConstraint,
         SurfaceOrientation,
     )
 }

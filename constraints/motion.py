@@ -20,7 +20,14 @@ import numpy as np
 
 from constraints.exceptions import InvalidSurface
 
-__all__ = ["Motion", "MotionState", "PoseTrajectory", "Rotation", "Translation"]
+__all__ = [
+    "Motion",
+    "MotionState",
+    "PoseTrajectory",
+    "Rotation",
+    "Translation",
+    "motion_from_description",
+]
 
 
 class MotionState(NamedTuple):
@@ -296,3 +303,25 @@ class PoseTrajectory(Motion):
             "rates": "given" if self._velocity is not None else "central differences",
             "step": self.step,
         }
+
+
+def motion_from_description(description: dict[str, Any]) -> Motion:
+    """Rebuild a motion from its ``describe()`` output: a translation or a rotation.
+
+    Raises:
+        InvalidSurface: a pose trajectory (Python code, not data) or an unknown kind.
+    """
+    kind = description.get("kind")
+    if kind == "translation":
+        return Translation(
+            description["velocity"],
+            description["acceleration"],
+            description["start"],
+            ramp=description["ramp"],
+        )
+    if kind == "rotation":
+        return Rotation(description["axis"], description["rate"], description["centre"])
+    raise InvalidSurface(
+        f"a motion of kind {kind!r} cannot be rebuilt from its description (known: translation, "
+        "rotation; a pose trajectory is Python code: pass it explicitly)"
+    )

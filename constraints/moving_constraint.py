@@ -31,9 +31,10 @@ import numpy as np
 from constraints.constraint import ConstrainedTerms
 from constraints.exceptions import InvalidConstraint
 from constraints.kernels import PointSurfaces
+from constraints.motion import motion_from_description
 from constraints.moving_surface import MovingSurface
 from constraints.surface_constraint import SurfaceConstraint
-from constraints.surfaces import Surface
+from constraints.surfaces import Surface, surface_from_description
 from robots import Robot
 
 __all__ = ["MovingSurfaceConstraint"]
@@ -53,6 +54,7 @@ class MovingSurfaceConstraint(SurfaceConstraint):
             fixed ones), or a moving surface held by another constraint.
     """
 
+    kind = "moving-surface"
     time_dependent = True
     accepts_moving = True
 
@@ -123,6 +125,16 @@ class MovingSurfaceConstraint(SurfaceConstraint):
         """∂Φ/∂t (m,) at q [m/s]."""
         return self._time_rows(self.point(q))[0]
 
+    def surface_velocities(self, q: np.ndarray) -> np.ndarray:
+        """u_i (m, 3) [m/s]: the velocity of surface i's material at the point x(q), world frame,
+        at the current time (zero rows for the fixed surfaces)."""
+        x = self.point(q)
+        velocities = np.zeros((self.m, 3))
+        for i, surface in enumerate(self.surfaces):
+            if isinstance(surface, MovingSurface):
+                velocities[i] = surface.pose.material_velocity(x)
+        return velocities
+
     def jacobian_time_partial(self, q: np.ndarray) -> np.ndarray:
         """∂J_Φ/∂t (m, nv) at fixed q: (∂∇φ_i/∂t)ᵀ J_x."""
         x, Jx = self.robot.point_position_and_jacobian(q, self.frame, self.offset)
@@ -173,4 +185,25 @@ class MovingSurfaceConstraint(SurfaceConstraint):
         )
 
     def describe(self) -> dict[str, Any]:
-        return {**super().describe(), "kind": "moving-surface", "time_dependent": True}
+        return {**super().describe(), "kind": self.kind, "time_dependent": True}
+
+    @classmethod
+    def from_description(cls, robot: Robot, description: dict[str, Any]) -> MovingSurfaceConstraint:
+        """Rebuild from :meth:`describe`'s output: each moving surface from its surface at rest
+        and its motion (a translation or a rotation), the others as a fixed constraint's."""
+        surfaces = [
+            MovingSurface(
+                surface_from_description(entry["surface"]),
+                motion_from_description(entry["motion"]),
+            )
+            if entry.get("kind") == "moving"
+            else surface_from_description(entry)
+            for entry in description["surfaces"]
+        ]
+        return cls(
+            robot,
+            surfaces,
+            description["frame"],
+            description.get("offset"),
+            independent_joints=description.get("independent_joints"),
+        )

@@ -115,6 +115,12 @@ class PlantInputs(NamedTuple):
     """f(q̇) (nv,) [N·m]."""
     disturbance: np.ndarray
     """d(t) (nv,) [N·m]."""
+    surface_rate: np.ndarray
+    """∂Φ/∂t (m,) [m/s]: how fast a moving surface leaves the point (zeros for surfaces at
+    rest); Φ̇ = J_Φ v + ∂Φ/∂t."""
+    surface_velocity: np.ndarray
+    """u_i (m, 3) [m/s]: the velocity of surface i's material at the point, world frame (zeros
+    for surfaces at rest), which the tool's slip on it is relative to."""
 
 
 class SensorInputs(NamedTuple):

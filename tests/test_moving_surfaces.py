@@ -32,7 +32,8 @@ from hybridctl import SimulationOptions, UnsupportedMovingSurface, registry, sim
 from hybridctl.controllers.base import Command
 from hybridctl.exceptions import InvalidParameterError
 from hybridctl.integrators import semi_implicit_euler_step
-from hybridctl.plant import CompliantPlant, RigidPlant
+from hybridctl.plant import RigidPlant
+from hybridctl.plant.contact import ContactLaw, ContactPlant
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -259,8 +260,9 @@ def test_a_run_refuses_a_law_a_plant_and_a_stepper_that_cannot_take_a_moving_sur
     run = {"t_end": 0.01, "dt": 5e-4}
     with pytest.raises(UnsupportedMovingSurface, match="'fnn-smc-sampled'"):
         simulate(scenario.plant, sampled, scenario.q0, scenario.v0, **run)
-    with pytest.raises(UnsupportedMovingSurface, match="CompliantPlant"):
-        simulate(CompliantPlant(constraint), scenario.controller, scenario.q0, **run)
+    rigid_contact = ContactPlant(constraint, 1.0, ContactLaw("unilateral"), 5e-4)
+    with pytest.raises(UnsupportedMovingSurface, match="ContactPlant"):
+        simulate(rigid_contact, scenario.controller, scenario.q0, **run)
     with pytest.raises(InvalidParameterError, match="a moving surface"):
         simulate(
             scenario.plant,

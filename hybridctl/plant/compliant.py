@@ -1,6 +1,9 @@
 r"""A compliant surface: a stiff spring-damper along the constraint direction.
 
-.. math:: λ = k\,Φ(q) + c\,J_Φ(q)\,\dot q, \qquad M\ddot q + C\dot q + G + f + d + J_Φ^T λ = τ .
+.. math:: λ = k\,Φ(q, t) + c\,\dot Φ, \quad \dot Φ = J_Φ(q)\,\dot q + ∂Φ/∂t, \qquad
+          M\ddot q + C\dot q + G + f + d + J_Φ^T λ = τ
+
+(∂Φ/∂t ≠ 0 on a surface that moves, :class:`~constraints.MovingSurfaceConstraint`).
 
 λ is a state-dependent force and Φ = 0 holds only approximately, with a penetration of order
 λ/k — what a real wall does. The spring is bilateral, like the rigid constraint (the paper's
@@ -66,10 +69,12 @@ class CompliantDynamics(NamedTuple):
 def compliant_response(
     plant: CompliantDynamics, inputs: PlantInputs
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
-    """λ = k Φ + c J_Φ v, τ = τ₀ + T λ_meas (λ_meas = λ with the ideal sensor) and
-    q̈ = M⁻¹(τ − C v − G − f − d − J_Φᵀ λ); no tangential force, and (bilateral) in contact."""
+    """λ = k Φ + c Φ̇ (Φ̇ = J_Φ v + ∂Φ/∂t), τ = τ₀ + T λ_meas (λ_meas = λ with the ideal sensor)
+    and q̈ = M⁻¹(τ − C v − G − f − d − J_Φᵀ λ); no tangential force, and (bilateral) in
+    contact."""
     J = inputs.model.J
-    lam = plant.stiffness * inputs.model.phi + plant.damping * mv(J, inputs.v)
+    rate = mv(J, inputs.v) + inputs.surface_rate
+    lam = plant.stiffness * inputs.model.phi + plant.damping * rate
     tau = inputs.tau0 + mv(inputs.T, lam if inputs.ideal else inputs.lam_measured)
     rhs = tau - inputs.model.bias - inputs.friction - inputs.disturbance - mv(J.T.copy(), lam)
     return mv(inputs.model.M_inv, rhs), lam, tau, np.zeros(3), True
@@ -154,6 +159,7 @@ class CompliantPlant(Plant):
     """
 
     kind = "compliant"
+    moving_surfaces = True
 
     def __init__(
         self,

@@ -2,7 +2,8 @@ r"""Contact with a surface that only pushes (rigid or compliant) or a compliant 
 both ways, with Coulomb friction.
 
 One surface (m = 1) and the tool on its side s = ±1 (:mod:`hybridctl.world.sign`): the
-penetration is δ = −s φ(x) (> 0 inside the surface), its rate δ̇ = −s J_Φ q̇, and the surface
+penetration is δ = −s φ(x) (> 0 inside the surface), its rate δ̇ = −s (J_Φ q̇ + ∂Φ/∂t) (∂Φ/∂t ≠ 0
+on a surface that moves, with a compliant model), and the surface
 pushes with F_n ≥ 0 along the outward normal, λ = −s F_n (eq. 1's sign: the surface acts on the
 tool with −λ ∇φ). With the command τ = τ₀ + T λ_meas,
 
@@ -34,10 +35,11 @@ friction cone is μ |F_n|. It is the compliant counterpart of the bilateral cons
 paper's λ_d = 10 sin t pushes and pulls).
 
 **Friction** (μ > 0). Over the step dt the tangential slip velocity of the tool point is
-u_t = J_t v (J_t: the two tangent rows of J_x). With q̈₀ the frictionless response and
-G = J_t A J_tᵀ the step's tangential compliance (A = M⁻¹ for the compliant contact; the
+u_t = J_t v − T u (J_t: the two tangent rows of J_x; T u the tangential velocity of the
+surface's material under the point, zero for a surface at rest). With q̈₀ the frictionless
+response and G = J_t A J_tᵀ the step's tangential compliance (A = M⁻¹ for the compliant contact; the
 constrained response M⁻¹ − B S⁻¹ J M⁻¹ of the rigid one), the trial slip is
-u* = J_t (v + dt q̈₀). The friction impulse p (2,) [N·s] is
+u* = J_t (v + dt q̈₀) − T u. The friction impulse p (2,) [N·s] is
 
 - *stick*, p = −G⁻¹ u*, where ‖p‖ ≤ μ F_n dt: the point does not slip (u_t⁺ = 0);
 - *slip* otherwise, p = −σ û with û = u*/‖u*‖ and σ = min(μ F_n dt, ‖u*‖ / ûᵀGû): Coulomb's
@@ -180,7 +182,7 @@ def contact_response(
     M_inv, J = inputs.model.M_inv, inputs.model.J
     tau0 = inputs.tau0 if inputs.ideal else inputs.tau0 + mv(inputs.T, inputs.lam_measured)
     penetration = -s * inputs.model.phi[0]
-    rate = -s * (J[0] @ inputs.v)
+    rate = -s * (J[0] @ inputs.v + inputs.surface_rate[0])
     lam = np.zeros(1)
     contact = False
     rigid = plant.model == 0
@@ -219,7 +221,7 @@ def contact_response(
             for c in range(2):
                 assign(coupling[:, c], solve_small(S, mv(J, response[:, c]), False, 0.0))
             response = response - mm(B, coupling)
-        trial = mv(Jt, inputs.v + plant.dt * a)
+        trial = mv(Jt, inputs.v + plant.dt * a) - mv(basis, inputs.surface_velocity[0])
         G = mm(Jt, response)
         lam_frictionless = lam.copy()
         p = np.zeros(2)
@@ -352,6 +354,12 @@ class ContactPlant(Plant):
     def rigid(self) -> bool:
         """Whether the contact is rigid (its state is corrected after each step)."""
         return self.law.rigid
+
+    @property
+    def moving_surfaces(self) -> bool:  # type: ignore[override]
+        """A compliant contact holds a moving surface; the rigid one's correction and impact
+        are of a surface at rest."""
+        return not self.law.rigid
 
     def contact_description(self) -> ContactDescription:
         """A push is λ of sign −s where the contact is one-sided (0 for the groove); the law's k

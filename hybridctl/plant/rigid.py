@@ -151,6 +151,7 @@ class RigidPlant(Plant):
     """
 
     kind = "rigid"
+    moving_surfaces = True
 
     def __init__(
         self,

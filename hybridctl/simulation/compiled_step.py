@@ -681,6 +681,8 @@ def respond(run: Any, plant: Any, k: int, last: bool) -> int:
             settings.ideal_sensor,
             friction,
             disturbance,
+            np.zeros(m),  # the compiled step's surfaces are at rest
+            np.zeros((m, 3)),
         ),
     )
     normals = plant_model.normals

@@ -174,8 +174,9 @@ def _check_step(
 
 
 def _check_moving(plant: Plant, controller: Controller) -> None:
-    """A moving surface (a time-dependent constraint) runs on the rigid plant, with a law that
-    takes its time terms (:attr:`~hybridctl.controllers.base.Controller.moving_surfaces`).
+    """A moving surface (a time-dependent constraint) runs on a plant and with a law that take
+    its time terms (:attr:`~hybridctl.plant.base.Plant.moving_surfaces`,
+    :attr:`~hybridctl.controllers.base.Controller.moving_surfaces`).
 
     Raises:
         UnsupportedMovingSurface: another plant, or another law.
@@ -183,11 +184,11 @@ def _check_moving(plant: Plant, controller: Controller) -> None:
     model = getattr(controller, "constraint", None)
     if not (plant.constraint.time_dependent or getattr(model, "time_dependent", False)):
         return
-    if plant.kind != "rigid":
+    if not plant.moving_surfaces:
         raise UnsupportedMovingSurface(
             type(plant).__name__,
-            "only the rigid plant (RigidPlant) holds a surface that moves (its contact, "
-            "compliance or MuJoCo model is of a fixed surface)",
+            "the rigid, the compliant and a compliant contact plant hold a surface that moves "
+            "(a rigid contact's impact and MuJoCo's model are of a surface at rest)",
         )
     if not controller.moving_surfaces:
         raise UnsupportedMovingSurface(

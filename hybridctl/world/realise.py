@@ -198,7 +198,7 @@ def true_part(part: Constraint, robot: robots.Robot, move: Mover) -> Constraint:
 
 @true_part.register
 def _(part: SurfaceConstraint, robot: robots.Robot, move: Mover) -> Constraint:
-    return SurfaceConstraint(
+    return type(part)(  # a SurfaceConstraint, or a MovingSurfaceConstraint of moving surfaces
         robot,
         [move(surface) for surface in part.surfaces],
         part.frame,

@@ -10,6 +10,8 @@ Each surface is moved by its offset o along ∇φ and tilted by θ about an axis
   â_c → R(â, θ) â_c about the line through the moved point along â, â projected onto the plane
   normal to â_c.
 - :class:`~constraints.ImplicitSurface`: φ'(x) = φ(x − o u) (u as for the sphere). No tilt.
+- :class:`~constraints.MovingSurface`: its surface at rest moved as above, in the surface's own
+  coordinates at t = 0, and carried by the same motion.
 
 The tilt axis is the world's ``tilt_axis`` (world x by default, world y where x is within 1e-6 of
 the direction it is projected along). A surface that is neither moved nor tilted is the nominal
@@ -24,7 +26,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from constraints import Cylinder, ImplicitSurface, Plane, Sphere, Surface
+from constraints import Cylinder, ImplicitSurface, MovingSurface, Plane, Sphere, Surface
 from hybridctl.world.exceptions import WorldError
 
 __all__ = ["Move", "moved", "moved_surface", "rotation"]
@@ -174,6 +176,17 @@ def _(surface: Cylinder, offset: float, tilt: float, move: Move) -> Surface:
 def _(surface: ImplicitSurface, offset: float, tilt: float, move: Move) -> Surface:
     move.refuse_tilt(surface, tilt)
     return _translated(surface, offset * move.normal(surface, offset))
+
+
+@moved.register
+def _(surface: MovingSurface, offset: float, tilt: float, move: Move) -> Surface:
+    """The surface at rest moved in its own coordinates (the anchor and the tilt axis taken
+    there at t = 0), carried by the same motion."""
+    pose = surface.motion.state(0.0)
+    axis = None if move.tilt_axis is None else pose.R.T @ np.asarray(move.tilt_axis, dtype=float)
+    anchor = None if move.anchor is None else pose.R.T @ (move.anchor - pose.p)
+    at_rest = moved(surface.surface, offset, tilt, Move(axis, anchor, move.index))
+    return MovingSurface(at_rest, surface.motion)
 
 
 _COORDINATE = re.compile(r"\b([xyz])\b")
