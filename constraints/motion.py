@@ -19,6 +19,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from constraints.exceptions import InvalidSurface
+from constraints.surfaces import _vector3
 
 __all__ = ["Motion", "MotionState", "PoseTrajectory", "Rotation", "Translation"]
 
@@ -50,16 +51,6 @@ class MotionState(NamedTuple):
     def material_velocity_rate(self, x: np.ndarray) -> np.ndarray:
         """∂u/∂t at fixed x = α × (x − p) − ω × ṗ + p̈ (3,) [m/s²]."""
         return np.cross(self.alpha, x - self.p) - np.cross(self.omega, self.p_dot) + self.p_ddot
-
-
-def _vector(value: Any, what: str, unit: str) -> np.ndarray:
-    try:
-        array = np.asarray(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        array = np.full(0, np.nan)
-    if array.shape != (3,) or not np.isfinite(array).all():
-        raise InvalidSurface(f"{what} must be 3 finite numbers [{unit}]; got {value!r}")
-    return array
 
 
 def _rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -102,9 +93,9 @@ class Translation(Motion):
         *,
         ramp: float = 0.0,
     ) -> None:
-        self.velocity = _vector(velocity, "Translation velocity", "m/s")
-        self.acceleration = _vector(acceleration, "Translation acceleration", "m/s²")
-        self.start = np.zeros(3) if start is None else _vector(start, "Translation start", "m")
+        self.velocity = _vector3(velocity, "Translation velocity", "m/s")
+        self.acceleration = _vector3(acceleration, "Translation acceleration", "m/s²")
+        self.start = np.zeros(3) if start is None else _vector3(start, "Translation start", "m")
         ramp = float(ramp)
         if not (np.isfinite(ramp) and ramp >= 0.0):
             raise InvalidSurface(f"Translation ramp must be a number ≥ 0 [s]; got {ramp!r}")
@@ -158,7 +149,7 @@ class Rotation(Motion):
     """
 
     def __init__(self, axis: Any, rate: float, centre: Any) -> None:
-        axis = _vector(axis, "Rotation axis", "-")
+        axis = _vector3(axis, "Rotation axis", "-")
         norm = float(np.linalg.norm(axis))
         if norm < 1e-12:
             raise InvalidSurface(f"Rotation axis must be a non-zero vector; got {axis.tolist()}")
@@ -167,7 +158,7 @@ class Rotation(Motion):
         if not np.isfinite(rate):
             raise InvalidSurface(f"Rotation rate must be a finite number [rad/s]; got {rate!r}")
         self.rate = rate
-        self.centre = _vector(centre, "Rotation centre", "m")
+        self.centre = _vector3(centre, "Rotation centre", "m")
         self._zero = np.zeros(3)
 
     def state(self, t: float) -> MotionState:
@@ -260,8 +251,8 @@ class PoseTrajectory(Motion):
         if self._velocity is not None:
             omega, p_dot = self._velocity(t)
             return (
-                _vector(omega, "PoseTrajectory ω", "rad/s"),
-                _vector(p_dot, "PoseTrajectory ṗ", "m/s"),
+                _vector3(omega, "PoseTrajectory ω", "rad/s"),
+                _vector3(p_dot, "PoseTrajectory ṗ", "m/s"),
             )
         h = self.step
         (R_plus, p_plus), (R_minus, p_minus) = (
@@ -277,8 +268,8 @@ class PoseTrajectory(Motion):
         h = self.step
         if self._acceleration is not None:
             alpha, p_ddot = self._acceleration(t)
-            alpha = _vector(alpha, "PoseTrajectory α", "rad/s²")
-            p_ddot = _vector(p_ddot, "PoseTrajectory p̈", "m/s²")
+            alpha = _vector3(alpha, "PoseTrajectory α", "rad/s²")
+            p_ddot = _vector3(p_ddot, "PoseTrajectory p̈", "m/s²")
         elif self._velocity is not None:
             (w_plus, v_plus), (w_minus, v_minus) = self._rates(t + h), self._rates(t - h)
             alpha, p_ddot = (w_plus - w_minus) / (2.0 * h), (v_plus - v_minus) / (2.0 * h)

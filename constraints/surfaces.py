@@ -26,13 +26,14 @@ from constraints.kernels import (
 __all__ = ["Cylinder", "ImplicitSurface", "Plane", "Sphere", "Surface", "surface_from_description"]
 
 
-def _vector3(value: Any, what: str) -> np.ndarray:
+def _vector3(value: Any, what: str, unit: str = "m") -> np.ndarray:
+    """``value`` as 3 finite floats (3,) [``unit``]; else InvalidSurface naming ``what``."""
     try:
         array = np.asarray(value, dtype=float).reshape(-1)
     except (TypeError, ValueError):
         array = np.full(0, np.nan)
     if array.shape != (3,) or not np.isfinite(array).all():
-        raise InvalidSurface(f"{what} must be 3 finite numbers [m]; got {value!r}")
+        raise InvalidSurface(f"{what} must be 3 finite numbers [{unit}]; got {value!r}")
     return array
 
 
