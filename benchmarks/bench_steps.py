@@ -40,12 +40,13 @@ from constraints import AxisAlignment, CombinedConstraint, SurfaceConstraint
 from hybridctl import Hardware, SimulationOptions, registry, simulate
 from hybridctl.controllers import Command, Controller
 from hybridctl.plant import RigidPlant
-from hybridctl.references import IndependentTrajectory
 from hybridctl.references.base import Reference, ReferenceSample, ReferenceTable
 from hybridctl.scenarios import get_scenario
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from mujoco_peer import mujoco_peer_us_per_step
+from sine_reference import independent_sine
 
 CASES = {"paper_2link": "paper", "ur5": "ur5-plane", "panda": "panda-sphere"}
 
@@ -177,17 +178,8 @@ def pad_run(with_axis: bool) -> Callable[[float], tuple[float, int]]:
     axis = [AxisAlignment(arm, "tool0", "-z", table)] if with_axis else []
     constraint = CombinedConstraint([point, *axis]) if with_axis else point
     q0 = constraint.project(scenario.q0)
-    constraint.nullspace(q0)
-    qa0, k, w = constraint.independent_coordinates(q0), constraint.n_independent, 2.0
     force = np.concatenate([[-10.0], np.zeros(constraint.m - 1)])  # [N], [N·m]
-    sine = IndependentTrajectory(
-        lambda t: qa0 + 0.05 * np.sin(w * t),
-        lambda t: np.full(k, 0.05 * w * np.cos(w * t)),
-        lambda t: np.full(k, -0.05 * w * w * np.sin(w * t)),
-        force,
-        constraint=constraint,
-        start=q0,
-    )
+    sine = independent_sine(constraint, q0, force)
     reference = TabledReference(sine, scenario.dt, 3.0, arm.nq, arm.nv)
 
     def run(t_end: float) -> tuple[float, int]:

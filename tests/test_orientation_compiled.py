@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from conftest import load_arm
 from numba import typeof
+from sine_reference import independent_sine
 from test_orientation_constraints import CASES, KINDS, _build
 
 from constraints import (
@@ -25,7 +26,6 @@ from constraints.joint_space import JointSpaceConstraint
 from constraints.orientation import FixedOrientation
 from hybridctl import SimulationOptions, registry, simulate
 from hybridctl.plant import RigidPlant
-from hybridctl.references import IndependentTrajectory
 from robots.robot import frame_state
 
 PYTHON_ONLY = {"axis-expression"}
@@ -152,19 +152,6 @@ def _pad_case(kind):
     return CombinedConstraint([point, FixedOrientation(arm, "tool0", R)]), q  # m = 4
 
 
-def _reference(constraint, q0, force):
-    constraint.nullspace(q0)
-    qa0, k, w = constraint.independent_coordinates(q0), constraint.n_independent, 2.0
-    return IndependentTrajectory(
-        lambda t: qa0 + 0.05 * np.sin(w * t),
-        lambda t: np.full(k, 0.05 * w * np.cos(w * t)),
-        lambda t: np.full(k, -0.05 * w * w * np.sin(w * t)),
-        force,
-        constraint=constraint,
-        start=q0,
-    )
-
-
 RUNS = [("pad", "computed-torque"), ("pad", "fnn-smc"), ("pad", "hybrid-rc")]
 RUNS += [("frame", "computed-torque")]
 
@@ -178,7 +165,7 @@ def test_a_compiled_run_is_the_object_steppers_run(kind, law):
     force = np.concatenate([[-10.0], np.zeros(constraint.m - 1)])
     results = {}
     for stepper in ("compiled", "object"):
-        controller = registry.controller(law, constraint, _reference(constraint, q0, force))
+        controller = registry.controller(law, constraint, independent_sine(constraint, q0, force))
         results[stepper] = simulate(
             RigidPlant(constraint), controller, q0, t_end=0.2, dt=1e-3,
             options=SimulationOptions(stepper=stepper),

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from conftest import load_arm
 from finite_differences import derivative_along
+from sine_reference import independent_sine
 
 from constraints import (
     AxisAlignment,
@@ -369,7 +370,6 @@ def test_a_pad_on_a_sphere_stays_on_it_in_a_simulation():
     from hybridctl import InvalidParameterError, SimulationOptions, simulate
     from hybridctl.controllers import ComputedTorqueController
     from hybridctl.plant import RigidPlant
-    from hybridctl.references import IndependentTrajectory
 
     arm = load_arm("ur5")
     q0 = np.array([0.3, -1.2, 1.5, -1.9, -1.57, 0.4])
@@ -377,16 +377,8 @@ def test_a_pad_on_a_sphere_stays_on_it_in_a_simulation():
     ball = Sphere(arm.frame_position(q0) + 0.3 * R0[:, 2], 0.3)  # the tool's z points into it
     pad = CombinedConstraint([SurfaceConstraint(arm, ball), AxisAlignment(arm, None, "-z", ball)])
     q = pad.project(q0)
-    pad.nullspace(q)  # chooses the independent joints, at this regular configuration
-    qa0, k, w = pad.independent_coordinates(q), pad.n_independent, 2.0
-    reference = IndependentTrajectory(
-        lambda t: qa0 + 0.05 * np.sin(w * t),
-        lambda t: np.full(k, 0.05 * w * np.cos(w * t)),
-        lambda t: np.full(k, -0.05 * w * w * np.sin(w * t)),
-        np.array([-5.0, 0.0, 0.0]),  # [N], [N·m], [N·m]
-        constraint=pad,
-        start=q,
-    )
+    # the independent joints chosen at this regular configuration; [N], [N·m], [N·m]
+    reference = independent_sine(pad, q, np.array([-5.0, 0.0, 0.0]))
     controller = ComputedTorqueController(pad, reference)
     result = simulate(RigidPlant(pad), controller, q, t_end=0.2, dt=1e-3)
     assert result.metadata["stepper"] == "compiled"

@@ -10,6 +10,7 @@ import re
 
 import numpy as np
 import pytest
+from sine_reference import independent_sine
 
 from constraints import (
     AxisAlignment,
@@ -60,18 +61,9 @@ class Pad:
     def reference(
         self, force: np.ndarray = PUSH, constraint: Constraint | None = None
     ) -> IndependentTrajectory:
-        """A 0.05 rad sine of every independent coordinate at 2 rad/s, on the constraint (the
-        pad's by default)."""
-        pad = self.constraint if constraint is None else constraint
-        pad.nullspace(self.q0)
-        qa0, k, w = pad.independent_coordinates(self.q0), pad.n_independent, 2.0
-        return IndependentTrajectory(
-            lambda t: qa0 + 0.05 * np.sin(w * t),
-            lambda t: np.full(k, 0.05 * w * np.cos(w * t)),
-            lambda t: np.full(k, -0.05 * w * w * np.sin(w * t)),
-            force,
-            constraint=pad,
-            start=self.q0,
+        """:func:`~sine_reference.independent_sine` on the constraint (the pad's by default)."""
+        return independent_sine(
+            self.constraint if constraint is None else constraint, self.q0, force
         )
 
     def run(self, law: str, plant=None, force: np.ndarray = PUSH) -> SimulationResult:

@@ -7,12 +7,12 @@ from __future__ import annotations
 
 import numpy as np
 import yourdfpy
+from sine_reference import independent_sine
 
 from constraints import AxisAlignment, CombinedConstraint, Plane, SurfaceConstraint
 from hybridctl import simulate
 from hybridctl.controllers import ComputedTorqueController
 from hybridctl.plant import RigidPlant
-from hybridctl.references import IndependentTrajectory
 from robots import load
 
 TABLE_TOP = 0.389
@@ -24,16 +24,8 @@ def test_a_pad_held_flat_on_the_table_is_flat_and_on_it_by_the_urdf_alone():
     table = Plane([0.0, 0.0, TABLE_TOP], [0.0, 0.0, 1.0])
     pad = CombinedConstraint([SurfaceConstraint(arm, table), AxisAlignment(arm, None, "-z", table)])
     q = pad.project(np.array([0.0, -1.9, 1.9, -1.57, -1.57, 0.0]))
-    pad.nullspace(q)
-    qa0, k, w = pad.independent_coordinates(q), pad.n_independent, 2.0
-    reference = IndependentTrajectory(
-        lambda t: qa0 + 0.05 * np.sin(w * t),
-        lambda t: np.full(k, 0.05 * w * np.cos(w * t)),
-        lambda t: np.full(k, -0.05 * w * w * np.sin(w * t)),
-        np.array([-10.0, 0.0, 0.0]),  # a 10 N push, no torque about the held axes
-        constraint=pad,
-        start=q,
-    )
+    # a 10 N push, no torque about the held axes
+    reference = independent_sine(pad, q, np.array([-10.0, 0.0, 0.0]))
     result = simulate(RigidPlant(pad), ComputedTorqueController(pad, reference), q, t_end=0.3,
                       dt=1e-3)  # fmt: skip
     urdf = yourdfpy.URDF.load(
