@@ -60,6 +60,18 @@ def _changed(name: str, path: str, value: object) -> dict:
     return spec
 
 
+def assert_refused_before_anything_runs(spec: dict, message: str) -> None:
+    """The schema refuses ``spec`` before the robot is loaded (validate_spec) with a one-line
+    :class:`ScenarioKeyError` starting with ``message``, and build_scenario raises the same."""
+    with pytest.raises(ScenarioKeyError) as schema:
+        validate_spec(spec)
+    assert str(schema.value).startswith(message), str(schema.value)
+    assert "\n" not in str(schema.value)
+    with pytest.raises(ScenarioKeyError) as built:
+        build_scenario(spec, t_end=0.01)
+    assert str(built.value) == str(schema.value)
+
+
 # (scenario, key set, value, expected message start): the message must name the key path, the
 # value given and what the key accepts.
 BAD_KEYS = [
@@ -120,14 +132,7 @@ def test_a_bad_key_is_refused_before_anything_runs_naming_its_path_and_value(
 ):
     """The schema refuses it before the robot is loaded (validate_spec) and build_scenario
     raises the same one-line typed error."""
-    spec = _changed(name, path, value)
-    with pytest.raises(ScenarioKeyError) as schema:
-        validate_spec(spec)
-    assert str(schema.value).startswith(message), str(schema.value)
-    assert "\n" not in str(schema.value)
-    with pytest.raises(ScenarioError) as built:
-        build_scenario(spec, t_end=0.01)
-    assert str(built.value) == str(schema.value)
+    assert_refused_before_anything_runs(_changed(name, path, value), message)
 
 
 def test_a_misspelt_key_is_named_with_the_table_the_keys_and_the_closest_one():

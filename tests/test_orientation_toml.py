@@ -9,6 +9,7 @@ import copy
 
 import numpy as np
 import pytest
+from test_bad_inputs import assert_refused_before_anything_runs
 
 from constraints import (
     AxisAlignment,
@@ -110,14 +111,7 @@ BAD = [
 def test_a_bad_orientation_key_is_refused_in_one_line_before_anything_runs(
     table: dict, message: str
 ) -> None:
-    spec = _with(table)
-    with pytest.raises(ScenarioKeyError) as schema:
-        validate_spec(spec)
-    assert str(schema.value).startswith(message), str(schema.value)
-    assert "\n" not in str(schema.value)
-    with pytest.raises(ScenarioKeyError) as built:
-        build_scenario(spec, t_end=0.01)
-    assert str(built.value) == str(schema.value)
+    assert_refused_before_anything_runs(_with(table), message)
 
 
 def test_orientation_given_as_a_table_not_a_list_is_refused() -> None:
