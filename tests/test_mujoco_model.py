@@ -166,6 +166,21 @@ def _true_distance(surface, x: np.ndarray) -> float:
     return float(np.linalg.norm(d - (d @ surface.axis) * surface.axis)) - surface.radius
 
 
+def _assert_geom_distances(model, data, mapping, constraint, surfaces, q0, spread, offset, rng):
+    """At 20 configurations q0 + spread N(0, 1) [rad], each surface geom's distance to the tool
+    geom is the constrained point's true distance to the surface less ``offset`` [m]."""
+    nv = constraint.robot.nv
+    geoms = contact_geoms(model)
+    for _ in range(20):
+        q = q0 + spread * rng.normal(size=nv)
+        data.qpos[:], _ = mapping.to_mujoco(q, np.zeros(nv))
+        mujoco.mj_kinematics(model, data)
+        x = constraint.point(q)
+        for surface, geom in zip(surfaces, geoms.surfaces, strict=True):
+            distance = mujoco.mj_geomDistance(model, data, geom, geoms.tool, 1.0, None)
+            assert distance == pytest.approx(_true_distance(surface, x) - offset, abs=1e-6)
+
+
 def test_surfaces_are_where_the_constraint_says(rng):
     arm = load_arm("ur5")
     q0 = np.array([0.0, -1.9, 1.9, -1.57, -1.57, 0.0])
@@ -186,15 +201,7 @@ def test_surfaces_are_where_the_constraint_says(rng):
     plane = geoms.surfaces[0]
     assert surfaces[0].value(data.geom_xpos[plane]) == pytest.approx(0.0, abs=1e-15)
     assert np.allclose(data.geom_xmat[plane].reshape(3, 3)[:, 2], surfaces[0].normal)
-    fromto = np.zeros(6)
-    for _ in range(20):
-        q = q0 + 0.1 * rng.normal(size=arm.nv)
-        data.qpos[:], _ = mapping.to_mujoco(q, np.zeros(arm.nv))
-        mujoco.mj_kinematics(model, data)
-        x = constraint.point(q)
-        for surface, geom in zip(surfaces, geoms.surfaces, strict=True):
-            distance = mujoco.mj_geomDistance(model, data, geom, geoms.tool, 1.0, fromto)
-            assert distance == pytest.approx(_true_distance(surface, x) - radius, abs=1e-6)
+    _assert_geom_distances(model, data, mapping, constraint, surfaces, q0, 0.1, radius, rng)
 
 
 def test_tool_on_the_surface_has_phi_zero_and_touches(rng):
@@ -365,14 +372,7 @@ def test_contact_at_centre_touches_when_the_constrained_point_is_on_phi_zero(rng
         options=MjcfOptions(tool_radius=radius, contact_at_centre=True),
     )
     geoms = contact_geoms(model)
-    for _ in range(20):
-        q = q0 + 0.05 * rng.normal(size=arm.nv)
-        data.qpos[:], _ = mapping.to_mujoco(q, np.zeros(arm.nv))
-        mujoco.mj_kinematics(model, data)
-        x = constraint.point(q)
-        for surface, geom in zip(surfaces, geoms.surfaces, strict=True):
-            distance = mujoco.mj_geomDistance(model, data, geom, geoms.tool, 1.0, None)
-            assert distance == pytest.approx(_true_distance(surface, x), abs=1e-6)
+    _assert_geom_distances(model, data, mapping, constraint, surfaces, q0, 0.05, 0.0, rng)
     data.qpos[:], _ = mapping.to_mujoco(q0, np.zeros(arm.nv))
     mujoco.mj_kinematics(model, data)
     plane = geoms.surfaces[0]
