@@ -51,6 +51,17 @@ def _number(value: Any, what: str, unit: str, *, allow_zero: bool = False) -> fl
     return number
 
 
+def _angle(value: Any, what: str) -> float:
+    """``value`` as a finite angle [rad]; else InvalidParameterError naming ``what``."""
+    try:
+        angle = float(value)
+    except (TypeError, ValueError):
+        angle = math.nan
+    if not math.isfinite(angle):
+        raise InvalidParameterError(f"{what} must be a finite angle [rad]; got {value!r}")
+    return angle
+
+
 class SurfacePath(ABC):
     """A path of the tool point drawn in a chart's (u, v) and mapped onto its surface.
 
@@ -287,12 +298,7 @@ class Spiral(_RampedPath):
             )
         self.pitch = _number(pitch, "Spiral pitch", "m")
         self.speed = _number(speed, "Spiral speed", "m/s")
-        try:
-            self.phase = float(phase)
-        except (TypeError, ValueError):
-            self.phase = math.nan
-        if not math.isfinite(self.phase):
-            raise InvalidParameterError(f"Spiral phase must be a finite angle [rad]; got {phase!r}")
+        self.phase = _angle(phase, "Spiral phase")
         self._b = self.pitch / (2.0 * math.pi)
         self._start = self._arc(self.inner_radius)
         self._length = self._arc(self.outer_radius) - self._start
@@ -391,14 +397,7 @@ class Lissajous(_RampedPath):
         self.frequency_u = _number(frequency_u, "Lissajous frequency_u", "Hz")
         self.frequency_v = _number(frequency_v, "Lissajous frequency_v", "Hz")
         total = _number(duration, "Lissajous duration", "s")
-        try:
-            self.phase = float(phase)
-        except (TypeError, ValueError):
-            self.phase = math.nan
-        if not math.isfinite(self.phase):
-            raise InvalidParameterError(
-                f"Lissajous phase must be a finite angle [rad]; got {phase!r}"
-            )
+        self.phase = _angle(phase, "Lissajous phase")
         ramp = _number(ramp, "Lissajous ramp", "s")
         if not total >= 2.0 * ramp:
             raise InvalidParameterError(
