@@ -145,8 +145,8 @@ class MovingSurfaceConstraint(SurfaceConstraint):
 
     def _compute_terms(self, q: np.ndarray, v: np.ndarray) -> ConstrainedTerms:
         point = self.robot.point_dynamics(q, v, self.frame, self.offset)
-        x, Jx, acceleration = point.position, point.jacobian, point.acceleration_bias
-        xdot = Jx @ v
+        x = point.position
+        xdot = point.jacobian @ v
         m = self.m
         phi, gradients, bias = np.empty(m), np.empty((m, 3)), np.empty(m)
         phi_t = np.zeros(m)
@@ -158,19 +158,7 @@ class MovingSurfaceConstraint(SurfaceConstraint):
             else:
                 phi[i], gradients[i] = surface.value(x), surface.gradient(x)
                 bias[i] = 0.0 if surface.flat else surface.curvature(x, xdot)
-        return ConstrainedTerms(
-            point.M,
-            point.M_inv,
-            point.bias,
-            phi,
-            gradients @ Jx,
-            gradients @ acceleration + bias,
-            x,
-            Jx,
-            acceleration,
-            gradients,
-            phi_t,
-        )
+        return self._rows_terms(point, phi, gradients, bias, phi_t)
 
     def describe(self) -> dict[str, Any]:
         return {**super().describe(), "kind": "moving-surface", "time_dependent": True}

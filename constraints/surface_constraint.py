@@ -20,7 +20,7 @@ from constraints.constraint import ConstrainedTerms, Constraint, ConstraintRow
 from constraints.exceptions import InvalidConstraint, RedundantConstraints
 from constraints.kernels import PointSurfaces, surface_normals, surface_terms
 from constraints.surfaces import Cylinder, Plane, Sphere, Surface, surface_from_description
-from robots import Robot
+from robots import PointDynamics, Robot
 
 __all__ = ["SurfaceConstraint"]
 
@@ -239,6 +239,19 @@ class SurfaceConstraint(Constraint):
         gradients = self._gradients(x)
         phi = np.array([s.value(x) for s in self.surfaces])
         curvatures = np.array([0.0 if s.flat else s.curvature(x, xdot) for s in self.surfaces])
+        return self._rows_terms(point, phi, gradients, curvatures)
+
+    @staticmethod
+    def _rows_terms(
+        point: PointDynamics,
+        phi: np.ndarray,
+        gradients: np.ndarray,
+        curvatures: np.ndarray,
+        phi_t: np.ndarray | None = None,
+    ) -> ConstrainedTerms:
+        """The terms of the point's rows from Φ (m,), ∇φ_i (m, 3) and the rest of each Φ̈_i at
+        zero q̈ beyond ∇φ_i J̇_x v (m,) [m/s²]: J_Φ = ∇φ J_x, J̇_Φ v = ∇φ J̇_x v + that rest."""
+        x, Jx, acceleration = point.position, point.jacobian, point.acceleration_bias
         return ConstrainedTerms(
             point.M,
             point.M_inv,
@@ -250,6 +263,7 @@ class SurfaceConstraint(Constraint):
             Jx,
             acceleration,
             gradients,
+            phi_t,
         )
 
     def row_meanings(self) -> tuple[ConstraintRow, ...]:
