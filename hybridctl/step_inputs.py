@@ -45,6 +45,12 @@ class ModelTerms(NamedTuple):
     normals: np.ndarray
     """∇φ_i at x, one row per surface (m, 3): the surface acts on the point with
     −Σ λ_i ∇φ_i (zeros for a constraint without surfaces)."""
+    phi_t: np.ndarray
+    """∂Φ/∂t (m,) [m/s]: how fast a moving surface leaves the point, Φ̇ = J_Φ v + ∂Φ/∂t (zeros
+    for a constraint that does not move)."""
+    surface_velocity: np.ndarray
+    """u_i (m, 3) [m/s]: the velocity of surface i's material at x, world frame, which the
+    tool's slip on it is relative to (zeros for a constraint that does not move)."""
 
 
 def model_terms(constraint: Any, q: np.ndarray, v: np.ndarray) -> tuple[ModelTerms, Any]:
@@ -69,9 +75,19 @@ def model_terms(constraint: Any, q: np.ndarray, v: np.ndarray) -> tuple[ModelTer
             terms.point_jacobian if has_point else np.zeros((3, nv)),
             terms.point_bias if has_point else np.zeros(3),
             terms.normals if has_point else np.zeros((m, 3)),
+            *_surface_motion(constraint, q),
         ),
         info,
     )
+
+
+def _surface_motion(constraint: Any, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """∂Φ/∂t (m,) [m/s] and the surfaces' material velocities at the point (m, 3) [m/s] at q
+    and the constraint's time (zeros for a constraint that does not move)."""
+    m = constraint.m
+    if not getattr(constraint, "time_dependent", False):
+        return np.zeros(m), np.zeros((m, 3))
+    return constraint.phi_time_derivative(q), constraint.surface_velocities(q)
 
 
 class LawInputs(NamedTuple):
@@ -115,12 +131,6 @@ class PlantInputs(NamedTuple):
     """f(q̇) (nv,) [N·m]."""
     disturbance: np.ndarray
     """d(t) (nv,) [N·m]."""
-    surface_rate: np.ndarray
-    """∂Φ/∂t (m,) [m/s]: how fast a moving surface leaves the point (zeros for surfaces at
-    rest); Φ̇ = J_Φ v + ∂Φ/∂t."""
-    surface_velocity: np.ndarray
-    """u_i (m, 3) [m/s]: the velocity of surface i's material at the point, world frame (zeros
-    for surfaces at rest), which the tool's slip on it is relative to."""
 
 
 class SensorInputs(NamedTuple):

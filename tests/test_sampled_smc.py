@@ -39,6 +39,9 @@ from hybridctl.studies.metrics import comparison_metrics
 from hybridctl.world import World
 from hybridctl.world.presets import PRESETS
 
+AT_REST = np.zeros(1)
+"""∂Φ/∂t of a surface at rest."""
+
 
 # ------------------------------------------------------------------- the contact's discrete loop
 @pytest.mark.parametrize("delay", [1, 2, 3])
@@ -114,7 +117,9 @@ def _arm_state(seed=3):
 def test_the_preload_keeps_a_one_sided_reference_a_push():
     law, memory = _channel()
     M, J, v = _arm_state()
-    lam = force_channel_command(law, memory, np.array([-5.0]), np.array([+3.0]), J, M, 0 * v, 0.0)
+    lam = force_channel_command(
+        law, memory, np.array([-5.0]), np.array([+3.0]), J, M, 0 * v, AT_REST, 0.0
+    )
     # λ_d = +3 would pull (push sign −1): asked for −P = −2 N, corrected by the measured −5 N
     assert lam[0] == pytest.approx(-2.0 - 0.25 * (-5.0 + 2.0))
 
@@ -129,11 +134,11 @@ def test_near_a_rank_loss_the_channels_normal_mass_is_floored():
     floored = law._replace(mobility_floor=1.0 / (10.0 * mass))
     folded = 1e-9 * J
     unbounded = force_channel_command(
-        law, memory, np.zeros(1), np.array([-10.0]), folded, M, v, 0.0
+        law, memory, np.zeros(1), np.array([-10.0]), folded, M, v, AT_REST, 0.0
     )
     memory.reset()
     bounded = force_channel_command(
-        floored, memory, np.zeros(1), np.array([-10.0]), folded, M, v, 0.0
+        floored, memory, np.zeros(1), np.array([-10.0]), folded, M, v, AT_REST, 0.0
     )
     assert abs(unbounded[0]) > 1e12
     approach = 20.0 * (folded[0] @ v + 0.005) * 10.0 * mass  # k_n (J v − s_p v_a) · 10 m_n
@@ -141,10 +146,12 @@ def test_near_a_rank_loss_the_channels_normal_mass_is_floored():
     assert bounded[0] == pytest.approx(-10.0 - proportional - approach, rel=1e-6)
     memory.reset()
     regular = force_channel_command(
-        floored, memory, np.array([-9.0]), np.array([-10.0]), J, M, v, 0.0
+        floored, memory, np.array([-9.0]), np.array([-10.0]), J, M, v, AT_REST, 0.0
     )
     memory.reset()
-    plain = force_channel_command(law, memory, np.array([-9.0]), np.array([-10.0]), J, M, v, 0.0)
+    plain = force_channel_command(
+        law, memory, np.array([-9.0]), np.array([-10.0]), J, M, v, AT_REST, 0.0
+    )
     assert regular[0] == plain[0]
 
 
@@ -155,8 +162,12 @@ def test_out_of_contact_the_channel_approaches_and_its_integral_holds_the_missin
     law, memory = _channel()
     M, J, _ = _arm_state()
     leaving = np.linalg.pinv(J)[:, 0] * 0.01  # φ̇ = +0.01 m/s: away (push sign −1: side +1)
-    first = force_channel_command(law, memory, np.zeros(1), np.array([-10.0]), J, M, leaving, 0.0)
-    second = force_channel_command(law, memory, np.zeros(1), np.array([-10.0]), J, M, leaving, 1e-3)
+    first = force_channel_command(
+        law, memory, np.zeros(1), np.array([-10.0]), J, M, leaving, AT_REST, 0.0
+    )
+    second = force_channel_command(
+        law, memory, np.zeros(1), np.array([-10.0]), J, M, leaving, AT_REST, 1e-3
+    )
     assert memory.contact[0] == 0.0
     assert first[0] < -10.0 and second[0] < first[0]
     assert memory.loop.integral[0] > 0.0  # u = … + I is subtracted: a push of sign −1
@@ -183,7 +194,9 @@ def test_off_the_surface_a_position_force_law_moves_its_reference_toward_it():
 def test_a_two_sided_contact_is_always_touching_and_never_clipped():
     law, memory = _channel(push_sign=0.0)
     M, J, v = _arm_state()
-    lam = force_channel_command(law, memory, np.array([4.0]), np.array([4.0]), J, M, 0 * v, 0.0)
+    lam = force_channel_command(
+        law, memory, np.array([4.0]), np.array([4.0]), J, M, 0 * v, AT_REST, 0.0
+    )
     assert memory.contact[0] == 1.0 and lam[0] == pytest.approx(4.0)
 
 
@@ -434,3 +447,26 @@ def test_the_branch_hold_fades_in_over_the_band_and_is_absent_beyond_it():
     drive = record.omega**2 * e + 2.0 * record.omega * (off.v - off.reference.v)
     expected = -weight * (drive - L * (L @ drive) / (L @ L))
     np.testing.assert_allclose(branch_hold(record, off), expected, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("measured", [0.0, -9.0], ids=["approaching", "in-contact"])
+def test_the_channel_reads_the_normal_velocity_relative_to_a_moving_surface(measured):
+    """Φ̇ = J_Φ v + ∂Φ/∂t: a surface that moves away from a tool at rest (∂Φ/∂t = +0.01 m/s)
+    gets the command of a tool moving away from a surface at rest (J_Φ v = +0.01 m/s), in the
+    approach and in the damping in contact."""
+    M, J, _ = _arm_state()
+    leaving = np.linalg.pinv(J)[:, 0] * 0.01
+    commands = []
+    for v, phi_t in ((leaving, AT_REST), (0.0 * leaving, np.array([0.01]))):
+        law, memory = _channel()
+        commands.append(
+            force_channel_command(
+                law, memory, np.array([measured]), np.array([-10.0]), J, M, v, phi_t, 0.0
+            )
+        )
+    np.testing.assert_allclose(commands[0], commands[1], rtol=1e-12)
+    law, memory = _channel()
+    still = force_channel_command(
+        law, memory, np.array([measured]), np.array([-10.0]), J, M, 0.0 * leaving, AT_REST, 0.0
+    )
+    assert abs(commands[1][0] - still[0]) > 1e-3  # the surface's motion is felt

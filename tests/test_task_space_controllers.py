@@ -119,7 +119,7 @@ def _inputs(s):
     model = ModelTerms(
         s["M"], np.linalg.inv(s["M"]), s["bias"], s["phi"], s["J"], s["Jdot_v"], s["L"],
         s["dependent"], s["rank_deficient"], s["x"], s["point_jacobian"], s["point_bias"],
-        s["normals"],
+        s["normals"], np.zeros(1), np.zeros((1, 3)),
     )  # fmt: skip
     reference = ReferenceTable(
         s["q_a_desired"], s["v_a_desired"], s["a_a_desired"], s["lam_desired"], s["q_desired"],

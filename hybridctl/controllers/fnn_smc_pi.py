@@ -132,6 +132,7 @@ def fnn_smc_pi_command(
         J,
         inputs.model.M,
         inputs.v,
+        inputs.model.phi_t,
         inputs.t,
     )
     for i in range(tau.shape[0]):

@@ -443,7 +443,7 @@ def sampled_smc_command(
         )
     tau = mv(M, a_r - mv(L, z)) + inputs.model.bias
     lam_c = force_channel_command(
-        law.force, memory.force, inputs.lam, inputs.reference.lam, J, M, v, t
+        law.force, memory.force, inputs.lam, inputs.reference.lam, J, M, v, inputs.model.phi_t, t
     )
     for i in range(nv):
         for j in range(J.shape[0]):

@@ -234,10 +234,13 @@ def force_channel_command(
     J: np.ndarray,
     M: np.ndarray,
     v: np.ndarray,
+    phi_t: np.ndarray,
     t: float,
 ) -> np.ndarray:
     """λ_c (m,) [N] at time t [s] (the module docstring), from the measured and desired λ (m,),
-    the model's J_Φ (m, nv) and M (nv, nv), and the measured v (nv,); updates the state."""
+    the model's J_Φ (m, nv), M (nv, nv) and ∂Φ/∂t (m,) (zeros for a surface at rest), and the
+    measured v (nv,); updates the state. The normal velocity it damps and approaches with is
+    Φ̇ = J_Φ v + ∂Φ/∂t, the tool's relative to a surface that moves."""
     m = lam_desired.shape[0]
     s_p = law.push_sign
     loop = memory.loop
@@ -249,7 +252,7 @@ def force_channel_command(
     if mean < law.mobility_floor:
         for j in range(m):
             mobility[j, j] += law.mobility_floor - mean
-    normal_velocity = mv(J, v)
+    normal_velocity = mv(J, v) + phi_t
     if touching:
         correction = solve(mobility, law.damping_rate * normal_velocity)
     else:

@@ -93,6 +93,7 @@ def hybrid_command(
         inputs.model.J,
         inputs.model.M,
         inputs.v,
+        inputs.model.phi_t,
         inputs.t,
     )
     tau = task_rows_torque(law.task, inputs, rows.J, rows.bias, xddot, lam_command)

@@ -267,19 +267,10 @@ class Plant(ABC):
                 lam_measured is None,
                 self.friction(v),
                 np.asarray(self.disturbance(t), dtype=float),
-                *self._surface_motion(q),
             ),
             info.sigma_min,
             bool(info.rank_deficient),
         )
-
-    def _surface_motion(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """∂Φ/∂t (m,) [m/s] and the surfaces' material velocities at the point (m, 3) [m/s] at
-        q and the constraint's time (zeros for surfaces at rest)."""
-        constraint, m = self.constraint, self.constraint.m
-        if not constraint.time_dependent:
-            return np.zeros(m), np.zeros((m, 3))
-        return constraint.phi_time_derivative(q), constraint.surface_velocities(q)
 
     @staticmethod
     def evaluation(

@@ -73,7 +73,7 @@ def compliant_response(
     and q̈ = M⁻¹(τ − C v − G − f − d − J_Φᵀ λ); no tangential force, and (bilateral) in
     contact."""
     J = inputs.model.J
-    rate = mv(J, inputs.v) + inputs.surface_rate
+    rate = mv(J, inputs.v) + inputs.model.phi_t
     lam = plant.stiffness * inputs.model.phi + plant.damping * rate
     tau = inputs.tau0 + mv(inputs.T, lam if inputs.ideal else inputs.lam_measured)
     rhs = tau - inputs.model.bias - inputs.friction - inputs.disturbance - mv(J.T.copy(), lam)

@@ -182,7 +182,7 @@ def contact_response(
     M_inv, J = inputs.model.M_inv, inputs.model.J
     tau0 = inputs.tau0 if inputs.ideal else inputs.tau0 + mv(inputs.T, inputs.lam_measured)
     penetration = -s * inputs.model.phi[0]
-    rate = -s * (J[0] @ inputs.v + inputs.surface_rate[0])
+    rate = -s * (J[0] @ inputs.v + inputs.model.phi_t[0])
     lam = np.zeros(1)
     contact = False
     rigid = plant.model == 0
@@ -221,7 +221,7 @@ def contact_response(
             for c in range(2):
                 assign(coupling[:, c], solve_small(S, mv(J, response[:, c]), False, 0.0))
             response = response - mm(B, coupling)
-        trial = mv(Jt, inputs.v + plant.dt * a) - mv(basis, inputs.surface_velocity[0])
+        trial = mv(Jt, inputs.v + plant.dt * a) - mv(basis, inputs.model.surface_velocity[0])
         G = mm(Jt, response)
         lam_frictionless = lam.copy()
         p = np.zeros(2)

@@ -204,6 +204,10 @@ class ModelState(NamedTuple):
     """J̇_x v (3,) [m/s²]."""
     normals: np.ndarray
     """∇φ_i at x (m, 3) (zero on the orientation rows)."""
+    phi_t: np.ndarray
+    """∂Φ/∂t (m,): zeros, the compiled step's constraints do not move."""
+    surface_velocity: np.ndarray
+    """The surfaces' material velocities at x (m, 3): zeros likewise."""
 
 
 @structref.register
@@ -381,6 +385,8 @@ def _terms(model: ModelState) -> ModelTerms:
         model.point_jacobian,
         model.point_bias,
         model.normals,
+        model.phi_t,
+        model.surface_velocity,
     )
 
 
@@ -681,8 +687,6 @@ def respond(run: Any, plant: Any, k: int, last: bool) -> int:
             settings.ideal_sensor,
             friction,
             disturbance,
-            np.zeros(m),  # the compiled step's surfaces are at rest
-            np.zeros((m, 3)),
         ),
     )
     normals = plant_model.normals
@@ -745,6 +749,8 @@ def model_state(
         np.zeros(3),
         np.zeros((3, nv)),
         np.zeros(3),
+        np.zeros((m, 3)),
+        np.zeros(m),
         np.zeros((m, 3)),
     )
 
