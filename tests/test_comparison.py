@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from hybridctl import registry
 from hybridctl.cli.commands import main
 
 
+@pytest.mark.xdist_group("every-law")
 def test_compare_writes_one_row_per_controller(tmp_path, capsys):
     out = tmp_path / "compare"
     assert main(["compare", "paper", "--t-end", "0.3", "--out", str(out)]) == 0

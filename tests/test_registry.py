@@ -46,6 +46,7 @@ def test_a_claims_window_after_the_end_is_refused_before_the_run():
         build_scenario(spec)
 
 
+@pytest.mark.xdist_group("every-law")
 def test_run_compare_runs_every_controller(tmp_path, capsys):
     code = main(["run", "ur5-plane", "--compare", "--t-end", "0.05", "--out", str(tmp_path)])
     assert code == 0

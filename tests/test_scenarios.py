@@ -192,6 +192,7 @@ def test_paper_command_writes_every_output(tmp_path):
     assert metrics["claims"][0]["name"] == "joint 1 angle error"
 
 
+@pytest.mark.xdist_group("every-law")
 def test_paper_compare_prints_every_named_controller(tmp_path):
     completed = _cli("paper", "--compare", "--t-end", "0.3", "--out", str(tmp_path))
     assert completed.returncode == 0, completed.stderr

@@ -56,6 +56,26 @@ def test_the_reference_is_carried_onto_the_raised_table(ur5, raised_table_run):
     np.testing.assert_allclose(carried_onto(true_plane, x_d), raised, atol=1e-15)
 
 
+def test_the_samples_are_indices_or_a_window_mask(raised_table_run):
+    """A mask of the run's samples (:meth:`SimulationResult.window`) picks the samples it holds,
+    as their indices do (a mask read as indices would measure samples 0 and 1 only)."""
+    from hybridctl.exceptions import InvalidParameterError
+
+    result = raised_table_run
+    window = result.window(0.1)
+    by_mask, by_index = (
+        result.tool_point_errors(window),
+        result.tool_point_errors(np.flatnonzero(window)),
+    )
+    assert len(by_mask) == window.sum() > 2
+    np.testing.assert_array_equal(by_mask, by_index)
+    np.testing.assert_array_equal(
+        result.normal_push(indices=window), result.normal_push(indices=np.flatnonzero(window))
+    )
+    with pytest.raises(InvalidParameterError, match="run's 601 entries"):
+        result.tool_point_errors(window[:-1])
+
+
 def test_the_normal_force_is_the_contact_force_along_the_true_normal(raised_table_run):
     result = raised_table_run
     push = result.normal_push()

@@ -135,7 +135,10 @@ def _reference_rows(
 
 
 def task_space_reference(
-    constraint: Any, table: ReferenceTable, memory: TangentMemory | None = None
+    constraint: Any,
+    table: ReferenceTable,
+    memory: TangentMemory | None = None,
+    times: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """x_d, ẋ_d, ẍ_d (N, 3) [m, m/s, m/s²] of the constrained point along a reference table
     (the module docstring), in the table's (time) order.
@@ -146,6 +149,8 @@ def task_space_reference(
         table: the reference on a grid (its ``q``, ``v`` and ``a_a`` columns).
         memory: the branch history of L along the samples, updated in place (a fresh one when
             None: the first sample at rank loss takes the branch hint).
+        times: the samples' times t_k (N,) [s], at which a constraint that moves is evaluated
+            (its J̇_Φ v holds the time terms); unused for one that does not.
 
     Raises:
         InvalidParameterError: a table without full configurations (NaN in ``q`` or ``v``).
@@ -167,7 +172,7 @@ def task_space_reference(
         memory = TangentMemory(np.zeros_like(layout.template), np.zeros(2, dtype=np.int64))
     a_a = np.ascontiguousarray(table.a_a, dtype=float)
     if geometry is None:  # surfaces evaluated in Python (ImplicitSurface, expressions, parts)
-        return _object_reference_rows(constraint, q, v, a_a, layout, memory)
+        return _object_reference_rows(constraint, q, v, a_a, layout, memory, times)
     n, nv = v.shape
     placements = np.empty((n, 4, 4))
     J6 = np.empty((n, 6, nv))
@@ -197,13 +202,28 @@ def _object_reference_rows(
     a_a: np.ndarray,
     layout: Any,
     memory: TangentMemory,
+    times: np.ndarray | None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`_reference_rows` for surfaces evaluated in Python: the point's x, J_x, J̇_x v and
-    Φ's J_Φ, J̇_Φ v from the constraint's object API (:meth:`~constraints.Constraint.terms`),
-    the tangent basis and the particular solution from the same kernels."""
+    Φ's J_Φ, J̇_Φ v from the constraint's object API (:meth:`~constraints.Constraint.terms`, a
+    moving constraint's at each sample's time), the tangent basis and the particular solution
+    from the same kernels.
+
+    Raises:
+        InvalidParameterError: a constraint that moves, without the samples' times.
+    """
+    moving = bool(getattr(constraint, "time_dependent", False))
+    if moving and times is None:
+        raise InvalidParameterError(
+            "a task-space reference on a moving surface needs the samples' times (its "
+            "acceleration holds the surface's time terms): pass times"
+        )
     n = v.shape[0]
     x, xdot, xddot = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+    before = getattr(constraint, "time", 0.0)
     for k in range(n):
+        if moving:
+            constraint.set_time(float(times[k]))  # type: ignore[index]
         terms = constraint.terms(q[k], v[k])
         L, _, rank_deficient, _ = tangent_basis(layout, memory, terms.J)
         a = L @ a_a[k] + particular_solution(
@@ -212,6 +232,7 @@ def _object_reference_rows(
         x[k] = terms.x
         xdot[k] = terms.point_jacobian @ v[k]
         xddot[k] = terms.point_jacobian @ a + terms.point_bias
+    constraint.set_time(before)  # the time it was evaluated at before
     constraint.forget_terms()
     return x, xdot, xddot
 
@@ -573,7 +594,7 @@ class TaskSpaceController(SizedForRun, CompiledController):
     def reference_table(self, times: np.ndarray, nq: int, nv: int) -> ReferenceTable:
         """The reference's samples with x_d, ẋ_d, ẍ_d (:func:`task_space_reference`)."""
         table = self.reference.sample(times, nq, nv)
-        x, xdot, xddot = task_space_reference(self.constraint, table)
+        x, xdot, xddot = task_space_reference(self.constraint, table, times=times)
         return table._replace(x=x, xdot=xdot, xddot=xddot)
 
     def reference_sample(self, t: float) -> ReferenceSample:
@@ -598,7 +619,9 @@ class TaskSpaceController(SizedForRun, CompiledController):
             self._reference_memory = TangentMemory(
                 np.zeros_like(template), np.zeros(2, dtype=np.int64)
             )
-        x, xdot, xddot = task_space_reference(self.constraint, row, self._reference_memory)
+        x, xdot, xddot = task_space_reference(
+            self.constraint, row, self._reference_memory, np.array([t])
+        )
         return sample._replace(x=x[0], xdot=xdot[0], xddot=xddot[0])
 
     def describe(self) -> dict[str, Any]:

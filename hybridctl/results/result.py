@@ -614,6 +614,27 @@ class SimulationResult:
         """Mask of the samples with t ≥ t_from and σ_min(J_b) ≥ sigma_at_least."""
         return (self.t >= t_from) & (self.sigma_min >= sigma_at_least)
 
+    def _rows(self, indices: np.ndarray | None) -> np.ndarray:
+        """The sample indices (K,) of ``indices``: every sample when None, the True ones of a
+        boolean mask (:meth:`window`), else the indices given.
+
+        Raises:
+            InvalidParameterError: a mask of another length than the run's.
+        """
+        if indices is None:
+            return np.arange(len(self.t))
+        chosen = np.asarray(indices)
+        if chosen.dtype == bool:
+            if chosen.shape != self.t.shape:
+                from hybridctl.exceptions import InvalidParameterError
+
+                raise InvalidParameterError(
+                    f"a mask of the samples must have the run's {len(self.t)} entries; got "
+                    f"shape {chosen.shape}"
+                )
+            return np.flatnonzero(chosen)
+        return chosen.astype(int)
+
     def joint_tracking_error(self, t_from: float = 0.0) -> np.ndarray:
         """max_k |q ⊖ q_d| per velocity coordinate over t ≥ t_from (nv,) [rad or m].
 
@@ -705,7 +726,7 @@ class SimulationResult:
             constraint: the plant's constraint (true arm and surfaces); rebuilt when None.
             indices: the samples (K,); every sample when None.
         """
-        rows = np.arange(len(self.t)) if indices is None else np.asarray(indices, dtype=int)
+        rows = self._rows(indices)
         columns = self.force_columns()
         sides = self.contact_sides()[columns]
         force = np.asarray(self.contact_force, dtype=float)[rows]
@@ -715,6 +736,7 @@ class SimulationResult:
         frame, offset, robot = constraint.frame, constraint.offset, constraint.robot
         push = np.empty((len(rows), constraint.m))
         for row, k in enumerate(rows):
+            constraint.set_time(float(self.t[k]))  # surfaces that move: where they were then
             x = robot.frame_position(self.q[k], frame, offset)
             normals = np.array([s.gradient(x) for s in constraint.surfaces])
             normals *= (sides / np.linalg.norm(normals, axis=1))[:, None]
@@ -757,7 +779,7 @@ class SimulationResult:
             nominal: the controller's arm (the same frame and offset); rebuilt when None
                 (the plant's arm for a run without a world).
         """
-        rows = np.arange(len(self.t)) if indices is None else np.asarray(indices, dtype=int)
+        rows = self._rows(indices)
         constraint = self._surface_constraint(constraint)
         if nominal is None:
             nominal = self.rebuild_robot("nominal") if self.had_world else constraint.robot
@@ -766,6 +788,7 @@ class SimulationResult:
         for row, k in enumerate(rows):
             if not np.isfinite(self.q_d[k]).all():
                 continue
+            constraint.set_time(float(self.t[k]))  # surfaces that move: where they were then
             x = constraint.robot.frame_position(self.q[k], frame, offset)
             x_d = nominal.frame_position(self.q_d[k], frame, offset)
             if self.had_world:

@@ -24,7 +24,7 @@ import meshcat.geometry as mg
 import numpy as np
 from skimage.measure import marching_cubes
 
-from constraints import Cylinder, Plane, Sphere, Surface, SurfaceConstraint
+from constraints import Cylinder, MovingSurface, Plane, Sphere, Surface, SurfaceConstraint
 from constraints.exceptions import InvalidSurface
 from hybridctl.exceptions import InvalidParameterError
 from hybridctl.viewer.framing import WorkingArea, unit_vector
@@ -38,6 +38,7 @@ __all__ = [
     "contact_forces",
     "direction_arrow",
     "implicit_surface_mesh",
+    "motion_placement",
     "rotation_taking",
     "surface_geometry",
 ]
@@ -168,6 +169,35 @@ def surface_geometry(surface: Surface, area: WorkingArea, style: SceneStyle) -> 
             np.round(bounds[1], 3).tolist(),
         )
     return SurfaceGeometry(mg.TriangularMeshGeometry(vertices, faces), _IDENTITY)
+
+
+@surface_geometry.register
+def _(surface: MovingSurface, area: WorkingArea, style: SceneStyle) -> SurfaceGeometry:
+    """The surface at rest, drawn around the working area taken into the surface's own
+    coordinates at t = 0; the scene carries it with :func:`motion_placement` at each time."""
+    pose = surface.motion.state(0.0)
+
+    def body(x: np.ndarray | None) -> np.ndarray | None:
+        return None if x is None else pose.R.T @ (np.asarray(x, dtype=float) - pose.p)
+
+    plane_normal = None if area.plane_normal is None else pose.R.T @ area.plane_normal
+    at_rest = area._replace(
+        center=body(area.center),
+        approach=body(area.approach),
+        plane_normal=plane_normal,
+        view_center=body(area.view_center),
+        contact=body(area.contact),
+    )
+    return surface_geometry(surface.surface, at_rest, style)
+
+
+def motion_placement(surface: Surface, t: float) -> Placement:
+    """Where a surface's own coordinates are in the world at time t [s]: T(t) = (R, p) of a
+    :class:`~constraints.MovingSurface`'s motion, the identity for a surface at rest."""
+    if not isinstance(surface, MovingSurface):
+        return _IDENTITY
+    pose = surface.motion.state(t)
+    return Placement(pose.p.copy(), pose.R.copy(), np.ones(3))
 
 
 @surface_geometry.register

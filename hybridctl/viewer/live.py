@@ -225,7 +225,7 @@ class LiveViewer:
         """
         scene = self._require_scene()
         with translate_timeouts("moving the robot", self._server.response_timeout):
-            scene.update(np.asarray(q, dtype=float), lam, q_d)
+            scene.update(np.asarray(q, dtype=float), lam, q_d, t=t)
             if t is not None:
                 send_state(self._vis, t, lam, lam_d)
 
@@ -295,7 +295,10 @@ class LiveViewer:
                 due = frame / schedule.fps / realtime_factor
                 if elapsed < due:
                     time.sleep(due - elapsed)
-                scene.update(result.q[k], result.lam[k], result.q_d[k], in_contact=contact[k])
+                scene.update(
+                    result.q[k], result.lam[k], result.q_d[k], in_contact=contact[k],
+                    t=float(result.t[k]),
+                )  # fmt: skip
                 scene.show_trail(float(result.t[k]) - t0)
                 send_state(self._vis, float(result.t[k]), result.lam[k], result.lam_d[k])
                 shown += 1

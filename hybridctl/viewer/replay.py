@@ -223,13 +223,16 @@ def write_replay(
     # The static scene must already be frame 0: see the module docstring.
     first = int(schedule.indices[0])
     contact = np.asarray(result.in_contact, dtype=bool)
-    scene.update(result.q[first], result.lam[first], result.q_d[first], in_contact=contact[first])
+    scene.update(
+        result.q[first], result.lam[first], result.q_d[first], in_contact=contact[first],
+        t=float(result.t[first]),
+    )  # fmt: skip
     scene.show_trail(0.0)
     animation = Animation(default_framerate=schedule.fps)
     scene.restart_trail()
     for frame, k in enumerate(schedule.indices):
         sink = animation.at_frame(vis, frame)
-        scene.update(result.q[k], result.lam[k], result.q_d[k], sink, contact[k])
+        scene.update(result.q[k], result.lam[k], result.q_d[k], sink, contact[k], result.t[k])
         scene.show_trail(float(result.t[k]) - t0, sink)
     dropped = _compact(animation)
     vis.set_animation(animation, play=True, repetitions=1)

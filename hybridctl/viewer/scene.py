@@ -43,7 +43,7 @@ import meshcat.geometry as mg
 import numpy as np
 from meshcat.animation import AnimationFrameVisualizer
 
-from constraints import Constraint, Surface
+from constraints import Constraint, MovingSurface, Surface
 from hybridctl.viewer.exceptions import ViewerStateError
 from hybridctl.viewer.framing import (
     CameraPose,
@@ -57,6 +57,7 @@ from hybridctl.viewer.geometry import (
     arrow_placements,
     contact_forces,
     direction_arrow,
+    motion_placement,
     rotation_taking,
     surface_geometry,
 )
@@ -190,21 +191,18 @@ class ConstraintScene:
         """Draw surfaces, target and force arrows sized for ``area``, and aim the camera at it."""
         self.area = area
         style = self.style
-        self.vis[SURFACES_NODE].delete()
-        for index, surface in enumerate(self.surfaces):
-            drawn = surface_geometry(surface, area, style)
-            node = self.vis[f"{SURFACES_NODE}/{index}"]
-            node.set_object(drawn.geometry, _material(style.surface_color, style.surface_opacity))
-            _place(node, drawn.placement)
-        self.vis[NOMINAL_SURFACES_NODE].delete()
-        for index, surface in enumerate(self.nominal_surfaces):
-            drawn = surface_geometry(surface, area, style)
-            node = self.vis[f"{NOMINAL_SURFACES_NODE}/{index}"]
-            node.set_object(
-                drawn.geometry,
-                _material(style.nominal_surface_color, style.nominal_surface_opacity),
-            )
-            _place(node, drawn.placement)
+        self._draw_surfaces(
+            SURFACES_NODE,
+            self.surfaces,
+            _material(style.surface_color, style.surface_opacity),
+            area,
+        )
+        self._draw_surfaces(
+            NOMINAL_SURFACES_NODE,
+            self.nominal_surfaces,
+            _material(style.nominal_surface_color, style.nominal_surface_opacity),
+            area,
+        )
         _, _, target_radius = style.sizes(area.radius)
         self.vis[TARGET_NODE].set_object(mg.Sphere(target_radius), _material(style.target_color))
         self.vis[TOOL_NODE].delete()
@@ -232,6 +230,39 @@ class ConstraintScene:
         top, bottom = style.background
         self.vis["/Background"].set_property("top_color", [float(c) for c in top])
         self.vis["/Background"].set_property("bottom_color", [float(c) for c in bottom])
+
+    def _draw_surfaces(
+        self,
+        name: str,
+        surfaces: Sequence[Surface],
+        material: mg.MeshPhongMaterial,
+        area: WorkingArea,
+    ) -> None:
+        """Each surface under ``name``/i, drawn around ``area``; a moving one under
+        ``name``/i/at_rest, its node ``i`` carried by its motion (:meth:`update` at a time t),
+        placed here at t = 0."""
+        self.vis[name].delete()
+        for index, surface in enumerate(surfaces):
+            drawn = surface_geometry(surface, area, self.style)
+            node = self.vis[f"{name}/{index}"]
+            if isinstance(surface, MovingSurface):
+                _place(node, motion_placement(surface, 0.0))
+                node = node["at_rest"]
+            node.set_object(drawn.geometry, material)
+            _place(node, drawn.placement)
+
+    def _carry_surfaces(self, sink: Sink, t: float) -> None:
+        """The moving surfaces (true and nominal) where their motions have them at t [s], and
+        the constraint evaluated at t (its contact forces and the tool's contact)."""
+        if self.constraint is not None:
+            self.constraint.set_time(t)
+        for name, surfaces in (
+            (SURFACES_NODE, self.surfaces),
+            (NOMINAL_SURFACES_NODE, self.nominal_surfaces),
+        ):
+            for index, surface in enumerate(surfaces):
+                if isinstance(surface, MovingSurface):
+                    _place(sink[f"{name}/{index}"], motion_placement(surface, t))
 
     def set_trail(self, points: np.ndarray, times: np.ndarray) -> None:
         """Draw the path of the constrained point, cut into pieces that :meth:`show_trail` reveals.
@@ -405,8 +436,10 @@ class ConstraintScene:
         q_d: np.ndarray | None = None,
         sink: AnimationFrameVisualizer | None = None,
         in_contact: bool = True,
+        t: float | None = None,
     ) -> None:
-        """Move the robot to q, the target to x(q_d), and the force arrows to f = −λ ∇φ.
+        """Move the robot to q, the target to x(q_d), and the force arrows to f = −λ ∇φ; at a
+        time t, surfaces that move to where they are then.
 
         Args:
             q: configuration (nq,) [rad]; a non-finite q is skipped (logged at debug level).
@@ -416,6 +449,7 @@ class ConstraintScene:
             in_contact: whether the surface touches the tool (:attr:`marks_contact` scenes:
                 the tool marker takes the contact or the free colour, and off the surface a
                 segment joins the tool to its projection on the nearest true surface).
+            t: the run's time [s], where the surfaces move (None: they stay where they are).
 
         Raises:
             ViewerStateError: :meth:`frame` was not called first (arrows need a size).
@@ -427,6 +461,8 @@ class ConstraintScene:
             logger.debug("skipping a non-finite or misshapen configuration %s", q)
             return
         target_sink: Sink = self.vis if sink is None else sink
+        if t is not None:
+            self._carry_surfaces(target_sink, float(t))
         if sink is not None:
             self._viz.viewer = _RigidRecorder(sink)
             try:
