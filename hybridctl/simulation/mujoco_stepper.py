@@ -58,6 +58,7 @@ from hybridctl.simulation.steppers import (
     DIVERGED,
     LAW_NOT_FINITE,
     CommandHold,
+    CompiledCalls,
     Stepper,
     _DirectCall,
 )
@@ -70,7 +71,7 @@ _MUJOCO_FRICTION = JointFriction()
 """The plant handle's joint friction, unused: MuJoCo applies the arm's own."""
 
 
-class MujocoStepper(Stepper):
+class MujocoStepper(CompiledCalls, Stepper):
     """Takes the steps of one run on a :class:`~hybridctl.plant.mujoco.MujocoPlant` (see the
     module docstring), compiled where it can. The run's state is its own ``MjData``, made here.
 
@@ -177,12 +178,7 @@ class MujocoStepper(Stepper):
         event = self._settle(run, k, False)
         if event:
             self._report(self._plant.constraint, self._plant_model, event)
-        if not self._shared and k % self._period == 0:
-            self._measure_joints(run, self._encoders_form)
-            self._controller_robot.compute_terms(self._q_measured, self._v_measured)
-            event = self._settle_controller_model(run)
-            if event:
-                self._report(self.setup.controller.constraint, self._controller_model, event)
+        self._read_controller_model(k)
         self._sense(run, self._sensor_form, k)
         if self._command(run, self._controller_form, k) or self._apply(run, self._form, k):
             return LAW_NOT_FINITE
@@ -209,7 +205,6 @@ class MujocoStepper(Stepper):
         else:
             self._q, self._v = setup.q0.copy(), setup.v0.copy()
         self._robot = robot
-        self._period = int(setup.control_period)
         settings = step_settings(
             setup,
             correct=False,  # MuJoCo's contact is soft: nothing to put back on Φ = 0
@@ -226,52 +221,20 @@ class MujocoStepper(Stepper):
             settings,
             hold_independent=False,
         )
+        self._adopt(built, parts)
         run, shared = built.run, built.shared
-        self._q_measured, self._v_measured = built.fields.q_measured, built.fields.v_measured
-        self._shared = shared
-        self._plant_model, self._controller_model = built.plant_model, built.controller_model
-        self._controller_robot = built.controller_robot
         self._tally = mujoco_compiled_step.run_state(record, self._q, self._v, m)
         self._form = compiled_step.plant_form(
             mujoco_compiled_step.MujocoStep(record, self._tally),
             _MUJOCO_FRICTION.parameters(nv),
             parts.actuators,
         )
-        self._controller_form = built.controller_form
-        self._sensor_form, self._encoders_form = built.sensor_form, built.encoders_form
-        law, sensor_form, encoders = parts.law, parts.sensor, parts.encoders
-        cached = compiled_step.from_the_library(law.law, law.memory)
-        sensor_cached = compiled_step.from_the_library(sensor_form)
-        law_name = f"law ({type(law.law).__name__})"
-        self._settle: Any = _DirectCall(self, "_settle", compiled_step.settle, "constraint")
-        self._command: Any = _DirectCall(
-            self,
-            "_command",
-            compiled_step.command if cached else compiled_step.command_outside,
-            law_name,
-        )
+        cached, sensor_cached, law_name = self._law_cached, self._sensor_cached, self._law_name
         self._apply: Any = _DirectCall(
             self, "_apply", mujoco_compiled_step.apply_command, "MuJoCo plant"
         )
         self._record: Any = _DirectCall(
             self, "_record", mujoco_compiled_step.record_step, "MuJoCo plant"
-        )
-        self._sense: Any = _DirectCall(
-            self,
-            "_sense",
-            compiled_step.sense if sensor_cached else compiled_step.sense_outside,
-            f"sensor ({type(sensor_form).__name__})",
-        )
-        self._measure_joints: Any = _DirectCall(
-            self,
-            "_measure_joints",
-            compiled_step.measure_joints
-            if compiled_step.from_the_library(encoders)
-            else compiled_step.measure_joints_outside,
-            f"encoders ({type(encoders).__name__})",
-        )
-        self._settle_controller_model: Any = _DirectCall(
-            self, "_settle_controller_model", compiled_step.settle_controller_model, "constraint"
         )
         self._finish_and_prepare: Any = _DirectCall(
             self,

@@ -34,7 +34,13 @@ from hybridctl.hooks import actuator_kernel, encoder_kernel
 from hybridctl.integrators import INTEGRATORS
 from hybridctl.simulation import compiled_step
 from hybridctl.simulation.compile_ahead import compile_in_child, compiled, wait_for
-from hybridctl.simulation.compiled_setup import actuator_state, compiled_run, step_settings
+from hybridctl.simulation.compiled_setup import (
+    CompiledParts,
+    CompiledRun,
+    actuator_state,
+    compiled_run,
+    step_settings,
+)
 from hybridctl.simulation.divergence import is_runaway
 from hybridctl.simulation.log import SimulationLog, StepRecord
 
@@ -336,13 +342,75 @@ class ObjectStepper(Stepper):
         return 0
 
 
-class CompiledStepper(Stepper):
+class CompiledCalls:
+    """What the two compiled steppers (:class:`CompiledStepper`, :class:`~hybridctl.simulation.
+    mujoco_stepper.MujocoStepper`) share: the run they step (:func:`~hybridctl.simulation.
+    compiled_setup.compiled_run`), the compiled parts of the step that are not the plant's, each
+    resolved once (:class:`_DirectCall`; a law, sensor or encoders of one's own through their
+    ``_outside`` forms), and the controller's own model read at a control instant."""
+
+    setup: Any
+    _report: Any
+
+    def _adopt(self, built: CompiledRun, parts: CompiledParts) -> None:
+        """Hold ``built``'s run, models and forms, and link the calls of ``parts``."""
+        fields = built.fields
+        self._run = built.run
+        self._q_measured, self._v_measured = fields.q_measured, fields.v_measured
+        self._lam, self._v_next = fields.lam, fields.v_next
+        self._shared = built.shared
+        self._plant_model, self._controller_model = built.plant_model, built.controller_model
+        self._controller_robot = built.controller_robot
+        self._controller_form = built.controller_form
+        self._sensor_form, self._encoders_form = built.sensor_form, built.encoders_form
+        direct, law = compiled_step, parts.law
+        self._law_cached = direct.from_the_library(law.law, law.memory)
+        self._sensor_cached = direct.from_the_library(parts.sensor)
+        self._law_name = f"law ({type(law.law).__name__})"
+        self._settle: Any = _DirectCall(self, "_settle", direct.settle, "constraint")
+        self._command: Any = _DirectCall(
+            self,
+            "_command",
+            direct.command if self._law_cached else direct.command_outside,
+            self._law_name,
+        )
+        self._sense: Any = _DirectCall(
+            self,
+            "_sense",
+            direct.sense if self._sensor_cached else direct.sense_outside,
+            f"sensor ({type(parts.sensor).__name__})",
+        )
+        self._settle_controller_model: Any = _DirectCall(
+            self, "_settle_controller_model", direct.settle_controller_model, "constraint"
+        )
+        self._measure_joints: Any = _DirectCall(
+            self,
+            "_measure_joints",
+            direct.measure_joints
+            if direct.from_the_library(parts.encoders)
+            else direct.measure_joints_outside,
+            f"encoders ({type(parts.encoders).__name__})",
+        )
+
+    def _read_controller_model(self, k: int) -> None:
+        """At a control instant where the controller's model is not the plant's: the encoders'
+        reading, Pinocchio's passes at the measured state and the model's terms and basis."""
+        if self._shared or k % self.setup.control_period:
+            return
+        run = self._run
+        self._measure_joints(run, self._encoders_form)
+        self._controller_robot.compute_terms(self._q_measured, self._v_measured)
+        event = self._settle_controller_model(run)
+        if event:
+            self._report(self.setup.controller.constraint, self._controller_model, event)
+
+
+class CompiledStepper(CompiledCalls, Stepper):
     """Every component compiled (see :mod:`hybridctl.simulation.compiled_step`)."""
 
     def __init__(self, setup: Any, log: SimulationLog, forms: Any) -> None:
         super().__init__(setup, log)
         plant_form, parts = forms
-        law = parts.law
         robot = setup.plant.robot
         self._plant_robot = robot
         self._q, self._v = setup.q0.copy(), setup.v0.copy()
@@ -361,57 +429,23 @@ class CompiledStepper(Stepper):
             settings,
             hold_independent=plant_form.hold_independent,
         )
-        self._run, fields = built.run, built.fields
-        self._q_measured, self._v_measured = fields.q_measured, fields.v_measured
-        self._lam, self._v_next = fields.lam, fields.v_next
-        self._shared = built.shared
+        self._adopt(built, parts)
         self._hold_independent = plant_form.hold_independent
         self._one_sided = plant_form.one_sided.active
-        self._plant_model, self._controller_model = built.plant_model, built.controller_model
-        self._controller_robot = built.controller_robot
-        self._controller_form = built.controller_form
         self._plant_form = compiled_step.plant_form(
             plant_form.dynamics, plant_form.friction, parts.actuators
         )
-        self._sensor_form, self._encoders_form = built.sensor_form, built.encoders_form
-        sensor_form, encoders = parts.sensor, parts.encoders
         self._last = setup.steps - 1
         direct = compiled_step
-        law_name = f"law ({type(law.law).__name__})"
         plant_name = f"plant ({type(plant_form.dynamics).__name__})"
-        self._settle: Any = _DirectCall(self, "_settle", direct.settle, "constraint")
-        self._law_cached = direct.from_the_library(law.law, law.memory)
         self._plant_cached = direct.from_the_library(
             plant_form.dynamics, plant_form.friction, parts.actuators
-        )
-        self._command: Any = _DirectCall(
-            self,
-            "_command",
-            direct.command if self._law_cached else direct.command_outside,
-            law_name,
         )
         self._respond: Any = _DirectCall(
             self,
             "_respond",
             direct.respond if self._plant_cached else direct.respond_outside,
             plant_name,
-        )
-        self._sense: Any = _DirectCall(
-            self,
-            "_sense",
-            direct.sense if direct.from_the_library(sensor_form) else direct.sense_outside,
-            f"sensor ({type(sensor_form).__name__})",
-        )
-        self._settle_controller_model: Any = _DirectCall(
-            self, "_settle_controller_model", direct.settle_controller_model, "constraint"
-        )
-        self._measure_joints: Any = _DirectCall(
-            self,
-            "_measure_joints",
-            direct.measure_joints
-            if direct.from_the_library(encoders)
-            else direct.measure_joints_outside,
-            f"encoders ({type(encoders).__name__})",
         )
         self._correction_step: Any = _DirectCall(
             self, "_correction_step", direct.correction_step, "constraint"
@@ -470,12 +504,7 @@ class CompiledStepper(Stepper):
             status = self._corrected(k, status, last)
         if status & compiled_step.EVENT_MASK:
             self._report(self.setup.plant.constraint, self._plant_model, status)
-        if not self._shared and k % self.setup.control_period == 0:
-            self._measure_joints(run, self._encoders_form)
-            self._controller_robot.compute_terms(self._q_measured, self._v_measured)
-            event = self._settle_controller_model(run)
-            if event:
-                self._report(self.setup.controller.constraint, self._controller_model, event)
+        self._read_controller_model(k)
         self._sense(run, self._sensor_form, k)
         if self._command(run, self._controller_form, k):
             return compiled_step.LAW_NOT_FINITE
