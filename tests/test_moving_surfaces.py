@@ -28,8 +28,8 @@ from constraints import (
     SurfaceConstraint,
     Translation,
 )
-from hybridctl import SimulationOptions, UnsupportedMovingSurface, registry, simulate
-from hybridctl.controllers.base import Command
+from hybridctl import SimulationOptions, UnsupportedMovingSurface, simulate
+from hybridctl.controllers.base import Command, Controller, ControllerInput
 from hybridctl.exceptions import InvalidParameterError
 from hybridctl.integrators import semi_implicit_euler_step
 from hybridctl.plant import RigidPlant
@@ -253,13 +253,24 @@ def _conveyor():
         sys.path.remove(str(EXAMPLES))
 
 
+class _GravityHold(Controller):
+    """A Python law of one's own that does not say it takes a moving surface."""
+
+    name = "gravity-hold"
+
+    def __init__(self, robot: robots.Robot) -> None:
+        self.robot = robot
+
+    def compute(self, t: float, state: ControllerInput) -> Command:
+        return Command(self.robot.gravity_torques(state.q))
+
+
 def test_a_run_refuses_a_law_a_plant_and_a_stepper_that_cannot_take_a_moving_surface():
     scenario = _conveyor().conveyor("fnn-smc", t_end=0.02)
-    constraint, reference = scenario.constraint, scenario.controller.reference
-    sampled = registry.controller("fnn-smc-sampled", constraint, reference)
+    constraint = scenario.constraint
     run = {"t_end": 0.01, "dt": 5e-4}
-    with pytest.raises(UnsupportedMovingSurface, match="'fnn-smc-sampled'"):
-        simulate(scenario.plant, sampled, scenario.q0, scenario.v0, **run)
+    with pytest.raises(UnsupportedMovingSurface, match=r"'gravity-hold'.*moving_surfaces"):
+        simulate(scenario.plant, _GravityHold(constraint.robot), scenario.q0, scenario.v0, **run)
     rigid_contact = ContactPlant(constraint, 1.0, ContactLaw("unilateral"), 5e-4)
     with pytest.raises(UnsupportedMovingSurface, match="ContactPlant"):
         simulate(rigid_contact, scenario.controller, scenario.q0, **run)

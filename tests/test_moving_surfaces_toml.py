@@ -99,3 +99,35 @@ def test_a_motion_with_orientation_rows_is_refused_naming_both():
     spec["constraint"]["orientation"] = [{"kind": "axis-alignment", "axis": "z"}]
     with pytest.raises(ScenarioKeyError, match=r"\[constraint.motion\] with \[\[constraint"):
         validate_spec(spec)
+
+
+@pytest.mark.xdist_group("every-law")
+def test_every_law_holds_a_belt_that_rises_as_it_holds_one_at_rest():
+    """Every law of the library on a belt that runs along −y and rises along its normal at
+    2 cm/s (∂Φ/∂t ≠ 0, and J̇_Φ v's time terms in the start-up): the tool on the moving belt to
+    the correction's tolerance, and tool and force errors within those of the same law on the
+    belt at rest, give or take the start-up's push (measured over t ≥ 0.1 s of 0.3 s: at most
+    2.5× the tool error, +0.05 N; 3 s figures in docs/moving-surfaces.md)."""
+    from hybridctl import registry
+
+    def run(law: str, velocity: list[float]):
+        spec = load_spec(SCENARIO_FILES["conveyor"])
+        spec["constraint"]["motion"]["velocity"] = velocity
+        scenario = build_scenario(spec, controller=law, t_end=0.3)
+        result = scenario.run()
+        window = np.flatnonzero(result.window(0.1))
+        errors = result.tool_point_errors(window).max(), result.force_tracking_error(0.1)
+        return scenario.constraint.robot, result, *errors
+
+    rising = Translation([0.0, -0.1, 0.02], ramp=0.5)
+    for law in registry.CONTROLLERS:
+        arm, result, tool, force = run(law, [0.0, -0.1, 0.02])
+        _, _, tool_at_rest, force_at_rest = run(law, [0.0, 0.0, 0.0])
+        check = MovingSurfaceConstraint(arm, MovingSurface(BELT, rising), "tool0")
+        worst = 0.0
+        for t, q in zip(result.t, result.q, strict=True):
+            check.set_time(t)
+            worst = max(worst, float(np.abs(check.phi(q)).max()))
+        assert worst <= 1e-9 + 1e-15, law
+        assert tool <= 3.0 * tool_at_rest, (law, tool, tool_at_rest)
+        assert force <= force_at_rest + 0.1, (law, force, force_at_rest)

@@ -99,8 +99,9 @@ class Controller(ABC):
     a loop whose stability depends on its delay)."""
     moving_surfaces: bool = False
     """Whether the law takes a time-dependent constraint (a surface that moves): its model's
-    time terms through J̇_Φ v and a reference carried by the surface (docs/moving-surfaces.md);
-    a run refuses a moving surface to a law without it."""
+    time terms (J̇_Φ v with them, ∂Φ/∂t) and a reference carried by the surface
+    (docs/moving-surfaces.md); a run refuses a moving surface to a law without it. Every law of
+    the library does (:class:`CompiledController`); a Python law of one's own says so."""
 
     @abstractmethod
     def compute(self, t: float, state: ControllerInput) -> Command:
@@ -224,6 +225,8 @@ class CompiledController(Controller):
     computes its command, on the compiled stepper and in :meth:`compute` alike. A subclass that
     overrides :meth:`compute` runs through the object API instead (its arithmetic is then no
     longer the kernel's)."""
+
+    moving_surfaces = True  # its kernel reads the model terms, the time terms among them
 
     @abstractmethod
     def law_record(self) -> Any:

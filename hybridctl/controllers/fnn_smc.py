@@ -222,7 +222,6 @@ class FNNSlidingModeController(CompiledController):
     name = "fnn-smc"
     # σ = L s reads the independent coordinates only: a surface's own motion enters through
     # the reference q_d(t) and, as a model term, through the FNN and the sliding gains
-    moving_surfaces = True
     closes_force_loop = True
 
     def __init__(

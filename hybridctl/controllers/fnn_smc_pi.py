@@ -152,7 +152,6 @@ class FNNSlidingModePIController(SizedForRun, FNNSlidingModeController):
     """
 
     name = "fnn-smc-pi"
-    moving_surfaces = False  # not verified on a moving surface
     closes_force_loop = True
 
     def __init__(

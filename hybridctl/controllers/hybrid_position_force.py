@@ -110,5 +110,3 @@ class HybridPositionForceController(TaskSpaceController):
 
     name = "hybrid-rc"
     _law_type = HybridPositionForceLaw
-    # its curvature term reads J̇_Φ v, which holds the time terms (docs/moving-surfaces.md)
-    moving_surfaces = True

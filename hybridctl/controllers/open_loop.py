@@ -21,6 +21,7 @@ class OpenLoopController(Controller):
     """
 
     name = "open-loop"
+    moving_surfaces = True  # it reads no constraint
 
     def __init__(self, nv: int, tau: Callable[[float], np.ndarray] | None = None) -> None:
         self._zero = np.zeros(nv)

@@ -193,7 +193,8 @@ def _check_moving(plant: Plant, controller: Controller) -> None:
     if not controller.moving_surfaces:
         raise UnsupportedMovingSurface(
             f"the controller {getattr(controller, 'name', type(controller).__name__)!r}",
-            "its law does not take the surface's time terms; use fnn-smc or hybrid-rc",
+            "its law does not say that it takes the surface's time terms (set moving_surfaces "
+            "on a law of one's own, or use a law of the library)",
         )
 
 
