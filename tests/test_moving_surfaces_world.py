@@ -119,3 +119,13 @@ def test_the_conveyor_holds_its_belt_in_the_realistic_world():
     window = result.window(0.3)
     assert np.sqrt(np.mean(result.tool_point_errors(window) ** 2)) <= 1e-3
     assert result.force_rms_error(0.3) <= 0.5
+
+
+def test_mujoco_refuses_a_moving_surface_by_name(ur5):
+    pytest.importorskip("mujoco")
+    from hybridctl.plant.mujoco import MujocoPlant
+    from hybridctl.plant.mujoco_model import MujocoModelError
+
+    belt = _pressed(ur5, Translation([0.0, -0.1, 0.0]))
+    with pytest.raises(MujocoModelError, match=r"geoms at rest.*MovingSurfaceConstraint"):
+        MujocoPlant(belt)

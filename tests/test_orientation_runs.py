@@ -185,8 +185,9 @@ def test_mujoco_refuses_the_axis_by_name(pad: Pad) -> None:
         refuse_orientation_rows(pad.constraint)
     assert isinstance(refused.value, UnsupportedConstraintRows) and refused.value.rows == (1, 2)
     refuse_orientation_rows(pad.constraint.parts[0])  # the surface alone: nothing to refuse
-    with pytest.raises(MujocoModelError):
-        MujocoPlant(pad.constraint)
+    with pytest.raises(UnsupportedOrientation, match=r"MujocoPlant cannot hold rows \[1, 2\]"):
+        MujocoPlant(pad.constraint)  # named before the constraint's type is
+    assert issubclass(UnsupportedOrientation, MujocoModelError)
 
 
 # -------------------------------------------------------------------------------- the world

@@ -88,6 +88,7 @@ from hybridctl.plant.mujoco_model import (
     compile_mjcf,
     contact_geoms,
     matched_contact,
+    refuse_orientation_rows,
     state_map,
     tool_contact_force,
 )
@@ -209,10 +210,17 @@ class MujocoPlant(Plant):
         self_check: bool = True,
         spring: tuple[float, float] | None = None,
     ) -> None:
+        refuse_orientation_rows(constraint)
         if not isinstance(constraint, SurfaceConstraint):
             raise MujocoModelError(
                 f"a MujocoPlant needs a SurfaceConstraint (a point on planes, spheres or "
                 f"cylinders); got {type(constraint).__name__}"
+            )
+        if constraint.time_dependent:
+            raise MujocoModelError(
+                "a MujocoPlant's surfaces are geoms at rest, and this constraint's surfaces move "
+                "(a MovingSurfaceConstraint): use the rigid, the compliant or a compliant "
+                "contact plant"
             )
         if friction is not None and type(friction) is not JointFriction:
             raise MujocoModelError(
