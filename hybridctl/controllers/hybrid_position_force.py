@@ -21,8 +21,12 @@ impedance: active damping in contact, an approach servo with the integral frozen
 and the inverse dynamics and null-space posture a_0 of :mod:`hybridctl.controllers.task_space`.
 The force loop closes through the law's own state: T = 0. Rows held with the surfaces (an
 orientation) are written on the task y = (x, Φ_h) (:func:`~hybridctl.controllers.task_space.
-task_rows`): S_f is I on them, so their acceleration is the constraint's own (ÿ_h,cmd = 0) and
-their λ_d (a torque, zero by default) goes through the force channel.
+task_rows`) and are both servoed and force-controlled: their angle by the same PD,
+ÿ_h,cmd = −s_h (K_D Φ̇_h + K_P Φ_h) (s_h = ``held_servo``, 1 by default), and their λ_d (a
+torque, zero by default) through the force channel. On a rigid constraint Φ_h = 0 and the servo
+is idle; on a contact that rocks (a pad on a compliant surface, whose torque is k_θ Φ_h) a zero
+torque alone leaves the angle free (the pad tips over within a second on ``pad-realistic``,
+``docs/tasks.md``), and the servo holds it flat, which is also where its torque is zero.
 
 **Stability with a delay of N samples.** On a rigid contact N ẍ_cmd = −c, so the plant's λ
 answers λ_cmd one for one (:mod:`hybridctl.controllers.task_space`): λ_k = λ_d − u_k + δ_k, the
@@ -85,6 +89,8 @@ def hybrid_command(
     xdot = rows.J @ inputs.v
     a_position = rows.yddot_d - law.k_d * (xdot - rows.ydot_d) - law.k_p * (rows.y - rows.y_d)
     xddot = a_position - S_f @ a_position - pinv @ c
+    for a in range(law.task.held.shape[0]):  # a held row's angle, servoed (module docstring)
+        xddot[3 + a] = law.task.held_servo * a_position[3 + a]
     lam_command = force_channel_command(
         law.force,
         memory,

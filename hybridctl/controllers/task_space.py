@@ -255,6 +255,8 @@ class TaskSpaceLaw(NamedTuple):
     held: np.ndarray
     """The rows of Φ that are not the point's surfaces (int64, h of them; none for a
     :class:`~constraints.SurfaceConstraint`): held as task rows (the module docstring)."""
+    held_servo: float
+    """The share of the position servo on the held rows' angles [-] (:class:`TaskSpaceGains`)."""
 
 
 class TaskRows(NamedTuple):
@@ -464,6 +466,11 @@ class TaskSpaceGains(ForceChannelGains, ForceLoopGains):
         zeta: its damping ratio ζ [-] (1).
         posture_omega: ω_0 of the null-space posture PD [1/s] (10).
         pinv_damping: μ of the damped pseudo-inverse of J_x [m] (1e-3).
+        held_servo: hybrid-rc's servo of the held rows' angles (an orientation held with the
+            surfaces), as a share of K_P and K_D [-]: 1 servoes them as the point, 0 leaves
+            them to their torque's force channel alone (the ablation; the angle of a pad on a
+            rocking contact then runs away). ``parallel-cs`` and ``impedance`` servo every task
+            row through their position reference and do not read it.
         k_p_force, k_i_force, force_filter, integral_limit, force_loop_fraction: the force loop
             (:class:`~hybridctl.controllers.force_loop.ForceLoopGains`).
         preload, contact_threshold, damping_rate, approach_rate, approach_speed: the force
@@ -477,6 +484,7 @@ class TaskSpaceGains(ForceChannelGains, ForceLoopGains):
     zeta: float = field(default=1.0, metadata=_gain("-", positive=True))
     posture_omega: float = field(default=10.0, metadata=_gain("1/s"))
     pinv_damping: float = field(default=1e-3, metadata=_gain("m", positive=True))
+    held_servo: float = field(default=1.0, metadata=_gain("-"))
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-serialisable gains."""
@@ -576,6 +584,7 @@ class TaskSpaceController(SizedForRun, CompiledController):
             float(g.posture_omega),
             float(g.pinv_damping),
             self._held,
+            float(g.held_servo),
         )
 
     def _pd(self) -> tuple[float, float]:
