@@ -61,7 +61,8 @@ from typing import Any, NamedTuple
 import numpy as np
 from numba import njit
 
-from constraints import Constraint
+from constraints import Constraint, tool_point
+from constraints.exceptions import InvalidConstraint
 from constraints.kernels import (
     independent_coordinate,
     particular_solution,
@@ -140,6 +141,12 @@ class SampledSMCGains(ForceChannelGains):
         branch_conditioning: ε of the branch hold [m/rad] (0.2; 0: none): the conditioning of
             J_Φ below which the law holds the dependent coordinates on the reference's branch
             (:func:`branch_hold`).
+        held_servo: s_h, the servo of the angles of the rows held with the tool point's
+            surfaces (an orientation's) [-] (1; 0: their torque's force channel alone, the
+            ablation): their constrained acceleration in the particular solution is
+            J_h a = −γ_h − s_h (ω² Φ_h + 2ω Φ̇_h), so that a pad on a contact that rocks is
+            brought back flat at the sliding rate ω (a rigid constraint keeps Φ_h = 0, and the
+            servo is idle there).
 
     Raises:
         InvalidParameterError: a gain of the wrong type, not finite, or out of its range.
@@ -172,6 +179,7 @@ class SampledSMCGains(ForceChannelGains):
     )
     surface_time_constant: float = field(default=0.05, metadata=_gain("s", positive=True))
     branch_conditioning: float = field(default=0.2, metadata=_gain("m/rad"))
+    held_servo: float = field(default=1.0, metadata=_gain("-"))
 
     def __post_init__(self) -> None:
         _validate(self)
@@ -230,6 +238,10 @@ class SampledSMCLaw(NamedTuple):
     """ε of the branch hold [m/rad] (:func:`branch_hold`); 0: none."""
     force: ForceChannelLaw
     """The force channel."""
+    held: np.ndarray
+    """The rows of Φ off the tool point's surfaces (an orientation's) (h,) int64."""
+    held_servo: float
+    """s_h, the share of the servo of those rows' angles [-] (:class:`SampledSMCGains`)."""
 
 
 class SampledSMCMemory(NamedTuple):
@@ -420,11 +432,17 @@ def sampled_smc_command(
         a_a[i] = inputs.reference.a_a[i] - law.omega * e_dot
         xi[i] = q_a
         xi[k + i] = v[law.v_index[i]]
+    constrained = -inputs.model.Jdot_v
+    if law.held.shape[0] > 0:  # the held rows' angles servoed (SampledSMCGains.held_servo)
+        constrained = constrained.copy()
+        for row in law.held:
+            rate = J[row] @ v + inputs.model.phi_t[row]
+            constrained[row] -= (
+                law.held_servo * law.omega * (law.omega * inputs.model.phi[row] + 2.0 * rate)
+            )
     a_r = (
         mv(L, a_a)
-        + particular_solution(
-            J, -inputs.model.Jdot_v, inputs.model.dependent, inputs.model.rank_deficient
-        )
+        + particular_solution(J, constrained, inputs.model.dependent, inputs.model.rank_deficient)
         + branch_hold(law, inputs)
     )
     Lt = L.T.copy()
@@ -464,6 +482,16 @@ def sampled_smc_command(
     record_call(memory.last_call, t)
     finite = bool(np.isfinite(tau).all()) and bool(np.isfinite(W).all())
     return tau, np.zeros((nv, J.shape[0])), finite
+
+
+def _held_rows(constraint: Constraint) -> np.ndarray:
+    """The rows of ``constraint`` off its tool point's surfaces (int64): an orientation's held
+    with them; none for a constraint of surfaces alone or without a tool point."""
+    try:
+        _, held = tool_point(constraint)
+    except InvalidConstraint:
+        return np.zeros(0, dtype=np.int64)
+    return held.astype(np.int64)
 
 
 def place_rules(
@@ -690,6 +718,8 @@ class SampledSMCController(CompiledController):
             joint_continuous,
             float(g.branch_conditioning),
             channel,
+            _held_rows(self.constraint),
+            float(g.held_servo),
         )
 
     def reset(self) -> None:
