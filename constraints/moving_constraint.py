@@ -28,13 +28,13 @@ from typing import Any
 
 import numpy as np
 
-from constraints.constraint import IMPULSE_DAMPING, ConstrainedTerms
+from constraints.constraint import ConstrainedTerms
 from constraints.exceptions import InvalidConstraint
 from constraints.kernels import PointSurfaces
-from constraints.linalg import damped_square_solve
+from constraints.motion import motion_from_description
 from constraints.moving_surface import MovingSurface
 from constraints.surface_constraint import SurfaceConstraint
-from constraints.surfaces import Surface
+from constraints.surfaces import Surface, surface_from_description
 from robots import Robot
 
 __all__ = ["MovingSurfaceConstraint"]
@@ -54,6 +54,7 @@ class MovingSurfaceConstraint(SurfaceConstraint):
             fixed ones), or a moving surface held by another constraint.
     """
 
+    kind = "moving-surface"
     time_dependent = True
     accepts_moving = True
 
@@ -124,6 +125,16 @@ class MovingSurfaceConstraint(SurfaceConstraint):
         """∂Φ/∂t (m,) at q [m/s]."""
         return self._time_rows(self.point(q))[0]
 
+    def surface_velocities(self, q: np.ndarray) -> np.ndarray:
+        """u_i (m, 3) [m/s]: the velocity of surface i's material at the point x(q), world frame,
+        at the current time (zero rows for the fixed surfaces)."""
+        x = self.point(q)
+        velocities = np.zeros((self.m, 3))
+        for i, surface in enumerate(self.surfaces):
+            if isinstance(surface, MovingSurface):
+                velocities[i] = surface.pose.material_velocity(x)
+        return velocities
+
     def jacobian_time_partial(self, q: np.ndarray) -> np.ndarray:
         """∂J_Φ/∂t (m, nv) at fixed q: (∂∇φ_i/∂t)ᵀ J_x."""
         x, Jx = self.robot.point_position_and_jacobian(q, self.frame, self.offset)
@@ -146,8 +157,8 @@ class MovingSurfaceConstraint(SurfaceConstraint):
 
     def _compute_terms(self, q: np.ndarray, v: np.ndarray) -> ConstrainedTerms:
         point = self.robot.point_dynamics(q, v, self.frame, self.offset)
-        x, Jx, acceleration = point.position, point.jacobian, point.acceleration_bias
-        xdot = Jx @ v
+        x = point.position
+        xdot = point.jacobian @ v
         m = self.m
         phi, gradients, bias = np.empty(m), np.empty((m, 3)), np.empty(m)
         phi_t = np.zeros(m)
@@ -159,33 +170,28 @@ class MovingSurfaceConstraint(SurfaceConstraint):
             else:
                 phi[i], gradients[i] = surface.value(x), surface.gradient(x)
                 bias[i] = 0.0 if surface.flat else surface.curvature(x, xdot)
-        return ConstrainedTerms(
-            point.M,
-            point.M_inv,
-            point.bias,
-            phi,
-            gradients @ Jx,
-            gradients @ acceleration + bias,
-            x,
-            Jx,
-            acceleration,
-            gradients,
-            phi_t,
-        )
-
-    def _velocity_projection(
-        self,
-        terms: ConstrainedTerms,
-        q: np.ndarray,
-        J: np.ndarray,
-        J_impulse: np.ndarray,
-        v: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        r"""The impulse onto Φ̇ = J_Φ v + ∂Φ/∂t = 0:
-        :math:`Λ = (J_Φ M^{-1} J_0^T)^{-1} Φ̇, \; v^+ = v − M^{-1} J_0^T Λ`."""
-        B = terms.M_inv @ J_impulse.T
-        impulse = damped_square_solve(J @ B, J @ v + self.phi_time_derivative(q), IMPULSE_DAMPING)
-        return v - B @ impulse, impulse
+        return self._rows_terms(point, phi, gradients, bias, phi_t)
 
     def describe(self) -> dict[str, Any]:
-        return {**super().describe(), "kind": "moving-surface", "time_dependent": True}
+        return {**super().describe(), "kind": self.kind, "time_dependent": True}
+
+    @classmethod
+    def from_description(cls, robot: Robot, description: dict[str, Any]) -> MovingSurfaceConstraint:
+        """Rebuild from :meth:`describe`'s output: each moving surface from its surface at rest
+        and its motion (a translation or a rotation), the others as a fixed constraint's."""
+        surfaces = [
+            MovingSurface(
+                surface_from_description(entry["surface"]),
+                motion_from_description(entry["motion"]),
+            )
+            if entry.get("kind") == "moving"
+            else surface_from_description(entry)
+            for entry in description["surfaces"]
+        ]
+        return cls(
+            robot,
+            surfaces,
+            description["frame"],
+            description.get("offset"),
+            independent_joints=description.get("independent_joints"),
+        )

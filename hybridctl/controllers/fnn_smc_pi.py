@@ -132,6 +132,7 @@ def fnn_smc_pi_command(
         J,
         inputs.model.M,
         inputs.v,
+        inputs.model.phi_t,
         inputs.t,
     )
     for i in range(tau.shape[0]):
@@ -151,7 +152,6 @@ class FNNSlidingModePIController(SizedForRun, FNNSlidingModeController):
     """
 
     name = "fnn-smc-pi"
-    moving_surfaces = False  # not verified on a moving surface
     closes_force_loop = True
 
     def __init__(

@@ -27,16 +27,20 @@ import numpy as np
 
 from hybridctl.children import end_child
 from hybridctl.controllers.base import Command, ControllerInput
-from hybridctl.exceptions import SimulationDiverged
-from hybridctl.hardware.actuators import Actuators, actuate
+from hybridctl.exceptions import InvalidParameterError, SimulationDiverged
 from hybridctl.hardware.encoders import fresh_memory as _fresh_memory
 from hybridctl.hardware.sensors import SensedContact
-from hybridctl.hooks import encoder_kernel
+from hybridctl.hooks import actuator_kernel, encoder_kernel
 from hybridctl.integrators import INTEGRATORS
-from hybridctl.plant.disturbance import sample_disturbance
-from hybridctl.references import ReferenceTable
 from hybridctl.simulation import compiled_step
 from hybridctl.simulation.compile_ahead import compile_in_child, compiled, wait_for
+from hybridctl.simulation.compiled_setup import (
+    CompiledParts,
+    CompiledRun,
+    actuator_state,
+    compiled_run,
+    step_settings,
+)
 from hybridctl.simulation.divergence import is_runaway
 from hybridctl.simulation.log import SimulationLog, StepRecord
 
@@ -193,6 +197,21 @@ class MeasuredController:
             self._memory = tangent.use_memory(plant_memory)
 
 
+def _actuator_kernel(setup: Any) -> Any:
+    """The kernel of the run's actuators (:func:`hybridctl.hooks.compiled_actuators`).
+
+    Raises:
+        InvalidParameterError: their record has none linked.
+    """
+    record = type(actuator_state(setup))
+    try:
+        return actuator_kernel(record)
+    except KeyError as error:
+        raise InvalidParameterError(
+            f"the actuators {type(setup.actuators).__name__} have no kernel: {error.args[0]}"
+        ) from None
+
+
 class CommandHold:
     """The command a Python stepper applies at step k.
 
@@ -211,10 +230,8 @@ class CommandHold:
         nv = setup.plant.robot.nv
         idle = Command(np.zeros(nv), None, None, None, None)
         self._held, self._pending = idle, idle
-        actuators = setup.actuators
-        self._actuators = (
-            None if actuators is None else actuators.state(setup.plant.robot, setup.dt)
-        )
+        self._actuators = None if setup.actuators is None else actuator_state(setup)
+        self._actuate = None if self._actuators is None else _actuator_kernel(setup)
 
     def at(self, k: int, q: np.ndarray, v: np.ndarray, lam_previous: np.ndarray) -> Command:
         """The command applied at step k from the state (q, v).
@@ -233,9 +250,9 @@ class CommandHold:
                 self._held, self._pending = self._pending, command
             else:
                 self._held = command
-        if self._actuators is None:
+        if self._actuate is None:
             return self._held
-        return self._held._replace(tau=actuate(self._actuators, self._held.tau))
+        return self._held._replace(tau=self._actuate(self._actuators, self._held.tau))
 
 
 class ObjectStepper(Stepper):
@@ -325,135 +342,43 @@ class ObjectStepper(Stepper):
         return 0
 
 
-class CompiledStepper(Stepper):
-    """Every component compiled (see :mod:`hybridctl.simulation.compiled_step`)."""
+class CompiledCalls:
+    """What the two compiled steppers (:class:`CompiledStepper`, :class:`~hybridctl.simulation.
+    mujoco_stepper.MujocoStepper`) share: the run they step (:func:`~hybridctl.simulation.
+    compiled_setup.compiled_run`), the compiled parts of the step that are not the plant's, each
+    resolved once (:class:`_DirectCall`; a law, sensor or encoders of one's own through their
+    ``_outside`` forms), and the controller's own model read at a control instant."""
 
-    def __init__(self, setup: Any, log: SimulationLog, forms: Any) -> None:
-        super().__init__(setup, log)
-        plant, controller = setup.plant, setup.controller
-        law, plant_form, sensor_form, plant_geometry, controller_geometry = forms
-        self._q, self._v = setup.q0.copy(), setup.v0.copy()
-        self._q_measured, self._v_measured = setup.q0.copy(), setup.v0.copy()
-        robot = plant.robot
-        self._plant_robot = robot
-        plant_views = robot.views(plant_geometry.frame_id)
-        controller_views = plant_views
-        plant_model = compiled_step.model_state(
-            plant_geometry,
-            plant.constraint.tangent.layout(),
-            plant.constraint.tangent.memory,
-            robot.nv,
-        )
-        shared = controller.constraint is plant.constraint and setup.encoders.exact
-        controller_model = None
-        if not shared:
-            memory = controller.constraint.tangent.memory
-            if controller.constraint is plant.constraint:  # encoders: its own branch history
-                memory = _fresh_memory(memory)
-            controller_model = compiled_step.model_state(
-                controller_geometry, controller.constraint.tangent.layout(), memory, robot.nv
-            )
-            self._controller_robot = controller.constraint.robot
-            controller_views = self._controller_robot.views(controller_geometry.frame_id)
-        self._shared = shared
-        self._hold_independent = plant_form.hold_independent
-        self._one_sided = plant_form.one_sided.active
-        self._plant_model = plant_model
-        self._controller_model = controller_model
-        velocity_limit, force_limit = setup.limits
-        settings = compiled_step.StepSettings(
-            dt=setup.dt,
-            velocity_limit=velocity_limit,
-            force_limit=force_limit,
-            position_tolerance=setup.correction_tolerances[0],
-            velocity_tolerance=setup.correction_tolerances[1],
-            correct=bool(plant_form.correction),
-            control_period=int(setup.control_period),
-            delay=bool(setup.timing.delay),
-            actuators=setup.actuators is not None,
-            one_sided=bool(plant_form.one_sided.active),
-            restitution=float(plant_form.one_sided.restitution),
-            side=float(plant_form.one_sided.side),
-            ideal_sensor=setup.sensor.measure() is None,
-        )
-        actuators = (
-            setup.actuators.state(robot, setup.dt)
-            if setup.actuators is not None
-            else Actuators(None).state(robot, setup.dt)
-        )
-        m = plant.constraint.m
-        self._J_step, self._normals_step, self._lam, self._v_next = (
-            np.zeros((m, robot.nv)),
-            np.zeros((m, 3)),
-            np.zeros(m),
-            np.zeros(robot.nv),
-        )
-        nv = robot.nv
-        held = compiled_step.HeldCommand(
-            np.zeros(nv), np.zeros((nv, m)), np.zeros(nv), np.zeros((nv, m))
-        )
-        self._run = compiled_step.new_run(
-            compiled_step.RunFields(
-                friction=plant_form.friction,
-                plant_model=plant_model,
-                controller_model=plant_model if controller_model is None else controller_model,
-                plant_views=plant_views,
-                controller_views=controller_views,
-                shared_model=controller_model is None,
-                joints=robot.joint_layout(),
-                measured=np.zeros(m),
-                actuators=actuators,
-                held=held,
-                reference=ReferenceTable(
-                    *(np.ascontiguousarray(column) for column in setup.reference_table)
-                ),
-                disturbance=np.ascontiguousarray(
-                    sample_disturbance(plant.disturbance, setup.times, nv)
-                ),
-                log=log,
-                q=self._q,
-                v=self._v,
-                q_measured=self._q_measured,
-                v_measured=self._v_measured,
-                J_step=self._J_step,
-                normals_step=self._normals_step,
-                hold_independent=plant_form.hold_independent,
-                lam=self._lam,
-                v_next=self._v_next,
-                settings=settings,
-            )
-        )
-        self._controller_form = compiled_step.controller_form(law.law, law.memory)
-        self._plant_form = compiled_step.plant_form(plant_form.dynamics)
-        self._sensor_form = compiled_step.component_form(sensor_form)
-        encoders = setup.encoders.state(
-            robot.nv, setup.steps // setup.control_period + 1, setup.control_period * setup.dt
-        )
-        self._encoders_form = compiled_step.component_form(encoders)
-        self._last = setup.steps - 1
-        direct = compiled_step
-        law_name = f"law ({type(law.law).__name__})"
-        plant_name = f"plant ({type(plant_form.dynamics).__name__})"
-        self._settle: Any = _DirectCall(self, "_settle", direct.settle, "constraint")
+    setup: Any
+    _report: Any
+
+    def _adopt(self, built: CompiledRun, parts: CompiledParts) -> None:
+        """Hold ``built``'s run, models and forms, and link the calls of ``parts``."""
+        fields = built.fields
+        self._run = built.run
+        self._q_measured, self._v_measured = fields.q_measured, fields.v_measured
+        self._lam, self._v_next = fields.lam, fields.v_next
+        self._shared = built.shared
+        self._plant_model, self._controller_model = built.plant_model, built.controller_model
+        self._controller_robot = built.controller_robot
+        self._controller_form = built.controller_form
+        self._sensor_form, self._encoders_form = built.sensor_form, built.encoders_form
+        direct, law = compiled_step, parts.law
         self._law_cached = direct.from_the_library(law.law, law.memory)
-        self._plant_cached = direct.from_the_library(plant_form.dynamics)
+        self._sensor_cached = direct.from_the_library(parts.sensor)
+        self._law_name = f"law ({type(law.law).__name__})"
+        self._settle: Any = _DirectCall(self, "_settle", direct.settle, "constraint")
         self._command: Any = _DirectCall(
             self,
             "_command",
             direct.command if self._law_cached else direct.command_outside,
-            law_name,
-        )
-        self._respond: Any = _DirectCall(
-            self,
-            "_respond",
-            direct.respond if self._plant_cached else direct.respond_outside,
-            plant_name,
+            self._law_name,
         )
         self._sense: Any = _DirectCall(
             self,
             "_sense",
-            direct.sense if direct.from_the_library(sensor_form) else direct.sense_outside,
-            f"sensor ({type(sensor_form).__name__})",
+            direct.sense if self._sensor_cached else direct.sense_outside,
+            f"sensor ({type(parts.sensor).__name__})",
         )
         self._settle_controller_model: Any = _DirectCall(
             self, "_settle_controller_model", direct.settle_controller_model, "constraint"
@@ -462,9 +387,65 @@ class CompiledStepper(Stepper):
             self,
             "_measure_joints",
             direct.measure_joints
-            if direct.from_the_library(encoders)
+            if direct.from_the_library(parts.encoders)
             else direct.measure_joints_outside,
-            f"encoders ({type(encoders).__name__})",
+            f"encoders ({type(parts.encoders).__name__})",
+        )
+
+    def _read_controller_model(self, k: int) -> None:
+        """At a control instant where the controller's model is not the plant's: the encoders'
+        reading, Pinocchio's passes at the measured state and the model's terms and basis."""
+        if self._shared or k % self.setup.control_period:
+            return
+        run = self._run
+        self._measure_joints(run, self._encoders_form)
+        self._controller_robot.compute_terms(self._q_measured, self._v_measured)
+        event = self._settle_controller_model(run)
+        if event:
+            self._report(self.setup.controller.constraint, self._controller_model, event)
+
+
+class CompiledStepper(CompiledCalls, Stepper):
+    """Every component compiled (see :mod:`hybridctl.simulation.compiled_step`)."""
+
+    def __init__(self, setup: Any, log: SimulationLog, forms: Any) -> None:
+        super().__init__(setup, log)
+        plant_form, parts = forms
+        robot = setup.plant.robot
+        self._plant_robot = robot
+        self._q, self._v = setup.q0.copy(), setup.v0.copy()
+        settings = step_settings(
+            setup,
+            correct=bool(plant_form.correction),
+            one_sided=plant_form.one_sided,
+            joint_solve=True,
+        )
+        built = compiled_run(
+            setup,
+            log,
+            parts,
+            self._q,
+            self._v,
+            settings,
+            hold_independent=plant_form.hold_independent,
+        )
+        self._adopt(built, parts)
+        self._hold_independent = plant_form.hold_independent
+        self._one_sided = plant_form.one_sided.active
+        self._plant_form = compiled_step.plant_form(
+            plant_form.dynamics, plant_form.friction, parts.actuators
+        )
+        self._last = setup.steps - 1
+        direct = compiled_step
+        plant_name = f"plant ({type(plant_form.dynamics).__name__})"
+        self._plant_cached = direct.from_the_library(
+            plant_form.dynamics, plant_form.friction, parts.actuators
+        )
+        self._respond: Any = _DirectCall(
+            self,
+            "_respond",
+            direct.respond if self._plant_cached else direct.respond_outside,
+            plant_name,
         )
         self._correction_step: Any = _DirectCall(
             self, "_correction_step", direct.correction_step, "constraint"
@@ -523,12 +504,7 @@ class CompiledStepper(Stepper):
             status = self._corrected(k, status, last)
         if status & compiled_step.EVENT_MASK:
             self._report(self.setup.plant.constraint, self._plant_model, status)
-        if not self._shared and k % self.setup.control_period == 0:
-            self._measure_joints(run, self._encoders_form)
-            self._controller_robot.compute_terms(self._q_measured, self._v_measured)
-            event = self._settle_controller_model(run)
-            if event:
-                self._report(self.setup.controller.constraint, self._controller_model, event)
+        self._read_controller_model(k)
         self._sense(run, self._sensor_form, k)
         if self._command(run, self._controller_form, k):
             return compiled_step.LAW_NOT_FINITE
