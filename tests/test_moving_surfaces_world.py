@@ -109,7 +109,7 @@ def test_a_moving_constraint_is_rebuilt_from_its_description(ur5):
 def test_the_conveyor_holds_its_belt_in_the_realistic_world():
     """The shipped conveyor on the realistic world's one-sided compliant contact with μ = 0.2,
     a sampled sensor and 1 kHz control: in contact once touched, the tool on the carried circle
-    and the push on its reference (3 s: 0.41 mm and 0.032 N RMS, `hybridctl run conveyor
+    and the push on its reference (3 s: 0.13 mm and 0.028 N RMS, `hybridctl run conveyor
     --world realistic`)."""
     scenario = get_scenario("conveyor", t_end=0.6)
     result = scenario.run(world=World.preset("realistic"))
