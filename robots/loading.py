@@ -117,6 +117,11 @@ def _erd_models(left_out: dict[str, str] | None = None) -> dict[str, ModelEntry]
     Each model left out is put into ``left_out`` with the reason, where it is given.
     """
     reasons: dict[str, str] = {} if left_out is None else left_out
+
+    def leave_out(name: str, reason: str) -> None:
+        logger.debug("example-robot-data model '%s' left out: %s", name, reason)
+        reasons[name] = reason
+
     try:
         from example_robot_data.robots_loader import ROBOTS, getModelPath
     except ImportError:  # pragma: no cover - a dependency of the package
@@ -126,24 +131,24 @@ def _erd_models(left_out: dict[str, str] | None = None) -> dict[str, ModelEntry]
     for name, loader in sorted(ROBOTS.items()):
         filename = getattr(loader, "urdf_filename", "")
         if not filename:
-            reasons[name] = "no URDF file (example-robot-data builds it in code or from an SDF)"
+            leave_out(name, "no URDF file (example-robot-data builds it in code or from an SDF)")
             continue
         subpath = os.path.join(loader.path, loader.urdf_subpath)
         try:
             model_path = Path(getModelPath(subpath))
         except OSError:
-            reasons[name] = f"its package {loader.path} is not installed"
+            leave_out(name, f"its package {loader.path} is not installed")
             continue
         urdf = model_path / subpath / filename
         if not names_file(name, urdf) and name not in _ERD_ALIASES:
             named = [urdf.with_name(f"{name}_robot.urdf"), urdf.with_name(f"{name}.urdf")]
             found = [path for path in named if path.is_file()]
             if not found:
-                reasons[name] = f"example-robot-data loads it from {urdf.name}, another model"
+                leave_out(name, f"example-robot-data loads it from {urdf.name}, another model")
                 continue
             urdf = found[0]
         if not urdf.is_file():
-            reasons[name] = f"its URDF {urdf.name} is missing from the installed package"
+            leave_out(name, f"its URDF {urdf.name} is missing from the installed package")
             continue
         floating = bool(getattr(loader, "free_flyer", False))
         entries[name] = ModelEntry(
