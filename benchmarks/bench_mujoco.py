@@ -244,7 +244,7 @@ def hybrid_rc_breakdown(t_end: float, repeats: int = 20000) -> dict[str, float]:
         "compiled": lambda: stepper._finish_and_prepare(stepper._handle, k, False),
         "mj_copyData + mj_step": step_from_saved,
         "mj_copyData": lambda: mujoco.mj_copyData(data, model, saved),
-        "settle": lambda: stepper._settle(run, k + 1, False),
+        "settle": lambda: stepper._settle(run, k + 1, False, False),
         "command": lambda: stepper._command(run, law, k + 1),
         "apply": lambda: stepper._apply(run, form, k + 1),
         "record": lambda: stepper._record(run, form, k, False),

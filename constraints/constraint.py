@@ -15,7 +15,12 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from constraints.exceptions import SurfaceUnreachable, TooManyConstraints
-from constraints.linalg import damped_minimum_norm, impulse_onto, impulse_projection
+from constraints.linalg import (
+    MINIMUM_NORM_DAMPING,
+    damped_minimum_norm,
+    impulse_onto,
+    impulse_projection,
+)
 from constraints.nullspace import NullSpaceInfo, TangentBasis
 from robots import Robot
 
@@ -399,9 +404,9 @@ class Constraint(ABC):
                 self.tangent.ensure_partition(J)
                 b = self.tangent.dependent
                 step = np.zeros(robot.nv)
-                step[b] = -damped_minimum_norm(J[:, b], phi)
+                step[b] = -damped_minimum_norm(J[:, b], phi, MINIMUM_NORM_DAMPING)
             else:
-                step = -damped_minimum_norm(J, phi)
+                step = -damped_minimum_norm(J, phi, MINIMUM_NORM_DAMPING)
             accepted = False
             for _ in range(40):
                 candidate = robot.integrate(q, step)
@@ -482,9 +487,9 @@ class Constraint(ABC):
                 self.tangent.ensure_partition(J)
                 b = self.tangent.dependent
                 step = np.zeros(self.robot.nv)
-                step[b] = -damped_minimum_norm(J[:, b], phi)
+                step[b] = -damped_minimum_norm(J[:, b], phi, MINIMUM_NORM_DAMPING)
             else:
-                step = -damped_minimum_norm(J, phi)
+                step = -damped_minimum_norm(J, phi, MINIMUM_NORM_DAMPING)
             q = self.robot.integrate(q, step)
             phi, J = self.phi_and_jacobian(q)
         else:

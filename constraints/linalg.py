@@ -7,6 +7,7 @@ import numpy as np
 from numba import njit
 
 __all__ = [
+    "MINIMUM_NORM_DAMPING",
     "assign",
     "damped_minimum_norm",
     "damped_square_solve",
@@ -39,8 +40,13 @@ def assign(target: np.ndarray, source: np.ndarray) -> None:
         target[index] = source[index]
 
 
+MINIMUM_NORM_DAMPING = 1e-7
+"""The damping factor of :func:`damped_minimum_norm` where none is chosen (a constant passed,
+not a default: an omitted argument compiles a specialisation of its own)."""
+
+
 @njit(cache=True)
-def damped_minimum_norm(A: np.ndarray, rhs: np.ndarray, damping: float = 1e-7) -> np.ndarray:
+def damped_minimum_norm(A: np.ndarray, rhs: np.ndarray, damping: float) -> np.ndarray:
     r"""x = Aᵀ (A Aᵀ + μ² I)⁻¹ rhs for A (m, n): the minimum-norm solution of A x = rhs.
 
     μ = damping · max(1, ‖A‖_F) keeps x finite where A loses rank.
@@ -179,8 +185,11 @@ def solve(A: np.ndarray, B: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def solve_small(S: np.ndarray, r: np.ndarray, damped: bool, damping: float) -> np.ndarray:
-    """S x = r for a small square S; damped least squares (SᵀS + μ²I) x = Sᵀ r when asked."""
+def solve_small(S: np.ndarray, r: np.ndarray, damping: float) -> np.ndarray:
+    """S x = r for a small square S; damped least squares (SᵀS + μ²I) x = Sᵀ r where the
+    damping μ > 0. (μ is a number, not a flag beside it: a literal flag would compile a
+    specialisation per call site.)"""
+    damped = damping > 0.0
     if S.shape[0] == 1:
         s = S[0, 0]
         out = np.empty(1)

@@ -86,10 +86,10 @@ def test_products_match_numpy() -> None:
 @pytest.mark.parametrize("m", [1, 2, 3])
 def test_solve_small_exact_and_damped(m: int) -> None:
     S, r = RNG.normal(size=(m, m)) + 3.0 * np.eye(m), RNG.normal(size=m)
-    np.testing.assert_allclose(solve_small(S, r, False, 0.0), np.linalg.solve(S, r), rtol=1e-10)
+    np.testing.assert_allclose(solve_small(S, r, 0.0), np.linalg.solve(S, r), rtol=1e-10)
     damping = 0.3
     expected = np.linalg.solve(S.T @ S + damping**2 * np.eye(m), S.T @ r)
-    np.testing.assert_allclose(solve_small(S, r, True, damping), expected, rtol=1e-10)
+    np.testing.assert_allclose(solve_small(S, r, damping), expected, rtol=1e-10)
     np.testing.assert_allclose(damped_square_solve(S, r, damping), expected, rtol=1e-10)
 
 

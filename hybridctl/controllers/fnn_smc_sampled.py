@@ -68,7 +68,7 @@ from constraints.kernels import (
     particular_solution,
     smallest_singular_value,
 )
-from constraints.linalg import damped_minimum_norm, mm, mv, solve
+from constraints.linalg import MINIMUM_NORM_DAMPING, damped_minimum_norm, mm, mv, solve
 from hybridctl.controllers.base import CompiledController
 from hybridctl.controllers.call_clock import called_before, no_call, record_call, since_last_call
 from hybridctl.controllers.force_channel import (
@@ -342,7 +342,7 @@ def reference_shift(
         return np.zeros(k)
     p = particular_solution(J, offset, dependent, rank_deficient)
     TJ = mm(tangents, point_jacobian)
-    return damped_minimum_norm(mm(TJ, L), -mv(TJ, p))
+    return damped_minimum_norm(mm(TJ, L), -mv(TJ, p), MINIMUM_NORM_DAMPING)
 
 
 @njit(cache=True)

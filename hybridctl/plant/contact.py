@@ -65,6 +65,7 @@ from numba import njit
 from constraints import Constraint, SurfaceConstraint
 from constraints.constraint import IMPULSE_DAMPING
 from constraints.linalg import (
+    MINIMUM_NORM_DAMPING,
     assign,
     damped_minimum_norm,
     impulse_projection,
@@ -160,7 +161,7 @@ def friction_impulse(u: np.ndarray, G: np.ndarray, bound: float) -> np.ndarray:
     scale = 0.0
     for i in range(k):
         scale = max(scale, G[i, i])
-    stick = -solve_small(G, u, True, 1e-9 * scale + 1e-300)
+    stick = -solve_small(G, u, 1e-9 * scale + 1e-300)
     if np.sqrt(stick @ stick) <= bound:
         return stick
     speed = np.sqrt(u @ u)
@@ -219,7 +220,7 @@ def contact_response(
             B = mm(M_inv, W)
             S = mm(J, B)
             for c in range(2):
-                assign(coupling[:, c], solve_small(S, mv(J, response[:, c]), False, 0.0))
+                assign(coupling[:, c], solve_small(S, mv(J, response[:, c]), 0.0))
             response = response - mm(B, coupling)
         trial = mv(Jt, inputs.v + plant.dt * a) - mv(basis, inputs.model.surface_velocity[0])
         G = mm(Jt, response)
@@ -455,7 +456,7 @@ class ContactPlant(Plant):
             for _ in range(3):
                 if np.abs(phi).max() <= tolerance:
                     break
-                q = self.robot.integrate(q, -damped_minimum_norm(J, phi))
+                q = self.robot.integrate(q, -damped_minimum_norm(J, phi, MINIMUM_NORM_DAMPING))
                 phi, J = constraint.phi_and_jacobian(q)  # type: ignore[attr-defined]
             else:
                 if np.abs(phi).max() > tolerance:

@@ -96,14 +96,14 @@ def constrained_dynamics(
         normal_velocity = mv(J, inputs.v)
         for j in range(m):
             gamma[j] += 2.0 * alpha * normal_velocity[j] + beta * beta * inputs.model.phi[j]
-    lam = solve_small(mm(J, B), mv(J, a_free) + gamma, rank_deficient, damping)
+    lam = solve_small(mm(J, B), mv(J, a_free) + gamma, damping if rank_deficient else 0.0)
     if reduced:
         p = particular_solution(J, -inputs.model.Jdot_v, inputs.model.dependent, rank_deficient)
         L = inputs.model.L
         Lt = L.T.copy()
         force = mv(Lt, rhs - mv(M, p) - mv(W, lam))
         M_L = mm(Lt, mm(M, L))
-        a = mv(L, solve_small(M_L, force, False, 0.0)) + p
+        a = mv(L, solve_small(M_L, force, 0.0)) + p
     else:
         a = a_free - mv(B, lam)
     tau = tau0 + mv(T, lam) if joint_solve else tau0.copy()

@@ -50,7 +50,7 @@ from typing import Any
 import numpy as np
 
 from constraints import Constraint, tool_point
-from constraints.linalg import damped_minimum_norm
+from constraints.linalg import MINIMUM_NORM_DAMPING, damped_minimum_norm
 from hybridctl.budget import check_count
 from hybridctl.exceptions import InvalidParameterError, ScenarioError
 from hybridctl.references.base import Reference, ReferenceSample, ReferenceTable, no_task_space
@@ -254,7 +254,7 @@ class TaskSpaceReference(Reference):
             if np.abs(values).max() < 1e-13:
                 break
             gradients = np.array([s.gradient(x) for s in self.tool.surfaces])
-            x = x - damped_minimum_norm(gradients, values)
+            x = x - damped_minimum_norm(gradients, values, MINIMUM_NORM_DAMPING)
         return x
 
     def _solve_ik(

@@ -13,11 +13,14 @@ from __future__ import annotations
 
 import json
 import logging
+import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any, NamedTuple
+
+from filelock import FileLock, Timeout
 
 from hybridctl.children import end_child, fork_helper
 from hybridctl.exceptions import SimulationDiverged
@@ -66,19 +69,46 @@ def _warm_up(scenario: Scenario, world: World | None) -> None:
         logger.debug("the warm-up of %s stopped; its run will say why", scenario.name)
 
 
-def _warm_up_in_a_child(
-    build: Callable[[str], Scenario], controllers: Sequence[str], world: World | None
-) -> int | None:
-    """Fork a process that warms ``controllers`` up (compiling their laws into the cache) while
-    this one warms up the others (:func:`hybridctl.children.fork_helper`); its pid, or None."""
-    if not controllers:
-        return None
+class _SharedWarmUps:
+    """The warm-ups of :func:`compare`, shared with a forked helper so that each law compiles
+    once, on whichever core reaches it first: this process takes the controllers in order, the
+    helper from the last one back, until it meets a controller this process holds or has warmed
+    up. Each warm-up holds its controller's file lock (:mod:`filelock`), so this process waits
+    for the helper's compilation instead of repeating it, and a helper that dies mid-way lets go
+    of its lock with its process."""
 
-    def warm_them_up() -> None:
-        for name in controllers:
-            _warm_up(build(name), world)
+    def __init__(self, folder: Path, controllers: Sequence[str]) -> None:
+        self._folder = folder
+        self._controllers = list(controllers)
 
-    return fork_helper(warm_them_up)
+    def _lock(self, index: int) -> FileLock:
+        return FileLock(self._folder / f"{index}.lock")
+
+    def _done(self, index: int) -> Path:
+        return self._folder / f"{index}.done"
+
+    def take(self, index: int, scenario: Scenario, world: World | None) -> None:
+        """This process's warm-up of controller ``index`` (``scenario``), after the helper's
+        where it holds that one (then only its cached kernels are loaded)."""
+        with self._lock(index):
+            _warm_up(scenario, world)
+            self._done(index).touch()
+
+    def help(self, build: Callable[[str], Scenario], world: World | None) -> None:
+        """The helper's side: warm the controllers up from the last one back."""
+        for index in reversed(range(len(self._controllers))):
+            lock = self._lock(index)
+            try:
+                lock.acquire(timeout=0)
+            except Timeout:
+                return
+            try:
+                if self._done(index).exists():
+                    return
+                _warm_up(build(self._controllers[index]), world)
+                self._done(index).touch()
+            finally:
+                lock.release()
 
 
 def compare(
@@ -97,16 +127,24 @@ def compare(
     ``runs_into`` every run also writes its outputs into ``runs_into/<controller>/``
     (:func:`hybridctl.results.outputs.run_scenario`, without a replay)."""
     say = announce or (lambda line: None)
-    # the second half's laws compile in a forked process while this one runs the first half
-    helper = _warm_up_in_a_child(build, controllers[(len(controllers) + 1) // 2 :], world)
     rows = []
-    try:
-        for index, name in enumerate(controllers, 1):
-            label = f"[{index}/{len(controllers)}] {name}"
-            folder = None if runs_into is None else runs_into / name
-            rows.append(_compare_one(build(name), name, label, t_from, world, say, folder))
-    finally:
-        end_child(helper)
+    with tempfile.TemporaryDirectory(prefix="hybridctl-compare-") as locks:
+        warm_ups = _SharedWarmUps(Path(locks), controllers)
+        helper = fork_helper(lambda: warm_ups.help(build, world))
+        try:
+            for index, name in enumerate(controllers):
+                label = f"[{index + 1}/{len(controllers)}] {name}"
+                folder = None if runs_into is None else runs_into / name
+                scenario = build(name)
+                say(f"{label}: preparing (a law met for the first time is compiled now)")
+                started = time.perf_counter()
+                warm_ups.take(index, scenario, world)
+                prepared = time.perf_counter() - started
+                rows.append(
+                    _compare_one(scenario, name, label, t_from, world, say, folder, prepared)
+                )
+        finally:
+            end_child(helper)
     return rows
 
 
@@ -118,13 +156,10 @@ def _compare_one(
     world: World | None,
     say: Callable[[str], None],
     folder: Path | None,
+    prepared: float,
 ) -> ComparisonRow:
-    """One controller's row of :func:`compare` (its warm-up timed apart from its run), its
-    outputs written into ``folder`` where one is given."""
-    say(f"{label}: preparing (a law met for the first time is compiled now)")
-    started = time.perf_counter()
-    _warm_up(scenario, world)
-    prepared = time.perf_counter() - started
+    """One controller's row of :func:`compare` after its warm-up (which took ``prepared`` [s]),
+    its outputs written into ``folder`` where one is given."""
     started = time.perf_counter()
     try:
         if folder is None:

@@ -32,7 +32,7 @@ Where the controller's model is not the plant's (another constraint object, anot
 the same joint structure, or encoders between the two), at each control instant before
 :func:`command`: the encoders' reading (:func:`measure_joints`, :func:`hybridctl.hooks.
 encoder_reading`), then its own terms and basis at the measured state
-(:func:`settle_controller_model`).
+(:func:`settle` with ``controller``).
 
 The arithmetic is the object API's: the same kernels, called from here.
 """
@@ -51,7 +51,13 @@ from constraints.combined import ConstraintGeometry, geometry_terms
 from constraints.constraint import IMPULSE_DAMPING
 from constraints.kernels import TangentLayout, TangentMemory
 from constraints.kernels import tangent_basis as basis_kernel
-from constraints.linalg import assign, damped_minimum_norm, impulse_projection, mv
+from constraints.linalg import (
+    MINIMUM_NORM_DAMPING,
+    assign,
+    damped_minimum_norm,
+    impulse_projection,
+    mv,
+)
 from hybridctl.hooks import (
     actuator_torque,
     encoder_reading,
@@ -90,7 +96,6 @@ __all__ = [
     "respond",
     "sense",
     "settle",
-    "settle_controller_model",
 ]
 
 # The status codes of the compiled calls, in one table:
@@ -482,16 +487,27 @@ def _needs_correction(run: Any, phi: np.ndarray, J: np.ndarray) -> int:
 
 
 @njit(cache=True)
-def settle(run: Any, k: int, check: bool) -> int:
+def settle(run: Any, k: int, check: bool, controller: bool) -> int:
     """Take Pinocchio's passes at the state the last step reached (step k − 1; k = 0 for the
-    initial state) and make it the state step k starts from (see the module docstring)."""
-    model = _borrowed(run.plant_model)
-    _evaluate_model(model, _borrowed(run.v), _borrowed(run.plant_views))
+    initial state) and make it the state step k starts from (see the module docstring).
+
+    With ``controller``, the controller's own model instead (where it is not the plant's), at
+    the measured state, after :func:`measure_joints` and Pinocchio's passes there; nothing is
+    corrected. One function for both models: the second compiles nothing more."""
+    if controller:
+        model, v = _borrowed(run.controller_model), _borrowed(run.v_measured)
+        views = _borrowed(run.controller_views)
+    else:
+        model, v, views = _borrowed(run.plant_model), _borrowed(run.v), _borrowed(run.plant_views)
+    _evaluate_model(model, v, views)
     settings = run.settings
-    if check and settings.correct:
+    if check and settings.correct and not controller:
         needs = _needs_correction(run, model.phi, model.J)
-        if needs == NEEDS_POSITION_CORRECTION:
-            correction_step(run, k, True, True)  # its first Newton step
+        first = needs == NEEDS_POSITION_CORRECTION
+        if first:
+            # its first Newton step; runtime bools, not the literals True (numba would compile
+            # a second correction_step for Literal[bool] beside the one Python calls)
+            correction_step(run, k, first, first)
             return needs
         if needs == NEEDS_REFRESH and _stop_normal_velocity(run, k, model.M_inv, model.J):
             return needs
@@ -532,11 +548,11 @@ def correction_step(run: Any, k: int, start: bool, may_step: bool) -> int:
         Jb = np.empty((J.shape[0], b.shape[0]))
         for column in range(b.shape[0]):
             assign(Jb[:, column], J[:, b[column]])
-        dependent_step = damped_minimum_norm(Jb, phi)
+        dependent_step = damped_minimum_norm(Jb, phi, MINIMUM_NORM_DAMPING)
         for column in range(b.shape[0]):
             step[b[column]] = -dependent_step[column]
     else:
-        step = -damped_minimum_norm(J, phi)
+        step = -damped_minimum_norm(J, phi, MINIMUM_NORM_DAMPING)
     assign(q, integrate_configuration(run.joints, q, step))
     return STEPPED
 
@@ -549,15 +565,6 @@ def impact_after_projection(run: Any, k: int) -> None:
     model = _borrowed(run.plant_model)
     _evaluate_model(model, _borrowed(run.v), _borrowed(run.plant_views))
     _stop_normal_velocity(run, k, model.M_inv, model.J)
-
-
-@njit(cache=True)
-def settle_controller_model(run: Any) -> int:
-    """The controller's own model at the measured state (where it is not the plant's), after
-    :func:`measure_joints` and Pinocchio's passes there."""
-    model = _borrowed(run.controller_model)
-    _evaluate_model(model, _borrowed(run.v_measured), _borrowed(run.controller_views))
-    return _update_basis(model)
 
 
 @njit(cache=True)

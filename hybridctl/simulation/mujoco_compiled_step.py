@@ -302,7 +302,8 @@ def prepare_step(run: Any, controller: Any, form: Any, sensor: Any, k: int) -> i
     """Step k up to ``mj_step``, after Pinocchio's passes at its state: ``settle``, ``sense``,
     ``command`` and :func:`apply_command`. Returns the tangent basis's event, with
     LAW_NOT_FINITE where the law or the torque is not finite."""
-    event = settle(run, k, False)
+    never = k < 0  # False as a runtime bool: a literal would compile settle once more
+    event = settle(run, k, never, never)
     sense(run, sensor, k)
     if command(run, controller, k):
         return event | LAW_NOT_FINITE

@@ -175,7 +175,7 @@ class MujocoStepper(CompiledCalls, Stepper):
         them, or a law of one's own)."""
         run = self._run
         self._robot.compute_terms(self._q, self._v)
-        event = self._settle(run, k, False)
+        event = self._settle(run, k, False, False)
         if event:
             self._report(self._plant.constraint, self._plant_model, event)
         self._read_controller_model(k)

@@ -380,9 +380,6 @@ class CompiledCalls:
             direct.sense if self._sensor_cached else direct.sense_outside,
             f"sensor ({type(parts.sensor).__name__})",
         )
-        self._settle_controller_model: Any = _DirectCall(
-            self, "_settle_controller_model", direct.settle_controller_model, "constraint"
-        )
         self._measure_joints: Any = _DirectCall(
             self,
             "_measure_joints",
@@ -400,7 +397,7 @@ class CompiledCalls:
         run = self._run
         self._measure_joints(run, self._encoders_form)
         self._controller_robot.compute_terms(self._q_measured, self._v_measured)
-        event = self._settle_controller_model(run)
+        event = self._settle(run, k, False, True)
         if event:
             self._report(self.setup.controller.constraint, self._controller_model, event)
 
@@ -456,27 +453,32 @@ class CompiledStepper(CompiledCalls, Stepper):
         self._compile_ahead()
 
     def _compile_ahead(self) -> None:
-        """A first run: the law's part (or, where it is cached, the plant's) compiles in a
-        forked process while this one compiles the others, before the first step, which calls
-        them all (hybridctl/simulation/compile_ahead.py)."""
+        """A first run: the law's part compiles in a forked process while this one compiles the
+        others, before the first step, which calls them all (hybridctl/simulation/
+        compile_ahead.py). Where the constraint's part (the largest) compiles too, the plant's
+        goes to the child with the law's, which balances the two cores; where the law's is
+        compiled, the plant's is forked alone."""
         run = self._run
         if not (self._law_cached and self._plant_cached):
             return  # a part compiled outside the disk cache cannot be shared by a child
-        command, respond = (
-            self._command.job(run, self._controller_form, 0),
-            self._respond.job(run, self._plant_form, 0, False),
+        parts = (
+            (self._command, (run, self._controller_form, 0)),
+            (self._respond, (run, self._plant_form, 0, False)),
         )
-        forked = self._respond if compiled(*command) else self._command
-        ahead = compile_in_child([respond if forked is self._respond else command])
-        forked.after(ahead)
+        forked = [call for call, args in parts if not compiled(*call.job(*args))]
+        if compiled(*self._settle.job(run, 0, False, False)):
+            forked = forked[:1]
+        ahead = compile_in_child([call.job(*args) for call, args in parts if call in forked])
+        for call in forked:
+            call.after(ahead)
         try:
-            if forked is not self._respond:
-                self._respond.resolve(run, self._plant_form, 0, False)
-            self._settle.resolve(run, 0, False)
+            for call, args in parts:
+                if call not in forked:
+                    call.resolve(*args)
+            self._settle.resolve(run, 0, False, False)
             self._sense.resolve(run, self._sensor_form, 0)
             if not self._shared:
                 self._measure_joints.resolve(run, self._encoders_form)
-                self._settle_controller_model.resolve(run)
         except BaseException:
             end_child(ahead)
             raise
@@ -494,12 +496,12 @@ class CompiledStepper(CompiledCalls, Stepper):
         if status & compiled_step.NEEDS_POSITION_CORRECTION:
             self._correct_position(k)
         self._plant_robot.compute_bias(self._q, self._v)  # the kinematics are at this q
-        return self._settle(self._run, k, False)
+        return self._settle(self._run, k, False, False)
 
     def step(self, k: int) -> int:
         run, last = self._run, k == self._last
         self._plant_robot.compute_terms(self._q, self._v)
-        status = self._settle(run, k, k > 0)
+        status = self._settle(run, k, k > 0, False)
         if status & _NEEDS_CORRECTION:
             status = self._corrected(k, status, last)
         if status & compiled_step.EVENT_MASK:
