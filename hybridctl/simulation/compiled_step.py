@@ -494,14 +494,14 @@ def settle(run: Any, k: int, check: bool, controller: bool) -> int:
     With ``controller``, the controller's own model instead (where it is not the plant's), at
     the measured state, after :func:`measure_joints` and Pinocchio's passes there; nothing is
     corrected. One function for both models: the second compiles nothing more."""
-    if controller:
-        model, v = _borrowed(run.controller_model), _borrowed(run.v_measured)
-        views = _borrowed(run.controller_views)
-    else:
-        model, v, views = _borrowed(run.plant_model), _borrowed(run.v), _borrowed(run.plant_views)
-    _evaluate_model(model, v, views)
+    if controller:  # apart, not merged with the plant's below: a merge costs the step
+        own = _borrowed(run.controller_model)
+        _evaluate_model(own, _borrowed(run.v_measured), _borrowed(run.controller_views))
+        return _update_basis(own)
+    model = _borrowed(run.plant_model)
+    _evaluate_model(model, _borrowed(run.v), _borrowed(run.plant_views))
     settings = run.settings
-    if check and settings.correct and not controller:
+    if check and settings.correct:
         needs = _needs_correction(run, model.phi, model.J)
         first = needs == NEEDS_POSITION_CORRECTION
         if first:
