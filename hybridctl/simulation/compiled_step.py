@@ -493,8 +493,9 @@ def settle(run: Any, k: int, check: bool, controller: bool) -> int:
 
     With ``controller``, the controller's own model instead (where it is not the plant's), at
     the measured state, after :func:`measure_joints` and Pinocchio's passes there; nothing is
-    corrected. One function for both models: the second compiles nothing more."""
-    if controller:  # apart, not merged with the plant's below: a merge costs the step
+    corrected. One function for both models, so the controller's compiles with the step's
+    first run and not as a function of its own."""
+    if controller:  # apart from the plant's below: merged, the paper arm's step measured slower
         own = _borrowed(run.controller_model)
         _evaluate_model(own, _borrowed(run.v_measured), _borrowed(run.controller_views))
         return _update_basis(own)
