@@ -17,14 +17,21 @@ cannot be used without its kernel being known, whatever the order of imports):
     def my_command(law, memory, inputs):  # -> (τ₀ (nv,), T (nv, m), finite)
         ...
 
-The generic hooks :func:`law_command`, :func:`plant_response`, :func:`sensor_reading`,
-:func:`encoder_reading`, :func:`actuator_torque` and :func:`friction_torque`, called from compiled
-code, are resolved at compile time by the record's type; each is called from its own part of the
-step (``command``, ``respond``, ``sense``, ``measure_joints`` in
-:mod:`hybridctl.simulation.compiled_step`; the actuators and the friction from ``respond``, whose
-plant handle carries their records), which compiles once per record type of that kind whatever
-the others are. The hooks themselves are not written to the disk
-cache: the compiled functions that call them are, for the library's records
+A law's and a plant's kernel are called through their address (:func:`call_law`,
+:func:`call_plant`): each compiles on its own, once per record type, and the part of the step
+that calls it (``command``, ``respond`` in :mod:`hybridctl.simulation.compiled_step`) holds
+only an indirect call, so it neither links nor optimises the kernel's code a second time
+(``docs/design.md``, "A kernel called through its address"). The inputs of each have one
+numba type (:data:`LAW_INPUTS`, :data:`PLANT_INPUTS`) and so do its results
+(:data:`LAW_RESULT`, :data:`PLANT_RESULT`); :class:`KernelLink` compiles the kernel for it,
+checks what it returns and writes its address where the step reads it. The smaller
+components' generic hooks :func:`sensor_reading`, :func:`encoder_reading`,
+:func:`actuator_torque` and :func:`friction_torque`, called from compiled code, are resolved at
+compile time by the record's type; each is called from its own part of the step (``sense``,
+``measure_joints``; the actuators and the friction from ``respond``, whose plant handle carries
+their records), which compiles once per record type of that kind whatever the others are. The
+hooks themselves are not written to the disk cache: the compiled functions that call them
+are, for the library's records
 (:func:`~hybridctl.simulation.compiled_step.from_the_library`), and an index entry for a record
 of a user's script would break every process that cannot import it. A component without a
 record runs through the object API.
@@ -36,11 +43,24 @@ from collections.abc import Callable
 from typing import Any, TypeVar
 
 import numpy as np
-from numba.extending import overload
+from numba import typeof, types
+from numba.core import cgutils
+from numba.core.errors import TypingError
+from numba.extending import intrinsic, overload
+
+from hybridctl.references.base import ReferenceTable
+from hybridctl.step_inputs import LawInputs, ModelTerms, PlantInputs
 
 __all__ = [
+    "LAW_INPUTS",
+    "LAW_RESULT",
+    "PLANT_INPUTS",
+    "PLANT_RESULT",
+    "KernelLink",
     "actuator_kernel",
     "actuator_torque",
+    "call_law",
+    "call_plant",
     "compiled_actuators",
     "compiled_encoders",
     "compiled_friction",
@@ -51,10 +71,10 @@ __all__ = [
     "encoder_reading",
     "friction_kernel",
     "friction_torque",
-    "law_command",
     "law_kernel",
     "learned_output",
-    "plant_response",
+    "plant_kernel",
+    "responds",
     "sensor_kernel",
     "sensor_reading",
 ]
@@ -154,6 +174,18 @@ def law_kernel(record: type) -> Any:
     return _kernel(_LAWS, record, "compiled_law")
 
 
+def plant_kernel(record: type) -> Any:
+    """The kernel :func:`compiled_response` linked to ``record`` (KeyError as
+    :func:`law_kernel`)."""
+    return _kernel(_PLANTS, record, "compiled_response")
+
+
+def responds(dynamics: Any) -> bool:
+    """Whether a plant's kernel is linked to the type of the record ``dynamics``
+    (:func:`compiled_response`)."""
+    return type(dynamics) in _PLANTS
+
+
 def sensor_kernel(record: type) -> Any:
     """The kernel :func:`compiled_sensor` linked to ``record`` (KeyError as
     :func:`law_kernel`)."""
@@ -178,22 +210,11 @@ def friction_kernel(record: type) -> Any:
     return _kernel(_FRICTIONS, record, "compiled_friction")
 
 
-def law_command(law, memory, inputs):  # type: ignore[no-untyped-def]
-    """Compiled hook: the command of the law described by ``law`` (see :func:`compiled_law`)."""
-    raise NotImplementedError("law_command is called from compiled code only")
-
-
 def learned_output(memory):  # type: ignore[no-untyped-def]
     """Compiled hook: the law's learned output of its last call, its memory's ``output`` (or
     its ``fnn.output``), an empty array for a law without one
     (:meth:`hybridctl.controllers.base.Controller.learned_output`)."""
     raise NotImplementedError("learned_output is called from compiled code only")
-
-
-def plant_response(plant, inputs):  # type: ignore[no-untyped-def]
-    """Compiled hook: q̈, λ, τ, F_t and the contact flag of the plant described by ``plant``
-    (see :func:`compiled_response`)."""
-    raise NotImplementedError("plant_response is called from compiled code only")
 
 
 def sensor_reading(sensor, inputs):  # type: ignore[no-untyped-def]
@@ -220,14 +241,6 @@ def friction_torque(friction, v):  # type: ignore[no-untyped-def]
     raise NotImplementedError("friction_torque is called from compiled code only")
 
 
-@overload(law_command)
-def _law_command(law, memory, inputs):  # type: ignore[no-untyped-def]
-    implementation = _linked(_LAWS, law)
-    if implementation is None:
-        return None
-    return lambda law, memory, inputs: implementation(law, memory, inputs)
-
-
 @overload(learned_output)
 def _learned_output(memory):  # type: ignore[no-untyped-def]
     fields = getattr(memory, "fields", ())
@@ -236,14 +249,6 @@ def _learned_output(memory):  # type: ignore[no-untyped-def]
     if "fnn" in fields:
         return lambda memory: memory.fnn.output
     return lambda memory: np.zeros(0)
-
-
-@overload(plant_response)
-def _plant_response(plant, inputs):  # type: ignore[no-untyped-def]
-    implementation = _linked(_PLANTS, plant)
-    if implementation is None:
-        return None
-    return lambda plant, inputs: implementation(plant, inputs)
 
 
 @overload(sensor_reading)
@@ -278,3 +283,132 @@ def _friction_torque(friction, v):  # type: ignore[no-untyped-def]
     if implementation is None:
         return None
     return lambda friction, v: implementation(friction, v)
+
+
+def _model_terms_sample(nv: int = 1, m: int = 1, k: int = 1) -> ModelTerms:
+    return ModelTerms(
+        np.zeros((nv, nv)),
+        np.zeros((nv, nv)),
+        np.zeros(nv),
+        np.zeros(m),
+        np.zeros((m, nv)),
+        np.zeros(m),
+        np.zeros((nv, k)),
+        np.zeros(m, np.int64),
+        False,
+        np.zeros(3),
+        np.zeros((3, nv)),
+        np.zeros(3),
+        np.zeros((m, 3)),
+        np.zeros(m),
+        np.zeros((m, 3)),
+    )
+
+
+_row = np.zeros(1)
+LAW_INPUTS: Any = typeof(
+    LawInputs(0.0, _row, _row, _row, _model_terms_sample(), ReferenceTable(*(_row,) * 9))
+)
+"""The numba type of the :class:`~hybridctl.step_inputs.LawInputs` a law's kernel receives from
+the compiled step: C-contiguous float64 arrays (int64 for ``model.dependent``), the reference a
+row of a :class:`~hybridctl.references.ReferenceTable`."""
+PLANT_INPUTS: Any = typeof(
+    PlantInputs(_model_terms_sample(), _row, _row, np.zeros((1, 1)), _row, False, _row, _row)
+)
+"""The numba type of the :class:`~hybridctl.step_inputs.PlantInputs` a plant's kernel receives
+(C-contiguous float64 arrays)."""
+_VECTOR = types.Array(types.float64, 1, "C")
+LAW_RESULT: Any = types.Tuple((_VECTOR, types.Array(types.float64, 2, "C"), types.boolean))
+"""What a law's kernel returns, as numba types: τ₀ (nv,), T (nv, m), whether τ₀ is finite."""
+PLANT_RESULT: Any = types.Tuple((_VECTOR, _VECTOR, _VECTOR, _VECTOR, types.boolean))
+"""What a plant's kernel returns, as numba types: q̈ (nv,), λ (m,), τ (nv,), F_t (3,), contact."""
+
+
+def _call_through_address(result: Any) -> Callable[..., Any]:
+    """The code of a call to the compiled function whose address is the first argument, with
+    the others, in numba's own calling convention: its exception, if it raises one, propagates
+    to the caller, and its result is a new reference, as a direct call's."""
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        address, *values = args
+        argument_types = signature.args[1:]
+        call_conv = context.call_conv
+        function_type = call_conv.get_function_type(result, argument_types)
+        callee = builder.inttoptr(address, function_type.as_pointer())
+        status, value = call_conv.call_function(builder, callee, result, argument_types, values)
+        with cgutils.if_unlikely(builder, status.is_error):
+            call_conv.return_status_propagate(builder, status)
+        return value
+
+    return codegen
+
+
+def _check_inputs(inputs: Any, expected: Any, what: str) -> None:
+    if inputs != expected:
+        raise TypingError(f"{what} are typed {inputs}, the kernels are compiled for {expected}")
+
+
+def _call_law(typingctx: Any, address: Any, law: Any, memory: Any, inputs: Any) -> Any:
+    _check_inputs(inputs, LAW_INPUTS, "a law's inputs")
+    return LAW_RESULT(address, law, memory, inputs), _call_through_address(LAW_RESULT)
+
+
+def _call_plant(typingctx: Any, address: Any, plant: Any, inputs: Any) -> Any:
+    _check_inputs(inputs, PLANT_INPUTS, "a plant's inputs")
+    return PLANT_RESULT(address, plant, inputs), _call_through_address(PLANT_RESULT)
+
+
+call_law: Any = intrinsic(_call_law)
+"""Compiled: ``call_law(address, law, memory, inputs) -> (τ₀, T, finite)``, the law's kernel
+at ``address`` (:class:`KernelLink`) for its record, its memory and :data:`LAW_INPUTS`."""
+call_plant: Any = intrinsic(_call_plant)
+"""Compiled: ``call_plant(address, plant, inputs) -> (q̈, λ, τ, F_t, contact)``, the plant's
+kernel at ``address`` for its record and :data:`PLANT_INPUTS`."""
+
+
+class KernelLink:
+    """A law's or a plant's kernel, compiled (or loaded from the disk cache) for its records'
+    types and the step's inputs type, its native address written into ``slot`` (an int64 array
+    of one element, in the component's form) where the compiled step reads it.
+
+    Args:
+        kernel: the kernel's dispatcher (:func:`law_kernel`, :func:`plant_kernel`).
+        arguments: the numba types of its arguments.
+        result: the numba type it must return (:data:`LAW_RESULT`, :data:`PLANT_RESULT`).
+        slot: where its address goes.
+    """
+
+    def __init__(self, kernel: Any, arguments: tuple[Any, ...], result: Any, slot: np.ndarray):
+        self.kernel, self.arguments, self._result, self._slot = kernel, arguments, result, slot
+
+    @classmethod
+    def law(cls, law: Any, memory: Any, slot: np.ndarray) -> KernelLink:
+        """The link of a law's kernel for its record ``law`` and its ``memory``."""
+        arguments = (typeof(law), typeof(memory), LAW_INPUTS)
+        return cls(law_kernel(type(law)), arguments, LAW_RESULT, slot)
+
+    @classmethod
+    def plant(cls, dynamics: Any, slot: np.ndarray) -> KernelLink:
+        """The link of a plant's kernel for its record ``dynamics``."""
+        return cls(
+            plant_kernel(type(dynamics)), (typeof(dynamics), PLANT_INPUTS), PLANT_RESULT, slot
+        )
+
+    def resolve(self) -> None:
+        """Compile or load the kernel and write its address into the slot (once).
+
+        Raises:
+            TypeError: the kernel returns another type than the step reads (the message names
+                the kernel and both types).
+        """
+        if self._slot[0]:
+            return
+        self.kernel.compile(self.arguments)
+        compiled = self.kernel.overloads[self.arguments]
+        returned = compiled.signature.return_type
+        if types.unliteral(returned) != self._result:  # a literal has its type's layout
+            raise TypeError(
+                f"{self.kernel.py_func.__qualname__} returns {returned}; a kernel of its kind "
+                f"must return {self._result} (C-contiguous float64 arrays)"
+            )
+        self._slot[0] = compiled.library.get_pointer_to_function(compiled.fndesc.llvm_func_name)

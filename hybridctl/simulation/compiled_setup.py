@@ -135,6 +135,9 @@ class CompiledRun(NamedTuple):
     controller_robot: Any
     """The arm of the controller's model (the plant's where :attr:`shared`)."""
     controller_form: Any
+    law_link: Any
+    """The :class:`~hybridctl.hooks.KernelLink` that writes the law's kernel's address into
+    :attr:`controller_form`."""
     sensor_form: Any
     encoders_form: Any
 
@@ -203,7 +206,7 @@ def compiled_run(
         controller_model,
         shared,
         controller_robot,
-        compiled_step.controller_form(parts.law.law, parts.law.memory),
+        *compiled_step.controller_form(parts.law.law, parts.law.memory),
         compiled_step.component_form(parts.sensor),
         compiled_step.component_form(parts.encoders),
     )

@@ -21,11 +21,12 @@ the new state (:meth:`robots.Robot.compute_terms`), whose outputs the run reads 
    of the state step k starts from.
 2. :func:`sense`: the sensor takes the last step's force (:func:`hybridctl.hooks.
    sensor_reading`, resolved by its record's type) into the measurement the law reads.
-3. :func:`command`: the controller's law (:func:`hybridctl.hooks.law_command`, resolved by its
-   record's type) at a control instant, and the command it holds.
+3. :func:`command`: the controller's law (its kernel through its address,
+   :func:`hybridctl.hooks.call_law`) at a control instant, and the command it holds.
 4. :func:`respond`: the actuators (:func:`hybridctl.hooks.actuator_torque`), the friction
    (:func:`hybridctl.hooks.friction_torque`), the disturbance and the plant's dynamics
-   (:func:`hybridctl.hooks.plant_response`); the log's row k; the semi-implicit Euler step
+   (its kernel through its address, :func:`hybridctl.hooks.call_plant`); the log's row k; the
+   semi-implicit Euler step
    v⁺ = v + dt q̈, q⁺ = q ⊕ dt v⁺; the divergence check.
 
 Where the controller's model is not the plant's (another constraint object, another robot of
@@ -59,12 +60,14 @@ from constraints.linalg import (
     mv,
 )
 from hybridctl.hooks import (
+    KernelLink,
     actuator_torque,
+    call_law,
+    call_plant,
     encoder_reading,
     friction_torque,
-    law_command,
     learned_output,
-    plant_response,
+    responds,
     sensor_reading,
 )
 from hybridctl.references import ReferenceTable
@@ -283,11 +286,12 @@ class ControllerFormType(types.StructRef):
 
 
 class ControllerForm(structref.StructRefProxy):
-    """A controller's compiled form as :func:`command` takes it: its law's record (``law``)
-    and its state record (``memory``)."""
+    """A controller's compiled form as :func:`command` takes it: its law's record (``law``),
+    its state record (``memory``) and its kernel's address (``kernel`` (1,) int64, written by
+    :class:`hybridctl.hooks.KernelLink` before the first step)."""
 
 
-structref.define_proxy(ControllerForm, ControllerFormType, ["law", "memory"])
+structref.define_proxy(ControllerForm, ControllerFormType, ["law", "memory", "kernel"])
 
 
 @structref.register
@@ -300,10 +304,11 @@ class PlantForm(structref.StructRefProxy):
     """A plant's compiled form as :func:`respond` takes it: its record (``dynamics``), its joint
     friction's (``friction``, :func:`hybridctl.hooks.compiled_friction`) and the actuators'
     between the command and the joints (``actuators``, :func:`hybridctl.hooks.
-    compiled_actuators`)."""
+    compiled_actuators`), and its kernel's address (``kernel`` (1,) int64, as
+    :class:`ControllerForm`'s; unused by the MuJoCo plant, whose step is MuJoCo's)."""
 
 
-structref.define_proxy(PlantForm, PlantFormType, ["dynamics", "friction", "actuators"])
+structref.define_proxy(PlantForm, PlantFormType, ["dynamics", "friction", "actuators", "kernel"])
 
 
 @structref.register
@@ -599,7 +604,7 @@ def sense(run: Any, sensor: Any, k: int) -> None:
 @njit(cache=True)
 def command(run: Any, controller: Any, k: int) -> int:
     """The controller's side of step k from the settled state, after :func:`sense`: at a
-    control instant the law (:func:`hybridctl.hooks.law_command`) and the held command; the
+    control instant the law (:func:`hybridctl.hooks.call_law`) and the held command; the
     law's learned output into the log's row k. Returns 0 or :data:`LAW_NOT_FINITE`. Compiled
     once per law, whatever the plant and the sensor."""
     settings = run.settings
@@ -618,7 +623,7 @@ def command(run: Any, controller: Any, k: int) -> int:
             _terms(control),
             _reference_row(reference, k),
         )
-        tau0, T, finite = law_command(_borrowed(controller.law), memory, inputs)
+        tau0, T, finite = call_law(controller.kernel[0], _borrowed(controller.law), memory, inputs)
         if not finite:
             return LAW_NOT_FINITE
         if not (settings.ideal_sensor and settings.joint_solve):  # T λ_meas folded in, held
@@ -667,7 +672,7 @@ def log_state_row(
 @njit(cache=True)
 def respond(run: Any, plant: Any, k: int, last: bool) -> int:
     """The plant's side of step k, after :func:`command`: the actuators, the friction, the
-    disturbance and the plant's dynamics (:func:`hybridctl.hooks.plant_response`); the log's
+    disturbance and the plant's dynamics (:func:`hybridctl.hooks.call_plant`); the log's
     row k; the semi-implicit Euler step v⁺ = v + dt q̈, q⁺ = q ⊕ dt v⁺; the divergence check.
     Returns 0 or :data:`DIVERGED`; with ``last`` the step is only evaluated and logged.
     Compiled once per (plant, friction, actuators) record types, whatever the law."""
@@ -684,7 +689,8 @@ def respond(run: Any, plant: Any, k: int, last: bool) -> int:
     )
     friction = friction_torque(_borrowed(plant.friction), v)
     disturbance = run.disturbance[k]
-    a, lam, tau, tangential, contact = plant_response(
+    a, lam, tau, tangential, contact = call_plant(
+        plant.kernel[0],
         _borrowed(plant.dynamics),
         PlantInputs(
             _terms(plant_model),
@@ -764,16 +770,17 @@ def model_state(
 
 
 @njit(cache=True)
-def _make_controller_form(law: Any, memory: Any) -> ControllerForm:
-    """The :class:`ControllerForm` of a law and its memory (cached like :func:`_make_run`)."""
-    return ControllerForm(law, memory)
+def _make_controller_form(law: Any, memory: Any, kernel: np.ndarray) -> ControllerForm:
+    """The :class:`ControllerForm` of a law, its memory and its kernel's address slot (cached
+    like :func:`_make_run`)."""
+    return ControllerForm(law, memory, kernel)
 
 
 @njit(cache=True)
-def _make_plant_form(dynamics: Any, friction: Any, actuators: Any) -> PlantForm:
-    """The :class:`PlantForm` of a plant's, its friction's and its actuators' records (cached
-    like :func:`_make_run`)."""
-    return PlantForm(dynamics, friction, actuators)
+def _make_plant_form(dynamics: Any, friction: Any, actuators: Any, kernel: np.ndarray) -> PlantForm:
+    """The :class:`PlantForm` of a plant's, its friction's and its actuators' records and its
+    kernel's address slot (cached like :func:`_make_run`)."""
+    return PlantForm(dynamics, friction, actuators, kernel)
 
 
 @njit(cache=True)
@@ -783,20 +790,24 @@ def _make_component_form(record: Any) -> ComponentForm:
     return ComponentForm(record)
 
 
-def controller_form(law: Any, memory: Any) -> ControllerForm:
+def controller_form(law: Any, memory: Any) -> tuple[ControllerForm, KernelLink]:
     """A controller's compiled form for :func:`command` (the records are shared, not copied:
-    the memory is updated in place)."""
-    if not from_the_library(law, memory):
-        return _make_controller_form_outside(law, memory)
-    return _make_controller_form(law, memory)
+    the memory is updated in place), and the link that writes its kernel's address into it."""
+    slot = np.zeros(1, np.int64)
+    make = _make_controller_form if from_the_library(law, memory) else _make_controller_form_outside
+    return make(law, memory, slot), KernelLink.law(law, memory, slot)
 
 
-def plant_form(dynamics: Any, friction: Any, actuators: Any) -> PlantForm:
+def plant_form(dynamics: Any, friction: Any, actuators: Any) -> tuple[PlantForm, KernelLink | None]:
     """A plant's compiled form for :func:`respond`: its dynamics', joint friction's and
-    actuators' records (shared, not copied: the actuators' state is updated in place)."""
-    if not from_the_library(dynamics, friction, actuators):
-        return _make_plant_form_outside(dynamics, friction, actuators)
-    return _make_plant_form(dynamics, friction, actuators)
+    actuators' records (shared, not copied: the actuators' state is updated in place), and
+    the link that writes its kernel's address into it (None for a plant :func:`respond` does
+    not step: MuJoCo's)."""
+    slot = np.zeros(1, np.int64)
+    library = from_the_library(dynamics, friction, actuators)
+    make = _make_plant_form if library else _make_plant_form_outside
+    form = make(dynamics, friction, actuators, slot)
+    return form, KernelLink.plant(dynamics, slot) if responds(dynamics) else None
 
 
 def component_form(record: Any) -> ComponentForm:

@@ -224,7 +224,7 @@ class MujocoStepper(CompiledCalls, Stepper):
         self._adopt(built, parts)
         run, shared = built.run, built.shared
         self._tally = mujoco_compiled_step.run_state(record, self._q, self._v, m)
-        self._form = compiled_step.plant_form(
+        self._form, _ = compiled_step.plant_form(
             mujoco_compiled_step.MujocoStep(record, self._tally),
             _MUJOCO_FRICTION.parameters(nv),
             parts.actuators,
@@ -241,6 +241,7 @@ class MujocoStepper(CompiledCalls, Stepper):
             "_finish_and_prepare",
             mujoco_compiled_step.finish_and_prepare,
             f"MuJoCo plant with the {law_name}",
+            (self._law_link,),
         )
         self._run = run
         if cached and sensor_cached and shared and record.shares_state:
@@ -251,7 +252,11 @@ class MujocoStepper(CompiledCalls, Stepper):
             self._pinocchio = functools.partial(robot.compute_terms, self._q, self._v)
             self._pinocchio()
             prepare = _DirectCall(
-                self, "_prepare", mujoco_compiled_step.prepare_step, f"MuJoCo plant ({law_name})"
+                self,
+                "_prepare",
+                mujoco_compiled_step.prepare_step,
+                f"MuJoCo plant ({law_name})",
+                (self._law_link,),
             )
             status = prepare(run, self._controller_form, self._form, self._sensor_form, 0)
             if status & compiled_step.EVENT_MASK:

@@ -72,17 +72,27 @@ class _DirectCall:
     those types (compiling it or loading it from the cache) and puts it in the stepper's
     attribute ``name``, so later calls skip numba's per-call type dispatch
     (``python benchmarks/bench_dispatch.py``). ``subject`` names what the function is compiled
-    for (the core of the step, a law, a plant), for the notice of a long compilation."""
+    for (the core of the step, a law, a plant), for the notice of a long compilation; ``links``
+    are the kernels it calls through their address (:class:`hybridctl.hooks.KernelLink`),
+    resolved before it."""
 
-    def __init__(self, owner: Any, name: str, dispatcher: Any, subject: str) -> None:
+    def __init__(
+        self, owner: Any, name: str, dispatcher: Any, subject: str, links: tuple[Any, ...] = ()
+    ) -> None:
         self._owner, self._name, self._dispatcher = owner, name, dispatcher
-        self._subject = subject
+        self._subject, self._links = subject, links
         self._ahead: int | None = None
 
-    def job(self, *args: Any) -> tuple[Any, tuple[Any, ...]]:
-        """(dispatcher, signature) of this function for these arguments, for
-        :func:`~hybridctl.simulation.compile_ahead.compile_in_child`."""
-        return self._dispatcher, self._signature(args)
+    def jobs(self, *args: Any) -> list[tuple[Any, tuple[Any, ...]]]:
+        """(dispatcher, signature) of its kernels, then of this function for these arguments,
+        for :func:`~hybridctl.simulation.compile_ahead.compile_in_child`."""
+        kernels = [(link.kernel, link.arguments) for link in self._links]
+        return [*kernels, (self._dispatcher, self._signature(args))]
+
+    def compiled(self, *args: Any) -> bool:
+        """Whether it and its kernels are compiled for these arguments, in this process or on
+        disk (:func:`~hybridctl.simulation.compile_ahead.compiled`)."""
+        return all(compiled(*job) for job in self.jobs(*args))
 
     def after(self, pid: int | None) -> None:
         """The first call waits for process ``pid`` (compiling this function into the cache),
@@ -97,6 +107,8 @@ class _DirectCall:
         notice.start()
         try:
             wait_for(self._ahead)
+            for link in self._links:
+                link.resolve()
             entry = self._dispatcher.compile(self._signature(args))
         finally:
             notice.cancel()
@@ -361,7 +373,7 @@ class CompiledCalls:
         self._shared = built.shared
         self._plant_model, self._controller_model = built.plant_model, built.controller_model
         self._controller_robot = built.controller_robot
-        self._controller_form = built.controller_form
+        self._controller_form, self._law_link = built.controller_form, built.law_link
         self._sensor_form, self._encoders_form = built.sensor_form, built.encoders_form
         direct, law = compiled_step, parts.law
         self._law_cached = direct.from_the_library(law.law, law.memory)
@@ -373,6 +385,7 @@ class CompiledCalls:
             "_command",
             direct.command if self._law_cached else direct.command_outside,
             self._law_name,
+            (self._law_link,),
         )
         self._sense: Any = _DirectCall(
             self,
@@ -429,7 +442,7 @@ class CompiledStepper(CompiledCalls, Stepper):
         self._adopt(built, parts)
         self._hold_independent = plant_form.hold_independent
         self._one_sided = plant_form.one_sided.active
-        self._plant_form = compiled_step.plant_form(
+        self._plant_form, plant_link = compiled_step.plant_form(
             plant_form.dynamics, plant_form.friction, parts.actuators
         )
         self._last = setup.steps - 1
@@ -443,6 +456,7 @@ class CompiledStepper(CompiledCalls, Stepper):
             "_respond",
             direct.respond if self._plant_cached else direct.respond_outside,
             plant_name,
+            (plant_link,),
         )
         self._correction_step: Any = _DirectCall(
             self, "_correction_step", direct.correction_step, "constraint"
@@ -465,10 +479,12 @@ class CompiledStepper(CompiledCalls, Stepper):
             (self._command, (run, self._controller_form, 0)),
             (self._respond, (run, self._plant_form, 0, False)),
         )
-        forked = [call for call, args in parts if not compiled(*call.job(*args))]
-        if compiled(*self._settle.job(run, 0, False, False)):
+        forked = [call for call, args in parts if not call.compiled(*args)]
+        if self._settle.compiled(run, 0, False, False):
             forked = forked[:1]
-        ahead = compile_in_child([call.job(*args) for call, args in parts if call in forked])
+        ahead = compile_in_child(
+            [job for call, args in parts if call in forked for job in call.jobs(*args)]
+        )
         for call in forked:
             call.after(ahead)
         try:
