@@ -23,8 +23,10 @@ that calls it (``command``, ``respond`` in :mod:`hybridctl.simulation.compiled_s
 only an indirect call, so it neither links nor optimises the kernel's code a second time
 (``docs/design.md``, "A kernel called through its address"). The inputs of each have one
 numba type (:data:`LAW_INPUTS`, :data:`PLANT_INPUTS`) and so do its results
-(:data:`LAW_RESULT`, :data:`PLANT_RESULT`); :class:`KernelLink` compiles the kernel for it,
-checks what it returns and writes its address where the step reads it. The smaller
+(:data:`LAW_RESULT`, :data:`PLANT_RESULT`); a :class:`~hybridctl.address_calls.KernelLink`
+compiles the kernel for it,
+checks what it returns and writes its address where the step reads it (:func:`law_link`,
+:func:`plant_link`). The smaller
 components' generic hooks :func:`sensor_reading`, :func:`encoder_reading`,
 :func:`actuator_torque` and :func:`friction_torque`, called from compiled code, are resolved at
 compile time by the record's type; each is called from its own part of the step (``sense``,
@@ -44,10 +46,10 @@ from typing import Any, TypeVar
 
 import numpy as np
 from numba import typeof, types
-from numba.core import cgutils
 from numba.core.errors import TypingError
 from numba.extending import intrinsic, overload
 
+from hybridctl.address_calls import KernelLink, call_through_address
 from hybridctl.references.base import ReferenceTable
 from hybridctl.step_inputs import LawInputs, ModelTerms, PlantInputs
 
@@ -56,11 +58,11 @@ __all__ = [
     "LAW_RESULT",
     "PLANT_INPUTS",
     "PLANT_RESULT",
-    "KernelLink",
     "actuator_kernel",
     "actuator_torque",
     "call_law",
     "call_plant",
+    "check_inputs",
     "compiled_actuators",
     "compiled_encoders",
     "compiled_friction",
@@ -72,8 +74,10 @@ __all__ = [
     "friction_kernel",
     "friction_torque",
     "law_kernel",
+    "law_link",
     "learned_output",
     "plant_kernel",
+    "plant_link",
     "responds",
     "sensor_kernel",
     "sensor_reading",
@@ -324,91 +328,43 @@ PLANT_RESULT: Any = types.Tuple((_VECTOR, _VECTOR, _VECTOR, _VECTOR, types.boole
 """What a plant's kernel returns, as numba types: q̈ (nv,), λ (m,), τ (nv,), F_t (3,), contact."""
 
 
-def _call_through_address(result: Any) -> Callable[..., Any]:
-    """The code of a call to the compiled function whose address is the first argument, with
-    the others, in numba's own calling convention: its exception, if it raises one, propagates
-    to the caller, and its result is a new reference, as a direct call's."""
+def check_inputs(inputs: Any, expected: Any, what: str) -> None:
+    """At compile time: a kernel's inputs are of the type its kernels are compiled for.
 
-    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-        address, *values = args
-        argument_types = signature.args[1:]
-        call_conv = context.call_conv
-        function_type = call_conv.get_function_type(result, argument_types)
-        callee = builder.inttoptr(address, function_type.as_pointer())
-        status, value = call_conv.call_function(builder, callee, result, argument_types, values)
-        with cgutils.if_unlikely(builder, status.is_error):
-            call_conv.return_status_propagate(builder, status)
-        return value
-
-    return codegen
-
-
-def _check_inputs(inputs: Any, expected: Any, what: str) -> None:
+    Raises:
+        TypingError: they are not (both types named).
+    """
     if inputs != expected:
         raise TypingError(f"{what} are typed {inputs}, the kernels are compiled for {expected}")
 
 
 def _call_law(typingctx: Any, address: Any, law: Any, memory: Any, inputs: Any) -> Any:
-    _check_inputs(inputs, LAW_INPUTS, "a law's inputs")
-    return LAW_RESULT(address, law, memory, inputs), _call_through_address(LAW_RESULT)
+    check_inputs(inputs, LAW_INPUTS, "a law's inputs")
+    return LAW_RESULT(address, law, memory, inputs), call_through_address(LAW_RESULT)
 
 
 def _call_plant(typingctx: Any, address: Any, plant: Any, inputs: Any) -> Any:
-    _check_inputs(inputs, PLANT_INPUTS, "a plant's inputs")
-    return PLANT_RESULT(address, plant, inputs), _call_through_address(PLANT_RESULT)
+    check_inputs(inputs, PLANT_INPUTS, "a plant's inputs")
+    return PLANT_RESULT(address, plant, inputs), call_through_address(PLANT_RESULT)
 
 
 call_law: Any = intrinsic(_call_law)
 """Compiled: ``call_law(address, law, memory, inputs) -> (τ₀, T, finite)``, the law's kernel
-at ``address`` (:class:`KernelLink`) for its record, its memory and :data:`LAW_INPUTS`."""
+at ``address`` (:func:`law_link`) for its record, its memory and :data:`LAW_INPUTS`."""
 call_plant: Any = intrinsic(_call_plant)
 """Compiled: ``call_plant(address, plant, inputs) -> (q̈, λ, τ, F_t, contact)``, the plant's
 kernel at ``address`` for its record and :data:`PLANT_INPUTS`."""
 
 
-class KernelLink:
-    """A law's or a plant's kernel, compiled (or loaded from the disk cache) for its records'
-    types and the step's inputs type, its native address written into ``slot`` (an int64 array
-    of one element, in the component's form) where the compiled step reads it.
+def law_link(law: Any, memory: Any, slot: np.ndarray) -> KernelLink:
+    """The :class:`~hybridctl.address_calls.KernelLink` of the kernel of a law's record
+    ``law`` for it, its ``memory`` and :data:`LAW_INPUTS`, its address into ``slot[0]``."""
+    arguments = (typeof(law), typeof(memory), LAW_INPUTS)
+    return KernelLink(law_kernel(type(law)), arguments, LAW_RESULT, slot, 0)
 
-    Args:
-        kernel: the kernel's dispatcher (:func:`law_kernel`, :func:`plant_kernel`).
-        arguments: the numba types of its arguments.
-        result: the numba type it must return (:data:`LAW_RESULT`, :data:`PLANT_RESULT`).
-        slot: where its address goes.
-    """
 
-    def __init__(self, kernel: Any, arguments: tuple[Any, ...], result: Any, slot: np.ndarray):
-        self.kernel, self.arguments, self._result, self._slot = kernel, arguments, result, slot
-
-    @classmethod
-    def law(cls, law: Any, memory: Any, slot: np.ndarray) -> KernelLink:
-        """The link of a law's kernel for its record ``law`` and its ``memory``."""
-        arguments = (typeof(law), typeof(memory), LAW_INPUTS)
-        return cls(law_kernel(type(law)), arguments, LAW_RESULT, slot)
-
-    @classmethod
-    def plant(cls, dynamics: Any, slot: np.ndarray) -> KernelLink:
-        """The link of a plant's kernel for its record ``dynamics``."""
-        return cls(
-            plant_kernel(type(dynamics)), (typeof(dynamics), PLANT_INPUTS), PLANT_RESULT, slot
-        )
-
-    def resolve(self) -> None:
-        """Compile or load the kernel and write its address into the slot (once).
-
-        Raises:
-            TypeError: the kernel returns another type than the step reads (the message names
-                the kernel and both types).
-        """
-        if self._slot[0]:
-            return
-        self.kernel.compile(self.arguments)
-        compiled = self.kernel.overloads[self.arguments]
-        returned = compiled.signature.return_type
-        if types.unliteral(returned) != self._result:  # a literal has its type's layout
-            raise TypeError(
-                f"{self.kernel.py_func.__qualname__} returns {returned}; a kernel of its kind "
-                f"must return {self._result} (C-contiguous float64 arrays)"
-            )
-        self._slot[0] = compiled.library.get_pointer_to_function(compiled.fndesc.llvm_func_name)
+def plant_link(dynamics: Any, slot: np.ndarray) -> KernelLink:
+    """The :class:`~hybridctl.address_calls.KernelLink` of the kernel of a plant's record
+    ``dynamics`` for it and :data:`PLANT_INPUTS`, its address into ``slot[0]``."""
+    arguments = (typeof(dynamics), PLANT_INPUTS)
+    return KernelLink(plant_kernel(type(dynamics)), arguments, PLANT_RESULT, slot, 0)

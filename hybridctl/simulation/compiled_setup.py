@@ -135,9 +135,10 @@ class CompiledRun(NamedTuple):
     controller_robot: Any
     """The arm of the controller's model (the plant's where :attr:`shared`)."""
     controller_form: Any
-    law_link: Any
-    """The :class:`~hybridctl.hooks.KernelLink` that writes the law's kernel's address into
-    :attr:`controller_form`."""
+    law_links: tuple[Any, ...]
+    """The :class:`~hybridctl.address_calls.KernelLink` s that write the law's kernel's
+    address into :attr:`controller_form` and its entry's into the run
+    (:func:`~hybridctl.simulation.compiled_step.controller_form`)."""
     sensor_form: Any
     encoders_form: Any
 
@@ -197,6 +198,7 @@ def compiled_run(
         hold_independent=hold_independent,
         lam=np.zeros(m),
         v_next=np.zeros(nv),
+        law=np.zeros(2, np.int64),
         settings=settings,
     )
     return CompiledRun(
@@ -206,7 +208,7 @@ def compiled_run(
         controller_model,
         shared,
         controller_robot,
-        *compiled_step.controller_form(parts.law.law, parts.law.memory),
+        *compiled_step.controller_form(parts.law.law, parts.law.memory, fields.law),
         compiled_step.component_form(parts.sensor),
         compiled_step.component_form(parts.encoders),
     )

@@ -43,7 +43,7 @@ from __future__ import annotations
 from typing import Any, NamedTuple
 
 import numpy as np
-from numba import njit, types
+from numba import njit, typeof, types
 from numba.core import cgutils
 from numba.experimental import structref
 from numba.extending import intrinsic
@@ -59,14 +59,19 @@ from constraints.linalg import (
     impulse_projection,
     mv,
 )
+from hybridctl.address_calls import KernelLink, call_through_address
 from hybridctl.hooks import (
-    KernelLink,
+    LAW_INPUTS,
+    LAW_RESULT,
     actuator_torque,
     call_law,
     call_plant,
+    check_inputs,
     encoder_reading,
     friction_torque,
+    law_link,
     learned_output,
+    plant_link,
     responds,
     sensor_reading,
 )
@@ -272,6 +277,10 @@ class RunFields(NamedTuple):
     """λ of the last step (for the divergence message)."""
     v_next: np.ndarray
     """v⁺ of the last step (for the divergence message)."""
+    law: np.ndarray
+    """(2,) int64: the address of the law's entry (:func:`law_entry` compiled for its form)
+    and of its form (the :class:`ControllerForm`'s meminfo), which :func:`command` calls
+    (written by :func:`controller_form`'s links before the first step)."""
     settings: StepSettings
     """What the step is set to."""
 
@@ -601,16 +610,56 @@ def sense(run: Any, sensor: Any, k: int) -> None:
     assign(measured, sensor_reading(_borrowed(sensor.record), inputs))
 
 
+LAW_ENTRY_RESULT: Any = types.Tuple((*LAW_RESULT, types.Array(types.float64, 1, "C")))
+"""What :func:`law_entry` returns: the law's τ₀, T and finite flag, and its learned output."""
+
+
 @njit(cache=True)
-def command(run: Any, controller: Any, k: int) -> int:
+def law_entry(controller: Any, inputs: Any) -> Any:
+    """A law's side of a control instant, for its form ``controller``: its kernel (through its
+    address, :func:`hybridctl.hooks.call_law`) and its learned output
+    (:func:`hybridctl.hooks.learned_output`). Compiled once per law (a few lines: the kernel is
+    compiled on its own); :func:`command` calls it through its address with the form erased,
+    so that it compiles once for every law."""
+    memory = _borrowed(controller.memory)
+    law = _borrowed(controller.law)
+    tau0, T, finite = call_law(controller.kernel[0], law, memory, inputs)
+    return tau0, T, finite, learned_output(memory)
+
+
+def _call_law_entry(typingctx: Any, address: Any, form: Any, inputs: Any) -> Any:
+    check_inputs(inputs, LAW_INPUTS, "a law's inputs")
+    erased = (types.voidptr, LAW_INPUTS)  # a StructRef's argument is its meminfo pointer
+    return LAW_ENTRY_RESULT(address, form, inputs), call_through_address(LAW_ENTRY_RESULT, erased)
+
+
+_call_entry: Any = intrinsic(_call_law_entry)
+
+
+def _form_address(typingctx: Any, form: Any) -> Any:
+    """The address of a StructRef's meminfo, its handle as an argument (borrowed: whoever
+    holds the form keeps it alive)."""
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        meminfo = context.make_helper(builder, form, args[0]).meminfo
+        return builder.ptrtoint(meminfo, cgutils.intp_t)
+
+    return types.intp(form), codegen
+
+
+_address_of: Any = intrinsic(_form_address)
+
+
+@njit(cache=True)
+def command(run: Any, k: int) -> int:
     """The controller's side of step k from the settled state, after :func:`sense`: at a
-    control instant the law (:func:`hybridctl.hooks.call_law`) and the held command; the
-    law's learned output into the log's row k. Returns 0 or :data:`LAW_NOT_FINITE`. Compiled
-    once per law, whatever the plant and the sensor."""
+    control instant the law (:func:`law_entry`, through its address) and the held command;
+    the law's learned output into the log's row k. Returns 0 or :data:`LAW_NOT_FINITE`.
+    Compiled once for every law, plant and sensor."""
     settings = run.settings
     log, reference = _borrowed(run.log), _borrowed(run.reference)
     held = _borrowed(run.held)
-    memory = _borrowed(controller.memory)
+    learned = log.learned
     if k % settings.control_period == 0:
         measured = _borrowed(run.measured)
         shared = run.shared_model
@@ -623,9 +672,12 @@ def command(run: Any, controller: Any, k: int) -> int:
             _terms(control),
             _reference_row(reference, k),
         )
-        tau0, T, finite = call_law(controller.kernel[0], _borrowed(controller.law), memory, inputs)
+        law = run.law
+        tau0, T, finite, output = _call_entry(law[0], law[1], inputs)
         if not finite:
             return LAW_NOT_FINITE
+        for i in range(learned.shape[1]):
+            learned[k, i] = output[i]
         if not (settings.ideal_sensor and settings.joint_solve):  # T λ_meas folded in, held
             tau0 = tau0 + mv(T, measured)
             T = np.zeros_like(T)
@@ -637,9 +689,9 @@ def command(run: Any, controller: Any, k: int) -> int:
         else:
             assign(held.tau, tau0)
             assign(held.T, T)
-    learned = learned_output(memory)
-    for i in range(log.learned.shape[1]):
-        log.learned[k, i] = learned[i]
+    else:  # the law's output of its last instant
+        for i in range(learned.shape[1]):
+            learned[k, i] = learned[k - 1, i]
     return 0
 
 
@@ -770,10 +822,11 @@ def model_state(
 
 
 @njit(cache=True)
-def _make_controller_form(law: Any, memory: Any, kernel: np.ndarray) -> ControllerForm:
-    """The :class:`ControllerForm` of a law, its memory and its kernel's address slot (cached
-    like :func:`_make_run`)."""
-    return ControllerForm(law, memory, kernel)
+def _make_controller_form(law: Any, memory: Any, kernel: np.ndarray) -> tuple[Any, int]:
+    """The :class:`ControllerForm` of a law, its memory and its kernel's address slot, and
+    the form's address (cached like :func:`_make_run`)."""
+    form = ControllerForm(law, memory, kernel)
+    return form, _address_of(form)
 
 
 @njit(cache=True)
@@ -790,12 +843,18 @@ def _make_component_form(record: Any) -> ComponentForm:
     return ComponentForm(record)
 
 
-def controller_form(law: Any, memory: Any) -> tuple[ControllerForm, KernelLink]:
-    """A controller's compiled form for :func:`command` (the records are shared, not copied:
-    the memory is updated in place), and the link that writes its kernel's address into it."""
+def controller_form(law: Any, memory: Any, addresses: np.ndarray) -> tuple[Any, tuple[Any, ...]]:
+    """A controller's compiled form (the records are shared, not copied: the memory is updated
+    in place), its address into ``addresses[1]`` (the run's :attr:`RunFields.law`), and the
+    links that write its kernel's address into the form and its entry's
+    (:func:`law_entry`) into ``addresses[0]`` (:class:`~hybridctl.address_calls.KernelLink`)."""
     slot = np.zeros(1, np.int64)
-    make = _make_controller_form if from_the_library(law, memory) else _make_controller_form_outside
-    return make(law, memory, slot), KernelLink.law(law, memory, slot)
+    library = from_the_library(law, memory)
+    make = _make_controller_form if library else _make_controller_form_outside
+    form, addresses[1] = make(law, memory, slot)
+    entry = law_entry if library else law_entry_outside
+    entry_link = KernelLink(entry, (typeof(form), LAW_INPUTS), LAW_ENTRY_RESULT, addresses, 0)
+    return form, (law_link(law, memory, slot), entry_link)
 
 
 def plant_form(dynamics: Any, friction: Any, actuators: Any) -> tuple[PlantForm, KernelLink | None]:
@@ -807,7 +866,7 @@ def plant_form(dynamics: Any, friction: Any, actuators: Any) -> tuple[PlantForm,
     library = from_the_library(dynamics, friction, actuators)
     make = _make_plant_form if library else _make_plant_form_outside
     form = make(dynamics, friction, actuators, slot)
-    return form, KernelLink.plant(dynamics, slot) if responds(dynamics) else None
+    return form, plant_link(dynamics, slot) if responds(dynamics) else None
 
 
 def component_form(record: Any) -> ComponentForm:
@@ -847,8 +906,8 @@ def new_run(fields: RunFields) -> Run:
     return _make_run(*fields)
 
 
-command_outside = njit(command.py_func)
-""":func:`command` for a law whose records are not the library's (:func:`from_the_library`):
+law_entry_outside = njit(law_entry.py_func)
+""":func:`law_entry` for a law whose records are not the library's (:func:`from_the_library`):
 compiled in the process, never written to the disk cache."""
 respond_outside = njit(respond.py_func)
 """:func:`respond` for such a plant."""

@@ -31,14 +31,15 @@ Each call from Python into compiled code costs 0.15–0.4 µs (about 0.1 µs per
 unboxes), and a step has about 13 µs (three bare ``mj_step`` calls on ur5-plane). Where
 nothing but Pinocchio has to run in Python between the parts (the controller reads the plant's
 model, exactly, and q, v are MuJoCo's own), the stepper calls them fused, once per step, with
-the run and the three forms in one handle (:class:`MujocoRun`): after ``mj_step`` and
+the run and the two forms in one handle (:class:`MujocoRun`): after ``mj_step`` and
 Pinocchio's passes at the state it reached, :func:`finish_and_prepare` records step k and
 prepares step k + 1 (:func:`prepare_step`: ``settle``, ``sense``, ``command``,
-:func:`apply_command`), compiled once per (law, sensor). Their statuses are
-bits that combine (``compiled_step``'s table): the tangent basis's event, LAW_NOT_FINITE of
-step k + 1's command, DIVERGED of step k. They call the law through ``command``, which is
-written to the disk cache, so they serve the library's laws and sensors only; a law or sensor of
-one's own takes the parts one call each, with ``command_outside`` or ``sense_outside``.
+:func:`apply_command`), compiled once per sensor (``command`` reaches the law through its
+address, whatever it is). Their statuses are bits that combine (``compiled_step``'s table):
+the tangent basis's event, LAW_NOT_FINITE of step k + 1's command, DIVERGED of step k. They
+call the sensor through ``sense``, which is written to the disk cache, so they serve the
+library's sensors only; a sensor of one's own takes the parts one call each, with
+``sense_outside``.
 """
 
 from __future__ import annotations
@@ -129,24 +130,24 @@ class MujocoRunType(types.StructRef):
 
 
 class MujocoRun(structref.StructRefProxy):
-    """A :class:`~hybridctl.simulation.compiled_step.Run` with its law's form (``controller``),
-    its MuJoCo plant's (``plant``) and its sensor's (``sensor``), in one handle: a call from
-    Python unboxes one record instead of four (≈ 0.1 µs each)."""
+    """A :class:`~hybridctl.simulation.compiled_step.Run` with its MuJoCo plant's form
+    (``plant``) and its sensor's (``sensor``), in one handle: a call from Python unboxes one
+    record instead of three (≈ 0.1 µs each). The law is the run's (its entry's address)."""
 
 
-structref.define_proxy(MujocoRun, MujocoRunType, ["run", "controller", "plant", "sensor"])
+structref.define_proxy(MujocoRun, MujocoRunType, ["run", "plant", "sensor"])
 
 
 @njit(cache=True)
-def _make_mujoco_run(run: Any, controller: Any, plant: Any, sensor: Any) -> MujocoRun:
-    return MujocoRun(run, controller, plant, sensor)
+def _make_mujoco_run(run: Any, plant: Any, sensor: Any) -> MujocoRun:
+    return MujocoRun(run, plant, sensor)
 
 
-def mujoco_run(run: Any, controller: Any, plant: Any, sensor: Any) -> MujocoRun:
-    """The :class:`MujocoRun` of a run, its law's, MuJoCo plant's and sensor's forms (shared,
-    not copied), for a law and a sensor of the library (:func:`~hybridctl.simulation.
-    compiled_step.from_the_library`: the handle's constructor is written to the disk cache)."""
-    return _make_mujoco_run(run, controller, plant, sensor)
+def mujoco_run(run: Any, plant: Any, sensor: Any) -> MujocoRun:
+    """The :class:`MujocoRun` of a run, its MuJoCo plant's and sensor's forms (shared, not
+    copied), for a sensor of the library (:func:`~hybridctl.simulation.compiled_step.
+    from_the_library`: the handle's constructor is written to the disk cache)."""
+    return _make_mujoco_run(run, plant, sensor)
 
 
 def run_state(plant: MujocoPlantRecord, q: np.ndarray, v: np.ndarray, m: int) -> MujocoRunState:
@@ -298,14 +299,14 @@ def record_step(run: Any, form: Any, k: int, last: bool) -> int:
 
 
 @njit(cache=True)
-def prepare_step(run: Any, controller: Any, form: Any, sensor: Any, k: int) -> int:
+def prepare_step(run: Any, form: Any, sensor: Any, k: int) -> int:
     """Step k up to ``mj_step``, after Pinocchio's passes at its state: ``settle``, ``sense``,
     ``command`` and :func:`apply_command`. Returns the tangent basis's event, with
     LAW_NOT_FINITE where the law or the torque is not finite."""
     never = k < 0  # False as a runtime bool: a literal would compile settle once more
     event = settle(run, k, never, never)
     sense(run, sensor, k)
-    if command(run, controller, k):
+    if command(run, k):
         return event | LAW_NOT_FINITE
     return event | apply_command(run, form, k)
 
@@ -315,8 +316,8 @@ def finish_and_prepare(handle: Any, k: int, last: bool) -> int:
     """:func:`record_step` of step k, then (where it went on and was not the last)
     :func:`prepare_step` of step k + 1, after Pinocchio's passes at the state step k reached
     (``handle``: a :class:`MujocoRun`). Returns DIVERGED of step k, or step k + 1's status."""
-    run, controller, form = handle.run, handle.controller, handle.plant
+    run, form = handle.run, handle.plant
     status = record_step(run, form, k, last)
     if status or last:
         return status
-    return prepare_step(run, controller, form, handle.sensor, k + 1)
+    return prepare_step(run, form, handle.sensor, k + 1)

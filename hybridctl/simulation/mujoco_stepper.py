@@ -180,7 +180,7 @@ class MujocoStepper(CompiledCalls, Stepper):
             self._report(self._plant.constraint, self._plant_model, event)
         self._read_controller_model(k)
         self._sense(run, self._sensor_form, k)
-        if self._command(run, self._controller_form, k) or self._apply(run, self._form, k):
+        if self._command(run, k) or self._apply(run, self._form, k):
             return LAW_NOT_FINITE
         mujoco.mj_step(self._model, self._data)
         last = k == self._last
@@ -229,7 +229,7 @@ class MujocoStepper(CompiledCalls, Stepper):
             _MUJOCO_FRICTION.parameters(nv),
             parts.actuators,
         )
-        cached, sensor_cached, law_name = self._law_cached, self._sensor_cached, self._law_name
+        sensor_cached, law_name = self._sensor_cached, self._law_name
         self._apply: Any = _DirectCall(
             self, "_apply", mujoco_compiled_step.apply_command, "MuJoCo plant"
         )
@@ -241,13 +241,11 @@ class MujocoStepper(CompiledCalls, Stepper):
             "_finish_and_prepare",
             mujoco_compiled_step.finish_and_prepare,
             f"MuJoCo plant with the {law_name}",
-            (self._law_link,),
+            self._law_links,
         )
         self._run = run
-        if cached and sensor_cached and shared and record.shares_state:
-            self._handle = mujoco_compiled_step.mujoco_run(
-                run, self._controller_form, self._form, self._sensor_form
-            )
+        if sensor_cached and shared and record.shares_state:
+            self._handle = mujoco_compiled_step.mujoco_run(run, self._form, self._sensor_form)
             self._mj_step = functools.partial(mujoco.mj_step, self._model, self._data)
             self._pinocchio = functools.partial(robot.compute_terms, self._q, self._v)
             self._pinocchio()
@@ -256,9 +254,9 @@ class MujocoStepper(CompiledCalls, Stepper):
                 "_prepare",
                 mujoco_compiled_step.prepare_step,
                 f"MuJoCo plant ({law_name})",
-                (self._law_link,),
+                self._law_links,
             )
-            status = prepare(run, self._controller_form, self._form, self._sensor_form, 0)
+            status = prepare(run, self._form, self._sensor_form, 0)
             if status & compiled_step.EVENT_MASK:
                 self._report(plant.constraint, self._plant_model, status)
             self._pending = status & LAW_NOT_FINITE

@@ -373,7 +373,7 @@ class CompiledCalls:
         self._shared = built.shared
         self._plant_model, self._controller_model = built.plant_model, built.controller_model
         self._controller_robot = built.controller_robot
-        self._controller_form, self._law_link = built.controller_form, built.law_link
+        self._controller_form, self._law_links = built.controller_form, built.law_links
         self._sensor_form, self._encoders_form = built.sensor_form, built.encoders_form
         direct, law = compiled_step, parts.law
         self._law_cached = direct.from_the_library(law.law, law.memory)
@@ -381,11 +381,7 @@ class CompiledCalls:
         self._law_name = f"law ({type(law.law).__name__})"
         self._settle: Any = _DirectCall(self, "_settle", direct.settle, "constraint")
         self._command: Any = _DirectCall(
-            self,
-            "_command",
-            direct.command if self._law_cached else direct.command_outside,
-            self._law_name,
-            (self._law_link,),
+            self, "_command", direct.command, self._law_name, self._law_links
         )
         self._sense: Any = _DirectCall(
             self,
@@ -476,7 +472,7 @@ class CompiledStepper(CompiledCalls, Stepper):
         if not (self._law_cached and self._plant_cached):
             return  # a part compiled outside the disk cache cannot be shared by a child
         parts = (
-            (self._command, (run, self._controller_form, 0)),
+            (self._command, (run, 0)),
             (self._respond, (run, self._plant_form, 0, False)),
         )
         forked = [call for call, args in parts if not call.compiled(*args)]
@@ -524,7 +520,7 @@ class CompiledStepper(CompiledCalls, Stepper):
             self._report(self.setup.plant.constraint, self._plant_model, status)
         self._read_controller_model(k)
         self._sense(run, self._sensor_form, k)
-        if self._command(run, self._controller_form, k):
+        if self._command(run, k):
             return compiled_step.LAW_NOT_FINITE
         return self._respond(run, self._plant_form, k, last)  # type: ignore[no-any-return]
 
