@@ -28,11 +28,12 @@ __all__ = ["KernelLink", "call_through_address"]
 
 
 def call_through_address(
-    result: Any, arguments: tuple[Any, ...] | None = None
+    result: Any, name: str, arguments: tuple[Any, ...] | None = None
 ) -> Callable[..., Any]:
     """The code of an intrinsic ``f(address, *values) -> result`` that calls the compiled
     function at ``address`` with ``values`` in numba's calling convention: its exception, if it
     raises one, propagates to the caller, and its result is a new reference, as a direct call's.
+    An address of 0 (never linked) raises RuntimeError naming the callee (``name``) instead.
     ``arguments``: the numba types of the callee's arguments, where they are not the values'
     own: ``types.voidptr`` for a StructRef erased to its meminfo's address (an integer value),
     the one argument a StructRef passes."""
@@ -44,6 +45,9 @@ def call_through_address(
             if given == types.voidptr and isinstance(passed, types.Integer):  # an address
                 values[i] = builder.inttoptr(values[i], context.get_value_type(given))
         call_conv = context.call_conv
+        with cgutils.if_unlikely(builder, cgutils.is_null(builder, address)):
+            message = f"the compiled step called {name} before its address was linked"
+            call_conv.return_user_exc(builder, RuntimeError, (message,))
         function_type = call_conv.get_function_type(result, argument_types)
         callee = builder.inttoptr(address, function_type.as_pointer())
         status, value = call_conv.call_function(builder, callee, result, argument_types, values)

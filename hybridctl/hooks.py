@@ -340,12 +340,12 @@ def check_inputs(inputs: Any, expected: Any, what: str) -> None:
 
 def _call_law(typingctx: Any, address: Any, law: Any, memory: Any, inputs: Any) -> Any:
     check_inputs(inputs, LAW_INPUTS, "a law's inputs")
-    return LAW_RESULT(address, law, memory, inputs), call_through_address(LAW_RESULT)
+    return LAW_RESULT(address, law, memory, inputs), call_through_address(LAW_RESULT, "a law")
 
 
 def _call_plant(typingctx: Any, address: Any, plant: Any, inputs: Any) -> Any:
     check_inputs(inputs, PLANT_INPUTS, "a plant's inputs")
-    return PLANT_RESULT(address, plant, inputs), call_through_address(PLANT_RESULT)
+    return PLANT_RESULT(address, plant, inputs), call_through_address(PLANT_RESULT, "a plant")
 
 
 call_law: Any = intrinsic(_call_law)

@@ -116,3 +116,25 @@ def test_the_calls_through_addresses_leak_nothing(allocation_counts):
     assert after.alloc - before.alloc > 500  # every step allocates its temporaries
     assert after.alloc - after.free <= before.alloc - before.free  # none of them is left
     assert after.mi_alloc - after.mi_free <= before.mi_alloc - before.mi_free
+
+
+def test_an_address_never_linked_raises_instead_of_calling_it():
+    from hybridctl.controllers.base import NO_MEMORY
+    from hybridctl.hooks import call_law
+    from hybridctl.references import ReferenceTable
+    from hybridctl.step_inputs import LawInputs, ModelTerms
+
+    row, square = np.zeros(2), np.eye(2)
+    terms = ModelTerms(
+        square, square, row, row[:1].copy(), np.zeros((1, 2)), row[:1].copy(), np.zeros((2, 1)),
+        np.zeros(1, np.int64), False, np.zeros(3), np.zeros((3, 2)), np.zeros(3),
+        np.zeros((1, 3)), np.zeros(1), np.zeros((1, 3)),
+    )  # fmt: skip
+    inputs = LawInputs(0.0, row, row, row[:1].copy(), terms, ReferenceTable(*(row,) * 9))
+
+    @njit
+    def unlinked(law: Any, memory: Any, inputs: Any) -> Any:
+        return call_law(0, law, memory, inputs)
+
+    with pytest.raises(RuntimeError, match="called a law before its address was linked"):
+        unlinked(RaisingLaw(1.0), NO_MEMORY, inputs)

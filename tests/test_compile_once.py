@@ -35,7 +35,7 @@ def test_no_library_kernel_compiles_again_for_a_literal_or_an_omitted_argument()
     twice = sorted(
         f"{d.py_func.__module__}.{d.py_func.__name__}: {d.signatures}"
         for d in gc.get_objects()
-        if isinstance(d, CPUDispatcher)
+        if issubclass(type(d), CPUDispatcher)  # type(): isinstance reads a dead weak proxy
         and (d.py_func.__module__ or "").startswith(LIBRARY)
         and _specialised_for_a_constant(d)
     )

@@ -7,10 +7,12 @@ surface, so the functions that take it alone compile once for all of them. The c
 the plant's (with its friction and actuators), the sensor's and the encoders' records travel
 beside it, each in its own handle (:class:`ControllerForm`, :class:`PlantForm`,
 :class:`ComponentForm`), and only the function that uses one is specialised on it: a new law
-compiles :func:`command` for that law, a new plant, friction or actuators :func:`respond`, a new
-sensor :func:`sense`, new encoders :func:`measure_joints`, never the rest of the step again
-(``docs/design.md``). Between compiled calls Python only asks Pinocchio for its two passes at
-the new state (:meth:`robots.Robot.compute_terms`), whose outputs the run reads in place
+compiles its kernel and :func:`law_entry` for that law (which :func:`command` calls through its
+address), a new plant its kernel and :func:`respond` (the plant's kernel through its address
+too), new friction or actuators :func:`respond`, a new sensor :func:`sense`, new encoders
+:func:`measure_joints`, never the rest of the step again (``docs/design.md``). Between
+compiled calls Python only asks Pinocchio for its two passes at the new state
+(:meth:`robots.Robot.compute_terms`), whose outputs the run reads in place
 (:class:`robots.robot.PinocchioViews`, :func:`robots.robot.frame_state`). Step k is four calls:
 
 1. :func:`settle`, on the state step k − 1 reached (Pinocchio's passes there): the constraint's
@@ -21,8 +23,9 @@ the new state (:meth:`robots.Robot.compute_terms`), whose outputs the run reads 
    of the state step k starts from.
 2. :func:`sense`: the sensor takes the last step's force (:func:`hybridctl.hooks.
    sensor_reading`, resolved by its record's type) into the measurement the law reads.
-3. :func:`command`: the controller's law (its kernel through its address,
-   :func:`hybridctl.hooks.call_law`) at a control instant, and the command it holds.
+3. :func:`command`: the controller's law at a control instant (:func:`law_entry` and the law's
+   kernel, each through its address: :func:`hybridctl.hooks.call_law`), and the command it
+   holds.
 4. :func:`respond`: the actuators (:func:`hybridctl.hooks.actuator_torque`), the friction
    (:func:`hybridctl.hooks.friction_torque`), the disturbance and the plant's dynamics
    (its kernel through its address, :func:`hybridctl.hooks.call_plant`); the log's row k; the
@@ -297,7 +300,7 @@ class ControllerFormType(types.StructRef):
 class ControllerForm(structref.StructRefProxy):
     """A controller's compiled form as :func:`command` takes it: its law's record (``law``),
     its state record (``memory``) and its kernel's address (``kernel`` (1,) int64, written by
-    :class:`hybridctl.hooks.KernelLink` before the first step)."""
+    a :class:`~hybridctl.address_calls.KernelLink` before the first step)."""
 
 
 structref.define_proxy(ControllerForm, ControllerFormType, ["law", "memory", "kernel"])
@@ -630,7 +633,8 @@ def law_entry(controller: Any, inputs: Any) -> Any:
 def _call_law_entry(typingctx: Any, address: Any, form: Any, inputs: Any) -> Any:
     check_inputs(inputs, LAW_INPUTS, "a law's inputs")
     erased = (types.voidptr, LAW_INPUTS)  # a StructRef's argument is its meminfo pointer
-    return LAW_ENTRY_RESULT(address, form, inputs), call_through_address(LAW_ENTRY_RESULT, erased)
+    call = call_through_address(LAW_ENTRY_RESULT, "a law's entry", erased)
+    return LAW_ENTRY_RESULT(address, form, inputs), call
 
 
 _call_entry: Any = intrinsic(_call_law_entry)

@@ -17,9 +17,11 @@ to the sensor. It returns 0 or a status that :func:`hybridctl.simulate` turns in
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import threading
 from abc import ABC, abstractmethod
+from collections.abc import Iterator
 from typing import Any, ClassVar
 
 import numba
@@ -73,8 +75,8 @@ class _DirectCall:
     attribute ``name``, so later calls skip numba's per-call type dispatch
     (``python benchmarks/bench_dispatch.py``). ``subject`` names what the function is compiled
     for (the core of the step, a law, a plant), for the notice of a long compilation; ``links``
-    are the kernels it calls through their address (:class:`hybridctl.hooks.KernelLink`),
-    resolved before it."""
+    are the kernels it calls through their address (:class:`hybridctl.address_calls.
+    KernelLink`), resolved with it."""
 
     def __init__(
         self, owner: Any, name: str, dispatcher: Any, subject: str, links: tuple[Any, ...] = ()
@@ -82,38 +84,55 @@ class _DirectCall:
         self._owner, self._name, self._dispatcher = owner, name, dispatcher
         self._subject, self._links = subject, links
         self._ahead: int | None = None
+        self._whole_ahead = False
+
+    def kernel_jobs(self) -> list[tuple[Any, tuple[Any, ...]]]:
+        """(dispatcher, signature) of the kernels it calls, for
+        :func:`~hybridctl.simulation.compile_ahead.compile_in_child`."""
+        return [(link.kernel, link.arguments) for link in self._links]
 
     def jobs(self, *args: Any) -> list[tuple[Any, tuple[Any, ...]]]:
-        """(dispatcher, signature) of its kernels, then of this function for these arguments,
-        for :func:`~hybridctl.simulation.compile_ahead.compile_in_child`."""
-        kernels = [(link.kernel, link.arguments) for link in self._links]
-        return [*kernels, (self._dispatcher, self._signature(args))]
+        """Its kernels' jobs, then its own for these arguments."""
+        return [*self.kernel_jobs(), (self._dispatcher, self._signature(args))]
 
     def compiled(self, *args: Any) -> bool:
         """Whether it and its kernels are compiled for these arguments, in this process or on
         disk (:func:`~hybridctl.simulation.compile_ahead.compiled`)."""
         return all(compiled(*job) for job in self.jobs(*args))
 
-    def after(self, pid: int | None) -> None:
-        """The first call waits for process ``pid`` (compiling this function into the cache),
-        then loads the function from the cache."""
-        self._ahead = pid
+    def after(self, pid: int | None, whole: bool) -> None:
+        """Process ``pid`` compiles its kernels into the cache (and this function too where
+        ``whole``): the first call waits for it before loading what it compiles."""
+        self._ahead, self._whole_ahead = pid, whole
+
+    def compile_own(self, *args: Any) -> None:
+        """Compile (or load) this function for these arguments, not its kernels."""
+        with self._noticed():
+            self._dispatcher.compile(self._signature(args))
 
     def resolve(self, *args: Any) -> Any:
-        """The entry point for these arguments' types, compiled or loaded now and put in
-        place of this call."""
+        """The entry point for these arguments' types, compiled or loaded now with its kernels
+        and put in place of this call."""
+        with self._noticed():
+            if self._whole_ahead:
+                wait_for(self._ahead)
+            entry = self._dispatcher.compile(self._signature(args))
+            wait_for(self._ahead)
+            for link in self._links:
+                link.resolve()
+        setattr(self._owner, self._name, entry)
+        return entry
+
+    @contextlib.contextmanager
+    def _noticed(self) -> Iterator[None]:
+        """Announce the compilation if it lasts (:attr:`NOTICE_AFTER`)."""
         notice = threading.Timer(self.NOTICE_AFTER, self._announce)
         notice.daemon = True
         notice.start()
         try:
-            wait_for(self._ahead)
-            for link in self._links:
-                link.resolve()
-            entry = self._dispatcher.compile(self._signature(args))
+            yield
         finally:
             notice.cancel()
-        setattr(self._owner, self._name, entry)
-        return entry
 
     @staticmethod
     def _signature(args: tuple[Any, ...]) -> tuple[Any, ...]:
@@ -463,11 +482,11 @@ class CompiledStepper(CompiledCalls, Stepper):
         self._compile_ahead()
 
     def _compile_ahead(self) -> None:
-        """A first run: the law's part compiles in a forked process while this one compiles the
-        others, before the first step, which calls them all (hybridctl/simulation/
-        compile_ahead.py). Where the constraint's part (the largest) compiles too, the plant's
-        goes to the child with the law's, which balances the two cores; where the law's is
-        compiled, the plant's is forked alone."""
+        """A first run: the law's and the plant's parts compile in a forked process while this
+        one compiles the constraint's (the largest), the sensor's and the encoders', before the
+        first step, which calls them all (hybridctl/simulation/compile_ahead.py). Where the
+        constraint's is compiled (a new law or plant), the child compiles the new kernels
+        only and this process the rest, which balances the two cores."""
         run = self._run
         if not (self._law_cached and self._plant_cached):
             return  # a part compiled outside the disk cache cannot be shared by a child
@@ -475,18 +494,21 @@ class CompiledStepper(CompiledCalls, Stepper):
             (self._command, (run, 0)),
             (self._respond, (run, self._plant_form, 0, False)),
         )
-        forked = [call for call, args in parts if not call.compiled(*args)]
-        if self._settle.compiled(run, 0, False, False):
-            forked = forked[:1]
-        ahead = compile_in_child(
-            [job for call, args in parts if call in forked for job in call.jobs(*args)]
-        )
-        for call in forked:
-            call.after(ahead)
+        missing = [call for call, args in parts if not call.compiled(*args)]
+        whole = not self._settle.compiled(run, 0, False, False)
+        jobs = [
+            job
+            for call, args in parts
+            if call in missing
+            for job in (call.jobs(*args) if whole else call.kernel_jobs())
+        ]
+        ahead = compile_in_child(jobs)
+        for call in missing:
+            call.after(ahead, whole)
         try:
-            for call, args in parts:
-                if call not in forked:
-                    call.resolve(*args)
+            for call, args in parts:  # their kernels are loaded at their first call
+                if not (whole and call in missing):
+                    call.compile_own(*args)
             self._settle.resolve(run, 0, False, False)
             self._sense.resolve(run, self._sensor_form, 0)
             if not self._shared:
