@@ -374,6 +374,13 @@ def _no_orientations() -> OrientationParts:
     )
 
 
+def empty_geometry() -> ConstraintGeometry:
+    """A :class:`ConstraintGeometry` of no rows: its numba type is every geometry's."""
+    point = PointSurfaces(0, np.zeros(3), False, np.zeros(0, dtype=np.int64), np.zeros((0, 13)))
+    no_rows = np.zeros(0, dtype=np.int64)
+    return ConstraintGeometry(0, point, no_rows, _no_orientations(), no_rows.copy(), 0, False)
+
+
 def compiled_geometry(constraint: Constraint) -> ConstraintGeometry | None:
     """The constraint's :class:`ConstraintGeometry`, or None where it has no compiled form: a
     part that is neither a surface constraint with compiled surfaces nor an orientation with a

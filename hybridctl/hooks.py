@@ -329,7 +329,8 @@ PLANT_RESULT: Any = types.Tuple((_VECTOR, _VECTOR, _VECTOR, _VECTOR, types.boole
 
 
 def check_inputs(inputs: Any, expected: Any, what: str) -> None:
-    """At compile time: a kernel's inputs are of the type its kernels are compiled for.
+    """At compile time: a kernel's inputs (a type, or a tuple of them) are of the types its
+    kernels are compiled for.
 
     Raises:
         TypingError: they are not (both types named).

@@ -139,6 +139,9 @@ class CompiledRun(NamedTuple):
     """The :class:`~hybridctl.address_calls.KernelLink` s that write the law's kernel's
     address into :attr:`controller_form` and its entry's into the run
     (:func:`~hybridctl.simulation.compiled_step.controller_form`)."""
+    geometry_link: Any
+    """The one that writes the constraints' geometry's into the run
+    (:func:`~hybridctl.simulation.compiled_step.geometry_link`)."""
     sensor_form: Any
     encoders_form: Any
 
@@ -198,7 +201,7 @@ def compiled_run(
         hold_independent=hold_independent,
         lam=np.zeros(m),
         v_next=np.zeros(nv),
-        law=np.zeros(2, np.int64),
+        addresses=np.zeros(3, np.int64),
         settings=settings,
     )
     return CompiledRun(
@@ -208,7 +211,8 @@ def compiled_run(
         controller_model,
         shared,
         controller_robot,
-        *compiled_step.controller_form(parts.law.law, parts.law.memory, fields.law),
+        *compiled_step.controller_form(parts.law.law, parts.law.memory, fields.addresses),
+        compiled_step.geometry_link(fields.addresses),
         compiled_step.component_form(parts.sensor),
         compiled_step.component_form(parts.encoders),
     )

@@ -51,7 +51,7 @@ from numba.core import cgutils
 from numba.experimental import structref
 from numba.extending import intrinsic
 
-from constraints.combined import ConstraintGeometry, geometry_terms
+from constraints.combined import ConstraintGeometry, empty_geometry, geometry_terms
 from constraints.constraint import IMPULSE_DAMPING
 from constraints.kernels import TangentLayout, TangentMemory
 from constraints.kernels import tangent_basis as basis_kernel
@@ -280,10 +280,13 @@ class RunFields(NamedTuple):
     """λ of the last step (for the divergence message)."""
     v_next: np.ndarray
     """v⁺ of the last step (for the divergence message)."""
-    law: np.ndarray
-    """(2,) int64: the address of the law's entry (:func:`law_entry` compiled for its form)
-    and of its form (the :class:`ControllerForm`'s meminfo), which :func:`command` calls
-    (written by :func:`controller_form`'s links before the first step)."""
+    addresses: np.ndarray
+    """(3,) int64, what the step calls through its address: the law's entry (:func:`law_entry`
+    compiled for its form, at :data:`LAW_ENTRY`) and its form (the :class:`ControllerForm`'s
+    meminfo, :data:`LAW_FORM`), which :func:`command` calls, and
+    :func:`constraints.combined.geometry_terms` (:data:`GEOMETRY`), which the models'
+    evaluation calls (written by :func:`controller_form` and :func:`geometry_link` before the
+    first step)."""
     settings: StepSettings
     """What the step is set to."""
 
@@ -370,12 +373,49 @@ def _borrowed_views(typingctx: Any, value: Any) -> Any:
 _borrowed: Any = intrinsic(_borrowed_views)
 
 
+LAW_ENTRY, LAW_FORM, GEOMETRY = 0, 1, 2
+"""Where :attr:`RunFields.addresses` holds each address."""
+_VECTOR, _MATRIX = types.Array(types.float64, 1, "C"), types.Array(types.float64, 2, "C")
+GEOMETRY_ARGUMENTS: Any = (typeof(empty_geometry()), _MATRIX, _MATRIX, _VECTOR, _VECTOR, _VECTOR)
+"""The numba types of :func:`constraints.combined.geometry_terms`'s arguments as the step
+passes them: the geometry, the frame's placement and J_6, its acceleration and velocity, v."""
+GEOMETRY_RESULT: Any = types.Tuple((_VECTOR, _MATRIX, _VECTOR, _VECTOR, _MATRIX, _VECTOR, _MATRIX))
+"""What it returns: Φ, J_Φ, J̇_Φ v, x, J_x, J̇_x v, the normals."""
+
+
+def _call_geometry_terms(
+    typingctx: Any,
+    address: Any,
+    geometry: Any,
+    placement: Any,
+    J6: Any,
+    acceleration: Any,
+    velocity: Any,
+    v: Any,
+) -> Any:
+    arguments = (geometry, placement, J6, acceleration, velocity, v)
+    check_inputs(arguments, GEOMETRY_ARGUMENTS, "the geometry's arguments")
+    call = call_through_address(GEOMETRY_RESULT, "the constraint's geometry")
+    return GEOMETRY_RESULT(address, *arguments), call
+
+
+_geometry_terms: Any = intrinsic(_call_geometry_terms)
+
+
+def geometry_link(addresses: np.ndarray) -> KernelLink:
+    """The link that writes :func:`constraints.combined.geometry_terms`'s address into a run's
+    :attr:`RunFields.addresses` (compiled once for every constraint: one geometry type)."""
+    return KernelLink(geometry_terms, GEOMETRY_ARGUMENTS, GEOMETRY_RESULT, addresses, GEOMETRY)
+
+
 @njit(cache=True, inline="always")
-def _evaluate_model(model: ModelState, v: np.ndarray, views: PinocchioViews) -> None:
+def _evaluate_model(
+    model: ModelState, v: np.ndarray, views: PinocchioViews, addresses: np.ndarray
+) -> None:
     """The model's M, M⁻¹, C v + G, Φ, J_Φ and J̇_Φ v from Pinocchio's data, in place."""
     M, M_inv, bias, placement, J6, acceleration, velocity = frame_state(views)
-    phi, J, Jdot_v, x, Jx, acceleration_bias, normals = geometry_terms(
-        model.geometry, placement, J6, acceleration, velocity, v
+    phi, J, Jdot_v, x, Jx, acceleration_bias, normals = _geometry_terms(
+        addresses[GEOMETRY], model.geometry, placement, J6, acceleration, velocity, v
     )
     assign(model.normals, normals)
     assign(model.point, x)
@@ -514,10 +554,11 @@ def settle(run: Any, k: int, check: bool, controller: bool) -> int:
     first run and not as a function of its own."""
     if controller:  # apart from the plant's below: merged, the paper arm's step measured slower
         own = _borrowed(run.controller_model)
-        _evaluate_model(own, _borrowed(run.v_measured), _borrowed(run.controller_views))
+        views = _borrowed(run.controller_views)
+        _evaluate_model(own, _borrowed(run.v_measured), views, run.addresses)
         return _update_basis(own)
     model = _borrowed(run.plant_model)
-    _evaluate_model(model, _borrowed(run.v), _borrowed(run.plant_views))
+    _evaluate_model(model, _borrowed(run.v), _borrowed(run.plant_views), run.addresses)
     settings = run.settings
     if check and settings.correct:
         needs = _needs_correction(run, model.phi, model.J)
@@ -551,8 +592,8 @@ def correction_step(run: Any, k: int, start: bool, may_step: bool) -> int:
     else:
         zeros = np.zeros(6)
         placement, J6 = frame_kinematics(_borrowed(run.plant_views))
-        phi, J, _, _, _, _, _ = geometry_terms(
-            model.geometry, placement, J6, zeros, zeros, np.zeros(nv)
+        phi, J, _, _, _, _, _ = _geometry_terms(
+            run.addresses[GEOMETRY], model.geometry, placement, J6, zeros, zeros, np.zeros(nv)
         )
     if np.abs(phi).max() <= settings.position_tolerance:
         if not settings.one_sided:  # a one-sided contact's impact follows at the corrected q
@@ -581,7 +622,7 @@ def impact_after_projection(run: Any, k: int) -> None:
     q (Pinocchio's passes there), then the impulse in that state's kinetic-energy metric
     (:func:`_stop_normal_velocity`), so that ΔE ≤ 0 holds exactly."""
     model = _borrowed(run.plant_model)
-    _evaluate_model(model, _borrowed(run.v), _borrowed(run.plant_views))
+    _evaluate_model(model, _borrowed(run.v), _borrowed(run.plant_views), run.addresses)
     _stop_normal_velocity(run, k, model.M_inv, model.J)
 
 
@@ -676,8 +717,8 @@ def command(run: Any, k: int) -> int:
             _terms(control),
             _reference_row(reference, k),
         )
-        law = run.law
-        tau0, T, finite, output = _call_entry(law[0], law[1], inputs)
+        addresses = run.addresses
+        tau0, T, finite, output = _call_entry(addresses[LAW_ENTRY], addresses[LAW_FORM], inputs)
         if not finite:
             return LAW_NOT_FINITE
         for i in range(learned.shape[1]):
@@ -849,15 +890,16 @@ def _make_component_form(record: Any) -> ComponentForm:
 
 def controller_form(law: Any, memory: Any, addresses: np.ndarray) -> tuple[Any, tuple[Any, ...]]:
     """A controller's compiled form (the records are shared, not copied: the memory is updated
-    in place), its address into ``addresses[1]`` (the run's :attr:`RunFields.law`), and the
-    links that write its kernel's address into the form and its entry's
-    (:func:`law_entry`) into ``addresses[0]`` (:class:`~hybridctl.address_calls.KernelLink`)."""
+    in place), its address into the run's :attr:`RunFields.addresses`, and the links that write
+    its kernel's address into the form and its entry's (:func:`law_entry`) into ``addresses``
+    (:class:`~hybridctl.address_calls.KernelLink`)."""
     slot = np.zeros(1, np.int64)
     library = from_the_library(law, memory)
     make = _make_controller_form if library else _make_controller_form_outside
-    form, addresses[1] = make(law, memory, slot)
+    form, addresses[LAW_FORM] = make(law, memory, slot)
     entry = law_entry if library else law_entry_outside
-    entry_link = KernelLink(entry, (typeof(form), LAW_INPUTS), LAW_ENTRY_RESULT, addresses, 0)
+    arguments = (typeof(form), LAW_INPUTS)
+    entry_link = KernelLink(entry, arguments, LAW_ENTRY_RESULT, addresses, LAW_ENTRY)
     return form, (law_link(law, memory, slot), entry_link)
 
 

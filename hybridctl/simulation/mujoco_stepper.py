@@ -241,7 +241,7 @@ class MujocoStepper(CompiledCalls, Stepper):
             "_finish_and_prepare",
             mujoco_compiled_step.finish_and_prepare,
             f"MuJoCo plant with the {law_name}",
-            self._law_links,
+            (*self._law_links, *self._geometry_links),
         )
         self._run = run
         if sensor_cached and shared and record.shares_state:
@@ -254,7 +254,7 @@ class MujocoStepper(CompiledCalls, Stepper):
                 "_prepare",
                 mujoco_compiled_step.prepare_step,
                 f"MuJoCo plant ({law_name})",
-                self._law_links,
+                (*self._law_links, *self._geometry_links),
             )
             status = prepare(run, self._form, self._sensor_form, 0)
             if status & compiled_step.EVENT_MASK:

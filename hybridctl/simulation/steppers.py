@@ -393,12 +393,13 @@ class CompiledCalls:
         self._plant_model, self._controller_model = built.plant_model, built.controller_model
         self._controller_robot = built.controller_robot
         self._controller_form, self._law_links = built.controller_form, built.law_links
+        self._geometry_links = geometry = (built.geometry_link,)
         self._sensor_form, self._encoders_form = built.sensor_form, built.encoders_form
         direct, law = compiled_step, parts.law
         self._law_cached = direct.from_the_library(law.law, law.memory)
         self._sensor_cached = direct.from_the_library(parts.sensor)
         self._law_name = f"law ({type(law.law).__name__})"
-        self._settle: Any = _DirectCall(self, "_settle", direct.settle, "constraint")
+        self._settle: Any = _DirectCall(self, "_settle", direct.settle, "constraint", geometry)
         self._command: Any = _DirectCall(
             self, "_command", direct.command, self._law_name, self._law_links
         )
@@ -473,11 +474,12 @@ class CompiledStepper(CompiledCalls, Stepper):
             plant_name,
             (plant_link,),
         )
+        geometry = self._geometry_links
         self._correction_step: Any = _DirectCall(
-            self, "_correction_step", direct.correction_step, "constraint"
+            self, "_correction_step", direct.correction_step, "constraint", geometry
         )
         self._impact_after_projection: Any = _DirectCall(
-            self, "_impact_after_projection", direct.impact_after_projection, "contact"
+            self, "_impact_after_projection", direct.impact_after_projection, "contact", geometry
         )
         self._compile_ahead()
 
