@@ -1,74 +1,92 @@
-"""A first run compiles the law's part of the step in a forked process
-(hybridctl/simulation/compile_ahead.py): the process fills numba's disk cache, and the parent
-then loads the function from it instead of compiling it."""
+"""A first run compiles the step's parts on both cores (hybridctl/simulation/compile_ahead.py):
+a forked process takes the jobs from the last one back while the run takes them in order, each
+job compiles once, and the process that did not compile it loads it from numba's disk cache."""
 
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
+BODY = "\n".join(f"    x = x * 1.0001 + {i}.0" for i in range(400))  # seconds to compile
+PROBE = f"""from numba import njit
+
+@njit(cache=True)
+def slow_a(x):
+{BODY}
+    return x
+
+@njit(cache=True)
+def slow_b(x):
+{BODY}
+    return x + 1.0
+"""
+
 SCRIPT = """
 import sys
 sys.path.insert(0, sys.argv[1])
 import numba
-from hybridctl.simulation.compile_ahead import compile_in_child, wait_for
-from probe_module import triple
+from hybridctl.simulation.compile_ahead import compile_shared
+from probe_module import slow_a, slow_b
 
-signature = (numba.int64,)
-pid = compile_in_child([(triple, signature)])
-wait_for(pid)
-again = compile_in_child([(triple, signature)])  # on disk now: nothing to fork
-triple.compile(signature)
-twice_in_memory = compile_in_child([(triple, signature)])
-print(pid is not None, again, twice_in_memory, triple(4), sum(triple.stats.cache_hits.values()),
-      sum(triple.stats.cache_misses.values()))
+signature = (numba.float64,)
+compile_shared([(slow_a, signature), (slow_b, signature)], lambda: print("notice"), 0.2)
+compile_shared([(slow_a, signature), (slow_b, signature)], lambda: print("again"), 0.0)
+for f in (slow_a, slow_b):
+    print(f.__name__, sum(f.stats.cache_hits.values()), sum(f.stats.cache_misses.values()))
+print(slow_b(0.0) - slow_a(0.0))
 """
 
 
-def _run(script: str, folder: Path) -> str:
-    """The output of ``script`` run with ``folder`` (its probe module) and its own cache."""
-    return subprocess.run(
-        [sys.executable, "-c", script, str(folder)],
-        env=dict(os.environ, NUMBA_CACHE_DIR=str(folder / "cache")),
+def _probe(folder: Path) -> dict[str, str]:
+    (folder / "probe_module.py").write_text(PROBE)
+    return dict(os.environ, NUMBA_CACHE_DIR=str(folder / "cache"))
+
+
+def test_each_job_compiles_once_and_the_other_process_loads_it(tmp_path: Path) -> None:
+    out = subprocess.run(
+        [sys.executable, "-c", SCRIPT, str(tmp_path)],
+        env=_probe(tmp_path),
         capture_output=True,
         text=True,
         timeout=300,
         check=True,
-    ).stdout
-
-
-def test_the_forked_process_fills_the_cache_and_the_parent_loads_from_it(tmp_path: Path) -> None:
-    (tmp_path / "probe_module.py").write_text(
-        "from numba import njit\n\n@njit(cache=True)\ndef triple(x):\n    return 3 * x\n"
-    )
-    forked, again, in_memory, value, hits, misses = _run(SCRIPT, tmp_path).split()
-    assert forked == "True" and again == "None" and in_memory == "None"
-    assert (value, hits, misses) == ("12", "1", "0")  # loaded from the child's compilation
+    ).stdout.split("\n")
+    assert out[:4] == ["notice", "slow_a 0 1", "slow_b 1 0", "1.0"]  # b: the child's, loaded
 
 
 ORPHAN = """
-import os, sys
+import logging, sys
 sys.path.insert(0, sys.argv[1])
+logging.basicConfig(level=logging.DEBUG, stream=sys.stderr)
 import numba
-from hybridctl.simulation.compile_ahead import compile_in_child
-from probe_module import slow
+from hybridctl.simulation.compile_ahead import compile_shared
+from probe_module import slow_a, slow_b
 
-print(compile_in_child([(slow, (numba.float64,))]), flush=True)
-os._exit(0)  # the parent ends while its child compiles
+compile_shared([(slow_a, (numba.float64,)), (slow_b, (numba.float64,))], lambda: None)
 """
 
 
 def test_the_forked_process_dies_with_its_parent(tmp_path: Path) -> None:
     psutil = pytest.importorskip("psutil")
-    body = "\n".join(f"    x = x * 1.0001 + {i}.0" for i in range(400))  # seconds to compile
-    (tmp_path / "probe_module.py").write_text(
-        f"from numba import njit\n\n@njit(cache=True)\ndef slow(x):\n{body}\n    return x\n"
+    run = subprocess.Popen(
+        [sys.executable, "-c", ORPHAN, str(tmp_path)],
+        env=_probe(tmp_path),
+        stderr=subprocess.PIPE,
+        text=True,
     )
-    child = int(_run(ORPHAN, tmp_path).split()[0])
+    try:
+        for line in run.stderr:  # type: ignore[union-attr]
+            if "with process" in line:
+                child = int(line.split("with process")[1].split()[0])
+                break
+        run.send_signal(signal.SIGKILL)  # the parent ends while both compile
+    finally:
+        run.wait(timeout=60)
     try:
         psutil.Process(child).wait(timeout=10)
     except psutil.NoSuchProcess:

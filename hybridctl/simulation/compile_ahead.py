@@ -1,32 +1,44 @@
-"""A first run compiles the step's parts on both cores: the law's part in a forked process.
+"""A first run compiles the step's parts on both cores, each part once.
 
 The compiled step is functions that compile apart (:mod:`hybridctl.simulation.compiled_step`):
-``settle`` for the constraint, ``sense`` for the sensor, ``command`` for the law, ``respond``
-for the plant, ``measure_joints`` for the encoders. On a first
-run none of them is in numba's disk cache, and compiling them one after the other is most of
-the run's wall time. :func:`compile_in_child` forks a process that compiles one of them into the
-cache while this one compiles the others; the stepper waits for it (:func:`wait_for`) before
-loading that function from the cache. numba's cache is safe for processes that save at the same
-time (:func:`robots.compile_cache.serialise_cache_saves`).
+``settle`` for the constraint, ``sense`` for the sensor, ``command`` and ``respond``, the
+constraint's geometry, the law's entry and kernel and the plant's kernel (the last four called
+through their address, :mod:`hybridctl.address_calls`). On a first run none of them is in
+numba's disk cache, and compiling them one after the other is most of the run's wall time.
+:func:`compile_shared` forks a process that takes them from the last one back, while this one
+takes them in order: each part compiles under its own file lock, on whichever process reaches
+it first, and the other loads it from the cache (numba's cache is safe for processes that save
+at the same time: :func:`robots.compile_cache.serialise_cache_saves`). The costs differ by ten
+times and from one case to the next (the paper's law compiles in 4 s, the UR5's in 12 s, the
+geometry in 12 s), so no fixed split balances the two cores; taking them from both ends does.
 
-Nothing is forked where it would not help or might not be safe: a function already compiled in
-this process or on disk, a platform other than Linux, a process with other threads (a lock one
-of them holds would stay held in the child), or a numba whose cache is not built as expected.
-The child dies with its parent (:func:`hybridctl.children.die_with_parent`) and never raises:
-should it fail, the parent compiles the function itself, as without it.
+Nothing is forked where it would not help or might not be safe: fewer than two parts to
+compile, a platform other than Linux, a process with other threads (a lock one of them holds
+would stay held in the child), or a numba whose cache is not built as expected. The child dies
+with its parent (:func:`hybridctl.children.die_with_parent`) and never raises: should it fail,
+this process compiles what it left, as without it.
 """
 
 from __future__ import annotations
 
 import logging
 import os
+import tempfile
+import threading
+from collections.abc import Callable
+from pathlib import Path
 from typing import Any
+
+from filelock import FileLock, Timeout
 
 from hybridctl.children import end_child, fork_helper
 
-__all__ = ["compile_in_child", "compiled", "wait_for"]
+__all__ = ["compile_shared", "compiled"]
 
 logger = logging.getLogger(__name__)
+
+Job = tuple[Any, tuple[Any, ...]]
+"""A (dispatcher, signature of numba types) to compile."""
 
 
 def _in_disk_cache(dispatcher: Any, signature: tuple[Any, ...]) -> bool:
@@ -47,35 +59,71 @@ def compiled(dispatcher: Any, signature: tuple[Any, ...]) -> bool:
     return signature in dispatcher.overloads or _in_disk_cache(dispatcher, signature)
 
 
-def compile_in_child(jobs: list[tuple[Any, tuple[Any, ...]]]) -> int | None:
-    """Fork a process that compiles each (dispatcher, signature of numba types) of ``jobs``
-    not compiled yet into the disk cache, in turn (:func:`hybridctl.children.fork_helper`);
-    its pid, or None where nothing was forked (the module docstring)."""
+class _SharedJobs:
+    """Jobs two processes share: this one takes them in order, the child from the last one
+    back until it meets one this process holds or has done. Each job holds its file lock while
+    it compiles, so a process that reaches a job the other is compiling waits for it and loads
+    it from the cache; a child that dies lets go of its lock with its process."""
+
+    def __init__(self, folder: Path, jobs: list[Job]) -> None:
+        self._folder, self._jobs = folder, jobs
+
+    def _lock(self, index: int) -> FileLock:
+        return FileLock(self._folder / f"{index}.lock")
+
+    def _done(self, index: int) -> Path:
+        return self._folder / f"{index}.done"
+
+    def take(self, index: int) -> None:
+        """This process's job ``index``: compiled here, or loaded after the child's."""
+        dispatcher, signature = self._jobs[index]
+        with self._lock(index):
+            dispatcher.compile(signature)
+            self._done(index).touch()
+
+    def help(self) -> None:
+        """The child's side: the jobs from the last one back."""
+        for index in reversed(range(len(self._jobs))):
+            lock = self._lock(index)
+            try:
+                lock.acquire(timeout=0)
+            except Timeout:
+                return
+            try:
+                if self._done(index).exists():
+                    return
+                dispatcher, signature = self._jobs[index]
+                dispatcher.compile(signature)
+                self._done(index).touch()
+            finally:
+                lock.release()
+
+
+def compile_shared(jobs: list[Job], notice: Callable[[], None], notice_after: float = 2.0) -> None:
+    """Compile (or load) every job not compiled yet, on both cores where there are two or more
+    (the module docstring): returns when this process has them all. ``notice`` is called once
+    if that lasts more than ``notice_after`` seconds (a cached job loads in a fraction of a
+    second)."""
     missing = [(dispatcher, signature) for dispatcher, signature in jobs if not compiled(
         dispatcher, signature)]  # fmt: skip
     if not missing:
-        return None
-
-    def compile_them() -> None:
-        for dispatcher, signature in missing:
-            dispatcher.compile(signature)
-
-    pid = fork_helper(compile_them)
-    if pid is not None:
-        names = ", ".join(dispatcher.py_func.__name__ for dispatcher, _ in missing)
-        logger.debug("compiling %s in process %d", names, pid)
-    return pid
-
-
-def wait_for(pid: int | None) -> None:
-    """Wait for the process :func:`compile_in_child` forked (nothing for None); interrupted
-    (Ctrl-C), end it first."""
-    if pid is None:
         return
-    try:
-        os.waitpid(pid, 0)
-    except ChildProcessError:  # already collected
-        pass
-    except BaseException:
-        end_child(pid)
-        raise
+    with tempfile.TemporaryDirectory(prefix="hybridctl-compile-") as folder:
+        shared = _SharedJobs(Path(folder), missing)
+        child = fork_helper(shared.help) if len(missing) > 1 else None
+        if child is not None:
+            names = ", ".join(dispatcher.py_func.__name__ for dispatcher, _ in missing)
+            logger.debug("compiling %s with process %d", names, child)
+        timer = threading.Timer(notice_after, notice)  # after the fork: a thread forbids it
+        timer.daemon = True
+        timer.start()
+        try:
+            for index in range(len(missing)):
+                shared.take(index)
+            if child is not None:
+                os.waitpid(child, 0)  # it has returned or is returning: every job is done
+        except BaseException:
+            end_child(child)
+            raise
+        finally:
+            timer.cancel()

@@ -27,7 +27,6 @@ from typing import Any, ClassVar
 import numba
 import numpy as np
 
-from hybridctl.children import end_child
 from hybridctl.controllers.base import Command, ControllerInput
 from hybridctl.exceptions import InvalidParameterError, SimulationDiverged
 from hybridctl.hardware.encoders import fresh_memory as _fresh_memory
@@ -35,7 +34,7 @@ from hybridctl.hardware.sensors import SensedContact
 from hybridctl.hooks import actuator_kernel, encoder_kernel
 from hybridctl.integrators import INTEGRATORS
 from hybridctl.simulation import compiled_step
-from hybridctl.simulation.compile_ahead import compile_in_child, compiled, wait_for
+from hybridctl.simulation.compile_ahead import compile_shared
 from hybridctl.simulation.compiled_setup import (
     CompiledParts,
     CompiledRun,
@@ -83,41 +82,21 @@ class _DirectCall:
     ) -> None:
         self._owner, self._name, self._dispatcher = owner, name, dispatcher
         self._subject, self._links = subject, links
-        self._ahead: int | None = None
-        self._whole_ahead = False
+
+    def job(self, *args: Any) -> tuple[Any, tuple[Any, ...]]:
+        """(dispatcher, signature) of this function for these arguments, for
+        :func:`~hybridctl.simulation.compile_ahead.compile_shared`."""
+        return self._dispatcher, self._signature(args)
 
     def kernel_jobs(self) -> list[tuple[Any, tuple[Any, ...]]]:
-        """(dispatcher, signature) of the kernels it calls, for
-        :func:`~hybridctl.simulation.compile_ahead.compile_in_child`."""
+        """The same of the kernels it calls."""
         return [(link.kernel, link.arguments) for link in self._links]
-
-    def jobs(self, *args: Any) -> list[tuple[Any, tuple[Any, ...]]]:
-        """Its kernels' jobs, then its own for these arguments."""
-        return [*self.kernel_jobs(), (self._dispatcher, self._signature(args))]
-
-    def compiled(self, *args: Any) -> bool:
-        """Whether it and its kernels are compiled for these arguments, in this process or on
-        disk (:func:`~hybridctl.simulation.compile_ahead.compiled`)."""
-        return all(compiled(*job) for job in self.jobs(*args))
-
-    def after(self, pid: int | None, whole: bool) -> None:
-        """Process ``pid`` compiles its kernels into the cache (and this function too where
-        ``whole``): the first call waits for it before loading what it compiles."""
-        self._ahead, self._whole_ahead = pid, whole
-
-    def compile_own(self, *args: Any) -> None:
-        """Compile (or load) this function for these arguments, not its kernels."""
-        with self._noticed():
-            self._dispatcher.compile(self._signature(args))
 
     def resolve(self, *args: Any) -> Any:
         """The entry point for these arguments' types, compiled or loaded now with its kernels
         and put in place of this call."""
         with self._noticed():
-            if self._whole_ahead:
-                wait_for(self._ahead)
             entry = self._dispatcher.compile(self._signature(args))
-            wait_for(self._ahead)
             for link in self._links:
                 link.resolve()
         setattr(self._owner, self._name, entry)
@@ -463,7 +442,7 @@ class CompiledStepper(CompiledCalls, Stepper):
         )
         self._last = setup.steps - 1
         direct = compiled_step
-        plant_name = f"plant ({type(plant_form.dynamics).__name__})"
+        self._plant_name = plant_name = f"plant ({type(plant_form.dynamics).__name__})"
         self._plant_cached = direct.from_the_library(
             plant_form.dynamics, plant_form.friction, parts.actuators
         )
@@ -484,40 +463,36 @@ class CompiledStepper(CompiledCalls, Stepper):
         self._compile_ahead()
 
     def _compile_ahead(self) -> None:
-        """A first run: the law's and the plant's parts compile in a forked process while this
-        one compiles the constraint's (the largest), the sensor's and the encoders', before the
-        first step, which calls them all (hybridctl/simulation/compile_ahead.py). Where the
-        constraint's is compiled (a new law or plant), the child compiles the new kernels
-        only and this process the rest, which balances the two cores."""
+        """The step's parts and kernels that are not compiled yet, compiled (or loaded) before
+        the first step on both cores (hybridctl/simulation/compile_ahead.py): this process
+        takes them from the constraint's part (the largest) on, a forked one from the law's
+        kernel back."""
         run = self._run
         if not (self._law_cached and self._plant_cached):
             return  # a part compiled outside the disk cache cannot be shared by a child
-        parts = (
-            (self._command, (run, 0)),
-            (self._respond, (run, self._plant_form, 0, False)),
-        )
-        missing = [call for call, args in parts if not call.compiled(*args)]
-        whole = not self._settle.compiled(run, 0, False, False)
-        jobs = [
-            job
-            for call, args in parts
-            if call in missing
-            for job in (call.jobs(*args) if whole else call.kernel_jobs())
+        parts = [
+            self._settle.job(run, 0, False, False),
+            self._sense.job(run, self._sensor_form, 0),
+            self._respond.job(run, self._plant_form, 0, False),
+            self._command.job(run, 0),
         ]
-        ahead = compile_in_child(jobs)
-        for call in missing:
-            call.after(ahead, whole)
-        try:
-            for call, args in parts:  # their kernels are loaded at their first call
-                if not (whole and call in missing):
-                    call.compile_own(*args)
-            self._settle.resolve(run, 0, False, False)
-            self._sense.resolve(run, self._sensor_form, 0)
-            if not self._shared:
-                self._measure_joints.resolve(run, self._encoders_form)
-        except BaseException:
-            end_child(ahead)
-            raise
+        if not self._shared:
+            parts.insert(2, self._measure_joints.job(run, self._encoders_form))
+        kernels = [
+            *self._settle.kernel_jobs(),
+            *self._respond.kernel_jobs(),
+            *reversed(self._command.kernel_jobs()),  # the law's kernel last: the child's first
+        ]
+        compile_shared(parts + kernels, self._announce_compilation, _DirectCall.NOTICE_AFTER)
+
+    def _announce_compilation(self) -> None:
+        logger.info(
+            "numba is compiling the step for the %s and the %s on both cores: once (a minute or "
+            "less), then cached on disk for every later run",
+            self._law_name,
+            self._plant_name,
+            extra={"notice": True},  # hybridctl.cli.commands.NOTICE: shown by the command line
+        )
 
     @property
     def state(self) -> tuple[np.ndarray, np.ndarray]:
