@@ -17,8 +17,11 @@ import signal
 import sys
 import threading
 from collections.abc import Callable
+from pathlib import Path
 
-__all__ = ["die_with_parent", "end_child", "fork_helper"]
+from filelock import FileLock, Timeout
+
+__all__ = ["SharedWork", "die_with_parent", "end_child", "fork_helper"]
 
 _PR_SET_PDEATHSIG = 1
 """prctl(2)'s option: the signal a process gets when its parent ends."""
@@ -65,3 +68,45 @@ def fork_helper(work: Callable[[], None]) -> int | None:
         finally:
             os._exit(0)
     return pid
+
+
+class SharedWork:
+    """Items of work a process shares with a helper it forks (:func:`fork_helper`), each done
+    once, by whichever process reaches it first: the process takes them in order
+    (:meth:`take`), the helper from the last one back (:meth:`help`) until it meets one the
+    process holds or has done. Each item holds its file lock (:mod:`filelock`, in ``folder``)
+    while it is done, so a process that reaches an item the other is doing waits for it; a
+    helper that dies lets go of its lock with its process. What the second process to reach
+    an item does is the caller's (loading a compiled kernel from the cache, say)."""
+
+    def __init__(self, folder: Path, count: int) -> None:
+        self._folder, self._count = folder, count
+
+    def _lock(self, index: int) -> FileLock:
+        return FileLock(self._folder / f"{index}.lock")
+
+    def _done(self, index: int) -> Path:
+        return self._folder / f"{index}.done"
+
+    def take(self, index: int, work: Callable[[], None]) -> None:
+        """This process's item ``index``: ``work()`` under its lock, after the helper's where
+        the helper holds it."""
+        with self._lock(index):
+            work()
+            self._done(index).touch()
+
+    def help(self, work: Callable[[int], None]) -> None:
+        """The helper's side: ``work(index)`` from the last item back."""
+        for index in reversed(range(self._count)):
+            lock = self._lock(index)
+            try:
+                lock.acquire(timeout=0)
+            except Timeout:
+                return
+            try:
+                if self._done(index).exists():
+                    return
+                work(index)
+                self._done(index).touch()
+            finally:
+                lock.release()

@@ -1,6 +1,7 @@
 """Each step function compiles once per run's types: no second specialisation for a literal or
 an omitted argument, and ``compare`` shares its laws' compilations with a forked helper, each
-law compiled by whichever process reaches it first (hybridctl/results/comparison.py)."""
+law compiled by whichever process reaches it first (hybridctl/children.py::SharedWork, which
+hybridctl/results/comparison.py and the first run's compile_ahead.py use)."""
 
 from __future__ import annotations
 
@@ -44,8 +45,7 @@ def test_no_library_kernel_compiles_again_for_a_literal_or_an_omitted_argument()
 
 SHARED = """
 import os, sys, time
-import hybridctl.results.comparison as comparison
-from hybridctl.children import fork_helper
+from hybridctl.children import SharedWork, fork_helper
 from pathlib import Path
 
 folder, record = Path(sys.argv[1]), Path(sys.argv[2])
@@ -58,13 +58,12 @@ def warm_up(scenario, world):  # stands for a law's compilation: 0.2 s, recorded
         out.write(f"{os.getpid()} {scenario} {start} {time.monotonic()}\\n")
 
 
-comparison._warm_up = warm_up
 names = [f"law{i}" for i in range(8)]
-shared = comparison._SharedWarmUps(folder, names)
-helper = fork_helper(lambda: shared.help(lambda name: name, None))
+shared = SharedWork(folder, len(names))
+helper = fork_helper(lambda: shared.help(lambda index: warm_up(names[index], None)))
 assert helper is not None
 for index, name in enumerate(names):
-    shared.take(index, name, None)
+    shared.take(index, lambda name=name: warm_up(name, None))
 os.waitpid(helper, 0)
 print(os.getpid())
 """

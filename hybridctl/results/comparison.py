@@ -20,9 +20,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from filelock import FileLock, Timeout
-
-from hybridctl.children import end_child, fork_helper
+from hybridctl.children import SharedWork, end_child, fork_helper
 from hybridctl.exceptions import SimulationDiverged
 from hybridctl.results.result import SimulationResult
 from hybridctl.scenarios.base import Scenario
@@ -69,48 +67,6 @@ def _warm_up(scenario: Scenario, world: World | None) -> None:
         logger.debug("the warm-up of %s stopped; its run will say why", scenario.name)
 
 
-class _SharedWarmUps:
-    """The warm-ups of :func:`compare`, shared with a forked helper so that each law compiles
-    once, on whichever core reaches it first: this process takes the controllers in order, the
-    helper from the last one back, until it meets a controller this process holds or has warmed
-    up. Each warm-up holds its controller's file lock (:mod:`filelock`), so this process waits
-    for the helper's compilation instead of repeating it, and a helper that dies mid-way lets go
-    of its lock with its process."""
-
-    def __init__(self, folder: Path, controllers: Sequence[str]) -> None:
-        self._folder = folder
-        self._controllers = list(controllers)
-
-    def _lock(self, index: int) -> FileLock:
-        return FileLock(self._folder / f"{index}.lock")
-
-    def _done(self, index: int) -> Path:
-        return self._folder / f"{index}.done"
-
-    def take(self, index: int, scenario: Scenario, world: World | None) -> None:
-        """This process's warm-up of controller ``index`` (``scenario``), after the helper's
-        where it holds that one (then only its cached kernels are loaded)."""
-        with self._lock(index):
-            _warm_up(scenario, world)
-            self._done(index).touch()
-
-    def help(self, build: Callable[[str], Scenario], world: World | None) -> None:
-        """The helper's side: warm the controllers up from the last one back."""
-        for index in reversed(range(len(self._controllers))):
-            lock = self._lock(index)
-            try:
-                lock.acquire(timeout=0)
-            except Timeout:
-                return
-            try:
-                if self._done(index).exists():
-                    return
-                _warm_up(build(self._controllers[index]), world)
-                self._done(index).touch()
-            finally:
-                lock.release()
-
-
 def compare(
     build: Callable[[str], Scenario],
     controllers: Sequence[str],
@@ -129,8 +85,10 @@ def compare(
     say = announce or (lambda line: None)
     rows = []
     with tempfile.TemporaryDirectory(prefix="hybridctl-compare-") as locks:
-        warm_ups = _SharedWarmUps(Path(locks), controllers)
-        helper = fork_helper(lambda: warm_ups.help(build, world))
+        warm_ups = SharedWork(Path(locks), len(controllers))
+        helper = fork_helper(
+            lambda: warm_ups.help(lambda index: _warm_up(build(controllers[index]), world))
+        )
         try:
             for index, name in enumerate(controllers):
                 label = f"[{index + 1}/{len(controllers)}] {name}"
@@ -138,7 +96,7 @@ def compare(
                 scenario = build(name)
                 say(f"{label}: preparing (a law met for the first time is compiled now)")
                 started = time.perf_counter()
-                warm_ups.take(index, scenario, world)
+                warm_ups.take(index, lambda scenario=scenario: _warm_up(scenario, world))
                 prepared = time.perf_counter() - started
                 rows.append(
                     _compare_one(scenario, name, label, t_from, world, say, folder, prepared)

@@ -6,9 +6,10 @@ constraint's geometry, the law's entry and kernel and the plant's kernel (the la
 through their address, :mod:`hybridctl.address_calls`). On a first run none of them is in
 numba's disk cache, and compiling them one after the other is most of the run's wall time.
 :func:`compile_shared` forks a process that takes them from the last one back, while this one
-takes them in order: each part compiles under its own file lock, on whichever process reaches
-it first, and the other loads it from the cache (numba's cache is safe for processes that save
-at the same time: :func:`robots.compile_cache.serialise_cache_saves`). The costs differ by ten
+takes them in order (:class:`hybridctl.children.SharedWork`): each part compiles under its own
+file lock, on whichever process reaches it first, and the other loads it from the cache
+(numba's cache is safe for processes that save at the same time:
+:func:`robots.compile_cache.serialise_cache_saves`). The costs differ by ten
 times and from one case to the next (the paper's law compiles in 4 s, the UR5's in 12 s, the
 geometry in 12 s), so no fixed split balances the two cores; taking them from both ends does.
 
@@ -29,9 +30,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from filelock import FileLock, Timeout
-
-from hybridctl.children import end_child, fork_helper
+from hybridctl.children import SharedWork, end_child, fork_helper
 
 __all__ = ["compile_shared", "compiled"]
 
@@ -59,46 +58,6 @@ def compiled(dispatcher: Any, signature: tuple[Any, ...]) -> bool:
     return signature in dispatcher.overloads or _in_disk_cache(dispatcher, signature)
 
 
-class _SharedJobs:
-    """Jobs two processes share: this one takes them in order, the child from the last one
-    back until it meets one this process holds or has done. Each job holds its file lock while
-    it compiles, so a process that reaches a job the other is compiling waits for it and loads
-    it from the cache; a child that dies lets go of its lock with its process."""
-
-    def __init__(self, folder: Path, jobs: list[Job]) -> None:
-        self._folder, self._jobs = folder, jobs
-
-    def _lock(self, index: int) -> FileLock:
-        return FileLock(self._folder / f"{index}.lock")
-
-    def _done(self, index: int) -> Path:
-        return self._folder / f"{index}.done"
-
-    def take(self, index: int) -> None:
-        """This process's job ``index``: compiled here, or loaded after the child's."""
-        dispatcher, signature = self._jobs[index]
-        with self._lock(index):
-            dispatcher.compile(signature)
-            self._done(index).touch()
-
-    def help(self) -> None:
-        """The child's side: the jobs from the last one back."""
-        for index in reversed(range(len(self._jobs))):
-            lock = self._lock(index)
-            try:
-                lock.acquire(timeout=0)
-            except Timeout:
-                return
-            try:
-                if self._done(index).exists():
-                    return
-                dispatcher, signature = self._jobs[index]
-                dispatcher.compile(signature)
-                self._done(index).touch()
-            finally:
-                lock.release()
-
-
 def compile_shared(jobs: list[Job], notice: Callable[[], None], notice_after: float = 2.0) -> None:
     """Compile (or load) every job not compiled yet, on both cores where there are two or more
     (the module docstring): returns when this process has them all. ``notice`` is called once
@@ -108,9 +67,14 @@ def compile_shared(jobs: list[Job], notice: Callable[[], None], notice_after: fl
         dispatcher, signature)]  # fmt: skip
     if not missing:
         return
+
+    def compile_one(index: int) -> None:
+        dispatcher, signature = missing[index]
+        dispatcher.compile(signature)
+
     with tempfile.TemporaryDirectory(prefix="hybridctl-compile-") as folder:
-        shared = _SharedJobs(Path(folder), missing)
-        child = fork_helper(shared.help) if len(missing) > 1 else None
+        shared = SharedWork(Path(folder), len(missing))
+        child = fork_helper(lambda: shared.help(compile_one)) if len(missing) > 1 else None
         if child is not None:
             names = ", ".join(dispatcher.py_func.__name__ for dispatcher, _ in missing)
             logger.debug("compiling %s with process %d", names, child)
@@ -119,7 +83,7 @@ def compile_shared(jobs: list[Job], notice: Callable[[], None], notice_after: fl
         timer.start()
         try:
             for index in range(len(missing)):
-                shared.take(index)
+                shared.take(index, lambda index=index: compile_one(index))
             if child is not None:
                 os.waitpid(child, 0)  # it has returned or is returning: every job is done
         except BaseException:
