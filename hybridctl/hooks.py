@@ -51,7 +51,7 @@ from numba.extending import intrinsic, overload
 
 from hybridctl.address_calls import KernelLink, call_through_address
 from hybridctl.references.base import ReferenceTable
-from hybridctl.step_inputs import LawInputs, ModelTerms, PlantInputs
+from hybridctl.step_inputs import LawInputs, PlantInputs, empty_model_terms
 
 __all__ = [
     "LAW_INPUTS",
@@ -289,35 +289,15 @@ def _friction_torque(friction, v):  # type: ignore[no-untyped-def]
     return lambda friction, v: implementation(friction, v)
 
 
-def _model_terms_sample(nv: int = 1, m: int = 1, k: int = 1) -> ModelTerms:
-    return ModelTerms(
-        np.zeros((nv, nv)),
-        np.zeros((nv, nv)),
-        np.zeros(nv),
-        np.zeros(m),
-        np.zeros((m, nv)),
-        np.zeros(m),
-        np.zeros((nv, k)),
-        np.zeros(m, np.int64),
-        False,
-        np.zeros(3),
-        np.zeros((3, nv)),
-        np.zeros(3),
-        np.zeros((m, 3)),
-        np.zeros(m),
-        np.zeros((m, 3)),
-    )
-
-
 _row = np.zeros(1)
 LAW_INPUTS: Any = typeof(
-    LawInputs(0.0, _row, _row, _row, _model_terms_sample(), ReferenceTable(*(_row,) * 9))
+    LawInputs(0.0, _row, _row, _row, empty_model_terms(), ReferenceTable(*(_row,) * 9))
 )
 """The numba type of the :class:`~hybridctl.step_inputs.LawInputs` a law's kernel receives from
 the compiled step: C-contiguous float64 arrays (int64 for ``model.dependent``), the reference a
 row of a :class:`~hybridctl.references.ReferenceTable`."""
 PLANT_INPUTS: Any = typeof(
-    PlantInputs(_model_terms_sample(), _row, _row, np.zeros((1, 1)), _row, False, _row, _row)
+    PlantInputs(empty_model_terms(), _row, _row, np.zeros((1, 1)), _row, False, _row, _row)
 )
 """The numba type of the :class:`~hybridctl.step_inputs.PlantInputs` a plant's kernel receives
 (C-contiguous float64 arrays)."""

@@ -11,7 +11,14 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-__all__ = ["LawInputs", "ModelTerms", "PlantInputs", "SensorInputs", "model_terms"]
+__all__ = [
+    "LawInputs",
+    "ModelTerms",
+    "PlantInputs",
+    "SensorInputs",
+    "empty_model_terms",
+    "model_terms",
+]
 
 
 class ModelTerms(NamedTuple):
@@ -51,6 +58,28 @@ class ModelTerms(NamedTuple):
     surface_velocity: np.ndarray
     """u_i (m, 3) [m/s]: the velocity of surface i's material at x, world frame, which the
     tool's slip on it is relative to (zeros for a constraint that does not move)."""
+
+
+def empty_model_terms(nv: int = 1, m: int = 1, k: int = 1) -> ModelTerms:
+    """:class:`ModelTerms` of zeros for nv joints, m rows and k independent coordinates, each
+    array C-contiguous float64 (int64 indices): the type the compiled step passes."""
+    return ModelTerms(
+        np.zeros((nv, nv)),
+        np.zeros((nv, nv)),
+        np.zeros(nv),
+        np.zeros(m),
+        np.zeros((m, nv)),
+        np.zeros(m),
+        np.zeros((nv, k)),
+        np.zeros(m, np.int64),
+        False,
+        np.zeros(3),
+        np.zeros((3, nv)),
+        np.zeros(3),
+        np.zeros((m, 3)),
+        np.zeros(m),
+        np.zeros((m, 3)),
+    )
 
 
 def model_terms(constraint: Any, q: np.ndarray, v: np.ndarray) -> tuple[ModelTerms, Any]:

@@ -122,15 +122,11 @@ def test_an_address_never_linked_raises_instead_of_calling_it():
     from hybridctl.controllers.base import NO_MEMORY
     from hybridctl.hooks import call_law
     from hybridctl.references import ReferenceTable
-    from hybridctl.step_inputs import LawInputs, ModelTerms
+    from hybridctl.step_inputs import LawInputs, empty_model_terms
 
-    row, square = np.zeros(2), np.eye(2)
-    terms = ModelTerms(
-        square, square, row, row[:1].copy(), np.zeros((1, 2)), row[:1].copy(), np.zeros((2, 1)),
-        np.zeros(1, np.int64), False, np.zeros(3), np.zeros((3, 2)), np.zeros(3),
-        np.zeros((1, 3)), np.zeros(1), np.zeros((1, 3)),
-    )  # fmt: skip
-    inputs = LawInputs(0.0, row, row, row[:1].copy(), terms, ReferenceTable(*(row,) * 9))
+    row = np.zeros(2)
+    terms = empty_model_terms(nv=2)
+    inputs = LawInputs(0.0, row, row, np.zeros(1), terms, ReferenceTable(*(row,) * 9))
 
     @njit
     def unlinked(law: Any, memory: Any, inputs: Any) -> Any:
