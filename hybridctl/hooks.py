@@ -78,7 +78,6 @@ __all__ = [
     "learned_output",
     "plant_kernel",
     "plant_link",
-    "responds",
     "sensor_kernel",
     "sensor_reading",
 ]
@@ -182,12 +181,6 @@ def plant_kernel(record: type) -> Any:
     """The kernel :func:`compiled_response` linked to ``record`` (KeyError as
     :func:`law_kernel`)."""
     return _kernel(_PLANTS, record, "compiled_response")
-
-
-def responds(dynamics: Any) -> bool:
-    """Whether a plant's kernel is linked to the type of the record ``dynamics``
-    (:func:`compiled_response`)."""
-    return type(dynamics) in _PLANTS
 
 
 def sensor_kernel(record: type) -> Any:

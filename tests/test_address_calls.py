@@ -134,3 +134,13 @@ def test_an_address_never_linked_raises_instead_of_calling_it():
 
     with pytest.raises(RuntimeError, match="called a law before its address was linked"):
         unlinked(RaisingLaw(1.0), NO_MEMORY, inputs)
+
+
+class UnlinkedDynamics(NamedTuple):
+    stiffness: float
+
+
+def test_a_plant_record_without_a_kernel_is_refused_naming_the_decorator():
+    record = UnlinkedDynamics(1.0)
+    with pytest.raises(KeyError, match=r"@compiled_response\(UnlinkedDynamics\)"):
+        compiled_step.plant_form(record, record, record)

@@ -228,6 +228,7 @@ class MujocoStepper(CompiledCalls, Stepper):
             mujoco_compiled_step.MujocoStep(record, self._tally),
             _MUJOCO_FRICTION.parameters(nv),
             parts.actuators,
+            stepped=False,
         )
         sensor_cached, law_name = self._sensor_cached, self._law_name
         self._apply: Any = _DirectCall(
