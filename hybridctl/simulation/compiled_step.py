@@ -80,7 +80,13 @@ from hybridctl.hooks import (
 from hybridctl.references import ReferenceTable
 from hybridctl.simulation.divergence import is_runaway
 from hybridctl.simulation.log import SimulationLog
-from hybridctl.step_inputs import LawInputs, ModelTerms, PlantInputs, SensorInputs
+from hybridctl.step_inputs import (
+    LawInputs,
+    ModelTerms,
+    PlantInputs,
+    SensorInputs,
+    empty_model_terms,
+)
 from robots.robot import (
     JointLayout,
     PinocchioViews,
@@ -842,26 +848,27 @@ def _make_run(*fields: Any) -> Run:
 def model_state(
     geometry: ConstraintGeometry, layout: TangentLayout, memory: TangentMemory, nv: int
 ) -> ModelState:
-    """An empty :class:`ModelState` for a constraint of m = ``geometry.m`` rows."""
-    m, k = geometry.m, layout.independent.shape[0]
+    """An empty :class:`ModelState` for a constraint of m = ``geometry.m`` rows (its terms'
+    arrays those of :func:`~hybridctl.step_inputs.empty_model_terms`)."""
+    terms = empty_model_terms(nv, geometry.m, layout.independent.shape[0])
     return ModelState(
         geometry,
         layout,
         memory,
-        np.zeros((nv, nv)),
-        np.zeros((nv, nv)),
-        np.zeros(nv),
-        np.zeros(m),
-        np.zeros((m, nv)),
-        np.zeros(m),
-        np.zeros((nv, k)),
+        terms.M,
+        terms.M_inv,
+        terms.bias,
+        terms.phi,
+        terms.J,
+        terms.Jdot_v,
+        terms.L,
         np.zeros(2),
-        np.zeros(3),
-        np.zeros((3, nv)),
-        np.zeros(3),
-        np.zeros((m, 3)),
-        np.zeros(m),
-        np.zeros((m, 3)),
+        terms.point,
+        terms.point_jacobian,
+        terms.point_bias,
+        terms.normals,
+        terms.phi_t,
+        terms.surface_velocity,
     )
 
 
