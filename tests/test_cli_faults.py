@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import multiprocessing
 import os
 import re
 import signal
@@ -373,23 +374,33 @@ def test_the_output_workers_of_a_run_killed_outright_end_with_it(
     assert not (out / "replay.html").exists()
 
 
-def test_the_output_folder_is_held_before_the_scenario_is_built(tmp_path: Path) -> None:
+@pytest.mark.parametrize("options", [[], ["--no-replay"]])
+def test_the_output_folder_is_held_and_the_drawers_start_before_the_scenario_is_built(
+    tmp_path: Path, options: list[str]
+) -> None:
     """The folder is claimed before the set-up (the reference's inverse kinematics) begins, so
-    that of two runs into one folder the first started keeps it, however long its set-up."""
+    that of two runs into one folder the first started keeps it, however long its set-up; the
+    figures' drawers start then too (one beside the replay's worker, else two), and end with a
+    set-up that fails."""
     out = tmp_path / "out"
-    claimed_at_build: list[bool] = []
+    at_build: list[tuple[bool, list[str]]] = []
 
     class SetUpReached(Exception):
         pass
 
     def build() -> None:
-        claimed_at_build.append((out / outputs.CLAIM_FILE).is_file())
+        drawers = sorted(child.name for child in multiprocessing.active_children())
+        at_build.append(((out / outputs.CLAIM_FILE).is_file(), drawers))
         raise SetUpReached
 
-    arguments = cli.build_parser().parse_args(["run", "ur5-plane", "--out", str(out)])
+    arguments = cli.build_parser().parse_args(["run", "ur5-plane", "--out", str(out), *options])
     with pytest.raises(SetUpReached):
         cli._locked_run(str(out), build, arguments, None)
-    assert claimed_at_build == [True]
+    expected = (
+        ["hybridctl-figures-1"] if not options else ["hybridctl-figures-1", "hybridctl-figures-2"]
+    )
+    assert at_build == [(True, expected)]
+    assert not multiprocessing.active_children()
 
 
 def test_of_two_runs_into_one_folder_the_second_is_refused(

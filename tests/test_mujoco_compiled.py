@@ -185,3 +185,23 @@ def test_a_warning_handler_of_ones_own_is_kept():
         assert mujoco.get_mju_user_warning() is mine
     finally:
         mujoco.set_mju_user_warning(previous)
+
+
+def test_the_step_of_other_plants_holds_no_mujoco_type(steppers):
+    """After a compiled MuJoCo run, no compiled function of the other plants' step has a
+    signature with a MuJoCo type: numba's disk-cache index of a function holds every
+    signature's types, so such an entry would make every later run of a rigid plant import
+    MuJoCo (≈ 0.2 s) to read that index."""
+    from numba.core.registry import CPUDispatcher
+
+    from hybridctl.simulation import compiled_step
+
+    ur5_run(None, True)
+    assert steppers[-1].compiled
+    dispatchers = [
+        value for value in vars(compiled_step).values() if isinstance(value, CPUDispatcher)
+    ]
+    assert compiled_step._make_plant_form in dispatchers
+    for dispatcher in dispatchers:
+        for signature in dispatcher.signatures:
+            assert "mujoco" not in str(signature).lower(), (dispatcher.__name__, signature)

@@ -6,6 +6,7 @@ Paths that cannot be written are taken where the permission bits do not decide (
 
 from __future__ import annotations
 
+import functools
 import json
 import multiprocessing
 import os
@@ -157,6 +158,12 @@ def test_a_run_that_stops_in_the_simulation_leaves_the_folder_as_it_was(
     assert not (tmp_path / "new").exists(), "the folders made for the run were left behind"
 
 
+def _drawn_slowly(seconds: float, path: Path) -> Path:
+    """A figure whose drawing outlasts the rest of the run, whatever the machine's speed."""
+    time.sleep(seconds)
+    return path
+
+
 def test_an_interrupted_write_leaves_a_marked_folder_and_no_partial_file(
     tmp_path: Path, scenario, monkeypatch
 ) -> None:
@@ -164,9 +171,8 @@ def test_an_interrupted_write_leaves_a_marked_folder_and_no_partial_file(
         Path(path).write_text('{"claims": [{"na')  # half a file, then Ctrl-C
         raise KeyboardInterrupt
 
-    def figures_not_drawn_yet(scenario, result):  # the figure worker (forked, so it inherits
-        time.sleep(60)  # this) is still drawing when Ctrl-C comes, whatever the machine's speed
-        return []
+    def figures_not_drawn_yet(scenario, result):  # a drawer is still drawing when Ctrl-C
+        return [report.Figure("fig2_tool_path.png", functools.partial(_drawn_slowly, 60.0))]
 
     monkeypatch.setattr(report, "write_metrics", interrupted_while_writing)
     monkeypatch.setattr(report, "scenario_figures", figures_not_drawn_yet)
@@ -183,6 +189,40 @@ def test_an_interrupted_write_leaves_a_marked_folder_and_no_partial_file(
     assert _no_temporary_files(tmp_path) == []
     assert not multiprocessing.active_children(), "an output worker outlived the run"
     assert len(SimulationResult.load(tmp_path)) == 2501  # what was written is whole
+
+
+def _failing_figure(path: Path) -> Path:
+    raise ValueError("no data to show")
+
+
+def test_drawers_started_before_the_folder_is_held_write_for_its_run(
+    tmp_path: Path, scenario
+) -> None:
+    """Drawers forked before the run's folder was held (they inherit no claim) still stamp
+    each figure with the run's id, so the run keeps them all; a figure that fails, or a
+    drawer that dies, is an OutputError naming it."""
+    from hybridctl.results.atomic_files import read_identity
+
+    with outputs.FigureDrawers.started(2) as drawers:
+        outcome = run_scenario(scenario, tmp_path / "a", replay=False, drawers=drawers)
+        run_id = json.loads((tmp_path / "a" / "metadata.json").read_text())["run_id"]
+        figures = [path for path in outcome.files if path.suffix == ".png"]
+        assert [path.name for path in figures] == [
+            "fig2_joint1_tracking.png", "fig3_force_tracking.png", "fig4_learned_torque.png"
+        ]  # fmt: skip
+        assert {read_identity(path) for path in figures} == {run_id}
+        assert all(drawer.is_alive() for drawer in drawers.processes)  # theirs to end
+    assert not any(drawer.is_alive() for drawer in drawers.processes)
+    failing = [report.Figure("fig2_joint1_tracking.png", _failing_figure)]
+    with outputs.FigureDrawers.started(1) as drawers, pytest.MonkeyPatch.context() as patch:
+        patch.setattr(report, "scenario_figures", lambda scenario, result: failing)
+        with pytest.raises(OutputError, match=r"fig2_joint1_tracking\.png .* no data to show"):
+            run_scenario(scenario, tmp_path / "b", replay=False, drawers=drawers)
+    with outputs.FigureDrawers.started(1) as drawers:
+        drawers.processes[0].kill()
+        drawers.processes[0].join()
+        with pytest.raises(OutputError, match=r"worker process \d+ \(hybridctl-figures-1\) ended"):
+            run_scenario(scenario, tmp_path / "c", replay=False, drawers=drawers)
 
 
 def test_an_interrupted_save_keeps_the_previous_pair(tmp_path: Path, scenario, monkeypatch) -> None:

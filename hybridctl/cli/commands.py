@@ -67,15 +67,19 @@ def _cmd_robots(args: argparse.Namespace) -> int:
 
 
 def _locked_run(out: str, build: Callable[[], Any], args: argparse.Namespace, world: Any) -> int:
-    """Hold the output folder, then build the scenario and run it: of two runs into one folder,
-    the one started first keeps it."""
-    from hybridctl.results.outputs import OutputFolder
+    """Hold the output folder, start the figures' drawers, then build the scenario and run it:
+    of two runs into one folder, the one started first keeps it, and the drawers warm up while
+    the scenario is built (one per core beside the run: two, or one beside the replay's)."""
+    from hybridctl.results.outputs import FigureDrawers, OutputFolder
 
-    with OutputFolder(out) as folder:
-        return _run_and_report(build(), args, world, folder)
+    drawers = 2 if args.no_replay else 1
+    with OutputFolder(out) as folder, FigureDrawers.started(drawers) as started:
+        return _run_and_report(build(), args, world, folder, started)
 
 
-def _run_and_report(scenario, args: argparse.Namespace, world: Any, folder: Any) -> int:
+def _run_and_report(
+    scenario, args: argparse.Namespace, world: Any, folder: Any, drawers: Any
+) -> int:
     from hybridctl.results.outputs import (
         check_interrupt,
         replay_until_interrupted,
@@ -94,6 +98,7 @@ def _run_and_report(scenario, args: argparse.Namespace, world: Any, folder: Any)
                 progress=progress,
                 world=world,
                 log_every=log_every,
+                drawers=drawers,
             )
             print(summary(scenario, outcome))
             return 0
@@ -114,6 +119,7 @@ def _run_and_report(scenario, args: argparse.Namespace, world: Any, folder: Any)
                 observer=viewer.follow(),
                 world=world,
                 log_every=log_every,
+                drawers=drawers,
             )
             try:  # every output is written: from here on, Ctrl-C ends the live replay
                 print(summary(scenario, outcome), flush=True)

@@ -27,6 +27,7 @@ The output folder is held by one run at a time (:class:`OutputFolder`):
 from __future__ import annotations
 
 import contextlib
+import functools
 import logging
 import multiprocessing
 import os
@@ -71,6 +72,7 @@ __all__ = [
     "INCOMPLETE_MARKER",
     "LOCK_FILE",
     "OUTPUT_FILES",
+    "FigureDrawers",
     "OutputFolder",
     "RunInterrupted",
     "RunOutcome",
@@ -268,6 +270,17 @@ def _read_claim(folder: Path) -> _Holder | None:
     return _Holder(words[0] if words else "unknown", words[1] if len(words) > 1 else "unknown")
 
 
+def claim_refusal(folder: Path, run_id: str) -> str | None:
+    """Why ``folder`` no longer belongs to the run ``run_id``, or None while its claim names it
+    (the ``refusal`` of :func:`~hybridctl.results.atomic_files.writing_for` for a run's folder)."""
+    holder = _read_claim(folder)
+    if holder is None:
+        return f"no run holds {folder} any more (its {CLAIM_FILE} is gone)"
+    if holder.run_id != run_id:
+        return f"{folder} is held by run {holder.run_id} (pid {holder.pid}) now"
+    return None
+
+
 class OutputFolder:
     """The folder a run writes into, held by that run from before it simulates to its end.
 
@@ -369,12 +382,7 @@ class OutputFolder:
 
     def _refusal(self) -> str | None:
         """Why the folder no longer belongs to this run, or None while its claim names it."""
-        holder = _read_claim(self.path)
-        if holder is None:
-            return f"no run holds {self.path} any more (its {CLAIM_FILE} is gone)"
-        if holder.run_id != self._run_id:
-            return f"{self.path} is held by run {holder.run_id} (pid {holder.pid}) now"
-        return None
+        return claim_refusal(self.path, self.run_id)
 
     def begin(self) -> None:
         """Mark the folder incomplete, then remove the previous run's outputs from it."""
@@ -519,22 +527,10 @@ def saved_run_writer(folder: str | Path, run_id: str | None) -> contextlib.Abstr
 
 
 # ----------------------------------------------------------------------------- the outputs
-def write_figures(
-    scenario: Scenario, result: SimulationResult, out: Path, share: tuple[int, int] = (0, 1)
-) -> list[Path]:
+def write_figures(scenario: Scenario, result: SimulationResult, out: Path) -> list[Path]:
     """The run's figures (:func:`hybridctl.results.report.scenario_figures`: the paper's Fig. 2 and
-    3, or a task-space scenario's tool path and normal push), each via a temporary file; with
-    ``share`` = (i, n), only the i-th of n consecutive parts of the list (the share of one of
-    n workers)."""
-    index, count = share
-    figures = report.scenario_figures(scenario, result)
-    part = figures[index * len(figures) // count : (index + 1) * len(figures) // count]
-    written = []
-    for figure in part:
-        with replacing(out / figure.name) as temporary:
-            figure.draw(temporary)
-        written.append(out / figure.name)
-    return written
+    3, or a task-space scenario's tool path and normal push), each via a temporary file."""
+    return [_draw(figure, out) for figure in report.scenario_figures(scenario, result)]
 
 
 def _write_metrics(result: SimulationResult, claims: list[Claim], out: Path) -> Path:
@@ -596,75 +592,197 @@ def _end_on_sigterm(signum: int, frame: Any) -> None:
     raise SystemExit(128 + signum)
 
 
-def _output_worker(
-    kind: str, scenario: Scenario, out: Path, go: Any, results: Any, parent: int
-) -> None:  # kind: "replay", or "figures i/n" (the i-th of n figure workers' share)
-    """A forked process started with the simulation: it does its slow imports and draws a
-    throw-away figure (or, for the replay, loads its compiled kernels) while the simulation
-    runs, then waits for the saved result and draws the figures or the replay from it.
-
-    Ctrl-C is left to the parent, which ends its workers with SIGTERM (SystemExit in the worker,
-    or its flag at the next wait should the SystemExit be lost).
-
-    It writes for its parent's run (forked while the parent holds ``out``,
-    :func:`hybridctl.results.atomic_files.writing_for`): each file carries the run id, and is not
-    renamed into place once the folder is claimed by another run (OutputError, reported).
-    """
-    die_with_parent(parent)  # SIGKILL of the run ends its workers too
+def _start_worker(parent: int) -> None:
+    """What an output worker forked by ``parent`` (its pid) does first: it dies with its parent
+    (SIGKILL of the run ends its workers too), leaves Ctrl-C to the parent (which ends it with
+    SIGTERM: SystemExit in the worker, or its flag at the next wait should the SystemExit be
+    lost), and takes the cores the run leaves (:data:`_WORKER_NICENESS`)."""
+    die_with_parent(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.nice(_WORKER_NICENESS)
     signal.signal(signal.SIGTERM, _end_on_sigterm)
-    try:
-        if kind == "replay":
-            from hybridctl.viewer import write_replay
-            from hybridctl.viewer.framing import working_area
 
-            # framing the start loads the compiled surface kernels the replay evaluates (about
-            # 0.4 s in a fresh process) while the simulation runs, not after it
-            working_area(scenario.constraint, scenario.q0)
-        else:
-            report.load_pyplot()
-            report.warm_up_drawing()
+
+def _parent_gone(parent: int) -> bool:
+    """Whether a worker is to end: SIGTERM came, or its parent has gone."""
+    return _worker_ending or os.getppid() != parent
+
+
+def _replay_worker(
+    scenario: Scenario, out: Path, go: Any, results: Any, parent: int
+) -> None:  # forked with the simulation, when the run's folder is held
+    """A forked process that loads the replay's compiled kernels while the simulation runs,
+    then waits for the saved result and writes ``replay.html`` from it.
+
+    It writes for its parent's run (forked while the parent holds ``out``,
+    :func:`hybridctl.results.atomic_files.writing_for`): the file carries the run id, and is
+    not renamed into place once the folder is claimed by another run (OutputError, reported).
+    """
+    _start_worker(parent)
+    try:
+        from hybridctl.viewer import write_replay
+        from hybridctl.viewer.framing import working_area
+
+        # framing the start loads the compiled surface kernels the replay evaluates (about
+        # 0.4 s in a fresh process) while the simulation runs, not after it
+        working_area(scenario.constraint, scenario.q0)
         while not go.wait(timeout=_PARENT_POLL_PERIOD):
-            if _worker_ending or os.getppid() != parent:
+            if _parent_gone(parent):
                 return  # ended, or the parent has gone without saving a result
         result = SimulationResult.load(out)
-        if kind == "replay":
-            paths = [write_replay(result, scenario.constraint, out / "replay.html")]
-        else:
-            index, count = kind.removeprefix("figures ").split("/")
-            paths = write_figures(scenario, result, out, (int(index) - 1, int(count)))
-        results.put((kind, [str(path) for path in paths], None))
+        paths = [write_replay(result, scenario.constraint, out / "replay.html")]
+        results.put(("replay", [str(path) for path in paths], None))
     except Exception as error:  # reported by the parent, which raises OutputError
-        results.put((kind, None, f"{type(error).__name__}: {error}"))
+        results.put(("replay", None, f"{type(error).__name__}: {error}"))
 
 
-def _collect(workers: dict[str, Any], results: Any) -> dict[str, list[Path]]:
-    """What each worker drew; OutputError when one failed, died, or took too long."""
-    drawn: dict[str, list[Path]] = {}
-    deadline = time.monotonic() + _OUTPUT_TIMEOUT
-    while len(drawn) < len(workers):
+class _FigureJob(NamedTuple):
+    """One figure for a drawer to draw into a run's folder."""
+
+    figure: report.Figure
+    out: Path
+    run_id: str
+
+
+def _drawer(jobs: Any, results: Any, parent: int) -> None:
+    """A forked process that imports pyplot and draws a throw-away figure (fonts, mathtext,
+    text layout: :func:`~hybridctl.results.report.warm_up_drawing`), then draws the figures it
+    takes from ``jobs`` one at a time, until it takes None or its parent goes. Each figure is
+    written for its job's run (stamped with the run id, and renamed into place only while the
+    folder's claim names the run)."""
+    _start_worker(parent)
+    try:
+        report.load_pyplot()
+        report.warm_up_drawing()
+        unusable = None
+    except Exception as error:  # said for each figure it is then given
+        unusable = f"{type(error).__name__}: {error}"
+    while True:
         try:
-            kind, paths, error = results.get(timeout=_PARENT_POLL_PERIOD)
+            job = jobs.get(timeout=_PARENT_POLL_PERIOD)
         except queue.Empty:
-            for kind, worker in workers.items():
-                if kind not in drawn and worker.exitcode is not None and results.empty():
+            if _parent_gone(parent):
+                return
+            continue
+        if job is None:
+            return
+        name = job.figure.name
+        try:
+            if unusable is not None:
+                raise OutputError(f"matplotlib cannot draw here ({unusable})")
+            refusal = functools.partial(claim_refusal, job.out, job.run_id)
+            with writing_for(job.out, job.run_id, refusal):
+                written = _draw(job.figure, job.out)
+            results.put((name, [str(written)], None))
+        except Exception as error:  # reported by the parent, which raises OutputError
+            results.put((name, None, f"{type(error).__name__}: {error}"))
+
+
+def _draw(figure: report.Figure, out: Path) -> Path:
+    """Draw one figure into ``out`` through a temporary file."""
+    with replacing(out / figure.name) as temporary:
+        figure.draw(temporary)
+    return out / figure.name
+
+
+class FigureDrawers:
+    """Processes that draw a run's figures, forked before the run is set up.
+
+    Each imports pyplot and draws a throw-away figure while the run builds its scenario and
+    simulates (about 0.9 s of a warm run's set-up, on another core), then draws the figures
+    the run gives it (:meth:`draw`: :class:`~hybridctl.results.report.Figure` records, what
+    each shows computed by the run, pickled), each as soon as it is free: the figures of a run
+    differ in cost (a learned-torque figure of six panels costs twice a two-panel one), so no
+    fixed split balances the drawers. They end with the block, or with their parent.
+
+    >>> with FigureDrawers.started(2) as drawers:          # doctest: +SKIP
+    ...     scenario = get_scenario("ur5-plane")            # while they warm up
+    ...     run_scenario(scenario, "runs/x", replay=False, drawers=drawers)
+
+    :meth:`started` gives None where processes cannot be forked; the run then draws its
+    figures itself.
+    """
+
+    def __init__(self, context: Any, count: int) -> None:
+        self._jobs, self.results = context.Queue(), context.Queue()
+        self.processes = [
+            context.Process(
+                target=_drawer,
+                args=(self._jobs, self.results, os.getpid()),
+                daemon=True,
+                name=f"hybridctl-figures-{number + 1}",
+            )
+            for number in range(count)
+        ]
+        for process in self.processes:
+            process.start()
+
+    @classmethod
+    @contextlib.contextmanager
+    def started(cls, count: int) -> Iterator[FigureDrawers | None]:
+        """``count`` drawers for the block (None where processes cannot be forked), ended
+        when it ends: at once (SIGTERM) if it raised, else once they have drawn what they were
+        given."""
+        if "fork" not in multiprocessing.get_all_start_methods():
+            yield None
+            return
+        drawers = cls(multiprocessing.get_context("fork"), count)
+        finished = False
+        try:
+            yield drawers
+            finished = True
+        finally:
+            drawers._end(finished)
+
+    def draw(
+        self, figures: list[report.Figure], out: Path, run_id: str
+    ) -> dict[str, tuple[Any, list[str]]]:
+        """Hand ``figures`` to the drawers, to be written into ``out`` for the run ``run_id``
+        (their paths come on :attr:`results`); each drawer by name with its process and the
+        figures it may draw, for :func:`_collect`."""
+        for figure in figures:
+            self._jobs.put(_FigureJob(figure, out, run_id))
+        names = [figure.name for figure in figures]
+        return {process.name: (process, names) for process in self.processes}
+
+    def _end(self, finished: bool) -> None:
+        if finished:
+            for _ in self.processes:
+                self._jobs.put(None)
+        _end_workers({process.name: process for process in self.processes}, finished=finished)
+
+
+def _collect(workers: dict[str, tuple[Any, list[str]]], results: Any) -> dict[str, list[Path]]:
+    """What the workers wrote, by output (a figure's name, ``"replay"``): ``workers`` maps each
+    worker's name to its process and the outputs it may write. OutputError when one failed, a
+    worker ended with one of its outputs still to come, or they took too long."""
+    expected = list(dict.fromkeys(name for _, names in workers.values() for name in names))
+    written: dict[str, list[Path]] = {}
+    deadline = time.monotonic() + _OUTPUT_TIMEOUT
+    while len(written) < len(expected):
+        try:
+            name, paths, error = results.get(timeout=_PARENT_POLL_PERIOD)
+        except queue.Empty:
+            for kind, (worker, names) in workers.items():
+                owed = [name for name in names if name not in written]
+                if owed and worker.exitcode is not None and results.empty():
                     time.sleep(_PARENT_POLL_PERIOD)  # its last message may be on the way
                     if results.empty():
                         raise OutputError(
-                            f"drawing the {kind} of the run failed: its worker process "
-                            f"{worker.pid} ended with exit code {worker.exitcode}"
+                            f"drawing the {', '.join(owed)} of the run failed: its worker "
+                            f"process {worker.pid} ({kind}) ended with exit code "
+                            f"{worker.exitcode}"
                         ) from None
             if time.monotonic() > deadline:
-                late = ", ".join(kind for kind in workers if kind not in drawn)
+                late = ", ".join(name for name in expected if name not in written)
                 raise OutputError(
                     f"drawing the {late} of the run took longer than {_OUTPUT_TIMEOUT:g} s"
                 ) from None
             continue
         if error is not None:
-            raise OutputError(f"drawing the {kind} of the run failed: {error}")
-        drawn[kind] = [Path(path) for path in paths]
-    return drawn
+            raise OutputError(f"drawing the {name} of the run failed: {error}")
+        written[name] = [Path(path) for path in paths]
+    return written
 
 
 def _end_workers(workers: dict[str, Any], *, finished: bool) -> None:
@@ -787,16 +905,18 @@ def run_scenario(
     observer: Any = None,
     world: World | None = None,
     log_every: int = 1,
+    drawers: FigureDrawers | None = None,
 ) -> RunOutcome:
     """Simulate a scenario, check its claims and write every output into ``out``.
 
     The folder is checked and locked before the simulation starts, and its previous outputs are
     replaced only once the simulation has succeeded (see the module docstring).
 
-    Where processes can be forked (Linux), two worker processes start with the simulation, do
-    their slow imports while it runs, then draw the figures and the replay from the saved
-    result while this process checks the claims;
-    elsewhere the same steps run one after another.
+    Where processes can be forked (Linux), one process per core beside the run does its slow
+    imports while the run simulates, then writes an output while this process checks the
+    claims: the figures are drawn by :class:`FigureDrawers` (two, or one beside the replay's
+    worker, which writes the replay from the saved result). Elsewhere the same steps run one
+    after another.
 
     Args:
         scenario: what to run.
@@ -809,6 +929,9 @@ def run_scenario(
             written as ``plant.urdf`` (a MuJoCo plant's model as ``plant.xml``).
         log_every: ``result.npz`` keeps the samples k and k + 1 of every ``log_every`` steps
             (:meth:`SimulationResult.decimated`); the claims are measured on every step.
+        drawers: processes the caller started to draw the figures (:meth:`FigureDrawers.
+            started`, before it built the scenario, so that they warm up meanwhile); None:
+            started here, with the simulation.
 
     Raises:
         OutputError: before simulating, ``out`` cannot be written or another run holds it;
@@ -822,7 +945,7 @@ def run_scenario(
     with interrupt_guard(), held as folder:
         try:
             check_interrupt()  # one that was swallowed before the run, under an outer guard
-            run = _Run(scenario, replay, progress, clock, world, log_every)
+            run = _Run(scenario, replay, progress, clock, world, log_every, drawers)
             result, claims, files = _run_into(folder, run)
         except (KeyboardInterrupt, SystemError) as error:
             interrupt = _interruption(error)
@@ -845,6 +968,7 @@ class _Run(NamedTuple):
     clock: _Clock
     world: World | None
     log_every: int
+    drawers: FigureDrawers | None
 
 
 def _simulate(run: _Run) -> SimulationResult:
@@ -878,32 +1002,42 @@ def _write_plant_models(scenario: Scenario, result: SimulationResult, out: Path)
 
 
 def _run_into(folder: OutputFolder, run: _Run) -> tuple[SimulationResult, list[Claim], list[Path]]:
-    out, scenario, replay = folder.path, run.scenario, run.replay
     if "fork" not in multiprocessing.get_all_start_methods():
         result = _simulate(run)
         result.metadata[RUN_ID_FIELD] = folder.run_id
-        claims = report.run_claims(scenario, result)
+        claims = report.run_claims(run.scenario, result)
         folder.begin()
-        files = _write_plant_models(scenario, result, out)
-        files += _write_all(scenario, result.decimated(run.log_every), claims, out, replay)
+        files = _write_plant_models(run.scenario, result, folder.path)
+        saved = result.decimated(run.log_every)
+        files += _write_all(run.scenario, saved, claims, folder.path, run.replay)
         folder.complete()
         return result, claims, files
+    if run.drawers is not None:
+        return _run_with_workers(folder, run, run.drawers)
+    # one process per core beside the run: without a replay, the figures are drawn by two
+    with FigureDrawers.started(1 if run.replay else 2) as drawers:
+        return _run_with_workers(folder, run, drawers)
+
+
+def _run_with_workers(
+    folder: OutputFolder, run: _Run, drawers: FigureDrawers
+) -> tuple[SimulationResult, list[Claim], list[Path]]:
+    """The run, its figures drawn by ``drawers`` and its replay by a worker forked as it
+    starts; its claims are checked while they draw."""
+    out, scenario = folder.path, run.scenario
     # numba's start-up (its compilation target, scipy's BLAS) is done once here, by one small
     # cached kernel, so that the forked replay worker inherits it instead of doing it again
     assign(np.zeros(1), np.zeros(1))
     context = multiprocessing.get_context("fork")
-    go, results = context.Event(), context.Queue()
-    # one worker per core: without a replay the figures are drawn by two, each its share
-    kinds = ["figures 1/1", "replay"] if replay else ["figures 1/2", "figures 2/2"]
-    workers = {
-        kind: context.Process(
-            target=_output_worker,
-            args=(kind, scenario, out, go, results, os.getpid()),
+    go = context.Event()
+    workers: dict[str, Any] = {}
+    if run.replay:
+        workers["replay"] = context.Process(
+            target=_replay_worker,
+            args=(scenario, out, go, drawers.results, os.getpid()),
             daemon=True,
-            name=f"hybridctl-{kind}",
+            name="hybridctl-replay",
         )
-        for kind in kinds
-    }
     finished = False
     try:
         for worker in workers.values():
@@ -912,12 +1046,17 @@ def _run_into(folder: OutputFolder, run: _Run) -> tuple[SimulationResult, list[C
         result.metadata[RUN_ID_FIELD] = folder.run_id
         folder.begin()
         files = _write_plant_models(scenario, result, out)
-        result.decimated(run.log_every).save(out)
+        saved = result.decimated(run.log_every)
+        saved.save(out)
         go.set()
+        figures = report.scenario_figures(scenario, saved)
+        owed = drawers.draw(figures, out, folder.run_id)
+        owed |= {kind: (worker, [kind]) for kind, worker in workers.items()}
         claims = report.run_claims(scenario, result)
         files += [out / "result.npz", out / "metadata.json", _write_metrics(result, claims, out)]
-        drawn = _collect(workers, results)
-        files += [path for kind in kinds for path in drawn[kind]]
+        written = _collect(owed, drawers.results)
+        files += [path for figure in figures for path in written[figure.name]]
+        files += written.get("replay", [])
         folder.complete()
         finished = True
     finally:

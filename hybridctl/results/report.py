@@ -42,7 +42,7 @@ from constraints import (
     SurfaceConstraint,
     tool_point,
 )
-from hybridctl.results.result import SimulationResult
+from hybridctl.results.result import LearnedCompensation, SimulationResult
 from hybridctl.scenarios.base import Claim, Scenario
 
 if TYPE_CHECKING:
@@ -475,18 +475,14 @@ def learned_claims(scenario: Scenario, result: SimulationResult, t_from: float) 
 
 
 def plot_learned_torque(
-    scenario: Scenario, result: SimulationResult, path: str | Path, t_from: float = 0.0
+    learned: LearnedCompensation, names: Sequence[str], path: str | Path
 ) -> Path:
-    """The reduced torque the model misses (Δ) and what the FNN added, per reduced coordinate,
-    over time (one panel each)."""
+    """The reduced torque the model misses (Δ) and what the FNN added, per reduced coordinate
+    (one panel each, named by its joint in ``names``), over time
+    (:meth:`~hybridctl.results.result.SimulationResult.learned_compensation`)."""
     plt = load_pyplot()
-    t_from = t_from if t_from < float(result.t[-1]) else 0.0
-    sigma = scenario.rank_loss_window or 0.0
-    learned = result.learned_compensation(scenario.constraint, t_from, sigma_at_least=sigma)
     k = learned.unmodelled.shape[1]
     figure, axes = plt.subplots(k, 1, figsize=(8, 1.6 * k + 1), sharex=True, squeeze=False)
-    names = [scenario.constraint.robot.velocity_joint_names[i]
-             for i in scenario.constraint.independent_indices]  # fmt: skip
     for i, axis in enumerate(axes[:, 0]):
         axis.plot(learned.t, learned.unmodelled[:, i], "k", lw=0.8, label="unmodelled Δ")
         axis.plot(learned.t, learned.learned[:, i], "C1", lw=0.8, label="what the FNN added")
@@ -593,19 +589,22 @@ class Figure(NamedTuple):
     name: str
     """File name (``fig2_tool_path.png`` …)."""
     draw: Callable[[Path], Path]
-    """``draw(path)`` writes the PNG to path and returns it."""
+    """``draw(path)`` writes the PNG to path and returns it: a plotting function of this module
+    with what it shows bound (:func:`functools.partial`), so that it pickles to a drawing
+    process forked before the run (:class:`hybridctl.results.outputs.FigureDrawers`)."""
 
 
 def scenario_figures(scenario: Scenario, result: SimulationResult) -> list[Figure]:
-    """The figures of a run of ``scenario``.
+    """The figures of a run of ``scenario``, what each shows computed here.
 
     A task-space run (the controller's reference is a
     :class:`~hybridctl.references.task_space.TaskSpaceReference` on a surface constraint) gets
     ``fig2_tool_path.png`` (:func:`plot_tool_path`) and ``fig3_force_tracking.png``
     (:func:`plot_normal_force`); any other the paper's ``fig2_joint<i>_tracking.png`` (the first
     independent joint, :func:`plot_joint_tracking`) and ``fig3_force_tracking.png``
-    (:func:`plot_force_tracking`). A run whose constraint has torque rows (an orientation) also
-    gets ``fig5_orientation.png`` (:func:`plot_orientation`).
+    (:func:`plot_force_tracking`). A run whose controller logged a learned output gets
+    ``fig4_learned_torque.png`` (:func:`plot_learned_torque`), and one whose constraint has
+    torque rows (an orientation) ``fig5_orientation.png`` (:func:`plot_orientation`).
     """
     from hybridctl.references.task_space import TaskSpaceReference
 
@@ -615,35 +614,32 @@ def scenario_figures(scenario: Scenario, result: SimulationResult) -> list[Figur
     extra = []
     if result.learned.shape[1] and hasattr(constraint, "nullspace"):
         t_from = claims_window(scenario, result)
-        extra = [
-            Figure(
-                "fig4_learned_torque.png",
-                lambda path: plot_learned_torque(scenario, result, path, t_from),
-            )
-        ]
+        t_from = t_from if t_from < float(result.t[-1]) else 0.0
+        learned = result.learned_compensation(constraint, t_from, sigma_at_least=window or 0.0)
+        names = [constraint.robot.velocity_joint_names[i] for i in constraint.independent_indices]
+        draw = functools.partial(plot_learned_torque, learned, names)
+        extra = [Figure("fig4_learned_torque.png", draw)]
     if _has_torque_rows(result):
-        extra.append(Figure("fig5_orientation.png", lambda path: plot_orientation(result, path)))
+        extra.append(Figure("fig5_orientation.png", functools.partial(plot_orientation, result)))
     point = _tool_point(constraint)
     if isinstance(reference, TaskSpaceReference) and point is not None:
-        series = _once(
-            lambda: task_series(
-                result, point, reference, _posture(scenario), true=_true_constraint(result)
-            )
+        series = task_series(
+            result, point, reference, _posture(scenario), true=_true_constraint(result)
         )
         return [
-            Figure("fig2_tool_path.png", lambda path: plot_tool_path(series(), path)),
-            Figure("fig3_force_tracking.png", lambda path: plot_normal_force(series(), path)),
+            Figure("fig2_tool_path.png", functools.partial(plot_tool_path, series)),
+            Figure("fig3_force_tracking.png", functools.partial(plot_normal_force, series)),
             *extra,
         ]
     joint = int(constraint.independent_indices[0])
     return [
         Figure(
             f"fig2_joint{joint + 1}_tracking.png",
-            lambda path: plot_joint_tracking(result, path, joint=joint, rank_loss_window=window),
+            functools.partial(plot_joint_tracking, result, joint=joint, rank_loss_window=window),
         ),
         Figure(
             "fig3_force_tracking.png",
-            lambda path: plot_force_tracking(result, path, rank_loss_window=window),
+            functools.partial(plot_force_tracking, result, rank_loss_window=window),
         ),
         *extra,
     ]
@@ -670,18 +666,6 @@ def _tool_point(constraint: Constraint) -> SurfaceConstraint | None:
         return tool_point(constraint)[0]
     except InvalidConstraint:
         return None
-
-
-def _once(make: Callable[[], Any]) -> Callable[[], Any]:
-    """``make`` evaluated once, on the first call."""
-    held: list[Any] = []
-
-    def value() -> Any:
-        if not held:
-            held.append(make())
-        return held[0]
-
-    return value
 
 
 def _posture(scenario: Scenario) -> np.ndarray | None:

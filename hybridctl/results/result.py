@@ -195,6 +195,13 @@ class SimulationResult:
         if self.lam_measured.shape[0] != len(self.t):  # nor a reading: unknown
             self.lam_measured = np.full(self.lam.shape, np.nan)
 
+    def __getstate__(self) -> dict[str, Any]:
+        """What a pickle keeps (for a drawing process, :class:`~hybridctl.results.outputs.
+        FigureDrawers`): what :meth:`save` writes, not the plant or its constraint, which stay
+        with the process that ran them (as on reading back, they are rebuilt from
+        ``metadata``)."""
+        return {**self.__dict__, "plant_constraint": None, "plant": None}
+
     # ------------------------------------------------------------------------------- storage
     def save(self, directory: str | Path) -> Path:
         """Write ``result.npz`` (the arrays of :data:`ARRAYS`, and the metadata's ``run_id``

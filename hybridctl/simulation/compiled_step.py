@@ -909,22 +909,20 @@ def controller_form(law: Any, memory: Any, addresses: np.ndarray) -> tuple[Any, 
     return form, (law_link(law, memory, slot), entry_link)
 
 
-def plant_form(
-    dynamics: Any, friction: Any, actuators: Any, stepped: bool = True
-) -> tuple[PlantForm, KernelLink | None]:
+def plant_form(dynamics: Any, friction: Any, actuators: Any) -> tuple[PlantForm, KernelLink]:
     """A plant's compiled form for :func:`respond`: its dynamics', joint friction's and
     actuators' records (shared, not copied: the actuators' state is updated in place), and
-    the link that writes its kernel's address into it (None where the plant is not
-    ``stepped`` by :func:`respond`: MuJoCo's).
+    the link that writes its kernel's address into it. (MuJoCo's plant, which :func:`respond`
+    does not step, has its own: :func:`hybridctl.simulation.mujoco_compiled_step.plant_form`.)
 
     Raises:
-        KeyError: a stepped plant's record has no kernel (the message names the decorator).
+        KeyError: the plant's record has no kernel (the message names the decorator).
     """
     slot = np.zeros(1, np.int64)
     library = from_the_library(dynamics, friction, actuators)
     make = _make_plant_form if library else _make_plant_form_outside
     form = make(dynamics, friction, actuators, slot)
-    return form, plant_link(dynamics, slot) if stepped else None
+    return form, plant_link(dynamics, slot)
 
 
 def component_form(record: Any) -> ComponentForm:

@@ -63,8 +63,10 @@ from hybridctl.plant.mujoco_memory import constraint_rows, dry_friction_rows, to
 from hybridctl.simulation.compiled_step import (
     DIVERGED,
     LAW_NOT_FINITE,
+    PlantForm,
     _borrowed,
     command,
+    from_the_library,
     log_state_row,
     sense,
     settle,
@@ -78,6 +80,7 @@ __all__ = [
     "apply_command",
     "finish_and_prepare",
     "mujoco_run",
+    "plant_form",
     "prepare_step",
     "record_step",
     "run_state",
@@ -148,6 +151,30 @@ def mujoco_run(run: Any, plant: Any, sensor: Any) -> MujocoRun:
     copied), for a sensor of the library (:func:`~hybridctl.simulation.compiled_step.
     from_the_library`: the handle's constructor is written to the disk cache)."""
     return _make_mujoco_run(run, plant, sensor)
+
+
+@njit(cache=True)
+def _make_plant_form(step: Any, friction: Any, actuators: Any, kernel: np.ndarray) -> PlantForm:
+    """The :class:`~hybridctl.simulation.compiled_step.PlantForm` of a MuJoCo step's,
+    its friction's and its actuators' records. Apart from the stepped plants' constructor
+    (:func:`hybridctl.simulation.compiled_step.plant_form`) so that the disk cache's index of
+    that one holds no MuJoCo type, which a run of another plant would otherwise import
+    MuJoCo to read."""
+    return PlantForm(step, friction, actuators, kernel)
+
+
+def plant_form(step: MujocoStep, friction: Any, actuators: Any) -> PlantForm:
+    """The MuJoCo plant's compiled form, for the fused step (:func:`prepare_step`,
+    :func:`finish_and_prepare`): its step's, friction's and actuators' records, shared, not
+    copied. It has no kernel: ``mj_step`` steps the plant, from Python."""
+    library = from_the_library(step, friction, actuators)
+    make = _make_plant_form if library else _make_plant_form_outside
+    return make(step, friction, actuators, np.zeros(1, np.int64))
+
+
+_make_plant_form_outside = njit(_make_plant_form.py_func)
+""":func:`_make_plant_form` for records not all of the library's (never written to the disk
+cache, :func:`~hybridctl.simulation.compiled_step.from_the_library`)."""
 
 
 def run_state(plant: MujocoPlantRecord, q: np.ndarray, v: np.ndarray, m: int) -> MujocoRunState:

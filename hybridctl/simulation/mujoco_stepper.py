@@ -224,11 +224,10 @@ class MujocoStepper(CompiledCalls, Stepper):
         self._adopt(built, parts)
         run, shared = built.run, built.shared
         self._tally = mujoco_compiled_step.run_state(record, self._q, self._v, m)
-        self._form, _ = compiled_step.plant_form(
+        self._form = mujoco_compiled_step.plant_form(
             mujoco_compiled_step.MujocoStep(record, self._tally),
             _MUJOCO_FRICTION.parameters(nv),
             parts.actuators,
-            stepped=False,
         )
         sensor_cached, law_name = self._sensor_cached, self._law_name
         self._apply: Any = _DirectCall(
