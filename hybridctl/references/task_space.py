@@ -54,6 +54,7 @@ from constraints.linalg import MINIMUM_NORM_DAMPING, damped_minimum_norm
 from hybridctl.budget import check_count
 from hybridctl.exceptions import InvalidParameterError, ScenarioError
 from hybridctl.references.base import Reference, ReferenceSample, ReferenceTable, no_task_space
+from hybridctl.references.cubic_spline import clamped_cubic_coefficients, evaluate_cubics
 from hybridctl.references.forces import ForceProfile
 from hybridctl.references.patterns import SurfacePath
 from hybridctl.references.timing import smooth_ramp
@@ -233,8 +234,6 @@ class TaskSpaceReference(Reference):
         self.times = times
         self.points = np.array(points)
         self.configurations = np.array(configurations)
-        from scipy.interpolate import CubicSpline  # imported here: keeps the start fast
-
         self.q0 = self.configurations[0].copy()
         self._k = constraint.n_independent
         self._continuous = bool(robot.continuous_joints)
@@ -242,11 +241,10 @@ class TaskSpaceReference(Reference):
             constraint.tangent.ensure_partition(constraint.jacobian(self.q0))
         coordinates = robot.unwrapped_coordinates(self.configurations)  # = q when nq = nv
         table = np.hstack([coordinates[:, constraint.independent_indices], coordinates])
-        spline = CubicSpline(times, table, axis=0, bc_type="clamped")
-        # piecewise cubic coefficients on the uniform grid: row i holds c3 … c0 of [t_i, t_i+1)
-        self._coefficients = np.ascontiguousarray(np.transpose(spline.c, (1, 0, 2)))
         self._step = float(times[1] - times[0])
-        self._position_spline = CubicSpline(times, self.points, axis=0)
+        # piecewise cubics on the uniform grid: row i holds c3 … c0 of [t_i, t_i+1)
+        self._coefficients = clamped_cubic_coefficients(table, self._step)
+        self._point_coefficients = clamped_cubic_coefficients(self.points, self._step)
 
     def _on_surface(self, x: np.ndarray) -> np.ndarray:
         for _ in range(50):
@@ -369,13 +367,7 @@ class TaskSpaceReference(Reference):
 
     def sample(self, times: np.ndarray, nq: int, nv: int) -> ReferenceTable:
         """The grid at once: the same piecewise cubics as :meth:`at`, on arrays."""
-        t_clamped = np.clip(times, 0.0, float(self.times[-1]))
-        index = np.minimum((t_clamped / self._step).astype(int), len(self._coefficients) - 1)
-        h = (t_clamped - index * self._step)[:, None]
-        c3, c2, c1, c0 = (self._coefficients[index, i] for i in range(4))
-        value = ((c3 * h + c2) * h + c1) * h + c0
-        rate = (3.0 * c3 * h + 2.0 * c2) * h + c1
-        curvature = 6.0 * c3 * h + 2.0 * c2
+        value, rate, curvature = evaluate_cubics(self._coefficients, self._step, times)
         if self._profile is None:
             constant = self._constant_force
             force = np.broadcast_to(constant, (len(times), constant.size))
@@ -397,8 +389,10 @@ class TaskSpaceReference(Reference):
         )
 
     def point(self, t: float | np.ndarray) -> np.ndarray:
-        """x_d(t) on the surface (3,) or (N, 3) [m]."""
-        return self._position_spline(np.clip(t, 0.0, self.times[-1]))
+        """x_d(t) on the surface (3,) or (N, 3) [m]: the clamped cubic spline through the
+        path's samples (the configurations' spline passes through their IK solutions)."""
+        points = evaluate_cubics(self._point_coefficients, self._step, np.atleast_1d(t))[0]
+        return points[0] if np.ndim(t) == 0 else points
 
     def describe(self) -> dict[str, Any]:
         """The sampling, and the pattern and the force profile where they were given as such."""
