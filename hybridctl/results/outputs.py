@@ -740,7 +740,7 @@ class FigureDrawers:
         """Hand ``figures`` to the drawers, to be written into ``out`` for the run ``run_id``
         (their paths come on :attr:`results`); each drawer by name with its process and the
         figures it may draw, for :func:`_collect`."""
-        for figure in figures:
+        for figure in sorted(figures, key=lambda figure: -figure.panels):  # the costliest first
             self._jobs.put(_FigureJob(figure, out, run_id))
         names = [figure.name for figure in figures]
         return {process.name: (process, names) for process in self.processes}

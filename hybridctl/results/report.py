@@ -592,6 +592,9 @@ class Figure(NamedTuple):
     """``draw(path)`` writes the PNG to path and returns it: a plotting function of this module
     with what it shows bound (:func:`functools.partial`), so that it pickles to a drawing
     process forked before the run (:class:`hybridctl.results.outputs.FigureDrawers`)."""
+    panels: int = 2
+    """How many panels it has: what drawing it costs grows with them (their ticks and labels),
+    so the drawers take the figures with the most first."""
 
 
 def scenario_figures(scenario: Scenario, result: SimulationResult) -> list[Figure]:
@@ -618,7 +621,7 @@ def scenario_figures(scenario: Scenario, result: SimulationResult) -> list[Figur
         learned = result.learned_compensation(constraint, t_from, sigma_at_least=window or 0.0)
         names = [constraint.robot.velocity_joint_names[i] for i in constraint.independent_indices]
         draw = functools.partial(plot_learned_torque, learned, names)
-        extra = [Figure("fig4_learned_torque.png", draw)]
+        extra = [Figure("fig4_learned_torque.png", draw, len(names))]
     if _has_torque_rows(result):
         extra.append(Figure("fig5_orientation.png", functools.partial(plot_orientation, result)))
     point = _tool_point(constraint)
