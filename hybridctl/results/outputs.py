@@ -579,24 +579,19 @@ def write_outputs(
 
 
 # ------------------------------------------------------------------------------ the workers
-_worker_ending = False
-"""Set in an output worker by SIGTERM (which also raises SystemExit there)."""
-
-
 def _end_on_sigterm(signum: int, frame: Any) -> None:
-    global _worker_ending
-    _worker_ending = True
-    # Unwinds the worker. A SystemExit raised while the worker runs a finalizer is swallowed
-    # by the interpreter ("Exception ignored in …"): the flag ends the worker then, at its
-    # next wait.
-    raise SystemExit(128 + signum)
+    """An output worker's end when its run ends it: at once, unwinding nothing. A worker told
+    to end may be anywhere, in an import for one (a drawer imports pyplot while the run is set
+    up), where unwinding runs half-built objects' finalizers that print tracebacks; what it
+    leaves (a temporary file) is the parent's to remove, as it releases the folder."""
+    os._exit(128 + signum)
 
 
 def _start_worker(parent: int) -> None:
     """What an output worker forked by ``parent`` (its pid) does first: it dies with its parent
     (SIGKILL of the run ends its workers too), leaves Ctrl-C to the parent (which ends it with
-    SIGTERM: SystemExit in the worker, or its flag at the next wait should the SystemExit be
-    lost), and takes the cores the run leaves (:data:`_WORKER_NICENESS`)."""
+    SIGTERM, :func:`_end_on_sigterm`), and takes the cores the run leaves
+    (:data:`_WORKER_NICENESS`)."""
     die_with_parent(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.nice(_WORKER_NICENESS)
@@ -604,8 +599,8 @@ def _start_worker(parent: int) -> None:
 
 
 def _parent_gone(parent: int) -> bool:
-    """Whether a worker is to end: SIGTERM came, or its parent has gone."""
-    return _worker_ending or os.getppid() != parent
+    """Whether a worker's parent has gone (without ending it)."""
+    return os.getppid() != parent
 
 
 def _replay_worker(

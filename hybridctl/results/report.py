@@ -132,8 +132,9 @@ def load_pyplot() -> Any:
 def warm_up_drawing() -> None:
     """Draw and discard a small two-panel figure like the run's (mathtext legend, grid, shaded
     span, PNG): the first figure a process draws also loads matplotlib's fonts, its mathtext
-    parser and its text-layout caches, which a figure worker can do while the simulation
-    runs."""
+    parser and its text-layout caches, which a figure drawer
+    (:class:`hybridctl.results.outputs.FigureDrawers`) does while the run sets up and
+    simulates."""
     figure, top, bottom = _two_panels()
     for axis in (top, bottom):
         axis.plot([0.0, 1.0], [0.0, 1.0], "r--", lw=1.5, label=r"$\dot q_{d1}$")
