@@ -59,6 +59,40 @@ def test_each_job_compiles_once_and_the_other_process_loads_it(tmp_path: Path) -
     assert out[:4] == ["notice", "slow_a 0 1", "slow_b 1 0", "1.0"]  # b: the child's, loaded
 
 
+TOGETHER = """
+import sys, time
+from pathlib import Path
+sys.path.insert(0, sys.argv[1])
+import numba
+from hybridctl.simulation.compile_ahead import compile_shared
+from probe_module import slow_a
+
+ready = Path(sys.argv[1]) / f"ready-{sys.argv[2]}"
+ready.touch()
+while len(list(Path(sys.argv[1]).glob("ready-*"))) < 2:  # both start compiling at once
+    time.sleep(0.001)
+compile_shared([(slow_a, (numba.float64,))], lambda: None)
+print(sum(slow_a.stats.cache_hits.values()), sum(slow_a.stats.cache_misses.values()))
+"""
+
+
+def test_two_processes_that_need_one_job_at_once_compile_it_once(tmp_path: Path) -> None:
+    """Two runs (two test workers, a study's workers) that reach one job at the same time: one
+    compiles it, the other waits for it and loads it from the cache."""
+    runs = [
+        subprocess.Popen(
+            [sys.executable, "-c", TOGETHER, str(tmp_path), str(number)],
+            env=_probe(tmp_path),
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        for number in range(2)
+    ]
+    counts = sorted(run.communicate(timeout=300)[0].split() for run in runs)
+    assert all(run.returncode == 0 for run in runs)
+    assert counts == [["0", "1"], ["1", "0"]]  # (hits, misses): one compiled, one loaded
+
+
 ORPHAN = """
 import logging, sys
 sys.path.insert(0, sys.argv[1])

@@ -9,9 +9,12 @@ numba's disk cache, and compiling them one after the other is most of the run's 
 takes them in order (:class:`hybridctl.children.SharedWork`): each part compiles under its own
 file lock, on whichever process reaches it first, and the other loads it from the cache
 (numba's cache is safe for processes that save at the same time:
-:func:`robots.compile_cache.serialise_cache_saves`). The costs differ by ten
-times and from one case to the next (the paper's law compiles in 4 s, the UR5's in 12 s, the
-geometry in 12 s), so no fixed split balances the two cores; taking them from both ends does.
+:func:`robots.compile_cache.serialise_cache_saves`). Each compilation also holds a lock of its
+own in the cache (:func:`compile_lock`), so that other processes of the machine that need the
+same part at the same time (two test workers, a study's workers) wait for it and load it too.
+The costs differ by ten times and from one case to the next (the paper's law compiles in 4 s,
+the UR5's in 12 s, the geometry in 12 s), so no fixed split balances the two cores; taking them
+from both ends does.
 
 Nothing is forked where it would not help or might not be safe: fewer than two parts to
 compile, a platform other than Linux, a process with other threads (a lock one of them holds
@@ -22,6 +25,8 @@ this process compiles what it left, as without it.
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
 import logging
 import os
 import tempfile
@@ -30,9 +35,11 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from filelock import FileLock
+
 from hybridctl.children import SharedWork, end_child, fork_helper
 
-__all__ = ["compile_shared", "compiled"]
+__all__ = ["compile_lock", "compile_shared", "compiled"]
 
 logger = logging.getLogger(__name__)
 
@@ -58,6 +65,23 @@ def compiled(dispatcher: Any, signature: tuple[Any, ...]) -> bool:
     return signature in dispatcher.overloads or _in_disk_cache(dispatcher, signature)
 
 
+def compile_lock(dispatcher: Any, signature: tuple[Any, ...]) -> Any:
+    """The file lock a compilation of ``dispatcher`` for ``signature`` holds, in its folder of
+    numba's disk cache: shared by every process of the machine that compiles into that cache (a
+    run and its helper, two test workers, a study's workers, two commands), so that one that
+    reaches a job another is compiling waits, then loads that one's entry from the cache
+    instead of compiling the job again. A null context where the cache's folder cannot be read
+    (another numba's internals)."""
+    try:
+        folder = Path(dispatcher._cache._cache_path)
+    except AttributeError:
+        logger.debug("no cache folder for %s: it compiles unlocked", dispatcher.py_func.__name__)
+        return contextlib.nullcontext()
+    digest = hashlib.blake2b(repr(signature).encode(), digest_size=8).hexdigest()
+    folder.mkdir(parents=True, exist_ok=True)
+    return FileLock(folder / f"{dispatcher.py_func.__qualname__}-{digest}.compile.lock")
+
+
 def compile_shared(jobs: list[Job], notice: Callable[[], None], notice_after: float = 2.0) -> None:
     """Compile (or load) every job not compiled yet, on both cores where there are two or more
     (the module docstring): returns when this process has them all. ``notice`` is called once
@@ -70,7 +94,8 @@ def compile_shared(jobs: list[Job], notice: Callable[[], None], notice_after: fl
 
     def compile_one(index: int) -> None:
         dispatcher, signature = missing[index]
-        dispatcher.compile(signature)
+        with compile_lock(dispatcher, signature):
+            dispatcher.compile(signature)
 
     with tempfile.TemporaryDirectory(prefix="hybridctl-compile-") as folder:
         shared = SharedWork(Path(folder), len(missing))
