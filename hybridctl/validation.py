@@ -484,7 +484,6 @@ class Record(BaseModel):
         frozen=True,
         validate_default=True,
         validate_by_name=True,
-        use_attribute_docstrings=True,
     )
     label: ClassVar[str] = ""
     """Added after the table's name in messages (the kind of a surface, a law's name)."""

@@ -5,11 +5,14 @@ the ranges of docs/worlds.md § Ranges the ones the code declares."""
 
 from __future__ import annotations
 
+import ast
+import inspect
 import itertools
 import logging
 import re
 import subprocess
 import sys
+import textwrap
 from pathlib import Path
 
 import pytest
@@ -379,7 +382,22 @@ def test_the_docs_table_and_the_docstrings_hold_the_declared_ranges():
 
 
 def _description(section: str, name: str) -> str:
+    """The docstring under the field ``name`` of the table at ``section`` (read from its source:
+    the tables do not keep their attributes' docstrings, which would cost every start the
+    parsing of every table's source)."""
     model: type = World
     for part in section.split(".")[1:]:
         model = section_of(model, part)
-    return model.model_fields[name].description or ""
+    for owner in model.__mro__:
+        if name not in vars(owner).get("__annotations__", {}):
+            continue
+        body = ast.parse(textwrap.dedent(inspect.getsource(owner))).body[0].body
+        for statement, following in itertools.pairwise(body):
+            if (
+                isinstance(statement, ast.AnnAssign)
+                and getattr(statement.target, "id", None) == name
+                and isinstance(following, ast.Expr)
+                and isinstance(following.value, ast.Constant)
+            ):
+                return str(following.value.value)
+    return ""
