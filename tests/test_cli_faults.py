@@ -380,8 +380,8 @@ def test_the_output_folder_is_held_and_the_drawers_start_before_the_scenario_is_
 ) -> None:
     """The folder is claimed before the set-up (the reference's inverse kinematics) begins, so
     that of two runs into one folder the first started keeps it, however long its set-up; the
-    figures' drawers start then too (one beside the replay's worker, else two), and end with a
-    set-up that fails."""
+    figures' drawers start then too (their lead: one drawer beside the replay's worker, else two),
+    and end with a set-up that fails."""
     out = tmp_path / "out"
     at_build: list[tuple[bool, list[str]]] = []
 
@@ -396,10 +396,7 @@ def test_the_output_folder_is_held_and_the_drawers_start_before_the_scenario_is_
     arguments = cli.build_parser().parse_args(["run", "ur5-plane", "--out", str(out), *options])
     with pytest.raises(SetUpReached):
         cli._locked_run(str(out), build, arguments, None)
-    expected = (
-        ["hybridctl-figures-1"] if not options else ["hybridctl-figures-1", "hybridctl-figures-2"]
-    )
-    assert at_build == [(True, expected)]
+    assert at_build == [(True, ["hybridctl-figures"])]  # the lead, which forks the second
     assert not multiprocessing.active_children()
 
 

@@ -15,6 +15,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import threading
 import time
 from pathlib import Path
 
@@ -221,8 +222,73 @@ def test_drawers_started_before_the_folder_is_held_write_for_its_run(
     with outputs.FigureDrawers.started(1) as drawers:
         drawers.processes[0].kill()
         drawers.processes[0].join()
-        with pytest.raises(OutputError, match=r"worker process \d+ \(hybridctl-figures-1\) ended"):
+        with pytest.raises(OutputError, match=r"worker process \d+ \(hybridctl-figures\) ended"):
             run_scenario(scenario, tmp_path / "c", replay=False, drawers=drawers)
+
+
+def _slow_figure(markers: str, seconds: float, path: Path) -> Path:
+    """A figure that says which process took it (a file ``taken-<pid>`` in ``markers``), then
+    takes ``seconds`` to draw."""
+    import matplotlib.pyplot as plt
+
+    (Path(markers) / f"taken-{os.getpid()}").touch()
+    time.sleep(seconds)
+    plt.imsave(path, np.zeros((2, 2)))
+    return path
+
+
+def _taken_by(markers: Path, count: int) -> list[int]:
+    """The pids of the processes that took the ``count`` figures (waits for them)."""
+    deadline = time.monotonic() + 60
+    while len(taken := list(markers.glob("taken-*"))) < count:
+        assert time.monotonic() < deadline, "the drawers never took the figures"
+        time.sleep(0.01)
+    return sorted(int(path.name.removeprefix("taken-")) for path in taken)
+
+
+def test_the_lead_drawer_forks_its_helpers_and_says_when_one_dies(
+    tmp_path: Path, scenario, monkeypatch
+) -> None:
+    """Of two drawers, the second is forked by the first once that one has loaded pyplot (the
+    lead's child, not the run's), and they draw two slow figures at once. A helper that dies
+    with a figure is an OutputError of the run, said by the lead (the run cannot see it), not
+    a wait for a figure that never comes."""
+    psutil = pytest.importorskip("psutil")
+    names = ("fig2_joint1_tracking.png", "fig3_force_tracking.png")
+    for case in ("both draw", "the helper dies"):
+        markers = tmp_path / case
+        markers.mkdir()
+        slow = [
+            report.Figure(name, functools.partial(_slow_figure, str(markers), 3.0))
+            for name in names
+        ]
+        monkeypatch.setattr(report, "scenario_figures", lambda scenario, result, slow=slow: slow)
+        killed: list[int] = []
+        with outputs.FigureDrawers.started(2) as drawers:
+            lead = drawers.processes[0].pid
+
+            def kill_the_helper(markers: Path = markers) -> None:
+                helper = next(pid for pid in _taken_by(markers, 2) if pid != lead)
+                assert psutil.Process(helper).ppid() == lead
+                os.kill(helper, signal.SIGKILL)
+                killed.append(helper)
+
+            if case == "both draw":
+                outcome = run_scenario(scenario, markers / "out", replay=False, drawers=drawers)
+                (helper,) = [pid for pid in _taken_by(markers, 2) if pid != lead]
+                assert psutil.Process(helper).ppid() == lead
+                assert {path.name for path in outcome.files} >= set(names)
+                continue
+            killer = threading.Thread(target=kill_the_helper)
+            killer.start()
+            try:
+                with pytest.raises(
+                    OutputError, match=r"its drawer process (\d+) ended .* -9"
+                ) as caught:
+                    run_scenario(scenario, markers / "out", replay=False, drawers=drawers)
+            finally:
+                killer.join()
+            assert str(killed[0]) in str(caught.value)
 
 
 def test_an_interrupted_save_keeps_the_previous_pair(tmp_path: Path, scenario, monkeypatch) -> None:

@@ -639,12 +639,13 @@ class _FigureJob(NamedTuple):
     run_id: str
 
 
-def _drawer(jobs: Any, results: Any, parent: int) -> None:
-    """A forked process that imports pyplot and draws a throw-away figure (fonts, mathtext,
-    text layout: :func:`~hybridctl.results.report.warm_up_drawing`), then draws the figures it
-    takes from ``jobs`` one at a time, until it takes None or its parent goes. Each figure is
-    written for its job's run (stamped with the run id, and renamed into place only while the
-    folder's claim names the run)."""
+def _drawer(jobs: Any, results: Any, parent: int, helpers: int) -> None:
+    """The figures' lead drawer, a forked process: it imports pyplot and draws a throw-away
+    figure (fonts, mathtext, text layout: :func:`~hybridctl.results.report.warm_up_drawing`),
+    then forks ``helpers`` more drawers, which inherit what it loaded instead of loading it
+    beside it on the core the run leaves. Each draws the figures it takes from ``jobs``, one
+    at a time, until it takes None or its parent goes (:func:`_draw_jobs`); the lead ends after
+    its helpers, and says if one ended otherwise."""
     _start_worker(parent)
     try:
         report.load_pyplot()
@@ -652,12 +653,42 @@ def _drawer(jobs: Any, results: Any, parent: int) -> None:
         unusable = None
     except Exception as error:  # said for each figure it is then given
         unusable = f"{type(error).__name__}: {error}"
+    lead, forked = os.getpid(), []
+    for _ in range(helpers):
+        pid = os.fork()
+        if pid == 0:
+            try:
+                die_with_parent(lead)
+                _draw_jobs(jobs, results, lead, unusable, [])
+                results.close()  # what it put is written to the pipe before it ends
+                results.join_thread()
+            except BaseException:
+                os._exit(1)
+            os._exit(0)
+        forked.append(pid)
+    _draw_jobs(jobs, results, parent, unusable, forked)
+    for pid in forked:
+        _check_helper(pid, os.waitpid(pid, 0)[1], results)
+
+
+def _draw_jobs(
+    jobs: Any, results: Any, parent: int, unusable: str | None, helpers: list[int]
+) -> None:
+    """A drawer's loop: each figure taken from ``jobs`` written for its job's run (stamped with
+    the run id, and renamed into place only while the folder's claim names the run), its path
+    or its error put on ``results``; until it takes None or ``parent`` has gone. While it waits,
+    it collects the ``helpers`` it forked that have ended (:func:`_check_helper`)."""
     while True:
         try:
             job = jobs.get(timeout=_PARENT_POLL_PERIOD)
         except queue.Empty:
             if _parent_gone(parent):
                 return
+            for pid in list(helpers):
+                ended, status = os.waitpid(pid, os.WNOHANG)
+                if ended:
+                    helpers.remove(pid)
+                    _check_helper(pid, status, results)
             continue
         if job is None:
             return
@@ -673,6 +704,15 @@ def _drawer(jobs: Any, results: Any, parent: int) -> None:
             results.put((name, None, f"{type(error).__name__}: {error}"))
 
 
+def _check_helper(pid: int, status: int, results: Any) -> None:
+    """Say on ``results`` that the helper drawer ``pid`` ended with ``status`` (os.waitpid's)
+    other than 0: a figure it held is lost, and the run stops waiting for it (OutputError)."""
+    code = os.waitstatus_to_exitcode(status)
+    if code != 0:
+        message = f"its drawer process {pid} ended with exit code {code}"
+        results.put(("figures", None, message))
+
+
 def _draw(figure: report.Figure, out: Path) -> Path:
     """Draw one figure into ``out`` through a temporary file."""
     with replacing(out / figure.name) as temporary:
@@ -683,12 +723,15 @@ def _draw(figure: report.Figure, out: Path) -> Path:
 class FigureDrawers:
     """Processes that draw a run's figures, forked before the run is set up.
 
-    Each imports pyplot and draws a throw-away figure while the run builds its scenario and
-    simulates (about 0.9 s of a warm run's set-up, on another core), then draws the figures
-    the run gives it (:meth:`draw`: :class:`~hybridctl.results.report.Figure` records, what
-    each shows computed by the run, pickled), each as soon as it is free: the figures of a run
-    differ in cost (a learned-torque figure of six panels costs twice a two-panel one), so no
-    fixed split balances the drawers. They end with the block, or with their parent.
+    The first (:attr:`processes`) imports pyplot and draws a throw-away figure while the run
+    builds its scenario and simulates (about 0.9 s of a warm run's set-up, on the core the run
+    leaves), then forks the others, which inherit it: two drawers that each loaded pyplot
+    beside the run shared that core, and were still loading when the run's figures were ready.
+    Then each draws the figures the run gives it (:meth:`draw`:
+    :class:`~hybridctl.results.report.Figure` records, what each shows computed by the run,
+    pickled), each as soon as it is free: the figures of a run differ in cost (a learned-torque
+    figure of six panels costs twice a two-panel one), so no fixed split balances the drawers.
+    They end with the block, or with their parent.
 
     >>> with FigureDrawers.started(2) as drawers:          # doctest: +SKIP
     ...     scenario = get_scenario("ur5-plane")            # while they warm up
@@ -700,17 +743,18 @@ class FigureDrawers:
 
     def __init__(self, context: Any, count: int) -> None:
         self._jobs, self.results = context.Queue(), context.Queue()
+        self.count = count
+        """How many drawers draw: the lead and the helpers it forks."""
         self.processes = [
             context.Process(
                 target=_drawer,
-                args=(self._jobs, self.results, os.getpid()),
+                args=(self._jobs, self.results, os.getpid(), count - 1),
                 daemon=True,
-                name=f"hybridctl-figures-{number + 1}",
+                name="hybridctl-figures",
             )
-            for number in range(count)
         ]
-        for process in self.processes:
-            process.start()
+        """The lead drawer, this process's child (its helpers are its own children)."""
+        self.processes[0].start()
 
     @classmethod
     @contextlib.contextmanager
@@ -742,7 +786,7 @@ class FigureDrawers:
 
     def _end(self, finished: bool) -> None:
         if finished:
-            for _ in self.processes:
+            for _ in range(self.count):
                 self._jobs.put(None)
         _end_workers({process.name: process for process in self.processes}, finished=finished)
 
