@@ -363,10 +363,10 @@ def test_the_output_workers_of_a_run_killed_outright_end_with_it(
     deadline = time.monotonic() + 120
     while not (out / "result.npz").exists() and time.monotonic() < deadline:
         time.sleep(0.01)
-    workers = parent.children()
+    workers = parent.children(recursive=True)  # the second drawer is the first's child
+    assert len(parent.children()) == 2  # the figures' (first) drawer and the replay's worker
     process.kill()
     process.wait(timeout=30)
-    assert len(workers) == 2  # the figures' and the replay's
     _, alive = psutil.wait_procs(workers, timeout=5)
     for worker in alive:
         worker.kill()

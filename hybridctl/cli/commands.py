@@ -69,11 +69,10 @@ def _cmd_robots(args: argparse.Namespace) -> int:
 def _locked_run(out: str, build: Callable[[], Any], args: argparse.Namespace, world: Any) -> int:
     """Hold the output folder, start the figures' drawers, then build the scenario and run it:
     of two runs into one folder, the one started first keeps it, and the drawers warm up while
-    the scenario is built (one per core beside the run: two, or one beside the replay's)."""
-    from hybridctl.results.outputs import FigureDrawers, OutputFolder
+    the scenario is built."""
+    from hybridctl.results.outputs import DRAWERS, FigureDrawers, OutputFolder
 
-    drawers = 2 if args.no_replay else 1
-    with OutputFolder(out) as folder, FigureDrawers.started(drawers) as started:
+    with OutputFolder(out) as folder, FigureDrawers.started(DRAWERS) as started:
         return _run_and_report(build(), args, world, folder, started)
 
 
