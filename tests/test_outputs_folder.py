@@ -214,6 +214,8 @@ def test_drawers_started_before_the_folder_is_held_write_for_its_run(
         assert {read_identity(path) for path in figures} == {run_id}
         assert all(drawer.is_alive() for drawer in drawers.processes)  # theirs to end
     assert not any(drawer.is_alive() for drawer in drawers.processes)
+    feeders = [thread for thread in threading.enumerate() if "QueueFeeder" in thread.name]
+    assert feeders == []  # a thread left running would stop the next run's compile helper
     failing = [report.Figure("fig2_joint1_tracking.png", _failing_figure)]
     with outputs.FigureDrawers.started(1) as drawers, pytest.MonkeyPatch.context() as patch:
         patch.setattr(report, "scenario_figures", lambda scenario, result: failing)

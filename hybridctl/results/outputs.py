@@ -793,7 +793,16 @@ class FigureDrawers:
         if finished:
             for _ in range(self.count):
                 self._jobs.put(None)
+        # The queue's thread writes what was put as the drawers read it, and ends then: a
+        # process with a thread left running forks no compilation helper
+        # (hybridctl.children.fork_helper). Drawers that died (or are ended) leave it blocked:
+        # it is waited for a bounded time, and never at the process's exit.
+        self._jobs.cancel_join_thread()
+        self._jobs.close()
         _end_workers({process.name: process for process in self.processes}, finished=finished)
+        feeder = getattr(self._jobs, "_thread", None)  # multiprocessing's own, where it has one
+        if finished and feeder is not None:
+            feeder.join(timeout=_WORKER_END_TIMEOUT)
 
 
 def _collect(workers: dict[str, tuple[Any, list[str]]], results: Any) -> dict[str, list[Path]]:
