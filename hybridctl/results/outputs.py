@@ -127,10 +127,11 @@ _WORKER_NICENESS = 10
 take the cores the simulation leaves, not the simulation's."""
 
 DRAWERS = 2
-"""How many processes draw a run's figures: one per core, beside the replay's worker too. The
-run waits while its workers write, and the second drawer is forked warm from the first, so it
-costs nothing until it draws; the paper's three figures then take 0.4 s after its run instead
-of 0.7 s."""
+"""How many processes draw a run's figures: one per core, beside the replay's worker too (the
+second is forked warm from the first and costs nothing until it draws). After its last step
+a run checks its claims while its workers write, and what they all do then is bound by the
+two cores (``hybridctl paper``: 0.4–0.5 s of claims beside 0.45 s of replay and 0.7 s of
+figures, ``benchmarks/profile_command.py``)."""
 _WORKER_END_TIMEOUT = 5.0
 """How long a worker is given to end before it is killed [s]."""
 
