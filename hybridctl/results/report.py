@@ -445,16 +445,30 @@ def run_claims(scenario: Scenario, result: SimulationResult) -> list[Claim]:
     return claims + learned_claims(scenario, result, window)
 
 
+def _has_learned_output(scenario: Scenario, result: SimulationResult) -> bool:
+    """Whether the run logged a learned output and its constraint has a tangent basis (what
+    :meth:`~hybridctl.results.result.SimulationResult.learned_compensation` needs)."""
+    return bool(result.learned.shape[1]) and hasattr(scenario.constraint, "nullspace")
+
+
+def _learned_compensation(
+    scenario: Scenario, result: SimulationResult, t_from: float
+) -> tuple[LearnedCompensation, float]:
+    """The learned compensation over t ≥ t_from (from 0 where the run ends before t_from),
+    rank-loss samples left out, and the window's start [s] it used."""
+    t_from = t_from if t_from < float(result.t[-1]) else 0.0
+    sigma = scenario.rank_loss_window or 0.0
+    return result.learned_compensation(scenario.constraint, t_from, sigma_at_least=sigma), t_from
+
+
 def learned_claims(scenario: Scenario, result: SimulationResult, t_from: float) -> list[Claim]:
     """What the FNN learned against the reduced torque the controller's model misses
     (:meth:`~hybridctl.results.result.SimulationResult.learned_compensation`, the nominal arm
     against the logged torques and contact force): the least-squares gain and the correlation, where
     the run logged a learned output and its constraint has a tangent basis."""
-    if result.learned.shape[1] == 0 or not hasattr(scenario.constraint, "nullspace"):
+    if not _has_learned_output(scenario, result):
         return []
-    t_from = t_from if t_from < float(result.t[-1]) else 0.0
-    sigma = scenario.rank_loss_window or 0.0
-    learned = result.learned_compensation(scenario.constraint, t_from, sigma_at_least=sigma)
+    learned, t_from = _learned_compensation(scenario, result, t_from)
     note = (
         f"Δ = L̂ᵀ(τ + J_xᵀF − τ_model), RMS {learned.unmodelled_rms:.3g} N·m, the FNN's "
         f"RMS {learned.learned_rms:.3g} N·m; t ≥ {t_from:g} s in contact"
@@ -616,10 +630,8 @@ def scenario_figures(scenario: Scenario, result: SimulationResult) -> list[Figur
     reference = getattr(scenario.controller, "reference", None)
     window = scenario.rank_loss_window
     extra = []
-    if result.learned.shape[1] and hasattr(constraint, "nullspace"):
-        t_from = claims_window(scenario, result)
-        t_from = t_from if t_from < float(result.t[-1]) else 0.0
-        learned = result.learned_compensation(constraint, t_from, sigma_at_least=window or 0.0)
+    if _has_learned_output(scenario, result):
+        learned, _ = _learned_compensation(scenario, result, claims_window(scenario, result))
         names = [constraint.robot.velocity_joint_names[i] for i in constraint.independent_indices]
         draw = functools.partial(plot_learned_torque, learned, names)
         extra = [Figure("fig4_learned_torque.png", draw, len(names))]
