@@ -585,11 +585,21 @@ def write_outputs(
 
 
 # ------------------------------------------------------------------------------ the workers
+_helpers: list[int] = []
+"""In a lead drawer, the helper drawers it forked (:func:`_drawer`)."""
+
+
 def _end_on_sigterm(signum: int, frame: Any) -> None:
     """An output worker's end when its run ends it: at once, unwinding nothing. A worker told
     to end may be anywhere, in an import for one (a drawer imports pyplot while the run is set
     up), where unwinding runs half-built objects' finalizers that print tracebacks; what it
-    leaves (a temporary file) is the parent's to remove, as it releases the folder."""
+    leaves (a temporary file) is the parent's to remove, as it releases the folder. A lead
+    drawer first ends and collects its helpers, so that none outlives it: its run waits for the
+    lead only."""
+    for pid in _helpers:
+        with contextlib.suppress(ProcessLookupError, ChildProcessError):
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
     os._exit(128 + signum)
 
 
@@ -659,10 +669,13 @@ def _drawer(jobs: Any, results: Any, parent: int, helpers: int) -> None:
         unusable = None
     except Exception as error:  # said for each figure it is then given
         unusable = f"{type(error).__name__}: {error}"
-    lead, forked = os.getpid(), []
+    lead = os.getpid()
     for _ in range(helpers):
         pid = os.fork()
-        if pid == 0:
+        if pid:
+            _helpers.append(pid)  # removed once collected (a pid is reused once collected)
+        else:
+            _helpers.clear()  # a helper forks none
             try:
                 die_with_parent(lead)
                 _draw_jobs(jobs, results, lead, unusable, [])
@@ -671,10 +684,10 @@ def _drawer(jobs: Any, results: Any, parent: int, helpers: int) -> None:
             except BaseException:
                 os._exit(1)
             os._exit(0)
-        forked.append(pid)
-    _draw_jobs(jobs, results, parent, unusable, forked)
-    for pid in forked:
-        _check_helper(pid, os.waitpid(pid, 0)[1], results)
+    _draw_jobs(jobs, results, parent, unusable, _helpers)
+    while _helpers:
+        status = os.waitpid(_helpers[0], 0)[1]
+        _check_helper(_helpers.pop(0), status, results)
 
 
 def _draw_jobs(
