@@ -108,61 +108,67 @@ def names_file(name: str, urdf: Path) -> bool:
 
 
 def _erd_models(left_out: dict[str, str] | None = None) -> dict[str, ModelEntry]:
-    """example-robot-data's loaders, each resolved to the URDF its name names.
+    """example-robot-data's loaders, each resolved to the URDF its name names
+    (:func:`_erd_entry`); each model left out is put into ``left_out`` with the reason, where it
+    is given."""
+    reasons: dict[str, str] = {} if left_out is None else left_out
+    try:
+        from example_robot_data.robots_loader import ROBOTS
+    except ImportError:  # pragma: no cover - a dependency of the package
+        logger.warning("example-robot-data loaders are not importable; only shipped models load")
+        return {}
+    entries = {}
+    for name in sorted(ROBOTS):
+        entry = _erd_entry(name)
+        if isinstance(entry, str):
+            logger.debug("example-robot-data model '%s' left out: %s", name, entry)
+            reasons[name] = entry
+        else:
+            entries[name] = entry
+    return entries
+
+
+def _erd_entry(name: str) -> ModelEntry | str:
+    """example-robot-data's loader ``name`` resolved to the URDF its name names, or why it is
+    left out (a sentence); the caller knows the name is one of its loaders.
 
     A loader whose URDF does not carry its name is redirected to ``<name>_robot.urdf`` or
     ``<name>.urdf`` beside it when such a file exists (example-robot-data maps ``ur3`` to its UR5
     loader although ``ur3_robot.urdf`` ships) and is left out otherwise (``talos_legs``, which
     example-robot-data builds in code by cutting ``talos_reduced.urdf``; ``cassie``, an SDF model).
-    Each model left out is put into ``left_out`` with the reason, where it is given.
     """
-    reasons: dict[str, str] = {} if left_out is None else left_out
+    from example_robot_data.robots_loader import ROBOTS, getModelPath
 
-    def leave_out(name: str, reason: str) -> None:
-        logger.debug("example-robot-data model '%s' left out: %s", name, reason)
-        reasons[name] = reason
-
+    loader = ROBOTS[name]
+    filename = getattr(loader, "urdf_filename", "")
+    if not filename:
+        return "no URDF file (example-robot-data builds it in code or from an SDF)"
+    subpath = os.path.join(loader.path, loader.urdf_subpath)
     try:
-        from example_robot_data.robots_loader import ROBOTS, getModelPath
-    except ImportError:  # pragma: no cover - a dependency of the package
-        logger.warning("example-robot-data loaders are not importable; only shipped models load")
-        return {}
-    entries = {}
-    for name, loader in sorted(ROBOTS.items()):
-        filename = getattr(loader, "urdf_filename", "")
-        if not filename:
-            leave_out(name, "no URDF file (example-robot-data builds it in code or from an SDF)")
-            continue
-        subpath = os.path.join(loader.path, loader.urdf_subpath)
-        try:
-            model_path = Path(getModelPath(subpath))
-        except OSError:
-            leave_out(name, f"its package {loader.path} is not installed")
-            continue
-        urdf = model_path / subpath / filename
-        if not names_file(name, urdf) and name not in _ERD_ALIASES:
-            named = [urdf.with_name(f"{name}_robot.urdf"), urdf.with_name(f"{name}.urdf")]
-            found = [path for path in named if path.is_file()]
-            if not found:
-                leave_out(name, f"example-robot-data loads it from {urdf.name}, another model")
-                continue
-            urdf = found[0]
-        if not urdf.is_file():
-            leave_out(name, f"its URDF {urdf.name} is missing from the installed package")
-            continue
-        floating = bool(getattr(loader, "free_flyer", False))
-        entries[name] = ModelEntry(
-            name=name,
-            source="example-robot-data",
-            urdf=urdf,
-            package_dirs=(model_path, model_path.parent.parent),
-            ee_frame=_ERD_EE_FRAMES.get(name),
-            gravity=None,
-            description=f"example-robot-data: {loader.path}/{urdf.name}"
-            + ("; floating base there, loaded here with its root link fixed" if floating else ""),
-            floating_base=floating,
-        )
-    return entries
+        model_path = Path(getModelPath(subpath))
+    except OSError:
+        return f"its package {loader.path} is not installed"
+    urdf = model_path / subpath / filename
+    if not names_file(name, urdf) and name not in _ERD_ALIASES:
+        named = [urdf.with_name(f"{name}_robot.urdf"), urdf.with_name(f"{name}.urdf")]
+        found = [path for path in named if path.is_file()]
+        if not found:
+            return f"example-robot-data loads it from {urdf.name}, another model"
+        urdf = found[0]
+    if not urdf.is_file():
+        return f"its URDF {urdf.name} is missing from the installed package"
+    floating = bool(getattr(loader, "free_flyer", False))
+    return ModelEntry(
+        name=name,
+        source="example-robot-data",
+        urdf=urdf,
+        package_dirs=(model_path, model_path.parent.parent),
+        ee_frame=_ERD_EE_FRAMES.get(name),
+        gravity=None,
+        description=f"example-robot-data: {loader.path}/{urdf.name}"
+        + ("; floating base there, loaded here with its root link fixed" if floating else ""),
+        floating_base=floating,
+    )
 
 
 def _details(entry: ModelEntry) -> str:
@@ -567,7 +573,19 @@ def _resolve(spec: str | os.PathLike[str]) -> ModelEntry:
             ee_frame=None,
             gravity=None,
         )
-    models = {**_shipped_models(), **_erd_models()}
-    if text not in models:
-        raise RobotModelNotFound(text, models)
-    return models[text]
+    shipped = _shipped_models()
+    if text in shipped:
+        return shipped[text]
+    entry = _erd_entry(text) if text in _erd_names() else None
+    if not isinstance(entry, ModelEntry):
+        raise RobotModelNotFound(text, {**shipped, **_erd_models()})
+    return entry
+
+
+def _erd_names() -> frozenset[str]:
+    """The names of example-robot-data's loaders (empty when it cannot be imported)."""
+    try:
+        from example_robot_data.robots_loader import ROBOTS
+    except ImportError:  # pragma: no cover - a dependency of the package
+        return frozenset()
+    return frozenset(ROBOTS)

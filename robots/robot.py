@@ -47,6 +47,8 @@ __all__ = [
 ]
 
 _WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_BATCHED_RNEA = getattr(pin, "rneaInParallel", None) if hasattr(pin, "ModelPool") else None
+"""Pinocchio's RNEA over a batch of states (its builds with a model pool: the PyPI wheels)."""
 
 UNIT_TOLERANCE = 1e-6
 """|‖(cos θ, sin θ)‖ − 1| accepted for a continuous joint by :meth:`Robot.check_configuration`
@@ -560,31 +562,75 @@ class Robot:
         self, configurations: np.ndarray, velocities: np.ndarray, accelerations: np.ndarray
     ) -> np.ndarray:
         """:meth:`inverse_dynamics` at K states (K, nv) [N·m], by RNEA (no validation: for logs
-        this library wrote)."""
+        this library wrote): Pinocchio's batched ``rneaInParallel`` on one thread (a fresh copy
+        of the model, so never a stale one), or one ``rnea`` per state where the build has no
+        batched form."""
         model, data = self._model, self._data
-        torques = np.empty((len(configurations), self.nv))
+        count = len(configurations)
+        if not count == len(velocities) == len(accelerations):
+            raise ValueError(
+                f"{count} configurations, {len(velocities)} velocities and "
+                f"{len(accelerations)} accelerations: one of each per state"
+            )
+        if _BATCHED_RNEA is not None and count:
+            torques = np.zeros((self.nv, count), order="F")
+            _BATCHED_RNEA(
+                1,
+                pin.ModelPool(model, 1),
+                np.asfortranarray(np.asarray(configurations, dtype=float).T),
+                np.asfortranarray(np.asarray(velocities, dtype=float).T),
+                np.asfortranarray(np.asarray(accelerations, dtype=float).T),
+                torques,
+            )
+            return np.ascontiguousarray(torques.T)
+        torques = np.empty((count, self.nv))
         for k, (q, v, a) in enumerate(zip(configurations, velocities, accelerations, strict=True)):
             torques[k] = pin.rnea(model, data, q, v, a)
         return torques
+
+    def points_along(
+        self, configurations: np.ndarray, frame: str | None = None, offset: np.ndarray | None = None
+    ) -> np.ndarray:
+        """:meth:`frame_position` at K configurations (K, 3) [m] (no validation: for logs this
+        library wrote)."""
+        model, data, frame_id = self._model, self._data, self.frame_id(frame)
+        points = np.empty((len(configurations), 3))
+        rotations = np.empty((len(configurations), 3, 3))
+        for k, q in enumerate(configurations):
+            pin.forwardKinematics(model, data, q)
+            placement = pin.updateFramePlacement(model, data, frame_id)
+            points[k] = placement.translation
+            rotations[k] = placement.rotation
+        if offset is None:
+            return points
+        return points + rotations @ np.asarray(offset, dtype=float)
 
     def point_jacobians_along(
         self, configurations: np.ndarray, frame: str | None = None, offset: np.ndarray | None = None
     ) -> np.ndarray:
         """The point's linear world-aligned Jacobians J_x(q_k) (K, 3, nv) at K configurations, by
-        Pinocchio's frame Jacobian, J_lin − [R o]_× J_ang for an offset o (no validation: for
-        logs this library wrote)."""
+        Pinocchio's frame Jacobian (no validation: for logs this library wrote). A point offset
+        by o in the frame is a frame of its own at o, on a fresh copy of the model: one pass per
+        configuration, which equals J_lin − [R o]_× J_ang."""
         model, data, frame_id = self._model, self._data, self.frame_id(frame)
-        n = len(configurations)
-        J6 = np.empty((n, 6, self.nv))
-        rotations = np.empty((n, 3, 3))
+        if offset is not None:
+            model = pin.Model(model)
+            parent = model.frames[frame_id]
+            point = pin.SE3(np.eye(3), np.asarray(offset, dtype=float))
+            frame_id = model.addFrame(
+                pin.Frame(
+                    "hybridctl_point",
+                    parent.parentJoint,
+                    frame_id,
+                    parent.placement * point,
+                    pin.FrameType.OP_FRAME,
+                )
+            )
+            data = model.createData()
+        jacobians = np.empty((len(configurations), 3, self.nv))
         for k, q in enumerate(configurations):
-            J6[k] = pin.computeFrameJacobian(model, data, q, frame_id, _WORLD_ALIGNED)
-            if offset is not None:
-                rotations[k] = pin.updateFramePlacement(model, data, frame_id).rotation
-        if offset is None:
-            return J6[:, :3].copy()
-        arms = rotations @ np.asarray(offset, dtype=float)  # (K, 3): R_k o
-        return J6[:, :3] - np.cross(arms[:, :, None], J6[:, 3:], axis=1)
+            jacobians[k] = pin.computeFrameJacobian(model, data, q, frame_id, _WORLD_ALIGNED)[:3]
+        return jacobians
 
     def kinetic_energy(self, q: np.ndarray, v: np.ndarray) -> float:
         """½ vᵀ M(q) v [J]."""

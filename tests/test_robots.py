@@ -201,18 +201,28 @@ def test_frame_state_of_pinocchio_data_equals_pinocchio_frame_functions(name, rn
                 np.testing.assert_allclose(got, want, atol=1e-12)
 
 
+@pytest.mark.parametrize("batched", [True, False], ids=["batched-rnea", "rnea-per-state"])
 @pytest.mark.parametrize("offset", [None, np.array([0.03, -0.02, 0.05])])
-def test_the_batch_passes_equal_the_single_state_ones(offset, rng):
-    """What dynamics_residual evaluates along a log equals the validated one-state methods."""
+def test_the_batch_passes_equal_the_single_state_ones(offset, batched, rng, monkeypatch):
+    """What dynamics_residual and the tool-point metrics evaluate along a log equals the
+    validated one-state methods."""
+    if not batched:
+        monkeypatch.setattr("robots.robot._BATCHED_RNEA", None)  # a build without rneaInParallel
     arm = load_arm("ur5")
     Q = np.array([arm.random_configuration(rng) for _ in range(6)])
     V, A = rng.normal(size=(6, arm.nv)), rng.normal(size=(6, arm.nv))
     torques = arm.inverse_dynamics_along(Q, V, A)
     jacobians = arm.point_jacobians_along(Q, offset=offset)
+    points = arm.points_along(Q, offset=offset)
     for k in range(6):
         np.testing.assert_allclose(torques[k], arm.inverse_dynamics(Q[k], V[k], A[k]), atol=1e-12)
         expected = arm.frame_jacobian(Q[k], offset=offset)
         np.testing.assert_allclose(jacobians[k], expected, atol=1e-12)
+        np.testing.assert_allclose(points[k], arm.frame_position(Q[k], offset=offset), atol=1e-14)
+    assert arm.points_along(Q[:0]).shape == (0, 3)
+    assert arm.inverse_dynamics_along(Q[:0], V[:0], A[:0]).shape == (0, arm.nv)
+    with pytest.raises(ValueError, match="one of each per state"):
+        arm.inverse_dynamics_along(Q, V[:5], A)
 
 
 def test_a_copied_robot_reads_its_own_pinocchio_data(rng):

@@ -740,11 +740,10 @@ class SimulationResult:
         if not self.had_world or not np.isfinite(force).all():
             return -sides * self.lam[rows][:, columns]
         constraint = self._surface_constraint(constraint)
-        frame, offset, robot = constraint.frame, constraint.offset, constraint.robot
+        points = constraint.robot.points_along(self.q[rows], constraint.frame, constraint.offset)
         push = np.empty((len(rows), constraint.m))
-        for row, k in enumerate(rows):
+        for row, (k, x) in enumerate(zip(rows, points, strict=True)):
             constraint.set_time(float(self.t[k]))  # surfaces that move: where they were then
-            x = robot.frame_position(self.q[k], frame, offset)
             normals = np.array([s.gradient(x) for s in constraint.surfaces])
             normals *= (sides / np.linalg.norm(normals, axis=1))[:, None]
             push[row] = np.linalg.solve(normals @ normals.T, normals @ force[row])
@@ -791,16 +790,18 @@ class SimulationResult:
         if nominal is None:
             nominal = self.rebuild_robot("nominal") if self.had_world else constraint.robot
         frame, offset = constraint.frame, constraint.offset
+        known = np.isfinite(self.q_d[rows]).all(axis=1)
+        steps = rows[known]
+        x = constraint.robot.points_along(self.q[steps], frame, offset)
+        x_d = nominal.points_along(self.q_d[steps], frame, offset)
+        if self.had_world:
+            for i, k in enumerate(steps):
+                constraint.set_time(float(self.t[k]))  # surfaces that move: where they were then
+                x[i], x_d[i] = (
+                    carried_onto(constraint.surfaces, point) for point in (x[i], x_d[i])
+                )
         errors = np.full(len(rows), np.nan)
-        for row, k in enumerate(rows):
-            if not np.isfinite(self.q_d[k]).all():
-                continue
-            constraint.set_time(float(self.t[k]))  # surfaces that move: where they were then
-            x = constraint.robot.frame_position(self.q[k], frame, offset)
-            x_d = nominal.frame_position(self.q_d[k], frame, offset)
-            if self.had_world:
-                x, x_d = (carried_onto(constraint.surfaces, point) for point in (x, x_d))
-            errors[row] = np.linalg.norm(x - x_d)
+        errors[known] = np.linalg.norm(x - x_d, axis=1)
         return errors
 
     def penetration(self, t_from: float = 0.0) -> float:
