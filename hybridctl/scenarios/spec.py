@@ -92,6 +92,7 @@ from hybridctl.scenarios.schema import (
     run_timing,
     validate_spec,
 )
+from hybridctl.simulation.library_kernels import compile_library_kernels
 from hybridctl.toml_file import UnreadableToml, read_toml
 from hybridctl.world.sign import tool_sides
 from hybridctl.world.spec import World
@@ -219,6 +220,7 @@ def build_scenario(
     )
     t_end, dt = run_timing(table, t_end, dt)
 
+    compile_library_kernels(orientation=bool(table.constraint.orientation))  # on both cores
     constraint = _load_constraint(table)
     reference = _reference(dict(spec["reference"]), constraint, t_end)
     try:
