@@ -546,6 +546,15 @@ def load(
             _, geometry = pin.buildReducedModel(full_model, geometry, lock_ids, reference)
         return geometry
 
+    logger.debug(
+        "%s: %s (%s), nq = %d, nv = %d, end effector %s",
+        entry.name,
+        entry.urdf,
+        entry.source,
+        model.nq,
+        model.nv,
+        frame,
+    )
     return Robot(
         model,
         name=entry.name,

@@ -9,7 +9,7 @@ one core: about 10 s of a first ``hybridctl run ur5-plane``.
 :func:`compile_library_kernels` compiles (or finds in the disk cache) those a scenario's build
 calls, for the types the library calls them with, before the build and on both cores
 (:func:`~hybridctl.simulation.compile_ahead.compile_shared`): the build then loads them. On a
-warm cache it reads each kernel's cache index and returns. ``tests/test_compile_ahead.py``
+warm cache it reads each kernel's cache index and returns. ``tests/test_library_kernels.py``
 holds the two lists to what building every shipped scenario calls.
 """
 
