@@ -1,5 +1,7 @@
-"""The kernels a scenario's build calls from Python are the ones compiled ahead for it
-(hybridctl/simulation/library_kernels.py), for the types it calls them with."""
+"""What a first run compiles before its scenario is built (hybridctl/simulation/
+library_kernels.py) is what the build and the step then call: the kernels a scenario's build
+calls from Python, for the types it calls them with, and the run's parts for a template run
+whose types are every run's."""
 
 from __future__ import annotations
 
@@ -7,10 +9,14 @@ import json
 import subprocess
 import sys
 
+import numba
 import pytest
 
-from hybridctl.scenarios import SCENARIOS
+from hybridctl.scenarios import SCENARIOS, get_scenario
+from hybridctl.simulation import compiled_step
+from hybridctl.simulation.compiled_setup import template_run_fields
 from hybridctl.simulation.library_kernels import ORIENTATION_KERNELS, SURFACE_KERNELS
+from hybridctl.world import World
 
 RECORD = """
 import json, logging, sys
@@ -81,3 +87,25 @@ def test_every_kernel_compiled_ahead_is_one_a_build_calls(build_calls) -> None:
     """No entry compiles for nothing: each is called by some shipped build."""
     called = set().union(*(calls for _, calls in build_calls.values()))
     assert _named(SURFACE_KERNELS) | _named(ORIENTATION_KERNELS) <= called
+
+
+def test_every_run_has_the_template_s_types(monkeypatch) -> None:
+    """What compiles before the build for the template run (its constructor, ``command``) is
+    what every run calls: a run's fields have the template's numba types, whatever the arm,
+    the constraint, the law, the world and the encoders (the controller's own model)."""
+    built = []
+    construct = compiled_step.new_run
+
+    def recorded(fields):
+        built.append(tuple(numba.typeof(field) for field in fields))
+        return construct(fields)
+
+    monkeypatch.setattr(compiled_step, "new_run", recorded)
+    for name, world in (("paper", None), ("ur5-plane", "realistic"), ("ur5-probe", None)):
+        scenario = get_scenario(name, t_end=0.002)
+        scenario.run(progress=False, world=None if world is None else World.preset(world))
+    template = tuple(numba.typeof(field) for field in template_run_fields())
+    assert len(built) == 3 and all(types == template for types in built)
+    _, constructor, command = compiled_step.run_jobs(template_run_fields())
+    assert constructor[1] in compiled_step._make_run.overloads
+    assert command[1] in compiled_step.command.overloads

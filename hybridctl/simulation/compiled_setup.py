@@ -5,11 +5,12 @@ the tables and the log (:func:`compiled_run`)."""
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, get_type_hints
 
 import numpy as np
 
-from constraints.combined import ConstraintGeometry, compiled_geometry
+from constraints.combined import ConstraintGeometry, compiled_geometry, empty_geometry
+from constraints.kernels import TangentLayout, TangentMemory
 from hybridctl.hardware.actuators import Actuators
 from hybridctl.hardware.encoders import fresh_memory
 from hybridctl.hardware.sensors import WristForceSensor
@@ -18,6 +19,8 @@ from hybridctl.plant.base import OneSided
 from hybridctl.plant.disturbance import sample_disturbance
 from hybridctl.references import ReferenceTable
 from hybridctl.simulation import compiled_step
+from hybridctl.simulation.log import SimulationLog
+from robots.robot import JointLayout, PinocchioViews
 
 __all__ = [
     "CompiledParts",
@@ -26,6 +29,7 @@ __all__ = [
     "compiled_parts",
     "compiled_run",
     "step_settings",
+    "template_run_fields",
 ]
 
 _NO_ACTUATORS = Actuators(None)
@@ -215,4 +219,51 @@ def compiled_run(
         compiled_step.geometry_link(fields.addresses),
         compiled_step.component_form(parts.sensor),
         compiled_step.component_form(parts.encoders),
+    )
+
+
+def template_run_fields() -> compiled_step.RunFields:
+    """The fields of a run of one joint and no constraint rows, zeros throughout: each of the
+    numba type it has in every compiled run (the run's type does not depend on the arm, the
+    constraint, the law, the plant or the sensor, whose forms are passed apart), so that the
+    functions that take a run compile before any is built
+    (:mod:`hybridctl.simulation.library_kernels`)."""
+    index, vector, matrix = np.zeros(0, np.int64), np.zeros(1), np.zeros((1, 1))
+    fortran = np.zeros((2, 2), order="F")  # (1, 1) would be C-contiguous too: typed C
+    layout = TangentLayout(index, index.copy(), matrix, 0.0, matrix.copy(), False)
+    model = compiled_step.model_state(
+        empty_geometry(), layout, TangentMemory(matrix.copy(), index.copy()), 1
+    )
+    views = PinocchioViews(
+        fortran, vector, fortran, fortran, vector, vector, vector, matrix, vector, vector, vector
+    )
+    held = compiled_step.HeldCommand(vector, np.zeros((1, 0)), vector, np.zeros((1, 0)))
+    defaults = {float: 0.0, bool: False, int: 0}
+    hints = get_type_hints(compiled_step.StepSettings)
+    settings = compiled_step.StepSettings(
+        *(defaults[hints[name]] for name in compiled_step.StepSettings._fields)
+    )
+    return compiled_step.RunFields(
+        plant_model=model,
+        controller_model=model,
+        plant_views=views,
+        controller_views=views,
+        shared_model=True,
+        joints=JointLayout(index, index, index),
+        measured=np.zeros(0),
+        held=held,
+        reference=ReferenceTable(*[matrix] * len(ReferenceTable._fields)),
+        disturbance=matrix,
+        log=SimulationLog.allocate(1, 1, 1, 0),
+        q=vector,
+        v=vector,
+        q_measured=vector,
+        v_measured=vector,
+        J_step=np.zeros((0, 1)),
+        normals_step=np.zeros((0, 3)),
+        hold_independent=False,
+        lam=np.zeros(0),
+        v_next=vector,
+        addresses=np.zeros(3, np.int64),
+        settings=settings,
     )

@@ -955,6 +955,20 @@ def from_the_library(*records: Any) -> bool:
     return True
 
 
+def run_jobs(fields: RunFields) -> list[tuple[Any, tuple[Any, ...]]]:
+    """(function, numba types) of what takes nothing but a run, for a run of these fields,
+    but ``settle``: the constraint's geometry (one type for every constraint), the run's
+    constructor (:func:`new_run`) and :func:`command`
+    (:func:`~hybridctl.simulation.compile_ahead.compile_shared`)."""
+    field_types = tuple(typeof(field) for field in fields)
+    run = RunType(list(zip(RunFields._fields, field_types, strict=True)))
+    return [
+        (geometry_terms, GEOMETRY_ARGUMENTS),
+        (_make_run, (types.BaseTuple.from_types(field_types),)),  # its *fields, one tuple
+        (command, (run, types.int64)),
+    ]
+
+
 def new_run(fields: RunFields) -> Run:
     """The :class:`Run` of these fields, built by cached compiled code. The arrays are shared,
     not copied: q, v, ``J_step``, ``lam``, ``v_next`` and the records' state are updated in

@@ -1,16 +1,21 @@
-"""The library's kernels that building a run calls from Python, compiled ahead on both cores.
+"""What a first run compiles before its scenario is built, on both cores.
 
 Building a scenario calls compiled kernels from Python before any step: the surfaces' φ and
 ∇φ and the task-space inverse kinematics (``damped_minimum_norm``) for the reference, the
 tangent basis and the FNN's rule layer for the gains' sizing, the orientation kernels for a
-held tool axis. On a first run each compiles where it is first called, one after the other on
-one core: about 10 s of a first ``hybridctl run ur5-plane``.
+held tool axis. On a first run each compiled where it was first called, one after the other on
+one core (about 10 s of a first ``hybridctl run ur5-plane``), and then the run's constructor
+(4 s), before the step's parts compiled on both cores: ``settle``, the law's kernel and the
+constraint's geometry (about 15 s each), and the rest (about 9 s together), where two of the
+three long ones shared a core. The geometry, the constructor and ``command`` have the same types
+in every run (:func:`~hybridctl.simulation.compiled_setup.template_run_fields`; ``settle``
+too, but it is left to compile beside the law's kernel, which needs the build).
 
-:func:`compile_library_kernels` compiles (or finds in the disk cache) those a scenario's build
-calls, for the types the library calls them with, before the build and on both cores
-(:func:`~hybridctl.simulation.compile_ahead.compile_shared`): the build then loads them. On a
-warm cache it reads each kernel's cache index and returns. ``tests/test_library_kernels.py``
-holds the two lists to what building every shipped scenario calls.
+:func:`compile_library_kernels` compiles (or finds in the disk cache) the build's kernels and
+those three before the build, for the types the library calls them with, on both cores
+(:func:`~hybridctl.simulation.compile_ahead.compile_shared`). On a warm cache it reads each
+function's cache index and returns. ``tests/test_library_kernels.py`` holds the lists to what
+building every shipped scenario calls, and the template to every run's type.
 """
 
 from __future__ import annotations
@@ -36,7 +41,9 @@ from constraints.orientation_kernels import (
     unit_normal,
 )
 from hybridctl.fnn import fnn_firing
+from hybridctl.simulation import compiled_step
 from hybridctl.simulation.compile_ahead import Job, compile_shared
+from hybridctl.simulation.compiled_setup import template_run_fields
 from robots.robot import PinocchioViews, _symmetric_from_upper, frame_kinematics, point_kinematics
 
 __all__ = ["ORIENTATION_KERNELS", "SURFACE_KERNELS", "compile_library_kernels"]
@@ -85,10 +92,13 @@ geometry compiles them as its callees, in the step's own shared compilation)."""
 
 def compile_library_kernels(*, orientation: bool) -> None:
     """Compile (or find in the disk cache) every kernel of :data:`SURFACE_KERNELS`, and of
-    :data:`ORIENTATION_KERNELS` for a constraint with ``orientation`` rows, that is not
-    compiled yet, on both cores (the module docstring)."""
-    jobs = [*SURFACE_KERNELS, *(ORIENTATION_KERNELS if orientation else ())]
-    compile_shared(jobs, _announce)
+    :data:`ORIENTATION_KERNELS` for a constraint with ``orientation`` rows, and the geometry,
+    the run's constructor and ``command`` (:func:`~hybridctl.simulation.compiled_step.
+    run_jobs`), that are not compiled yet, on both cores (the module docstring): this process
+    takes the geometry, the longest (15 s), its helper the rest from the last back."""
+    kernels = [*SURFACE_KERNELS, *(ORIENTATION_KERNELS if orientation else ())]
+    geometry, constructor, command = compiled_step.run_jobs(template_run_fields())
+    compile_shared([geometry, *kernels, command, constructor], _announce)
 
 
 def _announce(*_: Any) -> None:
