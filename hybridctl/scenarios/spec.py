@@ -220,8 +220,8 @@ def build_scenario(
     )
     t_end, dt = run_timing(table, t_end, dt)
 
+    constraint = _load_constraint(table)  # the robot's keys checked before any compilation
     compile_library_kernels(orientation=bool(table.constraint.orientation))  # on both cores
-    constraint = _load_constraint(table)
     reference = _reference(dict(spec["reference"]), constraint, t_end)
     try:
         control = registry.controller(name, constraint, reference, controller_spec)
