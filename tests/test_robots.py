@@ -201,14 +201,15 @@ def test_frame_state_of_pinocchio_data_equals_pinocchio_frame_functions(name, rn
                 np.testing.assert_allclose(got, want, atol=1e-12)
 
 
+@pytest.mark.parametrize("arm_name", ["ur5", "kinova"])  # kinova: continuous joints, nq > nv
 @pytest.mark.parametrize("batched", [True, False], ids=["batched-rnea", "rnea-per-state"])
 @pytest.mark.parametrize("offset", [None, np.array([0.03, -0.02, 0.05])])
-def test_the_batch_passes_equal_the_single_state_ones(offset, batched, rng, monkeypatch):
+def test_the_batch_passes_equal_the_single_state_ones(offset, batched, arm_name, rng, monkeypatch):
     """What dynamics_residual and the tool-point metrics evaluate along a log equals the
     validated one-state methods."""
     if not batched:
         monkeypatch.setattr("robots.robot._BATCHED_RNEA", None)  # a build without rneaInParallel
-    arm = load_arm("ur5")
+    arm = load_arm(arm_name)
     Q = np.array([arm.random_configuration(rng) for _ in range(6)])
     V, A = rng.normal(size=(6, arm.nv)), rng.normal(size=(6, arm.nv))
     torques = arm.inverse_dynamics_along(Q, V, A)
