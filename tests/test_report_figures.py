@@ -4,6 +4,8 @@ its Fig. 2 and 3."""
 
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 import pytest
 
@@ -141,3 +143,23 @@ def test_the_grey_bands_say_what_they_are_in_the_legend(monkeypatch, tmp_path):
     report.plot_force_tracking(result, tmp_path / "force.png", rank_loss_window=0.1)
     band = "rank loss, σ_min(J_b) < 0.1: left out of the force metrics"
     assert legends.count(band) == 2, legends
+
+
+def test_what_a_drawer_receives_does_not_grow_with_the_run():
+    """A figure of the paper's case carries its curves' envelopes, not the log: the job a
+    drawer process unpickles is the same size for a run twice as long, and each curve keeps
+    the run's extremes (the envelope's minimum and maximum are the samples')."""
+    sizes, logs = {}, {}
+    for t_end in (1.0, 2.0):
+        scenario = paper_scenario(t_end=t_end)
+        result = scenario.run(progress=False)
+        figures = report.scenario_figures(scenario, result)
+        sizes[t_end] = [len(pickle.dumps(figure)) for figure in figures]
+        force = report.force_tracking_figure(result, rank_loss_window=scenario.rank_loss_window)
+        measured = force.top.curves[1]
+        assert measured.y.size <= 6000 < result.t.size
+        assert measured.y.max() == result.lam[:, 0].max()
+        assert measured.y.min() == result.lam[:, 0].min()
+        logs[t_end] = len(pickle.dumps(result))
+    assert sizes[1.0] == pytest.approx(sizes[2.0], rel=0.05)
+    assert logs[2.0] > 1.9 * logs[1.0] > 5 * max(sizes[1.0])  # what was sent before

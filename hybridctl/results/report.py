@@ -50,17 +50,26 @@ if TYPE_CHECKING:
 
 __all__ = [
     "FIGURE_FILES",
+    "Curve",
     "Figure",
+    "Panel",
     "SurfaceCoordinates",
     "TaskSeries",
+    "TimeFigure",
     "claims_table",
     "claims_window",
+    "curve",
+    "draw_time_figure",
+    "force_tracking_figure",
+    "joint_tracking_figure",
     "load_pyplot",
+    "orientation_figure",
     "plot_force_tracking",
     "plot_joint_tracking",
     "plot_normal_force",
     "plot_orientation",
     "plot_tool_path",
+    "rank_loss_spans",
     "run_claims",
     "scenario_figures",
     "surface_coordinates",
@@ -95,6 +104,81 @@ def _envelope(t: np.ndarray, y: np.ndarray, bins: int = 3000) -> tuple[np.ndarra
     return times, values
 
 
+class Curve(NamedTuple):
+    """One line of a time-series panel: its min/max envelope (:func:`_envelope`, at most
+    6000 points whatever the run's length) and its style."""
+
+    t: np.ndarray
+    y: np.ndarray
+    style: str
+    width: float
+    label: str
+
+
+def curve(t: np.ndarray, y: np.ndarray, style: str, width: float, label: str) -> Curve:
+    """The :class:`Curve` of y (N,) over t (N,) [s]."""
+    return Curve(*_envelope(t, y), style, width, label)
+
+
+class Panel(NamedTuple):
+    """A panel of a time-series figure."""
+
+    curves: tuple[Curve, ...]
+    ylabel: str
+    title: str
+    ylim: tuple[float, float] | None = None
+
+
+class TimeFigure(NamedTuple):
+    """A figure of two stacked panels over time, as the run computes it and a drawer draws it
+    (:func:`draw_time_figure`): a few thousand points, whatever the run's length, so that it
+    pickles to a drawing process in a fraction of a millisecond (a 10 s paper run's log is
+    21 MB)."""
+
+    top: Panel
+    bottom: Panel
+    shaded: tuple[tuple[float, float], ...] = ()
+    """The spans [s] shaded grey in both panels (the rank-loss windows)."""
+    shaded_label: str = ""
+
+
+def rank_loss_spans(
+    result: SimulationResult, threshold: float | None
+) -> tuple[tuple[tuple[float, float], ...], str]:
+    """The spans [s] where σ_min(J_b) < ``threshold`` (the crossings the force metrics leave
+    out) and their legend label; none where ``threshold`` is None."""
+    if threshold is None:
+        return (), ""
+    mask = result.sigma_min < threshold
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
+    t = result.t
+    spans = tuple(
+        (float(t[start]), float(t[stop - 1]))
+        for start, stop in zip(edges[::2], edges[1::2], strict=True)
+    )
+    return spans, f"rank loss, σ_min(J_b) < {threshold:g}: left out of the force metrics"
+
+
+def draw_time_figure(figure: TimeFigure, path: str | Path) -> Path:
+    """Draw ``figure`` as a PNG at ``path``: each panel's curves, the shaded spans labelled once
+    per panel, grids and legends."""
+    drawn, top, bottom = _two_panels()
+    for axis, panel in ((top, figure.top), (bottom, figure.bottom)):
+        for line in panel.curves:
+            axis.plot(line.t, line.y, line.style, lw=line.width, label=line.label)
+        for number, (start, stop) in enumerate(figure.shaded):
+            label = figure.shaded_label if number == 0 else None
+            axis.axvspan(start, stop, lw=0, zorder=0, label=label, color="0.85")
+        axis.set_ylabel(panel.ylabel)
+        axis.set_title(panel.title)
+        if panel.ylim is not None:
+            axis.set_ylim(*panel.ylim)
+        axis.grid(alpha=0.3)
+        axis.legend(loc="upper right")
+    bottom.set_xlabel("t [s]")
+    return _save(drawn, path)
+
+
 def _plot(axis: plt.Axes, t: np.ndarray, y: np.ndarray, style: str, **kwargs: Any) -> None:
     axis.plot(*_envelope(t, y), style, **kwargs)
 
@@ -107,15 +191,6 @@ def _shade_spans(axis: Any, t: np.ndarray, mask: np.ndarray, label: str, **style
         axis.axvspan(
             t[start], t[stop - 1], lw=0, zorder=0, label=label if number == 0 else None, **style
         )
-
-
-def _shade_rank_loss(axis: plt.Axes, result: SimulationResult, threshold: float | None) -> None:
-    """Shade, in grey and labelled for the legend, the spans where σ_min(J_b) < ``threshold``
-    (the crossings the force metrics leave out)."""
-    if threshold is None:
-        return
-    label = f"rank loss, σ_min(J_b) < {threshold:g}: left out of the force metrics"
-    _shade_spans(axis, result.t, result.sigma_min < threshold, label, color="0.85")
 
 
 def load_pyplot() -> Any:
@@ -156,19 +231,37 @@ def _two_panels() -> tuple[Any, Any, Any]:
     return figure, top, bottom
 
 
-def _finish(
-    figure: Any,
-    axes: Sequence[Any],
-    result: SimulationResult,
-    window: float | None,
-    path: str | Path,
-) -> Path:
-    """Shade the rank-loss windows, add grids and legends, save as PNG and close the figure."""
-    for axis in axes:
-        _shade_rank_loss(axis, result, window)
-        axis.grid(alpha=0.3)
-        axis.legend(loc="upper right")
-    return _save(figure, path)
+def joint_tracking_figure(
+    result: SimulationResult, *, joint: int = 0, rank_loss_window: float | None = None
+) -> TimeFigure:
+    """Fig. 2 of the paper: joint ``joint``'s angle and angular velocity against their
+    references, the rank-loss windows below ``rank_loss_window`` shaded."""
+    t = result.t
+    q, q_d = result.q, result.q_d
+    if q.shape[1] != result.v.shape[1]:  # continuous joints: their angles, not (cos, sin)
+        robot = result.rebuild_robot()
+        q = robot.unwrapped_coordinates(q)
+        q_d = (
+            robot.unwrapped_coordinates(q_d) if np.isfinite(q_d).all() else np.full(q.shape, np.nan)
+        )
+    n = joint + 1
+    angle = Panel(
+        (
+            curve(t, q_d[:, joint], "r--", 1.5, f"$q_{{d{n}}}$"),
+            curve(t, q[:, joint], "b", 1.0, f"$q_{n}$"),
+        ),
+        "angle [rad]",
+        f"Joint {n}: angle tracking",
+    )
+    rate = Panel(
+        (
+            curve(t, result.v_d[:, joint], "r--", 1.5, rf"$\dot q_{{d{n}}}$"),
+            curve(t, result.v[:, joint], "b", 1.0, rf"$\dot q_{n}$"),
+        ),
+        "angular velocity [rad/s]",
+        f"Joint {n}: angular-velocity tracking",
+    )
+    return TimeFigure(angle, rate, *rank_loss_spans(result, rank_loss_window))
 
 
 def plot_joint_tracking(
@@ -178,55 +271,51 @@ def plot_joint_tracking(
     joint: int = 0,
     rank_loss_window: float | None = None,
 ) -> Path:
-    """Fig. 2 of the paper: joint angle and angular velocity against their references."""
-    figure, angle, rate = _two_panels()
-    t = result.t
-    q, q_d = result.q, result.q_d
-    if q.shape[1] != result.v.shape[1]:  # continuous joints: their angles, not (cos, sin)
-        robot = result.rebuild_robot()
-        q = robot.unwrapped_coordinates(q)
-        q_d = (
-            robot.unwrapped_coordinates(q_d) if np.isfinite(q_d).all() else np.full(q.shape, np.nan)
-        )
-    _plot(angle, t, q_d[:, joint], "r--", lw=1.5, label=f"$q_{{d{joint + 1}}}$")
-    _plot(angle, t, q[:, joint], "b", lw=1.0, label=f"$q_{joint + 1}$")
-    angle.set_ylabel("angle [rad]")
-    angle.set_title(f"Joint {joint + 1}: angle tracking")
-    _plot(rate, t, result.v_d[:, joint], "r--", lw=1.5, label=rf"$\dot q_{{d{joint + 1}}}$")
-    _plot(rate, t, result.v[:, joint], "b", lw=1.0, label=rf"$\dot q_{joint + 1}$")
-    rate.set_ylabel("angular velocity [rad/s]")
-    rate.set_xlabel("t [s]")
-    rate.set_title(f"Joint {joint + 1}: angular-velocity tracking")
-    return _finish(figure, (angle, rate), result, rank_loss_window, path)
+    """Fig. 2 of the paper (:func:`joint_tracking_figure`) as a PNG at ``path``."""
+    figure = joint_tracking_figure(result, joint=joint, rank_loss_window=rank_loss_window)
+    return draw_time_figure(figure, path)
 
 
-def plot_force_tracking(
-    result: SimulationResult, path: str | Path, *, rank_loss_window: float | None = None
-) -> Path:
+def force_tracking_figure(
+    result: SimulationResult, *, rank_loss_window: float | None = None
+) -> TimeFigure:
     """Fig. 3 of the paper: contact force λ against λ_d, and the force error.
 
     The force axis is limited to the range the force takes outside the shaded rank-loss windows
     (where λ grows like 1/σ_min); the full range is in the result files.
     """
-    figure, force, error = _two_panels()
     t = result.t
-    _plot(force, t, result.lam_d[:, 0], "r--", lw=1.5, label=r"$\lambda_d$")
-    _plot(force, t, result.lam[:, 0], "b", lw=0.8, label=r"$\lambda$")
-    force.set_ylabel("contact force [N]")
-    force.set_title("Contact force tracking")
     e = result.lam[:, 0] - result.lam_d[:, 0]
-    _plot(error, t, e, "k", lw=0.8, label=r"$e_\lambda = \lambda - \lambda_d$")
-    error.set_ylabel("force error [N]")
-    error.set_xlabel("t [s]")
-    error.set_title("Contact force tracking error")
+    force_limits = error_limits = None
     if rank_loss_window is not None:
         regular = result.sigma_min >= rank_loss_window
         if regular.any():
             span = np.abs(result.lam[regular, 0]).max() * 1.2 + 1.0
-            force.set_ylim(-span, span)
             limit = np.abs(e[regular]).max() * 1.2 + 1e-3
-            error.set_ylim(-limit, limit)
-    return _finish(figure, (force, error), result, rank_loss_window, path)
+            force_limits, error_limits = (-span, span), (-limit, limit)
+    force = Panel(
+        (
+            curve(t, result.lam_d[:, 0], "r--", 1.5, r"$\lambda_d$"),
+            curve(t, result.lam[:, 0], "b", 0.8, r"$\lambda$"),
+        ),
+        "contact force [N]",
+        "Contact force tracking",
+        force_limits,
+    )
+    error = Panel(
+        (curve(t, e, "k", 0.8, r"$e_\lambda = \lambda - \lambda_d$"),),
+        "force error [N]",
+        "Contact force tracking error",
+        error_limits,
+    )
+    return TimeFigure(force, error, *rank_loss_spans(result, rank_loss_window))
+
+
+def plot_force_tracking(
+    result: SimulationResult, path: str | Path, *, rank_loss_window: float | None = None
+) -> Path:
+    """Fig. 3 of the paper (:func:`force_tracking_figure`) as a PNG at ``path``."""
+    return draw_time_figure(force_tracking_figure(result, rank_loss_window=rank_loss_window), path)
 
 
 def _format(value: float) -> str:
@@ -542,7 +631,7 @@ def write_metrics(result: SimulationResult, claims: Sequence[Claim], path: str |
 
 
 # ------------------------------------------------------------------------ task-space figures
-def plot_orientation(result: SimulationResult, path: str | Path) -> Path:
+def orientation_figure(result: SimulationResult) -> TimeFigure:
     r"""The orientation rows of a run: the constraint torques and the angle errors.
 
     Top, each torque row's λ_i against λ_d,i [N·m] (the torque −λ_i R a_i of the constraint on
@@ -562,26 +651,44 @@ def plot_orientation(result: SimulationResult, path: str | Path) -> Path:
         raise InvalidParameterError(
             "the run's constraint has no orientation rows (no λ is a torque): nothing to draw"
         )
-    figure, torque, angle = _two_panels()
     t = result.t
+    torque_curves = []
     for colour, i in enumerate(torques):
         style = f"C{colour % 10}"
         label = rows[i]["label"]
-        _plot(torque, t, result.lam_d[:, i], f"{style}--", lw=1.2, label=rf"$\lambda_{{d{i + 1}}}$")
-        _plot(torque, t, result.lam[:, i], style, lw=0.9, label=rf"$\lambda_{i + 1}$: {label}")
-    torque.set_ylabel("constraint torque [N·m]")
-    torque.set_title("Constraint torques about the held axes")
+        torque_curves.append(
+            curve(t, result.lam_d[:, i], f"{style}--", 1.2, rf"$\lambda_{{d{i + 1}}}$")
+        )
+        torque_curves.append(curve(t, result.lam[:, i], style, 0.9, rf"$\lambda_{i + 1}$: {label}"))
     parts: dict[int, list[int]] = {}
     for i in torques:
         parts.setdefault(int(rows[i]["part"]), []).append(i)
+    angle_curves = []
     for colour, (part, columns) in enumerate(parts.items()):
         theta = 2.0 * np.arctan(0.5 * np.linalg.norm(result.phi[:, columns], axis=1))
         kind = rows[columns[0]]["kind"]
-        _plot(angle, t, theta, f"C{colour % 10}", lw=1.0, label=f"part {part + 1} ({kind})")
-    angle.set_ylabel("angle error θ [rad]")
-    angle.set_xlabel("t [s]")
-    angle.set_title(r"Orientation error $\theta = 2\,\mathrm{atan}(|\Phi|/2)$")
-    return _finish(figure, (torque, angle), result, None, path)
+        angle_curves.append(curve(t, theta, f"C{colour % 10}", 1.0, f"part {part + 1} ({kind})"))
+    return TimeFigure(
+        Panel(
+            tuple(torque_curves),
+            "constraint torque [N·m]",
+            "Constraint torques about the held axes",
+        ),
+        Panel(
+            tuple(angle_curves),
+            "angle error θ [rad]",
+            r"Orientation error $\theta = 2\,\mathrm{atan}(|\Phi|/2)$",
+        ),
+    )
+
+
+def plot_orientation(result: SimulationResult, path: str | Path) -> Path:
+    """The orientation figure (:func:`orientation_figure`) as a PNG at ``path``.
+
+    Raises:
+        InvalidParameterError: the run has no torque rows.
+    """
+    return draw_time_figure(orientation_figure(result), path)
 
 
 def _has_torque_rows(result: SimulationResult) -> bool:
@@ -636,7 +743,8 @@ def scenario_figures(scenario: Scenario, result: SimulationResult) -> list[Figur
         draw = functools.partial(plot_learned_torque, learned, names)
         extra = [Figure("fig4_learned_torque.png", draw, len(names))]
     if _has_torque_rows(result):
-        extra.append(Figure("fig5_orientation.png", functools.partial(plot_orientation, result)))
+        drawn = functools.partial(draw_time_figure, orientation_figure(result))
+        extra.append(Figure("fig5_orientation.png", drawn))
     point = _tool_point(constraint)
     if isinstance(reference, TaskSpaceReference) and point is not None:
         series = task_series(
@@ -648,15 +756,13 @@ def scenario_figures(scenario: Scenario, result: SimulationResult) -> list[Figur
             *extra,
         ]
     joint = int(constraint.independent_indices[0])
+    tracking = joint_tracking_figure(result, joint=joint, rank_loss_window=window)
+    force = force_tracking_figure(result, rank_loss_window=window)
     return [
         Figure(
-            f"fig2_joint{joint + 1}_tracking.png",
-            functools.partial(plot_joint_tracking, result, joint=joint, rank_loss_window=window),
+            f"fig2_joint{joint + 1}_tracking.png", functools.partial(draw_time_figure, tracking)
         ),
-        Figure(
-            "fig3_force_tracking.png",
-            functools.partial(plot_force_tracking, result, rank_loss_window=window),
-        ),
+        Figure("fig3_force_tracking.png", functools.partial(draw_time_figure, force)),
         *extra,
     ]
 
