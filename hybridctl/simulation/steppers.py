@@ -479,7 +479,7 @@ class CompiledStepper(CompiledCalls, Stepper):
         if not self._shared:
             parts.insert(2, self._measure_joints.job(run, self._encoders_form))
         kernels = [
-            *self._settle.kernel_jobs(),  # the geometry (compiled before the build of a scenario)
+            *self._settle.kernel_jobs(),  # the geometry: compiled already after build_scenario
             *self._respond.kernel_jobs(),
             *reversed(self._command.kernel_jobs()),  # the law's kernel last: the child's first
         ]
