@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import sys
+import threading
 import time
 import types
 
@@ -81,3 +82,13 @@ def test_the_command_line_prints_a_notice_as_its_own_line(capsys):
         "hybridctl: numba is compiling",
         "WARNING hybridctl.test_notice: act on this",
     ]
+
+
+def test_no_notice_timer_outlives_the_call_it_announces() -> None:
+    """A cancelled notice timer is joined: its thread, which holds the call and through it the
+    stepper and its run's compiled memory, has ended when the call returns (the allocation
+    count of tests/test_address_calls.py saw a run's memory outlive it while it had not)."""
+    call = _DirectCall(types.SimpleNamespace(), "step", _Dispatcher(0.0), "law (A)")
+    assert call(1, 2) == 3
+    timers = [t for t in threading.enumerate() if isinstance(t, threading.Timer)]
+    assert timers == []

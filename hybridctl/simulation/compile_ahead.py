@@ -116,3 +116,4 @@ def compile_shared(jobs: list[Job], notice: Callable[[], None], notice_after: fl
             raise
         finally:
             timer.cancel()
+            timer.join()  # its thread holds ``notice`` (a stepper's method) until it ends

@@ -104,7 +104,9 @@ class _DirectCall:
 
     @contextlib.contextmanager
     def _noticed(self) -> Iterator[None]:
-        """Announce the compilation if it lasts (:attr:`NOTICE_AFTER`)."""
+        """Announce the compilation if it lasts (:attr:`NOTICE_AFTER`). The timer is joined once
+        cancelled: until its thread ends it holds this call, and through it the stepper and
+        its run's compiled memory."""
         notice = threading.Timer(self.NOTICE_AFTER, self._announce)
         notice.daemon = True
         notice.start()
@@ -112,6 +114,7 @@ class _DirectCall:
             yield
         finally:
             notice.cancel()
+            notice.join()
 
     @staticmethod
     def _signature(args: tuple[Any, ...]) -> tuple[Any, ...]:
