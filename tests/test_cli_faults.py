@@ -57,8 +57,18 @@ def _runs_meshcat(process: Any) -> bool:
 
 
 def _messages(stderr: str) -> list[str]:
-    """stderr without the log's warnings (a rank-loss warning is expected in the paper's run)."""
-    return [line for line in stderr.splitlines() if line and not line.startswith("WARNING ")]
+    """stderr without the log's warnings (a rank-loss warning is expected in the paper's run)
+    and a first run's notices that numba is compiling: those say how the run goes, and one may
+    be printed before a Ctrl-C is handled (a loaded machine's suite saw the library kernels'
+    notice, printed 2 s after their compilation starts, before a Ctrl-C sent 0.45 s after
+    numba was loaded was handled)."""
+    return [
+        line
+        for line in stderr.splitlines()
+        if line
+        and not line.startswith("WARNING ")
+        and not line.startswith("hybridctl: numba is compiling")
+    ]
 
 
 # ------------------------------------------------------------------------- damaged saved runs
