@@ -149,14 +149,17 @@ def rank_loss_spans(
     out) and their legend label; none where ``threshold`` is None."""
     if threshold is None:
         return (), ""
-    mask = result.sigma_min < threshold
+    spans = _spans(result.t, result.sigma_min < threshold)
+    return spans, f"rank loss, σ_min(J_b) < {threshold:g}: left out of the force metrics"
+
+
+def _spans(t: np.ndarray, mask: np.ndarray) -> tuple[tuple[float, float], ...]:
+    """The spans (first and last time [s]) of ``t`` (N,) where ``mask`` (N,) holds."""
     edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
-    t = result.t
-    spans = tuple(
+    return tuple(
         (float(t[start]), float(t[stop - 1]))
         for start, stop in zip(edges[::2], edges[1::2], strict=True)
     )
-    return spans, f"rank loss, σ_min(J_b) < {threshold:g}: left out of the force metrics"
 
 
 def draw_time_figure(figure: TimeFigure, path: str | Path) -> Path:
@@ -166,9 +169,7 @@ def draw_time_figure(figure: TimeFigure, path: str | Path) -> Path:
     for axis, panel in ((top, figure.top), (bottom, figure.bottom)):
         for line in panel.curves:
             axis.plot(line.t, line.y, line.style, lw=line.width, label=line.label)
-        for number, (start, stop) in enumerate(figure.shaded):
-            label = figure.shaded_label if number == 0 else None
-            axis.axvspan(start, stop, lw=0, zorder=0, label=label, color="0.85")
+        _shade(axis, figure.shaded, figure.shaded_label, color="0.85")
         axis.set_ylabel(panel.ylabel)
         axis.set_title(panel.title)
         if panel.ylim is not None:
@@ -183,14 +184,10 @@ def _plot(axis: plt.Axes, t: np.ndarray, y: np.ndarray, style: str, **kwargs: An
     axis.plot(*_envelope(t, y), style, **kwargs)
 
 
-def _shade_spans(axis: Any, t: np.ndarray, mask: np.ndarray, label: str, **style: Any) -> None:
-    """Shade the spans of ``t`` (N,) [s] where ``mask`` (N,) holds, ``label`` on the first
-    one only (one legend entry)."""
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
-    for number, (start, stop) in enumerate(zip(edges[::2], edges[1::2], strict=True)):
-        axis.axvspan(
-            t[start], t[stop - 1], lw=0, zorder=0, label=label if number == 0 else None, **style
-        )
+def _shade(axis: Any, spans: Sequence[tuple[float, float]], label: str, **style: Any) -> None:
+    """Shade each span [s], ``label`` on the first one only (one legend entry)."""
+    for number, (start, stop) in enumerate(spans):
+        axis.axvspan(start, stop, lw=0, zorder=0, label=label if number == 0 else None, **style)
 
 
 def load_pyplot() -> Any:
@@ -1158,9 +1155,8 @@ def _shade_out_of_contact(axis: Any, series: TaskSeries) -> None:
     """Shade, in light orange, the spans where the surfaces do not push the tool (a run in a
     world: out of contact, or a bilateral surface pulling)."""
     if series.out_of_contact is not None:
-        _shade_spans(
-            axis, series.t, series.out_of_contact, "out of contact", color="#f5c08a", alpha=0.5
-        )
+        spans = _spans(series.t, series.out_of_contact)
+        _shade(axis, spans, "out of contact", color="#f5c08a", alpha=0.5)
 
 
 def _save(figure: Any, path: str | Path) -> Path:
