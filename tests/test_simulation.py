@@ -185,6 +185,25 @@ def test_a_ctrl_c_leaves_the_loop_with_the_time_it_reached():
     assert (caught.value.time, caught.value.step) == (pytest.approx(0.05), 500)
 
 
+def test_a_ctrl_c_inside_a_chunk_of_compiled_steps_leaves_with_the_step_it_reached(monkeypatch):
+    scenario = get_scenario("paper", t_end=0.5)
+    robot = scenario.plant.robot
+    passes = robot.compute_terms
+    calls = []
+
+    def interrupted_at_the_1234th(q, v):  # Pinocchio's passes open every step
+        calls.append(None)
+        if len(calls) == 1234:
+            raise KeyboardInterrupt
+        passes(q, v)
+
+    monkeypatch.setattr(robot, "compute_terms", interrupted_at_the_1234th)
+    with pytest.raises(KeyboardInterrupt) as caught:
+        scenario.run(progress=False)
+    assert caught.value.step == 1233  # not the chunk's first step (0) nor its last (1999)
+    assert caught.value.time == pytest.approx(1233 * scenario.dt)
+
+
 class _Inner(NamedTuple):
     values: np.ndarray
     scale: float

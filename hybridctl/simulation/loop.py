@@ -433,15 +433,19 @@ def _loop(
     bar: tqdm,
     observer: Observer | None,
 ) -> None:
-    """The one loop: a step, its status, the observer, the progress bar. A Ctrl-C leaves with
+    """The one loop: the steps in chunks of :data:`_PROGRESS_CHUNK` (one at a time for an
+    observer, called after each), each chunk's status, the progress bar. A Ctrl-C leaves with
     the simulated time and step it reached (``error.time`` [s], ``error.step``)."""
     dt, n = setup.dt, setup.steps
+    chunk = 1 if observer is not None else _PROGRESS_CHUNK
     k = 0
     try:
-        for k in range(n):
+        while k < n:
+            start, stop = k, min(n, k + chunk)
             try:
-                status = stepper.step(k)
+                k, status = stepper.steps(start, stop)
             except SurfaceUnreachable as error:
+                k = stepper.step_under_way
                 raise SimulationDiverged(
                     f"the simulation diverged at t = {k * dt:.4f} s (step {k}): the post-step "
                     f"correction could not bring the state back onto the constraint ({error})",
@@ -450,12 +454,12 @@ def _loop(
                 ) from None
             if status:
                 _raise(status, stepper, setup, k)
-            if observer is not None and k < n - 1:
+            if observer is not None and k < n:
                 q, v = stepper.state
-                observer((k + 1) * dt, q, v, log.lam[k])
-            if k % _PROGRESS_CHUNK == 0 and k:
-                bar.update(_PROGRESS_CHUNK)
+                observer(k * dt, q, v, log.lam[k - 1])
+            bar.update(stop - start)
     except KeyboardInterrupt as interrupt:
+        k = stepper.step_under_way
         interrupt.time, interrupt.step = k * dt, k  # type: ignore[attr-defined]
         raise
 

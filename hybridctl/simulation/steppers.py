@@ -59,6 +59,7 @@ LAW_NOT_FINITE = compiled_step.LAW_NOT_FINITE
 
 
 _NEEDS_CORRECTION = compiled_step.NEEDS_REFRESH | compiled_step.NEEDS_POSITION_CORRECTION
+_EVENT_MASK = compiled_step.EVENT_MASK
 
 logger = logging.getLogger(__name__)
 
@@ -145,6 +146,9 @@ class _DirectCall:
 class Stepper(ABC):
     """Takes the steps of one run (see the module docstring)."""
 
+    step_under_way = 0
+    """The step :meth:`steps` was taking when it raised, else the last one it took."""
+
     def __init__(self, setup: Any, log: SimulationLog) -> None:
         self.setup = setup
         self.log = log
@@ -152,6 +156,19 @@ class Stepper(ABC):
     @abstractmethod
     def step(self, k: int) -> int:
         """Step k; returns 0, :data:`DIVERGED` or :data:`LAW_NOT_FINITE`."""
+
+    def steps(self, start: int, stop: int) -> tuple[int, int]:
+        """Steps start … stop − 1 (stop > start): (stop, 0), or the first step whose status
+        was not 0 and that status."""
+        k = start
+        try:
+            for k in range(start, stop):
+                status = self.step(k)
+                if status:
+                    return k, status
+        finally:
+            self.step_under_way = k
+        return stop, 0
 
     def _learned(self) -> np.ndarray:
         """The controller's learned output of its last control call, for the log's row
@@ -513,18 +530,47 @@ class CompiledStepper(CompiledCalls, Stepper):
         return self._settle(self._run, k, False, False)
 
     def step(self, k: int) -> int:
-        run, last = self._run, k == self._last
-        self._plant_robot.compute_terms(self._q, self._v)
-        status = self._settle(run, k, k > 0, False)
-        if status & _NEEDS_CORRECTION:
-            status = self._corrected(k, status, last)
-        if status & compiled_step.EVENT_MASK:
-            self._report(self.setup.plant.constraint, self._plant_model, status)
-        self._read_controller_model(k)
-        self._sense(run, self._sensor_form, k)
-        if self._command(run, k):
-            return compiled_step.LAW_NOT_FINITE
-        return self._respond(run, self._plant_form, k, last)  # type: ignore[no-any-return]
+        return self.steps(k, k + 1)[1]
+
+    def steps(self, start: int, stop: int) -> tuple[int, int]:
+        """Pinocchio's passes, ``settle`` (and where it asks, the correction in Python), the
+        controller's own model where it has one, ``sense``, ``command`` and ``respond`` for
+        each step; the compiled entry points resolved once (:class:`_DirectCall`) and bound
+        as locals for the chunk (the lookups were a tenth of the paper arm's step)."""
+        self.step_under_way = start
+        run, last, q, v = self._run, self._last, self._q, self._v
+        sensor, plant = self._sensor_form, self._plant_form
+        settle = self._entry("_settle", run, start, False, False)
+        sense = self._entry("_sense", run, sensor, start)
+        command = self._entry("_command", run, start)
+        respond = self._entry("_respond", run, plant, start, False)
+        terms = self._plant_robot.compute_terms
+        own_model = not self._shared
+        k = start
+        try:
+            for k in range(start, stop):
+                terms(q, v)
+                status = settle(run, k, k > 0, False)
+                if status & _NEEDS_CORRECTION:
+                    status = self._corrected(k, status, k == last)
+                if status & _EVENT_MASK:
+                    self._report(self.setup.plant.constraint, self._plant_model, status)
+                if own_model:
+                    self._read_controller_model(k)
+                sense(run, sensor, k)
+                if command(run, k):
+                    return k, compiled_step.LAW_NOT_FINITE
+                status = respond(run, plant, k, k == last)
+                if status:
+                    return k, status
+        finally:
+            self.step_under_way = k
+        return stop, 0
+
+    def _entry(self, name: str, *args: Any) -> Any:
+        """The compiled entry point of the call ``name`` for arguments of these types."""
+        call = getattr(self, name)
+        return call.resolve(*args) if isinstance(call, _DirectCall) else call
 
     def _correct_position(self, k: int) -> None:
         """After the first Newton step back onto Φ = 0 (taken by ``settle``): more of them,
