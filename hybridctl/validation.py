@@ -484,6 +484,7 @@ class Record(BaseModel):
         frozen=True,
         validate_default=True,
         validate_by_name=True,
+        defer_build=True,  # built on first use: a run validates a few of the tables
     )
     label: ClassVar[str] = ""
     """Added after the table's name in messages (the kind of a surface, a law's name)."""
