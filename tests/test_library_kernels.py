@@ -90,7 +90,8 @@ def test_every_kernel_compiled_ahead_is_one_a_build_calls(build_calls) -> None:
 
 
 def test_every_run_has_the_template_s_types(monkeypatch) -> None:
-    """What compiles before the build for the template run (its constructor, ``command``) is
+    """What compiles before the build for the template run (its constructor, ``command``,
+    ``advance``) is
     what every run calls: a run's fields have the template's numba types, whatever the arm,
     the constraint, the law, the world and the encoders (the controller's own model)."""
     built = []
@@ -106,6 +107,7 @@ def test_every_run_has_the_template_s_types(monkeypatch) -> None:
         scenario.run(progress=False, world=None if world is None else World.preset(world))
     template = tuple(numba.typeof(field) for field in template_run_fields())
     assert len(built) == 3 and all(types == template for types in built)
-    _, constructor, command = compiled_step.run_jobs(template_run_fields())
+    _, constructor, command, advance = compiled_step.run_jobs(template_run_fields())
     assert constructor[1] in compiled_step._make_run.overloads
     assert command[1] in compiled_step.command.overloads
+    assert list(compiled_step.advance.overloads) == [advance[1]]  # one for the three runs

@@ -3,6 +3,7 @@ user's own Python components run through the same loop; every run owns its state
 
 from __future__ import annotations
 
+import collections
 from pathlib import Path
 from typing import NamedTuple
 
@@ -22,6 +23,7 @@ from hybridctl.plant import JointFriction, RigidPlant
 from hybridctl.scenarios import get_scenario
 from hybridctl.scenarios.paper import paper_constraint
 from hybridctl.simulation import compiled_step
+from hybridctl.simulation.steppers import CompiledStepper
 
 SIGNALS = ("q", "v", "tau", "lam", "friction", "disturbance", "phi", "q_d", "lam_d")
 
@@ -202,6 +204,30 @@ def test_a_ctrl_c_inside_a_chunk_of_compiled_steps_leaves_with_the_step_it_reach
         scenario.run(progress=False)
     assert caught.value.step == 1233  # not the chunk's first step (0) nor its last (1999)
     assert caught.value.time == pytest.approx(1233 * scenario.dt)
+
+
+def test_a_step_that_asks_python_for_nothing_is_one_compiled_call(monkeypatch):
+    calls = collections.Counter()
+    resolve = CompiledStepper._entry
+
+    def counted(self, name, *args):
+        entry = resolve(self, name, *args)
+
+        def call(*values):
+            calls[name] += 1
+            return entry(*values)
+
+        return call
+
+    monkeypatch.setattr(CompiledStepper, "_entry", counted)
+    scenario = get_scenario("paper", t_end=0.2)
+    result = scenario.run(progress=False)
+    steps = len(result)
+    assert calls["_advance"] == steps
+    # settle asked for Python (a correction, an event of the basis) on the others' steps only
+    handed_back = calls["_sense"]
+    assert calls["_command"] == calls["_respond"] == handed_back < steps // 10
+    assert calls["_settle"] == 0  # advance took settle on every step
 
 
 class _Inner(NamedTuple):

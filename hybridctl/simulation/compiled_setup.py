@@ -205,7 +205,7 @@ def compiled_run(
         hold_independent=hold_independent,
         lam=np.zeros(m),
         v_next=np.zeros(nv),
-        addresses=np.zeros(3, np.int64),
+        addresses=np.zeros(compiled_step.ADDRESSES, np.int64),
         settings=settings,
     )
     return CompiledRun(
@@ -264,6 +264,6 @@ def template_run_fields() -> compiled_step.RunFields:
         hold_independent=False,
         lam=np.zeros(0),
         v_next=vector,
-        addresses=np.zeros(3, np.int64),
+        addresses=np.zeros(compiled_step.ADDRESSES, np.int64),
         settings=settings,
     )

@@ -13,7 +13,9 @@ too), new friction or actuators :func:`respond`, a new sensor :func:`sense`, new
 :func:`measure_joints`, never the rest of the step again (``docs/design.md``). Between
 compiled calls Python only asks Pinocchio for its two passes at the new state
 (:meth:`robots.Robot.compute_terms`), whose outputs the run reads in place
-(:class:`robots.robot.PinocchioViews`, :func:`robots.robot.frame_state`). Step k is four calls:
+(:class:`robots.robot.PinocchioViews`, :func:`robots.robot.frame_state`). Step k is four parts,
+one call from Python (:func:`advance`, each part through its address) where settle asks for
+nothing and the controller's model is the plant's, else four:
 
 1. :func:`settle`, on the state step k − 1 reached (Pinocchio's passes there): the constraint's
    terms (Φ, J_Φ, J̇_Φ v) and the post-step correction: an impulse along the step's normals
@@ -127,6 +129,7 @@ __all__ = [
 # | 8    | NEEDS_POSITION_CORRECTION | settle            | q left the constraint                |
 # | 16   | DIVERGED                  | respond           | the step ran away                    |
 # | 32   | LAW_NOT_FINITE            | command           | the law's state became non-finite    |
+# | 64   | SETTLED_ONLY              | advance           | settle alone: its status, Python on  |
 #
 # settle's codes are bits that combine; correction_step's are its own (0–2).
 CORRECTED = 0
@@ -286,12 +289,12 @@ class RunFields(NamedTuple):
     v_next: np.ndarray
     """v⁺ of the last step (for the divergence message)."""
     addresses: np.ndarray
-    """(3,) int64, what the step calls through its address: the law's entry (:func:`law_entry`
-    compiled for its form, at :data:`LAW_ENTRY`) and its form (the :class:`ControllerForm`'s
-    meminfo, :data:`LAW_FORM`), which :func:`command` calls, and
+    """(:data:`ADDRESSES`,) int64, what the step calls through its address: the law's entry
+    (:func:`law_entry` compiled for its form, at :data:`LAW_ENTRY`) and its form (the
+    :class:`ControllerForm`'s meminfo, :data:`LAW_FORM`), which :func:`command` calls,
     :func:`constraints.combined.geometry_terms` (:data:`GEOMETRY`), which the models'
     evaluation calls (written by :func:`controller_form` and :func:`geometry_link` before the
-    first step)."""
+    first step), and what :func:`advance` calls (:data:`SETTLE` …, :func:`part_links`)."""
     settings: StepSettings
     """What the step is set to."""
 
@@ -380,6 +383,11 @@ _borrowed: Any = intrinsic(_borrowed_views)
 
 LAW_ENTRY, LAW_FORM, GEOMETRY = 0, 1, 2
 """Where :attr:`RunFields.addresses` holds each address."""
+SETTLE, SENSE, COMMAND, RESPOND, SENSOR_FORM, PLANT_FORM = 3, 4, 5, 6, 7, 8
+"""Where it holds the addresses :func:`advance` calls: the step's four parts, compiled for the
+run's forms, and the sensor's and the plant's forms (their meminfos)."""
+ADDRESSES = 9
+"""The size of :attr:`RunFields.addresses`."""
 _VECTOR, _MATRIX = types.Array(types.float64, 1, "C"), types.Array(types.float64, 2, "C")
 GEOMETRY_ARGUMENTS: Any = (typeof(empty_geometry()), _MATRIX, _MATRIX, _VECTOR, _VECTOR, _VECTOR)
 """The numba types of :func:`constraints.combined.geometry_terms`'s arguments as the step
@@ -837,6 +845,58 @@ def respond(run: Any, plant: Any, k: int, last: bool) -> int:
     return 0
 
 
+def _call_settle(
+    typingctx: Any, address: Any, run: Any, k: Any, check: Any, controller: Any
+) -> Any:
+    arguments = (run, types.int64, types.boolean, types.boolean)
+    return types.int64(address, *arguments), call_through_address(types.int64, "settle", arguments)
+
+
+def _call_sense(typingctx: Any, address: Any, run: Any, sensor: Any, k: Any) -> Any:
+    call = call_through_address(types.none, "sense", (run, types.voidptr, types.int64))
+    return types.none(address, run, types.intp, types.int64), call
+
+
+def _call_command(typingctx: Any, address: Any, run: Any, k: Any) -> Any:
+    call = call_through_address(types.int64, "command", (run, types.int64))
+    return types.int64(address, run, types.int64), call
+
+
+def _call_respond(typingctx: Any, address: Any, run: Any, plant: Any, k: Any, last: Any) -> Any:
+    call = call_through_address(
+        types.int64, "respond", (run, types.voidptr, types.int64, types.boolean)
+    )
+    return types.int64(address, run, types.intp, types.int64, types.boolean), call
+
+
+_settle_at: Any = intrinsic(_call_settle)
+_sense_at: Any = intrinsic(_call_sense)
+_command_at: Any = intrinsic(_call_command)
+_respond_at: Any = intrinsic(_call_respond)
+
+SETTLED_ONLY = 64
+"""Status of :func:`advance`: it took :func:`settle` alone, whose status is in the low bits;
+Python finishes the step (a correction, an event of the basis)."""
+
+
+@njit(cache=True)
+def advance(run: Any, k: int, last: bool) -> int:
+    """Step k in one call from Python where nothing asks for Python between its parts:
+    :func:`settle`, then :func:`sense`, :func:`command` and :func:`respond`, each through its
+    address (compiled on its own, for the run's forms: :func:`part_links`), so that this
+    compiles once for every law, plant and sensor. Returns the status of :func:`command` or
+    :func:`respond`, or settle's with :data:`SETTLED_ONLY` where settle asked for a
+    correction or reported an event."""
+    addresses = run.addresses
+    status = _settle_at(addresses[SETTLE], run, k, k > 0, False)
+    if status:
+        return status | SETTLED_ONLY
+    _sense_at(addresses[SENSE], run, addresses[SENSOR_FORM], k)
+    if _command_at(addresses[COMMAND], run, k):
+        return LAW_NOT_FINITE
+    return _respond_at(addresses[RESPOND], run, addresses[PLANT_FORM], k, last)  # type: ignore[no-any-return]
+
+
 @njit(cache=True)
 def _make_run(*fields: Any) -> Run:
     """The :class:`Run` of these fields, built in compiled code so that its construction is
@@ -958,7 +1018,7 @@ def from_the_library(*records: Any) -> bool:
 def run_jobs(fields: RunFields) -> list[tuple[Any, tuple[Any, ...]]]:
     """(function, numba types) of what takes nothing but a run, for a run of these fields,
     but ``settle``: the constraint's geometry (one type for every constraint), the run's
-    constructor (:func:`new_run`) and :func:`command`
+    constructor (:func:`new_run`), :func:`command` and :func:`advance`
     (:func:`~hybridctl.simulation.compile_ahead.compile_shared`)."""
     field_types = tuple(typeof(field) for field in fields)
     run = RunType(list(zip(RunFields._fields, field_types, strict=True)))
@@ -966,7 +1026,58 @@ def run_jobs(fields: RunFields) -> list[tuple[Any, tuple[Any, ...]]]:
         (geometry_terms, GEOMETRY_ARGUMENTS),
         (_make_run, (types.BaseTuple.from_types(field_types),)),  # its *fields, one tuple
         (command, (run, types.int64)),
+        (advance, (run, types.int64, types.boolean)),
     ]
+
+
+def _meminfo_pointer(typingctx: Any, meminfo: Any) -> Any:
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        return builder.ptrtoint(args[0], cgutils.intp_t)
+
+    return types.intp(meminfo), codegen
+
+
+_pointer_of: Any = intrinsic(_meminfo_pointer)
+_MEMINFO = types.MemInfoPointer(types.voidptr)
+
+
+@njit(cache=True)
+def _meminfo_address(meminfo: Any) -> int:
+    """The address of a meminfo (a StructRef's handle as an argument; borrowed)."""
+    return _pointer_of(meminfo)  # type: ignore[no-any-return]
+
+
+def form_address(form: Any) -> int:
+    """The address of a form's meminfo, which a call through an address passes for it (one
+    compiled function for every form: the proxy's meminfo, not the form's type)."""
+    address = _meminfo_address.compile((_MEMINFO,))
+    return int(address(form._meminfo))
+
+
+def part_links(
+    run: Run, addresses: np.ndarray, parts: tuple[Any, Any, Any, Any], sensor: Any, plant: Any
+) -> tuple[KernelLink, ...]:
+    """The links that write into ``addresses`` (the run's :attr:`RunFields.addresses`) what
+    :func:`advance` calls: ``parts`` (the dispatchers of settle, sense, command and respond:
+    the library's or the ``_outside`` ones) compiled for ``run`` and these forms; and the
+    forms' own addresses, now."""
+    addresses[SENSOR_FORM], addresses[PLANT_FORM] = form_address(sensor), form_address(plant)
+    run_type = typeof(run)
+    settle_part, sense_part, command_part, respond_part = parts
+    return (
+        KernelLink(
+            settle_part, (run_type, types.int64, types.boolean, types.boolean), types.int64,
+            addresses, SETTLE,
+        ),
+        KernelLink(
+            sense_part, (run_type, typeof(sensor), types.int64), types.none, addresses, SENSE
+        ),
+        KernelLink(command_part, (run_type, types.int64), types.int64, addresses, COMMAND),
+        KernelLink(
+            respond_part, (run_type, typeof(plant), types.int64, types.boolean), types.int64,
+            addresses, RESPOND,
+        ),
+    )  # fmt: skip
 
 
 def new_run(fields: RunFields) -> Run:

@@ -93,12 +93,13 @@ geometry compiles them as its callees, in the step's own shared compilation)."""
 def compile_library_kernels(*, orientation: bool) -> None:
     """Compile (or find in the disk cache) every kernel of :data:`SURFACE_KERNELS`, and of
     :data:`ORIENTATION_KERNELS` for a constraint with ``orientation`` rows, and the geometry,
-    the run's constructor and ``command`` (:func:`~hybridctl.simulation.compiled_step.
-    run_jobs`), that are not compiled yet, on both cores (the module docstring): this process
-    takes the geometry, the longest (15 s), its helper the rest from the last back."""
+    the run's constructor, ``command`` and ``advance`` (:func:`~hybridctl.simulation.
+    compiled_step.run_jobs`), that are not compiled yet, on both cores (the module docstring):
+    this process takes the geometry, the longest (15 s), its helper the rest from the last
+    back."""
     kernels = [*SURFACE_KERNELS, *(ORIENTATION_KERNELS if orientation else ())]
-    geometry, constructor, command = compiled_step.run_jobs(template_run_fields())
-    compile_shared([geometry, *kernels, command, constructor], _announce)
+    geometry, constructor, command, advance = compiled_step.run_jobs(template_run_fields())
+    compile_shared([geometry, *kernels, advance, command, constructor], _announce)
 
 
 def _announce(*_: Any) -> None:

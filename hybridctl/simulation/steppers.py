@@ -8,8 +8,8 @@ to the sensor. It returns 0 or a status that :func:`hybridctl.simulate` turns in
 
 - :class:`CompiledStepper`: every component has a compiled form (shipped controllers, plants,
   joint friction, sensors and encoders on constraints with compiled geometry, surfaces and
-  orientations, semi-implicit Euler): four compiled calls and one Pinocchio evaluation per step
-  (:mod:`hybridctl.simulation.compiled_step`).
+  orientations, semi-implicit Euler): one Pinocchio evaluation and one compiled call per step
+  (four where the step needs Python between its parts: :mod:`hybridctl.simulation.compiled_step`).
 - :class:`ObjectStepper`: any controller, plant, sensor and integrator through their object API
   (``controller(t, state)``, ``plant.evaluate(...)``), which runs the same kernels where the
   component has them.
@@ -60,6 +60,7 @@ LAW_NOT_FINITE = compiled_step.LAW_NOT_FINITE
 
 _NEEDS_CORRECTION = compiled_step.NEEDS_REFRESH | compiled_step.NEEDS_POSITION_CORRECTION
 _EVENT_MASK = compiled_step.EVENT_MASK
+_SETTLED_ONLY = compiled_step.SETTLED_ONLY
 
 logger = logging.getLogger(__name__)
 
@@ -83,6 +84,11 @@ class _DirectCall:
     ) -> None:
         self._owner, self._name, self._dispatcher = owner, name, dispatcher
         self._subject, self._links = subject, links
+
+    @property
+    def dispatcher(self) -> Any:
+        """The function's dispatcher."""
+        return self._dispatcher
 
     def job(self, *args: Any) -> tuple[Any, tuple[Any, ...]]:
         """(dispatcher, signature) of this function for these arguments, for
@@ -385,7 +391,7 @@ class CompiledCalls:
     def _adopt(self, built: CompiledRun, parts: CompiledParts) -> None:
         """Hold ``built``'s run, models and forms, and link the calls of ``parts``."""
         fields = built.fields
-        self._run = built.run
+        self._run, self._addresses = built.run, fields.addresses
         self._q_measured, self._v_measured = fields.q_measured, fields.v_measured
         self._lam, self._v_next = fields.lam, fields.v_next
         self._shared = built.shared
@@ -473,6 +479,12 @@ class CompiledStepper(CompiledCalls, Stepper):
             plant_name,
             (plant_link,),
         )
+        dispatchers = (self._settle, self._sense, self._command, self._respond)
+        parts_of_the_step = tuple(call.dispatcher for call in dispatchers)
+        links = direct.part_links(
+            self._run, self._addresses, parts_of_the_step, self._sensor_form, self._plant_form
+        )
+        self._advance: Any = _DirectCall(self, "_advance", direct.advance, "step", links)
         geometry = self._geometry_links
         self._correction_step: Any = _DirectCall(
             self, "_correction_step", direct.correction_step, "constraint", geometry
@@ -492,6 +504,7 @@ class CompiledStepper(CompiledCalls, Stepper):
             return  # a part compiled outside the disk cache cannot be shared by a child
         parts = [
             self._settle.job(run, 0, False, False),
+            self._advance.job(run, 0, False),
             self._sense.job(run, self._sensor_form, 0),
             self._respond.job(run, self._plant_form, 0, False),
             self._command.job(run, 0),
@@ -535,8 +548,10 @@ class CompiledStepper(CompiledCalls, Stepper):
     def steps(self, start: int, stop: int) -> tuple[int, int]:
         """Pinocchio's passes, ``settle`` (and where it asks, the correction in Python), the
         controller's own model where it has one, ``sense``, ``command`` and ``respond`` for
-        each step; the compiled entry points resolved once (:class:`_DirectCall`) and bound
-        as locals for the chunk (the lookups were a tenth of the paper arm's step)."""
+        each step: in one compiled call (:func:`~hybridctl.simulation.compiled_step.advance`)
+        where the controller's model is the plant's and settle asks for nothing, else one by
+        one. The compiled entry points are resolved once (:class:`_DirectCall`) and bound as
+        locals for the chunk (the lookups were a tenth of the paper arm's step)."""
         self.step_under_way = start
         run, last, q, v = self._run, self._last, self._q, self._v
         sensor, plant = self._sensor_form, self._plant_form
@@ -544,13 +559,22 @@ class CompiledStepper(CompiledCalls, Stepper):
         sense = self._entry("_sense", run, sensor, start)
         command = self._entry("_command", run, start)
         respond = self._entry("_respond", run, plant, start, False)
-        terms = self._plant_robot.compute_terms
         own_model = not self._shared
+        fused = None if own_model else self._entry("_advance", run, start, False)
+        terms = self._plant_robot.compute_terms
         k = start
         try:
             for k in range(start, stop):
                 terms(q, v)
-                status = settle(run, k, k > 0, False)
+                if fused is None:
+                    status = settle(run, k, k > 0, False)
+                else:
+                    status = fused(run, k, k == last)
+                    if not status & _SETTLED_ONLY:
+                        if status:
+                            return k, status
+                        continue
+                    status ^= _SETTLED_ONLY
                 if status & _NEEDS_CORRECTION:
                     status = self._corrected(k, status, k == last)
                 if status & _EVENT_MASK:
