@@ -694,20 +694,6 @@ def _call_law_entry(typingctx: Any, address: Any, form: Any, inputs: Any) -> Any
 _call_entry: Any = intrinsic(_call_law_entry)
 
 
-def _form_address(typingctx: Any, form: Any) -> Any:
-    """The address of a StructRef's meminfo, its handle as an argument (borrowed: whoever
-    holds the form keeps it alive)."""
-
-    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-        meminfo = context.make_helper(builder, form, args[0]).meminfo
-        return builder.ptrtoint(meminfo, cgutils.intp_t)
-
-    return types.intp(form), codegen
-
-
-_address_of: Any = intrinsic(_form_address)
-
-
 @njit(cache=True)
 def command(run: Any, k: int) -> int:
     """The controller's side of step k from the settled state, after :func:`sense`: at a
@@ -933,11 +919,10 @@ def model_state(
 
 
 @njit(cache=True)
-def _make_controller_form(law: Any, memory: Any, kernel: np.ndarray) -> tuple[Any, int]:
-    """The :class:`ControllerForm` of a law, its memory and its kernel's address slot, and
-    the form's address (cached like :func:`_make_run`)."""
-    form = ControllerForm(law, memory, kernel)
-    return form, _address_of(form)
+def _make_controller_form(law: Any, memory: Any, kernel: np.ndarray) -> ControllerForm:
+    """The :class:`ControllerForm` of a law, its memory and its kernel's address slot (cached
+    like :func:`_make_run`)."""
+    return ControllerForm(law, memory, kernel)
 
 
 @njit(cache=True)
@@ -962,7 +947,8 @@ def controller_form(law: Any, memory: Any, addresses: np.ndarray) -> tuple[Any, 
     slot = np.zeros(1, np.int64)
     library = from_the_library(law, memory)
     make = _make_controller_form if library else _make_controller_form_outside
-    form, addresses[LAW_FORM] = make(law, memory, slot)
+    form = make(law, memory, slot)
+    addresses[LAW_FORM] = form_address(form)
     entry = law_entry if library else law_entry_outside
     arguments = (typeof(form), LAW_INPUTS)
     entry_link = KernelLink(entry, arguments, LAW_ENTRY_RESULT, addresses, LAW_ENTRY)
