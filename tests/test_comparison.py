@@ -43,3 +43,32 @@ def test_compare_on_mujoco_reports_the_runs_that_stop(tmp_path):
 def test_compare_refuses_an_unknown_controller(tmp_path, capsys):
     code = main(["compare", "paper", "--controllers", "pid", "--out", str(tmp_path)])
     assert code == 2 and "unknown controller pid" in capsys.readouterr().err
+
+
+def test_a_comparison_that_writes_its_runs_draws_them_all_with_one_set_of_drawers(
+    tmp_path, monkeypatch
+):
+    from hybridctl.results import outputs
+    from hybridctl.results.comparison import compare
+    from hybridctl.scenarios import get_scenario
+
+    started = []
+    original = outputs.FigureDrawers.__init__
+
+    def counted(self, context, count):  # type: ignore[no-untyped-def]
+        started.append(count)
+        original(self, context, count)
+
+    monkeypatch.setattr(outputs.FigureDrawers, "__init__", counted)
+    names = ["fnn-smc", "computed-torque"]
+    rows = compare(
+        lambda name: get_scenario("paper", t_end=0.02, controller=name),
+        names,
+        t_from=0.01,
+        runs_into=tmp_path,
+    )
+    assert [row.controller for row in rows] == names
+    assert started == [outputs.DRAWERS]  # pyplot loaded once, not once per run
+    for name in names:
+        assert (tmp_path / name / "fig3_force_tracking.png").stat().st_size > 10_000
+    assert (tmp_path / "fnn-smc" / "fig4_learned_torque.png").is_file()

@@ -11,6 +11,7 @@ controller whose run stops is listed with the reason.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import tempfile
@@ -84,7 +85,13 @@ def compare(
     (:func:`hybridctl.results.outputs.run_scenario`, without a replay)."""
     say = announce or (lambda line: None)
     rows = []
-    with tempfile.TemporaryDirectory(prefix="hybridctl-compare-") as locks:
+    with contextlib.ExitStack() as stack:
+        drawers = None
+        if runs_into is not None:
+            from hybridctl.results.outputs import DRAWERS, FigureDrawers
+
+            drawers = stack.enter_context(FigureDrawers.started(DRAWERS))
+        locks = stack.enter_context(tempfile.TemporaryDirectory(prefix="hybridctl-compare-"))
         warm_ups = SharedWork(Path(locks), len(controllers))
         helper = fork_helper(
             lambda: warm_ups.help(lambda index: _warm_up(build(controllers[index]), world))
@@ -98,26 +105,36 @@ def compare(
                 started = time.perf_counter()
                 warm_ups.take(index, lambda scenario=scenario: _warm_up(scenario, world))
                 prepared = time.perf_counter() - started
-                rows.append(
-                    _compare_one(scenario, name, label, t_from, world, say, folder, prepared)
-                )
+                run = _Measured(scenario, name, label, folder, drawers, prepared)
+                rows.append(_compare_one(run, t_from, world, say))
         finally:
             end_child(helper)
     return rows
 
 
+class _Measured(NamedTuple):
+    """One controller's run of :func:`compare`, after its warm-up."""
+
+    scenario: Scenario
+    name: str
+    label: str
+    """How the lines :func:`compare` announces name it (``[2/10] smc``)."""
+    folder: Path | None
+    """Where its outputs are written (None: nowhere)."""
+    drawers: Any
+    """The comparison's :class:`~hybridctl.results.outputs.FigureDrawers`, which draw the
+    figures of every run it writes (started once, with pyplot loaded once); None where it
+    writes none, or where processes cannot be forked."""
+    prepared: float
+    """How long its warm-up took [s]."""
+
+
 def _compare_one(
-    scenario: Scenario,
-    name: str,
-    label: str,
-    t_from: float,
-    world: World | None,
-    say: Callable[[str], None],
-    folder: Path | None,
-    prepared: float,
+    run: _Measured, t_from: float, world: World | None, say: Callable[[str], None]
 ) -> ComparisonRow:
-    """One controller's row of :func:`compare` after its warm-up (which took ``prepared`` [s]),
-    its outputs written into ``folder`` where one is given."""
+    """One controller's row of :func:`compare`, its outputs written into ``run.folder`` where
+    one is given."""
+    scenario, name, label, folder = run.scenario, run.name, run.label, run.folder
     started = time.perf_counter()
     try:
         if folder is None:
@@ -125,7 +142,9 @@ def _compare_one(
         else:
             from hybridctl.results.outputs import run_scenario
 
-            outcome = run_scenario(scenario, folder, replay=False, progress=False, world=world)
+            outcome = run_scenario(
+                scenario, folder, replay=False, progress=False, world=world, drawers=run.drawers
+            )
             result = outcome.result
     except SimulationDiverged as error:
         say(f"{label}: the run stopped: {error}")
@@ -134,7 +153,7 @@ def _compare_one(
     simulated_in = float(result.metadata.get("wall_time_s", wall))  # the run alone
     say(
         f"{label}: {result.t[-1]:g} s simulated in {simulated_in:.1f} s "
-        f"(after {prepared:.1f} s of preparation)"
+        f"(after {run.prepared:.1f} s of preparation)"
     )
     metrics = comparison_metrics(scenario, result, t_from)
     values = {key: float(metrics[key]) for key in COLUMNS if key in METRICS}
