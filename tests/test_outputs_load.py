@@ -212,11 +212,11 @@ def test_the_replay_refuses_a_log_and_metadata_of_two_different_arms(saved_run: 
     from conftest import load_arm
 
     from constraints import Plane, SurfaceConstraint
-    from hybridctl.viewer.replay import _metadata_mismatch
+    from hybridctl.viewer.saved_run import metadata_mismatch
 
     result = SimulationResult.load(saved_run)  # the paper's 2-joint arm
     ur5 = SurfaceConstraint(load_arm("ur5"), Plane(point=[0.4, 0.1, 0.3], normal=[0, 0, 1]))
-    assert _metadata_mismatch(result, ur5) == (
+    assert metadata_mismatch(result, ur5) == (
         "the log's configuration has 2 columns, and robot 'ur5' has nq = 6"
     )
-    assert _metadata_mismatch(result, result.rebuild_constraint()) is None
+    assert metadata_mismatch(result, result.rebuild_constraint()) is None

@@ -42,3 +42,24 @@ def test_a_world_is_still_loaded_where_one_is_named() -> None:
     )
     assert completed.returncode == 0, completed.stderr
     assert completed.stdout.strip() == "True"
+
+
+def test_a_saved_run_that_cannot_be_replayed_is_refused_before_the_viewer_is_imported(
+    tmp_path,
+) -> None:
+    """``hybridctl replay`` of a damaged folder says so at once: the saved run is checked
+    before meshcat, Pinocchio's visualizers and trimesh (most of a second) are imported."""
+    (tmp_path / "result.npz").write_bytes(b"not an archive")
+    (tmp_path / "metadata.json").write_text("{}")
+    drawing = ("meshcat", "trimesh", "pinocchio.visualize", "hybridctl.viewer.scene")
+    program = (
+        "import sys\n"
+        "from hybridctl.cli.commands import main\n"
+        f"code = main(['replay', {str(tmp_path)!r}])\n"
+        f"print(code, ','.join(name for name in {drawing!r} if name in sys.modules))\n"
+    )
+    completed = subprocess.run(
+        [sys.executable, "-c", program], capture_output=True, text=True, timeout=600
+    )
+    assert completed.stdout.split() == ["2"], (completed.stdout, completed.stderr)
+    assert "hybridctl: error:" in completed.stderr and completed.stderr.count("\n") == 1

@@ -40,7 +40,7 @@ _EXPORTS = {
     "contact_forces": "geometry",
     "frame_schedule": "replay",
     "replay_constraints": "replay",
-    "replay_directory": "replay",
+    "replay_directory": "saved_run",
     "working_area": "framing",
     "write_replay": "replay",
 }
