@@ -3,12 +3,21 @@ small ones untouched, each file read once (no browser)."""
 
 from __future__ import annotations
 
+import os
+import shutil
+
 import meshcat.geometry as mg
 import numpy as np
 import pytest
 
 import robots
-from hybridctl.viewer.meshes import TRIANGLE_BUDGET, WholeMeshVisualizer, decimate, mesh_triangles
+from hybridctl.viewer.meshes import (
+    TRIANGLE_BUDGET,
+    WholeMeshVisualizer,
+    decimate,
+    mesh_triangles,
+    read_ahead,
+)
 
 
 def _sphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
@@ -85,3 +94,46 @@ def test_a_budget_below_a_tetrahedron_is_refused(budget: int) -> None:
     vertices, faces = _sphere(1)
     with pytest.raises(ValueError, match="at least 4"):
         decimate(vertices, faces, budget)
+
+
+def test_a_mesh_file_is_read_once_per_version_and_its_arrays_are_read_only(tmp_path) -> None:
+    import trimesh
+
+    path = tmp_path / "ball.stl"
+    trimesh.creation.icosphere(subdivisions=2, radius=0.1).export(path)
+    first = mesh_triangles(path)
+    assert mesh_triangles(path) is first  # the same file: not read again
+    assert not first[0].flags.writeable and not first[1].flags.writeable
+    trimesh.creation.icosphere(subdivisions=1, radius=0.2).export(path)
+    stamp = path.stat().st_mtime_ns + 10**9
+    os.utime(path, ns=(stamp, stamp))  # another version, even within the clock's resolution
+    again = mesh_triangles(path)
+    assert len(again[1]) == 80 != len(first[1])
+    np.testing.assert_allclose(np.linalg.norm(again[0], axis=1), 0.2)
+    path.unlink()
+    with pytest.raises(ValueError, match="cannot be read"):
+        mesh_triangles(path)
+
+
+def test_the_meshes_read_ahead_are_the_ones_the_replay_draws(tmp_path, monkeypatch) -> None:
+    """A run's replay worker reads the arm's meshes while the run simulates
+    (:func:`read_ahead`); drawing the arm afterwards reads no file again."""
+    import trimesh
+
+    folder = tmp_path / "meshes"
+    arm = robots.load("ur5")
+    paths = sorted({g.meshPath for g in arm.visual_model.geometryObjects})
+    shutil.copytree(os.path.dirname(paths[0]), folder)  # files no other test has read
+    for geometry in arm.visual_model.geometryObjects:
+        geometry.meshPath = str(folder / os.path.basename(geometry.meshPath))
+    reads = []
+    load = trimesh.load
+    monkeypatch.setattr(trimesh, "load", lambda *a, **k: reads.append(a[0]) or load(*a, **k))
+    read_ahead(arm)
+    assert sorted(reads) == sorted({g.meshPath for g in arm.visual_model.geometryObjects})
+    assert len(reads) == 7
+    reads.clear()
+    viewer = WholeMeshVisualizer(arm.model, None, arm.visual_model)
+    for geometry in arm.visual_model.geometryObjects:
+        viewer.loadMeshFromFile(geometry)
+    assert reads == []

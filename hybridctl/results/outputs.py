@@ -633,10 +633,12 @@ def _replay_worker(
     try:
         from hybridctl.viewer import write_replay
         from hybridctl.viewer.framing import working_area
+        from hybridctl.viewer.meshes import read_ahead
 
         # framing the start loads the compiled surface kernels the replay evaluates (about
-        # 0.4 s in a fresh process) while the simulation runs, not after it
+        # 0.4 s in a fresh process), and the arm's meshes are read, while the simulation runs
         working_area(scenario.constraint, scenario.q0)
+        read_ahead(scenario.constraint.robot)
         while not go.wait(timeout=_PARENT_POLL_PERIOD):
             if _parent_gone(parent):
                 return  # ended, or the parent has gone without saving a result

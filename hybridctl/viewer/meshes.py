@@ -35,7 +35,14 @@ import meshcat.geometry as mg
 import numpy as np
 from pinocchio.visualize import MeshcatVisualizer
 
-__all__ = ["TRIANGLE_BUDGET", "WholeMeshVisualizer", "collada_mesh", "decimate", "mesh_triangles"]
+__all__ = [
+    "TRIANGLE_BUDGET",
+    "WholeMeshVisualizer",
+    "collada_mesh",
+    "decimate",
+    "mesh_triangles",
+    "read_ahead",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -50,6 +57,9 @@ _MERGE_DECIMALS = 7
 """Vertices closer than about 1e-7 m [m] are one vertex before decimation: CAD exports repeat a
 vertex for each face (and normal) that meets there, and an edge between two copies is a seam the
 decimation cannot collapse across."""
+
+_READ_HERE = (".dae", ".stl", ".obj")
+"""Mesh files this module reads (:func:`mesh_triangles`); Pinocchio's visualizer reads others."""
 
 
 def decimate(
@@ -136,20 +146,57 @@ def mesh_triangles(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray
     frame its URDF geometry is placed in: vertices (V, 3) [m], faces (F, 3), and the file's
     colours (V, 3) in [0, 1] per vertex, or None where it gives one colour or none.
 
+    Each version of a file (its path, size and modification time) is read once per process
+    (:func:`read_ahead` reads a robot's while its run simulates); the arrays are read-only.
+
     Raises:
         ValueError: the file holds no triangles (also trimesh's own error for a file it cannot
             read).
     """
+    try:
+        status = Path(path).stat()
+    except OSError as error:
+        raise ValueError(f"the mesh file {path} cannot be read ({error.strerror})") from None
+    version = (str(Path(path).resolve()), status.st_size, status.st_mtime_ns)
+    read = _TRIANGLES.get(version)
+    if read is None:
+        read = _TRIANGLES[version] = _read_triangles(Path(path))
+    return read
+
+
+_TRIANGLES: dict[tuple[str, int, int], tuple[np.ndarray, np.ndarray, np.ndarray | None]] = {}
+"""What :func:`mesh_triangles` read, by file version."""
+
+
+def _read_triangles(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     import trimesh  # imported here: only a replay or a live view needs it
 
     mesh: Any = trimesh.load(str(path), force="mesh")
-    if Path(path).suffix.lower() == ".dae" and _is_empty(mesh):
-        mesh = _collada_without_materials(Path(path))
+    if path.suffix.lower() == ".dae" and _is_empty(mesh):
+        mesh = _collada_without_materials(path)
     if _is_empty(mesh):
         raise ValueError(f"the mesh file {path} holds no triangles")
     vertices = np.asarray(mesh.vertices, dtype=np.float64)
     faces = np.asarray(mesh.faces, dtype=np.int64)
-    return vertices, faces, _vertex_colours(mesh, len(vertices))
+    colours = _vertex_colours(mesh, len(vertices))
+    for array in (vertices, faces, colours):
+        if array is not None:
+            array.setflags(write=False)
+    return vertices, faces, colours
+
+
+def read_ahead(robot: Any) -> None:
+    """Load ``robot``'s visual model and read the mesh files a replay draws
+    (:func:`mesh_triangles`): about 0.9 s for a UR5, which a run's replay worker spends while
+    the run simulates instead of after it. A file that cannot be read is left for the replay
+    to say."""
+    for geometry in robot.visual_model.geometryObjects:
+        path = Path(geometry.meshPath)
+        if path.suffix.lower() in _READ_HERE and path.is_file():
+            try:
+                mesh_triangles(path)
+            except ValueError:
+                logger.debug("%s not read ahead: the replay says why", path)
 
 
 def _is_empty(mesh: Any) -> bool:
@@ -221,7 +268,7 @@ class WholeMeshVisualizer(MeshcatVisualizer):  # type: ignore[misc]
         if path in self._read:
             return self._read[path]
         suffix = Path(path).suffix.lower()
-        if suffix not in (".dae", ".stl", ".obj"):
+        if suffix not in _READ_HERE:
             return super().loadMeshFromFile(geometry_object)
         try:
             vertices, faces, colours = mesh_triangles(path)
