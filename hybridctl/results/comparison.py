@@ -17,7 +17,6 @@ import logging
 import tempfile
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import replace
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -59,15 +58,6 @@ class ComparisonRow(NamedTuple):
     """The run (None where it stopped)."""
 
 
-def _warm_up(scenario: Scenario, world: World | None) -> None:
-    """Two steps of the scenario in the same world, so that the timed run does not include the
-    compilation of the kernels that world's components specialise."""
-    try:
-        replace(scenario, t_end=2 * scenario.dt).run(progress=False, world=world)
-    except SimulationDiverged:
-        logger.debug("the warm-up of %s stopped; its run will say why", scenario.name)
-
-
 def compare(
     build: Callable[[str], Scenario],
     controllers: Sequence[str],
@@ -94,7 +84,7 @@ def compare(
         locks = stack.enter_context(tempfile.TemporaryDirectory(prefix="hybridctl-compare-"))
         warm_ups = SharedWork(Path(locks), len(controllers))
         helper = fork_helper(
-            lambda: warm_ups.help(lambda index: _warm_up(build(controllers[index]), world))
+            lambda: warm_ups.help(lambda index: build(controllers[index]).warm_up(world))
         )
         try:
             for index, name in enumerate(controllers):
@@ -103,7 +93,7 @@ def compare(
                 scenario = build(name)
                 say(f"{label}: preparing (a law met for the first time is compiled now)")
                 started = time.perf_counter()
-                warm_ups.take(index, lambda scenario=scenario: _warm_up(scenario, world))
+                warm_ups.take(index, lambda scenario=scenario: scenario.warm_up(world))
                 prepared = time.perf_counter() - started
                 run = _Measured(scenario, name, label, folder, drawers, prepared)
                 rows.append(_compare_one(run, t_from, world, say))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -13,6 +13,7 @@ import numpy as np
 
 from constraints import Constraint
 from hybridctl.controllers.base import Controller
+from hybridctl.exceptions import SimulationDiverged
 from hybridctl.hardware import Hardware
 from hybridctl.hardware.sensors import ForceSensor
 from hybridctl.plant.base import Plant
@@ -181,6 +182,16 @@ class Scenario:
             "%s: %d steps in %.2f s", self.name, len(result), result.metadata["wall_time_s"]
         )
         return result
+
+    def warm_up(self, world: World | None = None) -> None:
+        """Two steps of the scenario (in ``world``, as :meth:`run`), so that what its arm, law,
+        plant and sensor compile is compiled, or loaded from numba's disk cache, before a run
+        that is timed (a comparison's) or that runs in other processes (a study's workers). A
+        run that stops there is left for the real run to report."""
+        try:
+            replace(self, t_end=2 * self.dt).run(progress=False, world=world)
+        except SimulationDiverged:
+            logger.debug("the warm-up of %s stopped; its run will say why", self.name)
 
     def _warn_of_pulls(self, plant: Plant) -> None:
         """Warn, before the run, where the desired force would need the surface to pull (a

@@ -78,6 +78,7 @@ from hybridctl.validation import FLAG, Expect, Fault, Record, Refused, integer, 
 if TYPE_CHECKING:
     from distributed import Client
 
+    from hybridctl.scenarios.base import Scenario
     from hybridctl.studies.runner import Execution
 
 __all__ = ["AGGREGATES", "Parameter", "Tuning", "TuningOutcome", "load_tuning", "run_tuning"]
@@ -377,6 +378,12 @@ class _TuningRun:
     worlds: list[TrialSpec]
     store: ResultStore
 
+    def first_world(self) -> Scenario:
+        """The base scenario in the first world, the tuned keys at the scenario's own values:
+        a candidate's types, for :func:`~hybridctl.studies.runner.connected`'s warm-up."""
+        fixed = self.tuning.worlds.fixed_assignments()
+        return self.base.build((*fixed, *self.worlds[0].assignments))
+
     def tasks(self, number: int, values: dict[str, Any]) -> list[TrialTask]:
         """Candidate ``number``'s trials: its values in each world."""
         tuning = self.tuning
@@ -652,7 +659,7 @@ def run_tuning(
     ran = 0
     done = told()
     if done < target or repairs:
-        with connected(execution) as active:
+        with connected(execution, run.first_world) as active:
             ran = run.evaluate(active, done, target, progress, execution.retries, repairs)
     store.consolidate()
     return _write_best(tuning, optuna_study, base, store, url, told(), ran)
