@@ -437,3 +437,49 @@ def test_an_integer_distribution_draws_each_count_of_its_range():
     assert set(draws) == {0, 1, 2} and all(isinstance(d, int) for d in draws)
     with pytest.raises(StudyError, match="integer bounds"):
         Distribution("integer", low=0, high=2.5)
+
+
+def test_a_local_cluster_starts_after_its_first_trial_is_warmed_up_here(monkeypatch):
+    """:func:`hybridctl.studies.runner.connected`: the first trial's scenario takes its two
+    steps in this process before a LocalCluster starts (where a cold cache compiles on both
+    cores); not for a scheduler elsewhere or a client given, and a warm-up that fails is left
+    to the trial."""
+    from contextlib import contextmanager
+
+    from hybridctl.scenarios import get_scenario
+    from hybridctl.studies import runner
+
+    events: list[str] = []
+
+    @contextmanager
+    def cluster(scheduler, workers):  # type: ignore[no-untyped-def]
+        events.append("cluster")
+        yield "client"
+
+    class Scenario:
+        def warm_up(self) -> None:
+            events.append("warm-up")
+
+    monkeypatch.setattr(runner, "dask_client", cluster)
+    for execution, expected in [
+        (runner.Execution(workers=1), ["warm-up", "cluster"]),
+        (runner.Execution(scheduler="tcp://elsewhere:8786"), ["cluster"]),
+        (runner.Execution(client="given"), []),
+    ]:
+        events.clear()
+        with runner.connected(execution, Scenario):
+            pass
+        assert events == expected, execution
+
+    def unbuildable() -> None:
+        raise ValueError("a trial that does not build")
+
+    events.clear()
+    with runner.connected(runner.Execution(workers=1), unbuildable) as client:
+        assert client == "client" and events == ["cluster"]
+
+    paper = get_scenario("paper", t_end=0.5)
+    steps = []
+    monkeypatch.setattr(type(paper), "run", lambda self, **_: steps.append(self.t_end))
+    paper.warm_up()
+    assert steps == [2 * paper.dt]  # two steps, not the run
