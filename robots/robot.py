@@ -846,9 +846,13 @@ class Robot:
             q, dq = self.check_configuration(q), self.check_velocity(dq, "dq (tangent vector)")
         return pin.integrate(self._model, q, dq)
 
-    def difference(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
-        """q1 ⊖ q0: the tangent vector (nv,) that takes q0 to q1."""
-        q0, q1 = self.check_configuration(q0), self.check_configuration(q1)
+    def difference(self, q0: np.ndarray, q1: np.ndarray, *, check: bool = True) -> np.ndarray:
+        """q1 ⊖ q0: the tangent vector (nv,) that takes q0 to q1.
+
+        ``check=False`` skips the validation, for inner loops that validate the state once.
+        """
+        if check:
+            q0, q1 = self.check_configuration(q0), self.check_configuration(q1)
         return pin.difference(self._model, q0, q1)
 
     def random_configuration(self, rng: np.random.Generator | None = None) -> np.ndarray:

@@ -312,8 +312,11 @@ class TaskSpaceReference(Reference):
         null space, then, where that leaves the joint limits, the within-limits solve from
         ``start``: (q, the residual left [m, and rad on the held rows], the joints at a limit)."""
         robot, tool, held = self.constraint.robot, self.tool, self._held
-        q, error = start, np.inf
-        for _ in range(200):
+        q, error = robot.check_configuration(start), np.inf
+        posture = robot.check_configuration(posture)
+        regulariser = 1e-12 * np.eye(3 + held.size)
+        identity = np.eye(robot.nv)
+        for _ in range(200):  # q and posture checked once: the passes below take them as they are
             x, Jx = robot.point_position_and_jacobian(q, tool.frame, tool.offset)
             residual = target - x
             if held.size:
@@ -324,10 +327,10 @@ class TaskSpaceReference(Reference):
             if error < 1e-11:
                 break
             step = damped_minimum_norm(Jx, residual, 1e-6)
-            pinv_J = Jx.T @ np.linalg.pinv(Jx @ Jx.T + 1e-12 * np.eye(len(residual)))
-            null = np.eye(robot.nv) - pinv_J @ Jx
-            step = step + null @ (gain * robot.difference(q, posture))
-            q = robot.integrate(q, step)
+            pinv_J = Jx.T @ np.linalg.pinv(Jx @ Jx.T + regulariser)
+            null = identity - pinv_J @ Jx
+            step = step + null @ (gain * robot.difference(q, posture, check=False))
+            q = robot.integrate(q, step, check=False)
         if not robot.limit_violations(q):
             return q, error, {}
         return self._solve_within_limits(start, target, posture)
