@@ -138,3 +138,27 @@ def test_limited_point_ik_on_an_offset_point_of_a_continuous_arm():
     assert solution.error <= 1e-9
     np.testing.assert_allclose(arm.frame_position(solution.q, offset=offset), target, atol=1e-9)
     arm.check_configuration(solution.q)  # the (cos, sin) pairs are still unit vectors
+
+
+@pytest.mark.parametrize("rows, nv", [(3, 6), (4, 6), (3, 7), (3, 3)])
+def test_the_inverse_kinematics_step_is_the_damped_step_with_the_pull_in_the_null_space(rows, nv):
+    """task_newton_step (compiled) against its formula in numpy: J⁺_μ r + (I − J⁺J) p, the
+    pseudo-inverse of the regularised Gram matrix by SVD; the pull moves nothing of the task
+    (J times it vanishes), and with no pull the step is the damped least-squares one."""
+    from constraints.linalg import damped_minimum_norm
+    from hybridctl.references.task_space import task_newton_step
+
+    rng = np.random.default_rng(rows * 10 + nv)
+    for _ in range(20):
+        J = rng.normal(size=(rows, nv))
+        residual, pull = rng.normal(size=rows), rng.normal(size=nv)
+        gram = J @ J.T + 1e-12 * np.eye(rows)
+        expected = (
+            damped_minimum_norm(J, residual, 1e-6)
+            + (np.eye(nv) - J.T @ np.linalg.pinv(gram) @ J) @ pull
+        )
+        step = task_newton_step(J, residual, pull)
+        np.testing.assert_allclose(step, expected, rtol=1e-10, atol=1e-12)
+        damped = task_newton_step(J, residual, np.zeros(nv))
+        np.testing.assert_array_equal(damped, damped_minimum_norm(J, residual, 1e-6))
+        np.testing.assert_allclose(J @ (step - damped), 0.0, atol=1e-10 * np.abs(pull).max())

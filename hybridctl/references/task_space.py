@@ -48,9 +48,10 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from constraints import Constraint, tool_point
-from constraints.linalg import MINIMUM_NORM_DAMPING, damped_minimum_norm
+from constraints.linalg import MINIMUM_NORM_DAMPING, damped_minimum_norm, solve
 from hybridctl.budget import check_count
 from hybridctl.exceptions import InvalidParameterError, ScenarioError
 from hybridctl.references.base import Reference, ReferenceSample, ReferenceTable, no_task_space
@@ -59,7 +60,7 @@ from hybridctl.references.forces import ForceProfile
 from hybridctl.references.patterns import SurfacePath
 from hybridctl.references.timing import smooth_ramp
 
-__all__ = ["TaskSpaceReference", "circle_path", "line_path", "smooth_ramp"]
+__all__ = ["TaskSpaceReference", "circle_path", "line_path", "smooth_ramp", "task_newton_step"]
 
 logger = logging.getLogger(__name__)
 
@@ -132,6 +133,23 @@ coefficients and the solver's work, an upper bound."""
 
 _FEWEST_SAMPLES = 3
 """The fewest intervals a path's clamped cubic splines are built on."""
+
+
+@njit(cache=True)
+def task_newton_step(J: np.ndarray, residual: np.ndarray, pull: np.ndarray) -> np.ndarray:
+    r"""One step δq (nv,) of the reference's inverse kinematics on the task y (its rows J (r, nv)
+    and what is left of it, ``residual`` (r,)), with the posture's pull p (nv,) in the task's
+    null space:
+
+    .. math:: δq = J^T (J J^T + μ^2 I)^{-1} \text{residual} + p − J^T (J J^T + 10^{-12} I)^{-1} J p,
+
+    μ = 10⁻⁶ max(1, ‖J‖_F) (:func:`~constraints.linalg.damped_minimum_norm`); the second
+    inverse is the regularised Gram matrix's, finite where J loses rank."""
+    step = damped_minimum_norm(J, residual, 1e-6)
+    gram = J @ J.T
+    for i in range(gram.shape[0]):
+        gram[i, i] += 1e-12
+    return step + pull - J.T @ solve(gram, J @ pull)
 
 
 class TaskSpaceReference(Reference):
@@ -314,8 +332,6 @@ class TaskSpaceReference(Reference):
         robot, tool, held = self.constraint.robot, self.tool, self._held
         q, error = robot.check_configuration(start), np.inf
         posture = robot.check_configuration(posture)
-        regulariser = 1e-12 * np.eye(3 + held.size)
-        identity = np.eye(robot.nv)
         for _ in range(200):  # q and posture checked once: the passes below take them as they are
             x, Jx = robot.point_position_and_jacobian(q, tool.frame, tool.offset)
             residual = target - x
@@ -326,11 +342,8 @@ class TaskSpaceReference(Reference):
             error = float(np.linalg.norm(residual))
             if error < 1e-11:
                 break
-            step = damped_minimum_norm(Jx, residual, 1e-6)
-            pinv_J = Jx.T @ np.linalg.pinv(Jx @ Jx.T + regulariser)
-            null = identity - pinv_J @ Jx
-            step = step + null @ (gain * robot.difference(q, posture, check=False))
-            q = robot.integrate(q, step, check=False)
+            pull = gain * robot.difference(q, posture, check=False)
+            q = robot.integrate(q, task_newton_step(Jx, residual, pull), check=False)
         if not robot.limit_violations(q):
             return q, error, {}
         return self._solve_within_limits(start, target, posture)

@@ -41,6 +41,7 @@ from constraints.orientation_kernels import (
     unit_normal,
 )
 from hybridctl.fnn import fnn_firing
+from hybridctl.references.task_space import task_newton_step
 from hybridctl.simulation import compiled_step
 from hybridctl.simulation.compile_ahead import Job, compile_shared
 from hybridctl.simulation.compiled_setup import template_run_fields
@@ -73,6 +74,7 @@ SURFACE_KERNELS: tuple[Job, ...] = (
     (surface_gradient, (types.int64, _VECTOR, _VECTOR)),
     (fnn_firing, (_VECTOR, _MATRIX, _MATRIX)),
     (surface_value, (types.int64, _VECTOR, _VECTOR)),
+    (task_newton_step, (_MATRIX, _VECTOR, _VECTOR)),
     (_symmetric_from_upper, (_MATRIX,)),
 )
 """(kernel, the numba types the build calls it with) of every surface constraint's build (this
