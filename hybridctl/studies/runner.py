@@ -246,7 +246,7 @@ def run_study(
         settings = _Settings(
             len(prepared.tasks), skipped, progress, execution.retries, flush_seconds, on_row
         )
-        with connected(execution, first_trial(pending[0])) as active:
+        with connected(execution, _first_trial(pending[0])) as active:
             ran = _run_on(active, study.name, pending, store, settings)
     store.consolidate()
     return StudyOutcome(store.out, store.table(), ran, skipped, time.perf_counter() - start)
@@ -265,30 +265,30 @@ class _Settings(NamedTuple):
 
 @contextmanager
 def connected(
-    execution: Execution, warm_up: Callable[[], Scenario] | None = None
+    execution: Execution, first_scenario: Callable[[], Scenario] | None = None
 ) -> Iterator[Client]:
     """The execution's client when it has one (left open), else a new one of
     :func:`dask_client`.
 
-    Before a LocalCluster starts, the scenario ``warm_up()`` builds (a first trial's) takes two
-    steps in this process (:meth:`~hybridctl.scenarios.base.Scenario.warm_up`): on a machine
-    whose numba cache lacks its step, this process compiles it on both cores, where each Dask
-    worker (a process with threads, :func:`hybridctl.children.fork_helper`) would compile it on
-    one while the others waited for its file locks. Its workers then load it. A warm-up that
+    Before a LocalCluster starts, the scenario ``first_scenario()`` builds (a first trial's)
+    takes two steps in this process (:meth:`~hybridctl.scenarios.base.Scenario.warm_up`): on a
+    machine whose numba cache lacks its step, this process compiles it on both cores, where each
+    Dask worker (a process with threads, :func:`hybridctl.children.fork_helper`) would compile
+    it on one while the others waited for its file locks. Its workers then load it. A warm-up that
     fails is the first trial's to report."""
     if execution.client is not None:
         yield execution.client
         return
-    if execution.scheduler is None and warm_up is not None:
+    if execution.scheduler is None and first_scenario is not None:
         try:
-            warm_up().warm_up()
+            first_scenario().warm_up()
         except Exception as error:  # the trial that builds it says what is wrong
             logger.debug("no warm-up before the cluster: %s", error)
     with dask_client(execution.scheduler, execution.workers) as own:
         yield own
 
 
-def first_trial(task: TrialTask) -> Callable[[], Scenario]:
+def _first_trial(task: TrialTask) -> Callable[[], Scenario]:
     """The scenario of ``task`` as its worker builds it, for :func:`connected`'s warm-up."""
     return lambda: task.base.build((*task.fixed, *task.trial.assignments))
 
